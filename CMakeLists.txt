@@ -1,0 +1,24 @@
+cmake_minimum_required(VERSION 3.20)
+# C is needed by Debian's VTK 9.1 config (it probes MPI C).
+project(PartFace VERSION 0.1.0 LANGUAGES C CXX)
+
+option(PARTFACE_BUILD_VIEWER "Build the VTK viewer and the partface apps" ON)
+option(PARTFACE_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(PARTFACE_BUILD_BENCH "Build the Google Benchmark binaries" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMesh REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+add_subdirectory(lib)
+if(PARTFACE_BUILD_VIEWER)
+  add_subdirectory(viewer)
+endif()
+if(PARTFACE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,25 @@
+# partface::core — the geometry, model and measurement library. Never depends on VTK.
+add_library(partface_core
+  src/core/progress.cpp
+  src/io/atomic_file.cpp
+  src/io/manifest.cpp
+  src/io/dataset.cpp
+  src/mesh/mesh.cpp
+  src/mesh/io.cpp
+  src/mesh/topology.cpp
+  src/mesh/geometry.cpp
+  src/data/ict.cpp
+  src/measure/landmarks.cpp
+  src/measure/measurements.cpp
+  src/annotate/ict_rules.cpp
+  src/annotate/grow_mask.cpp
+  src/parts/mask.cpp
+)
+add_library(partface::core ALIAS partface_core)
+target_compile_features(partface_core PUBLIC cxx_std_17)
+target_include_directories(partface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(partface_core
+  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE OpenMeshCore)
+target_compile_definitions(partface_core PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_options(partface_core PRIVATE -Wall -Wextra)

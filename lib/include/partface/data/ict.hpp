@@ -1,0 +1,47 @@
+#pragma once
+// ICT Face Model Light (ICT-FaceKit, MIT): locating it, loading it in millimetres, sampling faces (METHOD §1).
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "partface/mesh/mesh.hpp"
+
+namespace partface::data {
+
+inline constexpr int kIctSkinVertices = 11248;   // vertices 0-11247 of the full model
+inline constexpr int kIctSkinPolygons = 11144;   // polygons 0-11143
+inline constexpr int kIctFullVertices = 26719;   // ICT-FaceKit's FaceXModel meshes
+inline constexpr int kIctIdentityModes = 100;
+inline constexpr double kIctUnitToMm = 10.0;     // the model is in centimetres
+inline constexpr const char* kIctEnvVar = "PARTFACE_ICT_DIR";
+
+// The folder to read: `flag` if given, else $PARTFACE_ICT_DIR, else ../shared/ict-facekit (relative to the
+// working directory, then to the source tree). Throws, saying where to get the data, when none holds it.
+std::filesystem::path locate_ict(const std::optional<std::filesystem::path>& flag);
+
+struct IctModel {
+  std::filesystem::path dir;
+  std::string layout;              // "light" (generic_neutral_mesh.obj + identity/) or "facex" (FaceXModel/)
+  mesh::Mesh neutral;              // skin surface, mm
+  std::vector<mesh::Vertices> identity_deltas;  // identity_k - neutral, mm, #V by 3 each
+};
+
+// Loads the neutral mesh and the identity targets, cutting full FaceXModel meshes to the skin surface.
+IctModel load_ict(const std::filesystem::path& dir, bool quiet = false);
+
+// Only the neutral skin mesh (mm).
+mesh::Mesh load_ict_neutral(const std::filesystem::path& dir);
+
+// Cut a full 26,719-vertex ICT mesh to its skin surface (vertices 0-11247, polygons 0-11143).
+mesh::Mesh cut_to_skin(const mesh::Mesh& full, const std::string& source_name);
+
+// Identity weights of `count` faces, each w_k ~ N(0,1), from one seed (splitmix64 + Box-Muller, so the
+// same seed gives the same faces on every platform). Row i = face i (#faces by #modes).
+Eigen::MatrixXd sample_identity_weights(int count, int modes, std::uint64_t seed);
+
+// neutral + sum_k w_k delta_k (#V by 3, mm).
+mesh::Vertices synthesize_face(const IctModel& model, const Eigen::VectorXd& weights);
+
+}  // namespace partface::data

@@ -1,0 +1,26 @@
+#pragma once
+// Write-then-rename, so that a failed command never leaves a half-written output behind.
+#include <filesystem>
+#include <functional>
+#include <string>
+
+namespace partface::io {
+
+// A temporary path beside `target` that keeps its extension (writers pick the format by it).
+std::filesystem::path temporary_sibling(const std::filesystem::path& target);
+
+// Calls write(tmp) and renames tmp onto target. On any exception the temporary file is removed and the
+// exception propagates. Throws partface::Error if the folder cannot be written.
+void write_atomically(const std::filesystem::path& target,
+                      const std::function<void(const std::filesystem::path& tmp)>& write);
+
+// Writes text to target atomically.
+void write_text_atomically(const std::filesystem::path& target, const std::string& text);
+
+// Reads a whole text file; throws "FILE: cannot be read" when missing or unreadable.
+std::string read_text(const std::filesystem::path& file);
+
+// Checks that `dir` exists or can be created and is writable; throws otherwise.
+void ensure_writable_dir(const std::filesystem::path& dir);
+
+}  // namespace partface::io

@@ -1,0 +1,40 @@
+#pragma once
+// Named surface landmarks (Farkas names with _r/_l for the subject's right/left side): a landmark is a
+// template vertex or the centroid of a vertex set. Stored as versioned JSON (scans/<dataset>/landmarks.json).
+#include <Eigen/Core>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "partface/mesh/mesh.hpp"
+
+namespace partface::measure {
+
+struct Landmark {
+  std::string name;           // e.g. "al_r"
+  std::vector<int> vertices;  // one index, or a set whose centroid is the landmark
+  std::string rule;           // how it was found on the template (documentation, reproducible)
+};
+
+struct Landmarks {
+  int vertex_count = 0;  // of the template topology
+  std::vector<Landmark> items;
+
+  const Landmark& at(const std::string& name) const;  // throws partface::Error for an unknown name
+  bool has(const std::string& name) const;
+  Eigen::Vector3d position(const mesh::Vertices& V, const std::string& name) const;
+};
+
+// Every landmark name the 33 measurements use, with its Farkas term ("al_r" -> "alare (right)").
+const std::vector<std::string>& landmark_names();
+std::string farkas_term(const std::string& name);
+
+inline constexpr int kLandmarkFormatVersion = 1;
+
+// Reads and validates: format and version, known names only, no duplicates, indices within vertex_count,
+// every required landmark present. Throws "FILE: problem".
+Landmarks read_landmarks(const std::filesystem::path& file);
+void write_landmarks(const std::filesystem::path& file, const Landmarks& landmarks);
+Landmarks parse_landmarks(const std::string& json_text, const std::string& source_name);
+
+}  // namespace partface::measure

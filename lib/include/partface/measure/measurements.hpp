@@ -1,0 +1,39 @@
+#pragma once
+// The 33 anthropometric measurements of METHOD §6 (the paper's Table 2), computed from landmarks.
+// Distances in the mesh's unit (mm in PartFace), ratios unitless, indices x100.
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "partface/measure/landmarks.hpp"
+
+namespace partface::measure {
+
+enum class Unit { mm, ratio, index };
+
+struct MeasurementDef {
+  std::string abbr;        // "NB"
+  std::string name;        // "nose breadth"
+  std::string definition;  // "al-al"
+  Unit unit;
+  std::string part;  // the facial part the measurement describes (edit target): eyes, nose, mouth, ears, mask
+  bool paper_rejected;  // EF and MinFB were never selected in the paper
+  double norm_min, norm_max;  // plausible adult range (see norm_source)
+  std::string norm_source;
+};
+
+// The 33 definitions in METHOD §6 order.
+const std::vector<MeasurementDef>& measurement_table();
+
+// Index of an abbreviation (case-insensitive, "MaxFB" or "maxfb"); throws partface::Error when unknown.
+int measurement_index(const std::string& abbr);
+
+// All 33 values for one face (V: #V by 3 in mm).
+Eigen::VectorXd measure_all(const mesh::Vertices& V, const Landmarks& landmarks);
+
+// Vertices each measurement's value depends on (its "measurement vertices", used by SPLOCS locality).
+std::vector<int> measurement_vertices(int measurement, const Landmarks& landmarks);
+
+const char* unit_symbol(Unit u);
+
+}  // namespace partface::measure

@@ -1,0 +1,17 @@
+#pragma once
+// Mesh IO through OpenMesh: OBJ, PLY, OFF in; OBJ, PLY out. Every failure throws partface::Error
+// naming the file.
+#include <filesystem>
+
+#include "partface/mesh/mesh.hpp"
+
+namespace partface::mesh {
+
+// Reads a mesh keeping the file's vertex and polygon order. Throws if the file is missing, empty,
+// unreadable, has an unsupported extension, or has a non-finite coordinate (naming the vertex).
+Mesh read_mesh(const std::filesystem::path& file);
+
+// Writes OBJ or PLY (by extension) atomically: the target appears complete or not at all.
+void write_mesh(const std::filesystem::path& file, const Mesh& mesh);
+
+}  // namespace partface::mesh

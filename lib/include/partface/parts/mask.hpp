@@ -1,0 +1,61 @@
+#pragma once
+// The part mask (METHOD §2): one label per vertex, and what follows from the labels alone — transition
+// rings 1-3 with their beta weights, the blend region Omega, its fixed (Dirichlet) zone, and each part's PCA
+// domain. Stored as versioned JSON; the derived sets are stored too and checked against the labels on load.
+#include <Eigen/Core>
+#include <array>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "partface/mesh/mesh.hpp"
+
+namespace partface::parts {
+
+enum class Part : int { eyes = 0, nose = 1, mouth = 2, ears = 3, mask = 4 };
+inline constexpr int kNumParts = 5;
+inline constexpr int kNumBlendParts = 4;  // eyes, nose, mouth, ears: the parts blended into the mask
+inline constexpr std::array<double, 3> kRingBeta = {0.75, 0.5, 0.25};
+
+const std::array<std::string, kNumParts>& part_names();
+const std::string& part_name(Part p);
+Part part_from_name(const std::string& name);  // throws partface::Error listing the known names
+
+struct Zones {
+  std::array<std::vector<int>, kNumParts> members;                // vertices labelled d, sorted
+  std::array<std::array<std::vector<int>, 3>, kNumParts> rings;   // rings[d][r-1], outside d, sorted
+  Eigen::MatrixXd beta;     // #V by 5: 1 in d, 0.75/0.5/0.25 on rings 1-3, else 0
+  Eigen::MatrixXd weights;  // #V by 5: beta normalised to sum 1 per vertex
+  std::vector<int> blend_region;  // Omega: parts 0-3 with their rings
+  std::vector<int> fixed_zone;    // vertices outside Omega sharing a polygon with Omega
+  std::array<std::vector<int>, kNumParts> pca_domain;
+};
+
+// Derives everything from the labels and the polygons. Ring r of d: hop distance r over polygon edges from d,
+// outside d. The fixed zone uses polygon neighbours (edges and quad diagonals), a superset of what the
+// cotangent Laplacian of any split of the quads reaches, so it does not depend on the triangulation.
+Zones compute_zones(const std::vector<int>& labels, const mesh::Polygons& F);
+
+struct PartMask {
+  int vertex_count = 0;
+  int polygon_count = 0;
+  std::vector<int> labels;  // #V, values of Part
+  Zones zones;
+  std::string generator;    // how the labels were made (free text)
+};
+
+inline constexpr int kMaskFormatVersion = 1;
+
+PartMask make_mask(std::vector<int> labels, const mesh::Polygons& F, std::string generator);
+
+// Reads a mask and checks it against `reference` (its topology): format and version, vertex and polygon
+// counts, label values, every part present, and the stored rings, blend region and fixed zone equal to the
+// ones the labels give. Throws "FILE: problem".
+PartMask read_mask(const std::filesystem::path& file, const mesh::Mesh& reference);
+PartMask parse_mask(const std::string& json_text, const std::string& source_name, const mesh::Mesh& reference);
+void write_mask(const std::filesystem::path& file, const PartMask& mask);
+
+// Connected components of part d's vertices over polygon edges, sorted by mean x (right side first).
+std::vector<std::vector<int>> part_components(const PartMask& mask, const mesh::Mesh& reference, Part d);
+
+}  // namespace partface::parts

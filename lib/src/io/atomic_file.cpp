@@ -1,0 +1,75 @@
+#include "partface/io/atomic_file.hpp"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <fstream>
+#include <sstream>
+
+#include "partface/core/error.hpp"
+
+namespace fs = std::filesystem;
+
+namespace partface::io {
+
+fs::path temporary_sibling(const fs::path& target) {
+  static std::atomic<unsigned> counter{0};
+  const std::string stem = target.stem().string();
+  const std::string name = "." + stem + ".tmp" + std::to_string(::getpid()) + "_" +
+                           std::to_string(counter++) + target.extension().string();
+  return target.parent_path() / name;
+}
+
+void write_atomically(const fs::path& target, const std::function<void(const fs::path&)>& write) {
+  const fs::path dir = target.parent_path().empty() ? fs::path(".") : target.parent_path();
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) {
+    throw file_error(target.string(), "cannot write: folder '" + dir.string() + "' does not exist");
+  }
+  if (::access(dir.c_str(), W_OK) != 0) {
+    throw file_error(target.string(), "cannot write: folder '" + dir.string() + "' is not writable");
+  }
+  const fs::path tmp = temporary_sibling(target);
+  try {
+    write(tmp);
+    fs::rename(tmp, target);
+  } catch (const fs::filesystem_error& e) {
+    fs::remove(tmp, ec);
+    throw file_error(target.string(), std::string("cannot write: ") + e.code().message());
+  } catch (...) {
+    fs::remove(tmp, ec);
+    throw;
+  }
+}
+
+void write_text_atomically(const fs::path& target, const std::string& text) {
+  write_atomically(target, [&](const fs::path& tmp) {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) throw file_error(target.string(), "cannot open for writing");
+    out << text;
+    out.close();
+    if (!out) throw file_error(target.string(), "write failed (disk full?)");
+  });
+}
+
+std::string read_text(const fs::path& file) {
+  std::error_code ec;
+  if (!fs::exists(file, ec)) throw file_error(file.string(), "file not found");
+  if (fs::is_directory(file, ec)) throw file_error(file.string(), "is a folder, not a file");
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw file_error(file.string(), "cannot be read");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void ensure_writable_dir(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    throw file_error(dir.string(), "cannot create output folder (" + ec.message() + ")");
+  }
+  if (::access(dir.c_str(), W_OK) != 0) throw file_error(dir.string(), "output folder is not writable");
+}
+
+}  // namespace partface::io

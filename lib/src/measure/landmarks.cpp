@@ -1,0 +1,141 @@
+#include "partface/measure/landmarks.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <map>
+#include <set>
+
+#include "partface/core/error.hpp"
+#include "partface/io/atomic_file.hpp"
+
+namespace partface::measure {
+namespace {
+
+const std::map<std::string, std::string>& terms() {
+  static const std::map<std::string, std::string> t = {
+      {"n", "nasion"},        {"prn", "pronasale"},        {"sn", "subnasale"},     {"al", "alare"},
+      {"ac", "alar curvature point"}, {"sbal", "subalare"}, {"mf", "maxillofrontale"}, {"en", "endocanthion"},
+      {"ex", "exocanthion"},  {"p", "pupil"},              {"ps", "palpebrale superius"},
+      {"pi", "palpebrale inferius"}, {"cph", "crista philtri"}, {"ch", "cheilion"}, {"sto", "stomion"},
+      {"zy", "zygion"},       {"go", "gonion"},            {"t", "tragion"},        {"sa", "superaurale"},
+      {"sba", "subaurale"},   {"gn", "gnathion"},          {"tr", "trichion"},      {"ft", "frontotemporale"},
+      {"fw", "lower-face contour at stomion height"},      {"mfb", "maximum frontal breadth point"}};
+  return t;
+}
+
+const std::vector<std::string> kMidline = {"n", "prn", "sn", "sto", "gn", "tr"};
+const std::vector<std::string> kBilateral = {"al", "ac", "sbal", "mf", "en", "ex", "p",  "ps", "pi", "cph",
+                                             "ch", "zy", "go",   "t",  "sa", "sba", "ft", "fw", "mfb"};
+
+}  // namespace
+
+const std::vector<std::string>& landmark_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out = kMidline;
+    for (const auto& b : kBilateral) {
+      out.push_back(b + "_r");
+      out.push_back(b + "_l");
+    }
+    return out;
+  }();
+  return names;
+}
+
+std::string farkas_term(const std::string& name) {
+  const auto us = name.find('_');
+  const std::string base = name.substr(0, us);
+  auto it = terms().find(base);
+  if (it == terms().end()) throw Error("unknown landmark '" + name + "'");
+  if (us == std::string::npos) return it->second;
+  return it->second + (name.substr(us + 1) == "r" ? " (right)" : " (left)");
+}
+
+const Landmark& Landmarks::at(const std::string& name) const {
+  for (const auto& l : items)
+    if (l.name == name) return l;
+  throw Error("landmark '" + name + "' is not defined");
+}
+
+bool Landmarks::has(const std::string& name) const {
+  return std::any_of(items.begin(), items.end(), [&](const Landmark& l) { return l.name == name; });
+}
+
+Eigen::Vector3d Landmarks::position(const mesh::Vertices& V, const std::string& name) const {
+  const Landmark& l = at(name);
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (int v : l.vertices) c += V.row(v).transpose();
+  return c / static_cast<double>(l.vertices.size());
+}
+
+Landmarks parse_landmarks(const std::string& text, const std::string& src) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    throw file_error(src, std::string("not valid JSON (") + e.what() + ")");
+  }
+  try {
+    if (!j.is_object() || j.value("format", "") != "partface-landmarks") {
+      throw file_error(src, "not a PartFace landmark file (\"format\" must be \"partface-landmarks\")");
+    }
+    if (!j.contains("version") || !j["version"].is_number_integer()) throw file_error(src, "missing \"version\"");
+    const int version = j["version"].get<int>();
+    if (version != kLandmarkFormatVersion) {
+      throw file_error(src, "unsupported landmark file version " + std::to_string(version) + " (this build reads " +
+                                std::to_string(kLandmarkFormatVersion) + ")");
+    }
+    Landmarks out;
+    out.vertex_count = j.at("vertex_count").get<int>();
+    if (out.vertex_count <= 0) throw file_error(src, "\"vertex_count\" must be positive");
+    const auto& known = landmark_names();
+    std::set<std::string> seen;
+    for (const auto& item : j.at("landmarks")) {
+      Landmark l;
+      l.name = item.at("name").get<std::string>();
+      if (std::find(known.begin(), known.end(), l.name) == known.end()) {
+        throw file_error(src, "unknown landmark name '" + l.name + "'");
+      }
+      if (!seen.insert(l.name).second) throw file_error(src, "landmark '" + l.name + "' is listed twice");
+      l.vertices = item.at("vertices").get<std::vector<int>>();
+      if (l.vertices.empty()) throw file_error(src, "landmark '" + l.name + "' has no vertex");
+      for (int v : l.vertices) {
+        if (v < 0 || v >= out.vertex_count) {
+          throw file_error(src, "landmark '" + l.name + "' has vertex index " + std::to_string(v) +
+                                    " out of range [0, " + std::to_string(out.vertex_count) + ")");
+        }
+      }
+      l.rule = item.value("rule", "");
+      out.items.push_back(std::move(l));
+    }
+    for (const auto& name : known) {
+      if (!seen.count(name)) throw file_error(src, "landmark '" + name + "' is missing");
+    }
+    return out;
+  } catch (const nlohmann::json::exception& e) {
+    throw file_error(src, std::string("malformed landmark file (") + e.what() + ")");
+  }
+}
+
+Landmarks read_landmarks(const std::filesystem::path& file) {
+  return parse_landmarks(io::read_text(file), file.string());
+}
+
+void write_landmarks(const std::filesystem::path& file, const Landmarks& lm) {
+  nlohmann::ordered_json j;
+  j["format"] = "partface-landmarks";
+  j["version"] = kLandmarkFormatVersion;
+  j["vertex_count"] = lm.vertex_count;
+  j["landmarks"] = nlohmann::ordered_json::array();
+  for (const auto& l : lm.items) {
+    nlohmann::ordered_json item;
+    item["name"] = l.name;
+    item["farkas"] = farkas_term(l.name);
+    item["vertices"] = l.vertices;
+    item["rule"] = l.rule;
+    j["landmarks"].push_back(item);
+  }
+  io::write_text_atomically(file, j.dump(1) + "\n");
+}
+
+}  // namespace partface::measure

@@ -1,0 +1,170 @@
+#include "partface/mesh/io.hpp"
+
+// OpenMesh's property containers trip a false -Wmaybe-uninitialized in GCC 12.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "partface/core/error.hpp"
+#include "partface/io/atomic_file.hpp"
+
+namespace fs = std::filesystem;
+
+namespace partface::mesh {
+namespace {
+
+struct DoubleTraits : OpenMesh::DefaultTraits {
+  using Point = OpenMesh::Vec3d;
+  using Normal = OpenMesh::Vec3d;
+};
+using OmMesh = OpenMesh::PolyMesh_ArrayKernelT<DoubleTraits>;
+
+std::string lower_extension(const fs::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext;
+}
+
+// OpenMesh reports problems (e.g. a dropped non-manifold face) on its own log streams; capture them
+// so they become part of our error instead of stray console noise.
+class OmLogCapture {
+ public:
+  OmLogCapture() {
+    omerr().disconnect(std::cerr);
+    omlog().disconnect(std::cerr);
+    omerr().connect(captured_);
+    omlog().connect(captured_);
+  }
+  ~OmLogCapture() {
+    omerr().disconnect(captured_);
+    omlog().disconnect(captured_);
+    omerr().connect(std::cerr);
+    omlog().connect(std::cerr);
+  }
+  std::string text() const { return captured_.str(); }
+
+ private:
+  std::ostringstream captured_;
+};
+
+// OpenMesh's OBJ reader silently drops lines it cannot parse (e.g. "v nan 0 0" reads as zeros on some
+// builds). Scan OBJ vertex lines ourselves for non-finite values so the message names the vertex.
+void check_obj_vertex_lines(const fs::path& file) {
+  std::ifstream in(file);
+  std::string line;
+  int vertex = 0;
+  while (std::getline(in, line)) {
+    if (line.size() < 2 || line[0] != 'v' || !std::isspace(static_cast<unsigned char>(line[1]))) continue;
+    std::istringstream ss(line.substr(2));
+    std::string token;
+    for (int c = 0; c < 3; ++c) {
+      if (!(ss >> token)) throw file_error(file.string(), "vertex " + std::to_string(vertex) + " has fewer than 3 coordinates");
+      char* end = nullptr;
+      const double value = std::strtod(token.c_str(), &end);
+      if (end == token.c_str() || *end != '\0') {
+        throw file_error(file.string(), "vertex " + std::to_string(vertex) + " has a malformed coordinate '" + token + "'");
+      }
+      if (!std::isfinite(value)) {
+        throw file_error(file.string(), "NaN or Inf coordinate at vertex " + std::to_string(vertex));
+      }
+    }
+    ++vertex;
+  }
+}
+
+}  // namespace
+
+Mesh read_mesh(const fs::path& file) {
+  std::error_code ec;
+  if (!fs::exists(file, ec)) throw file_error(file.string(), "file not found");
+  if (fs::is_directory(file, ec)) throw file_error(file.string(), "is a folder, not a mesh file");
+  const std::string ext = lower_extension(file);
+  if (ext != ".obj" && ext != ".ply" && ext != ".off") {
+    throw file_error(file.string(), "unsupported mesh format '" + ext + "' (use .obj, .ply or .off)");
+  }
+  if (fs::file_size(file, ec) == 0) throw file_error(file.string(), "empty file");
+  if (ext == ".obj") check_obj_vertex_lines(file);
+
+  OmMesh om;
+  OpenMesh::IO::Options opt;
+  std::string log;
+  bool ok = false;
+  {
+    OmLogCapture capture;
+    ok = OpenMesh::IO::read_mesh(om, file.string(), opt);
+    log = capture.text();
+  }
+  if (!ok) throw file_error(file.string(), "cannot parse mesh");
+  if (om.n_vertices() == 0) throw file_error(file.string(), "mesh has no vertices");
+  if (log.find("complex") != std::string::npos || log.find("add_face") != std::string::npos) {
+    throw file_error(file.string(), "non-manifold polygons were dropped while reading (OpenMesh: " +
+                                        log.substr(0, log.find('\n')) + ")");
+  }
+
+  Mesh mesh;
+  mesh.V.resize(static_cast<Eigen::Index>(om.n_vertices()), 3);
+  for (const auto vh : om.vertices()) {
+    const auto& p = om.point(vh);
+    for (int c = 0; c < 3; ++c) {
+      if (!std::isfinite(p[c])) {
+        throw file_error(file.string(), "NaN or Inf coordinate at vertex " + std::to_string(vh.idx()));
+      }
+      mesh.V(vh.idx(), c) = p[c];
+    }
+  }
+  mesh.F.reserve(om.n_faces());
+  for (const auto fh : om.faces()) {
+    Polygon poly;
+    for (const auto vh : om.fv_range(fh)) poly.push_back(vh.idx());
+    mesh.F.push_back(std::move(poly));
+  }
+  return mesh;
+}
+
+void write_mesh(const fs::path& file, const Mesh& mesh) {
+  const std::string ext = lower_extension(file);
+  if (ext != ".obj" && ext != ".ply") {
+    throw file_error(file.string(), "unsupported output format '" + ext + "' (use .obj or .ply)");
+  }
+  OmMesh om;
+  std::vector<OmMesh::VertexHandle> handles;
+  handles.reserve(static_cast<std::size_t>(mesh.V.rows()));
+  for (Eigen::Index i = 0; i < mesh.V.rows(); ++i) {
+    handles.push_back(om.add_vertex(OmMesh::Point(mesh.V(i, 0), mesh.V(i, 1), mesh.V(i, 2))));
+  }
+  {
+    OmLogCapture capture;
+    std::vector<OmMesh::VertexHandle> fv;
+    for (std::size_t f = 0; f < mesh.F.size(); ++f) {
+      fv.clear();
+      for (int v : mesh.F[f]) {
+        if (v < 0 || v >= mesh.num_vertices()) {
+          throw file_error(file.string(), "polygon " + std::to_string(f) + " has an out-of-range vertex");
+        }
+        fv.push_back(handles[static_cast<std::size_t>(v)]);
+      }
+      if (!om.add_face(fv).is_valid()) {
+        throw file_error(file.string(), "polygon " + std::to_string(f) + " is non-manifold; cannot write it");
+      }
+    }
+  }
+  io::write_atomically(file, [&](const fs::path& tmp) {
+    OpenMesh::IO::Options opt;
+    if (ext == ".ply") opt += OpenMesh::IO::Options::Binary;
+    bool ok = false;
+    {
+      OmLogCapture capture;
+      ok = OpenMesh::IO::write_mesh(om, tmp.string(), opt, 10);
+    }
+    if (!ok) throw file_error(file.string(), "cannot write mesh");
+  });
+}
+
+}  // namespace partface::mesh

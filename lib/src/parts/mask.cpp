@@ -1,0 +1,206 @@
+#include "partface/parts/mask.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+
+#include "partface/core/error.hpp"
+#include "partface/io/atomic_file.hpp"
+#include "partface/mesh/topology.hpp"
+
+namespace partface::parts {
+namespace {
+
+std::vector<int> flagged(const std::vector<char>& f) {
+  std::vector<int> out;
+  for (std::size_t i = 0; i < f.size(); ++i)
+    if (f[i]) out.push_back(static_cast<int>(i));
+  return out;
+}
+
+// Vertices outside `set` that share a polygon with it.
+std::vector<int> polygon_neighbours(const mesh::Adjacency& padj, const std::vector<char>& set) {
+  std::vector<char> out(set.size(), 0);
+  for (std::size_t v = 0; v < set.size(); ++v)
+    if (set[v])
+      for (int w : padj[v])
+        if (!set[w]) out[w] = 1;
+  return flagged(out);
+}
+
+}  // namespace
+
+const std::array<std::string, kNumParts>& part_names() {
+  static const std::array<std::string, kNumParts> n = {"eyes", "nose", "mouth", "ears", "mask"};
+  return n;
+}
+
+const std::string& part_name(Part p) { return part_names()[static_cast<std::size_t>(p)]; }
+
+Part part_from_name(const std::string& name) {
+  for (int d = 0; d < kNumParts; ++d)
+    if (part_names()[d] == name) return static_cast<Part>(d);
+  throw Error("unknown part '" + name + "' (known: eyes, nose, mouth, ears, mask)");
+}
+
+Zones compute_zones(const std::vector<int>& labels, const mesh::Polygons& F) {
+  const int n = static_cast<int>(labels.size());
+  const auto adj = mesh::vertex_adjacency(F, n);
+  const auto padj = mesh::polygon_adjacency(F, n);
+  Zones z;
+  z.beta = Eigen::MatrixXd::Zero(n, kNumParts);
+  for (int v = 0; v < n; ++v) z.members[labels[v]].push_back(v);
+  for (int d = 0; d < kNumParts; ++d) {
+    const auto hops = mesh::hop_distance(adj, z.members[d], 3);
+    for (int v = 0; v < n; ++v) {
+      if (hops[v] == 0) z.beta(v, d) = 1.0;
+      if (hops[v] >= 1 && hops[v] <= 3) {
+        z.rings[d][hops[v] - 1].push_back(v);
+        z.beta(v, d) = kRingBeta[hops[v] - 1];
+      }
+    }
+  }
+  z.weights = z.beta;
+  for (int v = 0; v < n; ++v) z.weights.row(v) /= z.beta.row(v).sum();  // every vertex has its own label
+
+  std::vector<char> omega(static_cast<std::size_t>(n), 0);
+  for (int d = 0; d < kNumBlendParts; ++d)
+    for (int v = 0; v < n; ++v)
+      if (z.beta(v, d) > 0) omega[v] = 1;
+  z.blend_region = flagged(omega);
+  z.fixed_zone = polygon_neighbours(padj, omega);
+
+  for (int d = 0; d < kNumParts; ++d) {
+    std::vector<char> support(static_cast<std::size_t>(n), 0);
+    for (int v = 0; v < n; ++v) support[v] = z.beta(v, d) > 0;
+    for (int v : polygon_neighbours(padj, support)) support[v] = 1;
+    z.pca_domain[d] = flagged(support);
+  }
+  return z;
+}
+
+PartMask make_mask(std::vector<int> labels, const mesh::Polygons& F, std::string generator) {
+  PartMask m;
+  m.vertex_count = static_cast<int>(labels.size());
+  m.polygon_count = static_cast<int>(F.size());
+  for (int l : labels)
+    if (l < 0 || l >= kNumParts) throw Error("mask label " + std::to_string(l) + " is not a part");
+  m.labels = std::move(labels);
+  m.zones = compute_zones(m.labels, F);
+  m.generator = std::move(generator);
+  return m;
+}
+
+PartMask parse_mask(const std::string& text, const std::string& src, const mesh::Mesh& reference) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    throw file_error(src, std::string("not valid JSON (") + e.what() + ")");
+  }
+  try {
+    if (!j.is_object() || j.value("format", "") != "partface-mask") {
+      throw file_error(src, "not a PartFace mask file (\"format\" must be \"partface-mask\")");
+    }
+    if (!j.contains("version") || !j["version"].is_number_integer()) throw file_error(src, "missing \"version\"");
+    const int version = j["version"].get<int>();
+    if (version != kMaskFormatVersion) {
+      throw file_error(src, "unsupported mask file version " + std::to_string(version) + " (this build reads " +
+                                std::to_string(kMaskFormatVersion) + ")");
+    }
+    const int nv = j.at("vertex_count").get<int>(), np = j.at("polygon_count").get<int>();
+    if (nv != reference.num_vertices()) {
+      throw file_error(src, "mask is for " + std::to_string(nv) + " vertices, the mesh has " +
+                                std::to_string(reference.num_vertices()));
+    }
+    if (np != reference.num_polygons()) {
+      throw file_error(src, "mask is for " + std::to_string(np) + " polygons, the mesh has " +
+                                std::to_string(reference.num_polygons()));
+    }
+    const auto names = j.at("parts").get<std::vector<std::string>>();
+    if (names.size() != kNumParts) throw file_error(src, "\"parts\" must list eyes, nose, mouth, ears, mask");
+    for (int d = 0; d < kNumParts; ++d) {
+      if (names[d] != part_names()[d]) {
+        throw file_error(src, "unknown part '" + names[d] + "' at position " + std::to_string(d) +
+                                  " (expected eyes, nose, mouth, ears, mask)");
+      }
+    }
+    const auto labels = j.at("labels").get<std::vector<int>>();
+    if (static_cast<int>(labels.size()) != nv) {
+      throw file_error(src, "\"labels\" has " + std::to_string(labels.size()) + " entries, expected " +
+                                std::to_string(nv));
+    }
+    std::array<int, kNumParts> count{};
+    for (std::size_t v = 0; v < labels.size(); ++v) {
+      if (labels[v] < 0 || labels[v] >= kNumParts) {
+        throw file_error(src, "vertex " + std::to_string(v) + " has unknown label " + std::to_string(labels[v]));
+      }
+      count[labels[v]]++;
+    }
+    for (int d = 0; d < kNumParts; ++d)
+      if (count[d] == 0) throw file_error(src, "part '" + part_names()[d] + "' has no vertex");
+    PartMask m = make_mask(labels, reference.F, j.value("generator", ""));
+    // Derived sets as stored must match the labels.
+    const auto& zj = j.at("zones");
+    for (int d = 0; d < kNumParts; ++d) {
+      const auto& rj = zj.at("rings").at(part_names()[d]);
+      for (int r = 0; r < 3; ++r) {
+        const auto stored = rj.at(r).get<std::vector<int>>();
+        for (int v : stored)
+          if (v < 0 || v >= nv) throw file_error(src, "ring vertex " + std::to_string(v) + " is out of range");
+        if (stored != m.zones.rings[d][r]) {
+          throw file_error(src, "ring " + std::to_string(r + 1) + " of " + part_names()[d] +
+                                    " does not follow from the labels (regenerate the mask)");
+        }
+      }
+    }
+    if (zj.at("blend_region").get<std::vector<int>>() != m.zones.blend_region) {
+      throw file_error(src, "blend region does not follow from the labels (regenerate the mask)");
+    }
+    if (zj.at("fixed_zone").get<std::vector<int>>() != m.zones.fixed_zone) {
+      throw file_error(src, "fixed zone does not follow from the labels (regenerate the mask)");
+    }
+    return m;
+  } catch (const nlohmann::json::exception& e) {
+    throw file_error(src, std::string("malformed mask file (") + e.what() + ")");
+  }
+}
+
+PartMask read_mask(const std::filesystem::path& file, const mesh::Mesh& reference) {
+  return parse_mask(io::read_text(file), file.string(), reference);
+}
+
+void write_mask(const std::filesystem::path& file, const PartMask& m) {
+  nlohmann::ordered_json j;
+  j["format"] = "partface-mask";
+  j["version"] = kMaskFormatVersion;
+  j["generator"] = m.generator;
+  j["vertex_count"] = m.vertex_count;
+  j["polygon_count"] = m.polygon_count;
+  j["parts"] = part_names();
+  j["ring_beta"] = kRingBeta;
+  j["labels"] = m.labels;
+  nlohmann::ordered_json z;
+  for (int d = 0; d < kNumParts; ++d) z["rings"][part_names()[d]] = m.zones.rings[d];
+  z["blend_region"] = m.zones.blend_region;
+  z["fixed_zone"] = m.zones.fixed_zone;
+  j["zones"] = z;
+  // Short arrays on one line each keep the file diff-friendly.
+  io::write_text_atomically(file, j.dump() + "\n");
+}
+
+std::vector<std::vector<int>> part_components(const PartMask& mask, const mesh::Mesh& reference, Part d) {
+  const auto adj = mesh::vertex_adjacency(reference.F, reference.num_vertices());
+  std::vector<char> in(mask.labels.size(), 0);
+  for (std::size_t v = 0; v < in.size(); ++v) in[v] = mask.labels[v] == static_cast<int>(d);
+  auto comps = mesh::connected_components(adj, in);
+  auto mean_x = [&](const std::vector<int>& c) {
+    double s = 0;
+    for (int v : c) s += reference.V(v, 0);
+    return s / static_cast<double>(c.size());
+  };
+  std::sort(comps.begin(), comps.end(), [&](const auto& a, const auto& b) { return mean_x(a) < mean_x(b); });
+  return comps;
+}
+
+}  // namespace partface::parts

@@ -1,0 +1,163 @@
+// partface measure, make-landmarks, make-mask, render-parts
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "commands.hpp"
+#include "partface/annotate/grow_mask.hpp"
+#include "partface/annotate/ict_rules.hpp"
+#include "partface/core/error.hpp"
+#include "partface/data/ict.hpp"
+#include "partface/io/atomic_file.hpp"
+#include "partface/measure/measurements.hpp"
+#include "partface/parts/mask.hpp"
+#include "partface/viewer/part_figure.hpp"
+
+namespace fs = std::filesystem;
+
+namespace partface::app {
+namespace {
+
+constexpr const char* kDefaultLandmarks = "scans/ict/landmarks.json";
+constexpr const char* kDefaultMask = "scans/ict/mask.json";
+
+std::optional<fs::path> opt_path(const std::string& s) {
+  return s.empty() ? std::nullopt : std::optional<fs::path>(s);
+}
+
+struct MeasureArgs {
+  std::string mesh, landmarks = kDefaultLandmarks, unit = "auto", out;
+  bool csv = false;
+};
+
+int run_measure(const MeasureArgs& a) {
+  const mesh::Mesh m = read_mesh_mm(a.mesh, a.unit);
+  const measure::Landmarks lm = measure::read_landmarks(project_file(a.landmarks));
+  if (lm.vertex_count != m.num_vertices()) {
+    throw file_error(a.mesh, "has " + std::to_string(m.num_vertices()) + " vertices; the landmarks are for " +
+                                 std::to_string(lm.vertex_count));
+  }
+  const Eigen::VectorXd values = measure::measure_all(m.V, lm);
+  const auto& table = measure::measurement_table();
+  std::ostringstream out;
+  if (a.csv || !a.out.empty()) {
+    out << "abbr,name,value,unit,norm_min,norm_max,in_norm\n";
+    for (std::size_t i = 0; i < table.size(); ++i) {
+      const auto& d = table[i];
+      const double v = values(static_cast<Eigen::Index>(i));
+      char buf[256];
+      std::snprintf(buf, sizeof buf, "%s,%s,%.4f,%s,%g,%g,%s\n", d.abbr.c_str(), d.name.c_str(), v,
+                    measure::unit_symbol(d.unit), d.norm_min, d.norm_max,
+                    (v >= d.norm_min && v <= d.norm_max) ? "yes" : "no");
+      out << buf;
+    }
+  } else {
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%-6s %-42s %10s  %-6s %s\n", "abbr", "measurement", "value", "unit", "adult norm");
+    out << buf;
+    for (std::size_t i = 0; i < table.size(); ++i) {
+      const auto& d = table[i];
+      const double v = values(static_cast<Eigen::Index>(i));
+      std::snprintf(buf, sizeof buf, "%-6s %-42s %10.2f  %-6s [%g, %g]%s\n", d.abbr.c_str(), d.name.c_str(), v,
+                    measure::unit_symbol(d.unit), d.norm_min, d.norm_max,
+                    (v >= d.norm_min && v <= d.norm_max) ? "" : "  outside the norm");
+      out << buf;
+    }
+  }
+  if (!a.out.empty()) {
+    io::write_text_atomically(a.out, out.str());
+  } else {
+    std::cout << out.str();
+  }
+  return 0;
+}
+
+struct MakeArgs {
+  std::string ict, landmarks = kDefaultLandmarks, out;
+  int gap = 4;
+};
+
+int run_make_landmarks(const MakeArgs& a) {
+  const mesh::Mesh neutral = data::load_ict_neutral(data::locate_ict(opt_path(a.ict)));
+  const measure::Landmarks lm = annotate::find_ict_landmarks(neutral);
+  const fs::path out = a.out.empty() ? fs::path(kDefaultLandmarks) : fs::path(a.out);
+  measure::write_landmarks(out, lm);
+  std::printf("wrote %zu landmarks to %s\n", lm.items.size(), out.string().c_str());
+  return 0;
+}
+
+int run_make_mask(const MakeArgs& a) {
+  const mesh::Mesh neutral = data::load_ict_neutral(data::locate_ict(opt_path(a.ict)));
+  const measure::Landmarks lm = measure::read_landmarks(project_file(a.landmarks));
+  annotate::GrowOptions options;
+  options.gap_rings = a.gap;
+  const auto labels = annotate::grow_part_labels(neutral, lm, options);
+  const parts::PartMask mask = parts::make_mask(labels, neutral.F, annotate::grow_rule_description(options));
+  const fs::path out = a.out.empty() ? fs::path(kDefaultMask) : fs::path(a.out);
+  parts::write_mask(out, mask);
+  std::printf("wrote %s:", out.string().c_str());
+  for (int d = 0; d < parts::kNumParts; ++d)
+    std::printf(" %s %zu", parts::part_names()[d].c_str(), mask.zones.members[d].size());
+  std::printf(" (blend region %zu, fixed zone %zu)\n", mask.zones.blend_region.size(), mask.zones.fixed_zone.size());
+  return 0;
+}
+
+struct RenderArgs {
+  std::string ict, mesh, unit = "auto", mask = kDefaultMask, landmarks = kDefaultLandmarks, out = "parts.png";
+  int width = 1600, height = 900;
+  bool no_landmarks = false;
+};
+
+int run_render_parts(const RenderArgs& a) {
+  const mesh::Mesh m = a.mesh.empty() ? data::load_ict_neutral(data::locate_ict(opt_path(a.ict)))
+                                      : read_mesh_mm(a.mesh, a.unit);
+  const parts::PartMask mask = parts::read_mask(project_file(a.mask), m);
+  std::optional<measure::Landmarks> lm;
+  if (!a.no_landmarks) lm = measure::read_landmarks(project_file(a.landmarks));
+  viewer::render_parts_png(m, mask, lm ? &*lm : nullptr, a.width, a.height, a.out);
+  std::printf("wrote %s (%dx%d)\n", a.out.c_str(), a.width, a.height);
+  return 0;
+}
+
+}  // namespace
+
+void add_annotate_commands(CLI::App& app) {
+  auto ma = std::make_shared<MeasureArgs>();
+  auto* measure = app.add_subcommand("measure", "Print the 33 anthropometric measurements of a mesh");
+  measure->add_option("mesh", ma->mesh, "Mesh (OBJ, PLY, OFF) in the template topology")->required();
+  measure->add_option("--landmarks", ma->landmarks, "Landmark JSON")->capture_default_str();
+  measure->add_option("--unit", ma->unit, "Mesh unit: mm, cm, m or auto")->capture_default_str();
+  measure->add_flag("--csv", ma->csv, "CSV instead of a table");
+  measure->add_option("--out", ma->out, "Write the CSV to this file instead of stdout");
+  measure->callback([ma] { run_measure(*ma); });
+
+  auto la = std::make_shared<MakeArgs>();
+  auto* ml = app.add_subcommand("make-landmarks", "Find the landmarks on the ICT neutral mesh by their rules");
+  ml->add_option("--ict", la->ict, "ICT data folder");
+  ml->add_option("--out", la->out, std::string("Output JSON (default ") + kDefaultLandmarks + ")");
+  ml->callback([la] { run_make_landmarks(*la); });
+
+  auto mk = std::make_shared<MakeArgs>();
+  auto* mm = app.add_subcommand("make-mask", "Grow the part mask on the ICT neutral mesh from the landmarks");
+  mm->add_option("--ict", mk->ict, "ICT data folder");
+  mm->add_option("--landmarks", mk->landmarks, "Landmark JSON")->capture_default_str();
+  mm->add_option("--gap", mk->gap, "Mask rings between any two parts")->capture_default_str();
+  mm->add_option("--out", mk->out, std::string("Output JSON (default ") + kDefaultMask + ")");
+  mm->callback([mk] { run_make_mask(*mk); });
+
+  auto ra = std::make_shared<RenderArgs>();
+  auto* rp = app.add_subcommand("render-parts", "PNG of the head coloured by part, rings shaded, landmarks as dots");
+  rp->add_option("--ict", ra->ict, "ICT data folder (the neutral mesh is drawn)");
+  rp->add_option("--mesh", ra->mesh, "Draw this mesh instead of the ICT neutral");
+  rp->add_option("--unit", ra->unit, "Unit of --mesh: mm, cm, m or auto")->capture_default_str();
+  rp->add_option("--mask", ra->mask, "Part mask JSON")->capture_default_str();
+  rp->add_option("--landmarks", ra->landmarks, "Landmark JSON")->capture_default_str();
+  rp->add_flag("--no-landmarks", ra->no_landmarks, "Do not draw landmarks");
+  rp->add_option("--out", ra->out, "Output PNG")->capture_default_str();
+  rp->add_option("--width", ra->width, "Width in pixels")->capture_default_str();
+  rp->add_option("--height", ra->height, "Height in pixels")->capture_default_str();
+  rp->callback([ra] { run_render_parts(*ra); });
+}
+
+}  // namespace partface::app

@@ -1,0 +1,139 @@
+// partface check, partface sample-ict
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "commands.hpp"
+#include "partface/core/error.hpp"
+#include "partface/core/progress.hpp"
+#include "partface/data/ict.hpp"
+#include "partface/io/atomic_file.hpp"
+#include "partface/io/dataset.hpp"
+#include "partface/mesh/io.hpp"
+#include "partface/parts/mask.hpp"
+
+namespace fs = std::filesystem;
+
+namespace partface::app {
+namespace {
+
+struct CheckArgs {
+  std::string manifest, mask, reference;
+  bool quiet = false;
+};
+
+int run_check(const CheckArgs& a) {
+  const io::Manifest manifest = io::read_manifest(a.manifest);
+  std::optional<mesh::Mesh> reference;
+  if (!a.reference.empty()) reference = read_mesh_mm(a.reference, manifest.unit);
+  const io::DatasetReport report = io::check_dataset(manifest, reference, a.quiet);
+  for (const auto& p : report.problems) std::cout << p.file << ": " << p.problem << "\n";
+  if (!report.problems.empty()) {
+    std::cout << report.problems.size() << " of " << manifest.entries.size() << " meshes failed the check\n";
+    return 1;
+  }
+  std::printf("%zu meshes, one topology: %d vertices, %d polygons\n", manifest.entries.size(),
+              io::read_reference(manifest).num_vertices(), io::read_reference(manifest).num_polygons());
+  for (const auto& [cohort, c] : manifest.counts()) {
+    std::printf("  cohort %-12s train %4d  validation %4d\n", cohort.c_str(), c.count("train") ? c.at("train") : 0,
+                c.count("validation") ? c.at("validation") : 0);
+  }
+  std::printf("unit: %s (read as mm x %.0f); bounding box over all meshes (mm): x [%.1f, %.1f] y [%.1f, %.1f] z [%.1f, %.1f]\n",
+              manifest.unit.c_str(), manifest.to_mm, report.bbox_min(0), report.bbox_max(0), report.bbox_min(1),
+              report.bbox_max(1), report.bbox_min(2), report.bbox_max(2));
+  if (!a.mask.empty()) {
+    const mesh::Mesh ref = reference ? *reference : io::read_reference(manifest);
+    const parts::PartMask mask = parts::read_mask(a.mask, ref);
+    std::printf("mask %s:\n", a.mask.c_str());
+    int total = 0;
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      const auto comps = parts::part_components(mask, ref, static_cast<parts::Part>(d));
+      total += static_cast<int>(mask.zones.members[d].size());
+      std::printf("  %-6s %6zu vertices in %zu component(s)\n", parts::part_names()[d].c_str(),
+                  mask.zones.members[d].size(), comps.size());
+    }
+    std::printf("  every vertex has a part: %s (%d of %d)\n", total == ref.num_vertices() ? "yes" : "no", total,
+                ref.num_vertices());
+    std::printf("  blend region %zu vertices, fixed zone %zu vertices\n", mask.zones.blend_region.size(),
+                mask.zones.fixed_zone.size());
+  }
+  return 0;
+}
+
+struct SampleArgs {
+  std::string ict, out = "data/ict", format = "obj";
+  int train = 135, validation = 19;
+  std::uint64_t seed = 1;
+  bool quiet = false;
+};
+
+int run_sample(const SampleArgs& a) {
+  if (a.train < 1 || a.validation < 0) throw Error("sample-ict: --train must be >= 1 and --validation >= 0");
+  if (a.format != "obj" && a.format != "ply") throw Error("sample-ict: --format must be obj or ply");
+  const fs::path dir = data::locate_ict(a.ict.empty() ? std::nullopt : std::optional<fs::path>(a.ict));
+  const fs::path out(a.out);
+  io::ensure_writable_dir(out / "faces");
+  const data::IctModel model = data::load_ict(dir, a.quiet);
+  const int count = a.train + a.validation;
+  const Eigen::MatrixXd W = data::sample_identity_weights(count, data::kIctIdentityModes, a.seed);
+  io::Manifest manifest;
+  manifest.unit = "mm";
+  Progress progress("write faces", static_cast<std::size_t>(count), a.quiet);
+  for (int i = 0; i < count; ++i) {
+    const bool train = i < a.train;
+    char name[64];
+    std::snprintf(name, sizeof name, "%s_%03d.%s", train ? "train" : "validation", train ? i : i - a.train,
+                  a.format.c_str());
+    mesh::Mesh face{data::synthesize_face(model, W.row(i).transpose()), model.neutral.F};
+    mesh::write_mesh(out / "faces" / name, face);
+    manifest.entries.push_back({out / "faces" / name, "ict", train ? io::Split::train : io::Split::validation, 0});
+    progress.step();
+  }
+  progress.done();
+  // The weights, so every face can be traced back to the model.
+  std::string csv = "face";
+  for (int k = 0; k < data::kIctIdentityModes; ++k) csv += ",w" + std::to_string(k);
+  csv += "\n";
+  for (int i = 0; i < count; ++i) {
+    csv += manifest.entries[static_cast<std::size_t>(i)].file.filename().string();
+    for (int k = 0; k < data::kIctIdentityModes; ++k) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, ",%.17g", W(i, k));
+      csv += buf;
+    }
+    csv += "\n";
+  }
+  io::write_text_atomically(out / "weights.csv", csv);
+  io::write_manifest(out / "manifest.csv", manifest);
+  std::printf("wrote %d faces (%d train, %d validation, seed %llu, mm) from %s (%s layout) to %s\n", count, a.train,
+              a.validation, static_cast<unsigned long long>(a.seed), dir.string().c_str(), model.layout.c_str(),
+              (out / "manifest.csv").string().c_str());
+  return 0;
+}
+
+}  // namespace
+
+void add_data_commands(CLI::App& app) {
+  auto check_args = std::make_shared<CheckArgs>();
+  auto* check = app.add_subcommand("check", "Validate a dataset manifest: every mesh has the reference topology");
+  check->add_option("manifest", check_args->manifest, "Manifest CSV (file,cohort,split)")->required();
+  check->add_option("--mask", check_args->mask, "Part mask JSON to check against the topology and report");
+  check->add_option("--reference", check_args->reference, "Reference mesh (default: the first mesh listed)");
+  check->add_flag("--quiet,-q", check_args->quiet, "No progress output");
+  check->callback([check_args] {
+    if (const int rc = run_check(*check_args)) throw CLI::RuntimeError(rc);
+  });
+
+  auto sample_args = std::make_shared<SampleArgs>();
+  auto* sample = app.add_subcommand("sample-ict", "Draw seeded faces from ICT Face Model Light into a manifest");
+  sample->add_option("--ict", sample_args->ict, "ICT data folder (default: $PARTFACE_ICT_DIR or ../shared/ict-facekit)");
+  sample->add_option("--out", sample_args->out, "Output folder (git-ignored data/ by default)")->capture_default_str();
+  sample->add_option("--train", sample_args->train, "Number of train faces")->capture_default_str();
+  sample->add_option("--validation", sample_args->validation, "Number of validation faces")->capture_default_str();
+  sample->add_option("--seed", sample_args->seed, "Random seed")->capture_default_str();
+  sample->add_option("--format", sample_args->format, "Mesh format: obj or ply")->capture_default_str();
+  sample->add_flag("--quiet,-q", sample_args->quiet, "No progress output");
+  sample->callback([sample_args] { run_sample(*sample_args); });
+}
+
+}  // namespace partface::app

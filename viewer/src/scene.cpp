@@ -1,0 +1,151 @@
+#include "partface/viewer/scene.hpp"
+
+#include <vtkCamera.h>
+#include <vtkCellArray.h>
+#include <vtkGlyph3D.h>
+#include <vtkPNGWriter.h>
+#include <vtkPointData.h>
+#include <vtkPoints.h>
+#include <vtkProperty.h>
+#include <vtkRenderWindow.h>
+#include <vtkSphereSource.h>
+#include <vtkTextActor.h>
+#include <vtkTextProperty.h>
+#include <vtkUnsignedCharArray.h>
+#include <vtkWindowToImageFilter.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "partface/core/error.hpp"
+#include "partface/io/atomic_file.hpp"
+
+namespace partface::viewer {
+
+vtkSmartPointer<vtkPolyData> to_polydata(const mesh::Mesh& m) {
+  auto points = vtkSmartPointer<vtkPoints>::New();
+  points->SetDataTypeToDouble();
+  points->SetNumberOfPoints(m.V.rows());
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i) points->SetPoint(i, m.V(i, 0), m.V(i, 1), m.V(i, 2));
+  auto polys = vtkSmartPointer<vtkCellArray>::New();
+  for (const auto& p : m.F) {
+    polys->InsertNextCell(static_cast<vtkIdType>(p.size()));
+    for (int v : p) polys->InsertCellPoint(v);
+  }
+  auto pd = vtkSmartPointer<vtkPolyData>::New();
+  pd->SetPoints(points);
+  pd->SetPolys(polys);
+  return pd;
+}
+
+MeshView make_mesh_view(const mesh::Mesh& m) {
+  MeshView v;
+  v.data = to_polydata(m);
+  v.mapper = vtkSmartPointer<vtkPolyDataMapper>::New();
+  v.mapper->SetInputData(v.data);
+  v.actor = vtkSmartPointer<vtkActor>::New();
+  v.actor->SetMapper(v.mapper);
+  v.actor->GetProperty()->SetInterpolationToGouraud();
+  v.actor->GetProperty()->SetSpecular(0.15);
+  v.actor->GetProperty()->SetSpecularPower(20);
+  return v;
+}
+
+void set_vertex_colors(MeshView& view, const Eigen::MatrixXd& rgb) {
+  auto colors = vtkSmartPointer<vtkUnsignedCharArray>::New();
+  colors->SetName("colors");
+  colors->SetNumberOfComponents(3);
+  colors->SetNumberOfTuples(rgb.rows());
+  for (Eigen::Index i = 0; i < rgb.rows(); ++i) {
+    for (int c = 0; c < 3; ++c) {
+      colors->SetComponent(i, c, std::clamp(std::round(255.0 * rgb(i, c)), 0.0, 255.0));
+    }
+  }
+  view.data->GetPointData()->SetScalars(colors);
+  view.mapper->SetColorModeToDirectScalars();
+  view.mapper->ScalarVisibilityOn();
+}
+
+vtkSmartPointer<vtkActor> make_points_actor(const Eigen::MatrixXd& P, double radius, const Eigen::Vector3d& rgb) {
+  auto points = vtkSmartPointer<vtkPoints>::New();
+  for (Eigen::Index i = 0; i < P.rows(); ++i) points->InsertNextPoint(P(i, 0), P(i, 1), P(i, 2));
+  auto pd = vtkSmartPointer<vtkPolyData>::New();
+  pd->SetPoints(points);
+  auto sphere = vtkSmartPointer<vtkSphereSource>::New();
+  sphere->SetRadius(radius);
+  sphere->SetThetaResolution(16);
+  sphere->SetPhiResolution(12);
+  auto glyph = vtkSmartPointer<vtkGlyph3D>::New();
+  glyph->SetInputData(pd);
+  glyph->SetSourceConnection(sphere->GetOutputPort());
+  glyph->ScalingOff();
+  auto mapper = vtkSmartPointer<vtkPolyDataMapper>::New();
+  mapper->SetInputConnection(glyph->GetOutputPort());
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetColor(rgb(0), rgb(1), rgb(2));
+  return actor;
+}
+
+CameraView camera_view_from_name(const std::string& name) {
+  if (name == "front") return CameraView::front;
+  if (name == "side") return CameraView::side;
+  if (name == "three-quarter" || name == "three_quarter") return CameraView::three_quarter;
+  throw Error("unknown view '" + name + "' (use front, side or three-quarter)");
+}
+
+void set_camera(vtkRenderer* renderer, CameraView view, double zoom) {
+  vtkCamera* cam = renderer->GetActiveCamera();
+  cam->SetFocalPoint(0, 0, 0);
+  switch (view) {
+    case CameraView::front: cam->SetPosition(0, 0, 1); break;
+    case CameraView::side: cam->SetPosition(-1, 0, 0); break;  // the subject's right profile
+    case CameraView::three_quarter: cam->SetPosition(-0.7, 0.1, 0.7); break;
+  }
+  cam->SetViewUp(0, 1, 0);
+  cam->SetViewAngle(20);
+  renderer->ResetCamera();
+  cam->Zoom(zoom);
+  renderer->ResetCameraClippingRange();
+}
+
+void render_png(const std::vector<Panel>& panels, int width, int height, const std::filesystem::path& png,
+                bool transparent) {
+  if (width <= 0 || height <= 0) throw Error("figure size must be positive, got " + std::to_string(width) + "x" + std::to_string(height));
+  auto window = vtkSmartPointer<vtkRenderWindow>::New();
+  window->SetOffScreenRendering(1);
+  window->SetMultiSamples(8);
+  window->SetAlphaBitPlanes(transparent ? 1 : 0);
+  window->SetSize(width, height);
+  for (const auto& p : panels) {
+    p.renderer->SetViewport(p.viewport[0], p.viewport[1], p.viewport[2], p.viewport[3]);
+    if (transparent) p.renderer->SetBackgroundAlpha(0.0);
+    window->AddRenderer(p.renderer);
+  }
+  window->Render();
+  auto grab = vtkSmartPointer<vtkWindowToImageFilter>::New();
+  grab->SetInput(window);
+  if (transparent) grab->SetInputBufferTypeToRGBA();
+  grab->ReadFrontBufferOff();
+  grab->Update();
+  io::write_atomically(png, [&](const std::filesystem::path& tmp) {
+    auto writer = vtkSmartPointer<vtkPNGWriter>::New();
+    writer->SetFileName(tmp.c_str());
+    writer->SetInputConnection(grab->GetOutputPort());
+    writer->Write();
+    if (writer->GetErrorCode() != 0) throw file_error(png.string(), "cannot write PNG");
+  });
+}
+
+void add_text(vtkRenderer* renderer, const std::string& text, double x, double y, int font_size,
+              const Eigen::Vector3d& rgb) {
+  auto actor = vtkSmartPointer<vtkTextActor>::New();
+  actor->SetInput(text.c_str());
+  actor->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+  actor->GetPositionCoordinate()->SetValue(x, y);
+  actor->GetTextProperty()->SetFontSize(font_size);
+  actor->GetTextProperty()->SetColor(rgb(0), rgb(1), rgb(2));
+  renderer->AddActor2D(actor);
+}
+
+}  // namespace partface::viewer
