@@ -16,6 +16,11 @@ find_package(nlohmann_json 3 REQUIRED)
 
 add_subdirectory(lib)
 if(PARTFACE_BUILD_VIEWER)
+  find_package(MPI COMPONENTS C)  # Debian's VTK 9.1 config needs MPI found first
+  find_package(VTK 9.1 REQUIRED COMPONENTS
+    CommonCore CommonDataModel FiltersCore FiltersSources IOImage IOXML
+    RenderingCore RenderingOpenGL2 RenderingFreeType RenderingAnnotation InteractionStyle)
+  find_package(CLI11 REQUIRED)
   add_subdirectory(viewer)
 endif()
 if(PARTFACE_BUILD_TESTS)

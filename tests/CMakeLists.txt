@@ -1,1 +1,33 @@
+# One GoogleTest executable per area, registered with CTest. Run the suite under `xvfb-run -a` (the viewer
+# and CLI tests render offscreen).
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+add_library(partface_test_support STATIC support/test_support.cpp)
+target_include_directories(partface_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(partface_test_support PUBLIC partface::core GTest::gtest)
+target_compile_definitions(partface_test_support PUBLIC PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+function(partface_add_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE partface_test_support GTest::gtest_main)
+  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 600)
+endfunction()
+
+partface_add_test(test_mesh test_mesh.cpp)
+partface_add_test(test_io test_io.cpp)
+partface_add_test(test_parts test_parts.cpp)
+partface_add_test(test_measure test_measure.cpp)
+partface_add_test(test_data test_data.cpp)
+partface_add_test(test_annotate test_annotate.cpp)
+
+if(PARTFACE_BUILD_VIEWER)
+  partface_add_test(test_viewer test_viewer.cpp)
+  target_link_libraries(test_viewer PRIVATE partface::viewer)
+  vtk_module_autoinit(TARGETS test_viewer MODULES ${VTK_LIBRARIES})
+
+  partface_add_test(test_cli test_cli.cpp)
+  target_compile_definitions(test_cli PRIVATE PARTFACE_CLI="$<TARGET_FILE:partface>")
+  add_dependencies(test_cli partface)
+endif()

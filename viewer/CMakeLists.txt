@@ -1,10 +1,5 @@
 # partface::viewer — the VTK layer. Depends on partface::core, never the reverse.
-find_package(MPI COMPONENTS C)  # Debian's VTK 9.1 config needs it found first
-find_package(VTK 9.1 REQUIRED COMPONENTS
-  CommonCore CommonDataModel FiltersCore FiltersSources IOImage IOXML
-  RenderingCore RenderingOpenGL2 RenderingFreeType RenderingAnnotation InteractionStyle)
-find_package(CLI11 REQUIRED)
-
+# VTK and CLI11 are found by the top-level CMakeLists (the tests need them too).
 add_library(partface_viewer
   src/scene.cpp
   src/part_figure.cpp

@@ -54,13 +54,14 @@ int run_measure(const MeasureArgs& a) {
     }
   } else {
     char buf[256];
-    std::snprintf(buf, sizeof buf, "%-6s %-42s %10s  %-6s %s\n", "abbr", "measurement", "value", "unit", "adult norm");
+    std::snprintf(buf, sizeof buf, "%-6s %-42s %10s  %-6s %s\n", "abbr", "measurement", "value", "unit",
+                  "adult norm");
     out << buf;
     for (std::size_t i = 0; i < table.size(); ++i) {
       const auto& d = table[i];
       const double v = values(static_cast<Eigen::Index>(i));
-      std::snprintf(buf, sizeof buf, "%-6s %-42s %10.2f  %-6s [%g, %g]%s\n", d.abbr.c_str(), d.name.c_str(), v,
-                    measure::unit_symbol(d.unit), d.norm_min, d.norm_max,
+      std::snprintf(buf, sizeof buf, "%-6s %-42s %10.2f  %-6s [%g, %g]%s\n", d.abbr.c_str(), d.name.c_str(),
+                    v, measure::unit_symbol(d.unit), d.norm_min, d.norm_max,
                     (v >= d.norm_min && v <= d.norm_max) ? "" : "  outside the norm");
       out << buf;
     }
@@ -99,7 +100,8 @@ int run_make_mask(const MakeArgs& a) {
   std::printf("wrote %s:", out.string().c_str());
   for (int d = 0; d < parts::kNumParts; ++d)
     std::printf(" %s %zu", parts::part_names()[d].c_str(), mask.zones.members[d].size());
-  std::printf(" (blend region %zu, fixed zone %zu)\n", mask.zones.blend_region.size(), mask.zones.fixed_zone.size());
+  std::printf(" (blend region %zu, fixed zone %zu)\n", mask.zones.blend_region.size(),
+              mask.zones.fixed_zone.size());
   return 0;
 }
 
@@ -133,7 +135,8 @@ void add_annotate_commands(CLI::App& app) {
   measure->callback([ma] { run_measure(*ma); });
 
   auto la = std::make_shared<MakeArgs>();
-  auto* ml = app.add_subcommand("make-landmarks", "Find the landmarks on the ICT neutral mesh by their rules");
+  auto* ml =
+      app.add_subcommand("make-landmarks", "Find the landmarks on the ICT neutral mesh by their rules");
   ml->add_option("--ict", la->ict, "ICT data folder");
   ml->add_option("--out", la->out, std::string("Output JSON (default ") + kDefaultLandmarks + ")");
   ml->callback([la] { run_make_landmarks(*la); });
@@ -147,7 +150,8 @@ void add_annotate_commands(CLI::App& app) {
   mm->callback([mk] { run_make_mask(*mk); });
 
   auto ra = std::make_shared<RenderArgs>();
-  auto* rp = app.add_subcommand("render-parts", "PNG of the head coloured by part, rings shaded, landmarks as dots");
+  auto* rp =
+      app.add_subcommand("render-parts", "PNG of the head coloured by part, rings shaded, landmarks as dots");
   rp->add_option("--ict", ra->ict, "ICT data folder (the neutral mesh is drawn)");
   rp->add_option("--mesh", ra->mesh, "Draw this mesh instead of the ICT neutral");
   rp->add_option("--unit", ra->unit, "Unit of --mesh: mm, cm, m or auto")->capture_default_str();

@@ -26,36 +26,45 @@ int run_check(const CheckArgs& a) {
   const io::Manifest manifest = io::read_manifest(a.manifest);
   std::optional<mesh::Mesh> reference;
   if (!a.reference.empty()) reference = read_mesh_mm(a.reference, manifest.unit);
+  // The mask is checked against the reference topology before any mesh, so a wrong mask fails fast.
+  std::optional<parts::PartMask> mask;
+  std::optional<mesh::Mesh> mask_reference;
+  if (!a.mask.empty()) {
+    mask_reference = reference ? *reference : io::read_reference(manifest);
+    mask = parts::read_mask(a.mask, *mask_reference);
+  }
   const io::DatasetReport report = io::check_dataset(manifest, reference, a.quiet);
   for (const auto& p : report.problems) std::cout << p.file << ": " << p.problem << "\n";
   if (!report.problems.empty()) {
     std::cout << report.problems.size() << " of " << manifest.entries.size() << " meshes failed the check\n";
     return 1;
   }
+  const mesh::Mesh first = reference ? *reference : io::read_reference(manifest);
   std::printf("%zu meshes, one topology: %d vertices, %d polygons\n", manifest.entries.size(),
-              io::read_reference(manifest).num_vertices(), io::read_reference(manifest).num_polygons());
+              first.num_vertices(), first.num_polygons());
   for (const auto& [cohort, c] : manifest.counts()) {
-    std::printf("  cohort %-12s train %4d  validation %4d\n", cohort.c_str(), c.count("train") ? c.at("train") : 0,
-                c.count("validation") ? c.at("validation") : 0);
+    std::printf("  cohort %-12s train %4d  validation %4d\n", cohort.c_str(),
+                c.count("train") ? c.at("train") : 0, c.count("validation") ? c.at("validation") : 0);
   }
-  std::printf("unit: %s (read as mm x %.0f); bounding box over all meshes (mm): x [%.1f, %.1f] y [%.1f, %.1f] z [%.1f, %.1f]\n",
-              manifest.unit.c_str(), manifest.to_mm, report.bbox_min(0), report.bbox_max(0), report.bbox_min(1),
-              report.bbox_max(1), report.bbox_min(2), report.bbox_max(2));
-  if (!a.mask.empty()) {
-    const mesh::Mesh ref = reference ? *reference : io::read_reference(manifest);
-    const parts::PartMask mask = parts::read_mask(a.mask, ref);
+  std::printf(
+      "unit: %s (read as mm x %.0f); bounding box over all meshes (mm): x [%.1f, %.1f] y [%.1f, %.1f] z "
+      "[%.1f, %.1f]\n",
+      manifest.unit.c_str(), manifest.to_mm, report.bbox_min(0), report.bbox_max(0), report.bbox_min(1),
+      report.bbox_max(1), report.bbox_min(2), report.bbox_max(2));
+  if (mask) {
+    const mesh::Mesh& ref = *mask_reference;
     std::printf("mask %s:\n", a.mask.c_str());
     int total = 0;
     for (int d = 0; d < parts::kNumParts; ++d) {
-      const auto comps = parts::part_components(mask, ref, static_cast<parts::Part>(d));
-      total += static_cast<int>(mask.zones.members[d].size());
+      const auto comps = parts::part_components(*mask, ref, static_cast<parts::Part>(d));
+      total += static_cast<int>(mask->zones.members[d].size());
       std::printf("  %-6s %6zu vertices in %zu component(s)\n", parts::part_names()[d].c_str(),
-                  mask.zones.members[d].size(), comps.size());
+                  mask->zones.members[d].size(), comps.size());
     }
-    std::printf("  every vertex has a part: %s (%d of %d)\n", total == ref.num_vertices() ? "yes" : "no", total,
-                ref.num_vertices());
-    std::printf("  blend region %zu vertices, fixed zone %zu vertices\n", mask.zones.blend_region.size(),
-                mask.zones.fixed_zone.size());
+    std::printf("  every vertex has a part: %s (%d of %d)\n", total == ref.num_vertices() ? "yes" : "no",
+                total, ref.num_vertices());
+    std::printf("  blend region %zu vertices, fixed zone %zu vertices\n", mask->zones.blend_region.size(),
+                mask->zones.fixed_zone.size());
   }
   return 0;
 }
@@ -86,7 +95,8 @@ int run_sample(const SampleArgs& a) {
                   a.format.c_str());
     mesh::Mesh face{data::synthesize_face(model, W.row(i).transpose()), model.neutral.F};
     mesh::write_mesh(out / "faces" / name, face);
-    manifest.entries.push_back({out / "faces" / name, "ict", train ? io::Split::train : io::Split::validation, 0});
+    manifest.entries.push_back(
+        {out / "faces" / name, "ict", train ? io::Split::train : io::Split::validation, 0});
     progress.step();
   }
   progress.done();
@@ -105,9 +115,9 @@ int run_sample(const SampleArgs& a) {
   }
   io::write_text_atomically(out / "weights.csv", csv);
   io::write_manifest(out / "manifest.csv", manifest);
-  std::printf("wrote %d faces (%d train, %d validation, seed %llu, mm) from %s (%s layout) to %s\n", count, a.train,
-              a.validation, static_cast<unsigned long long>(a.seed), dir.string().c_str(), model.layout.c_str(),
-              (out / "manifest.csv").string().c_str());
+  std::printf("wrote %d faces (%d train, %d validation, seed %llu, mm) from %s (%s layout) to %s\n", count,
+              a.train, a.validation, static_cast<unsigned long long>(a.seed), dir.string().c_str(),
+              model.layout.c_str(), (out / "manifest.csv").string().c_str());
   return 0;
 }
 
@@ -115,7 +125,8 @@ int run_sample(const SampleArgs& a) {
 
 void add_data_commands(CLI::App& app) {
   auto check_args = std::make_shared<CheckArgs>();
-  auto* check = app.add_subcommand("check", "Validate a dataset manifest: every mesh has the reference topology");
+  auto* check =
+      app.add_subcommand("check", "Validate a dataset manifest: every mesh has the reference topology");
   check->add_option("manifest", check_args->manifest, "Manifest CSV (file,cohort,split)")->required();
   check->add_option("--mask", check_args->mask, "Part mask JSON to check against the topology and report");
   check->add_option("--reference", check_args->reference, "Reference mesh (default: the first mesh listed)");
@@ -125,11 +136,15 @@ void add_data_commands(CLI::App& app) {
   });
 
   auto sample_args = std::make_shared<SampleArgs>();
-  auto* sample = app.add_subcommand("sample-ict", "Draw seeded faces from ICT Face Model Light into a manifest");
-  sample->add_option("--ict", sample_args->ict, "ICT data folder (default: $PARTFACE_ICT_DIR or ../shared/ict-facekit)");
-  sample->add_option("--out", sample_args->out, "Output folder (git-ignored data/ by default)")->capture_default_str();
+  auto* sample =
+      app.add_subcommand("sample-ict", "Draw seeded faces from the ICT-FaceKit light model into a manifest");
+  sample->add_option("--ict", sample_args->ict,
+                     "ICT data folder (default: $PARTFACE_ICT_DIR or ../shared/ict-facekit)");
+  sample->add_option("--out", sample_args->out, "Output folder (git-ignored data/ by default)")
+      ->capture_default_str();
   sample->add_option("--train", sample_args->train, "Number of train faces")->capture_default_str();
-  sample->add_option("--validation", sample_args->validation, "Number of validation faces")->capture_default_str();
+  sample->add_option("--validation", sample_args->validation, "Number of validation faces")
+      ->capture_default_str();
   sample->add_option("--seed", sample_args->seed, "Random seed")->capture_default_str();
   sample->add_option("--format", sample_args->format, "Mesh format: obj or ply")->capture_default_str();
   sample->add_flag("--quiet,-q", sample_args->quiet, "No progress output");

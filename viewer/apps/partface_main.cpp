@@ -21,14 +21,18 @@ fs::path project_file(const std::string& relative) {
 mesh::Mesh read_mesh_mm(const fs::path& file, const std::string& unit) {
   mesh::Mesh m = mesh::read_mesh(file);
   double scale = 1.0;
-  if (unit == "mm") scale = 1.0;
-  else if (unit == "cm") scale = 10.0;
-  else if (unit == "m") scale = 1000.0;
+  if (unit == "mm")
+    scale = 1.0;
+  else if (unit == "cm")
+    scale = 10.0;
+  else if (unit == "m")
+    scale = 1000.0;
   else if (unit == "auto") {
     const double diag = (m.V.colwise().maxCoeff() - m.V.colwise().minCoeff()).norm();
     if (diag < 100.0) {
       scale = 10.0;
-      std::fprintf(stderr, "%s: bounding box %.1f units across, reading it as centimetres (--unit to override)\n",
+      std::fprintf(stderr,
+                   "%s: bounding box %.1f units across, reading it as centimetres (--unit to override)\n",
                    file.string().c_str(), diag);
     }
   } else {

@@ -9,11 +9,11 @@ namespace partface::viewer {
 const std::array<Eigen::Vector3d, parts::kNumParts>& part_colors() {
   // Okabe-Ito colours (colour-blind safe) for the parts, light grey for the mask.
   static const std::array<Eigen::Vector3d, parts::kNumParts> c = {
-      Eigen::Vector3d(0.80, 0.47, 0.65),  // eyes: reddish purple
-      Eigen::Vector3d(0.00, 0.62, 0.45),  // nose: bluish green
-      Eigen::Vector3d(0.84, 0.37, 0.00),  // mouth: vermillion
-      Eigen::Vector3d(0.90, 0.62, 0.00),  // ears: orange
-      Eigen::Vector3d(0.82, 0.82, 0.80)}; // mask
+      Eigen::Vector3d(0.80, 0.47, 0.65),   // eyes: reddish purple
+      Eigen::Vector3d(0.00, 0.62, 0.45),   // nose: bluish green
+      Eigen::Vector3d(0.84, 0.37, 0.00),   // mouth: vermillion
+      Eigen::Vector3d(0.90, 0.62, 0.00),   // ears: orange
+      Eigen::Vector3d(0.82, 0.82, 0.80)};  // mask
   return c;
 }
 
@@ -50,7 +50,8 @@ void render_parts_png(const mesh::Mesh& m, const parts::PartMask& mask, const me
     if (k == 0) {
       double y = 0.95;
       for (int d = 0; d < parts::kNumParts; ++d, y -= 0.04) {
-        add_text(p.renderer, parts::part_name(static_cast<parts::Part>(d)), 0.02, y, 16, part_colors()[d] * 0.8);
+        add_text(p.renderer, parts::part_name(static_cast<parts::Part>(d)), 0.02, y, 16,
+                 part_colors()[d] * 0.8);
       }
       add_text(p.renderer, "fixed zone", 0.02, y, 16, Eigen::Vector3d(0.0, 0.45, 0.70));
       add_text(p.renderer, "rings 1-3 shaded by beta; dots: landmarks", 0.02, 0.02, 14);

@@ -66,7 +66,8 @@ void set_vertex_colors(MeshView& view, const Eigen::MatrixXd& rgb) {
   view.mapper->ScalarVisibilityOn();
 }
 
-vtkSmartPointer<vtkActor> make_points_actor(const Eigen::MatrixXd& P, double radius, const Eigen::Vector3d& rgb) {
+vtkSmartPointer<vtkActor> make_points_actor(const Eigen::MatrixXd& P, double radius,
+                                            const Eigen::Vector3d& rgb) {
   auto points = vtkSmartPointer<vtkPoints>::New();
   for (Eigen::Index i = 0; i < P.rows(); ++i) points->InsertNextPoint(P(i, 0), P(i, 1), P(i, 2));
   auto pd = vtkSmartPointer<vtkPolyData>::New();
@@ -98,9 +99,15 @@ void set_camera(vtkRenderer* renderer, CameraView view, double zoom) {
   vtkCamera* cam = renderer->GetActiveCamera();
   cam->SetFocalPoint(0, 0, 0);
   switch (view) {
-    case CameraView::front: cam->SetPosition(0, 0, 1); break;
-    case CameraView::side: cam->SetPosition(-1, 0, 0); break;  // the subject's right profile
-    case CameraView::three_quarter: cam->SetPosition(-0.7, 0.1, 0.7); break;
+    case CameraView::front:
+      cam->SetPosition(0, 0, 1);
+      break;
+    case CameraView::side:
+      cam->SetPosition(-1, 0, 0);
+      break;  // the subject's right profile
+    case CameraView::three_quarter:
+      cam->SetPosition(-0.7, 0.1, 0.7);
+      break;
   }
   cam->SetViewUp(0, 1, 0);
   cam->SetViewAngle(20);
@@ -111,7 +118,8 @@ void set_camera(vtkRenderer* renderer, CameraView view, double zoom) {
 
 void render_png(const std::vector<Panel>& panels, int width, int height, const std::filesystem::path& png,
                 bool transparent) {
-  if (width <= 0 || height <= 0) throw Error("figure size must be positive, got " + std::to_string(width) + "x" + std::to_string(height));
+  if (width <= 0 || height <= 0)
+    throw Error("figure size must be positive, got " + std::to_string(width) + "x" + std::to_string(height));
   auto window = vtkSmartPointer<vtkRenderWindow>::New();
   window->SetOffScreenRendering(1);
   window->SetMultiSamples(8);

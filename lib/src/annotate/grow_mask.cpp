@@ -20,7 +20,8 @@ bool inside(const std::vector<Eigen::Vector2d>& poly, const Eigen::Vector2d& q) 
   for (std::size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
     const auto& a = poly[i];
     const auto& b = poly[j];
-    if ((a.y() > q.y()) != (b.y() > q.y()) && q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x()) {
+    if ((a.y() > q.y()) != (b.y() > q.y()) &&
+        q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x()) {
       in = !in;
     }
   }
@@ -36,7 +37,8 @@ bool in_superellipse(double x, double y, double cx, double cy, double ax_neg, do
 }
 
 // Connected components of `cand` that contain a seed.
-std::vector<char> grow_from(const mesh::Adjacency& adj, const std::vector<char>& cand, const std::vector<int>& seeds) {
+std::vector<char> grow_from(const mesh::Adjacency& adj, const std::vector<char>& cand,
+                            const std::vector<int>& seeds) {
   std::vector<char> out(cand.size(), 0);
   std::vector<int> stack;
   for (int s : seeds)
@@ -65,9 +67,11 @@ std::vector<char> symmetrize(const std::vector<char>& set, const std::vector<int
 }  // namespace
 
 std::string grow_rule_description(const GrowOptions& o) {
-  return "partface make-mask: frontal outlines from landmarks (nose: hexagon n..sn, root half-width 0.4 |x(en)|, "
+  return "partface make-mask: frontal outlines from landmarks (nose: hexagon n..sn, root half-width 0.4 "
+         "|x(en)|, "
          "alar half-width |x(ac)| + 2 mm; eyes: superellipse en-6 mm..ex+10 mm, pi-12 mm..brow-5 mm; mouth: "
-         "superellipse to ch+10 mm, sn..labiomental fold), ears by protrusion (ear_region), mirror-symmetrized, " +
+         "superellipse to ch+10 mm, sn..labiomental fold), ears by protrusion (ear_region), "
+         "mirror-symmetrized, " +
          std::to_string(o.gap_rings) + " mask rings between parts (priority nose, eyes, mouth, ears)";
 }
 
@@ -95,7 +99,8 @@ std::vector<int> grow_part_labels(const mesh::Mesh& m, const measure::Landmarks&
     for (int v = 0; v < n; ++v) cand[1][v] = V(v, 2) > z_min && inside(poly, {V(v, 0), V(v, 1)});
     cand[1] = grow_from(adj, cand[1], seeds("prn"));
   }
-  // Eyes: lids and orbital rim, nose sidewall to 1 cm past the outer corner, under the brow to the upper cheek.
+  // Eyes: lids and orbital rim, nose sidewall to 1 cm past the outer corner, under the brow to the upper
+  // cheek.
   {
     const double brow_low = std::min({V(M[17], 1), V(M[18], 1), V(M[19], 1), V(M[20], 1), V(M[21], 1)});
     for (const char* sfx : {"_r", "_l"}) {
@@ -108,8 +113,9 @@ std::vector<int> grow_part_labels(const mesh::Mesh& m, const measure::Landmarks&
       const double z_min = P(std::string("ex") + sfx).z() - 15.0;
       std::vector<char> c(static_cast<std::size_t>(n), 0);
       for (int v = 0; v < n; ++v) {
-        c[v] = V(v, 2) > z_min && s * V(v, 0) > 0 &&
-               in_superellipse(s * V(v, 0), V(v, 1), cx, cy, cx - x_in, x_out - cx, cy - y_lo, y_hi - cy, 2.5);
+        c[v] =
+            V(v, 2) > z_min && s * V(v, 0) > 0 &&
+            in_superellipse(s * V(v, 0), V(v, 1), cx, cy, cx - x_in, x_out - cx, cy - y_lo, y_hi - cy, 2.5);
       }
       c = grow_from(adj, c, seeds(std::string("p") + sfx));
       for (int v = 0; v < n; ++v) cand[0][v] |= c[v];
@@ -124,7 +130,8 @@ std::vector<int> grow_part_labels(const mesh::Mesh& m, const measure::Landmarks&
     const double cy = P("sto").y();
     const double z_min = P("ch_l").z() - 10.0;
     for (int v = 0; v < n; ++v) {
-      cand[2][v] = V(v, 2) > z_min && in_superellipse(V(v, 0), V(v, 1), 0.0, cy, half_w, half_w, cy - y_bot, y_top - cy, 3.0);
+      cand[2][v] = V(v, 2) > z_min &&
+                   in_superellipse(V(v, 0), V(v, 1), 0.0, cy, half_w, half_w, cy - y_bot, y_top - cy, 3.0);
     }
     cand[2] = grow_from(adj, cand[2], seeds("sto"));
   }
@@ -135,8 +142,11 @@ std::vector<int> grow_part_labels(const mesh::Mesh& m, const measure::Landmarks&
   // Symmetry, then separation in priority order.
   std::vector<int> labels(static_cast<std::size_t>(n), static_cast<int>(Part::mask));
   std::vector<int> placed;
-  const std::array<std::pair<Part, std::vector<std::string>>, 4> order = {{
-      {Part::nose, {"prn"}}, {Part::eyes, {"p_r", "p_l"}}, {Part::mouth, {"sto"}}, {Part::ears, {"t_r", "t_l", "sa_r", "sa_l"}}}};
+  const std::array<std::pair<Part, std::vector<std::string>>, 4> order = {
+      {{Part::nose, {"prn"}},
+       {Part::eyes, {"p_r", "p_l"}},
+       {Part::mouth, {"sto"}},
+       {Part::ears, {"t_r", "t_l", "sa_r", "sa_l"}}}};
   for (const auto& [part, seed_names] : order) {
     std::vector<char> c = symmetrize(cand[static_cast<int>(part)], mirror);
     if (!placed.empty()) {

@@ -51,7 +51,8 @@ std::vector<int> loop_near(const Mesh& m, const Eigen::Vector3d& p) {
 
 // Counter-clockwise convex hull (Andrew's monotone chain).
 std::vector<Eigen::Vector2d> convex_hull(std::vector<Eigen::Vector2d> p) {
-  std::sort(p.begin(), p.end(), [](const auto& a, const auto& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
+  std::sort(p.begin(), p.end(),
+            [](const auto& a, const auto& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
   if (p.size() < 3) return p;
   auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
     return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
@@ -101,7 +102,8 @@ std::vector<int> ear_region(const Mesh& m, Side side, double tau_mm) {
   const double chin_y = m.V(M[8], 1);
   const int n = m.num_vertices();
   // Most lateral vertex above the chin: on a head, a point of the helix.
-  const int e = argmax(n, [&](int i) { return m.V(i, 1) > chin_y; }, [&](int i) { return s * m.V(i, 0); });
+  const int e = argmax(
+      n, [&](int i) { return m.V(i, 1) > chin_y; }, [&](int i) { return s * m.V(i, 0); });
   const Eigen::Vector2d c(m.V(e, 1), m.V(e, 2));
   auto yz_dist = [&](int i) { return (Eigen::Vector2d(m.V(i, 1), m.V(i, 2)) - c).norm(); };
   const mesh::Vertices N = mesh::vertex_normals(m);
@@ -181,11 +183,13 @@ measure::Landmarks find_ict_landmarks(const Mesh& m) {
 
   m68("sn", 33);
   m68("gn", 8);
-  const int prn = argmax(n, [](int) { return true; }, [&](int i) { return Z(i); });
+  const int prn = argmax(
+      n, [](int) { return true; }, [&](int i) { return Z(i); });
   add1("prn", prn, "most anterior vertex (max z)");
   const int brow_inner = M[21];
   const int n_v = argmax(
-      n, [&](int i) {
+      n,
+      [&](int i) {
         return std::abs(X(i)) < kMidlineMm && Z(i) > Z(M[39]) && Y(i) >= Y(M[39]) && Y(i) <= Y(brow_inner);
       },
       [&](int i) { return -Z(i); });
@@ -201,8 +205,8 @@ measure::Landmarks find_ict_landmarks(const Mesh& m) {
   add("sto", sto, "midline vertices of the mouth opening rim (centroid)");
 
   // Trichion: top of ICT's narrow face area (vertices 0-6705) on the midline: ICT's hairline.
-  const int tr = argmax(std::min(n, 6706), [&](int i) { return std::abs(X(i)) < kMidlineMm; },
-                        [&](int i) { return Y(i); });
+  const int tr = argmax(
+      std::min(n, 6706), [&](int i) { return std::abs(X(i)) < kMidlineMm; }, [&](int i) { return Y(i); });
   add1("tr", tr, "highest midline vertex of ICT's narrow face area (vertices 0-6705), the hairline");
 
   const std::vector<int> ear_r = ear_region(m, Side::right), ear_l = ear_region(m, Side::left);
@@ -216,19 +220,22 @@ measure::Landmarks find_ict_landmarks(const Mesh& m) {
     m68("en" + sfx, R ? 39 : 42);
     m68("ex" + sfx, R ? 36 : 45);
     m68("ch" + sfx, R ? 48 : 54);
-    add1("cph" + sfx, M[R ? 50 : 52], "ICT 68-point markup point " + std::to_string(R ? 50 : 52) +
-                                          " (peak of Cupid's bow at the philtral column)");
-    add1("sbal" + sfx, M[R ? 31 : 35], "ICT 68-point markup point " + std::to_string(R ? 31 : 35) +
-                                           " (lateral end of the nostril base)");
+    add1("cph" + sfx, M[R ? 50 : 52],
+         "ICT 68-point markup point " + std::to_string(R ? 50 : 52) +
+             " (peak of Cupid's bow at the philtral column)");
+    add1("sbal" + sfx, M[R ? 31 : 35],
+         "ICT 68-point markup point " + std::to_string(R ? 31 : 35) + " (lateral end of the nostril base)");
     const int en = M[R ? 39 : 42], ex = M[R ? 36 : 45];
 
     // Eye opening: pupil, palpebrale superius and inferius.
     const auto eye_loop = loop_near(m, 0.5 * (V.row(en) + V.row(ex)).transpose());
     add("p" + sfx, eye_loop, "eye opening rim vertices (centroid)");
     add("ps" + sfx, {M[R ? 37 : 43], M[R ? 38 : 44]},
-        "ICT 68-point markup points " + std::string(R ? "37, 38" : "43, 44") + " (upper lid margin, centroid)");
+        "ICT 68-point markup points " + std::string(R ? "37, 38" : "43, 44") +
+            " (upper lid margin, centroid)");
     add("pi" + sfx, {M[R ? 40 : 46], M[R ? 41 : 47]},
-        "ICT 68-point markup points " + std::string(R ? "40, 41" : "46, 47") + " (lower lid margin, centroid)");
+        "ICT 68-point markup points " + std::string(R ? "40, 41" : "46, 47") +
+            " (lower lid margin, centroid)");
 
     // Alare: the most lateral vertex of the nose whose normal faces sideways (the frontal silhouette of the
     // ala; cheek skin faces forward), within 30 mm path of prn, between the sn and prn heights.
@@ -239,17 +246,21 @@ measure::Landmarks find_ict_landmarks(const Mesh& m) {
           return on_side(i) && dprn[i] <= 30.0 && Y(i) >= Y(M[33]) && Y(i) <= Y(prn) && s * N(i, 0) > 0.7;
         },
         [&](int i) { return s * X(i); });
-    add1("al" + sfx, al, "most lateral sideways-facing (n_x > 0.7) nose vertex within 30 mm of prn, sn to prn height");
+    add1("al" + sfx, al,
+         "most lateral sideways-facing (n_x > 0.7) nose vertex within 30 mm of prn, sn to prn height");
     const auto dal = mesh::edge_path_distance(V, adj, {al});
     const int ac = argmax(
-        n, [&](int i) { return on_side(i) && dal[i] <= 10.0 && s * X(i) <= s * X(al) + 1.0 && Y(i) <= Y(al); },
+        n,
+        [&](int i) { return on_side(i) && dal[i] <= 10.0 && s * X(i) <= s * X(al) + 1.0 && Y(i) <= Y(al); },
         [&](int i) { return -Z(i); });
-    add1("ac" + sfx, ac, "most posterior vertex within 10 mm of al, at or below it and not lateral of it: the alar crease");
+    add1("ac" + sfx, ac,
+         "most posterior vertex within 10 mm of al, at or below it and not lateral of it: the alar crease");
 
     // Maxillofrontale: front surface under (0.55 x_en, halfway between en and n heights).
     const double mx = 0.55 * X(en), my = 0.5 * (Y(en) + Y(n_v));
     const int mf = argmax(
-        n, [&](int i) { return Z(i) > Z(en) && std::hypot(X(i) - mx, Y(i) - my) < 2.0; }, [&](int i) { return Z(i); });
+        n, [&](int i) { return Z(i) > Z(en) && std::hypot(X(i) - mx, Y(i) - my) < 2.0; },
+        [&](int i) { return Z(i); });
     add1("mf" + sfx, mf, "front-most vertex under x = 0.55 x(en), y halfway between en and n");
 
     // Ear landmarks on the ear region.
@@ -289,7 +300,8 @@ measure::Landmarks find_ict_landmarks(const Mesh& m) {
           best = M[k];
         }
       }
-      add1("go" + sfx, best, "ICT 68-point jaw contour point farthest from the chord ear-end to chin (the jaw angle)");
+      add1("go" + sfx, best,
+           "ICT 68-point jaw contour point farthest from the chord ear-end to chin (the jaw angle)");
     }
 
     // Frontotemporale: on the forehead section 10 mm above the brows, where the surface turns 45 degrees
@@ -300,9 +312,11 @@ measure::Landmarks find_ict_landmarks(const Mesh& m) {
     add1("ft" + sfx, ft, "forehead vertex 10 mm above the brows whose normal is 45 degrees lateral");
     // Maximum frontal breadth: widest front-facing vertex of the forehead band.
     const int mfb = argmax(
-        n, [&](int i) { return on_side(i) && Y(i) >= brow_y + 10.0 && Y(i) <= Y(tr) - 10.0 && N(i, 2) >= 0.5; },
+        n,
+        [&](int i) { return on_side(i) && Y(i) >= brow_y + 10.0 && Y(i) <= Y(tr) - 10.0 && N(i, 2) >= 0.5; },
         [&](int i) { return s * X(i); });
-    add1("mfb" + sfx, mfb, "most lateral forehead vertex facing forward (n_z >= 0.5), 10 mm above the brows to 10 mm below tr");
+    add1("mfb" + sfx, mfb,
+         "most lateral forehead vertex facing forward (n_z >= 0.5), 10 mm above the brows to 10 mm below tr");
   }
   // Keep the canonical order.
   measure::Landmarks ordered;

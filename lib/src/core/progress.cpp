@@ -1,7 +1,7 @@
 #include "partface/core/progress.hpp"
 
-#include <cstdio>
 #include <unistd.h>
+#include <cstdio>
 
 namespace partface {
 
@@ -10,7 +10,9 @@ Progress::Progress(std::string stage, std::size_t total, bool quiet)
   print(false);
 }
 
-Progress::~Progress() { done(); }
+Progress::~Progress() {
+  done();
+}
 
 void Progress::step(std::size_t n) {
   count_ += n;
@@ -32,7 +34,7 @@ void Progress::print(bool final_line) {
     return;
   }
   const int percent = static_cast<int>(100.0 * static_cast<double>(count_) / static_cast<double>(total_));
-  if (!final_line && percent == last_percent_) return;
+  if (percent == last_percent_ && (!final_line || !tty)) return;  // nothing new to say
   // On a pipe, print only every 10% so logs stay short.
   if (!tty && !final_line && percent / 10 == last_percent_ / 10 && last_percent_ >= 0) return;
   last_percent_ = percent;

@@ -15,8 +15,9 @@ namespace partface::data {
 namespace {
 
 const char* kWhere =
-    "get ICT Face Model Light from the public ICT-FaceKit repository (USC ICT, MIT License) and point "
-    "--ict or $PARTFACE_ICT_DIR at the folder holding generic_neutral_mesh.obj and identity/, or at its FaceXModel/";
+    "get the ICT-FaceKit light model from the public ICT-FaceKit repository (USC ICT, MIT License) and point "
+    "--ict or $PARTFACE_ICT_DIR at the folder holding generic_neutral_mesh.obj and identity/, or at its "
+    "FaceXModel/";
 
 struct Layout {
   std::string name;
@@ -32,11 +33,13 @@ std::optional<Layout> detect(const fs::path& dir) {
     return std::string(buf);
   };
   if (fs::exists(dir / "generic_neutral_mesh.obj", ec) && fs::is_directory(dir / "identity", ec)) {
-    return Layout{"light", dir / "generic_neutral_mesh.obj", [dir, id_name](int k) { return dir / "identity" / id_name(k); }};
+    return Layout{"light", dir / "generic_neutral_mesh.obj",
+                  [dir, id_name](int k) { return dir / "identity" / id_name(k); }};
   }
   for (const fs::path facex : {dir / "FaceXModel", dir}) {
     if (fs::exists(facex / "generic_neutral_mesh.obj", ec) && fs::exists(facex / "identity000.obj", ec)) {
-      return Layout{"facex", facex / "generic_neutral_mesh.obj", [facex, id_name](int k) { return facex / id_name(k); }};
+      return Layout{"facex", facex / "generic_neutral_mesh.obj",
+                    [facex, id_name](int k) { return facex / id_name(k); }};
     }
   }
   return std::nullopt;
@@ -44,11 +47,13 @@ std::optional<Layout> detect(const fs::path& dir) {
 
 mesh::Mesh read_skin(const fs::path& file) {
   mesh::Mesh m = mesh::read_mesh(file);
-  if (m.num_vertices() == kIctFullVertices || m.num_vertices() > kIctSkinVertices) m = cut_to_skin(m, file.string());
+  if (m.num_vertices() == kIctFullVertices || m.num_vertices() > kIctSkinVertices)
+    m = cut_to_skin(m, file.string());
   if (m.num_vertices() != kIctSkinVertices || m.num_polygons() != kIctSkinPolygons) {
-    throw file_error(file.string(), "not an ICT skin mesh: " + std::to_string(m.num_vertices()) + " vertices and " +
-                                        std::to_string(m.num_polygons()) + " polygons, expected " +
-                                        std::to_string(kIctSkinVertices) + " and " + std::to_string(kIctSkinPolygons));
+    throw file_error(file.string(), "not an ICT skin mesh: " + std::to_string(m.num_vertices()) +
+                                        " vertices and " + std::to_string(m.num_polygons()) +
+                                        " polygons, expected " + std::to_string(kIctSkinVertices) + " and " +
+                                        std::to_string(kIctSkinPolygons));
   }
   m.V *= kIctUnitToMm;
   return m;
@@ -78,7 +83,8 @@ fs::path locate_ict(const std::optional<fs::path>& flag) {
     if (detect(env)) return fs::path(env);
     throw Error(std::string("$") + kIctEnvVar + "=" + env + ": no ICT Face Model data there; " + kWhere);
   }
-  for (const fs::path p : {fs::path("../shared/ict-facekit"), fs::path(PARTFACE_SOURCE_DIR) / "../shared/ict-facekit"}) {
+  for (const fs::path p :
+       {fs::path("../shared/ict-facekit"), fs::path(PARTFACE_SOURCE_DIR) / "../shared/ict-facekit"}) {
     if (detect(p)) return fs::weakly_canonical(p);
     tried.push_back(p);
   }
@@ -87,14 +93,16 @@ fs::path locate_ict(const std::optional<fs::path>& flag) {
 
 mesh::Mesh cut_to_skin(const mesh::Mesh& full, const std::string& src) {
   if (full.num_vertices() < kIctSkinVertices || full.num_polygons() < kIctSkinPolygons) {
-    throw file_error(src, "too small to be an ICT mesh (" + std::to_string(full.num_vertices()) + " vertices)");
+    throw file_error(src,
+                     "too small to be an ICT mesh (" + std::to_string(full.num_vertices()) + " vertices)");
   }
   mesh::Mesh skin;
   skin.V = full.V.topRows(kIctSkinVertices);
   skin.F.assign(full.F.begin(), full.F.begin() + kIctSkinPolygons);
   for (std::size_t f = 0; f < skin.F.size(); ++f)
     for (int v : skin.F[f])
-      if (v >= kIctSkinVertices) throw file_error(src, "polygon " + std::to_string(f) + " leaves the skin surface");
+      if (v >= kIctSkinVertices)
+        throw file_error(src, "polygon " + std::to_string(f) + " leaves the skin surface");
   return skin;
 }
 

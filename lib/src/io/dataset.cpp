@@ -34,7 +34,8 @@ mesh::Mesh read_reference(const Manifest& manifest) {
   return m;
 }
 
-DatasetReport check_dataset(const Manifest& manifest, const std::optional<mesh::Mesh>& reference, bool quiet) {
+DatasetReport check_dataset(const Manifest& manifest, const std::optional<mesh::Mesh>& reference,
+                            bool quiet) {
   DatasetReport report;
   report.bbox_min.setConstant(std::numeric_limits<double>::infinity());
   report.bbox_max.setConstant(-std::numeric_limits<double>::infinity());

@@ -30,7 +30,9 @@ std::vector<std::string> split_csv(const std::string& line) {
 
 }  // namespace
 
-const char* split_name(Split s) { return s == Split::train ? "train" : "validation"; }
+const char* split_name(Split s) {
+  return s == Split::train ? "train" : "validation";
+}
 
 std::vector<std::string> Manifest::cohorts() const {
   std::vector<std::string> out;
@@ -77,14 +79,19 @@ Manifest read_manifest(const fs::path& file) {
       }
       if (body.rfind("unit:", 0) == 0) {
         m.unit = trim(body.substr(5));
-        if (m.unit == "mm") m.to_mm = 1.0;
-        else if (m.unit == "cm") m.to_mm = 10.0;
-        else if (m.unit == "m") m.to_mm = 1000.0;
-        else throw err("unknown unit '" + m.unit + "' (use mm, cm or m)");
+        if (m.unit == "mm")
+          m.to_mm = 1.0;
+        else if (m.unit == "cm")
+          m.to_mm = 10.0;
+        else if (m.unit == "m")
+          m.to_mm = 1000.0;
+        else
+          throw err("unknown unit '" + m.unit + "' (use mm, cm or m)");
       }
       continue;
     }
-    if (!version_seen) throw file_error(src, "not a PartFace manifest (first line must be '# partface-manifest 1')");
+    if (!version_seen)
+      throw file_error(src, "not a PartFace manifest (first line must be '# partface-manifest 1')");
     const auto fields = split_csv(line);
     if (!header_seen) {
       if (fields != std::vector<std::string>{"file", "cohort", "split"}) {
@@ -93,21 +100,26 @@ Manifest read_manifest(const fs::path& file) {
       header_seen = true;
       continue;
     }
-    if (fields.size() != 3) throw err("expected 3 fields (file,cohort,split), got " + std::to_string(fields.size()));
+    if (fields.size() != 3)
+      throw err("expected 3 fields (file,cohort,split), got " + std::to_string(fields.size()));
     if (fields[0].empty()) throw err("empty file name");
     if (fields[1].empty()) throw err("empty cohort");
     ManifestEntry e;
     e.file = fs::path(fields[0]).is_absolute() ? fs::path(fields[0]) : base / fields[0];
     e.cohort = fields[1];
-    if (fields[2] == "train") e.split = Split::train;
-    else if (fields[2] == "validation") e.split = Split::validation;
-    else throw err("unknown split '" + fields[2] + "' (use train or validation)");
+    if (fields[2] == "train")
+      e.split = Split::train;
+    else if (fields[2] == "validation")
+      e.split = Split::validation;
+    else
+      throw err("unknown split '" + fields[2] + "' (use train or validation)");
     e.line = lineno;
     const std::string key = fs::weakly_canonical(e.file).string();
     if (!seen_files.insert(key).second) throw err("duplicate entry '" + fields[0] + "'");
     m.entries.push_back(std::move(e));
   }
-  if (!version_seen) throw file_error(src, "not a PartFace manifest (first line must be '# partface-manifest 1')");
+  if (!version_seen)
+    throw file_error(src, "not a PartFace manifest (first line must be '# partface-manifest 1')");
   if (m.entries.empty()) throw file_error(src, "manifest lists no meshes");
   return m;
 }
@@ -119,14 +131,16 @@ void require_model_splits(const Manifest& m, int min_train) {
     if (val == 0) throw file_error(m.path.string(), "cohort '" + cohort + "' has no validation faces");
     if (train < min_train) {
       throw file_error(m.path.string(), "cohort '" + cohort + "' has " + std::to_string(train) +
-                                            " train faces, fewer than the " + std::to_string(min_train) + " needed");
+                                            " train faces, fewer than the " + std::to_string(min_train) +
+                                            " needed");
     }
   }
 }
 
 void write_manifest(const fs::path& file, const Manifest& m) {
   std::ostringstream out;
-  out << "# partface-manifest " << kManifestFormatVersion << "\n# unit: " << m.unit << "\nfile,cohort,split\n";
+  out << "# partface-manifest " << kManifestFormatVersion << "\n# unit: " << m.unit
+      << "\nfile,cohort,split\n";
   const fs::path base = file.parent_path().empty() ? fs::path(".") : file.parent_path();
   for (const auto& e : m.entries) {
     std::error_code ec;

@@ -13,19 +13,36 @@ namespace partface::measure {
 namespace {
 
 const std::map<std::string, std::string>& terms() {
-  static const std::map<std::string, std::string> t = {
-      {"n", "nasion"},        {"prn", "pronasale"},        {"sn", "subnasale"},     {"al", "alare"},
-      {"ac", "alar curvature point"}, {"sbal", "subalare"}, {"mf", "maxillofrontale"}, {"en", "endocanthion"},
-      {"ex", "exocanthion"},  {"p", "pupil"},              {"ps", "palpebrale superius"},
-      {"pi", "palpebrale inferius"}, {"cph", "crista philtri"}, {"ch", "cheilion"}, {"sto", "stomion"},
-      {"zy", "zygion"},       {"go", "gonion"},            {"t", "tragion"},        {"sa", "superaurale"},
-      {"sba", "subaurale"},   {"gn", "gnathion"},          {"tr", "trichion"},      {"ft", "frontotemporale"},
-      {"fw", "lower-face contour at stomion height"},      {"mfb", "maximum frontal breadth point"}};
+  static const std::map<std::string, std::string> t = {{"n", "nasion"},
+                                                       {"prn", "pronasale"},
+                                                       {"sn", "subnasale"},
+                                                       {"al", "alare"},
+                                                       {"ac", "alar curvature point"},
+                                                       {"sbal", "subalare"},
+                                                       {"mf", "maxillofrontale"},
+                                                       {"en", "endocanthion"},
+                                                       {"ex", "exocanthion"},
+                                                       {"p", "pupil"},
+                                                       {"ps", "palpebrale superius"},
+                                                       {"pi", "palpebrale inferius"},
+                                                       {"cph", "crista philtri"},
+                                                       {"ch", "cheilion"},
+                                                       {"sto", "stomion"},
+                                                       {"zy", "zygion"},
+                                                       {"go", "gonion"},
+                                                       {"t", "tragion"},
+                                                       {"sa", "superaurale"},
+                                                       {"sba", "subaurale"},
+                                                       {"gn", "gnathion"},
+                                                       {"tr", "trichion"},
+                                                       {"ft", "frontotemporale"},
+                                                       {"fw", "lower-face contour at stomion height"},
+                                                       {"mfb", "maximum frontal breadth point"}};
   return t;
 }
 
 const std::vector<std::string> kMidline = {"n", "prn", "sn", "sto", "gn", "tr"};
-const std::vector<std::string> kBilateral = {"al", "ac", "sbal", "mf", "en", "ex", "p",  "ps", "pi", "cph",
+const std::vector<std::string> kBilateral = {"al", "ac", "sbal", "mf", "en", "ex",  "p",  "ps", "pi", "cph",
                                              "ch", "zy", "go",   "t",  "sa", "sba", "ft", "fw", "mfb"};
 
 }  // namespace
@@ -79,11 +96,12 @@ Landmarks parse_landmarks(const std::string& text, const std::string& src) {
     if (!j.is_object() || j.value("format", "") != "partface-landmarks") {
       throw file_error(src, "not a PartFace landmark file (\"format\" must be \"partface-landmarks\")");
     }
-    if (!j.contains("version") || !j["version"].is_number_integer()) throw file_error(src, "missing \"version\"");
+    if (!j.contains("version") || !j["version"].is_number_integer())
+      throw file_error(src, "missing \"version\"");
     const int version = j["version"].get<int>();
     if (version != kLandmarkFormatVersion) {
-      throw file_error(src, "unsupported landmark file version " + std::to_string(version) + " (this build reads " +
-                                std::to_string(kLandmarkFormatVersion) + ")");
+      throw file_error(src, "unsupported landmark file version " + std::to_string(version) +
+                                " (this build reads " + std::to_string(kLandmarkFormatVersion) + ")");
     }
     Landmarks out;
     out.vertex_count = j.at("vertex_count").get<int>();

@@ -31,9 +31,10 @@ Vertices vertex_normals(const Mesh& mesh) {
 std::vector<int> nearest_vertices(const Vertices& V, const Vertices& queries) {
   // Uniform grid with about 4 points per cell; search grows ring by ring until the answer is certain.
   const Eigen::RowVector3d lo = V.colwise().minCoeff(), hi = V.colwise().maxCoeff();
-  const double volume = std::max((hi - lo).prod(), 1e-30);
-  const double cell = std::max(std::cbrt(volume * 4.0 / std::max<double>(1.0, static_cast<double>(V.rows()))), 1e-9);
-  auto key = [&](const Eigen::RowVector3d& p, int (&c)[3]) {
+  // Cell size from the diagonal (robust to flat or degenerate extents): about 4 points per cell when filled.
+  const double diag = std::max((hi - lo).norm(), 1e-9);
+  const double cell = diag * std::cbrt(4.0 / std::max<double>(1.0, static_cast<double>(V.rows())));
+  auto key = [&](const Eigen::RowVector3d& p, int(&c)[3]) {
     for (int k = 0; k < 3; ++k) c[k] = static_cast<int>(std::floor((p(k) - lo(k)) / cell));
   };
   auto hash = [](int x, int y, int z) {
@@ -70,7 +71,7 @@ std::vector<int> nearest_vertices(const Vertices& V, const Vertices& queries) {
           }
       // Every point outside the searched cube is at least r*cell away.
       if (best_i >= 0 && std::sqrt(best) <= r * cell) break;
-      if (r > 100000) break;
+      if (r * cell > 2.0 * diag + (p - lo).norm() + (p - hi).norm()) break;  // searched everything
     }
     out[static_cast<std::size_t>(q)] = best_i;
   }

@@ -39,14 +39,18 @@ class OmLogCapture {
   OmLogCapture() {
     omerr().disconnect(std::cerr);
     omlog().disconnect(std::cerr);
+    omout().disconnect(std::cout);
     omerr().connect(captured_);
     omlog().connect(captured_);
+    omout().connect(captured_);
   }
   ~OmLogCapture() {
     omerr().disconnect(captured_);
     omlog().disconnect(captured_);
+    omout().disconnect(captured_);
     omerr().connect(std::cerr);
     omlog().connect(std::cerr);
+    omout().connect(std::cout);
   }
   std::string text() const { return captured_.str(); }
 
@@ -65,11 +69,13 @@ void check_obj_vertex_lines(const fs::path& file) {
     std::istringstream ss(line.substr(2));
     std::string token;
     for (int c = 0; c < 3; ++c) {
-      if (!(ss >> token)) throw file_error(file.string(), "vertex " + std::to_string(vertex) + " has fewer than 3 coordinates");
+      if (!(ss >> token))
+        throw file_error(file.string(), "vertex " + std::to_string(vertex) + " has fewer than 3 coordinates");
       char* end = nullptr;
       const double value = std::strtod(token.c_str(), &end);
       if (end == token.c_str() || *end != '\0') {
-        throw file_error(file.string(), "vertex " + std::to_string(vertex) + " has a malformed coordinate '" + token + "'");
+        throw file_error(file.string(),
+                         "vertex " + std::to_string(vertex) + " has a malformed coordinate '" + token + "'");
       }
       if (!std::isfinite(value)) {
         throw file_error(file.string(), "NaN or Inf coordinate at vertex " + std::to_string(vertex));

@@ -35,7 +35,9 @@ const std::array<std::string, kNumParts>& part_names() {
   return n;
 }
 
-const std::string& part_name(Part p) { return part_names()[static_cast<std::size_t>(p)]; }
+const std::string& part_name(Part p) {
+  return part_names()[static_cast<std::size_t>(p)];
+}
 
 Part part_from_name(const std::string& name) {
   for (int d = 0; d < kNumParts; ++d)
@@ -102,11 +104,12 @@ PartMask parse_mask(const std::string& text, const std::string& src, const mesh:
     if (!j.is_object() || j.value("format", "") != "partface-mask") {
       throw file_error(src, "not a PartFace mask file (\"format\" must be \"partface-mask\")");
     }
-    if (!j.contains("version") || !j["version"].is_number_integer()) throw file_error(src, "missing \"version\"");
+    if (!j.contains("version") || !j["version"].is_number_integer())
+      throw file_error(src, "missing \"version\"");
     const int version = j["version"].get<int>();
     if (version != kMaskFormatVersion) {
-      throw file_error(src, "unsupported mask file version " + std::to_string(version) + " (this build reads " +
-                                std::to_string(kMaskFormatVersion) + ")");
+      throw file_error(src, "unsupported mask file version " + std::to_string(version) +
+                                " (this build reads " + std::to_string(kMaskFormatVersion) + ")");
     }
     const int nv = j.at("vertex_count").get<int>(), np = j.at("polygon_count").get<int>();
     if (nv != reference.num_vertices()) {
@@ -133,7 +136,8 @@ PartMask parse_mask(const std::string& text, const std::string& src, const mesh:
     std::array<int, kNumParts> count{};
     for (std::size_t v = 0; v < labels.size(); ++v) {
       if (labels[v] < 0 || labels[v] >= kNumParts) {
-        throw file_error(src, "vertex " + std::to_string(v) + " has unknown label " + std::to_string(labels[v]));
+        throw file_error(src,
+                         "vertex " + std::to_string(v) + " has unknown label " + std::to_string(labels[v]));
       }
       count[labels[v]]++;
     }
@@ -147,7 +151,8 @@ PartMask parse_mask(const std::string& text, const std::string& src, const mesh:
       for (int r = 0; r < 3; ++r) {
         const auto stored = rj.at(r).get<std::vector<int>>();
         for (int v : stored)
-          if (v < 0 || v >= nv) throw file_error(src, "ring vertex " + std::to_string(v) + " is out of range");
+          if (v < 0 || v >= nv)
+            throw file_error(src, "ring vertex " + std::to_string(v) + " is out of range");
         if (stored != m.zones.rings[d][r]) {
           throw file_error(src, "ring " + std::to_string(r + 1) + " of " + part_names()[d] +
                                     " does not follow from the labels (regenerate the mask)");

@@ -9,12 +9,14 @@
 
 namespace partface::annotate {
 
-// The Multi-PIE 68-point markup published with ICT Face Model Light (0-based vertex indices).
+// The Multi-PIE 68-point markup published with the ICT-FaceKit light model (0-based vertex indices).
 const std::array<int, 68>& ict_markup68();
 
 // Side of the head: right = -x (the subject's right), left = +x.
 enum class Side { right = 0, left = 1 };
-inline double side_sign(Side s) { return s == Side::right ? -1.0 : 1.0; }
+inline double side_sign(Side s) {
+  return s == Side::right ? -1.0 : 1.0;
+}
 
 // The auricle of one side: the connected set of vertices, grown from the most lateral vertex above the
 // chin, that stand more than `tau_mm` out of a quadratic head surface x = q(y, z) fitted to the surrounding

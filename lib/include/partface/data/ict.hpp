@@ -1,5 +1,6 @@
 #pragma once
-// ICT Face Model Light (ICT-FaceKit, MIT): locating it, loading it in millimetres, sampling faces (METHOD §1).
+// the ICT-FaceKit light model (ICT-FaceKit, MIT): locating it, loading it in millimetres, sampling faces
+// (METHOD §1).
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -10,11 +11,11 @@
 
 namespace partface::data {
 
-inline constexpr int kIctSkinVertices = 11248;   // vertices 0-11247 of the full model
-inline constexpr int kIctSkinPolygons = 11144;   // polygons 0-11143
-inline constexpr int kIctFullVertices = 26719;   // ICT-FaceKit's FaceXModel meshes
+inline constexpr int kIctSkinVertices = 11248;  // vertices 0-11247 of the full model
+inline constexpr int kIctSkinPolygons = 11144;  // polygons 0-11143
+inline constexpr int kIctFullVertices = 26719;  // ICT-FaceKit's FaceXModel meshes
 inline constexpr int kIctIdentityModes = 100;
-inline constexpr double kIctUnitToMm = 10.0;     // the model is in centimetres
+inline constexpr double kIctUnitToMm = 10.0;  // the model is in centimetres
 inline constexpr const char* kIctEnvVar = "PARTFACE_ICT_DIR";
 
 // The folder to read: `flag` if given, else $PARTFACE_ICT_DIR, else ../shared/ict-facekit (relative to the
@@ -23,8 +24,8 @@ std::filesystem::path locate_ict(const std::optional<std::filesystem::path>& fla
 
 struct IctModel {
   std::filesystem::path dir;
-  std::string layout;              // "light" (generic_neutral_mesh.obj + identity/) or "facex" (FaceXModel/)
-  mesh::Mesh neutral;              // skin surface, mm
+  std::string layout;  // "light" (generic_neutral_mesh.obj + identity/) or "facex" (FaceXModel/)
+  mesh::Mesh neutral;  // skin surface, mm
   std::vector<mesh::Vertices> identity_deltas;  // identity_k - neutral, mm, #V by 3 each
 };
 

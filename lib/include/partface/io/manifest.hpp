@@ -23,8 +23,8 @@ struct ManifestEntry {
 
 struct Manifest {
   std::filesystem::path path;
-  std::string unit = "mm";      // mm, cm or m
-  double to_mm = 1.0;           // factor from the unit to mm
+  std::string unit = "mm";  // mm, cm or m
+  double to_mm = 1.0;       // factor from the unit to mm
   std::vector<ManifestEntry> entries;
 
   std::vector<std::string> cohorts() const;  // in first-seen order

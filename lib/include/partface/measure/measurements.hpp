@@ -17,7 +17,7 @@ struct MeasurementDef {
   std::string definition;  // "al-al"
   Unit unit;
   std::string part;  // the facial part the measurement describes (edit target): eyes, nose, mouth, ears, mask
-  bool paper_rejected;  // EF and MinFB were never selected in the paper
+  bool paper_rejected;        // EF and MinFB were never selected in the paper
   double norm_min, norm_max;  // plausible adult range (see norm_source)
   std::string norm_source;
 };

@@ -22,10 +22,10 @@ const std::string& part_name(Part p);
 Part part_from_name(const std::string& name);  // throws partface::Error listing the known names
 
 struct Zones {
-  std::array<std::vector<int>, kNumParts> members;                // vertices labelled d, sorted
-  std::array<std::array<std::vector<int>, 3>, kNumParts> rings;   // rings[d][r-1], outside d, sorted
-  Eigen::MatrixXd beta;     // #V by 5: 1 in d, 0.75/0.5/0.25 on rings 1-3, else 0
-  Eigen::MatrixXd weights;  // #V by 5: beta normalised to sum 1 per vertex
+  std::array<std::vector<int>, kNumParts> members;               // vertices labelled d, sorted
+  std::array<std::array<std::vector<int>, 3>, kNumParts> rings;  // rings[d][r-1], outside d, sorted
+  Eigen::MatrixXd beta;           // #V by 5: 1 in d, 0.75/0.5/0.25 on rings 1-3, else 0
+  Eigen::MatrixXd weights;        // #V by 5: beta normalised to sum 1 per vertex
   std::vector<int> blend_region;  // Omega: parts 0-3 with their rings
   std::vector<int> fixed_zone;    // vertices outside Omega sharing a polygon with Omega
   std::array<std::vector<int>, kNumParts> pca_domain;
@@ -41,7 +41,7 @@ struct PartMask {
   int polygon_count = 0;
   std::vector<int> labels;  // #V, values of Part
   Zones zones;
-  std::string generator;    // how the labels were made (free text)
+  std::string generator;  // how the labels were made (free text)
 };
 
 inline constexpr int kMaskFormatVersion = 1;
@@ -52,7 +52,8 @@ PartMask make_mask(std::vector<int> labels, const mesh::Polygons& F, std::string
 // counts, label values, every part present, and the stored rings, blend region and fixed zone equal to the
 // ones the labels give. Throws "FILE: problem".
 PartMask read_mask(const std::filesystem::path& file, const mesh::Mesh& reference);
-PartMask parse_mask(const std::string& json_text, const std::string& source_name, const mesh::Mesh& reference);
+PartMask parse_mask(const std::string& json_text, const std::string& source_name,
+                    const mesh::Mesh& reference);
 void write_mask(const std::filesystem::path& file, const PartMask& mask);
 
 // Connected components of part d's vertices over polygon edges, sorted by mean x (right side first).

@@ -14,7 +14,8 @@ const std::array<Eigen::Vector3d, parts::kNumParts>& part_colors();
 // #V by 3 colours: sum_d weights(v, d) * colour_d, the fixed zone in dark blue.
 Eigen::MatrixXd part_vertex_colors(const parts::PartMask& mask, bool show_fixed_zone = true);
 
-void render_parts_png(const mesh::Mesh& mesh, const parts::PartMask& mask, const measure::Landmarks* landmarks,
-                      int width, int height, const std::filesystem::path& png);
+void render_parts_png(const mesh::Mesh& mesh, const parts::PartMask& mask,
+                      const measure::Landmarks* landmarks, int width, int height,
+                      const std::filesystem::path& png);
 
 }  // namespace partface::viewer

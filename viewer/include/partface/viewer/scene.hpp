@@ -28,7 +28,8 @@ MeshView make_mesh_view(const mesh::Mesh& mesh);
 void set_vertex_colors(MeshView& view, const Eigen::MatrixXd& rgb);
 
 // Small spheres at `points` (#P by 3).
-vtkSmartPointer<vtkActor> make_points_actor(const Eigen::MatrixXd& points, double radius, const Eigen::Vector3d& rgb);
+vtkSmartPointer<vtkActor> make_points_actor(const Eigen::MatrixXd& points, double radius,
+                                            const Eigen::Vector3d& rgb);
 
 enum class CameraView { front, side, three_quarter };
 CameraView camera_view_from_name(const std::string& name);

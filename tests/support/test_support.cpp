@@ -1,0 +1,111 @@
+#include "test_support.hpp"
+
+#include <unistd.h>
+#include <atomic>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "partface/core/error.hpp"
+#include "partface/data/ict.hpp"
+
+namespace fs = std::filesystem;
+
+namespace partface::test {
+
+mesh::Mesh quad_grid(int nx, int ny, double h) {
+  mesh::Mesh m;
+  m.V.resize((nx + 1) * (ny + 1), 3);
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) m.V.row(j * (nx + 1) + i) << (i - nx / 2.0) * h, j * h, 0.0;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const int a = j * (nx + 1) + i;
+      m.F.push_back({a, a + 1, a + nx + 2, a + nx + 1});
+    }
+  return m;
+}
+
+mesh::Mesh triangle_grid(int nx, int ny, double h) {
+  mesh::Mesh q = quad_grid(nx, ny, h);
+  mesh::Mesh m;
+  m.V = q.V;
+  for (const auto& p : q.F) {
+    m.F.push_back({p[0], p[1], p[2]});
+    m.F.push_back({p[0], p[2], p[3]});
+  }
+  return m;
+}
+
+mesh::Mesh uv_sphere(int rings, int sectors, double r) {
+  mesh::Mesh m;
+  std::vector<Eigen::RowVector3d> v;
+  v.emplace_back(0, 0, r);
+  for (int i = 1; i < rings; ++i) {
+    const double th = M_PI * i / rings;
+    for (int j = 0; j < sectors; ++j) {
+      const double ph = 2 * M_PI * j / sectors;
+      v.emplace_back(r * std::sin(th) * std::cos(ph), r * std::sin(th) * std::sin(ph), r * std::cos(th));
+    }
+  }
+  v.emplace_back(0, 0, -r);
+  m.V.resize(static_cast<Eigen::Index>(v.size()), 3);
+  for (std::size_t k = 0; k < v.size(); ++k) m.V.row(static_cast<Eigen::Index>(k)) = v[k];
+  auto idx = [&](int i, int j) { return 1 + (i - 1) * sectors + (j % sectors); };
+  const int south = static_cast<int>(v.size()) - 1;
+  for (int j = 0; j < sectors; ++j) m.F.push_back({0, idx(1, j), idx(1, j + 1)});
+  for (int i = 1; i < rings - 1; ++i)
+    for (int j = 0; j < sectors; ++j) {
+      m.F.push_back({idx(i, j), idx(i + 1, j), idx(i + 1, j + 1)});
+      m.F.push_back({idx(i, j), idx(i + 1, j + 1), idx(i, j + 1)});
+    }
+  for (int j = 0; j < sectors; ++j) m.F.push_back({idx(rings - 1, j), south, idx(rings - 1, j + 1)});
+  return m;
+}
+
+TempDir::TempDir() {
+  static std::atomic<int> counter{0};
+  path_ = fs::temp_directory_path() /
+          ("partface_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+  fs::remove_all(path_);
+  fs::create_directories(path_);
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  fs::remove_all(path_, ec);
+}
+
+void write_text(const fs::path& file, const std::string& text) {
+  std::ofstream out(file, std::ios::binary);
+  out << text;
+}
+
+std::string read_text(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::optional<fs::path> ict_dir() {
+  try {
+    return data::locate_ict(std::nullopt);
+  } catch (const Error&) {
+    return std::nullopt;
+  }
+}
+
+fs::path source_dir() {
+  return PARTFACE_SOURCE_DIR;
+}
+
+std::vector<fs::path> list_files(const fs::path& dir) {
+  std::vector<fs::path> out;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace partface::test

@@ -1,0 +1,53 @@
+#pragma once
+// Shared helpers for the test suites: tiny synthetic meshes made in code, temporary folders, ICT lookup.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <optional>
+#include <random>
+#include <string>
+
+#include "partface/mesh/mesh.hpp"
+
+namespace partface::test {
+
+// A flat grid of nx by ny quads in the z = 0 plane, x in [-nx/2, nx/2] (mirror-symmetric about x = 0),
+// spacing h. Vertex (i, j) has index j * (nx + 1) + i.
+mesh::Mesh quad_grid(int nx, int ny, double h = 1.0);
+
+// Same grid, each quad split into two triangles.
+mesh::Mesh triangle_grid(int nx, int ny, double h = 1.0);
+
+// An icosphere-like UV sphere of radius r (triangles), for geodesic tests.
+mesh::Mesh uv_sphere(int rings, int sectors, double r = 1.0);
+
+// A fresh empty folder under the system temp dir, removed when the object dies.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+void write_text(const std::filesystem::path& file, const std::string& text);
+std::string read_text(const std::filesystem::path& file);
+
+// The ICT data folder, or nullopt (tests that need it skip with a message).
+std::optional<std::filesystem::path> ict_dir();
+
+#define PARTFACE_REQUIRE_ICT(var)                                                                  \
+  const auto var##_opt = ::partface::test::ict_dir();                                              \
+  if (!var##_opt) GTEST_SKIP() << "the ICT-FaceKit light model not found (../shared/ict-facekit)"; \
+  const std::filesystem::path var = *var##_opt
+
+// The project's source folder (for scans/ files).
+std::filesystem::path source_dir();
+
+// Files in a folder (recursively), to check that nothing was left behind.
+std::vector<std::filesystem::path> list_files(const std::filesystem::path& dir);
+
+}  // namespace partface::test

@@ -1,0 +1,174 @@
+// io: manifests, dataset checks, atomic writes.
+#include <gtest/gtest.h>
+
+#include "partface/core/error.hpp"
+#include "partface/io/atomic_file.hpp"
+#include "partface/io/dataset.hpp"
+#include "partface/io/manifest.hpp"
+#include "partface/mesh/io.hpp"
+#include "support/test_support.hpp"
+
+using namespace partface;
+using partface::test::TempDir;
+
+namespace {
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+const char* kHead = "# partface-manifest 1\n# unit: mm\nfile,cohort,split\n";
+
+}  // namespace
+
+TEST(Manifest, ParsesEntriesRelativeToItsFolder) {
+  TempDir tmp;
+  test::write_text(tmp / "m.csv",
+                   std::string(kHead) + "a.obj,f,train\nsub/b.obj, f ,validation\n\nc.obj,m,train\n");
+  const io::Manifest m = io::read_manifest(tmp / "m.csv");
+  ASSERT_EQ(m.entries.size(), 3u);
+  EXPECT_EQ(m.entries[1].file, tmp / "sub/b.obj");
+  EXPECT_EQ(m.entries[1].cohort, "f");
+  EXPECT_EQ(m.entries[1].split, io::Split::validation);
+  EXPECT_EQ(m.entries[2].line, 7);  // 3 header lines, 2 rows, a blank line
+  EXPECT_EQ(m.cohorts(), (std::vector<std::string>{"f", "m"}));
+  EXPECT_EQ(m.counts().at("f").at("train"), 1);
+}
+
+TEST(Manifest, UnitIsReadAndUnknownUnitsRefused) {
+  TempDir tmp;
+  test::write_text(tmp / "cm.csv", "# partface-manifest 1\n# unit: cm\nfile,cohort,split\na.obj,x,train\n");
+  EXPECT_DOUBLE_EQ(io::read_manifest(tmp / "cm.csv").to_mm, 10.0);
+  test::write_text(tmp / "in.csv", "# partface-manifest 1\n# unit: inch\nfile,cohort,split\na.obj,x,train\n");
+  EXPECT_NE(error_of([&] { io::read_manifest(tmp / "in.csv"); }).find("unknown unit 'inch'"),
+            std::string::npos);
+}
+
+TEST(Manifest, BadManifestsGetOneLineNamingFileLineAndProblem) {
+  TempDir tmp;
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"", "empty manifest"},
+      {"file,cohort,split\na.obj,x,train\n", "not a PartFace manifest"},
+      {"# partface-manifest 2\nfile,cohort,split\na.obj,x,train\n", "unsupported manifest version '2'"},
+      {"# partface-manifest 1\nname,group\n", ":2: header must be 'file,cohort,split'"},
+      {std::string(kHead) + "a.obj,x,test\n", ":4: unknown split 'test'"},
+      {std::string(kHead) + "a.obj,x,train\nb.obj,x,train\na.obj,x,validation\n",
+       ":6: duplicate entry 'a.obj'"},
+      {std::string(kHead) + "a.obj,x\n", ":4: expected 3 fields"},
+      {std::string(kHead) + "a.obj,,train\n", ":4: empty cohort"},
+      {std::string(kHead), "lists no meshes"},
+  };
+  for (std::size_t k = 0; k < cases.size(); ++k) {
+    const auto file = tmp / ("m" + std::to_string(k) + ".csv");
+    test::write_text(file, cases[k].first);
+    const std::string msg = error_of([&] { io::read_manifest(file); });
+    EXPECT_NE(msg.find(file.string()), std::string::npos) << msg;
+    EXPECT_NE(msg.find(cases[k].second), std::string::npos) << "case " << k << ": " << msg;
+  }
+  EXPECT_NE(error_of([&] { io::read_manifest(tmp / "nope.csv"); }).find("file not found"), std::string::npos);
+}
+
+TEST(Manifest, ModelSplitsNeedValidationAndEnoughTrainFaces) {
+  TempDir tmp;
+  test::write_text(tmp / "m.csv",
+                   std::string(kHead) + "a.obj,x,train\nb.obj,x,train\nc.obj,y,train\nd.obj,y,validation\n");
+  const auto m = io::read_manifest(tmp / "m.csv");
+  EXPECT_NE(error_of([&] { io::require_model_splits(m, 1); }).find("cohort 'x' has no validation faces"),
+            std::string::npos);
+  test::write_text(tmp / "n.csv", std::string(kHead) + "a.obj,x,train\nb.obj,x,validation\n");
+  const auto n = io::read_manifest(tmp / "n.csv");
+  EXPECT_NE(
+      error_of([&] { io::require_model_splits(n, 5); }).find("has 1 train faces, fewer than the 5 needed"),
+      std::string::npos);
+  EXPECT_NO_THROW(io::require_model_splits(n, 1));
+}
+
+TEST(Manifest, WriteThenReadRoundTrips) {
+  TempDir tmp;
+  io::Manifest m;
+  m.unit = "mm";
+  m.entries.push_back({tmp / "faces/a.obj", "ict", io::Split::train, 0});
+  m.entries.push_back({tmp / "faces/b.obj", "ict", io::Split::validation, 0});
+  io::write_manifest(tmp / "manifest.csv", m);
+  EXPECT_NE(test::read_text(tmp / "manifest.csv").find("faces/a.obj,ict,train"), std::string::npos);
+  const auto r = io::read_manifest(tmp / "manifest.csv");
+  ASSERT_EQ(r.entries.size(), 2u);
+  EXPECT_EQ(r.entries[1].file, tmp / "faces/b.obj");
+}
+
+TEST(Dataset, CheckReportsEveryBadMeshOnce) {
+  TempDir tmp;
+  const mesh::Mesh good = test::quad_grid(3, 3);
+  mesh::write_mesh(tmp / "a.obj", good);
+  mesh::write_mesh(tmp / "b.obj", good);
+  mesh::write_mesh(tmp / "fewer.obj", test::quad_grid(3, 2));
+  // The same surface with vertices 5 and 6 renumbered: same counts, different polygons.
+  mesh::Mesh rewired = good;
+  for (auto& p : rewired.F)
+    for (int& v : p) v = v == 5 ? 6 : (v == 6 ? 5 : v);
+  rewired.V.row(5) = good.V.row(6);
+  rewired.V.row(6) = good.V.row(5);
+  mesh::write_mesh(tmp / "rewired.obj", rewired);
+  mesh::Mesh flat = good;
+  flat.V.row(5) = flat.V.row(4);
+  flat.V.row(9) = flat.V.row(4);
+  flat.V.row(8) = flat.V.row(4);
+  mesh::write_mesh(tmp / "flat.obj", flat);
+  test::write_text(tmp / "nan.obj", "v 0 0 0\nv nan 0 0\n");
+  test::write_text(tmp / "m.csv",
+                   std::string(kHead) +
+                       "a.obj,x,train\nb.obj,x,validation\nfewer.obj,x,train\nrewired.obj,x,train\n"
+                       "flat.obj,x,train\nnan.obj,x,train\nmissing.obj,x,train\n");
+  const auto report = io::check_dataset(io::read_manifest(tmp / "m.csv"), std::nullopt, true);
+  EXPECT_EQ(report.meshes_ok, 2);
+  ASSERT_EQ(report.problems.size(), 5u);
+  auto problem_of = [&](const std::string& name) {
+    for (const auto& p : report.problems)
+      if (p.file == (tmp / name).string()) return p.problem;
+    return std::string("<none>");
+  };
+  EXPECT_EQ(problem_of("fewer.obj"), "vertex count 12, expected 16");
+  EXPECT_NE(problem_of("rewired.obj").find("polygon 0 is (0 1 6 4), expected (0 1 5 4)"), std::string::npos);
+  EXPECT_NE(problem_of("flat.obj").find("zero-area polygon 3"), std::string::npos);
+  EXPECT_NE(problem_of("nan.obj").find("NaN or Inf coordinate at vertex 1"), std::string::npos);
+  EXPECT_EQ(problem_of("missing.obj"), "file not found");
+  EXPECT_DOUBLE_EQ(report.bbox_max(0), 1.5);
+}
+
+TEST(Dataset, LoadFacesConvertsUnitsAndThrowsOnBadMesh) {
+  TempDir tmp;
+  mesh::write_mesh(tmp / "a.obj", test::quad_grid(2, 2));
+  test::write_text(tmp / "m.csv", "# partface-manifest 1\n# unit: cm\nfile,cohort,split\na.obj,x,train\n");
+  const auto m = io::read_manifest(tmp / "m.csv");
+  const auto ref = io::read_reference(m);
+  const auto faces = io::load_faces(m, ref, true);
+  ASSERT_EQ(faces.size(), 1u);
+  EXPECT_DOUBLE_EQ(faces[0](8, 1), 20.0);  // 2 cm
+  EXPECT_NE(error_of([&] { io::load_faces(m, test::quad_grid(3, 3), true); }).find("a.obj: vertex count 9"),
+            std::string::npos);
+}
+
+TEST(AtomicFile, ExceptionLeavesNoFileAndKeepsTheOldOne) {
+  TempDir tmp;
+  io::write_text_atomically(tmp / "out.txt", "old");
+  EXPECT_THROW(io::write_atomically(tmp / "out.txt",
+                                    [](const std::filesystem::path& t) {
+                                      test::write_text(t, "half");
+                                      throw Error("disk on fire");
+                                    }),
+               Error);
+  EXPECT_EQ(test::read_text(tmp / "out.txt"), "old");
+  EXPECT_EQ(test::list_files(tmp.path()).size(), 1u);
+  // A folder that is a file cannot hold output.
+  test::write_text(tmp / "plain", "x");
+  const std::string msg = error_of([&] { io::write_text_atomically(tmp / "plain" / "out.txt", "x"); });
+  EXPECT_NE(msg.find("cannot write"), std::string::npos) << msg;
+  EXPECT_NE(
+      error_of([&] { io::ensure_writable_dir(tmp / "plain" / "sub"); }).find("cannot create output folder"),
+      std::string::npos);
+}

@@ -1,0 +1,185 @@
+// mesh: IO (OpenMesh), topology, geometry.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "partface/core/error.hpp"
+#include "partface/mesh/geometry.hpp"
+#include "partface/mesh/io.hpp"
+#include "partface/mesh/topology.hpp"
+#include "support/test_support.hpp"
+
+using namespace partface;
+using namespace partface::mesh;
+using partface::test::TempDir;
+
+namespace {
+
+// Expects f() to throw partface::Error whose message contains every fragment.
+template <typename F>
+void expect_error(F f, std::initializer_list<std::string> fragments) {
+  try {
+    f();
+    FAIL() << "expected partface::Error";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    for (const auto& frag : fragments) EXPECT_NE(msg.find(frag), std::string::npos) << "message: " << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << "one line: " << msg;
+  }
+}
+
+}  // namespace
+
+TEST(MeshIo, ObjAndPlyRoundTripKeepOrderAndValues) {
+  TempDir tmp;
+  Mesh m = test::quad_grid(3, 2, 0.5);
+  m.V(4, 2) = 0.123456789;
+  for (const char* name : {"grid.obj", "grid.ply"}) {
+    write_mesh(tmp / name, m);
+    const Mesh r = read_mesh(tmp / name);
+    ASSERT_EQ(r.num_vertices(), m.num_vertices()) << name;
+    EXPECT_EQ(r.F, m.F) << name;
+    EXPECT_LT((r.V - m.V).cwiseAbs().maxCoeff(), 1e-6) << name;
+  }
+}
+
+TEST(MeshIo, ReadsOff) {
+  TempDir tmp;
+  test::write_text(tmp / "t.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n");
+  const Mesh m = read_mesh(tmp / "t.off");
+  EXPECT_EQ(m.num_vertices(), 4);
+  ASSERT_EQ(m.num_polygons(), 2);
+  EXPECT_EQ(m.F[1], (Polygon{0, 2, 3}));
+}
+
+TEST(MeshIo, FailuresNameTheFileAndTheProblem) {
+  TempDir tmp;
+  expect_error([&] { read_mesh(tmp / "missing.obj"); }, {"missing.obj", "file not found"});
+  test::write_text(tmp / "empty.obj", "");
+  expect_error([&] { read_mesh(tmp / "empty.obj"); }, {"empty.obj", "empty file"});
+  test::write_text(tmp / "nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n");
+  expect_error([&] { read_mesh(tmp / "nan.obj"); }, {"nan.obj", "NaN or Inf", "vertex 1"});
+  test::write_text(tmp / "inf.obj", "v 0 0 0\nv 1 0 0\nv 0 inf 0\nf 1 2 3\n");
+  expect_error([&] { read_mesh(tmp / "inf.obj"); }, {"inf.obj", "vertex 2"});
+  test::write_text(tmp / "bad.obj", "v 0 zero 0\n");
+  expect_error([&] { read_mesh(tmp / "bad.obj"); }, {"bad.obj", "malformed coordinate"});
+  test::write_text(tmp / "comments.obj", "# nothing here\n");
+  expect_error([&] { read_mesh(tmp / "comments.obj"); }, {"comments.obj", "no vertices"});
+  test::write_text(tmp / "mesh.stl", "solid x\n");
+  expect_error([&] { read_mesh(tmp / "mesh.stl"); }, {"mesh.stl", "unsupported mesh format"});
+  expect_error([&] { read_mesh(tmp.path()); }, {"folder"});
+}
+
+TEST(MeshIo, FailedWriteLeavesNothingBehind) {
+  TempDir tmp;
+  Mesh m = test::quad_grid(2, 2);
+  expect_error([&] { write_mesh(tmp / "no_such_dir" / "x.obj", m); }, {"x.obj", "does not exist"});
+  m.F.push_back({0, 1, 99});
+  expect_error([&] { write_mesh(tmp / "x.obj", m); }, {"x.obj", "out-of-range"});
+  expect_error([&] { write_mesh(tmp / "x.stl", test::quad_grid(2, 2)); }, {"unsupported output format"});
+  EXPECT_TRUE(test::list_files(tmp.path()).empty());
+}
+
+TEST(Topology, AdjacencyRingsAndComponents) {
+  const Mesh m = test::quad_grid(4, 4);  // 5 x 5 vertices
+  const auto adj = vertex_adjacency(m.F, m.num_vertices());
+  EXPECT_EQ(adj[12].size(), 4u);  // centre vertex: 4 edge neighbours
+  const auto padj = polygon_adjacency(m.F, m.num_vertices());
+  EXPECT_EQ(padj[12].size(), 8u);  // plus 4 diagonals
+  const auto hops = hop_distance(adj, {0});
+  EXPECT_EQ(hops[24], 8);  // Manhattan distance across the grid
+  EXPECT_EQ(hops[6], 2);
+  const auto limited = hop_distance(adj, {0}, 2);
+  EXPECT_EQ(limited[24], -1);
+  EXPECT_EQ(limited[2], 2);
+  std::vector<char> in(25, 0);
+  for (int v : {0, 1, 5, 18, 19, 23, 24}) in[v] = 1;
+  const auto comps = connected_components(adj, in);
+  ASSERT_EQ(comps.size(), 2u);
+  EXPECT_EQ(comps[0], (std::vector<int>{0, 1, 5}));
+  EXPECT_EQ(comps[1], (std::vector<int>{18, 19, 23, 24}));
+}
+
+TEST(Topology, EdgePathDistanceRespectsAllowedSet) {
+  const Mesh m = test::quad_grid(4, 1, 2.0);  // 5 x 2 vertices, spacing 2
+  const auto adj = vertex_adjacency(m.F, m.num_vertices());
+  const auto d = edge_path_distance(m.V, adj, {0});
+  EXPECT_DOUBLE_EQ(d[4], 8.0);
+  std::vector<char> allowed(10, 1);
+  allowed[2] = 0;  // force a detour through the second row
+  const auto d2 = edge_path_distance(m.V, adj, {0}, &allowed);
+  EXPECT_DOUBLE_EQ(d2[4], 12.0);
+}
+
+TEST(Topology, BoundaryLoopsOfGridAndAnnulus) {
+  EXPECT_EQ(boundary_loops(test::quad_grid(3, 3).F, 16).size(), 1u);
+  EXPECT_EQ(boundary_loops(test::quad_grid(3, 3).F, 16)[0].size(), 12u);
+  // Remove the centre quad of a 3x3 grid: an annulus has two loops.
+  Mesh a = test::quad_grid(3, 3);
+  a.F.erase(a.F.begin() + 4);
+  const auto loops = boundary_loops(a.F, a.num_vertices());
+  ASSERT_EQ(loops.size(), 2u);
+  EXPECT_EQ(std::min(loops[0].size(), loops[1].size()), 4u);
+  EXPECT_EQ(boundary_loops(test::uv_sphere(6, 8).F, test::uv_sphere(6, 8).num_vertices()).size(), 0u);
+}
+
+TEST(Topology, TriangulateSplitsQuadsAlongShorterDiagonal) {
+  Mesh m;
+  m.V.resize(4, 3);
+  m.V << 0, 0, 0, 3, 0, 0, 3.2, 1, 0, 0, 1, 0;  // diagonal 0-2 is longer than 1-3
+  m.F = {{0, 1, 2, 3}};
+  const Triangles T = triangulate(m.F, m.V);
+  ASSERT_EQ(T.rows(), 2);
+  for (int t = 0; t < 2; ++t) {
+    const bool has0 = (T.row(t).array() == 0).any(), has2 = (T.row(t).array() == 2).any();
+    EXPECT_FALSE(has0 && has2) << "split along the longer diagonal 0-2";
+  }
+}
+
+TEST(Topology, DifferenceNamesWhatDiffers) {
+  const Mesh a = test::quad_grid(3, 3);
+  EXPECT_FALSE(topology_difference(a, a).has_value());
+  Mesh b = a;
+  b.V.conservativeResize(b.V.rows() - 1, 3);
+  EXPECT_EQ(*topology_difference(a, b), "vertex count 15, expected 16");
+  Mesh c = a;
+  c.F[4] = {5, 6, 10, 11};
+  EXPECT_NE(topology_difference(a, c)->find("polygon 4 is (5 6 10 11), expected (5 6 10 9)"),
+            std::string::npos);
+  Mesh d = a;
+  d.F.pop_back();
+  EXPECT_EQ(*topology_difference(a, d), "polygon count 8, expected 9");
+}
+
+TEST(Topology, DegeneratePolygonsAreFound) {
+  Mesh m = test::quad_grid(2, 2);
+  EXPECT_TRUE(degenerate_polygons(m).empty());
+  m.V.row(m.F[3][2]) = m.V.row(m.F[3][1]);  // collapse an edge
+  m.V.row(m.F[3][3]) = m.V.row(m.F[3][0]);
+  EXPECT_EQ(degenerate_polygons(m), (std::vector<int>{3}));
+}
+
+TEST(Geometry, NormalsMirrorAndNearest) {
+  const Mesh g = test::quad_grid(4, 3);
+  const Vertices N = vertex_normals(g);
+  for (Eigen::Index i = 0; i < N.rows(); ++i) EXPECT_NEAR(N(i, 2), 1.0, 1e-12);
+  const auto mirror = mirror_map(g.V);
+  for (int v = 0; v < g.num_vertices(); ++v) {
+    EXPECT_NEAR(g.V(mirror[v], 0), -g.V(v, 0), 1e-12);
+    EXPECT_EQ(mirror[mirror[v]], v);
+  }
+  Vertices q(2, 3);
+  q << 0.9, 0.1, 0.3, -2.0, 3.0, -1.0;
+  const auto nn = nearest_vertices(g.V, q);
+  EXPECT_EQ(g.V.row(nn[0]), Eigen::RowVector3d(1, 0, 0));
+  EXPECT_EQ(g.V.row(nn[1]), Eigen::RowVector3d(-2, 3, 0));
+}
+
+TEST(Mesh, FlattenIsTheInverseOfUnflatten) {
+  const Mesh g = test::quad_grid(2, 1);
+  const Eigen::VectorXd x = flatten(g.V);
+  EXPECT_EQ(x(3), g.V(1, 0));
+  EXPECT_EQ(x(5), g.V(1, 2));
+  EXPECT_EQ(unflatten(x), g.V);
+}

@@ -1,0 +1,249 @@
+// parts: zones from labels (rings, beta, blend region, fixed zone, PCA domains), the mask file, the ICT mask.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <set>
+
+#include "partface/core/error.hpp"
+#include "partface/data/ict.hpp"
+#include "partface/measure/landmarks.hpp"
+#include "partface/mesh/geometry.hpp"
+#include "partface/mesh/topology.hpp"
+#include "partface/parts/mask.hpp"
+#include "support/test_support.hpp"
+
+using namespace partface;
+using partface::test::TempDir;
+using parts::Part;
+
+namespace {
+
+constexpr int kN = 14;  // grid of 14 x 14 quads, 15 x 15 vertices
+int vid(int i, int j) {
+  return j * (kN + 1) + i;
+}
+
+// Nose = the 2 x 2 vertex block at (6..7, 6..7); eyes = one vertex at (1, 1); ears (1, 13); mouth (13, 1).
+std::vector<int> grid_labels() {
+  std::vector<int> labels((kN + 1) * (kN + 1), static_cast<int>(Part::mask));
+  for (int i : {6, 7})
+    for (int j : {6, 7}) labels[vid(i, j)] = static_cast<int>(Part::nose);
+  labels[vid(1, 1)] = static_cast<int>(Part::eyes);
+  labels[vid(1, 13)] = static_cast<int>(Part::ears);
+  labels[vid(13, 1)] = static_cast<int>(Part::mouth);
+  return labels;
+}
+
+// Manhattan distance from (i, j) to the nose block.
+int block_distance(int i, int j) {
+  const int di = i < 6 ? 6 - i : (i > 7 ? i - 7 : 0);
+  const int dj = j < 6 ? 6 - j : (j > 7 ? j - 7 : 0);
+  return di + dj;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Zones, RingsAreHopDistancesOutsideThePart) {
+  const mesh::Mesh g = test::quad_grid(kN, kN);
+  const parts::Zones z = parts::compute_zones(grid_labels(), g.F);
+  const int nose = static_cast<int>(Part::nose);
+  EXPECT_EQ(z.members[nose].size(), 4u);
+  for (int r = 1; r <= 3; ++r) {
+    EXPECT_EQ(z.rings[nose][r - 1].size(), static_cast<std::size_t>(4 + 4 * r)) << "ring " << r;
+    for (int v : z.rings[nose][r - 1]) EXPECT_EQ(block_distance(v % (kN + 1), v / (kN + 1)), r);
+  }
+}
+
+TEST(Zones, BetaFollowsTheDefinitionAndWeightsSumToOne) {
+  const mesh::Mesh g = test::quad_grid(kN, kN);
+  const parts::Zones z = parts::compute_zones(grid_labels(), g.F);
+  const int nose = static_cast<int>(Part::nose), mask = static_cast<int>(Part::mask);
+  for (int j = 0; j <= kN; ++j)
+    for (int i = 0; i <= kN; ++i) {
+      const int d = block_distance(i, j);
+      const double expected = d == 0 ? 1.0 : (d <= 3 ? parts::kRingBeta[d - 1] : 0.0);
+      EXPECT_DOUBLE_EQ(z.beta(vid(i, j), nose), expected) << i << "," << j;
+    }
+  // Inside the nose the mask reaches in with its ring-1 weight ("outward" for the mask is into the parts).
+  EXPECT_DOUBLE_EQ(z.beta(vid(6, 6), mask), 0.75);
+  EXPECT_NEAR(z.weights(vid(6, 6), nose), 1.0 / 1.75, 1e-12);
+  EXPECT_NEAR(z.weights(vid(5, 6), nose), 0.75 / 1.75, 1e-12);
+  for (Eigen::Index v = 0; v < z.weights.rows(); ++v) EXPECT_NEAR(z.weights.row(v).sum(), 1.0, 1e-12);
+}
+
+TEST(Zones, BlendRegionFixedZoneAndPcaDomain) {
+  const mesh::Mesh g = test::quad_grid(kN, kN);
+  const parts::Zones z = parts::compute_zones(grid_labels(), g.F);
+  const std::set<int> omega(z.blend_region.begin(), z.blend_region.end());
+  // Omega holds each part and its rings 1-3, nothing else.
+  for (int j = 0; j <= kN; ++j)
+    for (int i = 0; i <= kN; ++i) {
+      const bool near_part = block_distance(i, j) <= 3 || std::abs(i - 1) + std::abs(j - 1) <= 3 ||
+                             std::abs(i - 1) + std::abs(j - 13) <= 3 ||
+                             std::abs(i - 13) + std::abs(j - 1) <= 3;
+      EXPECT_EQ(omega.count(vid(i, j)) == 1, near_part) << i << "," << j;
+    }
+  // Fixed zone: outside Omega, sharing a quad with Omega; ring 4 of the nose is in it, ring 6 is not.
+  const std::set<int> fixed(z.fixed_zone.begin(), z.fixed_zone.end());
+  for (int v : z.fixed_zone) {
+    EXPECT_EQ(omega.count(v), 0u);
+    bool touches = false;
+    for (const auto& p : g.F) {
+      const bool has_v = std::find(p.begin(), p.end(), v) != p.end();
+      for (int w : p) touches |= has_v && omega.count(w);
+    }
+    EXPECT_TRUE(touches) << v;
+  }
+  EXPECT_EQ(fixed.count(vid(2, 6)), 1u);  // distance 4 from the block
+  EXPECT_EQ(fixed.count(vid(4, 4)), 1u);  // distance 4, diagonal corner
+  EXPECT_EQ(fixed.count(vid(1, 6)), 0u);  // distance 5 from the block and from the eye
+  // Nose PCA domain: part, rings, and their polygon neighbours (distance <= 4, plus quad diagonals).
+  const int nose = static_cast<int>(Part::nose);
+  const std::set<int> dom(z.pca_domain[nose].begin(), z.pca_domain[nose].end());
+  for (int j = 0; j <= kN; ++j)
+    for (int i = 0; i <= kN; ++i) {
+      if (block_distance(i, j) <= 4) EXPECT_EQ(dom.count(vid(i, j)), 1u) << i << "," << j;
+      if (block_distance(i, j) >= 6) EXPECT_EQ(dom.count(vid(i, j)), 0u) << i << "," << j;
+    }
+  // The mask's domain is the whole mask plus its rings into the parts: here every vertex.
+  EXPECT_EQ(z.pca_domain[static_cast<int>(Part::mask)].size(), static_cast<std::size_t>(g.num_vertices()));
+}
+
+TEST(MaskFile, RoundTripAndEveryCorruptionIsRefused) {
+  TempDir tmp;
+  const mesh::Mesh g = test::quad_grid(kN, kN);
+  const parts::PartMask m = parts::make_mask(grid_labels(), g.F, "test grid");
+  parts::write_mask(tmp / "mask.json", m);
+  const parts::PartMask r = parts::read_mask(tmp / "mask.json", g);
+  EXPECT_EQ(r.labels, m.labels);
+  EXPECT_EQ(r.zones.fixed_zone, m.zones.fixed_zone);
+  EXPECT_EQ(r.generator, "test grid");
+
+  const nlohmann::json good = nlohmann::json::parse(test::read_text(tmp / "mask.json"));
+  auto refused = [&](const std::function<void(nlohmann::json&)>& edit, const std::string& fragment) {
+    nlohmann::json j = good;
+    edit(j);
+    const auto file = tmp / "bad.json";
+    test::write_text(file, j.dump());
+    const std::string msg = error_of([&] { parts::read_mask(file, g); });
+    EXPECT_NE(msg.find(file.string()), std::string::npos) << msg;
+    EXPECT_NE(msg.find(fragment), std::string::npos) << msg;
+  };
+  refused([](auto& j) { j["version"] = 2; }, "unsupported mask file version 2");
+  refused([](auto& j) { j.erase("version"); }, "missing \"version\"");
+  refused([](auto& j) { j["format"] = "other"; }, "not a PartFace mask file");
+  refused([](auto& j) { j["labels"][3] = 9; }, "vertex 3 has unknown label 9");
+  refused([](auto& j) { j["parts"][1] = "snout"; }, "unknown part 'snout'");
+  refused(
+      [](auto& j) {
+        for (auto& l : j["labels"])
+          if (l == 2) l = 4;
+      },
+      "part 'mouth' has no vertex");
+  refused([](auto& j) { j["zones"]["rings"]["nose"][0].push_back(100000); },
+          "ring vertex 100000 is out of range");
+  refused([](auto& j) { j["zones"]["rings"]["nose"][1].erase(0); },
+          "ring 2 of nose does not follow from the labels");
+  refused([](auto& j) { j["zones"]["fixed_zone"].erase(0); }, "fixed zone does not follow");
+  refused([](auto& j) { j["vertex_count"] = 7; }, "mask is for 7 vertices");
+  refused([](auto& j) { j["labels"].erase(0); }, "\"labels\" has 224 entries");
+  test::write_text(tmp / "trunc.json", test::read_text(tmp / "mask.json").substr(0, 100));
+  EXPECT_NE(error_of([&] { parts::read_mask(tmp / "trunc.json", g); }).find("not valid JSON"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { parts::part_from_name("chin"); }).find("unknown part 'chin'"), std::string::npos);
+}
+
+// ---- The committed ICT mask (scans/ict/mask.json) ----
+
+class IctMask : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto dir = test::ict_dir();
+    if (!dir) GTEST_SKIP() << "the ICT-FaceKit light model not found";
+    neutral_ = data::load_ict_neutral(*dir);
+    mask_ = parts::read_mask(test::source_dir() / "scans/ict/mask.json", neutral_);
+    landmarks_ = measure::read_landmarks(test::source_dir() / "scans/ict/landmarks.json");
+  }
+  bool in_part(const std::string& landmark, Part p) const {
+    for (int v : landmarks_.at(landmark).vertices)
+      if (mask_.labels[v] != static_cast<int>(p)) return false;
+    return true;
+  }
+  mesh::Mesh neutral_;
+  parts::PartMask mask_;
+  measure::Landmarks landmarks_;
+};
+
+TEST_F(IctMask, EveryVertexHasExactlyOneLabelAndComponentsAreConnected) {
+  ASSERT_EQ(mask_.labels.size(), static_cast<std::size_t>(data::kIctSkinVertices));
+  std::size_t total = 0;
+  for (int d = 0; d < parts::kNumParts; ++d) total += mask_.zones.members[d].size();
+  EXPECT_EQ(total, mask_.labels.size());
+  const std::array<std::size_t, 5> expected_components = {2, 1, 1, 2, 1};
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const auto comps = parts::part_components(mask_, neutral_, static_cast<Part>(d));
+    EXPECT_EQ(comps.size(), expected_components[d]) << parts::part_names()[d];
+    if (comps.size() == 2) {  // a right (x < 0) and a left (x > 0) component
+      for (int v : comps[0]) EXPECT_LT(neutral_.V(v, 0), 0.0);
+      for (int v : comps[1]) EXPECT_GT(neutral_.V(v, 0), 0.0);
+    }
+  }
+}
+
+TEST_F(IctMask, LeftAndRightMirrorEachOther) {
+  const auto mirror = mesh::mirror_map(neutral_.V);
+  int agree = 0;
+  for (std::size_t v = 0; v < mask_.labels.size(); ++v) agree += mask_.labels[v] == mask_.labels[mirror[v]];
+  EXPECT_GE(static_cast<double>(agree) / mask_.labels.size(), 0.95);
+}
+
+TEST_F(IctMask, PartsAreAtLeastFourMaskRingsApart) {
+  const auto adj = mesh::vertex_adjacency(neutral_.F, neutral_.num_vertices());
+  for (int a = 0; a < parts::kNumBlendParts; ++a) {
+    const auto hops = mesh::hop_distance(adj, mask_.zones.members[a]);
+    for (int b = 0; b < parts::kNumBlendParts; ++b) {
+      if (a == b) continue;
+      int closest = 1 << 30;
+      for (int v : mask_.zones.members[b]) closest = std::min(closest, hops[v]);
+      EXPECT_GE(closest, 5) << parts::part_names()[a] << " vs " << parts::part_names()[b];
+    }
+  }
+}
+
+TEST_F(IctMask, RingsAndBetaMatchTheDefinition) {
+  const auto adj = mesh::vertex_adjacency(neutral_.F, neutral_.num_vertices());
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const auto hops = mesh::hop_distance(adj, mask_.zones.members[d]);
+    for (int r = 0; r < 3; ++r) {
+      EXPECT_FALSE(mask_.zones.rings[d][r].empty());
+      for (int v : mask_.zones.rings[d][r]) {
+        ASSERT_EQ(hops[v], r + 1);
+        EXPECT_DOUBLE_EQ(mask_.zones.beta(v, d), parts::kRingBeta[r]);
+      }
+    }
+  }
+  // The blend region is about 6,000 unknowns on this head (METHOD §5).
+  EXPECT_GT(mask_.zones.blend_region.size(), 4000u);
+  EXPECT_LT(mask_.zones.blend_region.size(), 8000u);
+}
+
+TEST_F(IctMask, PartsCoverTheirLandmarks) {
+  for (const char* l : {"prn", "al_r", "al_l", "sn"}) EXPECT_TRUE(in_part(l, Part::nose)) << l;
+  for (const char* l : {"ch_r", "ch_l", "sto", "cph_r", "cph_l"}) EXPECT_TRUE(in_part(l, Part::mouth)) << l;
+  for (const char* l : {"sa_r", "sa_l", "sba_r", "sba_l", "t_r", "t_l"})
+    EXPECT_TRUE(in_part(l, Part::ears)) << l;
+  for (const char* l : {"en_r", "en_l", "ex_r", "ex_l", "p_r", "p_l"})
+    EXPECT_TRUE(in_part(l, Part::eyes)) << l;
+  for (const char* l : {"gn", "tr", "zy_r", "zy_l", "go_r", "go_l"}) EXPECT_TRUE(in_part(l, Part::mask)) << l;
+}
