@@ -14,12 +14,20 @@ add_library(partface_core
   src/annotate/ict_rules.cpp
   src/annotate/grow_mask.cpp
   src/parts/mask.cpp
+  src/pca/align.cpp
+  src/pca/pca.cpp
+  src/blend/laplacian.cpp
+  src/blend/blender.cpp
+  src/model/geometric_error.cpp
+  src/model/part_model.cpp
+  src/select/eigen_selection.cpp
 )
 add_library(partface::core ALIAS partface_core)
 target_compile_features(partface_core PUBLIC cxx_std_17)
+find_package(Threads REQUIRED)
 target_include_directories(partface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(partface_core
-  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE OpenMeshCore)
 target_compile_definitions(partface_core PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_options(partface_core PRIVATE -Wall -Wextra)

@@ -96,11 +96,11 @@ TEST(Cli, SampleIctIsSeededAndWritesAManifest) {
     const fs::path rel = fs::relative(f, tmp / "a");
     EXPECT_EQ(test::read_text(f), test::read_text(tmp / "b" / rel)) << rel;
   }
-  EXPECT_NE(test::read_text(tmp / "a/faces/train_000.obj"), test::read_text(tmp / "c/faces/train_000.obj"));
+  EXPECT_NE(test::read_text(tmp / "a/faces/train_000.ply"), test::read_text(tmp / "c/faces/train_000.ply"));
   EXPECT_EQ(test::read_text(tmp / "a/manifest.csv"),
-            "# partface-manifest 1\n# unit: mm\nfile,cohort,split\nfaces/train_000.obj,ict,train\n"
-            "faces/train_001.obj,ict,train\nfaces/train_002.obj,ict,train\nfaces/"
-            "validation_000.obj,ict,validation\n");
+            "# partface-manifest 1\n# unit: mm\nfile,cohort,split\nfaces/train_000.ply,ict,train\n"
+            "faces/train_001.ply,ict,train\nfaces/train_002.ply,ict,train\nfaces/"
+            "validation_000.ply,ict,validation\n");
   // The faces are in mm and pass the check.
   const CmdResult check = run("check -q " + (tmp / "a/manifest.csv").string() + " --mask " +
                               (test::source_dir() / "scans/ict/mask.json").string());

@@ -70,7 +70,7 @@ int run_check(const CheckArgs& a) {
 }
 
 struct SampleArgs {
-  std::string ict, out = "data/ict", format = "obj";
+  std::string ict, out = "data/ict", format = "ply";
   int train = 135, validation = 19;
   std::uint64_t seed = 1;
   bool quiet = false;
@@ -146,7 +146,7 @@ void add_data_commands(CLI::App& app) {
   sample->add_option("--validation", sample_args->validation, "Number of validation faces")
       ->capture_default_str();
   sample->add_option("--seed", sample_args->seed, "Random seed")->capture_default_str();
-  sample->add_option("--format", sample_args->format, "Mesh format: obj or ply")->capture_default_str();
+  sample->add_option("--format", sample_args->format, "Mesh format: ply (binary, fast to read) or obj")->capture_default_str();
   sample->add_flag("--quiet,-q", sample_args->quiet, "No progress output");
   sample->callback([sample_args] { run_sample(*sample_args); });
 }

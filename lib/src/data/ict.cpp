@@ -7,6 +7,7 @@
 
 #include "partface/core/error.hpp"
 #include "partface/core/progress.hpp"
+#include "partface/core/random.hpp"
 #include "partface/mesh/io.hpp"
 
 namespace fs = std::filesystem;
@@ -57,18 +58,6 @@ mesh::Mesh read_skin(const fs::path& file) {
   }
   m.V *= kIctUnitToMm;
   return m;
-}
-
-std::uint64_t splitmix64(std::uint64_t& state) {
-  std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31);
-}
-
-double uniform01(std::uint64_t& state) {
-  // 53 random bits in (0, 1].
-  return (static_cast<double>(splitmix64(state) >> 11) + 1.0) * (1.0 / 9007199254740992.0);
 }
 
 }  // namespace
@@ -131,11 +120,11 @@ IctModel load_ict(const fs::path& dir, bool quiet) {
 }
 
 Eigen::MatrixXd sample_identity_weights(int count, int modes, std::uint64_t seed) {
-  std::uint64_t state = seed;
+  SplitMix64 rng(seed);
   Eigen::MatrixXd W(count, modes);
   for (int i = 0; i < count; ++i) {
     for (int k = 0; k < modes; k += 2) {
-      const double u1 = uniform01(state), u2 = uniform01(state);
+      const double u1 = rng.uniform01(), u2 = rng.uniform01();
       const double r = std::sqrt(-2.0 * std::log(u1));
       W(i, k) = r * std::cos(2.0 * M_PI * u2);
       if (k + 1 < modes) W(i, k + 1) = r * std::sin(2.0 * M_PI * u2);

@@ -39,18 +39,14 @@ class OmLogCapture {
   OmLogCapture() {
     omerr().disconnect(std::cerr);
     omlog().disconnect(std::cerr);
-    omout().disconnect(std::cout);
     omerr().connect(captured_);
     omlog().connect(captured_);
-    omout().connect(captured_);
   }
   ~OmLogCapture() {
     omerr().disconnect(captured_);
     omlog().disconnect(captured_);
-    omout().disconnect(captured_);
     omerr().connect(std::cerr);
     omlog().connect(std::cerr);
-    omout().connect(std::cout);
   }
   std::string text() const { return captured_.str(); }
 

@@ -1,0 +1,73 @@
+#pragma once
+// The part-based 3DMM (§4): one PCA per part over its PCA domain, a count of eigenvectors in use per part,
+// and the blend that joins the part reconstructions into one face (§5).
+#include <array>
+#include <string>
+#include <vector>
+
+#include "partface/blend/blender.hpp"
+#include "partface/pca/pca.hpp"
+
+namespace partface::model {
+
+using PartWeights = std::array<Eigen::VectorXd, parts::kNumParts>;  // b_d per part
+
+struct PartModel {
+  std::string cohort;
+  mesh::Mesh reference;  // the aligned train mean (#V by 3, mm) and the template polygons
+  parts::PartMask mask;
+  std::array<pca::PcaBasis, parts::kNumParts> parts;
+  std::array<int, parts::kNumParts> selected{};  // eigenvectors in use per part (k_d)
+  int train_count = 0;
+};
+
+// Fits every part's PCA on aligned train faces; `selected` starts at every eigenvector.
+PartModel fit_part_model(const std::vector<mesh::Vertices>& aligned_train, const mesh::Mesh& reference,
+                         const parts::PartMask& mask, const std::string& cohort);
+
+// Every part's full projection b_d = P_d^T (S_d - mean_d) (all eigenvectors; truncate to use fewer).
+PartWeights project_face(const PartModel& model, const mesh::Vertices& aligned_face);
+
+// The first counts[d] entries of each b_d (counts = model.selected when empty).
+PartWeights truncate(const PartWeights& b, const std::array<int, parts::kNumParts>& counts);
+
+// Part reconstructions (Eq. 1) as full #V by 3 matrices (rows outside each domain copy the reference).
+blend::PartPositions part_positions(const PartModel& model, const PartWeights& b);
+
+// Precompute once per model, blend many (METHOD §5 "Speed"): for fixed rotations the blend is linear in
+// the part weights, so the Dirichlet solves of w_d ∘ L applied to each part's mean and eigenvectors (the
+// mask's with the boundary term) are done once; a blend is then a small dense product per part, 3x3 Kabsch
+// iterations on precombined cross-covariances, and one assembly. Agrees with Blender::blend to round-off.
+class FastBlender {
+ public:
+  // Responses for the first max_components[d] eigenvectors of each part (clamped to what the part has).
+  FastBlender(const PartModel& model, const blend::Blender& blender,
+              const std::array<int, parts::kNumParts>& max_components);
+
+  // H_d(b) = G_d0 + sum_j b_j G_dj: the inner-region solve of part d's target (#inner by 3).
+  Eigen::MatrixXd response(int d, const Eigen::VectorXd& b) const;
+  void add_component(int d, int j, double weight, Eigen::MatrixXd& H) const;  // H += weight * G_dj
+
+  blend::BlendResult blend(const PartWeights& b, const blend::BlendOptions& options = {},
+                           const mesh::Vertices* ground_truth = nullptr) const;
+  // The same from responses already computed (the selection reuses the parts that did not change).
+  blend::BlendResult blend_responses(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
+                                     const PartWeights& b, const blend::BlendOptions& options = {},
+                                     const mesh::Vertices* ground_truth = nullptr) const;
+
+  const std::array<int, parts::kNumParts>& max_components() const { return max_; }
+  const PartModel& model() const { return model_; }
+
+ private:
+  mesh::Vertices assemble(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
+                          const std::array<Eigen::Matrix3d, parts::kNumParts>& R, const PartWeights& b) const;
+
+  const PartModel& model_;
+  const blend::Blender& blender_;
+  std::array<int, parts::kNumParts> max_{};
+  std::array<Eigen::MatrixXd, parts::kNumParts> G_;  // (#inner * 3) by (1 + max_d), column-major #inner x 3 blocks
+  std::array<Eigen::VectorXd, parts::kNumParts> core_mean_;   // 3c, part d's core vertices
+  std::array<Eigen::MatrixXd, parts::kNumParts> core_basis_;  // 3c by max_d
+};
+
+}  // namespace partface::model

@@ -1,0 +1,33 @@
+#pragma once
+// PCA of a vertex subset over a set of aligned faces (METHOD §3): mean and orthonormal eigenvectors of the
+// centred 3n-vectors, sorted by eigenvalue sigma^2 / (s - 1).
+#include <Eigen/Core>
+#include <vector>
+
+#include "partface/mesh/mesh.hpp"
+
+namespace partface::pca {
+
+struct PcaBasis {
+  std::vector<int> domain;   // vertex indices the model covers (n of them)
+  Eigen::VectorXd mean;      // 3n, flat [x0 y0 z0 x1 ...]
+  Eigen::MatrixXd basis;     // 3n by k, orthonormal columns
+  Eigen::VectorXd variance;  // k eigenvalues, descending
+
+  int num_components() const { return static_cast<int>(basis.cols()); }
+};
+
+// PCA over `faces` restricted to `domain`. Components with a variance below 1e-12 of the largest are
+// dropped (a sample of s faces has at most s - 1). Signs are fixed so each column's largest entry is positive.
+PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain);
+
+// b = P^T (S - mean) over all components (#k); the first k entries are the projection with k eigenvectors.
+Eigen::VectorXd project(const PcaBasis& model, const mesh::Vertices& face);
+
+// The domain's vertices (#domain by 3) for weights b (b.size() <= k: the first b.size() components).
+mesh::Vertices reconstruct(const PcaBasis& model, const Eigen::VectorXd& b);
+
+// Writes the reconstruction into the domain's rows of a full #V by 3 matrix.
+void scatter(const PcaBasis& model, const mesh::Vertices& domain_rows, mesh::Vertices& full);
+
+}  // namespace partface::pca

@@ -1,0 +1,57 @@
+#pragma once
+// Incremental eigenvector selection (§4, METHOD §4): from 0 eigenvectors per part, each step tries adding
+// each part's next eigenvector, evaluates the global error (median D_GE over train + median over validation,
+// halved) with blending, and picks a part by seeded sampling with probability proportional to the error
+// decrease. Stops at the threshold, when no candidate lowers the error, or at the step budget.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "partface/model/part_model.hpp"
+
+namespace partface::select {
+
+struct SelectionOptions {
+  double threshold_mm = 1.0;
+  int max_steps = 500;
+  std::uint64_t seed = 1;
+  int threads = 2;
+  bool quiet = false;
+  blend::BlendOptions blend;
+};
+
+struct SelectionStep {
+  int step = 0;       // 0 = the start (no eigenvector)
+  int part = -1;      // part that got an eigenvector at this step (-1 at step 0)
+  double error = 0;   // global error after the step, mm
+  double train_median = 0, validation_median = 0;
+  std::array<double, parts::kNumParts> part_error{};  // mean over all faces of each part's error, mm
+  std::array<int, parts::kNumParts> counts{};
+};
+
+struct SelectionResult {
+  std::array<int, parts::kNumParts> counts{};
+  std::vector<SelectionStep> steps;
+  std::string stop_reason;  // "threshold", "no candidate lowers the error", "step budget", "all eigenvectors"
+};
+
+// Faces: aligned to the model's frame; b: their full projections (model::project_face).
+struct EvaluationSet {
+  std::vector<const mesh::Vertices*> train_truth, validation_truth;
+  std::vector<model::PartWeights> train_b, validation_b;
+};
+
+SelectionResult select_eigenvectors(const model::FastBlender& blender, const EvaluationSet& faces,
+                                    const SelectionOptions& options);
+
+// The global error and its two medians for fixed counts (used by selection and reports).
+struct GlobalError {
+  double error = 0, train_median = 0, validation_median = 0;
+  std::array<double, parts::kNumParts> part_error{};
+};
+GlobalError global_error(const model::FastBlender& blender, const EvaluationSet& faces,
+                         const std::array<int, parts::kNumParts>& counts, const blend::BlendOptions& options,
+                         int threads = 2);
+
+}  // namespace partface::select

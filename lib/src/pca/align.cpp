@@ -1,0 +1,58 @@
+#include "partface/pca/align.hpp"
+
+#include <Eigen/Dense>
+#include <cassert>
+
+#include "partface/core/error.hpp"
+
+namespace partface::pca {
+
+Eigen::Matrix3d rotation_from_covariance(const Eigen::Matrix3d& H) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::Matrix3d U = svd.matrixU(), V = svd.matrixV();
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  D(2, 2) = (V * U.transpose()).determinant() < 0 ? -1.0 : 1.0;  // no reflections
+  return V * D * U.transpose();
+}
+
+Rigid kabsch(const mesh::Vertices& P, const mesh::Vertices& Q) {
+  if (P.rows() != Q.rows() || P.rows() < 3) throw Error("kabsch needs two point sets of equal size >= 3");
+  const Eigen::RowVector3d pc = P.colwise().mean(), qc = Q.colwise().mean();
+  const Eigen::Matrix3d H = (P.rowwise() - pc).transpose() * (Q.rowwise() - qc);
+  Rigid T;
+  T.R = rotation_from_covariance(H);
+  T.t = qc.transpose() - T.R * pc.transpose();
+  return T;
+}
+
+Eigen::Matrix3d kabsch_rotation(const mesh::Vertices& P, const mesh::Vertices& Q) { return kabsch(P, Q).R; }
+
+mesh::Vertices apply(const Rigid& T, const mesh::Vertices& V) {
+  return (V * T.R.transpose()).rowwise() + T.t.transpose();
+}
+
+ProcrustesResult generalized_procrustes(const std::vector<mesh::Vertices>& faces, double tolerance,
+                                        int max_iterations) {
+  if (faces.empty()) throw Error("Procrustes needs at least one face");
+  ProcrustesResult r;
+  // Start from the first face, centred, so the frame stays that of the data (y up, z forward).
+  r.mean = faces[0].rowwise() - faces[0].colwise().mean();
+  r.aligned.resize(faces.size());
+  for (r.iterations = 1; r.iterations <= max_iterations; ++r.iterations) {
+    mesh::Vertices sum = mesh::Vertices::Zero(r.mean.rows(), 3);
+    for (std::size_t i = 0; i < faces.size(); ++i) {
+      r.aligned[i] = apply(kabsch(faces[i], r.mean), faces[i]);
+      sum += r.aligned[i];
+    }
+    mesh::Vertices next = sum / static_cast<double>(faces.size());
+    // Keep the mean's pose fixed (no drift): align the new mean onto the old one.
+    next = apply(kabsch(next, r.mean), next);
+    const double change = (next - r.mean).rowwise().norm().maxCoeff();
+    r.mean = next;
+    if (change < tolerance) break;
+  }
+  for (std::size_t i = 0; i < faces.size(); ++i) r.aligned[i] = apply(kabsch(faces[i], r.mean), faces[i]);
+  return r;
+}
+
+}  // namespace partface::pca

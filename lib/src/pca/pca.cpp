@@ -1,0 +1,54 @@
+#include "partface/pca/pca.hpp"
+
+#include <Eigen/Eigenvalues>
+
+#include "partface/core/error.hpp"
+
+namespace partface::pca {
+
+PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain) {
+  const int s = static_cast<int>(faces.size());
+  if (s < 2) throw Error("PCA needs at least 2 faces, got " + std::to_string(s));
+  const Eigen::Index n3 = static_cast<Eigen::Index>(domain.size()) * 3;
+  Eigen::MatrixXd X(n3, s);
+  for (int i = 0; i < s; ++i) X.col(i) = mesh::flatten(mesh::gather(faces[static_cast<std::size_t>(i)], domain));
+  PcaBasis m;
+  m.domain = domain;
+  m.mean = X.rowwise().mean();
+  X.colwise() -= m.mean;
+  // Eigen-decomposition of the s x s Gram matrix: cheap when s << 3n. U = X V / sqrt(lambda).
+  const Eigen::MatrixXd G = X.transpose() * X;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(G);
+  if (eig.info() != Eigen::Success) throw Error("PCA: eigen-decomposition failed");
+  const Eigen::VectorXd lambda = eig.eigenvalues().reverse();
+  const Eigen::MatrixXd V = eig.eigenvectors().rowwise().reverse();
+  int k = 0;
+  while (k < s && lambda(k) > 1e-12 * std::max(lambda(0), 1e-300)) ++k;
+  m.basis.resize(n3, k);
+  m.variance.resize(k);
+  for (int j = 0; j < k; ++j) {
+    Eigen::VectorXd u = X * V.col(j) / std::sqrt(lambda(j));
+    u.normalize();
+    Eigen::Index imax;
+    u.cwiseAbs().maxCoeff(&imax);
+    if (u(imax) < 0) u = -u;
+    m.basis.col(j) = u;
+    m.variance(j) = lambda(j) / (s - 1);
+  }
+  return m;
+}
+
+Eigen::VectorXd project(const PcaBasis& m, const mesh::Vertices& face) {
+  return m.basis.transpose() * (mesh::flatten(mesh::gather(face, m.domain)) - m.mean);
+}
+
+mesh::Vertices reconstruct(const PcaBasis& m, const Eigen::VectorXd& b) {
+  if (b.size() > m.basis.cols()) throw Error("reconstruct: more weights than eigenvectors");
+  return mesh::unflatten(m.mean + m.basis.leftCols(b.size()) * b);
+}
+
+void scatter(const PcaBasis& m, const mesh::Vertices& rows, mesh::Vertices& full) {
+  for (std::size_t k = 0; k < m.domain.size(); ++k) full.row(m.domain[k]) = rows.row(static_cast<Eigen::Index>(k));
+}
+
+}  // namespace partface::pca

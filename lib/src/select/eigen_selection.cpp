@@ -1,0 +1,187 @@
+#include "partface/select/eigen_selection.hpp"
+
+#include <algorithm>
+#include <mutex>
+#include <thread>
+
+#include "partface/core/error.hpp"
+#include "partface/core/progress.hpp"
+#include "partface/core/random.hpp"
+
+namespace partface::select {
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const std::size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
+  const double hi = v[m];
+  if (v.size() % 2 == 1) return hi;
+  return 0.5 * (hi + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m)));
+}
+
+// Runs f(i) for i in [0, n) on `threads` threads (each index once; results written by index, so the
+// outcome does not depend on the thread count).
+template <typename F>
+void parallel_for(int n, int threads, F f) {
+  threads = std::max(1, std::min(threads, n));
+  if (threads == 1) {
+    for (int i = 0; i < n; ++i) f(i);
+    return;
+  }
+  std::vector<std::thread> pool;
+  std::exception_ptr failure;
+  std::mutex m;
+  for (int t = 0; t < threads; ++t) {
+    pool.emplace_back([&, t] {
+      try {
+        for (int i = t; i < n; i += threads) f(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(m);
+        failure = std::current_exception();
+      }
+    });
+  }
+  for (auto& th : pool) th.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
+struct FaceRef {
+  const mesh::Vertices* truth;
+  const model::PartWeights* b;
+  bool train;
+};
+
+std::vector<FaceRef> all_faces(const EvaluationSet& s) {
+  std::vector<FaceRef> out;
+  for (std::size_t i = 0; i < s.train_b.size(); ++i) out.push_back({s.train_truth[i], &s.train_b[i], true});
+  for (std::size_t i = 0; i < s.validation_b.size(); ++i)
+    out.push_back({s.validation_truth[i], &s.validation_b[i], false});
+  return out;
+}
+
+GlobalError summarize(const std::vector<FaceRef>& faces, const std::vector<model::GeometricError>& e) {
+  std::vector<double> tr, va;
+  GlobalError g;
+  for (std::size_t i = 0; i < faces.size(); ++i) {
+    (faces[i].train ? tr : va).push_back(e[i].dge);
+    for (int d = 0; d < parts::kNumParts; ++d) g.part_error[d] += e[i].per_part[d] / static_cast<double>(faces.size());
+  }
+  g.train_median = median(tr);
+  g.validation_median = median(va);
+  g.error = 0.5 * (g.train_median + g.validation_median);
+  return g;
+}
+
+}  // namespace
+
+GlobalError global_error(const model::FastBlender& fb, const EvaluationSet& set,
+                         const std::array<int, parts::kNumParts>& counts, const blend::BlendOptions& options,
+                         int threads) {
+  const auto faces = all_faces(set);
+  std::vector<model::GeometricError> e(faces.size());
+  parallel_for(static_cast<int>(faces.size()), threads, [&](int i) {
+    const auto b = model::truncate(*faces[i].b, counts);
+    e[i] = model::geometric_error(fb.blend(b, options).V, *faces[i].truth, fb.model().mask);
+  });
+  return summarize(faces, e);
+}
+
+SelectionResult select_eigenvectors(const model::FastBlender& fb, const EvaluationSet& set,
+                                    const SelectionOptions& opt) {
+  const auto faces = all_faces(set);
+  if (set.train_b.empty() || set.validation_b.empty()) throw Error("selection needs train and validation faces");
+  const int nf = static_cast<int>(faces.size());
+  const auto& mask = fb.model().mask;
+  SelectionResult result;
+  std::array<int, parts::kNumParts> counts{};
+  // Per face, the current response of each part (updated when a part gains an eigenvector).
+  std::vector<std::array<Eigen::MatrixXd, parts::kNumParts>> H(faces.size());
+  parallel_for(nf, opt.threads, [&](int i) {
+    for (int d = 0; d < parts::kNumParts; ++d) H[i][d] = fb.response(d, Eigen::VectorXd());
+  });
+  auto evaluate = [&](const std::array<int, parts::kNumParts>& c, int changed) {
+    std::vector<model::GeometricError> e(faces.size());
+    parallel_for(nf, opt.threads, [&](int i) {
+      std::array<const Eigen::MatrixXd*, parts::kNumParts> ptr;
+      Eigen::MatrixXd candidate;
+      for (int d = 0; d < parts::kNumParts; ++d) ptr[d] = &H[i][d];
+      if (changed >= 0) {
+        candidate = H[i][changed];
+        const int j = c[changed] - 1;
+        fb.add_component(changed, j, (*faces[i].b)[changed](j), candidate);
+        ptr[changed] = &candidate;
+      }
+      const auto b = model::truncate(*faces[i].b, c);
+      e[i] = model::geometric_error(fb.blend_responses(ptr, b, opt.blend).V, *faces[i].truth, mask);
+    });
+    return summarize(faces, e);
+  };
+
+  auto record = [&](int step, int part, const GlobalError& g) {
+    SelectionStep s;
+    s.step = step;
+    s.part = part;
+    s.error = g.error;
+    s.train_median = g.train_median;
+    s.validation_median = g.validation_median;
+    s.part_error = g.part_error;
+    s.counts = counts;
+    result.steps.push_back(s);
+  };
+  GlobalError current = evaluate(counts, -1);
+  record(0, -1, current);
+  SplitMix64 rng(opt.seed);
+  Progress progress("select eigenvectors", static_cast<std::size_t>(opt.max_steps), opt.quiet);
+  for (int step = 1;; ++step) {
+    if (current.error <= opt.threshold_mm) {
+      result.stop_reason = "threshold";
+      break;
+    }
+    if (step > opt.max_steps) {
+      result.stop_reason = "step budget";
+      break;
+    }
+    std::array<double, parts::kNumParts> delta{};
+    std::array<GlobalError, parts::kNumParts> cand{};
+    bool any = false;
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      if (counts[d] >= fb.max_components()[d]) continue;
+      any = true;
+      auto c = counts;
+      c[d]++;
+      cand[d] = evaluate(c, d);
+      delta[d] = std::max(0.0, current.error - cand[d].error);
+    }
+    if (!any) {
+      result.stop_reason = "all eigenvectors";
+      break;
+    }
+    double total = 0;
+    for (double x : delta) total += x;
+    if (total <= 0) {
+      result.stop_reason = "no candidate lowers the error";
+      break;
+    }
+    // Sample a part with probability delta_d / total.
+    double u = rng.uniform01() * total;
+    int chosen = -1;
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      if (delta[d] <= 0) continue;
+      chosen = d;
+      if (u <= delta[d]) break;
+      u -= delta[d];
+    }
+    counts[chosen]++;
+    const int j = counts[chosen] - 1;
+    parallel_for(nf, opt.threads, [&](int i) { fb.add_component(chosen, j, (*faces[i].b)[chosen](j), H[i][chosen]); });
+    current = cand[chosen];
+    record(step, chosen, current);
+    progress.step();
+  }
+  progress.done();
+  result.counts = counts;
+  return result;
+}
+
+}  // namespace partface::select
