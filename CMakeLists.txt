@@ -13,6 +13,8 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMesh REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+set(HDF5_PREFER_PARALLEL FALSE)
+find_package(HDF5 REQUIRED COMPONENTS C)
 
 add_subdirectory(lib)
 if(PARTFACE_BUILD_VIEWER)

@@ -4,6 +4,9 @@ add_library(partface_core
   src/io/atomic_file.cpp
   src/io/manifest.cpp
   src/io/dataset.cpp
+  src/io/hdf5.cpp
+  src/io/model_file.cpp
+  src/io/vtp.cpp
   src/mesh/mesh.cpp
   src/mesh/io.cpp
   src/mesh/topology.cpp
@@ -20,6 +23,7 @@ add_library(partface_core
   src/blend/blender.cpp
   src/model/geometric_error.cpp
   src/model/part_model.cpp
+  src/model/build.cpp
   src/select/eigen_selection.cpp
 )
 add_library(partface::core ALIAS partface_core)
@@ -28,6 +32,6 @@ find_package(Threads REQUIRED)
 target_include_directories(partface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(partface_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE OpenMeshCore)
+  PRIVATE OpenMeshCore HDF5::HDF5)
 target_compile_definitions(partface_core PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_options(partface_core PRIVATE -Wall -Wextra)

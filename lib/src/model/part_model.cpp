@@ -17,6 +17,9 @@ PartModel fit_part_model(const std::vector<mesh::Vertices>& train, const mesh::M
   for (int d = 0; d < parts::kNumParts; ++d) {
     m.parts[d] = pca::fit_pca(train, mask.zones.pca_domain[d]);
     m.selected[d] = m.parts[d].num_components();
+    m.scores[d].resize(m.parts[d].num_components(), static_cast<Eigen::Index>(train.size()));
+    for (std::size_t i = 0; i < train.size(); ++i)
+      m.scores[d].col(static_cast<Eigen::Index>(i)) = pca::project(m.parts[d], train[i]);
   }
   return m;
 }

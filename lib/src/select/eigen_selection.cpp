@@ -5,7 +5,7 @@
 #include <thread>
 
 #include "partface/core/error.hpp"
-#include "partface/core/progress.hpp"
+#include <cstdio>
 #include "partface/core/random.hpp"
 
 namespace partface::select {
@@ -132,7 +132,12 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
   GlobalError current = evaluate(counts, -1);
   record(0, -1, current);
   SplitMix64 rng(opt.seed);
-  Progress progress("select eigenvectors", static_cast<std::size_t>(opt.max_steps), opt.quiet);
+  auto report = [&](int step, bool final_line) {
+    if (opt.quiet) return;
+    if (!final_line && step % 10 != 0) return;
+    std::fprintf(stderr, "[select eigenvectors] step %d: global error %.3f mm (stops at %.3f mm)%s\n", step,
+                 current.error, opt.threshold_mm, final_line ? (" - " + result.stop_reason).c_str() : "");
+  };
   for (int step = 1;; ++step) {
     if (current.error <= opt.threshold_mm) {
       result.stop_reason = "threshold";
@@ -177,9 +182,9 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
     parallel_for(nf, opt.threads, [&](int i) { fb.add_component(chosen, j, (*faces[i].b)[chosen](j), H[i][chosen]); });
     current = cand[chosen];
     record(step, chosen, current);
-    progress.step();
+    report(step, false);
   }
-  progress.done();
+  report(static_cast<int>(result.steps.size()) - 1, true);
   result.counts = counts;
   return result;
 }

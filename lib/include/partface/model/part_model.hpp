@@ -19,6 +19,7 @@ struct PartModel {
   std::array<pca::PcaBasis, parts::kNumParts> parts;
   std::array<int, parts::kNumParts> selected{};  // eigenvectors in use per part (k_d)
   int train_count = 0;
+  std::array<Eigen::MatrixXd, parts::kNumParts> scores;  // k_d by #train: each train face's weights
 };
 
 // Fits every part's PCA on aligned train faces; `selected` starts at every eigenvector.

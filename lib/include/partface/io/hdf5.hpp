@@ -1,0 +1,47 @@
+#pragma once
+// A thin RAII layer over the HDF5 C API: files, groups, double/int datasets (row-major on disk, as HDF5
+// and statismo expect), string attributes. Every failure throws partface::Error naming the file and path.
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+namespace partface::io::h5 {
+
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+class File {
+ public:
+  static File create(const std::string& path);  // truncates
+  static File open_read(const std::string& path);
+  ~File();
+  File(File&&) noexcept;
+  File(const File&) = delete;
+  File& operator=(const File&) = delete;
+
+  const std::string& path() const { return path_; }
+  bool exists(const std::string& object) const;  // "/a/b/c"
+  void create_group(const std::string& group);   // creates parents as needed
+
+  void write_matrix(const std::string& name, const Eigen::MatrixXd& M);  // rows x cols
+  void write_vector(const std::string& name, const Eigen::VectorXd& v);
+  void write_ints(const std::string& name, const std::vector<int>& v);
+  void write_int_matrix(const std::string& name, const Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic>& M);
+  void write_scalar(const std::string& name, double v);
+  void write_int(const std::string& name, int v);
+  void write_string_attr(const std::string& object, const std::string& attr, const std::string& value);
+
+  Eigen::MatrixXd read_matrix(const std::string& name) const;
+  Eigen::VectorXd read_vector(const std::string& name) const;
+  std::vector<int> read_ints(const std::string& name) const;
+  Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic> read_int_matrix(const std::string& name) const;
+  double read_scalar(const std::string& name) const;
+  int read_int(const std::string& name) const;
+  std::string read_string_attr(const std::string& object, const std::string& attr) const;
+
+ private:
+  File(long long id, std::string path) : id_(id), path_(std::move(path)) {}
+  long long id_ = -1;
+  std::string path_;
+};
+
+}  // namespace partface::io::h5

@@ -1,0 +1,30 @@
+#pragma once
+// The part-based model file (HDF5, versioned). Each part is a statismo-layout PCA model under
+// /parts/<name>/ (model/mean, model/pcaBasis with orthonormal columns, model/pcaVariance = eigenvalues,
+// model/noiseVariance, representer with points and cells, modelinfo), and /version holds statismo's
+// majorVersion 0, minorVersion 9. The project's own group /partface holds the format version, the cohort,
+// the reference mesh, the mask labels, the selection and the blend settings. All arrays are doubles/ints,
+// so a save-load round trip reproduces every array exactly.
+#include <filesystem>
+
+#include "partface/blend/blender.hpp"
+#include "partface/model/part_model.hpp"
+#include "partface/select/eigen_selection.hpp"
+
+namespace partface::io {
+
+inline constexpr int kModelFormatVersion = 1;
+
+struct PartModelFile {
+  model::PartModel model;
+  select::SelectionResult selection;  // empty steps when the model was saved without one
+  blend::BlendOptions blend;
+};
+
+// Atomic: the file appears complete or not at all.
+void save_part_model(const std::filesystem::path& file, const PartModelFile& contents);
+
+// Throws "FILE: problem" for a missing, truncated or corrupt file, another format, or another version.
+PartModelFile load_part_model(const std::filesystem::path& file);
+
+}  // namespace partface::io

@@ -1,0 +1,49 @@
+#pragma once
+// Building a part-based model from a dataset, per cohort (METHOD §1, §3-§5): rigid generalised Procrustes of
+// the train faces, validation faces aligned to the train mean, per-part PCA, blender, eigenvector selection.
+#include <string>
+#include <vector>
+
+#include "partface/io/manifest.hpp"
+#include "partface/io/model_file.hpp"
+#include "partface/select/eigen_selection.hpp"
+
+namespace partface::model {
+
+struct CohortFaces {
+  std::string cohort;
+  std::vector<mesh::Vertices> train, validation;  // mm, as read
+  std::vector<std::string> train_files, validation_files;
+};
+
+// Groups loaded faces (manifest order) by cohort, in first-seen order.
+std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest, const std::vector<mesh::Vertices>& faces);
+
+struct AlignedCohort {
+  mesh::Mesh reference;  // aligned train mean + polygons
+  std::vector<mesh::Vertices> train, validation;
+  int procrustes_iterations = 0;
+};
+
+AlignedCohort align_cohort(const CohortFaces& faces, const mesh::Polygons& F);
+
+struct BuildOptions {
+  select::SelectionOptions selection;
+  bool run_selection = true;  // false: keep every eigenvector
+  bool quiet = false;
+};
+
+struct BuildResult {
+  io::PartModelFile file;
+  AlignedCohort data;
+  std::vector<std::pair<std::string, double>> stage_seconds;  // wall time per stage
+};
+
+// The mask must match F's topology. Requires at least 2 train faces and 1 validation face.
+BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, const parts::PartMask& mask,
+                             const BuildOptions& options);
+
+// The evaluation set for selection and reports: every aligned face with its full projection.
+select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort& data);
+
+}  // namespace partface::model

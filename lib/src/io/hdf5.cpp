@@ -1,0 +1,216 @@
+#include "partface/io/hdf5.hpp"
+
+#include <hdf5.h>
+
+#include <filesystem>
+
+#include "partface/core/error.hpp"
+
+namespace partface::io::h5 {
+namespace {
+
+// HDF5 prints its own error stack by default; we report errors ourselves.
+struct Quiet {
+  Quiet() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+};
+const Quiet quiet_once;
+
+struct Handle {
+  hid_t id;
+  herr_t (*close)(hid_t);
+  ~Handle() {
+    if (id >= 0) close(id);
+  }
+};
+
+[[noreturn]] void fail(const std::string& file, const std::string& what) { throw file_error(file, what); }
+
+std::vector<hsize_t> dims_of(hid_t dset) {
+  Handle space{H5Dget_space(dset), H5Sclose};
+  const int rank = H5Sget_simple_extent_ndims(space.id);
+  std::vector<hsize_t> d(static_cast<std::size_t>(std::max(rank, 0)));
+  if (rank > 0) H5Sget_simple_extent_dims(space.id, d.data(), nullptr);
+  return d;
+}
+
+}  // namespace
+
+File File::create(const std::string& path) {
+  const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  if (id < 0) fail(path, "cannot create HDF5 file");
+  return File(id, path);
+}
+
+File File::open_read(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) fail(path, "file not found");
+  if (H5Fis_hdf5(path.c_str()) <= 0) fail(path, "not an HDF5 file (truncated or corrupt?)");
+  const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (id < 0) fail(path, "cannot open HDF5 file (truncated or corrupt?)");
+  return File(id, path);
+}
+
+File::~File() {
+  if (id_ >= 0) H5Fclose(id_);
+}
+
+File::File(File&& o) noexcept : id_(o.id_), path_(std::move(o.path_)) { o.id_ = -1; }
+
+bool File::exists(const std::string& object) const {
+  // Check each prefix: H5Lexists fails on a missing intermediate group.
+  std::string prefix;
+  std::size_t pos = 1;
+  while (pos <= object.size()) {
+    const std::size_t next = object.find('/', pos);
+    prefix = object.substr(0, next);
+    if (H5Lexists(id_, prefix.c_str(), H5P_DEFAULT) <= 0) return false;
+    if (next == std::string::npos) break;
+    pos = next + 1;
+  }
+  return true;
+}
+
+void File::create_group(const std::string& group) {
+  std::size_t pos = 1;
+  while (true) {
+    const std::size_t next = group.find('/', pos);
+    const std::string prefix = group.substr(0, next);
+    if (H5Lexists(id_, prefix.c_str(), H5P_DEFAULT) <= 0) {
+      Handle g{H5Gcreate2(id_, prefix.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose};
+      if (g.id < 0) fail(path_, "cannot create group " + prefix);
+    }
+    if (next == std::string::npos) break;
+    pos = next + 1;
+  }
+}
+
+namespace {
+
+void write_raw(hid_t file, const std::string& path, const std::string& name, hid_t type, const std::vector<hsize_t>& dims,
+               const void* data) {
+  Handle space{dims.empty() ? H5Screate(H5S_SCALAR) : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
+               H5Sclose};
+  Handle dset{H5Dcreate2(file, name.c_str(), type, space.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose};
+  if (dset.id < 0) fail(path, "cannot create dataset " + name);
+  if (H5Dwrite(dset.id, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) fail(path, "cannot write dataset " + name);
+}
+
+template <typename T>
+std::vector<T> read_raw(hid_t file, const std::string& path, const std::string& name, hid_t type,
+                        std::vector<hsize_t>& dims) {
+  Handle dset{H5Dopen2(file, name.c_str(), H5P_DEFAULT), H5Dclose};
+  if (dset.id < 0) fail(path, "missing dataset " + name);
+  dims = dims_of(dset.id);
+  hsize_t count = 1;
+  for (auto d : dims) count *= d;
+  std::vector<T> data(count);
+  if (count > 0 && H5Dread(dset.id, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0) {
+    fail(path, "cannot read dataset " + name + " (corrupt file?)");
+  }
+  return data;
+}
+
+}  // namespace
+
+void File::write_matrix(const std::string& name, const Eigen::MatrixXd& M) {
+  const RowMatrix R = M;
+  write_raw(id_, path_, name, H5T_NATIVE_DOUBLE, {static_cast<hsize_t>(M.rows()), static_cast<hsize_t>(M.cols())}, R.data());
+}
+
+void File::write_vector(const std::string& name, const Eigen::VectorXd& v) {
+  write_raw(id_, path_, name, H5T_NATIVE_DOUBLE, {static_cast<hsize_t>(v.size())}, v.data());
+}
+
+void File::write_ints(const std::string& name, const std::vector<int>& v) {
+  write_raw(id_, path_, name, H5T_NATIVE_INT, {static_cast<hsize_t>(v.size())}, v.data());
+}
+
+void File::write_int_matrix(const std::string& name, const Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic>& M) {
+  const Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> R = M;
+  write_raw(id_, path_, name, H5T_NATIVE_INT, {static_cast<hsize_t>(M.rows()), static_cast<hsize_t>(M.cols())}, R.data());
+}
+
+void File::write_scalar(const std::string& name, double v) { write_raw(id_, path_, name, H5T_NATIVE_DOUBLE, {}, &v); }
+void File::write_int(const std::string& name, int v) { write_raw(id_, path_, name, H5T_NATIVE_INT, {}, &v); }
+
+void File::write_string_attr(const std::string& object, const std::string& attr, const std::string& value) {
+  Handle obj{H5Oopen(id_, object.c_str(), H5P_DEFAULT), H5Oclose};
+  if (obj.id < 0) fail(path_, "cannot open " + object);
+  Handle type{H5Tcopy(H5T_C_S1), H5Tclose};
+  H5Tset_size(type.id, std::max<std::size_t>(1, value.size()));
+  Handle space{H5Screate(H5S_SCALAR), H5Sclose};
+  Handle a{H5Acreate2(obj.id, attr.c_str(), type.id, space.id, H5P_DEFAULT, H5P_DEFAULT), H5Aclose};
+  if (a.id < 0 || H5Awrite(a.id, type.id, value.empty() ? "" : value.c_str()) < 0) {
+    fail(path_, "cannot write attribute " + object + "@" + attr);
+  }
+}
+
+Eigen::MatrixXd File::read_matrix(const std::string& name) const {
+  std::vector<hsize_t> dims;
+  const auto data = read_raw<double>(id_, path_, name, H5T_NATIVE_DOUBLE, dims);
+  if (dims.size() != 2) fail(path_, "dataset " + name + " is not a matrix");
+  return Eigen::Map<const RowMatrix>(data.data(), static_cast<Eigen::Index>(dims[0]), static_cast<Eigen::Index>(dims[1]));
+}
+
+Eigen::VectorXd File::read_vector(const std::string& name) const {
+  std::vector<hsize_t> dims;
+  const auto data = read_raw<double>(id_, path_, name, H5T_NATIVE_DOUBLE, dims);
+  if (dims.size() != 1) fail(path_, "dataset " + name + " is not a vector");
+  return Eigen::Map<const Eigen::VectorXd>(data.data(), static_cast<Eigen::Index>(data.size()));
+}
+
+std::vector<int> File::read_ints(const std::string& name) const {
+  std::vector<hsize_t> dims;
+  auto data = read_raw<int>(id_, path_, name, H5T_NATIVE_INT, dims);
+  if (dims.size() != 1) fail(path_, "dataset " + name + " is not a vector");
+  return data;
+}
+
+Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic> File::read_int_matrix(const std::string& name) const {
+  std::vector<hsize_t> dims;
+  const auto data = read_raw<int>(id_, path_, name, H5T_NATIVE_INT, dims);
+  if (dims.size() != 2) fail(path_, "dataset " + name + " is not a matrix");
+  return Eigen::Map<const Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      data.data(), static_cast<Eigen::Index>(dims[0]), static_cast<Eigen::Index>(dims[1]));
+}
+
+double File::read_scalar(const std::string& name) const {
+  std::vector<hsize_t> dims;
+  const auto data = read_raw<double>(id_, path_, name, H5T_NATIVE_DOUBLE, dims);
+  if (data.size() != 1) fail(path_, "dataset " + name + " is not a scalar");
+  return data[0];
+}
+
+int File::read_int(const std::string& name) const {
+  std::vector<hsize_t> dims;
+  const auto data = read_raw<int>(id_, path_, name, H5T_NATIVE_INT, dims);
+  if (data.size() != 1) fail(path_, "dataset " + name + " is not a scalar");
+  return data[0];
+}
+
+std::string File::read_string_attr(const std::string& object, const std::string& attr) const {
+  Handle obj{H5Oopen(id_, object.c_str(), H5P_DEFAULT), H5Oclose};
+  if (obj.id < 0) fail(path_, "missing " + object);
+  if (H5Aexists(obj.id, attr.c_str()) <= 0) fail(path_, "missing attribute " + object + "@" + attr);
+  Handle a{H5Aopen(obj.id, attr.c_str(), H5P_DEFAULT), H5Aclose};
+  Handle type{H5Aget_type(a.id), H5Tclose};
+  if (H5Tget_class(type.id) != H5T_STRING) fail(path_, "attribute " + object + "@" + attr + " is not a string");
+  if (H5Tis_variable_str(type.id) > 0) {  // as other tools (statismo) may write them
+    char* buf = nullptr;
+    Handle mem{H5Tcopy(H5T_C_S1), H5Tclose};
+    H5Tset_size(mem.id, H5T_VARIABLE);
+    if (H5Aread(a.id, mem.id, &buf) < 0 || !buf) fail(path_, "cannot read attribute " + object + "@" + attr);
+    std::string value(buf);
+    H5free_memory(buf);
+    return value;
+  }
+  const std::size_t size = H5Tget_size(type.id);
+  std::string value(size, '\0');
+  Handle mem{H5Tcopy(H5T_C_S1), H5Tclose};
+  H5Tset_size(mem.id, size);
+  if (H5Aread(a.id, mem.id, value.data()) < 0) fail(path_, "cannot read attribute " + object + "@" + attr);
+  while (!value.empty() && value.back() == '\0') value.pop_back();
+  return value;
+}
+
+}  // namespace partface::io::h5

@@ -1,0 +1,200 @@
+#include "partface/io/model_file.hpp"
+
+#include <algorithm>
+#include <ctime>
+
+#include "partface/core/error.hpp"
+#include "partface/io/atomic_file.hpp"
+#include "partface/io/hdf5.hpp"
+#include "partface/mesh/topology.hpp"
+
+namespace fs = std::filesystem;
+
+namespace partface::io {
+namespace {
+
+using IntMatrix = Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic>;
+
+std::string now_iso() {
+  char buf[32];
+  const std::time_t t = std::time(nullptr);
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+// Triangles of `tris` whose three vertices are all in the domain, re-indexed into it (3 by m, statismo).
+IntMatrix domain_cells(const mesh::Triangles& tris, const std::vector<int>& domain, int n) {
+  std::vector<int> pos(static_cast<std::size_t>(n), -1);
+  for (std::size_t k = 0; k < domain.size(); ++k) pos[domain[k]] = static_cast<int>(k);
+  std::vector<Eigen::Vector3i> kept;
+  for (Eigen::Index t = 0; t < tris.rows(); ++t) {
+    const int a = pos[tris(t, 0)], b = pos[tris(t, 1)], c = pos[tris(t, 2)];
+    if (a >= 0 && b >= 0 && c >= 0) kept.emplace_back(a, b, c);
+  }
+  IntMatrix cells(3, static_cast<Eigen::Index>(kept.size()));
+  for (std::size_t k = 0; k < kept.size(); ++k) cells.col(static_cast<Eigen::Index>(k)) = kept[k];
+  return cells;
+}
+
+}  // namespace
+
+void save_part_model(const fs::path& file, const PartModelFile& c) {
+  const auto& m = c.model;
+  write_atomically(file, [&](const fs::path& tmp) {
+    h5::File f = h5::File::create(tmp.string());
+    f.create_group("/version");
+    f.write_int("/version/majorVersion", 0);
+    f.write_int("/version/minorVersion", 9);
+
+    const mesh::Triangles tris = mesh::triangulate(m.reference.F, m.reference.V);
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      const auto& P = m.parts[d];
+      const std::string g = "/parts/" + parts::part_names()[d];
+      f.create_group(g + "/model");
+      f.write_vector(g + "/model/mean", P.mean);
+      f.write_matrix(g + "/model/pcaBasis", P.basis);
+      f.write_vector(g + "/model/pcaVariance", P.variance);
+      f.write_scalar(g + "/model/noiseVariance", 0.0);
+      f.create_group(g + "/representer");
+      f.write_string_attr(g + "/representer", "name", "vtkPolyDataRepresenter");
+      f.write_string_attr(g + "/representer", "datasetType", "POLYGON_MESH");
+      f.write_matrix(g + "/representer/points", mesh::gather(m.reference.V, P.domain).transpose());
+      f.write_int_matrix(g + "/representer/cells", domain_cells(tris, P.domain, m.reference.num_vertices()));
+      f.create_group(g + "/modelinfo");
+      f.write_string_attr(g + "/modelinfo", "build-time", now_iso());
+      f.write_string_attr(g + "/modelinfo", "basis-scaling",
+                          "orthonormal: pcaBasis columns have unit norm; pcaVariance holds the eigenvalues (mm^2)");
+      f.write_string_attr(g + "/modelinfo", "modelBuilder", "partface build (PCA of the part's domain, Gram method)");
+      if (m.scores[d].size() > 0) f.write_matrix(g + "/modelinfo/scores", m.scores[d]);
+      f.create_group(g + "/partface");
+      f.write_ints(g + "/partface/domain", P.domain);
+      f.write_int(g + "/partface/selected", m.selected[d]);
+    }
+
+    f.create_group("/partface/mask");
+    f.write_string_attr("/partface", "format", "partface-model");
+    f.write_string_attr("/partface", "cohort", m.cohort);
+    f.write_string_attr("/partface", "units", "mm");
+    f.write_int("/partface/formatVersion", kModelFormatVersion);
+    f.write_int("/partface/trainCount", m.train_count);
+    f.write_matrix("/partface/reference", m.reference.V);
+    std::vector<int> offsets{0}, indices;
+    for (const auto& p : m.reference.F) {
+      indices.insert(indices.end(), p.begin(), p.end());
+      offsets.push_back(static_cast<int>(indices.size()));
+    }
+    f.write_ints("/partface/polygonOffsets", offsets);
+    f.write_ints("/partface/polygonIndices", indices);
+    f.write_ints("/partface/mask/labels", m.mask.labels);
+    f.write_string_attr("/partface/mask", "generator", m.mask.generator);
+
+    f.create_group("/partface/blend");
+    f.write_int("/partface/blend/maxIterations", c.blend.max_iterations);
+    f.write_scalar("/partface/blend/tolerance", c.blend.tolerance);
+    f.write_int("/partface/blend/rotations", c.blend.rotations ? 1 : 0);
+
+    f.create_group("/partface/selection");
+    f.write_ints("/partface/selection/counts", std::vector<int>(m.selected.begin(), m.selected.end()));
+    f.write_string_attr("/partface/selection", "stopReason", c.selection.stop_reason);
+    // One row per step: step, part, error, train median, validation median, 5 part errors, 5 counts.
+    Eigen::MatrixXd steps(static_cast<Eigen::Index>(c.selection.steps.size()), 15);
+    for (std::size_t k = 0; k < c.selection.steps.size(); ++k) {
+      const auto& s = c.selection.steps[k];
+      auto row = steps.row(static_cast<Eigen::Index>(k));
+      row(0) = s.step;
+      row(1) = s.part;
+      row(2) = s.error;
+      row(3) = s.train_median;
+      row(4) = s.validation_median;
+      for (int d = 0; d < parts::kNumParts; ++d) {
+        row(5 + d) = s.part_error[d];
+        row(10 + d) = s.counts[d];
+      }
+    }
+    f.write_matrix("/partface/selection/steps", steps);
+  });
+}
+
+PartModelFile load_part_model(const fs::path& file) {
+  const std::string src = file.string();
+  h5::File f = h5::File::open_read(src);
+  if (!f.exists("/partface/formatVersion")) throw file_error(src, "not a PartFace model file (no /partface group)");
+  if (f.read_string_attr("/partface", "format") != "partface-model") {
+    throw file_error(src, "not a PartFace model file (/partface@format is not partface-model)");
+  }
+  const int version = f.read_int("/partface/formatVersion");
+  if (version != kModelFormatVersion) {
+    throw file_error(src, "unsupported model file version " + std::to_string(version) + " (this build reads " +
+                              std::to_string(kModelFormatVersion) + ")");
+  }
+  PartModelFile c;
+  auto& m = c.model;
+  m.cohort = f.read_string_attr("/partface", "cohort");
+  m.train_count = f.read_int("/partface/trainCount");
+  m.reference.V = f.read_matrix("/partface/reference");
+  if (m.reference.V.cols() != 3) throw file_error(src, "/partface/reference must be #V by 3");
+  const int n = static_cast<int>(m.reference.V.rows());
+  const auto offsets = f.read_ints("/partface/polygonOffsets");
+  const auto indices = f.read_ints("/partface/polygonIndices");
+  for (std::size_t k = 0; k + 1 < offsets.size(); ++k) {
+    if (offsets[k] < 0 || offsets[k + 1] < offsets[k] || offsets[k + 1] > static_cast<int>(indices.size())) {
+      throw file_error(src, "corrupt polygon offsets");
+    }
+    mesh::Polygon p(indices.begin() + offsets[k], indices.begin() + offsets[k + 1]);
+    for (int v : p)
+      if (v < 0 || v >= n) throw file_error(src, "polygon " + std::to_string(k) + " has an out-of-range vertex");
+    m.reference.F.push_back(std::move(p));
+  }
+  const auto labels = f.read_ints("/partface/mask/labels");
+  if (static_cast<int>(labels.size()) != n) throw file_error(src, "mask labels do not match the reference mesh");
+  try {
+    m.mask = parts::make_mask(labels, m.reference.F, f.read_string_attr("/partface/mask", "generator"));
+  } catch (const Error& e) {
+    throw file_error(src, e.what());
+  }
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const std::string g = "/parts/" + parts::part_names()[d];
+    if (!f.exists(g + "/model/pcaBasis")) throw file_error(src, "missing part model " + g);
+    auto& P = m.parts[d];
+    P.mean = f.read_vector(g + "/model/mean");
+    P.basis = f.read_matrix(g + "/model/pcaBasis");
+    P.variance = f.read_vector(g + "/model/pcaVariance");
+    P.domain = f.read_ints(g + "/partface/domain");
+    m.selected[d] = f.read_int(g + "/partface/selected");
+    if (f.exists(g + "/modelinfo/scores")) m.scores[d] = f.read_matrix(g + "/modelinfo/scores");
+    const auto n3 = static_cast<Eigen::Index>(P.domain.size()) * 3;
+    if (P.mean.size() != n3 || P.basis.rows() != n3 || P.basis.cols() != P.variance.size()) {
+      throw file_error(src, g + ": mean, basis, variance and domain sizes disagree");
+    }
+    for (int v : P.domain)
+      if (v < 0 || v >= n) throw file_error(src, g + ": domain vertex " + std::to_string(v) + " out of range");
+    if (m.selected[d] < 0 || m.selected[d] > P.num_components()) {
+      throw file_error(src, g + ": selected count " + std::to_string(m.selected[d]) + " exceeds the basis");
+    }
+  }
+  c.blend.max_iterations = f.read_int("/partface/blend/maxIterations");
+  c.blend.tolerance = f.read_scalar("/partface/blend/tolerance");
+  c.blend.rotations = f.read_int("/partface/blend/rotations") != 0;
+  c.selection.stop_reason = f.read_string_attr("/partface/selection", "stopReason");
+  const auto counts = f.read_ints("/partface/selection/counts");
+  if (counts.size() != parts::kNumParts) throw file_error(src, "selection counts must list 5 parts");
+  std::copy(counts.begin(), counts.end(), c.selection.counts.begin());
+  const Eigen::MatrixXd steps = f.read_matrix("/partface/selection/steps");
+  if (steps.rows() > 0 && steps.cols() != 15) throw file_error(src, "selection steps must have 15 columns");
+  for (Eigen::Index k = 0; k < steps.rows(); ++k) {
+    select::SelectionStep s;
+    s.step = static_cast<int>(steps(k, 0));
+    s.part = static_cast<int>(steps(k, 1));
+    s.error = steps(k, 2);
+    s.train_median = steps(k, 3);
+    s.validation_median = steps(k, 4);
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      s.part_error[d] = steps(k, 5 + d);
+      s.counts[d] = static_cast<int>(steps(k, 10 + d));
+    }
+    c.selection.steps.push_back(s);
+  }
+  return c;
+}
+
+}  // namespace partface::io

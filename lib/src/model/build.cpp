@@ -1,0 +1,105 @@
+#include "partface/model/build.hpp"
+
+#include <chrono>
+#include <cstdio>
+
+#include "partface/core/error.hpp"
+#include "partface/core/progress.hpp"
+#include "partface/pca/align.hpp"
+
+namespace partface::model {
+namespace {
+
+class Stopwatch {
+ public:
+  double lap() {
+    const auto now = std::chrono::steady_clock::now();
+    const double s = std::chrono::duration<double>(now - last_).count();
+    last_ = now;
+    return s;
+  }
+
+ private:
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
+
+}  // namespace
+
+std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest, const std::vector<mesh::Vertices>& faces) {
+  std::vector<CohortFaces> out;
+  for (const auto& name : manifest.cohorts()) out.push_back({name, {}, {}, {}, {}});
+  for (std::size_t i = 0; i < manifest.entries.size(); ++i) {
+    const auto& e = manifest.entries[i];
+    for (auto& c : out) {
+      if (c.cohort != e.cohort) continue;
+      (e.split == io::Split::train ? c.train : c.validation).push_back(faces[i]);
+      (e.split == io::Split::train ? c.train_files : c.validation_files).push_back(e.file.string());
+    }
+  }
+  return out;
+}
+
+AlignedCohort align_cohort(const CohortFaces& faces, const mesh::Polygons& F) {
+  AlignedCohort a;
+  const auto gpa = pca::generalized_procrustes(faces.train);
+  a.reference.V = gpa.mean;
+  a.reference.F = F;
+  a.train = gpa.aligned;
+  a.procrustes_iterations = gpa.iterations;
+  for (const auto& v : faces.validation) a.validation.push_back(pca::apply(pca::kabsch(v, gpa.mean), v));
+  return a;
+}
+
+select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort& data) {
+  select::EvaluationSet s;
+  for (const auto& f : data.train) {
+    s.train_truth.push_back(&f);
+    s.train_b.push_back(project_face(model, f));
+  }
+  for (const auto& f : data.validation) {
+    s.validation_truth.push_back(&f);
+    s.validation_b.push_back(project_face(model, f));
+  }
+  return s;
+}
+
+BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, const parts::PartMask& mask,
+                             const BuildOptions& opt) {
+  if (faces.train.size() < 2) {
+    throw Error("cohort '" + faces.cohort + "' has " + std::to_string(faces.train.size()) +
+                " train faces; a model needs at least 2");
+  }
+  if (faces.validation.empty()) throw Error("cohort '" + faces.cohort + "' has no validation faces");
+  BuildResult r;
+  Stopwatch clock;
+  auto stage = [&](const char* name) {
+    r.stage_seconds.emplace_back(name, clock.lap());
+    if (!opt.quiet) std::fprintf(stderr, "[%s] %s done (%.2f s)\n", faces.cohort.c_str(), name, r.stage_seconds.back().second);
+  };
+  r.data = align_cohort(faces, F);
+  stage("align (Procrustes)");
+  PartModel m = fit_part_model(r.data.train, r.data.reference, mask, faces.cohort);
+  stage("part PCA");
+  const blend::Blender blender(r.data.reference, mask);
+  stage("blender (Laplacian, factor)");
+  r.file.blend = opt.selection.blend;
+  if (opt.run_selection) {
+    std::array<int, parts::kNumParts> all{};
+    for (int d = 0; d < parts::kNumParts; ++d) all[d] = m.parts[d].num_components();
+    const FastBlender fast(m, blender, all);
+    stage("blend responses");
+    const auto set = evaluation_set(m, r.data);
+    auto sel_opt = opt.selection;
+    sel_opt.quiet = opt.quiet;
+    r.file.selection = select::select_eigenvectors(fast, set, sel_opt);
+    m.selected = r.file.selection.counts;
+    stage("eigenvector selection");
+  } else {
+    r.file.selection.counts = m.selected;
+    r.file.selection.stop_reason = "not run (all eigenvectors)";
+  }
+  r.file.model = std::move(m);
+  return r;
+}
+
+}  // namespace partface::model

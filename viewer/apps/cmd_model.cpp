@@ -1,0 +1,298 @@
+// partface build, reconstruct, blend-convergence, export-modes
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "commands.hpp"
+#include "partface/core/error.hpp"
+#include "partface/core/progress.hpp"
+#include "partface/core/random.hpp"
+#include "partface/io/atomic_file.hpp"
+#include "partface/io/dataset.hpp"
+#include "partface/io/model_file.hpp"
+#include "partface/io/vtp.hpp"
+#include "partface/mesh/io.hpp"
+#include "partface/model/build.hpp"
+#include "partface/pca/align.hpp"
+#include "partface/mesh/topology.hpp"
+
+namespace fs = std::filesystem;
+
+namespace partface::app {
+namespace {
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+// model.h5 -> model.<cohort>.h5 when a manifest has several cohorts.
+fs::path cohort_path(const fs::path& out, const std::string& cohort, bool several) {
+  if (!several) return out;
+  return out.parent_path() / (out.stem().string() + "." + cohort + out.extension().string());
+}
+
+fs::path sibling(const fs::path& model, const std::string& suffix) {
+  return model.parent_path() / (model.stem().string() + suffix);
+}
+
+std::string selection_csv(const select::SelectionResult& s) {
+  std::ostringstream o;
+  o << "step,part,error_mm,train_median_mm,validation_median_mm";
+  for (const auto& n : parts::part_names()) o << "," << n << "_error_mm";
+  for (const auto& n : parts::part_names()) o << "," << n << "_eigenvectors";
+  o << "\n";
+  for (const auto& st : s.steps) {
+    o << st.step << "," << (st.part < 0 ? "start" : parts::part_names()[st.part]) << "," << fmt("%.6f", st.error) << ","
+      << fmt("%.6f", st.train_median) << "," << fmt("%.6f", st.validation_median);
+    for (double e : st.part_error) o << "," << fmt("%.6f", e);
+    for (int c : st.counts) o << "," << c;
+    o << "\n";
+  }
+  return o.str();
+}
+
+struct BuildArgs {
+  std::string manifest, mask = "scans/ict/mask.json", out = "model.h5";
+  double threshold = 1.0;
+  std::uint64_t seed = 1;
+  int max_steps = 500, threads = 2;
+  bool all = false, quiet = false;
+};
+
+int run_build(const BuildArgs& a) {
+  const io::Manifest manifest = io::read_manifest(a.manifest);
+  io::require_model_splits(manifest, 2);
+  const mesh::Mesh reference = io::read_reference(manifest);
+  const parts::PartMask mask = parts::read_mask(project_file(a.mask), reference);
+  io::ensure_writable_dir(fs::path(a.out).parent_path().empty() ? fs::path(".") : fs::path(a.out).parent_path());
+  const auto faces = io::load_faces(manifest, reference, a.quiet);
+  const auto cohorts = model::split_by_cohort(manifest, faces);
+  for (const auto& c : cohorts) {
+    model::BuildOptions opt;
+    opt.quiet = a.quiet;
+    opt.run_selection = !a.all;
+    opt.selection.threshold_mm = a.threshold;
+    opt.selection.seed = a.seed;
+    opt.selection.max_steps = a.max_steps;
+    opt.selection.threads = a.threads;
+    const model::BuildResult r = model::build_part_model(c, reference.F, mask, opt);
+    const fs::path out = cohort_path(a.out, c.cohort, cohorts.size() > 1);
+    io::save_part_model(out, r.file);
+    const auto& sel = r.file.selection;
+    std::ostringstream table;
+    table << "part,eigenvectors\n";
+    for (int d = 0; d < parts::kNumParts; ++d) table << parts::part_names()[d] << "," << sel.counts[d] << "\n";
+    io::write_text_atomically(sibling(out, ".table1.csv"), table.str());
+    if (!sel.steps.empty()) io::write_text_atomically(sibling(out, ".selection.csv"), selection_csv(sel));
+    std::printf("cohort %s: %zu train, %zu validation faces -> %s\n", c.cohort.c_str(), c.train.size(),
+                c.validation.size(), out.string().c_str());
+    std::printf("  Table 1 (eigenvectors per part):");
+    for (int d = 0; d < parts::kNumParts; ++d) std::printf(" %s %d", parts::part_names()[d].c_str(), sel.counts[d]);
+    std::printf("\n");
+    if (sel.steps.size() > 1) {
+      const auto& s0 = sel.steps.front();
+      const auto& s1 = sel.steps.back();
+      std::printf("  global error %.3f mm at 0 eigenvectors -> %.3f mm after %d steps (%s); medians train %.3f, "
+                  "validation %.3f mm\n",
+                  s0.error, s1.error, s1.step, sel.stop_reason.c_str(), s1.train_median, s1.validation_median);
+    }
+    std::printf("  time:");
+    for (const auto& [name, s] : r.stage_seconds) std::printf(" %s %.2f s;", name.c_str(), s);
+    std::printf("\n");
+  }
+  return 0;
+}
+
+struct ReconstructArgs {
+  std::string model, face, unit = "auto", out, field;
+  bool all = false;
+};
+
+int run_reconstruct(const ReconstructArgs& a) {
+  const io::PartModelFile f = io::load_part_model(a.model);
+  const auto& m = f.model;
+  const mesh::Mesh face = read_mesh_mm(a.face, a.unit);
+  if (auto diff = mesh::topology_difference(m.reference, face)) throw file_error(a.face, *diff + " (model topology)");
+  // Align the face to the model frame, reconstruct there, and move the result back onto the face.
+  const pca::Rigid to_model = pca::kabsch(face.V, m.reference.V);
+  const mesh::Vertices aligned = pca::apply(to_model, face.V);
+  std::array<int, parts::kNumParts> counts = m.selected;
+  if (a.all)
+    for (int d = 0; d < parts::kNumParts; ++d) counts[d] = m.parts[d].num_components();
+  const auto b = model::truncate(model::project_face(m, aligned), counts);
+  const blend::Blender blender(m.reference, m.mask);
+  const blend::BlendResult r = blender.blend(model::part_positions(m, b), f.blend);
+  pca::Rigid back;
+  back.R = to_model.R.transpose();
+  back.t = -(to_model.R.transpose() * to_model.t);
+  const mesh::Mesh result{pca::apply(back, r.V), m.reference.F};
+  const Eigen::VectorXd err = (r.V - aligned).rowwise().norm();
+  const auto ge = model::geometric_error(r.V, aligned, m.mask);
+  if (!a.out.empty()) mesh::write_mesh(a.out, result);
+  if (!a.field.empty()) {
+    io::write_vtp(a.field, result, {{"error_mm", err}, {"displacement_mm", result.V - face.V}},
+                  {{"part", m.mask.labels}});
+  }
+  std::printf("eigenvectors:");
+  for (int d = 0; d < parts::kNumParts; ++d) std::printf(" %s %d", parts::part_names()[d].c_str(), counts[d]);
+  std::printf("\nblend: %zu iteration(s), %s\n", r.iterations.size(), r.converged ? "converged" : "iteration budget reached");
+  std::printf("per-vertex error: mean %.3f mm, max %.3f mm; D_GE %.3f mm (all %.3f, part %.3f)\n", err.mean(),
+              err.maxCoeff(), ge.dge, ge.all, ge.part);
+  return 0;
+}
+
+struct ConvergenceArgs {
+  std::string model, out = "blend_convergence.csv";
+  int meshes = 4, iterations = 6;
+  std::uint64_t seed = 1;
+};
+
+int run_convergence(const ConvergenceArgs& a) {
+  const io::PartModelFile f = io::load_part_model(a.model);
+  const auto& m = f.model;
+  const blend::Blender blender(m.reference, m.mask);
+  SplitMix64 rng(a.seed);
+  std::ostringstream o;
+  o << "mesh,iteration,rotation_change,dge_mm,stop_rule\n";
+  for (int k = 0; k < a.meshes; ++k) {
+    // From the mean parts, one random eigenvector per part (among the first 10) set to a random value in
+    // [-2, 2] standard deviations (METHOD §10, Fig. 3 and 5).
+    model::PartWeights b;
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      const int kd = m.parts[d].num_components();
+      b[d] = Eigen::VectorXd::Zero(std::min(kd, 10));
+      if (kd == 0) continue;
+      const int j = static_cast<int>(rng.next() % static_cast<std::uint64_t>(b[d].size()));
+      b[d](j) = (4.0 * rng.uniform01() - 2.0) * std::sqrt(m.parts[d].variance(j));
+    }
+    const auto X = model::part_positions(m, b);
+    mesh::Vertices truth = X[static_cast<int>(parts::Part::mask)];
+    for (int v = 0; v < m.reference.num_vertices(); ++v) truth.row(v) = X[m.mask.labels[v]].row(v);
+    blend::BlendOptions opt;
+    opt.max_iterations = a.iterations;
+    opt.tolerance = -1.0;  // run every iteration to draw the curve; the stop rule is marked
+    const auto r = blender.blend(X, opt, &truth);
+    bool fired = false;
+    for (std::size_t it = 0; it < r.iterations.size(); ++it) {
+      const bool now = !fired && r.iterations[it].rotation_change < f.blend.tolerance;
+      fired |= now;
+      o << k + 1 << "," << it + 1 << "," << fmt("%.6g", r.iterations[it].rotation_change) << ","
+        << fmt("%.6f", r.iterations[it].dge) << "," << (now ? 1 : 0) << "\n";
+    }
+  }
+  io::write_text_atomically(a.out, o.str());
+  std::printf("wrote %s (%d meshes x %d iterations)\n", a.out.c_str(), a.meshes, a.iterations);
+  return 0;
+}
+
+struct ModesArgs {
+  std::string model, part = "nose", out = "modes";
+  std::vector<int> modes;
+  double sd = 3.0;
+  int steps = 7;
+};
+
+int run_export_modes(const ModesArgs& a) {
+  const io::PartModelFile f = io::load_part_model(a.model);
+  const auto& m = f.model;
+  const int d = static_cast<int>(parts::part_from_name(a.part));
+  const auto& P = m.parts[d];
+  if (a.steps < 2) throw Error("export-modes: --steps must be at least 2");
+  std::vector<int> modes = a.modes;
+  if (modes.empty())
+    for (int j = 0; j < m.selected[d]; ++j) modes.push_back(j);
+  for (int j : modes)
+    if (j < 0 || j >= P.num_components()) {
+      throw Error("export-modes: part " + a.part + " has eigenvectors 0-" + std::to_string(P.num_components() - 1) +
+                  ", asked for " + std::to_string(j));
+    }
+  io::ensure_writable_dir(a.out);
+  const blend::Blender blender(m.reference, m.mask);
+  Progress progress("export modes", modes.size() * static_cast<std::size_t>(a.steps));
+  for (int j : modes) {
+    for (int s = 0; s < a.steps; ++s) {
+      const double k = -a.sd + 2.0 * a.sd * s / (a.steps - 1);
+      model::PartWeights b;
+      for (int e = 0; e < parts::kNumParts; ++e) b[e] = Eigen::VectorXd::Zero(e == d ? j + 1 : 0);
+      b[d](j) = k * std::sqrt(P.variance(j));
+      const auto r = blender.blend(model::part_positions(m, b), f.blend);
+      char name[96];
+      std::snprintf(name, sizeof name, "%s_mode%02d_%+.2fsd.obj", a.part.c_str(), j, k);
+      mesh::write_mesh(fs::path(a.out) / name, {r.V, m.reference.F});
+      progress.step();
+    }
+  }
+  progress.done();
+  std::ostringstream ev;
+  ev << "mode,eigenvalue_mm2,sd_mm,selected\n";
+  for (int j = 0; j < P.num_components(); ++j)
+    ev << j << "," << fmt("%.9g", P.variance(j)) << "," << fmt("%.9g", std::sqrt(P.variance(j))) << ","
+       << (j < m.selected[d] ? 1 : 0) << "\n";
+  io::write_text_atomically(fs::path(a.out) / (a.part + "_eigenvalues.csv"), ev.str());
+  if (m.scores[d].size() > 0) {
+    std::ostringstream w;
+    w << "train_face";
+    for (int j = 0; j < m.scores[d].rows(); ++j) w << ",w" << j;
+    w << "\n";
+    for (Eigen::Index i = 0; i < m.scores[d].cols(); ++i) {
+      w << i;
+      for (Eigen::Index j = 0; j < m.scores[d].rows(); ++j) w << "," << fmt("%.9g", m.scores[d](j, i));
+      w << "\n";
+    }
+    io::write_text_atomically(fs::path(a.out) / (a.part + "_weights.csv"), w.str());
+  }
+  std::printf("wrote %zu x %d meshes of part %s to %s\n", modes.size(), a.steps, a.part.c_str(), a.out.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void add_model_commands(CLI::App& app) {
+  auto b = std::make_shared<BuildArgs>();
+  auto* build = app.add_subcommand("build", "Build the part-based model (per cohort): PCA, blending, eigenvector selection");
+  build->add_option("manifest", b->manifest, "Manifest CSV")->required();
+  build->add_option("--mask", b->mask, "Part mask JSON")->capture_default_str();
+  build->add_option("--out", b->out, "Model file (HDF5); cohorts get model.<cohort>.h5")->capture_default_str();
+  build->add_option("--threshold", b->threshold, "Selection stops at this global error (mm)")->capture_default_str();
+  build->add_option("--seed", b->seed, "Seed of the selection's sampling")->capture_default_str();
+  build->add_option("--max-steps", b->max_steps, "Selection step budget")->capture_default_str();
+  build->add_option("--threads", b->threads, "Threads for the selection")->capture_default_str();
+  build->add_flag("--all", b->all, "Keep every eigenvector (no selection)");
+  build->add_flag("--quiet,-q", b->quiet, "No progress output");
+  build->callback([b] { run_build(*b); });
+
+  auto r = std::make_shared<ReconstructArgs>();
+  auto* rec = app.add_subcommand("reconstruct", "Project a face onto the model, blend, write the mesh and its error");
+  rec->add_option("model", r->model, "Model file")->required();
+  rec->add_option("--face", r->face, "Face mesh in the model's topology")->required();
+  rec->add_option("--unit", r->unit, "Unit of the face: mm, cm, m or auto")->capture_default_str();
+  rec->add_option("--out", r->out, "Reconstructed mesh (OBJ or PLY)");
+  rec->add_option("--field", r->field, "Per-vertex error and displacement (.vtp)");
+  rec->add_flag("--all", r->all, "Use every eigenvector instead of the selected ones");
+  rec->callback([r] { run_reconstruct(*r); });
+
+  auto c = std::make_shared<ConvergenceArgs>();
+  auto* conv = app.add_subcommand("blend-convergence", "Fig. 3 / Fig. 5: rotation change and D_GE per blend iteration (CSV)");
+  conv->add_option("model", c->model, "Model file")->required();
+  conv->add_option("--out", c->out, "CSV")->capture_default_str();
+  conv->add_option("--meshes", c->meshes, "Random meshes")->capture_default_str();
+  conv->add_option("--iterations", c->iterations, "Iterations to run")->capture_default_str();
+  conv->add_option("--seed", c->seed, "Seed")->capture_default_str();
+  conv->callback([c] { run_convergence(*c); });
+
+  auto e = std::make_shared<ModesArgs>();
+  auto* modes = app.add_subcommand("export-modes", "Blended meshes along a part's eigenvectors, eigenvalues and weights (CSV)");
+  modes->add_option("model", e->model, "Model file")->required();
+  modes->add_option("--part", e->part, "eyes, nose, mouth, ears or mask")->capture_default_str();
+  modes->add_option("--mode", e->modes, "Eigenvector index (repeatable; default: the selected ones)");
+  modes->add_option("--sd", e->sd, "Range: mean +- this many standard deviations")->capture_default_str();
+  modes->add_option("--steps", e->steps, "Meshes per eigenvector")->capture_default_str();
+  modes->add_option("--out", e->out, "Output folder")->capture_default_str();
+  modes->callback([e] { run_export_modes(*e); });
+}
+
+}  // namespace partface::app
