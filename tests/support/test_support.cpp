@@ -109,3 +109,34 @@ std::vector<fs::path> list_files(const fs::path& dir) {
 }
 
 }  // namespace partface::test
+
+#include <map>
+#include <memory>
+#include <mutex>
+
+namespace partface::test {
+
+const IctDataset* ict_dataset(int train, int validation, unsigned seed) {
+  static std::mutex m;
+  static std::unique_ptr<data::IctModel> model;
+  static bool tried = false;
+  static std::map<std::tuple<int, int, unsigned>, std::unique_ptr<IctDataset>> cache;
+  std::lock_guard<std::mutex> lock(m);
+  if (!tried) {
+    tried = true;
+    if (auto dir = ict_dir()) model = std::make_unique<data::IctModel>(data::load_ict(*dir, true));
+  }
+  if (!model) return nullptr;
+  auto& slot = cache[{train, validation, seed}];
+  if (!slot) {
+    slot = std::make_unique<IctDataset>();
+    const Eigen::MatrixXd W = data::sample_identity_weights(train + validation, data::kIctIdentityModes, seed);
+    for (int i = 0; i < train + validation; ++i) {
+      (i < train ? slot->train_raw : slot->validation_raw).push_back(data::synthesize_face(*model, W.row(i).transpose()));
+    }
+    slot->F = model->neutral.F;
+  }
+  return slot.get();
+}
+
+}  // namespace partface::test

@@ -51,3 +51,16 @@ std::filesystem::path source_dir();
 std::vector<std::filesystem::path> list_files(const std::filesystem::path& dir);
 
 }  // namespace partface::test
+
+namespace partface::test {
+
+// Faces sampled in memory from the ICT model (as `partface sample-ict` does, without files), split into
+// train and validation and aligned (Procrustes), with the committed mask. Loaded once per process.
+struct IctDataset {
+  std::vector<mesh::Vertices> train_raw, validation_raw;
+  mesh::Polygons F;
+};
+// nullptr when the ICT data is missing.
+const IctDataset* ict_dataset(int train, int validation, unsigned seed = 1);
+
+}  // namespace partface::test

@@ -41,17 +41,21 @@ class OmLogCapture {
     omlog().disconnect(std::cerr);
     omerr().connect(captured_);
     omlog().connect(captured_);
+    out_was_enabled_ = omout().is_enabled();
+    omout().disable();  // the OBJ writer announces every file on stdout
   }
   ~OmLogCapture() {
     omerr().disconnect(captured_);
     omlog().disconnect(captured_);
     omerr().connect(std::cerr);
     omlog().connect(std::cerr);
+    if (out_was_enabled_) omout().enable();
   }
   std::string text() const { return captured_.str(); }
 
  private:
   std::ostringstream captured_;
+  bool out_was_enabled_ = true;
 };
 
 // OpenMesh's OBJ reader silently drops lines it cannot parse (e.g. "v nan 0 0" reads as zeros on some

@@ -1,0 +1,5 @@
+# Google Benchmark binaries: speed targets live here, not in the tests.
+find_package(benchmark REQUIRED)
+add_executable(bench_blend bench_blend.cpp)
+target_link_libraries(bench_blend PRIVATE partface::core benchmark::benchmark)
+target_compile_definitions(bench_blend PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

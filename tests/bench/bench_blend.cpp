@@ -1,0 +1,104 @@
+// Blend speed on the default ICT head (11,248 vertices, ~6,100 inner unknowns). Run:
+//   build/tests/bench/bench_blend --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
+// Needs the ICT data (../shared/ict-facekit or $PARTFACE_ICT_DIR).
+#include <benchmark/benchmark.h>
+
+#include <memory>
+
+#include "partface/data/ict.hpp"
+#include "partface/model/build.hpp"
+#include "partface/parts/mask.hpp"
+
+using namespace partface;
+
+namespace {
+
+struct Setup {
+  model::AlignedCohort data;
+  parts::PartMask mask;
+  model::PartModel model;
+  std::unique_ptr<blend::Blender> blender;
+  std::unique_ptr<model::FastBlender> fast;
+  std::vector<model::PartWeights> weights;  // validation faces, truncated to the counts below
+};
+
+// Counts as the selection picks them on the default data (Table 1 of the issue note).
+constexpr std::array<int, parts::kNumParts> kCounts = {8, 10, 8, 18, 28};
+
+Setup& setup() {
+  static std::unique_ptr<Setup> s = [] {
+    auto out = std::make_unique<Setup>();
+    const data::IctModel ict = data::load_ict(data::locate_ict(std::nullopt), true);
+    const Eigen::MatrixXd W = data::sample_identity_weights(154, data::kIctIdentityModes, 1);
+    model::CohortFaces faces;
+    faces.cohort = "ict";
+    for (int i = 0; i < 154; ++i) (i < 135 ? faces.train : faces.validation).push_back(data::synthesize_face(ict, W.row(i).transpose()));
+    out->data = model::align_cohort(faces, ict.neutral.F);
+    out->mask = parts::read_mask(PARTFACE_SOURCE_DIR "/scans/ict/mask.json", out->data.reference);
+    out->model = model::fit_part_model(out->data.train, out->data.reference, out->mask, "ict");
+    out->model.selected = kCounts;
+    out->blender = std::make_unique<blend::Blender>(out->data.reference, out->mask);
+    out->fast = std::make_unique<model::FastBlender>(out->model, *out->blender, kCounts);
+    for (const auto& v : out->data.validation) out->weights.push_back(model::truncate(model::project_face(out->model, v), kCounts));
+    return out;
+  }();
+  return *s;
+}
+
+void BM_FastBlend(benchmark::State& state) {
+  auto& s = setup();
+  std::size_t i = 0, iterations = 0;
+  for (auto _ : state) {
+    const auto r = s.fast->blend(s.weights[i++ % s.weights.size()]);
+    iterations += r.iterations.size();
+    benchmark::DoNotOptimize(r.V.data());
+  }
+  state.counters["solves_per_blend"] = static_cast<double>(iterations) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_FastBlend)->Unit(benchmark::kMillisecond);
+
+void BM_DirectBlend(benchmark::State& state) {
+  auto& s = setup();
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const auto X = model::part_positions(s.model, s.weights[i++ % s.weights.size()]);
+    const auto r = s.blender->blend(X);
+    benchmark::DoNotOptimize(r.V.data());
+  }
+}
+BENCHMARK(BM_DirectBlend)->Unit(benchmark::kMillisecond);
+
+void BM_InnerSolve3(benchmark::State& state) {
+  auto& s = setup();
+  const Eigen::MatrixXd rhs = Eigen::MatrixXd::Random(static_cast<Eigen::Index>(s.blender->inner().size()), 3);
+  for (auto _ : state) benchmark::DoNotOptimize(s.blender->solve_inner(rhs).data());
+}
+BENCHMARK(BM_InnerSolve3)->Unit(benchmark::kMillisecond);
+
+void BM_BlenderFactor(benchmark::State& state) {
+  auto& s = setup();
+  for (auto _ : state) {
+    blend::Blender b(s.data.reference, s.mask);
+    benchmark::DoNotOptimize(&b);
+  }
+}
+BENCHMARK(BM_BlenderFactor)->Unit(benchmark::kMillisecond);
+
+void BM_FastBlenderPrecompute(benchmark::State& state) {
+  auto& s = setup();
+  for (auto _ : state) {
+    model::FastBlender f(s.model, *s.blender, kCounts);
+    benchmark::DoNotOptimize(&f);
+  }
+}
+BENCHMARK(BM_FastBlenderPrecompute)->Unit(benchmark::kMillisecond);
+
+void BM_GeometricError(benchmark::State& state) {
+  auto& s = setup();
+  for (auto _ : state) benchmark::DoNotOptimize(model::geometric_error(s.data.validation[0], s.data.validation[1], s.mask).dge);
+}
+BENCHMARK(BM_GeometricError)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,172 @@
+// blend: the cotangent Laplacian and the Laplacian blender (Eq. 5) on the ICT head.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include "partface/blend/blender.hpp"
+#include "partface/core/error.hpp"
+#include "partface/blend/laplacian.hpp"
+#include "partface/mesh/topology.hpp"
+#include "partface/model/build.hpp"
+#include "partface/model/part_model.hpp"
+#include "support/test_support.hpp"
+
+using namespace partface;
+
+TEST(Laplacian, SymmetricRowsSumToZeroAndLinearPrecision) {
+  // A bumpy but non-degenerate triangle grid.
+  mesh::Mesh g = test::triangle_grid(6, 6, 1.0);
+  for (Eigen::Index i = 0; i < g.V.rows(); ++i) g.V(i, 0) += 0.1 * std::sin(3.0 * g.V(i, 1));
+  const auto lap = blend::cotangent_laplacian(g.V, mesh::triangulate(g.F, g.V));
+  const Eigen::SparseMatrix<double>& L = lap.L;
+  EXPECT_LT((Eigen::MatrixXd(L) - Eigen::MatrixXd(L.transpose())).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((L * Eigen::VectorXd::Ones(L.rows())).cwiseAbs().maxCoeff(), 1e-12);
+  // On a planar mesh the cotangent Laplacian of a linear function vanishes at interior vertices.
+  mesh::Mesh flat = test::triangle_grid(6, 6, 1.0);
+  for (Eigen::Index i = 0; i < flat.V.rows(); ++i) flat.V(i, 0) += 0.15 * ((i * 7) % 5 - 2) / 2.0 * (i % 7 != 0);
+  // No clamping here: the raw cotangent weights have linear precision, right angles included.
+  const auto lf = blend::cotangent_laplacian(flat.V, mesh::triangulate(flat.F, flat.V), -1e300);
+  EXPECT_EQ(lf.clamped, 0);
+  const Eigen::VectorXd f = 2.0 * flat.V.col(0) - 3.0 * flat.V.col(1) + Eigen::VectorXd::Constant(flat.V.rows(), 1.0);
+  const Eigen::VectorXd Lf = lf.L * f;
+  const auto loops = mesh::boundary_loops(flat.F, flat.num_vertices());
+  std::vector<char> on_boundary(static_cast<std::size_t>(flat.num_vertices()), 0);
+  for (int v : loops.at(0)) on_boundary[v] = 1;
+  for (int v = 0; v < flat.num_vertices(); ++v)
+    if (!on_boundary[v]) EXPECT_NEAR(Lf(v), 0.0, 1e-10) << v;
+}
+
+TEST(Laplacian, NegativeWeightsAreClampedAndCounted) {
+  // Two triangles sharing an edge, both very obtuse at the far vertex: cot < 0.
+  mesh::Vertices V(4, 3);
+  V << 0, 0, 0, 10, 0, 0, 5, 0.5, 0, 5, -0.5, 0;
+  mesh::Triangles T(2, 3);
+  T << 0, 1, 2, 1, 0, 3;
+  const auto lap = blend::cotangent_laplacian(V, T);
+  EXPECT_EQ(lap.clamped, 1);
+  EXPECT_DOUBLE_EQ(lap.L.coeff(0, 1), blend::kMinCotWeight);
+}
+
+class IctBlend : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const auto* data = test::ict_dataset(20, 4);
+    if (!data) return;
+    const auto dir = test::ict_dir();
+    model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
+    aligned_ = new model::AlignedCohort(model::align_cohort(faces, data->F));
+    mask_ = new parts::PartMask(parts::read_mask(test::source_dir() / "scans/ict/mask.json", aligned_->reference));
+    model_ = new model::PartModel(model::fit_part_model(aligned_->train, aligned_->reference, *mask_, "ict"));
+    blender_ = new blend::Blender(aligned_->reference, *mask_);
+  }
+  void SetUp() override {
+    if (!model_) GTEST_SKIP() << "ICT data not found";
+  }
+  static model::AlignedCohort* aligned_;
+  static parts::PartMask* mask_;
+  static model::PartModel* model_;
+  static blend::Blender* blender_;
+};
+model::AlignedCohort* IctBlend::aligned_ = nullptr;
+parts::PartMask* IctBlend::mask_ = nullptr;
+model::PartModel* IctBlend::model_ = nullptr;
+blend::Blender* IctBlend::blender_ = nullptr;
+
+TEST_F(IctBlend, EveryEigenvectorGivesBackEachTrainFace) {
+  for (std::size_t i = 0; i < aligned_->train.size(); i += 4) {
+    const auto b = model::project_face(*model_, aligned_->train[i]);
+    const auto r = blender_->blend(model::part_positions(*model_, b));
+    EXPECT_LT((r.V - aligned_->train[i]).rowwise().norm().mean(), 0.01) << "face " << i;
+  }
+}
+
+TEST_F(IctBlend, OutsideTheBlendRegionTheMaskReconstructionStaysExactly) {
+  auto b = model::truncate(model::project_face(*model_, aligned_->validation[0]), {3, 2, 4, 1, 5});
+  const auto X = model::part_positions(*model_, b);
+  const auto r = blender_->blend(X);
+  std::vector<char> omega(static_cast<std::size_t>(r.V.rows()), 0);
+  for (int v : mask_->zones.blend_region) omega[v] = 1;
+  int outside = 0;
+  for (Eigen::Index v = 0; v < r.V.rows(); ++v) {
+    if (omega[v]) continue;
+    ++outside;
+    ASSERT_EQ(r.V.row(v), X[static_cast<int>(parts::Part::mask)].row(v)) << v;
+  }
+  EXPECT_GT(outside, 4000);
+  // And inside, the blend did move vertices away from the mask reconstruction.
+  double moved = 0;
+  for (int v : mask_->zones.blend_region) moved = std::max(moved, (r.V.row(v) - X[4].row(v)).norm());
+  EXPECT_GT(moved, 0.1);
+}
+
+TEST_F(IctBlend, ARotatedPartBlendsLikeTheUnrotatedOne) {
+  const auto b = model::truncate(model::project_face(*model_, aligned_->validation[1]), {4, 4, 4, 4, 4});
+  auto X = model::part_positions(*model_, b);
+  // Rotate the nose's reconstruction by 4 degrees about its centroid.
+  const int nose = static_cast<int>(parts::Part::nose);
+  const auto& dom = model_->parts[nose].domain;
+  const Eigen::RowVector3d c = mesh::gather(X[nose], dom).colwise().mean();
+  const Eigen::Matrix3d Rot =
+      Eigen::AngleAxisd(4.0 * M_PI / 180.0, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
+  auto Xr = X;
+  for (int v : dom) Xr[nose].row(v) = (X[nose].row(v) - c) * Rot.transpose() + c;
+  // Run the alternation to its fixed point: there R_nose absorbs the rotation exactly.
+  const blend::BlendOptions converge{200, 1e-9, true};
+  const auto plain = blender_->blend(X, converge);
+  const auto rotated = blender_->blend(Xr, converge);
+  EXPECT_TRUE(rotated.converged);
+  EXPECT_LT((rotated.V - plain.V).rowwise().norm().maxCoeff(), 1e-4) << "mm";
+  EXPECT_LT((rotated.R[nose] * Rot - plain.R[nose]).norm(), 1e-6);
+  // With the paper's stop rule (< 0.01, at most 6 solves) the result is within 1 mm, and much closer than
+  // a blend that ignores the rotation (R = I), which bends the nose.
+  const auto plain6 = blender_->blend(X);
+  const auto rotated6 = blender_->blend(Xr);
+  const auto naive = blender_->blend(Xr, {1, 0.01, false});
+  const double diff = (rotated6.V - plain6.V).rowwise().norm().maxCoeff();
+  const double naive_diff = (naive.V - plain6.V).rowwise().norm().maxCoeff();
+  EXPECT_LT(diff, 1.0);
+  EXPECT_LT(diff, 0.5 * naive_diff);
+  std::printf("rotated nose: fixed-point diff %.2e mm; stop-rule diff %.3f mm after %zu solves; R = I diff %.3f mm\n",
+              (rotated.V - plain.V).rowwise().norm().maxCoeff(), diff, rotated6.iterations.size(), naive_diff);
+}
+
+TEST_F(IctBlend, TheStopRuleFiresAsSpecified) {
+  for (std::size_t i = 0; i < aligned_->validation.size(); ++i) {
+    const auto b = model::truncate(model::project_face(*model_, aligned_->validation[i]), {6, 6, 6, 6, 6});
+    const auto X = model::part_positions(*model_, b);
+    const auto r = blender_->blend(X);
+    ASSERT_FALSE(r.iterations.empty());
+    EXPECT_LE(r.iterations.size(), 6u);
+    for (std::size_t k = 0; k + 1 < r.iterations.size(); ++k) EXPECT_GE(r.iterations[k].rotation_change, 0.01);
+    if (r.converged) EXPECT_LT(r.iterations.back().rotation_change, 0.01);
+    else EXPECT_EQ(r.iterations.size(), 6u);
+    const auto all = blender_->blend(X, {6, -1.0, true});  // never satisfied: the budget decides
+    EXPECT_EQ(all.iterations.size(), 6u);
+    EXPECT_FALSE(all.converged);
+    const auto one = blender_->blend(X, {6, 1e9, true});
+    EXPECT_EQ(one.iterations.size(), 1u);
+  }
+}
+
+TEST_F(IctBlend, ExtremeWeightsNeverProduceNaN) {
+  model::PartWeights b;
+  for (int d = 0; d < parts::kNumParts; ++d) b[d] = 10.0 * model_->parts[d].variance.head(5).cwiseSqrt();
+  const auto r = blender_->blend(model::part_positions(*model_, b));
+  EXPECT_TRUE(r.V.allFinite());
+}
+
+TEST_F(IctBlend, FastPathAgreesWithTheDirectSolve) {
+  const model::FastBlender fast(*model_, *blender_, {8, 8, 8, 8, 8});
+  for (const auto& counts : {std::array<int, 5>{0, 0, 0, 0, 0}, std::array<int, 5>{8, 3, 5, 1, 7}}) {
+    const auto b = model::truncate(model::project_face(*model_, aligned_->validation[2]), counts);
+    const auto direct = blender_->blend(model::part_positions(*model_, b), {}, &aligned_->validation[2]);
+    const auto quick = fast.blend(b, {}, &aligned_->validation[2]);
+    EXPECT_LT((direct.V - quick.V).cwiseAbs().maxCoeff(), 1e-8);
+    ASSERT_EQ(direct.iterations.size(), quick.iterations.size());
+    for (std::size_t k = 0; k < direct.iterations.size(); ++k) {
+      EXPECT_NEAR(direct.iterations[k].rotation_change, quick.iterations[k].rotation_change, 1e-9);
+      EXPECT_NEAR(direct.iterations[k].dge, quick.iterations[k].dge, 1e-9);
+    }
+  }
+  EXPECT_THROW(fast.response(0, Eigen::VectorXd::Zero(9)), Error);
+}

@@ -1,0 +1,174 @@
+// model: D_GE (Eq. 2-4) and the part model file (HDF5) round trip.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <fstream>
+
+#include "partface/core/error.hpp"
+#include "partface/io/hdf5.hpp"
+#include "partface/io/model_file.hpp"
+#include "partface/model/build.hpp"
+#include "partface/model/geometric_error.hpp"
+#include "support/test_support.hpp"
+
+using namespace partface;
+using partface::test::TempDir;
+
+namespace {
+
+// Five parts, each a square (or two concentric squares for the mask) in its own place; 24 vertices.
+struct Squares {
+  mesh::Mesh mesh;
+  parts::PartMask mask;
+};
+
+Squares squares() {
+  Squares s;
+  std::vector<int> labels;
+  std::vector<Eigen::RowVector3d> pts;
+  const std::array<double, 5> radius = {1, 2, 3, 4, 5};
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const Eigen::RowVector3d c(20.0 * d, 0, 0);
+    const int rings = d == 4 ? 2 : 1;
+    for (int r = 1; r <= rings; ++r)
+      for (int k = 0; k < 4; ++k) {
+        const double a = M_PI / 2 * k;
+        pts.push_back(c + r * radius[d] * Eigen::RowVector3d(std::cos(a), std::sin(a), 0));
+        labels.push_back(d);
+      }
+  }
+  s.mesh.V.resize(static_cast<Eigen::Index>(pts.size()), 3);
+  for (std::size_t i = 0; i < pts.size(); ++i) s.mesh.V.row(static_cast<Eigen::Index>(i)) = pts[i];
+  for (int d = 0; d < 4; ++d) s.mesh.F.push_back({4 * d, 4 * d + 1, 4 * d + 2, 4 * d + 3});
+  s.mesh.F.push_back({16, 17, 18, 19});
+  s.mesh.F.push_back({20, 21, 22, 23});
+  s.mask = parts::make_mask(labels, s.mesh.F, "squares");
+  return s;
+}
+
+}  // namespace
+
+TEST(GeometricError, MatchesAHandComputedValue) {
+  const Squares s = squares();
+  // Each part scaled about its centre by (1 + e_d): Kabsch cannot undo a scale, so every vertex is off by
+  // e_d times its radius.
+  const std::array<double, 5> e = {0.1, 0.2, 0.05, 0.0, 0.1};
+  mesh::Vertices pred = s.mesh.V;
+  for (int v = 0; v < 24; ++v) {
+    const int d = s.mask.labels[v];
+    const Eigen::RowVector3d c(20.0 * d, 0, 0);
+    pred.row(v) = c + (1.0 + e[d]) * (s.mesh.V.row(v) - c);
+  }
+  const auto g = model::geometric_error(pred, s.mesh.V, s.mask);
+  // Part means: e_d * r_d; the mask's two squares have radii 5 and 10.
+  const std::array<double, 5> part = {0.1 * 1, 0.2 * 2, 0.05 * 3, 0.0, 0.1 * 7.5};
+  for (int d = 0; d < 5; ++d) EXPECT_NEAR(g.per_part[d], part[d], 1e-9) << d;
+  const double d_part = (0.1 + 0.4 + 0.15 + 0.0 + 0.75) / 5.0;
+  const double d_all = (4 * 0.1 + 4 * 0.4 + 4 * 0.15 + 0 + 8 * 0.75) / 24.0;
+  EXPECT_NEAR(g.part, d_part, 1e-9);
+  EXPECT_NEAR(g.all, d_all, 1e-9);
+  EXPECT_NEAR(g.dge, 0.5 * (d_part + d_all), 1e-9);
+}
+
+TEST(GeometricError, InvariantToARigidMotionOfThePrediction) {
+  const Squares s = squares();
+  mesh::Vertices pred = s.mesh.V;
+  for (int v = 0; v < 24; ++v) pred.row(v) += Eigen::RowVector3d(0.1 * (v % 3), -0.2 * (v % 5), 0.3 * (v % 2));
+  const auto g0 = model::geometric_error(pred, s.mesh.V, s.mask);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
+  const mesh::Vertices moved = (pred * R.transpose()).rowwise() + Eigen::RowVector3d(30, -4, 12);
+  const auto g1 = model::geometric_error(moved, s.mesh.V, s.mask);
+  EXPECT_GT(g0.dge, 0.05);
+  EXPECT_NEAR(g0.dge, g1.dge, 1e-10);
+  for (int d = 0; d < 5; ++d) EXPECT_NEAR(g0.per_part[d], g1.per_part[d], 1e-10);
+  EXPECT_NEAR(model::geometric_error(s.mesh.V, s.mesh.V, s.mask).dge, 0.0, 1e-12);
+}
+
+class IctModelFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* data = test::ict_dataset(12, 3);
+    if (!data) GTEST_SKIP() << "ICT data not found";
+    model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
+    const auto mask0 = parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
+    model::BuildOptions opt;
+    opt.quiet = true;
+    opt.selection.threshold_mm = 2.5;  // a few steps are enough here
+    built_ = model::build_part_model(faces, data->F, mask0, opt);
+  }
+  model::BuildResult built_;
+};
+
+TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
+  TempDir tmp;
+  io::save_part_model(tmp / "m.h5", built_.file);
+  const auto back = io::load_part_model(tmp / "m.h5");
+  const auto& a = built_.file.model;
+  const auto& b = back.model;
+  EXPECT_EQ(b.cohort, "ict");
+  EXPECT_EQ(b.reference.V, a.reference.V);
+  EXPECT_EQ(b.reference.F, a.reference.F);
+  EXPECT_EQ(b.mask.labels, a.mask.labels);
+  EXPECT_EQ(b.selected, a.selected);
+  EXPECT_EQ(b.train_count, 12);
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    EXPECT_EQ(b.parts[d].mean, a.parts[d].mean);
+    EXPECT_EQ(b.parts[d].basis, a.parts[d].basis);
+    EXPECT_EQ(b.parts[d].variance, a.parts[d].variance);
+    EXPECT_EQ(b.parts[d].domain, a.parts[d].domain);
+    EXPECT_EQ(b.scores[d], a.scores[d]);
+  }
+  ASSERT_EQ(back.selection.steps.size(), built_.file.selection.steps.size());
+  EXPECT_GT(back.selection.steps.size(), 1u);
+  EXPECT_EQ(back.selection.steps.back().error, built_.file.selection.steps.back().error);
+  EXPECT_EQ(back.selection.steps.back().counts, built_.file.selection.steps.back().counts);
+  EXPECT_EQ(back.selection.stop_reason, built_.file.selection.stop_reason);
+  EXPECT_EQ(back.blend.max_iterations, 6);
+  EXPECT_EQ(back.blend.tolerance, 0.01);
+  // The statismo layout other tools read.
+  const auto f = io::h5::File::open_read((tmp / "m.h5").string());
+  EXPECT_EQ(f.read_int("/version/majorVersion"), 0);
+  EXPECT_EQ(f.read_int("/version/minorVersion"), 9);
+  EXPECT_EQ(f.read_matrix("/parts/nose/representer/points").rows(), 3);
+  EXPECT_EQ(f.read_int_matrix("/parts/nose/representer/cells").rows(), 3);
+  EXPECT_EQ(f.read_string_attr("/parts/nose/representer", "datasetType"), "POLYGON_MESH");
+  EXPECT_EQ(f.read_scalar("/parts/mask/model/noiseVariance"), 0.0);
+  EXPECT_NE(f.read_string_attr("/parts/eyes/modelinfo", "basis-scaling").find("orthonormal"), std::string::npos);
+}
+
+TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
+  TempDir tmp;
+  io::save_part_model(tmp / "m.h5", built_.file);
+  const std::string bytes = test::read_text(tmp / "m.h5");
+  auto error_of = [](const std::filesystem::path& p) {
+    try {
+      io::load_part_model(p);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  test::write_text(tmp / "trunc.h5", bytes.substr(0, bytes.size() / 2));
+  EXPECT_NE(error_of(tmp / "trunc.h5").find("trunc.h5"), std::string::npos);
+  EXPECT_FALSE(error_of(tmp / "trunc.h5").empty());
+  test::write_text(tmp / "junk.h5", "this is not HDF5 at all, just text pretending to be a model");
+  EXPECT_NE(error_of(tmp / "junk.h5").find("not an HDF5 file"), std::string::npos);
+  EXPECT_NE(error_of(tmp / "none.h5").find("file not found"), std::string::npos);
+  {
+    auto f = io::h5::File::create((tmp / "other.h5").string());
+    f.create_group("/model");
+    f.write_vector("/model/mean", Eigen::VectorXd::Zero(3));
+  }
+  EXPECT_NE(error_of(tmp / "other.h5").find("not a PartFace model file"), std::string::npos);
+  // Another version of our own format.
+  {
+    auto f = io::h5::File::create((tmp / "v2.h5").string());
+    f.create_group("/partface");
+    f.write_string_attr("/partface", "format", "partface-model");
+    f.write_int("/partface/formatVersion", 2);
+  }
+  EXPECT_NE(error_of(tmp / "v2.h5").find("unsupported model file version 2"), std::string::npos);
+  // A failed save leaves nothing behind.
+  EXPECT_THROW(io::save_part_model(tmp / "no_dir" / "m.h5", built_.file), Error);
+  EXPECT_FALSE(std::filesystem::exists(tmp / "no_dir"));
+}

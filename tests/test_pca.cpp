@@ -1,0 +1,91 @@
+// pca: Kabsch, generalised Procrustes, PCA of a vertex subset.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <random>
+
+#include "partface/core/error.hpp"
+#include "partface/pca/align.hpp"
+#include "partface/pca/pca.hpp"
+#include "support/test_support.hpp"
+
+using namespace partface;
+
+namespace {
+
+Eigen::Matrix3d rotation(double degrees, Eigen::Vector3d axis) {
+  return Eigen::AngleAxisd(degrees * M_PI / 180.0, axis.normalized()).toRotationMatrix();
+}
+
+mesh::Vertices random_points(int n, unsigned seed) {
+  std::mt19937 g(seed);
+  std::normal_distribution<double> N(0.0, 10.0);
+  mesh::Vertices P(n, 3);
+  for (int i = 0; i < n; ++i) P.row(i) << N(g), N(g), N(g);
+  return P;
+}
+
+}  // namespace
+
+TEST(Kabsch, RecoversARigidMotionAndNeverReflects) {
+  const mesh::Vertices P = random_points(50, 1);
+  const Eigen::Matrix3d R = rotation(37.0, {1, 2, 3});
+  const Eigen::Vector3d t(5, -2, 7);
+  const mesh::Vertices Q = (P * R.transpose()).rowwise() + t.transpose();
+  const pca::Rigid T = pca::kabsch(P, Q);
+  EXPECT_LT((T.R - R).norm(), 1e-10);
+  EXPECT_LT((T.t - t).norm(), 1e-9);
+  EXPECT_LT((pca::apply(T, P) - Q).norm(), 1e-9);
+  // A mirrored target: the best proper rotation, det = +1, not the reflection.
+  mesh::Vertices M = P;
+  M.col(0) *= -1.0;
+  EXPECT_NEAR(pca::kabsch(P, M).R.determinant(), 1.0, 1e-12);
+  EXPECT_THROW(pca::kabsch(P.topRows(2), Q.topRows(2)), Error);
+}
+
+TEST(Procrustes, AlignsRigidCopiesOntoOneMean) {
+  const mesh::Vertices base = random_points(40, 2);
+  std::vector<mesh::Vertices> faces;
+  for (int k = 0; k < 6; ++k) {
+    mesh::Vertices shape = base + 0.5 * random_points(40, 10 + k);  // shape noise
+    const Eigen::Matrix3d R = rotation(10.0 * k, {0, 1, 0.2 * k});
+    faces.push_back((shape * R.transpose()).rowwise() + Eigen::RowVector3d(k, -k, 2.0 * k));
+  }
+  const auto r = pca::generalized_procrustes(faces);
+  EXPECT_LT(r.iterations, 100);
+  // Each aligned face is its own best rigid fit to the mean (re-aligning changes nothing).
+  for (const auto& a : r.aligned) EXPECT_LT((pca::apply(pca::kabsch(a, r.mean), a) - a).norm(), 1e-6);
+  // The mean of the aligned faces is the mean.
+  mesh::Vertices avg = mesh::Vertices::Zero(40, 3);
+  for (const auto& a : r.aligned) avg += a / 6.0;
+  EXPECT_LT((avg - r.mean).cwiseAbs().maxCoeff(), 1e-5);
+  // Pure rigid copies collapse onto one shape.
+  std::vector<mesh::Vertices> rigid;
+  for (int k = 0; k < 4; ++k) rigid.push_back((base * rotation(20.0 * k, {1, 0, 1}).transpose()).rowwise() + Eigen::RowVector3d(k, 0, 0));
+  const auto rr = pca::generalized_procrustes(rigid);
+  for (const auto& a : rr.aligned) EXPECT_LT((a - rr.aligned[0]).cwiseAbs().maxCoeff(), 1e-8);
+}
+
+TEST(Pca, OrthonormalSortedAndExactWithAllComponents) {
+  std::vector<mesh::Vertices> faces;
+  const mesh::Vertices base = random_points(30, 3);
+  for (int k = 0; k < 12; ++k) faces.push_back(base + random_points(30, 100 + k) * (0.1 * (k % 4 + 1)));
+  const std::vector<int> domain = {0, 2, 4, 5, 9, 11, 20, 29};
+  const pca::PcaBasis m = pca::fit_pca(faces, domain);
+  EXPECT_EQ(m.num_components(), 11);  // 12 faces: rank 11
+  EXPECT_LT((m.basis.transpose() * m.basis - Eigen::MatrixXd::Identity(11, 11)).cwiseAbs().maxCoeff(), 1e-10);
+  for (int j = 1; j < m.num_components(); ++j) EXPECT_GE(m.variance(j - 1), m.variance(j));
+  // Variances are sigma^2 / (s - 1): they sum to the total variance of the centred data.
+  double total = 0;
+  for (const auto& f : faces) total += (mesh::flatten(mesh::gather(f, domain)) - m.mean).squaredNorm();
+  EXPECT_NEAR(m.variance.sum(), total / 11.0, 1e-8 * total);
+  for (const auto& f : faces) {
+    const Eigen::VectorXd b = pca::project(m, f);
+    EXPECT_LT((pca::reconstruct(m, b) - mesh::gather(f, domain)).cwiseAbs().maxCoeff(), 1e-9);
+  }
+  // Fewer components: the projection is the first entries, the residual is orthogonal to the basis used.
+  const Eigen::VectorXd b3 = pca::project(m, faces[0]).head(3);
+  const Eigen::VectorXd r = mesh::flatten(mesh::gather(faces[0], domain)) - mesh::flatten(pca::reconstruct(m, b3));
+  EXPECT_LT((m.basis.leftCols(3).transpose() * r).norm(), 1e-9);
+  EXPECT_THROW(pca::fit_pca({faces[0]}, domain), Error);
+}
