@@ -5,6 +5,7 @@ project(PartFace VERSION 0.1.0 LANGUAGES C CXX)
 option(PARTFACE_BUILD_VIEWER "Build the VTK viewer and the partface apps" ON)
 option(PARTFACE_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(PARTFACE_BUILD_BENCH "Build the Google Benchmark binaries" ON)
+option(PARTFACE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)

@@ -35,3 +35,10 @@ target_link_libraries(partface_core
   PRIVATE OpenMeshCore HDF5::HDF5)
 target_compile_definitions(partface_core PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_options(partface_core PRIVATE -Wall -Wextra)
+
+# Sanitizers reach every consumer (viewer, apps, tests) through the core's usage requirements.
+if(PARTFACE_SANITIZE)
+  target_compile_options(partface_core PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer
+                                              -fno-sanitize-recover=undefined)
+  target_link_options(partface_core PUBLIC -fsanitize=address,undefined)
+endif()

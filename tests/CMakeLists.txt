@@ -8,11 +8,18 @@ target_include_directories(partface_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_D
 target_link_libraries(partface_test_support PUBLIC partface::core GTest::gtest)
 target_compile_definitions(partface_test_support PUBLIC PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# partface_add_test(name [LABEL label] sources...): label "render" marks suites that open an OpenGL context
+# (the sanitizer run skips them: Mesa and X leak by design).
 function(partface_add_test name)
-  add_executable(${name} ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL" "" ${ARGN})
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE partface_test_support GTest::gtest_main)
   target_compile_options(${name} PRIVATE -Wall -Wextra)
-  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 600)
+  set(label unit)
+  if(ARG_LABEL)
+    set(label ${ARG_LABEL})
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 900 LABELS ${label})
 endfunction()
 
 partface_add_test(test_mesh test_mesh.cpp)
@@ -27,11 +34,11 @@ partface_add_test(test_model test_model.cpp)
 partface_add_test(test_select test_select.cpp)
 
 if(PARTFACE_BUILD_VIEWER)
-  partface_add_test(test_viewer test_viewer.cpp)
+  partface_add_test(test_viewer LABEL render test_viewer.cpp)
   target_link_libraries(test_viewer PRIVATE partface::viewer)
   vtk_module_autoinit(TARGETS test_viewer MODULES ${VTK_LIBRARIES})
 
-  partface_add_test(test_cli test_cli.cpp)
+  partface_add_test(test_cli LABEL render test_cli.cpp)
   target_compile_definitions(test_cli PRIVATE PARTFACE_CLI="$<TARGET_FILE:partface>")
   add_dependencies(test_cli partface)
 endif()

@@ -4,8 +4,8 @@
 #include <Eigen/Geometry>
 
 #include "partface/blend/blender.hpp"
-#include "partface/core/error.hpp"
 #include "partface/blend/laplacian.hpp"
+#include "partface/core/error.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/model/build.hpp"
 #include "partface/model/part_model.hpp"
@@ -23,11 +23,13 @@ TEST(Laplacian, SymmetricRowsSumToZeroAndLinearPrecision) {
   EXPECT_LT((L * Eigen::VectorXd::Ones(L.rows())).cwiseAbs().maxCoeff(), 1e-12);
   // On a planar mesh the cotangent Laplacian of a linear function vanishes at interior vertices.
   mesh::Mesh flat = test::triangle_grid(6, 6, 1.0);
-  for (Eigen::Index i = 0; i < flat.V.rows(); ++i) flat.V(i, 0) += 0.15 * ((i * 7) % 5 - 2) / 2.0 * (i % 7 != 0);
+  for (Eigen::Index i = 0; i < flat.V.rows(); ++i)
+    flat.V(i, 0) += 0.15 * ((i * 7) % 5 - 2) / 2.0 * (i % 7 != 0);
   // No clamping here: the raw cotangent weights have linear precision, right angles included.
   const auto lf = blend::cotangent_laplacian(flat.V, mesh::triangulate(flat.F, flat.V), -1e300);
   EXPECT_EQ(lf.clamped, 0);
-  const Eigen::VectorXd f = 2.0 * flat.V.col(0) - 3.0 * flat.V.col(1) + Eigen::VectorXd::Constant(flat.V.rows(), 1.0);
+  const Eigen::VectorXd f =
+      2.0 * flat.V.col(0) - 3.0 * flat.V.col(1) + Eigen::VectorXd::Constant(flat.V.rows(), 1.0);
   const Eigen::VectorXd Lf = lf.L * f;
   const auto loops = mesh::boundary_loops(flat.F, flat.num_vertices());
   std::vector<char> on_boundary(static_cast<std::size_t>(flat.num_vertices()), 0);
@@ -55,7 +57,8 @@ class IctBlend : public ::testing::Test {
     const auto dir = test::ict_dir();
     model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
     aligned_ = new model::AlignedCohort(model::align_cohort(faces, data->F));
-    mask_ = new parts::PartMask(parts::read_mask(test::source_dir() / "scans/ict/mask.json", aligned_->reference));
+    mask_ = new parts::PartMask(
+        parts::read_mask(test::source_dir() / "scans/ict/mask.json", aligned_->reference));
     model_ = new model::PartModel(model::fit_part_model(aligned_->train, aligned_->reference, *mask_, "ict"));
     blender_ = new blend::Blender(aligned_->reference, *mask_);
   }
@@ -126,8 +129,9 @@ TEST_F(IctBlend, ARotatedPartBlendsLikeTheUnrotatedOne) {
   const double naive_diff = (naive.V - plain6.V).rowwise().norm().maxCoeff();
   EXPECT_LT(diff, 1.0);
   EXPECT_LT(diff, 0.5 * naive_diff);
-  std::printf("rotated nose: fixed-point diff %.2e mm; stop-rule diff %.3f mm after %zu solves; R = I diff %.3f mm\n",
-              (rotated.V - plain.V).rowwise().norm().maxCoeff(), diff, rotated6.iterations.size(), naive_diff);
+  std::printf(
+      "rotated nose: fixed-point diff %.2e mm; stop-rule diff %.3f mm after %zu solves; R = I diff %.3f mm\n",
+      (rotated.V - plain.V).rowwise().norm().maxCoeff(), diff, rotated6.iterations.size(), naive_diff);
 }
 
 TEST_F(IctBlend, TheStopRuleFiresAsSpecified) {
@@ -137,9 +141,12 @@ TEST_F(IctBlend, TheStopRuleFiresAsSpecified) {
     const auto r = blender_->blend(X);
     ASSERT_FALSE(r.iterations.empty());
     EXPECT_LE(r.iterations.size(), 6u);
-    for (std::size_t k = 0; k + 1 < r.iterations.size(); ++k) EXPECT_GE(r.iterations[k].rotation_change, 0.01);
-    if (r.converged) EXPECT_LT(r.iterations.back().rotation_change, 0.01);
-    else EXPECT_EQ(r.iterations.size(), 6u);
+    for (std::size_t k = 0; k + 1 < r.iterations.size(); ++k)
+      EXPECT_GE(r.iterations[k].rotation_change, 0.01);
+    if (r.converged)
+      EXPECT_LT(r.iterations.back().rotation_change, 0.01);
+    else
+      EXPECT_EQ(r.iterations.size(), 6u);
     const auto all = blender_->blend(X, {6, -1.0, true});  // never satisfied: the budget decides
     EXPECT_EQ(all.iterations.size(), 6u);
     EXPECT_FALSE(all.converged);

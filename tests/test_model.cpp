@@ -73,9 +73,11 @@ TEST(GeometricError, MatchesAHandComputedValue) {
 TEST(GeometricError, InvariantToARigidMotionOfThePrediction) {
   const Squares s = squares();
   mesh::Vertices pred = s.mesh.V;
-  for (int v = 0; v < 24; ++v) pred.row(v) += Eigen::RowVector3d(0.1 * (v % 3), -0.2 * (v % 5), 0.3 * (v % 2));
+  for (int v = 0; v < 24; ++v)
+    pred.row(v) += Eigen::RowVector3d(0.1 * (v % 3), -0.2 * (v % 5), 0.3 * (v % 2));
   const auto g0 = model::geometric_error(pred, s.mesh.V, s.mask);
-  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
   const mesh::Vertices moved = (pred * R.transpose()).rowwise() + Eigen::RowVector3d(30, -4, 12);
   const auto g1 = model::geometric_error(moved, s.mesh.V, s.mask);
   EXPECT_GT(g0.dge, 0.05);
@@ -90,7 +92,8 @@ class IctModelFile : public ::testing::Test {
     const auto* data = test::ict_dataset(12, 3);
     if (!data) GTEST_SKIP() << "ICT data not found";
     model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
-    const auto mask0 = parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
+    const auto mask0 =
+        parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
     model::BuildOptions opt;
     opt.quiet = true;
     opt.selection.threshold_mm = 2.5;  // a few steps are enough here
@@ -133,7 +136,8 @@ TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
   EXPECT_EQ(f.read_int_matrix("/parts/nose/representer/cells").rows(), 3);
   EXPECT_EQ(f.read_string_attr("/parts/nose/representer", "datasetType"), "POLYGON_MESH");
   EXPECT_EQ(f.read_scalar("/parts/mask/model/noiseVariance"), 0.0);
-  EXPECT_NE(f.read_string_attr("/parts/eyes/modelinfo", "basis-scaling").find("orthonormal"), std::string::npos);
+  EXPECT_NE(f.read_string_attr("/parts/eyes/modelinfo", "basis-scaling").find("orthonormal"),
+            std::string::npos);
 }
 
 TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {

@@ -61,7 +61,9 @@ TEST(Procrustes, AlignsRigidCopiesOntoOneMean) {
   EXPECT_LT((avg - r.mean).cwiseAbs().maxCoeff(), 1e-5);
   // Pure rigid copies collapse onto one shape.
   std::vector<mesh::Vertices> rigid;
-  for (int k = 0; k < 4; ++k) rigid.push_back((base * rotation(20.0 * k, {1, 0, 1}).transpose()).rowwise() + Eigen::RowVector3d(k, 0, 0));
+  for (int k = 0; k < 4; ++k)
+    rigid.push_back((base * rotation(20.0 * k, {1, 0, 1}).transpose()).rowwise() +
+                    Eigen::RowVector3d(k, 0, 0));
   const auto rr = pca::generalized_procrustes(rigid);
   for (const auto& a : rr.aligned) EXPECT_LT((a - rr.aligned[0]).cwiseAbs().maxCoeff(), 1e-8);
 }
@@ -85,7 +87,8 @@ TEST(Pca, OrthonormalSortedAndExactWithAllComponents) {
   }
   // Fewer components: the projection is the first entries, the residual is orthogonal to the basis used.
   const Eigen::VectorXd b3 = pca::project(m, faces[0]).head(3);
-  const Eigen::VectorXd r = mesh::flatten(mesh::gather(faces[0], domain)) - mesh::flatten(pca::reconstruct(m, b3));
+  const Eigen::VectorXd r =
+      mesh::flatten(mesh::gather(faces[0], domain)) - mesh::flatten(pca::reconstruct(m, b3));
   EXPECT_LT((m.basis.leftCols(3).transpose() * r).norm(), 1e-9);
   EXPECT_THROW(pca::fit_pca({faces[0]}, domain), Error);
 }

@@ -9,10 +9,12 @@ using namespace partface;
 
 namespace {
 
-model::BuildResult build(int train, int validation, double threshold, std::uint64_t seed, int max_steps = 500) {
+model::BuildResult build(int train, int validation, double threshold, std::uint64_t seed,
+                         int max_steps = 500) {
   const auto* data = test::ict_dataset(train, validation);
   model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
-  const auto mask = parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
+  const auto mask =
+      parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
   model::BuildOptions opt;
   opt.quiet = true;
   opt.selection.threshold_mm = threshold;
@@ -57,6 +59,9 @@ TEST(Selection, StepBudgetIsReported) {
 }
 
 TEST(Selection, DefaultDataReachesOneMillimetre) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "20x slower under AddressSanitizer; the Release suite runs it";
+#endif
   if (!test::ict_dataset(135, 19)) GTEST_SKIP() << "ICT data not found";
   const auto r = build(135, 19, 1.0, 1);
   const auto& s = r.file.selection;

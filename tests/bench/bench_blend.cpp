@@ -32,14 +32,16 @@ Setup& setup() {
     const Eigen::MatrixXd W = data::sample_identity_weights(154, data::kIctIdentityModes, 1);
     model::CohortFaces faces;
     faces.cohort = "ict";
-    for (int i = 0; i < 154; ++i) (i < 135 ? faces.train : faces.validation).push_back(data::synthesize_face(ict, W.row(i).transpose()));
+    for (int i = 0; i < 154; ++i)
+      (i < 135 ? faces.train : faces.validation).push_back(data::synthesize_face(ict, W.row(i).transpose()));
     out->data = model::align_cohort(faces, ict.neutral.F);
     out->mask = parts::read_mask(PARTFACE_SOURCE_DIR "/scans/ict/mask.json", out->data.reference);
     out->model = model::fit_part_model(out->data.train, out->data.reference, out->mask, "ict");
     out->model.selected = kCounts;
     out->blender = std::make_unique<blend::Blender>(out->data.reference, out->mask);
     out->fast = std::make_unique<model::FastBlender>(out->model, *out->blender, kCounts);
-    for (const auto& v : out->data.validation) out->weights.push_back(model::truncate(model::project_face(out->model, v), kCounts));
+    for (const auto& v : out->data.validation)
+      out->weights.push_back(model::truncate(model::project_face(out->model, v), kCounts));
     return out;
   }();
   return *s;
@@ -53,7 +55,8 @@ void BM_FastBlend(benchmark::State& state) {
     iterations += r.iterations.size();
     benchmark::DoNotOptimize(r.V.data());
   }
-  state.counters["solves_per_blend"] = static_cast<double>(iterations) / static_cast<double>(state.iterations());
+  state.counters["solves_per_blend"] =
+      static_cast<double>(iterations) / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_FastBlend)->Unit(benchmark::kMillisecond);
 
@@ -70,7 +73,8 @@ BENCHMARK(BM_DirectBlend)->Unit(benchmark::kMillisecond);
 
 void BM_InnerSolve3(benchmark::State& state) {
   auto& s = setup();
-  const Eigen::MatrixXd rhs = Eigen::MatrixXd::Random(static_cast<Eigen::Index>(s.blender->inner().size()), 3);
+  const Eigen::MatrixXd rhs =
+      Eigen::MatrixXd::Random(static_cast<Eigen::Index>(s.blender->inner().size()), 3);
   for (auto _ : state) benchmark::DoNotOptimize(s.blender->solve_inner(rhs).data());
 }
 BENCHMARK(BM_InnerSolve3)->Unit(benchmark::kMillisecond);
@@ -95,7 +99,8 @@ BENCHMARK(BM_FastBlenderPrecompute)->Unit(benchmark::kMillisecond);
 
 void BM_GeometricError(benchmark::State& state) {
   auto& s = setup();
-  for (auto _ : state) benchmark::DoNotOptimize(model::geometric_error(s.data.validation[0], s.data.validation[1], s.mask).dge);
+  for (auto _ : state)
+    benchmark::DoNotOptimize(model::geometric_error(s.data.validation[0], s.data.validation[1], s.mask).dge);
 }
 BENCHMARK(BM_GeometricError)->Unit(benchmark::kMillisecond);
 

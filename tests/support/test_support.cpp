@@ -130,9 +130,11 @@ const IctDataset* ict_dataset(int train, int validation, unsigned seed) {
   auto& slot = cache[{train, validation, seed}];
   if (!slot) {
     slot = std::make_unique<IctDataset>();
-    const Eigen::MatrixXd W = data::sample_identity_weights(train + validation, data::kIctIdentityModes, seed);
+    const Eigen::MatrixXd W =
+        data::sample_identity_weights(train + validation, data::kIctIdentityModes, seed);
     for (int i = 0; i < train + validation; ++i) {
-      (i < train ? slot->train_raw : slot->validation_raw).push_back(data::synthesize_face(*model, W.row(i).transpose()));
+      (i < train ? slot->train_raw : slot->validation_raw)
+          .push_back(data::synthesize_face(*model, W.row(i).transpose()));
     }
     slot->F = model->neutral.F;
   }

@@ -146,7 +146,8 @@ void add_data_commands(CLI::App& app) {
   sample->add_option("--validation", sample_args->validation, "Number of validation faces")
       ->capture_default_str();
   sample->add_option("--seed", sample_args->seed, "Random seed")->capture_default_str();
-  sample->add_option("--format", sample_args->format, "Mesh format: ply (binary, fast to read) or obj")->capture_default_str();
+  sample->add_option("--format", sample_args->format, "Mesh format: ply (binary, fast to read) or obj")
+      ->capture_default_str();
   sample->add_flag("--quiet,-q", sample_args->quiet, "No progress output");
   sample->callback([sample_args] { run_sample(*sample_args); });
 }

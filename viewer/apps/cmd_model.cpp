@@ -14,9 +14,9 @@
 #include "partface/io/model_file.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/mesh/io.hpp"
+#include "partface/mesh/topology.hpp"
 #include "partface/model/build.hpp"
 #include "partface/pca/align.hpp"
-#include "partface/mesh/topology.hpp"
 
 namespace fs = std::filesystem;
 
@@ -46,8 +46,9 @@ std::string selection_csv(const select::SelectionResult& s) {
   for (const auto& n : parts::part_names()) o << "," << n << "_eigenvectors";
   o << "\n";
   for (const auto& st : s.steps) {
-    o << st.step << "," << (st.part < 0 ? "start" : parts::part_names()[st.part]) << "," << fmt("%.6f", st.error) << ","
-      << fmt("%.6f", st.train_median) << "," << fmt("%.6f", st.validation_median);
+    o << st.step << "," << (st.part < 0 ? "start" : parts::part_names()[st.part]) << ","
+      << fmt("%.6f", st.error) << "," << fmt("%.6f", st.train_median) << ","
+      << fmt("%.6f", st.validation_median);
     for (double e : st.part_error) o << "," << fmt("%.6f", e);
     for (int c : st.counts) o << "," << c;
     o << "\n";
@@ -68,7 +69,8 @@ int run_build(const BuildArgs& a) {
   io::require_model_splits(manifest, 2);
   const mesh::Mesh reference = io::read_reference(manifest);
   const parts::PartMask mask = parts::read_mask(project_file(a.mask), reference);
-  io::ensure_writable_dir(fs::path(a.out).parent_path().empty() ? fs::path(".") : fs::path(a.out).parent_path());
+  io::ensure_writable_dir(fs::path(a.out).parent_path().empty() ? fs::path(".")
+                                                                : fs::path(a.out).parent_path());
   const auto faces = io::load_faces(manifest, reference, a.quiet);
   const auto cohorts = model::split_by_cohort(manifest, faces);
   for (const auto& c : cohorts) {
@@ -85,20 +87,23 @@ int run_build(const BuildArgs& a) {
     const auto& sel = r.file.selection;
     std::ostringstream table;
     table << "part,eigenvectors\n";
-    for (int d = 0; d < parts::kNumParts; ++d) table << parts::part_names()[d] << "," << sel.counts[d] << "\n";
+    for (int d = 0; d < parts::kNumParts; ++d)
+      table << parts::part_names()[d] << "," << sel.counts[d] << "\n";
     io::write_text_atomically(sibling(out, ".table1.csv"), table.str());
     if (!sel.steps.empty()) io::write_text_atomically(sibling(out, ".selection.csv"), selection_csv(sel));
     std::printf("cohort %s: %zu train, %zu validation faces -> %s\n", c.cohort.c_str(), c.train.size(),
                 c.validation.size(), out.string().c_str());
     std::printf("  Table 1 (eigenvectors per part):");
-    for (int d = 0; d < parts::kNumParts; ++d) std::printf(" %s %d", parts::part_names()[d].c_str(), sel.counts[d]);
+    for (int d = 0; d < parts::kNumParts; ++d)
+      std::printf(" %s %d", parts::part_names()[d].c_str(), sel.counts[d]);
     std::printf("\n");
     if (sel.steps.size() > 1) {
       const auto& s0 = sel.steps.front();
       const auto& s1 = sel.steps.back();
-      std::printf("  global error %.3f mm at 0 eigenvectors -> %.3f mm after %d steps (%s); medians train %.3f, "
-                  "validation %.3f mm\n",
-                  s0.error, s1.error, s1.step, sel.stop_reason.c_str(), s1.train_median, s1.validation_median);
+      std::printf(
+          "  global error %.3f mm at 0 eigenvectors -> %.3f mm after %d steps (%s); medians train %.3f, "
+          "validation %.3f mm\n",
+          s0.error, s1.error, s1.step, sel.stop_reason.c_str(), s1.train_median, s1.validation_median);
     }
     std::printf("  time:");
     for (const auto& [name, s] : r.stage_seconds) std::printf(" %s %.2f s;", name.c_str(), s);
@@ -116,7 +121,8 @@ int run_reconstruct(const ReconstructArgs& a) {
   const io::PartModelFile f = io::load_part_model(a.model);
   const auto& m = f.model;
   const mesh::Mesh face = read_mesh_mm(a.face, a.unit);
-  if (auto diff = mesh::topology_difference(m.reference, face)) throw file_error(a.face, *diff + " (model topology)");
+  if (auto diff = mesh::topology_difference(m.reference, face))
+    throw file_error(a.face, *diff + " (model topology)");
   // Align the face to the model frame, reconstruct there, and move the result back onto the face.
   const pca::Rigid to_model = pca::kabsch(face.V, m.reference.V);
   const mesh::Vertices aligned = pca::apply(to_model, face.V);
@@ -139,7 +145,8 @@ int run_reconstruct(const ReconstructArgs& a) {
   }
   std::printf("eigenvectors:");
   for (int d = 0; d < parts::kNumParts; ++d) std::printf(" %s %d", parts::part_names()[d].c_str(), counts[d]);
-  std::printf("\nblend: %zu iteration(s), %s\n", r.iterations.size(), r.converged ? "converged" : "iteration budget reached");
+  std::printf("\nblend: %zu iteration(s), %s\n", r.iterations.size(),
+              r.converged ? "converged" : "iteration budget reached");
   std::printf("per-vertex error: mean %.3f mm, max %.3f mm; D_GE %.3f mm (all %.3f, part %.3f)\n", err.mean(),
               err.maxCoeff(), ge.dge, ge.all, ge.part);
   return 0;
@@ -207,8 +214,8 @@ int run_export_modes(const ModesArgs& a) {
     for (int j = 0; j < m.selected[d]; ++j) modes.push_back(j);
   for (int j : modes)
     if (j < 0 || j >= P.num_components()) {
-      throw Error("export-modes: part " + a.part + " has eigenvectors 0-" + std::to_string(P.num_components() - 1) +
-                  ", asked for " + std::to_string(j));
+      throw Error("export-modes: part " + a.part + " has eigenvectors 0-" +
+                  std::to_string(P.num_components() - 1) + ", asked for " + std::to_string(j));
     }
   io::ensure_writable_dir(a.out);
   const blend::Blender blender(m.reference, m.mask);
@@ -245,7 +252,8 @@ int run_export_modes(const ModesArgs& a) {
     }
     io::write_text_atomically(fs::path(a.out) / (a.part + "_weights.csv"), w.str());
   }
-  std::printf("wrote %zu x %d meshes of part %s to %s\n", modes.size(), a.steps, a.part.c_str(), a.out.c_str());
+  std::printf("wrote %zu x %d meshes of part %s to %s\n", modes.size(), a.steps, a.part.c_str(),
+              a.out.c_str());
   return 0;
 }
 
@@ -253,11 +261,14 @@ int run_export_modes(const ModesArgs& a) {
 
 void add_model_commands(CLI::App& app) {
   auto b = std::make_shared<BuildArgs>();
-  auto* build = app.add_subcommand("build", "Build the part-based model (per cohort): PCA, blending, eigenvector selection");
+  auto* build = app.add_subcommand(
+      "build", "Build the part-based model (per cohort): PCA, blending, eigenvector selection");
   build->add_option("manifest", b->manifest, "Manifest CSV")->required();
   build->add_option("--mask", b->mask, "Part mask JSON")->capture_default_str();
-  build->add_option("--out", b->out, "Model file (HDF5); cohorts get model.<cohort>.h5")->capture_default_str();
-  build->add_option("--threshold", b->threshold, "Selection stops at this global error (mm)")->capture_default_str();
+  build->add_option("--out", b->out, "Model file (HDF5); cohorts get model.<cohort>.h5")
+      ->capture_default_str();
+  build->add_option("--threshold", b->threshold, "Selection stops at this global error (mm)")
+      ->capture_default_str();
   build->add_option("--seed", b->seed, "Seed of the selection's sampling")->capture_default_str();
   build->add_option("--max-steps", b->max_steps, "Selection step budget")->capture_default_str();
   build->add_option("--threads", b->threads, "Threads for the selection")->capture_default_str();
@@ -266,7 +277,8 @@ void add_model_commands(CLI::App& app) {
   build->callback([b] { run_build(*b); });
 
   auto r = std::make_shared<ReconstructArgs>();
-  auto* rec = app.add_subcommand("reconstruct", "Project a face onto the model, blend, write the mesh and its error");
+  auto* rec =
+      app.add_subcommand("reconstruct", "Project a face onto the model, blend, write the mesh and its error");
   rec->add_option("model", r->model, "Model file")->required();
   rec->add_option("--face", r->face, "Face mesh in the model's topology")->required();
   rec->add_option("--unit", r->unit, "Unit of the face: mm, cm, m or auto")->capture_default_str();
@@ -276,7 +288,8 @@ void add_model_commands(CLI::App& app) {
   rec->callback([r] { run_reconstruct(*r); });
 
   auto c = std::make_shared<ConvergenceArgs>();
-  auto* conv = app.add_subcommand("blend-convergence", "Fig. 3 / Fig. 5: rotation change and D_GE per blend iteration (CSV)");
+  auto* conv = app.add_subcommand("blend-convergence",
+                                  "Fig. 3 / Fig. 5: rotation change and D_GE per blend iteration (CSV)");
   conv->add_option("model", c->model, "Model file")->required();
   conv->add_option("--out", c->out, "CSV")->capture_default_str();
   conv->add_option("--meshes", c->meshes, "Random meshes")->capture_default_str();
@@ -285,7 +298,8 @@ void add_model_commands(CLI::App& app) {
   conv->callback([c] { run_convergence(*c); });
 
   auto e = std::make_shared<ModesArgs>();
-  auto* modes = app.add_subcommand("export-modes", "Blended meshes along a part's eigenvectors, eigenvalues and weights (CSV)");
+  auto* modes = app.add_subcommand(
+      "export-modes", "Blended meshes along a part's eigenvectors, eigenvalues and weights (CSV)");
   modes->add_option("model", e->model, "Model file")->required();
   modes->add_option("--part", e->part, "eyes, nose, mouth, ears or mask")->capture_default_str();
   modes->add_option("--mode", e->modes, "Eigenvector index (repeatable; default: the selected ones)");

@@ -14,7 +14,8 @@ struct Blender::Factor {
 
 Blender::Blender(const mesh::Mesh& reference, const parts::PartMask& mask)
     : mask_(mask), factor_(std::make_unique<Factor>()) {
-  if (reference.num_vertices() != mask.vertex_count) throw Error("blender: mask and reference mesh differ in size");
+  if (reference.num_vertices() != mask.vertex_count)
+    throw Error("blender: mask and reference mesh differ in size");
   const mesh::Triangles T = mesh::triangulate(reference.F, reference.V);
   laplacian_ = cotangent_laplacian(reference.V, T);
   const auto& L = laplacian_.L;
@@ -39,7 +40,8 @@ Blender::Blender(const mesh::Mesh& reference, const parts::PartMask& mask)
         tib.emplace_back(ri, boundary_col[j], it.value());
       } else {
         // The Laplacian of an inner vertex reaches only inner and fixed-zone vertices by construction.
-        throw Error("blender: vertex " + std::to_string(j) + " next to the blend region is not in the fixed zone");
+        throw Error("blender: vertex " + std::to_string(j) +
+                    " next to the blend region is not in the fixed zone");
       }
       for (int d = 0; d < parts::kNumParts; ++d)
         if (W(i, d) > 0) twl[d].emplace_back(ri, j, W(i, d) * it.value());
@@ -58,7 +60,8 @@ Blender::Blender(const mesh::Mesh& reference, const parts::PartMask& mask)
   }
   factor_->llt.compute(A);
   if (factor_->llt.info() != Eigen::Success) {
-    throw Error("blender: the Dirichlet Laplacian of the blend region is not positive definite (degenerate mesh?)");
+    throw Error(
+        "blender: the Dirichlet Laplacian of the blend region is not positive definite (degenerate mesh?)");
   }
 }
 

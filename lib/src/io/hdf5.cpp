@@ -23,7 +23,9 @@ struct Handle {
   }
 };
 
-[[noreturn]] void fail(const std::string& file, const std::string& what) { throw file_error(file, what); }
+[[noreturn]] void fail(const std::string& file, const std::string& what) {
+  throw file_error(file, what);
+}
 
 std::vector<hsize_t> dims_of(hid_t dset) {
   Handle space{H5Dget_space(dset), H5Sclose};
@@ -54,7 +56,9 @@ File::~File() {
   if (id_ >= 0) H5Fclose(id_);
 }
 
-File::File(File&& o) noexcept : id_(o.id_), path_(std::move(o.path_)) { o.id_ = -1; }
+File::File(File&& o) noexcept : id_(o.id_), path_(std::move(o.path_)) {
+  o.id_ = -1;
+}
 
 bool File::exists(const std::string& object) const {
   // Check each prefix: H5Lexists fails on a missing intermediate group.
@@ -86,13 +90,16 @@ void File::create_group(const std::string& group) {
 
 namespace {
 
-void write_raw(hid_t file, const std::string& path, const std::string& name, hid_t type, const std::vector<hsize_t>& dims,
-               const void* data) {
-  Handle space{dims.empty() ? H5Screate(H5S_SCALAR) : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
+void write_raw(hid_t file, const std::string& path, const std::string& name, hid_t type,
+               const std::vector<hsize_t>& dims, const void* data) {
+  Handle space{dims.empty() ? H5Screate(H5S_SCALAR)
+                            : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
                H5Sclose};
-  Handle dset{H5Dcreate2(file, name.c_str(), type, space.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose};
+  Handle dset{H5Dcreate2(file, name.c_str(), type, space.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+              H5Dclose};
   if (dset.id < 0) fail(path, "cannot create dataset " + name);
-  if (H5Dwrite(dset.id, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) fail(path, "cannot write dataset " + name);
+  if (H5Dwrite(dset.id, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
+    fail(path, "cannot write dataset " + name);
 }
 
 template <typename T>
@@ -114,7 +121,8 @@ std::vector<T> read_raw(hid_t file, const std::string& path, const std::string& 
 
 void File::write_matrix(const std::string& name, const Eigen::MatrixXd& M) {
   const RowMatrix R = M;
-  write_raw(id_, path_, name, H5T_NATIVE_DOUBLE, {static_cast<hsize_t>(M.rows()), static_cast<hsize_t>(M.cols())}, R.data());
+  write_raw(id_, path_, name, H5T_NATIVE_DOUBLE,
+            {static_cast<hsize_t>(M.rows()), static_cast<hsize_t>(M.cols())}, R.data());
 }
 
 void File::write_vector(const std::string& name, const Eigen::VectorXd& v) {
@@ -125,13 +133,19 @@ void File::write_ints(const std::string& name, const std::vector<int>& v) {
   write_raw(id_, path_, name, H5T_NATIVE_INT, {static_cast<hsize_t>(v.size())}, v.data());
 }
 
-void File::write_int_matrix(const std::string& name, const Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic>& M) {
+void File::write_int_matrix(const std::string& name,
+                            const Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic>& M) {
   const Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> R = M;
-  write_raw(id_, path_, name, H5T_NATIVE_INT, {static_cast<hsize_t>(M.rows()), static_cast<hsize_t>(M.cols())}, R.data());
+  write_raw(id_, path_, name, H5T_NATIVE_INT,
+            {static_cast<hsize_t>(M.rows()), static_cast<hsize_t>(M.cols())}, R.data());
 }
 
-void File::write_scalar(const std::string& name, double v) { write_raw(id_, path_, name, H5T_NATIVE_DOUBLE, {}, &v); }
-void File::write_int(const std::string& name, int v) { write_raw(id_, path_, name, H5T_NATIVE_INT, {}, &v); }
+void File::write_scalar(const std::string& name, double v) {
+  write_raw(id_, path_, name, H5T_NATIVE_DOUBLE, {}, &v);
+}
+void File::write_int(const std::string& name, int v) {
+  write_raw(id_, path_, name, H5T_NATIVE_INT, {}, &v);
+}
 
 void File::write_string_attr(const std::string& object, const std::string& attr, const std::string& value) {
   Handle obj{H5Oopen(id_, object.c_str(), H5P_DEFAULT), H5Oclose};
@@ -149,7 +163,8 @@ Eigen::MatrixXd File::read_matrix(const std::string& name) const {
   std::vector<hsize_t> dims;
   const auto data = read_raw<double>(id_, path_, name, H5T_NATIVE_DOUBLE, dims);
   if (dims.size() != 2) fail(path_, "dataset " + name + " is not a matrix");
-  return Eigen::Map<const RowMatrix>(data.data(), static_cast<Eigen::Index>(dims[0]), static_cast<Eigen::Index>(dims[1]));
+  return Eigen::Map<const RowMatrix>(data.data(), static_cast<Eigen::Index>(dims[0]),
+                                     static_cast<Eigen::Index>(dims[1]));
 }
 
 Eigen::VectorXd File::read_vector(const std::string& name) const {
@@ -194,7 +209,8 @@ std::string File::read_string_attr(const std::string& object, const std::string&
   if (H5Aexists(obj.id, attr.c_str()) <= 0) fail(path_, "missing attribute " + object + "@" + attr);
   Handle a{H5Aopen(obj.id, attr.c_str(), H5P_DEFAULT), H5Aclose};
   Handle type{H5Aget_type(a.id), H5Tclose};
-  if (H5Tget_class(type.id) != H5T_STRING) fail(path_, "attribute " + object + "@" + attr + " is not a string");
+  if (H5Tget_class(type.id) != H5T_STRING)
+    fail(path_, "attribute " + object + "@" + attr + " is not a string");
   if (H5Tis_variable_str(type.id) > 0) {  // as other tools (statismo) may write them
     char* buf = nullptr;
     Handle mem{H5Tcopy(H5T_C_S1), H5Tclose};

@@ -62,9 +62,11 @@ void save_part_model(const fs::path& file, const PartModelFile& c) {
       f.write_int_matrix(g + "/representer/cells", domain_cells(tris, P.domain, m.reference.num_vertices()));
       f.create_group(g + "/modelinfo");
       f.write_string_attr(g + "/modelinfo", "build-time", now_iso());
-      f.write_string_attr(g + "/modelinfo", "basis-scaling",
-                          "orthonormal: pcaBasis columns have unit norm; pcaVariance holds the eigenvalues (mm^2)");
-      f.write_string_attr(g + "/modelinfo", "modelBuilder", "partface build (PCA of the part's domain, Gram method)");
+      f.write_string_attr(
+          g + "/modelinfo", "basis-scaling",
+          "orthonormal: pcaBasis columns have unit norm; pcaVariance holds the eigenvalues (mm^2)");
+      f.write_string_attr(g + "/modelinfo", "modelBuilder",
+                          "partface build (PCA of the part's domain, Gram method)");
       if (m.scores[d].size() > 0) f.write_matrix(g + "/modelinfo/scores", m.scores[d]);
       f.create_group(g + "/partface");
       f.write_ints(g + "/partface/domain", P.domain);
@@ -118,14 +120,15 @@ void save_part_model(const fs::path& file, const PartModelFile& c) {
 PartModelFile load_part_model(const fs::path& file) {
   const std::string src = file.string();
   h5::File f = h5::File::open_read(src);
-  if (!f.exists("/partface/formatVersion")) throw file_error(src, "not a PartFace model file (no /partface group)");
+  if (!f.exists("/partface/formatVersion"))
+    throw file_error(src, "not a PartFace model file (no /partface group)");
   if (f.read_string_attr("/partface", "format") != "partface-model") {
     throw file_error(src, "not a PartFace model file (/partface@format is not partface-model)");
   }
   const int version = f.read_int("/partface/formatVersion");
   if (version != kModelFormatVersion) {
-    throw file_error(src, "unsupported model file version " + std::to_string(version) + " (this build reads " +
-                              std::to_string(kModelFormatVersion) + ")");
+    throw file_error(src, "unsupported model file version " + std::to_string(version) +
+                              " (this build reads " + std::to_string(kModelFormatVersion) + ")");
   }
   PartModelFile c;
   auto& m = c.model;
@@ -142,11 +145,13 @@ PartModelFile load_part_model(const fs::path& file) {
     }
     mesh::Polygon p(indices.begin() + offsets[k], indices.begin() + offsets[k + 1]);
     for (int v : p)
-      if (v < 0 || v >= n) throw file_error(src, "polygon " + std::to_string(k) + " has an out-of-range vertex");
+      if (v < 0 || v >= n)
+        throw file_error(src, "polygon " + std::to_string(k) + " has an out-of-range vertex");
     m.reference.F.push_back(std::move(p));
   }
   const auto labels = f.read_ints("/partface/mask/labels");
-  if (static_cast<int>(labels.size()) != n) throw file_error(src, "mask labels do not match the reference mesh");
+  if (static_cast<int>(labels.size()) != n)
+    throw file_error(src, "mask labels do not match the reference mesh");
   try {
     m.mask = parts::make_mask(labels, m.reference.F, f.read_string_attr("/partface/mask", "generator"));
   } catch (const Error& e) {
@@ -167,7 +172,8 @@ PartModelFile load_part_model(const fs::path& file) {
       throw file_error(src, g + ": mean, basis, variance and domain sizes disagree");
     }
     for (int v : P.domain)
-      if (v < 0 || v >= n) throw file_error(src, g + ": domain vertex " + std::to_string(v) + " out of range");
+      if (v < 0 || v >= n)
+        throw file_error(src, g + ": domain vertex " + std::to_string(v) + " out of range");
     if (m.selected[d] < 0 || m.selected[d] > P.num_components()) {
       throw file_error(src, g + ": selected count " + std::to_string(m.selected[d]) + " exceeds the basis");
     }

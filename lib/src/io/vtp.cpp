@@ -15,15 +15,19 @@ void write_vtp(const std::filesystem::path& file, const mesh::Mesh& m, const std
     if (f.values.rows() != n || (f.values.cols() != 1 && f.values.cols() != 3)) {
       throw file_error(file.string(), "field '" + f.name + "' must be #V by 1 or #V by 3");
     }
-    if (!f.values.allFinite()) throw file_error(file.string(), "field '" + f.name + "' has a non-finite value");
+    if (!f.values.allFinite())
+      throw file_error(file.string(), "field '" + f.name + "' has a non-finite value");
   }
   for (const auto& l : labels)
-    if (static_cast<Eigen::Index>(l.values.size()) != n) throw file_error(file.string(), "labels '" + l.name + "' must have #V entries");
+    if (static_cast<Eigen::Index>(l.values.size()) != n)
+      throw file_error(file.string(), "labels '" + l.name + "' must have #V entries");
   std::ostringstream o;
   char buf[96];
-  o << "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n<PolyData>\n";
-  o << "<Piece NumberOfPoints=\"" << n << "\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\""
-    << m.F.size() << "\">\n<PointData>\n";
+  o << "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"0.1\" "
+       "byte_order=\"LittleEndian\">\n<PolyData>\n";
+  o << "<Piece NumberOfPoints=\"" << n
+    << "\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"" << m.F.size()
+    << "\">\n<PointData>\n";
   for (const auto& f : fields) {
     o << "<DataArray type=\"Float64\" Name=\"" << f.name << "\" NumberOfComponents=\"" << f.values.cols()
       << "\" format=\"ascii\">\n";
@@ -46,7 +50,8 @@ void write_vtp(const std::filesystem::path& file, const mesh::Mesh& m, const std
     std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g\n", m.V(i, 0), m.V(i, 1), m.V(i, 2));
     o << buf;
   }
-  o << "</DataArray>\n</Points>\n<Polys>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
+  o << "</DataArray>\n</Points>\n<Polys>\n<DataArray type=\"Int64\" Name=\"connectivity\" "
+       "format=\"ascii\">\n";
   for (const auto& p : m.F) {
     for (int v : p) o << v << " ";
     o << "\n";

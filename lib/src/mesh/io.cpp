@@ -10,6 +10,7 @@
 #include <cmath>
 #include <fstream>
 #include <iostream>
+#include <mutex>
 #include <sstream>
 
 #include "partface/core/error.hpp"
@@ -32,29 +33,43 @@ std::string lower_extension(const fs::path& p) {
   return ext;
 }
 
-// OpenMesh reports problems (e.g. a dropped non-manifold face) on its own log streams; capture them
-// so they become part of our error instead of stray console noise.
+// OpenMesh reports problems (e.g. a dropped non-manifold face) on its own log streams. Route them, once, into
+// one buffer (connecting per call leaks in OpenMesh 9), and read that buffer under a lock per IO call, so
+// they become part of our error instead of stray console noise.
 class OmLogCapture {
  public:
-  OmLogCapture() {
-    omerr().disconnect(std::cerr);
-    omlog().disconnect(std::cerr);
-    omerr().connect(captured_);
-    omlog().connect(captured_);
+  OmLogCapture() : lock_(mutex()) {
+    buffer().str("");
+    buffer().clear();
     out_was_enabled_ = omout().is_enabled();
     omout().disable();  // the OBJ writer announces every file on stdout
   }
   ~OmLogCapture() {
-    omerr().disconnect(captured_);
-    omlog().disconnect(captured_);
-    omerr().connect(std::cerr);
-    omlog().connect(std::cerr);
     if (out_was_enabled_) omout().enable();
   }
-  std::string text() const { return captured_.str(); }
+  std::string text() const {
+    omerr().flush();
+    omlog().flush();
+    return buffer().str();
+  }
 
  private:
-  std::ostringstream captured_;
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  static std::ostringstream& buffer() {
+    static std::ostringstream* b = [] {
+      auto* s = new std::ostringstream;  // lives for the process, like OpenMesh's own streams
+      omerr().disconnect(std::cerr);
+      omlog().disconnect(std::cerr);
+      omerr().connect(*s);
+      omlog().connect(*s);
+      return s;
+    }();
+    return *b;
+  }
+  std::lock_guard<std::mutex> lock_;
   bool out_was_enabled_ = true;
 };
 

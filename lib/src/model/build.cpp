@@ -25,7 +25,8 @@ class Stopwatch {
 
 }  // namespace
 
-std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest, const std::vector<mesh::Vertices>& faces) {
+std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest,
+                                         const std::vector<mesh::Vertices>& faces) {
   std::vector<CohortFaces> out;
   for (const auto& name : manifest.cohorts()) out.push_back({name, {}, {}, {}, {}});
   for (std::size_t i = 0; i < manifest.entries.size(); ++i) {
@@ -74,7 +75,9 @@ BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, 
   Stopwatch clock;
   auto stage = [&](const char* name) {
     r.stage_seconds.emplace_back(name, clock.lap());
-    if (!opt.quiet) std::fprintf(stderr, "[%s] %s done (%.2f s)\n", faces.cohort.c_str(), name, r.stage_seconds.back().second);
+    if (!opt.quiet)
+      std::fprintf(stderr, "[%s] %s done (%.2f s)\n", faces.cohort.c_str(), name,
+                   r.stage_seconds.back().second);
   };
   r.data = align_cohort(faces, F);
   stage("align (Procrustes)");

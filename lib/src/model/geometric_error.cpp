@@ -6,7 +6,8 @@ namespace partface::model {
 namespace {
 
 // Sum of distances after aligning prediction onto truth over `vertices`.
-double aligned_distance_sum(const mesh::Vertices& prediction, const mesh::Vertices& truth, const std::vector<int>& vs) {
+double aligned_distance_sum(const mesh::Vertices& prediction, const mesh::Vertices& truth,
+                            const std::vector<int>& vs) {
   const mesh::Vertices P = mesh::gather(prediction, vs), Q = mesh::gather(truth, vs);
   const pca::Rigid T = pca::kabsch(P, Q);
   return (pca::apply(T, P) - Q).rowwise().norm().sum();
@@ -14,7 +15,8 @@ double aligned_distance_sum(const mesh::Vertices& prediction, const mesh::Vertic
 
 }  // namespace
 
-double part_error(const mesh::Vertices& prediction, const mesh::Vertices& truth, const std::vector<int>& vertices) {
+double part_error(const mesh::Vertices& prediction, const mesh::Vertices& truth,
+                  const std::vector<int>& vertices) {
   return aligned_distance_sum(prediction, truth, vertices) / static_cast<double>(vertices.size());
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "partface/core/error.hpp"
+#include "partface/mesh/topology.hpp"
 #include "partface/pca/align.hpp"
 
 namespace partface::model {
@@ -32,7 +33,8 @@ PartWeights project_face(const PartModel& m, const mesh::Vertices& face) {
 
 PartWeights truncate(const PartWeights& b, const std::array<int, parts::kNumParts>& counts) {
   PartWeights out;
-  for (int d = 0; d < parts::kNumParts; ++d) out[d] = b[d].head(std::min<Eigen::Index>(counts[d], b[d].size()));
+  for (int d = 0; d < parts::kNumParts; ++d)
+    out[d] = b[d].head(std::min<Eigen::Index>(counts[d], b[d].size()));
   return out;
 }
 
@@ -47,12 +49,57 @@ blend::PartPositions part_positions(const PartModel& m, const PartWeights& b) {
 
 // ---- FastBlender ----
 
+namespace {
+
+// Rows of a flat 3n-vector / 3n-row matrix for the listed positions of its n points.
+Eigen::VectorXd rows3(const Eigen::VectorXd& v, const std::vector<int>& pos) {
+  Eigen::VectorXd out(static_cast<Eigen::Index>(pos.size()) * 3);
+  for (std::size_t k = 0; k < pos.size(); ++k)
+    out.segment<3>(3 * static_cast<Eigen::Index>(k)) = v.segment<3>(3 * pos[k]);
+  return out;
+}
+Eigen::MatrixXd rows3(const Eigen::MatrixXd& M, const std::vector<int>& pos, int cols) {
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(pos.size()) * 3, cols);
+  for (std::size_t k = 0; k < pos.size(); ++k)
+    out.middleRows(3 * static_cast<Eigen::Index>(k), 3) = M.block(3 * pos[k], 0, 3, cols);
+  return out;
+}
+
+// Position of each of `vertices` within the sorted `domain`.
+std::vector<int> positions_in(const std::vector<int>& domain, const std::vector<int>& vertices) {
+  std::vector<int> pos;
+  for (int v : vertices) {
+    const auto it = std::lower_bound(domain.begin(), domain.end(), v);
+    if (it == domain.end() || *it != v)
+      throw Error("fast blend: vertex " + std::to_string(v) + " is not in the domain");
+    pos.push_back(static_cast<int>(it - domain.begin()));
+  }
+  return pos;
+}
+
+}  // namespace
+
 FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
                          const std::array<int, parts::kNumParts>& max_components)
     : model_(model), blender_(blender) {
   const int mask_id = static_cast<int>(parts::Part::mask);
-  const auto ni = static_cast<Eigen::Index>(blender.inner().size());
+  const auto& inner = blender.inner();
+  const auto ni = static_cast<Eigen::Index>(inner.size());
   const Eigen::Index n = model.reference.V.rows();
+
+  // Connected components of the blend region: the Dirichlet solve decouples across them.
+  const auto adj = mesh::vertex_adjacency(model.reference.F, static_cast<int>(n));
+  std::vector<char> in_omega(static_cast<std::size_t>(n), 0);
+  for (int v : inner) in_omega[v] = 1;
+  std::vector<int> component_of_row(inner.size(), -1);
+  {
+    const auto comps = mesh::connected_components(adj, in_omega);
+    std::vector<int> comp_of(static_cast<std::size_t>(n), -1);
+    for (std::size_t c = 0; c < comps.size(); ++c)
+      for (int v : comps[c]) comp_of[v] = static_cast<int>(c);
+    for (std::size_t k = 0; k < inner.size(); ++k) component_of_row[k] = comp_of[inner[k]];
+  }
+
   for (int d = 0; d < parts::kNumParts; ++d) {
     const auto& P = model.parts[d];
     max_[d] = std::clamp(max_components[d], 0, P.num_components());
@@ -67,40 +114,59 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
       if (d == mask_id) t -= blender.inner_boundary() * mesh::gather(field, blender.boundary());
       rhs.middleCols(3 * (j + 1), 3) = t;
     }
+    // The components this part's target touches.
+    std::vector<char> touched(inner.size() + 1, 0);
+    for (Eigen::Index k = 0; k < ni; ++k)
+      if (rhs.row(k).squaredNorm() > 0) touched[component_of_row[static_cast<std::size_t>(k)]] = 1;
+    for (std::size_t k = 0; k < inner.size(); ++k)
+      if (touched[component_of_row[k]]) rows_[d].push_back(static_cast<int>(k));
     const Eigen::MatrixXd sol = blender.solve_inner(rhs);
-    G_[d].resize(ni * 3, 1 + max_[d]);
+    const auto nr = static_cast<Eigen::Index>(rows_[d].size());
+    G_[d].resize(nr * 3, 1 + max_[d]);
     for (int j = 0; j <= max_[d]; ++j) {
-      G_[d].col(j) = Eigen::Map<const Eigen::VectorXd>(sol.middleCols(3 * j, 3).data(), ni * 3);
+      Eigen::MatrixXd block(nr, 3);
+      for (Eigen::Index k = 0; k < nr; ++k) block.row(k) = sol.block(rows_[d][k], 3 * j, 1, 3);
+      G_[d].col(j) = Eigen::Map<const Eigen::VectorXd>(block.data(), nr * 3);
     }
-    // Core vertices (beta_d = 1) of the part, as rows of its PCA domain.
-    std::vector<int> pos;
-    const auto& core = model.mask.zones.members[d];
-    for (int v : core) {
-      const auto it = std::lower_bound(P.domain.begin(), P.domain.end(), v);
-      pos.push_back(static_cast<int>(it - P.domain.begin()));
-    }
-    core_mean_[d].resize(static_cast<Eigen::Index>(pos.size()) * 3);
-    core_basis_[d].resize(static_cast<Eigen::Index>(pos.size()) * 3, max_[d]);
-    for (std::size_t k = 0; k < pos.size(); ++k) {
-      const auto r = static_cast<Eigen::Index>(k) * 3, s = static_cast<Eigen::Index>(pos[k]) * 3;
-      core_mean_[d].segment<3>(r) = P.mean.segment<3>(s);
-      core_basis_[d].middleRows(r, 3) = P.basis.block(s, 0, 3, max_[d]);
+    if (d < parts::kNumBlendParts) {
+      const auto pos = positions_in(P.domain, model.mask.zones.members[d]);
+      core_mean_[d] = rows3(P.mean, pos);
+      core_basis_[d] = rows3(P.basis, pos, max_[d]);
     }
   }
+  for (int d = 0; d < parts::kNumBlendParts; ++d) {
+    for (int e = 0; e < parts::kNumParts; ++e) {
+      const auto& core = blender.core_inner_rows(d);
+      const auto& rows = rows_[e];
+      std::vector<int> pos;
+      for (int r : core) {
+        const auto it = std::lower_bound(rows.begin(), rows.end(), r);
+        if (it == rows.end() || *it != r) break;
+        pos.push_back(static_cast<int>(it - rows.begin()));
+      }
+      if (pos.size() == core.size()) core_in_[d][e] = std::move(pos);
+    }
+  }
+  for (Eigen::Index v = 0; v < n; ++v)
+    if (!in_omega[v]) outside_.push_back(static_cast<int>(v));
+  const auto& M = model.parts[mask_id];
+  const auto pos = positions_in(M.domain, outside_);
+  outside_mean_ = rows3(M.mean, pos);
+  outside_basis_ = rows3(M.basis, pos, M.num_components());
 }
 
 Eigen::MatrixXd FastBlender::response(int d, const Eigen::VectorXd& b) const {
-  if (b.size() > max_[d]) throw Error("fast blend: part " + parts::part_names()[d] + " has responses for " +
-                                      std::to_string(max_[d]) + " eigenvectors, asked for " + std::to_string(b.size()));
+  if (b.size() > max_[d])
+    throw Error("fast blend: part " + parts::part_names()[d] + " has responses for " +
+                std::to_string(max_[d]) + " eigenvectors, asked for " + std::to_string(b.size()));
   Eigen::VectorXd flat = G_[d].col(0);
   if (b.size() > 0) flat.noalias() += G_[d].middleCols(1, b.size()) * b;
-  const auto ni = static_cast<Eigen::Index>(blender_.inner().size());
-  return Eigen::Map<const Eigen::MatrixXd>(flat.data(), ni, 3);
+  return Eigen::Map<const Eigen::MatrixXd>(flat.data(), static_cast<Eigen::Index>(rows_[d].size()), 3);
 }
 
 void FastBlender::add_component(int d, int j, double w, Eigen::MatrixXd& H) const {
-  const auto ni = static_cast<Eigen::Index>(blender_.inner().size());
-  H += w * Eigen::Map<const Eigen::MatrixXd>(G_[d].col(1 + j).data(), ni, 3);
+  H += w * Eigen::Map<const Eigen::MatrixXd>(G_[d].col(1 + j).data(),
+                                             static_cast<Eigen::Index>(rows_[d].size()), 3);
 }
 
 blend::BlendResult FastBlender::blend(const PartWeights& b, const blend::BlendOptions& options,
@@ -118,13 +184,19 @@ mesh::Vertices FastBlender::assemble(const std::array<const Eigen::MatrixXd*, pa
                                      const std::array<Eigen::Matrix3d, parts::kNumParts>& R,
                                      const PartWeights& b) const {
   const int mask_id = static_cast<int>(parts::Part::mask);
-  const auto& M = model_.parts[mask_id];
-  mesh::Vertices V = model_.reference.V;
-  pca::scatter(M, pca::reconstruct(M, b[mask_id]), V);
-  Eigen::MatrixXd VI = *H[mask_id];
-  for (int d = 0; d < parts::kNumBlendParts; ++d) VI.noalias() += *H[d] * R[d].transpose();
   const auto& inner = blender_.inner();
+  Eigen::MatrixXd VI = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(inner.size()), 3);
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const Eigen::MatrixXd Hr = d == mask_id ? *H[d] : Eigen::MatrixXd(*H[d] * R[d].transpose());
+    const auto& rows = rows_[d];
+    for (std::size_t k = 0; k < rows.size(); ++k) VI.row(rows[k]) += Hr.row(static_cast<Eigen::Index>(k));
+  }
+  mesh::Vertices V(model_.reference.V.rows(), 3);
   for (std::size_t k = 0; k < inner.size(); ++k) V.row(inner[k]) = VI.row(static_cast<Eigen::Index>(k));
+  Eigen::VectorXd out = outside_mean_;
+  if (b[mask_id].size() > 0) out.noalias() += outside_basis_.leftCols(b[mask_id].size()) * b[mask_id];
+  for (std::size_t k = 0; k < outside_.size(); ++k)
+    V.row(outside_[k]) = out.segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
   return V;
 }
 
@@ -135,14 +207,18 @@ blend::BlendResult FastBlender::blend_responses(const std::array<const Eigen::Ma
   // with V' for rotations R is sum_e C[d][e] R_e^T, with no V' assembled.
   std::array<std::array<Eigen::Matrix3d, parts::kNumParts>, parts::kNumBlendParts> C;
   for (int d = 0; d < parts::kNumBlendParts; ++d) {
-    const auto& rows = blender_.core_inner_rows(d);
     Eigen::VectorXd xc = core_mean_[d];
     if (b[d].size() > 0) xc.noalias() += core_basis_[d].leftCols(b[d].size()) * b[d];
     mesh::Vertices P = mesh::unflatten(xc);
     P.rowwise() -= P.colwise().mean();
     for (int e = 0; e < parts::kNumParts; ++e) {
-      mesh::Vertices Q(static_cast<Eigen::Index>(rows.size()), 3);
-      for (std::size_t k = 0; k < rows.size(); ++k) Q.row(static_cast<Eigen::Index>(k)) = H[e]->row(rows[k]);
+      const auto& pos = core_in_[d][e];
+      if (pos.empty()) {
+        C[d][e].setZero();
+        continue;
+      }
+      mesh::Vertices Q(static_cast<Eigen::Index>(pos.size()), 3);
+      for (std::size_t k = 0; k < pos.size(); ++k) Q.row(static_cast<Eigen::Index>(k)) = H[e]->row(pos[k]);
       C[d][e] = P.transpose() * (Q.rowwise() - Q.colwise().mean());
     }
   }

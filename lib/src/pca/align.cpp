@@ -25,7 +25,9 @@ Rigid kabsch(const mesh::Vertices& P, const mesh::Vertices& Q) {
   return T;
 }
 
-Eigen::Matrix3d kabsch_rotation(const mesh::Vertices& P, const mesh::Vertices& Q) { return kabsch(P, Q).R; }
+Eigen::Matrix3d kabsch_rotation(const mesh::Vertices& P, const mesh::Vertices& Q) {
+  return kabsch(P, Q).R;
+}
 
 mesh::Vertices apply(const Rigid& T, const mesh::Vertices& V) {
   return (V * T.R.transpose()).rowwise() + T.t.transpose();

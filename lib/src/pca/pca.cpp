@@ -11,7 +11,8 @@ PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int
   if (s < 2) throw Error("PCA needs at least 2 faces, got " + std::to_string(s));
   const Eigen::Index n3 = static_cast<Eigen::Index>(domain.size()) * 3;
   Eigen::MatrixXd X(n3, s);
-  for (int i = 0; i < s; ++i) X.col(i) = mesh::flatten(mesh::gather(faces[static_cast<std::size_t>(i)], domain));
+  for (int i = 0; i < s; ++i)
+    X.col(i) = mesh::flatten(mesh::gather(faces[static_cast<std::size_t>(i)], domain));
   PcaBasis m;
   m.domain = domain;
   m.mean = X.rowwise().mean();
@@ -48,7 +49,8 @@ mesh::Vertices reconstruct(const PcaBasis& m, const Eigen::VectorXd& b) {
 }
 
 void scatter(const PcaBasis& m, const mesh::Vertices& rows, mesh::Vertices& full) {
-  for (std::size_t k = 0; k < m.domain.size(); ++k) full.row(m.domain[k]) = rows.row(static_cast<Eigen::Index>(k));
+  for (std::size_t k = 0; k < m.domain.size(); ++k)
+    full.row(m.domain[k]) = rows.row(static_cast<Eigen::Index>(k));
 }
 
 }  // namespace partface::pca

@@ -4,8 +4,8 @@
 #include <mutex>
 #include <thread>
 
-#include "partface/core/error.hpp"
 #include <cstdio>
+#include "partface/core/error.hpp"
 #include "partface/core/random.hpp"
 
 namespace partface::select {
@@ -65,7 +65,8 @@ GlobalError summarize(const std::vector<FaceRef>& faces, const std::vector<model
   GlobalError g;
   for (std::size_t i = 0; i < faces.size(); ++i) {
     (faces[i].train ? tr : va).push_back(e[i].dge);
-    for (int d = 0; d < parts::kNumParts; ++d) g.part_error[d] += e[i].per_part[d] / static_cast<double>(faces.size());
+    for (int d = 0; d < parts::kNumParts; ++d)
+      g.part_error[d] += e[i].per_part[d] / static_cast<double>(faces.size());
   }
   g.train_median = median(tr);
   g.validation_median = median(va);
@@ -90,7 +91,8 @@ GlobalError global_error(const model::FastBlender& fb, const EvaluationSet& set,
 SelectionResult select_eigenvectors(const model::FastBlender& fb, const EvaluationSet& set,
                                     const SelectionOptions& opt) {
   const auto faces = all_faces(set);
-  if (set.train_b.empty() || set.validation_b.empty()) throw Error("selection needs train and validation faces");
+  if (set.train_b.empty() || set.validation_b.empty())
+    throw Error("selection needs train and validation faces");
   const int nf = static_cast<int>(faces.size());
   const auto& mask = fb.model().mask;
   SelectionResult result;
@@ -179,7 +181,8 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
     }
     counts[chosen]++;
     const int j = counts[chosen] - 1;
-    parallel_for(nf, opt.threads, [&](int i) { fb.add_component(chosen, j, (*faces[i].b)[chosen](j), H[i][chosen]); });
+    parallel_for(nf, opt.threads,
+                 [&](int i) { fb.add_component(chosen, j, (*faces[i].b)[chosen](j), H[i][chosen]); });
     current = cand[chosen];
     record(step, chosen, current);
     report(step, false);

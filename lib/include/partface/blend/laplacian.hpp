@@ -15,6 +15,7 @@ struct Laplacian {
 
 inline constexpr double kMinCotWeight = 1e-4;
 
-Laplacian cotangent_laplacian(const mesh::Vertices& V, const mesh::Triangles& T, double min_weight = kMinCotWeight);
+Laplacian cotangent_laplacian(const mesh::Vertices& V, const mesh::Triangles& T,
+                              double min_weight = kMinCotWeight);
 
 }  // namespace partface::blend

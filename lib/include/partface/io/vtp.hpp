@@ -19,7 +19,7 @@ struct PointLabels {
 };
 
 // Writes atomically (ASCII, version 0.1 of the format).
-void write_vtp(const std::filesystem::path& file, const mesh::Mesh& mesh, const std::vector<PointField>& fields,
-               const std::vector<PointLabels>& labels = {});
+void write_vtp(const std::filesystem::path& file, const mesh::Mesh& mesh,
+               const std::vector<PointField>& fields, const std::vector<PointLabels>& labels = {});
 
 }  // namespace partface::io

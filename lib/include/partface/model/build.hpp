@@ -17,7 +17,8 @@ struct CohortFaces {
 };
 
 // Groups loaded faces (manifest order) by cohort, in first-seen order.
-std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest, const std::vector<mesh::Vertices>& faces);
+std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest,
+                                         const std::vector<mesh::Vertices>& faces);
 
 struct AlignedCohort {
   mesh::Mesh reference;  // aligned train mean + polygons

@@ -18,6 +18,7 @@ GeometricError geometric_error(const mesh::Vertices& prediction, const mesh::Ver
                                const parts::PartMask& mask);
 
 // The error of one part alone (after its own rigid alignment): mean distance over its vertices.
-double part_error(const mesh::Vertices& prediction, const mesh::Vertices& truth, const std::vector<int>& vertices);
+double part_error(const mesh::Vertices& prediction, const mesh::Vertices& truth,
+                  const std::vector<int>& vertices);
 
 }  // namespace partface::model

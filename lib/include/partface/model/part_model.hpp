@@ -45,9 +45,12 @@ class FastBlender {
   FastBlender(const PartModel& model, const blend::Blender& blender,
               const std::array<int, parts::kNumParts>& max_components);
 
-  // H_d(b) = G_d0 + sum_j b_j G_dj: the inner-region solve of part d's target (#inner by 3).
+  // H_d(b) = G_d0 + sum_j b_j G_dj: the inner-region solve of part d's target, on the rows of the blend
+  // region that part d can reach (`response_rows(d)`; the Dirichlet problem decouples across the region's
+  // connected components), #rows by 3.
   Eigen::MatrixXd response(int d, const Eigen::VectorXd& b) const;
   void add_component(int d, int j, double weight, Eigen::MatrixXd& H) const;  // H += weight * G_dj
+  const std::vector<int>& response_rows(int d) const { return rows_[d]; }     // indices into inner()
 
   blend::BlendResult blend(const PartWeights& b, const blend::BlendOptions& options = {},
                            const mesh::Vertices* ground_truth = nullptr) const;
@@ -66,9 +69,16 @@ class FastBlender {
   const PartModel& model_;
   const blend::Blender& blender_;
   std::array<int, parts::kNumParts> max_{};
-  std::array<Eigen::MatrixXd, parts::kNumParts> G_;  // (#inner * 3) by (1 + max_d), column-major #inner x 3 blocks
+  std::array<std::vector<int>, parts::kNumParts> rows_;       // inner rows each part's response covers
+  std::array<Eigen::MatrixXd, parts::kNumParts> G_;           // (#rows * 3) by (1 + max_d), #rows x 3 blocks
   std::array<Eigen::VectorXd, parts::kNumParts> core_mean_;   // 3c, part d's core vertices
   std::array<Eigen::MatrixXd, parts::kNumParts> core_basis_;  // 3c by max_d
+  // core_in_[d][e]: positions of part d's core rows within response_rows(e); empty when e cannot reach d.
+  std::array<std::array<std::vector<int>, parts::kNumParts>, parts::kNumBlendParts> core_in_;
+  // The mask reconstruction outside the blend region (every vertex there is a mask vertex).
+  std::vector<int> outside_;
+  Eigen::VectorXd outside_mean_;
+  Eigen::MatrixXd outside_basis_;
 };
 
 }  // namespace partface::model

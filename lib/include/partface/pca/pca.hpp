@@ -18,7 +18,8 @@ struct PcaBasis {
 };
 
 // PCA over `faces` restricted to `domain`. Components with a variance below 1e-12 of the largest are
-// dropped (a sample of s faces has at most s - 1). Signs are fixed so each column's largest entry is positive.
+// dropped (a sample of s faces has at most s - 1). Signs are fixed so each column's largest entry is
+// positive.
 PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain);
 
 // b = P^T (S - mean) over all components (#k); the first k entries are the projection with k eigenvectors.

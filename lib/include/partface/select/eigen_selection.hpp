@@ -22,9 +22,9 @@ struct SelectionOptions {
 };
 
 struct SelectionStep {
-  int step = 0;       // 0 = the start (no eigenvector)
-  int part = -1;      // part that got an eigenvector at this step (-1 at step 0)
-  double error = 0;   // global error after the step, mm
+  int step = 0;      // 0 = the start (no eigenvector)
+  int part = -1;     // part that got an eigenvector at this step (-1 at step 0)
+  double error = 0;  // global error after the step, mm
   double train_median = 0, validation_median = 0;
   std::array<double, parts::kNumParts> part_error{};  // mean over all faces of each part's error, mm
   std::array<int, parts::kNumParts> counts{};
