@@ -25,6 +25,9 @@ add_library(partface_core
   src/model/part_model.cpp
   src/model/build.cpp
   src/select/eigen_selection.cpp
+  src/select/measurement_selection.cpp
+  src/mapping/mapping.cpp
+  src/mapping/anthropometry.cpp
 )
 add_library(partface::core ALIAS partface_core)
 target_compile_features(partface_core PUBLIC cxx_std_17)

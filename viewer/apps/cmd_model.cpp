@@ -1,8 +1,10 @@
 // partface build, reconstruct, blend-convergence, export-modes
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "commands.hpp"
@@ -13,6 +15,7 @@
 #include "partface/io/dataset.hpp"
 #include "partface/io/model_file.hpp"
 #include "partface/io/vtp.hpp"
+#include "partface/measure/measurements.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/model/build.hpp"
@@ -56,8 +59,54 @@ std::string selection_csv(const select::SelectionResult& s) {
   return o.str();
 }
 
+std::string table3_csv(const mapping::AnthropometricModel& a) {
+  std::ostringstream o;
+  o << "part,count,measurements\n";
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    std::vector<std::string> names;
+    for (int m : a.parts[d].measurements)
+      names.push_back(measure::measurement_table()[static_cast<std::size_t>(m)].abbr);
+    std::sort(names.begin(), names.end());
+    o << parts::part_names()[d] << "," << names.size() << ",\"";
+    for (std::size_t k = 0; k < names.size(); ++k) o << (k ? " " : "") << names[k];
+    o << "\"\n";
+  }
+  return o.str();
+}
+
+std::string table3_markdown(const mapping::AnthropometricModel& a, const std::string& cohort) {
+  std::ostringstream o;
+  o << "Table 3 (" << cohort
+    << "): selected measurements per part\n\n| part | # | selected measures |\n|---|---|---|\n";
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    std::vector<std::string> names;
+    for (int m : a.parts[d].measurements)
+      names.push_back(measure::measurement_table()[static_cast<std::size_t>(m)].abbr);
+    std::sort(names.begin(), names.end());
+    o << "| " << parts::part_names()[d] << " | " << names.size() << " | ";
+    for (std::size_t k = 0; k < names.size(); ++k) o << (k ? ", " : "") << names[k];
+    o << " |\n";
+  }
+  return o.str();
+}
+
+std::string measurement_trajectory_csv(const mapping::AnthropometricModel& a) {
+  std::ostringstream o;
+  o << "part,step,measurement,mean_dge_mm,dni,quality\n";
+  for (int d = 0; d < parts::kNumParts; ++d)
+    for (const auto& s : a.selection[d].trajectory)
+      o << parts::part_names()[d] << "," << s.step << ","
+        << (s.measurement < 0 ? std::string("start")
+                              : measure::measurement_table()[static_cast<std::size_t>(s.measurement)].abbr)
+        << "," << fmt("%.6f", s.mean_dge) << "," << fmt("%.4f", s.dni) << "," << fmt("%.4f", s.quality)
+        << "\n";
+  return o.str();
+}
+
 struct BuildArgs {
-  std::string manifest, mask = "scans/ict/mask.json", out = "model.h5";
+  std::string manifest, mask = "scans/ict/mask.json", landmarks = "scans/ict/landmarks.json",
+                        out = "model.h5";
+  bool no_measurements = false, all_measurements = false;
   double threshold = 1.0;
   std::uint64_t seed = 1;
   int max_steps = 500, threads = 2;
@@ -69,6 +118,15 @@ int run_build(const BuildArgs& a) {
   io::require_model_splits(manifest, 2);
   const mesh::Mesh reference = io::read_reference(manifest);
   const parts::PartMask mask = parts::read_mask(project_file(a.mask), reference);
+  std::optional<measure::Landmarks> landmarks;
+  if (!a.no_measurements) {
+    landmarks = measure::read_landmarks(project_file(a.landmarks));
+    if (landmarks->vertex_count != reference.num_vertices()) {
+      throw file_error(a.landmarks, "landmarks are for " + std::to_string(landmarks->vertex_count) +
+                                        " vertices, the meshes have " +
+                                        std::to_string(reference.num_vertices()));
+    }
+  }
   io::ensure_writable_dir(fs::path(a.out).parent_path().empty() ? fs::path(".")
                                                                 : fs::path(a.out).parent_path());
   const auto faces = io::load_faces(manifest, reference, a.quiet);
@@ -81,6 +139,8 @@ int run_build(const BuildArgs& a) {
     opt.selection.seed = a.seed;
     opt.selection.max_steps = a.max_steps;
     opt.selection.threads = a.threads;
+    opt.landmarks = landmarks ? &*landmarks : nullptr;
+    opt.select_measurements = !a.all_measurements;
     const model::BuildResult r = model::build_part_model(c, reference.F, mask, opt);
     const fs::path out = cohort_path(a.out, c.cohort, cohorts.size() > 1);
     io::save_part_model(out, r.file);
@@ -91,6 +151,16 @@ int run_build(const BuildArgs& a) {
       table << parts::part_names()[d] << "," << sel.counts[d] << "\n";
     io::write_text_atomically(sibling(out, ".table1.csv"), table.str());
     if (!sel.steps.empty()) io::write_text_atomically(sibling(out, ".selection.csv"), selection_csv(sel));
+    const auto& anth = r.file.anthropometry;
+    if (!anth.empty()) {
+      io::write_text_atomically(sibling(out, ".table3.csv"), table3_csv(anth));
+      io::write_text_atomically(sibling(out, ".table3.md"), table3_markdown(anth, c.cohort));
+      io::write_text_atomically(sibling(out, ".measurement_selection.csv"), measurement_trajectory_csv(anth));
+      std::printf("  Table 3 (measurements per part):");
+      for (int d = 0; d < parts::kNumParts; ++d)
+        std::printf(" %s %zu", parts::part_names()[d].c_str(), anth.parts[d].measurements.size());
+      std::printf("\n");
+    }
     std::printf("cohort %s: %zu train, %zu validation faces -> %s\n", c.cohort.c_str(), c.train.size(),
                 c.validation.size(), out.string().c_str());
     std::printf("  Table 1 (eigenvectors per part):");
@@ -273,6 +343,11 @@ void add_model_commands(CLI::App& app) {
   build->add_option("--max-steps", b->max_steps, "Selection step budget")->capture_default_str();
   build->add_option("--threads", b->threads, "Threads for the selection")->capture_default_str();
   build->add_flag("--all", b->all, "Keep every eigenvector (no selection)");
+  build->add_option("--landmarks", b->landmarks, "Landmark JSON (for the measurements)")
+      ->capture_default_str();
+  build->add_flag("--no-measurements", b->no_measurements, "Skip measurement selection and mapping");
+  build->add_flag("--all-measurements", b->all_measurements,
+                  "Map every measurement (no measurement selection)");
   build->add_flag("--quiet,-q", b->quiet, "No progress output");
   build->callback([b] { run_build(*b); });
 

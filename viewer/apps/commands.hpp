@@ -13,6 +13,7 @@ namespace partface::app {
 void add_data_commands(CLI::App& app);      // check, sample-ict
 void add_annotate_commands(CLI::App& app);  // measure, make-landmarks, make-mask, render-parts
 void add_model_commands(CLI::App& app);     // build, reconstruct, blend-convergence, export-modes
+void add_edit_commands(CLI::App& app);      // edit
 
 // A file of the project's own data (scans/...): as given when it exists relative to the working directory,
 // else in the source tree.

@@ -114,6 +114,33 @@ void save_part_model(const fs::path& file, const PartModelFile& c) {
       }
     }
     f.write_matrix("/partface/selection/steps", steps);
+
+    const auto& a = c.anthropometry;
+    if (!a.empty()) {
+      const std::string g = "/partface/anthropometry";
+      f.create_group(g);
+      f.write_string_attr(g, "landmarks", measure::landmarks_to_json(a.landmarks));
+      f.write_vector(g + "/mean", a.standardizer.mean);
+      f.write_vector(g + "/sd", a.standardizer.sd);
+      f.write_vector(g + "/min", a.standardizer.min);
+      f.write_vector(g + "/max", a.standardizer.max);
+      f.write_ints(g + "/constant",
+                   std::vector<int>(a.standardizer.constant.begin(), a.standardizer.constant.end()));
+      f.write_matrix(g + "/correlation", a.correlation);
+      for (int d = 0; d < parts::kNumParts; ++d) {
+        const std::string pg = g + "/" + parts::part_names()[d];
+        f.create_group(pg);
+        f.write_ints(pg + "/measurements", a.parts[d].measurements);
+        f.write_matrix(pg + "/M", a.parts[d].M);
+        f.write_string_attr(pg, "stopReason", a.selection[d].stop_reason);
+        Eigen::MatrixXd t(static_cast<Eigen::Index>(a.selection[d].trajectory.size()), 5);
+        for (std::size_t k = 0; k < a.selection[d].trajectory.size(); ++k) {
+          const auto& st = a.selection[d].trajectory[k];
+          t.row(static_cast<Eigen::Index>(k)) << st.step, st.measurement, st.mean_dge, st.dni, st.quality;
+        }
+        f.write_matrix(pg + "/trajectory", t);
+      }
+    }
   });
 }
 
@@ -199,6 +226,44 @@ PartModelFile load_part_model(const fs::path& file) {
       s.counts[d] = static_cast<int>(steps(k, 10 + d));
     }
     c.selection.steps.push_back(s);
+  }
+  if (f.exists("/partface/anthropometry")) {
+    auto& a = c.anthropometry;
+    const std::string g = "/partface/anthropometry";
+    a.landmarks = measure::parse_landmarks(f.read_string_attr(g, "landmarks"), src + ":" + g + "@landmarks");
+    if (a.landmarks.vertex_count != n)
+      throw file_error(src, "anthropometry landmarks are for another topology");
+    a.standardizer.mean = f.read_vector(g + "/mean");
+    a.standardizer.sd = f.read_vector(g + "/sd");
+    a.standardizer.min = f.read_vector(g + "/min");
+    a.standardizer.max = f.read_vector(g + "/max");
+    const auto constant = f.read_ints(g + "/constant");
+    a.standardizer.constant.assign(constant.begin(), constant.end());
+    a.correlation = f.read_matrix(g + "/correlation");
+    const auto nm = a.standardizer.mean.size();
+    if (a.standardizer.sd.size() != nm || a.correlation.rows() != nm || a.correlation.cols() != nm ||
+        static_cast<Eigen::Index>(constant.size()) != nm) {
+      throw file_error(src, g + ": measurement arrays disagree in size");
+    }
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      const std::string pg = g + "/" + parts::part_names()[d];
+      a.parts[d].measurements = f.read_ints(pg + "/measurements");
+      a.parts[d].M = f.read_matrix(pg + "/M");
+      for (int mi : a.parts[d].measurements)
+        if (mi < 0 || mi >= nm)
+          throw file_error(src, pg + ": measurement index " + std::to_string(mi) + " out of range");
+      if (a.parts[d].M.rows() != m.selected[d] ||
+          a.parts[d].M.cols() != static_cast<Eigen::Index>(a.parts[d].measurements.size()) + 1) {
+        throw file_error(src, pg + ": mapping matrix is not k by (|S| + 1)");
+      }
+      a.selection[d].selected = a.parts[d].measurements;
+      a.selection[d].stop_reason = f.read_string_attr(pg, "stopReason");
+      const Eigen::MatrixXd t = f.read_matrix(pg + "/trajectory");
+      for (Eigen::Index k = 0; k < t.rows(); ++k) {
+        a.selection[d].trajectory.push_back(
+            {static_cast<int>(t(k, 0)), static_cast<int>(t(k, 1)), t(k, 2), t(k, 3), t(k, 4)});
+      }
+    }
   }
   return c;
 }

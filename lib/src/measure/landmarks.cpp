@@ -140,6 +140,10 @@ Landmarks read_landmarks(const std::filesystem::path& file) {
 }
 
 void write_landmarks(const std::filesystem::path& file, const Landmarks& lm) {
+  io::write_text_atomically(file, landmarks_to_json(lm));
+}
+
+std::string landmarks_to_json(const Landmarks& lm) {
   nlohmann::ordered_json j;
   j["format"] = "partface-landmarks";
   j["version"] = kLandmarkFormatVersion;
@@ -153,7 +157,7 @@ void write_landmarks(const std::filesystem::path& file, const Landmarks& lm) {
     item["rule"] = l.rule;
     j["landmarks"].push_back(item);
   }
-  io::write_text_atomically(file, j.dump(1) + "\n");
+  return j.dump(1) + "\n";
 }
 
 }  // namespace partface::measure

@@ -101,6 +101,14 @@ BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, 
     r.file.selection.counts = m.selected;
     r.file.selection.stop_reason = "not run (all eigenvectors)";
   }
+  if (opt.landmarks) {
+    mapping::AnthropometryOptions aopt;
+    aopt.select = opt.select_measurements;
+    aopt.threads = opt.selection.threads;
+    aopt.quiet = opt.quiet;
+    r.file.anthropometry = mapping::fit_anthropometry(m, r.data, *opt.landmarks, aopt);
+    stage("measurement selection and mapping");
+  }
   r.file.model = std::move(m);
   return r;
 }

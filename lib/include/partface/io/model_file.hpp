@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "partface/blend/blender.hpp"
+#include "partface/mapping/anthropometry.hpp"
 #include "partface/model/part_model.hpp"
 #include "partface/select/eigen_selection.hpp"
 
@@ -19,6 +20,7 @@ struct PartModelFile {
   model::PartModel model;
   select::SelectionResult selection;  // empty steps when the model was saved without one
   blend::BlendOptions blend;
+  mapping::AnthropometricModel anthropometry;  // empty when not built
 };
 
 // Atomic: the file appears complete or not at all.

@@ -35,6 +35,7 @@ inline constexpr int kLandmarkFormatVersion = 1;
 // every required landmark present. Throws "FILE: problem".
 Landmarks read_landmarks(const std::filesystem::path& file);
 void write_landmarks(const std::filesystem::path& file, const Landmarks& landmarks);
+std::string landmarks_to_json(const Landmarks& landmarks);
 Landmarks parse_landmarks(const std::string& json_text, const std::string& source_name);
 
 }  // namespace partface::measure

@@ -6,6 +6,7 @@
 
 #include "partface/io/manifest.hpp"
 #include "partface/io/model_file.hpp"
+#include "partface/measure/landmarks.hpp"
 #include "partface/select/eigen_selection.hpp"
 
 namespace partface::model {
@@ -30,7 +31,9 @@ AlignedCohort align_cohort(const CohortFaces& faces, const mesh::Polygons& F);
 
 struct BuildOptions {
   select::SelectionOptions selection;
-  bool run_selection = true;  // false: keep every eigenvector
+  bool run_selection = true;                      // false: keep every eigenvector
+  const measure::Landmarks* landmarks = nullptr;  // when given: measurement selection and mapping (§6)
+  bool select_measurements = true;                // false: map every measurement
   bool quiet = false;
 };
 

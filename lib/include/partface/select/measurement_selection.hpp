@@ -1,0 +1,47 @@
+#pragma once
+// Measurement selection (§6.2, METHOD §8), per part and cohort: greedy forward from the intercept-only
+// mapping. For each candidate, fit M_d with the set plus the candidate, predict part d of every train and
+// validation face from its measurements, and take D_GE per face after a rigid alignment of the part (no
+// blending). D_GE(candidate) = mean over faces; D_NI = share of faces whose error dropped against the current
+// set. quality = norm(D_NI) + 1 - norm(D_GE) (min-max over candidates). Stop when the best candidate raises
+// the mean D_GE and its D_NI is below 50%. Constant measurements are never candidates.
+#include <string>
+#include <vector>
+
+#include "partface/mapping/mapping.hpp"
+#include "partface/mesh/mesh.hpp"
+
+namespace partface::select {
+
+struct PartPredictionData {
+  Eigen::VectorXd mean;                   // 3c: the part's core vertices (labelled with it) in the PCA mean
+  Eigen::MatrixXd basis;                  // 3c by k: the same rows of its first k eigenvectors
+  Eigen::MatrixXd B_train;                // k by #train: the train faces' weights
+  Eigen::MatrixXd Z_train, Z_validation;  // #measurements by #faces, z-scores
+  std::vector<mesh::Vertices> truth;      // train then validation faces' core vertices (c by 3 each)
+  // The same, transposed and centred (3 by c), filled by prepare(): the error loop runs on these.
+  std::vector<Eigen::Matrix3Xd> truth_centred;
+  void prepare();
+  std::vector<char> constant;  // #measurements: constant on the train faces
+};
+
+struct MeasurementStep {
+  int step = 0;
+  int measurement = -1;  // -1: the start (intercept only)
+  double mean_dge = 0;   // mean over train and validation faces, mm
+  double dni = 0;        // share of faces that improved (0-1)
+  double quality = 0;
+};
+
+struct MeasurementSelection {
+  std::vector<int> selected;
+  std::vector<MeasurementStep> trajectory;
+  std::string stop_reason;
+};
+
+MeasurementSelection select_measurements(const PartPredictionData& data, int threads = 2);
+
+// Per-face errors (mm, train then validation) of the mapping with `measurements`.
+std::vector<double> prediction_errors(const PartPredictionData& data, const std::vector<int>& measurements);
+
+}  // namespace partface::select

@@ -1,0 +1,196 @@
+#include "partface/mapping/anthropometry.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+
+#include "partface/core/error.hpp"
+#include "partface/measure/measurements.hpp"
+#include "partface/model/build.hpp"
+
+namespace partface::mapping {
+namespace {
+
+std::vector<int> positions_in(const std::vector<int>& domain, const std::vector<int>& vertices) {
+  std::vector<int> pos;
+  for (int v : vertices)
+    pos.push_back(static_cast<int>(std::lower_bound(domain.begin(), domain.end(), v) - domain.begin()));
+  return pos;
+}
+
+Eigen::MatrixXd train_weights(const model::PartModel& m, int d) {
+  const int k = m.selected[d];
+  if (m.scores[d].rows() < k) throw Error("model has no train weights for part " + parts::part_names()[d]);
+  return m.scores[d].topRows(k);
+}
+
+}  // namespace
+
+Eigen::MatrixXd measure_faces(const std::vector<mesh::Vertices>& faces, const measure::Landmarks& lm) {
+  Eigen::MatrixXd F(static_cast<Eigen::Index>(measure::measurement_table().size()),
+                    static_cast<Eigen::Index>(faces.size()));
+  for (std::size_t i = 0; i < faces.size(); ++i)
+    F.col(static_cast<Eigen::Index>(i)) = measure::measure_all(faces[i], lm);
+  return F;
+}
+
+select::PartPredictionData prediction_data(const model::PartModel& m, int d, const model::AlignedCohort& data,
+                                           const Standardizer& s, const Eigen::MatrixXd& F_train,
+                                           const Eigen::MatrixXd& F_validation) {
+  select::PartPredictionData p;
+  const auto& P = m.parts[d];
+  const auto& core = m.mask.zones.members[d];
+  const auto pos = positions_in(P.domain, core);
+  const int k = m.selected[d];
+  p.mean.resize(static_cast<Eigen::Index>(pos.size()) * 3);
+  p.basis.resize(static_cast<Eigen::Index>(pos.size()) * 3, k);
+  for (std::size_t i = 0; i < pos.size(); ++i) {
+    p.mean.segment<3>(3 * static_cast<Eigen::Index>(i)) = P.mean.segment<3>(3 * pos[i]);
+    p.basis.middleRows(3 * static_cast<Eigen::Index>(i), 3) = P.basis.block(3 * pos[i], 0, 3, k);
+  }
+  p.B_train = train_weights(m, d);
+  p.Z_train = s.apply(F_train);
+  p.Z_validation = s.apply(F_validation);
+  for (const auto& f : data.train) p.truth.push_back(mesh::gather(f, core));
+  for (const auto& f : data.validation) p.truth.push_back(mesh::gather(f, core));
+  p.constant = s.constant;
+  p.prepare();
+  return p;
+}
+
+AnthropometricModel fit_anthropometry(const model::PartModel& m, const model::AlignedCohort& data,
+                                      const measure::Landmarks& lm, const AnthropometryOptions& opt) {
+  AnthropometricModel a;
+  a.landmarks = lm;
+  const Eigen::MatrixXd Ft = measure_faces(data.train, lm), Fv = measure_faces(data.validation, lm);
+  a.standardizer = fit_standardizer(Ft);
+  a.correlation = correlation(Ft);
+  const Eigen::MatrixXd Zt = a.standardizer.apply(Ft);
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    std::vector<int> set;
+    if (opt.select) {
+      a.selection[d] =
+          select::select_measurements(prediction_data(m, d, data, a.standardizer, Ft, Fv), opt.threads);
+      set = a.selection[d].selected;
+      if (!opt.quiet) {
+        std::fprintf(stderr, "[measurements] %s: %zu selected (%s)\n", parts::part_names()[d].c_str(),
+                     set.size(), a.selection[d].stop_reason.c_str());
+      }
+    } else {
+      for (int k = 0; k < static_cast<int>(Ft.rows()); ++k)
+        if (!a.standardizer.constant[static_cast<std::size_t>(k)]) set.push_back(k);
+      a.selection[d].selected = set;
+      a.selection[d].stop_reason = "not run (all measurements)";
+    }
+    a.parts[d] = fit_mapping(Zt, train_weights(m, d), set);
+  }
+  return a;
+}
+
+MeasurementChange parse_change(const std::string& text) {
+  const auto eq = text.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 >= text.size()) {
+    throw Error("edit '" + text + "': use ABBR=+3mm (a change), ABBR=52mm (a value) or ABBR=-0.1 for ratios");
+  }
+  MeasurementChange c;
+  c.measurement = measure::measurement_index(text.substr(0, eq));
+  std::string v = text.substr(eq + 1);
+  c.relative = v[0] == '+' || v[0] == '-';
+  const auto& def = measure::measurement_table()[static_cast<std::size_t>(c.measurement)];
+  if (v.size() > 2 && v.substr(v.size() - 2) == "mm") {
+    if (def.unit != measure::Unit::mm)
+      throw Error("edit '" + text + "': " + def.abbr + " is a " + measure::unit_symbol(def.unit) +
+                  ", not a distance in mm");
+    v = v.substr(0, v.size() - 2);
+  }
+  char* end = nullptr;
+  c.value = std::strtod(v.c_str(), &end);
+  if (end == v.c_str() || *end != '\0' || !std::isfinite(c.value))
+    throw Error("edit '" + text + "': '" + v + "' is not a number");
+  return c;
+}
+
+EditPlan plan_edit(const model::PartModel& m, const AnthropometricModel& a, const model::PartWeights& b,
+                   const Eigen::VectorXd& f, const EditRequest& req) {
+  if (a.empty()) throw Error("the model has no anthropometric mapping (rebuild it with partface build)");
+  if (req.changes.empty()) throw Error("edit: give at least one --set ABBR=VALUE");
+  const auto& table = measure::measurement_table();
+  EditPlan plan;
+  plan.before = model::truncate(b, m.selected);
+  plan.after = plan.before;
+  plan.measured = f;
+  const auto nm = static_cast<Eigen::Index>(table.size());
+  std::vector<int> fixed;
+  Eigen::VectorXd dz_fixed(static_cast<Eigen::Index>(req.changes.size() + req.locks.size()));
+  for (std::size_t k = 0; k < req.changes.size(); ++k) {
+    const auto& c = req.changes[k];
+    const auto& def = table[static_cast<std::size_t>(c.measurement)];
+    double target = c.relative ? f(c.measurement) + c.value : c.value;
+    const double lo = a.standardizer.min(c.measurement), hi = a.standardizer.max(c.measurement);
+    if (target < lo || target > hi) {
+      char buf[256];
+      std::snprintf(buf, sizeof buf, "%s target %.3f %s is outside the train range [%.3f, %.3f]",
+                    def.abbr.c_str(), target, measure::unit_symbol(def.unit), lo, hi);
+      if (req.range == RangePolicy::refuse) throw Error(std::string(buf) + " (use --clamp to clamp it)");
+      target = std::clamp(target, lo, hi);
+      plan.warnings.push_back(std::string(buf) + ", clamped to " + std::to_string(target));
+    }
+    if (std::find(req.locks.begin(), req.locks.end(), c.measurement) != req.locks.end()) {
+      throw Error("edit: " + def.abbr + " is both edited and locked");
+    }
+    fixed.push_back(c.measurement);
+    dz_fixed(static_cast<Eigen::Index>(k)) = (target - f(c.measurement)) / a.standardizer.sd(c.measurement);
+  }
+  for (std::size_t k = 0; k < req.locks.size(); ++k) {
+    fixed.push_back(req.locks[k]);
+    dz_fixed(static_cast<Eigen::Index>(req.changes.size() + k)) = 0.0;
+  }
+  if (req.correlated) {
+    plan.dz = correlated_delta(a.correlation, fixed, dz_fixed);
+  } else {
+    plan.dz = Eigen::VectorXd::Zero(nm);
+    for (std::size_t k = 0; k < req.changes.size(); ++k)
+      plan.dz(fixed[k]) = dz_fixed(static_cast<Eigen::Index>(k));
+  }
+  plan.target = f + plan.dz.cwiseProduct(a.standardizer.sd);
+
+  // Which parts move.
+  std::vector<char> moves(parts::kNumParts, 0);
+  for (const auto& c : req.changes) {
+    const auto& def = table[static_cast<std::size_t>(c.measurement)];
+    std::vector<int> holders;
+    for (int d = 0; d < parts::kNumParts; ++d)
+      if (a.parts[d].uses(c.measurement)) holders.push_back(d);
+    std::string held;
+    for (int d : holders) held += (held.empty() ? "" : ", ") + parts::part_names()[d];
+    if (holders.empty()) throw Error("edit: " + def.abbr + " is in no part's selected measurements");
+    if (req.global) {
+      for (int d : holders) moves[d] = 1;
+    } else if (req.part) {
+      const int d = static_cast<int>(*req.part);
+      if (!a.parts[d].uses(c.measurement)) {
+        throw Error("edit: " + def.abbr + " is not among part " + parts::part_names()[d] +
+                    "'s selected measurements (parts that have it: " + held + ")");
+      }
+      moves[d] = 1;
+    } else {
+      const int own = static_cast<int>(parts::part_from_name(def.part));
+      moves[a.parts[own].uses(c.measurement) ? own : holders.front()] = 1;
+    }
+  }
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    if (!moves[d]) continue;
+    plan.moved_parts.push_back(d);
+    plan.after[d] = plan.before[d] + a.parts[d].delta(plan.dz);
+  }
+  return plan;
+}
+
+mesh::Vertices composite(const model::PartModel& m, const blend::PartPositions& X) {
+  mesh::Vertices V = X[static_cast<int>(parts::Part::mask)];
+  for (int v = 0; v < m.reference.num_vertices(); ++v) V.row(v) = X[m.mask.labels[v]].row(v);
+  return V;
+}
+
+}  // namespace partface::mapping

@@ -1,0 +1,227 @@
+// mapping: measurement-to-weight mapping (Eq. 6-9), correlations and correlated edits (Eq. 11), edit plans,
+// and measurement selection (§6.2).
+#include <gtest/gtest.h>
+
+#include <Eigen/LU>
+#include <random>
+
+#include "partface/core/error.hpp"
+#include "partface/mapping/anthropometry.hpp"
+#include "partface/mapping/mapping.hpp"
+#include "partface/measure/measurements.hpp"
+#include "partface/model/build.hpp"
+#include "partface/select/measurement_selection.hpp"
+#include "support/test_support.hpp"
+
+using namespace partface;
+
+namespace {
+
+Eigen::MatrixXd gaussian(int rows, int cols, unsigned seed) {
+  std::mt19937 g(seed);
+  std::normal_distribution<double> N(0.0, 1.0);
+  Eigen::MatrixXd M(rows, cols);
+  for (int i = 0; i < rows; ++i)
+    for (int j = 0; j < cols; ++j) M(i, j) = N(g);
+  return M;
+}
+
+}  // namespace
+
+TEST(Mapping, RecoversAnExactLinearMapAndReproducesTrainWeights) {
+  // 6 measurements on 40 faces; weights b = A z + c exactly, using measurements 0, 2, 5.
+  const Eigen::MatrixXd F = 50.0 + 5.0 * gaussian(6, 40, 1).array();
+  const auto s = mapping::fit_standardizer(F);
+  const Eigen::MatrixXd Z = s.apply(F);
+  const Eigen::MatrixXd A = gaussian(4, 3, 2);
+  const Eigen::VectorXd c = gaussian(4, 1, 3);
+  Eigen::MatrixXd Zs(3, 40);
+  Zs << Z.row(0), Z.row(2), Z.row(5);
+  const Eigen::MatrixXd B = (A * Zs).colwise() + c;
+  const auto map = mapping::fit_mapping(Z, B, {0, 2, 5});
+  EXPECT_LT((map.M.leftCols(3) - A).cwiseAbs().maxCoeff(), 1e-10);
+  EXPECT_LT((map.M.col(3) - c).cwiseAbs().maxCoeff(), 1e-10);
+  for (int i = 0; i < 40; ++i) EXPECT_LT((map.predict(Z.col(i)) - B.col(i)).norm(), 1e-10);
+  // An edit moves the weights by M [Δz; 0] (Eq. 9): the intercept does not enter.
+  Eigen::VectorXd dz = Eigen::VectorXd::Zero(6);
+  dz(2) = 1.5;
+  dz(1) = 7.0;  // not in the set: ignored
+  EXPECT_LT((map.delta(dz) - 1.5 * A.col(1)).norm(), 1e-10);
+  EXPECT_TRUE(map.uses(5));
+  EXPECT_FALSE(map.uses(1));
+}
+
+TEST(Mapping, ConstantMeasurementsAreFlaggedAndUncorrelated) {
+  Eigen::MatrixXd F = gaussian(3, 20, 4);
+  F.row(1).setConstant(42.0);
+  const auto s = mapping::fit_standardizer(F);
+  EXPECT_TRUE(s.constant[1]);
+  EXPECT_FALSE(s.constant[0]);
+  EXPECT_DOUBLE_EQ(s.sd(1), 1.0);
+  const Eigen::MatrixXd R = mapping::correlation(F);
+  EXPECT_DOUBLE_EQ(R(1, 0), 0.0);
+  EXPECT_DOUBLE_EQ(R(1, 1), 1.0);
+  EXPECT_NEAR(R(0, 2), R(2, 0), 1e-15);
+}
+
+TEST(CorrelatedEdit, LocksHoldAndUncorrelatedMeasurementsStay) {
+  Eigen::MatrixXd C = Eigen::MatrixXd::Identity(4, 4);
+  C(0, 1) = C(1, 0) = 0.8;  // 0 and 1 correlated
+  C(0, 2) = C(2, 0) = 0.5;  // 0 and 2 correlated
+  C(1, 2) = C(2, 1) = 0.4;  // 3 uncorrelated with all
+  Eigen::VectorXd one(1);
+  one << 2.0;
+  const Eigen::VectorXd d = mapping::correlated_delta(C, {0}, one);
+  EXPECT_DOUBLE_EQ(d(0), 2.0);
+  EXPECT_NEAR(d(1), 1.6, 1e-12);  // Cor_10 * Δz_0
+  EXPECT_NEAR(d(2), 1.0, 1e-12);
+  EXPECT_NEAR(d(3), 0.0, 1e-12);  // correlation 0: unchanged
+  Eigen::VectorXd two(2);
+  two << 2.0, 0.0;  // measurement 1 locked
+  const Eigen::VectorXd l = mapping::correlated_delta(C, {0, 1}, two);
+  EXPECT_DOUBLE_EQ(l(1), 0.0);
+  // Gaussian conditional mean of 2 given z0 = 2, z1 = 0.
+  Eigen::Matrix2d Ckk;
+  Ckk << 1, 0.8, 0.8, 1;
+  const Eigen::RowVector2d c2(0.5, 0.4);
+  EXPECT_NEAR(l(2), (c2 * Ckk.inverse() * Eigen::Vector2d(2, 0))(0), 1e-12);
+}
+
+TEST(EditParsing, ChangesValuesAndErrors) {
+  const auto c = mapping::parse_change("NB=+3mm");
+  EXPECT_EQ(c.measurement, measure::measurement_index("NB"));
+  EXPECT_TRUE(c.relative);
+  EXPECT_DOUBLE_EQ(c.value, 3.0);
+  const auto v = mapping::parse_change("ll=52mm");
+  EXPECT_FALSE(v.relative);
+  EXPECT_DOUBLE_EQ(v.value, 52.0);
+  EXPECT_DOUBLE_EQ(mapping::parse_change("NWRW=-0.1").value, -0.1);
+  EXPECT_THROW(mapping::parse_change("NB"), Error);
+  EXPECT_THROW(mapping::parse_change("XX=+3mm"), Error);
+  EXPECT_THROW(mapping::parse_change("NB=wide"), Error);
+  EXPECT_THROW(mapping::parse_change("NWRW=+1mm"), Error);  // a ratio has no mm
+}
+
+class IctAnthropometry : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const auto* data = test::ict_dataset(40, 10);
+    if (!data) return;
+    model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
+    const auto mask =
+        parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
+    lm_ = new measure::Landmarks(measure::read_landmarks(test::source_dir() / "scans/ict/landmarks.json"));
+    model::BuildOptions opt;
+    opt.quiet = true;
+    opt.selection.threshold_mm = 1.8;
+    opt.landmarks = lm_;
+    built_ = new model::BuildResult(model::build_part_model(faces, data->F, mask, opt));
+  }
+  void SetUp() override {
+    if (!built_) GTEST_SKIP() << "ICT data not found";
+  }
+  static measure::Landmarks* lm_;
+  static model::BuildResult* built_;
+};
+measure::Landmarks* IctAnthropometry::lm_ = nullptr;
+model::BuildResult* IctAnthropometry::built_ = nullptr;
+
+TEST_F(IctAnthropometry, SelectionIsReproducibleAndStopsByTheRule) {
+  const auto& m = built_->file.model;
+  const auto& a = built_->file.anthropometry;
+  const auto Ft = mapping::measure_faces(built_->data.train, *lm_),
+             Fv = mapping::measure_faces(built_->data.validation, *lm_);
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const auto again =
+        select::select_measurements(mapping::prediction_data(m, d, built_->data, a.standardizer, Ft, Fv));
+    EXPECT_EQ(again.selected, a.selection[d].selected) << parts::part_names()[d];
+    const auto& t = a.selection[d].trajectory;
+    ASSERT_FALSE(t.empty());
+    EXPECT_EQ(t.size(), a.selection[d].selected.size() + 1);
+    EXPECT_FALSE(a.selection[d].stop_reason.empty());
+  }
+}
+
+TEST_F(IctAnthropometry, NeverSelectsAConstantMeasurement) {
+  const auto& m = built_->file.model;
+  const auto& a = built_->file.anthropometry;
+  auto Ft = mapping::measure_faces(built_->data.train, *lm_);
+  auto Fv = mapping::measure_faces(built_->data.validation, *lm_);
+  const int nb = measure::measurement_index("NB");
+  Ft.row(nb).setConstant(35.0);  // make NB constant on every face
+  Fv.row(nb).setConstant(35.0);
+  const auto s = mapping::fit_standardizer(Ft);
+  ASSERT_TRUE(s.constant[static_cast<std::size_t>(nb)]);
+  const auto sel = select::select_measurements(mapping::prediction_data(m, 1, built_->data, s, Ft, Fv));
+  EXPECT_EQ(std::count(sel.selected.begin(), sel.selected.end(), nb), 0);
+  EXPECT_FALSE(sel.selected.empty());
+  (void)a;
+}
+
+TEST_F(IctAnthropometry, LocalNoseEditMovesOnlyTheNoseBeforeBlending) {
+  const auto& m = built_->file.model;
+  const auto& a = built_->file.anthropometry;
+  // The validation face whose nose breadth is nearest the train mean, so +2 mm stays in range.
+  const int nb = measure::measurement_index("NB");
+  std::size_t pick = 0;
+  double best = 1e300;
+  for (std::size_t i = 0; i < built_->data.validation.size(); ++i) {
+    const double z =
+        std::abs(measure::measure_all(built_->data.validation[i], *lm_)(nb) - a.standardizer.mean(nb));
+    if (z < best) {
+      best = z;
+      pick = i;
+    }
+  }
+  const auto& face = built_->data.validation[pick];
+  const Eigen::VectorXd f = measure::measure_all(face, *lm_);
+  mapping::EditRequest req;
+  req.changes.push_back(mapping::parse_change("NB=+2mm"));
+  req.part = parts::Part::nose;
+  const auto plan = mapping::plan_edit(m, a, model::project_face(m, face), f, req);
+  ASSERT_EQ(plan.moved_parts, std::vector<int>{static_cast<int>(parts::Part::nose)});
+  for (int d = 0; d < parts::kNumParts; ++d)
+    if (d != 1) EXPECT_EQ(plan.after[d], plan.before[d]);
+  EXPECT_GT((plan.after[1] - plan.before[1]).norm(), 0.0);
+  const auto X0 = model::part_positions(m, plan.before), X1 = model::part_positions(m, plan.after);
+  const mesh::Vertices c0 = mapping::composite(m, X0), c1 = mapping::composite(m, X1);
+  for (int v = 0; v < m.reference.num_vertices(); ++v) {
+    if (m.mask.labels[v] == static_cast<int>(parts::Part::nose)) continue;
+    ASSERT_EQ(c0.row(v), c1.row(v)) << "vertex " << v << " outside the nose moved before blending";
+  }
+  // The synthesised nose got broader.
+  EXPECT_GT(measure::measure_all(c1, *lm_)(nb), measure::measure_all(c0, *lm_)(nb));
+}
+
+TEST_F(IctAnthropometry, OutOfRangeTargetsAreRefusedOrClamped) {
+  const auto& m = built_->file.model;
+  const auto& a = built_->file.anthropometry;
+  const auto& face = built_->data.validation[0];
+  const Eigen::VectorXd f = measure::measure_all(face, *lm_);
+  mapping::EditRequest req;
+  req.changes.push_back(mapping::parse_change("NB=90mm"));
+  EXPECT_THROW(mapping::plan_edit(m, a, model::project_face(m, face), f, req), Error);
+  req.range = mapping::RangePolicy::clamp;
+  const auto plan = mapping::plan_edit(m, a, model::project_face(m, face), f, req);
+  ASSERT_EQ(plan.warnings.size(), 1u);
+  const int nb = measure::measurement_index("NB");
+  EXPECT_DOUBLE_EQ(plan.target(nb), a.standardizer.max(nb));
+}
+
+TEST_F(IctAnthropometry, CorrelatedEditKeepsLockedMeasurementsTarget) {
+  const auto& m = built_->file.model;
+  const auto& a = built_->file.anthropometry;
+  const auto& face = built_->data.validation[1];
+  const Eigen::VectorXd f = measure::measure_all(face, *lm_);
+  mapping::EditRequest req;
+  req.changes.push_back(mapping::parse_change("BB=+3mm"));
+  req.correlated = true;
+  req.locks = {measure::measurement_index("FH")};
+  const auto plan = mapping::plan_edit(m, a, model::project_face(m, face), f, req);
+  const int fh = measure::measurement_index("FH"), bb = measure::measurement_index("BB");
+  EXPECT_DOUBLE_EQ(plan.target(fh), f(fh));
+  EXPECT_NEAR(plan.target(bb), f(bb) + 3.0, 1e-9);
+  // Unlocked measurements move with their correlation to BB.
+  const int fw = measure::measurement_index("FW");
+  if (std::abs(a.correlation(fw, bb)) > 0.3) EXPECT_NE(plan.target(fw), f(fw));
+}
