@@ -9,20 +9,10 @@
 #include "support/test_support.hpp"
 
 using namespace partface;
+using partface::test::error_of;
 using partface::test::TempDir;
 
-namespace {
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
-
-}  // namespace
+namespace {}  // namespace
 
 TEST(Sampling, SameSeedSameWeightsOtherSeedOtherWeights) {
   const Eigen::MatrixXd a = data::sample_identity_weights(20, 100, 42);

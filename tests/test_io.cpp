@@ -9,18 +9,10 @@
 #include "support/test_support.hpp"
 
 using namespace partface;
+using partface::test::error_of;
 using partface::test::TempDir;
 
 namespace {
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 const char* kHead = "# partface-manifest 1\n# unit: mm\nfile,cohort,split\n";
 

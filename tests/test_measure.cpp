@@ -13,6 +13,7 @@
 #include "support/test_support.hpp"
 
 using namespace partface;
+using partface::test::error_of;
 using partface::test::TempDir;
 
 namespace {
@@ -59,15 +60,6 @@ Synthetic synthetic_face() {
 
 double value(const Eigen::VectorXd& v, const std::string& abbr) {
   return v(measure::measurement_index(abbr));
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include "support/test_support.hpp"
 
 using namespace partface;
+using partface::test::error_of;
 using partface::test::TempDir;
 using parts::Part;
 
@@ -41,15 +42,6 @@ int block_distance(int i, int j) {
   const int di = i < 6 ? 6 - i : (i > 7 ? i - 7 : 0);
   const int dj = j < 6 ? 6 - j : (j > 7 ? j - 7 : 0);
   return di + dj;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace

@@ -142,3 +142,16 @@ const IctDataset* ict_dataset(int train, int validation, unsigned seed) {
 }
 
 }  // namespace partface::test
+
+namespace partface::test {
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace partface::test

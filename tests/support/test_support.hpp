@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <random>
 #include <string>
@@ -46,6 +47,9 @@ std::optional<std::filesystem::path> ict_dir();
 
 // The project's source folder (for scans/ files).
 std::filesystem::path source_dir();
+
+// The message of the partface::Error that f() throws, or "" when it throws none.
+std::string error_of(const std::function<void()>& f);
 
 // Files in a folder (recursively), to check that nothing was left behind.
 std::vector<std::filesystem::path> list_files(const std::filesystem::path& dir);
