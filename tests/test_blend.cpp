@@ -35,7 +35,9 @@ TEST(Laplacian, SymmetricRowsSumToZeroAndLinearPrecision) {
   std::vector<char> on_boundary(static_cast<std::size_t>(flat.num_vertices()), 0);
   for (int v : loops.at(0)) on_boundary[v] = 1;
   for (int v = 0; v < flat.num_vertices(); ++v)
-    if (!on_boundary[v]) EXPECT_NEAR(Lf(v), 0.0, 1e-10) << v;
+    if (!on_boundary[v]) {
+      EXPECT_NEAR(Lf(v), 0.0, 1e-10) << v;
+    }
 }
 
 TEST(Laplacian, NegativeWeightsAreClampedAndCounted) {

@@ -105,7 +105,8 @@ TEST(EditParsing, ChangesValuesAndErrors) {
 class IctAnthropometry : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    const auto* data = test::ict_dataset(40, 10);
+    // Small on purpose: every test of the suite runs in its own process (ctest), each building this.
+    const auto* data = test::ict_dataset(24, 6);
     if (!data) return;
     model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
     const auto mask =
@@ -113,7 +114,7 @@ class IctAnthropometry : public ::testing::Test {
     lm_ = new measure::Landmarks(measure::read_landmarks(test::source_dir() / "scans/ict/landmarks.json"));
     model::BuildOptions opt;
     opt.quiet = true;
-    opt.selection.threshold_mm = 1.8;
+    opt.run_selection = false;  // every eigenvector: each part can respond to its measurements
     opt.landmarks = lm_;
     built_ = new model::BuildResult(model::build_part_model(faces, data->F, mask, opt));
   }
@@ -181,7 +182,9 @@ TEST_F(IctAnthropometry, LocalNoseEditMovesOnlyTheNoseBeforeBlending) {
   const auto plan = mapping::plan_edit(m, a, model::project_face(m, face), f, req);
   ASSERT_EQ(plan.moved_parts, std::vector<int>{static_cast<int>(parts::Part::nose)});
   for (int d = 0; d < parts::kNumParts; ++d)
-    if (d != 1) EXPECT_EQ(plan.after[d], plan.before[d]);
+    if (d != 1) {
+      EXPECT_EQ(plan.after[d], plan.before[d]);
+    }
   EXPECT_GT((plan.after[1] - plan.before[1]).norm(), 0.0);
   const auto X0 = model::part_positions(m, plan.before), X1 = model::part_positions(m, plan.after);
   const mesh::Vertices c0 = mapping::composite(m, X0), c1 = mapping::composite(m, X1);
@@ -223,5 +226,7 @@ TEST_F(IctAnthropometry, CorrelatedEditKeepsLockedMeasurementsTarget) {
   EXPECT_NEAR(plan.target(bb), f(bb) + 3.0, 1e-9);
   // Unlocked measurements move with their correlation to BB.
   const int fw = measure::measurement_index("FW");
-  if (std::abs(a.correlation(fw, bb)) > 0.3) EXPECT_NE(plan.target(fw), f(fw));
+  if (std::abs(a.correlation(fw, bb)) > 0.3) {
+    EXPECT_NE(plan.target(fw), f(fw));
+  }
 }

@@ -105,8 +105,12 @@ TEST(Zones, BlendRegionFixedZoneAndPcaDomain) {
   const std::set<int> dom(z.pca_domain[nose].begin(), z.pca_domain[nose].end());
   for (int j = 0; j <= kN; ++j)
     for (int i = 0; i <= kN; ++i) {
-      if (block_distance(i, j) <= 4) EXPECT_EQ(dom.count(vid(i, j)), 1u) << i << "," << j;
-      if (block_distance(i, j) >= 6) EXPECT_EQ(dom.count(vid(i, j)), 0u) << i << "," << j;
+      if (block_distance(i, j) <= 4) {
+        EXPECT_EQ(dom.count(vid(i, j)), 1u) << i << "," << j;
+      }
+      if (block_distance(i, j) >= 6) {
+        EXPECT_EQ(dom.count(vid(i, j)), 0u) << i << "," << j;
+      }
     }
   // The mask's domain is the whole mask plus its rings into the parts: here every vertex.
   EXPECT_EQ(z.pca_domain[static_cast<int>(Part::mask)].size(), static_cast<std::size_t>(g.num_vertices()));

@@ -90,7 +90,22 @@ int run_edit(const EditArgs& a) {
     std::printf("%-6s %12.3f %12.3f %12.3f %12.3f %12.3f %s\n", table[i].abbr.c_str(), measured(k), start(k),
                 plan.target(k), synthesized(k), blended(k), measure::unit_symbol(table[i].unit));
   }
-  std::printf("displacement: max %.3f mm\n", disp.rowwise().norm().maxCoeff());
+  // Locality: how far the rest of the face moved (outside the moved parts and their transition rings).
+  std::vector<char> target_zone(static_cast<std::size_t>(m.reference.num_vertices()), 0);
+  for (int d : plan.moved_parts)
+    for (int v = 0; v < m.reference.num_vertices(); ++v)
+      if (m.mask.zones.beta(v, d) > 0) target_zone[v] = 1;
+  const Eigen::VectorXd dn = disp.rowwise().norm();
+  double outside_max = 0, outside_sum = 0, total = dn.sum();
+  for (int v = 0; v < m.reference.num_vertices(); ++v)
+    if (!target_zone[v]) {
+      outside_max = std::max(outside_max, dn(v));
+      outside_sum += dn(v);
+    }
+  std::printf(
+      "displacement: max %.3f mm; outside the moved parts and their rings: max %.3f mm, %.1f%% of the "
+      "summed displacement (locality score)\n",
+      dn.maxCoeff(), outside_max, total > 0 ? 100.0 * outside_sum / total : 0.0);
   return 0;
 }
 

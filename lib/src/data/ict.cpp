@@ -37,7 +37,7 @@ std::optional<Layout> detect(const fs::path& dir) {
     return Layout{"light", dir / "generic_neutral_mesh.obj",
                   [dir, id_name](int k) { return dir / "identity" / id_name(k); }};
   }
-  for (const fs::path facex : {dir / "FaceXModel", dir}) {
+  for (const fs::path& facex : {dir / "FaceXModel", dir}) {
     if (fs::exists(facex / "generic_neutral_mesh.obj", ec) && fs::exists(facex / "identity000.obj", ec)) {
       return Layout{"facex", facex / "generic_neutral_mesh.obj",
                     [facex, id_name](int k) { return facex / id_name(k); }};
@@ -72,7 +72,7 @@ fs::path locate_ict(const std::optional<fs::path>& flag) {
     if (detect(env)) return fs::path(env);
     throw Error(std::string("$") + kIctEnvVar + "=" + env + ": no ICT Face Model data there; " + kWhere);
   }
-  for (const fs::path p :
+  for (const fs::path& p :
        {fs::path("../shared/ict-facekit"), fs::path(PARTFACE_SOURCE_DIR) / "../shared/ict-facekit"}) {
     if (detect(p)) return fs::weakly_canonical(p);
     tried.push_back(p);
