@@ -92,3 +92,18 @@ TEST(Pca, OrthonormalSortedAndExactWithAllComponents) {
   EXPECT_LT((m.basis.leftCols(3).transpose() * r).norm(), 1e-9);
   EXPECT_THROW(pca::fit_pca({faces[0]}, domain), Error);
 }
+
+TEST(Pca, RestrictedRowsReconstructThoseVertices) {
+  std::vector<mesh::Vertices> faces;
+  for (int k = 0; k < 8; ++k) faces.push_back(random_points(20, 200 + k));
+  const std::vector<int> domain = {1, 3, 4, 8, 12, 19};
+  const pca::PcaBasis m = pca::fit_pca(faces, domain);
+  const auto rows = pca::restrict_rows(m, {8, 3}, 4);
+  const Eigen::VectorXd b = pca::project(m, faces[2]).head(4);
+  const mesh::Vertices full = pca::reconstruct(m, b);  // domain order: 8 is row 3, 3 is row 1
+  const mesh::Vertices part = mesh::unflatten(rows.mean + rows.basis * b);
+  EXPECT_LT((part.row(0) - full.row(3)).norm(), 1e-12);
+  EXPECT_LT((part.row(1) - full.row(1)).norm(), 1e-12);
+  EXPECT_THROW(pca::restrict_rows(m, {5}, 2), Error);
+  EXPECT_THROW(pca::restrict_rows(m, {8}, 99), Error);
+}

@@ -12,13 +12,6 @@
 namespace partface::mapping {
 namespace {
 
-std::vector<int> positions_in(const std::vector<int>& domain, const std::vector<int>& vertices) {
-  std::vector<int> pos;
-  for (int v : vertices)
-    pos.push_back(static_cast<int>(std::lower_bound(domain.begin(), domain.end(), v) - domain.begin()));
-  return pos;
-}
-
 Eigen::MatrixXd train_weights(const model::PartModel& m, int d) {
   const int k = m.selected[d];
   if (m.scores[d].rows() < k) throw Error("model has no train weights for part " + parts::part_names()[d]);
@@ -41,14 +34,9 @@ select::PartPredictionData prediction_data(const model::PartModel& m, int d, con
   select::PartPredictionData p;
   const auto& P = m.parts[d];
   const auto& core = m.mask.zones.members[d];
-  const auto pos = positions_in(P.domain, core);
-  const int k = m.selected[d];
-  p.mean.resize(static_cast<Eigen::Index>(pos.size()) * 3);
-  p.basis.resize(static_cast<Eigen::Index>(pos.size()) * 3, k);
-  for (std::size_t i = 0; i < pos.size(); ++i) {
-    p.mean.segment<3>(3 * static_cast<Eigen::Index>(i)) = P.mean.segment<3>(3 * pos[i]);
-    p.basis.middleRows(3 * static_cast<Eigen::Index>(i), 3) = P.basis.block(3 * pos[i], 0, 3, k);
-  }
+  auto rows = pca::restrict_rows(P, core, m.selected[d]);
+  p.mean = std::move(rows.mean);
+  p.basis = std::move(rows.basis);
   p.B_train = train_weights(m, d);
   p.Z_train = s.apply(F_train);
   p.Z_validation = s.apply(F_validation);

@@ -49,36 +49,6 @@ blend::PartPositions part_positions(const PartModel& m, const PartWeights& b) {
 
 // ---- FastBlender ----
 
-namespace {
-
-// Rows of a flat 3n-vector / 3n-row matrix for the listed positions of its n points.
-Eigen::VectorXd rows3(const Eigen::VectorXd& v, const std::vector<int>& pos) {
-  Eigen::VectorXd out(static_cast<Eigen::Index>(pos.size()) * 3);
-  for (std::size_t k = 0; k < pos.size(); ++k)
-    out.segment<3>(3 * static_cast<Eigen::Index>(k)) = v.segment<3>(3 * pos[k]);
-  return out;
-}
-Eigen::MatrixXd rows3(const Eigen::MatrixXd& M, const std::vector<int>& pos, int cols) {
-  Eigen::MatrixXd out(static_cast<Eigen::Index>(pos.size()) * 3, cols);
-  for (std::size_t k = 0; k < pos.size(); ++k)
-    out.middleRows(3 * static_cast<Eigen::Index>(k), 3) = M.block(3 * pos[k], 0, 3, cols);
-  return out;
-}
-
-// Position of each of `vertices` within the sorted `domain`.
-std::vector<int> positions_in(const std::vector<int>& domain, const std::vector<int>& vertices) {
-  std::vector<int> pos;
-  for (int v : vertices) {
-    const auto it = std::lower_bound(domain.begin(), domain.end(), v);
-    if (it == domain.end() || *it != v)
-      throw Error("fast blend: vertex " + std::to_string(v) + " is not in the domain");
-    pos.push_back(static_cast<int>(it - domain.begin()));
-  }
-  return pos;
-}
-
-}  // namespace
-
 FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
                          const std::array<int, parts::kNumParts>& max_components)
     : model_(model), blender_(blender) {
@@ -129,9 +99,9 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
       G_[d].col(j) = Eigen::Map<const Eigen::VectorXd>(block.data(), nr * 3);
     }
     if (d < parts::kNumBlendParts) {
-      const auto pos = positions_in(P.domain, model.mask.zones.members[d]);
-      core_mean_[d] = rows3(P.mean, pos);
-      core_basis_[d] = rows3(P.basis, pos, max_[d]);
+      auto core = pca::restrict_rows(P, model.mask.zones.members[d], max_[d]);
+      core_mean_[d] = std::move(core.mean);
+      core_basis_[d] = std::move(core.basis);
     }
   }
   for (int d = 0; d < parts::kNumBlendParts; ++d) {
@@ -150,9 +120,9 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
   for (Eigen::Index v = 0; v < n; ++v)
     if (!in_omega[v]) outside_.push_back(static_cast<int>(v));
   const auto& M = model.parts[mask_id];
-  const auto pos = positions_in(M.domain, outside_);
-  outside_mean_ = rows3(M.mean, pos);
-  outside_basis_ = rows3(M.basis, pos, M.num_components());
+  auto out = pca::restrict_rows(M, outside_, M.num_components());
+  outside_mean_ = std::move(out.mean);
+  outside_basis_ = std::move(out.basis);
 }
 
 Eigen::MatrixXd FastBlender::response(int d, const Eigen::VectorXd& b) const {

@@ -1,6 +1,7 @@
 #include "partface/pca/pca.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 
 #include "partface/core/error.hpp"
 
@@ -46,6 +47,23 @@ Eigen::VectorXd project(const PcaBasis& m, const mesh::Vertices& face) {
 mesh::Vertices reconstruct(const PcaBasis& m, const Eigen::VectorXd& b) {
   if (b.size() > m.basis.cols()) throw Error("reconstruct: more weights than eigenvectors");
   return mesh::unflatten(m.mean + m.basis.leftCols(b.size()) * b);
+}
+
+PcaRows restrict_rows(const PcaBasis& m, const std::vector<int>& vertices, int k) {
+  if (k < 0 || k > m.num_components()) throw Error("restrict_rows: k out of range");
+  PcaRows r;
+  r.mean.resize(static_cast<Eigen::Index>(vertices.size()) * 3);
+  r.basis.resize(static_cast<Eigen::Index>(vertices.size()) * 3, k);
+  for (std::size_t i = 0; i < vertices.size(); ++i) {
+    const auto it = std::lower_bound(m.domain.begin(), m.domain.end(), vertices[i]);
+    if (it == m.domain.end() || *it != vertices[i]) {
+      throw Error("vertex " + std::to_string(vertices[i]) + " is not in the PCA model's domain");
+    }
+    const auto s = 3 * static_cast<Eigen::Index>(it - m.domain.begin()), d = 3 * static_cast<Eigen::Index>(i);
+    r.mean.segment<3>(d) = m.mean.segment<3>(s);
+    r.basis.middleRows(d, 3) = m.basis.block(s, 0, 3, k);
+  }
+  return r;
 }
 
 void scatter(const PcaBasis& m, const mesh::Vertices& rows, mesh::Vertices& full) {

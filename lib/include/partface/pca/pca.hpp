@@ -28,6 +28,14 @@ Eigen::VectorXd project(const PcaBasis& model, const mesh::Vertices& face);
 // The domain's vertices (#domain by 3) for weights b (b.size() <= k: the first b.size() components).
 mesh::Vertices reconstruct(const PcaBasis& model, const Eigen::VectorXd& b);
 
+// The model on some of its domain's vertices: the mean (3m) and the first k eigenvectors (3m by k) on those
+// rows. Throws if a vertex is not in the domain.
+struct PcaRows {
+  Eigen::VectorXd mean;
+  Eigen::MatrixXd basis;
+};
+PcaRows restrict_rows(const PcaBasis& model, const std::vector<int>& vertices, int k);
+
 // Writes the reconstruction into the domain's rows of a full #V by 3 matrix.
 void scatter(const PcaBasis& model, const mesh::Vertices& domain_rows, mesh::Vertices& full);
 
