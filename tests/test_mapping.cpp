@@ -218,7 +218,7 @@ TEST_F(IctAnthropometry, CorrelatedEditKeepsLockedMeasurementsTarget) {
   const Eigen::VectorXd f = measure::measure_all(face, *lm_);
   mapping::EditRequest req;
   req.changes.push_back(mapping::parse_change("BB=+3mm"));
-  req.correlated = true;
+  req.coupling = mapping::Coupling::correlated;
   req.locks = {measure::measurement_index("FH")};
   const auto plan = mapping::plan_edit(m, a, model::project_face(m, face), f, req);
   const int fh = measure::measurement_index("FH"), bb = measure::measurement_index("BB");
@@ -229,4 +229,84 @@ TEST_F(IctAnthropometry, CorrelatedEditKeepsLockedMeasurementsTarget) {
   if (std::abs(a.correlation(fw, bb)) > 0.3) {
     EXPECT_NE(plan.target(fw), f(fw));
   }
+}
+
+// Picks the validation face whose measurement k is nearest the train mean (so a few mm stay in range).
+static std::size_t face_nearest_mean(const model::BuildResult& built, const measure::Landmarks& lm, int k) {
+  std::size_t pick = 0;
+  double best = 1e300;
+  for (std::size_t i = 0; i < built.data.validation.size(); ++i) {
+    const double z = std::abs(measure::measure_all(built.data.validation[i], lm)(k) -
+                              built.file.anthropometry.standardizer.mean(k));
+    if (z < best) {
+      best = z;
+      pick = i;
+    }
+  }
+  return pick;
+}
+
+TEST_F(IctAnthropometry, DependentCouplingMovesExactlyTheMeasurementsSharingALandmark) {
+  const auto& m = built_->file.model;
+  const auto& a = built_->file.anthropometry;
+  const int nb = measure::measurement_index("NB");
+  const auto& face = built_->data.validation[face_nearest_mean(*built_, *lm_, nb)];
+  const Eigen::VectorXd f = measure::measure_all(face, *lm_);
+  mapping::EditRequest req;
+  req.changes.push_back(mapping::parse_change("NB=+2mm"));
+  req.part = parts::Part::nose;
+  const auto plan = mapping::plan_edit(m, a, model::project_face(m, face), f, req);
+  int followers = 0, held = 0;
+  for (int j = 0; j < static_cast<int>(f.size()); ++j) {
+    if (j == nb || a.standardizer.constant[static_cast<std::size_t>(j)]) continue;
+    const bool shares = mapping::share_landmarks(j, nb, *lm_);
+    EXPECT_EQ(plan.follows[static_cast<std::size_t>(j)] != 0, shares) << measure::measurement_table()[j].abbr;
+    if (shares) {
+      ++followers;
+    } else {
+      ++held;
+      EXPECT_EQ(plan.dz(j), 0.0) << measure::measurement_table()[j].abbr << " should be held";
+    }
+  }
+  EXPECT_GT(followers, 0);  // the nose ratios over al-al
+  EXPECT_GT(held, 0);
+  EXPECT_NEAR(plan.target(nb), f(nb) + 2.0, 1e-9);
+}
+
+TEST_F(IctAnthropometry, NoseBreadthPlusThreeMmShowsOnTheSynthesisedNose) {
+  const auto& m = built_->file.model;
+  const auto& a = built_->file.anthropometry;
+  const int nb = measure::measurement_index("NB");
+  const auto& face = built_->data.validation[face_nearest_mean(*built_, *lm_, nb)];
+  const Eigen::VectorXd f = measure::measure_all(face, *lm_);
+  const auto b = model::project_face(m, face);
+  mapping::EditRequest req;
+  req.changes.push_back(mapping::parse_change("NB=+3mm"));
+  req.part = parts::Part::nose;
+  req.range = mapping::RangePolicy::clamp;
+  const auto parts_face = [&](const model::PartWeights& w) {
+    return mapping::composite(m, model::part_positions(m, w));
+  };
+  const double wanted = mapping::plan_edit(m, a, b, f, req).target(nb) - f(nb);
+  const auto c = mapping::calibrate_edit(m, a, b, f, req, parts_face);
+  const double got = c.achieved_after(nb) - c.achieved_before(nb);
+  EXPECT_TRUE(c.plan.warnings.empty() || wanted < 3.0);
+  EXPECT_NEAR(got, wanted, 0.005 * std::abs(wanted) + 1e-9) << "synthesised nose breadth change";
+  // Only the nose moved: every part but the nose keeps its weights.
+  for (int d = 0; d < parts::kNumParts; ++d)
+    if (d != static_cast<int>(parts::Part::nose)) {
+      EXPECT_EQ(c.plan.after[d], c.plan.before[d]);
+    }
+  // The Fig. 16 limitation: the value after blending, reported, not asserted beyond its sign.
+  const blend::Blender blender(m.reference, m.mask);
+  const auto blended = [&](const model::PartWeights& w) {
+    return measure::measure_all(blender.blend(model::part_positions(m, w), built_->file.blend).V, *lm_)(nb);
+  };
+  const double after_blend = blended(c.plan.after) - blended(c.plan.before);
+  const double uncalibrated =
+      measure::measure_all(parts_face(mapping::plan_edit(m, a, b, f, req).after), *lm_)(nb) -
+      c.achieved_before(nb);
+  std::printf("NB %+.3f mm requested: synthesised %+.3f mm (uncalibrated %+.3f), after blending %+.3f mm\n",
+              wanted, got, uncalibrated, after_blend);
+  EXPECT_GT(after_blend, 0.0);
 }

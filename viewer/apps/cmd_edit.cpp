@@ -22,9 +22,9 @@ namespace partface::app {
 namespace {
 
 struct EditArgs {
-  std::string model, face, unit = "auto", part, out, field;
+  std::string model, face, unit = "auto", part, out, field, coupling = "dependent", calibrate = "parts";
   std::vector<std::string> sets, locks;
-  bool global = false, correlated = false, clamp = false;
+  bool global = false, correlated = false, clamp = false;  // --correlated = --coupling correlated
 };
 
 int run_edit(const EditArgs& a) {
@@ -39,7 +39,7 @@ int run_edit(const EditArgs& a) {
   if (!a.part.empty()) req.part = parts::part_from_name(a.part);
   if (req.part && a.global) throw Error("edit: --part and --global exclude each other");
   req.global = a.global;
-  req.correlated = a.correlated;
+  req.coupling = a.correlated ? mapping::Coupling::correlated : mapping::coupling_from_name(a.coupling);
   req.range = a.clamp ? mapping::RangePolicy::clamp : mapping::RangePolicy::refuse;
 
   mesh::Mesh face;
@@ -53,13 +53,29 @@ int run_edit(const EditArgs& a) {
   const pca::Rigid to_model = pca::kabsch(face.V, m.reference.V);
   const mesh::Vertices aligned = pca::apply(to_model, face.V);
   const Eigen::VectorXd measured = measure::measure_all(aligned, anth.landmarks);
-  const auto plan = mapping::plan_edit(m, anth, model::project_face(m, aligned), measured, req);
+  const blend::Blender blender(m.reference, m.mask);
+  const model::PartWeights b = model::project_face(m, aligned);
+  mapping::EditPlan plan;
+  if (a.calibrate == "none") {
+    plan = mapping::plan_edit(m, anth, b, measured, req);
+  } else if (a.calibrate == "parts" || a.calibrate == "blended") {
+    const bool parts = a.calibrate == "parts";
+    const auto c = mapping::calibrate_edit(m, anth, b, measured, req, [&](const model::PartWeights& w) {
+      const auto X = model::part_positions(m, w);
+      return parts ? mapping::composite(m, X) : blender.blend(X, f.blend).V;
+    });
+    plan = c.plan;
+    std::printf("calibrated on the %s in %d iteration(s)\n", parts ? "synthesised parts" : "blended face",
+                c.iterations);
+  } else {
+    throw Error("edit: --calibrate takes none, parts or blended, not '" + a.calibrate + "'");
+  }
   for (const auto& w : plan.warnings) std::fprintf(stderr, "partface: warning: %s\n", w.c_str());
 
-  const blend::Blender blender(m.reference, m.mask);
   const auto X0 = model::part_positions(m, plan.before), X1 = model::part_positions(m, plan.after);
   const auto before = blender.blend(X0, f.blend), after = blender.blend(X1, f.blend);
   const Eigen::VectorXd synthesized = measure::measure_all(mapping::composite(m, X1), anth.landmarks);
+  const Eigen::VectorXd synthesized0 = measure::measure_all(mapping::composite(m, X0), anth.landmarks);
   const Eigen::VectorXd blended = measure::measure_all(after.V, anth.landmarks);
   const Eigen::VectorXd start = measure::measure_all(before.V, anth.landmarks);
 
@@ -76,19 +92,21 @@ int run_edit(const EditArgs& a) {
   }
   std::printf("moved parts:");
   for (int d : plan.moved_parts) std::printf(" %s", parts::part_names()[d].c_str());
-  std::printf("\n%-6s %12s %12s %12s %12s %12s\n", "abbr", "face", "model fit", "target", "synthesized",
-              "blended");
+  // Changes are measured against the same stage before the edit (the model's fit differs from the face).
+  std::printf("\n%-6s %10s %10s %10s | %13s %13s %s\n", "abbr", "face", "target", "change", "on the parts",
+              "after blending", "(change achieved)");
   const auto& table = measure::measurement_table();
   for (std::size_t i = 0; i < table.size(); ++i) {
     const bool shown =
         std::any_of(req.changes.begin(), req.changes.end(),
                     [&](const auto& c) { return c.measurement == static_cast<int>(i); }) ||
         std::find(req.locks.begin(), req.locks.end(), static_cast<int>(i)) != req.locks.end() ||
-        (req.correlated && std::abs(plan.dz(static_cast<Eigen::Index>(i))) > 0.25);
+        (plan.follows[i] && std::abs(plan.dz(static_cast<Eigen::Index>(i))) > 0.25);
     if (!shown) continue;
     const auto k = static_cast<Eigen::Index>(i);
-    std::printf("%-6s %12.3f %12.3f %12.3f %12.3f %12.3f %s\n", table[i].abbr.c_str(), measured(k), start(k),
-                plan.target(k), synthesized(k), blended(k), measure::unit_symbol(table[i].unit));
+    std::printf("%-6s %10.3f %10.3f %+10.3f | %+13.3f %+13.3f %s\n", table[i].abbr.c_str(), measured(k),
+                plan.target(k), plan.target(k) - measured(k), synthesized(k) - synthesized0(k),
+                blended(k) - start(k), measure::unit_symbol(table[i].unit));
   }
   // Locality: how far the rest of the face moved (outside the moved parts and their transition rings).
   std::vector<char> target_zone(static_cast<std::size_t>(m.reference.num_vertices()), 0);
@@ -220,7 +238,15 @@ void add_edit_commands(CLI::App& app) {
   e->add_option("--part", a->part, "Local edit of this part (default: the measurement's own part)");
   e->add_flag("--global", a->global, "Move every part whose selected set holds the measurement");
   e->add_flag("--correlated", a->correlated, "Move the other measurements by their correlation (Eq. 11)");
-  e->add_option("--lock", a->locks, "Measurement held fixed in a correlated edit; repeatable");
+  e->add_option("--coupling", a->coupling,
+                "How the other measurements move: dependent (those sharing a landmark with the edited one "
+                "follow by correlation), hold (Eq. 9: all held) or correlated (Eq. 11: all follow)")
+      ->capture_default_str();
+  e->add_option("--calibrate", a->calibrate,
+                "Rescale the mapped change until it shows on: parts (the synthesised parts), blended (the "
+                "blended face) or none (the mapping as is, Eq. 9)")
+      ->capture_default_str();
+  e->add_option("--lock", a->locks, "Measurement held fixed whatever the coupling; repeatable");
   e->add_flag("--clamp", a->clamp, "Clamp targets outside the train range (default: refuse)");
   e->add_option("--out", a->out, "Edited mesh (OBJ or PLY)");
   e->add_option("--field", a->field, "Per-vertex displacement (mm) and part labels (.vtp)");

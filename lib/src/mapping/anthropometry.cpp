@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 
 #include "partface/core/error.hpp"
 #include "partface/measure/measurements.hpp"
@@ -76,6 +77,22 @@ AnthropometricModel fit_anthropometry(const model::PartModel& m, const model::Al
   return a;
 }
 
+Coupling coupling_from_name(const std::string& name) {
+  if (name == "dependent") return Coupling::dependent;
+  if (name == "hold") return Coupling::hold;
+  if (name == "correlated") return Coupling::correlated;
+  throw Error("unknown coupling '" + name + "' (use dependent, hold or correlated)");
+}
+
+bool share_landmarks(int a, int b, const measure::Landmarks& lm) {
+  auto va = measure::measurement_vertices(a, lm), vb = measure::measurement_vertices(b, lm);
+  std::sort(va.begin(), va.end());
+  std::sort(vb.begin(), vb.end());
+  std::vector<int> common;
+  std::set_intersection(va.begin(), va.end(), vb.begin(), vb.end(), std::back_inserter(common));
+  return !common.empty();
+}
+
 MeasurementChange parse_change(const std::string& text) {
   const auto eq = text.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 >= text.size()) {
@@ -134,12 +151,37 @@ EditPlan plan_edit(const model::PartModel& m, const AnthropometricModel& a, cons
     fixed.push_back(req.locks[k]);
     dz_fixed(static_cast<Eigen::Index>(req.changes.size() + k)) = 0.0;
   }
-  if (req.correlated) {
-    plan.dz = correlated_delta(a.correlation, fixed, dz_fixed);
-  } else {
+  // Fixed measurements take their Δz; the followers move by the Gaussian conditional mean given them.
+  plan.follows.assign(static_cast<std::size_t>(nm), 0);
+  if (req.coupling == Coupling::hold) {
     plan.dz = Eigen::VectorXd::Zero(nm);
-    for (std::size_t k = 0; k < req.changes.size(); ++k)
-      plan.dz(fixed[k]) = dz_fixed(static_cast<Eigen::Index>(k));
+    for (std::size_t k = 0; k < fixed.size(); ++k) plan.dz(fixed[k]) = dz_fixed(static_cast<Eigen::Index>(k));
+    plan.dz_applied = plan.dz;
+    for (std::size_t k = 0; k < req.scale.size() && k < req.changes.size(); ++k)
+      plan.dz_applied(fixed[k]) *= req.scale[k];
+  } else {
+    std::vector<char> is_fixed(static_cast<std::size_t>(nm), 0);
+    for (int k : fixed) is_fixed[static_cast<std::size_t>(k)] = 1;
+    std::vector<int> held = fixed;
+    Eigen::VectorXd dz_held = dz_fixed;
+    for (int j = 0; j < nm; ++j) {
+      if (is_fixed[static_cast<std::size_t>(j)] || a.standardizer.constant[static_cast<std::size_t>(j)])
+        continue;
+      bool follows = req.coupling == Coupling::correlated;
+      for (std::size_t k = 0; k < req.changes.size() && !follows; ++k)
+        follows = share_landmarks(j, req.changes[k].measurement, a.landmarks);
+      if (follows) {
+        plan.follows[static_cast<std::size_t>(j)] = 1;
+      } else {
+        held.push_back(j);
+        dz_held.conservativeResize(dz_held.size() + 1);
+        dz_held(dz_held.size() - 1) = 0.0;
+      }
+    }
+    plan.dz = correlated_delta(a.correlation, held, dz_held);
+    for (std::size_t k = 0; k < req.scale.size() && k < req.changes.size(); ++k)
+      dz_held(static_cast<Eigen::Index>(k)) *= req.scale[k];
+    plan.dz_applied = req.scale.empty() ? plan.dz : correlated_delta(a.correlation, held, dz_held);
   }
   plan.target = f + plan.dz.cwiseProduct(a.standardizer.sd);
 
@@ -170,9 +212,57 @@ EditPlan plan_edit(const model::PartModel& m, const AnthropometricModel& a, cons
   for (int d = 0; d < parts::kNumParts; ++d) {
     if (!moves[d]) continue;
     plan.moved_parts.push_back(d);
-    plan.after[d] = plan.before[d] + a.parts[d].delta(plan.dz);
+    plan.after[d] = plan.before[d] + a.parts[d].delta(plan.dz_applied);
   }
   return plan;
+}
+
+CalibratedEdit calibrate_edit(const model::PartModel& m, const AnthropometricModel& a,
+                              const model::PartWeights& b, const Eigen::VectorXd& f, EditRequest req,
+                              const FaceOf& face_of, int max_iterations, double tolerance) {
+  CalibratedEdit out;
+  req.scale.assign(req.changes.size(), 1.0);
+  out.plan = plan_edit(m, a, b, f, req);
+  out.achieved_before = measure::measure_all(face_of(out.plan.before), a.landmarks);
+  constexpr double lo = 0.25, hi = 4.0;
+  for (int it = 0;; ++it) {
+    out.achieved_after = measure::measure_all(face_of(out.plan.after), a.landmarks);
+    out.iterations = it;
+    bool done = true;
+    std::vector<double> next = req.scale;
+    for (std::size_t k = 0; k < req.changes.size(); ++k) {
+      const int i = req.changes[k].measurement;
+      const double wanted = out.plan.target(i) - f(i);
+      const double got = out.achieved_after(i) - out.achieved_before(i);
+      if (std::abs(wanted - got) <= std::max(tolerance * std::abs(wanted), 1e-3 * a.standardizer.sd(i)))
+        continue;
+      done = false;
+      // Secant through the origin: the achieved change is close to linear in the scale.
+      const double s = got * wanted > 0 ? req.scale[k] * wanted / got : hi;
+      next[k] = std::clamp(s, lo, hi);
+    }
+    if (done || it >= max_iterations || next == req.scale) {
+      for (std::size_t k = 0; k < req.changes.size() && !done; ++k) {
+        const int i = req.changes[k].measurement;
+        const double wanted = out.plan.target(i) - f(i);
+        const double got = out.achieved_after(i) - out.achieved_before(i);
+        if (std::abs(wanted - got) <= std::max(tolerance * std::abs(wanted), 1e-3 * a.standardizer.sd(i)))
+          continue;
+        char buf[256];
+        std::snprintf(buf, sizeof buf,
+                      "%s changed by %+.3f of the requested %+.3f %s (calibration scale %.2f%s)",
+                      measure::measurement_table()[static_cast<std::size_t>(i)].abbr.c_str(), got, wanted,
+                      measure::unit_symbol(measure::measurement_table()[static_cast<std::size_t>(i)].unit),
+                      req.scale[k], req.scale[k] >= hi || req.scale[k] <= lo ? ", at its limit" : "");
+        out.plan.warnings.push_back(buf);
+      }
+      return out;
+    }
+    req.scale = next;
+    auto warnings = std::move(out.plan.warnings);
+    out.plan = plan_edit(m, a, b, f, req);
+    out.plan.warnings = std::move(warnings);
+  }
 }
 
 mesh::Vertices composite(const model::PartModel& m, const blend::PartPositions& X) {

@@ -2,6 +2,7 @@
 // The anthropometric layer of a part model: measurement standardisation, correlations, per-part selected
 // measurement sets and mapping matrices (§6), and measurement edits (Eq. 9, Eq. 11).
 #include <array>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -56,27 +57,61 @@ struct MeasurementChange {
 
 enum class RangePolicy { refuse, clamp };
 
+// How the measurements that are not edited move (the paper's Eq. 9 holds them all; that asks for a face
+// whose nose breadth grows while every nose ratio built on the same landmarks stays put, which the mapping
+// can only meet half way).
+enum class Coupling {
+  dependent,   // default: measurements sharing a landmark with an edited one follow it by the Gaussian
+               // conditional mean (Eq. 11 restricted to them); every other measurement is held
+  hold,        // Eq. 9 as printed: every other measurement is held (Δf = 0)
+  correlated,  // Eq. 11: every other measurement follows by correlation, except the locks
+};
+
 struct EditRequest {
   std::vector<MeasurementChange> changes;
   std::optional<parts::Part> part;  // local edit of this part (default: the measurement's own part)
   bool global = false;              // every part whose selected set holds the measurement
-  bool correlated = false;          // move the other measurements by their correlation (Eq. 11)
-  std::vector<int> locks;           // measurements held fixed in a correlated edit
+  Coupling coupling = Coupling::dependent;
+  std::vector<int> locks;  // measurements held fixed (Δf = 0) whatever the coupling
   RangePolicy range = RangePolicy::refuse;
+  std::vector<double> scale;  // per change: factor on the Δz fed to the mapping (calibration; empty = 1)
 };
 
 struct EditPlan {
   model::PartWeights before, after;  // part weights (selected counts)
   std::vector<int> moved_parts;
-  Eigen::VectorXd measured;  // the face's measurements
-  Eigen::VectorXd target;    // measured + Δf (for every measurement; correlated edits move others)
-  Eigen::VectorXd dz;        // Δz
+  Eigen::VectorXd measured;    // the face's measurements
+  Eigen::VectorXd target;      // measured + Δf (for every measurement; coupled measurements move too)
+  Eigen::VectorXd dz;          // Δz of the targets
+  Eigen::VectorXd dz_applied;  // Δz fed to the mapping (dz unless calibrated)
+  std::vector<char> follows;   // #measurements: 1 where the measurement moves with the edit (not fixed)
   std::vector<std::string> warnings;
 };
 
 // b: the face's full projection (model::project_face); f: its measurements.
 EditPlan plan_edit(const model::PartModel& model, const AnthropometricModel& a, const model::PartWeights& b,
                    const Eigen::VectorXd& f, const EditRequest& request);
+
+// Calibrated edit: the linear mapping reaches only part of a requested change (the measurements it holds
+// pull against it), so the Δz fed to the mapping is rescaled per change by the secant rule until the face
+// that `face_of` makes from the weights shows the requested change (to `tolerance` of it, or 1e-3 sd).
+// face_of: the synthesised parts (composite) or the blended face. Scales stay in [1/4, 4]; a change that
+// needs more gets a warning with what it reached.
+using FaceOf = std::function<mesh::Vertices(const model::PartWeights&)>;
+struct CalibratedEdit {
+  EditPlan plan;
+  Eigen::VectorXd achieved_before, achieved_after;  // measurements of face_of(before / after)
+  int iterations = 0;
+};
+CalibratedEdit calibrate_edit(const model::PartModel& model, const AnthropometricModel& a,
+                              const model::PartWeights& b, const Eigen::VectorXd& f, EditRequest request,
+                              const FaceOf& face_of, int max_iterations = 8, double tolerance = 0.005);
+
+// Coupling from its name: "dependent", "hold" or "correlated" (throws on anything else).
+Coupling coupling_from_name(const std::string& name);
+
+// True when measurements a and b depend on a common landmark vertex.
+bool share_landmarks(int a, int b, const measure::Landmarks& landmarks);
 
 // Parses "NB=+3mm", "LL=52mm", "NWRW=-0.1", "FH=120" into a change (throws with the text on error).
 MeasurementChange parse_change(const std::string& text);
