@@ -11,6 +11,7 @@ add_library(partface_core
   src/mesh/io.cpp
   src/mesh/topology.cpp
   src/mesh/geometry.cpp
+  src/mesh/heat_geodesics.cpp
   src/data/ict.cpp
   src/measure/landmarks.cpp
   src/measure/measurements.cpp
@@ -28,6 +29,7 @@ add_library(partface_core
   src/select/measurement_selection.cpp
   src/mapping/mapping.cpp
   src/mapping/anthropometry.cpp
+  src/baselines/splocs.cpp
 )
 add_library(partface::core ALIAS partface_core)
 target_compile_features(partface_core PUBLIC cxx_std_17)

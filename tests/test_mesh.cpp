@@ -1,4 +1,4 @@
-// mesh: IO (OpenMesh), topology, geometry.
+// mesh: IO (OpenMesh), topology, geometry, heat-method geodesics.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -6,6 +6,7 @@
 
 #include "partface/core/error.hpp"
 #include "partface/mesh/geometry.hpp"
+#include "partface/mesh/heat_geodesics.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
 #include "support/test_support.hpp"
@@ -182,4 +183,43 @@ TEST(Mesh, FlattenIsTheInverseOfUnflatten) {
   EXPECT_EQ(x(3), g.V(1, 0));
   EXPECT_EQ(x(5), g.V(1, 2));
   EXPECT_EQ(unflatten(x), g.V);
+}
+
+TEST(HeatGeodesics, MatchGreatCircleDistancesOnASphere) {
+  const auto s = test::uv_sphere(40, 80, 1.0);
+  const auto T = mesh::triangulate(s.F, s.V);
+  const mesh::HeatGeodesics geo(s.V, T);
+  // From the north pole and from a point on the equator.
+  for (const int source : {0, 1 + 19 * 80 + 7}) {
+    const Eigen::VectorXd d = geo.distance(source);
+    const Eigen::Vector3d p = s.V.row(source).transpose();
+    double max_err = 0, sum_err = 0;
+    for (Eigen::Index i = 0; i < s.V.rows(); ++i) {
+      const double exact = std::acos(std::clamp(p.dot(s.V.row(i).transpose()), -1.0, 1.0));
+      max_err = std::max(max_err, std::abs(d(i) - exact));
+      sum_err += std::abs(d(i) - exact);
+    }
+    EXPECT_DOUBLE_EQ(d(source), 0.0);
+    // Stated error: mean below 1% and max below 3% of the half circumference (pi).
+    EXPECT_LT(sum_err / static_cast<double>(s.V.rows()), 0.01 * M_PI) << "source " << source;
+    EXPECT_LT(max_err, 0.03 * M_PI) << "source " << source;
+    std::printf("source %d: mean error %.4f, max %.4f (radius 1)\n", source,
+                sum_err / static_cast<double>(s.V.rows()), max_err);
+  }
+}
+
+TEST(HeatGeodesics, OtherComponentsGetTheLargestDistance) {
+  auto a = test::triangle_grid(4, 4), b = test::triangle_grid(3, 3);
+  mesh::Mesh m = a;
+  const int off = a.num_vertices();
+  m.V.conservativeResize(off + b.num_vertices(), 3);
+  m.V.bottomRows(b.num_vertices()) = b.V.rowwise() + Eigen::RowVector3d(10, 0, 0);
+  for (auto f : b.F) {
+    for (auto& v : f) v += off;
+    m.F.push_back(f);
+  }
+  const auto d = mesh::heat_geodesic_distance(m.V, mesh::triangulate(m.F, m.V), 0);
+  const double far = d.head(off).maxCoeff();
+  EXPECT_GT(far, 4.0);  // the grid's opposite corner is ~sqrt(32) away
+  for (int i = off; i < m.num_vertices(); ++i) EXPECT_EQ(d(i), far);
 }

@@ -3,3 +3,6 @@ find_package(benchmark REQUIRED)
 add_executable(bench_blend bench_blend.cpp)
 target_link_libraries(bench_blend PRIVATE partface::core benchmark::benchmark)
 target_compile_definitions(bench_blend PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(bench_baselines bench_baselines.cpp)
+target_link_libraries(bench_baselines PRIVATE partface::core benchmark::benchmark)

@@ -1,0 +1,48 @@
+#pragma once
+// Sparse localized deformation components (Neumann et al. 2013) as METHOD §9 pins them down from the
+// reference implementation: data centred on the mean and scaled by 1/std, greedy initialisation from the
+// vertex of largest residual, support maps from heat-method geodesics on the mean, then outer iterations of
+// block-coordinate weight updates and ADMM on the components with per-vertex group soft-thresholding.
+#include <Eigen/Core>
+#include <vector>
+
+#include "partface/mesh/mesh.hpp"
+
+namespace partface::baselines {
+
+struct SplocsOptions {
+  int components = 46;      // K
+  double sparsity = 2.0;    // lambda
+  double rho = 10.0;        // ADMM penalty
+  double d_min = 0.1;       // support map, in units of the mean's largest bounding-box extent
+  double d_max = 0.7;
+  int outer_iterations = 10;
+  int admm_iterations = 10;
+  bool signed_weights = false;  // false: weights projected to >= 0 with max 1 (the reference); true: max|w| = 1
+  double heat_time_factor = 10.0;  // t = factor * h^2
+  bool quiet = false;
+};
+
+struct SplocsIteration {
+  double data = 0;      // |X - W C|^2 in the scaled units
+  double sparsity = 0;  // sum_k sum_v Lambda_kv |C_kv|
+  double seconds = 0;
+};
+
+struct SplocsModel {
+  mesh::Vertices mean;         // #V by 3 (mm)
+  Eigen::MatrixXd components;  // K by 3#V (mm per unit weight), flat [x0 y0 z0 x1 ...] per row
+  Eigen::MatrixXd weights;     // #faces by K: the fitted (constrained) weights of the input faces
+  std::vector<SplocsIteration> history;  // per outer iteration
+  double scale = 1;                      // the 1/std applied to the data
+
+  int num_components() const { return static_cast<int>(components.rows()); }
+  // Component k as a #V by 3 displacement.
+  mesh::Vertices component(int k) const;
+};
+
+// faces: rigidly aligned, same topology as F (mm). The mean of the faces is the rest shape.
+SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Polygons& F,
+                       const SplocsOptions& options = {});
+
+}  // namespace partface::baselines

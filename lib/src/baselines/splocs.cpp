@@ -1,0 +1,152 @@
+#include "partface/baselines/splocs.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/SVD>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include "partface/core/error.hpp"
+#include "partface/core/progress.hpp"
+#include "partface/mesh/heat_geodesics.hpp"
+#include "partface/mesh/topology.hpp"
+
+namespace partface::baselines {
+namespace {
+
+// The reference's constraint set: w >= 0 with max 1 (or, signed, max |w| = 1).
+void project_weights(Eigen::Ref<Eigen::VectorXd> w, bool signed_weights) {
+  if (!signed_weights) w = w.cwiseMax(0.0);
+  const double m = signed_weights ? w.cwiseAbs().maxCoeff() : w.maxCoeff();
+  if (m > 0) w /= m;
+}
+
+// 0 within d_min of the source, 1 beyond d_max, linear between (distances already in extent units).
+Eigen::VectorXd support_map(const Eigen::VectorXd& dist, double d_min, double d_max) {
+  return ((dist.array().max(d_min).min(d_max) - d_min) / (d_max - d_min)).matrix();
+}
+
+}  // namespace
+
+mesh::Vertices SplocsModel::component(int k) const {
+  mesh::Vertices C(mean.rows(), 3);
+  for (Eigen::Index v = 0; v < mean.rows(); ++v) C.row(v) = components.block<1, 3>(k, 3 * v);
+  return C;
+}
+
+SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Polygons& F,
+                       const SplocsOptions& o) {
+  if (faces.size() < 2) throw Error("SPLOCS needs at least 2 faces");
+  if (o.components < 1) throw Error("SPLOCS needs at least 1 component");
+  const auto nf = static_cast<Eigen::Index>(faces.size());
+  const Eigen::Index nv = faces[0].rows(), n3 = 3 * nv;
+  const int K = o.components;
+  SplocsModel out;
+  out.mean = mesh::Vertices::Zero(nv, 3);
+  for (const auto& f : faces) out.mean += f;
+  out.mean /= static_cast<double>(nf);
+
+  // X: #faces by 3#V, centred and scaled by 1/std (of every coordinate, as the reference).
+  Eigen::MatrixXd X(nf, n3);
+  for (Eigen::Index i = 0; i < nf; ++i)
+    for (Eigen::Index v = 0; v < nv; ++v)
+      for (int c = 0; c < 3; ++c) X(i, 3 * v + c) = faces[i](v, c) - out.mean(v, c);
+  const double sd = std::sqrt(X.squaredNorm() / static_cast<double>(X.size()));
+  if (!(sd > 0)) throw Error("SPLOCS: the faces do not vary");
+  out.scale = 1.0 / sd;
+  X *= out.scale;
+
+  const auto T = mesh::triangulate(F, out.mean);
+  const mesh::HeatGeodesics geo(out.mean, T, o.heat_time_factor);
+  const double extent = (out.mean.colwise().maxCoeff() - out.mean.colwise().minCoeff()).maxCoeff();
+  const auto support = [&](int v) { return support_map(geo.distance(v) / extent, o.d_min, o.d_max); };
+
+  // Greedy initialisation: each component explains the residual motion of its largest-residual vertex,
+  // restricted to that vertex's support.
+  Eigen::MatrixXd R = X, C(K, n3), W(nf, K);
+  {
+    Progress p("SPLOCS initialisation", static_cast<std::size_t>(K), o.quiet);
+    for (int k = 0; k < K; ++k) {
+      Eigen::Index idx = 0;
+      Eigen::VectorXd mag = Eigen::VectorXd::Zero(nv);
+      for (Eigen::Index v = 0; v < nv; ++v) mag(v) = R.middleCols(3 * v, 3).squaredNorm();
+      mag.maxCoeff(&idx);
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(R.middleCols(3 * idx, 3), Eigen::ComputeThinU);
+      Eigen::VectorXd wk = svd.singularValues()(0) * svd.matrixU().col(0);  // per-face weights
+      Eigen::VectorXd pos = wk, neg = -wk;
+      project_weights(pos, o.signed_weights);
+      project_weights(neg, o.signed_weights);
+      wk = pos.norm() > neg.norm() ? pos : neg;
+      const double ww = wk.squaredNorm();
+      const Eigen::VectorXd s = (1.0 - support(static_cast<int>(idx)).array()).matrix();
+      Eigen::RowVectorXd ck = ww > 0 ? Eigen::RowVectorXd(wk.transpose() * R / ww) : Eigen::RowVectorXd::Zero(n3);
+      for (Eigen::Index v = 0; v < nv; ++v) ck.segment<3>(3 * v) *= s(v);
+      C.row(k) = ck;
+      W.col(k) = wk;
+      R.noalias() -= wk * ck;
+      p.step();
+    }
+  }
+
+  Eigen::MatrixXd Lambda(K, nv), U = Eigen::MatrixXd::Zero(K, n3);  // scaled dual kept across iterations
+  Progress p("SPLOCS optimisation", static_cast<std::size_t>(o.outer_iterations), o.quiet);
+  for (int it = 0; it < o.outer_iterations; ++it) {
+    const auto t0 = std::chrono::steady_clock::now();
+    // Weights: block coordinate descent, one component at a time, on the running residual R = X - W C.
+    for (int k = 0; k < K; ++k) {
+      const double cc = C.row(k).squaredNorm();
+      if (cc <= 1e-8) {
+        R.noalias() += W.col(k) * C.row(k);
+        W.col(k).setZero();
+        continue;
+      }
+      const Eigen::VectorXd old = W.col(k);
+      Eigen::VectorXd opt = R * C.row(k).transpose() / cc + old;
+      project_weights(opt, o.signed_weights);
+      R.noalias() -= (opt - old) * C.row(k);
+      W.col(k) = opt;
+    }
+    // Spatially varying sparsity: support maps around each component's largest displacement.
+    for (int k = 0; k < K; ++k) {
+      Eigen::Index idx = 0;
+      Eigen::VectorXd mag(nv);
+      for (Eigen::Index v = 0; v < nv; ++v) mag(v) = C.block<1, 3>(k, 3 * v).squaredNorm();
+      mag.maxCoeff(&idx);
+      Lambda.row(k) = o.sparsity * support(static_cast<int>(idx)).transpose();
+    }
+    // Components: ADMM on 1/2 |X - W C|^2 + sum Lambda |C|_group, split C = Z.
+    Eigen::MatrixXd Z = C;
+    const Eigen::MatrixXd G = W.transpose() * W + o.rho * Eigen::MatrixXd::Identity(K, K);
+    const Eigen::MatrixXd c = W.transpose() * X;
+    const Eigen::LLT<Eigen::MatrixXd> llt(G);
+    if (llt.info() != Eigen::Success) throw Error("SPLOCS: ADMM system not positive definite");
+    for (int a = 0; a < o.admm_iterations; ++a) {
+      C = llt.solve(c + o.rho * (Z - U));
+      Z = C + U;
+      for (int k = 0; k < K; ++k)
+        for (Eigen::Index v = 0; v < nv; ++v) {
+          auto z = Z.block<1, 3>(k, 3 * v);
+          const double len = z.norm();
+          const double shrink = len > 0 ? std::max(0.0, 1.0 - Lambda(k, v) / o.rho / len) : 0.0;
+          z *= shrink;
+        }
+      U += C - Z;
+    }
+    C = Z;
+    R = X;
+    R.noalias() -= W * C;
+    SplocsIteration rec;
+    rec.data = R.squaredNorm();
+    for (int k = 0; k < K; ++k)
+      for (Eigen::Index v = 0; v < nv; ++v) rec.sparsity += Lambda(k, v) * C.block<1, 3>(k, 3 * v).norm();
+    rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    out.history.push_back(rec);
+    p.step();
+  }
+  p.done();
+  out.components = C / out.scale;
+  out.weights = W;
+  return out;
+}
+
+}  // namespace partface::baselines

@@ -1,0 +1,62 @@
+// Baseline speed on the 135 default train faces (ICT-FaceKit light model, 11,248 vertices). Run:
+//   build/tests/bench/bench_baselines --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+// Needs the ICT data (../shared/ict-facekit or $PARTFACE_ICT_DIR). Target (issue 5): SPLOCS K = 46 with
+// the reference defaults <= 20 s wall on 2 cores.
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <memory>
+
+#include "partface/baselines/splocs.hpp"
+#include "partface/data/ict.hpp"
+#include "partface/mesh/heat_geodesics.hpp"
+#include "partface/mesh/topology.hpp"
+#include "partface/model/build.hpp"
+
+using namespace partface;
+
+namespace {
+
+model::AlignedCohort& data() {
+  static std::unique_ptr<model::AlignedCohort> d = [] {
+    const data::IctModel ict = data::load_ict(data::locate_ict(std::nullopt), true);
+    const Eigen::MatrixXd W = data::sample_identity_weights(154, data::kIctIdentityModes, 1);
+    model::CohortFaces faces;
+    faces.cohort = "ict";
+    for (int i = 0; i < 154; ++i)
+      (i < 135 ? faces.train : faces.validation).push_back(data::synthesize_face(ict, W.row(i).transpose()));
+    return std::make_unique<model::AlignedCohort>(model::align_cohort(faces, ict.neutral.F));
+  }();
+  return *d;
+}
+
+void BM_HeatGeodesicQuery(benchmark::State& state) {
+  const auto& d = data();
+  const mesh::HeatGeodesics geo(d.reference.V, mesh::triangulate(d.reference.F, d.reference.V));
+  int v = 0;
+  for (auto _ : state) {
+    auto phi = geo.distance(v);
+    v = (v + 997) % static_cast<int>(d.reference.V.rows());
+    benchmark::DoNotOptimize(phi.data());
+  }
+}
+BENCHMARK(BM_HeatGeodesicQuery)->Unit(benchmark::kMillisecond);
+
+void BM_SplocsDefault(benchmark::State& state) {
+  const auto& d = data();
+  baselines::SplocsOptions o;
+  o.quiet = true;
+  for (auto _ : state) {
+    const auto m = baselines::fit_splocs(d.train, d.reference.F, o);
+    double per_iteration = 0;
+    for (const auto& h : m.history) per_iteration += h.seconds;
+    state.counters["data_term"] = m.history.back().data;
+    state.counters["sparsity_term"] = m.history.back().sparsity;
+    state.counters["s_per_outer_iteration"] = per_iteration / static_cast<double>(m.history.size());
+  }
+}
+BENCHMARK(BM_SplocsDefault)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
