@@ -30,6 +30,7 @@ add_library(partface_core
   src/mapping/mapping.cpp
   src/mapping/anthropometry.cpp
   src/baselines/splocs.cpp
+  src/baselines/clustered_pca.cpp
 )
 add_library(partface::core ALIAS partface_core)
 target_compile_features(partface_core PUBLIC cxx_std_17)

@@ -4,8 +4,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "partface/baselines/clustered_pca.hpp"
 #include "partface/baselines/splocs.hpp"
 #include "partface/core/random.hpp"
+#include "partface/mesh/topology.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
@@ -80,7 +82,8 @@ TEST(Splocs, RecoversComponentsOnTheBumpsAndTheEnergyDoesNotRise) {
     EXPECT_LT(leak, 0.05) << "a component leaks off bump " << bump;
     ++covered[static_cast<std::size_t>(bump)];
   }
-  for (int b = 0; b < 3; ++b) EXPECT_GE(covered[static_cast<std::size_t>(b)], 1) << "bump " << b << " has no component";
+  for (int b = 0; b < 3; ++b)
+    EXPECT_GE(covered[static_cast<std::size_t>(b)], 1) << "bump " << b << " has no component";
   ASSERT_EQ(m.history.size(), 10u);
   for (std::size_t i = 1; i < m.history.size(); ++i) {
     const double e0 = m.history[i - 1].data + m.history[i - 1].sparsity;
@@ -111,4 +114,67 @@ TEST(Splocs, SignedVariantKeepsMaxAbsWeightOne) {
   std::sort(owners.begin(), owners.end());
   EXPECT_EQ(owners, (std::vector<int>{0, 1, 2}));
   EXPECT_LT(m.history.back().data, 1e-2 * static_cast<double>(d.faces.size() * 3 * d.grid.V.rows()));
+}
+
+// Two halves of a grid moving independently: left by a, right by b (broad bumps), plus a little noise.
+TEST(ClusteredPca, SeparatesIndependentHalvesIntoConnectedRegions) {
+  const auto grid = test::quad_grid(24, 12);  // x in [-12, 12]
+  SplitMix64 rng(11);
+  std::vector<mesh::Vertices> faces;
+  mesh::Vertices mean = mesh::Vertices::Zero(grid.V.rows(), 3);
+  for (int f = 0; f < 30; ++f) {
+    const double a = 2 * rng.uniform01() - 1, b = 2 * rng.uniform01() - 1;
+    mesh::Vertices V = grid.V;
+    for (Eigen::Index v = 0; v < V.rows(); ++v) {
+      const double x = V(v, 0), y = V(v, 1) - 6;
+      V(v, 2) +=
+          a * std::exp(-((x + 6) * (x + 6) + y * y) / 18) + b * std::exp(-((x - 6) * (x - 6) + y * y) / 18);
+      V(v, 2) += 0.01 * (rng.uniform01() - 0.5);
+    }
+    faces.push_back(V);
+    mean += V;
+  }
+  mean /= static_cast<double>(faces.size());
+  baselines::ClusteringOptions o;
+  o.clusters = 2;
+  const auto c = baselines::spectral_clustering(faces, mesh::Mesh{mean, grid.F}, o);
+  ASSERT_EQ(c.clusters, 2);
+  int left = -1, right = -1, wrong = 0;
+  for (Eigen::Index v = 0; v < grid.V.rows(); ++v) {
+    const int l = c.labels[static_cast<std::size_t>(v)];
+    if (grid.V(v, 0) < -2) {
+      if (left < 0) left = l;
+      wrong += l != left;
+    } else if (grid.V(v, 0) > 2) {
+      if (right < 0) right = l;
+      wrong += l != right;
+    }
+  }
+  EXPECT_NE(left, right);
+  EXPECT_EQ(wrong, 0);
+  // Each region is connected.
+  const auto adj = mesh::vertex_adjacency(grid.F, grid.num_vertices());
+  for (int k = 0; k < 2; ++k) {
+    std::vector<char> in(c.labels.size());
+    for (std::size_t v = 0; v < in.size(); ++v) in[v] = c.labels[v] == k;
+    EXPECT_EQ(mesh::connected_components(adj, in).size(), 1u) << "region " << k;
+  }
+  // The halves mirror onto each other: a symmetric clustering.
+  EXPECT_GT(c.symmetry, 0.95);
+  // Region PCAs over the grown regions, one ring of overlap: the seam vertices are covered twice.
+  const auto cp = baselines::fit_clustered_pca(faces, mesh::Mesh{mean, grid.F}, o, 46);
+  ASSERT_EQ(cp.regions.size(), 2u);
+  EXPECT_EQ(cp.coverage.minCoeff(), 1.0);
+  EXPECT_EQ(cp.coverage.maxCoeff(), 2.0);
+}
+
+TEST(ClusteredPca, SymmetryScoreSeesALopsidedLabelling) {
+  const auto grid = test::quad_grid(10, 4);  // x in [-5, 5]
+  std::vector<int> sym(grid.V.rows()), lop(grid.V.rows());
+  for (Eigen::Index v = 0; v < grid.V.rows(); ++v) {
+    sym[static_cast<std::size_t>(v)] = std::abs(grid.V(v, 0)) < 2.5 ? 0 : 1;  // centre vs both sides
+    lop[static_cast<std::size_t>(v)] = grid.V(v, 0) < -2.5 ? 0 : 1;           // one side vs the rest
+  }
+  EXPECT_DOUBLE_EQ(baselines::clustering_symmetry(sym, 2, grid.V), 1.0);
+  EXPECT_LT(baselines::clustering_symmetry(lop, 2, grid.V), 0.8);
 }

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "partface/baselines/clustered_pca.hpp"
 #include "partface/baselines/splocs.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/mesh/heat_geodesics.hpp"
@@ -56,6 +57,19 @@ void BM_SplocsDefault(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_SplocsDefault)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+
+void BM_ClusteredPca(benchmark::State& state) {
+  const auto& d = data();
+  baselines::ClusteringOptions o;
+  o.clusters = static_cast<int>(state.range(0));
+  for (auto _ : state) {
+    const auto m = baselines::fit_clustered_pca(d.train, d.reference, o, 46);
+    state.counters["symmetry"] = m.clustering.symmetry;
+    state.counters["clusters"] = m.clustering.clusters;
+    state.counters["subspace_iterations"] = m.clustering.subspace_iterations;
+  }
+}
+BENCHMARK(BM_ClusteredPca)->Arg(12)->Arg(13)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 }  // namespace
 

@@ -79,7 +79,8 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
       wk = pos.norm() > neg.norm() ? pos : neg;
       const double ww = wk.squaredNorm();
       const Eigen::VectorXd s = (1.0 - support(static_cast<int>(idx)).array()).matrix();
-      Eigen::RowVectorXd ck = ww > 0 ? Eigen::RowVectorXd(wk.transpose() * R / ww) : Eigen::RowVectorXd::Zero(n3);
+      Eigen::RowVectorXd ck =
+          ww > 0 ? Eigen::RowVectorXd(wk.transpose() * R / ww) : Eigen::RowVectorXd::Zero(n3);
       for (Eigen::Index v = 0; v < nv; ++v) ck.segment<3>(3 * v) *= s(v);
       C.row(k) = ck;
       W.col(k) = wk;

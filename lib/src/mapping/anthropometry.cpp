@@ -116,15 +116,12 @@ MeasurementChange parse_change(const std::string& text) {
   return c;
 }
 
-EditPlan plan_edit(const model::PartModel& m, const AnthropometricModel& a, const model::PartWeights& b,
-                   const Eigen::VectorXd& f, const EditRequest& req) {
+MeasurementDelta measurement_delta(const AnthropometricModel& a, const Eigen::VectorXd& f,
+                                   const EditRequest& req) {
   if (a.empty()) throw Error("the model has no anthropometric mapping (rebuild it with partface build)");
   if (req.changes.empty()) throw Error("edit: give at least one --set ABBR=VALUE");
   const auto& table = measure::measurement_table();
-  EditPlan plan;
-  plan.before = model::truncate(b, m.selected);
-  plan.after = plan.before;
-  plan.measured = f;
+  MeasurementDelta plan;
   const auto nm = static_cast<Eigen::Index>(table.size());
   std::vector<int> fixed;
   Eigen::VectorXd dz_fixed(static_cast<Eigen::Index>(req.changes.size() + req.locks.size()));
@@ -185,7 +182,11 @@ EditPlan plan_edit(const model::PartModel& m, const AnthropometricModel& a, cons
   }
   plan.target = f + plan.dz.cwiseProduct(a.standardizer.sd);
 
-  // Which parts move.
+  return plan;
+}
+
+std::vector<int> parts_to_move(const AnthropometricModel& a, const EditRequest& req) {
+  const auto& table = measure::measurement_table();
   std::vector<char> moves(parts::kNumParts, 0);
   for (const auto& c : req.changes) {
     const auto& def = table[static_cast<std::size_t>(c.measurement)];
@@ -209,11 +210,26 @@ EditPlan plan_edit(const model::PartModel& m, const AnthropometricModel& a, cons
       moves[a.parts[own].uses(c.measurement) ? own : holders.front()] = 1;
     }
   }
-  for (int d = 0; d < parts::kNumParts; ++d) {
-    if (!moves[d]) continue;
-    plan.moved_parts.push_back(d);
-    plan.after[d] = plan.before[d] + a.parts[d].delta(plan.dz_applied);
-  }
+  std::vector<int> out;
+  for (int d = 0; d < parts::kNumParts; ++d)
+    if (moves[d]) out.push_back(d);
+  return out;
+}
+
+EditPlan plan_edit(const model::PartModel& m, const AnthropometricModel& a, const model::PartWeights& b,
+                   const Eigen::VectorXd& f, const EditRequest& req) {
+  MeasurementDelta delta = measurement_delta(a, f, req);
+  EditPlan plan;
+  plan.before = model::truncate(b, m.selected);
+  plan.after = plan.before;
+  plan.measured = f;
+  plan.target = std::move(delta.target);
+  plan.dz = std::move(delta.dz);
+  plan.dz_applied = std::move(delta.dz_applied);
+  plan.follows = std::move(delta.follows);
+  plan.warnings = std::move(delta.warnings);
+  plan.moved_parts = parts_to_move(a, req);
+  for (int d : plan.moved_parts) plan.after[d] = plan.before[d] + a.parts[d].delta(plan.dz_applied);
   return plan;
 }
 

@@ -98,7 +98,8 @@ Eigen::VectorXd HeatGeodesics::distance(int source) const {
   return phi;
 }
 
-Eigen::VectorXd heat_geodesic_distance(const Vertices& V, const Triangles& T, int source, double time_factor) {
+Eigen::VectorXd heat_geodesic_distance(const Vertices& V, const Triangles& T, int source,
+                                       double time_factor) {
   return HeatGeodesics(V, T, time_factor).distance(source);
 }
 

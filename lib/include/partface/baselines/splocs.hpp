@@ -11,14 +11,15 @@
 namespace partface::baselines {
 
 struct SplocsOptions {
-  int components = 46;      // K
-  double sparsity = 2.0;    // lambda
-  double rho = 10.0;        // ADMM penalty
-  double d_min = 0.1;       // support map, in units of the mean's largest bounding-box extent
+  int components = 46;    // K
+  double sparsity = 2.0;  // lambda
+  double rho = 10.0;      // ADMM penalty
+  double d_min = 0.1;     // support map, in units of the mean's largest bounding-box extent
   double d_max = 0.7;
   int outer_iterations = 10;
   int admm_iterations = 10;
-  bool signed_weights = false;  // false: weights projected to >= 0 with max 1 (the reference); true: max|w| = 1
+  bool signed_weights =
+      false;  // false: weights projected to >= 0 with max 1 (the reference); true: max|w| = 1
   double heat_time_factor = 10.0;  // t = factor * h^2
   bool quiet = false;
 };
@@ -30,9 +31,9 @@ struct SplocsIteration {
 };
 
 struct SplocsModel {
-  mesh::Vertices mean;         // #V by 3 (mm)
-  Eigen::MatrixXd components;  // K by 3#V (mm per unit weight), flat [x0 y0 z0 x1 ...] per row
-  Eigen::MatrixXd weights;     // #faces by K: the fitted (constrained) weights of the input faces
+  mesh::Vertices mean;                   // #V by 3 (mm)
+  Eigen::MatrixXd components;            // K by 3#V (mm per unit weight), flat [x0 y0 z0 x1 ...] per row
+  Eigen::MatrixXd weights;               // #faces by K: the fitted (constrained) weights of the input faces
   std::vector<SplocsIteration> history;  // per outer iteration
   double scale = 1;                      // the 1/std applied to the data
 

@@ -88,6 +88,19 @@ struct EditPlan {
   std::vector<std::string> warnings;
 };
 
+// The measurement side of an edit, shared by every method: targets (range-checked), Δz of every measurement
+// under the request's coupling and locks, and the Δz fed to a mapping (scaled when calibrated).
+struct MeasurementDelta {
+  Eigen::VectorXd target, dz, dz_applied;  // #measurements
+  std::vector<char> follows;               // #measurements: moved with the edit, not fixed
+  std::vector<std::string> warnings;
+};
+MeasurementDelta measurement_delta(const AnthropometricModel& a, const Eigen::VectorXd& f,
+                                   const EditRequest& request);
+
+// The parts an edit moves: the request's part, every holder (global), or the measurement's own part.
+std::vector<int> parts_to_move(const AnthropometricModel& a, const EditRequest& request);
+
 // b: the face's full projection (model::project_face); f: its measurements.
 EditPlan plan_edit(const model::PartModel& model, const AnthropometricModel& a, const model::PartWeights& b,
                    const Eigen::VectorXd& f, const EditRequest& request);

@@ -29,8 +29,8 @@ class HeatGeodesics {
   std::unique_ptr<Solvers> solvers_;
   Vertices V_;
   Triangles T_;
-  Eigen::MatrixXd grad_;  // #T by 9: N x e_i / (2 A) for i = 0, 1, 2 (gradient of the hat functions)
-  Eigen::MatrixXd cot_;   // #T by 3: cotangent of the angle at corner i
+  Eigen::MatrixXd grad_;        // #T by 9: N x e_i / (2 A) for i = 0, 1, 2 (gradient of the hat functions)
+  Eigen::MatrixXd cot_;         // #T by 3: cotangent of the angle at corner i
   std::vector<int> component_;  // #V: connected component of each vertex
   double h_ = 0;
 };

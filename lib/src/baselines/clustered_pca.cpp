@@ -1,0 +1,254 @@
+#include "partface/baselines/clustered_pca.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include "partface/core/error.hpp"
+#include "partface/core/random.hpp"
+#include "partface/mesh/geometry.hpp"
+#include "partface/mesh/topology.hpp"
+
+namespace partface::baselines {
+namespace {
+
+// The k eigenvectors of smallest eigenvalue of the symmetric PSD matrix L (#V by k), by subspace
+// iteration on (L + shift I)^-1 with a Rayleigh-Ritz step each round.
+Eigen::MatrixXd smallest_eigenvectors(const Eigen::SparseMatrix<double>& L, int k, std::uint64_t seed,
+                                      int* iterations) {
+  const Eigen::Index n = L.rows();
+  const int p = std::min<int>(static_cast<int>(n), k + 8);
+  Eigen::SparseMatrix<double> I(n, n);
+  I.setIdentity();
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(L + 1e-6 * I);
+  if (solver.info() != Eigen::Success)
+    throw Error("clustered PCA: the affinity Laplacian cannot be factored");
+  SplitMix64 rng(seed);
+  Eigen::MatrixXd Q(n, p);
+  for (Eigen::Index i = 0; i < Q.size(); ++i) Q.data()[i] = rng.uniform01() - 0.5;
+  Eigen::VectorXd prev = Eigen::VectorXd::Constant(p, std::numeric_limits<double>::infinity());
+  Eigen::MatrixXd ritz;
+  for (int it = 1; it <= 300; ++it) {
+    Q = solver.solve(Q);
+    Q = Eigen::HouseholderQR<Eigen::MatrixXd>(Q).householderQ() * Eigen::MatrixXd::Identity(n, p);
+    const Eigen::MatrixXd H = Q.transpose() * (L * Q);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H);
+    Q = Q * eig.eigenvectors();  // ascending eigenvalues
+    const Eigen::VectorXd lambda = eig.eigenvalues();
+    *iterations = it;
+    if ((lambda.head(k) - prev.head(k)).cwiseAbs().maxCoeff() < 1e-10 * std::max(1.0, lambda(k - 1))) break;
+    prev = lambda;
+  }
+  return Q.leftCols(k);
+}
+
+// k-means++ seeding and Lloyd iterations; the best of `restarts` runs by inertia.
+std::vector<int> kmeans(const Eigen::MatrixXd& Y, int k, int restarts, std::uint64_t seed) {
+  const Eigen::Index n = Y.rows();
+  SplitMix64 rng(seed);
+  std::vector<int> best;
+  double best_inertia = std::numeric_limits<double>::infinity();
+  for (int r = 0; r < restarts; ++r) {
+    Eigen::MatrixXd centres(k, Y.cols());
+    centres.row(0) = Y.row(static_cast<Eigen::Index>(rng.uniform01() * static_cast<double>(n - 1)));
+    Eigen::VectorXd d2 = (Y.rowwise() - centres.row(0)).rowwise().squaredNorm();
+    for (int c = 1; c < k; ++c) {
+      double u = rng.uniform01() * d2.sum();
+      Eigen::Index pick = n - 1;
+      for (Eigen::Index i = 0; i < n; ++i) {
+        u -= d2(i);
+        if (u <= 0) {
+          pick = i;
+          break;
+        }
+      }
+      centres.row(c) = Y.row(pick);
+      d2 = d2.cwiseMin((Y.rowwise() - centres.row(c)).rowwise().squaredNorm());
+    }
+    std::vector<int> label(static_cast<std::size_t>(n), -1);
+    double inertia = 0;
+    for (int it = 0; it < 300; ++it) {
+      bool changed = false;
+      inertia = 0;
+      for (Eigen::Index i = 0; i < n; ++i) {
+        Eigen::Index c;
+        inertia += (centres.rowwise() - Y.row(i)).rowwise().squaredNorm().minCoeff(&c);
+        if (label[static_cast<std::size_t>(i)] != static_cast<int>(c)) {
+          label[static_cast<std::size_t>(i)] = static_cast<int>(c);
+          changed = true;
+        }
+      }
+      if (!changed) break;
+      Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(k, Y.cols());
+      Eigen::VectorXd count = Eigen::VectorXd::Zero(k);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        sum.row(label[static_cast<std::size_t>(i)]) += Y.row(i);
+        count(label[static_cast<std::size_t>(i)]) += 1;
+      }
+      for (int c = 0; c < k; ++c)
+        if (count(c) > 0) centres.row(c) = sum.row(c) / count(c);
+    }
+    if (inertia < best_inertia) {
+      best_inertia = inertia;
+      best = label;
+    }
+  }
+  return best;
+}
+
+// Each cluster keeps its largest connected piece; smaller pieces join the neighbouring cluster they share
+// most edges with. Labels are then renumbered 0.. in order of first vertex.
+void make_connected(std::vector<int>& labels, int& clusters, const mesh::Adjacency& adj) {
+  const auto n = labels.size();
+  for (int round = 0; round < 20; ++round) {
+    bool moved = false;
+    for (int c = 0; c < clusters; ++c) {
+      std::vector<char> in(n, 0);
+      for (std::size_t v = 0; v < n; ++v) in[v] = labels[v] == c;
+      auto pieces = mesh::connected_components(adj, in);
+      if (pieces.size() < 2) continue;
+      std::sort(pieces.begin(), pieces.end(),
+                [](const auto& a, const auto& b) { return a.size() > b.size(); });
+      for (std::size_t p = 1; p < pieces.size(); ++p) {
+        std::map<int, int> touching;
+        for (int v : pieces[p])
+          for (int w : adj[static_cast<std::size_t>(v)])
+            if (labels[static_cast<std::size_t>(w)] != c) ++touching[labels[static_cast<std::size_t>(w)]];
+        if (touching.empty()) continue;  // an isolated mesh piece: leave it
+        const auto best = std::max_element(touching.begin(), touching.end(),
+                                           [](const auto& a, const auto& b) { return a.second < b.second; });
+        for (int v : pieces[p]) labels[static_cast<std::size_t>(v)] = best->first;
+        moved = true;
+      }
+    }
+    if (!moved) break;
+  }
+  std::map<int, int> renumber;
+  for (auto& l : labels) {
+    auto it = renumber.find(l);
+    if (it == renumber.end()) it = renumber.emplace(l, static_cast<int>(renumber.size())).first;
+    l = it->second;
+  }
+  clusters = static_cast<int>(renumber.size());
+}
+
+}  // namespace
+
+double clustering_symmetry(const std::vector<int>& labels, int clusters, const mesh::Vertices& V) {
+  const auto mirror = mesh::mirror_map(V);
+  Eigen::MatrixXi count = Eigen::MatrixXi::Zero(clusters, clusters);
+  for (std::size_t v = 0; v < labels.size(); ++v)
+    count(labels[v], labels[static_cast<std::size_t>(mirror[v])]) += 1;
+  int agree = 0;
+  for (int c = 0; c < clusters; ++c) agree += count.row(c).maxCoeff();
+  return labels.empty() ? 0.0 : static_cast<double>(agree) / static_cast<double>(labels.size());
+}
+
+Clustering spectral_clustering(const std::vector<mesh::Vertices>& faces, const mesh::Mesh& mean,
+                               const ClusteringOptions& o) {
+  const Eigen::Index n = mean.V.rows();
+  if (faces.size() < 2) throw Error("clustered PCA needs at least 2 faces");
+  if (o.clusters < 2 || o.clusters > n)
+    throw Error("clustered PCA: the number of clusters must be in [2, #V]");
+  const auto adj = mesh::vertex_adjacency(mean.F, static_cast<int>(n));
+  // Displacement sequences (3 #faces per vertex) and their norms.
+  Eigen::MatrixXd D(3 * static_cast<Eigen::Index>(faces.size()), n);
+  for (std::size_t f = 0; f < faces.size(); ++f)
+    D.middleRows(3 * static_cast<Eigen::Index>(f), 3) = (faces[f] - mean.V).transpose();
+  const Eigen::VectorXd norms = D.colwise().norm().transpose();
+  double edge = 0;
+  std::size_t edges = 0;
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int j : adj[static_cast<std::size_t>(i)]) {
+      edge += (mean.V.row(i) - mean.V.row(j)).norm();
+      ++edges;
+    }
+  const double s = o.sigma_factor * edge / static_cast<double>(std::max<std::size_t>(edges, 1));
+  std::vector<Eigen::Triplet<double>> trip;
+  Eigen::VectorXd degree = Eigen::VectorXd::Zero(n);
+  const auto hop_ring = [&](int v) {
+    std::vector<int> ring = {v}, frontier = {v};
+    for (int r = 0; r < o.neighbourhood_rings; ++r) {
+      std::vector<int> next;
+      for (int a : frontier)
+        for (int b : adj[static_cast<std::size_t>(a)])
+          if (std::find(ring.begin(), ring.end(), b) == ring.end()) {
+            ring.push_back(b);
+            next.push_back(b);
+          }
+      frontier = std::move(next);
+    }
+    return ring;
+  };
+  for (Eigen::Index i = 0; i < n; ++i) {
+    for (int j : hop_ring(static_cast<int>(i))) {
+      if (j <= i) continue;
+      const double d2 = (mean.V.row(i) - mean.V.row(j)).squaredNorm();
+      const double c = norms(i) > 0 && norms(j) > 0 ? D.col(i).dot(D.col(j)) / (norms(i) * norms(j)) : 1.0;
+      // A floor keeps the graph connected where the mesh is (no isolated vertex, no singular degree).
+      const double a =
+          std::max(1e-9, std::exp(-d2 / (2 * s * s)) * std::pow(std::max(0.0, c), o.correlation_power));
+      trip.emplace_back(i, j, a);
+      trip.emplace_back(j, i, a);
+      degree(i) += a;
+      degree(j) += a;
+    }
+  }
+  // Normalised Laplacian I - D^-1/2 A D^-1/2.
+  std::vector<Eigen::Triplet<double>> lt;
+  lt.reserve(trip.size() + static_cast<std::size_t>(n));
+  for (const auto& t : trip)
+    lt.emplace_back(
+        t.row(), t.col(),
+        -t.value() / std::sqrt(std::max(degree(t.row()), 1e-300) * std::max(degree(t.col()), 1e-300)));
+  for (Eigen::Index i = 0; i < n; ++i) lt.emplace_back(i, i, 1.0);
+  Eigen::SparseMatrix<double> L(n, n);
+  L.setFromTriplets(lt.begin(), lt.end());
+
+  Clustering out;
+  Eigen::MatrixXd Y = smallest_eigenvectors(L, o.clusters, o.seed, &out.subspace_iterations);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double len = Y.row(i).norm();
+    if (len > 0) Y.row(i) /= len;
+  }
+  out.labels = kmeans(Y, o.clusters, o.kmeans_restarts, o.seed);
+  out.clusters = o.clusters;
+  make_connected(out.labels, out.clusters, adj);
+  out.symmetry = clustering_symmetry(out.labels, out.clusters, mean.V);
+  return out;
+}
+
+ClusteredPca fit_clustered_pca(const std::vector<mesh::Vertices>& faces, const mesh::Mesh& mean,
+                               const ClusteringOptions& o, int components) {
+  ClusteredPca out;
+  out.clustering = spectral_clustering(faces, mean, o);
+  const Eigen::Index n = mean.V.rows();
+  const auto adj = mesh::vertex_adjacency(mean.F, static_cast<int>(n));
+  out.coverage = Eigen::VectorXd::Zero(n);
+  for (int c = 0; c < out.clustering.clusters; ++c) {
+    std::vector<char> in(static_cast<std::size_t>(n), 0);
+    for (Eigen::Index v = 0; v < n; ++v)
+      if (out.clustering.labels[static_cast<std::size_t>(v)] == c) {
+        in[static_cast<std::size_t>(v)] = 1;
+        for (int w : adj[static_cast<std::size_t>(v)]) in[static_cast<std::size_t>(w)] = 1;
+      }
+    std::vector<int> domain;
+    for (Eigen::Index v = 0; v < n; ++v)
+      if (in[static_cast<std::size_t>(v)]) {
+        domain.push_back(static_cast<int>(v));
+        out.coverage(v) += 1;
+      }
+    pca::PcaBasis p = pca::fit_pca(faces, domain);
+    const int k = std::min(components, p.num_components());
+    p.basis.conservativeResize(Eigen::NoChange, k);
+    p.variance.conservativeResize(k);
+    out.regions.push_back(std::move(p));
+  }
+  return out;
+}
+
+}  // namespace partface::baselines
