@@ -31,6 +31,7 @@ add_library(partface_core
   src/mapping/anthropometry.cpp
   src/baselines/splocs.cpp
   src/baselines/clustered_pca.cpp
+  src/baselines/face_model.cpp
 )
 add_library(partface::core ALIAS partface_core)
 target_compile_features(partface_core PUBLIC cxx_std_17)

@@ -1,11 +1,10 @@
 #include "partface/select/eigen_selection.hpp"
 
 #include <algorithm>
-#include <mutex>
-#include <thread>
-
 #include <cstdio>
+
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 #include "partface/core/random.hpp"
 
 namespace partface::select {
@@ -18,32 +17,6 @@ double median(std::vector<double> v) {
   const double hi = v[m];
   if (v.size() % 2 == 1) return hi;
   return 0.5 * (hi + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m)));
-}
-
-// Runs f(i) for i in [0, n) on `threads` threads (each index once; results written by index, so the
-// outcome does not depend on the thread count).
-template <typename F>
-void parallel_for(int n, int threads, F f) {
-  threads = std::max(1, std::min(threads, n));
-  if (threads == 1) {
-    for (int i = 0; i < n; ++i) f(i);
-    return;
-  }
-  std::vector<std::thread> pool;
-  std::exception_ptr failure;
-  std::mutex m;
-  for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([&, t] {
-      try {
-        for (int i = t; i < n; i += threads) f(i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(m);
-        failure = std::current_exception();
-      }
-    });
-  }
-  for (auto& th : pool) th.join();
-  if (failure) std::rethrow_exception(failure);
 }
 
 struct FaceRef {

@@ -2,10 +2,9 @@
 
 #include <algorithm>
 #include <limits>
-#include <mutex>
-#include <thread>
 
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 #include "partface/pca/align.hpp"
 
 namespace partface::select {
@@ -66,31 +65,15 @@ MeasurementSelection select_measurements(const PartPredictionData& d, int thread
       break;
     }
     std::vector<double> dge(cand.size()), dni(cand.size());
-    std::vector<std::thread> pool;
-    const int nthreads = std::max(1, std::min<int>(threads, static_cast<int>(cand.size())));
-    std::exception_ptr failure;
-    std::mutex mu;
-    for (int t = 0; t < nthreads; ++t) {
-      pool.emplace_back([&, t] {
-        try {
-          for (std::size_t c = static_cast<std::size_t>(t); c < cand.size();
-               c += static_cast<std::size_t>(nthreads)) {
-            auto set = out.selected;
-            set.push_back(cand[c]);
-            const auto e = prediction_errors(d, set);
-            int improved = 0;
-            for (std::size_t i = 0; i < e.size(); ++i) improved += e[i] < current[i];
-            dge[c] = mean(e);
-            dni[c] = static_cast<double>(improved) / static_cast<double>(e.size());
-          }
-        } catch (...) {
-          std::lock_guard<std::mutex> lock(mu);
-          failure = std::current_exception();
-        }
-      });
-    }
-    for (auto& th : pool) th.join();
-    if (failure) std::rethrow_exception(failure);
+    parallel_for(static_cast<int>(cand.size()), threads, [&](int c) {
+      auto set = out.selected;
+      set.push_back(cand[static_cast<std::size_t>(c)]);
+      const auto e = prediction_errors(d, set);
+      int improved = 0;
+      for (std::size_t i = 0; i < e.size(); ++i) improved += e[i] < current[i];
+      dge[static_cast<std::size_t>(c)] = mean(e);
+      dni[static_cast<std::size_t>(c)] = static_cast<double>(improved) / static_cast<double>(e.size());
+    });
     auto norm = [](const std::vector<double>& v, std::size_t i) {
       const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
       return *hi > *lo ? (v[i] - *lo) / (*hi - *lo) : 0.0;

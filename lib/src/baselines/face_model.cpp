@@ -1,0 +1,213 @@
+#include "partface/baselines/face_model.hpp"
+
+#include <Eigen/QR>
+#include <algorithm>
+
+#include "partface/core/error.hpp"
+#include "partface/measure/measurements.hpp"
+
+namespace partface::baselines {
+namespace {
+
+mapping::EditRequest request_for(const std::vector<int>& edited) {
+  mapping::EditRequest r;
+  for (int m : edited) r.changes.push_back({m, 0.0, true});
+  return r;
+}
+
+class OursFaceModel final : public FaceModel {
+ public:
+  OursFaceModel(const io::PartModelFile& file, bool global)
+      : file_(file),
+        global_(global),
+        name_(global ? "ours-global" : "ours-local"),
+        blender_(file.model.reference, file.model.mask),
+        fast_(file.model, blender_, file.model.selected) {
+    if (file.anthropometry.empty()) throw Error("ours: the model has no anthropometric mapping");
+  }
+  const std::string& name() const override { return name_; }
+  Coefficients project(const mesh::Vertices& face) const override {
+    const auto b = model::truncate(model::project_face(file_.model, face), file_.model.selected);
+    return Coefficients(b.begin(), b.end());
+  }
+  mesh::Vertices reconstruct(const Coefficients& c) const override {
+    return fast_.blend(weights(c), file_.blend).V;
+  }
+  Coefficients edit(const Coefficients& c, const Eigen::VectorXd& dz, const std::vector<int>& edited) const override {
+    auto req = request_for(edited);
+    req.global = global_;
+    Coefficients out = c;
+    for (int d : mapping::parts_to_move(file_.anthropometry, req))
+      out[static_cast<std::size_t>(d)] += file_.anthropometry.parts[d].delta(dz);
+    return out;
+  }
+
+ private:
+  static model::PartWeights weights(const Coefficients& c) {
+    if (c.size() != parts::kNumParts) throw Error("ours: expected one coefficient block per part");
+    model::PartWeights b;
+    for (int d = 0; d < parts::kNumParts; ++d) b[d] = c[static_cast<std::size_t>(d)];
+    return b;
+  }
+  const io::PartModelFile& file_;
+  bool global_;
+  std::string name_;
+  blend::Blender blender_;
+  model::FastBlender fast_;
+};
+
+// Coefficients of every train face in one group (k by #faces).
+Eigen::MatrixXd train_coefficients(const LinearGroup& g, const std::vector<mesh::Vertices>& faces) {
+  Eigen::MatrixXd B(g.basis.cols(), static_cast<Eigen::Index>(faces.size()));
+  for (std::size_t i = 0; i < faces.size(); ++i)
+    B.col(static_cast<Eigen::Index>(i)) = g.projector * (mesh::flatten(mesh::gather(faces[i], g.domain)) - g.mean);
+  return B;
+}
+
+LinearGroup pca_group(const pca::PcaBasis& p, const TrainingSet& t) {
+  LinearGroup g;
+  g.domain = p.domain;
+  g.mean = p.mean;
+  g.basis = p.basis;
+  g.projector = p.basis.transpose();  // orthonormal columns
+  g.map = mapping::fit_mapping(t.Z, train_coefficients(g, *t.faces), t.measurements);
+  return g;
+}
+
+void check(const TrainingSet& t) {
+  if (!t.faces || t.faces->size() < 2) throw Error("baselines need at least 2 aligned train faces");
+  if (t.Z.cols() != static_cast<Eigen::Index>(t.faces->size()))
+    throw Error("baselines: one measurement column per train face expected");
+  if (!t.landmarks) throw Error("baselines: landmarks are required");
+}
+
+}  // namespace
+
+std::unique_ptr<FaceModel> make_ours(const io::PartModelFile& file, bool global) {
+  return std::make_unique<OursFaceModel>(file, global);
+}
+
+LinearFaceModel::LinearFaceModel(std::string name, int num_vertices, std::vector<LinearGroup> groups)
+    : name_(std::move(name)), num_vertices_(num_vertices), groups_(std::move(groups)) {
+  Eigen::VectorXd cover = Eigen::VectorXd::Zero(num_vertices);
+  for (const auto& g : groups_)
+    for (int v : g.domain) cover(v) += 1;
+  inv_coverage_ = (cover.array() > 0).select(cover.cwiseInverse(), 0.0);
+}
+
+Coefficients LinearFaceModel::project(const mesh::Vertices& face) const {
+  if (face.rows() != num_vertices_) throw Error(name_ + ": the face has another vertex count");
+  Coefficients c;
+  for (const auto& g : groups_) c.push_back(g.projector * (mesh::flatten(mesh::gather(face, g.domain)) - g.mean));
+  return c;
+}
+
+mesh::Vertices LinearFaceModel::reconstruct(const Coefficients& c) const {
+  if (c.size() != groups_.size()) throw Error(name_ + ": one coefficient block per group expected");
+  mesh::Vertices V = mesh::Vertices::Zero(num_vertices_, 3);
+  for (std::size_t i = 0; i < groups_.size(); ++i) {
+    const auto& g = groups_[i];
+    const Eigen::VectorXd x = g.mean + g.basis * c[i];
+    for (std::size_t j = 0; j < g.domain.size(); ++j)
+      V.row(g.domain[j]) += x.segment<3>(3 * static_cast<Eigen::Index>(j)).transpose();
+  }
+  return inv_coverage_.asDiagonal() * V;
+}
+
+Coefficients LinearFaceModel::edit(const Coefficients& c, const Eigen::VectorXd& dz,
+                                   const std::vector<int>& edited) const {
+  Coefficients out = c;
+  for (std::size_t i = 0; i < groups_.size(); ++i) {
+    const auto& g = groups_[i];
+    const Eigen::VectorXd delta = g.map.delta(dz);
+    for (Eigen::Index j = 0; j < delta.size(); ++j) {
+      const bool moves = std::any_of(edited.begin(), edited.end(), [&](int m) { return g.active(m, j) != 0; });
+      if (moves) out[i](j) += delta(j);
+    }
+  }
+  return out;
+}
+
+std::unique_ptr<LinearFaceModel> make_global_pca(const TrainingSet& t, int components) {
+  check(t);
+  std::vector<int> all(static_cast<std::size_t>(t.mean.num_vertices()));
+  for (std::size_t v = 0; v < all.size(); ++v) all[v] = static_cast<int>(v);
+  pca::PcaBasis p = pca::fit_pca(*t.faces, all);
+  const int k = std::min(components, p.num_components());
+  p.basis.conservativeResize(Eigen::NoChange, k);
+  p.variance.conservativeResize(k);
+  std::vector<LinearGroup> groups{pca_group(p, t)};
+  groups[0].active.setOnes(static_cast<Eigen::Index>(measure::measurement_table().size()), k);
+  return std::make_unique<LinearFaceModel>("global", t.mean.num_vertices(), std::move(groups));
+}
+
+std::unique_ptr<LinearFaceModel> make_splocs(const TrainingSet& t, const SplocsModel& s, bool local,
+                                             double threshold) {
+  check(t);
+  const Eigen::Index nv = s.mean.rows();
+  LinearGroup g;
+  g.domain.resize(static_cast<std::size_t>(nv));
+  for (Eigen::Index v = 0; v < nv; ++v) g.domain[static_cast<std::size_t>(v)] = static_cast<int>(v);
+  g.mean = mesh::flatten(s.mean);
+  g.basis = s.components.transpose();
+  // Least squares on components that need not be orthogonal: (C C^T)^+ C.
+  g.projector = mapping::pseudo_inverse(s.components * s.components.transpose()) * s.components;
+  g.map = mapping::fit_mapping(t.Z, train_coefficients(g, *t.faces), t.measurements);
+  const auto nm = static_cast<Eigen::Index>(measure::measurement_table().size());
+  const int K = s.num_components();
+  g.active.setOnes(nm, K);
+  if (local) {
+    for (int k = 0; k < K; ++k) {
+      const Eigen::VectorXd mag = s.component(k).rowwise().norm();
+      const double limit = threshold * mag.maxCoeff();
+      for (Eigen::Index m = 0; m < nm; ++m) {
+        const auto verts = measure::measurement_vertices(static_cast<int>(m), *t.landmarks);
+        g.active(m, k) = std::any_of(verts.begin(), verts.end(), [&](int v) { return mag(v) > limit; });
+      }
+    }
+  }
+  std::vector<LinearGroup> groups{std::move(g)};
+  return std::make_unique<LinearFaceModel>(local ? "splocs-local" : "splocs-global", static_cast<int>(nv),
+                                           std::move(groups));
+}
+
+std::unique_ptr<LinearFaceModel> make_clustered_pca(const TrainingSet& t, const ClusteredPca& c) {
+  check(t);
+  const auto nm = static_cast<Eigen::Index>(measure::measurement_table().size());
+  std::vector<LinearGroup> groups;
+  for (const auto& region : c.regions) {
+    LinearGroup g = pca_group(region, t);
+    std::vector<char> in(static_cast<std::size_t>(t.mean.num_vertices()), 0);
+    for (int v : region.domain) in[static_cast<std::size_t>(v)] = 1;
+    g.active.resize(nm, region.num_components());
+    for (Eigen::Index m = 0; m < nm; ++m) {
+      const auto verts = measure::measurement_vertices(static_cast<int>(m), *t.landmarks);
+      const bool holds = std::any_of(verts.begin(), verts.end(), [&](int v) { return in[static_cast<std::size_t>(v)] != 0; });
+      g.active.row(m).setConstant(holds ? 1 : 0);
+    }
+    groups.push_back(std::move(g));
+  }
+  return std::make_unique<LinearFaceModel>("cpca", t.mean.num_vertices(), std::move(groups));
+}
+
+double locality_score(const Eigen::VectorXd& displacement, const std::vector<char>& zone) {
+  double outside = 0, total = 0;
+  for (Eigen::Index v = 0; v < displacement.size(); ++v) {
+    total += displacement(v);
+    if (!zone[static_cast<std::size_t>(v)]) outside += displacement(v);
+  }
+  return total > 0 ? outside / total : 0.0;
+}
+
+std::vector<char> target_zone(const io::PartModelFile& file, const std::vector<int>& edited, bool global) {
+  auto req = request_for(edited);
+  req.global = global;
+  const auto& m = file.model;
+  std::vector<char> zone(static_cast<std::size_t>(m.reference.num_vertices()), 0);
+  for (int d : mapping::parts_to_move(file.anthropometry, req))
+    for (int v = 0; v < m.reference.num_vertices(); ++v)
+      if (m.mask.zones.beta(v, d) > 0) zone[static_cast<std::size_t>(v)] = 1;
+  return zone;
+}
+
+}  // namespace partface::baselines
