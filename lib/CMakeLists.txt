@@ -32,6 +32,8 @@ add_library(partface_core
   src/baselines/splocs.cpp
   src/baselines/clustered_pca.cpp
   src/baselines/face_model.cpp
+  src/experiments/context.cpp
+  src/experiments/comparison.cpp
 )
 add_library(partface::core ALIAS partface_core)
 target_compile_features(partface_core PUBLIC cxx_std_17)

@@ -34,6 +34,7 @@ partface_add_test(test_model test_model.cpp)
 partface_add_test(test_select test_select.cpp)
 partface_add_test(test_mapping test_mapping.cpp)
 partface_add_test(test_baselines test_baselines.cpp)
+partface_add_test(test_experiments test_experiments.cpp)
 
 if(PARTFACE_BUILD_VIEWER)
   partface_add_test(test_viewer LABEL render test_viewer.cpp)

@@ -5,8 +5,10 @@
 #include <cmath>
 
 #include "partface/baselines/clustered_pca.hpp"
+#include "partface/baselines/face_model.hpp"
 #include "partface/baselines/splocs.hpp"
 #include "partface/core/random.hpp"
+#include "partface/measure/measurements.hpp"
 #include "partface/mesh/topology.hpp"
 #include "support/test_support.hpp"
 
@@ -177,4 +179,41 @@ TEST(ClusteredPca, SymmetryScoreSeesALopsidedLabelling) {
   }
   EXPECT_DOUBLE_EQ(baselines::clustering_symmetry(sym, 2, grid.V), 1.0);
   EXPECT_LT(baselines::clustering_symmetry(lop, 2, grid.V), 0.8);
+}
+
+TEST(GlobalPca, AllEigenvectorsReconstructTrainFacesExactly) {
+  const auto grid = test::triangle_grid(8, 8);
+  SplitMix64 rng(5);
+  std::vector<mesh::Vertices> faces;
+  for (int f = 0; f < 12; ++f) {
+    mesh::Vertices V = grid.V;
+    for (Eigen::Index i = 0; i < V.size(); ++i) V.data()[i] += 0.3 * (rng.uniform01() - 0.5);
+    faces.push_back(V);
+  }
+  mesh::Vertices mean = mesh::Vertices::Zero(grid.V.rows(), 3);
+  for (const auto& f : faces) mean += f;
+  mean /= static_cast<double>(faces.size());
+  const measure::Landmarks no_landmarks;
+  baselines::TrainingSet t;
+  t.faces = &faces;
+  t.mean = mesh::Mesh{mean, grid.F};
+  t.Z = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(measure::measurement_table().size()), 12);
+  for (Eigen::Index i = 0; i < t.Z.size(); ++i) t.Z.data()[i] = rng.uniform01();
+  t.measurements = {0, 1, 2};
+  t.landmarks = &no_landmarks;
+  const auto all = baselines::make_global_pca(t, 1000);  // 11 = #faces - 1 components
+  ASSERT_EQ(all->groups()[0].basis.cols(), 11);
+  const auto few = baselines::make_global_pca(t, 3);
+  double few_error = 0;
+  for (const auto& f : faces) {
+    EXPECT_LT((all->reconstruct(all->project(f)) - f).cwiseAbs().maxCoeff(), 1e-9);
+    few_error += (few->reconstruct(few->project(f)) - f).norm();
+  }
+  EXPECT_GT(few_error, 1e-3);  // three eigenvectors do not reproduce random faces
+  // An edit moves every component's weight by the mapping's Δb, nothing else.
+  Eigen::VectorXd dz = Eigen::VectorXd::Zero(t.Z.rows());
+  dz(1) = 1.0;
+  const auto c = all->project(faces[0]);
+  const auto e = all->edit(c, dz, {1});
+  EXPECT_TRUE((e[0] - c[0]).isApprox(all->groups()[0].map.delta(dz)));
 }

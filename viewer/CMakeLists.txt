@@ -16,6 +16,7 @@ add_executable(partface
   apps/cmd_annotate.cpp
   apps/cmd_model.cpp
   apps/cmd_edit.cpp
+  apps/cmd_experiment.cpp
 )
 target_link_libraries(partface PRIVATE partface::viewer CLI11::CLI11)
 target_compile_options(partface PRIVATE -Wall -Wextra)

@@ -5,11 +5,14 @@
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <memory>
 
 #include "partface/baselines/clustered_pca.hpp"
 #include "partface/baselines/splocs.hpp"
 #include "partface/data/ict.hpp"
+#include "partface/experiments/comparison.hpp"
 #include "partface/mesh/heat_geodesics.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/model/build.hpp"
@@ -70,6 +73,31 @@ void BM_ClusteredPca(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_ClusteredPca)->Arg(12)->Arg(13)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+
+// Fig. 15's 1,000 random edits through every method, blending included (methods built outside the timing).
+// Uses the main job's model and data: $PARTFACE_BENCH_MODEL (default out/model.h5) and
+// $PARTFACE_BENCH_MANIFEST (default data/ict/manifest.csv), run from the source folder. Target <= 60 s.
+void BM_RandomEdits(benchmark::State& state) {
+  const char* m = std::getenv("PARTFACE_BENCH_MODEL");
+  const char* f = std::getenv("PARTFACE_BENCH_MANIFEST");
+  const std::string model = m ? m : "out/model.h5", manifest = f ? f : "data/ict/manifest.csv";
+  if (!std::filesystem::exists(model) || !std::filesystem::exists(manifest)) {
+    state.SkipWithError("run scripts/run first (needs out/model.h5 and data/ict/manifest.csv)");
+    return;
+  }
+  const auto ctx = experiments::load_context(model, manifest, true);
+  experiments::MethodOptions mo;
+  mo.quiet = true;
+  const auto methods = experiments::build_methods(ctx, experiments::method_names(), mo);
+  experiments::RandomEditOptions o;
+  o.quiet = true;
+  for (auto _ : state) {
+    const auto r = experiments::random_edits(ctx, methods, o);
+    benchmark::DoNotOptimize(r.rows.data());
+  }
+  state.counters["methods"] = static_cast<double>(methods.models.size());
+}
+BENCHMARK(BM_RandomEdits)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 }  // namespace
 

@@ -14,6 +14,7 @@ void add_data_commands(CLI::App& app);      // check, sample-ict
 void add_annotate_commands(CLI::App& app);  // measure, make-landmarks, make-mask, render-parts
 void add_model_commands(CLI::App& app);     // build, reconstruct, blend-convergence, export-modes
 void add_edit_commands(CLI::App& app);      // edit
+void add_experiment_commands(CLI::App& app);  // experiment measurements, random-edits, locality, nose-height
 
 // A file of the project's own data (scans/...): as given when it exists relative to the working directory,
 // else in the source tree.

@@ -33,7 +33,8 @@ class OursFaceModel final : public FaceModel {
   mesh::Vertices reconstruct(const Coefficients& c) const override {
     return fast_.blend(weights(c), file_.blend).V;
   }
-  Coefficients edit(const Coefficients& c, const Eigen::VectorXd& dz, const std::vector<int>& edited) const override {
+  Coefficients edit(const Coefficients& c, const Eigen::VectorXd& dz,
+                    const std::vector<int>& edited) const override {
     auto req = request_for(edited);
     req.global = global_;
     Coefficients out = c;
@@ -60,7 +61,8 @@ class OursFaceModel final : public FaceModel {
 Eigen::MatrixXd train_coefficients(const LinearGroup& g, const std::vector<mesh::Vertices>& faces) {
   Eigen::MatrixXd B(g.basis.cols(), static_cast<Eigen::Index>(faces.size()));
   for (std::size_t i = 0; i < faces.size(); ++i)
-    B.col(static_cast<Eigen::Index>(i)) = g.projector * (mesh::flatten(mesh::gather(faces[i], g.domain)) - g.mean);
+    B.col(static_cast<Eigen::Index>(i)) =
+        g.projector * (mesh::flatten(mesh::gather(faces[i], g.domain)) - g.mean);
   return B;
 }
 
@@ -98,7 +100,8 @@ LinearFaceModel::LinearFaceModel(std::string name, int num_vertices, std::vector
 Coefficients LinearFaceModel::project(const mesh::Vertices& face) const {
   if (face.rows() != num_vertices_) throw Error(name_ + ": the face has another vertex count");
   Coefficients c;
-  for (const auto& g : groups_) c.push_back(g.projector * (mesh::flatten(mesh::gather(face, g.domain)) - g.mean));
+  for (const auto& g : groups_)
+    c.push_back(g.projector * (mesh::flatten(mesh::gather(face, g.domain)) - g.mean));
   return c;
 }
 
@@ -121,7 +124,8 @@ Coefficients LinearFaceModel::edit(const Coefficients& c, const Eigen::VectorXd&
     const auto& g = groups_[i];
     const Eigen::VectorXd delta = g.map.delta(dz);
     for (Eigen::Index j = 0; j < delta.size(); ++j) {
-      const bool moves = std::any_of(edited.begin(), edited.end(), [&](int m) { return g.active(m, j) != 0; });
+      const bool moves =
+          std::any_of(edited.begin(), edited.end(), [&](int m) { return g.active(m, j) != 0; });
       if (moves) out[i](j) += delta(j);
     }
   }
@@ -182,7 +186,8 @@ std::unique_ptr<LinearFaceModel> make_clustered_pca(const TrainingSet& t, const 
     g.active.resize(nm, region.num_components());
     for (Eigen::Index m = 0; m < nm; ++m) {
       const auto verts = measure::measurement_vertices(static_cast<int>(m), *t.landmarks);
-      const bool holds = std::any_of(verts.begin(), verts.end(), [&](int v) { return in[static_cast<std::size_t>(v)] != 0; });
+      const bool holds = std::any_of(verts.begin(), verts.end(),
+                                     [&](int v) { return in[static_cast<std::size_t>(v)] != 0; });
       g.active.row(m).setConstant(holds ? 1 : 0);
     }
     groups.push_back(std::move(g));
@@ -208,6 +213,16 @@ std::vector<char> target_zone(const io::PartModelFile& file, const std::vector<i
     for (int v = 0; v < m.reference.num_vertices(); ++v)
       if (m.mask.zones.beta(v, d) > 0) zone[static_cast<std::size_t>(v)] = 1;
   return zone;
+}
+
+}  // namespace partface::baselines
+
+namespace partface::baselines {
+
+FaceEdit edit_face(const FaceModel& model, const mesh::Vertices& face, const Eigen::VectorXd& dz,
+                   const std::vector<int>& edited) {
+  const Coefficients c = model.project(face);
+  return {model.reconstruct(c), model.reconstruct(model.edit(c, dz, edited))};
 }
 
 }  // namespace partface::baselines

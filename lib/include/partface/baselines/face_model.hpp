@@ -31,7 +31,8 @@ class FaceModel {
 };
 
 // Ours (§4-§6): part weights, blended reconstruction (the precomputed fast blend). local: the edited
-// measurement's own part moves; global: every part whose selected set holds it. `file` must outlive the model.
+// measurement's own part moves; global: every part whose selected set holds it. `file` must outlive the
+// model.
 std::unique_ptr<FaceModel> make_ours(const io::PartModelFile& file, bool global);
 
 // A linear model made of groups (vertex domains with a mean and a basis); shared vertices are averaged.
@@ -89,5 +90,17 @@ double locality_score(const Eigen::VectorXd& displacement, const std::vector<cha
 // The target zone of an edit of `measurement` on the part model's mask: the parts that move in our local
 // (or global) edit and their transition rings.
 std::vector<char> target_zone(const io::PartModelFile& file, const std::vector<int>& edited, bool global);
+
+}  // namespace partface::baselines
+
+namespace partface::baselines {
+
+// One edit of one aligned face through a method: the unedited and the edited reconstruction (#V by 3).
+struct FaceEdit {
+  mesh::Vertices before, after;
+  Eigen::VectorXd displacement() const { return (after - before).rowwise().norm(); }  // #V, mm
+};
+FaceEdit edit_face(const FaceModel& model, const mesh::Vertices& aligned_face, const Eigen::VectorXd& dz,
+                   const std::vector<int>& edited);
 
 }  // namespace partface::baselines

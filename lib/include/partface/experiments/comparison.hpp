@@ -1,0 +1,85 @@
+#pragma once
+// The comparison experiments of METHOD §10 run through the one FaceModel interface: Fig. 15 random edits,
+// Fig. 9-12 locality of single-measurement edits, Fig. 16 nose height before and after blending.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "partface/experiments/context.hpp"
+#include "partface/mapping/anthropometry.hpp"
+
+namespace partface::experiments {
+
+// ---- Fig. 15: random edits ----
+struct RandomEditOptions {
+  int count = 1000;
+  std::uint64_t seed = 1;
+  mapping::Coupling coupling = mapping::Coupling::dependent;
+  int threads = 2;
+  bool quiet = false;
+};
+
+struct RandomEditRow {
+  int face = 0, other = 0, measurement = 0;  // train face i, the face j whose value is the target, m
+  double original = 0, target = 0;           // m on face i (measured), m on face j
+  std::vector<double> start, achieved;       // per method: m on the unedited / edited reconstruction
+};
+
+struct RandomEditSummary {
+  std::string method;
+  double mean_change_error = 0, median_change_error = 0;  // |achieved change - prescribed change|, % range
+  double mean_value_error = 0, median_value_error = 0;    // |achieved value - target|, % of range
+};
+
+struct RandomEditsResult {
+  std::vector<std::string> methods;
+  std::vector<RandomEditRow> rows;
+  std::vector<RandomEditSummary> summary;
+};
+
+// Face i (train), measurement m among the selected ones, target = m of another train face j (METHOD §10).
+RandomEditsResult random_edits(const Context& context, const Methods& methods,
+                               const RandomEditOptions& options);
+std::string random_edits_csv(const RandomEditsResult& r);          // one row per edit and method
+std::string random_edits_summary_csv(const RandomEditsResult& r);  // one row per method
+
+// ---- Fig. 9-12: locality ----
+struct LocalityRow {
+  std::string edit, method;
+  int measurement = 0;
+  double prescribed = 0, achieved = 0;  // change of the measurement (its unit)
+  double max_mm = 0, max_outside_mm = 0, locality = 0;
+};
+
+struct LocalityResult {
+  int face = 0;  // validation face index
+  std::vector<LocalityRow> rows;
+  std::vector<Eigen::VectorXd> displacement;  // per row, #V (mm)
+  std::vector<mesh::Vertices> edited;         // per row, the edited face (#V by 3)
+  std::vector<std::vector<char>> zone;        // per row, the target part and its rings
+  // Mean locality score per method over every selected measurement edited by +1 sd (clamped to range).
+  std::vector<std::pair<std::string, double>> mean_locality;
+};
+
+struct LocalityOptions {
+  int face = -1;  // validation face; -1: the one nearest the train mean in z-score space
+  mapping::Coupling coupling = mapping::Coupling::dependent;
+  bool average_over_all = true;
+  int threads = 2;
+};
+
+// Edits like "LL=+5mm"; each edited on the same face by every method, with the same Δz.
+LocalityResult locality(const Context& context, const Methods& methods, const std::vector<std::string>& edits,
+                        const LocalityOptions& options);
+std::string locality_csv(const LocalityResult& r);
+int nearest_mean_validation_face(const Context& context);
+
+// ---- Fig. 16: an extreme nose-height edit on the mean face (ours, local) ----
+struct NoseHeightResult {
+  double mean_value = 0, target = 0;    // NH of the mean face (its model fit) and the target (mm)
+  double synthesized = 0, blended = 0;  // NH after the edit: on the parts, after blending
+  double synthesized_calibrated = 0, blended_calibrated = 0;  // the same with --calibrate parts
+};
+NoseHeightResult nose_height(const Context& context, double target_mm);  // target_mm <= 0: the train max
+
+}  // namespace partface::experiments

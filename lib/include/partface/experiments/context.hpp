@@ -1,0 +1,56 @@
+#pragma once
+// What every experiment of METHOD §10 starts from: a built part model (with its anthropometry), the faces
+// of its cohort aligned to its reference, their measurements, and the comparison methods built on the same
+// train faces.
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "partface/baselines/face_model.hpp"
+#include "partface/io/model_file.hpp"
+#include "partface/model/build.hpp"
+
+namespace partface::experiments {
+
+struct Context {
+  io::PartModelFile file;
+  model::AlignedCohort data;              // the model's cohort, rigidly aligned to its reference
+  Eigen::MatrixXd F_train, F_validation;  // #measurements by #faces
+  std::vector<std::string> validation_files;
+  std::vector<int> measurements;  // the union of the parts' selected sets (sorted)
+};
+
+// Throws "FILE: problem" when the model has no anthropometry or the manifest lacks the model's cohort.
+Context load_context(const std::filesystem::path& model, const std::filesystem::path& manifest,
+                     bool quiet = false);
+
+// The same from data already in memory (tests).
+Context make_context(io::PartModelFile file, model::AlignedCohort data);
+
+// Method names: ours-local, ours-global, global, splocs-local, splocs-global, cpca.
+const std::vector<std::string>& method_names();
+std::vector<std::string> parse_methods(const std::string& comma_separated);  // throws on an unknown name
+
+struct MethodOptions {
+  baselines::SplocsOptions splocs;
+  baselines::ClusteringOptions clustering;
+  int global_components = 46;
+  int cluster_components = 46;
+  bool quiet = false;
+};
+
+struct Methods {
+  std::vector<std::unique_ptr<baselines::FaceModel>> models;  // in the order asked for
+  baselines::SplocsModel splocs;                              // when a SPLOCS method was asked for
+  baselines::ClusteredPca cpca;                               // when cpca was asked for
+  std::vector<std::pair<std::string, double>> seconds;        // build time per method family
+  const baselines::FaceModel& get(const std::string& name) const;
+};
+
+Methods build_methods(const Context& context, const std::vector<std::string>& names,
+                      const MethodOptions& options);
+
+baselines::TrainingSet training_set(const Context& context);
+
+}  // namespace partface::experiments

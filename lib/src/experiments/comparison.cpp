@@ -1,0 +1,262 @@
+#include "partface/experiments/comparison.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
+#include "partface/core/progress.hpp"
+#include "partface/core/random.hpp"
+#include "partface/measure/measurements.hpp"
+
+namespace partface::experiments {
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t m = v.size() / 2;
+  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+double mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+}
+
+int pick(SplitMix64& rng, int n) {
+  return std::min(n - 1, static_cast<int>(rng.uniform01() * n));
+}
+
+double range_of(const Context& c, int m) {
+  return c.file.anthropometry.standardizer.max(m) - c.file.anthropometry.standardizer.min(m);
+}
+
+mapping::EditRequest single_change(int m, double value, bool relative, mapping::Coupling coupling) {
+  mapping::EditRequest r;
+  r.changes.push_back({m, value, relative});
+  r.coupling = coupling;
+  r.range = mapping::RangePolicy::clamp;
+  return r;
+}
+
+}  // namespace
+
+RandomEditsResult random_edits(const Context& c, const Methods& methods, const RandomEditOptions& o) {
+  if (c.measurements.empty()) throw Error("random edits: the model selected no measurement");
+  const auto& a = c.file.anthropometry;
+  const int nf = static_cast<int>(c.data.train.size());
+  RandomEditsResult r;
+  for (const auto& m : methods.models) r.methods.push_back(m->name());
+  const auto nmeth = methods.models.size();
+  // Every random choice first, in one seeded stream: the same seed gives the same table on any thread count.
+  SplitMix64 rng(o.seed);
+  r.rows.resize(static_cast<std::size_t>(o.count));
+  for (auto& row : r.rows) {
+    row.face = pick(rng, nf);
+    row.other = (row.face + 1 + pick(rng, nf - 1)) % nf;
+    row.measurement =
+        c.measurements[static_cast<std::size_t>(pick(rng, static_cast<int>(c.measurements.size())))];
+    row.original = c.F_train(row.measurement, row.face);
+    row.target = c.F_train(row.measurement, row.other);
+  }
+  // Projections and unedited measurements per method and face.
+  std::vector<std::vector<baselines::Coefficients>> coef(
+      nmeth, std::vector<baselines::Coefficients>(static_cast<std::size_t>(nf)));
+  std::vector<Eigen::MatrixXd> start(nmeth);
+  {
+    Progress p("random edits: projections", nmeth * static_cast<std::size_t>(nf), o.quiet);
+    for (std::size_t k = 0; k < nmeth; ++k) {
+      start[k].resize(static_cast<Eigen::Index>(measure::measurement_table().size()), nf);
+      parallel_for(nf, o.threads, [&](int i) {
+        coef[k][static_cast<std::size_t>(i)] =
+            methods.models[k]->project(c.data.train[static_cast<std::size_t>(i)]);
+        start[k].col(i) = measure::measure_all(
+            methods.models[k]->reconstruct(coef[k][static_cast<std::size_t>(i)]), a.landmarks);
+      });
+      p.step(static_cast<std::size_t>(nf));
+    }
+  }
+  Progress p("random edits", r.rows.size(), o.quiet);
+  std::mutex mu;
+  parallel_for(o.count, o.threads, [&](int e) {
+    auto& row = r.rows[static_cast<std::size_t>(e)];
+    const Eigen::VectorXd f = c.F_train.col(row.face);
+    const auto delta =
+        mapping::measurement_delta(a, f, single_change(row.measurement, row.target, false, o.coupling));
+    row.start.resize(nmeth);
+    row.achieved.resize(nmeth);
+    for (std::size_t k = 0; k < nmeth; ++k) {
+      const auto& model = *methods.models[k];
+      const auto edited =
+          model.edit(coef[k][static_cast<std::size_t>(row.face)], delta.dz_applied, {row.measurement});
+      row.start[k] = start[k](row.measurement, row.face);
+      row.achieved[k] = measure::measure_all(model.reconstruct(edited), a.landmarks)(row.measurement);
+    }
+    std::lock_guard<std::mutex> lock(mu);
+    p.step();
+  });
+  p.done();
+  for (std::size_t k = 0; k < nmeth; ++k) {
+    std::vector<double> change, value;
+    for (const auto& row : r.rows) {
+      const double range = range_of(c, row.measurement);
+      change.push_back(100.0 * std::abs((row.achieved[k] - row.start[k]) - (row.target - row.original)) /
+                       range);
+      value.push_back(100.0 * std::abs(row.achieved[k] - row.target) / range);
+    }
+    r.summary.push_back({r.methods[k], mean(change), median(change), mean(value), median(value)});
+  }
+  return r;
+}
+
+std::string random_edits_csv(const RandomEditsResult& r) {
+  std::ostringstream s;
+  s << "edit,method,face,other,measurement,original,target,start,achieved,prescribed_change,achieved_"
+       "change\n";
+  const auto& table = measure::measurement_table();
+  for (std::size_t e = 0; e < r.rows.size(); ++e) {
+    const auto& row = r.rows[e];
+    for (std::size_t k = 0; k < r.methods.size(); ++k) {
+      s << e << "," << r.methods[k] << "," << row.face << "," << row.other << ","
+        << table[static_cast<std::size_t>(row.measurement)].abbr << "," << row.original << "," << row.target
+        << "," << row.start[k] << "," << row.achieved[k] << "," << row.target - row.original << ","
+        << row.achieved[k] - row.start[k] << "\n";
+    }
+  }
+  return s.str();
+}
+
+std::string random_edits_summary_csv(const RandomEditsResult& r) {
+  std::ostringstream s;
+  s << "method,edits,mean_change_error_pct,median_change_error_pct,mean_value_error_pct,median_value_error_"
+       "pct\n";
+  for (const auto& m : r.summary)
+    s << m.method << "," << r.rows.size() << "," << m.mean_change_error << "," << m.median_change_error << ","
+      << m.mean_value_error << "," << m.median_value_error << "\n";
+  return s.str();
+}
+
+int nearest_mean_validation_face(const Context& c) {
+  const auto& s = c.file.anthropometry.standardizer;
+  const Eigen::MatrixXd Z = s.apply(c.F_validation);
+  int best = 0;
+  double best_norm = 1e300;
+  for (Eigen::Index i = 0; i < Z.cols(); ++i) {
+    double n = 0;
+    for (Eigen::Index m = 0; m < Z.rows(); ++m)
+      if (!s.constant[static_cast<std::size_t>(m)]) n += Z(m, i) * Z(m, i);
+    if (n < best_norm) {
+      best_norm = n;
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
+}
+
+LocalityResult locality(const Context& c, const Methods& methods, const std::vector<std::string>& edits,
+                        const LocalityOptions& o) {
+  const auto& a = c.file.anthropometry;
+  LocalityResult r;
+  r.face = o.face < 0 ? nearest_mean_validation_face(c) : o.face;
+  if (r.face >= static_cast<int>(c.data.validation.size()))
+    throw Error("locality: validation face " + std::to_string(r.face) + " does not exist (" +
+                std::to_string(c.data.validation.size()) + " validation faces)");
+  const auto& face = c.data.validation[static_cast<std::size_t>(r.face)];
+  const Eigen::VectorXd f = c.F_validation.col(r.face);
+  const auto run = [&](const mapping::MeasurementChange& change, const baselines::FaceModel& model,
+                       LocalityRow& row, Eigen::VectorXd& disp, mesh::Vertices* edited,
+                       std::vector<char>& zone) {
+    auto req = single_change(change.measurement, change.value, change.relative, o.coupling);
+    const auto delta = mapping::measurement_delta(a, f, req);
+    const auto e = baselines::edit_face(model, face, delta.dz_applied, {change.measurement});
+    disp = e.displacement();
+    zone = baselines::target_zone(c.file, {change.measurement}, false);
+    row.method = model.name();
+    row.measurement = change.measurement;
+    row.prescribed = delta.target(change.measurement) - f(change.measurement);
+    row.achieved = measure::measure_all(e.after, a.landmarks)(change.measurement) -
+                   measure::measure_all(e.before, a.landmarks)(change.measurement);
+    row.max_mm = disp.maxCoeff();
+    row.max_outside_mm = 0;
+    for (Eigen::Index v = 0; v < disp.size(); ++v)
+      if (!zone[static_cast<std::size_t>(v)]) row.max_outside_mm = std::max(row.max_outside_mm, disp(v));
+    row.locality = baselines::locality_score(disp, zone);
+    if (edited) *edited = e.after;
+  };
+  for (const auto& text : edits) {
+    const auto change = mapping::parse_change(text);
+    for (const auto& model : methods.models) {
+      LocalityRow row;
+      Eigen::VectorXd disp;
+      mesh::Vertices edited;
+      std::vector<char> zone;
+      run(change, *model, row, disp, &edited, zone);
+      row.edit = text;
+      r.rows.push_back(row);
+      r.displacement.push_back(std::move(disp));
+      r.edited.push_back(std::move(edited));
+      r.zone.push_back(std::move(zone));
+    }
+  }
+  if (o.average_over_all) {
+    for (const auto& model : methods.models) {
+      std::vector<double> scores(c.measurements.size());
+      parallel_for(static_cast<int>(c.measurements.size()), o.threads, [&](int i) {
+        const int m = c.measurements[static_cast<std::size_t>(i)];
+        LocalityRow row;
+        Eigen::VectorXd disp;
+        std::vector<char> zone;
+        run({m, a.standardizer.sd(m), true}, *model, row, disp, nullptr, zone);
+        scores[static_cast<std::size_t>(i)] = row.locality;
+      });
+      r.mean_locality.emplace_back(model->name(), mean(scores));
+    }
+  }
+  return r;
+}
+
+std::string locality_csv(const LocalityResult& r) {
+  std::ostringstream s;
+  s << "edit,method,measurement,prescribed_change,achieved_change,max_displacement_mm,max_outside_mm,"
+       "locality_score\n";
+  const auto& table = measure::measurement_table();
+  for (const auto& row : r.rows)
+    s << row.edit << "," << row.method << "," << table[static_cast<std::size_t>(row.measurement)].abbr << ","
+      << row.prescribed << "," << row.achieved << "," << row.max_mm << "," << row.max_outside_mm << ","
+      << row.locality << "\n";
+  for (const auto& [method, score] : r.mean_locality)
+    s << "every selected (+1 sd)," << method << ",,,,,," << score << "\n";
+  return s.str();
+}
+
+NoseHeightResult nose_height(const Context& c, double target) {
+  const auto& m = c.file.model;
+  const auto& a = c.file.anthropometry;
+  const int nh = measure::measurement_index("NH");
+  NoseHeightResult r;
+  const mesh::Vertices& face = m.reference.V;
+  const Eigen::VectorXd f = measure::measure_all(face, a.landmarks);
+  r.mean_value = f(nh);
+  r.target = target > 0 ? target : a.standardizer.max(nh);
+  auto req = single_change(nh, r.target, false, mapping::Coupling::dependent);
+  req.part = parts::Part::nose;
+  const auto b = model::project_face(m, face);
+  const blend::Blender blender(m.reference, m.mask);
+  const auto measure_nh = [&](const mesh::Vertices& V) { return measure::measure_all(V, a.landmarks)(nh); };
+  const auto parts_face = [&](const model::PartWeights& w) {
+    return mapping::composite(m, model::part_positions(m, w));
+  };
+  const auto plan = mapping::plan_edit(m, a, b, f, req);
+  r.synthesized = measure_nh(parts_face(plan.after));
+  r.blended = measure_nh(blender.blend(model::part_positions(m, plan.after), c.file.blend).V);
+  const auto cal = mapping::calibrate_edit(m, a, b, f, req, parts_face);
+  r.synthesized_calibrated = measure_nh(parts_face(cal.plan.after));
+  r.blended_calibrated = measure_nh(blender.blend(model::part_positions(m, cal.plan.after), c.file.blend).V);
+  return r;
+}
+
+}  // namespace partface::experiments

@@ -1,0 +1,146 @@
+#include "partface/experiments/context.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <set>
+
+#include "partface/core/error.hpp"
+#include "partface/io/dataset.hpp"
+#include "partface/pca/align.hpp"
+
+namespace partface::experiments {
+
+Context make_context(io::PartModelFile file, model::AlignedCohort data) {
+  Context c;
+  c.file = std::move(file);
+  c.data = std::move(data);
+  const auto& a = c.file.anthropometry;
+  if (a.empty()) throw Error("the model has no anthropometric mapping (build it without --no-measurements)");
+  if (c.data.train.size() < 2 || c.data.validation.empty())
+    throw Error("experiments need at least 2 train faces and 1 validation face");
+  c.F_train = mapping::measure_faces(c.data.train, a.landmarks);
+  c.F_validation = mapping::measure_faces(c.data.validation, a.landmarks);
+  std::set<int> all;
+  for (int d = 0; d < parts::kNumParts; ++d)
+    all.insert(a.parts[d].measurements.begin(), a.parts[d].measurements.end());
+  c.measurements.assign(all.begin(), all.end());
+  return c;
+}
+
+Context load_context(const std::filesystem::path& model_path, const std::filesystem::path& manifest_path,
+                     bool quiet) {
+  io::PartModelFile file = io::load_part_model(model_path);
+  if (file.anthropometry.empty())
+    throw file_error(model_path.string(),
+                     "has no anthropometric mapping (build it without --no-measurements)");
+  const io::Manifest manifest = io::read_manifest(manifest_path);
+  const auto faces = io::load_faces(manifest, file.model.reference, quiet);
+  model::AlignedCohort data;
+  data.reference = file.model.reference;
+  std::vector<std::string> validation_files;
+  for (std::size_t i = 0; i < faces.size(); ++i) {
+    const auto& e = manifest.entries[i];
+    if (e.cohort != file.model.cohort) continue;
+    const auto aligned = pca::apply(pca::kabsch(faces[i], file.model.reference.V), faces[i]);
+    if (e.split == io::Split::train) {
+      data.train.push_back(aligned);
+    } else {
+      data.validation.push_back(aligned);
+      validation_files.push_back(e.file.string());
+    }
+  }
+  if (data.train.size() < 2 || data.validation.empty()) {
+    throw file_error(manifest_path.string(),
+                     "needs train and validation faces of cohort '" + file.model.cohort + "'");
+  }
+  Context c = make_context(std::move(file), std::move(data));
+  c.validation_files = std::move(validation_files);
+  return c;
+}
+
+const std::vector<std::string>& method_names() {
+  static const std::vector<std::string> names = {"ours-local",   "ours-global",   "global",
+                                                 "splocs-local", "splocs-global", "cpca"};
+  return names;
+}
+
+std::vector<std::string> parse_methods(const std::string& text) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const auto end = std::min(text.find(',', start), text.size());
+    const std::string name = text.substr(start, end - start);
+    if (!name.empty()) {
+      bool known = false;
+      for (const auto& n : method_names()) known |= n == name;
+      if (!known) {
+        std::string list;
+        for (const auto& n : method_names()) list += (list.empty() ? "" : ", ") + n;
+        throw Error("unknown method '" + name + "' (methods: " + list + ")");
+      }
+      if (std::find(out.begin(), out.end(), name) == out.end()) out.push_back(name);
+    }
+    start = end + 1;
+  }
+  if (out.empty()) throw Error("no method given");
+  return out;
+}
+
+baselines::TrainingSet training_set(const Context& c) {
+  baselines::TrainingSet t;
+  t.faces = &c.data.train;
+  t.mean = c.data.reference;
+  t.Z = c.file.anthropometry.standardizer.apply(c.F_train);
+  t.measurements = c.measurements;
+  t.landmarks = &c.file.anthropometry.landmarks;
+  return t;
+}
+
+const baselines::FaceModel& Methods::get(const std::string& name) const {
+  for (const auto& m : models)
+    if (m->name() == name) return *m;
+  throw Error("method '" + name + "' was not built");
+}
+
+Methods build_methods(const Context& c, const std::vector<std::string>& names, const MethodOptions& o) {
+  Methods out;
+  const auto wants = [&](const std::string& n) {
+    return std::find(names.begin(), names.end(), n) != names.end();
+  };
+  const auto t = training_set(c);
+  const auto timed = [&](const std::string& what, auto&& f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (!o.quiet) std::fprintf(stderr, "[methods] building %s\n", what.c_str());
+    f();
+    out.seconds.emplace_back(what,
+                             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  };
+  if (wants("splocs-local") || wants("splocs-global")) {
+    timed("splocs", [&] {
+      auto so = o.splocs;
+      so.quiet = o.quiet;
+      out.splocs = baselines::fit_splocs(c.data.train, c.data.reference.F, so);
+    });
+  }
+  if (wants("cpca"))
+    timed("cpca", [&] {
+      out.cpca =
+          baselines::fit_clustered_pca(c.data.train, c.data.reference, o.clustering, o.cluster_components);
+    });
+  for (const auto& n : names) {
+    if (n == "ours-local" || n == "ours-global") {
+      timed(n, [&] { out.models.push_back(baselines::make_ours(c.file, n == "ours-global")); });
+    } else if (n == "global") {
+      timed(n, [&] { out.models.push_back(baselines::make_global_pca(t, o.global_components)); });
+    } else if (n == "splocs-local" || n == "splocs-global") {
+      out.models.push_back(baselines::make_splocs(t, out.splocs, n == "splocs-local"));
+    } else if (n == "cpca") {
+      out.models.push_back(baselines::make_clustered_pca(t, out.cpca));
+    } else {
+      throw Error("unknown method '" + n + "'");
+    }
+  }
+  return out;
+}
+
+}  // namespace partface::experiments

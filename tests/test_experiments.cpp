@@ -1,0 +1,127 @@
+// experiments: every method through the one FaceModel interface on the ICT data (small fixture), random
+// edits reproducible by seed, locality scores, the Fig. 16 nose-height case.
+#include <gtest/gtest.h>
+
+#include "partface/core/error.hpp"
+#include "partface/experiments/comparison.hpp"
+#include "partface/measure/measurements.hpp"
+#include "support/test_support.hpp"
+
+using namespace partface;
+
+namespace {
+
+class IctExperiments : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const auto* data = test::ict_dataset(24, 6);
+    if (!data) return;
+    model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
+    const auto mask =
+        parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
+    static const auto lm = measure::read_landmarks(test::source_dir() / "scans/ict/landmarks.json");
+    model::BuildOptions opt;
+    opt.quiet = true;
+    opt.run_selection = false;
+    opt.landmarks = &lm;
+    auto built = model::build_part_model(faces, data->F, mask, opt);
+    ctx_ = new experiments::Context(experiments::make_context(std::move(built.file), std::move(built.data)));
+    experiments::MethodOptions mo;
+    mo.quiet = true;
+    mo.splocs.components = 8;  // small and quick: the interface is under test, not SPLOCS's defaults
+    mo.splocs.outer_iterations = 3;
+    mo.clustering.clusters = 6;
+    methods_ = new experiments::Methods(experiments::build_methods(*ctx_, experiments::method_names(), mo));
+  }
+  void SetUp() override {
+    if (!ctx_) GTEST_SKIP() << "ICT data not found";
+  }
+  static experiments::Context* ctx_;
+  static experiments::Methods* methods_;
+};
+experiments::Context* IctExperiments::ctx_ = nullptr;
+experiments::Methods* IctExperiments::methods_ = nullptr;
+
+}  // namespace
+
+TEST_F(IctExperiments, OneEditRunsThroughEveryMethod) {
+  ASSERT_EQ(methods_->models.size(), experiments::method_names().size());
+  const int nb = measure::measurement_index("NB");
+  const int face = experiments::nearest_mean_validation_face(*ctx_);
+  const auto& V = ctx_->data.validation[static_cast<std::size_t>(face)];
+  const Eigen::VectorXd f = ctx_->F_validation.col(face);
+  mapping::EditRequest req;
+  req.changes.push_back(mapping::parse_change("NB=+2mm"));
+  req.range = mapping::RangePolicy::clamp;
+  const auto delta = mapping::measurement_delta(ctx_->file.anthropometry, f, req);
+  for (const auto& m : methods_->models) {
+    const auto e = baselines::edit_face(*m, V, delta.dz_applied, {nb});
+    ASSERT_EQ(e.before.rows(), V.rows()) << m->name();
+    const Eigen::VectorXd d = e.displacement();
+    EXPECT_TRUE(d.allFinite()) << m->name();
+    EXPECT_GT(d.maxCoeff(), 1e-3) << m->name() << " did not move";
+    // The reconstruction is near the face it came from (a few mm at most on the ICT head).
+    EXPECT_LT((e.before - V).rowwise().norm().maxCoeff(), 10.0) << m->name();
+    const double got = measure::measure_all(e.after, ctx_->file.anthropometry.landmarks)(nb) -
+                       measure::measure_all(e.before, ctx_->file.anthropometry.landmarks)(nb);
+    EXPECT_GT(got, 0.0) << m->name() << ": the nose did not get broader";
+  }
+  // A local edit of ours leaves everything outside the nose's zone closer to still than the global edit.
+  const auto zone = baselines::target_zone(ctx_->file, {nb}, false);
+  const auto local = baselines::edit_face(methods_->get("ours-local"), V, delta.dz_applied, {nb});
+  const auto global = baselines::edit_face(methods_->get("global"), V, delta.dz_applied, {nb});
+  EXPECT_LT(baselines::locality_score(local.displacement(), zone),
+            baselines::locality_score(global.displacement(), zone));
+}
+
+TEST_F(IctExperiments, RandomEditsAreReproducibleBySeed) {
+  experiments::RandomEditOptions o;
+  o.count = 24;
+  o.quiet = true;
+  o.seed = 9;
+  const auto a = experiments::random_edits(*ctx_, *methods_, o);
+  o.threads = 1;
+  const auto b = experiments::random_edits(*ctx_, *methods_, o);
+  EXPECT_EQ(experiments::random_edits_csv(a), experiments::random_edits_csv(b));
+  o.seed = 10;
+  const auto c = experiments::random_edits(*ctx_, *methods_, o);
+  EXPECT_NE(experiments::random_edits_csv(a), experiments::random_edits_csv(c));
+  ASSERT_EQ(a.summary.size(), methods_->models.size());
+  for (const auto& row : a.rows) {
+    EXPECT_NE(row.face, row.other);
+    EXPECT_DOUBLE_EQ(row.target, ctx_->F_train(row.measurement, row.other));
+  }
+  for (const auto& s : a.summary) EXPECT_TRUE(std::isfinite(s.mean_change_error)) << s.method;
+}
+
+TEST_F(IctExperiments, LocalityScoresAreSharesOfTheDisplacement) {
+  experiments::LocalityOptions o;
+  o.average_over_all = false;
+  const auto r = experiments::locality(*ctx_, *methods_, {"NB=+2mm"}, o);
+  ASSERT_EQ(r.rows.size(), methods_->models.size());
+  for (std::size_t i = 0; i < r.rows.size(); ++i) {
+    const auto& d = r.displacement[i];
+    double outside = 0;
+    for (Eigen::Index v = 0; v < d.size(); ++v)
+      if (!r.zone[i][static_cast<std::size_t>(v)]) outside += d(v);
+    EXPECT_NEAR(r.rows[i].locality, outside / d.sum(), 1e-12);
+    EXPECT_GE(r.rows[i].locality, 0.0);
+    EXPECT_LE(r.rows[i].locality, 1.0);
+    EXPECT_DOUBLE_EQ(r.rows[i].max_mm, d.maxCoeff());
+  }
+  experiments::LocalityOptions bad;
+  bad.face = 99;
+  EXPECT_THROW(experiments::locality(*ctx_, *methods_, {"NB=+2mm"}, bad), Error);
+  EXPECT_THROW(experiments::parse_methods("ours-local,pca"), Error);
+}
+
+TEST_F(IctExperiments, NoseHeightBlendingPullsTheExtremeBack) {
+  const auto r = experiments::nose_height(*ctx_, 0);
+  EXPECT_DOUBLE_EQ(r.target, ctx_->file.anthropometry.standardizer.max(measure::measurement_index("NH")));
+  EXPECT_GT(r.synthesized_calibrated, r.mean_value);
+  EXPECT_NEAR(r.synthesized_calibrated - r.mean_value, r.target - r.mean_value,
+              0.01 * (r.target - r.mean_value) + 1e-6);
+  std::printf("NH mean %.2f -> target %.2f: synthesised %.2f blended %.2f; calibrated %.2f / %.2f mm\n",
+              r.mean_value, r.target, r.synthesized, r.blended, r.synthesized_calibrated,
+              r.blended_calibrated);
+}

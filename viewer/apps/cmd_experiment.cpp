@@ -1,0 +1,254 @@
+// partface experiment: the experiments of METHOD §10 (CSV tables and .vtp fields).
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+
+#include "commands.hpp"
+#include "partface/core/error.hpp"
+#include "partface/experiments/comparison.hpp"
+#include "partface/io/atomic_file.hpp"
+#include "partface/io/vtp.hpp"
+#include "partface/measure/measurements.hpp"
+#include "partface/select/measurement_selection.hpp"
+
+namespace partface::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CommonArgs {
+  std::string model, manifest, out = "out/experiments",
+                               methods = "ours-local,ours-global,global,splocs-local,splocs-global,cpca";
+  std::string coupling = "dependent";
+  int clusters = 12, threads = 2;
+  bool quiet = false;
+};
+
+void add_common(CLI::App* c, CommonArgs& a, bool with_methods) {
+  c->add_option("model", a.model, "Model file (built with measurements)")->required();
+  c->add_option("manifest", a.manifest, "Manifest of the faces the model was built from")->required();
+  c->add_option("--out", a.out, "Output folder")->capture_default_str();
+  c->add_option("--threads", a.threads, "Worker threads")->capture_default_str();
+  c->add_flag("--quiet", a.quiet, "No progress output");
+  if (!with_methods) return;
+  c->add_option("--methods", a.methods,
+                "Comma-separated: ours-local, ours-global, global, splocs-local, "
+                "splocs-global, cpca")
+      ->capture_default_str();
+  c->add_option("--coupling", a.coupling, "How the other measurements move: dependent, hold, correlated")
+      ->capture_default_str();
+  c->add_option("--clusters", a.clusters,
+                "Clustered PCA: number of clusters (12; 13 as in the paper's option)")
+      ->capture_default_str();
+}
+
+experiments::Methods build(const experiments::Context& ctx, const CommonArgs& a) {
+  experiments::MethodOptions o;
+  o.quiet = a.quiet;
+  o.clustering.clusters = a.clusters;
+  auto methods = experiments::build_methods(ctx, experiments::parse_methods(a.methods), o);
+  const fs::path out(a.out);
+  if (!methods.splocs.history.empty()) {
+    std::ostringstream s;
+    s << "iteration,data_term,sparsity_term,seconds\n";
+    for (std::size_t i = 0; i < methods.splocs.history.size(); ++i) {
+      const auto& h = methods.splocs.history[i];
+      s << i + 1 << "," << h.data << "," << h.sparsity << "," << h.seconds << "\n";
+    }
+    io::write_text_atomically(out / "splocs_energy.csv", s.str());
+  }
+  if (!methods.cpca.regions.empty()) {
+    const auto& cl = methods.cpca.clustering;
+    io::write_vtp(out / ("cpca_clusters_" + std::to_string(a.clusters) + ".vtp"), ctx.data.reference, {},
+                  {{"cluster", cl.labels}});
+    std::printf("clustered PCA: %d clusters, left/right symmetry %.3f (1 = symmetric)\n", cl.clusters,
+                cl.symmetry);
+  }
+  for (const auto& [what, s] : methods.seconds)
+    if (!a.quiet) std::fprintf(stderr, "[methods] %s: %.2f s\n", what.c_str(), s);
+  return methods;
+}
+
+// Fig. 6 (mean part D_GE from measurements, selected vs all) and Fig. 14 (measurement error in % of each
+// measurement's train range after reconstruction from the face's own measurements and blending).
+int run_measurements(const CommonArgs& a) {
+  io::ensure_writable_dir(a.out);
+  const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
+  const auto& m = ctx.file.model;
+  const auto& anth = ctx.file.anthropometry;
+  const Eigen::MatrixXd& Ft = ctx.F_train;
+  const Eigen::MatrixXd& Fv = ctx.F_validation;
+  const Eigen::MatrixXd Zt = anth.standardizer.apply(Ft);
+  std::vector<int> all;
+  for (int k = 0; k < static_cast<int>(Ft.rows()); ++k)
+    if (!anth.standardizer.constant[static_cast<std::size_t>(k)]) all.push_back(k);
+
+  std::ostringstream fig6;
+  fig6 << "part,measurements,train_mean_dge_mm,validation_mean_dge_mm\n";
+  std::array<mapping::PartMapping, parts::kNumParts> all_maps;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const auto pd = mapping::prediction_data(m, d, ctx.data, anth.standardizer, Ft, Fv);
+    for (int variant = 0; variant < 2; ++variant) {
+      const auto& set = variant == 0 ? anth.parts[d].measurements : all;
+      const auto e = select::prediction_errors(pd, set);
+      double tr = 0, va = 0;
+      for (std::size_t i = 0; i < e.size(); ++i) (i < ctx.data.train.size() ? tr : va) += e[i];
+      fig6 << parts::part_names()[d] << "," << (variant == 0 ? "selected" : "all") << ","
+           << tr / static_cast<double>(ctx.data.train.size()) << ","
+           << va / static_cast<double>(ctx.data.validation.size()) << "\n";
+    }
+    all_maps[d] = mapping::fit_mapping(Zt, m.scores[d].topRows(m.selected[d]), all);
+  }
+  io::write_text_atomically(fs::path(a.out) / "fig6_measurement_dge.csv", fig6.str());
+
+  // Fig. 14, over the union of the selected measurements.
+  const blend::Blender blender(m.reference, m.mask);
+  std::ostringstream fig14;
+  fig14 << "measurements,split,mean_error_percent_of_range\n";
+  for (int variant = 0; variant < 2; ++variant) {
+    for (int split = 0; split < 2; ++split) {
+      const auto& set = split == 0 ? ctx.data.train : ctx.data.validation;
+      const Eigen::MatrixXd& F = split == 0 ? Ft : Fv;
+      double sum = 0;
+      int count = 0;
+      for (std::size_t i = 0; i < set.size(); ++i) {
+        const Eigen::VectorXd z = anth.standardizer.apply(F.col(static_cast<Eigen::Index>(i)));
+        model::PartWeights b;
+        for (int d = 0; d < parts::kNumParts; ++d)
+          b[d] = (variant == 0 ? anth.parts[d] : all_maps[d]).predict(z);
+        const auto r = blender.blend(model::part_positions(m, b), ctx.file.blend);
+        const Eigen::VectorXd got = measure::measure_all(r.V, anth.landmarks);
+        for (int k : ctx.measurements) {
+          const double range = anth.standardizer.max(k) - anth.standardizer.min(k);
+          if (range <= 0) continue;
+          sum += 100.0 * std::abs(got(k) - F(k, static_cast<Eigen::Index>(i))) / range;
+          ++count;
+        }
+      }
+      fig14 << (variant == 0 ? "selected" : "all") << "," << (split == 0 ? "train" : "validation") << ","
+            << sum / std::max(1, count) << "\n";
+    }
+  }
+  io::write_text_atomically(fs::path(a.out) / "fig14_measurement_error.csv", fig14.str());
+  std::printf("%s%s", fig6.str().c_str(), fig14.str().c_str());
+  return 0;
+}
+
+struct RandomArgs : CommonArgs {
+  int count = 1000;
+  std::uint64_t seed = 1;
+};
+
+int run_random_edits(const RandomArgs& a) {
+  io::ensure_writable_dir(a.out);
+  const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
+  const auto methods = build(ctx, a);
+  experiments::RandomEditOptions o;
+  o.count = a.count;
+  o.seed = a.seed;
+  o.coupling = mapping::coupling_from_name(a.coupling);
+  o.threads = a.threads;
+  o.quiet = a.quiet;
+  const auto r = experiments::random_edits(ctx, methods, o);
+  io::write_text_atomically(fs::path(a.out) / "fig15_random_edits.csv", experiments::random_edits_csv(r));
+  const std::string summary = experiments::random_edits_summary_csv(r);
+  io::write_text_atomically(fs::path(a.out) / "fig15_random_edits_summary.csv", summary);
+  std::printf("%s", summary.c_str());
+  return 0;
+}
+
+struct LocalityArgs : CommonArgs {
+  std::vector<std::string> edits = {"LL=+5mm", "NB=+3mm", "BB=+6mm"};
+  int face = -1;
+  bool no_average = false;
+};
+
+std::string file_label(const std::string& edit) {
+  std::string s;
+  for (char ch : edit)
+    if (std::isalnum(static_cast<unsigned char>(ch)) || ch == '+' || ch == '-' || ch == '.') s += ch;
+  return s;
+}
+
+int run_locality(const LocalityArgs& a) {
+  io::ensure_writable_dir(a.out);
+  for (const auto& e : a.edits) (void)mapping::parse_change(e);  // bad edits fail before the work
+  const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
+  const auto methods = build(ctx, a);
+  experiments::LocalityOptions o;
+  o.face = a.face;
+  o.coupling = mapping::coupling_from_name(a.coupling);
+  o.average_over_all = !a.no_average;
+  o.threads = a.threads;
+  const auto r = experiments::locality(ctx, methods, a.edits, o);
+  const fs::path dir = fs::path(a.out) / "locality";
+  io::ensure_writable_dir(dir.string());
+  const auto& m = ctx.file.model;
+  for (std::size_t i = 0; i < r.rows.size(); ++i) {
+    std::vector<int> zone(r.zone[i].begin(), r.zone[i].end());
+    io::write_vtp(dir / (file_label(r.rows[i].edit) + "_" + r.rows[i].method + ".vtp"),
+                  mesh::Mesh{r.edited[i], m.reference.F}, {{"displacement_mm", r.displacement[i]}},
+                  {{"part", m.mask.labels}, {"target_zone", zone}});
+  }
+  const std::string csv = experiments::locality_csv(r);
+  io::write_text_atomically(fs::path(a.out) / "locality.csv", csv);
+  std::printf("validation face %d%s\n%s", r.face,
+              ctx.validation_files.empty()
+                  ? ""
+                  : (" (" + ctx.validation_files[static_cast<std::size_t>(r.face)] + ")").c_str(),
+              csv.c_str());
+  return 0;
+}
+
+struct NoseHeightArgs : CommonArgs {
+  double target = 0;
+};
+
+int run_nose_height(const NoseHeightArgs& a) {
+  io::ensure_writable_dir(a.out);
+  const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
+  const auto r = experiments::nose_height(ctx, a.target);
+  std::ostringstream s;
+  s << "stage,nose_height_mm\nmean face," << r.mean_value << "\ntarget," << r.target << "\nsynthesized,"
+    << r.synthesized << "\nblended," << r.blended << "\nsynthesized (calibrated)," << r.synthesized_calibrated
+    << "\nblended (calibrated)," << r.blended_calibrated << "\n";
+  io::write_text_atomically(fs::path(a.out) / "fig16_nose_height.csv", s.str());
+  std::printf("%s", s.str().c_str());
+  return 0;
+}
+
+}  // namespace
+
+void add_experiment_commands(CLI::App& app) {
+  auto* exp = app.add_subcommand("experiment", "Run an experiment of METHOD section 10");
+  exp->require_subcommand(1);
+
+  auto me = std::make_shared<CommonArgs>();
+  auto* c = exp->add_subcommand("measurements", "Fig. 6 and Fig. 14: selected vs all measurements (CSV)");
+  add_common(c, *me, false);
+  c->callback([me] { run_measurements(*me); });
+
+  auto re = std::make_shared<RandomArgs>();
+  c = exp->add_subcommand("random-edits", "Fig. 15: seeded random edits, prescribed vs achieved, per method");
+  add_common(c, *re, true);
+  c->add_option("--count", re->count, "Number of edits")->capture_default_str()->check(CLI::PositiveNumber);
+  c->add_option("--seed", re->seed, "Seed of the edit choices")->capture_default_str();
+  c->callback([re] { run_random_edits(*re); });
+
+  auto lo = std::make_shared<LocalityArgs>();
+  c = exp->add_subcommand("locality", "Fig. 9-12: displacement fields and locality scores per method");
+  add_common(c, *lo, true);
+  c->add_option("--edit", lo->edits, "Edit, e.g. LL=+5mm; repeatable")->capture_default_str();
+  c->add_option("--face", lo->face, "Validation face index (default: the one nearest the mean)");
+  c->add_flag("--no-average", lo->no_average, "Skip the score averaged over every selected measurement");
+  c->callback([lo] { run_locality(*lo); });
+
+  auto nh = std::make_shared<NoseHeightArgs>();
+  c = exp->add_subcommand("nose-height", "Fig. 16: an extreme nose-height edit, synthesised vs blended");
+  add_common(c, *nh, false);
+  c->add_option("--target", nh->target, "Target nose height in mm (default: the train maximum)");
+  c->callback([nh] { run_nose_height(*nh); });
+}
+
+}  // namespace partface::app
