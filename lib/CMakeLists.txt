@@ -34,6 +34,7 @@ add_library(partface_core
   src/baselines/face_model.cpp
   src/experiments/context.cpp
   src/experiments/comparison.cpp
+  src/experiments/tables.cpp
 )
 add_library(partface::core ALIAS partface_core)
 target_compile_features(partface_core PUBLIC cxx_std_17)

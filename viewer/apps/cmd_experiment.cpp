@@ -75,63 +75,10 @@ experiments::Methods build(const experiments::Context& ctx, const CommonArgs& a)
 int run_measurements(const CommonArgs& a) {
   io::ensure_writable_dir(a.out);
   const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
-  const auto& m = ctx.file.model;
-  const auto& anth = ctx.file.anthropometry;
-  const Eigen::MatrixXd& Ft = ctx.F_train;
-  const Eigen::MatrixXd& Fv = ctx.F_validation;
-  const Eigen::MatrixXd Zt = anth.standardizer.apply(Ft);
-  std::vector<int> all;
-  for (int k = 0; k < static_cast<int>(Ft.rows()); ++k)
-    if (!anth.standardizer.constant[static_cast<std::size_t>(k)]) all.push_back(k);
-
-  std::ostringstream fig6;
-  fig6 << "part,measurements,train_mean_dge_mm,validation_mean_dge_mm\n";
-  std::array<mapping::PartMapping, parts::kNumParts> all_maps;
-  for (int d = 0; d < parts::kNumParts; ++d) {
-    const auto pd = mapping::prediction_data(m, d, ctx.data, anth.standardizer, Ft, Fv);
-    for (int variant = 0; variant < 2; ++variant) {
-      const auto& set = variant == 0 ? anth.parts[d].measurements : all;
-      const auto e = select::prediction_errors(pd, set);
-      double tr = 0, va = 0;
-      for (std::size_t i = 0; i < e.size(); ++i) (i < ctx.data.train.size() ? tr : va) += e[i];
-      fig6 << parts::part_names()[d] << "," << (variant == 0 ? "selected" : "all") << ","
-           << tr / static_cast<double>(ctx.data.train.size()) << ","
-           << va / static_cast<double>(ctx.data.validation.size()) << "\n";
-    }
-    all_maps[d] = mapping::fit_mapping(Zt, m.scores[d].topRows(m.selected[d]), all);
-  }
-  io::write_text_atomically(fs::path(a.out) / "fig6_measurement_dge.csv", fig6.str());
-
-  // Fig. 14, over the union of the selected measurements.
-  const blend::Blender blender(m.reference, m.mask);
-  std::ostringstream fig14;
-  fig14 << "measurements,split,mean_error_percent_of_range\n";
-  for (int variant = 0; variant < 2; ++variant) {
-    for (int split = 0; split < 2; ++split) {
-      const auto& set = split == 0 ? ctx.data.train : ctx.data.validation;
-      const Eigen::MatrixXd& F = split == 0 ? Ft : Fv;
-      double sum = 0;
-      int count = 0;
-      for (std::size_t i = 0; i < set.size(); ++i) {
-        const Eigen::VectorXd z = anth.standardizer.apply(F.col(static_cast<Eigen::Index>(i)));
-        model::PartWeights b;
-        for (int d = 0; d < parts::kNumParts; ++d)
-          b[d] = (variant == 0 ? anth.parts[d] : all_maps[d]).predict(z);
-        const auto r = blender.blend(model::part_positions(m, b), ctx.file.blend);
-        const Eigen::VectorXd got = measure::measure_all(r.V, anth.landmarks);
-        for (int k : ctx.measurements) {
-          const double range = anth.standardizer.max(k) - anth.standardizer.min(k);
-          if (range <= 0) continue;
-          sum += 100.0 * std::abs(got(k) - F(k, static_cast<Eigen::Index>(i))) / range;
-          ++count;
-        }
-      }
-      fig14 << (variant == 0 ? "selected" : "all") << "," << (split == 0 ? "train" : "validation") << ","
-            << sum / std::max(1, count) << "\n";
-    }
-  }
-  io::write_text_atomically(fs::path(a.out) / "fig14_measurement_error.csv", fig14.str());
-  std::printf("%s%s", fig6.str().c_str(), fig14.str().c_str());
+  const auto r = experiments::measurement_experiment(ctx);
+  io::write_text_atomically(fs::path(a.out) / "fig6_measurement_dge.csv", r.fig6_csv);
+  io::write_text_atomically(fs::path(a.out) / "fig14_measurement_error.csv", r.fig14_csv);
+  std::printf("%s%s", r.fig6_csv.c_str(), r.fig14_csv.c_str());
   return 0;
 }
 

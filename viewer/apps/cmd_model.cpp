@@ -11,6 +11,7 @@
 #include "partface/core/error.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/core/random.hpp"
+#include "partface/experiments/tables.hpp"
 #include "partface/io/atomic_file.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/io/model_file.hpp"
@@ -40,67 +41,6 @@ fs::path cohort_path(const fs::path& out, const std::string& cohort, bool severa
 
 fs::path sibling(const fs::path& model, const std::string& suffix) {
   return model.parent_path() / (model.stem().string() + suffix);
-}
-
-std::string selection_csv(const select::SelectionResult& s) {
-  std::ostringstream o;
-  o << "step,part,error_mm,train_median_mm,validation_median_mm";
-  for (const auto& n : parts::part_names()) o << "," << n << "_error_mm";
-  for (const auto& n : parts::part_names()) o << "," << n << "_eigenvectors";
-  o << "\n";
-  for (const auto& st : s.steps) {
-    o << st.step << "," << (st.part < 0 ? "start" : parts::part_names()[st.part]) << ","
-      << fmt("%.6f", st.error) << "," << fmt("%.6f", st.train_median) << ","
-      << fmt("%.6f", st.validation_median);
-    for (double e : st.part_error) o << "," << fmt("%.6f", e);
-    for (int c : st.counts) o << "," << c;
-    o << "\n";
-  }
-  return o.str();
-}
-
-std::string table3_csv(const mapping::AnthropometricModel& a) {
-  std::ostringstream o;
-  o << "part,count,measurements\n";
-  for (int d = 0; d < parts::kNumParts; ++d) {
-    std::vector<std::string> names;
-    for (int m : a.parts[d].measurements)
-      names.push_back(measure::measurement_table()[static_cast<std::size_t>(m)].abbr);
-    std::sort(names.begin(), names.end());
-    o << parts::part_names()[d] << "," << names.size() << ",\"";
-    for (std::size_t k = 0; k < names.size(); ++k) o << (k ? " " : "") << names[k];
-    o << "\"\n";
-  }
-  return o.str();
-}
-
-std::string table3_markdown(const mapping::AnthropometricModel& a, const std::string& cohort) {
-  std::ostringstream o;
-  o << "Table 3 (" << cohort
-    << "): selected measurements per part\n\n| part | # | selected measures |\n|---|---|---|\n";
-  for (int d = 0; d < parts::kNumParts; ++d) {
-    std::vector<std::string> names;
-    for (int m : a.parts[d].measurements)
-      names.push_back(measure::measurement_table()[static_cast<std::size_t>(m)].abbr);
-    std::sort(names.begin(), names.end());
-    o << "| " << parts::part_names()[d] << " | " << names.size() << " | ";
-    for (std::size_t k = 0; k < names.size(); ++k) o << (k ? ", " : "") << names[k];
-    o << " |\n";
-  }
-  return o.str();
-}
-
-std::string measurement_trajectory_csv(const mapping::AnthropometricModel& a) {
-  std::ostringstream o;
-  o << "part,step,measurement,mean_dge_mm,dni,quality\n";
-  for (int d = 0; d < parts::kNumParts; ++d)
-    for (const auto& s : a.selection[d].trajectory)
-      o << parts::part_names()[d] << "," << s.step << ","
-        << (s.measurement < 0 ? std::string("start")
-                              : measure::measurement_table()[static_cast<std::size_t>(s.measurement)].abbr)
-        << "," << fmt("%.6f", s.mean_dge) << "," << fmt("%.4f", s.dni) << "," << fmt("%.4f", s.quality)
-        << "\n";
-  return o.str();
 }
 
 struct BuildArgs {
@@ -145,17 +85,15 @@ int run_build(const BuildArgs& a) {
     const fs::path out = cohort_path(a.out, c.cohort, cohorts.size() > 1);
     io::save_part_model(out, r.file);
     const auto& sel = r.file.selection;
-    std::ostringstream table;
-    table << "part,eigenvectors\n";
-    for (int d = 0; d < parts::kNumParts; ++d)
-      table << parts::part_names()[d] << "," << sel.counts[d] << "\n";
-    io::write_text_atomically(sibling(out, ".table1.csv"), table.str());
-    if (!sel.steps.empty()) io::write_text_atomically(sibling(out, ".selection.csv"), selection_csv(sel));
+    io::write_text_atomically(sibling(out, ".table1.csv"), experiments::table1_csv(sel.counts));
+    if (!sel.steps.empty())
+      io::write_text_atomically(sibling(out, ".selection.csv"), experiments::selection_csv(sel));
     const auto& anth = r.file.anthropometry;
     if (!anth.empty()) {
-      io::write_text_atomically(sibling(out, ".table3.csv"), table3_csv(anth));
-      io::write_text_atomically(sibling(out, ".table3.md"), table3_markdown(anth, c.cohort));
-      io::write_text_atomically(sibling(out, ".measurement_selection.csv"), measurement_trajectory_csv(anth));
+      io::write_text_atomically(sibling(out, ".table3.csv"), experiments::table3_csv(anth));
+      io::write_text_atomically(sibling(out, ".table3.md"), experiments::table3_markdown(anth, c.cohort));
+      io::write_text_atomically(sibling(out, ".measurement_selection.csv"),
+                                experiments::measurement_trajectory_csv(anth));
       std::printf("  Table 3 (measurements per part):");
       for (int d = 0; d < parts::kNumParts; ++d)
         std::printf(" %s %zu", parts::part_names()[d].c_str(), anth.parts[d].measurements.size());
@@ -230,38 +168,7 @@ struct ConvergenceArgs {
 
 int run_convergence(const ConvergenceArgs& a) {
   const io::PartModelFile f = io::load_part_model(a.model);
-  const auto& m = f.model;
-  const blend::Blender blender(m.reference, m.mask);
-  SplitMix64 rng(a.seed);
-  std::ostringstream o;
-  o << "mesh,iteration,rotation_change,dge_mm,stop_rule\n";
-  for (int k = 0; k < a.meshes; ++k) {
-    // From the mean parts, one random eigenvector per part (among the first 10) set to a random value in
-    // [-2, 2] standard deviations (METHOD §10, Fig. 3 and 5).
-    model::PartWeights b;
-    for (int d = 0; d < parts::kNumParts; ++d) {
-      const int kd = m.parts[d].num_components();
-      b[d] = Eigen::VectorXd::Zero(std::min(kd, 10));
-      if (kd == 0) continue;
-      const int j = static_cast<int>(rng.next() % static_cast<std::uint64_t>(b[d].size()));
-      b[d](j) = (4.0 * rng.uniform01() - 2.0) * std::sqrt(m.parts[d].variance(j));
-    }
-    const auto X = model::part_positions(m, b);
-    mesh::Vertices truth = X[static_cast<int>(parts::Part::mask)];
-    for (int v = 0; v < m.reference.num_vertices(); ++v) truth.row(v) = X[m.mask.labels[v]].row(v);
-    blend::BlendOptions opt;
-    opt.max_iterations = a.iterations;
-    opt.tolerance = -1.0;  // run every iteration to draw the curve; the stop rule is marked
-    const auto r = blender.blend(X, opt, &truth);
-    bool fired = false;
-    for (std::size_t it = 0; it < r.iterations.size(); ++it) {
-      const bool now = !fired && r.iterations[it].rotation_change < f.blend.tolerance;
-      fired |= now;
-      o << k + 1 << "," << it + 1 << "," << fmt("%.6g", r.iterations[it].rotation_change) << ","
-        << fmt("%.6f", r.iterations[it].dge) << "," << (now ? 1 : 0) << "\n";
-    }
-  }
-  io::write_text_atomically(a.out, o.str());
+  io::write_text_atomically(a.out, experiments::blend_convergence_csv(f, a.meshes, a.iterations, a.seed));
   std::printf("wrote %s (%d meshes x %d iterations)\n", a.out.c_str(), a.meshes, a.iterations);
   return 0;
 }

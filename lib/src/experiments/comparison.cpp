@@ -10,6 +10,7 @@
 #include "partface/core/progress.hpp"
 #include "partface/core/random.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/select/measurement_selection.hpp"
 
 namespace partface::experiments {
 namespace {
@@ -231,6 +232,66 @@ std::string locality_csv(const LocalityResult& r) {
   for (const auto& [method, score] : r.mean_locality)
     s << "every selected (+1 sd)," << method << ",,,,,," << score << "\n";
   return s.str();
+}
+
+MeasurementExperiment measurement_experiment(const Context& c) {
+  MeasurementExperiment out;
+  const auto& m = c.file.model;
+  const auto& anth = c.file.anthropometry;
+  const Eigen::MatrixXd& Ft = c.F_train;
+  const Eigen::MatrixXd& Fv = c.F_validation;
+  const Eigen::MatrixXd Zt = anth.standardizer.apply(Ft);
+  std::vector<int> all;
+  for (int k = 0; k < static_cast<int>(Ft.rows()); ++k)
+    if (!anth.standardizer.constant[static_cast<std::size_t>(k)]) all.push_back(k);
+
+  std::ostringstream fig6;
+  fig6 << "part,measurements,train_mean_dge_mm,validation_mean_dge_mm\n";
+  std::array<mapping::PartMapping, parts::kNumParts> all_maps;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const auto pd = mapping::prediction_data(m, d, c.data, anth.standardizer, Ft, Fv);
+    for (int variant = 0; variant < 2; ++variant) {
+      const auto& set = variant == 0 ? anth.parts[d].measurements : all;
+      const auto e = select::prediction_errors(pd, set);
+      double tr = 0, va = 0;
+      for (std::size_t i = 0; i < e.size(); ++i) (i < c.data.train.size() ? tr : va) += e[i];
+      fig6 << parts::part_names()[d] << "," << (variant == 0 ? "selected" : "all") << ","
+           << tr / static_cast<double>(c.data.train.size()) << ","
+           << va / static_cast<double>(c.data.validation.size()) << "\n";
+    }
+    all_maps[d] = mapping::fit_mapping(Zt, m.scores[d].topRows(m.selected[d]), all);
+  }
+  // Fig. 14, over the union of the selected measurements.
+  const blend::Blender blender(m.reference, m.mask);
+  std::ostringstream fig14;
+  fig14 << "measurements,split,mean_error_percent_of_range\n";
+  for (int variant = 0; variant < 2; ++variant) {
+    for (int split = 0; split < 2; ++split) {
+      const auto& set = split == 0 ? c.data.train : c.data.validation;
+      const Eigen::MatrixXd& F = split == 0 ? Ft : Fv;
+      double sum = 0;
+      int count = 0;
+      for (std::size_t i = 0; i < set.size(); ++i) {
+        const Eigen::VectorXd z = anth.standardizer.apply(F.col(static_cast<Eigen::Index>(i)));
+        model::PartWeights b;
+        for (int d = 0; d < parts::kNumParts; ++d)
+          b[d] = (variant == 0 ? anth.parts[d] : all_maps[d]).predict(z);
+        const auto r = blender.blend(model::part_positions(m, b), c.file.blend);
+        const Eigen::VectorXd got = measure::measure_all(r.V, anth.landmarks);
+        for (int k : c.measurements) {
+          const double range = anth.standardizer.max(k) - anth.standardizer.min(k);
+          if (range <= 0) continue;
+          sum += 100.0 * std::abs(got(k) - F(k, static_cast<Eigen::Index>(i))) / range;
+          ++count;
+        }
+      }
+      fig14 << (variant == 0 ? "selected" : "all") << "," << (split == 0 ? "train" : "validation") << ","
+            << sum / std::max(1, count) << "\n";
+    }
+  }
+  out.fig6_csv = fig6.str();
+  out.fig14_csv = fig14.str();
+  return out;
 }
 
 NoseHeightResult nose_height(const Context& c, double target) {

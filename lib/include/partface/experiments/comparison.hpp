@@ -74,6 +74,15 @@ LocalityResult locality(const Context& context, const Methods& methods, const st
 std::string locality_csv(const LocalityResult& r);
 int nearest_mean_validation_face(const Context& context);
 
+// ---- Fig. 6 and Fig. 14: selected vs all measurements ----
+// Fig. 6: mean part D_GE when each part is predicted from measurements (no blending), train and validation.
+// Fig. 14: measurement error in % of each measurement's train range after reconstructing every face from its
+// own measurements through the mapping and blending, over the union of the selected measurements.
+struct MeasurementExperiment {
+  std::string fig6_csv, fig14_csv;
+};
+MeasurementExperiment measurement_experiment(const Context& context);
+
 // ---- Fig. 16: an extreme nose-height edit on the mean face (ours, local) ----
 struct NoseHeightResult {
   double mean_value = 0, target = 0;    // NH of the mean face (its model fit) and the target (mm)

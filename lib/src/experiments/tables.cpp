@@ -1,0 +1,126 @@
+#include "partface/experiments/tables.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "partface/core/random.hpp"
+#include "partface/measure/measurements.hpp"
+
+namespace partface::experiments {
+namespace {
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+}  // namespace
+
+std::string selection_csv(const select::SelectionResult& s) {
+  std::ostringstream o;
+  o << "step,part,error_mm,train_median_mm,validation_median_mm";
+  for (const auto& n : parts::part_names()) o << "," << n << "_error_mm";
+  for (const auto& n : parts::part_names()) o << "," << n << "_eigenvectors";
+  o << "\n";
+  for (const auto& st : s.steps) {
+    o << st.step << "," << (st.part < 0 ? "start" : parts::part_names()[st.part]) << ","
+      << fmt("%.6f", st.error) << "," << fmt("%.6f", st.train_median) << ","
+      << fmt("%.6f", st.validation_median);
+    for (double e : st.part_error) o << "," << fmt("%.6f", e);
+    for (int c : st.counts) o << "," << c;
+    o << "\n";
+  }
+  return o.str();
+}
+
+std::string table3_csv(const mapping::AnthropometricModel& a) {
+  std::ostringstream o;
+  o << "part,count,measurements\n";
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    std::vector<std::string> names;
+    for (int m : a.parts[d].measurements)
+      names.push_back(measure::measurement_table()[static_cast<std::size_t>(m)].abbr);
+    std::sort(names.begin(), names.end());
+    o << parts::part_names()[d] << "," << names.size() << ",\"";
+    for (std::size_t k = 0; k < names.size(); ++k) o << (k ? " " : "") << names[k];
+    o << "\"\n";
+  }
+  return o.str();
+}
+
+std::string table3_markdown(const mapping::AnthropometricModel& a, const std::string& cohort) {
+  std::ostringstream o;
+  o << "Table 3 (" << cohort
+    << "): selected measurements per part\n\n| part | # | selected measures |\n|---|---|---|\n";
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    std::vector<std::string> names;
+    for (int m : a.parts[d].measurements)
+      names.push_back(measure::measurement_table()[static_cast<std::size_t>(m)].abbr);
+    std::sort(names.begin(), names.end());
+    o << "| " << parts::part_names()[d] << " | " << names.size() << " | ";
+    for (std::size_t k = 0; k < names.size(); ++k) o << (k ? ", " : "") << names[k];
+    o << " |\n";
+  }
+  return o.str();
+}
+
+std::string measurement_trajectory_csv(const mapping::AnthropometricModel& a) {
+  std::ostringstream o;
+  o << "part,step,measurement,mean_dge_mm,dni,quality\n";
+  for (int d = 0; d < parts::kNumParts; ++d)
+    for (const auto& s : a.selection[d].trajectory)
+      o << parts::part_names()[d] << "," << s.step << ","
+        << (s.measurement < 0 ? std::string("start")
+                              : measure::measurement_table()[static_cast<std::size_t>(s.measurement)].abbr)
+        << "," << fmt("%.6f", s.mean_dge) << "," << fmt("%.4f", s.dni) << "," << fmt("%.4f", s.quality)
+        << "\n";
+  return o.str();
+}
+
+std::string table1_csv(const std::array<int, parts::kNumParts>& counts) {
+  std::ostringstream table;
+  table << "part,eigenvectors\n";
+  for (int d = 0; d < parts::kNumParts; ++d) table << parts::part_names()[d] << "," << counts[d] << "\n";
+  return table.str();
+}
+
+std::string blend_convergence_csv(const io::PartModelFile& f, int meshes, int iterations,
+                                  std::uint64_t seed) {
+  const auto& m = f.model;
+  const blend::Blender blender(m.reference, m.mask);
+  SplitMix64 rng(seed);
+  std::ostringstream o;
+  o << "mesh,iteration,rotation_change,dge_mm,stop_rule\n";
+  for (int k = 0; k < meshes; ++k) {
+    // From the mean parts, one random eigenvector per part (among the first 10) set to a random value in
+    // [-2, 2] standard deviations (METHOD §10, Fig. 3 and 5).
+    model::PartWeights b;
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      const int kd = m.parts[d].num_components();
+      b[d] = Eigen::VectorXd::Zero(std::min(kd, 10));
+      if (kd == 0) continue;
+      const int j = static_cast<int>(rng.next() % static_cast<std::uint64_t>(b[d].size()));
+      b[d](j) = (4.0 * rng.uniform01() - 2.0) * std::sqrt(m.parts[d].variance(j));
+    }
+    const auto X = model::part_positions(m, b);
+    mesh::Vertices truth = X[static_cast<int>(parts::Part::mask)];
+    for (int v = 0; v < m.reference.num_vertices(); ++v) truth.row(v) = X[m.mask.labels[v]].row(v);
+    blend::BlendOptions opt;
+    opt.max_iterations = iterations;
+    opt.tolerance = -1.0;  // run every iteration to draw the curve; the stop rule is marked
+    const auto r = blender.blend(X, opt, &truth);
+    bool fired = false;
+    for (std::size_t it = 0; it < r.iterations.size(); ++it) {
+      const bool now = !fired && r.iterations[it].rotation_change < f.blend.tolerance;
+      fired |= now;
+      o << k + 1 << "," << it + 1 << "," << fmt("%.6g", r.iterations[it].rotation_change) << ","
+        << fmt("%.6f", r.iterations[it].dge) << "," << (now ? 1 : 0) << "\n";
+    }
+  }
+  return o.str();
+}
+
+}  // namespace partface::experiments
