@@ -22,7 +22,8 @@ if(PARTFACE_BUILD_VIEWER)
   find_package(MPI COMPONENTS C)  # Debian's VTK 9.1 config needs MPI found first
   find_package(VTK 9.1 REQUIRED COMPONENTS
     CommonCore CommonDataModel FiltersCore FiltersSources IOImage IOXML
-    RenderingCore RenderingOpenGL2 RenderingFreeType RenderingAnnotation InteractionStyle)
+    RenderingCore RenderingOpenGL2 RenderingFreeType RenderingAnnotation InteractionStyle
+    InteractionWidgets ChartsCore ViewsContext2D RenderingContext2D RenderingContextOpenGL2)
   find_package(CLI11 REQUIRED)
   add_subdirectory(viewer)
 endif()

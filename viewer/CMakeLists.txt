@@ -3,6 +3,8 @@
 add_library(partface_viewer
   src/scene.cpp
   src/part_figure.cpp
+  src/heatmap.cpp
+  src/figure.cpp
 )
 add_library(partface::viewer ALIAS partface_viewer)
 target_include_directories(partface_viewer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -17,6 +19,7 @@ add_executable(partface
   apps/cmd_model.cpp
   apps/cmd_edit.cpp
   apps/cmd_experiment.cpp
+  apps/cmd_figure.cpp
 )
 target_link_libraries(partface PRIVATE partface::viewer CLI11::CLI11)
 target_compile_options(partface PRIVATE -Wall -Wextra)

@@ -6,15 +6,40 @@
 #include <optional>
 #include <string>
 
+#include "partface/experiments/comparison.hpp"
 #include "partface/mesh/mesh.hpp"
+#include "partface/viewer/heatmap.hpp"
 
 namespace partface::app {
 
-void add_data_commands(CLI::App& app);      // check, sample-ict
-void add_annotate_commands(CLI::App& app);  // measure, make-landmarks, make-mask, render-parts
-void add_model_commands(CLI::App& app);     // build, reconstruct, blend-convergence, export-modes
-void add_edit_commands(CLI::App& app);      // edit
+void add_data_commands(CLI::App& app);        // check, sample-ict
+void add_annotate_commands(CLI::App& app);    // measure, make-landmarks, make-mask, render-parts
+void add_model_commands(CLI::App& app);       // build, reconstruct, blend-convergence, export-modes
+void add_edit_commands(CLI::App& app);        // edit
 void add_experiment_commands(CLI::App& app);  // experiment measurements, random-edits, locality, nose-height
+
+void add_figure_commands(CLI::App& app);  // figure [--state], figure locality
+void add_report_commands(CLI::App& app);  // report
+
+// The locality comparison figure (shared by `figure locality` and `report`).
+struct LocalityFigureOptions {
+  std::string edit = "LL=+5mm", view = "front", out = "fig.png";
+  int face = -1, width = 2400, height = 620;
+  mapping::Coupling coupling = mapping::Coupling::dependent;
+  viewer::ColorMap colormap = viewer::ColorMap::paper;
+  std::optional<viewer::ColorRange> range;  // default: 0 to the largest displacement over the methods
+  bool with_faces = false;
+};
+struct LocalityFigure {
+  std::filesystem::path png, state_file;
+  int face = 0;
+  viewer::ColorRange range;
+  std::vector<experiments::LocalityRow> rows;
+};
+LocalityFigure write_locality_figure(const experiments::Context& context, const experiments::Methods& methods,
+                                     const LocalityFigureOptions& options);
+std::pair<int, int> parse_size(const std::string& text);  // "1800x640"
+viewer::ColorRange parse_range(const std::string& text);  // "0,8.5" (locked)
 
 // A file of the project's own data (scans/...): as given when it exists relative to the working directory,
 // else in the source tree.

@@ -84,6 +84,18 @@ Coupling coupling_from_name(const std::string& name) {
   throw Error("unknown coupling '" + name + "' (use dependent, hold or correlated)");
 }
 
+std::string coupling_name(Coupling c) {
+  switch (c) {
+    case Coupling::dependent:
+      return "dependent";
+    case Coupling::hold:
+      return "hold";
+    case Coupling::correlated:
+      break;
+  }
+  return "correlated";
+}
+
 bool share_landmarks(int a, int b, const measure::Landmarks& lm) {
   auto va = measure::measurement_vertices(a, lm), vb = measure::measurement_vertices(b, lm);
   std::sort(va.begin(), va.end());

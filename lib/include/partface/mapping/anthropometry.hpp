@@ -122,6 +122,7 @@ CalibratedEdit calibrate_edit(const model::PartModel& model, const Anthropometri
 
 // Coupling from its name: "dependent", "hold" or "correlated" (throws on anything else).
 Coupling coupling_from_name(const std::string& name);
+std::string coupling_name(Coupling coupling);
 
 // True when measurements a and b depend on a common landmark vertex.
 bool share_landmarks(int a, int b, const measure::Landmarks& landmarks);

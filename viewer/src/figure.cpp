@@ -1,0 +1,206 @@
+#include "partface/viewer/figure.hpp"
+
+#include <vtkCellArray.h>
+#include <vtkDataArray.h>
+#include <vtkPointData.h>
+#include <vtkProperty.h>
+#include <vtkRenderer.h>
+#include <vtkXMLPolyDataReader.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "partface/core/error.hpp"
+#include "partface/io/atomic_file.hpp"
+#include "partface/mesh/io.hpp"
+#include "partface/parts/mask.hpp"
+
+namespace partface::viewer {
+namespace fs = std::filesystem;
+
+nlohmann::json figure_to_json(const FigureState& s) {
+  nlohmann::json panels = nlohmann::json::array();
+  for (const auto& p : s.panels)
+    panels.push_back({{"title", p.title},
+                      {"subtitle", p.subtitle},
+                      {"mesh", p.mesh},
+                      {"field", p.field},
+                      {"labels", p.labels}});
+  return {{"format", "partface-figure"},
+          {"version", kFigureStateVersion},
+          {"title", s.title},
+          {"size", {s.width, s.height}},
+          {"columns", s.columns},
+          {"colormap", color_map_name(s.colormap)},
+          {"range", range_to_json(s.range)},
+          {"unit", s.unit},
+          {"camera", s.camera},
+          {"transparent", s.transparent},
+          {"outlines", s.outlines},
+          {"panels", panels}};
+}
+
+FigureState figure_from_json(const nlohmann::json& j) {
+  if (!j.is_object() || j.value("format", "") != "partface-figure")
+    throw Error("not a partface figure state (\"format\": \"partface-figure\" missing)");
+  if (!j.contains("version") || !j["version"].is_number_integer() ||
+      j["version"].get<int>() != kFigureStateVersion)
+    throw Error("figure state version " +
+                (j.contains("version") ? j["version"].dump() : std::string("missing")) +
+                " is not supported (this build reads version " + std::to_string(kFigureStateVersion) + ")");
+  FigureState s;
+  try {
+    s.title = j.value("title", "");
+    if (j.contains("size")) {
+      s.width = j["size"].at(0).get<int>();
+      s.height = j["size"].at(1).get<int>();
+    }
+    s.columns = j.value("columns", 0);
+    s.colormap = color_map_from_name(j.value("colormap", "paper"));
+    s.range = range_from_json(j.at("range"));
+    s.unit = j.value("unit", s.unit);
+    if (j.contains("camera")) s.camera = j["camera"];
+    s.transparent = j.value("transparent", false);
+    s.outlines = j.value("outlines", true);
+    for (const auto& p : j.at("panels")) {
+      FigurePanel fp;
+      fp.title = p.value("title", "");
+      fp.subtitle = p.value("subtitle", "");
+      fp.mesh = p.at("mesh").get<std::string>();
+      fp.field = p.value("field", "");
+      fp.labels = p.value("labels", "part");
+      s.panels.push_back(fp);
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(std::string("malformed figure state: ") + e.what());
+  }
+  if (s.panels.empty()) throw Error("figure state has no panels");
+  if (s.width <= 0 || s.height <= 0) throw Error("figure size must be positive");
+  return s;
+}
+
+FigureState read_figure_state(const fs::path& file) {
+  const std::string text = io::read_text(file);
+  try {
+    return figure_from_json(nlohmann::json::parse(text));
+  } catch (const nlohmann::json::parse_error& e) {
+    throw file_error(file.string(), std::string("not JSON (") + e.what() + ")");
+  } catch (const Error& e) {
+    throw file_error(file.string(), e.what());
+  }
+}
+
+void write_figure_state(const fs::path& file, const FigureState& s) {
+  io::write_text_atomically(file, figure_to_json(s).dump(2) + "\n");
+}
+
+LoadedMesh load_mesh_with_fields(const fs::path& file) {
+  LoadedMesh out;
+  if (file.extension() != ".vtp") {
+    out.mesh = mesh::read_mesh(file);
+    return out;
+  }
+  if (!fs::exists(file)) throw file_error(file.string(), "file not found");
+  auto reader = vtkSmartPointer<vtkXMLPolyDataReader>::New();
+  reader->SetFileName(file.c_str());
+  reader->Update();
+  vtkPolyData* pd = reader->GetOutput();
+  if (reader->GetErrorCode() != 0 || !pd || pd->GetNumberOfPoints() == 0)
+    throw file_error(file.string(), "not a readable VTK PolyData file");
+  out.mesh.V.resize(pd->GetNumberOfPoints(), 3);
+  for (vtkIdType i = 0; i < pd->GetNumberOfPoints(); ++i) {
+    double p[3];
+    pd->GetPoint(i, p);
+    out.mesh.V.row(i) << p[0], p[1], p[2];
+  }
+  vtkCellArray* polys = pd->GetPolys();
+  polys->InitTraversal();
+  vtkIdType n;
+  const vtkIdType* ids;
+  while (polys->GetNextCell(n, ids)) {
+    std::vector<int> f;
+    for (vtkIdType k = 0; k < n; ++k) f.push_back(static_cast<int>(ids[k]));
+    out.mesh.F.push_back(f);
+  }
+  vtkPointData* data = pd->GetPointData();
+  for (int a = 0; a < data->GetNumberOfArrays(); ++a) {
+    vtkDataArray* arr = data->GetArray(a);
+    if (!arr || arr->GetNumberOfComponents() != 1 || !arr->GetName()) continue;
+    Eigen::VectorXd v(arr->GetNumberOfTuples());
+    for (vtkIdType i = 0; i < arr->GetNumberOfTuples(); ++i) v(i) = arr->GetTuple1(i);
+    out.scalars.emplace_back(arr->GetName(), v);
+  }
+  return out;
+}
+
+void render_figure(const FigureState& s, const fs::path& base, const fs::path& png) {
+  const int n = static_cast<int>(s.panels.size());
+  const int columns = s.columns > 0 ? std::min(s.columns, n) : n;
+  const int rows = (n + columns - 1) / columns;
+  const double bar_h = 0.13, title_h = s.title.empty() ? 0.0 : 0.07;
+  const double cell_w = 1.0 / columns, cell_h = (1.0 - bar_h - title_h) / rows;
+  std::vector<Panel> panels;
+  std::vector<MeshView> views;   // kept alive until rendered
+  nlohmann::json shared_camera;  // the first panel's camera, applied to every panel
+  for (int i = 0; i < n; ++i) {
+    const auto& p = s.panels[static_cast<std::size_t>(i)];
+    const fs::path file = fs::path(p.mesh).is_absolute() ? fs::path(p.mesh) : base / p.mesh;
+    const LoadedMesh lm = load_mesh_with_fields(file);
+    MeshView view = make_mesh_view(lm.mesh);
+    const Eigen::VectorXd* field = nullptr;
+    const Eigen::VectorXd* labels = nullptr;
+    for (const auto& [name, v] : lm.scalars) {
+      if (name == p.field) field = &v;
+      if (name == p.labels) labels = &v;
+    }
+    if (!p.field.empty()) {
+      if (!field) throw file_error(file.string(), "has no point array '" + p.field + "'");
+      set_scalar_field(view, *field, s.colormap, s.range);
+    } else {
+      view.actor->GetProperty()->SetColor(0.85, 0.82, 0.78);
+    }
+    Panel panel;
+    panel.renderer = vtkSmartPointer<vtkRenderer>::New();
+    panel.renderer->SetBackground(1, 1, 1);
+    panel.renderer->AddActor(view.actor);
+    if (s.outlines && labels) {
+      std::vector<int> lab(static_cast<std::size_t>(labels->size()));
+      for (Eigen::Index v = 0; v < labels->size(); ++v)
+        lab[static_cast<std::size_t>(v)] = static_cast<int>(std::lround((*labels)(v)));
+      panel.renderer->AddActor(make_outline_actor(lm.mesh, lab, static_cast<int>(parts::Part::mask),
+                                                  Eigen::Vector3d(0.15, 0.15, 0.15)));
+    }
+    if (i == 0) {
+      apply_camera(panel.renderer, s.camera);
+      shared_camera = camera_to_json(panel.renderer);
+    } else {
+      apply_camera(panel.renderer, shared_camera);
+    }
+    const int r = i / columns, c = i % columns;
+    const double y1 = 1.0 - title_h - r * cell_h;
+    panel.viewport = {c * cell_w, y1 - cell_h, (c + 1) * cell_w, y1};
+    // Title above the head, the score line under it, so neither covers the surface.
+    add_text(panel.renderer, p.title, 0.03, 0.93, 18);
+    if (!p.subtitle.empty())
+      add_text(panel.renderer, p.subtitle, 0.03, 0.015, 14, Eigen::Vector3d(0.25, 0.25, 0.25));
+    panels.push_back(panel);
+    views.push_back(std::move(view));
+  }
+  Panel bar;
+  bar.renderer = vtkSmartPointer<vtkRenderer>::New();
+  bar.renderer->SetBackground(1, 1, 1);
+  bar.renderer->AddActor2D(make_scalar_bar(s.colormap, s.range, s.unit));
+  bar.viewport = {0.0, 0.0, 1.0, bar_h};
+  panels.push_back(bar);
+  if (!s.title.empty()) {
+    Panel t;
+    t.renderer = vtkSmartPointer<vtkRenderer>::New();
+    t.renderer->SetBackground(1, 1, 1);
+    add_text(t.renderer, s.title, 0.01, 0.25, 20);
+    t.viewport = {0.0, 1.0 - title_h, 1.0, 1.0};
+    panels.push_back(t);
+  }
+  render_png(panels, s.width, s.height, png, s.transparent);
+}
+
+}  // namespace partface::viewer
