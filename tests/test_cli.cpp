@@ -167,3 +167,64 @@ TEST(Cli, UnknownSubcommandOrOptionIsAUsageError) {
   EXPECT_NE(r.code, 0);
   EXPECT_EQ(run("check").code != 0, true);
 }
+
+// The main job on a small dataset: every image the page links exists and is a PNG, and headless Chromium
+// loads the page with every image decoded (natural width > 0) and every table present.
+TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const auto data = tmp / "data";
+  ASSERT_EQ(
+      run("sample-ict -q --ict " + dir.string() + " --train 14 --validation 3 --out " + data.string()).code,
+      0);
+  const auto out = tmp / "report";
+  const CmdResult r = run("report --quiet --manifest " + (data / "manifest.csv").string() + " --out " +
+                          out.string() + " --count 30 --splocs-components 6 --clusters 5");
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (int s = 1; s <= 9; ++s)
+    EXPECT_NE(r.out.find("[report " + std::to_string(s) + "/9]"), std::string::npos) << r.out;
+  ASSERT_TRUE(fs::exists(out / "index.html"));
+  ASSERT_TRUE(fs::exists(out / "index.md"));
+  const std::string html = test::read_text(out / "index.html");
+  // Every <img src="..."> exists and starts with the PNG signature.
+  std::size_t pos = 0;
+  int images = 0;
+  while ((pos = html.find("<img src=\"", pos)) != std::string::npos) {
+    pos += 10;
+    const std::string src = html.substr(pos, html.find('"', pos) - pos);
+    const std::string bytes = test::read_text(out / src);
+    EXPECT_EQ(bytes.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << src;
+    ++images;
+  }
+  EXPECT_GE(images, 10);
+  const int tables = static_cast<int>([&] {
+    int n = 0;
+    for (std::size_t p = 0; (p = html.find("<table>", p)) != std::string::npos; ++p) ++n;
+    return n;
+  }());
+  EXPECT_GE(tables, 8);
+  // Headless Chromium: a copy of the page with a probe that records what the browser decoded.
+  std::string probe = html;
+  probe.insert(probe.rfind("</body>"),
+               "<script>window.addEventListener('load',function(){var im=document.images,ok=0;"
+               "for(var i=0;i<im.length;i++){if(im[i].complete&&im[i].naturalWidth>0)ok++;}"
+               "var d=document.createElement('div');d.id='probe';d.setAttribute('data-images',im.length);"
+               "d.setAttribute('data-loaded',ok);d.setAttribute('data-tables',"
+               "document.getElementsByTagName('table').length);document.body.appendChild(d);});</script>");
+  test::write_text(out / "probe.html", probe);
+  if (std::system("command -v chromium >/dev/null 2>&1") != 0) GTEST_SKIP() << "chromium not installed";
+  const std::string cmd =
+      "timeout 120 chromium --headless --no-sandbox --disable-gpu --allow-file-access-from-files "
+      "--virtual-time-budget=10000 --dump-dom 'file://" +
+      (out / "probe.html").string() + "' 2>/dev/null";
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  std::string dom;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), pipe)) dom += buf.data();
+  ::pclose(pipe);
+  const std::string expect = "<div id=\"probe\" data-images=\"" + std::to_string(images) +
+                             "\" data-loaded=\"" + std::to_string(images) + "\" data-tables=\"" +
+                             std::to_string(tables) + "\">";
+  EXPECT_NE(dom.find(expect), std::string::npos) << "expected " << expect << " in the DOM:\n"
+                                                 << dom.substr(0, 400);
+}

@@ -3,11 +3,19 @@
 
 #include <vtkImageData.h>
 #include <vtkPNGReader.h>
+#include <vtkProperty.h>
+#include <vtkRenderer.h>
 #include <vtkSmartPointer.h>
 
+#include <algorithm>
+
+#include "partface/core/error.hpp"
 #include "partface/data/ict.hpp"
+#include "partface/io/vtp.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/parts/mask.hpp"
+#include "partface/viewer/figure.hpp"
+#include "partface/viewer/heatmap.hpp"
 #include "partface/viewer/part_figure.hpp"
 #include "support/test_support.hpp"
 
@@ -53,7 +61,148 @@ int count_like(const Image& img, const Eigen::Vector3d& c, int x0, int x1, int y
   return n;
 }
 
+bool is_red(const Eigen::Vector3d& p) {
+  return p(0) > 0.55 && p(1) < 0.3 * p(0) && p(2) < 0.3 * p(0);
+}
+
+// One front view of `m` coloured per vertex, lighting off (flat colours: the image is the colour field).
+void render_flat(const mesh::Mesh& m, const Eigen::MatrixXd& rgb, const std::filesystem::path& png) {
+  viewer::MeshView view = viewer::make_mesh_view(m);
+  viewer::set_vertex_colors(view, rgb);
+  view.actor->GetProperty()->SetAmbient(1.0);
+  view.actor->GetProperty()->SetDiffuse(0.0);
+  view.actor->GetProperty()->SetSpecular(0.0);
+  viewer::Panel p;
+  p.renderer = vtkSmartPointer<vtkRenderer>::New();
+  p.renderer->SetBackground(1, 1, 1);
+  p.renderer->AddActor(view.actor);
+  viewer::set_camera(p.renderer, viewer::CameraView::front, 1.3);
+  viewer::render_png({p}, 400, 400, png);
+}
+
 }  // namespace
+
+TEST(HeatMap, AFieldOnTheNoseIsRedOnlyWhereTheNoseIs) {
+  PARTFACE_REQUIRE_ICT(dir);
+  const mesh::Mesh neutral = data::load_ict_neutral(dir);
+  const auto mask = parts::read_mask(test::source_dir() / "scans/ict/mask.json", neutral);
+  Eigen::VectorXd field = Eigen::VectorXd::Zero(neutral.num_vertices());
+  Eigen::MatrixXd nose_rgb = Eigen::MatrixXd::Zero(neutral.num_vertices(), 3);
+  for (int v = 0; v < neutral.num_vertices(); ++v)
+    if (mask.labels[static_cast<std::size_t>(v)] == static_cast<int>(parts::Part::nose)) {
+      field(v) = 5.0;
+      nose_rgb.row(v) << 0, 1, 0;
+    }
+  TempDir tmp;
+  viewer::ColorRange range;
+  range.max = 5.0;
+  render_flat(neutral, viewer::field_colors(field, viewer::ColorMap::paper, range), tmp / "heat.png");
+  render_flat(neutral, nose_rgb, tmp / "nose.png");  // where the nose is on screen, same camera
+  const Image heat = read_png(tmp / "heat.png"), nose = read_png(tmp / "nose.png");
+  int red_on_nose = 0, red_elsewhere = 0, nose_pixels = 0;
+  for (int y = 0; y < heat.h; ++y)
+    for (int x = 0; x < heat.w; ++x) {
+      // The nose's screen region, grown by 2 pixels for the anti-aliased rim.
+      bool in_nose = false;
+      for (int dy = -2; dy <= 2 && !in_nose; ++dy)
+        for (int dx = -2; dx <= 2 && !in_nose; ++dx) {
+          const int xx = std::clamp(x + dx, 0, heat.w - 1), yy = std::clamp(y + dy, 0, heat.h - 1);
+          const auto q = nose.at(xx, yy);
+          in_nose = q(1) > 0.5 && q(0) < 0.3 && q(2) < 0.3;
+        }
+      nose_pixels += in_nose;
+      if (is_red(heat.at(x, y))) (in_nose ? red_on_nose : red_elsewhere) += 1;
+    }
+  EXPECT_GT(nose_pixels, 500);
+  EXPECT_GT(red_on_nose, nose_pixels / 3) << "the nose should be red";
+  EXPECT_EQ(red_elsewhere, 0) << "red outside the nose";
+  // The zero field elsewhere is the map's blue.
+  const Eigen::Vector3d blue = viewer::map_color(viewer::ColorMap::paper, 0.0);
+  EXPECT_LT((blue - Eigen::Vector3d(0, 0, 1)).norm(), 1e-12);
+}
+
+TEST(HeatMap, ColourMapsRangesAndCamerasRoundTrip) {
+  EXPECT_LT(
+      (viewer::map_color(viewer::ColorMap::diverging, 0.5) - Eigen::Vector3d(0.969, 0.969, 0.969)).norm(),
+      0.01);
+  const auto r = viewer::shared_range({Eigen::Vector3d(1, -4, 2), Eigen::Vector2d(3, 0)}, true);
+  EXPECT_DOUBLE_EQ(r.min, -4.0);
+  EXPECT_DOUBLE_EQ(r.max, 4.0);
+  const auto s = viewer::shared_range({Eigen::Vector3d(1, 2, 7)}, false);
+  EXPECT_DOUBLE_EQ(s.min, 0.0);
+  EXPECT_DOUBLE_EQ(s.max, 7.0);
+  EXPECT_THROW(viewer::range_from_json({{"min", 2}, {"max", 1}}), Error);
+  EXPECT_THROW(viewer::color_map_from_name("jet"), Error);
+  auto ren = vtkSmartPointer<vtkRenderer>::New();
+  viewer::MeshView v = viewer::make_mesh_view(test::uv_sphere(8, 16));
+  ren->AddActor(v.actor);
+  viewer::apply_camera(ren, {{"view", "three-quarter"}, {"zoom", 1.1}});
+  const auto j = viewer::camera_to_json(ren);
+  auto ren2 = vtkSmartPointer<vtkRenderer>::New();
+  viewer::apply_camera(ren2, j);
+  EXPECT_EQ(viewer::camera_to_json(ren2), j);
+}
+
+// A figure of three panels whose fields differ by a factor: one viewport per panel, each coloured through
+// the same range (so the panel with the largest field is the only one reaching red), and one scalar bar.
+TEST(Figure, OneViewportPerPanelSharedRangeAndOneScalarBar) {
+  TempDir tmp;
+  const auto sphere = test::uv_sphere(24, 48, 50.0);
+  viewer::FigureState s;
+  s.width = 900;
+  s.height = 400;
+  s.range.max = 3.0;
+  s.range.locked = true;
+  s.outlines = false;
+  for (int k = 1; k <= 3; ++k) {
+    Eigen::VectorXd f = Eigen::VectorXd::Constant(sphere.num_vertices(), static_cast<double>(k));
+    io::write_vtp(tmp / ("p" + std::to_string(k) + ".vtp"), sphere, {{"displacement_mm", f}});
+    s.panels.push_back(
+        {"panel " + std::to_string(k), "", "p" + std::to_string(k) + ".vtp", "displacement_mm", "part"});
+  }
+  viewer::write_figure_state(tmp / "fig.json", s);
+  const auto back = viewer::read_figure_state(tmp / "fig.json");
+  EXPECT_EQ(viewer::figure_to_json(back), viewer::figure_to_json(s));
+  viewer::render_figure(back, tmp.path(), tmp / "fig.png");
+  const Image img = read_png(tmp / "fig.png");
+  ASSERT_EQ(img.w, 900);
+  ASSERT_EQ(img.h, 400);
+  // Count field-coloured pixels per third, above the scalar bar strip (bottom 13%).
+  const int bar_top = static_cast<int>(0.13 * img.h) + 2;
+  std::array<int, 3> red{}, coloured{};
+  for (int y = bar_top; y < img.h; ++y)
+    for (int x = 0; x < img.w; ++x) {
+      const auto p = img.at(x, y);
+      if (p.minCoeff() > 0.9) continue;  // background and text anti-aliasing on white
+      const int third = std::min(2, x * 3 / img.w);
+      ++coloured[static_cast<std::size_t>(third)];
+      red[static_cast<std::size_t>(third)] += is_red(p);
+    }
+  for (int k = 0; k < 3; ++k) EXPECT_GT(coloured[static_cast<std::size_t>(k)], 5000) << "viewport " << k;
+  EXPECT_EQ(red[0], 0);
+  EXPECT_EQ(red[1], 0);
+  EXPECT_GT(red[2], 2000);
+  // The scalar bar: both ends of the map in the bottom strip.
+  int bar_blue = 0, bar_red = 0;
+  for (int y = 0; y < bar_top; ++y)
+    for (int x = 0; x < img.w; ++x) {
+      const auto p = img.at(x, y);
+      bar_red += is_red(p);
+      bar_blue += p(2) > 0.8 && p(0) < 0.2 && p(1) < 0.2;
+    }
+  EXPECT_GT(bar_blue, 50);
+  EXPECT_GT(bar_red, 50);
+  // A state naming a missing field fails with the file and the array.
+  s.panels[0].field = "nope";
+  viewer::write_figure_state(tmp / "bad.json", s);
+  try {
+    viewer::render_figure(viewer::read_figure_state(tmp / "bad.json"), tmp.path(), tmp / "bad.png");
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("p1.vtp: has no point array 'nope'"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(tmp / "bad.png"));
+}
 
 TEST(PartFigure, FrontAndSideViewsShowThePartsWhereTheyAre) {
   PARTFACE_REQUIRE_ICT(dir);

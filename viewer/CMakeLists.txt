@@ -5,6 +5,7 @@ add_library(partface_viewer
   src/part_figure.cpp
   src/heatmap.cpp
   src/figure.cpp
+  src/charts.cpp
 )
 add_library(partface::viewer ALIAS partface_viewer)
 target_include_directories(partface_viewer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -20,6 +21,7 @@ add_executable(partface
   apps/cmd_edit.cpp
   apps/cmd_experiment.cpp
   apps/cmd_figure.cpp
+  apps/cmd_report.cpp
 )
 target_link_libraries(partface PRIVATE partface::viewer CLI11::CLI11)
 target_compile_options(partface PRIVATE -Wall -Wextra)

@@ -43,15 +43,7 @@ fs::path sibling(const fs::path& model, const std::string& suffix) {
   return model.parent_path() / (model.stem().string() + suffix);
 }
 
-struct BuildArgs {
-  std::string manifest, mask = "scans/ict/mask.json", landmarks = "scans/ict/landmarks.json",
-                        out = "model.h5";
-  bool no_measurements = false, all_measurements = false;
-  double threshold = 1.0;
-  std::uint64_t seed = 1;
-  int max_steps = 500, threads = 2;
-  bool all = false, quiet = false;
-};
+}  // namespace
 
 int run_build(const BuildArgs& a) {
   const io::Manifest manifest = io::read_manifest(a.manifest);
@@ -119,6 +111,8 @@ int run_build(const BuildArgs& a) {
   }
   return 0;
 }
+
+namespace {
 
 struct ReconstructArgs {
   std::string model, face, unit = "auto", out, field;

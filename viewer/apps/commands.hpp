@@ -2,6 +2,7 @@
 // Subcommand registration for the `partface` front end. Each cmd_*.cpp adds its subcommands.
 #include <CLI/CLI.hpp>
 
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -20,6 +21,19 @@ void add_experiment_commands(CLI::App& app);  // experiment measurements, random
 
 void add_figure_commands(CLI::App& app);  // figure [--state], figure locality
 void add_report_commands(CLI::App& app);  // report
+
+// partface build (also run by the report): per cohort, the model file and its tables beside it
+// (MODEL.table1.csv, .selection.csv, .table3.csv, .table3.md, .measurement_selection.csv).
+struct BuildArgs {
+  std::string manifest, mask = "scans/ict/mask.json", landmarks = "scans/ict/landmarks.json",
+                        out = "model.h5";
+  bool no_measurements = false, all_measurements = false;
+  double threshold = 1.0;
+  std::uint64_t seed = 1;
+  int max_steps = 500, threads = 2;
+  bool all = false, quiet = false;
+};
+int run_build(const BuildArgs& args);
 
 // The locality comparison figure (shared by `figure locality` and `report`).
 struct LocalityFigureOptions {

@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
   partface::app::add_edit_commands(app);
   partface::app::add_experiment_commands(app);
   partface::app::add_figure_commands(app);
+  partface::app::add_report_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

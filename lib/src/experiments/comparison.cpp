@@ -298,6 +298,8 @@ NoseHeightResult nose_height(const Context& c, double target) {
   const auto& m = c.file.model;
   const auto& a = c.file.anthropometry;
   const int nh = measure::measurement_index("NH");
+  if (!a.parts[static_cast<int>(parts::Part::nose)].uses(nh))
+    throw Error("Fig. 16 needs NH among the nose's selected measurements (this model did not select it)");
   NoseHeightResult r;
   const mesh::Vertices& face = m.reference.V;
   const Eigen::VectorXd f = measure::measure_all(face, a.landmarks);

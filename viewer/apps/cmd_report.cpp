@@ -1,0 +1,556 @@
+// partface report: the main job. Builds the default model (or takes --model), runs every experiment of
+// METHOD §10, renders the figures and charts, and writes DIR/index.html and DIR/index.md with our numbers
+// beside the paper's.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include "commands.hpp"
+#include "partface/core/error.hpp"
+#include "partface/experiments/comparison.hpp"
+#include "partface/experiments/tables.hpp"
+#include "partface/io/atomic_file.hpp"
+#include "partface/io/vtp.hpp"
+#include "partface/measure/measurements.hpp"
+#include "partface/viewer/charts.hpp"
+#include "partface/viewer/part_figure.hpp"
+
+namespace partface::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ReportArgs {
+  std::string manifest = "data/ict/manifest.csv", model, out = "out/report";
+  int count = 1000, threads = 2, clusters = 12, splocs_components = 46;
+  std::uint64_t seed = 1;
+  bool quiet = false;
+};
+
+// A CSV string (header + rows) as columns by name.
+std::map<std::string, std::vector<std::string>> parse_csv(const std::string& text) {
+  std::istringstream in(text);
+  std::string line;
+  std::vector<std::string> header;
+  std::map<std::string, std::vector<std::string>> cols;
+  const auto split = [](const std::string& l) {
+    std::vector<std::string> out;
+    std::string cur;
+    bool quoted = false;
+    for (char ch : l) {
+      if (ch == '"') {
+        quoted = !quoted;
+      } else if (ch == ',' && !quoted) {
+        out.push_back(cur);
+        cur.clear();
+      } else {
+        cur += ch;
+      }
+    }
+    out.push_back(cur);
+    return out;
+  };
+  if (std::getline(in, line)) header = split(line);
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    const auto f = split(line);
+    for (std::size_t i = 0; i < header.size() && i < f.size(); ++i) cols[header[i]].push_back(f[i]);
+  }
+  return cols;
+}
+
+std::string num(double v, int digits = 2) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", digits, v);
+  return b;
+}
+
+// The page, written as Markdown and HTML from the same calls.
+class Page {
+ public:
+  void heading(const std::string& t, int level = 2) {
+    md_ << std::string(static_cast<std::size_t>(level), '#') << " " << t << "\n\n";
+    html_ << "<h" << level << ">" << esc(t) << "</h" << level << ">\n";
+  }
+  void text(const std::string& t) {
+    md_ << t << "\n\n";
+    html_ << "<p>" << esc(t) << "</p>\n";
+  }
+  void table(const std::vector<std::string>& head, const std::vector<std::vector<std::string>>& rows) {
+    md_ << "|";
+    for (const auto& h : head) md_ << " " << h << " |";
+    md_ << "\n|";
+    for (std::size_t i = 0; i < head.size(); ++i) md_ << "---|";
+    md_ << "\n";
+    html_ << "<table><thead><tr>";
+    for (const auto& h : head) html_ << "<th>" << esc(h) << "</th>";
+    html_ << "</tr></thead><tbody>\n";
+    for (const auto& r : rows) {
+      md_ << "|";
+      html_ << "<tr>";
+      for (const auto& c : r) {
+        md_ << " " << c << " |";
+        html_ << "<td>" << esc(c) << "</td>";
+      }
+      md_ << "\n";
+      html_ << "</tr>\n";
+    }
+    md_ << "\n";
+    html_ << "</tbody></table>\n";
+  }
+  void image(const std::string& rel, const std::string& caption) {
+    md_ << "![" << caption << "](" << rel << ")\n\n*" << caption << "*\n\n";
+    html_ << "<figure><img src=\"" << esc(rel) << "\" alt=\"" << esc(caption) << "\"><figcaption>"
+          << esc(caption) << "</figcaption></figure>\n";
+  }
+  void links(const std::vector<std::string>& files) {
+    std::string m = "Data: ", h = "<p class=\"data\">Data: ";
+    for (std::size_t i = 0; i < files.size(); ++i) {
+      m += (i ? ", " : "") + std::string("[") + files[i] + "](" + files[i] + ")";
+      h += (i ? ", " : "") + std::string("<a href=\"") + esc(files[i]) + "\">" + esc(files[i]) + "</a>";
+    }
+    md_ << m << "\n\n";
+    html_ << h << "</p>\n";
+  }
+  std::string markdown() const { return md_.str(); }
+  std::string html(const std::string& title) const {
+    return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" + esc(title) +
+           "</title>\n<style>body{font-family:sans-serif;max-width:1280px;margin:2em "
+           "auto;color:#222;line-height:1.4}"
+           "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:.25em .6em;"
+           "text-align:left}th{background:#eee}img{max-width:100%;border:1px solid #ddd}"
+           "figure{margin:1em "
+           "0}figcaption{color:#555;font-size:.9em}.data{font-size:.85em}</style></head>\n<body>\n" +
+           html_.str() + "</body></html>\n";
+  }
+
+ private:
+  static std::string esc(const std::string& s) {
+    std::string o;
+    for (char c : s) {
+      if (c == '<')
+        o += "&lt;";
+      else if (c == '>')
+        o += "&gt;";
+      else if (c == '&')
+        o += "&amp;";
+      else if (c == '"')
+        o += "&quot;";
+      else
+        o += c;
+    }
+    return o;
+  }
+  std::ostringstream md_, html_;
+};
+
+// Paper values (female / male, Tables 1 and 3; §8.1).
+const std::array<std::string, parts::kNumParts> kPaperTable1 = {"10 / 5", "6 / 6", "9 / 10", "14 / 16",
+                                                                "7 / 9"};
+const std::array<std::string, parts::kNumParts> kPaperTable3 = {"20 / 12", "12 / 15", "8 / 8", "15 / 11",
+                                                                "11 / 10"};
+
+void render_clusters_png(const mesh::Mesh& m, const std::vector<int>& labels, int clusters,
+                         const fs::path& png) {
+  Eigen::MatrixXd rgb(m.num_vertices(), 3);
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    const double h = std::fmod(0.618033988749895 * labels[static_cast<std::size_t>(v)], 1.0) * 6.0;
+    const double x = 1 - std::abs(std::fmod(h, 2.0) - 1);
+    Eigen::Vector3d c = h < 1   ? Eigen::Vector3d(1, x, 0)
+                        : h < 2 ? Eigen::Vector3d(x, 1, 0)
+                        : h < 3 ? Eigen::Vector3d(0, 1, x)
+                        : h < 4 ? Eigen::Vector3d(0, x, 1)
+                        : h < 5 ? Eigen::Vector3d(x, 0, 1)
+                                : Eigen::Vector3d(1, 0, x);
+    rgb.row(v) = (0.25 + 0.7 * c.array()).matrix().transpose();
+  }
+  viewer::MeshView view = viewer::make_mesh_view(m);
+  viewer::set_vertex_colors(view, rgb);
+  std::vector<viewer::Panel> panels;
+  const std::array<viewer::CameraView, 2> views = {viewer::CameraView::front, viewer::CameraView::side};
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    viewer::Panel p;
+    p.renderer = vtkSmartPointer<vtkRenderer>::New();
+    p.renderer->SetBackground(1, 1, 1);
+    p.renderer->AddActor(view.actor);
+    viewer::set_camera(p.renderer, views[k], 1.3);
+    p.viewport = {0.5 * static_cast<double>(k), 0.0, 0.5 * static_cast<double>(k + 1), 1.0};
+    if (k == 0) viewer::add_text(p.renderer, std::to_string(clusters) + " clusters", 0.03, 0.93, 18);
+    panels.push_back(p);
+  }
+  viewer::render_png(panels, 1000, 560, png);
+}
+
+int run_report(const ReportArgs& a) {
+  const auto t_start = std::chrono::steady_clock::now();
+  const fs::path out(a.out);
+  io::ensure_writable_dir(a.out);
+  for (const char* sub : {"tables", "charts", "figures"}) io::ensure_writable_dir((out / sub).string());
+  constexpr int kStages = 9;
+  int stage = 0;
+  std::vector<std::pair<std::string, double>> times;
+  auto t0 = std::chrono::steady_clock::now();
+  const auto begin = [&](const std::string& name) {
+    t0 = std::chrono::steady_clock::now();
+    std::fprintf(stderr, "[report %d/%d] %s\n", ++stage, kStages, name.c_str());
+  };
+  const auto end = [&](const std::string& name) {
+    times.emplace_back(name, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  };
+  Page page;
+  page.heading("PartFace report", 1);
+  page.text(
+      "Part-based 3D face morphable model with anthropometric local control, on the faces of " + a.manifest +
+      ". Every number below was computed by `partface report`; the paper's value is given beside ours where "
+      "the paper states one (female / male).");
+
+  // 1. Model.
+  begin("model");
+  fs::path model_path = a.model;
+  if (model_path.empty()) {
+    BuildArgs b;
+    b.manifest = a.manifest;
+    b.out = (out / "model.h5").string();
+    b.threads = a.threads;
+    b.quiet = a.quiet;
+    b.seed = a.seed;
+    run_build(b);
+    model_path = b.out;
+  }
+  const auto ctx = experiments::load_context(model_path, a.manifest, a.quiet);
+  const auto& file = ctx.file;
+  const auto& m = file.model;
+  const auto& sel = file.selection;
+  end("model");
+
+  // 2. Tables 1 and 3, the selection curve.
+  begin("tables 1 and 3, selection curve");
+  io::write_text_atomically(out / "tables/table1.csv", experiments::table1_csv(sel.counts));
+  io::write_text_atomically(out / "tables/table3.csv", experiments::table3_csv(file.anthropometry));
+  page.heading("Table 1: eigenvectors per part");
+  std::vector<std::vector<std::string>> t1;
+  for (int d = 0; d < parts::kNumParts; ++d)
+    t1.push_back({parts::part_names()[d], std::to_string(sel.counts[d]), kPaperTable1[d]});
+  page.table({"part", "ours", "paper (F / M)"}, t1);
+  page.links({"tables/table1.csv"});
+  if (sel.steps.size() > 1) {
+    io::write_text_atomically(out / "tables/selection.csv", experiments::selection_csv(sel));
+    viewer::Series err{"global error (mm)", {}, {}}, tr{"train median (mm)", {}, {}},
+        va{"validation median (mm)", {}, {}};
+    for (const auto& st : sel.steps) {
+      err.x.push_back(st.step);
+      err.y.push_back(st.error);
+      tr.x.push_back(st.step);
+      tr.y.push_back(st.train_median);
+      va.x.push_back(st.step);
+      va.y.push_back(st.validation_median);
+    }
+    viewer::line_chart_png({err, tr, va}, {"Eigenvector selection: error per step", "step", "error (mm)"},
+                           out / "charts/selection_error.png");
+    const auto& s0 = sel.steps.front();
+    const auto& s1 = sel.steps.back();
+    page.table({"selection", "ours", "paper (F / M)"},
+               {{"global error at 0 eigenvectors (mm)", num(s0.error, 3), "2.00 / 2.13"},
+                {"after the selection (mm)",
+                 num(s1.error, 3) + " after " + std::to_string(s1.step) + " steps", "46 / 46 steps"},
+                {"validation median at the end (mm)", num(s1.validation_median, 3), "1.33 / 1.48"}});
+    page.image("charts/selection_error.png", "Selection error curve (stop at " + num(1.0, 1) + " mm)");
+    page.links({"tables/selection.csv"});
+  }
+  page.heading("Table 3: selected measurements per part");
+  std::vector<std::vector<std::string>> t3;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    std::vector<std::string> names;
+    for (int k : file.anthropometry.parts[d].measurements)
+      names.push_back(measure::measurement_table()[static_cast<std::size_t>(k)].abbr);
+    std::sort(names.begin(), names.end());
+    std::string list;
+    for (const auto& n : names) list += (list.empty() ? "" : " ") + n;
+    t3.push_back({parts::part_names()[d], std::to_string(names.size()), kPaperTable3[d], list});
+  }
+  page.table({"part", "ours", "paper (F / M)", "our selection"}, t3);
+  page.links({"tables/table3.csv"});
+  end("tables");
+
+  // 3. Blend convergence (Fig. 3, Fig. 5).
+  begin("blend convergence (Fig. 3, Fig. 5)");
+  const std::string conv = experiments::blend_convergence_csv(file, 4, 8, a.seed);
+  io::write_text_atomically(out / "tables/blend_convergence.csv", conv);
+  {
+    const auto c = parse_csv(conv);
+    std::vector<viewer::Series> rot, dge;
+    for (std::size_t i = 0; i < c.at("mesh").size(); ++i) {
+      const int mesh = std::stoi(c.at("mesh")[i]);
+      if (static_cast<int>(rot.size()) < mesh) {
+        rot.push_back({"mesh " + std::to_string(mesh), {}, {}});
+        dge.push_back({"mesh " + std::to_string(mesh), {}, {}});
+      }
+      const double it = std::stod(c.at("iteration")[i]);
+      rot.back().x.push_back(it);
+      rot.back().y.push_back(std::max(1e-12, std::stod(c.at("rotation_change")[i])));
+      dge.back().x.push_back(it);
+      dge.back().y.push_back(std::stod(c.at("dge_mm")[i]));
+    }
+    viewer::ChartOptions o{"Fig. 3: rotation change between iterations", "iteration",
+                           "mean |R(k) - R(k-1)|_F"};
+    o.log_y = true;
+    viewer::line_chart_png(rot, o, out / "charts/fig3_rotation_change.png");
+    viewer::line_chart_png(dge, {"Fig. 5: D_GE to the unblended parts", "iteration", "D_GE (mm)"},
+                           out / "charts/fig5_dge.png");
+  }
+  page.heading("Blending convergence (Fig. 3, Fig. 5)");
+  page.text(
+      "Four meshes: from the mean parts, one random eigenvector per part (among the first ten) set to a "
+      "random "
+      "value in [-2, 2] standard deviations. The stop rule (rotation change below " +
+      num(file.blend.tolerance, 2) + ") is marked in the CSV.");
+  page.image("charts/fig3_rotation_change.png", "Fig. 3: rotation change per iteration (log scale)");
+  page.image("charts/fig5_dge.png", "Fig. 5: D_GE per iteration");
+  page.links({"tables/blend_convergence.csv"});
+  end("blend convergence");
+
+  // 4. Fig. 6, Fig. 14.
+  begin("measurements (Fig. 6, Fig. 14)");
+  const auto me = experiments::measurement_experiment(ctx);
+  io::write_text_atomically(out / "tables/fig6_measurement_dge.csv", me.fig6_csv);
+  io::write_text_atomically(out / "tables/fig14_measurement_error.csv", me.fig14_csv);
+  {
+    const auto c6 = parse_csv(me.fig6_csv);
+    std::vector<std::string> cats;
+    viewer::Series sel_tr{"selected, train", {}, {}}, all_tr{"all, train", {}, {}},
+        sel_va{"selected, validation", {}, {}}, all_va{"all, validation", {}, {}};
+    std::vector<std::vector<std::string>> rows;
+    for (std::size_t i = 0; i < c6.at("part").size(); i += 2) {
+      cats.push_back(c6.at("part")[i]);
+      sel_tr.y.push_back(std::stod(c6.at("train_mean_dge_mm")[i]));
+      all_tr.y.push_back(std::stod(c6.at("train_mean_dge_mm")[i + 1]));
+      sel_va.y.push_back(std::stod(c6.at("validation_mean_dge_mm")[i]));
+      all_va.y.push_back(std::stod(c6.at("validation_mean_dge_mm")[i + 1]));
+      rows.push_back({cats.back(), num(sel_tr.y.back(), 3), num(all_tr.y.back(), 3), num(sel_va.y.back(), 3),
+                      num(all_va.y.back(), 3)});
+    }
+    viewer::bar_chart_png(cats, {sel_tr, all_tr, sel_va, all_va},
+                          {"Fig. 6: part D_GE from measurements", "part", "mean D_GE (mm)"},
+                          out / "charts/fig6.png");
+    page.heading("Fig. 6: selected vs all measurements (part D_GE, mm)");
+    page.text("Paper: all measurements give a higher error than the selected set.");
+    page.table({"part", "selected, train", "all, train", "selected, validation", "all, validation"}, rows);
+    page.image("charts/fig6.png", "Fig. 6: mean part D_GE when predicted from measurements");
+    page.links({"tables/fig6_measurement_dge.csv"});
+    const auto c14 = parse_csv(me.fig14_csv);
+    std::vector<std::vector<std::string>> r14;
+    viewer::Series s{"selected", {}, {}}, al{"all", {}, {}};
+    for (std::size_t i = 0; i < c14.at("measurements").size(); ++i) {
+      const double v = std::stod(c14.at("mean_error_percent_of_range")[i]);
+      (c14.at("measurements")[i] == "selected" ? s : al).y.push_back(v);
+      r14.push_back({c14.at("measurements")[i], c14.at("split")[i], num(v, 2)});
+    }
+    viewer::bar_chart_png({"train", "validation"}, {s, al},
+                          {"Fig. 14: measurement error after reconstruction", "split", "error (% of range)"},
+                          out / "charts/fig14.png");
+    page.heading("Fig. 14: measurement error after reconstruction from measurements (% of range)");
+    page.text("Paper: the selected measurements give lower errors than all measurements.");
+    page.table({"measurements", "split", "mean error (% of range)"}, r14);
+    page.image("charts/fig14.png", "Fig. 14: selected vs all");
+    page.links({"tables/fig14_measurement_error.csv"});
+  }
+  end("measurements");
+
+  // 5. Baselines.
+  begin("baselines (global PCA, SPLOCS, clustered PCA)");
+  experiments::MethodOptions mo;
+  mo.quiet = a.quiet;
+  mo.clustering.clusters = a.clusters;
+  mo.splocs.components = a.splocs_components;
+  const auto methods = experiments::build_methods(ctx, experiments::method_names(), mo);
+  {
+    std::ostringstream s;
+    s << "iteration,data_term,sparsity_term,seconds\n";
+    for (std::size_t i = 0; i < methods.splocs.history.size(); ++i) {
+      const auto& h = methods.splocs.history[i];
+      s << i + 1 << "," << h.data << "," << h.sparsity << "," << h.seconds << "\n";
+    }
+    io::write_text_atomically(out / "tables/splocs_energy.csv", s.str());
+    io::write_vtp(out / "figures/cpca_clusters.vtp", m.reference, {},
+                  {{"cluster", methods.cpca.clustering.labels}});
+    render_clusters_png(m.reference, methods.cpca.clustering.labels, methods.cpca.clustering.clusters,
+                        out / "figures/cpca_clusters.png");
+  }
+  page.heading("Baselines");
+  std::vector<std::vector<std::string>> bt;
+  for (const auto& [what, s] : methods.seconds) bt.push_back({what, num(s, 2) + " s"});
+  page.table({"method", "build time"}, bt);
+  if (!methods.splocs.history.empty()) {
+    const auto& h = methods.splocs.history.back();
+    page.text("SPLOCS (K = " + std::to_string(methods.splocs.num_components()) +
+              ", reference defaults): final data term " + num(h.data, 1) + ", sparsity term " +
+              num(h.sparsity, 1) + " (scaled units).");
+  }
+  page.text("Clustered PCA: " + std::to_string(methods.cpca.clustering.clusters) +
+            " clusters, left/right symmetry " + num(methods.cpca.clustering.symmetry, 3) +
+            " (1 = symmetric; the paper's Fig. 8 shows asymmetric clusters).");
+  page.image("figures/cpca_clusters.png", "Clustered PCA regions");
+  page.links({"tables/splocs_energy.csv", "figures/cpca_clusters.vtp"});
+  end("baselines");
+
+  // 6. Fig. 15.
+  begin("random edits (Fig. 15)");
+  experiments::RandomEditOptions ro;
+  ro.count = a.count;
+  ro.seed = a.seed;
+  ro.threads = a.threads;
+  ro.quiet = a.quiet;
+  const auto re = experiments::random_edits(ctx, methods, ro);
+  io::write_text_atomically(out / "tables/fig15_random_edits.csv", experiments::random_edits_csv(re));
+  io::write_text_atomically(out / "tables/fig15_random_edits_summary.csv",
+                            experiments::random_edits_summary_csv(re));
+  {
+    std::vector<std::string> cats;
+    viewer::Series mean{"mean", {}, {}}, median{"median", {}, {}};
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& s : re.summary) {
+      cats.push_back(s.method);
+      mean.y.push_back(s.mean_change_error);
+      median.y.push_back(s.median_change_error);
+      rows.push_back({s.method, num(s.mean_change_error), num(s.median_change_error), num(s.mean_value_error),
+                      num(s.median_value_error)});
+    }
+    viewer::ChartOptions o{"Fig. 15: random edits, achieved vs prescribed change", "method",
+                           "error (% of range)"};
+    o.width = 1100;
+    viewer::bar_chart_png(cats, {mean, median}, o, out / "charts/fig15.png");
+    page.heading("Fig. 15: " + std::to_string(a.count) + " random edits");
+    page.text(
+        "Face i, one selected measurement, target = that measurement on another train face; every method "
+        "gets "
+        "the same measurement change (dependent coupling). Error = |achieved change - prescribed change| on "
+        "the "
+        "method's reconstruction, in % of the measurement's train range. Paper ranking: ours best, SPLOCS "
+        "second, clustered PCA last.");
+    page.table({"method", "mean change error %", "median change error %", "mean value error %",
+                "median value error %"},
+               rows);
+    page.image("charts/fig15.png", "Fig. 15: error per method");
+    page.links({"tables/fig15_random_edits_summary.csv", "tables/fig15_random_edits.csv"});
+  }
+  end("random edits");
+
+  // 7. Locality figures (Fig. 9-12).
+  begin("locality (Fig. 9-12)");
+  page.heading("Locality: Fig. 9-12");
+  page.text(
+      "Per-vertex displacement of one edit on the validation face nearest the mean, every method, one shared "
+      "camera and colour range (the paper's range for that figure). Locality score: share of the summed "
+      "displacement outside the edited part and its transition rings (lower is more local).");
+  struct FigureSpec {
+    std::string edit, name, caption;
+    double range;
+  };
+  const std::vector<FigureSpec> specs = {
+      {"LL=+5mm", "fig9_lip_length", "Fig. 9 / 11: Lip Length +5 mm", 8.5},
+      {"NB=+3mm", "fig10_nose_breadth", "Fig. 10: Nose Breadth +3 mm", 5.0},
+      {"BB=+6mm", "fig12_bizygomatic_breadth", "Fig. 12: Bizygomatic Breadth +6 mm", 14.0}};
+  std::vector<std::vector<std::string>> lrows;
+  for (const auto& sp : specs) {
+    const int k = mapping::parse_change(sp.edit).measurement;
+    bool held = false;
+    for (int d = 0; d < parts::kNumParts; ++d) held |= file.anthropometry.parts[d].uses(k);
+    if (!held) {
+      page.text(sp.caption + ": not drawn, no part of this model selected " +
+                measure::measurement_table()[static_cast<std::size_t>(k)].abbr + ".");
+      continue;
+    }
+    LocalityFigureOptions lo;
+    lo.edit = sp.edit;
+    lo.out = (out / "figures" / (sp.name + ".png")).string();
+    viewer::ColorRange r;
+    r.max = sp.range;
+    r.locked = true;
+    lo.range = r;
+    const auto f = write_locality_figure(ctx, methods, lo);
+    page.image("figures/" + sp.name + ".png", sp.caption + " (blue 0 to red " + num(sp.range, 1) + " mm)");
+    page.links({"figures/" + sp.name + ".json"});
+    for (const auto& row : f.rows)
+      lrows.push_back({sp.edit, row.method, num(row.achieved) + " of " + num(row.prescribed), num(row.max_mm),
+                       num(row.max_outside_mm), num(100 * row.locality, 1) + "%"});
+  }
+  page.table(
+      {"edit", "method", "achieved change", "max displacement (mm)", "max outside (mm)", "locality score"},
+      lrows);
+  experiments::LocalityOptions lo;
+  lo.threads = a.threads;
+  const auto loc = experiments::locality(ctx, methods, {}, lo);
+  {
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& [method, score] : loc.mean_locality) rows.push_back({method, num(100 * score, 1) + "%"});
+    page.text("Locality averaged over every selected measurement (each edited by +1 standard deviation):");
+    page.table({"method", "mean locality score"}, rows);
+    io::write_text_atomically(out / "tables/locality_mean.csv", experiments::locality_csv(loc));
+    page.links({"tables/locality_mean.csv"});
+  }
+  end("locality");
+
+  // 8. Fig. 16.
+  begin("nose height (Fig. 16)");
+  page.heading("Fig. 16: an extreme Nose Height edit on the mean face");
+  try {
+    const auto nh = experiments::nose_height(ctx, 0);
+    page.table({"stage", "ours (mm)", "paper (mm)"},
+               {{"mean face", num(nh.mean_value), "45.09"},
+                {"target", num(nh.target) + " (train maximum)", "70.11"},
+                {"synthesised nose", num(nh.synthesized), "70.11"},
+                {"after blending", num(nh.blended), "58.53"},
+                {"synthesised, calibrated edit", num(nh.synthesized_calibrated), "-"},
+                {"after blending, calibrated edit", num(nh.blended_calibrated), "-"}});
+  } catch (const Error& e) {
+    page.text(std::string("Not run: ") + e.what() + ".");
+  }
+  end("nose height");
+
+  // 9. Parts picture and the page.
+  begin("parts picture and page");
+  viewer::render_parts_png(m.reference, m.mask, &file.anthropometry.landmarks, 1200, 700,
+                           out / "figures/parts.png");
+  page.heading("Parts, transition rings and landmarks");
+  page.image("figures/parts.png",
+             "Parts (Okabe-Ito colours), rings shaded by weight, fixed zone blue, landmarks");
+  end("page");
+  std::vector<std::vector<std::string>> tt;
+  for (const auto& [what, s] : times) tt.push_back({what, num(s, 1) + " s"});
+  tt.push_back(
+      {"total",
+       num(std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count(), 1) + " s"});
+  page.heading("Run time");
+  page.table({"stage", "wall time"}, tt);
+  io::write_text_atomically(out / "index.md", page.markdown());
+  io::write_text_atomically(out / "index.html", page.html("PartFace report"));
+  std::printf("wrote %s (and index.md)\n", (out / "index.html").string().c_str());
+  return 0;
+}
+
+}  // namespace
+
+void add_report_commands(CLI::App& app) {
+  auto a = std::make_shared<ReportArgs>();
+  auto* r = app.add_subcommand("report",
+                               "Build the model, run every experiment, write DIR/index.html and index.md");
+  r->add_option("--manifest", a->manifest, "Faces (see partface sample-ict)")->capture_default_str();
+  r->add_option("--model", a->model, "Use this model instead of building one");
+  r->add_option("--out", a->out, "Report folder")->capture_default_str();
+  r->add_option("--count", a->count, "Random edits (Fig. 15)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  r->add_option("--seed", a->seed, "Seed of every random choice")->capture_default_str();
+  r->add_option("--threads", a->threads, "Worker threads")->capture_default_str();
+  r->add_option("--clusters", a->clusters, "Clustered PCA clusters")->capture_default_str();
+  r->add_option("--splocs-components", a->splocs_components, "SPLOCS K")->capture_default_str();
+  r->add_flag("--quiet", a->quiet, "Stage names only");
+  r->callback([a] { run_report(*a); });
+}
+
+}  // namespace partface::app
