@@ -1,9 +1,11 @@
 // viewer: offscreen rendering produces the picture it claims (real pixels, run under xvfb-run).
 #include <gtest/gtest.h>
 
+#include <vtkCommand.h>
 #include <vtkImageData.h>
 #include <vtkPNGReader.h>
 #include <vtkProperty.h>
+#include <vtkRenderWindowInteractor.h>
 #include <vtkRenderer.h>
 #include <vtkSmartPointer.h>
 
@@ -13,10 +15,12 @@
 #include "partface/data/ict.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/landmarks.hpp"
+#include "partface/model/build.hpp"
 #include "partface/parts/mask.hpp"
 #include "partface/viewer/figure.hpp"
 #include "partface/viewer/heatmap.hpp"
 #include "partface/viewer/part_figure.hpp"
+#include "partface/viewer/view_app.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
@@ -225,4 +229,82 @@ TEST(PartFigure, FrontAndSideViewsShowThePartsWhereTheyAre) {
   EXPECT_EQ(count_like(img, colors[1], 0, 120, 260) + count_like(img, colors[1], 280, 400, 260), 0);
   // The background stays white.
   EXPECT_GT(img.at(2, 2).minCoeff(), 0.98);
+}
+
+// partface-view driven by an event stream on its interactor (mouse press on a slider's handle, drag to the
+// track's end, release): the displayed surface moves on the selected part and nowhere outside the blend
+// region; undo brings it back; a preset round-trips.
+TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
+  const auto* data = test::ict_dataset(24, 6);
+  if (!data) GTEST_SKIP() << "ICT data not found";
+  model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
+  const auto mask =
+      parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
+  const auto lm = measure::read_landmarks(test::source_dir() / "scans/ict/landmarks.json");
+  model::BuildOptions opt;
+  opt.quiet = true;
+  opt.run_selection = false;
+  opt.landmarks = &lm;
+  const auto built = model::build_part_model(faces, data->F, mask, opt);
+  viewer::EditSession session(built.file, built.data.validation[0]);
+  TempDir tmp;
+  viewer::ViewOptions o;
+  o.width = 1000;
+  o.height = 700;
+  o.output_dir = tmp.path();
+  o.preset = tmp / "preset.json";
+  viewer::ViewApp app(session, o);
+  ASSERT_GT(app.slider_count(), 0);
+  const mesh::Vertices before = app.displayed();
+  const auto track = app.slider_track_pixels(0);
+  const int y = static_cast<int>(std::lround(track[1]));
+  const int x_mid = static_cast<int>(std::lround(0.5 * (track[0] + track[2])));
+  vtkRenderWindowInteractor* iren = app.interactor();
+  const auto event = [&](int x, unsigned long id) {
+    iren->SetEventInformation(x, y, 0, 0);
+    iren->InvokeEvent(id);
+  };
+  event(x_mid, vtkCommand::MouseMoveEvent);
+  event(x_mid, vtkCommand::LeftButtonPressEvent);
+  for (int x = x_mid; x <= static_cast<int>(track[2]); x += 10) event(x, vtkCommand::MouseMoveEvent);
+  event(static_cast<int>(track[2]), vtkCommand::LeftButtonReleaseEvent);
+  const int m = app.slider_measurement(0);
+  ASSERT_EQ(session.settings().deltas.count(m), 1u) << "the drag did not reach the slider";
+  EXPECT_GT(session.settings().deltas.at(m), 0.0);
+  EXPECT_FALSE(app.edit_times().empty());
+  const Eigen::VectorXd moved = (app.displayed() - before).rowwise().norm();
+  const auto& zones = built.file.model.mask.zones;
+  std::vector<char> in_blend(moved.size(), 0);
+  for (int v : zones.blend_region) in_blend[static_cast<std::size_t>(v)] = 1;
+  double part_max = 0, outside_max = 0;
+  const int nose = static_cast<int>(parts::Part::nose);
+  for (Eigen::Index v = 0; v < moved.size(); ++v) {
+    if (built.file.model.mask.labels[static_cast<std::size_t>(v)] == nose)
+      part_max = std::max(part_max, moved(v));
+    if (!in_blend[static_cast<std::size_t>(v)] &&
+        built.file.model.mask.labels[static_cast<std::size_t>(v)] != nose)
+      outside_max = std::max(outside_max, moved(v));
+  }
+  EXPECT_GT(part_max, 0.05) << "the nose did not move";
+  EXPECT_LT(outside_max, 1e-9) << "vertices outside the blend region moved";
+  // One drag is one undo step.
+  app.key("z");
+  EXPECT_TRUE(session.settings().deltas.empty());
+  EXPECT_LT((app.displayed() - before).cwiseAbs().maxCoeff(), 1e-12);
+  app.key("y");
+  EXPECT_EQ(session.settings().deltas.count(m), 1u);
+  // Presets and the save keys.
+  app.key("w");
+  const auto saved = session.settings();
+  app.key("n");
+  EXPECT_TRUE(session.settings().deltas.empty());
+  app.key("l");
+  EXPECT_TRUE(session.settings() == saved);
+  app.key("o");
+  app.key("f");
+  app.key("j");
+  for (const char* f :
+       {"partface_edited.obj", "partface_edited.vtp", "partface_view_figure.json", "preset.json"})
+    EXPECT_TRUE(std::filesystem::exists(tmp / f)) << f;
+  EXPECT_NO_THROW(viewer::read_figure_state(tmp / "partface_view_figure.json"));
 }

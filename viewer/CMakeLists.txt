@@ -6,12 +6,21 @@ add_library(partface_viewer
   src/heatmap.cpp
   src/figure.cpp
   src/charts.cpp
+  src/edit_session.cpp
+  src/view_app.cpp
 )
 add_library(partface::viewer ALIAS partface_viewer)
 target_include_directories(partface_viewer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(partface_viewer PUBLIC partface::core ${VTK_LIBRARIES})
 target_compile_options(partface_viewer PRIVATE -Wall -Wextra)
 vtk_module_autoinit(TARGETS partface_viewer MODULES ${VTK_LIBRARIES})
+
+# Helpers both front ends use (mesh units, project files, size and range options).
+add_library(partface_app_common STATIC apps/common.cpp)
+target_include_directories(partface_app_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/apps)
+target_link_libraries(partface_app_common PUBLIC partface::viewer CLI11::CLI11)
+target_compile_definitions(partface_app_common PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_options(partface_app_common PRIVATE -Wall -Wextra)
 
 add_executable(partface
   apps/partface_main.cpp
@@ -23,7 +32,13 @@ add_executable(partface
   apps/cmd_figure.cpp
   apps/cmd_report.cpp
 )
-target_link_libraries(partface PRIVATE partface::viewer CLI11::CLI11)
+target_link_libraries(partface PRIVATE partface_app_common partface::viewer CLI11::CLI11)
 target_compile_options(partface PRIVATE -Wall -Wextra)
 target_compile_definitions(partface PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 vtk_module_autoinit(TARGETS partface MODULES ${VTK_LIBRARIES})
+
+# partface-view: the interactive window (shares the command's helpers for sizes, ranges and mesh units).
+add_executable(partface-view apps/partface_view.cpp)
+target_link_libraries(partface-view PRIVATE partface_app_common partface::viewer CLI11::CLI11)
+target_compile_options(partface-view PRIVATE -Wall -Wextra)
+vtk_module_autoinit(TARGETS partface-view MODULES ${VTK_LIBRARIES})

@@ -6,3 +6,9 @@ target_compile_definitions(bench_blend PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SO
 
 add_executable(bench_baselines bench_baselines.cpp)
 target_link_libraries(bench_baselines PRIVATE partface::core benchmark::benchmark)
+
+if(PARTFACE_BUILD_VIEWER)
+  add_executable(bench_view bench_view.cpp)
+  target_link_libraries(bench_view PRIVATE partface::viewer benchmark::benchmark)
+  vtk_module_autoinit(TARGETS bench_view MODULES ${VTK_LIBRARIES})
+endif()

@@ -32,23 +32,6 @@ int run_figure_state(const FigureArgs& a) {
 
 }  // namespace
 
-std::pair<int, int> parse_size(const std::string& text) {
-  int w = 0, h = 0;
-  char x = 0;
-  if (std::sscanf(text.c_str(), "%d%c%d", &w, &x, &h) != 3 || (x != 'x' && x != 'X') || w <= 0 || h <= 0)
-    throw Error("size '" + text + "': use WIDTHxHEIGHT, e.g. 1800x640");
-  return {w, h};
-}
-
-viewer::ColorRange parse_range(const std::string& text) {
-  viewer::ColorRange r;
-  char comma = 0;
-  if (std::sscanf(text.c_str(), "%lf%c%lf", &r.min, &comma, &r.max) != 3 || comma != ',' || !(r.max > r.min))
-    throw Error("range '" + text + "': use MIN,MAX with MAX > MIN, e.g. 0,8.5");
-  r.locked = true;
-  return r;
-}
-
 LocalityFigure write_locality_figure(const experiments::Context& ctx, const experiments::Methods& methods,
                                      const LocalityFigureOptions& o) {
   experiments::LocalityOptions lo;

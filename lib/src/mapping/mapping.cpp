@@ -1,5 +1,7 @@
 #include "partface/mapping/mapping.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
@@ -41,6 +43,17 @@ Eigen::MatrixXd pseudo_inverse(const Eigen::MatrixXd& A, double rcond) {
   for (Eigen::Index i = 0; i < s.size(); ++i)
     if (s(i) > cut) inv(i) = 1.0 / s(i);
   return svd.matrixV() * inv.asDiagonal() * svd.matrixU().transpose();
+}
+
+Eigen::MatrixXd symmetric_pseudo_inverse(const Eigen::MatrixXd& A, double rcond) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(A);
+  if (eig.info() != Eigen::Success) throw Error("pseudo-inverse: eigen-decomposition failed");
+  const Eigen::VectorXd& l = eig.eigenvalues();
+  const double cut = rcond * (l.size() ? l.cwiseAbs().maxCoeff() : 0.0);
+  Eigen::VectorXd inv = Eigen::VectorXd::Zero(l.size());
+  for (Eigen::Index i = 0; i < l.size(); ++i)
+    if (std::abs(l(i)) > cut) inv(i) = 1.0 / l(i);
+  return eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
 }
 
 PartMapping fit_mapping(const Eigen::MatrixXd& Z, const Eigen::MatrixXd& B, const std::vector<int>& set,
@@ -97,7 +110,7 @@ Eigen::VectorXd correlated_delta(const Eigen::MatrixXd& cor, const std::vector<i
       Ckk(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) = cor(fixed[a], fixed[b]);
     Cnk.col(static_cast<Eigen::Index>(a)) = cor.col(fixed[a]);
   }
-  Eigen::VectorXd dz = Cnk * (pseudo_inverse(Ckk) * dz_fixed);
+  Eigen::VectorXd dz = Cnk * (symmetric_pseudo_inverse(Ckk) * dz_fixed);
   for (std::size_t a = 0; a < fixed.size(); ++a)
     dz(fixed[a]) = dz_fixed(static_cast<Eigen::Index>(a));  // exact
   return dz;

@@ -34,6 +34,8 @@ PartMapping fit_mapping(const Eigen::MatrixXd& Z, const Eigen::MatrixXd& B,
                         const std::vector<int>& measurements, double rcond = 1e-10);
 
 Eigen::MatrixXd pseudo_inverse(const Eigen::MatrixXd& A, double rcond = 1e-10);
+// The same for a symmetric matrix, through its eigen-decomposition (several times faster than the SVD).
+Eigen::MatrixXd symmetric_pseudo_inverse(const Eigen::MatrixXd& A, double rcond = 1e-10);
 
 // Pearson correlation of the rows of F (#measurements by #faces); constant rows correlate 0 with the rest.
 Eigen::MatrixXd correlation(const Eigen::MatrixXd& F);

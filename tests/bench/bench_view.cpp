@@ -1,0 +1,79 @@
+// partface-view's drag loop on the default head: a slider dragged across its track, every mouse move
+// re-plans the edit, re-blends (fast blender), recolours and redraws. Target (issue 6): median <= 16 ms.
+// Needs a display (xvfb-run -a) and the main job's model ($PARTFACE_BENCH_MODEL, default out/model.h5):
+//   xvfb-run -a build/tests/bench/bench_view
+#include <benchmark/benchmark.h>
+#include <vtkCommand.h>
+#include <vtkRenderWindowInteractor.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+
+#include "partface/io/model_file.hpp"
+#include "partface/viewer/view_app.hpp"
+
+using namespace partface;
+
+namespace {
+
+void BM_SliderDrag(benchmark::State& state) {
+  const char* env = std::getenv("PARTFACE_BENCH_MODEL");
+  const std::string path = env ? env : "out/model.h5";
+  if (!std::filesystem::exists(path)) {
+    state.SkipWithError("run scripts/run first (needs out/model.h5)");
+    return;
+  }
+  const auto file = io::load_part_model(path);
+  viewer::EditSession session(file, {});
+  viewer::ViewOptions o;
+  o.multisamples = static_cast<int>(state.range(0));
+  viewer::ViewApp app(session, o);
+  const auto track = app.slider_track_pixels(0);
+  const int y = static_cast<int>(track[1]);
+  auto* iren = app.interactor();
+  const auto event = [&](int x, unsigned long id) {
+    iren->SetEventInformation(x, y, 0, 0);
+    iren->InvokeEvent(id);
+  };
+  for (auto _ : state) {
+    const int x0 = static_cast<int>(0.5 * (track[0] + track[2]));
+    event(x0, vtkCommand::MouseMoveEvent);
+    event(x0, vtkCommand::LeftButtonPressEvent);
+    for (int x = x0; x <= static_cast<int>(track[2]); x += 2) event(x, vtkCommand::MouseMoveEvent);
+    event(static_cast<int>(track[2]), vtkCommand::LeftButtonReleaseEvent);
+    app.key("n");
+  }
+  std::vector<double> t = app.edit_times(), e = app.session_edit_times();
+  std::sort(e.begin(), e.end());
+  if (!e.empty()) state.counters["edit_blend_median_ms"] = 1e3 * e[e.size() / 2];
+  std::sort(t.begin(), t.end());
+  if (!t.empty()) {
+    state.counters["moves"] = static_cast<double>(t.size());
+    state.counters["median_ms"] = 1e3 * t[t.size() / 2];
+    state.counters["p90_ms"] = 1e3 * t[t.size() * 9 / 10];
+  }
+}
+BENCHMARK(BM_SliderDrag)->Arg(0)->Arg(8)->Iterations(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The redraw alone (nothing changed): what software rendering costs per frame at the default window size.
+void BM_Redraw(benchmark::State& state) {
+  const char* env = std::getenv("PARTFACE_BENCH_MODEL");
+  const std::string path = env ? env : "out/model.h5";
+  if (!std::filesystem::exists(path)) {
+    state.SkipWithError("run scripts/run first (needs out/model.h5)");
+    return;
+  }
+  const auto file = io::load_part_model(path);
+  viewer::EditSession session(file, {});
+  viewer::ViewOptions o;
+  o.width = static_cast<int>(state.range(0));
+  o.height = static_cast<int>(state.range(0) * 860 / 1400);
+  viewer::ViewApp app(session, o);
+  for (auto _ : state) app.window()->Render();
+}
+BENCHMARK(BM_Redraw)->Arg(1400)->Arg(1000)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,61 @@
+// Helpers shared by the partface and partface-view front ends.
+#include <cstdio>
+
+#include "commands.hpp"
+#include "partface/core/error.hpp"
+#include "partface/mesh/io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace partface::app {
+
+fs::path project_file(const std::string& relative) {
+  std::error_code ec;
+  if (fs::exists(relative, ec)) return relative;
+  const fs::path in_source = fs::path(PARTFACE_SOURCE_DIR) / relative;
+  if (fs::exists(in_source, ec)) return in_source;
+  return relative;  // let the reader report it missing
+}
+
+mesh::Mesh read_mesh_mm(const fs::path& file, const std::string& unit) {
+  mesh::Mesh m = mesh::read_mesh(file);
+  double scale = 1.0;
+  if (unit == "mm")
+    scale = 1.0;
+  else if (unit == "cm")
+    scale = 10.0;
+  else if (unit == "m")
+    scale = 1000.0;
+  else if (unit == "auto") {
+    const double diag = (m.V.colwise().maxCoeff() - m.V.colwise().minCoeff()).norm();
+    if (diag < 100.0) {
+      scale = 10.0;
+      std::fprintf(stderr,
+                   "%s: bounding box %.1f units across, reading it as centimetres (--unit to override)\n",
+                   file.string().c_str(), diag);
+    }
+  } else {
+    throw Error("unknown unit '" + unit + "' (use mm, cm, m or auto)");
+  }
+  m.V *= scale;
+  return m;
+}
+
+std::pair<int, int> parse_size(const std::string& text) {
+  int w = 0, h = 0;
+  char x = 0;
+  if (std::sscanf(text.c_str(), "%d%c%d", &w, &x, &h) != 3 || (x != 'x' && x != 'X') || w <= 0 || h <= 0)
+    throw Error("size '" + text + "': use WIDTHxHEIGHT, e.g. 1800x640");
+  return {w, h};
+}
+
+viewer::ColorRange parse_range(const std::string& text) {
+  viewer::ColorRange r;
+  char comma = 0;
+  if (std::sscanf(text.c_str(), "%lf%c%lf", &r.min, &comma, &r.max) != 3 || comma != ',' || !(r.max > r.min))
+    throw Error("range '" + text + "': use MIN,MAX with MAX > MIN, e.g. 0,8.5");
+  r.locked = true;
+  return r;
+}
+
+}  // namespace partface::app

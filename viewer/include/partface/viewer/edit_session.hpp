@@ -1,0 +1,94 @@
+#pragma once
+// The state behind partface-view, without any VTK: one face, the measurement deltas the user has set, the
+// edit mode, undo/redo (one drag = one step) and presets. Each change re-plans the edit (Eq. 9 / 11 with the
+// chosen coupling), re-blends with the precomputed fast blender and keeps the displacement from the unedited
+// face and its locality readout.
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "partface/baselines/face_model.hpp"
+#include "partface/io/model_file.hpp"
+
+namespace partface::viewer {
+
+inline constexpr int kPresetVersion = 1;
+
+struct EditSettings {
+  std::map<int, double> deltas;          // measurement -> change (its unit), relative to the face
+  parts::Part part = parts::Part::nose;  // the selected part (local edits move it)
+  bool global = false;                   // every part holding the measurement moves
+  mapping::Coupling coupling = mapping::Coupling::dependent;
+  bool calibrate = true;        // rescale until the synthesised parts show the change
+  std::string method = "ours";  // "ours" or a baseline name (see EditSession::methods)
+  bool operator==(const EditSettings& o) const {
+    return deltas == o.deltas && part == o.part && global == o.global && coupling == o.coupling &&
+           calibrate == o.calibrate && method == o.method;
+  }
+};
+
+class EditSession {
+ public:
+  // `file` must outlive the session. face: aligned to the model (the mean when empty).
+  EditSession(const io::PartModelFile& file, const mesh::Vertices& face);
+  ~EditSession();
+
+  // Baselines the method switch can choose (built by the caller, e.g. experiments::build_methods).
+  void add_method(std::unique_ptr<baselines::FaceModel> model);
+  std::vector<std::string> methods() const;  // "ours" first
+
+  const EditSettings& settings() const { return settings_; }
+  // Changes the settings and recomputes. push_undo = false while a drag is in progress (the drag's start is
+  // pushed once by begin_step()).
+  void set(const EditSettings& s, bool push_undo = true);
+  void set_delta(int measurement, double value, bool push_undo = true);
+  void begin_step();  // remember the current settings as one undo step
+  bool undo();
+  bool redo();
+  void reset_delta(int measurement);
+  void reset_all();
+
+  const mesh::Vertices& unedited() const { return unedited_; }  // #V by 3: the method's reconstruction
+  const mesh::Vertices& edited() const { return edited_; }
+  const Eigen::VectorXd& displacement() const { return displacement_; }  // #V, mm
+  double locality() const { return locality_; }  // share outside the selected parts and their rings
+  double max_outside_mm() const { return max_outside_; }
+  double last_seconds() const { return last_seconds_; }  // time of the last recompute (plan + blend)
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  const Eigen::VectorXd& measured() const { return measured_; }  // the face's measurements
+  const io::PartModelFile& file() const { return file_; }
+
+  // Presets: {"format": "partface-preset", "version": 1, "model": {...identity...}, "deltas": {"NB": 3},
+  //           "part": "nose", "global": false, "coupling": "dependent", "calibrate": true, "method": "ours"}
+  nlohmann::json preset() const;
+  void load_preset(const nlohmann::json& j);  // throws partface::Error (other model, version, names)
+  void save_preset(const std::filesystem::path& file) const;
+  void load_preset(const std::filesystem::path& file);
+
+  // The measurements a slider panel offers for the selected part (its selected set).
+  std::vector<int> part_measurements() const;
+
+ private:
+  void recompute();
+  nlohmann::json model_identity() const;
+  const io::PartModelFile& file_;
+  blend::Blender blender_;
+  model::FastBlender fast_;
+  mesh::Vertices face_;
+  Eigen::VectorXd measured_;
+  model::PartWeights b_;
+  std::vector<std::unique_ptr<baselines::FaceModel>> baselines_;
+  EditSettings settings_;
+  std::vector<EditSettings> undo_, redo_;
+  mesh::Vertices unedited_, edited_;
+  std::string unedited_method_;  // the method unedited_ belongs to
+  Eigen::VectorXd displacement_;
+  double locality_ = 0, max_outside_ = 0, last_seconds_ = 0;
+  std::vector<std::string> warnings_;
+};
+
+}  // namespace partface::viewer

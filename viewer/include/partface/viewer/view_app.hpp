@@ -1,0 +1,67 @@
+#pragma once
+// partface-view's window: the edited face as a heat map of its displacement from the unedited face, a page
+// of sliders for the selected part's measurements, a readout (locality, largest displacement outside the
+// part), picking and keys. Composes VTK objects around an EditSession; the front end (apps/partface_view)
+// only parses options and calls start(). Tests drive it through its interactor without start().
+#include <vtkRenderWindow.h>
+#include <vtkRenderWindowInteractor.h>
+#include <vtkRenderer.h>
+#include <vtkSliderRepresentation2D.h>
+#include <vtkSliderWidget.h>
+#include <vtkSmartPointer.h>
+#include <vtkTextActor.h>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "partface/viewer/edit_session.hpp"
+#include "partface/viewer/heatmap.hpp"
+
+namespace partface::viewer {
+
+struct ViewOptions {
+  int width = 1400, height = 860;
+  ColorRange range{0.0, 5.0, true};
+  ColorMap colormap = ColorMap::paper;
+  std::filesystem::path output_dir = ".";  // where the save keys write
+  std::filesystem::path preset = "partface-preset.json";
+  int multisamples = 0;  // MSAA samples; software rendering (xvfb) pays for each
+  bool timings = false;
+  bool offscreen = false;  // tests
+};
+
+class ViewApp {
+ public:
+  ViewApp(EditSession& session, const ViewOptions& options);
+  ~ViewApp();
+
+  void start();  // the interactive loop (returns when the window closes); prints the timing summary
+
+  // For tests and scripting.
+  vtkRenderWindowInteractor* interactor() const { return interactor_; }
+  vtkRenderWindow* window() const { return window_; }
+  const mesh::Vertices& displayed() const;  // the vertices the surface shows now (#V by 3)
+  // Slider k of the current page: its measurement and its handle's track in display pixels.
+  int slider_count() const { return static_cast<int>(sliders_.size()); }
+  int slider_measurement(int k) const;
+  std::array<double, 4> slider_track_pixels(int k) const;           // x0, y0, x1, y1 of the track
+  void key(const std::string& keysym);                              // as if the key was pressed
+  const std::vector<double>& edit_times() const { return times_; }  // seconds per slider move, with redraw
+  const std::vector<double>& session_edit_times() const { return edit_only_; }  // the same, plan + blend only
+  std::string readout() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  EditSession& session_;
+  ViewOptions options_;
+  vtkSmartPointer<vtkRenderWindow> window_;
+  vtkSmartPointer<vtkRenderWindowInteractor> interactor_;
+  std::vector<vtkSmartPointer<vtkSliderWidget>> sliders_;
+  std::vector<double> times_, edit_only_;
+  friend struct ViewCallbacks;
+};
+
+}  // namespace partface::viewer

@@ -1,0 +1,219 @@
+#include "partface/viewer/edit_session.hpp"
+
+#include <chrono>
+
+#include "partface/core/error.hpp"
+#include "partface/io/atomic_file.hpp"
+#include "partface/measure/measurements.hpp"
+
+namespace partface::viewer {
+
+EditSession::EditSession(const io::PartModelFile& file, const mesh::Vertices& face)
+    : file_(file),
+      blender_(file.model.reference, file.model.mask),
+      fast_(file.model, blender_, file.model.selected),
+      face_(face.rows() ? face : file.model.reference.V) {
+  if (file.anthropometry.empty())
+    throw Error("the model has no anthropometric mapping (build it with measurements)");
+  if (face_.rows() != file.model.reference.V.rows())
+    throw Error("the face has another vertex count than the model");
+  measured_ = measure::measure_all(face_, file.anthropometry.landmarks);
+  b_ = model::truncate(model::project_face(file.model, face_), file.model.selected);
+  recompute();
+}
+
+EditSession::~EditSession() = default;
+
+void EditSession::add_method(std::unique_ptr<baselines::FaceModel> model) {
+  baselines_.push_back(std::move(model));
+}
+
+std::vector<std::string> EditSession::methods() const {
+  std::vector<std::string> out = {"ours"};
+  for (const auto& m : baselines_) out.push_back(m->name());
+  return out;
+}
+
+void EditSession::set(const EditSettings& s, bool push_undo) {
+  if (s == settings_) return;
+  const auto names = methods();
+  if (std::find(names.begin(), names.end(), s.method) == names.end())
+    throw Error("unknown method '" + s.method + "' in this session");
+  if (push_undo) begin_step();
+  settings_ = s;
+  recompute();
+}
+
+void EditSession::set_delta(int measurement, double value, bool push_undo) {
+  EditSettings s = settings_;
+  if (value == 0) {
+    s.deltas.erase(measurement);
+  } else {
+    s.deltas[measurement] = value;
+  }
+  set(s, push_undo);
+}
+
+void EditSession::begin_step() {
+  undo_.push_back(settings_);
+  redo_.clear();
+}
+
+bool EditSession::undo() {
+  if (undo_.empty()) return false;
+  redo_.push_back(settings_);
+  settings_ = undo_.back();
+  undo_.pop_back();
+  recompute();
+  return true;
+}
+
+bool EditSession::redo() {
+  if (redo_.empty()) return false;
+  undo_.push_back(settings_);
+  settings_ = redo_.back();
+  redo_.pop_back();
+  recompute();
+  return true;
+}
+
+void EditSession::reset_delta(int measurement) {
+  set_delta(measurement, 0.0);
+}
+
+void EditSession::reset_all() {
+  EditSettings s = settings_;
+  s.deltas.clear();
+  set(s);
+}
+
+std::vector<int> EditSession::part_measurements() const {
+  return file_.anthropometry.parts[static_cast<int>(settings_.part)].measurements;
+}
+
+void EditSession::recompute() {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto& a = file_.anthropometry;
+  const auto& m = file_.model;
+  warnings_.clear();
+  mapping::EditRequest req;
+  for (const auto& [k, v] : settings_.deltas) req.changes.push_back({k, v, true});
+  req.coupling = settings_.coupling;
+  req.global = settings_.global;
+  req.range = mapping::RangePolicy::clamp;
+  std::vector<int> edited;
+  for (const auto& c : req.changes) edited.push_back(c.measurement);
+  // Local edits move the selected part when it holds the measurement, else the measurement's own part.
+  bool part_holds_all = !req.changes.empty();
+  for (const auto& c : req.changes)
+    part_holds_all &= a.parts[static_cast<int>(settings_.part)].uses(c.measurement);
+  if (!settings_.global && part_holds_all) req.part = settings_.part;
+
+  if (settings_.method == "ours") {
+    if (unedited_method_ != "ours") unedited_ = fast_.blend(b_, file_.blend).V;  // the face's model fit, once
+    if (req.changes.empty()) {
+      edited_ = unedited_;
+    } else {
+      mapping::EditPlan plan;
+      if (settings_.calibrate) {
+        plan = mapping::calibrate_edit(m, a, b_, measured_, req, [&](const model::PartWeights& w) {
+                 return mapping::composite(m, model::part_positions(m, w));
+               }).plan;
+      } else {
+        plan = mapping::plan_edit(m, a, b_, measured_, req);
+      }
+      warnings_ = plan.warnings;
+      edited_ = fast_.blend(plan.after, file_.blend).V;
+    }
+  } else {
+    const baselines::FaceModel* model = nullptr;
+    for (const auto& bm : baselines_)
+      if (bm->name() == settings_.method) model = bm.get();
+    if (!model) throw Error("unknown method '" + settings_.method + "'");
+    if (req.changes.empty()) {
+      if (unedited_method_ != settings_.method) unedited_ = model->reconstruct(model->project(face_));
+      edited_ = unedited_;
+    } else {
+      const auto delta = mapping::measurement_delta(a, measured_, req);
+      warnings_ = delta.warnings;
+      const auto e = baselines::edit_face(*model, face_, delta.dz_applied, edited);
+      unedited_ = e.before;
+      edited_ = e.after;
+    }
+  }
+  unedited_method_ = settings_.method;
+  displacement_ = (edited_ - unedited_).rowwise().norm();
+  std::vector<char> zone(static_cast<std::size_t>(m.reference.num_vertices()), 0);
+  if (!edited.empty()) {
+    zone = baselines::target_zone(file_, edited, settings_.global);
+  } else {
+    for (int v = 0; v < m.reference.num_vertices(); ++v)
+      zone[static_cast<std::size_t>(v)] = m.mask.zones.beta(v, static_cast<int>(settings_.part)) > 0;
+  }
+  locality_ = baselines::locality_score(displacement_, zone);
+  max_outside_ = 0;
+  for (Eigen::Index v = 0; v < displacement_.size(); ++v)
+    if (!zone[static_cast<std::size_t>(v)]) max_outside_ = std::max(max_outside_, displacement_(v));
+  last_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+nlohmann::json EditSession::model_identity() const {
+  const auto& m = file_.model;
+  return {{"cohort", m.cohort},
+          {"vertices", m.reference.num_vertices()},
+          {"train_faces", m.train_count},
+          {"eigenvectors", std::vector<int>(m.selected.begin(), m.selected.end())}};
+}
+
+nlohmann::json EditSession::preset() const {
+  nlohmann::json deltas = nlohmann::json::object();
+  for (const auto& [k, v] : settings_.deltas)
+    deltas[measure::measurement_table()[static_cast<std::size_t>(k)].abbr] = v;
+  return {{"format", "partface-preset"},
+          {"version", kPresetVersion},
+          {"model", model_identity()},
+          {"deltas", deltas},
+          {"part", parts::part_names()[static_cast<int>(settings_.part)]},
+          {"global", settings_.global},
+          {"coupling", mapping::coupling_name(settings_.coupling)},
+          {"calibrate", settings_.calibrate},
+          {"method", settings_.method}};
+}
+
+void EditSession::load_preset(const nlohmann::json& j) {
+  if (!j.is_object() || j.value("format", "") != "partface-preset") throw Error("not a partface preset");
+  if (j.value("version", -1) != kPresetVersion)
+    throw Error("preset version " + (j.contains("version") ? j["version"].dump() : std::string("missing")) +
+                " is not supported (this build reads version " + std::to_string(kPresetVersion) + ")");
+  if (j.contains("model") && j["model"] != model_identity())
+    throw Error("the preset was made for another model (" + j["model"].dump() + ")");
+  EditSettings s;
+  try {
+    for (const auto& [abbr, v] : j.at("deltas").items())
+      s.deltas[measure::measurement_index(abbr)] = v.get<double>();
+    s.part = parts::part_from_name(j.value("part", "nose"));
+    s.global = j.value("global", false);
+    s.coupling = mapping::coupling_from_name(j.value("coupling", "dependent"));
+    s.calibrate = j.value("calibrate", true);
+    s.method = j.value("method", "ours");
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(std::string("malformed preset: ") + e.what());
+  }
+  set(s);
+}
+
+void EditSession::save_preset(const std::filesystem::path& file) const {
+  io::write_text_atomically(file, preset().dump(2) + "\n");
+}
+
+void EditSession::load_preset(const std::filesystem::path& file) {
+  try {
+    load_preset(nlohmann::json::parse(io::read_text(file)));
+  } catch (const nlohmann::json::parse_error& e) {
+    throw file_error(file.string(), std::string("not JSON (") + e.what() + ")");
+  } catch (const Error& e) {
+    throw file_error(file.string(), e.what());
+  }
+}
+
+}  // namespace partface::viewer

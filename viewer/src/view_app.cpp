@@ -1,0 +1,437 @@
+#include "partface/viewer/view_app.hpp"
+
+#include <vtkCallbackCommand.h>
+#include <vtkCamera.h>
+#include <vtkCommand.h>
+#include <vtkInteractorStyleTrackballCamera.h>
+#include <vtkPNGWriter.h>
+#include <vtkPointPicker.h>
+#include <vtkPoints.h>
+#include <vtkProperty.h>
+#include <vtkProperty2D.h>
+#include <vtkScalarBarActor.h>
+#include <vtkTextProperty.h>
+#include <vtkWindowToImageFilter.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+
+#include "partface/core/error.hpp"
+#include "partface/io/atomic_file.hpp"
+#include "partface/io/vtp.hpp"
+#include "partface/measure/measurements.hpp"
+#include "partface/mesh/io.hpp"
+#include "partface/viewer/figure.hpp"
+
+namespace partface::viewer {
+namespace {
+
+constexpr int kSlidersPerPage = 8;
+constexpr double kPanelWidth = 0.3;  // normalised width of the slider panel
+
+const char* kHelp =
+    "partface-view keys (mouse: rotate / pan / zoom as usual)\n"
+    "  p        select the part under the mouse        v   displacement at the vertex under the mouse\n"
+    "  [ ]      previous / next page of sliders          t   type an exact value in the terminal (NB=+3mm)\n"
+    "  g        local <-> global measurement edit        c   coupling: dependent -> correlated -> hold\n"
+    "  k        calibration on / off                     m   next method (ours, baselines)\n"
+    "  z y      undo / redo (one drag is one step)        0   reset the last slider;  n  reset all\n"
+    "  o        save the edited mesh (.obj)               f   save the field (.vtp)\n"
+    "  j        save the figure state (.json)             x   screenshot (.png)\n"
+    "  w        save the preset (.json)                   l   load the preset\n"
+    "  h        this help                                 q   quit\n";
+
+}  // namespace
+
+struct ViewApp::Impl {
+  vtkSmartPointer<vtkRenderer> scene, panel;
+  MeshView view;
+  vtkSmartPointer<vtkScalarBarActor> bar;
+  vtkSmartPointer<vtkTextActor> readout, panel_title;
+  vtkSmartPointer<vtkPointPicker> picker;
+  vtkSmartPointer<vtkCallbackCommand> key_cb, slider_cb;
+  std::vector<int> slider_measurements;
+  std::vector<double> shown_values;  // per slider, the value its title shows
+  int page = 0, last_measurement = -1;
+  mesh::Vertices shown;
+};
+
+struct ViewCallbacks {
+  static void refresh(ViewApp& app) {
+    auto& I = *app.impl_;
+    const auto& s = app.session_;
+    I.shown = s.edited();
+    vtkPoints* pts = I.view.data->GetPoints();
+    for (Eigen::Index v = 0; v < I.shown.rows(); ++v)
+      pts->SetPoint(v, I.shown(v, 0), I.shown(v, 1), I.shown(v, 2));
+    pts->Modified();
+    set_scalar_field(I.view, s.displacement(), app.options_.colormap, app.options_.range);
+    I.readout->SetInput(app.readout().c_str());
+    for (std::size_t k = 0; k < app.sliders_.size(); ++k) {
+      auto* rep = vtkSliderRepresentation2D::SafeDownCast(app.sliders_[k]->GetRepresentation());
+      const int m = I.slider_measurements[k];
+      const auto it = s.settings().deltas.find(m);
+      const double v = it == s.settings().deltas.end() ? 0.0 : it->second;
+      if (k < I.shown_values.size() && I.shown_values[k] == v)
+        continue;  // text re-rasterises: skip unchanged
+      if (I.shown_values.size() <= k) I.shown_values.resize(k + 1, std::nan(""));
+      I.shown_values[k] = v;
+      rep->SetValue(v);
+      // The value goes in the title (one text line per slider: nothing overlaps the next slider).
+      const auto& def = measure::measurement_table()[static_cast<std::size_t>(m)];
+      const std::string name = def.name.size() > 24 ? def.name.substr(0, 22) + ".." : def.name;
+      char t[160];
+      std::snprintf(t, sizeof t, "%s %s: %+.2f %s", def.abbr.c_str(), name.c_str(), v,
+                    measure::unit_symbol(def.unit));
+      rep->SetTitleText(t);
+    }
+    app.window_->Render();
+  }
+
+  static void build_sliders(ViewApp& app) {
+    auto& I = *app.impl_;
+    for (auto& w : app.sliders_) w->EnabledOff();
+    app.sliders_.clear();
+    I.shown_values.clear();
+    const auto all = app.session_.part_measurements();
+    const int pages = std::max(1, (static_cast<int>(all.size()) + kSlidersPerPage - 1) / kSlidersPerPage);
+    I.page = std::clamp(I.page, 0, pages - 1);
+    I.slider_measurements.assign(
+        all.begin() + std::min<std::size_t>(all.size(), static_cast<std::size_t>(I.page) * kSlidersPerPage),
+        all.begin() +
+            std::min<std::size_t>(all.size(), static_cast<std::size_t>(I.page + 1) * kSlidersPerPage));
+    const auto& table = measure::measurement_table();
+    const auto& sd = app.session_.settings();
+    char title[160];
+    std::snprintf(title, sizeof title, "%s: page %d of %d (%zu measurements)",
+                  parts::part_names()[static_cast<int>(sd.part)].c_str(), I.page + 1, pages, all.size());
+    I.panel_title->SetInput(title);
+    for (std::size_t k = 0; k < I.slider_measurements.size(); ++k) {
+      const int m = I.slider_measurements[k];
+      const auto& def = table[static_cast<std::size_t>(m)];
+      // +-2 train standard deviations around the face's value.
+      const double span = 2.0 * app.session_.file().anthropometry.standardizer.sd(m);
+      auto rep = vtkSmartPointer<vtkSliderRepresentation2D>::New();
+      rep->SetMinimumValue(-span);
+      rep->SetMaximumValue(span);
+      rep->SetValue(0.0);
+      rep->SetTitleText(def.abbr.c_str());
+      rep->ShowSliderLabelOff();
+      const double y = 0.86 - 0.1 * static_cast<double>(k);
+      rep->GetPoint1Coordinate()->SetCoordinateSystemToNormalizedDisplay();
+      rep->GetPoint1Coordinate()->SetValue(0.03, y);
+      rep->GetPoint2Coordinate()->SetCoordinateSystemToNormalizedDisplay();
+      rep->GetPoint2Coordinate()->SetValue(kPanelWidth - 0.03, y);
+      rep->SetSliderLength(0.02);
+      rep->SetSliderWidth(0.03);
+      rep->SetTubeWidth(0.008);
+      rep->SetEndCapLength(0.01);
+      rep->SetTitleHeight(0.022);
+      rep->SetLabelHeight(0.022);
+      rep->GetTitleProperty()->SetColor(0.1, 0.1, 0.1);
+      rep->GetTitleProperty()->ShadowOff();
+      rep->GetTitleProperty()->BoldOff();
+      rep->GetLabelProperty()->SetColor(0.1, 0.1, 0.1);
+      rep->GetLabelProperty()->ShadowOff();
+      rep->GetSliderProperty()->SetColor(0.84, 0.37, 0.0);
+      rep->GetTubeProperty()->SetColor(0.6, 0.6, 0.6);
+      rep->GetCapProperty()->SetColor(0.4, 0.4, 0.4);
+      auto w = vtkSmartPointer<vtkSliderWidget>::New();
+      w->SetInteractor(app.interactor_);
+      w->SetRepresentation(rep);
+      w->SetDefaultRenderer(I.panel);
+      w->SetCurrentRenderer(I.panel);
+      w->SetAnimationModeToJump();
+      w->AddObserver(vtkCommand::StartInteractionEvent, I.slider_cb);
+      w->AddObserver(vtkCommand::InteractionEvent, I.slider_cb);
+      w->EnabledOn();
+      app.sliders_.push_back(w);
+    }
+  }
+
+  static void on_slider(vtkObject* caller, unsigned long event, void* client, void*) {
+    auto& app = *static_cast<ViewApp*>(client);
+    auto& I = *app.impl_;
+    for (std::size_t k = 0; k < app.sliders_.size(); ++k) {
+      if (app.sliders_[k].GetPointer() != caller) continue;
+      const int m = I.slider_measurements[k];
+      I.last_measurement = m;
+      if (event == vtkCommand::StartInteractionEvent) {
+        app.session_.begin_step();  // one drag = one undo step
+        return;
+      }
+      const double v =
+          vtkSliderRepresentation2D::SafeDownCast(app.sliders_[k]->GetRepresentation())->GetValue();
+      const auto t0 = std::chrono::steady_clock::now();
+      try {
+        app.session_.set_delta(m, v, false);
+      } catch (const Error& e) {
+        std::fprintf(stderr, "partface-view: %s\n", e.what());
+      }
+      refresh(app);
+      const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      app.times_.push_back(dt);
+      app.edit_only_.push_back(app.session_.last_seconds());
+      if (app.options_.timings)
+        std::fprintf(stderr, "[timings] %s=%+.3f: edit+blend %.2f ms, with redraw %.2f ms\n",
+                     measure::measurement_table()[static_cast<std::size_t>(m)].abbr.c_str(), v,
+                     1e3 * app.session_.last_seconds(), 1e3 * dt);
+      return;
+    }
+  }
+
+  static void on_char(vtkObject*, unsigned long, void* client, void*) {
+    auto& app = *static_cast<ViewApp*>(client);
+    const char* sym = app.interactor_->GetKeySym();
+    std::string key = sym ? sym : "";
+    if (key.size() != 1 && key != "bracketleft" && key != "bracketright") return;
+    const std::string handled = "pv[]tgckmzy0nofjxwlh";
+    if (key.size() == 1 && handled.find(key[0]) == std::string::npos) return;
+    app.impl_->key_cb->SetAbortFlag(1);
+    app.key(key);
+  }
+};
+
+ViewApp::ViewApp(EditSession& session, const ViewOptions& o)
+    : impl_(std::make_unique<Impl>()), session_(session), options_(o) {
+  auto& I = *impl_;
+  window_ = vtkSmartPointer<vtkRenderWindow>::New();
+  window_->SetSize(o.width, o.height);
+  window_->SetWindowName("partface-view");
+  window_->SetMultiSamples(o.multisamples);
+  if (o.offscreen) window_->SetOffScreenRendering(1);
+  I.scene = vtkSmartPointer<vtkRenderer>::New();
+  I.scene->SetBackground(1, 1, 1);
+  I.scene->SetViewport(kPanelWidth, 0, 1, 1);
+  I.panel = vtkSmartPointer<vtkRenderer>::New();
+  I.panel->SetBackground(0.96, 0.96, 0.95);
+  I.panel->SetViewport(0, 0, kPanelWidth, 1);
+  window_->AddRenderer(I.scene);
+  window_->AddRenderer(I.panel);
+  interactor_ = vtkSmartPointer<vtkRenderWindowInteractor>::New();
+  interactor_->SetRenderWindow(window_);
+  auto style = vtkSmartPointer<vtkInteractorStyleTrackballCamera>::New();
+  interactor_->SetInteractorStyle(style);
+  I.picker = vtkSmartPointer<vtkPointPicker>::New();
+  I.picker->SetTolerance(0.005);
+  interactor_->SetPicker(I.picker);
+
+  const auto& model = session.file().model;
+  I.shown = session.edited();
+  I.view = make_mesh_view(mesh::Mesh{I.shown, model.reference.F});
+  I.scene->AddActor(I.view.actor);
+  I.scene->AddActor(make_outline_actor(model.reference, model.mask.labels,
+                                       static_cast<int>(parts::Part::mask),
+                                       Eigen::Vector3d(0.15, 0.15, 0.15)));
+  I.bar = make_scalar_bar(o.colormap, o.range, "displacement from the unedited face (mm)");
+  I.bar->GetPositionCoordinate()->SetValue(0.2, 0.02);
+  I.bar->SetHeight(0.09);
+  I.bar->SetWidth(0.6);
+  I.scene->AddActor2D(I.bar);
+  I.readout = vtkSmartPointer<vtkTextActor>::New();
+  I.readout->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+  I.readout->GetPositionCoordinate()->SetValue(0.02, 0.87);
+  I.readout->GetTextProperty()->SetFontSize(15);
+  I.readout->GetTextProperty()->SetColor(0.1, 0.1, 0.1);
+  I.scene->AddActor2D(I.readout);
+  I.panel_title = vtkSmartPointer<vtkTextActor>::New();
+  I.panel_title->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+  I.panel_title->GetPositionCoordinate()->SetValue(0.05, 0.95);
+  I.panel_title->GetTextProperty()->SetFontSize(16);
+  I.panel_title->GetTextProperty()->SetColor(0.1, 0.1, 0.1);
+  I.panel->AddActor2D(I.panel_title);
+  add_text(I.panel, "h: keys  p: pick part  g: global  c: coupling  z/y: undo/redo", 0.05, 0.02, 12);
+  set_camera(I.scene, CameraView::front, 1.0);
+
+  I.key_cb = vtkSmartPointer<vtkCallbackCommand>::New();
+  I.key_cb->SetCallback(&ViewCallbacks::on_char);
+  I.key_cb->SetClientData(this);
+  interactor_->AddObserver(vtkCommand::CharEvent, I.key_cb, 1.0);
+  I.slider_cb = vtkSmartPointer<vtkCallbackCommand>::New();
+  I.slider_cb->SetCallback(&ViewCallbacks::on_slider);
+  I.slider_cb->SetClientData(this);
+  interactor_->Initialize();
+  ViewCallbacks::build_sliders(*this);
+  ViewCallbacks::refresh(*this);
+}
+
+ViewApp::~ViewApp() = default;
+
+const mesh::Vertices& ViewApp::displayed() const {
+  return impl_->shown;
+}
+
+int ViewApp::slider_measurement(int k) const {
+  return impl_->slider_measurements.at(static_cast<std::size_t>(k));
+}
+
+std::array<double, 4> ViewApp::slider_track_pixels(int k) const {
+  auto* rep =
+      vtkSliderRepresentation2D::SafeDownCast(sliders_.at(static_cast<std::size_t>(k))->GetRepresentation());
+  const int* size = window_->GetSize();
+  const double* p1 = rep->GetPoint1Coordinate()->GetValue();
+  const double* p2 = rep->GetPoint2Coordinate()->GetValue();
+  return {p1[0] * size[0], p1[1] * size[1], p2[0] * size[0], p2[1] * size[1]};
+}
+
+std::string ViewApp::readout() const {
+  const auto& s = session_;
+  const auto& st = s.settings();
+  char buf[512];
+  std::string deltas;
+  for (const auto& [k, v] : st.deltas) {
+    char d[64];
+    std::snprintf(d, sizeof d, "%s%s %+.2f", deltas.empty() ? "" : ", ",
+                  measure::measurement_table()[static_cast<std::size_t>(k)].abbr.c_str(), v);
+    deltas += d;
+  }
+  std::snprintf(buf, sizeof buf,
+                "method %s | %s edit | part %s | coupling %s | calibration %s\n"
+                "edits: %s\n"
+                "max displacement %.2f mm; outside the part and its rings: max %.2f mm, locality %.1f%%\n"
+                "last re-edit %.2f ms",
+                st.method.c_str(), st.global ? "global" : "local",
+                parts::part_names()[static_cast<int>(st.part)].c_str(),
+                mapping::coupling_name(st.coupling).c_str(), st.calibrate ? "on" : "off",
+                deltas.empty() ? "none" : deltas.c_str(), s.displacement().maxCoeff(), s.max_outside_mm(),
+                100.0 * s.locality(), 1e3 * s.last_seconds());
+  std::string out = buf;
+  for (const auto& w : s.warnings()) out += "\nwarning: " + w;
+  return out;
+}
+
+void ViewApp::key(const std::string& k) {
+  namespace fs = std::filesystem;
+  auto& I = *impl_;
+  auto st = session_.settings();
+  const auto& model = session_.file().model;
+  const fs::path dir = options_.output_dir;
+  const auto say = [](const std::string& text) { std::printf("%s\n", text.c_str()); };
+  try {
+    if (k == "p" || k == "v") {
+      const int* pos = interactor_->GetEventPosition();
+      if (!I.picker->Pick(pos[0], pos[1], 0, I.scene) || I.picker->GetPointId() < 0) {
+        say("nothing under the mouse");
+      } else if (k == "p") {
+        const int v = static_cast<int>(I.picker->GetPointId());
+        st.part = static_cast<parts::Part>(model.mask.labels[static_cast<std::size_t>(v)]);
+        session_.set(st);
+        I.page = 0;
+        ViewCallbacks::build_sliders(*this);
+        say("selected part " + parts::part_names()[static_cast<int>(st.part)]);
+      } else {
+        const int v = static_cast<int>(I.picker->GetPointId());
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "vertex %d (%s): displacement %.3f mm", v,
+                      parts::part_names()[model.mask.labels[static_cast<std::size_t>(v)]].c_str(),
+                      session_.displacement()(v));
+        say(buf);
+      }
+    } else if (k == "bracketleft" || k == "[" || k == "bracketright" || k == "]") {
+      I.page += (k == "bracketleft" || k == "[") ? -1 : 1;
+      ViewCallbacks::build_sliders(*this);
+    } else if (k == "t") {
+      std::printf("value (ABBR=+3mm for a change, ABBR=52mm for a value): ");
+      std::fflush(stdout);
+      std::string line;
+      if (std::getline(std::cin, line) && !line.empty()) {
+        const auto c = mapping::parse_change(line);
+        session_.set_delta(c.measurement,
+                           c.relative ? c.value : c.value - session_.measured()(c.measurement));
+        I.last_measurement = c.measurement;
+      }
+    } else if (k == "g") {
+      st.global = !st.global;
+      session_.set(st);
+    } else if (k == "c") {
+      st.coupling = st.coupling == mapping::Coupling::dependent    ? mapping::Coupling::correlated
+                    : st.coupling == mapping::Coupling::correlated ? mapping::Coupling::hold
+                                                                   : mapping::Coupling::dependent;
+      session_.set(st);
+    } else if (k == "k") {
+      st.calibrate = !st.calibrate;
+      session_.set(st);
+    } else if (k == "m") {
+      const auto names = session_.methods();
+      auto it = std::find(names.begin(), names.end(), st.method);
+      st.method = (it == names.end() || it + 1 == names.end()) ? names.front() : *(it + 1);
+      session_.set(st);
+    } else if (k == "z") {
+      if (!session_.undo()) say("nothing to undo");
+    } else if (k == "y") {
+      if (!session_.redo()) say("nothing to redo");
+    } else if (k == "0") {
+      if (I.last_measurement >= 0) session_.reset_delta(I.last_measurement);
+    } else if (k == "n") {
+      session_.reset_all();
+    } else if (k == "o") {
+      mesh::write_mesh(dir / "partface_edited.obj", {session_.edited(), model.reference.F});
+      say("wrote " + (dir / "partface_edited.obj").string());
+    } else if (k == "f" || k == "j") {
+      const fs::path vtp = dir / "partface_edited.vtp";
+      io::write_vtp(vtp, {session_.edited(), model.reference.F},
+                    {{"displacement_mm", session_.displacement()},
+                     {"displacement", session_.edited() - session_.unedited()}},
+                    {{"part", model.mask.labels}});
+      say("wrote " + vtp.string());
+      if (k == "j") {
+        FigureState fs_state;
+        fs_state.title = readout().substr(0, readout().find('\n'));
+        fs_state.range = options_.range;
+        fs_state.colormap = options_.colormap;
+        fs_state.camera = camera_to_json(I.scene);
+        fs_state.width = 900;
+        fs_state.height = 800;
+        fs_state.panels.push_back(
+            {session_.settings().method, "", vtp.filename().string(), "displacement_mm", "part"});
+        write_figure_state(dir / "partface_view_figure.json", fs_state);
+        say("wrote " + (dir / "partface_view_figure.json").string() +
+            " (partface figure --state renders it)");
+      }
+    } else if (k == "x") {
+      const fs::path png = dir / "partface_view.png";
+      auto grab = vtkSmartPointer<vtkWindowToImageFilter>::New();
+      grab->SetInput(window_);
+      grab->ReadFrontBufferOff();
+      grab->Update();
+      io::write_atomically(png, [&](const fs::path& tmp) {
+        auto w = vtkSmartPointer<vtkPNGWriter>::New();
+        w->SetFileName(tmp.c_str());
+        w->SetInputConnection(grab->GetOutputPort());
+        w->Write();
+        if (w->GetErrorCode() != 0) throw file_error(png.string(), "cannot write PNG");
+      });
+      say("wrote " + png.string());
+    } else if (k == "w") {
+      session_.save_preset(options_.preset);
+      say("wrote " + options_.preset.string());
+    } else if (k == "l") {
+      session_.load_preset(options_.preset);
+      I.page = 0;
+      ViewCallbacks::build_sliders(*this);
+      say("loaded " + options_.preset.string());
+    } else if (k == "h") {
+      std::printf("%s", kHelp);
+    }
+  } catch (const Error& e) {
+    std::fprintf(stderr, "partface-view: %s\n", e.what());
+  }
+  ViewCallbacks::refresh(*this);
+}
+
+void ViewApp::start() {
+  std::printf("%s", kHelp);
+  window_->Render();
+  interactor_->Start();
+  if (!times_.empty()) {
+    std::vector<double> t = times_;
+    std::sort(t.begin(), t.end());
+    std::printf("[timings] %zu slider re-edits: median %.2f ms, max %.2f ms (edit + blend + redraw)\n",
+                t.size(), 1e3 * t[t.size() / 2], 1e3 * t.back());
+  }
+}
+
+}  // namespace partface::viewer
