@@ -7,6 +7,7 @@ add_library(partface_core
   src/io/hdf5.cpp
   src/io/model_file.cpp
   src/io/vtp.cpp
+  src/io/json_read.cpp
   src/mesh/mesh.cpp
   src/mesh/io.cpp
   src/mesh/topology.cpp
@@ -47,7 +48,11 @@ target_compile_definitions(partface_core PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_
 target_compile_options(partface_core PRIVATE -Wall -Wextra)
 
 # Sanitizers reach every consumer (viewer, apps, tests) through the core's usage requirements.
-if(PARTFACE_SANITIZE)
+if(PARTFACE_FUZZ)
+  # Coverage instrumentation for libFuzzer in the code under test (the fuzz targets add the driver).
+  target_compile_options(partface_core PUBLIC -fsanitize=fuzzer-no-link)
+endif()
+if(PARTFACE_SANITIZE OR PARTFACE_FUZZ)
   target_compile_options(partface_core PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer
                                               -fno-sanitize-recover=undefined)
   target_link_options(partface_core PUBLIC -fsanitize=address,undefined)

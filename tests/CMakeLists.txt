@@ -24,6 +24,7 @@ endfunction()
 
 partface_add_test(test_mesh test_mesh.cpp)
 partface_add_test(test_io test_io.cpp)
+target_link_libraries(test_io PRIVATE HDF5::HDF5)  # writes a malformed HDF5 file directly
 partface_add_test(test_parts test_parts.cpp)
 partface_add_test(test_measure test_measure.cpp)
 partface_add_test(test_data test_data.cpp)

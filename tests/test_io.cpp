@@ -1,9 +1,11 @@
 // io: manifests, dataset checks, atomic writes.
 #include <gtest/gtest.h>
+#include <hdf5.h>
 
 #include "partface/core/error.hpp"
 #include "partface/io/atomic_file.hpp"
 #include "partface/io/dataset.hpp"
+#include "partface/io/hdf5.hpp"
 #include "partface/io/manifest.hpp"
 #include "partface/mesh/io.hpp"
 #include "support/test_support.hpp"
@@ -163,4 +165,61 @@ TEST(AtomicFile, ExceptionLeavesNoFileAndKeepsTheOldOne) {
   EXPECT_NE(
       error_of([&] { io::ensure_writable_dir(tmp / "plain" / "sub"); }).find("cannot create output folder"),
       std::string::npos);
+}
+
+// Found by fuzz_model_file: a corrupt header claimed a dataset of ~10^17 values and the reader tried to
+// allocate it. A chunked dataset with huge dimensions and no data written is the same lie in a small file.
+TEST(Hdf5, ADatasetClaimingMoreThanTheFileHoldsIsRefusedBeforeAllocating) {
+  TempDir tmp;
+  const std::string file = (tmp / "liar.h5").string();
+  {
+    const hid_t f = H5Fcreate(file.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    const hsize_t dims[2] = {hsize_t{1} << 40, 3}, chunk[2] = {1024, 3};
+    const hid_t space = H5Screate_simple(2, dims, nullptr);
+    const hid_t plist = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(plist, 2, chunk);
+    const hid_t d = H5Dcreate2(f, "/x", H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, plist, H5P_DEFAULT);
+    ASSERT_GE(d, 0);
+    H5Dclose(d);
+    H5Pclose(plist);
+    H5Sclose(space);
+    H5Fclose(f);
+  }
+  ASSERT_LT(std::filesystem::file_size(file), 100000u);
+  const auto h = io::h5::File::open_read(file);
+  const std::string msg = error_of([&] { (void)h.read_matrix("/x"); });
+  EXPECT_NE(msg.find(file), std::string::npos) << msg;
+  EXPECT_NE(msg.find("dataset /x claims more values than the file holds"), std::string::npos) << msg;
+}
+
+// Also from fuzz_model_file: a damaged datatype made libhdf5 allocate a 4 GB conversion buffer, and a
+// compact layout with a wrong size made it copy past its buffer. Both are refused before reading.
+TEST(Hdf5, DatasetsOfAnotherTypeOrLayoutAreRefused) {
+  TempDir tmp;
+  const std::string file = (tmp / "odd.h5").string();
+  {
+    auto f = io::h5::File::create(file);
+    f.write_ints("/ints", {1, 2, 3});
+  }
+  {
+    const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const hsize_t dims[1] = {4};
+    const hid_t space = H5Screate_simple(1, dims, nullptr);
+    const hid_t plist = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_layout(plist, H5D_COMPACT);
+    const hid_t d = H5Dcreate2(f, "/compact", H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, plist, H5P_DEFAULT);
+    const double v[4] = {1, 2, 3, 4};
+    H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v);
+    H5Dclose(d);
+    H5Pclose(plist);
+    H5Sclose(space);
+    H5Fclose(f);
+  }
+  const auto h = io::h5::File::open_read(file);
+  EXPECT_NE(error_of([&] { (void)h.read_vector("/ints"); }).find("does not hold floating-point values"),
+            std::string::npos);
+  EXPECT_EQ(h.read_ints("/ints"), (std::vector<int>{1, 2, 3}));
+  EXPECT_NE(error_of([&] { (void)h.read_vector("/compact"); }).find("is not stored as PartFace writes it"),
+            std::string::npos);
 }

@@ -132,6 +132,8 @@ TEST(LandmarkFile, RoundTripAndEveryCorruptionIsRefused) {
   refused([](auto& j) { j["version"] = 7; }, "unsupported landmark file version 7");
   refused([](auto& j) { j["format"] = "csv"; }, "not a PartFace landmark file");
   refused([](auto& j) { j["landmarks"][0]["vertices"] = nlohmann::json::array(); }, "has no vertex");
+  refused([](auto& j) { j["landmarks"][0]["vertices"][0] = 1e40; }, "\"vertices\" must be an integer");
+  refused([](auto& j) { j["vertex_count"] = 9e18; }, "\"vertex_count\" must be an integer");
   test::write_text(tmp / "broken.json", "{\"format\": ");
   EXPECT_NE(error_of([&] { measure::read_landmarks(tmp / "broken.json"); }).find("not valid JSON"),
             std::string::npos);

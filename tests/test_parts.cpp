@@ -154,6 +154,10 @@ TEST(MaskFile, RoundTripAndEveryCorruptionIsRefused) {
   refused([](auto& j) { j["zones"]["fixed_zone"].erase(0); }, "fixed zone does not follow");
   refused([](auto& j) { j["vertex_count"] = 7; }, "mask is for 7 vertices");
   refused([](auto& j) { j["labels"].erase(0); }, "\"labels\" has 224 entries");
+  // Found by fuzz_mask: a label far outside int's range was converted with undefined behaviour.
+  refused([](auto& j) { j["labels"][5] = 4.7777e37; }, "\"labels\" must be an integer, got 4.7777e+37");
+  refused([](auto& j) { j["labels"][5] = 3000000000LL; }, "\"labels\" is out of range: 3000000000");
+  refused([](auto& j) { j["vertex_count"] = 1.5; }, "\"vertex_count\" must be an integer");
   test::write_text(tmp / "trunc.json", test::read_text(tmp / "mask.json").substr(0, 100));
   EXPECT_NE(error_of([&] { parts::read_mask(tmp / "trunc.json", g); }).find("not valid JSON"),
             std::string::npos);

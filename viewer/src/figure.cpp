@@ -12,6 +12,7 @@
 
 #include "partface/core/error.hpp"
 #include "partface/io/atomic_file.hpp"
+#include "partface/io/json_read.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/parts/mask.hpp"
 
@@ -52,10 +53,10 @@ FigureState figure_from_json(const nlohmann::json& j) {
   try {
     s.title = j.value("title", "");
     if (j.contains("size")) {
-      s.width = j["size"].at(0).get<int>();
-      s.height = j["size"].at(1).get<int>();
+      s.width = io::json_int(j["size"].at(0), "size");
+      s.height = io::json_int(j["size"].at(1), "size");
     }
-    s.columns = j.value("columns", 0);
+    s.columns = j.contains("columns") ? io::json_int(j["columns"], "columns") : 0;
     s.colormap = color_map_from_name(j.value("colormap", "paper"));
     s.range = range_from_json(j.at("range"));
     s.unit = j.value("unit", s.unit);

@@ -108,8 +108,33 @@ std::vector<T> read_raw(hid_t file, const std::string& path, const std::string& 
   Handle dset{H5Dopen2(file, name.c_str(), H5P_DEFAULT), H5Dclose};
   if (dset.id < 0) fail(path, "missing dataset " + name);
   dims = dims_of(dset.id);
+  // A corrupt header can claim any size: our files are never compressed, so a dataset's values cannot take
+  // more bytes than the file has (checked before allocating, without overflow).
+  std::error_code ec;
+  const auto file_bytes = static_cast<hsize_t>(std::filesystem::file_size(path, ec));
+  const hsize_t limit = ec ? (hsize_t{1} << 40) : file_bytes / sizeof(T) + 1;
   hsize_t count = 1;
-  for (auto d : dims) count *= d;
+  for (auto d : dims) {
+    if (d != 0 && count > limit / d)
+      fail(path, "dataset " + name + " claims more values than the file holds");
+    count *= d;
+  }
+  if (count > limit) fail(path, "dataset " + name + " claims more values than the file holds");
+  // The stored type must be what we write (IEEE doubles, 32/64-bit integers): a corrupt type could make
+  // HDF5 allocate a conversion buffer of any size.
+  Handle stored{H5Dget_type(dset.id), H5Tclose};
+  const H5T_class_t cls = stored.id < 0 ? H5T_NO_CLASS : H5Tget_class(stored.id);
+  const std::size_t bytes = stored.id < 0 ? 0 : H5Tget_size(stored.id);
+  const H5T_class_t want = H5Tget_class(type);
+  if (cls != want || bytes == 0 || bytes > 8)
+    fail(path, "dataset " + name + " does not hold " + (want == H5T_FLOAT ? "floating-point" : "integer") +
+                   " values of at most 8 bytes");
+  // Our writer stores every dataset contiguously and whole; anything else is a damaged or foreign file (and
+  // libhdf5 1.10 trusts a compact layout's stated size when it copies).
+  Handle create{H5Dget_create_plist(dset.id), H5Pclose};
+  if (create.id < 0 || H5Pget_layout(create.id) != H5D_CONTIGUOUS ||
+      (count > 0 && H5Dget_storage_size(dset.id) != count * bytes))
+    fail(path, "dataset " + name + " is not stored as PartFace writes it (damaged file?)");
   std::vector<T> data(count);
   if (count > 0 && H5Dread(dset.id, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0) {
     fail(path, "cannot read dataset " + name + " (corrupt file?)");

@@ -8,6 +8,7 @@
 
 #include "partface/core/error.hpp"
 #include "partface/io/atomic_file.hpp"
+#include "partface/io/json_read.hpp"
 
 namespace partface::measure {
 namespace {
@@ -98,13 +99,13 @@ Landmarks parse_landmarks(const std::string& text, const std::string& src) {
     }
     if (!j.contains("version") || !j["version"].is_number_integer())
       throw file_error(src, "missing \"version\"");
-    const int version = j["version"].get<int>();
+    const int version = io::json_int(j["version"], "version");
     if (version != kLandmarkFormatVersion) {
       throw file_error(src, "unsupported landmark file version " + std::to_string(version) +
                                 " (this build reads " + std::to_string(kLandmarkFormatVersion) + ")");
     }
     Landmarks out;
-    out.vertex_count = j.at("vertex_count").get<int>();
+    out.vertex_count = io::json_int(j.at("vertex_count"), "vertex_count");
     if (out.vertex_count <= 0) throw file_error(src, "\"vertex_count\" must be positive");
     const auto& known = landmark_names();
     std::set<std::string> seen;
@@ -115,7 +116,7 @@ Landmarks parse_landmarks(const std::string& text, const std::string& src) {
         throw file_error(src, "unknown landmark name '" + l.name + "'");
       }
       if (!seen.insert(l.name).second) throw file_error(src, "landmark '" + l.name + "' is listed twice");
-      l.vertices = item.at("vertices").get<std::vector<int>>();
+      l.vertices = io::json_int_array(item.at("vertices"), "vertices");
       if (l.vertices.empty()) throw file_error(src, "landmark '" + l.name + "' has no vertex");
       for (int v : l.vertices) {
         if (v < 0 || v >= out.vertex_count) {
@@ -132,6 +133,10 @@ Landmarks parse_landmarks(const std::string& text, const std::string& src) {
     return out;
   } catch (const nlohmann::json::exception& e) {
     throw file_error(src, std::string("malformed landmark file (") + e.what() + ")");
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    if (what.rfind(src + ": ", 0) == 0) throw;  // already names the file
+    throw file_error(src, what);
   }
 }
 

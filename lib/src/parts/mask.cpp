@@ -6,6 +6,7 @@
 
 #include "partface/core/error.hpp"
 #include "partface/io/atomic_file.hpp"
+#include "partface/io/json_read.hpp"
 #include "partface/mesh/topology.hpp"
 
 namespace partface::parts {
@@ -106,12 +107,13 @@ PartMask parse_mask(const std::string& text, const std::string& src, const mesh:
     }
     if (!j.contains("version") || !j["version"].is_number_integer())
       throw file_error(src, "missing \"version\"");
-    const int version = j["version"].get<int>();
+    const int version = io::json_int(j["version"], "version");
     if (version != kMaskFormatVersion) {
       throw file_error(src, "unsupported mask file version " + std::to_string(version) +
                                 " (this build reads " + std::to_string(kMaskFormatVersion) + ")");
     }
-    const int nv = j.at("vertex_count").get<int>(), np = j.at("polygon_count").get<int>();
+    const int nv = io::json_int(j.at("vertex_count"), "vertex_count"),
+              np = io::json_int(j.at("polygon_count"), "polygon_count");
     if (nv != reference.num_vertices()) {
       throw file_error(src, "mask is for " + std::to_string(nv) + " vertices, the mesh has " +
                                 std::to_string(reference.num_vertices()));
@@ -128,7 +130,7 @@ PartMask parse_mask(const std::string& text, const std::string& src, const mesh:
                                   " (expected eyes, nose, mouth, ears, mask)");
       }
     }
-    const auto labels = j.at("labels").get<std::vector<int>>();
+    const auto labels = io::json_int_array(j.at("labels"), "labels");
     if (static_cast<int>(labels.size()) != nv) {
       throw file_error(src, "\"labels\" has " + std::to_string(labels.size()) + " entries, expected " +
                                 std::to_string(nv));
@@ -149,7 +151,7 @@ PartMask parse_mask(const std::string& text, const std::string& src, const mesh:
     for (int d = 0; d < kNumParts; ++d) {
       const auto& rj = zj.at("rings").at(part_names()[d]);
       for (int r = 0; r < 3; ++r) {
-        const auto stored = rj.at(r).get<std::vector<int>>();
+        const auto stored = io::json_int_array(rj.at(r), "rings");
         for (int v : stored)
           if (v < 0 || v >= nv)
             throw file_error(src, "ring vertex " + std::to_string(v) + " is out of range");
@@ -159,15 +161,19 @@ PartMask parse_mask(const std::string& text, const std::string& src, const mesh:
         }
       }
     }
-    if (zj.at("blend_region").get<std::vector<int>>() != m.zones.blend_region) {
+    if (io::json_int_array(zj.at("blend_region"), "blend_region") != m.zones.blend_region) {
       throw file_error(src, "blend region does not follow from the labels (regenerate the mask)");
     }
-    if (zj.at("fixed_zone").get<std::vector<int>>() != m.zones.fixed_zone) {
+    if (io::json_int_array(zj.at("fixed_zone"), "fixed_zone") != m.zones.fixed_zone) {
       throw file_error(src, "fixed zone does not follow from the labels (regenerate the mask)");
     }
     return m;
   } catch (const nlohmann::json::exception& e) {
     throw file_error(src, std::string("malformed mask file (") + e.what() + ")");
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    if (what.rfind(src + ": ", 0) == 0) throw;  // already names the file
+    throw file_error(src, what);
   }
 }
 
