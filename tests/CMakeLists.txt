@@ -43,8 +43,9 @@ if(PARTFACE_BUILD_VIEWER)
   vtk_module_autoinit(TARGETS test_viewer MODULES ${VTK_LIBRARIES})
 
   partface_add_test(test_cli LABEL render test_cli.cpp)
-  target_compile_definitions(test_cli PRIVATE PARTFACE_CLI="$<TARGET_FILE:partface>")
-  add_dependencies(test_cli partface)
+  target_compile_definitions(test_cli PRIVATE PARTFACE_CLI="$<TARGET_FILE:partface>"
+                                             PARTFACE_VIEW="$<TARGET_FILE:partface-view>")
+  add_dependencies(test_cli partface partface-view)
 endif()
 
 if(PARTFACE_BUILD_BENCH)

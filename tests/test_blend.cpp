@@ -1,6 +1,8 @@
 // blend: the cotangent Laplacian and the Laplacian blender (Eq. 5) on the ICT head.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
+
 #include <Eigen/Geometry>
 
 #include "partface/blend/blender.hpp"
@@ -49,6 +51,33 @@ TEST(Laplacian, NegativeWeightsAreClampedAndCounted) {
   const auto lap = blend::cotangent_laplacian(V, T);
   EXPECT_EQ(lap.clamped, 1);
   EXPECT_DOUBLE_EQ(lap.L.coeff(0, 1), blend::kMinCotWeight);
+}
+
+// Numerical guard: a zero-area triangle (two vertices on top of each other) contributes nothing instead of
+// an infinite cotangent; every row stays finite and sums to zero, and the Dirichlet block still factors.
+TEST(Laplacian, DegenerateTrianglesGiveFiniteRows) {
+  auto grid = test::triangle_grid(4, 4);
+  grid.V.row(6) = grid.V.row(7);  // collapse an interior edge
+  mesh::Triangles T(static_cast<Eigen::Index>(grid.F.size()), 3);
+  for (std::size_t f = 0; f < grid.F.size(); ++f)
+    T.row(static_cast<Eigen::Index>(f)) << grid.F[f][0], grid.F[f][1], grid.F[f][2];
+  const auto lap = blend::cotangent_laplacian(grid.V, T);
+  const Eigen::MatrixXd L(lap.L);
+  EXPECT_TRUE(L.allFinite());
+  EXPECT_LT((L.rowwise().sum()).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_GT(lap.clamped, 0);  // the collapsed triangles' zero weights are raised to the floor
+  // -L on the interior (boundary held) is positive definite.
+  std::vector<int> inner;
+  for (int v = 0; v < grid.num_vertices(); ++v) {
+    const double x = grid.V(v, 0), y = grid.V(v, 1);
+    if (x > grid.V.col(0).minCoeff() && x < grid.V.col(0).maxCoeff() && y > grid.V.col(1).minCoeff() &&
+        y < grid.V.col(1).maxCoeff())
+      inner.push_back(v);
+  }
+  Eigen::MatrixXd A(inner.size(), inner.size());
+  for (std::size_t i = 0; i < inner.size(); ++i)
+    for (std::size_t j = 0; j < inner.size(); ++j) A(i, j) = -L(inner[i], inner[j]);
+  EXPECT_EQ(Eigen::LLT<Eigen::MatrixXd>(A).info(), Eigen::Success);
 }
 
 class IctBlend : public ::testing::Test {

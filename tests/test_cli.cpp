@@ -5,6 +5,9 @@
 #include <array>
 #include <cstdio>
 
+#include <functional>
+#include <nlohmann/json.hpp>
+
 #include "partface/mesh/io.hpp"
 #include "support/test_support.hpp"
 
@@ -227,4 +230,227 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
                              std::to_string(tables) + "\">";
   EXPECT_NE(dom.find(expect), std::string::npos) << "expected " << expect << " in the DOM:\n"
                                                  << dom.substr(0, 400);
+}
+
+// The bad-input catalogue (issue "Hardening"): every case runs the real command and must exit 1 with one
+// line "partface: error: FILE: problem" (or the option and the problem), no crash, and leave no output.
+// Each case's message is printed, so the catalogue in the notes comes from this run.
+TEST(Cli, BadInputCatalogue) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const fs::path data = tmp / "data";
+  ASSERT_EQ(
+      run("sample-ict -q --ict " + dir.string() + " --train 10 --validation 2 --out " + data.string()).code,
+      0);
+  const std::string manifest = (data / "manifest.csv").string();
+  const fs::path model = tmp / "model.h5";
+  const CmdResult built = run("build -q " + manifest + " --out " + model.string());
+  ASSERT_EQ(built.code, 0) << built.out;
+  const std::string face = (data / "faces/validation_000.ply").string();
+
+  // Bad meshes made from a good one.
+  const mesh::Mesh good = mesh::read_mesh(face);
+  {
+    std::string obj;
+    for (Eigen::Index v = 0; v < good.V.rows(); ++v)
+      obj += v == 7 ? std::string("v 0 nan 0\n")
+                    : "v " + std::to_string(good.V(v, 0)) + " " + std::to_string(good.V(v, 1)) + " " +
+                          std::to_string(good.V(v, 2)) + "\n";
+    for (const auto& f : good.F) {
+      obj += "f";
+      for (int i : f) obj += " " + std::to_string(i + 1);
+      obj += "\n";
+    }
+    test::write_text(tmp / "nan.obj", obj);
+    mesh::Mesh swapped = good;
+    std::rotate(swapped.F[0].begin(), swapped.F[0].begin() + 1,
+                swapped.F[0].end());  // same quad, other start
+    mesh::write_mesh(tmp / "polygons.ply", swapped);
+    mesh::write_mesh(tmp / "small.ply", test::quad_grid(4, 4));
+    test::write_text(tmp / "empty.obj", "");
+    test::write_text(tmp / "empty.csv", "");
+  }
+  const auto manifest_with = [&](const std::string& name, const std::string& rows) {
+    test::write_text(tmp / name, std::string(kHead) + rows);
+    return (tmp / name).string();
+  };
+  const std::string train0 = (data / "faces/train_000.ply").string(),
+                    train1 = (data / "faces/train_001.ply").string();
+  const std::string two = train0 + ",ict,train\n" + train1 + ",ict,train\n";
+  // Bad masks and landmarks from the committed ones.
+  const auto mask_json = nlohmann::json::parse(test::read_text(test::source_dir() / "scans/ict/mask.json"));
+  const auto mask_with = [&](const std::string& name, const std::function<void(nlohmann::json&)>& edit) {
+    auto j = mask_json;
+    edit(j);
+    test::write_text(tmp / name, j.dump());
+    return (tmp / name).string();
+  };
+  const auto lm_json =
+      nlohmann::json::parse(test::read_text(test::source_dir() / "scans/ict/landmarks.json"));
+  const auto lm_with = [&](const std::string& name, const std::function<void(nlohmann::json&)>& edit) {
+    auto j = lm_json;
+    edit(j);
+    test::write_text(tmp / name, j.dump());
+    return (tmp / name).string();
+  };
+  {
+    const std::string bytes = test::read_text(model);
+    test::write_text(tmp / "truncated.h5", bytes.substr(0, bytes.size() / 3));
+    test::write_text(tmp / "junk.h5", std::string(4096, 'x'));
+  }
+  test::write_text(tmp / "a_file", "not a folder");
+  test::write_text(tmp / "state.json", "{\"format\": \"partface-figure\", \"version\": 9}");
+
+  struct Case {
+    std::string what, args;
+    std::vector<std::string> fragments;
+    fs::path must_not_exist;
+  };
+  const fs::path out_model = tmp / "out/m.h5", out_mesh = tmp / "out/e.obj";
+  fs::create_directories(tmp / "out");
+  const std::string build = "build -q --out " + out_model.string() + " ";
+  const std::string edit = "edit " + model.string() + " --out " + out_mesh.string() + " ";
+  const std::vector<Case> cases = {
+      {"missing file", build + (tmp / "nope.csv").string(), {"nope.csv: file not found"}, out_model},
+      {"empty manifest file", build + (tmp / "empty.csv").string(), {"empty.csv"}, out_model},
+      {"empty mesh",
+       "reconstruct " + model.string() + " --face " + (tmp / "empty.obj").string() + " --out " +
+           out_mesh.string(),
+       {"empty.obj"},
+       out_mesh},
+      {"mesh with another vertex count",
+       edit + "--unit mm --face " + (tmp / "small.ply").string() + " --set NB=+1mm",
+       {"small.ply", "vertex count 25, expected 11248"},
+       out_mesh},
+      {"mesh with other polygons",
+       edit + "--face " + (tmp / "polygons.ply").string() + " --set NB=+1mm",
+       {"polygons.ply", "polygon"},
+       out_mesh},
+      {"NaN coordinate",
+       edit + "--face " + (tmp / "nan.obj").string() + " --set NB=+1mm",
+       {"nan.obj", "NaN or Inf", "vertex 7"},
+       out_mesh},
+      {"zero-area polygons (check)",
+       "check -q " + manifest_with("zero.csv", (tmp / "zero.obj").string() + ",x,train\n"),
+       {"zero.obj"},
+       {}},
+      {"manifest duplicate entry",
+       build + manifest_with("dup.csv", two + train0 + ",ict,validation\n"),
+       {"dup.csv", "duplicate entry"},
+       out_model},
+      {"manifest unknown split",
+       build + manifest_with("split.csv", two + train0 + ",ict,holdout\n"),
+       {"split.csv", "unknown split 'holdout'"},
+       out_model},
+      {"manifest without validation faces",
+       build + manifest_with("noval.csv", two),
+       {"noval.csv", "validation"},
+       out_model},
+      {"fewer train faces than the model needs",
+       build + manifest_with("one.csv", train0 + ",ict,train\n" + train1 + ",ict,validation\n"),
+       {"one.csv", "train"},
+       out_model},
+      {"mask: out-of-range vertex",
+       build + manifest + " --mask " +
+           mask_with("m1.json", [](auto& j) { j["zones"]["rings"]["nose"][0].push_back(99999); }),
+       {"m1.json", "ring vertex 99999 is out of range"},
+       out_model},
+      {"mask: unknown label",
+       build + manifest + " --mask " + mask_with("m2.json", [](auto& j) { j["labels"][0] = 7; }),
+       {"m2.json", "unknown label 7"},
+       out_model},
+      {"mask: missing part",
+       build + manifest + " --mask " +
+           mask_with("m3.json",
+                     [](auto& j) {
+                       for (auto& l : j["labels"])
+                         if (l == 1) l = 4;
+                     }),
+       {"m3.json", "part 'nose' has no vertex"},
+       out_model},
+      {"mask: unsupported version",
+       build + manifest + " --mask " + mask_with("m4.json", [](auto& j) { j["version"] = 2; }),
+       {"m4.json", "unsupported mask file version 2"},
+       out_model},
+      {"landmarks: out-of-range index",
+       build + manifest + " --landmarks " +
+           lm_with("l1.json", [](auto& j) { j["landmarks"][0]["vertices"][0] = 123456; }),
+       {"l1.json", "vertex index 123456 out of range"},
+       out_model},
+      {"landmarks: unknown name",
+       build + manifest + " --landmarks " +
+           lm_with("l2.json", [](auto& j) { j["landmarks"][0]["name"] = "chin_tip"; }),
+       {"l2.json", "unknown landmark name 'chin_tip'"},
+       out_model},
+      {"truncated model file",
+       "edit " + (tmp / "truncated.h5").string() + " --set NB=+1mm --out " + out_mesh.string(),
+       {"truncated.h5"},
+       out_mesh},
+      {"corrupt model file",
+       "edit " + (tmp / "junk.h5").string() + " --set NB=+1mm --out " + out_mesh.string(),
+       {"junk.h5"},
+       out_mesh},
+      {"unknown measurement", edit + "--set XX=+3mm", {"unknown measurement 'XX'"}, out_mesh},
+      {"unknown part", edit + "--set NB=+1mm --part chin", {"unknown part 'chin'"}, out_mesh},
+      {"unknown method",
+       "experiment random-edits " + model.string() + " " + manifest + " --methods ours-local,pca --out " +
+           (tmp / "out").string(),
+       {"unknown method 'pca'"},
+       tmp / "out/fig15_random_edits.csv"},
+      {"edit outside the train range (refused)",
+       edit + "--set NB=+90mm",
+       {"outside the train range", "--clamp"},
+       out_mesh},
+      {"output folder that cannot be written",
+       "build -q " + manifest + " --out " + (tmp / "a_file/m.h5").string(),
+       {"a_file"},
+       tmp / "a_file/m.h5"},
+      {"figure state of another version",
+       "figure --state " + (tmp / "state.json").string(),
+       {"state.json", "version 9"},
+       tmp / "state.png"},
+      {"report without faces",
+       "report --quiet --manifest " + (tmp / "nope.csv").string() + " --out " + (tmp / "rep").string(),
+       {"nope.csv: file not found"},
+       tmp / "rep/index.html"},
+  };
+  mesh::Mesh zero = test::quad_grid(2, 2);
+  zero.V.row(4) = zero.V.row(0);  // polygons around vertex 0 and 4 collapse
+  zero.V.row(1) = zero.V.row(0);
+  mesh::write_mesh(tmp / "zero.obj", zero);
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.what);
+    const CmdResult r = run(c.args);
+    if (c.what.rfind("zero-area", 0) == 0) {
+      EXPECT_EQ(r.code, 1) << r.out;
+      EXPECT_NE(r.out.find("zero-area"), std::string::npos) << r.out;
+    } else {
+      expect_clean_failure(r, std::initializer_list<std::string>{});
+      for (const auto& f : c.fragments) EXPECT_NE(r.out.find(f), std::string::npos) << r.out;
+    }
+    if (!c.must_not_exist.empty()) EXPECT_FALSE(fs::exists(c.must_not_exist)) << c.must_not_exist;
+    std::string line = r.out.substr(0, r.out.find('\n'));
+    for (const auto& p : {tmp.path().string() + "/"}) {
+      for (std::size_t at; (at = line.find(p)) != std::string::npos;) line.erase(at, p.size());
+    }
+    std::printf("[catalogue] %-42s -> %s\n", c.what.c_str(), line.c_str());
+  }
+  // Clamping instead of refusing: exit 0, one warning naming the clamp, the mesh written.
+  const CmdResult clamped = run(edit + "--set NB=+90mm --clamp");
+  EXPECT_EQ(clamped.code, 0) << clamped.out;
+  EXPECT_NE(clamped.out.find("partface: warning: NB target"), std::string::npos) << clamped.out;
+  EXPECT_NE(clamped.out.find("clamped to"), std::string::npos) << clamped.out;
+  EXPECT_TRUE(fs::exists(out_mesh));
+  // partface-view fails the same way.
+  const std::string view = std::string(PARTFACE_VIEW) + " " + (tmp / "junk.h5").string() + " --screenshot " +
+                           (tmp / "v.png").string() + " 2>&1";
+  FILE* pipe = ::popen(view.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), pipe)) out += buf.data();
+  const int status = ::pclose(pipe);
+  EXPECT_EQ(WEXITSTATUS(status), 1) << out;
+  EXPECT_EQ(out.rfind("partface-view: error: ", 0), 0u) << out;
+  EXPECT_NE(out.find("junk.h5"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(tmp / "v.png"));
 }

@@ -51,6 +51,24 @@ TEST(Mapping, RecoversAnExactLinearMapAndReproducesTrainWeights) {
   EXPECT_FALSE(map.uses(1));
 }
 
+// Numerical guard: two identical measurement rows make [z_S; 1] rank-deficient; the mapping stays finite,
+// reports the rank, and still reproduces the train weights (the duplicate adds nothing).
+TEST(Mapping, RankDeficientMeasurementsAreDetectedAndStayFinite) {
+  Eigen::MatrixXd F = 50.0 + 5.0 * gaussian(4, 30, 4).array();
+  F.row(3) = F.row(1);  // measurement 3 duplicates measurement 1
+  const auto s = mapping::fit_standardizer(F);
+  const Eigen::MatrixXd Z = s.apply(F);
+  const Eigen::MatrixXd B = gaussian(2, 2, 5) * Z.topRows(2);
+  const auto full = mapping::fit_mapping(Z, B, {0, 1, 2});
+  EXPECT_EQ(full.rank, 4);
+  const auto dup = mapping::fit_mapping(Z, B, {0, 1, 3});
+  EXPECT_EQ(dup.rank, 3);  // 4 columns, one repeated
+  EXPECT_TRUE(dup.M.allFinite());
+  for (int i = 0; i < 30; ++i) EXPECT_LT((dup.predict(Z.col(i)) - B.col(i)).norm(), 1e-9);
+  // The pseudo-inverse splits the duplicated direction evenly between the two copies.
+  EXPECT_NEAR(dup.M(0, 1), dup.M(0, 2), 1e-9);
+}
+
 TEST(Mapping, ConstantMeasurementsAreFlaggedAndUncorrelated) {
   Eigen::MatrixXd F = gaussian(3, 20, 4);
   F.row(1).setConstant(42.0);

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "partface/core/error.hpp"
 #include "partface/mesh/geometry.hpp"
@@ -222,4 +223,15 @@ TEST(HeatGeodesics, OtherComponentsGetTheLargestDistance) {
   const double far = d.head(off).maxCoeff();
   EXPECT_GT(far, 4.0);  // the grid's opposite corner is ~sqrt(32) away
   for (int i = off; i < m.num_vertices(); ++i) EXPECT_EQ(d(i), far);
+}
+
+TEST(MeshIo, NaNCoordinatesAreNeverWritten) {
+  TempDir tmp;
+  auto m = test::quad_grid(3, 3);
+  m.V(5, 1) = std::numeric_limits<double>::quiet_NaN();
+  for (const char* name : {"nan.obj", "nan.ply"}) {
+    const std::string msg = test::error_of([&] { mesh::write_mesh(tmp / name, m); });
+    EXPECT_NE(msg.find("refusing to write a NaN or Inf coordinate (vertex 5)"), std::string::npos) << msg;
+    EXPECT_FALSE(std::filesystem::exists(tmp / name));
+  }
 }

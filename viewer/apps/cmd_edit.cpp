@@ -74,6 +74,11 @@ int run_edit(const EditArgs& a) {
 
   const auto X0 = model::part_positions(m, plan.before), X1 = model::part_positions(m, plan.after);
   const auto before = blender.blend(X0, f.blend), after = blender.blend(X1, f.blend);
+  if (!after.converged) {
+    std::fprintf(
+        stderr, "partface: warning: the blend did not converge in %zu iterations (rotation change %.3g)\n",
+        after.iterations.size(), after.iterations.empty() ? 0.0 : after.iterations.back().rotation_change);
+  }
   const Eigen::VectorXd synthesized = measure::measure_all(mapping::composite(m, X1), anth.landmarks);
   const Eigen::VectorXd synthesized0 = measure::measure_all(mapping::composite(m, X0), anth.landmarks);
   const Eigen::VectorXd blended = measure::measure_all(after.V, anth.landmarks);

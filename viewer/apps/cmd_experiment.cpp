@@ -88,6 +88,8 @@ struct RandomArgs : CommonArgs {
 };
 
 int run_random_edits(const RandomArgs& a) {
+  (void)experiments::parse_methods(a.methods);  // bad arguments fail before any work
+  (void)mapping::coupling_from_name(a.coupling);
   io::ensure_writable_dir(a.out);
   const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
   const auto methods = build(ctx, a);
@@ -119,8 +121,10 @@ std::string file_label(const std::string& edit) {
 }
 
 int run_locality(const LocalityArgs& a) {
+  for (const auto& e : a.edits) (void)mapping::parse_change(e);  // bad arguments fail before any work
+  (void)experiments::parse_methods(a.methods);
+  (void)mapping::coupling_from_name(a.coupling);
   io::ensure_writable_dir(a.out);
-  for (const auto& e : a.edits) (void)mapping::parse_change(e);  // bad edits fail before the work
   const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
   const auto methods = build(ctx, a);
   experiments::LocalityOptions o;

@@ -15,6 +15,7 @@
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/tables.hpp"
 #include "partface/io/atomic_file.hpp"
+#include "partface/io/manifest.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/viewer/charts.hpp"
@@ -188,6 +189,8 @@ void render_clusters_png(const mesh::Mesh& m, const std::vector<int>& labels, in
 
 int run_report(const ReportArgs& a) {
   const auto t_start = std::chrono::steady_clock::now();
+  (void)io::read_manifest(a.manifest);  // a missing or bad manifest fails before any stage starts
+  if (!a.model.empty() && !fs::exists(a.model)) throw file_error(a.model, "file not found");
   const fs::path out(a.out);
   io::ensure_writable_dir(a.out);
   for (const char* sub : {"tables", "charts", "figures"}) io::ensure_writable_dir((out / sub).string());

@@ -73,6 +73,13 @@ AnthropometricModel fit_anthropometry(const model::PartModel& m, const model::Al
       a.selection[d].stop_reason = "not run (all measurements)";
     }
     a.parts[d] = fit_mapping(Zt, train_weights(m, d), set);
+    if (!opt.quiet && a.parts[d].rank < static_cast<int>(set.size()) + 1) {
+      std::fprintf(
+          stderr,
+          "[measurements] %s: the measurement matrix has rank %d of %zu (collinear measurements; the "
+          "pseudo-inverse drops the rest)\n",
+          parts::part_names()[d].c_str(), a.parts[d].rank, set.size() + 1);
+    }
   }
   return a;
 }

@@ -35,14 +35,27 @@ Eigen::MatrixXd Standardizer::apply(const Eigen::MatrixXd& F) const {
   return (F.colwise() - mean).array().colwise() / sd.array();
 }
 
-Eigen::MatrixXd pseudo_inverse(const Eigen::MatrixXd& A, double rcond) {
+namespace {
+
+Eigen::MatrixXd pseudo_inverse_rank(const Eigen::MatrixXd& A, double rcond, int* rank) {
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeThinU | Eigen::ComputeThinV);
   const Eigen::VectorXd& s = svd.singularValues();
   const double cut = rcond * (s.size() ? s(0) : 0.0);
   Eigen::VectorXd inv = Eigen::VectorXd::Zero(s.size());
+  int r = 0;
   for (Eigen::Index i = 0; i < s.size(); ++i)
-    if (s(i) > cut) inv(i) = 1.0 / s(i);
+    if (s(i) > cut) {
+      inv(i) = 1.0 / s(i);
+      ++r;
+    }
+  if (rank) *rank = r;
   return svd.matrixV() * inv.asDiagonal() * svd.matrixU().transpose();
+}
+
+}  // namespace
+
+Eigen::MatrixXd pseudo_inverse(const Eigen::MatrixXd& A, double rcond) {
+  return pseudo_inverse_rank(A, rcond, nullptr);
 }
 
 Eigen::MatrixXd symmetric_pseudo_inverse(const Eigen::MatrixXd& A, double rcond) {
@@ -64,7 +77,8 @@ PartMapping fit_mapping(const Eigen::MatrixXd& Z, const Eigen::MatrixXd& B, cons
   Eigen::MatrixXd F(static_cast<Eigen::Index>(set.size()) + 1, Z.cols());
   for (std::size_t k = 0; k < set.size(); ++k) F.row(static_cast<Eigen::Index>(k)) = Z.row(set[k]);
   F.row(F.rows() - 1).setOnes();
-  p.M = B * pseudo_inverse(F, rcond);
+  p.M = B * pseudo_inverse_rank(F, rcond, &p.rank);
+  if (!p.M.allFinite()) throw Error("mapping: non-finite mapping matrix (degenerate measurements)");
   return p;
 }
 

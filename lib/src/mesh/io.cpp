@@ -154,6 +154,10 @@ void write_mesh(const fs::path& file, const Mesh& mesh) {
   if (ext != ".obj" && ext != ".ply") {
     throw file_error(file.string(), "unsupported output format '" + ext + "' (use .obj or .ply)");
   }
+  for (Eigen::Index i = 0; i < mesh.V.rows(); ++i)
+    if (!mesh.V.row(i).allFinite())  // never a NaN in an output
+      throw file_error(file.string(),
+                       "refusing to write a NaN or Inf coordinate (vertex " + std::to_string(i) + ")");
   OmMesh om;
   std::vector<OmMesh::VertexHandle> handles;
   handles.reserve(static_cast<std::size_t>(mesh.V.rows()));

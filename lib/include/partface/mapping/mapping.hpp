@@ -21,6 +21,7 @@ Standardizer fit_standardizer(const Eigen::MatrixXd& F_train);
 struct PartMapping {
   std::vector<int> measurements;  // S, indices into the measurement table
   Eigen::MatrixXd M;
+  int rank = 0;  // of [z_S; 1] over the train faces; below |S| + 1 the measurements are collinear
 
   // b = M [z_S; 1] (Eq. 6) from a full z vector (#measurements).
   Eigen::VectorXd predict(const Eigen::VectorXd& z) const;
