@@ -428,7 +428,9 @@ TEST(Cli, BadInputCatalogue) {
       expect_clean_failure(r, std::initializer_list<std::string>{});
       for (const auto& f : c.fragments) EXPECT_NE(r.out.find(f), std::string::npos) << r.out;
     }
-    if (!c.must_not_exist.empty()) EXPECT_FALSE(fs::exists(c.must_not_exist)) << c.must_not_exist;
+    if (!c.must_not_exist.empty()) {
+      EXPECT_FALSE(fs::exists(c.must_not_exist)) << c.must_not_exist;
+    }
     std::string line = r.out.substr(0, r.out.find('\n'));
     for (const auto& p : {tmp.path().string() + "/"}) {
       for (std::size_t at; (at = line.find(p)) != std::string::npos;) line.erase(at, p.size());
