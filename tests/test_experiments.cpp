@@ -14,18 +14,9 @@ namespace {
 class IctExperiments : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    const auto* data = test::ict_dataset(24, 6);
-    if (!data) return;
-    model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
-    const auto mask =
-        parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
-    static const auto lm = measure::read_landmarks(test::source_dir() / "scans/ict/landmarks.json");
-    model::BuildOptions opt;
-    opt.quiet = true;
-    opt.run_selection = false;
-    opt.landmarks = &lm;
-    auto built = model::build_part_model(faces, data->F, mask, opt);
-    ctx_ = new experiments::Context(experiments::make_context(std::move(built.file), std::move(built.data)));
+    const auto* built = test::ict_model(24, 6);
+    if (!built) return;
+    ctx_ = new experiments::Context(experiments::make_context(built->file, built->data));
     experiments::MethodOptions mo;
     mo.quiet = true;
     mo.splocs.components = 8;  // small and quick: the interface is under test, not SPLOCS's defaults

@@ -124,26 +124,17 @@ class IctAnthropometry : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     // Small on purpose: every test of the suite runs in its own process (ctest), each building this.
-    const auto* data = test::ict_dataset(24, 6);
-    if (!data) return;
-    model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
-    const auto mask =
-        parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
-    lm_ = new measure::Landmarks(measure::read_landmarks(test::source_dir() / "scans/ict/landmarks.json"));
-    model::BuildOptions opt;
-    opt.quiet = true;
-    opt.run_selection = false;  // every eigenvector: each part can respond to its measurements
-    opt.landmarks = lm_;
-    built_ = new model::BuildResult(model::build_part_model(faces, data->F, mask, opt));
+    built_ = test::ict_model(24, 6);
+    if (built_) lm_ = &built_->file.anthropometry.landmarks;
   }
   void SetUp() override {
     if (!built_) GTEST_SKIP() << "ICT data not found";
   }
-  static measure::Landmarks* lm_;
-  static model::BuildResult* built_;
+  static const measure::Landmarks* lm_;
+  static const model::BuildResult* built_;
 };
-measure::Landmarks* IctAnthropometry::lm_ = nullptr;
-model::BuildResult* IctAnthropometry::built_ = nullptr;
+const measure::Landmarks* IctAnthropometry::lm_ = nullptr;
+const model::BuildResult* IctAnthropometry::built_ = nullptr;
 
 TEST_F(IctAnthropometry, SelectionIsReproducibleAndStopsByTheRule) {
   const auto& m = built_->file.model;

@@ -235,17 +235,9 @@ TEST(PartFigure, FrontAndSideViewsShowThePartsWhereTheyAre) {
 // track's end, release): the displayed surface moves on the selected part and nowhere outside the blend
 // region; undo brings it back; a preset round-trips.
 TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
-  const auto* data = test::ict_dataset(24, 6);
-  if (!data) GTEST_SKIP() << "ICT data not found";
-  model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
-  const auto mask =
-      parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
-  const auto lm = measure::read_landmarks(test::source_dir() / "scans/ict/landmarks.json");
-  model::BuildOptions opt;
-  opt.quiet = true;
-  opt.run_selection = false;
-  opt.landmarks = &lm;
-  const auto built = model::build_part_model(faces, data->F, mask, opt);
+  const auto* built_ptr = test::ict_model(24, 6);
+  if (!built_ptr) GTEST_SKIP() << "ICT data not found";
+  const auto& built = *built_ptr;
   viewer::EditSession session(built.file, built.data.validation[0]);
   TempDir tmp;
   viewer::ViewOptions o;

@@ -9,9 +9,9 @@
 #include <filesystem>
 #include <memory>
 
+#include "bench_data.hpp"
 #include "partface/baselines/clustered_pca.hpp"
 #include "partface/baselines/splocs.hpp"
-#include "partface/data/ict.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/mesh/heat_geodesics.hpp"
 #include "partface/mesh/topology.hpp"
@@ -21,17 +21,8 @@ using namespace partface;
 
 namespace {
 
-model::AlignedCohort& data() {
-  static std::unique_ptr<model::AlignedCohort> d = [] {
-    const data::IctModel ict = data::load_ict(data::locate_ict(std::nullopt), true);
-    const Eigen::MatrixXd W = data::sample_identity_weights(154, data::kIctIdentityModes, 1);
-    model::CohortFaces faces;
-    faces.cohort = "ict";
-    for (int i = 0; i < 154; ++i)
-      (i < 135 ? faces.train : faces.validation).push_back(data::synthesize_face(ict, W.row(i).transpose()));
-    return std::make_unique<model::AlignedCohort>(model::align_cohort(faces, ict.neutral.F));
-  }();
-  return *d;
+const model::AlignedCohort& data() {
+  return bench::default_cohort();
 }
 
 void BM_HeatGeodesicQuery(benchmark::State& state) {
@@ -75,14 +66,13 @@ void BM_ClusteredPca(benchmark::State& state) {
 BENCHMARK(BM_ClusteredPca)->Arg(12)->Arg(13)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 // Fig. 15's 1,000 random edits through every method, blending included (methods built outside the timing).
-// Uses the main job's model and data: $PARTFACE_BENCH_MODEL (default out/model.h5) and
+// Uses the main job's model and data: $PARTFACE_BENCH_MODEL (default out/report/model.h5) and
 // $PARTFACE_BENCH_MANIFEST (default data/ict/manifest.csv), run from the source folder. Target <= 60 s.
 void BM_RandomEdits(benchmark::State& state) {
-  const char* m = std::getenv("PARTFACE_BENCH_MODEL");
   const char* f = std::getenv("PARTFACE_BENCH_MANIFEST");
-  const std::string model = m ? m : "out/model.h5", manifest = f ? f : "data/ict/manifest.csv";
-  if (!std::filesystem::exists(model) || !std::filesystem::exists(manifest)) {
-    state.SkipWithError("run scripts/run first (needs out/model.h5 and data/ict/manifest.csv)");
+  const std::string model = bench::main_job_model(), manifest = f ? f : "data/ict/manifest.csv";
+  if (model.empty() || !std::filesystem::exists(manifest)) {
+    state.SkipWithError("run scripts/run first (needs out/report/model.h5 and data/ict/manifest.csv)");
     return;
   }
   const auto ctx = experiments::load_context(model, manifest, true);

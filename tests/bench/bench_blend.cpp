@@ -5,7 +5,7 @@
 
 #include <memory>
 
-#include "partface/data/ict.hpp"
+#include "bench_data.hpp"
 #include "partface/model/build.hpp"
 #include "partface/parts/mask.hpp"
 
@@ -28,13 +28,7 @@ constexpr std::array<int, parts::kNumParts> kCounts = {8, 10, 8, 18, 28};
 Setup& setup() {
   static std::unique_ptr<Setup> s = [] {
     auto out = std::make_unique<Setup>();
-    const data::IctModel ict = data::load_ict(data::locate_ict(std::nullopt), true);
-    const Eigen::MatrixXd W = data::sample_identity_weights(154, data::kIctIdentityModes, 1);
-    model::CohortFaces faces;
-    faces.cohort = "ict";
-    for (int i = 0; i < 154; ++i)
-      (i < 135 ? faces.train : faces.validation).push_back(data::synthesize_face(ict, W.row(i).transpose()));
-    out->data = model::align_cohort(faces, ict.neutral.F);
+    out->data = bench::default_cohort();
     out->mask = parts::read_mask(PARTFACE_SOURCE_DIR "/scans/ict/mask.json", out->data.reference);
     out->model = model::fit_part_model(out->data.train, out->data.reference, out->mask, "ict");
     out->model.selected = kCounts;

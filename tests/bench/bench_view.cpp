@@ -1,6 +1,7 @@
 // partface-view's drag loop on the default head: a slider dragged across its track, every mouse move
 // re-plans the edit, re-blends (fast blender), recolours and redraws. Target (issue 6): median <= 16 ms.
-// Needs a display (xvfb-run -a) and the main job's model ($PARTFACE_BENCH_MODEL, default out/model.h5):
+// Needs a display (xvfb-run -a) and the main job's model ($PARTFACE_BENCH_MODEL, default
+// out/report/model.h5):
 //   xvfb-run -a build/tests/bench/bench_view
 #include <benchmark/benchmark.h>
 #include <vtkCommand.h>
@@ -10,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "bench_data.hpp"
 #include "partface/io/model_file.hpp"
 #include "partface/viewer/view_app.hpp"
 
@@ -18,10 +20,9 @@ using namespace partface;
 namespace {
 
 void BM_SliderDrag(benchmark::State& state) {
-  const char* env = std::getenv("PARTFACE_BENCH_MODEL");
-  const std::string path = env ? env : "out/model.h5";
-  if (!std::filesystem::exists(path)) {
-    state.SkipWithError("run scripts/run first (needs out/model.h5)");
+  const std::string path = bench::main_job_model();
+  if (path.empty()) {
+    state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
     return;
   }
   const auto file = io::load_part_model(path);
@@ -58,10 +59,9 @@ BENCHMARK(BM_SliderDrag)->Arg(0)->Arg(8)->Iterations(2)->Unit(benchmark::kMillis
 
 // The redraw alone (nothing changed): what software rendering costs per frame at the default window size.
 void BM_Redraw(benchmark::State& state) {
-  const char* env = std::getenv("PARTFACE_BENCH_MODEL");
-  const std::string path = env ? env : "out/model.h5";
-  if (!std::filesystem::exists(path)) {
-    state.SkipWithError("run scripts/run first (needs out/model.h5)");
+  const std::string path = bench::main_job_model();
+  if (path.empty()) {
+    state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
     return;
   }
   const auto file = io::load_part_model(path);

@@ -8,6 +8,8 @@
 
 #include "partface/core/error.hpp"
 #include "partface/data/ict.hpp"
+#include "partface/measure/landmarks.hpp"
+#include "partface/parts/mask.hpp"
 
 namespace fs = std::filesystem;
 
@@ -137,6 +139,27 @@ const IctDataset* ict_dataset(int train, int validation, unsigned seed) {
           .push_back(data::synthesize_face(*model, W.row(i).transpose()));
     }
     slot->F = model->neutral.F;
+  }
+  return slot.get();
+}
+
+const model::BuildResult* ict_model(int train, int validation) {
+  static std::mutex m;
+  static std::map<std::pair<int, int>, std::unique_ptr<model::BuildResult>> cache;
+  const auto* data = ict_dataset(train, validation);
+  if (!data) return nullptr;
+  std::lock_guard<std::mutex> lock(m);
+  auto& slot = cache[{train, validation}];
+  if (!slot) {
+    static const measure::Landmarks lm = measure::read_landmarks(source_dir() / "scans/ict/landmarks.json");
+    model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
+    const auto mask =
+        parts::read_mask(source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
+    model::BuildOptions opt;
+    opt.quiet = true;
+    opt.run_selection = false;  // every eigenvector: each part can respond to its measurements
+    opt.landmarks = &lm;
+    slot = std::make_unique<model::BuildResult>(model::build_part_model(faces, data->F, mask, opt));
   }
   return slot.get();
 }

@@ -6,7 +6,6 @@
 #include <vtkContextScene.h>
 #include <vtkContextView.h>
 #include <vtkDoubleArray.h>
-#include <vtkPNGWriter.h>
 #include <vtkPen.h>
 #include <vtkPlot.h>
 #include <vtkPlotBar.h>
@@ -17,12 +16,11 @@
 #include <vtkStringArray.h>
 #include <vtkTable.h>
 #include <vtkTextProperty.h>
-#include <vtkWindowToImageFilter.h>
 
 #include <array>
 
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
+#include "partface/viewer/scene.hpp"
 
 namespace partface::viewer {
 namespace {
@@ -62,17 +60,7 @@ ChartScene make_chart(const ChartOptions& o) {
 
 void write(ChartScene& s, const std::filesystem::path& png) {
   s.view->GetRenderWindow()->Render();
-  auto grab = vtkSmartPointer<vtkWindowToImageFilter>::New();
-  grab->SetInput(s.view->GetRenderWindow());
-  grab->ReadFrontBufferOff();
-  grab->Update();
-  io::write_atomically(png, [&](const std::filesystem::path& tmp) {
-    auto writer = vtkSmartPointer<vtkPNGWriter>::New();
-    writer->SetFileName(tmp.c_str());
-    writer->SetInputConnection(grab->GetOutputPort());
-    writer->Write();
-    if (writer->GetErrorCode() != 0) throw file_error(png.string(), "cannot write PNG");
-  });
+  write_window_png(s.view->GetRenderWindow(), png);
 }
 
 vtkSmartPointer<vtkDoubleArray> column(const std::string& name, const std::vector<double>& v) {

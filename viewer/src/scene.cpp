@@ -131,9 +131,13 @@ void render_png(const std::vector<Panel>& panels, int width, int height, const s
     window->AddRenderer(p.renderer);
   }
   window->Render();
+  write_window_png(window, png, transparent);
+}
+
+void write_window_png(vtkRenderWindow* window, const std::filesystem::path& png, bool rgba) {
   auto grab = vtkSmartPointer<vtkWindowToImageFilter>::New();
   grab->SetInput(window);
-  if (transparent) grab->SetInputBufferTypeToRGBA();
+  if (rgba) grab->SetInputBufferTypeToRGBA();
   grab->ReadFrontBufferOff();
   grab->Update();
   io::write_atomically(png, [&](const std::filesystem::path& tmp) {

@@ -4,14 +4,12 @@
 #include <vtkCamera.h>
 #include <vtkCommand.h>
 #include <vtkInteractorStyleTrackballCamera.h>
-#include <vtkPNGWriter.h>
 #include <vtkPointPicker.h>
 #include <vtkPoints.h>
 #include <vtkProperty.h>
 #include <vtkProperty2D.h>
 #include <vtkScalarBarActor.h>
 #include <vtkTextProperty.h>
-#include <vtkWindowToImageFilter.h>
 
 #include <algorithm>
 #include <chrono>
@@ -393,17 +391,8 @@ void ViewApp::key(const std::string& k) {
       }
     } else if (k == "x") {
       const fs::path png = dir / "partface_view.png";
-      auto grab = vtkSmartPointer<vtkWindowToImageFilter>::New();
-      grab->SetInput(window_);
-      grab->ReadFrontBufferOff();
-      grab->Update();
-      io::write_atomically(png, [&](const fs::path& tmp) {
-        auto w = vtkSmartPointer<vtkPNGWriter>::New();
-        w->SetFileName(tmp.c_str());
-        w->SetInputConnection(grab->GetOutputPort());
-        w->Write();
-        if (w->GetErrorCode() != 0) throw file_error(png.string(), "cannot write PNG");
-      });
+      window_->Render();
+      write_window_png(window_, png);
       say("wrote " + png.string());
     } else if (k == "w") {
       session_.save_preset(options_.preset);

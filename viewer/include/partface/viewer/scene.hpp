@@ -3,6 +3,7 @@
 #include <vtkActor.h>
 #include <vtkPolyData.h>
 #include <vtkPolyDataMapper.h>
+#include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
 #include <vtkSmartPointer.h>
 
@@ -46,6 +47,9 @@ struct Panel {
 // Renders panels offscreen (anti-aliased) and writes a PNG atomically.
 void render_png(const std::vector<Panel>& panels, int width, int height, const std::filesystem::path& png,
                 bool transparent_background = false);
+
+// Grabs what the window shows (after a Render) and writes it as PNG, atomically.
+void write_window_png(vtkRenderWindow* window, const std::filesystem::path& png, bool rgba = false);
 
 // Adds a line of text in normalised viewport coordinates.
 void add_text(vtkRenderer* renderer, const std::string& text, double x, double y, int font_size,

@@ -1,0 +1,35 @@
+#pragma once
+// The benchmarks' data: the default faces (135 train + 19 validation, seed 1, as `partface sample-ict`
+// makes them, in memory) aligned, and the main job's model file. Needs the ICT data.
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "partface/data/ict.hpp"
+#include "partface/model/build.hpp"
+
+namespace partface::bench {
+
+inline const model::AlignedCohort& default_cohort() {
+  static const std::unique_ptr<model::AlignedCohort> d = [] {
+    const data::IctModel ict = data::load_ict(data::locate_ict(std::nullopt), true);
+    const Eigen::MatrixXd W = data::sample_identity_weights(154, data::kIctIdentityModes, 1);
+    model::CohortFaces faces;
+    faces.cohort = "ict";
+    for (int i = 0; i < 154; ++i)
+      (i < 135 ? faces.train : faces.validation).push_back(data::synthesize_face(ict, W.row(i).transpose()));
+    return std::make_unique<model::AlignedCohort>(model::align_cohort(faces, ict.neutral.F));
+  }();
+  return *d;
+}
+
+// $PARTFACE_BENCH_MODEL, default out/report/model.h5 (written by scripts/run); empty when missing.
+inline std::string main_job_model() {
+  const char* env = std::getenv("PARTFACE_BENCH_MODEL");
+  const std::string path = env ? env : "out/report/model.h5";
+  return std::filesystem::exists(path) ? path : std::string();
+}
+
+}  // namespace partface::bench
