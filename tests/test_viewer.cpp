@@ -196,6 +196,28 @@ TEST(Figure, OneViewportPerPanelSharedRangeAndOneScalarBar) {
     }
   EXPECT_GT(bar_blue, 50);
   EXPECT_GT(bar_red, 50);
+  // Landmark dots: a state naming a landmark file draws them (dark pixels appear on the bright heads).
+  {
+    measure::Landmarks lm;
+    lm.vertex_count = sphere.num_vertices();
+    int k = 0;
+    for (const auto& name : measure::landmark_names()) lm.items.push_back({name, {(k++ * 7) % 400}, "test"});
+    measure::write_landmarks(tmp / "lm.json", lm);
+    viewer::FigureState with = s;
+    with.landmarks = "lm.json";
+    with.range.max = 100.0;  // every head deep blue-ish: the dark dots stand out by luminance
+    viewer::FigureState without = with;
+    without.landmarks.clear();
+    viewer::render_figure(with, tmp.path(), tmp / "with.png");
+    viewer::render_figure(without, tmp.path(), tmp / "without.png");
+    const auto dark = [&](const Image& im) {
+      int n = 0;
+      for (int y = bar_top; y < im.h; ++y)
+        for (int x = 0; x < im.w; ++x) n += im.at(x, y).maxCoeff() < 0.15;
+      return n;
+    };
+    EXPECT_GT(dark(read_png(tmp / "with.png")), dark(read_png(tmp / "without.png")) + 100);
+  }
   // A state naming a missing field fails with the file and the array.
   s.panels[0].field = "nope";
   viewer::write_figure_state(tmp / "bad.json", s);

@@ -54,6 +54,7 @@ LocalityFigure write_locality_figure(const experiments::Context& ctx, const expe
   s.camera = {{"view", o.view}, {"zoom", 1.25}};
   s.width = o.width;
   s.height = o.height;
+  s.landmarks = o.landmarks;
   if (o.with_faces) {
     const std::string input = stem + "_fields/input.vtp";
     io::write_vtp(dir / input,
@@ -94,6 +95,7 @@ struct LocalityFigureArgs {
   std::string out = "fig.png", range, colormap = "paper", view = "front", size = "2400x620",
               coupling = "dependent";
   int face = -1, clusters = 12;
+  std::string landmarks;
   bool with_faces = false, quiet = false;
 };
 
@@ -110,6 +112,7 @@ int run_locality_figure(const LocalityFigureArgs& a) {
   std::tie(o.width, o.height) = parse_size(a.size);
   o.with_faces = a.with_faces;
   o.out = a.out;
+  if (!a.landmarks.empty()) o.landmarks = fs::absolute(project_file(a.landmarks)).string();
   const auto names = experiments::parse_methods(a.methods);
   const fs::path png(a.out);
   io::ensure_writable_dir(png.parent_path().empty() ? "." : png.parent_path().string());
@@ -156,6 +159,8 @@ void add_figure_commands(CLI::App& app) {
   loc->add_option("--size", l->size, "Pixel size WIDTHxHEIGHT")->capture_default_str();
   loc->add_option("--coupling", l->coupling, "dependent, hold or correlated")->capture_default_str();
   loc->add_option("--clusters", l->clusters, "Clustered PCA clusters")->capture_default_str();
+  loc->add_option("--landmarks", l->landmarks,
+                  "Draw these landmarks as dots (e.g. scans/ict/landmarks.json)");
   loc->add_flag("--with-faces", l->with_faces, "Also show the input face and each edited face (Fig. 10a-e)");
   loc->add_flag("--quiet", l->quiet, "No progress output");
   loc->callback([l] { run_locality_figure(*l); });

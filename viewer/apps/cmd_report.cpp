@@ -1,6 +1,7 @@
 // partface report: the main job. Builds the default model (or takes --model), runs every experiment of
 // METHOD §10, renders the figures and charts, and writes DIR/index.html and DIR/index.md with our numbers
 // beside the paper's.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -413,20 +414,35 @@ int run_report(const ReportArgs& a) {
   io::write_text_atomically(out / "tables/fig15_random_edits_summary.csv",
                             experiments::random_edits_summary_csv(re));
   {
+    // The distribution per method: quantiles of |achieved change - prescribed change| in % of range.
     std::vector<std::string> cats;
-    viewer::Series mean{"mean", {}, {}}, median{"median", {}, {}};
+    std::vector<viewer::Series> q = {{"10th percentile", {}, {}},
+                                     {"25th", {}, {}},
+                                     {"median", {}, {}},
+                                     {"75th", {}, {}},
+                                     {"90th", {}, {}}};
+    const std::array<double, 5> at = {0.1, 0.25, 0.5, 0.75, 0.9};
     std::vector<std::vector<std::string>> rows;
-    for (const auto& s : re.summary) {
-      cats.push_back(s.method);
-      mean.y.push_back(s.mean_change_error);
-      median.y.push_back(s.median_change_error);
-      rows.push_back({s.method, num(s.mean_change_error), num(s.median_change_error), num(s.mean_value_error),
-                      num(s.median_value_error)});
+    for (std::size_t k = 0; k < re.methods.size(); ++k) {
+      std::vector<double> e;
+      for (const auto& row : re.rows) {
+        const auto& st = file.anthropometry.standardizer;
+        const double range = st.max(row.measurement) - st.min(row.measurement);
+        e.push_back(100.0 * std::abs((row.achieved[k] - row.start[k]) - (row.target - row.original)) / range);
+      }
+      std::sort(e.begin(), e.end());
+      cats.push_back(re.methods[k]);
+      for (std::size_t i = 0; i < at.size(); ++i)
+        q[i].y.push_back(
+            e[std::min(e.size() - 1, static_cast<std::size_t>(at[i] * static_cast<double>(e.size())))]);
+      const auto& s = re.summary[k];
+      rows.push_back({s.method, num(s.mean_change_error), num(s.median_change_error), num(q[4].y.back()),
+                      num(s.mean_value_error), num(s.median_value_error)});
     }
-    viewer::ChartOptions o{"Fig. 15: random edits, achieved vs prescribed change", "method",
+    viewer::ChartOptions o{"Fig. 15: random edits, |achieved - prescribed change| per method", "method",
                            "error (% of range)"};
     o.width = 1100;
-    viewer::bar_chart_png(cats, {mean, median}, o, out / "charts/fig15.png");
+    viewer::bar_chart_png(cats, q, o, out / "charts/fig15.png");
     page.heading("Fig. 15: " + std::to_string(a.count) + " random edits");
     page.text(
         "Face i, one selected measurement, target = that measurement on another train face; every method "
@@ -435,10 +451,11 @@ int run_report(const ReportArgs& a) {
         "the "
         "method's reconstruction, in % of the measurement's train range. Paper ranking: ours best, SPLOCS "
         "second, clustered PCA last.");
-    page.table({"method", "mean change error %", "median change error %", "mean value error %",
-                "median value error %"},
+    page.table({"method", "mean change error %", "median change error %", "90th percentile %",
+                "mean value error %", "median value error %"},
                rows);
-    page.image("charts/fig15.png", "Fig. 15: error per method");
+    page.image("charts/fig15.png",
+               "Fig. 15: the error distribution per method (10th, 25th, 50th, 75th and 90th percentiles)");
     page.links({"tables/fig15_random_edits_summary.csv", "tables/fig15_random_edits.csv"});
   }
   end("random edits");

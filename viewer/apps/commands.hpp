@@ -42,6 +42,7 @@ struct LocalityFigureOptions {
   mapping::Coupling coupling = mapping::Coupling::dependent;
   viewer::ColorMap colormap = viewer::ColorMap::paper;
   std::optional<viewer::ColorRange> range;  // default: 0 to the largest displacement over the methods
+  std::string landmarks;                    // landmark JSON drawn as dots (absolute path), empty: none
   bool with_faces = false;
 };
 struct LocalityFigure {

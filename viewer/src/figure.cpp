@@ -13,6 +13,7 @@
 #include "partface/core/error.hpp"
 #include "partface/io/atomic_file.hpp"
 #include "partface/io/json_read.hpp"
+#include "partface/measure/landmarks.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/parts/mask.hpp"
 
@@ -38,6 +39,7 @@ nlohmann::json figure_to_json(const FigureState& s) {
           {"camera", s.camera},
           {"transparent", s.transparent},
           {"outlines", s.outlines},
+          {"landmarks", s.landmarks},
           {"panels", panels}};
 }
 
@@ -63,6 +65,7 @@ FigureState figure_from_json(const nlohmann::json& j) {
     if (j.contains("camera")) s.camera = j["camera"];
     s.transparent = j.value("transparent", false);
     s.outlines = j.value("outlines", true);
+    s.landmarks = j.value("landmarks", "");
     for (const auto& p : j.at("panels")) {
       FigurePanel fp;
       fp.title = p.value("title", "");
@@ -143,6 +146,10 @@ void render_figure(const FigureState& s, const fs::path& base, const fs::path& p
   std::vector<Panel> panels;
   std::vector<MeshView> views;   // kept alive until rendered
   nlohmann::json shared_camera;  // the first panel's camera, applied to every panel
+  std::optional<measure::Landmarks> landmarks;
+  if (!s.landmarks.empty())
+    landmarks = measure::read_landmarks(fs::path(s.landmarks).is_absolute() ? fs::path(s.landmarks)
+                                                                            : base / s.landmarks);
   for (int i = 0; i < n; ++i) {
     const auto& p = s.panels[static_cast<std::size_t>(i)];
     const fs::path file = fs::path(p.mesh).is_absolute() ? fs::path(p.mesh) : base / p.mesh;
@@ -170,6 +177,17 @@ void render_figure(const FigureState& s, const fs::path& base, const fs::path& p
         lab[static_cast<std::size_t>(v)] = static_cast<int>(std::lround((*labels)(v)));
       panel.renderer->AddActor(make_outline_actor(lm.mesh, lab, static_cast<int>(parts::Part::mask),
                                                   Eigen::Vector3d(0.15, 0.15, 0.15)));
+    }
+    if (landmarks) {
+      if (landmarks->vertex_count != lm.mesh.num_vertices())
+        throw file_error(s.landmarks, "landmarks are for " + std::to_string(landmarks->vertex_count) +
+                                          " vertices, " + file.string() + " has " +
+                                          std::to_string(lm.mesh.num_vertices()));
+      Eigen::MatrixXd P(static_cast<Eigen::Index>(landmarks->items.size()), 3);
+      for (std::size_t k = 0; k < landmarks->items.size(); ++k)
+        P.row(static_cast<Eigen::Index>(k)) =
+            landmarks->position(lm.mesh.V, landmarks->items[k].name).transpose();
+      panel.renderer->AddActor(make_points_actor(P, 1.0, Eigen::Vector3d(0.1, 0.1, 0.1)));
     }
     if (i == 0) {
       apply_camera(panel.renderer, s.camera);

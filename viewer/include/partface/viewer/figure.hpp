@@ -6,7 +6,8 @@
 // State (version 1):
 // { "format": "partface-figure", "version": 1, "title": "...", "size": [w, h], "columns": 6,
 //   "colormap": "paper", "range": {"min": 0, "max": 8.5, "locked": true}, "unit": "displacement (mm)",
-//   "camera": {"view": "front", "zoom": 1.3}, "transparent": false, "outlines": true, "landmarks": false,
+//   "camera": {"view": "front", "zoom": 1.3}, "transparent": false, "outlines": true,
+//   "landmarks": "scans/ict/landmarks.json" (optional: dots at the landmarks),
 //   "panels": [{"title": "ours-local", "subtitle": "locality 22%", "mesh": "fields/ll_ours.vtp",
 //               "field": "displacement_mm", "labels": "part"}] }
 // Paths are relative to the state file. A panel without "field" is drawn in plain grey (input or edited
@@ -40,6 +41,7 @@ struct FigureState {
   std::string unit = "displacement (mm)";
   nlohmann::json camera = {{"view", "front"}, {"zoom", 1.3}};
   bool transparent = false, outlines = true;
+  std::string landmarks;  // landmark JSON to draw as dots (relative to the state file); empty: none
   std::vector<FigurePanel> panels;
 };
 
