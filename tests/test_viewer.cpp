@@ -301,6 +301,36 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   }
   EXPECT_GT(part_max, 0.05) << "the nose did not move";
   EXPECT_LT(outside_max, 1e-9) << "vertices outside the blend region moved";
+  // A click (press and release on the same pixel) on the mouth selects the mouth; the slider page follows.
+  {
+    const int sto = built.file.anthropometry.landmarks.at("sto").vertices.front();
+    ASSERT_EQ(built.file.model.mask.labels[static_cast<std::size_t>(sto)],
+              static_cast<int>(parts::Part::mouth));
+    const auto p = app.display_position(sto);
+    const int px = static_cast<int>(std::lround(p[0])), py = static_cast<int>(std::lround(p[1]));
+    EXPECT_EQ(built.file.model.mask.labels[static_cast<std::size_t>(app.vertex_at(px, py))],
+              static_cast<int>(parts::Part::mouth));
+    const auto before_part = session.settings().part;
+    iren->SetEventInformation(px, py, 0, 0);
+    iren->InvokeEvent(vtkCommand::LeftButtonPressEvent);
+    iren->SetEventInformation(px + 40, py, 0, 0);  // a drag turns the camera and selects nothing
+    iren->InvokeEvent(vtkCommand::MouseMoveEvent);
+    iren->InvokeEvent(vtkCommand::LeftButtonReleaseEvent);
+    EXPECT_EQ(session.settings().part, before_part);
+    app.key("z");  // undo nothing of the drag above: the camera is not an edit
+    app.key("y");
+    const auto q = app.display_position(sto);
+    const int qx = static_cast<int>(std::lround(q[0])), qy = static_cast<int>(std::lround(q[1]));
+    iren->SetEventInformation(qx, qy, 0, 0);
+    iren->InvokeEvent(vtkCommand::LeftButtonPressEvent);
+    iren->InvokeEvent(vtkCommand::LeftButtonReleaseEvent);
+    EXPECT_EQ(session.settings().part, parts::Part::mouth);
+    const auto mouth = built.file.anthropometry.parts[static_cast<int>(parts::Part::mouth)].measurements;
+    ASSERT_GT(app.slider_count(), 0);
+    EXPECT_EQ(app.slider_measurement(0), mouth.front());
+    app.key("z");  // the part change is an undo step too
+    EXPECT_EQ(session.settings().part, before_part);
+  }
   // One drag is one undo step.
   app.key("z");
   EXPECT_TRUE(session.settings().deltas.empty());

@@ -2,9 +2,10 @@
 
 #include <vtkCallbackCommand.h>
 #include <vtkCamera.h>
+#include <vtkCellPicker.h>
 #include <vtkCommand.h>
+#include <vtkCoordinate.h>
 #include <vtkInteractorStyleTrackballCamera.h>
-#include <vtkPointPicker.h>
 #include <vtkPoints.h>
 #include <vtkProperty.h>
 #include <vtkProperty2D.h>
@@ -32,7 +33,7 @@ constexpr double kPanelWidth = 0.3;  // normalised width of the slider panel
 
 const char* kHelp =
     "partface-view keys (mouse: rotate / pan / zoom as usual)\n"
-    "  p        select the part under the mouse        v   displacement at the vertex under the mouse\n"
+    "  click, p select the part under the mouse        v   displacement at the vertex under the mouse\n"
     "  [ ]      previous / next page of sliders          t   type an exact value in the terminal (NB=+3mm)\n"
     "  g        local <-> global measurement edit        c   coupling: dependent -> correlated -> hold\n"
     "  k        calibration on / off                     m   next method (ours, baselines)\n"
@@ -49,7 +50,9 @@ struct ViewApp::Impl {
   MeshView view;
   vtkSmartPointer<vtkScalarBarActor> bar;
   vtkSmartPointer<vtkTextActor> readout, panel_title;
-  vtkSmartPointer<vtkPointPicker> picker;
+  vtkSmartPointer<vtkCellPicker> picker;  // first surface hit along the ray, then its nearest vertex
+  vtkSmartPointer<vtkCallbackCommand> click_cb;
+  int press_x = -1000, press_y = -1000;  // where the left button went down (a click selects a part)
   vtkSmartPointer<vtkCallbackCommand> key_cb, slider_cb;
   std::vector<int> slider_measurements;
   std::vector<double> shown_values;  // per slider, the value its title shows
@@ -181,6 +184,25 @@ struct ViewCallbacks {
     }
   }
 
+  // A left click on the head (press and release within 3 pixels, not in the slider panel) selects the part
+  // under it; a drag still turns the camera. The camera style grabs the mouse on press, so the release is
+  // seen as the style's EndInteractionEvent.
+  static void on_click(vtkObject*, unsigned long event, void* client, void*) {
+    auto& app = *static_cast<ViewApp*>(client);
+    auto& I = *app.impl_;
+    const int* pos = app.interactor_->GetEventPosition();
+    if (event == vtkCommand::LeftButtonPressEvent) {
+      I.press_x = pos[0];
+      I.press_y = pos[1];
+      return;
+    }
+    const int* size = app.window_->GetSize();
+    const bool in_scene = pos[0] > kPanelWidth * size[0];
+    if (in_scene && std::abs(pos[0] - I.press_x) <= 3 && std::abs(pos[1] - I.press_y) <= 3)
+      app.select_part_at(pos[0], pos[1]);
+    I.press_x = I.press_y = -1000;
+  }
+
   static void on_char(vtkObject*, unsigned long, void* client, void*) {
     auto& app = *static_cast<ViewApp*>(client);
     const char* sym = app.interactor_->GetKeySym();
@@ -213,8 +235,8 @@ ViewApp::ViewApp(EditSession& session, const ViewOptions& o)
   interactor_->SetRenderWindow(window_);
   auto style = vtkSmartPointer<vtkInteractorStyleTrackballCamera>::New();
   interactor_->SetInteractorStyle(style);
-  I.picker = vtkSmartPointer<vtkPointPicker>::New();
-  I.picker->SetTolerance(0.005);
+  I.picker = vtkSmartPointer<vtkCellPicker>::New();
+  I.picker->SetTolerance(0.0005);
   interactor_->SetPicker(I.picker);
 
   const auto& model = session.file().model;
@@ -248,6 +270,11 @@ ViewApp::ViewApp(EditSession& session, const ViewOptions& o)
   I.key_cb->SetCallback(&ViewCallbacks::on_char);
   I.key_cb->SetClientData(this);
   interactor_->AddObserver(vtkCommand::CharEvent, I.key_cb, 1.0);
+  I.click_cb = vtkSmartPointer<vtkCallbackCommand>::New();
+  I.click_cb->SetCallback(&ViewCallbacks::on_click);
+  I.click_cb->SetClientData(this);
+  interactor_->AddObserver(vtkCommand::LeftButtonPressEvent, I.click_cb, 1.0);
+  style->AddObserver(vtkCommand::EndInteractionEvent, I.click_cb, 1.0);
   I.slider_cb = vtkSmartPointer<vtkCallbackCommand>::New();
   I.slider_cb->SetCallback(&ViewCallbacks::on_slider);
   I.slider_cb->SetClientData(this);
@@ -301,6 +328,40 @@ std::string ViewApp::readout() const {
   return out;
 }
 
+int ViewApp::vertex_at(int x, int y) const {
+  auto& I = *impl_;
+  if (!I.picker->Pick(x, y, 0, I.scene) || I.picker->GetPointId() < 0) return -1;
+  return static_cast<int>(I.picker->GetPointId());
+}
+
+void ViewApp::select_part_at(int x, int y) {
+  const int v = vertex_at(x, y);
+  if (v < 0) {
+    std::printf("nothing under the mouse\n");
+    return;
+  }
+  auto st = session_.settings();
+  st.part = static_cast<parts::Part>(session_.file().model.mask.labels[static_cast<std::size_t>(v)]);
+  try {
+    session_.set(st);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "partface-view: %s\n", e.what());
+  }
+  impl_->page = 0;
+  ViewCallbacks::build_sliders(*this);
+  ViewCallbacks::refresh(*this);
+  std::printf("selected part %s\n", parts::part_names()[static_cast<int>(st.part)].c_str());
+}
+
+std::array<double, 2> ViewApp::display_position(int vertex) const {
+  auto c = vtkSmartPointer<vtkCoordinate>::New();
+  c->SetCoordinateSystemToWorld();
+  const auto& p = session_.edited().row(vertex);
+  c->SetValue(p(0), p(1), p(2));
+  const double* d = c->GetComputedDoubleDisplayValue(impl_->scene);
+  return {d[0], d[1]};
+}
+
 void ViewApp::key(const std::string& k) {
   namespace fs = std::filesystem;
   auto& I = *impl_;
@@ -309,19 +370,15 @@ void ViewApp::key(const std::string& k) {
   const fs::path dir = options_.output_dir;
   const auto say = [](const std::string& text) { std::printf("%s\n", text.c_str()); };
   try {
-    if (k == "p" || k == "v") {
+    if (k == "p") {
       const int* pos = interactor_->GetEventPosition();
-      if (!I.picker->Pick(pos[0], pos[1], 0, I.scene) || I.picker->GetPointId() < 0) {
+      select_part_at(pos[0], pos[1]);
+      return;
+    } else if (k == "v") {
+      const int v = vertex_at(interactor_->GetEventPosition()[0], interactor_->GetEventPosition()[1]);
+      if (v < 0) {
         say("nothing under the mouse");
-      } else if (k == "p") {
-        const int v = static_cast<int>(I.picker->GetPointId());
-        st.part = static_cast<parts::Part>(model.mask.labels[static_cast<std::size_t>(v)]);
-        session_.set(st);
-        I.page = 0;
-        ViewCallbacks::build_sliders(*this);
-        say("selected part " + parts::part_names()[static_cast<int>(st.part)]);
       } else {
-        const int v = static_cast<int>(I.picker->GetPointId());
         char buf[160];
         std::snprintf(buf, sizeof buf, "vertex %d (%s): displacement %.3f mm", v,
                       parts::part_names()[model.mask.labels[static_cast<std::size_t>(v)]].c_str(),
