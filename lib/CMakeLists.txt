@@ -30,6 +30,8 @@ add_library(partface_core
   src/select/measurement_selection.cpp
   src/mapping/mapping.cpp
   src/mapping/anthropometry.cpp
+  src/edit/closed_loop.cpp
+  src/edit/face_editor.cpp
   src/baselines/splocs.cpp
   src/baselines/clustered_pca.cpp
   src/baselines/face_model.cpp

@@ -44,9 +44,9 @@ TEST_F(IctExperiments, OneEditRunsThroughEveryMethod) {
   mapping::EditRequest req;
   req.changes.push_back(mapping::parse_change("NB=+2mm"));
   req.range = mapping::RangePolicy::clamp;
-  const auto delta = mapping::measurement_delta(ctx_->file.anthropometry, f, req);
+  const auto goal = baselines::make_goal(ctx_->file.anthropometry, f, req);
   for (const auto& m : methods_->models) {
-    const auto e = baselines::edit_face(*m, V, delta.dz_applied, {nb});
+    const auto e = m->edit_face(V, goal, baselines::Protocol::open_loop);
     ASSERT_EQ(e.before.rows(), V.rows()) << m->name();
     const Eigen::VectorXd d = e.displacement();
     EXPECT_TRUE(d.allFinite()) << m->name();
@@ -58,11 +58,49 @@ TEST_F(IctExperiments, OneEditRunsThroughEveryMethod) {
     EXPECT_GT(got, 0.0) << m->name() << ": the nose did not get broader";
   }
   // A local edit of ours leaves everything outside the nose's zone closer to still than the global edit.
-  const auto zone = baselines::target_zone(ctx_->file, {nb}, false);
-  const auto local = baselines::edit_face(methods_->get("ours-local"), V, delta.dz_applied, {nb});
-  const auto global = baselines::edit_face(methods_->get("global"), V, delta.dz_applied, {nb});
+  const auto zone = baselines::target_zone(ctx_->file, {nb});
+  const auto local = methods_->get("ours-paper-local").edit_face(V, goal, baselines::Protocol::open_loop);
+  const auto global = methods_->get("global").edit_face(V, goal, baselines::Protocol::open_loop);
   EXPECT_LT(baselines::locality_score(local.displacement(), zone),
             baselines::locality_score(global.displacement(), zone));
+  // Ours in its default mode moves nothing outside the zone, and the input itself is the unedited face.
+  const auto ours = methods_->get("ours-local").edit_face(V, goal, baselines::Protocol::open_loop);
+  EXPECT_EQ(baselines::locality_score(ours.displacement(), zone), 0.0);
+  EXPECT_LT((ours.before - V).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+// Closed loop: every method reaches the change on its own reconstruction; ours-local disturbs nothing
+// outside the owner parts and their rings, every baseline does.
+TEST_F(IctExperiments, ClosedLoopReachesTheTargetForEveryMethod) {
+  experiments::RandomEditOptions o;
+  o.count = 12;
+  o.quiet = true;
+  o.seed = 4;
+  o.protocol = baselines::Protocol::closed_loop;
+  for (const auto& m : methods_->models)
+    if (m->name().rfind("ours-paper", 0) != 0) o.methods.push_back(m->name());
+  const auto r = experiments::random_edits(*ctx_, *methods_, o);
+  ASSERT_EQ(r.methods, o.methods);
+  for (const auto& s : r.summary) {
+    EXPECT_GE(s.reached, 0.99) << s.method;
+    EXPECT_LT(s.median_change_error, 0.1) << s.method;
+  }
+  for (const auto& row : r.rows) {
+    for (std::size_t k = 0; k < r.methods.size(); ++k) {
+      if (r.methods[k] == "ours-local") {
+        EXPECT_EQ(row.share_outside[k], 0.0);
+        EXPECT_EQ(row.max_outside_mm[k], 0.0);
+      }
+      EXPECT_TRUE(std::isfinite(row.crease_deg[k]));
+    }
+  }
+  const auto& g = r.summary[static_cast<std::size_t>(std::find(r.methods.begin(), r.methods.end(), "global") -
+                                                     r.methods.begin())];
+  EXPECT_GT(g.mean_share_outside, 0.05) << "global PCA moves the whole face";
+  // Paper mode is open loop only.
+  o.methods = {"ours-paper-local"};
+  EXPECT_NE(test::error_of([&] { experiments::random_edits(*ctx_, *methods_, o); }).find("open loop only"),
+            std::string::npos);
 }
 
 TEST_F(IctExperiments, RandomEditsAreReproducibleBySeed) {

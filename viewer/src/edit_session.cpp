@@ -1,5 +1,6 @@
 #include "partface/viewer/edit_session.hpp"
 
+#include <algorithm>
 #include <chrono>
 
 #include "partface/core/error.hpp"
@@ -9,12 +10,10 @@
 namespace partface::viewer {
 
 EditSession::EditSession(const io::PartModelFile& file, const mesh::Vertices& face)
-    : file_(file),
-      blender_(file.model.reference, file.model.mask),
-      fast_(file.model, blender_, file.model.selected),
-      face_(face.rows() ? face : file.model.reference.V) {
+    : file_(file), face_(face.rows() ? face : file.model.reference.V) {
   if (file.anthropometry.empty())
     throw Error("the model has no anthropometric mapping (build it with measurements)");
+  editor_ = std::make_unique<edit::FaceEditor>(file.model, file.anthropometry, file.blend);
   if (face_.rows() != file.model.reference.V.rows())
     throw Error("the face has another vertex count than the model");
   measured_ = measure::measure_all(face_, file.anthropometry.landmarks);
@@ -87,44 +86,56 @@ void EditSession::reset_all() {
   set(s);
 }
 
-std::vector<int> EditSession::part_measurements() const {
-  return file_.anthropometry.parts[static_cast<int>(settings_.part)].measurements;
+std::vector<int> EditSession::part_measurements(std::size_t* owned) const {
+  const int d = static_cast<int>(settings_.part);
+  const auto& a = file_.anthropometry;
+  std::vector<int> mine, rest;
+  for (int m = 0; m < static_cast<int>(measure::measurement_table().size()); ++m) {
+    if (a.standardizer.constant[static_cast<std::size_t>(m)]) continue;
+    const auto owners = edit::owner_parts(file_.model.mask, a.landmarks, {m});
+    if (std::find(owners.begin(), owners.end(), d) != owners.end()) {
+      mine.push_back(m);
+    } else if (a.parts[d].uses(m)) {
+      rest.push_back(m);
+    }
+  }
+  if (owned) *owned = mine.size();
+  mine.insert(mine.end(), rest.begin(), rest.end());
+  return mine;
 }
 
 void EditSession::recompute() {
   const auto t0 = std::chrono::steady_clock::now();
   const auto& a = file_.anthropometry;
-  const auto& m = file_.model;
   warnings_.clear();
+  readout_.clear();
   mapping::EditRequest req;
   for (const auto& [k, v] : settings_.deltas) req.changes.push_back({k, v, true});
   req.coupling = settings_.coupling;
   req.global = settings_.global;
   req.range = mapping::RangePolicy::clamp;
+  // No req.part: an edit moves its measurement's owner parts, whichever part is selected.
   std::vector<int> edited;
   for (const auto& c : req.changes) edited.push_back(c.measurement);
-  // Local edits move the selected part when it holds the measurement, else the measurement's own part.
-  bool part_holds_all = !req.changes.empty();
-  for (const auto& c : req.changes)
-    part_holds_all &= a.parts[static_cast<int>(settings_.part)].uses(c.measurement);
-  if (!settings_.global && part_holds_all) req.part = settings_.part;
 
   if (settings_.method == "ours") {
-    if (unedited_method_ != "ours") unedited_ = fast_.blend(b_, file_.blend).V;  // the face's model fit, once
     if (req.changes.empty()) {
+      if (settings_.mode == edit::Mode::local) {
+        unedited_ = face_;
+      } else {
+        unedited_ = editor_->fast_blender().blend(b_, file_.blend).V;  // the face's model fit
+      }
       edited_ = unedited_;
     } else {
-      mapping::EditPlan plan;
-      if (settings_.calibrate) {
-        plan = mapping::calibrate_edit(m, a, b_, measured_, req, [&](const model::PartWeights& w) {
-                 return mapping::composite(m, model::part_positions(m, w));
-               }).plan;
-      } else {
-        plan = mapping::plan_edit(m, a, b_, measured_, req);
-      }
-      warnings_ = plan.warnings;
-      edited_ = fast_.blend(plan.after, file_.blend).V;
+      edit::EditOptions options;
+      options.mode = settings_.mode;
+      options.calibration = settings_.calibrate ? edit::Calibration::parts : edit::Calibration::none;
+      last_ = editor_->edit(face_, req, options);
+      warnings_ = last_.warnings;
+      unedited_ = last_.before;
+      edited_ = last_.after;
     }
+    unedited_method_ = "ours-" + edit::mode_name(settings_.mode);
   } else {
     const baselines::FaceModel* model = nullptr;
     for (const auto& bm : baselines_)
@@ -134,26 +145,33 @@ void EditSession::recompute() {
       if (unedited_method_ != settings_.method) unedited_ = model->reconstruct(model->project(face_));
       edited_ = unedited_;
     } else {
-      const auto delta = mapping::measurement_delta(a, measured_, req);
-      warnings_ = delta.warnings;
-      const auto e = baselines::edit_face(*model, face_, delta.dz_applied, edited);
+      const auto goal = baselines::make_goal(a, measured_, req);
+      warnings_ = mapping::measurement_delta(a, measured_, req).warnings;
+      const auto e = model->edit_face(face_, goal, baselines::Protocol::open_loop);
       unedited_ = e.before;
       edited_ = e.after;
     }
+    unedited_method_ = settings_.method;
   }
-  unedited_method_ = settings_.method;
   displacement_ = (edited_ - unedited_).rowwise().norm();
-  std::vector<char> zone(static_cast<std::size_t>(m.reference.num_vertices()), 0);
-  if (!edited.empty()) {
-    zone = baselines::target_zone(file_, edited, settings_.global);
-  } else {
-    for (int v = 0; v < m.reference.num_vertices(); ++v)
-      zone[static_cast<std::size_t>(v)] = m.mask.zones.beta(v, static_cast<int>(settings_.part)) > 0;
+  const Eigen::VectorXd shown_before = measure::measure_all(unedited_, a.landmarks);
+  const Eigen::VectorXd shown_after = measure::measure_all(edited_, a.landmarks);
+  for (const auto& c : req.changes) {
+    const double requested = std::clamp(measured_(c.measurement) + c.value, a.standardizer.min(c.measurement),
+                                        a.standardizer.max(c.measurement)) -
+                             measured_(c.measurement);
+    readout_.push_back({c.measurement, requested, shown_after(c.measurement) - shown_before(c.measurement)});
   }
-  locality_ = baselines::locality_score(displacement_, zone);
-  max_outside_ = 0;
-  for (Eigen::Index v = 0; v < displacement_.size(); ++v)
-    if (!zone[static_cast<std::size_t>(v)]) max_outside_ = std::max(max_outside_, displacement_(v));
+  std::vector<char> zone;
+  if (!edited.empty()) {
+    zone = baselines::target_zone(file_, edited);
+  } else {
+    zone = edit::part_zone(file_.model.mask, {static_cast<int>(settings_.part)});
+  }
+  const auto l = edit::locality_of(displacement_, zone);
+  locality_ = l.share_outside;
+  max_outside_ = l.max_outside_mm;
+  crease_ = mesh::max_dihedral_change(unedited_, edited_, editor_->edges());
   last_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
@@ -176,6 +194,7 @@ nlohmann::json EditSession::preset() const {
           {"part", parts::part_names()[static_cast<int>(settings_.part)]},
           {"global", settings_.global},
           {"coupling", mapping::coupling_name(settings_.coupling)},
+          {"mode", edit::mode_name(settings_.mode)},
           {"calibrate", settings_.calibrate},
           {"method", settings_.method}};
 }
@@ -194,7 +213,8 @@ void EditSession::load_preset(const nlohmann::json& j) {
     s.part = parts::part_from_name(j.value("part", "nose"));
     s.global = j.value("global", false);
     s.coupling = mapping::coupling_from_name(j.value("coupling", "dependent"));
-    s.calibrate = j.value("calibrate", true);
+    s.mode = edit::mode_from_name(j.value("mode", "local"));
+    s.calibrate = j.value("calibrate", false);
     s.method = j.value("method", "ours");
   } catch (const nlohmann::json::exception& e) {
     throw Error(std::string("malformed preset: ") + e.what());

@@ -17,21 +17,20 @@ mapping::EditRequest request_for(const std::vector<int>& edited) {
 
 class OursFaceModel final : public FaceModel {
  public:
-  OursFaceModel(const io::PartModelFile& file, bool global)
+  OursFaceModel(const io::PartModelFile& file, bool global, edit::Mode mode)
       : file_(file),
         global_(global),
-        name_(global ? "ours-global" : "ours-local"),
-        blender_(file.model.reference, file.model.mask),
-        fast_(file.model, blender_, file.model.selected) {
-    if (file.anthropometry.empty()) throw Error("ours: the model has no anthropometric mapping");
-  }
+        mode_(mode),
+        name_(std::string(mode == edit::Mode::paper ? "ours-paper-" : "ours-") +
+              (global ? "global" : "local")),
+        editor_(file.model, file.anthropometry, file.blend) {}
   const std::string& name() const override { return name_; }
   Coefficients project(const mesh::Vertices& face) const override {
     const auto b = model::truncate(model::project_face(file_.model, face), file_.model.selected);
     return Coefficients(b.begin(), b.end());
   }
   mesh::Vertices reconstruct(const Coefficients& c) const override {
-    return fast_.blend(weights(c), file_.blend).V;
+    return editor_.fast_blender().blend(weights(c), file_.blend).V;
   }
   Coefficients edit(const Coefficients& c, const Eigen::VectorXd& dz,
                     const std::vector<int>& edited) const override {
@@ -41,6 +40,18 @@ class OursFaceModel final : public FaceModel {
     for (int d : mapping::parts_to_move(file_.anthropometry, req))
       out[static_cast<std::size_t>(d)] += file_.anthropometry.parts[d].delta(dz);
     return out;
+  }
+  FaceEdit edit_face(const mesh::Vertices& face, const EditGoal& goal, Protocol protocol) const override {
+    if (mode_ == edit::Mode::paper) {
+      if (protocol == Protocol::closed_loop) throw Error(name_ + ": the paper's pipeline is open loop only");
+      return FaceModel::edit_face(face, goal, protocol);
+    }
+    auto req = goal.request;
+    req.global = global_;
+    req.part.reset();
+    const auto r = editor_.edit(face, req, {edit::Mode::local, edit::Calibration::none});
+    FaceEdit e{r.before, r.after, r.iterations, r.reached};
+    return e;
   }
 
  private:
@@ -52,9 +63,9 @@ class OursFaceModel final : public FaceModel {
   }
   const io::PartModelFile& file_;
   bool global_;
+  edit::Mode mode_;
   std::string name_;
-  blend::Blender blender_;
-  model::FastBlender fast_;
+  edit::FaceEditor editor_;
 };
 
 // Coefficients of every train face in one group (k by #faces).
@@ -66,13 +77,22 @@ Eigen::MatrixXd train_coefficients(const LinearGroup& g, const std::vector<mesh:
   return B;
 }
 
+// The group's mapping and coefficient scale from the train faces' coefficients.
+void set_train_fit(LinearGroup& g, const TrainingSet& t) {
+  const Eigen::MatrixXd B = train_coefficients(g, *t.faces);
+  g.map = mapping::fit_mapping(t.Z, B, t.measurements);
+  const Eigen::MatrixXd C = B.colwise() - B.rowwise().mean();
+  g.sd = (C.rowwise().squaredNorm() / std::max<double>(1.0, static_cast<double>(B.cols() - 1))).cwiseSqrt();
+  for (Eigen::Index j = 0; j < g.sd.size(); ++j) g.sd(j) = std::max(g.sd(j), 1e-9);
+}
+
 LinearGroup pca_group(const pca::PcaBasis& p, const TrainingSet& t) {
   LinearGroup g;
   g.domain = p.domain;
   g.mean = p.mean;
   g.basis = p.basis;
   g.projector = p.basis.transpose();  // orthonormal columns
-  g.map = mapping::fit_mapping(t.Z, train_coefficients(g, *t.faces), t.measurements);
+  set_train_fit(g, t);
   return g;
 }
 
@@ -85,16 +105,102 @@ void check(const TrainingSet& t) {
 
 }  // namespace
 
-std::unique_ptr<FaceModel> make_ours(const io::PartModelFile& file, bool global) {
-  return std::make_unique<OursFaceModel>(file, global);
+std::unique_ptr<FaceModel> make_ours(const io::PartModelFile& file, bool global, edit::Mode mode) {
+  return std::make_unique<OursFaceModel>(file, global, mode);
 }
 
-LinearFaceModel::LinearFaceModel(std::string name, int num_vertices, std::vector<LinearGroup> groups)
-    : name_(std::move(name)), num_vertices_(num_vertices), groups_(std::move(groups)) {
+EditGoal make_goal(const mapping::AnthropometricModel& a, const Eigen::VectorXd& f,
+                   const mapping::EditRequest& request) {
+  const auto delta = mapping::measurement_delta(a, f, request);
+  EditGoal g;
+  g.request = request;
+  g.dz = delta.dz_applied;
+  for (const auto& c : request.changes) {
+    g.edited.push_back(c.measurement);
+    g.change.push_back(delta.target(c.measurement) - f(c.measurement));
+  }
+  return g;
+}
+
+FaceEdit FaceModel::edit_face(const mesh::Vertices& face, const EditGoal& goal, Protocol protocol) const {
+  if (protocol == Protocol::closed_loop) throw Error(name() + ": no closed-loop edit");
+  const Coefficients c = project(face);
+  return {reconstruct(c), reconstruct(edit(c, goal.dz, goal.edited))};
+}
+
+LinearFaceModel::LinearFaceModel(std::string name, int num_vertices, std::vector<LinearGroup> groups,
+                                 const measure::Landmarks& landmarks)
+    : name_(std::move(name)),
+      num_vertices_(num_vertices),
+      groups_(std::move(groups)),
+      frame_(edit::landmark_frame(landmarks)) {
   Eigen::VectorXd cover = Eigen::VectorXd::Zero(num_vertices);
   for (const auto& g : groups_)
     for (int v : g.domain) cover(v) += 1;
   inv_coverage_ = (cover.array() > 0).select(cover.cwiseInverse(), 0.0);
+  for (const auto& g : groups_) {
+    std::vector<int> row(static_cast<std::size_t>(num_vertices), -1), pos(frame_.vertices.size(), -1);
+    for (std::size_t q = 0; q < g.domain.size(); ++q)
+      row[static_cast<std::size_t>(g.domain[q])] = static_cast<int>(q);
+    for (std::size_t f = 0; f < frame_.vertices.size(); ++f)
+      pos[f] = row[static_cast<std::size_t>(frame_.vertices[f])];
+    frame_pos_.push_back(std::move(pos));
+  }
+}
+
+FaceEdit LinearFaceModel::edit_face(const mesh::Vertices& face, const EditGoal& goal,
+                                    Protocol protocol) const {
+  if (protocol == Protocol::open_loop) return FaceModel::edit_face(face, goal, protocol);
+  const Coefficients c = project(face);
+  FaceEdit e;
+  e.before = reconstruct(c);
+  // The coefficients this method moves for the edited measurements, their displacement on the frame.
+  std::vector<std::pair<std::size_t, Eigen::Index>> active;
+  for (std::size_t i = 0; i < groups_.size(); ++i)
+    for (Eigen::Index j = 0; j < groups_[i].basis.cols(); ++j)
+      if (std::any_of(goal.edited.begin(), goal.edited.end(),
+                      [&](int m) { return groups_[i].active(m, j) != 0; }))
+        active.emplace_back(i, j);
+  edit::ClosedLoopProblem p;
+  p.frame = &frame_;
+  p.base = frame_.gather(e.before);
+  const auto nf = static_cast<Eigen::Index>(frame_.vertices.size()),
+             k = static_cast<Eigen::Index>(active.size());
+  p.columns = Eigen::MatrixXd::Zero(3 * nf, k);
+  p.sd.resize(k);
+  p.start.resize(k);
+  std::vector<Eigen::VectorXd> open(groups_.size());
+  for (std::size_t i = 0; i < groups_.size(); ++i) open[i] = groups_[i].map.delta(goal.dz);
+  for (Eigen::Index a = 0; a < k; ++a) {
+    const auto [i, j] = active[static_cast<std::size_t>(a)];
+    const auto& g = groups_[i];
+    for (Eigen::Index f = 0; f < nf; ++f) {
+      const int q = frame_pos_[i][static_cast<std::size_t>(f)];
+      if (q >= 0)
+        p.columns.block<3, 1>(3 * f, a) =
+            g.basis.block<3, 1>(3 * q, j) * inv_coverage_(frame_.vertices[static_cast<std::size_t>(f)]);
+    }
+    p.sd(a) = g.sd(j);
+    p.start(a) = open[i](j);
+  }
+  const Eigen::VectorXd shown = measure::measure_all(p.base, frame_.landmarks);
+  for (std::size_t e2 = 0; e2 < goal.edited.size(); ++e2) {
+    const int m = goal.edited[e2];
+    p.constraints.push_back(
+        {m, shown(m) + goal.change[e2], edit::solver_tolerance(m, goal.change[e2], shown(m))});
+  }
+  for (int m : goal.request.locks)
+    p.constraints.push_back({m, shown(m), edit::solver_tolerance(m, 0.0, shown(m))});
+  const auto r = edit::solve_closed_loop(p);
+  Coefficients out = c;
+  for (Eigen::Index a = 0; a < k; ++a) {
+    const auto [i, j] = active[static_cast<std::size_t>(a)];
+    out[i](j) += r.x(a);
+  }
+  e.after = reconstruct(out);
+  e.iterations = r.iterations;
+  e.converged = r.converged;
+  return e;
 }
 
 Coefficients LinearFaceModel::project(const mesh::Vertices& face) const {
@@ -142,7 +248,7 @@ std::unique_ptr<LinearFaceModel> make_global_pca(const TrainingSet& t, int compo
   p.variance.conservativeResize(k);
   std::vector<LinearGroup> groups{pca_group(p, t)};
   groups[0].active.setOnes(static_cast<Eigen::Index>(measure::measurement_table().size()), k);
-  return std::make_unique<LinearFaceModel>("global", t.mean.num_vertices(), std::move(groups));
+  return std::make_unique<LinearFaceModel>("global", t.mean.num_vertices(), std::move(groups), *t.landmarks);
 }
 
 std::unique_ptr<LinearFaceModel> make_splocs(const TrainingSet& t, const SplocsModel& s, bool local,
@@ -156,7 +262,7 @@ std::unique_ptr<LinearFaceModel> make_splocs(const TrainingSet& t, const SplocsM
   g.basis = s.components.transpose();
   // Least squares on components that need not be orthogonal: (C C^T)^+ C.
   g.projector = mapping::pseudo_inverse(s.components * s.components.transpose()) * s.components;
-  g.map = mapping::fit_mapping(t.Z, train_coefficients(g, *t.faces), t.measurements);
+  set_train_fit(g, t);
   const auto nm = static_cast<Eigen::Index>(measure::measurement_table().size());
   const int K = s.num_components();
   g.active.setOnes(nm, K);
@@ -172,7 +278,7 @@ std::unique_ptr<LinearFaceModel> make_splocs(const TrainingSet& t, const SplocsM
   }
   std::vector<LinearGroup> groups{std::move(g)};
   return std::make_unique<LinearFaceModel>(local ? "splocs-local" : "splocs-global", static_cast<int>(nv),
-                                           std::move(groups));
+                                           std::move(groups), *t.landmarks);
 }
 
 std::unique_ptr<LinearFaceModel> make_clustered_pca(const TrainingSet& t, const ClusteredPca& c) {
@@ -192,7 +298,7 @@ std::unique_ptr<LinearFaceModel> make_clustered_pca(const TrainingSet& t, const 
     }
     groups.push_back(std::move(g));
   }
-  return std::make_unique<LinearFaceModel>("cpca", t.mean.num_vertices(), std::move(groups));
+  return std::make_unique<LinearFaceModel>("cpca", t.mean.num_vertices(), std::move(groups), *t.landmarks);
 }
 
 double locality_score(const Eigen::VectorXd& displacement, const std::vector<char>& zone) {
@@ -204,25 +310,9 @@ double locality_score(const Eigen::VectorXd& displacement, const std::vector<cha
   return total > 0 ? outside / total : 0.0;
 }
 
-std::vector<char> target_zone(const io::PartModelFile& file, const std::vector<int>& edited, bool global) {
-  auto req = request_for(edited);
-  req.global = global;
+std::vector<char> target_zone(const io::PartModelFile& file, const std::vector<int>& edited) {
   const auto& m = file.model;
-  std::vector<char> zone(static_cast<std::size_t>(m.reference.num_vertices()), 0);
-  for (int d : mapping::parts_to_move(file.anthropometry, req))
-    for (int v = 0; v < m.reference.num_vertices(); ++v)
-      if (m.mask.zones.beta(v, d) > 0) zone[static_cast<std::size_t>(v)] = 1;
-  return zone;
-}
-
-}  // namespace partface::baselines
-
-namespace partface::baselines {
-
-FaceEdit edit_face(const FaceModel& model, const mesh::Vertices& face, const Eigen::VectorXd& dz,
-                   const std::vector<int>& edited) {
-  const Coefficients c = model.project(face);
-  return {model.reconstruct(c), model.reconstruct(model.edit(c, dz, edited))};
+  return edit::part_zone(m.mask, edit::owner_parts(m.mask, file.anthropometry.landmarks, edited));
 }
 
 }  // namespace partface::baselines

@@ -10,6 +10,8 @@
 #include "partface/core/progress.hpp"
 #include "partface/core/random.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/mesh/geometry.hpp"
+#include "partface/mesh/topology.hpp"
 #include "partface/select/measurement_selection.hpp"
 
 namespace partface::experiments {
@@ -51,8 +53,20 @@ RandomEditsResult random_edits(const Context& c, const Methods& methods, const R
   const auto& a = c.file.anthropometry;
   const int nf = static_cast<int>(c.data.train.size());
   RandomEditsResult r;
-  for (const auto& m : methods.models) r.methods.push_back(m->name());
-  const auto nmeth = methods.models.size();
+  r.protocol = o.protocol;
+  std::vector<const baselines::FaceModel*> models;
+  for (const auto& m : methods.models)
+    if (o.methods.empty() || std::find(o.methods.begin(), o.methods.end(), m->name()) != o.methods.end())
+      models.push_back(m.get());
+  if (!o.methods.empty()) {
+    for (const auto& n : o.methods) methods.get(n);  // throws for a method that was not built
+    std::sort(models.begin(), models.end(), [&](const auto* x, const auto* y) {
+      return std::find(o.methods.begin(), o.methods.end(), x->name()) <
+             std::find(o.methods.begin(), o.methods.end(), y->name());
+    });
+  }
+  for (const auto* m : models) r.methods.push_back(m->name());
+  const auto nmeth = models.size();
   // Every random choice first, in one seeded stream: the same seed gives the same table on any thread count.
   SplitMix64 rng(o.seed);
   r.rows.resize(static_cast<std::size_t>(o.count));
@@ -64,52 +78,65 @@ RandomEditsResult random_edits(const Context& c, const Methods& methods, const R
     row.original = c.F_train(row.measurement, row.face);
     row.target = c.F_train(row.measurement, row.other);
   }
-  // Projections and unedited measurements per method and face.
-  std::vector<std::vector<baselines::Coefficients>> coef(
-      nmeth, std::vector<baselines::Coefficients>(static_cast<std::size_t>(nf)));
-  std::vector<Eigen::MatrixXd> start(nmeth);
-  {
-    Progress p("random edits: projections", nmeth * static_cast<std::size_t>(nf), o.quiet);
-    for (std::size_t k = 0; k < nmeth; ++k) {
-      start[k].resize(static_cast<Eigen::Index>(measure::measurement_table().size()), nf);
-      parallel_for(nf, o.threads, [&](int i) {
-        coef[k][static_cast<std::size_t>(i)] =
-            methods.models[k]->project(c.data.train[static_cast<std::size_t>(i)]);
-        start[k].col(i) = measure::measure_all(
-            methods.models[k]->reconstruct(coef[k][static_cast<std::size_t>(i)]), a.landmarks);
-      });
-      p.step(static_cast<std::size_t>(nf));
-    }
-  }
-  Progress p("random edits", r.rows.size(), o.quiet);
+  const auto edges = mesh::interior_edges(mesh::triangulate(c.data.reference.F, c.data.reference.V));
+  const bool closed = o.protocol == baselines::Protocol::closed_loop;
+  Progress p(closed ? "random edits (closed loop)" : "random edits (open loop)", r.rows.size(), o.quiet);
   std::mutex mu;
   parallel_for(o.count, o.threads, [&](int e) {
     auto& row = r.rows[static_cast<std::size_t>(e)];
     const Eigen::VectorXd f = c.F_train.col(row.face);
-    const auto delta =
-        mapping::measurement_delta(a, f, single_change(row.measurement, row.target, false, o.coupling));
-    row.start.resize(nmeth);
-    row.achieved.resize(nmeth);
+    const auto goal =
+        baselines::make_goal(a, f, single_change(row.measurement, row.target, false, o.coupling));
+    const auto zone = baselines::target_zone(c.file, {row.measurement});
+    for (auto* v :
+         {&row.start, &row.achieved, &row.share_outside, &row.max_outside_mm, &row.crease_deg, &row.max_mm})
+      v->resize(nmeth);
+    row.converged.resize(nmeth);
     for (std::size_t k = 0; k < nmeth; ++k) {
-      const auto& model = *methods.models[k];
-      const auto edited =
-          model.edit(coef[k][static_cast<std::size_t>(row.face)], delta.dz_applied, {row.measurement});
-      row.start[k] = start[k](row.measurement, row.face);
-      row.achieved[k] = measure::measure_all(model.reconstruct(edited), a.landmarks)(row.measurement);
+      const auto edit =
+          models[k]->edit_face(c.data.train[static_cast<std::size_t>(row.face)], goal, o.protocol);
+      row.start[k] = measure::measure_one(row.measurement, edit.before, a.landmarks);
+      row.achieved[k] = measure::measure_one(row.measurement, edit.after, a.landmarks);
+      row.converged[k] = edit.converged;
+      const auto l = edit::locality_of(edit.displacement(), zone);
+      row.share_outside[k] = l.share_outside;
+      row.max_outside_mm[k] = l.max_outside_mm;
+      row.max_mm[k] = l.max_mm;
+      row.crease_deg[k] = closed ? mesh::max_dihedral_change(edit.before, edit.after, edges) : 0.0;
     }
     std::lock_guard<std::mutex> lock(mu);
     p.step();
   });
   p.done();
   for (std::size_t k = 0; k < nmeth; ++k) {
-    std::vector<double> change, value;
+    std::vector<double> change, value, crease;
+    RandomEditSummary s;
+    s.method = r.methods[k];
     for (const auto& row : r.rows) {
       const double range = range_of(c, row.measurement);
-      change.push_back(100.0 * std::abs((row.achieved[k] - row.start[k]) - (row.target - row.original)) /
-                       range);
-      value.push_back(100.0 * std::abs(row.achieved[k] - row.target) / range);
+      const double prescribed = row.target - row.original, achieved = row.achieved[k] - row.start[k];
+      change.push_back(range > 0 ? 100.0 * std::abs(achieved - prescribed) / range : 0.0);
+      value.push_back(range > 0 ? 100.0 * std::abs(row.achieved[k] - row.target) / range : 0.0);
+      crease.push_back(row.crease_deg[k]);
+      s.reached += std::abs(achieved - prescribed) <=
+                   edit::acceptance_tolerance(row.measurement, prescribed, row.original);
+      s.mean_share_outside += row.share_outside[k];
+      s.mean_max_outside_mm += row.max_outside_mm[k];
+      s.max_max_outside_mm = std::max(s.max_max_outside_mm, row.max_outside_mm[k]);
+      s.mean_max_mm += row.max_mm[k];
     }
-    r.summary.push_back({r.methods[k], mean(change), median(change), mean(value), median(value)});
+    const double n = std::max<double>(1.0, static_cast<double>(r.rows.size()));
+    s.mean_change_error = mean(change);
+    s.median_change_error = median(change);
+    s.mean_value_error = mean(value);
+    s.median_value_error = median(value);
+    s.reached /= n;
+    s.mean_share_outside /= n;
+    s.mean_max_outside_mm /= n;
+    s.mean_max_mm /= n;
+    s.mean_crease_deg = mean(crease);
+    s.median_crease_deg = median(crease);
+    r.summary.push_back(s);
   }
   return r;
 }
@@ -117,7 +144,7 @@ RandomEditsResult random_edits(const Context& c, const Methods& methods, const R
 std::string random_edits_csv(const RandomEditsResult& r) {
   std::ostringstream s;
   s << "edit,method,face,other,measurement,original,target,start,achieved,prescribed_change,achieved_"
-       "change\n";
+       "change,share_outside,max_outside_mm,crease_deg,max_displacement_mm\n";
   const auto& table = measure::measurement_table();
   for (std::size_t e = 0; e < r.rows.size(); ++e) {
     const auto& row = r.rows[e];
@@ -125,7 +152,8 @@ std::string random_edits_csv(const RandomEditsResult& r) {
       s << e << "," << r.methods[k] << "," << row.face << "," << row.other << ","
         << table[static_cast<std::size_t>(row.measurement)].abbr << "," << row.original << "," << row.target
         << "," << row.start[k] << "," << row.achieved[k] << "," << row.target - row.original << ","
-        << row.achieved[k] - row.start[k] << "\n";
+        << row.achieved[k] - row.start[k] << "," << row.share_outside[k] << "," << row.max_outside_mm[k]
+        << "," << row.crease_deg[k] << "," << row.max_mm[k] << "\n";
     }
   }
   return s.str();
@@ -133,11 +161,16 @@ std::string random_edits_csv(const RandomEditsResult& r) {
 
 std::string random_edits_summary_csv(const RandomEditsResult& r) {
   std::ostringstream s;
-  s << "method,edits,mean_change_error_pct,median_change_error_pct,mean_value_error_pct,median_value_error_"
-       "pct\n";
+  s << "protocol,method,edits,mean_change_error_pct,median_change_error_pct,mean_value_error_pct,median_"
+       "value_"
+       "error_pct,reached_share,mean_share_outside,mean_max_outside_mm,max_max_outside_mm,mean_crease_deg,"
+       "median_crease_deg,mean_max_displacement_mm\n";
   for (const auto& m : r.summary)
-    s << m.method << "," << r.rows.size() << "," << m.mean_change_error << "," << m.median_change_error << ","
-      << m.mean_value_error << "," << m.median_value_error << "\n";
+    s << (r.protocol == baselines::Protocol::closed_loop ? "closed" : "open") << "," << m.method << ","
+      << r.rows.size() << "," << m.mean_change_error << "," << m.median_change_error << ","
+      << m.mean_value_error << "," << m.median_value_error << "," << m.reached << "," << m.mean_share_outside
+      << "," << m.mean_max_outside_mm << "," << m.max_max_outside_mm << "," << m.mean_crease_deg << ","
+      << m.median_crease_deg << "," << m.mean_max_mm << "\n";
   return s.str();
 }
 
@@ -168,14 +201,16 @@ LocalityResult locality(const Context& c, const Methods& methods, const std::vec
                 std::to_string(c.data.validation.size()) + " validation faces)");
   const auto& face = c.data.validation[static_cast<std::size_t>(r.face)];
   const Eigen::VectorXd f = c.F_validation.col(r.face);
+  const auto edges = mesh::interior_edges(mesh::triangulate(c.data.reference.F, c.data.reference.V));
   const auto run = [&](const mapping::MeasurementChange& change, const baselines::FaceModel& model,
                        LocalityRow& row, Eigen::VectorXd& disp, mesh::Vertices* edited,
                        std::vector<char>& zone) {
     auto req = single_change(change.measurement, change.value, change.relative, o.coupling);
     const auto delta = mapping::measurement_delta(a, f, req);
-    const auto e = baselines::edit_face(model, face, delta.dz_applied, {change.measurement});
+    const auto goal = baselines::make_goal(a, f, req);
+    const auto e = model.edit_face(face, goal, o.protocol);
     disp = e.displacement();
-    zone = baselines::target_zone(c.file, {change.measurement}, false);
+    zone = baselines::target_zone(c.file, {change.measurement});
     row.method = model.name();
     row.measurement = change.measurement;
     row.prescribed = delta.target(change.measurement) - f(change.measurement);
@@ -186,6 +221,7 @@ LocalityResult locality(const Context& c, const Methods& methods, const std::vec
     for (Eigen::Index v = 0; v < disp.size(); ++v)
       if (!zone[static_cast<std::size_t>(v)]) row.max_outside_mm = std::max(row.max_outside_mm, disp(v));
     row.locality = baselines::locality_score(disp, zone);
+    row.crease_deg = mesh::max_dihedral_change(e.before, e.after, edges);
     if (edited) *edited = e.after;
   };
   for (const auto& text : edits) {
@@ -223,14 +259,14 @@ LocalityResult locality(const Context& c, const Methods& methods, const std::vec
 std::string locality_csv(const LocalityResult& r) {
   std::ostringstream s;
   s << "edit,method,measurement,prescribed_change,achieved_change,max_displacement_mm,max_outside_mm,"
-       "locality_score\n";
+       "locality_score,crease_deg\n";
   const auto& table = measure::measurement_table();
   for (const auto& row : r.rows)
     s << row.edit << "," << row.method << "," << table[static_cast<std::size_t>(row.measurement)].abbr << ","
       << row.prescribed << "," << row.achieved << "," << row.max_mm << "," << row.max_outside_mm << ","
-      << row.locality << "\n";
+      << row.locality << "," << row.crease_deg << "\n";
   for (const auto& [method, score] : r.mean_locality)
-    s << "every selected (+1 sd)," << method << ",,,,,," << score << "\n";
+    s << "every selected (+1 sd)," << method << ",,,,,," << score << ",\n";
   return s.str();
 }
 

@@ -59,8 +59,9 @@ Context load_context(const std::filesystem::path& model_path, const std::filesys
 }
 
 const std::vector<std::string>& method_names() {
-  static const std::vector<std::string> names = {"ours-local",   "ours-global",   "global",
-                                                 "splocs-local", "splocs-global", "cpca"};
+  static const std::vector<std::string> names = {"ours-local",        "ours-global", "ours-paper-local",
+                                                 "ours-paper-global", "global",      "splocs-local",
+                                                 "splocs-global",     "cpca"};
   return names;
 }
 
@@ -128,8 +129,10 @@ Methods build_methods(const Context& c, const std::vector<std::string>& names, c
           baselines::fit_clustered_pca(c.data.train, c.data.reference, o.clustering, o.cluster_components);
     });
   for (const auto& n : names) {
-    if (n == "ours-local" || n == "ours-global") {
-      timed(n, [&] { out.models.push_back(baselines::make_ours(c.file, n == "ours-global")); });
+    if (n == "ours-local" || n == "ours-global" || n == "ours-paper-local" || n == "ours-paper-global") {
+      const bool global = n.size() > 6 && n.compare(n.size() - 6, 6, "global") == 0;
+      const auto mode = n.rfind("ours-paper", 0) == 0 ? edit::Mode::paper : edit::Mode::local;
+      timed(n, [&] { out.models.push_back(baselines::make_ours(c.file, global, mode)); });
     } else if (n == "global") {
       timed(n, [&] { out.models.push_back(baselines::make_global_pca(t, o.global_components)); });
     } else if (n == "splocs-local" || n == "splocs-global") {

@@ -192,6 +192,13 @@ Eigen::VectorXd measure_all(const mesh::Vertices& V, const Landmarks& landmarks)
   return out;
 }
 
+double measure_one(int m, const mesh::Vertices& V, const Landmarks& landmarks) {
+  const auto& e = entries();
+  if (m < 0 || m >= static_cast<int>(e.size()))
+    throw Error("measurement index " + std::to_string(m) + " out of range");
+  return e[static_cast<std::size_t>(m)].value(Points{V, landmarks});
+}
+
 std::vector<int> measurement_vertices(int m, const Landmarks& landmarks) {
   std::set<int> out;
   for (const auto& name : entries().at(static_cast<std::size_t>(m)).landmarks)

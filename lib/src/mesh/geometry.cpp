@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <unordered_map>
 
@@ -82,6 +83,61 @@ std::vector<int> mirror_map(const Vertices& V) {
   Vertices M = V;
   M.col(0) *= -1.0;
   return nearest_vertices(V, M);
+}
+
+InteriorEdges interior_edges(const Triangles& T) {
+  // Directed edge (a, b) -> the vertex opposite it in its triangle.
+  std::unordered_map<std::uint64_t, int> opposite;
+  opposite.reserve(static_cast<std::size_t>(T.rows()) * 3);
+  const auto key = [](int a, int b) {
+    return (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b);
+  };
+  for (Eigen::Index t = 0; t < T.rows(); ++t)
+    for (int c = 0; c < 3; ++c) opposite[key(T(t, c), T(t, (c + 1) % 3))] = T(t, (c + 2) % 3);
+  std::vector<Eigen::Vector4i> rows;
+  for (Eigen::Index t = 0; t < T.rows(); ++t) {
+    for (int c = 0; c < 3; ++c) {
+      const int i = T(t, c), j = T(t, (c + 1) % 3);
+      if (i > j) continue;  // each edge once, from the side with i < j
+      const auto it = opposite.find(key(j, i));
+      if (it != opposite.end()) rows.emplace_back(i, j, T(t, (c + 2) % 3), it->second);
+    }
+  }
+  InteriorEdges E(static_cast<Eigen::Index>(rows.size()), 4);
+  for (std::size_t e = 0; e < rows.size(); ++e) E.row(static_cast<Eigen::Index>(e)) = rows[e].transpose();
+  return E;
+}
+
+namespace {
+
+// Signed dihedral angle (radians) at edge ij between triangles (i, j, k) and (j, i, l); NaN if degenerate.
+double dihedral(const Vertices& V, const Eigen::Vector4i& e) {
+  const Eigen::Vector3d vi = V.row(e(0)), vj = V.row(e(1)), vk = V.row(e(2)), vl = V.row(e(3));
+  const Eigen::Vector3d axis = vj - vi;
+  const Eigen::Vector3d n1 = axis.cross(vk - vi), n2 = (vl - vi).cross(axis);
+  const double a = n1.norm(), b = n2.norm(), len = axis.norm();
+  if (a <= 1e-14 || b <= 1e-14 || len <= 1e-14) return std::numeric_limits<double>::quiet_NaN();
+  return std::atan2(n1.cross(n2).dot(axis) / len, n1.dot(n2));
+}
+
+}  // namespace
+
+double max_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
+  constexpr double kPi = 3.14159265358979323846;
+  double worst = 0;
+  for (Eigen::Index r = 0; r < edges.rows(); ++r) {
+    const Eigen::Vector4i e = edges.row(r).transpose();
+    // Only edges whose four vertices moved can change.
+    bool moved = false;
+    for (int c = 0; c < 4 && !moved; ++c) moved = V0.row(e(c)) != V1.row(e(c));
+    if (!moved) continue;
+    const double a0 = dihedral(V0, e), a1 = dihedral(V1, e);
+    if (!std::isfinite(a0) || !std::isfinite(a1)) continue;
+    double d = std::abs(a1 - a0);
+    if (d > kPi) d = 2 * kPi - d;
+    worst = std::max(worst, d);
+  }
+  return worst * 180.0 / kPi;
 }
 
 }  // namespace partface::mesh

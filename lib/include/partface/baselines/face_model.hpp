@@ -13,12 +13,39 @@
 
 #include "partface/baselines/clustered_pca.hpp"
 #include "partface/baselines/splocs.hpp"
+#include "partface/edit/face_editor.hpp"
 #include "partface/io/model_file.hpp"
 #include "partface/mapping/mapping.hpp"
 
 namespace partface::baselines {
 
 using Coefficients = std::vector<Eigen::VectorXd>;  // one block per group: part, region, or the whole face
+
+// A measurement edit as every method receives it: the request (ours runs it through edit::FaceEditor), the
+// Δz its mapping is fed (mapping::measurement_delta on the input face), and the prescribed change of each
+// edited measurement.
+struct EditGoal {
+  mapping::EditRequest request;
+  Eigen::VectorXd dz;          // #measurements
+  std::vector<int> edited;     // the edited measurements
+  std::vector<double> change;  // per edited measurement: target - value on the input face (its unit)
+};
+// Builds the goal for `request` on a face with measurements f (#measurements).
+EditGoal make_goal(const mapping::AnthropometricModel& a, const Eigen::VectorXd& f,
+                   const mapping::EditRequest& request);
+
+// Open loop (the paper's Fig. 15): the measurement change through the method's mapping, once. Closed loop:
+// the method solves for its own coefficients until its reconstruction shows the prescribed change (one
+// solver for all: edit::solve_closed_loop, smallest change in the method's Mahalanobis norm).
+enum class Protocol { open_loop, closed_loop };
+
+// One edit of one aligned face through a method: the unedited and the edited face (#V by 3).
+struct FaceEdit {
+  mesh::Vertices before, after;
+  int iterations = 0;
+  bool converged = true;
+  Eigen::VectorXd displacement() const { return (after - before).rowwise().norm(); }  // #V, mm
+};
 
 class FaceModel {
  public:
@@ -28,12 +55,18 @@ class FaceModel {
   virtual mesh::Vertices reconstruct(const Coefficients& c) const = 0;
   virtual Coefficients edit(const Coefficients& c, const Eigen::VectorXd& dz,
                             const std::vector<int>& edited) const = 0;
+  // Default: open loop = project, edit, reconstruct; closed loop throws unless the method overrides it.
+  virtual FaceEdit edit_face(const mesh::Vertices& aligned_face, const EditGoal& goal,
+                             Protocol protocol) const;
 };
 
-// Ours (§4-§6): part weights, blended reconstruction (the precomputed fast blend). local: the edited
-// measurement's own part moves; global: every part whose selected set holds it. `file` must outlive the
-// model.
-std::unique_ptr<FaceModel> make_ours(const io::PartModelFile& file, bool global);
+// Ours (§4-§6): part weights, blended reconstruction (the precomputed fast blend). mode local (names
+// ours-local, ours-global): edit::FaceEditor's local edit, which closes its own loop on the written mesh
+// whatever the protocol; mode paper (ours-paper-local, ours-paper-global): Eq. 9/11 and the full blend,
+// open loop only. local moves the owner parts (paper: the measurement's own part); global adds every part
+// whose selected set holds it. `file` must outlive the model.
+std::unique_ptr<FaceModel> make_ours(const io::PartModelFile& file, bool global,
+                                     edit::Mode mode = edit::Mode::local);
 
 // A linear model made of groups (vertex domains with a mean and a basis); shared vertices are averaged.
 struct LinearGroup {
@@ -41,6 +74,7 @@ struct LinearGroup {
   Eigen::VectorXd mean;       // 3n
   Eigen::MatrixXd basis;      // 3n by k
   Eigen::MatrixXd projector;  // k by 3n: least-squares coefficients of a centred domain
+  Eigen::VectorXd sd;         // k: standard deviation of each coefficient over the train faces
   mapping::PartMapping map;   // measurements -> the group's k weights
   // active(m, j): component j moves when measurement m is edited (#measurements by k).
   Eigen::Matrix<char, Eigen::Dynamic, Eigen::Dynamic> active;
@@ -48,12 +82,15 @@ struct LinearGroup {
 
 class LinearFaceModel final : public FaceModel {
  public:
-  LinearFaceModel(std::string name, int num_vertices, std::vector<LinearGroup> groups);
+  LinearFaceModel(std::string name, int num_vertices, std::vector<LinearGroup> groups,
+                  const measure::Landmarks& landmarks);
   const std::string& name() const override { return name_; }
   Coefficients project(const mesh::Vertices& aligned_face) const override;
   mesh::Vertices reconstruct(const Coefficients& c) const override;
   Coefficients edit(const Coefficients& c, const Eigen::VectorXd& dz,
                     const std::vector<int>& edited) const override;
+  FaceEdit edit_face(const mesh::Vertices& aligned_face, const EditGoal& goal,
+                     Protocol protocol) const override;
   const std::vector<LinearGroup>& groups() const { return groups_; }
 
  private:
@@ -61,6 +98,8 @@ class LinearFaceModel final : public FaceModel {
   int num_vertices_;
   std::vector<LinearGroup> groups_;
   Eigen::VectorXd inv_coverage_;  // #V: 1 / number of groups covering the vertex (0 if none)
+  edit::LandmarkFrame frame_;
+  std::vector<std::vector<int>> frame_pos_;  // per group, per frame vertex: its row in the domain or -1
 };
 
 // The train data every baseline is built from: aligned train faces and their measurements.
@@ -87,20 +126,8 @@ std::unique_ptr<LinearFaceModel> make_clustered_pca(const TrainingSet& t, const 
 // `zone` (#V flags: the target part and its transition rings). 0 when nothing moved.
 double locality_score(const Eigen::VectorXd& displacement, const std::vector<char>& zone);
 
-// The target zone of an edit of `measurement` on the part model's mask: the parts that move in our local
-// (or global) edit and their transition rings.
-std::vector<char> target_zone(const io::PartModelFile& file, const std::vector<int>& edited, bool global);
-
-}  // namespace partface::baselines
-
-namespace partface::baselines {
-
-// One edit of one aligned face through a method: the unedited and the edited reconstruction (#V by 3).
-struct FaceEdit {
-  mesh::Vertices before, after;
-  Eigen::VectorXd displacement() const { return (after - before).rowwise().norm(); }  // #V, mm
-};
-FaceEdit edit_face(const FaceModel& model, const mesh::Vertices& aligned_face, const Eigen::VectorXd& dz,
-                   const std::vector<int>& edited);
+// The zone locality is measured against, whatever the method and mode: the owner parts of the edited
+// measurements (the parts holding their landmarks) and their transition rings.
+std::vector<char> target_zone(const io::PartModelFile& file, const std::vector<int>& edited);
 
 }  // namespace partface::baselines

@@ -12,6 +12,8 @@ namespace partface::experiments {
 
 // ---- Fig. 15: random edits ----
 struct RandomEditOptions {
+  baselines::Protocol protocol = baselines::Protocol::open_loop;
+  std::vector<std::string> methods;  // the methods to run (empty: every method built)
   int count = 1000;
   std::uint64_t seed = 1;
   mapping::Coupling coupling = mapping::Coupling::dependent;
@@ -22,22 +24,32 @@ struct RandomEditOptions {
 struct RandomEditRow {
   int face = 0, other = 0, measurement = 0;  // train face i, the face j whose value is the target, m
   double original = 0, target = 0;           // m on face i (measured), m on face j
-  std::vector<double> start, achieved;       // per method: m on the unedited / edited reconstruction
+  std::vector<double> start, achieved;       // per method: m on the unedited / edited face
+  // Per method, what the edit cost: share and maximum of the displacement outside the owner parts and
+  // their rings, the crease measure (largest dihedral-angle change, degrees), the largest displacement.
+  std::vector<double> share_outside, max_outside_mm, crease_deg, max_mm;
+  std::vector<char> converged;
 };
 
 struct RandomEditSummary {
   std::string method;
   double mean_change_error = 0, median_change_error = 0;  // |achieved change - prescribed change|, % range
   double mean_value_error = 0, median_value_error = 0;    // |achieved value - target|, % of range
+  double reached = 0;  // share of edits within the acceptance tolerance (max(1%, 0.02 mm); 1% for ratios)
+  double mean_share_outside = 0, mean_max_outside_mm = 0, max_max_outside_mm = 0;
+  double mean_crease_deg = 0, median_crease_deg = 0, mean_max_mm = 0;
 };
 
 struct RandomEditsResult {
+  baselines::Protocol protocol = baselines::Protocol::open_loop;
   std::vector<std::string> methods;
   std::vector<RandomEditRow> rows;
   std::vector<RandomEditSummary> summary;
 };
 
 // Face i (train), measurement m among the selected ones, target = m of another train face j (METHOD §10).
+// Open loop: each method's mapping once (ours-local/-global: its default mode, which closes its own loop);
+// closed loop: every method solves for its coefficients until its reconstruction shows the change.
 RandomEditsResult random_edits(const Context& context, const Methods& methods,
                                const RandomEditOptions& options);
 std::string random_edits_csv(const RandomEditsResult& r);          // one row per edit and method
@@ -49,6 +61,7 @@ struct LocalityRow {
   int measurement = 0;
   double prescribed = 0, achieved = 0;  // change of the measurement (its unit)
   double max_mm = 0, max_outside_mm = 0, locality = 0;
+  double crease_deg = 0;  // largest dihedral-angle change (degrees)
 };
 
 struct LocalityResult {
@@ -62,6 +75,7 @@ struct LocalityResult {
 };
 
 struct LocalityOptions {
+  baselines::Protocol protocol = baselines::Protocol::open_loop;
   int face = -1;  // validation face; -1: the one nearest the train mean in z-score space
   mapping::Coupling coupling = mapping::Coupling::dependent;
   bool average_over_all = true;

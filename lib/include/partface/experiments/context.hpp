@@ -28,7 +28,8 @@ Context load_context(const std::filesystem::path& model, const std::filesystem::
 // The same from data already in memory (tests).
 Context make_context(io::PartModelFile file, model::AlignedCohort data);
 
-// Method names: ours-local, ours-global, global, splocs-local, splocs-global, cpca.
+// Method names: ours-local, ours-global (the local edit), ours-paper-local, ours-paper-global (the paper's
+// pipeline), global, splocs-local, splocs-global, cpca.
 const std::vector<std::string>& method_names();
 std::vector<std::string> parse_methods(const std::string& comma_separated);  // throws on an unknown name
 

@@ -31,6 +31,9 @@ int measurement_index(const std::string& abbr);
 // All 33 values for one face (V: #V by 3 in mm).
 Eigen::VectorXd measure_all(const mesh::Vertices& V, const Landmarks& landmarks);
 
+// One measurement's value (the same as measure_all(V, landmarks)(measurement), without the other 32).
+double measure_one(int measurement, const mesh::Vertices& V, const Landmarks& landmarks);
+
 // Vertices each measurement's value depends on (its "measurement vertices", used by SPLOCS locality).
 std::vector<int> measurement_vertices(int measurement, const Landmarks& landmarks);
 

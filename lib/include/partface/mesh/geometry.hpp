@@ -1,5 +1,5 @@
 #pragma once
-// Per-vertex geometry: normals, nearest vertices, left-right mirror map.
+// Per-vertex geometry: normals, nearest vertices, left-right mirror map; dihedral angles (crease measure).
 #include <vector>
 
 #include "partface/mesh/mesh.hpp"
@@ -14,5 +14,14 @@ std::vector<int> nearest_vertices(const Vertices& V, const Vertices& queries);
 
 // mirror[i] = vertex nearest to vertex i reflected through the plane x = 0.
 std::vector<int> mirror_map(const Vertices& V);
+
+// Interior edges of a triangle mesh, one row (i, j, k, l) per edge ij shared by the triangles (i, j, k) and
+// (j, i, l) (#E by 4). Edges with one triangle (the border) are left out.
+using InteriorEdges = Eigen::Matrix<int, Eigen::Dynamic, 4>;
+InteriorEdges interior_edges(const Triangles& T);
+
+// Crease measure of a deformation: the largest change of dihedral angle over the interior edges, in degrees,
+// between the embeddings V0 and V1 (#V by 3 each). Edges next to a degenerate triangle are skipped.
+double max_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges);
 
 }  // namespace partface::mesh

@@ -1,8 +1,9 @@
 #pragma once
 // The state behind partface-view, without any VTK: one face, the measurement deltas the user has set, the
-// edit mode, undo/redo (one drag = one step) and presets. Each change re-plans the edit (Eq. 9 / 11 with the
-// chosen coupling), re-blends with the precomputed fast blender and keeps the displacement from the unedited
-// face and its locality readout.
+// edit mode, undo/redo (one drag = one step) and presets. Each change re-runs the one edit path
+// (edit::FaceEditor: the local edit by default, the paper's pipeline on request) and keeps the displacement
+// from the unedited face, each edit's requested and achieved change, and the locality readout. An edit
+// moves the owner parts of its measurement: selecting a part changes the slider page, never an edit.
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -20,15 +21,22 @@ inline constexpr int kPresetVersion = 1;
 
 struct EditSettings {
   std::map<int, double> deltas;          // measurement -> change (its unit), relative to the face
-  parts::Part part = parts::Part::nose;  // the selected part (local edits move it)
-  bool global = false;                   // every part holding the measurement moves
+  parts::Part part = parts::Part::nose;  // the selected part: which slider page is shown
+  bool global = false;                   // also move every part whose selected set holds the measurement
   mapping::Coupling coupling = mapping::Coupling::dependent;
-  bool calibrate = true;        // rescale until the synthesised parts show the change
-  std::string method = "ours";  // "ours" or a baseline name (see EditSession::methods)
+  edit::Mode mode = edit::Mode::local;  // local edit (default) or the paper's pipeline
+  bool calibrate = false;               // paper mode: rescale until the synthesised parts show the change
+  std::string method = "ours";          // "ours" or a baseline name (see EditSession::methods)
   bool operator==(const EditSettings& o) const {
     return deltas == o.deltas && part == o.part && global == o.global && coupling == o.coupling &&
-           calibrate == o.calibrate && method == o.method;
+           mode == o.mode && calibrate == o.calibrate && method == o.method;
   }
+};
+
+// One edit as the readout lists it: the measurement, its requested and its achieved change (its unit).
+struct EditReadout {
+  int measurement = 0;
+  double requested = 0, achieved = 0;
 };
 
 class EditSession {
@@ -57,27 +65,36 @@ class EditSession {
   const Eigen::VectorXd& displacement() const { return displacement_; }  // #V, mm
   double locality() const { return locality_; }  // share outside the selected parts and their rings
   double max_outside_mm() const { return max_outside_; }
+  double crease_deg() const { return crease_; }  // largest dihedral-angle change (degrees)
+  const std::vector<EditReadout>& readout() const { return readout_; }  // every edit, in measurement order
   double last_seconds() const { return last_seconds_; }  // time of the last recompute (plan + blend)
   const std::vector<std::string>& warnings() const { return warnings_; }
   const Eigen::VectorXd& measured() const { return measured_; }  // the face's measurements
   const io::PartModelFile& file() const { return file_; }
 
   // Presets: {"format": "partface-preset", "version": 1, "model": {...identity...}, "deltas": {"NB": 3},
-  //           "part": "nose", "global": false, "coupling": "dependent", "calibrate": true, "method": "ours"}
+  //           "part": "nose", "global": false, "coupling": "dependent", "mode": "local", "calibrate": false,
+  //           "method": "ours"} ("mode" absent: local)
   nlohmann::json preset() const;
   void load_preset(const nlohmann::json& j);  // throws partface::Error (other model, version, names)
   void save_preset(const std::filesystem::path& file) const;
   void load_preset(const std::filesystem::path& file);
 
-  // The measurements a slider panel offers for the selected part (its selected set).
-  std::vector<int> part_measurements() const;
+  // The measurements a slider panel offers for the selected part: the ones it owns (a landmark on it)
+  // first, then the rest of its selected set; `owned` (when given) is the count of the first group.
+  std::vector<int> part_measurements(std::size_t* owned = nullptr) const;
+  // The edit path behind "ours" (for writing exactly what `partface edit` writes).
+  const edit::FaceEditor& editor() const { return *editor_; }
+  // The face as given (its own frame) and the last edit in full (ours; empty before the first edit).
+  const edit::EditResult* last_edit() const {
+    return last_.mode == settings_.mode && !last_.edited.empty() ? &last_ : nullptr;
+  }
 
  private:
   void recompute();
   nlohmann::json model_identity() const;
   const io::PartModelFile& file_;
-  blend::Blender blender_;
-  model::FastBlender fast_;
+  std::unique_ptr<edit::FaceEditor> editor_;
   mesh::Vertices face_;
   Eigen::VectorXd measured_;
   model::PartWeights b_;
@@ -87,7 +104,9 @@ class EditSession {
   mesh::Vertices unedited_, edited_;
   std::string unedited_method_;  // the method unedited_ belongs to
   Eigen::VectorXd displacement_;
-  double locality_ = 0, max_outside_ = 0, last_seconds_ = 0;
+  double locality_ = 0, max_outside_ = 0, last_seconds_ = 0, crease_ = 0;
+  std::vector<EditReadout> readout_;
+  edit::EditResult last_;
   std::vector<std::string> warnings_;
 };
 

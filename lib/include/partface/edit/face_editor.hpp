@@ -1,0 +1,129 @@
+#pragma once
+// The one edit path (issue 11): align a face to the model, turn a measurement request into targets
+// (mapping::measurement_delta: range checks, coupling, locks), move the owner parts, and report what the
+// written mesh shows. The CLI, the viewer's edit session, the experiments and the figures all call it.
+//
+// Two modes:
+// - local (default): only the owner parts of the edited measurements and their transition rings move. The
+//   displacement of a part is its PCA change (Eq. 1) on its core; on the rings it is the local Laplacian
+//   blend of that change (Eq. 5 applied to the displacement: target sum_d w_d L dX_d over the moved parts,
+//   the unmoved parts contributing 0), with the core and everything outside the rings as the Dirichlet
+//   boundary. The part weights start at the mapping's change (Eq. 9/11) and are corrected by Gauss-Newton
+//   with the smallest change in each part's Mahalanobis norm until the *written* mesh shows every target and
+//   every lock (edit/closed_loop.hpp). The written mesh is the input face plus that displacement, so a scan
+//   keeps its own detail and every vertex outside the zone is bit-for-bit the input.
+// - paper: the paper's pipeline as printed: Δb = M_d [Δz; 0] (Eq. 9, Eq. 11 by coupling), optionally
+//   calibrated, then the full blend of §5; the written mesh is the model's blended reconstruction.
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "partface/edit/closed_loop.hpp"
+#include "partface/mapping/anthropometry.hpp"
+#include "partface/mesh/geometry.hpp"
+#include "partface/model/part_model.hpp"
+#include "partface/pca/align.hpp"
+
+namespace partface::edit {
+
+enum class Mode { local, paper };
+Mode mode_from_name(const std::string& name);  // "local" or "paper"; throws otherwise
+std::string mode_name(Mode mode);
+
+// Paper mode only: rescale the mapped Δz by the secant rule until the synthesised parts (parts) or the
+// blended face (blended) show the change; none is Eq. 9 as printed.
+enum class Calibration { none, parts, blended };
+Calibration calibration_from_name(const std::string& name);  // "none", "parts", "blended"
+std::string calibration_name(Calibration c);
+
+struct EditOptions {
+  Mode mode = Mode::local;
+  Calibration calibration = Calibration::none;
+};
+
+// The owner parts of measurements: every part whose label one of their landmark vertices carries (sorted).
+std::vector<int> owner_parts(const parts::PartMask& mask, const measure::Landmarks& landmarks,
+                             const std::vector<int>& measurements);
+// #V flags: a vertex where one of `parts` has beta > 0 (the parts and their transition rings 1-3).
+std::vector<char> part_zone(const parts::PartMask& mask, const std::vector<int>& parts);
+
+// What the edit did and what the written mesh shows. Positions are in the model's frame except `written`.
+struct EditResult {
+  Mode mode = Mode::local;
+  mesh::Vertices before, after;  // #V by 3: the unedited face (local: the input; paper: its reconstruction)
+                                 // and the edited one
+  mesh::Vertices written;        // #V by 3, the input's frame: what `partface edit --out` writes
+  Eigen::VectorXd displacement;  // #V, |after - before| in mm
+  std::vector<int> edited;       // the edited measurements (request order)
+  std::vector<int> moved_parts, owners;
+  std::vector<char> zone;    // #V: the owner parts and their rings (where locality is measured against)
+  Eigen::VectorXd measured;  // #measurements on the input face
+  Eigen::VectorXd target;    // #measurements: the mapping's targets (coupled measurements follow)
+  Eigen::VectorXd shown_before, shown_after;            // #measurements on `before` and `after`
+  double max_mm = 0, max_outside_mm = 0, locality = 0;  // locality: share of the summed displacement outside
+  double crease_deg = 0;   // largest change of a dihedral angle over the mesh's edges (degrees)
+  double mahalanobis = 0;  // local: ||Δb / sd|| over the moved parts' weights
+  int iterations = 0;
+  bool reached = true;  // every edited measurement within the acceptance tolerance on the written mesh
+  std::vector<std::string> warnings;
+
+  // Change shown on the written mesh for measurement m (after minus before).
+  double shown_change(int m) const { return shown_after(m) - shown_before(m); }
+  double requested_change(int m) const { return target(m) - measured(m); }
+};
+
+// Precompute once per model, edit many: owns the blender, the fast blender (paper mode) and, per set of
+// moved parts (built on first use, thread-safe), the factored local Laplacian and the displacement field of
+// every eigenvector of the moved parts on their zone. The model and anthropometry must outlive the editor.
+class FaceEditor {
+ public:
+  FaceEditor(const model::PartModel& model, const mapping::AnthropometricModel& anthropometry,
+             const blend::BlendOptions& blend = {});
+  ~FaceEditor();
+  FaceEditor(const FaceEditor&) = delete;
+  FaceEditor& operator=(const FaceEditor&) = delete;
+
+  // face: #V by 3 in any rigid frame (it is aligned to the model first; `written` is back in that frame).
+  // Throws partface::Error for a request the model cannot serve (unknown part, range, no owner).
+  EditResult edit(const mesh::Vertices& face, const mapping::EditRequest& request,
+                  const EditOptions& options = {}) const;
+
+  // The parts an edit moves in `mode` (local: the owners, or request.part when it is an owner, or with
+  // request.global the owners and every part whose selected set holds the measurement; paper: as in §6).
+  std::vector<int> moved_parts(const mapping::EditRequest& request, Mode mode) const;
+
+  const model::PartModel& model() const { return model_; }
+  const mapping::AnthropometricModel& anthropometry() const { return anth_; }
+  const model::FastBlender& fast_blender() const { return *fast_; }
+  const blend::BlendOptions& blend_options() const { return blend_; }
+  const mesh::InteriorEdges& edges() const { return edges_; }
+  const LandmarkFrame& frame() const { return frame_; }
+
+ private:
+  struct MovedSet;
+  const MovedSet& moved_set(const std::vector<int>& parts) const;
+  void edit_local(const mesh::Vertices& aligned, const mapping::EditRequest& request, EditResult& r) const;
+  void edit_paper(const mesh::Vertices& aligned, const mapping::EditRequest& request, Calibration c,
+                  EditResult& r) const;
+
+  const model::PartModel& model_;
+  const mapping::AnthropometricModel& anth_;
+  blend::BlendOptions blend_;
+  std::unique_ptr<blend::Blender> blender_;
+  std::unique_ptr<model::FastBlender> fast_;
+  mesh::InteriorEdges edges_;
+  LandmarkFrame frame_;
+  mutable std::mutex mutex_;
+  mutable std::map<int, std::shared_ptr<const MovedSet>> sets_;  // key: bit mask of the moved parts
+};
+
+// The locality readout of a displacement field against a zone: largest displacement, largest outside the
+// zone, share of the summed displacement outside it (METHOD §10 locality score).
+struct Locality {
+  double max_mm = 0, max_outside_mm = 0, share_outside = 0;
+};
+Locality locality_of(const Eigen::VectorXd& displacement, const std::vector<char>& zone);
+
+}  // namespace partface::edit

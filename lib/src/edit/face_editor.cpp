@@ -1,0 +1,352 @@
+#include "partface/edit/face_editor.hpp"
+
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "partface/core/error.hpp"
+#include "partface/measure/measurements.hpp"
+#include "partface/mesh/topology.hpp"
+
+namespace partface::edit {
+
+Mode mode_from_name(const std::string& name) {
+  if (name == "local") return Mode::local;
+  if (name == "paper") return Mode::paper;
+  throw Error("unknown edit mode '" + name + "' (use local or paper)");
+}
+
+std::string mode_name(Mode m) {
+  return m == Mode::local ? "local" : "paper";
+}
+
+Calibration calibration_from_name(const std::string& name) {
+  if (name == "none") return Calibration::none;
+  if (name == "parts") return Calibration::parts;
+  if (name == "blended") return Calibration::blended;
+  throw Error("unknown calibration '" + name + "' (use none, parts or blended)");
+}
+
+std::string calibration_name(Calibration c) {
+  switch (c) {
+    case Calibration::none:
+      return "none";
+    case Calibration::parts:
+      return "parts";
+    case Calibration::blended:
+      break;
+  }
+  return "blended";
+}
+
+std::vector<int> owner_parts(const parts::PartMask& mask, const measure::Landmarks& lm,
+                             const std::vector<int>& measurements) {
+  std::vector<char> owns(parts::kNumParts, 0);
+  for (int m : measurements)
+    for (int v : measure::measurement_vertices(m, lm)) owns[static_cast<std::size_t>(mask.labels[v])] = 1;
+  std::vector<int> out;
+  for (int d = 0; d < parts::kNumParts; ++d)
+    if (owns[d]) out.push_back(d);
+  return out;
+}
+
+std::vector<char> part_zone(const parts::PartMask& mask, const std::vector<int>& ps) {
+  std::vector<char> zone(static_cast<std::size_t>(mask.vertex_count), 0);
+  for (int d : ps)
+    for (int v = 0; v < mask.vertex_count; ++v)
+      if (mask.zones.beta(v, d) > 0) zone[static_cast<std::size_t>(v)] = 1;
+  return zone;
+}
+
+Locality locality_of(const Eigen::VectorXd& disp, const std::vector<char>& zone) {
+  Locality l;
+  double outside = 0, total = 0;
+  for (Eigen::Index v = 0; v < disp.size(); ++v) {
+    l.max_mm = std::max(l.max_mm, disp(v));
+    total += disp(v);
+    if (!zone[static_cast<std::size_t>(v)]) {
+      outside += disp(v);
+      l.max_outside_mm = std::max(l.max_outside_mm, disp(v));
+    }
+  }
+  l.share_outside = total > 0 ? outside / total : 0.0;
+  return l;
+}
+
+// The moved parts' local blend, precomputed: for every eigenvector of every moved part, the displacement
+// it causes on the zone (the part's change on its core, the Laplacian blend of it on the rings).
+struct FaceEditor::MovedSet {
+  std::vector<int> parts;
+  std::vector<Eigen::Index> offset;  // per moved part: its first column
+  std::vector<int> zone;             // vertices that can move (sorted)
+  Eigen::MatrixXd fields;            // (3 #zone) by k, rows [x y z] per zone vertex
+  Eigen::MatrixXd frame_columns;     // (3 #frame) by k
+  Eigen::VectorXd sd;                // k: sqrt of each eigenvalue
+};
+
+FaceEditor::FaceEditor(const model::PartModel& m, const mapping::AnthropometricModel& a,
+                       const blend::BlendOptions& blend)
+    : model_(m), anth_(a), blend_(blend) {
+  if (a.empty()) throw Error("the model has no anthropometric mapping (rebuild it with partface build)");
+  blender_ = std::make_unique<blend::Blender>(m.reference, m.mask);
+  fast_ = std::make_unique<model::FastBlender>(m, *blender_, m.selected);
+  edges_ = mesh::interior_edges(mesh::triangulate(m.reference.F, m.reference.V));
+  frame_ = landmark_frame(a.landmarks);
+  if (a.landmarks.vertex_count != m.reference.num_vertices())
+    throw Error("the landmarks are for another vertex count than the model");
+}
+
+FaceEditor::~FaceEditor() = default;
+
+std::vector<int> FaceEditor::moved_parts(const mapping::EditRequest& req, Mode mode) const {
+  if (mode == Mode::paper) return mapping::parts_to_move(anth_, req);
+  std::vector<int> edited;
+  for (const auto& c : req.changes) edited.push_back(c.measurement);
+  std::vector<int> owners = owner_parts(model_.mask, anth_.landmarks, edited);
+  if (req.part) {
+    const int d = static_cast<int>(*req.part);
+    for (int m : edited) {
+      const auto own = owner_parts(model_.mask, anth_.landmarks, {m});
+      if (std::find(own.begin(), own.end(), d) == own.end()) {
+        std::string names;
+        for (int o : own) names += (names.empty() ? "" : ", ") + parts::part_names()[o];
+        throw Error("edit: " + measure::measurement_table()[static_cast<std::size_t>(m)].abbr +
+                    " has no landmark on part " + parts::part_names()[d] + " (its owner parts: " + names +
+                    ")");
+      }
+    }
+    return {d};
+  }
+  if (req.global) {
+    for (int m : edited)
+      for (int d = 0; d < parts::kNumParts; ++d)
+        if (anth_.parts[d].uses(m)) owners.push_back(d);
+    std::sort(owners.begin(), owners.end());
+    owners.erase(std::unique(owners.begin(), owners.end()), owners.end());
+  }
+  return owners;
+}
+
+const FaceEditor::MovedSet& FaceEditor::moved_set(const std::vector<int>& ps) const {
+  int key = 0;
+  for (int d : ps) key |= 1 << d;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = sets_.find(key);
+    if (it != sets_.end()) return *it->second;
+  }
+  auto s = std::make_shared<MovedSet>();
+  s->parts = ps;
+  const auto& z = model_.mask.zones;
+  const int n = model_.reference.num_vertices();
+  std::vector<char> moved(parts::kNumParts, 0);
+  for (int d : ps) moved[d] = 1;
+  // pinned[v]: the moved part whose core v is (and no other moved part reaches v); -1 otherwise.
+  std::vector<int> pinned(static_cast<std::size_t>(n), -1), unknown_row(static_cast<std::size_t>(n), -1),
+      zone_row(static_cast<std::size_t>(n), -1);
+  std::vector<int> unknown;
+  for (int v = 0; v < n; ++v) {
+    int reach = 0, core = -1;
+    for (int d : ps) {
+      if (z.beta(v, d) > 0) ++reach;
+      if (z.beta(v, d) >= 1.0) core = d;
+    }
+    if (reach == 0) continue;
+    zone_row[static_cast<std::size_t>(v)] = static_cast<int>(s->zone.size());
+    s->zone.push_back(v);
+    if (reach == 1 && core >= 0) {
+      pinned[static_cast<std::size_t>(v)] = core;
+    } else {
+      unknown_row[static_cast<std::size_t>(v)] = static_cast<int>(unknown.size());
+      unknown.push_back(v);
+    }
+  }
+  Eigen::Index k = 0;
+  for (int d : ps) {
+    s->offset.push_back(k);
+    k += model_.selected[d];
+  }
+  const auto nz = static_cast<Eigen::Index>(s->zone.size()), nu = static_cast<Eigen::Index>(unknown.size());
+  s->fields = Eigen::MatrixXd::Zero(3 * nz, k);
+  s->sd.resize(k);
+  const auto& L = blender_->laplacian();
+  // -L_UU, factored once for the set.
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
+  if (nu > 0) {
+    std::vector<Eigen::Triplet<double>> t;
+    for (int col = 0; col < L.outerSize(); ++col)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(L, col); it; ++it) {
+        const int i = unknown_row[static_cast<std::size_t>(it.row())],
+                  j = unknown_row[static_cast<std::size_t>(it.col())];
+        if (i >= 0 && j >= 0) t.emplace_back(i, j, -it.value());
+      }
+    Eigen::SparseMatrix<double> A(nu, nu);
+    A.setFromTriplets(t.begin(), t.end());
+    solver.compute(A);
+    if (solver.info() != Eigen::Success) throw Error("local edit: the ring Laplacian could not be factored");
+  }
+  for (std::size_t p = 0; p < ps.size(); ++p) {
+    const int d = ps[p];
+    const auto& P = model_.parts[d];
+    const int kd = model_.selected[d];
+    for (int j = 0; j < kd; ++j) s->sd(s->offset[p] + j) = std::sqrt(std::max(P.variance(j), 1e-12));
+    // dX: #V by 3 kd, column 3 j + c = coordinate c of eigenvector j (zero outside the part's domain).
+    Eigen::MatrixXd dX = Eigen::MatrixXd::Zero(n, 3 * kd);
+    for (std::size_t r = 0; r < P.domain.size(); ++r)
+      for (int j = 0; j < kd; ++j)
+        for (int c = 0; c < 3; ++c)
+          dX(P.domain[r], 3 * j + c) = P.basis(3 * static_cast<Eigen::Index>(r) + c, j);
+    Eigen::MatrixXd Y = Eigen::MatrixXd::Zero(n, 3 * kd);  // dX on the vertices pinned to d
+    for (int v : s->zone)
+      if (pinned[static_cast<std::size_t>(v)] == d) Y.row(v) = dX.row(v);
+    Eigen::MatrixXd D_U;
+    if (nu > 0) {
+      const Eigen::MatrixXd LdX = L * dX, LY = L * Y;
+      Eigen::MatrixXd rhs(nu, 3 * kd);
+      for (Eigen::Index u = 0; u < nu; ++u) {
+        const int v = unknown[static_cast<std::size_t>(u)];
+        rhs.row(u) = LY.row(v) - z.weights(v, d) * LdX.row(v);
+      }
+      D_U = solver.solve(rhs);
+      if (solver.info() != Eigen::Success) throw Error("local edit: the ring solve failed");
+    }
+    for (Eigen::Index r = 0; r < nz; ++r) {
+      const int v = s->zone[static_cast<std::size_t>(r)];
+      const int u = unknown_row[static_cast<std::size_t>(v)];
+      for (int j = 0; j < kd; ++j)
+        for (int c = 0; c < 3; ++c) {
+          double value = 0;
+          if (u >= 0)
+            value = D_U(u, 3 * j + c);
+          else if (pinned[static_cast<std::size_t>(v)] == d)
+            value = dX(v, 3 * j + c);
+          s->fields(3 * r + c, s->offset[p] + j) = value;
+        }
+    }
+  }
+  s->frame_columns = Eigen::MatrixXd::Zero(3 * static_cast<Eigen::Index>(frame_.vertices.size()), k);
+  for (std::size_t f = 0; f < frame_.vertices.size(); ++f) {
+    const int r = zone_row[static_cast<std::size_t>(frame_.vertices[f])];
+    if (r >= 0)
+      s->frame_columns.middleRows(3 * static_cast<Eigen::Index>(f), 3) = s->fields.middleRows(3 * r, 3);
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto& slot = sets_[key];
+  if (!slot) slot = std::move(s);
+  return *slot;
+}
+
+EditResult FaceEditor::edit(const mesh::Vertices& face, const mapping::EditRequest& req,
+                            const EditOptions& options) const {
+  if (face.rows() != model_.reference.V.rows())
+    throw Error("edit: the face has " + std::to_string(face.rows()) + " vertices, the model " +
+                std::to_string(model_.reference.V.rows()));
+  if (req.part && req.global) throw Error("edit: a part and a global edit exclude each other");
+  EditResult r;
+  r.mode = options.mode;
+  for (const auto& c : req.changes) r.edited.push_back(c.measurement);
+  const pca::Rigid to_model = pca::kabsch(face, model_.reference.V);
+  const mesh::Vertices aligned = pca::apply(to_model, face);
+  r.measured = measure::measure_all(aligned, anth_.landmarks);
+  r.owners = owner_parts(model_.mask, anth_.landmarks, r.edited);
+  r.zone = part_zone(model_.mask, r.owners);
+  if (options.mode == Mode::local) {
+    edit_local(aligned, req, r);
+    // The input plus the displacement rotated back: untouched vertices stay bit-for-bit the input.
+    r.written = face;
+    const mesh::Vertices D = r.after - r.before;
+    for (Eigen::Index v = 0; v < D.rows(); ++v)
+      if (D.row(v).squaredNorm() > 0) r.written.row(v) += D.row(v) * to_model.R;
+  } else {
+    edit_paper(aligned, req, options.calibration, r);
+    pca::Rigid back;
+    back.R = to_model.R.transpose();
+    back.t = -(to_model.R.transpose() * to_model.t);
+    r.written = pca::apply(back, r.after);
+  }
+  r.shown_before = measure::measure_all(r.before, anth_.landmarks);
+  r.shown_after = measure::measure_all(r.after, anth_.landmarks);
+  r.displacement = (r.after - r.before).rowwise().norm();
+  const Locality l = locality_of(r.displacement, r.zone);
+  r.max_mm = l.max_mm;
+  r.max_outside_mm = l.max_outside_mm;
+  r.locality = l.share_outside;
+  r.crease_deg = mesh::max_dihedral_change(r.before, r.after, edges_);
+  for (int m : r.edited) {
+    const double wanted = r.requested_change(m), got = r.shown_change(m);
+    if (std::abs(got - wanted) > acceptance_tolerance(m, wanted, r.measured(m))) {
+      r.reached = false;
+      const auto& def = measure::measurement_table()[static_cast<std::size_t>(m)];
+      char buf[256];
+      std::snprintf(buf, sizeof buf, "%s changed by %+.3f of the requested %+.3f %s on the written mesh",
+                    def.abbr.c_str(), got, wanted, measure::unit_symbol(def.unit));
+      r.warnings.push_back(buf);
+    }
+  }
+  return r;
+}
+
+void FaceEditor::edit_local(const mesh::Vertices& aligned, const mapping::EditRequest& req,
+                            EditResult& r) const {
+  const auto delta = mapping::measurement_delta(anth_, r.measured, req);
+  r.target = delta.target;
+  r.warnings = delta.warnings;
+  r.moved_parts = moved_parts(req, Mode::local);
+  const MovedSet& s = moved_set(r.moved_parts);
+  ClosedLoopProblem p;
+  p.frame = &frame_;
+  p.base = frame_.gather(aligned);
+  p.columns = s.frame_columns;
+  p.sd = s.sd;
+  p.start = Eigen::VectorXd::Zero(s.sd.size());
+  for (std::size_t i = 0; i < s.parts.size(); ++i) {
+    const int d = s.parts[i];
+    const Eigen::VectorXd db = anth_.parts[d].delta(delta.dz_applied);
+    const Eigen::Index kd = std::min<Eigen::Index>(db.size(), model_.selected[d]);
+    p.start.segment(s.offset[i], kd) = db.head(kd);
+  }
+  for (int m : r.edited) {
+    const double change = r.target(m) - r.measured(m);
+    p.constraints.push_back({m, r.target(m), solver_tolerance(m, change, r.target(m))});
+  }
+  for (int m : req.locks)
+    p.constraints.push_back({m, r.measured(m), solver_tolerance(m, 0.0, r.measured(m))});
+  const ClosedLoopResult cl = solve_closed_loop(p);
+  r.iterations = cl.iterations;
+  r.mahalanobis = cl.mahalanobis;
+  const Eigen::VectorXd D = s.fields * cl.x;
+  r.before = aligned;
+  r.after = aligned;
+  for (std::size_t i = 0; i < s.zone.size(); ++i)
+    r.after.row(s.zone[i]) += D.segment<3>(3 * static_cast<Eigen::Index>(i)).transpose();
+}
+
+void FaceEditor::edit_paper(const mesh::Vertices& aligned, const mapping::EditRequest& req, Calibration cal,
+                            EditResult& r) const {
+  const model::PartWeights b = model::truncate(model::project_face(model_, aligned), model_.selected);
+  mapping::EditPlan plan;
+  if (cal == Calibration::none) {
+    plan = mapping::plan_edit(model_, anth_, b, r.measured, req);
+  } else {
+    const bool on_parts = cal == Calibration::parts;
+    const auto c =
+        mapping::calibrate_edit(model_, anth_, b, r.measured, req, [&](const model::PartWeights& w) {
+          if (on_parts) return mapping::composite(model_, model::part_positions(model_, w));
+          return fast_->blend(w, blend_).V;
+        });
+    plan = c.plan;
+    r.iterations = c.iterations;
+  }
+  r.target = plan.target;
+  r.warnings = plan.warnings;
+  r.moved_parts = plan.moved_parts;
+  r.before = fast_->blend(plan.before, blend_).V;
+  const auto after = fast_->blend(plan.after, blend_);
+  r.after = after.V;
+  if (!after.converged)
+    r.warnings.push_back("the blend did not converge in " + std::to_string(after.iterations.size()) +
+                         " iterations");
+}
+
+}  // namespace partface::edit
