@@ -34,6 +34,7 @@ partface_add_test(test_blend test_blend.cpp)
 partface_add_test(test_model test_model.cpp)
 partface_add_test(test_select test_select.cpp)
 partface_add_test(test_mapping test_mapping.cpp)
+partface_add_test(test_edit test_edit.cpp)
 partface_add_test(test_baselines test_baselines.cpp)
 partface_add_test(test_experiments test_experiments.cpp)
 

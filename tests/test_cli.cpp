@@ -7,6 +7,7 @@
 
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "partface/mesh/io.hpp"
 #include "support/test_support.hpp"
@@ -392,6 +393,15 @@ TEST(Cli, BadInputCatalogue) {
        out_mesh},
       {"unknown measurement", edit + "--set XX=+3mm", {"unknown measurement 'XX'"}, out_mesh},
       {"unknown part", edit + "--set NB=+1mm --part chin", {"unknown part 'chin'"}, out_mesh},
+      {"part that does not own the measurement",
+       edit + "--set NB=+1mm --part mouth",
+       {"NB has no landmark on part mouth", "nose"},
+       out_mesh},
+      {"calibration outside the paper mode",
+       edit + "--set NB=+1mm --calibrate parts",
+       {"--calibrate applies to --mode paper"},
+       out_mesh},
+      {"unknown edit mode", edit + "--set NB=+1mm --mode fast", {"unknown edit mode 'fast'"}, out_mesh},
       {"unknown method",
        "experiment random-edits " + model.string() + " " + manifest + " --methods ours-local,pca --out " +
            (tmp / "out").string(),
@@ -455,4 +465,52 @@ TEST(Cli, BadInputCatalogue) {
   EXPECT_EQ(out.rfind("partface-view: error: ", 0), 0u) << out;
   EXPECT_NE(out.find("junk.h5"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(tmp / "v.png"));
+}
+
+// partface edit and partface-view --save-mesh write the same mesh for the same request; the edit reaches its
+// target on the written file (measured by partface measure) and prints the crease measure.
+TEST(Cli, EditAndViewWriteTheSameMesh) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const fs::path data = tmp / "data";
+  ASSERT_EQ(
+      run("sample-ict -q --ict " + dir.string() + " --train 16 --validation 2 --out " + data.string()).code,
+      0);
+  const fs::path model = tmp / "model.h5";
+  ASSERT_EQ(run("build -q " + (data / "manifest.csv").string() + " --out " + model.string()).code, 0);
+  const std::string face = (data / "faces/validation_001.ply").string();
+  const CmdResult e = run("edit " + model.string() + " --face " + face + " --set LL=+1mm --clamp --out " +
+                          (tmp / "edit.ply").string());
+  ASSERT_EQ(e.code, 0) << e.out;
+  EXPECT_NE(e.out.find("mode: local"), std::string::npos) << e.out;
+  EXPECT_NE(e.out.find("crease: largest dihedral-angle change"), std::string::npos) << e.out;
+  EXPECT_NE(e.out.find("outside the owner parts and their rings: max 0.000 mm, 0.0%"), std::string::npos)
+      << e.out;
+  const std::string view = std::string(PARTFACE_VIEW) + " " + model.string() + " --face " + face +
+                           " --set LL=+1mm --save-mesh " + (tmp / "view.ply").string() + " 2>&1";
+  ASSERT_EQ(std::system(view.c_str()), 0);
+  EXPECT_EQ(test::read_text(tmp / "edit.ply"), test::read_text(tmp / "view.ply"));
+  // The change shows on the file itself.
+  const auto value = [&](const fs::path& mesh) {
+    const CmdResult m = run("measure " + mesh.string() + " --csv");
+    const auto at = m.out.find("\nLL,");
+    EXPECT_NE(at, std::string::npos) << m.out;
+    const auto a = m.out.find(',', m.out.find(',', at + 1) + 1);
+    return std::stod(m.out.substr(a + 1));
+  };
+  const double before = value(face), after = value(tmp / "edit.ply");
+  const auto requested = e.out.find("\nLL ");
+  ASSERT_NE(requested, std::string::npos) << e.out;
+  std::istringstream row(e.out.substr(requested + 1));
+  std::string abbr;
+  double f = 0, target = 0, change = 0;
+  row >> abbr >> f >> target >> change;
+  EXPECT_GT(std::abs(change), 0.3);
+  EXPECT_NEAR(after - before, change, std::max(0.01 * std::abs(change), 0.02));
+  // The paper's pipeline stays, by name.
+  const CmdResult p =
+      run("edit " + model.string() + " --face " + face +
+          " --set LL=+1mm --clamp --mode paper --calibrate parts --out " + (tmp / "paper.ply").string());
+  EXPECT_EQ(p.code, 0) << p.out;
+  EXPECT_NE(p.out.find("mode: paper"), std::string::npos) << p.out;
 }

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include <Eigen/Geometry>
+
 #include "partface/core/error.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/heat_geodesics.hpp"
@@ -234,4 +236,30 @@ TEST(MeshIo, NaNCoordinatesAreNeverWritten) {
     EXPECT_NE(msg.find("refusing to write a NaN or Inf coordinate (vertex 5)"), std::string::npos) << msg;
     EXPECT_FALSE(std::filesystem::exists(tmp / name));
   }
+}
+
+TEST(Geometry, DihedralChangeOfAFoldIsItsAngle) {
+  const mesh::Mesh grid = test::triangle_grid(4, 2);
+  const mesh::Triangles T = mesh::triangulate(grid.F, grid.V);
+  const auto E = mesh::interior_edges(T);
+  // Every interior edge of a 4 x 2 grid of split quads: 3 * nx * ny - nx - ny.
+  EXPECT_EQ(E.rows(), 3 * 4 * 2 - 4 - 2);
+  EXPECT_EQ(mesh::max_dihedral_change(grid.V, grid.V, E), 0.0);
+  // Fold the half x > 0 up about the line x = 0 by 30 degrees: the only crease is that line.
+  mesh::Vertices V = grid.V;
+  const double a = 30.0 * 3.14159265358979323846 / 180.0;
+  for (Eigen::Index v = 0; v < V.rows(); ++v) {
+    if (V(v, 0) <= 0) continue;
+    const double x = V(v, 0);
+    V(v, 0) = x * std::cos(a);
+    V(v, 2) = x * std::sin(a);
+  }
+  EXPECT_NEAR(mesh::max_dihedral_change(grid.V, V, E), 30.0, 1e-9);
+  // A rigid motion changes no dihedral angle.
+  mesh::Vertices R = V;
+  const Eigen::Matrix3d rot =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  for (Eigen::Index v = 0; v < R.rows(); ++v)
+    R.row(v) = (rot * V.row(v).transpose()).transpose() + Eigen::RowVector3d(4, 5, 6);
+  EXPECT_NEAR(mesh::max_dihedral_change(V, R, E), 0.0, 1e-9);
 }

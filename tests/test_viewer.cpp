@@ -13,8 +13,11 @@
 
 #include "partface/core/error.hpp"
 #include "partface/data/ict.hpp"
+#include "partface/edit/face_editor.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/landmarks.hpp"
+#include "partface/measure/measurements.hpp"
+#include "partface/mesh/io.hpp"
 #include "partface/model/build.hpp"
 #include "partface/parts/mask.hpp"
 #include "partface/viewer/figure.hpp"
@@ -287,20 +290,25 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   EXPECT_GT(session.settings().deltas.at(m), 0.0);
   EXPECT_FALSE(app.edit_times().empty());
   const Eigen::VectorXd moved = (app.displayed() - before).rowwise().norm();
-  const auto& zones = built.file.model.mask.zones;
-  std::vector<char> in_blend(moved.size(), 0);
-  for (int v : zones.blend_region) in_blend[static_cast<std::size_t>(v)] = 1;
-  double part_max = 0, outside_max = 0;
+  // The nose page lists the measurements on the nose alone first: the first slider edits the nose alone.
   const int nose = static_cast<int>(parts::Part::nose);
+  const auto owners = edit::owner_parts(built.file.model.mask, built.file.anthropometry.landmarks, {m});
+  ASSERT_EQ(owners, std::vector<int>{nose}) << measure::measurement_table()[static_cast<std::size_t>(m)].abbr;
+  const auto zone = edit::part_zone(built.file.model.mask, owners);
+  double part_max = 0, outside_max = 0;
   for (Eigen::Index v = 0; v < moved.size(); ++v) {
     if (built.file.model.mask.labels[static_cast<std::size_t>(v)] == nose)
       part_max = std::max(part_max, moved(v));
-    if (!in_blend[static_cast<std::size_t>(v)] &&
-        built.file.model.mask.labels[static_cast<std::size_t>(v)] != nose)
-      outside_max = std::max(outside_max, moved(v));
+    if (!zone[static_cast<std::size_t>(v)]) outside_max = std::max(outside_max, moved(v));
   }
   EXPECT_GT(part_max, 0.05) << "the nose did not move";
-  EXPECT_LT(outside_max, 1e-9) << "vertices outside the blend region moved";
+  EXPECT_EQ(outside_max, 0.0) << "vertices outside the nose and its rings moved";
+  // The readout lists the edit with its requested and achieved change, and they agree.
+  ASSERT_EQ(session.readout().size(), 1u);
+  EXPECT_EQ(session.readout()[0].measurement, m);
+  EXPECT_NEAR(session.readout()[0].achieved, session.readout()[0].requested,
+              std::max(0.01 * std::abs(session.readout()[0].requested), 1e-4));
+  EXPECT_NE(app.readout().find(" of "), std::string::npos) << app.readout();
   // A click (press and release on the same pixel) on the mouth selects the mouth; the slider page follows.
   {
     const int sto = built.file.anthropometry.landmarks.at("sto").vertices.front();
@@ -321,13 +329,24 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
     app.key("y");
     const auto q = app.display_position(sto);
     const int qx = static_cast<int>(std::lround(q[0])), qy = static_cast<int>(std::lround(q[1]));
+    const mesh::Vertices edited_before_click = app.displayed();
+    const auto deltas_before_click = session.settings().deltas;
     iren->SetEventInformation(qx, qy, 0, 0);
     iren->InvokeEvent(vtkCommand::LeftButtonPressEvent);
     iren->InvokeEvent(vtkCommand::LeftButtonReleaseEvent);
     EXPECT_EQ(session.settings().part, parts::Part::mouth);
-    const auto mouth = built.file.anthropometry.parts[static_cast<int>(parts::Part::mouth)].measurements;
+    // Selecting a part changes the slider page, never an edit already made: the nose edit stays as it was.
+    EXPECT_EQ(session.settings().deltas, deltas_before_click);
+    EXPECT_EQ((app.displayed() - edited_before_click).cwiseAbs().maxCoeff(), 0.0);
+    // The mouth's page starts with a measurement on the mouth.
+    std::size_t owned = 0;
+    const auto page = session.part_measurements(&owned);
+    ASSERT_GT(owned, 0u);
     ASSERT_GT(app.slider_count(), 0);
-    EXPECT_EQ(app.slider_measurement(0), mouth.front());
+    EXPECT_EQ(app.slider_measurement(0), page.front());
+    const auto own0 =
+        edit::owner_parts(built.file.model.mask, built.file.anthropometry.landmarks, {page.front()});
+    EXPECT_NE(std::find(own0.begin(), own0.end(), static_cast<int>(parts::Part::mouth)), own0.end());
     app.key("z");  // the part change is an undo step too
     EXPECT_EQ(session.settings().part, before_part);
   }
@@ -350,5 +369,8 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   for (const char* f :
        {"partface_edited.obj", "partface_edited.vtp", "partface_view_figure.json", "preset.json"})
     EXPECT_TRUE(std::filesystem::exists(tmp / f)) << f;
+  // The saved mesh is the input face plus the edit, in the input's frame.
+  const auto saved_mesh = mesh::read_mesh(tmp / "partface_edited.obj");
+  EXPECT_LT((saved_mesh.V - session.written()).cwiseAbs().maxCoeff(), 1e-5);
   EXPECT_NO_THROW(viewer::read_figure_state(tmp / "partface_view_figure.json"));
 }

@@ -19,7 +19,9 @@ namespace fs = std::filesystem;
 
 struct CommonArgs {
   std::string model, manifest, out = "out/experiments",
-                               methods = "ours-local,ours-global,global,splocs-local,splocs-global,cpca";
+                               methods =
+                                   "ours-local,ours-global,ours-paper-local,ours-paper-global,global,"
+                                   "splocs-local,splocs-global,cpca";
   std::string coupling = "dependent";
   int clusters = 12, threads = 2;
   bool quiet = false;
@@ -33,8 +35,8 @@ void add_common(CLI::App* c, CommonArgs& a, bool with_methods) {
   c->add_flag("--quiet", a.quiet, "No progress output");
   if (!with_methods) return;
   c->add_option("--methods", a.methods,
-                "Comma-separated: ours-local, ours-global, global, splocs-local, "
-                "splocs-global, cpca")
+                "Comma-separated: ours-local, ours-global (the local edit), ours-paper-local, "
+                "ours-paper-global (the paper's pipeline), global, splocs-local, splocs-global, cpca")
       ->capture_default_str();
   c->add_option("--coupling", a.coupling, "How the other measurements move: dependent, hold, correlated")
       ->capture_default_str();
@@ -85,10 +87,13 @@ int run_measurements(const CommonArgs& a) {
 struct RandomArgs : CommonArgs {
   int count = 1000;
   std::uint64_t seed = 1;
+  std::string protocol = "both";
 };
 
 int run_random_edits(const RandomArgs& a) {
   (void)experiments::parse_methods(a.methods);  // bad arguments fail before any work
+  if (a.protocol != "open" && a.protocol != "closed" && a.protocol != "both")
+    throw Error("random-edits: --protocol takes open, closed or both, not '" + a.protocol + "'");
   (void)mapping::coupling_from_name(a.coupling);
   io::ensure_writable_dir(a.out);
   const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
@@ -99,9 +104,22 @@ int run_random_edits(const RandomArgs& a) {
   o.coupling = mapping::coupling_from_name(a.coupling);
   o.threads = a.threads;
   o.quiet = a.quiet;
-  const auto r = experiments::random_edits(ctx, methods, o);
-  io::write_text_atomically(fs::path(a.out) / "fig15_random_edits.csv", experiments::random_edits_csv(r));
-  const std::string summary = experiments::random_edits_summary_csv(r);
+  std::string summary;
+  if (a.protocol == "open" || a.protocol == "both") {
+    const auto r = experiments::random_edits(ctx, methods, o);
+    io::write_text_atomically(fs::path(a.out) / "fig15_random_edits.csv", experiments::random_edits_csv(r));
+    summary = experiments::random_edits_summary_csv(r);
+  }
+  if (a.protocol == "closed" || a.protocol == "both") {
+    o.protocol = baselines::Protocol::closed_loop;
+    for (const auto& m : methods.models)  // the paper's pipeline is open loop by definition
+      if (m->name().rfind("ours-paper", 0) != 0) o.methods.push_back(m->name());
+    const auto r = experiments::random_edits(ctx, methods, o);
+    io::write_text_atomically(fs::path(a.out) / "fig15_random_edits_closed.csv",
+                              experiments::random_edits_csv(r));
+    const std::string closed = experiments::random_edits_summary_csv(r);
+    summary += summary.empty() ? closed : closed.substr(closed.find('\n') + 1);
+  }
   io::write_text_atomically(fs::path(a.out) / "fig15_random_edits_summary.csv", summary);
   std::printf("%s", summary.c_str());
   return 0;
@@ -163,7 +181,7 @@ int run_nose_height(const NoseHeightArgs& a) {
   std::ostringstream s;
   s << "stage,nose_height_mm\nmean face," << r.mean_value << "\ntarget," << r.target << "\nsynthesized,"
     << r.synthesized << "\nblended," << r.blended << "\nsynthesized (calibrated)," << r.synthesized_calibrated
-    << "\nblended (calibrated)," << r.blended_calibrated << "\n";
+    << "\nblended (calibrated)," << r.blended_calibrated << "\nlocal edit (written mesh)," << r.local << "\n";
   io::write_text_atomically(fs::path(a.out) / "fig16_nose_height.csv", s.str());
   std::printf("%s", s.str().c_str());
   return 0;
@@ -185,6 +203,10 @@ void add_experiment_commands(CLI::App& app) {
   add_common(c, *re, true);
   c->add_option("--count", re->count, "Number of edits")->capture_default_str()->check(CLI::PositiveNumber);
   c->add_option("--seed", re->seed, "Seed of the edit choices")->capture_default_str();
+  c->add_option("--protocol", re->protocol,
+                "open (each method's mapping once; ours-local/-global in their default mode), closed (every "
+                "method solves until its reconstruction shows the change) or both")
+      ->capture_default_str();
   c->callback([re] { run_random_edits(*re); });
 
   auto lo = std::make_shared<LocalityArgs>();

@@ -69,8 +69,8 @@ LocalityFigure write_locality_figure(const experiments::Context& ctx, const expe
     io::write_vtp(dir / rel, mesh::Mesh{r.edited[i], m.reference.F}, {{"displacement_mm", r.displacement[i]}},
                   {{"part", m.mask.labels}});
     char sub[160];
-    std::snprintf(sub, sizeof sub, "locality %.0f%%, max %.1f mm, %s %+.2f of %+.2f", 100 * row.locality,
-                  row.max_mm,
+    std::snprintf(sub, sizeof sub, "locality %.0f%%, max %.1f mm, crease %.0f deg, %s %+.2f of %+.2f",
+                  100 * row.locality, row.max_mm, row.crease_deg,
                   measure::measurement_table()[static_cast<std::size_t>(row.measurement)].abbr.c_str(),
                   row.achieved, row.prescribed);
     s.panels.push_back({row.method, sub, rel, "displacement_mm", "part"});
@@ -91,7 +91,9 @@ namespace {
 
 struct LocalityFigureArgs {
   std::string model, manifest, edit = "LL=+5mm",
-                               methods = "ours-local,ours-global,splocs-local,splocs-global,cpca,global";
+                               methods =
+                                   "ours-local,ours-paper-local,ours-global,splocs-local,splocs-global,cpca,"
+                                   "global";
   std::string out = "fig.png", range, colormap = "paper", view = "front", size = "2400x620",
               coupling = "dependent";
   int face = -1, clusters = 12;

@@ -411,8 +411,18 @@ int run_report(const ReportArgs& a) {
   ro.quiet = a.quiet;
   const auto re = experiments::random_edits(ctx, methods, ro);
   io::write_text_atomically(out / "tables/fig15_random_edits.csv", experiments::random_edits_csv(re));
-  io::write_text_atomically(out / "tables/fig15_random_edits_summary.csv",
-                            experiments::random_edits_summary_csv(re));
+  experiments::RandomEditOptions rc = ro;
+  rc.protocol = baselines::Protocol::closed_loop;
+  for (const auto& mm : methods.models)  // the paper's pipeline is open loop by definition
+    if (mm->name().rfind("ours-paper", 0) != 0) rc.methods.push_back(mm->name());
+  const auto rec = experiments::random_edits(ctx, methods, rc);
+  io::write_text_atomically(out / "tables/fig15_random_edits_closed.csv", experiments::random_edits_csv(rec));
+  {
+    const std::string closed = experiments::random_edits_summary_csv(rec);
+    io::write_text_atomically(
+        out / "tables/fig15_random_edits_summary.csv",
+        experiments::random_edits_summary_csv(re) + closed.substr(closed.find('\n') + 1));
+  }
   {
     // The distribution per method: quantiles of |achieved change - prescribed change| in % of range.
     std::vector<std::string> cats;
@@ -428,7 +438,10 @@ int run_report(const ReportArgs& a) {
       for (const auto& row : re.rows) {
         const auto& st = file.anthropometry.standardizer;
         const double range = st.max(row.measurement) - st.min(row.measurement);
-        e.push_back(100.0 * std::abs((row.achieved[k] - row.start[k]) - (row.target - row.original)) / range);
+        e.push_back(range > 0
+                        ? 100.0 * std::abs((row.achieved[k] - row.start[k]) - (row.target - row.original)) /
+                              range
+                        : 0.0);
       }
       std::sort(e.begin(), e.end());
       cats.push_back(re.methods[k]);
@@ -437,26 +450,48 @@ int run_report(const ReportArgs& a) {
             e[std::min(e.size() - 1, static_cast<std::size_t>(at[i] * static_cast<double>(e.size())))]);
       const auto& s = re.summary[k];
       rows.push_back({s.method, num(s.mean_change_error), num(s.median_change_error), num(q[4].y.back()),
-                      num(s.mean_value_error), num(s.median_value_error)});
+                      num(100 * s.reached, 1) + "%", num(s.mean_value_error), num(s.median_value_error)});
     }
     viewer::ChartOptions o{"Fig. 15: random edits, |achieved - prescribed change| per method", "method",
                            "error (% of range)"};
-    o.width = 1100;
+    o.width = 1300;
     viewer::bar_chart_png(cats, q, o, out / "charts/fig15.png");
     page.heading("Fig. 15: " + std::to_string(a.count) + " random edits");
     page.text(
-        "Face i, one selected measurement, target = that measurement on another train face; every method "
-        "gets "
-        "the same measurement change (dependent coupling). Error = |achieved change - prescribed change| on "
-        "the "
-        "method's reconstruction, in % of the measurement's train range. Paper ranking: ours best, SPLOCS "
-        "second, clustered PCA last.");
-    page.table({"method", "mean change error %", "median change error %", "90th percentile %",
+        "Face i, one selected measurement, target = that measurement on another train face. Open loop (the "
+        "paper's protocol): every method gets the same measurement change through its mapping (dependent "
+        "coupling), once. ours-local and ours-global are this project's default edit (edit::FaceEditor: the "
+        "owner parts and their rings move, closed on the written mesh); ours-paper-local and "
+        "ours-paper-global are the paper's pipeline as printed (Eq. 9/11, then the blend of section 5). "
+        "Error "
+        "= |achieved change - prescribed change| on the written face, in % of the measurement's train range; "
+        "'reached' = within max(1% of the change, 0.02 mm) (1% for ratios and indices). Paper ranking: ours "
+        "best, SPLOCS second, clustered PCA last.");
+    page.table({"method", "mean change error %", "median change error %", "90th percentile %", "reached",
                 "mean value error %", "median value error %"},
                rows);
     page.image("charts/fig15.png",
                "Fig. 15: the error distribution per method (10th, 25th, 50th, 75th and 90th percentiles)");
-    page.links({"tables/fig15_random_edits_summary.csv", "tables/fig15_random_edits.csv"});
+    std::vector<std::vector<std::string>> crows;
+    for (const auto& s : rec.summary)
+      crows.push_back({s.method, num(100 * s.reached, 1) + "%", num(s.median_change_error, 3),
+                       num(100 * s.mean_share_outside, 1) + "%", num(s.mean_max_outside_mm),
+                       num(s.max_max_outside_mm), num(s.mean_crease_deg, 1), num(s.median_crease_deg, 1),
+                       num(s.mean_max_mm)});
+    page.heading("Fig. 15, closed loop: equal accuracy, who disturbs less?");
+    page.text(
+        "The same edits; every method solves for its own coefficients until its reconstruction shows the "
+        "prescribed change (one Gauss-Newton solver for all, smallest change in each method's Mahalanobis "
+        "norm, from its mapping's open-loop change). Outside = outside the edited measurement's owner parts "
+        "(the parts holding its landmarks) and their transition rings. Crease: the largest change of a "
+        "dihedral "
+        "angle over the mesh's edges (degrees).");
+    page.table(
+        {"method", "reached", "median change error %", "mean share outside", "mean max outside (mm)",
+         "worst max outside (mm)", "mean crease (deg)", "median crease (deg)", "mean max displacement (mm)"},
+        crows);
+    page.links({"tables/fig15_random_edits_summary.csv", "tables/fig15_random_edits.csv",
+                "tables/fig15_random_edits_closed.csv"});
   }
   end("random edits");
 
@@ -465,8 +500,10 @@ int run_report(const ReportArgs& a) {
   page.heading("Locality: Fig. 9-12");
   page.text(
       "Per-vertex displacement of one edit on the validation face nearest the mean, every method, one shared "
-      "camera and colour range (the paper's range for that figure). Locality score: share of the summed "
-      "displacement outside the edited part and its transition rings (lower is more local).");
+      "camera and colour range (the paper's range for that figure). ours-local is this project's edit, "
+      "ours-paper-local the paper's pipeline. Locality score: share of the summed displacement outside the "
+      "edited measurement's owner parts and their transition rings (lower is more local); crease: largest "
+      "dihedral-angle change (degrees).");
   struct FigureSpec {
     std::string edit, name, caption;
     double range;
@@ -488,6 +525,7 @@ int run_report(const ReportArgs& a) {
     LocalityFigureOptions lo;
     lo.edit = sp.edit;
     lo.out = (out / "figures" / (sp.name + ".png")).string();
+    lo.width = 3200;
     viewer::ColorRange r;
     r.max = sp.range;
     r.locked = true;
@@ -497,11 +535,11 @@ int run_report(const ReportArgs& a) {
     page.links({"figures/" + sp.name + ".json"});
     for (const auto& row : f.rows)
       lrows.push_back({sp.edit, row.method, num(row.achieved) + " of " + num(row.prescribed), num(row.max_mm),
-                       num(row.max_outside_mm), num(100 * row.locality, 1) + "%"});
+                       num(row.max_outside_mm), num(100 * row.locality, 1) + "%", num(row.crease_deg, 1)});
   }
-  page.table(
-      {"edit", "method", "achieved change", "max displacement (mm)", "max outside (mm)", "locality score"},
-      lrows);
+  page.table({"edit", "method", "achieved change", "max displacement (mm)", "max outside (mm)",
+              "locality score", "crease (deg)"},
+             lrows);
   experiments::LocalityOptions lo;
   lo.threads = a.threads;
   const auto loc = experiments::locality(ctx, methods, {}, lo);
@@ -526,7 +564,8 @@ int run_report(const ReportArgs& a) {
                 {"synthesised nose", num(nh.synthesized), "70.11"},
                 {"after blending", num(nh.blended), "58.53"},
                 {"synthesised, calibrated edit", num(nh.synthesized_calibrated), "-"},
-                {"after blending, calibrated edit", num(nh.blended_calibrated), "-"}});
+                {"after blending, calibrated edit", num(nh.blended_calibrated), "-"},
+                {"local edit (this project's default), written mesh", num(nh.local), "-"}});
   } catch (const Error& e) {
     page.text(std::string("Not run: ") + e.what() + ".");
   }

@@ -11,6 +11,7 @@
 #include "partface/io/atomic_file.hpp"
 #include "partface/io/model_file.hpp"
 #include "partface/mapping/anthropometry.hpp"
+#include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/pca/align.hpp"
 #include "partface/viewer/view_app.hpp"
@@ -22,7 +23,7 @@ int main(int argc, char** argv) {
                            range = "0,5";
   std::string colormap = "paper", out_dir = ".", preset = "partface-preset.json", size = "1400x860";
   std::vector<std::string> sets;
-  std::string screenshot;
+  std::string screenshot, save_mesh, mode = "local";
   bool timings = false;
   app.add_option("model", model, "Model file (built with measurements)")->required();
   app.add_option("--face", face, "Face mesh in the model topology (default: the mean face)");
@@ -38,6 +39,10 @@ int main(int argc, char** argv) {
   app.add_option("--size", size, "Window size WIDTHxHEIGHT")->capture_default_str();
   app.add_option("--set", sets, "Start with this edit (ABBR=+3mm or ABBR=52mm); repeatable");
   app.add_option("--screenshot", screenshot, "Render the window to this PNG and exit (no interaction)");
+  app.add_option(
+      "--save-mesh", save_mesh,
+      "Write the edited mesh (the one `partface edit` writes for the same --set) and exit, no window");
+  app.add_option("--mode", mode, "Edit mode at start: local or paper")->capture_default_str();
   app.add_flag("--timings", timings, "Log the time of every slider re-edit and the median at exit");
   try {
     app.parse(argc, argv);
@@ -51,7 +56,7 @@ int main(int argc, char** argv) {
       const mesh::Mesh m = app::read_mesh_mm(face, unit);
       if (auto diff = mesh::topology_difference(file.model.reference, m))
         throw file_error(face, *diff + " (model topology)");
-      V = pca::apply(pca::kabsch(m.V, file.model.reference.V), m.V);
+      V = m.V;  // the session aligns it and writes edits back in this frame
     }
     viewer::ViewOptions o;
     o.range = app::parse_range(range);
@@ -72,11 +77,17 @@ int main(int argc, char** argv) {
     }
     auto st = session.settings();
     st.part = parts::part_from_name(part);
+    st.mode = edit::mode_from_name(mode);
     for (const auto& text : sets) {
       const auto c = mapping::parse_change(text);
       st.deltas[c.measurement] = c.relative ? c.value : c.value - session.measured()(c.measurement);
     }
     session.set(st, false);
+    for (const auto& w : session.warnings()) std::fprintf(stderr, "partface-view: warning: %s\n", w.c_str());
+    if (!save_mesh.empty()) {
+      mesh::write_mesh(save_mesh, {session.written(), file.model.reference.F});
+      return 0;
+    }
     if (!screenshot.empty()) {
       o.output_dir = std::filesystem::path(screenshot).parent_path().empty()
                          ? "."

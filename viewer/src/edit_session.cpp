@@ -10,12 +10,14 @@
 namespace partface::viewer {
 
 EditSession::EditSession(const io::PartModelFile& file, const mesh::Vertices& face)
-    : file_(file), face_(face.rows() ? face : file.model.reference.V) {
+    : file_(file), face_input_(face.rows() ? face : file.model.reference.V) {
   if (file.anthropometry.empty())
     throw Error("the model has no anthropometric mapping (build it with measurements)");
-  editor_ = std::make_unique<edit::FaceEditor>(file.model, file.anthropometry, file.blend);
-  if (face_.rows() != file.model.reference.V.rows())
+  if (face_input_.rows() != file.model.reference.V.rows())
     throw Error("the face has another vertex count than the model");
+  editor_ = std::make_unique<edit::FaceEditor>(file.model, file.anthropometry, file.blend);
+  to_model_ = pca::kabsch(face_input_, file.model.reference.V);
+  face_ = pca::apply(to_model_, face_input_);
   measured_ = measure::measure_all(face_, file.anthropometry.landmarks);
   b_ = model::truncate(model::project_face(file.model, face_), file.model.selected);
   recompute();
@@ -89,16 +91,17 @@ void EditSession::reset_all() {
 std::vector<int> EditSession::part_measurements(std::size_t* owned) const {
   const int d = static_cast<int>(settings_.part);
   const auto& a = file_.anthropometry;
-  std::vector<int> mine, rest;
+  std::vector<int> mine, shared, rest;  // on this part alone, on it and others, elsewhere but selected
   for (int m = 0; m < static_cast<int>(measure::measurement_table().size()); ++m) {
     if (a.standardizer.constant[static_cast<std::size_t>(m)]) continue;
     const auto owners = edit::owner_parts(file_.model.mask, a.landmarks, {m});
     if (std::find(owners.begin(), owners.end(), d) != owners.end()) {
-      mine.push_back(m);
+      (owners.size() == 1 ? mine : shared).push_back(m);
     } else if (a.parts[d].uses(m)) {
       rest.push_back(m);
     }
   }
+  mine.insert(mine.end(), shared.begin(), shared.end());
   if (owned) *owned = mine.size();
   mine.insert(mine.end(), rest.begin(), rest.end());
   return mine;
@@ -130,7 +133,7 @@ void EditSession::recompute() {
       edit::EditOptions options;
       options.mode = settings_.mode;
       options.calibration = settings_.calibrate ? edit::Calibration::parts : edit::Calibration::none;
-      last_ = editor_->edit(face_, req, options);
+      last_ = editor_->edit(face_input_, req, options);
       warnings_ = last_.warnings;
       unedited_ = last_.before;
       edited_ = last_.after;
@@ -173,6 +176,15 @@ void EditSession::recompute() {
   max_outside_ = l.max_outside_mm;
   crease_ = mesh::max_dihedral_change(unedited_, edited_, editor_->edges());
   last_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+mesh::Vertices EditSession::written() const {
+  if (settings_.method == "ours" && !settings_.deltas.empty() && !last_.edited.empty()) return last_.written;
+  if (settings_.method == "ours" && settings_.mode == edit::Mode::local) return face_input_;
+  pca::Rigid back;
+  back.R = to_model_.R.transpose();
+  back.t = -(to_model_.R.transpose() * to_model_.t);
+  return pca::apply(back, edited_);
 }
 
 nlohmann::json EditSession::model_identity() const {

@@ -35,8 +35,9 @@ const char* kHelp =
     "partface-view keys (mouse: rotate / pan / zoom as usual)\n"
     "  click, p select the part under the mouse        v   displacement at the vertex under the mouse\n"
     "  [ ]      previous / next page of sliders          t   type an exact value in the terminal (NB=+3mm)\n"
-    "  g        local <-> global measurement edit        c   coupling: dependent -> correlated -> hold\n"
-    "  k        calibration on / off                     m   next method (ours, baselines)\n"
+    "  g        owners <-> also every part holding it    c   coupling: dependent -> correlated -> hold\n"
+    "  e        edit mode: local <-> paper               k   paper mode: calibration on / off\n"
+    "  m        next method (ours, baselines)\n"
     "  z y      undo / redo (one drag is one step)        0   reset the last slider;  n  reset all\n"
     "  o        save the edited mesh (.obj)               f   save the field (.vtp)\n"
     "  j        save the figure state (.json)             x   screenshot (.png)\n"
@@ -97,7 +98,8 @@ struct ViewCallbacks {
     for (auto& w : app.sliders_) w->EnabledOff();
     app.sliders_.clear();
     I.shown_values.clear();
-    const auto all = app.session_.part_measurements();
+    std::size_t owned = 0;
+    const auto all = app.session_.part_measurements(&owned);
     const int pages = std::max(1, (static_cast<int>(all.size()) + kSlidersPerPage - 1) / kSlidersPerPage);
     I.page = std::clamp(I.page, 0, pages - 1);
     I.slider_measurements.assign(
@@ -107,8 +109,9 @@ struct ViewCallbacks {
     const auto& table = measure::measurement_table();
     const auto& sd = app.session_.settings();
     char title[160];
-    std::snprintf(title, sizeof title, "%s: page %d of %d (%zu measurements)",
-                  parts::part_names()[static_cast<int>(sd.part)].c_str(), I.page + 1, pages, all.size());
+    std::snprintf(title, sizeof title, "%s: page %d of %d (%zu on the part, then %zu more in grey)",
+                  parts::part_names()[static_cast<int>(sd.part)].c_str(), I.page + 1, pages, owned,
+                  all.size() - owned);
     I.panel_title->SetInput(title);
     for (std::size_t k = 0; k < I.slider_measurements.size(); ++k) {
       const int m = I.slider_measurements[k];
@@ -132,7 +135,9 @@ struct ViewCallbacks {
       rep->SetEndCapLength(0.01);
       rep->SetTitleHeight(0.022);
       rep->SetLabelHeight(0.022);
-      rep->GetTitleProperty()->SetColor(0.1, 0.1, 0.1);
+      // Measurements with a landmark on the part first (dark), then the rest of its selected set (grey).
+      const bool own = static_cast<std::size_t>(I.page) * kSlidersPerPage + k < owned;
+      rep->GetTitleProperty()->SetColor(own ? 0.1 : 0.45, own ? 0.1 : 0.45, own ? 0.1 : 0.45);
       rep->GetTitleProperty()->ShadowOff();
       rep->GetTitleProperty()->BoldOff();
       rep->GetLabelProperty()->SetColor(0.1, 0.1, 0.1);
@@ -313,16 +318,28 @@ std::string ViewApp::readout() const {
                   measure::measurement_table()[static_cast<std::size_t>(k)].abbr.c_str(), v);
     deltas += d;
   }
+  (void)deltas;
+  std::string edits;
+  for (const auto& e : s.readout()) {
+    const auto& def = measure::measurement_table()[static_cast<std::size_t>(e.measurement)];
+    char d[96];
+    std::snprintf(d, sizeof d, "%s%s %+.2f of %+.2f %s", edits.empty() ? "" : "; ", def.abbr.c_str(),
+                  e.achieved, e.requested, measure::unit_symbol(def.unit));
+    edits += d;
+  }
   std::snprintf(buf, sizeof buf,
-                "method %s | %s edit | part %s | coupling %s | calibration %s\n"
-                "edits: %s\n"
-                "max displacement %.2f mm; outside the part and its rings: max %.2f mm, locality %.1f%%\n"
+                "method %s | mode %s%s | %s | showing part %s | coupling %s\n"
+                "edits (achieved of requested): %s\n"
+                "max displacement %.2f mm; outside the owner parts and their rings: max %.2f mm, locality "
+                "%.1f%%; crease %.1f deg\n"
                 "last re-edit %.2f ms",
-                st.method.c_str(), st.global ? "global" : "local",
+                st.method.c_str(), edit::mode_name(st.mode).c_str(),
+                st.mode == edit::Mode::paper ? (st.calibrate ? ", calibrated" : ", not calibrated") : "",
+                st.global ? "owners + holders" : "owner parts",
                 parts::part_names()[static_cast<int>(st.part)].c_str(),
-                mapping::coupling_name(st.coupling).c_str(), st.calibrate ? "on" : "off",
-                deltas.empty() ? "none" : deltas.c_str(), s.displacement().maxCoeff(), s.max_outside_mm(),
-                100.0 * s.locality(), 1e3 * s.last_seconds());
+                mapping::coupling_name(st.coupling).c_str(), edits.empty() ? "none" : edits.c_str(),
+                s.displacement().maxCoeff(), s.max_outside_mm(), 100.0 * s.locality(), s.crease_deg(),
+                1e3 * s.last_seconds());
   std::string out = buf;
   for (const auto& w : s.warnings()) out += "\nwarning: " + w;
   return out;
@@ -409,6 +426,9 @@ void ViewApp::key(const std::string& k) {
     } else if (k == "k") {
       st.calibrate = !st.calibrate;
       session_.set(st);
+    } else if (k == "e") {
+      st.mode = st.mode == edit::Mode::local ? edit::Mode::paper : edit::Mode::local;
+      session_.set(st);
     } else if (k == "m") {
       const auto names = session_.methods();
       auto it = std::find(names.begin(), names.end(), st.method);
@@ -423,7 +443,7 @@ void ViewApp::key(const std::string& k) {
     } else if (k == "n") {
       session_.reset_all();
     } else if (k == "o") {
-      mesh::write_mesh(dir / "partface_edited.obj", {session_.edited(), model.reference.F});
+      mesh::write_mesh(dir / "partface_edited.obj", {session_.written(), model.reference.F});
       say("wrote " + (dir / "partface_edited.obj").string());
     } else if (k == "f" || k == "j") {
       const fs::path vtp = dir / "partface_edited.vtp";

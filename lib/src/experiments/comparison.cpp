@@ -355,6 +355,8 @@ NoseHeightResult nose_height(const Context& c, double target) {
   const auto cal = mapping::calibrate_edit(m, a, b, f, req, parts_face);
   r.synthesized_calibrated = measure_nh(parts_face(cal.plan.after));
   r.blended_calibrated = measure_nh(blender.blend(model::part_positions(m, cal.plan.after), c.file.blend).V);
+  const edit::FaceEditor editor(m, a, c.file.blend);
+  r.local = measure_nh(editor.edit(face, req).written);
   return r;
 }
 

@@ -102,6 +102,7 @@ struct NoseHeightResult {
   double mean_value = 0, target = 0;    // NH of the mean face (its model fit) and the target (mm)
   double synthesized = 0, blended = 0;  // NH after the edit: on the parts, after blending
   double synthesized_calibrated = 0, blended_calibrated = 0;  // the same with --calibrate parts
+  double local = 0;  // the local edit (edit::Mode::local) on the written mesh
 };
 NoseHeightResult nose_height(const Context& context, double target_mm);  // target_mm <= 0: the train max
 

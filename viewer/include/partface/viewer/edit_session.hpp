@@ -41,7 +41,8 @@ struct EditReadout {
 
 class EditSession {
  public:
-  // `file` must outlive the session. face: aligned to the model (the mean when empty).
+  // `file` must outlive the session. face: #V by 3 in its own frame (aligned to the model here; the mean
+  // when empty).
   EditSession(const io::PartModelFile& file, const mesh::Vertices& face);
   ~EditSession();
 
@@ -67,6 +68,9 @@ class EditSession {
   double max_outside_mm() const { return max_outside_; }
   double crease_deg() const { return crease_; }  // largest dihedral-angle change (degrees)
   const std::vector<EditReadout>& readout() const { return readout_; }  // every edit, in measurement order
+  // The edited face in the input's own frame: what `partface edit` writes for the same request (ours: the
+  // input plus the edit in local mode, the reconstruction in paper mode; a baseline: its reconstruction).
+  mesh::Vertices written() const;
   double last_seconds() const { return last_seconds_; }  // time of the last recompute (plan + blend)
   const std::vector<std::string>& warnings() const { return warnings_; }
   const Eigen::VectorXd& measured() const { return measured_; }  // the face's measurements
@@ -80,22 +84,21 @@ class EditSession {
   void save_preset(const std::filesystem::path& file) const;
   void load_preset(const std::filesystem::path& file);
 
-  // The measurements a slider panel offers for the selected part: the ones it owns (a landmark on it)
-  // first, then the rest of its selected set; `owned` (when given) is the count of the first group.
+  // The measurements a slider panel offers for the selected part: the ones it owns (a landmark on it) first,
+  // those on it alone before those shared with other parts, then the rest of its selected set; `owned`
+  // (when given) is the count of the owned ones.
   std::vector<int> part_measurements(std::size_t* owned = nullptr) const;
   // The edit path behind "ours" (for writing exactly what `partface edit` writes).
   const edit::FaceEditor& editor() const { return *editor_; }
-  // The face as given (its own frame) and the last edit in full (ours; empty before the first edit).
-  const edit::EditResult* last_edit() const {
-    return last_.mode == settings_.mode && !last_.edited.empty() ? &last_ : nullptr;
-  }
 
  private:
   void recompute();
   nlohmann::json model_identity() const;
   const io::PartModelFile& file_;
   std::unique_ptr<edit::FaceEditor> editor_;
-  mesh::Vertices face_;
+  mesh::Vertices face_input_;  // as given
+  pca::Rigid to_model_;        // input frame -> model frame
+  mesh::Vertices face_;        // aligned to the model
   Eigen::VectorXd measured_;
   model::PartWeights b_;
   std::vector<std::unique_ptr<baselines::FaceModel>> baselines_;

@@ -1,0 +1,186 @@
+// edit: the closed-loop solver on a problem with a known answer, and the one edit path on the ICT fixture:
+// every part's showcase edit reaches its target on the written mesh, nothing outside the owner parts and
+// their rings moves, the written mesh is the input plus the edit, and the paper's pipeline stays
+// reproducible.
+#include <gtest/gtest.h>
+
+#include "partface/core/error.hpp"
+#include "partface/edit/face_editor.hpp"
+#include "partface/measure/measurements.hpp"
+#include "partface/pca/align.hpp"
+#include "support/test_support.hpp"
+
+using namespace partface;
+
+TEST(ClosedLoop, TakesTheSmallestMahalanobisChangeThatReachesTheTarget) {
+  // Two landmark vertices al_r, al_l at x = -1, +1: NB = 2. Coefficient 0 moves al_r by -1 in x, coefficient
+  // 1 moves al_l by +1 in x, with scales 1 and 2: NB = 2 + x0 + x1, and the smallest ||(x0 / 1, x1 / 2)||
+  // that reaches NB = 5 is x = (3/5, 12/5) (each in proportion to its variance).
+  measure::Landmarks lm;
+  lm.vertex_count = 2;
+  lm.items = {{"al_r", {0}, ""}, {"al_l", {1}, ""}};
+  const auto frame = edit::landmark_frame(lm);
+  ASSERT_EQ(frame.vertices.size(), 2u);
+  edit::ClosedLoopProblem p;
+  p.frame = &frame;
+  p.base.resize(2, 3);
+  p.base << -1, 0, 0, 1, 0, 0;
+  p.columns = Eigen::MatrixXd::Zero(6, 2);
+  p.columns(0, 0) = -1;
+  p.columns(3, 1) = 1;
+  p.sd = Eigen::Vector2d(1, 2);
+  p.start = Eigen::Vector2d::Zero();
+  const int nb = measure::measurement_index("NB");
+  p.constraints = {{nb, 5.0, 1e-9}};
+  const auto r = edit::solve_closed_loop(p);
+  EXPECT_TRUE(r.converged);
+  EXPECT_NEAR(r.achieved(0), 5.0, 1e-9);
+  EXPECT_NEAR(r.x(0), 0.6, 1e-6);
+  EXPECT_NEAR(r.x(1), 2.4, 1e-6);
+  // From a start, the correction is the smallest one: start (1, 0) needs 2 more, split 1 : 4.
+  p.start = Eigen::Vector2d(1, 0);
+  const auto s = edit::solve_closed_loop(p);
+  EXPECT_NEAR(s.x(0), 1.4, 1e-6);
+  EXPECT_NEAR(s.x(1), 1.6, 1e-6);
+  // A nonlinear constraint: the pair moves in y too; Gauss-Newton still lands on the distance.
+  p.columns(1, 0) = 0.5;
+  p.start.setZero();
+  const auto t = edit::solve_closed_loop(p);
+  EXPECT_TRUE(t.converged);
+  EXPECT_NEAR(t.achieved(0), 5.0, 1e-9);
+  // Unreachable: no coefficient moves the landmarks.
+  p.columns.setZero();
+  EXPECT_FALSE(edit::solve_closed_loop(p).converged);
+}
+
+namespace {
+
+class IctEdit : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    built_ = test::ict_model(24, 6);
+    if (!built_) return;
+    data_ = test::ict_dataset(24, 6);
+    editor_ = new edit::FaceEditor(built_->file.model, built_->file.anthropometry, built_->file.blend);
+  }
+  void SetUp() override {
+    if (!built_) GTEST_SKIP() << "ICT data not found";
+  }
+  // A validation face as a user gives it: its own pose (not aligned), in mm.
+  static const mesh::Vertices& face(int i) { return data_->validation_raw[static_cast<std::size_t>(i)]; }
+  // "NB=+3mm" on face V: the fixture's 24 faces span a narrower range than the default data, so the change
+  // is turned around when +3 mm would leave the train range (and clamped only if -3 mm leaves it too).
+  static mapping::EditRequest request(const std::string& text, const mesh::Vertices& V) {
+    mapping::EditRequest r;
+    auto c = mapping::parse_change(text);
+    const auto& a = built_->file.anthropometry;
+    const double f = measure::measure_all(V, a.landmarks)(c.measurement);
+    if (f + c.value > a.standardizer.max(c.measurement) || f + c.value < a.standardizer.min(c.measurement))
+      c.value = -c.value;
+    r.changes.push_back(c);
+    r.range = mapping::RangePolicy::clamp;
+    return r;
+  }
+  static const model::BuildResult* built_;
+  static const test::IctDataset* data_;
+  static edit::FaceEditor* editor_;
+};
+const model::BuildResult* IctEdit::built_ = nullptr;
+const test::IctDataset* IctEdit::data_ = nullptr;
+edit::FaceEditor* IctEdit::editor_ = nullptr;
+
+}  // namespace
+
+TEST_F(IctEdit, ShowcaseEditsReachTheirTargetAndMoveNothingElse) {
+  const auto& lm = built_->file.anthropometry.landmarks;
+  const auto& mask = built_->file.model.mask;
+  struct Case {
+    std::string edit;
+    std::vector<std::string> owners;
+  };
+  const std::vector<Case> cases = {
+      {"LL=+5mm", {"mouth"}}, {"NB=+3mm", {"nose"}}, {"EH=+3mm", {"ears"}}, {"BB=+6mm", {"mask"}}};
+  for (int fi = 0; fi < 3; ++fi) {
+    const mesh::Vertices& V = face(fi);
+    const Eigen::VectorXd before = measure::measure_all(V, lm);
+    for (const auto& c : cases) {
+      SCOPED_TRACE(c.edit + " on validation face " + std::to_string(fi));
+      const auto req = request(c.edit, V);
+      const int m = req.changes[0].measurement;
+      const auto r = editor_->edit(V, req);
+      std::vector<std::string> owners;
+      for (int d : r.owners) owners.push_back(parts::part_names()[d]);
+      EXPECT_EQ(owners, c.owners);
+      EXPECT_EQ(r.moved_parts, r.owners);
+      // The target, on the written mesh (in the input's own frame), measured as `partface measure` does.
+      const double wanted = r.target(m) - before(m);
+      EXPECT_GT(std::abs(wanted), 0.5) << "the clamped change is too small to test anything";
+      const double got = measure::measure_all(r.written, lm)(m) - before(m);
+      EXPECT_LE(std::abs(got - wanted), std::max(0.01 * std::abs(wanted), 0.02)) << got << " of " << wanted;
+      EXPECT_TRUE(r.reached);
+      // Outside the owner parts and their rings: exactly the input, bit for bit.
+      const auto zone = edit::part_zone(mask, r.owners);
+      int moved_outside = 0, moved_inside = 0;
+      for (Eigen::Index v = 0; v < V.rows(); ++v) {
+        const bool same = (r.written.row(v).array() == V.row(v).array()).all();
+        if (!zone[static_cast<std::size_t>(v)])
+          moved_outside += !same;
+        else
+          moved_inside += !same;
+      }
+      EXPECT_EQ(moved_outside, 0);
+      EXPECT_GT(moved_inside, 50);
+      EXPECT_EQ(r.max_outside_mm, 0.0);
+      EXPECT_EQ(r.locality, 0.0);
+      // The written mesh is the input plus the edit: its difference from the input is the displacement.
+      EXPECT_NEAR((r.written - V).rowwise().norm().maxCoeff(), r.max_mm, 1e-9);
+      EXPECT_GT(r.crease_deg, 0.0);
+      EXPECT_LT(r.crease_deg, 180.0);
+    }
+  }
+}
+
+TEST_F(IctEdit, LocksHoldAndPartsMustOwnTheMeasurement) {
+  auto req = request("NB=+2mm", face(1));
+  const int nb = req.changes[0].measurement, nh = measure::measurement_index("NH");
+  req.locks = {nh};
+  const auto r = editor_->edit(face(1), req);
+  EXPECT_TRUE(r.reached);
+  EXPECT_NEAR(r.shown_change(nh), 0.0, 1e-3);
+  EXPECT_NEAR(r.shown_change(nb), r.requested_change(nb), 0.02);
+  // The nose's edit on the mouth is refused with the owners named.
+  auto bad = request("NB=+2mm", face(1));
+  bad.part = parts::Part::mouth;
+  const auto msg = test::error_of([&] { editor_->edit(face(1), bad); });
+  EXPECT_NE(msg.find("no landmark on part mouth"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("nose"), std::string::npos) << msg;
+  // A measurement on two parts (mouth-face width index: cheilion on the mouth, zygion on the mask) moves
+  // both.
+  const auto mfw = editor_->edit(face(1), request("MFW=+2", face(1)));
+  EXPECT_EQ(mfw.owners,
+            (std::vector<int>{static_cast<int>(parts::Part::mouth), static_cast<int>(parts::Part::mask)}));
+  EXPECT_EQ(mfw.moved_parts, mfw.owners);
+  EXPECT_TRUE(mfw.reached);
+  EXPECT_EQ(mfw.locality, 0.0);
+}
+
+TEST_F(IctEdit, PaperModeIsTheMappingAndTheFullBlend) {
+  const auto& m = built_->file.model;
+  const auto& a = built_->file.anthropometry;
+  const auto req = request("NB=+2mm", face(2));
+  const auto r = editor_->edit(face(2), req, {edit::Mode::paper, edit::Calibration::none});
+  // The same by hand: align, project, Eq. 9 with the dependent coupling, fast blend.
+  const auto to_model = pca::kabsch(face(2), m.reference.V);
+  const mesh::Vertices aligned = pca::apply(to_model, face(2));
+  const auto b = model::project_face(m, aligned);
+  const auto plan = mapping::plan_edit(m, a, b, measure::measure_all(aligned, a.landmarks), req);
+  const auto& fast = editor_->fast_blender();
+  EXPECT_LT((r.after - fast.blend(plan.after, built_->file.blend).V).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((r.before - fast.blend(plan.before, built_->file.blend).V).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(r.moved_parts, std::vector<int>{static_cast<int>(parts::Part::nose)});
+  // The written mesh is the reconstruction, back in the input's frame.
+  EXPECT_LT((pca::apply(to_model, r.written) - r.after).cwiseAbs().maxCoeff(), 1e-9);
+  // The locality readout is against the owner parts (the nose) even though the blend moves its region.
+  EXPECT_EQ(r.zone, edit::part_zone(m.mask, {static_cast<int>(parts::Part::nose)}));
+  EXPECT_GT(r.max_outside_mm, 0.0);
+}
