@@ -184,3 +184,33 @@ TEST_F(IctEdit, PaperModeIsTheMappingAndTheFullBlend) {
   EXPECT_EQ(r.zone, edit::part_zone(m.mask, {static_cast<int>(parts::Part::nose)}));
   EXPECT_GT(r.max_outside_mm, 0.0);
 }
+
+// Every measurement, each part's included (ears and mask too): a one-standard-deviation edit (turned around
+// when it would leave the train range) reaches its target on the written mesh and moves nothing outside its
+// owner parts and their rings.
+TEST_F(IctEdit, EveryMeasurementReachesItsTarget) {
+  const auto& a = built_->file.anthropometry;
+  const auto& table = measure::measurement_table();
+  const mesh::Vertices& V = face(0);
+  const Eigen::VectorXd f = measure::measure_all(V, a.landmarks);
+  std::vector<char> parts_seen(parts::kNumParts, 0);
+  int tried = 0;
+  for (int m = 0; m < static_cast<int>(table.size()); ++m) {
+    if (a.standardizer.constant[static_cast<std::size_t>(m)]) continue;
+    SCOPED_TRACE(table[static_cast<std::size_t>(m)].abbr);
+    mapping::EditRequest req;
+    double change = a.standardizer.sd(m);
+    if (f(m) + change > a.standardizer.max(m)) change = -change;
+    req.changes.push_back({m, change, true});
+    req.range = mapping::RangePolicy::clamp;
+    const auto r = editor_->edit(V, req);
+    const double wanted = r.target(m) - f(m);
+    const double got = measure::measure_all(r.written, a.landmarks)(m) - f(m);
+    EXPECT_LE(std::abs(got - wanted), edit::acceptance_tolerance(m, wanted, f(m))) << got << " of " << wanted;
+    EXPECT_EQ(r.max_outside_mm, 0.0);
+    for (int d : r.owners) parts_seen[static_cast<std::size_t>(d)] = 1;
+    ++tried;
+  }
+  EXPECT_GE(tried, 31);
+  for (int d = 0; d < parts::kNumParts; ++d) EXPECT_TRUE(parts_seen[d]) << parts::part_names()[d];
+}

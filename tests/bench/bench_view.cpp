@@ -1,5 +1,6 @@
 // partface-view's drag loop on the default head: a slider dragged across its track, every mouse move
-// re-plans the edit, re-blends (fast blender), recolours and redraws. Target (issue 6): median <= 16 ms.
+// re-runs the edit (edit::FaceEditor, closed loop), recolours and redraws. Targets: frame median <= 16 ms
+// (issue 6), edit alone <= 5 ms median (issue 11, the counter edit_blend_median_ms and BM_LocalEdit).
 // Needs a display (xvfb-run -a) and the main job's model ($PARTFACE_BENCH_MODEL, default
 // out/report/model.h5):
 //   xvfb-run -a build/tests/bench/bench_view
@@ -12,6 +13,7 @@
 #include <filesystem>
 
 #include "bench_data.hpp"
+#include "partface/edit/face_editor.hpp"
 #include "partface/io/model_file.hpp"
 #include "partface/viewer/view_app.hpp"
 
@@ -56,6 +58,28 @@ void BM_SliderDrag(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_SliderDrag)->Arg(0)->Arg(8)->Iterations(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// One edit through edit::FaceEditor, closed loop included (issue 11 target: edit + blend <= 5 ms median):
+// the showcase edits on the mean face, each after its moved set was prepared once.
+void BM_LocalEdit(benchmark::State& state) {
+  const std::string path = bench::main_job_model();
+  if (path.empty()) {
+    state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
+    return;
+  }
+  const auto file = io::load_part_model(path);
+  const edit::FaceEditor editor(file.model, file.anthropometry, file.blend);
+  static const char* kEdits[] = {"LL=+5mm", "NB=+3mm", "EH=+3mm", "BB=+6mm"};
+  mapping::EditRequest req;
+  req.changes.push_back(mapping::parse_change(kEdits[state.range(0)]));
+  req.range = mapping::RangePolicy::clamp;
+  const auto mode = state.range(1) ? edit::Mode::paper : edit::Mode::local;
+  (void)editor.edit(file.model.reference.V, req, {mode, edit::Calibration::none});  // the set's precompute
+  for (auto _ : state)
+    benchmark::DoNotOptimize(editor.edit(file.model.reference.V, req, {mode, edit::Calibration::none}));
+  state.SetLabel(std::string(kEdits[state.range(0)]) + (state.range(1) ? " paper" : " local"));
+}
+BENCHMARK(BM_LocalEdit)->ArgsProduct({{0, 1, 2, 3}, {0, 1}})->Unit(benchmark::kMillisecond);
 
 // The redraw alone (nothing changed): what software rendering costs per frame at the default window size.
 void BM_Redraw(benchmark::State& state) {

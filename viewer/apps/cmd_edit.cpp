@@ -95,10 +95,16 @@ int run_edit(const EditArgs& a) {
                 : locked ? " (locked)"
                          : " (follows)");
   }
+  std::string where;
+  if (r.crease_vertex >= 0) {
+    const auto v = static_cast<std::size_t>(r.crease_vertex);
+    where =
+        " (at vertex " + std::to_string(r.crease_vertex) + ", " + parts::part_names()[m.mask.labels[v]] + ")";
+  }
   std::printf(
       "displacement: max %.3f mm; outside the owner parts and their rings: max %.3f mm, %.1f%% of the summed "
-      "displacement (locality score); crease: largest dihedral-angle change %.2f deg\n",
-      r.max_mm, r.max_outside_mm, 100.0 * r.locality, r.crease_deg);
+      "displacement (locality score); crease: largest dihedral-angle change %.2f deg%s\n",
+      r.max_mm, r.max_outside_mm, 100.0 * r.locality, r.crease_deg, where.c_str());
   if (options.mode == edit::Mode::local)
     std::printf("closed loop: %d iteration(s), part-weight change %.3f sd (Mahalanobis)\n", r.iterations,
                 r.mahalanobis);

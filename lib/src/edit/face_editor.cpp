@@ -171,18 +171,28 @@ const FaceEditor::MovedSet& FaceEditor::moved_set(const std::vector<int>& ps) co
   s->fields = Eigen::MatrixXd::Zero(3 * nz, k);
   s->sd.resize(k);
   const auto& L = blender_->laplacian();
-  // -L_UU, factored once for the set.
+  // Least squares over every Laplacian row that an unknown reaches (the unknowns, and the pinned and fixed
+  // vertices next to them), as in Eq. 5: the rows of the boundary vertices keep the transition smooth on both
+  // sides, not only inside. Normal equations L_RU^T L_RU, factored once for the set.
+  std::vector<int> rows;  // R
+  std::vector<int> row_of(static_cast<std::size_t>(n), -1);
+  Eigen::SparseMatrix<double> L_RU;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
   if (nu > 0) {
     std::vector<Eigen::Triplet<double>> t;
     for (int col = 0; col < L.outerSize(); ++col)
       for (Eigen::SparseMatrix<double>::InnerIterator it(L, col); it; ++it) {
-        const int i = unknown_row[static_cast<std::size_t>(it.row())],
-                  j = unknown_row[static_cast<std::size_t>(it.col())];
-        if (i >= 0 && j >= 0) t.emplace_back(i, j, -it.value());
+        const int i = static_cast<int>(it.row()), j = unknown_row[static_cast<std::size_t>(it.col())];
+        if (j < 0) continue;
+        if (row_of[static_cast<std::size_t>(i)] < 0) {
+          row_of[static_cast<std::size_t>(i)] = static_cast<int>(rows.size());
+          rows.push_back(i);
+        }
+        t.emplace_back(row_of[static_cast<std::size_t>(i)], j, it.value());
       }
-    Eigen::SparseMatrix<double> A(nu, nu);
-    A.setFromTriplets(t.begin(), t.end());
+    L_RU.resize(static_cast<Eigen::Index>(rows.size()), nu);
+    L_RU.setFromTriplets(t.begin(), t.end());
+    const Eigen::SparseMatrix<double> A = Eigen::SparseMatrix<double>(L_RU.transpose()) * L_RU;
     solver.compute(A);
     if (solver.info() != Eigen::Success) throw Error("local edit: the ring Laplacian could not be factored");
   }
@@ -203,12 +213,18 @@ const FaceEditor::MovedSet& FaceEditor::moved_set(const std::vector<int>& ps) co
     Eigen::MatrixXd D_U;
     if (nu > 0) {
       const Eigen::MatrixXd LdX = L * dX, LY = L * Y;
-      Eigen::MatrixXd rhs(nu, 3 * kd);
-      for (Eigen::Index u = 0; u < nu; ++u) {
-        const int v = unknown[static_cast<std::size_t>(u)];
-        rhs.row(u) = LY.row(v) - z.weights(v, d) * LdX.row(v);
+      // Per row: target (w_d L dX on unknowns, L dX on d's pinned core, 0 elsewhere) minus the known part.
+      Eigen::MatrixXd rhs(static_cast<Eigen::Index>(rows.size()), 3 * kd);
+      for (std::size_t q = 0; q < rows.size(); ++q) {
+        const int v = rows[q];
+        double w = 0;
+        if (unknown_row[static_cast<std::size_t>(v)] >= 0)
+          w = z.weights(v, d);
+        else if (pinned[static_cast<std::size_t>(v)] == d)
+          w = 1.0;
+        rhs.row(static_cast<Eigen::Index>(q)) = w * LdX.row(v) - LY.row(v);
       }
-      D_U = solver.solve(rhs);
+      D_U = solver.solve(Eigen::MatrixXd(L_RU.transpose() * rhs));
       if (solver.info() != Eigen::Success) throw Error("local edit: the ring solve failed");
     }
     for (Eigen::Index r = 0; r < nz; ++r) {
@@ -272,7 +288,12 @@ EditResult FaceEditor::edit(const mesh::Vertices& face, const mapping::EditReque
   r.max_mm = l.max_mm;
   r.max_outside_mm = l.max_outside_mm;
   r.locality = l.share_outside;
-  r.crease_deg = mesh::max_dihedral_change(r.before, r.after, edges_);
+  const Eigen::VectorXd crease = mesh::dihedral_changes(r.before, r.after, edges_);
+  if (crease.size() > 0) {
+    Eigen::Index worst = 0;
+    r.crease_deg = crease.maxCoeff(&worst);
+    if (r.crease_deg > 0) r.crease_vertex = edges_(worst, 0);
+  }
   for (int m : r.edited) {
     const double wanted = r.requested_change(m), got = r.shown_change(m);
     if (std::abs(got - wanted) > acceptance_tolerance(m, wanted, r.measured(m))) {

@@ -122,12 +122,12 @@ double dihedral(const Vertices& V, const Eigen::Vector4i& e) {
 
 }  // namespace
 
-double max_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
+Eigen::VectorXd dihedral_changes(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
   constexpr double kPi = 3.14159265358979323846;
-  double worst = 0;
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(edges.rows());
   for (Eigen::Index r = 0; r < edges.rows(); ++r) {
     const Eigen::Vector4i e = edges.row(r).transpose();
-    // Only edges whose four vertices moved can change.
+    // Only edges with a moved vertex can change.
     bool moved = false;
     for (int c = 0; c < 4 && !moved; ++c) moved = V0.row(e(c)) != V1.row(e(c));
     if (!moved) continue;
@@ -135,9 +135,14 @@ double max_dihedral_change(const Vertices& V0, const Vertices& V1, const Interio
     if (!std::isfinite(a0) || !std::isfinite(a1)) continue;
     double d = std::abs(a1 - a0);
     if (d > kPi) d = 2 * kPi - d;
-    worst = std::max(worst, d);
+    out(r) = d * 180.0 / kPi;
   }
-  return worst * 180.0 / kPi;
+  return out;
+}
+
+double max_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
+  const Eigen::VectorXd d = dihedral_changes(V0, V1, edges);
+  return d.size() ? d.maxCoeff() : 0.0;
 }
 
 }  // namespace partface::mesh

@@ -6,12 +6,13 @@
 // Two modes:
 // - local (default): only the owner parts of the edited measurements and their transition rings move. The
 //   displacement of a part is its PCA change (Eq. 1) on its core; on the rings it is the local Laplacian
-//   blend of that change (Eq. 5 applied to the displacement: target sum_d w_d L dX_d over the moved parts,
-//   the unmoved parts contributing 0), with the core and everything outside the rings as the Dirichlet
-//   boundary. The part weights start at the mapping's change (Eq. 9/11) and are corrected by Gauss-Newton
-//   with the smallest change in each part's Mahalanobis norm until the *written* mesh shows every target and
-//   every lock (edit/closed_loop.hpp). The written mesh is the input face plus that displacement, so a scan
-//   keeps its own detail and every vertex outside the zone is bit-for-bit the input.
+//   blend of that change (Eq. 5 applied to the displacement, as least squares over every Laplacian row the
+//   rings reach: target sum_d w_d L dX_d over the moved parts, the unmoved parts contributing 0), with the
+//   core and everything outside the rings as the Dirichlet boundary. The part weights start at the mapping's
+//   change (Eq. 9/11) and are corrected by Gauss-Newton with the smallest change in each part's Mahalanobis
+//   norm until the *written* mesh shows every target and every lock (edit/closed_loop.hpp). The written mesh
+//   is the input face plus that displacement, so a scan keeps its own detail and every vertex outside the
+//   zone is bit-for-bit the input.
 // - paper: the paper's pipeline as printed: Δb = M_d [Δz; 0] (Eq. 9, Eq. 11 by coupling), optionally
 //   calibrated, then the full blend of §5; the written mesh is the model's blended reconstruction.
 #include <map>
@@ -64,6 +65,7 @@ struct EditResult {
   Eigen::VectorXd shown_before, shown_after;            // #measurements on `before` and `after`
   double max_mm = 0, max_outside_mm = 0, locality = 0;  // locality: share of the summed displacement outside
   double crease_deg = 0;   // largest change of a dihedral angle over the mesh's edges (degrees)
+  int crease_vertex = -1;  // a vertex of the edge where it is largest (-1: nothing moved)
   double mahalanobis = 0;  // local: ||Δb / sd|| over the moved parts' weights
   int iterations = 0;
   bool reached = true;  // every edited measurement within the acceptance tolerance on the written mesh

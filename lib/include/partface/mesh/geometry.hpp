@@ -23,5 +23,7 @@ InteriorEdges interior_edges(const Triangles& T);
 // Crease measure of a deformation: the largest change of dihedral angle over the interior edges, in degrees,
 // between the embeddings V0 and V1 (#V by 3 each). Edges next to a degenerate triangle are skipped.
 double max_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges);
+// The same per edge (#E, degrees; 0 for an edge next to a degenerate triangle).
+Eigen::VectorXd dihedral_changes(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges);
 
 }  // namespace partface::mesh
