@@ -69,7 +69,7 @@ LocalityFigure write_locality_figure(const experiments::Context& ctx, const expe
     io::write_vtp(dir / rel, mesh::Mesh{r.edited[i], m.reference.F}, {{"displacement_mm", r.displacement[i]}},
                   {{"part", m.mask.labels}});
     char sub[160];
-    std::snprintf(sub, sizeof sub, "locality %.0f%%, max %.1f mm, crease %.0f deg, %s %+.2f of %+.2f",
+    std::snprintf(sub, sizeof sub, "locality %.0f%%, max %.1f mm, crease %.0f deg, %s %+.2f/%+.2f",
                   100 * row.locality, row.max_mm, row.crease_deg,
                   measure::measurement_table()[static_cast<std::size_t>(row.measurement)].abbr.c_str(),
                   row.achieved, row.prescribed);

@@ -526,6 +526,7 @@ int run_report(const ReportArgs& a) {
     lo.edit = sp.edit;
     lo.out = (out / "figures" / (sp.name + ".png")).string();
     lo.width = 3200;
+    lo.height = 680;
     viewer::ColorRange r;
     r.max = sp.range;
     r.locked = true;

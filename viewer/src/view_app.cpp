@@ -109,7 +109,7 @@ struct ViewCallbacks {
     const auto& table = measure::measurement_table();
     const auto& sd = app.session_.settings();
     char title[160];
-    std::snprintf(title, sizeof title, "%s: page %d of %d (%zu on the part, then %zu more in grey)",
+    std::snprintf(title, sizeof title, "%s, page %d/%d: %zu on the part, %zu in grey",
                   parts::part_names()[static_cast<int>(sd.part)].c_str(), I.page + 1, pages, owned,
                   all.size() - owned);
     I.panel_title->SetInput(title);
