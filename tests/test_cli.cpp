@@ -47,13 +47,46 @@ const char* kHead = "# partface-manifest 1\n# unit: mm\nfile,cohort,split\n";
 
 TEST(Cli, CheckReportsAGoodDataset) {
   TempDir tmp;
-  for (const char* n : {"a.obj", "b.obj", "c.obj"}) mesh::write_mesh(tmp / n, test::quad_grid(3, 3));
+  int k = 0;
+  for (const char* n : {"a.obj", "b.obj", "c.obj"}) {
+    mesh::Mesh g = test::quad_grid(3, 3);
+    g.V(5, 2) = 0.01 * ++k;  // three different faces (a copy would be refused)
+    mesh::write_mesh(tmp / n, g);
+  }
   test::write_text(tmp / "m.csv", std::string(kHead) + "a.obj,f,train\nb.obj,f,validation\nc.obj,m,train\n");
   const CmdResult r = run("check -q " + (tmp / "m.csv").string());
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("3 meshes, one topology: 16 vertices, 9 polygons"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("cohort f            train    1  validation    1"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("x [-1.5, 1.5]"), std::string::npos) << r.out;
+}
+
+// A copy of a train face listed again (here as a validation face, through a hard link) is refused by check,
+// naming both rows (build refuses it in io::load_faces, test_io); the same mesh in another cohort is not a
+// leak.
+TEST(Cli, CheckAndBuildRefuseACopiedFace) {
+  TempDir tmp;
+  mesh::Mesh a = test::quad_grid(3, 3), b = a;
+  b.V(5, 2) = 0.3;
+  mesh::write_mesh(tmp / "a.obj", a);
+  mesh::write_mesh(tmp / "b.obj", b);
+  mesh::write_mesh(tmp / "c.ply", a);  // the same face in another format
+  mesh::write_mesh(tmp / "d.obj", a);
+  fs::create_hard_link(tmp / "b.obj", tmp / "link.obj");
+  test::write_text(tmp / "m.csv",
+                   std::string(kHead) +
+                       "a.obj,f,train\nb.obj,f,train\nc.ply,f,validation\nlink.obj,f,validation\n"
+                       "d.obj,m,train\n");
+  const CmdResult r = run("check -q " + (tmp / "m.csv").string());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find((tmp / "c.ply").string() + ": the same vertices as " + (tmp / "a.obj").string() +
+                       " (manifest line 4, train)"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find((tmp / "link.obj").string() + ": the same vertices as " + (tmp / "b.obj").string()),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("2 of 5 meshes failed the check"), std::string::npos) << r.out;
 }
 
 TEST(Cli, CheckPrintsOneLinePerBadFileAndFails) {
@@ -513,4 +546,83 @@ TEST(Cli, EditAndViewWriteTheSameMesh) {
           " --set LL=+1mm --clamp --mode paper --calibrate parts --out " + (tmp / "paper.ply").string());
   EXPECT_EQ(p.code, 0) << p.out;
   EXPECT_NE(p.out.find("mode: paper"), std::string::npos) << p.out;
+}
+
+// No command writes over one of its inputs (the same file, a symbolic or a hard link), nor writes two outputs
+// into one file: each is refused before any work, with one line naming both, and the input stays as it was.
+TEST(Cli, NeverWritesOverItsInputs) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const fs::path data = tmp / "data";
+  ASSERT_EQ(
+      run("sample-ict -q --ict " + dir.string() + " --train 8 --validation 2 --out " + data.string()).code,
+      0);
+  const fs::path model = tmp / "model.h5", manifest = data / "manifest.csv";
+  ASSERT_EQ(run("build -q --no-measurements " + manifest.string() + " --out " + model.string()).code, 0);
+  const fs::path face = data / "faces/validation_000.ply";
+  fs::create_symlink(face, tmp / "link.ply");
+  fs::create_hard_link(face, tmp / "hard.ply");
+  const std::string face_bytes = test::read_text(face), manifest_bytes = test::read_text(manifest),
+                    model_bytes = test::read_text(model);
+  const std::string f = face.string();
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"edit " + model.string() + " --face " + f + " --set NB=+1mm --out " + f, "is the input"},
+      {"edit " + model.string() + " --face " + f + " --set NB=+1mm --out " + (tmp / "link.ply").string(),
+       "is the input"},
+      {"edit " + model.string() + " --face " + f + " --set NB=+1mm --out " + (tmp / "hard.ply").string(),
+       "is the input"},
+      {"edit " + model.string() + " --face " + f + " --set NB=+1mm --out " + model.string(), "is the input"},
+      {"edit " + model.string() + " --face " + f + " --set NB=+1mm --out " + (tmp / "e.obj").string() +
+           " --field " + (tmp / "e.obj").string(),
+       "given as two outputs"},
+      {"reconstruct " + model.string() + " --face " + f + " --out " + f, "is the input"},
+      {"measure " + f + " --csv --out " + f, "is the input"},
+      {"build -q " + manifest.string() + " --out " + manifest.string(), "is the input"},
+      {"build -q " + manifest.string() + " --out " + (data / "faces/train_000.ply").string(), "is the input"},
+  };
+  for (const auto& [args, fragment] : cases) {
+    SCOPED_TRACE(args);
+    const CmdResult r = run(args);
+    expect_clean_failure(r, {fragment});
+  }
+  EXPECT_EQ(test::read_text(face), face_bytes);
+  EXPECT_EQ(test::read_text(manifest), manifest_bytes);
+  EXPECT_EQ(test::read_text(model), model_bytes);
+  EXPECT_EQ(test::read_text(data / "faces/train_000.ply").substr(0, 3), "ply");
+  EXPECT_FALSE(fs::exists(tmp / "e.obj"));
+}
+
+// A full disk (here: a file-size limit, the same failed write) fails the command with one line, leaves no
+// partial output under the final name and no temporary file, and an existing output stays as it was.
+TEST(Cli, AFailedWriteLeavesNothingHalfWritten) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const fs::path data = tmp / "data";
+  ASSERT_EQ(
+      run("sample-ict -q --ict " + dir.string() + " --train 8 --validation 2 --out " + data.string()).code,
+      0);
+  const fs::path model = tmp / "model.h5";
+  ASSERT_EQ(
+      run("build -q --no-measurements " + (data / "manifest.csv").string() + " --out " + model.string()).code,
+      0);
+  const std::string face = (data / "faces/validation_000.ply").string();
+  fs::create_directories(tmp / "out");
+  test::write_text(tmp / "out/old.ply", "an existing file that must survive\n");
+  for (const std::string out : {"new.obj", "old.ply"}) {
+    SCOPED_TRACE(out);
+    // 200 KB allowed per file; the mesh is larger. SIGXFSZ ignored, so the write fails with EFBIG.
+    const std::string cmd = "bash -c \"trap '' XFSZ; ulimit -f 200; " + std::string(PARTFACE_CLI) +
+                            " reconstruct " + model.string() + " --face " + face + " --out " +
+                            (tmp / "out" / out).string() + "\" 2>&1";
+    FILE* pipe = ::popen(cmd.c_str(), "r");
+    std::string text;
+    std::array<char, 4096> buf{};
+    while (std::fgets(buf.data(), buf.size(), pipe)) text += buf.data();
+    const int status = ::pclose(pipe);
+    EXPECT_EQ(WEXITSTATUS(status), 1) << text;
+    EXPECT_NE(text.find("partface: error: " + (tmp / "out" / out).string()), std::string::npos) << text;
+  }
+  EXPECT_FALSE(fs::exists(tmp / "out/new.obj"));
+  EXPECT_EQ(test::read_text(tmp / "out/old.ply"), "an existing file that must survive\n");
+  EXPECT_EQ(test::list_files(tmp / "out").size(), 1u) << "a temporary file was left behind";
 }

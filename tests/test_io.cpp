@@ -99,7 +99,9 @@ TEST(Dataset, CheckReportsEveryBadMeshOnce) {
   TempDir tmp;
   const mesh::Mesh good = test::quad_grid(3, 3);
   mesh::write_mesh(tmp / "a.obj", good);
-  mesh::write_mesh(tmp / "b.obj", good);
+  mesh::Mesh other = good;
+  other.V(4, 2) = 0.2;  // a second, different face (a copy of a.obj would be refused)
+  mesh::write_mesh(tmp / "b.obj", other);
   mesh::write_mesh(tmp / "fewer.obj", test::quad_grid(3, 2));
   // The same surface with vertices 5 and 6 renumbered: same counts, different polygons.
   mesh::Mesh rewired = good;
@@ -145,6 +147,24 @@ TEST(Dataset, LoadFacesConvertsUnitsAndThrowsOnBadMesh) {
   EXPECT_DOUBLE_EQ(faces[0](8, 1), 20.0);  // 2 cm
   EXPECT_NE(error_of([&] { io::load_faces(m, test::quad_grid(3, 3), true); }).find("a.obj: vertex count 9"),
             std::string::npos);
+}
+
+TEST(Dataset, LoadFacesRefusesACopyWithinACohort) {
+  TempDir tmp;
+  mesh::write_mesh(tmp / "a.obj", test::quad_grid(2, 2));
+  mesh::write_mesh(tmp / "b.ply", test::quad_grid(2, 2));  // the same face, another file and format
+  test::write_text(
+      tmp / "m.csv",
+      "# partface-manifest 1\n# unit: mm\nfile,cohort,split\na.obj,x,train\nb.ply,x,validation\n");
+  const auto m = io::read_manifest(tmp / "m.csv");
+  const std::string msg = error_of([&] { io::load_faces(m, io::read_reference(m), true); });
+  EXPECT_NE(msg.find("b.ply: the same vertices as"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("a.obj (manifest line 4, train)"), std::string::npos) << msg;
+  // In two cohorts the same mesh is no leak.
+  test::write_text(tmp / "n.csv",
+                   "# partface-manifest 1\n# unit: mm\nfile,cohort,split\na.obj,x,train\nb.ply,y,train\n");
+  const auto n = io::read_manifest(tmp / "n.csv");
+  EXPECT_EQ(io::load_faces(n, io::read_reference(n), true).size(), 2u);
 }
 
 TEST(AtomicFile, ExceptionLeavesNoFileAndKeepsTheOldOne) {

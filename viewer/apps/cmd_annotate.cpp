@@ -32,6 +32,8 @@ struct MeasureArgs {
 };
 
 int run_measure(const MeasureArgs& a) {
+  io::refuse_overwriting_inputs({{"mesh", a.mesh}, {"--landmarks", project_file(a.landmarks)}},
+                                {{"--out", a.out}});
   const mesh::Mesh m = read_mesh_mm(a.mesh, a.unit);
   const measure::Landmarks lm = measure::read_landmarks(project_file(a.landmarks));
   if (lm.vertex_count != m.num_vertices()) {

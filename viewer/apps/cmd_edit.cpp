@@ -31,6 +31,8 @@ struct EditArgs {
 };
 
 int run_edit(const EditArgs& a) {
+  io::refuse_overwriting_inputs({{"model", a.model}, {"--face", a.face}},
+                                {{"--out", a.out}, {"--field", a.field}});
   const io::PartModelFile f = io::load_part_model(a.model);
   const auto& m = f.model;
   const auto& anth = f.anthropometry;

@@ -48,6 +48,23 @@ fs::path sibling(const fs::path& model, const std::string& suffix) {
 int run_build(const BuildArgs& a) {
   const io::Manifest manifest = io::read_manifest(a.manifest);
   io::require_model_splits(manifest, 2);
+  {
+    // Nothing the build writes (each cohort's model and the tables beside it) may be one of its inputs.
+    io::NamedPaths inputs = {{"manifest", a.manifest}, {"--mask", project_file(a.mask)}};
+    if (!a.no_measurements) inputs.emplace_back("--landmarks", project_file(a.landmarks));
+    for (const auto& e : manifest.entries)
+      inputs.emplace_back("manifest line " + std::to_string(e.line), e.file);
+    io::NamedPaths outputs;
+    const auto cohorts = manifest.cohorts();
+    for (const auto& c : cohorts) {
+      const fs::path out = cohort_path(a.out, c, cohorts.size() > 1);
+      outputs.emplace_back("--out", out);
+      for (const char* t :
+           {".table1.csv", ".selection.csv", ".table3.csv", ".table3.md", ".measurement_selection.csv"})
+        outputs.emplace_back("table beside the model", sibling(out, t));
+    }
+    io::refuse_overwriting_inputs(inputs, outputs);
+  }
   const mesh::Mesh reference = io::read_reference(manifest);
   const parts::PartMask mask = parts::read_mask(project_file(a.mask), reference);
   std::optional<measure::Landmarks> landmarks;
@@ -120,6 +137,8 @@ struct ReconstructArgs {
 };
 
 int run_reconstruct(const ReconstructArgs& a) {
+  io::refuse_overwriting_inputs({{"model", a.model}, {"--face", a.face}},
+                                {{"--out", a.out}, {"--field", a.field}});
   const io::PartModelFile f = io::load_part_model(a.model);
   const auto& m = f.model;
   const mesh::Mesh face = read_mesh_mm(a.face, a.unit);

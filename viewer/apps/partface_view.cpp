@@ -50,6 +50,9 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   try {
+    io::refuse_overwriting_inputs(
+        {{"model", model}, {"--face", face}, {"--manifest", manifest}, {"--preset", preset}},
+        {{"--save-mesh", save_mesh}, {"--screenshot", screenshot}});
     const io::PartModelFile file = io::load_part_model(model);
     mesh::Vertices V;
     if (!face.empty()) {

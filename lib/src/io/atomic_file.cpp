@@ -63,6 +63,35 @@ std::string read_text(const fs::path& file) {
   return ss.str();
 }
 
+namespace {
+
+// Same file: both exist and are one inode (links included), or, when one is missing, the same absolute path
+// once links in the existing part are resolved.
+bool same_file(const fs::path& a, const fs::path& b) {
+  std::error_code ec;
+  if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
+  return fs::weakly_canonical(fs::absolute(a), ec) == fs::weakly_canonical(fs::absolute(b), ec);
+}
+
+}  // namespace
+
+void refuse_overwriting_inputs(const NamedPaths& inputs, const NamedPaths& outputs) {
+  for (std::size_t o = 0; o < outputs.size(); ++o) {
+    const auto& [out_role, out] = outputs[o];
+    if (out.empty()) continue;
+    for (const auto& [in_role, in] : inputs) {
+      if (!in.empty() && same_file(out, in))
+        throw file_error(out.string(), "the output (" + out_role + ") is the input " + in.string() + " (" +
+                                           in_role + "); refusing to write over an input");
+    }
+    for (std::size_t p = 0; p < o; ++p) {
+      if (!outputs[p].second.empty() && same_file(out, outputs[p].second))
+        throw file_error(out.string(), "given as two outputs (" + outputs[p].first + " and " + out_role +
+                                           "); name two files");
+    }
+  }
+}
+
 void ensure_writable_dir(const fs::path& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);

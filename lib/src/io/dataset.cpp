@@ -1,6 +1,8 @@
 #include "partface/io/dataset.hpp"
 
+#include <cstdint>
 #include <limits>
+#include <map>
 
 #include "partface/core/error.hpp"
 #include "partface/core/progress.hpp"
@@ -26,6 +28,34 @@ std::optional<std::string> mesh_problem(const mesh::Mesh& m, const mesh::Mesh& r
   return std::nullopt;
 }
 
+// FNV-1a over the coordinates' bytes: equal for a copy, a link or the same face in another format.
+std::uint64_t vertex_hash(const mesh::Vertices& V) {
+  std::uint64_t h = 1469598103934665603ull;
+  const auto* bytes = reinterpret_cast<const unsigned char*>(V.data());
+  for (std::size_t i = 0; i < static_cast<std::size_t>(V.size()) * sizeof(double); ++i) {
+    h ^= bytes[i];
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+// Remembers each mesh's content and names the earlier row of its cohort that a later mesh copies.
+class DuplicateFinder {
+ public:
+  std::optional<std::string> add(const mesh::Vertices& V, const ManifestEntry& e) {
+    // Within a cohort: cohorts are built and evaluated separately, so a copy leaks only inside one.
+    const auto [it, fresh] = seen_.emplace(std::make_pair(e.cohort, vertex_hash(V)), &e);
+    if (fresh) return std::nullopt;
+    return "the same vertices as " + it->second->file.string() + " (manifest line " +
+           std::to_string(it->second->line) + ", " + split_name(it->second->split) +
+           "): a copy of one face listed twice (a train face among the validation faces hides the error); "
+           "remove one of the two rows";
+  }
+
+ private:
+  std::map<std::pair<std::string, std::uint64_t>, const ManifestEntry*> seen_;
+};
+
 }  // namespace
 
 mesh::Mesh read_reference(const Manifest& manifest) {
@@ -41,6 +71,7 @@ DatasetReport check_dataset(const Manifest& manifest, const std::optional<mesh::
   report.bbox_max.setConstant(-std::numeric_limits<double>::infinity());
   std::optional<mesh::Mesh> ref = reference;
   Progress progress("check meshes", manifest.entries.size(), quiet);
+  DuplicateFinder duplicates;
   for (const auto& e : manifest.entries) {
     const std::string file = e.file.string();
     try {
@@ -49,6 +80,8 @@ DatasetReport check_dataset(const Manifest& manifest, const std::optional<mesh::
       if (!ref) ref = m;
       if (auto p = mesh_problem(m, *ref)) {
         report.problems.push_back({file, *p});
+      } else if (auto d = duplicates.add(m.V, e)) {
+        report.problems.push_back({file, *d});
       } else {
         report.meshes_ok++;
         report.bbox_min = report.bbox_min.cwiseMin(m.V.colwise().minCoeff());
@@ -66,10 +99,12 @@ std::vector<mesh::Vertices> load_faces(const Manifest& manifest, const mesh::Mes
   std::vector<mesh::Vertices> faces;
   faces.reserve(manifest.entries.size());
   Progress progress("load meshes", manifest.entries.size(), quiet);
+  DuplicateFinder duplicates;
   for (const auto& e : manifest.entries) {
     mesh::Mesh m = mesh::read_mesh(e.file);
     m.V *= manifest.to_mm;
     if (auto p = mesh_problem(m, reference)) throw file_error(e.file.string(), *p);
+    if (auto d = duplicates.add(m.V, e)) throw file_error(e.file.string(), *d);
     faces.push_back(std::move(m.V));
     progress.step();
   }

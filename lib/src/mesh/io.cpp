@@ -63,6 +63,8 @@ class OmLogCapture {
       auto* s = new std::ostringstream;  // lives for the process, like OpenMesh's own streams
       omerr().disconnect(std::cerr);
       omlog().disconnect(std::cerr);
+      omlog().disconnect(std::clog);  // where OpenMesh connects its log (the OBJ writer announces every file)
+      omerr().disconnect(std::clog);
       omerr().connect(*s);
       omlog().connect(*s);
       return s;
@@ -180,16 +182,18 @@ void write_mesh(const fs::path& file, const Mesh& mesh) {
       }
     }
   }
-  io::write_atomically(file, [&](const fs::path& tmp) {
-    OpenMesh::IO::Options opt;
-    if (ext == ".ply") opt += OpenMesh::IO::Options::Binary;
-    bool ok = false;
-    {
-      OmLogCapture capture;
-      ok = OpenMesh::IO::write_mesh(om, tmp.string(), opt, 10);
-    }
-    if (!ok) throw file_error(file.string(), "cannot write mesh");
-  });
+  // Into memory first, then through the checked text writer: OpenMesh's own file writer does not report a
+  // failed write or close (a full disk left a truncated mesh under the final name).
+  std::ostringstream bytes(std::ios::binary);
+  OpenMesh::IO::Options opt;
+  if (ext == ".ply") opt += OpenMesh::IO::Options::Binary;
+  bool ok = false;
+  {
+    OmLogCapture capture;
+    ok = OpenMesh::IO::write_mesh(om, bytes, ext.substr(1), opt, 10);
+  }
+  if (!ok || !bytes) throw file_error(file.string(), "cannot write mesh");
+  io::write_text_atomically(file, bytes.str());
 }
 
 }  // namespace partface::mesh

@@ -3,6 +3,8 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace partface::io {
 
@@ -19,6 +21,12 @@ void write_text_atomically(const std::filesystem::path& target, const std::strin
 
 // Reads a whole text file; throws "FILE: cannot be read" when missing or unreadable.
 std::string read_text(const std::filesystem::path& file);
+
+// A command's file arguments by role ("--face", "--out"): empty paths are skipped.
+using NamedPaths = std::vector<std::pair<std::string, std::filesystem::path>>;
+// Refuses (throws "OUT: ...") an output that is one of the inputs (the same file, also through a symbolic or
+// hard link) and two outputs that are one file, before any work, so that no command writes over its input.
+void refuse_overwriting_inputs(const NamedPaths& inputs, const NamedPaths& outputs);
 
 // Checks that `dir` exists or can be created and is writable; throws otherwise.
 void ensure_writable_dir(const std::filesystem::path& dir);
