@@ -302,6 +302,10 @@ TEST(Cli, BadInputCatalogue) {
     mesh::write_mesh(tmp / "polygons.ply", swapped);
     mesh::write_mesh(tmp / "small.ply", test::quad_grid(4, 4));
     test::write_text(tmp / "empty.obj", "");
+    test::write_text(
+        tmp / "huge.ply",
+        "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty "
+        "float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n");
     test::write_text(tmp / "empty.csv", "");
   }
   const auto manifest_with = [&](const std::string& name, const std::string& rows) {
@@ -435,6 +439,12 @@ TEST(Cli, BadInputCatalogue) {
        {"--calibrate applies to --mode paper"},
        out_mesh},
       {"unknown edit mode", edit + "--set NB=+1mm --mode fast", {"unknown edit mode 'fast'"}, out_mesh},
+      {"one measurement set twice", edit + "--set NB=+1mm --set NB=+2mm", {"NB is set twice"}, out_mesh},
+      {"hexadecimal value", edit + "--set NB=0x1p1", {"'0x1p1' is not a decimal number"}, out_mesh},
+      {"PLY header claiming 4e9 vertices",
+       "measure " + (tmp / "huge.ply").string(),
+       {"huge.ply: the header declares 4000000000 vertex elements"},
+       {}},
       {"unknown method",
        "experiment random-edits " + model.string() + " " + manifest + " --methods ours-local,pca --out " +
            (tmp / "out").string(),

@@ -55,6 +55,9 @@ TEST(Manifest, BadManifestsGetOneLineNamingFileLineAndProblem) {
        ":6: duplicate entry 'a.obj'"},
       {std::string(kHead) + "a.obj,x\n", ":4: expected 3 fields"},
       {std::string(kHead) + "a.obj,,train\n", ":4: empty cohort"},
+      {std::string(kHead) + "a.obj,x/../../escaped,train\n",
+       ":4: cohort 'x/../../escaped' may use only letters"},
+      {std::string(kHead) + "a.obj,f m,train\n", ":4: cohort 'f m' may use only letters"},
       {std::string(kHead), "lists no meshes"},
   };
   for (std::size_t k = 0; k < cases.size(); ++k) {
@@ -65,6 +68,14 @@ TEST(Manifest, BadManifestsGetOneLineNamingFileLineAndProblem) {
     EXPECT_NE(msg.find(cases[k].second), std::string::npos) << "case " << k << ": " << msg;
   }
   EXPECT_NE(error_of([&] { io::read_manifest(tmp / "nope.csv"); }).find("file not found"), std::string::npos);
+}
+
+TEST(Manifest, AcceptsAUtf8ByteOrderMark) {
+  TempDir tmp;
+  test::write_text(tmp / "m.csv", "\xEF\xBB\xBF" + std::string(kHead) + "a.obj,female_1,train\n");
+  const auto m = io::read_manifest(tmp / "m.csv");
+  ASSERT_EQ(m.entries.size(), 1u);
+  EXPECT_EQ(m.entries[0].cohort, "female_1");
 }
 
 TEST(Manifest, ModelSplitsNeedValidationAndEnoughTrainFaces) {

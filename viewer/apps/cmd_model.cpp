@@ -161,7 +161,7 @@ int run_reconstruct(const ReconstructArgs& a) {
   const auto ge = model::geometric_error(r.V, aligned, m.mask);
   if (!a.out.empty()) mesh::write_mesh(a.out, result);
   if (!a.field.empty()) {
-    io::write_vtp(a.field, result, {{"error_mm", err}, {"displacement_mm", result.V - face.V}},
+    io::write_vtp(a.field, result, {{"error_mm", err}, {"displacement", result.V - face.V}},
                   {{"part", m.mask.labels}});
   }
   std::printf("eigenvectors:");

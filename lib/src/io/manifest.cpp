@@ -1,6 +1,7 @@
 #include "partface/io/manifest.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <set>
 #include <sstream>
 
@@ -62,6 +63,8 @@ Manifest read_manifest(const fs::path& file) {
   auto err = [&](const std::string& what) { return Error(src + ":" + std::to_string(lineno) + ": " + what); };
   while (std::getline(in, line)) {
     ++lineno;
+    if (lineno == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0)
+      line = line.substr(3);  // a UTF-8 BOM (spreadsheets)
     line = trim(line);
     if (line.empty()) continue;
     if (line[0] == '#') {
@@ -104,6 +107,11 @@ Manifest read_manifest(const fs::path& file) {
       throw err("expected 3 fields (file,cohort,split), got " + std::to_string(fields.size()));
     if (fields[0].empty()) throw err("empty file name");
     if (fields[1].empty()) throw err("empty cohort");
+    // Cohort names become parts of output file names (model.<cohort>.h5).
+    for (const char ch : fields[1])
+      if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '_' && ch != '-')
+        throw err("cohort '" + fields[1] +
+                  "' may use only letters, digits, '_' and '-' (it names output files)");
     ManifestEntry e;
     e.file = fs::path(fields[0]).is_absolute() ? fs::path(fields[0]) : base / fields[0];
     e.cohort = fields[1];

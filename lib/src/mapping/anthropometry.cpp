@@ -129,6 +129,9 @@ MeasurementChange parse_change(const std::string& text) {
     v = v.substr(0, v.size() - 2);
   }
   char* end = nullptr;
+  // Decimal numbers only (strtod would also take hexadecimal, "0x1p3").
+  if (v.find_first_of("xXpP") != std::string::npos)
+    throw Error("edit '" + text + "': '" + v + "' is not a decimal number");
   c.value = std::strtod(v.c_str(), &end);
   if (end == v.c_str() || *end != '\0' || !std::isfinite(c.value))
     throw Error("edit '" + text + "': '" + v + "' is not a number");
@@ -147,6 +150,9 @@ MeasurementDelta measurement_delta(const AnthropometricModel& a, const Eigen::Ve
   for (std::size_t k = 0; k < req.changes.size(); ++k) {
     const auto& c = req.changes[k];
     const auto& def = table[static_cast<std::size_t>(c.measurement)];
+    for (std::size_t j = 0; j < k; ++j)
+      if (req.changes[j].measurement == c.measurement)
+        throw Error("edit: " + def.abbr + " is set twice; give one --set per measurement");
     double target = c.relative ? f(c.measurement) + c.value : c.value;
     const double lo = a.standardizer.min(c.measurement), hi = a.standardizer.max(c.measurement);
     if (target < lo || target > hi) {

@@ -102,6 +102,70 @@ void check_obj_vertex_lines(const fs::path& file) {
   }
 }
 
+// A PLY header's element counts against the file's size, before OpenMesh allocates them: a header claiming
+// 4e9 vertices in a small file is a bad file, not an out-of-memory crash.
+void check_ply_counts(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::string line;
+  std::uintmax_t header = 0;
+  bool ascii = false;
+  struct Element {
+    std::string name;
+    double count = 0;
+    std::uintmax_t bytes = 0;  // smallest size of one element (ascii: one character and a separator each)
+  };
+  std::vector<Element> elements;
+  const auto type_size = [](const std::string& t) -> std::uintmax_t {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+    if (t == "double" || t == "float64") return 8;
+    return 4;
+  };
+  while (std::getline(in, line)) {
+    header += line.size() + 1;
+    std::istringstream ss(line);
+    std::string word;
+    ss >> word;
+    if (word == "format") {
+      std::string f;
+      ss >> f;
+      ascii = f == "ascii";
+    } else if (word == "element") {
+      Element e;
+      ss >> e.name >> e.count;
+      elements.push_back(e);
+    } else if (word == "property" && !elements.empty()) {
+      std::string type;
+      ss >> type;
+      if (type == "list") {
+        std::string count_type;
+        ss >> count_type;
+        elements.back().bytes += ascii ? 2 : type_size(count_type);
+      } else {
+        elements.back().bytes += ascii ? 2 : type_size(type);
+      }
+    } else if (word == "end_header") {
+      break;
+    }
+    if (header > (1u << 20)) break;  // not a header
+  }
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(file, ec);
+  double needed = 0;
+  for (const auto& e : elements) needed += e.count * static_cast<double>(e.bytes);
+  const Element* worst = nullptr;
+  for (const auto& e : elements)
+    if (!worst || !(e.count >= 0) ||
+        e.count * static_cast<double>(e.bytes) > worst->count * static_cast<double>(worst->bytes))
+      worst = &e;
+  if (worst && (!(worst->count >= 0) || needed > static_cast<double>(size))) {
+    throw file_error(file.string(), "the header declares " +
+                                        std::to_string(static_cast<long long>(worst->count)) + " " +
+                                        worst->name + " elements, more than its " + std::to_string(size) +
+                                        " bytes can hold (a truncated or corrupt file)");
+  }
+}
+
 }  // namespace
 
 Mesh read_mesh(const fs::path& file) {
@@ -114,6 +178,7 @@ Mesh read_mesh(const fs::path& file) {
   }
   if (fs::file_size(file, ec) == 0) throw file_error(file.string(), "empty file");
   if (ext == ".obj") check_obj_vertex_lines(file);
+  if (ext == ".ply") check_ply_counts(file);
 
   OmMesh om;
   OpenMesh::IO::Options opt;
