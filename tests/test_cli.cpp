@@ -157,7 +157,7 @@ TEST(Cli, MeasurePrintsAllThirtyThreeAsTableOrCsv) {
   const std::string mesh = (dir / "generic_neutral_mesh.obj").string();
   const CmdResult table = run("measure " + mesh);
   ASSERT_EQ(table.code, 0) << table.out;
-  EXPECT_NE(table.out.find("reading it as centimetres"), std::string::npos);
+  EXPECT_NE(table.out.find("a head in cm"), std::string::npos) << table.out;
   EXPECT_NE(table.out.find("LL     lip length"), std::string::npos) << table.out;
   EXPECT_EQ(table.out.find("outside the norm"), std::string::npos) << table.out;
   TempDir tmp;
@@ -166,6 +166,26 @@ TEST(Cli, MeasurePrintsAllThirtyThreeAsTableOrCsv) {
   const std::string text = test::read_text(tmp / "m.csv");
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 34);
   EXPECT_NE(text.find("OBW,orbits biocular width,89.1"), std::string::npos) << text;
+  // The same head in metres and in millimetres reads the same under --unit auto; a size no unit explains
+  // fails.
+  mesh::Mesh head = mesh::read_mesh(mesh);
+  const auto ob = [&](const mesh::Mesh& m, const std::string& name) {
+    mesh::write_mesh(tmp / name, m);
+    const CmdResult r = run("measure --csv " + (tmp / name).string());
+    EXPECT_EQ(r.code, 0) << r.out;
+    return r.out.substr(r.out.find("OBW,"), 34);
+  };
+  mesh::Mesh metres = head, millimetres = head, odd = head;
+  metres.V *= 0.01;
+  millimetres.V *= 10.0;
+  // 3 units across: 3 mm, 3 cm or 3 m is no head.
+  odd.V *= 3.0 / (head.V.colwise().maxCoeff() - head.V.colwise().minCoeff()).norm();
+  const std::string in_cm = ob(head, "cm.obj");
+  EXPECT_EQ(ob(metres, "m.obj"), in_cm);
+  EXPECT_EQ(ob(millimetres, "mm.obj"), in_cm);
+  mesh::write_mesh(tmp / "odd.obj", odd);
+  const CmdResult bad = run("measure " + (tmp / "odd.obj").string());
+  expect_clean_failure(bad, {"odd.obj: bounding box", "no head's size in mm, cm or m", "--unit"});
 }
 
 TEST(Cli, MeasureFailuresAreOneLine) {

@@ -60,8 +60,8 @@ viewer::ColorRange parse_range(const std::string& text);  // "0,8.5" (locked)
 // else in the source tree.
 std::filesystem::path project_file(const std::string& relative);
 
-// Reads a mesh and converts it to mm: unit "mm", "cm", "m", or "auto" (a bounding-box diagonal under 100
-// units means cm — a head is about 250 mm tall — said on stderr).
+// Reads a mesh and converts it to mm: unit "mm", "cm", "m", or "auto": the unit in which the bounding-box
+// diagonal is a head's or a face's, 100-800 mm (said on stderr when not mm); a size no unit explains throws.
 mesh::Mesh read_mesh_mm(const std::filesystem::path& file, const std::string& unit);
 
 }  // namespace partface::app

@@ -17,6 +17,10 @@ fs::path project_file(const std::string& relative) {
   return relative;  // let the reader report it missing
 }
 
+namespace {
+constexpr double kHeadMinMm = 100.0, kHeadMaxMm = 800.0;  // bounding-box diagonal of a head or a face scan
+}  // namespace
+
 mesh::Mesh read_mesh_mm(const fs::path& file, const std::string& unit) {
   mesh::Mesh m = mesh::read_mesh(file);
   double scale = 1.0;
@@ -27,12 +31,31 @@ mesh::Mesh read_mesh_mm(const fs::path& file, const std::string& unit) {
   else if (unit == "m")
     scale = 1000.0;
   else if (unit == "auto") {
+    // A head (or a face) is 100-800 mm across its bounding box: the unit that puts the box in that range.
     const double diag = (m.V.colwise().maxCoeff() - m.V.colwise().minCoeff()).norm();
-    if (diag < 100.0) {
-      scale = 10.0;
-      std::fprintf(stderr,
-                   "%s: bounding box %.1f units across, reading it as centimetres (--unit to override)\n",
-                   file.string().c_str(), diag);
+    const struct {
+      const char* name;
+      double to_mm;
+    } units[] = {{"mm", 1.0}, {"cm", 10.0}, {"m", 1000.0}};
+    bool found = false;
+    for (const auto& u : units) {
+      if (diag * u.to_mm >= kHeadMinMm && diag * u.to_mm <= kHeadMaxMm) {
+        scale = u.to_mm;
+        found = true;
+        if (u.to_mm != 1.0)
+          std::fprintf(stderr,
+                       "%s: bounding box %.4g units across: a head in %s (%.0f mm; --unit to override)\n",
+                       file.string().c_str(), diag, u.name, diag * u.to_mm);
+        break;
+      }
+    }
+    if (!found) {
+      char buf[256];
+      std::snprintf(
+          buf, sizeof buf,
+          "bounding box %.4g units across is no head's size in mm, cm or m (%.0f-%.0f mm); give --unit", diag,
+          kHeadMinMm, kHeadMaxMm);
+      throw file_error(file.string(), buf);
     }
   } else {
     throw Error("unknown unit '" + unit + "' (use mm, cm, m or auto)");
