@@ -14,6 +14,7 @@ add_library(partface_core
   src/mesh/geometry.cpp
   src/mesh/heat_geodesics.cpp
   src/data/ict.cpp
+  src/data/screen.cpp
   src/measure/landmarks.cpp
   src/measure/measurements.cpp
   src/annotate/ict_rules.cpp

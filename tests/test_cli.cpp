@@ -656,3 +656,26 @@ TEST(Cli, AFailedWriteLeavesNothingHalfWritten) {
   EXPECT_EQ(test::read_text(tmp / "out/old.ply"), "an existing file that must survive\n");
   EXPECT_EQ(test::list_files(tmp / "out").size(), 1u) << "a temporary file was left behind";
 }
+
+// check and build screen the faces: a face scaled x10 passes the topology check but is an outlier.
+TEST(Cli, CheckAndBuildRefuseAnOutlierUnlessAllowed) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const fs::path data = tmp / "data";
+  ASSERT_EQ(
+      run("sample-ict -q --ict " + dir.string() + " --train 8 --validation 2 --out " + data.string()).code,
+      0);
+  mesh::Mesh m = mesh::read_mesh(data / "faces/train_003.ply");
+  m.V *= 10.0;
+  mesh::write_mesh(data / "faces/train_003.ply", m);
+  const std::string manifest = (data / "manifest.csv").string();
+  const CmdResult c = run("check -q " + manifest);
+  EXPECT_EQ(c.code, 1) << c.out;
+  EXPECT_NE(c.out.find("train_003.ply: outlier: its size"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("1 of 10 meshes are outliers"), std::string::npos) << c.out;
+  EXPECT_EQ(run("check -q --allow-outliers " + manifest).code, 0);
+  const CmdResult b =
+      run("build -q --no-measurements --all " + manifest + " --out " + (tmp / "x.h5").string());
+  expect_clean_failure(b, {"train_003.ply: outlier", "--allow-outliers"});
+  EXPECT_FALSE(fs::exists(tmp / "x.h5"));
+}

@@ -1,10 +1,12 @@
 // data: locating and loading the ICT-FaceKit light model, cutting FaceXModel meshes, seeded sampling.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 
 #include "partface/core/error.hpp"
 #include "partface/data/ict.hpp"
+#include "partface/data/screen.hpp"
 #include "partface/mesh/io.hpp"
 #include "support/test_support.hpp"
 
@@ -100,4 +102,40 @@ TEST(IctModel, LoadsNeutralAndHundredIdentitiesInMillimetres) {
                 .cwiseAbs()
                 .maxCoeff(),
             1e-12);
+}
+
+// The screen flags each kind of poisoned face that passes the topology check, and nothing on clean faces.
+TEST(Screen, FlagsFarVerticesScaleAndScrambledOrderOnly) {
+  const auto* d = test::ict_dataset(24, 6);
+  if (!d) GTEST_SKIP() << "ICT data not found";
+  io::Manifest m;
+  std::vector<mesh::Vertices> faces;
+  for (std::size_t i = 0; i < 12; ++i) {
+    m.entries.push_back(
+        {"face" + std::to_string(i) + ".ply", "ict", io::Split::train, static_cast<int>(i) + 4});
+    faces.push_back(d->train_raw[i]);
+  }
+  EXPECT_TRUE(data::screen_faces(m, faces).empty()) << data::screen_faces(m, faces).front().problem;
+  faces[2].row(100) += Eigen::RowVector3d(1e6, 0, 0);  // a vertex 1 km away
+  faces[4] *= 10.0;                                    // cm read as mm
+  faces[6](300, 1) = 3e38;                             // a float's overflow
+  Eigen::PermutationMatrix<Eigen::Dynamic> p(faces[8].rows());
+  p.setIdentity();
+  std::shuffle(p.indices().data(), p.indices().data() + p.indices().size(), std::mt19937(3));
+  faces[8] = p * faces[8];  // the same points in another order, under the same polygons
+  const auto out = data::screen_faces(m, faces);
+  std::vector<std::size_t> flagged;
+  for (const auto& o : out) flagged.push_back(o.index);
+  EXPECT_EQ(flagged, (std::vector<std::size_t>{2, 4, 6, 8}));
+  ASSERT_EQ(out.size(), 4u);
+  EXPECT_NE(out[0].problem.find("farthest vertex, 100"), std::string::npos) << out[0].problem;
+  EXPECT_NE(out[1].problem.find("times the cohort's median"), std::string::npos) << out[1].problem;
+  EXPECT_NE(out[3].problem.find("scrambled vertex order"), std::string::npos) << out[3].problem;
+  // Another cohort is screened on its own: a cohort at another scale is not an outlier.
+  for (std::size_t i = 12; i < 16; ++i) {
+    m.entries.push_back(
+        {"big" + std::to_string(i) + ".ply", "other", io::Split::train, static_cast<int>(i) + 4});
+    faces.push_back(d->train_raw[i] * 1.5);
+  }
+  EXPECT_EQ(data::screen_faces(m, faces).size(), 4u);
 }

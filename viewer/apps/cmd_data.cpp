@@ -7,6 +7,7 @@
 #include "partface/core/error.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/data/ict.hpp"
+#include "partface/data/screen.hpp"
 #include "partface/io/atomic_file.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/mesh/io.hpp"
@@ -19,7 +20,7 @@ namespace {
 
 struct CheckArgs {
   std::string manifest, mask, reference;
-  bool quiet = false;
+  bool quiet = false, allow_outliers = false;
 };
 
 int run_check(const CheckArgs& a) {
@@ -39,7 +40,16 @@ int run_check(const CheckArgs& a) {
     std::cout << report.problems.size() << " of " << manifest.entries.size() << " meshes failed the check\n";
     return 1;
   }
+  // Faces that pass the topology check but would poison a model (far vertex, scale, scrambled order).
   const mesh::Mesh first = reference ? *reference : io::read_reference(manifest);
+  const auto outliers = data::screen_faces(manifest, io::load_faces(manifest, first, true));
+  for (const auto& o : outliers)
+    std::cout << manifest.entries[o.index].file.string() << ": outlier: " << o.problem << "\n";
+  if (!outliers.empty()) {
+    std::cout << outliers.size() << " of " << manifest.entries.size() << " meshes are outliers"
+              << (a.allow_outliers ? " (kept: --allow-outliers)" : " (--allow-outliers keeps them)") << "\n";
+    if (!a.allow_outliers) return 1;
+  }
   std::printf("%zu meshes, one topology: %d vertices, %d polygons\n", manifest.entries.size(),
               first.num_vertices(), first.num_polygons());
   for (const auto& [cohort, c] : manifest.counts()) {
@@ -131,6 +141,8 @@ void add_data_commands(CLI::App& app) {
   check->add_option("--mask", check_args->mask, "Part mask JSON to check against the topology and report");
   check->add_option("--reference", check_args->reference, "Reference mesh (default: the first mesh listed)");
   check->add_flag("--quiet,-q", check_args->quiet, "No progress output");
+  check->add_flag("--allow-outliers", check_args->allow_outliers,
+                  "Report faces far from the cohort (robust screen) without failing");
   check->callback([check_args] {
     if (const int rc = run_check(*check_args)) throw CLI::RuntimeError(rc);
   });

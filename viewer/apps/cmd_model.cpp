@@ -11,6 +11,7 @@
 #include "partface/core/error.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/core/random.hpp"
+#include "partface/data/screen.hpp"
 #include "partface/experiments/tables.hpp"
 #include "partface/io/atomic_file.hpp"
 #include "partface/io/dataset.hpp"
@@ -79,6 +80,13 @@ int run_build(const BuildArgs& a) {
   io::ensure_writable_dir(fs::path(a.out).parent_path().empty() ? fs::path(".")
                                                                 : fs::path(a.out).parent_path());
   const auto faces = io::load_faces(manifest, reference, a.quiet);
+  for (const auto& o : data::screen_faces(manifest, faces)) {
+    const std::string file = manifest.entries[o.index].file.string();
+    if (!a.allow_outliers)
+      throw file_error(file, "outlier: " + o.problem + " (--allow-outliers builds anyway)");
+    std::fprintf(stderr, "partface: warning: %s: outlier: %s (kept: --allow-outliers)\n", file.c_str(),
+                 o.problem.c_str());
+  }
   const auto cohorts = model::split_by_cohort(manifest, faces);
   for (const auto& c : cohorts) {
     model::BuildOptions opt;
@@ -269,6 +277,7 @@ void add_model_commands(CLI::App& app) {
   build->add_flag("--all-measurements", b->all_measurements,
                   "Map every measurement (no measurement selection)");
   build->add_flag("--quiet,-q", b->quiet, "No progress output");
+  build->add_flag("--allow-outliers", b->allow_outliers, "Build even with faces far from their cohort");
   build->callback([b] { run_build(*b); });
 
   auto r = std::make_shared<ReconstructArgs>();

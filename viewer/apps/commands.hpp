@@ -31,7 +31,7 @@ struct BuildArgs {
   double threshold = 1.0;
   std::uint64_t seed = 1;
   int max_steps = 500, threads = 2;
-  bool all = false, quiet = false;
+  bool all = false, quiet = false, allow_outliers = false;
 };
 int run_build(const BuildArgs& args);
 

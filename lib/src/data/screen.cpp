@@ -1,0 +1,110 @@
+#include "partface/data/screen.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "partface/core/error.hpp"
+#include "partface/pca/align.hpp"
+
+namespace partface::data {
+namespace {
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t m = v.size() / 2;
+  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+double rms(const mesh::Vertices& A) {
+  return std::sqrt(A.rowwise().squaredNorm().mean());
+}
+
+std::string fmt(const char* f, double a, double b) {
+  char buf[200];
+  std::snprintf(buf, sizeof buf, f, a, b);
+  return buf;
+}
+
+}  // namespace
+
+std::vector<Outlier> screen_faces(const io::Manifest& manifest, const std::vector<mesh::Vertices>& faces) {
+  if (faces.size() != manifest.entries.size()) throw Error("screen: one face per manifest entry expected");
+  std::map<std::string, std::vector<std::size_t>> cohorts;
+  for (std::size_t i = 0; i < faces.size(); ++i) cohorts[manifest.entries[i].cohort].push_back(i);
+  std::vector<Outlier> out;
+  for (const auto& [name, members] : cohorts) {
+    if (members.size() < 3) continue;
+    // Scale: RMS distance to the centroid.
+    std::vector<double> size(members.size());
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      const auto& V = faces[members[k]];
+      size[k] = rms(V.rowwise() - V.colwise().mean());
+    }
+    std::vector<double> finite_size;
+    for (double s : size)
+      if (std::isfinite(s)) finite_size.push_back(s);
+    const double size_median = finite_size.empty() ? 0.0 : median(finite_size);
+    std::vector<char> bad(members.size(), 0);
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      const double ratio = size[k] / size_median;
+      if (!std::isfinite(size[k]) || !(ratio >= 1 / 1.3 && ratio <= 1.3)) {
+        bad[k] = 1;
+        const auto& V = faces[members[k]];
+        Eigen::Index far = 0;
+        const double far_mm = (V.rowwise() - V.colwise().mean()).rowwise().norm().maxCoeff(&far);
+        char buf[320];
+        std::snprintf(
+            buf, sizeof buf,
+            "its size (RMS distance to its centroid) is %.4g mm, %.3g times the cohort's median; its "
+            "farthest vertex, %ld, is %.4g mm from the centroid: a far vertex, or a scale or unit "
+            "mismatch",
+            size[k], ratio, static_cast<long>(far), far_mm);
+        out.push_back({members[k], buf});
+      }
+    }
+    // Shape: rigidly aligned to the median-sized face, then to the mean of the good faces.
+    std::size_t ref = members.front();
+    double best = 1e300;
+    for (std::size_t k = 0; k < members.size(); ++k)
+      if (!bad[k] && std::abs(size[k] - size_median) < best) {
+        best = std::abs(size[k] - size_median);
+        ref = members[k];
+      }
+    std::vector<mesh::Vertices> aligned(members.size());
+    mesh::Vertices mean = mesh::Vertices::Zero(faces[ref].rows(), 3);
+    int good = 0;
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      if (bad[k]) continue;
+      aligned[k] = pca::apply(pca::kabsch(faces[members[k]], faces[ref]), faces[members[k]]);
+      mean += aligned[k];
+      ++good;
+    }
+    if (good < 3) continue;
+    mean /= good;
+    std::vector<double> dist(members.size(), 0.0), finite;
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      if (bad[k]) continue;
+      aligned[k] = pca::apply(pca::kabsch(aligned[k], mean), aligned[k]);
+      dist[k] = rms(aligned[k] - mean);
+      if (std::isfinite(dist[k])) finite.push_back(dist[k]);
+    }
+    const double dmed = finite.empty() ? 0.0 : median(finite);
+    std::vector<double> dev;
+    for (double d : finite) dev.push_back(std::abs(d - dmed));
+    const double robust_sd = dev.empty() ? 0.0 : 1.4826 * median(dev);
+    const double limit = std::max(dmed + 8.0 * robust_sd, 3.0 * dmed);
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      if (bad[k] || (std::isfinite(dist[k]) && dist[k] <= limit)) continue;
+      out.push_back(
+          {members[k], fmt("RMS distance %.1f mm to the cohort's rigidly aligned mean, the cohort's "
+                           "median is %.2f mm: a far vertex, a broken scan or scrambled vertex order",
+                           dist[k], dmed)});
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const Outlier& a, const Outlier& b) { return a.index < b.index; });
+  return out;
+}
+
+}  // namespace partface::data
