@@ -679,3 +679,30 @@ TEST(Cli, CheckAndBuildRefuseAnOutlierUnlessAllowed) {
   expect_clean_failure(b, {"train_003.ply: outlier", "--allow-outliers"});
   EXPECT_FALSE(fs::exists(tmp / "x.h5"));
 }
+
+// measure checks the mesh's polygons against the landmark file's template: the same surface with renumbered
+// vertices (polygons rewired to match) is refused instead of measured.
+TEST(Cli, MeasureRefusesAnotherNumberingOfTheSurface) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  mesh::Mesh m = mesh::read_mesh(dir / "generic_neutral_mesh.obj");
+  ASSERT_GE(m.num_vertices(), 11248);
+  // Keep the skin surface (the template), then swap two vertices and rewire the polygons to match.
+  m.V.conservativeResize(11248, 3);
+  m.F.resize(11144);
+  ASSERT_EQ(run("measure --unit cm " +
+                [&] {
+                  mesh::write_mesh(tmp / "skin.obj", m);
+                  return (tmp / "skin.obj").string();
+                }())
+                .code,
+            0);
+  mesh::Mesh r = m;
+  r.V.row(10) = m.V.row(20);
+  r.V.row(20) = m.V.row(10);
+  for (auto& p : r.F)
+    for (int& v : p) v = v == 10 ? 20 : (v == 20 ? 10 : v);
+  mesh::write_mesh(tmp / "renumbered.obj", r);
+  expect_clean_failure(run("measure --unit cm " + (tmp / "renumbered.obj").string()),
+                       {"renumbered.obj: its polygons are not the landmark file's template"});
+}

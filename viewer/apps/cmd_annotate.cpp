@@ -11,6 +11,7 @@
 #include "partface/data/ict.hpp"
 #include "partface/io/atomic_file.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/mesh/topology.hpp"
 #include "partface/parts/mask.hpp"
 #include "partface/viewer/part_figure.hpp"
 
@@ -39,6 +40,13 @@ int run_measure(const MeasureArgs& a) {
   if (lm.vertex_count != m.num_vertices()) {
     throw file_error(a.mesh, "has " + std::to_string(m.num_vertices()) + " vertices; the landmarks are for " +
                                  std::to_string(lm.vertex_count));
+  }
+  // Landmarks are vertex indices: on another numbering of the same surface they would measure nonsense.
+  if (!lm.topology.empty() && lm.topology != mesh::topology_fingerprint(m.F)) {
+    throw file_error(a.mesh,
+                     "its polygons are not the landmark file's template (" + mesh::topology_fingerprint(m.F) +
+                         ", expected " + lm.topology +
+                         "): renumbered vertices or another topology; register it to the template first");
   }
   const Eigen::VectorXd values = measure::measure_all(m.V, lm);
   const auto& table = measure::measurement_table();
@@ -83,7 +91,8 @@ struct MakeArgs {
 
 int run_make_landmarks(const MakeArgs& a) {
   const mesh::Mesh neutral = data::load_ict_neutral(data::locate_ict(opt_path(a.ict)));
-  const measure::Landmarks lm = annotate::find_ict_landmarks(neutral);
+  measure::Landmarks lm = annotate::find_ict_landmarks(neutral);
+  lm.topology = mesh::topology_fingerprint(neutral.F);
   const fs::path out = a.out.empty() ? fs::path(kDefaultLandmarks) : fs::path(a.out);
   measure::write_landmarks(out, lm);
   std::printf("wrote %zu landmarks to %s\n", lm.items.size(), out.string().c_str());

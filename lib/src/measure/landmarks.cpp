@@ -106,6 +106,10 @@ Landmarks parse_landmarks(const std::string& text, const std::string& src) {
     }
     Landmarks out;
     out.vertex_count = io::json_int(j.at("vertex_count"), "vertex_count");
+    if (j.contains("topology")) {
+      if (!j["topology"].is_string()) throw file_error(src, "\"topology\" must be a string");
+      out.topology = j["topology"].get<std::string>();
+    }
     if (out.vertex_count <= 0) throw file_error(src, "\"vertex_count\" must be positive");
     const auto& known = landmark_names();
     std::set<std::string> seen;
@@ -153,6 +157,7 @@ std::string landmarks_to_json(const Landmarks& lm) {
   j["format"] = "partface-landmarks";
   j["version"] = kLandmarkFormatVersion;
   j["vertex_count"] = lm.vertex_count;
+  if (!lm.topology.empty()) j["topology"] = lm.topology;
   j["landmarks"] = nlohmann::ordered_json::array();
   for (const auto& l : lm.items) {
     nlohmann::ordered_json item;

@@ -2,6 +2,8 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <queue>
@@ -151,6 +153,24 @@ std::vector<std::vector<int>> boundary_loops(const Polygons& F, int num_vertices
     if (v == static_cast<int>(s)) loops.push_back(std::move(loop));
   }
   return loops;
+}
+
+std::string topology_fingerprint(const Polygons& F) {
+  std::uint64_t h = 1469598103934665603ull;
+  const auto mix = [&](std::uint64_t x) {
+    for (int b = 0; b < 8; ++b) {
+      h ^= (x >> (8 * b)) & 0xff;
+      h *= 1099511628211ull;
+    }
+  };
+  for (const auto& p : F) {
+    mix(p.size());
+    for (int v : p) mix(static_cast<std::uint64_t>(v));
+  }
+  char buf[80];
+  std::snprintf(buf, sizeof buf, "%zu polygons, fnv1a64 %016llx", F.size(),
+                static_cast<unsigned long long>(h));
+  return buf;
 }
 
 Triangles triangulate(const Polygons& F, const Vertices& V) {

@@ -18,6 +18,7 @@ struct Landmark {
 
 struct Landmarks {
   int vertex_count = 0;  // of the template topology
+  std::string topology;  // mesh::topology_fingerprint of the template's polygons ("" when not recorded)
   std::vector<Landmark> items;
 
   const Landmark& at(const std::string& name) const;  // throws partface::Error for an unknown name

@@ -34,6 +34,10 @@ std::vector<std::vector<int>> boundary_loops(const Polygons& F, int num_vertices
 // Triangles of F: quads split along their shorter diagonal measured on V, larger polygons fanned.
 Triangles triangulate(const Polygons& F, const Vertices& V);
 
+// A short fingerprint of the polygon lists ("11144 polygons, fnv1a64 0123456789abcdef"): equal for one
+// topology, different once a vertex is renumbered or a polygon rewired.
+std::string topology_fingerprint(const Polygons& F);
+
 // Why `other` does not share `reference`'s topology ("vertex count 11247, expected 11248",
 // "polygon 17 is (1 2 3 5), expected (1 2 3 4)"), or nullopt when it does.
 std::optional<std::string> topology_difference(const Mesh& reference, const Mesh& other);
