@@ -1,6 +1,8 @@
 // model: D_GE (Eq. 2-4) and the part model file (HDF5) round trip.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <Eigen/Geometry>
 #include <fstream>
 
@@ -172,6 +174,16 @@ TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
     f.write_int("/partface/formatVersion", 2);
   }
   EXPECT_NE(error_of(tmp / "v2.h5").find("unsupported model file version 2"), std::string::npos);
+  // A NaN in a part's basis is named with the file and the part when the model is read, not as a
+  // non-finite blend later.
+  {
+    auto damaged = built_.file;
+    damaged.model.parts[1].basis(7, 0) = std::numeric_limits<double>::quiet_NaN();
+    io::save_part_model(tmp / "nan.h5", damaged);
+  }
+  const std::string nan_msg = error_of(tmp / "nan.h5");
+  EXPECT_NE(nan_msg.find("nan.h5: /parts/nose: the mean, basis or variance holds a NaN"), std::string::npos)
+      << nan_msg;
   // A failed save leaves nothing behind.
   EXPECT_THROW(io::save_part_model(tmp / "no_dir" / "m.h5", built_.file), Error);
   EXPECT_FALSE(std::filesystem::exists(tmp / "no_dir"));

@@ -198,6 +198,9 @@ PartModelFile load_part_model(const fs::path& file) {
     if (P.mean.size() != n3 || P.basis.rows() != n3 || P.basis.cols() != P.variance.size()) {
       throw file_error(src, g + ": mean, basis, variance and domain sizes disagree");
     }
+    if (!P.mean.allFinite() || !P.basis.allFinite() || !P.variance.allFinite()) {
+      throw file_error(src, g + ": the mean, basis or variance holds a NaN or Inf (a damaged model file)");
+    }
     for (int v : P.domain)
       if (v < 0 || v >= n)
         throw file_error(src, g + ": domain vertex " + std::to_string(v) + " out of range");
