@@ -23,14 +23,35 @@ struct CmdResult {
   std::string out;  // stdout and stderr
 };
 
-CmdResult run(const std::string& args) {
-  const std::string cmd = std::string(PARTFACE_CLI) + " " + args + " 2>&1";
+// Runs a shell command line; its stdout and stderr, and its exit code (128 + signal when killed).
+CmdResult run_shell(const std::string& command) {
+  const std::string cmd = command + " 2>&1";
   FILE* pipe = ::popen(cmd.c_str(), "r");
   std::string out;
   std::array<char, 4096> buf{};
   while (std::fgets(buf.data(), buf.size(), pipe)) out += buf.data();
   const int status = ::pclose(pipe);
   return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), out};
+}
+
+CmdResult run(const std::string& args) {
+  return run_shell(std::string(PARTFACE_CLI) + " " + args);
+}
+
+// ICT faces sampled into tmp/data (train + 2 validation) and, unless build_flags is "-", a model built from
+// them at tmp/model.h5. Returns the manifest.
+fs::path sample_and_build(const fs::path& ict, const fs::path& tmp, int train,
+                          const std::string& build_flags) {
+  const fs::path data = tmp / "data";
+  const CmdResult s = run("sample-ict -q --ict " + ict.string() + " --train " + std::to_string(train) +
+                          " --validation 2 --out " + data.string());
+  EXPECT_EQ(s.code, 0) << s.out;
+  if (build_flags != "-") {
+    const CmdResult b = run("build -q " + build_flags + " " + (data / "manifest.csv").string() + " --out " +
+                            (tmp / "model.h5").string());
+    EXPECT_EQ(b.code, 0) << b.out;
+  }
+  return data / "manifest.csv";
 }
 
 // The error line of a failed run: "partface: error: ..." alone, no crash.
@@ -517,14 +538,10 @@ TEST(Cli, BadInputCatalogue) {
   EXPECT_NE(clamped.out.find("clamped to"), std::string::npos) << clamped.out;
   EXPECT_TRUE(fs::exists(out_mesh));
   // partface-view fails the same way.
-  const std::string view = std::string(PARTFACE_VIEW) + " " + (tmp / "junk.h5").string() + " --screenshot " +
-                           (tmp / "v.png").string() + " 2>&1";
-  FILE* pipe = ::popen(view.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), pipe)) out += buf.data();
-  const int status = ::pclose(pipe);
-  EXPECT_EQ(WEXITSTATUS(status), 1) << out;
+  const CmdResult view = run_shell(std::string(PARTFACE_VIEW) + " " + (tmp / "junk.h5").string() +
+                                   " --screenshot " + (tmp / "v.png").string());
+  const std::string& out = view.out;
+  EXPECT_EQ(view.code, 1) << out;
   EXPECT_EQ(out.rfind("partface-view: error: ", 0), 0u) << out;
   EXPECT_NE(out.find("junk.h5"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(tmp / "v.png"));
@@ -535,12 +552,9 @@ TEST(Cli, BadInputCatalogue) {
 TEST(Cli, EditAndViewWriteTheSameMesh) {
   PARTFACE_REQUIRE_ICT(dir);
   TempDir tmp;
-  const fs::path data = tmp / "data";
-  ASSERT_EQ(
-      run("sample-ict -q --ict " + dir.string() + " --train 16 --validation 2 --out " + data.string()).code,
-      0);
-  const fs::path model = tmp / "model.h5";
-  ASSERT_EQ(run("build -q " + (data / "manifest.csv").string() + " --out " + model.string()).code, 0);
+  const fs::path data = tmp / "data", model = tmp / "model.h5";
+  sample_and_build(dir, tmp.path(), 16, "");
+  ASSERT_TRUE(fs::exists(model));
   const std::string face = (data / "faces/validation_001.ply").string();
   const CmdResult e = run("edit " + model.string() + " --face " + face + " --set LL=+1mm --clamp --out " +
                           (tmp / "edit.ply").string());
@@ -549,9 +563,9 @@ TEST(Cli, EditAndViewWriteTheSameMesh) {
   EXPECT_NE(e.out.find("crease: largest dihedral-angle change"), std::string::npos) << e.out;
   EXPECT_NE(e.out.find("outside the owner parts and their rings: max 0.000 mm, 0.0%"), std::string::npos)
       << e.out;
-  const std::string view = std::string(PARTFACE_VIEW) + " " + model.string() + " --face " + face +
-                           " --set LL=+1mm --save-mesh " + (tmp / "view.ply").string() + " 2>&1";
-  ASSERT_EQ(std::system(view.c_str()), 0);
+  const CmdResult view = run_shell(std::string(PARTFACE_VIEW) + " " + model.string() + " --face " + face +
+                                   " --set LL=+1mm --save-mesh " + (tmp / "view.ply").string());
+  ASSERT_EQ(view.code, 0) << view.out;
   EXPECT_EQ(test::read_text(tmp / "edit.ply"), test::read_text(tmp / "view.ply"));
   // The change shows on the file itself.
   const auto value = [&](const fs::path& mesh) {
@@ -583,12 +597,9 @@ TEST(Cli, EditAndViewWriteTheSameMesh) {
 TEST(Cli, NeverWritesOverItsInputs) {
   PARTFACE_REQUIRE_ICT(dir);
   TempDir tmp;
-  const fs::path data = tmp / "data";
-  ASSERT_EQ(
-      run("sample-ict -q --ict " + dir.string() + " --train 8 --validation 2 --out " + data.string()).code,
-      0);
-  const fs::path model = tmp / "model.h5", manifest = data / "manifest.csv";
-  ASSERT_EQ(run("build -q --no-measurements " + manifest.string() + " --out " + model.string()).code, 0);
+  const fs::path data = tmp / "data", model = tmp / "model.h5";
+  const fs::path manifest = sample_and_build(dir, tmp.path(), 8, "--no-measurements");
+  ASSERT_TRUE(fs::exists(model));
   const fs::path face = data / "faces/validation_000.ply";
   fs::create_symlink(face, tmp / "link.ply");
   fs::create_hard_link(face, tmp / "hard.ply");
@@ -627,29 +638,20 @@ TEST(Cli, NeverWritesOverItsInputs) {
 TEST(Cli, AFailedWriteLeavesNothingHalfWritten) {
   PARTFACE_REQUIRE_ICT(dir);
   TempDir tmp;
-  const fs::path data = tmp / "data";
-  ASSERT_EQ(
-      run("sample-ict -q --ict " + dir.string() + " --train 8 --validation 2 --out " + data.string()).code,
-      0);
-  const fs::path model = tmp / "model.h5";
-  ASSERT_EQ(
-      run("build -q --no-measurements " + (data / "manifest.csv").string() + " --out " + model.string()).code,
-      0);
+  const fs::path data = tmp / "data", model = tmp / "model.h5";
+  sample_and_build(dir, tmp.path(), 8, "--no-measurements");
+  ASSERT_TRUE(fs::exists(model));
   const std::string face = (data / "faces/validation_000.ply").string();
   fs::create_directories(tmp / "out");
   test::write_text(tmp / "out/old.ply", "an existing file that must survive\n");
   for (const std::string out : {"new.obj", "old.ply"}) {
     SCOPED_TRACE(out);
     // 200 KB allowed per file; the mesh is larger. SIGXFSZ ignored, so the write fails with EFBIG.
-    const std::string cmd = "bash -c \"trap '' XFSZ; ulimit -f 200; " + std::string(PARTFACE_CLI) +
-                            " reconstruct " + model.string() + " --face " + face + " --out " +
-                            (tmp / "out" / out).string() + "\" 2>&1";
-    FILE* pipe = ::popen(cmd.c_str(), "r");
-    std::string text;
-    std::array<char, 4096> buf{};
-    while (std::fgets(buf.data(), buf.size(), pipe)) text += buf.data();
-    const int status = ::pclose(pipe);
-    EXPECT_EQ(WEXITSTATUS(status), 1) << text;
+    const CmdResult r =
+        run_shell("bash -c \"trap '' XFSZ; ulimit -f 200; " + std::string(PARTFACE_CLI) + " reconstruct " +
+                  model.string() + " --face " + face + " --out " + (tmp / "out" / out).string() + "\"");
+    const std::string& text = r.out;
+    EXPECT_EQ(r.code, 1) << text;
     EXPECT_NE(text.find("partface: error: " + (tmp / "out" / out).string()), std::string::npos) << text;
   }
   EXPECT_FALSE(fs::exists(tmp / "out/new.obj"));
@@ -662,9 +664,7 @@ TEST(Cli, CheckAndBuildRefuseAnOutlierUnlessAllowed) {
   PARTFACE_REQUIRE_ICT(dir);
   TempDir tmp;
   const fs::path data = tmp / "data";
-  ASSERT_EQ(
-      run("sample-ict -q --ict " + dir.string() + " --train 8 --validation 2 --out " + data.string()).code,
-      0);
+  sample_and_build(dir, tmp.path(), 8, "-");
   mesh::Mesh m = mesh::read_mesh(data / "faces/train_003.ply");
   m.V *= 10.0;
   mesh::write_mesh(data / "faces/train_003.ply", m);
