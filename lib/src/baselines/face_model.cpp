@@ -302,12 +302,7 @@ std::unique_ptr<LinearFaceModel> make_clustered_pca(const TrainingSet& t, const 
 }
 
 double locality_score(const Eigen::VectorXd& displacement, const std::vector<char>& zone) {
-  double outside = 0, total = 0;
-  for (Eigen::Index v = 0; v < displacement.size(); ++v) {
-    total += displacement(v);
-    if (!zone[static_cast<std::size_t>(v)]) outside += displacement(v);
-  }
-  return total > 0 ? outside / total : 0.0;
+  return edit::locality_of(displacement, zone).share_outside;
 }
 
 std::vector<char> target_zone(const io::PartModelFile& file, const std::vector<int>& edited) {
