@@ -52,3 +52,8 @@ endif()
 if(PARTFACE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# scripts/run's install step (fake dpkg-query and apt-get on PATH: nothing is installed).
+add_test(NAME Scripts.RunExplainsInstallConflicts
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_run_install.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(Scripts.RunExplainsInstallConflicts PROPERTIES LABELS unit TIMEOUT 60)
