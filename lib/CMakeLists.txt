@@ -2,6 +2,7 @@
 add_library(partface_core
   src/core/progress.cpp
   src/io/atomic_file.cpp
+  src/io/staged_outputs.cpp
   src/io/manifest.cpp
   src/io/dataset.cpp
   src/io/hdf5.cpp

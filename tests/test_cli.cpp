@@ -3,12 +3,16 @@
 
 #include <sys/wait.h>
 #include <array>
+#include <chrono>
 #include <cstdio>
 
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "partface/experiments/tables.hpp"
+#include "partface/io/model_file.hpp"
 #include "partface/mesh/io.hpp"
 #include "support/test_support.hpp"
 
@@ -231,13 +235,17 @@ TEST(Cli, RenderPartsWritesAPngOrNothing) {
   const std::string png = test::read_text(tmp / "p.png");
   ASSERT_GT(png.size(), 1000u);
   EXPECT_EQ(png.substr(1, 3), "PNG");
-  expect_clean_failure(
-      run("render-parts --ict " + dir.string() + " --out " + (tmp / "missing_dir/p.png").string()),
-      {"p.png: cannot write", "does not exist"});
+  test::write_text(tmp / "plain", "a file, not a folder");
+  expect_clean_failure(run("render-parts --ict " + dir.string() + " --out " + (tmp / "plain/p.png").string()),
+                       {"p.png: cannot write", "cannot be created"});
   expect_clean_failure(
       run("render-parts --ict " + dir.string() + " --width 0 --out " + (tmp / "z.png").string()),
       {"figure size must be positive"});
-  EXPECT_EQ(test::list_files(tmp.path()).size(), 1u);
+  // No display: one line saying how to run it, not VTK's crash.
+  expect_clean_failure(run_shell("env -u DISPLAY " + std::string(PARTFACE_CLI) + " render-parts --ict " +
+                                 dir.string() + " --out " + (tmp / "q.png").string()),
+                       {"no X display", "xvfb-run -a"});
+  EXPECT_EQ(test::list_files(tmp.path()).size(), 2u);  // p.png and plain
 }
 
 TEST(Cli, UnknownSubcommandOrOptionIsAUsageError) {
@@ -705,4 +713,171 @@ TEST(Cli, MeasureRefusesAnotherNumberingOfTheSurface) {
   mesh::write_mesh(tmp / "renumbered.obj", r);
   expect_clean_failure(run("measure --unit cm " + (tmp / "renumbered.obj").string()),
                        {"renumbered.obj: its polygons are not the landmark file's template"});
+}
+
+namespace {
+
+// The outputs of a build in `dir`: every file by name with its content, the model by the eigenvector counts
+// it holds (HDF5 files carry timestamps), read the way every command reads a model. Hidden (temporary) files
+// are left out: see hidden_files.
+std::map<std::string, std::string> build_outputs(const fs::path& dir) {
+  std::map<std::string, std::string> m;
+  if (fs::exists(dir / "model.h5"))  // first: the reader completes an interrupted commit
+    m["model.h5"] = experiments::table1_csv(io::load_part_model(dir / "model.h5").selection.counts);
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (name[0] != '.' && name != "model.h5") m[name] = test::read_text(e.path());
+  }
+  return m;
+}
+
+std::vector<std::string> hidden_files(const fs::path& dir) {
+  std::vector<std::string> h;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().filename().string()[0] == '.') h.push_back(e.path().filename().string());
+  return h;
+}
+
+}  // namespace
+
+// kill -9 of `build` at moments spread over its run (0.5 s on these faces in Release): a reader then finds
+// the old model with its tables or the new model with its tables, never a mix, and the next build leaves no
+// temporary file. The old build is --all (no selection table), the new one selects (a selection table): a new
+// model beside the old tables, or an old selection table beside a new model, would both show.
+TEST(Cli, AKilledBuildLeavesTheOldOutputsOrTheNewOnes) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const fs::path manifest = sample_and_build(dir, tmp.path(), 8, "-");
+  const fs::path out = tmp / "m";
+  const std::string old_build =
+      "build -q --no-measurements --all " + manifest.string() + " --out " + (out / "model.h5").string();
+  const std::string new_build = "build -q --no-measurements --max-steps 3 " + manifest.string() + " --out " +
+                                (out / "model.h5").string();
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(run(new_build).code, 0);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto new_outputs = build_outputs(out);
+  ASSERT_EQ(run(old_build).code, 0);
+  const auto old_outputs = build_outputs(out);
+  ASSERT_EQ(old_outputs.size(), 2u);
+  ASSERT_EQ(new_outputs.size(), 3u);
+  ASSERT_NE(old_outputs.at("model.table1.csv"), new_outputs.at("model.table1.csv"));
+  int old_seen = 0, new_seen = 0;
+  // Kills at 5%, 10%, ... 120% of the build's own time (the last ones let it finish).
+  for (int percent = 5; percent <= 120; percent += 5) {
+    SCOPED_TRACE(percent);
+    const CmdResult k = run_shell("timeout -s KILL " + std::to_string(seconds * percent / 100.0) + " " +
+                                  std::string(PARTFACE_CLI) + " " + new_build);
+    const auto seen = build_outputs(out);
+    if (seen == old_outputs)
+      ++old_seen;
+    else if (seen == new_outputs)
+      ++new_seen;
+    else
+      ADD_FAILURE() << "a mix after a kill at " << percent << "% (exit " << k.code << ")";
+    ASSERT_EQ(run(old_build).code, 0);
+    EXPECT_EQ(build_outputs(out), old_outputs);
+    EXPECT_EQ(hidden_files(out), std::vector<std::string>{}) << "a temporary file outlived the next run";
+  }
+  EXPECT_GT(old_seen, 0);
+  EXPECT_GT(new_seen, 0);
+  // Killed inside the commit, after each of its renames: the new outputs, completed by the reader.
+  for (int n = 0; n <= 3; ++n) {
+    SCOPED_TRACE(n);
+    EXPECT_EQ(run_shell("PARTFACE_TEST_KILL_AFTER_RENAMES=" + std::to_string(n) + " " +
+                        std::string(PARTFACE_CLI) + " " + new_build)
+                  .code,
+              128 + 9);
+    EXPECT_EQ(build_outputs(out), new_outputs);
+    EXPECT_EQ(hidden_files(out), std::vector<std::string>{});
+    ASSERT_EQ(run(old_build).code, 0);
+  }
+}
+
+// A multi-cohort build that fails on its second cohort leaves the first cohort's earlier model as it was:
+// every cohort is written, then all are renamed.
+TEST(Cli, AMultiCohortBuildThatFailsPartWayWritesNothing) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const fs::path manifest = sample_and_build(dir, tmp.path(), 8, "-");
+  // Two cohorts: a (train 0-3, validation 0) and b (train 4-7, validation 1).
+  std::string text = kHead;
+  for (int i = 0; i < 8; ++i)
+    text += "faces/train_00" + std::to_string(i) + ".ply," + (i < 4 ? "a" : "b") + ",train\n";
+  text += "faces/validation_000.ply,a,validation\nfaces/validation_001.ply,b,validation\n";
+  test::write_text(manifest.parent_path() / "two.csv", text);
+  const std::string build = "build -q --no-measurements --all " +
+                            (manifest.parent_path() / "two.csv").string() + " --out " +
+                            (tmp / "m" / "model.h5").string();
+  ASSERT_EQ(run(build).code, 0) << run(build).out;
+  ASSERT_TRUE(fs::exists(tmp / "m" / "model.a.h5"));
+  const std::string a_bytes = test::read_text(tmp / "m" / "model.a.h5");
+  // Cohort b's model cannot be written (a folder holds its name): the run fails after cohort a was built.
+  fs::remove(tmp / "m" / "model.b.h5");
+  fs::create_directories(tmp / "m" / "model.b.h5");
+  const CmdResult r = run(build);
+  expect_clean_failure(r, {"model.b.h5", "it is a folder"});
+  EXPECT_EQ(test::read_text(tmp / "m" / "model.a.h5"), a_bytes);
+  EXPECT_EQ(hidden_files(tmp / "m"), std::vector<std::string>{});
+}
+
+// kill -9 of `report` half-way leaves the previous report as it was (never a folder mixing two runs); the
+// next run removes the killed run's staging folder, keeps a --model that lies inside the report folder, and
+// a folder that holds something other than a report is refused, not replaced.
+TEST(Cli, AKilledReportLeavesThePreviousReport) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const fs::path manifest = sample_and_build(dir, tmp.path(), 8, "-");
+  const fs::path rep = tmp / "rep";
+  const std::string args = "report --quiet --manifest " + manifest.string() + " --out " + rep.string() +
+                           " --count 10 --splocs-components 4 --clusters 3";
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(run(args).code, 0);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto first = test::list_files(rep);
+  const std::string first_page = test::read_text(rep / "index.html");
+  const CmdResult k = run_shell("timeout -s KILL " + std::to_string(seconds / 2) + " " +
+                                std::string(PARTFACE_CLI) + " " + args);
+  EXPECT_EQ(k.code, 128 + 9) << k.out;
+  EXPECT_EQ(test::list_files(rep), first);
+  EXPECT_EQ(test::read_text(rep / "index.html"), first_page);
+  EXPECT_EQ(hidden_files(tmp.path()).size(), 1u) << "the killed run's staging folder";
+  const CmdResult again = run(args + " --model " + (rep / "model.h5").string());
+  ASSERT_EQ(again.code, 0) << again.out;
+  EXPECT_EQ(hidden_files(tmp.path()), std::vector<std::string>{});
+  EXPECT_NE(test::read_text(rep / "index.html"), first_page);  // a new run (its run-time table differs)
+  EXPECT_EQ(io::load_part_model(rep / "model.h5").selection.counts.size(), 5u);
+  fs::create_directories(tmp / "docs");
+  test::write_text(tmp / "docs" / "thesis.tex", "precious");
+  const CmdResult refused =
+      run("report --quiet --manifest " + manifest.string() + " --out " + (tmp / "docs").string());
+  expect_clean_failure(refused, {"docs: is a folder that holds no report"});
+  EXPECT_EQ(test::read_text(tmp / "docs" / "thesis.tex"), "precious");
+}
+
+// One rule for every command: a missing output folder is created (build always did; edit and reconstruct
+// refused).
+TEST(Cli, EveryCommandCreatesItsOutputFolder) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const fs::path manifest = sample_and_build(dir, tmp.path(), 8, "");
+  const std::string face = (tmp / "data/faces/validation_000.ply").string(),
+                    model = (tmp / "model.h5").string();
+  const std::vector<std::pair<std::string, fs::path>> cases = {
+      {"edit " + model + " --face " + face + " --set NB=+1mm --clamp --out " + (tmp / "a/x/e.obj").string() +
+           " --field " + (tmp / "a/y/e.vtp").string(),
+       tmp / "a/y/e.vtp"},
+      {"reconstruct " + model + " --face " + face + " --out " + (tmp / "b/x/r.ply").string(),
+       tmp / "b/x/r.ply"},
+      {"measure " + face + " --csv --out " + (tmp / "c/x/m.csv").string(), tmp / "c/x/m.csv"},
+      {"build -q --no-measurements --all " + manifest.string() + " --out " + (tmp / "d/x/m.h5").string(),
+       tmp / "d/x/m.h5"},
+  };
+  for (const auto& [args, file] : cases) {
+    SCOPED_TRACE(args);
+    const CmdResult r = run(args);
+    EXPECT_EQ(r.code, 0) << r.out;
+    EXPECT_TRUE(fs::exists(file));
+  }
+  EXPECT_TRUE(fs::exists(tmp / "a/x/e.obj"));
 }

@@ -1,12 +1,19 @@
-// io: manifests, dataset checks, atomic writes.
+// io: manifests, dataset checks, atomic writes, outputs committed as a set.
 #include <gtest/gtest.h>
 #include <hdf5.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <functional>
+#include <map>
 
 #include "partface/core/error.hpp"
 #include "partface/io/atomic_file.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/io/hdf5.hpp"
 #include "partface/io/manifest.hpp"
+#include "partface/io/staged_outputs.hpp"
 #include "partface/mesh/io.hpp"
 #include "support/test_support.hpp"
 
@@ -253,4 +260,154 @@ TEST(Hdf5, DatasetsOfAnotherTypeOrLayoutAreRefused) {
   EXPECT_EQ(h.read_ints("/ints"), (std::vector<int>{1, 2, 3}));
   EXPECT_NE(error_of([&] { (void)h.read_vector("/compact"); }).find("is not stored as PartFace writes it"),
             std::string::npos);
+}
+
+namespace {
+
+// Runs f in a child process and returns how it ended: its exit code, or 128 + the signal that killed it.
+int in_child(const std::function<void()>& f) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    try {
+      f();
+    } catch (...) {
+      ::_exit(3);
+    }
+    ::_exit(0);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// Every file of a folder, hidden ones included, with its content.
+std::map<std::string, std::string> contents(const std::filesystem::path& dir) {
+  std::map<std::string, std::string> m;
+  for (const auto& f : test::list_files(dir)) m[f.lexically_relative(dir).string()] = test::read_text(f);
+  return m;
+}
+
+// Run "old" writes a, b, c; run "new" writes a, b and no c (c is an earlier run's table: removed on commit).
+void write_set(const std::filesystem::path& dir, const std::string& run) {
+  io::OutputSet out(dir);
+  out.stage_text(dir / "model.a", run + " a");
+  out.stage_text(dir / "model.b.csv", run + " b");
+  if (run == "old")
+    out.stage_text(dir / "model.c.csv", run + " c");
+  else
+    out.remove_on_commit(dir / "model.c.csv");
+  out.commit();
+}
+
+}  // namespace
+
+// A kill -9 at every point of a commit: the folder then holds the old set or, once any reader has completed
+// the interrupted commit, the new one; never a mix, and no temporary file after the next run.
+TEST(OutputSet, AKillAtAnyPointLeavesTheOldSetOrTheNewOne) {
+  TempDir tmp;
+  const auto dir = tmp.path();
+  write_set(dir, "old");
+  const auto old_set = contents(dir);
+  ASSERT_EQ(old_set.size(), 3u);
+  TempDir ref;
+  write_set(ref.path(), "old");
+  write_set(ref.path(), "new");
+  const auto new_set = contents(ref.path());
+  ASSERT_EQ(new_set.size(), 2u);  // c removed
+  // Killed after the commit point and 0, 1 or 2 renames (the journal is written first).
+  for (int n = 0; n <= 2; ++n) {
+    SCOPED_TRACE(n);
+    const int code = in_child([&] {
+      ::setenv("PARTFACE_TEST_KILL_AFTER_RENAMES", std::to_string(n).c_str(), 1);
+      write_set(dir, "new");
+    });
+    ASSERT_EQ(code, 128 + SIGKILL);
+    EXPECT_NE(contents(dir), new_set);      // on disk, mid-commit
+    io::complete_interrupted_commits(dir);  // what every model reader and the next build do first
+    EXPECT_EQ(contents(dir), new_set);
+    write_set(dir, "old");
+    EXPECT_EQ(contents(dir), old_set);
+  }
+  // Killed before the commit point (a failure while staging is the same): the old set, with temporaries
+  // until the next run of the same outputs removes them.
+  const int code = in_child([&] {
+    io::OutputSet out(dir);
+    out.stage_text(dir / "model.a", "new a");
+    out.stage_text(dir / "model.b.csv", "new b");
+    ::kill(::getpid(), SIGKILL);
+  });
+  ASSERT_EQ(code, 128 + SIGKILL);
+  EXPECT_EQ(contents(dir).size(), 5u);  // two temporaries beside the old set
+  io::complete_interrupted_commits(dir);
+  for (const auto& [name, text] : old_set) EXPECT_EQ(test::read_text(dir / name), text);
+  write_set(dir, "new");
+  EXPECT_EQ(contents(dir), new_set);
+  // An exception while staging: the destructor removes the staged files, the old set stays.
+  write_set(dir, "old");
+  EXPECT_THROW(
+      {
+        io::OutputSet out(dir);
+        out.stage_text(dir / "model.a", "new a");
+        throw Error("the second cohort failed");
+      },
+      Error);
+  EXPECT_EQ(contents(dir), old_set);
+  // A live process's temporaries are never touched.
+  test::write_text(dir / (".model.tmp" + std::to_string(::getpid()) + "_99.a"), "mine");
+  io::remove_stale_temporaries(dir / "model.a");
+  EXPECT_TRUE(std::filesystem::exists(dir / (".model.tmp" + std::to_string(::getpid()) + "_99.a")));
+}
+
+TEST(OutputSet, TargetsOutsideItsFolderOrTwiceAreRefused) {
+  TempDir tmp;
+  std::filesystem::create_directories(tmp / "sub");
+  io::OutputSet out(tmp.path());
+  EXPECT_NE(error_of([&] { out.stage(tmp / "sub" / "x.csv"); }).find("not in the output folder"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { out.stage(tmp / "sub"); }).find("it is a folder"), std::string::npos);
+  out.stage(tmp / "x.csv");
+  EXPECT_NE(error_of([&] { out.stage(tmp / "x.csv"); }).find("staged twice"), std::string::npos);
+}
+
+// The report's folder: a kill before the swap leaves the old folder, a kill after it the new one; the next
+// run removes every staging folder left behind.
+TEST(StagedFolder, AKillLeavesTheOldFolderOrTheNewOneAndTheNextRunCleansUp) {
+  TempDir tmp;
+  const auto target = tmp / "report";
+  const auto write_report = [&](const std::string& run, bool kill_before_commit) {
+    io::StagedFolder f(target);
+    test::write_text(f.path() / "index.md", run);
+    std::filesystem::create_directories(f.path() / "tables");
+    test::write_text(f.path() / "tables" / "t.csv", run + " table");
+    if (kill_before_commit) ::kill(::getpid(), SIGKILL);
+    f.commit();
+  };
+  write_report("first", false);  // no target yet: a plain rename
+  EXPECT_EQ(test::read_text(target / "index.md"), "first");
+  ASSERT_EQ(in_child([&] { write_report("second", true); }), 128 + SIGKILL);
+  EXPECT_EQ(contents(target),
+            (std::map<std::string, std::string>{{"index.md", "first"}, {"tables/t.csv", "first table"}}));
+  ASSERT_EQ(in_child([&] {
+              ::setenv("PARTFACE_TEST_KILL_AFTER_RENAMES", "1", 1);
+              write_report("third", false);
+            }),
+            128 + SIGKILL);
+  EXPECT_EQ(contents(target),
+            (std::map<std::string, std::string>{{"index.md", "third"}, {"tables/t.csv", "third table"}}));
+  // The third run removed the second's staging folder when it started; its own, holding the old report, is
+  // left by the kill.
+  EXPECT_EQ(test::list_files(tmp.path()).size(), 4u);
+  write_report("fourth", false);
+  EXPECT_EQ(contents(tmp.path()),
+            (std::map<std::string, std::string>{{"report/index.md", "fourth"},
+                                                {"report/tables/t.csv", "fourth table"}}));
+  // Without commit the target stays as it was and nothing is left.
+  {
+    io::StagedFolder f(target);
+    test::write_text(f.path() / "index.md", "never");
+  }
+  EXPECT_EQ(test::read_text(target / "index.md"), "fourth");
+  EXPECT_EQ(test::list_files(tmp.path()).size(), 2u);
+  test::write_text(tmp / "file", "x");
+  EXPECT_NE(error_of([&] { io::StagedFolder f(tmp / "file"); }).find("not a folder"), std::string::npos);
 }

@@ -78,11 +78,19 @@ TEST(MeshIo, FailuresNameTheFileAndTheProblem) {
 TEST(MeshIo, FailedWriteLeavesNothingBehind) {
   TempDir tmp;
   Mesh m = test::quad_grid(2, 2);
-  expect_error([&] { write_mesh(tmp / "no_such_dir" / "x.obj", m); }, {"x.obj", "does not exist"});
+  test::write_text(tmp / "plain", "a file, not a folder");
+  expect_error([&] { write_mesh(tmp / "plain" / "x.obj", m); }, {"x.obj", "cannot be created"});
   m.F.push_back({0, 1, 99});
   expect_error([&] { write_mesh(tmp / "x.obj", m); }, {"x.obj", "out-of-range"});
   expect_error([&] { write_mesh(tmp / "x.stl", test::quad_grid(2, 2)); }, {"unsupported output format"});
-  EXPECT_TRUE(test::list_files(tmp.path()).empty());
+  EXPECT_EQ(test::list_files(tmp.path()).size(), 1u);
+}
+
+// The rule for every output: a missing folder is created.
+TEST(MeshIo, WriteCreatesAMissingFolder) {
+  TempDir tmp;
+  write_mesh(tmp / "new" / "sub" / "x.obj", test::quad_grid(2, 2));
+  EXPECT_EQ(read_mesh(tmp / "new" / "sub" / "x.obj").num_vertices(), 9);
 }
 
 TEST(Topology, AdjacencyRingsAndComponents) {

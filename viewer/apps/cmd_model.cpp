@@ -1,7 +1,9 @@
 // partface build, reconstruct, blend-convergence, export-modes
 #include <algorithm>
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -16,6 +18,7 @@
 #include "partface/io/atomic_file.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/io/model_file.hpp"
+#include "partface/io/staged_outputs.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/io.hpp"
@@ -38,6 +41,17 @@ std::string fmt(const char* f, double v) {
 fs::path cohort_path(const fs::path& out, const std::string& cohort, bool several) {
   if (!several) return out;
   return out.parent_path() / (out.stem().string() + "." + cohort + out.extension().string());
+}
+
+// printf into a string.
+void appendf(std::string& s, const char* f, ...) __attribute__((format(printf, 2, 3)));
+void appendf(std::string& s, const char* f, ...) {
+  char buf[1024];
+  va_list ap;
+  va_start(ap, f);
+  std::vsnprintf(buf, sizeof buf, f, ap);
+  va_end(ap);
+  s += buf;
 }
 
 fs::path sibling(const fs::path& model, const std::string& suffix) {
@@ -87,7 +101,12 @@ int run_build(const BuildArgs& a) {
     std::fprintf(stderr, "partface: warning: %s: outlier: %s (kept: --allow-outliers)\n", file.c_str(),
                  o.problem.c_str());
   }
+  // Every cohort's model and tables are staged and appear together at the end (io::OutputSet): a build that
+  // fails or is killed part-way leaves the earlier outputs as they were.
+  io::OutputSet outputs(fs::path(a.out).parent_path().empty() ? fs::path(".")
+                                                              : fs::path(a.out).parent_path());
   const auto cohorts = model::split_by_cohort(manifest, faces);
+  std::string summary;  // printed once every output is in place
   for (const auto& c : cohorts) {
     model::BuildOptions opt;
     opt.quiet = a.quiet;
@@ -100,40 +119,48 @@ int run_build(const BuildArgs& a) {
     opt.select_measurements = !a.all_measurements;
     const model::BuildResult r = model::build_part_model(c, reference.F, mask, opt);
     const fs::path out = cohort_path(a.out, c.cohort, cohorts.size() > 1);
-    io::save_part_model(out, r.file);
+    io::write_part_model(outputs.stage(out), r.file);
     const auto& sel = r.file.selection;
-    io::write_text_atomically(sibling(out, ".table1.csv"), experiments::table1_csv(sel.counts));
-    if (!sel.steps.empty())
-      io::write_text_atomically(sibling(out, ".selection.csv"), experiments::selection_csv(sel));
+    const auto table = [&](const char* suffix, bool written, const std::function<std::string()>& text) {
+      if (written)
+        outputs.stage_text(sibling(out, suffix), text());
+      else
+        outputs.remove_on_commit(
+            sibling(out, suffix));  // an earlier run's table does not describe this model
+    };
+    table(".table1.csv", true, [&] { return experiments::table1_csv(sel.counts); });
+    table(".selection.csv", !sel.steps.empty(), [&] { return experiments::selection_csv(sel); });
     const auto& anth = r.file.anthropometry;
+    table(".table3.csv", !anth.empty(), [&] { return experiments::table3_csv(anth); });
+    table(".table3.md", !anth.empty(), [&] { return experiments::table3_markdown(anth, c.cohort); });
+    table(".measurement_selection.csv", !anth.empty(),
+          [&] { return experiments::measurement_trajectory_csv(anth); });
     if (!anth.empty()) {
-      io::write_text_atomically(sibling(out, ".table3.csv"), experiments::table3_csv(anth));
-      io::write_text_atomically(sibling(out, ".table3.md"), experiments::table3_markdown(anth, c.cohort));
-      io::write_text_atomically(sibling(out, ".measurement_selection.csv"),
-                                experiments::measurement_trajectory_csv(anth));
-      std::printf("  Table 3 (measurements per part):");
+      appendf(summary, "  Table 3 (measurements per part):");
       for (int d = 0; d < parts::kNumParts; ++d)
-        std::printf(" %s %zu", parts::part_names()[d].c_str(), anth.parts[d].measurements.size());
-      std::printf("\n");
+        appendf(summary, " %s %zu", parts::part_names()[d].c_str(), anth.parts[d].measurements.size());
+      appendf(summary, "\n");
     }
-    std::printf("cohort %s: %zu train, %zu validation faces -> %s\n", c.cohort.c_str(), c.train.size(),
-                c.validation.size(), out.string().c_str());
-    std::printf("  Table 1 (eigenvectors per part):");
+    appendf(summary, "cohort %s: %zu train, %zu validation faces -> %s\n", c.cohort.c_str(), c.train.size(),
+            c.validation.size(), out.string().c_str());
+    appendf(summary, "  Table 1 (eigenvectors per part):");
     for (int d = 0; d < parts::kNumParts; ++d)
-      std::printf(" %s %d", parts::part_names()[d].c_str(), sel.counts[d]);
-    std::printf("\n");
+      appendf(summary, " %s %d", parts::part_names()[d].c_str(), sel.counts[d]);
+    appendf(summary, "\n");
     if (sel.steps.size() > 1) {
       const auto& s0 = sel.steps.front();
       const auto& s1 = sel.steps.back();
-      std::printf(
-          "  global error %.3f mm at 0 eigenvectors -> %.3f mm after %d steps (%s); medians train %.3f, "
-          "validation %.3f mm\n",
-          s0.error, s1.error, s1.step, sel.stop_reason.c_str(), s1.train_median, s1.validation_median);
+      appendf(summary,
+              "  global error %.3f mm at 0 eigenvectors -> %.3f mm after %d steps (%s); medians train %.3f, "
+              "validation %.3f mm\n",
+              s0.error, s1.error, s1.step, sel.stop_reason.c_str(), s1.train_median, s1.validation_median);
     }
-    std::printf("  time:");
-    for (const auto& [name, s] : r.stage_seconds) std::printf(" %s %.2f s;", name.c_str(), s);
-    std::printf("\n");
+    appendf(summary, "  time:");
+    for (const auto& [name, s] : r.stage_seconds) appendf(summary, " %s %.2f s;", name.c_str(), s);
+    appendf(summary, "\n");
   }
+  outputs.commit();
+  std::fputs(summary.c_str(), stdout);
   return 0;
 }
 

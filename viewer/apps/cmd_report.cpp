@@ -17,10 +17,12 @@
 #include "partface/experiments/tables.hpp"
 #include "partface/io/atomic_file.hpp"
 #include "partface/io/manifest.hpp"
+#include "partface/io/staged_outputs.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/viewer/charts.hpp"
 #include "partface/viewer/part_figure.hpp"
+#include "partface/viewer/scene.hpp"
 
 namespace partface::app {
 namespace {
@@ -188,13 +190,45 @@ void render_clusters_png(const mesh::Mesh& m, const std::vector<int>& labels, in
   viewer::render_png(panels, 1000, 560, png);
 }
 
+// A --model inside the report folder is an input the swap would delete: the new report keeps it (a hard link,
+// or a copy across file systems) with the tables `partface build` wrote beside it.
+void carry_input_model(const fs::path& model, const fs::path& report, const fs::path& staging) {
+  std::error_code ec;
+  const fs::path m = fs::weakly_canonical(fs::absolute(model), ec);
+  const fs::path r = fs::weakly_canonical(fs::absolute(report), ec);
+  const fs::path rel = m.lexically_relative(r);
+  if (rel.empty() || *rel.begin() == "..") return;
+  fs::create_directories((staging / rel).parent_path(), ec);
+  const std::string stem = m.stem().string();
+  for (const auto& e : fs::directory_iterator(m.parent_path())) {
+    const std::string name = e.path().filename().string();
+    if (!e.is_regular_file() || (name != m.filename().string() && name.rfind(stem + ".", 0) != 0)) continue;
+    const fs::path to = (staging / rel).parent_path() / name;
+    fs::create_hard_link(e.path(), to, ec);
+    if (ec) fs::copy_file(e.path(), to, ec);
+    if (ec)
+      throw file_error(to.string(), "cannot keep the input model in the new report (" + ec.message() + ")");
+  }
+}
+
 int run_report(const ReportArgs& a) {
   const auto t_start = std::chrono::steady_clock::now();
   (void)io::read_manifest(a.manifest);  // a missing or bad manifest fails before any stage starts
+  viewer::require_display();            // and so does a missing display, not after the model is built
   if (!a.model.empty() && !fs::exists(a.model)) throw file_error(a.model, "file not found");
-  const fs::path out(a.out);
-  io::ensure_writable_dir(a.out);
+  // The report replaces its folder as a whole: everything is written into a staging folder beside it, swapped
+  // in at the end, so a failed or killed run leaves the previous report as it was (never a mix of two runs).
+  const fs::path final_out(a.out);
+  std::error_code ec;
+  if (fs::is_directory(final_out, ec) && !fs::is_empty(final_out, ec) &&
+      !fs::exists(final_out / "index.md", ec))
+    throw file_error(a.out,
+                     "is a folder that holds no report (no index.md); the report replaces its folder as "
+                     "a whole, so choose a new or empty folder");
+  io::StagedFolder staged(final_out);
+  const fs::path out = staged.path();
   for (const char* sub : {"tables", "charts", "figures"}) io::ensure_writable_dir((out / sub).string());
+  if (!a.model.empty()) carry_input_model(a.model, final_out, out);
   constexpr int kStages = 9;
   int stage = 0;
   std::vector<std::pair<std::string, double>> times;
@@ -589,7 +623,8 @@ int run_report(const ReportArgs& a) {
   page.table({"stage", "wall time"}, tt);
   io::write_text_atomically(out / "index.md", page.markdown());
   io::write_text_atomically(out / "index.html", page.html("PartFace report"));
-  std::printf("wrote %s (and index.md)\n", (out / "index.html").string().c_str());
+  staged.commit();
+  std::printf("wrote %s (and index.md)\n", (final_out / "index.html").string().c_str());
   return 0;
 }
 

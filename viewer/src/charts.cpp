@@ -36,6 +36,7 @@ struct ChartScene {
 
 ChartScene make_chart(const ChartOptions& o) {
   if (o.width <= 0 || o.height <= 0) throw Error("chart size must be positive");
+  require_display();
   ChartScene s;
   s.view = vtkSmartPointer<vtkContextView>::New();
   s.view->GetRenderWindow()->SetOffScreenRendering(1);

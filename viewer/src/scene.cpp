@@ -8,11 +8,13 @@
 #include <vtkPoints.h>
 #include <vtkProperty.h>
 #include <vtkRenderWindow.h>
+
 #include <vtkSphereSource.h>
 #include <vtkTextActor.h>
 #include <vtkTextProperty.h>
 #include <vtkUnsignedCharArray.h>
 #include <vtkWindowToImageFilter.h>
+#include <cstdlib>
 
 #include <algorithm>
 #include <cmath>
@@ -116,10 +118,18 @@ void set_camera(vtkRenderer* renderer, CameraView view, double zoom) {
   renderer->ResetCameraClippingRange();
 }
 
+void require_display() {
+  const char* d = std::getenv("DISPLAY");
+  if (!d || !*d)
+    throw Error(
+        "no X display (DISPLAY is not set); figures and windows render through X: run under xvfb-run -a");
+}
+
 void render_png(const std::vector<Panel>& panels, int width, int height, const std::filesystem::path& png,
                 bool transparent) {
   if (width <= 0 || height <= 0)
     throw Error("figure size must be positive, got " + std::to_string(width) + "x" + std::to_string(height));
+  require_display();
   auto window = vtkSmartPointer<vtkRenderWindow>::New();
   window->SetOffScreenRendering(1);
   window->SetMultiSamples(8);

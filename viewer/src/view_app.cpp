@@ -24,6 +24,7 @@
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/viewer/figure.hpp"
+#include "partface/viewer/scene.hpp"
 
 namespace partface::viewer {
 namespace {
@@ -223,6 +224,7 @@ struct ViewCallbacks {
 ViewApp::ViewApp(EditSession& session, const ViewOptions& o)
     : impl_(std::make_unique<Impl>()), session_(session), options_(o) {
   auto& I = *impl_;
+  require_display();
   window_ = vtkSmartPointer<vtkRenderWindow>::New();
   window_->SetSize(o.width, o.height);
   window_->SetWindowName("partface-view");

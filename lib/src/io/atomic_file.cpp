@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "partface/core/error.hpp"
+#include "partface/io/staged_outputs.hpp"
 
 namespace fs = std::filesystem;
 
@@ -23,12 +24,17 @@ fs::path temporary_sibling(const fs::path& target) {
 void write_atomically(const fs::path& target, const std::function<void(const fs::path&)>& write) {
   const fs::path dir = target.parent_path().empty() ? fs::path(".") : target.parent_path();
   std::error_code ec;
+  // One rule for every command: a missing output folder is created.
   if (!fs::is_directory(dir, ec)) {
-    throw file_error(target.string(), "cannot write: folder '" + dir.string() + "' does not exist");
+    fs::create_directories(dir, ec);
+    if (!fs::is_directory(dir, ec))
+      throw file_error(target.string(), "cannot write: folder '" + dir.string() + "' cannot be created (" +
+                                            (ec ? ec.message() : std::string("not a folder")) + ")");
   }
   if (::access(dir.c_str(), W_OK) != 0) {
     throw file_error(target.string(), "cannot write: folder '" + dir.string() + "' is not writable");
   }
+  remove_stale_temporaries(target);  // of an earlier, killed run writing the same file
   const fs::path tmp = temporary_sibling(target);
   try {
     write(tmp);

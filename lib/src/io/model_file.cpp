@@ -6,6 +6,7 @@
 #include "partface/core/error.hpp"
 #include "partface/io/atomic_file.hpp"
 #include "partface/io/hdf5.hpp"
+#include "partface/io/staged_outputs.hpp"
 #include "partface/mesh/topology.hpp"
 
 namespace fs = std::filesystem;
@@ -38,10 +39,10 @@ IntMatrix domain_cells(const mesh::Triangles& tris, const std::vector<int>& doma
 
 }  // namespace
 
-void save_part_model(const fs::path& file, const PartModelFile& c) {
+void write_part_model(const fs::path& path, const PartModelFile& c) {
   const auto& m = c.model;
-  write_atomically(file, [&](const fs::path& tmp) {
-    h5::File f = h5::File::create(tmp.string());
+  {
+    h5::File f = h5::File::create(path.string());
     f.create_group("/version");
     f.write_int("/version/majorVersion", 0);
     f.write_int("/version/minorVersion", 9);
@@ -141,11 +142,18 @@ void save_part_model(const fs::path& file, const PartModelFile& c) {
         f.write_matrix(pg + "/trajectory", t);
       }
     }
-  });
+  }
+}
+
+void save_part_model(const fs::path& file, const PartModelFile& c) {
+  write_atomically(file, [&](const fs::path& tmp) { write_part_model(tmp, c); });
 }
 
 PartModelFile load_part_model(const fs::path& file) {
   const std::string src = file.string();
+  // A build killed in the middle of committing its outputs is finished first, so no reader sees a new model
+  // beside old tables (see io::OutputSet).
+  complete_interrupted_commits(file.parent_path().empty() ? fs::path(".") : file.parent_path());
   h5::File f = h5::File::open_read(src);
   if (!f.exists("/partface/formatVersion"))
     throw file_error(src, "not a PartFace model file (no /partface group)");

@@ -12,7 +12,8 @@ namespace partface::io {
 std::filesystem::path temporary_sibling(const std::filesystem::path& target);
 
 // Calls write(tmp) and renames tmp onto target. On any exception the temporary file is removed and the
-// exception propagates. Throws partface::Error if the folder cannot be written.
+// exception propagates. A missing folder is created (the rule for every output); throws partface::Error if it
+// cannot be created or written. Stale temporaries of target from killed runs are removed first.
 void write_atomically(const std::filesystem::path& target,
                       const std::function<void(const std::filesystem::path& tmp)>& write);
 

@@ -25,6 +25,8 @@ struct PartModelFile {
 
 // Atomic: the file appears complete or not at all.
 void save_part_model(const std::filesystem::path& file, const PartModelFile& contents);
+// Writes the file at `path` directly, no rename: for a path staged by io::OutputSet.
+void write_part_model(const std::filesystem::path& path, const PartModelFile& contents);
 
 // Throws "FILE: problem" for a missing, truncated or corrupt file, another format, or another version.
 PartModelFile load_part_model(const std::filesystem::path& file);

@@ -45,6 +45,10 @@ struct Panel {
 };
 
 // Renders panels offscreen (anti-aliased) and writes a PNG atomically.
+// This VTK renders through X, also offscreen: throws partface::Error ("run under xvfb-run -a") when no
+// display is set, instead of the crash VTK gives. Every window and figure calls it first.
+void require_display();
+
 void render_png(const std::vector<Panel>& panels, int width, int height, const std::filesystem::path& png,
                 bool transparent_background = false);
 

@@ -1,0 +1,86 @@
+#pragma once
+// Outputs that appear together or not at all, so that a kill at any moment leaves either the old outputs or
+// the new ones, never a mix, and no temporary file outlives the next run.
+//
+// Temporary names are PartFace's own: ".STEM.tmpPID_N.EXT" (files, see temporary_sibling), ".NAME.stagingPID"
+// (folders) and ".partface-commit.PID.json" (journals). Only names of that form whose process PID is gone are
+// ever removed.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace partface::io {
+
+// Removes the temporaries of `target` (".STEM.tmpPID_N.EXT" beside it) left by processes that no longer run.
+void remove_stale_temporaries(const std::filesystem::path& target);
+
+// Finishes the commits in `folder` that a killed process had started (see OutputSet), then removes stale
+// temporaries of the files they name. Throws partface::Error naming a journal it cannot read or complete.
+void complete_interrupted_commits(const std::filesystem::path& folder);
+
+// Several files of one folder (a model and its tables; one model per cohort) committed as a set.
+//
+// Each file is written under a temporary name beside its target. commit() writes a journal (the commit point:
+// the journal's rename into place is atomic), renames every file into place, removes the outputs of earlier
+// runs that this run does not write, and deletes the journal. A kill before the commit point leaves the old
+// outputs (and temporaries the next run removes); a kill after it is completed by
+// complete_interrupted_commits, which the next build and every model reader call, so no PartFace command sees
+// a mix. Without commit(), the destructor removes what was staged (a failed build leaves the earlier outputs
+// as they were).
+class OutputSet {
+ public:
+  // `folder` holds every target; it must exist. Completes interrupted commits there first.
+  explicit OutputSet(std::filesystem::path folder);
+  ~OutputSet();
+  OutputSet(const OutputSet&) = delete;
+  OutputSet& operator=(const OutputSet&) = delete;
+
+  // A temporary path for `target` (in the folder, same extension): write it, then commit(). Throws if the
+  // target is outside the folder, is a folder itself, or was staged already.
+  std::filesystem::path stage(const std::filesystem::path& target);
+  // Stages `text` as the content of `target` (checked write and close).
+  void stage_text(const std::filesystem::path& target, const std::string& text);
+  // An output of an earlier run that this run does not write: removed at commit, so no stale table stays
+  // beside a new model. Ignored when it does not exist then.
+  void remove_on_commit(const std::filesystem::path& target);
+  // Commits the set. Throws partface::Error if a rename fails (the journal then stays, and the next run
+  // finishes the commit).
+  void commit();
+
+ private:
+  struct Staged {
+    std::string tmp, target;  // file names inside folder_
+  };
+  std::filesystem::path folder_;
+  std::vector<Staged> staged_;
+  std::vector<std::string> removals_;
+  bool committed_ = false;
+};
+
+// A folder written as a whole (the report). Work goes into a staging folder beside the target; commit() swaps
+// it with the target in one atomic rename (Linux RENAME_EXCHANGE; a two-rename fallback elsewhere) and then
+// removes the old content. Stale staging folders of killed runs are removed when the next one for the same
+// target starts. Without commit(), the destructor removes the staging folder and the target stays as it was.
+class StagedFolder {
+ public:
+  explicit StagedFolder(std::filesystem::path target);
+  ~StagedFolder();
+  StagedFolder(const StagedFolder&) = delete;
+  StagedFolder& operator=(const StagedFolder&) = delete;
+
+  // Where the new content is written.
+  const std::filesystem::path& path() const { return staging_; }
+  const std::filesystem::path& target() const { return target_; }
+  void commit();
+
+ private:
+  std::filesystem::path target_, staging_;
+  bool committed_ = false;
+};
+
+// Test hook for kill -9 tests: with PARTFACE_TEST_KILL_AFTER_RENAMES=n in the environment, a commit
+// (OutputSet or StagedFolder) kills its own process with SIGKILL once it has passed its commit point and made
+// n renames.
+void kill_point(int renames_done);
+
+}  // namespace partface::io
