@@ -1,12 +1,12 @@
 # partface::core — the geometry, model and measurement library. Never depends on VTK.
 add_library(partface_core
   src/core/progress.cpp
-  src/io/atomic_file.cpp
+  src/core/atomic_file.cpp
   src/io/staged_outputs.cpp
   src/io/manifest.cpp
   src/io/dataset.cpp
   src/io/hdf5.cpp
-  src/io/model_file.cpp
+
   src/io/vtp.cpp
   src/io/json_read.cpp
   src/mesh/mesh.cpp
@@ -21,17 +21,19 @@ add_library(partface_core
   src/annotate/ict_rules.cpp
   src/annotate/grow_mask.cpp
   src/parts/mask.cpp
-  src/pca/align.cpp
+  src/mesh/align.cpp
   src/pca/pca.cpp
-  src/blend/laplacian.cpp
+  src/mesh/laplacian.cpp
   src/blend/blender.cpp
   src/model/geometric_error.cpp
   src/model/part_model.cpp
-  src/model/build.cpp
+  src/model/cohort.cpp
   src/select/eigen_selection.cpp
   src/select/measurement_selection.cpp
   src/mapping/mapping.cpp
   src/mapping/anthropometry.cpp
+  src/build/build.cpp
+  src/build/model_file.cpp
   src/edit/closed_loop.cpp
   src/edit/face_editor.cpp
   src/baselines/splocs.cpp

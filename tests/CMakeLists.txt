@@ -57,3 +57,13 @@ endif()
 add_test(NAME Scripts.RunExplainsInstallConflicts
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_run_install.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(Scripts.RunExplainsInstallConflicts PROPERTIES LABELS unit TIMEOUT 60)
+
+# The layering (tests/layering/check_layers.cmake): on the tree, and on a planted violation it must refuse.
+add_test(NAME Layering.NoFileIncludesALayerAbove
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layers.cmake)
+add_test(NAME Layering.APlantedUpwardIncludeIsRefused
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/violating
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layers.cmake)
+set_tests_properties(Layering.APlantedUpwardIncludeIsRefused PROPERTIES WILL_FAIL TRUE)
+set_tests_properties(Layering.NoFileIncludesALayerAbove Layering.APlantedUpwardIncludeIsRefused
+                     PROPERTIES LABELS unit TIMEOUT 60)

@@ -6,10 +6,11 @@
 #include <Eigen/Geometry>
 
 #include "partface/blend/blender.hpp"
-#include "partface/blend/laplacian.hpp"
+#include "partface/build/build.hpp"
 #include "partface/core/error.hpp"
+#include "partface/mesh/laplacian.hpp"
 #include "partface/mesh/topology.hpp"
-#include "partface/model/build.hpp"
+#include "partface/model/geometric_error.hpp"
 #include "partface/model/part_model.hpp"
 #include "support/test_support.hpp"
 
@@ -19,7 +20,7 @@ TEST(Laplacian, SymmetricRowsSumToZeroAndLinearPrecision) {
   // A bumpy but non-degenerate triangle grid.
   mesh::Mesh g = test::triangle_grid(6, 6, 1.0);
   for (Eigen::Index i = 0; i < g.V.rows(); ++i) g.V(i, 0) += 0.1 * std::sin(3.0 * g.V(i, 1));
-  const auto lap = blend::cotangent_laplacian(g.V, mesh::triangulate(g.F, g.V));
+  const auto lap = mesh::cotangent_laplacian(g.V, mesh::triangulate(g.F, g.V));
   const Eigen::SparseMatrix<double>& L = lap.L;
   EXPECT_LT((Eigen::MatrixXd(L) - Eigen::MatrixXd(L.transpose())).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_LT((L * Eigen::VectorXd::Ones(L.rows())).cwiseAbs().maxCoeff(), 1e-12);
@@ -28,7 +29,7 @@ TEST(Laplacian, SymmetricRowsSumToZeroAndLinearPrecision) {
   for (Eigen::Index i = 0; i < flat.V.rows(); ++i)
     flat.V(i, 0) += 0.15 * ((i * 7) % 5 - 2) / 2.0 * (i % 7 != 0);
   // No clamping here: the raw cotangent weights have linear precision, right angles included.
-  const auto lf = blend::cotangent_laplacian(flat.V, mesh::triangulate(flat.F, flat.V), -1e300);
+  const auto lf = mesh::cotangent_laplacian(flat.V, mesh::triangulate(flat.F, flat.V), -1e300);
   EXPECT_EQ(lf.clamped, 0);
   const Eigen::VectorXd f =
       2.0 * flat.V.col(0) - 3.0 * flat.V.col(1) + Eigen::VectorXd::Constant(flat.V.rows(), 1.0);
@@ -48,9 +49,9 @@ TEST(Laplacian, NegativeWeightsAreClampedAndCounted) {
   V << 0, 0, 0, 10, 0, 0, 5, 0.5, 0, 5, -0.5, 0;
   mesh::Triangles T(2, 3);
   T << 0, 1, 2, 1, 0, 3;
-  const auto lap = blend::cotangent_laplacian(V, T);
+  const auto lap = mesh::cotangent_laplacian(V, T);
   EXPECT_EQ(lap.clamped, 1);
-  EXPECT_DOUBLE_EQ(lap.L.coeff(0, 1), blend::kMinCotWeight);
+  EXPECT_DOUBLE_EQ(lap.L.coeff(0, 1), mesh::kMinCotWeight);
 }
 
 // Numerical guard: a zero-area triangle (two vertices on top of each other) contributes nothing instead of
@@ -61,7 +62,7 @@ TEST(Laplacian, DegenerateTrianglesGiveFiniteRows) {
   mesh::Triangles T(static_cast<Eigen::Index>(grid.F.size()), 3);
   for (std::size_t f = 0; f < grid.F.size(); ++f)
     T.row(static_cast<Eigen::Index>(f)) << grid.F[f][0], grid.F[f][1], grid.F[f][2];
-  const auto lap = blend::cotangent_laplacian(grid.V, T);
+  const auto lap = mesh::cotangent_laplacian(grid.V, T);
   const Eigen::MatrixXd L(lap.L);
   EXPECT_TRUE(L.allFinite());
   EXPECT_LT((L.rowwise().sum()).cwiseAbs().maxCoeff(), 1e-9);
@@ -197,13 +198,20 @@ TEST_F(IctBlend, FastPathAgreesWithTheDirectSolve) {
   const model::FastBlender fast(*model_, *blender_, {8, 8, 8, 8, 8});
   for (const auto& counts : {std::array<int, 5>{0, 0, 0, 0, 0}, std::array<int, 5>{8, 3, 5, 1, 7}}) {
     const auto b = model::truncate(model::project_face(*model_, aligned_->validation[2]), counts);
-    const auto direct = blender_->blend(model::part_positions(*model_, b), {}, &aligned_->validation[2]);
-    const auto quick = fast.blend(b, {}, &aligned_->validation[2]);
+    std::vector<double> direct_dge, quick_dge;
+    const auto& truth = aligned_->validation[2];
+    const auto direct =
+        blender_->blend(model::part_positions(*model_, b), {}, [&](int, const mesh::Vertices& V) {
+          direct_dge.push_back(model::geometric_error(V, truth, model_->mask).dge);
+        });
+    const auto quick = fast.blend(b, {}, [&](int, const mesh::Vertices& V) {
+      quick_dge.push_back(model::geometric_error(V, truth, model_->mask).dge);
+    });
     EXPECT_LT((direct.V - quick.V).cwiseAbs().maxCoeff(), 1e-8);
     ASSERT_EQ(direct.iterations.size(), quick.iterations.size());
     for (std::size_t k = 0; k < direct.iterations.size(); ++k) {
       EXPECT_NEAR(direct.iterations[k].rotation_change, quick.iterations[k].rotation_change, 1e-9);
-      EXPECT_NEAR(direct.iterations[k].dge, quick.iterations[k].dge, 1e-9);
+      EXPECT_NEAR(direct_dge[k], quick_dge[k], 1e-9);
     }
   }
   EXPECT_THROW(fast.response(0, Eigen::VectorXd::Zero(9)), Error);

@@ -11,8 +11,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "partface/build/model_file.hpp"
 #include "partface/experiments/tables.hpp"
-#include "partface/io/model_file.hpp"
 #include "partface/mesh/io.hpp"
 #include "support/test_support.hpp"
 
@@ -723,7 +723,7 @@ namespace {
 std::map<std::string, std::string> build_outputs(const fs::path& dir) {
   std::map<std::string, std::string> m;
   if (fs::exists(dir / "model.h5"))  // first: the reader completes an interrupted commit
-    m["model.h5"] = experiments::table1_csv(io::load_part_model(dir / "model.h5").selection.counts);
+    m["model.h5"] = experiments::table1_csv(build::load_part_model(dir / "model.h5").selection.counts);
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
     if (name[0] != '.' && name != "model.h5") m[name] = test::read_text(e.path());
@@ -846,7 +846,7 @@ TEST(Cli, AKilledReportLeavesThePreviousReport) {
   ASSERT_EQ(again.code, 0) << again.out;
   EXPECT_EQ(hidden_files(tmp.path()), std::vector<std::string>{});
   EXPECT_NE(test::read_text(rep / "index.html"), first_page);  // a new run (its run-time table differs)
-  EXPECT_EQ(io::load_part_model(rep / "model.h5").selection.counts.size(), 5u);
+  EXPECT_EQ(build::load_part_model(rep / "model.h5").selection.counts.size(), 5u);
   fs::create_directories(tmp / "docs");
   test::write_text(tmp / "docs" / "thesis.tex", "precious");
   const CmdResult refused =

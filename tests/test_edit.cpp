@@ -7,7 +7,7 @@
 #include "partface/core/error.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/measure/measurements.hpp"
-#include "partface/pca/align.hpp"
+#include "partface/mesh/align.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
@@ -81,11 +81,11 @@ class IctEdit : public ::testing::Test {
     r.range = mapping::RangePolicy::clamp;
     return r;
   }
-  static const model::BuildResult* built_;
+  static const build::BuildResult* built_;
   static const test::IctDataset* data_;
   static edit::FaceEditor* editor_;
 };
-const model::BuildResult* IctEdit::built_ = nullptr;
+const build::BuildResult* IctEdit::built_ = nullptr;
 const test::IctDataset* IctEdit::data_ = nullptr;
 edit::FaceEditor* IctEdit::editor_ = nullptr;
 
@@ -170,8 +170,8 @@ TEST_F(IctEdit, PaperModeIsTheMappingAndTheFullBlend) {
   const auto req = request("NB=+2mm", face(2));
   const auto r = editor_->edit(face(2), req, {edit::Mode::paper, edit::Calibration::none});
   // The same by hand: align, project, Eq. 9 with the dependent coupling, fast blend.
-  const auto to_model = pca::kabsch(face(2), m.reference.V);
-  const mesh::Vertices aligned = pca::apply(to_model, face(2));
+  const auto to_model = mesh::kabsch(face(2), m.reference.V);
+  const mesh::Vertices aligned = mesh::apply(to_model, face(2));
   const auto b = model::project_face(m, aligned);
   const auto plan = mapping::plan_edit(m, a, b, measure::measure_all(aligned, a.landmarks), req);
   const auto& fast = editor_->fast_blender();
@@ -179,7 +179,7 @@ TEST_F(IctEdit, PaperModeIsTheMappingAndTheFullBlend) {
   EXPECT_LT((r.before - fast.blend(plan.before, built_->file.blend).V).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_EQ(r.moved_parts, std::vector<int>{static_cast<int>(parts::Part::nose)});
   // The written mesh is the reconstruction, back in the input's frame.
-  EXPECT_LT((pca::apply(to_model, r.written) - r.after).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((mesh::apply(to_model, r.written) - r.after).cwiseAbs().maxCoeff(), 1e-9);
   // The locality readout is against the owner parts (the nose) even though the blend moves its region.
   EXPECT_EQ(r.zone, edit::part_zone(m.mask, {static_cast<int>(parts::Part::nose)}));
   EXPECT_GT(r.max_outside_mm, 0.0);

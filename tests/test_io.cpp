@@ -8,8 +8,8 @@
 #include <functional>
 #include <map>
 
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/io/hdf5.hpp"
 #include "partface/io/manifest.hpp"
@@ -187,22 +187,23 @@ TEST(Dataset, LoadFacesRefusesACopyWithinACohort) {
 
 TEST(AtomicFile, ExceptionLeavesNoFileAndKeepsTheOldOne) {
   TempDir tmp;
-  io::write_text_atomically(tmp / "out.txt", "old");
-  EXPECT_THROW(io::write_atomically(tmp / "out.txt",
-                                    [](const std::filesystem::path& t) {
-                                      test::write_text(t, "half");
-                                      throw Error("disk on fire");
-                                    }),
+  partface::write_text_atomically(tmp / "out.txt", "old");
+  EXPECT_THROW(partface::write_atomically(tmp / "out.txt",
+                                          [](const std::filesystem::path& t) {
+                                            test::write_text(t, "half");
+                                            throw Error("disk on fire");
+                                          }),
                Error);
   EXPECT_EQ(test::read_text(tmp / "out.txt"), "old");
   EXPECT_EQ(test::list_files(tmp.path()).size(), 1u);
   // A folder that is a file cannot hold output.
   test::write_text(tmp / "plain", "x");
-  const std::string msg = error_of([&] { io::write_text_atomically(tmp / "plain" / "out.txt", "x"); });
+  const std::string msg = error_of([&] { partface::write_text_atomically(tmp / "plain" / "out.txt", "x"); });
   EXPECT_NE(msg.find("cannot write"), std::string::npos) << msg;
-  EXPECT_NE(
-      error_of([&] { io::ensure_writable_dir(tmp / "plain" / "sub"); }).find("cannot create output folder"),
-      std::string::npos);
+  EXPECT_NE(error_of([&] {
+              partface::ensure_writable_dir(tmp / "plain" / "sub");
+            }).find("cannot create output folder"),
+            std::string::npos);
 }
 
 // Found by fuzz_model_file: a corrupt header claimed a dataset of ~10^17 values and the reader tried to
@@ -354,7 +355,7 @@ TEST(OutputSet, AKillAtAnyPointLeavesTheOldSetOrTheNewOne) {
   EXPECT_EQ(contents(dir), old_set);
   // A live process's temporaries are never touched.
   test::write_text(dir / (".model.tmp" + std::to_string(::getpid()) + "_99.a"), "mine");
-  io::remove_stale_temporaries(dir / "model.a");
+  partface::remove_stale_temporaries(dir / "model.a");
   EXPECT_TRUE(std::filesystem::exists(dir / (".model.tmp" + std::to_string(::getpid()) + "_99.a")));
 }
 

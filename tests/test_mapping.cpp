@@ -5,11 +5,11 @@
 #include <Eigen/LU>
 #include <random>
 
+#include "partface/build/build.hpp"
 #include "partface/core/error.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/mapping/mapping.hpp"
 #include "partface/measure/measurements.hpp"
-#include "partface/model/build.hpp"
 #include "partface/select/measurement_selection.hpp"
 #include "support/test_support.hpp"
 
@@ -131,10 +131,10 @@ class IctAnthropometry : public ::testing::Test {
     if (!built_) GTEST_SKIP() << "ICT data not found";
   }
   static const measure::Landmarks* lm_;
-  static const model::BuildResult* built_;
+  static const build::BuildResult* built_;
 };
 const measure::Landmarks* IctAnthropometry::lm_ = nullptr;
-const model::BuildResult* IctAnthropometry::built_ = nullptr;
+const build::BuildResult* IctAnthropometry::built_ = nullptr;
 
 TEST_F(IctAnthropometry, SelectionIsReproducibleAndStopsByTheRule) {
   const auto& m = built_->file.model;
@@ -241,7 +241,7 @@ TEST_F(IctAnthropometry, CorrelatedEditKeepsLockedMeasurementsTarget) {
 }
 
 // Picks the validation face whose measurement k is nearest the train mean (so a few mm stay in range).
-static std::size_t face_nearest_mean(const model::BuildResult& built, const measure::Landmarks& lm, int k) {
+static std::size_t face_nearest_mean(const build::BuildResult& built, const measure::Landmarks& lm, int k) {
   std::size_t pick = 0;
   double best = 1e300;
   for (std::size_t i = 0; i < built.data.validation.size(); ++i) {

@@ -6,10 +6,10 @@
 #include <Eigen/Geometry>
 #include <fstream>
 
+#include "partface/build/build.hpp"
+#include "partface/build/model_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/io/hdf5.hpp"
-#include "partface/io/model_file.hpp"
-#include "partface/model/build.hpp"
 #include "partface/model/geometric_error.hpp"
 #include "support/test_support.hpp"
 
@@ -96,18 +96,18 @@ class IctModelFile : public ::testing::Test {
     model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
     const auto mask0 =
         parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
-    model::BuildOptions opt;
+    build::BuildOptions opt;
     opt.quiet = true;
     opt.selection.threshold_mm = 2.5;  // a few steps are enough here
-    built_ = model::build_part_model(faces, data->F, mask0, opt);
+    built_ = build::build_part_model(faces, data->F, mask0, opt);
   }
-  model::BuildResult built_;
+  build::BuildResult built_;
 };
 
 TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
   TempDir tmp;
-  io::save_part_model(tmp / "m.h5", built_.file);
-  const auto back = io::load_part_model(tmp / "m.h5");
+  build::save_part_model(tmp / "m.h5", built_.file);
+  const auto back = build::load_part_model(tmp / "m.h5");
   const auto& a = built_.file.model;
   const auto& b = back.model;
   EXPECT_EQ(b.cohort, "ict");
@@ -144,11 +144,11 @@ TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
 
 TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
   TempDir tmp;
-  io::save_part_model(tmp / "m.h5", built_.file);
+  build::save_part_model(tmp / "m.h5", built_.file);
   const std::string bytes = test::read_text(tmp / "m.h5");
   auto error_of = [](const std::filesystem::path& p) {
     try {
-      io::load_part_model(p);
+      build::load_part_model(p);
     } catch (const Error& e) {
       return std::string(e.what());
     }
@@ -179,12 +179,12 @@ TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
   {
     auto damaged = built_.file;
     damaged.model.parts[1].basis(7, 0) = std::numeric_limits<double>::quiet_NaN();
-    io::save_part_model(tmp / "nan.h5", damaged);
+    build::save_part_model(tmp / "nan.h5", damaged);
   }
   const std::string nan_msg = error_of(tmp / "nan.h5");
   EXPECT_NE(nan_msg.find("nan.h5: /parts/nose: the mean, basis or variance holds a NaN"), std::string::npos)
       << nan_msg;
   // A failed save leaves nothing behind.
-  EXPECT_THROW(io::save_part_model(tmp / "no_dir" / "m.h5", built_.file), Error);
+  EXPECT_THROW(build::save_part_model(tmp / "no_dir" / "m.h5", built_.file), Error);
   EXPECT_FALSE(std::filesystem::exists(tmp / "no_dir"));
 }

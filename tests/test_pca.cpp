@@ -5,7 +5,7 @@
 #include <random>
 
 #include "partface/core/error.hpp"
-#include "partface/pca/align.hpp"
+#include "partface/mesh/align.hpp"
 #include "partface/pca/pca.hpp"
 #include "support/test_support.hpp"
 
@@ -32,15 +32,15 @@ TEST(Kabsch, RecoversARigidMotionAndNeverReflects) {
   const Eigen::Matrix3d R = rotation(37.0, {1, 2, 3});
   const Eigen::Vector3d t(5, -2, 7);
   const mesh::Vertices Q = (P * R.transpose()).rowwise() + t.transpose();
-  const pca::Rigid T = pca::kabsch(P, Q);
+  const mesh::Rigid T = mesh::kabsch(P, Q);
   EXPECT_LT((T.R - R).norm(), 1e-10);
   EXPECT_LT((T.t - t).norm(), 1e-9);
-  EXPECT_LT((pca::apply(T, P) - Q).norm(), 1e-9);
+  EXPECT_LT((mesh::apply(T, P) - Q).norm(), 1e-9);
   // A mirrored target: the best proper rotation, det = +1, not the reflection.
   mesh::Vertices M = P;
   M.col(0) *= -1.0;
-  EXPECT_NEAR(pca::kabsch(P, M).R.determinant(), 1.0, 1e-12);
-  EXPECT_THROW(pca::kabsch(P.topRows(2), Q.topRows(2)), Error);
+  EXPECT_NEAR(mesh::kabsch(P, M).R.determinant(), 1.0, 1e-12);
+  EXPECT_THROW(mesh::kabsch(P.topRows(2), Q.topRows(2)), Error);
 }
 
 TEST(Procrustes, AlignsRigidCopiesOntoOneMean) {
@@ -51,10 +51,10 @@ TEST(Procrustes, AlignsRigidCopiesOntoOneMean) {
     const Eigen::Matrix3d R = rotation(10.0 * k, {0, 1, 0.2 * k});
     faces.push_back((shape * R.transpose()).rowwise() + Eigen::RowVector3d(k, -k, 2.0 * k));
   }
-  const auto r = pca::generalized_procrustes(faces);
+  const auto r = mesh::generalized_procrustes(faces);
   EXPECT_LT(r.iterations, 100);
   // Each aligned face is its own best rigid fit to the mean (re-aligning changes nothing).
-  for (const auto& a : r.aligned) EXPECT_LT((pca::apply(pca::kabsch(a, r.mean), a) - a).norm(), 1e-6);
+  for (const auto& a : r.aligned) EXPECT_LT((mesh::apply(mesh::kabsch(a, r.mean), a) - a).norm(), 1e-6);
   // The mean of the aligned faces is the mean.
   mesh::Vertices avg = mesh::Vertices::Zero(40, 3);
   for (const auto& a : r.aligned) avg += a / 6.0;
@@ -64,7 +64,7 @@ TEST(Procrustes, AlignsRigidCopiesOntoOneMean) {
   for (int k = 0; k < 4; ++k)
     rigid.push_back((base * rotation(20.0 * k, {1, 0, 1}).transpose()).rowwise() +
                     Eigen::RowVector3d(k, 0, 0));
-  const auto rr = pca::generalized_procrustes(rigid);
+  const auto rr = mesh::generalized_procrustes(rigid);
   for (const auto& a : rr.aligned) EXPECT_LT((a - rr.aligned[0]).cwiseAbs().maxCoeff(), 1e-8);
 }
 

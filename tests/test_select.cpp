@@ -1,7 +1,7 @@
 // select: incremental eigenvector selection (§4).
 #include <gtest/gtest.h>
 
-#include "partface/model/build.hpp"
+#include "partface/build/build.hpp"
 #include "partface/select/eigen_selection.hpp"
 #include "support/test_support.hpp"
 
@@ -9,26 +9,26 @@ using namespace partface;
 
 namespace {
 
-model::BuildResult build(int train, int validation, double threshold, std::uint64_t seed,
-                         int max_steps = 500) {
+build::BuildResult build_cohort(int train, int validation, double threshold, std::uint64_t seed,
+                                int max_steps = 500) {
   const auto* data = test::ict_dataset(train, validation);
   model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
   const auto mask =
       parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
-  model::BuildOptions opt;
+  build::BuildOptions opt;
   opt.quiet = true;
   opt.selection.threshold_mm = threshold;
   opt.selection.seed = seed;
   opt.selection.max_steps = max_steps;
-  return model::build_part_model(faces, data->F, mask, opt);
+  return build::build_part_model(faces, data->F, mask, opt);
 }
 
 }  // namespace
 
 TEST(Selection, ReproducibleWithASeedAndErrorNeverRises) {
   if (!test::ict_dataset(30, 8)) GTEST_SKIP() << "ICT data not found";
-  const auto a = build(30, 8, 1.6, 11).file.selection;
-  const auto b = build(30, 8, 1.6, 11).file.selection;
+  const auto a = build_cohort(30, 8, 1.6, 11).file.selection;
+  const auto b = build_cohort(30, 8, 1.6, 11).file.selection;
   ASSERT_EQ(a.steps.size(), b.steps.size());
   for (std::size_t k = 0; k < a.steps.size(); ++k) {
     EXPECT_EQ(a.steps[k].part, b.steps[k].part);
@@ -50,7 +50,7 @@ TEST(Selection, ReproducibleWithASeedAndErrorNeverRises) {
 
 TEST(Selection, StepBudgetIsReported) {
   if (!test::ict_dataset(30, 8)) GTEST_SKIP() << "ICT data not found";
-  const auto s = build(30, 8, 0.1, 3, 4).file.selection;
+  const auto s = build_cohort(30, 8, 0.1, 3, 4).file.selection;
   EXPECT_EQ(s.stop_reason, "step budget");
   EXPECT_EQ(s.steps.size(), 5u);
   int total = 0;
@@ -63,7 +63,7 @@ TEST(Selection, DefaultDataReachesOneMillimetre) {
   GTEST_SKIP() << "20x slower under AddressSanitizer; the Release suite runs it";
 #endif
   if (!test::ict_dataset(135, 19)) GTEST_SKIP() << "ICT data not found";
-  const auto r = build(135, 19, 1.0, 1);
+  const auto r = build_cohort(135, 19, 1.0, 1);
   const auto& s = r.file.selection;
   EXPECT_EQ(s.stop_reason, "threshold");
   EXPECT_LE(s.steps.back().error, 1.0);

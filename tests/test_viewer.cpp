@@ -11,6 +11,7 @@
 
 #include <algorithm>
 
+#include "partface/build/build.hpp"
 #include "partface/core/error.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/edit/face_editor.hpp"
@@ -18,7 +19,6 @@
 #include "partface/measure/landmarks.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/io.hpp"
-#include "partface/model/build.hpp"
 #include "partface/parts/mask.hpp"
 #include "partface/viewer/figure.hpp"
 #include "partface/viewer/heatmap.hpp"

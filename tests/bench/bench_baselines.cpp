@@ -12,10 +12,10 @@
 #include "bench_data.hpp"
 #include "partface/baselines/clustered_pca.hpp"
 #include "partface/baselines/splocs.hpp"
+#include "partface/build/build.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/mesh/heat_geodesics.hpp"
 #include "partface/mesh/topology.hpp"
-#include "partface/model/build.hpp"
 
 using namespace partface;
 

@@ -6,7 +6,8 @@
 #include <memory>
 
 #include "bench_data.hpp"
-#include "partface/model/build.hpp"
+#include "partface/build/build.hpp"
+#include "partface/model/geometric_error.hpp"
 #include "partface/parts/mask.hpp"
 
 using namespace partface;

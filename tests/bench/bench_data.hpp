@@ -7,8 +7,8 @@
 #include <optional>
 #include <string>
 
+#include "partface/build/build.hpp"
 #include "partface/data/ict.hpp"
-#include "partface/model/build.hpp"
 
 namespace partface::bench {
 

@@ -13,8 +13,8 @@
 #include <filesystem>
 
 #include "bench_data.hpp"
+#include "partface/build/model_file.hpp"
 #include "partface/edit/face_editor.hpp"
-#include "partface/io/model_file.hpp"
 #include "partface/viewer/view_app.hpp"
 
 using namespace partface;
@@ -27,7 +27,7 @@ void BM_SliderDrag(benchmark::State& state) {
     state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
     return;
   }
-  const auto file = io::load_part_model(path);
+  const auto file = build::load_part_model(path);
   viewer::EditSession session(file, {});
   viewer::ViewOptions o;
   o.multisamples = static_cast<int>(state.range(0));
@@ -67,7 +67,7 @@ void BM_LocalEdit(benchmark::State& state) {
     state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
     return;
   }
-  const auto file = io::load_part_model(path);
+  const auto file = build::load_part_model(path);
   const edit::FaceEditor editor(file.model, file.anthropometry, file.blend);
   static const char* kEdits[] = {"LL=+5mm", "NB=+3mm", "EH=+3mm", "BB=+6mm"};
   mapping::EditRequest req;
@@ -88,7 +88,7 @@ void BM_Redraw(benchmark::State& state) {
     state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
     return;
   }
-  const auto file = io::load_part_model(path);
+  const auto file = build::load_part_model(path);
   viewer::EditSession session(file, {});
   viewer::ViewOptions o;
   o.width = static_cast<int>(state.range(0));

@@ -6,12 +6,12 @@
 #include <fstream>
 
 #include "fuzz_support.hpp"
+#include "partface/build/build.hpp"
+#include "partface/build/model_file.hpp"
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/core/random.hpp"
-#include "partface/io/atomic_file.hpp"
-#include "partface/io/model_file.hpp"
 #include "partface/measure/landmarks.hpp"
-#include "partface/model/build.hpp"
 #include "partface/parts/mask.hpp"
 
 namespace fs = std::filesystem;
@@ -25,13 +25,15 @@ int main(int argc, char** argv) {
   try {
     const fs::path dir(argv[1]);
     for (const char* t : {"manifest", "mask", "landmarks", "model_file"}) fs::create_directories(dir / t);
-    io::write_text_atomically(
+    partface::write_text_atomically(
         dir / "manifest/good.csv",
         "# partface-manifest 1\n# unit: mm\nfile,cohort,split\na.obj,f,train\nb.obj,f,train\n"
         "c.obj,f,validation\n");
-    io::write_text_atomically(dir / "manifest/quoted.csv",
-                              "# partface-manifest 1\n# unit: cm\nfile,cohort,split\n\"a b.ply\",m,train\n");
-    io::write_text_atomically(dir / "manifest/bad_version.csv", "# partface-manifest 7\nfile,cohort,split\n");
+    partface::write_text_atomically(
+        dir / "manifest/quoted.csv",
+        "# partface-manifest 1\n# unit: cm\nfile,cohort,split\n\"a b.ply\",m,train\n");
+    partface::write_text_atomically(dir / "manifest/bad_version.csv",
+                                    "# partface-manifest 7\nfile,cohort,split\n");
 
     const mesh::Mesh& grid = fuzz::fuzz_grid();
     // Parts as blocks: eyes two squares, nose the middle, mouth below it, ears the side columns, mask the
@@ -68,11 +70,11 @@ int main(int argc, char** argv) {
       for (Eigen::Index j = 0; j < V.size(); ++j) V.data()[j] += 0.05 * (rng.uniform01() - 0.5);
       (i < 6 ? faces.train : faces.validation).push_back(V);
     }
-    model::BuildOptions opt;
+    build::BuildOptions opt;
     opt.quiet = true;
     opt.run_selection = false;
-    const auto built = model::build_part_model(faces, grid.F, mask, opt);
-    io::save_part_model(dir / "model_file/grid.h5", built.file);
+    const auto built = build::build_part_model(faces, grid.F, mask, opt);
+    build::save_part_model(dir / "model_file/grid.h5", built.file);
     std::printf("seeds written to %s\n", dir.string().c_str());
   } catch (const Error& e) {
     std::fprintf(stderr, "make_fuzz_seeds: %s\n", e.what());

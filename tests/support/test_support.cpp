@@ -143,9 +143,9 @@ const IctDataset* ict_dataset(int train, int validation, unsigned seed) {
   return slot.get();
 }
 
-const model::BuildResult* ict_model(int train, int validation) {
+const build::BuildResult* ict_model(int train, int validation) {
   static std::mutex m;
-  static std::map<std::pair<int, int>, std::unique_ptr<model::BuildResult>> cache;
+  static std::map<std::pair<int, int>, std::unique_ptr<build::BuildResult>> cache;
   const auto* data = ict_dataset(train, validation);
   if (!data) return nullptr;
   std::lock_guard<std::mutex> lock(m);
@@ -155,11 +155,11 @@ const model::BuildResult* ict_model(int train, int validation) {
     model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
     const auto mask =
         parts::read_mask(source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
-    model::BuildOptions opt;
+    build::BuildOptions opt;
     opt.quiet = true;
     opt.run_selection = false;  // every eigenvector: each part can respond to its measurements
     opt.landmarks = &lm;
-    slot = std::make_unique<model::BuildResult>(model::build_part_model(faces, data->F, mask, opt));
+    slot = std::make_unique<build::BuildResult>(build::build_part_model(faces, data->F, mask, opt));
   }
   return slot.get();
 }

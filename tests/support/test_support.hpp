@@ -8,8 +8,8 @@
 #include <random>
 #include <string>
 
+#include "partface/build/build.hpp"
 #include "partface/mesh/mesh.hpp"
-#include "partface/model/build.hpp"
 
 namespace partface::test {
 
@@ -71,6 +71,6 @@ const IctDataset* ict_dataset(int train, int validation, unsigned seed = 1);
 // A part model with anthropometry built from ict_dataset(train, validation) with the committed mask and
 // landmarks: every eigenvector (no eigenvector selection), measurements selected. Built once per process;
 // nullptr without the ICT data.
-const model::BuildResult* ict_model(int train, int validation);
+const build::BuildResult* ict_model(int train, int validation);
 
 }  // namespace partface::test

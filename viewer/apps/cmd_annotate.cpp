@@ -7,9 +7,9 @@
 #include "commands.hpp"
 #include "partface/annotate/grow_mask.hpp"
 #include "partface/annotate/ict_rules.hpp"
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/data/ict.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/parts/mask.hpp"
@@ -33,8 +33,8 @@ struct MeasureArgs {
 };
 
 int run_measure(const MeasureArgs& a) {
-  io::refuse_overwriting_inputs({{"mesh", a.mesh}, {"--landmarks", project_file(a.landmarks)}},
-                                {{"--out", a.out}});
+  partface::refuse_overwriting_inputs({{"mesh", a.mesh}, {"--landmarks", project_file(a.landmarks)}},
+                                      {{"--out", a.out}});
   const mesh::Mesh m = read_mesh_mm(a.mesh, a.unit);
   const measure::Landmarks lm = measure::read_landmarks(project_file(a.landmarks));
   if (lm.vertex_count != m.num_vertices()) {
@@ -77,7 +77,7 @@ int run_measure(const MeasureArgs& a) {
     }
   }
   if (!a.out.empty()) {
-    io::write_text_atomically(a.out, out.str());
+    partface::write_text_atomically(a.out, out.str());
   } else {
     std::cout << out.str();
   }

@@ -4,11 +4,11 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/data/screen.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/parts/mask.hpp"
@@ -91,7 +91,7 @@ int run_sample(const SampleArgs& a) {
   if (a.format != "obj" && a.format != "ply") throw Error("sample-ict: --format must be obj or ply");
   const fs::path dir = data::locate_ict(a.ict.empty() ? std::nullopt : std::optional<fs::path>(a.ict));
   const fs::path out(a.out);
-  io::ensure_writable_dir(out / "faces");
+  partface::ensure_writable_dir(out / "faces");
   const data::IctModel model = data::load_ict(dir, a.quiet);
   const int count = a.train + a.validation;
   const Eigen::MatrixXd W = data::sample_identity_weights(count, data::kIctIdentityModes, a.seed);
@@ -123,7 +123,7 @@ int run_sample(const SampleArgs& a) {
     }
     csv += "\n";
   }
-  io::write_text_atomically(out / "weights.csv", csv);
+  partface::write_text_atomically(out / "weights.csv", csv);
   io::write_manifest(out / "manifest.csv", manifest);
   std::printf("wrote %d faces (%d train, %d validation, seed %llu, mm) from %s (%s layout) to %s\n", count,
               a.train, a.validation, static_cast<unsigned long long>(a.seed), dir.string().c_str(),

@@ -5,18 +5,18 @@
 #include <sstream>
 
 #include "commands.hpp"
+#include "partface/build/build.hpp"
+#include "partface/build/model_file.hpp"
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/edit/face_editor.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/io/dataset.hpp"
-#include "partface/io/model_file.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
-#include "partface/model/build.hpp"
-#include "partface/pca/align.hpp"
 #include "partface/select/measurement_selection.hpp"
 
 namespace partface::app {
@@ -31,9 +31,9 @@ struct EditArgs {
 };
 
 int run_edit(const EditArgs& a) {
-  io::refuse_overwriting_inputs({{"model", a.model}, {"--face", a.face}},
-                                {{"--out", a.out}, {"--field", a.field}});
-  const io::PartModelFile f = io::load_part_model(a.model);
+  partface::refuse_overwriting_inputs({{"model", a.model}, {"--face", a.face}},
+                                      {{"--out", a.out}, {"--field", a.field}});
+  const build::BuiltModel f = build::load_part_model(a.model);
   const auto& m = f.model;
   const auto& anth = f.anthropometry;
   if (anth.empty())

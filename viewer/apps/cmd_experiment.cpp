@@ -5,9 +5,9 @@
 #include <sstream>
 
 #include "commands.hpp"
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/experiments/comparison.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/select/measurement_selection.hpp"
@@ -58,7 +58,7 @@ experiments::Methods build(const experiments::Context& ctx, const CommonArgs& a)
       const auto& h = methods.splocs.history[i];
       s << i + 1 << "," << h.data << "," << h.sparsity << "," << h.seconds << "\n";
     }
-    io::write_text_atomically(out / "splocs_energy.csv", s.str());
+    partface::write_text_atomically(out / "splocs_energy.csv", s.str());
   }
   if (!methods.cpca.regions.empty()) {
     const auto& cl = methods.cpca.clustering;
@@ -75,11 +75,11 @@ experiments::Methods build(const experiments::Context& ctx, const CommonArgs& a)
 // Fig. 6 (mean part D_GE from measurements, selected vs all) and Fig. 14 (measurement error in % of each
 // measurement's train range after reconstruction from the face's own measurements and blending).
 int run_measurements(const CommonArgs& a) {
-  io::ensure_writable_dir(a.out);
+  partface::ensure_writable_dir(a.out);
   const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
   const auto r = experiments::measurement_experiment(ctx);
-  io::write_text_atomically(fs::path(a.out) / "fig6_measurement_dge.csv", r.fig6_csv);
-  io::write_text_atomically(fs::path(a.out) / "fig14_measurement_error.csv", r.fig14_csv);
+  partface::write_text_atomically(fs::path(a.out) / "fig6_measurement_dge.csv", r.fig6_csv);
+  partface::write_text_atomically(fs::path(a.out) / "fig14_measurement_error.csv", r.fig14_csv);
   std::printf("%s%s", r.fig6_csv.c_str(), r.fig14_csv.c_str());
   return 0;
 }
@@ -95,7 +95,7 @@ int run_random_edits(const RandomArgs& a) {
   if (a.protocol != "open" && a.protocol != "closed" && a.protocol != "both")
     throw Error("random-edits: --protocol takes open, closed or both, not '" + a.protocol + "'");
   (void)mapping::coupling_from_name(a.coupling);
-  io::ensure_writable_dir(a.out);
+  partface::ensure_writable_dir(a.out);
   const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
   const auto methods = build(ctx, a);
   experiments::RandomEditOptions o;
@@ -107,7 +107,8 @@ int run_random_edits(const RandomArgs& a) {
   std::string summary;
   if (a.protocol == "open" || a.protocol == "both") {
     const auto r = experiments::random_edits(ctx, methods, o);
-    io::write_text_atomically(fs::path(a.out) / "fig15_random_edits.csv", experiments::random_edits_csv(r));
+    partface::write_text_atomically(fs::path(a.out) / "fig15_random_edits.csv",
+                                    experiments::random_edits_csv(r));
     summary = experiments::random_edits_summary_csv(r);
   }
   if (a.protocol == "closed" || a.protocol == "both") {
@@ -115,12 +116,12 @@ int run_random_edits(const RandomArgs& a) {
     for (const auto& m : methods.models)  // the paper's pipeline is open loop by definition
       if (m->name().rfind("ours-paper", 0) != 0) o.methods.push_back(m->name());
     const auto r = experiments::random_edits(ctx, methods, o);
-    io::write_text_atomically(fs::path(a.out) / "fig15_random_edits_closed.csv",
-                              experiments::random_edits_csv(r));
+    partface::write_text_atomically(fs::path(a.out) / "fig15_random_edits_closed.csv",
+                                    experiments::random_edits_csv(r));
     const std::string closed = experiments::random_edits_summary_csv(r);
     summary += summary.empty() ? closed : closed.substr(closed.find('\n') + 1);
   }
-  io::write_text_atomically(fs::path(a.out) / "fig15_random_edits_summary.csv", summary);
+  partface::write_text_atomically(fs::path(a.out) / "fig15_random_edits_summary.csv", summary);
   std::printf("%s", summary.c_str());
   return 0;
 }
@@ -142,7 +143,7 @@ int run_locality(const LocalityArgs& a) {
   for (const auto& e : a.edits) (void)mapping::parse_change(e);  // bad arguments fail before any work
   (void)experiments::parse_methods(a.methods);
   (void)mapping::coupling_from_name(a.coupling);
-  io::ensure_writable_dir(a.out);
+  partface::ensure_writable_dir(a.out);
   const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
   const auto methods = build(ctx, a);
   experiments::LocalityOptions o;
@@ -152,7 +153,7 @@ int run_locality(const LocalityArgs& a) {
   o.threads = a.threads;
   const auto r = experiments::locality(ctx, methods, a.edits, o);
   const fs::path dir = fs::path(a.out) / "locality";
-  io::ensure_writable_dir(dir.string());
+  partface::ensure_writable_dir(dir.string());
   const auto& m = ctx.file.model;
   for (std::size_t i = 0; i < r.rows.size(); ++i) {
     std::vector<int> zone(r.zone[i].begin(), r.zone[i].end());
@@ -161,7 +162,7 @@ int run_locality(const LocalityArgs& a) {
                   {{"part", m.mask.labels}, {"target_zone", zone}});
   }
   const std::string csv = experiments::locality_csv(r);
-  io::write_text_atomically(fs::path(a.out) / "locality.csv", csv);
+  partface::write_text_atomically(fs::path(a.out) / "locality.csv", csv);
   std::printf("validation face %d%s\n%s", r.face,
               ctx.validation_files.empty()
                   ? ""
@@ -175,14 +176,14 @@ struct NoseHeightArgs : CommonArgs {
 };
 
 int run_nose_height(const NoseHeightArgs& a) {
-  io::ensure_writable_dir(a.out);
+  partface::ensure_writable_dir(a.out);
   const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
   const auto r = experiments::nose_height(ctx, a.target);
   std::ostringstream s;
   s << "stage,nose_height_mm\nmean face," << r.mean_value << "\ntarget," << r.target << "\nsynthesized,"
     << r.synthesized << "\nblended," << r.blended << "\nsynthesized (calibrated)," << r.synthesized_calibrated
     << "\nblended (calibrated)," << r.blended_calibrated << "\nlocal edit (written mesh)," << r.local << "\n";
-  io::write_text_atomically(fs::path(a.out) / "fig16_nose_height.csv", s.str());
+  partface::write_text_atomically(fs::path(a.out) / "fig16_nose_height.csv", s.str());
   std::printf("%s", s.str().c_str());
   return 0;
 }

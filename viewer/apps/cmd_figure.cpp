@@ -4,9 +4,9 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/experiments/comparison.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/viewer/figure.hpp"
@@ -42,7 +42,7 @@ LocalityFigure write_locality_figure(const experiments::Context& ctx, const expe
   const fs::path png(o.out);
   const fs::path dir = png.parent_path().empty() ? fs::path(".") : png.parent_path();
   const std::string stem = png.stem().string();
-  io::ensure_writable_dir((dir / (stem + "_fields")).string());
+  partface::ensure_writable_dir((dir / (stem + "_fields")).string());
   const auto& m = ctx.file.model;
   viewer::FigureState s;
   s.title = o.edit + " on validation face " + std::to_string(r.face) + " (" +
@@ -117,7 +117,7 @@ int run_locality_figure(const LocalityFigureArgs& a) {
   if (!a.landmarks.empty()) o.landmarks = fs::absolute(project_file(a.landmarks)).string();
   const auto names = experiments::parse_methods(a.methods);
   const fs::path png(a.out);
-  io::ensure_writable_dir(png.parent_path().empty() ? "." : png.parent_path().string());
+  partface::ensure_writable_dir(png.parent_path().empty() ? "." : png.parent_path().string());
   const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
   experiments::MethodOptions mo;
   mo.quiet = a.quiet;

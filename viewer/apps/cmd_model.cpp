@@ -10,21 +10,22 @@
 #include <sstream>
 
 #include "commands.hpp"
+#include "partface/build/build.hpp"
+#include "partface/build/model_file.hpp"
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/core/random.hpp"
 #include "partface/data/screen.hpp"
 #include "partface/experiments/tables.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/io/dataset.hpp"
-#include "partface/io/model_file.hpp"
 #include "partface/io/staged_outputs.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
-#include "partface/model/build.hpp"
-#include "partface/pca/align.hpp"
+#include "partface/model/geometric_error.hpp"
 
 namespace fs = std::filesystem;
 
@@ -65,11 +66,11 @@ int run_build(const BuildArgs& a) {
   io::require_model_splits(manifest, 2);
   {
     // Nothing the build writes (each cohort's model and the tables beside it) may be one of its inputs.
-    io::NamedPaths inputs = {{"manifest", a.manifest}, {"--mask", project_file(a.mask)}};
+    partface::NamedPaths inputs = {{"manifest", a.manifest}, {"--mask", project_file(a.mask)}};
     if (!a.no_measurements) inputs.emplace_back("--landmarks", project_file(a.landmarks));
     for (const auto& e : manifest.entries)
       inputs.emplace_back("manifest line " + std::to_string(e.line), e.file);
-    io::NamedPaths outputs;
+    partface::NamedPaths outputs;
     const auto cohorts = manifest.cohorts();
     for (const auto& c : cohorts) {
       const fs::path out = cohort_path(a.out, c, cohorts.size() > 1);
@@ -78,7 +79,7 @@ int run_build(const BuildArgs& a) {
            {".table1.csv", ".selection.csv", ".table3.csv", ".table3.md", ".measurement_selection.csv"})
         outputs.emplace_back("table beside the model", sibling(out, t));
     }
-    io::refuse_overwriting_inputs(inputs, outputs);
+    partface::refuse_overwriting_inputs(inputs, outputs);
   }
   const mesh::Mesh reference = io::read_reference(manifest);
   const parts::PartMask mask = parts::read_mask(project_file(a.mask), reference);
@@ -91,8 +92,8 @@ int run_build(const BuildArgs& a) {
                                         std::to_string(reference.num_vertices()));
     }
   }
-  io::ensure_writable_dir(fs::path(a.out).parent_path().empty() ? fs::path(".")
-                                                                : fs::path(a.out).parent_path());
+  partface::ensure_writable_dir(fs::path(a.out).parent_path().empty() ? fs::path(".")
+                                                                      : fs::path(a.out).parent_path());
   const auto faces = io::load_faces(manifest, reference, a.quiet);
   for (const auto& o : data::screen_faces(manifest, faces)) {
     const std::string file = manifest.entries[o.index].file.string();
@@ -108,7 +109,7 @@ int run_build(const BuildArgs& a) {
   const auto cohorts = model::split_by_cohort(manifest, faces);
   std::string summary;  // printed once every output is in place
   for (const auto& c : cohorts) {
-    model::BuildOptions opt;
+    build::BuildOptions opt;
     opt.quiet = a.quiet;
     opt.run_selection = !a.all;
     opt.selection.threshold_mm = a.threshold;
@@ -117,9 +118,9 @@ int run_build(const BuildArgs& a) {
     opt.selection.threads = a.threads;
     opt.landmarks = landmarks ? &*landmarks : nullptr;
     opt.select_measurements = !a.all_measurements;
-    const model::BuildResult r = model::build_part_model(c, reference.F, mask, opt);
+    const build::BuildResult r = build::build_part_model(c, reference.F, mask, opt);
     const fs::path out = cohort_path(a.out, c.cohort, cohorts.size() > 1);
-    io::write_part_model(outputs.stage(out), r.file);
+    build::write_part_model(outputs.stage(out), r.file);
     const auto& sel = r.file.selection;
     const auto table = [&](const char* suffix, bool written, const std::function<std::string()>& text) {
       if (written)
@@ -172,26 +173,26 @@ struct ReconstructArgs {
 };
 
 int run_reconstruct(const ReconstructArgs& a) {
-  io::refuse_overwriting_inputs({{"model", a.model}, {"--face", a.face}},
-                                {{"--out", a.out}, {"--field", a.field}});
-  const io::PartModelFile f = io::load_part_model(a.model);
+  partface::refuse_overwriting_inputs({{"model", a.model}, {"--face", a.face}},
+                                      {{"--out", a.out}, {"--field", a.field}});
+  const build::BuiltModel f = build::load_part_model(a.model);
   const auto& m = f.model;
   const mesh::Mesh face = read_mesh_mm(a.face, a.unit);
   if (auto diff = mesh::topology_difference(m.reference, face))
     throw file_error(a.face, *diff + " (model topology)");
   // Align the face to the model frame, reconstruct there, and move the result back onto the face.
-  const pca::Rigid to_model = pca::kabsch(face.V, m.reference.V);
-  const mesh::Vertices aligned = pca::apply(to_model, face.V);
+  const mesh::Rigid to_model = mesh::kabsch(face.V, m.reference.V);
+  const mesh::Vertices aligned = mesh::apply(to_model, face.V);
   std::array<int, parts::kNumParts> counts = m.selected;
   if (a.all)
     for (int d = 0; d < parts::kNumParts; ++d) counts[d] = m.parts[d].num_components();
   const auto b = model::truncate(model::project_face(m, aligned), counts);
   const blend::Blender blender(m.reference, m.mask);
   const blend::BlendResult r = blender.blend(model::part_positions(m, b), f.blend);
-  pca::Rigid back;
+  mesh::Rigid back;
   back.R = to_model.R.transpose();
   back.t = -(to_model.R.transpose() * to_model.t);
-  const mesh::Mesh result{pca::apply(back, r.V), m.reference.F};
+  const mesh::Mesh result{mesh::apply(back, r.V), m.reference.F};
   const Eigen::VectorXd err = (r.V - aligned).rowwise().norm();
   const auto ge = model::geometric_error(r.V, aligned, m.mask);
   if (!a.out.empty()) mesh::write_mesh(a.out, result);
@@ -215,8 +216,9 @@ struct ConvergenceArgs {
 };
 
 int run_convergence(const ConvergenceArgs& a) {
-  const io::PartModelFile f = io::load_part_model(a.model);
-  io::write_text_atomically(a.out, experiments::blend_convergence_csv(f, a.meshes, a.iterations, a.seed));
+  const build::BuiltModel f = build::load_part_model(a.model);
+  partface::write_text_atomically(a.out,
+                                  experiments::blend_convergence_csv(f, a.meshes, a.iterations, a.seed));
   std::printf("wrote %s (%d meshes x %d iterations)\n", a.out.c_str(), a.meshes, a.iterations);
   return 0;
 }
@@ -229,7 +231,7 @@ struct ModesArgs {
 };
 
 int run_export_modes(const ModesArgs& a) {
-  const io::PartModelFile f = io::load_part_model(a.model);
+  const build::BuiltModel f = build::load_part_model(a.model);
   const auto& m = f.model;
   const int d = static_cast<int>(parts::part_from_name(a.part));
   const auto& P = m.parts[d];
@@ -242,7 +244,7 @@ int run_export_modes(const ModesArgs& a) {
       throw Error("export-modes: part " + a.part + " has eigenvectors 0-" +
                   std::to_string(P.num_components() - 1) + ", asked for " + std::to_string(j));
     }
-  io::ensure_writable_dir(a.out);
+  partface::ensure_writable_dir(a.out);
   const blend::Blender blender(m.reference, m.mask);
   Progress progress("export modes", modes.size() * static_cast<std::size_t>(a.steps));
   for (int j : modes) {
@@ -264,7 +266,7 @@ int run_export_modes(const ModesArgs& a) {
   for (int j = 0; j < P.num_components(); ++j)
     ev << j << "," << fmt("%.9g", P.variance(j)) << "," << fmt("%.9g", std::sqrt(P.variance(j))) << ","
        << (j < m.selected[d] ? 1 : 0) << "\n";
-  io::write_text_atomically(fs::path(a.out) / (a.part + "_eigenvalues.csv"), ev.str());
+  partface::write_text_atomically(fs::path(a.out) / (a.part + "_eigenvalues.csv"), ev.str());
   if (m.scores[d].size() > 0) {
     std::ostringstream w;
     w << "train_face";
@@ -275,7 +277,7 @@ int run_export_modes(const ModesArgs& a) {
       for (Eigen::Index j = 0; j < m.scores[d].rows(); ++j) w << "," << fmt("%.9g", m.scores[d](j, i));
       w << "\n";
     }
-    io::write_text_atomically(fs::path(a.out) / (a.part + "_weights.csv"), w.str());
+    partface::write_text_atomically(fs::path(a.out) / (a.part + "_weights.csv"), w.str());
   }
   std::printf("wrote %zu x %d meshes of part %s to %s\n", modes.size(), a.steps, a.part.c_str(),
               a.out.c_str());

@@ -12,10 +12,10 @@
 #include <sstream>
 
 #include "commands.hpp"
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/tables.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/io/manifest.hpp"
 #include "partface/io/staged_outputs.hpp"
 #include "partface/io/vtp.hpp"
@@ -227,7 +227,7 @@ int run_report(const ReportArgs& a) {
                      "a whole, so choose a new or empty folder");
   io::StagedFolder staged(final_out);
   const fs::path out = staged.path();
-  for (const char* sub : {"tables", "charts", "figures"}) io::ensure_writable_dir((out / sub).string());
+  for (const char* sub : {"tables", "charts", "figures"}) partface::ensure_writable_dir((out / sub).string());
   if (!a.model.empty()) carry_input_model(a.model, final_out, out);
   constexpr int kStages = 9;
   int stage = 0;
@@ -268,8 +268,8 @@ int run_report(const ReportArgs& a) {
 
   // 2. Tables 1 and 3, the selection curve.
   begin("tables 1 and 3, selection curve");
-  io::write_text_atomically(out / "tables/table1.csv", experiments::table1_csv(sel.counts));
-  io::write_text_atomically(out / "tables/table3.csv", experiments::table3_csv(file.anthropometry));
+  partface::write_text_atomically(out / "tables/table1.csv", experiments::table1_csv(sel.counts));
+  partface::write_text_atomically(out / "tables/table3.csv", experiments::table3_csv(file.anthropometry));
   page.heading("Table 1: eigenvectors per part");
   std::vector<std::vector<std::string>> t1;
   for (int d = 0; d < parts::kNumParts; ++d)
@@ -277,7 +277,7 @@ int run_report(const ReportArgs& a) {
   page.table({"part", "ours", "paper (F / M)"}, t1);
   page.links({"tables/table1.csv"});
   if (sel.steps.size() > 1) {
-    io::write_text_atomically(out / "tables/selection.csv", experiments::selection_csv(sel));
+    partface::write_text_atomically(out / "tables/selection.csv", experiments::selection_csv(sel));
     viewer::Series err{"global error (mm)", {}, {}}, tr{"train median (mm)", {}, {}},
         va{"validation median (mm)", {}, {}};
     for (const auto& st : sel.steps) {
@@ -318,7 +318,7 @@ int run_report(const ReportArgs& a) {
   // 3. Blend convergence (Fig. 3, Fig. 5).
   begin("blend convergence (Fig. 3, Fig. 5)");
   const std::string conv = experiments::blend_convergence_csv(file, 4, 8, a.seed);
-  io::write_text_atomically(out / "tables/blend_convergence.csv", conv);
+  partface::write_text_atomically(out / "tables/blend_convergence.csv", conv);
   {
     const auto c = parse_csv(conv);
     std::vector<viewer::Series> rot, dge;
@@ -355,8 +355,8 @@ int run_report(const ReportArgs& a) {
   // 4. Fig. 6, Fig. 14.
   begin("measurements (Fig. 6, Fig. 14)");
   const auto me = experiments::measurement_experiment(ctx);
-  io::write_text_atomically(out / "tables/fig6_measurement_dge.csv", me.fig6_csv);
-  io::write_text_atomically(out / "tables/fig14_measurement_error.csv", me.fig14_csv);
+  partface::write_text_atomically(out / "tables/fig6_measurement_dge.csv", me.fig6_csv);
+  partface::write_text_atomically(out / "tables/fig14_measurement_error.csv", me.fig14_csv);
   {
     const auto c6 = parse_csv(me.fig6_csv);
     std::vector<std::string> cats;
@@ -413,7 +413,7 @@ int run_report(const ReportArgs& a) {
       const auto& h = methods.splocs.history[i];
       s << i + 1 << "," << h.data << "," << h.sparsity << "," << h.seconds << "\n";
     }
-    io::write_text_atomically(out / "tables/splocs_energy.csv", s.str());
+    partface::write_text_atomically(out / "tables/splocs_energy.csv", s.str());
     io::write_vtp(out / "figures/cpca_clusters.vtp", m.reference, {},
                   {{"cluster", methods.cpca.clustering.labels}});
     render_clusters_png(m.reference, methods.cpca.clustering.labels, methods.cpca.clustering.clusters,
@@ -444,16 +444,17 @@ int run_report(const ReportArgs& a) {
   ro.threads = a.threads;
   ro.quiet = a.quiet;
   const auto re = experiments::random_edits(ctx, methods, ro);
-  io::write_text_atomically(out / "tables/fig15_random_edits.csv", experiments::random_edits_csv(re));
+  partface::write_text_atomically(out / "tables/fig15_random_edits.csv", experiments::random_edits_csv(re));
   experiments::RandomEditOptions rc = ro;
   rc.protocol = baselines::Protocol::closed_loop;
   for (const auto& mm : methods.models)  // the paper's pipeline is open loop by definition
     if (mm->name().rfind("ours-paper", 0) != 0) rc.methods.push_back(mm->name());
   const auto rec = experiments::random_edits(ctx, methods, rc);
-  io::write_text_atomically(out / "tables/fig15_random_edits_closed.csv", experiments::random_edits_csv(rec));
+  partface::write_text_atomically(out / "tables/fig15_random_edits_closed.csv",
+                                  experiments::random_edits_csv(rec));
   {
     const std::string closed = experiments::random_edits_summary_csv(rec);
-    io::write_text_atomically(
+    partface::write_text_atomically(
         out / "tables/fig15_random_edits_summary.csv",
         experiments::random_edits_summary_csv(re) + closed.substr(closed.find('\n') + 1));
   }
@@ -583,7 +584,7 @@ int run_report(const ReportArgs& a) {
     for (const auto& [method, score] : loc.mean_locality) rows.push_back({method, num(100 * score, 1) + "%"});
     page.text("Locality averaged over every selected measurement (each edited by +1 standard deviation):");
     page.table({"method", "mean locality score"}, rows);
-    io::write_text_atomically(out / "tables/locality_mean.csv", experiments::locality_csv(loc));
+    partface::write_text_atomically(out / "tables/locality_mean.csv", experiments::locality_csv(loc));
     page.links({"tables/locality_mean.csv"});
   }
   end("locality");
@@ -621,8 +622,8 @@ int run_report(const ReportArgs& a) {
        num(std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count(), 1) + " s"});
   page.heading("Run time");
   page.table({"stage", "wall time"}, tt);
-  io::write_text_atomically(out / "index.md", page.markdown());
-  io::write_text_atomically(out / "index.html", page.html("PartFace report"));
+  partface::write_text_atomically(out / "index.md", page.markdown());
+  partface::write_text_atomically(out / "index.html", page.html("PartFace report"));
   staged.commit();
   std::printf("wrote %s (and index.md)\n", (final_out / "index.html").string().c_str());
   return 0;

@@ -6,14 +6,14 @@
 #include <filesystem>
 
 #include "commands.hpp"
+#include "partface/build/model_file.hpp"
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/experiments/context.hpp"
-#include "partface/io/atomic_file.hpp"
-#include "partface/io/model_file.hpp"
 #include "partface/mapping/anthropometry.hpp"
+#include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
-#include "partface/pca/align.hpp"
 #include "partface/viewer/view_app.hpp"
 
 int main(int argc, char** argv) {
@@ -50,10 +50,10 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   try {
-    io::refuse_overwriting_inputs(
+    partface::refuse_overwriting_inputs(
         {{"model", model}, {"--face", face}, {"--manifest", manifest}, {"--preset", preset}},
         {{"--save-mesh", save_mesh}, {"--screenshot", screenshot}});
-    const io::PartModelFile file = io::load_part_model(model);
+    const build::BuiltModel file = build::load_part_model(model);
     mesh::Vertices V;
     if (!face.empty()) {
       const mesh::Mesh m = app::read_mesh_mm(face, unit);
@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
     o.output_dir = out_dir;
     o.preset = preset;
     o.timings = timings;
-    io::ensure_writable_dir(out_dir);
+    partface::ensure_writable_dir(out_dir);
     viewer::EditSession session(file, V);
     std::optional<experiments::Context> ctx;
     std::optional<experiments::Methods> built;

@@ -3,21 +3,21 @@
 #include <algorithm>
 #include <chrono>
 
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/measure/measurements.hpp"
 
 namespace partface::viewer {
 
-EditSession::EditSession(const io::PartModelFile& file, const mesh::Vertices& face)
+EditSession::EditSession(const build::BuiltModel& file, const mesh::Vertices& face)
     : file_(file), face_input_(face.rows() ? face : file.model.reference.V) {
   if (file.anthropometry.empty())
     throw Error("the model has no anthropometric mapping (build it with measurements)");
   if (face_input_.rows() != file.model.reference.V.rows())
     throw Error("the face has another vertex count than the model");
   editor_ = std::make_unique<edit::FaceEditor>(file.model, file.anthropometry, file.blend);
-  to_model_ = pca::kabsch(face_input_, file.model.reference.V);
-  face_ = pca::apply(to_model_, face_input_);
+  to_model_ = mesh::kabsch(face_input_, file.model.reference.V);
+  face_ = mesh::apply(to_model_, face_input_);
   measured_ = measure::measure_all(face_, file.anthropometry.landmarks);
   b_ = model::truncate(model::project_face(file.model, face_), file.model.selected);
   recompute();
@@ -181,10 +181,10 @@ void EditSession::recompute() {
 mesh::Vertices EditSession::written() const {
   if (settings_.method == "ours" && !settings_.deltas.empty() && !last_.edited.empty()) return last_.written;
   if (settings_.method == "ours" && settings_.mode == edit::Mode::local) return face_input_;
-  pca::Rigid back;
+  mesh::Rigid back;
   back.R = to_model_.R.transpose();
   back.t = -(to_model_.R.transpose() * to_model_.t);
-  return pca::apply(back, edited_);
+  return mesh::apply(back, edited_);
 }
 
 nlohmann::json EditSession::model_identity() const {
@@ -235,12 +235,12 @@ void EditSession::load_preset(const nlohmann::json& j) {
 }
 
 void EditSession::save_preset(const std::filesystem::path& file) const {
-  io::write_text_atomically(file, preset().dump(2) + "\n");
+  partface::write_text_atomically(file, preset().dump(2) + "\n");
 }
 
 void EditSession::load_preset(const std::filesystem::path& file) {
   try {
-    load_preset(nlohmann::json::parse(io::read_text(file)));
+    load_preset(nlohmann::json::parse(partface::read_text(file)));
   } catch (const nlohmann::json::parse_error& e) {
     throw file_error(file.string(), std::string("not JSON (") + e.what() + ")");
   } catch (const Error& e) {

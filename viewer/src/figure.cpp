@@ -10,8 +10,8 @@
 #include <cmath>
 #include <fstream>
 
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/io/json_read.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/mesh/io.hpp"
@@ -84,7 +84,7 @@ FigureState figure_from_json(const nlohmann::json& j) {
 }
 
 FigureState read_figure_state(const fs::path& file) {
-  const std::string text = io::read_text(file);
+  const std::string text = partface::read_text(file);
   try {
     return figure_from_json(nlohmann::json::parse(text));
   } catch (const nlohmann::json::parse_error& e) {
@@ -95,7 +95,7 @@ FigureState read_figure_state(const fs::path& file) {
 }
 
 void write_figure_state(const fs::path& file, const FigureState& s) {
-  io::write_text_atomically(file, figure_to_json(s).dump(2) + "\n");
+  partface::write_text_atomically(file, figure_to_json(s).dump(2) + "\n");
 }
 
 LoadedMesh load_mesh_with_fields(const fs::path& file) {

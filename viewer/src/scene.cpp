@@ -19,8 +19,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
 
 namespace partface::viewer {
 
@@ -150,7 +150,7 @@ void write_window_png(vtkRenderWindow* window, const std::filesystem::path& png,
   if (rgba) grab->SetInputBufferTypeToRGBA();
   grab->ReadFrontBufferOff();
   grab->Update();
-  io::write_atomically(png, [&](const std::filesystem::path& tmp) {
+  partface::write_atomically(png, [&](const std::filesystem::path& tmp) {
     auto writer = vtkSmartPointer<vtkPNGWriter>::New();
     writer->SetFileName(tmp.c_str());
     writer->SetInputConnection(grab->GetOutputPort());

@@ -18,8 +18,8 @@
 #include <cstdio>
 #include <iostream>
 
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/io.hpp"

@@ -17,7 +17,7 @@ mapping::EditRequest request_for(const std::vector<int>& edited) {
 
 class OursFaceModel final : public FaceModel {
  public:
-  OursFaceModel(const io::PartModelFile& file, bool global, edit::Mode mode)
+  OursFaceModel(const build::BuiltModel& file, bool global, edit::Mode mode)
       : file_(file),
         global_(global),
         mode_(mode),
@@ -61,7 +61,7 @@ class OursFaceModel final : public FaceModel {
     for (int d = 0; d < parts::kNumParts; ++d) b[d] = c[static_cast<std::size_t>(d)];
     return b;
   }
-  const io::PartModelFile& file_;
+  const build::BuiltModel& file_;
   bool global_;
   edit::Mode mode_;
   std::string name_;
@@ -105,7 +105,7 @@ void check(const TrainingSet& t) {
 
 }  // namespace
 
-std::unique_ptr<FaceModel> make_ours(const io::PartModelFile& file, bool global, edit::Mode mode) {
+std::unique_ptr<FaceModel> make_ours(const build::BuiltModel& file, bool global, edit::Mode mode) {
   return std::make_unique<OursFaceModel>(file, global, mode);
 }
 
@@ -305,7 +305,7 @@ double locality_score(const Eigen::VectorXd& displacement, const std::vector<cha
   return edit::locality_of(displacement, zone).share_outside;
 }
 
-std::vector<char> target_zone(const io::PartModelFile& file, const std::vector<int>& edited) {
+std::vector<char> target_zone(const build::BuiltModel& file, const std::vector<int>& edited) {
   const auto& m = file.model;
   return edit::part_zone(m.mask, edit::owner_parts(m.mask, file.anthropometry.landmarks, edited));
 }

@@ -3,8 +3,8 @@
 #include <Eigen/SparseCholesky>
 
 #include "partface/core/error.hpp"
+#include "partface/mesh/align.hpp"
 #include "partface/mesh/topology.hpp"
-#include "partface/pca/align.hpp"
 
 namespace partface::blend {
 
@@ -17,7 +17,7 @@ Blender::Blender(const mesh::Mesh& reference, const parts::PartMask& mask)
   if (reference.num_vertices() != mask.vertex_count)
     throw Error("blender: mask and reference mesh differ in size");
   const mesh::Triangles T = mesh::triangulate(reference.F, reference.V);
-  laplacian_ = cotangent_laplacian(reference.V, T);
+  laplacian_ = mesh::cotangent_laplacian(reference.V, T);
   const auto& L = laplacian_.L;
   inner_ = mask.zones.blend_region;
   boundary_ = mask.zones.fixed_zone;
@@ -75,7 +75,8 @@ Eigen::MatrixXd Blender::solve_inner(const Eigen::MatrixXd& rhs) const {
   return y;
 }
 
-BlendResult Blender::blend(const PartPositions& X, const BlendOptions& opt, const mesh::Vertices* gt) const {
+BlendResult Blender::blend(const PartPositions& X, const BlendOptions& opt,
+                           const OnIteration& on_iteration) const {
   const int mask_id = static_cast<int>(parts::Part::mask);
   const Eigen::Index n = X[mask_id].rows();
   for (const auto& x : X)
@@ -99,13 +100,13 @@ BlendResult Blender::blend(const PartPositions& X, const BlendOptions& opt, cons
       double change = 0;
       for (int d = 0; d < parts::kNumBlendParts; ++d) {
         const auto& core = mask_.zones.members[d];
-        const Eigen::Matrix3d R = pca::kabsch_rotation(mesh::gather(X[d], core), mesh::gather(r.V, core));
+        const Eigen::Matrix3d R = mesh::kabsch_rotation(mesh::gather(X[d], core), mesh::gather(r.V, core));
         change += (R - r.R[d]).norm() / parts::kNumBlendParts;
         r.R[d] = R;
       }
       info.rotation_change = change;
     }
-    if (gt) info.dge = model::geometric_error(r.V, *gt, mask_).dge;
+    if (on_iteration) on_iteration(it, r.V);
     r.iterations.push_back(info);
     if (!opt.rotations || info.rotation_change < opt.tolerance) {
       r.converged = true;

@@ -6,7 +6,7 @@
 #include <map>
 
 #include "partface/core/error.hpp"
-#include "partface/pca/align.hpp"
+#include "partface/mesh/align.hpp"
 
 namespace partface::data {
 namespace {
@@ -77,7 +77,7 @@ std::vector<Outlier> screen_faces(const io::Manifest& manifest, const std::vecto
     int good = 0;
     for (std::size_t k = 0; k < members.size(); ++k) {
       if (bad[k]) continue;
-      aligned[k] = pca::apply(pca::kabsch(faces[members[k]], faces[ref]), faces[members[k]]);
+      aligned[k] = mesh::apply(mesh::kabsch(faces[members[k]], faces[ref]), faces[members[k]]);
       mean += aligned[k];
       ++good;
     }
@@ -86,7 +86,7 @@ std::vector<Outlier> screen_faces(const io::Manifest& manifest, const std::vecto
     std::vector<double> dist(members.size(), 0.0), finite;
     for (std::size_t k = 0; k < members.size(); ++k) {
       if (bad[k]) continue;
-      aligned[k] = pca::apply(pca::kabsch(aligned[k], mean), aligned[k]);
+      aligned[k] = mesh::apply(mesh::kabsch(aligned[k], mean), aligned[k]);
       dist[k] = rms(aligned[k] - mean);
       if (std::isfinite(dist[k])) finite.push_back(dist[k]);
     }

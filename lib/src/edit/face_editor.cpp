@@ -262,8 +262,8 @@ EditResult FaceEditor::edit(const mesh::Vertices& face, const mapping::EditReque
   EditResult r;
   r.mode = options.mode;
   for (const auto& c : req.changes) r.edited.push_back(c.measurement);
-  const pca::Rigid to_model = pca::kabsch(face, model_.reference.V);
-  const mesh::Vertices aligned = pca::apply(to_model, face);
+  const mesh::Rigid to_model = mesh::kabsch(face, model_.reference.V);
+  const mesh::Vertices aligned = mesh::apply(to_model, face);
   r.measured = measure::measure_all(aligned, anth_.landmarks);
   r.owners = owner_parts(model_.mask, anth_.landmarks, r.edited);
   r.zone = part_zone(model_.mask, r.owners);
@@ -276,10 +276,10 @@ EditResult FaceEditor::edit(const mesh::Vertices& face, const mapping::EditReque
       if (D.row(v).squaredNorm() > 0) r.written.row(v) += D.row(v) * to_model.R;
   } else {
     edit_paper(aligned, req, options.calibration, r);
-    pca::Rigid back;
+    mesh::Rigid back;
     back.R = to_model.R.transpose();
     back.t = -(to_model.R.transpose() * to_model.t);
-    r.written = pca::apply(back, r.after);
+    r.written = mesh::apply(back, r.after);
   }
   r.shown_before = measure::measure_all(r.before, anth_.landmarks);
   r.shown_after = measure::measure_all(r.after, anth_.landmarks);

@@ -6,11 +6,11 @@
 
 #include "partface/core/error.hpp"
 #include "partface/io/dataset.hpp"
-#include "partface/pca/align.hpp"
+#include "partface/mesh/align.hpp"
 
 namespace partface::experiments {
 
-Context make_context(io::PartModelFile file, model::AlignedCohort data) {
+Context make_context(build::BuiltModel file, model::AlignedCohort data) {
   Context c;
   c.file = std::move(file);
   c.data = std::move(data);
@@ -29,7 +29,7 @@ Context make_context(io::PartModelFile file, model::AlignedCohort data) {
 
 Context load_context(const std::filesystem::path& model_path, const std::filesystem::path& manifest_path,
                      bool quiet) {
-  io::PartModelFile file = io::load_part_model(model_path);
+  build::BuiltModel file = build::load_part_model(model_path);
   if (file.anthropometry.empty())
     throw file_error(model_path.string(),
                      "has no anthropometric mapping (build it without --no-measurements)");
@@ -41,7 +41,7 @@ Context load_context(const std::filesystem::path& model_path, const std::filesys
   for (std::size_t i = 0; i < faces.size(); ++i) {
     const auto& e = manifest.entries[i];
     if (e.cohort != file.model.cohort) continue;
-    const auto aligned = pca::apply(pca::kabsch(faces[i], file.model.reference.V), faces[i]);
+    const auto aligned = mesh::apply(mesh::kabsch(faces[i], file.model.reference.V), faces[i]);
     if (e.split == io::Split::train) {
       data.train.push_back(aligned);
     } else {

@@ -7,6 +7,7 @@
 
 #include "partface/core/random.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/model/geometric_error.hpp"
 
 namespace partface::experiments {
 namespace {
@@ -87,7 +88,7 @@ std::string table1_csv(const std::array<int, parts::kNumParts>& counts) {
   return table.str();
 }
 
-std::string blend_convergence_csv(const io::PartModelFile& f, int meshes, int iterations,
+std::string blend_convergence_csv(const build::BuiltModel& f, int meshes, int iterations,
                                   std::uint64_t seed) {
   const auto& m = f.model;
   const blend::Blender blender(m.reference, m.mask);
@@ -111,13 +112,16 @@ std::string blend_convergence_csv(const io::PartModelFile& f, int meshes, int it
     blend::BlendOptions opt;
     opt.max_iterations = iterations;
     opt.tolerance = -1.0;  // run every iteration to draw the curve; the stop rule is marked
-    const auto r = blender.blend(X, opt, &truth);
+    std::vector<double> dge;
+    const auto r = blender.blend(X, opt, [&](int, const mesh::Vertices& V) {
+      dge.push_back(model::geometric_error(V, truth, m.mask).dge);
+    });
     bool fired = false;
     for (std::size_t it = 0; it < r.iterations.size(); ++it) {
       const bool now = !fired && r.iterations[it].rotation_change < f.blend.tolerance;
       fired |= now;
       o << k + 1 << "," << it + 1 << "," << fmt("%.6g", r.iterations[it].rotation_change) << ","
-        << fmt("%.6f", r.iterations[it].dge) << "," << (now ? 1 : 0) << "\n";
+        << fmt("%.6f", dge[it]) << "," << (now ? 1 : 0) << "\n";
     }
   }
   return o.str();

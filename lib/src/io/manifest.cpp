@@ -5,8 +5,8 @@
 #include <set>
 #include <sstream>
 
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
 
 namespace fs = std::filesystem;
 

@@ -13,8 +13,8 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
 
 namespace fs = std::filesystem;
 
@@ -28,48 +28,9 @@ fs::path folder_of(const fs::path& p) {
   return p.parent_path().empty() ? fs::path(".") : p.parent_path();
 }
 
-// A killed process whose parent has not reaped it yet (a zombie: `timeout -s KILL` kills itself too, and the
-// orphan waits for init) writes nothing more: it counts as gone.
-bool process_alive(long pid) {
-  if (pid <= 0) return false;
-  if (pid == static_cast<long>(::getpid())) return true;
-  if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno != EPERM) return false;
-  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
-  std::string line;
-  if (!std::getline(stat, line)) return true;
-  const std::size_t close = line.rfind(')');  // "PID (COMM) STATE ...", COMM may hold spaces
-  return close == std::string::npos || close + 2 >= line.size() ||
-         (line[close + 2] != 'Z' && line[close + 2] != 'X');
-}
-
-// "123" or "123_4" -> 123; anything else -> nullopt.
-std::optional<long> pid_of(const std::string& s) {
-  const std::size_t us = s.find('_');
-  const std::string a = s.substr(0, us), b = us == std::string::npos ? "1" : s.substr(us + 1);
-  const auto digits = [](const std::string& t) {
-    return !t.empty() && t.size() < 12 && t.find_first_not_of("0123456789") == std::string::npos;
-  };
-  if (!digits(a) || !digits(b)) return std::nullopt;
-  return std::stol(a);
-}
-
-bool starts_with(const std::string& s, const std::string& p) {
-  return s.rfind(p, 0) == 0;
-}
-bool ends_with(const std::string& s, const std::string& e) {
-  return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
-}
-
 // A bare file name (no folder part), as journals must hold.
 bool plain_name(const std::string& n) {
   return !n.empty() && n != "." && n != ".." && n.find('/') == std::string::npos;
-}
-
-// The PID in name = prefix + PID(_N) + suffix, if it has that form.
-std::optional<long> pid_in(const std::string& name, const std::string& prefix, const std::string& suffix) {
-  if (name.size() <= prefix.size() + suffix.size() || !starts_with(name, prefix) || !ends_with(name, suffix))
-    return std::nullopt;
-  return pid_of(name.substr(prefix.size(), name.size() - prefix.size() - suffix.size()));
 }
 
 void complete_journal(const fs::path& folder, const fs::path& journal) {
@@ -124,28 +85,14 @@ void kill_point(int renames_done) {
   if (v && *v && std::atoi(v) == renames_done) ::kill(::getpid(), SIGKILL);
 }
 
-void remove_stale_temporaries(const fs::path& target) {
-  const fs::path dir = folder_of(target);
-  const std::string prefix = "." + target.stem().string() + ".tmp", ext = target.extension().string();
-  std::error_code ec;
-  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
-    const std::string name = it->path().filename().string();
-    const auto pid = pid_in(name, prefix, ext);
-    if (pid && !process_alive(*pid) && it->is_regular_file()) {
-      std::error_code rm;
-      fs::remove(it->path(), rm);
-    }
-  }
-}
-
 void complete_interrupted_commits(const fs::path& folder) {
   std::error_code ec;
   std::vector<fs::path> journals, stale;
   for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
     const std::string name = it->path().filename().string();
-    if (const auto pid = pid_in(name, kJournalPrefix, ".json"); pid && !process_alive(*pid))
+    if (const auto pid = temporary_owner(name, kJournalPrefix, ".json"); pid && !process_running(*pid))
       journals.push_back(it->path());
-    else if (const auto p = pid_in(name, kJournalPrefix, ".tmp"); p && !process_alive(*p))
+    else if (const auto p = temporary_owner(name, kJournalPrefix, ".tmp"); p && !process_running(*p))
       stale.push_back(it->path());  // a journal never committed: the old outputs stand
   }
   for (const auto& s : stale) fs::remove(s, ec);
@@ -251,9 +198,9 @@ void clean_staging(const fs::path& target) {
   for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
     const std::string name = it->path().filename().string();
     if (!it->is_directory()) continue;
-    if (const auto pid = pid_in(name, base + ".staging", ""); pid && !process_alive(*pid))
+    if (const auto pid = temporary_owner(name, base + ".staging", ""); pid && !process_running(*pid))
       stale.push_back(it->path());
-    else if (const auto p = pid_in(name, base + ".old", ""); p && !process_alive(*p))
+    else if (const auto p = temporary_owner(name, base + ".old", ""); p && !process_running(*p))
       old.push_back(it->path());
   }
   for (const auto& o : old) {

@@ -3,8 +3,8 @@
 #include <cstdio>
 #include <sstream>
 
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
 
 namespace partface::io {
 

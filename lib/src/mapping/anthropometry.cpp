@@ -8,7 +8,7 @@
 
 #include "partface/core/error.hpp"
 #include "partface/measure/measurements.hpp"
-#include "partface/model/build.hpp"
+#include "partface/model/cohort.hpp"
 
 namespace partface::mapping {
 namespace {

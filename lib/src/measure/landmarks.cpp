@@ -6,8 +6,8 @@
 #include <map>
 #include <set>
 
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/io/json_read.hpp"
 
 namespace partface::measure {
@@ -145,11 +145,11 @@ Landmarks parse_landmarks(const std::string& text, const std::string& src) {
 }
 
 Landmarks read_landmarks(const std::filesystem::path& file) {
-  return parse_landmarks(io::read_text(file), file.string());
+  return parse_landmarks(partface::read_text(file), file.string());
 }
 
 void write_landmarks(const std::filesystem::path& file, const Landmarks& lm) {
-  io::write_text_atomically(file, landmarks_to_json(lm));
+  partface::write_text_atomically(file, landmarks_to_json(lm));
 }
 
 std::string landmarks_to_json(const Landmarks& lm) {

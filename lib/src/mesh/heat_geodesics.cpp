@@ -3,8 +3,8 @@
 #include <Eigen/Geometry>
 #include <limits>
 
-#include "partface/blend/laplacian.hpp"
 #include "partface/core/error.hpp"
+#include "partface/mesh/laplacian.hpp"
 
 namespace partface::mesh {
 
@@ -49,7 +49,7 @@ HeatGeodesics::HeatGeodesics(const Vertices& V, const Triangles& T, double time_
   h_ = edge_sum / static_cast<double>(3 * T.rows());
   const double t = time_factor * h_ * h_;
   // The unclamped cotangent Laplacian: negative semidefinite whatever the angles.
-  const auto L = blend::cotangent_laplacian(V, T, -std::numeric_limits<double>::infinity()).L;
+  const auto L = mesh::cotangent_laplacian(V, T, -std::numeric_limits<double>::infinity()).L;
   Eigen::SparseMatrix<double> M(n, n);
   std::vector<Eigen::Triplet<double>> diag;
   for (Eigen::Index i = 0; i < n; ++i) diag.emplace_back(i, i, mass(i) > 0 ? mass(i) : 1e-12);

@@ -13,8 +13,8 @@
 #include <mutex>
 #include <sstream>
 
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
 
 namespace fs = std::filesystem;
 
@@ -258,7 +258,7 @@ void write_mesh(const fs::path& file, const Mesh& mesh) {
     ok = OpenMesh::IO::write_mesh(om, bytes, ext.substr(1), opt, 10);
   }
   if (!ok || !bytes) throw file_error(file.string(), "cannot write mesh");
-  io::write_text_atomically(file, bytes.str());
+  partface::write_text_atomically(file, bytes.str());
 }
 
 }  // namespace partface::mesh

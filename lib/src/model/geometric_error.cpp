@@ -1,6 +1,6 @@
 #include "partface/model/geometric_error.hpp"
 
-#include "partface/pca/align.hpp"
+#include "partface/mesh/align.hpp"
 
 namespace partface::model {
 namespace {
@@ -9,8 +9,8 @@ namespace {
 double aligned_distance_sum(const mesh::Vertices& prediction, const mesh::Vertices& truth,
                             const std::vector<int>& vs) {
   const mesh::Vertices P = mesh::gather(prediction, vs), Q = mesh::gather(truth, vs);
-  const pca::Rigid T = pca::kabsch(P, Q);
-  return (pca::apply(T, P) - Q).rowwise().norm().sum();
+  const mesh::Rigid T = mesh::kabsch(P, Q);
+  return (mesh::apply(T, P) - Q).rowwise().norm().sum();
 }
 
 }  // namespace

@@ -3,8 +3,8 @@
 #include <algorithm>
 
 #include "partface/core/error.hpp"
+#include "partface/mesh/align.hpp"
 #include "partface/mesh/topology.hpp"
-#include "partface/pca/align.hpp"
 
 namespace partface::model {
 
@@ -140,14 +140,14 @@ void FastBlender::add_component(int d, int j, double w, Eigen::MatrixXd& H) cons
 }
 
 blend::BlendResult FastBlender::blend(const PartWeights& b, const blend::BlendOptions& options,
-                                      const mesh::Vertices* gt) const {
+                                      const blend::OnIteration& on_iteration) const {
   std::array<Eigen::MatrixXd, parts::kNumParts> H;
   std::array<const Eigen::MatrixXd*, parts::kNumParts> ptr;
   for (int d = 0; d < parts::kNumParts; ++d) {
     H[d] = response(d, b[d]);
     ptr[d] = &H[d];
   }
-  return blend_responses(ptr, b, options, gt);
+  return blend_responses(ptr, b, options, on_iteration);
 }
 
 mesh::Vertices FastBlender::assemble(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
@@ -172,7 +172,7 @@ mesh::Vertices FastBlender::assemble(const std::array<const Eigen::MatrixXd*, pa
 
 blend::BlendResult FastBlender::blend_responses(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
                                                 const PartWeights& b, const blend::BlendOptions& opt,
-                                                const mesh::Vertices* gt) const {
+                                                const blend::OnIteration& on_iteration) const {
   // C[d][e] = sum over part d's core of (x_i - x̄)(h_e,i - h̄_e)^T: then the cross-covariance of X_d's core
   // with V' for rotations R is sum_e C[d][e] R_e^T, with no V' assembled.
   std::array<std::array<Eigen::Matrix3d, parts::kNumParts>, parts::kNumBlendParts> C;
@@ -205,13 +205,13 @@ blend::BlendResult FastBlender::blend_responses(const std::array<const Eigen::Ma
       for (int d = 0; d < parts::kNumBlendParts; ++d) {
         Eigen::Matrix3d cov = C[d][static_cast<int>(parts::Part::mask)];
         for (int e = 0; e < parts::kNumBlendParts; ++e) cov += C[d][e] * used[e].transpose();
-        next[d] = pca::rotation_from_covariance(cov);
+        next[d] = mesh::rotation_from_covariance(cov);
         change += (next[d] - used[d]).norm() / parts::kNumBlendParts;
       }
       r.R = next;
       info.rotation_change = change;
     }
-    if (gt) info.dge = geometric_error(assemble(H, used, b), *gt, model_.mask).dge;
+    if (on_iteration) on_iteration(it, assemble(H, used, b));
     r.iterations.push_back(info);
     if (!opt.rotations || info.rotation_change < opt.tolerance) {
       r.converged = true;

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/io/json_read.hpp"
 #include "partface/mesh/topology.hpp"
 
@@ -178,7 +178,7 @@ PartMask parse_mask(const std::string& text, const std::string& src, const mesh:
 }
 
 PartMask read_mask(const std::filesystem::path& file, const mesh::Mesh& reference) {
-  return parse_mask(io::read_text(file), file.string(), reference);
+  return parse_mask(partface::read_text(file), file.string(), reference);
 }
 
 void write_mask(const std::filesystem::path& file, const PartMask& m) {
@@ -197,7 +197,7 @@ void write_mask(const std::filesystem::path& file, const PartMask& m) {
   z["fixed_zone"] = m.zones.fixed_zone;
   j["zones"] = z;
   // Short arrays on one line each keep the file diff-friendly.
-  io::write_text_atomically(file, j.dump() + "\n");
+  partface::write_text_atomically(file, j.dump() + "\n");
 }
 
 std::vector<std::vector<int>> part_components(const PartMask& mask, const mesh::Mesh& reference, Part d) {

@@ -6,6 +6,7 @@
 #include "partface/core/error.hpp"
 #include "partface/core/parallel.hpp"
 #include "partface/core/random.hpp"
+#include "partface/model/geometric_error.hpp"
 
 namespace partface::select {
 namespace {

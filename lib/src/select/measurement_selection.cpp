@@ -5,7 +5,7 @@
 
 #include "partface/core/error.hpp"
 #include "partface/core/parallel.hpp"
-#include "partface/pca/align.hpp"
+#include "partface/mesh/align.hpp"
 
 namespace partface::select {
 
@@ -34,7 +34,7 @@ std::vector<double> prediction_errors(const PartPredictionData& d, const std::ve
     const auto& Q = d.truth_centred[static_cast<std::size_t>(i)];
     Eigen::Matrix3Xd P = Eigen::Map<const Eigen::Matrix3Xd>(X.col(i).data(), 3, Q.cols());
     P.colwise() -= P.rowwise().mean();
-    const Eigen::Matrix3d R = pca::rotation_from_covariance(P * Q.transpose());
+    const Eigen::Matrix3d R = mesh::rotation_from_covariance(P * Q.transpose());
     err[static_cast<std::size_t>(i)] = (R * P - Q).colwise().norm().mean();
   }
   return err;

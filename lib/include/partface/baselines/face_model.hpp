@@ -13,8 +13,8 @@
 
 #include "partface/baselines/clustered_pca.hpp"
 #include "partface/baselines/splocs.hpp"
+#include "partface/build/model_file.hpp"
 #include "partface/edit/face_editor.hpp"
-#include "partface/io/model_file.hpp"
 #include "partface/mapping/mapping.hpp"
 
 namespace partface::baselines {
@@ -65,7 +65,7 @@ class FaceModel {
 // whatever the protocol; mode paper (ours-paper-local, ours-paper-global): Eq. 9/11 and the full blend,
 // open loop only. local moves the owner parts (paper: the measurement's own part); global adds every part
 // whose selected set holds it. `file` must outlive the model.
-std::unique_ptr<FaceModel> make_ours(const io::PartModelFile& file, bool global,
+std::unique_ptr<FaceModel> make_ours(const build::BuiltModel& file, bool global,
                                      edit::Mode mode = edit::Mode::local);
 
 // A linear model made of groups (vertex domains with a mean and a basis); shared vertices are averaged.
@@ -128,6 +128,6 @@ double locality_score(const Eigen::VectorXd& displacement, const std::vector<cha
 
 // The zone locality is measured against, whatever the method and mode: the owner parts of the edited
 // measurements (the parts holding their landmarks) and their transition rings.
-std::vector<char> target_zone(const io::PartModelFile& file, const std::vector<int>& edited);
+std::vector<char> target_zone(const build::BuiltModel& file, const std::vector<int>& edited);
 
 }  // namespace partface::baselines

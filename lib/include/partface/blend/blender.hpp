@@ -9,12 +9,12 @@
 // ||R_d(k) - R_d(k-1)||_F < tolerance, or after max_iterations solves; V' of the last solve is returned.
 #include <Eigen/Sparse>
 #include <array>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <vector>
 
-#include "partface/blend/laplacian.hpp"
-#include "partface/model/geometric_error.hpp"
+#include "partface/mesh/laplacian.hpp"
 #include "partface/parts/mask.hpp"
 
 namespace partface::blend {
@@ -27,8 +27,11 @@ struct BlendOptions {
 
 struct BlendIteration {
   double rotation_change = 0;  // mean over the four parts of ||R_d(k) - R_d(k-1)||_F
-  double dge = std::numeric_limits<double>::quiet_NaN();  // D_GE to the ground truth, when given
 };
+
+// Called after each iteration's solve with the iteration index (0-based) and the blended face (#V by 3) of
+// that iteration, for example to follow D_GE to a ground truth (Fig. 5).
+using OnIteration = std::function<void(int iteration, const mesh::Vertices& V)>;
 
 struct BlendResult {
   mesh::Vertices V;  // #V by 3
@@ -50,7 +53,7 @@ class Blender {
   Blender& operator=(Blender&&) noexcept;
 
   BlendResult blend(const PartPositions& X, const BlendOptions& options = {},
-                    const mesh::Vertices* ground_truth = nullptr) const;
+                    const OnIteration& on_iteration = {}) const;
 
   // Solves L_II Y = rhs for #inner by c right-hand sides (throws if the solve fails).
   Eigen::MatrixXd solve_inner(const Eigen::MatrixXd& rhs) const;
@@ -68,7 +71,7 @@ class Blender {
 
  private:
   parts::PartMask mask_;
-  Laplacian laplacian_;
+  mesh::Laplacian laplacian_;
   std::vector<int> inner_, boundary_;
   Eigen::SparseMatrix<double> L_IB_;
   std::array<Eigen::SparseMatrix<double>, parts::kNumParts> WL_;

@@ -23,9 +23,9 @@
 
 #include "partface/edit/closed_loop.hpp"
 #include "partface/mapping/anthropometry.hpp"
+#include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/model/part_model.hpp"
-#include "partface/pca/align.hpp"
 
 namespace partface::edit {
 

@@ -8,13 +8,13 @@
 #include <vector>
 
 #include "partface/baselines/face_model.hpp"
-#include "partface/io/model_file.hpp"
-#include "partface/model/build.hpp"
+#include "partface/build/build.hpp"
+#include "partface/build/model_file.hpp"
 
 namespace partface::experiments {
 
 struct Context {
-  io::PartModelFile file;
+  build::BuiltModel file;
   model::AlignedCohort data;              // the model's cohort, rigidly aligned to its reference
   Eigen::MatrixXd F_train, F_validation;  // #measurements by #faces
   std::vector<std::string> validation_files;
@@ -26,7 +26,7 @@ Context load_context(const std::filesystem::path& model, const std::filesystem::
                      bool quiet = false);
 
 // The same from data already in memory (tests).
-Context make_context(io::PartModelFile file, model::AlignedCohort data);
+Context make_context(build::BuiltModel file, model::AlignedCohort data);
 
 // Method names: ours-local, ours-global (the local edit), ours-paper-local, ours-paper-global (the paper's
 // pipeline), global, splocs-local, splocs-global, cpca.

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <string>
 
-#include "partface/io/model_file.hpp"
+#include "partface/build/model_file.hpp"
 
 namespace partface::experiments {
 
@@ -18,7 +18,7 @@ std::string measurement_trajectory_csv(const mapping::AnthropometricModel& a);
 // From the mean parts, one random eigenvector per part (among the first 10) set to a random value in
 // [-2, 2] standard deviations (METHOD §10); every iteration is run and the one where the stop rule fires is
 // marked. Columns: mesh, iteration, rotation_change, dge_mm, stop_rule.
-std::string blend_convergence_csv(const io::PartModelFile& file, int meshes, int iterations,
+std::string blend_convergence_csv(const build::BuiltModel& file, int meshes, int iterations,
                                   std::uint64_t seed);
 
 }  // namespace partface::experiments

@@ -11,9 +11,6 @@
 
 namespace partface::io {
 
-// Removes the temporaries of `target` (".STEM.tmpPID_N.EXT" beside it) left by processes that no longer run.
-void remove_stale_temporaries(const std::filesystem::path& target);
-
 // Finishes the commits in `folder` that a killed process had started (see OutputSet), then removes stale
 // temporaries of the files they name. Throws partface::Error naming a journal it cannot read or complete.
 void complete_interrupted_commits(const std::filesystem::path& folder);

@@ -52,12 +52,13 @@ class FastBlender {
   void add_component(int d, int j, double weight, Eigen::MatrixXd& H) const;  // H += weight * G_dj
   const std::vector<int>& response_rows(int d) const { return rows_[d]; }     // indices into inner()
 
+  // on_iteration gets each iteration's face (assembled only when it is given).
   blend::BlendResult blend(const PartWeights& b, const blend::BlendOptions& options = {},
-                           const mesh::Vertices* ground_truth = nullptr) const;
+                           const blend::OnIteration& on_iteration = {}) const;
   // The same from responses already computed (the selection reuses the parts that did not change).
   blend::BlendResult blend_responses(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
                                      const PartWeights& b, const blend::BlendOptions& options = {},
-                                     const mesh::Vertices* ground_truth = nullptr) const;
+                                     const blend::OnIteration& on_iteration = {}) const;
 
   const std::array<int, parts::kNumParts>& max_components() const { return max_; }
   const PartModel& model() const { return model_; }

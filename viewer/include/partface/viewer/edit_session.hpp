@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "partface/baselines/face_model.hpp"
-#include "partface/io/model_file.hpp"
+#include "partface/build/model_file.hpp"
 
 namespace partface::viewer {
 
@@ -43,7 +43,7 @@ class EditSession {
  public:
   // `file` must outlive the session. face: #V by 3 in its own frame (aligned to the model here; the mean
   // when empty).
-  EditSession(const io::PartModelFile& file, const mesh::Vertices& face);
+  EditSession(const build::BuiltModel& file, const mesh::Vertices& face);
   ~EditSession();
 
   // Baselines the method switch can choose (built by the caller, e.g. experiments::build_methods).
@@ -74,7 +74,7 @@ class EditSession {
   double last_seconds() const { return last_seconds_; }  // time of the last recompute (plan + blend)
   const std::vector<std::string>& warnings() const { return warnings_; }
   const Eigen::VectorXd& measured() const { return measured_; }  // the face's measurements
-  const io::PartModelFile& file() const { return file_; }
+  const build::BuiltModel& file() const { return file_; }
 
   // Presets: {"format": "partface-preset", "version": 1, "model": {...identity...}, "deltas": {"NB": 3},
   //           "part": "nose", "global": false, "coupling": "dependent", "mode": "local", "calibrate": false,
@@ -94,10 +94,10 @@ class EditSession {
  private:
   void recompute();
   nlohmann::json model_identity() const;
-  const io::PartModelFile& file_;
+  const build::BuiltModel& file_;
   std::unique_ptr<edit::FaceEditor> editor_;
   mesh::Vertices face_input_;  // as given
-  pca::Rigid to_model_;        // input frame -> model frame
+  mesh::Rigid to_model_;       // input frame -> model frame
   mesh::Vertices face_;        // aligned to the model
   Eigen::VectorXd measured_;
   model::PartWeights b_;

@@ -6,7 +6,7 @@
 
 #include "partface/mesh/mesh.hpp"
 
-namespace partface::blend {
+namespace partface::mesh {
 
 struct Laplacian {
   Eigen::SparseMatrix<double> L;  // #V by #V, symmetric, rows sum to 0
@@ -15,7 +15,6 @@ struct Laplacian {
 
 inline constexpr double kMinCotWeight = 1e-4;
 
-Laplacian cotangent_laplacian(const mesh::Vertices& V, const mesh::Triangles& T,
-                              double min_weight = kMinCotWeight);
+Laplacian cotangent_laplacian(const Vertices& V, const Triangles& T, double min_weight = kMinCotWeight);
 
-}  // namespace partface::blend
+}  // namespace partface::mesh

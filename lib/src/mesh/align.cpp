@@ -1,11 +1,11 @@
-#include "partface/pca/align.hpp"
+#include "partface/mesh/align.hpp"
 
 #include <Eigen/Dense>
 #include <cassert>
 
 #include "partface/core/error.hpp"
 
-namespace partface::pca {
+namespace partface::mesh {
 
 Eigen::Matrix3d rotation_from_covariance(const Eigen::Matrix3d& H) {
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
@@ -15,7 +15,7 @@ Eigen::Matrix3d rotation_from_covariance(const Eigen::Matrix3d& H) {
   return V * D * U.transpose();
 }
 
-Rigid kabsch(const mesh::Vertices& P, const mesh::Vertices& Q) {
+Rigid kabsch(const Vertices& P, const Vertices& Q) {
   if (P.rows() != Q.rows() || P.rows() < 3) throw Error("kabsch needs two point sets of equal size >= 3");
   const Eigen::RowVector3d pc = P.colwise().mean(), qc = Q.colwise().mean();
   const Eigen::Matrix3d H = (P.rowwise() - pc).transpose() * (Q.rowwise() - qc);
@@ -25,15 +25,15 @@ Rigid kabsch(const mesh::Vertices& P, const mesh::Vertices& Q) {
   return T;
 }
 
-Eigen::Matrix3d kabsch_rotation(const mesh::Vertices& P, const mesh::Vertices& Q) {
+Eigen::Matrix3d kabsch_rotation(const Vertices& P, const Vertices& Q) {
   return kabsch(P, Q).R;
 }
 
-mesh::Vertices apply(const Rigid& T, const mesh::Vertices& V) {
+Vertices apply(const Rigid& T, const Vertices& V) {
   return (V * T.R.transpose()).rowwise() + T.t.transpose();
 }
 
-ProcrustesResult generalized_procrustes(const std::vector<mesh::Vertices>& faces, double tolerance,
+ProcrustesResult generalized_procrustes(const std::vector<Vertices>& faces, double tolerance,
                                         int max_iterations) {
   if (faces.empty()) throw Error("Procrustes needs at least one face");
   ProcrustesResult r;
@@ -41,12 +41,12 @@ ProcrustesResult generalized_procrustes(const std::vector<mesh::Vertices>& faces
   r.mean = faces[0].rowwise() - faces[0].colwise().mean();
   r.aligned.resize(faces.size());
   for (r.iterations = 1; r.iterations <= max_iterations; ++r.iterations) {
-    mesh::Vertices sum = mesh::Vertices::Zero(r.mean.rows(), 3);
+    Vertices sum = Vertices::Zero(r.mean.rows(), 3);
     for (std::size_t i = 0; i < faces.size(); ++i) {
       r.aligned[i] = apply(kabsch(faces[i], r.mean), faces[i]);
       sum += r.aligned[i];
     }
-    mesh::Vertices next = sum / static_cast<double>(faces.size());
+    Vertices next = sum / static_cast<double>(faces.size());
     // Keep the mean's pose fixed (no drift): align the new mean onto the old one.
     next = apply(kabsch(next, r.mean), next);
     const double change = (next - r.mean).rowwise().norm().maxCoeff();
@@ -57,4 +57,4 @@ ProcrustesResult generalized_procrustes(const std::vector<mesh::Vertices>& faces
   return r;
 }
 
-}  // namespace partface::pca
+}  // namespace partface::mesh

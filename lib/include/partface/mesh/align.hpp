@@ -5,7 +5,7 @@
 
 #include "partface/mesh/mesh.hpp"
 
-namespace partface::pca {
+namespace partface::mesh {
 
 struct Rigid {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
@@ -13,25 +13,25 @@ struct Rigid {
 };
 
 // The proper rotation and translation minimising sum |R p_i + t - q_i|^2 (P, Q: #n by 3, n >= 3).
-Rigid kabsch(const mesh::Vertices& P, const mesh::Vertices& Q);
+Rigid kabsch(const Vertices& P, const Vertices& Q);
 
 // Rotation only, about the centroids: the R of kabsch(P, Q).
-Eigen::Matrix3d kabsch_rotation(const mesh::Vertices& P, const mesh::Vertices& Q);
+Eigen::Matrix3d kabsch_rotation(const Vertices& P, const Vertices& Q);
 
 // Rotation from a 3x3 cross-covariance H = sum (p_i - p̄)(q_i - q̄)^T.
 Eigen::Matrix3d rotation_from_covariance(const Eigen::Matrix3d& H);
 
-mesh::Vertices apply(const Rigid& T, const mesh::Vertices& V);
+Vertices apply(const Rigid& T, const Vertices& V);
 
 struct ProcrustesResult {
-  std::vector<mesh::Vertices> aligned;  // each face moved onto the mean
-  mesh::Vertices mean;                  // #V by 3, in the frame of the first face's centroid-free pose
+  std::vector<Vertices> aligned;  // each face moved onto the mean
+  Vertices mean;                  // #V by 3, in the frame of the first face's centroid-free pose
   int iterations = 0;
 };
 
 // Rigid generalised Procrustes of all faces to their mean, iterated until the mean moves less than
 // `tolerance` (mm, max vertex displacement) or `max_iterations`.
-ProcrustesResult generalized_procrustes(const std::vector<mesh::Vertices>& faces, double tolerance = 1e-6,
+ProcrustesResult generalized_procrustes(const std::vector<Vertices>& faces, double tolerance = 1e-6,
                                         int max_iterations = 100);
 
-}  // namespace partface::pca
+}  // namespace partface::mesh

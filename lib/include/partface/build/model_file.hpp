@@ -7,28 +7,18 @@
 // so a save-load round trip reproduces every array exactly.
 #include <filesystem>
 
-#include "partface/blend/blender.hpp"
-#include "partface/mapping/anthropometry.hpp"
-#include "partface/model/part_model.hpp"
-#include "partface/select/eigen_selection.hpp"
+#include "partface/build/built_model.hpp"
 
-namespace partface::io {
+namespace partface::build {
 
 inline constexpr int kModelFormatVersion = 1;
 
-struct PartModelFile {
-  model::PartModel model;
-  select::SelectionResult selection;  // empty steps when the model was saved without one
-  blend::BlendOptions blend;
-  mapping::AnthropometricModel anthropometry;  // empty when not built
-};
-
 // Atomic: the file appears complete or not at all.
-void save_part_model(const std::filesystem::path& file, const PartModelFile& contents);
+void save_part_model(const std::filesystem::path& file, const BuiltModel& contents);
 // Writes the file at `path` directly, no rename: for a path staged by io::OutputSet.
-void write_part_model(const std::filesystem::path& path, const PartModelFile& contents);
+void write_part_model(const std::filesystem::path& path, const BuiltModel& contents);
 
 // Throws "FILE: problem" for a missing, truncated or corrupt file, another format, or another version.
-PartModelFile load_part_model(const std::filesystem::path& file);
+BuiltModel load_part_model(const std::filesystem::path& file);
 
-}  // namespace partface::io
+}  // namespace partface::build

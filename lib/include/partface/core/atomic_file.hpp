@@ -2,11 +2,12 @@
 // Write-then-rename, so that a failed command never leaves a half-written output behind.
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
-namespace partface::io {
+namespace partface {
 
 // A temporary path beside `target` that keeps its extension (writers pick the format by it).
 std::filesystem::path temporary_sibling(const std::filesystem::path& target);
@@ -16,6 +17,17 @@ std::filesystem::path temporary_sibling(const std::filesystem::path& target);
 // cannot be created or written. Stale temporaries of target from killed runs are removed first.
 void write_atomically(const std::filesystem::path& target,
                       const std::function<void(const std::filesystem::path& tmp)>& write);
+
+// Temporaries are named ".STEM.tmpPID_N.EXT" after the process that writes them. Removes those of `target`
+// left by processes that no longer run (a killed run of the same output).
+void remove_stale_temporaries(const std::filesystem::path& target);
+
+// Whether process `pid` runs (a zombie, killed but not yet reaped, does not).
+bool process_running(long pid);
+
+// The PID in name = prefix + PID + suffix or prefix + PID_N + suffix, if the name has that form.
+std::optional<long> temporary_owner(const std::string& name, const std::string& prefix,
+                                    const std::string& suffix);
 
 // Writes text to target atomically.
 void write_text_atomically(const std::filesystem::path& target, const std::string& text);
@@ -32,4 +44,4 @@ void refuse_overwriting_inputs(const NamedPaths& inputs, const NamedPaths& outpu
 // Checks that `dir` exists or can be created and is writable; throws otherwise.
 void ensure_writable_dir(const std::filesystem::path& dir);
 
-}  // namespace partface::io
+}  // namespace partface

@@ -1,17 +1,80 @@
-#include "partface/io/atomic_file.hpp"
+#include "partface/core/atomic_file.hpp"
 
 #include <unistd.h>
 
+#include <signal.h>
+
 #include <atomic>
+#include <cerrno>
 #include <fstream>
 #include <sstream>
 
 #include "partface/core/error.hpp"
-#include "partface/io/staged_outputs.hpp"
 
 namespace fs = std::filesystem;
 
-namespace partface::io {
+namespace partface {
+
+namespace {
+
+// A killed process whose parent has not reaped it yet (a zombie: `timeout -s KILL` kills itself too, and the
+// orphan waits for init) writes nothing more: it counts as gone.
+bool process_alive_impl(long pid) {
+  if (pid <= 0) return false;
+  if (pid == static_cast<long>(::getpid())) return true;
+  if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno != EPERM) return false;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  if (!std::getline(stat, line)) return true;
+  const std::size_t close = line.rfind(')');  // "PID (COMM) STATE ...", COMM may hold spaces
+  return close == std::string::npos || close + 2 >= line.size() ||
+         (line[close + 2] != 'Z' && line[close + 2] != 'X');
+}
+
+// "123" or "123_4" -> 123; anything else -> nullopt.
+std::optional<long> pid_of(const std::string& s) {
+  const std::size_t us = s.find('_');
+  const std::string a = s.substr(0, us), b = us == std::string::npos ? "1" : s.substr(us + 1);
+  const auto digits = [](const std::string& t) {
+    return !t.empty() && t.size() < 12 && t.find_first_not_of("0123456789") == std::string::npos;
+  };
+  if (!digits(a) || !digits(b)) return std::nullopt;
+  return std::stol(a);
+}
+
+bool starts_with(const std::string& s, const std::string& p) {
+  return s.rfind(p, 0) == 0;
+}
+bool ends_with(const std::string& s, const std::string& e) {
+  return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
+}
+
+}  // namespace
+
+bool process_running(long pid) {
+  return process_alive_impl(pid);
+}
+
+std::optional<long> temporary_owner(const std::string& name, const std::string& prefix,
+                                    const std::string& suffix) {
+  if (name.size() <= prefix.size() + suffix.size() || !starts_with(name, prefix) || !ends_with(name, suffix))
+    return std::nullopt;
+  return pid_of(name.substr(prefix.size(), name.size() - prefix.size() - suffix.size()));
+}
+
+void remove_stale_temporaries(const fs::path& target) {
+  const fs::path dir = target.parent_path().empty() ? fs::path(".") : target.parent_path();
+  const std::string prefix = "." + target.stem().string() + ".tmp", ext = target.extension().string();
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    const auto pid = temporary_owner(name, prefix, ext);
+    if (pid && !process_running(*pid) && it->is_regular_file()) {
+      std::error_code rm;
+      fs::remove(it->path(), rm);
+    }
+  }
+}
 
 fs::path temporary_sibling(const fs::path& target) {
   static std::atomic<unsigned> counter{0};
@@ -107,4 +170,4 @@ void ensure_writable_dir(const fs::path& dir) {
   if (::access(dir.c_str(), W_OK) != 0) throw file_error(dir.string(), "output folder is not writable");
 }
 
-}  // namespace partface::io
+}  // namespace partface

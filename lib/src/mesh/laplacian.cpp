@@ -1,13 +1,13 @@
-#include "partface/blend/laplacian.hpp"
+#include "partface/mesh/laplacian.hpp"
 
 #include <Eigen/Geometry>
 #include <map>
 
 #include "partface/core/error.hpp"
 
-namespace partface::blend {
+namespace partface::mesh {
 
-Laplacian cotangent_laplacian(const mesh::Vertices& V, const mesh::Triangles& T, double min_weight) {
+Laplacian cotangent_laplacian(const Vertices& V, const Triangles& T, double min_weight) {
   std::map<std::pair<int, int>, double> w;
   for (Eigen::Index t = 0; t < T.rows(); ++t) {
     for (int k = 0; k < 3; ++k) {
@@ -39,4 +39,4 @@ Laplacian cotangent_laplacian(const mesh::Vertices& V, const mesh::Triangles& T,
   return out;
 }
 
-}  // namespace partface::blend
+}  // namespace partface::mesh

@@ -1,17 +1,20 @@
-#include "partface/io/model_file.hpp"
+#include "partface/build/model_file.hpp"
 
 #include <algorithm>
 #include <ctime>
 
+#include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
-#include "partface/io/atomic_file.hpp"
 #include "partface/io/hdf5.hpp"
 #include "partface/io/staged_outputs.hpp"
 #include "partface/mesh/topology.hpp"
 
 namespace fs = std::filesystem;
 
-namespace partface::io {
+namespace partface::build {
+
+namespace h5 = io::h5;
+using io::complete_interrupted_commits;
 namespace {
 
 using IntMatrix = Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic>;
@@ -39,7 +42,7 @@ IntMatrix domain_cells(const mesh::Triangles& tris, const std::vector<int>& doma
 
 }  // namespace
 
-void write_part_model(const fs::path& path, const PartModelFile& c) {
+void write_part_model(const fs::path& path, const BuiltModel& c) {
   const auto& m = c.model;
   {
     h5::File f = h5::File::create(path.string());
@@ -145,11 +148,11 @@ void write_part_model(const fs::path& path, const PartModelFile& c) {
   }
 }
 
-void save_part_model(const fs::path& file, const PartModelFile& c) {
+void save_part_model(const fs::path& file, const BuiltModel& c) {
   write_atomically(file, [&](const fs::path& tmp) { write_part_model(tmp, c); });
 }
 
-PartModelFile load_part_model(const fs::path& file) {
+BuiltModel load_part_model(const fs::path& file) {
   const std::string src = file.string();
   // A build killed in the middle of committing its outputs is finished first, so no reader sees a new model
   // beside old tables (see io::OutputSet).
@@ -165,7 +168,7 @@ PartModelFile load_part_model(const fs::path& file) {
     throw file_error(src, "unsupported model file version " + std::to_string(version) +
                               " (this build reads " + std::to_string(kModelFormatVersion) + ")");
   }
-  PartModelFile c;
+  BuiltModel c;
   auto& m = c.model;
   m.cohort = f.read_string_attr("/partface", "cohort");
   m.train_count = f.read_int("/partface/trainCount");
@@ -279,4 +282,4 @@ PartModelFile load_part_model(const fs::path& file) {
   return c;
 }
 
-}  // namespace partface::io
+}  // namespace partface::build

@@ -4,30 +4,15 @@
 #include <string>
 #include <vector>
 
-#include "partface/io/manifest.hpp"
-#include "partface/io/model_file.hpp"
+#include "partface/build/built_model.hpp"
 #include "partface/measure/landmarks.hpp"
+#include "partface/model/cohort.hpp"
 #include "partface/select/eigen_selection.hpp"
 
-namespace partface::model {
+namespace partface::build {
 
-struct CohortFaces {
-  std::string cohort;
-  std::vector<mesh::Vertices> train, validation;  // mm, as read
-  std::vector<std::string> train_files, validation_files;
-};
-
-// Groups loaded faces (manifest order) by cohort, in first-seen order.
-std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest,
-                                         const std::vector<mesh::Vertices>& faces);
-
-struct AlignedCohort {
-  mesh::Mesh reference;  // aligned train mean + polygons
-  std::vector<mesh::Vertices> train, validation;
-  int procrustes_iterations = 0;
-};
-
-AlignedCohort align_cohort(const CohortFaces& faces, const mesh::Polygons& F);
+using model::AlignedCohort;
+using model::CohortFaces;
 
 struct BuildOptions {
   select::SelectionOptions selection;
@@ -38,7 +23,7 @@ struct BuildOptions {
 };
 
 struct BuildResult {
-  io::PartModelFile file;
+  BuiltModel file;
   AlignedCohort data;
   std::vector<std::pair<std::string, double>> stage_seconds;  // wall time per stage
 };
@@ -48,6 +33,6 @@ BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, 
                              const BuildOptions& options);
 
 // The evaluation set for selection and reports: every aligned face with its full projection.
-select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort& data);
+select::EvaluationSet evaluation_set(const model::PartModel& model, const AlignedCohort& data);
 
-}  // namespace partface::model
+}  // namespace partface::build
