@@ -67,3 +67,11 @@ add_test(NAME Layering.APlantedUpwardIncludeIsRefused
 set_tests_properties(Layering.APlantedUpwardIncludeIsRefused PROPERTIES WILL_FAIL TRUE)
 set_tests_properties(Layering.NoFileIncludesALayerAbove Layering.APlantedUpwardIncludeIsRefused
                      PROPERTIES LABELS unit TIMEOUT 60)
+add_test(NAME Layering.TheLibraryPrintsNothing
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_silent_core.cmake)
+add_test(NAME Layering.APlantedPrintIsRefused
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/violating
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_silent_core.cmake)
+set_tests_properties(Layering.APlantedPrintIsRefused PROPERTIES WILL_FAIL TRUE)
+set_tests_properties(Layering.TheLibraryPrintsNothing Layering.APlantedPrintIsRefused
+                     PROPERTIES LABELS unit TIMEOUT 60)

@@ -75,7 +75,6 @@ TEST(Splocs, RecoversComponentsOnTheBumpsAndTheEnergyDoesNotRise) {
   const auto d = bump_sequence(40, false, 7);
   baselines::SplocsOptions o;
   o.components = 6;
-  o.quiet = true;
   const auto m = baselines::fit_splocs(d.faces, d.grid.F, o);
   ASSERT_EQ(m.num_components(), 6);
   std::vector<int> covered(3, 0);
@@ -102,7 +101,6 @@ TEST(Splocs, SignedVariantKeepsMaxAbsWeightOne) {
   baselines::SplocsOptions o;
   o.components = 3;
   o.signed_weights = true;
-  o.quiet = true;
   const auto m = baselines::fit_splocs(d.faces, d.grid.F, o);
   EXPECT_LT(m.weights.minCoeff(), 0.0);
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(m.weights.col(k).cwiseAbs().maxCoeff(), 1.0, 1e-12);

@@ -763,8 +763,13 @@ TEST(Cli, AKilledBuildLeavesTheOldOutputsOrTheNewOnes) {
   ASSERT_EQ(new_outputs.size(), 3u);
   ASSERT_NE(old_outputs.at("model.table1.csv"), new_outputs.at("model.table1.csv"));
   int old_seen = 0, new_seen = 0;
-  // Kills at 5%, 10%, ... 120% of the build's own time (the last ones let it finish).
-  for (int percent = 5; percent <= 120; percent += 5) {
+  // Kills at 5%, 10%, ... 100% of the build's own time, then later ones until a run finishes (a loaded
+  // machine runs slower than the timed run).
+  std::vector<int> moments;
+  for (int percent = 5; percent <= 100; percent += 5) moments.push_back(percent);
+  for (int percent : {150, 200, 300, 500, 1000}) moments.push_back(percent);
+  for (int percent : moments) {
+    if (percent > 100 && new_seen > 0) break;
     SCOPED_TRACE(percent);
     const CmdResult k = run_shell("timeout -s KILL " + std::to_string(seconds * percent / 100.0) + " " +
                                   std::string(PARTFACE_CLI) + " " + new_build);

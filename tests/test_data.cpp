@@ -86,7 +86,7 @@ TEST(IctLayouts, FaceXModelMeshesAreCutToTheSkin) {
 
 TEST(IctModel, LoadsNeutralAndHundredIdentitiesInMillimetres) {
   PARTFACE_REQUIRE_ICT(dir);
-  const data::IctModel model = data::load_ict(dir, true);
+  const data::IctModel model = data::load_ict(dir);
   EXPECT_EQ(model.layout, "light");
   ASSERT_EQ(model.identity_deltas.size(), 100u);
   const double height = model.neutral.V.col(1).maxCoeff() - model.neutral.V.col(1).minCoeff();

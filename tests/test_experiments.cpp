@@ -18,7 +18,6 @@ class IctExperiments : public ::testing::Test {
     if (!built) return;
     ctx_ = new experiments::Context(experiments::make_context(built->file, built->data));
     experiments::MethodOptions mo;
-    mo.quiet = true;
     mo.splocs.components = 8;  // small and quick: the interface is under test, not SPLOCS's defaults
     mo.splocs.outer_iterations = 3;
     mo.clustering.clusters = 6;
@@ -74,7 +73,6 @@ TEST_F(IctExperiments, OneEditRunsThroughEveryMethod) {
 TEST_F(IctExperiments, ClosedLoopReachesTheTargetForEveryMethod) {
   experiments::RandomEditOptions o;
   o.count = 12;
-  o.quiet = true;
   o.seed = 4;
   o.protocol = baselines::Protocol::closed_loop;
   for (const auto& m : methods_->models)
@@ -106,7 +104,6 @@ TEST_F(IctExperiments, ClosedLoopReachesTheTargetForEveryMethod) {
 TEST_F(IctExperiments, RandomEditsAreReproducibleBySeed) {
   experiments::RandomEditOptions o;
   o.count = 24;
-  o.quiet = true;
   o.seed = 9;
   const auto a = experiments::random_edits(*ctx_, *methods_, o);
   o.threads = 1;

@@ -138,7 +138,7 @@ TEST(Dataset, CheckReportsEveryBadMeshOnce) {
                    std::string(kHead) +
                        "a.obj,x,train\nb.obj,x,validation\nfewer.obj,x,train\nrewired.obj,x,train\n"
                        "flat.obj,x,train\nnan.obj,x,train\nmissing.obj,x,train\n");
-  const auto report = io::check_dataset(io::read_manifest(tmp / "m.csv"), std::nullopt, true);
+  const auto report = io::check_dataset(io::read_manifest(tmp / "m.csv"), std::nullopt);
   EXPECT_EQ(report.meshes_ok, 2);
   ASSERT_EQ(report.problems.size(), 5u);
   auto problem_of = [&](const std::string& name) {
@@ -160,10 +160,10 @@ TEST(Dataset, LoadFacesConvertsUnitsAndThrowsOnBadMesh) {
   test::write_text(tmp / "m.csv", "# partface-manifest 1\n# unit: cm\nfile,cohort,split\na.obj,x,train\n");
   const auto m = io::read_manifest(tmp / "m.csv");
   const auto ref = io::read_reference(m);
-  const auto faces = io::load_faces(m, ref, true);
+  const auto faces = io::load_faces(m, ref);
   ASSERT_EQ(faces.size(), 1u);
   EXPECT_DOUBLE_EQ(faces[0](8, 1), 20.0);  // 2 cm
-  EXPECT_NE(error_of([&] { io::load_faces(m, test::quad_grid(3, 3), true); }).find("a.obj: vertex count 9"),
+  EXPECT_NE(error_of([&] { io::load_faces(m, test::quad_grid(3, 3)); }).find("a.obj: vertex count 9"),
             std::string::npos);
 }
 
@@ -175,14 +175,14 @@ TEST(Dataset, LoadFacesRefusesACopyWithinACohort) {
       tmp / "m.csv",
       "# partface-manifest 1\n# unit: mm\nfile,cohort,split\na.obj,x,train\nb.ply,x,validation\n");
   const auto m = io::read_manifest(tmp / "m.csv");
-  const std::string msg = error_of([&] { io::load_faces(m, io::read_reference(m), true); });
+  const std::string msg = error_of([&] { io::load_faces(m, io::read_reference(m)); });
   EXPECT_NE(msg.find("b.ply: the same vertices as"), std::string::npos) << msg;
   EXPECT_NE(msg.find("a.obj (manifest line 4, train)"), std::string::npos) << msg;
   // In two cohorts the same mesh is no leak.
   test::write_text(tmp / "n.csv",
                    "# partface-manifest 1\n# unit: mm\nfile,cohort,split\na.obj,x,train\nb.ply,y,train\n");
   const auto n = io::read_manifest(tmp / "n.csv");
-  EXPECT_EQ(io::load_faces(n, io::read_reference(n), true).size(), 2u);
+  EXPECT_EQ(io::load_faces(n, io::read_reference(n)).size(), 2u);
 }
 
 TEST(AtomicFile, ExceptionLeavesNoFileAndKeepsTheOldOne) {

@@ -97,7 +97,6 @@ class IctModelFile : public ::testing::Test {
     const auto mask0 =
         parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
     build::BuildOptions opt;
-    opt.quiet = true;
     opt.selection.threshold_mm = 2.5;  // a few steps are enough here
     built_ = build::build_part_model(faces, data->F, mask0, opt);
   }
@@ -184,7 +183,8 @@ TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
   const std::string nan_msg = error_of(tmp / "nan.h5");
   EXPECT_NE(nan_msg.find("nan.h5: /parts/nose: the mean, basis or variance holds a NaN"), std::string::npos)
       << nan_msg;
-  // A failed save leaves nothing behind.
-  EXPECT_THROW(build::save_part_model(tmp / "no_dir" / "m.h5", built_.file), Error);
-  EXPECT_FALSE(std::filesystem::exists(tmp / "no_dir"));
+  // A failed save (its folder cannot be made: a file holds the name) leaves nothing behind.
+  test::write_text(tmp / "plain", "a file, not a folder");
+  EXPECT_THROW(build::save_part_model(tmp / "plain" / "m.h5", built_.file), Error);
+  EXPECT_EQ(test::read_text(tmp / "plain"), "a file, not a folder");
 }

@@ -16,7 +16,6 @@ build::BuildResult build_cohort(int train, int validation, double threshold, std
   const auto mask =
       parts::read_mask(test::source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
   build::BuildOptions opt;
-  opt.quiet = true;
   opt.selection.threshold_mm = threshold;
   opt.selection.seed = seed;
   opt.selection.max_steps = max_steps;

@@ -40,7 +40,6 @@ BENCHMARK(BM_HeatGeodesicQuery)->Unit(benchmark::kMillisecond);
 void BM_SplocsDefault(benchmark::State& state) {
   const auto& d = data();
   baselines::SplocsOptions o;
-  o.quiet = true;
   for (auto _ : state) {
     const auto m = baselines::fit_splocs(d.train, d.reference.F, o);
     double per_iteration = 0;
@@ -75,12 +74,10 @@ void BM_RandomEdits(benchmark::State& state) {
     state.SkipWithError("run scripts/run first (needs out/report/model.h5 and data/ict/manifest.csv)");
     return;
   }
-  const auto ctx = experiments::load_context(model, manifest, true);
+  const auto ctx = experiments::load_context(model, manifest);
   experiments::MethodOptions mo;
-  mo.quiet = true;
   const auto methods = experiments::build_methods(ctx, experiments::method_names(), mo);
   experiments::RandomEditOptions o;
-  o.quiet = true;
   for (auto _ : state) {
     const auto r = experiments::random_edits(ctx, methods, o);
     benchmark::DoNotOptimize(r.rows.data());

@@ -14,7 +14,7 @@ namespace partface::bench {
 
 inline const model::AlignedCohort& default_cohort() {
   static const std::unique_ptr<model::AlignedCohort> d = [] {
-    const data::IctModel ict = data::load_ict(data::locate_ict(std::nullopt), true);
+    const data::IctModel ict = data::load_ict(data::locate_ict(std::nullopt));
     const Eigen::MatrixXd W = data::sample_identity_weights(154, data::kIctIdentityModes, 1);
     model::CohortFaces faces;
     faces.cohort = "ict";

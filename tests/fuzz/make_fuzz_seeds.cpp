@@ -71,7 +71,6 @@ int main(int argc, char** argv) {
       (i < 6 ? faces.train : faces.validation).push_back(V);
     }
     build::BuildOptions opt;
-    opt.quiet = true;
     opt.run_selection = false;
     const auto built = build::build_part_model(faces, grid.F, mask, opt);
     build::save_part_model(dir / "model_file/grid.h5", built.file);

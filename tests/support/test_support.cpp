@@ -126,7 +126,7 @@ const IctDataset* ict_dataset(int train, int validation, unsigned seed) {
   std::lock_guard<std::mutex> lock(m);
   if (!tried) {
     tried = true;
-    if (auto dir = ict_dir()) model = std::make_unique<data::IctModel>(data::load_ict(*dir, true));
+    if (auto dir = ict_dir()) model = std::make_unique<data::IctModel>(data::load_ict(*dir));
   }
   if (!model) return nullptr;
   auto& slot = cache[{train, validation, seed}];
@@ -156,7 +156,6 @@ const build::BuildResult* ict_model(int train, int validation) {
     const auto mask =
         parts::read_mask(source_dir() / "scans/ict/mask.json", mesh::Mesh{data->train_raw[0], data->F});
     build::BuildOptions opt;
-    opt.quiet = true;
     opt.run_selection = false;  // every eigenvector: each part can respond to its measurements
     opt.landmarks = &lm;
     slot = std::make_unique<build::BuildResult>(build::build_part_model(faces, data->F, mask, opt));

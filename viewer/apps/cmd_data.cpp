@@ -34,7 +34,7 @@ int run_check(const CheckArgs& a) {
     mask_reference = reference ? *reference : io::read_reference(manifest);
     mask = parts::read_mask(a.mask, *mask_reference);
   }
-  const io::DatasetReport report = io::check_dataset(manifest, reference, a.quiet);
+  const io::DatasetReport report = io::check_dataset(manifest, reference, terminal_reporter(a.quiet));
   for (const auto& p : report.problems) std::cout << p.file << ": " << p.problem << "\n";
   if (!report.problems.empty()) {
     std::cout << report.problems.size() << " of " << manifest.entries.size() << " meshes failed the check\n";
@@ -42,7 +42,7 @@ int run_check(const CheckArgs& a) {
   }
   // Faces that pass the topology check but would poison a model (far vertex, scale, scrambled order).
   const mesh::Mesh first = reference ? *reference : io::read_reference(manifest);
-  const auto outliers = data::screen_faces(manifest, io::load_faces(manifest, first, true));
+  const auto outliers = data::screen_faces(manifest, io::load_faces(manifest, first));
   for (const auto& o : outliers)
     std::cout << manifest.entries[o.index].file.string() << ": outlier: " << o.problem << "\n";
   if (!outliers.empty()) {
@@ -92,12 +92,13 @@ int run_sample(const SampleArgs& a) {
   const fs::path dir = data::locate_ict(a.ict.empty() ? std::nullopt : std::optional<fs::path>(a.ict));
   const fs::path out(a.out);
   partface::ensure_writable_dir(out / "faces");
-  const data::IctModel model = data::load_ict(dir, a.quiet);
+  const data::IctModel model = data::load_ict(dir, terminal_reporter(a.quiet));
   const int count = a.train + a.validation;
   const Eigen::MatrixXd W = data::sample_identity_weights(count, data::kIctIdentityModes, a.seed);
   io::Manifest manifest;
   manifest.unit = "mm";
-  Progress progress("write faces", static_cast<std::size_t>(count), a.quiet);
+  const Reporter reporter = terminal_reporter(a.quiet);
+  Progress progress(reporter, "write faces", static_cast<std::size_t>(count));
   for (int i = 0; i < count; ++i) {
     const bool train = i < a.train;
     char name[64];

@@ -47,7 +47,7 @@ void add_common(CLI::App* c, CommonArgs& a, bool with_methods) {
 
 experiments::Methods build(const experiments::Context& ctx, const CommonArgs& a) {
   experiments::MethodOptions o;
-  o.quiet = a.quiet;
+  o.report = terminal_reporter(a.quiet);
   o.clustering.clusters = a.clusters;
   auto methods = experiments::build_methods(ctx, experiments::parse_methods(a.methods), o);
   const fs::path out(a.out);
@@ -76,7 +76,7 @@ experiments::Methods build(const experiments::Context& ctx, const CommonArgs& a)
 // measurement's train range after reconstruction from the face's own measurements and blending).
 int run_measurements(const CommonArgs& a) {
   partface::ensure_writable_dir(a.out);
-  const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
+  const auto ctx = experiments::load_context(a.model, a.manifest, terminal_reporter(a.quiet));
   const auto r = experiments::measurement_experiment(ctx);
   partface::write_text_atomically(fs::path(a.out) / "fig6_measurement_dge.csv", r.fig6_csv);
   partface::write_text_atomically(fs::path(a.out) / "fig14_measurement_error.csv", r.fig14_csv);
@@ -96,14 +96,14 @@ int run_random_edits(const RandomArgs& a) {
     throw Error("random-edits: --protocol takes open, closed or both, not '" + a.protocol + "'");
   (void)mapping::coupling_from_name(a.coupling);
   partface::ensure_writable_dir(a.out);
-  const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
+  const auto ctx = experiments::load_context(a.model, a.manifest, terminal_reporter(a.quiet));
   const auto methods = build(ctx, a);
   experiments::RandomEditOptions o;
   o.count = a.count;
   o.seed = a.seed;
   o.coupling = mapping::coupling_from_name(a.coupling);
   o.threads = a.threads;
-  o.quiet = a.quiet;
+  o.report = terminal_reporter(a.quiet);
   std::string summary;
   if (a.protocol == "open" || a.protocol == "both") {
     const auto r = experiments::random_edits(ctx, methods, o);
@@ -144,7 +144,7 @@ int run_locality(const LocalityArgs& a) {
   (void)experiments::parse_methods(a.methods);
   (void)mapping::coupling_from_name(a.coupling);
   partface::ensure_writable_dir(a.out);
-  const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
+  const auto ctx = experiments::load_context(a.model, a.manifest, terminal_reporter(a.quiet));
   const auto methods = build(ctx, a);
   experiments::LocalityOptions o;
   o.face = a.face;
@@ -177,7 +177,7 @@ struct NoseHeightArgs : CommonArgs {
 
 int run_nose_height(const NoseHeightArgs& a) {
   partface::ensure_writable_dir(a.out);
-  const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
+  const auto ctx = experiments::load_context(a.model, a.manifest, terminal_reporter(a.quiet));
   const auto r = experiments::nose_height(ctx, a.target);
   std::ostringstream s;
   s << "stage,nose_height_mm\nmean face," << r.mean_value << "\ntarget," << r.target << "\nsynthesized,"

@@ -118,9 +118,9 @@ int run_locality_figure(const LocalityFigureArgs& a) {
   const auto names = experiments::parse_methods(a.methods);
   const fs::path png(a.out);
   partface::ensure_writable_dir(png.parent_path().empty() ? "." : png.parent_path().string());
-  const auto ctx = experiments::load_context(a.model, a.manifest, a.quiet);
+  const auto ctx = experiments::load_context(a.model, a.manifest, terminal_reporter(a.quiet));
   experiments::MethodOptions mo;
-  mo.quiet = a.quiet;
+  mo.report = terminal_reporter(a.quiet);
   mo.clustering.clusters = a.clusters;
   const auto methods = experiments::build_methods(ctx, names, mo);
   const auto f = write_locality_figure(ctx, methods, o);

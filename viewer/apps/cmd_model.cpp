@@ -94,7 +94,7 @@ int run_build(const BuildArgs& a) {
   }
   partface::ensure_writable_dir(fs::path(a.out).parent_path().empty() ? fs::path(".")
                                                                       : fs::path(a.out).parent_path());
-  const auto faces = io::load_faces(manifest, reference, a.quiet);
+  const auto faces = io::load_faces(manifest, reference, terminal_reporter(a.quiet));
   for (const auto& o : data::screen_faces(manifest, faces)) {
     const std::string file = manifest.entries[o.index].file.string();
     if (!a.allow_outliers)
@@ -110,7 +110,7 @@ int run_build(const BuildArgs& a) {
   std::string summary;  // printed once every output is in place
   for (const auto& c : cohorts) {
     build::BuildOptions opt;
-    opt.quiet = a.quiet;
+    opt.report = terminal_reporter(a.quiet);
     opt.run_selection = !a.all;
     opt.selection.threshold_mm = a.threshold;
     opt.selection.seed = a.seed;
@@ -246,7 +246,8 @@ int run_export_modes(const ModesArgs& a) {
     }
   partface::ensure_writable_dir(a.out);
   const blend::Blender blender(m.reference, m.mask);
-  Progress progress("export modes", modes.size() * static_cast<std::size_t>(a.steps));
+  const Reporter reporter = terminal_reporter(false);
+  Progress progress(reporter, "export modes", modes.size() * static_cast<std::size_t>(a.steps));
   for (int j : modes) {
     for (int s = 0; s < a.steps; ++s) {
       const double k = -a.sd + 2.0 * a.sd * s / (a.steps - 1);

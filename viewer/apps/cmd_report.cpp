@@ -260,7 +260,7 @@ int run_report(const ReportArgs& a) {
     run_build(b);
     model_path = b.out;
   }
-  const auto ctx = experiments::load_context(model_path, a.manifest, a.quiet);
+  const auto ctx = experiments::load_context(model_path, a.manifest, terminal_reporter(a.quiet));
   const auto& file = ctx.file;
   const auto& m = file.model;
   const auto& sel = file.selection;
@@ -402,7 +402,7 @@ int run_report(const ReportArgs& a) {
   // 5. Baselines.
   begin("baselines (global PCA, SPLOCS, clustered PCA)");
   experiments::MethodOptions mo;
-  mo.quiet = a.quiet;
+  mo.report = terminal_reporter(a.quiet);
   mo.clustering.clusters = a.clusters;
   mo.splocs.components = a.splocs_components;
   const auto methods = experiments::build_methods(ctx, experiments::method_names(), mo);
@@ -442,7 +442,7 @@ int run_report(const ReportArgs& a) {
   ro.count = a.count;
   ro.seed = a.seed;
   ro.threads = a.threads;
-  ro.quiet = a.quiet;
+  ro.report = terminal_reporter(a.quiet);
   const auto re = experiments::random_edits(ctx, methods, ro);
   partface::write_text_atomically(out / "tables/fig15_random_edits.csv", experiments::random_edits_csv(re));
   experiments::RandomEditOptions rc = ro;

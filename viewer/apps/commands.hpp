@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "partface/core/progress.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/mesh/mesh.hpp"
 #include "partface/viewer/heatmap.hpp"
@@ -53,6 +54,10 @@ struct LocalityFigure {
 };
 LocalityFigure write_locality_figure(const experiments::Context& context, const experiments::Methods& methods,
                                      const LocalityFigureOptions& options);
+// The library's progress and notes on stderr (a bar on a terminal, a line per 10% on a pipe); silent when
+// quiet.
+Reporter terminal_reporter(bool quiet);
+
 std::pair<int, int> parse_size(const std::string& text);  // "1800x640"
 viewer::ColorRange parse_range(const std::string& text);  // "0,8.5" (locked)
 

@@ -1,5 +1,8 @@
 // Helpers shared by the partface and partface-view front ends.
+#include <unistd.h>
+
 #include <cstdio>
+#include <memory>
 
 #include "commands.hpp"
 #include "partface/core/error.hpp"
@@ -78,6 +81,37 @@ viewer::ColorRange parse_range(const std::string& text) {
   if (std::sscanf(text.c_str(), "%lf%c%lf", &r.min, &comma, &r.max) != 3 || comma != ',' || !(r.max > r.min))
     throw Error("range '" + text + "': use MIN,MAX with MAX > MIN, e.g. 0,8.5");
   r.locked = true;
+  return r;
+}
+
+Reporter terminal_reporter(bool quiet) {
+  Reporter r;
+  if (quiet) return r;
+  const bool tty = ::isatty(::fileno(stderr)) != 0;
+  auto last = std::make_shared<int>(-1);  // the last percentage drawn of the current stage
+  r.progress = [tty, last](const std::string& stage, std::size_t done, std::size_t total) {
+    const bool final_line = done >= total;
+    if (total == 0) {
+      std::fprintf(stderr, "[%s] done (%zu)\n", stage.c_str(), done);
+      return;
+    }
+    const int percent = static_cast<int>(100.0 * static_cast<double>(done) / static_cast<double>(total));
+    if (done == 0) *last = -1;
+    // On a pipe, a line every 10% so that logs stay short.
+    if (!tty && !final_line && *last >= 0 && percent / 10 == *last / 10) return;
+    *last = final_line ? -1 : percent;
+    if (tty) {
+      constexpr int kWidth = 30;
+      const int filled = percent * kWidth / 100;
+      std::fprintf(stderr, "\r[%s] %3d%% |%.*s%*s| %zu/%zu%s", stage.c_str(), percent, filled,
+                   "##############################", kWidth - filled, "", done, total,
+                   final_line ? "\n" : "");
+    } else {
+      std::fprintf(stderr, "[%s] %3d%% (%zu/%zu)\n", stage.c_str(), percent, done, total);
+    }
+    std::fflush(stderr);
+  };
+  r.note = [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); };
   return r;
 }
 

@@ -65,7 +65,7 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
   // restricted to that vertex's support.
   Eigen::MatrixXd R = X, C(K, n3), W(nf, K);
   {
-    Progress p("SPLOCS initialisation", static_cast<std::size_t>(K), o.quiet);
+    Progress p(o.report, "SPLOCS initialisation", static_cast<std::size_t>(K));
     for (int k = 0; k < K; ++k) {
       Eigen::Index idx = 0;
       Eigen::VectorXd mag = Eigen::VectorXd::Zero(nv);
@@ -90,7 +90,7 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
   }
 
   Eigen::MatrixXd Lambda(K, nv), U = Eigen::MatrixXd::Zero(K, n3);  // scaled dual kept across iterations
-  Progress p("SPLOCS optimisation", static_cast<std::size_t>(o.outer_iterations), o.quiet);
+  Progress p(o.report, "SPLOCS optimisation", static_cast<std::size_t>(o.outer_iterations));
   for (int it = 0; it < o.outer_iterations; ++it) {
     const auto t0 = std::chrono::steady_clock::now();
     // Weights: block coordinate descent, one component at a time, on the running residual R = X - W C.

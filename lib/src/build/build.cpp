@@ -51,9 +51,8 @@ BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, 
   Stopwatch clock;
   auto stage = [&](const char* name) {
     r.stage_seconds.emplace_back(name, clock.lap());
-    if (!opt.quiet)
-      std::fprintf(stderr, "[%s] %s done (%.2f s)\n", faces.cohort.c_str(), name,
-                   r.stage_seconds.back().second);
+    opt.report.say(
+        format("[%s] %s done (%.2f s)", faces.cohort.c_str(), name, r.stage_seconds.back().second));
   };
   r.data = align_cohort(faces, F);
   stage("align (Procrustes)");
@@ -69,7 +68,7 @@ BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, 
     stage("blend responses");
     const auto set = evaluation_set(m, r.data);
     auto sel_opt = opt.selection;
-    sel_opt.quiet = opt.quiet;
+    sel_opt.report = opt.report;
     r.file.selection = select::select_eigenvectors(fast, set, sel_opt);
     m.selected = r.file.selection.counts;
     stage("eigenvector selection");
@@ -81,7 +80,7 @@ BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, 
     mapping::AnthropometryOptions aopt;
     aopt.select = opt.select_measurements;
     aopt.threads = opt.selection.threads;
-    aopt.quiet = opt.quiet;
+    aopt.report = opt.report;
     r.file.anthropometry = mapping::fit_anthropometry(m, r.data, *opt.landmarks, aopt);
     stage("measurement selection and mapping");
   }

@@ -1,13 +1,30 @@
 #include "partface/core/progress.hpp"
 
-#include <unistd.h>
+#include <cstdarg>
 #include <cstdio>
+#include <vector>
 
 namespace partface {
 
-Progress::Progress(std::string stage, std::size_t total, bool quiet)
-    : stage_(std::move(stage)), total_(total), quiet_(quiet) {
-  print(false);
+std::string format(const char* f, ...) {
+  va_list ap;
+  va_start(ap, f);
+  va_list copy;
+  va_copy(copy, ap);
+  const int n = std::vsnprintf(nullptr, 0, f, copy);
+  va_end(copy);
+  std::vector<char> buf(static_cast<std::size_t>(n > 0 ? n : 0) + 1);
+  std::vsnprintf(buf.data(), buf.size(), f, ap);
+  va_end(ap);
+  return std::string(buf.data());
+}
+
+Progress::Progress(const Reporter& reporter, std::string stage, std::size_t total)
+    : reporter_(reporter), stage_(std::move(stage)), total_(total) {
+  if (reporter_.progress && total_ > 0) {
+    last_percent_ = 0;
+    reporter_.progress(stage_, 0, total_);
+  }
 }
 
 Progress::~Progress() {
@@ -16,38 +33,18 @@ Progress::~Progress() {
 
 void Progress::step(std::size_t n) {
   count_ += n;
-  print(false);
+  if (!reporter_.progress || total_ == 0 || count_ >= total_) return;  // the last report is done()'s
+  const int percent = static_cast<int>(100.0 * static_cast<double>(count_) / static_cast<double>(total_));
+  if (percent == last_percent_) return;
+  last_percent_ = percent;
+  reporter_.progress(stage_, count_, total_);
 }
 
 void Progress::done() {
   if (finished_) return;
   finished_ = true;
   if (total_ > 0) count_ = total_;
-  print(true);
-}
-
-void Progress::print(bool final_line) {
-  if (quiet_) return;
-  const bool tty = isatty(fileno(stderr));
-  if (total_ == 0) {
-    if (final_line) std::fprintf(stderr, "[%s] done (%zu)\n", stage_.c_str(), count_);
-    return;
-  }
-  const int percent = static_cast<int>(100.0 * static_cast<double>(count_) / static_cast<double>(total_));
-  if (percent == last_percent_ && (!final_line || !tty)) return;  // nothing new to say
-  // On a pipe, print only every 10% so logs stay short.
-  if (!tty && !final_line && percent / 10 == last_percent_ / 10 && last_percent_ >= 0) return;
-  last_percent_ = percent;
-  if (tty) {
-    constexpr int kWidth = 30;
-    const int filled = percent * kWidth / 100;
-    std::fprintf(stderr, "\r[%s] %3d%% |%.*s%*s| %zu/%zu", stage_.c_str(), percent, filled,
-                 "##############################", kWidth - filled, "", count_, total_);
-    if (final_line) std::fprintf(stderr, "\n");
-  } else {
-    std::fprintf(stderr, "[%s] %3d%% (%zu/%zu)\n", stage_.c_str(), percent, count_, total_);
-  }
-  std::fflush(stderr);
+  if (reporter_.progress) reporter_.progress(stage_, count_, total_ > 0 ? total_ : count_);
 }
 
 }  // namespace partface

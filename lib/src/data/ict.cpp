@@ -101,14 +101,14 @@ mesh::Mesh load_ict_neutral(const fs::path& dir) {
   return read_skin(layout->neutral);
 }
 
-IctModel load_ict(const fs::path& dir, bool quiet) {
+IctModel load_ict(const fs::path& dir, const Reporter& report) {
   auto layout = detect(dir);
   if (!layout) throw Error(dir.string() + ": no ICT Face Model data there; " + kWhere);
   IctModel model;
   model.dir = dir;
   model.layout = layout->name;
   model.neutral = read_skin(layout->neutral);
-  Progress progress("load ICT identities", kIctIdentityModes, quiet);
+  Progress progress(report, "load ICT identities", kIctIdentityModes);
   for (int k = 0; k < kIctIdentityModes; ++k) {
     const fs::path file = layout->identity(k);
     mesh::Mesh id = read_skin(file);

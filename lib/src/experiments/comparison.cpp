@@ -80,7 +80,7 @@ RandomEditsResult random_edits(const Context& c, const Methods& methods, const R
   }
   const auto edges = mesh::interior_edges(mesh::triangulate(c.data.reference.F, c.data.reference.V));
   const bool closed = o.protocol == baselines::Protocol::closed_loop;
-  Progress p(closed ? "random edits (closed loop)" : "random edits (open loop)", r.rows.size(), o.quiet);
+  Progress p(o.report, closed ? "random edits (closed loop)" : "random edits (open loop)", r.rows.size());
   std::mutex mu;
   parallel_for(o.count, o.threads, [&](int e) {
     auto& row = r.rows[static_cast<std::size_t>(e)];

@@ -28,13 +28,13 @@ Context make_context(build::BuiltModel file, model::AlignedCohort data) {
 }
 
 Context load_context(const std::filesystem::path& model_path, const std::filesystem::path& manifest_path,
-                     bool quiet) {
+                     const Reporter& report) {
   build::BuiltModel file = build::load_part_model(model_path);
   if (file.anthropometry.empty())
     throw file_error(model_path.string(),
                      "has no anthropometric mapping (build it without --no-measurements)");
   const io::Manifest manifest = io::read_manifest(manifest_path);
-  const auto faces = io::load_faces(manifest, file.model.reference, quiet);
+  const auto faces = io::load_faces(manifest, file.model.reference, report);
   model::AlignedCohort data;
   data.reference = file.model.reference;
   std::vector<std::string> validation_files;
@@ -111,7 +111,7 @@ Methods build_methods(const Context& c, const std::vector<std::string>& names, c
   const auto t = training_set(c);
   const auto timed = [&](const std::string& what, auto&& f) {
     const auto t0 = std::chrono::steady_clock::now();
-    if (!o.quiet) std::fprintf(stderr, "[methods] building %s\n", what.c_str());
+    o.report.say("[methods] building " + what);
     f();
     out.seconds.emplace_back(what,
                              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
@@ -119,7 +119,7 @@ Methods build_methods(const Context& c, const std::vector<std::string>& names, c
   if (wants("splocs-local") || wants("splocs-global")) {
     timed("splocs", [&] {
       auto so = o.splocs;
-      so.quiet = o.quiet;
+      so.report = o.report;
       out.splocs = baselines::fit_splocs(c.data.train, c.data.reference.F, so);
     });
   }

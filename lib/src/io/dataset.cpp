@@ -65,12 +65,12 @@ mesh::Mesh read_reference(const Manifest& manifest) {
 }
 
 DatasetReport check_dataset(const Manifest& manifest, const std::optional<mesh::Mesh>& reference,
-                            bool quiet) {
+                            const Reporter& reporter) {
   DatasetReport report;
   report.bbox_min.setConstant(std::numeric_limits<double>::infinity());
   report.bbox_max.setConstant(-std::numeric_limits<double>::infinity());
   std::optional<mesh::Mesh> ref = reference;
-  Progress progress("check meshes", manifest.entries.size(), quiet);
+  Progress progress(reporter, "check meshes", manifest.entries.size());
   DuplicateFinder duplicates;
   for (const auto& e : manifest.entries) {
     const std::string file = e.file.string();
@@ -95,10 +95,11 @@ DatasetReport check_dataset(const Manifest& manifest, const std::optional<mesh::
   return report;
 }
 
-std::vector<mesh::Vertices> load_faces(const Manifest& manifest, const mesh::Mesh& reference, bool quiet) {
+std::vector<mesh::Vertices> load_faces(const Manifest& manifest, const mesh::Mesh& reference,
+                                       const Reporter& report) {
   std::vector<mesh::Vertices> faces;
   faces.reserve(manifest.entries.size());
-  Progress progress("load meshes", manifest.entries.size(), quiet);
+  Progress progress(report, "load meshes", manifest.entries.size());
   DuplicateFinder duplicates;
   for (const auto& e : manifest.entries) {
     mesh::Mesh m = mesh::read_mesh(e.file);

@@ -62,10 +62,8 @@ AnthropometricModel fit_anthropometry(const model::PartModel& m, const model::Al
       a.selection[d] =
           select::select_measurements(prediction_data(m, d, data, a.standardizer, Ft, Fv), opt.threads);
       set = a.selection[d].selected;
-      if (!opt.quiet) {
-        std::fprintf(stderr, "[measurements] %s: %zu selected (%s)\n", parts::part_names()[d].c_str(),
-                     set.size(), a.selection[d].stop_reason.c_str());
-      }
+      opt.report.say(format("[measurements] %s: %zu selected (%s)", parts::part_names()[d].c_str(),
+                            set.size(), a.selection[d].stop_reason.c_str()));
     } else {
       for (int k = 0; k < static_cast<int>(Ft.rows()); ++k)
         if (!a.standardizer.constant[static_cast<std::size_t>(k)]) set.push_back(k);
@@ -73,12 +71,11 @@ AnthropometricModel fit_anthropometry(const model::PartModel& m, const model::Al
       a.selection[d].stop_reason = "not run (all measurements)";
     }
     a.parts[d] = fit_mapping(Zt, train_weights(m, d), set);
-    if (!opt.quiet && a.parts[d].rank < static_cast<int>(set.size()) + 1) {
-      std::fprintf(
-          stderr,
-          "[measurements] %s: the measurement matrix has rank %d of %zu (collinear measurements; the "
-          "pseudo-inverse drops the rest)\n",
-          parts::part_names()[d].c_str(), a.parts[d].rank, set.size() + 1);
+    if (a.parts[d].rank < static_cast<int>(set.size()) + 1) {
+      opt.report.say(
+          format("[measurements] %s: the measurement matrix has rank %d of %zu (collinear measurements; the "
+                 "pseudo-inverse drops the rest)",
+                 parts::part_names()[d].c_str(), a.parts[d].rank, set.size() + 1));
     }
   }
   return a;

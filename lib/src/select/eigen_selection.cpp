@@ -109,10 +109,10 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
   record(0, -1, current);
   SplitMix64 rng(opt.seed);
   auto report = [&](int step, bool final_line) {
-    if (opt.quiet) return;
     if (!final_line && step % 10 != 0) return;
-    std::fprintf(stderr, "[select eigenvectors] step %d: global error %.3f mm (stops at %.3f mm)%s\n", step,
-                 current.error, opt.threshold_mm, final_line ? (" - " + result.stop_reason).c_str() : "");
+    opt.report.say(format("[select eigenvectors] step %d: global error %.3f mm (stops at %.3f mm)%s", step,
+                          current.error, opt.threshold_mm,
+                          final_line ? (" - " + result.stop_reason).c_str() : ""));
   };
   for (int step = 1;; ++step) {
     if (current.error <= opt.threshold_mm) {

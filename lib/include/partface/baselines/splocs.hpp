@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "partface/core/progress.hpp"
 #include "partface/mesh/mesh.hpp"
 
 namespace partface::baselines {
@@ -21,7 +22,7 @@ struct SplocsOptions {
   bool signed_weights =
       false;  // false: weights projected to >= 0 with max 1 (the reference); true: max|w| = 1
   double heat_time_factor = 10.0;  // t = factor * h^2
-  bool quiet = false;
+  Reporter report;                 // progress and notes (silent when empty)
 };
 
 struct SplocsIteration {

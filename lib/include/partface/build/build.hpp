@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "partface/build/built_model.hpp"
+#include "partface/core/progress.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/model/cohort.hpp"
 #include "partface/select/eigen_selection.hpp"
@@ -19,7 +20,7 @@ struct BuildOptions {
   bool run_selection = true;                      // false: keep every eigenvector
   const measure::Landmarks* landmarks = nullptr;  // when given: measurement selection and mapping (§6)
   bool select_measurements = true;                // false: map every measurement
-  bool quiet = false;
+  Reporter report;                                // progress and notes (silent when empty)
 };
 
 struct BuildResult {

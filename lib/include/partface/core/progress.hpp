@@ -1,14 +1,31 @@
 #pragma once
-// Progress for long work: "[stage] 42% (21/50)" on one terminal line, or silence.
+// The library never prints. Long work reports through a Reporter: an empty one is silent, and the command
+// line passes one that draws a bar on stderr (viewer/apps).
 #include <cstddef>
+#include <functional>
 #include <string>
 
 namespace partface {
 
+struct Reporter {
+  // A stage's progress: steps done of total (0: unknown); the last call of a stage has done == total.
+  std::function<void(const std::string& stage, std::size_t done, std::size_t total)> progress;
+  // One line of news: a stage finished, a selection step, a warning.
+  std::function<void(const std::string& line)> note;
+
+  void say(const std::string& line) const {
+    if (note) note(line);
+  }
+};
+
+// printf into a std::string (for Reporter notes).
+std::string format(const char* f, ...) __attribute__((format(printf, 1, 2)));
+
+// One stage of a Reporter's progress, counted step by step; reports only when the percentage changes, and
+// a last time when done (or destroyed).
 class Progress {
  public:
-  // total == 0 means an unknown number of steps. quiet = true prints nothing.
-  Progress(std::string stage, std::size_t total, bool quiet = false);
+  Progress(const Reporter& reporter, std::string stage, std::size_t total);
   ~Progress();
   Progress(const Progress&) = delete;
   Progress& operator=(const Progress&) = delete;
@@ -17,12 +34,11 @@ class Progress {
   void done();
 
  private:
-  void print(bool final_line);
+  const Reporter& reporter_;
   std::string stage_;
   std::size_t total_;
   std::size_t count_ = 0;
   int last_percent_ = -1;
-  bool quiet_;
   bool finished_ = false;
 };
 

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "partface/core/progress.hpp"
 #include "partface/mesh/mesh.hpp"
 
 namespace partface::data {
@@ -30,7 +31,7 @@ struct IctModel {
 };
 
 // Loads the neutral mesh and the identity targets, cutting full FaceXModel meshes to the skin surface.
-IctModel load_ict(const std::filesystem::path& dir, bool quiet = false);
+IctModel load_ict(const std::filesystem::path& dir, const Reporter& report = {});
 
 // Only the neutral skin mesh (mm).
 mesh::Mesh load_ict_neutral(const std::filesystem::path& dir);

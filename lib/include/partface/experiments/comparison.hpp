@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "partface/core/progress.hpp"
 #include "partface/experiments/context.hpp"
 #include "partface/mapping/anthropometry.hpp"
 
@@ -18,7 +19,7 @@ struct RandomEditOptions {
   std::uint64_t seed = 1;
   mapping::Coupling coupling = mapping::Coupling::dependent;
   int threads = 2;
-  bool quiet = false;
+  Reporter report;  // progress and notes (silent when empty)
 };
 
 struct RandomEditRow {

@@ -10,6 +10,7 @@
 #include "partface/baselines/face_model.hpp"
 #include "partface/build/build.hpp"
 #include "partface/build/model_file.hpp"
+#include "partface/core/progress.hpp"
 
 namespace partface::experiments {
 
@@ -23,7 +24,7 @@ struct Context {
 
 // Throws "FILE: problem" when the model has no anthropometry or the manifest lacks the model's cohort.
 Context load_context(const std::filesystem::path& model, const std::filesystem::path& manifest,
-                     bool quiet = false);
+                     const Reporter& report = {});
 
 // The same from data already in memory (tests).
 Context make_context(build::BuiltModel file, model::AlignedCohort data);
@@ -38,7 +39,7 @@ struct MethodOptions {
   baselines::ClusteringOptions clustering;
   int global_components = 46;
   int cluster_components = 46;
-  bool quiet = false;
+  Reporter report;  // progress and notes (silent when empty)
 };
 
 struct Methods {

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "partface/core/progress.hpp"
 #include "partface/io/manifest.hpp"
 #include "partface/mesh/mesh.hpp"
 
@@ -21,11 +22,13 @@ struct DatasetReport {
 };
 
 // Reads every mesh of the manifest and compares it with `reference` (by default the first mesh listed).
-// Never throws for a bad mesh: each becomes one problem. Shows progress unless quiet.
-DatasetReport check_dataset(const Manifest& manifest, const std::optional<mesh::Mesh>& reference, bool quiet);
+// Never throws for a bad mesh: each becomes one problem. Reports progress.
+DatasetReport check_dataset(const Manifest& manifest, const std::optional<mesh::Mesh>& reference,
+                            const Reporter& reporter = {});
 
 // Every mesh's vertices in mm (#V by 3 each), in manifest order; throws on the first bad mesh.
-std::vector<mesh::Vertices> load_faces(const Manifest& manifest, const mesh::Mesh& reference, bool quiet);
+std::vector<mesh::Vertices> load_faces(const Manifest& manifest, const mesh::Mesh& reference,
+                                       const Reporter& reporter = {});
 
 // The first mesh listed, in mm: the default reference topology.
 mesh::Mesh read_reference(const Manifest& manifest);

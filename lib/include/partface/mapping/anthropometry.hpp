@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "partface/core/progress.hpp"
 #include "partface/mapping/mapping.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/model/part_model.hpp"
@@ -40,7 +41,7 @@ select::PartPredictionData prediction_data(const model::PartModel& model, int d,
 struct AnthropometryOptions {
   bool select = true;  // false: every non-constant measurement for every part
   int threads = 2;
-  bool quiet = false;
+  Reporter report;  // progress and notes (silent when empty)
 };
 
 AnthropometricModel fit_anthropometry(const model::PartModel& model, const model::AlignedCohort& data,

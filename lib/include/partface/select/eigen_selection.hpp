@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "partface/core/progress.hpp"
 #include "partface/model/part_model.hpp"
 
 namespace partface::select {
@@ -17,7 +18,7 @@ struct SelectionOptions {
   int max_steps = 500;
   std::uint64_t seed = 1;
   int threads = 2;
-  bool quiet = false;
+  Reporter report;  // progress and notes (silent when empty)
   blend::BlendOptions blend;
 };
 
