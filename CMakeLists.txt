@@ -18,6 +18,7 @@ find_package(nlohmann_json 3 REQUIRED)
 set(HDF5_PREFER_PARALLEL FALSE)
 find_package(HDF5 REQUIRED COMPONENTS C)
 
+include(GNUInstallDirs)
 add_subdirectory(lib)
 if(PARTFACE_BUILD_VIEWER)
   find_package(MPI COMPONENTS C)  # Debian's VTK 9.1 config needs MPI found first
@@ -35,3 +36,12 @@ endif()
 if(PARTFACE_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# The package: find_package(partface [COMPONENTS viewer]) against an installed tree.
+include(CMakePackageConfigHelpers)
+configure_package_config_file(lib/cmake/partfaceConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/partfaceConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/partface)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/partfaceConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/partfaceConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/partfaceConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/partface)

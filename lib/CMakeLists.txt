@@ -46,11 +46,12 @@ add_library(partface_core
 add_library(partface::core ALIAS partface_core)
 target_compile_features(partface_core PUBLIC cxx_std_17)
 find_package(Threads REQUIRED)
-target_include_directories(partface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(partface_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(partface_core PROPERTIES EXPORT_NAME core)
 target_link_libraries(partface_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE OpenMeshCore HDF5::HDF5)
-target_compile_definitions(partface_core PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_options(partface_core PRIVATE -Wall -Wextra)
 
 # Sanitizers reach every consumer (viewer, apps, tests) through the core's usage requirements.
@@ -63,3 +64,9 @@ if(PARTFACE_SANITIZE OR PARTFACE_FUZZ)
                                               -fno-sanitize-recover=undefined)
   target_link_options(partface_core PUBLIC -fsanitize=address,undefined)
 endif()
+
+# Installed as partface::core (find_package(partface), see cmake/partfaceConfig.cmake.in).
+install(TARGETS partface_core EXPORT partfaceCoreTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT partfaceCoreTargets NAMESPACE partface:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/partface)

@@ -10,7 +10,9 @@ add_library(partface_viewer
   src/view_app.cpp
 )
 add_library(partface::viewer ALIAS partface_viewer)
-target_include_directories(partface_viewer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(partface_viewer PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(partface_viewer PROPERTIES EXPORT_NAME viewer)
 target_link_libraries(partface_viewer PUBLIC partface::core ${VTK_LIBRARIES})
 target_compile_options(partface_viewer PRIVATE -Wall -Wextra)
 vtk_module_autoinit(TARGETS partface_viewer MODULES ${VTK_LIBRARIES})
@@ -42,3 +44,12 @@ add_executable(partface-view apps/partface_view.cpp)
 target_link_libraries(partface-view PRIVATE partface_app_common partface::viewer CLI11::CLI11)
 target_compile_options(partface-view PRIVATE -Wall -Wextra)
 vtk_module_autoinit(TARGETS partface-view MODULES ${VTK_LIBRARIES})
+
+# Installed: partface::viewer (find_package(partface COMPONENTS viewer)), the two front ends, and the project's
+# own data files they read (scans/), found beside the installed executables.
+install(TARGETS partface_viewer EXPORT partfaceViewerTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT partfaceViewerTargets NAMESPACE partface:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/partface)
+install(TARGETS partface partface-view RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/scans/ DESTINATION ${CMAKE_INSTALL_DATADIR}/partface/scans)

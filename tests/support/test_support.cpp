@@ -92,7 +92,8 @@ std::string read_text(const fs::path& file) {
 
 std::optional<fs::path> ict_dir() {
   try {
-    return data::locate_ict(std::nullopt);
+    return data::locate_ict(
+        std::nullopt, {"../shared/ict-facekit", fs::path(PARTFACE_SOURCE_DIR) / "../shared/ict-facekit"});
   } catch (const Error&) {
     return std::nullopt;
   }

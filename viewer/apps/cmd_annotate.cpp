@@ -23,10 +23,6 @@ namespace {
 constexpr const char* kDefaultLandmarks = "scans/ict/landmarks.json";
 constexpr const char* kDefaultMask = "scans/ict/mask.json";
 
-std::optional<fs::path> opt_path(const std::string& s) {
-  return s.empty() ? std::nullopt : std::optional<fs::path>(s);
-}
-
 struct MeasureArgs {
   std::string mesh, landmarks = kDefaultLandmarks, unit = "auto", out;
   bool csv = false;
@@ -90,7 +86,7 @@ struct MakeArgs {
 };
 
 int run_make_landmarks(const MakeArgs& a) {
-  const mesh::Mesh neutral = data::load_ict_neutral(data::locate_ict(opt_path(a.ict)));
+  const mesh::Mesh neutral = data::load_ict_neutral(find_ict(a.ict));
   measure::Landmarks lm = annotate::find_ict_landmarks(neutral);
   lm.topology = mesh::topology_fingerprint(neutral.F);
   const fs::path out = a.out.empty() ? fs::path(kDefaultLandmarks) : fs::path(a.out);
@@ -100,7 +96,7 @@ int run_make_landmarks(const MakeArgs& a) {
 }
 
 int run_make_mask(const MakeArgs& a) {
-  const mesh::Mesh neutral = data::load_ict_neutral(data::locate_ict(opt_path(a.ict)));
+  const mesh::Mesh neutral = data::load_ict_neutral(find_ict(a.ict));
   const measure::Landmarks lm = measure::read_landmarks(project_file(a.landmarks));
   annotate::GrowOptions options;
   options.gap_rings = a.gap;
@@ -123,8 +119,8 @@ struct RenderArgs {
 };
 
 int run_render_parts(const RenderArgs& a) {
-  const mesh::Mesh m = a.mesh.empty() ? data::load_ict_neutral(data::locate_ict(opt_path(a.ict)))
-                                      : read_mesh_mm(a.mesh, a.unit);
+  const mesh::Mesh m =
+      a.mesh.empty() ? data::load_ict_neutral(find_ict(a.ict)) : read_mesh_mm(a.mesh, a.unit);
   const parts::PartMask mask = parts::read_mask(project_file(a.mask), m);
   std::optional<measure::Landmarks> lm;
   if (!a.no_landmarks) lm = measure::read_landmarks(project_file(a.landmarks));

@@ -89,7 +89,7 @@ struct SampleArgs {
 int run_sample(const SampleArgs& a) {
   if (a.train < 1 || a.validation < 0) throw Error("sample-ict: --train must be >= 1 and --validation >= 0");
   if (a.format != "obj" && a.format != "ply") throw Error("sample-ict: --format must be obj or ply");
-  const fs::path dir = data::locate_ict(a.ict.empty() ? std::nullopt : std::optional<fs::path>(a.ict));
+  const fs::path dir = find_ict(a.ict);
   const fs::path out(a.out);
   partface::ensure_writable_dir(out / "faces");
   const data::IctModel model = data::load_ict(dir, terminal_reporter(a.quiet));

@@ -65,6 +65,9 @@ viewer::ColorRange parse_range(const std::string& text);  // "0,8.5" (locked)
 // else in the source tree.
 std::filesystem::path project_file(const std::string& relative);
 
+// The ICT data folder: --ict FLAG, $PARTFACE_ICT_DIR, ../shared/ict-facekit here or beside the source tree.
+std::filesystem::path find_ict(const std::string& flag);
+
 // Reads a mesh and converts it to mm: unit "mm", "cm", "m", or "auto": the unit in which the bounding-box
 // diagonal is a head's or a face's, 100-800 mm (said on stderr when not mm); a size no unit explains throws.
 mesh::Mesh read_mesh_mm(const std::filesystem::path& file, const std::string& unit);

@@ -6,6 +6,7 @@
 
 #include "commands.hpp"
 #include "partface/core/error.hpp"
+#include "partface/data/ict.hpp"
 #include "partface/mesh/io.hpp"
 
 namespace fs = std::filesystem;
@@ -17,7 +18,18 @@ fs::path project_file(const std::string& relative) {
   if (fs::exists(relative, ec)) return relative;
   const fs::path in_source = fs::path(PARTFACE_SOURCE_DIR) / relative;
   if (fs::exists(in_source, ec)) return in_source;
+  // An installed partface: BIN/../share/partface/scans/...
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = exe.parent_path().parent_path() / "share" / "partface" / relative;
+    if (fs::exists(installed, ec)) return installed;
+  }
   return relative;  // let the reader report it missing
+}
+
+fs::path find_ict(const std::string& flag) {
+  return data::locate_ict(flag.empty() ? std::nullopt : std::optional<fs::path>(flag),
+                          {"../shared/ict-facekit", fs::path(PARTFACE_SOURCE_DIR) / "../shared/ict-facekit"});
 }
 
 namespace {

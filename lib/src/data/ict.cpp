@@ -62,7 +62,7 @@ mesh::Mesh read_skin(const fs::path& file) {
 
 }  // namespace
 
-fs::path locate_ict(const std::optional<fs::path>& flag) {
+fs::path locate_ict(const std::optional<fs::path>& flag, const std::vector<fs::path>& defaults) {
   std::vector<fs::path> tried;
   if (flag) {
     if (detect(*flag)) return *flag;
@@ -72,8 +72,7 @@ fs::path locate_ict(const std::optional<fs::path>& flag) {
     if (detect(env)) return fs::path(env);
     throw Error(std::string("$") + kIctEnvVar + "=" + env + ": no ICT Face Model data there; " + kWhere);
   }
-  for (const fs::path& p :
-       {fs::path("../shared/ict-facekit"), fs::path(PARTFACE_SOURCE_DIR) / "../shared/ict-facekit"}) {
+  for (const fs::path& p : defaults) {
     if (detect(p)) return fs::weakly_canonical(p);
     tried.push_back(p);
   }

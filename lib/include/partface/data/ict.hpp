@@ -19,9 +19,12 @@ inline constexpr int kIctIdentityModes = 100;
 inline constexpr double kIctUnitToMm = 10.0;  // the model is in centimetres
 inline constexpr const char* kIctEnvVar = "PARTFACE_ICT_DIR";
 
-// The folder to read: `flag` if given, else $PARTFACE_ICT_DIR, else ../shared/ict-facekit (relative to the
-// working directory, then to the source tree). Throws, saying where to get the data, when none holds it.
-std::filesystem::path locate_ict(const std::optional<std::filesystem::path>& flag);
+// The folder to read: `flag` if given, else $PARTFACE_ICT_DIR, else the first of `defaults` that holds the
+// data (the command line adds the one beside its source tree). Throws, saying where to get the data, when
+// none does.
+std::filesystem::path locate_ict(const std::optional<std::filesystem::path>& flag,
+                                 const std::vector<std::filesystem::path>& defaults = {
+                                     "../shared/ict-facekit"});
 
 struct IctModel {
   std::filesystem::path dir;
