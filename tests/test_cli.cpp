@@ -877,6 +877,8 @@ TEST(Cli, EveryCommandCreatesItsOutputFolder) {
       {"measure " + face + " --csv --out " + (tmp / "c/x/m.csv").string(), tmp / "c/x/m.csv"},
       {"build -q --no-measurements --all " + manifest.string() + " --out " + (tmp / "d/x/m.h5").string(),
        tmp / "d/x/m.h5"},
+      {"export-statismo " + model + " --part mask --out " + (tmp / "e/x/mask.h5").string(),
+       tmp / "e/x/mask.h5"},
   };
   for (const auto& [args, file] : cases) {
     SCOPED_TRACE(args);

@@ -188,3 +188,64 @@ TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
   EXPECT_THROW(build::save_part_model(tmp / "plain" / "m.h5", built_.file), Error);
   EXPECT_EQ(test::read_text(tmp / "plain"), "a file, not a folder");
 }
+
+// export-statismo writes a part as statismo itself writes a model: root layout, float32 arrays, string
+// datasets for the model info, only the selected components; read back, the file gives the part's own
+// instances to float precision.
+TEST_F(IctModelFile, StatismoExportIsARootLayoutFileOfTheSelectedComponents) {
+  TempDir tmp;
+  const auto& m = built_.file.model;
+  int exported = 0;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    SCOPED_TRACE(parts::part_names()[d]);
+    const auto file = tmp / (parts::part_names()[d] + ".h5");
+    const int k = m.selected[d];
+    if (k == 0) {
+      EXPECT_NE(
+          test::error_of([&] { build::export_statismo(built_.file, d, file); }).find("no selected component"),
+          std::string::npos);
+      EXPECT_FALSE(std::filesystem::exists(file));
+      continue;
+    }
+    build::export_statismo(built_.file, d, file);
+    ++exported;
+    const auto& P = m.parts[d];
+    const auto n = static_cast<Eigen::Index>(P.domain.size());
+    const auto f = io::h5::File::open_read(file.string());
+    EXPECT_FALSE(f.exists("/parts")) << "root layout, not PartFace's";
+    EXPECT_FALSE(f.exists("/partface"));
+    EXPECT_EQ(f.read_int("/version/majorVersion"), 0);
+    EXPECT_EQ(f.read_int("/version/minorVersion"), 9);
+    for (const char* ds : {"/model/mean", "/model/pcaBasis", "/model/pcaVariance", "/model/noiseVariance",
+                           "/representer/points"})
+      EXPECT_EQ(f.stored_type(ds), "float32") << ds;
+    EXPECT_EQ(f.stored_type("/representer/cells"), "uint32");
+    EXPECT_EQ(f.stored_type("/modelinfo/build-time"), "string");
+    EXPECT_EQ(f.read_string_attr("/representer", "datasetType"), "POLYGON_MESH");
+    EXPECT_FALSE(f.read_string("/modelinfo/build-time").empty());
+    EXPECT_NE(f.read_string("/modelinfo/modelBuilder-0/builderName").find("partface"), std::string::npos);
+    const Eigen::VectorXd mean = f.read_vector("/model/mean");
+    const Eigen::MatrixXd U = f.read_matrix("/model/pcaBasis");
+    const Eigen::VectorXd var = f.read_vector("/model/pcaVariance");
+    ASSERT_EQ(mean.size(), 3 * n);
+    ASSERT_EQ(U.rows(), 3 * n);
+    ASSERT_EQ(U.cols(), k);  // only the selected components
+    ASSERT_EQ(var.size(), k);
+    const Eigen::MatrixXd pts = f.read_matrix("/representer/points");
+    ASSERT_EQ(pts.rows(), 3);
+    ASSERT_EQ(pts.cols(), n);
+    EXPECT_LT((pts.transpose() - mesh::gather(m.reference.V, P.domain)).cwiseAbs().maxCoeff(), 1e-3);
+    const auto cells = f.read_int_matrix("/representer/cells");
+    ASSERT_EQ(cells.rows(), 3);
+    EXPECT_GT(cells.cols(), n / 2);  // a surface patch: about 2 triangles per vertex, fewer at its border
+    EXPECT_LT(cells.maxCoeff(), n);
+    // statismo's instance mean + U diag(sqrt(var)) z is the part's own, to float precision (mm).
+    Eigen::VectorXd z = Eigen::VectorXd::LinSpaced(k, -1.5, 2.0);
+    const Eigen::VectorXd ours =
+        P.mean + P.basis.leftCols(k) * (P.variance.head(k).cwiseSqrt().cwiseProduct(z));
+    const Eigen::VectorXd theirs = mean + U * (var.cwiseSqrt().cwiseProduct(z));
+    EXPECT_LT((ours - theirs).cwiseAbs().maxCoeff(), 1e-3);
+    EXPECT_GT((ours - P.mean).cwiseAbs().maxCoeff(), 0.1);  // z moved the part
+  }
+  EXPECT_GE(exported, 1);
+}

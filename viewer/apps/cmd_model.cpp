@@ -1,4 +1,4 @@
-// partface build, reconstruct, blend-convergence, export-modes
+// partface build, reconstruct, blend-convergence, export-modes, export-statismo
 #include <algorithm>
 #include <cmath>
 #include <cstdarg>
@@ -341,6 +341,26 @@ void add_model_commands(CLI::App& app) {
   modes->add_option("--steps", e->steps, "Meshes per eigenvector")->capture_default_str();
   modes->add_option("--out", e->out, "Output folder")->capture_default_str();
   modes->callback([e] { run_export_modes(*e); });
+
+  // export-statismo: one part as a root-layout statismo file (Scalismo, statismo tools).
+  struct StatismoArgs {
+    std::string model, part = "nose", out;
+  };
+  auto st = std::make_shared<StatismoArgs>();
+  auto* stat = app.add_subcommand(
+      "export-statismo",
+      "One part as a statismo model file (float32, the selected components), for Scalismo");
+  stat->add_option("model", st->model, "Model file")->required();
+  stat->add_option("--part", st->part, "eyes, nose, mouth, ears or mask")->capture_default_str();
+  stat->add_option("--out", st->out, "Output .h5")->required();
+  stat->callback([st] {
+    partface::refuse_overwriting_inputs({{"model", st->model}}, {{"--out", st->out}});
+    const build::BuiltModel f = build::load_part_model(st->model);
+    const int d = static_cast<int>(parts::part_from_name(st->part));
+    build::export_statismo(f, d, st->out);
+    std::printf("wrote %s (%s: %d components, %zu points)\n", st->out.c_str(), st->part.c_str(),
+                f.model.selected[d], f.model.parts[d].domain.size());
+  });
 }
 
 }  // namespace partface::app

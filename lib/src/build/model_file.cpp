@@ -148,6 +148,44 @@ void write_part_model(const fs::path& path, const BuiltModel& c) {
   }
 }
 
+void export_statismo(const BuiltModel& c, int part, const fs::path& file) {
+  const auto& m = c.model;
+  if (part < 0 || part >= parts::kNumParts) throw Error("export-statismo: no part " + std::to_string(part));
+  const auto& P = m.parts[part];
+  const std::string name = parts::part_names()[part];
+  const int k = m.selected[part];
+  if (k <= 0) throw file_error(file.string(), "part " + name + " has no selected component to export");
+  const mesh::Triangles tris = mesh::triangulate(m.reference.F, m.reference.V);
+  write_atomically(file, [&](const fs::path& tmp) {
+    h5::File f = h5::File::create(tmp.string());
+    f.create_group("/representer");
+    f.write_string_attr("/representer", "name", "vtkStandardMeshRepresenter");
+    f.write_string_attr("/representer", "datasetType", "POLYGON_MESH");
+    f.write_matrix_f32("/representer/points", mesh::gather(m.reference.V, P.domain).transpose());
+    f.write_uint_matrix("/representer/cells", domain_cells(tris, P.domain, m.reference.num_vertices()));
+    f.create_group("/model");
+    f.write_vector_f32("/model/mean", P.mean);
+    f.write_matrix_f32("/model/pcaBasis", P.basis.leftCols(k));
+    f.write_vector_f32("/model/pcaVariance", P.variance.head(k));
+    f.write_scalar_f32("/model/noiseVariance", 0.0);
+    f.create_group("/modelinfo/modelBuilder-0/parameters");
+    f.create_group("/modelinfo/modelBuilder-0/dataInfo");
+    const std::string when = now_iso();
+    f.write_string("/modelinfo/build-time", when);
+    if (m.scores[part].size() > 0) f.write_matrix_f32("/modelinfo/scores", m.scores[part].topRows(k));
+    f.write_string("/modelinfo/modelBuilder-0/builderName",
+                   "partface build (PCA of the " + name + " domain)");
+    f.write_string("/modelinfo/modelBuilder-0/buildTime", when);
+    f.write_string("/modelinfo/modelBuilder-0/parameters/selectedComponents", std::to_string(k));
+    f.write_string("/modelinfo/modelBuilder-0/parameters/units", "mm");
+    f.write_string("/modelinfo/modelBuilder-0/dataInfo/cohort", m.cohort);
+    f.write_string("/modelinfo/modelBuilder-0/dataInfo/trainCount", std::to_string(m.train_count));
+    f.create_group("/version");
+    f.write_int("/version/majorVersion", 0);
+    f.write_int("/version/minorVersion", 9);
+  });
+}
+
 void save_part_model(const fs::path& file, const BuiltModel& c) {
   write_atomically(file, [&](const fs::path& tmp) { write_part_model(tmp, c); });
 }

@@ -90,12 +90,14 @@ void File::create_group(const std::string& group) {
 
 namespace {
 
+// `type` is the memory type of `data`; `stored` the file's (the same when negative).
 void write_raw(hid_t file, const std::string& path, const std::string& name, hid_t type,
-               const std::vector<hsize_t>& dims, const void* data) {
+               const std::vector<hsize_t>& dims, const void* data, hid_t stored = -1) {
   Handle space{dims.empty() ? H5Screate(H5S_SCALAR)
                             : H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
                H5Sclose};
-  Handle dset{H5Dcreate2(file, name.c_str(), type, space.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+  Handle dset{H5Dcreate2(file, name.c_str(), stored < 0 ? type : stored, space.id, H5P_DEFAULT, H5P_DEFAULT,
+                         H5P_DEFAULT),
               H5Dclose};
   if (dset.id < 0) fail(path, "cannot create dataset " + name);
   if (H5Dwrite(dset.id, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
@@ -181,6 +183,75 @@ void File::write_string_attr(const std::string& object, const std::string& attr,
   Handle a{H5Acreate2(obj.id, attr.c_str(), type.id, space.id, H5P_DEFAULT, H5P_DEFAULT), H5Aclose};
   if (a.id < 0 || H5Awrite(a.id, type.id, value.empty() ? "" : value.c_str()) < 0) {
     fail(path_, "cannot write attribute " + object + "@" + attr);
+  }
+}
+
+void File::write_matrix_f32(const std::string& name, const Eigen::MatrixXd& M) {
+  const RowMatrix R = M;
+  write_raw(id_, path_, name, H5T_NATIVE_DOUBLE,
+            {static_cast<hsize_t>(M.rows()), static_cast<hsize_t>(M.cols())}, R.data(), H5T_IEEE_F32LE);
+}
+
+void File::write_vector_f32(const std::string& name, const Eigen::VectorXd& v) {
+  write_raw(id_, path_, name, H5T_NATIVE_DOUBLE, {static_cast<hsize_t>(v.size())}, v.data(), H5T_IEEE_F32LE);
+}
+
+void File::write_scalar_f32(const std::string& name, double v) {
+  write_raw(id_, path_, name, H5T_NATIVE_DOUBLE, {}, &v, H5T_IEEE_F32LE);
+}
+
+void File::write_uint_matrix(const std::string& name,
+                             const Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic>& M) {
+  if (M.size() > 0 && M.minCoeff() < 0)
+    fail(path_, "dataset " + name + ": negative value for unsigned storage");
+  const Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> R = M;
+  write_raw(id_, path_, name, H5T_NATIVE_INT,
+            {static_cast<hsize_t>(M.rows()), static_cast<hsize_t>(M.cols())}, R.data(), H5T_STD_U32LE);
+}
+
+void File::write_string(const std::string& name, const std::string& value) {
+  Handle type{H5Tcopy(H5T_C_S1), H5Tclose};
+  H5Tset_size(type.id, value.size() + 1);  // + the terminating NUL
+  H5Tset_strpad(type.id, H5T_STR_NULLTERM);
+  Handle space{H5Screate(H5S_SCALAR), H5Sclose};
+  Handle dset{H5Dcreate2(id_, name.c_str(), type.id, space.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+              H5Dclose};
+  if (dset.id < 0 || H5Dwrite(dset.id, type.id, H5S_ALL, H5S_ALL, H5P_DEFAULT, value.c_str()) < 0)
+    fail(path_, "cannot write dataset " + name);
+}
+
+std::string File::read_string(const std::string& name) const {
+  Handle dset{H5Dopen2(id_, name.c_str(), H5P_DEFAULT), H5Dclose};
+  if (dset.id < 0) fail(path_, "missing dataset " + name);
+  Handle type{H5Dget_type(dset.id), H5Tclose};
+  if (H5Tget_class(type.id) != H5T_STRING || H5Tis_variable_str(type.id) > 0)
+    fail(path_, "dataset " + name + " is not a fixed-length string");
+  const std::size_t size = H5Tget_size(type.id);
+  if (size == 0 || size > (1u << 20)) fail(path_, "dataset " + name + " has an implausible string size");
+  std::string value(size, '\0');
+  Handle mem{H5Tcopy(H5T_C_S1), H5Tclose};
+  H5Tset_size(mem.id, size);
+  if (H5Dread(dset.id, mem.id, H5S_ALL, H5S_ALL, H5P_DEFAULT, value.data()) < 0)
+    fail(path_, "cannot read dataset " + name);
+  while (!value.empty() && value.back() == '\0') value.pop_back();
+  return value;
+}
+
+std::string File::stored_type(const std::string& name) const {
+  Handle dset{H5Dopen2(id_, name.c_str(), H5P_DEFAULT), H5Dclose};
+  if (dset.id < 0) fail(path_, "missing dataset " + name);
+  Handle type{H5Dget_type(dset.id), H5Tclose};
+  const std::size_t bytes = H5Tget_size(type.id);
+  switch (H5Tget_class(type.id)) {
+    case H5T_FLOAT:
+      return bytes == 4 ? "float32" : bytes == 8 ? "float64" : "other";
+    case H5T_INTEGER:
+      if (bytes != 4) return "other";
+      return H5Tget_sign(type.id) == H5T_SGN_NONE ? "uint32" : "int32";
+    case H5T_STRING:
+      return "string";
+    default:
+      return "other";
   }
 }
 

@@ -18,6 +18,13 @@ void save_part_model(const std::filesystem::path& file, const BuiltModel& conten
 // Writes the file at `path` directly, no rename: for a path staged by io::OutputSet.
 void write_part_model(const std::filesystem::path& path, const BuiltModel& contents);
 
+// One part as a statismo model file, the way statismo itself writes one (root layout: /model with mean,
+// pcaBasis, pcaVariance, noiseVariance; /representer with points 3 x n and cells 3 x m; /modelinfo with
+// build-time and modelBuilder-0; /version 0.9), float32 arrays, only the part's selected components, so
+// that statismo and Scalismo tools open it. The points are the part's PCA domain on the reference (mm).
+// Atomic. Throws for a part with no selected component.
+void export_statismo(const BuiltModel& contents, int part, const std::filesystem::path& file);
+
 // Throws "FILE: problem" for a missing, truncated or corrupt file, another format, or another version.
 BuiltModel load_part_model(const std::filesystem::path& file);
 

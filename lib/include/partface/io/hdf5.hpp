@@ -1,6 +1,7 @@
 #pragma once
 // A thin RAII layer over the HDF5 C API: files, groups, double/int datasets (row-major on disk, as HDF5
-// and statismo expect), string attributes. Every failure throws partface::Error naming the file and path.
+// and statismo expect; 32-bit variants for statismo files), string attributes and datasets. Every failure
+// throws partface::Error naming the file and path.
 #include <Eigen/Core>
 #include <string>
 #include <vector>
@@ -29,6 +30,14 @@ class File {
   void write_scalar(const std::string& name, double v);
   void write_int(const std::string& name, int v);
   void write_string_attr(const std::string& object, const std::string& attr, const std::string& value);
+  // Stored as 32-bit floats / unsigned ints, as statismo writes its files (values converted on write).
+  void write_matrix_f32(const std::string& name, const Eigen::MatrixXd& M);
+  void write_vector_f32(const std::string& name, const Eigen::VectorXd& v);
+  void write_scalar_f32(const std::string& name, double v);
+  void write_uint_matrix(const std::string& name,
+                         const Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic>& M);
+  // A scalar fixed-length string dataset (NUL-terminated), statismo's form for strings.
+  void write_string(const std::string& name, const std::string& value);
 
   Eigen::MatrixXd read_matrix(const std::string& name) const;
   Eigen::VectorXd read_vector(const std::string& name) const;
@@ -37,6 +46,9 @@ class File {
   double read_scalar(const std::string& name) const;
   int read_int(const std::string& name) const;
   std::string read_string_attr(const std::string& object, const std::string& attr) const;
+  std::string read_string(const std::string& name) const;  // a scalar string dataset
+  // The stored element type of a dataset: "float32", "float64", "int32", "uint32", "string", or "other".
+  std::string stored_type(const std::string& name) const;
 
  private:
   File(long long id, std::string path) : id_(id), path_(std::move(path)) {}
