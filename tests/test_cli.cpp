@@ -251,7 +251,11 @@ TEST(Cli, RenderPartsWritesAPngOrNothing) {
 TEST(Cli, UnknownSubcommandOrOptionIsAUsageError) {
   const CmdResult r = run("frobnicate");
   EXPECT_NE(r.code, 0);
-  EXPECT_EQ(run("check").code != 0, true);
+  EXPECT_NE(r.out.find("frobnicate"), std::string::npos) << r.out;
+  const CmdResult option = run("check --frobnicate manifest.csv");
+  EXPECT_NE(option.code, 0);
+  EXPECT_NE(option.out.find("--frobnicate"), std::string::npos) << option.out;
+  EXPECT_NE(run("check").code, 0);  // the manifest is required
 }
 
 // The main job on a small dataset: every image the page links exists and is a PNG, and headless Chromium

@@ -147,6 +147,11 @@ TEST_F(IctExperiments, NoseHeightBlendingPullsTheExtremeBack) {
   EXPECT_GT(r.synthesized_calibrated, r.mean_value);
   EXPECT_NEAR(r.synthesized_calibrated - r.mean_value, r.target - r.mean_value,
               0.01 * (r.target - r.mean_value) + 1e-6);
+  // What the name says: the blend pulls the extreme nose height back toward the mean, with and without the
+  // calibration, and by a visible amount (Fig. 16).
+  EXPECT_LT(r.blended - r.mean_value, r.synthesized - r.mean_value);
+  EXPECT_LT(r.blended_calibrated - r.mean_value, r.synthesized_calibrated - r.mean_value);
+  EXPECT_LT(r.blended_calibrated - r.mean_value, 0.99 * (r.synthesized_calibrated - r.mean_value));
   std::printf("NH mean %.2f -> target %.2f: synthesised %.2f blended %.2f; calibrated %.2f / %.2f mm\n",
               r.mean_value, r.target, r.synthesized, r.blended, r.synthesized_calibrated,
               r.blended_calibrated);

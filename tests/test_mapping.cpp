@@ -233,11 +233,19 @@ TEST_F(IctAnthropometry, CorrelatedEditKeepsLockedMeasurementsTarget) {
   const int fh = measure::measurement_index("FH"), bb = measure::measurement_index("BB");
   EXPECT_DOUBLE_EQ(plan.target(fh), f(fh));
   EXPECT_NEAR(plan.target(bb), f(bb) + 3.0, 1e-9);
-  // Unlocked measurements move with their correlation to BB.
-  const int fw = measure::measurement_index("FW");
-  if (std::abs(a.correlation(fw, bb)) > 0.3) {
-    EXPECT_NE(plan.target(fw), f(fw));
-  }
+  // Unlocked measurements move with their correlation to BB: the most correlated one (a strong correlation on
+  // this data) moves, in the sign of the correlation, by about cor * sd_k / sd_BB * 3 mm.
+  int best = -1;
+  for (int k = 0; k < static_cast<int>(f.size()); ++k)
+    if (k != bb && k != fh &&
+        (best < 0 || std::abs(a.correlation(k, bb)) > std::abs(a.correlation(best, bb))))
+      best = k;
+  ASSERT_GE(best, 0);
+  const double cor = a.correlation(best, bb);
+  ASSERT_GT(std::abs(cor), 0.3) << measure::measurement_table()[best].name;
+  const double moved = plan.target(best) - f(best);
+  EXPECT_GT(moved * cor, 0.0) << measure::measurement_table()[best].name << " moved " << moved << ", cor "
+                              << cor;
 }
 
 // Picks the validation face whose measurement k is nearest the train mean (so a few mm stay in range).
@@ -299,7 +307,11 @@ TEST_F(IctAnthropometry, NoseBreadthPlusThreeMmShowsOnTheSynthesisedNose) {
   const double wanted = mapping::plan_edit(m, a, b, f, req).target(nb) - f(nb);
   const auto c = mapping::calibrate_edit(m, a, b, f, req, parts_face);
   const double got = c.achieved_after(nb) - c.achieved_before(nb);
-  EXPECT_TRUE(c.plan.warnings.empty() || wanted < 3.0);
+  if (wanted < 3.0 - 1e-9) {
+    EXPECT_FALSE(c.plan.warnings.empty()) << "a clamped target is said";
+  } else {
+    EXPECT_TRUE(c.plan.warnings.empty()) << c.plan.warnings.front();
+  }
   EXPECT_NEAR(got, wanted, 0.005 * std::abs(wanted) + 1e-9) << "synthesised nose breadth change";
   // Only the nose moved: every part but the nose keeps its weights.
   for (int d = 0; d < parts::kNumParts; ++d)

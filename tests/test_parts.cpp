@@ -203,9 +203,21 @@ TEST_F(IctMask, EveryVertexHasExactlyOneLabelAndComponentsAreConnected) {
 
 TEST_F(IctMask, LeftAndRightMirrorEachOther) {
   const auto mirror = mesh::mirror_map(neutral_.V);
-  int agree = 0;
-  for (std::size_t v = 0; v < mask_.labels.size(); ++v) agree += mask_.labels[v] == mask_.labels[mirror[v]];
-  EXPECT_GE(static_cast<double>(agree) / mask_.labels.size(), 0.95);
+  // The mesh itself is not exactly symmetric, so a vertex may mirror onto the far side of a part border: then
+  // its own label is on a neighbour of its mirror image. Anywhere else the labels must agree.
+  const auto adj = mesh::vertex_adjacency(neutral_.F, neutral_.num_vertices());
+  int agree = 0, off_border = 0;
+  for (std::size_t v = 0; v < mask_.labels.size(); ++v) {
+    if (mask_.labels[v] == mask_.labels[mirror[v]]) {
+      ++agree;
+      continue;
+    }
+    bool near = false;
+    for (int u : adj[mirror[v]]) near |= mask_.labels[u] == mask_.labels[v];
+    if (!near) ++off_border;
+  }
+  EXPECT_EQ(off_border, 0) << "vertices whose mirror image is not at the border of their part";
+  EXPECT_GE(static_cast<double>(agree) / mask_.labels.size(), 0.99);
 }
 
 TEST_F(IctMask, PartsAreAtLeastFourMaskRingsApart) {

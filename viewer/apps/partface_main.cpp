@@ -15,6 +15,15 @@ int main(int argc, char** argv) {
   partface::app::add_experiment_commands(app);
   partface::app::add_figure_commands(app);
   partface::app::add_report_commands(app);
+  // An unknown command word is named (CLI11 would only say that a subcommand is required).
+  if (argc > 1 && argv[1][0] != '-') {
+    bool known = false;
+    for (const auto* sub : app.get_subcommands({})) known |= sub->check_name(argv[1]);
+    if (!known) {
+      std::cerr << "partface: unknown command '" << argv[1] << "' (partface --help lists them)\n";
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
