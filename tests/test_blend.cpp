@@ -1,5 +1,8 @@
 // blend: the cotangent Laplacian and the Laplacian blender (Eq. 5) on the ICT head.
 #include <gtest/gtest.h>
+#include <map>
+#include <memory>
+#include <optional>
 
 #include <Eigen/Cholesky>
 
@@ -81,33 +84,61 @@ TEST(Laplacian, DegenerateTrianglesGiveFiniteRows) {
   EXPECT_EQ(Eigen::LLT<Eigen::MatrixXd>(A).info(), Eigen::Success);
 }
 
-class IctBlend : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    const auto* data = test::ict_dataset(20, 4);
-    if (!data) return;
-    const auto dir = test::ict_dir();
-    model::CohortFaces faces{"ict", data->train_raw, data->validation_raw, {}, {}};
-    aligned_ = new model::AlignedCohort(model::align_cohort(faces, data->F));
-    mask_ = new parts::PartMask(
-        parts::read_mask(test::source_dir() / "scans/ict/mask.json", aligned_->reference));
-    model_ = new model::PartModel(model::fit_part_model(aligned_->train, aligned_->reference, *mask_, "ict"));
-    blender_ = new blend::Blender(aligned_->reference, *mask_);
-  }
-  void SetUp() override {
-    if (!model_) GTEST_SKIP() << "ICT data not found";
-  }
-  static model::AlignedCohort* aligned_;
-  static parts::PartMask* mask_;
-  static model::PartModel* model_;
-  static blend::Blender* blender_;
+// The blending tests run on two data sets: the synthetic labelled surface (always, no ICT data needed) and
+// the ICT faces (skipped without them).
+struct BlendData {
+  model::AlignedCohort aligned;
+  parts::PartMask mask;
+  model::PartModel model;
+  std::unique_ptr<blend::Blender> blender;
 };
-model::AlignedCohort* IctBlend::aligned_ = nullptr;
-parts::PartMask* IctBlend::mask_ = nullptr;
-model::PartModel* IctBlend::model_ = nullptr;
-blend::Blender* IctBlend::blender_ = nullptr;
 
-TEST_F(IctBlend, EveryEigenvectorGivesBackEachTrainFace) {
+const BlendData* blend_data(const std::string& source) {
+  static std::map<std::string, std::unique_ptr<BlendData>> cache;
+  auto& slot = cache[source];
+  if (slot) return slot.get();
+  model::CohortFaces faces;
+  mesh::Polygons F;
+  std::optional<parts::PartMask> mask;
+  if (source == "synthetic") {
+    const auto& s = test::synthetic_faces();
+    faces = {"synthetic", s.train, s.validation, {}, {}};
+    F = s.reference.F;
+    mask = s.mask;
+  } else {
+    const auto* data = test::ict_dataset(20, 4);
+    if (!data) return nullptr;
+    faces = {"ict", data->train_raw, data->validation_raw, {}, {}};
+    F = data->F;
+  }
+  auto d = std::make_unique<BlendData>();
+  d->aligned = model::align_cohort(faces, F);
+  d->mask = mask ? *mask : parts::read_mask(test::source_dir() / "scans/ict/mask.json", d->aligned.reference);
+  d->model = model::fit_part_model(d->aligned.train, d->aligned.reference, d->mask, source);
+  d->blender = std::make_unique<blend::Blender>(d->aligned.reference, d->mask);
+  slot = std::move(d);
+  return slot.get();
+}
+
+class Blending : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    const BlendData* d = blend_data(GetParam());
+    if (!d) GTEST_SKIP() << "ICT data not found";
+    aligned_ = &d->aligned;
+    mask_ = &d->mask;
+    model_ = &d->model;
+    blender_ = d->blender.get();
+  }
+  const model::AlignedCohort* aligned_ = nullptr;
+  const parts::PartMask* mask_ = nullptr;
+  const model::PartModel* model_ = nullptr;
+  const blend::Blender* blender_ = nullptr;
+};
+INSTANTIATE_TEST_SUITE_P(Data, Blending, ::testing::Values("synthetic", "ict"),
+                         [](const auto& info) { return info.param; });
+
+TEST_P(Blending, EveryEigenvectorGivesBackEachTrainFace) {
   for (std::size_t i = 0; i < aligned_->train.size(); i += 4) {
     const auto b = model::project_face(*model_, aligned_->train[i]);
     const auto r = blender_->blend(model::part_positions(*model_, b));
@@ -115,7 +146,7 @@ TEST_F(IctBlend, EveryEigenvectorGivesBackEachTrainFace) {
   }
 }
 
-TEST_F(IctBlend, OutsideTheBlendRegionTheMaskReconstructionStaysExactly) {
+TEST_P(Blending, OutsideTheBlendRegionTheMaskReconstructionStaysExactly) {
   auto b = model::truncate(model::project_face(*model_, aligned_->validation[0]), {3, 2, 4, 1, 5});
   const auto X = model::part_positions(*model_, b);
   const auto r = blender_->blend(X);
@@ -127,14 +158,14 @@ TEST_F(IctBlend, OutsideTheBlendRegionTheMaskReconstructionStaysExactly) {
     ++outside;
     ASSERT_EQ(r.V.row(v), X[static_cast<int>(parts::Part::mask)].row(v)) << v;
   }
-  EXPECT_GT(outside, 4000);
+  EXPECT_GT(outside, r.V.rows() / 3);
   // And inside, the blend did move vertices away from the mask reconstruction.
   double moved = 0;
   for (int v : mask_->zones.blend_region) moved = std::max(moved, (r.V.row(v) - X[4].row(v)).norm());
   EXPECT_GT(moved, 0.1);
 }
 
-TEST_F(IctBlend, ARotatedPartBlendsLikeTheUnrotatedOne) {
+TEST_P(Blending, ARotatedPartBlendsLikeTheUnrotatedOne) {
   const auto b = model::truncate(model::project_face(*model_, aligned_->validation[1]), {4, 4, 4, 4, 4});
   auto X = model::part_positions(*model_, b);
   // Rotate the nose's reconstruction by 4 degrees about its centroid.
@@ -166,7 +197,7 @@ TEST_F(IctBlend, ARotatedPartBlendsLikeTheUnrotatedOne) {
       (rotated.V - plain.V).rowwise().norm().maxCoeff(), diff, rotated6.iterations.size(), naive_diff);
 }
 
-TEST_F(IctBlend, TheStopRuleFiresAsSpecified) {
+TEST_P(Blending, TheStopRuleFiresAsSpecified) {
   for (std::size_t i = 0; i < aligned_->validation.size(); ++i) {
     const auto b = model::truncate(model::project_face(*model_, aligned_->validation[i]), {6, 6, 6, 6, 6});
     const auto X = model::part_positions(*model_, b);
@@ -187,14 +218,14 @@ TEST_F(IctBlend, TheStopRuleFiresAsSpecified) {
   }
 }
 
-TEST_F(IctBlend, ExtremeWeightsNeverProduceNaN) {
+TEST_P(Blending, ExtremeWeightsNeverProduceNaN) {
   model::PartWeights b;
   for (int d = 0; d < parts::kNumParts; ++d) b[d] = 10.0 * model_->parts[d].variance.head(5).cwiseSqrt();
   const auto r = blender_->blend(model::part_positions(*model_, b));
   EXPECT_TRUE(r.V.allFinite());
 }
 
-TEST_F(IctBlend, FastPathAgreesWithTheDirectSolve) {
+TEST_P(Blending, FastPathAgreesWithTheDirectSolve) {
   const model::FastBlender fast(*model_, *blender_, {8, 8, 8, 8, 8});
   for (const auto& counts : {std::array<int, 5>{0, 0, 0, 0, 0}, std::array<int, 5>{8, 3, 5, 1, 7}}) {
     const auto b = model::truncate(model::project_face(*model_, aligned_->validation[2]), counts);

@@ -1,9 +1,12 @@
 #include "test_support.hpp"
 
+#include <Eigen/Geometry>
+
 #include <unistd.h>
 #include <atomic>
 #include <cmath>
 #include <fstream>
+#include <random>
 #include <sstream>
 
 #include "partface/core/error.hpp"
@@ -175,6 +178,76 @@ std::string error_of(const std::function<void()>& f) {
     return e.what();
   }
   return "";
+}
+
+}  // namespace partface::test
+
+namespace partface::test {
+
+const SyntheticFaces& synthetic_faces() {
+  static const SyntheticFaces data = [] {
+    constexpr int nx = 61, ny = 45;
+    SyntheticFaces s;
+    mesh::Mesh& m = s.reference;
+    m.V.resize(nx * ny, 3);
+    std::vector<int> labels(static_cast<std::size_t>(nx * ny), static_cast<int>(parts::Part::mask));
+    const auto in = [](int a, int lo, int hi) { return a >= lo && a <= hi; };
+    for (int j = 0; j < ny; ++j) {
+      for (int i = 0; i < nx; ++i) {
+        const double x = 2.0 * (i - 30), y = 2.0 * (j - 22);
+        const double nose = 12.0 * std::exp(-(x * x + (y + 2) * (y + 2)) / (2 * 6.0 * 6.0));
+        m.V.row(j * nx + i) << x, y, 40.0 * std::exp(-(x * x + y * y) / (2 * 45.0 * 45.0)) + nose;
+        int label = static_cast<int>(parts::Part::mask);
+        if ((in(i, 12, 19) || in(i, 41, 48)) && in(j, 30, 35)) label = static_cast<int>(parts::Part::eyes);
+        if (in(i, 26, 34) && in(j, 16, 25)) label = static_cast<int>(parts::Part::nose);
+        if (in(i, 22, 38) && in(j, 4, 10)) label = static_cast<int>(parts::Part::mouth);
+        if ((in(i, 0, 4) || in(i, 56, 60)) && in(j, 14, 28)) label = static_cast<int>(parts::Part::ears);
+        labels[static_cast<std::size_t>(j * nx + i)] = label;
+      }
+    }
+    for (int j = 0; j + 1 < ny; ++j)
+      for (int i = 0; i + 1 < nx; ++i)
+        m.F.push_back({j * nx + i, j * nx + i + 1, (j + 1) * nx + i + 1, (j + 1) * nx + i});
+    s.mask = parts::make_mask(labels, m.F, "synthetic blocks (tests/support)");
+    // Deformation fields: three smooth bumps around each part's centre (widths 4-12 mm, along the normal-ish
+    // z and sideways), and three broad ones over the surface.
+    std::vector<Eigen::MatrixXd> fields;
+    const auto bump = [&](double cx, double cy, double width, const Eigen::RowVector3d& dir) {
+      Eigen::MatrixXd f(m.V.rows(), 3);
+      for (Eigen::Index v = 0; v < m.V.rows(); ++v) {
+        const double dx = m.V(v, 0) - cx, dy = m.V(v, 1) - cy;
+        f.row(v) = dir * std::exp(-(dx * dx + dy * dy) / (2 * width * width));
+      }
+      return f;
+    };
+    const Eigen::RowVector3d Z(0, 0, 1), X(1, 0, 0), Y(0, 1, 0);
+    for (int d = 0; d < parts::kNumBlendParts; ++d) {
+      for (const auto& piece : parts::part_components(s.mask, m, static_cast<parts::Part>(d))) {
+        Eigen::RowVector3d c = Eigen::RowVector3d::Zero();
+        for (int v : piece) c += m.V.row(v);
+        c /= static_cast<double>(piece.size());
+        fields.push_back(bump(c(0), c(1), 5.0, Z));
+        fields.push_back(bump(c(0), c(1), 8.0, X));
+        fields.push_back(bump(c(0), c(1), 4.0, Y));
+      }
+    }
+    fields.push_back(bump(0, 0, 40.0, Z));
+    fields.push_back(bump(0, 20, 30.0, Y));
+    fields.push_back(bump(-30, -10, 35.0, X));
+    std::mt19937_64 rng(7);
+    std::normal_distribution<double> normal(0.0, 1.0);
+    for (int face = 0; face < 20; ++face) {
+      mesh::Vertices V = m.V;
+      for (const auto& f : fields) V += 2.0 * normal(rng) * f;
+      const Eigen::Vector3d axis = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+      const Eigen::Matrix3d R = Eigen::AngleAxisd(0.05 * normal(rng), axis).toRotationMatrix();
+      const Eigen::RowVector3d t(5 * normal(rng), 5 * normal(rng), 5 * normal(rng));
+      V = (V * R.transpose()).rowwise() + t;
+      (face < 16 ? s.train : s.validation).push_back(V);
+    }
+    return s;
+  }();
+  return data;
 }
 
 }  // namespace partface::test

@@ -10,6 +10,7 @@
 
 #include "partface/build/build.hpp"
 #include "partface/mesh/mesh.hpp"
+#include "partface/parts/mask.hpp"
 
 namespace partface::test {
 
@@ -54,6 +55,17 @@ std::string error_of(const std::function<void()>& f);
 
 // Files in a folder (recursively), to check that nothing was left behind.
 std::vector<std::filesystem::path> list_files(const std::filesystem::path& dir);
+
+// A small labelled face-like surface made in code, for the algorithm tests that run without the ICT data: a
+// 61 x 45 vertex quad grid (2 mm spacing) bent into a dome, the five parts as blocks (eyes and ears in two
+// pieces, every part at least 4 mask rings from the next), and faces = the reference plus seeded smooth
+// deformations around each part and over the whole surface, each moved by a small random rigid motion.
+struct SyntheticFaces {
+  mesh::Mesh reference;
+  parts::PartMask mask;
+  std::vector<mesh::Vertices> train, validation;  // mm, before alignment
+};
+const SyntheticFaces& synthetic_faces();  // 16 train, 4 validation faces; seed 7; built once per process
 
 }  // namespace partface::test
 
