@@ -788,6 +788,8 @@ TEST(Cli, AKilledBuildLeavesTheOldOutputsOrTheNewOnes) {
     EXPECT_EQ(build_outputs(out), old_outputs);
     EXPECT_EQ(hidden_files(out), std::vector<std::string>{}) << "a temporary file outlived the next run";
   }
+  std::printf("build %.2f s; kill -9 at %zu moments: %d left the old outputs, %d the new ones, no mix\n", seconds,
+              moments.size(), old_seen, new_seen);
   EXPECT_GT(old_seen, 0);
   EXPECT_GT(new_seen, 0);
   // Killed inside the commit, after each of its renames: the new outputs, completed by the reader.
