@@ -79,9 +79,6 @@ TEST_P(Selection, StepBudgetIsReported) {
 }
 
 TEST(Selection, DefaultDataReachesOneMillimetre) {
-#if defined(__SANITIZE_ADDRESS__)
-  GTEST_SKIP() << "20x slower under AddressSanitizer; the Release suite runs it";
-#endif
   if (!test::ict_dataset(135, 19)) GTEST_SKIP() << "ICT data not found";
   const auto r = build_cohort("ict", 135, 19, 1.0, 1);
   const auto& s = r.file.selection;
