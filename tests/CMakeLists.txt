@@ -58,20 +58,16 @@ add_test(NAME Scripts.RunExplainsInstallConflicts
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_run_install.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(Scripts.RunExplainsInstallConflicts PROPERTIES LABELS unit TIMEOUT 60)
 
-# The layering (tests/layering/check_layers.cmake): on the tree, and on a planted violation it must refuse.
-add_test(NAME Layering.NoFileIncludesALayerAbove
-         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layers.cmake)
-add_test(NAME Layering.APlantedUpwardIncludeIsRefused
-         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/violating
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layers.cmake)
-set_tests_properties(Layering.APlantedUpwardIncludeIsRefused PROPERTIES WILL_FAIL TRUE)
-set_tests_properties(Layering.NoFileIncludesALayerAbove Layering.APlantedUpwardIncludeIsRefused
-                     PROPERTIES LABELS unit TIMEOUT 60)
-add_test(NAME Layering.TheLibraryPrintsNothing
-         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_silent_core.cmake)
-add_test(NAME Layering.APlantedPrintIsRefused
-         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/violating
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_silent_core.cmake)
-set_tests_properties(Layering.APlantedPrintIsRefused PROPERTIES WILL_FAIL TRUE)
-set_tests_properties(Layering.TheLibraryPrintsNothing Layering.APlantedPrintIsRefused
-                     PROPERTIES LABELS unit TIMEOUT 60)
+# Source checks (tests/layering/*.cmake, run by cmake -P): on the tree, and on a planted violation in
+# tests/layering/violating that each must refuse.
+function(partface_add_source_check name script)
+  add_test(NAME Layering.${name} COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}
+                                          -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/${script})
+  add_test(NAME Layering.APlanted${name}Violation
+           COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/violating
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/${script})
+  set_tests_properties(Layering.APlanted${name}Violation PROPERTIES WILL_FAIL TRUE)
+  set_tests_properties(Layering.${name} Layering.APlanted${name}Violation PROPERTIES LABELS unit TIMEOUT 60)
+endfunction()
+partface_add_source_check(NoFileIncludesALayerAbove check_layers.cmake)
+partface_add_source_check(TheLibraryPrintsNothing check_silent_core.cmake)
