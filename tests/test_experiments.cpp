@@ -2,8 +2,13 @@
 // edits reproducible by seed, locality scores, the Fig. 16 nose-height case.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
 #include "partface/core/error.hpp"
 #include "partface/experiments/comparison.hpp"
+#include "partface/experiments/tables.hpp"
 #include "partface/measure/measurements.hpp"
 #include "support/test_support.hpp"
 
@@ -155,4 +160,90 @@ TEST_F(IctExperiments, NoseHeightBlendingPullsTheExtremeBack) {
   std::printf("NH mean %.2f -> target %.2f: synthesised %.2f blended %.2f; calibrated %.2f / %.2f mm\n",
               r.mean_value, r.target, r.synthesized, r.blended, r.synthesized_calibrated,
               r.blended_calibrated);
+}
+
+// The report draws Fig. 15's bars from the summary: its quantiles are the distribution of the rows' change
+// errors (recomputed here from the rows), ordered, with the median among them.
+TEST_F(IctExperiments, SummaryQuantilesAreTheChangeErrorDistribution) {
+  experiments::RandomEditOptions o;
+  o.count = 41;
+  o.seed = 3;
+  o.methods = {"ours-local", "global"};
+  const auto r = experiments::random_edits(*ctx_, *methods_, o);
+  const auto& st = ctx_->file.anthropometry.standardizer;
+  for (std::size_t k = 0; k < r.methods.size(); ++k) {
+    std::vector<double> e;
+    for (const auto& row : r.rows) {
+      const double range = st.max(row.measurement) - st.min(row.measurement);
+      e.push_back(100.0 * std::abs((row.achieved[k] - row.start[k]) - (row.target - row.original)) / range);
+    }
+    std::sort(e.begin(), e.end());
+    const auto& q = r.summary[k].change_error_quantiles;
+    EXPECT_DOUBLE_EQ(q[0], e[4]);   // floor(0.1 * 41)
+    EXPECT_DOUBLE_EQ(q[2], e[20]);  // the median of 41
+    EXPECT_DOUBLE_EQ(q[4], e[36]);  // floor(0.9 * 41)
+    EXPECT_DOUBLE_EQ(q[2], r.summary[k].median_change_error);
+    EXPECT_TRUE(std::is_sorted(q.begin(), q.end()));
+    EXPECT_LT(q[0], q[4]) << r.methods[k];
+  }
+}
+
+// Fig. 6 / Fig. 14 come back as numbers; the CSVs format the same numbers (the report reads no CSV back).
+TEST_F(IctExperiments, MeasurementExperimentTablesFormatItsNumbers) {
+  const auto r = experiments::measurement_experiment(*ctx_);
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    EXPECT_GT(r.fig6_train[d].selected, 0.0) << d;
+    EXPECT_GT(r.fig6_validation[d].all, 0.0) << d;
+  }
+  EXPECT_GT(r.fig14_validation.selected, 0.0);
+  std::istringstream six(experiments::fig6_csv(r));
+  std::string line;
+  std::getline(six, line);
+  EXPECT_EQ(line, "part,measurements,train_mean_dge_mm,validation_mean_dge_mm");
+  for (int d = 0; d < parts::kNumParts; ++d)
+    for (const char* which : {"selected", "all"}) {
+      ASSERT_TRUE(std::getline(six, line));
+      const auto& tr = r.fig6_train[d];
+      const auto& va = r.fig6_validation[d];
+      const bool sel = std::string(which) == "selected";
+      std::ostringstream want;
+      want << parts::part_names()[d] << "," << which << "," << (sel ? tr.selected : tr.all) << ","
+           << (sel ? va.selected : va.all);
+      EXPECT_EQ(line, want.str());
+    }
+  EXPECT_NE(experiments::fig14_csv(r).find("all,validation," +
+                                           [&] {
+                                             std::ostringstream s;
+                                             s << r.fig14_validation.all;
+                                             return s.str();
+                                           }()),
+            std::string::npos);
+}
+
+// Fig. 3 / Fig. 5: every iteration is run and the stop rule is recorded where the rotation change first
+// falls below the model's tolerance; the CSV has one row per mesh and iteration with that one mark.
+TEST_F(IctExperiments, BlendConvergenceRecordsWhereTheStopRuleFires) {
+  const auto traces = experiments::blend_convergence(ctx_->file, 3, 7, 5);
+  ASSERT_EQ(traces.size(), 3u);
+  const double tol = ctx_->file.blend.tolerance;
+  for (const auto& t : traces) {
+    ASSERT_EQ(t.rotation_change.size(), 7u);
+    ASSERT_EQ(t.dge_mm.size(), 7u);
+    int first = -1;
+    for (int i = 0; i < 7 && first < 0; ++i)
+      if (t.rotation_change[static_cast<std::size_t>(i)] < tol) first = i;
+    EXPECT_EQ(t.stop_iteration, first);
+    EXPECT_GT(t.rotation_change.front(), t.rotation_change.back());  // it converges
+    for (double e : t.dge_mm) EXPECT_TRUE(std::isfinite(e) && e >= 0);
+  }
+  const std::string csv = experiments::blend_convergence_csv(traces);
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 3 * 7);
+  int marks = 0;
+  for (const auto& t : traces) marks += t.stop_iteration >= 0;
+  EXPECT_EQ(static_cast<int>(std::count(csv.begin(), csv.end(), '\n')) - 1, 21);
+  std::istringstream in(csv);
+  std::string line;
+  int marked = 0;
+  while (std::getline(in, line)) marked += line.size() > 2 && line.substr(line.size() - 2) == ",1";
+  EXPECT_EQ(marked, marks);
 }

@@ -51,15 +51,8 @@ experiments::Methods build(const experiments::Context& ctx, const CommonArgs& a)
   o.clustering.clusters = a.clusters;
   auto methods = experiments::build_methods(ctx, experiments::parse_methods(a.methods), o);
   const fs::path out(a.out);
-  if (!methods.splocs.history.empty()) {
-    std::ostringstream s;
-    s << "iteration,data_term,sparsity_term,seconds\n";
-    for (std::size_t i = 0; i < methods.splocs.history.size(); ++i) {
-      const auto& h = methods.splocs.history[i];
-      s << i + 1 << "," << h.data << "," << h.sparsity << "," << h.seconds << "\n";
-    }
-    partface::write_text_atomically(out / "splocs_energy.csv", s.str());
-  }
+  if (!methods.splocs.history.empty())
+    partface::write_text_atomically(out / "splocs_energy.csv", baselines::splocs_energy_csv(methods.splocs));
   if (!methods.cpca.regions.empty()) {
     const auto& cl = methods.cpca.clustering;
     io::write_vtp(out / ("cpca_clusters_" + std::to_string(a.clusters) + ".vtp"), ctx.data.reference, {},
@@ -78,9 +71,10 @@ int run_measurements(const CommonArgs& a) {
   partface::ensure_writable_dir(a.out);
   const auto ctx = experiments::load_context(a.model, a.manifest, terminal_reporter(a.quiet));
   const auto r = experiments::measurement_experiment(ctx);
-  partface::write_text_atomically(fs::path(a.out) / "fig6_measurement_dge.csv", r.fig6_csv);
-  partface::write_text_atomically(fs::path(a.out) / "fig14_measurement_error.csv", r.fig14_csv);
-  std::printf("%s%s", r.fig6_csv.c_str(), r.fig14_csv.c_str());
+  const std::string fig6 = experiments::fig6_csv(r), fig14 = experiments::fig14_csv(r);
+  partface::write_text_atomically(fs::path(a.out) / "fig6_measurement_dge.csv", fig6);
+  partface::write_text_atomically(fs::path(a.out) / "fig14_measurement_error.csv", fig14);
+  std::printf("%s%s", fig6.c_str(), fig14.c_str());
   return 0;
 }
 

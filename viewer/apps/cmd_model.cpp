@@ -217,8 +217,8 @@ struct ConvergenceArgs {
 
 int run_convergence(const ConvergenceArgs& a) {
   const build::BuiltModel f = build::load_part_model(a.model);
-  partface::write_text_atomically(a.out,
-                                  experiments::blend_convergence_csv(f, a.meshes, a.iterations, a.seed));
+  partface::write_text_atomically(a.out, experiments::blend_convergence_csv(experiments::blend_convergence(
+                                             f, a.meshes, a.iterations, a.seed)));
   std::printf("wrote %s (%d meshes x %d iterations)\n", a.out.c_str(), a.meshes, a.iterations);
   return 0;
 }

@@ -1,20 +1,21 @@
 // partface report: the main job. Builds the default model (or takes --model), runs every experiment of
 // METHOD §10, renders the figures and charts, and writes DIR/index.html and DIR/index.md with our numbers
-// beside the paper's.
+// beside the paper's. One function per stage; each takes the library's result structs and formats them.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <map>
+#include <functional>
 #include <memory>
-#include <sstream>
+#include <optional>
 
 #include "commands.hpp"
+#include "partface/baselines/splocs.hpp"
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/experiments/comparison.hpp"
+#include "partface/experiments/paper_values.hpp"
 #include "partface/experiments/tables.hpp"
 #include "partface/io/manifest.hpp"
 #include "partface/io/staged_outputs.hpp"
@@ -22,12 +23,15 @@
 #include "partface/measure/measurements.hpp"
 #include "partface/viewer/charts.hpp"
 #include "partface/viewer/part_figure.hpp"
+#include "partface/viewer/report_page.hpp"
 #include "partface/viewer/scene.hpp"
 
 namespace partface::app {
 namespace {
 
 namespace fs = std::filesystem;
+namespace paper = experiments::paper;
+using viewer::ReportPage;
 
 struct ReportArgs {
   std::string manifest = "data/ict/manifest.csv", model, out = "out/report";
@@ -36,158 +40,336 @@ struct ReportArgs {
   bool quiet = false;
 };
 
-// A CSV string (header + rows) as columns by name.
-std::map<std::string, std::vector<std::string>> parse_csv(const std::string& text) {
-  std::istringstream in(text);
-  std::string line;
-  std::vector<std::string> header;
-  std::map<std::string, std::vector<std::string>> cols;
-  const auto split = [](const std::string& l) {
-    std::vector<std::string> out;
-    std::string cur;
-    bool quoted = false;
-    for (char ch : l) {
-      if (ch == '"') {
-        quoted = !quoted;
-      } else if (ch == ',' && !quoted) {
-        out.push_back(cur);
-        cur.clear();
-      } else {
-        cur += ch;
-      }
-    }
-    out.push_back(cur);
-    return out;
-  };
-  if (std::getline(in, line)) header = split(line);
-  while (std::getline(in, line)) {
-    if (line.empty()) continue;
-    const auto f = split(line);
-    for (std::size_t i = 0; i < header.size() && i < f.size(); ++i) cols[header[i]].push_back(f[i]);
-  }
-  return cols;
-}
-
 std::string num(double v, int digits = 2) {
   char b[64];
   std::snprintf(b, sizeof b, "%.*f", digits, v);
   return b;
 }
 
-// The page, written as Markdown and HTML from the same calls.
-class Page {
- public:
-  void heading(const std::string& t, int level = 2) {
-    md_ << std::string(static_cast<std::size_t>(level), '#') << " " << t << "\n\n";
-    html_ << "<h" << level << ">" << esc(t) << "</h" << level << ">\n";
-  }
-  void text(const std::string& t) {
-    md_ << t << "\n\n";
-    html_ << "<p>" << esc(t) << "</p>\n";
-  }
-  void table(const std::vector<std::string>& head, const std::vector<std::vector<std::string>>& rows) {
-    md_ << "|";
-    for (const auto& h : head) md_ << " " << h << " |";
-    md_ << "\n|";
-    for (std::size_t i = 0; i < head.size(); ++i) md_ << "---|";
-    md_ << "\n";
-    html_ << "<table><thead><tr>";
-    for (const auto& h : head) html_ << "<th>" << esc(h) << "</th>";
-    html_ << "</tr></thead><tbody>\n";
-    for (const auto& r : rows) {
-      md_ << "|";
-      html_ << "<tr>";
-      for (const auto& c : r) {
-        md_ << " " << c << " |";
-        html_ << "<td>" << esc(c) << "</td>";
-      }
-      md_ << "\n";
-      html_ << "</tr>\n";
-    }
-    md_ << "\n";
-    html_ << "</tbody></table>\n";
-  }
-  void image(const std::string& rel, const std::string& caption) {
-    md_ << "![" << caption << "](" << rel << ")\n\n*" << caption << "*\n\n";
-    html_ << "<figure><img src=\"" << esc(rel) << "\" alt=\"" << esc(caption) << "\"><figcaption>"
-          << esc(caption) << "</figcaption></figure>\n";
-  }
-  void links(const std::vector<std::string>& files) {
-    std::string m = "Data: ", h = "<p class=\"data\">Data: ";
-    for (std::size_t i = 0; i < files.size(); ++i) {
-      m += (i ? ", " : "") + std::string("[") + files[i] + "](" + files[i] + ")";
-      h += (i ? ", " : "") + std::string("<a href=\"") + esc(files[i]) + "\">" + esc(files[i]) + "</a>";
-    }
-    md_ << m << "\n\n";
-    html_ << h << "</p>\n";
-  }
-  std::string markdown() const { return md_.str(); }
-  std::string html(const std::string& title) const {
-    return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" + esc(title) +
-           "</title>\n<style>body{font-family:sans-serif;max-width:1280px;margin:2em "
-           "auto;color:#222;line-height:1.4}"
-           "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:.25em .6em;"
-           "text-align:left}th{background:#eee}img{max-width:100%;border:1px solid #ddd}"
-           "figure{margin:1em "
-           "0}figcaption{color:#555;font-size:.9em}.data{font-size:.85em}</style></head>\n<body>\n" +
-           html_.str() + "</body></html>\n";
-  }
+std::string cohorts(const paper::Cohorts& c, int digits = 0) {
+  return num(c.female, digits) + " / " + num(c.male, digits);
+}
 
- private:
-  static std::string esc(const std::string& s) {
-    std::string o;
-    for (char c : s) {
-      if (c == '<')
-        o += "&lt;";
-      else if (c == '>')
-        o += "&gt;";
-      else if (c == '&')
-        o += "&amp;";
-      else if (c == '"')
-        o += "&quot;";
-      else
-        o += c;
+void write_table(const fs::path& out, const std::string& rel, const std::string& csv) {
+  partface::write_text_atomically(out / rel, csv);
+}
+
+// ---- the stages: each writes its tables, charts and figures under `out` and its section of the page ----
+
+void selection_stage(const build::BuiltModel& file, const fs::path& out, ReportPage& page) {
+  const auto& sel = file.selection;
+  write_table(out, "tables/table1.csv", experiments::table1_csv(sel.counts));
+  write_table(out, "tables/table3.csv", experiments::table3_csv(file.anthropometry));
+  page.heading("Table 1: eigenvectors per part");
+  std::vector<std::vector<std::string>> t1;
+  for (int d = 0; d < parts::kNumParts; ++d)
+    t1.push_back({parts::part_names()[d], std::to_string(sel.counts[d]), cohorts(paper::kTable1[d])});
+  page.table({"part", "ours", "paper (F / M)"}, t1);
+  page.links({"tables/table1.csv"});
+  if (sel.steps.size() > 1) {
+    write_table(out, "tables/selection.csv", experiments::selection_csv(sel));
+    viewer::Series err{"global error (mm)", {}, {}}, tr{"train median (mm)", {}, {}},
+        va{"validation median (mm)", {}, {}};
+    for (const auto& st : sel.steps) {
+      err.x.push_back(st.step);
+      err.y.push_back(st.error);
+      tr.x.push_back(st.step);
+      tr.y.push_back(st.train_median);
+      va.x.push_back(st.step);
+      va.y.push_back(st.validation_median);
     }
-    return o;
+    viewer::line_chart_png({err, tr, va}, {"Eigenvector selection: error per step", "step", "error (mm)"},
+                           out / "charts/selection_error.png");
+    const auto& s0 = sel.steps.front();
+    const auto& s1 = sel.steps.back();
+    page.table(
+        {"selection", "ours", "paper (F / M)"},
+        {{"global error at 0 eigenvectors (mm)", num(s0.error, 3), cohorts(paper::kErrorAtZero, 2)},
+         {"after the selection (mm)", num(s1.error, 3) + " after " + std::to_string(s1.step) + " steps",
+          cohorts(paper::kSelectionSteps) + " steps"},
+         {"validation median at the end (mm)", num(s1.validation_median, 3),
+          cohorts(paper::kValidationMedian, 2)}});
+    page.image("charts/selection_error.png", "Selection error curve (stop at " + num(1.0, 1) + " mm)");
+    page.links({"tables/selection.csv"});
   }
-  std::ostringstream md_, html_;
-};
+  page.heading("Table 3: selected measurements per part");
+  std::vector<std::vector<std::string>> t3;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    std::vector<std::string> names;
+    for (int k : file.anthropometry.parts[d].measurements)
+      names.push_back(measure::measurement_table()[static_cast<std::size_t>(k)].abbr);
+    std::sort(names.begin(), names.end());
+    std::string list;
+    for (const auto& n : names) list += (list.empty() ? "" : " ") + n;
+    t3.push_back({parts::part_names()[d], std::to_string(names.size()), cohorts(paper::kTable3[d]), list});
+  }
+  page.table({"part", "ours", "paper (F / M)", "our selection"}, t3);
+  page.links({"tables/table3.csv"});
+}
 
-// Paper values (female / male, Tables 1 and 3; §8.1).
-const std::array<std::string, parts::kNumParts> kPaperTable1 = {"10 / 5", "6 / 6", "9 / 10", "14 / 16",
-                                                                "7 / 9"};
-const std::array<std::string, parts::kNumParts> kPaperTable3 = {"20 / 12", "12 / 15", "8 / 8", "15 / 11",
-                                                                "11 / 10"};
+void blend_convergence_stage(const build::BuiltModel& file, std::uint64_t seed, const fs::path& out,
+                             ReportPage& page) {
+  const auto traces = experiments::blend_convergence(file, 4, 8, seed);
+  write_table(out, "tables/blend_convergence.csv", experiments::blend_convergence_csv(traces));
+  std::vector<viewer::Series> rot, dge;
+  for (std::size_t k = 0; k < traces.size(); ++k) {
+    const std::string name = "mesh " + std::to_string(k + 1);
+    rot.push_back({name, {}, {}});
+    dge.push_back({name, {}, {}});
+    for (std::size_t it = 0; it < traces[k].rotation_change.size(); ++it) {
+      rot.back().x.push_back(static_cast<double>(it + 1));
+      rot.back().y.push_back(std::max(1e-12, traces[k].rotation_change[it]));  // log axis
+      dge.back().x.push_back(static_cast<double>(it + 1));
+      dge.back().y.push_back(traces[k].dge_mm[it]);
+    }
+  }
+  viewer::ChartOptions o{"Fig. 3: rotation change between iterations", "iteration", "mean |R(k) - R(k-1)|_F"};
+  o.log_y = true;
+  viewer::line_chart_png(rot, o, out / "charts/fig3_rotation_change.png");
+  viewer::line_chart_png(dge, {"Fig. 5: D_GE to the unblended parts", "iteration", "D_GE (mm)"},
+                         out / "charts/fig5_dge.png");
+  page.heading("Blending convergence (Fig. 3, Fig. 5)");
+  std::string stops;
+  for (std::size_t k = 0; k < traces.size(); ++k)
+    stops += (k ? ", " : "") + (traces[k].stop_iteration < 0 ? std::string("never")
+                                                             : std::to_string(traces[k].stop_iteration + 1));
+  page.text(
+      "Four meshes: from the mean parts, one random eigenvector per part (among the first ten) set to a "
+      "random value in [-2, 2] standard deviations. The stop rule (rotation change below " +
+      num(file.blend.tolerance, 2) + ") fires at iteration " + stops + " (marked in the CSV).");
+  page.image("charts/fig3_rotation_change.png", "Fig. 3: rotation change per iteration (log scale)");
+  page.image("charts/fig5_dge.png", "Fig. 5: D_GE per iteration");
+  page.links({"tables/blend_convergence.csv"});
+}
 
-void render_clusters_png(const mesh::Mesh& m, const std::vector<int>& labels, int clusters,
-                         const fs::path& png) {
-  Eigen::MatrixXd rgb(m.num_vertices(), 3);
-  for (int v = 0; v < m.num_vertices(); ++v) {
-    const double h = std::fmod(0.618033988749895 * labels[static_cast<std::size_t>(v)], 1.0) * 6.0;
-    const double x = 1 - std::abs(std::fmod(h, 2.0) - 1);
-    Eigen::Vector3d c = h < 1   ? Eigen::Vector3d(1, x, 0)
-                        : h < 2 ? Eigen::Vector3d(x, 1, 0)
-                        : h < 3 ? Eigen::Vector3d(0, 1, x)
-                        : h < 4 ? Eigen::Vector3d(0, x, 1)
-                        : h < 5 ? Eigen::Vector3d(x, 0, 1)
-                                : Eigen::Vector3d(1, 0, x);
-    rgb.row(v) = (0.25 + 0.7 * c.array()).matrix().transpose();
+void measurement_stage(const experiments::Context& ctx, const fs::path& out, ReportPage& page) {
+  const auto me = experiments::measurement_experiment(ctx);
+  write_table(out, "tables/fig6_measurement_dge.csv", experiments::fig6_csv(me));
+  write_table(out, "tables/fig14_measurement_error.csv", experiments::fig14_csv(me));
+  std::vector<std::string> cats;
+  viewer::Series sel_tr{"selected, train", {}, {}}, all_tr{"all, train", {}, {}},
+      sel_va{"selected, validation", {}, {}}, all_va{"all, validation", {}, {}};
+  std::vector<std::vector<std::string>> rows;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const auto& tr = me.fig6_train[d];
+    const auto& va = me.fig6_validation[d];
+    cats.push_back(parts::part_names()[d]);
+    sel_tr.y.push_back(tr.selected);
+    all_tr.y.push_back(tr.all);
+    sel_va.y.push_back(va.selected);
+    all_va.y.push_back(va.all);
+    rows.push_back({cats.back(), num(tr.selected, 3), num(tr.all, 3), num(va.selected, 3), num(va.all, 3)});
   }
-  viewer::MeshView view = viewer::make_mesh_view(m);
-  viewer::set_vertex_colors(view, rgb);
-  std::vector<viewer::Panel> panels;
-  const std::array<viewer::CameraView, 2> views = {viewer::CameraView::front, viewer::CameraView::side};
-  for (std::size_t k = 0; k < views.size(); ++k) {
-    viewer::Panel p;
-    p.renderer = vtkSmartPointer<vtkRenderer>::New();
-    p.renderer->SetBackground(1, 1, 1);
-    p.renderer->AddActor(view.actor);
-    viewer::set_camera(p.renderer, views[k], 1.3);
-    p.viewport = {0.5 * static_cast<double>(k), 0.0, 0.5 * static_cast<double>(k + 1), 1.0};
-    if (k == 0) viewer::add_text(p.renderer, std::to_string(clusters) + " clusters", 0.03, 0.93, 18);
-    panels.push_back(p);
+  viewer::bar_chart_png(cats, {sel_tr, all_tr, sel_va, all_va},
+                        {"Fig. 6: part D_GE from measurements", "part", "mean D_GE (mm)"},
+                        out / "charts/fig6.png");
+  page.heading("Fig. 6: selected vs all measurements (part D_GE, mm)");
+  page.text("Paper: all measurements give a higher error than the selected set.");
+  page.table({"part", "selected, train", "all, train", "selected, validation", "all, validation"}, rows);
+  page.image("charts/fig6.png", "Fig. 6: mean part D_GE when predicted from measurements");
+  page.links({"tables/fig6_measurement_dge.csv"});
+
+  const viewer::Series s{"selected", {}, {me.fig14_train.selected, me.fig14_validation.selected}},
+      al{"all", {}, {me.fig14_train.all, me.fig14_validation.all}};
+  viewer::bar_chart_png({"train", "validation"}, {s, al},
+                        {"Fig. 14: measurement error after reconstruction", "split", "error (% of range)"},
+                        out / "charts/fig14.png");
+  page.heading("Fig. 14: measurement error after reconstruction from measurements (% of range)");
+  page.text("Paper: the selected measurements give lower errors than all measurements.");
+  page.table({"measurements", "split", "mean error (% of range)"},
+             {{"selected", "train", num(me.fig14_train.selected)},
+              {"selected", "validation", num(me.fig14_validation.selected)},
+              {"all", "train", num(me.fig14_train.all)},
+              {"all", "validation", num(me.fig14_validation.all)}});
+  page.image("charts/fig14.png", "Fig. 14: selected vs all");
+  page.links({"tables/fig14_measurement_error.csv"});
+}
+
+experiments::Methods baselines_stage(const experiments::Context& ctx, const ReportArgs& a,
+                                     const fs::path& out, ReportPage& page) {
+  experiments::MethodOptions mo;
+  mo.report = terminal_reporter(a.quiet);
+  mo.clustering.clusters = a.clusters;
+  mo.splocs.components = a.splocs_components;
+  auto methods = experiments::build_methods(ctx, experiments::method_names(), mo);
+  const auto& reference = ctx.file.model.reference;
+  const auto& clustering = methods.cpca.clustering;
+  write_table(out, "tables/splocs_energy.csv", baselines::splocs_energy_csv(methods.splocs));
+  io::write_vtp(out / "figures/cpca_clusters.vtp", reference, {}, {{"cluster", clustering.labels}});
+  viewer::render_labels_png(reference, clustering.labels, std::to_string(clustering.clusters) + " clusters",
+                            1000, 560, out / "figures/cpca_clusters.png");
+  page.heading("Baselines");
+  std::vector<std::vector<std::string>> bt;
+  for (const auto& [what, s] : methods.seconds) bt.push_back({what, num(s, 2) + " s"});
+  page.table({"method", "build time"}, bt);
+  if (!methods.splocs.history.empty()) {
+    const auto& h = methods.splocs.history.back();
+    page.text("SPLOCS (K = " + std::to_string(methods.splocs.num_components()) +
+              ", reference defaults): final data term " + num(h.data, 1) + ", sparsity term " +
+              num(h.sparsity, 1) + " (scaled units).");
   }
-  viewer::render_png(panels, 1000, 560, png);
+  page.text("Clustered PCA: " + std::to_string(clustering.clusters) + " clusters, left/right symmetry " +
+            num(clustering.symmetry, 3) + " (1 = symmetric; the paper's Fig. 8 shows asymmetric clusters).");
+  page.image("figures/cpca_clusters.png", "Clustered PCA regions");
+  page.links({"tables/splocs_energy.csv", "figures/cpca_clusters.vtp"});
+  return methods;
+}
+
+void random_edits_stage(const experiments::Context& ctx, const experiments::Methods& methods,
+                        const ReportArgs& a, const fs::path& out, ReportPage& page) {
+  experiments::RandomEditOptions ro;
+  ro.count = a.count;
+  ro.seed = a.seed;
+  ro.threads = a.threads;
+  ro.report = terminal_reporter(a.quiet);
+  const auto re = experiments::random_edits(ctx, methods, ro);
+  write_table(out, "tables/fig15_random_edits.csv", experiments::random_edits_csv(re));
+  experiments::RandomEditOptions rc = ro;
+  rc.protocol = baselines::Protocol::closed_loop;
+  for (const auto& mm : methods.models)  // the paper's pipeline is open loop by definition
+    if (mm->name().rfind("ours-paper", 0) != 0) rc.methods.push_back(mm->name());
+  const auto rec = experiments::random_edits(ctx, methods, rc);
+  write_table(out, "tables/fig15_random_edits_closed.csv", experiments::random_edits_csv(rec));
+  const std::string closed = experiments::random_edits_summary_csv(rec);
+  write_table(out, "tables/fig15_random_edits_summary.csv",
+              experiments::random_edits_summary_csv(re) + closed.substr(closed.find('\n') + 1));
+
+  // The distribution per method: quantiles of |achieved change - prescribed change| in % of range.
+  std::vector<std::string> cats;
+  std::vector<viewer::Series> q;
+  for (double at : experiments::kChangeErrorQuantiles)
+    q.push_back({at == 0.5 ? std::string("median") : num(100 * at, 0) + "th percentile", {}, {}});
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& s : re.summary) {
+    cats.push_back(s.method);
+    for (std::size_t i = 0; i < q.size(); ++i) q[i].y.push_back(s.change_error_quantiles[i]);
+    rows.push_back({s.method, num(s.mean_change_error), num(s.median_change_error),
+                    num(s.change_error_quantiles.back()), num(100 * s.reached, 1) + "%",
+                    num(s.mean_value_error), num(s.median_value_error)});
+  }
+  viewer::ChartOptions o{"Fig. 15: random edits, |achieved - prescribed change| per method", "method",
+                         "error (% of range)"};
+  o.width = 1300;
+  viewer::bar_chart_png(cats, q, o, out / "charts/fig15.png");
+  page.heading("Fig. 15: " + std::to_string(a.count) + " random edits");
+  page.text(
+      "Face i, one selected measurement, target = that measurement on another train face. Open loop (the "
+      "paper's protocol): every method gets the same measurement change through its mapping (dependent "
+      "coupling), once. ours-local and ours-global are this project's default edit (edit::FaceEditor: the "
+      "owner parts and their rings move, closed on the written mesh); ours-paper-local and "
+      "ours-paper-global are the paper's pipeline as printed (Eq. 9/11, then the blend of section 5). Error "
+      "= |achieved change - prescribed change| on the written face, in % of the measurement's train range; "
+      "'reached' = within max(1% of the change, 0.02 mm) (1% for ratios and indices). Paper ranking: ours "
+      "best, SPLOCS second, clustered PCA last.");
+  page.table({"method", "mean change error %", "median change error %", "90th percentile %", "reached",
+              "mean value error %", "median value error %"},
+             rows);
+  page.image("charts/fig15.png",
+             "Fig. 15: the error distribution per method (10th, 25th, 50th, 75th and 90th percentiles)");
+  std::vector<std::vector<std::string>> crows;
+  for (const auto& s : rec.summary)
+    crows.push_back({s.method, num(100 * s.reached, 1) + "%", num(s.median_change_error, 3),
+                     num(100 * s.mean_share_outside, 1) + "%", num(s.mean_max_outside_mm),
+                     num(s.max_max_outside_mm), num(s.mean_crease_deg, 1), num(s.median_crease_deg, 1),
+                     num(s.mean_max_mm)});
+  page.heading("Fig. 15, closed loop: equal accuracy, who disturbs less?");
+  page.text(
+      "The same edits; every method solves for its own coefficients until its reconstruction shows the "
+      "prescribed change (one Gauss-Newton solver for all, smallest change in each method's Mahalanobis "
+      "norm, from its mapping's open-loop change). Outside = outside the edited measurement's owner parts "
+      "(the parts holding its landmarks) and their transition rings. Crease: the largest change of a "
+      "dihedral "
+      "angle over the mesh's edges (degrees).");
+  page.table(
+      {"method", "reached", "median change error %", "mean share outside", "mean max outside (mm)",
+       "worst max outside (mm)", "mean crease (deg)", "median crease (deg)", "mean max displacement (mm)"},
+      crows);
+  page.links({"tables/fig15_random_edits_summary.csv", "tables/fig15_random_edits.csv",
+              "tables/fig15_random_edits_closed.csv"});
+}
+
+void locality_stage(const experiments::Context& ctx, const experiments::Methods& methods, const ReportArgs& a,
+                    const fs::path& out, ReportPage& page) {
+  const auto& file = ctx.file;
+  page.heading("Locality: Fig. 9-12");
+  page.text(
+      "Per-vertex displacement of one edit on the validation face nearest the mean, every method, one shared "
+      "camera and colour range (the paper's range for that figure). ours-local is this project's edit, "
+      "ours-paper-local the paper's pipeline. Locality score: share of the summed displacement outside the "
+      "edited measurement's owner parts and their transition rings (lower is more local); crease: largest "
+      "dihedral-angle change (degrees).");
+  struct FigureSpec {
+    std::string edit, name, caption;
+    double range;
+  };
+  const std::vector<FigureSpec> specs = {
+      {"LL=+5mm", "fig9_lip_length", "Fig. 9 / 11: Lip Length +5 mm", paper::kFig9RangeMm},
+      {"NB=+3mm", "fig10_nose_breadth", "Fig. 10: Nose Breadth +3 mm", paper::kFig10RangeMm},
+      {"BB=+6mm", "fig12_bizygomatic_breadth", "Fig. 12: Bizygomatic Breadth +6 mm", paper::kFig12RangeMm}};
+  std::vector<std::vector<std::string>> lrows;
+  for (const auto& sp : specs) {
+    const int k = mapping::parse_change(sp.edit).measurement;
+    bool held = false;
+    for (int d = 0; d < parts::kNumParts; ++d) held |= file.anthropometry.parts[d].uses(k);
+    if (!held) {
+      page.text(sp.caption + ": not drawn, no part of this model selected " +
+                measure::measurement_table()[static_cast<std::size_t>(k)].abbr + ".");
+      continue;
+    }
+    LocalityFigureOptions lo;
+    lo.edit = sp.edit;
+    lo.out = (out / "figures" / (sp.name + ".png")).string();
+    lo.width = 3200;
+    lo.height = 680;
+    viewer::ColorRange r;
+    r.max = sp.range;
+    r.locked = true;
+    lo.range = r;
+    const auto f = write_locality_figure(ctx, methods, lo);
+    page.image("figures/" + sp.name + ".png", sp.caption + " (blue 0 to red " + num(sp.range, 1) + " mm)");
+    page.links({"figures/" + sp.name + ".json"});
+    for (const auto& row : f.rows)
+      lrows.push_back({sp.edit, row.method, num(row.achieved) + " of " + num(row.prescribed), num(row.max_mm),
+                       num(row.max_outside_mm), num(100 * row.locality, 1) + "%", num(row.crease_deg, 1)});
+  }
+  page.table({"edit", "method", "achieved change", "max displacement (mm)", "max outside (mm)",
+              "locality score", "crease (deg)"},
+             lrows);
+  experiments::LocalityOptions lo;
+  lo.threads = a.threads;
+  const auto loc = experiments::locality(ctx, methods, {}, lo);
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& [method, score] : loc.mean_locality) rows.push_back({method, num(100 * score, 1) + "%"});
+  page.text("Locality averaged over every selected measurement (each edited by +1 standard deviation):");
+  page.table({"method", "mean locality score"}, rows);
+  write_table(out, "tables/locality_mean.csv", experiments::locality_csv(loc));
+  page.links({"tables/locality_mean.csv"});
+}
+
+void nose_height_stage(const experiments::Context& ctx, ReportPage& page) {
+  page.heading("Fig. 16: an extreme Nose Height edit on the mean face");
+  try {
+    const auto nh = experiments::nose_height(ctx, 0);
+    const auto& p = paper::kFig16;
+    page.table({"stage", "ours (mm)", "paper (mm)"},
+               {{"mean face", num(nh.mean_value), num(p.mean_face)},
+                {"target", num(nh.target) + " (train maximum)", num(p.target)},
+                {"synthesised nose", num(nh.synthesized), num(p.synthesized)},
+                {"after blending", num(nh.blended), num(p.blended)},
+                {"synthesised, calibrated edit", num(nh.synthesized_calibrated), "-"},
+                {"after blending, calibrated edit", num(nh.blended_calibrated), "-"},
+                {"local edit (this project's default), written mesh", num(nh.local), "-"}});
+  } catch (const Error& e) {
+    page.text(std::string("Not run: ") + e.what() + ".");
+  }
+}
+
+void parts_stage(const build::BuiltModel& file, const fs::path& out, ReportPage& page) {
+  viewer::render_parts_png(file.model.reference, file.model.mask, &file.anthropometry.landmarks, 1200, 700,
+                           out / "figures/parts.png");
+  page.heading("Parts, transition rings and landmarks");
+  page.image("figures/parts.png",
+             "Parts (Okabe-Ito colours), rings shaded by weight, fixed zone blue, landmarks");
 }
 
 // A --model inside the report folder is an input the swap would delete: the new report keeps it (a hard link,
@@ -229,399 +411,56 @@ int run_report(const ReportArgs& a) {
   const fs::path out = staged.path();
   for (const char* sub : {"tables", "charts", "figures"}) partface::ensure_writable_dir((out / sub).string());
   if (!a.model.empty()) carry_input_model(a.model, final_out, out);
+
   constexpr int kStages = 9;
   int stage = 0;
-  std::vector<std::pair<std::string, double>> times;
-  auto t0 = std::chrono::steady_clock::now();
-  const auto begin = [&](const std::string& name) {
-    t0 = std::chrono::steady_clock::now();
+  std::vector<std::vector<std::string>> times;
+  const auto run_stage = [&](const std::string& name, const std::function<void()>& body) {
     std::fprintf(stderr, "[report %d/%d] %s\n", ++stage, kStages, name.c_str());
+    const auto t0 = std::chrono::steady_clock::now();
+    body();
+    times.push_back(
+        {name, num(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1) + " s"});
   };
-  const auto end = [&](const std::string& name) {
-    times.emplace_back(name, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  };
-  Page page;
+  ReportPage page;
   page.heading("PartFace report", 1);
   page.text(
       "Part-based 3D face morphable model with anthropometric local control, on the faces of " + a.manifest +
       ". Every number below was computed by `partface report`; the paper's value is given beside ours where "
       "the paper states one (female / male).");
 
-  // 1. Model.
-  begin("model");
-  fs::path model_path = a.model;
-  if (model_path.empty()) {
-    BuildArgs b;
-    b.manifest = a.manifest;
-    b.out = (out / "model.h5").string();
-    b.threads = a.threads;
-    b.quiet = a.quiet;
-    b.seed = a.seed;
-    run_build(b);
-    model_path = b.out;
-  }
-  const auto ctx = experiments::load_context(model_path, a.manifest, terminal_reporter(a.quiet));
-  const auto& file = ctx.file;
-  const auto& m = file.model;
-  const auto& sel = file.selection;
-  end("model");
-
-  // 2. Tables 1 and 3, the selection curve.
-  begin("tables 1 and 3, selection curve");
-  partface::write_text_atomically(out / "tables/table1.csv", experiments::table1_csv(sel.counts));
-  partface::write_text_atomically(out / "tables/table3.csv", experiments::table3_csv(file.anthropometry));
-  page.heading("Table 1: eigenvectors per part");
-  std::vector<std::vector<std::string>> t1;
-  for (int d = 0; d < parts::kNumParts; ++d)
-    t1.push_back({parts::part_names()[d], std::to_string(sel.counts[d]), kPaperTable1[d]});
-  page.table({"part", "ours", "paper (F / M)"}, t1);
-  page.links({"tables/table1.csv"});
-  if (sel.steps.size() > 1) {
-    partface::write_text_atomically(out / "tables/selection.csv", experiments::selection_csv(sel));
-    viewer::Series err{"global error (mm)", {}, {}}, tr{"train median (mm)", {}, {}},
-        va{"validation median (mm)", {}, {}};
-    for (const auto& st : sel.steps) {
-      err.x.push_back(st.step);
-      err.y.push_back(st.error);
-      tr.x.push_back(st.step);
-      tr.y.push_back(st.train_median);
-      va.x.push_back(st.step);
-      va.y.push_back(st.validation_median);
+  std::optional<experiments::Context> ctx;
+  run_stage("model", [&] {
+    fs::path model_path = a.model;
+    if (model_path.empty()) {
+      BuildArgs b;
+      b.manifest = a.manifest;
+      b.out = (out / "model.h5").string();
+      b.threads = a.threads;
+      b.quiet = a.quiet;
+      b.seed = a.seed;
+      run_build(b);
+      model_path = b.out;
     }
-    viewer::line_chart_png({err, tr, va}, {"Eigenvector selection: error per step", "step", "error (mm)"},
-                           out / "charts/selection_error.png");
-    const auto& s0 = sel.steps.front();
-    const auto& s1 = sel.steps.back();
-    page.table({"selection", "ours", "paper (F / M)"},
-               {{"global error at 0 eigenvectors (mm)", num(s0.error, 3), "2.00 / 2.13"},
-                {"after the selection (mm)",
-                 num(s1.error, 3) + " after " + std::to_string(s1.step) + " steps", "46 / 46 steps"},
-                {"validation median at the end (mm)", num(s1.validation_median, 3), "1.33 / 1.48"}});
-    page.image("charts/selection_error.png", "Selection error curve (stop at " + num(1.0, 1) + " mm)");
-    page.links({"tables/selection.csv"});
-  }
-  page.heading("Table 3: selected measurements per part");
-  std::vector<std::vector<std::string>> t3;
-  for (int d = 0; d < parts::kNumParts; ++d) {
-    std::vector<std::string> names;
-    for (int k : file.anthropometry.parts[d].measurements)
-      names.push_back(measure::measurement_table()[static_cast<std::size_t>(k)].abbr);
-    std::sort(names.begin(), names.end());
-    std::string list;
-    for (const auto& n : names) list += (list.empty() ? "" : " ") + n;
-    t3.push_back({parts::part_names()[d], std::to_string(names.size()), kPaperTable3[d], list});
-  }
-  page.table({"part", "ours", "paper (F / M)", "our selection"}, t3);
-  page.links({"tables/table3.csv"});
-  end("tables");
+    ctx = experiments::load_context(model_path, a.manifest, terminal_reporter(a.quiet));
+  });
+  const build::BuiltModel& file = ctx->file;
+  run_stage("tables 1 and 3, selection curve", [&] { selection_stage(file, out, page); });
+  run_stage("blend convergence (Fig. 3, Fig. 5)", [&] { blend_convergence_stage(file, a.seed, out, page); });
+  run_stage("measurements (Fig. 6, Fig. 14)", [&] { measurement_stage(*ctx, out, page); });
+  experiments::Methods methods;
+  run_stage("baselines (global PCA, SPLOCS, clustered PCA)",
+            [&] { methods = baselines_stage(*ctx, a, out, page); });
+  run_stage("random edits (Fig. 15)", [&] { random_edits_stage(*ctx, methods, a, out, page); });
+  run_stage("locality (Fig. 9-12)", [&] { locality_stage(*ctx, methods, a, out, page); });
+  run_stage("nose height (Fig. 16)", [&] { nose_height_stage(*ctx, page); });
+  run_stage("parts picture", [&] { parts_stage(file, out, page); });
 
-  // 3. Blend convergence (Fig. 3, Fig. 5).
-  begin("blend convergence (Fig. 3, Fig. 5)");
-  const std::string conv = experiments::blend_convergence_csv(file, 4, 8, a.seed);
-  partface::write_text_atomically(out / "tables/blend_convergence.csv", conv);
-  {
-    const auto c = parse_csv(conv);
-    std::vector<viewer::Series> rot, dge;
-    for (std::size_t i = 0; i < c.at("mesh").size(); ++i) {
-      const int mesh = std::stoi(c.at("mesh")[i]);
-      if (static_cast<int>(rot.size()) < mesh) {
-        rot.push_back({"mesh " + std::to_string(mesh), {}, {}});
-        dge.push_back({"mesh " + std::to_string(mesh), {}, {}});
-      }
-      const double it = std::stod(c.at("iteration")[i]);
-      rot.back().x.push_back(it);
-      rot.back().y.push_back(std::max(1e-12, std::stod(c.at("rotation_change")[i])));
-      dge.back().x.push_back(it);
-      dge.back().y.push_back(std::stod(c.at("dge_mm")[i]));
-    }
-    viewer::ChartOptions o{"Fig. 3: rotation change between iterations", "iteration",
-                           "mean |R(k) - R(k-1)|_F"};
-    o.log_y = true;
-    viewer::line_chart_png(rot, o, out / "charts/fig3_rotation_change.png");
-    viewer::line_chart_png(dge, {"Fig. 5: D_GE to the unblended parts", "iteration", "D_GE (mm)"},
-                           out / "charts/fig5_dge.png");
-  }
-  page.heading("Blending convergence (Fig. 3, Fig. 5)");
-  page.text(
-      "Four meshes: from the mean parts, one random eigenvector per part (among the first ten) set to a "
-      "random "
-      "value in [-2, 2] standard deviations. The stop rule (rotation change below " +
-      num(file.blend.tolerance, 2) + ") is marked in the CSV.");
-  page.image("charts/fig3_rotation_change.png", "Fig. 3: rotation change per iteration (log scale)");
-  page.image("charts/fig5_dge.png", "Fig. 5: D_GE per iteration");
-  page.links({"tables/blend_convergence.csv"});
-  end("blend convergence");
-
-  // 4. Fig. 6, Fig. 14.
-  begin("measurements (Fig. 6, Fig. 14)");
-  const auto me = experiments::measurement_experiment(ctx);
-  partface::write_text_atomically(out / "tables/fig6_measurement_dge.csv", me.fig6_csv);
-  partface::write_text_atomically(out / "tables/fig14_measurement_error.csv", me.fig14_csv);
-  {
-    const auto c6 = parse_csv(me.fig6_csv);
-    std::vector<std::string> cats;
-    viewer::Series sel_tr{"selected, train", {}, {}}, all_tr{"all, train", {}, {}},
-        sel_va{"selected, validation", {}, {}}, all_va{"all, validation", {}, {}};
-    std::vector<std::vector<std::string>> rows;
-    for (std::size_t i = 0; i < c6.at("part").size(); i += 2) {
-      cats.push_back(c6.at("part")[i]);
-      sel_tr.y.push_back(std::stod(c6.at("train_mean_dge_mm")[i]));
-      all_tr.y.push_back(std::stod(c6.at("train_mean_dge_mm")[i + 1]));
-      sel_va.y.push_back(std::stod(c6.at("validation_mean_dge_mm")[i]));
-      all_va.y.push_back(std::stod(c6.at("validation_mean_dge_mm")[i + 1]));
-      rows.push_back({cats.back(), num(sel_tr.y.back(), 3), num(all_tr.y.back(), 3), num(sel_va.y.back(), 3),
-                      num(all_va.y.back(), 3)});
-    }
-    viewer::bar_chart_png(cats, {sel_tr, all_tr, sel_va, all_va},
-                          {"Fig. 6: part D_GE from measurements", "part", "mean D_GE (mm)"},
-                          out / "charts/fig6.png");
-    page.heading("Fig. 6: selected vs all measurements (part D_GE, mm)");
-    page.text("Paper: all measurements give a higher error than the selected set.");
-    page.table({"part", "selected, train", "all, train", "selected, validation", "all, validation"}, rows);
-    page.image("charts/fig6.png", "Fig. 6: mean part D_GE when predicted from measurements");
-    page.links({"tables/fig6_measurement_dge.csv"});
-    const auto c14 = parse_csv(me.fig14_csv);
-    std::vector<std::vector<std::string>> r14;
-    viewer::Series s{"selected", {}, {}}, al{"all", {}, {}};
-    for (std::size_t i = 0; i < c14.at("measurements").size(); ++i) {
-      const double v = std::stod(c14.at("mean_error_percent_of_range")[i]);
-      (c14.at("measurements")[i] == "selected" ? s : al).y.push_back(v);
-      r14.push_back({c14.at("measurements")[i], c14.at("split")[i], num(v, 2)});
-    }
-    viewer::bar_chart_png({"train", "validation"}, {s, al},
-                          {"Fig. 14: measurement error after reconstruction", "split", "error (% of range)"},
-                          out / "charts/fig14.png");
-    page.heading("Fig. 14: measurement error after reconstruction from measurements (% of range)");
-    page.text("Paper: the selected measurements give lower errors than all measurements.");
-    page.table({"measurements", "split", "mean error (% of range)"}, r14);
-    page.image("charts/fig14.png", "Fig. 14: selected vs all");
-    page.links({"tables/fig14_measurement_error.csv"});
-  }
-  end("measurements");
-
-  // 5. Baselines.
-  begin("baselines (global PCA, SPLOCS, clustered PCA)");
-  experiments::MethodOptions mo;
-  mo.report = terminal_reporter(a.quiet);
-  mo.clustering.clusters = a.clusters;
-  mo.splocs.components = a.splocs_components;
-  const auto methods = experiments::build_methods(ctx, experiments::method_names(), mo);
-  {
-    std::ostringstream s;
-    s << "iteration,data_term,sparsity_term,seconds\n";
-    for (std::size_t i = 0; i < methods.splocs.history.size(); ++i) {
-      const auto& h = methods.splocs.history[i];
-      s << i + 1 << "," << h.data << "," << h.sparsity << "," << h.seconds << "\n";
-    }
-    partface::write_text_atomically(out / "tables/splocs_energy.csv", s.str());
-    io::write_vtp(out / "figures/cpca_clusters.vtp", m.reference, {},
-                  {{"cluster", methods.cpca.clustering.labels}});
-    render_clusters_png(m.reference, methods.cpca.clustering.labels, methods.cpca.clustering.clusters,
-                        out / "figures/cpca_clusters.png");
-  }
-  page.heading("Baselines");
-  std::vector<std::vector<std::string>> bt;
-  for (const auto& [what, s] : methods.seconds) bt.push_back({what, num(s, 2) + " s"});
-  page.table({"method", "build time"}, bt);
-  if (!methods.splocs.history.empty()) {
-    const auto& h = methods.splocs.history.back();
-    page.text("SPLOCS (K = " + std::to_string(methods.splocs.num_components()) +
-              ", reference defaults): final data term " + num(h.data, 1) + ", sparsity term " +
-              num(h.sparsity, 1) + " (scaled units).");
-  }
-  page.text("Clustered PCA: " + std::to_string(methods.cpca.clustering.clusters) +
-            " clusters, left/right symmetry " + num(methods.cpca.clustering.symmetry, 3) +
-            " (1 = symmetric; the paper's Fig. 8 shows asymmetric clusters).");
-  page.image("figures/cpca_clusters.png", "Clustered PCA regions");
-  page.links({"tables/splocs_energy.csv", "figures/cpca_clusters.vtp"});
-  end("baselines");
-
-  // 6. Fig. 15.
-  begin("random edits (Fig. 15)");
-  experiments::RandomEditOptions ro;
-  ro.count = a.count;
-  ro.seed = a.seed;
-  ro.threads = a.threads;
-  ro.report = terminal_reporter(a.quiet);
-  const auto re = experiments::random_edits(ctx, methods, ro);
-  partface::write_text_atomically(out / "tables/fig15_random_edits.csv", experiments::random_edits_csv(re));
-  experiments::RandomEditOptions rc = ro;
-  rc.protocol = baselines::Protocol::closed_loop;
-  for (const auto& mm : methods.models)  // the paper's pipeline is open loop by definition
-    if (mm->name().rfind("ours-paper", 0) != 0) rc.methods.push_back(mm->name());
-  const auto rec = experiments::random_edits(ctx, methods, rc);
-  partface::write_text_atomically(out / "tables/fig15_random_edits_closed.csv",
-                                  experiments::random_edits_csv(rec));
-  {
-    const std::string closed = experiments::random_edits_summary_csv(rec);
-    partface::write_text_atomically(
-        out / "tables/fig15_random_edits_summary.csv",
-        experiments::random_edits_summary_csv(re) + closed.substr(closed.find('\n') + 1));
-  }
-  {
-    // The distribution per method: quantiles of |achieved change - prescribed change| in % of range.
-    std::vector<std::string> cats;
-    std::vector<viewer::Series> q = {{"10th percentile", {}, {}},
-                                     {"25th", {}, {}},
-                                     {"median", {}, {}},
-                                     {"75th", {}, {}},
-                                     {"90th", {}, {}}};
-    const std::array<double, 5> at = {0.1, 0.25, 0.5, 0.75, 0.9};
-    std::vector<std::vector<std::string>> rows;
-    for (std::size_t k = 0; k < re.methods.size(); ++k) {
-      std::vector<double> e;
-      for (const auto& row : re.rows) {
-        const auto& st = file.anthropometry.standardizer;
-        const double range = st.max(row.measurement) - st.min(row.measurement);
-        e.push_back(range > 0
-                        ? 100.0 * std::abs((row.achieved[k] - row.start[k]) - (row.target - row.original)) /
-                              range
-                        : 0.0);
-      }
-      std::sort(e.begin(), e.end());
-      cats.push_back(re.methods[k]);
-      for (std::size_t i = 0; i < at.size(); ++i)
-        q[i].y.push_back(
-            e[std::min(e.size() - 1, static_cast<std::size_t>(at[i] * static_cast<double>(e.size())))]);
-      const auto& s = re.summary[k];
-      rows.push_back({s.method, num(s.mean_change_error), num(s.median_change_error), num(q[4].y.back()),
-                      num(100 * s.reached, 1) + "%", num(s.mean_value_error), num(s.median_value_error)});
-    }
-    viewer::ChartOptions o{"Fig. 15: random edits, |achieved - prescribed change| per method", "method",
-                           "error (% of range)"};
-    o.width = 1300;
-    viewer::bar_chart_png(cats, q, o, out / "charts/fig15.png");
-    page.heading("Fig. 15: " + std::to_string(a.count) + " random edits");
-    page.text(
-        "Face i, one selected measurement, target = that measurement on another train face. Open loop (the "
-        "paper's protocol): every method gets the same measurement change through its mapping (dependent "
-        "coupling), once. ours-local and ours-global are this project's default edit (edit::FaceEditor: the "
-        "owner parts and their rings move, closed on the written mesh); ours-paper-local and "
-        "ours-paper-global are the paper's pipeline as printed (Eq. 9/11, then the blend of section 5). "
-        "Error "
-        "= |achieved change - prescribed change| on the written face, in % of the measurement's train range; "
-        "'reached' = within max(1% of the change, 0.02 mm) (1% for ratios and indices). Paper ranking: ours "
-        "best, SPLOCS second, clustered PCA last.");
-    page.table({"method", "mean change error %", "median change error %", "90th percentile %", "reached",
-                "mean value error %", "median value error %"},
-               rows);
-    page.image("charts/fig15.png",
-               "Fig. 15: the error distribution per method (10th, 25th, 50th, 75th and 90th percentiles)");
-    std::vector<std::vector<std::string>> crows;
-    for (const auto& s : rec.summary)
-      crows.push_back({s.method, num(100 * s.reached, 1) + "%", num(s.median_change_error, 3),
-                       num(100 * s.mean_share_outside, 1) + "%", num(s.mean_max_outside_mm),
-                       num(s.max_max_outside_mm), num(s.mean_crease_deg, 1), num(s.median_crease_deg, 1),
-                       num(s.mean_max_mm)});
-    page.heading("Fig. 15, closed loop: equal accuracy, who disturbs less?");
-    page.text(
-        "The same edits; every method solves for its own coefficients until its reconstruction shows the "
-        "prescribed change (one Gauss-Newton solver for all, smallest change in each method's Mahalanobis "
-        "norm, from its mapping's open-loop change). Outside = outside the edited measurement's owner parts "
-        "(the parts holding its landmarks) and their transition rings. Crease: the largest change of a "
-        "dihedral "
-        "angle over the mesh's edges (degrees).");
-    page.table(
-        {"method", "reached", "median change error %", "mean share outside", "mean max outside (mm)",
-         "worst max outside (mm)", "mean crease (deg)", "median crease (deg)", "mean max displacement (mm)"},
-        crows);
-    page.links({"tables/fig15_random_edits_summary.csv", "tables/fig15_random_edits.csv",
-                "tables/fig15_random_edits_closed.csv"});
-  }
-  end("random edits");
-
-  // 7. Locality figures (Fig. 9-12).
-  begin("locality (Fig. 9-12)");
-  page.heading("Locality: Fig. 9-12");
-  page.text(
-      "Per-vertex displacement of one edit on the validation face nearest the mean, every method, one shared "
-      "camera and colour range (the paper's range for that figure). ours-local is this project's edit, "
-      "ours-paper-local the paper's pipeline. Locality score: share of the summed displacement outside the "
-      "edited measurement's owner parts and their transition rings (lower is more local); crease: largest "
-      "dihedral-angle change (degrees).");
-  struct FigureSpec {
-    std::string edit, name, caption;
-    double range;
-  };
-  const std::vector<FigureSpec> specs = {
-      {"LL=+5mm", "fig9_lip_length", "Fig. 9 / 11: Lip Length +5 mm", 8.5},
-      {"NB=+3mm", "fig10_nose_breadth", "Fig. 10: Nose Breadth +3 mm", 5.0},
-      {"BB=+6mm", "fig12_bizygomatic_breadth", "Fig. 12: Bizygomatic Breadth +6 mm", 14.0}};
-  std::vector<std::vector<std::string>> lrows;
-  for (const auto& sp : specs) {
-    const int k = mapping::parse_change(sp.edit).measurement;
-    bool held = false;
-    for (int d = 0; d < parts::kNumParts; ++d) held |= file.anthropometry.parts[d].uses(k);
-    if (!held) {
-      page.text(sp.caption + ": not drawn, no part of this model selected " +
-                measure::measurement_table()[static_cast<std::size_t>(k)].abbr + ".");
-      continue;
-    }
-    LocalityFigureOptions lo;
-    lo.edit = sp.edit;
-    lo.out = (out / "figures" / (sp.name + ".png")).string();
-    lo.width = 3200;
-    lo.height = 680;
-    viewer::ColorRange r;
-    r.max = sp.range;
-    r.locked = true;
-    lo.range = r;
-    const auto f = write_locality_figure(ctx, methods, lo);
-    page.image("figures/" + sp.name + ".png", sp.caption + " (blue 0 to red " + num(sp.range, 1) + " mm)");
-    page.links({"figures/" + sp.name + ".json"});
-    for (const auto& row : f.rows)
-      lrows.push_back({sp.edit, row.method, num(row.achieved) + " of " + num(row.prescribed), num(row.max_mm),
-                       num(row.max_outside_mm), num(100 * row.locality, 1) + "%", num(row.crease_deg, 1)});
-  }
-  page.table({"edit", "method", "achieved change", "max displacement (mm)", "max outside (mm)",
-              "locality score", "crease (deg)"},
-             lrows);
-  experiments::LocalityOptions lo;
-  lo.threads = a.threads;
-  const auto loc = experiments::locality(ctx, methods, {}, lo);
-  {
-    std::vector<std::vector<std::string>> rows;
-    for (const auto& [method, score] : loc.mean_locality) rows.push_back({method, num(100 * score, 1) + "%"});
-    page.text("Locality averaged over every selected measurement (each edited by +1 standard deviation):");
-    page.table({"method", "mean locality score"}, rows);
-    partface::write_text_atomically(out / "tables/locality_mean.csv", experiments::locality_csv(loc));
-    page.links({"tables/locality_mean.csv"});
-  }
-  end("locality");
-
-  // 8. Fig. 16.
-  begin("nose height (Fig. 16)");
-  page.heading("Fig. 16: an extreme Nose Height edit on the mean face");
-  try {
-    const auto nh = experiments::nose_height(ctx, 0);
-    page.table({"stage", "ours (mm)", "paper (mm)"},
-               {{"mean face", num(nh.mean_value), "45.09"},
-                {"target", num(nh.target) + " (train maximum)", "70.11"},
-                {"synthesised nose", num(nh.synthesized), "70.11"},
-                {"after blending", num(nh.blended), "58.53"},
-                {"synthesised, calibrated edit", num(nh.synthesized_calibrated), "-"},
-                {"after blending, calibrated edit", num(nh.blended_calibrated), "-"},
-                {"local edit (this project's default), written mesh", num(nh.local), "-"}});
-  } catch (const Error& e) {
-    page.text(std::string("Not run: ") + e.what() + ".");
-  }
-  end("nose height");
-
-  // 9. Parts picture and the page.
-  begin("parts picture and page");
-  viewer::render_parts_png(m.reference, m.mask, &file.anthropometry.landmarks, 1200, 700,
-                           out / "figures/parts.png");
-  page.heading("Parts, transition rings and landmarks");
-  page.image("figures/parts.png",
-             "Parts (Okabe-Ito colours), rings shaded by weight, fixed zone blue, landmarks");
-  end("page");
-  std::vector<std::vector<std::string>> tt;
-  for (const auto& [what, s] : times) tt.push_back({what, num(s, 1) + " s"});
-  tt.push_back(
+  times.push_back(
       {"total",
        num(std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count(), 1) + " s"});
   page.heading("Run time");
-  page.table({"stage", "wall time"}, tt);
+  page.table({"stage", "wall time"}, times);
   partface::write_text_atomically(out / "index.md", page.markdown());
   partface::write_text_atomically(out / "index.html", page.html("PartFace report"));
   staged.commit();

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 
 #include "partface/core/error.hpp"
 #include "partface/core/progress.hpp"
@@ -148,6 +149,16 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
   out.components = C / out.scale;
   out.weights = W;
   return out;
+}
+
+std::string splocs_energy_csv(const SplocsModel& model) {
+  std::ostringstream s;
+  s << "iteration,data_term,sparsity_term,seconds\n";
+  for (std::size_t i = 0; i < model.history.size(); ++i) {
+    const auto& h = model.history[i];
+    s << i + 1 << "," << h.data << "," << h.sparsity << "," << h.seconds << "\n";
+  }
+  return s.str();
 }
 
 }  // namespace partface::baselines

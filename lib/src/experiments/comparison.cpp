@@ -136,6 +136,11 @@ RandomEditsResult random_edits(const Context& c, const Methods& methods, const R
     s.mean_max_mm /= n;
     s.mean_crease_deg = mean(crease);
     s.median_crease_deg = median(crease);
+    std::sort(change.begin(), change.end());
+    for (std::size_t i = 0; i < kChangeErrorQuantiles.size() && !change.empty(); ++i)
+      s.change_error_quantiles[i] =
+          change[std::min(change.size() - 1, static_cast<std::size_t>(kChangeErrorQuantiles[i] *
+                                                                      static_cast<double>(change.size())))];
     r.summary.push_back(s);
   }
   return r;
@@ -281,8 +286,6 @@ MeasurementExperiment measurement_experiment(const Context& c) {
   for (int k = 0; k < static_cast<int>(Ft.rows()); ++k)
     if (!anth.standardizer.constant[static_cast<std::size_t>(k)]) all.push_back(k);
 
-  std::ostringstream fig6;
-  fig6 << "part,measurements,train_mean_dge_mm,validation_mean_dge_mm\n";
   std::array<mapping::PartMapping, parts::kNumParts> all_maps;
   for (int d = 0; d < parts::kNumParts; ++d) {
     const auto pd = mapping::prediction_data(m, d, c.data, anth.standardizer, Ft, Fv);
@@ -291,16 +294,15 @@ MeasurementExperiment measurement_experiment(const Context& c) {
       const auto e = select::prediction_errors(pd, set);
       double tr = 0, va = 0;
       for (std::size_t i = 0; i < e.size(); ++i) (i < c.data.train.size() ? tr : va) += e[i];
-      fig6 << parts::part_names()[d] << "," << (variant == 0 ? "selected" : "all") << ","
-           << tr / static_cast<double>(c.data.train.size()) << ","
-           << va / static_cast<double>(c.data.validation.size()) << "\n";
+      (variant == 0 ? out.fig6_train[d].selected : out.fig6_train[d].all) =
+          tr / static_cast<double>(c.data.train.size());
+      (variant == 0 ? out.fig6_validation[d].selected : out.fig6_validation[d].all) =
+          va / static_cast<double>(c.data.validation.size());
     }
     all_maps[d] = mapping::fit_mapping(Zt, m.scores[d].topRows(m.selected[d]), all);
   }
   // Fig. 14, over the union of the selected measurements.
   const blend::Blender blender(m.reference, m.mask);
-  std::ostringstream fig14;
-  fig14 << "measurements,split,mean_error_percent_of_range\n";
   for (int variant = 0; variant < 2; ++variant) {
     for (int split = 0; split < 2; ++split) {
       const auto& set = split == 0 ? c.data.train : c.data.validation;
@@ -321,13 +323,32 @@ MeasurementExperiment measurement_experiment(const Context& c) {
           ++count;
         }
       }
-      fig14 << (variant == 0 ? "selected" : "all") << "," << (split == 0 ? "train" : "validation") << ","
-            << sum / std::max(1, count) << "\n";
+      auto& cell = split == 0 ? out.fig14_train : out.fig14_validation;
+      (variant == 0 ? cell.selected : cell.all) = sum / std::max(1, count);
     }
   }
-  out.fig6_csv = fig6.str();
-  out.fig14_csv = fig14.str();
   return out;
+}
+
+std::string fig6_csv(const MeasurementExperiment& r) {
+  std::ostringstream o;
+  o << "part,measurements,train_mean_dge_mm,validation_mean_dge_mm\n";
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    o << parts::part_names()[d] << ",selected," << r.fig6_train[d].selected << ","
+      << r.fig6_validation[d].selected << "\n";
+    o << parts::part_names()[d] << ",all," << r.fig6_train[d].all << "," << r.fig6_validation[d].all << "\n";
+  }
+  return o.str();
+}
+
+std::string fig14_csv(const MeasurementExperiment& r) {
+  std::ostringstream o;
+  o << "measurements,split,mean_error_percent_of_range\n";
+  o << "selected,train," << r.fig14_train.selected << "\n";
+  o << "selected,validation," << r.fig14_validation.selected << "\n";
+  o << "all,train," << r.fig14_train.all << "\n";
+  o << "all,validation," << r.fig14_validation.all << "\n";
+  return o.str();
 }
 
 NoseHeightResult nose_height(const Context& c, double target) {

@@ -88,16 +88,13 @@ std::string table1_csv(const std::array<int, parts::kNumParts>& counts) {
   return table.str();
 }
 
-std::string blend_convergence_csv(const build::BuiltModel& f, int meshes, int iterations,
-                                  std::uint64_t seed) {
+std::vector<BlendTrace> blend_convergence(const build::BuiltModel& f, int meshes, int iterations,
+                                          std::uint64_t seed) {
   const auto& m = f.model;
   const blend::Blender blender(m.reference, m.mask);
   SplitMix64 rng(seed);
-  std::ostringstream o;
-  o << "mesh,iteration,rotation_change,dge_mm,stop_rule\n";
+  std::vector<BlendTrace> traces;
   for (int k = 0; k < meshes; ++k) {
-    // From the mean parts, one random eigenvector per part (among the first 10) set to a random value in
-    // [-2, 2] standard deviations (METHOD §10, Fig. 3 and 5).
     model::PartWeights b;
     for (int d = 0; d < parts::kNumParts; ++d) {
       const int kd = m.parts[d].num_components();
@@ -111,18 +108,29 @@ std::string blend_convergence_csv(const build::BuiltModel& f, int meshes, int it
     for (int v = 0; v < m.reference.num_vertices(); ++v) truth.row(v) = X[m.mask.labels[v]].row(v);
     blend::BlendOptions opt;
     opt.max_iterations = iterations;
-    opt.tolerance = -1.0;  // run every iteration to draw the curve; the stop rule is marked
-    std::vector<double> dge;
+    opt.tolerance = -1.0;  // run every iteration to draw the curve; the stop rule is recorded
+    BlendTrace t;
     const auto r = blender.blend(X, opt, [&](int, const mesh::Vertices& V) {
-      dge.push_back(model::geometric_error(V, truth, m.mask).dge);
+      t.dge_mm.push_back(model::geometric_error(V, truth, m.mask).dge);
     });
-    bool fired = false;
     for (std::size_t it = 0; it < r.iterations.size(); ++it) {
-      const bool now = !fired && r.iterations[it].rotation_change < f.blend.tolerance;
-      fired |= now;
-      o << k + 1 << "," << it + 1 << "," << fmt("%.6g", r.iterations[it].rotation_change) << ","
-        << fmt("%.6f", dge[it]) << "," << (now ? 1 : 0) << "\n";
+      t.rotation_change.push_back(r.iterations[it].rotation_change);
+      if (t.stop_iteration < 0 && r.iterations[it].rotation_change < f.blend.tolerance)
+        t.stop_iteration = static_cast<int>(it);
     }
+    traces.push_back(std::move(t));
+  }
+  return traces;
+}
+
+std::string blend_convergence_csv(const std::vector<BlendTrace>& traces) {
+  std::ostringstream o;
+  o << "mesh,iteration,rotation_change,dge_mm,stop_rule\n";
+  for (std::size_t k = 0; k < traces.size(); ++k) {
+    const auto& t = traces[k];
+    for (std::size_t it = 0; it < t.rotation_change.size(); ++it)
+      o << k + 1 << "," << it + 1 << "," << fmt("%.6g", t.rotation_change[it]) << ","
+        << fmt("%.6f", t.dge_mm[it]) << "," << (static_cast<int>(it) == t.stop_iteration ? 1 : 0) << "\n";
   }
   return o.str();
 }

@@ -4,6 +4,7 @@
 // vertex of largest residual, support maps from heat-method geodesics on the mean, then outer iterations of
 // block-coordinate weight updates and ADMM on the components with per-vertex group soft-thresholding.
 #include <Eigen/Core>
+#include <string>
 #include <vector>
 
 #include "partface/core/progress.hpp"
@@ -46,5 +47,8 @@ struct SplocsModel {
 // faces: rigidly aligned, same topology as F (mm). The mean of the faces is the rest shape.
 SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Polygons& F,
                        const SplocsOptions& options = {});
+
+// The energy per outer iteration. Columns: iteration (1-based), data_term, sparsity_term, seconds.
+std::string splocs_energy_csv(const SplocsModel& model);
 
 }  // namespace partface::baselines

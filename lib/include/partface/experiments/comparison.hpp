@@ -1,6 +1,7 @@
 #pragma once
 // The comparison experiments of METHOD §10 run through the one FaceModel interface: Fig. 15 random edits,
 // Fig. 9-12 locality of single-measurement edits, Fig. 16 nose height before and after blending.
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -39,7 +40,10 @@ struct RandomEditSummary {
   double reached = 0;  // share of edits within the acceptance tolerance (max(1%, 0.02 mm); 1% for ratios)
   double mean_share_outside = 0, mean_max_outside_mm = 0, max_max_outside_mm = 0;
   double mean_crease_deg = 0, median_crease_deg = 0, mean_max_mm = 0;
+  // The change error's distribution (% of range) at kChangeErrorQuantiles (Fig. 15's bars).
+  std::array<double, 5> change_error_quantiles{};
 };
+inline constexpr std::array<double, 5> kChangeErrorQuantiles = {0.1, 0.25, 0.5, 0.75, 0.9};
 
 struct RandomEditsResult {
   baselines::Protocol protocol = baselines::Protocol::open_loop;
@@ -93,10 +97,20 @@ int nearest_mean_validation_face(const Context& context);
 // Fig. 6: mean part D_GE when each part is predicted from measurements (no blending), train and validation.
 // Fig. 14: measurement error in % of each measurement's train range after reconstructing every face from its
 // own measurements through the mapping and blending, over the union of the selected measurements.
+struct SelectedVsAll {
+  double selected = 0, all = 0;
+};
 struct MeasurementExperiment {
-  std::string fig6_csv, fig14_csv;
+  // Fig. 6, per part: mean part D_GE (mm) on the train and on the validation faces.
+  std::array<SelectedVsAll, parts::kNumParts> fig6_train, fig6_validation;
+  // Fig. 14: mean measurement error (% of the train range) on the train and on the validation faces.
+  SelectedVsAll fig14_train, fig14_validation;
 };
 MeasurementExperiment measurement_experiment(const Context& context);
+// Columns: part, measurements (selected / all), train_mean_dge_mm, validation_mean_dge_mm.
+std::string fig6_csv(const MeasurementExperiment& r);
+// Columns: measurements, split, mean_error_percent_of_range.
+std::string fig14_csv(const MeasurementExperiment& r);
 
 // ---- Fig. 16: an extreme nose-height edit on the mean face (ours, local) ----
 struct NoseHeightResult {
