@@ -120,23 +120,23 @@ TEST(EditParsing, ChangesValuesAndErrors) {
   EXPECT_THROW(mapping::parse_change("NWRW=+1mm"), Error);  // a ratio has no mm
 }
 
-class IctAnthropometry : public ::testing::Test {
+// The anthropometry tests run on the synthetic labelled surface with its landmarks (always) and on the ICT
+// faces (skipped without them).
+class Anthropometry : public ::testing::TestWithParam<std::string> {
  protected:
-  static void SetUpTestSuite() {
-    // Small on purpose: every test of the suite runs in its own process (ctest), each building this.
-    built_ = test::ict_model(24, 6);
-    if (built_) lm_ = &built_->file.anthropometry.landmarks;
-  }
   void SetUp() override {
+    // Small on purpose: every test of the suite runs in its own process (ctest), each building this.
+    built_ = GetParam() == "synthetic" ? &test::synthetic_model() : test::ict_model(24, 6);
     if (!built_) GTEST_SKIP() << "ICT data not found";
+    lm_ = &built_->file.anthropometry.landmarks;
   }
-  static const measure::Landmarks* lm_;
-  static const build::BuildResult* built_;
+  const measure::Landmarks* lm_ = nullptr;
+  const build::BuildResult* built_ = nullptr;
 };
-const measure::Landmarks* IctAnthropometry::lm_ = nullptr;
-const build::BuildResult* IctAnthropometry::built_ = nullptr;
+INSTANTIATE_TEST_SUITE_P(Data, Anthropometry, ::testing::Values("synthetic", "ict"),
+                         [](const auto& info) { return info.param; });
 
-TEST_F(IctAnthropometry, SelectionIsReproducibleAndStopsByTheRule) {
+TEST_P(Anthropometry, SelectionIsReproducibleAndStopsByTheRule) {
   const auto& m = built_->file.model;
   const auto& a = built_->file.anthropometry;
   const auto Ft = mapping::measure_faces(built_->data.train, *lm_),
@@ -152,7 +152,7 @@ TEST_F(IctAnthropometry, SelectionIsReproducibleAndStopsByTheRule) {
   }
 }
 
-TEST_F(IctAnthropometry, NeverSelectsAConstantMeasurement) {
+TEST_P(Anthropometry, NeverSelectsAConstantMeasurement) {
   const auto& m = built_->file.model;
   const auto& a = built_->file.anthropometry;
   auto Ft = mapping::measure_faces(built_->data.train, *lm_);
@@ -168,7 +168,7 @@ TEST_F(IctAnthropometry, NeverSelectsAConstantMeasurement) {
   (void)a;
 }
 
-TEST_F(IctAnthropometry, LocalNoseEditMovesOnlyTheNoseBeforeBlending) {
+TEST_P(Anthropometry, LocalNoseEditMovesOnlyTheNoseBeforeBlending) {
   const auto& m = built_->file.model;
   const auto& a = built_->file.anthropometry;
   // The validation face whose nose breadth is nearest the train mean, so +2 mm stays in range.
@@ -205,7 +205,7 @@ TEST_F(IctAnthropometry, LocalNoseEditMovesOnlyTheNoseBeforeBlending) {
   EXPECT_GT(measure::measure_all(c1, *lm_)(nb), measure::measure_all(c0, *lm_)(nb));
 }
 
-TEST_F(IctAnthropometry, OutOfRangeTargetsAreRefusedOrClamped) {
+TEST_P(Anthropometry, OutOfRangeTargetsAreRefusedOrClamped) {
   const auto& m = built_->file.model;
   const auto& a = built_->file.anthropometry;
   const auto& face = built_->data.validation[0];
@@ -220,10 +220,26 @@ TEST_F(IctAnthropometry, OutOfRangeTargetsAreRefusedOrClamped) {
   EXPECT_DOUBLE_EQ(plan.target(nb), a.standardizer.max(nb));
 }
 
-TEST_F(IctAnthropometry, CorrelatedEditKeepsLockedMeasurementsTarget) {
+// Picks the validation face whose measurement k is nearest the train mean (so a few mm stay in range).
+static std::size_t face_nearest_mean(const build::BuildResult& built, const measure::Landmarks& lm, int k) {
+  std::size_t pick = 0;
+  double best = 1e300;
+  for (std::size_t i = 0; i < built.data.validation.size(); ++i) {
+    const double z = std::abs(measure::measure_all(built.data.validation[i], lm)(k) -
+                              built.file.anthropometry.standardizer.mean(k));
+    if (z < best) {
+      best = z;
+      pick = i;
+    }
+  }
+  return pick;
+}
+
+TEST_P(Anthropometry, CorrelatedEditKeepsLockedMeasurementsTarget) {
   const auto& m = built_->file.model;
   const auto& a = built_->file.anthropometry;
-  const auto& face = built_->data.validation[1];
+  const auto& face =
+      built_->data.validation[face_nearest_mean(*built_, *lm_, measure::measurement_index("BB"))];
   const Eigen::VectorXd f = measure::measure_all(face, *lm_);
   mapping::EditRequest req;
   req.changes.push_back(mapping::parse_change("BB=+3mm"));
@@ -248,22 +264,7 @@ TEST_F(IctAnthropometry, CorrelatedEditKeepsLockedMeasurementsTarget) {
                               << cor;
 }
 
-// Picks the validation face whose measurement k is nearest the train mean (so a few mm stay in range).
-static std::size_t face_nearest_mean(const build::BuildResult& built, const measure::Landmarks& lm, int k) {
-  std::size_t pick = 0;
-  double best = 1e300;
-  for (std::size_t i = 0; i < built.data.validation.size(); ++i) {
-    const double z = std::abs(measure::measure_all(built.data.validation[i], lm)(k) -
-                              built.file.anthropometry.standardizer.mean(k));
-    if (z < best) {
-      best = z;
-      pick = i;
-    }
-  }
-  return pick;
-}
-
-TEST_F(IctAnthropometry, DependentCouplingMovesExactlyTheMeasurementsSharingALandmark) {
+TEST_P(Anthropometry, DependentCouplingMovesExactlyTheMeasurementsSharingALandmark) {
   const auto& m = built_->file.model;
   const auto& a = built_->file.anthropometry;
   const int nb = measure::measurement_index("NB");
@@ -290,7 +291,7 @@ TEST_F(IctAnthropometry, DependentCouplingMovesExactlyTheMeasurementsSharingALan
   EXPECT_NEAR(plan.target(nb), f(nb) + 2.0, 1e-9);
 }
 
-TEST_F(IctAnthropometry, NoseBreadthPlusThreeMmShowsOnTheSynthesisedNose) {
+TEST_P(Anthropometry, NoseBreadthPlusThreeMmShowsOnTheSynthesisedNose) {
   const auto& m = built_->file.model;
   const auto& a = built_->file.anthropometry;
   const int nb = measure::measurement_index("NB");

@@ -3,11 +3,13 @@
 #include <Eigen/Geometry>
 
 #include <unistd.h>
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <tuple>
 
 #include "partface/core/error.hpp"
 #include "partface/data/ict.hpp"
@@ -209,14 +211,47 @@ const SyntheticFaces& synthetic_faces() {
       for (int i = 0; i + 1 < nx; ++i)
         m.F.push_back({j * nx + i, j * nx + i + 1, (j + 1) * nx + i + 1, (j + 1) * nx + i});
     s.mask = parts::make_mask(labels, m.F, "synthetic blocks (tests/support)");
-    // Deformation fields: three smooth bumps around each part's centre (widths 4-12 mm, along the normal-ish
-    // z and sideways), and three broad ones over the surface.
+    // Landmarks at grid cells (i, j), the subject's left mirrored to i' = 60 - i; the comment names the part
+    // each lands in (the part of its ICT template vertex).
+    const std::vector<std::tuple<std::string, int, int>> at = {
+        {"n", 30, 28},   {"prn", 30, 20}, {"sn", 30, 16},   {"sto", 30, 7},  // mask, nose, nose, mouth
+        {"gn", 30, 1},   {"tr", 30, 43},                                     // mask
+        {"al", 26, 19},  {"ac", 27, 17},  {"sbal", 28, 16},                  // nose
+        {"mf", 22, 32},  {"zy", 8, 24},   {"go", 8, 4},                      // mask
+        {"ft", 10, 40},  {"fw", 14, 42},  {"mfb", 21, 38},                   // mask
+        {"en", 19, 32},  {"ex", 12, 32},  {"p", 16, 33},    {"ps", 16, 35}, {"pi", 16, 30},  // eyes
+        {"cph", 29, 10}, {"ch", 22, 7},                                                      // mouth
+        {"t", 4, 22},    {"sa", 2, 28},   {"sba", 2, 14}};                                   // ears
+    s.landmarks.vertex_count = nx * ny;
+    for (const auto& name : measure::landmark_names()) {
+      const auto us = name.find('_');
+      const std::string base = name.substr(0, us);
+      const auto it =
+          std::find_if(at.begin(), at.end(), [&](const auto& e) { return std::get<0>(e) == base; });
+      if (it == at.end()) throw Error("synthetic landmarks: no cell for '" + name + "'");
+      const int i =
+          us != std::string::npos && name.substr(us + 1) == "l" ? 60 - std::get<1>(*it) : std::get<1>(*it);
+      s.landmarks.items.push_back({name, {std::get<2>(*it) * nx + i}, "synthetic grid cell"});
+    }
+    // Deformation fields: three smooth bumps around each part's centre (widths 4-8 mm, along the normal-ish
+    // z and sideways) and a widening there, and three broad bumps and a widening over the surface.
     std::vector<Eigen::MatrixXd> fields;
     const auto bump = [&](double cx, double cy, double width, const Eigen::RowVector3d& dir) {
       Eigen::MatrixXd f(m.V.rows(), 3);
       for (Eigen::Index v = 0; v < m.V.rows(); ++v) {
         const double dx = m.V(v, 0) - cx, dy = m.V(v, 1) - cy;
         f.row(v) = dir * std::exp(-(dx * dx + dy * dy) / (2 * width * width));
+      }
+      return f;
+    };
+    // A widening about (cx, cy): the in-plane offset over the width, fading with distance (breadths vary).
+    const auto spread = [&](double cx, double cy, double width) {
+      Eigen::MatrixXd f = Eigen::MatrixXd::Zero(m.V.rows(), 3);
+      for (Eigen::Index v = 0; v < m.V.rows(); ++v) {
+        const double dx = m.V(v, 0) - cx, dy = m.V(v, 1) - cy;
+        const double g = std::exp(-(dx * dx + dy * dy) / (2 * width * width)) / width;
+        f(v, 0) = dx * g;
+        f(v, 1) = dy * g;
       }
       return f;
     };
@@ -229,11 +264,13 @@ const SyntheticFaces& synthetic_faces() {
         fields.push_back(bump(c(0), c(1), 5.0, Z));
         fields.push_back(bump(c(0), c(1), 8.0, X));
         fields.push_back(bump(c(0), c(1), 4.0, Y));
+        fields.push_back(spread(c(0), c(1), 6.0));
       }
     }
     fields.push_back(bump(0, 0, 40.0, Z));
     fields.push_back(bump(0, 20, 30.0, Y));
     fields.push_back(bump(-30, -10, 35.0, X));
+    fields.push_back(spread(0, 0, 40.0));
     std::mt19937_64 rng(7);
     std::normal_distribution<double> normal(0.0, 1.0);
     for (int face = 0; face < 20; ++face) {
@@ -248,6 +285,18 @@ const SyntheticFaces& synthetic_faces() {
     return s;
   }();
   return data;
+}
+
+const build::BuildResult& synthetic_model() {
+  static const build::BuildResult built = [] {
+    const auto& s = synthetic_faces();
+    model::CohortFaces faces{"synthetic", s.train, s.validation, {}, {}};
+    build::BuildOptions opt;
+    opt.run_selection = false;  // every eigenvector, as ict_model
+    opt.landmarks = &s.landmarks;
+    return build::build_part_model(faces, s.reference.F, s.mask, opt);
+  }();
+  return built;
 }
 
 }  // namespace partface::test

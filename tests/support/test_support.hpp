@@ -9,6 +9,7 @@
 #include <string>
 
 #include "partface/build/build.hpp"
+#include "partface/measure/landmarks.hpp"
 #include "partface/mesh/mesh.hpp"
 #include "partface/parts/mask.hpp"
 
@@ -60,12 +61,20 @@ std::vector<std::filesystem::path> list_files(const std::filesystem::path& dir);
 // 61 x 45 vertex quad grid (2 mm spacing) bent into a dome, the five parts as blocks (eyes and ears in two
 // pieces, every part at least 4 mask rings from the next), and faces = the reference plus seeded smooth
 // deformations around each part and over the whole surface, each moved by a small random rigid motion.
+// Every Farkas landmark is a vertex in the part that holds it on the ICT template (nose landmarks in the nose
+// block, the zygion on the mask, ...), mirrored for _r/_l, so each measurement has the owner part it has
+// there.
 struct SyntheticFaces {
   mesh::Mesh reference;
   parts::PartMask mask;
+  measure::Landmarks landmarks;
   std::vector<mesh::Vertices> train, validation;  // mm, before alignment
 };
 const SyntheticFaces& synthetic_faces();  // 16 train, 4 validation faces; seed 7; built once per process
+
+// A part model with anthropometry built from synthetic_faces() as ict_model builds from the ICT faces: every
+// eigenvector, measurements selected. Built once per process.
+const build::BuildResult& synthetic_model();
 
 }  // namespace partface::test
 
