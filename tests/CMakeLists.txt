@@ -6,7 +6,8 @@ include(GoogleTest)
 add_library(partface_test_support STATIC support/test_support.cpp)
 target_include_directories(partface_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(partface_test_support PUBLIC partface::core GTest::gtest)
-target_compile_definitions(partface_test_support PUBLIC PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(partface_test_support PUBLIC PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                        PARTFACE_TEST_FIXTURES="${CMAKE_CURRENT_BINARY_DIR}/fixtures")
 
 # partface_add_test(name [LABEL label] sources...): label "render" marks suites that open an OpenGL context
 # (the sanitizer run skips them: Mesa and X leak by design).

@@ -321,23 +321,21 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
 
 // The bad-input catalogue (issue "Hardening"): every case runs the real command and must exit 1 with one
 // line "partface: error: FILE: problem" (or the option and the problem), no crash, and leave no output.
-// Each case's message is printed, so the catalogue in the notes comes from this run.
-TEST(Cli, BadInputCatalogue) {
-  PARTFACE_REQUIRE_ICT(dir);
-  TempDir tmp;
-  const fs::path data = tmp / "data";
-  ASSERT_EQ(
-      run("sample-ict -q --ict " + dir.string() + " --train 10 --validation 2 --out " + data.string()).code,
-      0);
-  const std::string manifest = (data / "manifest.csv").string();
-  const fs::path model = tmp / "model.h5";
-  const CmdResult built = run("build -q " + manifest + " --out " + model.string());
-  ASSERT_EQ(built.code, 0) << built.out;
-  const std::string face = (data / "faces/validation_000.ply").string();
+// Each case's message is printed, so the catalogue in the notes comes from this run. The inputs (ICT faces,
+// a model built from them, bad files made from good ones) are made once per test run and shared.
+namespace {
 
-  // Bad meshes made from a good one.
-  const mesh::Mesh good = mesh::read_mesh(face);
-  {
+fs::path catalogue_inputs(const fs::path& ict) {
+  return test::shared_fixture("bad_input", test::modification_key(PARTFACE_CLI), [&](const fs::path& in) {
+    const fs::path data = in / "data";
+    const CmdResult sampled =
+        run("sample-ict -q --ict " + ict.string() + " --train 10 --validation 2 --out " + data.string());
+    if (sampled.code != 0) throw std::runtime_error(sampled.out);
+    const std::string manifest = (data / "manifest.csv").string();
+    const CmdResult built = run("build -q " + manifest + " --out " + (in / "model.h5").string());
+    if (built.code != 0) throw std::runtime_error(built.out);
+    // Bad meshes made from a good one.
+    const mesh::Mesh good = mesh::read_mesh(data / "faces/validation_000.ply");
     std::string obj;
     for (Eigen::Index v = 0; v < good.V.rows(); ++v)
       obj += v == 7 ? std::string("v 0 nan 0\n")
@@ -348,215 +346,293 @@ TEST(Cli, BadInputCatalogue) {
       for (int i : f) obj += " " + std::to_string(i + 1);
       obj += "\n";
     }
-    test::write_text(tmp / "nan.obj", obj);
+    test::write_text(in / "nan.obj", obj);
     mesh::Mesh swapped = good;
     std::rotate(swapped.F[0].begin(), swapped.F[0].begin() + 1,
                 swapped.F[0].end());  // same quad, other start
-    mesh::write_mesh(tmp / "polygons.ply", swapped);
-    mesh::write_mesh(tmp / "small.ply", test::quad_grid(4, 4));
-    test::write_text(tmp / "empty.obj", "");
+    mesh::write_mesh(in / "polygons.ply", swapped);
+    mesh::write_mesh(in / "small.ply", test::quad_grid(4, 4));
+    mesh::Mesh zero = test::quad_grid(2, 2);
+    zero.V.row(4) = zero.V.row(0);  // polygons around vertex 0 and 4 collapse
+    zero.V.row(1) = zero.V.row(0);
+    mesh::write_mesh(in / "zero.obj", zero);
+    test::write_text(in / "empty.obj", "");
     test::write_text(
-        tmp / "huge.ply",
+        in / "huge.ply",
         "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty "
-        "float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n");
-    test::write_text(tmp / "empty.csv", "");
-  }
-  const auto manifest_with = [&](const std::string& name, const std::string& rows) {
-    test::write_text(tmp / name, std::string(kHead) + rows);
-    return (tmp / name).string();
-  };
-  const std::string train0 = (data / "faces/train_000.ply").string(),
-                    train1 = (data / "faces/train_001.ply").string();
-  const std::string two = train0 + ",ict,train\n" + train1 + ",ict,train\n";
-  // Bad masks and landmarks from the committed ones.
-  const auto mask_json = nlohmann::json::parse(test::read_text(test::source_dir() / "scans/ict/mask.json"));
-  const auto mask_with = [&](const std::string& name, const std::function<void(nlohmann::json&)>& edit) {
-    auto j = mask_json;
-    edit(j);
-    test::write_text(tmp / name, j.dump());
-    return (tmp / name).string();
-  };
-  const auto lm_json =
-      nlohmann::json::parse(test::read_text(test::source_dir() / "scans/ict/landmarks.json"));
-  const auto lm_with = [&](const std::string& name, const std::function<void(nlohmann::json&)>& edit) {
-    auto j = lm_json;
-    edit(j);
-    test::write_text(tmp / name, j.dump());
-    return (tmp / name).string();
-  };
-  {
-    const std::string bytes = test::read_text(model);
-    test::write_text(tmp / "truncated.h5", bytes.substr(0, bytes.size() / 3));
-    test::write_text(tmp / "junk.h5", std::string(4096, 'x'));
-  }
-  test::write_text(tmp / "a_file", "not a folder");
-  test::write_text(tmp / "state.json", "{\"format\": \"partface-figure\", \"version\": 9}");
+        "float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+        "end_header\n");
+    test::write_text(in / "empty.csv", "");
+    // Bad manifests.
+    // Paths relative to the manifest: the folder is made under another name and renamed when complete.
+    const std::string train0 = "data/faces/train_000.ply", train1 = "data/faces/train_001.ply";
+    const std::string two = train0 + ",ict,train\n" + train1 + ",ict,train\n";
+    const auto manifest_with = [&](const std::string& name, const std::string& rows) {
+      test::write_text(in / name, std::string(kHead) + rows);
+    };
+    manifest_with("zero.csv", "zero.obj,x,train\n");
+    manifest_with("dup.csv", two + train0 + ",ict,validation\n");
+    manifest_with("split.csv", two + train0 + ",ict,holdout\n");
+    manifest_with("noval.csv", two);
+    manifest_with("one.csv", train0 + ",ict,train\n" + train1 + ",ict,validation\n");
+    // Bad masks and landmarks from the committed ones.
+    const auto json_with = [&](const std::string& from, const std::string& name,
+                               const std::function<void(nlohmann::json&)>& edit) {
+      auto j = nlohmann::json::parse(test::read_text(test::source_dir() / from));
+      edit(j);
+      test::write_text(in / name, j.dump());
+    };
+    const std::string mask = "scans/ict/mask.json", lm = "scans/ict/landmarks.json";
+    json_with(mask, "m1.json", [](auto& j) { j["zones"]["rings"]["nose"][0].push_back(99999); });
+    json_with(mask, "m2.json", [](auto& j) { j["labels"][0] = 7; });
+    json_with(mask, "m3.json", [](auto& j) {
+      for (auto& l : j["labels"])
+        if (l == 1) l = 4;
+    });
+    json_with(mask, "m4.json", [](auto& j) { j["version"] = 2; });
+    json_with(lm, "l1.json", [](auto& j) { j["landmarks"][0]["vertices"][0] = 123456; });
+    json_with(lm, "l2.json", [](auto& j) { j["landmarks"][0]["name"] = "chin_tip"; });
+    // Bad model files, a file where a folder is needed, a figure state of another version.
+    const std::string bytes = test::read_text(in / "model.h5");
+    test::write_text(in / "truncated.h5", bytes.substr(0, bytes.size() / 3));
+    test::write_text(in / "junk.h5", std::string(4096, 'x'));
+    test::write_text(in / "a_file", "not a folder");
+    test::write_text(in / "state.json", "{\"format\": \"partface-figure\", \"version\": 9}");
+  });
+}
 
-  struct Case {
-    std::string what, args;
-    std::vector<std::string> fragments;
-    fs::path must_not_exist;
-  };
-  const fs::path out_model = tmp / "out/m.h5", out_mesh = tmp / "out/e.obj";
-  fs::create_directories(tmp / "out");
-  const std::string build = "build -q --out " + out_model.string() + " ";
-  const std::string edit = "edit " + model.string() + " --out " + out_mesh.string() + " ";
-  const std::vector<Case> cases = {
-      {"missing file", build + (tmp / "nope.csv").string(), {"nope.csv: file not found"}, out_model},
-      {"empty manifest file", build + (tmp / "empty.csv").string(), {"empty.csv"}, out_model},
-      {"empty mesh",
-       "reconstruct " + model.string() + " --face " + (tmp / "empty.obj").string() + " --out " +
-           out_mesh.string(),
+// One row of the catalogue. In args and must_not_exist, {in} is the shared inputs' folder and {out} the
+// case's own empty output folder.
+struct BadInput {
+  std::string id, what, args;
+  std::vector<std::string> fragments;
+  std::string must_not_exist;
+  bool check_report = false;  // `check` reports every problem of a dataset, one per line, then exits 1
+};
+
+std::string expand(std::string text, const fs::path& in, const fs::path& out) {
+  for (const auto& [key, value] :
+       {std::pair<std::string, std::string>{"{in}", in.string()}, {"{out}", out.string()}})
+    for (std::size_t at; (at = text.find(key)) != std::string::npos;) text.replace(at, key.size(), value);
+  return text;
+}
+
+const std::string kBuild = "build -q --out {out}/m.h5 ", kEdit = "edit {in}/model.h5 --out {out}/e.obj ",
+                  kManifest = "{in}/data/manifest.csv";
+
+const std::vector<BadInput>& bad_inputs() {
+  static const std::vector<BadInput> cases = {
+      {"missing_file", "missing file", kBuild + "{in}/nope.csv", {"nope.csv: file not found"}, "{out}/m.h5"},
+      {"empty_manifest", "empty manifest file", kBuild + "{in}/empty.csv", {"empty.csv"}, "{out}/m.h5"},
+      {"empty_mesh",
+       "empty mesh",
+       "reconstruct {in}/model.h5 --face {in}/empty.obj --out {out}/e.obj",
        {"empty.obj"},
-       out_mesh},
-      {"mesh with another vertex count",
-       edit + "--unit mm --face " + (tmp / "small.ply").string() + " --set NB=+1mm",
+       "{out}/e.obj"},
+      {"other_vertex_count",
+       "mesh with another vertex count",
+       kEdit + "--unit mm --face {in}/small.ply --set NB=+1mm",
        {"small.ply", "vertex count 25, expected 11248"},
-       out_mesh},
-      {"mesh with other polygons",
-       edit + "--face " + (tmp / "polygons.ply").string() + " --set NB=+1mm",
+       "{out}/e.obj"},
+      {"other_polygons",
+       "mesh with other polygons",
+       kEdit + "--face {in}/polygons.ply --set NB=+1mm",
        {"polygons.ply", "polygon"},
-       out_mesh},
-      {"NaN coordinate",
-       edit + "--face " + (tmp / "nan.obj").string() + " --set NB=+1mm",
+       "{out}/e.obj"},
+      {"nan_coordinate",
+       "NaN coordinate",
+       kEdit + "--face {in}/nan.obj --set NB=+1mm",
        {"nan.obj", "NaN or Inf", "vertex 7"},
-       out_mesh},
-      {"zero-area polygons (check)",
-       "check -q " + manifest_with("zero.csv", (tmp / "zero.obj").string() + ",x,train\n"),
-       {"zero.obj"},
-       {}},
-      {"manifest duplicate entry",
-       build + manifest_with("dup.csv", two + train0 + ",ict,validation\n"),
+       "{out}/e.obj"},
+      {"zero_area_polygons",
+       "zero-area polygons (check)",
+       "check -q {in}/zero.csv",
+       {"zero.obj", "zero-area"},
+       "",
+       true},
+      {"manifest_duplicate_entry",
+       "manifest duplicate entry",
+       kBuild + "{in}/dup.csv",
        {"dup.csv", "duplicate entry"},
-       out_model},
-      {"manifest unknown split",
-       build + manifest_with("split.csv", two + train0 + ",ict,holdout\n"),
+       "{out}/m.h5"},
+      {"manifest_unknown_split",
+       "manifest unknown split",
+       kBuild + "{in}/split.csv",
        {"split.csv", "unknown split 'holdout'"},
-       out_model},
-      {"manifest without validation faces",
-       build + manifest_with("noval.csv", two),
+       "{out}/m.h5"},
+      {"manifest_without_validation",
+       "manifest without validation faces",
+       kBuild + "{in}/noval.csv",
        {"noval.csv", "validation"},
-       out_model},
-      {"fewer train faces than the model needs",
-       build + manifest_with("one.csv", train0 + ",ict,train\n" + train1 + ",ict,validation\n"),
+       "{out}/m.h5"},
+      {"too_few_train_faces",
+       "fewer train faces than the model needs",
+       kBuild + "{in}/one.csv",
        {"one.csv", "train"},
-       out_model},
-      {"mask: out-of-range vertex",
-       build + manifest + " --mask " +
-           mask_with("m1.json", [](auto& j) { j["zones"]["rings"]["nose"][0].push_back(99999); }),
+       "{out}/m.h5"},
+      {"mask_vertex_out_of_range",
+       "mask: out-of-range vertex",
+       kBuild + kManifest + " --mask {in}/m1.json",
        {"m1.json", "ring vertex 99999 is out of range"},
-       out_model},
-      {"mask: unknown label",
-       build + manifest + " --mask " + mask_with("m2.json", [](auto& j) { j["labels"][0] = 7; }),
+       "{out}/m.h5"},
+      {"mask_unknown_label",
+       "mask: unknown label",
+       kBuild + kManifest + " --mask {in}/m2.json",
        {"m2.json", "unknown label 7"},
-       out_model},
-      {"mask: missing part",
-       build + manifest + " --mask " +
-           mask_with("m3.json",
-                     [](auto& j) {
-                       for (auto& l : j["labels"])
-                         if (l == 1) l = 4;
-                     }),
+       "{out}/m.h5"},
+      {"mask_missing_part",
+       "mask: missing part",
+       kBuild + kManifest + " --mask {in}/m3.json",
        {"m3.json", "part 'nose' has no vertex"},
-       out_model},
-      {"mask: unsupported version",
-       build + manifest + " --mask " + mask_with("m4.json", [](auto& j) { j["version"] = 2; }),
+       "{out}/m.h5"},
+      {"mask_unsupported_version",
+       "mask: unsupported version",
+       kBuild + kManifest + " --mask {in}/m4.json",
        {"m4.json", "unsupported mask file version 2"},
-       out_model},
-      {"landmarks: out-of-range index",
-       build + manifest + " --landmarks " +
-           lm_with("l1.json", [](auto& j) { j["landmarks"][0]["vertices"][0] = 123456; }),
+       "{out}/m.h5"},
+      {"landmarks_index_out_of_range",
+       "landmarks: out-of-range index",
+       kBuild + kManifest + " --landmarks {in}/l1.json",
        {"l1.json", "vertex index 123456 out of range"},
-       out_model},
-      {"landmarks: unknown name",
-       build + manifest + " --landmarks " +
-           lm_with("l2.json", [](auto& j) { j["landmarks"][0]["name"] = "chin_tip"; }),
+       "{out}/m.h5"},
+      {"landmarks_unknown_name",
+       "landmarks: unknown name",
+       kBuild + kManifest + " --landmarks {in}/l2.json",
        {"l2.json", "unknown landmark name 'chin_tip'"},
-       out_model},
-      {"truncated model file",
-       "edit " + (tmp / "truncated.h5").string() + " --set NB=+1mm --out " + out_mesh.string(),
+       "{out}/m.h5"},
+      {"truncated_model_file",
+       "truncated model file",
+       "edit {in}/truncated.h5 --set NB=+1mm --out {out}/e.obj",
        {"truncated.h5"},
-       out_mesh},
-      {"corrupt model file",
-       "edit " + (tmp / "junk.h5").string() + " --set NB=+1mm --out " + out_mesh.string(),
+       "{out}/e.obj"},
+      {"corrupt_model_file",
+       "corrupt model file",
+       "edit {in}/junk.h5 --set NB=+1mm --out {out}/e.obj",
        {"junk.h5"},
-       out_mesh},
-      {"unknown measurement", edit + "--set XX=+3mm", {"unknown measurement 'XX'"}, out_mesh},
-      {"unknown part", edit + "--set NB=+1mm --part chin", {"unknown part 'chin'"}, out_mesh},
-      {"part that does not own the measurement",
-       edit + "--set NB=+1mm --part mouth",
+       "{out}/e.obj"},
+      {"unknown_measurement",
+       "unknown measurement",
+       kEdit + "--set XX=+3mm",
+       {"unknown measurement 'XX'"},
+       "{out}/e.obj"},
+      {"unknown_part",
+       "unknown part",
+       kEdit + "--set NB=+1mm --part chin",
+       {"unknown part 'chin'"},
+       "{out}/e.obj"},
+      {"part_not_owning_the_measurement",
+       "part that does not own the measurement",
+       kEdit + "--set NB=+1mm --part mouth",
        {"NB has no landmark on part mouth", "nose"},
-       out_mesh},
-      {"calibration outside the paper mode",
-       edit + "--set NB=+1mm --calibrate parts",
+       "{out}/e.obj"},
+      {"calibration_outside_paper_mode",
+       "calibration outside the paper mode",
+       kEdit + "--set NB=+1mm --calibrate parts",
        {"--calibrate applies to --mode paper"},
-       out_mesh},
-      {"unknown edit mode", edit + "--set NB=+1mm --mode fast", {"unknown edit mode 'fast'"}, out_mesh},
-      {"one measurement set twice", edit + "--set NB=+1mm --set NB=+2mm", {"NB is set twice"}, out_mesh},
-      {"hexadecimal value", edit + "--set NB=0x1p1", {"'0x1p1' is not a decimal number"}, out_mesh},
-      {"PLY header claiming 4e9 vertices",
-       "measure " + (tmp / "huge.ply").string(),
+       "{out}/e.obj"},
+      {"unknown_edit_mode",
+       "unknown edit mode",
+       kEdit + "--set NB=+1mm --mode fast",
+       {"unknown edit mode 'fast'"},
+       "{out}/e.obj"},
+      {"measurement_set_twice",
+       "one measurement set twice",
+       kEdit + "--set NB=+1mm --set NB=+2mm",
+       {"NB is set twice"},
+       "{out}/e.obj"},
+      {"hexadecimal_value",
+       "hexadecimal value",
+       kEdit + "--set NB=0x1p1",
+       {"'0x1p1' is not a decimal number"},
+       "{out}/e.obj"},
+      {"ply_header_claiming_4e9_vertices",
+       "PLY header claiming 4e9 vertices",
+       "measure {in}/huge.ply",
        {"huge.ply: the header declares 4000000000 vertex elements"},
-       {}},
-      {"unknown method",
-       "experiment random-edits " + model.string() + " " + manifest + " --methods ours-local,pca --out " +
-           (tmp / "out").string(),
+       ""},
+      {"unknown_method",
+       "unknown method",
+       "experiment random-edits {in}/model.h5 " + kManifest + " --methods ours-local,pca --out {out}",
        {"unknown method 'pca'"},
-       tmp / "out/fig15_random_edits.csv"},
-      {"edit outside the train range (refused)",
-       edit + "--set NB=+90mm",
+       "{out}/fig15_random_edits.csv"},
+      {"edit_outside_the_train_range",
+       "edit outside the train range (refused)",
+       kEdit + "--set NB=+90mm",
        {"outside the train range", "--clamp"},
-       out_mesh},
-      {"output folder that cannot be written",
-       "build -q " + manifest + " --out " + (tmp / "a_file/m.h5").string(),
+       "{out}/e.obj"},
+      {"output_folder_not_writable",
+       "output folder that cannot be written",
+       "build -q " + kManifest + " --out {in}/a_file/m.h5",
        {"a_file"},
-       tmp / "a_file/m.h5"},
-      {"figure state of another version",
-       "figure --state " + (tmp / "state.json").string(),
+       "{in}/a_file/m.h5"},
+      {"figure_state_of_another_version",
+       "figure state of another version",
+       "figure --state {in}/state.json --out {out}/state.png",
        {"state.json", "version 9"},
-       tmp / "state.png"},
-      {"report without faces",
-       "report --quiet --manifest " + (tmp / "nope.csv").string() + " --out " + (tmp / "rep").string(),
+       "{out}/state.png"},
+      {"report_without_faces",
+       "report without faces",
+       "report --quiet --manifest {in}/nope.csv --out {out}/rep",
        {"nope.csv: file not found"},
-       tmp / "rep/index.html"},
+       "{out}/rep/index.html"},
   };
-  mesh::Mesh zero = test::quad_grid(2, 2);
-  zero.V.row(4) = zero.V.row(0);  // polygons around vertex 0 and 4 collapse
-  zero.V.row(1) = zero.V.row(0);
-  mesh::write_mesh(tmp / "zero.obj", zero);
-  for (const auto& c : cases) {
-    SCOPED_TRACE(c.what);
-    const CmdResult r = run(c.args);
-    if (c.what.rfind("zero-area", 0) == 0) {
-      EXPECT_EQ(r.code, 1) << r.out;
-      EXPECT_NE(r.out.find("zero-area"), std::string::npos) << r.out;
-    } else {
-      expect_clean_failure(r, std::initializer_list<std::string>{});
-      for (const auto& f : c.fragments) EXPECT_NE(r.out.find(f), std::string::npos) << r.out;
-    }
-    if (!c.must_not_exist.empty()) {
-      EXPECT_FALSE(fs::exists(c.must_not_exist)) << c.must_not_exist;
-    }
-    std::string line = r.out.substr(0, r.out.find('\n'));
-    for (const auto& p : {tmp.path().string() + "/"}) {
-      for (std::size_t at; (at = line.find(p)) != std::string::npos;) line.erase(at, p.size());
-    }
-    std::printf("[catalogue] %-42s -> %s\n", c.what.c_str(), line.c_str());
+  return cases;
+}
+
+void PrintTo(const BadInput& c, std::ostream* os) { *os << c.id; }
+
+class BadInputCatalogue : public ::testing::TestWithParam<BadInput> {};
+
+}  // namespace
+
+INSTANTIATE_TEST_SUITE_P(Catalogue, BadInputCatalogue, ::testing::ValuesIn(bad_inputs()),
+                         [](const auto& info) { return info.param.id; });
+
+TEST_P(BadInputCatalogue, FailsWithOneLineAndWritesNothing) {
+  PARTFACE_REQUIRE_ICT(dir);
+  const fs::path in = catalogue_inputs(dir);
+  TempDir out;
+  const BadInput& c = GetParam();
+  const CmdResult r = run(expand(c.args, in, out.path()));
+  if (c.check_report) {
+    EXPECT_EQ(r.code, 1) << r.out;
+  } else {
+    expect_clean_failure(r, std::initializer_list<std::string>{});
   }
-  // Clamping instead of refusing: exit 0, one warning naming the clamp, the mesh written.
-  const CmdResult clamped = run(edit + "--set NB=+90mm --clamp");
+  for (const auto& f : c.fragments) EXPECT_NE(r.out.find(f), std::string::npos) << r.out;
+  if (!c.must_not_exist.empty()) {
+    const fs::path never = expand(c.must_not_exist, in, out.path());
+    EXPECT_FALSE(fs::exists(never)) << never;
+  }
+  std::string line = r.out.substr(0, r.out.find('\n'));
+  for (const auto& p : {in.string() + "/", out.path().string() + "/"})
+    for (std::size_t at; (at = line.find(p)) != std::string::npos;) line.erase(at, p.size());
+  std::printf("[catalogue] %-42s -> %s\n", c.what.c_str(), line.c_str());
+}
+
+// Clamping instead of refusing: exit 0, one warning naming the clamp, the mesh written.
+TEST(Cli, AnOutOfRangeEditWithClampWarnsAndWrites) {
+  PARTFACE_REQUIRE_ICT(dir);
+  const fs::path in = catalogue_inputs(dir);
+  TempDir out;
+  const CmdResult clamped = run(expand(kEdit + "--set NB=+90mm --clamp", in, out.path()));
   EXPECT_EQ(clamped.code, 0) << clamped.out;
   EXPECT_NE(clamped.out.find("partface: warning: NB target"), std::string::npos) << clamped.out;
   EXPECT_NE(clamped.out.find("clamped to"), std::string::npos) << clamped.out;
-  EXPECT_TRUE(fs::exists(out_mesh));
-  // partface-view fails the same way.
-  const CmdResult view = run_shell(std::string(PARTFACE_VIEW) + " " + (tmp / "junk.h5").string() +
-                                   " --screenshot " + (tmp / "v.png").string());
-  const std::string& out = view.out;
-  EXPECT_EQ(view.code, 1) << out;
-  EXPECT_EQ(out.rfind("partface-view: error: ", 0), 0u) << out;
-  EXPECT_NE(out.find("junk.h5"), std::string::npos) << out;
-  EXPECT_FALSE(fs::exists(tmp / "v.png"));
+  EXPECT_TRUE(fs::exists(out / "e.obj"));
+}
+
+// partface-view fails the way partface does.
+TEST(Cli, TheViewerRefusesACorruptModelWithOneLine) {
+  PARTFACE_REQUIRE_ICT(dir);
+  const fs::path in = catalogue_inputs(dir);
+  TempDir out;
+  const CmdResult view = run_shell(std::string(PARTFACE_VIEW) + " " + (in / "junk.h5").string() +
+                                   " --screenshot " + (out / "v.png").string());
+  EXPECT_EQ(view.code, 1) << view.out;
+  EXPECT_EQ(view.out.rfind("partface-view: error: ", 0), 0u) << view.out;
+  EXPECT_NE(view.out.find("junk.h5"), std::string::npos) << view.out;
+  EXPECT_FALSE(fs::exists(out / "v.png"));
 }
 
 // partface edit and partface-view --save-mesh write the same mesh for the same request; the edit reaches its
@@ -788,8 +864,8 @@ TEST(Cli, AKilledBuildLeavesTheOldOutputsOrTheNewOnes) {
     EXPECT_EQ(build_outputs(out), old_outputs);
     EXPECT_EQ(hidden_files(out), std::vector<std::string>{}) << "a temporary file outlived the next run";
   }
-  std::printf("build %.2f s; kill -9 at %zu moments: %d left the old outputs, %d the new ones, no mix\n", seconds,
-              moments.size(), old_seen, new_seen);
+  std::printf("build %.2f s; kill -9 at %zu moments: %d left the old outputs, %d the new ones, no mix\n",
+              seconds, moments.size(), old_seen, new_seen);
   EXPECT_GT(old_seen, 0);
   EXPECT_GT(new_seen, 0);
   // Killed inside the commit, after each of its renames: the new outputs, completed by the reader.

@@ -2,6 +2,8 @@
 
 #include <Eigen/Geometry>
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 #include <algorithm>
 #include <atomic>
@@ -9,6 +11,7 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 #include <tuple>
 
 #include "partface/core/error.hpp"
@@ -81,6 +84,40 @@ TempDir::TempDir() {
 TempDir::~TempDir() {
   std::error_code ec;
   fs::remove_all(path_, ec);
+}
+
+fs::path shared_fixture(const std::string& name, const std::string& key,
+                        const std::function<void(const fs::path&)>& make) {
+  const fs::path root = fs::path(PARTFACE_TEST_FIXTURES);
+  fs::create_directories(root);
+  const fs::path lock_file = root / (name + ".lock"), dir = root / name, stamp = dir / ".fixture-key";
+  const int fd = ::open(lock_file.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  if (fd < 0 || ::flock(fd, LOCK_EX) != 0) throw std::runtime_error("cannot lock " + lock_file.string());
+  struct Unlock {
+    int fd;
+    ~Unlock() { ::close(fd); }  // closing releases the lock
+  } unlock{fd};
+  // The fixture also depends on the code that makes it: the test binary itself.
+  const std::string full_key = key + "\n" + modification_key(fs::read_symlink("/proc/self/exe"));
+  if (fs::exists(stamp) && read_text(stamp) == full_key) return dir;
+  const fs::path fresh = root / (name + ".making");
+  fs::remove_all(fresh);
+  fs::create_directories(fresh);
+  try {
+    make(fresh);
+  } catch (...) {
+    fs::remove_all(fresh);
+    throw;
+  }
+  write_text(fresh / ".fixture-key", full_key);
+  fs::remove_all(dir);
+  fs::rename(fresh, dir);
+  return dir;
+}
+
+std::string modification_key(const fs::path& file) {
+  return std::to_string(fs::last_write_time(file).time_since_epoch().count()) + " " +
+         std::to_string(fs::file_size(file));
 }
 
 void write_text(const fs::path& file, const std::string& text) {

@@ -48,6 +48,15 @@ std::optional<std::filesystem::path> ict_dir();
   if (!var##_opt) GTEST_SKIP() << "the ICT-FaceKit light model not found (../shared/ict-facekit)"; \
   const std::filesystem::path var = *var##_opt
 
+// A folder of test inputs shared by the processes of one test run (ctest runs every test in its own
+// process): made once by make(folder) under an exclusive lock, then reused while `key` (what the inputs
+// depend on, e.g. the CLI binary's modification time) and the test binary stay the same. Lives under the build tree
+// (tests/fixtures/NAME); a failed make leaves nothing, so the next process tries again.
+std::filesystem::path shared_fixture(const std::string& name, const std::string& key,
+                                     const std::function<void(const std::filesystem::path&)>& make);
+// The modification time of a file as text (a shared_fixture key).
+std::string modification_key(const std::filesystem::path& file);
+
 // The project's source folder (for scans/ files).
 std::filesystem::path source_dir();
 
