@@ -61,7 +61,7 @@ class IctEdit : public ::testing::Test {
     built_ = test::ict_model(24, 6);
     if (!built_) return;
     data_ = test::ict_dataset(24, 6);
-    editor_ = new edit::FaceEditor(built_->file.model, built_->file.anthropometry, built_->file.blend);
+    editor_ = new edit::FaceEditor(std::make_shared<const build::BuiltModel>(built_->file));
   }
   void SetUp() override {
     if (!built_) GTEST_SKIP() << "ICT data not found";

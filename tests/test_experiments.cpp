@@ -21,7 +21,8 @@ class IctExperiments : public ::testing::Test {
   static void SetUpTestSuite() {
     const auto* built = test::ict_model(24, 6);
     if (!built) return;
-    ctx_ = new experiments::Context(experiments::make_context(built->file, built->data));
+    ctx_ = new experiments::Context(
+        experiments::make_context(std::make_shared<const build::BuiltModel>(built->file), built->data));
     experiments::MethodOptions mo;
     mo.splocs.components = 8;  // small and quick: the interface is under test, not SPLOCS's defaults
     mo.splocs.outer_iterations = 3;
@@ -48,7 +49,7 @@ TEST_F(IctExperiments, OneEditRunsThroughEveryMethod) {
   mapping::EditRequest req;
   req.changes.push_back(mapping::parse_change("NB=+2mm"));
   req.range = mapping::RangePolicy::clamp;
-  const auto goal = baselines::make_goal(ctx_->file.anthropometry, f, req);
+  const auto goal = baselines::make_goal(ctx_->file().anthropometry, f, req);
   for (const auto& m : methods_->models) {
     const auto e = m->edit_face(V, goal, baselines::Protocol::open_loop);
     ASSERT_EQ(e.before.rows(), V.rows()) << m->name();
@@ -57,12 +58,12 @@ TEST_F(IctExperiments, OneEditRunsThroughEveryMethod) {
     EXPECT_GT(d.maxCoeff(), 1e-3) << m->name() << " did not move";
     // The reconstruction is near the face it came from (a few mm at most on the ICT head).
     EXPECT_LT((e.before - V).rowwise().norm().maxCoeff(), 10.0) << m->name();
-    const double got = measure::measure_all(e.after, ctx_->file.anthropometry.landmarks)(nb) -
-                       measure::measure_all(e.before, ctx_->file.anthropometry.landmarks)(nb);
+    const double got = measure::measure_all(e.after, ctx_->file().anthropometry.landmarks)(nb) -
+                       measure::measure_all(e.before, ctx_->file().anthropometry.landmarks)(nb);
     EXPECT_GT(got, 0.0) << m->name() << ": the nose did not get broader";
   }
   // A local edit of ours leaves everything outside the nose's zone closer to still than the global edit.
-  const auto zone = baselines::target_zone(ctx_->file, {nb});
+  const auto zone = baselines::target_zone(ctx_->file(), {nb});
   const auto local = methods_->get("ours-paper-local").edit_face(V, goal, baselines::Protocol::open_loop);
   const auto global = methods_->get("global").edit_face(V, goal, baselines::Protocol::open_loop);
   EXPECT_LT(baselines::locality_score(local.displacement(), zone),
@@ -148,7 +149,7 @@ TEST_F(IctExperiments, LocalityScoresAreSharesOfTheDisplacement) {
 
 TEST_F(IctExperiments, NoseHeightBlendingPullsTheExtremeBack) {
   const auto r = experiments::nose_height(*ctx_, 0);
-  EXPECT_DOUBLE_EQ(r.target, ctx_->file.anthropometry.standardizer.max(measure::measurement_index("NH")));
+  EXPECT_DOUBLE_EQ(r.target, ctx_->file().anthropometry.standardizer.max(measure::measurement_index("NH")));
   EXPECT_GT(r.synthesized_calibrated, r.mean_value);
   EXPECT_NEAR(r.synthesized_calibrated - r.mean_value, r.target - r.mean_value,
               0.01 * (r.target - r.mean_value) + 1e-6);
@@ -170,7 +171,7 @@ TEST_F(IctExperiments, SummaryQuantilesAreTheChangeErrorDistribution) {
   o.seed = 3;
   o.methods = {"ours-local", "global"};
   const auto r = experiments::random_edits(*ctx_, *methods_, o);
-  const auto& st = ctx_->file.anthropometry.standardizer;
+  const auto& st = ctx_->file().anthropometry.standardizer;
   for (std::size_t k = 0; k < r.methods.size(); ++k) {
     std::vector<double> e;
     for (const auto& row : r.rows) {
@@ -223,9 +224,9 @@ TEST_F(IctExperiments, MeasurementExperimentTablesFormatItsNumbers) {
 // Fig. 3 / Fig. 5: every iteration is run and the stop rule is recorded where the rotation change first
 // falls below the model's tolerance; the CSV has one row per mesh and iteration with that one mark.
 TEST_F(IctExperiments, BlendConvergenceRecordsWhereTheStopRuleFires) {
-  const auto traces = experiments::blend_convergence(ctx_->file, 3, 7, 5);
+  const auto traces = experiments::blend_convergence(ctx_->file(), 3, 7, 5);
   ASSERT_EQ(traces.size(), 3u);
-  const double tol = ctx_->file.blend.tolerance;
+  const double tol = ctx_->file().blend.tolerance;
   for (const auto& t : traces) {
     ASSERT_EQ(t.rotation_change.size(), 7u);
     ASSERT_EQ(t.dge_mm.size(), 7u);

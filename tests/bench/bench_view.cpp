@@ -27,7 +27,7 @@ void BM_SliderDrag(benchmark::State& state) {
     state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
     return;
   }
-  const auto file = build::load_part_model(path);
+  const auto file = std::make_shared<const build::BuiltModel>(build::load_part_model(path));
   viewer::EditSession session(file, {});
   viewer::ViewOptions o;
   o.multisamples = static_cast<int>(state.range(0));
@@ -67,16 +67,16 @@ void BM_LocalEdit(benchmark::State& state) {
     state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
     return;
   }
-  const auto file = build::load_part_model(path);
-  const edit::FaceEditor editor(file.model, file.anthropometry, file.blend);
+  const auto file = std::make_shared<const build::BuiltModel>(build::load_part_model(path));
+  const edit::FaceEditor editor(file);
   static const char* kEdits[] = {"LL=+5mm", "NB=+3mm", "EH=+3mm", "BB=+6mm"};
   mapping::EditRequest req;
   req.changes.push_back(mapping::parse_change(kEdits[state.range(0)]));
   req.range = mapping::RangePolicy::clamp;
   const auto mode = state.range(1) ? edit::Mode::paper : edit::Mode::local;
-  (void)editor.edit(file.model.reference.V, req, {mode, edit::Calibration::none});  // the set's precompute
+  (void)editor.edit(file->model.reference.V, req, {mode, edit::Calibration::none});  // the set's precompute
   for (auto _ : state)
-    benchmark::DoNotOptimize(editor.edit(file.model.reference.V, req, {mode, edit::Calibration::none}));
+    benchmark::DoNotOptimize(editor.edit(file->model.reference.V, req, {mode, edit::Calibration::none}));
   state.SetLabel(std::string(kEdits[state.range(0)]) + (state.range(1) ? " paper" : " local"));
 }
 BENCHMARK(BM_LocalEdit)->ArgsProduct({{0, 1, 2, 3}, {0, 1}})->Unit(benchmark::kMillisecond);
@@ -88,7 +88,7 @@ void BM_Redraw(benchmark::State& state) {
     state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
     return;
   }
-  const auto file = build::load_part_model(path);
+  const auto file = std::make_shared<const build::BuiltModel>(build::load_part_model(path));
   viewer::EditSession session(file, {});
   viewer::ViewOptions o;
   o.width = static_cast<int>(state.range(0));

@@ -33,7 +33,8 @@ struct EditArgs {
 int run_edit(const EditArgs& a) {
   partface::refuse_overwriting_inputs({{"model", a.model}, {"--face", a.face}},
                                       {{"--out", a.out}, {"--field", a.field}});
-  const build::BuiltModel f = build::load_part_model(a.model);
+  const auto file = std::make_shared<const build::BuiltModel>(build::load_part_model(a.model));
+  const build::BuiltModel& f = *file;
   const auto& m = f.model;
   const auto& anth = f.anthropometry;
   if (anth.empty())
@@ -60,7 +61,7 @@ int run_edit(const EditArgs& a) {
     if (auto diff = mesh::topology_difference(m.reference, face))
       throw file_error(a.face, *diff + " (model topology)");
   }
-  const edit::FaceEditor editor(m, anth, f.blend);
+  const edit::FaceEditor editor(file);
   const edit::EditResult r = editor.edit(face.V, req, options);
   for (const auto& w : r.warnings) std::fprintf(stderr, "partface: warning: %s\n", w.c_str());
 

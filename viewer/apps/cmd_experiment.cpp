@@ -148,7 +148,7 @@ int run_locality(const LocalityArgs& a) {
   const auto r = experiments::locality(ctx, methods, a.edits, o);
   const fs::path dir = fs::path(a.out) / "locality";
   partface::ensure_writable_dir(dir.string());
-  const auto& m = ctx.file.model;
+  const auto& m = ctx.file().model;
   for (std::size_t i = 0; i < r.rows.size(); ++i) {
     std::vector<int> zone(r.zone[i].begin(), r.zone[i].end());
     io::write_vtp(dir / (file_label(r.rows[i].edit) + "_" + r.rows[i].method + ".vtp"),

@@ -43,7 +43,7 @@ LocalityFigure write_locality_figure(const experiments::Context& ctx, const expe
   const fs::path dir = png.parent_path().empty() ? fs::path(".") : png.parent_path();
   const std::string stem = png.stem().string();
   partface::ensure_writable_dir((dir / (stem + "_fields")).string());
-  const auto& m = ctx.file.model;
+  const auto& m = ctx.file().model;
   viewer::FigureState s;
   s.title = o.edit + " on validation face " + std::to_string(r.face) + " (" +
             mapping::coupling_name(o.coupling) + " coupling): per-vertex displacement";

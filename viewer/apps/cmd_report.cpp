@@ -192,7 +192,7 @@ experiments::Methods baselines_stage(const experiments::Context& ctx, const Repo
   mo.clustering.clusters = a.clusters;
   mo.splocs.components = a.splocs_components;
   auto methods = experiments::build_methods(ctx, experiments::method_names(), mo);
-  const auto& reference = ctx.file.model.reference;
+  const auto& reference = ctx.file().model.reference;
   const auto& clustering = methods.cpca.clustering;
   write_table(out, "tables/splocs_energy.csv", baselines::splocs_energy_csv(methods.splocs));
   io::write_vtp(out / "figures/cpca_clusters.vtp", reference, {}, {{"cluster", clustering.labels}});
@@ -290,7 +290,7 @@ void random_edits_stage(const experiments::Context& ctx, const experiments::Meth
 
 void locality_stage(const experiments::Context& ctx, const experiments::Methods& methods, const ReportArgs& a,
                     const fs::path& out, ReportPage& page) {
-  const auto& file = ctx.file;
+  const auto& file = ctx.file();
   page.heading("Locality: Fig. 9-12");
   page.text(
       "Per-vertex displacement of one edit on the validation face nearest the mean, every method, one shared "
@@ -444,7 +444,7 @@ int run_report(const ReportArgs& a) {
     }
     ctx = experiments::load_context(model_path, a.manifest, terminal_reporter(a.quiet));
   });
-  const build::BuiltModel& file = ctx->file;
+  const build::BuiltModel& file = ctx->file();
   run_stage("tables 1 and 3, selection curve", [&] { selection_stage(file, out, page); });
   run_stage("blend convergence (Fig. 3, Fig. 5)", [&] { blend_convergence_stage(file, a.seed, out, page); });
   run_stage("measurements (Fig. 6, Fig. 14)", [&] { measurement_stage(*ctx, out, page); });

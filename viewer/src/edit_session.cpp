@@ -9,13 +9,16 @@
 
 namespace partface::viewer {
 
-EditSession::EditSession(const build::BuiltModel& file, const mesh::Vertices& face)
-    : file_(file), face_input_(face.rows() ? face : file.model.reference.V) {
+EditSession::EditSession(std::shared_ptr<const build::BuiltModel> file_ptr, const mesh::Vertices& face)
+    : file_ptr_(file_ptr ? std::move(file_ptr) : throw Error("edit session: no model")),
+      file_(*file_ptr_),
+      face_input_(face.rows() ? face : file_.model.reference.V) {
+  const auto& file = file_;
   if (file.anthropometry.empty())
     throw Error("the model has no anthropometric mapping (build it with measurements)");
   if (face_input_.rows() != file.model.reference.V.rows())
     throw Error("the face has another vertex count than the model");
-  editor_ = std::make_unique<edit::FaceEditor>(file.model, file.anthropometry, file.blend);
+  editor_ = std::make_unique<edit::FaceEditor>(file_ptr_);
   to_model_ = mesh::kabsch(face_input_, file.model.reference.V);
   face_ = mesh::apply(to_model_, face_input_);
   measured_ = measure::measure_all(face_, file.anthropometry.landmarks);

@@ -17,13 +17,14 @@ mapping::EditRequest request_for(const std::vector<int>& edited) {
 
 class OursFaceModel final : public FaceModel {
  public:
-  OursFaceModel(const build::BuiltModel& file, bool global, edit::Mode mode)
-      : file_(file),
+  OursFaceModel(std::shared_ptr<const build::BuiltModel> file, bool global, edit::Mode mode)
+      : file_ptr_(std::move(file)),
+        file_(*file_ptr_),
         global_(global),
         mode_(mode),
         name_(std::string(mode == edit::Mode::paper ? "ours-paper-" : "ours-") +
               (global ? "global" : "local")),
-        editor_(file.model, file.anthropometry, file.blend) {}
+        editor_(file_ptr_) {}
   const std::string& name() const override { return name_; }
   Coefficients project(const mesh::Vertices& face) const override {
     const auto b = model::truncate(model::project_face(file_.model, face), file_.model.selected);
@@ -61,7 +62,8 @@ class OursFaceModel final : public FaceModel {
     for (int d = 0; d < parts::kNumParts; ++d) b[d] = c[static_cast<std::size_t>(d)];
     return b;
   }
-  const build::BuiltModel& file_;
+  std::shared_ptr<const build::BuiltModel> file_ptr_;
+  const build::BuiltModel& file_;  // *file_ptr_
   bool global_;
   edit::Mode mode_;
   std::string name_;
@@ -105,8 +107,10 @@ void check(const TrainingSet& t) {
 
 }  // namespace
 
-std::unique_ptr<FaceModel> make_ours(const build::BuiltModel& file, bool global, edit::Mode mode) {
-  return std::make_unique<OursFaceModel>(file, global, mode);
+std::unique_ptr<FaceModel> make_ours(std::shared_ptr<const build::BuiltModel> file, bool global,
+                                     edit::Mode mode) {
+  if (!file) throw Error("ours: no model");
+  return std::make_unique<OursFaceModel>(std::move(file), global, mode);
 }
 
 EditGoal make_goal(const mapping::AnthropometricModel& a, const Eigen::VectorXd& f,

@@ -85,9 +85,16 @@ struct FaceEditor::MovedSet {
   Eigen::VectorXd sd;                // k: sqrt of each eigenvalue
 };
 
-FaceEditor::FaceEditor(const model::PartModel& m, const mapping::AnthropometricModel& a,
+FaceEditor::FaceEditor(std::shared_ptr<const model::PartModel> model,
+                       std::shared_ptr<const mapping::AnthropometricModel> anthropometry,
                        const blend::BlendOptions& blend)
-    : model_(m), anth_(a), blend_(blend) {
+    : model_ptr_(std::move(model)),
+      anth_ptr_(std::move(anthropometry)),
+      model_(*model_ptr_),
+      anth_(*anth_ptr_),
+      blend_(blend) {
+  const auto& m = model_;
+  const auto& a = anth_;
   if (a.empty()) throw Error("the model has no anthropometric mapping (rebuild it with partface build)");
   blender_ = std::make_unique<blend::Blender>(m.reference, m.mask);
   fast_ = std::make_unique<model::FastBlender>(m, *blender_, m.selected);
@@ -96,6 +103,11 @@ FaceEditor::FaceEditor(const model::PartModel& m, const mapping::AnthropometricM
   if (a.landmarks.vertex_count != m.reference.num_vertices())
     throw Error("the landmarks are for another vertex count than the model");
 }
+
+FaceEditor::FaceEditor(const std::shared_ptr<const build::BuiltModel>& file)
+    : FaceEditor(std::shared_ptr<const model::PartModel>(file, &file->model),
+                 std::shared_ptr<const mapping::AnthropometricModel>(file, &file->anthropometry),
+                 file->blend) {}
 
 FaceEditor::~FaceEditor() = default;
 

@@ -35,7 +35,7 @@ int pick(SplitMix64& rng, int n) {
 }
 
 double range_of(const Context& c, int m) {
-  return c.file.anthropometry.standardizer.max(m) - c.file.anthropometry.standardizer.min(m);
+  return c.file().anthropometry.standardizer.max(m) - c.file().anthropometry.standardizer.min(m);
 }
 
 mapping::EditRequest single_change(int m, double value, bool relative, mapping::Coupling coupling) {
@@ -50,7 +50,7 @@ mapping::EditRequest single_change(int m, double value, bool relative, mapping::
 
 RandomEditsResult random_edits(const Context& c, const Methods& methods, const RandomEditOptions& o) {
   if (c.measurements.empty()) throw Error("random edits: the model selected no measurement");
-  const auto& a = c.file.anthropometry;
+  const auto& a = c.file().anthropometry;
   const int nf = static_cast<int>(c.data.train.size());
   RandomEditsResult r;
   r.protocol = o.protocol;
@@ -87,7 +87,7 @@ RandomEditsResult random_edits(const Context& c, const Methods& methods, const R
     const Eigen::VectorXd f = c.F_train.col(row.face);
     const auto goal =
         baselines::make_goal(a, f, single_change(row.measurement, row.target, false, o.coupling));
-    const auto zone = baselines::target_zone(c.file, {row.measurement});
+    const auto zone = baselines::target_zone(c.file(), {row.measurement});
     for (auto* v :
          {&row.start, &row.achieved, &row.share_outside, &row.max_outside_mm, &row.crease_deg, &row.max_mm})
       v->resize(nmeth);
@@ -180,7 +180,7 @@ std::string random_edits_summary_csv(const RandomEditsResult& r) {
 }
 
 int nearest_mean_validation_face(const Context& c) {
-  const auto& s = c.file.anthropometry.standardizer;
+  const auto& s = c.file().anthropometry.standardizer;
   const Eigen::MatrixXd Z = s.apply(c.F_validation);
   int best = 0;
   double best_norm = 1e300;
@@ -198,7 +198,7 @@ int nearest_mean_validation_face(const Context& c) {
 
 LocalityResult locality(const Context& c, const Methods& methods, const std::vector<std::string>& edits,
                         const LocalityOptions& o) {
-  const auto& a = c.file.anthropometry;
+  const auto& a = c.file().anthropometry;
   LocalityResult r;
   r.face = o.face < 0 ? nearest_mean_validation_face(c) : o.face;
   if (r.face >= static_cast<int>(c.data.validation.size()))
@@ -215,7 +215,7 @@ LocalityResult locality(const Context& c, const Methods& methods, const std::vec
     const auto goal = baselines::make_goal(a, f, req);
     const auto e = model.edit_face(face, goal, o.protocol);
     disp = e.displacement();
-    zone = baselines::target_zone(c.file, {change.measurement});
+    zone = baselines::target_zone(c.file(), {change.measurement});
     row.method = model.name();
     row.measurement = change.measurement;
     row.prescribed = delta.target(change.measurement) - f(change.measurement);
@@ -277,8 +277,8 @@ std::string locality_csv(const LocalityResult& r) {
 
 MeasurementExperiment measurement_experiment(const Context& c) {
   MeasurementExperiment out;
-  const auto& m = c.file.model;
-  const auto& anth = c.file.anthropometry;
+  const auto& m = c.file().model;
+  const auto& anth = c.file().anthropometry;
   const Eigen::MatrixXd& Ft = c.F_train;
   const Eigen::MatrixXd& Fv = c.F_validation;
   const Eigen::MatrixXd Zt = anth.standardizer.apply(Ft);
@@ -314,7 +314,7 @@ MeasurementExperiment measurement_experiment(const Context& c) {
         model::PartWeights b;
         for (int d = 0; d < parts::kNumParts; ++d)
           b[d] = (variant == 0 ? anth.parts[d] : all_maps[d]).predict(z);
-        const auto r = blender.blend(model::part_positions(m, b), c.file.blend);
+        const auto r = blender.blend(model::part_positions(m, b), c.file().blend);
         const Eigen::VectorXd got = measure::measure_all(r.V, anth.landmarks);
         for (int k : c.measurements) {
           const double range = anth.standardizer.max(k) - anth.standardizer.min(k);
@@ -352,8 +352,8 @@ std::string fig14_csv(const MeasurementExperiment& r) {
 }
 
 NoseHeightResult nose_height(const Context& c, double target) {
-  const auto& m = c.file.model;
-  const auto& a = c.file.anthropometry;
+  const auto& m = c.file().model;
+  const auto& a = c.file().anthropometry;
   const int nh = measure::measurement_index("NH");
   if (!a.parts[static_cast<int>(parts::Part::nose)].uses(nh))
     throw Error("Fig. 16 needs NH among the nose's selected measurements (this model did not select it)");
@@ -372,11 +372,12 @@ NoseHeightResult nose_height(const Context& c, double target) {
   };
   const auto plan = mapping::plan_edit(m, a, b, f, req);
   r.synthesized = measure_nh(parts_face(plan.after));
-  r.blended = measure_nh(blender.blend(model::part_positions(m, plan.after), c.file.blend).V);
+  r.blended = measure_nh(blender.blend(model::part_positions(m, plan.after), c.file().blend).V);
   const auto cal = mapping::calibrate_edit(m, a, b, f, req, parts_face);
   r.synthesized_calibrated = measure_nh(parts_face(cal.plan.after));
-  r.blended_calibrated = measure_nh(blender.blend(model::part_positions(m, cal.plan.after), c.file.blend).V);
-  const edit::FaceEditor editor(m, a, c.file.blend);
+  r.blended_calibrated =
+      measure_nh(blender.blend(model::part_positions(m, cal.plan.after), c.file().blend).V);
+  const edit::FaceEditor editor(c.model_file);
   r.local = measure_nh(editor.edit(face, req).written);
   return r;
 }

@@ -10,11 +10,12 @@
 
 namespace partface::experiments {
 
-Context make_context(build::BuiltModel file, model::AlignedCohort data) {
+Context make_context(std::shared_ptr<const build::BuiltModel> file, model::AlignedCohort data) {
+  if (!file) throw Error("experiments: no model");
   Context c;
-  c.file = std::move(file);
+  c.model_file = std::move(file);
   c.data = std::move(data);
-  const auto& a = c.file.anthropometry;
+  const auto& a = c.file().anthropometry;
   if (a.empty()) throw Error("the model has no anthropometric mapping (build it without --no-measurements)");
   if (c.data.train.size() < 2 || c.data.validation.empty())
     throw Error("experiments need at least 2 train faces and 1 validation face");
@@ -53,7 +54,7 @@ Context load_context(const std::filesystem::path& model_path, const std::filesys
     throw file_error(manifest_path.string(),
                      "needs train and validation faces of cohort '" + file.model.cohort + "'");
   }
-  Context c = make_context(std::move(file), std::move(data));
+  Context c = make_context(std::make_shared<const build::BuiltModel>(std::move(file)), std::move(data));
   c.validation_files = std::move(validation_files);
   return c;
 }
@@ -91,9 +92,9 @@ baselines::TrainingSet training_set(const Context& c) {
   baselines::TrainingSet t;
   t.faces = &c.data.train;
   t.mean = c.data.reference;
-  t.Z = c.file.anthropometry.standardizer.apply(c.F_train);
+  t.Z = c.file().anthropometry.standardizer.apply(c.F_train);
   t.measurements = c.measurements;
-  t.landmarks = &c.file.anthropometry.landmarks;
+  t.landmarks = &c.file().anthropometry.landmarks;
   return t;
 }
 
@@ -132,7 +133,7 @@ Methods build_methods(const Context& c, const std::vector<std::string>& names, c
     if (n == "ours-local" || n == "ours-global" || n == "ours-paper-local" || n == "ours-paper-global") {
       const bool global = n.size() > 6 && n.compare(n.size() - 6, 6, "global") == 0;
       const auto mode = n.rfind("ours-paper", 0) == 0 ? edit::Mode::paper : edit::Mode::local;
-      timed(n, [&] { out.models.push_back(baselines::make_ours(c.file, global, mode)); });
+      timed(n, [&] { out.models.push_back(baselines::make_ours(c.model_file, global, mode)); });
     } else if (n == "global") {
       timed(n, [&] { out.models.push_back(baselines::make_global_pca(t, o.global_components)); });
     } else if (n == "splocs-local" || n == "splocs-global") {

@@ -51,7 +51,7 @@ blend::PartPositions part_positions(const PartModel& m, const PartWeights& b) {
 
 FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
                          const std::array<int, parts::kNumParts>& max_components)
-    : model_(model), blender_(blender) {
+    : mask_(model.mask), num_vertices_(model.reference.num_vertices()), inner_(blender.inner()) {
   const int mask_id = static_cast<int>(parts::Part::mask);
   const auto& inner = blender.inner();
   const auto ni = static_cast<Eigen::Index>(inner.size());
@@ -154,14 +154,14 @@ mesh::Vertices FastBlender::assemble(const std::array<const Eigen::MatrixXd*, pa
                                      const std::array<Eigen::Matrix3d, parts::kNumParts>& R,
                                      const PartWeights& b) const {
   const int mask_id = static_cast<int>(parts::Part::mask);
-  const auto& inner = blender_.inner();
+  const auto& inner = inner_;
   Eigen::MatrixXd VI = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(inner.size()), 3);
   for (int d = 0; d < parts::kNumParts; ++d) {
     const Eigen::MatrixXd Hr = d == mask_id ? *H[d] : Eigen::MatrixXd(*H[d] * R[d].transpose());
     const auto& rows = rows_[d];
     for (std::size_t k = 0; k < rows.size(); ++k) VI.row(rows[k]) += Hr.row(static_cast<Eigen::Index>(k));
   }
-  mesh::Vertices V(model_.reference.V.rows(), 3);
+  mesh::Vertices V(num_vertices_, 3);
   for (std::size_t k = 0; k < inner.size(); ++k) V.row(inner[k]) = VI.row(static_cast<Eigen::Index>(k));
   Eigen::VectorXd out = outside_mean_;
   if (b[mask_id].size() > 0) out.noalias() += outside_basis_.leftCols(b[mask_id].size()) * b[mask_id];

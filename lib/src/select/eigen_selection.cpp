@@ -57,7 +57,7 @@ GlobalError global_error(const model::FastBlender& fb, const EvaluationSet& set,
   std::vector<model::GeometricError> e(faces.size());
   parallel_for(static_cast<int>(faces.size()), threads, [&](int i) {
     const auto b = model::truncate(*faces[i].b, counts);
-    e[i] = model::geometric_error(fb.blend(b, options).V, *faces[i].truth, fb.model().mask);
+    e[i] = model::geometric_error(fb.blend(b, options).V, *faces[i].truth, fb.mask());
   });
   return summarize(faces, e);
 }
@@ -68,7 +68,7 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
   if (set.train_b.empty() || set.validation_b.empty())
     throw Error("selection needs train and validation faces");
   const int nf = static_cast<int>(faces.size());
-  const auto& mask = fb.model().mask;
+  const auto& mask = fb.mask();
   SelectionResult result;
   std::array<int, parts::kNumParts> counts{};
   // Per face, the current response of each part (updated when a part gains an eigenvector).

@@ -64,8 +64,8 @@ class FaceModel {
 // ours-local, ours-global): edit::FaceEditor's local edit, which closes its own loop on the written mesh
 // whatever the protocol; mode paper (ours-paper-local, ours-paper-global): Eq. 9/11 and the full blend,
 // open loop only. local moves the owner parts (paper: the measurement's own part); global adds every part
-// whose selected set holds it. `file` must outlive the model.
-std::unique_ptr<FaceModel> make_ours(const build::BuiltModel& file, bool global,
+// whose selected set holds it. The face model shares ownership of `file`.
+std::unique_ptr<FaceModel> make_ours(std::shared_ptr<const build::BuiltModel> file, bool global,
                                      edit::Mode mode = edit::Mode::local);
 
 // A linear model made of groups (vertex domains with a mean and a basis); shared vertices are averaged.

@@ -34,7 +34,7 @@ class Progress {
   void done();
 
  private:
-  const Reporter& reporter_;
+  Reporter reporter_;  // a copy: a Progress never depends on its caller's Reporter living on
   std::string stage_;
   std::size_t total_;
   std::size_t count_ = 0;

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "partface/build/model_file.hpp"
 #include "partface/edit/closed_loop.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/mesh/align.hpp"
@@ -78,11 +79,14 @@ struct EditResult {
 
 // Precompute once per model, edit many: owns the blender, the fast blender (paper mode) and, per set of
 // moved parts (built on first use, thread-safe), the factored local Laplacian and the displacement field of
-// every eigenvector of the moved parts on their zone. The model and anthropometry must outlive the editor.
+// every eigenvector of the moved parts on their zone. It shares ownership of the model and anthropometry.
 class FaceEditor {
  public:
-  FaceEditor(const model::PartModel& model, const mapping::AnthropometricModel& anthropometry,
+  FaceEditor(std::shared_ptr<const model::PartModel> model,
+             std::shared_ptr<const mapping::AnthropometricModel> anthropometry,
              const blend::BlendOptions& blend = {});
+  // The model, anthropometry and blend settings of a built model file.
+  explicit FaceEditor(const std::shared_ptr<const build::BuiltModel>& file);
   ~FaceEditor();
   FaceEditor(const FaceEditor&) = delete;
   FaceEditor& operator=(const FaceEditor&) = delete;
@@ -110,8 +114,10 @@ class FaceEditor {
   void edit_paper(const mesh::Vertices& aligned, const mapping::EditRequest& request, Calibration c,
                   EditResult& r) const;
 
-  const model::PartModel& model_;
-  const mapping::AnthropometricModel& anth_;
+  std::shared_ptr<const model::PartModel> model_ptr_;
+  std::shared_ptr<const mapping::AnthropometricModel> anth_ptr_;
+  const model::PartModel& model_;             // *model_ptr_
+  const mapping::AnthropometricModel& anth_;  // *anth_ptr_
   blend::BlendOptions blend_;
   std::unique_ptr<blend::Blender> blender_;
   std::unique_ptr<model::FastBlender> fast_;

@@ -15,7 +15,8 @@
 namespace partface::experiments {
 
 struct Context {
-  build::BuiltModel file;
+  std::shared_ptr<const build::BuiltModel> model_file;  // shared with the methods built from it
+  const build::BuiltModel& file() const { return *model_file; }
   model::AlignedCohort data;              // the model's cohort, rigidly aligned to its reference
   Eigen::MatrixXd F_train, F_validation;  // #measurements by #faces
   std::vector<std::string> validation_files;
@@ -27,7 +28,7 @@ Context load_context(const std::filesystem::path& model, const std::filesystem::
                      const Reporter& report = {});
 
 // The same from data already in memory (tests).
-Context make_context(build::BuiltModel file, model::AlignedCohort data);
+Context make_context(std::shared_ptr<const build::BuiltModel> file, model::AlignedCohort data);
 
 // Method names: ours-local, ours-global (the local edit), ours-paper-local, ours-paper-global (the paper's
 // pipeline), global, splocs-local, splocs-global, cpca.

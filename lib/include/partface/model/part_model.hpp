@@ -61,14 +61,16 @@ class FastBlender {
                                      const blend::OnIteration& on_iteration = {}) const;
 
   const std::array<int, parts::kNumParts>& max_components() const { return max_; }
-  const PartModel& model() const { return model_; }
+  const parts::PartMask& mask() const { return mask_; }
 
  private:
   mesh::Vertices assemble(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
                           const std::array<Eigen::Matrix3d, parts::kNumParts>& R, const PartWeights& b) const;
 
-  const PartModel& model_;
-  const blend::Blender& blender_;
+  // Everything a blend needs is copied in: the fast blender depends on no object living on.
+  parts::PartMask mask_;
+  int num_vertices_ = 0;
+  std::vector<int> inner_;  // the blend region's free vertices (the Blender's inner())
   std::array<int, parts::kNumParts> max_{};
   std::array<std::vector<int>, parts::kNumParts> rows_;       // inner rows each part's response covers
   std::array<Eigen::MatrixXd, parts::kNumParts> G_;           // (#rows * 3) by (1 + max_d), #rows x 3 blocks

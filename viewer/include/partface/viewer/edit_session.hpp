@@ -41,9 +41,9 @@ struct EditReadout {
 
 class EditSession {
  public:
-  // `file` must outlive the session. face: #V by 3 in its own frame (aligned to the model here; the mean
-  // when empty).
-  EditSession(const build::BuiltModel& file, const mesh::Vertices& face);
+  // The session shares ownership of `file`. face: #V by 3 in its own frame (aligned to the model here; the
+  // mean when empty).
+  EditSession(std::shared_ptr<const build::BuiltModel> file, const mesh::Vertices& face);
   ~EditSession();
 
   // Baselines the method switch can choose (built by the caller, e.g. experiments::build_methods).
@@ -94,7 +94,8 @@ class EditSession {
  private:
   void recompute();
   nlohmann::json model_identity() const;
-  const build::BuiltModel& file_;
+  std::shared_ptr<const build::BuiltModel> file_ptr_;
+  const build::BuiltModel& file_;  // *file_ptr_
   std::unique_ptr<edit::FaceEditor> editor_;
   mesh::Vertices face_input_;  // as given
   mesh::Rigid to_model_;       // input frame -> model frame
