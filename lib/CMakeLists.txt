@@ -2,6 +2,7 @@
 add_library(partface_core
   src/core/progress.cpp
   src/core/atomic_file.cpp
+  src/core/version.cpp
   src/io/staged_outputs.cpp
   src/io/manifest.cpp
   src/io/dataset.cpp
@@ -53,6 +54,8 @@ target_link_libraries(partface_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE OpenMeshCore HDF5::HDF5)
 target_compile_options(partface_core PRIVATE -Wall -Wextra)
+set_source_files_properties(src/core/version.cpp PROPERTIES COMPILE_DEFINITIONS
+                            PARTFACE_VERSION="${PROJECT_VERSION}")
 
 # Sanitizers reach every consumer (viewer, apps, tests) through the core's usage requirements.
 if(PARTFACE_FUZZ)

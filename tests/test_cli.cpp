@@ -12,7 +12,9 @@
 #include <sstream>
 
 #include "partface/build/model_file.hpp"
+#include "partface/core/version.hpp"
 #include "partface/experiments/tables.hpp"
+#include "partface/measure/measurements.hpp"
 #include "partface/mesh/io.hpp"
 #include "support/test_support.hpp"
 
@@ -579,7 +581,9 @@ const std::vector<BadInput>& bad_inputs() {
   return cases;
 }
 
-void PrintTo(const BadInput& c, std::ostream* os) { *os << c.id; }
+void PrintTo(const BadInput& c, std::ostream* os) {
+  *os << c.id;
+}
 
 class BadInputCatalogue : public ::testing::TestWithParam<BadInput> {};
 
@@ -969,4 +973,32 @@ TEST(Cli, EveryCommandCreatesItsOutputFolder) {
     EXPECT_TRUE(fs::exists(file));
   }
   EXPECT_TRUE(fs::exists(tmp / "a/x/e.obj"));
+}
+
+// --version on both front ends; `info` summarises a model as its file holds it, with the version that wrote
+// it.
+TEST(Cli, VersionAndInfoDescribeTheModel) {
+  const CmdResult v = run("--version");
+  EXPECT_EQ(v.code, 0) << v.out;
+  EXPECT_EQ(v.out.rfind("partface " + partface::version(), 0), 0u) << v.out;
+  const CmdResult vv = run_shell(std::string(PARTFACE_VIEW) + " --version");
+  EXPECT_EQ(vv.code, 0) << vv.out;
+  EXPECT_EQ(vv.out.rfind("partface-view " + partface::version(), 0), 0u) << vv.out;
+  PARTFACE_REQUIRE_ICT(dir);
+  const fs::path in = catalogue_inputs(dir);
+  const CmdResult r = run("info " + (in / "model.h5").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const build::BuiltModel f = build::load_part_model(in / "model.h5");
+  EXPECT_EQ(f.written_by, "partface " + partface::version());
+  EXPECT_NE(r.out.find("written by     partface " + partface::version()), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("cohort         ict, 10 train faces"), std::string::npos) << r.out;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    std::string names;
+    for (int k : f.anthropometry.parts[d].measurements)
+      names += (names.empty() ? "" : " ") + measure::measurement_table()[static_cast<std::size_t>(k)].abbr;
+    char want[512];
+    std::snprintf(want, sizeof want, "    %-6s %s\n", parts::part_names()[d].c_str(), names.c_str());
+    EXPECT_NE(r.out.find(want), std::string::npos) << parts::part_names()[d] << " line missing:\n" << r.out;
+  }
+  expect_clean_failure(run("info " + (in / "junk.h5").string()), {"junk.h5"});
 }

@@ -263,7 +263,8 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   const auto* built_ptr = test::ict_model(24, 6);
   if (!built_ptr) GTEST_SKIP() << "ICT data not found";
   const auto& built = *built_ptr;
-  viewer::EditSession session(built.file, built.data.validation[0]);
+  viewer::EditSession session(std::make_shared<const build::BuiltModel>(built.file),
+                              built.data.validation[0]);
   TempDir tmp;
   viewer::ViewOptions o;
   o.width = 1000;
@@ -373,4 +374,58 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   const auto saved_mesh = mesh::read_mesh(tmp / "partface_edited.obj");
   EXPECT_LT((saved_mesh.V - session.written()).cwiseAbs().maxCoeff(), 1e-5);
   EXPECT_NO_THROW(viewer::read_figure_state(tmp / "partface_view_figure.json"));
+}
+
+// `t` types an exact edit in the window (not the terminal): the keys go to the text, shown in the readout,
+// while typing no key acts (z types a z), Return applies, Escape cancels, a bad edit is said and changes
+// nothing. Driven through the interactor's key events.
+TEST(ViewApp, AnExactEditTypedInTheWindowIsApplied) {
+  const auto* built_ptr = test::ict_model(24, 6);
+  if (!built_ptr) GTEST_SKIP() << "ICT data not found";
+  const auto& built = *built_ptr;
+  viewer::EditSession session(std::make_shared<const build::BuiltModel>(built.file),
+                              built.data.validation[0]);
+  viewer::ViewOptions o;
+  o.width = 800;
+  o.height = 600;
+  viewer::ViewApp app(session, o);
+  vtkRenderWindowInteractor* iren = app.interactor();
+  const auto press = [&](char code, const char* sym) {
+    iren->SetKeyEventInformation(0, 0, code, 1, sym);
+    iren->InvokeEvent(vtkCommand::CharEvent);
+  };
+  const auto type = [&](const std::string& text) {
+    for (char c : text) press(c, std::string(1, c).c_str());
+  };
+  const int nb = measure::measurement_index("NB");
+  press('t', "t");
+  ASSERT_TRUE(app.typing());
+  type("NB=+1.5zz");
+  press('\b', "BackSpace");
+  press('\b', "BackSpace");
+  type("mm");
+  EXPECT_NE(app.readout().find("type an edit: NB=+1.5mm_"), std::string::npos) << app.readout();
+  EXPECT_TRUE(session.settings().deltas.empty()) << "nothing applies before Return";
+  press('\r', "Return");
+  EXPECT_FALSE(app.typing());
+  ASSERT_EQ(session.settings().deltas.count(nb), 1u);
+  EXPECT_DOUBLE_EQ(session.settings().deltas.at(nb), 1.5);
+  EXPECT_EQ(app.readout().find("type an edit"), std::string::npos);
+  // Escape cancels; a bad edit changes nothing; the window goes on.
+  press('t', "t");
+  type("NB=+3mm");
+  press(27, "Escape");
+  EXPECT_DOUBLE_EQ(session.settings().deltas.at(nb), 1.5);
+  press('t', "t");
+  type("XX=+1mm");
+  press('\r', "Return");
+  EXPECT_FALSE(app.typing());
+  EXPECT_EQ(session.settings().deltas.size(), 1u);
+  // Outside typing the table's keys act: z undoes the typed edit.
+  press('z', "z");
+  EXPECT_TRUE(session.settings().deltas.empty());
+  // The help is the table: every key with its text.
+  const std::string help = viewer::ViewApp::help();
+  for (const char* line : {"  t ", "type an exact edit", "  z ", "undo", "  q ", "quit"})
+    EXPECT_NE(help.find(line), std::string::npos) << line << " missing in\n" << help;
 }

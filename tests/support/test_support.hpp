@@ -50,8 +50,8 @@ std::optional<std::filesystem::path> ict_dir();
 
 // A folder of test inputs shared by the processes of one test run (ctest runs every test in its own
 // process): made once by make(folder) under an exclusive lock, then reused while `key` (what the inputs
-// depend on, e.g. the CLI binary's modification time) and the test binary stay the same. Lives under the build tree
-// (tests/fixtures/NAME); a failed make leaves nothing, so the next process tries again.
+// depend on, e.g. the CLI binary's modification time) and the test binary stay the same. Lives under the
+// build tree (tests/fixtures/NAME); a failed make leaves nothing, so the next process tries again.
 std::filesystem::path shared_fixture(const std::string& name, const std::string& key,
                                      const std::function<void(const std::filesystem::path&)>& make);
 // The modification time of a file as text (a shared_fixture key).

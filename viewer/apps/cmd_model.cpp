@@ -1,4 +1,4 @@
-// partface build, reconstruct, blend-convergence, export-modes, export-statismo
+// partface build, reconstruct, blend-convergence, export-modes, export-statismo, info
 #include <algorithm>
 #include <cmath>
 #include <cstdarg>
@@ -16,6 +16,7 @@
 #include "partface/core/error.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/core/random.hpp"
+#include "partface/core/version.hpp"
 #include "partface/data/screen.hpp"
 #include "partface/experiments/tables.hpp"
 #include "partface/io/dataset.hpp"
@@ -285,6 +286,57 @@ int run_export_modes(const ModesArgs& a) {
   return 0;
 }
 
+// The text of `partface info`: one block per topic, the numbers as the file stores them.
+std::string model_summary(const std::string& path) {
+  const build::BuiltModel f = build::load_part_model(path);
+  const auto& m = f.model;
+  std::string out;
+  const auto line = [&](const char* fmt, auto... args) {
+    char buf[512];
+    std::snprintf(buf, sizeof buf, fmt, args...);
+    out += buf;
+  };
+  line("%s\n", path.c_str());
+  line("  written by     %s\n",
+       f.written_by.empty() ? "a version before 0.1 (not recorded)" : f.written_by.c_str());
+  line("  cohort         %s, %d train faces\n", m.cohort.c_str(), m.train_count);
+  line("  template       %d vertices, %zu polygons; mask: %s\n", m.reference.num_vertices(),
+       m.reference.F.size(), m.mask.generator.c_str());
+  line("  %-6s %9s %12s %10s %13s\n", "part", "vertices", "eigenvectors", "selected", "measurements");
+  int total = 0;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const auto& P = m.parts[d];
+    const int measurements =
+        f.anthropometry.empty() ? 0 : static_cast<int>(f.anthropometry.parts[d].measurements.size());
+    line("  %-6s %9zu %12d %10d %13d\n", parts::part_names()[d].c_str(), m.mask.zones.members[d].size(),
+         P.num_components(), m.selected[d], measurements);
+    total += m.selected[d];
+  }
+  line("  coefficients   %d in all (the selected eigenvectors)\n", total);
+  if (!f.selection.steps.empty()) {
+    const auto& s0 = f.selection.steps.front();
+    const auto& s1 = f.selection.steps.back();
+    line("  selection      global error %.3f mm at 0 eigenvectors -> %.3f mm after %d steps (%s)\n", s0.error,
+         s1.error, s1.step, f.selection.stop_reason.c_str());
+  } else {
+    line("  selection      none stored (every eigenvector, or selected elsewhere)\n");
+  }
+  line("  blend          up to %d iterations, stop at rotation change < %g, rotations %s\n",
+       f.blend.max_iterations, f.blend.tolerance, f.blend.rotations ? "on" : "off");
+  if (f.anthropometry.empty()) {
+    line("  anthropometry  none (built with --no-measurements)\n");
+  } else {
+    line("  anthropometry  %zu landmarks\n", f.anthropometry.landmarks.items.size());
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      std::string names;
+      for (int k : f.anthropometry.parts[d].measurements)
+        names += (names.empty() ? "" : " ") + measure::measurement_table()[static_cast<std::size_t>(k)].abbr;
+      line("    %-6s %s\n", parts::part_names()[d].c_str(), names.empty() ? "-" : names.c_str());
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 void add_model_commands(CLI::App& app) {
@@ -361,6 +413,12 @@ void add_model_commands(CLI::App& app) {
     std::printf("wrote %s (%s: %d components, %zu points)\n", st->out.c_str(), st->part.c_str(),
                 f.model.selected[d], f.model.parts[d].domain.size());
   });
+
+  // info: what a model file holds.
+  auto model_file = std::make_shared<std::string>();
+  auto* info = app.add_subcommand("info", "Summarise a model: parts, counts, measurements, cohort, settings");
+  info->add_option("model", *model_file, "Model file")->required();
+  info->callback([model_file] { std::printf("%s", model_summary(*model_file).c_str()); });
 }
 
 }  // namespace partface::app

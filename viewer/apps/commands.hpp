@@ -17,7 +17,7 @@ namespace partface::app {
 void add_data_commands(CLI::App& app);      // check, sample-ict
 void add_annotate_commands(CLI::App& app);  // measure, make-landmarks, make-mask, render-parts
 void add_model_commands(
-    CLI::App& app);  // build, reconstruct, blend-convergence, export-modes, export-statismo
+    CLI::App& app);  // build, reconstruct, blend-convergence, export-modes, export-statismo, info
 void add_edit_commands(CLI::App& app);        // edit
 void add_experiment_commands(CLI::App& app);  // experiment measurements, random-edits, locality, nose-height
 

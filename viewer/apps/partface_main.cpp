@@ -4,10 +4,12 @@
 
 #include "commands.hpp"
 #include "partface/core/error.hpp"
+#include "partface/core/version.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"PartFace: part-based 3D face morphable models with anthropometric local control"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", "partface " + partface::version());
   partface::app::add_data_commands(app);
   partface::app::add_annotate_commands(app);
   partface::app::add_model_commands(app);

@@ -9,6 +9,7 @@
 #include "partface/build/model_file.hpp"
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
+#include "partface/core/version.hpp"
 #include "partface/experiments/context.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/mesh/align.hpp"
@@ -19,6 +20,7 @@
 int main(int argc, char** argv) {
   using namespace partface;
   CLI::App app{"partface-view: interactive anthropometric editing of a part-based face model"};
+  app.set_version_flag("--version", "partface-view " + partface::version());
   std::string model, face, unit = "auto", manifest, methods = "global,splocs-local,cpca", part = "nose",
                            range = "0,5";
   std::string colormap = "paper", out_dir = ".", preset = "partface-preset.json", size = "1400x860";
@@ -53,7 +55,8 @@ int main(int argc, char** argv) {
     partface::refuse_overwriting_inputs(
         {{"model", model}, {"--face", face}, {"--manifest", manifest}, {"--preset", preset}},
         {{"--save-mesh", save_mesh}, {"--screenshot", screenshot}});
-    const build::BuiltModel file = build::load_part_model(model);
+    const auto shared = std::make_shared<const build::BuiltModel>(build::load_part_model(model));
+    const build::BuiltModel& file = *shared;
     mesh::Vertices V;
     if (!face.empty()) {
       const mesh::Mesh m = app::read_mesh_mm(face, unit);
@@ -69,7 +72,7 @@ int main(int argc, char** argv) {
     o.preset = preset;
     o.timings = timings;
     partface::ensure_writable_dir(out_dir);
-    viewer::EditSession session(file, V);
+    viewer::EditSession session(shared, V);
     std::optional<experiments::Context> ctx;
     std::optional<experiments::Methods> built;
     if (!manifest.empty()) {

@@ -16,7 +16,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <iostream>
 
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
@@ -31,19 +30,6 @@ namespace {
 
 constexpr int kSlidersPerPage = 8;
 constexpr double kPanelWidth = 0.3;  // normalised width of the slider panel
-
-const char* kHelp =
-    "partface-view keys (mouse: rotate / pan / zoom as usual)\n"
-    "  click, p select the part under the mouse        v   displacement at the vertex under the mouse\n"
-    "  [ ]      previous / next page of sliders          t   type an exact value in the terminal (NB=+3mm)\n"
-    "  g        owners <-> also every part holding it    c   coupling: dependent -> correlated -> hold\n"
-    "  e        edit mode: local <-> paper               k   paper mode: calibration on / off\n"
-    "  m        next method (ours, baselines)\n"
-    "  z y      undo / redo (one drag is one step)        0   reset the last slider;  n  reset all\n"
-    "  o        save the edited mesh (.obj)               f   save the field (.vtp)\n"
-    "  j        save the figure state (.json)             x   screenshot (.png)\n"
-    "  w        save the preset (.json)                   l   load the preset\n"
-    "  h        this help                                 q   quit\n";
 
 }  // namespace
 
@@ -60,6 +46,8 @@ struct ViewApp::Impl {
   std::vector<double> shown_values;  // per slider, the value its title shows
   int page = 0, last_measurement = -1;
   mesh::Vertices shown;
+  bool typing = false;  // `t`: the keys type an exact edit ("NB=+3mm") shown in the readout
+  std::string typed;
 };
 
 struct ViewCallbacks {
@@ -212,12 +200,192 @@ struct ViewCallbacks {
   static void on_char(vtkObject*, unsigned long, void* client, void*) {
     auto& app = *static_cast<ViewApp*>(client);
     const char* sym = app.interactor_->GetKeySym();
-    std::string key = sym ? sym : "";
-    if (key.size() != 1 && key != "bracketleft" && key != "bracketright") return;
-    const std::string handled = "pv[]tgckmzy0nofjxwlh";
-    if (key.size() == 1 && handled.find(key[0]) == std::string::npos) return;
+    const std::string key = sym ? sym : "";
+    if (app.impl_->typing) {
+      app.impl_->key_cb->SetAbortFlag(1);  // while typing no key reaches the camera style (not even q)
+      app.type_key(key, app.interactor_->GetKeyCode());
+      return;
+    }
+    if (!find_binding(key)) return;
     app.impl_->key_cb->SetAbortFlag(1);
     app.key(key);
+  }
+
+  // The key table: it drives both the dispatch and the help text.
+  struct Binding {
+    std::vector<std::string> keys;  // VTK key symbols
+    const char* label;              // as the help shows the keys
+    const char* help;
+    void (*action)(ViewApp& app);  // nullptr: handled by VTK (q quits)
+  };
+  static const std::vector<Binding>& bindings() {
+    using C = ViewCallbacks;
+    static const std::vector<Binding> table = {
+        {{"p"}, "click, p", "select the part under the mouse", &C::pick_part},
+        {{"v"}, "v", "displacement at the vertex under the mouse", &C::probe_vertex},
+        {{"bracketleft", "["}, "[", "previous page of sliders", [](ViewApp& a) { C::turn_page(a, -1); }},
+        {{"bracketright", "]"}, "]", "next page of sliders", [](ViewApp& a) { C::turn_page(a, +1); }},
+        {{"t"},
+         "t",
+         "type an exact edit in the window (NB=+3mm, NB=36mm; Enter applies, Esc cancels)",
+         [](ViewApp& a) {
+           a.impl_->typing = true;
+           a.impl_->typed.clear();
+         }},
+        {{"g"},
+         "g",
+         "owner parts <-> also every part holding the measurement",
+         [](ViewApp& a) { C::change(a, [](EditSettings& s) { s.global = !s.global; }); }},
+        {{"c"},
+         "c",
+         "coupling: dependent -> correlated -> hold",
+         [](ViewApp& a) {
+           C::change(a, [](EditSettings& s) {
+             s.coupling = s.coupling == mapping::Coupling::dependent    ? mapping::Coupling::correlated
+                          : s.coupling == mapping::Coupling::correlated ? mapping::Coupling::hold
+                                                                        : mapping::Coupling::dependent;
+           });
+         }},
+        {{"e"},
+         "e",
+         "edit mode: local <-> paper",
+         [](ViewApp& a) {
+           C::change(a, [](EditSettings& s) {
+             s.mode = s.mode == edit::Mode::local ? edit::Mode::paper : edit::Mode::local;
+           });
+         }},
+        {{"k"},
+         "k",
+         "paper mode: calibration on / off",
+         [](ViewApp& a) { C::change(a, [](EditSettings& s) { s.calibrate = !s.calibrate; }); }},
+        {{"m"}, "m", "next method (ours, baselines)", &C::next_method},
+        {{"z"},
+         "z",
+         "undo (one drag is one step)",
+         [](ViewApp& a) {
+           if (!a.session_.undo()) say("nothing to undo");
+         }},
+        {{"y"},
+         "y",
+         "redo",
+         [](ViewApp& a) {
+           if (!a.session_.redo()) say("nothing to redo");
+         }},
+        {{"0"},
+         "0",
+         "reset the last slider",
+         [](ViewApp& a) {
+           if (a.impl_->last_measurement >= 0) a.session_.reset_delta(a.impl_->last_measurement);
+         }},
+        {{"n"}, "n", "reset all sliders", [](ViewApp& a) { a.session_.reset_all(); }},
+        {{"o"}, "o", "save the edited mesh (.obj)", &C::save_mesh},
+        {{"f"}, "f", "save the displacement field (.vtp)", [](ViewApp& a) { C::save_field(a, false); }},
+        {{"j"},
+         "j",
+         "save the field and the figure state (.json)",
+         [](ViewApp& a) { C::save_field(a, true); }},
+        {{"x"}, "x", "screenshot (.png)", &C::screenshot},
+        {{"w"},
+         "w",
+         "save the preset (.json)",
+         [](ViewApp& a) {
+           a.session_.save_preset(a.options_.preset);
+           say("wrote " + a.options_.preset.string());
+         }},
+        {{"l"},
+         "l",
+         "load the preset",
+         [](ViewApp& a) {
+           a.session_.load_preset(a.options_.preset);
+           a.impl_->page = 0;
+           C::build_sliders(a);
+           say("loaded " + a.options_.preset.string());
+         }},
+        {{"h"}, "h", "this help", [](ViewApp&) { std::printf("%s", help().c_str()); }},
+        {{"q"}, "q", "quit", nullptr},
+    };
+    return table;
+  }
+  static const Binding* find_binding(const std::string& key) {
+    for (const auto& b : bindings())
+      if (b.action && std::find(b.keys.begin(), b.keys.end(), key) != b.keys.end()) return &b;
+    return nullptr;
+  }
+  static std::string help() {
+    std::string out = "partface-view keys (mouse: rotate / pan / zoom as usual)\n";
+    for (const auto& b : bindings()) {
+      char line[160];
+      std::snprintf(line, sizeof line, "  %-9s %s\n", b.label, b.help);
+      out += line;
+    }
+    return out;
+  }
+
+  static void say(const std::string& text) { std::printf("%s\n", text.c_str()); }
+  template <class F>
+  static void change(ViewApp& a, F&& f) {
+    auto st = a.session_.settings();
+    f(st);
+    a.session_.set(st);
+  }
+  static void pick_part(ViewApp& a) {
+    const int* pos = a.interactor_->GetEventPosition();
+    a.select_part_at(pos[0], pos[1]);
+  }
+  static void probe_vertex(ViewApp& a) {
+    const int* pos = a.interactor_->GetEventPosition();
+    const int v = a.vertex_at(pos[0], pos[1]);
+    if (v < 0) return say("nothing under the mouse");
+    char buf[160];
+    std::snprintf(
+        buf, sizeof buf, "vertex %d (%s): displacement %.3f mm", v,
+        parts::part_names()[a.session_.file().model.mask.labels[static_cast<std::size_t>(v)]].c_str(),
+        a.session_.displacement()(v));
+    say(buf);
+  }
+  static void turn_page(ViewApp& a, int step) {
+    a.impl_->page += step;
+    build_sliders(a);
+  }
+  static void next_method(ViewApp& a) {
+    const auto names = a.session_.methods();
+    change(a, [&](EditSettings& s) {
+      auto it = std::find(names.begin(), names.end(), s.method);
+      s.method = (it == names.end() || it + 1 == names.end()) ? names.front() : *(it + 1);
+    });
+  }
+  static void save_mesh(ViewApp& a) {
+    const auto file = a.options_.output_dir / "partface_edited.obj";
+    mesh::write_mesh(file, {a.session_.written(), a.session_.file().model.reference.F});
+    say("wrote " + file.string());
+  }
+  static void save_field(ViewApp& a, bool with_state) {
+    const auto& model = a.session_.file().model;
+    const auto vtp = a.options_.output_dir / "partface_edited.vtp";
+    io::write_vtp(vtp, {a.session_.edited(), model.reference.F},
+                  {{"displacement_mm", a.session_.displacement()},
+                   {"displacement", a.session_.edited() - a.session_.unedited()}},
+                  {{"part", model.mask.labels}});
+    say("wrote " + vtp.string());
+    if (!with_state) return;
+    FigureState state;
+    state.title = a.readout().substr(0, a.readout().find('\n'));
+    state.range = a.options_.range;
+    state.colormap = a.options_.colormap;
+    state.camera = camera_to_json(a.impl_->scene);
+    state.width = 900;
+    state.height = 800;
+    state.panels.push_back(
+        {a.session_.settings().method, "", vtp.filename().string(), "displacement_mm", "part"});
+    const auto json = a.options_.output_dir / "partface_view_figure.json";
+    write_figure_state(json, state);
+    say("wrote " + json.string() + " (partface figure --state renders it)");
+  }
+  static void screenshot(ViewApp& a) {
+    const auto png = a.options_.output_dir / "partface_view.png";
+    a.window_->Render();
+    write_window_png(a.window_, png);
+    say("wrote " + png.string());
   }
 };
 
@@ -344,6 +512,7 @@ std::string ViewApp::readout() const {
                 1e3 * s.last_seconds());
   std::string out = buf;
   for (const auto& w : s.warnings()) out += "\nwarning: " + w;
+  if (impl_->typing) out += "\ntype an edit: " + impl_->typed + "_   (Enter applies, Esc cancels)";
   return out;
 }
 
@@ -382,116 +551,45 @@ std::array<double, 2> ViewApp::display_position(int vertex) const {
 }
 
 void ViewApp::key(const std::string& k) {
-  namespace fs = std::filesystem;
-  auto& I = *impl_;
-  auto st = session_.settings();
-  const auto& model = session_.file().model;
-  const fs::path dir = options_.output_dir;
-  const auto say = [](const std::string& text) { std::printf("%s\n", text.c_str()); };
   try {
-    if (k == "p") {
-      const int* pos = interactor_->GetEventPosition();
-      select_part_at(pos[0], pos[1]);
-      return;
-    } else if (k == "v") {
-      const int v = vertex_at(interactor_->GetEventPosition()[0], interactor_->GetEventPosition()[1]);
-      if (v < 0) {
-        say("nothing under the mouse");
-      } else {
-        char buf[160];
-        std::snprintf(buf, sizeof buf, "vertex %d (%s): displacement %.3f mm", v,
-                      parts::part_names()[model.mask.labels[static_cast<std::size_t>(v)]].c_str(),
-                      session_.displacement()(v));
-        say(buf);
-      }
-    } else if (k == "bracketleft" || k == "[" || k == "bracketright" || k == "]") {
-      I.page += (k == "bracketleft" || k == "[") ? -1 : 1;
-      ViewCallbacks::build_sliders(*this);
-    } else if (k == "t") {
-      std::printf("value (ABBR=+3mm for a change, ABBR=52mm for a value): ");
-      std::fflush(stdout);
-      std::string line;
-      if (std::getline(std::cin, line) && !line.empty()) {
-        const auto c = mapping::parse_change(line);
-        session_.set_delta(c.measurement,
-                           c.relative ? c.value : c.value - session_.measured()(c.measurement));
-        I.last_measurement = c.measurement;
-      }
-    } else if (k == "g") {
-      st.global = !st.global;
-      session_.set(st);
-    } else if (k == "c") {
-      st.coupling = st.coupling == mapping::Coupling::dependent    ? mapping::Coupling::correlated
-                    : st.coupling == mapping::Coupling::correlated ? mapping::Coupling::hold
-                                                                   : mapping::Coupling::dependent;
-      session_.set(st);
-    } else if (k == "k") {
-      st.calibrate = !st.calibrate;
-      session_.set(st);
-    } else if (k == "e") {
-      st.mode = st.mode == edit::Mode::local ? edit::Mode::paper : edit::Mode::local;
-      session_.set(st);
-    } else if (k == "m") {
-      const auto names = session_.methods();
-      auto it = std::find(names.begin(), names.end(), st.method);
-      st.method = (it == names.end() || it + 1 == names.end()) ? names.front() : *(it + 1);
-      session_.set(st);
-    } else if (k == "z") {
-      if (!session_.undo()) say("nothing to undo");
-    } else if (k == "y") {
-      if (!session_.redo()) say("nothing to redo");
-    } else if (k == "0") {
-      if (I.last_measurement >= 0) session_.reset_delta(I.last_measurement);
-    } else if (k == "n") {
-      session_.reset_all();
-    } else if (k == "o") {
-      mesh::write_mesh(dir / "partface_edited.obj", {session_.written(), model.reference.F});
-      say("wrote " + (dir / "partface_edited.obj").string());
-    } else if (k == "f" || k == "j") {
-      const fs::path vtp = dir / "partface_edited.vtp";
-      io::write_vtp(vtp, {session_.edited(), model.reference.F},
-                    {{"displacement_mm", session_.displacement()},
-                     {"displacement", session_.edited() - session_.unedited()}},
-                    {{"part", model.mask.labels}});
-      say("wrote " + vtp.string());
-      if (k == "j") {
-        FigureState fs_state;
-        fs_state.title = readout().substr(0, readout().find('\n'));
-        fs_state.range = options_.range;
-        fs_state.colormap = options_.colormap;
-        fs_state.camera = camera_to_json(I.scene);
-        fs_state.width = 900;
-        fs_state.height = 800;
-        fs_state.panels.push_back(
-            {session_.settings().method, "", vtp.filename().string(), "displacement_mm", "part"});
-        write_figure_state(dir / "partface_view_figure.json", fs_state);
-        say("wrote " + (dir / "partface_view_figure.json").string() +
-            " (partface figure --state renders it)");
-      }
-    } else if (k == "x") {
-      const fs::path png = dir / "partface_view.png";
-      window_->Render();
-      write_window_png(window_, png);
-      say("wrote " + png.string());
-    } else if (k == "w") {
-      session_.save_preset(options_.preset);
-      say("wrote " + options_.preset.string());
-    } else if (k == "l") {
-      session_.load_preset(options_.preset);
-      I.page = 0;
-      ViewCallbacks::build_sliders(*this);
-      say("loaded " + options_.preset.string());
-    } else if (k == "h") {
-      std::printf("%s", kHelp);
-    }
+    if (const auto* b = ViewCallbacks::find_binding(k)) b->action(*this);
   } catch (const Error& e) {
     std::fprintf(stderr, "partface-view: %s\n", e.what());
   }
   ViewCallbacks::refresh(*this);
 }
 
+void ViewApp::type_key(const std::string& keysym, char code) {
+  auto& I = *impl_;
+  if (keysym == "Escape") {
+    I.typing = false;
+  } else if (keysym == "BackSpace") {
+    if (!I.typed.empty()) I.typed.pop_back();
+  } else if (keysym == "Return" || keysym == "KP_Enter") {
+    I.typing = false;
+    try {
+      const auto c = mapping::parse_change(I.typed);
+      session_.set_delta(c.measurement, c.relative ? c.value : c.value - session_.measured()(c.measurement));
+      I.last_measurement = c.measurement;
+    } catch (const Error& e) {
+      std::fprintf(stderr, "partface-view: %s\n", e.what());
+    }
+  } else if (code >= 32 && code < 127) {
+    I.typed += code;
+  }
+  ViewCallbacks::refresh(*this);
+}
+
+bool ViewApp::typing() const {
+  return impl_->typing;
+}
+
+std::string ViewApp::help() {
+  return ViewCallbacks::help();
+}
+
 void ViewApp::start() {
-  std::printf("%s", kHelp);
+  std::printf("%s", help().c_str());
   window_->Render();
   interactor_->Start();
   if (!times_.empty()) {

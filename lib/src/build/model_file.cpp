@@ -5,6 +5,7 @@
 
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
+#include "partface/core/version.hpp"
 #include "partface/io/hdf5.hpp"
 #include "partface/io/staged_outputs.hpp"
 #include "partface/mesh/topology.hpp"
@@ -81,6 +82,7 @@ void write_part_model(const fs::path& path, const BuiltModel& c) {
     f.write_string_attr("/partface", "format", "partface-model");
     f.write_string_attr("/partface", "cohort", m.cohort);
     f.write_string_attr("/partface", "units", "mm");
+    f.write_string_attr("/partface", "writer", "partface " + partface::version());
     f.write_int("/partface/formatVersion", kModelFormatVersion);
     f.write_int("/partface/trainCount", m.train_count);
     f.write_matrix("/partface/reference", m.reference.V);
@@ -208,6 +210,7 @@ BuiltModel load_part_model(const fs::path& file) {
   }
   BuiltModel c;
   auto& m = c.model;
+  if (f.has_attr("/partface", "writer")) c.written_by = f.read_string_attr("/partface", "writer");
   m.cohort = f.read_string_attr("/partface", "cohort");
   m.train_count = f.read_int("/partface/trainCount");
   m.reference.V = f.read_matrix("/partface/reference");

@@ -299,6 +299,12 @@ int File::read_int(const std::string& name) const {
   return data[0];
 }
 
+bool File::has_attr(const std::string& object, const std::string& attr) const {
+  if (!exists(object)) return false;
+  Handle obj{H5Oopen(id_, object.c_str(), H5P_DEFAULT), H5Oclose};
+  return obj.id >= 0 && H5Aexists(obj.id, attr.c_str()) > 0;
+}
+
 std::string File::read_string_attr(const std::string& object, const std::string& attr) const {
   Handle obj{H5Oopen(id_, object.c_str(), H5P_DEFAULT), H5Oclose};
   if (obj.id < 0) fail(path_, "missing " + object);

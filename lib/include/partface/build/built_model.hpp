@@ -14,6 +14,7 @@ struct BuiltModel {
   select::SelectionResult selection;  // empty steps when the model was saved without one
   blend::BlendOptions blend;
   mapping::AnthropometricModel anthropometry;  // empty when not built
+  std::string written_by;  // "partface VERSION" that wrote the file (set on load; "" for files before 0.1)
 };
 
 }  // namespace partface::build

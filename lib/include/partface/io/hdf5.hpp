@@ -46,7 +46,8 @@ class File {
   double read_scalar(const std::string& name) const;
   int read_int(const std::string& name) const;
   std::string read_string_attr(const std::string& object, const std::string& attr) const;
-  std::string read_string(const std::string& name) const;  // a scalar string dataset
+  bool has_attr(const std::string& object, const std::string& attr) const;  // false when either is missing
+  std::string read_string(const std::string& name) const;                   // a scalar string dataset
   // The stored element type of a dataset: "float32", "float64", "int32", "uint32", "string", or "other".
   std::string stored_type(const std::string& name) const;
 

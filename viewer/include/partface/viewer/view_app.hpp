@@ -47,8 +47,12 @@ class ViewApp {
   // Slider k of the current page: its measurement and its handle's track in display pixels.
   int slider_count() const { return static_cast<int>(sliders_.size()); }
   int slider_measurement(int k) const;
-  std::array<double, 4> slider_track_pixels(int k) const;    // x0, y0, x1, y1 of the track
-  void key(const std::string& keysym);                       // as if the key was pressed
+  std::array<double, 4> slider_track_pixels(int k) const;  // x0, y0, x1, y1 of the track
+  void key(const std::string& keysym);                     // as if the key was pressed
+  // While typing (after `t`): one key of the exact edit; Return applies it, Escape cancels, BackSpace erases.
+  void type_key(const std::string& keysym, char code);
+  bool typing() const;
+  static std::string help();                                 // the key table as text
   void select_part_at(int x, int y);                         // the part of the vertex under display (x, y)
   int vertex_at(int x, int y) const;                         // vertex under display (x, y), -1 if none
   std::array<double, 2> display_position(int vertex) const;  // where a vertex is drawn (pixels)
