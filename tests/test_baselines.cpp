@@ -1,4 +1,4 @@
-// baselines: SPLOCS, clustered PCA, global PCA and the one face-model interface (METHOD §9).
+// baselines: SPLOCS, clustered PCA, global PCA and the one face-model interface (lib/README.md §9).
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -158,7 +158,7 @@ TEST(Measurements, IctNeutralFallsInAdultNorms) {
     EXPECT_GE(v(i), t[i].norm_min) << t[i].abbr;
     EXPECT_LE(v(i), t[i].norm_max) << t[i].abbr;
   }
-  // The four ranges METHOD §6 gives, and the distances the ICT README measured on this mesh.
+  // The four ranges lib/README.md §6 gives, and the distances the ICT README measured on this mesh.
   EXPECT_GE(value(v, "OIW"), 28.0);
   EXPECT_LE(value(v, "OIW"), 40.0);
   EXPECT_GE(value(v, "OBW"), 80.0);

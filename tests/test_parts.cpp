@@ -245,7 +245,7 @@ TEST_F(IctMask, RingsAndBetaMatchTheDefinition) {
       }
     }
   }
-  // The blend region is about 6,000 unknowns on this head (METHOD §5).
+  // The blend region is about 6,000 unknowns on this head (lib/README.md §5).
   EXPECT_GT(mask_.zones.blend_region.size(), 4000u);
   EXPECT_LT(mask_.zones.blend_region.size(), 8000u);
 }

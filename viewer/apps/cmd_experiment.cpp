@@ -1,4 +1,4 @@
-// partface experiment: the experiments of METHOD §10 (CSV tables and .vtp fields).
+// partface experiment: the experiments of lib/README.md §10 (CSV tables and .vtp fields).
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -185,7 +185,7 @@ int run_nose_height(const NoseHeightArgs& a) {
 }  // namespace
 
 void add_experiment_commands(CLI::App& app) {
-  auto* exp = app.add_subcommand("experiment", "Run an experiment of METHOD section 10");
+  auto* exp = app.add_subcommand("experiment", "Run an experiment of the paper (lib/README.md §10)");
   exp->require_subcommand(1);
 
   auto me = std::make_shared<CommonArgs>();

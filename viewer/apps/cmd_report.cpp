@@ -1,6 +1,7 @@
 // partface report: the main job. Builds the default model (or takes --model), runs every experiment of
-// METHOD §10, renders the figures and charts, and writes DIR/index.html and DIR/index.md with our numbers
-// beside the paper's. One function per stage; each takes the library's result structs and formats them.
+// lib/README.md §10, renders the figures and charts, and writes DIR/index.html and DIR/index.md with our
+// numbers beside the paper's. One function per stage; each takes the library's result structs and formats
+// them.
 #include <algorithm>
 #include <chrono>
 #include <cmath>

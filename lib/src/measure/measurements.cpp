@@ -12,7 +12,7 @@ namespace {
 
 const char* kFarkas = "Farkas 1994, adult norms (mean +- 3 SD, both sexes)";
 const char* kZhuang = "Zhuang et al. 2010, US adults (mean +- 3 SD, both sexes)";
-const char* kMethod = "METHOD.md section 6";
+const char* kMethod = "lib/README.md §6";
 const char* kDerived = "ratio of the norm ranges of its distances";
 
 // Landmark positions by name for one face.

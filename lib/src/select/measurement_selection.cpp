@@ -29,7 +29,7 @@ std::vector<double> prediction_errors(const PartPredictionData& d, const std::ve
   Fz.row(Fz.rows() - 1).setOnes();
   const Eigen::MatrixXd X = (d.basis * (map.M * Fz)).colwise() + d.mean;  // 3c by #faces
   std::vector<double> err(static_cast<std::size_t>(nt + nv));
-  // Kabsch per face on 3 x c column blocks (the part error after rigid alignment, METHOD §3).
+  // Kabsch per face on 3 x c column blocks (the part error after rigid alignment, lib/README.md §3).
   for (Eigen::Index i = 0; i < nt + nv; ++i) {
     const auto& Q = d.truth_centred[static_cast<std::size_t>(i)];
     Eigen::Matrix3Xd P = Eigen::Map<const Eigen::Matrix3Xd>(X.col(i).data(), 3, Q.cols());

@@ -1,8 +1,8 @@
 #pragma once
-// Part labels grown from landmark seeds (METHOD §2 extents), reproducibly: each part is the connected set,
-// from its seed, of vertices inside a landmark-built outline in the frontal (x, y) projection and in front of
-// a depth limit; the ears come from ear_region(). Parts are then made mirror-symmetric and kept at least
-// `gap_rings` mask rings apart (priority nose, eyes, mouth, ears: a later part yields).
+// Part labels grown from landmark seeds (lib/README.md §2 extents), reproducibly: each part is the connected
+// set, from its seed, of vertices inside a landmark-built outline in the frontal (x, y) projection and in
+// front of a depth limit; the ears come from ear_region(). Parts are then made mirror-symmetric and kept at
+// least `gap_rings` mask rings apart (priority nose, eyes, mouth, ears: a later part yields).
 #include <vector>
 
 #include "partface/measure/landmarks.hpp"

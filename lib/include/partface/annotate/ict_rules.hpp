@@ -1,5 +1,5 @@
 #pragma once
-// Reproducible annotation of a face template: landmarks by documented rules (METHOD §6) and the ear
+// Reproducible annotation of a face template: landmarks by documented rules (lib/README.md §6) and the ear
 // regions by protrusion from a fitted head surface. Rules use the ICT 68-point markup where it has the point.
 #include <array>
 #include <vector>

@@ -1,5 +1,5 @@
 #pragma once
-// Clustered PCA (Tena, De la Torre, Matthews 2011) as METHOD §9 specifies: spectral clustering of the
+// Clustered PCA (Tena, De la Torre, Matthews 2011) as lib/README.md §9 specifies: spectral clustering of the
 // vertices with an affinity of geodesic proximity on the mean times correlation of vertex displacements,
 // regions grown by one ring to share boundaries, one PCA per region, shared vertices averaged.
 //
@@ -50,7 +50,7 @@ struct ClusteredPca {
   Eigen::VectorXd coverage;            // #V: how many regions cover each vertex
 };
 
-// One PCA per region with up to `components` eigenvectors each (METHOD: 46).
+// One PCA per region with up to `components` eigenvectors each (lib/README.md §9: 46).
 ClusteredPca fit_clustered_pca(const std::vector<mesh::Vertices>& faces, const mesh::Mesh& mean,
                                const ClusteringOptions& options = {}, int components = 46);
 

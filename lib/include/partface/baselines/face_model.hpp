@@ -1,7 +1,7 @@
 #pragma once
 // One model interface for every method of the comparison (ours local/global, global PCA, SPLOCS
 // local/global, clustered PCA): project an aligned face, reconstruct, and edit by a measurement change, so
-// each experiment runs every method through the same code path (METHOD §9-§10).
+// each experiment runs every method through the same code path (lib/README.md §9-§10).
 //
 // A measurement edit is given as Δz (#measurements, z-scores, from mapping::measurement_delta: the same
 // targets, coupling and locks for every method) plus the edited measurements, which decide what a local
@@ -115,14 +115,14 @@ struct TrainingSet {
 std::unique_ptr<LinearFaceModel> make_global_pca(const TrainingSet& t, int components = 46);
 
 // SPLOCS from a fitted model. local: a component joins a measurement's edit only if its displacement at
-// one of the measurement's vertices exceeds `local_threshold` of its largest displacement (METHOD §9).
+// one of the measurement's vertices exceeds `local_threshold` of its largest displacement (lib/README.md §9).
 std::unique_ptr<LinearFaceModel> make_splocs(const TrainingSet& t, const SplocsModel& s, bool local,
                                              double local_threshold = 0.01);
 
 // Clustered PCA from a fit: an edit moves the regions holding one of the measurement's vertices.
 std::unique_ptr<LinearFaceModel> make_clustered_pca(const TrainingSet& t, const ClusteredPca& c);
 
-// Locality score (METHOD §10): the share of the summed per-vertex displacement (#V) that falls outside
+// Locality score (lib/README.md §10): the share of the summed per-vertex displacement (#V) that falls outside
 // `zone` (#V flags: the target part and its transition rings). 0 when nothing moved.
 double locality_score(const Eigen::VectorXd& displacement, const std::vector<char>& zone);
 

@@ -1,5 +1,5 @@
 #pragma once
-// Sparse localized deformation components (Neumann et al. 2013) as METHOD §9 pins them down from the
+// Sparse localized deformation components (Neumann et al. 2013) as lib/README.md §9 pins them down from the
 // reference implementation: data centred on the mean and scaled by 1/std, greedy initialisation from the
 // vertex of largest residual, support maps from heat-method geodesics on the mean, then outer iterations of
 // block-coordinate weight updates and ADMM on the components with per-vertex group soft-thresholding.

@@ -1,5 +1,5 @@
 #pragma once
-// Laplacian blending of part reconstructions (Eq. 5, METHOD §5).
+// Laplacian blending of part reconstructions (Eq. 5, lib/README.md §5).
 //
 // For each vertex i of the blend region Omega ("inner"), the target Laplacian is
 //   sum_d w_{i,d} R_d (L X_d)_i        (w = beta normalised per vertex; R_mask = I)

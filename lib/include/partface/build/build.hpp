@@ -1,6 +1,7 @@
 #pragma once
-// Building a part-based model from a dataset, per cohort (METHOD §1, §3-§5): rigid generalised Procrustes of
-// the train faces, validation faces aligned to the train mean, per-part PCA, blender, eigenvector selection.
+// Building a part-based model from a dataset, per cohort (lib/README.md §1, §3-§5): rigid generalised
+// Procrustes of the train faces, validation faces aligned to the train mean, per-part PCA, blender,
+// eigenvector selection.
 #include <string>
 #include <vector>
 

@@ -1,6 +1,6 @@
 #pragma once
 // the ICT-FaceKit light model (ICT-FaceKit, MIT): locating it, loading it in millimetres, sampling faces
-// (METHOD §1).
+// (lib/README.md §1).
 #include <cstdint>
 #include <filesystem>
 #include <optional>

@@ -128,7 +128,7 @@ class FaceEditor {
 };
 
 // The locality readout of a displacement field against a zone: largest displacement, largest outside the
-// zone, share of the summed displacement outside it (METHOD §10 locality score).
+// zone, share of the summed displacement outside it (lib/README.md §10 locality score).
 struct Locality {
   double max_mm = 0, max_outside_mm = 0, share_outside = 0;
 };

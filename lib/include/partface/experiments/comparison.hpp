@@ -1,6 +1,6 @@
 #pragma once
-// The comparison experiments of METHOD §10 run through the one FaceModel interface: Fig. 15 random edits,
-// Fig. 9-12 locality of single-measurement edits, Fig. 16 nose height before and after blending.
+// The comparison experiments of lib/README.md §10 run through the one FaceModel interface: Fig. 15 random
+// edits, Fig. 9-12 locality of single-measurement edits, Fig. 16 nose height before and after blending.
 #include <array>
 #include <cstdint>
 #include <string>
@@ -52,9 +52,9 @@ struct RandomEditsResult {
   std::vector<RandomEditSummary> summary;
 };
 
-// Face i (train), measurement m among the selected ones, target = m of another train face j (METHOD §10).
-// Open loop: each method's mapping once (ours-local/-global: its default mode, which closes its own loop);
-// closed loop: every method solves for its coefficients until its reconstruction shows the change.
+// Face i (train), measurement m among the selected ones, target = m of another train face j (lib/README.md
+// §10). Open loop: each method's mapping once (ours-local/-global: its default mode, which closes its own
+// loop); closed loop: every method solves for its coefficients until its reconstruction shows the change.
 RandomEditsResult random_edits(const Context& context, const Methods& methods,
                                const RandomEditOptions& options);
 std::string random_edits_csv(const RandomEditsResult& r);          // one row per edit and method

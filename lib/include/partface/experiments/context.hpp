@@ -1,7 +1,7 @@
 #pragma once
-// What every experiment of METHOD §10 starts from: a built part model (with its anthropometry), the faces
-// of its cohort aligned to its reference, their measurements, and the comparison methods built on the same
-// train faces.
+// What every experiment of lib/README.md §10 starts from: a built part model (with its anthropometry), the
+// faces of its cohort aligned to its reference, their measurements, and the comparison methods built on the
+// same train faces.
 #include <filesystem>
 #include <memory>
 #include <string>

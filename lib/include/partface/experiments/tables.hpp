@@ -24,7 +24,7 @@ struct BlendTrace {
 };
 
 // From the mean parts, one random eigenvector per part (among the first 10) set to a random value in
-// [-2, 2] standard deviations (METHOD §10); every iteration is run, the stop rule only recorded.
+// [-2, 2] standard deviations (lib/README.md §10); every iteration is run, the stop rule only recorded.
 std::vector<BlendTrace> blend_convergence(const build::BuiltModel& file, int meshes, int iterations,
                                           std::uint64_t seed);
 // Columns: mesh, iteration (1-based), rotation_change, dge_mm, stop_rule (1 where it fires).

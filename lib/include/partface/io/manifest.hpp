@@ -1,5 +1,6 @@
 #pragma once
-// Dataset manifests (METHOD §1): a versioned CSV of `file,cohort,split` rows, paths relative to the manifest.
+// Dataset manifests (lib/README.md §1): a versioned CSV of `file,cohort,split` rows, paths relative to the
+// manifest.
 //   # partface-manifest 1
 //   # unit: mm
 //   file,cohort,split

@@ -1,6 +1,6 @@
 #pragma once
-// Mapping anthropometric measurements to part weights (§6.1, Eq. 6-9, METHOD §7), and Pearson correlations
-// between measurements for correlated edits (§6.3, Eq. 11).
+// Mapping anthropometric measurements to part weights (§6.1, Eq. 6-9, lib/README.md §7), and Pearson
+// correlations between measurements for correlated edits (§6.3, Eq. 11).
 #include <Eigen/Core>
 #include <vector>
 
@@ -41,8 +41,8 @@ Eigen::MatrixXd symmetric_pseudo_inverse(const Eigen::MatrixXd& A, double rcond 
 // Pearson correlation of the rows of F (#measurements by #faces); constant rows correlate 0 with the rest.
 Eigen::MatrixXd correlation(const Eigen::MatrixXd& F);
 
-// Correlated edit in z-scores (METHOD §7): the measurements in `fixed` take dz_fixed (locks take 0), every
-// other measurement moves by the Gaussian conditional mean Cor_UK Cor_KK^+ dz_K. Returns the full Δz.
+// Correlated edit in z-scores (lib/README.md §7): the measurements in `fixed` take dz_fixed (locks take 0),
+// every other measurement moves by the Gaussian conditional mean Cor_UK Cor_KK^+ dz_K. Returns the full Δz.
 Eigen::VectorXd correlated_delta(const Eigen::MatrixXd& cor, const std::vector<int>& fixed,
                                  const Eigen::VectorXd& dz_fixed);
 

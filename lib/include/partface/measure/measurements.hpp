@@ -1,5 +1,5 @@
 #pragma once
-// The 33 anthropometric measurements of METHOD §6 (the paper's Table 2), computed from landmarks.
+// The 33 anthropometric measurements of lib/README.md §6 (the paper's Table 2), computed from landmarks.
 // Distances in the mesh's unit (mm in PartFace), ratios unitless, indices x100.
 #include <Eigen/Core>
 #include <string>
@@ -22,7 +22,7 @@ struct MeasurementDef {
   std::string norm_source;
 };
 
-// The 33 definitions in METHOD §6 order.
+// The 33 definitions in lib/README.md §6 order.
 const std::vector<MeasurementDef>& measurement_table();
 
 // Index of an abbreviation (case-insensitive, "MaxFB" or "maxfb"); throws partface::Error when unknown.

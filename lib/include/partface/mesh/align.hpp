@@ -1,5 +1,6 @@
 #pragma once
-// Rigid alignment: Kabsch (rotation + translation, determinant fixed) and generalised Procrustes (METHOD §1).
+// Rigid alignment: Kabsch (rotation + translation, determinant fixed) and generalised Procrustes
+// (lib/README.md §1).
 #include <Eigen/Core>
 #include <vector>
 

@@ -1,7 +1,7 @@
 #pragma once
 // Geodesic distance by the heat method (Crane, Weischedel, Wardetzky 2013), as SPLOCS's reference
-// implementation uses it (METHOD §9): heat flow for time t = factor * h^2 (h the mean edge length), the
-// normalised negative gradient, then a Poisson solve. Precompute once per mesh, query many sources.
+// implementation uses it (lib/README.md §9): heat flow for time t = factor * h^2 (h the mean edge length),
+// the normalised negative gradient, then a Poisson solve. Precompute once per mesh, query many sources.
 #include <Eigen/Core>
 #include <Eigen/SparseCholesky>
 #include <memory>

@@ -1,7 +1,7 @@
 #pragma once
-// Cotangent Laplacian (METHOD §5): L_ij = (cot a_ij + cot b_ij) / 2 for an edge ij of the triangulation,
-// L_ii = -sum_j L_ij. Negative weights (obtuse opposite angles) are clamped to `min_weight` so that -L stays
-// an M-matrix and its Dirichlet blocks are positive definite; `clamped` counts them.
+// Cotangent Laplacian (lib/README.md §5): L_ij = (cot a_ij + cot b_ij) / 2 for an edge ij of the
+// triangulation, L_ii = -sum_j L_ij. Negative weights (obtuse opposite angles) are clamped to `min_weight` so
+// that -L stays an M-matrix and its Dirichlet blocks are positive definite; `clamped` counts them.
 #include <Eigen/Sparse>
 
 #include "partface/mesh/mesh.hpp"

@@ -1,5 +1,5 @@
 #pragma once
-// D_GE (Eq. 2-4, METHOD §3): per part, rigidly align the prediction's part vertices onto the truth's
+// D_GE (Eq. 2-4, lib/README.md §3): per part, rigidly align the prediction's part vertices onto the truth's
 // (Kabsch), then per-vertex Euclidean distances. D_all averages over every vertex of every part, D_part is
 // the mean of the five per-part means, D_GE = (D_all + D_part) / 2, in mm.
 #include <array>

@@ -35,8 +35,8 @@ PartWeights truncate(const PartWeights& b, const std::array<int, parts::kNumPart
 // Part reconstructions (Eq. 1) as full #V by 3 matrices (rows outside each domain copy the reference).
 blend::PartPositions part_positions(const PartModel& model, const PartWeights& b);
 
-// Precompute once per model, blend many (METHOD §5 "Speed"): for fixed rotations the blend is linear in
-// the part weights, so the Dirichlet solves of w_d ∘ L applied to each part's mean and eigenvectors (the
+// Precompute once per model, blend many (lib/README.md §5 "Speed"): for fixed rotations the blend is linear
+// in the part weights, so the Dirichlet solves of w_d ∘ L applied to each part's mean and eigenvectors (the
 // mask's with the boundary term) are done once; a blend is then a small dense product per part, 3x3 Kabsch
 // iterations on precombined cross-covariances, and one assembly. Agrees with Blender::blend to round-off.
 class FastBlender {

@@ -1,5 +1,5 @@
 #pragma once
-// The part mask (METHOD §2): one label per vertex, and what follows from the labels alone — transition
+// The part mask (lib/README.md §2): one label per vertex, and what follows from the labels alone — transition
 // rings 1-3 with their beta weights, the blend region Omega, its fixed (Dirichlet) zone, and each part's PCA
 // domain. Stored as versioned JSON; the derived sets are stored too and checked against the labels on load.
 #include <Eigen/Core>

@@ -1,6 +1,6 @@
 #pragma once
-// PCA of a vertex subset over a set of aligned faces (METHOD §3): mean and orthonormal eigenvectors of the
-// centred 3n-vectors, sorted by eigenvalue sigma^2 / (s - 1).
+// PCA of a vertex subset over a set of aligned faces (lib/README.md §3): mean and orthonormal eigenvectors of
+// the centred 3n-vectors, sorted by eigenvalue sigma^2 / (s - 1).
 #include <Eigen/Core>
 #include <vector>
 

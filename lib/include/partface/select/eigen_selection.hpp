@@ -1,8 +1,8 @@
 #pragma once
-// Incremental eigenvector selection (§4, METHOD §4): from 0 eigenvectors per part, each step tries adding
-// each part's next eigenvector, evaluates the global error (median D_GE over train + median over validation,
-// halved) with blending, and picks a part by seeded sampling with probability proportional to the error
-// decrease. Stops at the threshold, when no candidate lowers the error, or at the step budget.
+// Incremental eigenvector selection (§4, lib/README.md §4): from 0 eigenvectors per part, each step tries
+// adding each part's next eigenvector, evaluates the global error (median D_GE over train + median over
+// validation, halved) with blending, and picks a part by seeded sampling with probability proportional to the
+// error decrease. Stops at the threshold, when no candidate lowers the error, or at the step budget.
 #include <array>
 #include <cstdint>
 #include <string>

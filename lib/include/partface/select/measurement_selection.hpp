@@ -1,5 +1,5 @@
 #pragma once
-// Measurement selection (§6.2, METHOD §8), per part and cohort: greedy forward from the intercept-only
+// Measurement selection (§6.2, lib/README.md §8), per part and cohort: greedy forward from the intercept-only
 // mapping. For each candidate, fit M_d with the set plus the candidate, predict part d of every train and
 // validation face from its measurements, and take D_GE per face after a rigid alignment of the part (no
 // blending). D_GE(candidate) = mean over faces; D_NI = share of faces whose error dropped against the current
