@@ -1,6 +1,8 @@
 cmake_minimum_required(VERSION 3.20)
 # C is needed by Debian's VTK 9.1 config (it probes MPI C).
 project(PartFace VERSION 0.1.0 LANGUAGES C CXX)
+# compile_commands.json for clang-tidy (.clang-tidy) and editors.
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(PARTFACE_BUILD_VIEWER "Build the VTK viewer and the partface apps" ON)
 option(PARTFACE_BUILD_TESTS "Build the GoogleTest suites" ON)

@@ -4,6 +4,7 @@ add_library(partface_core
   src/core/atomic_file.cpp
   src/core/version.cpp
   src/io/staged_outputs.cpp
+  src/io/csv.cpp
   src/io/manifest.cpp
   src/io/dataset.cpp
   src/io/hdf5.cpp
@@ -21,6 +22,7 @@ add_library(partface_core
   src/measure/measurements.cpp
   src/annotate/ict_rules.cpp
   src/annotate/grow_mask.cpp
+  src/annotate/from_files.cpp
   src/parts/mask.cpp
   src/mesh/align.cpp
   src/pca/pca.cpp

@@ -1,13 +1,19 @@
 // annotate: the landmark rules and the mask growth on the ICT template reproduce the committed files.
 #include <gtest/gtest.h>
 
+#include "partface/annotate/from_files.hpp"
 #include "partface/annotate/grow_mask.hpp"
 #include "partface/annotate/ict_rules.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/measure/landmarks.hpp"
+#include "partface/measure/measurements.hpp"
 #include "partface/mesh/geometry.hpp"
+#include "partface/mesh/io.hpp"
 #include "partface/parts/mask.hpp"
 #include "support/test_support.hpp"
+
+#include <fstream>
+#include <sstream>
 
 using namespace partface;
 
@@ -77,4 +83,170 @@ TEST_F(IctAnnotation, EarRegionIsTheAuricle) {
     EXPECT_GT(top - bottom, 48.0);  // an adult auricle is 50-70 mm tall
     EXPECT_LT(top - bottom, 80.0);
   }
+}
+
+// ---- your own template: labels and points from files (synthetic surface, no ICT data) ----
+namespace {
+
+std::string labels_csv(const std::vector<int>& labels) {
+  std::string out = "vertex,part\n";
+  for (std::size_t v = 0; v < labels.size(); ++v)
+    out += std::to_string(v) + "," + parts::part_names()[labels[v]] + "\n";
+  return out;
+}
+
+std::string colored_ply(const mesh::Mesh& m, const std::vector<int>& labels) {
+  std::ostringstream o;
+  o << "ply\nformat ascii 1.0\nelement vertex " << m.num_vertices()
+    << "\nproperty double x\nproperty double y\nproperty double z\nproperty uchar red\nproperty uchar "
+       "green\nproperty uchar blue\nelement face "
+    << m.F.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    const auto& c = annotate::label_palette()[static_cast<std::size_t>(labels[static_cast<std::size_t>(v)])];
+    o << m.V(v, 0) << " " << m.V(v, 1) << " " << m.V(v, 2) << " " << c[0] + (v % 3) << " " << c[1] << " "
+      << std::max(0, c[2] - (v % 5)) << "\n";  // small deviations, as colour rounding makes them
+  }
+  for (const auto& f : m.F) {
+    o << f.size();
+    for (int i : f) o << " " << i;
+    o << "\n";
+  }
+  return o.str();
+}
+
+std::string grouped_obj(const mesh::Mesh& m, const std::vector<int>& labels) {
+  std::ostringstream o;
+  for (int v = 0; v < m.num_vertices(); ++v)
+    o << "v " << m.V(v, 0) << " " << m.V(v, 1) << " " << m.V(v, 2) << "\n";
+  // A face belongs to a part when all its corners do, else to the mask.
+  for (int g = 0; g < parts::kNumParts; ++g) {
+    o << "g " << parts::part_names()[g] << "\n";
+    for (const auto& f : m.F) {
+      int d = labels[static_cast<std::size_t>(f[0])];
+      for (int i : f)
+        if (labels[static_cast<std::size_t>(i)] != d) d = static_cast<int>(parts::Part::mask);
+      if (d != g) continue;
+      o << "f";
+      for (int i : f) o << " " << i + 1;
+      o << "\n";
+    }
+  }
+  return o.str();
+}
+
+}  // namespace
+
+TEST(LabelFiles, CsvPlyAndObjGiveBackTheLabels) {
+  const auto& s = test::synthetic_faces();
+  test::TempDir tmp;
+  test::write_text(tmp / "l.csv", labels_csv(s.mask.labels));
+  test::write_text(tmp / "l.ply", colored_ply(s.reference, s.mask.labels));
+  test::write_text(tmp / "l.obj", grouped_obj(s.reference, s.mask.labels));
+  for (const char* f : {"l.csv", "l.ply", "l.obj"}) {
+    const auto labels = annotate::read_part_labels(tmp / f, s.reference);
+    EXPECT_EQ(labels, s.mask.labels) << f;
+    // Rings, blend region and fixed zone follow from the labels as for the committed masks.
+    const auto mask = parts::make_mask(labels, s.reference.F, f);
+    EXPECT_EQ(mask.zones.fixed_zone, s.mask.zones.fixed_zone) << f;
+    EXPECT_TRUE(annotate::part_piece_warnings(mask, s.reference).empty()) << f;
+  }
+}
+
+TEST(LabelFiles, EachProblemIsOneClearError) {
+  const auto& s = test::synthetic_faces();
+  test::TempDir tmp;
+  const std::string good = labels_csv(s.mask.labels);
+  const auto err = [&](const std::string& name, const std::string& text) {
+    test::write_text(tmp / name, text);
+    return test::error_of([&] { annotate::read_part_labels(tmp / name, s.reference); });
+  };
+  // An unlabelled vertex: drop the row of vertex 100.
+  std::string dropped = good;
+  const auto at = dropped.find("\n100,");
+  dropped.erase(at, dropped.find('\n', at + 1) - at);
+  EXPECT_NE(err("a.csv", dropped).find("vertex 100 has no part (1 unlabelled vertices)"), std::string::npos);
+  EXPECT_NE(err("b.csv", good + "7,nose\n").find("vertex 7 is labelled twice"), std::string::npos);
+  std::string chin = good;
+  chin.replace(chin.find(",mask\n"), 6, ",chin\n");
+  EXPECT_NE(err("c.csv", chin).find("unknown part 'chin' (parts: eyes, nose, mouth, ears, mask)"),
+            std::string::npos);
+  std::string no_nose = labels_csv([&] {
+    auto l = s.mask.labels;
+    for (auto& x : l)
+      if (x == static_cast<int>(parts::Part::nose)) x = static_cast<int>(parts::Part::mask);
+    return l;
+  }());
+  EXPECT_NE(err("d.csv", no_nose).find("part 'nose' has no vertex"), std::string::npos);
+  EXPECT_NE(err("e.csv", "index,label\n").find("the header must be 'vertex,part'"), std::string::npos);
+  EXPECT_NE(err("f.csv", "vertex,part\n99999,nose\n").find("out of range"), std::string::npos);
+  // A colour off the palette, named with its vertex.
+  std::string ply = colored_ply(s.reference, s.mask.labels);
+  const std::string first = ply.substr(ply.find("end_header\n") + 11);
+  const std::string line0 = first.substr(0, first.find('\n'));
+  std::string bad_line =
+      line0.substr(0, line0.rfind(' ', line0.rfind(' ', line0.rfind(' ') - 1) - 1)) + " 10 20 30";
+  ply.replace(ply.find(line0), line0.size(), bad_line);
+  EXPECT_NE(err("g.ply", ply).find("vertex 0 has colour (10, 20, 30), not a part of the palette"),
+            std::string::npos)
+      << err("g.ply", ply);
+  EXPECT_NE(err("h.txt", good).find("unknown label file type '.txt'"), std::string::npos);
+  // Every message starts with the file.
+  EXPECT_EQ(err("a.csv", dropped).rfind((tmp / "a.csv").string() + ": ", 0), 0u);
+}
+
+TEST(LabelFiles, APartInMorePiecesThanExpectedIsWarned) {
+  const auto& s = test::synthetic_faces();
+  auto labels = s.mask.labels;
+  // Cut the nose block in two with a column of mask.
+  constexpr int nx = 61;
+  for (int j = 16; j <= 25; ++j)
+    labels[static_cast<std::size_t>(j * nx + 30)] = static_cast<int>(parts::Part::mask);
+  const auto mask = parts::make_mask(labels, s.reference.F, "cut");
+  const auto w = annotate::part_piece_warnings(mask, s.reference);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0], "part 'nose' falls into 2 pieces (expected 1)");
+}
+
+TEST(PointFiles, PointsSnapToTheirVerticesAndProblemsAreNamed) {
+  const auto& s = test::synthetic_faces();
+  test::TempDir tmp;
+  // Every landmark 0.3 mm off its vertex, in cm (scale 10 brings them to the mesh's mm).
+  std::ostringstream csv;
+  csv.precision(17);
+  csv << "name,x,y,z\n";
+  for (const auto& l : s.landmarks.items) {
+    const Eigen::RowVector3d p = s.reference.V.row(l.vertices[0]) + Eigen::RowVector3d(0, 0, 0.3);
+    csv << l.name << "," << p(0) / 10 << "," << p(1) / 10 << "," << p(2) / 10 << "\n";
+  }
+  test::write_text(tmp / "p.csv", csv.str());
+  const auto snapped = annotate::landmarks_from_points(tmp / "p.csv", s.reference, 1.0, 10.0);
+  ASSERT_EQ(snapped.landmarks.items.size(), s.landmarks.items.size());
+  for (std::size_t i = 0; i < snapped.landmarks.items.size(); ++i) {
+    const auto& got = snapped.landmarks.items[i];
+    EXPECT_EQ(got.vertices, s.landmarks.at(got.name).vertices) << got.name;
+    EXPECT_NEAR(snapped.snap_mm[i], 0.3, 1e-9) << got.name;
+  }
+  EXPECT_EQ(snapped.landmarks.vertex_count, s.reference.num_vertices());
+  // The measurements are the template's.
+  EXPECT_TRUE(measure::measure_all(s.reference.V, snapped.landmarks)
+                  .isApprox(measure::measure_all(s.reference.V, s.landmarks)));
+  const auto err = [&](const std::string& text, double tol = 1.0) {
+    test::write_text(tmp / "q.csv", text);
+    return test::error_of([&] { annotate::landmarks_from_points(tmp / "q.csv", s.reference, tol, 10.0); });
+  };
+  std::string text = csv.str();
+  // Missing al_r and al_l: named with the measurements that need them.
+  std::string no_al;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("al_", 0) != 0) no_al += line + "\n";
+  const std::string m = err(no_al);
+  EXPECT_NE(m.find("missing landmarks: al_r (needed by"), std::string::npos) << m;
+  EXPECT_NE(m.find(" NB"), std::string::npos) << m;
+  EXPECT_NE(m.find("; al_l (needed by"), std::string::npos) << m;
+  EXPECT_NE(err(text, 0.1).find("is 0.30 mm from the nearest vertex (tolerance 0.10 mm)"), std::string::npos);
+  EXPECT_NE(err(text + "chin,0,0,0\n").find("unknown landmark 'chin'"), std::string::npos);
+  EXPECT_NE(err(text + "sn,0,0,0\n").find("landmark 'sn' is given twice"), std::string::npos);
+  EXPECT_NE(err("name,x,y\n").find("the header must be 'name,x,y,z'"), std::string::npos);
+  EXPECT_NE(err("name,x,y,z\nsn,1,two,3\n").find("coordinate 'two' is not a number"), std::string::npos);
 }

@@ -16,6 +16,7 @@
 #include "partface/experiments/tables.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/io.hpp"
+#include "partface/parts/mask.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
@@ -1001,4 +1002,45 @@ TEST(Cli, VersionAndInfoDescribeTheModel) {
     EXPECT_NE(r.out.find(want), std::string::npos) << parts::part_names()[d] << " line missing:\n" << r.out;
   }
   expect_clean_failure(run("info " + (in / "junk.h5").string()), {"junk.h5"});
+}
+
+// Your own template (no ICT data): a mask from per-vertex labels and landmarks from points, through the CLI;
+// the files they write are read by the other commands (measure), and a bad file fails with one line.
+TEST(Cli, MakeMaskAndLandmarksFromYourOwnFiles) {
+  const auto& s = test::synthetic_faces();
+  TempDir tmp;
+  mesh::write_mesh(tmp / "template.obj", s.reference);
+  std::string labels = "vertex,part\n";
+  for (std::size_t v = 0; v < s.mask.labels.size(); ++v)
+    labels += std::to_string(v) + "," + parts::part_names()[s.mask.labels[v]] + "\n";
+  test::write_text(tmp / "labels.csv", labels);
+  std::ostringstream points;
+  points.precision(17);
+  points << "name,x,y,z\n";
+  for (const auto& l : s.landmarks.items) {
+    const Eigen::RowVector3d p = s.reference.V.row(l.vertices[0]);
+    points << l.name << "," << p(0) + 0.2 << "," << p(1) << "," << p(2) << "\n";
+  }
+  test::write_text(tmp / "points.csv", points.str());
+  const std::string mesh = (tmp / "template.obj").string();
+  const CmdResult mk = run("make-mask " + mesh + " --labels " + (tmp / "labels.csv").string() +
+                           " --unit mm --out " + (tmp / "mask.json").string());
+  ASSERT_EQ(mk.code, 0) << mk.out;
+  const auto mask = parts::read_mask(tmp / "mask.json", mesh::read_mesh(tmp / "template.obj"));
+  EXPECT_EQ(mask.labels, s.mask.labels);
+  const CmdResult lm = run("make-landmarks " + mesh + " --points " + (tmp / "points.csv").string() +
+                           " --unit mm --out " + (tmp / "landmarks.json").string());
+  ASSERT_EQ(lm.code, 0) << lm.out;
+  EXPECT_NE(lm.out.find("largest 0.20 mm"), std::string::npos) << lm.out;
+  const CmdResult me = run("measure --unit mm " + mesh + " --landmarks " + (tmp / "landmarks.json").string());
+  ASSERT_EQ(me.code, 0) << me.out;
+  EXPECT_NE(me.out.find("nose breadth"), std::string::npos) << me.out;
+  // One line per problem, nothing written.
+  test::write_text(tmp / "bad.csv", "vertex,part\n0,chin\n");
+  expect_clean_failure(run("make-mask " + mesh + " --labels " + (tmp / "bad.csv").string() +
+                           " --unit mm --out " + (tmp / "bad.json").string()),
+                       {"bad.csv: line 2: unknown part 'chin'"});
+  EXPECT_FALSE(fs::exists(tmp / "bad.json"));
+  expect_clean_failure(run("make-mask " + mesh + " --unit mm --out " + (tmp / "x.json").string()),
+                       {"MESH and --labels go together"});
 }

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "commands.hpp"
+#include "partface/annotate/from_files.hpp"
 #include "partface/annotate/grow_mask.hpp"
 #include "partface/annotate/ict_rules.hpp"
 #include "partface/core/atomic_file.hpp"
@@ -83,9 +84,54 @@ int run_measure(const MeasureArgs& a) {
 struct MakeArgs {
   std::string ict, landmarks = kDefaultLandmarks, out;
   int gap = 4;
+  std::string mesh, unit = "auto", labels, points;  // your own template: labels or points of MESH
+  double tolerance = 3.0;                           // mm: the farthest a point may snap
 };
 
+// make-landmarks MESH --points CSV: each point snapped to its nearest vertex, the distances reported.
+int run_landmarks_from_points(const MakeArgs& a) {
+  if (a.out.empty()) throw Error("make-landmarks: give --out for the landmarks of your own template");
+  partface::refuse_overwriting_inputs({{"mesh", a.mesh}, {"--points", a.points}}, {{"--out", a.out}});
+  double scale = 1;
+  const mesh::Mesh m = read_mesh_mm(a.mesh, a.unit, &scale);
+  const auto s = annotate::landmarks_from_points(a.points, m, a.tolerance, scale);
+  measure::write_landmarks(a.out, s.landmarks);
+  double worst = 0;
+  std::size_t at = 0;
+  for (std::size_t i = 0; i < s.snap_mm.size(); ++i)
+    if (s.snap_mm[i] > worst) worst = s.snap_mm[i], at = i;
+  double sum = 0;
+  for (double d : s.snap_mm) sum += d;
+  std::printf("wrote %zu landmarks to %s (snapped to vertices: mean %.2f mm, largest %.2f mm at %s)\n",
+              s.landmarks.items.size(), a.out.c_str(), sum / static_cast<double>(s.snap_mm.size()), worst,
+              s.landmarks.items[at].name.c_str());
+  return 0;
+}
+
+// make-mask MESH --labels FILE: the labels as given, everything else derived.
+int run_mask_from_labels(const MakeArgs& a) {
+  if (a.out.empty()) throw Error("make-mask: give --out for the mask of your own template");
+  partface::refuse_overwriting_inputs({{"mesh", a.mesh}, {"--labels", a.labels}}, {{"--out", a.out}});
+  const mesh::Mesh m = read_mesh_mm(a.mesh, a.unit);
+  auto labels = annotate::read_part_labels(a.labels, m);
+  const parts::PartMask mask =
+      parts::make_mask(std::move(labels), m.F, "labels from " + fs::path(a.labels).filename().string());
+  for (const auto& w : annotate::part_piece_warnings(mask, m))
+    std::fprintf(stderr, "partface: warning: %s\n", w.c_str());
+  parts::write_mask(a.out, mask);
+  std::printf("wrote %s:", a.out.c_str());
+  for (int d = 0; d < parts::kNumParts; ++d)
+    std::printf(" %s %zu", parts::part_names()[d].c_str(), mask.zones.members[d].size());
+  std::printf(" (blend region %zu, fixed zone %zu)\n", mask.zones.blend_region.size(),
+              mask.zones.fixed_zone.size());
+  return 0;
+}
+
 int run_make_landmarks(const MakeArgs& a) {
+  if (!a.points.empty() || !a.mesh.empty()) {
+    if (a.points.empty() || a.mesh.empty()) throw Error("make-landmarks: MESH and --points go together");
+    return run_landmarks_from_points(a);
+  }
   const mesh::Mesh neutral = data::load_ict_neutral(find_ict(a.ict));
   measure::Landmarks lm = annotate::find_ict_landmarks(neutral);
   lm.topology = mesh::topology_fingerprint(neutral.F);
@@ -96,6 +142,10 @@ int run_make_landmarks(const MakeArgs& a) {
 }
 
 int run_make_mask(const MakeArgs& a) {
+  if (!a.labels.empty() || !a.mesh.empty()) {
+    if (a.labels.empty() || a.mesh.empty()) throw Error("make-mask: MESH and --labels go together");
+    return run_mask_from_labels(a);
+  }
   const mesh::Mesh neutral = data::load_ict_neutral(find_ict(a.ict));
   const measure::Landmarks lm = measure::read_landmarks(project_file(a.landmarks));
   annotate::GrowOptions options;
@@ -143,13 +193,30 @@ void add_annotate_commands(CLI::App& app) {
 
   auto la = std::make_shared<MakeArgs>();
   auto* ml =
-      app.add_subcommand("make-landmarks", "Find the landmarks on the ICT neutral mesh by their rules");
+      app.add_subcommand("make-landmarks",
+                         "Landmarks of your template from points (MESH --points CSV), or of the ICT neutral "
+                         "mesh by their rules");
+  ml->add_option("mesh", la->mesh, "Your template mesh (OBJ, PLY, OFF)");
+  ml->add_option("--points", la->points,
+                 "CSV name,x,y,z (Farkas names: al_r, al_l, sn, ...) in the mesh's frame and unit");
+  ml->add_option("--tolerance", la->tolerance, "Refuse a point farther than this from every vertex (mm)")
+      ->capture_default_str();
+  ml->add_option("--unit", la->unit, "Unit of MESH and the points: mm, cm, m or auto")->capture_default_str();
   ml->add_option("--ict", la->ict, "ICT data folder");
   ml->add_option("--out", la->out, std::string("Output JSON (default ") + kDefaultLandmarks + ")");
   ml->callback([la] { run_make_landmarks(*la); });
 
   auto mk = std::make_shared<MakeArgs>();
-  auto* mm = app.add_subcommand("make-mask", "Grow the part mask on the ICT neutral mesh from the landmarks");
+  auto* mm = app.add_subcommand("make-mask",
+                                "The part mask of your template from per-vertex labels (MESH --labels FILE), "
+                                "or grown on the ICT neutral "
+                                "mesh from the landmarks");
+  mm->add_option("mesh", mk->mesh, "Your template mesh (OBJ, PLY, OFF)");
+  mm->add_option(
+      "--labels", mk->labels,
+      "Per-vertex parts: CSV 'vertex,part'; PLY vertex colours eyes (204,121,167), nose (0,158,115), "
+      "mouth (213,94,0), ears (230,159,0), mask (209,209,204); or OBJ groups 'g nose'");
+  mm->add_option("--unit", mk->unit, "Unit of MESH: mm, cm, m or auto")->capture_default_str();
   mm->add_option("--ict", mk->ict, "ICT data folder");
   mm->add_option("--landmarks", mk->landmarks, "Landmark JSON")->capture_default_str();
   mm->add_option("--gap", mk->gap, "Mask rings between any two parts")->capture_default_str();

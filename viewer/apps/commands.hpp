@@ -71,6 +71,7 @@ std::filesystem::path find_ict(const std::string& flag);
 
 // Reads a mesh and converts it to mm: unit "mm", "cm", "m", or "auto": the unit in which the bounding-box
 // diagonal is a head's or a face's, 100-800 mm (said on stderr when not mm); a size no unit explains throws.
-mesh::Mesh read_mesh_mm(const std::filesystem::path& file, const std::string& unit);
+// scale (optional): the factor applied (mm per file unit).
+mesh::Mesh read_mesh_mm(const std::filesystem::path& file, const std::string& unit, double* scale = nullptr);
 
 }  // namespace partface::app

@@ -36,7 +36,7 @@ namespace {
 constexpr double kHeadMinMm = 100.0, kHeadMaxMm = 800.0;  // bounding-box diagonal of a head or a face scan
 }  // namespace
 
-mesh::Mesh read_mesh_mm(const fs::path& file, const std::string& unit) {
+mesh::Mesh read_mesh_mm(const fs::path& file, const std::string& unit, double* scale_out) {
   mesh::Mesh m = mesh::read_mesh(file);
   double scale = 1.0;
   if (unit == "mm")
@@ -76,6 +76,7 @@ mesh::Mesh read_mesh_mm(const fs::path& file, const std::string& unit) {
     throw Error("unknown unit '" + unit + "' (use mm, cm, m or auto)");
   }
   m.V *= scale;
+  if (scale_out) *scale_out = scale;
   return m;
 }
 

@@ -4,18 +4,22 @@
 
 #include <cmath>
 
+#include "partface/annotate/from_files.hpp"
 #include "partface/viewer/scene.hpp"
 
 namespace partface::viewer {
 
 const std::array<Eigen::Vector3d, parts::kNumParts>& part_colors() {
-  // Okabe-Ito colours (colour-blind safe) for the parts, light grey for the mask.
-  static const std::array<Eigen::Vector3d, parts::kNumParts> c = {
-      Eigen::Vector3d(0.80, 0.47, 0.65),   // eyes: reddish purple
-      Eigen::Vector3d(0.00, 0.62, 0.45),   // nose: bluish green
-      Eigen::Vector3d(0.84, 0.37, 0.00),   // mouth: vermillion
-      Eigen::Vector3d(0.90, 0.62, 0.00),   // ears: orange
-      Eigen::Vector3d(0.82, 0.82, 0.80)};  // mask
+  // The label palette (Okabe-Ito, colour-blind safe; light grey for the mask), so a screenshot of the parts
+  // is also a PLY label file's colours.
+  static const std::array<Eigen::Vector3d, parts::kNumParts> c = [] {
+    std::array<Eigen::Vector3d, parts::kNumParts> out;
+    for (int d = 0; d < parts::kNumParts; ++d)
+      for (int k = 0; k < 3; ++k)
+        out[static_cast<std::size_t>(d)](k) =
+            annotate::label_palette()[static_cast<std::size_t>(d)][static_cast<std::size_t>(k)] / 255.0;
+    return out;
+  }();
   return c;
 }
 

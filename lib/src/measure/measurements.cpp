@@ -199,6 +199,11 @@ double measure_one(int m, const mesh::Vertices& V, const Landmarks& landmarks) {
   return e[static_cast<std::size_t>(m)].value(Points{V, landmarks});
 }
 
+const std::vector<std::string>& measurement_landmark_names(int m) {
+  if (m < 0 || m >= static_cast<int>(entries().size())) throw Error("measurement index out of range");
+  return entries()[static_cast<std::size_t>(m)].landmarks;
+}
+
 std::vector<int> measurement_vertices(int m, const Landmarks& landmarks) {
   std::set<int> out;
   for (const auto& name : entries().at(static_cast<std::size_t>(m)).landmarks)

@@ -168,7 +168,9 @@ void check_ply_counts(const fs::path& file) {
 
 }  // namespace
 
-Mesh read_mesh(const fs::path& file) {
+namespace {
+
+Mesh read_checked(const fs::path& file, Eigen::MatrixXi* colors) {
   std::error_code ec;
   if (!fs::exists(file, ec)) throw file_error(file.string(), "file not found");
   if (fs::is_directory(file, ec)) throw file_error(file.string(), "is a folder, not a mesh file");
@@ -182,6 +184,10 @@ Mesh read_mesh(const fs::path& file) {
 
   OmMesh om;
   OpenMesh::IO::Options opt;
+  if (colors) {
+    om.request_vertex_colors();
+    opt += OpenMesh::IO::Options::VertexColor;
+  }
   std::string log;
   bool ok = false;
   {
@@ -213,7 +219,28 @@ Mesh read_mesh(const fs::path& file) {
     for (const auto vh : om.fv_range(fh)) poly.push_back(vh.idx());
     mesh.F.push_back(std::move(poly));
   }
+  if (colors) {
+    if (!opt.check(OpenMesh::IO::Options::VertexColor))
+      throw file_error(file.string(), "has no vertex colours (a PLY with red, green and blue properties)");
+    colors->resize(mesh.V.rows(), 3);
+    for (const auto vh : om.vertices()) {
+      const auto c = om.color(vh);
+      for (int k = 0; k < 3; ++k) (*colors)(vh.idx(), k) = static_cast<int>(c[k]);
+    }
+  }
   return mesh;
+}
+
+}  // namespace
+
+Mesh read_mesh(const fs::path& file) {
+  return read_checked(file, nullptr);
+}
+
+ColoredMesh read_colored_mesh(const fs::path& file) {
+  ColoredMesh out;
+  out.mesh = read_checked(file, &out.colors);
+  return out;
 }
 
 void write_mesh(const fs::path& file, const Mesh& mesh) {

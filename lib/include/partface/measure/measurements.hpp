@@ -34,6 +34,9 @@ Eigen::VectorXd measure_all(const mesh::Vertices& V, const Landmarks& landmarks)
 // One measurement's value (the same as measure_all(V, landmarks)(measurement), without the other 32).
 double measure_one(int measurement, const mesh::Vertices& V, const Landmarks& landmarks);
 
+// The landmark names a measurement uses ("al_r", "al_l" for NB).
+const std::vector<std::string>& measurement_landmark_names(int measurement);
+
 // Vertices each measurement's value depends on (its "measurement vertices", used by SPLOCS locality).
 std::vector<int> measurement_vertices(int measurement, const Landmarks& landmarks);
 

@@ -11,6 +11,14 @@ namespace partface::mesh {
 // unreadable, has an unsupported extension, or has a non-finite coordinate (naming the vertex).
 Mesh read_mesh(const std::filesystem::path& file);
 
+// The same with the file's vertex colours (#V by 3, 0-255): PLY red/green/blue or OFF colours. Throws when
+// the file carries none.
+struct ColoredMesh {
+  Mesh mesh;
+  Eigen::MatrixXi colors;
+};
+ColoredMesh read_colored_mesh(const std::filesystem::path& file);
+
 // Writes OBJ or PLY (by extension) atomically: the target appears complete or not at all.
 void write_mesh(const std::filesystem::path& file, const Mesh& mesh);
 
