@@ -19,6 +19,7 @@ find_package(OpenMesh REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 set(HDF5_PREFER_PARALLEL FALSE)
 find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(CGAL REQUIRED)  # surface remeshing and closest points (mesh/surface.hpp)
 
 include(GNUInstallDirs)
 add_subdirectory(lib)

@@ -12,6 +12,7 @@ add_library(partface_core
   src/io/vtp.cpp
   src/io/json_read.cpp
   src/mesh/mesh.cpp
+  src/mesh/surface.cpp
   src/mesh/io.cpp
   src/mesh/topology.cpp
   src/mesh/geometry.cpp
@@ -23,6 +24,7 @@ add_library(partface_core
   src/annotate/ict_rules.cpp
   src/annotate/grow_mask.cpp
   src/annotate/from_files.cpp
+  src/annotate/transfer.cpp
   src/parts/mask.cpp
   src/mesh/align.cpp
   src/pca/pca.cpp
@@ -54,7 +56,7 @@ target_include_directories(partface_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURREN
 set_target_properties(partface_core PROPERTIES EXPORT_NAME core)
 target_link_libraries(partface_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE OpenMeshCore HDF5::HDF5)
+  PRIVATE OpenMeshCore HDF5::HDF5 CGAL::CGAL)
 target_compile_options(partface_core PRIVATE -Wall -Wextra)
 set_source_files_properties(src/core/version.cpp PROPERTIES COMPILE_DEFINITIONS
                             PARTFACE_VERSION="${PROJECT_VERSION}")

@@ -4,14 +4,19 @@
 #include "partface/annotate/from_files.hpp"
 #include "partface/annotate/grow_mask.hpp"
 #include "partface/annotate/ict_rules.hpp"
+#include "partface/annotate/transfer.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/io.hpp"
+#include "partface/mesh/surface.hpp"
+#include "partface/mesh/topology.hpp"
 #include "partface/parts/mask.hpp"
 #include "support/test_support.hpp"
 
+#include <Eigen/Geometry>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -249,4 +254,112 @@ TEST(PointFiles, PointsSnapToTheirVerticesAndProblemsAreNamed) {
   EXPECT_NE(err(text + "sn,0,0,0\n").find("landmark 'sn' is given twice"), std::string::npos);
   EXPECT_NE(err("name,x,y\n").find("the header must be 'name,x,y,z'"), std::string::npos);
   EXPECT_NE(err("name,x,y,z\nsn,1,two,3\n").find("coordinate 'two' is not a number"), std::string::npos);
+}
+
+// ---- another topology: remeshing and transfer ----
+namespace {
+
+// The synthetic surface's height (tests/support synthetic_faces: a dome and a nose bump), for resampling it.
+double synthetic_height(double x, double y) {
+  return 40.0 * std::exp(-(x * x + y * y) / (2 * 45.0 * 45.0)) +
+         12.0 * std::exp(-(x * x + (y + 2) * (y + 2)) / (2 * 6.0 * 6.0));
+}
+
+}  // namespace
+
+TEST(Surface, RemeshingKeepsTheSurfaceAndItsBorder) {
+  const auto& s = test::synthetic_faces();
+  const mesh::Mesh r = mesh::isotropic_remesh(s.reference, 3.0);
+  EXPECT_NE(r.num_vertices(), s.reference.num_vertices());
+  const mesh::Triangles tri = mesh::triangulate(s.reference.F, s.reference.V);
+  const auto at = mesh::closest_surface_points(s.reference.V, tri, r.V);
+  double worst = 0;
+  for (const auto& p : at) worst = std::max(worst, p.distance);
+  EXPECT_LT(worst, 1e-6) << "remeshed vertices lie on the input surface";
+  // The border is kept: the bounding box in x and y is the input's, and every input border vertex is a
+  // vertex.
+  EXPECT_NEAR(r.V.col(0).minCoeff(), s.reference.V.col(0).minCoeff(), 1e-9);
+  EXPECT_NEAR(r.V.col(1).maxCoeff(), s.reference.V.col(1).maxCoeff(), 1e-9);
+  for (const auto& loop : mesh::boundary_loops(s.reference.F, s.reference.num_vertices()))
+    for (int v : loop) {
+      const double d = (r.V.rowwise() - s.reference.V.row(v)).rowwise().norm().minCoeff();
+      ASSERT_LT(d, 1e-9) << "border vertex " << v << " lost";
+    }
+  // Edges about the target length.
+  double sum = 0;
+  int n = 0;
+  for (const auto& f : r.F)
+    for (std::size_t k = 0; k < f.size(); ++k, ++n)
+      sum += (r.V.row(f[k]) - r.V.row(f[(k + 1) % f.size()])).norm();
+  EXPECT_GT(sum / n,
+            0.7 * 3.0);  // CGAL keeps edges within [4/5, 4/3] of the target; the held border keeps 2 mm
+  EXPECT_LT(sum / n, 4.0 / 3.0 * 3.0);
+  // Interpolation at surface points reproduces a linear field exactly (here: the coordinates themselves).
+  const Eigen::MatrixXd back = mesh::interpolate(tri, s.reference.V, at);
+  EXPECT_LT((back - r.V).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+// The known answer: the same surface sampled on another grid (triangles, 1.5 mm, shifted), then scaled by
+// 1.2, turned by 6 degrees and moved. The transfer finds the motion, gives every vertex away from a part
+// border the part of the annotated surface at its place, and puts every landmark back where it was.
+TEST(Transfer, AMovedResampledSurfaceGetsTheLabelsAndLandmarksAtTheirPlaces) {
+  const auto& s = test::synthetic_faces();
+  mesh::Mesh b = test::triangle_grid(78, 57, 1.5);
+  for (Eigen::Index v = 0; v < b.V.rows(); ++v) {
+    const double x = b.V(v, 0) + 0.37, y = b.V(v, 1) - 42.75 + 0.21;  // inside the annotated grid
+    b.V.row(v) << x, y, synthetic_height(x, y);
+  }
+  // Onto the annotated surface itself (its flat triangles), so that the answer is exact.
+  const mesh::Triangles a_tri = mesh::triangulate(s.reference.F, s.reference.V);
+  b.V = mesh::interpolate(a_tri, s.reference.V, mesh::closest_surface_points(s.reference.V, a_tri, b.V));
+  const mesh::Vertices original = b.V;
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(6.0 * M_PI / 180, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
+  b.V = ((1.2 * original * R.transpose()).rowwise() + Eigen::RowVector3d(30, -12, 7)).eval();
+  const auto r = annotate::transfer_annotations(s.reference, s.mask.labels, s.landmarks, b);
+  EXPECT_NEAR(r.scale, 1.0 / 1.2, 1e-3);
+  EXPECT_LT(r.rms_mm, 0.05);
+  // Labels: the part of the annotated vertex nearest in the plane, away from part borders.
+  constexpr int nx = 61;
+  const auto label_at = [&](double x, double y) {
+    const int i = static_cast<int>(std::lround(x / 2.0 + 30)),
+              j = static_cast<int>(std::lround(y / 2.0 + 22));
+    return s.mask.labels[static_cast<std::size_t>(j * nx + i)];
+  };
+  int checked = 0, agree = 0;
+  for (Eigen::Index v = 0; v < b.V.rows(); ++v) {
+    const double x = original(v, 0), y = original(v, 1);
+    const int l = label_at(x, y);
+    bool interior = true;  // all four neighbours 2 mm away have the same part
+    for (const auto& [dx, dy] : {std::pair{2.0, 0.0}, {-2.0, 0.0}, {0.0, 2.0}, {0.0, -2.0}})
+      if (std::abs(x + dx) < 60 && std::abs(y + dy) < 44) interior &= label_at(x + dx, y + dy) == l;
+    if (!interior) continue;
+    ++checked;
+    agree += r.labels[static_cast<std::size_t>(v)] == l;
+  }
+  EXPECT_GT(checked, 3000);
+  EXPECT_EQ(agree, checked);
+  EXPECT_GT(r.mixed_share, 0.0);
+  EXPECT_LT(r.mixed_share, 0.2);
+  // Landmarks: on the resampled surface where they were. Its flat 1.8 mm triangles cut the annotated
+  // surface's creases, most at the nose tip (0.28 mm there), so the bound is the resampling's, not zero; a
+  // landmark moved to the nearest vertex instead would be off by up to a mm.
+  ASSERT_EQ(r.landmarks.items.size(), s.landmarks.items.size());
+  double worst = 0, mean = 0;
+  for (std::size_t k = 0; k < r.landmarks.items.size(); ++k) {
+    const auto& name = r.landmarks.items[k].name;
+    const double d =
+        (r.landmarks.position(original, name) - s.landmarks.position(s.reference.V, name)).norm();
+    EXPECT_NEAR(r.landmark_mm[k], d, 1e-3 * (1 + d)) << name;  // the reported distance is that one
+    worst = std::max(worst, d);
+    mean += d / static_cast<double>(r.landmarks.items.size());
+  }
+  EXPECT_LT(worst, 0.3);
+  EXPECT_LT(mean, 0.06);
+  // Written and read back (format version 2 for weighted landmarks).
+  test::TempDir tmp;
+  measure::write_landmarks(tmp / "l.json", r.landmarks);
+  const auto back = measure::read_landmarks(tmp / "l.json");
+  EXPECT_NE(test::read_text(tmp / "l.json").find("\"version\": 2"), std::string::npos);
+  EXPECT_TRUE(measure::measure_all(original, back).isApprox(measure::measure_all(original, r.landmarks)));
 }

@@ -13,6 +13,7 @@
 
 #include "partface/build/model_file.hpp"
 #include "partface/core/version.hpp"
+#include "partface/data/ict.hpp"
 #include "partface/experiments/tables.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/io.hpp"
@@ -1043,4 +1044,40 @@ TEST(Cli, MakeMaskAndLandmarksFromYourOwnFiles) {
   EXPECT_FALSE(fs::exists(tmp / "bad.json"));
   expect_clean_failure(run("make-mask " + mesh + " --unit mm --out " + (tmp / "x.json").string()),
                        {"MESH and --labels go together"});
+}
+
+// Your own template, end to end on a second topology (issue 16's case): the ICT faces drawn on a 4 mm
+// isotropic remeshing, the ICT annotations transferred to it, and the remeshed neutral measures like the ICT
+// neutral: every distance within 2%.
+TEST(Cli, AnnotationsTransferredToARemeshedTemplateMeasureLikeTheIctNeutral) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const CmdResult s = run("sample-ict -q --ict " + dir.string() +
+                          " --remesh 4 --train 3 --validation 1 --out " + (tmp / "data").string());
+  ASSERT_EQ(s.code, 0) << s.out;
+  const mesh::Mesh t = mesh::read_mesh(tmp / "data/template.obj");
+  EXPECT_NE(t.num_vertices(), 11248);
+  const CmdResult c = run("check -q " + (tmp / "data/manifest.csv").string());
+  ASSERT_EQ(c.code, 0) << c.out;
+  const CmdResult tr = run("transfer-annotations --ict " + dir.string() + " --to-mesh " +
+                           (tmp / "data/template.obj").string() + " --out " + (tmp / "ann").string());
+  ASSERT_EQ(tr.code, 0) << tr.out;
+  EXPECT_NE(tr.out.find("mixed labels"), std::string::npos) << tr.out;
+  const auto mask = parts::read_mask(tmp / "ann/mask.json", t);  // consistent with the new topology
+  EXPECT_EQ(static_cast<int>(mask.labels.size()), t.num_vertices());
+  const auto lm = measure::read_landmarks(tmp / "ann/landmarks.json");
+  const mesh::Mesh ict = data::load_ict_neutral(dir);  // mm
+  const auto ict_lm = measure::read_landmarks(test::source_dir() / "scans/ict/landmarks.json");
+  const Eigen::VectorXd want = measure::measure_all(ict.V, ict_lm), got = measure::measure_all(t.V, lm);
+  const auto& table = measure::measurement_table();
+  double worst = 0;
+  for (std::size_t k = 0; k < table.size(); ++k) {
+    if (table[k].unit != measure::Unit::mm) continue;
+    const double rel = std::abs(got(static_cast<Eigen::Index>(k)) - want(static_cast<Eigen::Index>(k))) /
+                       want(static_cast<Eigen::Index>(k));
+    EXPECT_LT(rel, 0.02) << table[k].abbr;
+    worst = std::max(worst, rel);
+  }
+  std::printf("remeshed template: %d vertices; largest distance difference to the ICT neutral %.2f%%\n",
+              t.num_vertices(), 100 * worst);
 }

@@ -1,4 +1,4 @@
-// partface measure, make-landmarks, make-mask, render-parts
+// partface measure, make-landmarks, make-mask, transfer-annotations, render-parts
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -8,6 +8,7 @@
 #include "partface/annotate/from_files.hpp"
 #include "partface/annotate/grow_mask.hpp"
 #include "partface/annotate/ict_rules.hpp"
+#include "partface/annotate/transfer.hpp"
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/data/ict.hpp"
@@ -162,6 +163,53 @@ int run_make_mask(const MakeArgs& a) {
   return 0;
 }
 
+struct TransferArgs {
+  std::string ict, from_mesh, from_mask = kDefaultMask, from_landmarks = kDefaultLandmarks, to_mesh, out,
+                              unit = "auto";
+};
+
+// transfer-annotations: the annotated template's mask and landmarks carried to another topology.
+int run_transfer(const TransferArgs& a) {
+  const mesh::Mesh from =
+      a.from_mesh.empty() ? data::load_ict_neutral(find_ict(a.ict)) : read_mesh_mm(a.from_mesh, a.unit);
+  const parts::PartMask from_mask = parts::read_mask(project_file(a.from_mask), from);
+  const measure::Landmarks from_lm = measure::read_landmarks(project_file(a.from_landmarks));
+  const mesh::Mesh to = read_mesh_mm(a.to_mesh, a.unit);
+  const fs::path out(a.out);
+  partface::refuse_overwriting_inputs(
+      {{"--to-mesh", a.to_mesh},
+       {"--from-mask", project_file(a.from_mask)},
+       {"--from-landmarks", project_file(a.from_landmarks)}},
+      {{"mask", (out / "mask.json").string()}, {"landmarks", (out / "landmarks.json").string()}});
+  const auto r = annotate::transfer_annotations(from, from_mask.labels, from_lm, to);
+  const parts::PartMask mask = parts::make_mask(r.labels, to.F, "transferred from " + from_mask.generator);
+  for (const auto& w : annotate::part_piece_warnings(mask, to))
+    std::fprintf(stderr, "partface: warning: %s\n", w.c_str());
+  std::string csv = "landmark,transfer_distance_mm\n";
+  double worst = 0, sum = 0;
+  std::string worst_name;
+  for (std::size_t i = 0; i < r.landmarks.items.size(); ++i) {
+    char row[96];
+    std::snprintf(row, sizeof row, "%s,%.4f\n", r.landmarks.items[i].name.c_str(), r.landmark_mm[i]);
+    csv += row;
+    sum += r.landmark_mm[i];
+    if (r.landmark_mm[i] >= worst) worst = r.landmark_mm[i], worst_name = r.landmarks.items[i].name;
+  }
+  partface::ensure_writable_dir(a.out);
+  parts::write_mask(out / "mask.json", mask);
+  measure::write_landmarks(out / "landmarks.json", r.landmarks);
+  partface::write_text_atomically(out / "transfer.csv", csv);
+  std::printf("aligned %s to the template: scale %.4f, RMS distance %.3f mm\n", a.to_mesh.c_str(), r.scale,
+              r.rms_mm);
+  std::printf("labels: %.1f%% of the vertices from a triangle with mixed labels\n", 100.0 * r.mixed_share);
+  std::printf("landmarks: transfer distance mean %.3f mm, largest %.3f mm (%s); per landmark in %s\n",
+              sum / static_cast<double>(r.landmarks.items.size()), worst, worst_name.c_str(),
+              (out / "transfer.csv").string().c_str());
+  std::printf("wrote %s and %s\n", (out / "mask.json").string().c_str(),
+              (out / "landmarks.json").string().c_str());
+  return 0;
+}
+
 struct RenderArgs {
   std::string ict, mesh, unit = "auto", mask = kDefaultMask, landmarks = kDefaultLandmarks, out = "parts.png";
   int width = 1600, height = 900;
@@ -222,6 +270,19 @@ void add_annotate_commands(CLI::App& app) {
   mm->add_option("--gap", mk->gap, "Mask rings between any two parts")->capture_default_str();
   mm->add_option("--out", mk->out, std::string("Output JSON (default ") + kDefaultMask + ")");
   mm->callback([mk] { run_make_mask(*mk); });
+
+  auto ta = std::make_shared<TransferArgs>();
+  auto* tr = app.add_subcommand("transfer-annotations",
+                                "Carry a template's mask and landmarks to another topology (rigid + scale "
+                                "alignment, closest surface points)");
+  tr->add_option("--from-mesh", ta->from_mesh, "The annotated template (default: the ICT neutral)");
+  tr->add_option("--from-mask", ta->from_mask, "Its part mask")->capture_default_str();
+  tr->add_option("--from-landmarks", ta->from_landmarks, "Its landmarks")->capture_default_str();
+  tr->add_option("--to-mesh", ta->to_mesh, "The new template (OBJ, PLY, OFF)")->required();
+  tr->add_option("--out", ta->out, "Folder for mask.json, landmarks.json and transfer.csv")->required();
+  tr->add_option("--unit", ta->unit, "Unit of the meshes: mm, cm, m or auto")->capture_default_str();
+  tr->add_option("--ict", ta->ict, "ICT data folder (for the default --from-mesh)");
+  tr->callback([ta] { run_transfer(*ta); });
 
   auto ra = std::make_shared<RenderArgs>();
   auto* rp =

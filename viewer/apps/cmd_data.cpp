@@ -84,6 +84,7 @@ struct SampleArgs {
   int train = 135, validation = 19;
   std::uint64_t seed = 1;
   bool quiet = false;
+  double remesh = 0;  // > 0: the faces on an isotropic remeshing of the neutral (edge length, mm)
 };
 
 int run_sample(const SampleArgs& a) {
@@ -92,7 +93,15 @@ int run_sample(const SampleArgs& a) {
   const fs::path dir = find_ict(a.ict);
   const fs::path out(a.out);
   partface::ensure_writable_dir(out / "faces");
-  const data::IctModel model = data::load_ict(dir, terminal_reporter(a.quiet));
+  data::IctModel model = data::load_ict(dir, terminal_reporter(a.quiet));
+  if (a.remesh > 0) {
+    // Another topology of the same faces: the template is written beside them, for annotating or transfer.
+    model = data::remesh_ict(model, a.remesh);
+    mesh::write_mesh(out / "template.obj", model.neutral);
+    std::printf("remeshed the neutral to %d vertices, %zu triangles (edge about %g mm): %s\n",
+                model.neutral.num_vertices(), model.neutral.F.size(), a.remesh,
+                (out / "template.obj").string().c_str());
+  }
   const int count = a.train + a.validation;
   const Eigen::MatrixXd W = data::sample_identity_weights(count, data::kIctIdentityModes, a.seed);
   io::Manifest manifest;
@@ -162,6 +171,9 @@ void add_data_commands(CLI::App& app) {
   sample->add_option("--format", sample_args->format, "Mesh format: ply (binary, fast to read) or obj")
       ->capture_default_str();
   sample->add_flag("--quiet,-q", sample_args->quiet, "No progress output");
+  sample->add_option("--remesh", sample_args->remesh,
+                     "Draw the faces on an isotropic remeshing of the neutral with this edge length (mm), "
+                     "written as template.obj beside them");
   sample->callback([sample_args] { run_sample(*sample_args); });
 }
 

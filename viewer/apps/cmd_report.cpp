@@ -36,6 +36,7 @@ using viewer::ReportPage;
 
 struct ReportArgs {
   std::string manifest = "data/ict/manifest.csv", model, out = "out/report";
+  std::string mask = "scans/ict/mask.json", landmarks = "scans/ict/landmarks.json";  // the template's
   int count = 1000, threads = 2, clusters = 12, splocs_components = 46;
   std::uint64_t seed = 1;
   bool quiet = false;
@@ -440,6 +441,8 @@ int run_report(const ReportArgs& a) {
       b.threads = a.threads;
       b.quiet = a.quiet;
       b.seed = a.seed;
+      b.mask = a.mask;
+      b.landmarks = a.landmarks;
       run_build(b);
       model_path = b.out;
     }
@@ -477,6 +480,10 @@ void add_report_commands(CLI::App& app) {
                                "Build the model, run every experiment, write DIR/index.html and index.md");
   r->add_option("--manifest", a->manifest, "Faces (see partface sample-ict)")->capture_default_str();
   r->add_option("--model", a->model, "Use this model instead of building one");
+  r->add_option("--mask", a->mask, "Part mask of the faces' template (when the report builds the model)")
+      ->capture_default_str();
+  r->add_option("--landmarks", a->landmarks, "Landmarks of the faces' template (when it builds the model)")
+      ->capture_default_str();
   r->add_option("--out", a->out, "Report folder")->capture_default_str();
   r->add_option("--count", a->count, "Random edits (Fig. 15)")
       ->capture_default_str()

@@ -15,7 +15,8 @@
 namespace partface::app {
 
 void add_data_commands(CLI::App& app);      // check, sample-ict
-void add_annotate_commands(CLI::App& app);  // measure, make-landmarks, make-mask, render-parts
+void add_annotate_commands(CLI::App& app);  // measure, make-landmarks, make-mask, transfer-annotations,
+                                            // render-parts
 void add_model_commands(
     CLI::App& app);  // build, reconstruct, blend-convergence, export-modes, export-statismo, info
 void add_edit_commands(CLI::App& app);        // edit

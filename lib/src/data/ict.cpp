@@ -9,6 +9,8 @@
 #include "partface/core/progress.hpp"
 #include "partface/core/random.hpp"
 #include "partface/mesh/io.hpp"
+#include "partface/mesh/surface.hpp"
+#include "partface/mesh/topology.hpp"
 
 namespace fs = std::filesystem;
 
@@ -138,6 +140,18 @@ mesh::Vertices synthesize_face(const IctModel& model, const Eigen::VectorXd& w) 
     V += w(k) * model.identity_deltas[static_cast<std::size_t>(k)];
   }
   return V;
+}
+
+IctModel remesh_ict(const IctModel& model, double edge_mm) {
+  IctModel out;
+  out.dir = model.dir;
+  out.layout = model.layout + ", remeshed";
+  out.neutral = mesh::isotropic_remesh(model.neutral, edge_mm);
+  const mesh::Triangles tri = mesh::triangulate(model.neutral.F, model.neutral.V);
+  const auto at = mesh::closest_surface_points(model.neutral.V, tri, out.neutral.V);
+  out.identity_deltas.reserve(model.identity_deltas.size());
+  for (const auto& d : model.identity_deltas) out.identity_deltas.push_back(mesh::interpolate(tri, d, at));
+  return out;
 }
 
 }  // namespace partface::data

@@ -1,5 +1,6 @@
 #include "partface/measure/landmarks.hpp"
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -82,6 +83,10 @@ bool Landmarks::has(const std::string& name) const {
 Eigen::Vector3d Landmarks::position(const mesh::Vertices& V, const std::string& name) const {
   const Landmark& l = at(name);
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  if (!l.weights.empty()) {
+    for (std::size_t k = 0; k < l.vertices.size(); ++k) c += l.weights[k] * V.row(l.vertices[k]).transpose();
+    return c;
+  }
   for (int v : l.vertices) c += V.row(v).transpose();
   return c / static_cast<double>(l.vertices.size());
 }
@@ -100,9 +105,9 @@ Landmarks parse_landmarks(const std::string& text, const std::string& src) {
     if (!j.contains("version") || !j["version"].is_number_integer())
       throw file_error(src, "missing \"version\"");
     const int version = io::json_int(j["version"], "version");
-    if (version != kLandmarkFormatVersion) {
+    if (version < 1 || version > kLandmarkFormatVersion) {
       throw file_error(src, "unsupported landmark file version " + std::to_string(version) +
-                                " (this build reads " + std::to_string(kLandmarkFormatVersion) + ")");
+                                " (this build reads 1 to " + std::to_string(kLandmarkFormatVersion) + ")");
     }
     Landmarks out;
     out.vertex_count = io::json_int(j.at("vertex_count"), "vertex_count");
@@ -127,6 +132,25 @@ Landmarks parse_landmarks(const std::string& text, const std::string& src) {
           throw file_error(src, "landmark '" + l.name + "' has vertex index " + std::to_string(v) +
                                     " out of range [0, " + std::to_string(out.vertex_count) + ")");
         }
+      }
+      if (item.contains("weights")) {
+        if (version < 2) throw file_error(src, "landmark '" + l.name + "' has weights, which need version 2");
+        for (const auto& w : item.at("weights")) {
+          if (!w.is_number()) throw file_error(src, "landmark '" + l.name + "': weights must be numbers");
+          l.weights.push_back(w.get<double>());
+        }
+        double sum = 0;
+        for (double w : l.weights) {
+          if (!std::isfinite(w) || w < -1e-9)
+            throw file_error(src, "landmark '" + l.name + "' has a negative weight");
+          sum += w;
+        }
+        if (l.weights.size() != l.vertices.size())
+          throw file_error(src, "landmark '" + l.name + "' has " + std::to_string(l.weights.size()) +
+                                    " weights for " + std::to_string(l.vertices.size()) + " vertices");
+        if (std::abs(sum - 1.0) > 1e-6)
+          throw file_error(
+              src, "landmark '" + l.name + "': its weights sum to " + std::to_string(sum) + ", not 1");
       }
       l.rule = item.value("rule", "");
       out.items.push_back(std::move(l));
@@ -155,7 +179,9 @@ void write_landmarks(const std::filesystem::path& file, const Landmarks& lm) {
 std::string landmarks_to_json(const Landmarks& lm) {
   nlohmann::ordered_json j;
   j["format"] = "partface-landmarks";
-  j["version"] = kLandmarkFormatVersion;
+  bool weighted = false;
+  for (const auto& l : lm.items) weighted |= !l.weights.empty();
+  j["version"] = weighted ? 2 : 1;
   j["vertex_count"] = lm.vertex_count;
   if (!lm.topology.empty()) j["topology"] = lm.topology;
   j["landmarks"] = nlohmann::ordered_json::array();
@@ -164,6 +190,7 @@ std::string landmarks_to_json(const Landmarks& lm) {
     item["name"] = l.name;
     item["farkas"] = farkas_term(l.name);
     item["vertices"] = l.vertices;
+    if (!l.weights.empty()) item["weights"] = l.weights;
     item["rule"] = l.rule;
     j["landmarks"].push_back(item);
   }

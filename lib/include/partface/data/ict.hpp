@@ -46,6 +46,11 @@ mesh::Mesh cut_to_skin(const mesh::Mesh& full, const std::string& source_name);
 // same seed gives the same faces on every platform). Row i = face i (#faces by #modes).
 Eigen::MatrixXd sample_identity_weights(int count, int modes, std::uint64_t seed);
 
+// The model on another topology of the same surface (a second template for tests and demonstrations): the
+// neutral isotropically remeshed to about edge_mm (mesh::isotropic_remesh), each identity delta carried to
+// the new vertices by barycentric interpolation at their closest points on the original neutral.
+IctModel remesh_ict(const IctModel& model, double edge_mm);
+
 // neutral + sum_k w_k delta_k (#V by 3, mm).
 mesh::Vertices synthesize_face(const IctModel& model, const Eigen::VectorXd& weights);
 

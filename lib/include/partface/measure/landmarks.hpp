@@ -1,6 +1,7 @@
 #pragma once
 // Named surface landmarks (Farkas names with _r/_l for the subject's right/left side): a landmark is a
-// template vertex or the centroid of a vertex set. Stored as versioned JSON (scans/<dataset>/landmarks.json).
+// template vertex, the centroid of a vertex set, or (format version 2) a weighted sum of vertices such as a
+// point inside a triangle (barycentric weights). Stored as versioned JSON (scans/<dataset>/landmarks.json).
 #include <Eigen/Core>
 #include <filesystem>
 #include <string>
@@ -11,9 +12,10 @@
 namespace partface::measure {
 
 struct Landmark {
-  std::string name;           // e.g. "al_r"
-  std::vector<int> vertices;  // one index, or a set whose centroid is the landmark
-  std::string rule;           // how it was found on the template (documentation, reproducible)
+  std::string name;             // e.g. "al_r"
+  std::vector<int> vertices;    // one index, or a set whose centroid is the landmark
+  std::string rule;             // how it was found on the template (documentation, reproducible)
+  std::vector<double> weights;  // empty: the centroid; else one per vertex, >= 0, summing to 1
 };
 
 struct Landmarks {
@@ -30,7 +32,9 @@ struct Landmarks {
 const std::vector<std::string>& landmark_names();
 std::string farkas_term(const std::string& name);
 
-inline constexpr int kLandmarkFormatVersion = 1;
+// Version 1: vertices only; version 2 adds optional weights. Files are written as version 1 unless a
+// landmark has weights, so vertex-only files stay readable by older builds.
+inline constexpr int kLandmarkFormatVersion = 2;
 
 // Reads and validates: format and version, known names only, no duplicates, indices within vertex_count,
 // every required landmark present. Throws "FILE: problem".

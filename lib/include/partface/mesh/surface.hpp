@@ -1,0 +1,34 @@
+#pragma once
+// Surface operations on a mesh as a continuous surface (CGAL): isotropic remeshing to another topology, and
+// closest points on the surface with their triangle and barycentric coordinates, to carry fields, labels and
+// landmarks from one topology to another.
+#include <Eigen/Core>
+#include <vector>
+
+#include "partface/mesh/mesh.hpp"
+
+namespace partface::mesh {
+
+// The surface of `m` (polygons triangulated) remeshed to triangles of about edge_mm (CGAL's isotropic
+// remeshing, `iterations` rounds; border edges split to that length first, then held, so openings keep
+// their shape).
+// Throws for a mesh CGAL cannot take (non-manifold, no polygon) or edge_mm <= 0.
+Mesh isotropic_remesh(const Mesh& m, double edge_mm, int iterations = 3);
+
+// A point on a triangulated surface: triangle index (into `triangles`) and barycentric coordinates.
+struct SurfacePoint {
+  int triangle = -1;
+  Eigen::Vector3d bary = Eigen::Vector3d::Zero();
+  double distance = 0;  // from the query point
+};
+
+// For each row of `points` (#P by 3), the closest point on the triangles (V, triangles: #T by 3, e.g.
+// triangulate()).
+std::vector<SurfacePoint> closest_surface_points(const Vertices& V, const Triangles& triangles,
+                                                 const Vertices& points);
+
+// A per-vertex field (#V by k) evaluated at surface points: sum of the corners weighted by bary (#P by k).
+Eigen::MatrixXd interpolate(const Triangles& triangles, const Eigen::MatrixXd& field,
+                            const std::vector<SurfacePoint>& at);
+
+}  // namespace partface::mesh
