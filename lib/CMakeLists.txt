@@ -25,6 +25,7 @@ add_library(partface_core
   src/annotate/grow_mask.cpp
   src/annotate/from_files.cpp
   src/annotate/transfer.cpp
+  src/annotate/annotation_session.cpp
   src/parts/mask.cpp
   src/mesh/align.cpp
   src/pca/pca.cpp

@@ -1,6 +1,7 @@
 // annotate: the landmark rules and the mask growth on the ICT template reproduce the committed files.
 #include <gtest/gtest.h>
 
+#include "partface/annotate/annotation_session.hpp"
 #include "partface/annotate/from_files.hpp"
 #include "partface/annotate/grow_mask.hpp"
 #include "partface/annotate/ict_rules.hpp"
@@ -21,6 +22,7 @@
 #include <sstream>
 
 using namespace partface;
+namespace fs = std::filesystem;
 
 class IctAnnotation : public ::testing::Test {
  protected:
@@ -362,4 +364,48 @@ TEST(Transfer, AMovedResampledSurfaceGetsTheLabelsAndLandmarksAtTheirPlaces) {
   const auto back = measure::read_landmarks(tmp / "l.json");
   EXPECT_NE(test::read_text(tmp / "l.json").find("\"version\": 2"), std::string::npos);
   EXPECT_TRUE(measure::measure_all(original, back).isApprox(measure::measure_all(original, r.landmarks)));
+}
+
+// The annotation window's state without a window: strokes are undo steps, mirroring paints the reflected
+// vertices, and saving refuses a part with no vertex and names the landmarks still missing.
+TEST(AnnotationSession, StrokesMirrorUndoAndSaveRules) {
+  const auto& s = test::synthetic_faces();
+  constexpr int nx = 61;
+  annotate::AnnotationSession a(s.reference);  // every vertex mask
+  for (int v : {0, 40 * nx + 10, 30 * nx + 5}) EXPECT_EQ(a.mirror_of(a.mirror_of(v)), v);
+  EXPECT_EQ(a.mirror_of(40 * nx + 10), 40 * nx + 50);
+  a.set_part(parts::Part::eyes);
+  a.set_radius(3.0);
+  a.set_mirror(true);
+  a.begin_stroke();
+  a.paint(32 * nx + 15);
+  a.paint(32 * nx + 16);
+  a.end_stroke();
+  EXPECT_EQ(a.labels()[32 * nx + 15], static_cast<int>(parts::Part::eyes));
+  EXPECT_EQ(a.labels()[32 * nx + 45], static_cast<int>(parts::Part::eyes));  // mirrored
+  test::TempDir tmp;
+  const std::string e = test::error_of([&] { a.save(tmp / "m.json", tmp / "l.json"); });
+  EXPECT_NE(e.find("part 'nose' has no vertex yet"), std::string::npos) << e;
+  EXPECT_FALSE(fs::exists(tmp / "m.json"));
+  EXPECT_TRUE(a.undo());
+  EXPECT_EQ(std::count(a.labels().begin(), a.labels().end(), static_cast<int>(parts::Part::eyes)), 0);
+  EXPECT_FALSE(a.undo());
+  EXPECT_TRUE(a.redo());
+  // From the synthetic mask, every landmark but two: the mask is saved, the landmarks are named.
+  measure::Landmarks partial = s.landmarks;
+  partial.items.resize(partial.items.size() - 2);
+  annotate::AnnotationSession b(s.reference, s.mask.labels, partial);
+  EXPECT_EQ(b.missing_landmarks().size(), 2u);
+  const std::string m = test::error_of([&] { b.save(tmp / "m.json", tmp / "l.json"); });
+  EXPECT_NE(m.find("missing: " + s.landmarks.items[s.landmarks.items.size() - 2].name), std::string::npos)
+      << m;
+  EXPECT_TRUE(fs::exists(tmp / "m.json"));
+  EXPECT_FALSE(fs::exists(tmp / "l.json"));
+  b.place_landmark(b.next_landmark(), 100);
+  b.place_landmark(b.next_landmark(), 101);
+  EXPECT_EQ(b.next_landmark(), "");
+  b.save(tmp / "m.json", tmp / "l.json");
+  EXPECT_EQ(measure::read_landmarks(tmp / "l.json").items.size(), s.landmarks.items.size());
+  EXPECT_TRUE(b.undo());
+  EXPECT_EQ(b.landmark_vertex(s.landmarks.items.back().name), -1);
 }

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 
+#include "partface/annotate/annotation_session.hpp"
 #include "partface/build/build.hpp"
 #include "partface/core/error.hpp"
 #include "partface/data/ict.hpp"
@@ -20,6 +21,7 @@
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/parts/mask.hpp"
+#include "partface/viewer/annotate_app.hpp"
 #include "partface/viewer/figure.hpp"
 #include "partface/viewer/heatmap.hpp"
 #include "partface/viewer/part_figure.hpp"
@@ -428,4 +430,89 @@ TEST(ViewApp, AnExactEditTypedInTheWindowIsApplied) {
   const std::string help = viewer::ViewApp::help();
   for (const char* line : {"  t ", "type an exact edit", "  z ", "undo", "  q ", "quit"})
     EXPECT_NE(help.find(line), std::string::npos) << line << " missing in\n" << help;
+}
+
+// partface-view --annotate, through the interactor's events on the synthetic template (no ICT data): a drag
+// in paint mode paints the part around the vertices it passes, mirrored on request; undo and redo restore and
+// repeat it; in landmark mode a click places the landmark the status names; s saves files the readers take.
+TEST(AnnotateApp, PaintPickUndoAndSaveThroughTheInteractor) {
+  const auto& s = test::synthetic_faces();
+  measure::Landmarks partial = s.landmarks;
+  partial.items.erase(
+      std::find_if(partial.items.begin(), partial.items.end(), [](const auto& l) { return l.name == "sn"; }));
+  annotate::AnnotationSession session(s.reference, s.mask.labels, partial);
+  TempDir tmp;
+  viewer::AnnotateOptions o;
+  o.width = 900;
+  o.height = 700;
+  o.offscreen = true;
+  o.mask_out = tmp / "mask.json";
+  o.landmarks_out = tmp / "landmarks.json";
+  viewer::AnnotateApp app(session, o);
+  vtkRenderWindowInteractor* iren = app.interactor();
+  const auto press = [&](char code, const char* sym) {
+    iren->SetKeyEventInformation(0, 0, code, 1, sym);
+    iren->InvokeEvent(vtkCommand::CharEvent);
+  };
+  const auto mouse = [&](const std::array<double, 2>& p, unsigned long id, int dx = 0) {
+    iren->SetEventInformation(static_cast<int>(std::lround(p[0])) + dx, static_cast<int>(std::lround(p[1])),
+                              0, 0);
+    iren->InvokeEvent(id);
+  };
+  constexpr int nx = 61;
+  const int forehead = 40 * nx + 30, left = 40 * nx + 10, right = 40 * nx + 50;
+  const int nose = static_cast<int>(parts::Part::nose);
+  ASSERT_EQ(s.mask.labels[forehead], static_cast<int>(parts::Part::mask));
+  press('p', "p");
+  press('2', "2");
+  ASSERT_TRUE(app.painting());
+  EXPECT_NE(app.status().find("PAINT | part nose"), std::string::npos) << app.status();
+  const auto at = app.display_position(forehead);
+  mouse(at, vtkCommand::LeftButtonPressEvent);
+  for (int dx = 0; dx <= 20; dx += 5) mouse(at, vtkCommand::MouseMoveEvent, dx);
+  mouse(at, vtkCommand::LeftButtonReleaseEvent, 20);
+  const auto painted = session.labels();
+  EXPECT_EQ(painted[forehead], nose);
+  int changed = 0;
+  for (std::size_t v = 0; v < painted.size(); ++v) {
+    if (painted[v] == s.mask.labels[v]) continue;
+    ++changed;
+    EXPECT_LT((s.reference.V.row(static_cast<Eigen::Index>(v)) - s.reference.V.row(forehead)).norm(), 30.0)
+        << "vertex " << v << " far from the stroke was painted";
+  }
+  EXPECT_GT(changed, 10);
+  press('z', "z");
+  EXPECT_EQ(session.labels(), s.mask.labels) << "undo restores the stroke as a whole";
+  press('y', "y");
+  EXPECT_EQ(session.labels(), painted);
+  press('z', "z");
+  // Mirrored: a dab on the left paints the right too.
+  press('r', "r");
+  const auto l = app.display_position(left);
+  mouse(l, vtkCommand::LeftButtonPressEvent);
+  mouse(l, vtkCommand::LeftButtonReleaseEvent);
+  EXPECT_EQ(session.labels()[left], nose);
+  EXPECT_EQ(session.labels()[right], nose);
+  press('z', "z");
+  EXPECT_EQ(session.labels(), s.mask.labels);
+  // Landmark mode: the status names the missing landmark, a click places it.
+  press('l', "l");
+  ASSERT_TRUE(app.placing_landmarks());
+  EXPECT_EQ(app.selected_landmark(), "sn");
+  const int sn = s.landmarks.at("sn").vertices.front();
+  const auto p = app.display_position(sn);
+  mouse(p, vtkCommand::LeftButtonPressEvent);
+  mouse(p, vtkCommand::LeftButtonReleaseEvent);
+  const int placed = session.landmark_vertex("sn");
+  ASSERT_GE(placed, 0);
+  EXPECT_LT((s.reference.V.row(placed) - s.reference.V.row(sn)).norm(), 2.1);
+  EXPECT_TRUE(session.missing_landmarks().empty());
+  press('s', "s");
+  const auto mask = parts::read_mask(tmp / "mask.json", s.reference);
+  EXPECT_EQ(mask.labels, s.mask.labels);
+  const auto lm = measure::read_landmarks(tmp / "landmarks.json");
+  EXPECT_EQ(lm.at("sn").vertices.front(), placed);
+  // The help is the key table.
+  for (const char* k : {"  p ", "  r ", "  l ", "  s ", "  z "})
+    EXPECT_NE(viewer::AnnotateApp::help().find(k), std::string::npos) << k;
 }

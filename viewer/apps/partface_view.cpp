@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include "commands.hpp"
 #include "partface/build/model_file.hpp"
@@ -15,6 +16,7 @@
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/viewer/annotate_app.hpp"
 #include "partface/viewer/view_app.hpp"
 
 int main(int argc, char** argv) {
@@ -27,7 +29,14 @@ int main(int argc, char** argv) {
   std::vector<std::string> sets;
   std::string screenshot, save_mesh, mode = "local";
   bool timings = false;
-  app.add_option("model", model, "Model file (built with measurements)")->required();
+  std::string annotate_mesh, annotate_mask, annotate_landmarks;
+  app.add_option("model", model, "Model file (built with measurements)");
+  app.add_option(
+      "--annotate", annotate_mesh,
+      "Annotate this template instead: paint its parts, place its landmarks, save both to --out-dir "
+      "(mask.json, landmarks.json); keys: h");
+  app.add_option("--mask", annotate_mask, "With --annotate: start from this part mask");
+  app.add_option("--landmarks", annotate_landmarks, "With --annotate: start from these landmarks");
   app.add_option("--face", face, "Face mesh in the model topology (default: the mean face)");
   app.add_option("--unit", unit, "Unit of the face: mm, cm, m or auto")->capture_default_str();
   app.add_option("--manifest", manifest,
@@ -52,6 +61,27 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   try {
+    if (!annotate_mesh.empty()) {
+      const std::filesystem::path dir(out_dir);
+      partface::refuse_overwriting_inputs(
+          {{"--annotate", annotate_mesh}, {"--mask", annotate_mask}, {"--landmarks", annotate_landmarks}},
+          {{"mask", (dir / "mask.json").string()}, {"landmarks", (dir / "landmarks.json").string()}});
+      mesh::Mesh m = app::read_mesh_mm(annotate_mesh, unit);
+      std::vector<int> labels;
+      if (!annotate_mask.empty()) labels = parts::read_mask(annotate_mask, m).labels;
+      std::optional<measure::Landmarks> lm;
+      if (!annotate_landmarks.empty()) lm = measure::read_landmarks(annotate_landmarks);
+      annotate::AnnotationSession session(std::move(m), std::move(labels), std::move(lm));
+      partface::ensure_writable_dir(out_dir);
+      viewer::AnnotateOptions ao;
+      std::tie(ao.width, ao.height) = app::parse_size(size);
+      ao.mask_out = dir / "mask.json";
+      ao.landmarks_out = dir / "landmarks.json";
+      viewer::AnnotateApp window(session, ao);
+      window.start();
+      return 0;
+    }
+    if (model.empty()) throw Error("give a model file (or --annotate MESH)");
     partface::refuse_overwriting_inputs(
         {{"model", model}, {"--face", face}, {"--manifest", manifest}, {"--preset", preset}},
         {{"--save-mesh", save_mesh}, {"--screenshot", screenshot}});

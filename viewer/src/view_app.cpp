@@ -418,6 +418,8 @@ ViewApp::ViewApp(EditSession& session, const ViewOptions& o)
   I.shown = session.edited();
   I.view = make_mesh_view(mesh::Mesh{I.shown, model.reference.F});
   I.scene->AddActor(I.view.actor);
+  I.picker->PickFromListOn();  // the head only: never a point of the part outlines
+  I.picker->AddPickList(I.view.actor);
   I.scene->AddActor(make_outline_actor(model.reference, model.mask.labels,
                                        static_cast<int>(parts::Part::mask),
                                        Eigen::Vector3d(0.15, 0.15, 0.15)));
