@@ -152,6 +152,27 @@ TEST_P(Anthropometry, SelectionIsReproducibleAndStopsByTheRule) {
   }
 }
 
+// The rank-one candidate update gives the selection the refit of every candidate gives.
+TEST_P(Anthropometry, IncrementalSelectionMatchesTheRefitPath) {
+  const auto& m = built_->file.model;
+  const auto& a = built_->file.anthropometry;
+  const auto Ft = mapping::measure_faces(built_->data.train, *lm_),
+             Fv = mapping::measure_faces(built_->data.validation, *lm_);
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const auto data = mapping::prediction_data(m, d, built_->data, a.standardizer, Ft, Fv);
+    const auto fast = select::select_measurements(data, {2, true});
+    const auto refit = select::select_measurements(data, {2, false});
+    EXPECT_EQ(fast.selected, refit.selected) << parts::part_names()[d];
+    EXPECT_EQ(fast.stop_reason, refit.stop_reason);
+    ASSERT_EQ(fast.trajectory.size(), refit.trajectory.size());
+    EXPECT_GT(fast.trajectory.size(), 3u);
+    for (std::size_t k = 0; k < fast.trajectory.size(); ++k) {
+      EXPECT_NEAR(fast.trajectory[k].mean_dge, refit.trajectory[k].mean_dge, 1e-9);
+      EXPECT_NEAR(fast.trajectory[k].dni, refit.trajectory[k].dni, 1e-12);
+    }
+  }
+}
+
 TEST_P(Anthropometry, NeverSelectsAConstantMeasurement) {
   const auto& m = built_->file.model;
   const auto& a = built_->file.anthropometry;

@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "partface/build/build.hpp"
+#include "partface/core/error.hpp"
 #include "partface/select/eigen_selection.hpp"
 #include "support/test_support.hpp"
 
@@ -87,4 +88,61 @@ TEST(Selection, DefaultDataReachesOneMillimetre) {
   EXPECT_GT(s.steps.front().error, 2.0);
   for (std::size_t k = 1; k < s.steps.size(); ++k) EXPECT_LE(s.steps[k].error, s.steps[k - 1].error);
   EXPECT_EQ(r.file.model.selected, s.counts);
+}
+
+// The face-major path (FastBlender::Face per face) takes the same steps as the reference path (a fast blend
+// and geometric_error per candidate and face), with the same errors to round-off.
+TEST_P(Selection, IncrementalPathMatchesTheReference) {
+  const auto built = build_cohort(GetParam(), 30, 8, threshold(), 5, 12);
+  const auto& m = built.file.model;
+  std::array<int, parts::kNumParts> all{};
+  for (int d = 0; d < parts::kNumParts; ++d) all[d] = m.parts[d].num_components();
+  const blend::Blender blender(m.reference, m.mask);
+  const model::FastBlender fast(m, blender, all);
+  const auto set = build::evaluation_set(m, built.data);
+  select::SelectionOptions opt;
+  opt.threshold_mm = threshold();
+  opt.seed = 5;
+  opt.max_steps = 12;
+  const auto fast_path = select::select_eigenvectors(fast, set, opt);
+  opt.incremental = false;
+  const auto reference = select::select_eigenvectors(fast, set, opt);
+  ASSERT_EQ(fast_path.steps.size(), reference.steps.size());
+  EXPECT_GT(fast_path.steps.size(), 4u);
+  for (std::size_t k = 0; k < reference.steps.size(); ++k) {
+    EXPECT_EQ(fast_path.steps[k].part, reference.steps[k].part) << "step " << k;
+    EXPECT_NEAR(fast_path.steps[k].error, reference.steps[k].error, 1e-9) << "step " << k;
+    for (int d = 0; d < parts::kNumParts; ++d)
+      EXPECT_NEAR(fast_path.steps[k].part_error[d], reference.steps[k].part_error[d], 1e-9);
+  }
+  EXPECT_EQ(fast_path.stop_reason, reference.stop_reason);
+}
+
+// One face's state: the error of the current counts and of each candidate equal a blend and D_GE.
+TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
+  const auto built = build_cohort(GetParam(), 30, 8, threshold(), 5, 2);
+  const auto& m = built.file.model;
+  std::array<int, parts::kNumParts> all{};
+  for (int d = 0; d < parts::kNumParts; ++d) all[d] = std::min(6, m.parts[d].num_components());
+  const blend::Blender blender(m.reference, m.mask);
+  const model::FastBlender fast(m, blender, all);
+  const auto& truth = built.data.validation[1];
+  const auto b = model::project_face(m, truth);
+  model::FastBlender::Face face(fast, truth, b);
+  const int adds[] = {4, 0, 4, 1, 2, 3, 4, 1};
+  for (int d : adds) face.add(d);
+  for (int c = -1; c < parts::kNumParts; ++c) {
+    auto counts = face.counts();
+    if (c >= 0) counts[c]++;
+    const auto expected = model::geometric_error(fast.blend(model::truncate(b, counts)).V, truth, m.mask);
+    const auto got = face.error({}, c);
+    EXPECT_NEAR(got.dge, expected.dge, 1e-9) << "candidate " << c;
+    EXPECT_NEAR(got.all, expected.all, 1e-9);
+    for (int d = 0; d < parts::kNumParts; ++d) EXPECT_NEAR(got.per_part[d], expected.per_part[d], 1e-9);
+  }
+  // A candidate changes the error (the test is not blind to the added eigenvector).
+  EXPECT_NE(face.error({}, 4).dge, face.error({}, -1).dge);
+  // Parts without a further eigenvector are refused.
+  for (int k = face.counts()[0]; k < all[0]; ++k) face.add(0);
+  EXPECT_THROW(face.error({}, 0), partface::Error);
 }

@@ -4,6 +4,10 @@ add_executable(bench_blend bench_blend.cpp)
 target_link_libraries(bench_blend PRIVATE partface::core benchmark::benchmark)
 target_compile_definitions(bench_blend PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+add_executable(bench_build bench_build.cpp)
+target_link_libraries(bench_build PRIVATE partface::core benchmark::benchmark)
+target_compile_definitions(bench_build PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 add_executable(bench_baselines bench_baselines.cpp)
 target_link_libraries(bench_baselines PRIVATE partface::core benchmark::benchmark)
 

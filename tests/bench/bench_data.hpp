@@ -12,15 +12,31 @@
 
 namespace partface::bench {
 
-inline const model::AlignedCohort& default_cohort() {
-  static const std::unique_ptr<model::AlignedCohort> d = [] {
+// The default faces as sampled (not aligned) and the template's polygons.
+struct DefaultFaces {
+  model::CohortFaces faces;
+  mesh::Polygons F;
+};
+
+inline const DefaultFaces& default_faces() {
+  static const std::unique_ptr<DefaultFaces> d = [] {
     const data::IctModel ict = data::load_ict(data::locate_ict(std::nullopt));
     const Eigen::MatrixXd W = data::sample_identity_weights(154, data::kIctIdentityModes, 1);
-    model::CohortFaces faces;
-    faces.cohort = "ict";
+    auto out = std::make_unique<DefaultFaces>();
+    out->faces.cohort = "ict";
     for (int i = 0; i < 154; ++i)
-      (i < 135 ? faces.train : faces.validation).push_back(data::synthesize_face(ict, W.row(i).transpose()));
-    return std::make_unique<model::AlignedCohort>(model::align_cohort(faces, ict.neutral.F));
+      (i < 135 ? out->faces.train : out->faces.validation)
+          .push_back(data::synthesize_face(ict, W.row(i).transpose()));
+    out->F = ict.neutral.F;
+    return out;
+  }();
+  return *d;
+}
+
+inline const model::AlignedCohort& default_cohort() {
+  static const std::unique_ptr<model::AlignedCohort> d = [] {
+    return std::make_unique<model::AlignedCohort>(
+        model::align_cohort(default_faces().faces, default_faces().F));
   }();
   return *d;
 }

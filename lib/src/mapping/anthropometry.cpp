@@ -59,8 +59,8 @@ AnthropometricModel fit_anthropometry(const model::PartModel& m, const model::Al
   for (int d = 0; d < parts::kNumParts; ++d) {
     std::vector<int> set;
     if (opt.select) {
-      a.selection[d] =
-          select::select_measurements(prediction_data(m, d, data, a.standardizer, Ft, Fv), opt.threads);
+      a.selection[d] = select::select_measurements(prediction_data(m, d, data, a.standardizer, Ft, Fv),
+                                                   {opt.threads, opt.incremental});
       set = a.selection[d].selected;
       opt.report.say(format("[measurements] %s: %zu selected (%s)", parts::part_names()[d].c_str(),
                             set.size(), a.selection[d].stop_reason.c_str()));

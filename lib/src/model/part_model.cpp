@@ -70,6 +70,38 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
     for (std::size_t k = 0; k < inner.size(); ++k) component_of_row[k] = comp_of[inner[k]];
   }
 
+  // Part order, for FastBlender::Face: the vertices of part 0, then part 1, ...; within a part the blend
+  // region's vertices first, by connected component and row, then the rest. Response rows are kept in this
+  // order, so a response lands on a few contiguous runs of positions. Empty when the parts do not partition
+  // the vertices.
+  std::vector<int> position(static_cast<std::size_t>(n), -1);
+  {
+    std::vector<int> inner_row(static_cast<std::size_t>(n), -1);
+    for (std::size_t k = 0; k < inner.size(); ++k) inner_row[inner[k]] = static_cast<int>(k);
+    bool partition = true;
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      part_offset_[d] = static_cast<int>(part_order_.size());
+      std::vector<std::array<int, 3>> keyed;  // (outside, component, row or vertex)
+      for (int v : model.mask.zones.members[d]) {
+        const int r = inner_row[v];
+        keyed.push_back(r >= 0 ? std::array<int, 3>{0, component_of_row[static_cast<std::size_t>(r)], r}
+                               : std::array<int, 3>{1, 0, v});
+      }
+      std::sort(keyed.begin(), keyed.end());
+      for (const auto& k : keyed) {
+        const int v = k[0] == 0 ? inner[k[2]] : k[2];
+        if (position[v] >= 0) partition = false;
+        position[v] = static_cast<int>(part_order_.size());
+        part_order_.push_back(v);
+      }
+    }
+    part_offset_[parts::kNumParts] = static_cast<int>(part_order_.size());
+    if (!partition || part_order_.size() != static_cast<std::size_t>(n)) {
+      part_order_.clear();
+      std::fill(position.begin(), position.end(), -1);
+    }
+  }
+
   for (int d = 0; d < parts::kNumParts; ++d) {
     const auto& P = model.parts[d];
     max_[d] = std::clamp(max_components[d], 0, P.num_components());
@@ -90,6 +122,10 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
       if (rhs.row(k).squaredNorm() > 0) touched[component_of_row[static_cast<std::size_t>(k)]] = 1;
     for (std::size_t k = 0; k < inner.size(); ++k)
       if (touched[component_of_row[k]]) rows_[d].push_back(static_cast<int>(k));
+    if (!part_order_.empty()) {
+      std::sort(rows_[d].begin(), rows_[d].end(),
+                [&](int a, int b) { return position[inner[a]] < position[inner[b]]; });
+    }
     const Eigen::MatrixXd sol = blender.solve_inner(rhs);
     const auto nr = static_cast<Eigen::Index>(rows_[d].size());
     G_[d].resize(nr * 3, 1 + max_[d]);
@@ -102,17 +138,24 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
       auto core = pca::restrict_rows(P, model.mask.zones.members[d], max_[d]);
       core_mean_[d] = std::move(core.mean);
       core_basis_[d] = std::move(core.basis);
+      const auto nc = core_mean_[d].size() / 3;
+      core_centred_[d].resize(3 * nc, max_[d]);
+      for (int j = 0; j < max_[d]; ++j) {
+        mesh::Vertices g = mesh::unflatten(core_basis_[d].col(j));
+        g.rowwise() -= g.colwise().mean().eval();
+        core_centred_[d].col(j) = Eigen::Map<const Eigen::VectorXd>(g.data(), 3 * nc);
+      }
     }
   }
   for (int d = 0; d < parts::kNumBlendParts; ++d) {
     for (int e = 0; e < parts::kNumParts; ++e) {
       const auto& core = blender.core_inner_rows(d);
-      const auto& rows = rows_[e];
+      std::vector<int> index(inner.size(), -1);
+      for (std::size_t k = 0; k < rows_[e].size(); ++k) index[rows_[e][k]] = static_cast<int>(k);
       std::vector<int> pos;
       for (int r : core) {
-        const auto it = std::lower_bound(rows.begin(), rows.end(), r);
-        if (it == rows.end() || *it != r) break;
-        pos.push_back(static_cast<int>(it - rows.begin()));
+        if (index[r] < 0) break;
+        pos.push_back(index[r]);
       }
       if (pos.size() == core.size()) core_in_[d][e] = std::move(pos);
     }
@@ -123,6 +166,20 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
   auto out = pca::restrict_rows(M, outside_, M.num_components());
   outside_mean_ = std::move(out.mean);
   outside_basis_ = std::move(out.basis);
+
+  if (part_order_.empty()) return;
+  for (int e = 0; e < parts::kNumParts; ++e) {
+    const auto& rows = rows_[e];
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      const int at = position[inner_[rows[k]]];
+      if (k > 0 && at == position[inner_[rows[k - 1]]] + 1) {
+        runs_[e].back().length++;
+      } else {
+        runs_[e].push_back({static_cast<int>(k), at, 1});
+      }
+    }
+  }
+  for (int v : outside_) outside_at_.push_back(position[v]);
 }
 
 Eigen::MatrixXd FastBlender::response(int d, const Eigen::VectorXd& b) const {
@@ -170,12 +227,44 @@ mesh::Vertices FastBlender::assemble(const std::array<const Eigen::MatrixXd*, pa
   return V;
 }
 
+FastBlender::RotationFit FastBlender::blend_rotations(
+    const Covariances& C, const blend::BlendOptions& opt,
+    const std::function<void(int, const Rotations&)>& each) {
+  RotationFit f;
+  for (auto& R : f.latest) R.setIdentity();
+  f.solve = f.latest;
+  const int budget = std::max(1, opt.rotations ? opt.max_iterations : 1);
+  for (int it = 0; it < budget; ++it) {
+    f.solve = f.latest;  // this iteration's solve uses the current rotations
+    blend::BlendIteration info;
+    if (opt.rotations) {
+      double change = 0;
+      Rotations next = f.latest;
+      for (int d = 0; d < parts::kNumBlendParts; ++d) {
+        Eigen::Matrix3d cov = C[d][static_cast<int>(parts::Part::mask)];
+        for (int e = 0; e < parts::kNumBlendParts; ++e) cov += C[d][e] * f.solve[e].transpose();
+        next[d] = mesh::rotation_from_covariance(cov);
+        change += (next[d] - f.solve[d]).norm() / parts::kNumBlendParts;
+      }
+      f.latest = next;
+      info.rotation_change = change;
+    }
+    if (each) each(it, f.solve);
+    f.iterations.push_back(info);
+    if (!opt.rotations || info.rotation_change < opt.tolerance) {
+      f.converged = true;
+      break;
+    }
+  }
+  return f;
+}
+
 blend::BlendResult FastBlender::blend_responses(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
                                                 const PartWeights& b, const blend::BlendOptions& opt,
                                                 const blend::OnIteration& on_iteration) const {
   // C[d][e] = sum over part d's core of (x_i - x̄)(h_e,i - h̄_e)^T: then the cross-covariance of X_d's core
   // with V' for rotations R is sum_e C[d][e] R_e^T, with no V' assembled.
-  std::array<std::array<Eigen::Matrix3d, parts::kNumParts>, parts::kNumBlendParts> C;
+  Covariances C;
   for (int d = 0; d < parts::kNumBlendParts; ++d) {
     Eigen::VectorXd xc = core_mean_[d];
     if (b[d].size() > 0) xc.noalias() += core_basis_[d].leftCols(b[d].size()) * b[d];
@@ -193,34 +282,197 @@ blend::BlendResult FastBlender::blend_responses(const std::array<const Eigen::Ma
     }
   }
   blend::BlendResult r;
-  for (auto& R : r.R) R.setIdentity();
-  const int budget = std::max(1, opt.rotations ? opt.max_iterations : 1);
-  std::array<Eigen::Matrix3d, parts::kNumParts> used = r.R;
-  for (int it = 0; it < budget; ++it) {
-    used = r.R;  // this iteration's solve uses the current rotations
-    blend::BlendIteration info;
-    if (opt.rotations) {
-      double change = 0;
-      std::array<Eigen::Matrix3d, parts::kNumParts> next = r.R;
-      for (int d = 0; d < parts::kNumBlendParts; ++d) {
-        Eigen::Matrix3d cov = C[d][static_cast<int>(parts::Part::mask)];
-        for (int e = 0; e < parts::kNumBlendParts; ++e) cov += C[d][e] * used[e].transpose();
-        next[d] = mesh::rotation_from_covariance(cov);
-        change += (next[d] - used[d]).norm() / parts::kNumBlendParts;
-      }
-      r.R = next;
-      info.rotation_change = change;
-    }
+  const RotationFit fit = blend_rotations(C, opt, [&](int it, const Rotations& used) {
     if (on_iteration) on_iteration(it, assemble(H, used, b));
-    r.iterations.push_back(info);
-    if (!opt.rotations || info.rotation_change < opt.tolerance) {
-      r.converged = true;
-      break;
-    }
-  }
-  r.V = assemble(H, used, b);
+  });
+  r.R = fit.latest;
+  r.iterations = fit.iterations;
+  r.converged = fit.converged;
+  r.V = assemble(H, fit.solve, b);
   if (!r.V.allFinite()) throw Error("blend produced a non-finite vertex (check the part weights)");
   return r;
+}
+
+// ---- FastBlender::Face ----
+
+FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, PartWeights b)
+    : fb_(&fb), b_(std::move(b)) {
+  if (fb.part_order_.empty())
+    throw partface::Error(
+        "fast blend: the parts do not partition the vertices (a vertex has no part or two)");
+  const auto n = static_cast<Eigen::Index>(fb.part_order_.size());
+  if (truth.rows() != n)
+    throw partface::Error("fast blend: the face has another vertex count than the model");
+  for (int d = 0; d < parts::kNumParts; ++d)
+    if (b_[d].size() < fb.max_[d])
+      throw partface::Error("fast blend: part " + parts::part_names()[d] + " needs " +
+                            std::to_string(fb.max_[d]) + " weights, has " + std::to_string(b_[d].size()));
+  truth_.resize(n, 3);
+  for (Eigen::Index k = 0; k < n; ++k) truth_.row(k) = truth.row(fb.part_order_[static_cast<std::size_t>(k)]);
+  for (int p = 0; p < parts::kNumParts; ++p) {
+    auto block = truth_.middleRows(fb.part_offset_[p], fb.part_offset_[p + 1] - fb.part_offset_[p]);
+    block.rowwise() -= block.colwise().mean().eval();
+  }
+  for (int e = 0; e < parts::kNumParts; ++e) H_[e] = fb.response(e, Eigen::VectorXd());
+  for (int d = 0; d < parts::kNumBlendParts; ++d) {
+    core_[d] = mesh::unflatten(fb.core_mean_[d]);
+    core_[d].rowwise() -= core_[d].colwise().mean().eval();
+  }
+  base_ = mesh::Vertices::Zero(n, 3);
+  for (std::size_t k = 0; k < fb.outside_at_.size(); ++k)
+    base_.row(fb.outside_at_[k]) = fb.outside_mean_.segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
+  for (int d = 0; d < parts::kNumBlendParts; ++d)
+    for (int e = 0; e < parts::kNumParts; ++e) C_[d][e] = covariance(d, e, -1);
+}
+
+// C[d][e] of the current state, or of the state with `candidate`'s next eigenvector added. Part d's core
+// positions are centred, so sum_k p_k (h_k - h̄)^T = sum_k p_k h_k^T: one pass, no copies.
+Eigen::Matrix3d FastBlender::Face::covariance(int d, int e, int candidate) const {
+  const auto& fb = *fb_;
+  const auto& pos = fb.core_in_[d][e];
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  if (pos.empty()) return C;
+  const auto nc = static_cast<Eigen::Index>(pos.size());
+  const double* p0 = core_[d].col(0).data();
+  const double* p1 = core_[d].col(1).data();
+  const double* p2 = core_[d].col(2).data();
+  const double* q = candidate == d ? fb.core_centred_[d].col(counts_[d]).data() : nullptr;
+  const double wq = q ? b_[d](counts_[d]) : 0.0;
+  const auto nr = static_cast<Eigen::Index>(fb.rows_[e].size());
+  const double* h0 = H_[e].col(0).data();
+  const double* h1 = H_[e].col(1).data();
+  const double* h2 = H_[e].col(2).data();
+  const double* g = candidate == e ? fb.G_[e].col(1 + counts_[e]).data() : nullptr;
+  const double wg = g ? b_[e](counts_[e]) : 0.0;
+  double c00 = 0, c01 = 0, c02 = 0, c10 = 0, c11 = 0, c12 = 0, c20 = 0, c21 = 0, c22 = 0;
+  for (Eigen::Index k = 0; k < nc; ++k) {
+    double x = p0[k], y = p1[k], z = p2[k];
+    if (q) {
+      x += wq * q[k];
+      y += wq * q[nc + k];
+      z += wq * q[2 * nc + k];
+    }
+    const int r = pos[static_cast<std::size_t>(k)];
+    double u = h0[r], v = h1[r], t = h2[r];
+    if (g) {
+      u += wg * g[r];
+      v += wg * g[nr + r];
+      t += wg * g[2 * nr + r];
+    }
+    c00 += x * u, c01 += x * v, c02 += x * t;
+    c10 += y * u, c11 += y * v, c12 += y * t;
+    c20 += z * u, c21 += z * v, c22 += z * t;
+  }
+  C << c00, c01, c02, c10, c11, c12, c20, c21, c22;
+  return C;
+}
+
+GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) const {
+  const auto& fb = *fb_;
+  const int mask_id = static_cast<int>(parts::Part::mask);
+  if (c >= 0 && counts_[c] >= fb.max_[c])
+    throw partface::Error("fast blend: part has no further eigenvector");
+  Covariances C = C_;
+  if (c >= 0) {
+    for (int d = 0; d < parts::kNumBlendParts; ++d) C[d][c] = covariance(d, c, c);
+    if (c < parts::kNumBlendParts)
+      for (int e = 0; e < parts::kNumParts; ++e) C[c][e] = covariance(c, e, c);
+  }
+  const Rotations R = blend_rotations(C, opt).solve;
+  const int j = c >= 0 ? counts_[c] : -1;
+  const double w = c >= 0 ? b_[c](j) : 0.0;
+
+  // Assemble the face in part order (x, y, z columns).
+  mesh::Vertices& V = scratch_;
+  V = base_;
+  double* vx = V.col(0).data();
+  double* vy = V.col(1).data();
+  double* vz = V.col(2).data();
+  if (c == mask_id) {
+    for (std::size_t k = 0; k < fb.outside_at_.size(); ++k) {
+      const auto r = 3 * static_cast<Eigen::Index>(k);
+      const int at = fb.outside_at_[k];
+      vx[at] += w * fb.outside_basis_(r, j);
+      vy[at] += w * fb.outside_basis_(r + 1, j);
+      vz[at] += w * fb.outside_basis_(r + 2, j);
+    }
+  }
+  for (int e = 0; e < parts::kNumParts; ++e) {
+    const auto nr = static_cast<Eigen::Index>(fb.rows_[e].size());
+    const Eigen::Matrix3d Re = e == mask_id ? Eigen::Matrix3d::Identity() : R[e];
+    const double* h0 = H_[e].col(0).data();
+    const double* h1 = H_[e].col(1).data();
+    const double* h2 = H_[e].col(2).data();
+    const double* g = e == c ? fb.G_[e].col(1 + j).data() : nullptr;
+    const double *g0 = g, *g1 = g ? g + nr : nullptr, *g2 = g ? g + 2 * nr : nullptr;
+    for (const auto& run : fb.runs_[e]) {
+      // Contiguous rows onto contiguous positions (Eigen vectorises these).
+      const auto seg = [&](const double* base, int at) {
+        return Eigen::Map<const Eigen::ArrayXd>(base + at, run.length);
+      };
+      auto out = [&](double* base) { return Eigen::Map<Eigen::ArrayXd>(base + run.position, run.length); };
+      if (g) {
+        const Eigen::ArrayXd x = seg(h0, run.row) + w * seg(g0, run.row),
+                             y = seg(h1, run.row) + w * seg(g1, run.row),
+                             z = seg(h2, run.row) + w * seg(g2, run.row);
+        out(vx) += Re(0, 0) * x + Re(0, 1) * y + Re(0, 2) * z;
+        out(vy) += Re(1, 0) * x + Re(1, 1) * y + Re(1, 2) * z;
+        out(vz) += Re(2, 0) * x + Re(2, 1) * y + Re(2, 2) * z;
+      } else {
+        const auto x = seg(h0, run.row), y = seg(h1, run.row), z = seg(h2, run.row);
+        out(vx) += Re(0, 0) * x + Re(0, 1) * y + Re(0, 2) * z;
+        out(vy) += Re(1, 0) * x + Re(1, 1) * y + Re(1, 2) * z;
+        out(vz) += Re(2, 0) * x + Re(2, 1) * y + Re(2, 2) * z;
+      }
+    }
+  }
+
+  // D_GE (geometric_error): per part, Kabsch onto the centred truth, then the mean distance.
+  GeometricError out;
+  double total = 0;
+  for (int p = 0; p < parts::kNumParts; ++p) {
+    const Eigen::Index off = fb.part_offset_[p], cp = fb.part_offset_[p + 1] - off;
+    const auto P = V.middleRows(off, cp);
+    const auto Q = truth_.middleRows(off, cp);
+    const Eigen::RowVector3d centre = P.colwise().mean();
+    // Q is centred, so sum (p - centre) q^T = sum p q^T.
+    Eigen::Matrix3d M;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) M(a, b) = P.col(a).dot(Q.col(b));
+    const Eigen::Matrix3d A = mesh::rotation_from_covariance(M);
+    const Eigen::Vector3d t = A * centre.transpose();
+    const auto p0 = P.col(0).array(), p1 = P.col(1).array(), p2 = P.col(2).array();
+    const auto r0 = A(0, 0) * p0 + A(0, 1) * p1 + A(0, 2) * p2 - (t(0) + Q.col(0).array());
+    const auto r1 = A(1, 0) * p0 + A(1, 1) * p1 + A(1, 2) * p2 - (t(1) + Q.col(1).array());
+    const auto r2 = A(2, 0) * p0 + A(2, 1) * p1 + A(2, 2) * p2 - (t(2) + Q.col(2).array());
+    const double sum = (r0.square() + r1.square() + r2.square()).sqrt().sum();
+    out.per_part[p] = sum / static_cast<double>(cp);
+    total += sum;
+    out.part += out.per_part[p] / parts::kNumParts;
+  }
+  out.all = total / static_cast<double>(V.rows());
+  out.dge = 0.5 * (out.all + out.part);
+  return out;
+}
+
+void FastBlender::Face::add(int d) {
+  const auto& fb = *fb_;
+  if (counts_[d] >= fb.max_[d]) throw partface::Error("fast blend: part has no further eigenvector");
+  const int j = counts_[d];
+  const double w = b_[d](j);
+  fb.add_component(d, j, w, H_[d]);
+  if (d == static_cast<int>(parts::Part::mask)) {
+    for (std::size_t k = 0; k < fb.outside_at_.size(); ++k)
+      base_.row(fb.outside_at_[k]) +=
+          w * fb.outside_basis_.col(j).segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
+  }
+  if (d < parts::kNumBlendParts) {
+    const auto nc = core_[d].rows();
+    core_[d] += w * Eigen::Map<const mesh::Vertices>(fb.core_centred_[d].col(j).data(), nc, 3);
+  }
+  counts_[d]++;
+  for (int a = 0; a < parts::kNumBlendParts; ++a)
+    for (int e = 0; e < parts::kNumParts; ++e) C_[a][e] = covariance(a, e, -1);
 }
 
 }  // namespace partface::model

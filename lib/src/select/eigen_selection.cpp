@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <memory>
 
 #include "partface/core/error.hpp"
 #include "partface/core/parallel.hpp"
@@ -48,6 +49,103 @@ GlobalError summarize(const std::vector<FaceRef>& faces, const std::vector<model
   return g;
 }
 
+struct Sampler {
+  SplitMix64 rng;
+  // A part with probability delta_d / total (total > 0).
+  int operator()(const std::array<double, parts::kNumParts>& delta, double total) {
+    double u = rng.uniform01() * total;
+    int chosen = -1;
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      if (delta[d] <= 0) continue;
+      chosen = d;
+      if (u <= delta[d]) break;
+      u -= delta[d];
+    }
+    return chosen;
+  }
+};
+
+SelectionStep make_step(int step, int part, const GlobalError& g,
+                        const std::array<int, parts::kNumParts>& counts) {
+  SelectionStep s;
+  s.step = step;
+  s.part = part;
+  s.error = g.error;
+  s.train_median = g.train_median;
+  s.validation_median = g.validation_median;
+  s.part_error = g.part_error;
+  s.counts = counts;
+  return s;
+}
+
+void report_step(const SelectionOptions& opt, const SelectionResult& result, int step, double error,
+                 bool final_line) {
+  if (!final_line && step % 10 != 0) return;
+  opt.report.say(format("[select eigenvectors] step %d: global error %.3f mm (stops at %.3f mm)%s", step,
+                        error, opt.threshold_mm, final_line ? (" - " + result.stop_reason).c_str() : ""));
+}
+
+// Face-major: each face's state (FastBlender::Face) is evaluated for every candidate while it is in cache.
+SelectionResult select_incrementally(const model::FastBlender& fb, const std::vector<FaceRef>& faces,
+                                     const SelectionOptions& opt) {
+  const int nf = static_cast<int>(faces.size());
+  std::vector<std::unique_ptr<model::FastBlender::Face>> state(faces.size());
+  parallel_for(nf, opt.threads, [&](int i) {
+    state[static_cast<std::size_t>(i)] =
+        std::make_unique<model::FastBlender::Face>(fb, *faces[i].truth, *faces[i].b);
+  });
+  // errors[c + 1][i]: face i's error with candidate c (-1: the current counts).
+  std::vector<std::vector<model::GeometricError>> errors(parts::kNumParts + 1,
+                                                         std::vector<model::GeometricError>(faces.size()));
+  std::array<int, parts::kNumParts> counts{};
+  parallel_for(nf, opt.threads, [&](int i) { errors[0][i] = state[i]->error(opt.blend); });
+  GlobalError current = summarize(faces, errors[0]);
+  SelectionResult result;
+  result.steps.push_back(make_step(0, -1, current, counts));
+  Sampler sample{SplitMix64(opt.seed)};
+  for (int step = 1;; ++step) {
+    if (current.error <= opt.threshold_mm) {
+      result.stop_reason = "threshold";
+      break;
+    }
+    if (step > opt.max_steps) {
+      result.stop_reason = "step budget";
+      break;
+    }
+    std::vector<int> cand;
+    for (int d = 0; d < parts::kNumParts; ++d)
+      if (counts[d] < fb.max_components()[d]) cand.push_back(d);
+    if (cand.empty()) {
+      result.stop_reason = "all eigenvectors";
+      break;
+    }
+    parallel_for(nf, opt.threads, [&](int i) {
+      for (int d : cand) errors[d + 1][i] = state[i]->error(opt.blend, d);
+    });
+    std::array<double, parts::kNumParts> delta{};
+    std::array<GlobalError, parts::kNumParts> g{};
+    double total = 0;
+    for (int d : cand) {
+      g[d] = summarize(faces, errors[d + 1]);
+      delta[d] = std::max(0.0, current.error - g[d].error);
+      total += delta[d];
+    }
+    if (total <= 0) {
+      result.stop_reason = "no candidate lowers the error";
+      break;
+    }
+    const int chosen = sample(delta, total);
+    counts[chosen]++;
+    parallel_for(nf, opt.threads, [&](int i) { state[i]->add(chosen); });
+    current = g[chosen];
+    result.steps.push_back(make_step(step, chosen, current, counts));
+    report_step(opt, result, step, current.error, false);
+  }
+  report_step(opt, result, static_cast<int>(result.steps.size()) - 1, current.error, true);
+  result.counts = counts;
+  return result;
+}
+
 }  // namespace
 
 GlobalError global_error(const model::FastBlender& fb, const EvaluationSet& set,
@@ -67,6 +165,7 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
   const auto faces = all_faces(set);
   if (set.train_b.empty() || set.validation_b.empty())
     throw Error("selection needs train and validation faces");
+  if (opt.incremental) return select_incrementally(fb, faces, opt);
   const int nf = static_cast<int>(faces.size());
   const auto& mask = fb.mask();
   SelectionResult result;
@@ -94,26 +193,9 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
     return summarize(faces, e);
   };
 
-  auto record = [&](int step, int part, const GlobalError& g) {
-    SelectionStep s;
-    s.step = step;
-    s.part = part;
-    s.error = g.error;
-    s.train_median = g.train_median;
-    s.validation_median = g.validation_median;
-    s.part_error = g.part_error;
-    s.counts = counts;
-    result.steps.push_back(s);
-  };
   GlobalError current = evaluate(counts, -1);
-  record(0, -1, current);
-  SplitMix64 rng(opt.seed);
-  auto report = [&](int step, bool final_line) {
-    if (!final_line && step % 10 != 0) return;
-    opt.report.say(format("[select eigenvectors] step %d: global error %.3f mm (stops at %.3f mm)%s", step,
-                          current.error, opt.threshold_mm,
-                          final_line ? (" - " + result.stop_reason).c_str() : ""));
-  };
+  result.steps.push_back(make_step(0, -1, current, counts));
+  Sampler sample{SplitMix64(opt.seed)};
   for (int step = 1;; ++step) {
     if (current.error <= opt.threshold_mm) {
       result.stop_reason = "threshold";
@@ -126,6 +208,7 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
     std::array<double, parts::kNumParts> delta{};
     std::array<GlobalError, parts::kNumParts> cand{};
     bool any = false;
+    double total = 0;
     for (int d = 0; d < parts::kNumParts; ++d) {
       if (counts[d] >= fb.max_components()[d]) continue;
       any = true;
@@ -133,35 +216,26 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
       c[d]++;
       cand[d] = evaluate(c, d);
       delta[d] = std::max(0.0, current.error - cand[d].error);
+      total += delta[d];
     }
     if (!any) {
       result.stop_reason = "all eigenvectors";
       break;
     }
-    double total = 0;
-    for (double x : delta) total += x;
     if (total <= 0) {
       result.stop_reason = "no candidate lowers the error";
       break;
     }
-    // Sample a part with probability delta_d / total.
-    double u = rng.uniform01() * total;
-    int chosen = -1;
-    for (int d = 0; d < parts::kNumParts; ++d) {
-      if (delta[d] <= 0) continue;
-      chosen = d;
-      if (u <= delta[d]) break;
-      u -= delta[d];
-    }
+    const int chosen = sample(delta, total);
     counts[chosen]++;
     const int j = counts[chosen] - 1;
     parallel_for(nf, opt.threads,
                  [&](int i) { fb.add_component(chosen, j, (*faces[i].b)[chosen](j), H[i][chosen]); });
     current = cand[chosen];
-    record(step, chosen, current);
-    report(step, false);
+    result.steps.push_back(make_step(step, chosen, current, counts));
+    report_step(opt, result, step, current.error, false);
   }
-  report(static_cast<int>(result.steps.size()) - 1, true);
+  report_step(opt, result, static_cast<int>(result.steps.size()) - 1, current.error, true);
   result.counts = counts;
   return result;
 }

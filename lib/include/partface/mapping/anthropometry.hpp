@@ -41,7 +41,8 @@ select::PartPredictionData prediction_data(const model::PartModel& model, int d,
 struct AnthropometryOptions {
   bool select = true;  // false: every non-constant measurement for every part
   int threads = 2;
-  Reporter report;  // progress and notes (silent when empty)
+  bool incremental = true;  // select::MeasurementSelectionOptions::incremental
+  Reporter report;          // progress and notes (silent when empty)
 };
 
 AnthropometricModel fit_anthropometry(const model::PartModel& model, const model::AlignedCohort& data,

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "partface/blend/blender.hpp"
+#include "partface/model/geometric_error.hpp"
 #include "partface/pca/pca.hpp"
 
 namespace partface::model {
@@ -41,6 +42,9 @@ blend::PartPositions part_positions(const PartModel& model, const PartWeights& b
 // iterations on precombined cross-covariances, and one assembly. Agrees with Blender::blend to round-off.
 class FastBlender {
  public:
+  using Rotations = std::array<Eigen::Matrix3d, parts::kNumParts>;
+  // C[d][e]: cross-covariance of part d's core (d a blend part) with part e's response there.
+  using Covariances = std::array<std::array<Eigen::Matrix3d, parts::kNumParts>, parts::kNumBlendParts>;
   // Responses for the first max_components[d] eigenvectors of each part (clamped to what the part has).
   FastBlender(const PartModel& model, const blend::Blender& blender,
               const std::array<int, parts::kNumParts>& max_components);
@@ -63,7 +67,47 @@ class FastBlender {
   const std::array<int, parts::kNumParts>& max_components() const { return max_; }
   const parts::PartMask& mask() const { return mask_; }
 
+  // One face under growing eigenvector counts, for the eigenvector selection's inner loop: D_GE to the
+  // face's truth of the blend with the current counts, or with one part's next eigenvector added, without
+  // copying responses or assembling a #V by 3 face (the same blend and error as blend_responses and
+  // geometric_error, to round-off). Counts start at 0. Not thread-safe per object (scratch space); one
+  // object per face.
+  class Face {
+   public:
+    // truth: the aligned face (#V by 3); b: its full projections (project_face).
+    Face(const FastBlender& blender, const mesh::Vertices& truth, PartWeights b);
+    // candidate = -1: the current counts; d: part d with counts[d] + 1 eigenvectors.
+    GeometricError error(const blend::BlendOptions& options, int candidate = -1) const;
+    void add(int d);  // part d gains its next eigenvector
+    const std::array<int, parts::kNumParts>& counts() const { return counts_; }
+
+   private:
+    Eigen::Matrix3d covariance(int d, int e, int candidate) const;
+    const FastBlender* fb_;
+    PartWeights b_;
+    std::array<int, parts::kNumParts> counts_{};
+    mesh::Vertices truth_;                                    // #V by 3 in part order, centred per part
+    std::array<Eigen::MatrixXd, parts::kNumParts> H_;         // current responses (#rows by 3)
+    std::array<mesh::Vertices, parts::kNumBlendParts> core_;  // current core positions, centred
+    mesh::Vertices
+        base_;  // #V by 3 in part order: the mask reconstruction outside the blend region, 0 inside
+    Covariances C_;
+    mutable mesh::Vertices scratch_;
+  };
+
  private:
+  friend class Face;
+  // The rotation iterations of the blend (the stop rule of Blender::blend) from the cross-covariances
+  // C[d][e] of part d's core with part e's response; `each` gets every iteration's solve rotations.
+  struct RotationFit {
+    Rotations solve;   // the rotations of the last solve
+    Rotations latest;  // refitted after it
+    std::vector<blend::BlendIteration> iterations;
+    bool converged = false;
+  };
+  static RotationFit blend_rotations(const Covariances& C, const blend::BlendOptions& options,
+                                     const std::function<void(int, const Rotations&)>& each = {});
+
   mesh::Vertices assemble(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
                           const std::array<Eigen::Matrix3d, parts::kNumParts>& R, const PartWeights& b) const;
 
@@ -76,12 +120,22 @@ class FastBlender {
   std::array<Eigen::MatrixXd, parts::kNumParts> G_;           // (#rows * 3) by (1 + max_d), #rows x 3 blocks
   std::array<Eigen::VectorXd, parts::kNumParts> core_mean_;   // 3c, part d's core vertices
   std::array<Eigen::MatrixXd, parts::kNumParts> core_basis_;  // 3c by max_d
+  // The same columns centred, each a c by 3 column-major block (the x's, then the y's, then the z's).
+  std::array<Eigen::MatrixXd, parts::kNumParts> core_centred_;
   // core_in_[d][e]: positions of part d's core rows within response_rows(e); empty when e cannot reach d.
   std::array<std::array<std::vector<int>, parts::kNumParts>, parts::kNumBlendParts> core_in_;
   // The mask reconstruction outside the blend region (every vertex there is a mask vertex).
   std::vector<int> outside_;
   Eigen::VectorXd outside_mean_;
   Eigen::MatrixXd outside_basis_;
+  // Part order: the vertices of part 0, then part 1, ... (the parts partition the vertices).
+  std::array<int, parts::kNumParts + 1> part_offset_{};  // each part's first position
+  std::vector<int> part_order_;                          // position -> vertex
+  struct Run {
+    int row = 0, position = 0, length = 0;  // response rows row.. land on positions position..
+  };
+  std::array<std::vector<Run>, parts::kNumParts> runs_;
+  std::vector<int> outside_at_;  // per outside vertex, its position
 };
 
 }  // namespace partface::model

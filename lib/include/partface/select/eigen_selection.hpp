@@ -20,6 +20,9 @@ struct SelectionOptions {
   int threads = 2;
   Reporter report;  // progress and notes (silent when empty)
   blend::BlendOptions blend;
+  // Evaluate candidates with one FastBlender::Face per face (responses updated in place, the face assembled
+  // in part order); false: a fast blend and geometric_error per candidate and face, the reference path.
+  bool incremental = true;
 };
 
 struct SelectionStep {

@@ -19,8 +19,13 @@ struct PartPredictionData {
   Eigen::MatrixXd B_train;                // k by #train: the train faces' weights
   Eigen::MatrixXd Z_train, Z_validation;  // #measurements by #faces, z-scores
   std::vector<mesh::Vertices> truth;      // train then validation faces' core vertices (c by 3 each)
-  // The same, transposed and centred (3 by c), filled by prepare(): the error loop runs on these.
-  std::vector<Eigen::Matrix3Xd> truth_centred;
+  // Filled by prepare(), for the error loop: mean and basis with the coordinates split (the c x's, then the
+  // y's, then the z's; 3c and 3c by k) and each truth centred (c by 3).
+  Eigen::VectorXd mean_xyz;
+  Eigen::MatrixXd basis_xyz;
+  std::vector<mesh::Vertices> truth_centred;
+  // Per face, k by 9: row j holds sum_v basis_j(v) q_v^T (column-major 3 x 3), q the centred truth.
+  std::vector<Eigen::MatrixXd> basis_moments;
   void prepare();
   std::vector<char> constant;  // #measurements: constant on the train faces
 };
@@ -39,7 +44,15 @@ struct MeasurementSelection {
   std::string stop_reason;
 };
 
-MeasurementSelection select_measurements(const PartPredictionData& data, int threads = 2);
+struct MeasurementSelectionOptions {
+  int threads = 2;
+  // Evaluate a candidate as a rank-one update of the current set's reconstructions (the same least-squares
+  // fit; false: refit and reconstruct every candidate, the reference path the tests compare against).
+  bool incremental = true;
+};
+
+MeasurementSelection select_measurements(const PartPredictionData& data,
+                                         const MeasurementSelectionOptions& options = {});
 
 // Per-face errors (mm, train then validation) of the mapping with `measurements`.
 std::vector<double> prediction_errors(const PartPredictionData& data, const std::vector<int>& measurements);
