@@ -180,6 +180,7 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
     }
   }
   for (int v : outside_) outside_at_.push_back(position[v]);
+  mask_covers_region_ = rows_[mask_id].size() == inner.size();
 }
 
 Eigen::MatrixXd FastBlender::response(int d, const Eigen::VectorXd& b) const {
@@ -319,6 +320,7 @@ FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, Part
     core_[d].rowwise() -= core_[d].colwise().mean().eval();
   }
   base_ = mesh::Vertices::Zero(n, 3);
+  scratch_ = mesh::Vertices::Zero(n, 3);
   for (std::size_t k = 0; k < fb.outside_at_.size(); ++k)
     base_.row(fb.outside_at_[k]) = fb.outside_mean_.segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
   for (int d = 0; d < parts::kNumBlendParts; ++d)
@@ -382,22 +384,34 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
   const int j = c >= 0 ? counts_[c] : -1;
   const double w = c >= 0 ? b_[c](j) : 0.0;
 
-  // Assemble the face in part order (x, y, z columns).
+  // Assemble the face in part order (x, y, z columns). The mask's response covers the whole blend region
+  // (checked at construction, otherwise those positions are cleared first) and is written first; positions
+  // outside the region keep the mask reconstruction from the previous call unless it changed.
   mesh::Vertices& V = scratch_;
-  V = base_;
   double* vx = V.col(0).data();
   double* vy = V.col(1).data();
   double* vz = V.col(2).data();
-  if (c == mask_id) {
+  if (c == mask_id || outside_stale_) {
     for (std::size_t k = 0; k < fb.outside_at_.size(); ++k) {
-      const auto r = 3 * static_cast<Eigen::Index>(k);
       const int at = fb.outside_at_[k];
-      vx[at] += w * fb.outside_basis_(r, j);
-      vy[at] += w * fb.outside_basis_(r + 1, j);
-      vz[at] += w * fb.outside_basis_(r + 2, j);
+      V.row(at) = base_.row(at);
+      if (c == mask_id) {
+        const auto r = 3 * static_cast<Eigen::Index>(k);
+        vx[at] += w * fb.outside_basis_(r, j);
+        vy[at] += w * fb.outside_basis_(r + 1, j);
+        vz[at] += w * fb.outside_basis_(r + 2, j);
+      }
     }
+    outside_stale_ = c == mask_id;
   }
-  for (int e = 0; e < parts::kNumParts; ++e) {
+  if (!fb.mask_covers_region_) {
+    for (const auto& run : fb.runs_[mask_id]) V.middleRows(run.position, run.length).setZero();
+    for (int e = 0; e < parts::kNumParts; ++e)
+      for (const auto& run : fb.runs_[e]) V.middleRows(run.position, run.length).setZero();
+  }
+  const int order[parts::kNumParts] = {mask_id, 0, 1, 2, 3};
+  for (int e : order) {
+    const bool assign = e == mask_id && fb.mask_covers_region_;
     const auto nr = static_cast<Eigen::Index>(fb.rows_[e].size());
     const Eigen::Matrix3d Re = e == mask_id ? Eigen::Matrix3d::Identity() : R[e];
     const double* h0 = H_[e].col(0).data();
@@ -411,7 +425,15 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
         return Eigen::Map<const Eigen::ArrayXd>(base + at, run.length);
       };
       auto out = [&](double* base) { return Eigen::Map<Eigen::ArrayXd>(base + run.position, run.length); };
-      if (g) {
+      if (assign && g) {
+        out(vx) = seg(h0, run.row) + w * seg(g0, run.row);
+        out(vy) = seg(h1, run.row) + w * seg(g1, run.row);
+        out(vz) = seg(h2, run.row) + w * seg(g2, run.row);
+      } else if (assign) {
+        out(vx) = seg(h0, run.row);
+        out(vy) = seg(h1, run.row);
+        out(vz) = seg(h2, run.row);
+      } else if (g) {
         const Eigen::ArrayXd x = seg(h0, run.row) + w * seg(g0, run.row),
                              y = seg(h1, run.row) + w * seg(g1, run.row),
                              z = seg(h2, run.row) + w * seg(g2, run.row);
@@ -462,6 +484,7 @@ void FastBlender::Face::add(int d) {
   const double w = b_[d](j);
   fb.add_component(d, j, w, H_[d]);
   if (d == static_cast<int>(parts::Part::mask)) {
+    outside_stale_ = true;
     for (std::size_t k = 0; k < fb.outside_at_.size(); ++k)
       base_.row(fb.outside_at_[k]) +=
           w * fb.outside_basis_.col(j).segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();

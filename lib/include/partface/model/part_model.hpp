@@ -92,7 +92,8 @@ class FastBlender {
     mesh::Vertices
         base_;  // #V by 3 in part order: the mask reconstruction outside the blend region, 0 inside
     Covariances C_;
-    mutable mesh::Vertices scratch_;
+    mutable mesh::Vertices scratch_;  // the face being evaluated, in part order
+    mutable bool outside_stale_ = true;
   };
 
  private:
@@ -135,7 +136,8 @@ class FastBlender {
     int row = 0, position = 0, length = 0;  // response rows row.. land on positions position..
   };
   std::array<std::vector<Run>, parts::kNumParts> runs_;
-  std::vector<int> outside_at_;  // per outside vertex, its position
+  std::vector<int> outside_at_;      // per outside vertex, its position
+  bool mask_covers_region_ = false;  // the mask's response rows are the whole blend region
 };
 
 }  // namespace partface::model
