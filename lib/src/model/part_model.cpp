@@ -8,6 +8,37 @@
 
 namespace partface::model {
 
+namespace {
+
+// Adds R (h + w g) (or writes h + w g, `assign`) for a response's rows onto their positions in part order:
+// each run maps contiguous rows onto contiguous positions, so these loops vectorise. h, g: #rows by 3
+// column-major (g may be null); v: the #V by 3 face in part order.
+template <typename Runs>
+void add_response(const Runs& runs, Eigen::Index nr, const double* h, const double* g, double w,
+                  const Eigen::Matrix3d& R, bool assign, mesh::Vertices& v) {
+  double* out[3] = {v.col(0).data(), v.col(1).data(), v.col(2).data()};
+  for (const auto& run : runs) {
+    const auto seg = [&](const double* base, int a) {
+      return Eigen::Map<const Eigen::ArrayXd>(base + a * nr + run.row, run.length);
+    };
+    const auto dst = [&](int a) { return Eigen::Map<Eigen::ArrayXd>(out[a] + run.position, run.length); };
+    if (assign && g) {
+      for (int a = 0; a < 3; ++a) dst(a) = seg(h, a) + w * seg(g, a);
+    } else if (assign) {
+      for (int a = 0; a < 3; ++a) dst(a) = seg(h, a);
+    } else if (g) {
+      const Eigen::ArrayXd x = seg(h, 0) + w * seg(g, 0), y = seg(h, 1) + w * seg(g, 1),
+                           z = seg(h, 2) + w * seg(g, 2);
+      for (int a = 0; a < 3; ++a) dst(a) += R(a, 0) * x + R(a, 1) * y + R(a, 2) * z;
+    } else {
+      const auto x = seg(h, 0), y = seg(h, 1), z = seg(h, 2);
+      for (int a = 0; a < 3; ++a) dst(a) += R(a, 0) * x + R(a, 1) * y + R(a, 2) * z;
+    }
+  }
+}
+
+}  // namespace
+
 PartModel fit_part_model(const std::vector<mesh::Vertices>& train, const mesh::Mesh& reference,
                          const parts::PartMask& mask, const std::string& cohort) {
   PartModel m;
@@ -212,19 +243,37 @@ mesh::Vertices FastBlender::assemble(const std::array<const Eigen::MatrixXd*, pa
                                      const std::array<Eigen::Matrix3d, parts::kNumParts>& R,
                                      const PartWeights& b) const {
   const int mask_id = static_cast<int>(parts::Part::mask);
-  const auto& inner = inner_;
-  Eigen::MatrixXd VI = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(inner.size()), 3);
-  for (int d = 0; d < parts::kNumParts; ++d) {
-    const Eigen::MatrixXd Hr = d == mask_id ? *H[d] : Eigen::MatrixXd(*H[d] * R[d].transpose());
-    const auto& rows = rows_[d];
-    for (std::size_t k = 0; k < rows.size(); ++k) VI.row(rows[k]) += Hr.row(static_cast<Eigen::Index>(k));
-  }
-  mesh::Vertices V(num_vertices_, 3);
-  for (std::size_t k = 0; k < inner.size(); ++k) V.row(inner[k]) = VI.row(static_cast<Eigen::Index>(k));
   Eigen::VectorXd out = outside_mean_;
   if (b[mask_id].size() > 0) out.noalias() += outside_basis_.leftCols(b[mask_id].size()) * b[mask_id];
-  for (std::size_t k = 0; k < outside_.size(); ++k)
-    V.row(outside_[k]) = out.segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
+  mesh::Vertices V(num_vertices_, 3);
+  if (part_order_.empty()) {  // parts overlapping: row by row
+    const auto& inner = inner_;
+    Eigen::MatrixXd VI = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(inner.size()), 3);
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      const Eigen::MatrixXd Hr = d == mask_id ? *H[d] : Eigen::MatrixXd(*H[d] * R[d].transpose());
+      const auto& rows = rows_[d];
+      for (std::size_t k = 0; k < rows.size(); ++k) VI.row(rows[k]) += Hr.row(static_cast<Eigen::Index>(k));
+    }
+    for (std::size_t k = 0; k < inner.size(); ++k) V.row(inner[k]) = VI.row(static_cast<Eigen::Index>(k));
+    for (std::size_t k = 0; k < outside_.size(); ++k)
+      V.row(outside_[k]) = out.segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
+    return V;
+  }
+  // In part order (contiguous runs), then one permutation.
+  mesh::Vertices P(num_vertices_, 3);
+  if (!mask_covers_region_)
+    for (int e = 0; e < parts::kNumParts; ++e)
+      for (const auto& run : runs_[e]) P.middleRows(run.position, run.length).setZero();
+  for (std::size_t k = 0; k < outside_at_.size(); ++k)
+    P.row(outside_at_[k]) = out.segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
+  const int order[parts::kNumParts] = {mask_id, 0, 1, 2, 3};
+  for (int e : order) {
+    const Eigen::Matrix3d Re = e == mask_id ? Eigen::Matrix3d::Identity() : R[e];
+    add_response(runs_[e], static_cast<Eigen::Index>(rows_[e].size()), H[e]->data(), nullptr, 0.0, Re,
+                 e == mask_id && mask_covers_region_, P);
+  }
+  for (std::size_t k = 0; k < part_order_.size(); ++k)
+    V.row(part_order_[k]) = P.row(static_cast<Eigen::Index>(k));
   return V;
 }
 
@@ -405,48 +454,15 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
     outside_stale_ = c == mask_id;
   }
   if (!fb.mask_covers_region_) {
-    for (const auto& run : fb.runs_[mask_id]) V.middleRows(run.position, run.length).setZero();
     for (int e = 0; e < parts::kNumParts; ++e)
       for (const auto& run : fb.runs_[e]) V.middleRows(run.position, run.length).setZero();
   }
   const int order[parts::kNumParts] = {mask_id, 0, 1, 2, 3};
   for (int e : order) {
-    const bool assign = e == mask_id && fb.mask_covers_region_;
-    const auto nr = static_cast<Eigen::Index>(fb.rows_[e].size());
     const Eigen::Matrix3d Re = e == mask_id ? Eigen::Matrix3d::Identity() : R[e];
-    const double* h0 = H_[e].col(0).data();
-    const double* h1 = H_[e].col(1).data();
-    const double* h2 = H_[e].col(2).data();
-    const double* g = e == c ? fb.G_[e].col(1 + j).data() : nullptr;
-    const double *g0 = g, *g1 = g ? g + nr : nullptr, *g2 = g ? g + 2 * nr : nullptr;
-    for (const auto& run : fb.runs_[e]) {
-      // Contiguous rows onto contiguous positions (Eigen vectorises these).
-      const auto seg = [&](const double* base, int at) {
-        return Eigen::Map<const Eigen::ArrayXd>(base + at, run.length);
-      };
-      auto out = [&](double* base) { return Eigen::Map<Eigen::ArrayXd>(base + run.position, run.length); };
-      if (assign && g) {
-        out(vx) = seg(h0, run.row) + w * seg(g0, run.row);
-        out(vy) = seg(h1, run.row) + w * seg(g1, run.row);
-        out(vz) = seg(h2, run.row) + w * seg(g2, run.row);
-      } else if (assign) {
-        out(vx) = seg(h0, run.row);
-        out(vy) = seg(h1, run.row);
-        out(vz) = seg(h2, run.row);
-      } else if (g) {
-        const Eigen::ArrayXd x = seg(h0, run.row) + w * seg(g0, run.row),
-                             y = seg(h1, run.row) + w * seg(g1, run.row),
-                             z = seg(h2, run.row) + w * seg(g2, run.row);
-        out(vx) += Re(0, 0) * x + Re(0, 1) * y + Re(0, 2) * z;
-        out(vy) += Re(1, 0) * x + Re(1, 1) * y + Re(1, 2) * z;
-        out(vz) += Re(2, 0) * x + Re(2, 1) * y + Re(2, 2) * z;
-      } else {
-        const auto x = seg(h0, run.row), y = seg(h1, run.row), z = seg(h2, run.row);
-        out(vx) += Re(0, 0) * x + Re(0, 1) * y + Re(0, 2) * z;
-        out(vy) += Re(1, 0) * x + Re(1, 1) * y + Re(1, 2) * z;
-        out(vz) += Re(2, 0) * x + Re(2, 1) * y + Re(2, 2) * z;
-      }
-    }
+    add_response(fb.runs_[e], static_cast<Eigen::Index>(fb.rows_[e].size()), H_[e].data(),
+                 e == c ? fb.G_[e].col(1 + j).data() : nullptr, w, Re, e == mask_id && fb.mask_covers_region_,
+                 V);
   }
 
   // D_GE (geometric_error): per part, Kabsch onto the centred truth, then the mean distance.
