@@ -96,6 +96,33 @@ TEST(Splocs, RecoversComponentsOnTheBumpsAndTheEnergyDoesNotRise) {
   EXPECT_LE(m.weights.maxCoeff(), 1.0 + 1e-12);
 }
 
+// The ADMM runs on vertex chunks over threads; each chunk's sums are added in chunk order, so the thread
+// count changes nothing, bit for bit. The data term reported is |X - W C|^2 of the returned model.
+TEST(Splocs, ThreadCountChangesNothingAndTheDataTermIsTheModels) {
+  const auto d = bump_sequence(40, false, 7);
+  baselines::SplocsOptions o;
+  o.components = 6;
+  o.threads = 1;
+  const auto one = baselines::fit_splocs(d.faces, d.grid.F, o);
+  o.threads = 2;
+  const auto two = baselines::fit_splocs(d.faces, d.grid.F, o);
+  EXPECT_EQ(one.components, two.components);
+  EXPECT_EQ(one.weights, two.weights);
+  ASSERT_EQ(one.history.size(), two.history.size());
+  for (std::size_t i = 0; i < one.history.size(); ++i) {
+    EXPECT_EQ(one.history[i].data, two.history[i].data);
+    EXPECT_EQ(one.history[i].sparsity, two.history[i].sparsity);
+  }
+  double data = 0;
+  for (std::size_t i = 0; i < d.faces.size(); ++i) {
+    mesh::Vertices r = d.faces[i] - two.mean;
+    for (int k = 0; k < two.num_components(); ++k)
+      r -= two.weights(static_cast<Eigen::Index>(i), k) * two.component(k);
+    data += r.squaredNorm();
+  }
+  EXPECT_NEAR(data * two.scale * two.scale, two.history.back().data, 1e-9 * two.history.back().data);
+}
+
 TEST(Splocs, SignedVariantKeepsMaxAbsWeightOne) {
   const auto d = bump_sequence(30, true, 3);
   baselines::SplocsOptions o;

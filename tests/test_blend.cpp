@@ -247,3 +247,22 @@ TEST_P(Blending, FastPathAgreesWithTheDirectSolve) {
   }
   EXPECT_THROW(fast.response(0, Eigen::VectorXd::Zero(9)), Error);
 }
+
+// The single-precision responses (the editor's) stay within 1e-4 mm of the double path, on faces with
+// every part's weights set.
+TEST_P(Blending, Float32ResponsesStayWithinATenthOfAMicronOfDouble) {
+  const std::array<int, 5> counts{8, 8, 8, 8, 8};
+  const model::FastBlender fast(*model_, *blender_, counts);
+  const model::FastBlender fast32(*model_, *blender_, counts, model::FastBlender::Precision::float32);
+  double worst = 0;
+  for (std::size_t i = 0; i < aligned_->validation.size(); ++i) {
+    const auto b = model::truncate(model::project_face(*model_, aligned_->validation[i]), counts);
+    const double moved =
+        (fast.blend(b).V - fast.blend(model::truncate(b, {0, 0, 0, 0, 0})).V).cwiseAbs().maxCoeff();
+    ASSERT_GT(moved, 0.1);  // the weights move the face, so the products matter
+    worst = std::max(worst, (fast.blend(b).V - fast32.blend(b).V).cwiseAbs().maxCoeff());
+  }
+  std::printf("float32 responses: largest coordinate difference %.2e mm\n", worst);
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_GT(worst, 0.0);  // it is the float path
+}

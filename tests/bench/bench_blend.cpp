@@ -19,7 +19,7 @@ struct Setup {
   parts::PartMask mask;
   model::PartModel model;
   std::unique_ptr<blend::Blender> blender;
-  std::unique_ptr<model::FastBlender> fast;
+  std::unique_ptr<model::FastBlender> fast, fast32;
   std::vector<model::PartWeights> weights;  // validation faces, truncated to the counts below
 };
 
@@ -35,6 +35,8 @@ Setup& setup() {
     out->model.selected = kCounts;
     out->blender = std::make_unique<blend::Blender>(out->data.reference, out->mask);
     out->fast = std::make_unique<model::FastBlender>(out->model, *out->blender, kCounts);
+    out->fast32 = std::make_unique<model::FastBlender>(out->model, *out->blender, kCounts,
+                                                       model::FastBlender::Precision::float32);
     for (const auto& v : out->data.validation)
       out->weights.push_back(model::truncate(model::project_face(out->model, v), kCounts));
     return out;
@@ -42,18 +44,20 @@ Setup& setup() {
   return *s;
 }
 
+// Arg 0: double responses (selection, reports); 1: float32 responses (the editor and the window).
 void BM_FastBlend(benchmark::State& state) {
   auto& s = setup();
+  const auto& fast = state.range(0) ? *s.fast32 : *s.fast;
   std::size_t i = 0, iterations = 0;
   for (auto _ : state) {
-    const auto r = s.fast->blend(s.weights[i++ % s.weights.size()]);
+    const auto r = fast.blend(s.weights[i++ % s.weights.size()]);
     iterations += r.iterations.size();
     benchmark::DoNotOptimize(r.V.data());
   }
   state.counters["solves_per_blend"] =
       static_cast<double>(iterations) / static_cast<double>(state.iterations());
 }
-BENCHMARK(BM_FastBlend)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FastBlend)->ArgName("float32")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_DirectBlend(benchmark::State& state) {
   auto& s = setup();

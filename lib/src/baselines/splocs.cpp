@@ -5,9 +5,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <sstream>
+#include <vector>
 
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/mesh/heat_geodesics.hpp"
 #include "partface/mesh/topology.hpp"
@@ -91,56 +94,82 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
   }
 
   Eigen::MatrixXd Lambda(K, nv), U = Eigen::MatrixXd::Zero(K, n3);  // scaled dual kept across iterations
+  // The ADMM and the energy are separable over vertices: they run on chunks of vertices (each chunk's K by
+  // 3m blocks stay in cache for all ADMM iterations), two threads, each chunk's sums kept apart and added in
+  // chunk order (the result does not depend on the thread count).
+  const Eigen::Index chunk = 64;
+  const int chunks = static_cast<int>((nv + chunk - 1) / chunk);
+  const int threads = std::max(1, o.threads);
+  std::map<Eigen::Index, Eigen::RowVectorXd> support_of;  // source vertex -> its support map (reused)
   Progress p(o.report, "SPLOCS optimisation", static_cast<std::size_t>(o.outer_iterations));
   for (int it = 0; it < o.outer_iterations; ++it) {
     const auto t0 = std::chrono::steady_clock::now();
-    // Weights: block coordinate descent, one component at a time, on the running residual R = X - W C.
+    // Weights: block coordinate descent, one component at a time, on R = X - W C through the Gram
+    // matrices: R C_k^T = (X C^T)_k - W (C C^T)_k.
+    const Eigen::MatrixXd XC = X * C.transpose(), CC = C * C.transpose();
     for (int k = 0; k < K; ++k) {
-      const double cc = C.row(k).squaredNorm();
+      const double cc = CC(k, k);
       if (cc <= 1e-8) {
-        R.noalias() += W.col(k) * C.row(k);
         W.col(k).setZero();
         continue;
       }
-      const Eigen::VectorXd old = W.col(k);
-      Eigen::VectorXd opt = R * C.row(k).transpose() / cc + old;
+      Eigen::VectorXd opt = (XC.col(k) - W * CC.col(k)) / cc + W.col(k);
       project_weights(opt, o.signed_weights);
-      R.noalias() -= (opt - old) * C.row(k);
       W.col(k) = opt;
     }
     // Spatially varying sparsity: support maps around each component's largest displacement.
+    std::vector<Eigen::Index> peak(static_cast<std::size_t>(K));
     for (int k = 0; k < K; ++k) {
-      Eigen::Index idx = 0;
       Eigen::VectorXd mag(nv);
       for (Eigen::Index v = 0; v < nv; ++v) mag(v) = C.block<1, 3>(k, 3 * v).squaredNorm();
-      mag.maxCoeff(&idx);
-      Lambda.row(k) = o.sparsity * support(static_cast<int>(idx)).transpose();
+      mag.maxCoeff(&peak[static_cast<std::size_t>(k)]);
     }
-    // Components: ADMM on 1/2 |X - W C|^2 + sum Lambda |C|_group, split C = Z.
-    Eigen::MatrixXd Z = C;
+    std::vector<Eigen::Index> missing;
+    for (auto v : peak)
+      if (!support_of.count(v) && std::find(missing.begin(), missing.end(), v) == missing.end())
+        missing.push_back(v);
+    std::vector<Eigen::RowVectorXd> fresh(missing.size());
+    parallel_for(static_cast<int>(missing.size()), threads, [&](int i) {
+      fresh[static_cast<std::size_t>(i)] =
+          support(static_cast<int>(missing[static_cast<std::size_t>(i)])).transpose();
+    });
+    for (std::size_t i = 0; i < missing.size(); ++i) support_of[missing[i]] = std::move(fresh[i]);
+    for (int k = 0; k < K; ++k) Lambda.row(k) = o.sparsity * support_of.at(peak[static_cast<std::size_t>(k)]);
+    // Components: ADMM on 1/2 |X - W C|^2 + sum Lambda |C|_group, split C = Z, from Z = C.
     const Eigen::MatrixXd G = W.transpose() * W + o.rho * Eigen::MatrixXd::Identity(K, K);
-    const Eigen::MatrixXd c = W.transpose() * X;
     const Eigen::LLT<Eigen::MatrixXd> llt(G);
     if (llt.info() != Eigen::Success) throw Error("SPLOCS: ADMM system not positive definite");
-    for (int a = 0; a < o.admm_iterations; ++a) {
-      C = llt.solve(c + o.rho * (Z - U));
-      Z = C + U;
-      for (int k = 0; k < K; ++k)
-        for (Eigen::Index v = 0; v < nv; ++v) {
-          auto z = Z.block<1, 3>(k, 3 * v);
-          const double len = z.norm();
-          const double shrink = len > 0 ? std::max(0.0, 1.0 - Lambda(k, v) / o.rho / len) : 0.0;
-          z *= shrink;
-        }
-      U += C - Z;
-    }
-    C = Z;
-    R = X;
-    R.noalias() -= W * C;
+    const Eigen::MatrixXd Wt = W.transpose();
+    std::vector<double> data(static_cast<std::size_t>(chunks)), sparse(static_cast<std::size_t>(chunks));
+    parallel_for(chunks, threads, [&](int q) {
+      const Eigen::Index v0 = q * chunk, m = std::min(chunk, nv - v0), c0 = 3 * v0, cols = 3 * m;
+      const Eigen::MatrixXd c = Wt * X.middleCols(c0, cols);
+      Eigen::MatrixXd Z = C.middleCols(c0, cols), Cq(K, cols);
+      auto Uq = U.middleCols(c0, cols);
+      for (int a = 0; a < o.admm_iterations; ++a) {
+        Cq = llt.solve(c + o.rho * (Z - Uq));
+        Z = Cq + Uq;
+        for (Eigen::Index v = 0; v < m; ++v)
+          for (int k = 0; k < K; ++k) {
+            auto z = Z.block<1, 3>(k, 3 * v);
+            const double len = z.norm();
+            const double shrink = len > 0 ? std::max(0.0, 1.0 - Lambda(k, v0 + v) / o.rho / len) : 0.0;
+            z *= shrink;
+          }
+        Uq += Cq - Z;
+      }
+      C.middleCols(c0, cols) = Z;
+      data[static_cast<std::size_t>(q)] = (X.middleCols(c0, cols) - W * Z).squaredNorm();
+      double sp = 0;
+      for (Eigen::Index v = 0; v < m; ++v)
+        for (int k = 0; k < K; ++k) sp += Lambda(k, v0 + v) * Z.block<1, 3>(k, 3 * v).norm();
+      sparse[static_cast<std::size_t>(q)] = sp;
+    });
     SplocsIteration rec;
-    rec.data = R.squaredNorm();
-    for (int k = 0; k < K; ++k)
-      for (Eigen::Index v = 0; v < nv; ++v) rec.sparsity += Lambda(k, v) * C.block<1, 3>(k, 3 * v).norm();
+    for (int q = 0; q < chunks; ++q) {
+      rec.data += data[static_cast<std::size_t>(q)];
+      rec.sparsity += sparse[static_cast<std::size_t>(q)];
+    }
     rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     out.history.push_back(rec);
     p.step();

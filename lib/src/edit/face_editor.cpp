@@ -97,7 +97,8 @@ FaceEditor::FaceEditor(std::shared_ptr<const model::PartModel> model,
   const auto& a = anth_;
   if (a.empty()) throw Error("the model has no anthropometric mapping (rebuild it with partface build)");
   blender_ = std::make_unique<blend::Blender>(m.reference, m.mask);
-  fast_ = std::make_unique<model::FastBlender>(m, *blender_, m.selected);
+  fast_ =
+      std::make_unique<model::FastBlender>(m, *blender_, m.selected, model::FastBlender::Precision::float32);
   edges_ = mesh::interior_edges(mesh::triangulate(m.reference.F, m.reference.V));
   frame_ = landmark_frame(a.landmarks);
   if (a.landmarks.vertex_count != m.reference.num_vertices())

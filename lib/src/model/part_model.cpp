@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/topology.hpp"
 
@@ -81,8 +82,11 @@ blend::PartPositions part_positions(const PartModel& m, const PartWeights& b) {
 // ---- FastBlender ----
 
 FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
-                         const std::array<int, parts::kNumParts>& max_components)
-    : mask_(model.mask), num_vertices_(model.reference.num_vertices()), inner_(blender.inner()) {
+                         const std::array<int, parts::kNumParts>& max_components, Precision precision)
+    : mask_(model.mask),
+      num_vertices_(model.reference.num_vertices()),
+      inner_(blender.inner()),
+      precision_(precision) {
   const int mask_id = static_cast<int>(parts::Part::mask);
   const auto& inner = blender.inner();
   const auto ni = static_cast<Eigen::Index>(inner.size());
@@ -197,6 +201,10 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
   auto out = pca::restrict_rows(M, outside_, M.num_components());
   outside_mean_ = std::move(out.mean);
   outside_basis_ = std::move(out.basis);
+  if (precision_ == Precision::float32) {
+    for (int d = 0; d < parts::kNumParts; ++d) G32_[d] = G_[d].rightCols(max_[d]).cast<float>();
+    outside_basis32_ = outside_basis_.cast<float>();
+  }
 
   if (part_order_.empty()) return;
   for (int e = 0; e < parts::kNumParts; ++e) {
@@ -219,7 +227,11 @@ Eigen::MatrixXd FastBlender::response(int d, const Eigen::VectorXd& b) const {
     throw Error("fast blend: part " + parts::part_names()[d] + " has responses for " +
                 std::to_string(max_[d]) + " eigenvectors, asked for " + std::to_string(b.size()));
   Eigen::VectorXd flat = G_[d].col(0);
-  if (b.size() > 0) flat.noalias() += G_[d].middleCols(1, b.size()) * b;
+  if (b.size() > 0 && precision_ == Precision::float32) {
+    flat += (G32_[d].leftCols(b.size()) * b.cast<float>()).cast<double>();
+  } else if (b.size() > 0) {
+    flat.noalias() += G_[d].middleCols(1, b.size()) * b;
+  }
   return Eigen::Map<const Eigen::MatrixXd>(flat.data(), static_cast<Eigen::Index>(rows_[d].size()), 3);
 }
 
@@ -232,10 +244,9 @@ blend::BlendResult FastBlender::blend(const PartWeights& b, const blend::BlendOp
                                       const blend::OnIteration& on_iteration) const {
   std::array<Eigen::MatrixXd, parts::kNumParts> H;
   std::array<const Eigen::MatrixXd*, parts::kNumParts> ptr;
-  for (int d = 0; d < parts::kNumParts; ++d) {
-    H[d] = response(d, b[d]);
-    ptr[d] = &H[d];
-  }
+  // The responses are memory-bound products (each reads its part's precomputed solves): two threads.
+  for (int d = 0; d < parts::kNumParts; ++d) H[d] = response(d, b[d]);
+  for (int d = 0; d < parts::kNumParts; ++d) ptr[d] = &H[d];
   return blend_responses(ptr, b, options, on_iteration);
 }
 
@@ -244,7 +255,12 @@ mesh::Vertices FastBlender::assemble(const std::array<const Eigen::MatrixXd*, pa
                                      const PartWeights& b) const {
   const int mask_id = static_cast<int>(parts::Part::mask);
   Eigen::VectorXd out = outside_mean_;
-  if (b[mask_id].size() > 0) out.noalias() += outside_basis_.leftCols(b[mask_id].size()) * b[mask_id];
+  const auto k = b[mask_id].size();
+  if (k > 0 && precision_ == Precision::float32) {
+    out += (outside_basis32_.leftCols(k) * b[mask_id].cast<float>()).cast<double>();
+  } else if (k > 0) {
+    out.noalias() += outside_basis_.leftCols(k) * b[mask_id];
+  }
   mesh::Vertices V(num_vertices_, 3);
   if (part_order_.empty()) {  // parts overlapping: row by row
     const auto& inner = inner_;

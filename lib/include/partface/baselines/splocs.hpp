@@ -23,7 +23,8 @@ struct SplocsOptions {
   bool signed_weights =
       false;  // false: weights projected to >= 0 with max 1 (the reference); true: max|w| = 1
   double heat_time_factor = 10.0;  // t = factor * h^2
-  Reporter report;                 // progress and notes (silent when empty)
+  int threads = 2;  // the ADMM's vertex chunks and the support maps (results do not depend on it)
+  Reporter report;  // progress and notes (silent when empty)
 };
 
 struct SplocsIteration {

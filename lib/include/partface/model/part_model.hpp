@@ -46,8 +46,14 @@ class FastBlender {
   // C[d][e]: cross-covariance of part d's core (d a blend part) with part e's response there.
   using Covariances = std::array<std::array<Eigen::Matrix3d, parts::kNumParts>, parts::kNumBlendParts>;
   // Responses for the first max_components[d] eigenvectors of each part (clamped to what the part has).
+  // float32: the eigenvector responses (and the mask's basis outside the blend region) are also kept in
+  // single precision for blend() and response(), which read half the bytes (the products are memory-bound);
+  // the means stay double, the error is about 1e-6 mm (tests check 1e-4 mm). The selection's Face and
+  // add_component always use double.
+  enum class Precision { float64, float32 };
   FastBlender(const PartModel& model, const blend::Blender& blender,
-              const std::array<int, parts::kNumParts>& max_components);
+              const std::array<int, parts::kNumParts>& max_components,
+              Precision precision = Precision::float64);
 
   // H_d(b) = G_d0 + sum_j b_j G_dj: the inner-region solve of part d's target, on the rows of the blend
   // region that part d can reach (`response_rows(d)`; the Dirichlet problem decouples across the region's
@@ -129,6 +135,9 @@ class FastBlender {
   std::vector<int> outside_;
   Eigen::VectorXd outside_mean_;
   Eigen::MatrixXd outside_basis_;
+  Precision precision_ = Precision::float64;
+  std::array<Eigen::MatrixXf, parts::kNumParts> G32_;  // float32: G_'s eigenvector columns
+  Eigen::MatrixXf outside_basis32_;
   // Part order: the vertices of part 0, then part 1, ... (the parts partition the vertices).
   std::array<int, parts::kNumParts + 1> part_offset_{};  // each part's first position
   std::vector<int> part_order_;                          // position -> vertex
