@@ -45,6 +45,11 @@ Setup& setup() {
   return *s;
 }
 
+// A selection by the reference path (incremental:0) and the default one (incremental:1), once each.
+void both_paths(benchmark::internal::Benchmark* b) {
+  b->ArgName("incremental")->Arg(0)->Arg(1)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+}
+
 void BM_BuildPipeline(benchmark::State& state) {
   const auto& d = bench::default_faces();
   const auto& s = setup();
@@ -67,13 +72,7 @@ void BM_EigenvectorSelection(benchmark::State& state) {
     state.counters["steps"] = static_cast<double>(r.steps.size() - 1);
   }
 }
-BENCHMARK(BM_EigenvectorSelection)
-    ->ArgName("incremental")
-    ->Arg(0)
-    ->Arg(1)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
+BENCHMARK(BM_EigenvectorSelection)->Apply(both_paths);
 
 // One candidate of the eigenvector selection for one face (counts at the default selection's).
 void BM_SelectionCandidate(benchmark::State& state) {
@@ -100,13 +99,7 @@ void BM_MeasurementSelection(benchmark::State& state) {
     benchmark::DoNotOptimize(a.parts.data());
   }
 }
-BENCHMARK(BM_MeasurementSelection)
-    ->ArgName("incremental")
-    ->Arg(0)
-    ->Arg(1)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
+BENCHMARK(BM_MeasurementSelection)->Apply(both_paths);
 
 }  // namespace
 

@@ -85,22 +85,13 @@ void report_step(const SelectionOptions& opt, const SelectionResult& result, int
                         error, opt.threshold_mm, final_line ? (" - " + result.stop_reason).c_str() : ""));
 }
 
-// Face-major: each face's state (FastBlender::Face) is evaluated for every candidate while it is in cache.
-SelectionResult select_incrementally(const model::FastBlender& fb, const std::vector<FaceRef>& faces,
-                                     const SelectionOptions& opt) {
-  const int nf = static_cast<int>(faces.size());
-  std::vector<std::unique_ptr<model::FastBlender::Face>> state(faces.size());
-  parallel_for(nf, opt.threads, [&](int i) {
-    state[static_cast<std::size_t>(i)] =
-        std::make_unique<model::FastBlender::Face>(fb, *faces[i].truth, *faces[i].b);
-  });
-  // errors[c + 1][i]: face i's error with candidate c (-1: the current counts).
-  std::vector<std::vector<model::GeometricError>> errors(parts::kNumParts + 1,
-                                                         std::vector<model::GeometricError>(faces.size()));
-  std::array<int, parts::kNumParts> counts{};
-  parallel_for(nf, opt.threads, [&](int i) { errors[0][i] = state[i]->error(opt.blend); });
-  GlobalError current = summarize(faces, errors[0]);
+// The greedy loop of both paths. `evaluate(cand, counts)` gives the global error with each candidate part's
+// next eigenvector added (entries of `cand`); `commit(d, j)` gives part d its eigenvector j.
+template <typename Evaluate, typename Commit>
+SelectionResult greedy(const model::FastBlender& fb, const SelectionOptions& opt, GlobalError current,
+                       Evaluate evaluate, Commit commit) {
   SelectionResult result;
+  std::array<int, parts::kNumParts> counts{};
   result.steps.push_back(make_step(0, -1, current, counts));
   Sampler sample{SplitMix64(opt.seed)};
   for (int step = 1;; ++step) {
@@ -119,14 +110,10 @@ SelectionResult select_incrementally(const model::FastBlender& fb, const std::ve
       result.stop_reason = "all eigenvectors";
       break;
     }
-    parallel_for(nf, opt.threads, [&](int i) {
-      for (int d : cand) errors[d + 1][i] = state[i]->error(opt.blend, d);
-    });
+    const std::array<GlobalError, parts::kNumParts> g = evaluate(cand, counts);
     std::array<double, parts::kNumParts> delta{};
-    std::array<GlobalError, parts::kNumParts> g{};
     double total = 0;
     for (int d : cand) {
-      g[d] = summarize(faces, errors[d + 1]);
       delta[d] = std::max(0.0, current.error - g[d].error);
       total += delta[d];
     }
@@ -135,8 +122,8 @@ SelectionResult select_incrementally(const model::FastBlender& fb, const std::ve
       break;
     }
     const int chosen = sample(delta, total);
+    commit(chosen, counts[chosen]);
     counts[chosen]++;
-    parallel_for(nf, opt.threads, [&](int i) { state[i]->add(chosen); });
     current = g[chosen];
     result.steps.push_back(make_step(step, chosen, current, counts));
     report_step(opt, result, step, current.error, false);
@@ -144,6 +131,31 @@ SelectionResult select_incrementally(const model::FastBlender& fb, const std::ve
   report_step(opt, result, static_cast<int>(result.steps.size()) - 1, current.error, true);
   result.counts = counts;
   return result;
+}
+
+// Face-major: each face's state (FastBlender::Face) is evaluated for every candidate while it is in cache.
+SelectionResult select_incrementally(const model::FastBlender& fb, const std::vector<FaceRef>& faces,
+                                     const SelectionOptions& opt) {
+  const int nf = static_cast<int>(faces.size());
+  std::vector<std::unique_ptr<model::FastBlender::Face>> state(faces.size());
+  parallel_for(nf, opt.threads, [&](int i) {
+    state[static_cast<std::size_t>(i)] =
+        std::make_unique<model::FastBlender::Face>(fb, *faces[i].truth, *faces[i].b);
+  });
+  // errors[c + 1][i]: face i's error with candidate c (-1: the current counts).
+  std::vector<std::vector<model::GeometricError>> errors(parts::kNumParts + 1,
+                                                         std::vector<model::GeometricError>(faces.size()));
+  parallel_for(nf, opt.threads, [&](int i) { errors[0][i] = state[i]->error(opt.blend); });
+  const auto evaluate = [&](const std::vector<int>& cand, const std::array<int, parts::kNumParts>&) {
+    parallel_for(nf, opt.threads, [&](int i) {
+      for (int d : cand) errors[d + 1][i] = state[i]->error(opt.blend, d);
+    });
+    std::array<GlobalError, parts::kNumParts> g{};
+    for (int d : cand) g[d] = summarize(faces, errors[d + 1]);
+    return g;
+  };
+  const auto commit = [&](int d, int) { parallel_for(nf, opt.threads, [&](int i) { state[i]->add(d); }); };
+  return greedy(fb, opt, summarize(faces, errors[0]), evaluate, commit);
 }
 
 }  // namespace
@@ -168,8 +180,6 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
   if (opt.incremental) return select_incrementally(fb, faces, opt);
   const int nf = static_cast<int>(faces.size());
   const auto& mask = fb.mask();
-  SelectionResult result;
-  std::array<int, parts::kNumParts> counts{};
   // Per face, the current response of each part (updated when a part gains an eigenvector).
   std::vector<std::array<Eigen::MatrixXd, parts::kNumParts>> H(faces.size());
   parallel_for(nf, opt.threads, [&](int i) {
@@ -193,51 +203,20 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
     return summarize(faces, e);
   };
 
-  GlobalError current = evaluate(counts, -1);
-  result.steps.push_back(make_step(0, -1, current, counts));
-  Sampler sample{SplitMix64(opt.seed)};
-  for (int step = 1;; ++step) {
-    if (current.error <= opt.threshold_mm) {
-      result.stop_reason = "threshold";
-      break;
+  const auto evaluate_candidates = [&](const std::vector<int>& cand,
+                                       const std::array<int, parts::kNumParts>& c) {
+    std::array<GlobalError, parts::kNumParts> g{};
+    for (int d : cand) {
+      auto next = c;
+      next[d]++;
+      g[d] = evaluate(next, d);
     }
-    if (step > opt.max_steps) {
-      result.stop_reason = "step budget";
-      break;
-    }
-    std::array<double, parts::kNumParts> delta{};
-    std::array<GlobalError, parts::kNumParts> cand{};
-    bool any = false;
-    double total = 0;
-    for (int d = 0; d < parts::kNumParts; ++d) {
-      if (counts[d] >= fb.max_components()[d]) continue;
-      any = true;
-      auto c = counts;
-      c[d]++;
-      cand[d] = evaluate(c, d);
-      delta[d] = std::max(0.0, current.error - cand[d].error);
-      total += delta[d];
-    }
-    if (!any) {
-      result.stop_reason = "all eigenvectors";
-      break;
-    }
-    if (total <= 0) {
-      result.stop_reason = "no candidate lowers the error";
-      break;
-    }
-    const int chosen = sample(delta, total);
-    counts[chosen]++;
-    const int j = counts[chosen] - 1;
-    parallel_for(nf, opt.threads,
-                 [&](int i) { fb.add_component(chosen, j, (*faces[i].b)[chosen](j), H[i][chosen]); });
-    current = cand[chosen];
-    result.steps.push_back(make_step(step, chosen, current, counts));
-    report_step(opt, result, step, current.error, false);
-  }
-  report_step(opt, result, static_cast<int>(result.steps.size()) - 1, current.error, true);
-  result.counts = counts;
-  return result;
+    return g;
+  };
+  const auto commit = [&](int d, int j) {
+    parallel_for(nf, opt.threads, [&](int i) { fb.add_component(d, j, (*faces[i].b)[d](j), H[i][d]); });
+  };
+  return greedy(fb, opt, evaluate(std::array<int, parts::kNumParts>{}, -1), evaluate_candidates, commit);
 }
 
 }  // namespace partface::select
