@@ -271,3 +271,21 @@ TEST(Geometry, DihedralChangeOfAFoldIsItsAngle) {
     R.row(v) = (rot * V.row(v).transpose()).transpose() + Eigen::RowVector3d(4, 5, 6);
   EXPECT_NEAR(mesh::max_dihedral_change(V, R, E), 0.0, 1e-9);
 }
+
+// The signed volume of a unit cube is +1 with outward (counter-clockwise from outside) quads, -1 with the
+// winding reversed, and keeps its sign with a face taken out (an open surface, like a head's eye sockets).
+TEST(Geometry, SignedVolumeTellsTheWinding) {
+  mesh::Mesh cube;
+  cube.V.resize(8, 3);
+  for (int i = 0; i < 8; ++i) cube.V.row(i) << (i & 1), (i >> 1) & 1, (i >> 2) & 1;
+  cube.V.rowwise() += Eigen::RowVector3d(5, -2, 7);  // away from the origin: the centroid is the reference
+  cube.F = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  EXPECT_NEAR(mesh::signed_volume(cube), 1.0, 1e-12);
+  mesh::Mesh flipped = cube;
+  for (auto& p : flipped.F) std::reverse(p.begin(), p.end());
+  EXPECT_NEAR(mesh::signed_volume(flipped), -1.0, 1e-12);
+  mesh::Mesh open = cube;
+  open.F.pop_back();
+  EXPECT_GT(mesh::signed_volume(open), 0.5);
+  EXPECT_EQ(mesh::signed_volume(mesh::Mesh{}), 0.0);
+}

@@ -19,6 +19,7 @@
 #include "partface/io/vtp.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/mesh/geometry.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/parts/mask.hpp"
 #include "partface/viewer/annotate_app.hpp"
@@ -150,6 +151,21 @@ TEST(HeatMap, ColourMapsRangesAndCamerasRoundTrip) {
   auto ren2 = vtkSmartPointer<vtkRenderer>::New();
   viewer::apply_camera(ren2, j);
   EXPECT_EQ(viewer::camera_to_json(ren2), j);
+}
+
+// The faces turned away from the camera are culled whichever way the template winds (a head's back shows
+// through its eye sockets otherwise).
+TEST(Scene, CullsTheFacesTurnedAwayForEitherWinding) {
+  const auto sphere = test::uv_sphere(8, 16);
+  mesh::Mesh flipped = sphere;
+  for (auto& p : flipped.F) std::reverse(p.begin(), p.end());
+  ASSERT_GT(mesh::signed_volume(sphere), 0.0);
+  ASSERT_LT(mesh::signed_volume(flipped), 0.0);
+  const auto out = viewer::make_mesh_view(sphere), in = viewer::make_mesh_view(flipped);
+  EXPECT_TRUE(out.actor->GetProperty()->GetBackfaceCulling());
+  EXPECT_FALSE(out.actor->GetProperty()->GetFrontfaceCulling());
+  EXPECT_TRUE(in.actor->GetProperty()->GetFrontfaceCulling());
+  EXPECT_FALSE(in.actor->GetProperty()->GetBackfaceCulling());
 }
 
 // A figure of three panels whose fields differ by a factor: one viewport per panel, each coloured through

@@ -21,6 +21,7 @@
 
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
+#include "partface/mesh/geometry.hpp"
 
 namespace partface::viewer {
 
@@ -50,6 +51,14 @@ MeshView make_mesh_view(const mesh::Mesh& m) {
   v.actor->GetProperty()->SetInterpolationToGouraud();
   v.actor->GetProperty()->SetSpecular(0.15);
   v.actor->GetProperty()->SetSpecularPower(20);
+  // A head is a closed-looking surface with open eye sockets and mouth: without culling, the inside of the
+  // back of the head shows (and is coloured) through them, and software GL shades both sides. The faces
+  // that look away from the viewer go, whichever way the template winds.
+  if (mesh::signed_volume(m) >= 0) {
+    v.actor->GetProperty()->BackfaceCullingOn();
+  } else {
+    v.actor->GetProperty()->FrontfaceCullingOn();
+  }
   return v;
 }
 

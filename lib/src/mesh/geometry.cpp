@@ -29,6 +29,19 @@ Vertices vertex_normals(const Mesh& mesh) {
   return N;
 }
 
+double signed_volume(const Mesh& m) {
+  if (m.V.rows() == 0) return 0.0;
+  const Eigen::RowVector3d c = m.V.colwise().mean();
+  double six = 0;
+  for (const auto& p : m.F)
+    for (std::size_t k = 1; k + 1 < p.size(); ++k) {
+      const Eigen::Vector3d a = (m.V.row(p[0]) - c).transpose(), b = (m.V.row(p[k]) - c).transpose(),
+                            d = (m.V.row(p[k + 1]) - c).transpose();
+      six += a.dot(b.cross(d));
+    }
+  return six / 6.0;
+}
+
 std::vector<int> nearest_vertices(const Vertices& V, const Vertices& queries) {
   // Uniform grid with about 4 points per cell; search grows ring by ring until the answer is certain.
   const Eigen::RowVector3d lo = V.colwise().minCoeff(), hi = V.colwise().maxCoeff();

@@ -9,6 +9,12 @@ namespace partface::mesh {
 // Area-weighted vertex normals (#V by 3, unit length; zero rows for isolated vertices).
 Vertices vertex_normals(const Mesh& mesh);
 
+// Signed volume enclosed by the polygons (each fanned from its first corner), taken about the centroid of
+// the vertices, in the mesh's unit cubed: positive when the faces wind counter-clockwise seen from outside.
+// On an open surface (a head with eye sockets) it is that of the surface closed through the centroid; its
+// sign still tells the winding.
+double signed_volume(const Mesh& mesh);
+
 // For each row of `queries`, the index of the nearest row of V (brute force on a uniform grid).
 std::vector<int> nearest_vertices(const Vertices& V, const Vertices& queries);
 
