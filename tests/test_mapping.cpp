@@ -10,6 +10,7 @@
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/mapping/mapping.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/model/geometric_error.hpp"
 #include "partface/select/measurement_selection.hpp"
 #include "support/test_support.hpp"
 
@@ -169,6 +170,23 @@ TEST_P(Anthropometry, IncrementalSelectionMatchesTheRefitPath) {
     for (std::size_t k = 0; k < fast.trajectory.size(); ++k) {
       EXPECT_NEAR(fast.trajectory[k].mean_dge, refit.trajectory[k].mean_dge, 1e-9);
       EXPECT_NEAR(fast.trajectory[k].dni, refit.trajectory[k].dni, 1e-12);
+    }
+    // Both paths share the split-coordinate error loop: check it against the plain one (reconstruct the
+    // part in interleaved coordinates, Kabsch by mesh::kabsch, mean distance: model::part_error).
+    const auto errors = select::prediction_errors(data, fast.selected);
+    const auto map = mapping::fit_mapping(data.Z_train, data.B_train, fast.selected);
+    std::vector<int> all(static_cast<std::size_t>(data.mean.size() / 3));
+    for (std::size_t v = 0; v < all.size(); ++v) all[v] = static_cast<int>(v);
+    for (Eigen::Index i : {Eigen::Index(0), data.Z_train.cols() + 1}) {
+      const bool train = i < data.Z_train.cols();
+      const Eigen::VectorXd z = train ? Eigen::VectorXd(data.Z_train.col(i))
+                                      : Eigen::VectorXd(data.Z_validation.col(i - data.Z_train.cols()));
+      const Eigen::VectorXd x = data.mean + data.basis * map.predict(z);
+      const double expected =
+          model::part_error(mesh::unflatten(x), data.truth[static_cast<std::size_t>(i)], all);
+      EXPECT_NEAR(errors[static_cast<std::size_t>(i)], expected, 1e-9)
+          << parts::part_names()[d] << " face " << i;
+      EXPECT_GT(expected, 0.0);
     }
   }
 }

@@ -60,7 +60,8 @@ class FastBlender {
   // connected components), #rows by 3.
   Eigen::MatrixXd response(int d, const Eigen::VectorXd& b) const;
   void add_component(int d, int j, double weight, Eigen::MatrixXd& H) const;  // H += weight * G_dj
-  const std::vector<int>& response_rows(int d) const { return rows_[d]; }     // indices into inner()
+  // Indices into inner(), in part order (see part_order_), not ascending.
+  const std::vector<int>& response_rows(int d) const { return rows_[d]; }
 
   // on_iteration gets each iteration's face (assembled only when it is given).
   blend::BlendResult blend(const PartWeights& b, const blend::BlendOptions& options = {},
