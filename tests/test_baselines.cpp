@@ -7,6 +7,7 @@
 #include "partface/baselines/clustered_pca.hpp"
 #include "partface/baselines/face_model.hpp"
 #include "partface/baselines/splocs.hpp"
+#include "partface/core/error.hpp"
 #include "partface/core/random.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/topology.hpp"
@@ -141,6 +142,70 @@ TEST(Splocs, SignedVariantKeepsMaxAbsWeightOne) {
   std::sort(owners.begin(), owners.end());
   EXPECT_EQ(owners, (std::vector<int>{0, 1, 2}));
   EXPECT_LT(m.history.back().data, 1e-2 * static_cast<double>(d.faces.size() * 3 * d.grid.V.rows()));
+}
+
+// The reference scales the whole sequence into a -0.5..0.5 box by the largest bounding-box extent of any
+// frame (verts.ptp(axis=1).max()), so the support radii are d_min and d_max times that length, not the
+// mean's extent. One face of the sequence is stretched by 1.5 in x: the reference's length is 36, the mean's
+// about 25. With no outer iteration a component is its initialisation, nonzero only within d_max (0.7) of
+// its source vertex; that radius shows which length was used.
+TEST(Splocs, SupportRadiiFollowTheReferencesBoundingBoxRule) {
+  const auto grid = test::triangle_grid(24, 24);  // x in [-12, 12], y in [0, 24]: extent 24
+  SplitMix64 rng(5);
+  std::vector<mesh::Vertices> faces;
+  for (int f = 0; f < 12; ++f) {
+    mesh::Vertices V = grid.V;
+    V.col(2).array() += (2 * rng.uniform01() - 1) * (1.0 + 0.02 * V.col(0).array());
+    if (f == 7) V.col(0) *= 1.5;
+    faces.push_back(V);
+  }
+  EXPECT_DOUBLE_EQ(baselines::splocs_extent(faces), 36.0);
+  mesh::Vertices mean = mesh::Vertices::Zero(grid.V.rows(), 3);
+  for (const auto& f : faces) mean += f / static_cast<double>(faces.size());
+  const double mean_extent = (mean.colwise().maxCoeff() - mean.colwise().minCoeff()).maxCoeff();
+  ASSERT_LT(mean_extent, 26.0);
+
+  baselines::SplocsOptions o;
+  o.components = 1;
+  o.outer_iterations = 0;
+  const auto m = baselines::fit_splocs(faces, grid.F, o);
+  EXPECT_DOUBLE_EQ(m.extent, 36.0);
+  // The source is the vertex of largest residual motion: a corner of the stretched face (it moves 6 in x).
+  const mesh::Vertices C = m.component(0);
+  const Eigen::VectorXd mag = C.rowwise().norm();
+  Eigen::Index src = 0;
+  (m.mean - faces[7]).rowwise().squaredNorm().maxCoeff(&src);
+  double reach = 0;
+  for (Eigen::Index v = 0; v < mag.size(); ++v)
+    if (mag(v) > 0) reach = std::max(reach, (m.mean.row(v) - m.mean.row(src)).norm());
+  // Heat geodesics on the grid are within a cell or two of the straight-line distance.
+  EXPECT_NEAR(reach, 0.7 * 36.0, 2.5) << "support radius in units of another length";
+  EXPECT_GT(reach, 0.7 * mean_extent + 4.0);
+}
+
+// The reference's own default rest shape is the first frame: the data is taken relative to it, the
+// geodesics run on it, and the model reconstructs each face as that face plus W C.
+TEST(Splocs, FirstFrameRestShapeIsTheFirstFace) {
+  const auto d = bump_sequence(30, false, 9);
+  baselines::SplocsOptions o;
+  o.components = 4;
+  o.rest = baselines::SplocsRest::first;
+  const auto m = baselines::fit_splocs(d.faces, d.grid.F, o);
+  EXPECT_EQ(m.rest, baselines::SplocsRest::first);
+  EXPECT_EQ(m.mean, d.faces[0]);
+  double data = 0;
+  for (std::size_t i = 0; i < d.faces.size(); ++i) {
+    mesh::Vertices r = d.faces[i] - m.mean;
+    for (int k = 0; k < m.num_components(); ++k)
+      r -= m.weights(static_cast<Eigen::Index>(i), k) * m.component(k);
+    data += r.squaredNorm();
+  }
+  EXPECT_NEAR(data * m.scale * m.scale, m.history.back().data, 1e-9 * m.history.back().data);
+  // The mean rest shape fits the same faces differently.
+  o.rest = baselines::SplocsRest::mean;
+  EXPECT_NE(baselines::fit_splocs(d.faces, d.grid.F, o).mean, m.mean);
+  EXPECT_EQ(baselines::splocs_rest_from_name("first"), baselines::SplocsRest::first);
+  EXPECT_THROW(baselines::splocs_rest_from_name("median"), Error);
 }
 
 // Two halves of a grid moving independently: left by a, right by b (broad bumps), plus a little noise.

@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -38,6 +39,25 @@ mesh::Vertices SplocsModel::component(int k) const {
   return C;
 }
 
+double splocs_extent(const std::vector<mesh::Vertices>& faces) {
+  // The reference: verts.ptp(axis=1).max() over the (frames, vertices, 3) array, after centring on the
+  // sequence's mean (a translation, which changes no extent).
+  double extent = 0;
+  for (const auto& f : faces)
+    extent = std::max(extent, (f.colwise().maxCoeff() - f.colwise().minCoeff()).maxCoeff());
+  return extent;
+}
+
+SplocsRest splocs_rest_from_name(const std::string& name) {
+  if (name == "mean") return SplocsRest::mean;
+  if (name == "first") return SplocsRest::first;
+  throw Error("unknown SPLOCS rest shape '" + name + "' (use mean or first)");
+}
+
+std::string splocs_rest_name(SplocsRest rest) {
+  return rest == SplocsRest::first ? "first" : "mean";
+}
+
 SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Polygons& F,
                        const SplocsOptions& o) {
   if (faces.size() < 2) throw Error("SPLOCS needs at least 2 faces");
@@ -45,25 +65,34 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
   const auto nf = static_cast<Eigen::Index>(faces.size());
   const Eigen::Index nv = faces[0].rows(), n3 = 3 * nv;
   const int K = o.components;
+  for (const auto& f : faces)
+    if (f.rows() != nv) throw Error("SPLOCS: the faces have different vertex counts");
   SplocsModel out;
-  out.mean = mesh::Vertices::Zero(nv, 3);
-  for (const auto& f : faces) out.mean += f;
-  out.mean /= static_cast<double>(nf);
+  out.rest = o.rest;
+  if (o.rest == SplocsRest::first) {
+    out.mean = faces[0];
+  } else {
+    out.mean = mesh::Vertices::Zero(nv, 3);
+    for (const auto& f : faces) out.mean += f;
+    out.mean /= static_cast<double>(nf);
+  }
 
-  // X: #faces by 3#V, centred and scaled by 1/std (of every coordinate, as the reference).
+  // X: #faces by 3#V, relative to the rest shape and scaled by 1/std (of every coordinate, as the reference).
   Eigen::MatrixXd X(nf, n3);
   for (Eigen::Index i = 0; i < nf; ++i)
     for (Eigen::Index v = 0; v < nv; ++v)
       for (int c = 0; c < 3; ++c) X(i, 3 * v + c) = faces[i](v, c) - out.mean(v, c);
-  const double sd = std::sqrt(X.squaredNorm() / static_cast<double>(X.size()));
+  // np.std(X): about X's own scalar mean (zero when the rest shape is the mean).
+  const double sd = std::sqrt((X.array() - X.mean()).square().mean());
   if (!(sd > 0)) throw Error("SPLOCS: the faces do not vary");
   out.scale = 1.0 / sd;
   X *= out.scale;
 
   const auto T = mesh::triangulate(F, out.mean);
   const mesh::HeatGeodesics geo(out.mean, T, o.heat_time_factor);
-  const double extent = (out.mean.colwise().maxCoeff() - out.mean.colwise().minCoeff()).maxCoeff();
-  const auto support = [&](int v) { return support_map(geo.distance(v) / extent, o.d_min, o.d_max); };
+  out.extent = splocs_extent(faces);
+  if (!(out.extent > 0)) throw Error("SPLOCS: the faces have no extent");
+  const auto support = [&](int v) { return support_map(geo.distance(v) / out.extent, o.d_min, o.d_max); };
 
   // Greedy initialisation: each component explains the residual motion of its largest-residual vertex,
   // restricted to that vertex's support.

@@ -12,12 +12,17 @@
 
 namespace partface::baselines {
 
+// The rest shape the data is taken relative to and the geodesics are measured on: the mean of the faces
+// (this project's default, as the reference's "average") or the first face (the reference's own default).
+enum class SplocsRest { mean, first };
+
 struct SplocsOptions {
   int components = 46;    // K
   double sparsity = 2.0;  // lambda
   double rho = 10.0;      // ADMM penalty
-  double d_min = 0.1;     // support map, in units of the mean's largest bounding-box extent
+  double d_min = 0.1;     // support map, in units of splocs_extent (the reference's -0.5..0.5 box)
   double d_max = 0.7;
+  SplocsRest rest = SplocsRest::mean;
   int outer_iterations = 10;
   int admm_iterations = 10;
   bool signed_weights =
@@ -34,22 +39,32 @@ struct SplocsIteration {
 };
 
 struct SplocsModel {
-  mesh::Vertices mean;                   // #V by 3 (mm)
+  mesh::Vertices mean;                   // #V by 3 (mm): the rest shape (the mean or the first face)
   Eigen::MatrixXd components;            // K by 3#V (mm per unit weight), flat [x0 y0 z0 x1 ...] per row
   Eigen::MatrixXd weights;               // #faces by K: the fitted (constrained) weights of the input faces
   std::vector<SplocsIteration> history;  // per outer iteration
   double scale = 1;                      // the 1/std applied to the data
+  double extent = 1;                     // mm: the length the geodesic distances are divided by
+  SplocsRest rest = SplocsRest::mean;
 
   int num_components() const { return static_cast<int>(components.rows()); }
   // Component k as a #V by 3 displacement.
   mesh::Vertices component(int k) const;
 };
 
-// faces: rigidly aligned, same topology as F (mm). The mean of the faces is the rest shape.
+// The reference's normalisation length (its preprocessing scales the whole sequence into a -0.5..0.5 box):
+// the largest bounding-box extent of any one face, over every face and axis (mm).
+double splocs_extent(const std::vector<mesh::Vertices>& faces);
+
+// faces: rigidly aligned, same topology as F (mm); options.rest picks the rest shape.
 SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Polygons& F,
                        const SplocsOptions& options = {});
 
 // The energy per outer iteration. Columns: iteration (1-based), data_term, sparsity_term, seconds.
 std::string splocs_energy_csv(const SplocsModel& model);
+
+// "mean" or "first" (throws on anything else), and back.
+SplocsRest splocs_rest_from_name(const std::string& name);
+std::string splocs_rest_name(SplocsRest rest);
 
 }  // namespace partface::baselines
