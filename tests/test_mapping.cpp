@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <random>
 
 #include "partface/build/build.hpp"
@@ -119,6 +120,86 @@ TEST(EditParsing, ChangesValuesAndErrors) {
   EXPECT_THROW(mapping::parse_change("XX=+3mm"), Error);
   EXPECT_THROW(mapping::parse_change("NB=wide"), Error);
   EXPECT_THROW(mapping::parse_change("NWRW=+1mm"), Error);  // a ratio has no mm
+}
+
+namespace {
+
+// A part of 25 vertices with 3 eigenvectors; faces are the mean plus the basis times their weights.
+// Measurements 0-2 carry weights 0-2 (plus a little noise); measurements 3-17 are noise.
+select::PartPredictionData noisy_predictors(int train, int validation) {
+  const int c = 25, k = 3, informative = 3, noise = 15, n = train + validation;
+  select::PartPredictionData d;
+  d.mean = 20.0 * gaussian(3 * c, 1, 1).col(0);
+  d.basis = gaussian(3 * c, k, 2);
+  const Eigen::MatrixXd B = gaussian(k, n, 3);
+  Eigen::MatrixXd Z(informative + noise, n);
+  Z.topRows(informative) = B + 0.3 * gaussian(informative, n, 4);
+  Z.bottomRows(noise) = gaussian(noise, n, 5);
+  d.B_train = B.leftCols(train);
+  d.Z_train = Z.leftCols(train);
+  d.Z_validation = Z.rightCols(validation);
+  for (int i = 0; i < n; ++i) d.truth.push_back(mesh::unflatten(d.mean + d.basis * B.col(i)));
+  d.constant.assign(static_cast<std::size_t>(Z.rows()), 0);
+  d.prepare();
+  return d;
+}
+
+}  // namespace
+
+// In-sample, the stop rule never fires here: each noise measurement lowers the error on the faces the
+// mapping was fitted on. Held out (5 folds over the train faces), the noise measurements raise the error
+// on the faces left out, and the rule stops the selection after the informative ones.
+// (The rule accepts a candidate that raises D_GE when most faces improve, so a few noise measurements pass
+// by chance before it stops: 8 of 18 here.)
+TEST(MeasurementSelection, HeldOutSelectionStopsWhereInSampleTakesEverything) {
+  const int train = 60, validation = 6;
+  const auto d = noisy_predictors(train, validation);
+  const auto in_sample = select::select_measurements(d);
+  EXPECT_EQ(in_sample.selected.size(), 18u);
+  EXPECT_EQ(in_sample.stop_reason, "no candidate left");
+
+  select::MeasurementSelectionOptions o;
+  o.folds = 5;
+  const auto held = select::select_measurements(d, o);
+  EXPECT_EQ(held.stop_reason, "best candidate raises D_GE with D_NI below 50%");
+  EXPECT_LE(held.selected.size(), 12u);
+  ASSERT_GE(held.selected.size(), 3u);
+  std::vector<int> first(held.selected.begin(), held.selected.begin() + 3);
+  std::sort(first.begin(), first.end());
+  EXPECT_EQ(first, (std::vector<int>{0, 1, 2})) << "the informative measurements come first";
+  // On the validation faces, which neither selection saw choose, the held-out set predicts better.
+  const auto e_all = select::prediction_errors(d, in_sample.selected),
+             e_held = select::prediction_errors(d, held.selected);
+  double v_all = 0, v_held = 0;
+  for (int i = train; i < train + validation; ++i) {
+    v_all += e_all[static_cast<std::size_t>(i)];
+    v_held += e_held[static_cast<std::size_t>(i)];
+  }
+  EXPECT_LT(v_held, v_all);
+  // The trajectory's errors are the held-out errors of the chosen sets (each face predicted by the
+  // mapping fitted without its fold), and the validation faces took no part.
+  ASSERT_EQ(held.trajectory.size(), held.selected.size() + 1);
+  for (std::size_t s = 0; s < held.trajectory.size(); ++s) {
+    const std::vector<int> set(held.selected.begin(), held.selected.begin() + static_cast<std::ptrdiff_t>(s));
+    const auto e = select::held_out_errors(d, set, 5);
+    ASSERT_EQ(e.size(), static_cast<std::size_t>(train));
+    double mean = 0;
+    for (double x : e) mean += x / static_cast<double>(e.size());
+    EXPECT_NEAR(held.trajectory[s].mean_dge, mean, 1e-9) << "step " << s;
+  }
+  // The rank-one candidate update gives the refit path's selection in held-out mode too.
+  o.incremental = false;
+  const auto refit = select::select_measurements(d, o);
+  EXPECT_EQ(refit.selected, held.selected);
+  // Another fold assignment (seed) is another split of the same faces; the choice of the informative
+  // measurements does not depend on it.
+  o.incremental = true;
+  o.seed = 2;
+  const auto other = select::select_measurements(d, o);
+  for (int m = 0; m < 3; ++m)
+    EXPECT_NE(std::find(other.selected.begin(), other.selected.end(), m), other.selected.end());
+  o.folds = train + 1;
+  EXPECT_THROW(select::select_measurements(d, o), Error);
 }
 
 // The anthropometry tests run on the synthetic labelled surface with its landmarks (always) and on the ICT

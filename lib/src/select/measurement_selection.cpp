@@ -7,6 +7,7 @@
 
 #include "partface/core/error.hpp"
 #include "partface/core/parallel.hpp"
+#include "partface/core/random.hpp"
 #include "partface/mesh/align.hpp"
 
 namespace partface::select {
@@ -36,13 +37,70 @@ void PartPredictionData::prepare() {
 
 namespace {
 
-// The mapping with `set`, fitted on the train faces, applied to every face: its design rows, the
-// reconstructed part of each face and, per face, the moments the alignment needs.
+// The faces a mapping is fitted on (train columns) and the faces it predicts (columns of [train |
+// validation]).
+struct Split {
+  std::vector<Eigen::Index> fit, eval;
+};
+
+// In-sample (folds 0): one split, fitted on every train face, predicting every face. k-fold: the train
+// faces dealt into k folds by a seeded shuffle; split f predicts fold f from the others.
+std::vector<Split> make_splits(Eigen::Index nt, Eigen::Index nv, int folds, std::uint64_t seed) {
+  std::vector<Split> out;
+  if (folds == 0) {
+    Split s;
+    for (Eigen::Index i = 0; i < nt; ++i) s.fit.push_back(i);
+    for (Eigen::Index i = 0; i < nt + nv; ++i) s.eval.push_back(i);
+    out.push_back(std::move(s));
+    return out;
+  }
+  if (folds < 2 || folds > nt) {
+    throw Error("measurement selection: " + std::to_string(folds) + " folds for " + std::to_string(nt) +
+                " train faces (use 2 to " + std::to_string(nt) + ", or 0 for in-sample)");
+  }
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(nt));
+  for (Eigen::Index i = 0; i < nt; ++i) order[static_cast<std::size_t>(i)] = i;
+  SplitMix64 rng(seed);
+  for (std::size_t i = order.size(); i > 1; --i)  // Fisher-Yates
+    std::swap(order[i - 1], order[static_cast<std::size_t>(rng.next() % i)]);
+  std::vector<int> fold_of(static_cast<std::size_t>(nt));
+  for (std::size_t i = 0; i < order.size(); ++i)
+    fold_of[static_cast<std::size_t>(order[i])] = static_cast<int>(i % static_cast<std::size_t>(folds));
+  for (int f = 0; f < folds; ++f) {
+    Split s;
+    for (Eigen::Index i = 0; i < nt; ++i)
+      (fold_of[static_cast<std::size_t>(i)] == f ? s.eval : s.fit).push_back(i);
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+// Measurement m's z-scores at faces `cols` of [train | validation].
+Eigen::VectorXd z_at(const PartPredictionData& d, int m, const std::vector<Eigen::Index>& cols) {
+  const Eigen::Index nt = d.Z_train.cols();
+  Eigen::VectorXd z(static_cast<Eigen::Index>(cols.size()));
+  for (std::size_t j = 0; j < cols.size(); ++j)
+    z(static_cast<Eigen::Index>(j)) = cols[j] < nt ? d.Z_train(m, cols[j]) : d.Z_validation(m, cols[j] - nt);
+  return z;
+}
+
+// The design rows of `set` at faces `cols` (#set + 1 by #cols, the last row ones).
+Eigen::MatrixXd design(const PartPredictionData& d, const std::vector<int>& set,
+                       const std::vector<Eigen::Index>& cols) {
+  Eigen::MatrixXd F(static_cast<Eigen::Index>(set.size()) + 1, static_cast<Eigen::Index>(cols.size()));
+  for (std::size_t k = 0; k < set.size(); ++k) F.row(static_cast<Eigen::Index>(k)) = z_at(d, set[k], cols);
+  F.row(F.rows() - 1).setOnes();
+  return F;
+}
+
+// The mapping with `set`, fitted on a split's fit faces, applied to its eval faces: the design rows, the
+// reconstructed part of each eval face and, per eval face, the moments the alignment needs.
 struct Fit {
-  Eigen::MatrixXd F;                    // #set + 1 by #train + #validation (the last row ones)
-  Eigen::MatrixXd X;                    // 3c by #train + #validation, coordinates split as in mean_xyz
-  std::vector<Eigen::Matrix3d> H;       // per face: sum_v x_v q_v^T (q the centred truth)
-  std::vector<Eigen::Vector3d> centre;  // per face: the centroid of x
+  const Split* split = nullptr;
+  Eigen::MatrixXd F_fit, F_eval;        // #set + 1 by #fit / #eval
+  Eigen::MatrixXd X;                    // 3c by #eval, coordinates split as in mean_xyz
+  std::vector<Eigen::Matrix3d> H;       // per eval face: sum_v x_v q_v^T (q the centred truth)
+  std::vector<Eigen::Vector3d> centre;  // per eval face: the centroid of x
   int rank = 0;
 };
 
@@ -59,22 +117,29 @@ Eigen::Matrix3d moments(const double* x, const mesh::Vertices& Q) {
   return H;
 }
 
-Fit fit_and_reconstruct(const PartPredictionData& d, const std::vector<int>& set) {
-  const mapping::PartMapping map = mapping::fit_mapping(d.Z_train, d.B_train, set);
-  const Eigen::Index nt = d.Z_train.cols(), nv = d.Z_validation.cols();
+Fit fit_and_reconstruct(const PartPredictionData& d, const Split& s, const std::vector<int>& set) {
   Fit f;
-  f.F.resize(static_cast<Eigen::Index>(set.size()) + 1, nt + nv);
-  for (std::size_t k = 0; k < set.size(); ++k)
-    f.F.row(static_cast<Eigen::Index>(k)) << d.Z_train.row(set[k]), d.Z_validation.row(set[k]);
-  f.F.row(f.F.rows() - 1).setOnes();
-  f.X = (d.basis_xyz * (map.M * f.F)).colwise() + d.mean_xyz;
+  f.split = &s;
+  const Eigen::MatrixXd B = d.B_train(Eigen::all, s.fit);
+  const mapping::PartMapping map = mapping::fit_mapping(d.Z_train(Eigen::all, s.fit), B, set);
+  f.F_fit = design(d, set, s.fit);
+  f.F_eval = design(d, set, s.eval);
+  f.X = (d.basis_xyz * (map.M * f.F_eval)).colwise() + d.mean_xyz;
   f.rank = map.rank;
   const Eigen::Index c = d.mean.size() / 3;
   for (Eigen::Index i = 0; i < f.X.cols(); ++i) {
-    f.H.push_back(moments(f.X.col(i).data(), d.truth_centred[static_cast<std::size_t>(i)]));
+    const auto& Q = d.truth_centred[static_cast<std::size_t>(s.eval[static_cast<std::size_t>(i)])];
+    f.H.push_back(moments(f.X.col(i).data(), Q));
     f.centre.push_back(centroid(f.X.col(i).data(), c));
   }
   return f;
+}
+
+std::vector<Fit> fit_all(const PartPredictionData& d, const std::vector<Split>& splits,
+                         const std::vector<int>& set) {
+  std::vector<Fit> out;
+  for (const auto& s : splits) out.push_back(fit_and_reconstruct(d, s, set));
+  return out;
 }
 
 // Mean distance of the part p = x + u g (3c each, coordinates split) to the centred truth Q (c by 3) after
@@ -105,33 +170,91 @@ double aligned_error(const double* x, const double* g, double u, const mesh::Ver
   return (r0.square() + r1.square() + r2.square()).sqrt().sum() / static_cast<double>(c);
 }
 
-std::vector<double> errors_of(const Fit& f, const PartPredictionData& d) {
-  std::vector<double> err(static_cast<std::size_t>(f.X.cols()));
-  for (Eigen::Index i = 0; i < f.X.cols(); ++i) {
-    const auto k = static_cast<std::size_t>(i);
-    err[k] = aligned_error(f.X.col(i).data(), nullptr, 0.0, d.truth_centred[k], f.H[k], f.centre[k]);
-  }
+// Per eval face of every split, in split order.
+std::vector<double> errors_of(const std::vector<Fit>& fits, const PartPredictionData& d) {
+  std::vector<double> err;
+  for (const auto& f : fits)
+    for (Eigen::Index i = 0; i < f.X.cols(); ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      err.push_back(aligned_error(f.X.col(i).data(), nullptr, 0.0,
+                                  d.truth_centred[static_cast<std::size_t>(f.split->eval[k])], f.H[k],
+                                  f.centre[k]));
+    }
   return err;
+}
+
+void check_prepared(const PartPredictionData& d) {
+  if (static_cast<Eigen::Index>(d.truth.size()) != d.Z_train.cols() + d.Z_validation.cols()) {
+    throw Error("measurement selection: one truth per train and validation face is needed");
+  }
+  if (d.truth_centred.size() != d.truth.size()) throw Error("prediction data: call prepare() first");
+}
+
+// A candidate's errors, per eval face of every split, as the rank-one update of the current fits: adding
+// measurement z to a full-rank design changes every face's predicted weights by a rank-one term
+// (Frisch-Waugh): with r the residual of z's fit-face values on the current design rows and u_f the same
+// residual at face f, W_new(:, f) = W(:, f) + gamma u_f, gamma = B_fit r / |r|^2. So a candidate's
+// reconstruction is X + g u^T with g = basis gamma, and only the alignments remain per face. Empty when
+// some split needs the exact refit (a rank-deficient set, or z (nearly) in the span of the set: the
+// pseudo-inverse's rank rule decides).
+std::vector<double> incremental_errors(const PartPredictionData& d, const std::vector<Fit>& fits,
+                                       const std::vector<Eigen::HouseholderQR<Eigen::MatrixXd>>& qrs, int m) {
+  const Eigen::Index c_vertices = d.mean.size() / 3;
+  std::vector<double> e;
+  for (std::size_t s = 0; s < fits.size(); ++s) {
+    const Fit& fit = fits[s];
+    const Eigen::VectorXd z_fit = z_at(d, m, fit.split->fit), z_eval = z_at(d, m, fit.split->eval);
+    const Eigen::VectorXd beta = qrs[s].solve(z_fit);
+    const Eigen::VectorXd r = z_fit - fit.F_fit.transpose() * beta;
+    const double r2 = r.squaredNorm();
+    if (!(r2 > 1e-12 * z_fit.squaredNorm())) return {};
+    const Eigen::VectorXd u = z_eval - fit.F_eval.transpose() * beta;
+    const Eigen::VectorXd gamma = d.B_train(Eigen::all, fit.split->fit) * r / r2;
+    const Eigen::VectorXd g = d.basis_xyz * gamma;
+    const Eigen::Vector3d g_centre = centroid(g.data(), c_vertices);
+    for (Eigen::Index i = 0; i < fit.X.cols(); ++i) {
+      const auto k = static_cast<std::size_t>(fit.split->eval[static_cast<std::size_t>(i)]);
+      // The candidate's moments in reduced coordinates: g = basis gamma, so sum_v g_v q_v^T is
+      // sum_j gamma_j (basis_j's moments), precomputed per face.
+      const Eigen::VectorXd gm = d.basis_moments[k].transpose() * gamma;  // 9, column-major 3 x 3
+      const Eigen::Matrix3d G = Eigen::Map<const Eigen::Matrix3d>(gm.data());
+      const auto j = static_cast<std::size_t>(i);
+      e.push_back(aligned_error(fit.X.col(i).data(), g.data(), u(i), d.truth_centred[k], fit.H[j] + u(i) * G,
+                                fit.centre[j] + u(i) * g_centre));
+    }
+  }
+  return e;
 }
 
 }  // namespace
 
 std::vector<double> prediction_errors(const PartPredictionData& d, const std::vector<int>& set) {
-  if (d.truth_centred.size() != d.truth.size()) throw Error("prediction data: call prepare() first");
-  return errors_of(fit_and_reconstruct(d, set), d);
+  check_prepared(d);
+  const auto splits = make_splits(d.Z_train.cols(), d.Z_validation.cols(), 0, 0);
+  return errors_of(fit_all(d, splits, set), d);
+}
+
+std::vector<double> held_out_errors(const PartPredictionData& d, const std::vector<int>& set, int folds,
+                                    std::uint64_t seed) {
+  check_prepared(d);
+  if (folds < 2) throw Error("held-out errors need at least 2 folds");
+  const auto splits = make_splits(d.Z_train.cols(), d.Z_validation.cols(), folds, seed);
+  const auto e = errors_of(fit_all(d, splits, set), d);
+  std::vector<double> out(e.size());
+  std::size_t k = 0;
+  for (const auto& s : splits)
+    for (Eigen::Index i : s.eval) out[static_cast<std::size_t>(i)] = e[k++];
+  return out;
 }
 
 MeasurementSelection select_measurements(const PartPredictionData& d,
                                          const MeasurementSelectionOptions& opt) {
+  check_prepared(d);
   const int nm = static_cast<int>(d.Z_train.rows());
-  if (static_cast<Eigen::Index>(d.truth.size()) != d.Z_train.cols() + d.Z_validation.cols()) {
-    throw Error("measurement selection: one truth per train and validation face is needed");
-  }
-  if (d.truth_centred.size() != d.truth.size()) throw Error("prediction data: call prepare() first");
-  const Eigen::Index nt = d.Z_train.cols(), c_vertices = d.mean.size() / 3;
+  const auto splits = make_splits(d.Z_train.cols(), d.Z_validation.cols(), opt.folds, opt.seed);
   MeasurementSelection out;
-  Fit fit = fit_and_reconstruct(d, {});
-  std::vector<double> current = errors_of(fit, d);
+  std::vector<Fit> fits = fit_all(d, splits, {});
+  std::vector<double> current = errors_of(fits, d);
   auto mean = [](const std::vector<double>& v) {
     double s = 0;
     for (double x : v) s += x;
@@ -149,47 +272,20 @@ MeasurementSelection select_measurements(const PartPredictionData& d,
       out.stop_reason = "no candidate left";
       break;
     }
-    // Adding measurement z to a full-rank design changes every face's predicted weights by a rank-one term
-    // (Frisch-Waugh): with r the residual of z's train row on the current design rows and u_f the same
-    // residual at face f, W_new(:, f) = W(:, f) + gamma u_f, gamma = B_train r / |r|^2. So a candidate's
-    // reconstruction is X + g u^T with g = basis gamma, and only the alignments remain per face.
-    const bool incremental = opt.incremental && fit.rank == static_cast<int>(fit.F.rows());
-    Eigen::HouseholderQR<Eigen::MatrixXd> qr;
-    if (incremental) qr.compute(fit.F.leftCols(nt).transpose());
+    bool incremental = opt.incremental;
+    for (const auto& f : fits) incremental = incremental && f.rank == static_cast<int>(f.F_fit.rows());
+    std::vector<Eigen::HouseholderQR<Eigen::MatrixXd>> qrs;
+    if (incremental)
+      for (const auto& f : fits) qrs.emplace_back(f.F_fit.transpose());
     std::vector<double> dge(cand.size()), dni(cand.size());
     parallel_for(static_cast<int>(cand.size()), opt.threads, [&](int c) {
       const int m = cand[static_cast<std::size_t>(c)];
       std::vector<double> e;
-      bool done = false;
-      if (incremental) {
-        Eigen::VectorXd z(fit.F.cols());
-        z << d.Z_train.row(m).transpose(), d.Z_validation.row(m).transpose();
-        const Eigen::VectorXd beta = qr.solve(z.head(nt));
-        const Eigen::VectorXd u = z - fit.F.transpose() * beta;
-        const double r2 = u.head(nt).squaredNorm();
-        // A candidate (nearly) in the span of the set: the pseudo-inverse's rank rule decides, exactly.
-        if (r2 > 1e-12 * z.head(nt).squaredNorm()) {
-          const Eigen::VectorXd gamma = d.B_train * u.head(nt) / r2;
-          const Eigen::VectorXd g = d.basis_xyz * gamma;
-          const Eigen::Vector3d g_centre = centroid(g.data(), c_vertices);
-          e.resize(static_cast<std::size_t>(fit.X.cols()));
-          for (Eigen::Index i = 0; i < fit.X.cols(); ++i) {
-            const auto k = static_cast<std::size_t>(i);
-            // The candidate's moments in reduced coordinates: g = basis gamma, so sum_v g_v q_v^T is
-            // sum_j gamma_j (basis_j's moments), precomputed per face.
-            Eigen::Matrix3d G;
-            const Eigen::VectorXd gm = d.basis_moments[k].transpose() * gamma;  // 9, column-major 3 x 3
-            G = Eigen::Map<const Eigen::Matrix3d>(gm.data());
-            e[k] = aligned_error(fit.X.col(i).data(), g.data(), u(i), d.truth_centred[k], fit.H[k] + u(i) * G,
-                                 fit.centre[k] + u(i) * g_centre);
-          }
-          done = true;
-        }
-      }
-      if (!done) {
+      if (incremental) e = incremental_errors(d, fits, qrs, m);
+      if (e.empty()) {
         auto set = out.selected;
         set.push_back(m);
-        e = prediction_errors(d, set);
+        e = errors_of(fit_all(d, splits, set), d);
       }
       int improved = 0;
       for (std::size_t i = 0; i < e.size(); ++i) improved += e[i] < current[i];
@@ -214,8 +310,8 @@ MeasurementSelection select_measurements(const PartPredictionData& d,
       break;
     }
     out.selected.push_back(cand[best]);
-    fit = fit_and_reconstruct(d, out.selected);  // the set's exact fit: no drift from the updates
-    current = errors_of(fit, d);
+    fits = fit_all(d, splits, out.selected);  // the set's exact fit: no drift from the updates
+    current = errors_of(fits, d);
     current_mean = mean(current);
     out.trajectory.push_back({step, cand[best], dge[best], dni[best], best_q});
   }

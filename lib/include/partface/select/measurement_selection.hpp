@@ -5,6 +5,11 @@
 // blending). D_GE(candidate) = mean over faces; D_NI = share of faces whose error dropped against the current
 // set. quality = norm(D_NI) + 1 - norm(D_GE) (min-max over candidates). Stop when the best candidate raises
 // the mean D_GE and its D_NI is below 50%. Constant measurements are never candidates.
+// Held out (options.folds = k): the train faces are dealt into k folds (seeded); each fold's faces are
+// predicted by the mapping fitted on the other folds, so D_GE and D_NI are taken over train faces the
+// mapping did not see, and the validation faces take no part in the choice. The formula and the stop rule
+// are the same. In-sample, adding a predictor never raises the train error, so the rule rarely fires.
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -33,7 +38,7 @@ struct PartPredictionData {
 struct MeasurementStep {
   int step = 0;
   int measurement = -1;  // -1: the start (intercept only)
-  double mean_dge = 0;   // mean over train and validation faces, mm
+  double mean_dge = 0;   // mean over train and validation faces (held out: over the train faces), mm
   double dni = 0;        // share of faces that improved (0-1)
   double quality = 0;
 };
@@ -49,6 +54,10 @@ struct MeasurementSelectionOptions {
   // Evaluate a candidate as a rank-one update of the current set's reconstructions (the same least-squares
   // fit; false: refit and reconstruct every candidate, the reference path the tests compare against).
   bool incremental = true;
+  // 0: in-sample, the paper's (fit on the train faces, evaluate train and validation faces); k >= 2: k-fold
+  // over the train faces (at most one fold per train face).
+  int folds = 0;
+  std::uint64_t seed = 1;  // the fold assignment
 };
 
 MeasurementSelection select_measurements(const PartPredictionData& data,
@@ -56,5 +65,10 @@ MeasurementSelection select_measurements(const PartPredictionData& data,
 
 // Per-face errors (mm, train then validation) of the mapping with `measurements`.
 std::vector<double> prediction_errors(const PartPredictionData& data, const std::vector<int>& measurements);
+
+// Per train face (mm, in train order): the error of its prediction by the mapping with `measurements`
+// fitted on the other folds (the fold assignment of select_measurements with the same folds and seed).
+std::vector<double> held_out_errors(const PartPredictionData& data, const std::vector<int>& measurements,
+                                    int folds, std::uint64_t seed = 1);
 
 }  // namespace partface::select
