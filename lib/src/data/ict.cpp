@@ -124,12 +124,8 @@ Eigen::MatrixXd sample_identity_weights(int count, int modes, std::uint64_t seed
   SplitMix64 rng(seed);
   Eigen::MatrixXd W(count, modes);
   for (int i = 0; i < count; ++i) {
-    for (int k = 0; k < modes; k += 2) {
-      const double u1 = rng.uniform01(), u2 = rng.uniform01();
-      const double r = std::sqrt(-2.0 * std::log(u1));
-      W(i, k) = r * std::cos(2.0 * M_PI * u2);
-      if (k + 1 < modes) W(i, k + 1) = r * std::sin(2.0 * M_PI * u2);
-    }
+    NormalDeviates normal(rng);  // a fresh pair per face: an odd mode count drops the last sine
+    for (int k = 0; k < modes; ++k) W(i, k) = normal();
   }
   return W;
 }

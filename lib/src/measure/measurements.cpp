@@ -19,7 +19,12 @@ const char* kDerived = "ratio of the norm ranges of its distances";
 struct Points {
   const mesh::Vertices& V;
   const Landmarks& lm;
-  Eigen::Vector3d operator()(const std::string& n) const { return lm.position(V, n); }
+  const Eigen::MatrixX3d* offsets = nullptr;  // #landmarks by 3, or none
+  Eigen::Vector3d operator()(const std::string& n) const {
+    if (!offsets) return lm.position(V, n);
+    const auto i = static_cast<Eigen::Index>(&lm.at(n) - lm.items.data());
+    return lm.position(V, n) + offsets->row(i).transpose();
+  }
   double d(const std::string& a, const std::string& b) const { return ((*this)(a) - (*this)(b)).norm(); }
   // Bilateral distance a-b: mean of the right and left sides ("en-ex" = mean(en_r-ex_r, en_l-ex_l)).
   double bi(const std::string& a, const std::string& b) const {
@@ -180,16 +185,31 @@ int measurement_index(const std::string& abbr) {
   throw Error("unknown measurement '" + abbr + "' (known: " + known + ")");
 }
 
-Eigen::VectorXd measure_all(const mesh::Vertices& V, const Landmarks& landmarks) {
-  if (V.rows() != landmarks.vertex_count) {
-    throw Error("mesh has " + std::to_string(V.rows()) + " vertices but the landmarks are for " +
-                std::to_string(landmarks.vertex_count));
+namespace {
+
+Eigen::VectorXd measure_points(const Points& p) {
+  if (p.V.rows() != p.lm.vertex_count) {
+    throw Error("mesh has " + std::to_string(p.V.rows()) + " vertices but the landmarks are for " +
+                std::to_string(p.lm.vertex_count));
   }
-  const Points p{V, landmarks};
   const auto& e = entries();
   Eigen::VectorXd out(static_cast<Eigen::Index>(e.size()));
   for (std::size_t i = 0; i < e.size(); ++i) out(static_cast<Eigen::Index>(i)) = e[i].value(p);
   return out;
+}
+
+}  // namespace
+
+Eigen::VectorXd measure_all(const mesh::Vertices& V, const Landmarks& landmarks) {
+  return measure_points(Points{V, landmarks});
+}
+
+Eigen::VectorXd measure_all(const mesh::Vertices& V, const Landmarks& landmarks,
+                            const Eigen::MatrixX3d& offsets) {
+  if (offsets.rows() != static_cast<Eigen::Index>(landmarks.items.size()))
+    throw Error("landmark offsets: " + std::to_string(offsets.rows()) + " rows for " +
+                std::to_string(landmarks.items.size()) + " landmarks");
+  return measure_points(Points{V, landmarks, &offsets});
 }
 
 double measure_one(int m, const mesh::Vertices& V, const Landmarks& landmarks) {

@@ -31,6 +31,11 @@ int measurement_index(const std::string& abbr);
 // All 33 values for one face (V: #V by 3 in mm).
 Eigen::VectorXd measure_all(const mesh::Vertices& V, const Landmarks& landmarks);
 
+// The same with each landmark moved: offsets is #landmarks by 3 (mm, in landmarks.items order), added to
+// the positions (landmark noise of a scan's annotation).
+Eigen::VectorXd measure_all(const mesh::Vertices& V, const Landmarks& landmarks,
+                            const Eigen::MatrixX3d& offsets);
+
 // One measurement's value (the same as measure_all(V, landmarks)(measurement), without the other 32).
 double measure_one(int measurement, const mesh::Vertices& V, const Landmarks& landmarks);
 
