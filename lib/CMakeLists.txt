@@ -48,6 +48,7 @@ add_library(partface_core
   src/experiments/context.cpp
   src/experiments/comparison.cpp
   src/experiments/tables.cpp
+  src/experiments/selection_study.cpp
 )
 add_library(partface::core ALIAS partface_core)
 target_compile_features(partface_core PUBLIC cxx_std_17)
@@ -64,8 +65,9 @@ set_source_files_properties(src/core/version.cpp PROPERTIES COMPILE_DEFINITIONS
 
 # Sanitizers reach every consumer (viewer, apps, tests) through the core's usage requirements.
 if(PARTFACE_FUZZ)
-  # Coverage instrumentation for libFuzzer in the code under test (the fuzz targets add the driver).
-  target_compile_options(partface_core PUBLIC -fsanitize=fuzzer-no-link)
+  # Coverage instrumentation for libFuzzer in the code under test (the fuzz targets add the driver); private,
+  # so the unit tests built beside the fuzz targets (preset asan) do not instrument their own code.
+  target_compile_options(partface_core PRIVATE -fsanitize=fuzzer-no-link)
 endif()
 if(PARTFACE_SANITIZE OR PARTFACE_FUZZ)
   target_compile_options(partface_core PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer

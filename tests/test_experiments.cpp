@@ -8,7 +8,9 @@
 
 #include "partface/core/error.hpp"
 #include "partface/experiments/comparison.hpp"
+#include "partface/experiments/selection_study.hpp"
 #include "partface/experiments/tables.hpp"
+#include "partface/mapping/anthropometry.hpp"
 #include "partface/measure/measurements.hpp"
 #include "support/test_support.hpp"
 
@@ -247,4 +249,66 @@ TEST_F(IctExperiments, BlendConvergenceRecordsWhereTheStopRuleFires) {
   int marked = 0;
   while (std::getline(in, line)) marked += line.size() > 2 && line.substr(line.size() - 2) == ",1";
   EXPECT_EQ(marked, marks);
+}
+
+// Landmark noise: sigma 0 measures exactly as measure_faces; sigma 1 mm moves a two-landmark distance (NB,
+// al-al) by (d_r - d_l).u, whose spread is sqrt(2) sigma; the same seed gives the same values.
+TEST_F(IctExperiments, LandmarkNoiseMovesADistanceBySqrtTwoSigma) {
+  const auto& lm = ctx_->file().anthropometry.landmarks;
+  const auto& faces = ctx_->data.train;
+  EXPECT_EQ(experiments::measure_faces_with_landmark_noise(faces, lm, 0.0, 1), ctx_->F_train);
+  const int nb = measure::measurement_index("NB");
+  double sum2 = 0;
+  int n = 0;
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    const auto F = experiments::measure_faces_with_landmark_noise(faces, lm, 1.0, seed);
+    for (Eigen::Index i = 0; i < F.cols(); ++i, ++n) sum2 += std::pow(F(nb, i) - ctx_->F_train(nb, i), 2);
+  }
+  EXPECT_NEAR(std::sqrt(sum2 / n), std::sqrt(2.0), 0.2 * std::sqrt(2.0)) << n << " samples";
+  EXPECT_EQ(experiments::measure_faces_with_landmark_noise(faces, lm, 1.0, 3),
+            experiments::measure_faces_with_landmark_noise(faces, lm, 1.0, 3));
+  EXPECT_THROW(experiments::measure_faces_with_landmark_noise(faces, lm, -1.0, 3), Error);
+}
+
+// The three Table 3 variants: in-sample is the in-sample selection (the build's, reused); held out, each
+// trajectory's error is the held-out error of its set (each train face predicted without its fold); the
+// validation margins are the validation errors of the mapping fitted on every train face.
+TEST_F(IctExperiments, SelectionStudyVariantsAreTheirSelections) {
+  experiments::SelectionStudyOptions o;
+  o.folds = 4;
+  const auto v = experiments::selection_study(*ctx_, o);
+  ASSERT_EQ(v.size(), 3u);
+  EXPECT_EQ(v[0].folds, 0);
+  EXPECT_EQ(v[1].folds, 4);
+  EXPECT_EQ(v[2].landmark_sigma, 1.0);
+  const auto& file = ctx_->file();
+  const auto standardizer = mapping::fit_standardizer(ctx_->F_train);
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const auto data =
+        mapping::prediction_data(file.model, d, ctx_->data, standardizer, ctx_->F_train, ctx_->F_validation);
+    EXPECT_EQ(v[0].selection[d].selected, select::select_measurements(data).selected) << d;
+    const auto& sel = v[1].selection[d];
+    const auto e = select::held_out_errors(data, sel.selected, 4, o.seed);
+    double mean = 0;
+    for (double x : e) mean += x / static_cast<double>(e.size());
+    EXPECT_NEAR(sel.trajectory.back().mean_dge, mean, 1e-9) << d;
+    const auto ev = select::prediction_errors(data, sel.selected);
+    double val = 0;
+    const auto nt = ctx_->data.train.size(), nv = ctx_->data.validation.size();
+    for (std::size_t i = nt; i < nt + nv; ++i) val += ev[i] / static_cast<double>(nv);
+    EXPECT_NEAR(v[1].validation_selected[d], val, 1e-12) << d;
+  }
+  // The noisy variant measured other values: some part's trajectory starts elsewhere or chooses otherwise.
+  bool differs = false;
+  for (int d = 0; d < parts::kNumParts; ++d)
+    differs = differs || v[2].selection[d].selected != v[1].selection[d].selected ||
+              v[2].validation_all[d] != v[1].validation_all[d];
+  EXPECT_TRUE(differs);
+  std::istringstream csv(experiments::selection_study_csv(v));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "variant,part,count,stop_reason,validation_selected_mm,validation_all_mm,measurements");
+  int rows = 0;
+  while (std::getline(csv, line)) ++rows;
+  EXPECT_EQ(rows, 3 * parts::kNumParts);
 }
