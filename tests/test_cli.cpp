@@ -275,11 +275,17 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   const CmdResult r = run("report --quiet --manifest " + (data / "manifest.csv").string() + " --out " +
                           out.string() + " --count 30 --splocs-components 6 --clusters 5");
   ASSERT_EQ(r.code, 0) << r.out;
-  for (int s = 1; s <= 9; ++s)
-    EXPECT_NE(r.out.find("[report " + std::to_string(s) + "/9]"), std::string::npos) << r.out;
+  for (int s = 1; s <= 10; ++s)
+    EXPECT_NE(r.out.find("[report " + std::to_string(s) + "/10]"), std::string::npos) << r.out;
   ASSERT_TRUE(fs::exists(out / "index.html"));
   ASSERT_TRUE(fs::exists(out / "index.md"));
   const std::string html = test::read_text(out / "index.html");
+  // Table 3 three ways (in-sample, held out, landmark noise), each variant's rows in its CSV; SPLOCS says
+  // which rest shape and extent rule it used.
+  EXPECT_NE(html.find("Table 3 held out, and with landmark noise"), std::string::npos);
+  EXPECT_EQ(test::read_text(out / "tables/table3_variants.csv").find("variant,part,count,stop_reason"), 0u);
+  EXPECT_NE(html.find("rest shape the mean of the train faces"), std::string::npos);
+  EXPECT_NE(html.find("largest bounding-box extent of any train face"), std::string::npos);
   // Every <img src="..."> exists and starts with the PNG signature.
   std::size_t pos = 0;
   int images = 0;

@@ -17,6 +17,7 @@
 #include "partface/core/error.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/paper_values.hpp"
+#include "partface/experiments/selection_study.hpp"
 #include "partface/experiments/tables.hpp"
 #include "partface/io/manifest.hpp"
 #include "partface/io/staged_outputs.hpp"
@@ -38,6 +39,9 @@ struct ReportArgs {
   std::string manifest = "data/ict/manifest.csv", model, out = "out/report";
   std::string mask = "scans/ict/mask.json", landmarks = "scans/ict/landmarks.json";  // the template's
   int count = 1000, threads = 2, clusters = 12, splocs_components = 46;
+  std::string splocs_rest = "mean";
+  int selection_folds = 5;
+  double landmark_noise = 1.0;  // mm
   std::uint64_t seed = 1;
   bool quiet = false;
 };
@@ -187,12 +191,86 @@ void measurement_stage(const experiments::Context& ctx, const fs::path& out, Rep
   page.links({"tables/fig14_measurement_error.csv"});
 }
 
+// Table 3 in-sample (the paper's rule as printed), held out and held out with landmark noise (issue 15).
+void selection_study_stage(const experiments::Context& ctx, const ReportArgs& a, const fs::path& out,
+                           ReportPage& page) {
+  experiments::SelectionStudyOptions so;
+  so.folds = a.selection_folds;
+  so.landmark_sigma = a.landmark_noise;
+  so.seed = a.seed;
+  so.threads = a.threads;
+  so.report = terminal_reporter(a.quiet);
+  const auto variants = experiments::selection_study(ctx, so);
+  write_table(out, "tables/table3_variants.csv", experiments::selection_study_csv(variants));
+  write_table(out, "tables/measurement_selection_curves.csv",
+              experiments::selection_study_curves_csv(variants));
+  const std::vector<std::string> charts = {"charts/measurement_selection_in_sample.png",
+                                           "charts/measurement_selection_held_out.png",
+                                           "charts/measurement_selection_held_out_noise.png"};
+  const std::vector<std::string> titles = {
+      "in-sample (train and validation faces)",
+      std::to_string(a.selection_folds) + "-fold held out (train faces)",
+      std::to_string(a.selection_folds) + "-fold held out, landmarks +- " + num(a.landmark_noise, 1) + " mm"};
+  for (std::size_t v = 0; v < variants.size(); ++v) {
+    std::vector<viewer::Series> series;
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      viewer::Series s{parts::part_names()[d], {}, {}};
+      for (const auto& st : variants[v].selection[d].trajectory) {
+        s.x.push_back(st.step);
+        s.y.push_back(st.mean_dge);
+      }
+      series.push_back(std::move(s));
+    }
+    viewer::ChartOptions o{"Measurement selection, " + titles[v], "measurements selected", "mean D_GE (mm)"};
+    o.width = 760;
+    o.height = 440;
+    viewer::line_chart_png(series, o, out / charts[v]);
+  }
+  page.heading("Table 3 held out, and with landmark noise");
+  page.text(
+      "In-sample, the paper's stop rule (the best candidate raises the mean D_GE and improves fewer than "
+      "half "
+      "of the faces) is tested on the faces the mapping was fitted on, where one more predictor rarely "
+      "raises "
+      "the error, so nearly every measurement is taken. Held out, each train face is predicted by the "
+      "mapping "
+      "fitted on the other " +
+      std::to_string(a.selection_folds - 1) + " of " + std::to_string(a.selection_folds) +
+      " folds (seeded), with the same quality formula (Eq. 10) and stop rule; the validation faces take no "
+      "part. The third variant measures every face from landmarks moved by N(0, " +
+      num(a.landmark_noise, 1) + " mm) per coordinate, as annotated scans are.");
+  std::vector<std::vector<std::string>> t;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    std::vector<std::string> row = {parts::part_names()[d], cohorts(paper::kTable3[d])};
+    for (const auto& v : variants) row.push_back(std::to_string(v.selection[d].selected.size()));
+    t.push_back(row);
+  }
+  page.table({"part", "paper (F / M)", "in-sample", "held out", "held out, landmark noise"}, t);
+  // The margin on faces no variant chose with: the validation faces, each part predicted by the mapping
+  // fitted on every train face.
+  std::vector<std::vector<std::string>> m;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    m.push_back({parts::part_names()[d], num(variants[0].validation_selected[d], 3),
+                 num(variants[1].validation_selected[d], 3), num(variants[0].validation_all[d], 3),
+                 num(variants[2].validation_selected[d], 3), num(variants[2].validation_all[d], 3)});
+  }
+  page.text(
+      "Mean D_GE (mm) of each part on the validation faces, predicted from their measurements by the "
+      "mapping fitted on every train face with each variant's selected set, beside every measurement:");
+  page.table(
+      {"part", "in-sample set", "held-out set", "all measurements", "noisy: held-out set", "noisy: all"}, m);
+  for (std::size_t v = 0; v < variants.size(); ++v)
+    page.image(charts[v], "Measurement selection, " + titles[v]);
+  page.links({"tables/table3_variants.csv", "tables/measurement_selection_curves.csv"});
+}
+
 experiments::Methods baselines_stage(const experiments::Context& ctx, const ReportArgs& a,
                                      const fs::path& out, ReportPage& page) {
   experiments::MethodOptions mo;
   mo.report = terminal_reporter(a.quiet);
   mo.clustering.clusters = a.clusters;
   mo.splocs.components = a.splocs_components;
+  mo.splocs.rest = baselines::splocs_rest_from_name(a.splocs_rest);
   auto methods = experiments::build_methods(ctx, experiments::method_names(), mo);
   const auto& reference = ctx.file().model.reference;
   const auto& clustering = methods.cpca.clustering;
@@ -206,9 +284,15 @@ experiments::Methods baselines_stage(const experiments::Context& ctx, const Repo
   page.table({"method", "build time"}, bt);
   if (!methods.splocs.history.empty()) {
     const auto& h = methods.splocs.history.back();
-    page.text("SPLOCS (K = " + std::to_string(methods.splocs.num_components()) +
-              ", reference defaults): final data term " + num(h.data, 1) + ", sparsity term " +
-              num(h.sparsity, 1) + " (scaled units).");
+    const auto& sp = methods.splocs;
+    page.text(
+        "SPLOCS (K = " + std::to_string(sp.num_components()) +
+        ", the reference implementation's parameters): rest shape the " +
+        (sp.rest == baselines::SplocsRest::first ? "first train face (the reference's default)"
+                                                 : "mean of the train faces (the reference's \"average\")") +
+        "; support-map distances in units of the largest bounding-box extent of any train face, " +
+        num(sp.extent, 1) + " mm, as the reference's -0.5..0.5 box normalisation has it. Final data term " +
+        num(h.data, 1) + ", sparsity term " + num(h.sparsity, 1) + " (scaled units).");
   }
   page.text("Clustered PCA: " + std::to_string(clustering.clusters) + " clusters, left/right symmetry " +
             num(clustering.symmetry, 3) + " (1 = symmetric; the paper's Fig. 8 shows asymmetric clusters).");
@@ -414,7 +498,7 @@ int run_report(const ReportArgs& a) {
   for (const char* sub : {"tables", "charts", "figures"}) partface::ensure_writable_dir((out / sub).string());
   if (!a.model.empty()) carry_input_model(a.model, final_out, out);
 
-  constexpr int kStages = 9;
+  constexpr int kStages = 10;
   int stage = 0;
   std::vector<std::vector<std::string>> times;
   const auto run_stage = [&](const std::string& name, const std::function<void()>& body) {
@@ -452,6 +536,7 @@ int run_report(const ReportArgs& a) {
   run_stage("tables 1 and 3, selection curve", [&] { selection_stage(file, out, page); });
   run_stage("blend convergence (Fig. 3, Fig. 5)", [&] { blend_convergence_stage(file, a.seed, out, page); });
   run_stage("measurements (Fig. 6, Fig. 14)", [&] { measurement_stage(*ctx, out, page); });
+  run_stage("Table 3 held out and with landmark noise", [&] { selection_study_stage(*ctx, a, out, page); });
   experiments::Methods methods;
   run_stage("baselines (global PCA, SPLOCS, clustered PCA)",
             [&] { methods = baselines_stage(*ctx, a, out, page); });
@@ -492,6 +577,15 @@ void add_report_commands(CLI::App& app) {
   r->add_option("--threads", a->threads, "Worker threads")->capture_default_str();
   r->add_option("--clusters", a->clusters, "Clustered PCA clusters")->capture_default_str();
   r->add_option("--splocs-components", a->splocs_components, "SPLOCS K")->capture_default_str();
+  r->add_option("--splocs-rest", a->splocs_rest, "SPLOCS rest shape: mean or first (the reference's default)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"mean", "first"}));
+  r->add_option("--selection-folds", a->selection_folds, "Folds of the held-out measurement selection")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 1000));
+  r->add_option("--landmark-noise", a->landmark_noise, "Landmark noise of the noisy selection variant (mm)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   r->add_flag("--quiet", a->quiet, "Stage names only");
   r->callback([a] { run_report(*a); });
 }
