@@ -208,6 +208,62 @@ TEST(Splocs, FirstFrameRestShapeIsTheFirstFace) {
   EXPECT_THROW(baselines::splocs_rest_from_name("median"), Error);
 }
 
+// Local SPLOCS two ways (group_delta). Two components, measurement 0 moves only component 0. The paper's
+// rule applies component 0's row of the mapping fitted jointly on both; the refit variant projects the
+// train faces on component 0 alone and fits the mapping to that. With orthogonal components the two agree;
+// with overlapping ones the refit weight takes over the share of measurement 1 that component 1 carried.
+TEST(Splocs, LocalRefitRefitsTheMappingOnTheChosenComponents) {
+  const int n = 40, nv = 6;
+  const auto nm = static_cast<Eigen::Index>(measure::measurement_table().size());
+  SplitMix64 rng(21);
+  NormalDeviates normal(rng);
+  for (const bool correlated : {false, true}) {
+    baselines::LinearGroup g;
+    for (int v = 0; v < nv; ++v) g.domain.push_back(v);
+    g.mean = Eigen::VectorXd::Zero(3 * nv);
+    g.basis = Eigen::MatrixXd::Zero(3 * nv, 2);
+    g.basis.col(0).head(9).setOnes();                         // vertices 0-2
+    g.basis.col(1).tail(9).setOnes();                         // vertices 3-5
+    if (correlated) g.basis.col(1).head(9).setConstant(0.5);  // overlaps component 0
+    Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(nm, n), X(3 * nv, n);
+    for (int i = 0; i < n; ++i) {
+      const double a = normal(), b = normal();
+      X.col(i) = a * g.basis.col(0) + b * g.basis.col(1);
+      Z(0, i) = a + 0.1 * normal();  // measurement 0 reads component 0's amount
+      Z(1, i) = b + 0.1 * normal();
+    }
+    const std::vector<int> S = {0, 1};
+    const Eigen::MatrixXd gram = g.basis.transpose() * g.basis, inner = g.basis.transpose() * X;
+    g.map = mapping::fit_mapping(Z, mapping::pseudo_inverse(gram) * inner, S);
+    g.active = Eigen::Matrix<char, Eigen::Dynamic, Eigen::Dynamic>::Zero(nm, 2);
+    g.active(0, 0) = 1;
+    g.active(1, 1) = 1;
+    // The edit of measurement 0 moves measurement 1 too (a coupled measurement), which the joint fit gives
+    // to component 1 alone.
+    Eigen::VectorXd dz = Eigen::VectorXd::Zero(nm);
+    dz(0) = 1.0;
+    dz(1) = 1.0;
+    const Eigen::VectorXd joint = baselines::group_delta(g, dz, {0});
+    EXPECT_EQ(joint(1), 0.0);
+    EXPECT_NEAR(joint(0), g.map.delta(dz)(0), 1e-12);
+    auto refit = std::make_shared<baselines::LinearGroup::Refit>();
+    refit->gram = gram;
+    refit->inner = inner;
+    refit->Z = Z;
+    refit->measurements = S;
+    g.refit = refit;
+    const Eigen::VectorXd own = baselines::group_delta(g, dz, {0});
+    EXPECT_EQ(own(1), 0.0);
+    // Independently: the train faces' least-squares weights on component 0 alone, then their mapping.
+    const Eigen::MatrixXd b0 = (g.basis.col(0).transpose() * X) / g.basis.col(0).squaredNorm();
+    EXPECT_NEAR(own(0), mapping::fit_mapping(Z, b0, S).delta(dz)(0), 1e-12);
+    if (correlated)
+      EXPECT_GT(std::abs(own(0) - joint(0)), 0.05) << "the refit changed nothing on correlated components";
+    else
+      EXPECT_NEAR(own(0), joint(0), 1e-12);
+  }
+}
+
 // Two halves of a grid moving independently: left by a, right by b (broad bumps), plus a little noise.
 TEST(ClusteredPca, SeparatesIndependentHalvesIntoConnectedRegions) {
   const auto grid = test::quad_grid(24, 12);  // x in [-12, 12]

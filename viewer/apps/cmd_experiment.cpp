@@ -21,7 +21,7 @@ struct CommonArgs {
   std::string model, manifest, out = "out/experiments",
                                methods =
                                    "ours-local,ours-global,ours-paper-local,ours-paper-global,global,"
-                                   "splocs-local,splocs-global,cpca";
+                                   "splocs-local,splocs-local-refit,splocs-global,cpca";
   std::string coupling = "dependent";
   int clusters = 12, threads = 2;
   bool quiet = false;
@@ -36,7 +36,8 @@ void add_common(CLI::App* c, CommonArgs& a, bool with_methods) {
   if (!with_methods) return;
   c->add_option("--methods", a.methods,
                 "Comma-separated: ours-local, ours-global (the local edit), ours-paper-local, "
-                "ours-paper-global (the paper's pipeline), global, splocs-local, splocs-global, cpca")
+                "ours-paper-global (the paper's pipeline), global, splocs-local (the paper's rule), "
+                "splocs-local-refit (refitted on the chosen components), splocs-global, cpca")
       ->capture_default_str();
   c->add_option("--coupling", a.coupling, "How the other measurements move: dependent, hold, correlated")
       ->capture_default_str();

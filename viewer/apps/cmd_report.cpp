@@ -294,6 +294,14 @@ experiments::Methods baselines_stage(const experiments::Context& ctx, const Repo
         num(sp.extent, 1) + " mm, as the reference's -0.5..0.5 box normalisation has it. Final data term " +
         num(h.data, 1) + ", sparsity term " + num(h.sparsity, 1) + " (scaled units).");
   }
+  page.text(
+      "Local SPLOCS two ways: splocs-local is the paper's rule (a component joins a measurement's edit when "
+      "it "
+      "moves one of the measurement's vertices by more than 1% of its own maximum) applied to the rows of "
+      "the "
+      "mapping fitted on all components, so components the joint fit set against each other can be split up; "
+      "splocs-local-refit keeps the same components and refits the mapping on their own least-squares "
+      "weights of the train faces.");
   page.text("Clustered PCA: " + std::to_string(clustering.clusters) + " clusters, left/right symmetry " +
             num(clustering.symmetry, 3) + " (1 = symmetric; the paper's Fig. 8 shows asymmetric clusters).");
   page.image("figures/cpca_clusters.png", "Clustered PCA regions");
@@ -405,7 +413,7 @@ void locality_stage(const experiments::Context& ctx, const experiments::Methods&
     LocalityFigureOptions lo;
     lo.edit = sp.edit;
     lo.out = (out / "figures" / (sp.name + ".png")).string();
-    lo.width = 3200;
+    lo.width = 400 * static_cast<int>(methods.models.size());
     lo.height = 680;
     viewer::ColorRange r;
     r.max = sp.range;

@@ -174,7 +174,7 @@ FaceEdit LinearFaceModel::edit_face(const mesh::Vertices& face, const EditGoal& 
   p.sd.resize(k);
   p.start.resize(k);
   std::vector<Eigen::VectorXd> open(groups_.size());
-  for (std::size_t i = 0; i < groups_.size(); ++i) open[i] = groups_[i].map.delta(goal.dz);
+  for (std::size_t i = 0; i < groups_.size(); ++i) open[i] = group_delta(groups_[i], goal.dz, goal.edited);
   for (Eigen::Index a = 0; a < k; ++a) {
     const auto [i, j] = active[static_cast<std::size_t>(a)];
     const auto& g = groups_[i];
@@ -230,15 +230,7 @@ mesh::Vertices LinearFaceModel::reconstruct(const Coefficients& c) const {
 Coefficients LinearFaceModel::edit(const Coefficients& c, const Eigen::VectorXd& dz,
                                    const std::vector<int>& edited) const {
   Coefficients out = c;
-  for (std::size_t i = 0; i < groups_.size(); ++i) {
-    const auto& g = groups_[i];
-    const Eigen::VectorXd delta = g.map.delta(dz);
-    for (Eigen::Index j = 0; j < delta.size(); ++j) {
-      const bool moves =
-          std::any_of(edited.begin(), edited.end(), [&](int m) { return g.active(m, j) != 0; });
-      if (moves) out[i](j) += delta(j);
-    }
-  }
+  for (std::size_t i = 0; i < groups_.size(); ++i) out[i] += group_delta(groups_[i], dz, edited);
   return out;
 }
 
@@ -255,9 +247,31 @@ std::unique_ptr<LinearFaceModel> make_global_pca(const TrainingSet& t, int compo
   return std::make_unique<LinearFaceModel>("global", t.mean.num_vertices(), std::move(groups), *t.landmarks);
 }
 
-std::unique_ptr<LinearFaceModel> make_splocs(const TrainingSet& t, const SplocsModel& s, bool local,
-                                             double threshold) {
+Eigen::VectorXd group_delta(const LinearGroup& g, const Eigen::VectorXd& dz, const std::vector<int>& edited) {
+  const Eigen::Index k = g.basis.cols();
+  std::vector<Eigen::Index> moving;
+  for (Eigen::Index j = 0; j < k; ++j)
+    if (std::any_of(edited.begin(), edited.end(), [&](int m) { return g.active(m, j) != 0; }))
+      moving.push_back(j);
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(k);
+  if (moving.empty()) return out;
+  if (!g.refit) {
+    const Eigen::VectorXd all = g.map.delta(dz);
+    for (Eigen::Index j : moving) out(j) = all(j);
+    return out;
+  }
+  // The moving components' least-squares weights of the train faces on their own span, then their mapping.
+  const auto& r = *g.refit;
+  const Eigen::MatrixXd B = mapping::pseudo_inverse(r.gram(moving, moving)) * r.inner(moving, Eigen::all);
+  const Eigen::VectorXd d = mapping::fit_mapping(r.Z, B, r.measurements).delta(dz);
+  for (std::size_t a = 0; a < moving.size(); ++a) out(moving[a]) = d(static_cast<Eigen::Index>(a));
+  return out;
+}
+
+std::unique_ptr<LinearFaceModel> make_splocs(const TrainingSet& t, const SplocsModel& s,
+                                             SplocsVariant variant, double threshold) {
   check(t);
+  const bool local = variant != SplocsVariant::global;
   const Eigen::Index nv = s.mean.rows();
   LinearGroup g;
   g.domain.resize(static_cast<std::size_t>(nv));
@@ -280,9 +294,21 @@ std::unique_ptr<LinearFaceModel> make_splocs(const TrainingSet& t, const SplocsM
       }
     }
   }
+  if (variant == SplocsVariant::local_refit) {
+    auto r = std::make_shared<LinearGroup::Refit>();
+    r->gram = s.components * s.components.transpose();
+    r->inner.resize(K, static_cast<Eigen::Index>(t.faces->size()));
+    for (std::size_t i = 0; i < t.faces->size(); ++i)
+      r->inner.col(static_cast<Eigen::Index>(i)) = s.components * (mesh::flatten((*t.faces)[i]) - g.mean);
+    r->Z = t.Z;
+    r->measurements = t.measurements;
+    g.refit = std::move(r);
+  }
+  const char* name = variant == SplocsVariant::global  ? "splocs-global"
+                     : variant == SplocsVariant::local ? "splocs-local"
+                                                       : "splocs-local-refit";
   std::vector<LinearGroup> groups{std::move(g)};
-  return std::make_unique<LinearFaceModel>(local ? "splocs-local" : "splocs-global", static_cast<int>(nv),
-                                           std::move(groups), *t.landmarks);
+  return std::make_unique<LinearFaceModel>(name, static_cast<int>(nv), std::move(groups), *t.landmarks);
 }
 
 std::unique_ptr<LinearFaceModel> make_clustered_pca(const TrainingSet& t, const ClusteredPca& c) {

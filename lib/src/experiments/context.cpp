@@ -60,9 +60,9 @@ Context load_context(const std::filesystem::path& model_path, const std::filesys
 }
 
 const std::vector<std::string>& method_names() {
-  static const std::vector<std::string> names = {"ours-local",        "ours-global", "ours-paper-local",
-                                                 "ours-paper-global", "global",      "splocs-local",
-                                                 "splocs-global",     "cpca"};
+  static const std::vector<std::string> names = {"ours-local",         "ours-global",   "ours-paper-local",
+                                                 "ours-paper-global",  "global",        "splocs-local",
+                                                 "splocs-local-refit", "splocs-global", "cpca"};
   return names;
 }
 
@@ -117,7 +117,7 @@ Methods build_methods(const Context& c, const std::vector<std::string>& names, c
     out.seconds.emplace_back(what,
                              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   };
-  if (wants("splocs-local") || wants("splocs-global")) {
+  if (wants("splocs-local") || wants("splocs-local-refit") || wants("splocs-global")) {
     timed("splocs", [&] {
       auto so = o.splocs;
       so.report = o.report;
@@ -136,8 +136,11 @@ Methods build_methods(const Context& c, const std::vector<std::string>& names, c
       timed(n, [&] { out.models.push_back(baselines::make_ours(c.model_file, global, mode)); });
     } else if (n == "global") {
       timed(n, [&] { out.models.push_back(baselines::make_global_pca(t, o.global_components)); });
-    } else if (n == "splocs-local" || n == "splocs-global") {
-      out.models.push_back(baselines::make_splocs(t, out.splocs, n == "splocs-local"));
+    } else if (n == "splocs-local" || n == "splocs-local-refit" || n == "splocs-global") {
+      const auto variant = n == "splocs-global"  ? baselines::SplocsVariant::global
+                           : n == "splocs-local" ? baselines::SplocsVariant::local
+                                                 : baselines::SplocsVariant::local_refit;
+      out.models.push_back(baselines::make_splocs(t, out.splocs, variant));
     } else if (n == "cpca") {
       out.models.push_back(baselines::make_clustered_pca(t, out.cpca));
     } else {

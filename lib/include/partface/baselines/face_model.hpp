@@ -78,7 +78,19 @@ struct LinearGroup {
   mapping::PartMapping map;   // measurements -> the group's k weights
   // active(m, j): component j moves when measurement m is edited (#measurements by k).
   Eigen::Matrix<char, Eigen::Dynamic, Eigen::Dynamic> active;
+  // Refit (splocs-local-refit): an edit re-projects the train faces on the span of the components it moves
+  // and fits the mapping to those weights, instead of taking their rows of the joint fit. Empty otherwise.
+  struct Refit {
+    Eigen::MatrixXd gram;   // k by k: basis^T basis
+    Eigen::MatrixXd inner;  // k by #train: basis^T (train face - mean)
+    Eigen::MatrixXd Z;      // #measurements by #train, standardised
+    std::vector<int> measurements;
+  };
+  std::shared_ptr<const Refit> refit;
 };
+
+// The coefficient change of group g for Δz when `edited` are edited (k; zero where nothing is active).
+Eigen::VectorXd group_delta(const LinearGroup& g, const Eigen::VectorXd& dz, const std::vector<int>& edited);
 
 class LinearFaceModel final : public FaceModel {
  public:
@@ -115,9 +127,14 @@ struct TrainingSet {
 std::unique_ptr<LinearFaceModel> make_global_pca(const TrainingSet& t, int components = 46);
 
 // SPLOCS from a fitted model. local: a component joins a measurement's edit only if its displacement at
-// one of the measurement's vertices exceeds `local_threshold` of its largest displacement (lib/README.md §9).
-std::unique_ptr<LinearFaceModel> make_splocs(const TrainingSet& t, const SplocsModel& s, bool local,
-                                             double local_threshold = 0.01);
+// one of the measurement's vertices exceeds `local_threshold` of its largest displacement (lib/README.md §9);
+// the edit applies those components' rows of the mapping fitted on all of them (the paper's rule,
+// "splocs-local"). refit: the same components, with the mapping refitted on their own projection of the
+// train faces ("splocs-local-refit"): the components the joint fit balanced against the dropped ones no
+// longer carry that balance.
+enum class SplocsVariant { global, local, local_refit };
+std::unique_ptr<LinearFaceModel> make_splocs(const TrainingSet& t, const SplocsModel& s,
+                                             SplocsVariant variant, double local_threshold = 0.01);
 
 // Clustered PCA from a fit: an edit moves the regions holding one of the measurement's vertices.
 std::unique_ptr<LinearFaceModel> make_clustered_pca(const TrainingSet& t, const ClusteredPca& c);

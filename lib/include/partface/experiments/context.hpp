@@ -31,7 +31,8 @@ Context load_context(const std::filesystem::path& model, const std::filesystem::
 Context make_context(std::shared_ptr<const build::BuiltModel> file, model::AlignedCohort data);
 
 // Method names: ours-local, ours-global (the local edit), ours-paper-local, ours-paper-global (the paper's
-// pipeline), global, splocs-local, splocs-global, cpca.
+// pipeline), global, splocs-local (the paper's rule), splocs-local-refit (its mapping refitted on the chosen
+// components), splocs-global, cpca.
 const std::vector<std::string>& method_names();
 std::vector<std::string> parse_methods(const std::string& comma_separated);  // throws on an unknown name
 
