@@ -18,7 +18,7 @@ TEST(ClosedLoop, TakesTheSmallestMahalanobisChangeThatReachesTheTarget) {
   // that reaches NB = 5 is x = (3/5, 12/5) (each in proportion to its variance).
   measure::Landmarks lm;
   lm.vertex_count = 2;
-  lm.items = {{"al_r", {0}, ""}, {"al_l", {1}, ""}};
+  lm.items = {{"al_r", {0}, "", {}}, {"al_l", {1}, "", {}}};
   const auto frame = edit::landmark_frame(lm);
   ASSERT_EQ(frame.vertices.size(), 2u);
   edit::ClosedLoopProblem p;

@@ -49,11 +49,11 @@ Synthetic synthetic_face() {
       const int a = next++, b = next++;
       s.V.row(a) << x - 2, 30, 0;
       s.V.row(b) << x + 2, 30, 0;
-      s.lm.items.push_back({name, {a, b}, "test"});
+      s.lm.items.push_back({name, {a, b}, "test", {}});
       continue;
     }
     s.V.row(next) = pos.at(name).transpose();
-    s.lm.items.push_back({name, {next++}, "test"});
+    s.lm.items.push_back({name, {next++}, "test", {}});
   }
   return s;
 }

@@ -1,7 +1,7 @@
-# libFuzzer targets (clang): the readers of the project's own formats. Built by the "fuzz" preset and run
+# libFuzzer targets (clang): the readers of the project's own formats. Built by the "asan" preset and run
 # by .ci/fuzz (about 30 s each in CI, longer by hand); seeds come from make_fuzz_seeds.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-  message(FATAL_ERROR "PARTFACE_FUZZ needs clang (cmake --preset fuzz)")
+  message(FATAL_ERROR "PARTFACE_FUZZ needs clang (cmake --preset asan)")
 endif()
 
 add_executable(make_fuzz_seeds make_fuzz_seeds.cpp fuzz_support.cpp)

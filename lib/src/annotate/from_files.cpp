@@ -272,7 +272,7 @@ SnappedLandmarks landmarks_from_points(const fs::path& csv, const mesh::Mesh& m,
       throw file_error(csv.string(), buf);
     }
     out.landmarks.items.push_back(
-        {name, {static_cast<int>(best)}, "snapped from " + csv.filename().string()});
+        {name, {static_cast<int>(best)}, "snapped from " + csv.filename().string(), {}});
     out.snap_mm.push_back(d);
   }
   return out;
