@@ -11,6 +11,7 @@
 #include "partface/core/random.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/pca/pca.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
@@ -314,6 +315,30 @@ TEST(ClusteredPca, SeparatesIndependentHalvesIntoConnectedRegions) {
   ASSERT_EQ(cp.regions.size(), 2u);
   EXPECT_EQ(cp.coverage.minCoeff(), 1.0);
   EXPECT_EQ(cp.coverage.maxCoeff(), 2.0);
+}
+
+// An equal budget: each region keeps its first eigenvector, the rest follow the largest variances over
+// every region, and the total is the budget.
+TEST(ClusteredPca, BudgetSplitsTheEigenvectorsByExplainedVariance) {
+  baselines::ClusteredPca c;
+  const std::vector<std::vector<double>> variances = {{9, 5, 1, 0.5}, {6, 4, 3, 0.2}, {2, 0.1}};
+  for (const auto& v : variances) {
+    pca::PcaBasis p;
+    p.variance = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+    p.basis = Eigen::MatrixXd::Identity(6, static_cast<Eigen::Index>(v.size()));
+    c.regions.push_back(p);
+  }
+  EXPECT_EQ(baselines::num_coefficients(c), 10);
+  // Budget 6: the firsts (9, 6, 2), then 5, 4, 3.
+  const auto b = baselines::with_budget(c, 6);
+  EXPECT_EQ(b.regions[0].num_components(), 2);
+  EXPECT_EQ(b.regions[1].num_components(), 3);
+  EXPECT_EQ(b.regions[2].num_components(), 1);
+  EXPECT_EQ(b.regions[1].variance.size(), 3);
+  EXPECT_EQ(baselines::num_coefficients(b), 6);
+  EXPECT_EQ(baselines::num_coefficients(baselines::with_budget(c, 3)), 3);
+  EXPECT_THROW(baselines::with_budget(c, 2), Error);   // below one per region
+  EXPECT_THROW(baselines::with_budget(c, 11), Error);  // more than the regions hold
 }
 
 TEST(ClusteredPca, SymmetryScoreSeesALopsidedLabelling) {

@@ -275,8 +275,8 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   const CmdResult r = run("report --quiet --manifest " + (data / "manifest.csv").string() + " --out " +
                           out.string() + " --count 30 --splocs-components 6 --clusters 5");
   ASSERT_EQ(r.code, 0) << r.out;
-  for (int s = 1; s <= 10; ++s)
-    EXPECT_NE(r.out.find("[report " + std::to_string(s) + "/10]"), std::string::npos) << r.out;
+  for (int s = 1; s <= 11; ++s)
+    EXPECT_NE(r.out.find("[report " + std::to_string(s) + "/11]"), std::string::npos) << r.out;
   ASSERT_TRUE(fs::exists(out / "index.html"));
   ASSERT_TRUE(fs::exists(out / "index.md"));
   const std::string html = test::read_text(out / "index.html");
@@ -286,6 +286,10 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   EXPECT_EQ(test::read_text(out / "tables/table3_variants.csv").find("variant,part,count,stop_reason"), 0u);
   EXPECT_NE(html.find("rest shape the mean of the train faces"), std::string::npos);
   EXPECT_NE(html.find("largest bounding-box extent of any train face"), std::string::npos);
+  // Fig. 15 again at ours' coefficient budget: one row per budgeted baseline, named with the budget.
+  const std::string budget = test::read_text(out / "tables/fig15_equal_budget_summary.csv");
+  for (const char* m : {"global-", "splocs-local-", "splocs-local-refit-", "cpca-"})
+    EXPECT_NE(budget.find(std::string(",") + m), std::string::npos) << m << " missing:\n" << budget;
   // Every <img src="..."> exists and starts with the PNG signature.
   std::size_t pos = 0;
   int images = 0;

@@ -264,13 +264,18 @@ void selection_study_stage(const experiments::Context& ctx, const ReportArgs& a,
   page.links({"tables/table3_variants.csv", "tables/measurement_selection_curves.csv"});
 }
 
-experiments::Methods baselines_stage(const experiments::Context& ctx, const ReportArgs& a,
-                                     const fs::path& out, ReportPage& page) {
+experiments::MethodOptions method_options(const ReportArgs& a) {
   experiments::MethodOptions mo;
   mo.report = terminal_reporter(a.quiet);
   mo.clustering.clusters = a.clusters;
   mo.splocs.components = a.splocs_components;
   mo.splocs.rest = baselines::splocs_rest_from_name(a.splocs_rest);
+  return mo;
+}
+
+experiments::Methods baselines_stage(const experiments::Context& ctx, const ReportArgs& a,
+                                     const fs::path& out, ReportPage& page) {
+  const auto mo = method_options(a);
   auto methods = experiments::build_methods(ctx, experiments::method_names(), mo);
   const auto& reference = ctx.file().model.reference;
   const auto& clustering = methods.cpca.clustering;
@@ -309,8 +314,9 @@ experiments::Methods baselines_stage(const experiments::Context& ctx, const Repo
   return methods;
 }
 
-void random_edits_stage(const experiments::Context& ctx, const experiments::Methods& methods,
-                        const ReportArgs& a, const fs::path& out, ReportPage& page) {
+experiments::RandomEditsResult random_edits_stage(const experiments::Context& ctx,
+                                                  const experiments::Methods& methods, const ReportArgs& a,
+                                                  const fs::path& out, ReportPage& page) {
   experiments::RandomEditOptions ro;
   ro.count = a.count;
   ro.seed = a.seed;
@@ -380,6 +386,68 @@ void random_edits_stage(const experiments::Context& ctx, const experiments::Meth
       crows);
   page.links({"tables/fig15_random_edits_summary.csv", "tables/fig15_random_edits.csv",
               "tables/fig15_random_edits_closed.csv"});
+  return re;
+}
+
+// Eigenvectors a method edits with: ours' selected counts, a linear baseline's columns.
+int coefficient_count(const baselines::FaceModel& m, int ours) {
+  const auto* linear = dynamic_cast<const baselines::LinearFaceModel*>(&m);
+  return linear ? linear->num_coefficients() : ours;
+}
+
+// Fig. 15 at one budget (issue 15): every baseline with ours' total eigenvector count, beside the methods'
+// own defaults; the same edits (seed and count) as the open-loop Fig. 15.
+void equal_budget_stage(const experiments::Context& ctx, const experiments::Methods& methods,
+                        const experiments::RandomEditsResult& defaults, const ReportArgs& a,
+                        const fs::path& out, ReportPage& page) {
+  int budget = 0;
+  for (int c : ctx.file().selection.counts) budget += c;
+  const auto budgeted = experiments::build_methods(ctx, experiments::budget_method_names(),
+                                                   experiments::budget_options(method_options(a), budget));
+  experiments::RandomEditOptions ro;
+  ro.count = a.count;
+  ro.seed = a.seed;
+  ro.threads = a.threads;
+  ro.report = terminal_reporter(a.quiet);
+  const auto re = experiments::random_edits(ctx, budgeted, ro);
+  write_table(out, "tables/fig15_equal_budget_summary.csv", experiments::random_edits_summary_csv(re));
+  write_table(out, "tables/fig15_equal_budget.csv", experiments::random_edits_csv(re));
+  std::vector<std::vector<std::string>> rows;
+  std::vector<std::string> cats;
+  std::vector<viewer::Series> q = {{"median", {}, {}}, {"90th percentile", {}, {}}};
+  const auto add = [&](const experiments::RandomEditSummary& s, int coefficients, const std::string& which) {
+    rows.push_back({s.method, std::to_string(coefficients), which, num(s.mean_change_error),
+                    num(s.median_change_error), num(s.change_error_quantiles.back()),
+                    num(100 * s.reached, 1) + "%"});
+    cats.push_back(s.method);
+    q[0].y.push_back(s.median_change_error);
+    q[1].y.push_back(s.change_error_quantiles.back());
+  };
+  for (const auto& s : defaults.summary) {
+    const bool ours = s.method.rfind("ours", 0) == 0;
+    add(s, coefficient_count(methods.get(s.method), budget), ours ? "ours" : "own default");
+  }
+  for (const auto& s : re.summary) add(s, coefficient_count(budgeted.get(s.method), budget), "equal budget");
+  viewer::ChartOptions o{"Fig. 15 at ours' coefficient budget (" + std::to_string(budget) + ")", "method",
+                         "error (% of range)"};
+  o.width = 1500;
+  viewer::bar_chart_png(cats, q, o, out / "charts/fig15_equal_budget.png");
+  page.heading("Fig. 15 at one coefficient budget");
+  page.text(
+      "Clustered PCA's default holds " + std::to_string(coefficient_count(methods.get("cpca"), budget)) +
+      " eigenvectors (" + std::to_string(a.clusters) + " regions, up to 46 each), global PCA and SPLOCS " +
+      std::to_string(a.splocs_components) + ", ours " + std::to_string(budget) +
+      " (the 1 mm selection). The open-loop edits reward capacity, so the same " + std::to_string(a.count) +
+      " edits are run again with every baseline at ours' total of " + std::to_string(budget) +
+      ": global PCA with " + std::to_string(budget) + " modes, SPLOCS with K = " + std::to_string(budget) +
+      ", clustered PCA with " + std::to_string(budget) +
+      " eigenvectors split over its regions by explained variance (each region keeps its first).");
+  page.table({"method", "coefficients", "budget", "mean change error %", "median change error %",
+              "90th percentile %", "reached"},
+             rows);
+  page.image("charts/fig15_equal_budget.png",
+             "Fig. 15: own defaults and equal budget (median, 90th percentile)");
+  page.links({"tables/fig15_equal_budget_summary.csv", "tables/fig15_equal_budget.csv"});
 }
 
 void locality_stage(const experiments::Context& ctx, const experiments::Methods& methods, const ReportArgs& a,
@@ -506,7 +574,7 @@ int run_report(const ReportArgs& a) {
   for (const char* sub : {"tables", "charts", "figures"}) partface::ensure_writable_dir((out / sub).string());
   if (!a.model.empty()) carry_input_model(a.model, final_out, out);
 
-  constexpr int kStages = 10;
+  constexpr int kStages = 11;
   int stage = 0;
   std::vector<std::vector<std::string>> times;
   const auto run_stage = [&](const std::string& name, const std::function<void()>& body) {
@@ -548,7 +616,10 @@ int run_report(const ReportArgs& a) {
   experiments::Methods methods;
   run_stage("baselines (global PCA, SPLOCS, clustered PCA)",
             [&] { methods = baselines_stage(*ctx, a, out, page); });
-  run_stage("random edits (Fig. 15)", [&] { random_edits_stage(*ctx, methods, a, out, page); });
+  experiments::RandomEditsResult random;
+  run_stage("random edits (Fig. 15)", [&] { random = random_edits_stage(*ctx, methods, a, out, page); });
+  run_stage("Fig. 15 at one coefficient budget",
+            [&] { equal_budget_stage(*ctx, methods, random, a, out, page); });
   run_stage("locality (Fig. 9-12)", [&] { locality_stage(*ctx, methods, a, out, page); });
   run_stage("nose height (Fig. 16)", [&] { nose_height_stage(*ctx, page); });
   run_stage("parts picture", [&] { parts_stage(file, out, page); });

@@ -251,4 +251,41 @@ ClusteredPca fit_clustered_pca(const std::vector<mesh::Vertices>& faces, const m
   return out;
 }
 
+ClusteredPca with_budget(const ClusteredPca& fitted, int total) {
+  const int regions = static_cast<int>(fitted.regions.size());
+  if (total < regions || total > num_coefficients(fitted)) {
+    throw Error("clustered PCA budget of " + std::to_string(total) + " eigenvectors for " +
+                std::to_string(regions) + " regions holding " + std::to_string(num_coefficients(fitted)) +
+                " (use " + std::to_string(regions) + " to " + std::to_string(num_coefficients(fitted)) + ")");
+  }
+  std::vector<int> keep(static_cast<std::size_t>(regions), 1);
+  for (int given = regions; given < total; ++given) {
+    int best = -1;
+    double best_var = -1;
+    for (int r = 0; r < regions; ++r) {
+      const auto& p = fitted.regions[static_cast<std::size_t>(r)];
+      const int next = keep[static_cast<std::size_t>(r)];
+      if (next < p.num_components() && p.variance(next) > best_var) {
+        best_var = p.variance(next);
+        best = r;
+      }
+    }
+    ++keep[static_cast<std::size_t>(best)];
+  }
+  ClusteredPca out = fitted;
+  for (int r = 0; r < regions; ++r) {
+    auto& p = out.regions[static_cast<std::size_t>(r)];
+    const int k = keep[static_cast<std::size_t>(r)];
+    p.basis.conservativeResize(Eigen::NoChange, k);
+    p.variance.conservativeResize(k);
+  }
+  return out;
+}
+
+int num_coefficients(const ClusteredPca& c) {
+  int n = 0;
+  for (const auto& p : c.regions) n += p.num_components();
+  return n;
+}
+
 }  // namespace partface::baselines

@@ -207,6 +207,12 @@ FaceEdit LinearFaceModel::edit_face(const mesh::Vertices& face, const EditGoal& 
   return e;
 }
 
+int LinearFaceModel::num_coefficients() const {
+  int n = 0;
+  for (const auto& g : groups_) n += static_cast<int>(g.basis.cols());
+  return n;
+}
+
 Coefficients LinearFaceModel::project(const mesh::Vertices& face) const {
   if (face.rows() != num_vertices_) throw Error(name_ + ": the face has another vertex count");
   Coefficients c;

@@ -126,28 +126,55 @@ Methods build_methods(const Context& c, const std::vector<std::string>& names, c
   }
   if (wants("cpca"))
     timed("cpca", [&] {
-      out.cpca =
-          baselines::fit_clustered_pca(c.data.train, c.data.reference, o.clustering, o.cluster_components);
+      if (o.cluster_budget > 0) {
+        // A small cohort's regions may hold fewer eigenvectors than the budget: then every one of them.
+        const auto fitted =
+            baselines::fit_clustered_pca(c.data.train, c.data.reference, o.clustering, o.cluster_budget);
+        out.cpca =
+            baselines::with_budget(fitted, std::min(o.cluster_budget, baselines::num_coefficients(fitted)));
+      } else {
+        out.cpca =
+            baselines::fit_clustered_pca(c.data.train, c.data.reference, o.clustering, o.cluster_components);
+      }
     });
+  const auto add = [&](std::unique_ptr<baselines::LinearFaceModel> m) {
+    m->rename(m->name() + o.name_suffix);
+    out.models.push_back(std::move(m));
+  };
   for (const auto& n : names) {
     if (n == "ours-local" || n == "ours-global" || n == "ours-paper-local" || n == "ours-paper-global") {
       const bool global = n.size() > 6 && n.compare(n.size() - 6, 6, "global") == 0;
       const auto mode = n.rfind("ours-paper", 0) == 0 ? edit::Mode::paper : edit::Mode::local;
       timed(n, [&] { out.models.push_back(baselines::make_ours(c.model_file, global, mode)); });
     } else if (n == "global") {
-      timed(n, [&] { out.models.push_back(baselines::make_global_pca(t, o.global_components)); });
+      timed(n, [&] { add(baselines::make_global_pca(t, o.global_components)); });
     } else if (n == "splocs-local" || n == "splocs-local-refit" || n == "splocs-global") {
       const auto variant = n == "splocs-global"  ? baselines::SplocsVariant::global
                            : n == "splocs-local" ? baselines::SplocsVariant::local
                                                  : baselines::SplocsVariant::local_refit;
-      out.models.push_back(baselines::make_splocs(t, out.splocs, variant));
+      add(baselines::make_splocs(t, out.splocs, variant));
     } else if (n == "cpca") {
-      out.models.push_back(baselines::make_clustered_pca(t, out.cpca));
+      add(baselines::make_clustered_pca(t, out.cpca));
     } else {
       throw Error("unknown method '" + n + "'");
     }
   }
   return out;
+}
+
+MethodOptions budget_options(const MethodOptions& base, int budget) {
+  if (budget < 1) throw Error("a coefficient budget must be at least 1");
+  MethodOptions o = base;
+  o.global_components = budget;
+  o.splocs.components = budget;
+  o.cluster_budget = budget;
+  o.name_suffix = "-" + std::to_string(budget);
+  return o;
+}
+
+const std::vector<std::string>& budget_method_names() {
+  static const std::vector<std::string> names = {"global", "splocs-local", "splocs-local-refit", "cpca"};
+  return names;
 }
 
 }  // namespace partface::experiments

@@ -54,4 +54,13 @@ struct ClusteredPca {
 ClusteredPca fit_clustered_pca(const std::vector<mesh::Vertices>& faces, const mesh::Mesh& mean,
                                const ClusteringOptions& options = {}, int components = 46);
 
+// The same regions with `total` eigenvectors in all (an equal coefficient budget): each region keeps its
+// first eigenvector, the rest go to the largest variances over every region (ties to the lower region).
+// The regions must hold enough eigenvectors (fit with components >= total); throws when total is below the
+// region count or above what they hold.
+ClusteredPca with_budget(const ClusteredPca& fitted, int total);
+
+// Eigenvectors over every region.
+int num_coefficients(const ClusteredPca& c);
+
 }  // namespace partface::baselines

@@ -97,6 +97,7 @@ class LinearFaceModel final : public FaceModel {
   LinearFaceModel(std::string name, int num_vertices, std::vector<LinearGroup> groups,
                   const measure::Landmarks& landmarks);
   const std::string& name() const override { return name_; }
+  void rename(std::string name) { name_ = std::move(name); }  // e.g. "global-72" at an equal budget
   Coefficients project(const mesh::Vertices& aligned_face) const override;
   mesh::Vertices reconstruct(const Coefficients& c) const override;
   Coefficients edit(const Coefficients& c, const Eigen::VectorXd& dz,
@@ -104,6 +105,7 @@ class LinearFaceModel final : public FaceModel {
   FaceEdit edit_face(const mesh::Vertices& aligned_face, const EditGoal& goal,
                      Protocol protocol) const override;
   const std::vector<LinearGroup>& groups() const { return groups_; }
+  int num_coefficients() const;  // over every group
 
  private:
   std::string name_;

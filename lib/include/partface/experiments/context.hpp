@@ -40,9 +40,19 @@ struct MethodOptions {
   baselines::SplocsOptions splocs;
   baselines::ClusteringOptions clustering;
   int global_components = 46;
-  int cluster_components = 46;
-  Reporter report;  // progress and notes (silent when empty)
+  int cluster_components = 46;  // per region
+  // > 0: clustered PCA with this many eigenvectors in all, split over the regions by explained variance
+  // (baselines::with_budget) instead of cluster_components each.
+  int cluster_budget = 0;
+  std::string name_suffix;  // appended to the baselines' names ("-72" at an equal budget)
+  Reporter report;          // progress and notes (silent when empty)
 };
+
+// The baselines at one coefficient budget (issue 15's equal budget: ours' total eigenvector count):
+// global PCA with `budget` modes, SPLOCS with K = budget (local, local refit, global), clustered PCA with
+// `budget` eigenvectors split over its regions; names carry "-<budget>".
+MethodOptions budget_options(const MethodOptions& base, int budget);
+const std::vector<std::string>& budget_method_names();  // global, splocs-local, splocs-local-refit, cpca
 
 struct Methods {
   std::vector<std::unique_ptr<baselines::FaceModel>> models;  // in the order asked for
