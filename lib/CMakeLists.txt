@@ -49,6 +49,7 @@ add_library(partface_core
   src/experiments/comparison.cpp
   src/experiments/tables.cpp
   src/experiments/selection_study.cpp
+  src/experiments/differences.cpp
 )
 add_library(partface::core ALIAS partface_core)
 target_compile_features(partface_core PUBLIC cxx_std_17)

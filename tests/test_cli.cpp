@@ -275,8 +275,8 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   const CmdResult r = run("report --quiet --manifest " + (data / "manifest.csv").string() + " --out " +
                           out.string() + " --count 30 --splocs-components 6 --clusters 5");
   ASSERT_EQ(r.code, 0) << r.out;
-  for (int s = 1; s <= 11; ++s)
-    EXPECT_NE(r.out.find("[report " + std::to_string(s) + "/11]"), std::string::npos) << r.out;
+  for (int s = 1; s <= 12; ++s)
+    EXPECT_NE(r.out.find("[report " + std::to_string(s) + "/12]"), std::string::npos) << r.out;
   ASSERT_TRUE(fs::exists(out / "index.html"));
   ASSERT_TRUE(fs::exists(out / "index.md"));
   const std::string html = test::read_text(out / "index.html");
@@ -290,6 +290,13 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   const std::string budget = test::read_text(out / "tables/fig15_equal_budget_summary.csv");
   for (const char* m : {"global-", "splocs-local-", "splocs-local-refit-", "cpca-"})
     EXPECT_NE(budget.find(std::string(",") + m), std::string::npos) << m << " missing:\n" << budget;
+  // The differences with the paper, each row with its evidence: Table 1, the error at 0 eigenvectors,
+  // Table 3, Fig. 6 / 14, Fig. 15.
+  EXPECT_NE(html.find("Where this differs from the paper"), std::string::npos);
+  const std::string differences = test::read_text(out / "tables/differences.csv");
+  for (const char* what : {"Table 1: mask eigenvectors", "error at 0 eigenvectors", "Table 3", "Fig. 6",
+                           "Fig. 15 (open loop): ranking"})
+    EXPECT_NE(differences.find(std::string("\n") + what), std::string::npos) << what << ":\n" << differences;
   // Every <img src="..."> exists and starts with the PNG signature.
   std::size_t pos = 0;
   int images = 0;

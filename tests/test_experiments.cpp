@@ -8,6 +8,7 @@
 
 #include "partface/core/error.hpp"
 #include "partface/experiments/comparison.hpp"
+#include "partface/experiments/differences.hpp"
 #include "partface/experiments/selection_study.hpp"
 #include "partface/experiments/tables.hpp"
 #include "partface/mapping/anthropometry.hpp"
@@ -314,4 +315,36 @@ TEST_F(IctExperiments, SelectionStudyVariantsAreTheirSelections) {
   int rows = 0;
   while (std::getline(csv, line)) ++rows;
   EXPECT_EQ(rows, 3 * parts::kNumParts);
+}
+
+// The face in front of the ears holds the nose tip and the eye corners, not the ear landmarks nor the
+// back of the head; the mask's vertices and its error split between the region and the rest.
+TEST_F(IctExperiments, FaceRegionIsTheFaceInFrontOfTheEars) {
+  const auto& file = ctx_->file();
+  const auto region = experiments::face_region(file);
+  const auto& lm = file.anthropometry.landmarks;
+  const auto& V = file.model.reference.V;
+  const auto at = [&](const std::string& name) {
+    const auto& l = lm.at(name);
+    return region[static_cast<std::size_t>(l.vertices.front())] != 0;
+  };
+  for (const char* inside : {"prn", "en_r", "ex_l", "ch_r", "sn"}) EXPECT_TRUE(at(inside)) << inside;
+  for (const char* outside : {"sa_r", "sba_l", "pra_r"})
+    if (lm.has(outside)) EXPECT_FALSE(at(outside)) << outside;
+  // The vertex farthest behind the nose tip is outside.
+  const Eigen::Vector3d prn = lm.position(V, "prn");
+  Eigen::Index back = 0;
+  (V.rowwise() - prn.transpose()).rowwise().squaredNorm().maxCoeff(&back);
+  EXPECT_FALSE(region[static_cast<std::size_t>(back)]);
+  const auto r = experiments::region_study(*ctx_);
+  EXPECT_GT(r.region_vertices, 0);
+  EXPECT_LT(r.region_vertices, r.vertices);
+  EXPECT_GT(r.mask_outside, 0);
+  EXPECT_LT(r.mask_outside, r.mask_vertices);
+  EXPECT_GT(r.mask_error_share_outside, 0.0);
+  EXPECT_LT(r.mask_error_share_outside, 1.0);
+  // On the ICT heads the rest of the head varies more than the face: the mask's distance on the face alone
+  // is the smaller (5.9 vs 3.8 mm on the default data).
+  EXPECT_LT(r.mask_error_at_zero_face, r.mask_error_at_zero);
+  EXPECT_LT(r.error_at_zero_face_mask, r.error_at_zero);
 }

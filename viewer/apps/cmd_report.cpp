@@ -16,6 +16,7 @@
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/experiments/comparison.hpp"
+#include "partface/experiments/differences.hpp"
 #include "partface/experiments/paper_values.hpp"
 #include "partface/experiments/selection_study.hpp"
 #include "partface/experiments/tables.hpp"
@@ -148,7 +149,8 @@ void blend_convergence_stage(const build::BuiltModel& file, std::uint64_t seed, 
   page.links({"tables/blend_convergence.csv"});
 }
 
-void measurement_stage(const experiments::Context& ctx, const fs::path& out, ReportPage& page) {
+experiments::MeasurementExperiment measurement_stage(const experiments::Context& ctx, const fs::path& out,
+                                                     ReportPage& page) {
   const auto me = experiments::measurement_experiment(ctx);
   write_table(out, "tables/fig6_measurement_dge.csv", experiments::fig6_csv(me));
   write_table(out, "tables/fig14_measurement_error.csv", experiments::fig14_csv(me));
@@ -189,11 +191,13 @@ void measurement_stage(const experiments::Context& ctx, const fs::path& out, Rep
               {"all", "validation", num(me.fig14_validation.all)}});
   page.image("charts/fig14.png", "Fig. 14: selected vs all");
   page.links({"tables/fig14_measurement_error.csv"});
+  return me;
 }
 
 // Table 3 in-sample (the paper's rule as printed), held out and held out with landmark noise (issue 15).
-void selection_study_stage(const experiments::Context& ctx, const ReportArgs& a, const fs::path& out,
-                           ReportPage& page) {
+std::vector<experiments::SelectionVariant> selection_study_stage(const experiments::Context& ctx,
+                                                                 const ReportArgs& a, const fs::path& out,
+                                                                 ReportPage& page) {
   experiments::SelectionStudyOptions so;
   so.folds = a.selection_folds;
   so.landmark_sigma = a.landmark_noise;
@@ -262,6 +266,7 @@ void selection_study_stage(const experiments::Context& ctx, const ReportArgs& a,
   for (std::size_t v = 0; v < variants.size(); ++v)
     page.image(charts[v], "Measurement selection, " + titles[v]);
   page.links({"tables/table3_variants.csv", "tables/measurement_selection_curves.csv"});
+  return variants;
 }
 
 experiments::MethodOptions method_options(const ReportArgs& a) {
@@ -397,9 +402,11 @@ int coefficient_count(const baselines::FaceModel& m, int ours) {
 
 // Fig. 15 at one budget (issue 15): every baseline with ours' total eigenvector count, beside the methods'
 // own defaults; the same edits (seed and count) as the open-loop Fig. 15.
-void equal_budget_stage(const experiments::Context& ctx, const experiments::Methods& methods,
-                        const experiments::RandomEditsResult& defaults, const ReportArgs& a,
-                        const fs::path& out, ReportPage& page) {
+experiments::RandomEditsResult equal_budget_stage(const experiments::Context& ctx,
+                                                  const experiments::Methods& methods,
+                                                  const experiments::RandomEditsResult& defaults,
+                                                  const ReportArgs& a, const fs::path& out,
+                                                  ReportPage& page) {
   int budget = 0;
   for (int c : ctx.file().selection.counts) budget += c;
   const auto budgeted = experiments::build_methods(ctx, experiments::budget_method_names(),
@@ -448,6 +455,7 @@ void equal_budget_stage(const experiments::Context& ctx, const experiments::Meth
   page.image("charts/fig15_equal_budget.png",
              "Fig. 15: own defaults and equal budget (median, 90th percentile)");
   page.links({"tables/fig15_equal_budget_summary.csv", "tables/fig15_equal_budget.csv"});
+  return re;
 }
 
 void locality_stage(const experiments::Context& ctx, const experiments::Methods& methods, const ReportArgs& a,
@@ -508,7 +516,8 @@ void locality_stage(const experiments::Context& ctx, const experiments::Methods&
   page.links({"tables/locality_mean.csv"});
 }
 
-void nose_height_stage(const experiments::Context& ctx, ReportPage& page) {
+std::optional<experiments::NoseHeightResult> nose_height_stage(const experiments::Context& ctx,
+                                                               ReportPage& page) {
   page.heading("Fig. 16: an extreme Nose Height edit on the mean face");
   try {
     const auto nh = experiments::nose_height(ctx, 0);
@@ -521,9 +530,130 @@ void nose_height_stage(const experiments::Context& ctx, ReportPage& page) {
                 {"synthesised, calibrated edit", num(nh.synthesized_calibrated), "-"},
                 {"after blending, calibrated edit", num(nh.blended_calibrated), "-"},
                 {"local edit (this project's default), written mesh", num(nh.local), "-"}});
+    return nh;
   } catch (const Error& e) {
     page.text(std::string("Not run: ") + e.what() + ".");
   }
+  return std::nullopt;
+}
+
+// What the other stages found, for the section of differences.
+struct Findings {
+  std::vector<experiments::SelectionVariant> variants;
+  experiments::MeasurementExperiment measurements;
+  experiments::RandomEditsResult random, budget;
+  std::optional<experiments::NoseHeightResult> nose;
+  int cpca_coefficients = 0;
+};
+
+const experiments::RandomEditSummary* summary_of(const experiments::RandomEditsResult& r,
+                                                 const std::string& method) {
+  for (const auto& s : r.summary)
+    if (s.method == method) return &s;
+  return nullptr;
+}
+
+std::string count_range(const std::vector<experiments::SelectionVariant>& v, std::size_t which) {
+  int lo = 1 << 30, hi = 0;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const int n = static_cast<int>(v[which].selection[d].selected.size());
+    lo = std::min(lo, n);
+    hi = std::max(hi, n);
+  }
+  return std::to_string(lo) + "-" + std::to_string(hi);
+}
+
+// "Where this differs from the paper": each disagreeing result, its measured cause, and the number the
+// report computed to show it (issue 15).
+void differences_stage(const experiments::Context& ctx, const Findings& f, const fs::path& out,
+                       ReportPage& page) {
+  const auto& file = ctx.file();
+  const auto& sel = file.selection;
+  const int mask = static_cast<int>(parts::Part::mask);
+  page.heading("Where this differs from the paper");
+  std::vector<std::vector<std::string>> rows;
+  std::string csv = "result,paper,ours,cause,evidence\n";
+  const auto row = [&](const std::string& what, const std::string& paper_value, const std::string& ours,
+                       const std::string& cause, const std::string& evidence) {
+    rows.push_back({what, paper_value, ours, cause, evidence});
+    const auto field = [](std::string x) {
+      for (auto& ch : x)
+        if (ch == ',') ch = ';';
+      return x;
+    };
+    csv += field(what) + "," + field(paper_value) + "," + field(ours) + "," + field(cause) + "," +
+           field(evidence) + "\n";
+  };
+  try {
+    const auto r = experiments::region_study(ctx);
+    row("Table 1: mask eigenvectors", cohorts(paper::kTable1[mask]), std::to_string(sel.counts[mask]),
+        "this template's mask part holds the rest of the head (scalp, back of the head, neck); the paper's "
+        "facial mask is the face",
+        std::to_string(r.mask_outside) + " of the mask's " + std::to_string(r.mask_vertices) +
+            " vertices lie outside the face in front of the ears, and hold " +
+            num(100 * r.mask_error_share_outside, 1) + "% of its distance at 0 eigenvectors");
+    row("error at 0 eigenvectors (mm)", cohorts(paper::kErrorAtZero, 2),
+        num(sel.steps.empty() ? r.error_at_zero : sel.steps.front().error, 3),
+        "the same: the head beyond the face",
+        "D_GE of the train mean to each train face: " + num(r.error_at_zero, 3) +
+            " mm; with the mask part restricted to the face in front of the ears (" +
+            std::to_string(r.mask_vertices - r.mask_outside) +
+            " vertices): " + num(r.error_at_zero_face_mask, 3) + " mm (the mask's own mean distance " +
+            num(r.mask_error_at_zero, 2) + " mm over the head, " + num(r.mask_error_at_zero_face, 2) +
+            " mm on the face)");
+  } catch (const Error& e) {
+    row("Table 1, error at 0 eigenvectors", "-", "-", "not measured", e.what());
+  }
+  if (f.variants.size() == 3) {
+    row("Table 3: measurements per part", "8-20", count_range(f.variants, 0),
+        "the stop rule is tested in-sample on exact landmarks, where one more predictor rarely raises the "
+        "error",
+        "held out (" + std::to_string(f.variants[1].folds) + "-fold): " + count_range(f.variants, 1) +
+            "; held out with landmark noise (" + num(f.variants[2].landmark_sigma, 1) +
+            " mm): " + count_range(f.variants, 2));
+    int better = 0;
+    for (int d = 0; d < parts::kNumParts; ++d)
+      better += f.variants[1].validation_selected[d] < f.variants[1].validation_all[d];
+    row("Fig. 6: selected vs all measurements (validation part D_GE)",
+        "all measurements are worse than the selected set",
+        std::to_string([&] {
+          int n = 0;
+          for (int d = 0; d < parts::kNumParts; ++d)
+            n += f.measurements.fig6_validation[d].selected < f.measurements.fig6_validation[d].all;
+          return n;
+        }()) +
+            " of 5 parts better with the selected set; Fig. 14 validation " +
+            num(f.measurements.fig14_validation.selected) + "% vs " +
+            num(f.measurements.fig14_validation.all) + "%",
+        "the in-sample sets hold nearly every measurement, so selected and all differ little",
+        "the held-out sets beat all measurements on the validation faces in " + std::to_string(better) +
+            " of 5 parts");
+  }
+  const auto* paper_local = summary_of(f.random, "ours-paper-local");
+  const auto* global = summary_of(f.random, "global");
+  const auto* cpca = summary_of(f.random, "cpca");
+  int budget = 0;
+  for (int c : sel.counts) budget += c;
+  const auto* global_b = summary_of(f.budget, "global-" + std::to_string(budget));
+  const auto* cpca_b = summary_of(f.budget, "cpca-" + std::to_string(budget));
+  if (paper_local && global && cpca && global_b && cpca_b) {
+    std::string blend;
+    if (f.nose)
+      blend = "; the blend pulls an edit back (Fig. 16: Nose Height " + num(f.nose->synthesized) +
+              " mm on the synthesised parts, " + num(f.nose->blended) + " mm after blending)";
+    row("Fig. 15 (open loop): ranking", "ours best, SPLOCS second, clustered PCA last",
+        "median change error: ours-paper-local " + num(paper_local->median_change_error) + "%, global " +
+            num(global->median_change_error) + "%, cpca " + num(cpca->median_change_error) + "%",
+        "capacity for clustered PCA (" + std::to_string(f.cpca_coefficients) +
+            " coefficients); for ours not capacity (global PCA at ours' budget does better still); part of "
+            "it "
+            "is the blend, the rest is not measured yet",
+        "at ours' budget of " + std::to_string(budget) + ": cpca " + num(cpca_b->median_change_error) +
+            "%, global " + num(global_b->median_change_error) + "%" + blend);
+  }
+  page.table({"result", "paper", "ours", "measured cause", "evidence (computed by this report)"}, rows);
+  write_table(out, "tables/differences.csv", csv);
+  page.links({"tables/differences.csv"});
 }
 
 void parts_stage(const build::BuiltModel& file, const fs::path& out, ReportPage& page) {
@@ -574,7 +704,7 @@ int run_report(const ReportArgs& a) {
   for (const char* sub : {"tables", "charts", "figures"}) partface::ensure_writable_dir((out / sub).string());
   if (!a.model.empty()) carry_input_model(a.model, final_out, out);
 
-  constexpr int kStages = 11;
+  constexpr int kStages = 12;
   int stage = 0;
   std::vector<std::vector<std::string>> times;
   const auto run_stage = [&](const std::string& name, const std::function<void()>& body) {
@@ -611,18 +741,23 @@ int run_report(const ReportArgs& a) {
   const build::BuiltModel& file = ctx->file();
   run_stage("tables 1 and 3, selection curve", [&] { selection_stage(file, out, page); });
   run_stage("blend convergence (Fig. 3, Fig. 5)", [&] { blend_convergence_stage(file, a.seed, out, page); });
-  run_stage("measurements (Fig. 6, Fig. 14)", [&] { measurement_stage(*ctx, out, page); });
-  run_stage("Table 3 held out and with landmark noise", [&] { selection_study_stage(*ctx, a, out, page); });
+  Findings findings;
+  run_stage("measurements (Fig. 6, Fig. 14)",
+            [&] { findings.measurements = measurement_stage(*ctx, out, page); });
+  run_stage("Table 3 held out and with landmark noise",
+            [&] { findings.variants = selection_study_stage(*ctx, a, out, page); });
   experiments::Methods methods;
   run_stage("baselines (global PCA, SPLOCS, clustered PCA)",
             [&] { methods = baselines_stage(*ctx, a, out, page); });
-  experiments::RandomEditsResult random;
-  run_stage("random edits (Fig. 15)", [&] { random = random_edits_stage(*ctx, methods, a, out, page); });
+  findings.cpca_coefficients = coefficient_count(methods.get("cpca"), 0);
+  run_stage("random edits (Fig. 15)",
+            [&] { findings.random = random_edits_stage(*ctx, methods, a, out, page); });
   run_stage("Fig. 15 at one coefficient budget",
-            [&] { equal_budget_stage(*ctx, methods, random, a, out, page); });
+            [&] { findings.budget = equal_budget_stage(*ctx, methods, findings.random, a, out, page); });
   run_stage("locality (Fig. 9-12)", [&] { locality_stage(*ctx, methods, a, out, page); });
-  run_stage("nose height (Fig. 16)", [&] { nose_height_stage(*ctx, page); });
+  run_stage("nose height (Fig. 16)", [&] { findings.nose = nose_height_stage(*ctx, page); });
   run_stage("parts picture", [&] { parts_stage(file, out, page); });
+  run_stage("where this differs from the paper", [&] { differences_stage(*ctx, findings, out, page); });
 
   times.push_back(
       {"total",

@@ -1,0 +1,66 @@
+#include "partface/experiments/differences.hpp"
+
+#include "partface/core/error.hpp"
+#include "partface/mesh/align.hpp"
+#include "partface/model/geometric_error.hpp"
+
+namespace partface::experiments {
+
+std::vector<char> face_region(const build::BuiltModel& file) {
+  const auto& V = file.model.reference.V;
+  const auto& lm = file.anthropometry.landmarks;
+  for (const char* name : {"t_r", "t_l", "prn", "n", "gn", "tr"})
+    if (!lm.has(name)) throw Error(std::string("face region: the landmarks have no ") + name);
+  const Eigen::Vector3d tragion = 0.5 * (lm.position(V, "t_r") + lm.position(V, "t_l"));
+  const Eigen::Vector3d forward = (lm.position(V, "prn") - tragion).normalized();
+  Eigen::Vector3d up = lm.position(V, "n") - lm.position(V, "gn");
+  up = (up - up.dot(forward) * forward).normalized();
+  const double low = lm.position(V, "gn").dot(up), high = lm.position(V, "tr").dot(up);
+  std::vector<char> in(static_cast<std::size_t>(V.rows()));
+  for (Eigen::Index v = 0; v < V.rows(); ++v) {
+    const Eigen::Vector3d p = V.row(v).transpose();
+    const double h = p.dot(up);
+    in[static_cast<std::size_t>(v)] = (p - tragion).dot(forward) > 0 && h >= low && h <= high;
+  }
+  return in;
+}
+
+RegionStudy region_study(const Context& c) {
+  const auto& file = c.file();
+  const auto& mask = file.model.mask;
+  const auto& mean = file.model.reference.V;
+  const auto region = face_region(file);
+  RegionStudy r;
+  r.vertices = static_cast<int>(region.size());
+  for (char x : region) r.region_vertices += x;
+  const auto& members = mask.zones.members[static_cast<int>(parts::Part::mask)];
+  std::vector<int> face_members;
+  for (int v : members)
+    if (region[static_cast<std::size_t>(v)]) face_members.push_back(v);
+  r.mask_vertices = static_cast<int>(members.size());
+  r.mask_outside = r.mask_vertices - static_cast<int>(face_members.size());
+  if (face_members.size() < 3)
+    throw Error("face region: the mask part has fewer than 3 vertices in front of the ears");
+  parts::PartMask restricted = mask;
+  restricted.zones.members[static_cast<int>(parts::Part::mask)] = face_members;
+  const mesh::Vertices P = mesh::gather(mean, members);
+  double outside = 0, total = 0;
+  const auto n = static_cast<double>(c.data.train.size());
+  for (const auto& face : c.data.train) {
+    r.error_at_zero += model::geometric_error(mean, face, mask).dge / n;
+    const auto e = model::geometric_error(mean, face, restricted);
+    r.error_at_zero_face_mask += e.dge / n;
+    r.mask_error_at_zero_face += e.per_part[static_cast<int>(parts::Part::mask)] / n;
+    const mesh::Vertices Q = mesh::gather(face, members);
+    const Eigen::VectorXd d = (mesh::apply(mesh::kabsch(P, Q), P) - Q).rowwise().norm();
+    for (std::size_t k = 0; k < members.size(); ++k) {
+      total += d(static_cast<Eigen::Index>(k));
+      if (!region[static_cast<std::size_t>(members[k])]) outside += d(static_cast<Eigen::Index>(k));
+    }
+    r.mask_error_at_zero += d.mean() / n;
+  }
+  r.mask_error_share_outside = total > 0 ? outside / total : 0.0;
+  return r;
+}
+
+}  // namespace partface::experiments
