@@ -319,14 +319,27 @@ experiments::Methods baselines_stage(const experiments::Context& ctx, const Repo
   return methods;
 }
 
-experiments::RandomEditsResult random_edits_stage(const experiments::Context& ctx,
-                                                  const experiments::Methods& methods, const ReportArgs& a,
-                                                  const fs::path& out, ReportPage& page) {
+// The open-loop Fig. 15 protocol of the report: --count edits from --seed.
+experiments::RandomEditOptions random_edit_options(const ReportArgs& a) {
   experiments::RandomEditOptions ro;
   ro.count = a.count;
   ro.seed = a.seed;
   ro.threads = a.threads;
   ro.report = terminal_reporter(a.quiet);
+  return ro;
+}
+
+// Ours' total eigenvector count (the equal budget).
+int ours_budget(const build::BuiltModel& file) {
+  int budget = 0;
+  for (int c : file.selection.counts) budget += c;
+  return budget;
+}
+
+experiments::RandomEditsResult random_edits_stage(const experiments::Context& ctx,
+                                                  const experiments::Methods& methods, const ReportArgs& a,
+                                                  const fs::path& out, ReportPage& page) {
+  const auto ro = random_edit_options(a);
   const auto re = experiments::random_edits(ctx, methods, ro);
   write_table(out, "tables/fig15_random_edits.csv", experiments::random_edits_csv(re));
   experiments::RandomEditOptions rc = ro;
@@ -407,15 +420,10 @@ experiments::RandomEditsResult equal_budget_stage(const experiments::Context& ct
                                                   const experiments::RandomEditsResult& defaults,
                                                   const ReportArgs& a, const fs::path& out,
                                                   ReportPage& page) {
-  int budget = 0;
-  for (int c : ctx.file().selection.counts) budget += c;
+  const int budget = ours_budget(ctx.file());
   const auto budgeted = experiments::build_methods(ctx, experiments::budget_method_names(),
                                                    experiments::budget_options(method_options(a), budget));
-  experiments::RandomEditOptions ro;
-  ro.count = a.count;
-  ro.seed = a.seed;
-  ro.threads = a.threads;
-  ro.report = terminal_reporter(a.quiet);
+  const auto ro = random_edit_options(a);
   const auto re = experiments::random_edits(ctx, budgeted, ro);
   write_table(out, "tables/fig15_equal_budget_summary.csv", experiments::random_edits_summary_csv(re));
   write_table(out, "tables/fig15_equal_budget.csv", experiments::random_edits_csv(re));
@@ -632,8 +640,7 @@ void differences_stage(const experiments::Context& ctx, const Findings& f, const
   const auto* paper_local = summary_of(f.random, "ours-paper-local");
   const auto* global = summary_of(f.random, "global");
   const auto* cpca = summary_of(f.random, "cpca");
-  int budget = 0;
-  for (int c : sel.counts) budget += c;
+  const int budget = ours_budget(file);
   const auto* global_b = summary_of(f.budget, "global-" + std::to_string(budget));
   const auto* cpca_b = summary_of(f.budget, "cpca-" + std::to_string(budget));
   if (paper_local && global && cpca && global_b && cpca_b) {
