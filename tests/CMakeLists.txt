@@ -9,10 +9,13 @@ target_link_libraries(partface_test_support PUBLIC partface::core GTest::gtest)
 target_compile_definitions(partface_test_support PUBLIC PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                         PARTFACE_TEST_FIXTURES="${CMAKE_CURRENT_BINARY_DIR}/fixtures")
 
-# partface_add_test(name [LABEL label] sources...): label "render" marks suites that open an OpenGL context
-# (the sanitizer run skips them: Mesa and X leak by design).
+# partface_add_test(name [LABEL label] [ONE_PROCESS ctest_name] sources...): label "render" marks suites
+# that open an OpenGL context (the sanitizer run skips them: Mesa and X leak by design). ONE_PROCESS registers
+# the whole executable as one CTest test, for a suite whose shared fixture costs more than its tests (each
+# discovered test runs in a process of its own and would build the fixture again); a skipped test inside it
+# marks the CTest test skipped.
 function(partface_add_test name)
-  cmake_parse_arguments(ARG "" "LABEL" "" ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL;ONE_PROCESS" "" ${ARGN})
   add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE partface_test_support GTest::gtest_main)
   target_compile_options(${name} PRIVATE -Wall -Wextra)
@@ -20,7 +23,13 @@ function(partface_add_test name)
   if(ARG_LABEL)
     set(label ${ARG_LABEL})
   endif()
-  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 900 LABELS ${label})
+  if(ARG_ONE_PROCESS)
+    add_test(NAME ${ARG_ONE_PROCESS} COMMAND ${name})
+    set_tests_properties(${ARG_ONE_PROCESS} PROPERTIES TIMEOUT 900 LABELS ${label}
+                                                       SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+  else()
+    gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 900 LABELS ${label})
+  endif()
 endfunction()
 
 partface_add_test(test_mesh test_mesh.cpp)
@@ -37,7 +46,7 @@ partface_add_test(test_select test_select.cpp)
 partface_add_test(test_mapping test_mapping.cpp)
 partface_add_test(test_edit test_edit.cpp)
 partface_add_test(test_baselines test_baselines.cpp)
-partface_add_test(test_experiments test_experiments.cpp)
+partface_add_test(test_experiments ONE_PROCESS IctExperiments test_experiments.cpp)
 
 if(PARTFACE_BUILD_VIEWER)
   partface_add_test(test_viewer LABEL render test_viewer.cpp)
