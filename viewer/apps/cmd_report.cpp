@@ -573,8 +573,33 @@ std::string count_range(const std::vector<experiments::SelectionVariant>& v, std
 
 // "Where this differs from the paper": each disagreeing result, its measured cause, and the number the
 // report computed to show it (issue 15).
-void differences_stage(const experiments::Context& ctx, const Findings& f, const fs::path& out,
-                       ReportPage& page) {
+// Fig. 15's ours-paper rows with every eigenvector kept (`partface build --all` on the same faces, the same
+// edits): the model is built into a scratch folder of the report and removed after.
+experiments::RandomEditsResult every_eigenvector_edits(const ReportArgs& a, const fs::path& out) {
+  const fs::path dir = out / "every_eigenvector";
+  partface::ensure_writable_dir(dir.string());
+  BuildArgs b;
+  b.manifest = a.manifest;
+  b.out = (dir / "model.h5").string();
+  b.threads = a.threads;
+  b.quiet = true;
+  b.seed = a.seed;
+  b.mask = a.mask;
+  b.landmarks = a.landmarks;
+  b.all = true;
+  run_build(b);
+  const auto ctx = experiments::load_context(b.out, a.manifest);
+  const auto methods = experiments::build_methods(ctx, {"ours-paper-local", "ours-paper-global"}, {});
+  auto ro = random_edit_options(a);
+  ro.report = {};
+  auto r = experiments::random_edits(ctx, methods, ro);
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+  return r;
+}
+
+void differences_stage(const experiments::Context& ctx, const Findings& f, const ReportArgs& a,
+                       const fs::path& out, ReportPage& page) {
   const auto& file = ctx.file();
   const auto& sel = file.selection;
   const int mask = static_cast<int>(parts::Part::mask);
@@ -643,20 +668,31 @@ void differences_stage(const experiments::Context& ctx, const Findings& f, const
   const int budget = ours_budget(file);
   const auto* global_b = summary_of(f.budget, "global-" + std::to_string(budget));
   const auto* cpca_b = summary_of(f.budget, "cpca-" + std::to_string(budget));
-  if (paper_local && global && cpca && global_b && cpca_b) {
+  experiments::RandomEditsResult every;
+  try {
+    every = every_eigenvector_edits(a, out);
+  } catch (const Error& e) {  // e.g. a manifest of several cohorts: the row below is left out
+    page.text(std::string("Fig. 15 with every eigenvector kept: not run (") + e.what() + ").");
+  }
+  const auto* every_local = summary_of(every, "ours-paper-local");
+  const auto* every_global = summary_of(every, "ours-paper-global");
+  const auto* paper_global = summary_of(f.random, "ours-paper-global");
+  if (paper_local && paper_global && global && cpca && global_b && cpca_b && every_local && every_global) {
     std::string blend;
     if (f.nose)
       blend = "; the blend pulls an edit back (Fig. 16: Nose Height " + num(f.nose->synthesized) +
               " mm on the synthesised parts, " + num(f.nose->blended) + " mm after blending)";
     row("Fig. 15 (open loop): ranking", "ours best, SPLOCS second, clustered PCA last",
-        "median change error: ours-paper-local " + num(paper_local->median_change_error) + "%, global " +
+        "median change error: ours-paper-local " + num(paper_local->median_change_error) +
+            "%, ours-paper-global " + num(paper_global->median_change_error) + "%, global " +
             num(global->median_change_error) + "%, cpca " + num(cpca->median_change_error) + "%",
-        "capacity for clustered PCA (" + std::to_string(f.cpca_coefficients) +
-            " coefficients); for ours not capacity (global PCA at ours' budget does better still); part of "
-            "it "
-            "is the blend, the rest is not measured yet",
-        "at ours' budget of " + std::to_string(budget) + ": cpca " + num(cpca_b->median_change_error) +
-            "%, global " + num(global_b->median_change_error) + "%" + blend);
+        "capacity: ours edits with its 1 mm selection (" + std::to_string(budget) +
+            " eigenvectors), clustered PCA with " + std::to_string(f.cpca_coefficients),
+        "with every eigenvector kept (partface build --all, the same edits): ours-paper-local " +
+            num(every_local->median_change_error) + "%, ours-paper-global " +
+            num(every_global->median_change_error) + "%; at ours' budget of " + std::to_string(budget) +
+            ": cpca " + num(cpca_b->median_change_error) + "%, global " + num(global_b->median_change_error) +
+            "%" + blend);
   }
   page.table({"result", "paper", "ours", "measured cause", "evidence (computed by this report)"}, rows);
   write_table(out, "tables/differences.csv", csv);
@@ -764,7 +800,7 @@ int run_report(const ReportArgs& a) {
   run_stage("locality (Fig. 9-12)", [&] { locality_stage(*ctx, methods, a, out, page); });
   run_stage("nose height (Fig. 16)", [&] { findings.nose = nose_height_stage(*ctx, page); });
   run_stage("parts picture", [&] { parts_stage(file, out, page); });
-  run_stage("where this differs from the paper", [&] { differences_stage(*ctx, findings, out, page); });
+  run_stage("where this differs from the paper", [&] { differences_stage(*ctx, findings, a, out, page); });
 
   times.push_back(
       {"total",
