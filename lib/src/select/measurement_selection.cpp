@@ -41,16 +41,19 @@ namespace {
 // validation]).
 struct Split {
   std::vector<Eigen::Index> fit, eval;
+  Eigen::MatrixXd B_fit;  // k by #fit: the fit faces' weights (gathered once, read by every candidate)
 };
 
 // In-sample (folds 0): one split, fitted on every train face, predicting every face. k-fold: the train
 // faces dealt into k folds by a seeded shuffle; split f predicts fold f from the others.
-std::vector<Split> make_splits(Eigen::Index nt, Eigen::Index nv, int folds, std::uint64_t seed) {
+std::vector<Split> make_splits(const PartPredictionData& d, int folds, std::uint64_t seed) {
+  const Eigen::Index nt = d.Z_train.cols(), nv = d.Z_validation.cols();
   std::vector<Split> out;
   if (folds == 0) {
     Split s;
     for (Eigen::Index i = 0; i < nt; ++i) s.fit.push_back(i);
     for (Eigen::Index i = 0; i < nt + nv; ++i) s.eval.push_back(i);
+    s.B_fit = d.B_train;
     out.push_back(std::move(s));
     return out;
   }
@@ -70,6 +73,7 @@ std::vector<Split> make_splits(Eigen::Index nt, Eigen::Index nv, int folds, std:
     Split s;
     for (Eigen::Index i = 0; i < nt; ++i)
       (fold_of[static_cast<std::size_t>(i)] == f ? s.eval : s.fit).push_back(i);
+    s.B_fit = d.B_train(Eigen::all, s.fit);
     out.push_back(std::move(s));
   }
   return out;
@@ -120,8 +124,7 @@ Eigen::Matrix3d moments(const double* x, const mesh::Vertices& Q) {
 Fit fit_and_reconstruct(const PartPredictionData& d, const Split& s, const std::vector<int>& set) {
   Fit f;
   f.split = &s;
-  const Eigen::MatrixXd B = d.B_train(Eigen::all, s.fit);
-  const mapping::PartMapping map = mapping::fit_mapping(d.Z_train(Eigen::all, s.fit), B, set);
+  const mapping::PartMapping map = mapping::fit_mapping(d.Z_train(Eigen::all, s.fit), s.B_fit, set);
   f.F_fit = design(d, set, s.fit);
   f.F_eval = design(d, set, s.eval);
   f.X = (d.basis_xyz * (map.M * f.F_eval)).colwise() + d.mean_xyz;
@@ -209,14 +212,14 @@ std::vector<double> incremental_errors(const PartPredictionData& d, const std::v
     const double r2 = r.squaredNorm();
     if (!(r2 > 1e-12 * z_fit.squaredNorm())) return {};
     const Eigen::VectorXd u = z_eval - fit.F_eval.transpose() * beta;
-    const Eigen::VectorXd gamma = d.B_train(Eigen::all, fit.split->fit) * r / r2;
+    const Eigen::VectorXd gamma = fit.split->B_fit * r / r2;
     const Eigen::VectorXd g = d.basis_xyz * gamma;
     const Eigen::Vector3d g_centre = centroid(g.data(), c_vertices);
     for (Eigen::Index i = 0; i < fit.X.cols(); ++i) {
       const auto k = static_cast<std::size_t>(fit.split->eval[static_cast<std::size_t>(i)]);
       // The candidate's moments in reduced coordinates: g = basis gamma, so sum_v g_v q_v^T is
       // sum_j gamma_j (basis_j's moments), precomputed per face.
-      const Eigen::VectorXd gm = d.basis_moments[k].transpose() * gamma;  // 9, column-major 3 x 3
+      const Eigen::Matrix<double, 9, 1> gm = d.basis_moments[k].transpose() * gamma;  // column-major 3 x 3
       const Eigen::Matrix3d G = Eigen::Map<const Eigen::Matrix3d>(gm.data());
       const auto j = static_cast<std::size_t>(i);
       e.push_back(aligned_error(fit.X.col(i).data(), g.data(), u(i), d.truth_centred[k], fit.H[j] + u(i) * G,
@@ -230,7 +233,7 @@ std::vector<double> incremental_errors(const PartPredictionData& d, const std::v
 
 std::vector<double> prediction_errors(const PartPredictionData& d, const std::vector<int>& set) {
   check_prepared(d);
-  const auto splits = make_splits(d.Z_train.cols(), d.Z_validation.cols(), 0, 0);
+  const auto splits = make_splits(d, 0, 0);
   return errors_of(fit_all(d, splits, set), d);
 }
 
@@ -238,7 +241,7 @@ std::vector<double> held_out_errors(const PartPredictionData& d, const std::vect
                                     std::uint64_t seed) {
   check_prepared(d);
   if (folds < 2) throw Error("held-out errors need at least 2 folds");
-  const auto splits = make_splits(d.Z_train.cols(), d.Z_validation.cols(), folds, seed);
+  const auto splits = make_splits(d, folds, seed);
   const auto e = errors_of(fit_all(d, splits, set), d);
   std::vector<double> out(e.size());
   std::size_t k = 0;
@@ -251,7 +254,7 @@ MeasurementSelection select_measurements(const PartPredictionData& d,
                                          const MeasurementSelectionOptions& opt) {
   check_prepared(d);
   const int nm = static_cast<int>(d.Z_train.rows());
-  const auto splits = make_splits(d.Z_train.cols(), d.Z_validation.cols(), opt.folds, opt.seed);
+  const auto splits = make_splits(d, opt.folds, opt.seed);
   MeasurementSelection out;
   std::vector<Fit> fits = fit_all(d, splits, {});
   std::vector<double> current = errors_of(fits, d);
