@@ -644,18 +644,14 @@ void differences_stage(const experiments::Context& ctx, const Findings& f, const
         "held out (" + std::to_string(f.variants[1].folds) + "-fold): " + count_range(f.variants, 1) +
             "; held out with landmark noise (" + num(f.variants[2].landmark_sigma, 1) +
             " mm): " + count_range(f.variants, 2));
-    int better = 0;
-    for (int d = 0; d < parts::kNumParts; ++d)
+    int better = 0, fig6_better = 0;
+    for (int d = 0; d < parts::kNumParts; ++d) {
       better += f.variants[1].validation_selected[d] < f.variants[1].validation_all[d];
+      fig6_better += f.measurements.fig6_validation[d].selected < f.measurements.fig6_validation[d].all;
+    }
     row("Fig. 6: selected vs all measurements (validation part D_GE)",
         "all measurements are worse than the selected set",
-        std::to_string([&] {
-          int n = 0;
-          for (int d = 0; d < parts::kNumParts; ++d)
-            n += f.measurements.fig6_validation[d].selected < f.measurements.fig6_validation[d].all;
-          return n;
-        }()) +
-            " of 5 parts better with the selected set; Fig. 14 validation " +
+        std::to_string(fig6_better) + " of 5 parts better with the selected set; Fig. 14 validation " +
             num(f.measurements.fig14_validation.selected) + "% vs " +
             num(f.measurements.fig14_validation.all) + "%",
         "the in-sample sets hold nearly every measurement, so selected and all differ little",
