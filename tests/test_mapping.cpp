@@ -4,6 +4,7 @@
 
 #include <Eigen/LU>
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "partface/build/build.hpp"
@@ -200,6 +201,33 @@ TEST(MeasurementSelection, HeldOutSelectionStopsWhereInSampleTakesEverything) {
     EXPECT_NE(std::find(other.selected.begin(), other.selected.end(), m), other.selected.end());
   o.folds = train + 1;
   EXPECT_THROW(select::select_measurements(d, o), Error);
+}
+
+// With one fold per train face the fold assignment drops out: each face's held-out error is that of the
+// mapping fitted on every other train face, computed here from scratch (fit_mapping without the face's
+// column, its part reconstructed in interleaved coordinates, model::part_error).
+TEST(MeasurementSelection, LeaveOneOutErrorsAreTheMappingFittedWithoutTheFace) {
+  const int train = 20;
+  const auto d = noisy_predictors(train, 3);
+  const std::vector<int> set = {0, 2, 5};
+  const auto held = select::held_out_errors(d, set, train);
+  ASSERT_EQ(held.size(), static_cast<std::size_t>(train));
+  std::vector<int> all(static_cast<std::size_t>(d.mean.size() / 3));
+  for (std::size_t v = 0; v < all.size(); ++v) all[v] = static_cast<int>(v);
+  const auto in_sample = select::prediction_errors(d, set);
+  int differs = 0;
+  for (int i = 0; i < train; ++i) {
+    std::vector<Eigen::Index> others;
+    for (int j = 0; j < train; ++j)
+      if (j != i) others.push_back(j);
+    const Eigen::MatrixXd Z = d.Z_train(Eigen::all, others), B = d.B_train(Eigen::all, others);
+    const auto map = mapping::fit_mapping(Z, B, set);
+    const Eigen::VectorXd x = d.mean + d.basis * map.predict(d.Z_train.col(i));
+    const double expected = model::part_error(mesh::unflatten(x), d.truth[static_cast<std::size_t>(i)], all);
+    EXPECT_NEAR(held[static_cast<std::size_t>(i)], expected, 1e-9) << "face " << i;
+    differs += std::abs(held[static_cast<std::size_t>(i)] - in_sample[static_cast<std::size_t>(i)]) > 1e-6;
+  }
+  EXPECT_GT(differs, train / 2) << "the held-out errors are the in-sample ones";
 }
 
 // The anthropometry tests run on the synthetic labelled surface with its landmarks (always) and on the ICT
