@@ -9,13 +9,14 @@ target_link_libraries(partface_test_support PUBLIC partface::core GTest::gtest)
 target_compile_definitions(partface_test_support PUBLIC PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                         PARTFACE_TEST_FIXTURES="${CMAKE_CURRENT_BINARY_DIR}/fixtures")
 
-# partface_add_test(name [LABEL label] [ONE_PROCESS ctest_name] sources...): label "render" marks suites
-# that open an OpenGL context (the sanitizer run skips them: Mesa and X leak by design). ONE_PROCESS registers
-# the whole executable as one CTest test, for a suite whose shared fixture costs more than its tests (each
-# discovered test runs in a process of its own and would build the fixture again); a skipped test inside it
-# marks the CTest test skipped.
+# partface_add_test(name [LABEL label] [ONE_PROCESS ctest_name] [GROUP ctest_name gtest_filter ...] sources...):
+# label "render" marks suites that open an OpenGL context (the sanitizer run skips them: Mesa and X leak by
+# design). Each discovered test runs in a process of its own, which builds the suite's shared fixture again;
+# for a suite whose fixture costs more than its tests, ONE_PROCESS registers the whole executable as one
+# CTest test, and each GROUP pair the tests matching a GoogleTest filter (the rest are discovered one by one;
+# CMake >= 3.22, before it every test is discovered). A skipped test inside marks the CTest test skipped.
 function(partface_add_test name)
-  cmake_parse_arguments(ARG "" "LABEL;ONE_PROCESS" "" ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL;ONE_PROCESS" "GROUP" ${ARGN})
   add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE partface_test_support GTest::gtest_main)
   target_compile_options(${name} PRIVATE -Wall -Wextra)
@@ -23,10 +24,27 @@ function(partface_add_test name)
   if(ARG_LABEL)
     set(label ${ARG_LABEL})
   endif()
+  set(one_process_props TIMEOUT 900 LABELS ${label} SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
   if(ARG_ONE_PROCESS)
     add_test(NAME ${ARG_ONE_PROCESS} COMMAND ${name})
-    set_tests_properties(${ARG_ONE_PROCESS} PROPERTIES TIMEOUT 900 LABELS ${label}
-                                                       SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+    set_tests_properties(${ARG_ONE_PROCESS} PROPERTIES ${one_process_props})
+    return()
+  endif()
+  set(grouped "")
+  if(ARG_GROUP AND CMAKE_VERSION VERSION_GREATER_EQUAL 3.22)
+    list(LENGTH ARG_GROUP n)
+    math(EXPR last "${n} - 1")
+    foreach(i RANGE 0 ${last} 2)
+      math(EXPR j "${i} + 1")
+      list(GET ARG_GROUP ${i} group_name)
+      list(GET ARG_GROUP ${j} group_filter)
+      add_test(NAME ${group_name} COMMAND ${name} --gtest_filter=${group_filter})
+      set_tests_properties(${group_name} PROPERTIES ${one_process_props})
+      list(APPEND grouped ${group_filter})
+    endforeach()
+    list(JOIN grouped ":" grouped)
+    gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST TEST_FILTER "-${grouped}"
+                         PROPERTIES TIMEOUT 900 LABELS ${label})
   else()
     gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST PROPERTIES TIMEOUT 900 LABELS ${label})
   endif()
@@ -40,13 +58,18 @@ partface_add_test(test_measure test_measure.cpp)
 partface_add_test(test_data test_data.cpp)
 partface_add_test(test_annotate test_annotate.cpp)
 partface_add_test(test_pca test_pca.cpp)
-partface_add_test(test_blend test_blend.cpp)
-partface_add_test(test_model test_model.cpp)
+partface_add_test(test_blend test_blend.cpp GROUP Data/Blending/ict "Data/Blending.*/ict")
+partface_add_test(test_model test_model.cpp GROUP IctModelFile "IctModelFile.*")
 partface_add_test(test_select test_select.cpp)
-partface_add_test(test_mapping test_mapping.cpp)
+partface_add_test(test_mapping test_mapping.cpp GROUP Data/Anthropometry/synthetic "Data/Anthropometry.*/synthetic"
+                  Data/Anthropometry/ict "Data/Anthropometry.*/ict")
 partface_add_test(test_edit test_edit.cpp)
 partface_add_test(test_baselines test_baselines.cpp)
-partface_add_test(test_experiments ONE_PROCESS IctExperiments test_experiments.cpp)
+# Not in the sanitizer build: its fixture (every method on the ICT faces) takes 200-360 s there, so only the
+# Release pass runs it.
+if(NOT PARTFACE_SANITIZE)
+  partface_add_test(test_experiments ONE_PROCESS IctExperiments test_experiments.cpp)
+endif()
 
 if(PARTFACE_BUILD_VIEWER)
   partface_add_test(test_viewer LABEL render test_viewer.cpp)
