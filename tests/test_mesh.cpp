@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include <Eigen/Geometry>
 
@@ -270,6 +271,50 @@ TEST(Geometry, DihedralChangeOfAFoldIsItsAngle) {
   for (Eigen::Index v = 0; v < R.rows(); ++v)
     R.row(v) = (rot * V.row(v).transpose()).transpose() + Eigen::RowVector3d(4, 5, 6);
   EXPECT_NEAR(mesh::max_dihedral_change(V, R, E), 0.0, 1e-9);
+}
+
+// The per-edge changes (one atan2 of the difference angle) and their maximum (vector comparisons) equal the
+// difference of the two signed angles wrapped to [0, 180] degrees, computed here directly, on random
+// embeddings that fold some edges past 180 degrees.
+TEST(Geometry, DihedralChangesAreTheWrappedDifferenceOfTheTwoAngles) {
+  const mesh::Mesh grid = test::triangle_grid(6, 5);
+  const auto E = mesh::interior_edges(mesh::triangulate(grid.F, grid.V));
+  const double pi = 3.14159265358979323846;
+  const auto angle = [](const mesh::Vertices& V, const Eigen::Vector4i& e) {
+    const Eigen::Vector3d vi = V.row(e(0)), vj = V.row(e(1)), vk = V.row(e(2)), vl = V.row(e(3));
+    const Eigen::Vector3d axis = vj - vi, n1 = axis.cross(vk - vi), n2 = (vl - vi).cross(axis);
+    return std::atan2(n1.cross(n2).dot(axis) / axis.norm(), n1.dot(n2));
+  };
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01;
+  int past_half_turn = 0;
+  for (double scale : {0.05, 0.6, 1.5}) {
+    mesh::Vertices V0 = grid.V, V1 = grid.V;
+    for (Eigen::Index v = 0; v < V0.rows(); ++v)
+      for (int c = 0; c < 3; ++c) {
+        V0(v, c) += scale * n01(rng);
+        if (v % 7 != 3)
+          V1(v, c) = V0(v, c) + scale * n01(rng);  // some vertices stay: unmoved edges
+        else
+          V1(v, c) = V0(v, c);
+      }
+    const Eigen::VectorXd d = mesh::dihedral_changes(V0, V1, E);
+    double worst = 0;
+    for (Eigen::Index r = 0; r < E.rows(); ++r) {
+      const Eigen::Vector4i e = E.row(r).transpose();
+      double want = std::abs(angle(V1, e) - angle(V0, e));
+      if (want > pi) {
+        want = 2 * pi - want;
+        ++past_half_turn;
+      }
+      want *= 180.0 / pi;
+      EXPECT_NEAR(d(r), want, 1e-9) << "edge " << r << ", scale " << scale;
+      worst = std::max(worst, want);
+    }
+    EXPECT_NEAR(mesh::max_dihedral_change(V0, V1, E), worst, 1e-9);
+    EXPECT_NEAR(mesh::max_dihedral_change(V0, V1, E), d.maxCoeff(), 1e-12);
+  }
+  EXPECT_GT(past_half_turn, 0);  // the wrap was exercised
 }
 
 // The signed volume of a unit cube is +1 with outward (counter-clockwise from outside) quads, -1 with the

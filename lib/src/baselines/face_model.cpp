@@ -42,7 +42,8 @@ class OursFaceModel final : public FaceModel {
       out[static_cast<std::size_t>(d)] += file_.anthropometry.parts[d].delta(dz);
     return out;
   }
-  FaceEdit edit_face(const mesh::Vertices& face, const EditGoal& goal, Protocol protocol) const override {
+  using FaceModel::edit_face;
+  FaceEdit edit_face(const ProjectedFace& face, const EditGoal& goal, Protocol protocol) const override {
     if (mode_ == edit::Mode::paper) {
       if (protocol == Protocol::closed_loop) throw Error(name_ + ": the paper's pipeline is open loop only");
       return FaceModel::edit_face(face, goal, protocol);
@@ -50,7 +51,7 @@ class OursFaceModel final : public FaceModel {
     auto req = goal.request;
     req.global = global_;
     req.part.reset();
-    const auto r = editor_.edit(face, req, {edit::Mode::local, edit::Calibration::none});
+    const auto r = editor_.edit(face.face, req, {edit::Mode::local, edit::Calibration::none});
     FaceEdit e{r.before, r.after, r.iterations, r.reached};
     return e;
   }
@@ -126,10 +127,15 @@ EditGoal make_goal(const mapping::AnthropometricModel& a, const Eigen::VectorXd&
   return g;
 }
 
-FaceEdit FaceModel::edit_face(const mesh::Vertices& face, const EditGoal& goal, Protocol protocol) const {
+ProjectedFace FaceModel::project_face(const mesh::Vertices& aligned_face) const {
+  ProjectedFace p{aligned_face, project(aligned_face), {}};
+  p.before = reconstruct(p.coefficients);
+  return p;
+}
+
+FaceEdit FaceModel::edit_face(const ProjectedFace& face, const EditGoal& goal, Protocol protocol) const {
   if (protocol == Protocol::closed_loop) throw Error(name() + ": no closed-loop edit");
-  const Coefficients c = project(face);
-  return {reconstruct(c), reconstruct(edit(c, goal.dz, goal.edited))};
+  return {face.before, reconstruct(edit(face.coefficients, goal.dz, goal.edited))};
 }
 
 LinearFaceModel::LinearFaceModel(std::string name, int num_vertices, std::vector<LinearGroup> groups,
@@ -152,12 +158,12 @@ LinearFaceModel::LinearFaceModel(std::string name, int num_vertices, std::vector
   }
 }
 
-FaceEdit LinearFaceModel::edit_face(const mesh::Vertices& face, const EditGoal& goal,
+FaceEdit LinearFaceModel::edit_face(const ProjectedFace& face, const EditGoal& goal,
                                     Protocol protocol) const {
   if (protocol == Protocol::open_loop) return FaceModel::edit_face(face, goal, protocol);
-  const Coefficients c = project(face);
+  const Coefficients& c = face.coefficients;
   FaceEdit e;
-  e.before = reconstruct(c);
+  e.before = face.before;
   // The coefficients this method moves for the edited measurements, their displacement on the frame.
   std::vector<std::pair<std::size_t, Eigen::Index>> active;
   for (std::size_t i = 0; i < groups_.size(); ++i)

@@ -82,30 +82,41 @@ RandomEditsResult random_edits(const Context& c, const Methods& methods, const R
   const bool closed = o.protocol == baselines::Protocol::closed_loop;
   Progress p(o.report, closed ? "random edits (closed loop)" : "random edits (open loop)", r.rows.size());
   std::mutex mu;
-  parallel_for(o.count, o.threads, [&](int e) {
-    auto& row = r.rows[static_cast<std::size_t>(e)];
-    const Eigen::VectorXd f = c.F_train.col(row.face);
-    const auto goal =
-        baselines::make_goal(a, f, single_change(row.measurement, row.target, false, o.coupling));
-    const auto zone = baselines::target_zone(c.file(), {row.measurement});
-    for (auto* v :
-         {&row.start, &row.achieved, &row.share_outside, &row.max_outside_mm, &row.crease_deg, &row.max_mm})
-      v->resize(nmeth);
-    row.converged.resize(nmeth);
-    for (std::size_t k = 0; k < nmeth; ++k) {
-      const auto edit =
-          models[k]->edit_face(c.data.train[static_cast<std::size_t>(row.face)], goal, o.protocol);
-      row.start[k] = measure::measure_one(row.measurement, edit.before, a.landmarks);
-      row.achieved[k] = measure::measure_one(row.measurement, edit.after, a.landmarks);
-      row.converged[k] = edit.converged;
-      const auto l = edit::locality_of(edit.displacement(), zone);
-      row.share_outside[k] = l.share_outside;
-      row.max_outside_mm[k] = l.max_outside_mm;
-      row.max_mm[k] = l.max_mm;
-      row.crease_deg[k] = closed ? mesh::max_dihedral_change(edit.before, edit.after, edges) : 0.0;
+  // Face-major: each method projects a face once for all of its edits (the projection and the unedited
+  // reconstruction are the same for every edit of the face).
+  std::vector<std::vector<std::size_t>> edits_of(static_cast<std::size_t>(nf));
+  for (std::size_t e = 0; e < r.rows.size(); ++e)
+    edits_of[static_cast<std::size_t>(r.rows[e].face)].push_back(e);
+  parallel_for(nf, o.threads, [&](int i) {
+    const auto& mine = edits_of[static_cast<std::size_t>(i)];
+    if (mine.empty()) return;
+    std::vector<baselines::ProjectedFace> projected;
+    for (const auto* m : models)
+      projected.push_back(m->project_face(c.data.train[static_cast<std::size_t>(i)]));
+    const Eigen::VectorXd f = c.F_train.col(i);
+    for (std::size_t e : mine) {
+      auto& row = r.rows[e];
+      const auto goal =
+          baselines::make_goal(a, f, single_change(row.measurement, row.target, false, o.coupling));
+      const auto zone = baselines::target_zone(c.file(), {row.measurement});
+      for (auto* v :
+           {&row.start, &row.achieved, &row.share_outside, &row.max_outside_mm, &row.crease_deg, &row.max_mm})
+        v->resize(nmeth);
+      row.converged.resize(nmeth);
+      for (std::size_t k = 0; k < nmeth; ++k) {
+        const auto edit = models[k]->edit_face(projected[k], goal, o.protocol);
+        row.start[k] = measure::measure_one(row.measurement, edit.before, a.landmarks);
+        row.achieved[k] = measure::measure_one(row.measurement, edit.after, a.landmarks);
+        row.converged[k] = edit.converged;
+        const auto l = edit::locality_of(edit.displacement(), zone);
+        row.share_outside[k] = l.share_outside;
+        row.max_outside_mm[k] = l.max_outside_mm;
+        row.max_mm[k] = l.max_mm;
+        row.crease_deg[k] = closed ? mesh::max_dihedral_change(edit.before, edit.after, edges) : 0.0;
+      }
+      std::lock_guard<std::mutex> lock(mu);
+      p.step();
     }
-    std::lock_guard<std::mutex> lock(mu);
-    p.step();
   });
   p.done();
   for (std::size_t k = 0; k < nmeth; ++k) {

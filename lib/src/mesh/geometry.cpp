@@ -123,39 +123,55 @@ InteriorEdges interior_edges(const Triangles& T) {
 
 namespace {
 
-// Signed dihedral angle (radians) at edge ij between triangles (i, j, k) and (j, i, l); NaN if degenerate.
-double dihedral(const Vertices& V, const Eigen::Vector4i& e) {
+// The signed dihedral angle at edge ij between triangles (i, j, k) and (j, i, l) as a vector: |n1||n2| (cos,
+// sin) of it, n1 and n2 the triangles' area normals; false if a triangle or the edge is degenerate.
+bool dihedral_vector(const Vertices& V, const Eigen::Vector4i& e, Eigen::Vector2d& cs) {
   const Eigen::Vector3d vi = V.row(e(0)), vj = V.row(e(1)), vk = V.row(e(2)), vl = V.row(e(3));
   const Eigen::Vector3d axis = vj - vi;
   const Eigen::Vector3d n1 = axis.cross(vk - vi), n2 = (vl - vi).cross(axis);
-  const double a = n1.norm(), b = n2.norm(), len = axis.norm();
-  if (a <= 1e-14 || b <= 1e-14 || len <= 1e-14) return std::numeric_limits<double>::quiet_NaN();
-  return std::atan2(n1.cross(n2).dot(axis) / len, n1.dot(n2));
+  const double a2 = n1.squaredNorm(), b2 = n2.squaredNorm(), len2 = axis.squaredNorm();
+  if (a2 <= 1e-28 || b2 <= 1e-28 || len2 <= 1e-28) return false;
+  cs = {n1.dot(n2), n1.cross(n2).dot(axis) / std::sqrt(len2)};
+  return true;
 }
+
+// The change of dihedral angle at edge r between V0 and V1 as a vector (|cos|-like, |sin| >= 0) of the
+// difference angle, in [0, pi] by construction (no wrap needed): (c1 c0 + s1 s0, |s1 c0 - c1 s0|). False when
+// no vertex of the edge moved (the change is 0) or a triangle is degenerate (skipped).
+bool dihedral_change_vector(const Vertices& V0, const Vertices& V1, const Eigen::Vector4i& e,
+                            Eigen::Vector2d& d) {
+  bool moved = false;
+  for (int c = 0; c < 4 && !moved; ++c) moved = V0.row(e(c)) != V1.row(e(c));
+  Eigen::Vector2d a, b;
+  if (!moved || !dihedral_vector(V0, e, a) || !dihedral_vector(V1, e, b)) return false;
+  d = {b(0) * a(0) + b(1) * a(1), std::abs(b(1) * a(0) - b(0) * a(1))};
+  return true;
+}
+
+constexpr double kDegrees = 180.0 / 3.14159265358979323846;
 
 }  // namespace
 
+// One atan2 per moved edge, of the difference angle (the two angles' atan2 and the wrap past pi before).
 Eigen::VectorXd dihedral_changes(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
-  constexpr double kPi = 3.14159265358979323846;
   Eigen::VectorXd out = Eigen::VectorXd::Zero(edges.rows());
-  for (Eigen::Index r = 0; r < edges.rows(); ++r) {
-    const Eigen::Vector4i e = edges.row(r).transpose();
-    // Only edges with a moved vertex can change.
-    bool moved = false;
-    for (int c = 0; c < 4 && !moved; ++c) moved = V0.row(e(c)) != V1.row(e(c));
-    if (!moved) continue;
-    const double a0 = dihedral(V0, e), a1 = dihedral(V1, e);
-    if (!std::isfinite(a0) || !std::isfinite(a1)) continue;
-    double d = std::abs(a1 - a0);
-    if (d > kPi) d = 2 * kPi - d;
-    out(r) = d * 180.0 / kPi;
-  }
+  Eigen::Vector2d d;
+  for (Eigen::Index r = 0; r < edges.rows(); ++r)
+    if (dihedral_change_vector(V0, V1, edges.row(r).transpose(), d))
+      out(r) = std::atan2(d(1), d(0)) * kDegrees;
   return out;
 }
 
+// The largest difference angle found by comparing the vectors, one atan2 at the end: in the upper half plane
+// angle p > angle q when q x p > 0, or when they are opposite (q at 0, p at pi).
 double max_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
-  const Eigen::VectorXd d = dihedral_changes(V0, V1, edges);
-  return d.size() ? d.maxCoeff() : 0.0;
+  Eigen::Vector2d best(1, 0), d;
+  for (Eigen::Index r = 0; r < edges.rows(); ++r) {
+    if (!dihedral_change_vector(V0, V1, edges.row(r).transpose(), d)) continue;
+    const double cross = best(0) * d(1) - best(1) * d(0);
+    if (cross > 0 || (cross == 0 && best.dot(d) < 0)) best = d;
+  }
+  return std::atan2(best(1), best(0)) * kDegrees;
 }
 
 }  // namespace partface::mesh

@@ -47,6 +47,14 @@ struct FaceEdit {
   Eigen::VectorXd displacement() const { return (after - before).rowwise().norm(); }  // #V, mm
 };
 
+// A face as a method holds it before any edit: the aligned input (#V by 3), its coefficients and their
+// reconstruction (the `before` of every edit of it). project_face makes it once for many edits of one face.
+struct ProjectedFace {
+  mesh::Vertices face;
+  Coefficients coefficients;
+  mesh::Vertices before;
+};
+
 class FaceModel {
  public:
   virtual ~FaceModel() = default;
@@ -55,9 +63,13 @@ class FaceModel {
   virtual mesh::Vertices reconstruct(const Coefficients& c) const = 0;
   virtual Coefficients edit(const Coefficients& c, const Eigen::VectorXd& dz,
                             const std::vector<int>& edited) const = 0;
-  // Default: open loop = project, edit, reconstruct; closed loop throws unless the method overrides it.
-  virtual FaceEdit edit_face(const mesh::Vertices& aligned_face, const EditGoal& goal,
-                             Protocol protocol) const;
+  ProjectedFace project_face(const mesh::Vertices& aligned_face) const;
+  // Default: open loop = edit the coefficients, reconstruct; closed loop throws unless the method overrides
+  // it. The same result as edit_face on the face itself.
+  virtual FaceEdit edit_face(const ProjectedFace& face, const EditGoal& goal, Protocol protocol) const;
+  FaceEdit edit_face(const mesh::Vertices& aligned_face, const EditGoal& goal, Protocol protocol) const {
+    return edit_face(project_face(aligned_face), goal, protocol);
+  }
 };
 
 // Ours (§4-§6): part weights, blended reconstruction (the precomputed fast blend). mode local (names
@@ -102,8 +114,8 @@ class LinearFaceModel final : public FaceModel {
   mesh::Vertices reconstruct(const Coefficients& c) const override;
   Coefficients edit(const Coefficients& c, const Eigen::VectorXd& dz,
                     const std::vector<int>& edited) const override;
-  FaceEdit edit_face(const mesh::Vertices& aligned_face, const EditGoal& goal,
-                     Protocol protocol) const override;
+  using FaceModel::edit_face;
+  FaceEdit edit_face(const ProjectedFace& face, const EditGoal& goal, Protocol protocol) const override;
   const std::vector<LinearGroup>& groups() const { return groups_; }
   int num_coefficients() const;  // over every group
 
