@@ -160,10 +160,14 @@ LinearFaceModel::LinearFaceModel(std::string name, int num_vertices, std::vector
 
 FaceEdit LinearFaceModel::edit_face(const ProjectedFace& face, const EditGoal& goal,
                                     Protocol protocol) const {
-  if (protocol == Protocol::open_loop) return FaceModel::edit_face(face, goal, protocol);
-  const Coefficients& c = face.coefficients;
   FaceEdit e;
   e.before = face.before;
+  if (protocol == Protocol::open_loop) {
+    Coefficients delta;
+    for (const auto& g : groups_) delta.push_back(group_delta(g, goal.dz, goal.edited));
+    e.after = add_change(e.before, delta);
+    return e;
+  }
   // The coefficients this method moves for the edited measurements, their displacement on the frame.
   std::vector<std::pair<std::size_t, Eigen::Index>> active;
   for (std::size_t i = 0; i < groups_.size(); ++i)
@@ -202,12 +206,13 @@ FaceEdit LinearFaceModel::edit_face(const ProjectedFace& face, const EditGoal& g
   for (int m : goal.request.locks)
     p.constraints.push_back({m, shown(m), edit::solver_tolerance(m, 0.0, shown(m))});
   const auto r = edit::solve_closed_loop(p);
-  Coefficients out = c;
+  Coefficients delta;
+  for (const auto& g : groups_) delta.push_back(Eigen::VectorXd::Zero(g.basis.cols()));
   for (Eigen::Index a = 0; a < k; ++a) {
     const auto [i, j] = active[static_cast<std::size_t>(a)];
-    out[i](j) += r.x(a);
+    delta[i](j) += r.x(a);
   }
-  e.after = reconstruct(out);
+  e.after = add_change(e.before, delta);
   e.iterations = r.iterations;
   e.converged = r.converged;
   return e;
@@ -237,6 +242,23 @@ mesh::Vertices LinearFaceModel::reconstruct(const Coefficients& c) const {
       V.row(g.domain[j]) += x.segment<3>(3 * static_cast<Eigen::Index>(j)).transpose();
   }
   return inv_coverage_.asDiagonal() * V;
+}
+
+mesh::Vertices LinearFaceModel::add_change(const mesh::Vertices& before, const Coefficients& delta) const {
+  mesh::Vertices V = before;
+  for (std::size_t i = 0; i < groups_.size(); ++i) {
+    const auto& g = groups_[i];
+    const Eigen::VectorXd& d = delta[i];
+    if ((d.array() == 0).all()) continue;
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(g.basis.rows());
+    for (Eigen::Index j = 0; j < d.size(); ++j)
+      if (d(j) != 0) x.noalias() += d(j) * g.basis.col(j);
+    for (std::size_t q = 0; q < g.domain.size(); ++q) {
+      const int v = g.domain[q];
+      V.row(v) += inv_coverage_(v) * x.segment<3>(3 * static_cast<Eigen::Index>(q)).transpose();
+    }
+  }
+  return V;
 }
 
 Coefficients LinearFaceModel::edit(const Coefficients& c, const Eigen::VectorXd& dz,

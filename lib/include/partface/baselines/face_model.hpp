@@ -120,6 +120,10 @@ class LinearFaceModel final : public FaceModel {
   int num_coefficients() const;  // over every group
 
  private:
+  // reconstruct(c + delta) given before = reconstruct(c): only the groups and columns that move (an edit
+  // moves a few regions of clustered PCA, a few components of local SPLOCS).
+  mesh::Vertices add_change(const mesh::Vertices& before, const Coefficients& delta) const;
+
   std::string name_;
   int num_vertices_;
   std::vector<LinearGroup> groups_;
