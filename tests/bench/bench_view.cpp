@@ -6,7 +6,10 @@
 //   xvfb-run -a build/tests/bench/bench_view
 #include <benchmark/benchmark.h>
 #include <vtkCommand.h>
+#include <vtkRenderWindow.h>
 #include <vtkRenderWindowInteractor.h>
+#include <vtkRenderer.h>
+#include <vtkRendererCollection.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -97,6 +100,31 @@ void BM_Redraw(benchmark::State& state) {
   for (auto _ : state) app.window()->Render();
 }
 BENCHMARK(BM_Redraw)->Arg(1400)->Arg(1000)->Unit(benchmark::kMillisecond);
+
+// Where the redraw goes: arg 0 everything, 1 without the slider panel, 2 without the head's renderer, 3 with
+// neither (what is left is VTK's per-frame copies of the window: render framebuffer -> display framebuffer
+// -> window, each a full-window pass in software GL).
+void BM_RedrawSplit(benchmark::State& state) {
+  const std::string path = bench::main_job_model();
+  if (path.empty()) {
+    state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
+    return;
+  }
+  const auto file = std::make_shared<const build::BuiltModel>(build::load_part_model(path));
+  viewer::EditSession session(file, {});
+  viewer::ViewApp app(session, viewer::ViewOptions{});
+  auto* renderers = app.window()->GetRenderers();
+  renderers->InitTraversal();
+  vtkRenderer* scene = renderers->GetNextItem();
+  vtkRenderer* panel = renderers->GetNextItem();
+  const auto what = state.range(0);
+  if (what == 1 || what == 3) panel->DrawOff();
+  if (what == 2 || what == 3) scene->DrawOff();
+  for (auto _ : state) app.window()->Render();
+  static const char* kLabels[] = {"everything", "no panel", "no head", "nothing drawn"};
+  state.SetLabel(kLabels[what]);
+}
+BENCHMARK(BM_RedrawSplit)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
