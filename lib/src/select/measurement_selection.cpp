@@ -121,27 +121,40 @@ Eigen::Matrix3d moments(const double* x, const mesh::Vertices& Q) {
   return H;
 }
 
-Fit fit_and_reconstruct(const PartPredictionData& d, const Split& s, const std::vector<int>& set) {
+// The reconstruction runs in `threads` blocks of eval faces (the same product per column: the results do not
+// depend on the thread count).
+Fit fit_and_reconstruct(const PartPredictionData& d, const Split& s, const std::vector<int>& set,
+                        int threads) {
   Fit f;
   f.split = &s;
   const mapping::PartMapping map = mapping::fit_mapping(d.Z_train(Eigen::all, s.fit), s.B_fit, set);
   f.F_fit = design(d, set, s.fit);
   f.F_eval = design(d, set, s.eval);
-  f.X = (d.basis_xyz * (map.M * f.F_eval)).colwise() + d.mean_xyz;
   f.rank = map.rank;
-  const Eigen::Index c = d.mean.size() / 3;
-  for (Eigen::Index i = 0; i < f.X.cols(); ++i) {
-    const auto& Q = d.truth_centred[static_cast<std::size_t>(s.eval[static_cast<std::size_t>(i)])];
-    f.H.push_back(moments(f.X.col(i).data(), Q));
-    f.centre.push_back(centroid(f.X.col(i).data(), c));
-  }
+  const Eigen::MatrixXd W = map.M * f.F_eval;  // k by #eval
+  const Eigen::Index n = W.cols(), c = d.mean.size() / 3;
+  f.X.resize(d.basis_xyz.rows(), n);
+  f.H.resize(static_cast<std::size_t>(n));
+  f.centre.resize(static_cast<std::size_t>(n));
+  const int blocks = static_cast<int>(std::max<Eigen::Index>(1, std::min<Eigen::Index>(threads, n)));
+  parallel_for(blocks, blocks, [&](int b) {
+    const Eigen::Index lo = n * b / blocks, hi = n * (b + 1) / blocks;
+    auto X = f.X.middleCols(lo, hi - lo);
+    X.noalias() = d.basis_xyz * W.middleCols(lo, hi - lo);
+    X.colwise() += d.mean_xyz;
+    for (Eigen::Index i = lo; i < hi; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      f.H[k] = moments(f.X.col(i).data(), d.truth_centred[static_cast<std::size_t>(s.eval[k])]);
+      f.centre[k] = centroid(f.X.col(i).data(), c);
+    }
+  });
   return f;
 }
 
 std::vector<Fit> fit_all(const PartPredictionData& d, const std::vector<Split>& splits,
-                         const std::vector<int>& set) {
+                         const std::vector<int>& set, int threads = 1) {
   std::vector<Fit> out;
-  for (const auto& s : splits) out.push_back(fit_and_reconstruct(d, s, set));
+  for (const auto& s : splits) out.push_back(fit_and_reconstruct(d, s, set, threads));
   return out;
 }
 
@@ -174,15 +187,18 @@ double aligned_error(const double* x, const double* g, double u, const mesh::Ver
 }
 
 // Per eval face of every split, in split order.
-std::vector<double> errors_of(const std::vector<Fit>& fits, const PartPredictionData& d) {
-  std::vector<double> err;
+std::vector<double> errors_of(const std::vector<Fit>& fits, const PartPredictionData& d, int threads = 1) {
+  std::vector<std::pair<const Fit*, Eigen::Index>> at;
   for (const auto& f : fits)
-    for (Eigen::Index i = 0; i < f.X.cols(); ++i) {
-      const auto k = static_cast<std::size_t>(i);
-      err.push_back(aligned_error(f.X.col(i).data(), nullptr, 0.0,
-                                  d.truth_centred[static_cast<std::size_t>(f.split->eval[k])], f.H[k],
-                                  f.centre[k]));
-    }
+    for (Eigen::Index i = 0; i < f.X.cols(); ++i) at.emplace_back(&f, i);
+  std::vector<double> err(at.size());
+  parallel_for(static_cast<int>(at.size()), threads, [&](int j) {
+    const auto& [f, i] = at[static_cast<std::size_t>(j)];
+    const auto k = static_cast<std::size_t>(i);
+    err[static_cast<std::size_t>(j)] =
+        aligned_error(f->X.col(i).data(), nullptr, 0.0,
+                      d.truth_centred[static_cast<std::size_t>(f->split->eval[k])], f->H[k], f->centre[k]);
+  });
   return err;
 }
 
@@ -256,8 +272,8 @@ MeasurementSelection select_measurements(const PartPredictionData& d,
   const int nm = static_cast<int>(d.Z_train.rows());
   const auto splits = make_splits(d, opt.folds, opt.seed);
   MeasurementSelection out;
-  std::vector<Fit> fits = fit_all(d, splits, {});
-  std::vector<double> current = errors_of(fits, d);
+  std::vector<Fit> fits = fit_all(d, splits, {}, opt.threads);
+  std::vector<double> current = errors_of(fits, d, opt.threads);
   auto mean = [](const std::vector<double>& v) {
     double s = 0;
     for (double x : v) s += x;
@@ -313,8 +329,8 @@ MeasurementSelection select_measurements(const PartPredictionData& d,
       break;
     }
     out.selected.push_back(cand[best]);
-    fits = fit_all(d, splits, out.selected);  // the set's exact fit: no drift from the updates
-    current = errors_of(fits, d);
+    fits = fit_all(d, splits, out.selected, opt.threads);  // the set's exact fit: no drift from the updates
+    current = errors_of(fits, d, opt.threads);
     current_mean = mean(current);
     out.trajectory.push_back({step, cand[best], dge[best], dni[best], best_q});
   }
