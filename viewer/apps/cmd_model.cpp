@@ -62,6 +62,19 @@ fs::path sibling(const fs::path& model, const std::string& suffix) {
 
 }  // namespace
 
+build::BuildOptions build_options(const BuildArgs& a, const measure::Landmarks* landmarks) {
+  build::BuildOptions opt;
+  opt.report = terminal_reporter(a.quiet);
+  opt.run_selection = !a.all;
+  opt.selection.threshold_mm = a.threshold;
+  opt.selection.seed = a.seed;
+  opt.selection.max_steps = a.max_steps;
+  opt.selection.threads = a.threads;
+  opt.landmarks = landmarks;
+  opt.select_measurements = !a.all_measurements;
+  return opt;
+}
+
 int run_build(const BuildArgs& a) {
   const io::Manifest manifest = io::read_manifest(a.manifest);
   io::require_model_splits(manifest, 2);
@@ -110,16 +123,8 @@ int run_build(const BuildArgs& a) {
   const auto cohorts = model::split_by_cohort(manifest, faces);
   std::string summary;  // printed once every output is in place
   for (const auto& c : cohorts) {
-    build::BuildOptions opt;
-    opt.report = terminal_reporter(a.quiet);
-    opt.run_selection = !a.all;
-    opt.selection.threshold_mm = a.threshold;
-    opt.selection.seed = a.seed;
-    opt.selection.max_steps = a.max_steps;
-    opt.selection.threads = a.threads;
-    opt.landmarks = landmarks ? &*landmarks : nullptr;
-    opt.select_measurements = !a.all_measurements;
-    const build::BuildResult r = build::build_part_model(c, reference.F, mask, opt);
+    const build::BuildResult r =
+        build::build_part_model(c, reference.F, mask, build_options(a, landmarks ? &*landmarks : nullptr));
     const fs::path out = cohort_path(a.out, c.cohort, cohorts.size() > 1);
     build::write_part_model(outputs.stage(out), r.file);
     const auto& sel = r.file.selection;

@@ -20,10 +20,13 @@
 #include "partface/experiments/paper_values.hpp"
 #include "partface/experiments/selection_study.hpp"
 #include "partface/experiments/tables.hpp"
+#include "partface/io/dataset.hpp"
 #include "partface/io/manifest.hpp"
 #include "partface/io/staged_outputs.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/model/cohort.hpp"
+#include "partface/parts/mask.hpp"
 #include "partface/viewer/charts.hpp"
 #include "partface/viewer/part_figure.hpp"
 #include "partface/viewer/report_page.hpp"
@@ -573,33 +576,40 @@ std::string count_range(const std::vector<experiments::SelectionVariant>& v, std
 
 // "Where this differs from the paper": each disagreeing result, its measured cause, and the number the
 // report computed to show it (issue 15).
-// Fig. 15's ours-paper rows with every eigenvector kept (`partface build --all` on the same faces, the same
-// edits): the model is built into a scratch folder of the report and removed after.
-experiments::RandomEditsResult every_eigenvector_edits(const ReportArgs& a, const fs::path& out) {
-  const fs::path dir = out / "every_eigenvector";
-  partface::ensure_writable_dir(dir.string());
+// The faces of the report's manifest as read (manifest order), for its contexts and the model it builds
+// with every eigenvector.
+struct ReportFaces {
+  io::Manifest manifest;
+  std::vector<mesh::Vertices> faces;
+};
+
+// Fig. 15's ours-paper rows with every eigenvector kept: the model `partface build --all` makes from the same
+// faces (built in memory from the faces the report read), the same edits.
+experiments::RandomEditsResult every_eigenvector_edits(const ReportArgs& a, const experiments::Context& ctx,
+                                                       const ReportFaces& in) {
   BuildArgs b;
-  b.manifest = a.manifest;
-  b.out = (dir / "model.h5").string();
   b.threads = a.threads;
   b.quiet = true;
   b.seed = a.seed;
-  b.mask = a.mask;
-  b.landmarks = a.landmarks;
   b.all = true;
-  run_build(b);
-  const auto ctx = experiments::load_context(b.out, a.manifest);
-  const auto methods = experiments::build_methods(ctx, {"ours-paper-local", "ours-paper-global"}, {});
+  const auto& file = ctx.file();
+  const parts::PartMask mask = parts::read_mask(project_file(a.mask), file.model.reference);
+  const measure::Landmarks landmarks = measure::read_landmarks(project_file(a.landmarks));
+  std::optional<model::CohortFaces> cohort;
+  for (auto& c : model::split_by_cohort(in.manifest, in.faces))
+    if (c.cohort == file.model.cohort) cohort = std::move(c);
+  if (!cohort) throw file_error(a.manifest, "has no face of cohort '" + file.model.cohort + "'");
+  auto all = std::make_shared<const build::BuiltModel>(
+      build::build_part_model(*cohort, file.model.reference.F, mask, build_options(b, &landmarks)).file);
+  const auto all_ctx = experiments::make_context(std::move(all), in.manifest, in.faces, a.manifest);
+  const auto methods = experiments::build_methods(all_ctx, {"ours-paper-local", "ours-paper-global"}, {});
   auto ro = random_edit_options(a);
   ro.report = {};
-  auto r = experiments::random_edits(ctx, methods, ro);
-  std::error_code ec;
-  fs::remove_all(dir, ec);
-  return r;
+  return experiments::random_edits(all_ctx, methods, ro);
 }
 
-void differences_stage(const experiments::Context& ctx, const Findings& f, const ReportArgs& a,
-                       const fs::path& out, ReportPage& page) {
+void differences_stage(const experiments::Context& ctx, const ReportFaces& faces, const Findings& f,
+                       const ReportArgs& a, const fs::path& out, ReportPage& page) {
   const auto& file = ctx.file();
   const auto& sel = file.selection;
   const int mask = static_cast<int>(parts::Part::mask);
@@ -666,7 +676,7 @@ void differences_stage(const experiments::Context& ctx, const Findings& f, const
   const auto* cpca_b = summary_of(f.budget, "cpca-" + std::to_string(budget));
   experiments::RandomEditsResult every;
   try {
-    every = every_eigenvector_edits(a, out);
+    every = every_eigenvector_edits(a, ctx, faces);
   } catch (const Error& e) {  // e.g. a manifest of several cohorts: the row below is left out
     page.text(std::string("Fig. 15 with every eigenvector kept: not run (") + e.what() + ").");
   }
@@ -761,6 +771,7 @@ int run_report(const ReportArgs& a) {
       "the paper states one (female / male).");
 
   std::optional<experiments::Context> ctx;
+  ReportFaces faces;
   run_stage("model", [&] {
     fs::path model_path = a.model;
     if (model_path.empty()) {
@@ -775,7 +786,14 @@ int run_report(const ReportArgs& a) {
       run_build(b);
       model_path = b.out;
     }
-    ctx = experiments::load_context(model_path, a.manifest, terminal_reporter(a.quiet));
+    build::BuiltModel file = build::load_part_model(model_path);
+    if (file.anthropometry.empty())
+      throw file_error(model_path.string(),
+                       "has no anthropometric mapping (build it without --no-measurements)");
+    faces.manifest = io::read_manifest(a.manifest);
+    faces.faces = io::load_faces(faces.manifest, file.model.reference, terminal_reporter(a.quiet));
+    ctx = experiments::make_context(std::make_shared<const build::BuiltModel>(std::move(file)),
+                                    faces.manifest, faces.faces, a.manifest);
   });
   const build::BuiltModel& file = ctx->file();
   run_stage("tables 1 and 3, selection curve", [&] { selection_stage(file, out, page); });
@@ -796,7 +814,8 @@ int run_report(const ReportArgs& a) {
   run_stage("locality (Fig. 9-12)", [&] { locality_stage(*ctx, methods, a, out, page); });
   run_stage("nose height (Fig. 16)", [&] { findings.nose = nose_height_stage(*ctx, page); });
   run_stage("parts picture", [&] { parts_stage(file, out, page); });
-  run_stage("where this differs from the paper", [&] { differences_stage(*ctx, findings, a, out, page); });
+  run_stage("where this differs from the paper",
+            [&] { differences_stage(*ctx, faces, findings, a, out, page); });
 
   times.push_back(
       {"total",

@@ -37,6 +37,9 @@ struct BuildArgs {
   bool all = false, quiet = false, allow_outliers = false;
 };
 int run_build(const BuildArgs& args);
+// What run_build passes to build::build_part_model for these arguments (landmarks: null without
+// measurements).
+build::BuildOptions build_options(const BuildArgs& args, const measure::Landmarks* landmarks);
 
 // The locality comparison figure (shared by `figure locality` and `report`).
 struct LocalityFigureOptions {

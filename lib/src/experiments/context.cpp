@@ -28,21 +28,18 @@ Context make_context(std::shared_ptr<const build::BuiltModel> file, model::Align
   return c;
 }
 
-Context load_context(const std::filesystem::path& model_path, const std::filesystem::path& manifest_path,
-                     const Reporter& report) {
-  build::BuiltModel file = build::load_part_model(model_path);
-  if (file.anthropometry.empty())
-    throw file_error(model_path.string(),
-                     "has no anthropometric mapping (build it without --no-measurements)");
-  const io::Manifest manifest = io::read_manifest(manifest_path);
-  const auto faces = io::load_faces(manifest, file.model.reference, report);
+Context make_context(std::shared_ptr<const build::BuiltModel> file, const io::Manifest& manifest,
+                     const std::vector<mesh::Vertices>& faces, const std::string& manifest_path) {
+  if (!file) throw Error("experiments: no model");
+  if (faces.size() != manifest.entries.size())
+    throw Error("experiments: one face per manifest entry expected");
   model::AlignedCohort data;
-  data.reference = file.model.reference;
+  data.reference = file->model.reference;
   std::vector<std::string> validation_files;
   for (std::size_t i = 0; i < faces.size(); ++i) {
     const auto& e = manifest.entries[i];
-    if (e.cohort != file.model.cohort) continue;
-    const auto aligned = mesh::apply(mesh::kabsch(faces[i], file.model.reference.V), faces[i]);
+    if (e.cohort != file->model.cohort) continue;
+    const auto aligned = mesh::apply(mesh::kabsch(faces[i], file->model.reference.V), faces[i]);
     if (e.split == io::Split::train) {
       data.train.push_back(aligned);
     } else {
@@ -51,12 +48,24 @@ Context load_context(const std::filesystem::path& model_path, const std::filesys
     }
   }
   if (data.train.size() < 2 || data.validation.empty()) {
-    throw file_error(manifest_path.string(),
-                     "needs train and validation faces of cohort '" + file.model.cohort + "'");
+    throw file_error(manifest_path,
+                     "needs train and validation faces of cohort '" + file->model.cohort + "'");
   }
-  Context c = make_context(std::make_shared<const build::BuiltModel>(std::move(file)), std::move(data));
+  Context c = make_context(std::move(file), std::move(data));
   c.validation_files = std::move(validation_files);
   return c;
+}
+
+Context load_context(const std::filesystem::path& model_path, const std::filesystem::path& manifest_path,
+                     const Reporter& report) {
+  build::BuiltModel file = build::load_part_model(model_path);
+  if (file.anthropometry.empty())
+    throw file_error(model_path.string(),
+                     "has no anthropometric mapping (build it without --no-measurements)");
+  const io::Manifest manifest = io::read_manifest(manifest_path);
+  const auto faces = io::load_faces(manifest, file.model.reference, report);
+  return make_context(std::make_shared<const build::BuiltModel>(std::move(file)), manifest, faces,
+                      manifest_path.string());
 }
 
 const std::vector<std::string>& method_names() {

@@ -11,6 +11,7 @@
 #include "partface/build/build.hpp"
 #include "partface/build/model_file.hpp"
 #include "partface/core/progress.hpp"
+#include "partface/io/manifest.hpp"
 
 namespace partface::experiments {
 
@@ -27,7 +28,12 @@ struct Context {
 Context load_context(const std::filesystem::path& model, const std::filesystem::path& manifest,
                      const Reporter& report = {});
 
-// The same from data already in memory (tests).
+// The same from the manifest's faces already read (io::load_faces, manifest order): those of the model's
+// cohort, each rigidly aligned to the model's reference. `manifest_path` names the manifest in errors.
+Context make_context(std::shared_ptr<const build::BuiltModel> file, const io::Manifest& manifest,
+                     const std::vector<mesh::Vertices>& faces, const std::string& manifest_path);
+
+// The same from data already aligned (tests).
 Context make_context(std::shared_ptr<const build::BuiltModel> file, model::AlignedCohort data);
 
 // Method names: ours-local, ours-global (the local edit), ours-paper-local, ours-paper-global (the paper's
