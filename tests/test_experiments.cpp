@@ -132,6 +132,34 @@ TEST_F(IctExperiments, RandomEditsAreReproducibleBySeed) {
   for (const auto& s : a.summary) EXPECT_TRUE(std::isfinite(s.mean_change_error)) << s.method;
 }
 
+// One pass for both protocols (ours' local edit done once for both) gives the tables of two separate runs.
+TEST_F(IctExperiments, BothProtocolsInOnePassEqualTwoRuns) {
+  experiments::RandomEditOptions o;
+  o.count = 16;
+  o.seed = 4;
+  o.methods = {"ours-local", "ours-paper-local", "global"};
+  const std::vector<std::string> closed_methods = {"global", "ours-local"};
+  const auto both = experiments::random_edits_both(*ctx_, *methods_, o, closed_methods);
+  const auto open = experiments::random_edits(*ctx_, *methods_, o);
+  o.protocol = baselines::Protocol::closed_loop;
+  o.methods = closed_methods;
+  const auto closed = experiments::random_edits(*ctx_, *methods_, o);
+  EXPECT_EQ(experiments::random_edits_csv(both.open), experiments::random_edits_csv(open));
+  EXPECT_EQ(experiments::random_edits_csv(both.closed), experiments::random_edits_csv(closed));
+  EXPECT_EQ(experiments::random_edits_summary_csv(both.closed),
+            experiments::random_edits_summary_csv(closed));
+  ASSERT_EQ(both.closed.methods, closed_methods);
+  EXPECT_TRUE(methods_->get("ours-local").closes_own_loop());
+  EXPECT_FALSE(methods_->get("global").closes_own_loop());
+  // The closed table has the crease of ours' shared edit, the open one none.
+  double crease_closed = 0, crease_open = 0;
+  for (const auto& row : both.closed.rows) crease_closed = std::max(crease_closed, row.crease_deg[1]);
+  for (const auto& row : both.open.rows) crease_open = std::max(crease_open, row.crease_deg[0]);
+  EXPECT_GT(crease_closed, 0.0);
+  EXPECT_EQ(crease_open, 0.0);
+  EXPECT_NE(test::error_of([&] { experiments::random_edits_both(*ctx_, *methods_, o, {}); }), "");
+}
+
 TEST_F(IctExperiments, LocalityScoresAreSharesOfTheDisplacement) {
   experiments::LocalityOptions o;
   o.average_over_all = false;

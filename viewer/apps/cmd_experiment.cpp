@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "commands.hpp"
@@ -99,22 +100,33 @@ int run_random_edits(const RandomArgs& a) {
   o.coupling = mapping::coupling_from_name(a.coupling);
   o.threads = a.threads;
   o.report = terminal_reporter(a.quiet);
-  std::string summary;
-  if (a.protocol == "open" || a.protocol == "both") {
-    const auto r = experiments::random_edits(ctx, methods, o);
-    partface::write_text_atomically(fs::path(a.out) / "fig15_random_edits.csv",
-                                    experiments::random_edits_csv(r));
-    summary = experiments::random_edits_summary_csv(r);
+  std::vector<std::string> closed_methods;
+  for (const auto& m : methods.models)  // the paper's pipeline is open loop by definition
+    if (m->name().rfind("ours-paper", 0) != 0) closed_methods.push_back(m->name());
+  std::optional<experiments::RandomEditsResult> open, closed;
+  if (a.protocol == "both" && !closed_methods.empty()) {
+    auto both = experiments::random_edits_both(ctx, methods, o, closed_methods);  // one pass
+    open = std::move(both.open);
+    closed = std::move(both.closed);
+  } else {
+    if (a.protocol != "closed") open = experiments::random_edits(ctx, methods, o);
+    if (a.protocol != "open") {
+      o.protocol = baselines::Protocol::closed_loop;
+      o.methods = closed_methods;
+      closed = experiments::random_edits(ctx, methods, o);
+    }
   }
-  if (a.protocol == "closed" || a.protocol == "both") {
-    o.protocol = baselines::Protocol::closed_loop;
-    for (const auto& m : methods.models)  // the paper's pipeline is open loop by definition
-      if (m->name().rfind("ours-paper", 0) != 0) o.methods.push_back(m->name());
-    const auto r = experiments::random_edits(ctx, methods, o);
+  std::string summary;
+  if (open) {
+    partface::write_text_atomically(fs::path(a.out) / "fig15_random_edits.csv",
+                                    experiments::random_edits_csv(*open));
+    summary = experiments::random_edits_summary_csv(*open);
+  }
+  if (closed) {
     partface::write_text_atomically(fs::path(a.out) / "fig15_random_edits_closed.csv",
-                                    experiments::random_edits_csv(r));
-    const std::string closed = experiments::random_edits_summary_csv(r);
-    summary += summary.empty() ? closed : closed.substr(closed.find('\n') + 1);
+                                    experiments::random_edits_csv(*closed));
+    const std::string c = experiments::random_edits_summary_csv(*closed);
+    summary += summary.empty() ? c : c.substr(c.find('\n') + 1);
   }
   partface::write_text_atomically(fs::path(a.out) / "fig15_random_edits_summary.csv", summary);
   std::printf("%s", summary.c_str());

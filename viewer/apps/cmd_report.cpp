@@ -342,14 +342,14 @@ int ours_budget(const build::BuiltModel& file) {
 experiments::RandomEditsResult random_edits_stage(const experiments::Context& ctx,
                                                   const experiments::Methods& methods, const ReportArgs& a,
                                                   const fs::path& out, ReportPage& page) {
-  const auto ro = random_edit_options(a);
-  const auto re = experiments::random_edits(ctx, methods, ro);
-  write_table(out, "tables/fig15_random_edits.csv", experiments::random_edits_csv(re));
-  experiments::RandomEditOptions rc = ro;
-  rc.protocol = baselines::Protocol::closed_loop;
+  std::vector<std::string> closed_methods;
   for (const auto& mm : methods.models)  // the paper's pipeline is open loop by definition
-    if (mm->name().rfind("ours-paper", 0) != 0) rc.methods.push_back(mm->name());
-  const auto rec = experiments::random_edits(ctx, methods, rc);
+    if (mm->name().rfind("ours-paper", 0) != 0) closed_methods.push_back(mm->name());
+  // One pass for both protocols: ours' local edit closes its own loop, so it is edited once for both.
+  const auto both = experiments::random_edits_both(ctx, methods, random_edit_options(a), closed_methods);
+  const auto& re = both.open;
+  const auto& rec = both.closed;
+  write_table(out, "tables/fig15_random_edits.csv", experiments::random_edits_csv(re));
   write_table(out, "tables/fig15_random_edits_closed.csv", experiments::random_edits_csv(rec));
   const std::string closed = experiments::random_edits_summary_csv(rec);
   write_table(out, "tables/fig15_random_edits_summary.csv",

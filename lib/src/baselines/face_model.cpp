@@ -26,6 +26,7 @@ class OursFaceModel final : public FaceModel {
               (global ? "global" : "local")),
         editor_(file_ptr_) {}
   const std::string& name() const override { return name_; }
+  bool closes_own_loop() const override { return mode_ == edit::Mode::local; }
   Coefficients project(const mesh::Vertices& face) const override {
     const auto b = model::truncate(model::project_face(file_.model, face), file_.model.selected);
     return Coefficients(b.begin(), b.end());

@@ -48,78 +48,27 @@ mapping::EditRequest single_change(int m, double value, bool relative, mapping::
 
 }  // namespace
 
-RandomEditsResult random_edits(const Context& c, const Methods& methods, const RandomEditOptions& o) {
-  if (c.measurements.empty()) throw Error("random edits: the model selected no measurement");
-  const auto& a = c.file().anthropometry;
-  const int nf = static_cast<int>(c.data.train.size());
-  RandomEditsResult r;
-  r.protocol = o.protocol;
+namespace {
+
+// The models named (empty: every model built), in the order named.
+std::vector<const baselines::FaceModel*> chosen(const Methods& methods,
+                                                const std::vector<std::string>& names) {
   std::vector<const baselines::FaceModel*> models;
   for (const auto& m : methods.models)
-    if (o.methods.empty() || std::find(o.methods.begin(), o.methods.end(), m->name()) != o.methods.end())
+    if (names.empty() || std::find(names.begin(), names.end(), m->name()) != names.end())
       models.push_back(m.get());
-  if (!o.methods.empty()) {
-    for (const auto& n : o.methods) methods.get(n);  // throws for a method that was not built
+  if (!names.empty()) {
+    for (const auto& n : names) methods.get(n);  // throws for a method that was not built
     std::sort(models.begin(), models.end(), [&](const auto* x, const auto* y) {
-      return std::find(o.methods.begin(), o.methods.end(), x->name()) <
-             std::find(o.methods.begin(), o.methods.end(), y->name());
+      return std::find(names.begin(), names.end(), x->name()) <
+             std::find(names.begin(), names.end(), y->name());
     });
   }
-  for (const auto* m : models) r.methods.push_back(m->name());
-  const auto nmeth = models.size();
-  // Every random choice first, in one seeded stream: the same seed gives the same table on any thread count.
-  SplitMix64 rng(o.seed);
-  r.rows.resize(static_cast<std::size_t>(o.count));
-  for (auto& row : r.rows) {
-    row.face = pick(rng, nf);
-    row.other = (row.face + 1 + pick(rng, nf - 1)) % nf;
-    row.measurement =
-        c.measurements[static_cast<std::size_t>(pick(rng, static_cast<int>(c.measurements.size())))];
-    row.original = c.F_train(row.measurement, row.face);
-    row.target = c.F_train(row.measurement, row.other);
-  }
-  const auto edges = mesh::interior_edges(mesh::triangulate(c.data.reference.F, c.data.reference.V));
-  const bool closed = o.protocol == baselines::Protocol::closed_loop;
-  Progress p(o.report, closed ? "random edits (closed loop)" : "random edits (open loop)", r.rows.size());
-  std::mutex mu;
-  // Face-major: each method projects a face once for all of its edits (the projection and the unedited
-  // reconstruction are the same for every edit of the face).
-  std::vector<std::vector<std::size_t>> edits_of(static_cast<std::size_t>(nf));
-  for (std::size_t e = 0; e < r.rows.size(); ++e)
-    edits_of[static_cast<std::size_t>(r.rows[e].face)].push_back(e);
-  parallel_for(nf, o.threads, [&](int i) {
-    const auto& mine = edits_of[static_cast<std::size_t>(i)];
-    if (mine.empty()) return;
-    std::vector<baselines::ProjectedFace> projected;
-    for (const auto* m : models)
-      projected.push_back(m->project_face(c.data.train[static_cast<std::size_t>(i)]));
-    const Eigen::VectorXd f = c.F_train.col(i);
-    for (std::size_t e : mine) {
-      auto& row = r.rows[e];
-      const auto goal =
-          baselines::make_goal(a, f, single_change(row.measurement, row.target, false, o.coupling));
-      const auto zone = baselines::target_zone(c.file(), {row.measurement});
-      for (auto* v :
-           {&row.start, &row.achieved, &row.share_outside, &row.max_outside_mm, &row.crease_deg, &row.max_mm})
-        v->resize(nmeth);
-      row.converged.resize(nmeth);
-      for (std::size_t k = 0; k < nmeth; ++k) {
-        const auto edit = models[k]->edit_face(projected[k], goal, o.protocol);
-        row.start[k] = measure::measure_one(row.measurement, edit.before, a.landmarks);
-        row.achieved[k] = measure::measure_one(row.measurement, edit.after, a.landmarks);
-        row.converged[k] = edit.converged;
-        const auto l = edit::locality_of(edit.displacement(), zone);
-        row.share_outside[k] = l.share_outside;
-        row.max_outside_mm[k] = l.max_outside_mm;
-        row.max_mm[k] = l.max_mm;
-        row.crease_deg[k] = closed ? mesh::max_dihedral_change(edit.before, edit.after, edges) : 0.0;
-      }
-      std::lock_guard<std::mutex> lock(mu);
-      p.step();
-    }
-  });
-  p.done();
-  for (std::size_t k = 0; k < nmeth; ++k) {
+  return models;
+}
+
+void summarise(const Context& c, RandomEditsResult& r) {
+  for (std::size_t k = 0; k < r.methods.size(); ++k) {
     std::vector<double> change, value, crease;
     RandomEditSummary s;
     s.method = r.methods[k];
@@ -154,7 +103,120 @@ RandomEditsResult random_edits(const Context& c, const Methods& methods, const R
                                                                       static_cast<double>(change.size())))];
     r.summary.push_back(s);
   }
-  return r;
+}
+
+struct Run {
+  baselines::Protocol protocol;
+  std::vector<const baselines::FaceModel*> models;
+};
+
+// The same seeded edits under each run. Face-major: each model projects a face once for all of its edits
+// (the projection and the unedited reconstruction are the same for every edit of the face), and a model
+// whose edit closes its own loop is edited once per edit for every run it is in.
+std::vector<RandomEditsResult> run_edits(const Context& c, const std::vector<Run>& runs,
+                                         const RandomEditOptions& o, const std::string& label) {
+  if (c.measurements.empty()) throw Error("random edits: the model selected no measurement");
+  const auto& a = c.file().anthropometry;
+  const int nf = static_cast<int>(c.data.train.size());
+  // Every random choice first, in one seeded stream: the same seed gives the same table on any thread count.
+  SplitMix64 rng(o.seed);
+  std::vector<RandomEditRow> chosen_rows(static_cast<std::size_t>(o.count));
+  for (auto& row : chosen_rows) {
+    row.face = pick(rng, nf);
+    row.other = (row.face + 1 + pick(rng, nf - 1)) % nf;
+    row.measurement =
+        c.measurements[static_cast<std::size_t>(pick(rng, static_cast<int>(c.measurements.size())))];
+    row.original = c.F_train(row.measurement, row.face);
+    row.target = c.F_train(row.measurement, row.other);
+  }
+  std::vector<RandomEditsResult> out(runs.size());
+  std::vector<const baselines::FaceModel*> distinct;  // every model of every run, once
+  for (std::size_t ri = 0; ri < runs.size(); ++ri) {
+    out[ri].protocol = runs[ri].protocol;
+    out[ri].rows = chosen_rows;
+    for (const auto* m : runs[ri].models) {
+      out[ri].methods.push_back(m->name());
+      if (std::find(distinct.begin(), distinct.end(), m) == distinct.end()) distinct.push_back(m);
+      for (auto& row : out[ri].rows) {
+        for (auto* v : {&row.start, &row.achieved, &row.share_outside, &row.max_outside_mm, &row.crease_deg,
+                        &row.max_mm})
+          v->push_back(0.0);
+        row.converged.push_back(1);
+      }
+    }
+  }
+  const auto edges = mesh::interior_edges(mesh::triangulate(c.data.reference.F, c.data.reference.V));
+  Progress p(o.report, label, chosen_rows.size());
+  std::mutex mu;
+  std::vector<std::vector<std::size_t>> edits_of(static_cast<std::size_t>(nf));
+  for (std::size_t e = 0; e < chosen_rows.size(); ++e)
+    edits_of[static_cast<std::size_t>(chosen_rows[e].face)].push_back(e);
+  parallel_for(nf, o.threads, [&](int i) {
+    const auto& mine = edits_of[static_cast<std::size_t>(i)];
+    if (mine.empty()) return;
+    std::vector<baselines::ProjectedFace> projected;
+    for (const auto* m : distinct)
+      projected.push_back(m->project_face(c.data.train[static_cast<std::size_t>(i)]));
+    const Eigen::VectorXd f = c.F_train.col(i);
+    for (std::size_t e : mine) {
+      const auto& choice = chosen_rows[e];
+      const auto goal =
+          baselines::make_goal(a, f, single_change(choice.measurement, choice.target, false, o.coupling));
+      const auto zone = baselines::target_zone(c.file(), {choice.measurement});
+      // This edit's result per (model, protocol it runs under; a self-closing model's is open loop).
+      std::vector<std::pair<std::pair<const baselines::FaceModel*, baselines::Protocol>, baselines::FaceEdit>>
+          done;
+      for (std::size_t ri = 0; ri < runs.size(); ++ri) {
+        const bool closed = runs[ri].protocol == baselines::Protocol::closed_loop;
+        auto& row = out[ri].rows[e];
+        for (std::size_t k = 0; k < runs[ri].models.size(); ++k) {
+          const auto* m = runs[ri].models[k];
+          const auto key =
+              std::make_pair(m, m->closes_own_loop() ? baselines::Protocol::open_loop : runs[ri].protocol);
+          auto it = std::find_if(done.begin(), done.end(), [&](const auto& d) { return d.first == key; });
+          if (it == done.end()) {
+            const auto at = std::find(distinct.begin(), distinct.end(), m) - distinct.begin();
+            done.emplace_back(key,
+                              m->edit_face(projected[static_cast<std::size_t>(at)], goal, runs[ri].protocol));
+            it = done.end() - 1;
+          }
+          const auto& edit = it->second;
+          row.start[k] = measure::measure_one(choice.measurement, edit.before, a.landmarks);
+          row.achieved[k] = measure::measure_one(choice.measurement, edit.after, a.landmarks);
+          row.converged[k] = edit.converged;
+          const auto l = edit::locality_of(edit.displacement(), zone);
+          row.share_outside[k] = l.share_outside;
+          row.max_outside_mm[k] = l.max_outside_mm;
+          row.max_mm[k] = l.max_mm;
+          row.crease_deg[k] = closed ? mesh::max_dihedral_change(edit.before, edit.after, edges) : 0.0;
+        }
+      }
+      std::lock_guard<std::mutex> lock(mu);
+      p.step();
+    }
+  });
+  p.done();
+  for (auto& r : out) summarise(c, r);
+  return out;
+}
+
+}  // namespace
+
+RandomEditsResult random_edits(const Context& c, const Methods& methods, const RandomEditOptions& o) {
+  const bool closed = o.protocol == baselines::Protocol::closed_loop;
+  return std::move(run_edits(c, {{o.protocol, chosen(methods, o.methods)}}, o,
+                             closed ? "random edits (closed loop)" : "random edits (open loop)")
+                       .front());
+}
+
+RandomEditsPair random_edits_both(const Context& c, const Methods& methods, const RandomEditOptions& o,
+                                  const std::vector<std::string>& closed_methods) {
+  if (closed_methods.empty()) throw Error("random edits: no closed-loop method given");
+  auto r = run_edits(c,
+                     {{baselines::Protocol::open_loop, chosen(methods, o.methods)},
+                      {baselines::Protocol::closed_loop, chosen(methods, closed_methods)}},
+                     o, "random edits (open and closed loop)");
+  return {std::move(r[0]), std::move(r[1])};
 }
 
 std::string random_edits_csv(const RandomEditsResult& r) {

@@ -64,6 +64,8 @@ class FaceModel {
   virtual Coefficients edit(const Coefficients& c, const Eigen::VectorXd& dz,
                             const std::vector<int>& edited) const = 0;
   ProjectedFace project_face(const mesh::Vertices& aligned_face) const;
+  // True when edit_face gives the same edit under either protocol (ours' local edit closes its own loop).
+  virtual bool closes_own_loop() const { return false; }
   // Default: open loop = edit the coefficients, reconstruct; closed loop throws unless the method overrides
   // it. The same result as edit_face on the face itself.
   virtual FaceEdit edit_face(const ProjectedFace& face, const EditGoal& goal, Protocol protocol) const;

@@ -57,6 +57,16 @@ struct RandomEditsResult {
 // loop); closed loop: every method solves for its coefficients until its reconstruction shows the change.
 RandomEditsResult random_edits(const Context& context, const Methods& methods,
                                const RandomEditOptions& options);
+// Both protocols over the same edits in one pass (the report's Fig. 15): o.methods open loop (o.protocol is
+// not read), closed_methods closed loop. A method whose edit closes its own loop
+// (baselines::FaceModel::closes_own_loop: ours-local, ours-global) is edited once for both, so the pair
+// equals two random_edits calls at the cost of one edit per such method.
+struct RandomEditsPair {
+  RandomEditsResult open, closed;
+};
+RandomEditsPair random_edits_both(const Context& context, const Methods& methods,
+                                  const RandomEditOptions& options,
+                                  const std::vector<std::string>& closed_methods);
 std::string random_edits_csv(const RandomEditsResult& r);          // one row per edit and method
 std::string random_edits_summary_csv(const RandomEditsResult& r);  // one row per method
 
