@@ -313,6 +313,9 @@ TEST(Geometry, DihedralChangesAreTheWrappedDifferenceOfTheTwoAngles) {
     }
     EXPECT_NEAR(mesh::max_dihedral_change(V0, V1, E), worst, 1e-9);
     EXPECT_NEAR(mesh::max_dihedral_change(V0, V1, E), d.maxCoeff(), 1e-12);
+    // With the first embedding's vectors computed once: the same number.
+    EXPECT_EQ(mesh::max_dihedral_change(V0, mesh::dihedral_vectors(V0, E), V1, E),
+              mesh::max_dihedral_change(V0, V1, E));
   }
   EXPECT_GT(past_half_turn, 0);  // the wrap was exercised
 }

@@ -157,6 +157,16 @@ std::vector<RandomEditsResult> run_edits(const Context& c, const std::vector<Run
     std::vector<baselines::ProjectedFace> projected;
     for (const auto* m : distinct)
       projected.push_back(m->project_face(c.data.train[static_cast<std::size_t>(i)]));
+    // Per model, the dihedral vectors of its unedited face (the same for every edit of this face; checked).
+    std::vector<std::pair<mesh::Vertices, mesh::DihedralVectors>> unedited(distinct.size());
+    const auto crease = [&](std::size_t at, const baselines::FaceEdit& edit) {
+      auto& [V, vectors] = unedited[at];
+      if (V.rows() == 0 || V != edit.before) {
+        V = edit.before;
+        vectors = mesh::dihedral_vectors(V, edges);
+      }
+      return mesh::max_dihedral_change(V, vectors, edit.after, edges);
+    };
     const Eigen::VectorXd f = c.F_train.col(i);
     for (std::size_t e : mine) {
       const auto& choice = chosen_rows[e];
@@ -173,11 +183,11 @@ std::vector<RandomEditsResult> run_edits(const Context& c, const std::vector<Run
           const auto* m = runs[ri].models[k];
           const auto key =
               std::make_pair(m, m->closes_own_loop() ? baselines::Protocol::open_loop : runs[ri].protocol);
+          const auto at =
+              static_cast<std::size_t>(std::find(distinct.begin(), distinct.end(), m) - distinct.begin());
           auto it = std::find_if(done.begin(), done.end(), [&](const auto& d) { return d.first == key; });
           if (it == done.end()) {
-            const auto at = std::find(distinct.begin(), distinct.end(), m) - distinct.begin();
-            done.emplace_back(key,
-                              m->edit_face(projected[static_cast<std::size_t>(at)], goal, runs[ri].protocol));
+            done.emplace_back(key, m->edit_face(projected[at], goal, runs[ri].protocol));
             it = done.end() - 1;
           }
           const auto& edit = it->second;
@@ -188,7 +198,7 @@ std::vector<RandomEditsResult> run_edits(const Context& c, const std::vector<Run
           row.share_outside[k] = l.share_outside;
           row.max_outside_mm[k] = l.max_outside_mm;
           row.max_mm[k] = l.max_mm;
-          row.crease_deg[k] = closed ? mesh::max_dihedral_change(edit.before, edit.after, edges) : 0.0;
+          row.crease_deg[k] = closed ? crease(at, edit) : 0.0;
         }
       }
       std::lock_guard<std::mutex> lock(mu);

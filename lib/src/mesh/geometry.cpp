@@ -6,6 +6,7 @@
 #include <limits>
 #include <unordered_map>
 
+#include "partface/core/error.hpp"
 #include "partface/mesh/topology.hpp"
 
 namespace partface::mesh {
@@ -135,17 +136,33 @@ bool dihedral_vector(const Vertices& V, const Eigen::Vector4i& e, Eigen::Vector2
   return true;
 }
 
-// The change of dihedral angle at edge r between V0 and V1 as a vector (|cos|-like, |sin| >= 0) of the
-// difference angle, in [0, pi] by construction (no wrap needed): (c1 c0 + s1 s0, |s1 c0 - c1 s0|). False when
-// no vertex of the edge moved (the change is 0) or a triangle is degenerate (skipped).
+bool moved(const Vertices& V0, const Vertices& V1, const Eigen::Vector4i& e) {
+  for (int c = 0; c < 4; ++c)
+    if (V0.row(e(c)) != V1.row(e(c))) return true;
+  return false;
+}
+
+// The difference angle of the dihedral vectors a (before) and b (after) as a vector (cos-like, sin >= 0), in
+// [0, pi] by construction (no wrap needed): (b0 a0 + b1 a1, |b1 a0 - b0 a1|).
+Eigen::Vector2d difference(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return {b(0) * a(0) + b(1) * a(1), std::abs(b(1) * a(0) - b(0) * a(1))};
+}
+
+// The change of dihedral angle at edge e between V0 and V1 as that vector. False when no vertex of the edge
+// moved (the change is 0) or a triangle is degenerate (skipped).
 bool dihedral_change_vector(const Vertices& V0, const Vertices& V1, const Eigen::Vector4i& e,
                             Eigen::Vector2d& d) {
-  bool moved = false;
-  for (int c = 0; c < 4 && !moved; ++c) moved = V0.row(e(c)) != V1.row(e(c));
   Eigen::Vector2d a, b;
-  if (!moved || !dihedral_vector(V0, e, a) || !dihedral_vector(V1, e, b)) return false;
-  d = {b(0) * a(0) + b(1) * a(1), std::abs(b(1) * a(0) - b(0) * a(1))};
+  if (!moved(V0, V1, e) || !dihedral_vector(V0, e, a) || !dihedral_vector(V1, e, b)) return false;
+  d = difference(a, b);
   return true;
+}
+
+// Keeps the larger angle in `best`: in the upper half plane angle d > angle best when best x d > 0, or when
+// they are opposite (best at 0, d at pi).
+void keep_larger(Eigen::Vector2d& best, const Eigen::Vector2d& d) {
+  const double cross = best(0) * d(1) - best(1) * d(0);
+  if (cross > 0 || (cross == 0 && best.dot(d) < 0)) best = d;
 }
 
 constexpr double kDegrees = 180.0 / 3.14159265358979323846;
@@ -162,14 +179,35 @@ Eigen::VectorXd dihedral_changes(const Vertices& V0, const Vertices& V1, const I
   return out;
 }
 
-// The largest difference angle found by comparing the vectors, one atan2 at the end: in the upper half plane
-// angle p > angle q when q x p > 0, or when they are opposite (q at 0, p at pi).
+// The largest difference angle found by comparing the vectors (keep_larger), one atan2 at the end.
 double max_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
   Eigen::Vector2d best(1, 0), d;
+  for (Eigen::Index r = 0; r < edges.rows(); ++r)
+    if (dihedral_change_vector(V0, V1, edges.row(r).transpose(), d)) keep_larger(best, d);
+  return std::atan2(best(1), best(0)) * kDegrees;
+}
+
+DihedralVectors dihedral_vectors(const Vertices& V, const InteriorEdges& edges) {
+  DihedralVectors out(edges.rows(), 2);
+  Eigen::Vector2d a;
   for (Eigen::Index r = 0; r < edges.rows(); ++r) {
-    if (!dihedral_change_vector(V0, V1, edges.row(r).transpose(), d)) continue;
-    const double cross = best(0) * d(1) - best(1) * d(0);
-    if (cross > 0 || (cross == 0 && best.dot(d) < 0)) best = d;
+    if (dihedral_vector(V, edges.row(r).transpose(), a))
+      out.row(r) = a.transpose();
+    else
+      out.row(r).setConstant(std::numeric_limits<double>::quiet_NaN());
+  }
+  return out;
+}
+
+double max_dihedral_change(const Vertices& V0, const DihedralVectors& at_V0, const Vertices& V1,
+                           const InteriorEdges& edges) {
+  if (at_V0.rows() != edges.rows()) throw Error("dihedral change: one vector per interior edge expected");
+  Eigen::Vector2d best(1, 0), b;
+  for (Eigen::Index r = 0; r < edges.rows(); ++r) {
+    const Eigen::Vector4i e = edges.row(r).transpose();
+    const Eigen::Vector2d a = at_V0.row(r).transpose();
+    if (std::isnan(a(0)) || !moved(V0, V1, e) || !dihedral_vector(V1, e, b)) continue;
+    keep_larger(best, difference(a, b));
   }
   return std::atan2(best(1), best(0)) * kDegrees;
 }
