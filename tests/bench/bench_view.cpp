@@ -24,13 +24,19 @@ using namespace partface;
 
 namespace {
 
-void BM_SliderDrag(benchmark::State& state) {
+// The main job's model, or null after marking the benchmark skipped.
+std::shared_ptr<const build::BuiltModel> main_job_file(benchmark::State& state) {
   const std::string path = bench::main_job_model();
   if (path.empty()) {
     state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
-    return;
+    return nullptr;
   }
-  const auto file = std::make_shared<const build::BuiltModel>(build::load_part_model(path));
+  return std::make_shared<const build::BuiltModel>(build::load_part_model(path));
+}
+
+void BM_SliderDrag(benchmark::State& state) {
+  const auto file = main_job_file(state);
+  if (!file) return;
   viewer::EditSession session(file, {});
   viewer::ViewOptions o;
   o.multisamples = static_cast<int>(state.range(0));
@@ -65,12 +71,8 @@ BENCHMARK(BM_SliderDrag)->Arg(0)->Arg(8)->Iterations(2)->Unit(benchmark::kMillis
 // One edit through edit::FaceEditor, closed loop included (issue 11 target: edit + blend <= 5 ms median):
 // the showcase edits on the mean face, each after its moved set was prepared once.
 void BM_LocalEdit(benchmark::State& state) {
-  const std::string path = bench::main_job_model();
-  if (path.empty()) {
-    state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
-    return;
-  }
-  const auto file = std::make_shared<const build::BuiltModel>(build::load_part_model(path));
+  const auto file = main_job_file(state);
+  if (!file) return;
   const edit::FaceEditor editor(file);
   static const char* kEdits[] = {"LL=+5mm", "NB=+3mm", "EH=+3mm", "BB=+6mm"};
   mapping::EditRequest req;
@@ -86,12 +88,8 @@ BENCHMARK(BM_LocalEdit)->ArgsProduct({{0, 1, 2, 3}, {0, 1}})->Unit(benchmark::kM
 
 // The redraw alone (nothing changed): what software rendering costs per frame at the default window size.
 void BM_Redraw(benchmark::State& state) {
-  const std::string path = bench::main_job_model();
-  if (path.empty()) {
-    state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
-    return;
-  }
-  const auto file = std::make_shared<const build::BuiltModel>(build::load_part_model(path));
+  const auto file = main_job_file(state);
+  if (!file) return;
   viewer::EditSession session(file, {});
   viewer::ViewOptions o;
   o.width = static_cast<int>(state.range(0));
@@ -105,12 +103,8 @@ BENCHMARK(BM_Redraw)->Arg(1400)->Arg(1000)->Unit(benchmark::kMillisecond);
 // neither (what is left is VTK's per-frame copies of the window: render framebuffer -> display framebuffer
 // -> window, each a full-window pass in software GL).
 void BM_RedrawSplit(benchmark::State& state) {
-  const std::string path = bench::main_job_model();
-  if (path.empty()) {
-    state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
-    return;
-  }
-  const auto file = std::make_shared<const build::BuiltModel>(build::load_part_model(path));
+  const auto file = main_job_file(state);
+  if (!file) return;
   viewer::EditSession session(file, {});
   viewer::ViewApp app(session, viewer::ViewOptions{});
   auto* renderers = app.window()->GetRenderers();
