@@ -38,6 +38,37 @@ void add_response(const Runs& runs, Eigen::Index nr, const double* h, const doub
   }
 }
 
+// sum_k p_k h_{pos[k]}^T (3 x 3): p the k-th centred core position, h the response row it sits at; the
+// cross-covariance of the core with the response, with no centring of h (the p sum to 0). The core and the
+// response are column-major c by 3 and nr by 3; q (weight wq) and g (weight wg) are optional columns added to
+// them (a selection candidate's next eigenvector). One pass, no copies.
+Eigen::Matrix3d core_covariance(const double* p, const double* q, double wq, Eigen::Index nc,
+                                const std::vector<int>& pos, const double* h, const double* g, double wg,
+                                Eigen::Index nr) {
+  double c00 = 0, c01 = 0, c02 = 0, c10 = 0, c11 = 0, c12 = 0, c20 = 0, c21 = 0, c22 = 0;
+  for (Eigen::Index k = 0; k < nc; ++k) {
+    double x = p[k], y = p[nc + k], z = p[2 * nc + k];
+    if (q) {
+      x += wq * q[k];
+      y += wq * q[nc + k];
+      z += wq * q[2 * nc + k];
+    }
+    const int r = pos[static_cast<std::size_t>(k)];
+    double u = h[r], v = h[nr + r], t = h[2 * nr + r];
+    if (g) {
+      u += wg * g[r];
+      v += wg * g[nr + r];
+      t += wg * g[2 * nr + r];
+    }
+    c00 += x * u, c01 += x * v, c02 += x * t;
+    c10 += y * u, c11 += y * v, c12 += y * t;
+    c20 += z * u, c21 += z * v, c22 += z * t;
+  }
+  Eigen::Matrix3d C;
+  C << c00, c01, c02, c10, c11, c12, c20, c21, c22;
+  return C;
+}
+
 }  // namespace
 
 PartModel fit_part_model(const std::vector<mesh::Vertices>& train, const mesh::Mesh& reference,
@@ -226,13 +257,15 @@ Eigen::MatrixXd FastBlender::response(int d, const Eigen::VectorXd& b) const {
   if (b.size() > max_[d])
     throw Error("fast blend: part " + parts::part_names()[d] + " has responses for " +
                 std::to_string(max_[d]) + " eigenvectors, asked for " + std::to_string(b.size()));
-  Eigen::VectorXd flat = G_[d].col(0);
+  Eigen::MatrixXd H(static_cast<Eigen::Index>(rows_[d].size()), 3);
+  Eigen::Map<Eigen::VectorXd> flat(H.data(), H.size());
+  flat = G_[d].col(0);
   if (b.size() > 0 && precision_ == Precision::float32) {
     flat += (G32_[d].leftCols(b.size()) * b.cast<float>()).cast<double>();
   } else if (b.size() > 0) {
     flat.noalias() += G_[d].middleCols(1, b.size()) * b;
   }
-  return Eigen::Map<const Eigen::MatrixXd>(flat.data(), static_cast<Eigen::Index>(rows_[d].size()), 3);
+  return H;
 }
 
 void FastBlender::add_component(int d, int j, double w, Eigen::MatrixXd& H) const {
@@ -338,13 +371,9 @@ blend::BlendResult FastBlender::blend_responses(const std::array<const Eigen::Ma
     P.rowwise() -= P.colwise().mean();
     for (int e = 0; e < parts::kNumParts; ++e) {
       const auto& pos = core_in_[d][e];
-      if (pos.empty()) {
-        C[d][e].setZero();
-        continue;
-      }
-      mesh::Vertices Q(static_cast<Eigen::Index>(pos.size()), 3);
-      for (std::size_t k = 0; k < pos.size(); ++k) Q.row(static_cast<Eigen::Index>(k)) = H[e]->row(pos[k]);
-      C[d][e] = P.transpose() * (Q.rowwise() - Q.colwise().mean());
+      C[d][e] = pos.empty() ? Eigen::Matrix3d::Zero()
+                            : core_covariance(P.data(), nullptr, 0.0, P.rows(), pos, H[e]->data(), nullptr,
+                                              0.0, H[e]->rows());
     }
   }
   blend::BlendResult r;
@@ -397,41 +426,12 @@ FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, Part
 Eigen::Matrix3d FastBlender::Face::covariance(int d, int e, int candidate) const {
   const auto& fb = *fb_;
   const auto& pos = fb.core_in_[d][e];
-  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-  if (pos.empty()) return C;
-  const auto nc = static_cast<Eigen::Index>(pos.size());
-  const double* p0 = core_[d].col(0).data();
-  const double* p1 = core_[d].col(1).data();
-  const double* p2 = core_[d].col(2).data();
+  if (pos.empty()) return Eigen::Matrix3d::Zero();
   const double* q = candidate == d ? fb.core_centred_[d].col(counts_[d]).data() : nullptr;
-  const double wq = q ? b_[d](counts_[d]) : 0.0;
-  const auto nr = static_cast<Eigen::Index>(fb.rows_[e].size());
-  const double* h0 = H_[e].col(0).data();
-  const double* h1 = H_[e].col(1).data();
-  const double* h2 = H_[e].col(2).data();
   const double* g = candidate == e ? fb.G_[e].col(1 + counts_[e]).data() : nullptr;
-  const double wg = g ? b_[e](counts_[e]) : 0.0;
-  double c00 = 0, c01 = 0, c02 = 0, c10 = 0, c11 = 0, c12 = 0, c20 = 0, c21 = 0, c22 = 0;
-  for (Eigen::Index k = 0; k < nc; ++k) {
-    double x = p0[k], y = p1[k], z = p2[k];
-    if (q) {
-      x += wq * q[k];
-      y += wq * q[nc + k];
-      z += wq * q[2 * nc + k];
-    }
-    const int r = pos[static_cast<std::size_t>(k)];
-    double u = h0[r], v = h1[r], t = h2[r];
-    if (g) {
-      u += wg * g[r];
-      v += wg * g[nr + r];
-      t += wg * g[2 * nr + r];
-    }
-    c00 += x * u, c01 += x * v, c02 += x * t;
-    c10 += y * u, c11 += y * v, c12 += y * t;
-    c20 += z * u, c21 += z * v, c22 += z * t;
-  }
-  C << c00, c01, c02, c10, c11, c12, c20, c21, c22;
-  return C;
+  return core_covariance(core_[d].data(), q, q ? b_[d](counts_[d]) : 0.0,
+                         static_cast<Eigen::Index>(pos.size()), pos, H_[e].data(), g,
+                         g ? b_[e](counts_[e]) : 0.0, static_cast<Eigen::Index>(fb.rows_[e].size()));
 }
 
 GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) const {
