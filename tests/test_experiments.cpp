@@ -132,6 +132,36 @@ TEST_F(IctExperiments, RandomEditsAreReproducibleBySeed) {
   for (const auto& s : a.summary) EXPECT_TRUE(std::isfinite(s.mean_change_error)) << s.method;
 }
 
+// A linear method's edit adds only the groups and columns it moves to the unedited face: the result is the
+// reconstruction of the edited coefficients (open loop; clustered PCA's regions overlap, so the averaging of
+// shared vertices is part of the check), and the closed loop's edited face stays in the model's span.
+TEST_F(IctExperiments, LinearEditsAreTheReconstructionOfTheEditedCoefficients) {
+  const int face = experiments::nearest_mean_validation_face(*ctx_);
+  const auto& V = ctx_->data.validation[static_cast<std::size_t>(face)];
+  const Eigen::VectorXd f = ctx_->F_validation.col(face);
+  mapping::EditRequest req;
+  req.changes.push_back(mapping::parse_change("NB=+2mm"));
+  req.range = mapping::RangePolicy::clamp;
+  const auto goal = baselines::make_goal(ctx_->file().anthropometry, f, req);
+  for (const char* name : {"global", "splocs-local", "splocs-local-refit", "cpca"}) {
+    const auto& m = dynamic_cast<const baselines::LinearFaceModel&>(methods_->get(name));
+    const auto p = m.project_face(V);
+    EXPECT_EQ((p.before - m.reconstruct(m.project(V))).cwiseAbs().maxCoeff(), 0.0) << name;
+    const auto open = m.edit_face(p, goal, baselines::Protocol::open_loop);
+    const auto want = m.reconstruct(m.edit(p.coefficients, goal.dz, goal.edited));
+    EXPECT_LT((open.after - want).cwiseAbs().maxCoeff(), 1e-9) << name;
+    EXPECT_GT((open.after - open.before).cwiseAbs().maxCoeff(), 1e-3) << name << " did not move";
+    EXPECT_EQ(open.after, m.edit_face(V, goal, baselines::Protocol::open_loop).after) << name;
+    // Closed loop, one group (global PCA, SPLOCS): the edited face lies in the model's span, so projecting
+    // and reconstructing it gives it back. (Clustered PCA averages its overlapping regions, which is no
+    // projection; its added change is checked by the open loop above.)
+    const auto closed = m.edit_face(p, goal, baselines::Protocol::closed_loop);
+    EXPECT_GT((closed.after - closed.before).cwiseAbs().maxCoeff(), 1e-3) << name << " did not move";
+    if (m.groups().size() == 1)
+      EXPECT_LT((m.reconstruct(m.project(closed.after)) - closed.after).cwiseAbs().maxCoeff(), 1e-6) << name;
+  }
+}
+
 // One pass for both protocols (ours' local edit done once for both) gives the tables of two separate runs.
 TEST_F(IctExperiments, BothProtocolsInOnePassEqualTwoRuns) {
   experiments::RandomEditOptions o;

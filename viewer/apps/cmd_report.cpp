@@ -26,7 +26,6 @@
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/model/cohort.hpp"
-#include "partface/parts/mask.hpp"
 #include "partface/viewer/charts.hpp"
 #include "partface/viewer/part_figure.hpp"
 #include "partface/viewer/report_page.hpp"
@@ -584,7 +583,8 @@ struct ReportFaces {
 };
 
 // Fig. 15's ours-paper rows with every eigenvector kept: the model `partface build --all` makes from the same
-// faces (built in memory from the faces the report read), the same edits.
+// faces and the model's own mask and landmarks (built in memory from the faces the report read), the same
+// edits.
 experiments::RandomEditsResult every_eigenvector_edits(const ReportArgs& a, const experiments::Context& ctx,
                                                        const ReportFaces& in) {
   BuildArgs b;
@@ -593,14 +593,14 @@ experiments::RandomEditsResult every_eigenvector_edits(const ReportArgs& a, cons
   b.seed = a.seed;
   b.all = true;
   const auto& file = ctx.file();
-  const parts::PartMask mask = parts::read_mask(project_file(a.mask), file.model.reference);
-  const measure::Landmarks landmarks = measure::read_landmarks(project_file(a.landmarks));
   std::optional<model::CohortFaces> cohort;
   for (auto& c : model::split_by_cohort(in.manifest, in.faces))
     if (c.cohort == file.model.cohort) cohort = std::move(c);
   if (!cohort) throw file_error(a.manifest, "has no face of cohort '" + file.model.cohort + "'");
   auto all = std::make_shared<const build::BuiltModel>(
-      build::build_part_model(*cohort, file.model.reference.F, mask, build_options(b, &landmarks)).file);
+      build::build_part_model(*cohort, file.model.reference.F, file.model.mask,
+                              build_options(b, &file.anthropometry.landmarks))
+          .file);
   const auto all_ctx = experiments::make_context(std::move(all), in.manifest, in.faces, a.manifest);
   const auto methods = experiments::build_methods(all_ctx, {"ours-paper-local", "ours-paper-global"}, {});
   auto ro = random_edit_options(a);
