@@ -239,6 +239,14 @@ TEST_P(Blending, FastPathAgreesWithTheDirectSolve) {
       quick_dge.push_back(model::geometric_error(V, truth, model_->mask).dge);
     });
     EXPECT_LT((direct.V - quick.V).cwiseAbs().maxCoeff(), 1e-8);
+    // blend() takes the core covariances from the weights (a bilinear form), blend_responses from a pass
+    // over the responses it is given: the same blend.
+    std::array<Eigen::MatrixXd, parts::kNumParts> H;
+    std::array<const Eigen::MatrixXd*, parts::kNumParts> ptr;
+    for (int d = 0; d < parts::kNumParts; ++d) H[d] = fast.response(d, b[d]), ptr[d] = &H[d];
+    const auto passed = fast.blend_responses(ptr, b);
+    EXPECT_LT((passed.V - quick.V).cwiseAbs().maxCoeff(), 1e-10);
+    for (int d = 0; d < parts::kNumBlendParts; ++d) EXPECT_LT((passed.R[d] - quick.R[d]).norm(), 1e-12);
     ASSERT_EQ(direct.iterations.size(), quick.iterations.size());
     for (std::size_t k = 0; k < direct.iterations.size(); ++k) {
       EXPECT_NEAR(direct.iterations[k].rotation_change, quick.iterations[k].rotation_change, 1e-9);

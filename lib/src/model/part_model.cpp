@@ -226,6 +226,37 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
       if (pos.size() == core.size()) core_in_[d][e] = std::move(pos);
     }
   }
+  Eigen::Index bilinear_size = 0;
+  for (int d = 0; d < parts::kNumBlendParts; ++d)
+    for (int e = 0; e < parts::kNumParts; ++e)
+      if (!core_in_[d][e].empty()) bilinear_size += 9 * Eigen::Index(1 + max_[d]) * (1 + max_[e]);
+  bilinear_ready_ = bilinear_size <= kBilinearBudget;
+  if (bilinear_ready_) {
+    for (int d = 0; d < parts::kNumBlendParts; ++d) {
+      const auto nc = core_mean_[d].size() / 3;
+      Eigen::MatrixXd A(nc, 3 * (1 + max_[d]));  // [Q_d0 | Q_d1 | ...], c by 3 blocks
+      mesh::Vertices mean = mesh::unflatten(core_mean_[d]);
+      A.leftCols(3) = mean.rowwise() - mean.colwise().mean();
+      A.rightCols(3 * max_[d]) = Eigen::Map<const Eigen::MatrixXd>(core_centred_[d].data(), nc, 3 * max_[d]);
+      for (int e = 0; e < parts::kNumParts; ++e) {
+        const auto& pos = core_in_[d][e];
+        if (pos.empty()) continue;
+        const auto nr = static_cast<Eigen::Index>(rows_[e].size());
+        Eigen::MatrixXd B(nc, 3 * (1 + max_[e]));  // [G_e0 | G_e1 | ...] at the core's rows
+        for (int j = 0; j <= max_[e]; ++j)
+          for (int a = 0; a < 3; ++a)
+            for (Eigen::Index k = 0; k < nc; ++k)
+              B(k, 3 * j + a) = G_[e](a * nr + pos[static_cast<std::size_t>(k)], j);
+        const Eigen::MatrixXd Z = A.transpose() * B;
+        auto& M = bilinear_[d][e];
+        M.resize(9 * (1 + max_[d]), 1 + max_[e]);
+        for (int i = 0; i <= max_[d]; ++i)
+          for (int j = 0; j <= max_[e]; ++j)
+            for (int b = 0; b < 3; ++b)
+              for (int a = 0; a < 3; ++a) M(9 * i + a + 3 * b, j) = Z(3 * i + a, 3 * j + b);
+      }
+    }
+  }
   for (Eigen::Index v = 0; v < n; ++v)
     if (!in_omega[v]) outside_.push_back(static_cast<int>(v));
   const auto& M = model.parts[mask_id];
@@ -277,10 +308,11 @@ blend::BlendResult FastBlender::blend(const PartWeights& b, const blend::BlendOp
                                       const blend::OnIteration& on_iteration) const {
   std::array<Eigen::MatrixXd, parts::kNumParts> H;
   std::array<const Eigen::MatrixXd*, parts::kNumParts> ptr;
-  // The responses are memory-bound products (each reads its part's precomputed solves): two threads.
+  // The responses are memory-bound products (each reads its part's precomputed solves).
   for (int d = 0; d < parts::kNumParts; ++d) H[d] = response(d, b[d]);
   for (int d = 0; d < parts::kNumParts; ++d) ptr[d] = &H[d];
-  return blend_responses(ptr, b, options, on_iteration);
+  return finish(ptr, b, bilinear_ready_ ? weight_covariances(b) : response_covariances(ptr, b), options,
+                on_iteration);
 }
 
 mesh::Vertices FastBlender::assemble(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
@@ -358,9 +390,32 @@ FastBlender::RotationFit FastBlender::blend_rotations(
   return f;
 }
 
-blend::BlendResult FastBlender::blend_responses(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
-                                                const PartWeights& b, const blend::BlendOptions& opt,
-                                                const blend::OnIteration& on_iteration) const {
+FastBlender::Covariances FastBlender::weight_covariances(const PartWeights& b) const {
+  Covariances C;
+  Eigen::VectorXd T, a, c;
+  for (int d = 0; d < parts::kNumBlendParts; ++d) {
+    const auto kd = b[d].size();
+    a.resize(1 + kd);
+    a << 1.0, b[d];
+    for (int e = 0; e < parts::kNumParts; ++e) {
+      const auto& M = bilinear_[d][e];
+      if (M.size() == 0) {
+        C[d][e].setZero();
+        continue;
+      }
+      const auto ke = b[e].size();
+      c.resize(1 + ke);
+      c << 1.0, b[e];
+      T.noalias() = M.topLeftCorner(9 * (1 + kd), 1 + ke) * c;  // sum_j c_j Q_di^T G_ej, per i
+      Eigen::Map<Eigen::Matrix<double, 9, 1>>(C[d][e].data()).noalias() =
+          Eigen::Map<const Eigen::Matrix<double, 9, Eigen::Dynamic>>(T.data(), 9, 1 + kd) * a;
+    }
+  }
+  return C;
+}
+
+FastBlender::Covariances FastBlender::response_covariances(
+    const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H, const PartWeights& b) const {
   // C[d][e] = sum over part d's core of (x_i - x̄)(h_e,i - h̄_e)^T: then the cross-covariance of X_d's core
   // with V' for rotations R is sum_e C[d][e] R_e^T, with no V' assembled.
   Covariances C;
@@ -376,6 +431,19 @@ blend::BlendResult FastBlender::blend_responses(const std::array<const Eigen::Ma
                                               0.0, H[e]->rows());
     }
   }
+  return C;
+}
+
+blend::BlendResult FastBlender::blend_responses(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
+                                                const PartWeights& b, const blend::BlendOptions& opt,
+                                                const blend::OnIteration& on_iteration) const {
+  return finish(H, b, response_covariances(H, b), opt, on_iteration);
+}
+
+blend::BlendResult FastBlender::finish(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
+                                       const PartWeights& b, const Covariances& C,
+                                       const blend::BlendOptions& opt,
+                                       const blend::OnIteration& on_iteration) const {
   blend::BlendResult r;
   const RotationFit fit = blend_rotations(C, opt, [&](int it, const Rotations& used) {
     if (on_iteration) on_iteration(it, assemble(H, used, b));

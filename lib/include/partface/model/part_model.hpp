@@ -116,6 +116,13 @@ class FastBlender {
   static RotationFit blend_rotations(const Covariances& C, const blend::BlendOptions& options,
                                      const std::function<void(int, const Rotations&)>& each = {});
 
+  // C[d][e] from the part weights alone (blend(): H_e = response(e, b_e)), or by a pass over the cores.
+  Covariances weight_covariances(const PartWeights& b) const;
+  Covariances response_covariances(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
+                                   const PartWeights& b) const;
+  blend::BlendResult finish(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
+                            const PartWeights& b, const Covariances& C, const blend::BlendOptions& options,
+                            const blend::OnIteration& on_iteration) const;
   mesh::Vertices assemble(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
                           const std::array<Eigen::Matrix3d, parts::kNumParts>& R, const PartWeights& b) const;
 
@@ -132,6 +139,15 @@ class FastBlender {
   std::array<Eigen::MatrixXd, parts::kNumParts> core_centred_;
   // core_in_[d][e]: positions of part d's core rows within response_rows(e); empty when e cannot reach d.
   std::array<std::array<std::vector<int>, parts::kNumParts>, parts::kNumBlendParts> core_in_;
+  // C[d][e] is bilinear in (1, b_d) and (1, b_e): with a = (1, b_d), c = (1, b_e),
+  //   C[d][e] = sum_ij a_i c_j Q_di^T G_ej   (Q_d0 the centred core mean, Q_di its centred eigenvectors,
+  // G_ej part e's responses at the core's rows). bilinear_[d][e] holds Q_di^T G_ej (3 x 3, column-major) in
+  // rows 9i.. 9i+8 and column j: a blend's covariances then cost 9 (1 + k_d)(1 + k_e) products each instead
+  // of a pass over the core. Empty when e cannot reach d's core; not built (bilinear_ready_ false) when all
+  // of them would exceed kBilinearBudget doubles (a blender for every eigenvector: blend() makes the pass).
+  static constexpr Eigen::Index kBilinearBudget = Eigen::Index(1) << 21;  // 16 MB
+  std::array<std::array<Eigen::MatrixXd, parts::kNumParts>, parts::kNumBlendParts> bilinear_;
+  bool bilinear_ready_ = false;
   // The mask reconstruction outside the blend region (every vertex there is a mask vertex).
   std::vector<int> outside_;
   Eigen::VectorXd outside_mean_;
