@@ -78,13 +78,13 @@ PartModel fit_part_model(const std::vector<mesh::Vertices>& train, const mesh::M
   m.reference = reference;
   m.mask = mask;
   m.train_count = static_cast<int>(train.size());
-  for (int d = 0; d < parts::kNumParts; ++d) {
+  // The parts are independent: two threads, the mask (the largest) first.
+  parallel_for(parts::kNumParts, 2, [&](int i) {
+    const int d = (i + static_cast<int>(parts::Part::mask)) % parts::kNumParts;
     m.parts[d] = pca::fit_pca(train, mask.zones.pca_domain[d]);
     m.selected[d] = m.parts[d].num_components();
-    m.scores[d].resize(m.parts[d].num_components(), static_cast<Eigen::Index>(train.size()));
-    for (std::size_t i = 0; i < train.size(); ++i)
-      m.scores[d].col(static_cast<Eigen::Index>(i)) = pca::project(m.parts[d], train[i]);
-  }
+    m.scores[d] = pca::project(m.parts[d], train);
+  });
   return m;
 }
 
@@ -168,7 +168,9 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
     }
   }
 
-  for (int d = 0; d < parts::kNumParts; ++d) {
+  // The parts' solves are independent: two threads, the mask (the largest) first.
+  parallel_for(parts::kNumParts, 2, [&](int i) {
+    const int d = (i + mask_id) % parts::kNumParts;
     const auto& P = model.parts[d];
     max_[d] = std::clamp(max_components[d], 0, P.num_components());
     // Right-hand sides: the part's mean and each eigenvector as full #V x 3 fields (zero off the domain;
@@ -212,7 +214,7 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
         core_centred_[d].col(j) = Eigen::Map<const Eigen::VectorXd>(g.data(), 3 * nc);
       }
     }
-  }
+  });
   for (int d = 0; d < parts::kNumBlendParts; ++d) {
     for (int e = 0; e < parts::kNumParts; ++e) {
       const auto& core = blender.core_inner_rows(d);
@@ -486,20 +488,43 @@ FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, Part
   for (std::size_t k = 0; k < fb.outside_at_.size(); ++k)
     base_.row(fb.outside_at_[k]) = fb.outside_mean_.segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
   for (int d = 0; d < parts::kNumBlendParts; ++d)
-    for (int e = 0; e < parts::kNumParts; ++e) C_[d][e] = covariance(d, e, -1);
+    for (int e = 0; e < parts::kNumParts; ++e) C_[d][e] = covariance(d, e);
+  for (int d = 0; d < parts::kNumParts; ++d) update_moments(d);
 }
 
-// C[d][e] of the current state, or of the state with `candidate`'s next eigenvector added. Part d's core
-// positions are centred, so sum_k p_k (h_k - h̄)^T = sum_k p_k h_k^T: one pass, no copies.
-Eigen::Matrix3d FastBlender::Face::covariance(int d, int e, int candidate) const {
+// C[d][e] of the current state. Part d's core positions are centred, so sum_k p_k (h_k - h̄)^T =
+// sum_k p_k h_k^T: one pass, no copies.
+Eigen::Matrix3d FastBlender::Face::covariance(int d, int e) const {
   const auto& fb = *fb_;
   const auto& pos = fb.core_in_[d][e];
   if (pos.empty()) return Eigen::Matrix3d::Zero();
-  const double* q = candidate == d ? fb.core_centred_[d].col(counts_[d]).data() : nullptr;
-  const double* g = candidate == e ? fb.G_[e].col(1 + counts_[e]).data() : nullptr;
-  return core_covariance(core_[d].data(), q, q ? b_[d](counts_[d]) : 0.0,
-                         static_cast<Eigen::Index>(pos.size()), pos, H_[e].data(), g,
-                         g ? b_[e](counts_[e]) : 0.0, static_cast<Eigen::Index>(fb.rows_[e].size()));
+  return core_covariance(core_[d].data(), nullptr, 0.0, static_cast<Eigen::Index>(pos.size()), pos,
+                         H_[e].data(), nullptr, 0.0, static_cast<Eigen::Index>(fb.rows_[e].size()));
+}
+
+void FastBlender::Face::update_moments(int d) {
+  const auto& fb = *fb_;
+  // sum_k a_k h_{pos[k]}^T for a core field a (c by 3) and a response field h (#rows_e by 3).
+  const auto moment = [&](int a, int e, const double* core, const double* response) -> Eigen::Matrix3d {
+    const auto& pos = fb.core_in_[a][e];
+    if (pos.empty() || !core || !response) return Eigen::Matrix3d::Zero();
+    return core_covariance(core, nullptr, 0.0, static_cast<Eigen::Index>(pos.size()), pos, response, nullptr,
+                           0.0, static_cast<Eigen::Index>(fb.rows_[e].size()));
+  };
+  const auto next_q = [&](int a) {
+    return counts_[a] < fb.max_[a] ? fb.core_centred_[a].col(counts_[a]).data() : nullptr;
+  };
+  const auto next_g = [&](int e) {
+    return counts_[e] < fb.max_[e] ? fb.G_[e].col(1 + counts_[e]).data() : nullptr;
+  };
+  for (int a = 0; a < parts::kNumBlendParts; ++a) {
+    for (int e = 0; e < parts::kNumParts; ++e) {
+      if (a != d && e != d) continue;
+      next_g_[a][e] = moment(a, e, core_[a].data(), next_g(e));
+      next_q_[a][e] = moment(a, e, next_q(a), H_[e].data());
+    }
+  }
+  if (d < parts::kNumBlendParts) next_qg_[d] = moment(d, d, next_q(d), next_g(d));
 }
 
 GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) const {
@@ -507,15 +532,17 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
   const int mask_id = static_cast<int>(parts::Part::mask);
   if (c >= 0 && counts_[c] >= fb.max_[c])
     throw partface::Error("fast blend: part has no further eigenvector");
-  Covariances C = C_;
-  if (c >= 0) {
-    for (int d = 0; d < parts::kNumBlendParts; ++d) C[d][c] = covariance(d, c, c);
-    if (c < parts::kNumBlendParts)
-      for (int e = 0; e < parts::kNumParts; ++e) C[c][e] = covariance(c, e, c);
-  }
-  const Rotations R = blend_rotations(C, opt).solve;
   const int j = c >= 0 ? counts_[c] : -1;
   const double w = c >= 0 ? b_[c](j) : 0.0;
+  Covariances C = C_;
+  if (c >= 0) {
+    for (int d = 0; d < parts::kNumBlendParts; ++d) C[d][c] += w * next_g_[d][c];
+    if (c < parts::kNumBlendParts) {
+      for (int e = 0; e < parts::kNumParts; ++e) C[c][e] += w * next_q_[c][e];
+      C[c][c] += (w * w) * next_qg_[c];
+    }
+  }
+  const Rotations R = blend_rotations(C, opt).solve;
 
   // Assemble the face in part order (x, y, z columns). The mask's response covers the whole blend region
   // (checked at construction, otherwise those positions are cleared first) and is written first; positions
@@ -595,7 +622,9 @@ void FastBlender::Face::add(int d) {
   }
   counts_[d]++;
   for (int a = 0; a < parts::kNumBlendParts; ++a)
-    for (int e = 0; e < parts::kNumParts; ++e) C_[a][e] = covariance(a, e, -1);
+    for (int e = 0; e < parts::kNumParts; ++e)
+      if (a == d || e == d) C_[a][e] = covariance(a, e);
+  update_moments(d);
 }
 
 }  // namespace partface::model

@@ -26,15 +26,16 @@ PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int
   const Eigen::MatrixXd V = eig.eigenvectors().rowwise().reverse();
   int k = 0;
   while (k < s && lambda(k) > 1e-12 * std::max(lambda(0), 1e-300)) ++k;
-  m.basis.resize(n3, k);
+  // One product for every eigenvector (X is read once, not once per eigenvector), then per column the
+  // normalisation and the sign rule (largest entry positive).
+  m.basis.noalias() = X * V.leftCols(k);
   m.variance.resize(k);
   for (int j = 0; j < k; ++j) {
-    Eigen::VectorXd u = X * V.col(j) / std::sqrt(lambda(j));
+    auto u = m.basis.col(j);
     u.normalize();
     Eigen::Index imax;
     u.cwiseAbs().maxCoeff(&imax);
     if (u(imax) < 0) u = -u;
-    m.basis.col(j) = u;
     m.variance(j) = lambda(j) / (s - 1);
   }
   return m;
@@ -42,6 +43,13 @@ PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int
 
 Eigen::VectorXd project(const PcaBasis& m, const mesh::Vertices& face) {
   return m.basis.transpose() * (mesh::flatten(mesh::gather(face, m.domain)) - m.mean);
+}
+
+Eigen::MatrixXd project(const PcaBasis& m, const std::vector<mesh::Vertices>& faces) {
+  Eigen::MatrixXd X(m.mean.size(), static_cast<Eigen::Index>(faces.size()));
+  for (std::size_t i = 0; i < faces.size(); ++i)
+    X.col(static_cast<Eigen::Index>(i)) = mesh::flatten(mesh::gather(faces[i], m.domain)) - m.mean;
+  return m.basis.transpose() * X;
 }
 
 mesh::Vertices reconstruct(const PcaBasis& m, const Eigen::VectorXd& b) {

@@ -89,7 +89,8 @@ class FastBlender {
     const std::array<int, parts::kNumParts>& counts() const { return counts_; }
 
    private:
-    Eigen::Matrix3d covariance(int d, int e, int candidate) const;
+    Eigen::Matrix3d covariance(int d, int e) const;  // C[d][e] of the current state (a pass over d's core)
+    void update_moments(int d);  // the moments that involve part d (its core, response or next column)
     const FastBlender* fb_;
     PartWeights b_;
     std::array<int, parts::kNumParts> counts_{};
@@ -99,6 +100,13 @@ class FastBlender {
     mesh::Vertices
         base_;  // #V by 3 in part order: the mask reconstruction outside the blend region, 0 inside
     Covariances C_;
+    // With q_d, g_e the next eigenvector's centred core columns (c_d by 3) and response (#rows_e by 3), a
+    // candidate's covariances are C_ plus these moments times its weight w (no pass over the cores):
+    //   next_g_[d][e] = core_d^T g_e,  next_q_[d][e] = q_d^T H_e,  next_qg_[d] = q_d^T g_d (on d's core
+    //   rows), C[d][c] = C_[d][c] + w next_g_[d][c] (d != c),  C[c][e] = C_[c][e] + w next_q_[c][e] (e != c),
+    //   C[c][c] = C_[c][c] + w (next_g_[c][c] + next_q_[c][c]) + w^2 next_qg_[c].
+    Covariances next_g_, next_q_;
+    std::array<Eigen::Matrix3d, parts::kNumBlendParts> next_qg_;
     mutable mesh::Vertices scratch_;  // the face being evaluated, in part order
     mutable bool outside_stale_ = true;
   };

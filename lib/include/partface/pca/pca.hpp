@@ -24,6 +24,8 @@ PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int
 
 // b = P^T (S - mean) over all components (#k); the first k entries are the projection with k eigenvectors.
 Eigen::VectorXd project(const PcaBasis& model, const mesh::Vertices& face);
+// The same for many faces in one product: k by #faces, column i the projection of faces[i].
+Eigen::MatrixXd project(const PcaBasis& model, const std::vector<mesh::Vertices>& faces);
 
 // The domain's vertices (#domain by 3) for weights b (b.size() <= k: the first b.size() components).
 mesh::Vertices reconstruct(const PcaBasis& model, const Eigen::VectorXd& b);
