@@ -341,6 +341,44 @@ TEST(ClusteredPca, BudgetSplitsTheEigenvectorsByExplainedVariance) {
   EXPECT_THROW(baselines::with_budget(c, 11), Error);  // more than the regions hold
 }
 
+// A budget cut from a fit whose regions were capped is exact unless the split fills a capped region (which
+// might have won more eigenvectors): then the same split as from the uncapped regions, else refused.
+TEST(ClusteredPca, ABudgetCutFromACappedFitIsExactOnlyBelowTheCap) {
+  baselines::ClusteredPca full;
+  const std::vector<std::vector<double>> variances = {{9, 8, 7, 6, 5}, {4, 3, 2, 1, 0.5}};
+  for (const auto& v : variances) {
+    pca::PcaBasis p;
+    p.variance = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+    p.basis = Eigen::MatrixXd::Identity(6, static_cast<Eigen::Index>(v.size()));
+    full.regions.push_back(p);
+  }
+  const auto capped = [&](int cap) {  // what fit_clustered_pca(..., cap) keeps of `full`
+    baselines::ClusteredPca c = full;
+    for (auto& p : c.regions) {
+      c.truncated.push_back(cap < p.num_components());
+      p.basis.conservativeResize(Eigen::NoChange, cap);
+      p.variance.conservativeResize(cap);
+    }
+    return c;
+  };
+  const auto c3 = capped(3);
+  // Budget 4: the firsts (9, 4), then 8, 7 -> (3, 1): region 0 reaches its cap of 3 and had 6 and 5 left;
+  // at budget 5 the cap binds (the full regions give region 0 a fourth).
+  EXPECT_FALSE(baselines::budget_is_exact(c3, 4));
+  EXPECT_EQ(baselines::with_budget(full, 5).regions[0].num_components(), 4);  // the cap did bind
+  EXPECT_EQ(baselines::with_budget(c3, 5).regions[0].num_components(), 3);
+  // Budget 3: (2, 1), below the cap: the same split and eigenvectors as from the full regions.
+  ASSERT_TRUE(baselines::budget_is_exact(c3, 3));
+  const auto a = baselines::with_budget(c3, 3), b = baselines::with_budget(full, 3);
+  for (std::size_t r = 0; r < a.regions.size(); ++r) {
+    EXPECT_EQ(a.regions[r].num_components(), b.regions[r].num_components());
+    EXPECT_EQ(a.regions[r].basis, b.regions[r].basis);
+  }
+  // An uncapped fit is exact at any budget it holds, even when the split takes a region's last eigenvector.
+  EXPECT_TRUE(baselines::budget_is_exact(full, 9));
+  EXPECT_TRUE(baselines::budget_is_exact(capped(5), 9));
+}
+
 TEST(ClusteredPca, SymmetryScoreSeesALopsidedLabelling) {
   const auto grid = test::quad_grid(10, 4);  // x in [-5, 5]
   std::vector<int> sym(grid.V.rows()), lop(grid.V.rows());

@@ -423,8 +423,10 @@ experiments::RandomEditsResult equal_budget_stage(const experiments::Context& ct
                                                   const ReportArgs& a, const fs::path& out,
                                                   ReportPage& page) {
   const int budget = ours_budget(ctx.file());
-  const auto budgeted = experiments::build_methods(ctx, experiments::budget_method_names(),
-                                                   experiments::budget_options(method_options(a), budget));
+  auto options = experiments::budget_options(method_options(a), budget);
+  if (!methods.cpca.regions.empty())
+    options.fitted_cpca = &methods.cpca;  // the default fit: cut, not refitted
+  const auto budgeted = experiments::build_methods(ctx, experiments::budget_method_names(), options);
   const auto ro = random_edit_options(a);
   const auto re = experiments::random_edits(ctx, budgeted, ro);
   write_table(out, "tables/fig15_equal_budget_summary.csv", experiments::random_edits_summary_csv(re));

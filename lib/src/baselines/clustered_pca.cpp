@@ -244,6 +244,7 @@ ClusteredPca fit_clustered_pca(const std::vector<mesh::Vertices>& faces, const m
       }
     pca::PcaBasis p = pca::fit_pca(faces, domain);
     const int k = std::min(components, p.num_components());
+    out.truncated.push_back(k < p.num_components());
     p.basis.conservativeResize(Eigen::NoChange, k);
     p.variance.conservativeResize(k);
     out.regions.push_back(std::move(p));
@@ -251,7 +252,10 @@ ClusteredPca fit_clustered_pca(const std::vector<mesh::Vertices>& faces, const m
   return out;
 }
 
-ClusteredPca with_budget(const ClusteredPca& fitted, int total) {
+namespace {
+
+// Eigenvectors per region under a budget of `total` (with_budget's split).
+std::vector<int> budget_split(const ClusteredPca& fitted, int total) {
   const int regions = static_cast<int>(fitted.regions.size());
   if (total < regions || total > num_coefficients(fitted)) {
     throw Error("clustered PCA budget of " + std::to_string(total) + " eigenvectors for " +
@@ -272,14 +276,34 @@ ClusteredPca with_budget(const ClusteredPca& fitted, int total) {
     }
     ++keep[static_cast<std::size_t>(best)];
   }
+  return keep;
+}
+
+bool is_truncated(const ClusteredPca& c, std::size_t r) {
+  return r < c.truncated.size() && c.truncated[r];
+}
+
+}  // namespace
+
+ClusteredPca with_budget(const ClusteredPca& fitted, int total) {
+  const auto keep = budget_split(fitted, total);
   ClusteredPca out = fitted;
-  for (int r = 0; r < regions; ++r) {
-    auto& p = out.regions[static_cast<std::size_t>(r)];
-    const int k = keep[static_cast<std::size_t>(r)];
+  out.truncated.resize(out.regions.size(), 0);
+  for (std::size_t r = 0; r < out.regions.size(); ++r) {
+    auto& p = out.regions[r];
+    const int k = keep[r];
+    out.truncated[r] = is_truncated(fitted, r) || k < p.num_components();
     p.basis.conservativeResize(Eigen::NoChange, k);
     p.variance.conservativeResize(k);
   }
   return out;
+}
+
+bool budget_is_exact(const ClusteredPca& fitted, int total) {
+  const auto keep = budget_split(fitted, total);
+  for (std::size_t r = 0; r < keep.size(); ++r)
+    if (is_truncated(fitted, r) && keep[r] == fitted.regions[r].num_components()) return false;
+  return true;
 }
 
 int num_coefficients(const ClusteredPca& c) {

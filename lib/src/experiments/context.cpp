@@ -135,7 +135,11 @@ Methods build_methods(const Context& c, const std::vector<std::string>& names, c
   }
   if (wants("cpca"))
     timed("cpca", [&] {
-      if (o.cluster_budget > 0) {
+      if (o.cluster_budget > 0 && o.fitted_cpca &&
+          baselines::num_coefficients(*o.fitted_cpca) >= o.cluster_budget &&
+          baselines::budget_is_exact(*o.fitted_cpca, o.cluster_budget)) {
+        out.cpca = baselines::with_budget(*o.fitted_cpca, o.cluster_budget);
+      } else if (o.cluster_budget > 0) {
         // A small cohort's regions may hold fewer eigenvectors than the budget: then every one of them.
         const auto fitted =
             baselines::fit_clustered_pca(c.data.train, c.data.reference, o.clustering, o.cluster_budget);

@@ -48,6 +48,8 @@ struct ClusteredPca {
   Clustering clustering;
   std::vector<pca::PcaBasis> regions;  // domain = cluster grown by one ring
   Eigen::VectorXd coverage;            // #V: how many regions cover each vertex
+  // Per region: eigenvectors beyond what it holds were dropped (by a fit's cap or a budget). Empty: none.
+  std::vector<char> truncated;
 };
 
 // One PCA per region with up to `components` eigenvectors each (lib/README.md §9: 46).
@@ -59,6 +61,11 @@ ClusteredPca fit_clustered_pca(const std::vector<mesh::Vertices>& faces, const m
 // The regions must hold enough eigenvectors (fit with components >= total); throws when total is below the
 // region count or above what they hold.
 ClusteredPca with_budget(const ClusteredPca& fitted, int total);
+
+// Whether with_budget(fitted, total) is the budget of the same regions fitted with every eigenvector: no
+// region the split fills to the last eigenvector it holds had more dropped (it might have won more).
+// Lets an equal budget be cut from a default fit instead of fitting again.
+bool budget_is_exact(const ClusteredPca& fitted, int total);
 
 // Eigenvectors over every region.
 int num_coefficients(const ClusteredPca& c);

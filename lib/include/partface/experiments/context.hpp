@@ -50,6 +50,10 @@ struct MethodOptions {
   // > 0: clustered PCA with this many eigenvectors in all, split over the regions by explained variance
   // (baselines::with_budget) instead of cluster_components each.
   int cluster_budget = 0;
+  // With cluster_budget: a clustered PCA already fitted on the same faces with the same clustering options
+  // (the default methods'); the budget is cut from it when that is exact (baselines::budget_is_exact),
+  // otherwise fitted again.
+  const baselines::ClusteredPca* fitted_cpca = nullptr;
   std::string name_suffix;  // appended to the baselines' names ("-72" at an equal budget)
   Reporter report;          // progress and notes (silent when empty)
 };
