@@ -316,8 +316,14 @@ TEST(Geometry, DihedralChangesAreTheWrappedDifferenceOfTheTwoAngles) {
     // With the first embedding's vectors computed once: the same number.
     EXPECT_EQ(mesh::max_dihedral_change(V0, mesh::dihedral_vectors(V0, E), V1, E),
               mesh::max_dihedral_change(V0, V1, E));
+    // The edge it reports is where the largest change is.
+    const auto largest = mesh::largest_dihedral_change(V0, V1, E);
+    ASSERT_GE(largest.edge, 0);
+    EXPECT_NEAR(d(largest.edge), d.maxCoeff(), 1e-12);
+    EXPECT_EQ(largest.degrees, mesh::max_dihedral_change(V0, V1, E));
   }
-  EXPECT_GT(past_half_turn, 0);  // the wrap was exercised
+  EXPECT_EQ(mesh::largest_dihedral_change(grid.V, grid.V, E).edge, -1);  // nothing moved
+  EXPECT_GT(past_half_turn, 0);                                          // the wrap was exercised
 }
 
 // The signed volume of a unit cube is +1 with outward (counter-clockwise from outside) quads, -1 with the

@@ -52,7 +52,8 @@ class OursFaceModel final : public FaceModel {
     auto req = goal.request;
     req.global = global_;
     req.part.reset();
-    const auto r = editor_.edit(face.face, req, {edit::Mode::local, edit::Calibration::none});
+    // The experiments measure every method's crease the same way (from before and after): not here too.
+    const auto r = editor_.edit(face.face, req, {edit::Mode::local, edit::Calibration::none, false});
     FaceEdit e{r.before, r.after, r.iterations, r.reached};
     return e;
   }

@@ -301,11 +301,10 @@ EditResult FaceEditor::edit(const mesh::Vertices& face, const mapping::EditReque
   r.max_mm = l.max_mm;
   r.max_outside_mm = l.max_outside_mm;
   r.locality = l.share_outside;
-  const Eigen::VectorXd crease = mesh::dihedral_changes(r.before, r.after, edges_);
-  if (crease.size() > 0) {
-    Eigen::Index worst = 0;
-    r.crease_deg = crease.maxCoeff(&worst);
-    if (r.crease_deg > 0) r.crease_vertex = edges_(worst, 0);
+  if (options.crease) {
+    const auto crease = mesh::largest_dihedral_change(r.before, r.after, edges_);
+    r.crease_deg = crease.degrees;
+    if (crease.edge >= 0 && r.crease_deg > 0) r.crease_vertex = edges_(crease.edge, 0);
   }
   for (int m : r.edited) {
     const double wanted = r.requested_change(m), got = r.shown_change(m);

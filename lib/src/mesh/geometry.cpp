@@ -180,11 +180,21 @@ Eigen::VectorXd dihedral_changes(const Vertices& V0, const Vertices& V1, const I
 }
 
 // The largest difference angle found by comparing the vectors (keep_larger), one atan2 at the end.
-double max_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
+DihedralChange largest_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
   Eigen::Vector2d best(1, 0), d;
-  for (Eigen::Index r = 0; r < edges.rows(); ++r)
-    if (dihedral_change_vector(V0, V1, edges.row(r).transpose(), d)) keep_larger(best, d);
-  return std::atan2(best(1), best(0)) * kDegrees;
+  DihedralChange out;
+  for (Eigen::Index r = 0; r < edges.rows(); ++r) {
+    if (!dihedral_change_vector(V0, V1, edges.row(r).transpose(), d)) continue;
+    const Eigen::Vector2d before = best;
+    keep_larger(best, d);
+    if (best != before) out.edge = r;
+  }
+  out.degrees = std::atan2(best(1), best(0)) * kDegrees;
+  return out;
+}
+
+double max_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
+  return largest_dihedral_change(V0, V1, edges).degrees;
 }
 
 DihedralVectors dihedral_vectors(const Vertices& V, const InteriorEdges& edges) {

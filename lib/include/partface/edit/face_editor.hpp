@@ -43,6 +43,9 @@ std::string calibration_name(Calibration c);
 struct EditOptions {
   Mode mode = Mode::local;
   Calibration calibration = Calibration::none;
+  // false: crease_deg and crease_vertex stay 0 and -1 (a caller that measures the crease its own way skips
+  // a pass over every moved edge of both embeddings).
+  bool crease = true;
 };
 
 // The owner parts of measurements: every part whose label one of their landmark vertices carries (sorted).

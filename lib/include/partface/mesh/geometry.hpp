@@ -31,6 +31,12 @@ InteriorEdges interior_edges(const Triangles& T);
 double max_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges);
 // The same per edge (#E, degrees; 0 for an edge next to a degenerate triangle).
 Eigen::VectorXd dihedral_changes(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges);
+// The largest change and the row of `edges` where it is (-1 when no edge's angle changed).
+struct DihedralChange {
+  double degrees = 0;
+  Eigen::Index edge = -1;
+};
+DihedralChange largest_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges);
 // Each interior edge's signed dihedral angle of V as the vector |n1||n2| (cos, sin) (#E by 2, NaN where a
 // triangle is degenerate), for one embedding compared with many: max_dihedral_change(V0, at_V0, V1, edges)
 // equals max_dihedral_change(V0, V1, edges) with at_V0 = dihedral_vectors(V0, edges).
