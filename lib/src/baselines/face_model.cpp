@@ -2,6 +2,7 @@
 
 #include <Eigen/QR>
 #include <algorithm>
+#include <array>
 
 #include "partface/core/error.hpp"
 #include "partface/measure/measurements.hpp"
@@ -251,13 +252,27 @@ mesh::Vertices LinearFaceModel::add_change(const mesh::Vertices& before, const C
   for (std::size_t i = 0; i < groups_.size(); ++i) {
     const auto& g = groups_[i];
     const Eigen::VectorXd& d = delta[i];
-    if ((d.array() == 0).all()) continue;
-    Eigen::VectorXd x = Eigen::VectorXd::Zero(g.basis.rows());
+    std::vector<Eigen::Index> moved;
     for (Eigen::Index j = 0; j < d.size(); ++j)
-      if (d(j) != 0) x.noalias() += d(j) * g.basis.col(j);
-    for (std::size_t q = 0; q < g.domain.size(); ++q) {
-      const int v = g.domain[q];
-      V.row(v) += inv_coverage_(v) * x.segment<3>(3 * static_cast<Eigen::Index>(q)).transpose();
+      if (d(j) != 0) moved.push_back(j);
+    if (moved.empty()) continue;
+    // x = sum_j d_j basis_j over a block of rows at a time (the block stays in L1 while the columns stream
+    // by; each entry is summed in column order, as one axpy per column would), then added to its vertex.
+    constexpr Eigen::Index kBlock = 480;
+    std::array<double, kBlock> x;
+    const Eigen::Index n = g.basis.rows();
+    for (Eigen::Index r0 = 0; r0 < n; r0 += kBlock) {
+      const Eigen::Index len = std::min(kBlock, n - r0);
+      std::fill(x.begin(), x.begin() + len, 0.0);
+      for (Eigen::Index j : moved) {
+        const double w = d(j);
+        const double* col = g.basis.col(j).data() + r0;
+        for (Eigen::Index r = 0; r < len; ++r) x[static_cast<std::size_t>(r)] += w * col[r];
+      }
+      for (Eigen::Index r = 0; r < len; ++r) {
+        const int v = g.domain[static_cast<std::size_t>((r0 + r) / 3)];
+        V(v, (r0 + r) % 3) += inv_coverage_(v) * x[static_cast<std::size_t>(r)];
+      }
     }
   }
   return V;
