@@ -489,7 +489,56 @@ FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, Part
     base_.row(fb.outside_at_[k]) = fb.outside_mean_.segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
   for (int d = 0; d < parts::kNumBlendParts; ++d)
     for (int e = 0; e < parts::kNumParts; ++e) C_[d][e] = covariance(d, e);
-  for (int d = 0; d < parts::kNumParts; ++d) update_moments(d);
+  for (int d = 0; d < parts::kNumParts; ++d) update_moments(d), update_sums(d);
+}
+
+void FastBlender::Face::update_sums(int d) {
+  const auto& fb = *fb_;
+  const int mask_id = static_cast<int>(parts::Part::mask);
+  const double* qx = truth_.col(0).data();
+  const double* qy = truth_.col(1).data();
+  const double* qz = truth_.col(2).data();
+  const auto part_of = [&](int position) {
+    return static_cast<int>(std::upper_bound(fb.part_offset_.begin(), fb.part_offset_.end(), position) -
+                            fb.part_offset_.begin()) -
+           1;
+  };
+  const auto add = [&](PartSums& s, int at, double x, double y, double z) {
+    const Eigen::Vector3d v(x, y, z), q(qx[at], qy[at], qz[at]);
+    s.xq += v * q.transpose();
+    s.x += v;
+  };
+  // A response field h (#rows by 3, column-major) over its runs, split where a run crosses a part boundary.
+  const auto response_sums = [&](const double* h, Sums& out) {
+    out = Sums{};
+    if (!h) return;
+    const auto nr = static_cast<Eigen::Index>(fb.rows_[d].size());
+    for (const auto& run : fb.runs_[d]) {
+      for (int k = 0; k < run.length;) {
+        const int at = run.position + k, p = part_of(at);
+        const int end = std::min(run.length, fb.part_offset_[p + 1] - run.position);
+        for (; k < end; ++k) {
+          const auto r = run.row + k;
+          add(out[p], run.position + k, h[r], h[nr + r], h[2 * nr + r]);
+        }
+      }
+    }
+  };
+  response_sums(H_[d].data(), h_sums_[d]);
+  response_sums(counts_[d] < fb.max_[d] ? fb.G_[d].col(1 + counts_[d]).data() : nullptr, g_sums_[d]);
+  if (d != mask_id) return;
+  base_sums_ = Sums{};
+  outside_next_sums_ = Sums{};
+  const int j = counts_[d];
+  for (std::size_t k = 0; k < fb.outside_at_.size(); ++k) {
+    const int at = fb.outside_at_[k], p = part_of(at);
+    add(base_sums_[p], at, base_(at, 0), base_(at, 1), base_(at, 2));
+    if (j < fb.max_[d]) {
+      const auto r = 3 * static_cast<Eigen::Index>(k);
+      add(outside_next_sums_[p], at, fb.outside_basis_(r, j), fb.outside_basis_(r + 1, j),
+          fb.outside_basis_(r + 2, j));
+    }
+  }
 }
 
 // C[d][e] of the current state. Part d's core positions are centred, so sum_k p_k (h_k - h̄)^T =
@@ -583,13 +632,23 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
     const Eigen::Index off = fb.part_offset_[p], cp = fb.part_offset_[p + 1] - off;
     const auto P = V.middleRows(off, cp);
     const auto Q = truth_.middleRows(off, cp);
-    const Eigen::RowVector3d centre = P.colwise().mean();
-    // Q is centred, so sum (p - centre) q^T = sum p q^T.
-    Eigen::Matrix3d M;
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) M(a, b) = P.col(a).dot(Q.col(b));
+    // Q is centred, so sum (p - centre) q^T = sum p q^T; both sums from the pieces' (update_sums).
+    Eigen::Matrix3d M = base_sums_[p].xq;
+    Eigen::Vector3d at = base_sums_[p].x;
+    if (c == mask_id) M += w * outside_next_sums_[p].xq, at += w * outside_next_sums_[p].x;
+    for (int e = 0; e < parts::kNumParts; ++e) {
+      Eigen::Matrix3d xq = h_sums_[e][p].xq;
+      Eigen::Vector3d x = h_sums_[e][p].x;
+      if (e == c) xq += w * g_sums_[e][p].xq, x += w * g_sums_[e][p].x;
+      if (e == mask_id) {
+        M += xq, at += x;
+      } else {
+        M += R[e] * xq, at += R[e] * x;
+      }
+    }
+    const Eigen::Vector3d centre = at / static_cast<double>(cp);
     const Eigen::Matrix3d A = mesh::rotation_from_covariance(M);
-    const Eigen::Vector3d t = A * centre.transpose();
+    const Eigen::Vector3d t = A * centre;
     const auto p0 = P.col(0).array(), p1 = P.col(1).array(), p2 = P.col(2).array();
     const auto r0 = A(0, 0) * p0 + A(0, 1) * p1 + A(0, 2) * p2 - (t(0) + Q.col(0).array());
     const auto r1 = A(1, 0) * p0 + A(1, 1) * p1 + A(1, 2) * p2 - (t(1) + Q.col(1).array());
@@ -625,6 +684,7 @@ void FastBlender::Face::add(int d) {
     for (int e = 0; e < parts::kNumParts; ++e)
       if (a == d || e == d) C_[a][e] = covariance(a, e);
   update_moments(d);
+  update_sums(d);
 }
 
 }  // namespace partface::model

@@ -107,7 +107,18 @@ class FastBlender {
     //   C[c][c] = C_[c][c] + w (next_g_[c][c] + next_q_[c][c]) + w^2 next_qg_[c].
     Covariances next_g_, next_q_;
     std::array<Eigen::Matrix3d, parts::kNumBlendParts> next_qg_;
-    mutable mesh::Vertices scratch_;  // the face being evaluated, in part order
+    // D_GE's per-part alignment needs sum_k x_k q_k^T and sum_k x_k over the part's positions (q the centred
+    // truth). The face there is the outside rows plus sum_e R_e (H_e + w g_e), so these sums come from the
+    // same sums of each piece: a candidate's alignments cost O(1), not passes over the assembled face.
+    struct PartSums {
+      Eigen::Matrix3d xq = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d x = Eigen::Vector3d::Zero();
+    };
+    using Sums = std::array<PartSums, parts::kNumParts>;  // per part
+    void update_sums(int d);  // the sums of part d's response and next column (and the outside for the mask)
+    std::array<Sums, parts::kNumParts> h_sums_, g_sums_;  // per response e: of H_e and of its next column
+    Sums base_sums_, outside_next_sums_;  // the outside rows of base_, and of the mask's next column there
+    mutable mesh::Vertices scratch_;      // the face being evaluated, in part order
     mutable bool outside_stale_ = true;
   };
 
