@@ -489,10 +489,10 @@ FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, Part
     base_.row(fb.outside_at_[k]) = fb.outside_mean_.segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
   for (int d = 0; d < parts::kNumBlendParts; ++d)
     for (int e = 0; e < parts::kNumParts; ++e) C_[d][e] = covariance(d, e);
-  for (int d = 0; d < parts::kNumParts; ++d) update_moments(d), update_sums(d);
+  for (int d = 0; d < parts::kNumParts; ++d) update_moments(d), update_sums(d, true);
 }
 
-void FastBlender::Face::update_sums(int d) {
+void FastBlender::Face::update_sums(int d, bool fresh) {
   const auto& fb = *fb_;
   const int mask_id = static_cast<int>(parts::Part::mask);
   const double* qx = truth_.col(0).data();
@@ -524,15 +524,18 @@ void FastBlender::Face::update_sums(int d) {
       }
     }
   };
-  response_sums(H_[d].data(), h_sums_[d]);
+  if (fresh) response_sums(H_[d].data(), h_sums_[d]);
   response_sums(counts_[d] < fb.max_[d] ? fb.G_[d].col(1 + counts_[d]).data() : nullptr, g_sums_[d]);
   if (d != mask_id) return;
-  base_sums_ = Sums{};
+  if (fresh) {
+    base_sums_ = Sums{};
+    for (const int at : fb.outside_at_)
+      add(base_sums_[part_of(at)], at, base_(at, 0), base_(at, 1), base_(at, 2));
+  }
   outside_next_sums_ = Sums{};
   const int j = counts_[d];
   for (std::size_t k = 0; k < fb.outside_at_.size(); ++k) {
     const int at = fb.outside_at_[k], p = part_of(at);
-    add(base_sums_[p], at, base_(at, 0), base_(at, 1), base_(at, 2));
     if (j < fb.max_[d]) {
       const auto r = 3 * static_cast<Eigen::Index>(k);
       add(outside_next_sums_[p], at, fb.outside_basis_(r, j), fb.outside_basis_(r + 1, j),
@@ -684,7 +687,13 @@ void FastBlender::Face::add(int d) {
     for (int e = 0; e < parts::kNumParts; ++e)
       if (a == d || e == d) C_[a][e] = covariance(a, e);
   update_moments(d);
-  update_sums(d);
+  // H_d and the outside gained w times the column whose sums are known: add those, then sum the next one.
+  for (int p = 0; p < parts::kNumParts; ++p) {
+    h_sums_[d][p].xq += w * g_sums_[d][p].xq, h_sums_[d][p].x += w * g_sums_[d][p].x;
+    if (d == static_cast<int>(parts::Part::mask))
+      base_sums_[p].xq += w * outside_next_sums_[p].xq, base_sums_[p].x += w * outside_next_sums_[p].x;
+  }
+  update_sums(d, false);
 }
 
 }  // namespace partface::model

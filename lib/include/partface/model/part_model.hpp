@@ -115,7 +115,9 @@ class FastBlender {
       Eigen::Vector3d x = Eigen::Vector3d::Zero();
     };
     using Sums = std::array<PartSums, parts::kNumParts>;  // per part
-    void update_sums(int d);  // the sums of part d's response and next column (and the outside for the mask)
+    // The sums of part d's next column (and the mask's next outside column); fresh: of its response (and the
+    // outside rows) too, otherwise those were updated by add().
+    void update_sums(int d, bool fresh);
     std::array<Sums, parts::kNumParts> h_sums_, g_sums_;  // per response e: of H_e and of its next column
     Sums base_sums_, outside_next_sums_;  // the outside rows of base_, and of the mask's next column there
     mutable mesh::Vertices scratch_;      // the face being evaluated, in part order
