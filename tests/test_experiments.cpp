@@ -157,8 +157,9 @@ TEST_F(IctExperiments, LinearEditsAreTheReconstructionOfTheEditedCoefficients) {
     // projection; its added change is checked by the open loop above.)
     const auto closed = m.edit_face(p, goal, baselines::Protocol::closed_loop);
     EXPECT_GT((closed.after - closed.before).cwiseAbs().maxCoeff(), 1e-3) << name << " did not move";
-    if (m.groups().size() == 1)
+    if (m.groups().size() == 1) {
       EXPECT_LT((m.reconstruct(m.project(closed.after)) - closed.after).cwiseAbs().maxCoeff(), 1e-6) << name;
+    }
   }
 }
 
@@ -387,8 +388,11 @@ TEST_F(IctExperiments, FaceRegionIsTheFaceInFrontOfTheEars) {
     return region[static_cast<std::size_t>(l.vertices.front())] != 0;
   };
   for (const char* inside : {"prn", "en_r", "ex_l", "ch_r", "sn"}) EXPECT_TRUE(at(inside)) << inside;
-  for (const char* outside : {"sa_r", "sba_l", "pra_r"})
-    if (lm.has(outside)) EXPECT_FALSE(at(outside)) << outside;
+  for (const char* outside : {"sa_r", "sba_l", "pra_r"}) {
+    if (lm.has(outside)) {
+      EXPECT_FALSE(at(outside)) << outside;
+    }
+  }
   // The vertex farthest behind the nose tip is outside.
   const Eigen::Vector3d prn = lm.position(V, "prn");
   Eigen::Index back = 0;
