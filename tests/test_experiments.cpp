@@ -35,6 +35,20 @@ class IctExperiments : public ::testing::Test {
   void SetUp() override {
     if (!ctx_) GTEST_SKIP() << "ICT data not found";
   }
+  // The validation face nearest the mean and the goal of "NB=+2mm" (clamped) on it.
+  struct FaceGoal {
+    const mesh::Vertices* V = nullptr;
+    baselines::EditGoal goal;
+  };
+  static FaceGoal nose_breadth_goal() {
+    const int face = experiments::nearest_mean_validation_face(*ctx_);
+    const Eigen::VectorXd f = ctx_->F_validation.col(face);
+    mapping::EditRequest req;
+    req.changes.push_back(mapping::parse_change("NB=+2mm"));
+    req.range = mapping::RangePolicy::clamp;
+    return {&ctx_->data.validation[static_cast<std::size_t>(face)],
+            baselines::make_goal(ctx_->file().anthropometry, f, req)};
+  }
   static experiments::Context* ctx_;
   static experiments::Methods* methods_;
 };
@@ -46,13 +60,8 @@ experiments::Methods* IctExperiments::methods_ = nullptr;
 TEST_F(IctExperiments, OneEditRunsThroughEveryMethod) {
   ASSERT_EQ(methods_->models.size(), experiments::method_names().size());
   const int nb = measure::measurement_index("NB");
-  const int face = experiments::nearest_mean_validation_face(*ctx_);
-  const auto& V = ctx_->data.validation[static_cast<std::size_t>(face)];
-  const Eigen::VectorXd f = ctx_->F_validation.col(face);
-  mapping::EditRequest req;
-  req.changes.push_back(mapping::parse_change("NB=+2mm"));
-  req.range = mapping::RangePolicy::clamp;
-  const auto goal = baselines::make_goal(ctx_->file().anthropometry, f, req);
+  const auto [Vp, goal] = nose_breadth_goal();
+  const auto& V = *Vp;
   for (const auto& m : methods_->models) {
     const auto e = m->edit_face(V, goal, baselines::Protocol::open_loop);
     ASSERT_EQ(e.before.rows(), V.rows()) << m->name();
@@ -136,13 +145,8 @@ TEST_F(IctExperiments, RandomEditsAreReproducibleBySeed) {
 // reconstruction of the edited coefficients (open loop; clustered PCA's regions overlap, so the averaging of
 // shared vertices is part of the check), and the closed loop's edited face stays in the model's span.
 TEST_F(IctExperiments, LinearEditsAreTheReconstructionOfTheEditedCoefficients) {
-  const int face = experiments::nearest_mean_validation_face(*ctx_);
-  const auto& V = ctx_->data.validation[static_cast<std::size_t>(face)];
-  const Eigen::VectorXd f = ctx_->F_validation.col(face);
-  mapping::EditRequest req;
-  req.changes.push_back(mapping::parse_change("NB=+2mm"));
-  req.range = mapping::RangePolicy::clamp;
-  const auto goal = baselines::make_goal(ctx_->file().anthropometry, f, req);
+  const auto [Vp, goal] = nose_breadth_goal();
+  const auto& V = *Vp;
   for (const char* name : {"global", "splocs-local", "splocs-local-refit", "cpca"}) {
     const auto& m = dynamic_cast<const baselines::LinearFaceModel&>(methods_->get(name));
     const auto p = m.project_face(V);
