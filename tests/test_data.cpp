@@ -131,6 +131,9 @@ TEST(Screen, FlagsFarVerticesScaleAndScrambledOrderOnly) {
   EXPECT_NE(out[0].problem.find("farthest vertex, 100"), std::string::npos) << out[0].problem;
   EXPECT_NE(out[1].problem.find("times the cohort's median"), std::string::npos) << out[1].problem;
   EXPECT_NE(out[3].problem.find("scrambled vertex order"), std::string::npos) << out[3].problem;
+  const auto serial = data::screen_faces(m, faces, 1);  // the same findings, to the digit, on one thread
+  ASSERT_EQ(serial.size(), out.size());
+  for (std::size_t k = 0; k < out.size(); ++k) EXPECT_EQ(serial[k].problem, out[k].problem);
   // Another cohort is screened on its own: a cohort at another scale is not an outlier.
   for (std::size_t i = 12; i < 16; ++i) {
     m.entries.push_back(

@@ -76,6 +76,36 @@ TEST(MeshIo, FailuresNameTheFileAndTheProblem) {
   expect_error([&] { read_mesh(tmp.path()); }, {"folder"});
 }
 
+// The soup reader (a cohort's scans) sees the same vertices and polygons as read_mesh on every format, in
+// the file's order, and keeps what OpenMesh's connectivity would refuse, for the caller's comparison.
+TEST(MeshIo, PolygonSoupIsWhatReadMeshReadsWithoutItsManifoldCheck) {
+  TempDir tmp;
+  Mesh m = test::quad_grid(4, 3, 0.5);
+  m.V(5, 2) = 0.123456789;
+  m.F[2] = {m.F[2][2], m.F[2][3], m.F[2][0], m.F[2][1]};  // a polygon not starting at its smallest index
+  for (const char* name : {"grid.obj", "grid.ply"}) {
+    write_mesh(tmp / name, m);
+    const Mesh full = read_mesh(tmp / name), soup = read_polygon_soup(tmp / name);
+    EXPECT_EQ(soup.F, full.F) << name;
+    EXPECT_EQ(soup.F, m.F) << name;
+    ASSERT_EQ(soup.V.rows(), full.V.rows()) << name;
+    EXPECT_EQ(soup.V, full.V) << name;  // bit for bit
+  }
+  test::write_text(tmp / "t.off", "OFF\n4 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n");
+  EXPECT_EQ(read_polygon_soup(tmp / "t.off").F, read_mesh(tmp / "t.off").F);
+  // Three triangles on one edge: read_mesh refuses it, the soup lists all three.
+  test::write_text(tmp / "fan.obj",
+                   "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n");
+  expect_error([&] { read_mesh(tmp / "fan.obj"); }, {"fan.obj", "non-manifold"});
+  EXPECT_EQ(read_polygon_soup(tmp / "fan.obj").F, (Polygons{{0, 1, 2}, {1, 0, 3}, {0, 1, 4}}));
+  // The checks before OpenMesh are read_mesh's.
+  test::write_text(tmp / "nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n");
+  expect_error([&] { read_polygon_soup(tmp / "nan.obj"); }, {"nan.obj", "NaN or Inf", "vertex 1"});
+  expect_error([&] { read_polygon_soup(tmp / "missing.ply"); }, {"missing.ply", "file not found"});
+  test::write_text(tmp / "far.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n1 1 0\n3 0 1 7\n");
+  expect_error([&] { read_polygon_soup(tmp / "far.off"); }, {"far.off", "a vertex the file does not have"});
+}
+
 TEST(MeshIo, FailedWriteLeavesNothingBehind) {
   TempDir tmp;
   Mesh m = test::quad_grid(2, 2);

@@ -6,6 +6,7 @@
 #include <map>
 
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 #include "partface/mesh/align.hpp"
 
 namespace partface::data {
@@ -29,7 +30,8 @@ std::string fmt(const char* f, double a, double b) {
 
 }  // namespace
 
-std::vector<Outlier> screen_faces(const io::Manifest& manifest, const std::vector<mesh::Vertices>& faces) {
+std::vector<Outlier> screen_faces(const io::Manifest& manifest, const std::vector<mesh::Vertices>& faces,
+                                  int threads) {
   if (faces.size() != manifest.entries.size()) throw Error("screen: one face per manifest entry expected");
   std::map<std::string, std::vector<std::size_t>> cohorts;
   for (std::size_t i = 0; i < faces.size(); ++i) cohorts[manifest.entries[i].cohort].push_back(i);
@@ -37,11 +39,12 @@ std::vector<Outlier> screen_faces(const io::Manifest& manifest, const std::vecto
   for (const auto& [name, members] : cohorts) {
     if (members.size() < 3) continue;
     // Scale: RMS distance to the centroid.
+    const int n = static_cast<int>(members.size());
     std::vector<double> size(members.size());
-    for (std::size_t k = 0; k < members.size(); ++k) {
-      const auto& V = faces[members[k]];
-      size[k] = rms(V.rowwise() - V.colwise().mean());
-    }
+    parallel_for(n, threads, [&](int k) {
+      const auto& V = faces[members[static_cast<std::size_t>(k)]];
+      size[static_cast<std::size_t>(k)] = rms(V.rowwise() - V.colwise().mean());
+    });
     std::vector<double> finite_size;
     for (double s : size)
       if (std::isfinite(s)) finite_size.push_back(s);
@@ -75,21 +78,26 @@ std::vector<Outlier> screen_faces(const io::Manifest& manifest, const std::vecto
     std::vector<mesh::Vertices> aligned(members.size());
     mesh::Vertices mean = mesh::Vertices::Zero(faces[ref].rows(), 3);
     int good = 0;
-    for (std::size_t k = 0; k < members.size(); ++k) {
+    parallel_for(n, threads, [&](int i) {
+      const auto k = static_cast<std::size_t>(i);
+      if (!bad[k]) aligned[k] = mesh::apply(mesh::kabsch(faces[members[k]], faces[ref]), faces[members[k]]);
+    });
+    for (std::size_t k = 0; k < members.size(); ++k) {  // summed in member order, for any thread count
       if (bad[k]) continue;
-      aligned[k] = mesh::apply(mesh::kabsch(faces[members[k]], faces[ref]), faces[members[k]]);
       mean += aligned[k];
       ++good;
     }
     if (good < 3) continue;
     mean /= good;
     std::vector<double> dist(members.size(), 0.0), finite;
-    for (std::size_t k = 0; k < members.size(); ++k) {
-      if (bad[k]) continue;
+    parallel_for(n, threads, [&](int i) {
+      const auto k = static_cast<std::size_t>(i);
+      if (bad[k]) return;
       aligned[k] = mesh::apply(mesh::kabsch(aligned[k], mean), aligned[k]);
       dist[k] = rms(aligned[k] - mean);
-      if (std::isfinite(dist[k])) finite.push_back(dist[k]);
-    }
+    });
+    for (std::size_t k = 0; k < members.size(); ++k)
+      if (!bad[k] && std::isfinite(dist[k])) finite.push_back(dist[k]);
     const double dmed = finite.empty() ? 0.0 : median(finite);
     std::vector<double> dev;
     for (double d : finite) dev.push_back(std::abs(d - dmed));

@@ -170,7 +170,88 @@ void check_ply_counts(const fs::path& file) {
 
 namespace {
 
-Mesh read_checked(const fs::path& file, Eigen::MatrixXi* colors) {
+// Records what a reader reports, as the file lists it, without OpenMesh's connectivity (which costs half of
+// a read): read_polygon_soup's importer. Polygons with fewer than three vertices are kept, as listed.
+class SoupImporter : public OpenMesh::IO::BaseImporter {
+ public:
+  using VertexHandle = OpenMesh::VertexHandle;
+  using FaceHandle = OpenMesh::FaceHandle;
+  using HalfedgeHandle = OpenMesh::HalfedgeHandle;
+  using EdgeHandle = OpenMesh::EdgeHandle;
+  using Vec3f = OpenMesh::Vec3f;
+  using Vec3d = OpenMesh::Vec3d;
+
+  std::vector<Vec3d> points;
+  Polygons polygons;
+  bool bad_index = false;  // a polygon named a vertex the file does not have (OpenMesh would drop it)
+
+  VertexHandle add_vertex(const Vec3f& p) override { return add_vertex(Vec3d(p[0], p[1], p[2])); }
+  VertexHandle add_vertex(const Vec3d& p) override {
+    points.push_back(p);
+    return VertexHandle(static_cast<int>(points.size()) - 1);
+  }
+  VertexHandle add_vertex() override { return add_vertex(Vec3d(0, 0, 0)); }
+  void set_point(VertexHandle v, const Vec3f& p) override {
+    if (v.idx() >= 0 && static_cast<std::size_t>(v.idx()) < points.size())
+      points[static_cast<std::size_t>(v.idx())] = Vec3d(p[0], p[1], p[2]);
+  }
+  FaceHandle add_face(const VHandles& vs) override {
+    Polygon poly;
+    poly.reserve(vs.size());
+    for (const auto& v : vs) {
+      bad_index = bad_index || v.idx() < 0 || static_cast<std::size_t>(v.idx()) >= points.size();
+      poly.push_back(v.idx());
+    }
+    polygons.push_back(std::move(poly));
+    return FaceHandle(static_cast<int>(polygons.size()) - 1);
+  }
+  void reserve(unsigned int nv, unsigned int, unsigned int nf) override {
+    points.reserve(nv);
+    polygons.reserve(nf);
+  }
+  std::size_t n_vertices() const override { return points.size(); }
+  std::size_t n_faces() const override { return polygons.size(); }
+  std::size_t n_edges() const override { return 0; }
+
+  // What a soup does not keep.
+  HalfedgeHandle add_edge(VertexHandle, VertexHandle) override { return HalfedgeHandle(); }
+  FaceHandle add_face(HalfedgeHandle) override { return FaceHandle(); }
+  void add_face_texcoords(FaceHandle, VertexHandle, const std::vector<OpenMesh::Vec2f>&) override {}
+  void add_face_texcoords(FaceHandle, VertexHandle, const std::vector<Vec3f>&) override {}
+  void set_face_texindex(FaceHandle, int) override {}
+  void set_halfedge(VertexHandle, HalfedgeHandle) override {}
+  void set_normal(VertexHandle, const Vec3f&) override {}
+  void set_normal(VertexHandle, const Vec3d&) override {}
+  void set_color(VertexHandle, const OpenMesh::Vec3uc&) override {}
+  void set_color(VertexHandle, const OpenMesh::Vec4uc&) override {}
+  void set_color(VertexHandle, const Vec3f&) override {}
+  void set_color(VertexHandle, const OpenMesh::Vec4f&) override {}
+  void set_texcoord(VertexHandle, const OpenMesh::Vec2f&) override {}
+  void set_status(VertexHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void set_next(HalfedgeHandle, HalfedgeHandle) override {}
+  void set_face(HalfedgeHandle, FaceHandle) override {}
+  void request_face_texcoords2D() override {}
+  void set_texcoord(HalfedgeHandle, const OpenMesh::Vec2f&) override {}
+  void set_texcoord(VertexHandle, const Vec3f&) override {}
+  void set_texcoord(HalfedgeHandle, const Vec3f&) override {}
+  void set_status(HalfedgeHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void set_color(EdgeHandle, const OpenMesh::Vec3uc&) override {}
+  void set_color(EdgeHandle, const OpenMesh::Vec4uc&) override {}
+  void set_color(EdgeHandle, const Vec3f&) override {}
+  void set_color(EdgeHandle, const OpenMesh::Vec4f&) override {}
+  void set_status(EdgeHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void set_normal(FaceHandle, const Vec3f&) override {}
+  void set_normal(FaceHandle, const Vec3d&) override {}
+  void set_color(FaceHandle, const OpenMesh::Vec3uc&) override {}
+  void set_color(FaceHandle, const OpenMesh::Vec4uc&) override {}
+  void set_color(FaceHandle, const Vec3f&) override {}
+  void set_color(FaceHandle, const OpenMesh::Vec4f&) override {}
+  void set_status(FaceHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void add_texture_information(int, std::string) override {}
+};
+
+// The checks every read makes before OpenMesh sees the file.
+void check_before_reading(const fs::path& file) {
   std::error_code ec;
   if (!fs::exists(file, ec)) throw file_error(file.string(), "file not found");
   if (fs::is_directory(file, ec)) throw file_error(file.string(), "is a folder, not a mesh file");
@@ -181,7 +262,19 @@ Mesh read_checked(const fs::path& file, Eigen::MatrixXi* colors) {
   if (fs::file_size(file, ec) == 0) throw file_error(file.string(), "empty file");
   if (ext == ".obj") check_obj_vertex_lines(file);
   if (ext == ".ply") check_ply_counts(file);
+}
 
+template <typename Point>
+void store_point(const fs::path& file, Mesh& mesh, int v, const Point& p) {
+  for (int c = 0; c < 3; ++c) {
+    if (!std::isfinite(p[c]))
+      throw file_error(file.string(), "NaN or Inf coordinate at vertex " + std::to_string(v));
+    mesh.V(v, c) = p[c];
+  }
+}
+
+Mesh read_checked(const fs::path& file, Eigen::MatrixXi* colors) {
+  check_before_reading(file);
   OmMesh om;
   OpenMesh::IO::Options opt;
   if (colors) {
@@ -204,15 +297,7 @@ Mesh read_checked(const fs::path& file, Eigen::MatrixXi* colors) {
 
   Mesh mesh;
   mesh.V.resize(static_cast<Eigen::Index>(om.n_vertices()), 3);
-  for (const auto vh : om.vertices()) {
-    const auto& p = om.point(vh);
-    for (int c = 0; c < 3; ++c) {
-      if (!std::isfinite(p[c])) {
-        throw file_error(file.string(), "NaN or Inf coordinate at vertex " + std::to_string(vh.idx()));
-      }
-      mesh.V(vh.idx(), c) = p[c];
-    }
-  }
+  for (const auto vh : om.vertices()) store_point(file, mesh, vh.idx(), om.point(vh));
   mesh.F.reserve(om.n_faces());
   for (const auto fh : om.faces()) {
     Polygon poly;
@@ -235,6 +320,26 @@ Mesh read_checked(const fs::path& file, Eigen::MatrixXi* colors) {
 
 Mesh read_mesh(const fs::path& file) {
   return read_checked(file, nullptr);
+}
+
+Mesh read_polygon_soup(const fs::path& file) {
+  check_before_reading(file);
+  SoupImporter soup;
+  OpenMesh::IO::Options opt;
+  bool ok = false;
+  {
+    OmLogCapture capture;
+    ok = OpenMesh::IO::IOManager().read(file.string(), soup, opt);
+  }
+  if (!ok) throw file_error(file.string(), "cannot parse mesh");
+  if (soup.points.empty()) throw file_error(file.string(), "mesh has no vertices");
+  if (soup.bad_index) throw file_error(file.string(), "a polygon names a vertex the file does not have");
+  Mesh mesh;
+  mesh.V.resize(static_cast<Eigen::Index>(soup.points.size()), 3);
+  for (std::size_t v = 0; v < soup.points.size(); ++v)
+    store_point(file, mesh, static_cast<int>(v), soup.points[v]);
+  mesh.F = std::move(soup.polygons);
+  return mesh;
 }
 
 ColoredMesh read_colored_mesh(const fs::path& file) {

@@ -19,6 +19,8 @@ struct Outlier {
 // centroid) against the cohort's median size (outside 1/1.3 to 1.3 times is a scale mismatch), and its RMS
 // distance to the cohort's mean after a rigid alignment, flagged above max(median + 8 robust sd, 3 times
 // the median). Non-finite sizes or distances are outliers too. Cohorts of fewer than 3 faces are skipped.
-std::vector<Outlier> screen_faces(const io::Manifest& manifest, const std::vector<mesh::Vertices>& faces);
+// The faces' alignments run on `threads` threads; the result does not depend on the count.
+std::vector<Outlier> screen_faces(const io::Manifest& manifest, const std::vector<mesh::Vertices>& faces,
+                                  int threads = 2);
 
 }  // namespace partface::data
