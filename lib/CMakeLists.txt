@@ -35,6 +35,7 @@ add_library(partface_core
   src/model/part_model.cpp
   src/model/cohort.cpp
   src/select/eigen_selection.cpp
+  src/select/aligned_distance.cpp
   src/select/measurement_selection.cpp
   src/mapping/mapping.cpp
   src/mapping/anthropometry.cpp

@@ -1,6 +1,7 @@
 #include "partface/select/measurement_selection.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include <Eigen/QR>
@@ -9,6 +10,7 @@
 #include "partface/core/parallel.hpp"
 #include "partface/core/random.hpp"
 #include "partface/mesh/align.hpp"
+#include "partface/select/aligned_distance.hpp"
 
 namespace partface::select {
 
@@ -163,27 +165,14 @@ std::vector<Fit> fit_all(const PartPredictionData& d, const std::vector<Split>& 
 // centred cross-covariance, Q being centred) and centroid. One pass over the vertices.
 double aligned_error(const double* x, const double* g, double u, const mesh::Vertices& Q,
                      const Eigen::Matrix3d& H, const Eigen::Vector3d& centre) {
-  const Eigen::Index c = Q.rows();
-  using Col = Eigen::Map<const Eigen::ArrayXd>;
   const Eigen::Matrix3d R = mesh::rotation_from_covariance(H);
   const Eigen::Vector3d t = R * centre;
-  const Col x0(x, c), x1(x + c, c), x2(x + 2 * c, c);
-  const auto q0 = Q.col(0).array(), q1 = Q.col(1).array(), q2 = Q.col(2).array();
-  if (!g) {
-    const auto r0 = R(0, 0) * x0 + R(0, 1) * x1 + R(0, 2) * x2 - (t(0) + q0);
-    const auto r1 = R(1, 0) * x0 + R(1, 1) * x1 + R(1, 2) * x2 - (t(1) + q1);
-    const auto r2 = R(2, 0) * x0 + R(2, 1) * x1 + R(2, 2) * x2 - (t(2) + q2);
-    return (r0.square() + r1.square() + r2.square()).sqrt().sum() / static_cast<double>(c);
+  DistanceTerms d{x, g, Q.col(0).data(), Q.col(1).data(), Q.col(2).data(), Q.rows(), u, {}, {}};
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) d.R[3 * a + b] = R(a, b);
+    d.t[a] = t(a);
   }
-  const Col g0(g, c), g1(g + c, c), g2(g + 2 * c, c);
-  const Eigen::Matrix3d S = u * R;  // R (x + u g) = R x + (u R) g
-  const auto r0 =
-      R(0, 0) * x0 + R(0, 1) * x1 + R(0, 2) * x2 + S(0, 0) * g0 + S(0, 1) * g1 + S(0, 2) * g2 - (t(0) + q0);
-  const auto r1 =
-      R(1, 0) * x0 + R(1, 1) * x1 + R(1, 2) * x2 + S(1, 0) * g0 + S(1, 1) * g1 + S(1, 2) * g2 - (t(1) + q1);
-  const auto r2 =
-      R(2, 0) * x0 + R(2, 1) * x1 + R(2, 2) * x2 + S(2, 0) * g0 + S(2, 1) * g1 + S(2, 2) * g2 - (t(2) + q2);
-  return (r0.square() + r1.square() + r2.square()).sqrt().sum() / static_cast<double>(c);
+  return distance_sum(d) / static_cast<double>(Q.rows());
 }
 
 // Per eval face of every split, in split order.

@@ -1,0 +1,131 @@
+#include "partface/select/aligned_distance.hpp"
+
+#include <cmath>
+
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
+#include "partface/core/error.hpp"
+
+namespace partface::select {
+namespace {
+
+double vertex_distance(const DistanceTerms& d, Eigen::Index v) {
+  const Eigen::Index c = d.c;
+  double p0 = d.x[v], p1 = d.x[v + c], p2 = d.x[v + 2 * c];
+  if (d.g) {
+    p0 = p0 + d.u * d.g[v];
+    p1 = p1 + d.u * d.g[v + c];
+    p2 = p2 + d.u * d.g[v + 2 * c];
+  }
+  const double r0 = d.R[0] * p0 + d.R[1] * p1 + d.R[2] * p2 - (d.t[0] + d.q0[v]);
+  const double r1 = d.R[3] * p0 + d.R[4] * p1 + d.R[5] * p2 - (d.t[1] + d.q1[v]);
+  const double r2 = d.R[6] * p0 + d.R[7] * p1 + d.R[8] * p2 - (d.t[2] + d.q2[v]);
+  return std::sqrt(r0 * r0 + r1 * r1 + r2 * r2);
+}
+
+// Both kernels compute the same sum the same way, so the result does not depend on the CPU: four lanes,
+// lane j summing vertices 4i + j in order with vertex_distance's operations (IEEE, correctly rounded, no
+// fused multiply-add: the build enables no FMA), then (l0 + l1) + (l2 + l3), then the last c mod 4
+// vertices in order. The AVX2 kernel runs the four lanes in one register, the SSE2 kernel in two.
+double distance_sum_tail(const DistanceTerms& d, const double lanes[4]) {
+  double s = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+  for (Eigen::Index v = d.c / 4 * 4; v < d.c; ++v) s += vertex_distance(d, v);
+  return s;
+}
+
+#if defined(__x86_64__)
+__attribute__((target("avx2"))) double distance_sum_avx2(const DistanceTerms& d) {
+  const Eigen::Index c = d.c;
+  __m256d R[9], t[3];
+  for (int k = 0; k < 9; ++k) R[k] = _mm256_set1_pd(d.R[k]);
+  for (int k = 0; k < 3; ++k) t[k] = _mm256_set1_pd(d.t[k]);
+  const __m256d u = _mm256_set1_pd(d.u);
+  __m256d acc = _mm256_setzero_pd();
+  for (Eigen::Index v = 0; v + 4 <= c; v += 4) {
+    __m256d p0 = _mm256_loadu_pd(d.x + v), p1 = _mm256_loadu_pd(d.x + c + v),
+            p2 = _mm256_loadu_pd(d.x + 2 * c + v);
+    if (d.g) {
+      p0 = _mm256_add_pd(p0, _mm256_mul_pd(u, _mm256_loadu_pd(d.g + v)));
+      p1 = _mm256_add_pd(p1, _mm256_mul_pd(u, _mm256_loadu_pd(d.g + c + v)));
+      p2 = _mm256_add_pd(p2, _mm256_mul_pd(u, _mm256_loadu_pd(d.g + 2 * c + v)));
+    }
+    const double* q[3] = {d.q0, d.q1, d.q2};
+    __m256d r2 = _mm256_setzero_pd();
+    for (int a = 0; a < 3; ++a) {
+      __m256d r = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(R[3 * a], p0), _mm256_mul_pd(R[3 * a + 1], p1)),
+                                _mm256_mul_pd(R[3 * a + 2], p2));
+      r = _mm256_sub_pd(r, _mm256_add_pd(t[a], _mm256_loadu_pd(q[a] + v)));
+      r2 = a == 0 ? _mm256_mul_pd(r, r) : _mm256_add_pd(r2, _mm256_mul_pd(r, r));
+    }
+    acc = _mm256_add_pd(acc, _mm256_sqrt_pd(r2));
+  }
+  double lanes[4];
+  _mm256_storeu_pd(lanes, acc);
+  return distance_sum_tail(d, lanes);
+}
+
+double distance_sum_sse2(const DistanceTerms& d) {
+  const Eigen::Index c = d.c;
+  __m128d R[9], t[3];
+  for (int k = 0; k < 9; ++k) R[k] = _mm_set1_pd(d.R[k]);
+  for (int k = 0; k < 3; ++k) t[k] = _mm_set1_pd(d.t[k]);
+  const __m128d u = _mm_set1_pd(d.u);
+  __m128d acc[2] = {_mm_setzero_pd(), _mm_setzero_pd()};
+  const double* q[3] = {d.q0, d.q1, d.q2};
+  for (Eigen::Index v = 0; v + 4 <= c; v += 4)
+    for (int h = 0; h < 2; ++h) {
+      const Eigen::Index w = v + 2 * h;
+      __m128d p0 = _mm_loadu_pd(d.x + w), p1 = _mm_loadu_pd(d.x + c + w), p2 = _mm_loadu_pd(d.x + 2 * c + w);
+      if (d.g) {
+        p0 = _mm_add_pd(p0, _mm_mul_pd(u, _mm_loadu_pd(d.g + w)));
+        p1 = _mm_add_pd(p1, _mm_mul_pd(u, _mm_loadu_pd(d.g + c + w)));
+        p2 = _mm_add_pd(p2, _mm_mul_pd(u, _mm_loadu_pd(d.g + 2 * c + w)));
+      }
+      __m128d r2 = _mm_setzero_pd();
+      for (int a = 0; a < 3; ++a) {
+        __m128d r = _mm_add_pd(_mm_add_pd(_mm_mul_pd(R[3 * a], p0), _mm_mul_pd(R[3 * a + 1], p1)),
+                               _mm_mul_pd(R[3 * a + 2], p2));
+        r = _mm_sub_pd(r, _mm_add_pd(t[a], _mm_loadu_pd(q[a] + w)));
+        r2 = a == 0 ? _mm_mul_pd(r, r) : _mm_add_pd(r2, _mm_mul_pd(r, r));
+      }
+      acc[h] = _mm_add_pd(acc[h], _mm_sqrt_pd(r2));
+    }
+  double lanes[4];
+  _mm_storeu_pd(lanes, acc[0]);
+  _mm_storeu_pd(lanes + 2, acc[1]);
+  return distance_sum_tail(d, lanes);
+}
+#endif
+
+double distance_sum_portable(const DistanceTerms& d) {
+  double lanes[4] = {0, 0, 0, 0};
+  for (Eigen::Index v = 0; v + 4 <= d.c; v += 4)
+    for (int j = 0; j < 4; ++j) lanes[j] += vertex_distance(d, v + j);
+  return distance_sum_tail(d, lanes);
+}
+
+}  // namespace
+
+bool has_kernel(DistanceKernel k) {
+#if defined(__x86_64__)
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  return k != DistanceKernel::avx2 || avx2;
+#else
+  return k == DistanceKernel::best || k == DistanceKernel::portable;
+#endif
+}
+
+double distance_sum(const DistanceTerms& d, DistanceKernel k) {
+  if (!has_kernel(k)) throw Error("distance_sum: this CPU cannot run the requested kernel");
+#if defined(__x86_64__)
+  if (k == DistanceKernel::best)
+    k = has_kernel(DistanceKernel::avx2) ? DistanceKernel::avx2 : DistanceKernel::sse2;
+  if (k == DistanceKernel::avx2) return distance_sum_avx2(d);
+  if (k == DistanceKernel::sse2) return distance_sum_sse2(d);
+#endif
+  return distance_sum_portable(d);
+}
+
+}  // namespace partface::select
