@@ -28,6 +28,7 @@ add_library(partface_core
   src/annotate/annotation_session.cpp
   src/parts/mask.cpp
   src/mesh/align.cpp
+  src/mesh/aligned_distance.cpp
   src/pca/pca.cpp
   src/mesh/laplacian.cpp
   src/blend/blender.cpp
@@ -35,7 +36,6 @@ add_library(partface_core
   src/model/part_model.cpp
   src/model/cohort.cpp
   src/select/eigen_selection.cpp
-  src/select/aligned_distance.cpp
   src/select/measurement_selection.cpp
   src/mapping/mapping.cpp
   src/mapping/anthropometry.cpp

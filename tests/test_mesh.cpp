@@ -3,12 +3,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
 
 #include <Eigen/Geometry>
 
 #include "partface/core/error.hpp"
+#include "partface/mesh/aligned_distance.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/heat_geodesics.hpp"
 #include "partface/mesh/io.hpp"
@@ -372,4 +374,41 @@ TEST(Geometry, SignedVolumeTellsTheWinding) {
   open.F.pop_back();
   EXPECT_GT(mesh::signed_volume(open), 0.5);
   EXPECT_EQ(mesh::signed_volume(mesh::Mesh{}), 0.0);
+}
+
+// The selections' distance pass: every kernel this CPU runs gives the same bits (so the
+// selection does not depend on the machine), and the sum is the aligned distance, to rounding.
+TEST(AlignedDistance, EveryKernelGivesTheSameBitsAndTheDistance) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> U(-50.0, 50.0);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  int compared = 0;
+  for (const Eigen::Index c : {1, 3, 4, 5, 8, 11, 1001}) {
+    std::vector<double> x(3 * c), g(3 * c), q(3 * c);
+    for (auto* v : {&x, &g, &q})
+      for (double& e : *v) e = U(rng);
+    for (const bool with_g : {false, true}) {
+      DistanceTerms d = split_terms(x.data(), with_g ? g.data() : nullptr, U(rng) / 37.0, q.data(), c);
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) d.R[3 * a + b] = R(a, b);
+      for (double& e : d.t) e = U(rng) / 3.0;  // not on the grid of x's last bits
+      long double expected = 0;
+      for (Eigen::Index v = 0; v < c; ++v) {
+        Eigen::Vector3d p(x[v], x[v + c], x[v + 2 * c]);
+        if (with_g) p += d.u * Eigen::Vector3d(g[v], g[v + c], g[v + 2 * c]);
+        const Eigen::Vector3d r =
+            R * p - Eigen::Vector3d(d.t[0], d.t[1], d.t[2]) - Eigen::Vector3d(q[v], q[v + c], q[v + 2 * c]);
+        expected += r.norm();
+      }
+      const double best = distance_sum(d);
+      EXPECT_NEAR(best, static_cast<double>(expected), 1e-12 * static_cast<double>(expected)) << "c " << c;
+      for (auto k : {DistanceKernel::avx2, DistanceKernel::sse2, DistanceKernel::portable}) {
+        if (!has_kernel(k)) continue;
+        const double e = distance_sum(d, k);
+        EXPECT_EQ(std::memcmp(&e, &best, sizeof e), 0) << "kernel " << static_cast<int>(k) << ", c " << c;
+        ++compared;
+      }
+    }
+  }
+  EXPECT_GE(compared, 28);  // at least the portable and one vector kernel, on 14 cases
 }

@@ -5,6 +5,7 @@
 #include "partface/core/error.hpp"
 #include "partface/core/parallel.hpp"
 #include "partface/mesh/align.hpp"
+#include "partface/mesh/aligned_distance.hpp"
 #include "partface/mesh/topology.hpp"
 
 namespace partface::model {
@@ -652,11 +653,15 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
     const Eigen::Vector3d centre = at / static_cast<double>(cp);
     const Eigen::Matrix3d A = mesh::rotation_from_covariance(M);
     const Eigen::Vector3d t = A * centre;
-    const auto p0 = P.col(0).array(), p1 = P.col(1).array(), p2 = P.col(2).array();
-    const auto r0 = A(0, 0) * p0 + A(0, 1) * p1 + A(0, 2) * p2 - (t(0) + Q.col(0).array());
-    const auto r1 = A(1, 0) * p0 + A(1, 1) * p1 + A(1, 2) * p2 - (t(1) + Q.col(1).array());
-    const auto r2 = A(2, 0) * p0 + A(2, 1) * p1 + A(2, 2) * p2 - (t(2) + Q.col(2).array());
-    const double sum = (r0.square() + r1.square() + r2.square()).sqrt().sum();
+    mesh::DistanceTerms terms;
+    for (int a = 0; a < 3; ++a) {
+      terms.x[a] = P.col(a).data();
+      terms.q[a] = Q.col(a).data();
+      for (int b = 0; b < 3; ++b) terms.R[3 * a + b] = A(a, b);
+      terms.t[a] = t(a);
+    }
+    terms.c = cp;
+    const double sum = mesh::distance_sum(terms);
     out.per_part[p] = sum / static_cast<double>(cp);
     total += sum;
     out.part += out.per_part[p] / parts::kNumParts;

@@ -10,7 +10,7 @@
 #include "partface/core/parallel.hpp"
 #include "partface/core/random.hpp"
 #include "partface/mesh/align.hpp"
-#include "partface/select/aligned_distance.hpp"
+#include "partface/mesh/aligned_distance.hpp"
 
 namespace partface::select {
 
@@ -167,12 +167,12 @@ double aligned_error(const double* x, const double* g, double u, const mesh::Ver
                      const Eigen::Matrix3d& H, const Eigen::Vector3d& centre) {
   const Eigen::Matrix3d R = mesh::rotation_from_covariance(H);
   const Eigen::Vector3d t = R * centre;
-  DistanceTerms d{x, g, Q.col(0).data(), Q.col(1).data(), Q.col(2).data(), Q.rows(), u, {}, {}};
+  mesh::DistanceTerms d = mesh::split_terms(x, g, u, Q.data(), Q.rows());
   for (int a = 0; a < 3; ++a) {
     for (int b = 0; b < 3; ++b) d.R[3 * a + b] = R(a, b);
     d.t[a] = t(a);
   }
-  return distance_sum(d) / static_cast<double>(Q.rows());
+  return mesh::distance_sum(d) / static_cast<double>(Q.rows());
 }
 
 // Per eval face of every split, in split order.

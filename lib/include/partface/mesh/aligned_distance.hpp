@@ -1,5 +1,5 @@
 #pragma once
-// The distance pass of the measurement selection (a third of a build): the sum over a part's vertices of
+// The distance pass of the selections (a third of a build): the sum over a part's vertices of
 // |R (x_v + u g_v) - t - q_v|, the aligned distance of a candidate's reconstruction to the truth. Every
 // kernel returns the same bits on any CPU: four lanes, lane j summing vertices 4i + j in order with the
 // same IEEE operations (no fused multiply-add), then (l0 + l1) + (l2 + l3), then the last c mod 4
@@ -7,16 +7,19 @@
 // x86-64; elsewhere one portable loop).
 #include <Eigen/Core>
 
-namespace partface::select {
+namespace partface::mesh {
 
-// x and g split by coordinate (3c each: all x, then all y, then all z); g may be null (u g = 0); q0..q2
-// the truth's coordinates (c each); R row-major 3 x 3; t a 3-vector.
+// Per coordinate a, x[a], g[a] and q[a] point at c values each (vertex v at [v]); g may be all null
+// (u g = 0); R row-major 3 x 3; t a 3-vector.
 struct DistanceTerms {
-  const double *x = nullptr, *g = nullptr, *q0 = nullptr, *q1 = nullptr, *q2 = nullptr;
+  const double *x[3] = {}, *g[3] = {}, *q[3] = {};
   Eigen::Index c = 0;
   double u = 0.0;
   double R[9] = {}, t[3] = {};
 };
+
+// The terms for coordinates stored split (3c values: all x, then all y, then all z); g may be null.
+DistanceTerms split_terms(const double* x, const double* g, double u, const double* q, Eigen::Index c);
 
 enum class DistanceKernel { best, avx2, sse2, portable };
 
@@ -26,4 +29,4 @@ bool has_kernel(DistanceKernel k);
 // sum_v |R (x_v + u g_v) - t - q_v| (mm when the inputs are). Throws when the CPU lacks kernel k.
 double distance_sum(const DistanceTerms& d, DistanceKernel k = DistanceKernel::best);
 
-}  // namespace partface::select
+}  // namespace partface::mesh

@@ -1,4 +1,4 @@
-#include "partface/select/aligned_distance.hpp"
+#include "partface/mesh/aligned_distance.hpp"
 
 #include <cmath>
 
@@ -8,20 +8,19 @@
 
 #include "partface/core/error.hpp"
 
-namespace partface::select {
+namespace partface::mesh {
 namespace {
 
 double vertex_distance(const DistanceTerms& d, Eigen::Index v) {
-  const Eigen::Index c = d.c;
-  double p0 = d.x[v], p1 = d.x[v + c], p2 = d.x[v + 2 * c];
-  if (d.g) {
-    p0 = p0 + d.u * d.g[v];
-    p1 = p1 + d.u * d.g[v + c];
-    p2 = p2 + d.u * d.g[v + 2 * c];
+  double p0 = d.x[0][v], p1 = d.x[1][v], p2 = d.x[2][v];
+  if (d.g[0]) {
+    p0 = p0 + d.u * d.g[0][v];
+    p1 = p1 + d.u * d.g[1][v];
+    p2 = p2 + d.u * d.g[2][v];
   }
-  const double r0 = d.R[0] * p0 + d.R[1] * p1 + d.R[2] * p2 - (d.t[0] + d.q0[v]);
-  const double r1 = d.R[3] * p0 + d.R[4] * p1 + d.R[5] * p2 - (d.t[1] + d.q1[v]);
-  const double r2 = d.R[6] * p0 + d.R[7] * p1 + d.R[8] * p2 - (d.t[2] + d.q2[v]);
+  const double r0 = d.R[0] * p0 + d.R[1] * p1 + d.R[2] * p2 - (d.t[0] + d.q[0][v]);
+  const double r1 = d.R[3] * p0 + d.R[4] * p1 + d.R[5] * p2 - (d.t[1] + d.q[1][v]);
+  const double r2 = d.R[6] * p0 + d.R[7] * p1 + d.R[8] * p2 - (d.t[2] + d.q[2][v]);
   return std::sqrt(r0 * r0 + r1 * r1 + r2 * r2);
 }
 
@@ -44,19 +43,18 @@ __attribute__((target("avx2"))) double distance_sum_avx2(const DistanceTerms& d)
   const __m256d u = _mm256_set1_pd(d.u);
   __m256d acc = _mm256_setzero_pd();
   for (Eigen::Index v = 0; v + 4 <= c; v += 4) {
-    __m256d p0 = _mm256_loadu_pd(d.x + v), p1 = _mm256_loadu_pd(d.x + c + v),
-            p2 = _mm256_loadu_pd(d.x + 2 * c + v);
-    if (d.g) {
-      p0 = _mm256_add_pd(p0, _mm256_mul_pd(u, _mm256_loadu_pd(d.g + v)));
-      p1 = _mm256_add_pd(p1, _mm256_mul_pd(u, _mm256_loadu_pd(d.g + c + v)));
-      p2 = _mm256_add_pd(p2, _mm256_mul_pd(u, _mm256_loadu_pd(d.g + 2 * c + v)));
+    __m256d p0 = _mm256_loadu_pd(d.x[0] + v), p1 = _mm256_loadu_pd(d.x[1] + v),
+            p2 = _mm256_loadu_pd(d.x[2] + v);
+    if (d.g[0]) {
+      p0 = _mm256_add_pd(p0, _mm256_mul_pd(u, _mm256_loadu_pd(d.g[0] + v)));
+      p1 = _mm256_add_pd(p1, _mm256_mul_pd(u, _mm256_loadu_pd(d.g[1] + v)));
+      p2 = _mm256_add_pd(p2, _mm256_mul_pd(u, _mm256_loadu_pd(d.g[2] + v)));
     }
-    const double* q[3] = {d.q0, d.q1, d.q2};
     __m256d r2 = _mm256_setzero_pd();
     for (int a = 0; a < 3; ++a) {
       __m256d r = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(R[3 * a], p0), _mm256_mul_pd(R[3 * a + 1], p1)),
                                 _mm256_mul_pd(R[3 * a + 2], p2));
-      r = _mm256_sub_pd(r, _mm256_add_pd(t[a], _mm256_loadu_pd(q[a] + v)));
+      r = _mm256_sub_pd(r, _mm256_add_pd(t[a], _mm256_loadu_pd(d.q[a] + v)));
       r2 = a == 0 ? _mm256_mul_pd(r, r) : _mm256_add_pd(r2, _mm256_mul_pd(r, r));
     }
     acc = _mm256_add_pd(acc, _mm256_sqrt_pd(r2));
@@ -73,21 +71,20 @@ double distance_sum_sse2(const DistanceTerms& d) {
   for (int k = 0; k < 3; ++k) t[k] = _mm_set1_pd(d.t[k]);
   const __m128d u = _mm_set1_pd(d.u);
   __m128d acc[2] = {_mm_setzero_pd(), _mm_setzero_pd()};
-  const double* q[3] = {d.q0, d.q1, d.q2};
   for (Eigen::Index v = 0; v + 4 <= c; v += 4)
     for (int h = 0; h < 2; ++h) {
       const Eigen::Index w = v + 2 * h;
-      __m128d p0 = _mm_loadu_pd(d.x + w), p1 = _mm_loadu_pd(d.x + c + w), p2 = _mm_loadu_pd(d.x + 2 * c + w);
-      if (d.g) {
-        p0 = _mm_add_pd(p0, _mm_mul_pd(u, _mm_loadu_pd(d.g + w)));
-        p1 = _mm_add_pd(p1, _mm_mul_pd(u, _mm_loadu_pd(d.g + c + w)));
-        p2 = _mm_add_pd(p2, _mm_mul_pd(u, _mm_loadu_pd(d.g + 2 * c + w)));
+      __m128d p0 = _mm_loadu_pd(d.x[0] + w), p1 = _mm_loadu_pd(d.x[1] + w), p2 = _mm_loadu_pd(d.x[2] + w);
+      if (d.g[0]) {
+        p0 = _mm_add_pd(p0, _mm_mul_pd(u, _mm_loadu_pd(d.g[0] + w)));
+        p1 = _mm_add_pd(p1, _mm_mul_pd(u, _mm_loadu_pd(d.g[1] + w)));
+        p2 = _mm_add_pd(p2, _mm_mul_pd(u, _mm_loadu_pd(d.g[2] + w)));
       }
       __m128d r2 = _mm_setzero_pd();
       for (int a = 0; a < 3; ++a) {
         __m128d r = _mm_add_pd(_mm_add_pd(_mm_mul_pd(R[3 * a], p0), _mm_mul_pd(R[3 * a + 1], p1)),
                                _mm_mul_pd(R[3 * a + 2], p2));
-        r = _mm_sub_pd(r, _mm_add_pd(t[a], _mm_loadu_pd(q[a] + w)));
+        r = _mm_sub_pd(r, _mm_add_pd(t[a], _mm_loadu_pd(d.q[a] + w)));
         r2 = a == 0 ? _mm_mul_pd(r, r) : _mm_add_pd(r2, _mm_mul_pd(r, r));
       }
       acc[h] = _mm_add_pd(acc[h], _mm_sqrt_pd(r2));
@@ -107,6 +104,18 @@ double distance_sum_portable(const DistanceTerms& d) {
 }
 
 }  // namespace
+
+DistanceTerms split_terms(const double* x, const double* g, double u, const double* q, Eigen::Index c) {
+  DistanceTerms d;
+  for (int a = 0; a < 3; ++a) {
+    d.x[a] = x + a * c;
+    d.g[a] = g ? g + a * c : nullptr;
+    d.q[a] = q + a * c;
+  }
+  d.c = c;
+  d.u = u;
+  return d;
+}
 
 bool has_kernel(DistanceKernel k) {
 #if defined(__x86_64__)
@@ -128,4 +137,4 @@ double distance_sum(const DistanceTerms& d, DistanceKernel k) {
   return distance_sum_portable(d);
 }
 
-}  // namespace partface::select
+}  // namespace partface::mesh
