@@ -3,6 +3,7 @@ add_library(partface_core
   src/core/progress.cpp
   src/core/atomic_file.cpp
   src/core/version.cpp
+  src/core/kernels.cpp
   src/io/staged_outputs.cpp
   src/io/csv.cpp
   src/io/manifest.cpp

@@ -402,8 +402,8 @@ TEST(AlignedDistance, EveryKernelGivesTheSameBitsAndTheDistance) {
       }
       const double best = distance_sum(d);
       EXPECT_NEAR(best, static_cast<double>(expected), 1e-12 * static_cast<double>(expected)) << "c " << c;
-      for (auto k : {DistanceKernel::avx2, DistanceKernel::sse2, DistanceKernel::portable}) {
-        if (!has_kernel(k)) continue;
+      for (auto k : {Isa::avx2, Isa::sse2, Isa::portable}) {
+        if (!cpu_runs(k)) continue;
         const double e = distance_sum(d, k);
         EXPECT_EQ(std::memcmp(&e, &best, sizeof e), 0) << "kernel " << static_cast<int>(k) << ", c " << c;
         ++compared;

@@ -5,6 +5,7 @@
 #include <array>
 
 #include "partface/core/error.hpp"
+#include "partface/core/kernels.hpp"
 #include "partface/measure/measurements.hpp"
 
 namespace partface::baselines {
@@ -260,15 +261,15 @@ mesh::Vertices LinearFaceModel::add_change(const mesh::Vertices& before, const C
     // by; each entry is summed in column order, as one axpy per column would), then added to its vertex.
     constexpr Eigen::Index kBlock = 480;
     std::array<double, kBlock> x;
+    std::vector<const double*> cols(moved.size());
+    std::vector<double> w(moved.size());
+    for (std::size_t k = 0; k < moved.size(); ++k) w[k] = d(moved[k]);
     const Eigen::Index n = g.basis.rows();
     for (Eigen::Index r0 = 0; r0 < n; r0 += kBlock) {
       const Eigen::Index len = std::min(kBlock, n - r0);
       std::fill(x.begin(), x.begin() + len, 0.0);
-      for (Eigen::Index j : moved) {
-        const double w = d(j);
-        const double* col = g.basis.col(j).data() + r0;
-        for (Eigen::Index r = 0; r < len; ++r) x[static_cast<std::size_t>(r)] += w * col[r];
-      }
+      for (std::size_t k = 0; k < moved.size(); ++k) cols[k] = g.basis.col(moved[k]).data() + r0;
+      add_weighted_columns(x.data(), len, cols.data(), w.data(), moved.size());
       for (Eigen::Index r = 0; r < len; ++r) {
         const int v = g.domain[static_cast<std::size_t>((r0 + r) / 3)];
         V(v, (r0 + r) % 3) += inv_coverage_(v) * x[static_cast<std::size_t>(r)];

@@ -117,22 +117,12 @@ DistanceTerms split_terms(const double* x, const double* g, double u, const doub
   return d;
 }
 
-bool has_kernel(DistanceKernel k) {
+double distance_sum(const DistanceTerms& d, Isa isa) {
+  if (!cpu_runs(isa)) throw Error("distance_sum: this CPU cannot run the requested kernel");
+  if (isa == Isa::best) isa = best_isa();
 #if defined(__x86_64__)
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  return k != DistanceKernel::avx2 || avx2;
-#else
-  return k == DistanceKernel::best || k == DistanceKernel::portable;
-#endif
-}
-
-double distance_sum(const DistanceTerms& d, DistanceKernel k) {
-  if (!has_kernel(k)) throw Error("distance_sum: this CPU cannot run the requested kernel");
-#if defined(__x86_64__)
-  if (k == DistanceKernel::best)
-    k = has_kernel(DistanceKernel::avx2) ? DistanceKernel::avx2 : DistanceKernel::sse2;
-  if (k == DistanceKernel::avx2) return distance_sum_avx2(d);
-  if (k == DistanceKernel::sse2) return distance_sum_sse2(d);
+  if (isa == Isa::avx2) return distance_sum_avx2(d);
+  if (isa == Isa::sse2) return distance_sum_sse2(d);
 #endif
   return distance_sum_portable(d);
 }

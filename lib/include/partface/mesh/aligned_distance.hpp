@@ -7,6 +7,8 @@
 // x86-64; elsewhere one portable loop).
 #include <Eigen/Core>
 
+#include "partface/core/kernels.hpp"
+
 namespace partface::mesh {
 
 // Per coordinate a, x[a], g[a] and q[a] point at c values each (vertex v at [v]); g may be all null
@@ -21,12 +23,7 @@ struct DistanceTerms {
 // The terms for coordinates stored split (3c values: all x, then all y, then all z); g may be null.
 DistanceTerms split_terms(const double* x, const double* g, double u, const double* q, Eigen::Index c);
 
-enum class DistanceKernel { best, avx2, sse2, portable };
-
-// Whether this CPU runs kernel k (best and portable: always).
-bool has_kernel(DistanceKernel k);
-
-// sum_v |R (x_v + u g_v) - t - q_v| (mm when the inputs are). Throws when the CPU lacks kernel k.
-double distance_sum(const DistanceTerms& d, DistanceKernel k = DistanceKernel::best);
+// sum_v |R (x_v + u g_v) - t - q_v| (mm when the inputs are). Throws when the CPU cannot run `isa`.
+double distance_sum(const DistanceTerms& d, Isa isa = Isa::best);
 
 }  // namespace partface::mesh

@@ -1,0 +1,24 @@
+#pragma once
+// Inner loops run in AVX2 where the CPU has it and SSE2 otherwise, with the same bits either way: each
+// output entry is computed with the same IEEE operations in the same order (the vectors only run across
+// entries; the build enables no fused multiply-add), so tables do not depend on the machine.
+#include <cstddef>
+
+namespace partface {
+
+// Which path a kernel takes: the CPU's best, or one named (tests compare them). sse2 is the x86-64
+// baseline; portable is plain C++ (on x86-64 compiled to SSE2 as well).
+enum class Isa { best, avx2, sse2, portable };
+
+// Whether this CPU runs `isa` (best and portable: always).
+bool cpu_runs(Isa isa);
+
+// The path `best` stands for on this CPU.
+Isa best_isa();
+
+// x[r] += w[0] cols[0][r], then += w[1] cols[1][r], ... (in that order), for r < n. Throws when the CPU
+// cannot run `isa`.
+void add_weighted_columns(double* x, std::ptrdiff_t n, const double* const* cols, const double* w,
+                          std::size_t count, Isa isa = Isa::best);
+
+}  // namespace partface
