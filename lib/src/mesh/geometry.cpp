@@ -5,8 +5,14 @@
 #include <cstdint>
 #include <limits>
 #include <unordered_map>
+#include <vector>
+
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 #include "partface/core/error.hpp"
+#include "partface/core/kernels.hpp"
 #include "partface/mesh/topology.hpp"
 
 namespace partface::mesh {
@@ -125,37 +131,127 @@ InteriorEdges interior_edges(const Triangles& T) {
 namespace {
 
 // The signed dihedral angle at edge ij between triangles (i, j, k) and (j, i, l) as a vector: |n1||n2| (cos,
-// sin) of it, n1 and n2 the triangles' area normals; false if a triangle or the edge is degenerate.
+// sin) of it, n1 = (j - i) x (k - i) and n2 = (l - i) x (j - i) the triangles' area normals; false if a
+// triangle or the edge is degenerate. The operations are spelled out (Eigen's cross and dot, in their order)
+// so that the four-edge kernel below repeats them exactly.
 bool dihedral_vector(const Vertices& V, const Eigen::Vector4i& e, Eigen::Vector2d& cs) {
-  const Eigen::Vector3d vi = V.row(e(0)), vj = V.row(e(1)), vk = V.row(e(2)), vl = V.row(e(3));
-  const Eigen::Vector3d axis = vj - vi;
-  const Eigen::Vector3d n1 = axis.cross(vk - vi), n2 = (vl - vi).cross(axis);
-  const double a2 = n1.squaredNorm(), b2 = n2.squaredNorm(), len2 = axis.squaredNorm();
+  const double* X = V.col(0).data();
+  const double* Y = V.col(1).data();
+  const double* Z = V.col(2).data();
+  const int i = e(0), j = e(1), k = e(2), l = e(3);
+  const double ax = X[j] - X[i], ay = Y[j] - Y[i], az = Z[j] - Z[i];
+  const double ux = X[k] - X[i], uy = Y[k] - Y[i], uz = Z[k] - Z[i];
+  const double wx = X[l] - X[i], wy = Y[l] - Y[i], wz = Z[l] - Z[i];
+  const double n1x = ay * uz - az * uy, n1y = az * ux - ax * uz, n1z = ax * uy - ay * ux;
+  const double n2x = wy * az - wz * ay, n2y = wz * ax - wx * az, n2z = wx * ay - wy * ax;
+  const double a2 = (n1x * n1x + n1y * n1y) + n1z * n1z, b2 = (n2x * n2x + n2y * n2y) + n2z * n2z,
+               len2 = (ax * ax + ay * ay) + az * az;
   if (a2 <= 1e-28 || b2 <= 1e-28 || len2 <= 1e-28) return false;
-  cs = {n1.dot(n2), n1.cross(n2).dot(axis) / std::sqrt(len2)};
+  const double mx = n1y * n2z - n1z * n2y, my = n1z * n2x - n1x * n2z, mz = n1x * n2y - n1y * n2x;
+  cs = {(n1x * n2x + n1y * n2y) + n1z * n2z, ((mx * ax + my * ay) + mz * az) / std::sqrt(len2)};
   return true;
 }
 
-bool moved(const Vertices& V0, const Vertices& V1, const Eigen::Vector4i& e) {
-  for (int c = 0; c < 4; ++c)
-    if (V0.row(e(c)) != V1.row(e(c))) return true;
-  return false;
+#if defined(__x86_64__)
+// x y - z w, and (x0 y0 + x1 y1) + x2 y2, four lanes.
+__attribute__((target("avx2"), always_inline)) inline __m256d cr(__m256d x, __m256d y, __m256d z, __m256d w) {
+  return _mm256_sub_pd(_mm256_mul_pd(x, y), _mm256_mul_pd(z, w));
+}
+__attribute__((target("avx2"), always_inline)) inline __m256d dot(__m256d x0, __m256d x1, __m256d x2,
+                                                                  __m256d y0, __m256d y1, __m256d y2) {
+  return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(x0, y0), _mm256_mul_pd(x1, y1)), _mm256_mul_pd(x2, y2));
+}
+
+// dihedral_vector for the four edges rows[0..3], lane by lane the same operations.
+__attribute__((target("avx2"))) void dihedral_vector4_avx2(const Vertices& V, const InteriorEdges& E,
+                                                           const Eigen::Index* rows, double* c, double* s,
+                                                           int* ok) {
+  __m128i idx[4];
+  for (int q = 0; q < 4; ++q)
+    idx[q] = _mm_set_epi32(E(rows[3], q), E(rows[2], q), E(rows[1], q), E(rows[0], q));
+  const __m256d all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+  __m256d P[4][3];  // vertex q (i, j, k, l), coordinate a
+  for (int q = 0; q < 4; ++q)
+    for (int a = 0; a < 3; ++a)
+      P[q][a] = _mm256_mask_i32gather_pd(_mm256_setzero_pd(), V.col(a).data(), idx[q], all, 8);
+  const __m256d ax = _mm256_sub_pd(P[1][0], P[0][0]), ay = _mm256_sub_pd(P[1][1], P[0][1]),
+                az = _mm256_sub_pd(P[1][2], P[0][2]);
+  const __m256d ux = _mm256_sub_pd(P[2][0], P[0][0]), uy = _mm256_sub_pd(P[2][1], P[0][1]),
+                uz = _mm256_sub_pd(P[2][2], P[0][2]);
+  const __m256d wx = _mm256_sub_pd(P[3][0], P[0][0]), wy = _mm256_sub_pd(P[3][1], P[0][1]),
+                wz = _mm256_sub_pd(P[3][2], P[0][2]);
+  const __m256d n1x = cr(ay, uz, az, uy), n1y = cr(az, ux, ax, uz), n1z = cr(ax, uy, ay, ux);
+  const __m256d n2x = cr(wy, az, wz, ay), n2y = cr(wz, ax, wx, az), n2z = cr(wx, ay, wy, ax);
+  const __m256d a2 = dot(n1x, n1y, n1z, n1x, n1y, n1z), b2 = dot(n2x, n2y, n2z, n2x, n2y, n2z),
+                len2 = dot(ax, ay, az, ax, ay, az);
+  const __m256d eps = _mm256_set1_pd(1e-28);
+  const __m256d good =
+      _mm256_and_pd(_mm256_and_pd(_mm256_cmp_pd(a2, eps, _CMP_NLE_UQ), _mm256_cmp_pd(b2, eps, _CMP_NLE_UQ)),
+                    _mm256_cmp_pd(len2, eps, _CMP_NLE_UQ));
+  const __m256d mx = cr(n1y, n2z, n1z, n2y), my = cr(n1z, n2x, n1x, n2z), mz = cr(n1x, n2y, n1y, n2x);
+  _mm256_storeu_pd(c, dot(n1x, n1y, n1z, n2x, n2y, n2z));
+  _mm256_storeu_pd(s, _mm256_div_pd(dot(mx, my, mz, ax, ay, az), _mm256_sqrt_pd(len2)));
+  const int bits = _mm256_movemask_pd(good);
+  for (int q = 0; q < 4; ++q) ok[q] = (bits >> q) & 1;
+}
+#endif
+
+// dihedral_vector for `count` edges (rows), four at a time where the CPU has AVX2: c, s per edge, ok = 0
+// where degenerate (c, s then unspecified).
+void dihedral_vectors_of(const Vertices& V, const InteriorEdges& E, const Eigen::Index* rows,
+                         std::size_t count, double* c, double* s, int* ok) {
+  std::size_t n = 0;
+#if defined(__x86_64__)
+  if (best_isa() == Isa::avx2)
+    for (; n + 4 <= count; n += 4) dihedral_vector4_avx2(V, E, rows + n, c + n, s + n, ok + n);
+#endif
+  Eigen::Vector2d cs(0, 0);
+  for (; n < count; ++n) {
+    ok[n] = dihedral_vector(V, E.row(rows[n]).transpose(), cs);
+    c[n] = cs(0), s[n] = cs(1);
+  }
+}
+
+// Per vertex: whether any coordinate differs between V0 and V1 (NaN counts as moved, as != does).
+std::vector<char> moved_vertices(const Vertices& V0, const Vertices& V1) {
+  std::vector<char> out(static_cast<std::size_t>(V0.rows()));
+  for (Eigen::Index v = 0; v < V0.rows(); ++v)
+    out[static_cast<std::size_t>(v)] =
+        !(V0(v, 0) == V1(v, 0) && V0(v, 1) == V1(v, 1) && V0(v, 2) == V1(v, 2));
+  return out;
+}
+
+// The interior edges with a moved vertex, in order.
+std::vector<Eigen::Index> moved_edges(const Vertices& V0, const Vertices& V1, const InteriorEdges& E) {
+  const auto moved = moved_vertices(V0, V1);
+  const auto m = [&](Eigen::Index r, int q) { return moved[static_cast<std::size_t>(E(r, q))] != 0; };
+  std::vector<Eigen::Index> out;
+  for (Eigen::Index r = 0; r < E.rows(); ++r)
+    if (m(r, 0) || m(r, 1) || m(r, 2) || m(r, 3)) out.push_back(r);
+  return out;
+}
+
+// The dihedral vectors of `rows` at V0 and V1; ok per edge where both are non-degenerate.
+struct ChangeVectors {
+  std::vector<double> c0, s0, c1, s1;
+  std::vector<int> ok;
+};
+ChangeVectors change_vectors(const Vertices& V0, const Vertices& V1, const InteriorEdges& E,
+                             const std::vector<Eigen::Index>& rows) {
+  const std::size_t n = rows.size();
+  ChangeVectors out{std::vector<double>(n), std::vector<double>(n), std::vector<double>(n),
+                    std::vector<double>(n), std::vector<int>(n)};
+  std::vector<int> ok1(n);
+  dihedral_vectors_of(V0, E, rows.data(), n, out.c0.data(), out.s0.data(), out.ok.data());
+  dihedral_vectors_of(V1, E, rows.data(), n, out.c1.data(), out.s1.data(), ok1.data());
+  for (std::size_t k = 0; k < n; ++k) out.ok[k] = out.ok[k] && ok1[k];
+  return out;
 }
 
 // The difference angle of the dihedral vectors a (before) and b (after) as a vector (cos-like, sin >= 0), in
 // [0, pi] by construction (no wrap needed): (b0 a0 + b1 a1, |b1 a0 - b0 a1|).
 Eigen::Vector2d difference(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   return {b(0) * a(0) + b(1) * a(1), std::abs(b(1) * a(0) - b(0) * a(1))};
-}
-
-// The change of dihedral angle at edge e between V0 and V1 as that vector. False when no vertex of the edge
-// moved (the change is 0) or a triangle is degenerate (skipped).
-bool dihedral_change_vector(const Vertices& V0, const Vertices& V1, const Eigen::Vector4i& e,
-                            Eigen::Vector2d& d) {
-  Eigen::Vector2d a, b;
-  if (!moved(V0, V1, e) || !dihedral_vector(V0, e, a) || !dihedral_vector(V1, e, b)) return false;
-  d = difference(a, b);
-  return true;
 }
 
 // Keeps the larger angle in `best`: in the upper half plane angle d > angle best when best x d > 0, or when
@@ -172,22 +268,27 @@ constexpr double kDegrees = 180.0 / 3.14159265358979323846;
 // One atan2 per moved edge, of the difference angle (the two angles' atan2 and the wrap past pi before).
 Eigen::VectorXd dihedral_changes(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
   Eigen::VectorXd out = Eigen::VectorXd::Zero(edges.rows());
-  Eigen::Vector2d d;
-  for (Eigen::Index r = 0; r < edges.rows(); ++r)
-    if (dihedral_change_vector(V0, V1, edges.row(r).transpose(), d))
-      out(r) = std::atan2(d(1), d(0)) * kDegrees;
+  const auto rows = moved_edges(V0, V1, edges);
+  const auto v = change_vectors(V0, V1, edges, rows);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    if (!v.ok[k]) continue;
+    const Eigen::Vector2d d = difference({v.c0[k], v.s0[k]}, {v.c1[k], v.s1[k]});
+    out(rows[k]) = std::atan2(d(1), d(0)) * kDegrees;
+  }
   return out;
 }
 
 // The largest difference angle found by comparing the vectors (keep_larger), one atan2 at the end.
 DihedralChange largest_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
-  Eigen::Vector2d best(1, 0), d;
+  Eigen::Vector2d best(1, 0);
   DihedralChange out;
-  for (Eigen::Index r = 0; r < edges.rows(); ++r) {
-    if (!dihedral_change_vector(V0, V1, edges.row(r).transpose(), d)) continue;
+  const auto rows = moved_edges(V0, V1, edges);
+  const auto v = change_vectors(V0, V1, edges, rows);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    if (!v.ok[k]) continue;
     const Eigen::Vector2d before = best;
-    keep_larger(best, d);
-    if (best != before) out.edge = r;
+    keep_larger(best, difference({v.c0[k], v.s0[k]}, {v.c1[k], v.s1[k]}));
+    if (best != before) out.edge = rows[k];
   }
   out.degrees = std::atan2(best(1), best(0)) * kDegrees;
   return out;
@@ -198,11 +299,17 @@ double max_dihedral_change(const Vertices& V0, const Vertices& V1, const Interio
 }
 
 DihedralVectors dihedral_vectors(const Vertices& V, const InteriorEdges& edges) {
+  const auto n = static_cast<std::size_t>(edges.rows());
+  std::vector<Eigen::Index> rows(n);
+  for (std::size_t k = 0; k < n; ++k) rows[k] = static_cast<Eigen::Index>(k);
+  std::vector<double> c(n), s(n);
+  std::vector<int> ok(n);
+  dihedral_vectors_of(V, edges, rows.data(), n, c.data(), s.data(), ok.data());
   DihedralVectors out(edges.rows(), 2);
-  Eigen::Vector2d a;
-  for (Eigen::Index r = 0; r < edges.rows(); ++r) {
-    if (dihedral_vector(V, edges.row(r).transpose(), a))
-      out.row(r) = a.transpose();
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto r = static_cast<Eigen::Index>(k);
+    if (ok[k])
+      out.row(r) << c[k], s[k];
     else
       out.row(r).setConstant(std::numeric_limits<double>::quiet_NaN());
   }
@@ -212,13 +319,16 @@ DihedralVectors dihedral_vectors(const Vertices& V, const InteriorEdges& edges) 
 double max_dihedral_change(const Vertices& V0, const DihedralVectors& at_V0, const Vertices& V1,
                            const InteriorEdges& edges) {
   if (at_V0.rows() != edges.rows()) throw Error("dihedral change: one vector per interior edge expected");
-  Eigen::Vector2d best(1, 0), b;
-  for (Eigen::Index r = 0; r < edges.rows(); ++r) {
-    const Eigen::Vector4i e = edges.row(r).transpose();
-    const Eigen::Vector2d a = at_V0.row(r).transpose();
-    if (std::isnan(a(0)) || !moved(V0, V1, e) || !dihedral_vector(V1, e, b)) continue;
-    keep_larger(best, difference(a, b));
-  }
+  std::vector<Eigen::Index> rows;
+  for (const Eigen::Index r : moved_edges(V0, V1, edges))
+    if (!std::isnan(at_V0(r, 0))) rows.push_back(r);
+  const std::size_t n = rows.size();
+  std::vector<double> c(n), s(n);
+  std::vector<int> ok(n);
+  dihedral_vectors_of(V1, edges, rows.data(), n, c.data(), s.data(), ok.data());
+  Eigen::Vector2d best(1, 0);
+  for (std::size_t k = 0; k < n; ++k)
+    if (ok[k]) keep_larger(best, difference(at_V0.row(rows[k]).transpose(), {c[k], s[k]}));
   return std::atan2(best(1), best(0)) * kDegrees;
 }
 
