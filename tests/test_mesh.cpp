@@ -353,6 +353,21 @@ TEST(Geometry, DihedralChangesAreTheWrappedDifferenceOfTheTwoAngles) {
     ASSERT_GE(largest.edge, 0);
     EXPECT_NEAR(d(largest.edge), d.maxCoeff(), 1e-12);
     EXPECT_EQ(largest.degrees, mesh::max_dihedral_change(V0, V1, E));
+    // Every path gives the same bits; the reference is the plain per-edge Eigen formula.
+    const auto best = mesh::dihedral_vectors(V1, E);
+    for (const Isa isa : {Isa::avx2, Isa::sse2, Isa::portable}) {
+      if (!cpu_runs(isa)) continue;
+      const auto other = mesh::dihedral_vectors(V1, E, isa);
+      EXPECT_EQ(std::memcmp(other.data(), best.data(), sizeof(double) * best.size()), 0)
+          << static_cast<int>(isa);
+    }
+    for (Eigen::Index r = 0; r < E.rows(); ++r) {
+      const Eigen::Vector4i e = E.row(r).transpose();
+      const Eigen::Vector3d vi = V1.row(e(0)), vj = V1.row(e(1)), vk = V1.row(e(2)), vl = V1.row(e(3));
+      const Eigen::Vector3d axis = vj - vi, n1 = axis.cross(vk - vi), n2 = (vl - vi).cross(axis);
+      EXPECT_EQ(best(r, 0), n1.dot(n2)) << "edge " << r;
+      EXPECT_EQ(best(r, 1), n1.cross(n2).dot(axis) / std::sqrt(axis.squaredNorm())) << "edge " << r;
+    }
   }
   EXPECT_EQ(mesh::largest_dihedral_change(grid.V, grid.V, E).edge, -1);  // nothing moved
   EXPECT_GT(past_half_turn, 0);                                          // the wrap was exercised

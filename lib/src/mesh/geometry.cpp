@@ -199,10 +199,11 @@ __attribute__((target("avx2"))) void dihedral_vector4_avx2(const Vertices& V, co
 // dihedral_vector for `count` edges (rows), four at a time where the CPU has AVX2: c, s per edge, ok = 0
 // where degenerate (c, s then unspecified).
 void dihedral_vectors_of(const Vertices& V, const InteriorEdges& E, const Eigen::Index* rows,
-                         std::size_t count, double* c, double* s, int* ok) {
+                         std::size_t count, double* c, double* s, int* ok, Isa isa = Isa::best) {
+  if (!cpu_runs(isa)) throw Error("dihedral vectors: this CPU cannot run the requested kernel");
   std::size_t n = 0;
 #if defined(__x86_64__)
-  if (best_isa() == Isa::avx2)
+  if ((isa == Isa::best ? best_isa() : isa) == Isa::avx2)
     for (; n + 4 <= count; n += 4) dihedral_vector4_avx2(V, E, rows + n, c + n, s + n, ok + n);
 #endif
   Eigen::Vector2d cs(0, 0);
@@ -298,13 +299,13 @@ double max_dihedral_change(const Vertices& V0, const Vertices& V1, const Interio
   return largest_dihedral_change(V0, V1, edges).degrees;
 }
 
-DihedralVectors dihedral_vectors(const Vertices& V, const InteriorEdges& edges) {
+DihedralVectors dihedral_vectors(const Vertices& V, const InteriorEdges& edges, Isa isa) {
   const auto n = static_cast<std::size_t>(edges.rows());
   std::vector<Eigen::Index> rows(n);
   for (std::size_t k = 0; k < n; ++k) rows[k] = static_cast<Eigen::Index>(k);
   std::vector<double> c(n), s(n);
   std::vector<int> ok(n);
-  dihedral_vectors_of(V, edges, rows.data(), n, c.data(), s.data(), ok.data());
+  dihedral_vectors_of(V, edges, rows.data(), n, c.data(), s.data(), ok.data(), isa);
   DihedralVectors out(edges.rows(), 2);
   for (std::size_t k = 0; k < n; ++k) {
     const auto r = static_cast<Eigen::Index>(k);

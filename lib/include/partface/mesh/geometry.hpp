@@ -2,6 +2,7 @@
 // Per-vertex geometry: normals, nearest vertices, left-right mirror map; dihedral angles (crease measure).
 #include <vector>
 
+#include "partface/core/kernels.hpp"
 #include "partface/mesh/mesh.hpp"
 
 namespace partface::mesh {
@@ -39,9 +40,10 @@ struct DihedralChange {
 DihedralChange largest_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges);
 // Each interior edge's signed dihedral angle of V as the vector |n1||n2| (cos, sin) (#E by 2, NaN where a
 // triangle is degenerate), for one embedding compared with many: max_dihedral_change(V0, at_V0, V1, edges)
-// equals max_dihedral_change(V0, V1, edges) with at_V0 = dihedral_vectors(V0, edges).
+// equals max_dihedral_change(V0, V1, edges) with at_V0 = dihedral_vectors(V0, edges). Every path (`isa`,
+// core/kernels.hpp) gives the same bits; throws when the CPU cannot run it.
 using DihedralVectors = Eigen::Matrix<double, Eigen::Dynamic, 2>;
-DihedralVectors dihedral_vectors(const Vertices& V, const InteriorEdges& edges);
+DihedralVectors dihedral_vectors(const Vertices& V, const InteriorEdges& edges, Isa isa = Isa::best);
 double max_dihedral_change(const Vertices& V0, const DihedralVectors& at_V0, const Vertices& V1,
                            const InteriorEdges& edges);
 
