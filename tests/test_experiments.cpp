@@ -164,6 +164,27 @@ TEST_F(IctExperiments, LinearEditsAreTheReconstructionOfTheEditedCoefficients) {
     if (m.groups().size() == 1) {
       EXPECT_LT((m.reconstruct(m.project(closed.after)) - closed.after).cwiseAbs().maxCoeff(), 1e-6) << name;
     }
+    // Several edits in one call (each basis read once for all) are each edit on its own, bit for bit:
+    // goals that move different columns (another measurement, the opposite change) in one batch.
+    const int face = experiments::nearest_mean_validation_face(*ctx_);
+    std::vector<baselines::EditGoal> goals = {goal};
+    for (const char* change : {"BW=-3mm", "NB=-1mm"}) {
+      mapping::EditRequest req;
+      req.changes.push_back(mapping::parse_change(change));
+      req.range = mapping::RangePolicy::clamp;
+      goals.push_back(baselines::make_goal(ctx_->file().anthropometry, ctx_->F_validation.col(face), req));
+    }
+    for (const auto protocol : {baselines::Protocol::open_loop, baselines::Protocol::closed_loop}) {
+      const auto batch = m.edit_faces(p, goals, protocol);
+      ASSERT_EQ(batch.size(), goals.size()) << name;
+      for (std::size_t k = 0; k < goals.size(); ++k) {
+        const auto one = m.edit_face(p, goals[k], protocol);
+        EXPECT_EQ(batch[k].before, one.before) << name << " edit " << k;
+        EXPECT_EQ(batch[k].after, one.after) << name << " edit " << k;
+        EXPECT_EQ(batch[k].iterations, one.iterations) << name << " edit " << k;
+      }
+      EXPECT_NE(batch[0].after, batch[1].after) << name;
+    }
   }
 }
 

@@ -416,34 +416,39 @@ TEST(StagedFolder, AKillLeavesTheOldFolderOrTheNewOneAndTheNextRunCleansUp) {
   EXPECT_NE(error_of([&] { io::StagedFolder f(tmp / "file"); }).find("not a folder"), std::string::npos);
 }
 
-// The weighted column sum (the linear baselines' edits): every path this CPU runs gives the same bits, and
-// the sum in column order.
+// The weighted column sum (the linear baselines' edits, several at once): every path this CPU runs gives
+// the same bits, each output the sum of its nonzero terms in column order.
 TEST(Kernels, WeightedColumnsGiveTheSameBitsOnEveryPath) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> U(-1.0, 1.0);
   int compared = 0;
   for (const std::ptrdiff_t n : {1, 3, 4, 7, 480}) {
-    std::vector<std::vector<double>> data(9, std::vector<double>(static_cast<std::size_t>(n)));
+    const std::size_t m = 3, count = 9;
+    std::vector<std::vector<double>> data(count, std::vector<double>(static_cast<std::size_t>(n)));
     std::vector<const double*> cols;
-    std::vector<double> w;
     for (auto& c : data) {
       for (double& e : c) e = U(rng) * 1e3;
       cols.push_back(c.data());
-      w.push_back(U(rng) / 7.0);
     }
-    std::vector<double> start(static_cast<std::size_t>(n));
+    std::vector<double> w(m * count);
+    for (std::size_t k = 0; k < w.size(); ++k) w[k] = k % 4 == 1 ? 0.0 : U(rng) / 7.0;  // some skipped
+    std::vector<double> start(m * static_cast<std::size_t>(n));
     for (double& e : start) e = U(rng);
     std::vector<double> expected = start;
-    for (std::size_t k = 0; k < cols.size(); ++k)
-      for (std::ptrdiff_t r = 0; r < n; ++r) {
-        volatile double term = w[k] * cols[k][r];  // rounded to double before the add, as the kernel's
-        expected[static_cast<std::size_t>(r)] += term;
-      }
+    for (std::size_t j = 0; j < m; ++j)
+      for (std::size_t k = 0; k < count; ++k)
+        for (std::ptrdiff_t r = 0; r < n; ++r) {
+          if (w[j * count + k] == 0) continue;
+          volatile double term = w[j * count + k] * cols[k][r];  // rounded before the add, as the kernel's
+          expected[j * static_cast<std::size_t>(n) + static_cast<std::size_t>(r)] += term;
+        }
     for (const partface::Isa isa :
          {partface::Isa::best, partface::Isa::avx2, partface::Isa::sse2, partface::Isa::portable}) {
       if (!partface::cpu_runs(isa)) continue;
       std::vector<double> x = start;
-      partface::add_weighted_columns(x.data(), n, cols.data(), w.data(), cols.size(), isa);
+      std::vector<double*> xs;
+      for (std::size_t j = 0; j < m; ++j) xs.push_back(x.data() + j * static_cast<std::size_t>(n));
+      partface::add_weighted_columns(xs.data(), m, n, cols.data(), w.data(), count, isa);
       EXPECT_EQ(std::memcmp(x.data(), expected.data(), x.size() * sizeof(double)), 0)
           << "path " << static_cast<int>(isa) << ", n " << n;
       ++compared;

@@ -142,6 +142,13 @@ FaceEdit FaceModel::edit_face(const ProjectedFace& face, const EditGoal& goal, P
   return {face.before, reconstruct(edit(face.coefficients, goal.dz, goal.edited))};
 }
 
+std::vector<FaceEdit> FaceModel::edit_faces(const ProjectedFace& face, const std::vector<EditGoal>& goals,
+                                            Protocol protocol) const {
+  std::vector<FaceEdit> out;
+  for (const auto& goal : goals) out.push_back(edit_face(face, goal, protocol));
+  return out;
+}
+
 LinearFaceModel::LinearFaceModel(std::string name, int num_vertices, std::vector<LinearGroup> groups,
                                  const measure::Landmarks& landmarks)
     : name_(std::move(name)),
@@ -162,15 +169,12 @@ LinearFaceModel::LinearFaceModel(std::string name, int num_vertices, std::vector
   }
 }
 
-FaceEdit LinearFaceModel::edit_face(const ProjectedFace& face, const EditGoal& goal,
-                                    Protocol protocol) const {
-  FaceEdit e;
-  e.before = face.before;
+Coefficients LinearFaceModel::edit_delta(const ProjectedFace& face, const EditGoal& goal, Protocol protocol,
+                                         FaceEdit& e) const {
   if (protocol == Protocol::open_loop) {
     Coefficients delta;
     for (const auto& g : groups_) delta.push_back(group_delta(g, goal.dz, goal.edited));
-    e.after = add_change(e.before, delta);
-    return e;
+    return delta;
   }
   // The coefficients this method moves for the edited measurements, their displacement on the frame.
   std::vector<std::pair<std::size_t, Eigen::Index>> active;
@@ -181,7 +185,7 @@ FaceEdit LinearFaceModel::edit_face(const ProjectedFace& face, const EditGoal& g
         active.emplace_back(i, j);
   edit::ClosedLoopProblem p;
   p.frame = &frame_;
-  p.base = frame_.gather(e.before);
+  p.base = frame_.gather(face.before);
   const auto nf = static_cast<Eigen::Index>(frame_.vertices.size()),
              k = static_cast<Eigen::Index>(active.size());
   p.columns = Eigen::MatrixXd::Zero(3 * nf, k);
@@ -216,10 +220,29 @@ FaceEdit LinearFaceModel::edit_face(const ProjectedFace& face, const EditGoal& g
     const auto [i, j] = active[static_cast<std::size_t>(a)];
     delta[i](j) += r.x(a);
   }
-  e.after = add_change(e.before, delta);
   e.iterations = r.iterations;
   e.converged = r.converged;
-  return e;
+  return delta;
+}
+
+FaceEdit LinearFaceModel::edit_face(const ProjectedFace& face, const EditGoal& goal,
+                                    Protocol protocol) const {
+  return std::move(edit_faces(face, {goal}, protocol).front());
+}
+
+std::vector<FaceEdit> LinearFaceModel::edit_faces(const ProjectedFace& face,
+                                                  const std::vector<EditGoal>& goals,
+                                                  Protocol protocol) const {
+  std::vector<FaceEdit> out(goals.size());
+  std::vector<Coefficients> deltas;
+  for (std::size_t k = 0; k < goals.size(); ++k)
+    deltas.push_back(edit_delta(face, goals[k], protocol, out[k]));
+  auto after = add_changes(face.before, deltas);
+  for (std::size_t k = 0; k < goals.size(); ++k) {
+    out[k].before = face.before;
+    out[k].after = std::move(after[k]);
+  }
+  return out;
 }
 
 int LinearFaceModel::num_coefficients() const {
@@ -248,32 +271,41 @@ mesh::Vertices LinearFaceModel::reconstruct(const Coefficients& c) const {
   return inv_coverage_.asDiagonal() * V;
 }
 
-mesh::Vertices LinearFaceModel::add_change(const mesh::Vertices& before, const Coefficients& delta) const {
-  mesh::Vertices V = before;
+std::vector<mesh::Vertices> LinearFaceModel::add_changes(const mesh::Vertices& before,
+                                                         const std::vector<Coefficients>& deltas) const {
+  const std::size_t m = deltas.size();
+  std::vector<mesh::Vertices> V(m, before);
   for (std::size_t i = 0; i < groups_.size(); ++i) {
     const auto& g = groups_[i];
-    const Eigen::VectorXd& d = delta[i];
+    // The columns any edit moves, in order; an edit's weight is 0 (skipped) on the others.
     std::vector<Eigen::Index> moved;
-    for (Eigen::Index j = 0; j < d.size(); ++j)
-      if (d(j) != 0) moved.push_back(j);
+    for (Eigen::Index j = 0; j < g.basis.cols(); ++j)
+      if (std::any_of(deltas.begin(), deltas.end(), [&](const Coefficients& d) { return d[i](j) != 0; }))
+        moved.push_back(j);
     if (moved.empty()) continue;
-    // x = sum_j d_j basis_j over a block of rows at a time (the block stays in L1 while the columns stream
-    // by; each entry is summed in column order, as one axpy per column would), then added to its vertex.
+    const std::size_t count = moved.size();
+    std::vector<double> w(m * count);
+    for (std::size_t e = 0; e < m; ++e)
+      for (std::size_t k = 0; k < count; ++k) w[e * count + k] = deltas[e][i](moved[k]);
+    // x_e = sum_j d_ej basis_j over a block of rows at a time (the block stays in cache while the columns
+    // stream by, read once for every edit; each entry is summed in column order, as one axpy per column
+    // would), then added to its vertex.
     constexpr Eigen::Index kBlock = 480;
-    std::array<double, kBlock> x;
-    std::vector<const double*> cols(moved.size());
-    std::vector<double> w(moved.size());
-    for (std::size_t k = 0; k < moved.size(); ++k) w[k] = d(moved[k]);
+    std::vector<double> x(m * kBlock);
+    std::vector<double*> xs(m);
+    for (std::size_t e = 0; e < m; ++e) xs[e] = x.data() + e * kBlock;
+    std::vector<const double*> cols(count);
     const Eigen::Index n = g.basis.rows();
     for (Eigen::Index r0 = 0; r0 < n; r0 += kBlock) {
       const Eigen::Index len = std::min(kBlock, n - r0);
-      std::fill(x.begin(), x.begin() + len, 0.0);
-      for (std::size_t k = 0; k < moved.size(); ++k) cols[k] = g.basis.col(moved[k]).data() + r0;
-      add_weighted_columns(x.data(), len, cols.data(), w.data(), moved.size());
-      for (Eigen::Index r = 0; r < len; ++r) {
-        const int v = g.domain[static_cast<std::size_t>((r0 + r) / 3)];
-        V(v, (r0 + r) % 3) += inv_coverage_(v) * x[static_cast<std::size_t>(r)];
-      }
+      std::fill(x.begin(), x.end(), 0.0);
+      for (std::size_t k = 0; k < count; ++k) cols[k] = g.basis.col(moved[k]).data() + r0;
+      add_weighted_columns(xs.data(), m, len, cols.data(), w.data(), count);
+      for (std::size_t e = 0; e < m; ++e)
+        for (Eigen::Index r = 0; r < len; ++r) {
+          const int v = g.domain[static_cast<std::size_t>((r0 + r) / 3)];
+          V[e](v, (r0 + r) % 3) += inv_coverage_(v) * xs[e][r];
+        }
     }
   }
   return V;

@@ -5,21 +5,25 @@
 namespace partface {
 namespace {
 
-// The loop both paths compile: the vectoriser runs it across r, so every x[r] sees the same sequence.
-inline void add_weighted_columns_loop(double* x, std::ptrdiff_t n, const double* const* cols, const double* w,
-                                      std::size_t count) {
+// The loop both paths compile: the vectoriser runs it across r, so every x[j][r] sees the same sequence.
+inline void add_weighted_columns_loop(double* const* x, std::size_t m, std::ptrdiff_t n,
+                                      const double* const* cols, const double* w, std::size_t count) {
   for (std::size_t k = 0; k < count; ++k) {
-    const double wk = w[k];
-    const double* col = cols[k];
-    for (std::ptrdiff_t r = 0; r < n; ++r) x[r] += wk * col[r];
+    const double* __restrict col = cols[k];
+    for (std::size_t j = 0; j < m; ++j) {
+      const double wk = w[j * count + k];
+      if (wk == 0) continue;
+      double* __restrict out = x[j];
+      for (std::ptrdiff_t r = 0; r < n; ++r) out[r] += wk * col[r];
+    }
   }
 }
 
 #if defined(__x86_64__)
-__attribute__((target("avx2"))) void add_weighted_columns_avx2(double* x, std::ptrdiff_t n,
-                                                               const double* const* cols, const double* w,
-                                                               std::size_t count) {
-  add_weighted_columns_loop(x, n, cols, w, count);
+__attribute__((target("avx2"))) void add_weighted_columns_avx2(double* const* x, std::size_t m,
+                                                               std::ptrdiff_t n, const double* const* cols,
+                                                               const double* w, std::size_t count) {
+  add_weighted_columns_loop(x, m, n, cols, w, count);
 }
 #endif
 
@@ -42,14 +46,14 @@ Isa best_isa() {
 #endif
 }
 
-void add_weighted_columns(double* x, std::ptrdiff_t n, const double* const* cols, const double* w,
-                          std::size_t count, Isa isa) {
+void add_weighted_columns(double* const* x, std::size_t m, std::ptrdiff_t n, const double* const* cols,
+                          const double* w, std::size_t count, Isa isa) {
   if (!cpu_runs(isa)) throw Error("add_weighted_columns: this CPU cannot run the requested kernel");
   if (isa == Isa::best) isa = best_isa();
 #if defined(__x86_64__)
-  if (isa == Isa::avx2) return add_weighted_columns_avx2(x, n, cols, w, count);
+  if (isa == Isa::avx2) return add_weighted_columns_avx2(x, m, n, cols, w, count);
 #endif
-  add_weighted_columns_loop(x, n, cols, w, count);
+  add_weighted_columns_loop(x, m, n, cols, w, count);
 }
 
 }  // namespace partface

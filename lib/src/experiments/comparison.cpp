@@ -168,42 +168,54 @@ std::vector<RandomEditsResult> run_edits(const Context& c, const std::vector<Run
       return mesh::max_dihedral_change(V, vectors, edit.after, edges);
     };
     const Eigen::VectorXd f = c.F_train.col(i);
+    std::vector<baselines::EditGoal> goals;
+    std::vector<std::vector<char>> zones;
     for (std::size_t e : mine) {
       const auto& choice = chosen_rows[e];
-      const auto goal =
-          baselines::make_goal(a, f, single_change(choice.measurement, choice.target, false, o.coupling));
-      const auto zone = baselines::target_zone(c.file(), {choice.measurement});
-      // This edit's result per (model, protocol it runs under; a self-closing model's is open loop).
-      std::vector<std::pair<std::pair<const baselines::FaceModel*, baselines::Protocol>, baselines::FaceEdit>>
-          done;
+      goals.push_back(
+          baselines::make_goal(a, f, single_change(choice.measurement, choice.target, false, o.coupling)));
+      zones.push_back(baselines::target_zone(c.file(), {choice.measurement}));
+    }
+    // Per (model, protocol it runs under; a self-closing model's is open loop), this face's edits in one
+    // call (a linear model reads its basis once for all), then every run's row that shows them.
+    using Key = std::pair<const baselines::FaceModel*, baselines::Protocol>;
+    std::vector<std::pair<Key, baselines::Protocol>> keys;  // in first use, with the protocol it was asked
+    for (const auto& run : runs)
+      for (const auto* m : run.models) {
+        const Key key{m, m->closes_own_loop() ? baselines::Protocol::open_loop : run.protocol};
+        if (std::find_if(keys.begin(), keys.end(), [&](const auto& k) { return k.first == key; }) ==
+            keys.end())
+          keys.emplace_back(key, run.protocol);
+      }
+    for (const auto& [key, asked] : keys) {
+      const auto* m = key.first;
+      const auto at =
+          static_cast<std::size_t>(std::find(distinct.begin(), distinct.end(), m) - distinct.begin());
+      const auto edits = m->edit_faces(projected[at], goals, asked);
       for (std::size_t ri = 0; ri < runs.size(); ++ri) {
         const bool closed = runs[ri].protocol == baselines::Protocol::closed_loop;
-        auto& row = out[ri].rows[e];
         for (std::size_t k = 0; k < runs[ri].models.size(); ++k) {
-          const auto* m = runs[ri].models[k];
-          const auto key =
-              std::make_pair(m, m->closes_own_loop() ? baselines::Protocol::open_loop : runs[ri].protocol);
-          const auto at =
-              static_cast<std::size_t>(std::find(distinct.begin(), distinct.end(), m) - distinct.begin());
-          auto it = std::find_if(done.begin(), done.end(), [&](const auto& d) { return d.first == key; });
-          if (it == done.end()) {
-            done.emplace_back(key, m->edit_face(projected[at], goal, runs[ri].protocol));
-            it = done.end() - 1;
+          const auto* mk = runs[ri].models[k];
+          if (Key{mk, mk->closes_own_loop() ? baselines::Protocol::open_loop : runs[ri].protocol} != key)
+            continue;
+          for (std::size_t q = 0; q < mine.size(); ++q) {
+            const auto& choice = chosen_rows[mine[q]];
+            const auto& edit = edits[q];
+            auto& row = out[ri].rows[mine[q]];
+            row.start[k] = measure::measure_one(choice.measurement, edit.before, a.landmarks);
+            row.achieved[k] = measure::measure_one(choice.measurement, edit.after, a.landmarks);
+            row.converged[k] = edit.converged;
+            const auto l = edit::locality_of(edit.displacement(), zones[q]);
+            row.share_outside[k] = l.share_outside;
+            row.max_outside_mm[k] = l.max_outside_mm;
+            row.max_mm[k] = l.max_mm;
+            row.crease_deg[k] = closed ? crease(at, edit) : 0.0;
           }
-          const auto& edit = it->second;
-          row.start[k] = measure::measure_one(choice.measurement, edit.before, a.landmarks);
-          row.achieved[k] = measure::measure_one(choice.measurement, edit.after, a.landmarks);
-          row.converged[k] = edit.converged;
-          const auto l = edit::locality_of(edit.displacement(), zone);
-          row.share_outside[k] = l.share_outside;
-          row.max_outside_mm[k] = l.max_outside_mm;
-          row.max_mm[k] = l.max_mm;
-          row.crease_deg[k] = closed ? crease(at, edit) : 0.0;
         }
       }
-      std::lock_guard<std::mutex> lock(mu);
-      p.step();
     }
+    std::lock_guard<std::mutex> lock(mu);
+    for (std::size_t q = 0; q < mine.size(); ++q) p.step();
   });
   p.done();
   for (auto& r : out) summarise(c, r);

@@ -72,6 +72,10 @@ class FaceModel {
   FaceEdit edit_face(const mesh::Vertices& aligned_face, const EditGoal& goal, Protocol protocol) const {
     return edit_face(project_face(aligned_face), goal, protocol);
   }
+  // Several edits of one face: edit_face of each goal, in order (a method may share work between them; the
+  // linear models read their bases once for all).
+  virtual std::vector<FaceEdit> edit_faces(const ProjectedFace& face, const std::vector<EditGoal>& goals,
+                                           Protocol protocol) const;
 };
 
 // Ours (§4-§6): part weights, blended reconstruction (the precomputed fast blend). mode local (names
@@ -118,13 +122,20 @@ class LinearFaceModel final : public FaceModel {
                     const std::vector<int>& edited) const override;
   using FaceModel::edit_face;
   FaceEdit edit_face(const ProjectedFace& face, const EditGoal& goal, Protocol protocol) const override;
+  std::vector<FaceEdit> edit_faces(const ProjectedFace& face, const std::vector<EditGoal>& goals,
+                                   Protocol protocol) const override;
   const std::vector<LinearGroup>& groups() const { return groups_; }
   int num_coefficients() const;  // over every group
 
  private:
-  // reconstruct(c + delta) given before = reconstruct(c): only the groups and columns that move (an edit
-  // moves a few regions of clustered PCA, a few components of local SPLOCS).
-  mesh::Vertices add_change(const mesh::Vertices& before, const Coefficients& delta) const;
+  // One edit's coefficient change (closed loop: solved on the landmark frame, e's iterations and converged
+  // set).
+  Coefficients edit_delta(const ProjectedFace& face, const EditGoal& goal, Protocol protocol,
+                          FaceEdit& e) const;
+  // reconstruct(c + delta) per delta given before = reconstruct(c): only the groups and columns that move
+  // (an edit moves a few regions of clustered PCA, a few components of local SPLOCS).
+  std::vector<mesh::Vertices> add_changes(const mesh::Vertices& before,
+                                          const std::vector<Coefficients>& deltas) const;
 
   std::string name_;
   int num_vertices_;

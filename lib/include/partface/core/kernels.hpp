@@ -16,9 +16,10 @@ bool cpu_runs(Isa isa);
 // The path `best` stands for on this CPU.
 Isa best_isa();
 
-// x[r] += w[0] cols[0][r], then += w[1] cols[1][r], ... (in that order), for r < n. Throws when the CPU
-// cannot run `isa`.
-void add_weighted_columns(double* x, std::ptrdiff_t n, const double* const* cols, const double* w,
-                          std::size_t count, Isa isa = Isa::best);
+// For each output j < m: x[j][r] += w_j0 cols[0][r], then += w_j1 cols[1][r], ... (in column order), for
+// r < n, where w_jk = w[j * count + k]; terms whose weight is 0 are skipped. Each column is read once for
+// all outputs. Throws when the CPU cannot run `isa`.
+void add_weighted_columns(double* const* x, std::size_t m, std::ptrdiff_t n, const double* const* cols,
+                          const double* w, std::size_t count, Isa isa = Isa::best);
 
 }  // namespace partface
