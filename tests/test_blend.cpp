@@ -273,4 +273,20 @@ TEST_P(Blending, Float32ResponsesStayWithinATenthOfAMicronOfDouble) {
   std::printf("float32 responses: largest coordinate difference %.2e mm\n", worst);
   EXPECT_LT(worst, 1e-4);
   EXPECT_GT(worst, 0.0);  // it is the float path
+  // Several faces blended together (the responses read once for all) are each face's blend, bit for bit,
+  // in either precision; the weights differ in length, so the shorter ones' missing terms are skipped.
+  for (const auto* f : {&fast, &fast32}) {
+    std::vector<model::PartWeights> bs;
+    for (std::size_t i = 0; i < 3 && i < aligned_->validation.size(); ++i)
+      bs.push_back(model::truncate(model::project_face(*model_, aligned_->validation[i]),
+                                   i == 1 ? std::array<int, 5>{3, 8, 0, 5, 8} : counts));
+    const auto many = f->blend_many(bs);
+    ASSERT_EQ(many.size(), bs.size());
+    for (std::size_t i = 0; i < bs.size(); ++i) {
+      const auto one = f->blend(bs[i]);
+      EXPECT_EQ(many[i].V, one.V) << "face " << i;
+      EXPECT_EQ(many[i].iterations.size(), one.iterations.size()) << "face " << i;
+    }
+    EXPECT_NE(many[0].V, many[1].V);
+  }
 }

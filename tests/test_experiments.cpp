@@ -188,6 +188,29 @@ TEST_F(IctExperiments, LinearEditsAreTheReconstructionOfTheEditedCoefficients) {
   }
 }
 
+// The paper's pipeline blends a face's edits together: each is the edit on its own, bit for bit.
+TEST_F(IctExperiments, OursPaperEditsTogetherAreEachEditAlone) {
+  const auto [Vp, goal] = nose_breadth_goal();
+  const int face = experiments::nearest_mean_validation_face(*ctx_);
+  std::vector<baselines::EditGoal> goals = {goal};
+  for (const char* change : {"BW=-3mm", "NB=-1mm"}) {
+    mapping::EditRequest req;
+    req.changes.push_back(mapping::parse_change(change));
+    req.range = mapping::RangePolicy::clamp;
+    goals.push_back(baselines::make_goal(ctx_->file().anthropometry, ctx_->F_validation.col(face), req));
+  }
+  for (const char* name : {"ours-paper-local", "ours-paper-global"}) {
+    const auto& m = methods_->get(name);
+    const auto p = m.project_face(*Vp);
+    const auto batch = m.edit_faces(p, goals, baselines::Protocol::open_loop);
+    ASSERT_EQ(batch.size(), goals.size()) << name;
+    for (std::size_t k = 0; k < goals.size(); ++k)
+      EXPECT_EQ(batch[k].after, m.edit_face(p, goals[k], baselines::Protocol::open_loop).after)
+          << name << " edit " << k;
+    EXPECT_NE(batch[0].after, batch[1].after) << name;
+  }
+}
+
 // One pass for both protocols (ours' local edit done once for both) gives the tables of two separate runs.
 TEST_F(IctExperiments, BothProtocolsInOnePassEqualTwoRuns) {
   experiments::RandomEditOptions o;

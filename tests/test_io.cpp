@@ -455,4 +455,25 @@ TEST(Kernels, WeightedColumnsGiveTheSameBitsOnEveryPath) {
     }
   }
   EXPECT_GE(compared, 15);
+  // Single precision (the fast blend's responses): the same rule, the same bits on every path.
+  std::vector<float> a(1003), b(1003), y0(1003, 0.5f);
+  for (std::size_t r = 0; r < a.size(); ++r)
+    a[r] = static_cast<float>(U(rng)), b[r] = static_cast<float>(U(rng));
+  const float* fc[2] = {a.data(), b.data()};
+  const float fw[2] = {0.3f, -1.7f};
+  std::vector<float> want = y0;
+  for (std::size_t r = 0; r < a.size(); ++r) {
+    volatile float t0 = fw[0] * a[r];
+    want[r] += t0;
+    volatile float t1 = fw[1] * b[r];
+    want[r] += t1;
+  }
+  for (const partface::Isa isa :
+       {partface::Isa::best, partface::Isa::avx2, partface::Isa::sse2, partface::Isa::portable}) {
+    if (!partface::cpu_runs(isa)) continue;
+    std::vector<float> y = y0;
+    float* yp = y.data();
+    partface::add_weighted_columns(&yp, 1, static_cast<std::ptrdiff_t>(y.size()), fc, fw, 2, isa);
+    EXPECT_EQ(std::memcmp(y.data(), want.data(), y.size() * sizeof(float)), 0) << static_cast<int>(isa);
+  }
 }

@@ -59,6 +59,18 @@ class OursFaceModel final : public FaceModel {
     FaceEdit e{r.before, r.after, r.iterations, r.reached};
     return e;
   }
+  // The paper's pipeline blends all of a face's edits together (each response column read once for all).
+  std::vector<FaceEdit> edit_faces(const ProjectedFace& face, const std::vector<EditGoal>& goals,
+                                   Protocol protocol) const override {
+    if (mode_ != edit::Mode::paper) return FaceModel::edit_faces(face, goals, protocol);
+    if (protocol == Protocol::closed_loop) throw Error(name_ + ": the paper's pipeline is open loop only");
+    std::vector<model::PartWeights> bs;
+    for (const auto& goal : goals) bs.push_back(weights(edit(face.coefficients, goal.dz, goal.edited)));
+    auto blended = editor_.fast_blender().blend_many(bs, file_.blend);
+    std::vector<FaceEdit> out;
+    for (auto& r : blended) out.push_back({face.before, std::move(r.V)});
+    return out;
+  }
 
  private:
   static model::PartWeights weights(const Coefficients& c) {

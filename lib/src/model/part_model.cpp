@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "partface/core/error.hpp"
+#include "partface/core/kernels.hpp"
 #include "partface/core/parallel.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/aligned_distance.hpp"
@@ -288,16 +289,41 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
 }
 
 Eigen::MatrixXd FastBlender::response(int d, const Eigen::VectorXd& b) const {
-  if (b.size() > max_[d])
-    throw Error("fast blend: part " + parts::part_names()[d] + " has responses for " +
-                std::to_string(max_[d]) + " eigenvectors, asked for " + std::to_string(b.size()));
-  Eigen::MatrixXd H(static_cast<Eigen::Index>(rows_[d].size()), 3);
-  Eigen::Map<Eigen::VectorXd> flat(H.data(), H.size());
-  flat = G_[d].col(0);
-  if (b.size() > 0 && precision_ == Precision::float32) {
-    flat += (G32_[d].leftCols(b.size()) * b.cast<float>()).cast<double>();
-  } else if (b.size() > 0) {
-    flat.noalias() += G_[d].middleCols(1, b.size()) * b;
+  return std::move(responses(d, {&b}).front());
+}
+
+std::vector<Eigen::MatrixXd> FastBlender::responses(int d,
+                                                    const std::vector<const Eigen::VectorXd*>& bs) const {
+  std::size_t count = 0;
+  for (const auto* b : bs) {
+    if (b->size() > max_[d])
+      throw Error("fast blend: part " + parts::part_names()[d] + " has responses for " +
+                  std::to_string(max_[d]) + " eigenvectors, asked for " + std::to_string(b->size()));
+    count = std::max(count, static_cast<std::size_t>(b->size()));
+  }
+  const auto rows = static_cast<Eigen::Index>(rows_[d].size());
+  std::vector<Eigen::MatrixXd> H(bs.size(), Eigen::MatrixXd(rows, 3));
+  for (std::size_t i = 0; i < bs.size(); ++i) {
+    Eigen::Map<Eigen::VectorXd> flat(H[i].data(), H[i].size());
+    flat = G_[d].col(0);
+    if (bs[i]->size() > 0 && precision_ == Precision::float64)
+      flat.noalias() += G_[d].middleCols(1, bs[i]->size()) * *bs[i];
+  }
+  if (precision_ == Precision::float32 && count > 0) {
+    // sum_j b_j G_dj in column order, every column read once for all the weights (core/kernels.hpp).
+    const std::size_t m = bs.size();
+    std::vector<float> w(m * count, 0.0f);
+    for (std::size_t i = 0; i < m; ++i)
+      for (Eigen::Index j = 0; j < bs[i]->size(); ++j)
+        w[i * count + static_cast<std::size_t>(j)] = static_cast<float>((*bs[i])(j));
+    std::vector<const float*> cols(count);
+    for (std::size_t j = 0; j < count; ++j) cols[j] = G32_[d].col(static_cast<Eigen::Index>(j)).data();
+    std::vector<Eigen::VectorXf> y(m, Eigen::VectorXf::Zero(3 * rows));
+    std::vector<float*> out(m);
+    for (std::size_t i = 0; i < m; ++i) out[i] = y[i].data();
+    add_weighted_columns(out.data(), m, 3 * rows, cols.data(), w.data(), count);
+    for (std::size_t i = 0; i < m; ++i)
+      Eigen::Map<Eigen::VectorXd>(H[i].data(), H[i].size()) += y[i].cast<double>();
   }
   return H;
 }
@@ -305,6 +331,25 @@ Eigen::MatrixXd FastBlender::response(int d, const Eigen::VectorXd& b) const {
 void FastBlender::add_component(int d, int j, double w, Eigen::MatrixXd& H) const {
   H += w * Eigen::Map<const Eigen::MatrixXd>(G_[d].col(1 + j).data(),
                                              static_cast<Eigen::Index>(rows_[d].size()), 3);
+}
+
+std::vector<blend::BlendResult> FastBlender::blend_many(const std::vector<PartWeights>& bs,
+                                                        const blend::BlendOptions& options) const {
+  std::array<std::vector<Eigen::MatrixXd>, parts::kNumParts> H;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    std::vector<const Eigen::VectorXd*> of;
+    for (const auto& b : bs) of.push_back(&b[d]);
+    H[d] = responses(d, of);
+  }
+  std::vector<blend::BlendResult> out;
+  for (std::size_t i = 0; i < bs.size(); ++i) {
+    std::array<const Eigen::MatrixXd*, parts::kNumParts> ptr;
+    for (int d = 0; d < parts::kNumParts; ++d) ptr[d] = &H[d][i];
+    out.push_back(finish(ptr, bs[i],
+                         bilinear_ready_ ? weight_covariances(bs[i]) : response_covariances(ptr, bs[i]),
+                         options, {}));
+  }
+  return out;
 }
 
 blend::BlendResult FastBlender::blend(const PartWeights& b, const blend::BlendOptions& options,
@@ -325,7 +370,13 @@ mesh::Vertices FastBlender::assemble(const std::array<const Eigen::MatrixXd*, pa
   Eigen::VectorXd out = outside_mean_;
   const auto k = b[mask_id].size();
   if (k > 0 && precision_ == Precision::float32) {
-    out += (outside_basis32_.leftCols(k) * b[mask_id].cast<float>()).cast<double>();
+    const Eigen::VectorXf w = b[mask_id].cast<float>();
+    std::vector<const float*> cols(static_cast<std::size_t>(k));
+    for (Eigen::Index j = 0; j < k; ++j) cols[static_cast<std::size_t>(j)] = outside_basis32_.col(j).data();
+    Eigen::VectorXf y = Eigen::VectorXf::Zero(out.size());
+    float* yp = y.data();
+    add_weighted_columns(&yp, 1, y.size(), cols.data(), w.data(), cols.size());
+    out += y.cast<double>();
   } else if (k > 0) {
     out.noalias() += outside_basis_.leftCols(k) * b[mask_id];
   }

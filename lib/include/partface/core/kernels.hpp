@@ -21,5 +21,8 @@ Isa best_isa();
 // all outputs. Throws when the CPU cannot run `isa`.
 void add_weighted_columns(double* const* x, std::size_t m, std::ptrdiff_t n, const double* const* cols,
                           const double* w, std::size_t count, Isa isa = Isa::best);
+// The same in single precision (the fast blend's float32 responses).
+void add_weighted_columns(float* const* x, std::size_t m, std::ptrdiff_t n, const float* const* cols,
+                          const float* w, std::size_t count, Isa isa = Isa::best);
 
 }  // namespace partface

@@ -59,6 +59,8 @@ class FastBlender {
   // region that part d can reach (`response_rows(d)`; the Dirichlet problem decouples across the region's
   // connected components), #rows by 3.
   Eigen::MatrixXd response(int d, const Eigen::VectorXd& b) const;
+  // response(d, *b) for each b, each column of the responses read once for all of them (float32).
+  std::vector<Eigen::MatrixXd> responses(int d, const std::vector<const Eigen::VectorXd*>& bs) const;
   void add_component(int d, int j, double weight, Eigen::MatrixXd& H) const;  // H += weight * G_dj
   // Indices into inner(), in part order (see part_order_), not ascending.
   const std::vector<int>& response_rows(int d) const { return rows_[d]; }
@@ -66,6 +68,10 @@ class FastBlender {
   // on_iteration gets each iteration's face (assembled only when it is given).
   blend::BlendResult blend(const PartWeights& b, const blend::BlendOptions& options = {},
                            const blend::OnIteration& on_iteration = {}) const;
+  // blend(b) for each b (no iteration callback), the responses computed together: the same faces, bit for
+  // bit, for less memory traffic.
+  std::vector<blend::BlendResult> blend_many(const std::vector<PartWeights>& bs,
+                                             const blend::BlendOptions& options = {}) const;
   // The same from responses already computed (the selection reuses the parts that did not change).
   blend::BlendResult blend_responses(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
                                      const PartWeights& b, const blend::BlendOptions& options = {},
