@@ -35,19 +35,26 @@ class IctExperiments : public ::testing::Test {
   void SetUp() override {
     if (!ctx_) GTEST_SKIP() << "ICT data not found";
   }
-  // The validation face nearest the mean and the goal of "NB=+2mm" (clamped) on it.
+  // A face and a goal on it (clamped).
   struct FaceGoal {
     const mesh::Vertices* V = nullptr;
     baselines::EditGoal goal;
   };
-  static FaceGoal nose_breadth_goal() {
+  // The goal of `change` ("NB=+2mm") on the validation face nearest the mean, with that face.
+  static FaceGoal goal_on_mean_face(const char* change) {
     const int face = experiments::nearest_mean_validation_face(*ctx_);
     const Eigen::VectorXd f = ctx_->F_validation.col(face);
     mapping::EditRequest req;
-    req.changes.push_back(mapping::parse_change("NB=+2mm"));
+    req.changes.push_back(mapping::parse_change(change));
     req.range = mapping::RangePolicy::clamp;
     return {&ctx_->data.validation[static_cast<std::size_t>(face)],
             baselines::make_goal(ctx_->file().anthropometry, f, req)};
+  }
+  static FaceGoal nose_breadth_goal() { return goal_on_mean_face("NB=+2mm"); }
+  // Goals that move different columns: nose breadth up, bizygomatic width down, nose breadth down.
+  static std::vector<baselines::EditGoal> three_goals() {
+    return {nose_breadth_goal().goal, goal_on_mean_face("BW=-3mm").goal,
+            goal_on_mean_face("NB=-1mm").goal};
   }
   static experiments::Context* ctx_;
   static experiments::Methods* methods_;
@@ -166,14 +173,7 @@ TEST_F(IctExperiments, LinearEditsAreTheReconstructionOfTheEditedCoefficients) {
     }
     // Several edits in one call (each basis read once for all) are each edit on its own, bit for bit:
     // goals that move different columns (another measurement, the opposite change) in one batch.
-    const int face = experiments::nearest_mean_validation_face(*ctx_);
-    std::vector<baselines::EditGoal> goals = {goal};
-    for (const char* change : {"BW=-3mm", "NB=-1mm"}) {
-      mapping::EditRequest req;
-      req.changes.push_back(mapping::parse_change(change));
-      req.range = mapping::RangePolicy::clamp;
-      goals.push_back(baselines::make_goal(ctx_->file().anthropometry, ctx_->F_validation.col(face), req));
-    }
+    const auto goals = three_goals();
     for (const auto protocol : {baselines::Protocol::open_loop, baselines::Protocol::closed_loop}) {
       const auto batch = m.edit_faces(p, goals, protocol);
       ASSERT_EQ(batch.size(), goals.size()) << name;
@@ -190,18 +190,11 @@ TEST_F(IctExperiments, LinearEditsAreTheReconstructionOfTheEditedCoefficients) {
 
 // The paper's pipeline blends a face's edits together: each is the edit on its own, bit for bit.
 TEST_F(IctExperiments, OursPaperEditsTogetherAreEachEditAlone) {
-  const auto [Vp, goal] = nose_breadth_goal();
-  const int face = experiments::nearest_mean_validation_face(*ctx_);
-  std::vector<baselines::EditGoal> goals = {goal};
-  for (const char* change : {"BW=-3mm", "NB=-1mm"}) {
-    mapping::EditRequest req;
-    req.changes.push_back(mapping::parse_change(change));
-    req.range = mapping::RangePolicy::clamp;
-    goals.push_back(baselines::make_goal(ctx_->file().anthropometry, ctx_->F_validation.col(face), req));
-  }
+  const auto* V = nose_breadth_goal().V;
+  const auto goals = three_goals();
   for (const char* name : {"ours-paper-local", "ours-paper-global"}) {
     const auto& m = methods_->get(name);
-    const auto p = m.project_face(*Vp);
+    const auto p = m.project_face(*V);
     const auto batch = m.edit_faces(p, goals, baselines::Protocol::open_loop);
     ASSERT_EQ(batch.size(), goals.size()) << name;
     for (std::size_t k = 0; k < goals.size(); ++k)
