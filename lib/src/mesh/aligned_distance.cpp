@@ -24,10 +24,10 @@ double vertex_distance(const DistanceTerms& d, Eigen::Index v) {
   return std::sqrt(r0 * r0 + r1 * r1 + r2 * r2);
 }
 
-// Both kernels compute the same sum the same way, so the result does not depend on the CPU: four lanes,
+// Both paths compute the same sum the same way, so the result does not depend on the CPU: four lanes,
 // lane j summing vertices 4i + j in order with vertex_distance's operations (IEEE, correctly rounded, no
 // fused multiply-add: the build enables no FMA), then (l0 + l1) + (l2 + l3), then the last c mod 4
-// vertices in order. The AVX2 kernel runs the four lanes in one register, the SSE2 kernel in two.
+// vertices in order. The AVX2 kernel runs the four lanes in one register, the portable loop one at a time.
 double distance_sum_tail(const DistanceTerms& d, const double lanes[4]) {
   double s = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
   for (Eigen::Index v = d.c / 4 * 4; v < d.c; ++v) s += vertex_distance(d, v);
@@ -64,36 +64,6 @@ __attribute__((target("avx2"))) double distance_sum_avx2(const DistanceTerms& d)
   return distance_sum_tail(d, lanes);
 }
 
-double distance_sum_sse2(const DistanceTerms& d) {
-  const Eigen::Index c = d.c;
-  __m128d R[9], t[3];
-  for (int k = 0; k < 9; ++k) R[k] = _mm_set1_pd(d.R[k]);
-  for (int k = 0; k < 3; ++k) t[k] = _mm_set1_pd(d.t[k]);
-  const __m128d u = _mm_set1_pd(d.u);
-  __m128d acc[2] = {_mm_setzero_pd(), _mm_setzero_pd()};
-  for (Eigen::Index v = 0; v + 4 <= c; v += 4)
-    for (int h = 0; h < 2; ++h) {
-      const Eigen::Index w = v + 2 * h;
-      __m128d p0 = _mm_loadu_pd(d.x[0] + w), p1 = _mm_loadu_pd(d.x[1] + w), p2 = _mm_loadu_pd(d.x[2] + w);
-      if (d.g[0]) {
-        p0 = _mm_add_pd(p0, _mm_mul_pd(u, _mm_loadu_pd(d.g[0] + w)));
-        p1 = _mm_add_pd(p1, _mm_mul_pd(u, _mm_loadu_pd(d.g[1] + w)));
-        p2 = _mm_add_pd(p2, _mm_mul_pd(u, _mm_loadu_pd(d.g[2] + w)));
-      }
-      __m128d r2 = _mm_setzero_pd();
-      for (int a = 0; a < 3; ++a) {
-        __m128d r = _mm_add_pd(_mm_add_pd(_mm_mul_pd(R[3 * a], p0), _mm_mul_pd(R[3 * a + 1], p1)),
-                               _mm_mul_pd(R[3 * a + 2], p2));
-        r = _mm_sub_pd(r, _mm_add_pd(t[a], _mm_loadu_pd(d.q[a] + w)));
-        r2 = a == 0 ? _mm_mul_pd(r, r) : _mm_add_pd(r2, _mm_mul_pd(r, r));
-      }
-      acc[h] = _mm_add_pd(acc[h], _mm_sqrt_pd(r2));
-    }
-  double lanes[4];
-  _mm_storeu_pd(lanes, acc[0]);
-  _mm_storeu_pd(lanes + 2, acc[1]);
-  return distance_sum_tail(d, lanes);
-}
 #endif
 
 double distance_sum_portable(const DistanceTerms& d) {
@@ -122,9 +92,8 @@ double distance_sum(const DistanceTerms& d, Isa isa) {
   if (isa == Isa::best) isa = best_isa();
 #if defined(__x86_64__)
   if (isa == Isa::avx2) return distance_sum_avx2(d);
-  if (isa == Isa::sse2) return distance_sum_sse2(d);
 #endif
-  return distance_sum_portable(d);
+  return distance_sum_portable(d);  // sse2 too: a vertex at a time (SSE2 packs no four lanes)
 }
 
 }  // namespace partface::mesh

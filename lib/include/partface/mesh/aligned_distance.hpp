@@ -3,8 +3,8 @@
 // |R (x_v + u g_v) - t - q_v|, the aligned distance of a candidate's reconstruction to the truth. Every
 // kernel returns the same bits on any CPU: four lanes, lane j summing vertices 4i + j in order with the
 // same IEEE operations (no fused multiply-add), then (l0 + l1) + (l2 + l3), then the last c mod 4
-// vertices in order; the AVX2 kernel only holds the four lanes in one register where SSE2 needs two (on
-// x86-64; elsewhere one portable loop).
+// vertices in order. The AVX2 kernel holds the four lanes in one register; without AVX2 (Isa::sse2,
+// portable) a loop takes a vertex at a time.
 #include <Eigen/Core>
 
 #include "partface/core/kernels.hpp"
