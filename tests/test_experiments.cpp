@@ -53,8 +53,7 @@ class IctExperiments : public ::testing::Test {
   static FaceGoal nose_breadth_goal() { return goal_on_mean_face("NB=+2mm"); }
   // Goals that move different columns: nose breadth up, bizygomatic width down, nose breadth down.
   static std::vector<baselines::EditGoal> three_goals() {
-    return {nose_breadth_goal().goal, goal_on_mean_face("BW=-3mm").goal,
-            goal_on_mean_face("NB=-1mm").goal};
+    return {nose_breadth_goal().goal, goal_on_mean_face("BW=-3mm").goal, goal_on_mean_face("NB=-1mm").goal};
   }
   static experiments::Context* ctx_;
   static experiments::Methods* methods_;

@@ -222,7 +222,8 @@ TEST(Figure, OneViewportPerPanelSharedRangeAndOneScalarBar) {
     measure::Landmarks lm;
     lm.vertex_count = sphere.num_vertices();
     int k = 0;
-    for (const auto& name : measure::landmark_names()) lm.items.push_back({name, {(k++ * 7) % 400}, "test"});
+    for (const auto& name : measure::landmark_names())
+      lm.items.push_back({name, {(k++ * 7) % 400}, "test", {}});
     measure::write_landmarks(tmp / "lm.json", lm);
     viewer::FigureState with = s;
     with.landmarks = "lm.json";

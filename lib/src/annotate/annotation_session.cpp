@@ -128,7 +128,8 @@ measure::Landmarks AnnotationSession::landmarks() const {
   lm.topology = mesh::topology_fingerprint(mesh_.F);
   for (std::size_t k = 0; k < landmark_vertex_.size(); ++k)
     if (landmark_vertex_[k] >= 0)
-      lm.items.push_back({landmark_order()[k], {landmark_vertex_[k]}, "placed in partface-view --annotate"});
+      lm.items.push_back(
+          {landmark_order()[k], {landmark_vertex_[k]}, "placed in partface-view --annotate", {}});
   return lm;
 }
 

@@ -174,7 +174,7 @@ measure::Landmarks find_ict_landmarks(const Mesh& m) {
   measure::Landmarks lm;
   lm.vertex_count = n;
   auto add = [&](const std::string& name, std::vector<int> verts, const std::string& rule) {
-    lm.items.push_back({name, std::move(verts), rule});
+    lm.items.push_back({name, std::move(verts), rule, {}});
   };
   auto add1 = [&](const std::string& name, int v, const std::string& rule) { add(name, {v}, rule); };
   auto m68 = [&](const std::string& name, int k) {

@@ -114,7 +114,7 @@ TransferResult transfer_annotations(const mesh::Mesh& from, const std::vector<in
       const double wk = l.weights.empty() ? 1.0 / static_cast<double>(l.vertices.size()) : l.weights[k];
       for (int c = 0; c < 3; ++c) weight[to_tri(at[k].triangle, c)] += wk * at[k].bary(c);
     }
-    measure::Landmark out{l.name, {}, "transferred from the annotated template"};
+    measure::Landmark out{l.name, {}, "transferred from the annotated template", {}};
     for (const auto& [v, w] : weight)
       if (w > 1e-12) {
         out.vertices.push_back(v);
