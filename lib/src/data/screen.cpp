@@ -36,7 +36,8 @@ std::vector<Outlier> screen_faces(const io::Manifest& manifest, const std::vecto
   std::map<std::string, std::vector<std::size_t>> cohorts;
   for (std::size_t i = 0; i < faces.size(); ++i) cohorts[manifest.entries[i].cohort].push_back(i);
   std::vector<Outlier> out;
-  for (const auto& [name, members] : cohorts) {
+  for (const auto& cohort : cohorts) {
+    const std::vector<std::size_t>& members = cohort.second;  // a plain name: lambdas below capture it
     if (members.size() < 3) continue;
     // Scale: RMS distance to the centroid.
     const int n = static_cast<int>(members.size());
