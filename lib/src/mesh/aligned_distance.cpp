@@ -75,6 +75,14 @@ double distance_sum_portable(const DistanceTerms& d) {
 
 }  // namespace
 
+void set_alignment(DistanceTerms& d, const Eigen::Matrix3d& R, const Eigen::Vector3d& centre) {
+  const Eigen::Vector3d t = R * centre;
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) d.R[3 * a + b] = R(a, b);
+    d.t[a] = t(a);
+  }
+}
+
 DistanceTerms split_terms(const double* x, const double* g, double u, const double* q, Eigen::Index c) {
   DistanceTerms d;
   for (int a = 0; a < 3; ++a) {

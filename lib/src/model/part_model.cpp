@@ -702,16 +702,13 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
       }
     }
     const Eigen::Vector3d centre = at / static_cast<double>(cp);
-    const Eigen::Matrix3d A = mesh::rotation_from_covariance(M);
-    const Eigen::Vector3d t = A * centre;
     mesh::DistanceTerms terms;
     for (int a = 0; a < 3; ++a) {
       terms.x[a] = P.col(a).data();
       terms.q[a] = Q.col(a).data();
-      for (int b = 0; b < 3; ++b) terms.R[3 * a + b] = A(a, b);
-      terms.t[a] = t(a);
     }
     terms.c = cp;
+    mesh::set_alignment(terms, mesh::rotation_from_covariance(M), centre);
     const double sum = mesh::distance_sum(terms);
     out.per_part[p] = sum / static_cast<double>(cp);
     total += sum;

@@ -166,12 +166,8 @@ std::vector<Fit> fit_all(const PartPredictionData& d, const std::vector<Split>& 
 double aligned_error(const double* x, const double* g, double u, const mesh::Vertices& Q,
                      const Eigen::Matrix3d& H, const Eigen::Vector3d& centre) {
   const Eigen::Matrix3d R = mesh::rotation_from_covariance(H);
-  const Eigen::Vector3d t = R * centre;
   mesh::DistanceTerms d = mesh::split_terms(x, g, u, Q.data(), Q.rows());
-  for (int a = 0; a < 3; ++a) {
-    for (int b = 0; b < 3; ++b) d.R[3 * a + b] = R(a, b);
-    d.t[a] = t(a);
-  }
+  mesh::set_alignment(d, R, centre);
   return mesh::distance_sum(d) / static_cast<double>(Q.rows());
 }
 

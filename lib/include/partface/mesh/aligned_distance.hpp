@@ -20,6 +20,10 @@ struct DistanceTerms {
   double R[9] = {}, t[3] = {};
 };
 
+// Sets the alignment: R and t = R centre (the rotation about the part's centroid, then onto the centred
+// truth).
+void set_alignment(DistanceTerms& d, const Eigen::Matrix3d& R, const Eigen::Vector3d& centre);
+
 // The terms for coordinates stored split (3c values: all x, then all y, then all z); g may be null.
 DistanceTerms split_terms(const double* x, const double* g, double u, const double* q, Eigen::Index c);
 
