@@ -105,7 +105,9 @@ Manifest read_manifest(const fs::path& file) {
     else
       throw err("unknown split '" + fields[2] + "' (use train or validation)");
     e.line = lineno;
-    const std::string key = fs::weakly_canonical(e.file).string();
+    std::error_code ec;  // a path the OS refuses (e.g. a name too long) is compared as written
+    const fs::path canonical = fs::weakly_canonical(e.file, ec);
+    const std::string key = (ec ? e.file.lexically_normal() : canonical).string();
     if (!seen_files.insert(key).second) throw err("duplicate entry '" + fields[0] + "'");
     m.entries.push_back(std::move(e));
   }
