@@ -73,7 +73,8 @@ endif()
 
 if(PARTFACE_BUILD_VIEWER)
   partface_add_test(test_viewer LABEL render test_viewer.cpp)
-  target_link_libraries(test_viewer PRIVATE partface::viewer)
+  find_package(X11 REQUIRED)  # the window test reads the X window's pixels back from the server
+  target_link_libraries(test_viewer PRIVATE partface::viewer X11::X11)
   vtk_module_autoinit(TARGETS test_viewer MODULES ${VTK_LIBRARIES})
 
   partface_add_test(test_cli LABEL render test_cli.cpp)

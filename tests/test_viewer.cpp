@@ -27,7 +27,12 @@
 #include "partface/viewer/heatmap.hpp"
 #include "partface/viewer/part_figure.hpp"
 #include "partface/viewer/view_app.hpp"
+#include "partface/viewer/window.hpp"
 #include "support/test_support.hpp"
+
+// Last: X11's macros (Success, None, Bool) would break the headers above.
+#include <X11/Xlib.h>
+#include <X11/Xutil.h>
 
 using namespace partface;
 using partface::test::TempDir;
@@ -166,6 +171,45 @@ TEST(Scene, CullsTheFacesTurnedAwayForEitherWinding) {
   EXPECT_FALSE(out.actor->GetProperty()->GetFrontfaceCulling());
   EXPECT_TRUE(in.actor->GetProperty()->GetFrontfaceCulling());
   EXPECT_FALSE(in.actor->GetProperty()->GetBackfaceCulling());
+}
+
+// The interactive window shows what VTK rendered: its frame copies only colour to the screen (make_window
+// skips VTK's depth copy), so the X window's own pixels, read back from the server, are the two renderers'
+// backgrounds where each renderer is. A frame that copied nothing, or the wrong buffer, shows neither.
+TEST(Window, TheScreenShowsTheRenderedColours) {
+  auto window = viewer::make_window();
+  window->SetSize(96, 64);
+  const double colours[2][3] = {{1.0, 0.0, 0.0}, {0.0, 0.0, 1.0}};
+  for (int k = 0; k < 2; ++k) {
+    auto r = vtkSmartPointer<vtkRenderer>::New();
+    r->SetBackground(colours[k][0], colours[k][1], colours[k][2]);
+    r->SetViewport(0.5 * k, 0, 0.5 * (k + 1), 1);
+    window->AddRenderer(r);
+  }
+  for (int frame = 0; frame < 2; ++frame) window->Render();  // a second frame: the swap chain's other buffer
+  auto* display = static_cast<Display*>(window->GetGenericDisplayId());
+  const auto drawable = reinterpret_cast<Window>(window->GetGenericWindowId());
+  ASSERT_NE(display, nullptr);
+  XSync(display, False);
+  XImage* image = XGetImage(display, drawable, 0, 0, 96, 64, AllPlanes, ZPixmap);
+  ASSERT_NE(image, nullptr);
+  const auto channel = [&](unsigned long pixel, unsigned long mask) {
+    int shift = 0;
+    while (mask && !(mask & 1)) {
+      mask >>= 1;
+      ++shift;
+    }
+    return static_cast<int>((pixel >> shift) & mask);
+  };
+  for (int k = 0; k < 2; ++k)
+    for (int y : {5, 32, 58}) {
+      const int x = k == 0 ? 20 : 76;
+      const unsigned long pixel = XGetPixel(image, x, y);
+      EXPECT_EQ(channel(pixel, image->red_mask), k == 0 ? 255 : 0) << "x " << x << ", y " << y;
+      EXPECT_EQ(channel(pixel, image->green_mask), 0) << "x " << x << ", y " << y;
+      EXPECT_EQ(channel(pixel, image->blue_mask), k == 0 ? 0 : 255) << "x " << x << ", y " << y;
+    }
+  XDestroyImage(image);
 }
 
 // A figure of three panels whose fields differ by a factor: one viewport per panel, each coloured through

@@ -10,6 +10,7 @@ add_library(partface_viewer
   src/view_app.cpp
   src/report_page.cpp
   src/annotate_app.cpp
+  src/window.cpp
 )
 add_library(partface::viewer ALIAS partface_viewer)
 target_include_directories(partface_viewer PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -16,6 +16,7 @@
 #include "partface/core/error.hpp"
 #include "partface/viewer/part_figure.hpp"
 #include "partface/viewer/scene.hpp"
+#include "partface/viewer/window.hpp"
 
 namespace partface::viewer {
 
@@ -177,7 +178,7 @@ AnnotateApp::AnnotateApp(annotate::AnnotationSession& session, const AnnotateOpt
     : impl_(std::make_unique<Impl>()), session_(session), options_(o) {
   auto& I = *impl_;
   require_display();
-  window_ = vtkSmartPointer<vtkRenderWindow>::New();
+  window_ = make_window();
   window_->SetSize(o.width, o.height);
   window_->SetWindowName("partface-view --annotate");
   if (o.offscreen) window_->SetOffScreenRendering(1);

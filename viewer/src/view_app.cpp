@@ -24,6 +24,7 @@
 #include "partface/mesh/io.hpp"
 #include "partface/viewer/figure.hpp"
 #include "partface/viewer/scene.hpp"
+#include "partface/viewer/window.hpp"
 
 namespace partface::viewer {
 namespace {
@@ -393,7 +394,7 @@ ViewApp::ViewApp(EditSession& session, const ViewOptions& o)
     : impl_(std::make_unique<Impl>()), session_(session), options_(o) {
   auto& I = *impl_;
   require_display();
-  window_ = vtkSmartPointer<vtkRenderWindow>::New();
+  window_ = make_window();
   window_->SetSize(o.width, o.height);
   window_->SetWindowName("partface-view");
   window_->SetMultiSamples(o.multisamples);
