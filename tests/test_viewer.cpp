@@ -334,6 +334,7 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   o.height = 700;
   o.output_dir = tmp.path();
   o.preset = tmp / "preset.json";
+  o.drag_text_seconds = 1e9;
   viewer::ViewApp app(session, o);
   ASSERT_GT(app.slider_count(), 0);
   const mesh::Vertices before = app.displayed();
@@ -348,7 +349,11 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   event(x_mid, vtkCommand::MouseMoveEvent);
   event(x_mid, vtkCommand::LeftButtonPressEvent);
   for (int x = x_mid; x <= static_cast<int>(track[2]); x += 10) event(x, vtkCommand::MouseMoveEvent);
+  // No drag text is due in this test (drag_text_seconds above): the window still shows the readout from
+  // before the drag; the release shows the final one.
+  EXPECT_NE(app.shown_readout(), app.readout());
   event(static_cast<int>(track[2]), vtkCommand::LeftButtonReleaseEvent);
+  EXPECT_EQ(app.shown_readout(), app.readout());
   const int m = app.slider_measurement(0);
   ASSERT_EQ(session.settings().deltas.count(m), 1u) << "the drag did not reach the slider";
   EXPECT_GT(session.settings().deltas.at(m), 0.0);

@@ -49,19 +49,33 @@ struct ViewApp::Impl {
   mesh::Vertices shown;
   bool typing = false;  // `t`: the keys type an exact edit ("NB=+3mm") shown in the readout
   std::string typed;
+  std::chrono::steady_clock::time_point text_at{};  // when the text was last redrawn
+  std::string shown_readout;                        // the text the readout shows
 };
 
 struct ViewCallbacks {
-  static void refresh(ViewApp& app) {
+  // Shows the session's face, colours and (unless a drag's text is not due) text, and redraws. A drag
+  // redraws its text at most every options_.drag_text_seconds: FreeType rasterises it on the CPU, about 3 ms
+  // of a frame (bench_view), and numbers changing at every mouse move cannot be read anyway.
+  static void refresh(ViewApp& app, bool dragging = false) {
     auto& I = *app.impl_;
     const auto& s = app.session_;
+    const auto now = std::chrono::steady_clock::now();
+    const bool text =
+        !dragging || std::chrono::duration<double>(now - I.text_at).count() >= app.options_.drag_text_seconds;
     I.shown = s.edited();
     vtkPoints* pts = I.view.data->GetPoints();
     for (Eigen::Index v = 0; v < I.shown.rows(); ++v)
       pts->SetPoint(v, I.shown(v, 0), I.shown(v, 1), I.shown(v, 2));
     pts->Modified();
     set_scalar_field(I.view, s.displacement(), app.options_.colormap, app.options_.range);
-    I.readout->SetInput(app.readout().c_str());
+    if (!text) {
+      app.window_->Render();
+      return;
+    }
+    I.text_at = now;
+    I.shown_readout = app.readout();
+    I.readout->SetInput(I.shown_readout.c_str());
     for (std::size_t k = 0; k < app.sliders_.size(); ++k) {
       auto* rep = vtkSliderRepresentation2D::SafeDownCast(app.sliders_[k]->GetRepresentation());
       const int m = I.slider_measurements[k];
@@ -143,6 +157,7 @@ struct ViewCallbacks {
       w->SetAnimationModeToJump();
       w->AddObserver(vtkCommand::StartInteractionEvent, I.slider_cb);
       w->AddObserver(vtkCommand::InteractionEvent, I.slider_cb);
+      w->AddObserver(vtkCommand::EndInteractionEvent, I.slider_cb);
       w->EnabledOn();
       app.sliders_.push_back(w);
     }
@@ -159,6 +174,10 @@ struct ViewCallbacks {
         app.session_.begin_step();  // one drag = one undo step
         return;
       }
+      if (event == vtkCommand::EndInteractionEvent) {
+        refresh(app);  // the release: the final text
+        return;
+      }
       const double v =
           vtkSliderRepresentation2D::SafeDownCast(app.sliders_[k]->GetRepresentation())->GetValue();
       const auto t0 = std::chrono::steady_clock::now();
@@ -167,7 +186,7 @@ struct ViewCallbacks {
       } catch (const Error& e) {
         std::fprintf(stderr, "partface-view: %s\n", e.what());
       }
-      refresh(app);
+      refresh(app, true);
       const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       app.times_.push_back(dt);
       app.edit_only_.push_back(app.session_.last_seconds());
@@ -465,6 +484,10 @@ ViewApp::~ViewApp() = default;
 
 const mesh::Vertices& ViewApp::displayed() const {
   return impl_->shown;
+}
+
+const std::string& ViewApp::shown_readout() const {
+  return impl_->shown_readout;
 }
 
 int ViewApp::slider_measurement(int k) const {

@@ -29,6 +29,9 @@ struct ViewOptions {
   std::filesystem::path output_dir = ".";  // where the save keys write
   std::filesystem::path preset = "partface-preset.json";
   int multisamples = 0;  // MSAA samples; software rendering (xvfb) pays for each
+  // While a slider is dragged, its text (readout, slider title) is redrawn at most once per this many
+  // seconds (FreeType rasterises it on the CPU); the surface follows every move, the release shows the text.
+  double drag_text_seconds = 0.1;
   bool timings = false;
   bool offscreen = false;  // tests
 };
@@ -58,7 +61,8 @@ class ViewApp {
   std::array<double, 2> display_position(int vertex) const;  // where a vertex is drawn (pixels)
   const std::vector<double>& edit_times() const { return times_; }  // seconds per slider move, with redraw
   const std::vector<double>& session_edit_times() const { return edit_only_; }  // the same, plan + blend only
-  std::string readout() const;
+  std::string readout() const;               // the readout's text for the session as it is now
+  const std::string& shown_readout() const;  // the text the window shows (a drag redraws it at 10 Hz)
 
  private:
   struct Impl;
