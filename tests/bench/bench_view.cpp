@@ -100,8 +100,8 @@ void BM_Redraw(benchmark::State& state) {
 BENCHMARK(BM_Redraw)->Arg(1400)->Arg(1000)->Unit(benchmark::kMillisecond);
 
 // Where the redraw goes: arg 0 everything, 1 without the slider panel, 2 without the head's renderer, 3 with
-// neither (what is left is VTK's per-frame copies of the window: render framebuffer -> display framebuffer
-// -> window, each a full-window pass in software GL).
+// neither (what is left is the backdrop's clear of the window and VTK's per-frame copies: render framebuffer
+// -> display framebuffer -> window).
 void BM_RedrawSplit(benchmark::State& state) {
   const auto file = main_job_file(state);
   if (!file) return;
@@ -109,6 +109,7 @@ void BM_RedrawSplit(benchmark::State& state) {
   viewer::ViewApp app(session, viewer::ViewOptions{});
   auto* renderers = app.window()->GetRenderers();
   renderers->InitTraversal();
+  (void)renderers->GetNextItem();  // the backdrop: the window's clear and the panel's grey
   vtkRenderer* scene = renderers->GetNextItem();
   vtkRenderer* panel = renderers->GetNextItem();
   const auto what = state.range(0);

@@ -2,11 +2,14 @@
 
 #include <vtkCallbackCommand.h>
 #include <vtkCamera.h>
+#include <vtkCellArray.h>
 #include <vtkCellPicker.h>
 #include <vtkCommand.h>
 #include <vtkCoordinate.h>
 #include <vtkInteractorStyleTrackballCamera.h>
 #include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkPolyDataMapper2D.h>
 #include <vtkProperty.h>
 #include <vtkProperty2D.h>
 #include <vtkScalarBarActor.h>
@@ -32,10 +35,33 @@ namespace {
 constexpr int kSlidersPerPage = 8;
 constexpr double kPanelWidth = 0.3;  // normalised width of the slider panel
 
+// The slider panel's grey, drawn on the backdrop: a rectangle over the left `width` of the window
+// (normalised), in the colour the panel's own background had.
+vtkSmartPointer<vtkActor2D> make_panel_backdrop(double width) {
+  auto points = vtkSmartPointer<vtkPoints>::New();
+  for (const auto& [x, y] : {std::pair{0.0, 0.0}, {width, 0.0}, {width, 1.0}, {0.0, 1.0}})
+    points->InsertNextPoint(x, y, 0);
+  auto quad = vtkSmartPointer<vtkCellArray>::New();
+  const vtkIdType ids[] = {0, 1, 2, 3};
+  quad->InsertNextCell(4, ids);
+  auto pd = vtkSmartPointer<vtkPolyData>::New();
+  pd->SetPoints(points);
+  pd->SetPolys(quad);
+  auto coordinate = vtkSmartPointer<vtkCoordinate>::New();
+  coordinate->SetCoordinateSystemToNormalizedViewport();
+  auto mapper = vtkSmartPointer<vtkPolyDataMapper2D>::New();
+  mapper->SetInputData(pd);
+  mapper->SetTransformCoordinate(coordinate);
+  auto actor = vtkSmartPointer<vtkActor2D>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetColor(0.96, 0.96, 0.95);
+  return actor;
+}
+
 }  // namespace
 
 struct ViewApp::Impl {
-  vtkSmartPointer<vtkRenderer> scene, panel;
+  vtkSmartPointer<vtkRenderer> backdrop, scene, panel;  // drawn in this order
   MeshView view;
   vtkSmartPointer<vtkScalarBarActor> bar;
   vtkSmartPointer<vtkTextActor> readout, panel_title;
@@ -418,12 +444,20 @@ ViewApp::ViewApp(EditSession& session, const ViewOptions& o)
   window_->SetWindowName("partface-view");
   window_->SetMultiSamples(o.multisamples);
   if (o.offscreen) window_->SetOffScreenRendering(1);
+  // One clear of the whole window, then the head and the panel draw without clearing their viewports: a
+  // software GL clears part of a window as a shader pass over it (a scissored glClear), about 1.5 ms per
+  // renderer at this size (bench_view), the whole window as a plain fill.
+  I.backdrop = vtkSmartPointer<vtkRenderer>::New();
+  I.backdrop->SetBackground(1, 1, 1);
+  I.backdrop->InteractiveOff();
+  I.backdrop->AddActor2D(make_panel_backdrop(kPanelWidth));
   I.scene = vtkSmartPointer<vtkRenderer>::New();
-  I.scene->SetBackground(1, 1, 1);
   I.scene->SetViewport(kPanelWidth, 0, 1, 1);
+  I.scene->EraseOff();
   I.panel = vtkSmartPointer<vtkRenderer>::New();
-  I.panel->SetBackground(0.96, 0.96, 0.95);
   I.panel->SetViewport(0, 0, kPanelWidth, 1);
+  I.panel->EraseOff();
+  window_->AddRenderer(I.backdrop);
   window_->AddRenderer(I.scene);
   window_->AddRenderer(I.panel);
   interactor_ = vtkSmartPointer<vtkRenderWindowInteractor>::New();
