@@ -212,6 +212,34 @@ TEST(Window, TheScreenShowsTheRenderedColours) {
   XDestroyImage(image);
 }
 
+// The coarse copy a drag draws: about the asked share of the triangles, each of its vertices one of the
+// full mesh's at the same place (the index each carries), the full mesh's property.
+TEST(Scene, ACoarseCopyKeepsASubsetOfTheVertices) {
+  const auto sphere = test::uv_sphere(24, 48);
+  const auto full = viewer::make_mesh_view(sphere);
+  const auto lod = viewer::make_mesh_lod(full, 0.5);
+  std::size_t triangles = 0;
+  for (const auto& f : sphere.F) triangles += f.size() - 2;
+  const auto coarse = static_cast<std::size_t>(lod.view.data->GetNumberOfPolys());
+  EXPECT_GT(coarse, triangles * 4 / 10);
+  EXPECT_LT(coarse, triangles * 6 / 10);
+  ASSERT_EQ(lod.ids.size(), static_cast<std::size_t>(lod.view.data->GetNumberOfPoints()));
+  EXPECT_LT(lod.ids.size(), static_cast<std::size_t>(sphere.num_vertices()));
+  std::vector<char> seen(static_cast<std::size_t>(sphere.num_vertices()), 0);
+  for (std::size_t k = 0; k < lod.ids.size(); ++k) {
+    const auto v = lod.ids[k];
+    ASSERT_GE(v, 0);
+    ASSERT_LT(v, sphere.num_vertices());
+    EXPECT_FALSE(seen[static_cast<std::size_t>(v)]) << "vertex " << v << " twice";
+    seen[static_cast<std::size_t>(v)] = 1;
+    double p[3];
+    lod.view.data->GetPoint(static_cast<vtkIdType>(k), p);
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(p[c], sphere.V(v, c)) << "coarse vertex " << k;
+  }
+  EXPECT_EQ(lod.view.actor->GetProperty(), full.actor->GetProperty());
+  EXPECT_THROW(viewer::make_mesh_lod(full, 0.0), Error);
+}
+
 // A figure of three panels whose fields differ by a factor: one viewport per panel, each coloured through
 // the same range (so the panel with the largest field is the only one reaching red), and one scalar bar.
 TEST(Figure, OneViewportPerPanelSharedRangeAndOneScalarBar) {
@@ -352,8 +380,27 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   // No drag text is due in this test (drag_text_seconds above): the window still shows the readout from
   // before the drag; the release shows the final one.
   EXPECT_NE(app.shown_readout(), app.readout());
+  // The drag draws the coarse head, at the edited face's vertices; the release the full one.
+  const auto check_drawn = [&](bool coarse) {
+    const auto drawn = app.drawn_surface();
+    ASSERT_EQ(drawn.ids.size(), static_cast<std::size_t>(drawn.V.rows()));
+    if (coarse) {
+      EXPECT_LT(drawn.V.rows(), app.displayed().rows() * 6 / 10);
+    } else {
+      ASSERT_EQ(drawn.V.rows(), app.displayed().rows());
+    }
+    double worst = 0;
+    for (std::size_t k = 0; k < drawn.ids.size(); ++k) {
+      if (!coarse) EXPECT_EQ(drawn.ids[k], static_cast<int>(k));
+      worst = std::max(
+          worst, (drawn.V.row(static_cast<Eigen::Index>(k)) - app.displayed().row(drawn.ids[k])).norm());
+    }
+    EXPECT_EQ(worst, 0.0) << (coarse ? "coarse" : "full") << " surface is not the edited face";
+  };
+  check_drawn(true);
   event(static_cast<int>(track[2]), vtkCommand::LeftButtonReleaseEvent);
   EXPECT_EQ(app.shown_readout(), app.readout());
+  check_drawn(false);
   const int m = app.slider_measurement(0);
   ASSERT_EQ(session.settings().deltas.count(m), 1u) << "the drag did not reach the slider";
   EXPECT_GT(session.settings().deltas.at(m), 0.0);

@@ -2,7 +2,9 @@
 
 #include <vtkCamera.h>
 #include <vtkCellArray.h>
+#include <vtkDecimatePro.h>
 #include <vtkGlyph3D.h>
+#include <vtkIdTypeArray.h>
 #include <vtkPNGWriter.h>
 #include <vtkPointData.h>
 #include <vtkPoints.h>
@@ -12,6 +14,7 @@
 #include <vtkSphereSource.h>
 #include <vtkTextActor.h>
 #include <vtkTextProperty.h>
+#include <vtkTriangleFilter.h>
 #include <vtkUnsignedCharArray.h>
 #include <vtkWindowToImageFilter.h>
 #include <cstdlib>
@@ -60,6 +63,52 @@ MeshView make_mesh_view(const mesh::Mesh& m) {
     v.actor->GetProperty()->FrontfaceCullingOn();
   }
   return v;
+}
+
+MeshLod make_mesh_lod(const MeshView& full, double keep) {
+  if (!(keep > 0.0 && keep <= 1.0))
+    throw Error("mesh level of detail: keep must be in (0, 1], got " + std::to_string(keep));
+  // Each vertex carries its index through the filters (kept vertices copy their point data).
+  auto input = vtkSmartPointer<vtkPolyData>::New();
+  input->SetPoints(full.data->GetPoints());
+  input->SetPolys(full.data->GetPolys());
+  auto index = vtkSmartPointer<vtkIdTypeArray>::New();
+  index->SetName("full_vertex");
+  index->SetNumberOfTuples(input->GetNumberOfPoints());
+  for (vtkIdType v = 0; v < input->GetNumberOfPoints(); ++v) index->SetValue(v, v);
+  input->GetPointData()->AddArray(index);
+  auto triangles = vtkSmartPointer<vtkTriangleFilter>::New();
+  triangles->SetInputData(input);
+  auto decimate = vtkSmartPointer<vtkDecimatePro>::New();
+  decimate->SetInputConnection(triangles->GetOutputPort());
+  decimate->SetTargetReduction(1.0 - keep);
+  decimate->PreserveTopologyOn();
+  decimate->SplittingOff();
+  decimate->BoundaryVertexDeletionOff();
+  decimate->SetOutputPointsPrecision(vtkAlgorithm::DOUBLE_PRECISION);
+  decimate->Update();
+  vtkPolyData* out = decimate->GetOutput();
+  auto* ids = vtkIdTypeArray::SafeDownCast(out->GetPointData()->GetArray("full_vertex"));
+  if (!ids || ids->GetNumberOfTuples() != out->GetNumberOfPoints())
+    throw Error("mesh level of detail: the decimation lost the vertex indices");
+  MeshLod lod;
+  lod.ids.resize(static_cast<std::size_t>(out->GetNumberOfPoints()));
+  for (vtkIdType k = 0; k < out->GetNumberOfPoints(); ++k)
+    lod.ids[static_cast<std::size_t>(k)] = ids->GetValue(k);
+  lod.view.data = vtkSmartPointer<vtkPolyData>::New();
+  auto points = vtkSmartPointer<vtkPoints>::New();
+  points->SetDataTypeToDouble();
+  points->DeepCopy(out->GetPoints());
+  lod.view.data->SetPoints(points);
+  auto polys = vtkSmartPointer<vtkCellArray>::New();
+  polys->DeepCopy(out->GetPolys());
+  lod.view.data->SetPolys(polys);
+  lod.view.mapper = vtkSmartPointer<vtkPolyDataMapper>::New();
+  lod.view.mapper->SetInputData(lod.view.data);
+  lod.view.actor = vtkSmartPointer<vtkActor>::New();
+  lod.view.actor->SetMapper(lod.view.mapper);
+  lod.view.actor->SetProperty(full.actor->GetProperty());
+  return lod;
 }
 
 void set_vertex_colors(MeshView& view, const Eigen::MatrixXd& rgb) {

@@ -63,6 +63,7 @@ vtkSmartPointer<vtkActor2D> make_panel_backdrop(double width) {
 struct ViewApp::Impl {
   vtkSmartPointer<vtkRenderer> backdrop, scene, panel;  // drawn in this order
   MeshView view;
+  MeshLod lod;  // the coarse head a drag draws (empty: ViewOptions::drag_keep is 1)
   vtkSmartPointer<vtkScalarBarActor> bar;
   vtkSmartPointer<vtkTextActor> readout, panel_title;
   vtkSmartPointer<vtkCellPicker> picker;  // first surface hit along the ray, then its nearest vertex
@@ -80,6 +81,23 @@ struct ViewApp::Impl {
 };
 
 struct ViewCallbacks {
+  // The view's points and colours: the shown face's rows (all of them, or those `ids` names) and their
+  // displacement's colours.
+  static void show(ViewApp& app, MeshView& view, const std::vector<vtkIdType>* ids) {
+    const auto& I = *app.impl_;
+    const Eigen::VectorXd& d = app.session_.displacement();
+    vtkPoints* pts = view.data->GetPoints();
+    const vtkIdType n = view.data->GetNumberOfPoints();
+    Eigen::VectorXd field(n);
+    for (vtkIdType k = 0; k < n; ++k) {
+      const auto v = static_cast<Eigen::Index>(ids ? (*ids)[static_cast<std::size_t>(k)] : k);
+      pts->SetPoint(k, I.shown(v, 0), I.shown(v, 1), I.shown(v, 2));
+      field(k) = d(v);
+    }
+    pts->Modified();
+    set_scalar_field(view, field, app.options_.colormap, app.options_.range);
+  }
+
   // Shows the session's face, colours and (unless a drag's text is not due) text, and redraws. A drag
   // redraws its text at most every options_.drag_text_seconds: FreeType rasterises it on the CPU, about 3 ms
   // of a frame (bench_view), and numbers changing at every mouse move cannot be read anyway.
@@ -90,11 +108,17 @@ struct ViewCallbacks {
     const bool text =
         !dragging || std::chrono::duration<double>(now - I.text_at).count() >= app.options_.drag_text_seconds;
     I.shown = s.edited();
-    vtkPoints* pts = I.view.data->GetPoints();
-    for (Eigen::Index v = 0; v < I.shown.rows(); ++v)
-      pts->SetPoint(v, I.shown(v, 0), I.shown(v, 1), I.shown(v, 2));
-    pts->Modified();
-    set_scalar_field(I.view, s.displacement(), app.options_.colormap, app.options_.range);
+    // A drag draws the coarse head (ViewOptions::drag_keep), anything else the full one.
+    const bool coarse = dragging && !I.lod.ids.empty();
+    if (coarse) {
+      show(app, I.lod.view, &I.lod.ids);
+    } else {
+      show(app, I.view, nullptr);
+    }
+    if (I.lod.view.actor) {
+      I.lod.view.actor->SetVisibility(coarse);
+      I.view.actor->SetVisibility(!coarse);
+    }
     if (!text) {
       app.window_->Render();
       return;
@@ -472,6 +496,11 @@ ViewApp::ViewApp(EditSession& session, const ViewOptions& o)
   I.shown = session.edited();
   I.view = make_mesh_view(mesh::Mesh{I.shown, model.reference.F});
   I.scene->AddActor(I.view.actor);
+  if (o.drag_keep < 1.0) {
+    I.lod = make_mesh_lod(I.view, o.drag_keep);
+    I.lod.view.actor->VisibilityOff();
+    I.scene->AddActor(I.lod.view.actor);
+  }
   I.picker->PickFromListOn();  // the head only: never a point of the part outlines
   I.picker->AddPickList(I.view.actor);
   I.scene->AddActor(make_outline_actor(model.reference, model.mask.labels,
@@ -518,6 +547,23 @@ ViewApp::~ViewApp() = default;
 
 const mesh::Vertices& ViewApp::displayed() const {
   return impl_->shown;
+}
+
+ViewApp::DrawnSurface ViewApp::drawn_surface() const {
+  const auto& I = *impl_;
+  const bool coarse = I.lod.view.actor && I.lod.view.actor->GetVisibility();
+  const MeshView& view = coarse ? I.lod.view : I.view;
+  DrawnSurface out;
+  const vtkIdType n = view.data->GetNumberOfPoints();
+  out.V.resize(n, 3);
+  for (vtkIdType k = 0; k < n; ++k) {
+    double p[3];
+    view.data->GetPoint(k, p);
+    out.V.row(k) << p[0], p[1], p[2];
+    out.ids.push_back(coarse ? static_cast<int>(I.lod.ids[static_cast<std::size_t>(k)])
+                             : static_cast<int>(k));
+  }
+  return out;
 }
 
 const std::string& ViewApp::shown_readout() const {

@@ -25,6 +25,16 @@ struct MeshView {
 vtkSmartPointer<vtkPolyData> to_polydata(const mesh::Mesh& mesh);
 MeshView make_mesh_view(const mesh::Mesh& mesh);
 
+// A coarser copy of a mesh view to draw while the mesh changes under the mouse (software GL pays per
+// triangle): vtkDecimatePro of its triangles down to `keep` of them, topology and boundary kept, no vertex
+// split, so the coarse vertices are a subset of the view's. ids: the view's vertex of each coarse vertex.
+// The actor shares the view's property.
+struct MeshLod {
+  MeshView view;
+  std::vector<vtkIdType> ids;
+};
+MeshLod make_mesh_lod(const MeshView& full, double keep);
+
 // Per-vertex RGB colours (#V by 3, 0-1) shown directly.
 void set_vertex_colors(MeshView& view, const Eigen::MatrixXd& rgb);
 

@@ -32,6 +32,9 @@ struct ViewOptions {
   // While a slider is dragged, its text (readout, slider title) is redrawn at most once per this many
   // seconds (FreeType rasterises it on the CPU); the surface follows every move, the release shows the text.
   double drag_text_seconds = 0.1;
+  // While a slider is dragged the head is drawn with this share of its triangles (a decimated copy, software
+  // GL pays per triangle); the release draws the full mesh. 1: always the full mesh.
+  double drag_keep = 0.5;
   bool timings = false;
   bool offscreen = false;  // tests
 };
@@ -61,8 +64,15 @@ class ViewApp {
   std::array<double, 2> display_position(int vertex) const;  // where a vertex is drawn (pixels)
   const std::vector<double>& edit_times() const { return times_; }  // seconds per slider move, with redraw
   const std::vector<double>& session_edit_times() const { return edit_only_; }  // the same, plan + blend only
-  std::string readout() const;               // the readout's text for the session as it is now
-  const std::string& shown_readout() const;  // the text the window shows (a drag redraws it at 10 Hz)
+  std::string readout() const;  // the readout's text for the session as it is now
+  const std::string& shown_readout() const;
+  // The head's surface as drawn now: its vertices (#D by 3) and the face's vertex each one is (a drag draws
+  // the coarse copy, a subset of the vertices; otherwise every vertex in order).
+  struct DrawnSurface {
+    Eigen::MatrixXd V;
+    std::vector<int> ids;
+  };
+  DrawnSurface drawn_surface() const;  // the text the window shows (a drag redraws it at 10 Hz)
 
  private:
   struct Impl;
