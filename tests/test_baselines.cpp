@@ -262,6 +262,16 @@ TEST(Splocs, LocalRefitRefitsTheMappingOnTheChosenComponents) {
       EXPECT_GT(std::abs(own(0) - joint(0)), 0.05) << "the refit changed nothing on correlated components";
     else
       EXPECT_NEAR(own(0), joint(0), 1e-12);
+    // Each set of moving components keeps its own mapping (computed once): the edit of measurement 1 is
+    // component 1's own fit, and measurement 0 again gives the first answer bit for bit.
+    const Eigen::VectorXd own1 = baselines::group_delta(g, dz, {1});
+    EXPECT_EQ(own1(0), 0.0);
+    const Eigen::MatrixXd b1 = (g.basis.col(1).transpose() * X) / g.basis.col(1).squaredNorm();
+    EXPECT_NEAR(own1(1), mapping::fit_mapping(Z, b1, S).delta(dz)(0), 1e-12);
+    const Eigen::VectorXd again = baselines::group_delta(g, dz, {0});
+    EXPECT_EQ(again(0), own(0));
+    EXPECT_EQ(again(1), 0.0);
+    EXPECT_EQ(refit->mappings.size(), 2u);
   }
 }
 

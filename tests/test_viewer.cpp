@@ -391,7 +391,9 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
     }
     double worst = 0;
     for (std::size_t k = 0; k < drawn.ids.size(); ++k) {
-      if (!coarse) EXPECT_EQ(drawn.ids[k], static_cast<int>(k));
+      if (!coarse) {
+        EXPECT_EQ(drawn.ids[k], static_cast<int>(k));
+      }
       worst = std::max(
           worst, (drawn.V.row(static_cast<Eigen::Index>(k)) - app.displayed().row(drawn.ids[k])).norm());
     }

@@ -358,8 +358,18 @@ Eigen::VectorXd group_delta(const LinearGroup& g, const Eigen::VectorXd& dz, con
   }
   // The moving components' least-squares weights of the train faces on their own span, then their mapping.
   const auto& r = *g.refit;
-  const Eigen::MatrixXd B = mapping::pseudo_inverse(r.gram(moving, moving)) * r.inner(moving, Eigen::all);
-  const Eigen::VectorXd d = mapping::fit_mapping(r.Z, B, r.measurements).delta(dz);
+  std::shared_ptr<const mapping::PartMapping> map;
+  {
+    std::lock_guard<std::mutex> lock(r.mu);
+    if (const auto it = r.mappings.find(moving); it != r.mappings.end()) map = it->second;
+  }
+  if (!map) {
+    const Eigen::MatrixXd B = mapping::pseudo_inverse(r.gram(moving, moving)) * r.inner(moving, Eigen::all);
+    map = std::make_shared<const mapping::PartMapping>(mapping::fit_mapping(r.Z, B, r.measurements));
+    std::lock_guard<std::mutex> lock(r.mu);
+    r.mappings.emplace(moving, map);  // another thread's equal mapping may have come first: either is it
+  }
+  const Eigen::VectorXd d = map->delta(dz);
   for (std::size_t a = 0; a < moving.size(); ++a) out(moving[a]) = d(static_cast<Eigen::Index>(a));
   return out;
 }

@@ -7,7 +7,9 @@
 // targets, coupling and locks for every method) plus the edited measurements, which decide what a local
 // variant moves. Every method maps measurements to its weights the same way (§7): M = B [z_S; 1]^+ over the
 // train faces' projections, S the union of the part model's selected measurement sets.
+#include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -103,6 +105,10 @@ struct LinearGroup {
     Eigen::MatrixXd inner;  // k by #train: basis^T (train face - mean)
     Eigen::MatrixXd Z;      // #measurements by #train, standardised
     std::vector<int> measurements;
+    // The mapping of each set of moving components met so far (it depends on the set alone, so the edits of
+    // one measurement share it). Guarded: edits run on several threads.
+    mutable std::mutex mu;
+    mutable std::map<std::vector<Eigen::Index>, std::shared_ptr<const mapping::PartMapping>> mappings;
   };
   std::shared_ptr<const Refit> refit;
 };
