@@ -275,7 +275,10 @@ TEST_P(Blending, Float32ResponsesStayWithinATenthOfAMicronOfDouble) {
   EXPECT_GT(worst, 0.0);  // it is the float path
   // Several faces blended together (the responses read once for all) are each face's blend, bit for bit,
   // in either precision; the weights differ in length, so the shorter ones' missing terms are skipped.
-  for (const auto* f : {&fast, &fast32}) {
+  // Also without the bilinear terms (a budget of 0, as a blender for every eigenvector has): the cores are
+  // then summed for all the faces in one pass, each as blend() sums it alone.
+  const model::FastBlender passes(*model_, *blender_, counts, model::FastBlender::Precision::float64, 0);
+  for (const auto* f : {&fast, &fast32, &passes}) {
     std::vector<model::PartWeights> bs;
     for (std::size_t i = 0; i < 3 && i < aligned_->validation.size(); ++i)
       bs.push_back(model::truncate(model::project_face(*model_, aligned_->validation[i]),

@@ -115,7 +115,8 @@ blend::PartPositions part_positions(const PartModel& m, const PartWeights& b) {
 // ---- FastBlender ----
 
 FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
-                         const std::array<int, parts::kNumParts>& max_components, Precision precision)
+                         const std::array<int, parts::kNumParts>& max_components, Precision precision,
+                         Eigen::Index bilinear_budget)
     : mask_(model.mask),
       num_vertices_(model.reference.num_vertices()),
       inner_(blender.inner()),
@@ -234,7 +235,7 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
   for (int d = 0; d < parts::kNumBlendParts; ++d)
     for (int e = 0; e < parts::kNumParts; ++e)
       if (!core_in_[d][e].empty()) bilinear_size += 9 * Eigen::Index(1 + max_[d]) * (1 + max_[e]);
-  bilinear_ready_ = bilinear_size <= kBilinearBudget;
+  bilinear_ready_ = bilinear_size <= bilinear_budget;
   if (bilinear_ready_) {
     for (int d = 0; d < parts::kNumBlendParts; ++d) {
       const auto nc = core_mean_[d].size() / 3;
@@ -341,13 +342,26 @@ std::vector<blend::BlendResult> FastBlender::blend_many(const std::vector<PartWe
     for (const auto& b : bs) of.push_back(&b[d]);
     H[d] = responses(d, of);
   }
+  std::array<std::vector<Eigen::VectorXd>, parts::kNumBlendParts> cores;  // without the bilinear terms
+  if (!bilinear_ready_)
+    for (int d = 0; d < parts::kNumBlendParts; ++d) {
+      std::vector<const Eigen::VectorXd*> of;
+      for (const auto& b : bs) of.push_back(&b[d]);
+      cores[d] = core_shapes(d, of);
+    }
   std::vector<blend::BlendResult> out;
   for (std::size_t i = 0; i < bs.size(); ++i) {
     std::array<const Eigen::MatrixXd*, parts::kNumParts> ptr;
     for (int d = 0; d < parts::kNumParts; ++d) ptr[d] = &H[d][i];
-    out.push_back(finish(ptr, bs[i],
-                         bilinear_ready_ ? weight_covariances(bs[i]) : response_covariances(ptr, bs[i]),
-                         options, {}));
+    Covariances C;
+    if (bilinear_ready_) {
+      C = weight_covariances(bs[i]);
+    } else {
+      std::array<const Eigen::VectorXd*, parts::kNumBlendParts> core;
+      for (int d = 0; d < parts::kNumBlendParts; ++d) core[d] = &cores[d][i];
+      C = core_covariances(ptr, core);
+    }
+    out.push_back(finish(ptr, bs[i], C, options, {}));
   }
   return out;
 }
@@ -468,15 +482,42 @@ FastBlender::Covariances FastBlender::weight_covariances(const PartWeights& b) c
   return C;
 }
 
+std::vector<Eigen::VectorXd> FastBlender::core_shapes(int d,
+                                                      const std::vector<const Eigen::VectorXd*>& bs) const {
+  std::size_t count = 0;
+  for (const auto* b : bs) count = std::max(count, static_cast<std::size_t>(b->size()));
+  std::vector<Eigen::VectorXd> out(bs.size(), core_mean_[d]);
+  if (count == 0) return out;
+  std::vector<double> w(bs.size() * count, 0.0);
+  for (std::size_t i = 0; i < bs.size(); ++i)
+    for (Eigen::Index j = 0; j < bs[i]->size(); ++j) w[i * count + static_cast<std::size_t>(j)] = (*bs[i])(j);
+  std::vector<const double*> cols(count);
+  for (std::size_t j = 0; j < count; ++j) cols[j] = core_basis_[d].col(static_cast<Eigen::Index>(j)).data();
+  std::vector<double*> x(bs.size());
+  for (std::size_t i = 0; i < bs.size(); ++i) x[i] = out[i].data();
+  add_weighted_columns(x.data(), x.size(), core_mean_[d].size(), cols.data(), w.data(), count);
+  return out;
+}
+
 FastBlender::Covariances FastBlender::response_covariances(
     const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H, const PartWeights& b) const {
+  std::array<Eigen::VectorXd, parts::kNumBlendParts> xc;
+  std::array<const Eigen::VectorXd*, parts::kNumBlendParts> ptr;
+  for (int d = 0; d < parts::kNumBlendParts; ++d) {
+    xc[d] = std::move(core_shapes(d, {&b[d]}).front());
+    ptr[d] = &xc[d];
+  }
+  return core_covariances(H, ptr);
+}
+
+FastBlender::Covariances FastBlender::core_covariances(
+    const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
+    const std::array<const Eigen::VectorXd*, parts::kNumBlendParts>& core) const {
   // C[d][e] = sum over part d's core of (x_i - x̄)(h_e,i - h̄_e)^T: then the cross-covariance of X_d's core
   // with V' for rotations R is sum_e C[d][e] R_e^T, with no V' assembled.
   Covariances C;
   for (int d = 0; d < parts::kNumBlendParts; ++d) {
-    Eigen::VectorXd xc = core_mean_[d];
-    if (b[d].size() > 0) xc.noalias() += core_basis_[d].leftCols(b[d].size()) * b[d];
-    mesh::Vertices P = mesh::unflatten(xc);
+    mesh::Vertices P = mesh::unflatten(*core[d]);
     P.rowwise() -= P.colwise().mean();
     for (int e = 0; e < parts::kNumParts; ++e) {
       const auto& pos = core_in_[d][e];

@@ -51,9 +51,11 @@ class FastBlender {
   // the means stay double, the error is about 1e-6 mm (tests check 1e-4 mm). The selection's Face and
   // add_component always use double.
   enum class Precision { float64, float32 };
+  static constexpr Eigen::Index kBilinearBudget = Eigen::Index(1) << 21;  // 16 MB
+  // bilinear_budget: the most doubles the core covariances' bilinear terms may take (below).
   FastBlender(const PartModel& model, const blend::Blender& blender,
               const std::array<int, parts::kNumParts>& max_components,
-              Precision precision = Precision::float64);
+              Precision precision = Precision::float64, Eigen::Index bilinear_budget = kBilinearBudget);
 
   // H_d(b) = G_d0 + sum_j b_j G_dj: the inner-region solve of part d's target, on the rows of the blend
   // region that part d can reach (`response_rows(d)`; the Dirichlet problem decouples across the region's
@@ -147,6 +149,12 @@ class FastBlender {
   Covariances weight_covariances(const PartWeights& b) const;
   Covariances response_covariances(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
                                    const PartWeights& b) const;
+  // Part d's core for each weight set: core mean + core basis b (3 n_c), the basis's columns summed in order
+  // for all the sets in one read of it (core/kernels.hpp).
+  std::vector<Eigen::VectorXd> core_shapes(int d, const std::vector<const Eigen::VectorXd*>& bs) const;
+  // The pass over the cores, given each blend part's core shape.
+  Covariances core_covariances(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
+                               const std::array<const Eigen::VectorXd*, parts::kNumBlendParts>& core) const;
   blend::BlendResult finish(const std::array<const Eigen::MatrixXd*, parts::kNumParts>& H,
                             const PartWeights& b, const Covariances& C, const blend::BlendOptions& options,
                             const blend::OnIteration& on_iteration) const;
@@ -172,7 +180,7 @@ class FastBlender {
   // rows 9i.. 9i+8 and column j: a blend's covariances then cost 9 (1 + k_d)(1 + k_e) products each instead
   // of a pass over the core. Empty when e cannot reach d's core; not built (bilinear_ready_ false) when all
   // of them would exceed kBilinearBudget doubles (a blender for every eigenvector: blend() makes the pass).
-  static constexpr Eigen::Index kBilinearBudget = Eigen::Index(1) << 21;  // 16 MB
+
   std::array<std::array<Eigen::MatrixXd, parts::kNumParts>, parts::kNumBlendParts> bilinear_;
   bool bilinear_ready_ = false;
   // The mask reconstruction outside the blend region (every vertex there is a mask vertex).
