@@ -881,8 +881,17 @@ TEST(Cli, AKilledBuildLeavesTheOldOutputsOrTheNewOnes) {
       ++old_seen;
     else if (seen == new_outputs)
       ++new_seen;
-    else
-      ADD_FAILURE() << "a mix after a kill at " << percent << "% (exit " << k.code << ")";
+    else {
+      std::string which;  // each file: as the old run, the new one, or neither wrote it
+      for (const auto& [name, text] : seen) {
+        const auto o = old_outputs.find(name), n = new_outputs.find(name);
+        which += " " + name +
+                 (o != old_outputs.end() && o->second == text   ? " (old)"
+                  : n != new_outputs.end() && n->second == text ? " (new)"
+                                                                : " (neither)");
+      }
+      ADD_FAILURE() << "a mix after a kill at " << percent << "% (exit " << k.code << "):" << which;
+    }
     ASSERT_EQ(run(old_build).code, 0);
     EXPECT_EQ(build_outputs(out), old_outputs);
     EXPECT_EQ(hidden_files(out), std::vector<std::string>{}) << "a temporary file outlived the next run";

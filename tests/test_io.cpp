@@ -5,10 +5,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstring>
 #include <functional>
 #include <map>
 #include <random>
+#include <thread>
 
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
@@ -360,6 +362,40 @@ TEST(OutputSet, AKillAtAnyPointLeavesTheOldSetOrTheNewOne) {
   test::write_text(dir / (".model.tmp" + std::to_string(::getpid()) + "_99.a"), "mine");
   partface::remove_stale_temporaries(dir / "model.a");
   EXPECT_TRUE(std::filesystem::exists(dir / (".model.tmp" + std::to_string(::getpid()) + "_99.a")));
+}
+
+// A reader arriving while another process is inside its commit (renaming; here slowed to 0.3 s after its
+// first rename, as a process killed mid-commit is still being torn down) waits for it: it then finds the new
+// set whole, never half of it.
+TEST(OutputSet, AReaderWaitsForACommitInProgress) {
+  TempDir tmp;
+  const auto dir = tmp.path();
+  write_set(dir, "old");
+  TempDir ref;
+  write_set(ref.path(), "old");
+  write_set(ref.path(), "new");
+  const auto new_set = contents(ref.path());
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::setenv("PARTFACE_TEST_PAUSE_AFTER_RENAMES", "1", 1);
+    try {
+      write_set(dir, "new");
+    } catch (...) {
+      ::_exit(3);
+    }
+    ::_exit(0);
+  }
+  ASSERT_GT(pid, 0);
+  const auto journal = dir / (".partface-commit." + std::to_string(pid) + ".json");
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (!std::filesystem::exists(journal) && std::chrono::steady_clock::now() < give_up)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  EXPECT_TRUE(std::filesystem::exists(journal)) << "the writer never reached its commit";
+  io::complete_interrupted_commits(dir);  // what every model reader does first
+  EXPECT_EQ(contents(dir), new_set);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
 }
 
 TEST(OutputSet, TargetsOutsideItsFolderOrTwiceAreRefused) {

@@ -7,11 +7,13 @@
 
 #include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <thread>
 
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
@@ -83,17 +85,31 @@ void complete_journal(const fs::path& folder, const fs::path& journal) {
 void kill_point(int renames_done) {
   const char* v = std::getenv("PARTFACE_TEST_KILL_AFTER_RENAMES");
   if (v && *v && std::atoi(v) == renames_done) ::kill(::getpid(), SIGKILL);
+  const char* p = std::getenv("PARTFACE_TEST_PAUSE_AFTER_RENAMES");
+  if (p && *p && std::atoi(p) == renames_done) std::this_thread::sleep_for(std::chrono::milliseconds(300));
 }
 
 void complete_interrupted_commits(const fs::path& folder) {
   std::error_code ec;
   std::vector<fs::path> journals, stale;
-  for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
-    const std::string name = it->path().filename().string();
-    if (const auto pid = temporary_owner(name, kJournalPrefix, ".json"); pid && !process_running(*pid))
-      journals.push_back(it->path());
-    else if (const auto p = temporary_owner(name, kJournalPrefix, ".tmp"); p && !process_running(*p))
-      stale.push_back(it->path());  // a journal never committed: the old outputs stand
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  for (;;) {
+    journals.clear();
+    stale.clear();
+    bool in_progress = false;  // another live process's committed journal: its renames are under way
+    for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
+      const std::string name = it->path().filename().string();
+      if (const auto pid = temporary_owner(name, kJournalPrefix, ".json")) {
+        if (!process_running(*pid))
+          journals.push_back(it->path());
+        else if (*pid != static_cast<long>(::getpid()))
+          in_progress = true;
+      } else if (const auto p = temporary_owner(name, kJournalPrefix, ".tmp"); p && !process_running(*p)) {
+        stale.push_back(it->path());  // a journal never committed: the old outputs stand
+      }
+    }
+    if (!in_progress || std::chrono::steady_clock::now() >= give_up) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   for (const auto& s : stale) fs::remove(s, ec);
   for (const auto& j : journals) complete_journal(folder, j);

@@ -12,7 +12,9 @@
 namespace partface::io {
 
 // Finishes the commits in `folder` that a killed process had started (see OutputSet), then removes stale
-// temporaries of the files they name. Throws partface::Error naming a journal it cannot read or complete.
+// temporaries of the files they name. A commit whose process still runs (or is still dying: a kill -9 takes
+// a moment to end a process) is waited for, up to 10 s: it is renames only, and a reader that went ahead
+// would see half the set. Throws partface::Error naming a journal it cannot read or complete.
 void complete_interrupted_commits(const std::filesystem::path& folder);
 
 // Several files of one folder (a model and its tables; one model per cohort) committed as a set.
@@ -77,7 +79,7 @@ class StagedFolder {
 
 // Test hook for kill -9 tests: with PARTFACE_TEST_KILL_AFTER_RENAMES=n in the environment, a commit
 // (OutputSet or StagedFolder) kills its own process with SIGKILL once it has passed its commit point and made
-// n renames.
+// n renames; with PARTFACE_TEST_PAUSE_AFTER_RENAMES=n it sleeps 0.3 s there instead (a slow commit).
 void kill_point(int renames_done);
 
 }  // namespace partface::io
