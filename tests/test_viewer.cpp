@@ -505,6 +505,17 @@ TEST(ViewApp, AnExactEditTypedInTheWindowIsApplied) {
   viewer::ViewOptions o;
   o.width = 800;
   o.height = 600;
+  {
+    // A coarse head that cannot be made (here an impossible share of triangles) is only a lost speed-up:
+    // the window opens and draws the full mesh.
+    viewer::ViewOptions no_lod = o;
+    no_lod.drag_keep = 0.0;
+    std::unique_ptr<viewer::ViewApp> opened;
+    EXPECT_NO_THROW(opened = std::make_unique<viewer::ViewApp>(session, no_lod));
+    if (opened) {
+      EXPECT_EQ(opened->drawn_surface().V.rows(), opened->displayed().rows());
+    }
+  }
   viewer::ViewApp app(session, o);
   vtkRenderWindowInteractor* iren = app.interactor();
   const auto press = [&](char code, const char* sym) {

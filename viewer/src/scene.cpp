@@ -21,6 +21,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
@@ -66,8 +67,11 @@ MeshView make_mesh_view(const mesh::Mesh& m) {
 }
 
 MeshLod make_mesh_lod(const MeshView& full, double keep) {
-  if (!(keep > 0.0 && keep <= 1.0))
-    throw Error("mesh level of detail: keep must be in (0, 1], got " + std::to_string(keep));
+  if (!(keep > 0.0 && keep <= 1.0)) {
+    char v[32];
+    std::snprintf(v, sizeof v, "%g", keep);
+    throw Error(std::string("mesh level of detail: keep must be in (0, 1], got ") + v);
+  }
   // Each vertex carries its index through the filters (kept vertices copy their point data).
   auto input = vtkSmartPointer<vtkPolyData>::New();
   input->SetPoints(full.data->GetPoints());

@@ -497,9 +497,14 @@ ViewApp::ViewApp(EditSession& session, const ViewOptions& o)
   I.view = make_mesh_view(mesh::Mesh{I.shown, model.reference.F});
   I.scene->AddActor(I.view.actor);
   if (o.drag_keep < 1.0) {
-    I.lod = make_mesh_lod(I.view, o.drag_keep);
-    I.lod.view.actor->VisibilityOff();
-    I.scene->AddActor(I.lod.view.actor);
+    try {  // only a speed-up: without it a drag draws the full mesh
+      I.lod = make_mesh_lod(I.view, o.drag_keep);
+      I.lod.view.actor->VisibilityOff();
+      I.scene->AddActor(I.lod.view.actor);
+    } catch (const Error& e) {
+      I.lod = {};
+      std::fprintf(stderr, "partface-view: warning: %s; drags draw the full mesh\n", e.what());
+    }
   }
   I.picker->PickFromListOn();  // the head only: never a point of the part outlines
   I.picker->AddPickList(I.view.actor);
