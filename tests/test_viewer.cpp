@@ -1,6 +1,7 @@
 // viewer: offscreen rendering produces the picture it claims (real pixels, run under xvfb-run).
 #include <gtest/gtest.h>
 
+#include <vtkCallbackCommand.h>
 #include <vtkCommand.h>
 #include <vtkImageData.h>
 #include <vtkPNGReader.h>
@@ -376,7 +377,15 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   };
   event(x_mid, vtkCommand::MouseMoveEvent);
   event(x_mid, vtkCommand::LeftButtonPressEvent);
-  for (int x = x_mid; x <= static_cast<int>(track[2]); x += 10) event(x, vtkCommand::MouseMoveEvent);
+  // Each move of the held slider draws the window once (the app's frame; not again by the widget).
+  int frames = 0, moves = 0;
+  auto count = vtkSmartPointer<vtkCallbackCommand>::New();
+  count->SetClientData(&frames);
+  count->SetCallback([](vtkObject*, unsigned long, void* n, void*) { ++*static_cast<int*>(n); });
+  const unsigned long tag = app.window()->AddObserver(vtkCommand::StartEvent, count);
+  for (int x = x_mid; x <= static_cast<int>(track[2]); x += 10, ++moves) event(x, vtkCommand::MouseMoveEvent);
+  app.window()->RemoveObserver(tag);
+  EXPECT_EQ(frames, moves);
   // No drag text is due in this test (drag_text_seconds above): the window still shows the readout from
   // before the drag; the release shows the final one.
   EXPECT_NE(app.shown_readout(), app.readout());

@@ -12,6 +12,7 @@
 #include <vtkRendererCollection.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 
@@ -48,23 +49,30 @@ void BM_SliderDrag(benchmark::State& state) {
     iren->SetEventInformation(x, y, 0, 0);
     iren->InvokeEvent(id);
   };
+  // A frame is the whole handling of one mouse move, as the user waits for it: the edit, the app's redraw
+  // and whatever VTK's slider widget draws after it.
+  std::vector<double> frames;
   for (auto _ : state) {
     const int x0 = static_cast<int>(0.5 * (track[0] + track[2]));
     event(x0, vtkCommand::MouseMoveEvent);
     event(x0, vtkCommand::LeftButtonPressEvent);
-    for (int x = x0; x <= static_cast<int>(track[2]); x += 2) event(x, vtkCommand::MouseMoveEvent);
+    for (int x = x0; x <= static_cast<int>(track[2]); x += 2) {
+      const auto t0 = std::chrono::steady_clock::now();
+      event(x, vtkCommand::MouseMoveEvent);
+      frames.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
     event(static_cast<int>(track[2]), vtkCommand::LeftButtonReleaseEvent);
     app.key("n");
   }
-  std::vector<double> t = app.edit_times(), e = app.session_edit_times();
-  std::sort(e.begin(), e.end());
-  if (!e.empty()) state.counters["edit_blend_median_ms"] = 1e3 * e[e.size() / 2];
-  std::sort(t.begin(), t.end());
-  if (!t.empty()) {
-    state.counters["moves"] = static_cast<double>(t.size());
-    state.counters["median_ms"] = 1e3 * t[t.size() / 2];
-    state.counters["p90_ms"] = 1e3 * t[t.size() * 9 / 10];
-  }
+  const auto median = [](std::vector<double> v, double at) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0.0 : 1e3 * v[static_cast<std::size_t>(at * static_cast<double>(v.size()))];
+  };
+  state.counters["edit_blend_median_ms"] = median(app.session_edit_times(), 0.5);
+  state.counters["in_handler_median_ms"] = median(app.edit_times(), 0.5);  // the slider callback alone
+  state.counters["moves"] = static_cast<double>(frames.size());
+  state.counters["median_ms"] = median(frames, 0.5);
+  state.counters["p90_ms"] = median(frames, 0.9);
 }
 BENCHMARK(BM_SliderDrag)->Arg(0)->Arg(8)->Iterations(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 

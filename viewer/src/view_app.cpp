@@ -220,12 +220,17 @@ struct ViewCallbacks {
       if (app.sliders_[k].GetPointer() != caller) continue;
       const int m = I.slider_measurements[k];
       I.last_measurement = m;
+      // While the slider is held the app draws each frame itself (refresh): the widget would redraw the
+      // window again after every move (vtkSliderWidget::MoveAction renders through the interactor), a
+      // second full frame showing nothing new.
       if (event == vtkCommand::StartInteractionEvent) {
         app.session_.begin_step();  // one drag = one undo step
+        app.interactor_->EnableRenderOff();
         return;
       }
       if (event == vtkCommand::EndInteractionEvent) {
-        refresh(app);  // the release: the final text
+        app.interactor_->EnableRenderOn();  // the camera and the other widgets draw through it
+        refresh(app);                       // the release: the final text
         return;
       }
       const double v =
