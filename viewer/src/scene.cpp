@@ -45,13 +45,23 @@ vtkSmartPointer<vtkPolyData> to_polydata(const mesh::Mesh& m) {
   return pd;
 }
 
-MeshView make_mesh_view(const mesh::Mesh& m) {
+namespace {
+
+// The mapper and actor that show `data`.
+MeshView view_of(vtkSmartPointer<vtkPolyData> data) {
   MeshView v;
-  v.data = to_polydata(m);
+  v.data = std::move(data);
   v.mapper = vtkSmartPointer<vtkPolyDataMapper>::New();
   v.mapper->SetInputData(v.data);
   v.actor = vtkSmartPointer<vtkActor>::New();
   v.actor->SetMapper(v.mapper);
+  return v;
+}
+
+}  // namespace
+
+MeshView make_mesh_view(const mesh::Mesh& m) {
+  MeshView v = view_of(to_polydata(m));
   v.actor->GetProperty()->SetInterpolationToGouraud();
   v.actor->GetProperty()->SetSpecular(0.15);
   v.actor->GetProperty()->SetSpecularPower(20);
@@ -99,18 +109,15 @@ MeshLod make_mesh_lod(const MeshView& full, double keep) {
   lod.ids.resize(static_cast<std::size_t>(out->GetNumberOfPoints()));
   for (vtkIdType k = 0; k < out->GetNumberOfPoints(); ++k)
     lod.ids[static_cast<std::size_t>(k)] = ids->GetValue(k);
-  lod.view.data = vtkSmartPointer<vtkPolyData>::New();
+  auto data = vtkSmartPointer<vtkPolyData>::New();
   auto points = vtkSmartPointer<vtkPoints>::New();
   points->SetDataTypeToDouble();
   points->DeepCopy(out->GetPoints());
-  lod.view.data->SetPoints(points);
+  data->SetPoints(points);
   auto polys = vtkSmartPointer<vtkCellArray>::New();
   polys->DeepCopy(out->GetPolys());
-  lod.view.data->SetPolys(polys);
-  lod.view.mapper = vtkSmartPointer<vtkPolyDataMapper>::New();
-  lod.view.mapper->SetInputData(lod.view.data);
-  lod.view.actor = vtkSmartPointer<vtkActor>::New();
-  lod.view.actor->SetMapper(lod.view.mapper);
+  data->SetPolys(polys);
+  lod.view = view_of(data);
   lod.view.actor->SetProperty(full.actor->GetProperty());
   return lod;
 }

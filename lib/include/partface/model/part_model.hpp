@@ -179,8 +179,8 @@ class FastBlender {
   // G_ej part e's responses at the core's rows). bilinear_[d][e] holds Q_di^T G_ej (3 x 3, column-major) in
   // rows 9i.. 9i+8 and column j: a blend's covariances then cost 9 (1 + k_d)(1 + k_e) products each instead
   // of a pass over the core. Empty when e cannot reach d's core; not built (bilinear_ready_ false) when all
-  // of them would exceed kBilinearBudget doubles (a blender for every eigenvector: blend() makes the pass).
-
+  // of them would exceed the constructor's bilinear_budget doubles (default kBilinearBudget; a blender for
+  // every eigenvector: blend() makes the pass).
   std::array<std::array<Eigen::MatrixXd, parts::kNumParts>, parts::kNumBlendParts> bilinear_;
   bool bilinear_ready_ = false;
   // The mask reconstruction outside the blend region (every vertex there is a mask vertex).
