@@ -64,7 +64,7 @@ class ViewApp {
   std::array<double, 2> display_position(int vertex) const;  // where a vertex is drawn (pixels)
   const std::vector<double>& edit_times() const { return times_; }  // seconds per slider move, with redraw
   const std::vector<double>& session_edit_times() const { return edit_only_; }  // the same, plan + blend only
-  std::string readout() const;  // the readout's text for the session as it is now
+  std::string readout() const;               // the readout's text for the session as it is now
   const std::string& shown_readout() const;  // the text the window shows (a drag redraws it at 10 Hz)
   // The head's surface as drawn now: its vertices (#D by 3) and the face's vertex each one is (a drag draws
   // the coarse copy, a subset of the vertices; otherwise every vertex in order).
