@@ -203,6 +203,28 @@ TEST_F(IctExperiments, OursPaperEditsTogetherAreEachEditAlone) {
   }
 }
 
+// Ours' models of one model file share one editor, and the random edits one projection of each face for
+// all of them: the tables are those of models that each built their own editor and projected on their own.
+TEST_F(IctExperiments, OursModelsShareOneProjectionAndKeepTheirResults) {
+  const std::vector<std::string> ours = {"ours-local", "ours-global", "ours-paper-local",
+                                         "ours-paper-global"};
+  const auto& a = methods_->get("ours-local");
+  EXPECT_TRUE(a.same_projection(methods_->get("ours-paper-global")));
+  EXPECT_TRUE(a.same_projection(a));
+  EXPECT_FALSE(a.same_projection(methods_->get("global")));
+  EXPECT_FALSE(methods_->get("global").same_projection(a));
+  experiments::Methods apart;  // each of ours' models on its own editor, with global PCA between them
+  for (const auto& name : {ours[0], std::string("global"), ours[1], ours[2], ours[3]})
+    apart.models.push_back(std::move(experiments::build_methods(*ctx_, {name}, {}).models.front()));
+  EXPECT_FALSE(apart.get("ours-local").same_projection(apart.get("ours-paper-global")));
+  experiments::RandomEditOptions o;
+  o.count = 12;
+  o.seed = 5;
+  o.methods = {"ours-local", "global", "ours-global", "ours-paper-local", "ours-paper-global"};
+  EXPECT_EQ(experiments::random_edits_csv(experiments::random_edits(*ctx_, *methods_, o)),
+            experiments::random_edits_csv(experiments::random_edits(*ctx_, apart, o)));
+}
+
 // One pass for both protocols (ours' local edit done once for both) gives the tables of two separate runs.
 TEST_F(IctExperiments, BothProtocolsInOnePassEqualTwoRuns) {
   experiments::RandomEditOptions o;

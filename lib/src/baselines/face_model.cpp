@@ -19,30 +19,36 @@ mapping::EditRequest request_for(const std::vector<int>& edited) {
 
 class OursFaceModel final : public FaceModel {
  public:
-  OursFaceModel(std::shared_ptr<const build::BuiltModel> file, bool global, edit::Mode mode)
-      : file_ptr_(std::move(file)),
-        file_(*file_ptr_),
+  OursFaceModel(std::shared_ptr<const edit::FaceEditor> editor, bool global, edit::Mode mode)
+      : editor_ptr_(std::move(editor)),
+        editor_(*editor_ptr_),
+        model_(editor_.model()),
+        anth_(editor_.anthropometry()),
         global_(global),
         mode_(mode),
         name_(std::string(mode == edit::Mode::paper ? "ours-paper-" : "ours-") +
-              (global ? "global" : "local")),
-        editor_(file_ptr_) {}
+              (global ? "global" : "local")) {}
   const std::string& name() const override { return name_; }
   bool closes_own_loop() const override { return mode_ == edit::Mode::local; }
   Coefficients project(const mesh::Vertices& face) const override {
-    const auto b = model::truncate(model::project_face(file_.model, face), file_.model.selected);
+    const auto b = model::truncate(model::project_face(model_, face), model_.selected);
     return Coefficients(b.begin(), b.end());
   }
   mesh::Vertices reconstruct(const Coefficients& c) const override {
-    return editor_.fast_blender().blend(weights(c), file_.blend).V;
+    return editor_.fast_blender().blend(weights(c), editor_.blend_options()).V;
+  }
+  // project and reconstruct read the editor alone.
+  bool same_projection(const FaceModel& other) const override {
+    const auto* o = dynamic_cast<const OursFaceModel*>(&other);
+    return o && &o->editor_ == &editor_;
   }
   Coefficients edit(const Coefficients& c, const Eigen::VectorXd& dz,
                     const std::vector<int>& edited) const override {
     auto req = request_for(edited);
     req.global = global_;
     Coefficients out = c;
-    for (int d : mapping::parts_to_move(file_.anthropometry, req))
-      out[static_cast<std::size_t>(d)] += file_.anthropometry.parts[d].delta(dz);
+    for (int d : mapping::parts_to_move(anth_, req))
+      out[static_cast<std::size_t>(d)] += anth_.parts[d].delta(dz);
     return out;
   }
   using FaceModel::edit_face;
@@ -66,7 +72,7 @@ class OursFaceModel final : public FaceModel {
     if (protocol == Protocol::closed_loop) throw Error(name_ + ": the paper's pipeline is open loop only");
     std::vector<model::PartWeights> bs;
     for (const auto& goal : goals) bs.push_back(weights(edit(face.coefficients, goal.dz, goal.edited)));
-    auto blended = editor_.fast_blender().blend_many(bs, file_.blend);
+    auto blended = editor_.fast_blender().blend_many(bs, editor_.blend_options());
     std::vector<FaceEdit> out;
     for (auto& r : blended) out.push_back({face.before, std::move(r.V)});
     return out;
@@ -79,12 +85,13 @@ class OursFaceModel final : public FaceModel {
     for (int d = 0; d < parts::kNumParts; ++d) b[d] = c[static_cast<std::size_t>(d)];
     return b;
   }
-  std::shared_ptr<const build::BuiltModel> file_ptr_;
-  const build::BuiltModel& file_;  // *file_ptr_
+  std::shared_ptr<const edit::FaceEditor> editor_ptr_;
+  const edit::FaceEditor& editor_;  // *editor_ptr_
+  const model::PartModel& model_;   // the editor's
+  const mapping::AnthropometricModel& anth_;
   bool global_;
   edit::Mode mode_;
   std::string name_;
-  edit::FaceEditor editor_;
 };
 
 // Coefficients of every train face in one group (k by #faces).
@@ -127,7 +134,13 @@ void check(const TrainingSet& t) {
 std::unique_ptr<FaceModel> make_ours(std::shared_ptr<const build::BuiltModel> file, bool global,
                                      edit::Mode mode) {
   if (!file) throw Error("ours: no model");
-  return std::make_unique<OursFaceModel>(std::move(file), global, mode);
+  return make_ours(std::make_shared<const edit::FaceEditor>(file), global, mode);
+}
+
+std::unique_ptr<FaceModel> make_ours(std::shared_ptr<const edit::FaceEditor> editor, bool global,
+                                     edit::Mode mode) {
+  if (!editor) throw Error("ours: no editor");
+  return std::make_unique<OursFaceModel>(std::move(editor), global, mode);
 }
 
 EditGoal make_goal(const mapping::AnthropometricModel& a, const Eigen::VectorXd& f,

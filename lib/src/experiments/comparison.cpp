@@ -155,8 +155,12 @@ std::vector<RandomEditsResult> run_edits(const Context& c, const std::vector<Run
     const auto& mine = edits_of[static_cast<std::size_t>(i)];
     if (mine.empty()) return;
     std::vector<baselines::ProjectedFace> projected;
-    for (const auto* m : distinct)
-      projected.push_back(m->project_face(c.data.train[static_cast<std::size_t>(i)]));
+    for (std::size_t at = 0; at < distinct.size(); ++at) {
+      std::size_t same = 0;
+      while (same < at && !distinct[same]->same_projection(*distinct[at])) ++same;
+      projected.push_back(same < at ? projected[same]
+                                    : distinct[at]->project_face(c.data.train[static_cast<std::size_t>(i)]));
+    }
     // Per model, the dihedral vectors of its unedited face (the same for every edit of this face; checked).
     std::vector<std::pair<mesh::Vertices, mesh::DihedralVectors>> unedited(distinct.size());
     const auto crease = [&](std::size_t at, const baselines::FaceEdit& edit) {

@@ -154,11 +154,15 @@ Methods build_methods(const Context& c, const std::vector<std::string>& names, c
     m->rename(m->name() + o.name_suffix);
     out.models.push_back(std::move(m));
   };
+  std::shared_ptr<const edit::FaceEditor> editor;  // one for all of ours' models
   for (const auto& n : names) {
     if (n == "ours-local" || n == "ours-global" || n == "ours-paper-local" || n == "ours-paper-global") {
       const bool global = n.size() > 6 && n.compare(n.size() - 6, 6, "global") == 0;
       const auto mode = n.rfind("ours-paper", 0) == 0 ? edit::Mode::paper : edit::Mode::local;
-      timed(n, [&] { out.models.push_back(baselines::make_ours(c.model_file, global, mode)); });
+      timed(n, [&] {
+        if (!editor) editor = std::make_shared<const edit::FaceEditor>(c.model_file);
+        out.models.push_back(baselines::make_ours(editor, global, mode));
+      });
     } else if (n == "global") {
       timed(n, [&] { add(baselines::make_global_pca(t, o.global_components)); });
     } else if (n == "splocs-local" || n == "splocs-local-refit" || n == "splocs-global") {

@@ -66,6 +66,9 @@ class FaceModel {
   virtual Coefficients edit(const Coefficients& c, const Eigen::VectorXd& dz,
                             const std::vector<int>& edited) const = 0;
   ProjectedFace project_face(const mesh::Vertices& aligned_face) const;
+  // True when `other` projects and reconstructs every face as this model does, bit for bit (ours' models
+  // that share one editor), so one projection serves both.
+  virtual bool same_projection(const FaceModel& other) const { return &other == this; }
   // True when edit_face gives the same edit under either protocol (ours' local edit closes its own loop).
   virtual bool closes_own_loop() const { return false; }
   // Default: open loop = edit the coefficients, reconstruct; closed loop throws unless the method overrides
@@ -86,6 +89,10 @@ class FaceModel {
 // open loop only. local moves the owner parts (paper: the measurement's own part); global adds every part
 // whose selected set holds it. The face model shares ownership of `file`.
 std::unique_ptr<FaceModel> make_ours(std::shared_ptr<const build::BuiltModel> file, bool global,
+                                     edit::Mode mode = edit::Mode::local);
+// The same on a shared editor: the models of one file share its blenders and cached moved sets (an editor is
+// safe to use from several threads).
+std::unique_ptr<FaceModel> make_ours(std::shared_ptr<const edit::FaceEditor> editor, bool global,
                                      edit::Mode mode = edit::Mode::local);
 
 // A linear model made of groups (vertex domains with a mean and a basis); shared vertices are averaged.
