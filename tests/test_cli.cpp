@@ -297,6 +297,11 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   for (const char* what : {"Table 1: mask eigenvectors", "error at 0 eigenvectors", "Table 3", "Fig. 6",
                            "Fig. 15 (open loop): ranking"})
     EXPECT_NE(differences.find(std::string("\n") + what), std::string::npos) << what << ":\n" << differences;
+  // The run-time table also times the work done beside the stages (Table 3's variants, the model with
+  // every eigenvector), which the stages' own rows no longer hold.
+  for (const char* what : {"| beside the stages: Table 3's variants |",
+                           "| beside the stages: the model with every eigenvector and its edits |"})
+    EXPECT_NE(test::read_text(out / "index.md").find(what), std::string::npos) << what;
   // Every <img src="..."> exists and starts with the PNG signature.
   std::size_t pos = 0;
   int images = 0;

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <future>
 #include <memory>
 #include <optional>
 
@@ -197,16 +198,21 @@ experiments::MeasurementExperiment measurement_stage(const experiments::Context&
 }
 
 // Table 3 in-sample (the paper's rule as printed), held out and held out with landmark noise (issue 15).
-std::vector<experiments::SelectionVariant> selection_study_stage(const experiments::Context& ctx,
-                                                                 const ReportArgs& a, const fs::path& out,
-                                                                 ReportPage& page) {
+// Table 3's three variants (in-sample, held out, held out with landmark noise). Draws nothing: the report
+// runs it beside the stages before its own (silently: `report` is empty there).
+std::vector<experiments::SelectionVariant> selection_variants(const experiments::Context& ctx,
+                                                              const ReportArgs& a, Reporter report) {
   experiments::SelectionStudyOptions so;
   so.folds = a.selection_folds;
   so.landmark_sigma = a.landmark_noise;
   so.seed = a.seed;
   so.threads = a.threads;
-  so.report = terminal_reporter(a.quiet);
-  const auto variants = experiments::selection_study(ctx, so);
+  so.report = std::move(report);
+  return experiments::selection_study(ctx, so);
+}
+
+void selection_study_stage(const std::vector<experiments::SelectionVariant>& variants, const ReportArgs& a,
+                           const fs::path& out, ReportPage& page) {
   write_table(out, "tables/table3_variants.csv", experiments::selection_study_csv(variants));
   write_table(out, "tables/measurement_selection_curves.csv",
               experiments::selection_study_curves_csv(variants));
@@ -268,7 +274,6 @@ std::vector<experiments::SelectionVariant> selection_study_stage(const experimen
   for (std::size_t v = 0; v < variants.size(); ++v)
     page.image(charts[v], "Measurement selection, " + titles[v]);
   page.links({"tables/table3_variants.csv", "tables/measurement_selection_curves.csv"});
-  return variants;
 }
 
 experiments::MethodOptions method_options(const ReportArgs& a) {
@@ -587,6 +592,7 @@ struct ReportFaces {
 // Fig. 15's ours-paper rows with every eigenvector kept: the model `partface build --all` makes from the same
 // faces and the model's own mask and landmarks (built in memory from the faces the report read), the same
 // edits.
+// Draws nothing: the report runs it beside the stages (silently).
 experiments::RandomEditsResult every_eigenvector_edits(const ReportArgs& a, const experiments::Context& ctx,
                                                        const ReportFaces& in) {
   BuildArgs b;
@@ -610,8 +616,14 @@ experiments::RandomEditsResult every_eigenvector_edits(const ReportArgs& a, cons
   return experiments::random_edits(all_ctx, methods, ro);
 }
 
-void differences_stage(const experiments::Context& ctx, const ReportFaces& faces, const Findings& f,
-                       const ReportArgs& a, const fs::path& out, ReportPage& page) {
+// every_eigenvector_edits' result, or why it could not run.
+struct EveryEigenvector {
+  experiments::RandomEditsResult edits;
+  std::string error;
+};
+
+void differences_stage(const experiments::Context& ctx, const EveryEigenvector& every_run, const Findings& f,
+                       const fs::path& out, ReportPage& page) {
   const auto& file = ctx.file();
   const auto& sel = file.selection;
   const int mask = static_cast<int>(parts::Part::mask);
@@ -676,12 +688,9 @@ void differences_stage(const experiments::Context& ctx, const ReportFaces& faces
   const int budget = ours_budget(file);
   const auto* global_b = summary_of(f.budget, "global-" + std::to_string(budget));
   const auto* cpca_b = summary_of(f.budget, "cpca-" + std::to_string(budget));
-  experiments::RandomEditsResult every;
-  try {
-    every = every_eigenvector_edits(a, ctx, faces);
-  } catch (const Error& e) {  // e.g. a manifest of several cohorts: the row below is left out
-    page.text(std::string("Fig. 15 with every eigenvector kept: not run (") + e.what() + ").");
-  }
+  const auto& every = every_run.edits;
+  if (!every_run.error.empty())  // e.g. a manifest of several cohorts: the row below is left out
+    page.text("Fig. 15 with every eigenvector kept: not run (" + every_run.error + ").");
   const auto* every_local = summary_of(every, "ours-paper-local");
   const auto* every_global = summary_of(every, "ours-paper-global");
   const auto* paper_global = summary_of(f.random, "ours-paper-global");
@@ -798,13 +807,40 @@ int run_report(const ReportArgs& a) {
                                     faces.manifest, faces.faces, a.manifest);
   });
   const build::BuiltModel& file = ctx->file();
+  // Two pieces of work draw nothing and need only the model and the faces: they run beside the stages
+  // (silently, each with its own threads; each is deterministic on its own, so no table depends on the
+  // overlap), and the stages that show them wait for them. They hold most of the report's serial time.
+  using Clock = std::chrono::steady_clock;
+  const auto seconds_since = [](Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  };
+  double variants_seconds = 0, every_seconds = 0;
+  auto variants_task = std::async(std::launch::async, [&] {
+    const auto t0 = Clock::now();
+    auto v = selection_variants(*ctx, a, {});
+    variants_seconds = seconds_since(t0);
+    return v;
+  });
+  auto every_task = std::async(std::launch::async, [&] {
+    const auto t0 = Clock::now();
+    EveryEigenvector e;
+    try {
+      e.edits = every_eigenvector_edits(a, *ctx, faces);
+    } catch (const Error& x) {
+      e.error = x.what();
+    }
+    every_seconds = seconds_since(t0);
+    return e;
+  });
   run_stage("tables 1 and 3, selection curve", [&] { selection_stage(file, out, page); });
   run_stage("blend convergence (Fig. 3, Fig. 5)", [&] { blend_convergence_stage(file, a.seed, out, page); });
   Findings findings;
   run_stage("measurements (Fig. 6, Fig. 14)",
             [&] { findings.measurements = measurement_stage(*ctx, out, page); });
-  run_stage("Table 3 held out and with landmark noise",
-            [&] { findings.variants = selection_study_stage(*ctx, a, out, page); });
+  run_stage("Table 3 held out and with landmark noise", [&] {
+    findings.variants = variants_task.get();
+    selection_study_stage(findings.variants, a, out, page);
+  });
   experiments::Methods methods;
   run_stage("baselines (global PCA, SPLOCS, clustered PCA)",
             [&] { methods = baselines_stage(*ctx, a, out, page); });
@@ -817,7 +853,10 @@ int run_report(const ReportArgs& a) {
   run_stage("nose height (Fig. 16)", [&] { findings.nose = nose_height_stage(*ctx, page); });
   run_stage("parts picture", [&] { parts_stage(file, out, page); });
   run_stage("where this differs from the paper",
-            [&] { differences_stage(*ctx, faces, findings, a, out, page); });
+            [&] { differences_stage(*ctx, every_task.get(), findings, out, page); });
+  times.push_back({"beside the stages: Table 3's variants", num(variants_seconds, 1) + " s"});
+  times.push_back(
+      {"beside the stages: the model with every eigenvector and its edits", num(every_seconds, 1) + " s"});
 
   times.push_back(
       {"total",
