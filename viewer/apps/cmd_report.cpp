@@ -422,18 +422,34 @@ int coefficient_count(const baselines::FaceModel& m, int ours) {
 
 // Fig. 15 at one budget (issue 15): every baseline with ours' total eigenvector count, beside the methods'
 // own defaults; the same edits (seed and count) as the open-loop Fig. 15.
+// The baselines at ours' budget and their edits. Draws nothing: the report runs it beside the stages
+// (silently).
+struct BudgetRun {
+  experiments::Methods methods;
+  experiments::RandomEditsResult edits;
+};
+BudgetRun budget_run(const experiments::Context& ctx, const experiments::Methods& methods,
+                     const ReportArgs& a) {
+  auto options = experiments::budget_options(method_options(a), ours_budget(ctx.file()));
+  options.report = {};
+  if (!methods.cpca.regions.empty())
+    options.fitted_cpca = &methods.cpca;  // the default fit: cut, not refitted
+  BudgetRun r;
+  r.methods = experiments::build_methods(ctx, experiments::budget_method_names(), options);
+  auto ro = random_edit_options(a);
+  ro.report = {};
+  r.edits = experiments::random_edits(ctx, r.methods, ro);
+  return r;
+}
+
 experiments::RandomEditsResult equal_budget_stage(const experiments::Context& ctx,
                                                   const experiments::Methods& methods,
                                                   const experiments::RandomEditsResult& defaults,
-                                                  const ReportArgs& a, const fs::path& out,
-                                                  ReportPage& page) {
+                                                  const BudgetRun& run, const ReportArgs& a,
+                                                  const fs::path& out, ReportPage& page) {
   const int budget = ours_budget(ctx.file());
-  auto options = experiments::budget_options(method_options(a), budget);
-  if (!methods.cpca.regions.empty())
-    options.fitted_cpca = &methods.cpca;  // the default fit: cut, not refitted
-  const auto budgeted = experiments::build_methods(ctx, experiments::budget_method_names(), options);
-  const auto ro = random_edit_options(a);
-  const auto re = experiments::random_edits(ctx, budgeted, ro);
+  const auto& budgeted = run.methods;
+  const auto& re = run.edits;
   write_table(out, "tables/fig15_equal_budget_summary.csv", experiments::random_edits_summary_csv(re));
   write_table(out, "tables/fig15_equal_budget.csv", experiments::random_edits_csv(re));
   std::vector<std::vector<std::string>> rows;
@@ -475,8 +491,17 @@ experiments::RandomEditsResult equal_budget_stage(const experiments::Context& ct
   return re;
 }
 
-void locality_stage(const experiments::Context& ctx, const experiments::Methods& methods, const ReportArgs& a,
-                    const fs::path& out, ReportPage& page) {
+// Fig. 9-12's mean locality over every selected measurement. Draws nothing: the report runs it beside the
+// stages.
+experiments::LocalityResult mean_locality(const experiments::Context& ctx,
+                                          const experiments::Methods& methods, const ReportArgs& a) {
+  experiments::LocalityOptions lo;
+  lo.threads = a.threads;
+  return experiments::locality(ctx, methods, {}, lo);
+}
+
+void locality_stage(const experiments::Context& ctx, const experiments::Methods& methods,
+                    const experiments::LocalityResult& loc, const fs::path& out, ReportPage& page) {
   const auto& file = ctx.file();
   page.heading("Locality: Fig. 9-12");
   page.text(
@@ -522,9 +547,6 @@ void locality_stage(const experiments::Context& ctx, const experiments::Methods&
   page.table({"edit", "method", "achieved change", "max displacement (mm)", "max outside (mm)",
               "locality score", "crease (deg)"},
              lrows);
-  experiments::LocalityOptions lo;
-  lo.threads = a.threads;
-  const auto loc = experiments::locality(ctx, methods, {}, lo);
   std::vector<std::vector<std::string>> rows;
   for (const auto& [method, score] : loc.mean_locality) rows.push_back({method, num(100 * score, 1) + "%"});
   page.text("Locality averaged over every selected measurement (each edited by +1 standard deviation):");
@@ -845,16 +867,34 @@ int run_report(const ReportArgs& a) {
   run_stage("baselines (global PCA, SPLOCS, clustered PCA)",
             [&] { methods = baselines_stage(*ctx, a, out, page); });
   findings.cpca_coefficients = coefficient_count(methods.get("cpca"), 0);
+  // Two more that draw nothing, on the baselines: beside the random edits.
+  double budget_seconds = 0, locality_seconds = 0;
+  auto budget_task = std::async(std::launch::async, [&] {
+    const auto t0 = Clock::now();
+    auto r = budget_run(*ctx, methods, a);
+    budget_seconds = seconds_since(t0);
+    return r;
+  });
+  auto locality_task = std::async(std::launch::async, [&] {
+    const auto t0 = Clock::now();
+    auto r = mean_locality(*ctx, methods, a);
+    locality_seconds = seconds_since(t0);
+    return r;
+  });
   run_stage("random edits (Fig. 15)",
             [&] { findings.random = random_edits_stage(*ctx, methods, a, out, page); });
-  run_stage("Fig. 15 at one coefficient budget",
-            [&] { findings.budget = equal_budget_stage(*ctx, methods, findings.random, a, out, page); });
-  run_stage("locality (Fig. 9-12)", [&] { locality_stage(*ctx, methods, a, out, page); });
+  run_stage("Fig. 15 at one coefficient budget", [&] {
+    findings.budget = equal_budget_stage(*ctx, methods, findings.random, budget_task.get(), a, out, page);
+  });
+  run_stage("locality (Fig. 9-12)", [&] { locality_stage(*ctx, methods, locality_task.get(), out, page); });
   run_stage("nose height (Fig. 16)", [&] { findings.nose = nose_height_stage(*ctx, page); });
   run_stage("parts picture", [&] { parts_stage(file, out, page); });
   run_stage("where this differs from the paper",
             [&] { differences_stage(*ctx, every_task.get(), findings, out, page); });
   times.push_back({"beside the stages: Table 3's variants", num(variants_seconds, 1) + " s"});
+  times.push_back(
+      {"beside the stages: the baselines at ours' budget and their edits", num(budget_seconds, 1) + " s"});
+  times.push_back({"beside the stages: the mean locality", num(locality_seconds, 1) + " s"});
   times.push_back(
       {"beside the stages: the model with every eigenvector and its edits", num(every_seconds, 1) + " s"});
 
