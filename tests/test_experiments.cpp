@@ -203,26 +203,46 @@ TEST_F(IctExperiments, OursPaperEditsTogetherAreEachEditAlone) {
   }
 }
 
-// Ours' models of one model file share one editor, and the random edits one projection of each face for
-// all of them: the tables are those of models that each built their own editor and projected on their own.
-TEST_F(IctExperiments, OursModelsShareOneProjectionAndKeepTheirResults) {
-  const std::vector<std::string> ours = {"ours-local", "ours-global", "ours-paper-local",
-                                         "ours-paper-global"};
-  const auto& a = methods_->get("ours-local");
-  EXPECT_TRUE(a.same_projection(methods_->get("ours-paper-global")));
-  EXPECT_TRUE(a.same_projection(a));
-  EXPECT_FALSE(a.same_projection(methods_->get("global")));
-  EXPECT_FALSE(methods_->get("global").same_projection(a));
-  experiments::Methods apart;  // each of ours' models on its own editor, with global PCA between them
-  for (const auto& name : {ours[0], std::string("global"), ours[1], ours[2], ours[3]})
-    apart.models.push_back(std::move(experiments::build_methods(*ctx_, {name}, {}).models.front()));
+// Ours' models of one model file share one editor, SPLOCS's variants one set of components, and the
+// random edits one projection of each face for the models that project alike: the tables are those of
+// models built on their own (each ours on its own editor, each SPLOCS variant from its own fit).
+TEST_F(IctExperiments, ModelsThatProjectAlikeShareOneProjectionAndKeepTheirResults) {
+  const auto& ours = methods_->get("ours-local");
+  EXPECT_TRUE(ours.same_projection(methods_->get("ours-paper-global")));
+  EXPECT_TRUE(ours.same_projection(ours));
+  EXPECT_FALSE(ours.same_projection(methods_->get("global")));
+  EXPECT_FALSE(methods_->get("global").same_projection(ours));
+  EXPECT_TRUE(methods_->get("splocs-local").same_projection(methods_->get("splocs-global")));
+  EXPECT_TRUE(methods_->get("splocs-local-refit").same_projection(methods_->get("splocs-local")));
+  EXPECT_FALSE(methods_->get("splocs-local").same_projection(methods_->get("global")));
+  EXPECT_FALSE(methods_->get("cpca").same_projection(methods_->get("global")));
+  const std::vector<std::string> names = {
+      "ours-local",       "global",        "ours-global",       "splocs-local",
+      "ours-paper-local", "splocs-global", "ours-paper-global", "splocs-local-refit"};
+  experiments::MethodOptions mo;  // the fixture's
+  mo.splocs.components = 8;
+  mo.splocs.outer_iterations = 3;
+  experiments::Methods apart;
+  for (const auto& name : names)
+    apart.models.push_back(std::move(experiments::build_methods(*ctx_, {name}, mo).models.front()));
   EXPECT_FALSE(apart.get("ours-local").same_projection(apart.get("ours-paper-global")));
   experiments::RandomEditOptions o;
   o.count = 12;
   o.seed = 5;
-  o.methods = {"ours-local", "global", "ours-global", "ours-paper-local", "ours-paper-global"};
-  EXPECT_EQ(experiments::random_edits_csv(experiments::random_edits(*ctx_, *methods_, o)),
-            experiments::random_edits_csv(experiments::random_edits(*ctx_, apart, o)));
+  o.methods = names;
+  const auto together = experiments::random_edits(*ctx_, *methods_, o);
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    o.methods = {names[k]};  // alone: nothing to share a projection with
+    const auto alone = experiments::random_edits(*ctx_, apart, o);
+    ASSERT_EQ(alone.rows.size(), together.rows.size());
+    for (std::size_t e = 0; e < alone.rows.size(); ++e) {
+      const auto &x = together.rows[e], &y = alone.rows[e];
+      EXPECT_EQ(x.start[k], y.start[0]) << names[k] << " edit " << e;
+      EXPECT_EQ(x.achieved[k], y.achieved[0]) << names[k] << " edit " << e;
+      EXPECT_EQ(x.max_mm[k], y.max_mm[0]) << names[k] << " edit " << e;
+      EXPECT_EQ(x.share_outside[k], y.share_outside[0]) << names[k] << " edit " << e;
+    }
+  }
 }
 
 // One pass for both protocols (ours' local edit done once for both) gives the tables of two separate runs.

@@ -270,6 +270,22 @@ std::vector<FaceEdit> LinearFaceModel::edit_faces(const ProjectedFace& face,
   return out;
 }
 
+bool LinearFaceModel::same_projection(const FaceModel& other) const {
+  const auto* o = dynamic_cast<const LinearFaceModel*>(&other);
+  if (!o || o->num_vertices_ != num_vertices_ || o->groups_.size() != groups_.size()) return false;
+  for (std::size_t i = 0; i < groups_.size(); ++i) {
+    const auto &a = groups_[i], &b = o->groups_[i];
+    // Eigen's == needs equal sizes: compare them first.
+    const auto same = [](const auto& x, const auto& y) {
+      return x.rows() == y.rows() && x.cols() == y.cols() && x == y;
+    };
+    if (a.domain != b.domain || !same(a.mean, b.mean) || !same(a.basis, b.basis) ||
+        !same(a.projector, b.projector))
+      return false;
+  }
+  return true;
+}
+
 int LinearFaceModel::num_coefficients() const {
   int n = 0;
   for (const auto& g : groups_) n += static_cast<int>(g.basis.cols());

@@ -145,6 +145,12 @@ std::vector<RandomEditsResult> run_edits(const Context& c, const std::vector<Run
       }
     }
   }
+  // Per model, the first model that projects every face as it does (itself if none): one projection each.
+  std::vector<std::size_t> source(distinct.size());
+  for (std::size_t at = 0; at < distinct.size(); ++at) {
+    source[at] = 0;
+    while (source[at] < at && !distinct[source[at]]->same_projection(*distinct[at])) ++source[at];
+  }
   const auto edges = mesh::interior_edges(mesh::triangulate(c.data.reference.F, c.data.reference.V));
   Progress p(o.report, label, chosen_rows.size());
   std::mutex mu;
@@ -155,12 +161,10 @@ std::vector<RandomEditsResult> run_edits(const Context& c, const std::vector<Run
     const auto& mine = edits_of[static_cast<std::size_t>(i)];
     if (mine.empty()) return;
     std::vector<baselines::ProjectedFace> projected;
-    for (std::size_t at = 0; at < distinct.size(); ++at) {
-      std::size_t same = 0;
-      while (same < at && !distinct[same]->same_projection(*distinct[at])) ++same;
-      projected.push_back(same < at ? projected[same]
-                                    : distinct[at]->project_face(c.data.train[static_cast<std::size_t>(i)]));
-    }
+    for (std::size_t at = 0; at < distinct.size(); ++at)
+      projected.push_back(source[at] < at
+                              ? projected[source[at]]
+                              : distinct[at]->project_face(c.data.train[static_cast<std::size_t>(i)]));
     // Per model, the dihedral vectors of its unedited face (the same for every edit of this face; checked).
     std::vector<std::pair<mesh::Vertices, mesh::DihedralVectors>> unedited(distinct.size());
     const auto crease = [&](std::size_t at, const baselines::FaceEdit& edit) {

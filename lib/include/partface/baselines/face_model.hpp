@@ -67,7 +67,8 @@ class FaceModel {
                             const std::vector<int>& edited) const = 0;
   ProjectedFace project_face(const mesh::Vertices& aligned_face) const;
   // True when `other` projects and reconstructs every face as this model does, bit for bit (ours' models
-  // that share one editor), so one projection serves both.
+  // that share one editor; linear models with the same groups, as SPLOCS's variants), so one projection
+  // serves both. May compare the models' bases: ask once, not per face.
   virtual bool same_projection(const FaceModel& other) const { return &other == this; }
   // True when edit_face gives the same edit under either protocol (ours' local edit closes its own loop).
   virtual bool closes_own_loop() const { return false; }
@@ -137,6 +138,7 @@ class LinearFaceModel final : public FaceModel {
   FaceEdit edit_face(const ProjectedFace& face, const EditGoal& goal, Protocol protocol) const override;
   std::vector<FaceEdit> edit_faces(const ProjectedFace& face, const std::vector<EditGoal>& goals,
                                    Protocol protocol) const override;
+  bool same_projection(const FaceModel& other) const override;  // the same domains, means and bases
   const std::vector<LinearGroup>& groups() const { return groups_; }
   int num_coefficients() const;  // over every group
 
