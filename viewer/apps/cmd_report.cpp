@@ -197,9 +197,8 @@ experiments::MeasurementExperiment measurement_stage(const experiments::Context&
   return me;
 }
 
-// Table 3 in-sample (the paper's rule as printed), held out and held out with landmark noise (issue 15).
-// Table 3's three variants (in-sample, held out, held out with landmark noise). Draws nothing: the report
-// runs it beside the stages before its own (silently: `report` is empty there).
+// Table 3's three variants: in-sample (the paper's rule as printed), held out and held out with landmark
+// noise (issue 15). Draws nothing: the report runs it beside the stages before its own (silently).
 std::vector<experiments::SelectionVariant> selection_variants(const experiments::Context& ctx,
                                                               const ReportArgs& a, Reporter report) {
   experiments::SelectionStudyOptions so;
@@ -421,9 +420,8 @@ int coefficient_count(const baselines::FaceModel& m, int ours) {
 }
 
 // Fig. 15 at one budget (issue 15): every baseline with ours' total eigenvector count, beside the methods'
-// own defaults; the same edits (seed and count) as the open-loop Fig. 15.
-// The baselines at ours' budget and their edits. Draws nothing: the report runs it beside the stages
-// (silently).
+// own defaults; the same edits (seed and count) as the open-loop Fig. 15. budget_run makes the baselines and
+// their edits; it draws nothing, so the report runs it beside the stages (silently).
 struct BudgetRun {
   experiments::Methods methods;
   experiments::RandomEditsResult edits;
@@ -613,8 +611,7 @@ struct ReportFaces {
 
 // Fig. 15's ours-paper rows with every eigenvector kept: the model `partface build --all` makes from the same
 // faces and the model's own mask and landmarks (built in memory from the faces the report read), the same
-// edits.
-// Draws nothing: the report runs it beside the stages (silently).
+// edits. Draws nothing: the report runs it beside the stages (silently).
 experiments::RandomEditsResult every_eigenvector_edits(const ReportArgs& a, const experiments::Context& ctx,
                                                        const ReportFaces& in) {
   BuildArgs b;
@@ -902,6 +899,9 @@ int run_report(const ReportArgs& a) {
       {"total",
        num(std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count(), 1) + " s"});
   page.heading("Run time");
+  page.text(
+      "The work that draws nothing runs beside the stages (the rows \"beside the stages\"); a stage that "
+      "shows such work includes the wait for it.");
   page.table({"stage", "wall time"}, times);
   partface::write_text_atomically(out / "index.md", page.markdown());
   partface::write_text_atomically(out / "index.html", page.html("PartFace report"));
