@@ -160,15 +160,16 @@ std::vector<RandomEditsResult> run_edits(const Context& c, const std::vector<Run
   parallel_for(nf, o.threads, [&](int i) {
     const auto& mine = edits_of[static_cast<std::size_t>(i)];
     if (mine.empty()) return;
-    std::vector<baselines::ProjectedFace> projected;
+    // Per model, its projection of this face (held by the model it shares it with: projected[source[at]]).
+    std::vector<baselines::ProjectedFace> projected(distinct.size());
     for (std::size_t at = 0; at < distinct.size(); ++at)
-      projected.push_back(source[at] < at
-                              ? projected[source[at]]
-                              : distinct[at]->project_face(c.data.train[static_cast<std::size_t>(i)]));
-    // Per model, the dihedral vectors of its unedited face (the same for every edit of this face; checked).
+      if (source[at] == at)
+        projected[at] = distinct[at]->project_face(c.data.train[static_cast<std::size_t>(i)]);
+    // Per projection, the dihedral vectors of its unedited face (the same for every edit of this face and
+    // every model that shares the projection; checked).
     std::vector<std::pair<mesh::Vertices, mesh::DihedralVectors>> unedited(distinct.size());
     const auto crease = [&](std::size_t at, const baselines::FaceEdit& edit) {
-      auto& [V, vectors] = unedited[at];
+      auto& [V, vectors] = unedited[source[at]];
       if (V.rows() == 0 || V != edit.before) {
         V = edit.before;
         vectors = mesh::dihedral_vectors(V, edges);
@@ -199,7 +200,7 @@ std::vector<RandomEditsResult> run_edits(const Context& c, const std::vector<Run
       const auto* m = key.first;
       const auto at =
           static_cast<std::size_t>(std::find(distinct.begin(), distinct.end(), m) - distinct.begin());
-      const auto edits = m->edit_faces(projected[at], goals, asked);
+      const auto edits = m->edit_faces(projected[source[at]], goals, asked);
       for (std::size_t ri = 0; ri < runs.size(); ++ri) {
         const bool closed = runs[ri].protocol == baselines::Protocol::closed_loop;
         for (std::size_t k = 0; k < runs[ri].models.size(); ++k) {
