@@ -833,22 +833,24 @@ int run_report(const ReportArgs& a) {
   const auto seconds_since = [](Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
   };
+  // Runs f beside the stages; `seconds` gets its wall time.
+  const auto beside = [&](double& seconds, auto f) {
+    return std::async(std::launch::async, [&seconds, f = std::move(f), seconds_since] {
+      const auto t0 = Clock::now();
+      auto r = f();
+      seconds = seconds_since(t0);
+      return r;
+    });
+  };
   double variants_seconds = 0, every_seconds = 0;
-  auto variants_task = std::async(std::launch::async, [&] {
-    const auto t0 = Clock::now();
-    auto v = selection_variants(*ctx, a, {});
-    variants_seconds = seconds_since(t0);
-    return v;
-  });
-  auto every_task = std::async(std::launch::async, [&] {
-    const auto t0 = Clock::now();
+  auto variants_task = beside(variants_seconds, [&] { return selection_variants(*ctx, a, {}); });
+  auto every_task = beside(every_seconds, [&] {
     EveryEigenvector e;
     try {
       e.edits = every_eigenvector_edits(a, *ctx, faces);
     } catch (const Error& x) {
       e.error = x.what();
     }
-    every_seconds = seconds_since(t0);
     return e;
   });
   run_stage("tables 1 and 3, selection curve", [&] { selection_stage(file, out, page); });
@@ -866,18 +868,8 @@ int run_report(const ReportArgs& a) {
   findings.cpca_coefficients = coefficient_count(methods.get("cpca"), 0);
   // Two more that draw nothing, on the baselines: beside the random edits.
   double budget_seconds = 0, locality_seconds = 0;
-  auto budget_task = std::async(std::launch::async, [&] {
-    const auto t0 = Clock::now();
-    auto r = budget_run(*ctx, methods, a);
-    budget_seconds = seconds_since(t0);
-    return r;
-  });
-  auto locality_task = std::async(std::launch::async, [&] {
-    const auto t0 = Clock::now();
-    auto r = mean_locality(*ctx, methods, a);
-    locality_seconds = seconds_since(t0);
-    return r;
-  });
+  auto budget_task = beside(budget_seconds, [&] { return budget_run(*ctx, methods, a); });
+  auto locality_task = beside(locality_seconds, [&] { return mean_locality(*ctx, methods, a); });
   run_stage("random edits (Fig. 15)",
             [&] { findings.random = random_edits_stage(*ctx, methods, a, out, page); });
   run_stage("Fig. 15 at one coefficient budget", [&] {
