@@ -453,63 +453,79 @@ TEST(StagedFolder, AKillLeavesTheOldFolderOrTheNewOneAndTheNextRunCleansUp) {
 }
 
 // The weighted column sum (the linear baselines' edits, several at once): every path this CPU runs gives
-// the same bits, each output the sum of its nonzero terms in column order.
+// the same bits, each output the sum of its nonzero terms in column order. The AVX2 path takes outputs four
+// at a time and rows 8 (double) or 16 (float) at a time, so the counts cover full tiles and every remainder.
 TEST(Kernels, WeightedColumnsGiveTheSameBitsOnEveryPath) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> U(-1.0, 1.0);
   int compared = 0;
-  for (const std::ptrdiff_t n : {1, 3, 4, 7, 480}) {
-    const std::size_t m = 3, count = 9;
-    std::vector<std::vector<double>> data(count, std::vector<double>(static_cast<std::size_t>(n)));
-    std::vector<const double*> cols;
-    for (auto& c : data) {
-      for (double& e : c) e = U(rng) * 1e3;
-      cols.push_back(c.data());
+  for (const std::size_t m : {1, 2, 3, 4, 7, 9})
+    for (const std::ptrdiff_t n : {1, 3, 4, 7, 8, 37, 480}) {
+      const std::size_t count = 9;
+      std::vector<std::vector<double>> data(count, std::vector<double>(static_cast<std::size_t>(n)));
+      std::vector<const double*> cols;
+      for (auto& c : data) {
+        for (double& e : c) e = U(rng) * 1e3;
+        cols.push_back(c.data());
+      }
+      std::vector<double> w(m * count);
+      for (std::size_t k = 0; k < w.size(); ++k) w[k] = k % 4 == 1 ? 0.0 : U(rng) / 7.0;  // some skipped
+      std::vector<double> start(m * static_cast<std::size_t>(n));
+      for (double& e : start) e = U(rng);
+      std::vector<double> expected = start;
+      for (std::size_t j = 0; j < m; ++j)
+        for (std::size_t k = 0; k < count; ++k)
+          for (std::ptrdiff_t r = 0; r < n; ++r) {
+            if (w[j * count + k] == 0) continue;
+            volatile double term = w[j * count + k] * cols[k][r];  // rounded before the add, as the kernel's
+            expected[j * static_cast<std::size_t>(n) + static_cast<std::size_t>(r)] += term;
+          }
+      for (const partface::Isa isa :
+           {partface::Isa::best, partface::Isa::avx2, partface::Isa::sse2, partface::Isa::portable}) {
+        if (!partface::cpu_runs(isa)) continue;
+        std::vector<double> x = start;
+        std::vector<double*> xs;
+        for (std::size_t j = 0; j < m; ++j) xs.push_back(x.data() + j * static_cast<std::size_t>(n));
+        partface::add_weighted_columns(xs.data(), m, n, cols.data(), w.data(), count, isa);
+        EXPECT_EQ(std::memcmp(x.data(), expected.data(), x.size() * sizeof(double)), 0)
+            << "path " << static_cast<int>(isa) << ", n " << n;
+        ++compared;
+      }
     }
-    std::vector<double> w(m * count);
-    for (std::size_t k = 0; k < w.size(); ++k) w[k] = k % 4 == 1 ? 0.0 : U(rng) / 7.0;  // some skipped
-    std::vector<double> start(m * static_cast<std::size_t>(n));
-    for (double& e : start) e = U(rng);
-    std::vector<double> expected = start;
+  EXPECT_GE(compared, 6 * 7 * 3);
+  // Single precision (the fast blend's responses): the same rule, the same bits on every path; m outputs of
+  // 1003 rows (62 tiles of 16 and a remainder), weights of output j: (0.3 + j, -1.7), except output 2: (0,
+  // 0), starting at -0, which a skipped term leaves as it is (adding 0 * a would give +0 where a > 0).
+  std::vector<float> a(1003), b(1003);
+  for (std::size_t r = 0; r < a.size(); ++r)
+    a[r] = static_cast<float>(U(rng)), b[r] = static_cast<float>(U(rng));
+  const float* fc[2] = {a.data(), b.data()};
+  for (const std::size_t m : {1, 2, 5}) {
+    std::vector<float> fw;
     for (std::size_t j = 0; j < m; ++j)
-      for (std::size_t k = 0; k < count; ++k)
-        for (std::ptrdiff_t r = 0; r < n; ++r) {
-          if (w[j * count + k] == 0) continue;
-          volatile double term = w[j * count + k] * cols[k][r];  // rounded before the add, as the kernel's
-          expected[j * static_cast<std::size_t>(n) + static_cast<std::size_t>(r)] += term;
+      fw.insert(fw.end(), {j == 2 ? 0.0f : 0.3f + static_cast<float>(j), j == 2 ? 0.0f : -1.7f});
+    const auto start = [](std::size_t j) { return j == 2 ? -0.0f : 0.5f; };
+    std::vector<std::vector<float>> want;
+    for (std::size_t j = 0; j < m; ++j) want.emplace_back(a.size(), start(j));
+    for (std::size_t j = 0; j < m; ++j)
+      for (std::size_t r = 0; r < a.size(); ++r)
+        for (std::size_t k = 0; k < 2; ++k) {
+          if (fw[2 * j + k] == 0) continue;
+          volatile float t = fw[2 * j + k] * fc[k][r];
+          want[j][r] += t;
         }
     for (const partface::Isa isa :
          {partface::Isa::best, partface::Isa::avx2, partface::Isa::sse2, partface::Isa::portable}) {
       if (!partface::cpu_runs(isa)) continue;
-      std::vector<double> x = start;
-      std::vector<double*> xs;
-      for (std::size_t j = 0; j < m; ++j) xs.push_back(x.data() + j * static_cast<std::size_t>(n));
-      partface::add_weighted_columns(xs.data(), m, n, cols.data(), w.data(), count, isa);
-      EXPECT_EQ(std::memcmp(x.data(), expected.data(), x.size() * sizeof(double)), 0)
-          << "path " << static_cast<int>(isa) << ", n " << n;
-      ++compared;
+      std::vector<std::vector<float>> y;
+      for (std::size_t j = 0; j < m; ++j) y.emplace_back(a.size(), start(j));
+      std::vector<float*> yp;
+      for (auto& v : y) yp.push_back(v.data());
+      partface::add_weighted_columns(yp.data(), m, static_cast<std::ptrdiff_t>(a.size()), fc, fw.data(), 2,
+                                     isa);
+      for (std::size_t j = 0; j < m; ++j)
+        EXPECT_EQ(std::memcmp(y[j].data(), want[j].data(), a.size() * sizeof(float)), 0)
+            << static_cast<int>(isa) << ", m " << m << ", output " << j;
     }
-  }
-  EXPECT_GE(compared, 15);
-  // Single precision (the fast blend's responses): the same rule, the same bits on every path.
-  std::vector<float> a(1003), b(1003), y0(1003, 0.5f);
-  for (std::size_t r = 0; r < a.size(); ++r)
-    a[r] = static_cast<float>(U(rng)), b[r] = static_cast<float>(U(rng));
-  const float* fc[2] = {a.data(), b.data()};
-  const float fw[2] = {0.3f, -1.7f};
-  std::vector<float> want = y0;
-  for (std::size_t r = 0; r < a.size(); ++r) {
-    volatile float t0 = fw[0] * a[r];
-    want[r] += t0;
-    volatile float t1 = fw[1] * b[r];
-    want[r] += t1;
-  }
-  for (const partface::Isa isa :
-       {partface::Isa::best, partface::Isa::avx2, partface::Isa::sse2, partface::Isa::portable}) {
-    if (!partface::cpu_runs(isa)) continue;
-    std::vector<float> y = y0;
-    float* yp = y.data();
-    partface::add_weighted_columns(&yp, 1, static_cast<std::ptrdiff_t>(y.size()), fc, fw, 2, isa);
-    EXPECT_EQ(std::memcmp(y.data(), want.data(), y.size() * sizeof(float)), 0) << static_cast<int>(isa);
   }
 }

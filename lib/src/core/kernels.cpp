@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <vector>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "partface/core/error.hpp"
 
 namespace partface {
@@ -24,21 +28,119 @@ inline void weighted_columns_loop(T* const* x, std::size_t m, std::ptrdiff_t n, 
 }
 
 #if defined(__x86_64__)
-template <typename T>
-__attribute__((target("avx2"))) void weighted_columns_avx2(T* const* x, std::size_t m, std::ptrdiff_t n,
-                                                           const T* const* cols, const T* w,
-                                                           std::size_t count) {
-  weighted_columns_loop(x, m, n, cols, w, count);
+// AVX2 without FMA: x += w * c as a multiply, then an add (the loop's operations, so the bits are the same).
+struct Avx2Float {
+  using T = float;
+  using V = __m256;
+  static constexpr int kLanes = 8;
+  __attribute__((target("avx2"))) static V load(const T* p) { return _mm256_loadu_ps(p); }
+  __attribute__((target("avx2"))) static void store(T* p, V v) { _mm256_storeu_ps(p, v); }
+  __attribute__((target("avx2"))) static V broadcast(T x) { return _mm256_set1_ps(x); }
+  __attribute__((target("avx2"))) static V add_product(V x, V w, V c) {
+    return _mm256_add_ps(x, _mm256_mul_ps(w, c));
+  }
+};
+struct Avx2Double {
+  using T = double;
+  using V = __m256d;
+  static constexpr int kLanes = 4;
+  __attribute__((target("avx2"))) static V load(const T* p) { return _mm256_loadu_pd(p); }
+  __attribute__((target("avx2"))) static void store(T* p, V v) { _mm256_storeu_pd(p, v); }
+  __attribute__((target("avx2"))) static V broadcast(T x) { return _mm256_set1_pd(x); }
+  __attribute__((target("avx2"))) static V add_product(V x, V w, V c) {
+    return _mm256_add_pd(x, _mm256_mul_pd(w, c));
+  }
+};
+
+// Outputs j < J (J <= 4) at rows [r, r + 2 lanes) held in registers while every column streams by: each
+// column is loaded once for the J outputs, and a column's next rows are prefetched (the columns are many
+// streams, more than the hardware prefetcher follows). Each entry still sums its terms in column order.
+template <class S, int J>
+__attribute__((target("avx2"))) inline void weighted_tile(typename S::T* const* x, std::ptrdiff_t r,
+                                                          const typename S::T* const* cols,
+                                                          const typename S::T* w, std::size_t count) {
+  using V = typename S::V;
+  constexpr int L = S::kLanes;
+  constexpr int kPrefetchBytes = 256;
+  V acc[J][2];
+  for (int j = 0; j < J; ++j) {
+    acc[j][0] = S::load(x[j] + r);
+    acc[j][1] = S::load(x[j] + r + L);
+  }
+  for (std::size_t k = 0; k < count; ++k) {
+    const V c0 = S::load(cols[k] + r), c1 = S::load(cols[k] + r + L);
+    _mm_prefetch(reinterpret_cast<const char*>(cols[k] + r) + kPrefetchBytes, _MM_HINT_T0);
+    for (int j = 0; j < J; ++j) {
+      const auto wk = w[static_cast<std::size_t>(j) * count + k];
+      if (wk == 0) continue;
+      const V b = S::broadcast(wk);
+      acc[j][0] = S::add_product(acc[j][0], b, c0);
+      acc[j][1] = S::add_product(acc[j][1], b, c1);
+    }
+  }
+  for (int j = 0; j < J; ++j) {
+    S::store(x[j] + r, acc[j][0]);
+    S::store(x[j] + r + L, acc[j][1]);
+  }
 }
+
+template <class S>
+__attribute__((target("avx2"))) void weighted_columns_avx2(typename S::T* const* x, std::size_t m,
+                                                           std::ptrdiff_t n, const typename S::T* const* cols,
+                                                           const typename S::T* w, std::size_t count) {
+  using T = typename S::T;
+  constexpr std::ptrdiff_t kRows = 2 * S::kLanes;
+  std::ptrdiff_t r = 0;
+  for (; r + kRows <= n; r += kRows) {
+    std::size_t j = 0;
+    for (; j + 4 <= m; j += 4) weighted_tile<S, 4>(x + j, r, cols, w + j * count, count);
+    switch (m - j) {
+      case 3:
+        weighted_tile<S, 3>(x + j, r, cols, w + j * count, count);
+        break;
+      case 2:
+        weighted_tile<S, 2>(x + j, r, cols, w + j * count, count);
+        break;
+      case 1:
+        weighted_tile<S, 1>(x + j, r, cols, w + j * count, count);
+        break;
+      default:
+        break;
+    }
+  }
+  if (r == n) return;
+  std::vector<T*> xb(m);
+  std::vector<const T*> cb(count);
+  for (std::size_t j = 0; j < m; ++j) xb[j] = x[j] + r;
+  for (std::size_t k = 0; k < count; ++k) cb[k] = cols[k] + r;
+  weighted_columns_loop(xb.data(), m, n - r, cb.data(), w, count);
+}
+
+template <typename T>
+struct Avx2Of;
+template <>
+struct Avx2Of<float> {
+  using type = Avx2Float;
+};
+template <>
+struct Avx2Of<double> {
+  using type = Avx2Double;
+};
 #endif
 
-// Rows in blocks, so that the outputs' block stays in cache while the columns stream by (an entry's sum is
-// the same in any block).
+// The portable path takes the rows in blocks, so that the outputs' block stays in cache while the columns
+// stream by (an entry's sum is the same in any block); the AVX2 path keeps its outputs in registers.
 template <typename T>
 void weighted_columns(T* const* x, std::size_t m, std::ptrdiff_t n, const T* const* cols, const T* w,
                       std::size_t count, Isa isa) {
   if (!cpu_runs(isa)) throw Error("add_weighted_columns: this CPU cannot run the requested kernel");
   if (isa == Isa::best) isa = best_isa();
+#if defined(__x86_64__)
+  if (isa == Isa::avx2) {
+    weighted_columns_avx2<typename Avx2Of<T>::type>(x, m, n, cols, w, count);
+    return;
+  }
+#endif
   const std::ptrdiff_t block =
       std::max<std::ptrdiff_t>(64, (std::ptrdiff_t(48) << 10) / std::ptrdiff_t(sizeof(T) * (m + 1)));
   std::vector<T*> xb(m);
@@ -47,12 +149,6 @@ void weighted_columns(T* const* x, std::size_t m, std::ptrdiff_t n, const T* con
     const std::ptrdiff_t len = std::min(block, n - r0);
     for (std::size_t j = 0; j < m; ++j) xb[j] = x[j] + r0;
     for (std::size_t k = 0; k < count; ++k) cb[k] = cols[k] + r0;
-#if defined(__x86_64__)
-    if (isa == Isa::avx2) {
-      weighted_columns_avx2(xb.data(), m, len, cb.data(), w, count);
-      continue;
-    }
-#endif
     weighted_columns_loop(xb.data(), m, len, cb.data(), w, count);
   }
 }
