@@ -4,9 +4,12 @@
 #include <benchmark/benchmark.h>
 
 #include <memory>
+#include <random>
+#include <vector>
 
 #include "bench_data.hpp"
 #include "partface/build/build.hpp"
+#include "partface/core/kernels.hpp"
 #include "partface/model/geometric_error.hpp"
 #include "partface/parts/mask.hpp"
 
@@ -102,6 +105,42 @@ void BM_GeometricError(benchmark::State& state) {
     benchmark::DoNotOptimize(model::geometric_error(s.data.validation[0], s.data.validation[1], s.mask).dge);
 }
 BENCHMARK(BM_GeometricError)->Unit(benchmark::kMillisecond);
+
+// The weighted column sum (core/kernels.hpp) on synthetic data of the random edits' shapes: 7 outputs (a
+// face's edits), 134 columns of 54,000 rows (the every-eigenvector model's float responses, 29 MB) or 46
+// columns of 33,744 (a linear baseline's basis in double). Args: float (1) or double (0), path (0 best, 2
+// sse2).
+template <typename T>
+void weighted_columns_bench(benchmark::State& state, std::size_t count, std::ptrdiff_t n, Isa isa) {
+  const std::size_t m = 7;
+  std::mt19937 rng(3);
+  std::normal_distribution<T> g;
+  std::vector<T> columns(count * static_cast<std::size_t>(n)), w(m * count),
+      x(m * static_cast<std::size_t>(n));
+  for (auto& v : columns) v = g(rng);
+  for (auto& v : w) v = g(rng);
+  std::vector<const T*> cols(count);
+  std::vector<T*> xs(m);
+  for (std::size_t k = 0; k < count; ++k) cols[k] = columns.data() + k * static_cast<std::size_t>(n);
+  for (std::size_t j = 0; j < m; ++j) xs[j] = x.data() + j * static_cast<std::size_t>(n);
+  for (auto _ : state) {
+    add_weighted_columns(xs.data(), m, n, cols.data(), w.data(), count, isa);
+    benchmark::ClobberMemory();
+  }
+  state.counters["Gterms/s"] = benchmark::Counter(static_cast<double>(m * count) * static_cast<double>(n),
+                                                  benchmark::Counter::kIsIterationInvariantRate);
+}
+void BM_WeightedColumns(benchmark::State& state) {
+  const Isa isa = state.range(1) == 0 ? Isa::best : Isa::sse2;
+  if (state.range(0) == 1)
+    weighted_columns_bench<float>(state, 134, 54000, isa);
+  else
+    weighted_columns_bench<double>(state, 46, 33744, isa);
+}
+BENCHMARK(BM_WeightedColumns)
+    ->ArgNames({"float", "path"})
+    ->ArgsProduct({{0, 1}, {0, 2}})
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
