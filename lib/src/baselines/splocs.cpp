@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "partface/core/error.hpp"
+#include "partface/core/kernels.hpp"
 #include "partface/core/parallel.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/mesh/heat_geodesics.hpp"
@@ -168,15 +169,30 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
     const Eigen::MatrixXd G = W.transpose() * W + o.rho * Eigen::MatrixXd::Identity(K, K);
     const Eigen::LLT<Eigen::MatrixXd> llt(G);
     if (llt.info() != Eigen::Success) throw Error("SPLOCS: ADMM system not positive definite");
+    // Each ADMM step solves G C = rhs for a chunk's K by 3m block: a product with G^-1 (row j of G^-1 weighs
+    // the rhs rows into C's row j), which the column kernel runs on rows kept contiguous (row-major).
+    const Eigen::MatrixXd G_inverse = llt.solve(Eigen::MatrixXd::Identity(K, K));
+    std::vector<double> inverse_weights(static_cast<std::size_t>(K) * static_cast<std::size_t>(K));
+    for (int j = 0; j < K; ++j)
+      for (int k = 0; k < K; ++k) inverse_weights[static_cast<std::size_t>(j * K + k)] = G_inverse(j, k);
     const Eigen::MatrixXd Wt = W.transpose();
     std::vector<double> data(static_cast<std::size_t>(chunks)), sparse(static_cast<std::size_t>(chunks));
     parallel_for(chunks, threads, [&](int q) {
+      using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
       const Eigen::Index v0 = q * chunk, m = std::min(chunk, nv - v0), c0 = 3 * v0, cols = 3 * m;
-      const Eigen::MatrixXd c = Wt * X.middleCols(c0, cols);
-      Eigen::MatrixXd Z = C.middleCols(c0, cols), Cq(K, cols);
-      auto Uq = U.middleCols(c0, cols);
+      const RowMatrix c = Wt * X.middleCols(c0, cols);
+      RowMatrix Z = C.middleCols(c0, cols), Uq = U.middleCols(c0, cols), Cq(K, cols), rhs(K, cols);
+      std::vector<double*> out(static_cast<std::size_t>(K));
+      std::vector<const double*> in(static_cast<std::size_t>(K));
+      for (int k = 0; k < K; ++k) {
+        out[static_cast<std::size_t>(k)] = Cq.row(k).data();
+        in[static_cast<std::size_t>(k)] = rhs.row(k).data();
+      }
       for (int a = 0; a < o.admm_iterations; ++a) {
-        Cq = llt.solve(c + o.rho * (Z - Uq));
+        rhs = c + o.rho * (Z - Uq);
+        Cq.setZero();
+        add_weighted_columns(out.data(), static_cast<std::size_t>(K), cols, in.data(), inverse_weights.data(),
+                             static_cast<std::size_t>(K));
         Z = Cq + Uq;
         for (Eigen::Index v = 0; v < m; ++v)
           for (int k = 0; k < K; ++k) {
@@ -187,6 +203,7 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
           }
         Uq += Cq - Z;
       }
+      U.middleCols(c0, cols) = Uq;
       C.middleCols(c0, cols) = Z;
       data[static_cast<std::size_t>(q)] = (X.middleCols(c0, cols) - W * Z).squaredNorm();
       double sp = 0;
