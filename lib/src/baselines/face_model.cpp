@@ -305,7 +305,7 @@ mesh::Vertices LinearFaceModel::reconstruct(const Coefficients& c) const {
   mesh::Vertices V = mesh::Vertices::Zero(num_vertices_, 3);
   for (std::size_t i = 0; i < groups_.size(); ++i) {
     const auto& g = groups_[i];
-    const Eigen::VectorXd x = g.mean + g.basis * c[i];
+    const Eigen::VectorXd x = g.mean + weighted_column_sum(g.basis, c[i]);
     for (std::size_t j = 0; j < g.domain.size(); ++j)
       V.row(g.domain[j]) += x.segment<3>(3 * static_cast<Eigen::Index>(j)).transpose();
   }

@@ -1,6 +1,7 @@
 #include "partface/core/kernels.hpp"
 
 #include <algorithm>
+#include <string>
 #include <vector>
 
 #if defined(__x86_64__)
@@ -180,6 +181,18 @@ void add_weighted_columns(double* const* x, std::size_t m, std::ptrdiff_t n, con
 void add_weighted_columns(float* const* x, std::size_t m, std::ptrdiff_t n, const float* const* cols,
                           const float* w, std::size_t count, Isa isa) {
   weighted_columns(x, m, n, cols, w, count, isa);
+}
+
+Eigen::VectorXd weighted_column_sum(const Eigen::MatrixXd& A, const Eigen::VectorXd& x) {
+  if (x.size() != A.cols())
+    throw Error("weighted_column_sum: " + std::to_string(A.cols()) + " columns, " + std::to_string(x.size()) +
+                " weights");
+  Eigen::VectorXd y = Eigen::VectorXd::Zero(A.rows());
+  std::vector<const double*> cols(static_cast<std::size_t>(A.cols()));
+  for (Eigen::Index j = 0; j < A.cols(); ++j) cols[static_cast<std::size_t>(j)] = A.col(j).data();
+  double* out = y.data();
+  add_weighted_columns(&out, 1, A.rows(), cols.data(), x.data(), cols.size());
+  return y;
 }
 
 }  // namespace partface

@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "partface/core/error.hpp"
+#include "partface/core/kernels.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/topology.hpp"
 
@@ -348,7 +349,7 @@ void FaceEditor::edit_local(const mesh::Vertices& aligned, const mapping::EditRe
   const ClosedLoopResult cl = solve_closed_loop(p);
   r.iterations = cl.iterations;
   r.mahalanobis = cl.mahalanobis;
-  const Eigen::VectorXd D = s.fields * cl.x;
+  const Eigen::VectorXd D = weighted_column_sum(s.fields, cl.x);
   r.before = aligned;
   r.after = aligned;
   for (std::size_t i = 0; i < s.zone.size(); ++i)

@@ -195,16 +195,6 @@ void check_prepared(const PartPredictionData& d) {
   if (d.truth_centred.size() != d.truth.size()) throw Error("prediction data: call prepare() first");
 }
 
-// basis gamma (#rows of basis), summed in column order by the column kernel (core/kernels.hpp).
-Eigen::VectorXd basis_times(const Eigen::MatrixXd& basis, const Eigen::VectorXd& gamma) {
-  Eigen::VectorXd g = Eigen::VectorXd::Zero(basis.rows());
-  std::vector<const double*> cols(static_cast<std::size_t>(basis.cols()));
-  for (Eigen::Index j = 0; j < basis.cols(); ++j) cols[static_cast<std::size_t>(j)] = basis.col(j).data();
-  double* out = g.data();
-  add_weighted_columns(&out, 1, basis.rows(), cols.data(), gamma.data(), cols.size());
-  return g;
-}
-
 // A candidate's errors, per eval face of every split, as the rank-one update of the current fits: adding
 // measurement z to a full-rank design changes every face's predicted weights by a rank-one term
 // (Frisch-Waugh): with r the residual of z's fit-face values on the current design rows and u_f the same
@@ -225,7 +215,7 @@ std::vector<double> incremental_errors(const PartPredictionData& d, const std::v
     if (!(r2 > 1e-12 * z_fit.squaredNorm())) return {};
     const Eigen::VectorXd u = z_eval - fit.F_eval.transpose() * beta;
     const Eigen::VectorXd gamma = fit.split->B_fit * r / r2;
-    const Eigen::VectorXd g = basis_times(d.basis_xyz, gamma);
+    const Eigen::VectorXd g = weighted_column_sum(d.basis_xyz, gamma);
     const Eigen::Vector3d g_centre = centroid(g.data(), c_vertices);
     for (Eigen::Index i = 0; i < fit.X.cols(); ++i) {
       const auto k = static_cast<std::size_t>(fit.split->eval[static_cast<std::size_t>(i)]);

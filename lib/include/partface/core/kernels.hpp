@@ -2,6 +2,7 @@
 // Inner loops run in AVX2 where the CPU has it and SSE2 otherwise, with the same bits either way: each
 // output entry is computed with the same IEEE operations in the same order (the vectors only run across
 // entries; the build enables no fused multiply-add), so tables do not depend on the machine.
+#include <Eigen/Core>
 #include <cstddef>
 
 namespace partface {
@@ -24,5 +25,9 @@ void add_weighted_columns(double* const* x, std::size_t m, std::ptrdiff_t n, con
 // The same in single precision (the fast blend's float32 responses).
 void add_weighted_columns(float* const* x, std::size_t m, std::ptrdiff_t n, const float* const* cols,
                           const float* w, std::size_t count, Isa isa = Isa::best);
+
+// A x (A #rows by #cols, x #cols) as add_weighted_columns sums it: each entry in column order, a column of
+// weight 0 skipped; one pass over A in the best path (Eigen's product would run its SSE2 build).
+Eigen::VectorXd weighted_column_sum(const Eigen::MatrixXd& A, const Eigen::VectorXd& x);
 
 }  // namespace partface
