@@ -300,8 +300,19 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   // The run-time table also times the work done beside the stages (Table 3's variants, the model with
   // every eigenvector), which the stages' own rows no longer hold.
   for (const char* what : {"| beside the stages: Table 3's variants |",
+                           "| beside the stages: Fig. 15's edits (both protocols) |",
                            "| beside the stages: the model with every eigenvector and its edits |"})
     EXPECT_NE(test::read_text(out / "index.md").find(what), std::string::npos) << what;
+  // The drawing stages run while Fig. 15's edits do, each into a page of its own: the sections still come
+  // in the page's order.
+  std::size_t at = 0;
+  for (const char* section : {"<h2>Fig. 15: 30 random edits", "<h2>Fig. 15 at one coefficient budget",
+                              "<h2>Locality: Fig. 9-12", "<h2>Fig. 16:", "<h2>Parts, transition rings",
+                              "<h2>Where this differs from the paper", "<h2>Run time"}) {
+    const std::size_t found = html.find(section, at);
+    EXPECT_NE(found, std::string::npos) << section << " missing or out of order";
+    if (found != std::string::npos) at = found;
+  }
   // Every <img src="..."> exists and starts with the PNG signature.
   std::size_t pos = 0;
   int images = 0;

@@ -342,14 +342,21 @@ int ours_budget(const build::BuiltModel& file) {
   return budget;
 }
 
-experiments::RandomEditsResult random_edits_stage(const experiments::Context& ctx,
-                                                  const experiments::Methods& methods, const ReportArgs& a,
-                                                  const fs::path& out, ReportPage& page) {
+// Fig. 15's edits under both protocols. Draws nothing: the report runs it beside the stages (silently).
+experiments::RandomEditsPair random_edits_run(const experiments::Context& ctx,
+                                              const experiments::Methods& methods, const ReportArgs& a) {
   std::vector<std::string> closed_methods;
   for (const auto& mm : methods.models)  // the paper's pipeline is open loop by definition
     if (mm->name().rfind("ours-paper", 0) != 0) closed_methods.push_back(mm->name());
   // One pass for both protocols: ours' local edit closes its own loop, so it is edited once for both.
-  const auto both = experiments::random_edits_both(ctx, methods, random_edit_options(a), closed_methods);
+  auto ro = random_edit_options(a);
+  ro.report = {};
+  return experiments::random_edits_both(ctx, methods, ro, closed_methods);
+}
+
+experiments::RandomEditsResult random_edits_stage(const experiments::RandomEditsPair& both,
+                                                  const ReportArgs& a, const fs::path& out,
+                                                  ReportPage& page) {
   const auto& re = both.open;
   const auto& rec = both.closed;
   write_table(out, "tables/fig15_random_edits.csv", experiments::random_edits_csv(re));
@@ -866,20 +873,28 @@ int run_report(const ReportArgs& a) {
   run_stage("baselines (global PCA, SPLOCS, clustered PCA)",
             [&] { methods = baselines_stage(*ctx, a, out, page); });
   findings.cpca_coefficients = coefficient_count(methods.get("cpca"), 0);
-  // Two more that draw nothing, on the baselines: beside the random edits.
-  double budget_seconds = 0, locality_seconds = 0;
+  // Three more that draw nothing, on the baselines: Fig. 15's edits, the baselines at ours' budget and the
+  // mean locality. The stages that draw (the locality figures, the nose, the parts picture) run while they
+  // do, and write their sections into pages of their own, appended in the page's order.
+  double random_seconds = 0, budget_seconds = 0, locality_seconds = 0;
+  auto random_task = beside(random_seconds, [&] { return random_edits_run(*ctx, methods, a); });
   auto budget_task = beside(budget_seconds, [&] { return budget_run(*ctx, methods, a); });
   auto locality_task = beside(locality_seconds, [&] { return mean_locality(*ctx, methods, a); });
+  ReportPage random_page, budget_page, locality_page, nose_page, parts_page;
+  run_stage("locality (Fig. 9-12)",
+            [&] { locality_stage(*ctx, methods, locality_task.get(), out, locality_page); });
+  run_stage("nose height (Fig. 16)", [&] { findings.nose = nose_height_stage(*ctx, nose_page); });
+  run_stage("parts picture", [&] { parts_stage(file, out, parts_page); });
   run_stage("random edits (Fig. 15)",
-            [&] { findings.random = random_edits_stage(*ctx, methods, a, out, page); });
+            [&] { findings.random = random_edits_stage(random_task.get(), a, out, random_page); });
   run_stage("Fig. 15 at one coefficient budget", [&] {
-    findings.budget = equal_budget_stage(*ctx, methods, findings.random, budget_task.get(), a, out, page);
+    findings.budget =
+        equal_budget_stage(*ctx, methods, findings.random, budget_task.get(), a, out, budget_page);
   });
-  run_stage("locality (Fig. 9-12)", [&] { locality_stage(*ctx, methods, locality_task.get(), out, page); });
-  run_stage("nose height (Fig. 16)", [&] { findings.nose = nose_height_stage(*ctx, page); });
-  run_stage("parts picture", [&] { parts_stage(file, out, page); });
+  for (const auto* p : {&random_page, &budget_page, &locality_page, &nose_page, &parts_page}) page.append(*p);
   run_stage("where this differs from the paper",
             [&] { differences_stage(*ctx, every_task.get(), findings, out, page); });
+  times.push_back({"beside the stages: Fig. 15's edits (both protocols)", num(random_seconds, 1) + " s"});
   times.push_back({"beside the stages: Table 3's variants", num(variants_seconds, 1) + " s"});
   times.push_back(
       {"beside the stages: the baselines at ours' budget and their edits", num(budget_seconds, 1) + " s"});

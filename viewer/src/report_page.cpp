@@ -24,6 +24,11 @@ void ReportPage::heading(const std::string& t, int level) {
   html_ << "<h" << level << ">" << html_escape(t) << "</h" << level << ">\n";
 }
 
+void ReportPage::append(const ReportPage& other) {
+  md_ << other.md_.str();
+  html_ << other.html_.str();
+}
+
 void ReportPage::text(const std::string& t) {
   md_ << t << "\n\n";
   html_ << "<p>" << html_escape(t) << "</p>\n";

@@ -14,6 +14,8 @@ class ReportPage {
   void table(const std::vector<std::string>& head, const std::vector<std::vector<std::string>>& rows);
   void image(const std::string& relative_path, const std::string& caption);
   void links(const std::vector<std::string>& relative_paths);  // "Data: a.csv, b.vtp"
+  // Another page's sections after this page's (a report writes sections out of page order).
+  void append(const ReportPage& other);
 
   std::string markdown() const { return md_.str(); }
   std::string html(const std::string& title) const;  // a whole document with its style sheet
