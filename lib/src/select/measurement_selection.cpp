@@ -29,12 +29,18 @@ void PartPredictionData::prepare() {
     if (t.rows() != c) throw Error("prediction data: a truth has another vertex count than the part");
     truth_centred.push_back(t.rowwise() - t.colwise().mean());
   }
-  basis_moments.clear();
-  for (const auto& Q : truth_centred) {
-    Eigen::MatrixXd M(basis.cols(), 9);  // row j: basis_j's moments with Q, column-major 3 x 3
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) M.col(3 * b + a) = basis_xyz.middleRows(a * c, c).transpose() * Q.col(b);
-    basis_moments.push_back(std::move(M));
+  // Row j of face i's matrix: basis_j's moments with Q_i, column-major 3 x 3; one product per coordinate a
+  // over every face's Q side by side (c by 3 #faces).
+  const auto faces = static_cast<Eigen::Index>(truth_centred.size());
+  Eigen::MatrixXd Q_all(c, 3 * faces);
+  for (Eigen::Index i = 0; i < faces; ++i)
+    Q_all.middleCols(3 * i, 3) = truth_centred[static_cast<std::size_t>(i)];
+  basis_moments.assign(truth_centred.size(), Eigen::MatrixXd(basis.cols(), 9));
+  for (int a = 0; a < 3; ++a) {
+    const Eigen::MatrixXd P = basis_xyz.middleRows(a * c, c).transpose() * Q_all;  // k by 3 #faces
+    for (Eigen::Index i = 0; i < faces; ++i)
+      for (int b = 0; b < 3; ++b)
+        basis_moments[static_cast<std::size_t>(i)].col(3 * b + a) = P.col(3 * i + b);
   }
 }
 
