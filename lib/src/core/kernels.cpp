@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #if defined(__x86_64__)
@@ -30,26 +31,46 @@ inline void weighted_columns_loop(T* const* x, std::size_t m, std::ptrdiff_t n, 
 
 #if defined(__x86_64__)
 // AVX2 without FMA: x += w * c as a multiply, then an add (the loop's operations, so the bits are the same).
-struct Avx2Float {
-  using T = float;
-  using V = __m256;
-  static constexpr int kLanes = 8;
-  __attribute__((target("avx2"))) static V load(const T* p) { return _mm256_loadu_ps(p); }
-  __attribute__((target("avx2"))) static void store(T* p, V v) { _mm256_storeu_ps(p, v); }
-  __attribute__((target("avx2"))) static V broadcast(T x) { return _mm256_set1_ps(x); }
-  __attribute__((target("avx2"))) static V add_product(V x, V w, V c) {
-    return _mm256_add_ps(x, _mm256_mul_ps(w, c));
-  }
+template <typename T>
+struct Avx2Vector;
+template <>
+struct Avx2Vector<float> {
+  using type = __m256;
 };
-struct Avx2Double {
-  using T = double;
-  using V = __m256d;
-  static constexpr int kLanes = 4;
-  __attribute__((target("avx2"))) static V load(const T* p) { return _mm256_loadu_pd(p); }
-  __attribute__((target("avx2"))) static void store(T* p, V v) { _mm256_storeu_pd(p, v); }
-  __attribute__((target("avx2"))) static V broadcast(T x) { return _mm256_set1_pd(x); }
+template <>
+struct Avx2Vector<double> {
+  using type = __m256d;
+};
+
+template <typename Scalar>
+struct Avx2 {
+  using T = Scalar;
+  using V = typename Avx2Vector<T>::type;
+  static constexpr bool kFloat = std::is_same_v<T, float>;
+  static constexpr int kLanes = 32 / static_cast<int>(sizeof(T));
+  __attribute__((target("avx2"))) static V load(const T* p) {
+    if constexpr (kFloat)
+      return _mm256_loadu_ps(p);
+    else
+      return _mm256_loadu_pd(p);
+  }
+  __attribute__((target("avx2"))) static void store(T* p, V v) {
+    if constexpr (kFloat)
+      _mm256_storeu_ps(p, v);
+    else
+      _mm256_storeu_pd(p, v);
+  }
+  __attribute__((target("avx2"))) static V broadcast(T x) {
+    if constexpr (kFloat)
+      return _mm256_set1_ps(x);
+    else
+      return _mm256_set1_pd(x);
+  }
   __attribute__((target("avx2"))) static V add_product(V x, V w, V c) {
-    return _mm256_add_pd(x, _mm256_mul_pd(w, c));
+    if constexpr (kFloat)
+      return _mm256_add_ps(x, _mm256_mul_ps(w, c));
+    else
+      return _mm256_add_pd(x, _mm256_mul_pd(w, c));
   }
 };
 
@@ -117,16 +138,6 @@ __attribute__((target("avx2"))) void weighted_columns_avx2(typename S::T* const*
   weighted_columns_loop(xb.data(), m, n - r, cb.data(), w, count);
 }
 
-template <typename T>
-struct Avx2Of;
-template <>
-struct Avx2Of<float> {
-  using type = Avx2Float;
-};
-template <>
-struct Avx2Of<double> {
-  using type = Avx2Double;
-};
 #endif
 
 // The portable path takes the rows in blocks, so that the outputs' block stays in cache while the columns
@@ -138,7 +149,7 @@ void weighted_columns(T* const* x, std::size_t m, std::ptrdiff_t n, const T* con
   if (isa == Isa::best) isa = best_isa();
 #if defined(__x86_64__)
   if (isa == Isa::avx2) {
-    weighted_columns_avx2<typename Avx2Of<T>::type>(x, m, n, cols, w, count);
+    weighted_columns_avx2<Avx2<T>>(x, m, n, cols, w, count);
     return;
   }
 #endif
