@@ -124,6 +124,8 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
   }
 
   Eigen::MatrixXd Lambda(K, nv), U = Eigen::MatrixXd::Zero(K, n3);  // scaled dual kept across iterations
+  using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const RowMatrix X_rows = X;  // a face's row contiguous: the column kernel's columns below
   // The ADMM and the energy are separable over vertices: they run on chunks of vertices (each chunk's K by
   // 3m blocks stay in cache for all ADMM iterations), two threads, each chunk's sums kept apart and added in
   // chunk order (the result does not depend on the thread count).
@@ -175,19 +177,25 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
     std::vector<double> inverse_weights(static_cast<std::size_t>(K) * static_cast<std::size_t>(K));
     for (int j = 0; j < K; ++j)
       for (int k = 0; k < K; ++k) inverse_weights[static_cast<std::size_t>(j * K + k)] = G_inverse(j, k);
-    const Eigen::MatrixXd Wt = W.transpose();
     std::vector<double> data(static_cast<std::size_t>(chunks)), sparse(static_cast<std::size_t>(chunks));
+    const RowMatrix minus_W = -W;  // row f: the weights of face f's residual, X_f - sum_k W_fk Z_k
     parallel_for(chunks, threads, [&](int q) {
-      using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
       const Eigen::Index v0 = q * chunk, m = std::min(chunk, nv - v0), c0 = 3 * v0, cols = 3 * m;
-      const RowMatrix c = Wt * X.middleCols(c0, cols);
+      // The chunk's face rows, and a row pointer per row of a K or #faces by 3m row-major block.
+      std::vector<const double*> faces_in(static_cast<std::size_t>(nf));
+      for (Eigen::Index f = 0; f < nf; ++f) faces_in[static_cast<std::size_t>(f)] = X_rows.row(f).data() + c0;
+      const auto rows_of = [](auto& M) {
+        std::vector<decltype(M.data())> p(static_cast<std::size_t>(M.rows()));
+        for (Eigen::Index r = 0; r < M.rows(); ++r) p[static_cast<std::size_t>(r)] = M.row(r).data();
+        return p;
+      };
+      RowMatrix c = RowMatrix::Zero(K, cols);  // W^T X: row j weighs the face rows by W's column j
+      add_weighted_columns(rows_of(c).data(), static_cast<std::size_t>(K), cols, faces_in.data(), W.data(),
+                           static_cast<std::size_t>(nf));
       RowMatrix Z = C.middleCols(c0, cols), Uq = U.middleCols(c0, cols), Cq(K, cols), rhs(K, cols);
-      std::vector<double*> out(static_cast<std::size_t>(K));
+      const auto out = rows_of(Cq);
       std::vector<const double*> in(static_cast<std::size_t>(K));
-      for (int k = 0; k < K; ++k) {
-        out[static_cast<std::size_t>(k)] = Cq.row(k).data();
-        in[static_cast<std::size_t>(k)] = rhs.row(k).data();
-      }
+      for (int k = 0; k < K; ++k) in[static_cast<std::size_t>(k)] = rhs.row(k).data();
       for (int a = 0; a < o.admm_iterations; ++a) {
         rhs = c + o.rho * (Z - Uq);
         Cq.setZero();
@@ -205,7 +213,13 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
       }
       U.middleCols(c0, cols) = Uq;
       C.middleCols(c0, cols) = Z;
-      data[static_cast<std::size_t>(q)] = (X.middleCols(c0, cols) - W * Z).squaredNorm();
+      RowMatrix residual(nf, cols);
+      for (Eigen::Index f = 0; f < nf; ++f) residual.row(f) = X_rows.row(f).segment(c0, cols);
+      std::vector<const double*> z_rows(static_cast<std::size_t>(K));
+      for (int k = 0; k < K; ++k) z_rows[static_cast<std::size_t>(k)] = Z.row(k).data();
+      add_weighted_columns(rows_of(residual).data(), static_cast<std::size_t>(nf), cols, z_rows.data(),
+                           minus_W.data(), static_cast<std::size_t>(K));
+      data[static_cast<std::size_t>(q)] = residual.squaredNorm();
       double sp = 0;
       for (Eigen::Index v = 0; v < m; ++v)
         for (int k = 0; k < K; ++k) sp += Lambda(k, v0 + v) * Z.block<1, 3>(k, 3 * v).norm();
