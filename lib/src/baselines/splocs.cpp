@@ -172,11 +172,9 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
     const Eigen::LLT<Eigen::MatrixXd> llt(G);
     if (llt.info() != Eigen::Success) throw Error("SPLOCS: ADMM system not positive definite");
     // Each ADMM step solves G C = rhs for a chunk's K by 3m block: a product with G^-1 (row j of G^-1 weighs
-    // the rhs rows into C's row j), which the column kernel runs on rows kept contiguous (row-major).
-    const Eigen::MatrixXd G_inverse = llt.solve(Eigen::MatrixXd::Identity(K, K));
-    std::vector<double> inverse_weights(static_cast<std::size_t>(K) * static_cast<std::size_t>(K));
-    for (int j = 0; j < K; ++j)
-      for (int k = 0; k < K; ++k) inverse_weights[static_cast<std::size_t>(j * K + k)] = G_inverse(j, k);
+    // the rhs rows into C's row j), which the column kernel runs on rows kept contiguous (row-major). Solved
+    // column-major, then stored row-major (a solve into a row-major matrix rounds differently).
+    const RowMatrix G_inverse = Eigen::MatrixXd(llt.solve(Eigen::MatrixXd::Identity(K, K)));
     std::vector<double> data(static_cast<std::size_t>(chunks)), sparse(static_cast<std::size_t>(chunks));
     const RowMatrix minus_W = -W;  // row f: the weights of face f's residual, X_f - sum_k W_fk Z_k
     parallel_for(chunks, threads, [&](int q) {
@@ -193,13 +191,11 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
       add_weighted_columns(rows_of(c).data(), static_cast<std::size_t>(K), cols, faces_in.data(), W.data(),
                            static_cast<std::size_t>(nf));
       RowMatrix Z = C.middleCols(c0, cols), Uq = U.middleCols(c0, cols), Cq(K, cols), rhs(K, cols);
-      const auto out = rows_of(Cq);
-      std::vector<const double*> in(static_cast<std::size_t>(K));
-      for (int k = 0; k < K; ++k) in[static_cast<std::size_t>(k)] = rhs.row(k).data();
+      const auto out = rows_of(Cq), in = rows_of(rhs);
       for (int a = 0; a < o.admm_iterations; ++a) {
         rhs = c + o.rho * (Z - Uq);
         Cq.setZero();
-        add_weighted_columns(out.data(), static_cast<std::size_t>(K), cols, in.data(), inverse_weights.data(),
+        add_weighted_columns(out.data(), static_cast<std::size_t>(K), cols, in.data(), G_inverse.data(),
                              static_cast<std::size_t>(K));
         Z = Cq + Uq;
         for (Eigen::Index v = 0; v < m; ++v)
@@ -215,9 +211,7 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
       C.middleCols(c0, cols) = Z;
       RowMatrix residual(nf, cols);
       for (Eigen::Index f = 0; f < nf; ++f) residual.row(f) = X_rows.row(f).segment(c0, cols);
-      std::vector<const double*> z_rows(static_cast<std::size_t>(K));
-      for (int k = 0; k < K; ++k) z_rows[static_cast<std::size_t>(k)] = Z.row(k).data();
-      add_weighted_columns(rows_of(residual).data(), static_cast<std::size_t>(nf), cols, z_rows.data(),
+      add_weighted_columns(rows_of(residual).data(), static_cast<std::size_t>(nf), cols, rows_of(Z).data(),
                            minus_W.data(), static_cast<std::size_t>(K));
       data[static_cast<std::size_t>(q)] = residual.squaredNorm();
       double sp = 0;

@@ -144,9 +144,13 @@ Fit fit_and_reconstruct(const PartPredictionData& d, const Split& s, const std::
   // (the every-eigenvector model: k = 134, #set + 1 <= 34): the fewer products.
   const Eigen::Index n = f.F_eval.cols(), c = d.mean.size() / 3, k = map.M.rows(), s1 = map.M.cols();
   const bool through_set = s1 * (k + n) < k * n;
-  const Eigen::MatrixXd left = through_set ? Eigen::MatrixXd(d.basis_xyz * map.M) : Eigen::MatrixXd();
-  const Eigen::MatrixXd right = through_set ? f.F_eval : Eigen::MatrixXd(map.M * f.F_eval);  // k by #eval
-  const Eigen::MatrixXd& basis = through_set ? left : d.basis_xyz;
+  Eigen::MatrixXd basis_M, W;  // 3c by #set + 1, or k by #eval
+  if (through_set)
+    basis_M = d.basis_xyz * map.M;
+  else
+    W = map.M * f.F_eval;
+  const Eigen::MatrixXd& left = through_set ? basis_M : d.basis_xyz;
+  const Eigen::MatrixXd& right = through_set ? f.F_eval : W;
   f.X.resize(d.basis_xyz.rows(), n);
   f.H.resize(static_cast<std::size_t>(n));
   f.centre.resize(static_cast<std::size_t>(n));
@@ -154,7 +158,7 @@ Fit fit_and_reconstruct(const PartPredictionData& d, const Split& s, const std::
   parallel_for(blocks, blocks, [&](int b) {
     const Eigen::Index lo = n * b / blocks, hi = n * (b + 1) / blocks;
     auto X = f.X.middleCols(lo, hi - lo);
-    X.noalias() = basis * right.middleCols(lo, hi - lo);
+    X.noalias() = left * right.middleCols(lo, hi - lo);
     X.colwise() += d.mean_xyz;
     for (Eigen::Index i = lo; i < hi; ++i) {
       const auto k = static_cast<std::size_t>(i);
