@@ -1,15 +1,76 @@
 // partface: the command-line front end (subcommands in cmd_*.cpp).
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
 #include <iostream>
+#include <string>
 #if defined(__GLIBC__)
 #include <malloc.h>
+#include <unistd.h>
 #endif
 
 #include "commands.hpp"
 #include "partface/core/error.hpp"
 #include "partface/core/version.hpp"
 
+namespace {
+
+#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
+// The experiments stream bases and fields of tens of MB: on 4 kB pages each pass misses the TLB and the
+// first touch of the report's 1.5 GB faults 600k times. glibc backs its heaps with transparent huge pages
+// when its tunable glibc.malloc.hugetlb is 1, read only at start: the heavy commands start again once
+// with it set (about 0.1 s), unless the kernel has no huge pages or the user set the tunable. The second
+// start puts GLIBC_TUNABLES back as it was, for the processes it starts.
+constexpr const char* kRestarted =
+    "PARTFACE_RESTARTED_FOR_HUGE_PAGES";  // "-": was unset, "+VALUE": was VALUE
+
+void start_again_with_huge_pages(int argc, char** argv) {
+  if (const char* was = std::getenv(kRestarted)) {
+    if (was[0] == '+')
+      setenv("GLIBC_TUNABLES", was + 1, 1);
+    else
+      unsetenv("GLIBC_TUNABLES");
+    unsetenv(kRestarted);
+    return;
+  }
+  if (argc < 2) return;
+  bool heavy = false;
+  for (const char* c : {"build", "experiment", "figure", "report"}) heavy |= std::strcmp(argv[1], c) == 0;
+  if (!heavy) return;
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
+  if (tunables && std::strstr(tunables, "glibc.malloc.hugetlb")) return;
+  std::string thp;
+  std::getline(std::ifstream("/sys/kernel/mm/transparent_hugepage/enabled"), thp);
+  if (thp.empty() || thp.find("[never]") != std::string::npos) return;
+  const bool had = tunables != nullptr;
+  const std::string old = had ? tunables : "";
+  const std::string now = (old.empty() ? "" : old + ":") + "glibc.malloc.hugetlb=1";
+  const auto restore = [&] {
+    if (had)
+      setenv("GLIBC_TUNABLES", old.c_str(), 1);
+    else
+      unsetenv("GLIBC_TUNABLES");
+    unsetenv(kRestarted);
+  };
+  // The program's own path (not /proc/self/exe, which would name the process "exe").
+  char self[4096];
+  const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
+  if (n <= 0) return;
+  self[n] = '\0';
+  if (setenv(kRestarted, (had ? "+" + old : std::string("-")).c_str(), 1) == 0 &&
+      setenv("GLIBC_TUNABLES", now.c_str(), 1) == 0)
+    execv(self, argv);
+  restore();  // could not start again: go on as we are, with the environment as it was
+}
+#else
+void start_again_with_huge_pages(int, char**) {}
+#endif
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  start_again_with_huge_pages(argc, argv);
 #if defined(__GLIBC__)
   // The experiments allocate and free many faces (#V by 3, a few hundred kB each) on several threads; by
   // default glibc hands freed blocks back to the kernel (mmap above a threshold, trimmed heaps) and faults
