@@ -96,11 +96,11 @@ class OursFaceModel final : public FaceModel {
 
 // Coefficients of every train face in one group (k by #faces).
 Eigen::MatrixXd train_coefficients(const LinearGroup& g, const std::vector<mesh::Vertices>& faces) {
-  Eigen::MatrixXd B(g.basis.cols(), static_cast<Eigen::Index>(faces.size()));
+  // One product for all faces (the projector read once, not once per face).
+  Eigen::MatrixXd Y(g.mean.size(), static_cast<Eigen::Index>(faces.size()));
   for (std::size_t i = 0; i < faces.size(); ++i)
-    B.col(static_cast<Eigen::Index>(i)) =
-        g.projector * (mesh::flatten(mesh::gather(faces[i], g.domain)) - g.mean);
-  return B;
+    Y.col(static_cast<Eigen::Index>(i)) = mesh::flatten(mesh::gather(faces[i], g.domain)) - g.mean;
+  return g.projector * Y;
 }
 
 // The group's mapping and coefficient scale from the train faces' coefficients.
