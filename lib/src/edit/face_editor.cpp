@@ -145,11 +145,20 @@ std::vector<int> FaceEditor::moved_parts(const mapping::EditRequest& req, Mode m
 const FaceEditor::MovedSet& FaceEditor::moved_set(const std::vector<int>& ps) const {
   int key = 0;
   for (int d : ps) key |= 1 << d;
+  std::shared_ptr<SetSlot> slot;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    const auto it = sets_.find(key);
-    if (it != sets_.end()) return *it->second;
+    auto& at = sets_[key];
+    if (!at) at = std::make_shared<SetSlot>();
+    slot = at;
   }
+  // A set takes up to a few hundred ms (a factorisation and a solve per eigenvector): made by the first
+  // thread that asks, the others wait for it. A throw leaves the slot to the next caller.
+  std::call_once(slot->made, [&] { slot->set = make_moved_set(ps); });
+  return *slot->set;
+}
+
+std::shared_ptr<const FaceEditor::MovedSet> FaceEditor::make_moved_set(const std::vector<int>& ps) const {
   auto s = std::make_shared<MovedSet>();
   s->parts = ps;
   const auto& z = model_.mask.zones;
@@ -261,10 +270,7 @@ const FaceEditor::MovedSet& FaceEditor::moved_set(const std::vector<int>& ps) co
     if (r >= 0)
       s->frame_columns.middleRows(3 * static_cast<Eigen::Index>(f), 3) = s->fields.middleRows(3 * r, 3);
   }
-  std::lock_guard<std::mutex> lock(mutex_);
-  auto& slot = sets_[key];
-  if (!slot) slot = std::move(s);
-  return *slot;
+  return s;
 }
 
 EditResult FaceEditor::edit(const mesh::Vertices& face, const mapping::EditRequest& req,

@@ -112,7 +112,9 @@ class FaceEditor {
 
  private:
   struct MovedSet;
+  // The moved set of `parts`, made once per set of parts (threads asking for one being made wait for it).
   const MovedSet& moved_set(const std::vector<int>& parts) const;
+  std::shared_ptr<const MovedSet> make_moved_set(const std::vector<int>& parts) const;
   void edit_local(const mesh::Vertices& aligned, const mapping::EditRequest& request, EditResult& r) const;
   void edit_paper(const mesh::Vertices& aligned, const mapping::EditRequest& request, Calibration c,
                   EditResult& r) const;
@@ -126,8 +128,12 @@ class FaceEditor {
   std::unique_ptr<model::FastBlender> fast_;
   mesh::InteriorEdges edges_;
   LandmarkFrame frame_;
-  mutable std::mutex mutex_;
-  mutable std::map<int, std::shared_ptr<const MovedSet>> sets_;  // key: bit mask of the moved parts
+  struct SetSlot {
+    std::once_flag made;
+    std::shared_ptr<const MovedSet> set;
+  };
+  mutable std::mutex mutex_;                              // guards sets_ (not the slots' making)
+  mutable std::map<int, std::shared_ptr<SetSlot>> sets_;  // key: bit mask of the moved parts
 };
 
 // The locality readout of a displacement field against a zone: largest displacement, largest outside the
