@@ -283,6 +283,14 @@ TEST_P(Blending, Float32ResponsesStayWithinATenthOfAMicronOfDouble) {
     for (std::size_t i = 0; i < 3 && i < aligned_->validation.size(); ++i)
       bs.push_back(model::truncate(model::project_face(*model_, aligned_->validation[i]),
                                    i == 1 ? std::array<int, 5>{3, 8, 0, 5, 8} : counts));
+    // As the edits of one face come: a set that shares all parts but one with another (the shared parts'
+    // responses are computed once), and a repeated set.
+    if (bs.size() == 3) {
+      auto mixed = bs[0];
+      mixed[1] = bs[2][1];
+      bs.push_back(mixed);
+      bs.push_back(bs[2]);
+    }
     const auto many = f->blend_many(bs);
     ASSERT_EQ(many.size(), bs.size());
     for (std::size_t i = 0; i < bs.size(); ++i) {

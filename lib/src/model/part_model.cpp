@@ -336,29 +336,32 @@ void FastBlender::add_component(int d, int j, double w, Eigen::MatrixXd& H) cons
 
 std::vector<blend::BlendResult> FastBlender::blend_many(const std::vector<PartWeights>& bs,
                                                         const blend::BlendOptions& options) const {
+  // Per part, the distinct weight vectors (edits of one face mostly leave a part's weights alone): each
+  // response and core shape is computed once and shared, the same bits as computing it per face.
+  std::array<std::vector<const Eigen::VectorXd*>, parts::kNumParts> distinct;
+  std::array<std::vector<std::size_t>, parts::kNumParts> at;  // face i's entry in distinct[d]
+  for (int d = 0; d < parts::kNumParts; ++d)
+    for (const auto& b : bs) {
+      const auto same = [&](const Eigen::VectorXd* x) { return x->size() == b[d].size() && *x == b[d]; };
+      const auto it = std::find_if(distinct[d].begin(), distinct[d].end(), same);
+      at[d].push_back(static_cast<std::size_t>(it - distinct[d].begin()));
+      if (it == distinct[d].end()) distinct[d].push_back(&b[d]);
+    }
   std::array<std::vector<Eigen::MatrixXd>, parts::kNumParts> H;
-  for (int d = 0; d < parts::kNumParts; ++d) {
-    std::vector<const Eigen::VectorXd*> of;
-    for (const auto& b : bs) of.push_back(&b[d]);
-    H[d] = responses(d, of);
-  }
+  for (int d = 0; d < parts::kNumParts; ++d) H[d] = responses(d, distinct[d]);
   std::array<std::vector<Eigen::VectorXd>, parts::kNumBlendParts> cores;  // without the bilinear terms
   if (!bilinear_ready_)
-    for (int d = 0; d < parts::kNumBlendParts; ++d) {
-      std::vector<const Eigen::VectorXd*> of;
-      for (const auto& b : bs) of.push_back(&b[d]);
-      cores[d] = core_shapes(d, of);
-    }
+    for (int d = 0; d < parts::kNumBlendParts; ++d) cores[d] = core_shapes(d, distinct[d]);
   std::vector<blend::BlendResult> out;
   for (std::size_t i = 0; i < bs.size(); ++i) {
     std::array<const Eigen::MatrixXd*, parts::kNumParts> ptr;
-    for (int d = 0; d < parts::kNumParts; ++d) ptr[d] = &H[d][i];
+    for (int d = 0; d < parts::kNumParts; ++d) ptr[d] = &H[d][at[d][i]];
     Covariances C;
     if (bilinear_ready_) {
       C = weight_covariances(bs[i]);
     } else {
       std::array<const Eigen::VectorXd*, parts::kNumBlendParts> core;
-      for (int d = 0; d < parts::kNumBlendParts; ++d) core[d] = &cores[d][i];
+      for (int d = 0; d < parts::kNumBlendParts; ++d) core[d] = &cores[d][at[d][i]];
       C = core_covariances(ptr, core);
     }
     out.push_back(finish(ptr, bs[i], C, options, {}));
