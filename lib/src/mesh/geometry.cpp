@@ -1,6 +1,7 @@
 #include "partface/mesh/geometry.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -227,6 +228,7 @@ std::vector<Eigen::Index> moved_edges(const Vertices& V0, const Vertices& V1, co
   const auto moved = moved_vertices(V0, V1);
   const auto m = [&](Eigen::Index r, int q) { return moved[static_cast<std::size_t>(E(r, q))] != 0; };
   std::vector<Eigen::Index> out;
+  out.reserve(static_cast<std::size_t>(E.rows()));  // a global edit moves every edge: no regrowth
   for (Eigen::Index r = 0; r < E.rows(); ++r)
     if (m(r, 0) || m(r, 1) || m(r, 2) || m(r, 3)) out.push_back(r);
   return out;
@@ -320,9 +322,10 @@ DihedralVectors dihedral_vectors(const Vertices& V, const InteriorEdges& edges, 
 double max_dihedral_change(const Vertices& V0, const DihedralVectors& at_V0, const Vertices& V1,
                            const InteriorEdges& edges) {
   if (at_V0.rows() != edges.rows()) throw Error("dihedral change: one vector per interior edge expected");
-  std::vector<Eigen::Index> rows;
-  for (const Eigen::Index r : moved_edges(V0, V1, edges))
-    if (!std::isnan(at_V0(r, 0))) rows.push_back(r);
+  std::vector<Eigen::Index> rows = moved_edges(V0, V1, edges);
+  rows.erase(
+      std::remove_if(rows.begin(), rows.end(), [&](Eigen::Index r) { return std::isnan(at_V0(r, 0)); }),
+      rows.end());
   const std::size_t n = rows.size();
   std::vector<double> c(n), s(n);
   std::vector<int> ok(n);
