@@ -272,11 +272,18 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
       run("sample-ict -q --ict " + dir.string() + " --train 14 --validation 3 --out " + data.string()).code,
       0);
   const auto out = tmp / "report";
-  const CmdResult r = run("report --quiet --manifest " + (data / "manifest.csv").string() + " --out " +
-                          out.string() + " --count 30 --splocs-components 6 --clusters 5");
+  const CmdResult r = run("report --manifest " + (data / "manifest.csv").string() + " --out " + out.string() +
+                          " --count 30 --splocs-components 6 --clusters 5");
   ASSERT_EQ(r.code, 0) << r.out;
   for (int s = 1; s <= 12; ++s)
     EXPECT_NE(r.out.find("[report " + std::to_string(s) + "/12]"), std::string::npos) << r.out;
+  // The work beside the stages shows its progress when a stage waits for it, at the least its end (on a
+  // pipe: the final line), named after the work.
+  for (const char* done : {"[Table 3's variants: selection study] 100% (15/15)",
+                           "[Fig. 15: random edits (open and closed loop)] 100% (30/30)",
+                           "[Fig. 15 at ours' budget: random edits (open loop)] 100% (30/30)",
+                           "[the model with every eigenvector: random edits (open loop)] 100% (30/30)"})
+    EXPECT_NE(r.out.find(done), std::string::npos) << done << " missing:\n" << r.out;
   ASSERT_TRUE(fs::exists(out / "index.html"));
   ASSERT_TRUE(fs::exists(out / "index.md"));
   const std::string html = test::read_text(out / "index.html");

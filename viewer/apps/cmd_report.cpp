@@ -10,6 +10,7 @@
 #include <functional>
 #include <future>
 #include <memory>
+#include <mutex>
 #include <optional>
 
 #include "commands.hpp"
@@ -198,7 +199,7 @@ experiments::MeasurementExperiment measurement_stage(const experiments::Context&
 }
 
 // Table 3's three variants: in-sample (the paper's rule as printed), held out and held out with landmark
-// noise (issue 15). Draws nothing: the report runs it beside the stages before its own (silently).
+// noise (issue 15). Draws nothing: the report runs it beside the stages before its own.
 std::vector<experiments::SelectionVariant> selection_variants(const experiments::Context& ctx,
                                                               const ReportArgs& a, Reporter report) {
   experiments::SelectionStudyOptions so;
@@ -342,15 +343,17 @@ int ours_budget(const build::BuiltModel& file) {
   return budget;
 }
 
-// Fig. 15's edits under both protocols. Draws nothing: the report runs it beside the stages (silently).
+// Fig. 15's edits under both protocols. Draws nothing: the report runs it beside the stages (its progress
+// goes to `report`, a BesideProgress recorder).
 experiments::RandomEditsPair random_edits_run(const experiments::Context& ctx,
-                                              const experiments::Methods& methods, const ReportArgs& a) {
+                                              const experiments::Methods& methods, const ReportArgs& a,
+                                              Reporter report) {
   std::vector<std::string> closed_methods;
   for (const auto& mm : methods.models)  // the paper's pipeline is open loop by definition
     if (mm->name().rfind("ours-paper", 0) != 0) closed_methods.push_back(mm->name());
   // One pass for both protocols: ours' local edit closes its own loop, so it is edited once for both.
   auto ro = random_edit_options(a);
-  ro.report = {};
+  ro.report = std::move(report);
   return experiments::random_edits_both(ctx, methods, ro, closed_methods);
 }
 
@@ -428,21 +431,21 @@ int coefficient_count(const baselines::FaceModel& m, int ours) {
 
 // Fig. 15 at one budget (issue 15): every baseline with ours' total eigenvector count, beside the methods'
 // own defaults; the same edits (seed and count) as the open-loop Fig. 15. budget_run makes the baselines and
-// their edits; it draws nothing, so the report runs it beside the stages (silently).
+// their edits; it draws nothing, so the report runs it beside the stages (its progress to `report`).
 struct BudgetRun {
   experiments::Methods methods;
   experiments::RandomEditsResult edits;
 };
 BudgetRun budget_run(const experiments::Context& ctx, const experiments::Methods& methods,
-                     const ReportArgs& a) {
+                     const ReportArgs& a, const Reporter& report) {
   auto options = experiments::budget_options(method_options(a), ours_budget(ctx.file()));
-  options.report = {};
+  options.report = report;
   if (!methods.cpca.regions.empty())
     options.fitted_cpca = &methods.cpca;  // the default fit: cut, not refitted
   BudgetRun r;
   r.methods = experiments::build_methods(ctx, experiments::budget_method_names(), options);
   auto ro = random_edit_options(a);
-  ro.report = {};
+  ro.report = report;
   r.edits = experiments::random_edits(ctx, r.methods, ro);
   return r;
 }
@@ -618,9 +621,9 @@ struct ReportFaces {
 
 // Fig. 15's ours-paper rows with every eigenvector kept: the model `partface build --all` makes from the same
 // faces and the model's own mask and landmarks (built in memory from the faces the report read), the same
-// edits. Draws nothing: the report runs it beside the stages (silently).
+// edits. Draws nothing: the report runs it beside the stages.
 experiments::RandomEditsResult every_eigenvector_edits(const ReportArgs& a, const experiments::Context& ctx,
-                                                       const ReportFaces& in) {
+                                                       const ReportFaces& in, Reporter report) {
   BuildArgs b;
   b.threads = a.threads;
   b.quiet = true;
@@ -638,7 +641,7 @@ experiments::RandomEditsResult every_eigenvector_edits(const ReportArgs& a, cons
   const auto all_ctx = experiments::make_context(std::move(all), in.manifest, in.faces, a.manifest);
   const auto methods = experiments::build_methods(all_ctx, {"ours-paper-local", "ours-paper-global"}, {});
   auto ro = random_edit_options(a);
-  ro.report = {};
+  ro.report = std::move(report);
   return experiments::random_edits(all_ctx, methods, ro);
 }
 
@@ -771,6 +774,64 @@ void carry_input_model(const fs::path& model, const fs::path& report, const fs::
   }
 }
 
+// The progress of work beside the stages. The work reports into it (recorder()) and draws nothing; the stage
+// that waits for the work draws its progress while it waits, and its last state once it is done, so that
+// two bars never share the terminal and every piece of work shows that it finished.
+class BesideProgress {
+ public:
+  explicit BesideProgress(std::string work) : work_(std::move(work)) {}
+  // Its stages show as "work: stage".
+  Reporter recorder() const {
+    Reporter r;
+    r.progress = [s = state_, w = work_](const std::string& stage, std::size_t done, std::size_t total) {
+      std::lock_guard<std::mutex> lock(s->m);
+      s->stage = w + ": " + stage;
+      s->done = done;
+      s->total = total;
+      s->any = true;
+    };
+    return r;
+  }
+  // f's result, drawing the recorded progress through `terminal` (nothing when it is silent) until then.
+  template <class T>
+  T wait(std::future<T>& f, const Reporter& terminal) const {
+    std::string drawn_stage;
+    std::size_t drawn = 0;
+    bool open = false;  // a bar drawn and not finished
+    const auto draw = [&] {
+      std::unique_lock<std::mutex> lock(state_->m);
+      if (!state_->any || !terminal.progress ||
+          (open && state_->stage == drawn_stage && state_->done == drawn))
+        return;
+      const std::string stage = state_->stage;
+      const std::size_t done = state_->done, total = state_->total;
+      lock.unlock();
+      terminal.progress(stage, done, total);
+      drawn_stage = stage;
+      drawn = done;
+      open = done < total;
+    };
+    while (f.wait_for(std::chrono::milliseconds(250)) != std::future_status::ready) draw();
+    draw();
+    try {
+      return f.get();
+    } catch (...) {
+      if (open) std::fputc('\n', stderr);  // the error's line starts on a line of its own
+      throw;
+    }
+  }
+
+ private:
+  struct State {
+    std::mutex m;
+    std::string stage;
+    std::size_t done = 0, total = 0;
+    bool any = false;
+  };
+  std::string work_;
+  std::shared_ptr<State> state_ = std::make_shared<State>();
+};
+
 int run_report(const ReportArgs& a) {
   const auto t_start = std::chrono::steady_clock::now();
   (void)io::read_manifest(a.manifest);  // a missing or bad manifest fails before any stage starts
@@ -834,8 +895,8 @@ int run_report(const ReportArgs& a) {
   });
   const build::BuiltModel& file = ctx->file();
   // Two pieces of work draw nothing and need only the model and the faces: they run beside the stages
-  // (silently, each with its own threads; each is deterministic on its own, so no table depends on the
-  // overlap), and the stages that show them wait for them. They hold most of the report's serial time.
+  // (each with its own threads; each is deterministic on its own, so no table depends on the overlap), and
+  // the stages that show them wait for them, drawing their progress (BesideProgress) meanwhile.
   using Clock = std::chrono::steady_clock;
   const auto seconds_since = [](Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -849,12 +910,16 @@ int run_report(const ReportArgs& a) {
       return r;
     });
   };
+  const Reporter terminal = terminal_reporter(a.quiet);
   double variants_seconds = 0, every_seconds = 0;
-  auto variants_task = beside(variants_seconds, [&] { return selection_variants(*ctx, a, {}); });
+  const BesideProgress variants_progress("Table 3's variants"),
+      every_progress("the model with every eigenvector");
+  auto variants_task =
+      beside(variants_seconds, [&] { return selection_variants(*ctx, a, variants_progress.recorder()); });
   auto every_task = beside(every_seconds, [&] {
     EveryEigenvector e;
     try {
-      e.edits = every_eigenvector_edits(a, *ctx, faces);
+      e.edits = every_eigenvector_edits(a, *ctx, faces, every_progress.recorder());
     } catch (const Error& x) {
       e.error = x.what();
     }
@@ -866,7 +931,7 @@ int run_report(const ReportArgs& a) {
   run_stage("measurements (Fig. 6, Fig. 14)",
             [&] { findings.measurements = measurement_stage(*ctx, out, page); });
   run_stage("Table 3 held out and with landmark noise", [&] {
-    findings.variants = variants_task.get();
+    findings.variants = variants_progress.wait(variants_task, terminal);
     selection_study_stage(findings.variants, a, out, page);
   });
   experiments::Methods methods;
@@ -877,23 +942,27 @@ int run_report(const ReportArgs& a) {
   // mean locality. The stages that draw (the locality figures, the nose, the parts picture) run while they
   // do, and write their sections into pages of their own, appended in the page's order.
   double random_seconds = 0, budget_seconds = 0, locality_seconds = 0;
-  auto random_task = beside(random_seconds, [&] { return random_edits_run(*ctx, methods, a); });
-  auto budget_task = beside(budget_seconds, [&] { return budget_run(*ctx, methods, a); });
+  const BesideProgress random_progress("Fig. 15"), budget_progress("Fig. 15 at ours' budget");
+  auto random_task =
+      beside(random_seconds, [&] { return random_edits_run(*ctx, methods, a, random_progress.recorder()); });
+  auto budget_task =
+      beside(budget_seconds, [&] { return budget_run(*ctx, methods, a, budget_progress.recorder()); });
   auto locality_task = beside(locality_seconds, [&] { return mean_locality(*ctx, methods, a); });
   ReportPage random_page, budget_page, locality_page, nose_page, parts_page;
   run_stage("locality (Fig. 9-12)",
             [&] { locality_stage(*ctx, methods, locality_task.get(), out, locality_page); });
   run_stage("nose height (Fig. 16)", [&] { findings.nose = nose_height_stage(*ctx, nose_page); });
   run_stage("parts picture", [&] { parts_stage(file, out, parts_page); });
-  run_stage("random edits (Fig. 15)",
-            [&] { findings.random = random_edits_stage(random_task.get(), a, out, random_page); });
+  run_stage("random edits (Fig. 15)", [&] {
+    findings.random = random_edits_stage(random_progress.wait(random_task, terminal), a, out, random_page);
+  });
   run_stage("Fig. 15 at one coefficient budget", [&] {
-    findings.budget =
-        equal_budget_stage(*ctx, methods, findings.random, budget_task.get(), a, out, budget_page);
+    findings.budget = equal_budget_stage(*ctx, methods, findings.random,
+                                         budget_progress.wait(budget_task, terminal), a, out, budget_page);
   });
   for (const auto* p : {&random_page, &budget_page, &locality_page, &nose_page, &parts_page}) page.append(*p);
   run_stage("where this differs from the paper",
-            [&] { differences_stage(*ctx, every_task.get(), findings, out, page); });
+            [&] { differences_stage(*ctx, every_progress.wait(every_task, terminal), findings, out, page); });
   times.push_back({"beside the stages: Fig. 15's edits (both protocols)", num(random_seconds, 1) + " s"});
   times.push_back({"beside the stages: Table 3's variants", num(variants_seconds, 1) + " s"});
   times.push_back(
