@@ -278,11 +278,12 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   for (int s = 1; s <= 12; ++s)
     EXPECT_NE(r.out.find("[report " + std::to_string(s) + "/12]"), std::string::npos) << r.out;
   // The work beside the stages shows its progress when a stage waits for it, at the least its end (on a
-  // pipe: the final line), named after the work.
+  // pipe: the final line), named after the work; so do the locality figures (each a render of every head).
   for (const char* done : {"[Table 3's variants: selection study] 100% (15/15)",
                            "[Fig. 15: random edits (open and closed loop)] 100% (30/30)",
                            "[Fig. 15 at ours' budget: random edits (open loop)] 100% (30/30)",
-                           "[the model with every eigenvector: random edits (open loop)] 100% (30/30)"})
+                           "[the model with every eigenvector: random edits (open loop)] 100% (30/30)",
+                           "[locality figures] 100% (3/3)"})
     EXPECT_NE(r.out.find(done), std::string::npos) << done << " missing:\n" << r.out;
   ASSERT_TRUE(fs::exists(out / "index.html"));
   ASSERT_TRUE(fs::exists(out / "index.md"));

@@ -509,7 +509,8 @@ experiments::LocalityResult mean_locality(const experiments::Context& ctx,
 }
 
 void locality_stage(const experiments::Context& ctx, const experiments::Methods& methods,
-                    const experiments::LocalityResult& loc, const fs::path& out, ReportPage& page) {
+                    const experiments::LocalityResult& loc, const fs::path& out, ReportPage& page,
+                    const Reporter& report) {
   const auto& file = ctx.file();
   page.heading("Locality: Fig. 9-12");
   page.text(
@@ -527,6 +528,8 @@ void locality_stage(const experiments::Context& ctx, const experiments::Methods&
       {"NB=+3mm", "fig10_nose_breadth", "Fig. 10: Nose Breadth +3 mm", paper::kFig10RangeMm},
       {"BB=+6mm", "fig12_bizygomatic_breadth", "Fig. 12: Bizygomatic Breadth +6 mm", paper::kFig12RangeMm}};
   std::vector<std::vector<std::string>> lrows;
+  Progress progress(report, "locality figures", specs.size());  // each a render of every method's head
+  progress.step(0);
   for (const auto& sp : specs) {
     const int k = mapping::parse_change(sp.edit).measurement;
     bool held = false;
@@ -534,6 +537,7 @@ void locality_stage(const experiments::Context& ctx, const experiments::Methods&
     if (!held) {
       page.text(sp.caption + ": not drawn, no part of this model selected " +
                 measure::measurement_table()[static_cast<std::size_t>(k)].abbr + ".");
+      progress.step();
       continue;
     }
     LocalityFigureOptions lo;
@@ -551,7 +555,9 @@ void locality_stage(const experiments::Context& ctx, const experiments::Methods&
     for (const auto& row : f.rows)
       lrows.push_back({sp.edit, row.method, num(row.achieved) + " of " + num(row.prescribed), num(row.max_mm),
                        num(row.max_outside_mm), num(100 * row.locality, 1) + "%", num(row.crease_deg, 1)});
+    progress.step();
   }
+  progress.done();
   page.table({"edit", "method", "achieved change", "max displacement (mm)", "max outside (mm)",
               "locality score", "crease (deg)"},
              lrows);
@@ -950,7 +956,7 @@ int run_report(const ReportArgs& a) {
   auto locality_task = beside(locality_seconds, [&] { return mean_locality(*ctx, methods, a); });
   ReportPage random_page, budget_page, locality_page, nose_page, parts_page;
   run_stage("locality (Fig. 9-12)",
-            [&] { locality_stage(*ctx, methods, locality_task.get(), out, locality_page); });
+            [&] { locality_stage(*ctx, methods, locality_task.get(), out, locality_page, terminal); });
   run_stage("nose height (Fig. 16)", [&] { findings.nose = nose_height_stage(*ctx, nose_page); });
   run_stage("parts picture", [&] { parts_stage(file, out, parts_page); });
   run_stage("random edits (Fig. 15)", [&] {
