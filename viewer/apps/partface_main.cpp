@@ -14,9 +14,19 @@
 #include "partface/core/error.hpp"
 #include "partface/core/version.hpp"
 
+// Sanitizer builds allocate through the sanitizer, not glibc (GCC says so with __SANITIZE_*, clang with
+// __has_feature).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define PARTFACE_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define PARTFACE_SANITIZED 1
+#endif
+#endif
+
 namespace {
 
-#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
+#if defined(__GLIBC__) && !defined(PARTFACE_SANITIZED)
 // The experiments stream bases and fields of tens of MB: on 4 kB pages each pass misses the TLB and the
 // first touch of the report's 1.5 GB faults 600k times. glibc backs its heaps with transparent huge pages
 // when its tunable glibc.malloc.hugetlb is 1, read only at start: the heavy commands start again once
