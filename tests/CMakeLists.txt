@@ -78,6 +78,7 @@ if(PARTFACE_BUILD_VIEWER)
   vtk_module_autoinit(TARGETS test_viewer MODULES ${VTK_LIBRARIES})
 
   partface_add_test(test_cli LABEL render test_cli.cpp)
+  target_link_libraries(test_cli PRIVATE partface_app_common)  # the front end's own helpers, tested directly
   target_compile_definitions(test_cli PRIVATE PARTFACE_CLI="$<TARGET_FILE:partface>"
                                              PARTFACE_VIEW="$<TARGET_FILE:partface-view>")
   add_dependencies(test_cli partface partface-view)

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "commands.hpp"
 #include "partface/build/model_file.hpp"
 #include "partface/core/version.hpp"
 #include "partface/data/ict.hpp"
@@ -260,6 +261,30 @@ TEST(Cli, UnknownSubcommandOrOptionIsAUsageError) {
   EXPECT_NE(option.code, 0);
   EXPECT_NE(option.out.find("--frobnicate"), std::string::npos) << option.out;
   EXPECT_NE(run("check").code, 0);  // the manifest is required
+}
+
+// The heavy commands start again on transparent huge pages, but only those, only when the kernel has them
+// and only when the user did not set glibc's tunable; the user's other tunables are kept, and the second
+// start gets them back exactly (unset stays unset).
+TEST(Cli, HugePageRestartKeepsTheUsersTunables) {
+  const std::string madvise = "always [madvise] never";
+  const auto r = app::huge_page_restart("report", nullptr, madvise);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->tunables, "glibc.malloc.hugetlb=1");
+  EXPECT_FALSE(app::tunables_before_restart(r->marker).has_value());  // was unset: unset again
+  const auto kept = app::huge_page_restart("build", "glibc.malloc.check=3", madvise);
+  ASSERT_TRUE(kept.has_value());
+  EXPECT_EQ(kept->tunables, "glibc.malloc.check=3:glibc.malloc.hugetlb=1");
+  EXPECT_EQ(app::tunables_before_restart(kept->marker), std::optional<std::string>("glibc.malloc.check=3"));
+  const auto empty = app::huge_page_restart("experiment", "", madvise);  // set but empty: set but empty again
+  ASSERT_TRUE(empty.has_value());
+  EXPECT_EQ(empty->tunables, "glibc.malloc.hugetlb=1");
+  EXPECT_EQ(app::tunables_before_restart(empty->marker), std::optional<std::string>(""));
+  EXPECT_FALSE(app::huge_page_restart("figure", "glibc.malloc.hugetlb=0", madvise));  // the user's choice
+  EXPECT_FALSE(app::huge_page_restart("report", nullptr, "always madvise [never]"));  // no huge pages
+  EXPECT_FALSE(app::huge_page_restart("report", nullptr, ""));                        // no such file
+  for (const char* light : {"edit", "measure", "check", "--version"})
+    EXPECT_FALSE(app::huge_page_restart(light, nullptr, madvise)) << light;
 }
 
 // The main job on a small dataset: every image the page links exists and is a PNG, and headless Chromium

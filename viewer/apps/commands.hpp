@@ -63,6 +63,20 @@ LocalityFigure write_locality_figure(const experiments::Context& context, const 
 // quiet.
 Reporter terminal_reporter(bool quiet);
 
+// The heavy commands' restart on transparent huge pages (partface_main.cpp): glibc reads its tunable
+// glibc.malloc.hugetlb only at start. For the command word `command`, the user's GLIBC_TUNABLES (null:
+// unset) and the kernel's THP mode line (/sys/kernel/mm/transparent_hugepage/enabled), the environment of
+// the second start; nothing when there is none (a light command, the user's own hugetlb setting, THP off).
+inline constexpr const char* kHugePageMarker = "PARTFACE_RESTARTED_FOR_HUGE_PAGES";
+struct HugePageRestart {
+  std::string tunables;  // GLIBC_TUNABLES of the second start
+  std::string marker;    // kHugePageMarker's value: "-" (was unset) or "+" and the user's value
+};
+std::optional<HugePageRestart> huge_page_restart(const std::string& command, const char* tunables,
+                                                 const std::string& thp_mode);
+// On the second start, from the marker: GLIBC_TUNABLES as the user had it (nothing: unset).
+std::optional<std::string> tunables_before_restart(const std::string& marker);
+
 std::pair<int, int> parse_size(const std::string& text);  // "1800x640"
 viewer::ColorRange parse_range(const std::string& text);  // "0,8.5" (locked)
 

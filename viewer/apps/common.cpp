@@ -128,4 +128,19 @@ Reporter terminal_reporter(bool quiet) {
   return r;
 }
 
+std::optional<HugePageRestart> huge_page_restart(const std::string& command, const char* tunables,
+                                                 const std::string& thp_mode) {
+  if (command != "build" && command != "experiment" && command != "figure" && command != "report") return {};
+  if (tunables && std::string(tunables).find("glibc.malloc.hugetlb") != std::string::npos) return {};
+  if (thp_mode.empty() || thp_mode.find("[never]") != std::string::npos) return {};
+  const std::string old = tunables ? tunables : "";
+  return HugePageRestart{(old.empty() ? "" : old + ":") + "glibc.malloc.hugetlb=1",
+                         tunables ? "+" + old : std::string("-")};
+}
+
+std::optional<std::string> tunables_before_restart(const std::string& marker) {
+  if (!marker.empty() && marker[0] == '+') return marker.substr(1);
+  return {};
+}
+
 }  // namespace partface::app

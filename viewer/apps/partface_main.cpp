@@ -1,9 +1,9 @@
 // partface: the command-line front end (subcommands in cmd_*.cpp).
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <string>
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -30,48 +30,37 @@ namespace {
 // The experiments stream bases and fields of tens of MB: on 4 kB pages each pass misses the TLB and the
 // first touch of the report's 1.5 GB faults 600k times. glibc backs its heaps with transparent huge pages
 // when its tunable glibc.malloc.hugetlb is 1, read only at start: the heavy commands start again once
-// with it set (about 0.1 s), unless the kernel has no huge pages or the user set the tunable. The second
-// start puts GLIBC_TUNABLES back as it was, for the processes it starts.
-constexpr const char* kRestarted =
-    "PARTFACE_RESTARTED_FOR_HUGE_PAGES";  // "-": was unset, "+VALUE": was VALUE
+// with it set (about 0.1 s; app::huge_page_restart decides). The second start puts GLIBC_TUNABLES back as
+// it was, for the processes it starts.
+void put_tunables_back(const std::optional<std::string>& tunables) {
+  if (tunables)
+    setenv("GLIBC_TUNABLES", tunables->c_str(), 1);
+  else
+    unsetenv("GLIBC_TUNABLES");
+  unsetenv(partface::app::kHugePageMarker);
+}
 
 void start_again_with_huge_pages(int argc, char** argv) {
-  if (const char* was = std::getenv(kRestarted)) {
-    if (was[0] == '+')
-      setenv("GLIBC_TUNABLES", was + 1, 1);
-    else
-      unsetenv("GLIBC_TUNABLES");
-    unsetenv(kRestarted);
+  if (const char* marker = std::getenv(partface::app::kHugePageMarker)) {
+    put_tunables_back(partface::app::tunables_before_restart(marker));
     return;
   }
   if (argc < 2) return;
-  bool heavy = false;
-  for (const char* c : {"build", "experiment", "figure", "report"}) heavy |= std::strcmp(argv[1], c) == 0;
-  if (!heavy) return;
   const char* tunables = std::getenv("GLIBC_TUNABLES");
-  if (tunables && std::strstr(tunables, "glibc.malloc.hugetlb")) return;
   std::string thp;
   std::getline(std::ifstream("/sys/kernel/mm/transparent_hugepage/enabled"), thp);
-  if (thp.empty() || thp.find("[never]") != std::string::npos) return;
-  const bool had = tunables != nullptr;
-  const std::string old = had ? tunables : "";
-  const std::string now = (old.empty() ? "" : old + ":") + "glibc.malloc.hugetlb=1";
-  const auto restore = [&] {
-    if (had)
-      setenv("GLIBC_TUNABLES", old.c_str(), 1);
-    else
-      unsetenv("GLIBC_TUNABLES");
-    unsetenv(kRestarted);
-  };
+  const auto restart = partface::app::huge_page_restart(argv[1], tunables, thp);
+  if (!restart) return;
   // The program's own path (not /proc/self/exe, which would name the process "exe").
   char self[4096];
   const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
   if (n <= 0) return;
   self[n] = '\0';
-  if (setenv(kRestarted, (had ? "+" + old : std::string("-")).c_str(), 1) == 0 &&
-      setenv("GLIBC_TUNABLES", now.c_str(), 1) == 0)
+  if (setenv(partface::app::kHugePageMarker, restart->marker.c_str(), 1) == 0 &&
+      setenv("GLIBC_TUNABLES", restart->tunables.c_str(), 1) == 0)
     execv(self, argv);
-  restore();  // could not start again: go on as we are, with the environment as it was
+  // Could not start again: go on as we are, with the environment as it was.
+  put_tunables_back(partface::app::tunables_before_restart(restart->marker));
 }
 #else
 void start_again_with_huge_pages(int, char**) {}
