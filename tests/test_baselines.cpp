@@ -327,6 +327,38 @@ TEST(ClusteredPca, SeparatesIndependentHalvesIntoConnectedRegions) {
   EXPECT_EQ(cp.coverage.maxCoeff(), 2.0);
 }
 
+// The subspace solves, the k-means restarts and the regions' PCAs run on threads; the fit is the same bits on
+// one thread and on several (a region stored in the order its thread finished, or a restart drawing from a
+// stream shared between threads, differs).
+TEST(ClusteredPca, TheFitDoesNotDependOnTheThreadCount) {
+  const auto grid = test::triangle_grid(14, 10);
+  SplitMix64 rng(11);
+  std::vector<mesh::Vertices> faces;
+  mesh::Vertices mean = mesh::Vertices::Zero(grid.V.rows(), 3);
+  for (int f = 0; f < 16; ++f) {
+    mesh::Vertices V = grid.V;
+    for (Eigen::Index v = 0; v < V.rows(); ++v) V(v, 2) += std::sin(V(v, 0) * (1 + f % 3)) * rng.uniform01();
+    faces.push_back(V);
+    mean += V;
+  }
+  mean /= static_cast<double>(faces.size());
+  baselines::ClusteringOptions o;
+  o.clusters = 5;
+  o.kmeans_restarts = 7;
+  o.threads = 1;
+  const auto one = baselines::fit_clustered_pca(faces, mesh::Mesh{mean, grid.F}, o, 6);
+  o.threads = 3;
+  const auto three = baselines::fit_clustered_pca(faces, mesh::Mesh{mean, grid.F}, o, 6);
+  EXPECT_EQ(one.clustering.labels, three.clustering.labels);
+  EXPECT_EQ(one.clustering.subspace_iterations, three.clustering.subspace_iterations);
+  ASSERT_EQ(one.regions.size(), three.regions.size());
+  for (std::size_t r = 0; r < one.regions.size(); ++r) {
+    EXPECT_EQ(one.regions[r].domain, three.regions[r].domain) << "region " << r;
+    EXPECT_TRUE(one.regions[r].basis == three.regions[r].basis) << "region " << r;
+  }
+  EXPECT_EQ(one.truncated, three.truncated);
+}
+
 // An equal budget: each region keeps its first eigenvector, the rest follow the largest variances over
 // every region, and the total is the budget.
 TEST(ClusteredPca, BudgetSplitsTheEigenvectorsByExplainedVariance) {

@@ -9,6 +9,7 @@
 #include <map>
 
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 #include "partface/core/random.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/topology.hpp"
@@ -19,7 +20,7 @@ namespace {
 // The k eigenvectors of smallest eigenvalue of the symmetric PSD matrix L (#V by k), by subspace
 // iteration on (L + shift I)^-1 with a Rayleigh-Ritz step each round.
 Eigen::MatrixXd smallest_eigenvectors(const Eigen::SparseMatrix<double>& L, int k, std::uint64_t seed,
-                                      int* iterations) {
+                                      int threads, int* iterations) {
   const Eigen::Index n = L.rows();
   const int p = std::min<int>(static_cast<int>(n), k + 8);
   Eigen::SparseMatrix<double> I(n, n);
@@ -32,8 +33,15 @@ Eigen::MatrixXd smallest_eigenvectors(const Eigen::SparseMatrix<double>& L, int 
   for (Eigen::Index i = 0; i < Q.size(); ++i) Q.data()[i] = rng.uniform01() - 0.5;
   Eigen::VectorXd prev = Eigen::VectorXd::Constant(p, std::numeric_limits<double>::infinity());
   Eigen::MatrixXd ritz;
+  // The solve in column blocks, one per thread (each column is solved on its own: the same bits).
+  const int blocks = std::max(1, std::min(threads, p));
+  Eigen::MatrixXd S(n, p);
   for (int it = 1; it <= 300; ++it) {
-    Q = solver.solve(Q);
+    parallel_for(blocks, blocks, [&](int b) {
+      const Eigen::Index lo = p * b / blocks, hi = p * (b + 1) / blocks;
+      S.middleCols(lo, hi - lo) = solver.solve(Q.middleCols(lo, hi - lo));
+    });
+    Q.swap(S);
     Q = Eigen::HouseholderQR<Eigen::MatrixXd>(Q).householderQ() * Eigen::MatrixXd::Identity(n, p);
     const Eigen::MatrixXd H = Q.transpose() * (L * Q);
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H);
@@ -46,16 +54,30 @@ Eigen::MatrixXd smallest_eigenvectors(const Eigen::SparseMatrix<double>& L, int 
   return Q.leftCols(k);
 }
 
-// k-means++ seeding and Lloyd iterations; the best of `restarts` runs by inertia.
-std::vector<int> kmeans(const Eigen::MatrixXd& Y, int k, int restarts, std::uint64_t seed) {
-  const Eigen::Index n = Y.rows();
-  SplitMix64 rng(seed);
-  std::vector<int> best;
-  double best_inertia = std::numeric_limits<double>::infinity();
-  for (int r = 0; r < restarts; ++r) {
-    Eigen::MatrixXd centres(k, Y.cols());
-    centres.row(0) = Y.row(static_cast<Eigen::Index>(rng.uniform01() * static_cast<double>(n - 1)));
-    Eigen::VectorXd d2 = (Y.rowwise() - centres.row(0)).rowwise().squaredNorm();
+// k-means++ seeding and Lloyd iterations; the best of `restarts` runs by inertia (the first on ties). The
+// restarts run on `threads` threads: restart r's seeding takes exactly k draws, so it starts r k draws into
+// the seed's stream, as it would one after the other. Y is #points by dim; each point is read as one
+// contiguous column of Y's transpose, and each distance summed in coordinate order.
+std::vector<int> kmeans(const Eigen::MatrixXd& Y, int k, int restarts, std::uint64_t seed, int threads) {
+  const Eigen::Index n = Y.rows(), dim = Y.cols();
+  const Eigen::MatrixXd Yt = Y.transpose();  // dim by #points
+  const auto distance2 = [dim](const double* a, const double* b) {
+    double s = 0;
+    for (Eigen::Index j = 0; j < dim; ++j) s += (a[j] - b[j]) * (a[j] - b[j]);
+    return s;
+  };
+  struct Run {
+    std::vector<int> label;
+    double inertia = 0;
+  };
+  std::vector<Run> runs(static_cast<std::size_t>(std::max(restarts, 0)));
+  parallel_for(restarts, threads, [&](int r) {
+    SplitMix64 rng(seed);
+    for (long d = 0; d < static_cast<long>(r) * k; ++d) rng.next();
+    Eigen::MatrixXd centres(dim, k);  // one centre per column
+    centres.col(0) = Yt.col(static_cast<Eigen::Index>(rng.uniform01() * static_cast<double>(n - 1)));
+    Eigen::VectorXd d2(n);
+    for (Eigen::Index i = 0; i < n; ++i) d2(i) = distance2(Yt.col(i).data(), centres.col(0).data());
     for (int c = 1; c < k; ++c) {
       double u = rng.uniform01() * d2.sum();
       Eigen::Index pick = n - 1;
@@ -66,8 +88,9 @@ std::vector<int> kmeans(const Eigen::MatrixXd& Y, int k, int restarts, std::uint
           break;
         }
       }
-      centres.row(c) = Y.row(pick);
-      d2 = d2.cwiseMin((Y.rowwise() - centres.row(c)).rowwise().squaredNorm());
+      centres.col(c) = Yt.col(pick);
+      for (Eigen::Index i = 0; i < n; ++i)
+        d2(i) = std::min(d2(i), distance2(Yt.col(i).data(), centres.col(c).data()));
     }
     std::vector<int> label(static_cast<std::size_t>(n), -1);
     double inertia = 0;
@@ -75,28 +98,40 @@ std::vector<int> kmeans(const Eigen::MatrixXd& Y, int k, int restarts, std::uint
       bool changed = false;
       inertia = 0;
       for (Eigen::Index i = 0; i < n; ++i) {
-        Eigen::Index c;
-        inertia += (centres.rowwise() - Y.row(i)).rowwise().squaredNorm().minCoeff(&c);
-        if (label[static_cast<std::size_t>(i)] != static_cast<int>(c)) {
-          label[static_cast<std::size_t>(i)] = static_cast<int>(c);
+        int c = 0;
+        double best = distance2(centres.col(0).data(), Yt.col(i).data());
+        for (int q = 1; q < k; ++q) {
+          const double dq = distance2(centres.col(q).data(), Yt.col(i).data());
+          if (dq < best) {
+            best = dq;
+            c = q;
+          }
+        }
+        inertia += best;
+        if (label[static_cast<std::size_t>(i)] != c) {
+          label[static_cast<std::size_t>(i)] = c;
           changed = true;
         }
       }
       if (!changed) break;
-      Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(k, Y.cols());
+      Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(dim, k);
       Eigen::VectorXd count = Eigen::VectorXd::Zero(k);
       for (Eigen::Index i = 0; i < n; ++i) {
-        sum.row(label[static_cast<std::size_t>(i)]) += Y.row(i);
+        sum.col(label[static_cast<std::size_t>(i)]) += Yt.col(i);
         count(label[static_cast<std::size_t>(i)]) += 1;
       }
       for (int c = 0; c < k; ++c)
-        if (count(c) > 0) centres.row(c) = sum.row(c) / count(c);
+        if (count(c) > 0) centres.col(c) = sum.col(c) / count(c);
     }
-    if (inertia < best_inertia) {
-      best_inertia = inertia;
-      best = label;
+    runs[static_cast<std::size_t>(r)] = {std::move(label), inertia};
+  });
+  std::vector<int> best;
+  double best_inertia = std::numeric_limits<double>::infinity();
+  for (auto& run : runs)
+    if (run.inertia < best_inertia) {
+      best_inertia = run.inertia;
+      best = std::move(run.label);
     }
-  }
   return best;
 }
 
@@ -210,12 +245,12 @@ Clustering spectral_clustering(const std::vector<mesh::Vertices>& faces, const m
   L.setFromTriplets(lt.begin(), lt.end());
 
   Clustering out;
-  Eigen::MatrixXd Y = smallest_eigenvectors(L, o.clusters, o.seed, &out.subspace_iterations);
+  Eigen::MatrixXd Y = smallest_eigenvectors(L, o.clusters, o.seed, o.threads, &out.subspace_iterations);
   for (Eigen::Index i = 0; i < n; ++i) {
     const double len = Y.row(i).norm();
     if (len > 0) Y.row(i) /= len;
   }
-  out.labels = kmeans(Y, o.clusters, o.kmeans_restarts, o.seed);
+  out.labels = kmeans(Y, o.clusters, o.kmeans_restarts, o.seed, o.threads);
   out.clusters = o.clusters;
   make_connected(out.labels, out.clusters, adj);
   out.symmetry = clustering_symmetry(out.labels, out.clusters, mean.V);
@@ -229,26 +264,32 @@ ClusteredPca fit_clustered_pca(const std::vector<mesh::Vertices>& faces, const m
   const Eigen::Index n = mean.V.rows();
   const auto adj = mesh::vertex_adjacency(mean.F, static_cast<int>(n));
   out.coverage = Eigen::VectorXd::Zero(n);
-  for (int c = 0; c < out.clustering.clusters; ++c) {
+  const int clusters = out.clustering.clusters;
+  std::vector<std::vector<int>> domains(static_cast<std::size_t>(clusters));
+  for (int c = 0; c < clusters; ++c) {
     std::vector<char> in(static_cast<std::size_t>(n), 0);
     for (Eigen::Index v = 0; v < n; ++v)
       if (out.clustering.labels[static_cast<std::size_t>(v)] == c) {
         in[static_cast<std::size_t>(v)] = 1;
         for (int w : adj[static_cast<std::size_t>(v)]) in[static_cast<std::size_t>(w)] = 1;
       }
-    std::vector<int> domain;
     for (Eigen::Index v = 0; v < n; ++v)
       if (in[static_cast<std::size_t>(v)]) {
-        domain.push_back(static_cast<int>(v));
+        domains[static_cast<std::size_t>(c)].push_back(static_cast<int>(v));
         out.coverage(v) += 1;
       }
-    pca::PcaBasis p = pca::fit_pca(faces, domain);
+  }
+  out.regions.resize(static_cast<std::size_t>(clusters));
+  out.truncated.resize(static_cast<std::size_t>(clusters));
+  parallel_for(clusters, o.threads, [&](int c) {  // one PCA per region, each on its own
+    const auto r = static_cast<std::size_t>(c);
+    pca::PcaBasis p = pca::fit_pca(faces, domains[r]);
     const int k = std::min(components, p.num_components());
-    out.truncated.push_back(k < p.num_components());
+    out.truncated[r] = k < p.num_components();
     p.basis.conservativeResize(Eigen::NoChange, k);
     p.variance.conservativeResize(k);
-    out.regions.push_back(std::move(p));
-  }
+    out.regions[r] = std::move(p);
+  });
   return out;
 }
 

@@ -26,6 +26,8 @@ struct ClusteringOptions {
   double correlation_power = 8.0;  // sharpens the drop in correlation between independently moving regions
   int kmeans_restarts = 10;
   std::uint64_t seed = 1;
+  int threads =
+      2;  // the subspace solves, the k-means restarts, the regions' PCAs (results do not depend on it)
 };
 
 struct Clustering {
