@@ -431,19 +431,29 @@ int coefficient_count(const baselines::FaceModel& m, int ours) {
 
 // Fig. 15 at one budget (issue 15): every baseline with ours' total eigenvector count, beside the methods'
 // own defaults; the same edits (seed and count) as the open-loop Fig. 15. budget_run makes the baselines and
-// their edits; it draws nothing, so the report runs it beside the stages (its progress to `report`).
+// their edits; it draws nothing, so the report runs it beside the stages (its progress to `report`). The
+// baselines that need nothing of the defaults (global PCA, SPLOCS) are built while the defaults are; the
+// clustered PCA is cut from the default fit once `defaults` holds it.
 struct BudgetRun {
   experiments::Methods methods;
   experiments::RandomEditsResult edits;
 };
-BudgetRun budget_run(const experiments::Context& ctx, const experiments::Methods& methods,
-                     const ReportArgs& a, const Reporter& report) {
+BudgetRun budget_run(const experiments::Context& ctx,
+                     const std::shared_future<const experiments::Methods*>& defaults, const ReportArgs& a,
+                     const Reporter& report) {
   auto options = experiments::budget_options(method_options(a), ours_budget(ctx.file()));
   options.report = report;
+  std::vector<std::string> now, after_defaults;
+  for (const auto& n : experiments::budget_method_names()) (n == "cpca" ? after_defaults : now).push_back(n);
+  BudgetRun r;
+  r.methods = experiments::build_methods(ctx, now, options);
+  const experiments::Methods& methods = *defaults.get();
   if (!methods.cpca.regions.empty())
     options.fitted_cpca = &methods.cpca;  // the default fit: cut, not refitted
-  BudgetRun r;
-  r.methods = experiments::build_methods(ctx, experiments::budget_method_names(), options);
+  auto cut = experiments::build_methods(ctx, after_defaults, options);
+  for (auto& m : cut.models) r.methods.models.push_back(std::move(m));  // budget_method_names' order
+  r.methods.cpca = std::move(cut.cpca);
+  for (auto& s : cut.seconds) r.methods.seconds.push_back(std::move(s));
   auto ro = random_edit_options(a);
   ro.report = report;
   r.edits = experiments::random_edits(ctx, r.methods, ro);
@@ -941,18 +951,31 @@ int run_report(const ReportArgs& a) {
     selection_study_stage(findings.variants, a, out, page);
   });
   experiments::Methods methods;
-  run_stage("baselines (global PCA, SPLOCS, clustered PCA)",
-            [&] { methods = baselines_stage(*ctx, a, out, page); });
+  // The baselines at ours' budget start with the defaults' build (it needs their clustered PCA only later):
+  // `built` gets the defaults, or the failure that stopped them.
+  std::promise<const experiments::Methods*> built;
+  double budget_seconds = 0;
+  const BesideProgress budget_progress("Fig. 15 at ours' budget");
+  auto budget_task = beside(budget_seconds, [&, defaults = built.get_future().share()] {
+    return budget_run(*ctx, defaults, a, budget_progress.recorder());
+  });
+  run_stage("baselines (global PCA, SPLOCS, clustered PCA)", [&] {
+    try {
+      methods = baselines_stage(*ctx, a, out, page);
+    } catch (...) {
+      built.set_exception(std::current_exception());
+      throw;
+    }
+    built.set_value(&methods);
+  });
   findings.cpca_coefficients = coefficient_count(methods.get("cpca"), 0);
-  // Three more that draw nothing, on the baselines: Fig. 15's edits, the baselines at ours' budget and the
-  // mean locality. The stages that draw (the locality figures, the nose, the parts picture) run while they
-  // do, and write their sections into pages of their own, appended in the page's order.
-  double random_seconds = 0, budget_seconds = 0, locality_seconds = 0;
-  const BesideProgress random_progress("Fig. 15"), budget_progress("Fig. 15 at ours' budget");
+  // Two more that draw nothing, on the baselines: Fig. 15's edits and the mean locality. The stages that
+  // draw (the locality figures, the nose, the parts picture) run while they and the budget's run do, and
+  // write their sections into pages of their own, appended in the page's order.
+  double random_seconds = 0, locality_seconds = 0;
+  const BesideProgress random_progress("Fig. 15");
   auto random_task =
       beside(random_seconds, [&] { return random_edits_run(*ctx, methods, a, random_progress.recorder()); });
-  auto budget_task =
-      beside(budget_seconds, [&] { return budget_run(*ctx, methods, a, budget_progress.recorder()); });
   auto locality_task = beside(locality_seconds, [&] { return mean_locality(*ctx, methods, a); });
   ReportPage random_page, budget_page, locality_page, nose_page, parts_page;
   run_stage("locality (Fig. 9-12)",

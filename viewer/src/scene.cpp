@@ -222,6 +222,9 @@ void write_window_png(vtkRenderWindow* window, const std::filesystem::path& png,
   partface::write_atomically(png, [&](const std::filesystem::path& tmp) {
     auto writer = vtkSmartPointer<vtkPNGWriter>::New();
     writer->SetFileName(tmp.c_str());
+    // zlib level 1: the same pixels, files about 15% larger than VTK's default 5, in half the time (a
+    // 3600 x 680 figure: 47 against 105 ms of deflate).
+    writer->SetCompressionLevel(1);
     writer->SetInputConnection(grab->GetOutputPort());
     writer->Write();
     if (writer->GetErrorCode() != 0) throw file_error(png.string(), "cannot write PNG");
