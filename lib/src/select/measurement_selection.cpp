@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include <Eigen/QR>
 
@@ -214,24 +215,70 @@ void check_prepared(const PartPredictionData& d) {
 // measurement z to a full-rank design changes every face's predicted weights by a rank-one term
 // (Frisch-Waugh): with r the residual of z's fit-face values on the current design rows and u_f the same
 // residual at face f, W_new(:, f) = W(:, f) + gamma u_f, gamma = B_fit r / |r|^2. So a candidate's
-// reconstruction is X + g u^T with g = basis gamma, and only the alignments remain per face. Empty when
-// some split needs the exact refit (a rank-deficient set, or z (nearly) in the span of the set: the
-// pseudo-inverse's rank rule decides).
-std::vector<double> incremental_errors(const PartPredictionData& d, const std::vector<Fit>& fits,
-                                       const std::vector<Eigen::HouseholderQR<Eigen::MatrixXd>>& qrs, int m) {
-  const Eigen::Index c_vertices = d.mean.size() / 3;
-  std::vector<double> e;
+// reconstruction is X + g u^T with g = basis gamma, and only the alignments remain per face.
+struct RankOneUpdate {
+  std::vector<Eigen::VectorXd> u, gamma;  // per split: #eval, k
+};
+
+// The update of candidate m, or none when some split needs the exact refit (a rank-deficient set, or z
+// (nearly) in the span of the set: the pseudo-inverse's rank rule decides).
+std::optional<RankOneUpdate> rank_one_update(const PartPredictionData& d, const std::vector<Fit>& fits,
+                                             const std::vector<Eigen::HouseholderQR<Eigen::MatrixXd>>& qrs,
+                                             int m) {
+  RankOneUpdate up;
   for (std::size_t s = 0; s < fits.size(); ++s) {
     const Fit& fit = fits[s];
     const Eigen::VectorXd z_fit = z_at(d, m, fit.split->fit), z_eval = z_at(d, m, fit.split->eval);
     const Eigen::VectorXd beta = qrs[s].solve(z_fit);
     const Eigen::VectorXd r = z_fit - fit.F_fit.transpose() * beta;
     const double r2 = r.squaredNorm();
-    if (!(r2 > 1e-12 * z_fit.squaredNorm())) return {};
-    const Eigen::VectorXd u = z_eval - fit.F_eval.transpose() * beta;
-    const Eigen::VectorXd gamma = fit.split->B_fit * r / r2;
-    const Eigen::VectorXd g = weighted_column_sum(d.basis_xyz, gamma);
-    const Eigen::Vector3d g_centre = centroid(g.data(), c_vertices);
+    if (!(r2 > 1e-12 * z_fit.squaredNorm())) return std::nullopt;
+    up.u.push_back(z_eval - fit.F_eval.transpose() * beta);
+    up.gamma.push_back(fit.split->B_fit * r / r2);
+  }
+  return up;
+}
+
+// g = basis gamma of every update (columns of one 3c by #updates matrix per split), as weighted_column_sum
+// sums each: one pass over the basis for all candidates, its rows in `threads` blocks (an entry's sum does
+// not depend on the block).
+std::vector<Eigen::MatrixXd> directions(const PartPredictionData& d,
+                                        const std::vector<const RankOneUpdate*>& updates, std::size_t splits,
+                                        int threads) {
+  const Eigen::Index n = d.basis_xyz.rows(), k = d.basis_xyz.cols();
+  const std::size_t m = updates.size();
+  std::vector<const double*> cols(static_cast<std::size_t>(k));
+  for (Eigen::Index j = 0; j < k; ++j) cols[static_cast<std::size_t>(j)] = d.basis_xyz.col(j).data();
+  std::vector<Eigen::MatrixXd> out;
+  for (std::size_t s = 0; s < splits; ++s) {
+    Eigen::MatrixXd G = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(m));
+    std::vector<double> w(m * static_cast<std::size_t>(k));
+    for (std::size_t c = 0; c < m; ++c)
+      Eigen::Map<Eigen::VectorXd>(w.data() + c * static_cast<std::size_t>(k), k) = updates[c]->gamma[s];
+    const int blocks = static_cast<int>(std::max<Eigen::Index>(1, std::min<Eigen::Index>(threads, n / 64)));
+    parallel_for(blocks, blocks, [&](int b) {
+      const Eigen::Index lo = n * b / blocks, hi = n * (b + 1) / blocks;
+      std::vector<double*> x(m);
+      std::vector<const double*> c(cols.size());
+      for (std::size_t j = 0; j < m; ++j) x[j] = G.col(static_cast<Eigen::Index>(j)).data() + lo;
+      for (std::size_t j = 0; j < cols.size(); ++j) c[j] = cols[j] + lo;
+      add_weighted_columns(x.data(), m, hi - lo, c.data(), w.data(), c.size());
+    });
+    out.push_back(std::move(G));
+  }
+  return out;
+}
+
+// The candidate's errors with its update and its g per split (g[s]: 3c values).
+std::vector<double> incremental_errors(const PartPredictionData& d, const std::vector<Fit>& fits,
+                                       const RankOneUpdate& up, const std::vector<const double*>& g) {
+  const Eigen::Index c_vertices = d.mean.size() / 3;
+  std::vector<double> e;
+  for (std::size_t s = 0; s < fits.size(); ++s) {
+    const Fit& fit = fits[s];
+    const Eigen::VectorXd& u = up.u[s];
+    const Eigen::VectorXd& gamma = up.gamma[s];
+    const Eigen::Vector3d g_centre = centroid(g[s], c_vertices);
     for (Eigen::Index i = 0; i < fit.X.cols(); ++i) {
       const auto k = static_cast<std::size_t>(fit.split->eval[static_cast<std::size_t>(i)]);
       // The candidate's moments in reduced coordinates: g = basis gamma, so sum_v g_v q_v^T is
@@ -239,7 +286,7 @@ std::vector<double> incremental_errors(const PartPredictionData& d, const std::v
       const Eigen::Matrix<double, 9, 1> gm = d.basis_moments[k].transpose() * gamma;  // column-major 3 x 3
       const Eigen::Matrix3d G = Eigen::Map<const Eigen::Matrix3d>(gm.data());
       const auto j = static_cast<std::size_t>(i);
-      e.push_back(aligned_error(fit.X.col(i).data(), g.data(), u(i), d.truth_centred[k], fit.H[j] + u(i) * G,
+      e.push_back(aligned_error(fit.X.col(i).data(), g[s], u(i), d.truth_centred[k], fit.H[j] + u(i) * G,
                                 fit.centre[j] + u(i) * g_centre));
     }
   }
@@ -297,12 +344,30 @@ MeasurementSelection select_measurements(const PartPredictionData& d,
     std::vector<Eigen::HouseholderQR<Eigen::MatrixXd>> qrs;
     if (incremental)
       for (const auto& f : fits) qrs.emplace_back(f.F_fit.transpose());
+    // Every candidate's update, then their directions in one pass over the basis, then their errors.
+    std::vector<std::optional<RankOneUpdate>> updates(cand.size());
+    if (incremental)
+      parallel_for(static_cast<int>(cand.size()), opt.threads, [&](int c) {
+        updates[static_cast<std::size_t>(c)] =
+            rank_one_update(d, fits, qrs, cand[static_cast<std::size_t>(c)]);
+      });
+    std::vector<const RankOneUpdate*> updated;
+    std::vector<std::ptrdiff_t> column(cand.size(), -1);  // a candidate's column of the directions
+    for (std::size_t c = 0; c < cand.size(); ++c)
+      if (updates[c]) {
+        column[c] = static_cast<std::ptrdiff_t>(updated.size());
+        updated.push_back(&*updates[c]);
+      }
+    const auto G = directions(d, updated, fits.size(), opt.threads);
     std::vector<double> dge(cand.size()), dni(cand.size());
     parallel_for(static_cast<int>(cand.size()), opt.threads, [&](int c) {
       const int m = cand[static_cast<std::size_t>(c)];
       std::vector<double> e;
-      if (incremental) e = incremental_errors(d, fits, qrs, m);
-      if (e.empty()) {
+      if (const auto at = column[static_cast<std::size_t>(c)]; at >= 0) {
+        std::vector<const double*> g;
+        for (const auto& Gs : G) g.push_back(Gs.col(at).data());
+        e = incremental_errors(d, fits, *updates[static_cast<std::size_t>(c)], g);
+      } else {
         auto set = out.selected;
         set.push_back(m);
         e = errors_of(fit_all(d, splits, set), d);
