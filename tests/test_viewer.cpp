@@ -2,13 +2,19 @@
 #include <gtest/gtest.h>
 
 #include <vtkCallbackCommand.h>
+#include <vtkCellArray.h>
 #include <vtkCommand.h>
+#include <vtkDataArray.h>
 #include <vtkImageData.h>
+#include <vtkIntArray.h>
 #include <vtkPNGReader.h>
+#include <vtkPointData.h>
+#include <vtkPolyData.h>
 #include <vtkProperty.h>
 #include <vtkRenderWindowInteractor.h>
 #include <vtkRenderer.h>
 #include <vtkSmartPointer.h>
+#include <vtkXMLPolyDataReader.h>
 
 #include <algorithm>
 
@@ -161,6 +167,50 @@ TEST(HeatMap, ColourMapsRangesAndCamerasRoundTrip) {
 
 // The faces turned away from the camera are culled whichever way the template winds (a head's back shows
 // through its eye sockets otherwise).
+// The .vtp writer's output as VTK reads it: the points, a scalar and a vector field to the last bit (the
+// values are stored raw, not printed), the labels, and mixed polygons with their vertex order.
+TEST(Vtp, VtkReadsThePointsFieldsLabelsAndPolygonsExactly) {
+  test::TempDir tmp;
+  mesh::Mesh m;
+  m.V.resize(5, 3);
+  m.V << 0.1, 0.2, 0.3, 1.0 / 3.0, 0, 0, 1, 1, 0, 0, 1, 2e-17, -7.25, 3.5, 1e5;
+  m.F = {{0, 1, 2, 3}, {1, 4, 2}};
+  Eigen::VectorXd scalar(5);
+  scalar << 1.0 / 7.0, 2, std::sqrt(2.0), -0.0, 123456.789012345;
+  Eigen::MatrixXd vector = m.V * 2.0 / 3.0;
+  io::write_vtp(tmp / "m.vtp", m, {{"s", scalar}, {"v", vector}}, {{"part", {4, 3, 2, 1, 0}}});
+  auto reader = vtkSmartPointer<vtkXMLPolyDataReader>::New();
+  reader->SetFileName((tmp / "m.vtp").c_str());
+  reader->Update();
+  vtkPolyData* pd = reader->GetOutput();
+  ASSERT_EQ(pd->GetNumberOfPoints(), 5);
+  for (vtkIdType i = 0; i < 5; ++i) {
+    double p[3];
+    pd->GetPoint(i, p);
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(p[c], m.V(i, c)) << "point " << i;
+  }
+  vtkDataArray* s = pd->GetPointData()->GetArray("s");
+  vtkDataArray* v = pd->GetPointData()->GetArray("v");
+  auto* part = vtkIntArray::SafeDownCast(pd->GetPointData()->GetArray("part"));
+  ASSERT_TRUE(s && v && part);
+  ASSERT_EQ(v->GetNumberOfComponents(), 3);
+  for (vtkIdType i = 0; i < 5; ++i) {
+    EXPECT_EQ(s->GetComponent(i, 0), scalar(i)) << "scalar " << i;
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(v->GetComponent(i, c), vector(i, c)) << "vector " << i;
+    EXPECT_EQ(part->GetValue(i), 4 - i);
+  }
+  ASSERT_EQ(pd->GetNumberOfPolys(), 2);
+  auto polys = pd->GetPolys();
+  polys->InitTraversal();
+  vtkIdType count = 0;
+  const vtkIdType* ids = nullptr;
+  for (const auto& f : m.F) {
+    ASSERT_TRUE(polys->GetNextCell(count, ids));
+    ASSERT_EQ(count, static_cast<vtkIdType>(f.size()));
+    for (vtkIdType k = 0; k < count; ++k) EXPECT_EQ(ids[k], f[static_cast<std::size_t>(k)]);
+  }
+}
+
 TEST(Scene, CullsTheFacesTurnedAwayForEitherWinding) {
   const auto sphere = test::uv_sphere(8, 16);
   mesh::Mesh flipped = sphere;

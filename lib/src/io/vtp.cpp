@@ -1,12 +1,38 @@
 #include "partface/io/vtp.hpp"
 
-#include <cstdio>
+#include <cstdint>
 #include <sstream>
 
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 
 namespace partface::io {
+namespace {
+
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the .vtp writer stores little-endian raw data");
+
+// The appended section: each array as a UInt64 byte count, then its bytes; offsets from its first byte.
+class Appended {
+ public:
+  // Starts an array; returns its offset for the DataArray's `offset` attribute.
+  template <typename T>
+  std::uint64_t add(const std::vector<T>& values) {
+    const std::uint64_t at = bytes_.size(), size = values.size() * sizeof(T);
+    append(&size, sizeof size);
+    append(values.data(), size);
+    return at;
+  }
+  const std::string& bytes() const { return bytes_; }
+
+ private:
+  void append(const void* p, std::size_t n) {
+    const auto* c = static_cast<const char*>(p);
+    bytes_.append(c, c + n);
+  }
+  std::string bytes_;
+};
+
+}  // namespace
 
 void write_vtp(const std::filesystem::path& file, const mesh::Mesh& m, const std::vector<PointField>& fields,
                const std::vector<PointLabels>& labels) {
@@ -21,49 +47,45 @@ void write_vtp(const std::filesystem::path& file, const mesh::Mesh& m, const std
   for (const auto& l : labels)
     if (static_cast<Eigen::Index>(l.values.size()) != n)
       throw file_error(file.string(), "labels '" + l.name + "' must have #V entries");
+  // Row-major tuples (a point's components together), as the format stores them.
+  const auto tuples = [n](const auto& M) {
+    std::vector<double> out(static_cast<std::size_t>(n * M.cols()));
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (Eigen::Index c = 0; c < M.cols(); ++c) out[static_cast<std::size_t>(i * M.cols() + c)] = M(i, c);
+    return out;
+  };
+  Appended data;
   std::ostringstream o;
-  char buf[96];
-  o << "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"0.1\" "
-       "byte_order=\"LittleEndian\">\n<PolyData>\n";
+  o << "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
+       "header_type=\"UInt64\">\n<PolyData>\n";
   o << "<Piece NumberOfPoints=\"" << n
     << "\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"" << m.F.size()
     << "\">\n<PointData>\n";
-  for (const auto& f : fields) {
+  for (const auto& f : fields)
     o << "<DataArray type=\"Float64\" Name=\"" << f.name << "\" NumberOfComponents=\"" << f.values.cols()
-      << "\" format=\"ascii\">\n";
-    for (Eigen::Index i = 0; i < n; ++i) {
-      for (Eigen::Index c = 0; c < f.values.cols(); ++c) {
-        std::snprintf(buf, sizeof buf, "%.9g ", f.values(i, c));
-        o << buf;
-      }
-      o << "\n";
-    }
-    o << "</DataArray>\n";
-  }
+      << "\" format=\"appended\" offset=\"" << data.add(tuples(f.values)) << "\"/>\n";
   for (const auto& l : labels) {
-    o << "<DataArray type=\"Int32\" Name=\"" << l.name << "\" format=\"ascii\">\n";
-    for (int v : l.values) o << v << "\n";
-    o << "</DataArray>\n";
+    const std::vector<std::int32_t> values(l.values.begin(), l.values.end());
+    o << "<DataArray type=\"Int32\" Name=\"" << l.name << "\" format=\"appended\" offset=\""
+      << data.add(values) << "\"/>\n";
   }
-  o << "</PointData>\n<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
-  for (Eigen::Index i = 0; i < n; ++i) {
-    std::snprintf(buf, sizeof buf, "%.9g %.9g %.9g\n", m.V(i, 0), m.V(i, 1), m.V(i, 2));
-    o << buf;
-  }
-  o << "</DataArray>\n</Points>\n<Polys>\n<DataArray type=\"Int64\" Name=\"connectivity\" "
-       "format=\"ascii\">\n";
+  o << "</PointData>\n<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"appended\" "
+       "offset=\""
+    << data.add(tuples(m.V)) << "\"/>\n</Points>\n<Polys>\n";
+  std::vector<std::int64_t> connectivity, offsets;
   for (const auto& p : m.F) {
-    for (int v : p) o << v << " ";
-    o << "\n";
+    connectivity.insert(connectivity.end(), p.begin(), p.end());
+    offsets.push_back(static_cast<std::int64_t>(connectivity.size()));
   }
-  o << "</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n";
-  std::size_t off = 0;
-  for (const auto& p : m.F) {
-    off += p.size();
-    o << off << "\n";
-  }
-  o << "</DataArray>\n</Polys>\n</Piece>\n</PolyData>\n</VTKFile>\n";
-  write_text_atomically(file, o.str());
+  o << "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"appended\" offset=\""
+    << data.add(connectivity) << "\"/>\n";
+  o << "<DataArray type=\"Int64\" Name=\"offsets\" format=\"appended\" offset=\"" << data.add(offsets)
+    << "\"/>\n";
+  o << "</Polys>\n</Piece>\n</PolyData>\n<AppendedData encoding=\"raw\">\n_";
+  std::string text = o.str();
+  text += data.bytes();
+  text += "\n</AppendedData>\n</VTKFile>\n";
+  write_text_atomically(file, text);
 }
 
 }  // namespace partface::io
