@@ -140,6 +140,41 @@ TEST_F(IctEdit, ShowcaseEditsReachTheirTargetAndMoveNothingElse) {
   }
 }
 
+// Many edits of one face at once are the edits one at a time, bit for bit: two that move the same set (their
+// fields read in one pass), one of another set, a global one, a repeated one; in both modes.
+TEST_F(IctEdit, ManyEditsOfOneFaceAreEachEditAlone) {
+  const mesh::Vertices& V = face(2);
+  std::vector<mapping::EditRequest> reqs = {request("NB=+3mm", V), request("LL=+4mm", V),
+                                            request("NB=-2mm", V), request("NB=+3mm", V)};
+  auto global = request("BB=+5mm", V);
+  global.global = true;
+  reqs.insert(reqs.begin() + 2, global);
+  for (const auto mode : {edit::Mode::local, edit::Mode::paper}) {
+    SCOPED_TRACE(mode == edit::Mode::local ? "local" : "paper");
+    edit::EditOptions o;
+    o.mode = mode;
+    const auto many = editor_->edit_many(V, reqs, o);
+    ASSERT_EQ(many.size(), reqs.size());
+    for (std::size_t e = 0; e < reqs.size(); ++e) {
+      SCOPED_TRACE("edit " + std::to_string(e));
+      const auto one = editor_->edit(V, reqs[e], o);
+      EXPECT_TRUE(one.after == many[e].after);
+      EXPECT_TRUE(one.written == many[e].written);
+      EXPECT_TRUE(one.target == many[e].target);
+      EXPECT_EQ(one.moved_parts, many[e].moved_parts);
+      EXPECT_EQ(one.iterations, many[e].iterations);
+      EXPECT_EQ(one.crease_deg, many[e].crease_deg);
+      EXPECT_EQ(one.reached, many[e].reached);
+      EXPECT_EQ(one.warnings, many[e].warnings);
+    }
+  }
+  // The two nose edits move one set and differ: a pass shared between them must keep their weights apart.
+  const auto many = editor_->edit_many(V, reqs);
+  EXPECT_EQ(many[0].moved_parts, many[3].moved_parts);
+  EXPECT_FALSE(many[0].after == many[3].after);
+  EXPECT_TRUE(many[0].after == many[4].after);
+}
+
 TEST_F(IctEdit, LocksHoldAndPartsMustOwnTheMeasurement) {
   auto req = request("NB=+2mm", face(1));
   const int nb = req.changes[0].measurement, nh = measure::measurement_index("NH");

@@ -53,22 +53,27 @@ class OursFaceModel final : public FaceModel {
   }
   using FaceModel::edit_face;
   FaceEdit edit_face(const ProjectedFace& face, const EditGoal& goal, Protocol protocol) const override {
-    if (mode_ == edit::Mode::paper) {
-      if (protocol == Protocol::closed_loop) throw Error(name_ + ": the paper's pipeline is open loop only");
-      return FaceModel::edit_face(face, goal, protocol);
-    }
-    auto req = goal.request;
-    req.global = global_;
-    req.part.reset();
-    // The experiments measure every method's crease the same way (from before and after): not here too.
-    const auto r = editor_.edit(face.face, req, {edit::Mode::local, edit::Calibration::none, false});
-    FaceEdit e{r.before, r.after, r.iterations, r.reached};
-    return e;
+    return std::move(edit_faces(face, {goal}, protocol).front());
   }
-  // The paper's pipeline blends all of a face's edits together (each response column read once for all).
+  // A face's edits together: the local edit aligns the face once and reads a moved set's fields once for
+  // all its edits; the paper's pipeline blends them together (each response column read once for all).
   std::vector<FaceEdit> edit_faces(const ProjectedFace& face, const std::vector<EditGoal>& goals,
                                    Protocol protocol) const override {
-    if (mode_ != edit::Mode::paper) return FaceModel::edit_faces(face, goals, protocol);
+    if (mode_ != edit::Mode::paper) {
+      std::vector<mapping::EditRequest> requests;
+      for (const auto& goal : goals) {
+        auto req = goal.request;
+        req.global = global_;
+        req.part.reset();
+        requests.push_back(std::move(req));
+      }
+      // The experiments measure every method's crease the same way (from before and after): not here too.
+      const auto rs =
+          editor_.edit_many(face.face, requests, {edit::Mode::local, edit::Calibration::none, false});
+      std::vector<FaceEdit> out;
+      for (const auto& r : rs) out.push_back({r.before, r.after, r.iterations, r.reached});
+      return out;
+    }
     if (protocol == Protocol::closed_loop) throw Error(name_ + ": the paper's pipeline is open loop only");
     std::vector<model::PartWeights> bs;
     for (const auto& goal : goals) bs.push_back(weights(edit(face.coefficients, goal.dz, goal.edited)));

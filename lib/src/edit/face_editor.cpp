@@ -275,27 +275,77 @@ std::shared_ptr<const FaceEditor::MovedSet> FaceEditor::make_moved_set(const std
 
 EditResult FaceEditor::edit(const mesh::Vertices& face, const mapping::EditRequest& req,
                             const EditOptions& options) const {
+  return std::move(edit_many(face, {req}, options).front());
+}
+
+std::vector<EditResult> FaceEditor::edit_many(const mesh::Vertices& face,
+                                              const std::vector<mapping::EditRequest>& requests,
+                                              const EditOptions& options) const {
   if (face.rows() != model_.reference.V.rows())
     throw Error("edit: the face has " + std::to_string(face.rows()) + " vertices, the model " +
                 std::to_string(model_.reference.V.rows()));
-  if (req.part && req.global) throw Error("edit: a part and a global edit exclude each other");
-  EditResult r;
-  r.mode = options.mode;
-  for (const auto& c : req.changes) r.edited.push_back(c.measurement);
+  for (const auto& req : requests)
+    if (req.part && req.global) throw Error("edit: a part and a global edit exclude each other");
   const mesh::Rigid to_model = mesh::kabsch(face, model_.reference.V);
   const mesh::Vertices aligned = mesh::apply(to_model, face);
-  r.measured = measure::measure_all(aligned, anth_.landmarks);
-  r.owners = owner_parts(model_.mask, anth_.landmarks, r.edited);
-  r.zone = part_zone(model_.mask, r.owners);
+  const Eigen::VectorXd measured = measure::measure_all(aligned, anth_.landmarks);
+  std::vector<EditResult> out(requests.size());
+  std::vector<LocalSolve> local(requests.size());
+  for (std::size_t e = 0; e < requests.size(); ++e) {
+    EditResult& r = out[e];
+    r.mode = options.mode;
+    for (const auto& c : requests[e].changes) r.edited.push_back(c.measurement);
+    r.measured = measured;
+    r.owners = owner_parts(model_.mask, anth_.landmarks, r.edited);
+    r.zone = part_zone(model_.mask, r.owners);
+    if (options.mode == Mode::local)
+      local[e] = solve_local(aligned, requests[e], r);
+    else
+      edit_paper(aligned, requests[e], options.calibration, r);
+  }
   if (options.mode == Mode::local) {
-    edit_local(aligned, req, r);
+    // The displacements of the edits that move one set in one pass over its fields (each entry summed as
+    // weighted_column_sum sums it: the same bits as one edit at a time).
+    std::vector<bool> done(requests.size(), false);
+    for (std::size_t e = 0; e < requests.size(); ++e) {
+      if (done[e]) continue;
+      const MovedSet& s = *local[e].set;
+      std::vector<std::size_t> same;
+      for (std::size_t f = e; f < requests.size(); ++f)
+        if (!done[f] && local[f].set == local[e].set) same.push_back(f), done[f] = true;
+      const auto k = static_cast<std::size_t>(s.fields.cols());
+      std::vector<Eigen::VectorXd> D(same.size(), Eigen::VectorXd::Zero(s.fields.rows()));
+      std::vector<double*> xs;
+      std::vector<double> w;
+      for (std::size_t q = 0; q < same.size(); ++q) {
+        xs.push_back(D[q].data());
+        w.insert(w.end(), local[same[q]].x.data(), local[same[q]].x.data() + k);
+      }
+      std::vector<const double*> cols(k);
+      for (std::size_t j = 0; j < k; ++j) cols[j] = s.fields.col(static_cast<Eigen::Index>(j)).data();
+      add_weighted_columns(xs.data(), xs.size(), s.fields.rows(), cols.data(), w.data(), k);
+      for (std::size_t q = 0; q < same.size(); ++q) {
+        EditResult& r = out[same[q]];
+        r.before = aligned;
+        r.after = aligned;
+        for (std::size_t i = 0; i < s.zone.size(); ++i)
+          r.after.row(s.zone[i]) += D[q].segment<3>(3 * static_cast<Eigen::Index>(i)).transpose();
+      }
+    }
+  }
+  for (auto& r : out) finish(face, to_model, options, r);
+  return out;
+}
+
+void FaceEditor::finish(const mesh::Vertices& face, const mesh::Rigid& to_model, const EditOptions& options,
+                        EditResult& r) const {
+  if (options.mode == Mode::local) {
     // The input plus the displacement rotated back: untouched vertices stay bit-for-bit the input.
     r.written = face;
     const mesh::Vertices D = r.after - r.before;
     for (Eigen::Index v = 0; v < D.rows(); ++v)
       if (D.row(v).squaredNorm() > 0) r.written.row(v) += D.row(v) * to_model.R;
   } else {
-    edit_paper(aligned, req, options.calibration, r);
     mesh::Rigid back;
     back.R = to_model.R.transpose();
     back.t = -(to_model.R.transpose() * to_model.t);
@@ -324,11 +374,10 @@ EditResult FaceEditor::edit(const mesh::Vertices& face, const mapping::EditReque
       r.warnings.push_back(buf);
     }
   }
-  return r;
 }
 
-void FaceEditor::edit_local(const mesh::Vertices& aligned, const mapping::EditRequest& req,
-                            EditResult& r) const {
+FaceEditor::LocalSolve FaceEditor::solve_local(const mesh::Vertices& aligned, const mapping::EditRequest& req,
+                                               EditResult& r) const {
   const auto delta = mapping::measurement_delta(anth_, r.measured, req);
   r.target = delta.target;
   r.warnings = delta.warnings;
@@ -352,14 +401,10 @@ void FaceEditor::edit_local(const mesh::Vertices& aligned, const mapping::EditRe
   }
   for (int m : req.locks)
     p.constraints.push_back({m, r.measured(m), solver_tolerance(m, 0.0, r.measured(m))});
-  const ClosedLoopResult cl = solve_closed_loop(p);
+  ClosedLoopResult cl = solve_closed_loop(p);
   r.iterations = cl.iterations;
   r.mahalanobis = cl.mahalanobis;
-  const Eigen::VectorXd D = weighted_column_sum(s.fields, cl.x);
-  r.before = aligned;
-  r.after = aligned;
-  for (std::size_t i = 0; i < s.zone.size(); ++i)
-    r.after.row(s.zone[i]) += D.segment<3>(3 * static_cast<Eigen::Index>(i)).transpose();
+  return {&s, std::move(cl.x)};
 }
 
 void FaceEditor::edit_paper(const mesh::Vertices& aligned, const mapping::EditRequest& req, Calibration cal,

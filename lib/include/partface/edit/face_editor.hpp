@@ -98,6 +98,11 @@ class FaceEditor {
   // Throws partface::Error for a request the model cannot serve (unknown part, range, no owner).
   EditResult edit(const mesh::Vertices& face, const mapping::EditRequest& request,
                   const EditOptions& options = {}) const;
+  // edit() for each request on one face, the same results bit for bit: the face is aligned and measured
+  // once, and in local mode the edits that move one set read its displacement fields in one pass.
+  std::vector<EditResult> edit_many(const mesh::Vertices& face,
+                                    const std::vector<mapping::EditRequest>& requests,
+                                    const EditOptions& options = {}) const;
 
   // The parts an edit moves in `mode` (local: the owners, or request.part when it is an owner, or with
   // request.global the owners and every part whose selected set holds the measurement; paper: as in §6).
@@ -115,7 +120,16 @@ class FaceEditor {
   // The moved set of `parts`, made once per set of parts (threads asking for one being made wait for it).
   const MovedSet& moved_set(const std::vector<int>& parts) const;
   std::shared_ptr<const MovedSet> make_moved_set(const std::vector<int>& parts) const;
-  void edit_local(const mesh::Vertices& aligned, const mapping::EditRequest& request, EditResult& r) const;
+  // A local edit's closed-loop solve: its set and the eigenvector weights x (k) of the set's fields.
+  struct LocalSolve {
+    const MovedSet* set = nullptr;
+    Eigen::VectorXd x;
+  };
+  LocalSolve solve_local(const mesh::Vertices& aligned, const mapping::EditRequest& request,
+                         EditResult& r) const;
+  // What the written mesh shows: written, the measurements shown, displacement, locality, crease, warnings.
+  void finish(const mesh::Vertices& face, const mesh::Rigid& to_model, const EditOptions& options,
+              EditResult& r) const;
   void edit_paper(const mesh::Vertices& aligned, const mapping::EditRequest& request, Calibration c,
                   EditResult& r) const;
 
