@@ -358,7 +358,8 @@ MeasurementSelection select_measurements(const PartPredictionData& d,
         column[c] = static_cast<std::ptrdiff_t>(updated.size());
         updated.push_back(&*updates[c]);
       }
-    const auto G = directions(d, updated, fits.size(), opt.threads);
+    const auto G =
+        updated.empty() ? std::vector<Eigen::MatrixXd>{} : directions(d, updated, fits.size(), opt.threads);
     std::vector<double> dge(cand.size()), dni(cand.size());
     parallel_for(static_cast<int>(cand.size()), opt.threads, [&](int c) {
       const int m = cand[static_cast<std::size_t>(c)];
