@@ -2,6 +2,7 @@
 
 #include <Eigen/SparseCholesky>
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <cstdio>
 
@@ -318,6 +319,7 @@ std::vector<EditResult> FaceEditor::edit_many(const mesh::Vertices& face,
       std::vector<double*> xs;
       std::vector<double> w;
       for (std::size_t q = 0; q < same.size(); ++q) {
+        assert(local[same[q]].x.size() == s.fields.cols());  // the solve's weights are the set's columns
         xs.push_back(D[q].data());
         w.insert(w.end(), local[same[q]].x.data(), local[same[q]].x.data() + k);
       }
