@@ -54,11 +54,48 @@ Eigen::MatrixXd smallest_eigenvectors(const Eigen::SparseMatrix<double>& L, int 
   return Q.leftCols(k);
 }
 
-// k-means++ seeding and Lloyd iterations; the best of `restarts` runs by inertia (the first on ties). The
-// restarts run on `threads` threads: restart r's seeding takes exactly k draws, so it starts r k draws into
-// the seed's stream, as it would one after the other. Y is #points by dim; each point is read as one
-// contiguous column of Y's transpose, and each distance summed in coordinate order.
-std::vector<int> kmeans(const Eigen::MatrixXd& Y, int k, int restarts, std::uint64_t seed, int threads) {
+// Each cluster keeps its largest connected piece; smaller pieces join the neighbouring cluster they share
+// most edges with. Labels are then renumbered 0.. in order of first vertex.
+void make_connected(std::vector<int>& labels, int& clusters, const mesh::Adjacency& adj) {
+  const auto n = labels.size();
+  for (int round = 0; round < 20; ++round) {
+    bool moved = false;
+    for (int c = 0; c < clusters; ++c) {
+      std::vector<char> in(n, 0);
+      for (std::size_t v = 0; v < n; ++v) in[v] = labels[v] == c;
+      auto pieces = mesh::connected_components(adj, in);
+      if (pieces.size() < 2) continue;
+      std::sort(pieces.begin(), pieces.end(),
+                [](const auto& a, const auto& b) { return a.size() > b.size(); });
+      for (std::size_t p = 1; p < pieces.size(); ++p) {
+        std::map<int, int> touching;
+        for (int v : pieces[p])
+          for (int w : adj[static_cast<std::size_t>(v)])
+            if (labels[static_cast<std::size_t>(w)] != c) ++touching[labels[static_cast<std::size_t>(w)]];
+        if (touching.empty()) continue;  // an isolated mesh piece: leave it
+        const auto best = std::max_element(touching.begin(), touching.end(),
+                                           [](const auto& a, const auto& b) { return a.second < b.second; });
+        for (int v : pieces[p]) labels[static_cast<std::size_t>(v)] = best->first;
+        moved = true;
+      }
+    }
+    if (!moved) break;
+  }
+  std::map<int, int> renumber;
+  for (auto& l : labels) {
+    auto it = renumber.find(l);
+    if (it == renumber.end()) it = renumber.emplace(l, static_cast<int>(renumber.size())).first;
+    l = it->second;
+  }
+  clusters = static_cast<int>(renumber.size());
+}
+
+}  // namespace
+
+// Restart r's seeding takes exactly k draws, so it starts r k draws into the seed's stream, as it would one
+// after the other; each point is read as one contiguous column of Y's transpose, each distance summed in
+// coordinate order.
+KMeans kmeans(const Eigen::MatrixXd& Y, int k, int restarts, std::uint64_t seed, int threads) {
   const Eigen::Index n = Y.rows(), dim = Y.cols();
   const Eigen::MatrixXd Yt = Y.transpose();  // dim by #points
   const auto distance2 = [dim](const double* a, const double* b) {
@@ -125,53 +162,15 @@ std::vector<int> kmeans(const Eigen::MatrixXd& Y, int k, int restarts, std::uint
     }
     runs[static_cast<std::size_t>(r)] = {std::move(label), inertia};
   });
-  std::vector<int> best;
-  double best_inertia = std::numeric_limits<double>::infinity();
+  KMeans best;
+  best.inertia = std::numeric_limits<double>::infinity();
   for (auto& run : runs)
-    if (run.inertia < best_inertia) {
-      best_inertia = run.inertia;
-      best = std::move(run.label);
+    if (run.inertia < best.inertia) {
+      best.inertia = run.inertia;
+      best.labels = std::move(run.label);
     }
   return best;
 }
-
-// Each cluster keeps its largest connected piece; smaller pieces join the neighbouring cluster they share
-// most edges with. Labels are then renumbered 0.. in order of first vertex.
-void make_connected(std::vector<int>& labels, int& clusters, const mesh::Adjacency& adj) {
-  const auto n = labels.size();
-  for (int round = 0; round < 20; ++round) {
-    bool moved = false;
-    for (int c = 0; c < clusters; ++c) {
-      std::vector<char> in(n, 0);
-      for (std::size_t v = 0; v < n; ++v) in[v] = labels[v] == c;
-      auto pieces = mesh::connected_components(adj, in);
-      if (pieces.size() < 2) continue;
-      std::sort(pieces.begin(), pieces.end(),
-                [](const auto& a, const auto& b) { return a.size() > b.size(); });
-      for (std::size_t p = 1; p < pieces.size(); ++p) {
-        std::map<int, int> touching;
-        for (int v : pieces[p])
-          for (int w : adj[static_cast<std::size_t>(v)])
-            if (labels[static_cast<std::size_t>(w)] != c) ++touching[labels[static_cast<std::size_t>(w)]];
-        if (touching.empty()) continue;  // an isolated mesh piece: leave it
-        const auto best = std::max_element(touching.begin(), touching.end(),
-                                           [](const auto& a, const auto& b) { return a.second < b.second; });
-        for (int v : pieces[p]) labels[static_cast<std::size_t>(v)] = best->first;
-        moved = true;
-      }
-    }
-    if (!moved) break;
-  }
-  std::map<int, int> renumber;
-  for (auto& l : labels) {
-    auto it = renumber.find(l);
-    if (it == renumber.end()) it = renumber.emplace(l, static_cast<int>(renumber.size())).first;
-    l = it->second;
-  }
-  clusters = static_cast<int>(renumber.size());
-}
-
-}  // namespace
 
 double clustering_symmetry(const std::vector<int>& labels, int clusters, const mesh::Vertices& V) {
   const auto mirror = mesh::mirror_map(V);
@@ -250,7 +249,7 @@ Clustering spectral_clustering(const std::vector<mesh::Vertices>& faces, const m
     const double len = Y.row(i).norm();
     if (len > 0) Y.row(i) /= len;
   }
-  out.labels = kmeans(Y, o.clusters, o.kmeans_restarts, o.seed, o.threads);
+  out.labels = kmeans(Y, o.clusters, o.kmeans_restarts, o.seed, o.threads).labels;
   out.clusters = o.clusters;
   make_connected(out.labels, out.clusters, adj);
   out.symmetry = clustering_symmetry(out.labels, out.clusters, mean.V);
