@@ -455,6 +455,30 @@ TEST(StagedFolder, AKillLeavesTheOldFolderOrTheNewOneAndTheNextRunCleansUp) {
 // The weighted column sum (the linear baselines' edits, several at once): every path this CPU runs gives
 // the same bits, each output the sum of its nonzero terms in column order. The AVX2 path takes outputs four
 // at a time and rows 8 (double) or 16 (float) at a time, so the counts cover full tiles and every remainder.
+// Many weight vectors at once: column j of weighted_column_sums is weighted_column_sum of X's column j bit
+// for bit, on one thread and in row blocks on three (rows not a multiple of the blocks, of the kernel's tiles
+// or of 64; some weights 0), and a wrong weight count is refused.
+TEST(Kernels, WeightedColumnSumsAreEachColumnsSum) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  const Eigen::Index n = 1001, k = 23;
+  Eigen::MatrixXd A(n, k), X(k, 6);
+  for (Eigen::Index i = 0; i < A.size(); ++i) A.data()[i] = U(rng);
+  for (Eigen::Index i = 0; i < X.size(); ++i) X.data()[i] = i % 5 == 2 ? 0.0 : U(rng) * 3.0;
+  for (const int threads : {1, 3}) {
+    const Eigen::MatrixXd Y = partface::weighted_column_sums(A, X, threads);
+    ASSERT_EQ(Y.rows(), n);
+    ASSERT_EQ(Y.cols(), X.cols());
+    for (Eigen::Index j = 0; j < X.cols(); ++j) {
+      const Eigen::VectorXd y = partface::weighted_column_sum(A, X.col(j));
+      EXPECT_EQ(std::memcmp(Y.col(j).data(), y.data(), sizeof(double) * static_cast<std::size_t>(n)), 0)
+          << "column " << j << ", " << threads << " threads";
+    }
+  }
+  EXPECT_EQ(partface::weighted_column_sums(A, Eigen::MatrixXd(k, 0)).cols(), 0);
+  EXPECT_THROW(partface::weighted_column_sums(A, Eigen::MatrixXd::Ones(k + 1, 2)), partface::Error);
+}
+
 TEST(Kernels, WeightedColumnsGiveTheSameBitsOnEveryPath) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> U(-1.0, 1.0);

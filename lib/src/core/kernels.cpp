@@ -10,6 +10,7 @@
 #endif
 
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 
 namespace partface {
 namespace {
@@ -204,6 +205,27 @@ Eigen::VectorXd weighted_column_sum(const Eigen::MatrixXd& A, const Eigen::Vecto
   double* out = y.data();
   add_weighted_columns(&out, 1, A.rows(), cols.data(), x.data(), cols.size());
   return y;
+}
+
+Eigen::MatrixXd weighted_column_sums(const Eigen::MatrixXd& A, const Eigen::MatrixXd& X, int threads) {
+  if (X.rows() != A.cols())
+    throw Error("weighted_column_sums: " + std::to_string(A.cols()) + " columns, " +
+                std::to_string(X.rows()) + " weights per output");
+  const Eigen::Index n = A.rows();
+  const auto m = static_cast<std::size_t>(X.cols()), k = static_cast<std::size_t>(A.cols());
+  Eigen::MatrixXd Y = Eigen::MatrixXd::Zero(n, X.cols());
+  if (m == 0 || n == 0) return Y;
+  const int blocks = static_cast<int>(std::max<Eigen::Index>(1, std::min<Eigen::Index>(threads, n / 64)));
+  parallel_for(blocks, blocks, [&](int b) {
+    const Eigen::Index lo = n * b / blocks, hi = n * (b + 1) / blocks;
+    std::vector<double*> y(m);
+    std::vector<const double*> cols(k);
+    for (std::size_t j = 0; j < m; ++j) y[j] = Y.col(static_cast<Eigen::Index>(j)).data() + lo;
+    for (std::size_t j = 0; j < k; ++j) cols[j] = A.col(static_cast<Eigen::Index>(j)).data() + lo;
+    // X's column j is output j's k weights, contiguous: the kernel's w[j * count + k] layout.
+    add_weighted_columns(y.data(), m, hi - lo, cols.data(), X.data(), k);
+  });
+  return Y;
 }
 
 }  // namespace partface

@@ -313,25 +313,23 @@ std::vector<EditResult> FaceEditor::edit_many(const mesh::Vertices& face,
       const MovedSet& s = *local[e].set;
       std::vector<std::size_t> same;
       for (std::size_t f = e; f < requests.size(); ++f)
-        if (!done[f] && local[f].set == local[e].set) same.push_back(f), done[f] = true;
-      const auto k = static_cast<std::size_t>(s.fields.cols());
-      std::vector<Eigen::VectorXd> D(same.size(), Eigen::VectorXd::Zero(s.fields.rows()));
-      std::vector<double*> xs;
-      std::vector<double> w;
+        if (!done[f] && local[f].set == local[e].set) {
+          same.push_back(f);
+          done[f] = true;
+        }
+      Eigen::MatrixXd X(s.fields.cols(), static_cast<Eigen::Index>(same.size()));
       for (std::size_t q = 0; q < same.size(); ++q) {
-        assert(local[same[q]].x.size() == s.fields.cols());  // the solve's weights are the set's columns
-        xs.push_back(D[q].data());
-        w.insert(w.end(), local[same[q]].x.data(), local[same[q]].x.data() + k);
+        assert(local[same[q]].x.size() == X.rows());  // the solve's weights are the set's columns
+        X.col(static_cast<Eigen::Index>(q)) = local[same[q]].x;
       }
-      std::vector<const double*> cols(k);
-      for (std::size_t j = 0; j < k; ++j) cols[j] = s.fields.col(static_cast<Eigen::Index>(j)).data();
-      add_weighted_columns(xs.data(), xs.size(), s.fields.rows(), cols.data(), w.data(), k);
+      const Eigen::MatrixXd D = weighted_column_sums(s.fields, X);
       for (std::size_t q = 0; q < same.size(); ++q) {
         EditResult& r = out[same[q]];
         r.before = aligned;
         r.after = aligned;
         for (std::size_t i = 0; i < s.zone.size(); ++i)
-          r.after.row(s.zone[i]) += D[q].segment<3>(3 * static_cast<Eigen::Index>(i)).transpose();
+          r.after.row(s.zone[i]) +=
+              D.col(static_cast<Eigen::Index>(q)).segment<3>(3 * static_cast<Eigen::Index>(i)).transpose();
       }
     }
   }

@@ -240,31 +240,16 @@ std::optional<RankOneUpdate> rank_one_update(const PartPredictionData& d, const 
 }
 
 // g = basis gamma of every update (columns of one 3c by #updates matrix per split), as weighted_column_sum
-// sums each: one pass over the basis for all candidates, its rows in `threads` blocks (an entry's sum does
-// not depend on the block).
+// sums each, in one pass over the basis.
 std::vector<Eigen::MatrixXd> directions(const PartPredictionData& d,
                                         const std::vector<const RankOneUpdate*>& updates, std::size_t splits,
                                         int threads) {
-  const Eigen::Index n = d.basis_xyz.rows(), k = d.basis_xyz.cols();
-  const std::size_t m = updates.size();
-  std::vector<const double*> cols(static_cast<std::size_t>(k));
-  for (Eigen::Index j = 0; j < k; ++j) cols[static_cast<std::size_t>(j)] = d.basis_xyz.col(j).data();
   std::vector<Eigen::MatrixXd> out;
   for (std::size_t s = 0; s < splits; ++s) {
-    Eigen::MatrixXd G = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(m));
-    std::vector<double> w(m * static_cast<std::size_t>(k));
-    for (std::size_t c = 0; c < m; ++c)
-      Eigen::Map<Eigen::VectorXd>(w.data() + c * static_cast<std::size_t>(k), k) = updates[c]->gamma[s];
-    const int blocks = static_cast<int>(std::max<Eigen::Index>(1, std::min<Eigen::Index>(threads, n / 64)));
-    parallel_for(blocks, blocks, [&](int b) {
-      const Eigen::Index lo = n * b / blocks, hi = n * (b + 1) / blocks;
-      std::vector<double*> x(m);
-      std::vector<const double*> c(cols.size());
-      for (std::size_t j = 0; j < m; ++j) x[j] = G.col(static_cast<Eigen::Index>(j)).data() + lo;
-      for (std::size_t j = 0; j < cols.size(); ++j) c[j] = cols[j] + lo;
-      add_weighted_columns(x.data(), m, hi - lo, c.data(), w.data(), c.size());
-    });
-    out.push_back(std::move(G));
+    Eigen::MatrixXd Gamma(d.basis_xyz.cols(), static_cast<Eigen::Index>(updates.size()));
+    for (std::size_t c = 0; c < updates.size(); ++c)
+      Gamma.col(static_cast<Eigen::Index>(c)) = updates[c]->gamma[s];
+    out.push_back(weighted_column_sums(d.basis_xyz, Gamma, threads));
   }
   return out;
 }
@@ -358,8 +343,7 @@ MeasurementSelection select_measurements(const PartPredictionData& d,
         column[c] = static_cast<std::ptrdiff_t>(updated.size());
         updated.push_back(&*updates[c]);
       }
-    const auto G =
-        updated.empty() ? std::vector<Eigen::MatrixXd>{} : directions(d, updated, fits.size(), opt.threads);
+    const auto G = directions(d, updated, fits.size(), opt.threads);
     std::vector<double> dge(cand.size()), dni(cand.size());
     parallel_for(static_cast<int>(cand.size()), opt.threads, [&](int c) {
       const int m = cand[static_cast<std::size_t>(c)];

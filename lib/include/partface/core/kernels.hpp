@@ -30,4 +30,8 @@ void add_weighted_columns(float* const* x, std::size_t m, std::ptrdiff_t n, cons
 // weight 0 skipped; one pass over A in the best path (Eigen's product would run its SSE2 build).
 Eigen::VectorXd weighted_column_sum(const Eigen::MatrixXd& A, const Eigen::VectorXd& x);
 
+// A X (A #rows by k, X k by m): column j is weighted_column_sum(A, X.col(j)), the same bits, with A read once
+// for all m columns; its rows in `threads` blocks (an entry's sum does not depend on the block).
+Eigen::MatrixXd weighted_column_sums(const Eigen::MatrixXd& A, const Eigen::MatrixXd& X, int threads = 1);
+
 }  // namespace partface
