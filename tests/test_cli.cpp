@@ -389,6 +389,49 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
                                                  << dom.substr(0, 400);
 }
 
+// --skip leaves out the work that checks the paper (Table 3 held out, Fig. 15 at one budget, the model with
+// every eigenvector): none of it runs (no progress line, no table), the page says so where it would be, and
+// the rest of the report is written; an unknown name is a usage error that writes nothing.
+TEST(Cli, ReportSkipsTheCheckingWorkItIsAskedTo) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const fs::path manifest = sample_and_build(dir, tmp.path(), 8, "-");
+  const fs::path out = tmp / "report";
+  const CmdResult r = run("report --manifest " + manifest.string() + " --out " + out.string() +
+                          " --count 10 --splocs-components 4 --clusters 3"
+                          " --skip held-out,every-eigenvector --skip equal-budget");
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (const char* work :
+       {"[Table 3's variants", "[Fig. 15 at ours' budget", "[the model with every eigenvector"})
+    EXPECT_EQ(r.out.find(work), std::string::npos) << work << " ran:\n" << r.out;
+  EXPECT_NE(r.out.find("[Fig. 15: random edits (open and closed loop)] 100% (10/10)"), std::string::npos)
+      << r.out;
+  for (const char* gone : {"table3_variants.csv", "measurement_selection_curves.csv",
+                           "fig15_equal_budget.csv", "fig15_equal_budget_summary.csv"})
+    EXPECT_FALSE(fs::exists(out / "tables" / gone)) << gone;
+  for (const char* kept :
+       {"table1.csv", "table3.csv", "fig15_random_edits.csv", "locality_mean.csv", "differences.csv"})
+    EXPECT_TRUE(fs::exists(out / "tables" / kept)) << kept;
+  const std::string md = test::read_text(out / "index.md");
+  for (const char* said : {"Not run (--skip held-out).", "Not run (--skip equal-budget).",
+                           "Fig. 15 with every eigenvector kept: not run (--skip every-eigenvector).",
+                           "Table 3 and Fig. 6: no row", "Fig. 15's ranking: no row"})
+    EXPECT_NE(md.find(said), std::string::npos) << said;
+  for (const char* row : {"| beside the stages: Table 3's variants |",
+                          "| beside the stages: the baselines at ours' budget and their edits |",
+                          "| beside the stages: the model with every eigenvector and its edits |"})
+    EXPECT_EQ(md.find(row), std::string::npos) << row;
+  EXPECT_NE(md.find("| beside the stages: Fig. 15's edits (both protocols) |"), std::string::npos);
+  // The rows whose evidence did run stay.
+  const std::string differences = test::read_text(out / "tables/differences.csv");
+  EXPECT_NE(differences.find("\nTable 1: mask eigenvectors"), std::string::npos) << differences;
+  const CmdResult bad = run("report --manifest " + manifest.string() + " --out " + (tmp / "bad").string() +
+                            " --skip held-out,nose");
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.out.find("--skip: nose not in"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(tmp / "bad"));
+}
+
 // The bad-input catalogue (issue "Hardening"): every case runs the real command and must exit 1 with one
 // line "partface: error: FILE: problem" (or the option and the problem), no crash, and leave no output.
 // Each case's message is printed, so the catalogue in the notes comes from this run. The inputs (ICT faces,

@@ -49,7 +49,19 @@ struct ReportArgs {
   double landmark_noise = 1.0;  // mm
   std::uint64_t seed = 1;
   bool quiet = false;
+  std::vector<std::string> skip;  // of skippable_work()
 };
+
+// The report's work that only checks the paper's claims and this project's fidelity, and that a user may
+// leave out (--skip): together about half the report's CPU time.
+const std::vector<std::string>& skippable_work() {
+  static const std::vector<std::string> names = {"held-out", "equal-budget", "every-eigenvector"};
+  return names;
+}
+
+bool skipped(const ReportArgs& a, const std::string& work) {
+  return std::find(a.skip.begin(), a.skip.end(), work) != a.skip.end();
+}
 
 std::string num(double v, int digits = 2) {
   char b[64];
@@ -726,6 +738,8 @@ void differences_stage(const experiments::Context& ctx, const EveryEigenvector& 
         "the in-sample sets hold nearly every measurement, so selected and all differ little",
         "the held-out sets beat all measurements on the validation faces in " + std::to_string(better) +
             " of 5 parts");
+  } else {
+    page.text("Table 3 and Fig. 6: no row (their evidence, Table 3 held out, was not run).");
   }
   const auto* paper_local = summary_of(f.random, "ours-paper-local");
   const auto* global = summary_of(f.random, "global");
@@ -755,6 +769,15 @@ void differences_stage(const experiments::Context& ctx, const EveryEigenvector& 
             num(every_global->median_change_error) + "%; at ours' budget of " + std::to_string(budget) +
             ": cpca " + num(cpca_b->median_change_error) + "%, global " + num(global_b->median_change_error) +
             "%" + blend);
+  } else {
+    std::string missing;
+    const auto lacks = [&](bool gone, const char* what) {
+      if (gone) missing += (missing.empty() ? "" : ", ") + std::string(what);
+    };
+    lacks(!paper_local || !paper_global || !global || !cpca, "Fig. 15's own rows");
+    lacks(!global_b || !cpca_b, "Fig. 15 at ours' budget");
+    lacks(!every_local || !every_global, "Fig. 15 with every eigenvector kept");
+    page.text("Fig. 15's ranking: no row (its evidence was not run: " + missing + ").");
   }
   page.table({"result", "paper", "ours", "measured cause", "evidence (computed by this report)"}, rows);
   write_table(out, "tables/differences.csv", csv);
@@ -930,10 +953,18 @@ int run_report(const ReportArgs& a) {
   double variants_seconds = 0, every_seconds = 0;
   const BesideProgress variants_progress("Table 3's variants"),
       every_progress("the model with every eigenvector");
-  auto variants_task =
-      beside(variants_seconds, [&] { return selection_variants(*ctx, a, variants_progress.recorder()); });
+  const bool skip_variants = skipped(a, "held-out"), skip_budget = skipped(a, "equal-budget"),
+             skip_every = skipped(a, "every-eigenvector");
+  auto variants_task = beside(variants_seconds, [&] {
+    return skip_variants ? std::vector<experiments::SelectionVariant>{}
+                         : selection_variants(*ctx, a, variants_progress.recorder());
+  });
   auto every_task = beside(every_seconds, [&] {
     EveryEigenvector e;
+    if (skip_every) {
+      e.error = "--skip every-eigenvector";
+      return e;
+    }
     try {
       e.edits = every_eigenvector_edits(a, *ctx, faces, every_progress.recorder());
     } catch (const Error& x) {
@@ -941,6 +972,10 @@ int run_report(const ReportArgs& a) {
     }
     return e;
   });
+  const auto not_run = [&](ReportPage& p, const std::string& heading, const std::string& work) {
+    p.heading(heading);
+    p.text("Not run (--skip " + work + ").");
+  };
   run_stage("tables 1 and 3, selection curve", [&] { selection_stage(file, out, page); });
   run_stage("blend convergence (Fig. 3, Fig. 5)", [&] { blend_convergence_stage(file, a.seed, out, page); });
   Findings findings;
@@ -948,7 +983,10 @@ int run_report(const ReportArgs& a) {
             [&] { findings.measurements = measurement_stage(*ctx, out, page); });
   run_stage("Table 3 held out and with landmark noise", [&] {
     findings.variants = variants_progress.wait(variants_task, terminal);
-    selection_study_stage(findings.variants, a, out, page);
+    if (skip_variants)
+      not_run(page, "Table 3 held out, and with landmark noise", "held-out");
+    else
+      selection_study_stage(findings.variants, a, out, page);
   });
   experiments::Methods methods;
   // The baselines at ours' budget start with the defaults' build (it needs their clustered PCA only later):
@@ -957,7 +995,7 @@ int run_report(const ReportArgs& a) {
   double budget_seconds = 0;
   const BesideProgress budget_progress("Fig. 15 at ours' budget");
   auto budget_task = beside(budget_seconds, [&, defaults = built.get_future().share()] {
-    return budget_run(*ctx, defaults, a, budget_progress.recorder());
+    return skip_budget ? BudgetRun{} : budget_run(*ctx, defaults, a, budget_progress.recorder());
   });
   run_stage("baselines (global PCA, SPLOCS, clustered PCA)", [&] {
     try {
@@ -986,19 +1024,25 @@ int run_report(const ReportArgs& a) {
     findings.random = random_edits_stage(random_progress.wait(random_task, terminal), a, out, random_page);
   });
   run_stage("Fig. 15 at one coefficient budget", [&] {
-    findings.budget = equal_budget_stage(*ctx, methods, findings.random,
-                                         budget_progress.wait(budget_task, terminal), a, out, budget_page);
+    const BudgetRun run = budget_progress.wait(budget_task, terminal);
+    if (skip_budget)
+      not_run(budget_page, "Fig. 15 at one coefficient budget", "equal-budget");
+    else
+      findings.budget = equal_budget_stage(*ctx, methods, findings.random, run, a, out, budget_page);
   });
   for (const auto* p : {&random_page, &budget_page, &locality_page, &nose_page, &parts_page}) page.append(*p);
   run_stage("where this differs from the paper",
             [&] { differences_stage(*ctx, every_progress.wait(every_task, terminal), findings, out, page); });
   times.push_back({"beside the stages: Fig. 15's edits (both protocols)", num(random_seconds, 1) + " s"});
-  times.push_back({"beside the stages: Table 3's variants", num(variants_seconds, 1) + " s"});
-  times.push_back(
-      {"beside the stages: the baselines at ours' budget and their edits", num(budget_seconds, 1) + " s"});
+  if (!skip_variants)
+    times.push_back({"beside the stages: Table 3's variants", num(variants_seconds, 1) + " s"});
+  if (!skip_budget)
+    times.push_back(
+        {"beside the stages: the baselines at ours' budget and their edits", num(budget_seconds, 1) + " s"});
   times.push_back({"beside the stages: the mean locality", num(locality_seconds, 1) + " s"});
-  times.push_back(
-      {"beside the stages: the model with every eigenvector and its edits", num(every_seconds, 1) + " s"});
+  if (!skip_every)
+    times.push_back(
+        {"beside the stages: the model with every eigenvector and its edits", num(every_seconds, 1) + " s"});
 
   times.push_back(
       {"total",
@@ -1044,6 +1088,15 @@ void add_report_commands(CLI::App& app) {
   r->add_option("--landmark-noise", a->landmark_noise, "Landmark noise of the noisy selection variant (mm)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  std::string skippable;
+  for (const auto& w : skippable_work()) skippable += (skippable.empty() ? "" : ", ") + w;
+  r->add_option(
+       "--skip", a->skip,
+       "Leave out work that checks the paper and this project's fidelity (comma-separated: " + skippable +
+           "): Table 3 held out and with landmark noise, Fig. 15 at one coefficient "
+           "budget, the model with every eigenvector of the differences section")
+      ->delimiter(',')
+      ->check(CLI::IsMember(skippable_work()));
   r->add_flag("--quiet", a->quiet, "Stage names only");
   r->callback([a] { run_report(*a); });
 }
