@@ -406,6 +406,10 @@ TEST(Cli, ReportSkipsTheCheckingWorkItIsAskedTo) {
     EXPECT_EQ(r.out.find(work), std::string::npos) << work << " ran:\n" << r.out;
   EXPECT_NE(r.out.find("[Fig. 15: random edits (open and closed loop)] 100% (10/10)"), std::string::npos)
       << r.out;
+  for (const char* stage :
+       {"[report 5/12] Table 3 held out and with landmark noise (not run: --skip held-out)",
+        "[report 11/12] Fig. 15 at one coefficient budget (not run: --skip equal-budget)"})
+    EXPECT_NE(r.out.find(stage), std::string::npos) << stage << " missing:\n" << r.out;
   for (const char* gone : {"table3_variants.csv", "measurement_selection_curves.csv",
                            "fig15_equal_budget.csv", "fig15_equal_budget_summary.csv"})
     EXPECT_FALSE(fs::exists(out / "tables" / gone)) << gone;

@@ -981,7 +981,10 @@ int run_report(const ReportArgs& a) {
   Findings findings;
   run_stage("measurements (Fig. 6, Fig. 14)",
             [&] { findings.measurements = measurement_stage(*ctx, out, page); });
-  run_stage("Table 3 held out and with landmark noise", [&] {
+  const auto named = [](const std::string& stage, bool skip, const std::string& work) {
+    return skip ? stage + " (not run: --skip " + work + ")" : stage;
+  };
+  run_stage(named("Table 3 held out and with landmark noise", skip_variants, "held-out"), [&] {
     findings.variants = variants_progress.wait(variants_task, terminal);
     if (skip_variants)
       not_run(page, "Table 3 held out, and with landmark noise", "held-out");
@@ -1023,7 +1026,7 @@ int run_report(const ReportArgs& a) {
   run_stage("random edits (Fig. 15)", [&] {
     findings.random = random_edits_stage(random_progress.wait(random_task, terminal), a, out, random_page);
   });
-  run_stage("Fig. 15 at one coefficient budget", [&] {
+  run_stage(named("Fig. 15 at one coefficient budget", skip_budget, "equal-budget"), [&] {
     const BudgetRun run = budget_progress.wait(budget_task, terminal);
     if (skip_budget)
       not_run(budget_page, "Fig. 15 at one coefficient budget", "equal-budget");
