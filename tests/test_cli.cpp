@@ -336,6 +336,9 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
                            "| beside the stages: Fig. 15's edits (both protocols) |",
                            "| beside the stages: the model with every eigenvector and its edits |"})
     EXPECT_NE(test::read_text(out / "index.md").find(what), std::string::npos) << what;
+  EXPECT_NE(test::read_text(out / "index.md")
+                .find("--skip held-out,equal-budget,every-eigenvector leaves them out"),
+            std::string::npos);  // the run-time section says how to leave the checks out
   // The drawing stages run while Fig. 15's edits do, each into a page of its own: the sections still come
   // in the page's order.
   std::size_t at = 0;
@@ -426,6 +429,7 @@ TEST(Cli, ReportSkipsTheCheckingWorkItIsAskedTo) {
                           "| beside the stages: the model with every eigenvector and its edits |"})
     EXPECT_EQ(md.find(row), std::string::npos) << row;
   EXPECT_NE(md.find("| beside the stages: Fig. 15's edits (both protocols) |"), std::string::npos);
+  EXPECT_EQ(md.find("leaves them out"), std::string::npos);  // they are left out already
   // The rows whose evidence did run stay.
   const std::string differences = test::read_text(out / "tables/differences.csv");
   EXPECT_NE(differences.find("\nTable 1: mask eigenvectors"), std::string::npos) << differences;

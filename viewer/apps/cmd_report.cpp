@@ -1053,7 +1053,13 @@ int run_report(const ReportArgs& a) {
   page.heading("Run time");
   page.text(
       "The work that draws nothing runs beside the stages (the rows \"beside the stages\"); a stage that "
-      "shows such work includes the wait for it.");
+      "shows such work includes the wait for it." +
+      std::string(std::all_of(skippable_work().begin(), skippable_work().end(),
+                              [&](const std::string& w) { return skipped(a, w); })
+                      ? ""
+                      : " The checks of the paper's claims (Table 3 held out, Fig. 15 at one budget, the "
+                        "model with every eigenvector) are about half of the report's CPU time: partface "
+                        "report --skip held-out,equal-budget,every-eigenvector leaves them out."));
   page.table({"stage", "wall time"}, times);
   partface::write_text_atomically(out / "index.md", page.markdown());
   partface::write_text_atomically(out / "index.html", page.html("PartFace report"));
