@@ -59,6 +59,10 @@ const std::vector<std::string>& skippable_work() {
   return names;
 }
 
+// The sections --skip can leave out, by heading (the section, or its "Not run" line, carries it).
+constexpr const char* kHeldOutHeading = "Table 3 held out, and with landmark noise";
+constexpr const char* kBudgetHeading = "Fig. 15 at one coefficient budget";
+
 bool skipped(const ReportArgs& a, const std::string& work) {
   return std::find(a.skip.begin(), a.skip.end(), work) != a.skip.end();
 }
@@ -250,7 +254,7 @@ void selection_study_stage(const std::vector<experiments::SelectionVariant>& var
     o.height = 440;
     viewer::line_chart_png(series, o, out / charts[v]);
   }
-  page.heading("Table 3 held out, and with landmark noise");
+  page.heading(kHeldOutHeading);
   page.text(
       "In-sample, the paper's stop rule (the best candidate raises the mean D_GE and improves fewer than "
       "half "
@@ -502,7 +506,7 @@ experiments::RandomEditsResult equal_budget_stage(const experiments::Context& ct
                          "error (% of range)"};
   o.width = 1500;
   viewer::bar_chart_png(cats, q, o, out / "charts/fig15_equal_budget.png");
-  page.heading("Fig. 15 at one coefficient budget");
+  page.heading(kBudgetHeading);
   page.text(
       "Clustered PCA's default holds " + std::to_string(coefficient_count(methods.get("cpca"), budget)) +
       " eigenvectors (" + std::to_string(a.clusters) + " regions, up to 46 each), global PCA and SPLOCS " +
@@ -987,7 +991,7 @@ int run_report(const ReportArgs& a) {
   run_stage(named("Table 3 held out and with landmark noise", skip_variants, "held-out"), [&] {
     findings.variants = variants_progress.wait(variants_task, terminal);
     if (skip_variants)
-      not_run(page, "Table 3 held out, and with landmark noise", "held-out");
+      not_run(page, kHeldOutHeading, "held-out");
     else
       selection_study_stage(findings.variants, a, out, page);
   });
@@ -1026,10 +1030,10 @@ int run_report(const ReportArgs& a) {
   run_stage("random edits (Fig. 15)", [&] {
     findings.random = random_edits_stage(random_progress.wait(random_task, terminal), a, out, random_page);
   });
-  run_stage(named("Fig. 15 at one coefficient budget", skip_budget, "equal-budget"), [&] {
+  run_stage(named(kBudgetHeading, skip_budget, "equal-budget"), [&] {
     const BudgetRun run = budget_progress.wait(budget_task, terminal);
     if (skip_budget)
-      not_run(budget_page, "Fig. 15 at one coefficient budget", "equal-budget");
+      not_run(budget_page, kBudgetHeading, "equal-budget");
     else
       findings.budget = equal_budget_stage(*ctx, methods, findings.random, run, a, out, budget_page);
   });
