@@ -27,6 +27,8 @@ add_library(partface_core
   src/annotate/from_files.cpp
   src/annotate/transfer.cpp
   src/annotate/annotation_session.cpp
+  src/registration/model_fit.cpp
+  src/registration/nonrigid_icp.cpp
   src/parts/mask.cpp
   src/mesh/align.cpp
   src/mesh/aligned_distance.cpp

@@ -1,19 +1,16 @@
 #include "partface/annotate/transfer.hpp"
 
-#include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <cmath>
 #include <map>
 
 #include "partface/core/error.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/registration/nonrigid_icp.hpp"
 
 namespace partface::annotate {
 namespace {
-
-mesh::Vertices transform(const Eigen::Matrix4d& T, const mesh::Vertices& V) {
-  return ((V * T.topLeftCorner<3, 3>().transpose()).rowwise() + T.topRightCorner<3, 1>().transpose()).eval();
-}
 
 double rms_size(const mesh::Vertices& V) {
   return std::sqrt((V.rowwise() - V.colwise().mean()).rowwise().squaredNorm().mean());
@@ -37,47 +34,10 @@ TransferResult transfer_annotations(const mesh::Mesh& from, const std::vector<in
   const double s0 = rms_size(from.V) / rms_size(to.V);
   T.topLeftCorner<3, 3>() *= s0;
   T.topRightCorner<3, 1>() = from.V.colwise().mean().transpose() - s0 * to.V.colwise().mean().transpose();
-  // Point-to-plane ICP with a scale: each round linearises sum_i ((x_i - q_i) . n_i)^2 over a small rotation
-  // w, scale change sigma and translation t about the moved points' centroid c (x_i -> x_i + w x (x_i - c) +
-  // sigma (x_i - c) + t), q_i the closest point on the annotated surface and n_i its triangle's normal. It
-  // converges in a few rounds where point-to-point ICP slides for hundreds on a smooth face.
-  Eigen::MatrixXd normals(tri.rows(), 3);
-  for (Eigen::Index f = 0; f < tri.rows(); ++f) {
-    const Eigen::Vector3d e0 = from.V.row(tri(f, 1)) - from.V.row(tri(f, 0)),
-                          e1 = from.V.row(tri(f, 2)) - from.V.row(tri(f, 0));
-    const Eigen::Vector3d n = e0.cross(e1);
-    normals.row(f) =
-        n.norm() > 0 ? Eigen::RowVector3d(n.normalized().transpose()) : Eigen::RowVector3d::Zero();
-  }
+  // Point-to-plane ICP with a scale (registration::similarity_icp), every correspondence kept.
+  T = registration::similarity_icp(to.V, mesh::Mesh{from.V, from.F}, T, iterations, 1.0, true).T;
   std::vector<mesh::SurfacePoint> closest;
-  for (int it = 0; it < iterations; ++it) {
-    const mesh::Vertices moved = transform(T, to.V);
-    closest = mesh::closest_surface_points(from.V, tri, moved);
-    const mesh::Vertices target = mesh::interpolate(tri, from.V, closest);
-    const Eigen::RowVector3d c = moved.colwise().mean();
-    Eigen::Matrix<double, 7, 7> AtA = Eigen::Matrix<double, 7, 7>::Zero();
-    Eigen::Matrix<double, 7, 1> Atb = Eigen::Matrix<double, 7, 1>::Zero();
-    for (Eigen::Index i = 0; i < moved.rows(); ++i) {
-      const Eigen::Vector3d n = normals.row(closest[static_cast<std::size_t>(i)].triangle).transpose();
-      const Eigen::Vector3d p = (moved.row(i) - c).transpose();
-      Eigen::Matrix<double, 7, 1> row;
-      row << p.cross(n), p.dot(n), n;
-      const double res = -(moved.row(i) - target.row(i)).dot(n.transpose());
-      AtA += row * row.transpose();
-      Atb += row * res;
-    }
-    AtA.diagonal().array() += 1e-9 * AtA.diagonal().maxCoeff();
-    const Eigen::Matrix<double, 7, 1> x = AtA.ldlt().solve(Atb);
-    const Eigen::Vector3d w = x.head<3>();
-    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-    if (w.norm() > 0) R = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
-    Eigen::Matrix4d step = Eigen::Matrix4d::Identity();
-    step.topLeftCorner<3, 3>() = (1 + x(3)) * R;
-    step.topRightCorner<3, 1>() = c.transpose() - step.topLeftCorner<3, 3>() * c.transpose() + x.tail<3>();
-    T = step * T;
-    if (w.norm() < 1e-9 && std::abs(x(3)) < 1e-9 && x.tail<3>().norm() < 1e-7) break;
-  }
-  closest = mesh::closest_surface_points(from.V, tri, transform(T, to.V));
+  closest = mesh::closest_surface_points(from.V, tri, registration::transform(T, to.V));
   double sum = 0;
   for (const auto& c : closest) sum += c.distance * c.distance;
   r.rms_mm = std::sqrt(sum / static_cast<double>(closest.size()));
@@ -100,7 +60,7 @@ TransferResult transfer_annotations(const mesh::Mesh& from, const std::vector<in
   // Landmarks: each vertex a landmark is made of goes to its closest point on the new surface (a triangle and
   // barycentric weights), so a landmark keeps its place between the new vertices, and a centroid (the pupil
   // over the eye opening's rim) stays the centroid of the same rim.
-  const mesh::Vertices moved = transform(T, to.V);
+  const mesh::Vertices moved = registration::transform(T, to.V);
   const mesh::Triangles to_tri = mesh::triangulate(to.F, moved);
   r.landmarks.vertex_count = to.num_vertices();
   r.landmarks.topology = mesh::topology_fingerprint(to.F);

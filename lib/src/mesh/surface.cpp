@@ -75,20 +75,29 @@ Mesh isotropic_remesh(const Mesh& m, double edge_mm, int iterations) {
   return out;
 }
 
-std::vector<SurfacePoint> closest_surface_points(const Vertices& V, const Triangles& triangles,
-                                                 const Vertices& points) {
+struct ClosestPoints::Tree {
   using Primitive = CGAL::AABB_face_graph_triangle_primitive<SM>;
-  using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, Primitive>>;
-  const SM sm = to_surface_mesh(V, triangles);
-  Tree tree(faces(sm).first, faces(sm).second, sm);
-  tree.accelerate_distance_queries();
+  using AabbTree = CGAL::AABB_tree<CGAL::AABB_traits<K, Primitive>>;
+  SM sm;
+  AabbTree tree;
+  explicit Tree(SM m) : sm(std::move(m)), tree(faces(sm).first, faces(sm).second, sm) {
+    tree.accelerate_distance_queries();
+  }
+};
+
+ClosestPoints::ClosestPoints(const Vertices& V, const Triangles& triangles)
+    : tree_(std::make_unique<Tree>(to_surface_mesh(V, triangles))), V_(V), triangles_(triangles) {}
+
+ClosestPoints::~ClosestPoints() = default;
+
+std::vector<SurfacePoint> ClosestPoints::closest(const Vertices& points) const {
   std::vector<SurfacePoint> out(static_cast<std::size_t>(points.rows()));
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
     const K::Point_3 q(points(i, 0), points(i, 1), points(i, 2));
-    const auto hit = tree.closest_point_and_primitive(q);
+    const auto hit = tree_->tree.closest_point_and_primitive(q);
     const int f = static_cast<int>(hit.second.idx());  // faces were added in order: the triangle index
-    const Eigen::Vector3d a = V.row(triangles(f, 0)).transpose(), b = V.row(triangles(f, 1)).transpose(),
-                          c = V.row(triangles(f, 2)).transpose();
+    const Eigen::Vector3d a = V_.row(triangles_(f, 0)).transpose(), b = V_.row(triangles_(f, 1)).transpose(),
+                          c = V_.row(triangles_(f, 2)).transpose();
     const Eigen::Vector3d p(hit.first.x(), hit.first.y(), hit.first.z());
     // Barycentric coordinates of p in (a, b, c) by the normal equations of p - a = u (b - a) + v (c - a).
     const Eigen::Vector3d e0 = b - a, e1 = c - a, d = p - a;
@@ -105,6 +114,11 @@ std::vector<SurfacePoint> closest_surface_points(const Vertices& V, const Triang
     s.distance = (p - points.row(i).transpose()).norm();
   }
   return out;
+}
+
+std::vector<SurfacePoint> closest_surface_points(const Vertices& V, const Triangles& triangles,
+                                                 const Vertices& points) {
+  return ClosestPoints(V, triangles).closest(points);
 }
 
 Eigen::MatrixXd interpolate(const Triangles& triangles, const Eigen::MatrixXd& field,

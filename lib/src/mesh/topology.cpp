@@ -9,6 +9,8 @@
 #include <queue>
 #include <sstream>
 
+#include "partface/core/error.hpp"
+
 namespace partface::mesh {
 namespace {
 
@@ -226,6 +228,26 @@ std::vector<int> degenerate_polygons(const Mesh& mesh, double eps) {
       area += 0.5 * (b - a).cross(c - a).norm();
     }
     if (area <= eps) out.push_back(static_cast<int>(f));
+  }
+  return out;
+}
+
+Mesh submesh(const Mesh& m, const std::vector<char>& keep) {
+  if (static_cast<int>(keep.size()) != m.num_vertices())
+    throw Error("submesh: " + std::to_string(keep.size()) + " flags for " + std::to_string(m.num_vertices()) +
+                " vertices");
+  std::vector<int> index(keep.size(), -1);
+  int n = 0;
+  for (std::size_t v = 0; v < keep.size(); ++v)
+    if (keep[v]) index[v] = n++;
+  Mesh out;
+  out.V.resize(n, 3);
+  for (std::size_t v = 0; v < keep.size(); ++v)
+    if (index[v] >= 0) out.V.row(index[v]) = m.V.row(static_cast<Eigen::Index>(v));
+  for (const auto& f : m.F) {
+    std::vector<int> g;
+    for (int v : f) g.push_back(index[static_cast<std::size_t>(v)]);
+    if (std::all_of(g.begin(), g.end(), [](int v) { return v >= 0; })) out.F.push_back(std::move(g));
   }
   return out;
 }

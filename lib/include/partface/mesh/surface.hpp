@@ -3,6 +3,7 @@
 // closest points on the surface with their triangle and barycentric coordinates, to carry fields, labels and
 // landmarks from one topology to another.
 #include <Eigen/Core>
+#include <memory>
 #include <vector>
 
 #include "partface/mesh/mesh.hpp"
@@ -26,6 +27,23 @@ struct SurfacePoint {
 // triangulate()).
 std::vector<SurfacePoint> closest_surface_points(const Vertices& V, const Triangles& triangles,
                                                  const Vertices& points);
+
+// The same for many queries against one surface (the registration asks every iteration): the search tree is
+// built once. Thread-safe to query.
+class ClosestPoints {
+ public:
+  ClosestPoints(const Vertices& V, const Triangles& triangles);
+  ~ClosestPoints();
+  ClosestPoints(const ClosestPoints&) = delete;
+  ClosestPoints& operator=(const ClosestPoints&) = delete;
+  std::vector<SurfacePoint> closest(const Vertices& points) const;
+
+ private:
+  struct Tree;
+  std::unique_ptr<Tree> tree_;
+  Vertices V_;
+  Triangles triangles_;
+};
 
 // A per-vertex field (#V by k) evaluated at surface points: sum of the corners weighted by bary (#P by k).
 Eigen::MatrixXd interpolate(const Triangles& triangles, const Eigen::MatrixXd& field,

@@ -34,6 +34,10 @@ std::vector<std::vector<int>> boundary_loops(const Polygons& F, int num_vertices
 // Triangles of F: quads split along their shorter diagonal measured on V, larger polygons fanned.
 Triangles triangulate(const Polygons& F, const Vertices& V);
 
+// The part of a mesh on the vertices with keep[v] (#V flags): those vertices in order, renumbered, and the
+// polygons whose every corner is kept (a scan cut to a region).
+Mesh submesh(const Mesh& mesh, const std::vector<char>& keep);
+
 // A short fingerprint of the polygon lists ("11144 polygons, fnv1a64 0123456789abcdef"): equal for one
 // topology, different once a vertex is renumbered or a polygon rewired.
 std::string topology_fingerprint(const Polygons& F);
