@@ -1,13 +1,14 @@
 // edit: the closed-loop solver on a problem with a known answer, and the one edit path on the ICT fixture:
-// every part's showcase edit reaches its target on the written mesh, nothing outside the owner parts and
-// their rings moves, the written mesh is the input plus the edit, and the paper's pipeline stays
-// reproducible.
+// every part's showcase edit reaches its target on the written mesh, nothing outside the home parts and
+// their rings moves (the nose's measurements that read the nasion included), edits on two parts compose, the
+// written mesh is the input plus the edit, and the paper's pipeline stays reproducible.
 #include <gtest/gtest.h>
 
 #include "partface/core/error.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/align.hpp"
+#include "partface/mesh/geometry.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
@@ -96,10 +97,13 @@ TEST_F(IctEdit, ShowcaseEditsReachTheirTargetAndMoveNothingElse) {
   const auto& mask = built_->file.model.mask;
   struct Case {
     std::string edit;
-    std::vector<std::string> owners;
+    std::vector<std::string> home;
   };
+  // NH, NL, NRLB and NRTP read the nasion or the maxillofrontale, on the mask: anchors, not parts to move.
   const std::vector<Case> cases = {
-      {"LL=+5mm", {"mouth"}}, {"NB=+3mm", {"nose"}}, {"EH=+3mm", {"ears"}}, {"BB=+6mm", {"mask"}}};
+      {"LL=+5mm", {"mouth"}},   {"NB=+3mm", {"nose"}},    {"EH=+3mm", {"ears"}},
+      {"BB=+6mm", {"mask"}},    {"NH=+3mm", {"nose"}},    {"NL=+2mm", {"nose"}},
+      {"NRLB=+0.05", {"nose"}}, {"NRTP=+0.05", {"nose"}}, {"MFW=+2", {"mouth", "mask"}}};
   for (int fi = 0; fi < 3; ++fi) {
     const mesh::Vertices& V = face(fi);
     const Eigen::VectorXd before = measure::measure_all(V, lm);
@@ -108,18 +112,23 @@ TEST_F(IctEdit, ShowcaseEditsReachTheirTargetAndMoveNothingElse) {
       const auto req = request(c.edit, V);
       const int m = req.changes[0].measurement;
       const auto r = editor_->edit(V, req);
-      std::vector<std::string> owners;
-      for (int d : r.owners) owners.push_back(parts::part_names()[d]);
-      EXPECT_EQ(owners, c.owners);
-      EXPECT_EQ(r.moved_parts, r.owners);
+      std::vector<std::string> home;
+      for (int d : r.home) home.push_back(parts::part_names()[d]);
+      EXPECT_EQ(home, c.home);
+      EXPECT_EQ(r.moved_parts, r.home);
       // The target, on the written mesh (in the input's own frame), measured as `partface measure` does.
       const double wanted = r.target(m) - before(m);
-      EXPECT_GT(std::abs(wanted), 0.5) << "the clamped change is too small to test anything";
+      const bool ratio = measure::measurement_table()[static_cast<std::size_t>(m)].unit != measure::Unit::mm;
+      EXPECT_GT(std::abs(wanted), ratio ? 0.01 : 0.5) << "the clamped change is too small to test anything";
       const double got = measure::measure_all(r.written, lm)(m) - before(m);
-      EXPECT_LE(std::abs(got - wanted), std::max(0.01 * std::abs(wanted), 0.02)) << got << " of " << wanted;
+      EXPECT_LE(std::abs(got - wanted),
+                ratio ? 0.01 * std::abs(wanted) : std::max(0.01 * std::abs(wanted), 0.02))
+          << got << " of " << wanted;
       EXPECT_TRUE(r.reached);
-      // Outside the owner parts and their rings: exactly the input, bit for bit.
-      const auto zone = edit::part_zone(mask, r.owners);
+      EXPECT_TRUE(r.unreached.empty());
+      // Outside the home parts and their rings: exactly the input, bit for bit.
+      const auto zone = edit::part_zone(mask, r.home);
+      EXPECT_EQ(zone, edit::home_zone(mask, {m}));
       int moved_outside = 0, moved_inside = 0;
       for (Eigen::Index v = 0; v < V.rows(); ++v) {
         const bool same = (r.written.row(v).array() == V.row(v).array()).all();
@@ -136,6 +145,11 @@ TEST_F(IctEdit, ShowcaseEditsReachTheirTargetAndMoveNothingElse) {
       EXPECT_NEAR((r.written - V).rowwise().norm().maxCoeff(), r.max_mm, 1e-9);
       EXPECT_GT(r.crease_deg, 0.0);
       EXPECT_LT(r.crease_deg, 180.0);
+      // The crease field peaks at the readout's crease, at the vertex the readout names.
+      const Eigen::VectorXd crease = mesh::dihedral_change_field(r.before, r.after, editor_->edges());
+      EXPECT_NEAR(crease.maxCoeff(), r.crease_deg, 1e-9);
+      ASSERT_GE(r.crease_vertex, 0);
+      EXPECT_EQ(crease(r.crease_vertex), crease.maxCoeff());
     }
   }
 }
@@ -175,6 +189,45 @@ TEST_F(IctEdit, ManyEditsOfOneFaceAreEachEditAlone) {
   EXPECT_TRUE(many[0].after == many[4].after);
 }
 
+// Edits on two parts compose: NB +3 mm with LL +4 mm moves the nose's core exactly as NB +3 mm alone moves it
+// and the mouth's exactly as LL +4 mm alone; one solve over both parts (the rule before) let the lip edit
+// reshape the nose.
+TEST_F(IctEdit, EditsOnTwoPartsComposeCoreByCore) {
+  const auto& mask = built_->file.model.mask;
+  for (int fi = 0; fi < 3; ++fi) {
+    SCOPED_TRACE("validation face " + std::to_string(fi));
+    const mesh::Vertices& V = face(fi);
+    const auto nb = request("NB=+3mm", V), ll = request("LL=+4mm", V);
+    mapping::EditRequest both = nb;
+    both.changes.push_back(ll.changes[0]);
+    const auto r_nb = editor_->edit(V, nb), r_ll = editor_->edit(V, ll), r = editor_->edit(V, both);
+    EXPECT_TRUE(r.reached);
+    EXPECT_EQ(r.moved_parts,
+              (std::vector<int>{static_cast<int>(parts::Part::nose), static_cast<int>(parts::Part::mouth)}));
+    const auto core_difference = [&](parts::Part p, const edit::EditResult& alone) {
+      double worst = 0;
+      for (int v : mask.zones.members[static_cast<int>(p)])
+        worst = std::max(worst, (r.written.row(v) - alone.written.row(v)).norm());
+      return worst;
+    };
+    EXPECT_LE(core_difference(parts::Part::nose, r_nb), 1e-6);
+    EXPECT_LE(core_difference(parts::Part::mouth, r_ll), 1e-6);
+    // Both moved: each core really moves in the composed edit.
+    EXPECT_GT((r.written - V).rowwise().norm().maxCoeff(), 0.5);
+    for (int m : r.edited) EXPECT_NEAR(r.shown_change(m), r.requested_change(m), 0.03);
+    EXPECT_EQ(r.locality, 0.0);
+  }
+  // A mask edit moves the nose's anchor (the nasion lies in the nose's rings, on the mask): the composed
+  // mesh still shows both targets (the group that misses corrects its own weights).
+  const mesh::Vertices& V = face(0);
+  mapping::EditRequest both = request("NH=+2mm", V);
+  both.changes.push_back(request("FH=+4mm", V).changes[0]);
+  const auto r = editor_->edit(V, both);
+  EXPECT_TRUE(r.reached) << (r.warnings.empty() ? "" : r.warnings.front());
+  EXPECT_EQ(r.moved_parts,
+            (std::vector<int>{static_cast<int>(parts::Part::nose), static_cast<int>(parts::Part::mask)}));
+}
+
 TEST_F(IctEdit, LocksHoldAndPartsMustOwnTheMeasurement) {
   auto req = request("NB=+2mm", face(1));
   const int nb = req.changes[0].measurement, nh = measure::measurement_index("NH");
@@ -183,18 +236,30 @@ TEST_F(IctEdit, LocksHoldAndPartsMustOwnTheMeasurement) {
   EXPECT_TRUE(r.reached);
   EXPECT_NEAR(r.shown_change(nh), 0.0, 1e-3);
   EXPECT_NEAR(r.shown_change(nb), r.requested_change(nb), 0.02);
-  // The nose's edit on the mouth is refused with the owners named.
-  auto bad = request("NB=+2mm", face(1));
-  bad.part = parts::Part::mouth;
-  const auto msg = test::error_of([&] { editor_->edit(face(1), bad); });
-  EXPECT_NE(msg.find("no landmark on part mouth"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("nose"), std::string::npos) << msg;
-  // A measurement on two parts (mouth-face width index: cheilion on the mouth, zygion on the mask) moves
-  // both.
+  // A part that cannot move the measurement (not its home, no landmark of it, not in its selected set) is
+  // refused with the parts that can named.
+  const auto choices = editor_->part_choices(nb);
+  EXPECT_NE(std::find(choices.begin(), choices.end(), static_cast<int>(parts::Part::nose)), choices.end());
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    if (std::find(choices.begin(), choices.end(), d) != choices.end()) continue;
+    auto bad = request("NB=+2mm", face(1));
+    bad.part = static_cast<parts::Part>(d);
+    const auto msg = test::error_of([&] { editor_->edit(face(1), bad); });
+    EXPECT_NE(msg.find("part " + parts::part_names()[d] + " cannot move NB"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("--part can be: "), std::string::npos) << msg;
+  }
+  // --part may name a part holding a landmark that is not the home part: NH with the mask (the nasion's).
+  auto nh_mask = request("NH=+2mm", face(1));
+  nh_mask.part = parts::Part::mask;
+  const auto on_mask = editor_->edit(face(1), nh_mask);
+  EXPECT_EQ(on_mask.moved_parts, std::vector<int>{static_cast<int>(parts::Part::mask)});
+  EXPECT_EQ(on_mask.home, std::vector<int>{static_cast<int>(parts::Part::nose)});
+  EXPECT_GT(on_mask.locality, 0.0) << "the mask moves outside the nose's zone, and the score says so";
+  // A measurement at home on two parts by its definition (mouth-face width index) moves both.
   const auto mfw = editor_->edit(face(1), request("MFW=+2", face(1)));
-  EXPECT_EQ(mfw.owners,
+  EXPECT_EQ(mfw.home,
             (std::vector<int>{static_cast<int>(parts::Part::mouth), static_cast<int>(parts::Part::mask)}));
-  EXPECT_EQ(mfw.moved_parts, mfw.owners);
+  EXPECT_EQ(mfw.moved_parts, mfw.home);
   EXPECT_TRUE(mfw.reached);
   EXPECT_EQ(mfw.locality, 0.0);
 }
@@ -215,14 +280,14 @@ TEST_F(IctEdit, PaperModeIsTheMappingAndTheFullBlend) {
   EXPECT_EQ(r.moved_parts, std::vector<int>{static_cast<int>(parts::Part::nose)});
   // The written mesh is the reconstruction, back in the input's frame.
   EXPECT_LT((mesh::apply(to_model, r.written) - r.after).cwiseAbs().maxCoeff(), 1e-9);
-  // The locality readout is against the owner parts (the nose) even though the blend moves its region.
+  // The locality readout is against the home part (the nose) even though the blend moves its region.
   EXPECT_EQ(r.zone, edit::part_zone(m.mask, {static_cast<int>(parts::Part::nose)}));
   EXPECT_GT(r.max_outside_mm, 0.0);
 }
 
 // Every measurement, each part's included (ears and mask too): a one-standard-deviation edit (turned around
 // when it would leave the train range) reaches its target on the written mesh and moves nothing outside its
-// owner parts and their rings.
+// home parts and their rings; the readout names what else moved.
 TEST_F(IctEdit, EveryMeasurementReachesItsTarget) {
   const auto& a = built_->file.anthropometry;
   const auto& table = measure::measurement_table();
@@ -243,7 +308,22 @@ TEST_F(IctEdit, EveryMeasurementReachesItsTarget) {
     const double got = measure::measure_all(r.written, a.landmarks)(m) - f(m);
     EXPECT_LE(std::abs(got - wanted), edit::acceptance_tolerance(m, wanted, f(m))) << got << " of " << wanted;
     EXPECT_EQ(r.max_outside_mm, 0.0);
-    for (int d : r.owners) parts_seen[static_cast<std::size_t>(d)] = 1;
+    EXPECT_EQ(r.locality, 0.0);
+    EXPECT_EQ(r.moved_parts, edit::home_parts({m}));
+    // What else moved: the largest other changes, largest first, never the edited one; the largest
+    // displacement is on a moved part.
+    ASSERT_GE(r.side.vertex, 0);
+    EXPECT_NEAR(r.side.mm, r.max_mm, 1e-12);
+    EXPECT_NE(std::find(r.moved_parts.begin(), r.moved_parts.end(), r.side.part), r.moved_parts.end());
+    EXPECT_LE(r.side.largest.size(), 3u);
+    for (std::size_t i = 0; i < r.side.largest.size(); ++i) {
+      EXPECT_NE(r.side.largest[i].measurement, m);
+      EXPECT_NEAR(r.side.largest[i].change, r.shown_change(r.side.largest[i].measurement), 1e-12);
+      if (i) {
+        EXPECT_GE(r.side.largest[i - 1].sds, r.side.largest[i].sds);
+      }
+    }
+    for (int d : r.home) parts_seen[static_cast<std::size_t>(d)] = 1;
     ++tried;
   }
   EXPECT_GE(tried, 31);

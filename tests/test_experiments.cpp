@@ -7,8 +7,10 @@
 #include <sstream>
 
 #include "partface/core/error.hpp"
+#include "partface/edit/closed_loop.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/differences.hpp"
+#include "partface/experiments/face_figures.hpp"
 #include "partface/experiments/selection_study.hpp"
 #include "partface/experiments/tables.hpp"
 #include "partface/mapping/anthropometry.hpp"
@@ -96,7 +98,7 @@ TEST_F(IctExperiments, OneEditRunsThroughEveryMethod) {
 }
 
 // Closed loop: every method reaches the change on its own reconstruction; ours-local disturbs nothing
-// outside the owner parts and their rings, every baseline does.
+// outside the home parts and their rings, every baseline does.
 TEST_F(IctExperiments, ClosedLoopReachesTheTargetForEveryMethod) {
   experiments::RandomEditOptions o;
   o.count = 12;
@@ -491,4 +493,49 @@ TEST_F(IctExperiments, FaceRegionIsTheFaceInFrontOfTheEars) {
   // is the smaller (5.9 vs 3.8 mm on the default data).
   EXPECT_LT(r.mask_error_at_zero_face, r.mask_error_at_zero);
   EXPECT_LT(r.error_at_zero_face_mask, r.error_at_zero);
+}
+
+// The paper's figures of faces as data. Fig. 4: one eigenvector per part within its selected ones, the weight
+// in [-2, 2] sd, the same for a seed and not for another; the blend moves the parts' seams, not the face.
+// Fig. 13: every random face's edits, up and down, reach their targets on the written mesh. Fig. 7: the nose
+// and the mask, each rebuilt through its selected set and through every measurement.
+TEST_F(IctExperiments, TheFacesOfFigures4_7And13) {
+  const auto& m = ctx_->file().model;
+  const auto a = experiments::generated_parts(*ctx_, 3), b = experiments::generated_parts(*ctx_, 3),
+             c = experiments::generated_parts(*ctx_, 4);
+  EXPECT_EQ(a.eigenvector, b.eigenvector);
+  EXPECT_TRUE(a.blended == b.blended);
+  EXPECT_FALSE(a.weight_sd == c.weight_sd);
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    EXPECT_GE(a.eigenvector[d], m.selected[d] > 0 ? 0 : -1);
+    EXPECT_LT(a.eigenvector[d], m.selected[d]);
+    EXPECT_LE(std::abs(a.weight_sd[d]), 2.0);
+  }
+  const Eigen::VectorXd moved = (a.blended - a.parts).rowwise().norm();
+  EXPECT_GT(moved.maxCoeff(), 1e-3) << "the blend changed nothing";
+  EXPECT_LT(moved.mean(), 1.0) << "the blend moved the whole face";
+  EXPECT_GT(a.blend_iterations, 0);
+  const auto faces = experiments::random_face_edits(*ctx_, 2, 2);
+  ASSERT_EQ(faces.size(), 2u);
+  for (const auto& f : faces) {
+    ASSERT_EQ(f.edits.size(), 2u);
+    for (const auto& e : f.edits)
+      for (std::size_t k = 0; k < e.measurements.size(); ++k) {
+        SCOPED_TRACE(e.label);
+        EXPECT_LE(std::abs(e.achieved[k] - e.requested[k]),
+                  edit::acceptance_tolerance(e.measurements[k], e.requested[k], 1.0) + 1e-9);
+        EXPECT_GT(std::abs(e.requested[k]), 0.0);
+      }
+    EXPECT_GT(f.edits[0].requested[0], 0.0);
+    EXPECT_LT(f.edits[1].requested[0], 0.0);
+  }
+  const auto all = experiments::all_measurements_edits(*ctx_);
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].part, static_cast<int>(parts::Part::nose));
+  EXPECT_EQ(all[1].part, static_cast<int>(parts::Part::mask));
+  for (const auto& e : all) {
+    EXPECT_GE(e.all_count, e.selected_count);
+    EXPECT_GT(e.change, 0.0);
+    EXPECT_GT(e.achieved_selected, 0.0) << "the selected mapping did not move the measurement up";
+  }
 }

@@ -50,27 +50,27 @@ int run_measure(const MeasureArgs& a) {
   const auto& table = measure::measurement_table();
   std::ostringstream out;
   if (a.csv || !a.out.empty()) {
-    out << "abbr,name,value,unit,norm_min,norm_max,in_norm\n";
+    out << "abbr,name,value,unit,norm_min,norm_max,in_norm,home\n";
     for (std::size_t i = 0; i < table.size(); ++i) {
       const auto& d = table[i];
       const double v = values(static_cast<Eigen::Index>(i));
       char buf[256];
-      std::snprintf(buf, sizeof buf, "%s,%s,%.4f,%s,%g,%g,%s\n", d.abbr.c_str(), d.name.c_str(), v,
+      std::snprintf(buf, sizeof buf, "%s,%s,%.4f,%s,%g,%g,%s,%s\n", d.abbr.c_str(), d.name.c_str(), v,
                     measure::unit_symbol(d.unit), d.norm_min, d.norm_max,
-                    (v >= d.norm_min && v <= d.norm_max) ? "yes" : "no");
+                    (v >= d.norm_min && v <= d.norm_max) ? "yes" : "no", measure::home_text(d).c_str());
       out << buf;
     }
   } else {
     char buf[256];
-    std::snprintf(buf, sizeof buf, "%-6s %-42s %10s  %-6s %s\n", "abbr", "measurement", "value", "unit",
-                  "adult norm");
+    std::snprintf(buf, sizeof buf, "%-6s %-42s %10s  %-6s %-11s %s\n", "abbr", "measurement", "value", "unit",
+                  "home", "adult norm");
     out << buf;
     for (std::size_t i = 0; i < table.size(); ++i) {
       const auto& d = table[i];
       const double v = values(static_cast<Eigen::Index>(i));
-      std::snprintf(buf, sizeof buf, "%-6s %-42s %10.2f  %-6s [%g, %g]%s\n", d.abbr.c_str(), d.name.c_str(),
-                    v, measure::unit_symbol(d.unit), d.norm_min, d.norm_max,
-                    (v >= d.norm_min && v <= d.norm_max) ? "" : "  outside the norm");
+      std::snprintf(buf, sizeof buf, "%-6s %-42s %10.2f  %-6s %-11s [%g, %g]%s\n", d.abbr.c_str(),
+                    d.name.c_str(), v, measure::unit_symbol(d.unit), measure::home_text(d).c_str(),
+                    d.norm_min, d.norm_max, (v >= d.norm_min && v <= d.norm_max) ? "" : "  outside the norm");
       out << buf;
     }
   }

@@ -15,6 +15,7 @@
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/align.hpp"
+#include "partface/mesh/geometry.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/select/measurement_selection.hpp"
@@ -27,8 +28,57 @@ struct EditArgs {
                            mode = "local";
   std::vector<std::string> sets, locks;
   bool global = false, correlated = false, clamp = false;  // --correlated = --coupling correlated
+  bool accept_partial = false;
   bool calibrate_given = false;
 };
+
+// "NRLB changed by +0.031 of the requested +0.050 ratio on the written mesh: its home part (nose) alone
+// cannot reach it; --part mask reaches it": each unreached measurement, and which part would reach it alone
+// (each part that may move it is tried on this face).
+std::string unreached_message(const edit::FaceEditor& editor, const mesh::Vertices& face,
+                              const mapping::EditRequest& req, const edit::EditOptions& options,
+                              const edit::EditResult& r) {
+  std::string out;
+  const auto& table = measure::measurement_table();
+  for (int m : r.unreached) {
+    const auto& def = table[static_cast<std::size_t>(m)];
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%s changed by %+.3f of the requested %+.3f %s on the written mesh",
+                  def.abbr.c_str(), r.shown_change(m), r.requested_change(m), measure::unit_symbol(def.unit));
+    std::string moved;
+    for (int d : r.moved_parts) moved += (moved.empty() ? "" : ", ") + parts::part_names()[d];
+    std::string who = "part " + moved;
+    if (req.global) who = "the parts it moves (" + moved + ")";
+    if (!req.part && !req.global)
+      who = std::string(r.moved_parts.size() > 1 ? "its home parts (" : "its home part (") + moved + ")";
+    std::string line = std::string(buf) + ": " + who + " cannot reach it";
+    mapping::EditRequest one = req;
+    one.changes.clear();
+    one.scale.clear();
+    for (const auto& c : req.changes)
+      if (c.measurement == m) one.changes.push_back(c);
+    std::vector<std::string> helps;
+    for (int d : editor.part_choices(m)) {
+      if (std::find(r.moved_parts.begin(), r.moved_parts.end(), d) != r.moved_parts.end()) continue;
+      one.part = static_cast<parts::Part>(d);
+      one.global = false;
+      try {
+        if (editor.edit(face, one, options).reached) helps.push_back("--part " + parts::part_names()[d]);
+      } catch (const Error&) {
+      }
+    }
+    if (helps.empty() && !req.global) {
+      one.part.reset();
+      one.global = true;
+      if (editor.edit(face, one, options).reached) helps.push_back("--global");
+    }
+    std::string list;
+    for (const auto& h : helps) list += (list.empty() ? "" : " or ") + h;
+    line += helps.empty() ? " (no other part reaches it alone on this face)" : "; " + list + " reaches it";
+    out += (out.empty() ? "" : "; ") + line;
+  }
+  return out;
+}
 
 int run_edit(const EditArgs& a) {
   partface::refuse_overwriting_inputs({{"model", a.model}, {"--face", a.face}},
@@ -63,24 +113,24 @@ int run_edit(const EditArgs& a) {
   }
   const edit::FaceEditor editor(file);
   const edit::EditResult r = editor.edit(face.V, req, options);
-  for (const auto& w : r.warnings) std::fprintf(stderr, "partface: warning: %s\n", w.c_str());
+  for (const auto& w : r.warnings)
+    if (options.mode == edit::Mode::paper || r.reached || a.accept_partial)
+      std::fprintf(stderr, "partface: warning: %s\n", w.c_str());
 
-  const mesh::Mesh written{r.written, m.reference.F};
-  const mesh::Vertices disp = r.after - r.before;
-  if (!a.out.empty()) mesh::write_mesh(a.out, written);
-  if (!a.field.empty()) {
-    io::write_vtp(a.field, written, {{"displacement_mm", disp.rowwise().norm()}, {"displacement", disp}},
-                  {{"part", m.mask.labels}});
-  }
+  // The local edit moves only the parts it names: a target they cannot reach is an error (one line, with
+  // the parts that would reach it), unless the user accepts the partial edit.
+  if (options.mode == edit::Mode::local && !r.reached && !a.accept_partial)
+    throw Error("edit: " + unreached_message(editor, face.V, req, options, r) +
+                "; nothing written (--accept-partial writes the partial edit)");
   std::printf("mode: %s (%s)\n", edit::mode_name(options.mode).c_str(),
               options.mode == edit::Mode::local
-                  ? "the owner parts and their rings move; the written mesh is the input plus the edit"
+                  ? "the home parts and their rings move; the written mesh is the input plus the edit"
                   : "the paper's pipeline: Eq. 9/11 through the mapping, then the blend of section 5; the "
                     "written mesh is the model's reconstruction");
   std::printf("moved parts:");
   for (int d : r.moved_parts) std::printf(" %s", parts::part_names()[d].c_str());
-  std::printf("; owner parts:");
-  for (int d : r.owners) std::printf(" %s", parts::part_names()[d].c_str());
+  std::printf("; home parts:");
+  for (int d : r.home) std::printf(" %s", parts::part_names()[d].c_str());
   // Changes are measured on the written mesh against the unedited face (paper: against its reconstruction).
   std::printf("\n%-6s %10s %10s %10s | %16s %s\n", "abbr", "face", "target", "requested",
               "on the written mesh", "(change achieved)");
@@ -91,10 +141,13 @@ int run_edit(const EditArgs& a) {
     const bool locked = std::find(req.locks.begin(), req.locks.end(), static_cast<int>(i)) != req.locks.end();
     const bool follows = std::abs(r.requested_change(static_cast<int>(i))) > 0.25 * anth.standardizer.sd(k);
     if (!edited && !locked && !follows) continue;
+    const bool missed =
+        std::find(r.unreached.begin(), r.unreached.end(), static_cast<int>(i)) != r.unreached.end();
     std::printf("%-6s %10.3f %10.3f %+10.3f | %+16.3f %s%s\n", table[i].abbr.c_str(), r.measured(k),
                 r.target(k), r.requested_change(static_cast<int>(i)), r.shown_change(static_cast<int>(i)),
                 measure::unit_symbol(table[i].unit),
-                edited   ? ""
+                missed   ? " (not reached)"
+                : edited ? ""
                 : locked ? " (locked)"
                          : " (follows)");
   }
@@ -105,12 +158,26 @@ int run_edit(const EditArgs& a) {
         " (at vertex " + std::to_string(r.crease_vertex) + ", " + parts::part_names()[m.mask.labels[v]] + ")";
   }
   std::printf(
-      "displacement: max %.3f mm; outside the owner parts and their rings: max %.3f mm, %.1f%% of the summed "
+      "displacement: max %.3f mm; outside the home parts and their rings: max %.3f mm, %.1f%% of the summed "
       "displacement (locality score); crease: largest dihedral-angle change %.2f deg%s\n",
       r.max_mm, r.max_outside_mm, 100.0 * r.locality, r.crease_deg, where.c_str());
+  std::printf("%s\n", edit::side_effects_text(r.side).c_str());
   if (options.mode == edit::Mode::local)
     std::printf("closed loop: %d iteration(s), part-weight change %.3f sd (Mahalanobis)\n", r.iterations,
                 r.mahalanobis);
+
+  const mesh::Mesh written{r.written, m.reference.F};
+  const mesh::Vertices disp = r.after - r.before;
+  if (!a.out.empty()) mesh::write_mesh(a.out, written);
+  if (!a.field.empty()) {
+    // The crease field: at each vertex the largest dihedral-angle change of its edges (its maximum is the
+    // readout's crease, at the vertex the readout names).
+    io::write_vtp(a.field, written,
+                  {{"displacement_mm", disp.rowwise().norm()},
+                   {"crease_deg", mesh::dihedral_change_field(r.before, r.after, editor.edges())},
+                   {"displacement", disp}},
+                  {{"part", m.mask.labels}});
+  }
   return 0;
 }
 
@@ -126,17 +193,22 @@ void add_edit_commands(CLI::App& app) {
   e->add_option("--set", a->sets, "ABBR=+3mm (change), ABBR=52mm (value), ABBR=-0.1 (ratio); repeatable")
       ->required();
   e->add_option("--part", a->part,
-                "Move only this owner part (default: every owner part, the parts holding the measurement's "
-                "landmarks; paper mode: the measurement's own part)");
+                "Move only this part: a home part of the measurement, one holding its landmarks or one whose "
+                "selected set holds it (default: its home parts, `partface measure` lists them; paper mode: "
+                "the measurement's own part)");
   e->add_flag("--global", a->global,
-              "Also move every part whose selected set holds the measurement (paper: only those)");
+              "Also move the parts holding its landmarks and every part whose selected set holds it (paper: "
+              "only those)");
+  e->add_flag("--accept-partial", a->accept_partial,
+              "Write the edit even when the moved parts cannot reach a target (default: exit 1, nothing "
+              "written, the parts that would reach it named)");
   e->add_flag("--correlated", a->correlated, "Move the other measurements by their correlation (Eq. 11)");
   e->add_option("--coupling", a->coupling,
                 "How the other measurements move: dependent (those sharing a landmark with the edited one "
                 "follow by correlation), hold (Eq. 9: all held) or correlated (Eq. 11: all follow)")
       ->capture_default_str();
   e->add_option("--mode", a->mode,
-                "local (default: owner parts and their rings move, closed loop on the written mesh) or paper "
+                "local (default: home parts and their rings move, closed loop on the written mesh) or paper "
                 "(Eq. 9/11 through the mapping, then the full blend of section 5)")
       ->capture_default_str();
   auto* cal = e->add_option("--calibrate", a->calibrate,
@@ -146,7 +218,8 @@ void add_edit_commands(CLI::App& app) {
   e->add_option("--lock", a->locks, "Measurement held fixed whatever the coupling; repeatable");
   e->add_flag("--clamp", a->clamp, "Clamp targets outside the train range (default: refuse)");
   e->add_option("--out", a->out, "Edited mesh (OBJ or PLY)");
-  e->add_option("--field", a->field, "Per-vertex displacement (mm) and part labels (.vtp)");
+  e->add_option("--field", a->field,
+                "Per-vertex displacement (mm), crease field (degrees) and part labels (.vtp)");
   e->callback([a, cal] {
     a->calibrate_given = cal->count() > 0;
     run_edit(*a);

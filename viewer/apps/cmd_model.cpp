@@ -339,6 +339,12 @@ std::string model_summary(const std::string& path) {
       line("    %-6s %s\n", parts::part_names()[d].c_str(), names.empty() ? "-" : names.c_str());
     }
   }
+  // The home parts belong to the measurements, not to the file: the same table for every template.
+  line(
+      "  home parts     what a default edit of each measurement moves (locality is measured against them)\n");
+  for (const auto& def : measure::measurement_table()) {
+    line("    %-6s %-11s %s\n", def.abbr.c_str(), measure::home_text(def).c_str(), def.home_reason.c_str());
+  }
   return out;
 }
 

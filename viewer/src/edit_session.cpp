@@ -94,12 +94,12 @@ void EditSession::reset_all() {
 std::vector<int> EditSession::part_measurements(std::size_t* owned) const {
   const int d = static_cast<int>(settings_.part);
   const auto& a = file_.anthropometry;
-  std::vector<int> mine, shared, rest;  // on this part alone, on it and others, elsewhere but selected
+  std::vector<int> mine, shared, rest;  // at home on this part alone, on it and another, elsewhere
   for (int m = 0; m < static_cast<int>(measure::measurement_table().size()); ++m) {
     if (a.standardizer.constant[static_cast<std::size_t>(m)]) continue;
-    const auto owners = edit::owner_parts(file_.model.mask, a.landmarks, {m});
-    if (std::find(owners.begin(), owners.end(), d) != owners.end()) {
-      (owners.size() == 1 ? mine : shared).push_back(m);
+    const auto home = edit::home_parts({m});
+    if (std::find(home.begin(), home.end(), d) != home.end()) {
+      (home.size() == 1 ? mine : shared).push_back(m);
     } else if (a.parts[d].uses(m)) {
       rest.push_back(m);
     }
@@ -120,7 +120,7 @@ void EditSession::recompute() {
   req.coupling = settings_.coupling;
   req.global = settings_.global;
   req.range = mapping::RangePolicy::clamp;
-  // No req.part: an edit moves its measurement's owner parts, whichever part is selected.
+  // No req.part: an edit moves its measurement's home parts, whichever part is selected.
   std::vector<int> edited;
   for (const auto& c : req.changes) edited.push_back(c.measurement);
 
@@ -166,7 +166,10 @@ void EditSession::recompute() {
     const double requested = std::clamp(measured_(c.measurement) + c.value, a.standardizer.min(c.measurement),
                                         a.standardizer.max(c.measurement)) -
                              measured_(c.measurement);
-    readout_.push_back({c.measurement, requested, shown_after(c.measurement) - shown_before(c.measurement)});
+    const double achieved = shown_after(c.measurement) - shown_before(c.measurement);
+    const bool reached = std::abs(achieved - requested) <=
+                         edit::acceptance_tolerance(c.measurement, requested, measured_(c.measurement));
+    readout_.push_back({c.measurement, requested, achieved, reached});
   }
   std::vector<char> zone;
   if (!edited.empty()) {
@@ -175,6 +178,10 @@ void EditSession::recompute() {
     zone = edit::part_zone(file_.model.mask, {static_cast<int>(settings_.part)});
   }
   const auto l = edit::locality_of(displacement_, zone);
+  Eigen::VectorXd sd = a.standardizer.sd;
+  for (Eigen::Index m = 0; m < sd.size(); ++m)
+    if (a.standardizer.constant[static_cast<std::size_t>(m)]) sd(m) = 0;
+  side_ = edit::side_effects(shown_before, shown_after, sd, edited, displacement_, file_.model.mask);
   locality_ = l.share_outside;
   max_outside_ = l.max_outside_mm;
   crease_ = mesh::max_dihedral_change(unedited_, edited_, editor_->edges());

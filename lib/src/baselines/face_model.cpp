@@ -476,8 +476,7 @@ double locality_score(const Eigen::VectorXd& displacement, const std::vector<cha
 }
 
 std::vector<char> target_zone(const build::BuiltModel& file, const std::vector<int>& edited) {
-  const auto& m = file.model;
-  return edit::part_zone(m.mask, edit::owner_parts(m.mask, file.anthropometry.landmarks, edited));
+  return edit::home_zone(file.model.mask, edited);
 }
 
 }  // namespace partface::baselines

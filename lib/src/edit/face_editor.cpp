@@ -42,8 +42,23 @@ std::string calibration_name(Calibration c) {
   return "blended";
 }
 
-std::vector<int> owner_parts(const parts::PartMask& mask, const measure::Landmarks& lm,
-                             const std::vector<int>& measurements) {
+std::vector<int> home_parts(const std::vector<int>& measurements) {
+  const auto& table = measure::measurement_table();
+  std::vector<char> home(parts::kNumParts, 0);
+  for (int m : measurements) {
+    if (m < 0 || m >= static_cast<int>(table.size()))
+      throw Error("measurement index " + std::to_string(m) + " out of range");
+    for (const auto& name : table[static_cast<std::size_t>(m)].home)
+      home[static_cast<std::size_t>(parts::part_from_name(name))] = 1;
+  }
+  std::vector<int> out;
+  for (int d = 0; d < parts::kNumParts; ++d)
+    if (home[static_cast<std::size_t>(d)]) out.push_back(d);
+  return out;
+}
+
+std::vector<int> landmark_parts(const parts::PartMask& mask, const measure::Landmarks& lm,
+                                const std::vector<int>& measurements) {
   std::vector<char> owns(parts::kNumParts, 0);
   for (int m : measurements)
     for (int v : measure::measurement_vertices(m, lm)) owns[static_cast<std::size_t>(mask.labels[v])] = 1;
@@ -61,6 +76,38 @@ std::vector<char> part_zone(const parts::PartMask& mask, const std::vector<int>&
   return zone;
 }
 
+std::vector<char> home_zone(const parts::PartMask& mask, const std::vector<int>& measurements) {
+  return part_zone(mask, home_parts(measurements));
+}
+
+SideEffects side_effects(const Eigen::VectorXd& before, const Eigen::VectorXd& after,
+                         const Eigen::VectorXd& sd, const std::vector<int>& edited,
+                         const Eigen::VectorXd& displacement, const parts::PartMask& mask, int count) {
+  SideEffects s;
+  for (Eigen::Index m = 0; m < before.size(); ++m) {
+    if (std::find(edited.begin(), edited.end(), static_cast<int>(m)) != edited.end() || !(sd(m) > 0))
+      continue;
+    const double change = after(m) - before(m);
+    if (change != 0) s.largest.push_back({static_cast<int>(m), change, std::abs(change) / sd(m)});
+  }
+  // Largest first; ties by measurement order, so the readout is the same on every run.
+  std::stable_sort(s.largest.begin(), s.largest.end(),
+                   [](const OtherChange& a, const OtherChange& b) { return a.sds > b.sds; });
+  if (s.largest.size() > static_cast<std::size_t>(std::max(0, count)))
+    s.largest.resize(static_cast<std::size_t>(std::max(0, count)));
+  if (displacement.size() > 0) {
+    Eigen::Index v = 0;
+    s.mm = displacement.maxCoeff(&v);
+    if (s.mm > 0) {
+      s.vertex = static_cast<int>(v);
+      s.part = mask.labels[static_cast<std::size_t>(v)];
+    } else {
+      s.mm = 0;
+    }
+  }
+  return s;
+}
+
 Locality locality_of(const Eigen::VectorXd& disp, const std::vector<char>& zone) {
   Locality l;
   double outside = 0, total = 0;
@@ -74,6 +121,28 @@ Locality locality_of(const Eigen::VectorXd& disp, const std::vector<char>& zone)
   }
   l.share_outside = total > 0 ? outside / total : 0.0;
   return l;
+}
+
+std::string side_effects_text(const SideEffects& s) {
+  std::string out = "what else moved:";
+  const auto& table = measure::measurement_table();
+  char buf[160];
+  for (std::size_t i = 0; i < s.largest.size(); ++i) {
+    const auto& c = s.largest[i];
+    const auto& def = table[static_cast<std::size_t>(c.measurement)];
+    std::snprintf(buf, sizeof buf, "%s %s %+.3f %s (%.2f sd)", i ? "," : "", def.abbr.c_str(), c.change,
+                  measure::unit_symbol(def.unit), c.sds);
+    out += buf;
+  }
+  if (s.largest.empty()) out += " no other measurement";
+  if (s.vertex >= 0) {
+    std::snprintf(buf, sizeof buf, "; largest displacement %.3f mm on the %s (vertex %d)", s.mm,
+                  parts::part_names()[static_cast<std::size_t>(s.part)].c_str(), s.vertex);
+    out += buf;
+  } else {
+    out += "; nothing moved";
+  }
+  return out;
 }
 
 // The moved parts' local blend, precomputed: for every eigenvector of every moved part, the displacement
@@ -114,33 +183,77 @@ FaceEditor::FaceEditor(const std::shared_ptr<const build::BuiltModel>& file)
 
 FaceEditor::~FaceEditor() = default;
 
+std::vector<int> FaceEditor::part_choices(int m) const {
+  std::vector<int> out = home_parts({m});
+  for (int d : landmark_parts(model_.mask, anth_.landmarks, {m})) out.push_back(d);
+  for (int d = 0; d < parts::kNumParts; ++d)
+    if (anth_.parts[d].uses(m)) out.push_back(d);
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+namespace {
+
+// The parts one change of a local request moves.
+std::vector<int> change_parts(const FaceEditor& editor, const mapping::EditRequest& req, int m) {
+  if (req.part) return {static_cast<int>(*req.part)};
+  if (req.global) return editor.part_choices(m);
+  return home_parts({m});
+}
+
+}  // namespace
+
 std::vector<int> FaceEditor::moved_parts(const mapping::EditRequest& req, Mode mode) const {
   if (mode == Mode::paper) return mapping::parts_to_move(anth_, req);
-  std::vector<int> edited;
-  for (const auto& c : req.changes) edited.push_back(c.measurement);
-  std::vector<int> owners = owner_parts(model_.mask, anth_.landmarks, edited);
   if (req.part) {
     const int d = static_cast<int>(*req.part);
-    for (int m : edited) {
-      const auto own = owner_parts(model_.mask, anth_.landmarks, {m});
-      if (std::find(own.begin(), own.end(), d) == own.end()) {
+    for (const auto& c : req.changes) {
+      const auto choices = part_choices(c.measurement);
+      if (std::find(choices.begin(), choices.end(), d) == choices.end()) {
         std::string names;
-        for (int o : own) names += (names.empty() ? "" : ", ") + parts::part_names()[o];
-        throw Error("edit: " + measure::measurement_table()[static_cast<std::size_t>(m)].abbr +
-                    " has no landmark on part " + parts::part_names()[d] + " (its owner parts: " + names +
-                    ")");
+        for (int o : choices) names += (names.empty() ? "" : ", ") + parts::part_names()[o];
+        throw Error(
+            "edit: part " + parts::part_names()[d] + " cannot move " +
+            measure::measurement_table()[static_cast<std::size_t>(c.measurement)].abbr +
+            " (not its home part, no landmark of it, not in its selected set; --part can be: " + names + ")");
       }
     }
     return {d};
   }
-  if (req.global) {
-    for (int m : edited)
-      for (int d = 0; d < parts::kNumParts; ++d)
-        if (anth_.parts[d].uses(m)) owners.push_back(d);
-    std::sort(owners.begin(), owners.end());
-    owners.erase(std::unique(owners.begin(), owners.end()), owners.end());
+  std::vector<char> moves(parts::kNumParts, 0);
+  for (const auto& c : req.changes)
+    for (int d : change_parts(*this, req, c.measurement)) moves[static_cast<std::size_t>(d)] = 1;
+  std::vector<int> out;
+  for (int d = 0; d < parts::kNumParts; ++d)
+    if (moves[static_cast<std::size_t>(d)]) out.push_back(d);
+  return out;
+}
+
+std::vector<FaceEditor::EditGroup> FaceEditor::edit_groups(const mapping::EditRequest& req) const {
+  // Merge changes whose parts overlap until no two groups share a part (at most 5 parts: a few passes).
+  std::vector<EditGroup> groups;
+  for (std::size_t i = 0; i < req.changes.size(); ++i)
+    groups.push_back({change_parts(*this, req, req.changes[i].measurement), {i}});
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (std::size_t a = 0; a < groups.size() && !merged; ++a)
+      for (std::size_t b = a + 1; b < groups.size() && !merged; ++b) {
+        const auto& pa = groups[a].parts;
+        const bool share = std::any_of(groups[b].parts.begin(), groups[b].parts.end(),
+                                       [&](int d) { return std::find(pa.begin(), pa.end(), d) != pa.end(); });
+        if (!share) continue;
+        auto& g = groups[a];
+        g.parts.insert(g.parts.end(), groups[b].parts.begin(), groups[b].parts.end());
+        std::sort(g.parts.begin(), g.parts.end());
+        g.parts.erase(std::unique(g.parts.begin(), g.parts.end()), g.parts.end());
+        g.changes.insert(g.changes.end(), groups[b].changes.begin(), groups[b].changes.end());
+        std::sort(g.changes.begin(), g.changes.end());
+        groups.erase(groups.begin() + static_cast<std::ptrdiff_t>(b));
+        merged = true;
+      }
   }
-  return owners;
+  return groups;
 }
 
 const FaceEditor::MovedSet& FaceEditor::moved_set(const std::vector<int>& ps) const {
@@ -166,7 +279,9 @@ std::shared_ptr<const FaceEditor::MovedSet> FaceEditor::make_moved_set(const std
   const int n = model_.reference.num_vertices();
   std::vector<char> moved(parts::kNumParts, 0);
   for (int d : ps) moved[d] = 1;
-  // pinned[v]: the moved part whose core v is (and no other moved part reaches v); -1 otherwise.
+  // pinned[v]: the moved part whose core v is, -1 otherwise. A blended part's core is pinned even where
+  // another moved part's rings reach it (so that edits on several parts compose: each core moves as its own
+  // edit moves it); the mask's core yields to the rings of the parts blended into it, as in §5.
   std::vector<int> pinned(static_cast<std::size_t>(n), -1), unknown_row(static_cast<std::size_t>(n), -1),
       zone_row(static_cast<std::size_t>(n), -1);
   std::vector<int> unknown;
@@ -179,7 +294,7 @@ std::shared_ptr<const FaceEditor::MovedSet> FaceEditor::make_moved_set(const std
     if (reach == 0) continue;
     zone_row[static_cast<std::size_t>(v)] = static_cast<int>(s->zone.size());
     s->zone.push_back(v);
-    if (reach == 1 && core >= 0) {
+    if (core >= 0 && (reach == 1 || core != static_cast<int>(parts::Part::mask))) {
       pinned[static_cast<std::size_t>(v)] = core;
     } else {
       unknown_row[static_cast<std::size_t>(v)] = static_cast<int>(unknown.size());
@@ -297,8 +412,8 @@ std::vector<EditResult> FaceEditor::edit_many(const mesh::Vertices& face,
     r.mode = options.mode;
     for (const auto& c : requests[e].changes) r.edited.push_back(c.measurement);
     r.measured = measured;
-    r.owners = owner_parts(model_.mask, anth_.landmarks, r.edited);
-    r.zone = part_zone(model_.mask, r.owners);
+    r.home = home_parts(r.edited);
+    r.zone = part_zone(model_.mask, r.home);
     if (options.mode == Mode::local)
       local[e] = solve_local(aligned, requests[e], r);
     else
@@ -363,10 +478,15 @@ void FaceEditor::finish(const mesh::Vertices& face, const mesh::Rigid& to_model,
     r.crease_deg = crease.degrees;
     if (crease.edge >= 0 && r.crease_deg > 0) r.crease_vertex = edges_(crease.edge, 0);
   }
+  Eigen::VectorXd sd = anth_.standardizer.sd;
+  for (Eigen::Index m = 0; m < sd.size(); ++m)
+    if (anth_.standardizer.constant[static_cast<std::size_t>(m)]) sd(m) = 0;  // not a measurement to rank
+  r.side = side_effects(r.shown_before, r.shown_after, sd, r.edited, r.displacement, model_.mask);
   for (int m : r.edited) {
     const double wanted = r.requested_change(m), got = r.shown_change(m);
     if (std::abs(got - wanted) > acceptance_tolerance(m, wanted, r.measured(m))) {
       r.reached = false;
+      r.unreached.push_back(m);
       const auto& def = measure::measurement_table()[static_cast<std::size_t>(m)];
       char buf[256];
       std::snprintf(buf, sizeof buf, "%s changed by %+.3f of the requested %+.3f %s on the written mesh",
@@ -382,29 +502,91 @@ FaceEditor::LocalSolve FaceEditor::solve_local(const mesh::Vertices& aligned, co
   r.target = delta.target;
   r.warnings = delta.warnings;
   r.moved_parts = moved_parts(req, Mode::local);
-  const MovedSet& s = moved_set(r.moved_parts);
-  ClosedLoopProblem p;
-  p.frame = &frame_;
-  p.base = frame_.gather(aligned);
-  p.columns = s.frame_columns;
-  p.sd = s.sd;
-  p.start = Eigen::VectorXd::Zero(s.sd.size());
-  for (std::size_t i = 0; i < s.parts.size(); ++i) {
-    const int d = s.parts[i];
-    const Eigen::VectorXd db = anth_.parts[d].delta(delta.dz_applied);
-    const Eigen::Index kd = std::min<Eigen::Index>(db.size(), model_.selected[d]);
-    p.start.segment(s.offset[i], kd) = db.head(kd);
+  const MovedSet& all = moved_set(r.moved_parts);
+  const auto groups = edit_groups(req);
+  const mesh::Vertices base = frame_.gather(aligned);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(all.sd.size());
+  std::vector<std::vector<Constraint>> group_constraints;
+  std::vector<std::vector<Eigen::Index>> group_columns;  // each group's columns of the whole set
+  for (const auto& g : groups) {
+    // A group alone: its own changes (their targets, coupling and start as if edited alone) and every
+    // lock, solved on its own moved set; one group is the whole request.
+    mapping::EditRequest sub = req;
+    if (groups.size() > 1) {
+      sub.changes.clear();
+      sub.scale.clear();
+      for (std::size_t i : g.changes) {
+        sub.changes.push_back(req.changes[i]);
+        if (i < req.scale.size()) sub.scale.push_back(req.scale[i]);
+      }
+    }
+    const auto gdelta = groups.size() > 1 ? mapping::measurement_delta(anth_, r.measured, sub) : delta;
+    const MovedSet& s = groups.size() > 1 ? moved_set(g.parts) : all;
+    ClosedLoopProblem p;
+    p.frame = &frame_;
+    p.base = base;
+    p.columns = s.frame_columns;
+    p.sd = s.sd;
+    p.start = Eigen::VectorXd::Zero(s.sd.size());
+    for (std::size_t i = 0; i < s.parts.size(); ++i) {
+      const int d = s.parts[i];
+      const Eigen::VectorXd db = anth_.parts[d].delta(gdelta.dz_applied);
+      const Eigen::Index kd = std::min<Eigen::Index>(db.size(), model_.selected[d]);
+      p.start.segment(s.offset[i], kd) = db.head(kd);
+    }
+    for (const auto& c : sub.changes) {
+      const int m = c.measurement;
+      r.target(m) = gdelta.target(m);
+      const double change = r.target(m) - r.measured(m);
+      p.constraints.push_back({m, r.target(m), solver_tolerance(m, change, r.target(m))});
+    }
+    for (int m : req.locks)
+      p.constraints.push_back({m, r.measured(m), solver_tolerance(m, 0.0, r.measured(m))});
+    ClosedLoopResult cl = solve_closed_loop(p);
+    r.iterations += cl.iterations;
+    // The group's weights into the whole set's columns (each moved part is in one group).
+    std::vector<Eigen::Index> columns;
+    for (std::size_t i = 0; i < s.parts.size(); ++i) {
+      const auto at = std::find(all.parts.begin(), all.parts.end(), s.parts[i]) - all.parts.begin();
+      const Eigen::Index k = model_.selected[s.parts[i]];
+      x.segment(all.offset[static_cast<std::size_t>(at)], k) = cl.x.segment(s.offset[i], k);
+      for (Eigen::Index j = 0; j < k; ++j) columns.push_back(all.offset[static_cast<std::size_t>(at)] + j);
+    }
+    group_constraints.push_back(std::move(p.constraints));
+    group_columns.push_back(std::move(columns));
   }
-  for (int m : r.edited) {
-    const double change = r.target(m) - r.measured(m);
-    p.constraints.push_back({m, r.target(m), solver_tolerance(m, change, r.target(m))});
+  if (groups.size() > 1) {
+    // Where two moved parts' rings meet, the composed blend differs from each group's own: a landmark there
+    // (the nasion in the nose's rings, for a face-height edit beside a nose edit) may miss its target. Each
+    // group whose targets the composed mesh misses corrects its own weights alone, the others held (two
+    // Gauss-Seidel passes); a group that is met takes no step, so its cores stay as its edit alone.
+    for (int pass = 0; pass < 2; ++pass)
+      for (std::size_t gi = 0; gi < groups.size(); ++gi) {
+        const auto& cols = group_columns[gi];
+        ClosedLoopProblem p;
+        p.frame = &frame_;
+        p.columns.resize(all.frame_columns.rows(), static_cast<Eigen::Index>(cols.size()));
+        p.sd.resize(static_cast<Eigen::Index>(cols.size()));
+        p.start.resize(static_cast<Eigen::Index>(cols.size()));
+        Eigen::VectorXd others = x;
+        for (std::size_t j = 0; j < cols.size(); ++j) {
+          const auto q = static_cast<Eigen::Index>(j);
+          p.columns.col(q) = all.frame_columns.col(cols[j]);
+          p.sd(q) = all.sd(cols[j]);
+          p.start(q) = x(cols[j]);
+          others(cols[j]) = 0;
+        }
+        const Eigen::VectorXd d = all.frame_columns * others;
+        p.base = base;
+        for (Eigen::Index v = 0; v < p.base.rows(); ++v) p.base.row(v) += d.segment<3>(3 * v).transpose();
+        p.constraints = group_constraints[gi];
+        const ClosedLoopResult cl = solve_closed_loop(p);
+        r.iterations += cl.iterations;
+        for (std::size_t j = 0; j < cols.size(); ++j) x(cols[j]) = cl.x(static_cast<Eigen::Index>(j));
+      }
   }
-  for (int m : req.locks)
-    p.constraints.push_back({m, r.measured(m), solver_tolerance(m, 0.0, r.measured(m))});
-  ClosedLoopResult cl = solve_closed_loop(p);
-  r.iterations = cl.iterations;
-  r.mahalanobis = cl.mahalanobis;
-  return {&s, std::move(cl.x)};
+  r.mahalanobis = (x.array() / all.sd.array()).matrix().norm();
+  return {&all, std::move(x)};
 }
 
 void FaceEditor::edit_paper(const mesh::Vertices& aligned, const mapping::EditRequest& req, Calibration cal,

@@ -9,6 +9,7 @@
 #include "partface/core/parallel.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/core/random.hpp"
+#include "partface/experiments/differences.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/topology.hpp"
@@ -313,7 +314,8 @@ LocalityResult locality(const Context& c, const Methods& methods, const std::vec
   const auto edges = mesh::interior_edges(mesh::triangulate(c.data.reference.F, c.data.reference.V));
   const auto run = [&](const mapping::MeasurementChange& change, const baselines::FaceModel& model,
                        LocalityRow& row, Eigen::VectorXd& disp, mesh::Vertices* edited,
-                       std::vector<char>& zone) {
+                       std::vector<char>& zone, mesh::Vertices* unedited = nullptr,
+                       Eigen::VectorXd* crease = nullptr) {
     auto req = single_change(change.measurement, change.value, change.relative, o.coupling);
     const auto delta = mapping::measurement_delta(a, f, req);
     const auto goal = baselines::make_goal(a, f, req);
@@ -330,27 +332,39 @@ LocalityResult locality(const Context& c, const Methods& methods, const std::vec
     for (Eigen::Index v = 0; v < disp.size(); ++v)
       if (!zone[static_cast<std::size_t>(v)]) row.max_outside_mm = std::max(row.max_outside_mm, disp(v));
     row.locality = baselines::locality_score(disp, zone);
-    row.crease_deg = mesh::max_dihedral_change(e.before, e.after, edges);
+    if (crease) {
+      *crease = mesh::dihedral_change_field(e.before, e.after, edges);
+      row.crease_deg = crease->maxCoeff();
+    } else {
+      row.crease_deg = mesh::max_dihedral_change(e.before, e.after, edges);
+    }
     if (edited) *edited = e.after;
+    if (unedited) *unedited = e.before;
   };
   for (const auto& text : edits) {
     const auto change = mapping::parse_change(text);
     for (const auto& model : methods.models) {
       LocalityRow row;
       Eigen::VectorXd disp;
-      mesh::Vertices edited;
+      mesh::Vertices edited, unedited;
+      Eigen::VectorXd crease;
       std::vector<char> zone;
-      run(change, *model, row, disp, &edited, zone);
+      run(change, *model, row, disp, &edited, zone, &unedited, &crease);
       row.edit = text;
       r.rows.push_back(row);
       r.displacement.push_back(std::move(disp));
       r.edited.push_back(std::move(edited));
+      r.unedited.push_back(std::move(unedited));
+      r.crease.push_back(std::move(crease));
       r.zone.push_back(std::move(zone));
     }
   }
   if (o.average_over_all) {
+    const auto face_zone = face_region(c.file());
+    r.every.resize(c.measurements.size());
+    for (std::size_t i = 0; i < c.measurements.size(); ++i) r.every[i].measurement = c.measurements[i];
     for (const auto& model : methods.models) {
-      std::vector<double> scores(c.measurements.size());
+      std::vector<double> scores(c.measurements.size()), beyond(c.measurements.size());
       parallel_for(static_cast<int>(c.measurements.size()), o.threads, [&](int i) {
         const int m = c.measurements[static_cast<std::size_t>(i)];
         LocalityRow row;
@@ -358,8 +372,13 @@ LocalityResult locality(const Context& c, const Methods& methods, const std::vec
         std::vector<char> zone;
         run({m, a.standardizer.sd(m), true}, *model, row, disp, nullptr, zone);
         scores[static_cast<std::size_t>(i)] = row.locality;
+        beyond[static_cast<std::size_t>(i)] = baselines::locality_score(disp, face_zone);
       });
       r.mean_locality.emplace_back(model->name(), mean(scores));
+      for (std::size_t i = 0; i < c.measurements.size(); ++i) {
+        r.every[i].share_outside.push_back(scores[i]);
+        r.every[i].share_beyond_face.push_back(beyond[i]);
+      }
     }
   }
   return r;
@@ -455,6 +474,19 @@ std::string fig14_csv(const MeasurementExperiment& r) {
   return o.str();
 }
 
+std::string locality_every_csv(const LocalityResult& r) {
+  std::ostringstream s;
+  s << "measurement,home,method,share_outside_home,share_beyond_face\n";
+  const auto& table = measure::measurement_table();
+  for (const auto& row : r.every) {
+    const auto& def = table[static_cast<std::size_t>(row.measurement)];
+    for (std::size_t k = 0; k < r.mean_locality.size(); ++k)
+      s << def.abbr << "," << measure::home_text(def) << "," << r.mean_locality[k].first << ","
+        << row.share_outside[k] << "," << row.share_beyond_face[k] << "\n";
+  }
+  return s.str();
+}
+
 NoseHeightResult nose_height(const Context& c, double target) {
   const auto& m = c.file().model;
   const auto& a = c.file().anthropometry;
@@ -476,13 +508,24 @@ NoseHeightResult nose_height(const Context& c, double target) {
   };
   const auto plan = mapping::plan_edit(m, a, b, f, req);
   r.synthesized = measure_nh(parts_face(plan.after));
-  r.blended = measure_nh(blender.blend(model::part_positions(m, plan.after), c.file().blend).V);
+  const mesh::Vertices blended_after = blender.blend(model::part_positions(m, plan.after), c.file().blend).V;
+  r.blended = measure_nh(blended_after);
+  const auto zone = edit::home_zone(m.mask, {nh});
+  r.blended_share_outside =
+      edit::locality_of(
+          (blended_after - blender.blend(model::part_positions(m, plan.before), c.file().blend).V)
+              .rowwise()
+              .norm(),
+          zone)
+          .share_outside;
   const auto cal = mapping::calibrate_edit(m, a, b, f, req, parts_face);
   r.synthesized_calibrated = measure_nh(parts_face(cal.plan.after));
   r.blended_calibrated =
       measure_nh(blender.blend(model::part_positions(m, cal.plan.after), c.file().blend).V);
   const edit::FaceEditor editor(c.model_file);
-  r.local = measure_nh(editor.edit(face, req).written);
+  const auto local = editor.edit(face, req);
+  r.local = measure_nh(local.written);
+  r.local_share_outside = local.locality;
   return r;
 }
 

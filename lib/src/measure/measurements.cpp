@@ -37,8 +37,18 @@ struct Points {
   double pair(const std::string& a) const { return d(a + "_r", a + "_l"); }
 };
 
+// A definition as the table below gives it (MeasurementDef without the home parts, which home_table() adds).
+struct Def {
+  std::string abbr, name, definition;
+  Unit unit;
+  std::string part;
+  bool paper_rejected;
+  double norm_min, norm_max;
+  std::string norm_source;
+};
+
 struct Entry {
-  MeasurementDef def;
+  Def def;
   std::function<double(const Points&)> value;
   std::vector<std::string> landmarks;
 };
@@ -160,6 +170,53 @@ const std::vector<Entry>& entries() {
   return e;
 }
 
+// The home parts of every measurement, and why (lib/README.md §6). Landmarks on other parts (the nasion
+// and maxillofrontale on the mask for the nose's proportions) are anchors of the edit, not parts to move.
+struct Home {
+  const char* abbr;
+  std::vector<std::string> parts;
+  const char* reason;
+};
+const std::vector<Home>& home_table() {
+  const char* nose = "a proportion of the nose; the nasion and maxillofrontale it reads are its anchors";
+  static const std::vector<Home> h = {
+      {"NWRW", {"nose"}, nose},
+      {"NWLB", {"nose"}, nose},
+      {"NWWN", {"nose"}, "a proportion of the nose (alae and nostrils)"},
+      {"NRTP", {"nose"}, nose},
+      {"NBTP", {"nose"}, nose},
+      {"NWTP", {"nose"}, "a proportion of the nose (alae and tip)"},
+      {"NRLB", {"nose"}, nose},
+      {"NRWN", {"nose"}, nose},
+      {"NBWN", {"nose"}, nose},
+      {"WNTP", {"nose"}, "a proportion of the nose (alar curvature and tip)"},
+      {"PW", {"mouth"}, "the philtrum's crests lie on the upper lip"},
+      {"FH", {"mask"}, "a height of the face (nasion to chin)"},
+      {"OIW", {"eyes"}, "a distance between the eyes' corners"},
+      {"OFL", {"eyes"}, "the length of the eye fissures"},
+      {"OBW", {"eyes"}, "a distance between the eyes' corners"},
+      {"NH", {"nose"}, "the nose's height; the nasion it reads is its anchor"},
+      {"FW", {"mask"}, "a breadth of the face (the jaw)"},
+      {"BW", {"ears"}, "the distance between the tragions, on the ears"},
+      {"EH", {"ears"}, "the ears' height"},
+      {"B", {"mask"}, "a breadth of the face (the jaw's angles)"},
+      {"BB", {"mask"}, "a breadth of the face (the cheekbones)"},
+      {"F", {"mask"}, "face height over face breadth: both the face's"},
+      {"N", {"nose"}, "nose breadth over nose height; the nasion is its anchor"},
+      {"MFW", {"mouth", "mask"}, "mouth width over face breadth: the mouth and the face by definition"},
+      {"BWFH", {"eyes", "mask"}, "biocular width over face height: the eyes and the face by definition"},
+      {"LL", {"mouth"}, "the distance between the mouth's corners"},
+      {"MaxFB", {"mask"}, "a breadth of the forehead"},
+      {"ID", {"eyes"}, "the distance between the pupils"},
+      {"NP", {"nose"}, "the nose tip's protrusion"},
+      {"NL", {"nose"}, "the nose's length; the nasion it reads is its anchor"},
+      {"NB", {"nose"}, "the distance between the alae"},
+      {"EF", {"eyes"}, "the eye fissure's height over its length"},
+      {"MinFB", {"mask"}, "a breadth of the forehead (the temples)"},
+  };
+  return h;
+}
+
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
   return s;
@@ -170,7 +227,18 @@ std::string lower(std::string s) {
 const std::vector<MeasurementDef>& measurement_table() {
   static const std::vector<MeasurementDef> t = [] {
     std::vector<MeasurementDef> out;
-    for (const auto& e : entries()) out.push_back(e.def);
+    const auto& homes = home_table();
+    for (std::size_t i = 0; i < entries().size(); ++i) {
+      const Def& e = entries()[i].def;
+      MeasurementDef d{e.abbr,     e.name,     e.definition,  e.unit, e.part, e.paper_rejected,
+                       e.norm_min, e.norm_max, e.norm_source, {},     {}};
+      // One row per measurement, in the same order; the paper mode's part is the first home part.
+      if (homes.size() != entries().size() || d.abbr != homes[i].abbr || homes[i].parts.front() != d.part)
+        throw Error("internal: the home-part table does not follow the measurement table at " + d.abbr);
+      d.home = homes[i].parts;
+      d.home_reason = homes[i].reason;
+      out.push_back(std::move(d));
+    }
     return out;
   }();
   return t;
@@ -229,6 +297,12 @@ std::vector<int> measurement_vertices(int m, const Landmarks& landmarks) {
   for (const auto& name : entries().at(static_cast<std::size_t>(m)).landmarks)
     for (int v : landmarks.at(name).vertices) out.insert(v);
   return {out.begin(), out.end()};
+}
+
+std::string home_text(const MeasurementDef& def) {
+  std::string out;
+  for (const auto& h : def.home) out += (out.empty() ? "" : "+") + h;
+  return out;
 }
 
 const char* unit_symbol(Unit u) {

@@ -87,8 +87,9 @@ class FaceModel {
 // Ours (§4-§6): part weights, blended reconstruction (the precomputed fast blend). mode local (names
 // ours-local, ours-global): edit::FaceEditor's local edit, which closes its own loop on the written mesh
 // whatever the protocol; mode paper (ours-paper-local, ours-paper-global): Eq. 9/11 and the full blend,
-// open loop only. local moves the owner parts (paper: the measurement's own part); global adds every part
-// whose selected set holds it. The face model shares ownership of `file`.
+// open loop only. local moves the home parts (paper: the measurement's own part); global adds the parts
+// holding its landmarks and every part whose selected set holds it. The face model shares ownership of
+// `file`.
 std::unique_ptr<FaceModel> make_ours(std::shared_ptr<const build::BuiltModel> file, bool global,
                                      edit::Mode mode = edit::Mode::local);
 // The same on a shared editor: the models of one file share its blenders and cached moved sets (an editor is
@@ -189,8 +190,8 @@ std::unique_ptr<LinearFaceModel> make_clustered_pca(const TrainingSet& t, const 
 // `zone` (#V flags: the target part and its transition rings). 0 when nothing moved.
 double locality_score(const Eigen::VectorXd& displacement, const std::vector<char>& zone);
 
-// The zone locality is measured against, whatever the method and mode: the owner parts of the edited
-// measurements (the parts holding their landmarks) and their transition rings.
+// The zone locality is measured against, whatever the method and mode: the home parts of the edited
+// measurements (edit::home_parts: what they measure) and their transition rings.
 std::vector<char> target_zone(const build::BuiltModel& file, const std::vector<int>& edited);
 
 }  // namespace partface::baselines

@@ -1,10 +1,11 @@
 #pragma once
-// The one edit path (issue 11): align a face to the model, turn a measurement request into targets
-// (mapping::measurement_delta: range checks, coupling, locks), move the owner parts, and report what the
+// The one edit path: align a face to the model, turn a measurement request into targets
+// (mapping::measurement_delta: range checks, coupling, locks), move the home parts, and report what the
 // written mesh shows. The CLI, the viewer's edit session, the experiments and the figures all call it.
 //
 // Two modes:
-// - local (default): only the owner parts of the edited measurements and their transition rings move. The
+// - local (default): only the home parts of the edited measurements and their transition rings move
+//   (landmarks on other parts are anchors: they stay where they are). The
 //   displacement of a part is its PCA change (Eq. 1) on its core; on the rings it is the local Laplacian
 //   blend of that change (Eq. 5 applied to the displacement, as least squares over every Laplacian row the
 //   rings reach: target sum_d w_d L dX_d over the moved parts, the unmoved parts contributing 0), with the
@@ -12,7 +13,9 @@
 //   change (Eq. 9/11) and are corrected by Gauss-Newton with the smallest change in each part's Mahalanobis
 //   norm until the *written* mesh shows every target and every lock (edit/closed_loop.hpp). The written mesh
 //   is the input face plus that displacement, so a scan keeps its own detail and every vertex outside the
-//   zone is bit-for-bit the input.
+//   zone is bit-for-bit the input. Edits on separate home parts are solved apart and composed: each moved
+//   part's core moves as its own edits alone move it, and only the rings where moved parts meet are solved
+//   together (the mask's core yields to the rings of the parts blended into it).
 // - paper: the paper's pipeline as printed: Δb = M_d [Δz; 0] (Eq. 9, Eq. 11 by coupling), optionally
 //   calibrated, then the full blend of §5; the written mesh is the model's blended reconstruction.
 #include <map>
@@ -48,11 +51,38 @@ struct EditOptions {
   bool crease = true;
 };
 
-// The owner parts of measurements: every part whose label one of their landmark vertices carries (sorted).
-std::vector<int> owner_parts(const parts::PartMask& mask, const measure::Landmarks& landmarks,
-                             const std::vector<int>& measurements);
+// The home parts of measurements (measure::MeasurementDef::home: what they measure, whatever the template),
+// as part indices, sorted. A default local edit moves these and locality is measured against them.
+std::vector<int> home_parts(const std::vector<int>& measurements);
+// The parts holding one of the measurements' landmark vertices on a template (sorted).
+std::vector<int> landmark_parts(const parts::PartMask& mask, const measure::Landmarks& landmarks,
+                                const std::vector<int>& measurements);
 // #V flags: a vertex where one of `parts` has beta > 0 (the parts and their transition rings 1-3).
 std::vector<char> part_zone(const parts::PartMask& mask, const std::vector<int>& parts);
+// The zone locality is measured against, for every method and mode: the home parts of the edited
+// measurements and their transition rings.
+std::vector<char> home_zone(const parts::PartMask& mask, const std::vector<int>& measurements);
+
+// What else an edit moved (the readout's "what else moved"): the largest changes among the measurements
+// that were not edited, by size in train standard deviations, and where the largest displacement is.
+struct OtherChange {
+  int measurement = 0;
+  double change = 0;  // its unit
+  double sds = 0;     // |change| / its train standard deviation
+};
+struct SideEffects {
+  std::vector<OtherChange> largest;  // at most `count`, largest first; only those that changed
+  int vertex = -1;                   // of the largest displacement (-1: nothing moved)
+  int part = -1;                     // its part label
+  double mm = 0;                     // its size
+};
+// before, after: #measurements on the unedited and the edited face; sd: #measurements (a zero sd is a
+// constant measurement, left out); displacement: #V (mm).
+SideEffects side_effects(const Eigen::VectorXd& before, const Eigen::VectorXd& after,
+                         const Eigen::VectorXd& sd, const std::vector<int>& edited,
+                         const Eigen::VectorXd& displacement, const parts::PartMask& mask, int count = 3);
+// One line: "what else moved: PW +0.41 mm (0.38 sd), ...; largest displacement 2.10 mm on the nose".
+std::string side_effects_text(const SideEffects& side);
 
 // What the edit did and what the written mesh shows. Positions are in the model's frame except `written`.
 struct EditResult {
@@ -62,8 +92,8 @@ struct EditResult {
   mesh::Vertices written;        // #V by 3, the input's frame: what `partface edit --out` writes
   Eigen::VectorXd displacement;  // #V, |after - before| in mm
   std::vector<int> edited;       // the edited measurements (request order)
-  std::vector<int> moved_parts, owners;
-  std::vector<char> zone;    // #V: the owner parts and their rings (where locality is measured against)
+  std::vector<int> moved_parts, home;  // home: the edited measurements' home parts
+  std::vector<char> zone;    // #V: the home parts and their rings (where locality is measured against)
   Eigen::VectorXd measured;  // #measurements on the input face
   Eigen::VectorXd target;    // #measurements: the mapping's targets (coupled measurements follow)
   Eigen::VectorXd shown_before, shown_after;            // #measurements on `before` and `after`
@@ -72,7 +102,9 @@ struct EditResult {
   int crease_vertex = -1;  // a vertex of the edge where it is largest (-1: nothing moved)
   double mahalanobis = 0;  // local: ||Δb / sd|| over the moved parts' weights
   int iterations = 0;
-  bool reached = true;  // every edited measurement within the acceptance tolerance on the written mesh
+  bool reached = true;         // every edited measurement within the acceptance tolerance on the written mesh
+  std::vector<int> unreached;  // the edited measurements that are not (request order)
+  SideEffects side;            // what else moved
   std::vector<std::string> warnings;
 
   // Change shown on the written mesh for measurement m (after minus before).
@@ -95,7 +127,8 @@ class FaceEditor {
   FaceEditor& operator=(const FaceEditor&) = delete;
 
   // face: #V by 3 in any rigid frame (it is aligned to the model first; `written` is back in that frame).
-  // Throws partface::Error for a request the model cannot serve (unknown part, range, no owner).
+  // Throws partface::Error for a request the model cannot serve (unknown part, a part that cannot move the
+  // measurement, range).
   EditResult edit(const mesh::Vertices& face, const mapping::EditRequest& request,
                   const EditOptions& options = {}) const;
   // edit() for each request on one face, the same results bit for bit: the face is aligned and measured
@@ -104,9 +137,21 @@ class FaceEditor {
                                     const std::vector<mapping::EditRequest>& requests,
                                     const EditOptions& options = {}) const;
 
-  // The parts an edit moves in `mode` (local: the owners, or request.part when it is an owner, or with
-  // request.global the owners and every part whose selected set holds the measurement; paper: as in §6).
+  // The parts an edit moves in `mode`. Local: the home parts of the edited measurements; request.part
+  // alone (any part among a measurement's home parts, the parts holding its landmarks and those whose
+  // selected set holds it: the paper's local mode); with request.global the home parts, the landmarks' parts
+  // and every part whose selected set holds the measurement. Paper: as in §6.
   std::vector<int> moved_parts(const mapping::EditRequest& request, Mode mode) const;
+  // The parts request.part may name for measurement m (sorted), as above.
+  std::vector<int> part_choices(int measurement) const;
+  // The independent solves of a local edit: its changes grouped so that two changes whose moved parts
+  // overlap are solved together (request-change indices per group, and the group's moved parts). Edits on
+  // separate parts compose: each part's core moves as its own edits alone move it.
+  struct EditGroup {
+    std::vector<int> parts;
+    std::vector<std::size_t> changes;
+  };
+  std::vector<EditGroup> edit_groups(const mapping::EditRequest& request) const;
 
   const model::PartModel& model() const { return model_; }
   const mapping::AnthropometricModel& anthropometry() const { return anth_; }

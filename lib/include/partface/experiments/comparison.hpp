@@ -27,7 +27,7 @@ struct RandomEditRow {
   int face = 0, other = 0, measurement = 0;  // train face i, the face j whose value is the target, m
   double original = 0, target = 0;           // m on face i (measured), m on face j
   std::vector<double> start, achieved;       // per method: m on the unedited / edited face
-  // Per method, what the edit cost: share and maximum of the displacement outside the owner parts and
+  // Per method, what the edit cost: share and maximum of the displacement outside the home parts and
   // their rings, the crease measure (largest dihedral-angle change, degrees), the largest displacement.
   std::vector<double> share_outside, max_outside_mm, crease_deg, max_mm;
   std::vector<char> converged;
@@ -84,9 +84,19 @@ struct LocalityResult {
   std::vector<LocalityRow> rows;
   std::vector<Eigen::VectorXd> displacement;  // per row, #V (mm)
   std::vector<mesh::Vertices> edited;         // per row, the edited face (#V by 3)
+  std::vector<mesh::Vertices> unedited;       // per row, the method's unedited face (#V by 3)
+  std::vector<Eigen::VectorXd> crease;        // per row, #V: mesh::dihedral_change_field (degrees)
   std::vector<std::vector<char>> zone;        // per row, the target part and its rings
   // Mean locality score per method over every selected measurement edited by +1 sd (clamped to range).
   std::vector<std::pair<std::string, double>> mean_locality;
+  // The same edits one by one: per selected measurement, per method (mean_locality's order), the share of
+  // the summed displacement outside the measurement's home zone and the share beyond the face (scalp, back
+  // of the head, neck: outside differences.hpp's face_region).
+  struct EveryRow {
+    int measurement = 0;
+    std::vector<double> share_outside, share_beyond_face;
+  };
+  std::vector<EveryRow> every;
 };
 
 struct LocalityOptions {
@@ -101,6 +111,8 @@ struct LocalityOptions {
 LocalityResult locality(const Context& context, const Methods& methods, const std::vector<std::string>& edits,
                         const LocalityOptions& options);
 std::string locality_csv(const LocalityResult& r);
+// Columns: measurement, home, method, share_outside_home, share_beyond_face (LocalityResult::every).
+std::string locality_every_csv(const LocalityResult& r);
 int nearest_mean_validation_face(const Context& context);
 
 // ---- Fig. 6 and Fig. 14: selected vs all measurements ----
@@ -128,6 +140,9 @@ struct NoseHeightResult {
   double synthesized = 0, blended = 0;  // NH after the edit: on the parts, after blending
   double synthesized_calibrated = 0, blended_calibrated = 0;  // the same with --calibrate parts
   double local = 0;  // the local edit (edit::Mode::local) on the written mesh
+  // Share of the summed displacement outside the nose and its rings: the paper's pipeline after blending
+  // (from the blend of the unedited weights), and the local edit.
+  double blended_share_outside = 0, local_share_outside = 0;
 };
 NoseHeightResult nose_height(const Context& context, double target_mm);  // target_mm <= 0: the train max
 

@@ -16,10 +16,16 @@ struct MeasurementDef {
   std::string name;        // "nose breadth"
   std::string definition;  // "al-al"
   Unit unit;
-  std::string part;  // the facial part the measurement describes (edit target): eyes, nose, mouth, ears, mask
-  bool paper_rejected;        // EF and MinFB were never selected in the paper
+  std::string part;     // the facial part the measurement describes (paper mode's edit target): home.front()
+  bool paper_rejected;  // EF and MinFB were never selected in the paper
   double norm_min, norm_max;  // plausible adult range (see norm_source)
   std::string norm_source;
+  // The home parts (lib/README.md §6, "home parts"): the parts a default local edit of the measurement moves
+  // and its locality is measured against, from what it measures (a nose proportion: the nose; a face
+  // breadth: the mask; an index of two parts by its definition: both). A property of the measurement, not
+  // of a template's mask: every template gets the same table. Part names, in part order.
+  std::vector<std::string> home;
+  std::string home_reason;  // why, in a few words
 };
 
 // The 33 definitions in lib/README.md §6 order.
@@ -46,5 +52,8 @@ const std::vector<std::string>& measurement_landmark_names(int measurement);
 std::vector<int> measurement_vertices(int measurement, const Landmarks& landmarks);
 
 const char* unit_symbol(Unit u);
+
+// The home parts as one word: "nose", "mouth+mask".
+std::string home_text(const MeasurementDef& def);
 
 }  // namespace partface::measure

@@ -3,7 +3,7 @@
 // edit mode, undo/redo (one drag = one step) and presets. Each change re-runs the one edit path
 // (edit::FaceEditor: the local edit by default, the paper's pipeline on request) and keeps the displacement
 // from the unedited face, each edit's requested and achieved change, and the locality readout. An edit
-// moves the owner parts of its measurement: selecting a part changes the slider page, never an edit.
+// moves the home parts of its measurement: selecting a part changes the slider page, never an edit.
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -33,10 +33,12 @@ struct EditSettings {
   }
 };
 
-// One edit as the readout lists it: the measurement, its requested and its achieved change (its unit).
+// One edit as the readout lists it: the measurement, its requested and its achieved change (its unit), and
+// whether the achieved change is within the acceptance tolerance (edit::acceptance_tolerance).
 struct EditReadout {
   int measurement = 0;
   double requested = 0, achieved = 0;
+  bool reached = true;
 };
 
 class EditSession {
@@ -64,10 +66,12 @@ class EditSession {
   const mesh::Vertices& unedited() const { return unedited_; }  // #V by 3: the method's reconstruction
   const mesh::Vertices& edited() const { return edited_; }
   const Eigen::VectorXd& displacement() const { return displacement_; }  // #V, mm
-  double locality() const { return locality_; }  // share outside the selected parts and their rings
+  double locality() const { return locality_; }  // share outside the home parts and their rings
   double max_outside_mm() const { return max_outside_; }
   double crease_deg() const { return crease_; }  // largest dihedral-angle change (degrees)
   const std::vector<EditReadout>& readout() const { return readout_; }  // every edit, in measurement order
+  // What else moved: the largest changes of the measurements not edited, where the largest displacement is.
+  const edit::SideEffects& side_effects() const { return side_; }
   // The edited face in the input's own frame: what `partface edit` writes for the same request (ours: the
   // input plus the edit in local mode, the reconstruction in paper mode; a baseline: its reconstruction).
   mesh::Vertices written() const;
@@ -84,9 +88,9 @@ class EditSession {
   void save_preset(const std::filesystem::path& file) const;
   void load_preset(const std::filesystem::path& file);
 
-  // The measurements a slider panel offers for the selected part: the ones it owns (a landmark on it) first,
-  // those on it alone before those shared with other parts, then the rest of its selected set; `owned`
-  // (when given) is the count of the owned ones.
+  // The measurements a slider panel offers for the selected part: those whose home it is first (those at
+  // home on it alone before those with a second home part), then the rest of its selected set; `owned`
+  // (when given) is the count of the ones at home on it.
   std::vector<int> part_measurements(std::size_t* owned = nullptr) const;
   // The edit path behind "ours" (for writing exactly what `partface edit` writes).
   const edit::FaceEditor& editor() const { return *editor_; }
@@ -110,6 +114,7 @@ class EditSession {
   Eigen::VectorXd displacement_;
   double locality_ = 0, max_outside_ = 0, last_seconds_ = 0, crease_ = 0;
   std::vector<EditReadout> readout_;
+  edit::SideEffects side_;
   edit::EditResult last_;
   std::vector<std::string> warnings_;
 };
