@@ -54,6 +54,7 @@ add_library(partface_core
   src/experiments/tables.cpp
   src/experiments/selection_study.cpp
   src/experiments/differences.cpp
+  src/experiments/face_figures.cpp
 )
 add_library(partface::core ALIAS partface_core)
 target_compile_features(partface_core PUBLIC cxx_std_17)

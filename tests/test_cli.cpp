@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "commands.hpp"
+#include "partface/build/build.hpp"
 #include "partface/build/model_file.hpp"
 #include "partface/core/version.hpp"
 #include "partface/data/ict.hpp"
@@ -300,17 +301,36 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   const CmdResult r = run("report --manifest " + (data / "manifest.csv").string() + " --out " + out.string() +
                           " --count 30 --splocs-components 6 --clusters 5");
   ASSERT_EQ(r.code, 0) << r.out;
-  for (int s = 1; s <= 12; ++s)
-    EXPECT_NE(r.out.find("[report " + std::to_string(s) + "/12]"), std::string::npos) << r.out;
+  for (int s = 1; s <= 13; ++s)
+    EXPECT_NE(r.out.find("[report " + std::to_string(s) + "/13]"), std::string::npos) << r.out;
   // The work beside the stages shows its progress when a stage waits for it, at the least its end (on a
   // pipe: the final line), named after the work; so do the locality figures (each a render of every head).
   for (const char* done : {"[Table 3's variants: selection study] 100% (15/15)",
                            "[Fig. 15: random edits (open and closed loop)] 100% (30/30)",
                            "[Fig. 15 at ours' budget: random edits (open loop)] 100% (30/30)",
                            "[the model with every eigenvector: random edits (open loop)] 100% (30/30)",
-                           "[locality figures] 100% (3/3)"})
+                           "[locality figures] 100% (3/3)", "[faces, shaded] 100% (3/3)"})
     EXPECT_NE(r.out.find(done), std::string::npos) << done << " missing:\n" << r.out;
   ASSERT_TRUE(fs::exists(out / "index.html"));
+  // The shaded figures (Fig. 4, 7, 13, the close-ups beside Fig. 9-12) are on the page, and each regenerates
+  // from its state file byte for byte.
+  for (const char* name :
+       {"fig4_generated_parts", "fig7_all_measurements", "fig13_random_faces", "fig9_lip_length_closeup",
+        "fig10_nose_breadth_closeup", "fig12_bizygomatic_breadth_closeup"}) {
+    SCOPED_TRACE(name);
+    const fs::path png = out / "figures" / (std::string(name) + ".png");
+    EXPECT_NE(test::read_text(out / "index.html").find(std::string("figures/") + name + ".png"),
+              std::string::npos);
+    const CmdResult again =
+        run("figure --state " + (out / "figures" / (std::string(name) + ".json")).string() + " --out " +
+            (tmp / "again.png").string());
+    ASSERT_EQ(again.code, 0) << again.out;
+    EXPECT_TRUE(test::read_text(png) == test::read_text(tmp / "again.png")) << "not the same bytes";
+  }
+  // The locality fields carry the crease field; the locality section lists every measurement alone.
+  EXPECT_NE(test::read_text(out / "tables/locality_every.csv")
+                .find("measurement,home,method,share_outside_home,share_beyond_face\n"),
+            std::string::npos);
   ASSERT_TRUE(fs::exists(out / "index.md"));
   const std::string html = test::read_text(out / "index.html");
   // Table 3 three ways (in-sample, held out, landmark noise), each variant's rows in its CSV; SPLOCS says
@@ -342,9 +362,10 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   // The drawing stages run while Fig. 15's edits do, each into a page of its own: the sections still come
   // in the page's order.
   std::size_t at = 0;
-  for (const char* section : {"<h2>Fig. 15: 30 random edits", "<h2>Fig. 15 at one coefficient budget",
-                              "<h2>Locality: Fig. 9-12", "<h2>Fig. 16:", "<h2>Parts, transition rings",
-                              "<h2>Where this differs from the paper", "<h2>Run time"}) {
+  for (const char* section :
+       {"<h2>Fig. 15: 30 random edits", "<h2>Fig. 15 at one coefficient budget", "<h2>Locality: Fig. 9-12",
+        "<h2>Fig. 16:", "<h2>Faces, shaded", "<h2>Parts, transition rings",
+        "<h2>Where this differs from the paper", "<h2>Run time"}) {
     const std::size_t found = html.find(section, at);
     EXPECT_NE(found, std::string::npos) << section << " missing or out of order";
     if (found != std::string::npos) at = found;
@@ -410,8 +431,8 @@ TEST(Cli, ReportSkipsTheCheckingWorkItIsAskedTo) {
   EXPECT_NE(r.out.find("[Fig. 15: random edits (open and closed loop)] 100% (10/10)"), std::string::npos)
       << r.out;
   for (const char* stage :
-       {"[report 5/12] Table 3 held out and with landmark noise (not run: --skip held-out)",
-        "[report 11/12] Fig. 15 at one coefficient budget (not run: --skip equal-budget)"})
+       {"[report 5/13] Table 3 held out and with landmark noise (not run: --skip held-out)",
+        "[report 12/13] Fig. 15 at one coefficient budget (not run: --skip equal-budget)"})
     EXPECT_NE(r.out.find(stage), std::string::npos) << stage << " missing:\n" << r.out;
   for (const char* gone : {"table3_variants.csv", "measurement_selection_curves.csv",
                            "fig15_equal_budget.csv", "fig15_equal_budget_summary.csv"})
@@ -641,10 +662,16 @@ const std::vector<BadInput>& bad_inputs() {
        kEdit + "--set NB=+1mm --part chin",
        {"unknown part 'chin'"},
        "{out}/e.obj"},
-      {"part_not_owning_the_measurement",
-       "part that does not own the measurement",
+      {"part_that_cannot_move_the_measurement",
+       "a part that is not NB's home, holds none of its landmarks and did not select it",
        kEdit + "--set NB=+1mm --part mouth",
-       {"NB has no landmark on part mouth", "nose"},
+       {"part mouth cannot move NB", "--part can be: eyes, nose"},
+       "{out}/e.obj"},
+      {"part_that_cannot_reach_the_target",
+       "a part that may move NB (its selected set holds it) but does not reach the alare",
+       kEdit + "--set NB=+1mm --part ears",
+       {"NB changed by +0.000 of the requested +1.000 mm on the written mesh: part ears cannot reach it",
+        "--part nose reaches it", "nothing written (--accept-partial writes the partial edit)"},
        "{out}/e.obj"},
       {"calibration_outside_paper_mode",
        "calibration outside the paper mode",
@@ -772,7 +799,7 @@ TEST(Cli, EditAndViewWriteTheSameMesh) {
   ASSERT_EQ(e.code, 0) << e.out;
   EXPECT_NE(e.out.find("mode: local"), std::string::npos) << e.out;
   EXPECT_NE(e.out.find("crease: largest dihedral-angle change"), std::string::npos) << e.out;
-  EXPECT_NE(e.out.find("outside the owner parts and their rings: max 0.000 mm, 0.0%"), std::string::npos)
+  EXPECT_NE(e.out.find("outside the home parts and their rings: max 0.000 mm, 0.0%"), std::string::npos)
       << e.out;
   const CmdResult view = run_shell(std::string(PARTFACE_VIEW) + " " + model.string() + " --face " + face +
                                    " --set LL=+1mm --save-mesh " + (tmp / "view.ply").string());
@@ -1206,4 +1233,116 @@ TEST(Cli, AnnotationsTransferredToARemeshedTemplateMeasureLikeTheIctNeutral) {
   }
   std::printf("remeshed template: %d vertices; largest distance difference to the ICT neutral %.2f%%\n",
               t.num_vertices(), 100 * worst);
+}
+
+// The home part belongs to the measurement, not to the template: on your own template (the synthetic surface,
+// no ICT data) whose alare were placed on the mask, NB's home is still the nose. The nose cannot move them,
+// so the default edit says so in one line, names the part that would reach it and writes nothing; --part
+// mask reaches it; --accept-partial writes the partial edit. NH (nasion on the mask, subnasale on the nose)
+// moves the nose alone: every vertex outside the nose and its rings is the input's. The rule before (the
+// parts holding a landmark move) moved the mask in both.
+TEST(Cli, ADefaultEditMovesTheHomePartOnYourOwnTemplate) {
+  const auto& s = test::synthetic_faces();
+  measure::Landmarks lm = s.landmarks;
+  for (auto& l : lm.items) {
+    if (l.name == "al_r") l.vertices = lm.at("go_r").vertices;
+    if (l.name == "al_l") l.vertices = lm.at("go_l").vertices;
+  }
+  const int mask_part = static_cast<int>(parts::Part::mask), nose = static_cast<int>(parts::Part::nose);
+  ASSERT_EQ(s.mask.labels[static_cast<std::size_t>(lm.at("al_r").vertices[0])], mask_part);
+  ASSERT_EQ(s.mask.zones.beta(lm.at("al_r").vertices[0], nose), 0.0)
+      << "the alare must be off the nose's zone";
+  model::CohortFaces faces{"synthetic", s.train, s.validation, {}, {}};
+  build::BuildOptions opt;
+  opt.run_selection = false;
+  opt.landmarks = &lm;
+  const auto built = build::build_part_model(faces, s.reference.F, s.mask, opt);
+  TempDir tmp;
+  const fs::path model = tmp / "model.h5", face = tmp / "face.ply", out = tmp / "e.ply";
+  build::save_part_model(model, built.file);
+  mesh::write_mesh(face, mesh::Mesh{s.validation[0], s.reference.F});
+  const mesh::Mesh input = mesh::read_mesh(face);
+  // A change inside the train range, half a standard deviation.
+  const auto& st = built.file.anthropometry.standardizer;
+  const auto set = [&](const char* abbr) {
+    const int m = measure::measurement_index(abbr);
+    const double f = measure::measure_all(input.V, lm)(m);
+    const double t = f + 0.5 * st.sd(m) <= st.max(m) ? f + 0.5 * st.sd(m) : f - 0.5 * st.sd(m);
+    char buf[64];
+    std::snprintf(buf, sizeof buf, " --set %s=%.6fmm", abbr, t);
+    return std::string(buf);
+  };
+  const std::string edit = "edit " + model.string() + " --unit mm --face " + face.string();
+  expect_clean_failure(run(edit + set("NB") + " --out " + out.string()),
+                       {"edit: NB changed by +0.000 of the requested", "its home part (nose) cannot reach it",
+                        "--part mask reaches it", "nothing written"});
+  EXPECT_FALSE(fs::exists(out));
+  const CmdResult on_mask = run(edit + set("NB") + " --part mask --out " + out.string());
+  EXPECT_EQ(on_mask.code, 0) << on_mask.out;
+  EXPECT_EQ(on_mask.out.find("(not reached)"), std::string::npos) << on_mask.out;
+  EXPECT_NE(on_mask.out.find("moved parts: mask; home parts: nose"), std::string::npos) << on_mask.out;
+  fs::remove(out);
+  const CmdResult partial = run(edit + set("NB") + " --accept-partial --out " + out.string());
+  EXPECT_EQ(partial.code, 0) << partial.out;
+  EXPECT_NE(partial.out.find("partface: warning: NB changed by"), std::string::npos) << partial.out;
+  EXPECT_NE(partial.out.find("(not reached)"), std::string::npos) << partial.out;
+  EXPECT_TRUE(fs::exists(out));
+  // NH: the nose moves, nothing outside its zone does (bit for bit), and the readout says what else moved.
+  const CmdResult nh = run(edit + set("NH") + " --out " + out.string());
+  ASSERT_EQ(nh.code, 0) << nh.out;
+  EXPECT_NE(nh.out.find("moved parts: nose; home parts: nose"), std::string::npos) << nh.out;
+  EXPECT_NE(nh.out.find("what else moved: "), std::string::npos) << nh.out;
+  EXPECT_NE(nh.out.find("largest displacement"), std::string::npos) << nh.out;
+  const mesh::Mesh written = mesh::read_mesh(out);
+  int inside = 0, outside = 0;
+  for (Eigen::Index v = 0; v < input.V.rows(); ++v) {
+    const bool moved = (written.V.row(v).array() != input.V.row(v).array()).any();
+    (s.mask.zones.beta(v, nose) > 0 ? inside : outside) += moved;
+  }
+  EXPECT_GT(inside, 10);
+  EXPECT_EQ(outside, 0);
+  // The table belongs to the measurement: `measure` and `info` print it for this template too.
+  measure::write_landmarks(tmp / "lm.json", lm);
+  const CmdResult csv =
+      run("measure --unit mm " + face.string() + " --csv --landmarks " + (tmp / "lm.json").string());
+  ASSERT_EQ(csv.code, 0) << csv.out;
+  EXPECT_NE(csv.out.find("abbr,name,value,unit,norm_min,norm_max,in_norm,home\n"), std::string::npos);
+  EXPECT_NE(csv.out.find(",mouth+mask\n"), std::string::npos) << csv.out;
+  const auto nb_row = csv.out.find("\nNB,");
+  ASSERT_NE(nb_row, std::string::npos);
+  EXPECT_EQ(csv.out.substr(csv.out.find('\n', nb_row + 1) - 5, 5), ",nose");
+  const CmdResult info = run("info " + model.string());
+  ASSERT_EQ(info.code, 0) << info.out;
+  EXPECT_NE(info.out.find("home parts"), std::string::npos) << info.out;
+  EXPECT_NE(info.out.find("    BWFH   eyes+mask   "), std::string::npos) << info.out;
+}
+
+// Edits compose through the CLI: NB +3 mm with LL +4 mm writes the nose's core of NB +3 mm alone and the
+// mouth's core of LL +4 mm alone (within 1e-6 mm on the written files).
+TEST(Cli, EditsOnTwoPartsComposeOnTheWrittenMesh) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  sample_and_build(dir, tmp.path(), 16, "");
+  const std::string edit = "edit " + (tmp / "model.h5").string() + " --clamp --face " +
+                           (tmp / "data/faces/validation_001.ply").string();
+  for (const auto& [sets, file] :
+       std::vector<std::pair<std::string, std::string>>{{" --set NB=+3mm", "nb.ply"},
+                                                        {" --set LL=+4mm", "ll.ply"},
+                                                        {" --set NB=+3mm --set LL=+4mm", "both.ply"}}) {
+    const CmdResult r = run(edit + sets + " --out " + (tmp / file).string());
+    ASSERT_EQ(r.code, 0) << r.out;
+  }
+  const auto nb = mesh::read_mesh(tmp / "nb.ply"), ll = mesh::read_mesh(tmp / "ll.ply"),
+             both = mesh::read_mesh(tmp / "both.ply"),
+             in = mesh::read_mesh(tmp / "data/faces/validation_001.ply");
+  const auto mask = parts::read_mask(test::source_dir() / "scans/ict/mask.json", in);
+  for (const auto& [part, alone] : {std::pair{parts::Part::nose, &nb}, std::pair{parts::Part::mouth, &ll}}) {
+    double worst = 0, moved = 0;
+    for (int v : mask.zones.members[static_cast<int>(part)]) {
+      worst = std::max(worst, (both.V.row(v) - alone->V.row(v)).norm());
+      moved = std::max(moved, (both.V.row(v) - in.V.row(v)).norm());
+    }
+    EXPECT_LE(worst, 1e-6) << parts::part_names()[static_cast<int>(part)];
+    EXPECT_GT(moved, 0.1) << parts::part_names()[static_cast<int>(part)] << " did not move";
+  }
 }

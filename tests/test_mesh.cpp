@@ -296,6 +296,11 @@ TEST(Geometry, DihedralChangeOfAFoldIsItsAngle) {
     V(v, 2) = x * std::sin(a);
   }
   EXPECT_NEAR(mesh::max_dihedral_change(grid.V, V, E), 30.0, 1e-9);
+  // The crease field: 30 degrees on the fold line's vertices, 0 everywhere else.
+  const Eigen::VectorXd field = mesh::dihedral_change_field(grid.V, V, E);
+  ASSERT_EQ(field.size(), grid.V.rows());
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    EXPECT_NEAR(field(v), std::abs(grid.V(v, 0)) < 1e-12 ? 30.0 : 0.0, 1e-9) << "vertex " << v;
   // A rigid motion changes no dihedral angle.
   mesh::Vertices R = V;
   const Eigen::Matrix3d rot =
@@ -353,6 +358,11 @@ TEST(Geometry, DihedralChangesAreTheWrappedDifferenceOfTheTwoAngles) {
     ASSERT_GE(largest.edge, 0);
     EXPECT_NEAR(d(largest.edge), d.maxCoeff(), 1e-12);
     EXPECT_EQ(largest.degrees, mesh::max_dihedral_change(V0, V1, E));
+    // The crease field peaks at that value, at both ends of that edge.
+    const Eigen::VectorXd field = mesh::dihedral_change_field(V0, V1, E);
+    EXPECT_NEAR(field.maxCoeff(), largest.degrees, 1e-12);
+    EXPECT_EQ(field(E(largest.edge, 0)), field.maxCoeff());
+    EXPECT_EQ(field(E(largest.edge, 1)), field.maxCoeff());
     // Every path gives the same bits; the reference is the plain per-edge Eigen formula.
     const auto best = mesh::dihedral_vectors(V1, E);
     for (const Isa isa : {Isa::avx2, Isa::sse2, Isa::portable}) {
@@ -426,4 +436,20 @@ TEST(AlignedDistance, EveryKernelGivesTheSameBitsAndTheDistance) {
     }
   }
   EXPECT_GE(compared, 28);  // at least the portable and one vector kernel, on 14 cases
+}
+
+// A submesh keeps the flagged vertices in order and the polygons whose corners are all kept.
+TEST(Topology, ASubmeshKeepsTheFlaggedVerticesAndTheirPolygons) {
+  const mesh::Mesh grid = test::quad_grid(2, 2);  // 3 x 3 vertices, 4 quads
+  std::vector<char> keep(9, 1);
+  keep[2] = keep[5] = keep[8] = 0;  // the last column
+  const mesh::Mesh sub = mesh::submesh(grid, keep);
+  ASSERT_EQ(sub.num_vertices(), 6);
+  EXPECT_EQ(sub.F.size(), 2u);
+  EXPECT_EQ(sub.V.row(2), grid.V.row(3));
+  for (const auto& f : sub.F)
+    for (int v : f) EXPECT_LT(v, 6);
+  EXPECT_NE(
+      test::error_of([&] { mesh::submesh(grid, std::vector<char>(4, 1)); }).find("4 flags for 9 vertices"),
+      std::string::npos);
 }

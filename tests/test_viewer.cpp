@@ -46,6 +46,12 @@ using partface::test::TempDir;
 
 namespace {
 
+// A key as the window's interactor receives it (a character event).
+void press_key(vtkRenderWindowInteractor* iren, char code, const char* sym) {
+  iren->SetKeyEventInformation(0, 0, code, 1, sym);
+  iren->InvokeEvent(vtkCommand::CharEvent);
+}
+
 struct Image {
   int w = 0, h = 0;
   std::vector<Eigen::Vector3d> rgb;  // row-major from the bottom (VTK order)
@@ -305,8 +311,8 @@ TEST(Figure, OneViewportPerPanelSharedRangeAndOneScalarBar) {
   for (int k = 1; k <= 3; ++k) {
     Eigen::VectorXd f = Eigen::VectorXd::Constant(sphere.num_vertices(), static_cast<double>(k));
     io::write_vtp(tmp / ("p" + std::to_string(k) + ".vtp"), sphere, {{"displacement_mm", f}});
-    s.panels.push_back(
-        {"panel " + std::to_string(k), "", "p" + std::to_string(k) + ".vtp", "displacement_mm", "part"});
+    s.panels.push_back({"panel " + std::to_string(k), "", "p" + std::to_string(k) + ".vtp", "displacement_mm",
+                        "part", false, nullptr});
   }
   viewer::write_figure_state(tmp / "fig.json", s);
   const auto back = viewer::read_figure_state(tmp / "fig.json");
@@ -373,6 +379,70 @@ TEST(Figure, OneViewportPerPanelSharedRangeAndOneScalarBar) {
     EXPECT_NE(std::string(e.what()).find("p1.vtp: has no point array 'nope'"), std::string::npos) << e.what();
   }
   EXPECT_FALSE(std::filesystem::exists(tmp / "bad.png"));
+}
+
+// Shaded panels (state version 2): a skin material with a highlight, each panel's own camera, no scalar bar;
+// a version 1 state still reads and renders as before; a newer version is refused; a render is the same
+// bytes every time.
+TEST(Figure, ShadedPanelsWithTheirOwnCamerasAndVersionOneStates) {
+  TempDir tmp;
+  const auto sphere = test::uv_sphere(24, 48, 50.0);
+  io::write_vtp(tmp / "s.vtp", sphere,
+                {{"displacement_mm", Eigen::VectorXd::Constant(sphere.num_vertices(), 1.0)}});
+  viewer::FigureState s;
+  s.width = 800;
+  s.height = 400;
+  s.outlines = false;
+  s.scalar_bar = false;
+  s.panels.push_back({"front", "", "s.vtp", "", "part", true, nullptr});
+  // The second panel looks from far away: the sphere is small in it.
+  s.panels.push_back({"far",
+                      "",
+                      "s.vtp",
+                      "",
+                      "part",
+                      true,
+                      {{"position", {0.0, 0.0, 2000.0}},
+                       {"focal_point", {0.0, 0.0, 0.0}},
+                       {"view_up", {0.0, 1.0, 0.0}},
+                       {"view_angle", 30.0}}});
+  viewer::write_figure_state(tmp / "fig.json", s);
+  const auto back = viewer::read_figure_state(tmp / "fig.json");
+  EXPECT_EQ(viewer::figure_to_json(back), viewer::figure_to_json(s));
+  EXPECT_EQ(viewer::figure_to_json(back)["version"], 2);
+  viewer::render_figure(back, tmp.path(), tmp / "a.png");
+  viewer::render_figure(back, tmp.path(), tmp / "b.png");
+  EXPECT_EQ(test::read_text(tmp / "a.png"), test::read_text(tmp / "b.png")) << "a render is not reproducible";
+  const Image img = read_png(tmp / "a.png");
+  std::array<int, 2> skin{}, highlight{};
+  for (int y = 0; y < img.h; ++y)
+    for (int x = 0; x < img.w; ++x) {
+      const auto p = img.at(x, y);
+      const int half = x * 2 / img.w;
+      // Skin: warm (red over green over blue) and not white; a highlight: the specular white lifts blue far
+      // above what the diffuse skin (blue 0.60 at most before lighting) reaches.
+      skin[static_cast<std::size_t>(half)] += p(0) > p(1) + 0.04 && p(1) > p(2) + 0.02 && p(2) < 0.85;
+      highlight[static_cast<std::size_t>(half)] += p(0) > p(2) + 0.01 && p(2) > 0.75;
+    }
+  EXPECT_GT(skin[0], 20000) << "the shaded sphere is not skin-coloured";
+  EXPECT_GT(highlight[0], 20) << "no specular highlight";
+  EXPECT_LT(skin[1], skin[0] / 10) << "the far camera was not the second panel's own";
+  EXPECT_GT(skin[1], 50);
+  // Version 1 (no "shaded", per-panel "camera" or "scalar_bar"): read, the new keys at their defaults.
+  auto v1 = viewer::figure_to_json(s);
+  v1["version"] = 1;
+  v1.erase("scalar_bar");
+  for (auto& p : v1["panels"]) {
+    p.erase("shaded");
+    p.erase("camera");
+  }
+  const auto old = viewer::figure_from_json(v1);
+  EXPECT_TRUE(old.scalar_bar);
+  EXPECT_FALSE(old.panels[0].shaded);
+  EXPECT_TRUE(old.panels[1].camera.is_null());
+  v1["version"] = 3;
+  EXPECT_NE(test::error_of([&] { viewer::figure_from_json(v1); }).find("version 3 is not supported"),
+            std::string::npos);
 }
 
 TEST(PartFigure, FrontAndSideViewsShowThePartsWhereTheyAre) {
@@ -467,11 +537,11 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   EXPECT_GT(session.settings().deltas.at(m), 0.0);
   EXPECT_FALSE(app.edit_times().empty());
   const Eigen::VectorXd moved = (app.displayed() - before).rowwise().norm();
-  // The nose page lists the measurements on the nose alone first: the first slider edits the nose alone.
+  // The nose page lists the measurements at home on the nose alone first: the first slider edits the nose.
   const int nose = static_cast<int>(parts::Part::nose);
-  const auto owners = edit::owner_parts(built.file.model.mask, built.file.anthropometry.landmarks, {m});
-  ASSERT_EQ(owners, std::vector<int>{nose}) << measure::measurement_table()[static_cast<std::size_t>(m)].abbr;
-  const auto zone = edit::part_zone(built.file.model.mask, owners);
+  const auto home = edit::home_parts({m});
+  ASSERT_EQ(home, std::vector<int>{nose}) << measure::measurement_table()[static_cast<std::size_t>(m)].abbr;
+  const auto zone = edit::part_zone(built.file.model.mask, home);
   double part_max = 0, outside_max = 0;
   for (Eigen::Index v = 0; v < moved.size(); ++v) {
     if (built.file.model.mask.labels[static_cast<std::size_t>(v)] == nose)
@@ -515,15 +585,14 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
     // Selecting a part changes the slider page, never an edit already made: the nose edit stays as it was.
     EXPECT_EQ(session.settings().deltas, deltas_before_click);
     EXPECT_EQ((app.displayed() - edited_before_click).cwiseAbs().maxCoeff(), 0.0);
-    // The mouth's page starts with a measurement on the mouth.
+    // The mouth's page starts with a measurement at home on the mouth.
     std::size_t owned = 0;
     const auto page = session.part_measurements(&owned);
     ASSERT_GT(owned, 0u);
     ASSERT_GT(app.slider_count(), 0);
     EXPECT_EQ(app.slider_measurement(0), page.front());
-    const auto own0 =
-        edit::owner_parts(built.file.model.mask, built.file.anthropometry.landmarks, {page.front()});
-    EXPECT_NE(std::find(own0.begin(), own0.end(), static_cast<int>(parts::Part::mouth)), own0.end());
+    const auto home0 = edit::home_parts({page.front()});
+    EXPECT_NE(std::find(home0.begin(), home0.end(), static_cast<int>(parts::Part::mouth)), home0.end());
     app.key("z");  // the part change is an undo step too
     EXPECT_EQ(session.settings().part, before_part);
   }
@@ -577,10 +646,7 @@ TEST(ViewApp, AnExactEditTypedInTheWindowIsApplied) {
   }
   viewer::ViewApp app(session, o);
   vtkRenderWindowInteractor* iren = app.interactor();
-  const auto press = [&](char code, const char* sym) {
-    iren->SetKeyEventInformation(0, 0, code, 1, sym);
-    iren->InvokeEvent(vtkCommand::CharEvent);
-  };
+  const auto press = [&](char code, const char* sym) { press_key(iren, code, sym); };
   const auto type = [&](const std::string& text) {
     for (char c : text) press(c, std::string(1, c).c_str());
   };
@@ -617,6 +683,82 @@ TEST(ViewApp, AnExactEditTypedInTheWindowIsApplied) {
     EXPECT_NE(help.find(line), std::string::npos) << line << " missing in\n" << help;
 }
 
+// Edits compose in the window: NB +3 mm typed, then LL +4 mm typed (the interactor's key events), and the
+// nose's core is that of NB +3 mm alone, the mouth's that of LL +4 mm alone (within 1e-6 mm); the readout
+// says what else moved.
+TEST(ViewApp, EditsTypedOnTwoPartsCompose) {
+  const auto* built_ptr = test::ict_model(24, 6);
+  if (!built_ptr) GTEST_SKIP() << "ICT data not found";
+  const auto& built = *built_ptr;
+  const mesh::Vertices& face = built.data.validation[1];
+  viewer::EditSession session(std::make_shared<const build::BuiltModel>(built.file), face);
+  viewer::ViewOptions o;
+  o.width = 800;
+  o.height = 600;
+  viewer::ViewApp app(session, o);
+  vtkRenderWindowInteractor* iren = app.interactor();
+  const auto press = [&](char code, const char* sym) { press_key(iren, code, sym); };
+  const auto type = [&](const std::string& text) {
+    press('t', "t");
+    for (char c : text) press(c, std::string(1, c).c_str());
+    press('\r', "Return");
+  };
+  type("NB=+3mm");
+  type("LL=+4mm");
+  ASSERT_EQ(session.settings().deltas.size(), 2u);
+  const auto alone = [&](const char* text) {
+    mapping::EditRequest r;
+    r.changes.push_back(mapping::parse_change(text));
+    r.range = mapping::RangePolicy::clamp;  // as the window edits
+    return session.editor().edit(face, r).written;
+  };
+  const mesh::Vertices nb = alone("NB=+3mm"), ll = alone("LL=+4mm"), both = session.written();
+  const auto& mask = built.file.model.mask;
+  for (const auto& [part, one] : {std::pair{parts::Part::nose, &nb}, std::pair{parts::Part::mouth, &ll}}) {
+    double worst = 0, moved = 0;
+    for (int v : mask.zones.members[static_cast<int>(part)]) {
+      worst = std::max(worst, (both.row(v) - one->row(v)).norm());
+      moved = std::max(moved, (both.row(v) - face.row(v)).norm());
+    }
+    EXPECT_LE(worst, 1e-6) << parts::part_names()[static_cast<int>(part)];
+    EXPECT_GT(moved, 0.3) << parts::part_names()[static_cast<int>(part)] << " did not move";
+  }
+  // The displayed face is the session's edit, and the readout names what else moved and where.
+  EXPECT_NE(app.readout().find("what else moved: "), std::string::npos) << app.readout();
+  EXPECT_NE(app.readout().find("largest displacement"), std::string::npos) << app.readout();
+  EXPECT_NE(app.readout().find("outside the home parts and their rings: max 0.00 mm"), std::string::npos)
+      << app.readout();
+}
+
+// Key s: the displacement heat map, then the face shaded, then the crease field (its maximum the session's
+// crease number), then the heat map again.
+TEST(ViewApp, TheDisplayKeySwitchesHeatMapShadingAndCrease) {
+  const auto* built_ptr = test::ict_model(24, 6);
+  if (!built_ptr) GTEST_SKIP() << "ICT data not found";
+  const auto& built = *built_ptr;
+  viewer::EditSession session(std::make_shared<const build::BuiltModel>(built.file),
+                              built.data.validation[2]);
+  session.set_delta(measure::measurement_index("NB"), 2.0);
+  viewer::ViewOptions o;
+  o.width = 800;
+  o.height = 600;
+  viewer::ViewApp app(session, o);
+  ASSERT_EQ(app.display(), viewer::Display::displacement);
+  EXPECT_EQ(app.drawn_field(), session.displacement());
+  app.key("s");
+  EXPECT_EQ(app.display(), viewer::Display::shaded);
+  EXPECT_EQ(app.drawn_field().size(), 0);
+  app.key("s");
+  EXPECT_EQ(app.display(), viewer::Display::crease);
+  ASSERT_EQ(app.drawn_field().size(), session.displacement().size());
+  EXPECT_NEAR(app.drawn_field().maxCoeff(), session.crease_deg(), 1e-9);
+  EXPECT_GT(session.crease_deg(), 0.0);
+  app.key("s");
+  EXPECT_EQ(app.display(), viewer::Display::displacement);
+  EXPECT_EQ(app.drawn_field(), session.displacement());
+  EXPECT_NE(viewer::ViewApp::help().find("  s "), std::string::npos);
+}
+
 // partface-view --annotate, through the interactor's events on the synthetic template (no ICT data): a drag
 // in paint mode paints the part around the vertices it passes, mirrored on request; undo and redo restore and
 // repeat it; in landmark mode a click places the landmark the status names; s saves files the readers take.
@@ -635,10 +777,7 @@ TEST(AnnotateApp, PaintPickUndoAndSaveThroughTheInteractor) {
   o.landmarks_out = tmp / "landmarks.json";
   viewer::AnnotateApp app(session, o);
   vtkRenderWindowInteractor* iren = app.interactor();
-  const auto press = [&](char code, const char* sym) {
-    iren->SetKeyEventInformation(0, 0, code, 1, sym);
-    iren->InvokeEvent(vtkCommand::CharEvent);
-  };
+  const auto press = [&](char code, const char* sym) { press_key(iren, code, sym); };
   const auto mouse = [&](const std::array<double, 2>& p, unsigned long id, int dx = 0) {
     iren->SetEventInformation(static_cast<int>(std::lround(p[0])) + dx, static_cast<int>(std::lround(p[1])),
                               0, 0);

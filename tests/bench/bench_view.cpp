@@ -77,22 +77,29 @@ void BM_SliderDrag(benchmark::State& state) {
 BENCHMARK(BM_SliderDrag)->Arg(0)->Arg(8)->Iterations(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One edit through edit::FaceEditor, closed loop included (issue 11 target: edit + blend <= 5 ms median):
-// the showcase edits on the mean face, each after its moved set was prepared once.
+// the showcase edits on the mean face, each after its moved set was prepared once; NH (the nasion its
+// anchor) and NB with LL (two parts, solved apart and composed).
 void BM_LocalEdit(benchmark::State& state) {
   const auto file = main_job_file(state);
   if (!file) return;
   const edit::FaceEditor editor(file);
-  static const char* kEdits[] = {"LL=+5mm", "NB=+3mm", "EH=+3mm", "BB=+6mm"};
+  static const std::vector<std::vector<const char*>> kEdits = {
+      {"LL=+5mm"}, {"NB=+3mm"}, {"EH=+3mm"}, {"BB=+6mm"}, {"NH=+3mm"}, {"NB=+3mm", "LL=+4mm"}};
+  const auto& edits = kEdits[static_cast<std::size_t>(state.range(0))];
   mapping::EditRequest req;
-  req.changes.push_back(mapping::parse_change(kEdits[state.range(0)]));
+  std::string label;
+  for (const char* e : edits) {
+    req.changes.push_back(mapping::parse_change(e));
+    label += (label.empty() ? "" : " ") + std::string(e);
+  }
   req.range = mapping::RangePolicy::clamp;
   const auto mode = state.range(1) ? edit::Mode::paper : edit::Mode::local;
   (void)editor.edit(file->model.reference.V, req, {mode, edit::Calibration::none});  // the set's precompute
   for (auto _ : state)
     benchmark::DoNotOptimize(editor.edit(file->model.reference.V, req, {mode, edit::Calibration::none}));
-  state.SetLabel(std::string(kEdits[state.range(0)]) + (state.range(1) ? " paper" : " local"));
+  state.SetLabel(label + (state.range(1) ? " paper" : " local"));
 }
-BENCHMARK(BM_LocalEdit)->ArgsProduct({{0, 1, 2, 3}, {0, 1}})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LocalEdit)->ArgsProduct({{0, 1, 2, 3, 4, 5}, {0, 1}})->Unit(benchmark::kMillisecond);
 
 // The redraw alone (nothing changed): what software rendering costs per frame at the default window size.
 void BM_Redraw(benchmark::State& state) {

@@ -406,7 +406,7 @@ experiments::RandomEditsResult random_edits_stage(const experiments::RandomEdits
       "Face i, one selected measurement, target = that measurement on another train face. Open loop (the "
       "paper's protocol): every method gets the same measurement change through its mapping (dependent "
       "coupling), once. ours-local and ours-global are this project's default edit (edit::FaceEditor: the "
-      "owner parts and their rings move, closed on the written mesh); ours-paper-local and "
+      "home parts and their rings move, closed on the written mesh); ours-paper-local and "
       "ours-paper-global are the paper's pipeline as printed (Eq. 9/11, then the blend of section 5). Error "
       "= |achieved change - prescribed change| on the written face, in % of the measurement's train range; "
       "'reached' = within max(1% of the change, 0.02 mm) (1% for ratios and indices). Paper ranking: ours "
@@ -426,8 +426,9 @@ experiments::RandomEditsResult random_edits_stage(const experiments::RandomEdits
   page.text(
       "The same edits; every method solves for its own coefficients until its reconstruction shows the "
       "prescribed change (one Gauss-Newton solver for all, smallest change in each method's Mahalanobis "
-      "norm, from its mapping's open-loop change). Outside = outside the edited measurement's owner parts "
-      "(the parts holding its landmarks) and their transition rings. Crease: the largest change of a "
+      "norm, from its mapping's open-loop change). Outside = outside the edited measurement's home parts "
+      "(what it measures: lib/README.md section 6) and their transition rings. Crease: the largest change of "
+      "a "
       "dihedral "
       "angle over the mesh's edges (degrees).");
   page.table(
@@ -543,7 +544,7 @@ void locality_stage(const experiments::Context& ctx, const experiments::Methods&
       "Per-vertex displacement of one edit on the validation face nearest the mean, every method, one shared "
       "camera and colour range (the paper's range for that figure). ours-local is this project's edit, "
       "ours-paper-local the paper's pipeline. Locality score: share of the summed displacement outside the "
-      "edited measurement's owner parts and their transition rings (lower is more local); crease: largest "
+      "edited measurement's home parts and their transition rings (lower is more local); crease: largest "
       "dihedral-angle change (degrees).");
   struct FigureSpec {
     std::string edit, name, caption;
@@ -575,9 +576,16 @@ void locality_stage(const experiments::Context& ctx, const experiments::Methods&
     r.max = sp.range;
     r.locked = true;
     lo.range = r;
+    lo.closeups = true;
     const auto f = write_locality_figure(ctx, methods, lo);
     page.image("figures/" + sp.name + ".png", sp.caption + " (blue 0 to red " + num(sp.range, 1) + " mm)");
     page.links({"figures/" + sp.name + ".json"});
+    page.image("figures/" + sp.name + "_closeup.png",
+               sp.caption +
+                   ", close-up: the edited region before and after, shaded, and the crease field "
+                   "(the largest dihedral-angle change at each vertex, blue 0 to red " +
+                   num(lo.crease_range, 0) + " deg)");
+    page.links({"figures/" + sp.name + "_closeup.json"});
     for (const auto& row : f.rows)
       lrows.push_back({sp.edit, row.method, num(row.achieved) + " of " + num(row.prescribed), num(row.max_mm),
                        num(row.max_outside_mm), num(100 * row.locality, 1) + "%", num(row.crease_deg, 1)});
@@ -593,6 +601,29 @@ void locality_stage(const experiments::Context& ctx, const experiments::Methods&
   page.table({"method", "mean locality score"}, rows);
   write_table(out, "tables/locality_mean.csv", experiments::locality_csv(loc));
   page.links({"tables/locality_mean.csv"});
+  // Every selected measurement alone: how much lands outside its home zone, and how much beyond the face
+  // (the paper's facial mask is cheeks, jaws, forehead and chin; this template's mask is the whole head).
+  std::vector<std::string> head = {"measurement", "home"};
+  for (const auto& [method, score] : loc.mean_locality) head.push_back(method);
+  std::vector<std::vector<std::string>> erows;
+  const auto& table = measure::measurement_table();
+  for (const auto& row : loc.every) {
+    const auto& def = table[static_cast<std::size_t>(row.measurement)];
+    std::vector<std::string> cells = {def.abbr, measure::home_text(def)};
+    for (std::size_t k = 0; k < row.share_outside.size(); ++k)
+      cells.push_back(num(100 * row.share_outside[k], 1) + "% / " + num(100 * row.share_beyond_face[k], 1) +
+                      "%");
+    erows.push_back(std::move(cells));
+  }
+  page.text(
+      "Every selected measurement edited alone by +1 standard deviation on the same face: per method, the "
+      "share of the summed displacement outside the measurement's home parts and their rings / the share "
+      "beyond the face (scalp, back of the head, neck: behind the tragions or above the trichion or below "
+      "the "
+      "gnathion).");
+  page.table(head, erows);
+  write_table(out, "tables/locality_every.csv", experiments::locality_every_csv(loc));
+  page.links({"tables/locality_every.csv"});
 }
 
 std::optional<experiments::NoseHeightResult> nose_height_stage(const experiments::Context& ctx,
@@ -609,6 +640,9 @@ std::optional<experiments::NoseHeightResult> nose_height_stage(const experiments
                 {"synthesised, calibrated edit", num(nh.synthesized_calibrated), "-"},
                 {"after blending, calibrated edit", num(nh.blended_calibrated), "-"},
                 {"local edit (this project's default), written mesh", num(nh.local), "-"}});
+    page.text("Share of the summed displacement outside the nose and its rings: " +
+              num(100 * nh.blended_share_outside, 1) + "% after the paper's blend, " +
+              num(100 * nh.local_share_outside, 1) + "% for the local edit.");
     return nh;
   } catch (const Error& e) {
     page.text(std::string("Not run: ") + e.what() + ".");
@@ -788,6 +822,44 @@ void differences_stage(const experiments::Context& ctx, const EveryEigenvector& 
   page.links({"tables/differences.csv"});
 }
 
+// The paper's figures of faces, shaded (Fig. 4, 7, 13), each with the numbers behind it.
+void faces_stage(const experiments::Context& ctx, std::uint64_t seed, const fs::path& out, ReportPage& page,
+                 const Reporter& report) {
+  page.heading("Faces, shaded: Fig. 4, Fig. 7, Fig. 13");
+  page.text(
+      "The paper's figures that show faces as faces, drawn with a skin-like material, a specular highlight "
+      "and "
+      "two lights: an artist judges an edit by its shading. Each regenerates from its state file "
+      "(partface figure --state).");
+  struct Spec {
+    std::string kind, name, caption;
+  };
+  const std::vector<Spec> specs = {
+      {"generated-parts", "fig4_generated_parts",
+       "Fig. 4: every part's mean with the weight of one random eigenvector changed (a), and the blend (b)"},
+      {"all-measurements", "fig7_all_measurements",
+       "Fig. 7: the nose and the mask rebuilt from an edited measurement through the part's selected "
+       "measurements and through every measurement"},
+      {"random-faces", "fig13_random_faces",
+       "Fig. 13: random faces from the model, each edited by increasing and by decreasing two measurements "
+       "(the local edit; achieved change on the written mesh under each)"}};
+  Progress progress(report, "faces, shaded", specs.size());
+  progress.step(0);
+  for (const auto& sp : specs) {
+    try {
+      const auto f =
+          write_face_figure(ctx, sp.kind, out / "figures" / (sp.name + ".png"), static_cast<unsigned>(seed));
+      page.image("figures/" + sp.name + ".png", sp.caption);
+      page.table(f.header, f.rows);
+      page.links({"figures/" + sp.name + ".json"});
+    } catch (const Error& e) {
+      page.text(sp.caption + ": not drawn (" + e.what() + ").");
+    }
+    progress.step();
+  }
+  progress.done();
+}
+
 void parts_stage(const build::BuiltModel& file, const fs::path& out, ReportPage& page) {
   viewer::render_parts_png(file.model.reference, file.model.mask, &file.anthropometry.landmarks, 1200, 700,
                            out / "figures/parts.png");
@@ -894,7 +966,7 @@ int run_report(const ReportArgs& a) {
   for (const char* sub : {"tables", "charts", "figures"}) partface::ensure_writable_dir((out / sub).string());
   if (!a.model.empty()) carry_input_model(a.model, final_out, out);
 
-  constexpr int kStages = 12;
+  constexpr int kStages = 13;
   int stage = 0;
   std::vector<std::vector<std::string>> times;
   const auto run_stage = [&](const std::string& name, const std::function<void()>& body) {
@@ -1022,11 +1094,12 @@ int run_report(const ReportArgs& a) {
   auto random_task =
       beside(random_seconds, [&] { return random_edits_run(*ctx, methods, a, random_progress.recorder()); });
   auto locality_task = beside(locality_seconds, [&] { return mean_locality(*ctx, methods, a); });
-  ReportPage random_page, budget_page, locality_page, nose_page, parts_page;
+  ReportPage random_page, budget_page, locality_page, nose_page, parts_page, faces_page;
   run_stage("locality (Fig. 9-12)",
             [&] { locality_stage(*ctx, methods, locality_task.get(), out, locality_page, terminal); });
   run_stage("nose height (Fig. 16)", [&] { findings.nose = nose_height_stage(*ctx, nose_page); });
   run_stage("parts picture", [&] { parts_stage(file, out, parts_page); });
+  run_stage("faces, shaded (Fig. 4, 7, 13)", [&] { faces_stage(*ctx, a.seed, out, faces_page, terminal); });
   run_stage("random edits (Fig. 15)", [&] {
     findings.random = random_edits_stage(random_progress.wait(random_task, terminal), a, out, random_page);
   });
@@ -1037,7 +1110,8 @@ int run_report(const ReportArgs& a) {
     else
       findings.budget = equal_budget_stage(*ctx, methods, findings.random, run, a, out, budget_page);
   });
-  for (const auto* p : {&random_page, &budget_page, &locality_page, &nose_page, &parts_page}) page.append(*p);
+  for (const auto* p : {&random_page, &budget_page, &locality_page, &nose_page, &faces_page, &parts_page})
+    page.append(*p);
   run_stage("where this differs from the paper",
             [&] { differences_stage(*ctx, every_progress.wait(every_task, terminal), findings, out, page); });
   times.push_back({"beside the stages: Fig. 15's edits (both protocols)", num(random_seconds, 1) + " s"});

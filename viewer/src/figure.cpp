@@ -7,6 +7,7 @@
 #include <vtkRenderer.h>
 #include <vtkXMLPolyDataReader.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -27,7 +28,9 @@ nlohmann::json figure_to_json(const FigureState& s) {
                       {"subtitle", p.subtitle},
                       {"mesh", p.mesh},
                       {"field", p.field},
-                      {"labels", p.labels}});
+                      {"labels", p.labels},
+                      {"shaded", p.shaded},
+                      {"camera", p.camera}});
   return {{"format", "partface-figure"},
           {"version", kFigureStateVersion},
           {"title", s.title},
@@ -39,6 +42,7 @@ nlohmann::json figure_to_json(const FigureState& s) {
           {"camera", s.camera},
           {"transparent", s.transparent},
           {"outlines", s.outlines},
+          {"scalar_bar", s.scalar_bar},
           {"landmarks", s.landmarks},
           {"panels", panels}};
 }
@@ -46,11 +50,11 @@ nlohmann::json figure_to_json(const FigureState& s) {
 FigureState figure_from_json(const nlohmann::json& j) {
   if (!j.is_object() || j.value("format", "") != "partface-figure")
     throw Error("not a partface figure state (\"format\": \"partface-figure\" missing)");
-  if (!j.contains("version") || !j["version"].is_number_integer() ||
-      j["version"].get<int>() != kFigureStateVersion)
-    throw Error("figure state version " +
-                (j.contains("version") ? j["version"].dump() : std::string("missing")) +
-                " is not supported (this build reads version " + std::to_string(kFigureStateVersion) + ")");
+  if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int>() < 1 ||
+      j["version"].get<int>() > kFigureStateVersion)
+    throw Error(
+        "figure state version " + (j.contains("version") ? j["version"].dump() : std::string("missing")) +
+        " is not supported (this build reads versions 1 to " + std::to_string(kFigureStateVersion) + ")");
   FigureState s;
   try {
     s.title = j.value("title", "");
@@ -65,6 +69,7 @@ FigureState figure_from_json(const nlohmann::json& j) {
     if (j.contains("camera")) s.camera = j["camera"];
     s.transparent = j.value("transparent", false);
     s.outlines = j.value("outlines", true);
+    s.scalar_bar = j.value("scalar_bar", true);
     s.landmarks = j.value("landmarks", "");
     for (const auto& p : j.at("panels")) {
       FigurePanel fp;
@@ -73,6 +78,8 @@ FigureState figure_from_json(const nlohmann::json& j) {
       fp.mesh = p.at("mesh").get<std::string>();
       fp.field = p.value("field", "");
       fp.labels = p.value("labels", "part");
+      fp.shaded = p.value("shaded", false);
+      if (p.contains("camera")) fp.camera = p["camera"];
       s.panels.push_back(fp);
     }
   } catch (const nlohmann::json::exception& e) {
@@ -141,11 +148,12 @@ void render_figure(const FigureState& s, const fs::path& base, const fs::path& p
   const int n = static_cast<int>(s.panels.size());
   const int columns = s.columns > 0 ? std::min(s.columns, n) : n;
   const int rows = (n + columns - 1) / columns;
-  const double bar_h = 0.13, title_h = s.title.empty() ? 0.0 : 0.07;
+  const double bar_h = s.scalar_bar ? 0.13 : 0.0, title_h = s.title.empty() ? 0.0 : 0.07;
   const double cell_w = 1.0 / columns, cell_h = (1.0 - bar_h - title_h) / rows;
   std::vector<Panel> panels;
   std::vector<MeshView> views;   // kept alive until rendered
-  nlohmann::json shared_camera;  // the first panel's camera, applied to every panel
+  nlohmann::json shared_camera;  // the figure's camera as the first panel resolved it
+  std::vector<std::pair<nlohmann::json, nlohmann::json>> own_cameras;  // a panel's camera, resolved
   std::optional<measure::Landmarks> landmarks;
   if (!s.landmarks.empty())
     landmarks = measure::read_landmarks(fs::path(s.landmarks).is_absolute() ? fs::path(s.landmarks)
@@ -161,15 +169,18 @@ void render_figure(const FigureState& s, const fs::path& base, const fs::path& p
       if (name == p.field) field = &v;
       if (name == p.labels) labels = &v;
     }
-    if (!p.field.empty()) {
-      if (!field) throw file_error(file.string(), "has no point array '" + p.field + "'");
-      set_scalar_field(view, *field, s.colormap, s.range);
-    } else {
-      view.actor->GetProperty()->SetColor(0.85, 0.82, 0.78);
-    }
     Panel panel;
     panel.renderer = vtkSmartPointer<vtkRenderer>::New();
     panel.renderer->SetBackground(1, 1, 1);
+    if (!p.field.empty()) {
+      if (!field) throw file_error(file.string(), "has no point array '" + p.field + "'");
+      set_scalar_field(view, *field, s.colormap, s.range);
+    } else if (p.shaded) {
+      set_skin_material(view, lm.mesh);
+      add_key_and_fill_lights(panel.renderer);
+    } else {
+      view.actor->GetProperty()->SetColor(0.85, 0.82, 0.78);
+    }
     panel.renderer->AddActor(view.actor);
     if (s.outlines && labels) {
       std::vector<int> lab(static_cast<std::size_t>(labels->size()));
@@ -189,11 +200,24 @@ void render_figure(const FigureState& s, const fs::path& base, const fs::path& p
             landmarks->position(lm.mesh.V, landmarks->items[k].name).transpose();
       panel.renderer->AddActor(make_points_actor(P, 1.0, Eigen::Vector3d(0.1, 0.1, 0.1)));
     }
-    if (i == 0) {
-      apply_camera(panel.renderer, s.camera);
-      shared_camera = camera_to_json(panel.renderer);
+    // The figure's camera is resolved on the first panel that uses it and shared; a panel's own camera is
+    // resolved once per distinct camera and shared by the panels that give the same one.
+    if (p.camera.is_null()) {
+      if (shared_camera.is_null()) {
+        apply_camera(panel.renderer, s.camera);
+        shared_camera = camera_to_json(panel.renderer);
+      } else {
+        apply_camera(panel.renderer, shared_camera);
+      }
     } else {
-      apply_camera(panel.renderer, shared_camera);
+      auto at = std::find_if(own_cameras.begin(), own_cameras.end(),
+                             [&](const auto& c) { return c.first == p.camera; });
+      if (at == own_cameras.end()) {
+        apply_camera(panel.renderer, p.camera);
+        own_cameras.emplace_back(p.camera, camera_to_json(panel.renderer));
+      } else {
+        apply_camera(panel.renderer, at->second);
+      }
     }
     const int r = i / columns, c = i % columns;
     const double y1 = 1.0 - title_h - r * cell_h;
@@ -205,12 +229,14 @@ void render_figure(const FigureState& s, const fs::path& base, const fs::path& p
     panels.push_back(panel);
     views.push_back(std::move(view));
   }
-  Panel bar;
-  bar.renderer = vtkSmartPointer<vtkRenderer>::New();
-  bar.renderer->SetBackground(1, 1, 1);
-  bar.renderer->AddActor2D(make_scalar_bar(s.colormap, s.range, s.unit));
-  bar.viewport = {0.0, 0.0, 1.0, bar_h};
-  panels.push_back(bar);
+  if (s.scalar_bar) {
+    Panel bar;
+    bar.renderer = vtkSmartPointer<vtkRenderer>::New();
+    bar.renderer->SetBackground(1, 1, 1);
+    bar.renderer->AddActor2D(make_scalar_bar(s.colormap, s.range, s.unit));
+    bar.viewport = {0.0, 0.0, 1.0, bar_h};
+    panels.push_back(bar);
+  }
   if (!s.title.empty()) {
     Panel t;
     t.renderer = vtkSmartPointer<vtkRenderer>::New();

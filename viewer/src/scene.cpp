@@ -3,8 +3,10 @@
 #include <vtkCamera.h>
 #include <vtkCellArray.h>
 #include <vtkDecimatePro.h>
+#include <vtkDoubleArray.h>
 #include <vtkGlyph3D.h>
 #include <vtkIdTypeArray.h>
+#include <vtkLight.h>
 #include <vtkPNGWriter.h>
 #include <vtkPointData.h>
 #include <vtkPoints.h>
@@ -74,6 +76,41 @@ MeshView make_mesh_view(const mesh::Mesh& m) {
     v.actor->GetProperty()->FrontfaceCullingOn();
   }
   return v;
+}
+
+void set_skin_material(MeshView& view, const mesh::Mesh& m) {
+  const double out = mesh::signed_volume(m) >= 0 ? 1.0 : -1.0;
+  const mesh::Vertices N = out * mesh::vertex_normals(m);
+  auto normals = vtkSmartPointer<vtkDoubleArray>::New();
+  normals->SetNumberOfComponents(3);
+  normals->SetNumberOfTuples(N.rows());
+  for (Eigen::Index i = 0; i < N.rows(); ++i) normals->SetTuple3(i, N(i, 0), N(i, 1), N(i, 2));
+  view.data->GetPointData()->SetNormals(normals);
+  view.mapper->ScalarVisibilityOff();
+  vtkProperty* p = view.actor->GetProperty();
+  p->SetInterpolationToPhong();
+  p->SetColor(0.87, 0.70, 0.60);
+  p->SetAmbient(0.12);
+  p->SetDiffuse(0.80);
+  p->SetSpecular(0.30);
+  p->SetSpecularPower(28);
+  p->SetSpecularColor(1.0, 0.96, 0.92);
+}
+
+void add_key_and_fill_lights(vtkRenderer* renderer) {
+  renderer->AutomaticLightCreationOff();
+  renderer->RemoveAllLights();
+  // Camera lights: positions in the camera's frame (camera at (0, 0, 1) looking at the origin, y up).
+  const auto light = [&](double x, double y, double z, double intensity) {
+    auto l = vtkSmartPointer<vtkLight>::New();
+    l->SetLightTypeToCameraLight();
+    l->SetPosition(x, y, z);
+    l->SetFocalPoint(0, 0, 0);
+    l->SetIntensity(intensity);
+    renderer->AddLight(l);
+  };
+  light(-0.8, 0.9, 1.0, 0.85);
+  light(1.0, -0.1, 0.8, 0.35);
 }
 
 MeshLod make_mesh_lod(const MeshView& full, double keep) {

@@ -6,7 +6,9 @@
 #include <vtkCellPicker.h>
 #include <vtkCommand.h>
 #include <vtkCoordinate.h>
+#include <vtkDoubleArray.h>
 #include <vtkInteractorStyleTrackballCamera.h>
+#include <vtkPointData.h>
 #include <vtkPoints.h>
 #include <vtkPolyData.h>
 #include <vtkPolyDataMapper2D.h>
@@ -24,6 +26,7 @@
 #include "partface/core/error.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/mesh/geometry.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/viewer/figure.hpp"
 #include "partface/viewer/scene.hpp"
@@ -78,14 +81,21 @@ struct ViewApp::Impl {
   std::string typed;
   std::chrono::steady_clock::time_point text_at{};  // when the text was last redrawn
   std::string shown_readout;                        // the text the readout shows
+  Display display = Display::displacement;
+  Eigen::VectorXd drawn_field;  // the scalar the drawn vertices show (empty when shaded)
 };
 
 struct ViewCallbacks {
   // The view's points and colours: the shown face's rows (all of them, or those `ids` names) and their
   // displacement's colours.
   static void show(ViewApp& app, MeshView& view, const std::vector<vtkIdType>* ids) {
-    const auto& I = *app.impl_;
-    const Eigen::VectorXd& d = app.session_.displacement();
+    auto& I = *app.impl_;
+    const auto& s = app.session_;
+    // The scalar shown: the displacement, or the crease field of this edit (one pass over the edges).
+    Eigen::VectorXd all;
+    if (I.display == Display::crease)
+      all = mesh::dihedral_change_field(s.unedited(), s.edited(), s.editor().edges());
+    const Eigen::VectorXd& d = I.display == Display::crease ? all : s.displacement();
     vtkPoints* pts = view.data->GetPoints();
     const vtkIdType n = view.data->GetNumberOfPoints();
     Eigen::VectorXd field(n);
@@ -95,7 +105,50 @@ struct ViewCallbacks {
       field(k) = d(v);
     }
     pts->Modified();
-    set_scalar_field(view, field, app.options_.colormap, app.options_.range);
+    vtkProperty* prop = view.actor->GetProperty();
+    if (I.display == Display::shaded) {
+      // Smooth normals of the shown face (the drawn vertices' rows), the skin material, no scalars.
+      const mesh::Mesh face{I.shown, s.file().model.reference.F};
+      const mesh::Vertices N = (mesh::signed_volume(face) >= 0 ? 1.0 : -1.0) * mesh::vertex_normals(face);
+      auto normals = vtkSmartPointer<vtkDoubleArray>::New();
+      normals->SetNumberOfComponents(3);
+      normals->SetNumberOfTuples(n);
+      for (vtkIdType k = 0; k < n; ++k) {
+        const auto v = static_cast<Eigen::Index>(ids ? (*ids)[static_cast<std::size_t>(k)] : k);
+        normals->SetTuple3(k, N(v, 0), N(v, 1), N(v, 2));
+      }
+      view.data->GetPointData()->SetNormals(normals);
+      view.mapper->ScalarVisibilityOff();
+      prop->SetColor(0.87, 0.70, 0.60);
+      prop->SetSpecular(0.30);
+      prop->SetSpecularPower(28);
+      I.drawn_field.resize(0);
+      return;
+    }
+    view.data->GetPointData()->SetNormals(nullptr);
+    view.mapper->ScalarVisibilityOn();
+    prop->SetSpecular(0.15);
+    prop->SetSpecularPower(20);
+    const ColorRange crease_range{0.0, ViewApp::kCreaseRangeDeg, true};
+    set_scalar_field(view, field, app.options_.colormap,
+                     I.display == Display::crease ? crease_range : app.options_.range);
+    I.drawn_field = std::move(field);
+  }
+
+  // s: displacement -> shaded -> crease -> displacement; the scalar bar follows.
+  static void next_display(ViewApp& a) {
+    auto& I = *a.impl_;
+    I.display = I.display == Display::displacement ? Display::shaded
+                : I.display == Display::shaded     ? Display::crease
+                                                   : Display::displacement;
+    const bool crease = I.display == Display::crease;
+    const ColorRange range = crease ? ColorRange{0.0, ViewApp::kCreaseRangeDeg, true} : a.options_.range;
+    I.bar->SetLookupTable(make_lookup_table(a.options_.colormap, range));
+    I.bar->SetTitle(crease ? "crease: dihedral-angle change (deg)"
+                           : "displacement from the unedited face (mm)");
+    I.bar->SetVisibility(I.display != Display::shaded);
+    say("display: " + display_name(I.display));
+    refresh(a);
   }
 
   // Shows the session's face, colours and (unless a drag's text is not due) text, and redraws. A drag
@@ -298,6 +351,7 @@ struct ViewCallbacks {
     static const std::vector<Binding> table = {
         {{"p"}, "click, p", "select the part under the mouse", &C::pick_part},
         {{"v"}, "v", "displacement at the vertex under the mouse", &C::probe_vertex},
+        {{"s"}, "s", "display: displacement heat map -> shaded -> crease field", &C::next_display},
         {{"bracketleft", "["}, "[", "previous page of sliders", [](ViewApp& a) { C::turn_page(a, -1); }},
         {{"bracketright", "]"}, "]", "next page of sliders", [](ViewApp& a) { C::turn_page(a, +1); }},
         {{"t"},
@@ -309,7 +363,7 @@ struct ViewCallbacks {
          }},
         {{"g"},
          "g",
-         "owner parts <-> also every part holding the measurement",
+         "home parts <-> also the parts holding its landmarks or its selection",
          [](ViewApp& a) { C::change(a, [](EditSettings& s) { s.global = !s.global; }); }},
         {{"c"},
          "c",
@@ -450,8 +504,8 @@ struct ViewCallbacks {
     state.camera = camera_to_json(a.impl_->scene);
     state.width = 900;
     state.height = 800;
-    state.panels.push_back(
-        {a.session_.settings().method, "", vtp.filename().string(), "displacement_mm", "part"});
+    state.panels.push_back({a.session_.settings().method, "", vtp.filename().string(), "displacement_mm",
+                            "part", false, nullptr});
     const auto json = a.options_.output_dir / "partface_view_figure.json";
     write_figure_state(json, state);
     say("wrote " + json.string() + " (partface figure --state renders it)");
@@ -559,6 +613,26 @@ const mesh::Vertices& ViewApp::displayed() const {
   return impl_->shown;
 }
 
+std::string display_name(Display d) {
+  switch (d) {
+    case Display::displacement:
+      return "displacement heat map";
+    case Display::shaded:
+      return "shaded";
+    case Display::crease:
+      break;
+  }
+  return "crease field";
+}
+
+Display ViewApp::display() const {
+  return impl_->display;
+}
+
+const Eigen::VectorXd& ViewApp::drawn_field() const {
+  return impl_->drawn_field;
+}
+
 ViewApp::DrawnSurface ViewApp::drawn_surface() const {
   const auto& I = *impl_;
   const bool coarse = I.lod.view.actor && I.lod.view.actor->GetVisibility();
@@ -596,7 +670,7 @@ std::array<double, 4> ViewApp::slider_track_pixels(int k) const {
 std::string ViewApp::readout() const {
   const auto& s = session_;
   const auto& st = s.settings();
-  char buf[512];
+  char buf[1024];
   std::string deltas;
   for (const auto& [k, v] : st.deltas) {
     char d[64];
@@ -609,23 +683,24 @@ std::string ViewApp::readout() const {
   for (const auto& e : s.readout()) {
     const auto& def = measure::measurement_table()[static_cast<std::size_t>(e.measurement)];
     char d[96];
-    std::snprintf(d, sizeof d, "%s%s %+.2f of %+.2f %s", edits.empty() ? "" : "; ", def.abbr.c_str(),
-                  e.achieved, e.requested, measure::unit_symbol(def.unit));
+    std::snprintf(d, sizeof d, "%s%s %+.2f of %+.2f %s%s", edits.empty() ? "" : "; ", def.abbr.c_str(),
+                  e.achieved, e.requested, measure::unit_symbol(def.unit), e.reached ? "" : " (NOT REACHED)");
     edits += d;
   }
   std::snprintf(buf, sizeof buf,
                 "method %s | mode %s%s | %s | showing part %s | coupling %s\n"
                 "edits (achieved of requested): %s\n"
-                "max displacement %.2f mm; outside the owner parts and their rings: max %.2f mm, locality "
+                "max displacement %.2f mm; outside the home parts and their rings: max %.2f mm, locality "
                 "%.1f%%; crease %.1f deg\n"
+                "%s\n"
                 "last re-edit %.2f ms",
                 st.method.c_str(), edit::mode_name(st.mode).c_str(),
                 st.mode == edit::Mode::paper ? (st.calibrate ? ", calibrated" : ", not calibrated") : "",
-                st.global ? "owners + holders" : "owner parts",
+                st.global ? "home + landmarks + holders" : "home parts",
                 parts::part_names()[static_cast<int>(st.part)].c_str(),
                 mapping::coupling_name(st.coupling).c_str(), edits.empty() ? "none" : edits.c_str(),
                 s.displacement().maxCoeff(), s.max_outside_mm(), 100.0 * s.locality(), s.crease_deg(),
-                1e3 * s.last_seconds());
+                edit::side_effects_text(s.side_effects()).c_str(), 1e3 * s.last_seconds());
   std::string out = buf;
   for (const auto& w : s.warnings()) out += "\nwarning: " + w;
   if (impl_->typing) out += "\ntype an edit: " + impl_->typed + "_   (Enter applies, Esc cancels)";

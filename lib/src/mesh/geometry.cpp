@@ -281,6 +281,14 @@ Eigen::VectorXd dihedral_changes(const Vertices& V0, const Vertices& V1, const I
   return out;
 }
 
+Eigen::VectorXd dihedral_change_field(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
+  const Eigen::VectorXd per_edge = dihedral_changes(V0, V1, edges);
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(V0.rows());
+  for (Eigen::Index e = 0; e < edges.rows(); ++e)
+    for (int end = 0; end < 2; ++end) out(edges(e, end)) = std::max(out(edges(e, end)), per_edge(e));
+  return out;
+}
+
 // The largest difference angle found by comparing the vectors (keep_larger), one atan2 at the end.
 DihedralChange largest_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges) {
   Eigen::Vector2d best(1, 0);

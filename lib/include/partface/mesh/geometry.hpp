@@ -32,6 +32,9 @@ InteriorEdges interior_edges(const Triangles& T);
 double max_dihedral_change(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges);
 // The same per edge (#E, degrees; 0 for an edge next to a degenerate triangle).
 Eigen::VectorXd dihedral_changes(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges);
+// The crease field (#V, degrees): at each vertex, the largest dihedral_changes value over the interior edges
+// it is an end of (0 where none changed). Its maximum is max_dihedral_change's, at both ends of that edge.
+Eigen::VectorXd dihedral_change_field(const Vertices& V0, const Vertices& V1, const InteriorEdges& edges);
 // The largest change and the row of `edges` where it is (-1 when no edge's angle changed).
 struct DihedralChange {
   double degrees = 0;

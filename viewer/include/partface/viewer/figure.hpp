@@ -3,15 +3,18 @@
 // shared colour range and one scalar bar. A figure is fully described by a JSON state file, so
 // `partface figure --state fig.json` regenerates it offscreen.
 //
-// State (version 1):
+// State (version 2; version 1 files, without "shaded", "camera" per panel and "scalar_bar", read too):
 // { "format": "partface-figure", "version": 1, "title": "...", "size": [w, h], "columns": 6,
 //   "colormap": "paper", "range": {"min": 0, "max": 8.5, "locked": true}, "unit": "displacement (mm)",
 //   "camera": {"view": "front", "zoom": 1.3}, "transparent": false, "outlines": true,
 //   "landmarks": "scans/ict/landmarks.json" (optional: dots at the landmarks),
+//   "scalar_bar": true,
 //   "panels": [{"title": "ours-local", "subtitle": "locality 22%", "mesh": "fields/ll_ours.vtp",
-//               "field": "displacement_mm", "labels": "part"}] }
+//               "field": "displacement_mm", "labels": "part", "shaded": false, "camera": null}] }
 // Paths are relative to the state file. A panel without "field" is drawn in plain grey (input or edited
-// face); "labels" names the vtp's part-label array for the outlines.
+// face), or shaded as skin ("shaded": true: smooth normals, a specular highlight, a key and a fill light);
+// "labels" names the vtp's part-label array for the outlines. A panel's own "camera" replaces the figure's
+// (panels with equal cameras frame alike: a row of close-ups shares one); null: the figure's.
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -23,13 +26,15 @@
 
 namespace partface::viewer {
 
-inline constexpr int kFigureStateVersion = 1;
+inline constexpr int kFigureStateVersion = 2;
 
 struct FigurePanel {
   std::string title, subtitle;
   std::string mesh;   // .vtp (fields), or .obj / .ply / .off (geometry only)
   std::string field;  // point array to colour by; empty: plain grey
   std::string labels = "part";
+  bool shaded = false;    // no field: skin shading instead of plain grey
+  nlohmann::json camera;  // null: the figure's camera
 };
 
 struct FigureState {
@@ -40,7 +45,7 @@ struct FigureState {
   ColorRange range;
   std::string unit = "displacement (mm)";
   nlohmann::json camera = {{"view", "front"}, {"zoom", 1.3}};
-  bool transparent = false, outlines = true;
+  bool transparent = false, outlines = true, scalar_bar = true;
   std::string landmarks;  // landmark JSON to draw as dots (relative to the state file); empty: none
   std::vector<FigurePanel> panels;
 };

@@ -35,6 +35,12 @@ struct MeshLod {
 };
 MeshLod make_mesh_lod(const MeshView& full, double keep);
 
+// Shaded display (the faces of the paper's figures; how an artist judges an edit): smooth vertex normals
+// (pointing out whichever way the template winds) and a skin-like material with a specular highlight.
+void set_skin_material(MeshView& view, const mesh::Mesh& mesh);
+// A key light (upper left) and a fill light (right), both following the camera, replacing the default one.
+void add_key_and_fill_lights(vtkRenderer* renderer);
+
 // Per-vertex RGB colours (#V by 3, 0-1) shown directly.
 void set_vertex_colors(MeshView& view, const Eigen::MatrixXd& rgb);
 

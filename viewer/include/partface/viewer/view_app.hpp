@@ -22,6 +22,11 @@
 
 namespace partface::viewer {
 
+// What the head shows (key s cycles): the displacement heat map, the face shaded as skin, or the crease
+// field (the largest dihedral-angle change at each vertex, degrees; mesh::dihedral_change_field).
+enum class Display { displacement, shaded, crease };
+std::string display_name(Display d);
+
 struct ViewOptions {
   int width = 1400, height = 860;
   ColorRange range{0.0, 5.0, true};
@@ -73,6 +78,11 @@ class ViewApp {
     std::vector<int> ids;
   };
   DrawnSurface drawn_surface() const;
+  Display display() const;
+  // The scalar each drawn vertex is coloured by (#D, drawn_surface's order): displacement (mm) or crease
+  // (degrees); empty when shaded.
+  const Eigen::VectorXd& drawn_field() const;
+  static constexpr double kCreaseRangeDeg = 30;  // the crease field's colour range, 0 to this
 
  private:
   struct Impl;
