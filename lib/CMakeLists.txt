@@ -20,6 +20,7 @@ add_library(partface_core
   src/mesh/heat_geodesics.cpp
   src/data/ict.cpp
   src/data/screen.cpp
+  src/data/raw_scan.cpp
   src/measure/landmarks.cpp
   src/measure/measurements.cpp
   src/annotate/ict_rules.cpp
@@ -29,6 +30,7 @@ add_library(partface_core
   src/annotate/annotation_session.cpp
   src/registration/model_fit.cpp
   src/registration/nonrigid_icp.cpp
+  src/registration/register_scan.cpp
   src/parts/mask.cpp
   src/mesh/align.cpp
   src/mesh/aligned_distance.cpp
@@ -55,6 +57,7 @@ add_library(partface_core
   src/experiments/selection_study.cpp
   src/experiments/differences.cpp
   src/experiments/face_figures.cpp
+  src/experiments/registration_study.cpp
 )
 add_library(partface::core ALIAS partface_core)
 target_compile_features(partface_core PUBLIC cxx_std_17)

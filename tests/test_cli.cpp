@@ -9,6 +9,7 @@
 #include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "commands.hpp"
@@ -16,9 +17,13 @@
 #include "partface/build/model_file.hpp"
 #include "partface/core/version.hpp"
 #include "partface/data/ict.hpp"
+#include "partface/data/raw_scan.hpp"
 #include "partface/experiments/tables.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
+#include "partface/mesh/surface.hpp"
+#include "partface/mesh/topology.hpp"
 #include "partface/parts/mask.hpp"
 #include "support/test_support.hpp"
 
@@ -470,8 +475,8 @@ namespace {
 fs::path catalogue_inputs(const fs::path& ict) {
   return test::shared_fixture("bad_input", test::modification_key(PARTFACE_CLI), [&](const fs::path& in) {
     const fs::path data = in / "data";
-    const CmdResult sampled =
-        run("sample-ict -q --ict " + ict.string() + " --train 10 --validation 2 --out " + data.string());
+    const CmdResult sampled = run("sample-ict -q --raw --raw-edge 3 --ict " + ict.string() +
+                                  " --train 10 --validation 2 --out " + data.string());
     if (sampled.code != 0) throw std::runtime_error(sampled.out);
     const std::string manifest = (data / "manifest.csv").string();
     const CmdResult built = run("build -q " + manifest + " --out " + (in / "model.h5").string());
@@ -540,6 +545,17 @@ fs::path catalogue_inputs(const fs::path& ict) {
     test::write_text(in / "junk.h5", std::string(4096, 'x'));
     test::write_text(in / "a_file", "not a folder");
     test::write_text(in / "state.json", "{\"format\": \"partface-figure\", \"version\": 9}");
+    // Scans that are no face, or too little of one (registration), and too few landmarks.
+    mesh::write_mesh(in / "sphere.ply", test::uv_sphere(60, 120, 100.0));
+    {
+      std::vector<char> keep(static_cast<std::size_t>(good.num_vertices()));
+      const Eigen::RowVector3d tip = good.V.row(4841);  // the pronasale of the ICT template
+      for (Eigen::Index v = 0; v < good.V.rows(); ++v)
+        keep[static_cast<std::size_t>(v)] = (good.V.row(v) - tip).norm() < 25;
+      mesh::write_mesh(in / "nose_only.ply", mesh::submesh(good, keep));
+    }
+    test::write_text(in / "four.csv",
+                     "name,x,y,z\nprn,0,0,130\nsn,0,-15,115\nen_r,-15,35,95\nen_l,15,35,95\n");
   });
 }
 
@@ -718,6 +734,28 @@ const std::vector<BadInput>& bad_inputs() {
        "figure --state {in}/state.json --out {out}/state.png",
        {"state.json", "version 9"},
        "{out}/state.png"},
+      {"register_a_sphere",
+       "registering a sphere (no face)",
+       "register -q {in}/model.h5 --scan {in}/sphere.ply --out {out}/r.ply",
+       {"sphere.ply", "does not look like a face", "nothing written"},
+       "{out}/r.ply"},
+      {"register_a_nose_alone",
+       "registering less than a fifth of a face",
+       "register -q {in}/model.h5 --scan {in}/nose_only.ply --out {out}/r.ply --unit mm",
+       {"nose_only.ply", "too little of a face"},
+       "{out}/r.ply"},
+      {"register_with_four_landmarks",
+       "registering with four landmarks",
+       "register -q {in}/model.h5 --scan {in}/data/raw/validation_000_raw.ply --unit mm --landmarks "
+       "{in}/four.csv --out {out}/r.ply",
+       {"at least 5 landmarks; 4 given"},
+       "{out}/r.ply"},
+      {"register_unknown_frame",
+       "registration frame unknown",
+       "register -q {in}/model.h5 --scan {in}/data/raw/validation_000_raw.ply --unit mm --frame head --out "
+       "{out}/r.ply",
+       {"--frame must be scan or model"},
+       "{out}/r.ply"},
       {"report_without_faces",
        "report without faces",
        "report --quiet --manifest {in}/nope.csv --out {out}/rep",
@@ -770,6 +808,136 @@ TEST(Cli, AnOutOfRangeEditWithClampWarnsAndWrites) {
   EXPECT_NE(clamped.out.find("partface: warning: NB target"), std::string::npos) << clamped.out;
   EXPECT_NE(clamped.out.find("clamped to"), std::string::npos) << clamped.out;
   EXPECT_TRUE(fs::exists(out / "e.obj"));
+}
+
+// partface register on a raw scan of sample-ict --raw (another topology at 3 mm, cut, holed, posed, in a
+// random unit): the template's topology comes back in the scan's frame and unit, near the truth; --frame
+// model gives the same surface in the model's frame; a scan whose polygons wind the other way gives the same
+// surface with a warning; the field carries the residual and the labels.
+TEST(Cli, RegisterBringsARawScanToTheTemplate) {
+  PARTFACE_REQUIRE_ICT(dir);
+  const fs::path in = catalogue_inputs(dir);
+  TempDir out;
+  const auto entries = data::read_raw_scan_list(in / "data/raw/scans.csv");
+  ASSERT_EQ(entries.size(), 12u);
+  const data::RawScanEntry& e = entries[10];  // validation_000
+  ASSERT_EQ(e.truth.filename(), "validation_000.ply");
+  const std::string base = "register " + (in / "model.h5").string() + " -q --scan ";
+  const CmdResult r = run(base + e.scan.string() + " --out " + (out / "r.ply").string() + " --field " +
+                          (out / "r.vtp").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::printf("%s", r.out.c_str());
+  EXPECT_NE(r.out.find("% of the face region matched"), std::string::npos) << r.out;
+  const mesh::Mesh reg = mesh::read_mesh(out / "r.ply");
+  const auto built = build::load_part_model(in / "model.h5");
+  EXPECT_FALSE(mesh::topology_difference(built.model.reference, reg).has_value());
+  EXPECT_TRUE(fs::exists(out / "r.vtp"));
+  EXPECT_NE(test::read_text(out / "r.vtp").find("residual_mm"), std::string::npos);
+  // Near the truth, in the scan's frame and unit (a 10-face model: its prior cannot hold all of a validation
+  // face, and the scan is coarse).
+  mesh::Rigid pose;
+  pose.R = e.pose.topLeftCorner<3, 3>();
+  pose.t = e.pose.topRightCorner<3, 1>();
+  const mesh::Vertices truth = mesh::apply(pose, mesh::read_mesh(e.truth).V);
+  std::vector<double> err;
+  const int ears = static_cast<int>(parts::Part::ears);
+  for (Eigen::Index v = 0; v < truth.rows(); ++v)
+    if (built.model.mask.labels[static_cast<std::size_t>(v)] != ears && truth.rows() == reg.V.rows())
+      err.push_back((reg.V.row(v) * e.to_mm - truth.row(v)).norm());
+  std::sort(err.begin(), err.end());
+  ASSERT_FALSE(err.empty());
+  std::printf("correspondence error over the non-ear parts: median %.2f mm\n", err[err.size() / 2]);
+  EXPECT_LT(err[err.size() / 2], 4.0);
+  // The model's frame: the same surface, moved rigidly.
+  const CmdResult m = run(base + e.scan.string() + " --frame model --out " + (out / "m.ply").string());
+  ASSERT_EQ(m.code, 0) << m.out;
+  const mesh::Mesh in_model = mesh::read_mesh(out / "m.ply");
+  const mesh::Vertices scan_mm = reg.V * e.to_mm;
+  const mesh::Vertices moved = mesh::apply(mesh::kabsch(scan_mm, in_model.V), scan_mm);
+  EXPECT_LT((moved - in_model.V).rowwise().norm().maxCoeff(), 0.01);
+  EXPECT_GT((scan_mm - in_model.V).rowwise().norm().maxCoeff(), 1.0) << "the two frames differ";
+  // Polygons that wind the other way: reversed, with a warning, and the same result.
+  mesh::Mesh flipped = mesh::read_mesh(e.scan);
+  for (auto& f : flipped.F) std::reverse(f.begin(), f.end());
+  mesh::write_mesh(out / "flipped.ply", flipped);
+  const CmdResult f = run(base + (out / "flipped.ply").string() + " --out " + (out / "f.ply").string());
+  ASSERT_EQ(f.code, 0) << f.out;
+  EXPECT_NE(f.out.find("normals point inwards"), std::string::npos) << f.out;
+  // As good a registration (without the reversal every pair fails the normal test and nothing registers;
+  // the scan's triangles come back from OpenMesh in another corner order, so the iterations differ in the
+  // last bits and the result by a little).
+  const mesh::Vertices fv = mesh::read_mesh(out / "f.ply").V;
+  std::vector<double> ferr;
+  for (Eigen::Index v = 0; v < truth.rows(); ++v)
+    if (built.model.mask.labels[static_cast<std::size_t>(v)] != ears)
+      ferr.push_back((fv.row(v) * e.to_mm - truth.row(v)).norm());
+  std::sort(ferr.begin(), ferr.end());
+  std::printf("flipped winding: median %.3f mm (as given: %.3f)\n", ferr[ferr.size() / 2],
+              err[err.size() / 2]);
+  EXPECT_NEAR(ferr[ferr.size() / 2], err[err.size() / 2], 0.1);
+}
+
+// partface experiment registration: one row per scan of the list (the correspondence error against the
+// truth, the data's floor, the gate's numbers) and a summary; a prefix that selects nothing is one line.
+TEST(Cli, TheRegistrationExperimentComparesEachScanWithItsTruth) {
+  PARTFACE_REQUIRE_ICT(dir);
+  const fs::path in = catalogue_inputs(dir);
+  TempDir out;
+  const std::string base = "experiment registration " + (in / "model.h5").string() + " " +
+                           (in / "data/raw/scans.csv").string() + " --quiet --out " +
+                           (out / "t.csv").string();
+  const CmdResult r = run(base + " --only validation_001");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string table = test::read_text(out / "t.csv");
+  EXPECT_EQ(table.rfind("scan,scan_vertices,yaw_deg,pitch_deg,roll_deg,truth_surface_median_mm,", 0), 0u)
+      << table;
+  EXPECT_EQ(std::count(table.begin(), table.end(), '\n'), 2) << table;
+  EXPECT_NE(table.find("validation_001_raw.ply,"), std::string::npos) << table;
+  EXPECT_NE(r.out.find("1 scans (validation_001, 0 landmarks given): correspondence error median"),
+            std::string::npos)
+      << r.out;
+  const CmdResult none = run(base + " --only holdout");
+  expect_clean_failure(none, {"scans.csv", "no scan whose truth's name starts with 'holdout'"});
+}
+
+// sample-ict --raw: per face a raw scan of another topology in a random unit and pose, listed with its truth
+// (the face, written beside it), which lies on the scan (to within the noise) once posed; seeded.
+TEST(Cli, SampleIctRawWritesScansWhoseTruthLiesOnThem) {
+  PARTFACE_REQUIRE_ICT(dir);
+  const fs::path in = catalogue_inputs(dir);
+  const auto entries = data::read_raw_scan_list(in / "data/raw/scans.csv");
+  ASSERT_EQ(entries.size(), 12u);
+  std::set<std::string> units;
+  for (const auto& e : entries) {
+    units.insert(e.unit);
+    const mesh::Mesh scan = mesh::read_mesh(e.scan), truth = mesh::read_mesh(e.truth);
+    EXPECT_NE(scan.num_vertices(), truth.num_vertices()) << "another topology";
+    mesh::Rigid pose;
+    pose.R = e.pose.topLeftCorner<3, 3>();
+    pose.t = e.pose.topRightCorner<3, 1>();
+    // The truth's front (the pronasale's neighbourhood, away from holes and cuts) on the scan.
+    const mesh::Vertices posed = mesh::apply(pose, truth.V);
+    std::vector<int> near;
+    for (Eigen::Index v = 0; v < truth.V.rows(); ++v)
+      if ((truth.V.row(v) - truth.V.row(4841)).norm() < 40) near.push_back(static_cast<int>(v));
+    const auto c = mesh::closest_surface_points(scan.V * e.to_mm, mesh::triangulate(scan.F, scan.V),
+                                                mesh::gather(posed, near));
+    std::vector<double> d;
+    for (const auto& p : c) d.push_back(p.distance);
+    std::sort(d.begin(), d.end());
+    EXPECT_LT(d[d.size() / 2], 0.2) << e.scan;  // noise 0.1 mm along the normal
+  }
+  EXPECT_GT(units.size(), 1u) << "random units";
+  const std::string lines = test::read_text(in / "data/raw/scans.csv");
+  EXPECT_EQ(lines.rfind("# partface-raw-scans 1\n", 0), 0u);
+  // Seeded: the same seed writes the same scan list.
+  TempDir again;
+  const CmdResult s = run("sample-ict -q --raw --raw-edge 3 --ict " + dir.string() +
+                          " --train 10 --validation 2 --out " + (again / "data").string());
+  ASSERT_EQ(s.code, 0) << s.out;
+  EXPECT_EQ(test::read_text(again / "data/raw/scans.csv"), lines);
+  EXPECT_EQ(test::read_text(again / "data/raw/validation_001_raw.ply"),
+            test::read_text(in / "data/raw/validation_001_raw.ply"));
 }
 
 // partface-view fails the way partface does.

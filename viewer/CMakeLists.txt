@@ -33,6 +33,7 @@ add_executable(partface
   apps/cmd_annotate.cpp
   apps/cmd_model.cpp
   apps/cmd_edit.cpp
+  apps/cmd_register.cpp
   apps/cmd_experiment.cpp
   apps/cmd_figure.cpp
   apps/cmd_report.cpp

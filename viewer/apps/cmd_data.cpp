@@ -2,12 +2,15 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "commands.hpp"
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/core/progress.hpp"
+#include "partface/core/random.hpp"
 #include "partface/data/ict.hpp"
+#include "partface/data/raw_scan.hpp"
 #include "partface/data/screen.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/mesh/io.hpp"
@@ -85,6 +88,8 @@ struct SampleArgs {
   std::uint64_t seed = 1;
   bool quiet = false;
   double remesh = 0;  // > 0: the faces on an isotropic remeshing of the neutral (edge length, mm)
+  bool raw = false;   // also raw scans of the faces (data/raw_scan.hpp), the faces being their truth
+  double raw_edge = 1.0;
 };
 
 int run_sample(const SampleArgs& a) {
@@ -94,6 +99,8 @@ int run_sample(const SampleArgs& a) {
   const fs::path out(a.out);
   partface::ensure_writable_dir(out / "faces");
   data::IctModel model = data::load_ict(dir, terminal_reporter(a.quiet));
+  if (a.raw && a.remesh > 0)
+    throw Error("sample-ict: --raw draws the truth on the ICT topology; not with --remesh");
   if (a.remesh > 0) {
     // Another topology of the same faces: the template is written beside them, for annotating or transfer.
     model = data::remesh_ict(model, a.remesh);
@@ -107,13 +114,31 @@ int run_sample(const SampleArgs& a) {
   io::Manifest manifest;
   manifest.unit = "mm";
   const Reporter reporter = terminal_reporter(a.quiet);
-  Progress progress(reporter, "write faces", static_cast<std::size_t>(count));
+  std::optional<data::ScanTopology> scan_topology;
+  std::string scans_csv = data::raw_scan_list_header();
+  if (a.raw) {
+    partface::ensure_writable_dir(out / "raw");
+    reporter.say(format("remeshing the front of the neutral at %g mm for the raw scans", a.raw_edge));
+    scan_topology = data::make_scan_topology(model.neutral, a.raw_edge);
+  }
+  Progress progress(reporter, a.raw ? "write faces and raw scans" : "write faces",
+                    static_cast<std::size_t>(count));
   for (int i = 0; i < count; ++i) {
     const bool train = i < a.train;
     char name[64];
     std::snprintf(name, sizeof name, "%s_%03d.%s", train ? "train" : "validation", train ? i : i - a.train,
                   a.format.c_str());
     mesh::Mesh face{data::synthesize_face(model, W.row(i).transpose()), model.neutral.F};
+    if (scan_topology) {
+      // The raw scan, and its truth: the face with the scan's detail (seeded per face).
+      const auto raw = data::make_raw_scan(model.neutral, *scan_topology, face.V,
+                                           SplitMix64(a.seed ^ (0x9E3779B97F4A7C15ULL * (i + 1))).next());
+      face.V = raw.truth;
+      const std::string scan_name =
+          std::string(name).substr(0, std::string(name).rfind('.')) + "_raw." + a.format;
+      mesh::write_mesh(out / "raw" / scan_name, raw.scan);
+      scans_csv += data::raw_scan_list_row(scan_name, std::string("../faces/") + name, raw);
+    }
     mesh::write_mesh(out / "faces" / name, face);
     manifest.entries.push_back(
         {out / "faces" / name, "ict", train ? io::Split::train : io::Split::validation, 0});
@@ -134,6 +159,7 @@ int run_sample(const SampleArgs& a) {
     csv += "\n";
   }
   partface::write_text_atomically(out / "weights.csv", csv);
+  if (a.raw) partface::write_text_atomically(out / "raw" / "scans.csv", scans_csv);
   io::write_manifest(out / "manifest.csv", manifest);
   std::printf("wrote %d faces (%d train, %d validation, seed %llu, mm) from %s (%s layout) to %s\n", count,
               a.train, a.validation, static_cast<unsigned long long>(a.seed), dir.string().c_str(),
@@ -171,6 +197,12 @@ void add_data_commands(CLI::App& app) {
   sample->add_option("--format", sample_args->format, "Mesh format: ply (binary, fast to read) or obj")
       ->capture_default_str();
   sample->add_flag("--quiet,-q", sample_args->quiet, "No progress output");
+  sample->add_flag("--raw", sample_args->raw,
+                   "Also write each face as a raw scan (raw/, with raw/scans.csv: unit and pose): another "
+                   "topology, the back of the head and the neck cut, holes, noise, a random pose and unit, "
+                   "and detail the model cannot express, which the face (its truth) gets too");
+  sample->add_option("--raw-edge", sample_args->raw_edge, "Edge length of the raw scans' topology (mm)")
+      ->capture_default_str();
   sample->add_option("--remesh", sample_args->remesh,
                      "Draw the faces on an isotropic remeshing of the neutral with this edge length (mm), "
                      "written as template.obj beside them");

@@ -1,14 +1,19 @@
 // partface experiment: the experiments of lib/README.md §10 (CSV tables and .vtp fields).
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <sstream>
 
 #include "commands.hpp"
+#include "partface/build/model_file.hpp"
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 #include "partface/experiments/comparison.hpp"
+#include "partface/experiments/registration_study.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/select/measurement_selection.hpp"
@@ -195,6 +200,64 @@ int run_nose_height(const NoseHeightArgs& a) {
   return 0;
 }
 
+struct RegistrationArgs {
+  std::string model, scans, out = "out/experiments/registration.csv", only = "validation";
+  int landmarks = 0, threads = 2;
+  double noise = 1.0;
+  std::uint64_t seed = 1;
+  bool quiet = false;
+};
+
+// Each scan of the list registered and compared with its truth; the scans run in parallel (one thread
+// each), the table in the list's order.
+int run_registration(const RegistrationArgs& a) {
+  partface::refuse_overwriting_inputs({{"model", a.model}, {"scans", a.scans}}, {{"--out", a.out}});
+  const build::BuiltModel built = build::load_part_model(a.model);
+  std::vector<data::RawScanEntry> entries;
+  for (auto& e : data::read_raw_scan_list(a.scans))
+    if (a.only == "all" || e.truth.filename().string().rfind(a.only, 0) == 0) entries.push_back(std::move(e));
+  if (entries.empty()) throw file_error(a.scans, "no scan whose truth's name starts with '" + a.only + "'");
+  experiments::RegistrationStudyOptions o;
+  o.landmarks = a.landmarks;
+  o.landmark_noise_mm = a.noise;
+  o.seed = a.seed;
+  o.registration.threads = 1;
+  std::vector<experiments::RegistrationRow> rows(entries.size());
+  Progress progress(terminal_reporter(a.quiet), "register and compare", entries.size());
+  std::mutex step;
+  parallel_for(static_cast<int>(entries.size()), a.threads, [&](int i) {
+    const auto k = static_cast<std::size_t>(i);
+    rows[k] = experiments::evaluate_registration(built, entries[k], o, k);
+    std::lock_guard<std::mutex> lock(step);
+    progress.step();
+  });
+  progress.done();
+  const std::string csv = experiments::registration_csv(rows);
+  partface::write_text_atomically(a.out, csv);
+  std::printf("%s", csv.c_str());
+  std::vector<double> med, p95, lm, meas;
+  int refused = 0;
+  for (const auto& r : rows) {
+    med.push_back(r.median_mm);
+    p95.push_back(r.p95_mm);
+    lm.push_back(r.landmark_mean_mm);
+    meas.push_back(r.measurement_mean_mm);
+    refused += !r.refusal.empty();
+  }
+  const auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+  };
+  std::printf(
+      "%zu scans (%s, %d landmarks given): correspondence error median %.3f mm (worst scan %.3f), 95th "
+      "percentile %.3f mm (worst %.3f); landmarks %.3f mm on average; mm measurements off by %.3f mm on "
+      "average; %d refused by the quality gate; wrote %s\n",
+      rows.size(), a.only.c_str(), a.landmarks, mean(med), *std::max_element(med.begin(), med.end()),
+      mean(p95), *std::max_element(p95.begin(), p95.end()), mean(lm), mean(meas), refused, a.out.c_str());
+  return 0;
+}
+
 }  // namespace
 
 void add_experiment_commands(CLI::App& app) {
@@ -230,6 +293,23 @@ void add_experiment_commands(CLI::App& app) {
   add_common(c, *nh, false);
   c->add_option("--target", nh->target, "Target nose height in mm (default: the train maximum)");
   c->callback([nh] { run_nose_height(*nh); });
+
+  auto rg = std::make_shared<RegistrationArgs>();
+  c = exp->add_subcommand("registration",
+                          "The registration's accuracy on raw scans with the truth known (sample-ict --raw)");
+  c->add_option("model", rg->model, "Model file (built with measurements)")->required();
+  c->add_option("scans", rg->scans, "The raw scan list (raw/scans.csv of sample-ict --raw)")->required();
+  c->add_option("--out", rg->out, "Table (CSV)")->capture_default_str();
+  c->add_option("--only", rg->only, "Scans whose truth's name starts with this (validation, train) or all")
+      ->capture_default_str();
+  c->add_option("--landmarks", rg->landmarks, "Landmarks given, from the truth with noise (0-8)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 8));
+  c->add_option("--noise", rg->noise, "RMS noise of the given landmarks (mm)")->capture_default_str();
+  c->add_option("--seed", rg->seed, "Seed of the landmark noise")->capture_default_str();
+  c->add_option("--threads", rg->threads, "Scans registered at once")->capture_default_str();
+  c->add_flag("--quiet", rg->quiet, "No progress output");
+  c->callback([rg] { run_registration(*rg); });
 }
 
 }  // namespace partface::app

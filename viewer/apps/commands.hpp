@@ -20,6 +20,7 @@ void add_annotate_commands(CLI::App& app);  // measure, make-landmarks, make-mas
 void add_model_commands(
     CLI::App& app);  // build, reconstruct, blend-convergence, export-modes, export-statismo, info
 void add_edit_commands(CLI::App& app);        // edit
+void add_register_commands(CLI::App& app);    // register
 void add_experiment_commands(CLI::App& app);  // experiment measurements, random-edits, locality, nose-height
 
 void add_figure_commands(CLI::App& app);  // figure [--state], figure locality

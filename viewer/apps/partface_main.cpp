@@ -85,6 +85,7 @@ int main(int argc, char** argv) {
   partface::app::add_annotate_commands(app);
   partface::app::add_model_commands(app);
   partface::app::add_edit_commands(app);
+  partface::app::add_register_commands(app);
   partface::app::add_experiment_commands(app);
   partface::app::add_figure_commands(app);
   partface::app::add_report_commands(app);

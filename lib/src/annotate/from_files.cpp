@@ -200,11 +200,11 @@ std::vector<std::string> part_piece_warnings(const parts::PartMask& mask, const 
   return out;
 }
 
-SnappedLandmarks landmarks_from_points(const fs::path& csv, const mesh::Mesh& m, double tolerance_mm,
-                                       double scale) {
+std::vector<std::pair<std::string, Eigen::RowVector3d>> read_landmark_points(const fs::path& csv,
+                                                                             double scale) {
   auto in = open_text(csv);
   const auto& known = measure::landmark_names();
-  std::map<std::string, Eigen::RowVector3d> points;
+  std::vector<std::pair<std::string, Eigen::RowVector3d>> points;
   std::string line;
   int row = 0;
   bool header = false;
@@ -225,7 +225,7 @@ SnappedLandmarks landmarks_from_points(const fs::path& csv, const mesh::Mesh& m,
     if (std::find(known.begin(), known.end(), f[0]) == known.end())
       throw file_error(csv.string(),
                        where + ": unknown landmark '" + f[0] + "' (Farkas names such as al_r, sn)");
-    if (points.count(f[0]))
+    if (std::any_of(points.begin(), points.end(), [&](const auto& q) { return q.first == f[0]; }))
       throw file_error(csv.string(), where + ": landmark '" + f[0] + "' is given twice");
     Eigen::RowVector3d p;
     for (int k = 0; k < 3; ++k) {
@@ -241,9 +241,17 @@ SnappedLandmarks landmarks_from_points(const fs::path& csv, const mesh::Mesh& m,
                          where + ": coordinate '" + f[static_cast<std::size_t>(k + 1)] + "' is not a number");
       p(k) = x * scale;
     }
-    points[f[0]] = p;
+    points.emplace_back(f[0], p);
   }
   if (!header) throw file_error(csv.string(), "empty point file (expected the header 'name,x,y,z')");
+  return points;
+}
+
+SnappedLandmarks landmarks_from_points(const fs::path& csv, const mesh::Mesh& m, double tolerance_mm,
+                                       double scale) {
+  const auto& known = measure::landmark_names();
+  const auto list = read_landmark_points(csv, scale);
+  const std::map<std::string, Eigen::RowVector3d> points(list.begin(), list.end());
   // Missing landmarks, each with the measurements that need it.
   std::string missing;
   for (const auto& name : known) {

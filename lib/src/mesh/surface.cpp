@@ -8,10 +8,12 @@
 #include <CGAL/Polygon_mesh_processing/remesh.h>
 #include <CGAL/Surface_mesh.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iterator>
 
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 #include "partface/mesh/topology.hpp"
 
 namespace partface::mesh {
@@ -82,6 +84,8 @@ struct ClosestPoints::Tree {
   AabbTree tree;
   explicit Tree(SM m) : sm(std::move(m)), tree(faces(sm).first, faces(sm).second, sm) {
     tree.accelerate_distance_queries();
+    // Both trees are built on the first query: make it here, so that later queries only read them.
+    if (!tree.empty()) tree.closest_point(K::Point_3(0, 0, 0));
   }
 };
 
@@ -90,29 +94,34 @@ ClosestPoints::ClosestPoints(const Vertices& V, const Triangles& triangles)
 
 ClosestPoints::~ClosestPoints() = default;
 
-std::vector<SurfacePoint> ClosestPoints::closest(const Vertices& points) const {
+std::vector<SurfacePoint> ClosestPoints::closest(const Vertices& points, int threads) const {
   std::vector<SurfacePoint> out(static_cast<std::size_t>(points.rows()));
-  for (Eigen::Index i = 0; i < points.rows(); ++i) {
-    const K::Point_3 q(points(i, 0), points(i, 1), points(i, 2));
-    const auto hit = tree_->tree.closest_point_and_primitive(q);
-    const int f = static_cast<int>(hit.second.idx());  // faces were added in order: the triangle index
-    const Eigen::Vector3d a = V_.row(triangles_(f, 0)).transpose(), b = V_.row(triangles_(f, 1)).transpose(),
-                          c = V_.row(triangles_(f, 2)).transpose();
-    const Eigen::Vector3d p(hit.first.x(), hit.first.y(), hit.first.z());
-    // Barycentric coordinates of p in (a, b, c) by the normal equations of p - a = u (b - a) + v (c - a).
-    const Eigen::Vector3d e0 = b - a, e1 = c - a, d = p - a;
-    const double d00 = e0.dot(e0), d01 = e0.dot(e1), d11 = e1.dot(e1), det = d00 * d11 - d01 * d01;
-    Eigen::Vector3d bary(1, 0, 0);
-    if (det > 0) {
-      const double u = (d11 * e0.dot(d) - d01 * e1.dot(d)) / det,
-                   v = (d00 * e1.dot(d) - d01 * e0.dot(d)) / det;
-      bary << 1 - u - v, u, v;
+  constexpr Eigen::Index kBlock = 512;
+  const auto blocks = static_cast<int>((points.rows() + kBlock - 1) / kBlock);
+  parallel_for(blocks, threads, [&](int block) {
+    for (Eigen::Index i = block * kBlock; i < std::min(points.rows(), (block + 1) * kBlock); ++i) {
+      const K::Point_3 q(points(i, 0), points(i, 1), points(i, 2));
+      const auto hit = tree_->tree.closest_point_and_primitive(q);
+      const int f = static_cast<int>(hit.second.idx());  // faces were added in order: the triangle index
+      const Eigen::Vector3d a = V_.row(triangles_(f, 0)).transpose(),
+                            b = V_.row(triangles_(f, 1)).transpose(),
+                            c = V_.row(triangles_(f, 2)).transpose();
+      const Eigen::Vector3d p(hit.first.x(), hit.first.y(), hit.first.z());
+      // Barycentric coordinates of p in (a, b, c) by the normal equations of p - a = u (b - a) + v (c - a).
+      const Eigen::Vector3d e0 = b - a, e1 = c - a, d = p - a;
+      const double d00 = e0.dot(e0), d01 = e0.dot(e1), d11 = e1.dot(e1), det = d00 * d11 - d01 * d01;
+      Eigen::Vector3d bary(1, 0, 0);
+      if (det > 0) {
+        const double u = (d11 * e0.dot(d) - d01 * e1.dot(d)) / det,
+                     v = (d00 * e1.dot(d) - d01 * e0.dot(d)) / det;
+        bary << 1 - u - v, u, v;
+      }
+      auto& s = out[static_cast<std::size_t>(i)];
+      s.triangle = f;
+      s.bary = bary;
+      s.distance = (p - points.row(i).transpose()).norm();
     }
-    auto& s = out[static_cast<std::size_t>(i)];
-    s.triangle = f;
-    s.bary = bary;
-    s.distance = (p - points.row(i).transpose()).norm();
-  }
+  });
   return out;
 }
 

@@ -1,6 +1,7 @@
 #include "partface/registration/model_fit.hpp"
 
 #include <Eigen/Dense>
+#include <Eigen/Geometry>
 #include <cmath>
 
 #include "partface/core/error.hpp"
@@ -15,14 +16,17 @@ namespace partface::registration {
 
 ModelFit fit_model(const model::PartModel& m, const mesh::Mesh& scan, const Eigen::Matrix4d& start,
                    const ModelFitOptions& o) {
+  return fit_model(m, ScanSurface(scan), start, o);
+}
+
+ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eigen::Matrix4d& start,
+                   const ModelFitOptions& o) {
   const auto n = m.reference.V.rows();
   if (!o.active.empty() && static_cast<Eigen::Index>(o.active.size()) != n)
     throw Error("registration: the active flags are for another vertex count than the model");
-  if (scan.num_vertices() < 3 || scan.F.empty()) throw Error("registration: the scan has no surface");
-  const mesh::Triangles tri = mesh::triangulate(scan.F, scan.V);
-  const mesh::ClosestPoints surface(scan.V, tri);
-  const Eigen::MatrixXd scan_normals = triangle_normals(scan.V, tri);
-  const std::vector<char> on_boundary = boundary_triangles(tri, scan.V.rows());
+  const mesh::Triangles& tri = scan.triangles;
+  const Eigen::MatrixXd& scan_normals = scan.normals;
+  const std::vector<char>& on_boundary = scan.on_boundary;
   const double cos_limit = std::cos(o.max_normal_angle_deg * 3.14159265358979323846 / 180.0);
   // Each vertex's row in its own part's PCA domain (the composed face takes vertex v from part labels[v]).
   std::vector<int> row(static_cast<std::size_t>(n), -1);
@@ -34,12 +38,16 @@ ModelFit fit_model(const model::PartModel& m, const mesh::Mesh& scan, const Eige
   }
   ModelFit fit;
   fit.pose = start;
-  for (int d = 0; d < parts::kNumParts; ++d) fit.b[d] = Eigen::VectorXd::Zero(m.selected[d]);
+  std::array<int, parts::kNumParts> count{};
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    count[d] = o.every_eigenvector ? m.parts[d].num_components() : m.selected[d];
+    fit.b[d] = Eigen::VectorXd::Zero(count[d]);
+  }
   for (int it = 0; it <= o.iterations; ++it) {
     fit.face = mapping::composite(m, model::part_positions(m, fit.b));
     fit.placed = transform(fit.pose, fit.face);
     if (it == o.iterations) break;
-    const auto closest = surface.closest(fit.placed);
+    const auto closest = scan.closest(fit.placed, o.active, o.threads);
     const mesh::Vertices U = mesh::interpolate(tri, scan.V, closest);
     const mesh::Vertices N = mesh::vertex_normals(mesh::Mesh{fit.placed, m.reference.F});
     std::vector<int> kept;
@@ -56,37 +64,86 @@ ModelFit fit_model(const model::PartModel& m, const mesh::Mesh& scan, const Eige
       sum += c.distance * c.distance;
     }
     if (kept.size() < 10)
-      throw Error("registration: the scan and the model do not overlap (fewer than 10 matches)");
+      throw Error(
+          "registration: fewer than 10 of the template's face vertices found the scan: it holds too little "
+          "of a "
+          "face, or none");
     fit.rms = std::sqrt(sum / static_cast<double>(kept.size()));
     fit.matched = static_cast<double>(kept.size()) / std::max(1, active);
-    // The pose: the composed face's kept vertices onto their targets.
-    const mesh::Vertices P = mesh::gather(fit.face, kept), Q = mesh::gather(U, kept);
-    const mesh::Rigid R = mesh::kabsch(P, Q);
-    fit.pose.setIdentity();
-    fit.pose.topLeftCorner<3, 3>() = R.R;
-    fit.pose.topRightCorner<3, 1>() = R.t;
-    // The shape: each part's weights from its kept vertices, the targets back in the model's frame.
-    const mesh::Vertices Um = (Q.rowwise() - R.t.transpose()) * R.R;  // R^T (q - t), row-wise
+    // Point-to-plane with a little point-to-point (mu): the pairs may slide along the surface, so the fit
+    // converges in a few rounds where point-to-point alone creeps (closest points pull only along the normal
+    // at first); the shape's features, not the pairs, then decide where each vertex goes along the surface.
+    constexpr double mu = 0.1;
+    // The pose: one linearised rigid step (small rotation w about the pairs' centroid, translation t).
+    Eigen::RowVector3d c = Eigen::RowVector3d::Zero();
+    for (int v : kept) c += fit.placed.row(v);
+    c /= static_cast<double>(kept.size());
+    Eigen::Matrix<double, 6, 6> AtA = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> Atb = Eigen::Matrix<double, 6, 1>::Zero();
+    for (int v : kept) {
+      const Eigen::Vector3d p = (fit.placed.row(v) - c).transpose();
+      const Eigen::Vector3d nrm = scan_normals.row(closest[static_cast<std::size_t>(v)].triangle).transpose();
+      const Eigen::Vector3d e = (U.row(v) - fit.placed.row(v)).transpose();
+      Eigen::Matrix<double, 6, 1> j;
+      j << p.cross(nrm), nrm;
+      AtA += j * j.transpose();
+      Atb += j * nrm.dot(e);
+      Eigen::Matrix<double, 3, 6> J;
+      J << 0, p(2), -p(1), 1, 0, 0, -p(2), 0, p(0), 0, 1, 0, p(1), -p(0), 0, 0, 0, 1;  // [-[p]x, I]
+      AtA += mu * J.transpose() * J;
+      Atb += mu * J.transpose() * e;
+    }
+    const Eigen::Matrix<double, 6, 1> x = AtA.ldlt().solve(Atb);
+    const Eigen::Vector3d w = x.head<3>();
+    Eigen::Matrix3d dR = Eigen::Matrix3d::Identity();
+    if (w.norm() > 0) dR = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+    Eigen::Matrix4d step = Eigen::Matrix4d::Identity();
+    step.topLeftCorner<3, 3>() = dR;
+    step.topRightCorner<3, 1>() = c.transpose() - dR * c.transpose() + x.tail<3>();
+    fit.pose = step * fit.pose;
+    const Eigen::Matrix3d R = fit.pose.topLeftCorner<3, 3>();
+    const Eigen::Vector3d t = fit.pose.topRightCorner<3, 1>();
+    // The shape: each part's weights from its kept vertices, targets and normals in the model's frame.
     for (int d = 0; d < parts::kNumParts; ++d) {
       const auto& P_d = m.parts[d];
-      const int k = m.selected[d];
+      const int k = count[d];
       if (k == 0) continue;
-      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(k, k);
-      Eigen::VectorXd rhs = Eigen::VectorXd::Zero(k);
-      for (std::size_t q = 0; q < kept.size(); ++q) {
-        const int v = kept[q];
-        if (m.mask.labels[static_cast<std::size_t>(v)] != d) continue;
+      // The part's kept vertices stacked: G (3 rows each: point-to-point) and C (one row each: B_v^T n,
+      // point-to-plane), so the normal equations are two dense products, mu G^T G + C^T C.
+      std::vector<int> mine;
+      for (int v : kept)
+        if (m.mask.labels[static_cast<std::size_t>(v)] == d && row[static_cast<std::size_t>(v)] >= 0)
+          mine.push_back(v);
+      const auto rows = static_cast<Eigen::Index>(mine.size());
+      Eigen::MatrixXd G(3 * rows, k), C(rows, k);
+      Eigen::VectorXd g(3 * rows), c(rows);
+      for (Eigen::Index q = 0; q < rows; ++q) {
+        const int v = mine[static_cast<std::size_t>(q)];
         const Eigen::Index r = row[static_cast<std::size_t>(v)];
-        if (r < 0) continue;
-        const auto B = P_d.basis.block(3 * r, 0, 3, k);
-        A.noalias() += B.transpose() * B;
-        rhs.noalias() +=
-            B.transpose() * (Um.row(static_cast<Eigen::Index>(q)).transpose() - P_d.mean.segment<3>(3 * r));
+        const Eigen::Vector3d nm =
+            R.transpose() * scan_normals.row(closest[static_cast<std::size_t>(v)].triangle).transpose();
+        const Eigen::Vector3d e = R.transpose() * (U.row(v).transpose() - t) - P_d.mean.segment<3>(3 * r);
+        G.middleRows<3>(3 * q) = P_d.basis.block(3 * r, 0, 3, k);
+        g.segment<3>(3 * q) = e;
+        C.row(q) = nm.transpose() * G.middleRows<3>(3 * q);
+        c(q) = nm.dot(e);
       }
+      Eigen::MatrixXd A = mu * G.transpose() * G;
+      A.noalias() += C.transpose() * C;
+      Eigen::VectorXd rhs = mu * G.transpose() * g;
+      rhs.noalias() += C.transpose() * c;
       for (int j = 0; j < k; ++j) A(j, j) += o.lambda / std::max(P_d.variance(j), 1e-12);
       fit.b[d] = A.ldlt().solve(rhs);
     }
   }
+  double sum = 0;
+  int components = 0;
+  for (int d = 0; d < parts::kNumParts; ++d)
+    for (Eigen::Index j = 0; j < fit.b[d].size(); ++j) {
+      sum += fit.b[d](j) * fit.b[d](j) / std::max(m.parts[d].variance(j), 1e-12);
+      ++components;
+    }
+  fit.shape_sd = components ? std::sqrt(sum / components) : 0.0;
   return fit;
 }
 

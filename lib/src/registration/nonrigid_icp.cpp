@@ -4,9 +4,11 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
@@ -61,6 +63,33 @@ mesh::Triangles scan_triangles(const mesh::Mesh& scan) {
 
 }  // namespace
 
+ScanSurface::ScanSurface(const mesh::Mesh& scan)
+    : V(scan.V),
+      triangles(scan_triangles(scan)),
+      normals(triangle_normals(scan.V, triangles)),
+      on_boundary(boundary_triangles(triangles, scan.V.rows())),
+      tree(std::make_shared<const mesh::ClosestPoints>(scan.V, triangles)) {}
+
+std::vector<mesh::SurfacePoint> ScanSurface::closest(const mesh::Vertices& points,
+                                                     const std::vector<char>& which, int threads) const {
+  if (which.empty()) return tree->closest(points, threads);
+  std::vector<int> rows;
+  for (Eigen::Index i = 0; i < points.rows(); ++i)
+    if (which[static_cast<std::size_t>(i)]) rows.push_back(static_cast<int>(i));
+  const auto some = tree->closest(mesh::gather(points, rows), threads);
+  mesh::SurfacePoint none;
+  none.triangle = 0;
+  none.bary << 1, 0, 0;
+  none.distance = std::numeric_limits<double>::infinity();
+  std::vector<mesh::SurfacePoint> out(static_cast<std::size_t>(points.rows()), none);
+  for (std::size_t k = 0; k < rows.size(); ++k) out[static_cast<std::size_t>(rows[k])] = some[k];
+  return out;
+}
+
+void ScanSurface::flip() {
+  normals = -normals;
+}
+
 mesh::Vertices transform(const Eigen::Matrix4d& T, const mesh::Vertices& V) {
   return ((V * T.topLeftCorner<3, 3>().transpose()).rowwise() + T.topRightCorner<3, 1>().transpose()).eval();
 }
@@ -68,10 +97,12 @@ mesh::Vertices transform(const Eigen::Matrix4d& T, const mesh::Vertices& V) {
 namespace {
 
 // similarity_icp against a prepared surface.
-SimilarityFit similarity_icp_on(const mesh::Vertices& moving, const mesh::ClosestPoints& surface,
-                                const mesh::Triangles& tri, const mesh::Vertices& target_V,
-                                const Eigen::MatrixXd& normals, const Eigen::Matrix4d& start, int iterations,
-                                double keep, bool scale) {
+SimilarityFit similarity_icp_on(const mesh::Vertices& moving, const ScanSurface& target,
+                                const Eigen::Matrix4d& start, int iterations, double keep, bool scale,
+                                int threads = 1) {
+  const mesh::Triangles& tri = target.triangles;
+  const mesh::Vertices& target_V = target.V;
+  const Eigen::MatrixXd& normals = target.normals;
   // Point-to-plane ICP with a scale: each round linearises sum_i ((x_i - q_i) . n_i)^2 over a small rotation
   // w, scale change sigma and translation t about the moved points' centroid c (x_i -> x_i + w x (x_i - c) +
   // sigma (x_i - c) + t), q_i the closest point on the target and n_i its triangle's normal. It converges in
@@ -82,7 +113,7 @@ SimilarityFit similarity_icp_on(const mesh::Vertices& moving, const mesh::Closes
   std::vector<std::size_t> order(n);
   for (int it = 0; it <= iterations; ++it) {
     const mesh::Vertices moved = transform(fit.T, moving);
-    const auto closest = surface.closest(moved);
+    const auto closest = target.tree->closest(moved, threads);
     const mesh::Vertices target = mesh::interpolate(tri, target_V, closest);
     // The kept share: the nearest correspondences.
     std::iota(order.begin(), order.end(), std::size_t{0});
@@ -134,50 +165,61 @@ SimilarityFit similarity_icp_on(const mesh::Vertices& moving, const mesh::Closes
 SimilarityFit similarity_icp(const mesh::Vertices& moving, const mesh::Mesh& target,
                              const Eigen::Matrix4d& start, int iterations, double keep, bool scale) {
   if (moving.rows() < 3) throw Error("registration: fewer than 3 points to align");
-  const mesh::Triangles tri = scan_triangles(target);
-  const mesh::ClosestPoints surface(target.V, tri);
-  return similarity_icp_on(moving, surface, tri, target.V, triangle_normals(target.V, tri), start, iterations,
-                           keep, scale);
+  return similarity_icp_on(moving, ScanSurface(target), start, iterations, keep, scale);
 }
 
-SimilarityFit automatic_start(const mesh::Vertices& moving, const mesh::Mesh& scan) {
+SimilarityFit automatic_start(const mesh::Vertices& moving, const mesh::Mesh& scan, int threads) {
+  return automatic_start(moving, ScanSurface(scan), threads);
+}
+
+SimilarityFit automatic_start(const mesh::Vertices& moving, const ScanSurface& scan, int threads) {
   if (moving.rows() < 3) throw Error("registration: fewer than 3 points to align");
-  const mesh::Triangles tri = scan_triangles(scan);
-  const mesh::ClosestPoints surface(scan.V, tri);
-  const Eigen::MatrixXd normals = triangle_normals(scan.V, tri);
   // Both in mm: the pose is searched rigidly (a free scale lets a trimmed fit shrink onto the scan); the
   // face's own size is the non-rigid step's to find.
   const Eigen::RowVector3d cm = moving.colwise().mean(), cs = scan.V.colwise().mean();
   const double scale = 1.0;
   // A subsample of the points for the coarse fits (every k-th).
-  const Eigen::Index step = std::max<Eigen::Index>(1, moving.rows() / 400);
+  const Eigen::Index step = std::max<Eigen::Index>(1, moving.rows() / 300);
   mesh::Vertices sub((moving.rows() + step - 1) / step, 3);
   for (Eigen::Index i = 0, k = 0; i < moving.rows(); i += step, ++k) sub.row(k) = moving.row(i);
+  std::vector<Eigen::Matrix4d> starts;
+  for (int yaw = -90; yaw <= 90; yaw += 30)
+    for (int pitch = -20; pitch <= 20; pitch += 20)
+      for (int roll = -20; roll <= 20; roll += 20) {
+        const Eigen::Matrix3d R = (Eigen::AngleAxisd(yaw * kPi / 180, Eigen::Vector3d::UnitY()) *
+                                   Eigen::AngleAxisd(pitch * kPi / 180, Eigen::Vector3d::UnitX()) *
+                                   Eigen::AngleAxisd(roll * kPi / 180, Eigen::Vector3d::UnitZ()))
+                                      .toRotationMatrix();
+        Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+        T.topLeftCorner<3, 3>() = scale * R;
+        T.topRightCorner<3, 1>() = cs.transpose() - scale * R * cm.transpose();
+        starts.push_back(T);
+      }
+  std::vector<SimilarityFit> fits(starts.size());
+  parallel_for(static_cast<int>(starts.size()), threads, [&](int k) {
+    fits[static_cast<std::size_t>(k)] =
+        similarity_icp_on(sub, scan, starts[static_cast<std::size_t>(k)], 10, 0.7, false);
+  });
   SimilarityFit best;
   best.rms = 1e300;
-  for (int yaw = -90; yaw <= 90; yaw += 30)
-    for (int pitch = -20; pitch <= 20; pitch += 20) {
-      const Eigen::Matrix3d R = (Eigen::AngleAxisd(yaw * kPi / 180, Eigen::Vector3d::UnitY()) *
-                                 Eigen::AngleAxisd(pitch * kPi / 180, Eigen::Vector3d::UnitX()))
-                                    .toRotationMatrix();
-      Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-      T.topLeftCorner<3, 3>() = scale * R;
-      T.topRightCorner<3, 1>() = cs.transpose() - scale * R * cm.transpose();
-      const auto fit = similarity_icp_on(sub, surface, tri, scan.V, normals, T, 12, 0.7, false);
-      if (fit.rms < best.rms) best = fit;
-    }
-  return similarity_icp_on(moving, surface, tri, scan.V, normals, best.T, 30, 0.8, false);
+  for (const auto& fit : fits)
+    if (fit.rms < best.rms) best = fit;
+  return similarity_icp_on(moving, scan, best.T, 30, 0.8, false, threads);
 }
 
 NicpResult nonrigid_icp(const mesh::Mesh& source, const mesh::Mesh& scan, const NicpOptions& o) {
+  return nonrigid_icp(source, ScanSurface(scan), o);
+}
+
+NicpResult nonrigid_icp(const mesh::Mesh& source, const ScanSurface& scan, const NicpOptions& o) {
   const auto n = source.V.rows();
   if (n < 3) throw Error("registration: the template has fewer than 3 vertices");
   if (!o.active.empty() && static_cast<Eigen::Index>(o.active.size()) != n)
     throw Error("registration: the active flags are for another vertex count than the template");
-  const mesh::Triangles tri = scan_triangles(scan);
-  const mesh::ClosestPoints surface(scan.V, tri);
-  const Eigen::MatrixXd scan_normals = triangle_normals(scan.V, tri);
-  const std::vector<char> on_boundary = boundary_triangles(tri, scan.V.rows());
+  const mesh::Triangles& tri = scan.triangles;
+  const mesh::ClosestPoints& surface = *scan.tree;
+  const Eigen::MatrixXd& scan_normals = scan.normals;
+  const std::vector<char>& on_boundary = scan.on_boundary;
   const mesh::Triangles src_tri = mesh::triangulate(source.F, source.V);
   const mesh::Polygons src_faces = [&] {
     mesh::Polygons F;
@@ -198,36 +240,103 @@ NicpResult nonrigid_icp(const mesh::Mesh& source, const mesh::Mesh& scan, const 
   const Eigen::RowVector3d centre = source.V.colwise().mean();
   const mesh::Vertices V0 = source.V.rowwise() - centre;
   const double cos_limit = std::cos(o.max_normal_angle_deg * kPi / 180.0);
-  Eigen::MatrixXd X(4 * n, 3);  // the affine blocks, identity to start
-  for (Eigen::Index i = 0; i < n; ++i) X.middleRows<4>(4 * i) << 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0;
+  // The unknowns: the vertices within free_rings edges of an active one (all without active flags); the
+  // others keep their place (identity blocks), which the stiffness term meets as a fixed boundary, so the
+  // template outside the scan's reach stays as it came (the model's prior) and the system is the face's size.
+  std::vector<int> unknown(static_cast<std::size_t>(n), -1);
+  {
+    std::vector<int> seeds;
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (o.active.empty() || o.active[static_cast<std::size_t>(i)]) seeds.push_back(static_cast<int>(i));
+    const auto hops = mesh::hop_distance(mesh::vertex_adjacency(src_faces, static_cast<int>(n)), seeds,
+                                         std::max(0, o.free_rings));
+    int count = 0;
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (hops[static_cast<std::size_t>(i)] >= 0) unknown[static_cast<std::size_t>(i)] = count++;
+    if (count == 0) throw Error("registration: no template vertex seeks a correspondence");
+  }
+  const Eigen::Index nu = *std::max_element(unknown.begin(), unknown.end()) + 1;
+  const auto u_of = [&](Eigen::Index i) {
+    return static_cast<Eigen::Index>(unknown[static_cast<std::size_t>(i)]);
+  };
+  const Eigen::Matrix<double, 4, 3> I43 = Eigen::Matrix<double, 4, 3>::Identity();
+  Eigen::MatrixXd X(4 * nu, 3);  // the free vertices' affine blocks, identity to start
+  for (Eigen::Index u = 0; u < nu; ++u) X.middleRows<4>(4 * u) = I43;
   const auto deformed = [&] {
-    mesh::Vertices V(n, 3);
+    mesh::Vertices V = V0;
     for (Eigen::Index i = 0; i < n; ++i) {
+      if (u_of(i) < 0) continue;
       Eigen::RowVector4d v;
       v << V0.row(i), 1.0;
-      V.row(i) = v * X.middleRows<4>(4 * i);
+      V.row(i) = v * X.middleRows<4>(4 * u_of(i));
     }
     return V;
   };
-  // The system is #V 4 square with the template's edge pattern, factored every iteration; the pattern (and
-  // its fill-reducing order) is analysed once. (CHOLMOD's supernodal LLT measured about 5% faster per
-  // iteration on the default template: the factorisation is not where the time goes.)
+  for (const auto& l : o.landmarks) {
+    if (l.vertices.empty() || l.vertices.size() != l.weights.size())
+      throw Error("registration: a landmark needs one weight per vertex");
+    for (int v : l.vertices)
+      if (v < 0 || v >= n) throw Error("registration: a landmark vertex is outside the template");
+  }
+  // The stiffness term (alpha = 1): the same at every iteration, scaled by alpha^2; an edge to a fixed
+  // vertex pulls its free end towards the identity (K_rhs). The data and landmark terms change per
+  // iteration; their pattern (each free vertex's 4 by 4 block, the blocks a landmark couples) does not, so
+  // the system's pattern and its fill-reducing order are analysed once. (CHOLMOD's supernodal LLT measured
+  // about 5% faster per iteration on the default template, with Debian's reference BLAS.)
+  Eigen::SparseMatrix<double> K(4 * nu, 4 * nu);
+  Eigen::MatrixXd K_rhs = Eigen::MatrixXd::Zero(4 * nu, 3);
+  {
+    std::vector<Eigen::Triplet<double>> t;
+    t.reserve(16 * edges.size());
+    for (const auto& [i, j] : edges) {
+      const Eigen::Index ui = u_of(i), uj = u_of(j);
+      if (ui < 0 && uj < 0) continue;
+      for (int a = 0; a < 4; ++a) {
+        const double g = a == 3 ? o.gamma * o.gamma : 1.0;
+        if (ui >= 0) t.emplace_back(4 * ui + a, 4 * ui + a, g);
+        if (uj >= 0) t.emplace_back(4 * uj + a, 4 * uj + a, g);
+        if (ui >= 0 && uj >= 0) {
+          t.emplace_back(4 * ui + a, 4 * uj + a, -g);
+          t.emplace_back(4 * uj + a, 4 * ui + a, -g);
+        } else {
+          K_rhs.row(4 * (ui >= 0 ? ui : uj) + a) += g * I43.row(a);
+        }
+      }
+    }
+    K.setFromTriplets(t.begin(), t.end());
+  }
+  const auto homogeneous = [&](Eigen::Index i) {
+    Eigen::Vector4d v;
+    v << V0.row(i).transpose(), 1.0;
+    return v;
+  };
+  // Landmarks whose every vertex is free (a landmark on a fixed part helped the start only).
+  std::vector<const NicpOptions::Landmark*> landmarks;
+  for (const auto& l : o.landmarks)
+    if (std::all_of(l.vertices.begin(), l.vertices.end(), [&](int v) { return u_of(v) >= 0; }))
+      landmarks.push_back(&l);
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
   bool analysed = false;
   NicpResult r;
   std::vector<char> matched(static_cast<std::size_t>(n), 0);
   std::vector<mesh::SurfacePoint> closest;
-  const double g2 = o.gamma * o.gamma;
+  mesh::Mesh current{V0, src_faces};  // the deformed template, for its normals
+  std::vector<Eigen::Triplet<double>> t;
+  const double alpha0 = o.stiffness.empty() ? 1.0 : o.stiffness.front();
   for (const double alpha : o.stiffness) {
     mesh::Vertices V = deformed();
+    const double beta2 = std::pow(o.landmark_weight * alpha / alpha0, 2);
     for (int it = 0; it < o.max_iterations_per_step; ++it) {
-      closest = surface.closest(V.rowwise() + centre);
+      closest = scan.closest(V.rowwise() + centre, o.active, o.threads);
       const mesh::Vertices U = mesh::interpolate(tri, scan.V, closest).rowwise() - centre;
-      const mesh::Vertices N = mesh::vertex_normals(mesh::Mesh{V, src_faces});
-      std::vector<Eigen::Triplet<double>> t;
-      t.reserve(static_cast<std::size_t>(16 * n + 32 * static_cast<Eigen::Index>(edges.size())));
-      Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(4 * n, 3);
+      current.V = V;
+      const mesh::Vertices N = mesh::vertex_normals(current);
+      t.clear();
+      t.reserve(static_cast<std::size_t>(16 * nu));
+      Eigen::MatrixXd rhs = alpha * alpha * K_rhs;
       for (Eigen::Index i = 0; i < n; ++i) {
+        const Eigen::Index u = u_of(i);
+        if (u < 0) continue;
         const auto& c = closest[static_cast<std::size_t>(i)];
         bool keep = o.active.empty() || o.active[static_cast<std::size_t>(i)];
         keep = keep && c.distance <= o.max_distance;
@@ -235,25 +344,30 @@ NicpResult nonrigid_icp(const mesh::Mesh& source, const mesh::Mesh& scan, const 
         keep = keep && N.row(i).dot(scan_normals.row(c.triangle)) >= cos_limit;
         matched[static_cast<std::size_t>(i)] = keep;
         const double w2 = keep ? 1.0 : 0.0;
-        Eigen::Vector4d v;
-        v << V0.row(i).transpose(), 1.0;
-        // A faint pull towards the identity (1e-6) keeps a part without any correspondence determined.
+        const Eigen::Vector4d v = homogeneous(i);
+        // A faint pull towards the identity (1e-6) keeps a region without any correspondence determined.
         const Eigen::Matrix4d B = w2 * v * v.transpose() + 1e-6 * Eigen::Matrix4d::Identity();
         for (int a = 0; a < 4; ++a)
-          for (int b = 0; b < 4; ++b) t.emplace_back(4 * i + a, 4 * i + b, B(a, b));
-        rhs.middleRows<4>(4 * i) += w2 * v * U.row(i) + 1e-6 * Eigen::Matrix<double, 4, 3>::Identity();
+          for (int b = 0; b < 4; ++b) t.emplace_back(4 * u + a, 4 * u + b, B(a, b));
+        rhs.middleRows<4>(4 * u) += w2 * v * U.row(i) + 1e-6 * I43;
       }
-      const double a2 = alpha * alpha;
-      for (const auto& [i, j] : edges)
-        for (int a = 0; a < 4; ++a) {
-          const double g = a2 * (a == 3 ? g2 : 1.0);
-          t.emplace_back(4 * i + a, 4 * i + a, g);
-          t.emplace_back(4 * j + a, 4 * j + a, g);
-          t.emplace_back(4 * i + a, 4 * j + a, -g);
-          t.emplace_back(4 * j + a, 4 * i + a, -g);
+      for (const auto* l : landmarks) {
+        const Eigen::RowVector3d target = l->target.transpose() - centre;
+        for (std::size_t p = 0; p < l->vertices.size(); ++p) {
+          const Eigen::Vector4d vp = l->weights[p] * homogeneous(l->vertices[p]);
+          const Eigen::Index up = u_of(l->vertices[p]);
+          rhs.middleRows<4>(4 * up) += beta2 * vp * target;
+          for (std::size_t q = 0; q < l->vertices.size(); ++q) {
+            const Eigen::Matrix4d B = beta2 * vp * (l->weights[q] * homogeneous(l->vertices[q])).transpose();
+            const Eigen::Index uq = u_of(l->vertices[q]);
+            for (int a = 0; a < 4; ++a)
+              for (int b = 0; b < 4; ++b) t.emplace_back(4 * up + a, 4 * uq + b, B(a, b));
+          }
         }
-      Eigen::SparseMatrix<double> A(4 * n, 4 * n);
-      A.setFromTriplets(t.begin(), t.end());
+      }
+      Eigen::SparseMatrix<double> D(4 * nu, 4 * nu);
+      D.setFromTriplets(t.begin(), t.end());
+      const Eigen::SparseMatrix<double> A = alpha * alpha * K + D;
       if (!analysed) {
         solver.analyzePattern(A);
         analysed = true;
@@ -272,7 +386,7 @@ NicpResult nonrigid_icp(const mesh::Mesh& source, const mesh::Mesh& scan, const 
     }
   }
   r.V = deformed().rowwise() + centre;
-  closest = surface.closest(r.V);
+  closest = surface.closest(r.V, o.threads);
   r.distance.resize(n);
   for (Eigen::Index i = 0; i < n; ++i) r.distance(i) = closest[static_cast<std::size_t>(i)].distance;
   r.matched = std::move(matched);

@@ -6,6 +6,7 @@
 #include <array>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "partface/measure/landmarks.hpp"
@@ -30,6 +31,11 @@ std::vector<int> read_part_labels(const std::filesystem::path& file, const mesh:
 
 // Warnings for parts that fall into more pieces than expected (eyes and ears 2, the others 1), and fewer.
 std::vector<std::string> part_piece_warnings(const parts::PartMask& mask, const mesh::Mesh& mesh);
+
+// The points of a CSV `name,x,y,z` (a header line, then one landmark a row, Farkas names as
+// landmark_names(), each once), in file order, coordinates times `scale`. Throws "FILE: line N: problem".
+std::vector<std::pair<std::string, Eigen::RowVector3d>> read_landmark_points(const std::filesystem::path& csv,
+                                                                             double scale = 1.0);
 
 // Landmarks from a CSV `name,x,y,z` (Farkas names as landmark_names(), coordinates in the mesh's frame and
 // unit times `scale`, i.e. in mm after it), each snapped to the nearest vertex of `mesh`.

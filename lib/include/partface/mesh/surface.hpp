@@ -29,14 +29,14 @@ std::vector<SurfacePoint> closest_surface_points(const Vertices& V, const Triang
                                                  const Vertices& points);
 
 // The same for many queries against one surface (the registration asks every iteration): the search tree is
-// built once. Thread-safe to query.
+// built once. Thread-safe to query; `threads` share one query's points (results do not depend on it).
 class ClosestPoints {
  public:
   ClosestPoints(const Vertices& V, const Triangles& triangles);
   ~ClosestPoints();
   ClosestPoints(const ClosestPoints&) = delete;
   ClosestPoints& operator=(const ClosestPoints&) = delete;
-  std::vector<SurfacePoint> closest(const Vertices& points) const;
+  std::vector<SurfacePoint> closest(const Vertices& points, int threads = 1) const;
 
  private:
   struct Tree;

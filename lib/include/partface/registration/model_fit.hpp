@@ -4,36 +4,50 @@
 // starts from a plausible face of the scan's shape (features in place, no bias of a rigid fit between two
 // shapes) and holes and the back of the head follow the prior. Per iteration: the composed face posed, each
 // active vertex's closest scan point (rejected beyond max_distance, on the scan's boundary, at normals
-// apart); the pose by Kabsch on the kept pairs; each part's weights by regularised least squares
-//   min_b sum_kept ||mean_v + B_v b - u'_v||^2 + lambda ||b / sd||^2     (u' the target in the model's
-//   frame).
+// apart); the pose by one linearised rigid step, then each part's weights by regularised least squares,
+// both point-to-plane with a little point-to-point (mu = 0.1):
+//   min_b sum_kept (mean_v + B_v b - u'_v)^T (n n^T + mu I) (mean_v + B_v b - u'_v) + lambda ||b / sd||^2
+// (u', n: the pair's scan point and its triangle's normal in the model's frame), so that pairs may slide
+// along the surface and the shape's features decide where each vertex goes.
 #include <Eigen/Core>
 #include <vector>
 
 #include "partface/model/part_model.hpp"
+#include "partface/registration/nonrigid_icp.hpp"
 
 namespace partface::registration {
 
 struct ModelFitOptions {
-  int iterations = 30;
+  // Rounds of pairs, pose and shape (on sample-ict --raw's validation scans: the correspondence error's
+  // median falls by about a tenth from 30 to 60 rounds, and little after).
+  int iterations = 60;
   double max_distance = 10.0;  // mm
   double max_normal_angle_deg = 60.0;
   bool reject_boundary = true;
-  double lambda = 1.0;       // the prior's weight (mm^2 per unit of squared sd)
+  double lambda = 1.0;  // the prior's weight (mm^2 per unit of squared sd)
+  // Every eigenvector of each part's PCA (the selection serves editing; the prior of a registration is the
+  // whole per-part PCA), or only the selected ones.
+  bool every_eigenvector = true;
   std::vector<char> active;  // #V: vertices that seek a correspondence (empty: all)
+  int threads = 2;           // for the closest-point queries (the result does not depend on it)
 };
 
 struct ModelFit {
   Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();  // the model's frame -> the scan's (rigid)
-  model::PartWeights b;                                // per part, its selected eigenvectors' weights
+  model::PartWeights b;                                // per part, its eigenvectors' weights
   mesh::Vertices face;                                 // #V by 3, the composed face, the model's frame
   mesh::Vertices placed;                               // #V by 3, the same posed on the scan
   double rms = 0;                                      // the kept pairs' RMS distance (mm), last iteration
   double matched = 0;                                  // share of the active vertices kept, last iteration
+  // sqrt(mean over every part's eigenvectors of (b_j / sd_j)^2): about 1 for a face like the train faces,
+  // far more for a surface that is no face (the PCA bends it at great cost).
+  double shape_sd = 0;
 };
 
 // start: the model's frame -> the scan's (for instance automatic_start's pose of the reference).
 ModelFit fit_model(const model::PartModel& model, const mesh::Mesh& scan, const Eigen::Matrix4d& start,
+                   const ModelFitOptions& options = {});
+ModelFit fit_model(const model::PartModel& model, const ScanSurface& scan, const Eigen::Matrix4d& start,
                    const ModelFitOptions& options = {});
 
 }  // namespace partface::registration

@@ -10,9 +10,11 @@
 // max_normal_angle_deg apart, so holes and a cut neck pull nothing). The normal equations (#V 4 square,
 // sparse) are factored once per iteration, their pattern analysed once.
 #include <Eigen/Core>
+#include <memory>
 #include <vector>
 
 #include "partface/mesh/mesh.hpp"
+#include "partface/mesh/surface.hpp"
 
 namespace partface::registration {
 
@@ -28,6 +30,36 @@ struct NicpOptions {
   double max_normal_angle_deg = 60.0;
   bool reject_boundary = true;
   std::vector<char> active;  // #V of the template: vertices that seek a correspondence (empty: all)
+  // The unknowns: the vertices within this many edges of an active one; the others keep their place.
+  int free_rings = 3;
+  int threads = 2;  // for the closest-point queries (the result does not depend on it)
+  // The landmark term: beta^2 ||sum_k w_k [v_k; 1]^T X_k - l||^2 per landmark, beta = landmark_weight times
+  // alpha / the first alpha (strong while stiff, fading as the surface softens, Amberg et al.'s schedule).
+  struct Landmark {
+    std::vector<int> vertices;
+    std::vector<double> weights;  // one per vertex, summing to 1
+    Eigen::Vector3d target;       // on the scan, mm
+  };
+  std::vector<Landmark> landmarks;
+  double landmark_weight = 10.0;
+};
+
+// A scan prepared once for every step of a registration: its triangles, their closest-point tree, unit
+// normals and the triangles touching its boundary. Throws for a scan without a surface.
+struct ScanSurface {
+  explicit ScanSurface(const mesh::Mesh& scan);
+  // The other winding: the normals negated (the triangles stay as the tree and its barycentric
+  // coordinates have them).
+  void flip();
+  // Closest points of the rows of `points` with which[i] (empty: all); the others get triangle 0 and an
+  // infinite distance, so that no test keeps them.
+  std::vector<mesh::SurfacePoint> closest(const mesh::Vertices& points, const std::vector<char>& which,
+                                          int threads) const;
+  mesh::Vertices V;               // #S by 3, mm
+  mesh::Triangles triangles;      // #T by 3
+  Eigen::MatrixXd normals;        // #T by 3
+  std::vector<char> on_boundary;  // #T
+  std::shared_ptr<const mesh::ClosestPoints> tree;
 };
 
 struct NicpResult {
@@ -39,6 +71,7 @@ struct NicpResult {
 
 // source: the template, already placed on the scan (a similarity start); scan: a triangle mesh (mm).
 NicpResult nonrigid_icp(const mesh::Mesh& source, const mesh::Mesh& scan, const NicpOptions& options = {});
+NicpResult nonrigid_icp(const mesh::Mesh& source, const ScanSurface& scan, const NicpOptions& options = {});
 
 // A similarity (4 by 4: uniform scale times rotation, translation; rigid when !scale) that moves the points
 // `moving` (#P by 3) onto the surface of `target`: `iterations` rounds of point-to-plane ICP from `start`,
@@ -54,9 +87,11 @@ SimilarityFit similarity_icp(const mesh::Vertices& moving, const mesh::Mesh& tar
                              bool scale = true);
 
 // The automatic start (both in mm): the template's points `moving` turned about their up (y) axis by every
-// yaw in [-90, 90] degrees (steps of 30) and pitch in {-20, 0, 20}, centred on the scan, each refined by a
-// coarse rigid ICP on a subsample; the best by trimmed RMS, refined on every point.
-SimilarityFit automatic_start(const mesh::Vertices& moving, const mesh::Mesh& scan);
+// yaw in [-90, 90] degrees (steps of 30), pitch and roll in {-20, 0, 20} (63 rotations), centred on the scan,
+// each refined by a coarse rigid ICP on a subsample (the rotations shared by `threads`); the best by trimmed
+// RMS (the first of equals), refined on every point.
+SimilarityFit automatic_start(const mesh::Vertices& moving, const mesh::Mesh& scan, int threads = 2);
+SimilarityFit automatic_start(const mesh::Vertices& moving, const ScanSurface& scan, int threads = 2);
 
 // Applies a 4 by 4 similarity to points.
 mesh::Vertices transform(const Eigen::Matrix4d& T, const mesh::Vertices& V);

@@ -1,0 +1,75 @@
+#pragma once
+// A raw scan registered to the model's template (lib/README.md, "Registration"): the steps of `partface
+// register` as one function. The scan in mm (any pose, topology, holes, a cut neck); a similarity start from
+// landmarks when given (at least 5), else automatic_start over the face region; the part model fitted to it
+// (pose and per-part weights: where the scan has no data, the face follows the model's prior); then
+// non-rigid ICP from that fit, the landmarks pulling during the stiff steps. The result is checked: the
+// share of the face region that found a match and its 95th-percentile surface distance, and whether the
+// scan is a face at all.
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "partface/core/progress.hpp"
+#include "partface/measure/landmarks.hpp"
+#include "partface/model/part_model.hpp"
+#include "partface/registration/model_fit.hpp"
+#include "partface/registration/nonrigid_icp.hpp"
+
+namespace partface::registration {
+
+// The template's face region (#V flags): every part but the ears, and the mask in front of the ears (z
+// above the tragions' plane plus 10 mm) between the chin (gnathion - 5 mm) and the hairline (trichion + 5
+// mm), in the model's frame (y up, z forward). Without those landmarks: the non-ear parts and the mask in
+// front of the template's middle.
+std::vector<char> face_region(const model::PartModel& model, const measure::Landmarks* landmarks);
+
+struct NamedPoint {
+  std::string name;       // a landmark name of the model's landmarks (landmark_names())
+  Eigen::Vector3d point;  // in the scan's frame, mm
+};
+
+struct RegisterOptions {
+  std::vector<NamedPoint> landmarks;  // empty: the automatic start; else at least 5
+  bool model_fit = true;              // false: NICP from the start's rigid placement of the mean
+  bool nonrigid = true;               // false: the model fit alone (a test's control)
+  ModelFitOptions fit;                // its active flags are set to the face region
+  NicpOptions nicp;                   // its active flags are set to the face region
+  double landmark_weight = 10.0;      // per landmark, relative to one correspondence, at the stiffest step
+  int threads = 2;                    // for every step (the start's rotations, the closest points)
+  // The quality gate: at least this share of the face region matched, at most this 95th percentile of the
+  // matched face vertices' surface distance (mm) after the model fit (after NICP without one).
+  double min_matched = 0.70;
+  double max_p95_mm = 2.0;
+  // A scan is no face when the model's fit to it lies farther than this from the mean face (shape_sd; on
+  // sample-ict --raw's scans 0.46-0.88, a sphere 1.96, a box 2.26).
+  double max_shape_sd = 1.5;
+};
+
+struct RegisterResult {
+  mesh::Vertices V;                  // #V by 3: the template fitted to the scan, the scan's frame, mm
+  Eigen::Matrix4d pose;              // the model's frame -> the scan's (rigid, the model fit's)
+  Eigen::Matrix4d start;             // the start's pose (rigid)
+  mesh::Vertices prior;              // #V by 3: the model fit placed on the scan (the start without a fit)
+  Eigen::VectorXd distance;          // #V: to the scan's surface (mm)
+  std::vector<char> matched;         // #V: kept a correspondence at the end
+  std::vector<char> face;            // #V: the face region
+  double median_mm = 0, p95_mm = 0;  // surface distance over the matched face-region vertices
+  double matched_share = 0;          // of the face region
+  double model_fit_median_mm = 0, model_fit_p95_mm = 0;  // the model fit's, over the same vertices
+  double shape_sd = 0;  // the model fit's distance from the mean face (ModelFit::shape_sd)
+  std::vector<std::pair<std::string, double>> landmark_mm;  // given landmarks: distance to the registered
+  double start_s = 0, fit_s = 0, nicp_s = 0;
+  std::vector<std::string> warnings;  // flipped normals, duplicate vertices, ...
+  // Empty when the registration passes the gate; else one line saying which test failed and by how much.
+  std::string refusal;
+};
+
+// Throws partface::Error for a scan that cannot be registered at all (no surface, too few vertices, fewer
+// than 5 known landmarks, a landmark name the model lacks), with one line naming the problem.
+RegisterResult register_scan(const model::PartModel& model, const measure::Landmarks* landmarks,
+                             const mesh::Mesh& scan, const RegisterOptions& options = {},
+                             const Reporter& reporter = {});
+
+}  // namespace partface::registration

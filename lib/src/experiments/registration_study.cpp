@@ -1,0 +1,130 @@
+#include "partface/experiments/registration_study.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "partface/core/error.hpp"
+#include "partface/core/random.hpp"
+#include "partface/measure/measurements.hpp"
+#include "partface/mesh/align.hpp"
+#include "partface/mesh/io.hpp"
+#include "partface/mesh/surface.hpp"
+#include "partface/mesh/topology.hpp"
+
+namespace partface::experiments {
+namespace {
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+}  // namespace
+
+RegistrationRow evaluate_registration(const build::BuiltModel& built, const data::RawScanEntry& e,
+                                      const RegistrationStudyOptions& o, std::size_t index) {
+  const auto& m = built.model;
+  const auto& landmarks = built.anthropometry.landmarks;
+  if (landmarks.items.empty()) throw Error("the registration study needs a model built with measurements");
+  mesh::Mesh scan = mesh::read_mesh(e.scan);
+  scan.V *= e.to_mm;
+  const mesh::Mesh truth_ict = mesh::read_mesh(e.truth);
+  if (truth_ict.V.rows() != m.reference.V.rows())
+    throw file_error(e.truth.string(), "the truth has another vertex count than the model's template");
+  // The truth in the scan's frame (mm).
+  mesh::Rigid pose;
+  pose.R = e.pose.topLeftCorner<3, 3>();
+  pose.t = e.pose.topRightCorner<3, 1>();
+  const mesh::Vertices truth = mesh::apply(pose, truth_ict.V);
+  registration::RegisterOptions ro = o.registration;
+  ro.landmarks.clear();
+  static const char* const kGiven[] = {"en_r", "en_l", "ex_r", "ex_l", "prn", "sn", "ch_r", "ch_l"};
+  SplitMix64 rng(o.seed ^ (0x9E3779B97F4A7C15ULL * (index + 1)));
+  NormalDeviates normal(rng);
+  for (int k = 0; k < std::min(o.landmarks, 8); ++k) {
+    Eigen::Vector3d p = landmarks.position(truth, kGiven[k]);
+    for (int c = 0; c < 3; ++c) p(c) += o.landmark_noise_mm / std::sqrt(3.0) * normal();
+    ro.landmarks.push_back({kGiven[k], p});
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  registration::RegisterResult r;
+  try {
+    r = registration::register_scan(m, &landmarks, scan, ro);
+  } catch (const Error& err) {
+    throw file_error(e.scan.string(), err.what());
+  }
+  RegistrationRow row;
+  row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  row.scan = e.scan.filename().string();
+  row.scan_vertices = scan.num_vertices();
+  row.yaw_deg = e.yaw_deg;
+  row.pitch_deg = e.pitch_deg;
+  row.roll_deg = e.roll_deg;
+  std::vector<double> err, at_start, at_prior;
+  mesh::Rigid start;
+  start.R = r.start.topLeftCorner<3, 3>();
+  start.t = r.start.topRightCorner<3, 1>();
+  const mesh::Vertices placed = mesh::apply(start, m.reference.V);
+  for (Eigen::Index v = 0; v < truth.rows(); ++v)
+    if (r.face[static_cast<std::size_t>(v)]) {
+      err.push_back((r.V.row(v) - truth.row(v)).norm());
+      at_start.push_back((placed.row(v) - truth.row(v)).norm());
+      at_prior.push_back((r.prior.row(v) - truth.row(v)).norm());
+    }
+  {
+    // The data's own floor: the truth's distance to the scan (noise, detail sampling, holes aside).
+    std::vector<int> face;
+    for (Eigen::Index v = 0; v < truth.rows(); ++v)
+      if (r.face[static_cast<std::size_t>(v)]) face.push_back(static_cast<int>(v));
+    const auto c =
+        mesh::closest_surface_points(scan.V, mesh::triangulate(scan.F, scan.V), mesh::gather(truth, face));
+    std::vector<double> d;
+    for (const auto& p : c) d.push_back(p.distance);
+    row.truth_surface_median_mm = quantile(d, 0.5);
+  }
+  row.start_median_mm = quantile(at_start, 0.5);
+  row.prior_median_mm = quantile(at_prior, 0.5);
+  row.median_mm = quantile(err, 0.5);
+  row.p95_mm = quantile(err, 0.95);
+  double lm = 0;
+  for (const auto& l : landmarks.items)
+    lm += (landmarks.position(r.V, l.name) - landmarks.position(truth, l.name)).norm();
+  row.landmark_mean_mm = lm / static_cast<double>(landmarks.items.size());
+  const Eigen::VectorXd a = measure::measure_all(r.V, landmarks), b = measure::measure_all(truth, landmarks);
+  const auto& table = measure::measurement_table();
+  double sum = 0;
+  int count = 0;
+  for (std::size_t k = 0; k < table.size(); ++k)
+    if (table[k].unit == measure::Unit::mm) {
+      sum += std::abs(a(static_cast<Eigen::Index>(k)) - b(static_cast<Eigen::Index>(k)));
+      ++count;
+    }
+  row.measurement_mean_mm = count ? sum / count : 0.0;
+  row.surface_p95_mm = r.p95_mm;
+  row.prior_p95_mm = r.model_fit_p95_mm;
+  row.shape_sd = r.shape_sd;
+  row.matched_share = r.matched_share;
+  row.refusal = r.refusal;
+  return row;
+}
+
+std::string registration_csv(const std::vector<RegistrationRow>& rows) {
+  std::string out =
+      "scan,scan_vertices,yaw_deg,pitch_deg,roll_deg,truth_surface_median_mm,start_median_mm,prior_median_mm,"
+      "median_mm,p95_mm,"
+      "landmark_mean_mm,measurement_mean_mm,"
+      "surface_p95_mm,prior_p95_mm,matched_share,shape_sd,seconds,refusal\n";
+  for (const auto& r : rows)
+    out +=
+        format("%s,%d,%.2f,%.2f,%.2f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%s\n",
+               r.scan.c_str(), r.scan_vertices, r.yaw_deg, r.pitch_deg, r.roll_deg, r.truth_surface_median_mm,
+               r.start_median_mm, r.prior_median_mm, r.median_mm, r.p95_mm, r.landmark_mean_mm,
+               r.measurement_mean_mm, r.surface_p95_mm, r.prior_p95_mm, r.matched_share, r.shape_sd,
+               r.seconds, r.refusal.empty() ? "" : ("\"" + r.refusal + "\"").c_str());
+  return out;
+}
+
+}  // namespace partface::experiments

@@ -1,0 +1,243 @@
+#include "partface/registration/register_scan.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "partface/core/error.hpp"
+#include "partface/mesh/align.hpp"
+#include "partface/mesh/geometry.hpp"
+#include "partface/mesh/surface.hpp"
+#include "partface/mesh/topology.hpp"
+
+namespace partface::registration {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// The q-quantile (nearest rank) of v; 0 for an empty v.
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+// Vertices that repeat an earlier vertex's position exactly (scanners and OBJ exporters leave them at
+// seams).
+Eigen::Index duplicate_vertices(const mesh::Vertices& V) {
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(V.rows()));
+  for (Eigen::Index i = 0; i < V.rows(); ++i) order[static_cast<std::size_t>(i)] = i;
+  const auto less = [&](Eigen::Index a, Eigen::Index b) {
+    for (int k = 0; k < 3; ++k)
+      if (V(a, k) != V(b, k)) return V(a, k) < V(b, k);
+    return false;
+  };
+  std::sort(order.begin(), order.end(), less);
+  Eigen::Index count = 0;
+  for (std::size_t i = 1; i < order.size(); ++i) count += !less(order[i - 1], order[i]);
+  return count;
+}
+
+Eigen::Vector3d landmark_position(const measure::Landmark& l, const mesh::Vertices& V) {
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  for (std::size_t k = 0; k < l.vertices.size(); ++k)
+    p += (l.weights.empty() ? 1.0 / static_cast<double>(l.vertices.size()) : l.weights[k]) *
+         V.row(l.vertices[k]).transpose();
+  return p;
+}
+
+// Share of the placed face vertices near the scan whose closest scan triangle faces the other way.
+double opposed_share(const mesh::Vertices& placed, const mesh::Polygons& F, const std::vector<char>& face,
+                     const ScanSurface& scan, double max_distance) {
+  const mesh::Vertices N = mesh::vertex_normals(mesh::Mesh{placed, F});
+  const auto closest = scan.tree->closest(placed);
+  int near = 0, opposed = 0;
+  for (Eigen::Index v = 0; v < placed.rows(); ++v) {
+    if (!face[static_cast<std::size_t>(v)] || closest[static_cast<std::size_t>(v)].distance > max_distance)
+      continue;
+    ++near;
+    opposed += N.row(v).dot(scan.normals.row(closest[static_cast<std::size_t>(v)].triangle)) < 0;
+  }
+  return near == 0 ? 0.0 : static_cast<double>(opposed) / near;
+}
+
+}  // namespace
+
+std::vector<char> face_region(const model::PartModel& m, const measure::Landmarks* landmarks) {
+  const mesh::Vertices& V = m.reference.V;
+  const auto n = V.rows();
+  if (static_cast<Eigen::Index>(m.mask.labels.size()) != n)
+    throw Error("registration: the model's mask is for another vertex count than its reference");
+  double z_min = V.col(2).mean(), y_min = -std::numeric_limits<double>::infinity(),
+         y_max = std::numeric_limits<double>::infinity();
+  if (landmarks && landmarks->has("t_r") && landmarks->has("t_l") && landmarks->has("gn") &&
+      landmarks->has("tr")) {
+    z_min = 0.5 * (landmarks->position(V, "t_r")(2) + landmarks->position(V, "t_l")(2)) + 10.0;
+    y_min = landmarks->position(V, "gn")(1) - 5.0;
+    y_max = landmarks->position(V, "tr")(1) + 5.0;
+  }
+  std::vector<char> face(static_cast<std::size_t>(n), 0);
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const int label = m.mask.labels[static_cast<std::size_t>(v)];
+    if (label == static_cast<int>(parts::Part::ears)) continue;
+    face[static_cast<std::size_t>(v)] = label != static_cast<int>(parts::Part::mask) ||
+                                        (V(v, 2) > z_min && V(v, 1) > y_min && V(v, 1) < y_max);
+  }
+  return face;
+}
+
+RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks* landmarks,
+                             const mesh::Mesh& scan_in, const RegisterOptions& o, const Reporter& reporter) {
+  if (scan_in.F.empty() || scan_in.num_vertices() < 100)
+    throw Error("the scan has " + std::to_string(scan_in.num_vertices()) + " vertices and " +
+                std::to_string(scan_in.F.size()) + " polygons: too few to hold a face");
+  if (!scan_in.V.allFinite()) throw Error("the scan has a vertex with a coordinate that is not a number");
+  RegisterResult r;
+  const mesh::Mesh& scan = scan_in;
+  ScanSurface surface(scan);
+  if (const auto dup = duplicate_vertices(scan.V))
+    r.warnings.push_back(format("%ld of the scan's %d vertices repeat another's position (seams); kept",
+                                static_cast<long>(dup), scan.num_vertices()));
+  const mesh::Vertices& ref = m.reference.V;
+  r.face = face_region(m, landmarks);
+  std::vector<int> face_vertices;
+  for (Eigen::Index v = 0; v < ref.rows(); ++v)
+    if (r.face[static_cast<std::size_t>(v)]) face_vertices.push_back(static_cast<int>(v));
+  Progress progress(reporter, "register", 3);
+
+  // 1. The start: rigid, model's frame -> the scan's.
+  auto t0 = Clock::now();
+  Eigen::Matrix4d start = Eigen::Matrix4d::Identity();
+  std::vector<NicpOptions::Landmark> nicp_landmarks;
+  if (!o.landmarks.empty()) {
+    if (!landmarks) throw Error("landmarks were given but the model has none (build it with measurements)");
+    if (o.landmarks.size() < 5)
+      throw Error("a landmark start needs at least 5 landmarks; " + std::to_string(o.landmarks.size()) +
+                  " given");
+    Eigen::Matrix3Xd P(3, static_cast<Eigen::Index>(o.landmarks.size())), Q(3, P.cols());
+    for (std::size_t k = 0; k < o.landmarks.size(); ++k) {
+      const auto& named = o.landmarks[k];
+      if (!landmarks->has(named.name))
+        throw Error("landmark '" + named.name + "' is not among the model's landmarks");
+      const auto& l = landmarks->at(named.name);
+      P.col(static_cast<Eigen::Index>(k)) = landmark_position(l, ref);
+      Q.col(static_cast<Eigen::Index>(k)) = named.point;
+      NicpOptions::Landmark nl{l.vertices, l.weights, named.point};
+      if (nl.weights.empty())
+        nl.weights.assign(l.vertices.size(), 1.0 / static_cast<double>(l.vertices.size()));
+      nicp_landmarks.push_back(std::move(nl));
+    }
+    const Eigen::Matrix4d similar = Eigen::umeyama(P, Q, true);
+    const double scale = std::cbrt(similar.topLeftCorner<3, 3>().determinant());
+    if (!(scale > 0.6 && scale < 1.6))
+      throw Error(
+          format("the landmarks put the scan at %.3g times the template's size: a wrong unit "
+                 "(--unit) or misnamed landmarks",
+                 scale));
+    const mesh::Rigid R = mesh::kabsch(P.transpose(), Q.transpose());
+    start.topLeftCorner<3, 3>() = R.R;
+    start.topRightCorner<3, 1>() = R.t;
+  } else {
+    start = automatic_start(mesh::gather(ref, face_vertices), surface, o.threads).T;
+  }
+  // Inward-facing normals (a reversed winding): every correspondence would be rejected at its normal.
+  if (opposed_share(transform(start, ref), m.reference.F, r.face, surface, o.nicp.max_distance) > 0.5) {
+    surface.flip();
+    r.warnings.push_back("the scan's normals point inwards (its polygons wind the other way); reversed");
+  }
+  r.start_s = seconds_since(t0);
+  progress.step();
+
+  // 2. The model's prior: pose and shape.
+  t0 = Clock::now();
+  mesh::Vertices placed = transform(start, ref);
+  r.pose = start;
+  if (o.model_fit) {
+    ModelFitOptions fo = o.fit;
+    fo.active = r.face;
+    fo.threads = o.threads;
+    const ModelFit fit = fit_model(m, surface, start, fo);
+    placed = fit.placed;
+    r.pose = fit.pose;
+    r.shape_sd = fit.shape_sd;
+  }
+  r.fit_s = seconds_since(t0);
+  r.start = start;
+  r.prior = placed;
+  progress.step();
+
+  // 3. Non-rigid ICP from the prior.
+  t0 = Clock::now();
+  NicpOptions no = o.nicp;
+  no.active = r.face;
+  no.threads = o.threads;
+  no.landmarks = nicp_landmarks;
+  no.landmark_weight = o.landmark_weight;
+  if (o.nonrigid) {
+    NicpResult nicp = nonrigid_icp(mesh::Mesh{placed, m.reference.F}, surface, no);
+    r.V = std::move(nicp.V);
+    r.distance = std::move(nicp.distance);
+    r.matched = std::move(nicp.matched);
+  } else {
+    // The prior alone: its distances and matches as NICP would judge them (no iteration).
+    no.stiffness.clear();
+    NicpResult none = nonrigid_icp(mesh::Mesh{placed, m.reference.F}, surface, no);
+    r.V = placed;
+    r.distance = std::move(none.distance);
+    r.matched.assign(static_cast<std::size_t>(ref.rows()), 0);
+    for (Eigen::Index v = 0; v < ref.rows(); ++v)
+      r.matched[static_cast<std::size_t>(v)] = r.distance(v) <= no.max_distance;
+  }
+  r.nicp_s = seconds_since(t0);
+  progress.step();
+  progress.done();
+
+  // The readout and the gate.
+  std::vector<double> d, prior;
+  const auto prior_closest = surface.tree->closest(mesh::gather(placed, face_vertices), o.threads);
+  for (std::size_t k = 0; k < face_vertices.size(); ++k) {
+    const auto v = static_cast<std::size_t>(face_vertices[k]);
+    if (!r.matched[v]) continue;
+    d.push_back(r.distance(static_cast<Eigen::Index>(v)));
+    prior.push_back(prior_closest[k].distance);
+  }
+  r.matched_share = face_vertices.empty() ? 0.0 : static_cast<double>(d.size()) / face_vertices.size();
+  r.median_mm = quantile(d, 0.5);
+  r.p95_mm = quantile(d, 0.95);
+  r.model_fit_median_mm = quantile(prior, 0.5);
+  r.model_fit_p95_mm = quantile(prior, 0.95);
+  for (std::size_t k = 0; k < o.landmarks.size(); ++k)
+    r.landmark_mm.emplace_back(
+        o.landmarks[k].name,
+        (landmark_position(landmarks->at(o.landmarks[k].name), r.V) - o.landmarks[k].point).norm());
+  // The non-rigid step lands every matched vertex on the scan by construction (its last stiffness is soft),
+  // so its surface distance says little; the model's fit says whether the face model explains the scan.
+  const double gate_p95 = o.model_fit ? r.model_fit_p95_mm : r.p95_mm;
+  if (o.model_fit && r.shape_sd > o.max_shape_sd)
+    r.refusal = format(
+        "does not look like a face: the model's best fit lies %.2f sd per eigenvector from the "
+        "mean face (faces lie under %.2f)",
+        r.shape_sd, o.max_shape_sd);
+  else if (r.matched_share < 0.2)
+    r.refusal = format(
+        "only %.0f%% of the template's face region found the scan (a fifth at least; %.0f%% "
+        "needed): not a face, or too little of one",
+        100 * r.matched_share, 100 * o.min_matched);
+  else if (r.matched_share < o.min_matched)
+    r.refusal = format("%.0f%% of the template's face region found a match, under the %.0f%% needed",
+                       100 * r.matched_share, 100 * o.min_matched);
+  else if (gate_p95 > o.max_p95_mm)
+    r.refusal =
+        format("the face's 95th-percentile surface distance (%s) is %.2f mm, over the %.2f mm allowed",
+               o.model_fit ? "the model's fit" : "registered", gate_p95, o.max_p95_mm);
+  return r;
+}
+
+}  // namespace partface::registration
