@@ -475,9 +475,13 @@ namespace {
 fs::path catalogue_inputs(const fs::path& ict) {
   return test::shared_fixture("bad_input", test::modification_key(PARTFACE_CLI), [&](const fs::path& in) {
     const fs::path data = in / "data";
-    const CmdResult sampled = run("sample-ict -q --raw --raw-edge 3 --ict " + ict.string() +
-                                  " --train 10 --validation 2 --out " + data.string());
+    const CmdResult sampled =
+        run("sample-ict -q --ict " + ict.string() + " --train 10 --validation 2 --out " + data.string());
     if (sampled.code != 0) throw std::runtime_error(sampled.out);
+    // The same faces as raw scans (their truth, with the scans' detail, in rawdata/faces).
+    const CmdResult raw = run("sample-ict -q --raw --raw-edge 3 --ict " + ict.string() +
+                              " --train 10 --validation 2 --out " + (in / "rawdata").string());
+    if (raw.code != 0) throw std::runtime_error(raw.out);
     const std::string manifest = (data / "manifest.csv").string();
     const CmdResult built = run("build -q " + manifest + " --out " + (in / "model.h5").string());
     if (built.code != 0) throw std::runtime_error(built.out);
@@ -746,13 +750,14 @@ const std::vector<BadInput>& bad_inputs() {
        "{out}/r.ply"},
       {"register_with_four_landmarks",
        "registering with four landmarks",
-       "register -q {in}/model.h5 --scan {in}/data/raw/validation_000_raw.ply --unit mm --landmarks "
+       "register -q {in}/model.h5 --scan {in}/rawdata/raw/validation_000_raw.ply --unit mm --landmarks "
        "{in}/four.csv --out {out}/r.ply",
        {"at least 5 landmarks; 4 given"},
        "{out}/r.ply"},
       {"register_unknown_frame",
        "registration frame unknown",
-       "register -q {in}/model.h5 --scan {in}/data/raw/validation_000_raw.ply --unit mm --frame head --out "
+       "register -q {in}/model.h5 --scan {in}/rawdata/raw/validation_000_raw.ply --unit mm --frame head "
+       "--out "
        "{out}/r.ply",
        {"--frame must be scan or model"},
        "{out}/r.ply"},
@@ -818,7 +823,7 @@ TEST(Cli, RegisterBringsARawScanToTheTemplate) {
   PARTFACE_REQUIRE_ICT(dir);
   const fs::path in = catalogue_inputs(dir);
   TempDir out;
-  const auto entries = data::read_raw_scan_list(in / "data/raw/scans.csv");
+  const auto entries = data::read_raw_scan_list(in / "rawdata/raw/scans.csv");
   ASSERT_EQ(entries.size(), 12u);
   const data::RawScanEntry& e = entries[10];  // validation_000
   ASSERT_EQ(e.truth.filename(), "validation_000.ply");
@@ -884,7 +889,7 @@ TEST(Cli, TheRegistrationExperimentComparesEachScanWithItsTruth) {
   const fs::path in = catalogue_inputs(dir);
   TempDir out;
   const std::string base = "experiment registration " + (in / "model.h5").string() + " " +
-                           (in / "data/raw/scans.csv").string() + " --quiet --out " +
+                           (in / "rawdata/raw/scans.csv").string() + " --quiet --out " +
                            (out / "t.csv").string();
   const CmdResult r = run(base + " --only validation_001");
   ASSERT_EQ(r.code, 0) << r.out;
@@ -905,7 +910,7 @@ TEST(Cli, TheRegistrationExperimentComparesEachScanWithItsTruth) {
 TEST(Cli, SampleIctRawWritesScansWhoseTruthLiesOnThem) {
   PARTFACE_REQUIRE_ICT(dir);
   const fs::path in = catalogue_inputs(dir);
-  const auto entries = data::read_raw_scan_list(in / "data/raw/scans.csv");
+  const auto entries = data::read_raw_scan_list(in / "rawdata/raw/scans.csv");
   ASSERT_EQ(entries.size(), 12u);
   std::set<std::string> units;
   for (const auto& e : entries) {
@@ -928,7 +933,7 @@ TEST(Cli, SampleIctRawWritesScansWhoseTruthLiesOnThem) {
     EXPECT_LT(d[d.size() / 2], 0.2) << e.scan;  // noise 0.1 mm along the normal
   }
   EXPECT_GT(units.size(), 1u) << "random units";
-  const std::string lines = test::read_text(in / "data/raw/scans.csv");
+  const std::string lines = test::read_text(in / "rawdata/raw/scans.csv");
   EXPECT_EQ(lines.rfind("# partface-raw-scans 1\n", 0), 0u);
   // Seeded: the same seed writes the same scan list.
   TempDir again;
@@ -937,7 +942,7 @@ TEST(Cli, SampleIctRawWritesScansWhoseTruthLiesOnThem) {
   ASSERT_EQ(s.code, 0) << s.out;
   EXPECT_EQ(test::read_text(again / "data/raw/scans.csv"), lines);
   EXPECT_EQ(test::read_text(again / "data/raw/validation_001_raw.ply"),
-            test::read_text(in / "data/raw/validation_001_raw.ply"));
+            test::read_text(in / "rawdata/raw/validation_001_raw.ply"));
 }
 
 // partface-view fails the way partface does.

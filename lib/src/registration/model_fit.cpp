@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 
 #include "partface/core/error.hpp"
@@ -37,6 +38,10 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
         row[static_cast<std::size_t>(dom[r])] = static_cast<int>(r);
   }
   ModelFit fit;
+  for (const auto& l : o.landmarks)
+    if (l.vertices.empty() || l.vertices.size() != l.weights.size() ||
+        std::any_of(l.vertices.begin(), l.vertices.end(), [&](int v) { return v < 0 || v >= n; }))
+      throw Error("registration: a landmark needs template vertices and one weight per vertex");
   fit.pose = start;
   std::array<int, parts::kNumParts> count{};
   for (int d = 0; d < parts::kNumParts; ++d) {
@@ -93,6 +98,17 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
       AtA += mu * J.transpose() * J;
       Atb += mu * J.transpose() * e;
     }
+    const double beta2 = o.landmark_weight * o.landmark_weight;
+    for (const auto& l : o.landmarks) {
+      Eigen::Vector3d at = Eigen::Vector3d::Zero();
+      for (std::size_t k = 0; k < l.vertices.size(); ++k)
+        at += l.weights[k] * fit.placed.row(l.vertices[k]).transpose();
+      const Eigen::Vector3d p = at - c.transpose();
+      Eigen::Matrix<double, 3, 6> J;
+      J << 0, p(2), -p(1), 1, 0, 0, -p(2), 0, p(0), 0, 1, 0, p(1), -p(0), 0, 0, 0, 1;  // [-[p]x, I]
+      AtA += beta2 * J.transpose() * J;
+      Atb += beta2 * J.transpose() * (l.target - at);
+    }
     const Eigen::Matrix<double, 6, 1> x = AtA.ldlt().solve(Atb);
     const Eigen::Vector3d w = x.head<3>();
     Eigen::Matrix3d dR = Eigen::Matrix3d::Identity();
@@ -132,6 +148,22 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
       A.noalias() += C.transpose() * C;
       Eigen::VectorXd rhs = mu * G.transpose() * g;
       rhs.noalias() += C.transpose() * c;
+      for (const auto& l : o.landmarks) {
+        const bool here = std::all_of(l.vertices.begin(), l.vertices.end(), [&](int v) {
+          return m.mask.labels[static_cast<std::size_t>(v)] == d && row[static_cast<std::size_t>(v)] >= 0;
+        });
+        if (!here) continue;
+        Eigen::MatrixXd Bl = Eigen::MatrixXd::Zero(3, k);
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        for (std::size_t q = 0; q < l.vertices.size(); ++q) {
+          const Eigen::Index r = row[static_cast<std::size_t>(l.vertices[q])];
+          Bl += l.weights[q] * P_d.basis.block(3 * r, 0, 3, k);
+          mean += l.weights[q] * P_d.mean.segment<3>(3 * r);
+        }
+        const Eigen::Vector3d target = R.transpose() * (l.target - t);
+        A.noalias() += beta2 * Bl.transpose() * Bl;
+        rhs.noalias() += beta2 * Bl.transpose() * (target - mean);
+      }
       for (int j = 0; j < k; ++j) A(j, j) += o.lambda / std::max(P_d.variance(j), 1e-12);
       fit.b[d] = A.ldlt().solve(rhs);
     }

@@ -163,6 +163,8 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
     ModelFitOptions fo = o.fit;
     fo.active = r.face;
     fo.threads = o.threads;
+    fo.landmarks = nicp_landmarks;
+    fo.landmark_weight = o.landmark_weight;
     const ModelFit fit = fit_model(m, surface, start, fo);
     placed = fit.placed;
     r.pose = fit.pose;
@@ -220,16 +222,16 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
   // The non-rigid step lands every matched vertex on the scan by construction (its last stiffness is soft),
   // so its surface distance says little; the model's fit says whether the face model explains the scan.
   const double gate_p95 = o.model_fit ? r.model_fit_p95_mm : r.p95_mm;
-  if (o.model_fit && r.shape_sd > o.max_shape_sd)
+  if (r.matched_share < 0.2)
+    r.refusal = format(
+        "only %.0f%% of the template's face region found the scan (a fifth at least, %.0f%% for a "
+        "good registration): too little of a face, or none",
+        100 * r.matched_share, 100 * o.min_matched);
+  else if (o.model_fit && r.shape_sd > o.max_shape_sd)
     r.refusal = format(
         "does not look like a face: the model's best fit lies %.2f sd per eigenvector from the "
         "mean face (faces lie under %.2f)",
         r.shape_sd, o.max_shape_sd);
-  else if (r.matched_share < 0.2)
-    r.refusal = format(
-        "only %.0f%% of the template's face region found the scan (a fifth at least; %.0f%% "
-        "needed): not a face, or too little of one",
-        100 * r.matched_share, 100 * o.min_matched);
   else if (r.matched_share < o.min_matched)
     r.refusal = format("%.0f%% of the template's face region found a match, under the %.0f%% needed",
                        100 * r.matched_share, 100 * o.min_matched);

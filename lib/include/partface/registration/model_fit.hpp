@@ -30,6 +30,11 @@ struct ModelFitOptions {
   bool every_eigenvector = true;
   std::vector<char> active;  // #V: vertices that seek a correspondence (empty: all)
   int threads = 2;           // for the closest-point queries (the result does not depend on it)
+  // Landmarks on the scan (mm): each pulls its weighted template vertices, point to point, with weight
+  // landmark_weight^2 against 1 for a pair, in the pose and in the shape of the part that holds all its
+  // vertices.
+  std::vector<NicpOptions::Landmark> landmarks;
+  double landmark_weight = 10.0;
 };
 
 struct ModelFit {
