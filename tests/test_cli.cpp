@@ -852,7 +852,7 @@ TEST(Cli, RegisterBringsARawScanToTheTemplate) {
   std::sort(err.begin(), err.end());
   ASSERT_FALSE(err.empty());
   std::printf("correspondence error over the non-ear parts: median %.2f mm\n", err[err.size() / 2]);
-  EXPECT_LT(err[err.size() / 2], 4.0);
+  EXPECT_LT(err[err.size() / 2], 3.0);  // measured 2.29
   // The model's frame: the same surface, moved rigidly.
   const CmdResult m = run(base + e.scan.string() + " --frame model --out " + (out / "m.ply").string());
   ASSERT_EQ(m.code, 0) << m.out;
@@ -898,6 +898,19 @@ TEST(Cli, TheRegistrationExperimentComparesEachScanWithItsTruth) {
       << table;
   EXPECT_EQ(std::count(table.begin(), table.end(), '\n'), 2) << table;
   EXPECT_NE(table.find("validation_001_raw.ply,"), std::string::npos) << table;
+  // The numbers: the truth on its scan (the data's floor), and the registration near the truth and nearer
+  // than its start (the mean placed rigidly), which a comparison in the wrong frame or against the wrong
+  // truth fails.
+  const std::string row = table.substr(table.find('\n') + 1);
+  std::vector<double> f;
+  std::stringstream fields(row);
+  for (std::string x; std::getline(fields, x, ',') && f.size() < 10;)
+    f.push_back(f.empty() ? 0.0 : std::atof(x.c_str()));
+  ASSERT_EQ(f.size(), 10u) << row;
+  const double floor = f[5], start = f[6], median = f[8];
+  EXPECT_LT(floor, 0.2) << row;
+  EXPECT_LT(median, 4.0) << row;
+  EXPECT_LT(median, 0.7 * start) << row;
   EXPECT_NE(r.out.find("1 scans (validation_001, 0 landmarks given): correspondence error median"),
             std::string::npos)
       << r.out;
@@ -933,6 +946,13 @@ TEST(Cli, SampleIctRawWritesScansWhoseTruthLiesOnThem) {
     EXPECT_LT(d[d.size() / 2], 0.2) << e.scan;  // noise 0.1 mm along the normal
   }
   EXPECT_GT(units.size(), 1u) << "random units";
+  // The truth is the plain face (the same seed without --raw) plus the scans' detail: different, by at most
+  // a few bumps' height.
+  const mesh::Mesh plain = mesh::read_mesh(in / "data/faces/validation_001.ply"),
+                   truth = mesh::read_mesh(in / "rawdata/faces/validation_001.ply");
+  const double detail = (truth.V - plain.V).rowwise().norm().maxCoeff();
+  EXPECT_GT(detail, 0.3);
+  EXPECT_LT(detail, 5.0);
   const std::string lines = test::read_text(in / "rawdata/raw/scans.csv");
   EXPECT_EQ(lines.rfind("# partface-raw-scans 1\n", 0), 0u);
   // Seeded: the same seed writes the same scan list.

@@ -6,6 +6,7 @@
 
 #include "partface/core/error.hpp"
 #include "partface/core/random.hpp"
+#include "partface/core/statistics.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
@@ -13,17 +14,6 @@
 #include "partface/mesh/topology.hpp"
 
 namespace partface::experiments {
-namespace {
-
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
-}
-
-}  // namespace
-
 RegistrationRow evaluate_registration(const build::BuiltModel& built, const data::RawScanEntry& e,
                                       const RegistrationStudyOptions& o, std::size_t index) {
   const auto& m = built.model;

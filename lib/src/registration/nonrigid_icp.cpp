@@ -30,14 +30,26 @@ Eigen::MatrixXd triangle_normals(const mesh::Vertices& V, const mesh::Triangles&
   return N;
 }
 
-std::vector<char> boundary_triangles(const mesh::Triangles& T, Eigen::Index num_vertices) {
+namespace {
+
+// Every triangle's three edges as (smaller, larger) vertex pairs, sorted: an edge of two triangles twice, a
+// boundary edge once.
+std::vector<std::pair<int, int>> triangle_edges(const mesh::Triangles& T) {
   std::vector<std::pair<int, int>> edges;
+  edges.reserve(static_cast<std::size_t>(3 * T.rows()));
   for (Eigen::Index f = 0; f < T.rows(); ++f)
     for (int k = 0; k < 3; ++k) {
       const int a = T(f, k), b = T(f, (k + 1) % 3);
       edges.emplace_back(std::min(a, b), std::max(a, b));
     }
   std::sort(edges.begin(), edges.end());
+  return edges;
+}
+
+}  // namespace
+
+std::vector<char> boundary_triangles(const mesh::Triangles& T, Eigen::Index num_vertices) {
+  const std::vector<std::pair<int, int>> edges = triangle_edges(T);
   std::vector<char> on(static_cast<std::size_t>(num_vertices), 0);
   for (std::size_t i = 0; i < edges.size();) {
     std::size_t j = i;
@@ -228,13 +240,7 @@ NicpResult nonrigid_icp(const mesh::Mesh& source, const ScanSurface& scan, const
     return F;
   }();
   // Edges of the template (each once).
-  std::vector<std::pair<int, int>> edges;
-  for (Eigen::Index f = 0; f < src_tri.rows(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int a = src_tri(f, k), b = src_tri(f, (k + 1) % 3);
-      edges.emplace_back(std::min(a, b), std::max(a, b));
-    }
-  std::sort(edges.begin(), edges.end());
+  std::vector<std::pair<int, int>> edges = triangle_edges(src_tri);
   edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
   // Coordinates about the template's centroid (the affine blocks' translations stay small).
   const Eigen::RowVector3d centre = source.V.colwise().mean();

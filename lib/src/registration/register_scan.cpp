@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "partface/core/error.hpp"
+#include "partface/core/statistics.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/surface.hpp"
@@ -19,14 +20,6 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-// The q-quantile (nearest rank) of v; 0 for an empty v.
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
 }
 
 // Vertices that repeat an earlier vertex's position exactly (scanners and OBJ exporters leave them at
@@ -43,14 +36,6 @@ Eigen::Index duplicate_vertices(const mesh::Vertices& V) {
   Eigen::Index count = 0;
   for (std::size_t i = 1; i < order.size(); ++i) count += !less(order[i - 1], order[i]);
   return count;
-}
-
-Eigen::Vector3d landmark_position(const measure::Landmark& l, const mesh::Vertices& V) {
-  Eigen::Vector3d p = Eigen::Vector3d::Zero();
-  for (std::size_t k = 0; k < l.vertices.size(); ++k)
-    p += (l.weights.empty() ? 1.0 / static_cast<double>(l.vertices.size()) : l.weights[k]) *
-         V.row(l.vertices[k]).transpose();
-  return p;
 }
 
 // Share of the placed face vertices near the scan whose closest scan triangle faces the other way.
@@ -127,7 +112,7 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
       if (!landmarks->has(named.name))
         throw Error("landmark '" + named.name + "' is not among the model's landmarks");
       const auto& l = landmarks->at(named.name);
-      P.col(static_cast<Eigen::Index>(k)) = landmark_position(l, ref);
+      P.col(static_cast<Eigen::Index>(k)) = landmarks->position(ref, named.name);
       Q.col(static_cast<Eigen::Index>(k)) = named.point;
       NicpOptions::Landmark nl{l.vertices, l.weights, named.point};
       if (nl.weights.empty())
@@ -216,9 +201,8 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
   r.model_fit_median_mm = quantile(prior, 0.5);
   r.model_fit_p95_mm = quantile(prior, 0.95);
   for (std::size_t k = 0; k < o.landmarks.size(); ++k)
-    r.landmark_mm.emplace_back(
-        o.landmarks[k].name,
-        (landmark_position(landmarks->at(o.landmarks[k].name), r.V) - o.landmarks[k].point).norm());
+    r.landmark_mm.emplace_back(o.landmarks[k].name,
+                               (landmarks->position(r.V, o.landmarks[k].name) - o.landmarks[k].point).norm());
   // The non-rigid step lands every matched vertex on the scan by construction (its last stiffness is soft),
   // so its surface distance says little; the model's fit says whether the face model explains the scan.
   const double gate_p95 = o.model_fit ? r.model_fit_p95_mm : r.p95_mm;
