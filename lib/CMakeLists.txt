@@ -15,6 +15,7 @@ add_library(partface_core
   src/mesh/mesh.cpp
   src/mesh/surface.cpp
   src/mesh/io.cpp
+  src/mesh/patch_vertices.cpp
   src/mesh/topology.cpp
   src/mesh/geometry.cpp
   src/mesh/heat_geodesics.cpp
@@ -28,6 +29,7 @@ add_library(partface_core
   src/annotate/from_files.cpp
   src/annotate/transfer.cpp
   src/annotate/annotation_session.cpp
+  src/registration/carry_displacement.cpp
   src/registration/model_fit.cpp
   src/registration/nonrigid_icp.cpp
   src/registration/register_scan.cpp

@@ -25,6 +25,7 @@
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/parts/mask.hpp"
+#include "partface/registration/register_scan.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
@@ -880,6 +881,120 @@ TEST(Cli, RegisterBringsARawScanToTheTemplate) {
   std::printf("flipped winding: median %.3f mm (as given: %.3f)\n", ferr[ferr.size() / 2],
               err[err.size() / 2]);
   EXPECT_NEAR(ferr[ferr.size() / 2], err[err.size() / 2], 0.1);
+}
+
+// partface edit --scan: the edit of the registered face carried to the raw scan's own vertices, the file
+// rewritten with its topology, colours and the other vertices' bytes; registered again, the scan shows the
+// edit.
+TEST(Cli, AnEditedRawScanKeepsItsTopologyColoursAndBytesAwayFromTheEdit) {
+  PARTFACE_REQUIRE_ICT(dir);
+  const fs::path in = catalogue_inputs(dir);
+  TempDir out;
+  const auto entries = data::read_raw_scan_list(in / "rawdata/raw/scans.csv");
+  ASSERT_EQ(entries.size(), 12u);
+  const data::RawScanEntry& e = entries[10];  // validation_000
+  // The scan as an ASCII PLY with a colour per vertex and a comment.
+  const mesh::Mesh raw = mesh::read_mesh(e.scan);
+  std::string ply = "ply\nformat ascii 1.0\ncomment from a scanner\nelement vertex " +
+                    std::to_string(raw.num_vertices()) +
+                    "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty "
+                    "uchar green\nproperty uchar blue\nelement face " +
+                    std::to_string(raw.F.size()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+  for (Eigen::Index v = 0; v < raw.V.rows(); ++v)
+    ply += format("%.9g %.9g %.9g %d %d %d\n", raw.V(v, 0), raw.V(v, 1), raw.V(v, 2),
+                  static_cast<int>(v % 251), static_cast<int>((7 * v) % 256), 200);
+  for (const auto& f : raw.F) {
+    ply += std::to_string(f.size());
+    for (int i : f) ply += " " + std::to_string(i);
+    ply += "\n";
+  }
+  test::write_text(out / "scan.ply", ply);
+  const std::string model = (in / "model.h5").string();
+  const CmdResult r = run("edit " + model + " --scan " + (out / "scan.ply").string() +
+                          " --set NB=+3mm --out " + (out / "edited.ply").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("the others keep their bytes"), std::string::npos) << r.out;
+  const auto lines = [](const std::string& text) {
+    std::vector<std::string> out;
+    std::istringstream is(text);
+    for (std::string l; std::getline(is, l);) out.push_back(l);
+    return out;
+  };
+  const auto a = lines(ply), b = lines(test::read_text(out / "edited.ply"));
+  ASSERT_EQ(a.size(), b.size());
+  const std::size_t header = 13;
+  ASSERT_EQ(a[header - 1], "end_header");
+  for (std::size_t k = 0; k < header; ++k) EXPECT_EQ(a[k], b[k]);
+  // The nose tip of the truth, in the scan's frame and unit.
+  const auto built = build::load_part_model(in / "model.h5");
+  mesh::Rigid pose;
+  pose.R = e.pose.topLeftCorner<3, 3>();
+  pose.t = e.pose.topRightCorner<3, 1>();
+  const mesh::Vertices truth = mesh::apply(pose, mesh::read_mesh(e.truth).V) / e.to_mm;
+  const Eigen::RowVector3d tip = built.anthropometry.landmarks.position(truth, "prn").transpose();
+  const auto colour = [](const std::string& line) {  // the last three values
+    std::istringstream is(line);
+    std::vector<std::string> t;
+    for (std::string w; is >> w;) t.push_back(w);
+    return std::vector<std::string>(t.end() - std::min<std::ptrdiff_t>(3, t.size()), t.end());
+  };
+  int moved = 0, far_kept = 0;
+  double reach = 0;
+  for (Eigen::Index v = 0; v < raw.V.rows(); ++v) {
+    const auto& x = a[header + static_cast<std::size_t>(v)];
+    const auto& y = b[header + static_cast<std::size_t>(v)];
+    EXPECT_EQ(colour(x), colour(y)) << "vertex " << v;
+    const double from_tip = (raw.V.row(v) - tip).norm() * e.to_mm;
+    if (x != y) {
+      ++moved;
+      reach = std::max(reach, from_tip);
+    }
+    // The zone is the nose part and its rings, up to the nasion: moved scan vertices reach 57 mm from the
+    // tip on the default model's validation scan 9, 60.2 mm here (a coarser scan: a vertex moves when its
+    // closest triangle of the registered face does).
+    if (from_tip > 65) {
+      EXPECT_EQ(x, y) << "vertex " << v << " is more than 65 mm from the nose tip";
+      ++far_kept;
+    }
+  }
+  for (std::size_t k = header + static_cast<std::size_t>(raw.V.rows()); k < a.size(); ++k)
+    EXPECT_EQ(a[k], b[k]);
+  EXPECT_GT(moved, 20);
+  EXPECT_GT(far_kept, raw.V.rows() / 2);
+  // Registered again, the edited scan's nose is 3 mm broader than the scan's.
+  const auto nb = [&](const fs::path& scan) {
+    mesh::Mesh s = mesh::read_mesh(scan);
+    s.V *= e.to_mm;
+    const auto reg = registration::register_scan(built.model, &built.anthropometry.landmarks, s);
+    return measure::measure_all(reg.V, built.anthropometry.landmarks)(measure::measurement_index("NB"));
+  };
+  const double change = nb(out / "edited.ply") - nb(out / "scan.ply");
+  std::printf(
+      "NB registered again: %+.3f mm (requested +3; %d of %d scan vertices moved, up to %.1f mm from the "
+      "nose tip)\n",
+      change, moved, raw.num_vertices(), reach);
+  EXPECT_NEAR(change, 3.0, 0.15);
+  // Registered before: the same edit from --registered, and --face with --scan refused.
+  ASSERT_EQ(run("register " + model + " -q --scan " + (out / "scan.ply").string() + " --out " +
+                (out / "reg.ply").string())
+                .code,
+            0);
+  const CmdResult g =
+      run("edit " + model + " --scan " + (out / "scan.ply").string() + " --registered " +
+          (out / "reg.ply").string() + " --set NB=+3mm --out " + (out / "edited2.ply").string());
+  ASSERT_EQ(g.code, 0) << g.out;
+  // The same registration in another rigid frame (the fit's pose there, a Kabsch fit of the face region
+  // here): nearly the same edit.
+  const mesh::Mesh e1 = mesh::read_mesh(out / "edited.ply"), e2 = mesh::read_mesh(out / "edited2.ply");
+  const double largest = (e1.V - raw.V).rowwise().norm().maxCoeff();
+  std::printf("edit from --registered: %.4f mm from the edit that registered (largest move %.3f mm)\n",
+              (e2.V - e1.V).rowwise().norm().maxCoeff() * e.to_mm, largest * e.to_mm);
+  EXPECT_LT((e2.V - e1.V).rowwise().norm().maxCoeff(), 0.1 * largest);
+  const CmdResult both = run("edit " + model + " --scan " + (out / "scan.ply").string() + " --face " +
+                             (out / "reg.ply").string() + " --set NB=+3mm --out " + (out / "x.ply").string());
+  EXPECT_EQ(both.code, 1) << both.out;
+  EXPECT_NE(both.out.find("exclude each other"), std::string::npos) << both.out;
+  EXPECT_FALSE(fs::exists(out / "x.ply"));
 }
 
 // partface experiment registration: one row per scan of the list (the correspondence error against the

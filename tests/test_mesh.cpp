@@ -14,12 +14,14 @@
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/heat_geodesics.hpp"
 #include "partface/mesh/io.hpp"
+#include "partface/mesh/patch_vertices.hpp"
 #include "partface/mesh/topology.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
 using namespace partface::mesh;
 using partface::test::TempDir;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -452,4 +454,149 @@ TEST(Topology, ASubmeshKeepsTheFlaggedVerticesAndTheirPolygons) {
   EXPECT_NE(
       test::error_of([&] { mesh::submesh(grid, std::vector<char>(4, 1)); }).find("4 flags for 9 vertices"),
       std::string::npos);
+}
+
+namespace {
+
+// The lines of a text file.
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    const std::size_t eol = text.find('\n', pos);
+    out.push_back(text.substr(pos, eol == std::string::npos ? std::string::npos : eol - pos));
+    if (eol == std::string::npos) break;
+    pos = eol + 1;
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(PatchVertices, AnObjKeepsEveryLineButTheMovedVerticesCoordinates) {
+  TempDir tmp;
+  const std::string src =
+      "# a scan\nmtllib scan.mtl\nv 0.1 0.2 0.3 0.9 0.5 0.1\nv 1 0 0\r\nvt 0.5 0.5\nv 0 1 0 1.0\nvn 0 0 1\n"
+      "f 1/1/1 2/1/1 3/1/1\n";
+  test::write_text(tmp / "s.obj", src);
+  Vertices V(3, 3);
+  V << 0.1, 0.2, 0.3, 1.25, -0.5, 1e-7, 0, 1, 0;
+  write_with_moved_vertices(tmp / "s.obj", tmp / "e.obj", V, {0, 1, 0});
+  const auto a = lines_of(src), b = lines_of(test::read_text(tmp / "e.obj"));
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t k = 0; k < a.size(); ++k)
+    if (k != 3) EXPECT_EQ(a[k], b[k]) << "line " << k;
+  EXPECT_EQ(b[3], "v 1.25 -0.5 1e-07\r");  // the line's own ending kept
+  const Mesh m = read_mesh(tmp / "e.obj");
+  for (int c = 0; c < 3; ++c) EXPECT_FLOAT_EQ(static_cast<float>(m.V(1, c)), static_cast<float>(V(1, c)));
+  // Refusals: another vertex count, another format, a mesh without vertices.
+  EXPECT_NE(test::error_of([&] {
+              write_with_moved_vertices(tmp / "s.obj", tmp / "f.obj", V.topRows(2), {0, 1});
+            }).find("has 3 vertices"),
+            std::string::npos);
+  EXPECT_NE(test::error_of([&] {
+              write_with_moved_vertices(tmp / "s.obj", tmp / "f.ply", V, {0, 1, 0});
+            }).find("source's format"),
+            std::string::npos);
+  EXPECT_FALSE(fs::exists(tmp / "f.obj"));
+  EXPECT_FALSE(fs::exists(tmp / "f.ply"));
+}
+
+TEST(PatchVertices, AnAsciiPlyAndAnOffKeepTheirColoursAndOtherVertices) {
+  TempDir tmp;
+  const std::string ply =
+      "ply\nformat ascii 1.0\ncomment scanner X\nelement vertex 3\nproperty uchar red\nproperty float x\n"
+      "property float y\nproperty float z\nproperty uchar green\nproperty uchar blue\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n200 0 0 0 10 20\n201 1 0 0 11 21\n"
+      "202 0 1 0 12 22\n3 0 1 2\n";
+  test::write_text(tmp / "s.ply", ply);
+  Vertices V(3, 3);
+  V << 0, 0, 0, 1, 0, 0, 0.1, 1.5, -2;
+  write_with_moved_vertices(tmp / "s.ply", tmp / "e.ply", V, {0, 0, 1});
+  const auto a = lines_of(ply), b = lines_of(test::read_text(tmp / "e.ply"));
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t k = 0; k < a.size(); ++k)
+    if (k != 15) EXPECT_EQ(a[k], b[k]) << "line " << k;
+  EXPECT_EQ(b[15], "202 0.1 1.5 -2 12 22");
+  const ColoredMesh c = read_colored_mesh(tmp / "e.ply");
+  EXPECT_EQ(c.colors(2, 0), 202);
+  EXPECT_EQ(c.colors(2, 2), 22);
+  EXPECT_FLOAT_EQ(static_cast<float>(c.mesh.V(2, 0)), 0.1f);
+
+  const std::string off =
+      "COFF\n# comment\n3 1 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n3 0 1 2\n";
+  test::write_text(tmp / "s.off", off);
+  write_with_moved_vertices(tmp / "s.off", tmp / "e.off", V, {1, 0, 0});
+  const auto oa = lines_of(off), ob = lines_of(test::read_text(tmp / "e.off"));
+  ASSERT_EQ(oa.size(), ob.size());
+  for (std::size_t k = 0; k < oa.size(); ++k)
+    if (k != 3) EXPECT_EQ(oa[k], ob[k]) << "line " << k;
+  EXPECT_EQ(ob[3], "0 0 0 255 0 0 255");  // moved to where it was: the same digits
+  write_with_moved_vertices(tmp / "s.off", tmp / "f.off", V, {0, 0, 1});
+  EXPECT_EQ(lines_of(test::read_text(tmp / "f.off"))[5], "0.1 1.5 -2 0 0 255 255");
+}
+
+TEST(PatchVertices, ABinaryPlyChangesOnlyTheMovedCoordinatesBytes) {
+  TempDir tmp;
+  Mesh m;
+  m.V.resize(4, 3);
+  m.V << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1;
+  m.F = {{0, 1, 2}, {0, 2, 3}};
+  write_mesh(tmp / "s.ply", m);  // binary little endian, float
+  const std::string before = test::read_text(tmp / "s.ply");
+  ASSERT_NE(before.find("binary_little_endian"), std::string::npos);
+  Vertices V = m.V;
+  V.row(1) << 0.3, -0.25, 7;
+  write_with_moved_vertices(tmp / "s.ply", tmp / "e.ply", V, {0, 1, 0, 0});
+  const std::string after = test::read_text(tmp / "e.ply");
+  ASSERT_EQ(before.size(), after.size());
+  std::size_t differing = 0;
+  for (std::size_t k = 0; k < before.size(); ++k) differing += before[k] != after[k];
+  EXPECT_GT(differing, 0u);
+  EXPECT_LE(differing, 12u);  // three floats of one vertex
+  const Mesh e = read_mesh(tmp / "e.ply");
+  EXPECT_FLOAT_EQ(static_cast<float>(e.V(1, 0)), 0.3f);
+  EXPECT_FLOAT_EQ(static_cast<float>(e.V(1, 2)), 7.0f);
+  EXPECT_EQ(e.V.row(0), m.V.row(0));
+  EXPECT_EQ(e.V.row(3), m.V.row(3));
+  EXPECT_EQ(e.F, m.F);
+  // Big endian, double coordinates and an extra property: the same vertex read back.
+  std::string big =
+      "ply\nformat binary_big_endian 1.0\nelement vertex 2\nproperty double x\nproperty double y\n"
+      "property double z\nproperty uchar flag\nend_header\n";
+  const auto put = [&](double d) {
+    char b[8];
+    std::memcpy(b, &d, 8);
+    std::reverse(b, b + 8);
+    big.append(b, 8);
+  };
+  for (int v = 0; v < 2; ++v) {
+    put(v);
+    put(2 * v);
+    put(3 * v);
+    big += static_cast<char>(40 + v);
+  }
+  test::write_text(tmp / "big.ply", big);
+  Vertices W(2, 3);
+  W << 0, 0, 0, -1.5, 2.5, 0.125;
+  write_with_moved_vertices(tmp / "big.ply", tmp / "big_e.ply", W, {0, 1});
+  const std::string be2 = test::read_text(tmp / "big_e.ply");
+  ASSERT_EQ(be2.size(), big.size());
+  const std::size_t row1 = big.size() - 25;
+  double y;
+  char b[8];
+  std::memcpy(b, &be2[row1 + 8], 8);
+  std::reverse(b, b + 8);
+  std::memcpy(&y, b, 8);
+  EXPECT_EQ(y, 2.5);
+  EXPECT_EQ(be2.substr(0, row1), big.substr(0, row1));
+  EXPECT_EQ(be2.back(), static_cast<char>(41));
+  // A vertex element with a list property is refused, naming the file.
+  test::write_text(tmp / "list.ply",
+                   "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty "
+                   "float z\nproperty list uchar float extra\nend_header\n0 0 0 1 5\n");
+  const std::string err = test::error_of(
+      [&] { write_with_moved_vertices(tmp / "list.ply", tmp / "list_e.ply", Vertices::Zero(1, 3), {1}); });
+  EXPECT_NE(err.find("list.ply"), std::string::npos) << err;
+  EXPECT_NE(err.find("list property"), std::string::npos) << err;
 }

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "commands.hpp"
@@ -17,7 +18,10 @@
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/io.hpp"
+#include "partface/mesh/patch_vertices.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/registration/carry_displacement.hpp"
+#include "partface/registration/register_scan.hpp"
 #include "partface/select/measurement_selection.hpp"
 
 namespace partface::app {
@@ -25,12 +29,62 @@ namespace {
 
 struct EditArgs {
   std::string model, face, unit = "auto", part, out, field, coupling = "dependent", calibrate = "none",
-                           mode = "local";
+                           mode = "local", scan, registered;
   std::vector<std::string> sets, locks;
   bool global = false, correlated = false, clamp = false;  // --correlated = --coupling correlated
-  bool accept_partial = false;
+  bool accept_partial = false, accept_poor = false;
   bool calibrate_given = false;
 };
+
+// A raw scan to edit (--scan): the scan (mm), its unit, and the face registered to it (the template's
+// topology in the scan's frame, mm) with the rigid pose model -> scan.
+struct ScanToEdit {
+  mesh::Mesh scan;
+  double scale = 1.0;  // mm per scan unit
+  mesh::Vertices registered;
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();
+};
+
+ScanToEdit prepare_scan(const EditArgs& a, const build::BuiltModel& built) {
+  const auto& m = built.model;
+  ScanToEdit s;
+  s.scan = read_mesh_mm(a.scan, a.unit, &s.scale);
+  const measure::Landmarks* landmarks =
+      built.anthropometry.landmarks.items.empty() ? nullptr : &built.anthropometry.landmarks;
+  const std::vector<char> face = registration::face_region(m, landmarks);
+  std::vector<int> face_vertices;
+  for (std::size_t v = 0; v < face.size(); ++v)
+    if (face[v]) face_vertices.push_back(static_cast<int>(v));
+  if (!a.registered.empty()) {
+    // Registered before (partface register, the scan's frame and unit): its pose is the rigid fit of the
+    // template's face region onto it.
+    mesh::Mesh reg = mesh::read_mesh(a.registered);
+    if (auto diff = mesh::topology_difference(m.reference, reg))
+      throw file_error(a.registered, *diff + " (model topology; partface register writes it)");
+    s.registered = reg.V * s.scale;
+    const mesh::Rigid R =
+        mesh::kabsch(mesh::gather(m.reference.V, face_vertices), mesh::gather(s.registered, face_vertices));
+    s.pose.topLeftCorner<3, 3>() = R.R;
+    s.pose.topRightCorner<3, 1>() = R.t;
+    return s;
+  }
+  registration::RegisterResult r;
+  try {
+    r = registration::register_scan(m, landmarks, s.scan, {}, terminal_reporter(false));
+  } catch (const Error& e) {
+    throw file_error(a.scan, e.what());
+  }
+  if (!r.refusal.empty() && !a.accept_poor)
+    throw file_error(a.scan,
+                     "registration refused: " + r.refusal + "; nothing written (--accept-poor edits it)");
+  for (const auto& w : r.warnings)
+    std::fprintf(stderr, "partface: warning: %s: %s\n", a.scan.c_str(), w.c_str());
+  std::printf("registered %s: %.1f%% of the face region matched, the model's fit %.3f mm (median)\n",
+              a.scan.c_str(), 100 * r.matched_share, r.model_fit_median_mm);
+  s.registered = std::move(r.V);
+  s.pose = r.pose;
+  return s;
+}
 
 // "NRLB changed by +0.031 of the requested +0.050 ratio on the written mesh: its home part (nose) alone
 // cannot reach it; --part mask reaches it": each unreached measurement, and which part would reach it alone
@@ -81,8 +135,12 @@ std::string unreached_message(const edit::FaceEditor& editor, const mesh::Vertic
 }
 
 int run_edit(const EditArgs& a) {
-  partface::refuse_overwriting_inputs({{"model", a.model}, {"--face", a.face}},
-                                      {{"--out", a.out}, {"--field", a.field}});
+  partface::refuse_overwriting_inputs(
+      {{"model", a.model}, {"--face", a.face}, {"--scan", a.scan}, {"--registered", a.registered}},
+      {{"--out", a.out}, {"--field", a.field}});
+  if (!a.scan.empty() && !a.face.empty()) throw Error("edit: --face and --scan exclude each other");
+  if (!a.registered.empty() && a.scan.empty())
+    throw Error("edit: --registered needs the --scan it registers");
   const auto file = std::make_shared<const build::BuiltModel>(build::load_part_model(a.model));
   const build::BuiltModel& f = *file;
   const auto& m = f.model;
@@ -104,7 +162,14 @@ int run_edit(const EditArgs& a) {
     throw Error("edit: --calibrate applies to --mode paper (the local mode always reaches its target)");
 
   mesh::Mesh face;
-  if (a.face.empty()) {
+  std::optional<ScanToEdit> scan;
+  if (!a.scan.empty()) {
+    scan = prepare_scan(a, f);
+    // The registered face in the model's frame: R^T (x - t), row-wise.
+    const Eigen::Matrix3d R = scan->pose.topLeftCorner<3, 3>();
+    face = mesh::Mesh{(scan->registered.rowwise() - scan->pose.topRightCorner<3, 1>().transpose()) * R,
+                      m.reference.F};
+  } else if (a.face.empty()) {
     face = m.reference;  // the mean face
   } else {
     face = read_mesh_mm(a.face, a.unit);
@@ -168,6 +233,28 @@ int run_edit(const EditArgs& a) {
 
   const mesh::Mesh written{r.written, m.reference.F};
   const mesh::Vertices disp = r.after - r.before;
+  if (scan) {
+    // The edit carried to the scan's own vertices (each at its closest point on the registered face); the
+    // file rewritten with only the moved vertices changed, its topology and attributes kept.
+    const Eigen::Matrix3d R = scan->pose.topLeftCorner<3, 3>();
+    const mesh::Vertices moved_by = (r.written - face.V) * R.transpose();  // scan frame, mm; zero outside
+    const Eigen::MatrixXd D =
+        registration::carry_displacement(mesh::Mesh{scan->registered, m.reference.F}, moved_by, scan->scan.V);
+    std::vector<char> moved(static_cast<std::size_t>(D.rows()), 0);
+    long count = 0;
+    for (Eigen::Index i = 0; i < D.rows(); ++i)
+      count += moved[static_cast<std::size_t>(i)] = D.row(i).squaredNorm() > 0;
+    std::printf(
+        "scan: %d vertices, %ld moved (max %.3f mm), the others keep their bytes; the change is "
+        "measured on the registered face\n",
+        scan->scan.num_vertices(), count, D.rows() ? D.rowwise().norm().maxCoeff() : 0.0);
+    const mesh::Vertices at = (scan->scan.V + D) / scan->scale;  // the scan's unit
+    if (!a.out.empty()) mesh::write_with_moved_vertices(a.scan, a.out, at, moved);
+    if (!a.field.empty())
+      io::write_vtp(a.field, mesh::Mesh{at, scan->scan.F},
+                    {{"displacement_mm", D.rowwise().norm()}, {"displacement", D}}, {});
+    return 0;
+  }
   if (!a.out.empty()) mesh::write_mesh(a.out, written);
   if (!a.field.empty()) {
     // The crease field: at each vertex the largest dihedral-angle change of its edges (its maximum is the
@@ -189,6 +276,14 @@ void add_edit_commands(CLI::App& app) {
       app.add_subcommand("edit", "Edit a face by anthropometric measurements (local, global or correlated)");
   e->add_option("model", a->model, "Model file (built with measurements)")->required();
   e->add_option("--face", a->face, "Face mesh in the model topology (default: the mean face)");
+  e->add_option("--scan", a->scan,
+                "A raw scan (any topology): registered to the template, the face edited, the edit carried to "
+                "the scan's own vertices; --out then rewrites the scan with its topology and attributes");
+  e->add_option("--registered", a->registered,
+                "With --scan: the scan's registration (partface register, the scan's frame) instead of "
+                "registering it again");
+  e->add_flag("--accept-poor", a->accept_poor,
+              "With --scan: edit a registration that fails the quality gate");
   e->add_option("--unit", a->unit, "Unit of the face: mm, cm, m or auto")->capture_default_str();
   e->add_option("--set", a->sets, "ABBR=+3mm (change), ABBR=52mm (value), ABBR=-0.1 (ratio); repeatable")
       ->required();
@@ -217,7 +312,7 @@ void add_edit_commands(CLI::App& app) {
                   ->capture_default_str();
   e->add_option("--lock", a->locks, "Measurement held fixed whatever the coupling; repeatable");
   e->add_flag("--clamp", a->clamp, "Clamp targets outside the train range (default: refuse)");
-  e->add_option("--out", a->out, "Edited mesh (OBJ or PLY)");
+  e->add_option("--out", a->out, "Edited mesh (OBJ or PLY; with --scan the scan's own format)");
   e->add_option("--field", a->field,
                 "Per-vertex displacement (mm), crease field (degrees) and part labels (.vtp)");
   e->callback([a, cal] {

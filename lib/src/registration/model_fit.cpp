@@ -3,9 +3,11 @@
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"
@@ -48,7 +50,32 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     count[d] = o.every_eigenvector ? m.parts[d].num_components() : m.selected[d];
     fit.b[d] = Eigen::VectorXd::Zero(count[d]);
   }
+  // Per part, the point-to-point Gram matrix sum_v B_v^T B_v over every active vertex of the part, once: an
+  // iteration subtracts its rejected vertices' terms (few) instead of summing its kept ones (many).
+  std::array<std::vector<int>, parts::kNumParts> part_active;
+  std::array<Eigen::MatrixXd, parts::kNumParts> gram;
+  for (Eigen::Index v = 0; v < n; ++v)
+    if ((o.active.empty() || o.active[static_cast<std::size_t>(v)]) && row[static_cast<std::size_t>(v)] >= 0)
+      part_active[static_cast<std::size_t>(m.mask.labels[static_cast<std::size_t>(v)])].push_back(
+          static_cast<int>(v));
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const int k = count[d];
+    Eigen::MatrixXd G(3 * static_cast<Eigen::Index>(part_active[d].size()), k);
+    for (std::size_t q = 0; q < part_active[d].size(); ++q)
+      G.middleRows<3>(3 * static_cast<Eigen::Index>(q)) =
+          m.parts[d].basis.block(3 * row[static_cast<std::size_t>(part_active[d][q])], 0, 3, k);
+    gram[d] = G.transpose() * G;
+  }
+  if (!(o.lambda > 0) || !(o.lambda_start >= o.lambda) || o.anneal_iterations < 0 || o.iterations < 0)
+    throw Error("registration: the model fit needs 0 < lambda <= lambda_start and non-negative rounds");
+  std::vector<char> kept_flag(static_cast<std::size_t>(n), 0);
   for (int it = 0; it <= o.iterations; ++it) {
+    // Eq.: lambda_it = lambda_start (lambda / lambda_start)^(it / anneal), then lambda.
+    const double lambda =
+        it >= o.anneal_iterations
+            ? o.lambda
+            : o.lambda_start * std::pow(o.lambda / o.lambda_start,
+                                        static_cast<double>(it) / std::max(1, o.anneal_iterations));
     fit.face = mapping::composite(m, model::part_positions(m, fit.b));
     fit.placed = transform(fit.pose, fit.face);
     if (it == o.iterations) break;
@@ -56,6 +83,7 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     const mesh::Vertices U = mesh::interpolate(tri, scan.V, closest);
     const mesh::Vertices N = mesh::vertex_normals(mesh::Mesh{fit.placed, m.reference.F});
     std::vector<int> kept;
+    std::fill(kept_flag.begin(), kept_flag.end(), 0);
     double sum = 0;
     int active = 0;
     for (Eigen::Index v = 0; v < n; ++v) {
@@ -66,6 +94,7 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
       if (o.reject_boundary && on_boundary[static_cast<std::size_t>(c.triangle)]) continue;
       if (N.row(v).dot(scan_normals.row(c.triangle)) < cos_limit) continue;
       kept.push_back(static_cast<int>(v));
+      kept_flag[static_cast<std::size_t>(v)] = 1;
       sum += c.distance * c.distance;
     }
     if (kept.size() < 10)
@@ -120,10 +149,12 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     const Eigen::Matrix3d R = fit.pose.topLeftCorner<3, 3>();
     const Eigen::Vector3d t = fit.pose.topRightCorner<3, 1>();
     // The shape: each part's weights from its kept vertices, targets and normals in the model's frame.
-    for (int d = 0; d < parts::kNumParts; ++d) {
+    // The parts are independent given the pose: solved on the threads, the largest (the mask) first.
+    parallel_for(parts::kNumParts, o.threads, [&](int i) {
+      const int d = (i + static_cast<int>(parts::Part::mask)) % parts::kNumParts;
       const auto& P_d = m.parts[d];
       const int k = count[d];
-      if (k == 0) continue;
+      if (k == 0) return;
       // The part's kept vertices stacked: G (3 rows each: point-to-point) and C (one row each: B_v^T n,
       // point-to-plane), so the normal equations are two dense products, mu G^T G + C^T C.
       std::vector<int> mine;
@@ -144,8 +175,16 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
         C.row(q) = nm.transpose() * G.middleRows<3>(3 * q);
         c(q) = nm.dot(e);
       }
-      Eigen::MatrixXd A = mu * G.transpose() * G;
-      A.noalias() += C.transpose() * C;
+      // mu G^T G: the part's Gram less its rejected vertices' terms.
+      Eigen::MatrixXd A = gram[d];
+      for (int v : part_active[d])
+        if (!kept_flag[static_cast<std::size_t>(v)]) {
+          const auto Bv = P_d.basis.block(3 * row[static_cast<std::size_t>(v)], 0, 3, k);
+          A.noalias() -= Bv.transpose() * Bv;
+        }
+      A *= mu;
+      // + C^T C, the lower half (LDLT reads it); Eigen's blocking divides by zero on an empty product.
+      if (rows > 0) A.selfadjointView<Eigen::Lower>().rankUpdate(C.transpose());
       Eigen::VectorXd rhs = mu * G.transpose() * g;
       rhs.noalias() += C.transpose() * c;
       for (const auto& l : o.landmarks) {
@@ -164,9 +203,9 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
         A.noalias() += beta2 * Bl.transpose() * Bl;
         rhs.noalias() += beta2 * Bl.transpose() * (target - mean);
       }
-      for (int j = 0; j < k; ++j) A(j, j) += o.lambda / std::max(P_d.variance(j), 1e-12);
+      for (int j = 0; j < k; ++j) A(j, j) += lambda / std::max(P_d.variance(j), 1e-12);
       fit.b[d] = A.ldlt().solve(rhs);
-    }
+    });
   }
   double sum = 0;
   int components = 0;

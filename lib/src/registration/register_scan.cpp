@@ -167,6 +167,12 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
   no.threads = o.threads;
   no.landmarks = nicp_landmarks;
   no.landmark_weight = o.landmark_weight;
+  if (o.model_fit) {
+    std::vector<double> softer;
+    for (const double alpha : no.stiffness)
+      if (alpha <= o.stiffness_after_fit) softer.push_back(alpha);
+    if (!softer.empty()) no.stiffness = softer;
+  }
   if (o.nonrigid) {
     NicpResult nicp = nonrigid_icp(mesh::Mesh{placed, m.reference.F}, surface, no);
     r.V = std::move(nicp.V);

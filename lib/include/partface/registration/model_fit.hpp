@@ -18,13 +18,18 @@
 namespace partface::registration {
 
 struct ModelFitOptions {
-  // Rounds of pairs, pose and shape (on sample-ict --raw's validation scans: the correspondence error's
-  // median falls by about a tenth from 30 to 60 rounds, and little after).
-  int iterations = 60;
+  // Rounds of pairs, pose and shape. The prior's weight falls geometrically from lambda_start to lambda over
+  // the first anneal_iterations (stiff to soft: the pose and the large modes settle before the small ones
+  // can bend the face along the surface), then stays. On six hard scans of sample-ict --raw (starts 3-10 mm
+  // off), the correspondence error's median: 2.48 mm at a constant lambda and 60 rounds, 1.21 annealed over
+  // 40 of 60, 0.92 over 150 of 200, 0.83 over 300 of 400 (the fit creeps along the surface).
+  int iterations = 150;
+  int anneal_iterations = 110;
+  double lambda_start = 1e5;
   double max_distance = 10.0;  // mm
   double max_normal_angle_deg = 60.0;
   bool reject_boundary = true;
-  double lambda = 1.0;  // the prior's weight (mm^2 per unit of squared sd)
+  double lambda = 1.0;  // the prior's weight at the end (mm^2 per unit of squared sd)
   // Every eigenvector of each part's PCA (the selection serves editing; the prior of a registration is the
   // whole per-part PCA), or only the selected ones.
   bool every_eigenvector = true;

@@ -36,8 +36,12 @@ struct RegisterOptions {
   bool nonrigid = true;               // false: the model fit alone (a test's control)
   ModelFitOptions fit;                // its active flags are set to the face region
   NicpOptions nicp;                   // its active flags are set to the face region
-  double landmark_weight = 10.0;      // per landmark, relative to one correspondence, at the stiffest step
-  int threads = 2;                    // for every step (the start's rotations, the closest points)
+  // After the model's fit, NICP starts at this stiffness (the schedule's stiffer steps dropped): the prior is
+  // in place and they move nothing (on six hard scans of sample-ict --raw the correspondence error's median
+  // 0.948 mm from 50, 0.953 from 5, at half the time).
+  double stiffness_after_fit = 5.0;
+  double landmark_weight = 10.0;  // per landmark, relative to one correspondence, at the stiffest step
+  int threads = 2;                // for every step (the start's rotations, the closest points)
   // The quality gate: at least this share of the face region matched, at most this 95th percentile of the
   // matched face vertices' surface distance (mm) after the model fit (after NICP without one).
   double min_matched = 0.70;
