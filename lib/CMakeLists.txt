@@ -4,9 +4,11 @@ add_library(partface_core
   src/core/atomic_file.cpp
   src/core/version.cpp
   src/core/kernels.cpp
+  src/core/hash.cpp
   src/io/staged_outputs.cpp
   src/io/csv.cpp
   src/io/manifest.cpp
+  src/io/units.cpp
   src/io/dataset.cpp
   src/io/hdf5.cpp
 
@@ -33,6 +35,7 @@ add_library(partface_core
   src/registration/model_fit.cpp
   src/registration/nonrigid_icp.cpp
   src/registration/register_scan.cpp
+  src/registration/register_scans.cpp
   src/parts/mask.cpp
   src/mesh/align.cpp
   src/mesh/aligned_distance.cpp

@@ -15,6 +15,7 @@
 #include "commands.hpp"
 #include "partface/build/build.hpp"
 #include "partface/build/model_file.hpp"
+#include "partface/core/hash.hpp"
 #include "partface/core/version.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/data/raw_scan.hpp"
@@ -26,6 +27,7 @@
 #include "partface/mesh/topology.hpp"
 #include "partface/parts/mask.hpp"
 #include "partface/registration/register_scan.hpp"
+#include "partface/registration/register_scans.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
@@ -552,6 +554,12 @@ fs::path catalogue_inputs(const fs::path& ict) {
     test::write_text(in / "state.json", "{\"format\": \"partface-figure\", \"version\": 9}");
     // Scans that are no face, or too little of one (registration), and too few landmarks.
     mesh::write_mesh(in / "sphere.ply", test::uv_sphere(60, 120, 100.0));
+    // A manifest of raw scans (partface build --register) with a sphere among them.
+    test::write_text(in / "raw_with_sphere.csv",
+                     "# partface-manifest 1\n# unit: auto\nfile,cohort,split\nsphere.ply,a,train\n"
+                     "rawdata/raw/train_000_raw.ply,a,train\nrawdata/raw/train_001_raw.ply,a,train\n"
+                     "rawdata/raw/validation_000_raw.ply,a,validation\nrawdata/raw/validation_001_raw.ply,a,"
+                     "validation\n");
     {
       std::vector<char> keep(static_cast<std::size_t>(good.num_vertices()));
       const Eigen::RowVector3d tip = good.V.row(4841);  // the pronasale of the ICT template
@@ -762,6 +770,16 @@ const std::vector<BadInput>& bad_inputs() {
        "{out}/r.ply",
        {"--frame must be scan or model"},
        "{out}/r.ply"},
+      {"build_from_raw_scans_with_a_sphere",
+       "building from raw scans, one of them no face",
+       "build -q {in}/raw_with_sphere.csv --register {in}/model.h5 --no-cache --threads 1 --out {out}/m.h5",
+       {"sphere.ply: registration refused: does not look like a face", "--accept-poor"},
+       "{out}/m.h5"},
+      {"edit_a_scan_into_another_format",
+       "editing a raw scan into another format",
+       "edit {in}/model.h5 --scan {in}/rawdata/raw/validation_000_raw.ply --set NB=+3mm --out {out}/e.obj",
+       {"e.obj", "the scan's own format (.ply)"},
+       "{out}/e.obj"},
       {"report_without_faces",
        "report without faces",
        "report --quiet --manifest {in}/nope.csv --out {out}/rep",
@@ -881,6 +899,58 @@ TEST(Cli, RegisterBringsARawScanToTheTemplate) {
   std::printf("flipped winding: median %.3f mm (as given: %.3f)\n", ferr[ferr.size() / 2],
               err[err.size() / 2]);
   EXPECT_NEAR(ferr[ferr.size() / 2], err[err.size() / 2], 0.1);
+}
+
+// partface build --register: raw scans registered to a model's template and built from, each registration
+// cached beside its scan; a rerun reads the cache (the same model), a changed scan registers again.
+TEST(Cli, ABuildFromRawScansRegistersEachOnceAndReusesTheCache) {
+  PARTFACE_REQUIRE_ICT(dir);
+  const fs::path in = catalogue_inputs(dir);
+  TempDir out;
+  fs::create_directories(out / "scans");
+  std::string manifest = "# partface-manifest 1\n# unit: auto\nfile,cohort,split\n";
+  for (const char* name : {"train_000", "train_001", "validation_000", "validation_001"}) {
+    const std::string file = std::string(name) + "_raw.ply";
+    fs::copy_file(in / "rawdata/raw" / file, out / "scans" / file);
+    manifest += "scans/" + file + ",a," + (name[0] == 't' ? "train" : "validation") + "\n";
+  }
+  test::write_text(out / "manifest.csv", manifest);
+  const std::string base = "build " + (out / "manifest.csv").string() + " --register " +
+                           (in / "model.h5").string() +
+                           " --no-measurements --all --accept-poor --out ";  // a 10-face model, 3 mm scans
+  const CmdResult first = run(base + (out / "m1.h5").string());
+  ASSERT_EQ(first.code, 0) << first.out;
+  EXPECT_NE(first.out.find("registered 4 scan(s), 0 from the cache"), std::string::npos) << first.out;
+  EXPECT_NE(first.out.find("[register scans]"), std::string::npos) << "progress shown";
+  int cached = 0;
+  for (const auto& f : fs::directory_iterator(out / "scans"))
+    cached += f.path().filename().string().find(".registered-") != std::string::npos;
+  EXPECT_EQ(cached, 4);
+  const CmdResult again = run(base + (out / "m2.h5").string());
+  ASSERT_EQ(again.code, 0) << again.out;
+  EXPECT_NE(again.out.find("registered 0 scan(s), 4 from the cache"), std::string::npos) << again.out;
+  const auto m1 = build::load_part_model(out / "m1.h5"), m2 = build::load_part_model(out / "m2.h5");
+  EXPECT_EQ(m1.model.reference.V, m2.model.reference.V) << "the cache holds the registration's own bits";
+  for (int d = 0; d < parts::kNumParts; ++d) EXPECT_EQ(m1.model.parts[d].basis, m2.model.parts[d].basis);
+  // The cache's faces are the registrations: the template near each scan's truth (model frame, mm).
+  const auto entries = data::read_raw_scan_list(in / "rawdata/raw/scans.csv");
+  const mesh::Mesh cache0 = mesh::read_mesh(
+      registration::registration_cache_path(out / "scans/train_000_raw.ply", hash_file(in / "model.h5")));
+  const mesh::Mesh truth0 = mesh::read_mesh(entries[0].truth);
+  std::vector<double> err;
+  // (The model's frame is its aligned mean's, the truth's the ICT's: rigidly apart.)
+  const mesh::Vertices placed = mesh::apply(mesh::kabsch(cache0.V, truth0.V), cache0.V);
+  for (Eigen::Index v = 0; v < truth0.V.rows(); ++v) err.push_back((placed.row(v) - truth0.V.row(v)).norm());
+  std::nth_element(err.begin(), err.begin() + static_cast<std::ptrdiff_t>(err.size() / 2), err.end());
+  std::printf("train_000's cached registration: median %.2f mm from its truth\n", err[err.size() / 2]);
+  EXPECT_LT(err[err.size() / 2], 3.0);
+  // A changed scan registers again; the others come from the cache.
+  mesh::Mesh changed = mesh::read_mesh(out / "scans/train_001_raw.ply");
+  changed.V.row(0) += Eigen::RowVector3d(1e-4, 0, 0);
+  mesh::write_mesh(out / "scans/train_001_raw.ply", changed);
+  const CmdResult third = run(base + (out / "m3.h5").string());
+  ASSERT_EQ(third.code, 0) << third.out;
+  EXPECT_NE(third.out.find("registered 1 scan(s), 3 from the cache"), std::string::npos) << third.out;
 }
 
 // partface edit --scan: the edit of the registered face carried to the raw scan's own vertices, the file

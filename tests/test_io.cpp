@@ -172,6 +172,35 @@ TEST(Dataset, LoadFacesConvertsUnitsAndThrowsOnBadMesh) {
             std::string::npos);
 }
 
+TEST(Dataset, AnAutoUnitReadsEachMeshsUnitFromItsSize) {
+  TempDir tmp;
+  mesh::Mesh head = test::quad_grid(3, 3);
+  head.V *= 100.0;  // 283 units across: a head in mm
+  mesh::write_mesh(tmp / "mm.obj", head);
+  mesh::Mesh in_m = head;
+  in_m.V /= 1000.0;  // the same in metres
+  mesh::write_mesh(tmp / "m.obj", in_m);
+  mesh::Mesh tiny = head;
+  tiny.V /= 1e5;  // no unit makes it a head
+  mesh::write_mesh(tmp / "tiny.obj", tiny);
+  test::write_text(tmp / "a.csv",
+                   "# partface-manifest 1\n# unit: auto\nfile,cohort,split\nmm.obj,x,train\nm.obj,y,train\n");
+  const auto m = io::read_manifest(tmp / "a.csv");
+  EXPECT_EQ(m.unit, "auto");
+  const auto faces = io::load_faces(m, io::read_reference(m));
+  ASSERT_EQ(faces.size(), 2u);
+  EXPECT_LT((faces[0] - faces[1]).cwiseAbs().maxCoeff(), 1e-4);  // float files
+  EXPECT_NEAR(faces[1](15, 0), head.V(15, 0), 1e-4);
+  EXPECT_GT(head.V(15, 0), 100.0);
+  test::write_text(
+      tmp / "b.csv",
+      "# partface-manifest 1\n# unit: auto\nfile,cohort,split\nmm.obj,x,train\ntiny.obj,y,train\n");
+  const auto b = io::read_manifest(tmp / "b.csv");
+  const std::string err = error_of([&] { io::load_faces(b, io::read_reference(b)); });
+  EXPECT_NE(err.find("tiny.obj: bounding box"), std::string::npos) << err;
+  EXPECT_NE(err.find("no head's size"), std::string::npos) << err;
+}
+
 TEST(Dataset, LoadFacesRefusesACopyWithinACohort) {
   TempDir tmp;
   mesh::write_mesh(tmp / "a.obj", test::quad_grid(2, 2));

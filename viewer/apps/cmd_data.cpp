@@ -60,10 +60,11 @@ int run_check(const CheckArgs& a) {
                 c.count("train") ? c.at("train") : 0, c.count("validation") ? c.at("validation") : 0);
   }
   std::printf(
-      "unit: %s (read as mm x %.0f); bounding box over all meshes (mm): x [%.1f, %.1f] y [%.1f, %.1f] z "
-      "[%.1f, %.1f]\n",
-      manifest.unit.c_str(), manifest.to_mm, report.bbox_min(0), report.bbox_max(0), report.bbox_min(1),
-      report.bbox_max(1), report.bbox_min(2), report.bbox_max(2));
+      "unit: %s (%s); bounding box over all meshes (mm): x [%.1f, %.1f] y [%.1f, %.1f] z [%.1f, %.1f]\n",
+      manifest.unit.c_str(),
+      manifest.to_mm > 0 ? format("read as mm x %.0f", manifest.to_mm).c_str() : "each mesh's from its size",
+      report.bbox_min(0), report.bbox_max(0), report.bbox_min(1), report.bbox_max(1), report.bbox_min(2),
+      report.bbox_max(2));
   if (mask) {
     const mesh::Mesh& ref = *mask_reference;
     std::printf("mask %s:\n", a.mask.c_str());
@@ -111,8 +112,9 @@ int run_sample(const SampleArgs& a) {
   }
   const int count = a.train + a.validation;
   const Eigen::MatrixXd W = data::sample_identity_weights(count, data::kIctIdentityModes, a.seed);
-  io::Manifest manifest;
+  io::Manifest manifest, raw_manifest;
   manifest.unit = "mm";
+  raw_manifest.unit = "auto";  // the raw scans come in mm, cm or m
   const Reporter reporter = terminal_reporter(a.quiet);
   std::optional<data::ScanTopology> scan_topology;
   std::string scans_csv = data::raw_scan_list_header();
@@ -138,6 +140,8 @@ int run_sample(const SampleArgs& a) {
           std::string(name).substr(0, std::string(name).rfind('.')) + "_raw." + a.format;
       mesh::write_mesh(out / "raw" / scan_name, raw.scan);
       scans_csv += data::raw_scan_list_row(scan_name, std::string("../faces/") + name, raw);
+      raw_manifest.entries.push_back(
+          {out / "raw" / scan_name, "ict", train ? io::Split::train : io::Split::validation, 0});
     }
     mesh::write_mesh(out / "faces" / name, face);
     manifest.entries.push_back(
@@ -159,7 +163,10 @@ int run_sample(const SampleArgs& a) {
     csv += "\n";
   }
   partface::write_text_atomically(out / "weights.csv", csv);
-  if (a.raw) partface::write_text_atomically(out / "raw" / "scans.csv", scans_csv);
+  if (a.raw) {
+    partface::write_text_atomically(out / "raw" / "scans.csv", scans_csv);
+    io::write_manifest(out / "raw" / "manifest.csv", raw_manifest);  // partface build --register MODEL
+  }
   io::write_manifest(out / "manifest.csv", manifest);
   std::printf("wrote %d faces (%d train, %d validation, seed %llu, mm) from %s (%s layout) to %s\n", count,
               a.train, a.validation, static_cast<unsigned long long>(a.seed), dir.string().c_str(),

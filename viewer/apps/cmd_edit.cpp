@@ -27,6 +27,8 @@
 namespace partface::app {
 namespace {
 
+namespace fs = std::filesystem;
+
 struct EditArgs {
   std::string model, face, unit = "auto", part, out, field, coupling = "dependent", calibrate = "none",
                            mode = "local", scan, registered;
@@ -141,6 +143,10 @@ int run_edit(const EditArgs& a) {
   if (!a.scan.empty() && !a.face.empty()) throw Error("edit: --face and --scan exclude each other");
   if (!a.registered.empty() && a.scan.empty())
     throw Error("edit: --registered needs the --scan it registers");
+  if (!a.scan.empty() && !a.out.empty() &&
+      fs::path(a.out).extension().string() != fs::path(a.scan).extension().string())
+    throw file_error(a.out, "an edited scan is written in the scan's own format (" +
+                                fs::path(a.scan).extension().string() + "): its bytes are the scan's");
   const auto file = std::make_shared<const build::BuiltModel>(build::load_part_model(a.model));
   const build::BuiltModel& f = *file;
   const auto& m = f.model;

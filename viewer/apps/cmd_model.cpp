@@ -14,6 +14,7 @@
 #include "partface/build/model_file.hpp"
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
+#include "partface/core/hash.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/core/random.hpp"
 #include "partface/core/version.hpp"
@@ -27,6 +28,7 @@
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/model/geometric_error.hpp"
+#include "partface/registration/register_scans.hpp"
 
 namespace fs = std::filesystem;
 
@@ -80,8 +82,13 @@ int run_build(const BuildArgs& a) {
   io::require_model_splits(manifest, 2);
   {
     // Nothing the build writes (each cohort's model and the tables beside it) may be one of its inputs.
-    partface::NamedPaths inputs = {{"manifest", a.manifest}, {"--mask", project_file(a.mask)}};
-    if (!a.no_measurements) inputs.emplace_back("--landmarks", project_file(a.landmarks));
+    partface::NamedPaths inputs = {{"manifest", a.manifest}};
+    if (a.register_model.empty()) {
+      inputs.emplace_back("--mask", project_file(a.mask));
+      if (!a.no_measurements) inputs.emplace_back("--landmarks", project_file(a.landmarks));
+    } else {
+      inputs.emplace_back("--register", a.register_model);
+    }
     for (const auto& e : manifest.entries)
       inputs.emplace_back("manifest line " + std::to_string(e.line), e.file);
     partface::NamedPaths outputs;
@@ -95,11 +102,21 @@ int run_build(const BuildArgs& a) {
     }
     partface::refuse_overwriting_inputs(inputs, outputs);
   }
-  const mesh::Mesh reference = io::read_reference(manifest);
-  const parts::PartMask mask = parts::read_mask(project_file(a.mask), reference);
+  // From registered faces: the template's topology, mask and landmarks. Raw scans: the model's, each scan
+  // registered to it (or read from its cache).
+  std::optional<build::BuiltModel> prior;
+  if (!a.register_model.empty()) prior = build::load_part_model(a.register_model);
+  const mesh::Mesh reference = prior ? prior->model.reference : io::read_reference(manifest);
+  const parts::PartMask mask = prior ? prior->model.mask : parts::read_mask(project_file(a.mask), reference);
   std::optional<measure::Landmarks> landmarks;
   if (!a.no_measurements) {
-    landmarks = measure::read_landmarks(project_file(a.landmarks));
+    if (prior) {
+      if (prior->anthropometry.landmarks.items.empty())
+        throw file_error(a.register_model, "has no landmarks to build measurements with (--no-measurements)");
+      landmarks = prior->anthropometry.landmarks;
+    } else {
+      landmarks = measure::read_landmarks(project_file(a.landmarks));
+    }
     if (landmarks->vertex_count != reference.num_vertices()) {
       throw file_error(a.landmarks, "landmarks are for " + std::to_string(landmarks->vertex_count) +
                                         " vertices, the meshes have " +
@@ -108,7 +125,25 @@ int run_build(const BuildArgs& a) {
   }
   partface::ensure_writable_dir(fs::path(a.out).parent_path().empty() ? fs::path(".")
                                                                       : fs::path(a.out).parent_path());
-  const auto faces = io::load_faces(manifest, reference, terminal_reporter(a.quiet));
+  std::vector<mesh::Vertices> faces;
+  if (prior) {
+    registration::RegisterScansOptions ro;
+    ro.to_mm = manifest.to_mm;
+    ro.threads = a.threads;
+    ro.accept_poor = a.accept_poor;
+    ro.use_cache = !a.no_cache;
+    std::vector<fs::path> scans;
+    for (const auto& e : manifest.entries) scans.push_back(e.file);
+    auto reg = registration::register_scans(*prior, hash_file(a.register_model), scans, ro,
+                                            terminal_reporter(a.quiet));
+    for (const auto& w : reg.warnings) std::fprintf(stderr, "partface: warning: %s\n", w.c_str());
+    if (!a.quiet)
+      std::fprintf(stderr, "registered %d scan(s), %d from the cache beside them\n", reg.registered,
+                   reg.from_cache);
+    faces = std::move(reg.faces);
+  } else {
+    faces = io::load_faces(manifest, reference, terminal_reporter(a.quiet));
+  }
   for (const auto& o : data::screen_faces(manifest, faces)) {
     const std::string file = manifest.entries[o.index].file.string();
     if (!a.allow_outliers)
@@ -371,6 +406,15 @@ void add_model_commands(CLI::App& app) {
                   "Map every measurement (no measurement selection)");
   build->add_flag("--quiet,-q", b->quiet, "No progress output");
   build->add_flag("--allow-outliers", b->allow_outliers, "Build even with faces far from their cohort");
+  build
+      ->add_option("--register", b->register_model,
+                   "The manifest lists raw scans: register each to this model's template (its mask and "
+                   "landmarks are used), in parallel (--threads), cached beside each scan")
+      ->excludes(build->get_option("--mask"))
+      ->excludes(build->get_option("--landmarks"));
+  build->add_flag("--accept-poor", b->accept_poor,
+                  "With --register: build with scans the registration's quality gate refuses");
+  build->add_flag("--no-cache", b->no_cache, "With --register: register every scan again, write no cache");
   build->callback([b] { run_build(*b); });
 
   auto r = std::make_shared<ReconstructArgs>();

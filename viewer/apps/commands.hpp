@@ -36,6 +36,10 @@ struct BuildArgs {
   std::uint64_t seed = 1;
   int max_steps = 500, threads = 2;
   bool all = false, quiet = false, allow_outliers = false;
+  // Raw scans: every manifest row registered to this model's template (its mask and landmarks), cached
+  // beside each scan.
+  std::string register_model;
+  bool accept_poor = false, no_cache = false;
 };
 int run_build(const BuildArgs& args);
 // What run_build passes to build::build_part_model for these arguments (landmarks: null without

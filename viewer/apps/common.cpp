@@ -7,6 +7,7 @@
 #include "commands.hpp"
 #include "partface/core/error.hpp"
 #include "partface/data/ict.hpp"
+#include "partface/io/units.hpp"
 #include "partface/mesh/io.hpp"
 
 namespace fs = std::filesystem;
@@ -32,10 +33,6 @@ fs::path find_ict(const std::string& flag) {
                           {"../shared/ict-facekit", fs::path(PARTFACE_SOURCE_DIR) / "../shared/ict-facekit"});
 }
 
-namespace {
-constexpr double kHeadMinMm = 100.0, kHeadMaxMm = 800.0;  // bounding-box diagonal of a head or a face scan
-}  // namespace
-
 mesh::Mesh read_mesh_mm(const fs::path& file, const std::string& unit, double* scale_out) {
   mesh::Mesh m = mesh::read_mesh(file);
   double scale = 1.0;
@@ -47,30 +44,11 @@ mesh::Mesh read_mesh_mm(const fs::path& file, const std::string& unit, double* s
     scale = 1000.0;
   else if (unit == "auto") {
     // A head (or a face) is 100-800 mm across its bounding box: the unit that puts the box in that range.
-    const double diag = (m.V.colwise().maxCoeff() - m.V.colwise().minCoeff()).norm();
-    const struct {
-      const char* name;
-      double to_mm;
-    } units[] = {{"mm", 1.0}, {"cm", 10.0}, {"m", 1000.0}};
-    bool found = false;
-    for (const auto& u : units) {
-      if (diag * u.to_mm >= kHeadMinMm && diag * u.to_mm <= kHeadMaxMm) {
-        scale = u.to_mm;
-        found = true;
-        if (u.to_mm != 1.0)
-          std::fprintf(stderr,
-                       "%s: bounding box %.4g units across: a head in %s (%.0f mm; --unit to override)\n",
-                       file.string().c_str(), diag, u.name, diag * u.to_mm);
-        break;
-      }
-    }
-    if (!found) {
-      char buf[256];
-      std::snprintf(
-          buf, sizeof buf,
-          "bounding box %.4g units across is no head's size in mm, cm or m (%.0f-%.0f mm); give --unit", diag,
-          kHeadMinMm, kHeadMaxMm);
-      throw file_error(file.string(), buf);
+    scale = io::detect_head_unit(m.V, file.string());
+    if (scale != 1.0) {
+      const double diag = (m.V.colwise().maxCoeff() - m.V.colwise().minCoeff()).norm();
+      std::fprintf(stderr, "%s: bounding box %.4g units across: a head in %s (%.0f mm; --unit to override)\n",
+                   file.string().c_str(), diag, io::unit_name(scale), diag * scale);
     }
   } else {
     throw Error("unknown unit '" + unit + "' (use mm, cm, m or auto)");

@@ -60,7 +60,7 @@ class DuplicateFinder {
 
 mesh::Mesh read_reference(const Manifest& manifest) {
   mesh::Mesh m = mesh::read_mesh(manifest.entries.at(0).file);
-  m.V *= manifest.to_mm;
+  m.V *= manifest.mesh_to_mm(m.V, manifest.entries.at(0).file);
   return m;
 }
 
@@ -77,7 +77,7 @@ DatasetReport check_dataset(const Manifest& manifest, const std::optional<mesh::
     try {
       // The first mesh gets read_mesh's manifold check; the rest are compared with it, polygon by polygon.
       mesh::Mesh m = ref ? mesh::read_polygon_soup(e.file) : mesh::read_mesh(e.file);
-      m.V *= manifest.to_mm;
+      m.V *= manifest.mesh_to_mm(m.V, e.file);
       if (!ref) ref = m;
       if (auto p = mesh_problem(m, *ref)) {
         report.problems.push_back({file, *p});
@@ -104,7 +104,7 @@ std::vector<mesh::Vertices> load_faces(const Manifest& manifest, const mesh::Mes
   DuplicateFinder duplicates;
   for (const auto& e : manifest.entries) {
     mesh::Mesh m = mesh::read_polygon_soup(e.file);  // the reference's polygons, read with read_mesh's checks
-    m.V *= manifest.to_mm;
+    m.V *= manifest.mesh_to_mm(m.V, e.file);
     if (auto p = mesh_problem(m, reference)) throw file_error(e.file.string(), *p);
     if (auto d = duplicates.add(m.V, e)) throw file_error(e.file.string(), *d);
     faces.push_back(std::move(m.V));

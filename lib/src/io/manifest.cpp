@@ -1,4 +1,5 @@
 #include "partface/io/manifest.hpp"
+#include "partface/io/units.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -12,6 +13,10 @@
 namespace fs = std::filesystem;
 
 namespace partface::io {
+
+double Manifest::mesh_to_mm(const mesh::Vertices& V, const std::filesystem::path& file) const {
+  return to_mm > 0 ? to_mm : detect_head_unit(V, file.string());
+}
 namespace {}  // namespace
 
 const char* split_name(Split s) {
@@ -71,8 +76,10 @@ Manifest read_manifest(const fs::path& file) {
           m.to_mm = 10.0;
         else if (m.unit == "m")
           m.to_mm = 1000.0;
+        else if (m.unit == "auto")
+          m.to_mm = 0.0;  // per mesh, from its size (io::head_unit_to_mm)
         else
-          throw err("unknown unit '" + m.unit + "' (use mm, cm or m)");
+          throw err("unknown unit '" + m.unit + "' (use mm, cm, m or auto)");
       }
       continue;
     }

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "partface/mesh/mesh.hpp"
+
 namespace partface::io {
 
 enum class Split { train, validation };
@@ -24,8 +26,11 @@ struct ManifestEntry {
 
 struct Manifest {
   std::filesystem::path path;
-  std::string unit = "mm";  // mm, cm or m
-  double to_mm = 1.0;       // factor from the unit to mm
+  std::string unit = "mm";  // mm, cm, m or auto (each mesh's own, from its size: raw scans)
+  double to_mm = 1.0;       // factor from the unit to mm; 0 for auto
+  // The factor for one mesh of the manifest: to_mm, or for auto the unit its size says (throws naming the
+  // file when none does).
+  double mesh_to_mm(const mesh::Vertices& V, const std::filesystem::path& file) const;
   std::vector<ManifestEntry> entries;
 
   std::vector<std::string> cohorts() const;  // in first-seen order
