@@ -1065,6 +1065,15 @@ TEST(Cli, AnEditedRawScanKeepsItsTopologyColoursAndBytesAwayFromTheEdit) {
   EXPECT_EQ(both.code, 1) << both.out;
   EXPECT_NE(both.out.find("exclude each other"), std::string::npos) << both.out;
   EXPECT_FALSE(fs::exists(out / "x.ply"));
+  // A registration that does not overlay the scan (another frame) is refused, naming it.
+  mesh::Mesh away = mesh::read_mesh(out / "reg.ply");
+  away.V.rowwise() += Eigen::RowVector3d(50.0 / e.to_mm, 0, 0);
+  mesh::write_mesh(out / "away.ply", away);
+  const CmdResult off = run("edit " + model + " --scan " + (out / "scan.ply").string() + " --registered " +
+                            (out / "away.ply").string() + " --set NB=+3mm --out " + (out / "x.ply").string());
+  EXPECT_EQ(off.code, 1) << off.out;
+  EXPECT_NE(off.out.find("away.ply: lies"), std::string::npos) << off.out;
+  EXPECT_FALSE(fs::exists(out / "x.ply"));
 }
 
 // partface experiment registration: one row per scan of the list (the correspondence error against the

@@ -10,6 +10,7 @@
 #include "partface/build/model_file.hpp"
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
+#include "partface/core/statistics.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/io/vtp.hpp"
@@ -19,6 +20,7 @@
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/patch_vertices.hpp"
+#include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/registration/carry_displacement.hpp"
 #include "partface/registration/register_scan.hpp"
@@ -64,6 +66,17 @@ ScanToEdit prepare_scan(const EditArgs& a, const build::BuiltModel& built) {
     if (auto diff = mesh::topology_difference(m.reference, reg))
       throw file_error(a.registered, *diff + " (model topology; partface register writes it)");
     s.registered = reg.V * s.scale;
+    // It must overlay the scan (the scan's frame, not --frame model's).
+    std::vector<double> d;
+    for (const auto& p : mesh::closest_surface_points(s.scan.V, mesh::triangulate(s.scan.F, s.scan.V),
+                                                      mesh::gather(s.registered, face_vertices)))
+      d.push_back(p.distance);
+    if (const double median = quantile(d, 0.5); !(median < 2.0))
+      throw file_error(
+          a.registered,
+          format("lies %.1f mm from the scan (median over the face): not its registration in the "
+                 "scan's frame (partface register without --frame model)",
+                 median));
     const mesh::Rigid R =
         mesh::kabsch(mesh::gather(m.reference.V, face_vertices), mesh::gather(s.registered, face_vertices));
     s.pose.topLeftCorner<3, 3>() = R.R;
