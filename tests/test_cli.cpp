@@ -28,6 +28,7 @@
 #include "partface/parts/mask.hpp"
 #include "partface/registration/register_scan.hpp"
 #include "partface/registration/register_scans.hpp"
+#include "partface/viewer/figure.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
@@ -1085,9 +1086,15 @@ TEST(Cli, TheRegistrationExperimentComparesEachScanWithItsTruth) {
   const std::string base = "experiment registration " + (in / "model.h5").string() + " " +
                            (in / "rawdata/raw/scans.csv").string() + " --quiet --out " +
                            (out / "t.csv").string();
-  const CmdResult r = run(base + " --only validation_001");
+  const CmdResult r = run(base + " --only validation_001 --figure " + (out / "err.png").string());
   ASSERT_EQ(r.code, 0) << r.out;
   const std::string table = test::read_text(out / "t.csv");
+  // The heat map: its PNG, its state and its field (the mean error over the face region, 0 elsewhere).
+  EXPECT_TRUE(fs::exists(out / "err.png"));
+  EXPECT_TRUE(fs::exists(out / "err.json"));
+  const std::string vtp = test::read_text(out / "err.vtp");
+  EXPECT_NE(vtp.find("mean_error_mm"), std::string::npos);
+  EXPECT_NE(vtp.find("face_region"), std::string::npos);
   EXPECT_EQ(table.rfind("scan,scan_vertices,yaw_deg,pitch_deg,roll_deg,truth_surface_median_mm,", 0), 0u)
       << table;
   EXPECT_EQ(std::count(table.begin(), table.end(), '\n'), 2) << table;
@@ -1102,6 +1109,18 @@ TEST(Cli, TheRegistrationExperimentComparesEachScanWithItsTruth) {
     f.push_back(f.empty() ? 0.0 : std::atof(x.c_str()));
   ASSERT_EQ(f.size(), 10u) << row;
   const double floor = f[5], start = f[6], median = f[8];
+  {
+    // One scan: the field's median over the face region is the table's median.
+    const auto loaded = viewer::load_mesh_with_fields(out / "err.vtp");
+    std::vector<double> e;
+    for (const auto& [name, values] : loaded.scalars)
+      if (name == "mean_error_mm")
+        for (Eigen::Index v = 0; v < values.size(); ++v)
+          if (values(v) > 0) e.push_back(values(v));
+    ASSERT_GT(e.size(), 1000u);
+    std::nth_element(e.begin(), e.begin() + static_cast<std::ptrdiff_t>((e.size() - 1) / 2), e.end());
+    EXPECT_NEAR(e[(e.size() - 1) / 2], median, 2e-4) << row;
+  }
   EXPECT_LT(floor, 0.2) << row;
   EXPECT_LT(median, 4.0) << row;
   EXPECT_LT(median, 0.7 * start) << row;

@@ -1,5 +1,6 @@
 // partface experiment: the experiments of lib/README.md §10 (CSV tables and .vtp fields).
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -17,6 +18,8 @@
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/select/measurement_selection.hpp"
+#include "partface/viewer/figure.hpp"
+#include "partface/viewer/scene.hpp"
 
 namespace partface::app {
 namespace {
@@ -201,7 +204,7 @@ int run_nose_height(const NoseHeightArgs& a) {
 }
 
 struct RegistrationArgs {
-  std::string model, scans, out = "out/experiments/registration.csv", only = "validation";
+  std::string model, scans, out = "out/experiments/registration.csv", only = "validation", figure;
   int landmarks = 0, threads = 2;
   double noise = 1.0;
   std::uint64_t seed = 1;
@@ -211,7 +214,9 @@ struct RegistrationArgs {
 // Each scan of the list registered and compared with its truth; the scans run in parallel (one thread
 // each), the table in the list's order.
 int run_registration(const RegistrationArgs& a) {
-  partface::refuse_overwriting_inputs({{"model", a.model}, {"scans", a.scans}}, {{"--out", a.out}});
+  partface::refuse_overwriting_inputs({{"model", a.model}, {"scans", a.scans}},
+                                      {{"--out", a.out}, {"--figure", a.figure}});
+  if (!a.figure.empty()) viewer::require_display();  // before the registrations, not after
   const build::BuiltModel built = build::load_part_model(a.model);
   std::vector<data::RawScanEntry> entries;
   for (auto& e : data::read_raw_scan_list(a.scans))
@@ -234,6 +239,42 @@ int run_registration(const RegistrationArgs& a) {
   progress.done();
   const std::string csv = experiments::registration_csv(rows);
   partface::write_text_atomically(a.out, csv);
+  if (!a.figure.empty()) {
+    // The heat map of the correspondence error: per template vertex, the mean over the scans, on the
+    // model's mean face, front and side; beside the PNG its state (figure --state regenerates it) and field.
+    const fs::path png(a.figure);
+    const fs::path dir = png.parent_path().empty() ? fs::path(".") : png.parent_path();
+    const std::string field = png.stem().string() + ".vtp";
+    const auto f = experiments::registration_error_field(rows);
+    const auto& m = built.model;
+    const auto zeroed = [](Eigen::VectorXd v) {  // outside the face region: drawn as 0
+      for (Eigen::Index i = 0; i < v.size(); ++i)
+        if (!std::isfinite(v(i))) v(i) = 0;
+      return v;
+    };
+    std::vector<int> face(f.mean_mm.size());
+    for (Eigen::Index v = 0; v < f.mean_mm.size(); ++v)
+      face[static_cast<std::size_t>(v)] = std::isfinite(f.mean_mm(v));
+    partface::ensure_writable_dir(dir);
+    io::write_vtp(dir / field, m.reference,
+                  {{"mean_error_mm", zeroed(f.mean_mm)}, {"p95_error_mm", zeroed(f.p95_mm)}},
+                  {{"part", m.mask.labels}, {"face_region", face}});
+    viewer::FigureState st;
+    st.title =
+        format("Correspondence error of the registration, mean over %zu raw scans (%s, %d landmarks given)",
+               rows.size(), a.only.c_str(), a.landmarks);
+    st.unit = "correspondence error (mm)";
+    st.range = {0.0, 5.0, true};
+    st.width = 1400;
+    st.height = 700;
+    // The outline is the face region's border: outside it nothing is scored (drawn as 0).
+    st.panels.push_back({"front", "outlined: the face region scored", field, "mean_error_mm", "face_region",
+                         false, nlohmann::json{{"view", "front"}, {"zoom", 1.3}}});
+    st.panels.push_back(
+        {"side", "", field, "mean_error_mm", "part", false, nlohmann::json{{"view", "side"}, {"zoom", 1.3}}});
+    viewer::write_figure_state(dir / (png.stem().string() + ".json"), st);
+    viewer::render_figure(st, dir, png);
+  }
   std::printf("%s", csv.c_str());
   std::vector<double> med, p95, lm, meas;
   int refused = 0;
@@ -308,6 +349,8 @@ void add_experiment_commands(CLI::App& app) {
   c->add_option("--noise", rg->noise, "RMS noise of the given landmarks (mm)")->capture_default_str();
   c->add_option("--seed", rg->seed, "Seed of the landmark noise")->capture_default_str();
   c->add_option("--threads", rg->threads, "Scans registered at once")->capture_default_str();
+  c->add_option("--figure", rg->figure,
+                "Heat map of the correspondence error (PNG; its state .json and field .vtp beside it)");
   c->add_flag("--quiet", rg->quiet, "No progress output");
   c->callback([rg] { run_registration(*rg); });
 }

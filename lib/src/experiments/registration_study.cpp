@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "partface/core/error.hpp"
 #include "partface/core/random.hpp"
@@ -54,6 +55,7 @@ RegistrationRow evaluate_registration(const build::BuiltModel& built, const data
   row.pitch_deg = e.pitch_deg;
   row.roll_deg = e.roll_deg;
   std::vector<double> err, at_start, at_prior;
+  row.vertex_error_mm = Eigen::VectorXd::Constant(truth.rows(), std::numeric_limits<double>::quiet_NaN());
   mesh::Rigid start;
   start.R = r.start.topLeftCorner<3, 3>();
   start.t = r.start.topRightCorner<3, 1>();
@@ -61,6 +63,7 @@ RegistrationRow evaluate_registration(const build::BuiltModel& built, const data
   for (Eigen::Index v = 0; v < truth.rows(); ++v)
     if (r.face[static_cast<std::size_t>(v)]) {
       err.push_back((r.V.row(v) - truth.row(v)).norm());
+      row.vertex_error_mm(v) = err.back();
       at_start.push_back((placed.row(v) - truth.row(v)).norm());
       at_prior.push_back((r.prior.row(v) - truth.row(v)).norm());
     }
@@ -99,6 +102,26 @@ RegistrationRow evaluate_registration(const build::BuiltModel& built, const data
   row.matched_share = r.matched_share;
   row.refusal = r.refusal;
   return row;
+}
+
+RegistrationErrorField registration_error_field(const std::vector<RegistrationRow>& rows) {
+  RegistrationErrorField f;
+  if (rows.empty()) return f;
+  const Eigen::Index n = rows.front().vertex_error_mm.size();
+  f.mean_mm = f.p95_mm = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
+  std::vector<double> at;
+  for (Eigen::Index v = 0; v < n; ++v) {
+    at.clear();
+    for (const auto& r : rows)
+      if (r.vertex_error_mm.size() == n && std::isfinite(r.vertex_error_mm(v)))
+        at.push_back(r.vertex_error_mm(v));
+    if (at.empty()) continue;
+    double sum = 0;
+    for (double x : at) sum += x;
+    f.mean_mm(v) = sum / static_cast<double>(at.size());
+    f.p95_mm(v) = quantile(at, 0.95);
+  }
+  return f;
 }
 
 std::string registration_csv(const std::vector<RegistrationRow>& rows) {

@@ -36,7 +36,16 @@ struct RegistrationRow {
   double surface_p95_mm = 0, prior_p95_mm = 0, matched_share = 0, shape_sd = 0;
   double seconds = 0;
   std::string refusal;  // the quality gate's line, empty when it passes
+  Eigen::VectorXd
+      vertex_error_mm;  // #V: each registered vertex to its truth (mm), NaN outside the face region
 };
+
+// Per template vertex over the rows: the mean and the 95th percentile of the correspondence error (#V each,
+// NaN outside the face region), for the heat map.
+struct RegistrationErrorField {
+  Eigen::VectorXd mean_mm, p95_mm;
+};
+RegistrationErrorField registration_error_field(const std::vector<RegistrationRow>& rows);
 
 // One scan: registered (registration errors are rethrown naming the scan), then compared with its truth.
 // Needs the model's landmarks (built with measurements).
