@@ -83,20 +83,11 @@ ScanToEdit prepare_scan(const EditArgs& a, const build::BuiltModel& built) {
     s.pose.topRightCorner<3, 1>() = R.t;
     return s;
   }
-  registration::RegisterResult r;
-  try {
-    r = registration::register_scan(m, landmarks, s.scan, {}, terminal_reporter(false));
-  } catch (const Error& e) {
-    throw file_error(a.scan, e.what());
-  }
-  if (!r.refusal.empty() && !a.accept_poor)
-    throw file_error(a.scan,
-                     "registration refused: " + r.refusal + "; nothing written (--accept-poor edits it)");
-  for (const auto& w : r.warnings)
-    std::fprintf(stderr, "partface: warning: %s: %s\n", a.scan.c_str(), w.c_str());
+  const registration::RegisterResult r =
+      register_or_refuse(built, s.scan, a.scan, {}, a.accept_poor, "edits it", terminal_reporter(false));
   std::printf("registered %s: %.1f%% of the face region matched, the model's fit %.3f mm (median)\n",
               a.scan.c_str(), 100 * r.matched_share, r.model_fit_median_mm);
-  s.registered = std::move(r.V);
+  s.registered = r.V;
   s.pose = r.pose;
   return s;
 }
@@ -184,10 +175,7 @@ int run_edit(const EditArgs& a) {
   std::optional<ScanToEdit> scan;
   if (!a.scan.empty()) {
     scan = prepare_scan(a, f);
-    // The registered face in the model's frame: R^T (x - t), row-wise.
-    const Eigen::Matrix3d R = scan->pose.topLeftCorner<3, 3>();
-    face = mesh::Mesh{(scan->registered.rowwise() - scan->pose.topRightCorner<3, 1>().transpose()) * R,
-                      m.reference.F};
+    face = mesh::Mesh{registration::inverse_rigid_transform(scan->pose, scan->registered), m.reference.F};
   } else if (a.face.empty()) {
     face = m.reference;  // the mean face
   } else {

@@ -33,8 +33,6 @@ int run_register(const RegisterArgs& a) {
     throw Error("register: --frame must be scan or model, not '" + a.frame + "'");
   const build::BuiltModel built = build::load_part_model(a.model);
   const auto& m = built.model;
-  const measure::Landmarks* landmarks =
-      built.anthropometry.landmarks.items.empty() ? nullptr : &built.anthropometry.landmarks;
   double scale = 1.0;  // mm per scan unit
   const mesh::Mesh scan = read_mesh_mm(a.scan, a.unit, &scale);
   if (scan.num_vertices() > kMaxScanVertices)
@@ -46,18 +44,8 @@ int run_register(const RegisterArgs& a) {
   if (!a.landmarks.empty())
     for (const auto& [name, p] : annotate::read_landmark_points(a.landmarks, scale))
       o.landmarks.push_back({name, p.transpose()});
-  registration::RegisterResult r;
-  try {
-    r = registration::register_scan(m, landmarks, scan, o, terminal_reporter(a.quiet));
-  } catch (const Error& e) {
-    throw file_error(a.scan, e.what());
-  }
-  // A refused registration is one line (which test, by how much); the readout is for what is written.
-  if (!r.refusal.empty() && !a.accept_poor)
-    throw file_error(a.scan,
-                     "registration refused: " + r.refusal + "; nothing written (--accept-poor writes it)");
-  for (const auto& w : r.warnings)
-    std::fprintf(stderr, "partface: warning: %s: %s\n", a.scan.c_str(), w.c_str());
+  const registration::RegisterResult r =
+      register_or_refuse(built, scan, a.scan, o, a.accept_poor, "writes it", terminal_reporter(a.quiet));
   std::printf("scan: %d vertices, %zu polygons, unit %s (%g mm per unit)\n", scan.num_vertices(),
               scan.F.size(),
               scale == 1.0      ? "mm"
@@ -83,10 +71,7 @@ int run_register(const RegisterArgs& a) {
 
   // The scan's frame and unit (it overlays the scan), or the model's frame in mm.
   mesh::Vertices V = r.V / scale;
-  if (a.frame == "model") {
-    const Eigen::Matrix3d R = r.pose.topLeftCorner<3, 3>();
-    V = (r.V.rowwise() - r.pose.topRightCorner<3, 1>().transpose()) * R;  // R^T (x - t), row-wise
-  }
+  if (a.frame == "model") V = registration::inverse_rigid_transform(r.pose, r.V);
   const mesh::Mesh out{V, m.reference.F};
   mesh::write_mesh(a.out, out);
   if (!a.field.empty()) {

@@ -10,6 +10,7 @@
 #include "partface/core/progress.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/mesh/mesh.hpp"
+#include "partface/registration/register_scan.hpp"
 #include "partface/viewer/heatmap.hpp"
 
 namespace partface::app {
@@ -112,6 +113,15 @@ std::filesystem::path find_ict(const std::string& flag);
 // Reads a mesh and converts it to mm: unit "mm", "cm", "m", or "auto": the unit in which the bounding-box
 // diagonal is a head's or a face's, 100-800 mm (said on stderr when not mm); a size no unit explains throws.
 // scale (optional): the factor applied (mm per file unit).
+// registration::register_scan of `scan` (mm) to the model, its errors naming the scan's file; a registration
+// the quality gate refuses is one line, "FILE: registration refused: ...; nothing written (--accept-poor
+// ACCEPT_DOES)", unless accept_poor; its warnings go to stderr.
+registration::RegisterResult register_or_refuse(const build::BuiltModel& model, const mesh::Mesh& scan,
+                                                const std::string& file,
+                                                const registration::RegisterOptions& options,
+                                                bool accept_poor, const std::string& accept_does,
+                                                const Reporter& reporter);
+
 mesh::Mesh read_mesh_mm(const std::filesystem::path& file, const std::string& unit, double* scale = nullptr);
 
 }  // namespace partface::app

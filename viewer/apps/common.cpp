@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "partface/build/built_model.hpp"
 #include "partface/core/error.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/io/units.hpp"
@@ -31,6 +32,27 @@ fs::path project_file(const std::string& relative) {
 fs::path find_ict(const std::string& flag) {
   return data::locate_ict(flag.empty() ? std::nullopt : std::optional<fs::path>(flag),
                           {"../shared/ict-facekit", fs::path(PARTFACE_SOURCE_DIR) / "../shared/ict-facekit"});
+}
+
+registration::RegisterResult register_or_refuse(const build::BuiltModel& built, const mesh::Mesh& scan,
+                                                const std::string& file,
+                                                const registration::RegisterOptions& o, bool accept_poor,
+                                                const std::string& accept_does, const Reporter& reporter) {
+  const measure::Landmarks* landmarks =
+      built.anthropometry.landmarks.items.empty() ? nullptr : &built.anthropometry.landmarks;
+  registration::RegisterResult r;
+  try {
+    r = registration::register_scan(built.model, landmarks, scan, o, reporter);
+  } catch (const Error& e) {
+    throw file_error(file, e.what());
+  }
+  // A refused registration is one line (which test, by how much); the readout is for what is written.
+  if (!r.refusal.empty() && !accept_poor)
+    throw file_error(
+        file, "registration refused: " + r.refusal + "; nothing written (--accept-poor " + accept_does + ")");
+  for (const auto& w : r.warnings)
+    std::fprintf(stderr, "partface: warning: %s: %s\n", file.c_str(), w.c_str());
+  return r;
 }
 
 mesh::Mesh read_mesh_mm(const fs::path& file, const std::string& unit, double* scale_out) {

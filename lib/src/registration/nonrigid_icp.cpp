@@ -106,6 +106,10 @@ mesh::Vertices transform(const Eigen::Matrix4d& T, const mesh::Vertices& V) {
   return ((V * T.topLeftCorner<3, 3>().transpose()).rowwise() + T.topRightCorner<3, 1>().transpose()).eval();
 }
 
+mesh::Vertices inverse_rigid_transform(const Eigen::Matrix4d& T, const mesh::Vertices& V) {
+  return ((V.rowwise() - T.topRightCorner<3, 1>().transpose()) * T.topLeftCorner<3, 3>()).eval();
+}
+
 namespace {
 
 // similarity_icp against a prepared surface.

@@ -83,9 +83,7 @@ RegisteredScans register_scans(const build::BuiltModel& built, std::uint64_t mod
     if (!r.refusal.empty() && !o.accept_poor)
       throw file_error(name, "registration refused: " + r.refusal + " (--accept-poor builds with it)");
     // The model's frame (R^T (x - t), row-wise), rounded to float: the cache's precision.
-    const Eigen::Matrix3d R = r.pose.topLeftCorner<3, 3>();
-    mesh::Vertices face = (r.V.rowwise() - r.pose.topRightCorner<3, 1>().transpose()) * R;
-    face = face.cast<float>().cast<double>();
+    const mesh::Vertices face = inverse_rigid_transform(r.pose, r.V).cast<float>().cast<double>();
     if (o.use_cache) mesh::write_mesh(out.cache[k], mesh::Mesh{face, m.reference.F});
     std::lock_guard<std::mutex> hold(lock);
     for (const auto& w : r.warnings) out.warnings.push_back(name + ": " + w);

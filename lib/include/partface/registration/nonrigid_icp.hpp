@@ -95,6 +95,9 @@ SimilarityFit automatic_start(const mesh::Vertices& moving, const ScanSurface& s
 
 // Applies a 4 by 4 similarity to points.
 mesh::Vertices transform(const Eigen::Matrix4d& T, const mesh::Vertices& V);
+// Applies the inverse of a rigid 4 by 4 (R^T (x - t)): a registration's scan-frame points in the model's
+// frame.
+mesh::Vertices inverse_rigid_transform(const Eigen::Matrix4d& T, const mesh::Vertices& V);
 
 // Unit normal of every triangle (#T by 3; zero rows for degenerate ones), and per triangle whether a corner
 // lies on the surface's boundary (the correspondences a registration rejects there).
