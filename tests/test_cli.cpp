@@ -1127,6 +1127,21 @@ TEST(Cli, TheRegistrationExperimentComparesEachScanWithItsTruth) {
   EXPECT_NE(r.out.find("1 scans (validation_001, 0 landmarks given): correspondence error median"),
             std::string::npos)
       << r.out;
+  // --from-truth: the same scan started from its truth (its projection at its pose) ends at the objective's
+  // floor: no farther from the truth than the automatic start's registration (this small model's fit from
+  // either start ends within 0.01 mm), and far nearer than the mean placed rigidly; a start in another frame
+  // finds no pairs or ends far off.
+  const CmdResult ft = run(base + " --only validation_001 --from-truth");
+  ASSERT_EQ(ft.code, 0) << ft.out;
+  const std::string ft_table = test::read_text(out / "t.csv");
+  std::stringstream ft_fields(ft_table.substr(ft_table.find('\n') + 1));
+  std::vector<double> g;
+  for (std::string x; std::getline(ft_fields, x, ',') && g.size() < 10;)
+    g.push_back(g.empty() ? 0.0 : std::atof(x.c_str()));
+  ASSERT_EQ(g.size(), 10u) << ft_table;
+  std::printf("validation_001: median %.3f mm from the automatic start, %.3f from the truth\n", median, g[8]);
+  EXPECT_LT(g[8], 1.05 * median) << ft_table;
+  EXPECT_LT(g[8], 0.7 * start) << ft_table;
   const CmdResult none = run(base + " --only holdout");
   expect_clean_failure(none, {"scans.csv", "no scan whose truth's name starts with 'holdout'"});
 }

@@ -13,6 +13,7 @@
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/model/part_model.hpp"
 
 namespace partface::experiments {
 RegistrationRow evaluate_registration(const build::BuiltModel& built, const data::RawScanEntry& e,
@@ -39,6 +40,19 @@ RegistrationRow evaluate_registration(const build::BuiltModel& built, const data
     Eigen::Vector3d p = landmarks.position(truth, kGiven[k]);
     for (int c = 0; c < 3; ++c) p(c) += o.landmark_noise_mm / std::sqrt(3.0) * normal();
     ro.landmarks.push_back({kGiven[k], p});
+  }
+  if (o.from_truth) {
+    // The truth in the model's frame (a rigid fit onto the reference), projected on every part's PCA.
+    const mesh::Rigid to_model = mesh::kabsch(truth_ict.V, m.reference.V);
+    ro.fit.start_weights = model::project_face(m, mesh::apply(to_model, truth_ict.V));
+    ro.fit.every_eigenvector = true;
+    ro.fit.anneal_iterations = 0;
+    ro.max_shape_sd =
+        std::numeric_limits<double>::infinity();               // the truth's own weights: no face-or-not test
+    Eigen::Matrix4d from_model = Eigen::Matrix4d::Identity();  // the model's frame -> the truth's
+    from_model.topLeftCorner<3, 3>() = to_model.R.transpose();
+    from_model.topRightCorner<3, 1>() = -to_model.R.transpose() * to_model.t;
+    ro.start_pose = e.pose * from_model;
   }
   const auto t0 = std::chrono::steady_clock::now();
   registration::RegisterResult r;

@@ -16,6 +16,21 @@
 #include "partface/registration/nonrigid_icp.hpp"
 
 namespace partface::registration {
+namespace {
+
+// sqrt(mean over every part's eigenvectors of (b_j / sd_j)^2).
+double shape_sd_of(const model::PartModel& m, const model::PartWeights& b) {
+  double sum = 0;
+  int components = 0;
+  for (int d = 0; d < parts::kNumParts; ++d)
+    for (Eigen::Index j = 0; j < b[d].size(); ++j) {
+      sum += b[d](j) * b[d](j) / std::max(m.parts[d].variance(j), 1e-12);
+      ++components;
+    }
+  return components ? std::sqrt(sum / components) : 0.0;
+}
+
+}  // namespace
 
 ModelFit fit_model(const model::PartModel& m, const mesh::Mesh& scan, const Eigen::Matrix4d& start,
                    const ModelFitOptions& o) {
@@ -49,6 +64,12 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
   for (int d = 0; d < parts::kNumParts; ++d) {
     count[d] = o.every_eigenvector ? m.parts[d].num_components() : m.selected[d];
     fit.b[d] = Eigen::VectorXd::Zero(count[d]);
+    if (const auto& w = o.start_weights[static_cast<std::size_t>(d)]; w.size() > 0) {
+      if (w.size() < count[d])
+        throw Error("registration: the start weights of part " + parts::part_names()[d] + " hold " +
+                    std::to_string(w.size()) + " of its " + std::to_string(count[d]) + " eigenvectors");
+      fit.b[d] = w.head(count[d]);
+    }
   }
   // Per part, the point-to-point Gram matrix sum_v B_v^T B_v over every active vertex of the part, once: an
   // iteration subtracts its rejected vertices' terms (few) instead of summing its kept ones (many).
@@ -69,6 +90,7 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
   if (!(o.lambda > 0) || !(o.lambda_start >= o.lambda) || o.anneal_iterations < 0 || o.iterations < 0)
     throw Error("registration: the model fit needs 0 < lambda <= lambda_start and non-negative rounds");
   std::vector<char> kept_flag(static_cast<std::size_t>(n), 0);
+  bool shape_sd_taken = false;
   for (int it = 0; it <= o.iterations; ++it) {
     // Eq.: lambda_it = lambda_start (lambda / lambda_start)^(it / anneal), then lambda.
     const double lambda =
@@ -76,6 +98,12 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
             ? o.lambda
             : o.lambda_start * std::pow(o.lambda / o.lambda_start,
                                         static_cast<double>(it) / std::max(1, o.anneal_iterations));
+    // The face-or-not measure at a fixed prior weight, whatever the final one (a softer end bends the faces'
+    // weights further from the mean too).
+    if (!shape_sd_taken && lambda <= o.shape_sd_lambda) {
+      fit.shape_sd = shape_sd_of(m, fit.b);
+      shape_sd_taken = true;
+    }
     fit.face = mapping::composite(m, model::part_positions(m, fit.b));
     fit.placed = transform(fit.pose, fit.face);
     if (it == o.iterations) break;
@@ -108,55 +136,62 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     // converges in a few rounds where point-to-point alone creeps (closest points pull only along the normal
     // at first); the shape's features, not the pairs, then decide where each vertex goes along the surface.
     constexpr double mu = 0.1;
-    // The pose: one linearised rigid step (small rotation w about the pairs' centroid, translation t).
-    Eigen::RowVector3d c = Eigen::RowVector3d::Zero();
-    for (int v : kept) c += fit.placed.row(v);
-    c /= static_cast<double>(kept.size());
-    Eigen::Matrix<double, 6, 6> AtA = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> Atb = Eigen::Matrix<double, 6, 1>::Zero();
+    // One Gauss-Newton step in the pose and every part's weights together. The pose's step is a small
+    // rotation w about the pairs' centroid and a translation (the 6-vector x_p, J_p = [-[p]x, I] per point),
+    // a part's the change of its weights; both at the current pose, so that the parts, coupled only through
+    // the pose, are eliminated (the Schur complement on the 6 by 6 pose block). Solving the pose and then
+    // the shape one after the other converges slowly: a part's weights can mimic a rigid move, and the
+    // two steps undo each other (on six hard scans, the correspondence error's median 0.89 -> 0.67 mm).
+    Eigen::RowVector3d centroid = Eigen::RowVector3d::Zero();
+    for (int v : kept) centroid += fit.placed.row(v);
+    centroid /= static_cast<double>(kept.size());
+    const auto cross_matrix = [](const Eigen::Vector3d& p) {  // [p]x
+      Eigen::Matrix3d px;
+      px << 0, -p(2), p(1), p(2), 0, -p(0), -p(1), p(0), 0;
+      return px;
+    };
+    Eigen::Matrix<double, 6, 6> App = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> gp = Eigen::Matrix<double, 6, 1>::Zero();
     for (int v : kept) {
-      const Eigen::Vector3d p = (fit.placed.row(v) - c).transpose();
+      const Eigen::Vector3d p = (fit.placed.row(v) - centroid).transpose();
       const Eigen::Vector3d nrm = scan_normals.row(closest[static_cast<std::size_t>(v)].triangle).transpose();
       const Eigen::Vector3d e = (U.row(v) - fit.placed.row(v)).transpose();
       Eigen::Matrix<double, 6, 1> j;
       j << p.cross(nrm), nrm;
-      AtA += j * j.transpose();
-      Atb += j * nrm.dot(e);
+      App += j * j.transpose();
+      gp += j * nrm.dot(e);
       Eigen::Matrix<double, 3, 6> J;
-      J << 0, p(2), -p(1), 1, 0, 0, -p(2), 0, p(0), 0, 1, 0, p(1), -p(0), 0, 0, 0, 1;  // [-[p]x, I]
-      AtA += mu * J.transpose() * J;
-      Atb += mu * J.transpose() * e;
+      J << -cross_matrix(p), Eigen::Matrix3d::Identity();
+      App += mu * J.transpose() * J;
+      gp += mu * J.transpose() * e;
     }
-    const double beta2 = o.landmark_weight * o.landmark_weight;
+    // Given landmarks fade with the prior (they place the face while it is stiff; later the pairs know more
+    // than a landmark's noise).
+    const double beta2 =
+        o.landmark_weight * o.landmark_weight * std::pow(lambda / o.lambda_start, o.landmark_fade);
     for (const auto& l : o.landmarks) {
       Eigen::Vector3d at = Eigen::Vector3d::Zero();
       for (std::size_t k = 0; k < l.vertices.size(); ++k)
         at += l.weights[k] * fit.placed.row(l.vertices[k]).transpose();
-      const Eigen::Vector3d p = at - c.transpose();
       Eigen::Matrix<double, 3, 6> J;
-      J << 0, p(2), -p(1), 1, 0, 0, -p(2), 0, p(0), 0, 1, 0, p(1), -p(0), 0, 0, 0, 1;  // [-[p]x, I]
-      AtA += beta2 * J.transpose() * J;
-      Atb += beta2 * J.transpose() * (l.target - at);
+      J << -cross_matrix(at - centroid.transpose()), Eigen::Matrix3d::Identity();
+      App += beta2 * J.transpose() * J;
+      gp += beta2 * J.transpose() * (l.target - at);
     }
-    const Eigen::Matrix<double, 6, 1> x = AtA.ldlt().solve(Atb);
-    const Eigen::Vector3d w = x.head<3>();
-    Eigen::Matrix3d dR = Eigen::Matrix3d::Identity();
-    if (w.norm() > 0) dR = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
-    Eigen::Matrix4d step = Eigen::Matrix4d::Identity();
-    step.topLeftCorner<3, 3>() = dR;
-    step.topRightCorner<3, 1>() = c.transpose() - dR * c.transpose() + x.tail<3>();
-    fit.pose = step * fit.pose;
     const Eigen::Matrix3d R = fit.pose.topLeftCorner<3, 3>();
     const Eigen::Vector3d t = fit.pose.topRightCorner<3, 1>();
-    // The shape: each part's weights from its kept vertices, targets and normals in the model's frame.
-    // The parts are independent given the pose: solved on the threads, the largest (the mask) first.
+    // Per part (on the threads, the largest, the mask, first): its block A_d, its coupling to the pose A_pd
+    // (6 by k), and A_d^-1 A_pd^T, A_d^-1 g_d for the elimination.
+    std::array<Eigen::MatrixXd, parts::kNumParts> coupling, coupling_solved;
+    std::array<Eigen::VectorXd, parts::kNumParts> step_solved;
     parallel_for(parts::kNumParts, o.threads, [&](int i) {
       const int d = (i + static_cast<int>(parts::Part::mask)) % parts::kNumParts;
       const auto& P_d = m.parts[d];
       const int k = count[d];
       if (k == 0) return;
-      // The part's kept vertices stacked: G (3 rows each: point-to-point) and C (one row each: B_v^T n,
-      // point-to-plane), so the normal equations are two dense products, mu G^T G + C^T C.
+      // The part's kept vertices stacked: G (3 rows each: B_v, point-to-point) and C (one row each:
+      // n'^T B_v, point-to-plane; n' the normal in the model's frame), so that A_d = mu G^T G + C^T C +
+      // prior.
       std::vector<int> mine;
       for (int v : kept)
         if (m.mask.labels[static_cast<std::size_t>(v)] == d && row[static_cast<std::size_t>(v)] >= 0)
@@ -164,16 +199,41 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
       const auto rows = static_cast<Eigen::Index>(mine.size());
       Eigen::MatrixXd G(3 * rows, k), C(rows, k);
       Eigen::VectorXd g(3 * rows), c(rows);
+      // A_pd = sum_v J_p^T (n n^T + mu I) R B_v = sum_v (p x n; n) C_v + mu ([p]x R B_v; R B_v), and
+      // [p]x R = R [p']x with p' = R^T p: so Jn^T C plus mu (R sum_v [p'_v]x B_v; R sum_v B_v), each sum a
+      // product of a column of P' with every third row of G (no per-vertex 3 by k products).
+      Eigen::MatrixXd Jn(rows, 6), Pm(rows, 3);
       for (Eigen::Index q = 0; q < rows; ++q) {
         const int v = mine[static_cast<std::size_t>(q)];
         const Eigen::Index r = row[static_cast<std::size_t>(v)];
-        const Eigen::Vector3d nm =
-            R.transpose() * scan_normals.row(closest[static_cast<std::size_t>(v)].triangle).transpose();
+        const Eigen::Vector3d nrm =
+            scan_normals.row(closest[static_cast<std::size_t>(v)].triangle).transpose();
+        const Eigen::Vector3d nm = R.transpose() * nrm;
         const Eigen::Vector3d e = R.transpose() * (U.row(v).transpose() - t) - P_d.mean.segment<3>(3 * r);
         G.middleRows<3>(3 * q) = P_d.basis.block(3 * r, 0, 3, k);
         g.segment<3>(3 * q) = e;
         C.row(q) = nm.transpose() * G.middleRows<3>(3 * q);
         c(q) = nm.dot(e);
+        const Eigen::Vector3d p = (fit.placed.row(v) - centroid).transpose();
+        Jn.row(q) << p.cross(nrm).transpose(), nrm.transpose();
+        Pm.row(q) = (R.transpose() * p).transpose();
+      }
+      Eigen::MatrixXd Apd = Eigen::MatrixXd::Zero(6, k);
+      if (rows > 0) {
+        Apd.noalias() = Jn.transpose() * C;
+        using Strided = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
+        const Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic> every_third(3 * rows, 3);
+        const Strided Gx(G.data(), rows, k, every_third), Gy(G.data() + 1, rows, k, every_third),
+            Gz(G.data() + 2, rows, k, every_third);
+        Eigen::Matrix<double, 3, Eigen::Dynamic> sum_b(3, k), sum_pb(3, k);
+        sum_b.row(0) = Gx.colwise().sum();
+        sum_b.row(1) = Gy.colwise().sum();
+        sum_b.row(2) = Gz.colwise().sum();
+        sum_pb.row(0) = Pm.col(1).transpose() * Gz - Pm.col(2).transpose() * Gy;
+        sum_pb.row(1) = Pm.col(2).transpose() * Gx - Pm.col(0).transpose() * Gz;
+        sum_pb.row(2) = Pm.col(0).transpose() * Gy - Pm.col(1).transpose() * Gx;
+        Apd.topRows<3>().noalias() += mu * R * sum_pb;
+        Apd.bottomRows<3>().noalias() += mu * R * sum_b;
       }
       // mu G^T G: the part's Gram less its rejected vertices' terms.
       Eigen::MatrixXd A = gram[d];
@@ -183,8 +243,10 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
           A.noalias() -= Bv.transpose() * Bv;
         }
       A *= mu;
-      // + C^T C, the lower half (LDLT reads it); Eigen's blocking divides by zero on an empty product.
+      // + C^T C, the lower half; Eigen's blocking divides by zero on an empty product.
       if (rows > 0) A.selfadjointView<Eigen::Lower>().rankUpdate(C.transpose());
+      A = A.selfadjointView<Eigen::Lower>();
+      // rhs: A_d b* = rhs would be the weights' solve at a fixed pose; the step's right side is rhs - A_d b.
       Eigen::VectorXd rhs = mu * G.transpose() * g;
       rhs.noalias() += C.transpose() * c;
       for (const auto& l : o.landmarks) {
@@ -193,28 +255,48 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
         });
         if (!here) continue;
         Eigen::MatrixXd Bl = Eigen::MatrixXd::Zero(3, k);
-        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero(), at = Eigen::Vector3d::Zero();
         for (std::size_t q = 0; q < l.vertices.size(); ++q) {
           const Eigen::Index r = row[static_cast<std::size_t>(l.vertices[q])];
           Bl += l.weights[q] * P_d.basis.block(3 * r, 0, 3, k);
           mean += l.weights[q] * P_d.mean.segment<3>(3 * r);
+          at += l.weights[q] * fit.placed.row(l.vertices[q]).transpose();
         }
         const Eigen::Vector3d target = R.transpose() * (l.target - t);
         A.noalias() += beta2 * Bl.transpose() * Bl;
         rhs.noalias() += beta2 * Bl.transpose() * (target - mean);
+        const Eigen::MatrixXd RB = R * Bl;
+        Apd.topRows<3>().noalias() += beta2 * cross_matrix(at - centroid.transpose()) * RB;
+        Apd.bottomRows<3>() += beta2 * RB;
       }
       for (int j = 0; j < k; ++j) A(j, j) += lambda / std::max(P_d.variance(j), 1e-12);
-      fit.b[d] = A.ldlt().solve(rhs);
+      const Eigen::VectorXd g_d = rhs - A * fit.b[d];
+      const Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
+      coupling[d] = std::move(Apd);
+      coupling_solved[d] = ldlt.solve(coupling[d].transpose());
+      step_solved[d] = ldlt.solve(g_d);
     });
+    // S x_p = g_p - sum_d A_pd A_d^-1 g_d with S = A_pp - sum_d A_pd A_d^-1 A_pd^T; then each part's step
+    // A_d^-1 (g_d - A_pd^T x_p).
+    Eigen::Matrix<double, 6, 6> S = App;
+    Eigen::Matrix<double, 6, 1> r = gp;
+    for (int d = 0; d < parts::kNumParts; ++d)
+      if (count[d] > 0) {
+        S -= coupling[d] * coupling_solved[d];
+        r -= coupling[d] * step_solved[d];
+      }
+    const Eigen::Matrix<double, 6, 1> x = S.ldlt().solve(r);
+    for (int d = 0; d < parts::kNumParts; ++d)
+      if (count[d] > 0) fit.b[d] += step_solved[d] - coupling_solved[d] * x;
+    const Eigen::Vector3d w = x.head<3>();
+    Eigen::Matrix3d dR = Eigen::Matrix3d::Identity();
+    if (w.norm() > 0) dR = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+    Eigen::Matrix4d step = Eigen::Matrix4d::Identity();
+    step.topLeftCorner<3, 3>() = dR;
+    step.topRightCorner<3, 1>() = centroid.transpose() - dR * centroid.transpose() + x.tail<3>();
+    fit.pose = step * fit.pose;
   }
-  double sum = 0;
-  int components = 0;
-  for (int d = 0; d < parts::kNumParts; ++d)
-    for (Eigen::Index j = 0; j < fit.b[d].size(); ++j) {
-      sum += fit.b[d](j) * fit.b[d](j) / std::max(m.parts[d].variance(j), 1e-12);
-      ++components;
-    }
-  fit.shape_sd = components ? std::sqrt(sum / components) : 0.0;
+  if (!shape_sd_taken) fit.shape_sd = shape_sd_of(m, fit.b);
   return fit;
 }
 

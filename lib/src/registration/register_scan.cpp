@@ -101,7 +101,9 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
   auto t0 = Clock::now();
   Eigen::Matrix4d start = Eigen::Matrix4d::Identity();
   std::vector<NicpOptions::Landmark> nicp_landmarks;
-  if (!o.landmarks.empty()) {
+  if (o.start_pose) {
+    start = *o.start_pose;
+  } else if (!o.landmarks.empty()) {
     if (!landmarks) throw Error("landmarks were given but the model has none (build it with measurements)");
     if (o.landmarks.size() < 5)
       throw Error("a landmark start needs at least 5 landmarks; " + std::to_string(o.landmarks.size()) +

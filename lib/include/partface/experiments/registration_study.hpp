@@ -21,6 +21,9 @@ struct RegistrationStudyOptions {
   int landmarks = 0;
   double landmark_noise_mm = 1.0;
   std::uint64_t seed = 1;
+  // Start each registration from its truth (the truth's projection on the model, every eigenvector, at the
+  // truth's pose; no annealing): what the registration's objective keeps of a perfect start, its floor.
+  bool from_truth = false;
 };
 
 struct RegistrationRow {

@@ -4,11 +4,12 @@
 // starts from a plausible face of the scan's shape (features in place, no bias of a rigid fit between two
 // shapes) and holes and the back of the head follow the prior. Per iteration: the composed face posed, each
 // active vertex's closest scan point (rejected beyond max_distance, on the scan's boundary, at normals
-// apart); the pose by one linearised rigid step, then each part's weights by regularised least squares,
-// both point-to-plane with a little point-to-point (mu = 0.1):
-//   min_b sum_kept (mean_v + B_v b - u'_v)^T (n n^T + mu I) (mean_v + B_v b - u'_v) + lambda ||b / sd||^2
-// (u', n: the pair's scan point and its triangle's normal in the model's frame), so that pairs may slide
-// along the surface and the shape's features decide where each vertex goes.
+// apart); then one Gauss-Newton step in the pose (linearised rigid) and every part's weights together, of
+//   min sum_kept (x_v - u_v)^T (n n^T + mu I) (x_v - u_v) + lambda ||b / sd||^2,  x_v = R (mean_v + B_v b) +
+//   t
+// (u, n: the pair's scan point and its triangle's normal; point-to-plane with a little point-to-point,
+// mu = 0.1), so that pairs may slide along the surface and the shape's features decide where each vertex
+// goes.
 #include <Eigen/Core>
 #include <vector>
 
@@ -22,24 +23,38 @@ struct ModelFitOptions {
   // the first anneal_iterations (stiff to soft: the pose and the large modes settle before the small ones
   // can bend the face along the surface), then stays. On six hard scans of sample-ict --raw (starts 3-10 mm
   // off), the correspondence error's median: 2.48 mm at a constant lambda and 60 rounds, 1.21 annealed over
-  // 40 of 60, 0.92 over 150 of 200, 0.83 over 300 of 400 (the fit creeps along the surface).
+  // 40 of 60, 0.92 over 150 of 200, 0.83 over 300 of 400 (the fit creeps along the surface). On the 19
+  // validation scans, annealed over 110 of 150 to lambda 1: median 0.780 mm, p95 3.00, landmarks 1.91,
+  // measurements 1.28; to lambda 0.1: 0.715, 2.84, 1.87, 1.23.
   int iterations = 150;
   int anneal_iterations = 110;
   double lambda_start = 1e5;
   double max_distance = 10.0;  // mm
   double max_normal_angle_deg = 60.0;
   bool reject_boundary = true;
-  double lambda = 1.0;  // the prior's weight at the end (mm^2 per unit of squared sd)
+  double lambda = 0.1;  // the prior's weight at the end (mm^2 per unit of squared sd)
+  // ModelFit::shape_sd is taken when the annealed weight first reaches this (faces 0.47-0.60 at 1, a
+  // sphere 1.96 and more), so the face-or-not gate does not move with the final weight.
+  double shape_sd_lambda = 1.0;
   // Every eigenvector of each part's PCA (the selection serves editing; the prior of a registration is the
   // whole per-part PCA), or only the selected ones.
   bool every_eigenvector = true;
+  // Reverse pairs, scan -> template: about scan_samples of the scan's vertices each pull their closest point
+  // on the template's face (from round scan_from_iteration on), with scan_weight times the forward pairs'
+  // total weight. 0 samples: none.
+  // The weights the rounds start from, per part (an empty vector: that part's mean).
+  model::PartWeights start_weights;
   std::vector<char> active;  // #V: vertices that seek a correspondence (empty: all)
   int threads = 2;           // for the closest-point queries (the result does not depend on it)
   // Landmarks on the scan (mm): each pulls its weighted template vertices, point to point, with weight
-  // landmark_weight^2 against 1 for a pair, in the pose and in the shape of the part that holds all its
-  // vertices.
+  // landmark_weight^2 against 1 for a pair at the start, in the pose and in the shape of the part that holds
+  // all its vertices.
   std::vector<NicpOptions::Landmark> landmarks;
   double landmark_weight = 10.0;
+  // ... times (lambda_it / lambda_start)^landmark_fade, so that 1 mm of landmark noise does not outweigh
+  // the pairs at the end (19 validation scans, 8 landmarks with 1 mm noise, median / p95 / landmarks /
+  // measurements: 0.622 / 1.50 / 1.50 / 1.10 mm at a constant weight, 0.557 / 1.35 / 1.47 / 1.09 at 1/3).
+  double landmark_fade = 1.0 / 3.0;
 };
 
 struct ModelFit {
@@ -49,8 +64,9 @@ struct ModelFit {
   mesh::Vertices placed;                               // #V by 3, the same posed on the scan
   double rms = 0;                                      // the kept pairs' RMS distance (mm), last iteration
   double matched = 0;                                  // share of the active vertices kept, last iteration
-  // sqrt(mean over every part's eigenvectors of (b_j / sd_j)^2): about 1 for a face like the train faces,
-  // far more for a surface that is no face (the PCA bends it at great cost).
+  // sqrt(mean over every part's eigenvectors of (b_j / sd_j)^2) when the prior's weight reached
+  // shape_sd_lambda: about 1 for a face like the train faces, far more for a surface that is no face (the
+  // PCA bends it at great cost).
   double shape_sd = 0;
 };
 

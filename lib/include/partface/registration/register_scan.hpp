@@ -32,10 +32,13 @@ struct NamedPoint {
 
 struct RegisterOptions {
   std::vector<NamedPoint> landmarks;  // empty: the automatic start; else at least 5
-  bool model_fit = true;              // false: NICP from the start's rigid placement of the mean
-  bool nonrigid = true;               // false: the model fit alone (a test's control)
-  ModelFitOptions fit;                // its active flags are set to the face region
-  NicpOptions nicp;                   // its active flags are set to the face region
+  // A known pose (the model's frame -> the scan's, rigid), used as the start instead of landmarks or the
+  // automatic search (a study's start from the truth).
+  std::optional<Eigen::Matrix4d> start_pose;
+  bool model_fit = true;  // false: NICP from the start's rigid placement of the mean
+  bool nonrigid = true;   // false: the model fit alone (a test's control)
+  ModelFitOptions fit;    // its active flags are set to the face region
+  NicpOptions nicp;       // its active flags are set to the face region
   // After the model's fit, NICP starts at this stiffness (the schedule's stiffer steps dropped): the prior is
   // in place and they move nothing (on six hard scans of sample-ict --raw the correspondence error's median
   // 0.948 mm from 50, 0.953 from 5, at half the time).
@@ -47,7 +50,7 @@ struct RegisterOptions {
   double min_matched = 0.70;
   double max_p95_mm = 2.0;
   // A scan is no face when the model's fit to it lies farther than this from the mean face (shape_sd; on
-  // sample-ict --raw's scans 0.46-0.88, a sphere 1.96, a box 2.26).
+  // sample-ict --raw's scans 0.47-0.60, a sphere 1.96, a box 2.26).
   double max_shape_sd = 1.5;
 };
 
