@@ -53,7 +53,7 @@ struct ModelFitOptions {
   double landmark_weight = 10.0;
   // ... times (lambda_it / lambda_start)^landmark_fade, so that 1 mm of landmark noise does not outweigh
   // the pairs at the end (19 validation scans, 8 landmarks with 1 mm noise, median / p95 / landmarks /
-  // measurements: 0.622 / 1.50 / 1.50 / 1.10 mm at a constant weight, 0.557 / 1.35 / 1.47 / 1.09 at 1/3).
+  // measurements: 0.622 / 1.50 / 1.50 / 1.10 mm at a constant weight, 0.558 / 1.35 / 1.47 / 1.09 at 1/3).
   double landmark_fade = 1.0 / 3.0;
 };
 
