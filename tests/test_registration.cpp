@@ -8,10 +8,13 @@
 #include <cmath>
 #include <vector>
 
+#include "partface/core/error.hpp"
+#include "partface/mapping/anthropometry.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/model/part_model.hpp"
 #include "partface/registration/model_fit.hpp"
 #include "partface/registration/nonrigid_icp.hpp"
 #include "support/test_support.hpp"
@@ -207,4 +210,38 @@ TEST(IctRegistration, TheModelFitPutsTheTemplateWhereTheFaceIs) {
   EXPECT_LT(median(fitted), 0.7 * median(rigid));
   EXPECT_LT(quantile(fitted, 0.95), 0.7 * quantile(rigid, 0.95));
   EXPECT_GT(fit.matched, 0.8);
+}
+
+// The fit's given start (a study's start from the truth): with start weights (a face's projection) and a
+// known pose, the fit's face before any round is the model's face of those weights, posed; without them it is
+// the mean face, millimetres away. A fit that ignored the weights, or applied the pose the other way, fails.
+TEST(IctRegistration, TheModelFitStartsFromGivenWeightsAndPose) {
+  const auto* built = test::ict_model(24, 6);
+  if (!built) GTEST_SKIP() << "ICT data not found";
+  const auto* data = test::ict_dataset(24, 6);
+  const auto& m = built->file.model;
+  const mesh::Vertices raw = data->train_raw[3];
+  const mesh::Vertices face = mesh::apply(mesh::kabsch(raw, m.reference.V), raw);  // the model's frame
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();
+  pose.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 0).normalized()).toRotationMatrix();
+  pose.topRightCorner<3, 1>() << 40, -15, 25;
+  const model::PartWeights b = model::project_face(m, face);
+  const mesh::Vertices truth =
+      registration::transform(pose, mapping::composite(m, model::part_positions(m, b)));
+  const mesh::Mesh scan{truth, data->F};
+  registration::ModelFitOptions o;
+  o.iterations = 0;
+  const auto mean_start = registration::fit_model(m, scan, pose, o);
+  o.start_weights = b;
+  const auto given = registration::fit_model(m, scan, pose, o);
+  const Eigen::VectorXd at_mean = (mean_start.placed - truth).rowwise().norm();
+  const Eigen::VectorXd at_given = (given.placed - truth).rowwise().norm();
+  std::printf("start from the mean: %.3f mm on average, from the given weights: %.2e mm\n", at_mean.mean(),
+              at_given.mean());
+  EXPECT_LT(at_given.maxCoeff(), 1e-9);
+  EXPECT_GT(at_mean.mean(), 1.0);
+  // Too few weights for a part: refused, naming the part.
+  o.start_weights[static_cast<int>(parts::Part::nose)] = Eigen::VectorXd::Zero(1);
+  EXPECT_THROW(registration::fit_model(m, scan, pose, o), Error);
 }
