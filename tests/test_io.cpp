@@ -266,6 +266,22 @@ TEST(Hdf5, ADatasetClaimingMoreThanTheFileHoldsIsRefusedBeforeAllocating) {
   EXPECT_NE(msg.find("dataset /x claims more values than the file holds"), std::string::npos) << msg;
 }
 
+// The size check counts stored bytes: a float32 dataset holds twice the values per byte of the file that a
+// double one does (a statismo export of a part with many components was refused as "claims more values").
+TEST(Hdf5, AFloat32DatasetFillingTheFileReadsBack) {
+  TempDir tmp;
+  const std::string file = (tmp / "f32.h5").string();
+  Eigen::MatrixXd M(300, 200);
+  for (Eigen::Index i = 0; i < M.size(); ++i) M.data()[i] = static_cast<double>(i % 977) / 8.0;
+  {
+    auto f = io::h5::File::create(file);
+    f.write_matrix_f32("/m", M);
+  }
+  ASSERT_LT(std::filesystem::file_size(file), static_cast<std::uintmax_t>(M.size()) * sizeof(double));
+  const auto h = io::h5::File::open_read(file);
+  EXPECT_EQ(h.read_matrix("/m"), M);  // k / 8 is exact in float
+}
+
 // Also from fuzz_model_file: a damaged datatype made libhdf5 allocate a 4 GB conversion buffer, and a
 // compact layout with a wrong size made it copy past its buffer. Both are refused before reading.
 TEST(Hdf5, DatasetsOfAnotherTypeOrLayoutAreRefused) {

@@ -110,18 +110,6 @@ std::vector<T> read_raw(hid_t file, const std::string& path, const std::string& 
   Handle dset{H5Dopen2(file, name.c_str(), H5P_DEFAULT), H5Dclose};
   if (dset.id < 0) fail(path, "missing dataset " + name);
   dims = dims_of(dset.id);
-  // A corrupt header can claim any size: our files are never compressed, so a dataset's values cannot take
-  // more bytes than the file has (checked before allocating, without overflow).
-  std::error_code ec;
-  const auto file_bytes = static_cast<hsize_t>(std::filesystem::file_size(path, ec));
-  const hsize_t limit = ec ? (hsize_t{1} << 40) : file_bytes / sizeof(T) + 1;
-  hsize_t count = 1;
-  for (auto d : dims) {
-    if (d != 0 && count > limit / d)
-      fail(path, "dataset " + name + " claims more values than the file holds");
-    count *= d;
-  }
-  if (count > limit) fail(path, "dataset " + name + " claims more values than the file holds");
   // The stored type must be what we write (IEEE doubles, 32/64-bit integers): a corrupt type could make
   // HDF5 allocate a conversion buffer of any size.
   Handle stored{H5Dget_type(dset.id), H5Tclose};
@@ -131,6 +119,19 @@ std::vector<T> read_raw(hid_t file, const std::string& path, const std::string& 
   if (cls != want || bytes == 0 || bytes > 8)
     fail(path, "dataset " + name + " does not hold " + (want == H5T_FLOAT ? "floating-point" : "integer") +
                    " values of at most 8 bytes");
+  // A corrupt header can claim any size: our files are never compressed, so a dataset's stored values
+  // (float32 ones take 4 bytes each) cannot take more bytes than the file has (checked before allocating,
+  // without overflow).
+  std::error_code ec;
+  const auto file_bytes = static_cast<hsize_t>(std::filesystem::file_size(path, ec));
+  const hsize_t limit = ec ? (hsize_t{1} << 40) : file_bytes / bytes + 1;
+  hsize_t count = 1;
+  for (auto d : dims) {
+    if (d != 0 && count > limit / d)
+      fail(path, "dataset " + name + " claims more values than the file holds");
+    count *= d;
+  }
+  if (count > limit) fail(path, "dataset " + name + " claims more values than the file holds");
   // Our writer stores every dataset contiguously and whole; anything else is a damaged or foreign file (and
   // libhdf5 1.10 trusts a compact layout's stated size when it copies).
   Handle create{H5Dget_create_plist(dset.id), H5Pclose};
