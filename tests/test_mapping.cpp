@@ -268,8 +268,16 @@ TEST_P(Anthropometry, IncrementalSelectionMatchesTheRefitPath) {
   const auto& a = built_->file.anthropometry;
   const auto Ft = mapping::measure_faces(built_->data.train, *lm_),
              Fv = mapping::measure_faces(built_->data.validation, *lm_);
-  for (int d = 0; d < parts::kNumParts; ++d) {
-    const auto data = mapping::prediction_data(m, d, built_->data, a.standardizer, Ft, Fv);
+  ASSERT_EQ(m.error_weighting, model::ErrorWeighting::area);  // the build's default
+  for (int run = 0; run < parts::kNumParts * 2; ++run) {
+    const int d = run / 2;
+    auto data = mapping::prediction_data(m, d, built_->data, a.standardizer, Ft, Fv);
+    ASSERT_EQ(data.weights.size(), data.mean.size() / 3);
+    if (run % 2) {  // and the paper's per-vertex means
+      data.weights.resize(0);
+      data.prepare();
+    }
+    SCOPED_TRACE(run % 2 ? "vertex" : "area");
     const auto fast = select::select_measurements(data, {2, true});
     const auto refit = select::select_measurements(data, {2, false});
     EXPECT_EQ(fast.selected, refit.selected) << parts::part_names()[d];
@@ -292,7 +300,7 @@ TEST_P(Anthropometry, IncrementalSelectionMatchesTheRefitPath) {
                                       : Eigen::VectorXd(data.Z_validation.col(i - data.Z_train.cols()));
       const Eigen::VectorXd x = data.mean + data.basis * map.predict(z);
       const double expected =
-          model::part_error(mesh::unflatten(x), data.truth[static_cast<std::size_t>(i)], all);
+          model::part_error(mesh::unflatten(x), data.truth[static_cast<std::size_t>(i)], all, data.weights);
       EXPECT_NEAR(errors[static_cast<std::size_t>(i)], expected, 1e-9)
           << parts::part_names()[d] << " face " << i;
       EXPECT_GT(expected, 0.0);

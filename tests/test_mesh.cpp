@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 
 #include "partface/core/error.hpp"
+#include "partface/mesh/align.hpp"
 #include "partface/mesh/aligned_distance.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/heat_geodesics.hpp"
@@ -411,11 +412,14 @@ TEST(AlignedDistance, EveryKernelGivesTheSameBitsAndTheDistance) {
   const Eigen::Matrix3d R = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
   int compared = 0;
   for (const Eigen::Index c : {1, 3, 4, 5, 8, 11, 1001}) {
-    std::vector<double> x(3 * c), g(3 * c), q(3 * c);
+    std::vector<double> x(3 * c), g(3 * c), q(3 * c), w(c);
     for (auto* v : {&x, &g, &q})
       for (double& e : *v) e = U(rng);
-    for (const bool with_g : {false, true}) {
+    for (double& e : w) e = std::abs(U(rng)) / 7.0;
+    for (const int variant : {0, 1, 2}) {  // plain, with g, with g and weights
+      const bool with_g = variant > 0, with_w = variant == 2;
       DistanceTerms d = split_terms(x.data(), with_g ? g.data() : nullptr, U(rng) / 37.0, q.data(), c);
+      if (with_w) d.w = w.data();
       for (int a = 0; a < 3; ++a)
         for (int b = 0; b < 3; ++b) d.R[3 * a + b] = R(a, b);
       for (double& e : d.t) e = U(rng) / 3.0;  // not on the grid of x's last bits
@@ -425,7 +429,7 @@ TEST(AlignedDistance, EveryKernelGivesTheSameBitsAndTheDistance) {
         if (with_g) p += d.u * Eigen::Vector3d(g[v], g[v + c], g[v + 2 * c]);
         const Eigen::Vector3d r =
             R * p - Eigen::Vector3d(d.t[0], d.t[1], d.t[2]) - Eigen::Vector3d(q[v], q[v + c], q[v + 2 * c]);
-        expected += r.norm();
+        expected += (with_w ? w[v] : 1.0) * r.norm();
       }
       const double best = distance_sum(d);
       EXPECT_NEAR(best, static_cast<double>(expected), 1e-12 * static_cast<double>(expected)) << "c " << c;
@@ -437,7 +441,63 @@ TEST(AlignedDistance, EveryKernelGivesTheSameBitsAndTheDistance) {
       }
     }
   }
-  EXPECT_GE(compared, 28);  // at least the portable and one vector kernel, on 14 cases
+  EXPECT_GE(compared, 42);  // at least the portable and one vector kernel, on 21 cases
+}
+
+// A vertex's area is its share of the polygons around it: the shares sum to the surface's area, a grid's
+// inner vertex of quads of side h gets h^2, its corner h^2 / 4, the same with the quads split in two.
+TEST(Geometry, VertexAreasShareThePolygonsAreas) {
+  for (const bool triangles : {false, true}) {
+    const mesh::Mesh grid = triangles ? test::triangle_grid(4, 3, 2.0) : test::quad_grid(4, 3, 2.0);
+    const Eigen::VectorXd A = mesh::vertex_areas(grid);
+    ASSERT_EQ(A.size(), grid.V.rows());
+    EXPECT_NEAR(A.sum(), 8.0 * 6.0, 1e-12);
+    EXPECT_NEAR(A.maxCoeff(), triangles ? 4.0 : 4.0, 1e-12);  // an inner vertex
+    if (!triangles) {
+      EXPECT_NEAR(A.minCoeff(), 1.0, 1e-12);  // a corner: a quarter of one quad
+    } else {
+      EXPECT_GT(A.minCoeff(), 0.0);
+    }
+  }
+}
+
+// Weighted Kabsch: unit weights are Kabsch; zero weights drop points (outliers moved far do not move the
+// fit); the fit of weights w equals that of repeating each point w times.
+TEST(Align, WeightedKabschWeighsThePoints) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> N(0.0, 10.0);
+  mesh::Vertices P(8, 3);
+  for (Eigen::Index i = 0; i < P.rows(); ++i) P.row(i) << N(rng), N(rng), N(rng);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
+  mesh::Vertices Q = (P * R.transpose()).rowwise() + Eigen::RowVector3d(1, 2, 3);
+  for (Eigen::Index i = 0; i < Q.rows(); ++i)
+    Q.row(i) += 0.3 * Eigen::RowVector3d(N(rng), N(rng), N(rng)) / 10.0;
+  const mesh::Rigid plain = mesh::kabsch(P, Q), ones = mesh::kabsch(P, Q, Eigen::VectorXd::Ones(8));
+  EXPECT_LT((plain.R - ones.R).norm(), 1e-12);
+  EXPECT_LT((plain.t - ones.t).norm(), 1e-12);
+  // Two far outliers with weight 0: the fit of the other six.
+  mesh::Vertices Qo = Q;
+  Qo.row(0) += Eigen::RowVector3d(100, 0, 0);
+  Qo.row(5) -= Eigen::RowVector3d(0, 80, 20);
+  Eigen::VectorXd w = Eigen::VectorXd::Ones(8);
+  w(0) = w(5) = 0;
+  std::vector<int> six = {1, 2, 3, 4, 6, 7};
+  const mesh::Rigid dropped = mesh::kabsch(P, Qo, w),
+                    subset = mesh::kabsch(mesh::gather(P, six), mesh::gather(Q, six));
+  EXPECT_LT((dropped.R - subset.R).norm(), 1e-12);
+  EXPECT_LT((dropped.t - subset.t).norm(), 1e-10);
+  // Weight 3 on point 2 = point 2 three times.
+  w.setOnes();
+  w(2) = 3;
+  std::vector<int> repeated = {0, 1, 2, 2, 2, 3, 4, 5, 6, 7};
+  const mesh::Rigid weighted = mesh::kabsch(P, Q, w),
+                    copies = mesh::kabsch(mesh::gather(P, repeated), mesh::gather(Q, repeated));
+  EXPECT_LT((weighted.R - copies.R).norm(), 1e-12);
+  EXPECT_LT((weighted.t - copies.t).norm(), 1e-10);
+  EXPECT_GT((weighted.R - plain.R).norm(), 1e-6);  // and the weights matter
+  EXPECT_THROW(mesh::kabsch(P, Q, Eigen::VectorXd::Zero(8)), partface::Error);
+  EXPECT_THROW(mesh::kabsch(P, Q, Eigen::VectorXd::Ones(7)), partface::Error);
 }
 
 // A submesh keeps the flagged vertices in order and the polygons whose corners are all kept.

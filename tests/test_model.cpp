@@ -1,6 +1,8 @@
 // model: D_GE (Eq. 2-4) and the part model file (HDF5) round trip.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include <Eigen/Geometry>
@@ -88,6 +90,68 @@ TEST(GeometricError, InvariantToARigidMotionOfThePrediction) {
   EXPECT_NEAR(model::geometric_error(s.mesh.V, s.mesh.V, s.mask).dge, 0.0, 1e-12);
 }
 
+// A strip 40 mm by 8 mm, five parts of 8 mm side by side along x, meshed with columns at `xs` and rows
+// every mm (two triangles per cell).
+Squares strip(const std::vector<double>& xs) {
+  Squares s;
+  const int nx = static_cast<int>(xs.size()), ny = 9;
+  s.mesh.V.resize(nx * ny, 3);
+  std::vector<int> labels;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      s.mesh.V.row(j * nx + i) << xs[static_cast<std::size_t>(i)], j, 0;
+      labels.push_back(std::min(4, static_cast<int>(xs[static_cast<std::size_t>(i)] / 8.0)));
+    }
+  for (int j = 0; j + 1 < ny; ++j)
+    for (int i = 0; i + 1 < nx; ++i) {
+      const int a = j * nx + i;
+      s.mesh.F.push_back({a, a + 1, a + nx + 1});
+      s.mesh.F.push_back({a, a + nx + 1, a + nx});
+    }
+  s.mask = parts::make_mask(labels, s.mesh.F, "strip");
+  return s;
+}
+
+// The same surfaces on two meshings, one uniform, one four times denser in each part's first half: the
+// area-weighted D_GE is the same to the discretisation, the per-vertex one follows where the mesh is dense.
+TEST(GeometricError, AreaWeightsMakeTheErrorIndependentOfTheMeshing) {
+  std::vector<double> uniform, graded;
+  for (int k = 0; k <= 40; ++k) uniform.push_back(k);
+  for (int part = 0; part < 5; ++part) {
+    for (int k = 0; k < 16; ++k) graded.push_back(8.0 * part + 0.25 * k);  // 0.25 mm up to the middle
+    for (int k = 0; k < 4; ++k) graded.push_back(8.0 * part + 4.0 + k);    // then 1 mm
+  }
+  graded.push_back(40);
+  std::array<model::GeometricError, 2> area, vertex;
+  for (int m = 0; m < 2; ++m) {
+    const Squares s = strip(m == 0 ? uniform : graded);
+    // A bend no rigid motion undoes: z = 0.02 (x - the part's start)^2, steeper in each part's second half.
+    mesh::Vertices pred = s.mesh.V;
+    for (Eigen::Index v = 0; v < pred.rows(); ++v) {
+      const double xl = pred(v, 0) - 8.0 * s.mask.labels[static_cast<std::size_t>(v)];
+      pred(v, 2) = 0.02 * xl * xl;
+    }
+    area[m] = model::geometric_error(pred, s.mesh.V, s.mask,
+                                     model::error_weights(s.mesh, model::ErrorWeighting::area));
+    vertex[m] = model::geometric_error(pred, s.mesh.V, s.mask);
+    EXPECT_EQ(model::error_weights(s.mesh, model::ErrorWeighting::vertex).size(), 0);
+  }
+  std::printf("D_GE uniform / graded meshing: area %.4f / %.4f mm, vertex %.4f / %.4f mm\n", area[0].dge,
+              area[1].dge, vertex[0].dge, vertex[1].dge);
+  EXPECT_GT(area[0].dge, 0.05);
+  EXPECT_NEAR(area[1].dge, area[0].dge, 0.03 * area[0].dge);
+  EXPECT_GT(std::abs(vertex[1].dge - vertex[0].dge), 0.15 * vertex[0].dge);
+  // Uniform weights are the per-vertex means.
+  const Squares u = strip(uniform);
+  mesh::Vertices pred = u.mesh.V;
+  pred.col(2) = 0.01 * pred.col(0).array().square().matrix();
+  const auto plain = model::geometric_error(pred, u.mesh.V, u.mask);
+  const auto ones =
+      model::geometric_error(pred, u.mesh.V, u.mask, Eigen::VectorXd::Constant(pred.rows(), 2.5));
+  EXPECT_NEAR(plain.dge, ones.dge, 1e-12);
+  EXPECT_THROW(model::geometric_error(pred, u.mesh.V, u.mask, Eigen::VectorXd::Ones(3)), partface::Error);
+}
+
 class IctModelFile : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -129,8 +193,21 @@ TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
   EXPECT_EQ(back.selection.stop_reason, built_.file.selection.stop_reason);
   EXPECT_EQ(back.blend.max_iterations, 6);
   EXPECT_EQ(back.blend.tolerance, 0.01);
+  // The error weighting: area (the build's default) is stored; vertex, the paper's, is a file without the
+  // attribute (as every file before it), and reads back as vertex.
+  EXPECT_EQ(a.error_weighting, model::ErrorWeighting::area);
+  EXPECT_EQ(b.error_weighting, model::ErrorWeighting::area);
+  {
+    auto paper = built_.file;
+    paper.model.error_weighting = model::ErrorWeighting::vertex;
+    build::save_part_model(tmp / "vertex.h5", paper);
+    EXPECT_FALSE(io::h5::File::open_read((tmp / "vertex.h5").string())
+                     .has_attr("/partface/selection", "errorWeighting"));
+    EXPECT_EQ(build::load_part_model(tmp / "vertex.h5").model.error_weighting, model::ErrorWeighting::vertex);
+  }
   // The statismo layout other tools read.
   const auto f = io::h5::File::open_read((tmp / "m.h5").string());
+  EXPECT_EQ(f.read_string_attr("/partface/selection", "errorWeighting"), "area");
   EXPECT_EQ(f.read_int("/version/majorVersion"), 0);
   EXPECT_EQ(f.read_int("/version/minorVersion"), 9);
   EXPECT_EQ(f.read_matrix("/parts/nose/representer/points").rows(), 3);

@@ -1,6 +1,7 @@
 // select: incremental eigenvector selection (§4).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "partface/build/build.hpp"
@@ -100,22 +101,30 @@ TEST_P(Selection, IncrementalPathMatchesTheReference) {
   const blend::Blender blender(m.reference, m.mask);
   const model::FastBlender fast(m, blender, all);
   const auto set = build::evaluation_set(m, built.data);
-  select::SelectionOptions opt;
-  opt.threshold_mm = threshold();
-  opt.seed = 5;
-  opt.max_steps = 12;
-  const auto fast_path = select::select_eigenvectors(fast, set, opt);
-  opt.incremental = false;
-  const auto reference = select::select_eigenvectors(fast, set, opt);
-  ASSERT_EQ(fast_path.steps.size(), reference.steps.size());
-  EXPECT_GT(fast_path.steps.size(), 4u);
-  for (std::size_t k = 0; k < reference.steps.size(); ++k) {
-    EXPECT_EQ(fast_path.steps[k].part, reference.steps[k].part) << "step " << k;
-    EXPECT_NEAR(fast_path.steps[k].error, reference.steps[k].error, 1e-9) << "step " << k;
-    for (int d = 0; d < parts::kNumParts; ++d)
-      EXPECT_NEAR(fast_path.steps[k].part_error[d], reference.steps[k].part_error[d], 1e-9);
+  std::array<double, 2> start_error{};
+  for (const auto weighting : {model::ErrorWeighting::vertex, model::ErrorWeighting::area}) {
+    SCOPED_TRACE(model::to_string(weighting));
+    select::SelectionOptions opt;
+    opt.threshold_mm = threshold();
+    opt.seed = 5;
+    opt.max_steps = 12;
+    opt.vertex_weights = model::error_weights(m.reference, weighting);
+    const auto fast_path = select::select_eigenvectors(fast, set, opt);
+    opt.incremental = false;
+    const auto reference = select::select_eigenvectors(fast, set, opt);
+    ASSERT_EQ(fast_path.steps.size(), reference.steps.size());
+    EXPECT_GT(fast_path.steps.size(), 4u);
+    for (std::size_t k = 0; k < reference.steps.size(); ++k) {
+      EXPECT_EQ(fast_path.steps[k].part, reference.steps[k].part) << "step " << k;
+      EXPECT_NEAR(fast_path.steps[k].error, reference.steps[k].error, 1e-9) << "step " << k;
+      for (int d = 0; d < parts::kNumParts; ++d)
+        EXPECT_NEAR(fast_path.steps[k].part_error[d], reference.steps[k].part_error[d], 1e-9);
+    }
+    EXPECT_EQ(fast_path.stop_reason, reference.stop_reason);
+    start_error[weighting == model::ErrorWeighting::area] = reference.steps.front().error;
   }
-  EXPECT_EQ(fast_path.stop_reason, reference.stop_reason);
+  // The weights reach the error (the meshes are not uniform: the two means differ).
+  EXPECT_GT(std::abs(start_error[0] - start_error[1]), 1e-3);
 }
 
 // One face's state: the error of the current counts and of each candidate equal a blend and D_GE.
@@ -128,18 +137,24 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
   const model::FastBlender fast(m, blender, all);
   const auto& truth = built.data.validation[1];
   const auto b = model::project_face(m, truth);
-  model::FastBlender::Face face(fast, truth, b);
+  const Eigen::VectorXd areas = model::error_weights(m.reference, model::ErrorWeighting::area);
+  model::FastBlender::Face face(fast, truth, b), weighted(fast, truth, b, areas);
   const int adds[] = {4, 0, 4, 1, 2, 3, 4, 1};
-  for (int d : adds) face.add(d);
+  for (int d : adds) face.add(d), weighted.add(d);
   for (int c = -1; c < parts::kNumParts; ++c) {
     auto counts = face.counts();
     if (c >= 0) counts[c]++;
-    const auto expected = model::geometric_error(fast.blend(model::truncate(b, counts)).V, truth, m.mask);
-    const auto got = face.error({}, c);
-    EXPECT_NEAR(got.dge, expected.dge, 1e-9) << "candidate " << c;
-    EXPECT_NEAR(got.all, expected.all, 1e-9);
-    for (int d = 0; d < parts::kNumParts; ++d) EXPECT_NEAR(got.per_part[d], expected.per_part[d], 1e-9);
+    const mesh::Vertices blended = fast.blend(model::truncate(b, counts)).V;
+    for (const bool by_area : {false, true}) {
+      const auto expected =
+          model::geometric_error(blended, truth, m.mask, by_area ? areas : Eigen::VectorXd());
+      const auto got = (by_area ? weighted : face).error({}, c);
+      EXPECT_NEAR(got.dge, expected.dge, 1e-9) << "candidate " << c << (by_area ? " area" : " vertex");
+      EXPECT_NEAR(got.all, expected.all, 1e-9);
+      for (int d = 0; d < parts::kNumParts; ++d) EXPECT_NEAR(got.per_part[d], expected.per_part[d], 1e-9);
+    }
   }
+  EXPECT_GT(std::abs(weighted.error({}, -1).dge - face.error({}, -1).dge), 1e-4);
   // A candidate changes the error (the test is not blind to the added eigenvector).
   EXPECT_NE(face.error({}, 4).dge, face.error({}, -1).dge);
   // Parts without a further eigenvector are refused.

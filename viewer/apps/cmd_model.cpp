@@ -74,6 +74,7 @@ build::BuildOptions build_options(const BuildArgs& a, const measure::Landmarks* 
   opt.selection.threads = a.threads;
   opt.landmarks = landmarks;
   opt.select_measurements = !a.all_measurements;
+  opt.error_weighting = a.dge;
   return opt;
 }
 
@@ -235,7 +236,7 @@ int run_reconstruct(const ReconstructArgs& a) {
   back.t = -(to_model.R.transpose() * to_model.t);
   const mesh::Mesh result{mesh::apply(back, r.V), m.reference.F};
   const Eigen::VectorXd err = (r.V - aligned).rowwise().norm();
-  const auto ge = model::geometric_error(r.V, aligned, m.mask);
+  const auto ge = model::geometric_error(r.V, aligned, m.mask, model::error_weights(m));
   if (!a.out.empty()) mesh::write_mesh(a.out, result);
   if (!a.field.empty()) {
     io::write_vtp(a.field, result, {{"error_mm", err}, {"displacement", result.V - face.V}},
@@ -399,6 +400,7 @@ void add_model_commands(CLI::App& app) {
   build->add_option("--max-steps", b->max_steps, "Selection step budget")->capture_default_str();
   build->add_option("--threads", b->threads, "Threads for the selection")->capture_default_str();
   build->add_flag("--all", b->all, "Keep every eigenvector (no selection)");
+  add_dge_option(*build, b->dge);
   build->add_option("--landmarks", b->landmarks, "Landmark JSON (for the measurements)")
       ->capture_default_str();
   build->add_flag("--no-measurements", b->no_measurements, "Skip measurement selection and mapping");

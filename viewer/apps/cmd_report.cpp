@@ -48,6 +48,7 @@ struct ReportArgs {
   int selection_folds = 5;
   double landmark_noise = 1.0;  // mm
   std::uint64_t seed = 1;
+  model::ErrorWeighting dge = model::ErrorWeighting::area;  // of the model the report builds (no --model)
   bool quiet = false;
   std::vector<std::string> skip;  // of skippable_work()
 };
@@ -696,6 +697,7 @@ experiments::RandomEditsResult every_eigenvector_edits(const ReportArgs& a, cons
   b.seed = a.seed;
   b.all = true;
   const auto& file = ctx.file();
+  b.dge = file.model.error_weighting;
   std::optional<model::CohortFaces> cohort;
   for (auto& c : model::split_by_cohort(in.manifest, in.faces))
     if (c.cohort == file.model.cohort) cohort = std::move(c);
@@ -994,6 +996,7 @@ int run_report(const ReportArgs& a) {
       b.threads = a.threads;
       b.quiet = a.quiet;
       b.seed = a.seed;
+      b.dge = a.dge;
       b.mask = a.mask;
       b.landmarks = a.landmarks;
       run_build(b);
@@ -1163,6 +1166,7 @@ void add_report_commands(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   r->add_option("--seed", a->seed, "Seed of every random choice")->capture_default_str();
+  add_dge_option(*r, a->dge);
   r->add_option("--threads", a->threads, "Worker threads")->capture_default_str();
   r->add_option("--clusters", a->clusters, "Clustered PCA clusters")->capture_default_str();
   r->add_option("--splocs-components", a->splocs_components, "SPLOCS K")->capture_default_str();

@@ -37,6 +37,8 @@ struct BuildArgs {
   std::uint64_t seed = 1;
   int max_steps = 500, threads = 2;
   bool all = false, quiet = false, allow_outliers = false;
+  // D_GE's vertex weights (--dge area|vertex): the template's vertex areas, or the paper's per-vertex means.
+  model::ErrorWeighting dge = model::ErrorWeighting::area;
   // Raw scans: every manifest row registered to this model's template (its mask and landmarks), cached
   // beside each scan.
   std::string register_model;
@@ -102,6 +104,8 @@ std::optional<std::string> tunables_before_restart(const std::string& marker);
 
 std::pair<int, int> parse_size(const std::string& text);  // "1800x640"
 viewer::ColorRange parse_range(const std::string& text);  // "0,8.5" (locked)
+// --dge area|vertex into dge (model::ErrorWeighting).
+void add_dge_option(CLI::App& command, model::ErrorWeighting& dge);
 
 // A file of the project's own data (scans/...): as given when it exists relative to the working directory,
 // else in the source tree.

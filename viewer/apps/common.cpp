@@ -97,6 +97,16 @@ viewer::ColorRange parse_range(const std::string& text) {
   return r;
 }
 
+void add_dge_option(CLI::App& command, model::ErrorWeighting& dge) {
+  command
+      .add_option_function<std::string>(
+          "--dge", [&dge](const std::string& s) { dge = model::parse_error_weighting(s); },
+          "D_GE's vertex weights: area (the template's vertex areas: the same model whatever the meshing) or "
+          "vertex (the paper's per-vertex means)")
+      ->check(CLI::IsMember({"area", "vertex"}))
+      ->default_str("area");
+}
+
 Reporter terminal_reporter(bool quiet) {
   Reporter r;
   if (quiet) return r;

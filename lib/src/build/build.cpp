@@ -57,6 +57,7 @@ BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, 
   r.data = align_cohort(faces, F);
   stage("align (Procrustes)");
   PartModel m = fit_part_model(r.data.train, r.data.reference, mask, faces.cohort);
+  m.error_weighting = opt.error_weighting;
   stage("part PCA");
   const blend::Blender blender(r.data.reference, mask);
   stage("blender (Laplacian, factor)");
@@ -69,6 +70,7 @@ BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, 
     const auto set = evaluation_set(m, r.data);
     auto sel_opt = opt.selection;
     sel_opt.report = opt.report;
+    sel_opt.vertex_weights = error_weights(m);
     r.file.selection = select::select_eigenvectors(fast, set, sel_opt);
     m.selected = r.file.selection.counts;
     stage("eigenvector selection");

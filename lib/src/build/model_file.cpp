@@ -104,6 +104,10 @@ void write_part_model(const fs::path& path, const BuiltModel& c) {
     f.create_group("/partface/selection");
     f.write_ints("/partface/selection/counts", std::vector<int>(m.selected.begin(), m.selected.end()));
     f.write_string_attr("/partface/selection", "stopReason", c.selection.stop_reason);
+    // Written only when not the paper's per-vertex means, which a file without it means (files before it
+    // were all per-vertex; a per-vertex model's file stays the same bytes).
+    if (m.error_weighting != model::ErrorWeighting::vertex)
+      f.write_string_attr("/partface/selection", "errorWeighting", model::to_string(m.error_weighting));
     // One row per step: step, part, error, train median, validation median, 5 part errors, 5 counts.
     Eigen::MatrixXd steps(static_cast<Eigen::Index>(c.selection.steps.size()), 15);
     for (std::size_t k = 0; k < c.selection.steps.size(); ++k) {
@@ -264,6 +268,14 @@ BuiltModel load_part_model(const fs::path& file) {
   c.blend.tolerance = f.read_scalar("/partface/blend/tolerance");
   c.blend.rotations = f.read_int("/partface/blend/rotations") != 0;
   c.selection.stop_reason = f.read_string_attr("/partface/selection", "stopReason");
+  if (f.has_attr("/partface/selection", "errorWeighting")) {
+    const std::string w = f.read_string_attr("/partface/selection", "errorWeighting");
+    try {
+      m.error_weighting = model::parse_error_weighting(w);
+    } catch (const Error&) {
+      throw file_error(src, "unknown error weighting '" + w + "' (a newer partface wrote it?)");
+    }
+  }
   const auto counts = f.read_ints("/partface/selection/counts");
   if (counts.size() != parts::kNumParts) throw file_error(src, "selection counts must list 5 parts");
   std::copy(counts.begin(), counts.end(), c.selection.counts.begin());

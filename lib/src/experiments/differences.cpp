@@ -46,9 +46,10 @@ RegionStudy region_study(const Context& c) {
   const mesh::Vertices P = mesh::gather(mean, members);
   double outside = 0, total = 0;
   const auto n = static_cast<double>(c.data.train.size());
+  const Eigen::VectorXd weights = model::error_weights(file.model);
   for (const auto& face : c.data.train) {
-    r.error_at_zero += model::geometric_error(mean, face, mask).dge / n;
-    const auto e = model::geometric_error(mean, face, restricted);
+    r.error_at_zero += model::geometric_error(mean, face, mask, weights).dge / n;
+    const auto e = model::geometric_error(mean, face, restricted, weights);
     r.error_at_zero_face_mask += e.dge / n;
     r.mask_error_at_zero_face += e.per_part[static_cast<int>(parts::Part::mask)] / n;
     const mesh::Vertices Q = mesh::gather(face, members);

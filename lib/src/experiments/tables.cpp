@@ -94,6 +94,7 @@ std::vector<BlendTrace> blend_convergence(const build::BuiltModel& f, int meshes
   const blend::Blender blender(m.reference, m.mask);
   SplitMix64 rng(seed);
   std::vector<BlendTrace> traces;
+  const Eigen::VectorXd weights = model::error_weights(m);
   for (int k = 0; k < meshes; ++k) {
     model::PartWeights b;
     for (int d = 0; d < parts::kNumParts; ++d) {
@@ -111,7 +112,7 @@ std::vector<BlendTrace> blend_convergence(const build::BuiltModel& f, int meshes
     opt.tolerance = -1.0;  // run every iteration to draw the curve; the stop rule is recorded
     BlendTrace t;
     const auto r = blender.blend(X, opt, [&](int, const mesh::Vertices& V) {
-      t.dge_mm.push_back(model::geometric_error(V, truth, m.mask).dge);
+      t.dge_mm.push_back(model::geometric_error(V, truth, m.mask, weights).dge);
     });
     for (std::size_t it = 0; it < r.iterations.size(); ++it) {
       t.rotation_change.push_back(r.iterations[it].rotation_change);

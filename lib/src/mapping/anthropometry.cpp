@@ -43,6 +43,10 @@ select::PartPredictionData prediction_data(const model::PartModel& m, int d, con
   p.Z_validation = s.apply(F_validation);
   for (const auto& f : data.train) p.truth.push_back(mesh::gather(f, core));
   for (const auto& f : data.validation) p.truth.push_back(mesh::gather(f, core));
+  if (const Eigen::VectorXd w = model::error_weights(m); w.size()) {
+    p.weights.resize(static_cast<Eigen::Index>(core.size()));
+    for (std::size_t k = 0; k < core.size(); ++k) p.weights(static_cast<Eigen::Index>(k)) = w(core[k]);
+  }
   p.constant = s.constant;
   p.prepare();
   return p;

@@ -25,6 +25,20 @@ Rigid kabsch(const Vertices& P, const Vertices& Q) {
   return T;
 }
 
+Rigid kabsch(const Vertices& P, const Vertices& Q, const Eigen::VectorXd& w) {
+  if (P.rows() != Q.rows() || P.rows() < 3 || w.size() != P.rows())
+    throw Error("weighted kabsch needs two point sets and weights of equal size >= 3");
+  const double total = w.sum();
+  if (!(total > 0) || (w.array() < 0).any())
+    throw Error("weighted kabsch needs non-negative weights, some positive");
+  const Eigen::RowVector3d pc = (w.transpose() * P) / total, qc = (w.transpose() * Q) / total;
+  const Eigen::Matrix3d H = (P.rowwise() - pc).transpose() * w.asDiagonal() * (Q.rowwise() - qc);
+  Rigid T;
+  T.R = rotation_from_covariance(H);
+  T.t = qc.transpose() - T.R * pc.transpose();
+  return T;
+}
+
 Eigen::Matrix3d kabsch_rotation(const Vertices& P, const Vertices& Q) {
   return kabsch(P, Q).R;
 }

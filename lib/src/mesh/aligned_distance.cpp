@@ -21,13 +21,15 @@ double vertex_distance(const DistanceTerms& d, Eigen::Index v) {
   const double r0 = d.R[0] * p0 + d.R[1] * p1 + d.R[2] * p2 - (d.t[0] + d.q[0][v]);
   const double r1 = d.R[3] * p0 + d.R[4] * p1 + d.R[5] * p2 - (d.t[1] + d.q[1][v]);
   const double r2 = d.R[6] * p0 + d.R[7] * p1 + d.R[8] * p2 - (d.t[2] + d.q[2][v]);
-  return std::sqrt(r0 * r0 + r1 * r1 + r2 * r2);
+  const double dist = std::sqrt(r0 * r0 + r1 * r1 + r2 * r2);
+  return d.w ? d.w[v] * dist : dist;
 }
 
 // Both paths compute the same sum the same way, so the result does not depend on the CPU: four lanes,
 // lane j summing vertices 4i + j in order with vertex_distance's operations (IEEE, correctly rounded, no
-// fused multiply-add: the build enables no FMA), then (l0 + l1) + (l2 + l3), then the last c mod 4
-// vertices in order. The AVX2 kernel runs the four lanes in one register, the portable loop one at a time.
+// fused multiply-add: the build enables no FMA; a weight multiplies the root), then (l0 + l1) + (l2 + l3),
+// then the last c mod 4 vertices in order. The AVX2 kernel runs the four lanes in one register, the portable
+// loop one at a time.
 double distance_sum_tail(const DistanceTerms& d, const double lanes[4]) {
   double s = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
   for (Eigen::Index v = d.c / 4 * 4; v < d.c; ++v) s += vertex_distance(d, v);
@@ -57,7 +59,8 @@ __attribute__((target("avx2"))) double distance_sum_avx2(const DistanceTerms& d)
       r = _mm256_sub_pd(r, _mm256_add_pd(t[a], _mm256_loadu_pd(d.q[a] + v)));
       r2 = a == 0 ? _mm256_mul_pd(r, r) : _mm256_add_pd(r2, _mm256_mul_pd(r, r));
     }
-    acc = _mm256_add_pd(acc, _mm256_sqrt_pd(r2));
+    const __m256d dist = _mm256_sqrt_pd(r2);
+    acc = _mm256_add_pd(acc, d.w ? _mm256_mul_pd(_mm256_loadu_pd(d.w + v), dist) : dist);
   }
   double lanes[4];
   _mm256_storeu_pd(lanes, acc);

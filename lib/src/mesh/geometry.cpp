@@ -37,6 +37,21 @@ Vertices vertex_normals(const Mesh& mesh) {
   return N;
 }
 
+Eigen::VectorXd vertex_areas(const Mesh& mesh) {
+  Eigen::VectorXd A = Eigen::VectorXd::Zero(mesh.V.rows());
+  for (const auto& p : mesh.F) {
+    Eigen::Vector3d n = Eigen::Vector3d::Zero();
+    const Eigen::Vector3d a = mesh.V.row(p[0]);
+    for (std::size_t k = 1; k + 1 < p.size(); ++k) {
+      const Eigen::Vector3d b = mesh.V.row(p[k]), c = mesh.V.row(p[k + 1]);
+      n += (b - a).cross(c - a);
+    }
+    const double share = 0.5 * n.norm() / static_cast<double>(p.size());
+    for (int v : p) A(v) += share;
+  }
+  return A;
+}
+
 double signed_volume(const Mesh& m) {
   if (m.V.rows() == 0) return 0.0;
   const Eigen::RowVector3d c = m.V.colwise().mean();

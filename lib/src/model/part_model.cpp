@@ -90,6 +90,10 @@ PartModel fit_part_model(const std::vector<mesh::Vertices>& train, const mesh::M
   return m;
 }
 
+Eigen::VectorXd error_weights(const PartModel& m) {
+  return error_weights(m.reference, m.error_weighting);
+}
+
 PartWeights project_face(const PartModel& m, const mesh::Vertices& face) {
   PartWeights b;
   for (int d = 0; d < parts::kNumParts; ++d) b[d] = pca::project(m.parts[d], face);
@@ -556,7 +560,8 @@ blend::BlendResult FastBlender::finish(const std::array<const Eigen::MatrixXd*, 
 
 // ---- FastBlender::Face ----
 
-FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, PartWeights b)
+FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, PartWeights b,
+                        const Eigen::VectorXd& weights)
     : fb_(&fb), b_(std::move(b)) {
   if (fb.part_order_.empty())
     throw partface::Error(
@@ -568,11 +573,27 @@ FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, Part
     if (b_[d].size() < fb.max_[d])
       throw partface::Error("fast blend: part " + parts::part_names()[d] + " needs " +
                             std::to_string(fb.max_[d]) + " weights, has " + std::to_string(b_[d].size()));
+  if (weights.size() != 0 && weights.size() != n)
+    throw partface::Error("fast blend: the vertex weights are for another vertex count than the model");
   truth_.resize(n, 3);
   for (Eigen::Index k = 0; k < n; ++k) truth_.row(k) = truth.row(fb.part_order_[static_cast<std::size_t>(k)]);
+  if (weights.size() != 0) {
+    w_.resize(n);
+    for (Eigen::Index k = 0; k < n; ++k) w_(k) = weights(fb.part_order_[static_cast<std::size_t>(k)]);
+  }
   for (int p = 0; p < parts::kNumParts; ++p) {
-    auto block = truth_.middleRows(fb.part_offset_[p], fb.part_offset_[p + 1] - fb.part_offset_[p]);
-    block.rowwise() -= block.colwise().mean().eval();
+    const Eigen::Index off = fb.part_offset_[p], cp = fb.part_offset_[p + 1] - off;
+    auto block = truth_.middleRows(off, cp);
+    if (w_.size() == 0) {
+      block.rowwise() -= block.colwise().mean().eval();
+      part_weight_[p] = static_cast<double>(cp);
+    } else {
+      const auto wp = w_.segment(off, cp);
+      part_weight_[p] = wp.sum();
+      if (!(part_weight_[p] > 0))
+        throw partface::Error("fast blend: part " + parts::part_names()[p] + " has no vertex weight");
+      block.rowwise() -= ((wp.transpose() * block) / part_weight_[p]).eval();
+    }
   }
   for (int e = 0; e < parts::kNumParts; ++e) H_[e] = fb.response(e, Eigen::VectorXd());
   for (int d = 0; d < parts::kNumBlendParts; ++d) {
@@ -599,8 +620,11 @@ void FastBlender::Face::update_sums(int d, bool fresh) {
                             fb.part_offset_.begin()) -
            1;
   };
+  const double* w = w_.size() ? w_.data() : nullptr;
   const auto add = [&](PartSums& s, int at, double x, double y, double z) {
-    const Eigen::Vector3d v(x, y, z), q(qx[at], qy[at], qz[at]);
+    Eigen::Vector3d v(x, y, z);
+    if (w) v *= w[at];
+    const Eigen::Vector3d q(qx[at], qy[at], qz[at]);
     s.xq += v * q.transpose();
     s.x += v;
   };
@@ -726,7 +750,7 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
 
   // D_GE (geometric_error): per part, Kabsch onto the centred truth, then the mean distance.
   GeometricError out;
-  double total = 0;
+  double total = 0, total_weight = 0;
   for (int p = 0; p < parts::kNumParts; ++p) {
     const Eigen::Index off = fb.part_offset_[p], cp = fb.part_offset_[p + 1] - off;
     const auto P = V.middleRows(off, cp);
@@ -745,20 +769,22 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
         M += R[e] * xq, at += R[e] * x;
       }
     }
-    const Eigen::Vector3d centre = at / static_cast<double>(cp);
+    const Eigen::Vector3d centre = at / part_weight_[p];
     mesh::DistanceTerms terms;
     for (int a = 0; a < 3; ++a) {
       terms.x[a] = P.col(a).data();
       terms.q[a] = Q.col(a).data();
     }
     terms.c = cp;
+    if (w_.size()) terms.w = w_.data() + off;
     mesh::set_alignment(terms, mesh::rotation_from_covariance(M), centre);
     const double sum = mesh::distance_sum(terms);
-    out.per_part[p] = sum / static_cast<double>(cp);
+    out.per_part[p] = sum / part_weight_[p];
     total += sum;
+    total_weight += part_weight_[p];
     out.part += out.per_part[p] / parts::kNumParts;
   }
-  out.all = total / static_cast<double>(V.rows());
+  out.all = total / total_weight;
   out.dge = 0.5 * (out.all + out.part);
   return out;
 }

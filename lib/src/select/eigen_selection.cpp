@@ -140,7 +140,7 @@ SelectionResult select_incrementally(const model::FastBlender& fb, const std::ve
   std::vector<std::unique_ptr<model::FastBlender::Face>> state(faces.size());
   parallel_for(nf, opt.threads, [&](int i) {
     state[static_cast<std::size_t>(i)] =
-        std::make_unique<model::FastBlender::Face>(fb, *faces[i].truth, *faces[i].b);
+        std::make_unique<model::FastBlender::Face>(fb, *faces[i].truth, *faces[i].b, opt.vertex_weights);
   });
   // errors[c + 1][i]: face i's error with candidate c (-1: the current counts).
   std::vector<std::vector<model::GeometricError>> errors(parts::kNumParts + 1,
@@ -162,12 +162,12 @@ SelectionResult select_incrementally(const model::FastBlender& fb, const std::ve
 
 GlobalError global_error(const model::FastBlender& fb, const EvaluationSet& set,
                          const std::array<int, parts::kNumParts>& counts, const blend::BlendOptions& options,
-                         int threads) {
+                         int threads, const Eigen::VectorXd& vertex_weights) {
   const auto faces = all_faces(set);
   std::vector<model::GeometricError> e(faces.size());
   parallel_for(static_cast<int>(faces.size()), threads, [&](int i) {
     const auto b = model::truncate(*faces[i].b, counts);
-    e[i] = model::geometric_error(fb.blend(b, options).V, *faces[i].truth, fb.mask());
+    e[i] = model::geometric_error(fb.blend(b, options).V, *faces[i].truth, fb.mask(), vertex_weights);
   });
   return summarize(faces, e);
 }
@@ -198,7 +198,8 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
         ptr[changed] = &candidate;
       }
       const auto b = model::truncate(*faces[i].b, c);
-      e[i] = model::geometric_error(fb.blend_responses(ptr, b, opt.blend).V, *faces[i].truth, mask);
+      e[i] = model::geometric_error(fb.blend_responses(ptr, b, opt.blend).V, *faces[i].truth, mask,
+                                    opt.vertex_weights);
     });
     return summarize(faces, e);
   };

@@ -25,17 +25,30 @@ void PartPredictionData::prepare() {
       mean_xyz(a * c + v) = mean(3 * v + a);
       basis_xyz.row(a * c + v) = basis.row(3 * v + a);
     }
+  if (weights.size() != 0 && weights.size() != c)
+    throw Error("prediction data: " + std::to_string(weights.size()) + " vertex weights for a part of " +
+                std::to_string(c) + " vertices");
+  total_weight = weights.size() ? weights.sum() : static_cast<double>(c);
+  if (!(total_weight > 0))
+    throw Error("prediction data: the part's vertex weights sum to no positive weight");
   truth_centred.clear();
+  truth_weighted.clear();
   for (const auto& t : truth) {
     if (t.rows() != c) throw Error("prediction data: a truth has another vertex count than the part");
-    truth_centred.push_back(t.rowwise() - t.colwise().mean());
+    if (weights.size() == 0) {
+      truth_centred.push_back(t.rowwise() - t.colwise().mean());
+    } else {
+      truth_centred.push_back(t.rowwise() - (weights.transpose() * t) / total_weight);
+      truth_weighted.push_back(weights.asDiagonal() * truth_centred.back());
+    }
   }
+  const auto& moment_truth = weights.size() ? truth_weighted : truth_centred;
   // Row j of face i's matrix: basis_j's moments with Q_i, column-major 3 x 3; one product per coordinate a
   // over every face's Q side by side (c by 3 #faces).
   const auto faces = static_cast<Eigen::Index>(truth_centred.size());
   Eigen::MatrixXd Q_all(c, 3 * faces);
   for (Eigen::Index i = 0; i < faces; ++i)
-    Q_all.middleCols(3 * i, 3) = truth_centred[static_cast<std::size_t>(i)];
+    Q_all.middleCols(3 * i, 3) = moment_truth[static_cast<std::size_t>(i)];
   basis_moments.assign(truth_centred.size(), Eigen::MatrixXd(basis.cols(), 9));
   for (int a = 0; a < 3; ++a) {
     const Eigen::MatrixXd P = basis_xyz.middleRows(a * c, c).transpose() * Q_all;  // k by 3 #faces
@@ -118,9 +131,20 @@ struct Fit {
   int rank = 0;
 };
 
-Eigen::Vector3d centroid(const double* x, Eigen::Index c) {
-  using Col = Eigen::Map<const Eigen::ArrayXd>;
-  return {Col(x, c).mean(), Col(x + c, c).mean(), Col(x + 2 * c, c).mean()};
+// The (weighted) centroid of x split by coordinate (3c).
+Eigen::Vector3d centroid(const PartPredictionData& d, const double* x) {
+  using Col = Eigen::Map<const Eigen::VectorXd>;
+  using Array = Eigen::Map<const Eigen::ArrayXd>;
+  const Eigen::Index c = d.mean.size() / 3;
+  if (d.weights.size() == 0) return {Array(x, c).mean(), Array(x + c, c).mean(), Array(x + 2 * c, c).mean()};
+  return Eigen::Vector3d(d.weights.dot(Col(x, c)), d.weights.dot(Col(x + c, c)),
+                         d.weights.dot(Col(x + 2 * c, c))) /
+         d.total_weight;
+}
+
+// Face k's truth for the moments: centred, times the weights when there are any.
+const mesh::Vertices& moment_truth(const PartPredictionData& d, std::size_t k) {
+  return d.weights.size() ? d.truth_weighted[k] : d.truth_centred[k];
 }
 
 // sum_v x_v q_v^T for x split by coordinate (3c) and Q (c by 3).
@@ -163,8 +187,8 @@ Fit fit_and_reconstruct(const PartPredictionData& d, const Split& s, const std::
     X.colwise() += d.mean_xyz;
     for (Eigen::Index i = lo; i < hi; ++i) {
       const auto k = static_cast<std::size_t>(i);
-      f.H[k] = moments(f.X.col(i).data(), d.truth_centred[static_cast<std::size_t>(s.eval[k])]);
-      f.centre[k] = centroid(f.X.col(i).data(), c);
+      f.H[k] = moments(f.X.col(i).data(), moment_truth(d, static_cast<std::size_t>(s.eval[k])));
+      f.centre[k] = centroid(d, f.X.col(i).data());
     }
   });
   return f;
@@ -178,14 +202,15 @@ std::vector<Fit> fit_all(const PartPredictionData& d, const std::vector<Split>& 
 }
 
 // Mean distance of the part p = x + u g (3c each, coordinates split) to the centred truth Q (c by 3) after
-// the rigid alignment of the part (lib/README.md §3), given p's moments H = sum_v p_v q_v^T (which is the
-// centred cross-covariance, Q being centred) and centroid. One pass over the vertices.
-double aligned_error(const double* x, const double* g, double u, const mesh::Vertices& Q,
-                     const Eigen::Matrix3d& H, const Eigen::Vector3d& centre) {
+// the rigid alignment of the part (lib/README.md §3), given p's moments H = sum_v w_v p_v q_v^T (which is
+// the centred cross-covariance, Q being centred) and (weighted) centroid. One pass over the vertices.
+double aligned_error(const PartPredictionData& pd, const double* x, const double* g, double u,
+                     const mesh::Vertices& Q, const Eigen::Matrix3d& H, const Eigen::Vector3d& centre) {
   const Eigen::Matrix3d R = mesh::rotation_from_covariance(H);
   mesh::DistanceTerms d = mesh::split_terms(x, g, u, Q.data(), Q.rows());
+  if (pd.weights.size()) d.w = pd.weights.data();
   mesh::set_alignment(d, R, centre);
-  return mesh::distance_sum(d) / static_cast<double>(Q.rows());
+  return mesh::distance_sum(d) / pd.total_weight;
 }
 
 // Per eval face of every split, in split order.
@@ -198,7 +223,7 @@ std::vector<double> errors_of(const std::vector<Fit>& fits, const PartPrediction
     const auto& [f, i] = at[static_cast<std::size_t>(j)];
     const auto k = static_cast<std::size_t>(i);
     err[static_cast<std::size_t>(j)] =
-        aligned_error(f->X.col(i).data(), nullptr, 0.0,
+        aligned_error(d, f->X.col(i).data(), nullptr, 0.0,
                       d.truth_centred[static_cast<std::size_t>(f->split->eval[k])], f->H[k], f->centre[k]);
   });
   return err;
@@ -257,13 +282,12 @@ std::vector<Eigen::MatrixXd> directions(const PartPredictionData& d,
 // The candidate's errors with its update and its g per split (g[s]: 3c values).
 std::vector<double> incremental_errors(const PartPredictionData& d, const std::vector<Fit>& fits,
                                        const RankOneUpdate& up, const std::vector<const double*>& g) {
-  const Eigen::Index c_vertices = d.mean.size() / 3;
   std::vector<double> e;
   for (std::size_t s = 0; s < fits.size(); ++s) {
     const Fit& fit = fits[s];
     const Eigen::VectorXd& u = up.u[s];
     const Eigen::VectorXd& gamma = up.gamma[s];
-    const Eigen::Vector3d g_centre = centroid(g[s], c_vertices);
+    const Eigen::Vector3d g_centre = centroid(d, g[s]);
     for (Eigen::Index i = 0; i < fit.X.cols(); ++i) {
       const auto k = static_cast<std::size_t>(fit.split->eval[static_cast<std::size_t>(i)]);
       // The candidate's moments in reduced coordinates: g = basis gamma, so sum_v g_v q_v^T is
@@ -271,7 +295,7 @@ std::vector<double> incremental_errors(const PartPredictionData& d, const std::v
       const Eigen::Matrix<double, 9, 1> gm = d.basis_moments[k].transpose() * gamma;  // column-major 3 x 3
       const Eigen::Matrix3d G = Eigen::Map<const Eigen::Matrix3d>(gm.data());
       const auto j = static_cast<std::size_t>(i);
-      e.push_back(aligned_error(fit.X.col(i).data(), g[s], u(i), d.truth_centred[k], fit.H[j] + u(i) * G,
+      e.push_back(aligned_error(d, fit.X.col(i).data(), g[s], u(i), d.truth_centred[k], fit.H[j] + u(i) * G,
                                 fit.centre[j] + u(i) * g_centre));
     }
   }

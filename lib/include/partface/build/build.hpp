@@ -21,7 +21,10 @@ struct BuildOptions {
   bool run_selection = true;                      // false: keep every eigenvector
   const measure::Landmarks* landmarks = nullptr;  // when given: measurement selection and mapping (§6)
   bool select_measurements = true;                // false: map every measurement
-  Reporter report;                                // progress and notes (silent when empty)
+  // D_GE's vertex weights for the selections and the model's tables (model::PartModel::error_weighting):
+  // area, so that another meshing of the same faces gives the same model; vertex reproduces the paper's.
+  model::ErrorWeighting error_weighting = model::ErrorWeighting::area;
+  Reporter report;  // progress and notes (silent when empty)
 };
 
 struct BuildResult {

@@ -32,7 +32,8 @@ struct AnthropometricModel {
 // All measurements of each face: #measurements by #faces.
 Eigen::MatrixXd measure_faces(const std::vector<mesh::Vertices>& faces, const measure::Landmarks& landmarks);
 
-// Part d's prediction data for measurement selection and the Fig. 6 / Fig. 14 experiments.
+// Part d's prediction data for measurement selection and the Fig. 6 / Fig. 14 experiments; the part error
+// weighs its vertices as the model's D_GE does (model::error_weights).
 select::PartPredictionData prediction_data(const model::PartModel& model, int d,
                                            const model::AlignedCohort& data, const Standardizer& standardizer,
                                            const Eigen::MatrixXd& F_train,

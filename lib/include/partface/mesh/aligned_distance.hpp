@@ -15,6 +15,7 @@ namespace partface::mesh {
 // (u g = 0); R row-major 3 x 3; t a 3-vector.
 struct DistanceTerms {
   const double *x[3] = {}, *g[3] = {}, *q[3] = {};
+  const double* w = nullptr;  // c per-vertex weights of the distances (null: 1 each)
   Eigen::Index c = 0;
   double u = 0.0;
   double R[9] = {}, t[3] = {};
@@ -27,7 +28,7 @@ void set_alignment(DistanceTerms& d, const Eigen::Matrix3d& R, const Eigen::Vect
 // The terms for coordinates stored split (3c values: all x, then all y, then all z); g may be null.
 DistanceTerms split_terms(const double* x, const double* g, double u, const double* q, Eigen::Index c);
 
-// sum_v |R (x_v + u g_v) - t - q_v| (mm when the inputs are). Throws when the CPU cannot run `isa`.
+// sum_v w_v |R (x_v + u g_v) - t - q_v| (mm when the inputs are). Throws when the CPU cannot run `isa`.
 double distance_sum(const DistanceTerms& d, Isa isa = Isa::best);
 
 }  // namespace partface::mesh

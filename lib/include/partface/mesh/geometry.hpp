@@ -10,6 +10,12 @@ namespace partface::mesh {
 // Area-weighted vertex normals (#V by 3, unit length; zero rows for isolated vertices).
 Vertices vertex_normals(const Mesh& mesh);
 
+// Each vertex's share of the surface (#V, the mesh's unit squared): every polygon's area (fanned from its
+// first corner) split equally among its corners (a third of each triangle: the barycentric area). Sums to
+// the surface's area; a vertex on no polygon gets 0. The weight that makes a per-vertex mean a surface mean,
+// whatever the meshing.
+Eigen::VectorXd vertex_areas(const Mesh& mesh);
+
 // Signed volume enclosed by the polygons (each fanned from its first corner), taken about the centroid of
 // the vertices, in the mesh's unit cubed: positive when the faces wind counter-clockwise seen from outside.
 // On an open surface (a head with eye sockets) it is that of the surface closed through the centroid; its

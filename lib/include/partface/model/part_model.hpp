@@ -21,7 +21,13 @@ struct PartModel {
   std::array<int, parts::kNumParts> selected{};  // eigenvectors in use per part (k_d)
   int train_count = 0;
   std::array<Eigen::MatrixXd, parts::kNumParts> scores;  // k_d by #train: each train face's weights
+  // How D_GE (and the measurement selection's part error) weighs the vertices: the selection was made so,
+  // and every table of the model measures so.
+  ErrorWeighting error_weighting = ErrorWeighting::vertex;
 };
+
+// error_weights(model.reference, model.error_weighting): #V, or empty for the per-vertex means.
+Eigen::VectorXd error_weights(const PartModel& model);
 
 // Fits every part's PCA on aligned train faces; `selected` starts at every eigenvector.
 PartModel fit_part_model(const std::vector<mesh::Vertices>& aligned_train, const mesh::Mesh& reference,
@@ -89,8 +95,10 @@ class FastBlender {
   // object per face.
   class Face {
    public:
-    // truth: the aligned face (#V by 3); b: its full projections (project_face).
-    Face(const FastBlender& blender, const mesh::Vertices& truth, PartWeights b);
+    // truth: the aligned face (#V by 3); b: its full projections (project_face); weights: D_GE's vertex
+    // weights (#V, error_weights), empty for the per-vertex means.
+    Face(const FastBlender& blender, const mesh::Vertices& truth, PartWeights b,
+         const Eigen::VectorXd& weights = {});
     // candidate = -1: the current counts; d: part d with counts[d] + 1 eigenvectors.
     GeometricError error(const blend::BlendOptions& options, int candidate = -1) const;
     void add(int d);  // part d gains its next eigenvector
@@ -102,8 +110,10 @@ class FastBlender {
     const FastBlender* fb_;
     PartWeights b_;
     std::array<int, parts::kNumParts> counts_{};
-    mesh::Vertices truth_;                                    // #V by 3 in part order, centred per part
-    std::array<Eigen::MatrixXd, parts::kNumParts> H_;         // current responses (#rows by 3)
+    mesh::Vertices truth_;  // #V by 3 in part order, centred per part (weighted when weights are given)
+    Eigen::VectorXd w_;     // #V in part order, or empty (each vertex 1)
+    std::array<double, parts::kNumParts> part_weight_{};  // each part's total weight (its count unweighted)
+    std::array<Eigen::MatrixXd, parts::kNumParts> H_;     // current responses (#rows by 3)
     std::array<mesh::Vertices, parts::kNumBlendParts> core_;  // current core positions, centred
     mesh::Vertices
         base_;  // #V by 3 in part order: the mask reconstruction outside the blend region, 0 inside
@@ -115,9 +125,10 @@ class FastBlender {
     //   C[c][c] = C_[c][c] + w (next_g_[c][c] + next_q_[c][c]) + w^2 next_qg_[c].
     Covariances next_g_, next_q_;
     std::array<Eigen::Matrix3d, parts::kNumBlendParts> next_qg_;
-    // D_GE's per-part alignment needs sum_k x_k q_k^T and sum_k x_k over the part's positions (q the centred
-    // truth). The face there is the outside rows plus sum_e R_e (H_e + w g_e), so these sums come from the
-    // same sums of each piece: a candidate's alignments cost O(1), not passes over the assembled face.
+    // D_GE's per-part alignment needs sum_k w_k x_k q_k^T and sum_k w_k x_k over the part's positions (q the
+    // centred truth, w the vertex weights). The face there is the outside rows plus sum_e R_e (H_e + w g_e),
+    // so these sums come from the same sums of each piece: a candidate's alignments cost O(1), not passes
+    // over the assembled face.
     struct PartSums {
       Eigen::Matrix3d xq = Eigen::Matrix3d::Zero();
       Eigen::Vector3d x = Eigen::Vector3d::Zero();

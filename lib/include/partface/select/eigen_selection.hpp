@@ -23,6 +23,9 @@ struct SelectionOptions {
   // Evaluate candidates with one FastBlender::Face per face (responses updated in place, the face assembled
   // in part order); false: a fast blend and geometric_error per candidate and face, the reference path.
   bool incremental = true;
+  // D_GE's vertex weights (#V, model::error_weights): the template's vertex areas, or empty for the paper's
+  // per-vertex means.
+  Eigen::VectorXd vertex_weights;
 };
 
 struct SelectionStep {
@@ -56,6 +59,6 @@ struct GlobalError {
 };
 GlobalError global_error(const model::FastBlender& blender, const EvaluationSet& faces,
                          const std::array<int, parts::kNumParts>& counts, const blend::BlendOptions& options,
-                         int threads = 2);
+                         int threads = 2, const Eigen::VectorXd& vertex_weights = {});
 
 }  // namespace partface::select

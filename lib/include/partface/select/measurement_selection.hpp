@@ -24,12 +24,16 @@ struct PartPredictionData {
   Eigen::MatrixXd B_train;                // k by #train: the train faces' weights
   Eigen::MatrixXd Z_train, Z_validation;  // #measurements by #faces, z-scores
   std::vector<mesh::Vertices> truth;      // train then validation faces' core vertices (c by 3 each)
+  // c: each core vertex's weight in the part's error (model::error_weights there), or empty (1 each).
+  Eigen::VectorXd weights;
   // Filled by prepare(), for the error loop: mean and basis with the coordinates split (the c x's, then the
-  // y's, then the z's; 3c and 3c by k) and each truth centred (c by 3).
+  // y's, then the z's; 3c and 3c by k) and each truth centred (c by 3; about its weighted centroid), with
+  // its rows times the weights (truth_weighted, empty without weights: truth_centred serves).
   Eigen::VectorXd mean_xyz;
   Eigen::MatrixXd basis_xyz;
-  std::vector<mesh::Vertices> truth_centred;
-  // Per face, k by 9: row j holds sum_v basis_j(v) q_v^T (column-major 3 x 3), q the centred truth.
+  std::vector<mesh::Vertices> truth_centred, truth_weighted;
+  double total_weight = 0;  // the weights' sum (c without weights)
+  // Per face, k by 9: row j holds sum_v w_v basis_j(v) q_v^T (column-major 3 x 3), q the centred truth.
   std::vector<Eigen::MatrixXd> basis_moments;
   void prepare();
   std::vector<char> constant;  // #measurements: constant on the train faces
