@@ -1,5 +1,6 @@
 # partface::core — the geometry, model and measurement library. Never depends on VTK.
 add_library(partface_core
+  src/core/memory.cpp
   src/core/progress.cpp
   src/core/atomic_file.cpp
   src/core/version.cpp

@@ -359,6 +359,13 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   for (const char* what : {"Table 1: mask eigenvectors", "error at 0 eigenvectors", "Table 3", "Fig. 6",
                            "Fig. 15 (open loop): ranking"})
     EXPECT_NE(differences.find(std::string("\n") + what), std::string::npos) << what << ":\n" << differences;
+  // Table 1 under both D_GE weightings, the model's (area, the default) said.
+  EXPECT_NE(html.find("This model's D_GE weighs the vertices by area (the default)"), std::string::npos);
+  const std::string weighting = test::read_text(out / "tables/table1_weighting.csv");
+  EXPECT_EQ(
+      weighting.find("weighting,eyes,nose,mouth,ears,mask,error_at_zero_mm,final_error_mm,stop\nvertex,"), 0u)
+      << weighting;
+  EXPECT_NE(weighting.find("\narea,"), std::string::npos) << weighting;
   // The run-time table also times the work done beside the stages (Table 3's variants, the model with
   // every eigenvector), which the stages' own rows no longer hold.
   for (const char* what : {"| beside the stages: Table 3's variants |",
@@ -1316,6 +1323,29 @@ TEST(Cli, AFailedWriteLeavesNothingHalfWritten) {
   EXPECT_FALSE(fs::exists(tmp / "out/new.obj"));
   EXPECT_EQ(test::read_text(tmp / "out/old.ply"), "an existing file that must survive\n");
   EXPECT_EQ(test::list_files(tmp / "out").size(), 1u) << "a temporary file was left behind";
+}
+
+// A build that cannot fit says so before it starts: under an address-space limit too small for its
+// faces, one line with what it needs and what the limit leaves, exit 1, nothing written. The same build
+// without the limit succeeds (the refusal is the estimate's, not the machine's).
+TEST(Cli, BuildUnderAnAddressSpaceLimitSaysHowMuchItNeeds) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const fs::path data = tmp / "data";
+  sample_and_build(dir, tmp.path(), 18, "-");
+  const std::string build = std::string(PARTFACE_CLI) + " build -q --no-measurements " +
+                            (data / "manifest.csv").string() + " --out " + (tmp / "out/model.h5").string();
+  const CmdResult r = run_shell("bash -c \"ulimit -v 300000; " + build + "\"");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("partface: error: the build of 20 faces of 11248 vertices needs about "),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("the address-space limit (ulimit -v) leaves "), std::string::npos) << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+  EXPECT_FALSE(fs::exists(tmp / "out/model.h5"));
+  const CmdResult ok = run_shell(build);
+  EXPECT_EQ(ok.code, 0) << ok.out;
+  EXPECT_TRUE(fs::exists(tmp / "out/model.h5"));
 }
 
 // check and build screen the faces: a face scaled x10 passes the topology check but is an outlier.

@@ -15,6 +15,7 @@
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/core/hash.hpp"
+#include "partface/core/memory.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/core/random.hpp"
 #include "partface/core/version.hpp"
@@ -126,6 +127,17 @@ int run_build(const BuildArgs& a) {
   }
   partface::ensure_writable_dir(fs::path(a.out).parent_path().empty() ? fs::path(".")
                                                                       : fs::path(a.out).parent_path());
+  {
+    // Refused before any work when it cannot fit (rather than std::bad_alloc halfway).
+    const auto need = build::build_memory_estimate(manifest.entries.size(),
+                                                   static_cast<std::size_t>(reference.num_vertices()));
+    const auto room = partface::memory_room();
+    if (need > room.bytes)
+      throw Error("the build of " + std::to_string(manifest.entries.size()) + " faces of " +
+                  std::to_string(reference.num_vertices()) + " vertices needs about " +
+                  partface::format_bytes(need) + " of memory; " + room.limited_by + " leaves " +
+                  partface::format_bytes(room.bytes));
+  }
   std::vector<mesh::Vertices> faces;
   if (prior) {
     registration::RegisterScansOptions ro;

@@ -720,7 +720,7 @@ struct EveryEigenvector {
 };
 
 void differences_stage(const experiments::Context& ctx, const EveryEigenvector& every_run, const Findings& f,
-                       const fs::path& out, ReportPage& page) {
+                       const ReportArgs& a, const fs::path& out, ReportPage& page) {
   const auto& file = ctx.file();
   const auto& sel = file.selection;
   const int mask = static_cast<int>(parts::Part::mask);
@@ -822,6 +822,37 @@ void differences_stage(const experiments::Context& ctx, const EveryEigenvector& 
   page.table({"result", "paper", "ours", "measured cause", "evidence (computed by this report)"}, rows);
   write_table(out, "tables/differences.csv", csv);
   page.links({"tables/differences.csv"});
+
+  // Table 1 both ways (lib/README.md §3): the paper's per-vertex D_GE weighs each region by how densely the
+  // template meshes it; by area, another meshing of the same faces gives the same model.
+  try {
+    const auto w = experiments::weighting_study(ctx, 1.0, a.seed, a.threads);
+    page.text("This model's D_GE weighs the vertices by " +
+              std::string(w.used == model::ErrorWeighting::area ? "area (the default)"
+                                                                : "vertex (the paper's, --dge vertex)") +
+              ". Table 1 from the same faces, seed and 1 mm threshold under both weightings:");
+    std::vector<std::vector<std::string>> t;
+    std::string tcsv = "weighting,eyes,nose,mouth,ears,mask,error_at_zero_mm,final_error_mm,stop\n";
+    for (std::size_t k = 0; k < 2; ++k) {
+      std::vector<std::string> r = {k == 0 ? "vertex (paper)" : "area"};
+      tcsv += k == 0 ? "vertex" : "area";
+      for (int d = 0; d < parts::kNumParts; ++d) {
+        r.push_back(std::to_string(w.counts[k][d]));
+        tcsv += "," + std::to_string(w.counts[k][d]);
+      }
+      r.push_back(num(w.error_at_zero[k], 3));
+      r.push_back(num(w.final_error[k], 3));
+      t.push_back(r);
+      tcsv +=
+          "," + num(w.error_at_zero[k], 4) + "," + num(w.final_error[k], 4) + "," + w.stop_reason[k] + "\n";
+    }
+    page.table({"D_GE weighting", "eyes", "nose", "mouth", "ears", "mask", "error at 0 (mm)", "final (mm)"},
+               t);
+    write_table(out, "tables/table1_weighting.csv", tcsv);
+    page.links({"tables/table1_weighting.csv"});
+  } catch (const Error& e) {
+    page.text(std::string("Table 1 under both weightings: not run (") + e.what() + ").");
+  }
 }
 
 // The paper's figures of faces, shaded (Fig. 4, 7, 13), each with the numbers behind it.
@@ -1115,8 +1146,9 @@ int run_report(const ReportArgs& a) {
   });
   for (const auto* p : {&random_page, &budget_page, &locality_page, &nose_page, &faces_page, &parts_page})
     page.append(*p);
-  run_stage("where this differs from the paper",
-            [&] { differences_stage(*ctx, every_progress.wait(every_task, terminal), findings, out, page); });
+  run_stage("where this differs from the paper", [&] {
+    differences_stage(*ctx, every_progress.wait(every_task, terminal), findings, a, out, page);
+  });
   times.push_back({"beside the stages: Fig. 15's edits (both protocols)", num(random_seconds, 1) + " s"});
   if (!skip_variants)
     times.push_back({"beside the stages: Table 3's variants", num(variants_seconds, 1) + " s"});

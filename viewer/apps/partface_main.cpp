@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <new>
 #include <optional>
 #include <string>
 #if defined(__GLIBC__)
@@ -12,6 +13,7 @@
 
 #include "commands.hpp"
 #include "partface/core/error.hpp"
+#include "partface/core/memory.hpp"
 #include "partface/core/version.hpp"
 
 // Sanitizer builds allocate through the sanitizer, not glibc (GCC says so with __SANITIZE_*, clang with
@@ -104,6 +106,14 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const partface::Error& e) {
     std::cerr << "partface: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::bad_alloc&) {
+    // Outputs are staged or written atomically: nothing half-written stays behind.
+    const auto room = partface::memory_room();
+    std::cerr << "partface: error: out of memory: the data need more than this process may take ("
+              << (room.limited_by.empty() ? std::string("no limit known")
+                                          : room.limited_by + " leaves " + partface::format_bytes(room.bytes))
+              << ")\n";
     return 1;
   } catch (const std::exception& e) {
     std::cerr << "partface: internal error: " << e.what() << "\n";

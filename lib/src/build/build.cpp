@@ -27,6 +27,11 @@ class Stopwatch {
 
 }  // namespace
 
+std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices) {
+  const double own = static_cast<double>(faces) * static_cast<double>(vertices) * 3.0 * sizeof(double);
+  return static_cast<std::uint64_t>(9.3 * own + 0.2e9);
+}
+
 select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort& data) {
   select::EvaluationSet s;
   for (const auto& f : data.train) {

@@ -1,5 +1,7 @@
 #include "partface/experiments/differences.hpp"
 
+#include "partface/blend/blender.hpp"
+#include "partface/build/build.hpp"
 #include "partface/core/error.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/model/geometric_error.hpp"
@@ -62,6 +64,32 @@ RegionStudy region_study(const Context& c) {
   }
   r.mask_error_share_outside = total > 0 ? outside / total : 0.0;
   return r;
+}
+
+WeightingStudy weighting_study(const Context& c, double threshold_mm, std::uint64_t seed, int threads) {
+  const auto& m = c.file().model;
+  WeightingStudy w;
+  w.used = m.error_weighting;
+  std::array<int, parts::kNumParts> all{};
+  for (int d = 0; d < parts::kNumParts; ++d) all[d] = m.parts[d].num_components();
+  const blend::Blender blender(m.reference, m.mask);
+  const model::FastBlender fast(m, blender, all);
+  const auto set = build::evaluation_set(m, c.data);
+  for (const auto weighting : {model::ErrorWeighting::vertex, model::ErrorWeighting::area}) {
+    const auto k = static_cast<std::size_t>(weighting == model::ErrorWeighting::area);
+    select::SelectionOptions o;
+    o.threshold_mm = threshold_mm;
+    o.seed = seed;
+    o.threads = threads;
+    o.blend = c.file().blend;
+    o.vertex_weights = model::error_weights(m.reference, weighting);
+    const auto r = select::select_eigenvectors(fast, set, o);
+    w.counts[k] = r.counts;
+    w.error_at_zero[k] = r.steps.front().error;
+    w.final_error[k] = r.steps.back().error;
+    w.stop_reason[k] = r.stop_reason;
+  }
+  return w;
 }
 
 }  // namespace partface::experiments

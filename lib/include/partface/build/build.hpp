@@ -2,6 +2,7 @@
 // Building a part-based model from a dataset, per cohort (lib/README.md §1, §3-§5): rigid generalised
 // Procrustes of the train faces, validation faces aligned to the train mean, per-part PCA, blender,
 // eigenvector selection.
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,12 @@ struct BuildResult {
 // The mask must match F's topology. Requires at least 2 train faces and 1 validation face.
 BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, const parts::PartMask& mask,
                              const BuildOptions& options);
+
+// About the most memory build_part_model and the measurement selection take for `faces` faces of
+// `vertices` vertices (bytes): a base plus a multiple of the faces' own size (faces x vertices x 3
+// doubles), fitted to the peak resident sizes measured on 154 ICT faces (11,248 vertices: 0.57 GB) and on
+// the same faces remeshed at 1.5 mm (108,126 vertices: 3.89 GB).
+std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices);
 
 // The evaluation set for selection and reports: every aligned face with its full projection.
 select::EvaluationSet evaluation_set(const model::PartModel& model, const AlignedCohort& data);

@@ -3,6 +3,8 @@
 // rather than restate a result. The paper's facial mask is the face; this template's mask part is the rest
 // of the head (scalp, back of the head, neck), so the split of the error between the face in front of the
 // ears and the rest is measured here.
+#include <array>
+#include <string>
 #include <vector>
 
 #include "partface/experiments/context.hpp"
@@ -26,5 +28,15 @@ struct RegionStudy {
 };
 
 RegionStudy region_study(const Context& context);
+
+// The eigenvector selection (Table 1) of the model's faces under both D_GE weightings (lib/README.md §3),
+// with the same threshold and seed; index 0 per vertex (the paper's), 1 by area.
+struct WeightingStudy {
+  model::ErrorWeighting used = model::ErrorWeighting::vertex;  // the model's
+  std::array<std::array<int, parts::kNumParts>, 2> counts{};
+  std::array<double, 2> error_at_zero{}, final_error{};
+  std::array<std::string, 2> stop_reason;
+};
+WeightingStudy weighting_study(const Context& context, double threshold_mm, std::uint64_t seed, int threads);
 
 }  // namespace partface::experiments
