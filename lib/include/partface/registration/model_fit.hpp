@@ -39,9 +39,6 @@ struct ModelFitOptions {
   // Every eigenvector of each part's PCA (the selection serves editing; the prior of a registration is the
   // whole per-part PCA), or only the selected ones.
   bool every_eigenvector = true;
-  // Reverse pairs, scan -> template: about scan_samples of the scan's vertices each pull their closest point
-  // on the template's face (from round scan_from_iteration on), with scan_weight times the forward pairs'
-  // total weight. 0 samples: none.
   // The weights the rounds start from, per part (an empty vector: that part's mean).
   model::PartWeights start_weights;
   std::vector<char> active;  // #V: vertices that seek a correspondence (empty: all)
