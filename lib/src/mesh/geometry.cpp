@@ -18,16 +18,26 @@
 
 namespace partface::mesh {
 
+namespace {
+
+// Twice a polygon's vector area: the sum of the cross products of its fan from the first corner.
+template <typename Polygon>
+Eigen::Vector3d fan_cross(const Vertices& V, const Polygon& p) {
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d a = V.row(p[0]);
+  for (std::size_t k = 1; k + 1 < p.size(); ++k) {
+    const Eigen::Vector3d b = V.row(p[k]), c = V.row(p[k + 1]);
+    n += (b - a).cross(c - a);
+  }
+  return n;
+}
+
+}  // namespace
+
 Vertices vertex_normals(const Mesh& mesh) {
   Vertices N = Vertices::Zero(mesh.V.rows(), 3);
   for (const auto& p : mesh.F) {
-    // Sum of fan cross products = twice the (vector) area of the polygon.
-    Eigen::Vector3d n = Eigen::Vector3d::Zero();
-    const Eigen::Vector3d a = mesh.V.row(p[0]);
-    for (std::size_t k = 1; k + 1 < p.size(); ++k) {
-      const Eigen::Vector3d b = mesh.V.row(p[k]), c = mesh.V.row(p[k + 1]);
-      n += (b - a).cross(c - a);
-    }
+    const Eigen::Vector3d n = fan_cross(mesh.V, p);
     for (int v : p) N.row(v) += n.transpose();
   }
   for (Eigen::Index i = 0; i < N.rows(); ++i) {
@@ -40,13 +50,7 @@ Vertices vertex_normals(const Mesh& mesh) {
 Eigen::VectorXd vertex_areas(const Mesh& mesh) {
   Eigen::VectorXd A = Eigen::VectorXd::Zero(mesh.V.rows());
   for (const auto& p : mesh.F) {
-    Eigen::Vector3d n = Eigen::Vector3d::Zero();
-    const Eigen::Vector3d a = mesh.V.row(p[0]);
-    for (std::size_t k = 1; k + 1 < p.size(); ++k) {
-      const Eigen::Vector3d b = mesh.V.row(p[k]), c = mesh.V.row(p[k + 1]);
-      n += (b - a).cross(c - a);
-    }
-    const double share = 0.5 * n.norm() / static_cast<double>(p.size());
+    const double share = 0.5 * fan_cross(mesh.V, p).norm() / static_cast<double>(p.size());
     for (int v : p) A(v) += share;
   }
   return A;
