@@ -307,8 +307,9 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
       run("sample-ict -q --ict " + dir.string() + " --train 14 --validation 3 --out " + data.string()).code,
       0);
   const auto out = tmp / "report";
+  // --dge vertex, the paper's D_GE: on 14 train faces the area-weighted selection leaves out Fig. 12's BB.
   const CmdResult r = run("report --manifest " + (data / "manifest.csv").string() + " --out " + out.string() +
-                          " --count 30 --splocs-components 6 --clusters 5");
+                          " --count 30 --splocs-components 6 --clusters 5 --dge vertex");
   ASSERT_EQ(r.code, 0) << r.out;
   for (int s = 1; s <= 13; ++s)
     EXPECT_NE(r.out.find("[report " + std::to_string(s) + "/13]"), std::string::npos) << r.out;
@@ -359,8 +360,9 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   for (const char* what : {"Table 1: mask eigenvectors", "error at 0 eigenvectors", "Table 3", "Fig. 6",
                            "Fig. 15 (open loop): ranking"})
     EXPECT_NE(differences.find(std::string("\n") + what), std::string::npos) << what << ":\n" << differences;
-  // Table 1 under both D_GE weightings, the model's (area, the default) said.
-  EXPECT_NE(html.find("This model's D_GE weighs the vertices by area (the default)"), std::string::npos);
+  // Table 1 under both D_GE weightings, the model's said.
+  EXPECT_NE(html.find("This model's D_GE weighs the vertices by vertex (the paper's, --dge vertex)"),
+            std::string::npos);
   const std::string weighting = test::read_text(out / "tables/table1_weighting.csv");
   EXPECT_EQ(
       weighting.find("weighting,eyes,nose,mouth,ears,mask,error_at_zero_mm,final_error_mm,stop\nvertex,"), 0u)
@@ -470,6 +472,8 @@ TEST(Cli, ReportSkipsTheCheckingWorkItIsAskedTo) {
   // The rows whose evidence did run stay.
   const std::string differences = test::read_text(out / "tables/differences.csv");
   EXPECT_NE(differences.find("\nTable 1: mask eigenvectors"), std::string::npos) << differences;
+  EXPECT_NE(md.find("This model's D_GE weighs the vertices by area (the default)"), std::string::npos);
+  EXPECT_TRUE(fs::exists(out / "tables/table1_weighting.csv"));
   const CmdResult bad = run("report --manifest " + manifest.string() + " --out " + (tmp / "bad").string() +
                             " --skip held-out,nose");
   EXPECT_NE(bad.code, 0);

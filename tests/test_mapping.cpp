@@ -268,15 +268,15 @@ TEST_P(Anthropometry, IncrementalSelectionMatchesTheRefitPath) {
   const auto& a = built_->file.anthropometry;
   const auto Ft = mapping::measure_faces(built_->data.train, *lm_),
              Fv = mapping::measure_faces(built_->data.validation, *lm_);
-  ASSERT_EQ(m.error_weighting, model::ErrorWeighting::area);  // the build's default
+  const Eigen::VectorXd areas = model::error_weights(m.reference, model::ErrorWeighting::area);
   for (int run = 0; run < parts::kNumParts * 2; ++run) {
     const int d = run / 2;
     auto data = mapping::prediction_data(m, d, built_->data, a.standardizer, Ft, Fv);
-    ASSERT_EQ(data.weights.size(), data.mean.size() / 3);
-    if (run % 2) {  // and the paper's per-vertex means
-      data.weights.resize(0);
-      data.prepare();
-    }
+    // By area, then the paper's per-vertex means, whatever the fixture's model uses.
+    const auto& core = m.mask.zones.members[d];
+    data.weights.resize(run % 2 ? 0 : static_cast<Eigen::Index>(core.size()));
+    for (Eigen::Index k = 0; k < data.weights.size(); ++k) data.weights(k) = areas(core[k]);
+    data.prepare();
     SCOPED_TRACE(run % 2 ? "vertex" : "area");
     const auto fast = select::select_measurements(data, {2, true});
     const auto refit = select::select_measurements(data, {2, false});

@@ -230,6 +230,19 @@ TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
     }
     return std::string();
   };
+  // An error weighting this version does not know (the stored word patched in place: same length).
+  {
+    std::string patched = bytes;
+    const auto name = patched.find("errorWeighting");
+    ASSERT_NE(name, std::string::npos);
+    const auto value = patched.find("area", name);
+    ASSERT_NE(value, std::string::npos);
+    patched.replace(value, 4, "dune");
+    test::write_text(tmp / "weighting.h5", patched);
+    const std::string e = error_of(tmp / "weighting.h5");
+    EXPECT_NE(e.find("weighting.h5"), std::string::npos) << e;
+    EXPECT_NE(e.find("unknown error weighting 'dune'"), std::string::npos) << e;
+  }
   test::write_text(tmp / "trunc.h5", bytes.substr(0, bytes.size() / 2));
   EXPECT_NE(error_of(tmp / "trunc.h5").find("trunc.h5"), std::string::npos);
   EXPECT_FALSE(error_of(tmp / "trunc.h5").empty());

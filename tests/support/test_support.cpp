@@ -201,6 +201,9 @@ const build::BuildResult* ict_model(int train, int validation) {
     build::BuildOptions opt;
     opt.run_selection = false;  // every eigenvector: each part can respond to its measurements
     opt.landmarks = &lm;
+    // The paper's per-vertex D_GE: the experiments' tests check its figures (Fig. 16 needs NH among the
+    // nose's measurements, which the area-weighted selection on these 24 faces leaves out).
+    opt.error_weighting = model::ErrorWeighting::vertex;
     slot = std::make_unique<build::BuildResult>(build::build_part_model(faces, data->F, mask, opt));
   }
   return slot.get();
