@@ -452,12 +452,9 @@ TEST(Geometry, VertexAreasShareThePolygonsAreas) {
     const Eigen::VectorXd A = mesh::vertex_areas(grid);
     ASSERT_EQ(A.size(), grid.V.rows());
     EXPECT_NEAR(A.sum(), 8.0 * 6.0, 1e-12);
-    EXPECT_NEAR(A.maxCoeff(), triangles ? 4.0 : 4.0, 1e-12);  // an inner vertex
-    if (!triangles) {
-      EXPECT_NEAR(A.minCoeff(), 1.0, 1e-12);  // a corner: a quarter of one quad
-    } else {
-      EXPECT_GT(A.minCoeff(), 0.0);
-    }
+    EXPECT_NEAR(A.maxCoeff(), 4.0, 1e-12);  // an inner vertex: h^2 (four quads or six triangles)
+    // A corner: a quarter of one quad, or a third of one triangle (2 mm^2) / of two.
+    EXPECT_NEAR(A.minCoeff(), triangles ? 2.0 / 3.0 : 1.0, 1e-12);
   }
 }
 

@@ -827,10 +827,12 @@ void differences_stage(const experiments::Context& ctx, const EveryEigenvector& 
   // template meshes it; by area, another meshing of the same faces gives the same model.
   try {
     const auto w = experiments::weighting_study(ctx, 1.0, a.seed, a.threads);
-    page.text("This model's D_GE weighs the vertices by " +
-              std::string(w.used == model::ErrorWeighting::area ? "area (the default)"
-                                                                : "vertex (the paper's, --dge vertex)") +
-              ". Table 1 from the same faces, seed and 1 mm threshold under both weightings:");
+    page.text(
+        "This model's D_GE weighs the vertices by " +
+        std::string(w.used == model::ErrorWeighting::area ? "area (the default)"
+                                                          : "vertex (the paper's, --dge vertex)") +
+        ". Table 1 under both weightings: the model's own, and the other's selection from the same faces "
+        "with the report's seed and a 1 mm threshold:");
     std::vector<std::vector<std::string>> t;
     std::string tcsv = "weighting,eyes,nose,mouth,ears,mask,error_at_zero_mm,final_error_mm,stop\n";
     for (std::size_t k = 0; k < 2; ++k) {

@@ -75,8 +75,16 @@ WeightingStudy weighting_study(const Context& c, double threshold_mm, std::uint6
   const blend::Blender blender(m.reference, m.mask);
   const model::FastBlender fast(m, blender, all);
   const auto set = build::evaluation_set(m, c.data);
+  const auto& own = c.file().selection;
   for (const auto weighting : {model::ErrorWeighting::vertex, model::ErrorWeighting::area}) {
     const auto k = static_cast<std::size_t>(weighting == model::ErrorWeighting::area);
+    if (weighting == w.used && !own.steps.empty()) {  // the model's own selection: its Table 1
+      w.counts[k] = own.counts;
+      w.error_at_zero[k] = own.steps.front().error;
+      w.final_error[k] = own.steps.back().error;
+      w.stop_reason[k] = own.stop_reason;
+      continue;
+    }
     select::SelectionOptions o;
     o.threshold_mm = threshold_mm;
     o.seed = seed;

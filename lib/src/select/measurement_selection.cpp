@@ -32,26 +32,25 @@ void PartPredictionData::prepare() {
   if (!(total_weight > 0))
     throw Error("prediction data: the part's vertex weights sum to no positive weight");
   truth_centred.clear();
-  truth_weighted.clear();
   for (const auto& t : truth) {
     if (t.rows() != c) throw Error("prediction data: a truth has another vertex count than the part");
-    if (weights.size() == 0) {
+    if (weights.size() == 0)
       truth_centred.push_back(t.rowwise() - t.colwise().mean());
-    } else {
+    else
       truth_centred.push_back(t.rowwise() - (weights.transpose() * t) / total_weight);
-      truth_weighted.push_back(weights.asDiagonal() * truth_centred.back());
-    }
   }
-  const auto& moment_truth = weights.size() ? truth_weighted : truth_centred;
   // Row j of face i's matrix: basis_j's moments with Q_i, column-major 3 x 3; one product per coordinate a
-  // over every face's Q side by side (c by 3 #faces).
+  // over every face's Q side by side (c by 3 #faces), the basis rows weighted.
   const auto faces = static_cast<Eigen::Index>(truth_centred.size());
   Eigen::MatrixXd Q_all(c, 3 * faces);
   for (Eigen::Index i = 0; i < faces; ++i)
-    Q_all.middleCols(3 * i, 3) = moment_truth[static_cast<std::size_t>(i)];
+    Q_all.middleCols(3 * i, 3) = truth_centred[static_cast<std::size_t>(i)];
   basis_moments.assign(truth_centred.size(), Eigen::MatrixXd(basis.cols(), 9));
   for (int a = 0; a < 3; ++a) {
-    const Eigen::MatrixXd P = basis_xyz.middleRows(a * c, c).transpose() * Q_all;  // k by 3 #faces
+    const auto rows = basis_xyz.middleRows(a * c, c);
+    const Eigen::MatrixXd P = weights.size()
+                                  ? Eigen::MatrixXd((weights.asDiagonal() * rows).transpose() * Q_all)
+                                  : Eigen::MatrixXd(rows.transpose() * Q_all);  // k by 3 #faces
     for (Eigen::Index i = 0; i < faces; ++i)
       for (int b = 0; b < 3; ++b)
         basis_moments[static_cast<std::size_t>(i)].col(3 * b + a) = P.col(3 * i + b);
@@ -142,16 +141,17 @@ Eigen::Vector3d centroid(const PartPredictionData& d, const double* x) {
          d.total_weight;
 }
 
-// Face k's truth for the moments: centred, times the weights when there are any.
-const mesh::Vertices& moment_truth(const PartPredictionData& d, std::size_t k) {
-  return d.weights.size() ? d.truth_weighted[k] : d.truth_centred[k];
-}
-
-// sum_v x_v q_v^T for x split by coordinate (3c) and Q (c by 3).
-Eigen::Matrix3d moments(const double* x, const mesh::Vertices& Q) {
+// sum_v w_v x_v q_v^T for x split by coordinate (3c) and Q (c by 3), w the part's weights (1 without).
+Eigen::Matrix3d moments(const PartPredictionData& d, const double* x, const mesh::Vertices& Q) {
   const Eigen::Index c = Q.rows();
   Eigen::Matrix3d H;
-  for (int a = 0; a < 3; ++a) H.row(a) = Eigen::Map<const Eigen::VectorXd>(x + a * c, c).transpose() * Q;
+  for (int a = 0; a < 3; ++a) {
+    const Eigen::Map<const Eigen::VectorXd> xa(x + a * c, c);
+    if (d.weights.size())
+      H.row(a) = xa.cwiseProduct(d.weights).transpose() * Q;
+    else
+      H.row(a) = xa.transpose() * Q;
+  }
   return H;
 }
 
@@ -187,7 +187,7 @@ Fit fit_and_reconstruct(const PartPredictionData& d, const Split& s, const std::
     X.colwise() += d.mean_xyz;
     for (Eigen::Index i = lo; i < hi; ++i) {
       const auto k = static_cast<std::size_t>(i);
-      f.H[k] = moments(f.X.col(i).data(), moment_truth(d, static_cast<std::size_t>(s.eval[k])));
+      f.H[k] = moments(d, f.X.col(i).data(), d.truth_centred[static_cast<std::size_t>(s.eval[k])]);
       f.centre[k] = centroid(d, f.X.col(i).data());
     }
   });

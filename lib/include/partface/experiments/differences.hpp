@@ -29,8 +29,9 @@ struct RegionStudy {
 
 RegionStudy region_study(const Context& context);
 
-// The eigenvector selection (Table 1) of the model's faces under both D_GE weightings (lib/README.md §3),
-// with the same threshold and seed; index 0 per vertex (the paper's), 1 by area.
+// The eigenvector selection (Table 1) of the model's faces under both D_GE weightings (lib/README.md §3);
+// index 0 per vertex (the paper's), 1 by area. The model's own weighting is its stored selection; the other
+// is run with this threshold and seed (both only when the model has no selection steps, a --all build).
 struct WeightingStudy {
   model::ErrorWeighting used = model::ErrorWeighting::vertex;  // the model's
   std::array<std::array<int, parts::kNumParts>, 2> counts{};

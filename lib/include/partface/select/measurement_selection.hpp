@@ -27,11 +27,10 @@ struct PartPredictionData {
   // c: each core vertex's weight in the part's error (model::error_weights there), or empty (1 each).
   Eigen::VectorXd weights;
   // Filled by prepare(), for the error loop: mean and basis with the coordinates split (the c x's, then the
-  // y's, then the z's; 3c and 3c by k) and each truth centred (c by 3; about its weighted centroid), with
-  // its rows times the weights (truth_weighted, empty without weights: truth_centred serves).
+  // y's, then the z's; 3c and 3c by k) and each truth centred (c by 3; about its weighted centroid).
   Eigen::VectorXd mean_xyz;
   Eigen::MatrixXd basis_xyz;
-  std::vector<mesh::Vertices> truth_centred, truth_weighted;
+  std::vector<mesh::Vertices> truth_centred;
   double total_weight = 0;  // the weights' sum (c without weights)
   // Per face, k by 9: row j holds sum_v w_v basis_j(v) q_v^T (column-major 3 x 3), q the centred truth.
   std::vector<Eigen::MatrixXd> basis_moments;
