@@ -1352,6 +1352,54 @@ TEST(Cli, BuildUnderAnAddressSpaceLimitSaysHowMuchItNeeds) {
   EXPECT_TRUE(fs::exists(tmp / "out/model.h5"));
 }
 
+// The transition zone as a width: the model keeps it, `info` says it, and a nose edit moves the band of that
+// width (beyond the three rings) and nothing outside it.
+TEST(Cli, ATransitionWidthInMmIsTheModelsBand) {
+  PARTFACE_REQUIRE_ICT(dir);
+  TempDir tmp;
+  const fs::path manifest = sample_and_build(dir, tmp.path(), 18, "--transition-mm 10");
+  const fs::path model = tmp / "model.h5";
+  const build::BuiltModel f = build::load_part_model(model);
+  const auto& m = f.model;
+  EXPECT_DOUBLE_EQ(m.mask.transition_mm, 10.0);
+  const parts::Zones want = parts::compute_zones(m.mask.labels, m.reference, 10.0);
+  EXPECT_EQ(m.mask.zones.blend_region, want.blend_region);
+  EXPECT_TRUE(m.mask.zones.beta.isApprox(want.beta));
+  const parts::Zones rings = parts::compute_zones(m.mask.labels, m.reference.F);
+  EXPECT_GT(m.mask.zones.blend_region.size(), rings.blend_region.size());
+  const CmdResult info = run("info " + model.string());
+  ASSERT_EQ(info.code, 0) << info.out;
+  EXPECT_NE(info.out.find("transition     10.00 mm wide"), std::string::npos) << info.out;
+  const CmdResult b =
+      run("build -q --no-measurements " + manifest.string() + " --out " + (tmp / "rings.h5").string());
+  ASSERT_EQ(b.code, 0) << b.out;
+  const CmdResult ri = run("info " + (tmp / "rings.h5").string());
+  // Measured on the model's mean face (the ICT neutral's rings: 7.43 mm).
+  const auto at = ri.out.find("transition     three rings (");
+  ASSERT_NE(at, std::string::npos) << ri.out;
+  const double width = std::stod(ri.out.substr(at + 28));
+  EXPECT_GT(width, 6.0);
+  EXPECT_LT(width, 8.0);
+  EXPECT_NE(ri.out.find(" mm wide on this template)", at), std::string::npos) << ri.out;
+
+  const fs::path face = manifest.parent_path() / "faces/validation_000.ply";
+  ASSERT_TRUE(fs::exists(face)) << face;
+  const mesh::Mesh input = mesh::read_mesh(face);
+  const CmdResult e = run("edit " + model.string() + " --face " + face.string() + " --set NB=+2mm --out " +
+                          (tmp / "e.ply").string());
+  ASSERT_EQ(e.code, 0) << e.out;
+  const mesh::Mesh written = mesh::read_mesh(tmp / "e.ply");
+  const int nose = static_cast<int>(parts::Part::nose);
+  int beyond_rings = 0, outside = 0;
+  for (Eigen::Index v = 0; v < input.V.rows(); ++v) {
+    if ((written.V.row(v).array() == input.V.row(v).array()).all()) continue;
+    outside += want.beta(v, nose) == 0;
+    beyond_rings += rings.beta(v, nose) == 0;
+  }
+  EXPECT_EQ(outside, 0);
+  EXPECT_GT(beyond_rings, 20);
+}
+
 // check and build screen the faces: a face scaled x10 passes the topology check but is an outlier.
 TEST(Cli, CheckAndBuildRefuseAnOutlierUnlessAllowed) {
   PARTFACE_REQUIRE_ICT(dir);

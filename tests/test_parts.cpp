@@ -116,6 +116,98 @@ TEST(Zones, BlendRegionFixedZoneAndPcaDomain) {
   EXPECT_EQ(z.pca_domain[static_cast<int>(Part::mask)].size(), static_cast<std::size_t>(g.num_vertices()));
 }
 
+namespace {
+
+// The grid's parts by position (mm from the grid's corner), so that one layout can be meshed at any
+// spacing: the nose the 1 x 1 mm square at (6..7, 6..7), eyes, ears and mouth one vertex each.
+std::vector<int> labels_by_position(const mesh::Mesh& g) {
+  std::vector<int> labels(static_cast<std::size_t>(g.num_vertices()), static_cast<int>(Part::mask));
+  const double x0 = g.V.col(0).minCoeff(), y0 = g.V.col(1).minCoeff();
+  for (int v = 0; v < g.num_vertices(); ++v) {
+    const double x = g.V(v, 0) - x0, y = g.V(v, 1) - y0;
+    auto at = [&](double px, double py) { return std::abs(x - px) < 1e-9 && std::abs(y - py) < 1e-9; };
+    if (x > 6 - 1e-9 && x < 7 + 1e-9 && y > 6 - 1e-9 && y < 7 + 1e-9)
+      labels[v] = static_cast<int>(Part::nose);
+    if (at(1, 1)) labels[v] = static_cast<int>(Part::eyes);
+    if (at(1, 13)) labels[v] = static_cast<int>(Part::ears);
+    if (at(13, 1)) labels[v] = static_cast<int>(Part::mouth);
+  }
+  return labels;
+}
+
+}  // namespace
+
+TEST(Zones, AWidthInMmGivesTheSameBandOnEveryMeshing) {
+  // The same 14 x 14 mm square meshed at 1 mm and at 0.5 mm.
+  const mesh::Mesh coarse = test::quad_grid(14, 14, 1.0), fine = test::quad_grid(28, 28, 0.5);
+  const auto zc = parts::compute_zones(labels_by_position(coarse), coarse, 3.0);
+  const auto zf = parts::compute_zones(labels_by_position(fine), fine, 3.0);
+  const int nose = static_cast<int>(Part::nose);
+  for (int j = 0; j <= 14; ++j)
+    for (int i = 0; i <= 14; ++i) {
+      const int c = j * 15 + i, f = (2 * j) * 29 + 2 * i;  // the same point on both meshes
+      // Edge paths over quads and their diagonals: the octagonal distance to the nose square.
+      const double dx = i < 6 ? 6 - i : (i > 7 ? i - 7 : 0), dy = j < 6 ? 6 - j : (j > 7 ? j - 7 : 0);
+      const double dist = std::max(dx, dy) + (std::sqrt(2.0) - 1) * std::min(dx, dy);
+      const double expected = dist == 0 ? 1.0 : (dist <= 3.0 + 1e-12 ? 1 - 0.75 * dist / 3.0 : 0.0);
+      EXPECT_NEAR(zc.beta(c, nose), expected, 1e-12) << i << "," << j;
+      EXPECT_NEAR(zf.beta(f, nose), expected, 1e-12) << i << "," << j;
+    }
+  // Three rings are three edges whatever their length: 3 mm on the coarse grid, 1.5 mm on the fine one.
+  const auto rc = parts::compute_zones(labels_by_position(coarse), coarse.F);
+  const auto rf = parts::compute_zones(labels_by_position(fine), fine.F);
+  EXPECT_DOUBLE_EQ(rc.beta(6 * 15 + 3, nose), 0.25);  // 3 mm left of the square
+  EXPECT_DOUBLE_EQ(rf.beta(12 * 29 + 6, nose), 0.0);  // the same point
+  EXPECT_NEAR(zf.beta(12 * 29 + 6, nose), 0.25, 1e-12);
+  // The outer third is ring 3 of the width band. The ring masks' width, the median distance of their
+  // ring-3 vertices: 16 of the 28 lie a knight's move away (1 + sqrt 2 edges), 12 straight out (3 edges).
+  for (int v : zf.rings[nose][2]) EXPECT_GT(zf.beta(v, nose), 0.25 - 1e-12);
+  for (int v : zf.rings[nose][2]) EXPECT_LT(zf.beta(v, nose), 0.5);
+  EXPECT_NEAR(parts::transition_width_mm(parts::make_mask(labels_by_position(coarse), coarse.F, ""), coarse),
+              1 + std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(parts::transition_width_mm(parts::make_mask(labels_by_position(fine), fine.F, ""), fine),
+              (1 + std::sqrt(2.0)) / 2, 1e-12);
+  // The derived sets follow the band: Omega reaches 3 mm on the fine grid, not 1.5.
+  const std::set<int> omega(zf.blend_region.begin(), zf.blend_region.end());
+  EXPECT_EQ(omega.count(12 * 29 + 6), 1u);
+  EXPECT_EQ(omega.count(12 * 29 + 5), 0u);  // 3.5 mm
+}
+
+TEST(MaskFile, AWidthMaskRoundTripsAsVersion2) {
+  TempDir tmp;
+  const mesh::Mesh g = test::quad_grid(kN, kN);
+  const auto m = parts::make_mask(labels_by_position(g), g, "width", 2.5);
+  EXPECT_DOUBLE_EQ(m.transition_mm, 2.5);
+  parts::write_mask(tmp / "mask.json", m);
+  const nlohmann::json j = nlohmann::json::parse(test::read_text(tmp / "mask.json"));
+  EXPECT_EQ(j["version"], 2);
+  EXPECT_EQ(j["transition_mm"], 2.5);
+  const auto r = parts::read_mask(tmp / "mask.json", g);
+  EXPECT_DOUBLE_EQ(r.transition_mm, 2.5);
+  EXPECT_EQ(r.zones.blend_region, m.zones.blend_region);
+  EXPECT_TRUE(r.zones.beta.isApprox(m.zones.beta));
+  // A ring mask stays version 1, without the width.
+  parts::write_mask(tmp / "rings.json", parts::make_mask(labels_by_position(g), g, "rings", 0.0));
+  const nlohmann::json k = nlohmann::json::parse(test::read_text(tmp / "rings.json"));
+  EXPECT_EQ(k["version"], 1);
+  EXPECT_FALSE(k.contains("transition_mm"));
+  auto refused = [&](const std::function<void(nlohmann::json&)>& edit, const std::string& fragment) {
+    nlohmann::json b = j;
+    edit(b);
+    test::write_text(tmp / "bad.json", b.dump());
+    const std::string msg = error_of([&] { parts::read_mask(tmp / "bad.json", g); });
+    EXPECT_NE(msg.find((tmp / "bad.json").string()), std::string::npos) << msg;
+    EXPECT_NE(msg.find(fragment), std::string::npos) << msg;
+  };
+  refused([](auto& b) { b.erase("transition_mm"); }, "version 2 needs \"transition_mm\"");
+  refused([](auto& b) { b["transition_mm"] = -1.0; }, "\"transition_mm\" must be in (0, 100] mm");
+  refused([](auto& b) { b["transition_mm"] = 4.0; }, "does not follow from the labels");
+  EXPECT_NE(error_of([&] {
+              parts::make_mask(labels_by_position(g), g, "", 1e6);
+            }).find("the transition width must be a number of mm in (0, 100]"),
+            std::string::npos);
+}
+
 TEST(MaskFile, RoundTripAndEveryCorruptionIsRefused) {
   TempDir tmp;
   const mesh::Mesh g = test::quad_grid(kN, kN);
@@ -136,7 +228,7 @@ TEST(MaskFile, RoundTripAndEveryCorruptionIsRefused) {
     EXPECT_NE(msg.find(file.string()), std::string::npos) << msg;
     EXPECT_NE(msg.find(fragment), std::string::npos) << msg;
   };
-  refused([](auto& j) { j["version"] = 2; }, "unsupported mask file version 2");
+  refused([](auto& j) { j["version"] = 3; }, "unsupported mask file version 3 (this build reads 1 to 2)");
   refused([](auto& j) { j.erase("version"); }, "missing \"version\"");
   refused([](auto& j) { j["format"] = "other"; }, "not a PartFace mask file");
   refused([](auto& j) { j["labels"][3] = 9; }, "vertex 3 has unknown label 9");

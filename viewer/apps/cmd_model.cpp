@@ -109,7 +109,17 @@ int run_build(const BuildArgs& a) {
   std::optional<build::BuiltModel> prior;
   if (!a.register_model.empty()) prior = build::load_part_model(a.register_model);
   const mesh::Mesh reference = prior ? prior->model.reference : io::read_reference(manifest);
-  const parts::PartMask mask = prior ? prior->model.mask : parts::read_mask(project_file(a.mask), reference);
+  parts::PartMask mask = prior ? prior->model.mask : parts::read_mask(project_file(a.mask), reference);
+  if (a.transition_mm > 0) mask = parts::make_mask(mask.labels, reference, mask.generator, a.transition_mm);
+  if (!a.quiet) {
+    if (mask.transition_mm > 0)
+      std::fprintf(stderr, "transition zone: %.2f mm wide\n", mask.transition_mm);
+    else
+      std::fprintf(stderr,
+                   "transition zone: three rings, %.2f mm wide on this template (--transition-mm sets a "
+                   "width)\n",
+                   parts::transition_width_mm(mask, reference));
+  }
   std::optional<measure::Landmarks> landmarks;
   if (!a.no_measurements) {
     if (prior) {
@@ -355,6 +365,11 @@ std::string model_summary(const std::string& path) {
   line("  cohort         %s, %d train faces\n", m.cohort.c_str(), m.train_count);
   line("  template       %d vertices, %zu polygons; mask: %s\n", m.reference.num_vertices(),
        m.reference.F.size(), m.mask.generator.c_str());
+  if (m.mask.transition_mm > 0)
+    line("  transition     %.2f mm wide, the weights falling with the distance\n", m.mask.transition_mm);
+  else
+    line("  transition     three rings (%.2f mm wide on this template)\n",
+         parts::transition_width_mm(m.mask, m.reference));
   line("  %-6s %9s %12s %10s %13s\n", "part", "vertices", "eigenvectors", "selected", "measurements");
   int total = 0;
   for (int d = 0; d < parts::kNumParts; ++d) {
@@ -413,6 +428,11 @@ void add_model_commands(CLI::App& app) {
   build->add_option("--threads", b->threads, "Threads for the selection")->capture_default_str();
   build->add_flag("--all", b->all, "Keep every eigenvector (no selection)");
   add_dge_option(*build, b->dge);
+  build
+      ->add_option("--transition-mm", b->transition_mm,
+                   "The transition zone around each part as a width in mm, its weights falling with the "
+                   "distance (default: the mask's own, three rings for a mask without a width)")
+      ->check(CLI::Range(0.0, parts::kMaxTransitionMm));
   build->add_option("--landmarks", b->landmarks, "Landmark JSON (for the measurements)")
       ->capture_default_str();
   build->add_flag("--no-measurements", b->no_measurements, "Skip measurement selection and mapping");

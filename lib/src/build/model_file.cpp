@@ -95,6 +95,8 @@ void write_part_model(const fs::path& path, const BuiltModel& c) {
     f.write_ints("/partface/polygonIndices", indices);
     f.write_ints("/partface/mask/labels", m.mask.labels);
     f.write_string_attr("/partface/mask", "generator", m.mask.generator);
+    // Written only for a width mask (a file without it has the three rings, as every file before it).
+    if (m.mask.transition_mm > 0) f.write_scalar("/partface/mask/transitionMm", m.mask.transition_mm);
 
     f.create_group("/partface/blend");
     f.write_int("/partface/blend/maxIterations", c.blend.max_iterations);
@@ -236,7 +238,12 @@ BuiltModel load_part_model(const fs::path& file) {
   if (static_cast<int>(labels.size()) != n)
     throw file_error(src, "mask labels do not match the reference mesh");
   try {
-    m.mask = parts::make_mask(labels, m.reference.F, f.read_string_attr("/partface/mask", "generator"));
+    const double transition_mm =
+        f.exists("/partface/mask/transitionMm") ? f.read_scalar("/partface/mask/transitionMm") : 0.0;
+    if (f.exists("/partface/mask/transitionMm") && !(transition_mm > 0))
+      throw Error("/partface/mask/transitionMm must be a width in mm above 0");
+    m.mask = parts::make_mask(labels, m.reference, f.read_string_attr("/partface/mask", "generator"),
+                              transition_mm);
   } catch (const Error& e) {
     throw file_error(src, e.what());
   }

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
@@ -29,6 +30,27 @@ std::vector<int> polygon_neighbours(const mesh::Adjacency& padj, const std::vect
   return flagged(out);
 }
 
+// Everything that follows from beta: the normalised weights, Omega, the fixed zone, the PCA domains.
+void derive_from_beta(Zones& z, const mesh::Adjacency& padj) {
+  const int n = static_cast<int>(z.beta.rows());
+  z.weights = z.beta;
+  for (int v = 0; v < n; ++v) z.weights.row(v) /= z.beta.row(v).sum();  // every vertex has its own label
+
+  std::vector<char> omega(static_cast<std::size_t>(n), 0);
+  for (int d = 0; d < kNumBlendParts; ++d)
+    for (int v = 0; v < n; ++v)
+      if (z.beta(v, d) > 0) omega[v] = 1;
+  z.blend_region = flagged(omega);
+  z.fixed_zone = polygon_neighbours(padj, omega);
+
+  for (int d = 0; d < kNumParts; ++d) {
+    std::vector<char> support(static_cast<std::size_t>(n), 0);
+    for (int v = 0; v < n; ++v) support[v] = z.beta(v, d) > 0;
+    for (int v : polygon_neighbours(padj, support)) support[v] = 1;
+    z.pca_domain[d] = flagged(support);
+  }
+}
+
 }  // namespace
 
 const std::array<std::string, kNumParts>& part_names() {
@@ -49,7 +71,6 @@ Part part_from_name(const std::string& name) {
 Zones compute_zones(const std::vector<int>& labels, const mesh::Polygons& F) {
   const int n = static_cast<int>(labels.size());
   const auto adj = mesh::vertex_adjacency(F, n);
-  const auto padj = mesh::polygon_adjacency(F, n);
   Zones z;
   z.beta = Eigen::MatrixXd::Zero(n, kNumParts);
   for (int v = 0; v < n; ++v) z.members[labels[v]].push_back(v);
@@ -63,22 +84,32 @@ Zones compute_zones(const std::vector<int>& labels, const mesh::Polygons& F) {
       }
     }
   }
-  z.weights = z.beta;
-  for (int v = 0; v < n; ++v) z.weights.row(v) /= z.beta.row(v).sum();  // every vertex has its own label
+  derive_from_beta(z, mesh::polygon_adjacency(F, n));
+  return z;
+}
 
-  std::vector<char> omega(static_cast<std::size_t>(n), 0);
-  for (int d = 0; d < kNumBlendParts; ++d)
-    for (int v = 0; v < n; ++v)
-      if (z.beta(v, d) > 0) omega[v] = 1;
-  z.blend_region = flagged(omega);
-  z.fixed_zone = polygon_neighbours(padj, omega);
-
+Zones compute_zones(const std::vector<int>& labels, const mesh::Mesh& reference, double transition_mm) {
+  if (!(transition_mm > 0)) return compute_zones(labels, reference.F);
+  const int n = static_cast<int>(labels.size());
+  if (reference.num_vertices() != n)
+    throw Error("mask: the labels are for another vertex count than the mesh");
+  const auto padj = mesh::polygon_adjacency(reference.F, n);
+  Zones z;
+  z.beta = Eigen::MatrixXd::Zero(n, kNumParts);
+  for (int v = 0; v < n; ++v) z.members[labels[v]].push_back(v);
   for (int d = 0; d < kNumParts; ++d) {
-    std::vector<char> support(static_cast<std::size_t>(n), 0);
-    for (int v = 0; v < n; ++v) support[v] = z.beta(v, d) > 0;
-    for (int v : polygon_neighbours(padj, support)) support[v] = 1;
-    z.pca_domain[d] = flagged(support);
+    const auto dist = mesh::edge_path_distance(reference.V, padj, z.members[d]);
+    for (int v = 0; v < n; ++v) {
+      if (labels[v] == d) {
+        z.beta(v, d) = 1.0;
+      } else if (dist[v] <= transition_mm) {
+        const int third = std::clamp(static_cast<int>(std::ceil(3.0 * dist[v] / transition_mm)), 1, 3);
+        z.rings[d][third - 1].push_back(v);
+        z.beta(v, d) = 1.0 - 0.75 * dist[v] / transition_mm;
+      }
+    }
   }
+  derive_from_beta(z, padj);
   return z;
 }
 
@@ -92,6 +123,35 @@ PartMask make_mask(std::vector<int> labels, const mesh::Polygons& F, std::string
   m.zones = compute_zones(m.labels, F);
   m.generator = std::move(generator);
   return m;
+}
+
+PartMask make_mask(std::vector<int> labels, const mesh::Mesh& reference, std::string generator,
+                   double transition_mm) {
+  if (!(transition_mm > 0)) return make_mask(std::move(labels), reference.F, std::move(generator));
+  if (!std::isfinite(transition_mm) || transition_mm > kMaxTransitionMm) {
+    throw Error("the transition width must be a number of mm in (0, " +
+                std::to_string(int(kMaxTransitionMm)) + "], not " + std::to_string(transition_mm));
+  }
+  PartMask m = make_mask(labels, reference.F, std::move(generator));
+  m.zones = compute_zones(m.labels, reference, transition_mm);
+  m.transition_mm = transition_mm;
+  return m;
+}
+
+double transition_width_mm(const PartMask& mask, const mesh::Mesh& reference) {
+  const int n = reference.num_vertices();
+  if (static_cast<int>(mask.labels.size()) != n)
+    throw Error("mask: the labels are for another vertex count than the mesh");
+  const auto padj = mesh::polygon_adjacency(reference.F, n);
+  std::vector<double> outer;
+  for (int d = 0; d < kNumBlendParts; ++d) {
+    const auto dist = mesh::edge_path_distance(reference.V, padj, mask.zones.members[d]);
+    for (int v : mask.zones.rings[d][2]) outer.push_back(dist[v]);
+  }
+  if (outer.empty()) return 0;
+  auto mid = outer.begin() + static_cast<std::ptrdiff_t>(outer.size() / 2);
+  std::nth_element(outer.begin(), mid, outer.end());
+  return *mid;
 }
 
 PartMask parse_mask(const std::string& text, const std::string& src, const mesh::Mesh& reference) {
@@ -108,9 +168,19 @@ PartMask parse_mask(const std::string& text, const std::string& src, const mesh:
     if (!j.contains("version") || !j["version"].is_number_integer())
       throw file_error(src, "missing \"version\"");
     const int version = io::json_int(j["version"], "version");
-    if (version != kMaskFormatVersion) {
+    if (version < 1 || version > kMaskFormatVersion) {
       throw file_error(src, "unsupported mask file version " + std::to_string(version) +
-                                " (this build reads " + std::to_string(kMaskFormatVersion) + ")");
+                                " (this build reads 1 to " + std::to_string(kMaskFormatVersion) + ")");
+    }
+    double transition_mm = 0;
+    if (version >= 2) {
+      if (!j.contains("transition_mm") || !j["transition_mm"].is_number())
+        throw file_error(src, "version 2 needs \"transition_mm\" (the transition zone's width in mm)");
+      transition_mm = j["transition_mm"].get<double>();
+      if (!(transition_mm > 0) || transition_mm > kMaxTransitionMm) {
+        throw file_error(src, "\"transition_mm\" must be in (0, " + std::to_string(int(kMaxTransitionMm)) +
+                                  "] mm, not " + std::to_string(transition_mm));
+      }
     }
     const int nv = io::json_int(j.at("vertex_count"), "vertex_count"),
               np = io::json_int(j.at("polygon_count"), "polygon_count");
@@ -145,7 +215,7 @@ PartMask parse_mask(const std::string& text, const std::string& src, const mesh:
     }
     for (int d = 0; d < kNumParts; ++d)
       if (count[d] == 0) throw file_error(src, "part '" + part_names()[d] + "' has no vertex");
-    PartMask m = make_mask(labels, reference.F, j.value("generator", ""));
+    PartMask m = make_mask(labels, reference, j.value("generator", ""), transition_mm);
     // Derived sets as stored must match the labels.
     const auto& zj = j.at("zones");
     for (int d = 0; d < kNumParts; ++d) {
@@ -184,12 +254,15 @@ PartMask read_mask(const std::filesystem::path& file, const mesh::Mesh& referenc
 void write_mask(const std::filesystem::path& file, const PartMask& m) {
   nlohmann::ordered_json j;
   j["format"] = "partface-mask";
-  j["version"] = kMaskFormatVersion;
+  j["version"] = m.transition_mm > 0 ? 2 : 1;  // a ring mask keeps version 1's layout
   j["generator"] = m.generator;
   j["vertex_count"] = m.vertex_count;
   j["polygon_count"] = m.polygon_count;
   j["parts"] = part_names();
-  j["ring_beta"] = kRingBeta;
+  if (m.transition_mm > 0)
+    j["transition_mm"] = m.transition_mm;
+  else
+    j["ring_beta"] = kRingBeta;
   j["labels"] = m.labels;
   nlohmann::ordered_json z;
   for (int d = 0; d < kNumParts; ++d) z["rings"][part_names()[d]] = m.zones.rings[d];

@@ -16,6 +16,7 @@ enum class Part : int { eyes = 0, nose = 1, mouth = 2, ears = 3, mask = 4 };
 inline constexpr int kNumParts = 5;
 inline constexpr int kNumBlendParts = 4;  // eyes, nose, mouth, ears: the parts blended into the mask
 inline constexpr std::array<double, 3> kRingBeta = {0.75, 0.5, 0.25};
+inline constexpr double kMaxTransitionMm = 100.0;  // a wider band is a typo, not a transition
 
 const std::array<std::string, kNumParts>& part_names();
 const std::string& part_name(Part p);
@@ -36,17 +37,35 @@ struct Zones {
 // cotangent Laplacian of any split of the quads reaches, so it does not depend on the triangulation.
 Zones compute_zones(const std::vector<int>& labels, const mesh::Polygons& F);
 
+// The same with the transition zone as a width in mm instead of three rings, so that a densely meshed
+// template gets the band a coarse one has: every vertex outside d within transition_mm of it (edge-path
+// distance over polygon neighbours on reference.V) has beta_d = 1 - 0.75 dist / transition_mm, the paper's
+// 0.75, 0.5, 0.25 at a third, two thirds and all of the width (rings[d][r] holds the vertices of the r-th
+// third). transition_mm <= 0: the three rings above.
+Zones compute_zones(const std::vector<int>& labels, const mesh::Mesh& reference, double transition_mm);
+
 struct PartMask {
   int vertex_count = 0;
   int polygon_count = 0;
   std::vector<int> labels;  // #V, values of Part
   Zones zones;
-  std::string generator;  // how the labels were made (free text)
+  std::string generator;     // how the labels were made (free text)
+  double transition_mm = 0;  // the transition zone's width (mm); 0: three rings (the paper)
 };
 
-inline constexpr int kMaskFormatVersion = 1;
+// Version 1: three rings; version 2 adds "transition_mm" (written only when it is set, so a ring mask keeps
+// version 1's layout). The reader reads both.
+inline constexpr int kMaskFormatVersion = 2;
 
 PartMask make_mask(std::vector<int> labels, const mesh::Polygons& F, std::string generator);
+// With the transition zone as a width in mm (compute_zones above; <= 0: three rings).
+PartMask make_mask(std::vector<int> labels, const mesh::Mesh& reference, std::string generator,
+                   double transition_mm);
+
+// How wide the transition zone is in mm on `reference`: the median edge-path distance (as compute_zones
+// measures it) of the outermost ring's vertices of the four blended parts from their part. For a width
+// mask about its transition_mm; for three rings what --transition-mm would reproduce on this template.
+double transition_width_mm(const PartMask& mask, const mesh::Mesh& reference);
 
 // Reads a mask and checks it against `reference` (its topology): format and version, vertex and polygon
 // counts, label values, every part present, and the stored rings, blend region and fixed zone equal to the
