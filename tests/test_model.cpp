@@ -12,6 +12,7 @@
 #include "partface/build/model_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/io/hdf5.hpp"
+#include "partface/model/cohort.hpp"
 #include "partface/model/geometric_error.hpp"
 #include "support/test_support.hpp"
 
@@ -51,6 +52,44 @@ Squares squares() {
 }
 
 }  // namespace
+
+// Moving the faces through the build (no copies of a dense template's faces) gives the same values.
+TEST(Cohort, MovedFacesSplitAndAlignAsCopiedOnes) {
+  const auto& s = test::synthetic_faces();
+  io::Manifest manifest;
+  std::vector<mesh::Vertices> faces;
+  for (std::size_t i = 0; i < s.train.size(); ++i) {
+    manifest.entries.push_back({"t" + std::to_string(i), i % 2 ? "b" : "a", io::Split::train, 0});
+    faces.push_back(s.train[i]);
+  }
+  for (std::size_t i = 0; i < s.validation.size(); ++i) {
+    manifest.entries.push_back({"v" + std::to_string(i), i % 2 ? "b" : "a", io::Split::validation, 0});
+    faces.push_back(s.validation[i]);
+  }
+  const auto copied = model::split_by_cohort(manifest, faces);
+  auto moved = model::split_by_cohort(manifest, std::move(faces));
+  EXPECT_TRUE(faces.empty());
+  ASSERT_EQ(moved.size(), 2u);
+  for (std::size_t c = 0; c < 2; ++c) {
+    EXPECT_EQ(moved[c].cohort, copied[c].cohort);
+    EXPECT_EQ(moved[c].train_files, copied[c].train_files);
+    ASSERT_EQ(moved[c].train.size(), copied[c].train.size());
+    for (std::size_t i = 0; i < moved[c].train.size(); ++i) EXPECT_EQ(moved[c].train[i], copied[c].train[i]);
+    const auto a = model::align_cohort(copied[c], s.reference.F);
+    const auto b = model::align_cohort(std::move(moved[c]), s.reference.F);
+    EXPECT_TRUE(moved[c].train.empty());
+    EXPECT_EQ(a.reference.V, b.reference.V);
+    ASSERT_EQ(a.train.size(), b.train.size());
+    ASSERT_EQ(a.validation.size(), b.validation.size());
+    for (std::size_t i = 0; i < a.train.size(); ++i) EXPECT_EQ(a.train[i], b.train[i]);
+    for (std::size_t i = 0; i < a.validation.size(); ++i) EXPECT_EQ(a.validation[i], b.validation[i]);
+  }
+  manifest.entries.pop_back();
+  std::vector<mesh::Vertices> wrong_count(manifest.entries.size() + 2);
+  EXPECT_NE(
+      test::error_of([&] { model::split_by_cohort(manifest, std::move(wrong_count)); }).find("faces for"),
+      std::string::npos);
+}
 
 TEST(GeometricError, MatchesAHandComputedValue) {
   const Squares s = squares();

@@ -178,11 +178,15 @@ int run_build(const BuildArgs& a) {
   // fails or is killed part-way leaves the earlier outputs as they were.
   io::OutputSet outputs(fs::path(a.out).parent_path().empty() ? fs::path(".")
                                                               : fs::path(a.out).parent_path());
-  const auto cohorts = model::split_by_cohort(manifest, faces);
+  auto cohorts = model::split_by_cohort(manifest, std::move(faces));
   std::string summary;  // printed once every output is in place
-  for (const auto& c : cohorts) {
-    const build::BuildResult r =
-        build::build_part_model(c, reference.F, mask, build_options(a, landmarks ? &*landmarks : nullptr));
+  for (auto& cohort : cohorts) {
+    const struct {
+      std::string cohort;
+      std::size_t train, validation;
+    } c{cohort.cohort, cohort.train.size(), cohort.validation.size()};
+    const build::BuildResult r = build::build_part_model(std::move(cohort), reference.F, mask,
+                                                         build_options(a, landmarks ? &*landmarks : nullptr));
     const fs::path out = cohort_path(a.out, c.cohort, cohorts.size() > 1);
     build::write_part_model(outputs.stage(out), r.file);
     const auto& sel = r.file.selection;
@@ -206,8 +210,8 @@ int run_build(const BuildArgs& a) {
         appendf(summary, " %s %zu", parts::part_names()[d].c_str(), anth.parts[d].measurements.size());
       appendf(summary, "\n");
     }
-    appendf(summary, "cohort %s: %zu train, %zu validation faces -> %s\n", c.cohort.c_str(), c.train.size(),
-            c.validation.size(), out.string().c_str());
+    appendf(summary, "cohort %s: %zu train, %zu validation faces -> %s\n", c.cohort.c_str(), c.train,
+            c.validation, out.string().c_str());
     appendf(summary, "  Table 1 (eigenvectors per part):");
     for (int d = 0; d < parts::kNumParts; ++d)
       appendf(summary, " %s %d", parts::part_names()[d].c_str(), sel.counts[d]);

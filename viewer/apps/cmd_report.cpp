@@ -703,7 +703,7 @@ experiments::RandomEditsResult every_eigenvector_edits(const ReportArgs& a, cons
     if (c.cohort == file.model.cohort) cohort = std::move(c);
   if (!cohort) throw file_error(a.manifest, "has no face of cohort '" + file.model.cohort + "'");
   auto all = std::make_shared<const build::BuiltModel>(
-      build::build_part_model(*cohort, file.model.reference.F, file.model.mask,
+      build::build_part_model(std::move(*cohort), file.model.reference.F, file.model.mask,
                               build_options(b, &file.anthropometry.landmarks))
           .file);
   const auto all_ctx = experiments::make_context(std::move(all), in.manifest, in.faces, a.manifest);

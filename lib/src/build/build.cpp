@@ -29,7 +29,7 @@ class Stopwatch {
 
 std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices) {
   const double own = static_cast<double>(faces) * static_cast<double>(vertices) * 3.0 * sizeof(double);
-  return static_cast<std::uint64_t>(9.3 * own + 0.2e9);
+  return static_cast<std::uint64_t>(7.4 * own + 0.2e9);
 }
 
 select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort& data) {
@@ -47,21 +47,26 @@ select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort
 
 BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, const parts::PartMask& mask,
                              const BuildOptions& opt) {
+  return build_part_model(CohortFaces(faces), F, mask, opt);
+}
+
+BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const parts::PartMask& mask,
+                             const BuildOptions& opt) {
   if (faces.train.size() < 2) {
     throw Error("cohort '" + faces.cohort + "' has " + std::to_string(faces.train.size()) +
                 " train faces; a model needs at least 2");
   }
   if (faces.validation.empty()) throw Error("cohort '" + faces.cohort + "' has no validation faces");
+  const std::string cohort = faces.cohort;
   BuildResult r;
   Stopwatch clock;
   auto stage = [&](const char* name) {
     r.stage_seconds.emplace_back(name, clock.lap());
-    opt.report.say(
-        format("[%s] %s done (%.2f s)", faces.cohort.c_str(), name, r.stage_seconds.back().second));
+    opt.report.say(format("[%s] %s done (%.2f s)", cohort.c_str(), name, r.stage_seconds.back().second));
   };
-  r.data = align_cohort(faces, F);
+  r.data = align_cohort(std::move(faces), F);
   stage("align (Procrustes)");
-  PartModel m = fit_part_model(r.data.train, r.data.reference, mask, faces.cohort);
+  PartModel m = fit_part_model(r.data.train, r.data.reference, mask, cohort);
   m.error_weighting = opt.error_weighting;
   stage("part PCA");
   const blend::Blender blender(r.data.reference, mask);

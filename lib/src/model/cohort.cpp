@@ -1,32 +1,61 @@
 #include "partface/model/cohort.hpp"
 
+#include "partface/core/error.hpp"
 #include "partface/mesh/align.hpp"
 
 namespace partface::model {
 
-std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest,
-                                         const std::vector<mesh::Vertices>& faces) {
+namespace {
+
+// take(i): face i, copied or moved.
+template <typename Take>
+std::vector<CohortFaces> split(const io::Manifest& manifest, Take take) {
   std::vector<CohortFaces> out;
   for (const auto& name : manifest.cohorts()) out.push_back({name, {}, {}, {}, {}});
   for (std::size_t i = 0; i < manifest.entries.size(); ++i) {
     const auto& e = manifest.entries[i];
     for (auto& c : out) {
       if (c.cohort != e.cohort) continue;
-      (e.split == io::Split::train ? c.train : c.validation).push_back(faces[i]);
+      (e.split == io::Split::train ? c.train : c.validation).push_back(take(i));
       (e.split == io::Split::train ? c.train_files : c.validation_files).push_back(e.file.string());
     }
   }
   return out;
 }
 
+}  // namespace
+
+std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest,
+                                         const std::vector<mesh::Vertices>& faces) {
+  return split(manifest, [&](std::size_t i) { return faces[i]; });
+}
+
+std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest, std::vector<mesh::Vertices>&& faces) {
+  if (faces.size() != manifest.entries.size())
+    throw Error("split_by_cohort: " + std::to_string(faces.size()) + " faces for " +
+                std::to_string(manifest.entries.size()) + " manifest rows");
+  auto out = split(manifest, [&](std::size_t i) { return std::move(faces[i]); });
+  faces.clear();
+  return out;
+}
+
 AlignedCohort align_cohort(const CohortFaces& faces, const mesh::Polygons& F) {
+  return align_cohort(CohortFaces(faces), F);
+}
+
+AlignedCohort align_cohort(CohortFaces&& faces, const mesh::Polygons& F) {
   AlignedCohort a;
-  const auto gpa = mesh::generalized_procrustes(faces.train);
+  auto gpa = mesh::generalized_procrustes(faces.train);
+  std::vector<mesh::Vertices>().swap(faces.train);
   a.reference.V = gpa.mean;
   a.reference.F = F;
-  a.train = gpa.aligned;
+  a.train = std::move(gpa.aligned);
   a.procrustes_iterations = gpa.iterations;
-  for (const auto& v : faces.validation) a.validation.push_back(mesh::apply(mesh::kabsch(v, gpa.mean), v));
+  for (auto& v : faces.validation) {
+    const mesh::Rigid T = mesh::kabsch(v, gpa.mean);
+    v = mesh::apply(T, v);
+  }
+  a.validation = std::move(faces.validation);
   return a;
 }
 

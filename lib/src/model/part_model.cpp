@@ -600,10 +600,11 @@ FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, Part
     core_[d] = mesh::unflatten(fb.core_mean_[d]);
     core_[d].rowwise() -= core_[d].colwise().mean().eval();
   }
-  base_ = mesh::Vertices::Zero(n, 3);
+  base_.resize(static_cast<Eigen::Index>(fb.outside_at_.size()), 3);
   scratch_ = mesh::Vertices::Zero(n, 3);
   for (std::size_t k = 0; k < fb.outside_at_.size(); ++k)
-    base_.row(fb.outside_at_[k]) = fb.outside_mean_.segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
+    base_.row(static_cast<Eigen::Index>(k)) =
+        fb.outside_mean_.segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
   for (int d = 0; d < parts::kNumBlendParts; ++d)
     for (int e = 0; e < parts::kNumParts; ++e) C_[d][e] = covariance(d, e);
   for (int d = 0; d < parts::kNumParts; ++d) update_moments(d), update_sums(d, true);
@@ -649,8 +650,11 @@ void FastBlender::Face::update_sums(int d, bool fresh) {
   if (d != mask_id) return;
   if (fresh) {
     base_sums_ = Sums{};
-    for (const int at : fb.outside_at_)
-      add(base_sums_[part_of(at)], at, base_(at, 0), base_(at, 1), base_(at, 2));
+    for (std::size_t k = 0; k < fb.outside_at_.size(); ++k) {
+      const int at = fb.outside_at_[k];
+      const auto r = static_cast<Eigen::Index>(k);
+      add(base_sums_[part_of(at)], at, base_(r, 0), base_(r, 1), base_(r, 2));
+    }
   }
   outside_next_sums_ = Sums{};
   const int j = counts_[d];
@@ -726,7 +730,7 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
   if (c == mask_id || outside_stale_) {
     for (std::size_t k = 0; k < fb.outside_at_.size(); ++k) {
       const int at = fb.outside_at_[k];
-      V.row(at) = base_.row(at);
+      V.row(at) = base_.row(static_cast<Eigen::Index>(k));
       if (c == mask_id) {
         const auto r = 3 * static_cast<Eigen::Index>(k);
         vx[at] += w * fb.outside_basis_(r, j);
@@ -798,7 +802,7 @@ void FastBlender::Face::add(int d) {
   if (d == static_cast<int>(parts::Part::mask)) {
     outside_stale_ = true;
     for (std::size_t k = 0; k < fb.outside_at_.size(); ++k)
-      base_.row(fb.outside_at_[k]) +=
+      base_.row(static_cast<Eigen::Index>(k)) +=
           w * fb.outside_basis_.col(j).segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
   }
   if (d < parts::kNumBlendParts) {

@@ -37,11 +37,14 @@ struct BuildResult {
 // The mask must match F's topology. Requires at least 2 train faces and 1 validation face.
 BuildResult build_part_model(const CohortFaces& faces, const mesh::Polygons& F, const parts::PartMask& mask,
                              const BuildOptions& options);
+// The same, the faces released once aligned (a dense template's faces are most of a build's memory).
+BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const parts::PartMask& mask,
+                             const BuildOptions& options);
 
 // About the most memory build_part_model and the measurement selection take for `faces` faces of
 // `vertices` vertices (bytes): a base plus a multiple of the faces' own size (faces x vertices x 3
-// doubles), fitted to the peak resident sizes measured on 154 ICT faces (11,248 vertices: 0.57 GB) and on
-// the same faces remeshed at 1.5 mm (108,126 vertices: 3.89 GB).
+// doubles), fitted to the peak resident sizes measured on 154 ICT faces (11,248 vertices: 0.49 GB) and on
+// the same faces remeshed at 1.5 mm (108,126 vertices: 3.13 GB).
 std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices);
 
 // The evaluation set for selection and reports: every aligned face with its full projection.

@@ -18,6 +18,9 @@ struct CohortFaces {
 // Groups loaded faces (manifest order) by cohort, in first-seen order.
 std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest,
                                          const std::vector<mesh::Vertices>& faces);
+// The same, the faces moved into their cohorts (no copy: a dense template's faces are most of a build's
+// memory).
+std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest, std::vector<mesh::Vertices>&& faces);
 
 struct AlignedCohort {
   mesh::Mesh reference;  // aligned train mean + polygons
@@ -26,5 +29,7 @@ struct AlignedCohort {
 };
 
 AlignedCohort align_cohort(const CohortFaces& faces, const mesh::Polygons& F);
+// The same, the faces released once aligned (the validation faces aligned in place): the same values.
+AlignedCohort align_cohort(CohortFaces&& faces, const mesh::Polygons& F);
 
 }  // namespace partface::model
