@@ -16,6 +16,7 @@
 #include "partface/mesh/heat_geodesics.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/patch_vertices.hpp"
+#include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
 #include "support/test_support.hpp"
 
@@ -656,4 +657,40 @@ TEST(PatchVertices, ABinaryPlyChangesOnlyTheMovedCoordinatesBytes) {
       [&] { write_with_moved_vertices(tmp / "list.ply", tmp / "list_e.ply", Vertices::Zero(1, 3), {1}); });
   EXPECT_NE(err.find("list.ply"), std::string::npos) << err;
   EXPECT_NE(err.find("list property"), std::string::npos) << err;
+}
+
+// A search started from a hint (an iterated fit's previous answer, or a poor one) finds the same closest
+// point as the tree's own: the distance and the point agree, whatever the hint.
+TEST(ClosestPoints, AHintedSearchFindsTheSameClosestPoint) {
+  const mesh::Mesh sphere = test::uv_sphere(24, 48, 50.0);
+  const mesh::Triangles T = mesh::triangulate(sphere.F, sphere.V);
+  const mesh::ClosestPoints tree(sphere.V, T);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  mesh::Vertices P(300, 3);
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    Eigen::Vector3d d(normal(rng), normal(rng), normal(rng));
+    P.row(i) = (d.normalized() * (50.0 + 3.0 * normal(rng))).transpose();
+  }
+  const auto plain = tree.closest(P, 2);
+  // Hints: the answers for the points moved by up to 1 mm (a fit's next round), and bad ones (triangle 0).
+  mesh::Vertices moved = P;
+  for (Eigen::Index i = 0; i < P.rows(); ++i)
+    for (int c = 0; c < 3; ++c) moved(i, c) += 0.5 * normal(rng);
+  auto near = tree.closest(moved, 2);
+  std::vector<mesh::SurfacePoint> far(static_cast<std::size_t>(P.rows()));
+  for (auto& h : far) h.triangle = 0, h.bary << 1, 0, 0;
+  std::vector<mesh::SurfacePoint> none(static_cast<std::size_t>(P.rows()));  // triangle -1
+  for (const auto* hints : {&near, &far, &none}) {
+    const auto hinted = tree.closest(P, *hints, 2);
+    const auto a = mesh::interpolate(T, sphere.V, plain), b = mesh::interpolate(T, sphere.V, hinted);
+    for (std::size_t i = 0; i < plain.size(); ++i) {
+      EXPECT_NEAR(hinted[i].distance, plain[i].distance, 1e-12) << i;
+      EXPECT_LT((a.row(static_cast<Eigen::Index>(i)) - b.row(static_cast<Eigen::Index>(i))).norm(), 1e-9)
+          << i;
+    }
+  }
+  EXPECT_NE(
+      test::error_of([&] { tree.closest(P, std::vector<mesh::SurfacePoint>(3), 1); }).find("3 hints for 300"),
+      std::string::npos);
 }

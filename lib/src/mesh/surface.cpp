@@ -95,13 +95,31 @@ ClosestPoints::ClosestPoints(const Vertices& V, const Triangles& triangles)
 ClosestPoints::~ClosestPoints() = default;
 
 std::vector<SurfacePoint> ClosestPoints::closest(const Vertices& points, int threads) const {
+  return closest(points, {}, threads);
+}
+
+std::vector<SurfacePoint> ClosestPoints::closest(const Vertices& points,
+                                                 const std::vector<SurfacePoint>& hints, int threads) const {
+  if (!hints.empty() && hints.size() != static_cast<std::size_t>(points.rows()))
+    throw Error("closest points: " + std::to_string(hints.size()) + " hints for " +
+                std::to_string(points.rows()) + " points");
   std::vector<SurfacePoint> out(static_cast<std::size_t>(points.rows()));
   constexpr Eigen::Index kBlock = 512;
   const auto blocks = static_cast<int>((points.rows() + kBlock - 1) / kBlock);
+  const auto num_triangles = static_cast<int>(triangles_.rows());
   parallel_for(blocks, threads, [&](int block) {
     for (Eigen::Index i = block * kBlock; i < std::min(points.rows(), (block + 1) * kBlock); ++i) {
       const K::Point_3 q(points(i, 0), points(i, 1), points(i, 2));
-      const auto hit = tree_->tree.closest_point_and_primitive(q);
+      const int h = hints.empty() ? -1 : hints[static_cast<std::size_t>(i)].triangle;
+      const auto hit = [&] {
+        if (h < 0 || h >= num_triangles) return tree_->tree.closest_point_and_primitive(q);
+        const Eigen::Vector3d at = hints[static_cast<std::size_t>(i)].bary(0) * V_.row(triangles_(h, 0)) +
+                                   hints[static_cast<std::size_t>(i)].bary(1) * V_.row(triangles_(h, 1)) +
+                                   hints[static_cast<std::size_t>(i)].bary(2) * V_.row(triangles_(h, 2));
+        const Tree::AabbTree::Point_and_primitive_id start(K::Point_3(at(0), at(1), at(2)),
+                                                           SM::Face_index(static_cast<SM::size_type>(h)));
+        return tree_->tree.closest_point_and_primitive(q, start);
+      }();
       const int f = static_cast<int>(hit.second.idx());  // faces were added in order: the triangle index
       const Eigen::Vector3d a = V_.row(triangles_(f, 0)).transpose(),
                             b = V_.row(triangles_(f, 1)).transpose(),

@@ -73,24 +73,42 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
   }
   // Per part, the point-to-point Gram matrix sum_v B_v^T B_v over every active vertex of the part, once: an
   // iteration subtracts its rejected vertices' terms (few) instead of summing its kept ones (many).
-  std::array<std::vector<int>, parts::kNumParts> part_active;
-  std::array<Eigen::MatrixXd, parts::kNumParts> gram;
-  for (Eigen::Index v = 0; v < n; ++v)
-    if ((o.active.empty() || o.active[static_cast<std::size_t>(v)]) && row[static_cast<std::size_t>(v)] >= 0)
-      part_active[static_cast<std::size_t>(m.mask.labels[static_cast<std::size_t>(v)])].push_back(
-          static_cast<int>(v));
-  for (int d = 0; d < parts::kNumParts; ++d) {
-    const int k = count[d];
-    Eigen::MatrixXd G(3 * static_cast<Eigen::Index>(part_active[d].size()), k);
-    for (std::size_t q = 0; q < part_active[d].size(); ++q)
-      G.middleRows<3>(3 * static_cast<Eigen::Index>(q)) =
-          m.parts[d].basis.block(3 * row[static_cast<std::size_t>(part_active[d][q])], 0, 3, k);
-    gram[d] = G.transpose() * G;
+  // The annealing rounds on every coarse_stride-th active vertex (coarse), the rest on all (fine).
+  const int stride = std::max(1, o.coarse_stride);
+  std::vector<char> coarse_flags(static_cast<std::size_t>(n), 0);
+  {
+    int seen = 0;
+    for (Eigen::Index v = 0; v < n; ++v)
+      if (o.active.empty() || o.active[static_cast<std::size_t>(v)])
+        coarse_flags[static_cast<std::size_t>(v)] = seen++ % stride == 0;
   }
+  struct Level {
+    std::array<std::vector<int>, parts::kNumParts> part_active;
+    std::array<Eigen::MatrixXd, parts::kNumParts> gram;
+  };
+  const auto level_of = [&](const std::vector<char>& flags) {
+    Level L;
+    for (Eigen::Index v = 0; v < n; ++v)
+      if ((flags.empty() || flags[static_cast<std::size_t>(v)]) && row[static_cast<std::size_t>(v)] >= 0)
+        L.part_active[static_cast<std::size_t>(m.mask.labels[static_cast<std::size_t>(v)])].push_back(
+            static_cast<int>(v));
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      const int k = count[d];
+      Eigen::MatrixXd G(3 * static_cast<Eigen::Index>(L.part_active[d].size()), k);
+      for (std::size_t q = 0; q < L.part_active[d].size(); ++q)
+        G.middleRows<3>(3 * static_cast<Eigen::Index>(q)) =
+            m.parts[d].basis.block(3 * row[static_cast<std::size_t>(L.part_active[d][q])], 0, 3, k);
+      L.gram[d] = G.transpose() * G;
+    }
+    return L;
+  };
+  const Level fine_level = level_of(o.active);
+  const Level coarse_level = stride > 1 ? level_of(coarse_flags) : Level{};
   if (!(o.lambda > 0) || !(o.lambda_start >= o.lambda) || o.anneal_iterations < 0 || o.iterations < 0)
     throw Error("registration: the model fit needs 0 < lambda <= lambda_start and non-negative rounds");
   std::vector<char> kept_flag(static_cast<std::size_t>(n), 0);
   bool shape_sd_taken = false;
+  std::vector<mesh::SurfacePoint> previous;  // the last round's closest points, each search's start
   for (int it = 0; it <= o.iterations; ++it) {
     // Eq.: lambda_it = lambda_start (lambda / lambda_start)^(it / anneal), then lambda.
     const double lambda =
@@ -107,7 +125,15 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     fit.face = mapping::composite(m, model::part_positions(m, fit.b));
     fit.placed = transform(fit.pose, fit.face);
     if (it == o.iterations) break;
-    const auto closest = scan.closest(fit.placed, o.active, o.threads);
+    const bool coarse = stride > 1 && it < o.anneal_iterations;
+    if (stride > 1 && it == o.anneal_iterations) previous.clear();  // no hints for the newly active
+    const std::vector<char>& active_flags = coarse ? coarse_flags : o.active;
+    const Level& level = coarse ? coarse_level : fine_level;
+    const auto& part_active = level.part_active;
+    const auto& gram = level.gram;
+    // Each search starts from the previous round's answer (the face moves little between rounds).
+    previous = scan.closest(fit.placed, active_flags, o.threads, previous);
+    const auto& closest = previous;
     const mesh::Vertices U = mesh::interpolate(tri, scan.V, closest);
     const mesh::Vertices N = mesh::vertex_normals(mesh::Mesh{fit.placed, m.reference.F});
     std::vector<int> kept;
@@ -115,7 +141,7 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     double sum = 0;
     int active = 0;
     for (Eigen::Index v = 0; v < n; ++v) {
-      if (!o.active.empty() && !o.active[static_cast<std::size_t>(v)]) continue;
+      if (!active_flags.empty() && !active_flags[static_cast<std::size_t>(v)]) continue;
       ++active;
       const auto& c = closest[static_cast<std::size_t>(v)];
       if (c.distance > o.max_distance) continue;
@@ -167,8 +193,8 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     }
     // Given landmarks fade with the prior (they place the face while it is stiff; later the pairs know more
     // than a landmark's noise).
-    const double beta2 =
-        o.landmark_weight * o.landmark_weight * std::pow(lambda / o.lambda_start, o.landmark_fade);
+    const double beta2 = o.landmark_weight * o.landmark_weight *
+                         std::pow(lambda / o.lambda_start, o.landmark_fade) / (coarse ? stride : 1);
     for (const auto& l : o.landmarks) {
       Eigen::Vector3d at = Eigen::Vector3d::Zero();
       for (std::size_t k = 0; k < l.vertices.size(); ++k)
@@ -269,7 +295,10 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
         Apd.topRows<3>().noalias() += beta2 * cross_matrix(at - centroid.transpose()) * RB;
         Apd.bottomRows<3>() += beta2 * RB;
       }
-      for (int j = 0; j < k; ++j) A(j, j) += lambda / std::max(P_d.variance(j), 1e-12);
+      // On the coarse rounds a pair stands for stride vertices: the prior and the landmarks weigh
+      // 1 / stride as much against each.
+      const double prior = coarse ? lambda / stride : lambda;
+      for (int j = 0; j < k; ++j) A(j, j) += prior / std::max(P_d.variance(j), 1e-12);
       const Eigen::VectorXd g_d = rhs - A * fit.b[d];
       const Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
       coupling[d] = std::move(Apd);

@@ -83,12 +83,19 @@ ScanSurface::ScanSurface(const mesh::Mesh& scan)
       tree(std::make_shared<const mesh::ClosestPoints>(scan.V, triangles)) {}
 
 std::vector<mesh::SurfacePoint> ScanSurface::closest(const mesh::Vertices& points,
-                                                     const std::vector<char>& which, int threads) const {
-  if (which.empty()) return tree->closest(points, threads);
+                                                     const std::vector<char>& which, int threads,
+                                                     const std::vector<mesh::SurfacePoint>& hints) const {
+  if (which.empty()) return tree->closest(points, hints, threads);
   std::vector<int> rows;
   for (Eigen::Index i = 0; i < points.rows(); ++i)
     if (which[static_cast<std::size_t>(i)]) rows.push_back(static_cast<int>(i));
-  const auto some = tree->closest(mesh::gather(points, rows), threads);
+  std::vector<mesh::SurfacePoint> some_hints;
+  if (!hints.empty()) {
+    if (hints.size() != static_cast<std::size_t>(points.rows()))
+      throw Error("closest points: the hints are for another point count");
+    for (int r : rows) some_hints.push_back(hints[static_cast<std::size_t>(r)]);
+  }
+  const auto some = tree->closest(mesh::gather(points, rows), some_hints, threads);
   mesh::SurfacePoint none;
   none.triangle = 0;
   none.bary << 1, 0, 0;

@@ -37,6 +37,12 @@ class ClosestPoints {
   ClosestPoints(const ClosestPoints&) = delete;
   ClosestPoints& operator=(const ClosestPoints&) = delete;
   std::vector<SurfacePoint> closest(const Vertices& points, int threads = 1) const;
+  // The same, each search started from hints[i] (a surface point near the answer, such as the previous
+  // round's of an iterated fit; triangle -1: none): the same closest point, found with a tight bound from
+  // the start instead of the tree's own guess. Where two triangles are equally close (a point over an
+  // edge) either may be returned.
+  std::vector<SurfacePoint> closest(const Vertices& points, const std::vector<SurfacePoint>& hints,
+                                    int threads = 1) const;
 
  private:
   struct Tree;

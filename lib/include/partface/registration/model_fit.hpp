@@ -25,10 +25,15 @@ struct ModelFitOptions {
   // off), the correspondence error's median: 2.48 mm at a constant lambda and 60 rounds, 1.21 annealed over
   // 40 of 60, 0.92 over 150 of 200, 0.83 over 300 of 400 (the fit creeps along the surface). On the 19
   // validation scans, annealed over 110 of 150 to lambda 1: median 0.780 mm, p95 3.00, landmarks 1.91,
-  // measurements 1.28; to lambda 0.1: 0.715, 2.84, 1.87, 1.23.
-  int iterations = 150;
+  // measurements 1.28; to lambda 0.1: 0.715, 2.84, 1.87, 1.23. With the joint step (pose and shape
+  // together), 150 rounds: 0.576, 1.42, 1.40, 1.02; 250 rounds, the annealing ones coarse (stride 4):
+  // 0.542, 1.31, 1.36, 1.00 at about the same cost.
+  int iterations = 250;
   int anneal_iterations = 110;
   double lambda_start = 1e5;
+  // The annealing rounds pair every coarse_stride-th active vertex only (the pose and the large modes need
+  // few pairs; the prior and the landmarks weigh 1 / stride as much there), the rounds after them every one.
+  int coarse_stride = 4;
   double max_distance = 10.0;  // mm
   double max_normal_angle_deg = 60.0;
   bool reject_boundary = true;

@@ -53,8 +53,10 @@ struct ScanSurface {
   void flip();
   // Closest points of the rows of `points` with which[i] (empty: all); the others get triangle 0 and an
   // infinite distance, so that no test keeps them.
+  // hints: #points surface points near the answers (an iterated fit's previous round), or empty.
   std::vector<mesh::SurfacePoint> closest(const mesh::Vertices& points, const std::vector<char>& which,
-                                          int threads) const;
+                                          int threads,
+                                          const std::vector<mesh::SurfacePoint>& hints = {}) const;
   mesh::Vertices V;               // #S by 3, mm
   mesh::Triangles triangles;      // #T by 3
   Eigen::MatrixXd normals;        // #T by 3
