@@ -555,7 +555,8 @@ fs::path catalogue_inputs(const fs::path& ict) {
       for (auto& l : j["labels"])
         if (l == 1) l = 4;
     });
-    json_with(mask, "m4.json", [](auto& j) { j["version"] = 2; });
+    json_with(mask, "m4.json", [](auto& j) { j["version"] = 3; });
+    json_with(mask, "m5.json", [](auto& j) { j["version"] = 2; });  // a width mask without its width
     json_with(lm, "l1.json", [](auto& j) { j["landmarks"][0]["vertices"][0] = 123456; });
     json_with(lm, "l2.json", [](auto& j) { j["landmarks"][0]["name"] = "chin_tip"; });
     // Bad model files, a file where a folder is needed, a figure state of another version.
@@ -671,7 +672,12 @@ const std::vector<BadInput>& bad_inputs() {
       {"mask_unsupported_version",
        "mask: unsupported version",
        kBuild + kManifest + " --mask {in}/m4.json",
-       {"m4.json", "unsupported mask file version 2"},
+       {"m4.json", "unsupported mask file version 3"},
+       "{out}/m.h5"},
+      {"mask_width_missing",
+       "mask: version 2 without its width",
+       kBuild + kManifest + " --mask {in}/m5.json",
+       {"m5.json", "version 2 needs \"transition_mm\""},
        "{out}/m.h5"},
       {"landmarks_index_out_of_range",
        "landmarks: out-of-range index",
