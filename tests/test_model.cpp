@@ -12,6 +12,7 @@
 #include "partface/build/model_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/io/hdf5.hpp"
+#include "partface/mesh/align.hpp"
 #include "partface/model/cohort.hpp"
 #include "partface/model/geometric_error.hpp"
 #include "support/test_support.hpp"
@@ -53,8 +54,9 @@ Squares squares() {
 
 }  // namespace
 
-// Moving the faces through the build (no copies of a dense template's faces) gives the same values.
-TEST(Cohort, MovedFacesSplitAndAlignAsCopiedOnes) {
+// Moving the faces through the build (no copies of a dense template's faces) gives the same split, and the
+// alignment is Procrustes of the train faces with the validation faces fitted onto their mean.
+TEST(Cohort, MovedFacesSplitAsCopiedOnesAndAlignByProcrustes) {
   const auto& s = test::synthetic_faces();
   io::Manifest manifest;
   std::vector<mesh::Vertices> faces;
@@ -75,17 +77,24 @@ TEST(Cohort, MovedFacesSplitAndAlignAsCopiedOnes) {
     EXPECT_EQ(moved[c].train_files, copied[c].train_files);
     ASSERT_EQ(moved[c].train.size(), copied[c].train.size());
     for (std::size_t i = 0; i < moved[c].train.size(); ++i) EXPECT_EQ(moved[c].train[i], copied[c].train[i]);
-    const auto a = model::align_cohort(copied[c], s.reference.F);
+    // Against the alignment written out: Procrustes of the train faces, each validation face Kabsch-fitted
+    // onto their mean.
+    const auto gpa = mesh::generalized_procrustes(copied[c].train);
     const auto b = model::align_cohort(std::move(moved[c]), s.reference.F);
     EXPECT_TRUE(moved[c].train.empty());
-    EXPECT_EQ(a.reference.V, b.reference.V);
-    ASSERT_EQ(a.train.size(), b.train.size());
-    ASSERT_EQ(a.validation.size(), b.validation.size());
-    for (std::size_t i = 0; i < a.train.size(); ++i) EXPECT_EQ(a.train[i], b.train[i]);
-    for (std::size_t i = 0; i < a.validation.size(); ++i) EXPECT_EQ(a.validation[i], b.validation[i]);
+    EXPECT_EQ(b.reference.V, gpa.mean);
+    ASSERT_EQ(b.train.size(), gpa.aligned.size());
+    ASSERT_EQ(b.validation.size(), copied[c].validation.size());
+    for (std::size_t i = 0; i < b.train.size(); ++i) EXPECT_EQ(b.train[i], gpa.aligned[i]);
+    for (std::size_t i = 0; i < b.validation.size(); ++i) {
+      const auto& v = copied[c].validation[i];
+      EXPECT_EQ(b.validation[i], mesh::apply(mesh::kabsch(v, gpa.mean), v));
+    }
   }
   manifest.entries.pop_back();
   std::vector<mesh::Vertices> wrong_count(manifest.entries.size() + 2);
+  EXPECT_NE(test::error_of([&] { model::split_by_cohort(manifest, wrong_count); }).find("faces for"),
+            std::string::npos);
   EXPECT_NE(
       test::error_of([&] { model::split_by_cohort(manifest, std::move(wrong_count)); }).find("faces for"),
       std::string::npos);

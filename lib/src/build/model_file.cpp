@@ -238,9 +238,9 @@ BuiltModel load_part_model(const fs::path& file) {
   if (static_cast<int>(labels.size()) != n)
     throw file_error(src, "mask labels do not match the reference mesh");
   try {
-    const double transition_mm =
-        f.exists("/partface/mask/transitionMm") ? f.read_scalar("/partface/mask/transitionMm") : 0.0;
-    if (f.exists("/partface/mask/transitionMm") && !(transition_mm > 0))
+    const bool width = f.exists("/partface/mask/transitionMm");
+    const double transition_mm = width ? f.read_scalar("/partface/mask/transitionMm") : 0.0;
+    if (width && !(transition_mm > 0))
       throw Error("/partface/mask/transitionMm must be a width in mm above 0");
     m.mask = parts::make_mask(labels, m.reference, f.read_string_attr("/partface/mask", "generator"),
                               transition_mm);

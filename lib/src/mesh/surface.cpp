@@ -113,9 +113,9 @@ std::vector<SurfacePoint> ClosestPoints::closest(const Vertices& points,
       const int h = hints.empty() ? -1 : hints[static_cast<std::size_t>(i)].triangle;
       const auto hit = [&] {
         if (h < 0 || h >= num_triangles) return tree_->tree.closest_point_and_primitive(q);
-        const Eigen::Vector3d at = hints[static_cast<std::size_t>(i)].bary(0) * V_.row(triangles_(h, 0)) +
-                                   hints[static_cast<std::size_t>(i)].bary(1) * V_.row(triangles_(h, 1)) +
-                                   hints[static_cast<std::size_t>(i)].bary(2) * V_.row(triangles_(h, 2));
+        const Eigen::Vector3d& w = hints[static_cast<std::size_t>(i)].bary;
+        const Eigen::RowVector3d at = w(0) * V_.row(triangles_(h, 0)) + w(1) * V_.row(triangles_(h, 1)) +
+                                      w(2) * V_.row(triangles_(h, 2));
         const Tree::AabbTree::Point_and_primitive_id start(K::Point_3(at(0), at(1), at(2)),
                                                            SM::Face_index(static_cast<SM::size_type>(h)));
         return tree_->tree.closest_point_and_primitive(q, start);

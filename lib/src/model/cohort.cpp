@@ -9,7 +9,10 @@ namespace {
 
 // take(i): face i, copied or moved.
 template <typename Take>
-std::vector<CohortFaces> split(const io::Manifest& manifest, Take take) {
+std::vector<CohortFaces> split(const io::Manifest& manifest, std::size_t faces, Take take) {
+  if (faces != manifest.entries.size())
+    throw Error("split_by_cohort: " + std::to_string(faces) + " faces for " +
+                std::to_string(manifest.entries.size()) + " manifest rows");
   std::vector<CohortFaces> out;
   for (const auto& name : manifest.cohorts()) out.push_back({name, {}, {}, {}, {}});
   for (std::size_t i = 0; i < manifest.entries.size(); ++i) {
@@ -27,14 +30,11 @@ std::vector<CohortFaces> split(const io::Manifest& manifest, Take take) {
 
 std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest,
                                          const std::vector<mesh::Vertices>& faces) {
-  return split(manifest, [&](std::size_t i) { return faces[i]; });
+  return split(manifest, faces.size(), [&](std::size_t i) { return faces[i]; });
 }
 
 std::vector<CohortFaces> split_by_cohort(const io::Manifest& manifest, std::vector<mesh::Vertices>&& faces) {
-  if (faces.size() != manifest.entries.size())
-    throw Error("split_by_cohort: " + std::to_string(faces.size()) + " faces for " +
-                std::to_string(manifest.entries.size()) + " manifest rows");
-  auto out = split(manifest, [&](std::size_t i) { return std::move(faces[i]); });
+  auto out = split(manifest, faces.size(), [&](std::size_t i) { return std::move(faces[i]); });
   faces.clear();
   return out;
 }

@@ -113,15 +113,25 @@ Zones compute_zones(const std::vector<int>& labels, const mesh::Mesh& reference,
   return z;
 }
 
-PartMask make_mask(std::vector<int> labels, const mesh::Polygons& F, std::string generator) {
+namespace {
+
+// The labels checked and kept, without the zones.
+PartMask mask_of_labels(std::vector<int> labels, const mesh::Polygons& F, std::string generator) {
   PartMask m;
   m.vertex_count = static_cast<int>(labels.size());
   m.polygon_count = static_cast<int>(F.size());
   for (int l : labels)
     if (l < 0 || l >= kNumParts) throw Error("mask label " + std::to_string(l) + " is not a part");
   m.labels = std::move(labels);
-  m.zones = compute_zones(m.labels, F);
   m.generator = std::move(generator);
+  return m;
+}
+
+}  // namespace
+
+PartMask make_mask(std::vector<int> labels, const mesh::Polygons& F, std::string generator) {
+  PartMask m = mask_of_labels(std::move(labels), F, std::move(generator));
+  m.zones = compute_zones(m.labels, F);
   return m;
 }
 
@@ -132,7 +142,7 @@ PartMask make_mask(std::vector<int> labels, const mesh::Mesh& reference, std::st
     throw Error("the transition width must be a number of mm in (0, " +
                 std::to_string(int(kMaxTransitionMm)) + "], not " + std::to_string(transition_mm));
   }
-  PartMask m = make_mask(labels, reference.F, std::move(generator));
+  PartMask m = mask_of_labels(std::move(labels), reference.F, std::move(generator));
   m.zones = compute_zones(m.labels, reference, transition_mm);
   m.transition_mm = transition_mm;
   return m;

@@ -115,8 +115,8 @@ class FastBlender {
     std::array<double, parts::kNumParts> part_weight_{};  // each part's total weight (its count unweighted)
     std::array<Eigen::MatrixXd, parts::kNumParts> H_;     // current responses (#rows by 3)
     std::array<mesh::Vertices, parts::kNumBlendParts> core_;  // current core positions, centred
-    // The mask reconstruction outside the blend region, row k at outside_at_[k] (only those rows: on a
-    // dense template the region is most of the face's vertices).
+    // The mask reconstruction outside the blend region, row k at outside_at_[k] (only those rows; one
+    // per face in the selection).
     mesh::Vertices base_;
     Covariances C_;
     // With q_d, g_e the next eigenvector's centred core columns (c_d by 3) and response (#rows_e by 3), a
