@@ -445,6 +445,73 @@ TEST(AlignedDistance, EveryKernelGivesTheSameBitsAndTheDistance) {
   EXPECT_GE(compared, 42);  // at least the portable and one vector kernel, on 21 cases
 }
 
+// The documented order written out: lane j sums vertices 4i + j in order, then (l0 + l1) + (l2 + l3), then
+// the last c mod 4 vertices; per vertex p = x + u g, r = R p - (t + q), w |r|.
+static double lane_order_sum(const DistanceTerms& d) {
+  const auto one = [&](Eigen::Index v) {
+    double p[3];
+    for (int a = 0; a < 3; ++a) p[a] = d.g[0] ? d.x[a][v] + d.u * d.g[a][v] : d.x[a][v];
+    double r2 = 0;
+    for (int a = 0; a < 3; ++a) {
+      const double r =
+          d.R[3 * a] * p[0] + d.R[3 * a + 1] * p[1] + d.R[3 * a + 2] * p[2] - (d.t[a] + d.q[a][v]);
+      r2 = a == 0 ? r * r : r2 + r * r;
+    }
+    return d.w ? d.w[v] * std::sqrt(r2) : std::sqrt(r2);
+  };
+  double lanes[4] = {0, 0, 0, 0};
+  for (Eigen::Index v = 0; v + 4 <= d.c; v += 4)
+    for (int j = 0; j < 4; ++j) lanes[j] += one(v + j);
+  double s = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+  for (Eigen::Index v = d.c / 4 * 4; v < d.c; ++v) s += one(v);
+  return s;
+}
+
+// The batched pass (a selection step's candidates over its faces, the vertices in blocks): each term's sum
+// has the bits of the one-pass lane order, whatever the terms' lengths (across several blocks, shorter
+// than one, not a multiple of 4), their sharing of arrays and their number (few or many), on every kernel.
+TEST(AlignedDistance, TheBatchedSumsHaveEachTermsBits) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> U(-50.0, 50.0);
+  const Eigen::Index c_max = 2051;
+  std::vector<std::vector<double>> x(3, std::vector<double>(3 * c_max)), g(5, std::vector<double>(3 * c_max));
+  std::vector<double> q(3 * c_max), w(c_max);
+  for (auto* set : {&x, &g})
+    for (auto& v : *set)
+      for (double& e : v) e = U(rng);
+  for (double& e : q) e = U(rng);
+  for (double& e : w) e = std::abs(U(rng)) / 7.0;
+  for (const std::size_t n : {std::size_t{3}, std::size_t{15}}) {
+    std::vector<DistanceTerms> terms;
+    for (std::size_t k = 0; k < n; ++k) {
+      const Eigen::Index c = std::vector<Eigen::Index>{2051, 1500, 7, 1024, 513}[k % 5];
+      // Faces (x) share each candidate's g, as in a step; every third term without g, every other weighted.
+      DistanceTerms d =
+          split_terms(x[k % 3].data(), k % 3 == 2 ? nullptr : g[k % 5].data(), U(rng) / 37.0, q.data(), c);
+      if (k % 2) d.w = w.data();
+      const Eigen::Matrix3d R =
+          Eigen::AngleAxisd(U(rng) / 20.0, Eigen::Vector3d(1, 2, 3 + k).normalized()).toRotationMatrix();
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) d.R[3 * a + b] = R(a, b);
+      for (double& e : d.t) e = U(rng) / 3.0;
+      terms.push_back(d);
+    }
+    for (auto isa : {Isa::best, Isa::avx2, Isa::sse2, Isa::portable}) {
+      if (!cpu_runs(isa)) continue;
+      const std::vector<double> sums = distance_sums(terms, isa);
+      ASSERT_EQ(sums.size(), n);
+      for (std::size_t k = 0; k < n; ++k) {
+        const double expected = lane_order_sum(terms[k]), single = distance_sum(terms[k], isa);
+        EXPECT_EQ(std::memcmp(&sums[k], &expected, sizeof expected), 0)
+            << "term " << k << " of " << n << ", kernel " << static_cast<int>(isa) << ": " << sums[k]
+            << " vs " << expected;
+        EXPECT_EQ(std::memcmp(&single, &expected, sizeof expected), 0) << "term " << k;
+      }
+    }
+  }
+  EXPECT_TRUE(distance_sums({}).empty());
+}
+
 // A vertex's area is its share of the polygons around it: the shares sum to the surface's area, a grid's
 // inner vertex of quads of side h gets h^2, its corner h^2 / 4, the same with the quads split in two.
 TEST(Geometry, VertexAreasShareThePolygonsAreas) {

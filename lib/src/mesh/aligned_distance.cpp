@@ -1,6 +1,8 @@
 #include "partface/mesh/aligned_distance.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -37,14 +39,14 @@ double distance_sum_tail(const DistanceTerms& d, const double lanes[4]) {
 }
 
 #if defined(__x86_64__)
-__attribute__((target("avx2"))) double distance_sum_avx2(const DistanceTerms& d) {
-  const Eigen::Index c = d.c;
+// Lane j of acc gains vertices v = lo + 4i + j < hi (lo, hi multiples of 4).
+__attribute__((target("avx2"))) __m256d accumulate_avx2(const DistanceTerms& d, Eigen::Index lo,
+                                                        Eigen::Index hi, __m256d acc) {
   __m256d R[9], t[3];
   for (int k = 0; k < 9; ++k) R[k] = _mm256_set1_pd(d.R[k]);
   for (int k = 0; k < 3; ++k) t[k] = _mm256_set1_pd(d.t[k]);
   const __m256d u = _mm256_set1_pd(d.u);
-  __m256d acc = _mm256_setzero_pd();
-  for (Eigen::Index v = 0; v + 4 <= c; v += 4) {
+  for (Eigen::Index v = lo; v < hi; v += 4) {
     __m256d p0 = _mm256_loadu_pd(d.x[0] + v), p1 = _mm256_loadu_pd(d.x[1] + v),
             p2 = _mm256_loadu_pd(d.x[2] + v);
     if (d.g[0]) {
@@ -62,18 +64,54 @@ __attribute__((target("avx2"))) double distance_sum_avx2(const DistanceTerms& d)
     const __m256d dist = _mm256_sqrt_pd(r2);
     acc = _mm256_add_pd(acc, d.w ? _mm256_mul_pd(_mm256_loadu_pd(d.w + v), dist) : dist);
   }
-  double lanes[4];
-  _mm256_storeu_pd(lanes, acc);
-  return distance_sum_tail(d, lanes);
+  return acc;
 }
 
+// Every term's lanes over [lo, hi) clipped to its own c / 4 * 4; lanes[4 k .. 4 k + 3] are term k's.
+__attribute__((target("avx2"))) void accumulate_all_avx2(const DistanceTerms* terms, std::size_t n,
+                                                         Eigen::Index lo, Eigen::Index hi, double* lanes) {
+  for (std::size_t k = 0; k < n; ++k) {
+    const Eigen::Index end = std::min(hi, terms[k].c / 4 * 4);
+    if (end <= lo) continue;
+    _mm256_storeu_pd(lanes + 4 * k, accumulate_avx2(terms[k], lo, end, _mm256_loadu_pd(lanes + 4 * k)));
+  }
+}
 #endif
 
-double distance_sum_portable(const DistanceTerms& d) {
-  double lanes[4] = {0, 0, 0, 0};
-  for (Eigen::Index v = 0; v + 4 <= d.c; v += 4)
-    for (int j = 0; j < 4; ++j) lanes[j] += vertex_distance(d, v + j);
-  return distance_sum_tail(d, lanes);
+void accumulate_all_portable(const DistanceTerms* terms, std::size_t n, Eigen::Index lo, Eigen::Index hi,
+                             double* lanes) {
+  for (std::size_t k = 0; k < n; ++k) {
+    const Eigen::Index end = std::min(hi, terms[k].c / 4 * 4);
+    for (Eigen::Index v = lo; v < end; v += 4)
+      for (int j = 0; j < 4; ++j)
+        lanes[4 * k + static_cast<std::size_t>(j)] += vertex_distance(terms[k], v + j);
+  }
+}
+
+// The sums of `n` terms, the vertices in blocks: each block of every term before the next block, so terms
+// that share arrays (the faces of a selection step share each candidate's g) read them while they are in
+// cache. A block is a multiple of 4 vertices, so every lane sums the same vertices in the same order as one
+// pass.
+void distance_sums_into(const DistanceTerms* terms, std::size_t n, Isa isa, double* out) {
+  if (!cpu_runs(isa)) throw Error("distance_sum: this CPU cannot run the requested kernel");
+  if (isa == Isa::best) isa = best_isa();
+  constexpr Eigen::Index block = 512;
+  Eigen::Index c_max = 0;
+  for (std::size_t k = 0; k < n; ++k) c_max = std::max(c_max, terms[k].c);
+  double few[32] = {};  // one call per face and part in the eigenvector selection: no allocation there
+  std::vector<double> many(n > 8 ? 4 * n : 0, 0.0);
+  double* const lanes = n > 8 ? many.data() : few;
+  for (Eigen::Index lo = 0; lo < c_max / 4 * 4; lo += block) {
+    const Eigen::Index hi = std::min(lo + block, c_max / 4 * 4);
+#if defined(__x86_64__)
+    if (isa == Isa::avx2) {
+      accumulate_all_avx2(terms, n, lo, hi, lanes);
+      continue;
+    }
+#endif
+    accumulate_all_portable(terms, n, lo, hi, lanes);  // sse2 too: SSE2 packs no four lanes
+  }
+  for (std::size_t k = 0; k < n; ++k) out[k] = distance_sum_tail(terms[k], lanes + 4 * k);
 }
 
 }  // namespace
@@ -99,12 +137,15 @@ DistanceTerms split_terms(const double* x, const double* g, double u, const doub
 }
 
 double distance_sum(const DistanceTerms& d, Isa isa) {
-  if (!cpu_runs(isa)) throw Error("distance_sum: this CPU cannot run the requested kernel");
-  if (isa == Isa::best) isa = best_isa();
-#if defined(__x86_64__)
-  if (isa == Isa::avx2) return distance_sum_avx2(d);
-#endif
-  return distance_sum_portable(d);  // sse2 too: a vertex at a time (SSE2 packs no four lanes)
+  double out = 0.0;
+  distance_sums_into(&d, 1, isa, &out);
+  return out;
+}
+
+std::vector<double> distance_sums(const std::vector<DistanceTerms>& terms, Isa isa) {
+  std::vector<double> out(terms.size());
+  distance_sums_into(terms.data(), terms.size(), isa, out.data());
+  return out;
 }
 
 }  // namespace partface::mesh

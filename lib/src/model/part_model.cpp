@@ -610,6 +610,38 @@ FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, Part
   for (int d = 0; d < parts::kNumParts; ++d) update_moments(d), update_sums(d, true);
 }
 
+namespace {
+
+// xq += v q^T and xs += v for each k in [0, n), v = (x[k], y[k], z[k]) times w[at(k)] (w null: 1),
+// q = (qx, qy, qz)[at(k)]: vertex by vertex in order, the same operations as Eigen's, in locals (the sums
+// kept in memory made every vertex wait for the previous one's store).
+template <typename At>
+void accumulate_sums(Eigen::Matrix3d& xq, Eigen::Vector3d& xs, Eigen::Index n, const double* x,
+                     const double* y, const double* z, Eigen::Index stride, const double* w, const double* qx,
+                     const double* qy, const double* qz, At at) {
+  double m[9], c[3];
+  for (int a = 0; a < 3; ++a) {
+    c[a] = xs(a);
+    for (int b = 0; b < 3; ++b) m[3 * a + b] = xq(a, b);
+  }
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Eigen::Index i = at(k);
+    double v[3] = {x[k * stride], y[k * stride], z[k * stride]};
+    if (w)
+      for (double& e : v) e *= w[i];
+    const double q[3] = {qx[i], qy[i], qz[i]};
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) m[3 * a + b] += v[a] * q[b];
+    for (int a = 0; a < 3; ++a) c[a] += v[a];
+  }
+  for (int a = 0; a < 3; ++a) {
+    xs(a) = c[a];
+    for (int b = 0; b < 3; ++b) xq(a, b) = m[3 * a + b];
+  }
+}
+
+}  // namespace
+
 void FastBlender::Face::update_sums(int d, bool fresh) {
   const auto& fb = *fb_;
   const int mask_id = static_cast<int>(parts::Part::mask);
@@ -622,13 +654,6 @@ void FastBlender::Face::update_sums(int d, bool fresh) {
            1;
   };
   const double* w = w_.size() ? w_.data() : nullptr;
-  const auto add = [&](PartSums& s, int at, double x, double y, double z) {
-    Eigen::Vector3d v(x, y, z);
-    if (w) v *= w[at];
-    const Eigen::Vector3d q(qx[at], qy[at], qz[at]);
-    s.xq += v * q.transpose();
-    s.x += v;
-  };
   // A response field h (#rows by 3, column-major) over its runs, split where a run crosses a part boundary.
   const auto response_sums = [&](const double* h, Sums& out) {
     out = Sums{};
@@ -638,11 +663,26 @@ void FastBlender::Face::update_sums(int d, bool fresh) {
       for (int k = 0; k < run.length;) {
         const int at = run.position + k, p = part_of(at);
         const int end = std::min(run.length, fb.part_offset_[p + 1] - run.position);
-        for (; k < end; ++k) {
-          const auto r = run.row + k;
-          add(out[p], run.position + k, h[r], h[nr + r], h[2 * nr + r]);
-        }
+        const Eigen::Index r = run.row + k;
+        accumulate_sums(out[p].xq, out[p].x, end - k, h + r, h + nr + r, h + 2 * nr + r, 1, w, qx, qy, qz,
+                        [at](Eigen::Index i) { return at + i; });
+        k = end;
       }
+    }
+  };
+  // Rows k of a 3-column field at the outside positions (row-major with `stride` between rows, x at
+  // field[3 k] when stride is 3), split where the positions cross a part boundary.
+  const auto outside_sums = [&](const double* field, Eigen::Index stride, Sums& out) {
+    const auto n = static_cast<Eigen::Index>(fb.outside_at_.size());
+    const int* at = fb.outside_at_.data();
+    for (Eigen::Index k = 0; k < n;) {
+      const int p = part_of(at[k]);
+      Eigen::Index end = k;
+      while (end < n && at[end] < fb.part_offset_[p + 1] && at[end] >= fb.part_offset_[p]) ++end;
+      const double* f = field + k * stride;
+      accumulate_sums(out[p].xq, out[p].x, end - k, f, f + 1, f + 2, stride, w, qx, qy, qz,
+                      [at, k](Eigen::Index i) { return at[k + i]; });
+      k = end;
     }
   };
   if (fresh) response_sums(H_[d].data(), h_sums_[d]);
@@ -650,22 +690,22 @@ void FastBlender::Face::update_sums(int d, bool fresh) {
   if (d != mask_id) return;
   if (fresh) {
     base_sums_ = Sums{};
-    for (std::size_t k = 0; k < fb.outside_at_.size(); ++k) {
-      const int at = fb.outside_at_[k];
-      const auto r = static_cast<Eigen::Index>(k);
-      add(base_sums_[part_of(at)], at, base_(r, 0), base_(r, 1), base_(r, 2));
+    // base_ is column-major (#outside by 3): x of row k at [k], y at [n + k], z at [2 n + k].
+    const auto n = static_cast<Eigen::Index>(fb.outside_at_.size());
+    const int* at = fb.outside_at_.data();
+    for (Eigen::Index k = 0; k < n;) {
+      const int p = part_of(at[k]);
+      Eigen::Index end = k;
+      while (end < n && at[end] < fb.part_offset_[p + 1] && at[end] >= fb.part_offset_[p]) ++end;
+      accumulate_sums(base_sums_[p].xq, base_sums_[p].x, end - k, base_.col(0).data() + k,
+                      base_.col(1).data() + k, base_.col(2).data() + k, 1, w, qx, qy, qz,
+                      [at, k](Eigen::Index i) { return at[k + i]; });
+      k = end;
     }
   }
   outside_next_sums_ = Sums{};
   const int j = counts_[d];
-  for (std::size_t k = 0; k < fb.outside_at_.size(); ++k) {
-    const int at = fb.outside_at_[k], p = part_of(at);
-    if (j < fb.max_[d]) {
-      const auto r = 3 * static_cast<Eigen::Index>(k);
-      add(outside_next_sums_[p], at, fb.outside_basis_(r, j), fb.outside_basis_(r + 1, j),
-          fb.outside_basis_(r + 2, j));
-    }
-  }
+  if (j < fb.max_[d]) outside_sums(fb.outside_basis_.col(j).data(), 3, outside_next_sums_);
 }
 
 // C[d][e] of the current state. Part d's core positions are centred, so sum_k p_k (h_k - h̄)^T =

@@ -279,27 +279,62 @@ std::vector<Eigen::MatrixXd> directions(const PartPredictionData& d,
   return out;
 }
 
-// The candidate's errors with its update and its g per split (g[s]: 3c values).
-std::vector<double> incremental_errors(const PartPredictionData& d, const std::vector<Fit>& fits,
-                                       const RankOneUpdate& up, const std::vector<const double*>& g) {
-  std::vector<double> e;
+// The distance terms of candidate `up` (its g per split: g[s], 3c values) at every eval face of every split,
+// in split order, written to out[0], out[stride], ...: the alignment from the moments, no pass over the part.
+void candidate_terms(const PartPredictionData& d, const std::vector<Fit>& fits, const RankOneUpdate& up,
+                     const std::vector<const double*>& g, mesh::DistanceTerms* out, std::size_t stride) {
+  std::size_t at = 0;
   for (std::size_t s = 0; s < fits.size(); ++s) {
     const Fit& fit = fits[s];
     const Eigen::VectorXd& u = up.u[s];
     const Eigen::VectorXd& gamma = up.gamma[s];
     const Eigen::Vector3d g_centre = centroid(d, g[s]);
-    for (Eigen::Index i = 0; i < fit.X.cols(); ++i) {
+    for (Eigen::Index i = 0; i < fit.X.cols(); ++i, at += stride) {
       const auto k = static_cast<std::size_t>(fit.split->eval[static_cast<std::size_t>(i)]);
       // The candidate's moments in reduced coordinates: g = basis gamma, so sum_v g_v q_v^T is
       // sum_j gamma_j (basis_j's moments), precomputed per face.
       const Eigen::Matrix<double, 9, 1> gm = d.basis_moments[k].transpose() * gamma;  // column-major 3 x 3
       const Eigen::Matrix3d G = Eigen::Map<const Eigen::Matrix3d>(gm.data());
       const auto j = static_cast<std::size_t>(i);
-      e.push_back(aligned_error(d, fit.X.col(i).data(), g[s], u(i), d.truth_centred[k], fit.H[j] + u(i) * G,
-                                fit.centre[j] + u(i) * g_centre));
+      const mesh::Vertices& Q = d.truth_centred[k];
+      mesh::DistanceTerms& t = out[at];
+      t = mesh::split_terms(fit.X.col(i).data(), g[s], u(i), Q.data(), Q.rows());
+      if (d.weights.size()) t.w = d.weights.data();
+      mesh::set_alignment(t, mesh::rotation_from_covariance(fit.H[j] + u(i) * G),
+                          fit.centre[j] + u(i) * g_centre);
     }
   }
-  return e;
+}
+
+// The errors of every updated candidate (per candidate, per eval face of every split), the same bits as
+// aligned_error one by one. The terms face-major (a face's candidates side by side), then one blocked pass
+// (distance_sums) per thread over a range of faces: every candidate's g, shared by the faces, is read from
+// cache instead of once per face from memory (on a 100k-vertex part the pass was bandwidth-bound).
+std::vector<std::vector<double>> batched_errors(const PartPredictionData& d, const std::vector<Fit>& fits,
+                                                const std::vector<const RankOneUpdate*>& updated,
+                                                const std::vector<Eigen::MatrixXd>& G, int threads) {
+  const std::size_t nc = updated.size();
+  std::size_t faces = 0;
+  for (const auto& f : fits) faces += static_cast<std::size_t>(f.X.cols());
+  std::vector<mesh::DistanceTerms> terms(faces * nc);
+  parallel_for(static_cast<int>(nc), threads, [&](int c) {
+    std::vector<const double*> g;
+    for (const auto& Gs : G) g.push_back(Gs.col(c).data());
+    candidate_terms(d, fits, *updated[static_cast<std::size_t>(c)], g, terms.data() + c, nc);
+  });
+  std::vector<std::vector<double>> out(nc, std::vector<double>(faces));
+  if (nc == 0) return out;
+  const int blocks = static_cast<int>(std::max<std::size_t>(1, std::min<std::size_t>(threads, faces)));
+  parallel_for(blocks, blocks, [&](int b) {
+    const std::size_t lo = faces * static_cast<std::size_t>(b) / static_cast<std::size_t>(blocks),
+                      hi = faces * static_cast<std::size_t>(b + 1) / static_cast<std::size_t>(blocks);
+    const std::vector<mesh::DistanceTerms> mine(terms.begin() + static_cast<std::ptrdiff_t>(lo * nc),
+                                                terms.begin() + static_cast<std::ptrdiff_t>(hi * nc));
+    const std::vector<double> sums = mesh::distance_sums(mine);
+    for (std::size_t f = lo; f < hi; ++f)
+      for (std::size_t c = 0; c < nc; ++c) out[c][f] = sums[(f - lo) * nc + c] / d.total_weight;
+  });
+  return out;
 }
 
 }  // namespace
@@ -368,19 +403,20 @@ MeasurementSelection select_measurements(const PartPredictionData& d,
         updated.push_back(&*updates[c]);
       }
     const auto G = directions(d, updated, fits.size(), opt.threads);
+    const auto batched = batched_errors(d, fits, updated, G, opt.threads);
     std::vector<double> dge(cand.size()), dni(cand.size());
     parallel_for(static_cast<int>(cand.size()), opt.threads, [&](int c) {
       const int m = cand[static_cast<std::size_t>(c)];
-      std::vector<double> e;
-      if (const auto at = column[static_cast<std::size_t>(c)]; at >= 0) {
-        std::vector<const double*> g;
-        for (const auto& Gs : G) g.push_back(Gs.col(at).data());
-        e = incremental_errors(d, fits, *updates[static_cast<std::size_t>(c)], g);
-      } else {
+      std::vector<double> refit;
+      if (column[static_cast<std::size_t>(c)] < 0) {
         auto set = out.selected;
         set.push_back(m);
-        e = errors_of(fit_all(d, splits, set), d);
+        refit = errors_of(fit_all(d, splits, set), d);
       }
+      const std::vector<double>& e =
+          column[static_cast<std::size_t>(c)] >= 0
+              ? batched[static_cast<std::size_t>(column[static_cast<std::size_t>(c)])]
+              : refit;
       int improved = 0;
       for (std::size_t i = 0; i < e.size(); ++i) improved += e[i] < current[i];
       dge[static_cast<std::size_t>(c)] = mean(e);

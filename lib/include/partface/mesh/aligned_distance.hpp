@@ -6,6 +6,7 @@
 // vertices in order. The AVX2 kernel holds the four lanes in one register; without AVX2 (Isa::sse2,
 // portable) a loop takes a vertex at a time.
 #include <Eigen/Core>
+#include <vector>
 
 #include "partface/core/kernels.hpp"
 
@@ -30,5 +31,10 @@ DistanceTerms split_terms(const double* x, const double* g, double u, const doub
 
 // sum_v w_v |R (x_v + u g_v) - t - q_v| (mm when the inputs are). Throws when the CPU cannot run `isa`.
 double distance_sum(const DistanceTerms& d, Isa isa = Isa::best);
+
+// distance_sum of each term, the same bits, in one pass over the vertices in blocks (every term's block
+// before the next block): terms that share arrays, ordered so that the sharers are near, read them from
+// cache. A selection step's candidates over its faces.
+std::vector<double> distance_sums(const std::vector<DistanceTerms>& terms, Isa isa = Isa::best);
 
 }  // namespace partface::mesh
