@@ -4,6 +4,7 @@
 // written mesh is the input plus the edit, and the paper's pipeline stays reproducible.
 #include <gtest/gtest.h>
 
+#include "partface/build/model_file.hpp"
 #include "partface/core/error.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/measure/measurements.hpp"
@@ -328,4 +329,29 @@ TEST_F(IctEdit, EveryMeasurementReachesItsTarget) {
   }
   EXPECT_GE(tried, 31);
   for (int d = 0; d < parts::kNumParts; ++d) EXPECT_TRUE(parts_seen[d]) << parts::part_names()[d];
+}
+
+// An edit from a model loaded with its selected eigenvectors only (what `partface edit` and the window read)
+// is the edit from the whole model, bit for bit: in both modes, paper's calibration included, on two parts.
+TEST_F(IctEdit, AnEditFromTheSelectedEigenvectorsIsTheEditFromTheWholeModel) {
+  test::TempDir tmp;
+  build::save_part_model(tmp / "m.h5", built_->file);
+  const auto selected = build::load_part_model(tmp / "m.h5", build::Components::selected);
+  for (int d = 0; d < parts::kNumParts; ++d)
+    EXPECT_EQ(selected.model.parts[d].num_components(), built_->file.model.selected[d]);
+  const edit::FaceEditor from_selected(std::make_shared<const build::BuiltModel>(selected));
+  const edit::FaceEditor from_all(
+      std::make_shared<const build::BuiltModel>(build::load_part_model(tmp / "m.h5")));
+  for (const std::string& change : {"NB=+3mm", "LL=+5mm", "BB=+6mm"}) {
+    const auto req = request(change, face(1));
+    for (const auto& opt : {edit::EditOptions{edit::Mode::local, edit::Calibration::none},
+                            edit::EditOptions{edit::Mode::paper, edit::Calibration::blended}}) {
+      SCOPED_TRACE(change + " in mode " + edit::mode_name(opt.mode));
+      const auto a = from_all.edit(face(1), req, opt), b = from_selected.edit(face(1), req, opt);
+      EXPECT_EQ(a.written, b.written);
+      EXPECT_EQ(a.after, b.after);
+      EXPECT_EQ(a.target, b.target);
+      EXPECT_EQ(a.moved_parts, b.moved_parts);
+    }
+  }
 }

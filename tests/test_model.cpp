@@ -234,6 +234,18 @@ TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
     EXPECT_EQ(b.parts[d].domain, a.parts[d].domain);
     EXPECT_EQ(b.scores[d], a.scores[d]);
   }
+  // Loaded with the selected eigenvectors only: each part's first k columns, variances and score rows.
+  const auto selected = build::load_part_model(tmp / "m.h5", build::Components::selected);
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const int k = a.selected[d];
+    const auto& s = selected.model.parts[d];
+    EXPECT_EQ(s.basis, a.parts[d].basis.leftCols(k)) << "part " << d;
+    EXPECT_EQ(s.variance, a.parts[d].variance.head(k));
+    EXPECT_EQ(s.mean, a.parts[d].mean);
+    EXPECT_EQ(selected.model.scores[d], a.scores[d].topRows(k));
+    EXPECT_EQ(selected.model.selected[d], k);
+  }
+  EXPECT_LT(selected.model.parts[4].num_components(), a.parts[4].num_components());
   ASSERT_EQ(back.selection.steps.size(), built_.file.selection.steps.size());
   EXPECT_GT(back.selection.steps.size(), 1u);
   EXPECT_EQ(back.selection.steps.back().error, built_.file.selection.steps.back().error);

@@ -151,7 +151,9 @@ int run_edit(const EditArgs& a) {
       fs::path(a.out).extension().string() != fs::path(a.scan).extension().string())
     throw file_error(a.out, "an edited scan is written in the scan's own format (" +
                                 fs::path(a.scan).extension().string() + "): its bytes are the scan's");
-  const auto file = std::make_shared<const build::BuiltModel>(build::load_part_model(a.model));
+  // The edit uses the selected eigenvectors only; registering a scan fits every one.
+  const auto file = std::make_shared<const build::BuiltModel>(
+      build::load_part_model(a.model, a.scan.empty() ? build::Components::selected : build::Components::all));
   const build::BuiltModel& f = *file;
   const auto& m = f.model;
   const auto& anth = f.anthropometry;

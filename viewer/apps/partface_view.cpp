@@ -85,7 +85,8 @@ int main(int argc, char** argv) {
     partface::refuse_overwriting_inputs(
         {{"model", model}, {"--face", face}, {"--manifest", manifest}, {"--preset", preset}},
         {{"--save-mesh", save_mesh}, {"--screenshot", screenshot}});
-    const auto shared = std::make_shared<const build::BuiltModel>(build::load_part_model(model));
+    const auto shared =
+        std::make_shared<const build::BuiltModel>(build::load_part_model(model, build::Components::selected));
     const build::BuiltModel& file = *shared;
     mesh::Vertices V;
     if (!face.empty()) {

@@ -198,7 +198,7 @@ void save_part_model(const fs::path& file, const BuiltModel& c) {
   write_atomically(file, [&](const fs::path& tmp) { write_part_model(tmp, c); });
 }
 
-BuiltModel load_part_model(const fs::path& file) {
+BuiltModel load_part_model(const fs::path& file, Components components) {
   const std::string src = file.string();
   // A build killed in the middle of committing its outputs is finished first, so no reader sees a new model
   // beside old tables (see io::OutputSet).
@@ -252,14 +252,25 @@ BuiltModel load_part_model(const fs::path& file) {
     if (!f.exists(g + "/model/pcaBasis")) throw file_error(src, "missing part model " + g);
     auto& P = m.parts[d];
     P.mean = f.read_vector(g + "/model/mean");
-    P.basis = f.read_matrix(g + "/model/pcaBasis");
     P.variance = f.read_vector(g + "/model/pcaVariance");
     P.domain = f.read_ints(g + "/partface/domain");
     m.selected[d] = f.read_int(g + "/partface/selected");
-    if (f.exists(g + "/modelinfo/scores")) m.scores[d] = f.read_matrix(g + "/modelinfo/scores");
+    const auto shape = f.shape(g + "/model/pcaBasis");
     const auto n3 = static_cast<Eigen::Index>(P.domain.size()) * 3;
-    if (P.mean.size() != n3 || P.basis.rows() != n3 || P.basis.cols() != P.variance.size()) {
+    if (P.mean.size() != n3 || shape.size() != 2 || static_cast<Eigen::Index>(shape[0]) != n3 ||
+        static_cast<Eigen::Index>(shape[1]) != P.variance.size()) {
       throw file_error(src, g + ": mean, basis, variance and domain sizes disagree");
+    }
+    if (m.selected[d] < 0 || m.selected[d] > P.variance.size()) {
+      throw file_error(src, g + ": selected count " + std::to_string(m.selected[d]) + " exceeds the basis");
+    }
+    const bool selected_only = components == Components::selected;
+    P.basis = f.read_matrix(g + "/model/pcaBasis", selected_only ? m.selected[d] : -1);
+    if (selected_only) P.variance.conservativeResize(m.selected[d]);
+    if (f.exists(g + "/modelinfo/scores")) {
+      m.scores[d] = f.read_matrix(g + "/modelinfo/scores");
+      if (selected_only && m.scores[d].rows() > m.selected[d])
+        m.scores[d].conservativeResize(m.selected[d], Eigen::NoChange);
     }
     if (!P.mean.allFinite() || !P.basis.allFinite() || !P.variance.allFinite()) {
       throw file_error(src, g + ": the mean, basis or variance holds a NaN or Inf (a damaged model file)");
@@ -267,9 +278,6 @@ BuiltModel load_part_model(const fs::path& file) {
     for (int v : P.domain)
       if (v < 0 || v >= n)
         throw file_error(src, g + ": domain vertex " + std::to_string(v) + " out of range");
-    if (m.selected[d] < 0 || m.selected[d] > P.num_components()) {
-      throw file_error(src, g + ": selected count " + std::to_string(m.selected[d]) + " exceeds the basis");
-    }
   }
   c.blend.max_iterations = f.read_int("/partface/blend/maxIterations");
   c.blend.tolerance = f.read_scalar("/partface/blend/tolerance");

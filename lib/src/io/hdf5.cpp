@@ -16,6 +16,11 @@ struct Quiet {
 const Quiet quiet_once;
 
 struct Handle {
+  Handle(hid_t i, herr_t (*c)(hid_t)) : id(i), close(c) {}
+  Handle(Handle&& o) noexcept : id(o.id), close(o.close) { o.id = -1; }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  Handle& operator=(Handle&&) = delete;
   hid_t id;
   herr_t (*close)(hid_t);
   ~Handle() {
@@ -104,12 +109,17 @@ void write_raw(hid_t file, const std::string& path, const std::string& name, hid
     fail(path, "cannot write dataset " + name);
 }
 
-template <typename T>
-std::vector<T> read_raw(hid_t file, const std::string& path, const std::string& name, hid_t type,
-                        std::vector<hsize_t>& dims) {
+// An open dataset whose stored form has been checked (type, size against the file, layout).
+struct Checked {
+  Handle dset;
+  std::vector<hsize_t> dims;
+  hsize_t count = 0;
+};
+
+Checked open_checked(hid_t file, const std::string& path, const std::string& name, hid_t type) {
   Handle dset{H5Dopen2(file, name.c_str(), H5P_DEFAULT), H5Dclose};
   if (dset.id < 0) fail(path, "missing dataset " + name);
-  dims = dims_of(dset.id);
+  std::vector<hsize_t> dims = dims_of(dset.id);
   // The stored type must be what we write (IEEE doubles, 32/64-bit integers): a corrupt type could make
   // HDF5 allocate a conversion buffer of any size.
   Handle stored{H5Dget_type(dset.id), H5Tclose};
@@ -138,8 +148,16 @@ std::vector<T> read_raw(hid_t file, const std::string& path, const std::string& 
   if (create.id < 0 || H5Pget_layout(create.id) != H5D_CONTIGUOUS ||
       (count > 0 && H5Dget_storage_size(dset.id) != count * bytes))
     fail(path, "dataset " + name + " is not stored as PartFace writes it (damaged file?)");
-  std::vector<T> data(count);
-  if (count > 0 && H5Dread(dset.id, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0) {
+  return {std::move(dset), std::move(dims), count};
+}
+
+template <typename T>
+std::vector<T> read_raw(hid_t file, const std::string& path, const std::string& name, hid_t type,
+                        std::vector<hsize_t>& dims) {
+  Checked c = open_checked(file, path, name, type);
+  dims = c.dims;
+  std::vector<T> data(c.count);
+  if (c.count > 0 && H5Dread(c.dset.id, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0) {
     fail(path, "cannot read dataset " + name + " (corrupt file?)");
   }
   return data;
@@ -238,6 +256,13 @@ std::string File::read_string(const std::string& name) const {
   return value;
 }
 
+std::vector<std::size_t> File::shape(const std::string& name) const {
+  Handle dset{H5Dopen2(id_, name.c_str(), H5P_DEFAULT), H5Dclose};
+  if (dset.id < 0) fail(path_, "missing dataset " + name);
+  const auto dims = dims_of(dset.id);
+  return {dims.begin(), dims.end()};
+}
+
 std::string File::stored_type(const std::string& name) const {
   Handle dset{H5Dopen2(id_, name.c_str(), H5P_DEFAULT), H5Dclose};
   if (dset.id < 0) fail(path_, "missing dataset " + name);
@@ -256,12 +281,30 @@ std::string File::stored_type(const std::string& name) const {
   }
 }
 
-Eigen::MatrixXd File::read_matrix(const std::string& name) const {
-  std::vector<hsize_t> dims;
-  const auto data = read_raw<double>(id_, path_, name, H5T_NATIVE_DOUBLE, dims);
-  if (dims.size() != 2) fail(path_, "dataset " + name + " is not a matrix");
-  return Eigen::Map<const RowMatrix>(data.data(), static_cast<Eigen::Index>(dims[0]),
-                                     static_cast<Eigen::Index>(dims[1]));
+Eigen::MatrixXd File::read_matrix(const std::string& name, Eigen::Index max_cols) const {
+  const Checked c = open_checked(id_, path_, name, H5T_NATIVE_DOUBLE);
+  if (c.dims.size() != 2) fail(path_, "dataset " + name + " is not a matrix");
+  const auto rows = static_cast<Eigen::Index>(c.dims[0]), stored_cols = static_cast<Eigen::Index>(c.dims[1]);
+  const Eigen::Index cols = max_cols < 0 ? stored_cols : std::min(max_cols, stored_cols);
+  Eigen::MatrixXd M(rows, cols);
+  if (rows == 0 || cols == 0) return M;
+  // Blocks of rows (about 8 MB): the row-major file turned column-major without a second whole copy, and
+  // only the first `cols` columns read.
+  const Eigen::Index block = std::max<Eigen::Index>(1, (Eigen::Index{1} << 20) / cols);
+  Handle file_space{H5Dget_space(c.dset.id), H5Sclose};
+  RowMatrix buffer(std::min(block, rows), cols);
+  for (Eigen::Index r0 = 0; r0 < rows; r0 += block) {
+    const Eigen::Index nr = std::min(block, rows - r0);
+    const hsize_t start[2] = {static_cast<hsize_t>(r0), 0},
+                  count[2] = {static_cast<hsize_t>(nr), static_cast<hsize_t>(cols)};
+    Handle mem_space{H5Screate_simple(2, count, nullptr), H5Sclose};
+    if (file_space.id < 0 || mem_space.id < 0 ||
+        H5Sselect_hyperslab(file_space.id, H5S_SELECT_SET, start, nullptr, count, nullptr) < 0 ||
+        H5Dread(c.dset.id, H5T_NATIVE_DOUBLE, mem_space.id, file_space.id, H5P_DEFAULT, buffer.data()) < 0)
+      fail(path_, "cannot read dataset " + name + " (corrupt file?)");
+    M.middleRows(r0, nr) = buffer.topRows(nr);
+  }
+  return M;
 }
 
 Eigen::VectorXd File::read_vector(const std::string& name) const {

@@ -25,7 +25,12 @@ void write_part_model(const std::filesystem::path& path, const BuiltModel& conte
 // Atomic. Throws for a part with no selected component.
 void export_statismo(const BuiltModel& contents, int part, const std::filesystem::path& file);
 
+// Which eigenvectors a load reads: every stored one (a build, the report, info), or each part's selected
+// ones only (an edit and the window use no other; on a 100k-vertex template the mask's 40 of 134 are a
+// third of the file's bytes). A part's num_components() is then its selected count.
+enum class Components { all, selected };
+
 // Throws "FILE: problem" for a missing, truncated or corrupt file, another format, or another version.
-BuiltModel load_part_model(const std::filesystem::path& file);
+BuiltModel load_part_model(const std::filesystem::path& file, Components components = Components::all);
 
 }  // namespace partface::build

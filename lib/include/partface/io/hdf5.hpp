@@ -39,7 +39,8 @@ class File {
   // A scalar fixed-length string dataset (NUL-terminated), statismo's form for strings.
   void write_string(const std::string& name, const std::string& value);
 
-  Eigen::MatrixXd read_matrix(const std::string& name) const;
+  // The first max_cols columns only when max_cols >= 0 (a model's selected eigenvectors).
+  Eigen::MatrixXd read_matrix(const std::string& name, Eigen::Index max_cols = -1) const;
   Eigen::VectorXd read_vector(const std::string& name) const;
   std::vector<int> read_ints(const std::string& name) const;
   Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic> read_int_matrix(const std::string& name) const;
@@ -48,6 +49,8 @@ class File {
   std::string read_string_attr(const std::string& object, const std::string& attr) const;
   bool has_attr(const std::string& object, const std::string& attr) const;  // false when either is missing
   std::string read_string(const std::string& name) const;                   // a scalar string dataset
+  // A dataset's dimensions as stored (row-major order), without reading it.
+  std::vector<std::size_t> shape(const std::string& name) const;
   // The stored element type of a dataset: "float32", "float64", "int32", "uint32", "string", or "other".
   std::string stored_type(const std::string& name) const;
 
