@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -110,6 +111,62 @@ TEST(MeshIo, PolygonSoupIsWhatReadMeshReadsWithoutItsManifoldCheck) {
   expect_error([&] { read_polygon_soup(tmp / "missing.ply"); }, {"missing.ply", "file not found"});
   test::write_text(tmp / "far.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n1 1 0\n3 0 1 7\n");
   expect_error([&] { read_polygon_soup(tmp / "far.off"); }, {"far.off", "a vertex the file does not have"});
+}
+
+// The binary PLY layout PartFace writes is read without OpenMesh (a dense cohort's load): the same vertices
+// and polygons as read_mesh, and the soup path's errors (a NaN names its vertex, an index past the
+// vertices); a file of that header whose body disagrees with it (truncated, a two-vertex polygon, bytes
+// left over) goes to OpenMesh and gives its answer, never a crash.
+TEST(MeshIo, TheOwnBinaryPlyLayoutReadsAsOpenMeshReadsIt) {
+  TempDir tmp;
+  const auto ply = [&](const std::string& name, const std::vector<std::array<float, 3>>& v,
+                       const std::vector<std::vector<int>>& f, const std::string& extra = "") {
+    std::string text = "ply\nformat binary_little_endian 1.0\ncomment made by a test\nelement vertex " +
+                       std::to_string(v.size()) +
+                       "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+                       std::to_string(f.size()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+    for (const auto& p : v) text.append(reinterpret_cast<const char*>(p.data()), 12);
+    for (const auto& poly : f) {
+      text.push_back(static_cast<char>(poly.size()));
+      text.append(reinterpret_cast<const char*>(poly.data()), 4 * poly.size());
+    }
+    test::write_text(tmp / name, text + extra);
+    return tmp / name;
+  };
+  const std::vector<std::array<float, 3>> V = {
+      {0, 0, 0}, {1.1f, 0, 0}, {1, 1, 0.3f}, {0, 1, 0}, {0.5f, 2, 0}};
+  const auto good = ply("good.ply", V, {{0, 1, 2, 3}, {3, 2, 4}});
+  const Mesh own = read_polygon_soup(good), om = read_mesh(good);
+  EXPECT_EQ(own.F, om.F);
+  EXPECT_EQ(own.F, (Polygons{{0, 1, 2, 3}, {3, 2, 4}}));
+  EXPECT_EQ(own.V, om.V);  // bit for bit: each float widened
+  EXPECT_EQ(own.V(1, 0), static_cast<double>(1.1f));
+  auto nan = V;
+  nan[3][1] = std::numeric_limits<float>::quiet_NaN();
+  expect_error(
+      [&] {
+        read_polygon_soup(ply("nan.ply", nan, {{0, 1, 2}}));
+      },
+      {"nan.ply", "NaN or Inf", "vertex 3"});
+  expect_error(
+      [&] {
+        read_polygon_soup(ply("far.ply", V, {{0, 1, 9}}));
+      },
+      {"far.ply", "a vertex the file does not have"});
+  expect_error([&] { read_polygon_soup(ply("none.ply", {}, {})); }, {"none.ply"});
+  // Bodies that disagree with the header: OpenMesh's answer (a mesh or one error), whatever it is.
+  ply("two.ply", V, {{0, 1}, {0, 1, 2}});
+  ply("extra.ply", V, {{0, 1, 2}}, "trailing");
+  const std::string whole = test::read_text(ply("short.ply", V, {{0, 1, 2}, {2, 3, 4}}));
+  test::write_text(tmp / "short.ply", whole.substr(0, whole.size() - 6));
+  for (const char* name : {"two.ply", "extra.ply", "short.ply"}) {
+    try {
+      const Mesh m = read_polygon_soup(tmp / name);
+      EXPECT_EQ(m.V.rows(), 5) << name;
+    } catch (const partface::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(MeshIo, FailedWriteLeavesNothingBehind) {

@@ -165,7 +165,7 @@ int run_build(const BuildArgs& a) {
                    reg.from_cache);
     faces = std::move(reg.faces);
   } else {
-    faces = io::load_faces(manifest, reference, terminal_reporter(a.quiet));
+    faces = io::load_faces(manifest, reference, terminal_reporter(a.quiet), a.threads);
   }
   for (const auto& o : data::screen_faces(manifest, faces)) {
     const std::string file = manifest.entries[o.index].file.string();

@@ -3,8 +3,12 @@
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <mutex>
+#include <optional>
+#include <string>
 
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
@@ -97,18 +101,34 @@ DatasetReport check_dataset(const Manifest& manifest, const std::optional<mesh::
 }
 
 std::vector<mesh::Vertices> load_faces(const Manifest& manifest, const mesh::Mesh& reference,
-                                       const Reporter& report) {
-  std::vector<mesh::Vertices> faces;
-  faces.reserve(manifest.entries.size());
-  Progress progress(report, "load meshes", manifest.entries.size());
-  DuplicateFinder duplicates;
-  for (const auto& e : manifest.entries) {
-    mesh::Mesh m = mesh::read_polygon_soup(e.file);  // the reference's polygons, read with read_mesh's checks
-    m.V *= manifest.mesh_to_mm(m.V, e.file);
-    if (auto p = mesh_problem(m, reference)) throw file_error(e.file.string(), *p);
-    if (auto d = duplicates.add(m.V, e)) throw file_error(e.file.string(), *d);
-    faces.push_back(std::move(m.V));
+                                       const Reporter& report, int threads) {
+  const auto n = manifest.entries.size();
+  std::vector<mesh::Vertices> faces(n);
+  std::vector<std::optional<std::string>> problem(n);  // a file's error, thrown in manifest order below
+  Progress progress(report, "load meshes", n);
+  std::mutex progress_lock;
+  // Read and compare in parallel, keeping only the vertices (the polygons of 154 dense meshes would not fit).
+  parallel_for(static_cast<int>(n), threads, [&](int i) {
+    const auto& e = manifest.entries[static_cast<std::size_t>(i)];
+    try {
+      mesh::Mesh m =
+          mesh::read_polygon_soup(e.file);  // the reference's polygons, read with read_mesh's checks
+      m.V *= manifest.mesh_to_mm(m.V, e.file);
+      if (auto p = mesh_problem(m, reference))
+        problem[static_cast<std::size_t>(i)] = file_error(e.file.string(), *p).what();
+      else
+        faces[static_cast<std::size_t>(i)] = std::move(m.V);
+    } catch (const Error& err) {
+      problem[static_cast<std::size_t>(i)] = err.what();
+    }
+    const std::lock_guard<std::mutex> lock(progress_lock);
     progress.step();
+  });
+  DuplicateFinder duplicates;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (problem[i]) throw Error(*problem[i]);
+    if (auto d = duplicates.add(faces[i], manifest.entries[i]))
+      throw file_error(manifest.entries[i].file.string(), *d);
   }
   return faces;
 }

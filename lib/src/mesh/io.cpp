@@ -8,9 +8,11 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
 #include "partface/core/atomic_file.hpp"
@@ -322,8 +324,71 @@ Mesh read_mesh(const fs::path& file) {
   return read_checked(file, nullptr);
 }
 
+// The binary PLY PartFace writes (little-endian; vertex x, y, z floats; face a uchar-counted int list;
+// comments allowed, nothing else), read directly: a dense face's read is then the file's bytes, not
+// OpenMesh's per-value stream calls under its global lock. Empty when the file is anything else (another
+// layout, a size that disagrees with the header, a polygon of fewer than three vertices): OpenMesh reads
+// those, with its own errors. The values are the same (each float widened to double).
+std::optional<Mesh> read_own_ply(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::string line;
+  const auto next = [&] { return static_cast<bool>(std::getline(in, line)); };
+  const auto expect = [&](const char* text) { return next() && line == text; };
+  if (!expect("ply") || !expect("format binary_little_endian 1.0")) return std::nullopt;
+  do {
+    if (!next()) return std::nullopt;
+  } while (line.rfind("comment", 0) == 0);
+  long long nv = -1, nf = -1;
+  const auto count = [&](const char* element, long long& n) {
+    std::istringstream ss(line);
+    std::string word, name;
+    if (!(ss >> word >> name >> n) || word != "element" || name != element || n < 0 || !ss.eof()) n = -1;
+    return n >= 0;
+  };
+  if (!count("vertex", nv) || !expect("property float x") || !expect("property float y") ||
+      !expect("property float z") || !next() || !count("face", nf) || !next() ||
+      (line != "property list uchar int vertex_indices" && line != "property list uchar int vertex_index") ||
+      !expect("end_header"))
+    return std::nullopt;
+  const auto start = static_cast<std::uintmax_t>(in.tellg());
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(file, ec);
+  const auto vertex_bytes = static_cast<std::uintmax_t>(nv) * 12;
+  if (ec || size < start + vertex_bytes) return std::nullopt;
+  std::vector<char> body(static_cast<std::size_t>(size - start));
+  if (!in.read(body.data(), static_cast<std::streamsize>(body.size()))) return std::nullopt;
+  const char* p = body.data() + vertex_bytes;
+  const char* const end = body.data() + body.size();
+  Mesh mesh;
+  mesh.F.reserve(static_cast<std::size_t>(nf));
+  bool bad_index = false;
+  for (long long f = 0; f < nf; ++f) {
+    if (p >= end) return std::nullopt;
+    const auto n = static_cast<unsigned char>(*p++);
+    if (n < 3 || end - p < 4 * static_cast<std::ptrdiff_t>(n)) return std::nullopt;
+    Polygon poly(n);
+    std::memcpy(poly.data(), p, 4 * static_cast<std::size_t>(n));
+    p += 4 * static_cast<std::ptrdiff_t>(n);
+    for (int v : poly) bad_index = bad_index || v < 0 || v >= nv;
+    mesh.F.push_back(std::move(poly));
+  }
+  if (p != end) return std::nullopt;
+  // The soup path's checks, in its order.
+  if (nv == 0) throw file_error(file.string(), "mesh has no vertices");
+  if (bad_index) throw file_error(file.string(), "a polygon names a vertex the file does not have");
+  mesh.V.resize(static_cast<Eigen::Index>(nv), 3);
+  for (long long v = 0; v < nv; ++v) {
+    float x[3];
+    std::memcpy(x, body.data() + 12 * v, sizeof x);
+    store_point(file, mesh, static_cast<int>(v), Eigen::Vector3d(x[0], x[1], x[2]));
+  }
+  return mesh;
+}
+
 Mesh read_polygon_soup(const fs::path& file) {
   check_before_reading(file);
+  if (lower_extension(file) == ".ply")
+    if (auto own = read_own_ply(file)) return std::move(*own);
   SoupImporter soup;
   OpenMesh::IO::Options opt;
   bool ok = false;

@@ -26,9 +26,10 @@ struct DatasetReport {
 DatasetReport check_dataset(const Manifest& manifest, const std::optional<mesh::Mesh>& reference,
                             const Reporter& reporter = {});
 
-// Every mesh's vertices in mm (#V by 3 each), in manifest order; throws on the first bad mesh.
+// Every mesh's vertices in mm (#V by 3 each), in manifest order; throws on the first bad mesh (in manifest
+// order, whatever the thread count). The meshes are read on `threads` threads.
 std::vector<mesh::Vertices> load_faces(const Manifest& manifest, const mesh::Mesh& reference,
-                                       const Reporter& reporter = {});
+                                       const Reporter& reporter = {}, int threads = 2);
 
 // The first mesh listed, in mm: the default reference topology.
 mesh::Mesh read_reference(const Manifest& manifest);
