@@ -262,6 +262,32 @@ TEST_P(Anthropometry, SelectionIsReproducibleAndStopsByTheRule) {
   }
 }
 
+// A part evaluated at a grid quadrature (a dense template's mask) sees the errors of every vertex: on the
+// mask at a sixth of its vertices, each face's prediction error with no measurement and with three is the
+// every-vertex one to 1%, and the selection's first measurement is the same.
+TEST_P(Anthropometry, AQuadratureOfThePartGivesItsErrors) {
+  const auto& m = built_->file.model;
+  const auto& a = built_->file.anthropometry;
+  const auto Ft = mapping::measure_faces(built_->data.train, *lm_),
+             Fv = mapping::measure_faces(built_->data.validation, *lm_);
+  const int d = static_cast<int>(parts::Part::mask);
+  const auto n = static_cast<int>(m.mask.zones.members[d].size());
+  const auto every = mapping::prediction_data(m, d, built_->data, a.standardizer, Ft, Fv, 0);
+  const auto some = mapping::prediction_data(m, d, built_->data, a.standardizer, Ft, Fv, 1000);
+  ASSERT_EQ(every.mean.size(), 3 * n);
+  ASSERT_LE(some.mean.size(), 3 * 1000);
+  ASSERT_GT(n, 2000);
+  const double tolerance = std::string(GetParam()) == "ict" ? 0.01 : 0.03;
+  for (const std::vector<int>& set : {std::vector<int>{}, a.selection[d].selected}) {
+    const std::vector<int> first(set.begin(), set.begin() + std::min<std::size_t>(3, set.size()));
+    const auto e = select::prediction_errors(every, first), q = select::prediction_errors(some, first);
+    ASSERT_EQ(e.size(), q.size());
+    for (std::size_t i = 0; i < e.size(); ++i) EXPECT_NEAR(q[i], e[i], tolerance * e[i]) << "face " << i;
+  }
+  EXPECT_EQ(select::select_measurements(some).selected.front(),
+            select::select_measurements(every).selected.front());
+}
+
 // The rank-one candidate update gives the selection the refit of every candidate gives.
 TEST_P(Anthropometry, IncrementalSelectionMatchesTheRefitPath) {
   const auto& m = built_->file.model;

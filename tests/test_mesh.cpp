@@ -569,6 +569,52 @@ TEST(AlignedDistance, TheBatchedSumsHaveEachTermsBits) {
   EXPECT_TRUE(distance_sums({}).empty());
 }
 
+// The grid quadrature stands for the weighted sum it replaces: on a grid graded 1:400 in x (vertex areas
+// varying as much), with weights ten times heavier on one side, a smooth field's weighted mean over 1,000 of
+// 40,401 vertices is the exact one to 0.5% (the points' plain mean is far off); the weights sum to the
+// total; the points are distinct, ascending, at most the budget, the same on a second call; and with few
+// enough vertices, all of them.
+TEST(Geometry, TheGridQuadratureStandsForTheWeightedSum) {
+  Mesh grid = test::quad_grid(200, 200, 1.0);
+  for (Eigen::Index v = 0; v < grid.V.rows(); ++v)
+    grid.V(v, 0) = (grid.V(v, 0) + 100.0) * (grid.V(v, 0) + 100.0) / 40.0;  // 0 to 1000 mm
+  Eigen::VectorXd A = vertex_areas(grid);
+  for (Eigen::Index v = 0; v < grid.V.rows(); ++v) A(v) *= grid.V(v, 0) > 500.0 ? 10.0 : 1.0;
+  std::vector<int> all(static_cast<std::size_t>(grid.V.rows()));
+  for (std::size_t k = 0; k < all.size(); ++k) all[k] = static_cast<int>(k);
+  const auto field = [&](Eigen::Index v) {
+    return 1.0 + grid.V(v, 0) / 1000.0 + std::sin(grid.V(v, 1) / 30.0);
+  };
+  double exact = 0;
+  for (Eigen::Index v = 0; v < grid.V.rows(); ++v) exact += A(v) * field(v);
+  exact /= A.sum();
+  const Quadrature q = grid_quadrature(grid.V, all, A, 1000);
+  ASSERT_LE(q.at.size(), 1000u);
+  EXPECT_GT(q.at.size(), 500u);
+  ASSERT_EQ(static_cast<std::size_t>(q.weights.size()), q.at.size());
+  EXPECT_NEAR(q.weights.sum(), A.sum(), 1e-9 * A.sum());
+  EXPECT_TRUE(std::is_sorted(q.at.begin(), q.at.end()));
+  EXPECT_EQ(std::adjacent_find(q.at.begin(), q.at.end()), q.at.end());
+  double approx = 0, uniform = 0;
+  for (std::size_t i = 0; i < q.at.size(); ++i) {
+    approx += q.weights(static_cast<Eigen::Index>(i)) * field(q.at[i]);
+    uniform += field(q.at[i]);
+  }
+  approx /= q.weights.sum();
+  uniform /= static_cast<double>(q.at.size());
+  EXPECT_NEAR(approx, exact, 0.005 * std::abs(exact)) << approx << " vs " << exact;
+  EXPECT_GT(std::abs(uniform - exact), 0.05 * std::abs(exact)) << "the weights should matter";
+  const Quadrature again = grid_quadrature(grid.V, all, A, 1000);
+  EXPECT_EQ(again.at, q.at);
+  EXPECT_EQ(again.weights, q.weights);
+  // A subset as few as the budget: itself, its weights.
+  const std::vector<int> some = {5, 17, 400};
+  const Quadrature few = grid_quadrature(grid.V, some, Eigen::Vector3d(1, 2, 3), 3);
+  EXPECT_EQ(few.at, (std::vector<int>{0, 1, 2}));
+  EXPECT_EQ(few.weights, Eigen::Vector3d(1, 2, 3));
+  EXPECT_THROW(grid_quadrature(grid.V, some, Eigen::Vector2d(1, 2), 3), partface::Error);
+}
+
 // A vertex's area is its share of the polygons around it: the shares sum to the surface's area, a grid's
 // inner vertex of quads of side h gets h^2, its corner h^2 / 4, the same with the quads split in two.
 TEST(Geometry, VertexAreasShareThePolygonsAreas) {

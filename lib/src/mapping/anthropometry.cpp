@@ -8,6 +8,7 @@
 
 #include "partface/core/error.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/mesh/geometry.hpp"
 #include "partface/model/cohort.hpp"
 
 namespace partface::mapping {
@@ -31,10 +32,25 @@ Eigen::MatrixXd measure_faces(const std::vector<mesh::Vertices>& faces, const me
 
 select::PartPredictionData prediction_data(const model::PartModel& m, int d, const model::AlignedCohort& data,
                                            const Standardizer& s, const Eigen::MatrixXd& F_train,
-                                           const Eigen::MatrixXd& F_validation) {
+                                           const Eigen::MatrixXd& F_validation, int max_points) {
   select::PartPredictionData p;
   const auto& P = m.parts[d];
-  const auto& core = m.mask.zones.members[d];
+  std::vector<int> core = m.mask.zones.members[d];
+  const Eigen::VectorXd w = model::error_weights(m);
+  Eigen::VectorXd wc;  // the core's weights (empty: 1 each)
+  if (w.size()) {
+    wc.resize(static_cast<Eigen::Index>(core.size()));
+    for (std::size_t k = 0; k < core.size(); ++k) wc(static_cast<Eigen::Index>(k)) = w(core[k]);
+  }
+  if (max_points > 0 && static_cast<int>(core.size()) > max_points) {
+    const auto q = mesh::grid_quadrature(
+        m.reference.V, core, wc.size() ? wc : Eigen::VectorXd::Ones(static_cast<Eigen::Index>(core.size())),
+        max_points);
+    std::vector<int> points;
+    for (int k : q.at) points.push_back(core[static_cast<std::size_t>(k)]);
+    core = std::move(points);
+    wc = q.weights;
+  }
   auto rows = pca::restrict_rows(P, core, m.selected[d]);
   p.mean = std::move(rows.mean);
   p.basis = std::move(rows.basis);
@@ -43,10 +59,7 @@ select::PartPredictionData prediction_data(const model::PartModel& m, int d, con
   p.Z_validation = s.apply(F_validation);
   for (const auto& f : data.train) p.truth.push_back(mesh::gather(f, core));
   for (const auto& f : data.validation) p.truth.push_back(mesh::gather(f, core));
-  if (const Eigen::VectorXd w = model::error_weights(m); w.size()) {
-    p.weights.resize(static_cast<Eigen::Index>(core.size()));
-    for (std::size_t k = 0; k < core.size(); ++k) p.weights(static_cast<Eigen::Index>(k)) = w(core[k]);
-  }
+  p.weights = std::move(wc);
   p.constant = s.constant;
   p.prepare();
   return p;
@@ -63,8 +76,9 @@ AnthropometricModel fit_anthropometry(const model::PartModel& m, const model::Al
   for (int d = 0; d < parts::kNumParts; ++d) {
     std::vector<int> set;
     if (opt.select) {
-      a.selection[d] = select::select_measurements(prediction_data(m, d, data, a.standardizer, Ft, Fv),
-                                                   {opt.threads, opt.incremental});
+      a.selection[d] = select::select_measurements(
+          prediction_data(m, d, data, a.standardizer, Ft, Fv, opt.max_error_points),
+          {opt.threads, opt.incremental});
       set = a.selection[d].selected;
       opt.report.say(format("[measurements] %s: %zu selected (%s)", parts::part_names()[d].c_str(),
                             set.size(), a.selection[d].stop_reason.c_str()));

@@ -363,4 +363,82 @@ double max_dihedral_change(const Vertices& V0, const DihedralVectors& at_V0, con
   return std::atan2(best(1), best(0)) * kDegrees;
 }
 
+Quadrature grid_quadrature(const Vertices& V, const std::vector<int>& vertices,
+                           const Eigen::VectorXd& weights, int max_points) {
+  const auto n = static_cast<Eigen::Index>(vertices.size());
+  if (weights.size() != n) throw Error("grid quadrature: one weight per listed vertex is needed");
+  if (max_points < 1) throw Error("grid quadrature: at least one point is needed");
+  Quadrature q;
+  if (n <= max_points) {
+    for (Eigen::Index k = 0; k < n; ++k) q.at.push_back(static_cast<int>(k));
+    q.weights = weights;
+    return q;
+  }
+  Eigen::MatrixX3d P(n, 3);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const int v = vertices[static_cast<std::size_t>(k)];
+    if (v < 0 || v >= V.rows()) throw Error("grid quadrature: vertex " + std::to_string(v) + " out of range");
+    P.row(k) = V.row(v);
+  }
+  const Eigen::RowVector3d lo = P.colwise().minCoeff();
+  const double extent = (P.colwise().maxCoeff() - lo).maxCoeff();
+  // Cell k of each vertex at cell size h (21 bits per axis: the sizes tried keep below 2^21 cells a side).
+  const auto cells = [&](double h, std::vector<std::uint64_t>& key) {
+    key.resize(static_cast<std::size_t>(n));
+    std::unordered_map<std::uint64_t, int> index;
+    for (Eigen::Index k = 0; k < n; ++k) {
+      std::uint64_t c = 0;
+      for (int a = 0; a < 3; ++a)
+        c = (c << 21) | static_cast<std::uint64_t>(std::min(std::floor((P(k, a) - lo(a)) / h), 2097151.0));
+      key[static_cast<std::size_t>(k)] = c;
+      index.emplace(c, static_cast<int>(index.size()));
+    }
+    return index;
+  };
+  // The finest cell size whose occupied cells number at most max_points (bisection on h).
+  std::vector<std::uint64_t> key;
+  double fine = extent / 2097151.0, coarse = 2.0 * extent + 1e-12;
+  for (int it = 0; it < 50 && coarse - fine > 1e-9 * coarse; ++it) {
+    const double h = 0.5 * (fine + coarse);
+    (static_cast<int>(cells(h, key).size()) <= max_points ? coarse : fine) = h;
+  }
+  const auto index = cells(coarse, key);
+  const auto nc = index.size();
+  std::vector<int> cell_of(static_cast<std::size_t>(n));
+  for (Eigen::Index k = 0; k < n; ++k)
+    cell_of[static_cast<std::size_t>(k)] = index.at(key[static_cast<std::size_t>(k)]);
+  Eigen::MatrixX3d centroid = Eigen::MatrixX3d::Zero(static_cast<Eigen::Index>(nc), 3);
+  Eigen::VectorXd total = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(nc)), count = total;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const int c = cell_of[static_cast<std::size_t>(k)];
+    centroid.row(c) += weights(k) * P.row(k);
+    total(c) += weights(k);
+    count(c) += 1.0;
+  }
+  for (Eigen::Index c = 0; c < centroid.rows(); ++c)  // a cell of zero weight: its plain centroid
+    centroid.row(c) = total(c) > 0 ? Eigen::RowVector3d(centroid.row(c) / total(c))
+                                   : Eigen::RowVector3d(Eigen::RowVector3d::Zero());
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const int c = cell_of[static_cast<std::size_t>(k)];
+    if (!(total(c) > 0)) centroid.row(c) += P.row(k) / count(c);
+  }
+  std::vector<int> best(nc, -1);
+  std::vector<double> best_d(nc, std::numeric_limits<double>::infinity());
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const int c = cell_of[static_cast<std::size_t>(k)];
+    const double d = (P.row(k) - centroid.row(c)).squaredNorm();
+    if (d < best_d[static_cast<std::size_t>(c)])
+      best_d[static_cast<std::size_t>(c)] = d, best[static_cast<std::size_t>(c)] = static_cast<int>(k);
+  }
+  std::vector<std::pair<int, int>> chosen;  // (position, cell), by position
+  for (std::size_t c = 0; c < nc; ++c) chosen.emplace_back(best[c], static_cast<int>(c));
+  std::sort(chosen.begin(), chosen.end());
+  q.weights.resize(static_cast<Eigen::Index>(nc));
+  for (std::size_t i = 0; i < chosen.size(); ++i) {
+    q.at.push_back(chosen[i].first);
+    q.weights(static_cast<Eigen::Index>(i)) = total(chosen[i].second);
+  }
+  return q;
+}
+
 }  // namespace partface::mesh

@@ -32,18 +32,27 @@ struct AnthropometricModel {
 // All measurements of each face: #measurements by #faces.
 Eigen::MatrixXd measure_faces(const std::vector<mesh::Vertices>& faces, const measure::Landmarks& landmarks);
 
+// The most vertices a part's prediction error is evaluated at: a part with more (a dense template's mask)
+// is evaluated at a grid quadrature of this many (mesh::grid_quadrature, each point weighted by the
+// vertices it stands for), so the measurement selection costs the same whatever the meshing. The ICT
+// template's parts (6,125 vertices at most) are evaluated at every vertex.
+inline constexpr int kMaxErrorPoints = 16384;
+
 // Part d's prediction data for measurement selection and the Fig. 6 / Fig. 14 experiments; the part error
-// weighs its vertices as the model's D_GE does (model::error_weights).
+// weighs its vertices as the model's D_GE does (model::error_weights), on at most max_points of them (0:
+// every vertex).
 select::PartPredictionData prediction_data(const model::PartModel& model, int d,
                                            const model::AlignedCohort& data, const Standardizer& standardizer,
                                            const Eigen::MatrixXd& F_train,
-                                           const Eigen::MatrixXd& F_validation);
+                                           const Eigen::MatrixXd& F_validation,
+                                           int max_points = kMaxErrorPoints);
 
 struct AnthropometryOptions {
   bool select = true;  // false: every non-constant measurement for every part
   int threads = 2;
-  bool incremental = true;  // select::MeasurementSelectionOptions::incremental
-  Reporter report;          // progress and notes (silent when empty)
+  bool incremental = true;                 // select::MeasurementSelectionOptions::incremental
+  int max_error_points = kMaxErrorPoints;  // prediction_data's max_points
+  Reporter report;                         // progress and notes (silent when empty)
 };
 
 AnthropometricModel fit_anthropometry(const model::PartModel& model, const model::AlignedCohort& data,

@@ -16,6 +16,18 @@ Vertices vertex_normals(const Mesh& mesh);
 // whatever the meshing.
 Eigen::VectorXd vertex_areas(const Mesh& mesh);
 
+// A quadrature of a weighted sum over `vertices` (indices into V, #V by 3) with `weights` (one per listed
+// vertex): at most max_points of them, one per occupied cell of a uniform grid (the finest whose occupied
+// cells number at most max_points), the vertex nearest its cell's weighted centroid standing for the cell
+// with the cell's total weight. With at most max_points vertices listed: all of them, their weights.
+// Deterministic (no seed): the same V gives the same points.
+struct Quadrature {
+  std::vector<int> at;      // positions into `vertices`, ascending
+  Eigen::VectorXd weights;  // one per point; they sum to the weights' sum
+};
+Quadrature grid_quadrature(const Vertices& V, const std::vector<int>& vertices,
+                           const Eigen::VectorXd& weights, int max_points);
+
 // Signed volume enclosed by the polygons (each fanned from its first corner), taken about the centroid of
 // the vertices, in the mesh's unit cubed: positive when the faces wind counter-clockwise seen from outside.
 // On an open surface (a head with eye sockets) it is that of the surface closed through the centroid; its
