@@ -155,6 +155,28 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
     }
   }
   EXPECT_GT(std::abs(weighted.error({}, -1).dge - face.error({}, -1).dge), 1e-4);
+  // At a grid quadrature of the mask (a third of its vertices, the other parts whole, as a dense template's
+  // mask is taken): each candidate's error is the every-vertex one to 1% on ICT (3% on the coarse synthetic
+  // surface, whose errors vary within a cell), the unsampled parts' exactly (bit for bit: a point of
+  // weight 1 is a vertex), and with no cap the points are every position.
+  {
+    const int mask = static_cast<int>(parts::Part::mask);
+    const int cap = static_cast<int>(m.mask.zones.members[mask].size()) / 3;
+    const auto points = fast.error_points(areas, cap);
+    EXPECT_TRUE(points.sampled);
+    EXPECT_LE(points.offset[mask + 1] - points.offset[mask], cap);
+    EXPECT_FALSE(fast.error_points(areas, 0).sampled);
+    model::FastBlender::Face sampled(fast, points, truth, b);
+    const double tolerance = std::string(GetParam()) == "ict" ? 0.01 : 0.03;
+    for (int d : adds) sampled.add(d);
+    for (int c = -1; c < parts::kNumParts; ++c) {
+      const auto exact = weighted.error({}, c), got = sampled.error({}, c);
+      EXPECT_NEAR(got.per_part[mask], exact.per_part[mask], tolerance * exact.per_part[mask])
+          << "candidate " << c;
+      EXPECT_NEAR(got.dge, exact.dge, tolerance * exact.dge) << "candidate " << c;
+      for (int d = 0; d < parts::kNumBlendParts; ++d) EXPECT_EQ(got.per_part[d], exact.per_part[d]);
+    }
+  }
   // A candidate changes the error (the test is not blind to the added eigenvector).
   EXPECT_NE(face.error({}, 4).dge, face.error({}, -1).dge);
   // Parts without a further eigenvector are refused.

@@ -5,6 +5,7 @@
 #include "partface/core/error.hpp"
 #include "partface/core/kernels.hpp"
 #include "partface/core/parallel.hpp"
+#include "partface/mesh/geometry.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/aligned_distance.hpp"
 #include "partface/mesh/topology.hpp"
@@ -124,7 +125,8 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
     : mask_(model.mask),
       num_vertices_(model.reference.num_vertices()),
       inner_(blender.inner()),
-      precision_(precision) {
+      precision_(precision),
+      reference_(model.reference.V) {
   const int mask_id = static_cast<int>(parts::Part::mask);
   const auto& inner = blender.inner();
   const auto ni = static_cast<Eigen::Index>(inner.size());
@@ -560,35 +562,102 @@ blend::BlendResult FastBlender::finish(const std::array<const Eigen::MatrixXd*, 
 
 // ---- FastBlender::Face ----
 
+FastBlender::ErrorPoints FastBlender::error_points(const Eigen::VectorXd& weights, int max_points) const {
+  if (part_order_.empty())
+    throw partface::Error(
+        "fast blend: the parts do not partition the vertices (a vertex has no part or two)");
+  const auto n = static_cast<Eigen::Index>(part_order_.size());
+  if (weights.size() != 0 && weights.size() != n)
+    throw partface::Error("fast blend: the vertex weights are for another vertex count than the model");
+  ErrorPoints pts;
+  std::vector<double> w;  // per slot
+  for (int p = 0; p < parts::kNumParts; ++p) {
+    pts.offset[p] = static_cast<int>(pts.position.size());
+    const int off = part_offset_[p], cp = part_offset_[p + 1] - off;
+    Eigen::VectorXd wp(cp);
+    std::vector<int> vertices(static_cast<std::size_t>(cp));
+    for (int k = 0; k < cp; ++k) {
+      vertices[static_cast<std::size_t>(k)] = part_order_[static_cast<std::size_t>(off + k)];
+      wp(k) = weights.size() ? weights(vertices[static_cast<std::size_t>(k)]) : 1.0;
+    }
+    if (max_points > 0 && cp > max_points) {
+      const auto q = mesh::grid_quadrature(reference_, vertices, wp, max_points);
+      for (std::size_t i = 0; i < q.at.size(); ++i) {
+        pts.position.push_back(off + q.at[i]);
+        w.push_back(q.weights(static_cast<Eigen::Index>(i)));
+      }
+      pts.sampled = true;
+    } else {
+      for (int k = 0; k < cp; ++k) pts.position.push_back(off + k), w.push_back(wp(k));
+    }
+  }
+  pts.offset[parts::kNumParts] = static_cast<int>(pts.position.size());
+  if (weights.size() || pts.sampled)
+    pts.weight = Eigen::Map<const Eigen::VectorXd>(w.data(), static_cast<Eigen::Index>(w.size()));
+  std::vector<int> slot_of(static_cast<std::size_t>(n), -1);
+  for (std::size_t k = 0; k < pts.position.size(); ++k)
+    slot_of[static_cast<std::size_t>(pts.position[k])] = static_cast<int>(k);
+  // A response's runs over positions, kept where they land on slots (every position a slot: the same runs).
+  for (int e = 0; e < parts::kNumParts; ++e)
+    for (const auto& run : runs_[e])
+      for (int k = 0; k < run.length; ++k) {
+        const int slot = slot_of[static_cast<std::size_t>(run.position + k)];
+        if (slot < 0) continue;
+        auto& out = pts.runs[e];
+        if (!out.empty() && out.back().row + out.back().length == run.row + k &&
+            out.back().position + out.back().length == slot)
+          out.back().length++;
+        else
+          out.push_back({run.row + k, slot, 1});
+      }
+  for (std::size_t k = 0; k < outside_at_.size(); ++k)
+    if (const int slot = slot_of[static_cast<std::size_t>(outside_at_[k])]; slot >= 0) {
+      pts.outside_slot.push_back(slot);
+      pts.outside_row.push_back(static_cast<int>(k));
+    }
+  return pts;
+}
+
 FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, PartWeights b,
                         const Eigen::VectorXd& weights)
-    : fb_(&fb), b_(std::move(b)) {
+    : fb_(&fb),
+      owned_(std::make_shared<const ErrorPoints>(fb.error_points(weights, 0))),
+      points_(owned_.get()),
+      b_(std::move(b)) {
+  init(truth);
+}
+
+FastBlender::Face::Face(const FastBlender& fb, const ErrorPoints& points, const mesh::Vertices& truth,
+                        PartWeights b)
+    : fb_(&fb), points_(&points), b_(std::move(b)) {
+  init(truth);
+}
+
+void FastBlender::Face::init(const mesh::Vertices& truth) {
+  const auto& fb = *fb_;
+  const auto& pts = *points_;
   if (fb.part_order_.empty())
     throw partface::Error(
         "fast blend: the parts do not partition the vertices (a vertex has no part or two)");
-  const auto n = static_cast<Eigen::Index>(fb.part_order_.size());
-  if (truth.rows() != n)
+  if (truth.rows() != static_cast<Eigen::Index>(fb.part_order_.size()))
     throw partface::Error("fast blend: the face has another vertex count than the model");
   for (int d = 0; d < parts::kNumParts; ++d)
     if (b_[d].size() < fb.max_[d])
       throw partface::Error("fast blend: part " + parts::part_names()[d] + " needs " +
                             std::to_string(fb.max_[d]) + " weights, has " + std::to_string(b_[d].size()));
-  if (weights.size() != 0 && weights.size() != n)
-    throw partface::Error("fast blend: the vertex weights are for another vertex count than the model");
-  truth_.resize(n, 3);
-  for (Eigen::Index k = 0; k < n; ++k) truth_.row(k) = truth.row(fb.part_order_[static_cast<std::size_t>(k)]);
-  if (weights.size() != 0) {
-    w_.resize(n);
-    for (Eigen::Index k = 0; k < n; ++k) w_(k) = weights(fb.part_order_[static_cast<std::size_t>(k)]);
-  }
+  const auto ns = static_cast<Eigen::Index>(pts.position.size());
+  truth_.resize(ns, 3);
+  for (Eigen::Index k = 0; k < ns; ++k)
+    truth_.row(k) =
+        truth.row(fb.part_order_[static_cast<std::size_t>(pts.position[static_cast<std::size_t>(k)])]);
   for (int p = 0; p < parts::kNumParts; ++p) {
-    const Eigen::Index off = fb.part_offset_[p], cp = fb.part_offset_[p + 1] - off;
+    const Eigen::Index off = pts.offset[p], cp = pts.offset[p + 1] - off;
     auto block = truth_.middleRows(off, cp);
-    if (w_.size() == 0) {
+    if (pts.weight.size() == 0) {
       block.rowwise() -= block.colwise().mean().eval();
       part_weight_[p] = static_cast<double>(cp);
     } else {
-      const auto wp = w_.segment(off, cp);
+      const auto wp = pts.weight.segment(off, cp);
       part_weight_[p] = wp.sum();
       if (!(part_weight_[p] > 0))
         throw partface::Error("fast blend: part " + parts::part_names()[p] + " has no vertex weight");
@@ -600,11 +669,11 @@ FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, Part
     core_[d] = mesh::unflatten(fb.core_mean_[d]);
     core_[d].rowwise() -= core_[d].colwise().mean().eval();
   }
-  base_.resize(static_cast<Eigen::Index>(fb.outside_at_.size()), 3);
-  scratch_ = mesh::Vertices::Zero(n, 3);
-  for (std::size_t k = 0; k < fb.outside_at_.size(); ++k)
-    base_.row(static_cast<Eigen::Index>(k)) =
-        fb.outside_mean_.segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
+  base_.resize(static_cast<Eigen::Index>(pts.outside_row.size()), 3);
+  scratch_ = mesh::Vertices::Zero(ns, 3);
+  for (std::size_t i = 0; i < pts.outside_row.size(); ++i)
+    base_.row(static_cast<Eigen::Index>(i)) =
+        fb.outside_mean_.segment<3>(3 * static_cast<Eigen::Index>(pts.outside_row[i])).transpose();
   for (int d = 0; d < parts::kNumBlendParts; ++d)
     for (int e = 0; e < parts::kNumParts; ++e) C_[d][e] = covariance(d, e);
   for (int d = 0; d < parts::kNumParts; ++d) update_moments(d), update_sums(d, true);
@@ -612,12 +681,12 @@ FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, Part
 
 namespace {
 
-// xq += v q^T and xs += v for each k in [0, n), v = (x[k], y[k], z[k]) times w[at(k)] (w null: 1),
+// xq += v q^T and xs += v for each k in [0, n), v = (x, y, z)[src(k)] times w[at(k)] (w null: 1),
 // q = (qx, qy, qz)[at(k)]: vertex by vertex in order, the same operations as Eigen's, in locals (the sums
 // kept in memory made every vertex wait for the previous one's store).
-template <typename At>
+template <typename Src, typename At>
 void accumulate_sums(Eigen::Matrix3d& xq, Eigen::Vector3d& xs, Eigen::Index n, const double* x,
-                     const double* y, const double* z, Eigen::Index stride, const double* w, const double* qx,
+                     const double* y, const double* z, Src src, const double* w, const double* qx,
                      const double* qy, const double* qz, At at) {
   double m[9], c[3];
   for (int a = 0; a < 3; ++a) {
@@ -625,8 +694,8 @@ void accumulate_sums(Eigen::Matrix3d& xq, Eigen::Vector3d& xs, Eigen::Index n, c
     for (int b = 0; b < 3; ++b) m[3 * a + b] = xq(a, b);
   }
   for (Eigen::Index k = 0; k < n; ++k) {
-    const Eigen::Index i = at(k);
-    double v[3] = {x[k * stride], y[k * stride], z[k * stride]};
+    const Eigen::Index i = at(k), r = src(k);
+    double v[3] = {x[r], y[r], z[r]};
     if (w)
       for (double& e : v) e *= w[i];
     const double q[3] = {qx[i], qy[i], qz[i]};
@@ -644,44 +713,46 @@ void accumulate_sums(Eigen::Matrix3d& xq, Eigen::Vector3d& xs, Eigen::Index n, c
 
 void FastBlender::Face::update_sums(int d, bool fresh) {
   const auto& fb = *fb_;
+  const auto& pts = *points_;
   const int mask_id = static_cast<int>(parts::Part::mask);
   const double* qx = truth_.col(0).data();
   const double* qy = truth_.col(1).data();
   const double* qz = truth_.col(2).data();
-  const auto part_of = [&](int position) {
-    return static_cast<int>(std::upper_bound(fb.part_offset_.begin(), fb.part_offset_.end(), position) -
-                            fb.part_offset_.begin()) -
+  const auto part_of = [&](int slot) {
+    return static_cast<int>(std::upper_bound(pts.offset.begin(), pts.offset.end(), slot) -
+                            pts.offset.begin()) -
            1;
   };
-  const double* w = w_.size() ? w_.data() : nullptr;
+  const double* w = pts.weight.size() ? pts.weight.data() : nullptr;
   // A response field h (#rows by 3, column-major) over its runs, split where a run crosses a part boundary.
   const auto response_sums = [&](const double* h, Sums& out) {
     out = Sums{};
     if (!h) return;
     const auto nr = static_cast<Eigen::Index>(fb.rows_[d].size());
-    for (const auto& run : fb.runs_[d]) {
+    for (const auto& run : pts.runs[d]) {
       for (int k = 0; k < run.length;) {
         const int at = run.position + k, p = part_of(at);
-        const int end = std::min(run.length, fb.part_offset_[p + 1] - run.position);
+        const int end = std::min(run.length, pts.offset[p + 1] - run.position);
         const Eigen::Index r = run.row + k;
-        accumulate_sums(out[p].xq, out[p].x, end - k, h + r, h + nr + r, h + 2 * nr + r, 1, w, qx, qy, qz,
-                        [at](Eigen::Index i) { return at + i; });
+        accumulate_sums(
+            out[p].xq, out[p].x, end - k, h + r, h + nr + r, h + 2 * nr + r, [](Eigen::Index i) { return i; },
+            w, qx, qy, qz, [at](Eigen::Index i) { return at + i; });
         k = end;
       }
     }
   };
-  // Rows k of a 3-column field at the outside positions (row-major with `stride` between rows, x at
-  // field[3 k] when stride is 3), split where the positions cross a part boundary.
-  const auto outside_sums = [&](const double* field, Eigen::Index stride, Sums& out) {
-    const auto n = static_cast<Eigen::Index>(fb.outside_at_.size());
-    const int* at = fb.outside_at_.data();
+  // A 3-column field at the outside slots, slot i's entry at (fx, fy, fz)[src(i)], split where the slots
+  // cross a part boundary.
+  const auto outside_sums = [&](const double* fx, const double* fy, const double* fz, auto src, Sums& out) {
+    const auto n = static_cast<Eigen::Index>(pts.outside_slot.size());
+    const int* at = pts.outside_slot.data();
     for (Eigen::Index k = 0; k < n;) {
       const int p = part_of(at[k]);
       Eigen::Index end = k;
-      while (end < n && at[end] < fb.part_offset_[p + 1] && at[end] >= fb.part_offset_[p]) ++end;
-      const double* f = field + k * stride;
-      accumulate_sums(out[p].xq, out[p].x, end - k, f, f + 1, f + 2, stride, w, qx, qy, qz,
-                      [at, k](Eigen::Index i) { return at[k + i]; });
+      while (end < n && at[end] < pts.offset[p + 1] && at[end] >= pts.offset[p]) ++end;
+      accumulate_sums(
+          out[p].xq, out[p].x, end - k, fx, fy, fz, [&](Eigen::Index i) { return src(k + i); }, w, qx, qy, qz,
+          [&](Eigen::Index i) { return at[k + i]; });
       k = end;
     }
   };
@@ -690,22 +761,19 @@ void FastBlender::Face::update_sums(int d, bool fresh) {
   if (d != mask_id) return;
   if (fresh) {
     base_sums_ = Sums{};
-    // base_ is column-major (#outside by 3): x of row k at [k], y at [n + k], z at [2 n + k].
-    const auto n = static_cast<Eigen::Index>(fb.outside_at_.size());
-    const int* at = fb.outside_at_.data();
-    for (Eigen::Index k = 0; k < n;) {
-      const int p = part_of(at[k]);
-      Eigen::Index end = k;
-      while (end < n && at[end] < fb.part_offset_[p + 1] && at[end] >= fb.part_offset_[p]) ++end;
-      accumulate_sums(base_sums_[p].xq, base_sums_[p].x, end - k, base_.col(0).data() + k,
-                      base_.col(1).data() + k, base_.col(2).data() + k, 1, w, qx, qy, qz,
-                      [at, k](Eigen::Index i) { return at[k + i]; });
-      k = end;
-    }
+    outside_sums(
+        base_.col(0).data(), base_.col(1).data(), base_.col(2).data(), [](Eigen::Index i) { return i; },
+        base_sums_);
   }
   outside_next_sums_ = Sums{};
   const int j = counts_[d];
-  if (j < fb.max_[d]) outside_sums(fb.outside_basis_.col(j).data(), 3, outside_next_sums_);
+  if (j < fb.max_[d]) {
+    const double* f = fb.outside_basis_.col(j).data();
+    const int* row = pts.outside_row.data();
+    outside_sums(
+        f, f + 1, f + 2, [row](Eigen::Index i) { return 3 * static_cast<Eigen::Index>(row[i]); },
+        outside_next_sums_);
+  }
 }
 
 // C[d][e] of the current state. Part d's core positions are centred, so sum_k p_k (h_k - h̄)^T =
@@ -745,6 +813,7 @@ void FastBlender::Face::update_moments(int d) {
 
 GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) const {
   const auto& fb = *fb_;
+  const auto& pts = *points_;
   const int mask_id = static_cast<int>(parts::Part::mask);
   if (c >= 0 && counts_[c] >= fb.max_[c])
     throw partface::Error("fast blend: part has no further eigenvector");
@@ -760,19 +829,19 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
   }
   const Rotations R = blend_rotations(C, opt).solve;
 
-  // Assemble the face in part order (x, y, z columns). The mask's response covers the whole blend region
-  // (checked at construction, otherwise those positions are cleared first) and is written first; positions
-  // outside the region keep the mask reconstruction from the previous call unless it changed.
+  // Assemble the face at the slots (x, y, z columns). The mask's response covers the whole blend region
+  // (checked at construction, otherwise those slots are cleared first) and is written first; slots outside
+  // the region keep the mask reconstruction from the previous call unless it changed.
   mesh::Vertices& V = scratch_;
   double* vx = V.col(0).data();
   double* vy = V.col(1).data();
   double* vz = V.col(2).data();
   if (c == mask_id || outside_stale_) {
-    for (std::size_t k = 0; k < fb.outside_at_.size(); ++k) {
-      const int at = fb.outside_at_[k];
-      V.row(at) = base_.row(static_cast<Eigen::Index>(k));
+    for (std::size_t i = 0; i < pts.outside_slot.size(); ++i) {
+      const int at = pts.outside_slot[i];
+      V.row(at) = base_.row(static_cast<Eigen::Index>(i));
       if (c == mask_id) {
-        const auto r = 3 * static_cast<Eigen::Index>(k);
+        const auto r = 3 * static_cast<Eigen::Index>(pts.outside_row[i]);
         vx[at] += w * fb.outside_basis_(r, j);
         vy[at] += w * fb.outside_basis_(r + 1, j);
         vz[at] += w * fb.outside_basis_(r + 2, j);
@@ -782,12 +851,12 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
   }
   if (!fb.mask_covers_region_) {
     for (int e = 0; e < parts::kNumParts; ++e)
-      for (const auto& run : fb.runs_[e]) V.middleRows(run.position, run.length).setZero();
+      for (const auto& run : pts.runs[e]) V.middleRows(run.position, run.length).setZero();
   }
   const int order[parts::kNumParts] = {mask_id, 0, 1, 2, 3};
   for (int e : order) {
     const Eigen::Matrix3d Re = e == mask_id ? Eigen::Matrix3d::Identity() : R[e];
-    add_response(fb.runs_[e], static_cast<Eigen::Index>(fb.rows_[e].size()), H_[e].data(),
+    add_response(pts.runs[e], static_cast<Eigen::Index>(fb.rows_[e].size()), H_[e].data(),
                  e == c ? fb.G_[e].col(1 + j).data() : nullptr, w, Re, e == mask_id && fb.mask_covers_region_,
                  V);
   }
@@ -796,7 +865,7 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
   GeometricError out;
   double total = 0, total_weight = 0;
   for (int p = 0; p < parts::kNumParts; ++p) {
-    const Eigen::Index off = fb.part_offset_[p], cp = fb.part_offset_[p + 1] - off;
+    const Eigen::Index off = pts.offset[p], cp = pts.offset[p + 1] - off;
     const auto P = V.middleRows(off, cp);
     const auto Q = truth_.middleRows(off, cp);
     // Q is centred, so sum (p - centre) q^T = sum p q^T; both sums from the pieces' (update_sums).
@@ -820,7 +889,7 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
       terms.q[a] = Q.col(a).data();
     }
     terms.c = cp;
-    if (w_.size()) terms.w = w_.data() + off;
+    if (pts.weight.size()) terms.w = pts.weight.data() + off;
     mesh::set_alignment(terms, mesh::rotation_from_covariance(M), centre);
     const double sum = mesh::distance_sum(terms);
     out.per_part[p] = sum / part_weight_[p];
@@ -841,9 +910,10 @@ void FastBlender::Face::add(int d) {
   fb.add_component(d, j, w, H_[d]);
   if (d == static_cast<int>(parts::Part::mask)) {
     outside_stale_ = true;
-    for (std::size_t k = 0; k < fb.outside_at_.size(); ++k)
-      base_.row(static_cast<Eigen::Index>(k)) +=
-          w * fb.outside_basis_.col(j).segment<3>(3 * static_cast<Eigen::Index>(k)).transpose();
+    const auto& rows = points_->outside_row;
+    for (std::size_t i = 0; i < rows.size(); ++i)
+      base_.row(static_cast<Eigen::Index>(i)) +=
+          w * fb.outside_basis_.col(j).segment<3>(3 * static_cast<Eigen::Index>(rows[i])).transpose();
   }
   if (d < parts::kNumBlendParts) {
     const auto nc = core_[d].rows();

@@ -137,10 +137,11 @@ SelectionResult greedy(const model::FastBlender& fb, const SelectionOptions& opt
 SelectionResult select_incrementally(const model::FastBlender& fb, const std::vector<FaceRef>& faces,
                                      const SelectionOptions& opt) {
   const int nf = static_cast<int>(faces.size());
+  const model::FastBlender::ErrorPoints points = fb.error_points(opt.vertex_weights, opt.max_error_points);
   std::vector<std::unique_ptr<model::FastBlender::Face>> state(faces.size());
   parallel_for(nf, opt.threads, [&](int i) {
     state[static_cast<std::size_t>(i)] =
-        std::make_unique<model::FastBlender::Face>(fb, *faces[i].truth, *faces[i].b, opt.vertex_weights);
+        std::make_unique<model::FastBlender::Face>(fb, points, *faces[i].truth, *faces[i].b);
   });
   // errors[c + 1][i]: face i's error with candidate c (-1: the current counts).
   std::vector<std::vector<model::GeometricError>> errors(parts::kNumParts + 1,

@@ -32,11 +32,8 @@ struct AnthropometricModel {
 // All measurements of each face: #measurements by #faces.
 Eigen::MatrixXd measure_faces(const std::vector<mesh::Vertices>& faces, const measure::Landmarks& landmarks);
 
-// The most vertices a part's prediction error is evaluated at: a part with more (a dense template's mask)
-// is evaluated at a grid quadrature of this many (mesh::grid_quadrature, each point weighted by the
-// vertices it stands for), so the measurement selection costs the same whatever the meshing. The ICT
-// template's parts (6,125 vertices at most) are evaluated at every vertex.
-inline constexpr int kMaxErrorPoints = 16384;
+// The most vertices a part's prediction error is evaluated at (model::kMaxErrorPoints).
+inline constexpr int kMaxErrorPoints = model::kMaxErrorPoints;
 
 // Part d's prediction data for measurement selection and the Fig. 6 / Fig. 14 experiments; the part error
 // weighs its vertices as the model's D_GE does (model::error_weights), on at most max_points of them (0:

@@ -2,6 +2,7 @@
 // The part-based 3DMM (§4): one PCA per part over its PCA domain, a count of eigenvectors in use per part,
 // and the blend that joins the part reconstructions into one face (§5).
 #include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,12 @@
 #include "partface/pca/pca.hpp"
 
 namespace partface::model {
+
+// The most vertices a part's error is evaluated at in the selections: a larger part (a dense template's mask)
+// is evaluated at a grid quadrature of this many (mesh::grid_quadrature, each point weighted by the vertices
+// it stands for), so a selection costs the same whatever the meshing. The ICT template's parts (6,125
+// vertices at most) are evaluated at every vertex.
+inline constexpr int kMaxErrorPoints = 16384;
 
 using PartWeights = std::array<Eigen::VectorXd, parts::kNumParts>;  // b_d per part
 
@@ -93,30 +100,51 @@ class FastBlender {
   // copying responses or assembling a #V by 3 face (the same blend and error as blend_responses and
   // geometric_error, to round-off). Counts start at 0. Not thread-safe per object (scratch space); one
   // object per face.
+  struct Run {
+    int row = 0, position = 0, length = 0;  // response rows row.. land on positions position..
+  };
+  // Where a Face takes D_GE: each part's positions (all of them, or a grid quadrature of a part with more
+  // than max_points, mesh::grid_quadrature) as slots in part order, with the slot's weight. One per
+  // selection, shared by its faces.
+  struct ErrorPoints {
+    std::array<int, parts::kNumParts + 1> offset{};       // each part's first slot
+    std::vector<int> position;                            // slot -> position (ascending)
+    Eigen::VectorXd weight;                               // per slot; empty: 1 each
+    std::array<std::vector<Run>, parts::kNumParts> runs;  // each response's rows landing on runs of slots
+    std::vector<int> outside_slot, outside_row;           // the outside rows at slots: slot, row k
+    bool sampled = false;                                 // some part is a quadrature
+  };
+  // weights: D_GE's vertex weights (#V, error_weights), empty for the per-vertex means; max_points <= 0:
+  // every position.
+  ErrorPoints error_points(const Eigen::VectorXd& weights, int max_points) const;
+
   class Face {
    public:
     // truth: the aligned face (#V by 3); b: its full projections (project_face); weights: D_GE's vertex
-    // weights (#V, error_weights), empty for the per-vertex means.
+    // weights (#V, error_weights), empty for the per-vertex means. Every vertex counts.
     Face(const FastBlender& blender, const mesh::Vertices& truth, PartWeights b,
          const Eigen::VectorXd& weights = {});
+    // D_GE at `points` (blender.error_points; it outlives the face).
+    Face(const FastBlender& blender, const ErrorPoints& points, const mesh::Vertices& truth, PartWeights b);
     // candidate = -1: the current counts; d: part d with counts[d] + 1 eigenvectors.
     GeometricError error(const blend::BlendOptions& options, int candidate = -1) const;
     void add(int d);  // part d gains its next eigenvector
     const std::array<int, parts::kNumParts>& counts() const { return counts_; }
 
    private:
+    void init(const mesh::Vertices& truth);
     Eigen::Matrix3d covariance(int d, int e) const;  // C[d][e] of the current state (a pass over d's core)
     void update_moments(int d);  // the moments that involve part d (its core, response or next column)
     const FastBlender* fb_;
+    std::shared_ptr<const ErrorPoints> owned_;  // the points of the every-vertex constructor
+    const ErrorPoints* points_;
     PartWeights b_;
     std::array<int, parts::kNumParts> counts_{};
-    mesh::Vertices truth_;  // #V by 3 in part order, centred per part (weighted when weights are given)
-    Eigen::VectorXd w_;     // #V in part order, or empty (each vertex 1)
+    mesh::Vertices truth_;  // #slots by 3, centred per part (weighted when weights are given)
     std::array<double, parts::kNumParts> part_weight_{};  // each part's total weight (its count unweighted)
     std::array<Eigen::MatrixXd, parts::kNumParts> H_;     // current responses (#rows by 3)
     std::array<mesh::Vertices, parts::kNumBlendParts> core_;  // current core positions, centred
-    // The mask reconstruction outside the blend region, row k at outside_at_[k] (only those rows; one
-    // per face in the selection).
+    // The mask reconstruction outside the blend region at the outside slots (points_->outside_slot).
     mesh::Vertices base_;
     Covariances C_;
     // With q_d, g_e the next eigenvector's centred core columns (c_d by 3) and response (#rows_e by 3), a
@@ -140,7 +168,7 @@ class FastBlender {
     void update_sums(int d, bool fresh);
     std::array<Sums, parts::kNumParts> h_sums_, g_sums_;  // per response e: of H_e and of its next column
     Sums base_sums_, outside_next_sums_;  // the outside rows of base_, and of the mask's next column there
-    mutable mesh::Vertices scratch_;      // the face being evaluated, in part order
+    mutable mesh::Vertices scratch_;      // the face being evaluated at the slots
     mutable bool outside_stale_ = true;
   };
 
@@ -205,10 +233,8 @@ class FastBlender {
   // Part order: the vertices of part 0, then part 1, ... (the parts partition the vertices).
   std::array<int, parts::kNumParts + 1> part_offset_{};  // each part's first position
   std::vector<int> part_order_;                          // position -> vertex
-  struct Run {
-    int row = 0, position = 0, length = 0;  // response rows row.. land on positions position..
-  };
   std::array<std::vector<Run>, parts::kNumParts> runs_;
+  mesh::Vertices reference_;         // the template (error_points' grid)
   std::vector<int> outside_at_;      // per outside vertex, its position
   bool mask_covers_region_ = false;  // the mask's response rows are the whole blend region
 };

@@ -26,6 +26,9 @@ struct SelectionOptions {
   // D_GE's vertex weights (#V, model::error_weights): the template's vertex areas, or empty for the paper's
   // per-vertex means.
   Eigen::VectorXd vertex_weights;
+  // The incremental path takes a part's D_GE at most at this many vertices (model::kMaxErrorPoints: a
+  // grid quadrature of a larger part); <= 0 or the reference path: every vertex.
+  int max_error_points = model::kMaxErrorPoints;
 };
 
 struct SelectionStep {
