@@ -166,9 +166,30 @@ std::vector<T> read_raw(hid_t file, const std::string& path, const std::string& 
 }  // namespace
 
 void File::write_matrix(const std::string& name, const Eigen::MatrixXd& M) {
-  const RowMatrix R = M;
-  write_raw(id_, path_, name, H5T_NATIVE_DOUBLE,
-            {static_cast<hsize_t>(M.rows()), static_cast<hsize_t>(M.cols())}, R.data());
+  const hsize_t dims[2] = {static_cast<hsize_t>(M.rows()), static_cast<hsize_t>(M.cols())};
+  if (M.size() == 0) {
+    write_raw(id_, path_, name, H5T_NATIVE_DOUBLE, {dims[0], dims[1]}, nullptr);
+    return;
+  }
+  Handle space{H5Screate_simple(2, dims, nullptr), H5Sclose};
+  Handle dset{
+      H5Dcreate2(id_, name.c_str(), H5T_NATIVE_DOUBLE, space.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+      H5Dclose};
+  if (dset.id < 0) fail(path_, "cannot create dataset " + name);
+  // Blocks of rows (about 8 MB) turned row-major one at a time: no second whole copy of a large basis.
+  const Eigen::Index cols = M.cols(), block = std::max<Eigen::Index>(1, (Eigen::Index{1} << 20) / cols);
+  RowMatrix buffer(std::min(block, M.rows()), cols);
+  for (Eigen::Index r0 = 0; r0 < M.rows(); r0 += block) {
+    const Eigen::Index nr = std::min(block, M.rows() - r0);
+    buffer.topRows(nr) = M.middleRows(r0, nr);
+    const hsize_t start[2] = {static_cast<hsize_t>(r0), 0},
+                  count[2] = {static_cast<hsize_t>(nr), static_cast<hsize_t>(cols)};
+    Handle mem_space{H5Screate_simple(2, count, nullptr), H5Sclose};
+    if (mem_space.id < 0 ||
+        H5Sselect_hyperslab(space.id, H5S_SELECT_SET, start, nullptr, count, nullptr) < 0 ||
+        H5Dwrite(dset.id, H5T_NATIVE_DOUBLE, mem_space.id, space.id, H5P_DEFAULT, buffer.data()) < 0)
+      fail(path_, "cannot write dataset " + name);
+  }
 }
 
 void File::write_vector(const std::string& name, const Eigen::VectorXd& v) {

@@ -4,6 +4,7 @@
 #include <cassert>
 
 #include "partface/core/error.hpp"
+#include "partface/core/parallel.hpp"
 
 namespace partface::mesh {
 
@@ -48,7 +49,7 @@ Vertices apply(const Rigid& T, const Vertices& V) {
 }
 
 ProcrustesResult generalized_procrustes(const std::vector<Vertices>& faces, double tolerance,
-                                        int max_iterations) {
+                                        int max_iterations, int threads) {
   if (faces.empty()) throw Error("Procrustes needs at least one face");
   ProcrustesResult r;
   // Start from the first face, centred, so the frame stays that of the data (y up, z forward).
@@ -56,10 +57,11 @@ ProcrustesResult generalized_procrustes(const std::vector<Vertices>& faces, doub
   r.aligned.resize(faces.size());
   for (r.iterations = 1; r.iterations <= max_iterations; ++r.iterations) {
     Vertices sum = Vertices::Zero(r.mean.rows(), 3);
-    for (std::size_t i = 0; i < faces.size(); ++i) {
-      r.aligned[i] = apply(kabsch(faces[i], r.mean), faces[i]);
-      sum += r.aligned[i];
-    }
+    parallel_for(static_cast<int>(faces.size()), threads, [&](int i) {
+      r.aligned[static_cast<std::size_t>(i)] =
+          apply(kabsch(faces[static_cast<std::size_t>(i)], r.mean), faces[static_cast<std::size_t>(i)]);
+    });
+    for (const auto& a : r.aligned) sum += a;  // in order: the mean does not depend on the threads
     Vertices next = sum / static_cast<double>(faces.size());
     // Keep the mean's pose fixed (no drift): align the new mean onto the old one.
     next = apply(kabsch(next, r.mean), next);
@@ -67,7 +69,10 @@ ProcrustesResult generalized_procrustes(const std::vector<Vertices>& faces, doub
     r.mean = next;
     if (change < tolerance) break;
   }
-  for (std::size_t i = 0; i < faces.size(); ++i) r.aligned[i] = apply(kabsch(faces[i], r.mean), faces[i]);
+  parallel_for(static_cast<int>(faces.size()), threads, [&](int i) {
+    r.aligned[static_cast<std::size_t>(i)] =
+        apply(kabsch(faces[static_cast<std::size_t>(i)], r.mean), faces[static_cast<std::size_t>(i)]);
+  });
   return r;
 }
 

@@ -34,8 +34,9 @@ struct ProcrustesResult {
 };
 
 // Rigid generalised Procrustes of all faces to their mean, iterated until the mean moves less than
-// `tolerance` (mm, max vertex displacement) or `max_iterations`.
+// `tolerance` (mm, max vertex displacement) or `max_iterations`. The faces are aligned on `threads` threads
+// (the result does not depend on the count).
 ProcrustesResult generalized_procrustes(const std::vector<Vertices>& faces, double tolerance = 1e-6,
-                                        int max_iterations = 100);
+                                        int max_iterations = 100, int threads = 2);
 
 }  // namespace partface::mesh
