@@ -8,6 +8,9 @@ add_executable(bench_build bench_build.cpp)
 target_link_libraries(bench_build PRIVATE partface::core benchmark::benchmark)
 target_compile_definitions(bench_build PRIVATE PARTFACE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+add_executable(bench_dense bench_dense.cpp)
+target_link_libraries(bench_dense PRIVATE partface::core benchmark::benchmark)
+
 add_executable(bench_registration bench_registration.cpp)
 target_link_libraries(bench_registration PRIVATE partface::core benchmark::benchmark)
 

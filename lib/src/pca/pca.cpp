@@ -62,14 +62,21 @@ PcaRows restrict_rows(const PcaBasis& m, const std::vector<int>& vertices, int k
   PcaRows r;
   r.mean.resize(static_cast<Eigen::Index>(vertices.size()) * 3);
   r.basis.resize(static_cast<Eigen::Index>(vertices.size()) * 3, k);
+  std::vector<Eigen::Index> from(vertices.size());  // each listed vertex's first row in the model
   for (std::size_t i = 0; i < vertices.size(); ++i) {
     const auto it = std::lower_bound(m.domain.begin(), m.domain.end(), vertices[i]);
     if (it == m.domain.end() || *it != vertices[i]) {
       throw Error("vertex " + std::to_string(vertices[i]) + " is not in the PCA model's domain");
     }
-    const auto s = 3 * static_cast<Eigen::Index>(it - m.domain.begin()), d = 3 * static_cast<Eigen::Index>(i);
-    r.mean.segment<3>(d) = m.mean.segment<3>(s);
-    r.basis.middleRows(d, 3) = m.basis.block(s, 0, 3, k);
+    from[i] = 3 * static_cast<Eigen::Index>(it - m.domain.begin());
+    r.mean.segment<3>(3 * static_cast<Eigen::Index>(i)) = m.mean.segment<3>(from[i]);
+  }
+  // Column by column (the matrices are column-major): each column read and written in order.
+  for (int j = 0; j < k; ++j) {
+    const double* src = m.basis.col(j).data();
+    double* dst = r.basis.col(j).data();
+    for (std::size_t i = 0; i < vertices.size(); ++i)
+      for (int a = 0; a < 3; ++a) dst[3 * i + static_cast<std::size_t>(a)] = src[from[i] + a];
   }
   return r;
 }
