@@ -293,7 +293,8 @@ TEST(Cli, HugePageRestartKeepsTheUsersTunables) {
   EXPECT_FALSE(app::huge_page_restart("figure", "glibc.malloc.hugetlb=0", madvise));  // the user's choice
   EXPECT_FALSE(app::huge_page_restart("report", nullptr, "always madvise [never]"));  // no huge pages
   EXPECT_FALSE(app::huge_page_restart("report", nullptr, ""));                        // no such file
-  for (const char* light : {"edit", "measure", "check", "--version"})
+  EXPECT_TRUE(app::huge_page_restart("edit", nullptr, madvise));  // a dense template's edit reads 0.3 GB
+  for (const char* light : {"measure", "check", "info", "--version"})
     EXPECT_FALSE(app::huge_page_restart(light, nullptr, madvise)) << light;
 }
 

@@ -94,6 +94,7 @@ Reporter terminal_reporter(bool quiet);
 // glibc.malloc.hugetlb only at start. For the command word `command`, the user's GLIBC_TUNABLES (null:
 // unset) and the kernel's THP mode line (/sys/kernel/mm/transparent_hugepage/enabled), the environment of
 // the second start; nothing when there is none (a light command, the user's own hugetlb setting, THP off).
+// Heavy: build, edit, experiment, figure, report.
 inline constexpr const char* kHugePageMarker = "PARTFACE_RESTARTED_FOR_HUGE_PAGES";
 struct HugePageRestart {
   std::string tunables;  // GLIBC_TUNABLES of the second start

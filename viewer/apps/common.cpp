@@ -140,7 +140,9 @@ Reporter terminal_reporter(bool quiet) {
 
 std::optional<HugePageRestart> huge_page_restart(const std::string& command, const char* tunables,
                                                  const std::string& thp_mode) {
-  if (command != "build" && command != "experiment" && command != "figure" && command != "report") return {};
+  if (command != "build" && command != "edit" && command != "experiment" && command != "figure" &&
+      command != "report")
+    return {};
   if (tunables && std::string(tunables).find("glibc.malloc.hugetlb") != std::string::npos) return {};
   if (thp_mode.empty() || thp_mode.find("[never]") != std::string::npos) return {};
   const std::string old = tunables ? tunables : "";
