@@ -3,8 +3,11 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <random>
+#include <vector>
 
 #include "partface/core/error.hpp"
+#include "partface/core/statistics.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/data/screen.hpp"
 #include "partface/mesh/io.hpp"
@@ -141,4 +144,25 @@ TEST(Screen, FlagsFarVerticesScaleAndScrambledOrderOnly) {
     faces.push_back(d->train_raw[i] * 1.5);
   }
   EXPECT_EQ(data::screen_faces(m, faces).size(), 4u);
+}
+
+// The one median of the library (the selections' global error, the comparisons' tables, the outlier screen):
+// the middle value of an odd count, the mean of the two middle values of an even one, 0 for none, whatever
+// the order; against the sorted values written out.
+TEST(Statistics, TheMedianIsTheMiddleOfTheSortedValues) {
+  EXPECT_EQ(partface::median({}), 0.0);
+  EXPECT_EQ(partface::median({4.0}), 4.0);
+  EXPECT_EQ(partface::median({3.0, -1.0, 7.0}), 3.0);
+  EXPECT_EQ(partface::median({5.0, 1.0, 9.0, 2.0}), 3.5);
+  EXPECT_EQ(partface::median({2.0, 2.0, 2.0, 8.0}), 2.0);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> U(-10.0, 10.0);
+  for (const std::size_t n : {std::size_t{7}, std::size_t{10}, std::size_t{101}}) {
+    std::vector<double> v(n);
+    for (double& x : v) x = U(rng);
+    std::vector<double> sorted = v;
+    std::sort(sorted.begin(), sorted.end());
+    const double expected = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+    EXPECT_EQ(partface::median(v), expected) << n;
+  }
 }

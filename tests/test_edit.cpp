@@ -342,7 +342,7 @@ TEST_F(IctEdit, AnEditFromTheSelectedEigenvectorsIsTheEditFromTheWholeModel) {
   const edit::FaceEditor from_selected(std::make_shared<const build::BuiltModel>(selected));
   const edit::FaceEditor from_all(
       std::make_shared<const build::BuiltModel>(build::load_part_model(tmp / "m.h5")));
-  for (const std::string& change : {"NB=+3mm", "LL=+5mm", "BB=+6mm"}) {
+  for (const std::string change : {"NB=+3mm", "LL=+5mm", "BB=+6mm"}) {
     const auto req = request(change, face(1));
     for (const auto& opt : {edit::EditOptions{edit::Mode::local, edit::Calibration::none},
                             edit::EditOptions{edit::Mode::paper, edit::Calibration::blended}}) {

@@ -7,16 +7,11 @@
 
 #include "partface/core/error.hpp"
 #include "partface/core/parallel.hpp"
+#include "partface/core/statistics.hpp"
 #include "partface/mesh/align.hpp"
 
 namespace partface::data {
 namespace {
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t m = v.size() / 2;
-  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-}
 
 double rms(const mesh::Vertices& A) {
   return std::sqrt(A.rowwise().squaredNorm().mean());

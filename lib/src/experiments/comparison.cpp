@@ -9,6 +9,7 @@
 #include "partface/core/parallel.hpp"
 #include "partface/core/progress.hpp"
 #include "partface/core/random.hpp"
+#include "partface/core/statistics.hpp"
 #include "partface/experiments/differences.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/geometry.hpp"
@@ -17,13 +18,6 @@
 
 namespace partface::experiments {
 namespace {
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const std::size_t m = v.size() / 2;
-  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-}
 
 double mean(const std::vector<double>& v) {
   double s = 0;

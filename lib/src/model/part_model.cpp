@@ -5,9 +5,9 @@
 #include "partface/core/error.hpp"
 #include "partface/core/kernels.hpp"
 #include "partface/core/parallel.hpp"
-#include "partface/mesh/geometry.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/aligned_distance.hpp"
+#include "partface/mesh/geometry.hpp"
 #include "partface/mesh/topology.hpp"
 
 namespace partface::model {

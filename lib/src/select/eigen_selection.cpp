@@ -7,19 +7,11 @@
 #include "partface/core/error.hpp"
 #include "partface/core/parallel.hpp"
 #include "partface/core/random.hpp"
+#include "partface/core/statistics.hpp"
 #include "partface/model/geometric_error.hpp"
 
 namespace partface::select {
 namespace {
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  const std::size_t m = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
-  const double hi = v[m];
-  if (v.size() % 2 == 1) return hi;
-  return 0.5 * (hi + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m)));
-}
 
 struct FaceRef {
   const mesh::Vertices* truth;

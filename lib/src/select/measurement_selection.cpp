@@ -167,7 +167,7 @@ Fit fit_and_reconstruct(const PartPredictionData& d, const Split& s, const std::
   f.rank = map.rank;
   // X = basis (M F_eval), or (basis M) F_eval where the set is small beside the eigenvectors and eval faces
   // (the every-eigenvector model: k = 134, #set + 1 <= 34): the fewer products.
-  const Eigen::Index n = f.F_eval.cols(), c = d.mean.size() / 3, k = map.M.rows(), s1 = map.M.cols();
+  const Eigen::Index n = f.F_eval.cols(), k = map.M.rows(), s1 = map.M.cols();
   const bool through_set = s1 * (k + n) < k * n;
   Eigen::MatrixXd basis_M, W;  // 3c by #set + 1, or k by #eval
   if (through_set)

@@ -14,4 +14,14 @@ inline double quantile(std::vector<double> v, double q) {
   return v[k];
 }
 
+// The median: the middle value, or the mean of the two middle values of an even count; 0 for none.
+inline double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const std::size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
+  const double hi = v[m];
+  if (v.size() % 2 == 1) return hi;
+  return 0.5 * (*std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m)) + hi);
+}
+
 }  // namespace partface
