@@ -482,7 +482,7 @@ TEST(Cli, ReportSkipsTheCheckingWorkItIsAskedTo) {
   EXPECT_FALSE(fs::exists(tmp / "bad"));
 }
 
-// The bad-input catalogue (issue "Hardening"): every case runs the real command and must exit 1 with one
+// The bad-input catalogue: every case runs the real command and must exit 1 with one
 // line "partface: error: FILE: problem" (or the option and the problem), no crash, and leave no output.
 // Each case's message is printed, so the catalogue in the notes comes from this run. The inputs (ICT faces,
 // a model built from them, bad files made from good ones) are made once per test run and shared.
@@ -1709,7 +1709,7 @@ TEST(Cli, MakeMaskAndLandmarksFromYourOwnFiles) {
                        {"MESH and --labels go together"});
 }
 
-// Your own template, end to end on a second topology (issue 16's case): the ICT faces drawn on a 4 mm
+// Your own template, end to end on a second topology: the ICT faces drawn on a 4 mm
 // isotropic remeshing, the ICT annotations transferred to it, and the remeshed neutral measures like the ICT
 // neutral: every distance within 2%.
 TEST(Cli, AnnotationsTransferredToARemeshedTemplateMeasureLikeTheIctNeutral) {

@@ -140,7 +140,7 @@ TEST(Registration, NonRigidIcpLandsTheTemplateOnARawScan) {
 
 // The automatic start finds a pose turned 75 degrees about y and 15 about x without landmarks, from 21 tried
 // rotations: within 6 degrees and 8 mm of it over the covered vertices (measured: 4.4 degrees; the rest is a
-// bias of a rigid fit between two different shapes, which the model-based fit of issue 33 is for).
+// bias of a rigid fit between two different shapes, which the model-based fit is for).
 TEST(Registration, TheAutomaticStartFindsTheScansPose) {
   const RawScan raw = raw_scan();
   const auto start = registration::automatic_start(raw.tmpl.V, raw.scan);

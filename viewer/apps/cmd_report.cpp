@@ -216,7 +216,7 @@ experiments::MeasurementExperiment measurement_stage(const experiments::Context&
 }
 
 // Table 3's three variants: in-sample (the paper's rule as printed), held out and held out with landmark
-// noise (issue 15). Draws nothing: the report runs it beside the stages before its own.
+// noise. Draws nothing: the report runs it beside the stages before its own.
 std::vector<experiments::SelectionVariant> selection_variants(const experiments::Context& ctx,
                                                               const ReportArgs& a, Reporter report) {
   experiments::SelectionStudyOptions so;
@@ -447,7 +447,7 @@ int coefficient_count(const baselines::FaceModel& m, int ours) {
   return linear ? linear->num_coefficients() : ours;
 }
 
-// Fig. 15 at one budget (issue 15): every baseline with ours' total eigenvector count, beside the methods'
+// Fig. 15 at one budget: every baseline with ours' total eigenvector count, beside the methods'
 // own defaults; the same edits (seed and count) as the open-loop Fig. 15. budget_run makes the baselines and
 // their edits; it draws nothing, so the report runs it beside the stages (its progress to `report`). The
 // baselines that need nothing of the defaults (global PCA, SPLOCS) are built while the defaults are; the
@@ -678,7 +678,7 @@ std::string count_range(const std::vector<experiments::SelectionVariant>& v, std
 }
 
 // "Where this differs from the paper": each disagreeing result, its measured cause, and the number the
-// report computed to show it (issue 15).
+// report computed to show it.
 // The faces of the report's manifest as read (manifest order), for its contexts and the model it builds
 // with every eigenvector.
 struct ReportFaces {

@@ -1,5 +1,5 @@
 #pragma once
-// Annotations of any registered template from the user's own files (issue "your own template"): the part
+// Annotations of any registered template from the user's own files: the part
 // labels from a per-vertex label file, the landmarks from points snapped to the template's vertices. Rings,
 // blend region, fixed zone and PCA domains then follow from the labels as for the ICT template
 // (parts::make_mask).

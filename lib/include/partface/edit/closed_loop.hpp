@@ -56,7 +56,7 @@ ClosedLoopResult solve_closed_loop(const ClosedLoopProblem& problem);
 // max(1% of the change, 0.02 mm) for distances, 1% of the change for ratios and indices (floored at 1e-6
 // of the value so that a zero change, a lock, is still reachable).
 double solver_tolerance(int measurement, double change, double value);
-// The acceptance tolerance itself (issue: "an edit that does what it says").
+// The acceptance tolerance itself.
 double acceptance_tolerance(int measurement, double change, double value);
 
 }  // namespace partface::edit

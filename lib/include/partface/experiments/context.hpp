@@ -58,7 +58,7 @@ struct MethodOptions {
   Reporter report;          // progress and notes (silent when empty)
 };
 
-// The baselines at one coefficient budget (issue 15's equal budget: ours' total eigenvector count):
+// The baselines at one coefficient budget (the equal budget: ours' total eigenvector count):
 // global PCA with `budget` modes, SPLOCS with K = budget (local, local refit, global), clustered PCA with
 // `budget` eigenvectors split over its regions; names carry "-<budget>".
 MethodOptions budget_options(const MethodOptions& base, int budget);

@@ -1,5 +1,5 @@
 #pragma once
-// Evidence for the report's "Where this differs from the paper" (issue 15): numbers that test a cause
+// Evidence for the report's "Where this differs from the paper": numbers that test a cause
 // rather than restate a result. The paper's facial mask is the face; this template's mask part is the rest
 // of the head (scalp, back of the head, neck), so the split of the error between the face in front of the
 // ears and the rest is measured here.

@@ -1,5 +1,5 @@
 #pragma once
-// Table 3 three ways (issue 15): the measurement selection in-sample as the paper prints it, held out
+// Table 3 three ways: the measurement selection in-sample as the paper prints it, held out
 // (k-fold over the train faces, the validation faces never choose), and held out on measurements taken
 // from landmarks moved by seeded Gaussian noise (real scans carry annotation noise this data lacks). Each
 // variant's selected sets are then judged on the validation faces, beside every measurement.

@@ -1,5 +1,5 @@
 #pragma once
-// The parts picture (issue "first picture"): the head coloured by part, transition rings shaded toward the
+// The parts picture: the head coloured by part, transition rings shaded toward the
 // mask colour by their weights, the fixed zone dark blue, landmarks as dots; front and side views. And the
 // region picture of a labelling (the clustered PCA baseline's clusters).
 #include <filesystem>
