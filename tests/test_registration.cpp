@@ -205,11 +205,49 @@ TEST(IctRegistration, TheModelFitPutsTheTemplateWhereTheFaceIs) {
   ASSERT_GT(fitted.size(), 1000u);
   std::printf("median correspondence error: rigid start %.2f mm, model fit %.2f mm (95th: %.2f, %.2f)\n",
               median(rigid), median(fitted), quantile(rigid, 0.95), quantile(fitted, 0.95));
-  // Measured: 2.80 -> 1.74 mm median, 6.96 -> 4.17 mm at the 95th percentile (a 24-face model: its
-  // eigenvectors cannot hold all of a validation face).
+  // Measured: 2.80 -> 1.59 mm median, 6.95 -> 3.25 mm at the 95th percentile (the parts' own priors only:
+  // 1.75 and 4.55; a 24-face model: its eigenvectors cannot hold all of a validation face).
   EXPECT_LT(median(fitted), 0.7 * median(rigid));
   EXPECT_LT(quantile(fitted, 0.95), 0.7 * quantile(rigid, 0.95));
   EXPECT_GT(fit.matched, 0.8);
+}
+
+// The parts' joint prior (ModelFitOptions::joint_prior): fitted to the front of a train face (the ears and
+// the back of the head not in the scan), the parts move together as in the faces the model was built from,
+// so the unseen ears follow the face; fitted part by part, the ears have no pairs and stay the mean ears.
+// A joint prior that did not couple the parts, or a face composed without the unseen parts' weights, fails.
+TEST(IctRegistration, TheJointPriorCarriesTheFaceIntoThePartsTheScanDoesNotShow) {
+  const auto* built = test::ict_model(24, 6);
+  if (!built) GTEST_SKIP() << "ICT data not found";
+  const auto* data = test::ict_dataset(24, 6);
+  const auto& m = built->file.model;
+  const mesh::Vertices raw = data->train_raw[5];
+  const mesh::Vertices face = mesh::apply(mesh::kabsch(raw, m.reference.V), raw);  // the model's frame
+  const double front = m.reference.V.col(2).mean();
+  const int ears = static_cast<int>(parts::Part::ears);
+  std::vector<char> keep(static_cast<std::size_t>(face.rows())), active(keep.size());
+  for (Eigen::Index v = 0; v < face.rows(); ++v) {
+    const bool ear = m.mask.labels[static_cast<std::size_t>(v)] == ears;
+    keep[static_cast<std::size_t>(v)] = !ear && face(v, 2) > front;
+    active[static_cast<std::size_t>(v)] = !ear && m.reference.V(v, 2) > front + 5;
+  }
+  const mesh::Mesh scan = mesh::submesh(mesh::Mesh{face, data->F}, keep);
+  registration::ModelFitOptions o;
+  o.active = active;
+  const auto joint = registration::fit_model(m, scan, Eigen::Matrix4d::Identity(), o);
+  o.joint_prior = false;
+  const auto by_part = registration::fit_model(m, scan, Eigen::Matrix4d::Identity(), o);
+  std::vector<double> at_joint, at_parts, at_mean;
+  for (Eigen::Index v = 0; v < face.rows(); ++v) {
+    if (m.mask.labels[static_cast<std::size_t>(v)] != ears) continue;
+    at_joint.push_back((joint.placed.row(v) - face.row(v)).norm());
+    at_parts.push_back((by_part.placed.row(v) - face.row(v)).norm());
+    at_mean.push_back((m.reference.V.row(v) - face.row(v)).norm());
+  }
+  std::printf("the unseen ears' median error: mean ears %.3f mm, fitted by part %.3f mm, jointly %.3f mm\n",
+              median(at_mean), median(at_parts), median(at_joint));
+  EXPECT_LT(median(at_joint), 0.3 * median(at_parts));
+  EXPECT_GT(median(at_mean), 0.5);
 }
 
 // The fit's given start (a study's start from the truth): with start weights (a face's projection) and a
@@ -232,6 +270,7 @@ TEST(IctRegistration, TheModelFitStartsFromGivenWeightsAndPose) {
   const mesh::Mesh scan{truth, data->F};
   registration::ModelFitOptions o;
   o.iterations = 0;
+  o.part_iterations = 0;
   const auto mean_start = registration::fit_model(m, scan, pose, o);
   o.start_weights = b;
   const auto given = registration::fit_model(m, scan, pose, o);

@@ -208,7 +208,7 @@ struct RegistrationArgs {
   int landmarks = 0, threads = 2;
   double noise = 1.0;
   std::uint64_t seed = 1;
-  bool quiet = false, from_truth = false;
+  bool quiet = false, from_truth = false, part_prior = false;
 };
 
 // Each scan of the list registered and compared with its truth; the scans run in parallel (one thread
@@ -227,6 +227,7 @@ int run_registration(const RegistrationArgs& a) {
   o.landmark_noise_mm = a.noise;
   o.seed = a.seed;
   o.from_truth = a.from_truth;
+  o.registration.fit.joint_prior = !a.part_prior;
   o.registration.threads = 1;
   std::vector<experiments::RegistrationRow> rows(entries.size());
   Progress progress(terminal_reporter(a.quiet), "register and compare", entries.size());
@@ -355,6 +356,8 @@ void add_experiment_commands(CLI::App& app) {
   c->add_flag("--from-truth", rg->from_truth,
               "Start each registration from its truth (projected on the model, at its pose, no annealing): "
               "the objective's floor");
+  c->add_flag("--part-prior", rg->part_prior,
+              "The model fit with each part's own prior only, not the parts' joint prior first");
   c->add_flag("--quiet", rg->quiet, "No progress output");
   c->callback([rg] { run_registration(*rg); });
 }

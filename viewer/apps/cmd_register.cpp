@@ -23,7 +23,7 @@ constexpr int kMaxScanVertices = 5'000'000;
 
 struct RegisterArgs {
   std::string model, scan, out, landmarks, frame = "scan", field, unit = "auto";
-  bool accept_poor = false, no_model_fit = false, quiet = false;
+  bool accept_poor = false, no_model_fit = false, part_prior = false, quiet = false;
 };
 
 int run_register(const RegisterArgs& a) {
@@ -41,6 +41,7 @@ int run_register(const RegisterArgs& a) {
                                     scan.num_vertices(), kMaxScanVertices));
   registration::RegisterOptions o;
   o.model_fit = !a.no_model_fit;
+  o.fit.joint_prior = !a.part_prior;
   if (!a.landmarks.empty())
     for (const auto& [name, p] : annotate::read_landmark_points(a.landmarks, scale))
       o.landmarks.push_back({name, p.transpose()});
@@ -56,8 +57,10 @@ int run_register(const RegisterArgs& a) {
   std::printf(
       "start: %s; model fit: %s (median surface distance %.3f mm, %.2f sd per eigenvector from the mean)\n",
       o.landmarks.empty() ? "automatic (rotations tried, coarse rigid ICP)" : "landmarks",
-      o.model_fit ? "part model, pose and per-part weights" : "none (--no-model-fit)", r.model_fit_median_mm,
-      r.shape_sd);
+      !o.model_fit        ? "none (--no-model-fit)"
+      : o.fit.joint_prior ? "part model, pose, the parts' joint weights then each part's"
+                          : "part model, pose and per-part weights (--part-prior)",
+      r.model_fit_median_mm, r.shape_sd);
   std::printf(
       "registered: surface distance median %.3f mm, 95th percentile %.3f mm over the matched face "
       "region; %.1f%% of the face region matched\n",
@@ -107,6 +110,9 @@ void add_register_commands(CLI::App& app) {
               "percentile over 2 mm) instead of exit 1");
   c->add_flag("--no-model-fit", a->no_model_fit,
               "Non-rigid ICP from the rigid start of the mean (holes follow a membrane, not the prior)");
+  c->add_flag("--part-prior", a->part_prior,
+              "The model fit with each part's own prior only (the parts independent), not the parts' joint "
+              "prior over the model's train faces first");
   c->add_flag("--quiet,-q", a->quiet, "No progress output");
   c->callback([a] { run_register(*a); });
 }

@@ -47,8 +47,8 @@ RegistrationRow evaluate_registration(const build::BuiltModel& built, const data
     ro.fit.start_weights = model::project_face(m, mesh::apply(to_model, truth_ict.V));
     ro.fit.every_eigenvector = true;
     ro.fit.anneal_iterations = 0;
-    ro.max_shape_sd =
-        std::numeric_limits<double>::infinity();               // the truth's own weights: no face-or-not test
+    // The truth's own weights: no face-or-not test.
+    ro.max_shape_sd = ro.max_shape_sd_part_prior = std::numeric_limits<double>::infinity();
     Eigen::Matrix4d from_model = Eigen::Matrix4d::Identity();  // the model's frame -> the truth's
     from_model.topLeftCorner<3, 3>() = to_model.R.transpose();
     from_model.topRightCorner<3, 1>() = -to_model.R.transpose() * to_model.t;

@@ -2,9 +2,12 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
+#include <optional>
 
 #include "partface/core/error.hpp"
 #include "partface/core/parallel.hpp"
@@ -30,51 +33,157 @@ double shape_sd_of(const model::PartModel& m, const model::PartWeights& b) {
   return components ? std::sqrt(sum / components) : 0.0;
 }
 
-}  // namespace
+// A linear shape model of the template in blocks: vertex v moves with block block_of[v] at its row row[v],
+// x_v = mean_b(row) + basis_b(row) w_b (3 rows each); block_of -1: the vertex keeps its place.
+struct Blocks {
+  struct Block {
+    const Eigen::MatrixXd* basis = nullptr;  // 3 n_b by at least k
+    const Eigen::VectorXd* mean = nullptr;   // 3 n_b
+    Eigen::VectorXd variance;                // k: the prior's sd^2 per weight
+    int k = 0;
+  };
+  std::vector<Block> blocks;
+  std::vector<int> order;          // the blocks in the order the threads take them (the largest first)
+  std::vector<int> block_of, row;  // #V
+};
 
-ModelFit fit_model(const model::PartModel& m, const mesh::Mesh& scan, const Eigen::Matrix4d& start,
-                   const ModelFitOptions& o) {
-  return fit_model(m, ScanSurface(scan), start, o);
+// The part model's parts as blocks (vertex v in part labels[v], the composed face of Eq. 1's parts).
+Blocks part_blocks(const model::PartModel& m, const std::array<int, parts::kNumParts>& count) {
+  const auto n = m.reference.V.rows();
+  Blocks B;
+  B.block_of.assign(static_cast<std::size_t>(n), -1);
+  B.row.assign(static_cast<std::size_t>(n), -1);
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const auto& dom = m.parts[d].domain;
+    for (std::size_t r = 0; r < dom.size(); ++r)
+      if (m.mask.labels[static_cast<std::size_t>(dom[r])] == d) {
+        B.block_of[static_cast<std::size_t>(dom[r])] = d;
+        B.row[static_cast<std::size_t>(dom[r])] = static_cast<int>(r);
+      }
+    Blocks::Block blk;
+    blk.basis = &m.parts[d].basis;
+    blk.mean = &m.parts[d].mean;
+    blk.k = count[d];
+    blk.variance = m.parts[d].variance.head(count[d]);
+    B.blocks.push_back(std::move(blk));
+    B.order.push_back((d + static_cast<int>(parts::Part::mask)) % parts::kNumParts);
+  }
+  return B;
 }
 
-ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eigen::Matrix4d& start,
-                   const ModelFitOptions& o) {
+// The parts' joint prior: the train faces' part weights stacked (sum_d k_d by #train; the model's scores),
+// their principal directions U and sds s, so that the part weights b = W c with W = U diag(s) and
+// c ~ N(0, I) over the faces the model was built from: the parts move together as in a face, with at most
+// #train - 1 weights instead of sum_d k_d. The block's rows are the vertices that may pair or hold a
+// landmark (3 rows each: B_d(v) W_d and the part's mean at v), so a dense template's back of the head costs
+// nothing; the face itself is composed from the parts' weights W c (every vertex, Eq. 1's parts).
+struct JointPrior {
+  std::array<Eigen::MatrixXd, parts::kNumParts> W;  // k_d by r
+  Eigen::MatrixXd basis;                            // 3 #rows by r
+  Eigen::VectorXd mean;                             // 3 #rows
+  Eigen::VectorXd variance;                         // r ones
+  Eigen::VectorXd scale;                            // r: s, the joint weights' sds in the part weights
+  Blocks blocks;                                    // one block, its rows as above
+};
+
+std::optional<JointPrior> joint_prior(const model::PartModel& m, const Blocks& parts_blocks,
+                                      const ModelFitOptions& o) {
+  Eigen::Index K = 0, T = -1;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const int k = parts_blocks.blocks[static_cast<std::size_t>(d)].k;
+    if (m.scores[d].rows() < k || (T >= 0 && m.scores[d].cols() != T)) return std::nullopt;
+    T = m.scores[d].cols();
+    K += k;
+  }
+  if (T < 3 || K == 0) return std::nullopt;
+  Eigen::MatrixXd S(K, T);
+  Eigen::Index at = 0;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const int k = parts_blocks.blocks[static_cast<std::size_t>(d)].k;
+    S.middleRows(at, k) = m.scores[d].topRows(k);
+    at += k;
+  }
+  S.colwise() -= S.rowwise().mean();
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(S, Eigen::ComputeThinU);
+  const Eigen::VectorXd& sigma = svd.singularValues();
+  Eigen::Index r = 0;
+  while (r < sigma.size() && sigma(r) > 1e-9 * sigma(0)) ++r;
+  if (r == 0) return std::nullopt;
+  const Eigen::MatrixXd W =
+      svd.matrixU().leftCols(r) * (sigma.head(r) / std::sqrt(static_cast<double>(T - 1))).asDiagonal();
+  JointPrior J;
+  J.scale = sigma.head(r) / std::sqrt(static_cast<double>(T - 1));
+  at = 0;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    const int k = parts_blocks.blocks[static_cast<std::size_t>(d)].k;
+    J.W[d] = W.middleRows(at, k);
+    at += k;
+  }
   const auto n = m.reference.V.rows();
-  if (!o.active.empty() && static_cast<Eigen::Index>(o.active.size()) != n)
-    throw Error("registration: the active flags are for another vertex count than the model");
+  std::vector<char> used(static_cast<std::size_t>(n), o.active.empty());
+  for (Eigen::Index v = 0; v < n && !o.active.empty(); ++v)
+    used[static_cast<std::size_t>(v)] = o.active[static_cast<std::size_t>(v)];
+  for (const auto& l : o.landmarks)
+    for (int v : l.vertices) used[static_cast<std::size_t>(v)] = 1;
+  Blocks& B = J.blocks;
+  B.block_of.assign(static_cast<std::size_t>(n), -1);
+  B.row.assign(static_cast<std::size_t>(n), -1);
+  int rows = 0;
+  for (Eigen::Index v = 0; v < n; ++v)
+    if (used[static_cast<std::size_t>(v)] && parts_blocks.block_of[static_cast<std::size_t>(v)] >= 0) {
+      B.block_of[static_cast<std::size_t>(v)] = 0;
+      B.row[static_cast<std::size_t>(v)] = rows++;
+    }
+  J.basis.resize(3 * rows, r);
+  J.mean.resize(3 * rows);
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const int q = B.row[static_cast<std::size_t>(v)];
+    if (q < 0) continue;
+    const int d = parts_blocks.block_of[static_cast<std::size_t>(v)];
+    const Eigen::Index pr = parts_blocks.row[static_cast<std::size_t>(v)];
+    const int k = parts_blocks.blocks[static_cast<std::size_t>(d)].k;
+    J.mean.segment<3>(3 * q) = m.parts[d].mean.segment<3>(3 * pr);
+    J.basis.middleRows<3>(3 * q).noalias() = m.parts[d].basis.block(3 * pr, 0, 3, k) * J.W[d];
+  }
+  J.variance = Eigen::VectorXd::Ones(r);
+  Blocks::Block blk;  // its basis and mean are pointed at where J ends up (fit_model)
+  blk.variance = J.variance;
+  blk.k = static_cast<int>(r);
+  B.blocks.push_back(std::move(blk));
+  B.order = {0};
+  return J;
+}
+
+struct Schedule {
+  int iterations = 0, anneal_iterations = 0, stride = 1;
+  double lambda_start = 1, lambda = 1;
+  // The prior's centre per block (empty: zero, the mean face): lambda ||(w - anchor) / sd||^2.
+  std::vector<Eigen::VectorXd> anchor;
+  // The landmarks' fade follows this prior weight (0: the round's), so that they keep the weight they had
+  // at the end of the annealing in the rounds after it.
+  double landmark_lambda = 0;
+};
+
+// Rounds of pairs, pose and shape (the header's objective) on the blocks' weights w, from fit.pose.
+// compose: the face (#V by 3, the model's frame) of the weights; part_weights: the part model's weights of
+// them (for ModelFit::shape_sd).
+void run_rounds(const model::PartModel& m, const ScanSurface& scan, const Blocks& blocks,
+                const std::function<mesh::Vertices(const std::vector<Eigen::VectorXd>&)>& compose,
+                const std::function<model::PartWeights(const std::vector<Eigen::VectorXd>&)>& part_weights,
+                const Schedule& sched, const ModelFitOptions& o, std::vector<Eigen::VectorXd>& w,
+                bool& shape_sd_taken, ModelFit& fit) {
+  const auto n = m.reference.V.rows();
   const mesh::Triangles& tri = scan.triangles;
   const Eigen::MatrixXd& scan_normals = scan.normals;
   const std::vector<char>& on_boundary = scan.on_boundary;
   const double cos_limit = std::cos(o.max_normal_angle_deg * 3.14159265358979323846 / 180.0);
-  // Each vertex's row in its own part's PCA domain (the composed face takes vertex v from part labels[v]).
-  std::vector<int> row(static_cast<std::size_t>(n), -1);
-  for (int d = 0; d < parts::kNumParts; ++d) {
-    const auto& dom = m.parts[d].domain;
-    for (std::size_t r = 0; r < dom.size(); ++r)
-      if (m.mask.labels[static_cast<std::size_t>(dom[r])] == d)
-        row[static_cast<std::size_t>(dom[r])] = static_cast<int>(r);
-  }
-  ModelFit fit;
-  for (const auto& l : o.landmarks)
-    if (l.vertices.empty() || l.vertices.size() != l.weights.size() ||
-        std::any_of(l.vertices.begin(), l.vertices.end(), [&](int v) { return v < 0 || v >= n; }))
-      throw Error("registration: a landmark needs template vertices and one weight per vertex");
-  fit.pose = start;
-  std::array<int, parts::kNumParts> count{};
-  for (int d = 0; d < parts::kNumParts; ++d) {
-    count[d] = o.every_eigenvector ? m.parts[d].num_components() : m.selected[d];
-    fit.b[d] = Eigen::VectorXd::Zero(count[d]);
-    if (const auto& w = o.start_weights[static_cast<std::size_t>(d)]; w.size() > 0) {
-      if (w.size() < count[d])
-        throw Error("registration: the start weights of part " + parts::part_names()[d] + " hold " +
-                    std::to_string(w.size()) + " of its " + std::to_string(count[d]) + " eigenvectors");
-      fit.b[d] = w.head(count[d]);
-    }
-  }
-  // Per part, the point-to-point Gram matrix sum_v B_v^T B_v over every active vertex of the part, once: an
-  // iteration subtracts its rejected vertices' terms (few) instead of summing its kept ones (many).
-  // The annealing rounds on every coarse_stride-th active vertex (coarse), the rest on all (fine).
-  const int stride = std::max(1, o.coarse_stride);
+  const auto nb = static_cast<int>(blocks.blocks.size());
+  const std::vector<int>& row = blocks.row;
+  const std::vector<int>& block_of = blocks.block_of;
+  // Per block, the point-to-point Gram matrix sum_v B_v^T B_v over every active vertex of the block, once:
+  // an iteration subtracts its rejected vertices' terms (few) instead of summing its kept ones (many).
+  // The annealing rounds on every stride-th active vertex (coarse), the rest on all (fine).
+  const int stride = std::max(1, sched.stride);
   std::vector<char> coarse_flags(static_cast<std::size_t>(n), 0);
   {
     int seen = 0;
@@ -83,50 +192,51 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
         coarse_flags[static_cast<std::size_t>(v)] = seen++ % stride == 0;
   }
   struct Level {
-    std::array<std::vector<int>, parts::kNumParts> part_active;
-    std::array<Eigen::MatrixXd, parts::kNumParts> gram;
+    std::vector<std::vector<int>> part_active;
+    std::vector<Eigen::MatrixXd> gram;
   };
   const auto level_of = [&](const std::vector<char>& flags) {
     Level L;
+    L.part_active.resize(static_cast<std::size_t>(nb));
+    L.gram.resize(static_cast<std::size_t>(nb));
     for (Eigen::Index v = 0; v < n; ++v)
       if ((flags.empty() || flags[static_cast<std::size_t>(v)]) && row[static_cast<std::size_t>(v)] >= 0)
-        L.part_active[static_cast<std::size_t>(m.mask.labels[static_cast<std::size_t>(v)])].push_back(
+        L.part_active[static_cast<std::size_t>(block_of[static_cast<std::size_t>(v)])].push_back(
             static_cast<int>(v));
-    for (int d = 0; d < parts::kNumParts; ++d) {
-      const int k = count[d];
-      Eigen::MatrixXd G(3 * static_cast<Eigen::Index>(L.part_active[d].size()), k);
-      for (std::size_t q = 0; q < L.part_active[d].size(); ++q)
+    for (int d = 0; d < nb; ++d) {
+      const auto& blk = blocks.blocks[static_cast<std::size_t>(d)];
+      const int k = blk.k;
+      const auto& act = L.part_active[static_cast<std::size_t>(d)];
+      Eigen::MatrixXd G(3 * static_cast<Eigen::Index>(act.size()), k);
+      for (std::size_t q = 0; q < act.size(); ++q)
         G.middleRows<3>(3 * static_cast<Eigen::Index>(q)) =
-            m.parts[d].basis.block(3 * row[static_cast<std::size_t>(L.part_active[d][q])], 0, 3, k);
-      L.gram[d] = G.transpose() * G;
+            blk.basis->block(3 * row[static_cast<std::size_t>(act[q])], 0, 3, k);
+      L.gram[static_cast<std::size_t>(d)] = G.transpose() * G;
     }
     return L;
   };
   const Level fine_level = level_of(o.active);
   const Level coarse_level = stride > 1 ? level_of(coarse_flags) : Level{};
-  if (!(o.lambda > 0) || !(o.lambda_start >= o.lambda) || o.anneal_iterations < 0 || o.iterations < 0)
-    throw Error("registration: the model fit needs 0 < lambda <= lambda_start and non-negative rounds");
   std::vector<char> kept_flag(static_cast<std::size_t>(n), 0);
-  bool shape_sd_taken = false;
   std::vector<mesh::SurfacePoint> previous;  // the last round's closest points, each search's start
-  for (int it = 0; it <= o.iterations; ++it) {
+  for (int it = 0; it <= sched.iterations; ++it) {
     // Eq.: lambda_it = lambda_start (lambda / lambda_start)^(it / anneal), then lambda.
     const double lambda =
-        it >= o.anneal_iterations
-            ? o.lambda
-            : o.lambda_start * std::pow(o.lambda / o.lambda_start,
-                                        static_cast<double>(it) / std::max(1, o.anneal_iterations));
+        it >= sched.anneal_iterations
+            ? sched.lambda
+            : sched.lambda_start * std::pow(sched.lambda / sched.lambda_start,
+                                            static_cast<double>(it) / std::max(1, sched.anneal_iterations));
     // The face-or-not measure at a fixed prior weight, whatever the final one (a softer end bends the faces'
     // weights further from the mean too).
     if (!shape_sd_taken && lambda <= o.shape_sd_lambda) {
-      fit.shape_sd = shape_sd_of(m, fit.b);
+      fit.shape_sd = shape_sd_of(m, part_weights(w));
       shape_sd_taken = true;
     }
-    fit.face = mapping::composite(m, model::part_positions(m, fit.b));
+    fit.face = compose(w);
     fit.placed = transform(fit.pose, fit.face);
-    if (it == o.iterations) break;
-    const bool coarse = stride > 1 && it < o.anneal_iterations;
-    if (stride > 1 && it == o.anneal_iterations) previous.clear();  // no hints for the newly active
+    if (it == sched.iterations) break;
+    const bool coarse = stride > 1 && it < sched.anneal_iterations;
+    if (stride > 1 && it == sched.anneal_iterations) previous.clear();  // no hints for the newly active
     const std::vector<char>& active_flags = coarse ? coarse_flags : o.active;
     const Level& level = coarse ? coarse_level : fine_level;
     const auto& part_active = level.part_active;
@@ -193,8 +303,11 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     }
     // Given landmarks fade with the prior (they place the face while it is stiff; later the pairs know more
     // than a landmark's noise).
-    const double beta2 = o.landmark_weight * o.landmark_weight *
-                         std::pow(lambda / o.lambda_start, o.landmark_fade) / (coarse ? stride : 1);
+    const double beta2 =
+        o.landmark_weight * o.landmark_weight *
+        std::pow((sched.landmark_lambda > 0 ? sched.landmark_lambda : lambda) / o.lambda_start,
+                 o.landmark_fade) /
+        (coarse ? stride : 1);
     for (const auto& l : o.landmarks) {
       Eigen::Vector3d at = Eigen::Vector3d::Zero();
       for (std::size_t k = 0; k < l.vertices.size(); ++k)
@@ -208,19 +321,22 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     const Eigen::Vector3d t = fit.pose.topRightCorner<3, 1>();
     // Per part (on the threads, the largest, the mask, first): its block A_d, its coupling to the pose A_pd
     // (6 by k), and A_d^-1 A_pd^T, A_d^-1 g_d for the elimination.
-    std::array<Eigen::MatrixXd, parts::kNumParts> coupling, coupling_solved;
-    std::array<Eigen::VectorXd, parts::kNumParts> step_solved;
-    parallel_for(parts::kNumParts, o.threads, [&](int i) {
-      const int d = (i + static_cast<int>(parts::Part::mask)) % parts::kNumParts;
-      const auto& P_d = m.parts[d];
-      const int k = count[d];
+    std::vector<Eigen::MatrixXd> coupling(static_cast<std::size_t>(nb)),
+        coupling_solved(static_cast<std::size_t>(nb));
+    std::vector<Eigen::VectorXd> step_solved(static_cast<std::size_t>(nb));
+    parallel_for(nb, o.threads, [&](int i) {
+      const int d = blocks.order[static_cast<std::size_t>(i)];
+      const auto& blk = blocks.blocks[static_cast<std::size_t>(d)];
+      const Eigen::MatrixXd& basis = *blk.basis;
+      const Eigen::VectorXd& mean = *blk.mean;
+      const int k = blk.k;
       if (k == 0) return;
       // The part's kept vertices stacked: G (3 rows each: B_v, point-to-point) and C (one row each:
       // n'^T B_v, point-to-plane; n' the normal in the model's frame), so that A_d = mu G^T G + C^T C +
       // prior.
       std::vector<int> mine;
       for (int v : kept)
-        if (m.mask.labels[static_cast<std::size_t>(v)] == d && row[static_cast<std::size_t>(v)] >= 0)
+        if (block_of[static_cast<std::size_t>(v)] == d && row[static_cast<std::size_t>(v)] >= 0)
           mine.push_back(v);
       const auto rows = static_cast<Eigen::Index>(mine.size());
       Eigen::MatrixXd G(3 * rows, k), C(rows, k);
@@ -235,8 +351,8 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
         const Eigen::Vector3d nrm =
             scan_normals.row(closest[static_cast<std::size_t>(v)].triangle).transpose();
         const Eigen::Vector3d nm = R.transpose() * nrm;
-        const Eigen::Vector3d e = R.transpose() * (U.row(v).transpose() - t) - P_d.mean.segment<3>(3 * r);
-        G.middleRows<3>(3 * q) = P_d.basis.block(3 * r, 0, 3, k);
+        const Eigen::Vector3d e = R.transpose() * (U.row(v).transpose() - t) - mean.segment<3>(3 * r);
+        G.middleRows<3>(3 * q) = basis.block(3 * r, 0, 3, k);
         g.segment<3>(3 * q) = e;
         C.row(q) = nm.transpose() * G.middleRows<3>(3 * q);
         c(q) = nm.dot(e);
@@ -262,10 +378,10 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
         Apd.bottomRows<3>().noalias() += mu * R * sum_b;
       }
       // mu G^T G: the part's Gram less its rejected vertices' terms.
-      Eigen::MatrixXd A = gram[d];
-      for (int v : part_active[d])
+      Eigen::MatrixXd A = gram[static_cast<std::size_t>(d)];
+      for (int v : part_active[static_cast<std::size_t>(d)])
         if (!kept_flag[static_cast<std::size_t>(v)]) {
-          const auto Bv = P_d.basis.block(3 * row[static_cast<std::size_t>(v)], 0, 3, k);
+          const auto Bv = basis.block(3 * row[static_cast<std::size_t>(v)], 0, 3, k);
           A.noalias() -= Bv.transpose() * Bv;
         }
       A *= mu;
@@ -277,20 +393,20 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
       rhs.noalias() += C.transpose() * c;
       for (const auto& l : o.landmarks) {
         const bool here = std::all_of(l.vertices.begin(), l.vertices.end(), [&](int v) {
-          return m.mask.labels[static_cast<std::size_t>(v)] == d && row[static_cast<std::size_t>(v)] >= 0;
+          return block_of[static_cast<std::size_t>(v)] == d && row[static_cast<std::size_t>(v)] >= 0;
         });
         if (!here) continue;
         Eigen::MatrixXd Bl = Eigen::MatrixXd::Zero(3, k);
-        Eigen::Vector3d mean = Eigen::Vector3d::Zero(), at = Eigen::Vector3d::Zero();
+        Eigen::Vector3d lmean = Eigen::Vector3d::Zero(), at = Eigen::Vector3d::Zero();
         for (std::size_t q = 0; q < l.vertices.size(); ++q) {
           const Eigen::Index r = row[static_cast<std::size_t>(l.vertices[q])];
-          Bl += l.weights[q] * P_d.basis.block(3 * r, 0, 3, k);
-          mean += l.weights[q] * P_d.mean.segment<3>(3 * r);
+          Bl += l.weights[q] * basis.block(3 * r, 0, 3, k);
+          lmean += l.weights[q] * mean.segment<3>(3 * r);
           at += l.weights[q] * fit.placed.row(l.vertices[q]).transpose();
         }
         const Eigen::Vector3d target = R.transpose() * (l.target - t);
         A.noalias() += beta2 * Bl.transpose() * Bl;
-        rhs.noalias() += beta2 * Bl.transpose() * (target - mean);
+        rhs.noalias() += beta2 * Bl.transpose() * (target - lmean);
         const Eigen::MatrixXd RB = R * Bl;
         Apd.topRows<3>().noalias() += beta2 * cross_matrix(at - centroid.transpose()) * RB;
         Apd.bottomRows<3>() += beta2 * RB;
@@ -298,25 +414,29 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
       // On the coarse rounds a pair stands for stride vertices: the prior and the landmarks weigh
       // 1 / stride as much against each.
       const double prior = coarse ? lambda / stride : lambda;
-      for (int j = 0; j < k; ++j) A(j, j) += prior / std::max(P_d.variance(j), 1e-12);
-      const Eigen::VectorXd g_d = rhs - A * fit.b[d];
+      for (int j = 0; j < k; ++j) A(j, j) += prior / std::max(blk.variance(j), 1e-12);
+      if (!sched.anchor.empty())
+        rhs.array() +=
+            prior * sched.anchor[static_cast<std::size_t>(d)].array() / blk.variance.array().max(1e-12);
+      const Eigen::VectorXd g_d = rhs - A * w[static_cast<std::size_t>(d)];
       const Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
-      coupling[d] = std::move(Apd);
-      coupling_solved[d] = ldlt.solve(coupling[d].transpose());
-      step_solved[d] = ldlt.solve(g_d);
+      coupling[static_cast<std::size_t>(d)] = std::move(Apd);
+      coupling_solved[static_cast<std::size_t>(d)] =
+          ldlt.solve(coupling[static_cast<std::size_t>(d)].transpose());
+      step_solved[static_cast<std::size_t>(d)] = ldlt.solve(g_d);
     });
     // S x_p = g_p - sum_d A_pd A_d^-1 g_d with S = A_pp - sum_d A_pd A_d^-1 A_pd^T; then each part's step
     // A_d^-1 (g_d - A_pd^T x_p).
     Eigen::Matrix<double, 6, 6> S = App;
     Eigen::Matrix<double, 6, 1> r = gp;
-    for (int d = 0; d < parts::kNumParts; ++d)
-      if (count[d] > 0) {
+    for (std::size_t d = 0; d < coupling.size(); ++d)
+      if (blocks.blocks[d].k > 0) {
         S -= coupling[d] * coupling_solved[d];
         r -= coupling[d] * step_solved[d];
       }
     const Eigen::Matrix<double, 6, 1> x = S.ldlt().solve(r);
-    for (int d = 0; d < parts::kNumParts; ++d)
-      if (count[d] > 0) fit.b[d] += step_solved[d] - coupling_solved[d] * x;
+    for (std::size_t d = 0; d < coupling.size(); ++d)
+      if (blocks.blocks[d].k > 0) w[d] += step_solved[d] - coupling_solved[d] * x;
     const Eigen::Vector3d w = x.head<3>();
     Eigen::Matrix3d dR = Eigen::Matrix3d::Identity();
     if (w.norm() > 0) dR = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
@@ -324,6 +444,90 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     step.topLeftCorner<3, 3>() = dR;
     step.topRightCorner<3, 1>() = centroid.transpose() - dR * centroid.transpose() + x.tail<3>();
     fit.pose = step * fit.pose;
+  }
+}
+
+}  // namespace
+
+ModelFit fit_model(const model::PartModel& m, const mesh::Mesh& scan, const Eigen::Matrix4d& start,
+                   const ModelFitOptions& o) {
+  return fit_model(m, ScanSurface(scan), start, o);
+}
+
+ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eigen::Matrix4d& start,
+                   const ModelFitOptions& o) {
+  const auto n = m.reference.V.rows();
+  if (!o.active.empty() && static_cast<Eigen::Index>(o.active.size()) != n)
+    throw Error("registration: the active flags are for another vertex count than the model");
+  ModelFit fit;
+  for (const auto& l : o.landmarks)
+    if (l.vertices.empty() || l.vertices.size() != l.weights.size() ||
+        std::any_of(l.vertices.begin(), l.vertices.end(), [&](int v) { return v < 0 || v >= n; }))
+      throw Error("registration: a landmark needs template vertices and one weight per vertex");
+  if (!(o.lambda > 0) || !(o.lambda_start >= o.lambda) || o.anneal_iterations < 0 || o.iterations < 0 ||
+      o.part_iterations < 0)
+    throw Error("registration: the model fit needs 0 < lambda <= lambda_start and non-negative rounds");
+  fit.pose = start;
+  std::array<int, parts::kNumParts> count{};
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    count[d] = o.every_eigenvector ? m.parts[d].num_components() : m.selected[d];
+    fit.b[d] = Eigen::VectorXd::Zero(count[d]);
+    if (const auto& w = o.start_weights[static_cast<std::size_t>(d)]; w.size() > 0) {
+      if (w.size() < count[d])
+        throw Error("registration: the start weights of part " + parts::part_names()[d] + " hold " +
+                    std::to_string(w.size()) + " of its " + std::to_string(count[d]) + " eigenvectors");
+      fit.b[d] = w.head(count[d]);
+    }
+  }
+  const Blocks parts_blocks = part_blocks(m, count);
+  const auto compose_parts = [&](const std::vector<Eigen::VectorXd>& w) {
+    model::PartWeights b;
+    for (int d = 0; d < parts::kNumParts; ++d) b[d] = w[static_cast<std::size_t>(d)];
+    return mapping::composite(m, model::part_positions(m, b));
+  };
+  const auto as_parts = [](const std::vector<Eigen::VectorXd>& w) {
+    model::PartWeights b;
+    for (int d = 0; d < parts::kNumParts; ++d) b[d] = w[static_cast<std::size_t>(d)];
+    return b;
+  };
+  bool shape_sd_taken = false;
+  std::optional<JointPrior> joint;
+  if (o.joint_prior) joint = joint_prior(m, parts_blocks, o);
+  fit.joint = joint.has_value();
+  if (joint) {
+    joint->blocks.blocks[0].basis = &joint->basis;
+    joint->blocks.blocks[0].mean = &joint->mean;
+    // The annealed rounds in the joint space, then part_iterations rounds of the parts on their own.
+    const auto to_parts = [&](const std::vector<Eigen::VectorXd>& c) {
+      model::PartWeights b;
+      for (int d = 0; d < parts::kNumParts; ++d) b[d] = joint->W[d] * c[0];
+      return b;
+    };
+    const auto compose_joint = [&](const std::vector<Eigen::VectorXd>& c) {
+      return mapping::composite(m, model::part_positions(m, to_parts(c)));
+    };
+    // The start: the joint weights nearest the start weights (W = U diag(s), U orthonormal: c = s^-1 U^T b;
+    // zero from the mean).
+    std::vector<Eigen::VectorXd> c{Eigen::VectorXd::Zero(joint->blocks.blocks[0].k)};
+    for (int d = 0; d < parts::kNumParts; ++d) c[0].noalias() += joint->W[d].transpose() * fit.b[d];
+    c[0].array() /= joint->scale.array().square();
+    run_rounds(m, scan, joint->blocks, compose_joint, to_parts,
+               {o.iterations, o.anneal_iterations, std::max(1, o.coarse_stride), o.lambda_start, o.lambda}, o,
+               c, shape_sd_taken, fit);
+    fit.b = to_parts(c);
+    if (o.part_iterations > 0) {
+      std::vector<Eigen::VectorXd> w(fit.b.begin(), fit.b.end());
+      run_rounds(m, scan, parts_blocks, compose_parts, as_parts,
+                 {o.part_iterations, 0, 1, o.part_lambda, o.part_lambda, w, o.lambda}, o, w, shape_sd_taken,
+                 fit);
+      fit.b = as_parts(w);
+    }
+  } else {
+    std::vector<Eigen::VectorXd> w(fit.b.begin(), fit.b.end());
+    run_rounds(m, scan, parts_blocks, compose_parts, as_parts,
+               {o.iterations, o.anneal_iterations, std::max(1, o.coarse_stride), o.lambda_start, o.lambda}, o,
+               w, shape_sd_taken, fit);
+    fit.b = as_parts(w);
   }
   if (!shape_sd_taken) fit.shape_sd = shape_sd_of(m, fit.b);
   return fit;

@@ -146,6 +146,7 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
   t0 = Clock::now();
   mesh::Vertices placed = transform(start, ref);
   r.pose = start;
+  bool joint_fit = false;
   if (o.model_fit) {
     ModelFitOptions fo = o.fit;
     fo.active = r.face;
@@ -156,6 +157,7 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
     placed = fit.placed;
     r.pose = fit.pose;
     r.shape_sd = fit.shape_sd;
+    joint_fit = fit.joint;
   }
   r.fit_s = seconds_since(t0);
   r.start = start;
@@ -214,16 +216,17 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
   // The non-rigid step lands every matched vertex on the scan by construction (its last stiffness is soft),
   // so its surface distance says little; the model's fit says whether the face model explains the scan.
   const double gate_p95 = o.model_fit ? r.model_fit_p95_mm : r.p95_mm;
+  const double shape_sd_limit = joint_fit ? o.max_shape_sd : o.max_shape_sd_part_prior;
   if (r.matched_share < 0.2)
     r.refusal = format(
         "only %.0f%% of the template's face region found the scan (a fifth at least, %.0f%% for a "
         "good registration): too little of a face, or none",
         100 * r.matched_share, 100 * o.min_matched);
-  else if (o.model_fit && r.shape_sd > o.max_shape_sd)
+  else if (o.model_fit && r.shape_sd > shape_sd_limit)
     r.refusal = format(
         "does not look like a face: the model's best fit lies %.2f sd per eigenvector from the "
         "mean face (faces lie under %.2f)",
-        r.shape_sd, o.max_shape_sd);
+        r.shape_sd, shape_sd_limit);
   else if (r.matched_share < o.min_matched)
     r.refusal = format("%.0f%% of the template's face region found a match, under the %.0f%% needed",
                        100 * r.matched_share, 100 * o.min_matched);

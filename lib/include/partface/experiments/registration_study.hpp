@@ -22,7 +22,8 @@ struct RegistrationStudyOptions {
   double landmark_noise_mm = 1.0;
   std::uint64_t seed = 1;
   // Start each registration from its truth (the truth's projection on the model, every eigenvector, at the
-  // truth's pose; no annealing): what the registration's objective keeps of a perfect start, its floor.
+  // truth's pose; no annealing): what the registration's objective keeps of a perfect start, its floor (with
+  // the joint prior: from the joint weights nearest the truth's, then the part rounds).
   bool from_truth = false;
 };
 

@@ -4,12 +4,14 @@
 // starts from a plausible face of the scan's shape (features in place, no bias of a rigid fit between two
 // shapes) and holes and the back of the head follow the prior. Per iteration: the composed face posed, each
 // active vertex's closest scan point (rejected beyond max_distance, on the scan's boundary, at normals
-// apart); then one Gauss-Newton step in the pose (linearised rigid) and every part's weights together, of
-//   min sum_kept (x_v - u_v)^T (n n^T + mu I) (x_v - u_v) + lambda ||b / sd||^2,  x_v = R (mean_v + B_v b) +
-//   t
+// apart); then one Gauss-Newton step in the pose (linearised rigid) and the shape's weights together, of
+//   min sum_kept (x_v - u_v)^T (n n^T + mu I) (x_v - u_v) + lambda ||(w - w0) / sd||^2,
+//   x_v = R (mean_v + B_v w) + t
 // (u, n: the pair's scan point and its triangle's normal; point-to-plane with a little point-to-point,
 // mu = 0.1), so that pairs may slide along the surface and the shape's features decide where each vertex
-// goes.
+// goes. The weights w: first the parts' joint weights c (b_d = W_d c, the train faces' part weights'
+// principal directions, sd 1, w0 = 0), so the parts move together as in a face and what the scan does
+// not show follows from what it does; then every part's own b_d (sd the part's, w0 the joint fit).
 #include <Eigen/Core>
 #include <vector>
 
@@ -38,9 +40,26 @@ struct ModelFitOptions {
   double max_normal_angle_deg = 60.0;
   bool reject_boundary = true;
   double lambda = 0.1;  // the prior's weight at the end (mm^2 per unit of squared sd)
-  // ModelFit::shape_sd is taken when the annealed weight first reaches this (faces 0.47-0.60 at 1, a
-  // sphere 1.96 and more), so the face-or-not gate does not move with the final weight.
+  // ModelFit::shape_sd is taken when the annealed weight first reaches this, so the face-or-not gate does
+  // not move with the final weight (RegisterOptions::max_shape_sd has the figures).
   double shape_sd_lambda = 1.0;
+  // The annealed rounds in the joint space of the parts' weights over the train faces (the model's scores,
+  // sum_d k_d by #train: the parts move together as in a face, at most #train - 1 weights), then
+  // part_iterations rounds of every part's weights on its own (as the model edits), their prior centred on
+  // the joint fit at weight part_lambda, so that a face outside the train faces' span is still reached. Start
+  // weights start the joint rounds at the joint weights nearest them. Off, or a model without scores: every
+  // round per part, the prior centred on the mean.
+  // The 19 validation scans of sample-ict --raw (seed 1), median (worst scan) / p95 (worst) / landmarks /
+  // measurements, mm: parts only 0.542 (0.785) / 1.31 (1.82) / 1.36 / 1.00; joint only 0.359 (0.469) /
+  // 1.11 (1.81) / 0.61 / 0.36; joint then 40 part rounds at part_lambda 0.1: 0.427 (0.532) / 1.03 (1.38) /
+  // 0.62 / 0.37, at 10: 0.369 (0.512) / 1.08 (1.77) / 0.61 / 0.36, at 30: 0.366 (0.495) / 1.10 (1.81) /
+  // 0.61 / 0.36. With a model of 40 train faces (the validation faces outside its span, as real faces are):
+  // parts only 1.093 (1.93) / 3.61 / 2.03 / 1.40; joint only 1.035 (1.40) / 3.57 / 1.90 / 1.15, and a
+  // 10-face model's joint fit leaves a 95th percentile surface distance over 2 mm; joint then 40 at 10:
+  // 0.965 (1.41) / 3.43 / 1.76 / 1.00.
+  bool joint_prior = true;
+  int part_iterations = 40;
+  double part_lambda = 30.0;
   // Every eigenvector of each part's PCA (the selection serves editing; the prior of a registration is the
   // whole per-part PCA), or only the selected ones.
   bool every_eigenvector = true;
@@ -70,6 +89,7 @@ struct ModelFit {
   // shape_sd_lambda: about 1 for a face like the train faces, far more for a surface that is no face (the
   // PCA bends it at great cost).
   double shape_sd = 0;
+  bool joint = false;  // the rounds began in the joint prior (else each part's own prior throughout)
 };
 
 // start: the model's frame -> the scan's (for instance automatic_start's pose of the reference).

@@ -49,9 +49,14 @@ struct RegisterOptions {
   // matched face vertices' surface distance (mm) after the model fit (after NICP without one).
   double min_matched = 0.70;
   double max_p95_mm = 2.0;
-  // A scan is no face when the model's fit to it lies farther than this from the mean face (shape_sd; on
-  // sample-ict --raw's scans 0.47-0.60, a sphere 1.96, a box 2.26).
-  double max_shape_sd = 1.5;
+  // A scan is no face when the model's fit to it lies farther than this from the mean face (shape_sd).
+  // With the joint prior: sample-ict --raw's 19 validation scans 0.90-1.20 with the default model, up to
+  // 1.71 with a model of 40 faces; a sphere 3.33 and a box 3.72 with the default model, 5.9 and 5.3 with 40
+  // faces, 5.4 and 4.6 with 10. With the parts' own priors only (ModelFit::joint false): faces 0.47-0.60,
+  // a sphere 1.48 (the default model) to 4.9 (10 faces), a box 1.89 to 4.2, so that gate cannot be as
+  // wide and still lets a sphere through with the default model.
+  double max_shape_sd = 2.5;
+  double max_shape_sd_part_prior = 1.5;
 };
 
 struct RegisterResult {
