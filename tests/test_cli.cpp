@@ -568,6 +568,7 @@ fs::path catalogue_inputs(const fs::path& ict) {
     test::write_text(in / "state.json", "{\"format\": \"partface-figure\", \"version\": 9}");
     // Scans that are no face, or too little of one (registration), and too few landmarks.
     mesh::write_mesh(in / "sphere.ply", test::uv_sphere(60, 120, 100.0));
+    mesh::write_mesh(in / "box.ply", test::box(20, 80.0, 100.0, 60.0));  // 2,402 vertices, mm
     // A manifest of raw scans (partface build --register) with a sphere among them.
     test::write_text(in / "raw_with_sphere.csv",
                      "# partface-manifest 1\n# unit: auto\nfile,cohort,split\nsphere.ply,a,train\n"
@@ -770,6 +771,11 @@ const std::vector<BadInput>& bad_inputs() {
        "registering a sphere (no face)",
        "register -q {in}/model.h5 --scan {in}/sphere.ply --out {out}/r.ply",
        {"sphere.ply", "does not look like a face", "nothing written"},
+       "{out}/r.ply"},
+      {"register_a_box",
+       "registering a box (no face)",
+       "register -q {in}/model.h5 --scan {in}/box.ply --unit mm --out {out}/r.ply",
+       {"box.ply", "does not look like a face", "nothing written"},
        "{out}/r.ply"},
       {"register_a_nose_alone",
        "registering less than a fifth of a face",

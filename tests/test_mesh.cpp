@@ -713,7 +713,9 @@ TEST(PatchVertices, AnObjKeepsEveryLineButTheMovedVerticesCoordinates) {
   const auto a = lines_of(src), b = lines_of(test::read_text(tmp / "e.obj"));
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t k = 0; k < a.size(); ++k)
-    if (k != 3) EXPECT_EQ(a[k], b[k]) << "line " << k;
+    if (k != 3) {
+      EXPECT_EQ(a[k], b[k]) << "line " << k;
+    }
   EXPECT_EQ(b[3], "v 1.25 -0.5 1e-07\r");  // the line's own ending kept
   const Mesh m = read_mesh(tmp / "e.obj");
   for (int c = 0; c < 3; ++c) EXPECT_FLOAT_EQ(static_cast<float>(m.V(1, c)), static_cast<float>(V(1, c)));
@@ -744,7 +746,9 @@ TEST(PatchVertices, AnAsciiPlyAndAnOffKeepTheirColoursAndOtherVertices) {
   const auto a = lines_of(ply), b = lines_of(test::read_text(tmp / "e.ply"));
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t k = 0; k < a.size(); ++k)
-    if (k != 15) EXPECT_EQ(a[k], b[k]) << "line " << k;
+    if (k != 15) {
+      EXPECT_EQ(a[k], b[k]) << "line " << k;
+    }
   EXPECT_EQ(b[15], "202 0.1 1.5 -2 12 22");
   const ColoredMesh c = read_colored_mesh(tmp / "e.ply");
   EXPECT_EQ(c.colors(2, 0), 202);
@@ -758,7 +762,9 @@ TEST(PatchVertices, AnAsciiPlyAndAnOffKeepTheirColoursAndOtherVertices) {
   const auto oa = lines_of(off), ob = lines_of(test::read_text(tmp / "e.off"));
   ASSERT_EQ(oa.size(), ob.size());
   for (std::size_t k = 0; k < oa.size(); ++k)
-    if (k != 3) EXPECT_EQ(oa[k], ob[k]) << "line " << k;
+    if (k != 3) {
+      EXPECT_EQ(oa[k], ob[k]) << "line " << k;
+    }
   EXPECT_EQ(ob[3], "0 0 0 255 0 0 255");  // moved to where it was: the same digits
   write_with_moved_vertices(tmp / "s.off", tmp / "f.off", V, {0, 0, 1});
   EXPECT_EQ(lines_of(test::read_text(tmp / "f.off"))[5], "0.1 1.5 -2 0 0 255 255");

@@ -6,9 +6,11 @@
 #include <sys/file.h>
 #include <unistd.h>
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -70,6 +72,42 @@ mesh::Mesh uv_sphere(int rings, int sectors, double r) {
       m.F.push_back({idx(i, j), idx(i + 1, j + 1), idx(i, j + 1)});
     }
   for (int j = 0; j < sectors; ++j) m.F.push_back({idx(rings - 1, j), south, idx(rings - 1, j + 1)});
+  return m;
+}
+
+mesh::Mesh box(int n, double sx, double sy, double sz) {
+  // The lattice points (i, j, k) in [0, n]^3 on the cube's surface, numbered as met.
+  std::map<std::array<int, 3>, int> index;
+  std::vector<Eigen::RowVector3d> v;
+  const auto at = [&](std::array<int, 3> p) {
+    const auto [it, added] = index.emplace(p, static_cast<int>(v.size()));
+    if (added)
+      v.emplace_back((p[0] / double(n) - 0.5) * sx, (p[1] / double(n) - 0.5) * sy,
+                     (p[2] / double(n) - 0.5) * sz);
+    return it->second;
+  };
+  mesh::Mesh m;
+  for (int axis = 0; axis < 3; ++axis)
+    for (int side = 0; side < 2; ++side) {
+      const int a = (axis + 1) % 3, b = (axis + 2) % 3;
+      for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+          std::array<std::array<int, 3>, 4> q;
+          const int di[4] = {0, 1, 1, 0}, dj[4] = {0, 0, 1, 1};
+          for (int c = 0; c < 4; ++c) {
+            q[c][axis] = side * n;
+            q[c][a] = i + di[c];
+            q[c][b] = j + dj[c];
+          }
+          // (a, b, axis) is right-handed: counter-clockwise in (a, b) faces +axis.
+          if (side == 1)
+            m.F.push_back({at(q[0]), at(q[1]), at(q[2]), at(q[3])});
+          else
+            m.F.push_back({at(q[0]), at(q[3]), at(q[2]), at(q[1])});
+        }
+    }
+  m.V.resize(static_cast<Eigen::Index>(v.size()), 3);
+  for (std::size_t k = 0; k < v.size(); ++k) m.V.row(static_cast<Eigen::Index>(k)) = v[k];
   return m;
 }
 

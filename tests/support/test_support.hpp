@@ -25,6 +25,10 @@ mesh::Mesh triangle_grid(int nx, int ny, double h = 1.0);
 // An icosphere-like UV sphere of radius r (triangles), for geodesic tests.
 mesh::Mesh uv_sphere(int rings, int sectors, double r = 1.0);
 
+// A closed box of size (sx, sy, sz) centred on the origin, each face an n by n grid of quads (welded
+// edges, outward winding), for "not a face" inputs.
+mesh::Mesh box(int n, double sx, double sy, double sz);
+
 // A fresh empty folder under the system temp dir, removed when the object dies.
 class TempDir {
  public:

@@ -11,11 +11,11 @@
 
 #include "partface/core/error.hpp"
 #include "partface/core/parallel.hpp"
-#include "partface/mapping/anthropometry.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/pca/pca.hpp"
 #include "partface/registration/nonrigid_icp.hpp"
 
 namespace partface::registration {
@@ -33,6 +33,22 @@ double shape_sd_of(const model::PartModel& m, const model::PartWeights& b) {
   return components ? std::sqrt(sum / components) : 0.0;
 }
 
+// The composed face of the part weights b (#V by 3, the model's frame): each vertex where its own part puts
+// it, as mapping::composite of model::part_positions (Eq. 1's parts) without their five full copies; the
+// parts on the threads (the largest, the mask, first), each writing only its own vertices.
+mesh::Vertices compose_face(const model::PartModel& m, const model::PartWeights& b, int threads) {
+  mesh::Vertices V = m.reference.V;
+  parallel_for(parts::kNumParts, threads, [&](int i) {
+    const int d = (i + static_cast<int>(parts::Part::mask)) % parts::kNumParts;
+    const auto& part = m.parts[d];
+    const mesh::Vertices X = pca::reconstruct(part, b[d]);
+    for (std::size_t r = 0; r < part.domain.size(); ++r)
+      if (m.mask.labels[static_cast<std::size_t>(part.domain[r])] == d)
+        V.row(part.domain[r]) = X.row(static_cast<Eigen::Index>(r));
+  });
+  return V;
+}
+
 // A linear shape model of the template in blocks: vertex v moves with block block_of[v] at its row row[v],
 // x_v = mean_b(row) + basis_b(row) w_b (3 rows each); block_of -1: the vertex keeps its place.
 struct Blocks {
@@ -41,6 +57,7 @@ struct Blocks {
     const Eigen::VectorXd* mean = nullptr;   // 3 n_b
     Eigen::VectorXd variance;                // k: the prior's sd^2 per weight
     int k = 0;
+    int chunks = 1;  // the kept rows in this many shares of one round's sums, each on a thread
   };
   std::vector<Block> blocks;
   std::vector<int> order;          // the blocks in the order the threads take them (the largest first)
@@ -148,6 +165,7 @@ std::optional<JointPrior> joint_prior(const model::PartModel& m, const Blocks& p
   J.variance = Eigen::VectorXd::Ones(r);
   Blocks::Block blk;  // its basis and mean are pointed at where J ends up (fit_model)
   blk.variance = J.variance;
+  blk.chunks = 4;  // one block: its rows' sums on the threads
   blk.k = static_cast<int>(r);
   B.blocks.push_back(std::move(blk));
   B.order = {0};
@@ -319,26 +337,28 @@ void run_rounds(const model::PartModel& m, const ScanSurface& scan, const Blocks
     }
     const Eigen::Matrix3d R = fit.pose.topLeftCorner<3, 3>();
     const Eigen::Vector3d t = fit.pose.topRightCorner<3, 1>();
-    // Per part (on the threads, the largest, the mask, first): its block A_d, its coupling to the pose A_pd
-    // (6 by k), and A_d^-1 A_pd^T, A_d^-1 g_d for the elimination.
-    std::vector<Eigen::MatrixXd> coupling(static_cast<std::size_t>(nb)),
-        coupling_solved(static_cast<std::size_t>(nb));
-    std::vector<Eigen::VectorXd> step_solved(static_cast<std::size_t>(nb));
-    parallel_for(nb, o.threads, [&](int i) {
-      const int d = blocks.order[static_cast<std::size_t>(i)];
+    // A block's kept rows, in chunks of rows (Block::chunks, fixed: the sums do not depend on the threads):
+    // each chunk's share of A_pd, C^T C and the right side.
+    struct Share {
+      Eigen::MatrixXd Apd, CtC;  // 6 by k; k by k, the lower half (multi-chunk blocks only)
+      Eigen::VectorXd rhs;       // k
+    };
+    std::vector<std::vector<int>> mine_of(static_cast<std::size_t>(nb));
+    for (int v : kept) {
+      const int d = block_of[static_cast<std::size_t>(v)];
+      if (d >= 0 && row[static_cast<std::size_t>(v)] >= 0) mine_of[static_cast<std::size_t>(d)].push_back(v);
+    }
+    // The rows [begin, end) of block d's kept rows: A_pd's and the right side's share; C^T C added into
+    // *into (the lower half).
+    const auto share_of = [&](int d, std::size_t begin, std::size_t end, Eigen::MatrixXd* into) {
       const auto& blk = blocks.blocks[static_cast<std::size_t>(d)];
       const Eigen::MatrixXd& basis = *blk.basis;
       const Eigen::VectorXd& mean = *blk.mean;
       const int k = blk.k;
-      if (k == 0) return;
-      // The part's kept vertices stacked: G (3 rows each: B_v, point-to-point) and C (one row each:
-      // n'^T B_v, point-to-plane; n' the normal in the model's frame), so that A_d = mu G^T G + C^T C +
-      // prior.
-      std::vector<int> mine;
-      for (int v : kept)
-        if (block_of[static_cast<std::size_t>(v)] == d && row[static_cast<std::size_t>(v)] >= 0)
-          mine.push_back(v);
-      const auto rows = static_cast<Eigen::Index>(mine.size());
+      const auto& mine = mine_of[static_cast<std::size_t>(d)];
+      // The kept vertices stacked: G (3 rows each: B_v, point-to-point) and C (one row each: n'^T B_v,
+      // point-to-plane; n' the normal in the model's frame), so that A_d = mu G^T G + C^T C + prior.
+      const auto rows = static_cast<Eigen::Index>(end - begin);
       Eigen::MatrixXd G(3 * rows, k), C(rows, k);
       Eigen::VectorXd g(3 * rows), c(rows);
       // A_pd = sum_v J_p^T (n n^T + mu I) R B_v = sum_v (p x n; n) C_v + mu ([p]x R B_v; R B_v), and
@@ -346,7 +366,7 @@ void run_rounds(const model::PartModel& m, const ScanSurface& scan, const Blocks
       // product of a column of P' with every third row of G (no per-vertex 3 by k products).
       Eigen::MatrixXd Jn(rows, 6), Pm(rows, 3);
       for (Eigen::Index q = 0; q < rows; ++q) {
-        const int v = mine[static_cast<std::size_t>(q)];
+        const int v = mine[begin + static_cast<std::size_t>(q)];
         const Eigen::Index r = row[static_cast<std::size_t>(v)];
         const Eigen::Vector3d nrm =
             scan_normals.row(closest[static_cast<std::size_t>(v)].triangle).transpose();
@@ -360,9 +380,10 @@ void run_rounds(const model::PartModel& m, const ScanSurface& scan, const Blocks
         Jn.row(q) << p.cross(nrm).transpose(), nrm.transpose();
         Pm.row(q) = (R.transpose() * p).transpose();
       }
-      Eigen::MatrixXd Apd = Eigen::MatrixXd::Zero(6, k);
+      Share sh;
+      sh.Apd = Eigen::MatrixXd::Zero(6, k);
       if (rows > 0) {
-        Apd.noalias() = Jn.transpose() * C;
+        sh.Apd.noalias() = Jn.transpose() * C;
         using Strided = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
         const Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic> every_third(3 * rows, 3);
         const Strided Gx(G.data(), rows, k, every_third), Gy(G.data() + 1, rows, k, every_third),
@@ -374,23 +395,91 @@ void run_rounds(const model::PartModel& m, const ScanSurface& scan, const Blocks
         sum_pb.row(0) = Pm.col(1).transpose() * Gz - Pm.col(2).transpose() * Gy;
         sum_pb.row(1) = Pm.col(2).transpose() * Gx - Pm.col(0).transpose() * Gz;
         sum_pb.row(2) = Pm.col(0).transpose() * Gy - Pm.col(1).transpose() * Gx;
-        Apd.topRows<3>().noalias() += mu * R * sum_pb;
-        Apd.bottomRows<3>().noalias() += mu * R * sum_b;
+        sh.Apd.topRows<3>().noalias() += mu * R * sum_pb;
+        sh.Apd.bottomRows<3>().noalias() += mu * R * sum_b;
+        // + C^T C, the lower half; Eigen's blocking divides by zero on an empty product.
+        into->selfadjointView<Eigen::Lower>().rankUpdate(C.transpose());
       }
-      // mu G^T G: the part's Gram less its rejected vertices' terms.
+      sh.rhs = mu * G.transpose() * g;
+      sh.rhs.noalias() += C.transpose() * c;
+      return sh;
+    };
+    // mu G^T G: the block's Gram less its rejected vertices' terms.
+    const auto gram_kept = [&](int d) {
+      const auto& blk = blocks.blocks[static_cast<std::size_t>(d)];
+      const int k = blk.k;
       Eigen::MatrixXd A = gram[static_cast<std::size_t>(d)];
       for (int v : part_active[static_cast<std::size_t>(d)])
         if (!kept_flag[static_cast<std::size_t>(v)]) {
-          const auto Bv = basis.block(3 * row[static_cast<std::size_t>(v)], 0, 3, k);
+          const auto Bv = blk.basis->block(3 * row[static_cast<std::size_t>(v)], 0, 3, k);
           A.noalias() -= Bv.transpose() * Bv;
         }
       A *= mu;
-      // + C^T C, the lower half; Eigen's blocking divides by zero on an empty product.
-      if (rows > 0) A.selfadjointView<Eigen::Lower>().rankUpdate(C.transpose());
+      return A;
+    };
+    // Per block (on the threads, the largest, the mask, first; a block of several chunks, its chunks): its
+    // A_d, its coupling to the pose A_pd (6 by k), and A_d^-1 A_pd^T, A_d^-1 g_d for the elimination.
+    std::vector<Eigen::MatrixXd> coupling(static_cast<std::size_t>(nb)),
+        coupling_solved(static_cast<std::size_t>(nb));
+    std::vector<Eigen::VectorXd> step_solved(static_cast<std::size_t>(nb));
+    std::vector<Eigen::MatrixXd> A_of(static_cast<std::size_t>(nb));
+    std::vector<Eigen::VectorXd> rhs_of(static_cast<std::size_t>(nb));
+    struct Task {
+      int d, chunk, chunks;
+    };
+    std::vector<Task> tasks;
+    for (int i = 0; i < nb; ++i) {
+      const int d = blocks.order[static_cast<std::size_t>(i)];
+      const int chunks = std::max(1, blocks.blocks[static_cast<std::size_t>(d)].chunks);
+      for (int q = 0; q < chunks; ++q) tasks.push_back({d, q, chunks});
+    }
+    std::vector<Share> shares(tasks.size());
+    std::vector<Eigen::MatrixXd> chunk_CtC(tasks.size());
+    parallel_for(static_cast<int>(tasks.size()), o.threads, [&](int i) {
+      const Task& task = tasks[static_cast<std::size_t>(i)];
+      const int d = task.d, k = blocks.blocks[static_cast<std::size_t>(d)].k;
+      if (k == 0) return;
+      const auto n_rows = mine_of[static_cast<std::size_t>(d)].size();
+      const std::size_t begin = n_rows * static_cast<std::size_t>(task.chunk) / task.chunks,
+                        end = n_rows * static_cast<std::size_t>(task.chunk + 1) / task.chunks;
+      if (task.chunks == 1) {  // the whole block here: C^T C straight into A (one task writes A_of[d])
+        A_of[static_cast<std::size_t>(d)] = gram_kept(d);
+        Share sh = share_of(d, begin, end, &A_of[static_cast<std::size_t>(d)]);
+        coupling[static_cast<std::size_t>(d)] = std::move(sh.Apd);
+        rhs_of[static_cast<std::size_t>(d)] = std::move(sh.rhs);
+      } else {
+        chunk_CtC[static_cast<std::size_t>(i)] = Eigen::MatrixXd::Zero(k, k);
+        shares[static_cast<std::size_t>(i)] =
+            share_of(d, begin, end, &chunk_CtC[static_cast<std::size_t>(i)]);
+      }
+    });
+    // A multi-chunk block's shares, summed in chunk order.
+    for (std::size_t i = 0; i < tasks.size(); ++i) {
+      const Task& task = tasks[i];
+      const auto d = static_cast<std::size_t>(task.d);
+      if (task.chunks == 1 || blocks.blocks[d].k == 0) continue;
+      if (task.chunk == 0) {
+        A_of[d] = gram_kept(task.d);
+        coupling[d] = std::move(shares[i].Apd);
+        rhs_of[d] = std::move(shares[i].rhs);
+      } else {
+        coupling[d] += shares[i].Apd;
+        rhs_of[d] += shares[i].rhs;
+      }
+      A_of[d].triangularView<Eigen::Lower>() += chunk_CtC[i];
+    }
+    parallel_for(nb, o.threads, [&](int i) {
+      const int d = blocks.order[static_cast<std::size_t>(i)];
+      const auto& blk = blocks.blocks[static_cast<std::size_t>(d)];
+      const Eigen::MatrixXd& basis = *blk.basis;
+      const Eigen::VectorXd& mean = *blk.mean;
+      const int k = blk.k;
+      if (k == 0) return;
+      Eigen::MatrixXd& A = A_of[static_cast<std::size_t>(d)];
+      Eigen::MatrixXd& Apd = coupling[static_cast<std::size_t>(d)];
+      Eigen::VectorXd& rhs = rhs_of[static_cast<std::size_t>(d)];
       A = A.selfadjointView<Eigen::Lower>();
       // rhs: A_d b* = rhs would be the weights' solve at a fixed pose; the step's right side is rhs - A_d b.
-      Eigen::VectorXd rhs = mu * G.transpose() * g;
-      rhs.noalias() += C.transpose() * c;
       for (const auto& l : o.landmarks) {
         const bool here = std::all_of(l.vertices.begin(), l.vertices.end(), [&](int v) {
           return block_of[static_cast<std::size_t>(v)] == d && row[static_cast<std::size_t>(v)] >= 0;
@@ -420,7 +509,6 @@ void run_rounds(const model::PartModel& m, const ScanSurface& scan, const Blocks
             prior * sched.anchor[static_cast<std::size_t>(d)].array() / blk.variance.array().max(1e-12);
       const Eigen::VectorXd g_d = rhs - A * w[static_cast<std::size_t>(d)];
       const Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
-      coupling[static_cast<std::size_t>(d)] = std::move(Apd);
       coupling_solved[static_cast<std::size_t>(d)] =
           ldlt.solve(coupling[static_cast<std::size_t>(d)].transpose());
       step_solved[static_cast<std::size_t>(d)] = ldlt.solve(g_d);
@@ -480,15 +568,13 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     }
   }
   const Blocks parts_blocks = part_blocks(m, count);
-  const auto compose_parts = [&](const std::vector<Eigen::VectorXd>& w) {
-    model::PartWeights b;
-    for (int d = 0; d < parts::kNumParts; ++d) b[d] = w[static_cast<std::size_t>(d)];
-    return mapping::composite(m, model::part_positions(m, b));
-  };
   const auto as_parts = [](const std::vector<Eigen::VectorXd>& w) {
     model::PartWeights b;
     for (int d = 0; d < parts::kNumParts; ++d) b[d] = w[static_cast<std::size_t>(d)];
     return b;
+  };
+  const auto compose_parts = [&](const std::vector<Eigen::VectorXd>& w) {
+    return compose_face(m, as_parts(w), o.threads);
   };
   bool shape_sd_taken = false;
   std::optional<JointPrior> joint;
@@ -504,16 +590,17 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
       return b;
     };
     const auto compose_joint = [&](const std::vector<Eigen::VectorXd>& c) {
-      return mapping::composite(m, model::part_positions(m, to_parts(c)));
+      return compose_face(m, to_parts(c), o.threads);
     };
     // The start: the joint weights nearest the start weights (W = U diag(s), U orthonormal: c = s^-1 U^T b;
     // zero from the mean).
     std::vector<Eigen::VectorXd> c{Eigen::VectorXd::Zero(joint->blocks.blocks[0].k)};
     for (int d = 0; d < parts::kNumParts; ++d) c[0].noalias() += joint->W[d].transpose() * fit.b[d];
     c[0].array() /= joint->scale.array().square();
-    run_rounds(m, scan, joint->blocks, compose_joint, to_parts,
-               {o.iterations, o.anneal_iterations, std::max(1, o.coarse_stride), o.lambda_start, o.lambda}, o,
-               c, shape_sd_taken, fit);
+    run_rounds(
+        m, scan, joint->blocks, compose_joint, to_parts,
+        {o.iterations, o.anneal_iterations, std::max(1, o.coarse_stride), o.lambda_start, o.lambda, {}, 0}, o,
+        c, shape_sd_taken, fit);
     fit.b = to_parts(c);
     if (o.part_iterations > 0) {
       std::vector<Eigen::VectorXd> w(fit.b.begin(), fit.b.end());
@@ -524,9 +611,10 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     }
   } else {
     std::vector<Eigen::VectorXd> w(fit.b.begin(), fit.b.end());
-    run_rounds(m, scan, parts_blocks, compose_parts, as_parts,
-               {o.iterations, o.anneal_iterations, std::max(1, o.coarse_stride), o.lambda_start, o.lambda}, o,
-               w, shape_sd_taken, fit);
+    run_rounds(
+        m, scan, parts_blocks, compose_parts, as_parts,
+        {o.iterations, o.anneal_iterations, std::max(1, o.coarse_stride), o.lambda_start, o.lambda, {}, 0}, o,
+        w, shape_sd_taken, fit);
     fit.b = as_parts(w);
   }
   if (!shape_sd_taken) fit.shape_sd = shape_sd_of(m, fit.b);

@@ -29,8 +29,11 @@ struct ModelFitOptions {
   // validation scans, annealed over 110 of 150 to lambda 1: median 0.780 mm, p95 3.00, landmarks 1.91,
   // measurements 1.28; to lambda 0.1: 0.715, 2.84, 1.87, 1.23. With the joint step (pose and shape
   // together), 150 rounds: 0.576, 1.42, 1.40, 1.02; 250 rounds, the annealing ones coarse (stride 4):
-  // 0.542, 1.31, 1.36, 1.00 at about the same cost.
-  int iterations = 250;
+  // 0.542, 1.31, 1.36, 1.00 at about the same cost. With the joint prior the fit's RMS settles about 40
+  // rounds after the annealing (0.1576 mm at round 150, 0.1571 at 250, moving 0.01 mm a round): 170
+  // rounds and 20 part rounds instead of 250 and 40, 0.366 (0.495) / 1.10 (1.81) / 0.61 / 0.36 ->
+  // 0.366 (0.498) / 1.08 (1.78) / 0.60 / 0.35 (the figures below), the fit 10.2 -> 4.8 s.
+  int iterations = 170;
   int anneal_iterations = 110;
   double lambda_start = 1e5;
   // The annealing rounds pair every coarse_stride-th active vertex only (the pose and the large modes need
@@ -58,7 +61,7 @@ struct ModelFitOptions {
   // 10-face model's joint fit leaves a 95th percentile surface distance over 2 mm; joint then 40 at 10:
   // 0.965 (1.41) / 3.43 / 1.76 / 1.00.
   bool joint_prior = true;
-  int part_iterations = 40;
+  int part_iterations = 20;
   double part_lambda = 30.0;
   // Every eigenvector of each part's PCA (the selection serves editing; the prior of a registration is the
   // whole per-part PCA), or only the selected ones.
