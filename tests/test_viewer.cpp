@@ -621,6 +621,48 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   EXPECT_NO_THROW(viewer::read_figure_state(tmp / "partface_view_figure.json"));
 }
 
+// A drag draws at most ViewOptions::drag_max_triangles (a dense template's drag costs what a coarse one's
+// does): on the ICT skin (about 22k triangles) a budget of 3,000 draws a head of far fewer vertices than
+// the share alone (a half, about 5,600).
+TEST(ViewApp, ADragDrawsAtMostItsTriangleBudget) {
+  const auto* built_ptr = test::ict_model(24, 6);
+  if (!built_ptr) GTEST_SKIP() << "ICT data not found";
+  const auto& built = *built_ptr;
+  viewer::EditSession session(std::make_shared<const build::BuiltModel>(built.file),
+                              built.data.validation[0]);
+  const auto drag_vertices = [&](int budget) {
+    viewer::ViewOptions o;
+    o.width = 800;
+    o.height = 600;
+    o.drag_max_triangles = budget;
+    viewer::ViewApp app(session, o);
+    const auto track = app.slider_track_pixels(0);
+    const int y = static_cast<int>(std::lround(track[1]));
+    const int x = static_cast<int>(std::lround(0.5 * (track[0] + track[2])));
+    vtkRenderWindowInteractor* iren = app.interactor();
+    for (const auto& [at, id] : {std::pair<int, unsigned long>{x, vtkCommand::MouseMoveEvent},
+                                 {x, vtkCommand::LeftButtonPressEvent},
+                                 {x + 10, vtkCommand::MouseMoveEvent}}) {
+      iren->SetEventInformation(at, y, 0, 0);
+      iren->InvokeEvent(id);
+    }
+    const auto n = app.drawn_surface().V.rows();
+    iren->InvokeEvent(vtkCommand::LeftButtonReleaseEvent);
+    app.key("n");  // the edits reset: the next window's handle is where this one's started
+    return n;
+  };
+  const auto full = built.file.model.reference.V.rows();
+  const auto by_share = drag_vertices(1 << 30), by_budget = drag_vertices(3000);
+  std::printf("a drag draws %ld of %ld vertices by the share, %ld with a budget of 3,000 triangles\n",
+              static_cast<long>(by_share), static_cast<long>(full), static_cast<long>(by_budget));
+  EXPECT_GT(by_share, full * 4 / 10);
+  EXPECT_LT(by_share, full * 6 / 10);
+  // The decimation keeps the boundaries (eyes, mouth, neck) and the topology, so it stops short of the
+  // budget on a mesh this small: 2,143 vertices measured.
+  EXPECT_LT(by_budget, by_share / 2);
+  EXPECT_GT(by_budget, 1000);
+}
+
 // `t` types an exact edit in the window (not the terminal): the keys go to the text, shown in the readout,
 // while typing no key acts (z types a z), Return applies, Escape cancels, a bad edit is said and changes
 // nothing. Driven through the interactor's key events.

@@ -1,6 +1,8 @@
 // partface-view's drag loop on the default head: a slider dragged across its track, every mouse move
 // re-runs the edit (edit::FaceEditor, closed loop), recolours and redraws. Targets: frame median <= 16 ms
-// (issue 6), edit alone <= 5 ms median (issue 11, the counter edit_blend_median_ms and BM_LocalEdit).
+// (issue 6), edit alone <= 5 ms median (issue 11, the counter edit_blend_median_ms and BM_LocalEdit); on a
+// 1.5 mm remesh's model (PARTFACE_BENCH_MODEL, 215k polygons) frame median <= 33 ms (issue 34: 40.5 ms with
+// half the triangles while dragging, 25.7 ms with ViewOptions::drag_max_triangles, 40,000).
 // Needs a display (xvfb-run -a) and the main job's model ($PARTFACE_BENCH_MODEL, default
 // out/report/model.h5):
 //   xvfb-run -a build/tests/bench/bench_view

@@ -555,9 +555,12 @@ ViewApp::ViewApp(EditSession& session, const ViewOptions& o)
   I.shown = session.edited();
   I.view = make_mesh_view(mesh::Mesh{I.shown, model.reference.F});
   I.scene->AddActor(I.view.actor);
-  if (o.drag_keep < 1.0) {
+  double triangles = 0;  // a polygon of n corners draws n - 2
+  for (const auto& f : model.reference.F) triangles += std::max<double>(0, static_cast<double>(f.size()) - 2);
+  const double drag_keep = std::min(o.drag_keep, o.drag_max_triangles / std::max(1.0, triangles));
+  if (drag_keep < 1.0) {
     try {  // only a speed-up: without it a drag draws the full mesh
-      I.lod = make_mesh_lod(I.view, o.drag_keep);
+      I.lod = make_mesh_lod(I.view, drag_keep);
       I.lod.view.actor->VisibilityOff();
       I.scene->AddActor(I.lod.view.actor);
     } catch (const Error& e) {

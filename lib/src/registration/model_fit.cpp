@@ -7,7 +7,7 @@
 #include <array>
 #include <cmath>
 #include <functional>
-#include <optional>
+#include <memory>
 
 #include "partface/core/error.hpp"
 #include "partface/core/parallel.hpp"
@@ -103,16 +103,18 @@ struct JointPrior {
   Blocks blocks;                                    // one block, its rows as above
 };
 
-std::optional<JointPrior> joint_prior(const model::PartModel& m, const Blocks& parts_blocks,
-                                      const ModelFitOptions& o) {
+// On the heap, so that its block's pointers to its basis and mean stay valid; null when the model has no
+// scores for the weights fitted (or too few faces).
+std::unique_ptr<const JointPrior> joint_prior(const model::PartModel& m, const Blocks& parts_blocks,
+                                              const ModelFitOptions& o) {
   Eigen::Index K = 0, T = -1;
   for (int d = 0; d < parts::kNumParts; ++d) {
     const int k = parts_blocks.blocks[static_cast<std::size_t>(d)].k;
-    if (m.scores[d].rows() < k || (T >= 0 && m.scores[d].cols() != T)) return std::nullopt;
+    if (m.scores[d].rows() < k || (T >= 0 && m.scores[d].cols() != T)) return nullptr;
     T = m.scores[d].cols();
     K += k;
   }
-  if (T < 3 || K == 0) return std::nullopt;
+  if (T < 3 || K == 0) return nullptr;
   Eigen::MatrixXd S(K, T);
   Eigen::Index at = 0;
   for (int d = 0; d < parts::kNumParts; ++d) {
@@ -125,10 +127,11 @@ std::optional<JointPrior> joint_prior(const model::PartModel& m, const Blocks& p
   const Eigen::VectorXd& sigma = svd.singularValues();
   Eigen::Index r = 0;
   while (r < sigma.size() && sigma(r) > 1e-9 * sigma(0)) ++r;
-  if (r == 0) return std::nullopt;
+  if (r == 0) return nullptr;
   const Eigen::MatrixXd W =
       svd.matrixU().leftCols(r) * (sigma.head(r) / std::sqrt(static_cast<double>(T - 1))).asDiagonal();
-  JointPrior J;
+  auto owned = std::make_unique<JointPrior>();
+  JointPrior& J = *owned;
   J.scale = sigma.head(r) / std::sqrt(static_cast<double>(T - 1));
   at = 0;
   for (int d = 0; d < parts::kNumParts; ++d) {
@@ -163,13 +166,15 @@ std::optional<JointPrior> joint_prior(const model::PartModel& m, const Blocks& p
     J.basis.middleRows<3>(3 * q).noalias() = m.parts[d].basis.block(3 * pr, 0, 3, k) * J.W[d];
   }
   J.variance = Eigen::VectorXd::Ones(r);
-  Blocks::Block blk;  // its basis and mean are pointed at where J ends up (fit_model)
+  Blocks::Block blk;
+  blk.basis = &J.basis;
+  blk.mean = &J.mean;
   blk.variance = J.variance;
   blk.chunks = 4;  // one block: its rows' sums on the threads
   blk.k = static_cast<int>(r);
   B.blocks.push_back(std::move(blk));
   B.order = {0};
-  return J;
+  return owned;
 }
 
 struct Schedule {
@@ -577,12 +582,9 @@ ModelFit fit_model(const model::PartModel& m, const ScanSurface& scan, const Eig
     return compose_face(m, as_parts(w), o.threads);
   };
   bool shape_sd_taken = false;
-  std::optional<JointPrior> joint;
-  if (o.joint_prior) joint = joint_prior(m, parts_blocks, o);
-  fit.joint = joint.has_value();
+  const std::unique_ptr<const JointPrior> joint = o.joint_prior ? joint_prior(m, parts_blocks, o) : nullptr;
+  fit.joint = joint != nullptr;
   if (joint) {
-    joint->blocks.blocks[0].basis = &joint->basis;
-    joint->blocks.blocks[0].mean = &joint->mean;
     // The annealed rounds in the joint space, then part_iterations rounds of the parts on their own.
     const auto to_parts = [&](const std::vector<Eigen::VectorXd>& c) {
       model::PartWeights b;

@@ -40,6 +40,10 @@ struct ViewOptions {
   // While a slider is dragged the head is drawn with this share of its triangles (a decimated copy, software
   // GL pays per triangle); the release draws the full mesh. 1: always the full mesh.
   double drag_keep = 0.5;
+  // ... and aims at no more than this many (a dense template's drag draws what a coarse one's does:
+  // software GL's frame grows with the triangles; the decimation keeps boundaries and topology, so a small
+  // mesh may keep more).
+  int drag_max_triangles = 40000;
   bool timings = false;
   bool offscreen = false;  // tests
 };
