@@ -343,10 +343,10 @@ void run_rounds(const model::PartModel& m, const ScanSurface& scan, const Blocks
     const Eigen::Matrix3d R = fit.pose.topLeftCorner<3, 3>();
     const Eigen::Vector3d t = fit.pose.topRightCorner<3, 1>();
     // A block's kept rows, in chunks of rows (Block::chunks, fixed: the sums do not depend on the threads):
-    // each chunk's share of A_pd, C^T C and the right side.
+    // each chunk's share of A_pd and the right side (its C^T C goes where share_of is told).
     struct Share {
-      Eigen::MatrixXd Apd, CtC;  // 6 by k; k by k, the lower half (multi-chunk blocks only)
-      Eigen::VectorXd rhs;       // k
+      Eigen::MatrixXd Apd;  // 6 by k
+      Eigen::VectorXd rhs;  // k
     };
     std::vector<std::vector<int>> mine_of(static_cast<std::size_t>(nb));
     for (int v : kept) {
