@@ -629,6 +629,24 @@ TEST(Geometry, VertexAreasShareThePolygonsAreas) {
   }
 }
 
+// The inverse of a rigid transform brings its points back, and the fit the other way round is it.
+TEST(Align, TheInverseOfARigidTransformUndoesIt) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> N(0.0, 50.0);
+  mesh::Vertices P(20, 3);
+  for (Eigen::Index i = 0; i < P.rows(); ++i) P.row(i) << N(rng), N(rng), N(rng);
+  mesh::Rigid T;
+  T.R = Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.3, 1, -0.4).normalized()).toRotationMatrix();
+  T.t << 120, -40, 7;
+  const mesh::Vertices Q = mesh::apply(T, P);
+  const mesh::Rigid back = mesh::inverse(T);
+  EXPECT_LT((mesh::apply(back, Q) - P).cwiseAbs().maxCoeff(), 1e-12);
+  const mesh::Rigid fitted = mesh::kabsch(Q, P);
+  EXPECT_LT((fitted.R - back.R).norm(), 1e-12);
+  EXPECT_LT((fitted.t - back.t).norm(), 1e-10);
+  EXPECT_GT((back.t - T.t).norm(), 1.0);  // not the transform itself
+}
+
 // Weighted Kabsch: unit weights are Kabsch; zero weights drop points (outliers moved far do not move the
 // fit); the fit of weights w equals that of repeating each point w times.
 TEST(Align, WeightedKabschWeighsThePoints) {

@@ -257,10 +257,7 @@ int run_reconstruct(const ReconstructArgs& a) {
   const auto b = model::truncate(model::project_face(m, aligned), counts);
   const blend::Blender blender(m.reference, m.mask);
   const blend::BlendResult r = blender.blend(model::part_positions(m, b), f.blend);
-  mesh::Rigid back;
-  back.R = to_model.R.transpose();
-  back.t = -(to_model.R.transpose() * to_model.t);
-  const mesh::Mesh result{mesh::apply(back, r.V), m.reference.F};
+  const mesh::Mesh result{mesh::apply(mesh::inverse(to_model), r.V), m.reference.F};
   const Eigen::VectorXd err = (r.V - aligned).rowwise().norm();
   const auto ge = model::geometric_error(r.V, aligned, m.mask, model::error_weights(m));
   if (!a.out.empty()) mesh::write_mesh(a.out, result);

@@ -191,10 +191,7 @@ void EditSession::recompute() {
 mesh::Vertices EditSession::written() const {
   if (settings_.method == "ours" && !settings_.deltas.empty() && !last_.edited.empty()) return last_.written;
   if (settings_.method == "ours" && settings_.mode == edit::Mode::local) return face_input_;
-  mesh::Rigid back;
-  back.R = to_model_.R.transpose();
-  back.t = -(to_model_.R.transpose() * to_model_.t);
-  return mesh::apply(back, edited_);
+  return mesh::apply(mesh::inverse(to_model_), edited_);
 }
 
 nlohmann::json EditSession::model_identity() const {

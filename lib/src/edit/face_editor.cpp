@@ -461,10 +461,7 @@ void FaceEditor::finish(const mesh::Vertices& face, const mesh::Rigid& to_model,
     for (Eigen::Index v = 0; v < D.rows(); ++v)
       if (D.row(v).squaredNorm() > 0) r.written.row(v) += D.row(v) * to_model.R;
   } else {
-    mesh::Rigid back;
-    back.R = to_model.R.transpose();
-    back.t = -(to_model.R.transpose() * to_model.t);
-    r.written = mesh::apply(back, r.after);
+    r.written = mesh::apply(mesh::inverse(to_model), r.after);
   }
   r.shown_before = measure::measure_all(r.before, anth_.landmarks);
   r.shown_after = measure::measure_all(r.after, anth_.landmarks);

@@ -49,9 +49,10 @@ RegistrationRow evaluate_registration(const build::BuiltModel& built, const data
     ro.fit.anneal_iterations = 0;
     // The truth's own weights: no face-or-not test.
     ro.max_shape_sd = ro.max_shape_sd_part_prior = std::numeric_limits<double>::infinity();
+    const mesh::Rigid back = mesh::inverse(to_model);
     Eigen::Matrix4d from_model = Eigen::Matrix4d::Identity();  // the model's frame -> the truth's
-    from_model.topLeftCorner<3, 3>() = to_model.R.transpose();
-    from_model.topRightCorner<3, 1>() = -to_model.R.transpose() * to_model.t;
+    from_model.topLeftCorner<3, 3>() = back.R;
+    from_model.topRightCorner<3, 1>() = back.t;
     ro.start_pose = e.pose * from_model;
   }
   const auto t0 = std::chrono::steady_clock::now();

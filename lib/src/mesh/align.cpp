@@ -48,6 +48,13 @@ Vertices apply(const Rigid& T, const Vertices& V) {
   return (V * T.R.transpose()).rowwise() + T.t.transpose();
 }
 
+Rigid inverse(const Rigid& T) {
+  Rigid back;
+  back.R = T.R.transpose();
+  back.t = -(back.R * T.t);
+  return back;
+}
+
 ProcrustesResult generalized_procrustes(const std::vector<Vertices>& faces, double tolerance,
                                         int max_iterations, int threads) {
   if (faces.empty()) throw Error("Procrustes needs at least one face");

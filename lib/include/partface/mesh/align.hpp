@@ -27,6 +27,9 @@ Eigen::Matrix3d rotation_from_covariance(const Eigen::Matrix3d& H);
 
 Vertices apply(const Rigid& T, const Vertices& V);
 
+// The transform that undoes T: R^T, -R^T t (R a rotation).
+Rigid inverse(const Rigid& T);
+
 struct ProcrustesResult {
   std::vector<Vertices> aligned;  // each face moved onto the mean
   Vertices mean;                  // #V by 3, in the frame of the first face's centroid-free pose
