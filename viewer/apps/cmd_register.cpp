@@ -54,16 +54,22 @@ int run_register(const RegisterArgs& a) {
               : scale == 1000.0 ? "m"
                                 : "given",
               scale);
-  std::printf(
-      "start: %s; model fit: %s (median surface distance %.3f mm, %.2f sd per eigenvector from the mean)\n",
-      o.landmarks.empty() ? "automatic (rotations tried, coarse rigid ICP)" : "landmarks",
-      !o.model_fit        ? "none (--no-model-fit)"
-      : o.fit.joint_prior ? "part model, pose, the parts' joint weights then each part's"
-                          : "part model, pose and per-part weights (--part-prior)",
-      r.model_fit_median_mm, r.shape_sd);
+  // The model fit's distance is the one the gate reads (the non-rigid step's soft end lands on the scan).
+  const std::string fit_figures =
+      o.model_fit ? format(
+                        " (surface distance median %.3f mm, 95th percentile %.3f mm, at most %.2f; "
+                        "%.2f sd per eigenvector from the mean)",
+                        r.model_fit_median_mm, r.model_fit_p95_mm, o.max_p95_mm, r.shape_sd)
+                  : "";
+  std::printf("start: %s; model fit: %s%s\n",
+              o.landmarks.empty() ? "automatic (rotations tried, coarse rigid ICP)" : "landmarks",
+              !o.model_fit        ? "none (--no-model-fit)"
+              : o.fit.joint_prior ? "part model, pose, the parts' joint weights then each part's"
+                                  : "part model, pose and per-part weights (--part-prior)",
+              fit_figures.c_str());
   std::printf(
       "registered: surface distance median %.3f mm, 95th percentile %.3f mm over the matched face "
-      "region; %.1f%% of the face region matched\n",
+      "region (the non-rigid step's soft end lands them on the scan); %.1f%% of the face region matched\n",
       r.median_mm, r.p95_mm, 100 * r.matched_share);
   for (const auto& [name, d] : r.landmark_mm)
     std::printf("landmark %-6s %.2f mm from the given point\n", name.c_str(), d);
