@@ -17,6 +17,7 @@
 #include "partface/core/kernels.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/io/hdf5.hpp"
+#include "partface/io/json_read.hpp"
 #include "partface/io/manifest.hpp"
 #include "partface/io/staged_outputs.hpp"
 #include "partface/mesh/io.hpp"
@@ -217,6 +218,28 @@ TEST(Dataset, LoadFacesRefusesACopyWithinACohort) {
                    "# partface-manifest 1\n# unit: mm\nfile,cohort,split\na.obj,x,train\nb.ply,y,train\n");
   const auto n = io::read_manifest(tmp / "n.csv");
   EXPECT_EQ(io::load_faces(n, io::read_reference(n)).size(), 2u);
+}
+
+// The JSON envelope every format of the project carries: the format's name and a version in range.
+TEST(JsonEnvelope, TheFormatAndAVersionInRangeAreRequired) {
+  const auto check = [](const nlohmann::json& j, int first, int last) {
+    return test::error_of([&] { io::json_format_version(j, "partface-mask", "mask file", first, last); });
+  };
+  nlohmann::json j = {{"format", "partface-mask"}, {"version", 2}};
+  EXPECT_EQ(io::json_format_version(j, "partface-mask", "mask file", 1, 2), 2);
+  EXPECT_EQ(check(j, 1, 1), "unsupported mask file version 2 (this build reads version 1)");
+  EXPECT_EQ(check(j, 3, 4), "unsupported mask file version 2 (this build reads 3 to 4)");
+  j["version"] = 2.5;
+  EXPECT_EQ(check(j, 1, 2), "missing \"version\"");
+  j["version"] = 1e40;
+  EXPECT_EQ(check(j, 1, 2), "missing \"version\"");
+  j.erase("version");
+  EXPECT_EQ(check(j, 1, 2), "missing \"version\"");
+  const std::string not_a_mask = "not a PartFace mask file (\"format\" must be \"partface-mask\")";
+  EXPECT_EQ(check({{"format", "partface-landmarks"}, {"version", 1}}, 1, 2), not_a_mask);
+  EXPECT_EQ(check({{"version", 1}}, 1, 2), not_a_mask);
+  EXPECT_EQ(check(nlohmann::json::array({1, 2}), 1, 2), not_a_mask);
+  EXPECT_EQ(check({{"format", 7}, {"version", 1}}, 1, 2), not_a_mask);
 }
 
 TEST(AtomicFile, ExceptionLeavesNoFileAndKeepsTheOldOne) {

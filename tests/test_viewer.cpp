@@ -441,7 +441,9 @@ TEST(Figure, ShadedPanelsWithTheirOwnCamerasAndVersionOneStates) {
   EXPECT_FALSE(old.panels[0].shaded);
   EXPECT_TRUE(old.panels[1].camera.is_null());
   v1["version"] = 3;
-  EXPECT_NE(test::error_of([&] { viewer::figure_from_json(v1); }).find("version 3 is not supported"),
+  EXPECT_NE(test::error_of([&] {
+              viewer::figure_from_json(v1);
+            }).find("unsupported figure state version 3 (this build reads 1 to"),
             std::string::npos);
 }
 

@@ -5,6 +5,7 @@
 
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
+#include "partface/io/json_read.hpp"
 #include "partface/measure/measurements.hpp"
 
 namespace partface::viewer {
@@ -219,10 +220,7 @@ nlohmann::json EditSession::preset() const {
 }
 
 void EditSession::load_preset(const nlohmann::json& j) {
-  if (!j.is_object() || j.value("format", "") != "partface-preset") throw Error("not a partface preset");
-  if (j.value("version", -1) != kPresetVersion)
-    throw Error("preset version " + (j.contains("version") ? j["version"].dump() : std::string("missing")) +
-                " is not supported (this build reads version " + std::to_string(kPresetVersion) + ")");
+  io::json_format_version(j, "partface-preset", "preset", kPresetVersion, kPresetVersion);
   if (j.contains("model") && j["model"] != model_identity())
     throw Error("the preset was made for another model (" + j["model"].dump() + ")");
   EditSettings s;

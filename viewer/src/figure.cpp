@@ -48,13 +48,7 @@ nlohmann::json figure_to_json(const FigureState& s) {
 }
 
 FigureState figure_from_json(const nlohmann::json& j) {
-  if (!j.is_object() || j.value("format", "") != "partface-figure")
-    throw Error("not a partface figure state (\"format\": \"partface-figure\" missing)");
-  if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int>() < 1 ||
-      j["version"].get<int>() > kFigureStateVersion)
-    throw Error(
-        "figure state version " + (j.contains("version") ? j["version"].dump() : std::string("missing")) +
-        " is not supported (this build reads versions 1 to " + std::to_string(kFigureStateVersion) + ")");
+  io::json_format_version(j, "partface-figure", "figure state", 1, kFigureStateVersion);
   FigureState s;
   try {
     s.title = j.value("title", "");

@@ -28,4 +28,19 @@ std::vector<int> json_int_array(const nlohmann::json& v, const std::string& fiel
   return out;
 }
 
+int json_format_version(const nlohmann::json& j, const std::string& format, const std::string& what,
+                        int first, int last) {
+  if (!j.is_object() || !j.contains("format") || j["format"] != format)
+    throw Error("not a PartFace " + what + " (\"format\" must be \"" + format + "\")");
+  if (!j.contains("version") || !j["version"].is_number_integer()) throw Error("missing \"version\"");
+  const int version = json_int(j["version"], "version");
+  if (version < first || version > last) {
+    const std::string reads = first == last ? "version " + std::to_string(last)
+                                            : std::to_string(first) + " to " + std::to_string(last);
+    throw Error("unsupported " + what + " version " + std::to_string(version) + " (this build reads " +
+                reads + ")");
+  }
+  return version;
+}
+
 }  // namespace partface::io

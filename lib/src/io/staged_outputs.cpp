@@ -17,6 +17,7 @@
 
 #include "partface/core/atomic_file.hpp"
 #include "partface/core/error.hpp"
+#include "partface/io/json_read.hpp"
 
 namespace fs = std::filesystem;
 
@@ -39,12 +40,11 @@ void complete_journal(const fs::path& folder, const fs::path& journal) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(read_text(journal));
-    if (j.at("format") != "partface-commit")
-      throw file_error(journal.string(), "not a PartFace commit journal");
-    if (j.at("version") != kJournalVersion)
-      throw file_error(journal.string(), "commit journal version " + j.at("version").dump() +
-                                             " is not supported (expected " +
-                                             std::to_string(kJournalVersion) + ")");
+    try {
+      json_format_version(j, "partface-commit", "commit journal", kJournalVersion, kJournalVersion);
+    } catch (const Error& e) {
+      throw file_error(journal.string(), e.what());
+    }
   } catch (const nlohmann::json::exception& e) {
     throw file_error(journal.string(),
                      std::string("interrupted commit journal cannot be read (") + e.what() + ")");

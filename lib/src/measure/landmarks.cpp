@@ -99,16 +99,8 @@ Landmarks parse_landmarks(const std::string& text, const std::string& src) {
     throw file_error(src, std::string("not valid JSON (") + e.what() + ")");
   }
   try {
-    if (!j.is_object() || j.value("format", "") != "partface-landmarks") {
-      throw file_error(src, "not a PartFace landmark file (\"format\" must be \"partface-landmarks\")");
-    }
-    if (!j.contains("version") || !j["version"].is_number_integer())
-      throw file_error(src, "missing \"version\"");
-    const int version = io::json_int(j["version"], "version");
-    if (version < 1 || version > kLandmarkFormatVersion) {
-      throw file_error(src, "unsupported landmark file version " + std::to_string(version) +
-                                " (this build reads 1 to " + std::to_string(kLandmarkFormatVersion) + ")");
-    }
+    const int version =
+        io::json_format_version(j, "partface-landmarks", "landmark file", 1, kLandmarkFormatVersion);
     Landmarks out;
     out.vertex_count = io::json_int(j.at("vertex_count"), "vertex_count");
     if (j.contains("topology")) {

@@ -172,16 +172,7 @@ PartMask parse_mask(const std::string& text, const std::string& src, const mesh:
     throw file_error(src, std::string("not valid JSON (") + e.what() + ")");
   }
   try {
-    if (!j.is_object() || j.value("format", "") != "partface-mask") {
-      throw file_error(src, "not a PartFace mask file (\"format\" must be \"partface-mask\")");
-    }
-    if (!j.contains("version") || !j["version"].is_number_integer())
-      throw file_error(src, "missing \"version\"");
-    const int version = io::json_int(j["version"], "version");
-    if (version < 1 || version > kMaskFormatVersion) {
-      throw file_error(src, "unsupported mask file version " + std::to_string(version) +
-                                " (this build reads 1 to " + std::to_string(kMaskFormatVersion) + ")");
-    }
+    const int version = io::json_format_version(j, "partface-mask", "mask file", 1, kMaskFormatVersion);
     double transition_mm = 0;
     if (version >= 2) {
       if (!j.contains("transition_mm") || !j["transition_mm"].is_number())
