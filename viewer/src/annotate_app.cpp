@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "partface/core/error.hpp"
+#include "partface/viewer/key_table.hpp"
 #include "partface/viewer/part_figure.hpp"
 #include "partface/viewer/scene.hpp"
 #include "partface/viewer/window.hpp"
@@ -32,12 +33,7 @@ struct AnnotateApp::Impl {
 };
 
 struct AnnotateCallbacks {
-  struct Binding {
-    std::vector<std::string> keys;
-    const char* label;
-    const char* help;
-    void (*action)(AnnotateApp& app);  // nullptr: handled by VTK (q quits)
-  };
+  using Binding = KeyBinding<AnnotateApp>;
   static void say(const std::string& text) { std::printf("%s\n", text.c_str()); }
   static void choose_part(AnnotateApp& a, parts::Part p) {
     a.session_.set_part(p);
@@ -114,11 +110,7 @@ struct AnnotateCallbacks {
     };
     return table;
   }
-  static const Binding* find_binding(const std::string& key) {
-    for (const auto& b : bindings())
-      if (b.action && std::find(b.keys.begin(), b.keys.end(), key) != b.keys.end()) return &b;
-    return nullptr;
-  }
+  static const Binding* find_binding(const std::string& key) { return viewer::find_binding(bindings(), key); }
   static void refresh(AnnotateApp& a) {
     auto& I = *a.impl_;
     set_vertex_colors(I.view, part_vertex_colors(a.session_.mask()));
@@ -280,13 +272,8 @@ std::string AnnotateApp::status() const {
 }
 
 std::string AnnotateApp::help() {
-  std::string out = "partface-view --annotate keys (mouse: rotate / pan / zoom unless painting or placing)\n";
-  for (const auto& b : AnnotateCallbacks::bindings()) {
-    char line[160];
-    std::snprintf(line, sizeof line, "  %-5s %s\n", b.label, b.help);
-    out += line;
-  }
-  return out;
+  return key_help("partface-view --annotate keys (mouse: rotate / pan / zoom unless painting or placing)",
+                  AnnotateCallbacks::bindings(), 5);
 }
 
 }  // namespace partface::viewer

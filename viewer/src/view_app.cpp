@@ -29,6 +29,7 @@
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/viewer/figure.hpp"
+#include "partface/viewer/key_table.hpp"
 #include "partface/viewer/scene.hpp"
 #include "partface/viewer/window.hpp"
 
@@ -340,12 +341,7 @@ struct ViewCallbacks {
   }
 
   // The key table: it drives both the dispatch and the help text.
-  struct Binding {
-    std::vector<std::string> keys;  // VTK key symbols
-    const char* label;              // as the help shows the keys
-    const char* help;
-    void (*action)(ViewApp& app);  // nullptr: handled by VTK (q quits)
-  };
+  using Binding = KeyBinding<ViewApp>;
   static const std::vector<Binding>& bindings() {
     using C = ViewCallbacks;
     static const std::vector<Binding> table = {
@@ -435,19 +431,9 @@ struct ViewCallbacks {
     };
     return table;
   }
-  static const Binding* find_binding(const std::string& key) {
-    for (const auto& b : bindings())
-      if (b.action && std::find(b.keys.begin(), b.keys.end(), key) != b.keys.end()) return &b;
-    return nullptr;
-  }
+  static const Binding* find_binding(const std::string& key) { return viewer::find_binding(bindings(), key); }
   static std::string help() {
-    std::string out = "partface-view keys (mouse: rotate / pan / zoom as usual)\n";
-    for (const auto& b : bindings()) {
-      char line[160];
-      std::snprintf(line, sizeof line, "  %-9s %s\n", b.label, b.help);
-      out += line;
-    }
-    return out;
+    return key_help("partface-view keys (mouse: rotate / pan / zoom as usual)", bindings(), 9);
   }
 
   static void say(const std::string& text) { std::printf("%s\n", text.c_str()); }
