@@ -17,6 +17,7 @@
 #include "partface/model/part_model.hpp"
 #include "partface/registration/model_fit.hpp"
 #include "partface/registration/nonrigid_icp.hpp"
+#include "partface/registration/register_scan.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
@@ -248,6 +249,49 @@ TEST(IctRegistration, TheJointPriorCarriesTheFaceIntoThePartsTheScanDoesNotShow)
               median(at_mean), median(at_parts), median(at_joint));
   EXPECT_LT(median(at_joint), 0.3 * median(at_parts));
   EXPECT_GT(median(at_mean), 0.5);
+}
+
+// The fit region (RegisterOptions::fit_ears): a scan of a validation face with its ears (cut behind them),
+// fitted with the ears and the sides of the head pairing, puts the template's ears on the scan's; with only
+// the face region pairing, the ears are the model's prediction from the face, millimetres off. A fit region
+// that left the ears out, or let them pull nothing, fails.
+TEST(IctRegistration, TheEarsOfTheScanPullTheFitWhereTheScanHasThem) {
+  const auto* built = test::ict_model(24, 6);
+  if (!built) GTEST_SKIP() << "ICT data not found";
+  const auto* data = test::ict_dataset(24, 6);
+  const auto& m = built->file.model;
+  const mesh::Vertices raw = data->validation_raw[1];
+  const mesh::Vertices face = mesh::apply(mesh::kabsch(raw, m.reference.V), raw);  // the model's frame
+  const int ears = static_cast<int>(parts::Part::ears);
+  double ear_back = std::numeric_limits<double>::infinity();
+  for (Eigen::Index v = 0; v < face.rows(); ++v)
+    if (m.mask.labels[static_cast<std::size_t>(v)] == ears) ear_back = std::min(ear_back, face(v, 2));
+  std::vector<char> keep(static_cast<std::size_t>(face.rows()));
+  for (Eigen::Index v = 0; v < face.rows(); ++v)
+    keep[static_cast<std::size_t>(v)] = face(v, 2) > ear_back - 8;
+  Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();
+  pose.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  pose.topRightCorner<3, 1>() << 10, 20, -5;
+  const mesh::Vertices truth = registration::transform(pose, face);
+  mesh::Mesh scan = mesh::submesh(mesh::Mesh{face, data->F}, keep);
+  scan.V = registration::transform(pose, scan.V);
+  registration::RegisterOptions o;
+  o.start_pose = pose;
+  o.nonrigid = false;  // the model fit alone: what it does with the pairs
+  const auto with_ears = registration::register_scan(m, &built->file.anthropometry.landmarks, scan, o);
+  o.fit_ears = false;
+  const auto without = registration::register_scan(m, &built->file.anthropometry.landmarks, scan, o);
+  std::vector<double> at_with, at_without;
+  for (Eigen::Index v = 0; v < face.rows(); ++v) {
+    if (m.mask.labels[static_cast<std::size_t>(v)] != ears) continue;
+    at_with.push_back((with_ears.V.row(v) - truth.row(v)).norm());
+    at_without.push_back((without.V.row(v) - truth.row(v)).norm());
+  }
+  std::printf("the ears' median error: fitted with the ears %.3f mm, from the face alone %.3f mm\n",
+              median(at_with), median(at_without));
+  // Measured: 1.61 mm with the ears (a 24-face model: its ears cannot take every shape), 3.52 from the face.
+  EXPECT_LT(median(at_with), 0.6 * median(at_without));
+  EXPECT_GT(median(at_without), 1.0);
 }
 
 // The fit's given start (a study's start from the truth): with start weights (a face's projection) and a

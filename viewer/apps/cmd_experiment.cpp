@@ -278,10 +278,11 @@ int run_registration(const RegistrationArgs& a) {
     viewer::render_figure(st, dir, png);
   }
   std::printf("%s", csv.c_str());
-  std::vector<double> med, p95, lm, meas;
+  std::vector<double> med, p95, lm, meas, ears;
   int refused = 0;
   for (const auto& r : rows) {
     med.push_back(r.median_mm);
+    ears.push_back(r.ears_median_mm);
     p95.push_back(r.p95_mm);
     lm.push_back(r.landmark_mean_mm);
     meas.push_back(r.measurement_mean_mm);
@@ -295,9 +296,10 @@ int run_registration(const RegistrationArgs& a) {
   std::printf(
       "%zu scans (%s, %d landmarks given): correspondence error median %.3f mm (worst scan %.3f), 95th "
       "percentile %.3f mm (worst %.3f); landmarks %.3f mm on average; mm measurements off by %.3f mm on "
-      "average; %d refused by the quality gate; wrote %s\n",
+      "average; the ears (not scored) median %.3f mm; %d refused by the quality gate; wrote %s\n",
       rows.size(), a.only.c_str(), a.landmarks, mean(med), *std::max_element(med.begin(), med.end()),
-      mean(p95), *std::max_element(p95.begin(), p95.end()), mean(lm), mean(meas), refused, a.out.c_str());
+      mean(p95), *std::max_element(p95.begin(), p95.end()), mean(lm), mean(meas), mean(ears), refused,
+      a.out.c_str());
   return 0;
 }
 

@@ -18,9 +18,9 @@ namespace partface::data {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-// What every scan keeps of the head (ICT frame, mm: the tragions at z 15.7, the gnathion at y -75.7): the
-// region the scan topology is remeshed on.
-constexpr double kFrontZ = -10.0, kBottomY = -130.0;
+// What every scan keeps of the head (ICT frame, mm: the tragions at z 15.7, the ears' backs at z -20, the
+// gnathion at y -75.7): the region the scan topology is remeshed on.
+constexpr double kFrontZ = -32.0, kBottomY = -130.0;
 
 double uniform(SplitMix64& rng, double lo, double hi) {
   return lo + (hi - lo) * rng.uniform01();
@@ -91,9 +91,9 @@ RawScan make_raw_scan(const mesh::Mesh& ict_neutral, const ScanTopology& topolog
   // detail at the same places of the neutral.
   mesh::Mesh scan{mesh::interpolate(topology.ict_triangles, face, topology.on_ict), topology.neutral.F};
   scan.V += detail(bumps, topology.neutral.V, mesh::vertex_normals(scan));
-  // The cut (the back of the head behind a plane through the ears, the neck below the chin) and the holes,
-  // by place on the neutral.
-  const double z_cut = uniform(rng, 0, 20), y_cut = uniform(rng, -120, -95);
+  // The cut (the back of the head behind a plane behind the ears, as an ear-to-ear scanner sees a head; the
+  // neck below the chin) and the holes, by place on the neutral.
+  const double z_cut = uniform(rng, -30, -22), y_cut = uniform(rng, -120, -95);
   std::vector<int> scan_front;
   for (Eigen::Index v = 0; v < topology.neutral.V.rows(); ++v)
     if (topology.neutral.V(v, 2) > 40) scan_front.push_back(static_cast<int>(v));

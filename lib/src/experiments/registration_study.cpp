@@ -93,6 +93,11 @@ RegistrationRow evaluate_registration(const build::BuiltModel& built, const data
     for (const auto& p : c) d.push_back(p.distance);
     row.truth_surface_median_mm = quantile(d, 0.5);
   }
+  std::vector<double> ears;
+  for (Eigen::Index v = 0; v < truth.rows(); ++v)
+    if (m.mask.labels[static_cast<std::size_t>(v)] == static_cast<int>(parts::Part::ears))
+      ears.push_back((r.V.row(v) - truth.row(v)).norm());
+  row.ears_median_mm = quantile(ears, 0.5);
   row.start_median_mm = quantile(at_start, 0.5);
   row.prior_median_mm = quantile(at_prior, 0.5);
   row.median_mm = quantile(err, 0.5);
@@ -144,14 +149,14 @@ std::string registration_csv(const std::vector<RegistrationRow>& rows) {
       "scan,scan_vertices,yaw_deg,pitch_deg,roll_deg,truth_surface_median_mm,start_median_mm,prior_median_mm,"
       "median_mm,p95_mm,"
       "landmark_mean_mm,measurement_mean_mm,"
-      "surface_p95_mm,prior_p95_mm,matched_share,shape_sd,seconds,refusal\n";
+      "surface_p95_mm,prior_p95_mm,matched_share,shape_sd,ears_median_mm,seconds,refusal\n";
   for (const auto& r : rows)
     out +=
-        format("%s,%d,%.2f,%.2f,%.2f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%s\n",
+        format("%s,%d,%.2f,%.2f,%.2f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.2f,%s\n",
                r.scan.c_str(), r.scan_vertices, r.yaw_deg, r.pitch_deg, r.roll_deg, r.truth_surface_median_mm,
                r.start_median_mm, r.prior_median_mm, r.median_mm, r.p95_mm, r.landmark_mean_mm,
                r.measurement_mean_mm, r.surface_p95_mm, r.prior_p95_mm, r.matched_share, r.shape_sd,
-               r.seconds, r.refusal.empty() ? "" : ("\"" + r.refusal + "\"").c_str());
+               r.ears_median_mm, r.seconds, r.refusal.empty() ? "" : ("\"" + r.refusal + "\"").c_str());
   return out;
 }
 

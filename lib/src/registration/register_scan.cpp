@@ -78,6 +78,26 @@ std::vector<char> face_region(const model::PartModel& m, const measure::Landmark
   return face;
 }
 
+std::vector<char> fit_region(const model::PartModel& m, const measure::Landmarks* landmarks) {
+  std::vector<char> fit = face_region(m, landmarks);
+  const mesh::Vertices& V = m.reference.V;
+  constexpr int ears = static_cast<int>(parts::Part::ears), mask = static_cast<int>(parts::Part::mask);
+  double z_back = std::numeric_limits<double>::infinity();
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    if (m.mask.labels[static_cast<std::size_t>(v)] == ears) z_back = std::min(z_back, V(v, 2) - 5.0);
+  double y_min = -std::numeric_limits<double>::infinity(), y_max = std::numeric_limits<double>::infinity();
+  if (landmarks && landmarks->has("gn") && landmarks->has("tr")) {
+    y_min = landmarks->position(V, "gn")(1) - 5.0;
+    y_max = landmarks->position(V, "tr")(1) + 5.0;
+  }
+  for (Eigen::Index v = 0; v < V.rows(); ++v) {
+    const int label = m.mask.labels[static_cast<std::size_t>(v)];
+    if (label == ears || (label == mask && V(v, 2) > z_back && V(v, 1) > y_min && V(v, 1) < y_max))
+      fit[static_cast<std::size_t>(v)] = 1;
+  }
+  return fit;
+}
+
 RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks* landmarks,
                              const mesh::Mesh& scan_in, const RegisterOptions& o, const Reporter& reporter) {
   if (scan_in.F.empty() || scan_in.num_vertices() < 100)
@@ -92,6 +112,7 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
                                 static_cast<long>(dup), scan.num_vertices()));
   const mesh::Vertices& ref = m.reference.V;
   r.face = face_region(m, landmarks);
+  const std::vector<char> fit = o.fit_ears ? fit_region(m, landmarks) : r.face;
   std::vector<int> face_vertices;
   for (Eigen::Index v = 0; v < ref.rows(); ++v)
     if (r.face[static_cast<std::size_t>(v)]) face_vertices.push_back(static_cast<int>(v));
@@ -149,7 +170,7 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
   bool joint_fit = false;
   if (o.model_fit) {
     ModelFitOptions fo = o.fit;
-    fo.active = r.face;
+    fo.active = fit;
     fo.threads = o.threads;
     fo.landmarks = nicp_landmarks;
     fo.landmark_weight = o.landmark_weight;
@@ -167,7 +188,7 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
   // 3. Non-rigid ICP from the prior.
   t0 = Clock::now();
   NicpOptions no = o.nicp;
-  no.active = r.face;
+  no.active = fit;
   no.threads = o.threads;
   // After the model's fit the given landmarks have placed the face; the non-rigid step follows the pairs
   // alone. Their term there pulled each landmark's vertices onto its given point, noise and all (19

@@ -25,7 +25,7 @@ struct RawScanOptions {
   bool random_unit = true;                                         // mm, cm or m at random; else mm
 };
 
-// The scan topology: the front of the ICT neutral (mm; in front of z = -10 mm and above y = -130 mm, which
+// The scan topology: the front of the ICT neutral (mm; in front of z = -32 mm and above y = -130 mm, which
 // every cut keeps) remeshed at about edge_mm, and each of its vertices' place on the neutral (to carry a
 // face of the ICT topology onto it).
 struct ScanTopology {

@@ -38,6 +38,7 @@ struct RegistrationRow {
   double landmark_mean_mm = 0;     // the 44 landmarks, registered against true
   double measurement_mean_mm = 0;  // |registered - true| over the mm measurements, mean
   double surface_p95_mm = 0, prior_p95_mm = 0, matched_share = 0, shape_sd = 0;
+  double ears_median_mm = 0;  // correspondence error over the ears (not scored: the scan may miss them)
   double seconds = 0;
   std::string refusal;  // the quality gate's line, empty when it passes
   Eigen::VectorXd

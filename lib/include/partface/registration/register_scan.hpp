@@ -25,6 +25,12 @@ namespace partface::registration {
 // front of the template's middle.
 std::vector<char> face_region(const model::PartModel& model, const measure::Landmarks* landmarks);
 
+// The region that pairs with the scan (#V flags): the face region, the ears, and the mask between them (z
+// in front of the ears' back minus 5 mm, the face region's heights). The ears and the sides of the head
+// follow the scan where it has them (rejected pairs pull nothing where it does not) and are the model's
+// prediction elsewhere; the gate and the readout stay on the face region.
+std::vector<char> fit_region(const model::PartModel& model, const measure::Landmarks* landmarks);
+
 struct NamedPoint {
   std::string name;       // a landmark name of the model's landmarks (landmark_names())
   Eigen::Vector3d point;  // in the scan's frame, mm
@@ -37,8 +43,9 @@ struct RegisterOptions {
   std::optional<Eigen::Matrix4d> start_pose;
   bool model_fit = true;  // false: NICP from the start's rigid placement of the mean
   bool nonrigid = true;   // false: the model fit alone (a test's control)
-  ModelFitOptions fit;    // its active flags are set to the face region
-  NicpOptions nicp;       // its active flags are set to the face region
+  ModelFitOptions fit;    // its active flags are set to the fit region (the face region without fit_ears)
+  NicpOptions nicp;       // its active flags are set as the fit's
+  bool fit_ears = true;   // false: only the face region pairs (the ears are the model's prediction)
   // After the model's fit, NICP starts at this stiffness (the schedule's stiffer steps dropped): the prior is
   // in place and they move nothing (on six hard scans of sample-ict --raw the correspondence error's median
   // 0.948 mm from 50, 0.953 from 5, at half the time).
