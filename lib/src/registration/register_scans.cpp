@@ -17,7 +17,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // Changes whenever the registration's steps or defaults change what a scan registers to.
-constexpr const char* kRegistrationVersion = "partface-registration 6";
+constexpr const char* kRegistrationVersion = "partface-registration 7";
 
 }  // namespace
 
