@@ -41,6 +41,7 @@ add_library(partface_core
   src/mesh/align.cpp
   src/mesh/aligned_distance.cpp
   src/pca/pca.cpp
+  src/regression/regression.cpp
   src/mesh/laplacian.cpp
   src/blend/blender.cpp
   src/model/geometric_error.cpp
@@ -48,7 +49,6 @@ add_library(partface_core
   src/model/cohort.cpp
   src/select/eigen_selection.cpp
   src/select/measurement_selection.cpp
-  src/mapping/mapping.cpp
   src/mapping/anthropometry.cpp
   src/build/build.cpp
   src/build/model_file.cpp

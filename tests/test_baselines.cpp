@@ -236,7 +236,7 @@ TEST(Splocs, LocalRefitRefitsTheMappingOnTheChosenComponents) {
     }
     const std::vector<int> S = {0, 1};
     const Eigen::MatrixXd gram = g.basis.transpose() * g.basis, inner = g.basis.transpose() * X;
-    g.map = mapping::fit_mapping(Z, mapping::pseudo_inverse(gram) * inner, S);
+    g.map = regression::fit_mapping(Z, regression::pseudo_inverse(gram) * inner, S);
     g.active = Eigen::Matrix<char, Eigen::Dynamic, Eigen::Dynamic>::Zero(nm, 2);
     g.active(0, 0) = 1;
     g.active(1, 1) = 1;
@@ -258,7 +258,7 @@ TEST(Splocs, LocalRefitRefitsTheMappingOnTheChosenComponents) {
     EXPECT_EQ(own(1), 0.0);
     // Independently: the train faces' least-squares weights on component 0 alone, then their mapping.
     const Eigen::MatrixXd b0 = (g.basis.col(0).transpose() * X) / g.basis.col(0).squaredNorm();
-    EXPECT_NEAR(own(0), mapping::fit_mapping(Z, b0, S).delta(dz)(0), 1e-12);
+    EXPECT_NEAR(own(0), regression::fit_mapping(Z, b0, S).delta(dz)(0), 1e-12);
     if (correlated)
       EXPECT_GT(std::abs(own(0) - joint(0)), 0.05) << "the refit changed nothing on correlated components";
     else
@@ -268,7 +268,7 @@ TEST(Splocs, LocalRefitRefitsTheMappingOnTheChosenComponents) {
     const Eigen::VectorXd own1 = baselines::group_delta(g, dz, {1});
     EXPECT_EQ(own1(0), 0.0);
     const Eigen::MatrixXd b1 = (g.basis.col(1).transpose() * X) / g.basis.col(1).squaredNorm();
-    EXPECT_NEAR(own1(1), mapping::fit_mapping(Z, b1, S).delta(dz)(0), 1e-12);
+    EXPECT_NEAR(own1(1), regression::fit_mapping(Z, b1, S).delta(dz)(0), 1e-12);
     const Eigen::VectorXd again = baselines::group_delta(g, dz, {0});
     EXPECT_EQ(again(0), own(0));
     EXPECT_EQ(again(1), 0.0);

@@ -429,7 +429,7 @@ TEST_F(IctExperiments, SelectionStudyVariantsAreTheirSelections) {
   EXPECT_EQ(v[1].folds, 4);
   EXPECT_EQ(v[2].landmark_sigma, 1.0);
   const auto& file = ctx_->file();
-  const auto standardizer = mapping::fit_standardizer(ctx_->F_train);
+  const auto standardizer = regression::fit_standardizer(ctx_->F_train);
   for (int d = 0; d < parts::kNumParts; ++d) {
     const auto data =
         mapping::prediction_data(file.model, d, ctx_->data, standardizer, ctx_->F_train, ctx_->F_validation);

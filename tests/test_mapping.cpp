@@ -10,9 +10,9 @@
 #include "partface/build/build.hpp"
 #include "partface/core/error.hpp"
 #include "partface/mapping/anthropometry.hpp"
-#include "partface/mapping/mapping.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/model/geometric_error.hpp"
+#include "partface/regression/regression.hpp"
 #include "partface/select/measurement_selection.hpp"
 #include "support/test_support.hpp"
 
@@ -34,14 +34,14 @@ Eigen::MatrixXd gaussian(int rows, int cols, unsigned seed) {
 TEST(Mapping, RecoversAnExactLinearMapAndReproducesTrainWeights) {
   // 6 measurements on 40 faces; weights b = A z + c exactly, using measurements 0, 2, 5.
   const Eigen::MatrixXd F = 50.0 + 5.0 * gaussian(6, 40, 1).array();
-  const auto s = mapping::fit_standardizer(F);
+  const auto s = regression::fit_standardizer(F);
   const Eigen::MatrixXd Z = s.apply(F);
   const Eigen::MatrixXd A = gaussian(4, 3, 2);
   const Eigen::VectorXd c = gaussian(4, 1, 3);
   Eigen::MatrixXd Zs(3, 40);
   Zs << Z.row(0), Z.row(2), Z.row(5);
   const Eigen::MatrixXd B = (A * Zs).colwise() + c;
-  const auto map = mapping::fit_mapping(Z, B, {0, 2, 5});
+  const auto map = regression::fit_mapping(Z, B, {0, 2, 5});
   EXPECT_LT((map.M.leftCols(3) - A).cwiseAbs().maxCoeff(), 1e-10);
   EXPECT_LT((map.M.col(3) - c).cwiseAbs().maxCoeff(), 1e-10);
   for (int i = 0; i < 40; ++i) EXPECT_LT((map.predict(Z.col(i)) - B.col(i)).norm(), 1e-10);
@@ -59,12 +59,12 @@ TEST(Mapping, RecoversAnExactLinearMapAndReproducesTrainWeights) {
 TEST(Mapping, RankDeficientMeasurementsAreDetectedAndStayFinite) {
   Eigen::MatrixXd F = 50.0 + 5.0 * gaussian(4, 30, 4).array();
   F.row(3) = F.row(1);  // measurement 3 duplicates measurement 1
-  const auto s = mapping::fit_standardizer(F);
+  const auto s = regression::fit_standardizer(F);
   const Eigen::MatrixXd Z = s.apply(F);
   const Eigen::MatrixXd B = gaussian(2, 2, 5) * Z.topRows(2);
-  const auto full = mapping::fit_mapping(Z, B, {0, 1, 2});
+  const auto full = regression::fit_mapping(Z, B, {0, 1, 2});
   EXPECT_EQ(full.rank, 4);
-  const auto dup = mapping::fit_mapping(Z, B, {0, 1, 3});
+  const auto dup = regression::fit_mapping(Z, B, {0, 1, 3});
   EXPECT_EQ(dup.rank, 3);  // 4 columns, one repeated
   EXPECT_TRUE(dup.M.allFinite());
   for (int i = 0; i < 30; ++i) EXPECT_LT((dup.predict(Z.col(i)) - B.col(i)).norm(), 1e-9);
@@ -75,11 +75,11 @@ TEST(Mapping, RankDeficientMeasurementsAreDetectedAndStayFinite) {
 TEST(Mapping, ConstantMeasurementsAreFlaggedAndUncorrelated) {
   Eigen::MatrixXd F = gaussian(3, 20, 4);
   F.row(1).setConstant(42.0);
-  const auto s = mapping::fit_standardizer(F);
+  const auto s = regression::fit_standardizer(F);
   EXPECT_TRUE(s.constant[1]);
   EXPECT_FALSE(s.constant[0]);
   EXPECT_DOUBLE_EQ(s.sd(1), 1.0);
-  const Eigen::MatrixXd R = mapping::correlation(F);
+  const Eigen::MatrixXd R = regression::correlation(F);
   EXPECT_DOUBLE_EQ(R(1, 0), 0.0);
   EXPECT_DOUBLE_EQ(R(1, 1), 1.0);
   EXPECT_NEAR(R(0, 2), R(2, 0), 1e-15);
@@ -92,14 +92,14 @@ TEST(CorrelatedEdit, LocksHoldAndUncorrelatedMeasurementsStay) {
   C(1, 2) = C(2, 1) = 0.4;  // 3 uncorrelated with all
   Eigen::VectorXd one(1);
   one << 2.0;
-  const Eigen::VectorXd d = mapping::correlated_delta(C, {0}, one);
+  const Eigen::VectorXd d = regression::correlated_delta(C, {0}, one);
   EXPECT_DOUBLE_EQ(d(0), 2.0);
   EXPECT_NEAR(d(1), 1.6, 1e-12);  // Cor_10 * Δz_0
   EXPECT_NEAR(d(2), 1.0, 1e-12);
   EXPECT_NEAR(d(3), 0.0, 1e-12);  // correlation 0: unchanged
   Eigen::VectorXd two(2);
   two << 2.0, 0.0;  // measurement 1 locked
-  const Eigen::VectorXd l = mapping::correlated_delta(C, {0, 1}, two);
+  const Eigen::VectorXd l = regression::correlated_delta(C, {0, 1}, two);
   EXPECT_DOUBLE_EQ(l(1), 0.0);
   // Gaussian conditional mean of 2 given z0 = 2, z1 = 0.
   Eigen::Matrix2d Ckk;
@@ -221,7 +221,7 @@ TEST(MeasurementSelection, LeaveOneOutErrorsAreTheMappingFittedWithoutTheFace) {
     for (int j = 0; j < train; ++j)
       if (j != i) others.push_back(j);
     const Eigen::MatrixXd Z = d.Z_train(Eigen::all, others), B = d.B_train(Eigen::all, others);
-    const auto map = mapping::fit_mapping(Z, B, set);
+    const auto map = regression::fit_mapping(Z, B, set);
     const Eigen::VectorXd x = d.mean + d.basis * map.predict(d.Z_train.col(i));
     const double expected = model::part_error(mesh::unflatten(x), d.truth[static_cast<std::size_t>(i)], all);
     EXPECT_NEAR(held[static_cast<std::size_t>(i)], expected, 1e-9) << "face " << i;
@@ -317,7 +317,7 @@ TEST_P(Anthropometry, IncrementalSelectionMatchesTheRefitPath) {
     // Both paths share the split-coordinate error loop: check it against the plain one (reconstruct the
     // part in interleaved coordinates, Kabsch by mesh::kabsch, mean distance: model::part_error).
     const auto errors = select::prediction_errors(data, fast.selected);
-    const auto map = mapping::fit_mapping(data.Z_train, data.B_train, fast.selected);
+    const auto map = regression::fit_mapping(data.Z_train, data.B_train, fast.selected);
     std::vector<int> all(static_cast<std::size_t>(data.mean.size() / 3));
     for (std::size_t v = 0; v < all.size(); ++v) all[v] = static_cast<int>(v);
     for (Eigen::Index i : {Eigen::Index(0), data.Z_train.cols() + 1}) {
@@ -342,7 +342,7 @@ TEST_P(Anthropometry, NeverSelectsAConstantMeasurement) {
   const int nb = measure::measurement_index("NB");
   Ft.row(nb).setConstant(35.0);  // make NB constant on every face
   Fv.row(nb).setConstant(35.0);
-  const auto s = mapping::fit_standardizer(Ft);
+  const auto s = regression::fit_standardizer(Ft);
   ASSERT_TRUE(s.constant[static_cast<std::size_t>(nb)]);
   const auto sel = select::select_measurements(mapping::prediction_data(m, 1, built_->data, s, Ft, Fv));
   EXPECT_EQ(std::count(sel.selected.begin(), sel.selected.end(), nb), 0);

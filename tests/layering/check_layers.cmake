@@ -1,6 +1,6 @@
 # The layering of PartFace: no file includes a header of a layer above its own. Lowest first; areas of one
 # layer may include each other. Run: cmake -DROOT=<source dir> -P check_layers.cmake (a CTest test does).
-set(layers "core" "mesh" "io" "parts,measure,data" "pca,blend" "model" "select,mapping" "build"
+set(layers "core" "mesh" "io" "parts,measure,data" "pca,blend,regression" "model" "select" "mapping" "build"
            "edit,annotate,registration" "baselines" "experiments" "viewer")
 set(rank 0)
 foreach(layer IN LISTS layers)

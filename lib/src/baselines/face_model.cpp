@@ -111,7 +111,7 @@ Eigen::MatrixXd train_coefficients(const LinearGroup& g, const std::vector<mesh:
 // The group's mapping and coefficient scale from the train faces' coefficients.
 void set_train_fit(LinearGroup& g, const TrainingSet& t) {
   const Eigen::MatrixXd B = train_coefficients(g, *t.faces);
-  g.map = mapping::fit_mapping(t.Z, B, t.measurements);
+  g.map = regression::fit_mapping(t.Z, B, t.measurements);
   const Eigen::MatrixXd C = B.colwise() - B.rowwise().mean();
   g.sd = (C.rowwise().squaredNorm() / std::max<double>(1.0, static_cast<double>(B.cols() - 1))).cwiseSqrt();
   for (Eigen::Index j = 0; j < g.sd.size(); ++j) g.sd(j) = std::max(g.sd(j), 1e-9);
@@ -392,14 +392,15 @@ Eigen::VectorXd group_delta(const LinearGroup& g, const Eigen::VectorXd& dz, con
   }
   // The moving components' least-squares weights of the train faces on their own span, then their mapping.
   const auto& r = *g.refit;
-  std::shared_ptr<const mapping::PartMapping> map;
+  std::shared_ptr<const regression::PartMapping> map;
   {
     std::lock_guard<std::mutex> lock(r.mu);
     if (const auto it = r.mappings.find(moving); it != r.mappings.end()) map = it->second;
   }
   if (!map) {
-    const Eigen::MatrixXd B = mapping::pseudo_inverse(r.gram(moving, moving)) * r.inner(moving, Eigen::all);
-    map = std::make_shared<const mapping::PartMapping>(mapping::fit_mapping(r.Z, B, r.measurements));
+    const Eigen::MatrixXd B =
+        regression::pseudo_inverse(r.gram(moving, moving)) * r.inner(moving, Eigen::all);
+    map = std::make_shared<const regression::PartMapping>(regression::fit_mapping(r.Z, B, r.measurements));
     std::lock_guard<std::mutex> lock(r.mu);
     r.mappings.emplace(moving, map);  // another thread's equal mapping may have come first: either is it
   }
@@ -419,7 +420,7 @@ std::unique_ptr<LinearFaceModel> make_splocs(const TrainingSet& t, const SplocsM
   g.mean = mesh::flatten(s.mean);
   g.basis = s.components.transpose();
   // Least squares on components that need not be orthogonal: (C C^T)^+ C.
-  g.projector = mapping::pseudo_inverse(s.components * s.components.transpose()) * s.components;
+  g.projector = regression::pseudo_inverse(s.components * s.components.transpose()) * s.components;
   set_train_fit(g, t);
   const auto nm = static_cast<Eigen::Index>(measure::measurement_table().size());
   const int K = s.num_components();

@@ -403,7 +403,7 @@ MeasurementExperiment measurement_experiment(const Context& c) {
   for (int k = 0; k < static_cast<int>(Ft.rows()); ++k)
     if (!anth.standardizer.constant[static_cast<std::size_t>(k)]) all.push_back(k);
 
-  std::array<mapping::PartMapping, parts::kNumParts> all_maps;
+  std::array<regression::PartMapping, parts::kNumParts> all_maps;
   for (int d = 0; d < parts::kNumParts; ++d) {
     const auto pd = mapping::prediction_data(m, d, c.data, anth.standardizer, Ft, Fv);
     for (int variant = 0; variant < 2; ++variant) {
@@ -416,7 +416,7 @@ MeasurementExperiment measurement_experiment(const Context& c) {
       (variant == 0 ? out.fig6_validation[d].selected : out.fig6_validation[d].all) =
           va / static_cast<double>(c.data.validation.size());
     }
-    all_maps[d] = mapping::fit_mapping(Zt, m.scores[d].topRows(m.selected[d]), all);
+    all_maps[d] = regression::fit_mapping(Zt, m.scores[d].topRows(m.selected[d]), all);
   }
   // Fig. 14, over the union of the selected measurements.
   const blend::Blender blender(m.reference, m.mask);

@@ -80,7 +80,7 @@ std::vector<AllMeasurementsEdit> all_measurements_edits(const Context& c) {
     e.all_count = static_cast<int>(all.size());
     Eigen::VectorXd zc = z;
     zc(e.measurement) += 1.0;
-    const auto every = mapping::fit_mapping(Zt, m.scores[d].topRows(m.selected[d]), all);
+    const auto every = regression::fit_mapping(Zt, m.scores[d].topRows(m.selected[d]), all);
     model::PartWeights bs = own, ba = own;
     bs[d] = sel.predict(zc);
     ba[d] = every.predict(zc);

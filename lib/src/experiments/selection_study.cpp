@@ -65,7 +65,7 @@ std::vector<SelectionVariant> selection_study(const Context& c, const SelectionS
       Ft = measure_faces_with_landmark_noise(c.data.train, lm, spec.sigma, o.seed);
       Fv = measure_faces_with_landmark_noise(c.data.validation, lm, spec.sigma, o.seed + 1);
     }
-    const auto standardizer = mapping::fit_standardizer(Ft);
+    const auto standardizer = regression::fit_standardizer(Ft);
     for (int d = 0; d < parts::kNumParts; ++d) {
       const auto data = mapping::prediction_data(file.model, d, c.data, standardizer, Ft, Fv);
       select::MeasurementSelectionOptions so;

@@ -31,7 +31,7 @@ Eigen::MatrixXd measure_faces(const std::vector<mesh::Vertices>& faces, const me
 }
 
 select::PartPredictionData prediction_data(const model::PartModel& m, int d, const model::AlignedCohort& data,
-                                           const Standardizer& s, const Eigen::MatrixXd& F_train,
+                                           const regression::Standardizer& s, const Eigen::MatrixXd& F_train,
                                            const Eigen::MatrixXd& F_validation, int max_points) {
   select::PartPredictionData p;
   const auto& P = m.parts[d];
@@ -70,8 +70,8 @@ AnthropometricModel fit_anthropometry(const model::PartModel& m, const model::Al
   AnthropometricModel a;
   a.landmarks = lm;
   const Eigen::MatrixXd Ft = measure_faces(data.train, lm), Fv = measure_faces(data.validation, lm);
-  a.standardizer = fit_standardizer(Ft);
-  a.correlation = correlation(Ft);
+  a.standardizer = regression::fit_standardizer(Ft);
+  a.correlation = regression::correlation(Ft);
   const Eigen::MatrixXd Zt = a.standardizer.apply(Ft);
   for (int d = 0; d < parts::kNumParts; ++d) {
     std::vector<int> set;
@@ -88,7 +88,7 @@ AnthropometricModel fit_anthropometry(const model::PartModel& m, const model::Al
       a.selection[d].selected = set;
       a.selection[d].stop_reason = "not run (all measurements)";
     }
-    a.parts[d] = fit_mapping(Zt, train_weights(m, d), set);
+    a.parts[d] = regression::fit_mapping(Zt, train_weights(m, d), set);
     if (a.parts[d].rank < static_cast<int>(set.size()) + 1) {
       opt.report.say(
           format("[measurements] %s: the measurement matrix has rank %d of %zu (collinear measurements; the "
@@ -215,10 +215,11 @@ MeasurementDelta measurement_delta(const AnthropometricModel& a, const Eigen::Ve
         dz_held(dz_held.size() - 1) = 0.0;
       }
     }
-    plan.dz = correlated_delta(a.correlation, held, dz_held);
+    plan.dz = regression::correlated_delta(a.correlation, held, dz_held);
     for (std::size_t k = 0; k < req.scale.size() && k < req.changes.size(); ++k)
       dz_held(static_cast<Eigen::Index>(k)) *= req.scale[k];
-    plan.dz_applied = req.scale.empty() ? plan.dz : correlated_delta(a.correlation, held, dz_held);
+    plan.dz_applied =
+        req.scale.empty() ? plan.dz : regression::correlated_delta(a.correlation, held, dz_held);
   }
   plan.target = f + plan.dz.cwiseProduct(a.standardizer.sd);
 

@@ -161,7 +161,7 @@ Fit fit_and_reconstruct(const PartPredictionData& d, const Split& s, const std::
                         int threads) {
   Fit f;
   f.split = &s;
-  const mapping::PartMapping map = mapping::fit_mapping(d.Z_train(Eigen::all, s.fit), s.B_fit, set);
+  const regression::PartMapping map = regression::fit_mapping(d.Z_train(Eigen::all, s.fit), s.B_fit, set);
   f.F_fit = design(d, set, s.fit);
   f.F_eval = design(d, set, s.eval);
   f.rank = map.rank;

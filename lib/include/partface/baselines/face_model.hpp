@@ -17,7 +17,7 @@
 #include "partface/baselines/splocs.hpp"
 #include "partface/build/model_file.hpp"
 #include "partface/edit/face_editor.hpp"
-#include "partface/mapping/mapping.hpp"
+#include "partface/regression/regression.hpp"
 
 namespace partface::baselines {
 
@@ -99,12 +99,12 @@ std::unique_ptr<FaceModel> make_ours(std::shared_ptr<const edit::FaceEditor> edi
 
 // A linear model made of groups (vertex domains with a mean and a basis); shared vertices are averaged.
 struct LinearGroup {
-  std::vector<int> domain;    // vertex indices (n)
-  Eigen::VectorXd mean;       // 3n
-  Eigen::MatrixXd basis;      // 3n by k
-  Eigen::MatrixXd projector;  // k by 3n: least-squares coefficients of a centred domain
-  Eigen::VectorXd sd;         // k: standard deviation of each coefficient over the train faces
-  mapping::PartMapping map;   // measurements -> the group's k weights
+  std::vector<int> domain;      // vertex indices (n)
+  Eigen::VectorXd mean;         // 3n
+  Eigen::MatrixXd basis;        // 3n by k
+  Eigen::MatrixXd projector;    // k by 3n: least-squares coefficients of a centred domain
+  Eigen::VectorXd sd;           // k: standard deviation of each coefficient over the train faces
+  regression::PartMapping map;  // measurements -> the group's k weights
   // active(m, j): component j moves when measurement m is edited (#measurements by k).
   Eigen::Matrix<char, Eigen::Dynamic, Eigen::Dynamic> active;
   // Refit (splocs-local-refit): an edit re-projects the train faces on the span of the components it moves
@@ -117,7 +117,7 @@ struct LinearGroup {
     // The mapping of each set of moving components met so far (it depends on the set alone, so the edits of
     // one measurement share it). Guarded: edits run on several threads.
     mutable std::mutex mu;
-    mutable std::map<std::vector<Eigen::Index>, std::shared_ptr<const mapping::PartMapping>> mappings;
+    mutable std::map<std::vector<Eigen::Index>, std::shared_ptr<const regression::PartMapping>> mappings;
   };
   std::shared_ptr<const Refit> refit;
 };

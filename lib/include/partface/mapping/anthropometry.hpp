@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "partface/core/progress.hpp"
-#include "partface/mapping/mapping.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/model/part_model.hpp"
+#include "partface/regression/regression.hpp"
 #include "partface/select/measurement_selection.hpp"
 
 namespace partface::model {
@@ -21,9 +21,9 @@ namespace partface::mapping {
 
 struct AnthropometricModel {
   measure::Landmarks landmarks;
-  Standardizer standardizer;                        // over the train faces
-  Eigen::MatrixXd correlation;                      // #measurements square, Pearson over the train faces
-  std::array<PartMapping, parts::kNumParts> parts;  // selected set and M_d per part
+  regression::Standardizer standardizer;  // over the train faces
+  Eigen::MatrixXd correlation;            // #measurements square, Pearson over the train faces
+  std::array<regression::PartMapping, parts::kNumParts> parts;  // selected set and M_d per part
   std::array<select::MeasurementSelection, parts::kNumParts> selection;
 
   bool empty() const { return correlation.size() == 0; }
@@ -39,7 +39,8 @@ inline constexpr int kMaxErrorPoints = model::kMaxErrorPoints;
 // weighs its vertices as the model's D_GE does (model::error_weights), on at most max_points of them (0:
 // every vertex).
 select::PartPredictionData prediction_data(const model::PartModel& model, int d,
-                                           const model::AlignedCohort& data, const Standardizer& standardizer,
+                                           const model::AlignedCohort& data,
+                                           const regression::Standardizer& standardizer,
                                            const Eigen::MatrixXd& F_train,
                                            const Eigen::MatrixXd& F_validation,
                                            int max_points = kMaxErrorPoints);

@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "partface/mapping/mapping.hpp"
 #include "partface/mesh/mesh.hpp"
+#include "partface/regression/regression.hpp"
 
 namespace partface::select {
 

@@ -1,4 +1,4 @@
-#include "partface/mapping/mapping.hpp"
+#include "partface/regression/regression.hpp"
 
 #include <Eigen/Eigenvalues>
 
@@ -8,7 +8,7 @@
 
 #include "partface/core/error.hpp"
 
-namespace partface::mapping {
+namespace partface::regression {
 
 Standardizer fit_standardizer(const Eigen::MatrixXd& F) {
   if (F.cols() < 2) throw Error("standardisation needs at least 2 faces");
@@ -130,4 +130,4 @@ Eigen::VectorXd correlated_delta(const Eigen::MatrixXd& cor, const std::vector<i
   return dz;
 }
 
-}  // namespace partface::mapping
+}  // namespace partface::regression

@@ -1,10 +1,12 @@
 #pragma once
-// Mapping anthropometric measurements to part weights (§6.1, Eq. 6-9, lib/README.md §7), and Pearson
-// correlations between measurements for correlated edits (§6.3, Eq. 11).
+// The regression pieces under the anthropometric mapping (§6.1, Eq. 6-9, lib/README.md §7), which both the
+// measurement selection (select/) and the mapping (mapping/) fit: the measurements' standardisation, the
+// linear map from measurements to part weights and its fit, pseudo-inverses, and the Pearson correlations
+// of correlated edits (§6.3, Eq. 11).
 #include <Eigen/Core>
 #include <vector>
 
-namespace partface::mapping {
+namespace partface::regression {
 
 // Per-measurement standardisation from the train faces: z = (f - mean) / sd. A constant measurement
 // (sd below 1e-12 of its magnitude) gets sd = 1 and is flagged: it carries no information.
@@ -46,4 +48,4 @@ Eigen::MatrixXd correlation(const Eigen::MatrixXd& F);
 Eigen::VectorXd correlated_delta(const Eigen::MatrixXd& cor, const std::vector<int>& fixed,
                                  const Eigen::VectorXd& dz_fixed);
 
-}  // namespace partface::mapping
+}  // namespace partface::regression
