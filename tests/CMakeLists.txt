@@ -59,6 +59,7 @@ partface_add_test(test_data test_data.cpp)
 partface_add_test(test_annotate test_annotate.cpp)
 partface_add_test(test_registration test_registration.cpp)
 partface_add_test(test_pca test_pca.cpp)
+partface_add_test(test_numerics test_numerics.cpp)
 partface_add_test(test_blend test_blend.cpp GROUP Data/Blending/ict "Data/Blending.*/ict")
 partface_add_test(test_model test_model.cpp GROUP IctModelFile "IctModelFile.*")
 partface_add_test(test_select test_select.cpp)
@@ -105,5 +106,20 @@ function(partface_add_source_check name script)
   set_tests_properties(Layering.APlanted${name}Violation PROPERTIES WILL_FAIL TRUE)
   set_tests_properties(Layering.${name} Layering.APlanted${name}Violation PROPERTIES LABELS unit TIMEOUT 60)
 endfunction()
-partface_add_source_check(NoFileIncludesALayerAbove check_layers.cmake)
+
+# The layering is the build's (lib/CMakeLists.txt): an area compiles against its own headers and those of
+# the areas it links. A planted include of an area above fails to compile; the same set-up with headers of
+# the area and one below compiles (the control). The probes build on demand, one at a time.
+foreach(probe upward_include downward_include)
+  add_library(layering_${probe} OBJECT EXCLUDE_FROM_ALL layering/${probe}.cpp)
+  target_link_libraries(layering_${probe} PRIVATE partface::mesh)
+endforeach()
+add_test(NAME Layering.AnUpwardIncludeFailsToCompile
+         COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target layering_upward_include)
+set_tests_properties(Layering.AnUpwardIncludeFailsToCompile PROPERTIES
+                     PASS_REGULAR_EXPRESSION "partface/blend/blender.hpp: No such file")
+add_test(NAME Layering.ADownwardIncludeCompiles
+         COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target layering_downward_include)
+set_tests_properties(Layering.AnUpwardIncludeFailsToCompile Layering.ADownwardIncludeCompiles PROPERTIES
+                     LABELS unit TIMEOUT 120 RESOURCE_LOCK build_tree)
 partface_add_source_check(TheLibraryPrintsNothing check_silent_core.cmake)

@@ -5,11 +5,11 @@
 #include <cmath>
 #include <limits>
 
+#include "partface/base/error.hpp"
+#include "partface/base/random.hpp"
 #include "partface/baselines/clustered_pca.hpp"
 #include "partface/baselines/face_model.hpp"
 #include "partface/baselines/splocs.hpp"
-#include "partface/core/error.hpp"
-#include "partface/core/random.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/pca/pca.hpp"
@@ -326,35 +326,6 @@ TEST(ClusteredPca, SeparatesIndependentHalvesIntoConnectedRegions) {
   ASSERT_EQ(cp.regions.size(), 2u);
   EXPECT_EQ(cp.coverage.minCoeff(), 1.0);
   EXPECT_EQ(cp.coverage.maxCoeff(), 2.0);
-}
-
-// k-means' restarts: restart r is the single run seeded r k draws into the seed's stream (a SplitMix64 state
-// advances by one constant per draw), the best of them by inertia is kept, and threads change nothing. Fails
-// for restarts that all start at the seed (checked).
-TEST(ClusteredPca, KMeansKeepsTheBestRestartOfTheSeedsStream) {
-  SplitMix64 rng(5);
-  Eigen::MatrixXd Y(4000, 4);  // uniform points: many local minima
-  for (Eigen::Index i = 0; i < Y.size(); ++i) Y.data()[i] = rng.uniform01();
-  const int k = 9, restarts = 6;
-  const std::uint64_t seed = 42, gamma = 0x9E3779B97F4A7C15ULL;
-  double best = std::numeric_limits<double>::infinity();
-  int best_r = -1;
-  std::vector<int> best_labels;
-  for (int r = 0; r < restarts; ++r) {
-    const auto one = baselines::kmeans(Y, k, 1, seed + static_cast<std::uint64_t>(r * k) * gamma);
-    if (one.inertia < best) {
-      best = one.inertia;
-      best_r = r;
-      best_labels = one.labels;
-    }
-  }
-  ASSERT_GT(best_r, 0) << "the first restart is the best: the data cannot tell the restarts' streams apart";
-  const auto all = baselines::kmeans(Y, k, restarts, seed);
-  EXPECT_EQ(all.inertia, best);
-  EXPECT_EQ(all.labels, best_labels);
-  const auto threaded = baselines::kmeans(Y, k, restarts, seed, 3);
-  EXPECT_EQ(threaded.inertia, all.inertia);
-  EXPECT_EQ(threaded.labels, all.labels);
 }
 
 // The subspace solves, the k-means restarts and the regions' PCAs run on threads; the fit is the same bits on

@@ -10,7 +10,7 @@
 
 #include "partface/blend/blender.hpp"
 #include "partface/build/build.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/laplacian.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/model/geometric_error.hpp"

@@ -6,8 +6,8 @@
 #include <random>
 #include <vector>
 
-#include "partface/core/error.hpp"
-#include "partface/core/statistics.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/statistics.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/data/screen.hpp"
 #include "partface/mesh/io.hpp"

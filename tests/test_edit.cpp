@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "partface/build/model_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/align.hpp"

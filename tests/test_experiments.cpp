@@ -6,7 +6,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/edit/closed_loop.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/differences.hpp"

@@ -12,9 +12,9 @@
 #include <random>
 #include <thread>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
-#include "partface/core/kernels.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/kernels.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/io/hdf5.hpp"
 #include "partface/io/json_read.hpp"

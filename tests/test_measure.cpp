@@ -6,7 +6,7 @@
 #include <cmath>
 #include <map>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/measure/measurements.hpp"

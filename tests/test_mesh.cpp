@@ -10,7 +10,7 @@
 
 #include <Eigen/Geometry>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/aligned_distance.hpp"
 #include "partface/mesh/geometry.hpp"

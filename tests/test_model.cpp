@@ -10,7 +10,7 @@
 
 #include "partface/build/build.hpp"
 #include "partface/build/model_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/io/hdf5.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/model/cohort.hpp"

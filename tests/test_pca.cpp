@@ -4,7 +4,7 @@
 #include <Eigen/Geometry>
 #include <random>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/pca/pca.hpp"
 #include "support/test_support.hpp"

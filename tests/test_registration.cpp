@@ -8,7 +8,7 @@
 #include <cmath>
 #include <vector>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"
@@ -161,17 +161,30 @@ TEST(Registration, TheAutomaticStartFindsTheScansPose) {
               worst, start.rms);
 }
 
+// The ICT fixture of the tests below: a 24-face part model with anthropometry, its faces, and a face taken
+// to the model's frame.
+class IctRegistration : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    built_ = test::ict_model(24, 6);
+    if (!built_) GTEST_SKIP() << "ICT data not found";
+    data_ = test::ict_dataset(24, 6);
+  }
+  const model::PartModel& model() const { return built_->file.model; }
+  mesh::Vertices in_model_frame(const mesh::Vertices& raw) const {
+    return mesh::apply(mesh::kabsch(raw, model().reference.V), raw);
+  }
+  const build::BuildResult* built_ = nullptr;
+  const test::IctDataset* data_ = nullptr;
+};
+
 // The model's prior, on the ICT fixture (a 24-face part model): fitted to a raw scan of a validation face
 // (remeshed at 2 mm, the back of the head cut away, turned 30 degrees), the part model puts the template's
 // front vertices where they belong (their true place: the face on the ICT topology) far better than the rigid
 // start of the mean does (a rigid start on the mean is off by the face's own shape, sideways too).
-TEST(IctRegistration, TheModelFitPutsTheTemplateWhereTheFaceIs) {
-  const auto* built = test::ict_model(24, 6);
-  if (!built) GTEST_SKIP() << "ICT data not found";
-  const auto* data = test::ict_dataset(24, 6);
-  const auto& m = built->file.model;
-  const mesh::Mesh raw{data->validation_raw[0], data->F};
-  const mesh::Mesh face{mesh::apply(mesh::kabsch(raw.V, m.reference.V), raw.V), data->F};  // model frame
+TEST_F(IctRegistration, TheModelFitPutsTheTemplateWhereTheFaceIs) {
+  const auto& m = model();
+  const mesh::Mesh face{in_model_frame(data_->validation_raw[0]), data_->F};
   const double front = face.V.col(2).mean();
   const mesh::Mesh remeshed = mesh::isotropic_remesh(face, 2.0);
   std::vector<char> keep(static_cast<std::size_t>(remeshed.num_vertices()));
@@ -217,13 +230,9 @@ TEST(IctRegistration, TheModelFitPutsTheTemplateWhereTheFaceIs) {
 // the back of the head not in the scan), the parts move together as in the faces the model was built from,
 // so the unseen ears follow the face; fitted part by part, the ears have no pairs and stay the mean ears.
 // A joint prior that did not couple the parts, or a face composed without the unseen parts' weights, fails.
-TEST(IctRegistration, TheJointPriorCarriesTheFaceIntoThePartsTheScanDoesNotShow) {
-  const auto* built = test::ict_model(24, 6);
-  if (!built) GTEST_SKIP() << "ICT data not found";
-  const auto* data = test::ict_dataset(24, 6);
-  const auto& m = built->file.model;
-  const mesh::Vertices raw = data->train_raw[5];
-  const mesh::Vertices face = mesh::apply(mesh::kabsch(raw, m.reference.V), raw);  // the model's frame
+TEST_F(IctRegistration, TheJointPriorCarriesTheFaceIntoThePartsTheScanDoesNotShow) {
+  const auto& m = model();
+  const mesh::Vertices face = in_model_frame(data_->train_raw[5]);
   const double front = m.reference.V.col(2).mean();
   const int ears = static_cast<int>(parts::Part::ears);
   std::vector<char> keep(static_cast<std::size_t>(face.rows())), active(keep.size());
@@ -232,7 +241,7 @@ TEST(IctRegistration, TheJointPriorCarriesTheFaceIntoThePartsTheScanDoesNotShow)
     keep[static_cast<std::size_t>(v)] = !ear && face(v, 2) > front;
     active[static_cast<std::size_t>(v)] = !ear && m.reference.V(v, 2) > front + 5;
   }
-  const mesh::Mesh scan = mesh::submesh(mesh::Mesh{face, data->F}, keep);
+  const mesh::Mesh scan = mesh::submesh(mesh::Mesh{face, data_->F}, keep);
   registration::ModelFitOptions o;
   o.active = active;
   const auto joint = registration::fit_model(m, scan, Eigen::Matrix4d::Identity(), o);
@@ -255,13 +264,9 @@ TEST(IctRegistration, TheJointPriorCarriesTheFaceIntoThePartsTheScanDoesNotShow)
 // fitted with the ears and the sides of the head pairing, puts the template's ears on the scan's; with only
 // the face region pairing, the ears are the model's prediction from the face, millimetres off. A fit region
 // that left the ears out, or let them pull nothing, fails.
-TEST(IctRegistration, TheEarsOfTheScanPullTheFitWhereTheScanHasThem) {
-  const auto* built = test::ict_model(24, 6);
-  if (!built) GTEST_SKIP() << "ICT data not found";
-  const auto* data = test::ict_dataset(24, 6);
-  const auto& m = built->file.model;
-  const mesh::Vertices raw = data->validation_raw[1];
-  const mesh::Vertices face = mesh::apply(mesh::kabsch(raw, m.reference.V), raw);  // the model's frame
+TEST_F(IctRegistration, TheEarsOfTheScanPullTheFitWhereTheScanHasThem) {
+  const auto& m = model();
+  const mesh::Vertices face = in_model_frame(data_->validation_raw[1]);
   const int ears = static_cast<int>(parts::Part::ears);
   double ear_back = std::numeric_limits<double>::infinity();
   for (Eigen::Index v = 0; v < face.rows(); ++v)
@@ -273,14 +278,14 @@ TEST(IctRegistration, TheEarsOfTheScanPullTheFitWhereTheScanHasThem) {
   pose.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).toRotationMatrix();
   pose.topRightCorner<3, 1>() << 10, 20, -5;
   const mesh::Vertices truth = registration::transform(pose, face);
-  mesh::Mesh scan = mesh::submesh(mesh::Mesh{face, data->F}, keep);
+  mesh::Mesh scan = mesh::submesh(mesh::Mesh{face, data_->F}, keep);
   scan.V = registration::transform(pose, scan.V);
   registration::RegisterOptions o;
   o.start_pose = pose;
   o.nonrigid = false;  // the model fit alone: what it does with the pairs
-  const auto with_ears = registration::register_scan(m, &built->file.anthropometry.landmarks, scan, o);
+  const auto with_ears = registration::register_scan(m, &built_->file.anthropometry.landmarks, scan, o);
   o.fit_ears = false;
-  const auto without = registration::register_scan(m, &built->file.anthropometry.landmarks, scan, o);
+  const auto without = registration::register_scan(m, &built_->file.anthropometry.landmarks, scan, o);
   std::vector<double> at_with, at_without;
   for (Eigen::Index v = 0; v < face.rows(); ++v) {
     if (m.mask.labels[static_cast<std::size_t>(v)] != ears) continue;
@@ -297,13 +302,9 @@ TEST(IctRegistration, TheEarsOfTheScanPullTheFitWhereTheScanHasThem) {
 // The fit's given start (a study's start from the truth): with start weights (a face's projection) and a
 // known pose, the fit's face before any round is the model's face of those weights, posed; without them it is
 // the mean face, millimetres away. A fit that ignored the weights, or applied the pose the other way, fails.
-TEST(IctRegistration, TheModelFitStartsFromGivenWeightsAndPose) {
-  const auto* built = test::ict_model(24, 6);
-  if (!built) GTEST_SKIP() << "ICT data not found";
-  const auto* data = test::ict_dataset(24, 6);
-  const auto& m = built->file.model;
-  const mesh::Vertices raw = data->train_raw[3];
-  const mesh::Vertices face = mesh::apply(mesh::kabsch(raw, m.reference.V), raw);  // the model's frame
+TEST_F(IctRegistration, TheModelFitStartsFromGivenWeightsAndPose) {
+  const auto& m = model();
+  const mesh::Vertices face = in_model_frame(data_->train_raw[3]);
   Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();
   pose.topLeftCorner<3, 3>() =
       Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 0).normalized()).toRotationMatrix();
@@ -311,7 +312,7 @@ TEST(IctRegistration, TheModelFitStartsFromGivenWeightsAndPose) {
   const model::PartWeights b = model::project_face(m, face);
   const mesh::Vertices truth =
       registration::transform(pose, mapping::composite(m, model::part_positions(m, b)));
-  const mesh::Mesh scan{truth, data->F};
+  const mesh::Mesh scan{truth, data_->F};
   registration::ModelFitOptions o;
   o.iterations = 0;
   o.part_iterations = 0;

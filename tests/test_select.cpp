@@ -5,7 +5,7 @@
 #include <cstdio>
 
 #include "partface/build/build.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/select/eigen_selection.hpp"
 #include "support/test_support.hpp"
 

@@ -20,7 +20,7 @@
 
 #include "partface/annotate/annotation_session.hpp"
 #include "partface/build/build.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/io/vtp.hpp"

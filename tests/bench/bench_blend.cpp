@@ -9,7 +9,7 @@
 
 #include "bench_data.hpp"
 #include "partface/build/build.hpp"
-#include "partface/core/kernels.hpp"
+#include "partface/base/kernels.hpp"
 #include "partface/model/geometric_error.hpp"
 #include "partface/parts/mask.hpp"
 

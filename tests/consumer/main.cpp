@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/laplacian.hpp"

@@ -1,6 +1,6 @@
 // libFuzzer: the landmark reader (JSON, versioned) must throw partface::Error or return on any text.
 #include "fuzz_support.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/measure/measurements.hpp"
 

@@ -1,6 +1,6 @@
 // libFuzzer: the manifest reader must throw partface::Error or return, never crash, on any bytes.
 #include "fuzz_support.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/io/manifest.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

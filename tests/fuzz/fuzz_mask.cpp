@@ -1,7 +1,7 @@
 // libFuzzer: the mask reader (JSON, versioned, checked against the reference topology) must throw
 // partface::Error or return on any text.
 #include "fuzz_support.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/parts/mask.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -2,7 +2,7 @@
 // on any bytes.
 #include "fuzz_support.hpp"
 #include "partface/build/model_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const auto file = partface::fuzz::as_file(data, size, ".h5");

@@ -8,9 +8,9 @@
 #include "fuzz_support.hpp"
 #include "partface/build/build.hpp"
 #include "partface/build/model_file.hpp"
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
-#include "partface/core/random.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/random.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/parts/mask.hpp"
 

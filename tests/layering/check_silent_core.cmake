@@ -1,4 +1,4 @@
-# The core library prints nothing: progress and notes go through partface::Reporter (core/progress.hpp), and
+# The core library prints nothing: progress and notes go through partface::Reporter (base/progress.hpp), and
 # the command line decides what reaches the terminal. Run: cmake -DROOT=<source dir> -P check_silent_core.cmake
 if(NOT ROOT)
   message(FATAL_ERROR "pass -DROOT=<source dir>")

@@ -16,7 +16,7 @@
 #include <stdexcept>
 #include <tuple>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/parts/mask.hpp"

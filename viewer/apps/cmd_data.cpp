@@ -5,10 +5,10 @@
 #include <optional>
 
 #include "commands.hpp"
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
-#include "partface/core/progress.hpp"
-#include "partface/core/random.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/progress.hpp"
+#include "partface/base/random.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/data/raw_scan.hpp"
 #include "partface/data/screen.hpp"

@@ -5,8 +5,8 @@
 #include <memory>
 
 #include "commands.hpp"
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/face_figures.hpp"

@@ -15,8 +15,8 @@
 
 #include "commands.hpp"
 #include "partface/baselines/splocs.hpp"
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/differences.hpp"
 #include "partface/experiments/paper_values.hpp"

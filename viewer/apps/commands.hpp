@@ -7,7 +7,7 @@
 #include <optional>
 #include <string>
 
-#include "partface/core/progress.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/mesh/mesh.hpp"
 #include "partface/registration/register_scan.hpp"

@@ -6,7 +6,7 @@
 
 #include "commands.hpp"
 #include "partface/build/built_model.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/io/units.hpp"
 #include "partface/mesh/io.hpp"

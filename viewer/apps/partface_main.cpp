@@ -12,9 +12,9 @@
 #endif
 
 #include "commands.hpp"
-#include "partface/core/error.hpp"
-#include "partface/core/memory.hpp"
-#include "partface/core/version.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/memory.hpp"
+#include "partface/base/version.hpp"
 
 // Sanitizer builds allocate through the sanitizer, not glibc (GCC says so with __SANITIZE_*, clang with
 // __has_feature).

@@ -8,9 +8,9 @@
 
 #include "commands.hpp"
 #include "partface/build/model_file.hpp"
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
-#include "partface/core/version.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/version.hpp"
 #include "partface/experiments/context.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/mesh/align.hpp"

@@ -13,7 +13,7 @@
 #include <cstdio>
 #include <vector>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/viewer/key_table.hpp"
 #include "partface/viewer/part_figure.hpp"
 #include "partface/viewer/scene.hpp"

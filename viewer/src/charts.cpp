@@ -19,7 +19,7 @@
 
 #include <array>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/viewer/scene.hpp"
 
 namespace partface::viewer {

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <chrono>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 #include "partface/io/json_read.hpp"
 #include "partface/measure/measurements.hpp"
 

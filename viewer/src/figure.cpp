@@ -11,8 +11,8 @@
 #include <cmath>
 #include <fstream>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 #include "partface/io/json_read.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/mesh/io.hpp"

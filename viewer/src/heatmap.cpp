@@ -14,7 +14,7 @@
 #include <cmath>
 #include <set>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 
 namespace partface::viewer {
 namespace {

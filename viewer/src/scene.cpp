@@ -25,8 +25,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/geometry.hpp"
 
 namespace partface::viewer {

@@ -22,8 +22,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/geometry.hpp"

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
 

@@ -8,7 +8,7 @@
 #include <set>
 #include <sstream>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/io/csv.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/io.hpp"

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "partface/annotate/ict_rules.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/parts/mask.hpp"

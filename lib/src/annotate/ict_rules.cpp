@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/topology.hpp"
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <map>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/registration/nonrigid_icp.hpp"

@@ -8,51 +8,16 @@
 #include <limits>
 #include <map>
 
-#include "partface/core/error.hpp"
-#include "partface/core/parallel.hpp"
-#include "partface/core/random.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/parallel.hpp"
+#include "partface/base/random.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/numerics/kmeans.hpp"
+#include "partface/numerics/smallest_eigenvectors.hpp"
 
 namespace partface::baselines {
 namespace {
-
-// The k eigenvectors of smallest eigenvalue of the symmetric PSD matrix L (#V by k), by subspace
-// iteration on (L + shift I)^-1 with a Rayleigh-Ritz step each round.
-Eigen::MatrixXd smallest_eigenvectors(const Eigen::SparseMatrix<double>& L, int k, std::uint64_t seed,
-                                      int threads, int* iterations) {
-  const Eigen::Index n = L.rows();
-  const int p = std::min<int>(static_cast<int>(n), k + 8);
-  Eigen::SparseMatrix<double> I(n, n);
-  I.setIdentity();
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(L + 1e-6 * I);
-  if (solver.info() != Eigen::Success)
-    throw Error("clustered PCA: the affinity Laplacian cannot be factored");
-  SplitMix64 rng(seed);
-  Eigen::MatrixXd Q(n, p);
-  for (Eigen::Index i = 0; i < Q.size(); ++i) Q.data()[i] = rng.uniform01() - 0.5;
-  Eigen::VectorXd prev = Eigen::VectorXd::Constant(p, std::numeric_limits<double>::infinity());
-  Eigen::MatrixXd ritz;
-  // The solve in column blocks, one per thread (each column is solved on its own: the same bits).
-  const int blocks = std::max(1, std::min(threads, p));
-  Eigen::MatrixXd S(n, p);
-  for (int it = 1; it <= 300; ++it) {
-    parallel_for(blocks, blocks, [&](int b) {
-      const Eigen::Index lo = p * b / blocks, hi = p * (b + 1) / blocks;
-      S.middleCols(lo, hi - lo) = solver.solve(Q.middleCols(lo, hi - lo));
-    });
-    Q.swap(S);
-    Q = Eigen::HouseholderQR<Eigen::MatrixXd>(Q).householderQ() * Eigen::MatrixXd::Identity(n, p);
-    const Eigen::MatrixXd H = Q.transpose() * (L * Q);
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H);
-    Q = Q * eig.eigenvectors();  // ascending eigenvalues
-    const Eigen::VectorXd lambda = eig.eigenvalues();
-    *iterations = it;
-    if ((lambda.head(k) - prev.head(k)).cwiseAbs().maxCoeff() < 1e-10 * std::max(1.0, lambda(k - 1))) break;
-    prev = lambda;
-  }
-  return Q.leftCols(k);
-}
 
 // Each cluster keeps its largest connected piece; smaller pieces join the neighbouring cluster they share
 // most edges with. Labels are then renumbered 0.. in order of first vertex.
@@ -91,86 +56,6 @@ void make_connected(std::vector<int>& labels, int& clusters, const mesh::Adjacen
 }
 
 }  // namespace
-
-// Restart r's seeding takes exactly k draws, so it starts r k draws into the seed's stream, as it would one
-// after the other; each point is read as one contiguous column of Y's transpose, each distance summed in
-// coordinate order.
-KMeans kmeans(const Eigen::MatrixXd& Y, int k, int restarts, std::uint64_t seed, int threads) {
-  const Eigen::Index n = Y.rows(), dim = Y.cols();
-  const Eigen::MatrixXd Yt = Y.transpose();  // dim by #points
-  const auto distance2 = [dim](const double* a, const double* b) {
-    double s = 0;
-    for (Eigen::Index j = 0; j < dim; ++j) s += (a[j] - b[j]) * (a[j] - b[j]);
-    return s;
-  };
-  struct Run {
-    std::vector<int> label;
-    double inertia = 0;
-  };
-  std::vector<Run> runs(static_cast<std::size_t>(std::max(restarts, 0)));
-  parallel_for(restarts, threads, [&](int r) {
-    SplitMix64 rng(seed);
-    for (long d = 0; d < static_cast<long>(r) * k; ++d) rng.next();
-    Eigen::MatrixXd centres(dim, k);  // one centre per column
-    centres.col(0) = Yt.col(static_cast<Eigen::Index>(rng.uniform01() * static_cast<double>(n - 1)));
-    Eigen::VectorXd d2(n);
-    for (Eigen::Index i = 0; i < n; ++i) d2(i) = distance2(Yt.col(i).data(), centres.col(0).data());
-    for (int c = 1; c < k; ++c) {
-      double u = rng.uniform01() * d2.sum();
-      Eigen::Index pick = n - 1;
-      for (Eigen::Index i = 0; i < n; ++i) {
-        u -= d2(i);
-        if (u <= 0) {
-          pick = i;
-          break;
-        }
-      }
-      centres.col(c) = Yt.col(pick);
-      for (Eigen::Index i = 0; i < n; ++i)
-        d2(i) = std::min(d2(i), distance2(Yt.col(i).data(), centres.col(c).data()));
-    }
-    std::vector<int> label(static_cast<std::size_t>(n), -1);
-    double inertia = 0;
-    for (int it = 0; it < 300; ++it) {
-      bool changed = false;
-      inertia = 0;
-      for (Eigen::Index i = 0; i < n; ++i) {
-        int c = 0;
-        double best = distance2(centres.col(0).data(), Yt.col(i).data());
-        for (int q = 1; q < k; ++q) {
-          const double dq = distance2(centres.col(q).data(), Yt.col(i).data());
-          if (dq < best) {
-            best = dq;
-            c = q;
-          }
-        }
-        inertia += best;
-        if (label[static_cast<std::size_t>(i)] != c) {
-          label[static_cast<std::size_t>(i)] = c;
-          changed = true;
-        }
-      }
-      if (!changed) break;
-      Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(dim, k);
-      Eigen::VectorXd count = Eigen::VectorXd::Zero(k);
-      for (Eigen::Index i = 0; i < n; ++i) {
-        sum.col(label[static_cast<std::size_t>(i)]) += Yt.col(i);
-        count(label[static_cast<std::size_t>(i)]) += 1;
-      }
-      for (int c = 0; c < k; ++c)
-        if (count(c) > 0) centres.col(c) = sum.col(c) / count(c);
-    }
-    runs[static_cast<std::size_t>(r)] = {std::move(label), inertia};
-  });
-  KMeans best;
-  best.inertia = std::numeric_limits<double>::infinity();
-  for (auto& run : runs)
-    if (run.inertia < best.inertia) {
-      best.inertia = run.inertia;
-      best.labels = std::move(run.label);
-    }
-  return best;
-}
 
 double clustering_symmetry(const std::vector<int>& labels, int clusters, const mesh::Vertices& V) {
   const auto mirror = mesh::mirror_map(V);
@@ -244,12 +129,13 @@ Clustering spectral_clustering(const std::vector<mesh::Vertices>& faces, const m
   L.setFromTriplets(lt.begin(), lt.end());
 
   Clustering out;
-  Eigen::MatrixXd Y = smallest_eigenvectors(L, o.clusters, o.seed, o.threads, &out.subspace_iterations);
+  Eigen::MatrixXd Y =
+      numerics::smallest_eigenvectors(L, o.clusters, o.seed, o.threads, &out.subspace_iterations);
   for (Eigen::Index i = 0; i < n; ++i) {
     const double len = Y.row(i).norm();
     if (len > 0) Y.row(i) /= len;
   }
-  out.labels = kmeans(Y, o.clusters, o.kmeans_restarts, o.seed, o.threads).labels;
+  out.labels = numerics::kmeans(Y, o.clusters, o.kmeans_restarts, o.seed, o.threads).labels;
   out.clusters = o.clusters;
   make_connected(out.labels, out.clusters, adj);
   out.symmetry = clustering_symmetry(out.labels, out.clusters, mean.V);

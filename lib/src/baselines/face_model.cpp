@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <array>
 
-#include "partface/core/error.hpp"
-#include "partface/core/kernels.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/kernels.hpp"
 #include "partface/measure/measurements.hpp"
 
 namespace partface::baselines {

@@ -10,10 +10,10 @@
 #include <sstream>
 #include <vector>
 
-#include "partface/core/error.hpp"
-#include "partface/core/kernels.hpp"
-#include "partface/core/parallel.hpp"
-#include "partface/core/progress.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/kernels.hpp"
+#include "partface/base/parallel.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/mesh/heat_geodesics.hpp"
 #include "partface/mesh/topology.hpp"
 

@@ -2,7 +2,7 @@
 
 #include <Eigen/SparseCholesky>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/topology.hpp"
 

@@ -3,8 +3,8 @@
 #include <chrono>
 #include <cstdio>
 
-#include "partface/core/error.hpp"
-#include "partface/core/progress.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/mesh/align.hpp"
 
 namespace partface::build {

@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <ctime>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
-#include "partface/core/version.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/version.hpp"
 #include "partface/io/hdf5.hpp"
 #include "partface/io/staged_outputs.hpp"
 #include "partface/mesh/topology.hpp"

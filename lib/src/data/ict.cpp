@@ -5,9 +5,9 @@
 #include <cstdlib>
 #include <functional>
 
-#include "partface/core/error.hpp"
-#include "partface/core/progress.hpp"
-#include "partface/core/random.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/progress.hpp"
+#include "partface/base/random.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"

@@ -6,9 +6,9 @@
 #include <sstream>
 #include <vector>
 
-#include "partface/core/error.hpp"
-#include "partface/core/progress.hpp"
-#include "partface/core/random.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/progress.hpp"
+#include "partface/base/random.hpp"
 #include "partface/io/csv.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"

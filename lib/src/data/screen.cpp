@@ -5,9 +5,9 @@
 #include <cstdio>
 #include <map>
 
-#include "partface/core/error.hpp"
-#include "partface/core/parallel.hpp"
-#include "partface/core/statistics.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/parallel.hpp"
+#include "partface/base/statistics.hpp"
 #include "partface/mesh/align.hpp"
 
 namespace partface::data {

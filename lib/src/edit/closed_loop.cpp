@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/measure/measurements.hpp"
 
 namespace partface::edit {

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "partface/core/error.hpp"
-#include "partface/core/kernels.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/kernels.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/topology.hpp"
 

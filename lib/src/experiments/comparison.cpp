@@ -5,11 +5,11 @@
 #include <cstdio>
 #include <sstream>
 
-#include "partface/core/error.hpp"
-#include "partface/core/parallel.hpp"
-#include "partface/core/progress.hpp"
-#include "partface/core/random.hpp"
-#include "partface/core/statistics.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/parallel.hpp"
+#include "partface/base/progress.hpp"
+#include "partface/base/random.hpp"
+#include "partface/base/statistics.hpp"
 #include "partface/experiments/differences.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/geometry.hpp"

@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <set>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/mesh/align.hpp"
 

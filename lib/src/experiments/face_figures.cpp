@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "partface/core/error.hpp"
-#include "partface/core/random.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/random.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/mapping/anthropometry.hpp"

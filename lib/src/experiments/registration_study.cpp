@@ -5,9 +5,9 @@
 #include <cmath>
 #include <limits>
 
-#include "partface/core/error.hpp"
-#include "partface/core/random.hpp"
-#include "partface/core/statistics.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/random.hpp"
+#include "partface/base/statistics.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"

@@ -2,8 +2,8 @@
 
 #include <sstream>
 
-#include "partface/core/error.hpp"
-#include "partface/core/random.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/random.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/measure/measurements.hpp"
 

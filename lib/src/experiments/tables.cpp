@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <sstream>
 
-#include "partface/core/random.hpp"
+#include "partface/base/random.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/model/geometric_error.hpp"
 

@@ -7,9 +7,9 @@
 #include <optional>
 #include <string>
 
-#include "partface/core/error.hpp"
-#include "partface/core/parallel.hpp"
-#include "partface/core/progress.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/parallel.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
 

@@ -4,7 +4,7 @@
 
 #include <filesystem>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 
 namespace partface::io::h5 {
 namespace {

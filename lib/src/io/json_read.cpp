@@ -2,7 +2,7 @@
 
 #include <limits>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 
 namespace partface::io {
 

@@ -6,8 +6,8 @@
 #include <set>
 #include <sstream>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 #include "partface/io/csv.hpp"
 
 namespace fs = std::filesystem;

@@ -15,8 +15,8 @@
 #include <optional>
 #include <thread>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 #include "partface/io/json_read.hpp"
 
 namespace fs = std::filesystem;

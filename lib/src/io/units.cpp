@@ -2,8 +2,8 @@
 
 #include <cstdio>
 
-#include "partface/core/error.hpp"
-#include "partface/core/progress.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/progress.hpp"
 
 namespace partface::io {
 

@@ -3,8 +3,8 @@
 #include <cstdint>
 #include <sstream>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 
 namespace partface::io {
 namespace {

@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <iterator>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/model/cohort.hpp"

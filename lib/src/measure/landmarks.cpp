@@ -7,8 +7,8 @@
 #include <map>
 #include <set>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 #include "partface/io/json_read.hpp"
 
 namespace partface::measure {

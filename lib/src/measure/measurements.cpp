@@ -5,7 +5,7 @@
 #include <functional>
 #include <set>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 
 namespace partface::measure {
 namespace {

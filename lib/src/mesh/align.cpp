@@ -3,8 +3,8 @@
 #include <Eigen/Dense>
 #include <cassert>
 
-#include "partface/core/error.hpp"
-#include "partface/core/parallel.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/parallel.hpp"
 
 namespace partface::mesh {
 

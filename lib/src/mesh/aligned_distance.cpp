@@ -8,7 +8,7 @@
 #include <immintrin.h>
 #endif
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 
 namespace partface::mesh {
 namespace {

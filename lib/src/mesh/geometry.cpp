@@ -12,8 +12,8 @@
 #include <immintrin.h>
 #endif
 
-#include "partface/core/error.hpp"
-#include "partface/core/kernels.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/kernels.hpp"
 #include "partface/mesh/topology.hpp"
 
 namespace partface::mesh {

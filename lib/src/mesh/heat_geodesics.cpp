@@ -3,7 +3,7 @@
 #include <Eigen/Geometry>
 #include <limits>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/laplacian.hpp"
 
 namespace partface::mesh {

@@ -15,8 +15,8 @@
 #include <optional>
 #include <sstream>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 
 namespace fs = std::filesystem;
 

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 
 namespace partface::mesh {
 

@@ -12,8 +12,8 @@
 #include <string>
 #include <utility>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 
 namespace partface::mesh {
 namespace {

@@ -12,8 +12,8 @@
 #include <cmath>
 #include <iterator>
 
-#include "partface/core/error.hpp"
-#include "partface/core/parallel.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/parallel.hpp"
 #include "partface/mesh/topology.hpp"
 
 namespace partface::mesh {

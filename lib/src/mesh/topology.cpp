@@ -9,7 +9,7 @@
 #include <queue>
 #include <sstream>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 
 namespace partface::mesh {
 namespace {

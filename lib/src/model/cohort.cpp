@@ -1,6 +1,6 @@
 #include "partface/model/cohort.hpp"
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/align.hpp"
 
 namespace partface::model {

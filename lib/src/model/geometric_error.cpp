@@ -1,6 +1,6 @@
 #include "partface/model/geometric_error.hpp"
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"
 

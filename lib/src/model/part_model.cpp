@@ -2,9 +2,9 @@
 
 #include <algorithm>
 
-#include "partface/core/error.hpp"
-#include "partface/core/kernels.hpp"
-#include "partface/core/parallel.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/kernels.hpp"
+#include "partface/base/parallel.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/aligned_distance.hpp"
 #include "partface/mesh/geometry.hpp"

@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "partface/core/atomic_file.hpp"
-#include "partface/core/error.hpp"
+#include "partface/base/atomic_file.hpp"
+#include "partface/base/error.hpp"
 #include "partface/io/json_read.hpp"
 #include "partface/mesh/topology.hpp"
 

@@ -1,6 +1,6 @@
 #include "partface/registration/carry_displacement.hpp"
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
 

@@ -9,8 +9,8 @@
 #include <functional>
 #include <memory>
 
-#include "partface/core/error.hpp"
-#include "partface/core/parallel.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/parallel.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/surface.hpp"

@@ -7,8 +7,8 @@
 #include <limits>
 #include <numeric>
 
-#include "partface/core/error.hpp"
-#include "partface/core/parallel.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/parallel.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <limits>
 
-#include "partface/core/error.hpp"
-#include "partface/core/statistics.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/statistics.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/surface.hpp"

@@ -4,9 +4,9 @@
 #include <cstdio>
 #include <mutex>
 
-#include "partface/core/error.hpp"
-#include "partface/core/hash.hpp"
-#include "partface/core/parallel.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/hash.hpp"
+#include "partface/base/parallel.hpp"
 #include "partface/io/units.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"

@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 
 namespace partface::regression {
 

@@ -4,10 +4,10 @@
 #include <cstdio>
 #include <memory>
 
-#include "partface/core/error.hpp"
-#include "partface/core/parallel.hpp"
-#include "partface/core/random.hpp"
-#include "partface/core/statistics.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/parallel.hpp"
+#include "partface/base/random.hpp"
+#include "partface/base/statistics.hpp"
 #include "partface/model/geometric_error.hpp"
 
 namespace partface::select {

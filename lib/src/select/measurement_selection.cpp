@@ -7,10 +7,10 @@
 
 #include <Eigen/QR>
 
-#include "partface/core/error.hpp"
-#include "partface/core/kernels.hpp"
-#include "partface/core/parallel.hpp"
-#include "partface/core/random.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/kernels.hpp"
+#include "partface/base/parallel.hpp"
+#include "partface/base/random.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/aligned_distance.hpp"
 

@@ -43,15 +43,6 @@ struct Clustering {
 Clustering spectral_clustering(const std::vector<mesh::Vertices>& faces, const mesh::Mesh& mean,
                                const ClusteringOptions& options = {});
 
-// k-means of the rows of Y (#points by dim): k-means++ seeding, Lloyd iterations, the best of `restarts`
-// runs by inertia (the first on ties). Restart r seeds from the stream of `seed` r k draws in, as the
-// restarts run one after the other, so the result does not depend on `threads`.
-struct KMeans {
-  std::vector<int> labels;  // #points, in [0, k)
-  double inertia = 0;       // sum of squared distances to the assigned centres
-};
-KMeans kmeans(const Eigen::MatrixXd& Y, int k, int restarts, std::uint64_t seed, int threads = 1);
-
 // The symmetry score above for any labelling (mirror through x = 0 on V).
 double clustering_symmetry(const std::vector<int>& labels, int clusters, const mesh::Vertices& V);
 

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "partface/build/built_model.hpp"
-#include "partface/core/progress.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/model/cohort.hpp"
 #include "partface/select/eigen_selection.hpp"

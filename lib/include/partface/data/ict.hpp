@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "partface/core/progress.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/mesh/mesh.hpp"
 
 namespace partface::data {

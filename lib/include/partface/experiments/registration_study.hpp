@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "partface/build/built_model.hpp"
-#include "partface/core/progress.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/data/raw_scan.hpp"
 #include "partface/registration/register_scan.hpp"
 

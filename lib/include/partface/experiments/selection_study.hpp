@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "partface/core/progress.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/experiments/context.hpp"
 #include "partface/select/measurement_selection.hpp"
 

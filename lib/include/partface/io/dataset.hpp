@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "partface/core/progress.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/io/manifest.hpp"
 #include "partface/mesh/mesh.hpp"
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "partface/core/progress.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/model/part_model.hpp"
 #include "partface/regression/regression.hpp"

@@ -8,7 +8,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "partface/core/kernels.hpp"
+#include "partface/base/kernels.hpp"
 
 namespace partface::mesh {
 

@@ -2,7 +2,7 @@
 // Per-vertex geometry: normals, nearest vertices, left-right mirror map; dihedral angles (crease measure).
 #include <vector>
 
-#include "partface/core/kernels.hpp"
+#include "partface/base/kernels.hpp"
 #include "partface/mesh/mesh.hpp"
 
 namespace partface::mesh {

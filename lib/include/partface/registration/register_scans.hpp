@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "partface/build/build.hpp"
-#include "partface/core/progress.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/registration/register_scan.hpp"
 
 namespace partface::registration {

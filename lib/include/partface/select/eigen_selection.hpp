@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "partface/core/progress.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/model/part_model.hpp"
 
 namespace partface::select {

@@ -1,4 +1,4 @@
-#include "partface/core/progress.hpp"
+#include "partface/base/progress.hpp"
 
 #include <cstdarg>
 #include <cstdio>

@@ -1,9 +1,9 @@
-#include "partface/core/hash.hpp"
+#include "partface/base/hash.hpp"
 
 #include <fstream>
 #include <vector>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 
 namespace partface {
 

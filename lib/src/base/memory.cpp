@@ -1,4 +1,4 @@
-#include "partface/core/memory.hpp"
+#include "partface/base/memory.hpp"
 
 #include <sys/resource.h>
 

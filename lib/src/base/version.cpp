@@ -1,4 +1,4 @@
-#include "partface/core/version.hpp"
+#include "partface/base/version.hpp"
 
 namespace partface {
 

@@ -1,4 +1,4 @@
-#include "partface/core/kernels.hpp"
+#include "partface/base/kernels.hpp"
 
 #include <algorithm>
 #include <string>
@@ -9,8 +9,8 @@
 #include <immintrin.h>
 #endif
 
-#include "partface/core/error.hpp"
-#include "partface/core/parallel.hpp"
+#include "partface/base/error.hpp"
+#include "partface/base/parallel.hpp"
 
 namespace partface {
 namespace {

@@ -1,4 +1,4 @@
-#include "partface/core/atomic_file.hpp"
+#include "partface/base/atomic_file.hpp"
 
 #include <unistd.h>
 
@@ -9,7 +9,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "partface/core/error.hpp"
+#include "partface/base/error.hpp"
 
 namespace fs = std::filesystem;
 
