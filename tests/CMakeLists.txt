@@ -117,7 +117,7 @@ endforeach()
 add_test(NAME Layering.AnUpwardIncludeFailsToCompile
          COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target layering_upward_include)
 set_tests_properties(Layering.AnUpwardIncludeFailsToCompile PROPERTIES
-                     PASS_REGULAR_EXPRESSION "partface/blend/blender.hpp: No such file")
+                     PASS_REGULAR_EXPRESSION "partface/blend/blender.hpp.? (No such file|file not found)")
 add_test(NAME Layering.ADownwardIncludeCompiles
          COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target layering_downward_include)
 set_tests_properties(Layering.AnUpwardIncludeFailsToCompile Layering.ADownwardIncludeCompiles PROPERTIES
