@@ -1,8 +1,9 @@
 // Registration of a raw scan to the default template as `partface register` does it (register_scan: the
 // automatic start, the part model's fit, non-rigid ICP). Target: <= 15 s for a 150k-vertex scan on two
 // cores. The scan: validation face 9 of the default data as `sample-ict --raw` makes it (data/raw_scan.hpp:
-// the front of the neutral remeshed, cut, holed, noisy, posed, with detail), at an edge length that gives
-// about 100k (1.0 mm) or 150k (0.8 mm) vertices; the truth gives the correspondence error as counters.
+// the front of the head to behind the ears remeshed, cut, holed, noisy, posed, with detail), at an edge
+// length that gives about 137k (1.0 mm) or 150k (0.94 mm) vertices; the truth gives the correspondence
+// error as counters.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -30,7 +31,7 @@ void BM_RegisterRawScan(benchmark::State& state) {
   }
   const auto built = build::load_part_model(path);
   const data::IctModel ict = data::load_ict(data::locate_ict(std::nullopt));
-  const data::ScanTopology topology = data::make_scan_topology(ict.neutral, state.range(0) / 10.0);
+  const data::ScanTopology topology = data::make_scan_topology(ict.neutral, state.range(0) / 100.0);
   const auto& d = bench::default_faces();
   data::RawScanOptions ro;
   ro.random_unit = false;
@@ -51,8 +52,8 @@ void BM_RegisterRawScan(benchmark::State& state) {
   state.counters["median_mm"] = quantile(err, 0.5);
   state.counters["p95_mm"] = quantile(err, 0.95);
 }
-// Arg: the scan's edge length in tenths of a mm.
-BENCHMARK(BM_RegisterRawScan)->Arg(10)->Arg(8)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+// Arg: the scan's edge length in hundredths of a mm.
+BENCHMARK(BM_RegisterRawScan)->Arg(100)->Arg(94)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 }  // namespace
 
