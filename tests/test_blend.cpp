@@ -8,9 +8,9 @@
 
 #include <Eigen/Geometry>
 
+#include "partface/base/error.hpp"
 #include "partface/blend/blender.hpp"
 #include "partface/build/build.hpp"
-#include "partface/base/error.hpp"
 #include "partface/mesh/laplacian.hpp"
 #include "partface/mesh/topology.hpp"
 #include "partface/model/geometric_error.hpp"

@@ -13,10 +13,10 @@
 #include <sstream>
 
 #include "commands.hpp"
-#include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/base/hash.hpp"
 #include "partface/base/version.hpp"
+#include "partface/build/build.hpp"
+#include "partface/build/model_file.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/data/raw_scan.hpp"
 #include "partface/experiments/tables.hpp"

@@ -4,8 +4,8 @@
 // written mesh is the input plus the edit, and the paper's pipeline stays reproducible.
 #include <gtest/gtest.h>
 
-#include "partface/build/model_file.hpp"
 #include "partface/base/error.hpp"
+#include "partface/build/model_file.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/align.hpp"

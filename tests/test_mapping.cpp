@@ -7,8 +7,8 @@
 #include <cmath>
 #include <random>
 
-#include "partface/build/build.hpp"
 #include "partface/base/error.hpp"
+#include "partface/build/build.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/model/geometric_error.hpp"

@@ -8,9 +8,9 @@
 #include <Eigen/Geometry>
 #include <fstream>
 
+#include "partface/base/error.hpp"
 #include "partface/build/build.hpp"
 #include "partface/build/model_file.hpp"
-#include "partface/base/error.hpp"
 #include "partface/io/hdf5.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/model/cohort.hpp"

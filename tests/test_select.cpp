@@ -4,8 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "partface/build/build.hpp"
 #include "partface/base/error.hpp"
+#include "partface/build/build.hpp"
 #include "partface/select/eigen_selection.hpp"
 #include "support/test_support.hpp"
 

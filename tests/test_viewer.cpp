@@ -19,8 +19,8 @@
 #include <algorithm>
 
 #include "partface/annotate/annotation_session.hpp"
-#include "partface/build/build.hpp"
 #include "partface/base/error.hpp"
+#include "partface/build/build.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/io/vtp.hpp"

@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "bench_data.hpp"
-#include "partface/build/build.hpp"
 #include "partface/base/kernels.hpp"
+#include "partface/build/build.hpp"
 #include "partface/model/geometric_error.hpp"
 #include "partface/parts/mask.hpp"
 

@@ -6,11 +6,11 @@
 #include <fstream>
 
 #include "fuzz_support.hpp"
-#include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
 #include "partface/base/random.hpp"
+#include "partface/build/build.hpp"
+#include "partface/build/model_file.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/parts/mask.hpp"
 

@@ -6,11 +6,11 @@
 #include <sstream>
 
 #include "commands.hpp"
-#include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
 #include "partface/base/statistics.hpp"
+#include "partface/build/build.hpp"
+#include "partface/build/model_file.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/io/vtp.hpp"

@@ -9,10 +9,10 @@
 #include <sstream>
 
 #include "commands.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
 #include "partface/base/parallel.hpp"
+#include "partface/build/model_file.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/registration_study.hpp"
 #include "partface/io/vtp.hpp"

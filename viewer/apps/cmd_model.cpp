@@ -10,8 +10,6 @@
 #include <sstream>
 
 #include "commands.hpp"
-#include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
 #include "partface/base/hash.hpp"
@@ -19,6 +17,8 @@
 #include "partface/base/progress.hpp"
 #include "partface/base/random.hpp"
 #include "partface/base/version.hpp"
+#include "partface/build/build.hpp"
+#include "partface/build/model_file.hpp"
 #include "partface/data/screen.hpp"
 #include "partface/experiments/tables.hpp"
 #include "partface/io/dataset.hpp"

@@ -5,9 +5,9 @@
 
 #include "commands.hpp"
 #include "partface/annotate/from_files.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
+#include "partface/build/model_file.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/registration/register_scan.hpp"

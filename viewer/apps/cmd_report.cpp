@@ -14,9 +14,9 @@
 #include <optional>
 
 #include "commands.hpp"
-#include "partface/baselines/splocs.hpp"
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
+#include "partface/baselines/splocs.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/differences.hpp"
 #include "partface/experiments/paper_values.hpp"

@@ -5,8 +5,8 @@
 #include <memory>
 
 #include "commands.hpp"
-#include "partface/build/built_model.hpp"
 #include "partface/base/error.hpp"
+#include "partface/build/built_model.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/io/units.hpp"
 #include "partface/mesh/io.hpp"

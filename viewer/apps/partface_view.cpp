@@ -7,10 +7,10 @@
 #include <optional>
 
 #include "commands.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
 #include "partface/base/version.hpp"
+#include "partface/build/model_file.hpp"
 #include "partface/experiments/context.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/mesh/align.hpp"

@@ -1,8 +1,8 @@
 #include "partface/experiments/differences.hpp"
 
+#include "partface/base/error.hpp"
 #include "partface/blend/blender.hpp"
 #include "partface/build/build.hpp"
-#include "partface/base/error.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/model/geometric_error.hpp"
 

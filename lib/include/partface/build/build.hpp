@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "partface/build/built_model.hpp"
 #include "partface/base/progress.hpp"
+#include "partface/build/built_model.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/model/cohort.hpp"
 #include "partface/select/eigen_selection.hpp"

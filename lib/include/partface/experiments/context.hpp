@@ -7,10 +7,10 @@
 #include <string>
 #include <vector>
 
+#include "partface/base/progress.hpp"
 #include "partface/baselines/face_model.hpp"
 #include "partface/build/build.hpp"
 #include "partface/build/model_file.hpp"
-#include "partface/base/progress.hpp"
 #include "partface/io/manifest.hpp"
 
 namespace partface::experiments {

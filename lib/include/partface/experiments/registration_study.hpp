@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "partface/build/built_model.hpp"
 #include "partface/base/progress.hpp"
+#include "partface/build/built_model.hpp"
 #include "partface/data/raw_scan.hpp"
 #include "partface/registration/register_scan.hpp"
 

@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "partface/build/build.hpp"
 #include "partface/base/progress.hpp"
+#include "partface/build/build.hpp"
 #include "partface/registration/register_scan.hpp"
 
 namespace partface::registration {
