@@ -884,9 +884,7 @@ TEST(Cli, RegisterBringsARawScanToTheTemplate) {
   EXPECT_NE(test::read_text(out / "r.vtp").find("residual_mm"), std::string::npos);
   // Near the truth, in the scan's frame and unit (a 10-face model: its prior cannot hold all of a validation
   // face, and the scan is coarse).
-  mesh::Rigid pose;
-  pose.R = e.pose.topLeftCorner<3, 3>();
-  pose.t = e.pose.topRightCorner<3, 1>();
+  const mesh::Rigid pose = mesh::rigid_of(e.pose);
   const mesh::Vertices truth = mesh::apply(pose, mesh::read_mesh(e.truth).V);
   std::vector<double> err;
   const int ears = static_cast<int>(parts::Part::ears);
@@ -1022,9 +1020,7 @@ TEST(Cli, AnEditedRawScanKeepsItsTopologyColoursAndBytesAwayFromTheEdit) {
   for (std::size_t k = 0; k < header; ++k) EXPECT_EQ(a[k], b[k]);
   // The nose tip of the truth, in the scan's frame and unit.
   const auto built = build::load_part_model(in / "model.h5");
-  mesh::Rigid pose;
-  pose.R = e.pose.topLeftCorner<3, 3>();
-  pose.t = e.pose.topRightCorner<3, 1>();
+  const mesh::Rigid pose = mesh::rigid_of(e.pose);
   const mesh::Vertices truth = mesh::apply(pose, mesh::read_mesh(e.truth).V) / e.to_mm;
   const Eigen::RowVector3d tip = built.anthropometry.landmarks.position(truth, "prn").transpose();
   const auto colour = [](const std::string& line) {  // the last three values
@@ -1182,9 +1178,7 @@ TEST(Cli, SampleIctRawWritesScansWhoseTruthLiesOnThem) {
     units.insert(e.unit);
     const mesh::Mesh scan = mesh::read_mesh(e.scan), truth = mesh::read_mesh(e.truth);
     EXPECT_NE(scan.num_vertices(), truth.num_vertices()) << "another topology";
-    mesh::Rigid pose;
-    pose.R = e.pose.topLeftCorner<3, 3>();
-    pose.t = e.pose.topRightCorner<3, 1>();
+    const mesh::Rigid pose = mesh::rigid_of(e.pose);
     // The truth's front (the pronasale's neighbourhood, away from holes and cuts) on the scan.
     const mesh::Vertices posed = mesh::apply(pose, truth.V);
     std::vector<int> near;

@@ -645,6 +645,16 @@ TEST(Align, TheInverseOfARigidTransformUndoesIt) {
   EXPECT_LT((fitted.R - back.R).norm(), 1e-12);
   EXPECT_LT((fitted.t - back.t).norm(), 1e-10);
   EXPECT_GT((back.t - T.t).norm(), 1.0);  // not the transform itself
+  // As a 4 by 4 matrix: it moves homogeneous points as apply does, its inverse is the matrix inverse, and
+  // it comes back to the same R and t.
+  const Eigen::Matrix4d M = mesh::to_matrix(T);
+  const Eigen::Vector4d p(P(0, 0), P(0, 1), P(0, 2), 1.0);
+  EXPECT_LT(((M * p).head<3>() - Q.row(0).transpose()).norm(), 1e-10);
+  EXPECT_EQ(M.row(3), Eigen::RowVector4d(0, 0, 0, 1));
+  EXPECT_LT((mesh::to_matrix(back) - M.inverse()).cwiseAbs().maxCoeff(), 1e-12);
+  const mesh::Rigid again = mesh::rigid_of(M);
+  EXPECT_EQ(again.R, T.R);
+  EXPECT_EQ(again.t, T.t);
 }
 
 // Weighted Kabsch: unit weights are Kabsch; zero weights drop points (outliers moved far do not move the

@@ -36,10 +36,7 @@ void BM_RegisterRawScan(benchmark::State& state) {
   data::RawScanOptions ro;
   ro.random_unit = false;
   const data::RawScan raw = data::make_raw_scan(ict.neutral, topology, d.faces.validation[9], 9, ro);
-  mesh::Rigid pose;
-  pose.R = raw.pose.topLeftCorner<3, 3>();
-  pose.t = raw.pose.topRightCorner<3, 1>();
-  const mesh::Vertices truth = mesh::apply(pose, raw.truth);
+  const mesh::Vertices truth = mesh::apply(mesh::rigid_of(raw.pose), raw.truth);
   registration::RegisterResult r;
   for (auto _ : state) r = registration::register_scan(built.model, &built.anthropometry.landmarks, raw.scan);
   std::vector<double> err;

@@ -77,10 +77,8 @@ ScanToEdit prepare_scan(const EditArgs& a, const build::BuiltModel& built) {
           format("lies %.1f mm from the scan (median over the face): not its registration in the "
                  "scan's frame (partface register without --frame model)",
                  median));
-    const mesh::Rigid R =
-        mesh::kabsch(mesh::gather(m.reference.V, face_vertices), mesh::gather(s.registered, face_vertices));
-    s.pose.topLeftCorner<3, 3>() = R.R;
-    s.pose.topRightCorner<3, 1>() = R.t;
+    s.pose = mesh::to_matrix(
+        mesh::kabsch(mesh::gather(m.reference.V, face_vertices), mesh::gather(s.registered, face_vertices)));
     return s;
   }
   const registration::RegisterResult r =

@@ -124,9 +124,7 @@ RawScan make_raw_scan(const mesh::Mesh& ict_neutral, const ScanTopology& topolog
             Eigen::AngleAxisd(r.roll_deg * kPi / 180, Eigen::Vector3d::UnitZ()))
                .toRotationMatrix();
   for (int k = 0; k < 3; ++k) pose.t(k) = uniform(rng, -o.max_offset_mm, o.max_offset_mm);
-  r.pose.setIdentity();
-  r.pose.topLeftCorner<3, 3>() = pose.R;
-  r.pose.topRightCorner<3, 1>() = pose.t;
+  r.pose = mesh::to_matrix(pose);
   scan.V = mesh::apply(pose, scan.V);
   if (o.random_unit) {
     const char* units[] = {"mm", "cm", "m"};

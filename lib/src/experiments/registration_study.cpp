@@ -27,10 +27,7 @@ RegistrationRow evaluate_registration(const build::BuiltModel& built, const data
   if (truth_ict.V.rows() != m.reference.V.rows())
     throw file_error(e.truth.string(), "the truth has another vertex count than the model's template");
   // The truth in the scan's frame (mm).
-  mesh::Rigid pose;
-  pose.R = e.pose.topLeftCorner<3, 3>();
-  pose.t = e.pose.topRightCorner<3, 1>();
-  const mesh::Vertices truth = mesh::apply(pose, truth_ict.V);
+  const mesh::Vertices truth = mesh::apply(mesh::rigid_of(e.pose), truth_ict.V);
   registration::RegisterOptions ro = o.registration;
   ro.landmarks.clear();
   static const char* const kGiven[] = {"en_r", "en_l", "ex_r", "ex_l", "prn", "sn", "ch_r", "ch_l"};
@@ -49,11 +46,7 @@ RegistrationRow evaluate_registration(const build::BuiltModel& built, const data
     ro.fit.anneal_iterations = 0;
     // The truth's own weights: no face-or-not test.
     ro.max_shape_sd = ro.max_shape_sd_part_prior = std::numeric_limits<double>::infinity();
-    const mesh::Rigid back = mesh::inverse(to_model);
-    Eigen::Matrix4d from_model = Eigen::Matrix4d::Identity();  // the model's frame -> the truth's
-    from_model.topLeftCorner<3, 3>() = back.R;
-    from_model.topRightCorner<3, 1>() = back.t;
-    ro.start_pose = e.pose * from_model;
+    ro.start_pose = e.pose * mesh::to_matrix(mesh::inverse(to_model));  // model -> truth -> scan
   }
   const auto t0 = std::chrono::steady_clock::now();
   registration::RegisterResult r;
@@ -71,10 +64,7 @@ RegistrationRow evaluate_registration(const build::BuiltModel& built, const data
   row.roll_deg = e.roll_deg;
   std::vector<double> err, at_start, at_prior;
   row.vertex_error_mm = Eigen::VectorXd::Constant(truth.rows(), std::numeric_limits<double>::quiet_NaN());
-  mesh::Rigid start;
-  start.R = r.start.topLeftCorner<3, 3>();
-  start.t = r.start.topRightCorner<3, 1>();
-  const mesh::Vertices placed = mesh::apply(start, m.reference.V);
+  const mesh::Vertices placed = mesh::apply(mesh::rigid_of(r.start), m.reference.V);
   for (Eigen::Index v = 0; v < truth.rows(); ++v)
     if (r.face[static_cast<std::size_t>(v)]) {
       err.push_back((r.V.row(v) - truth.row(v)).norm());

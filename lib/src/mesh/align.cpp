@@ -55,6 +55,20 @@ Rigid inverse(const Rigid& T) {
   return back;
 }
 
+Eigen::Matrix4d to_matrix(const Rigid& T) {
+  Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
+  M.topLeftCorner<3, 3>() = T.R;
+  M.topRightCorner<3, 1>() = T.t;
+  return M;
+}
+
+Rigid rigid_of(const Eigen::Matrix4d& M) {
+  Rigid T;
+  T.R = M.topLeftCorner<3, 3>();
+  T.t = M.topRightCorner<3, 1>();
+  return T;
+}
+
 ProcrustesResult generalized_procrustes(const std::vector<Vertices>& faces, double tolerance,
                                         int max_iterations, int threads) {
   if (faces.empty()) throw Error("Procrustes needs at least one face");

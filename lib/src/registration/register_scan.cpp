@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include "partface/base/error.hpp"
 #include "partface/base/statistics.hpp"
@@ -53,6 +54,14 @@ double opposed_share(const mesh::Vertices& placed, const mesh::Polygons& F, cons
   return near == 0 ? 0.0 : static_cast<double>(opposed) / near;
 }
 
+// The face's heights in the model's frame (y, mm): the gnathion - 5 mm to the trichion + 5 mm; unbounded
+// without those landmarks.
+std::pair<double, double> face_heights(const mesh::Vertices& V, const measure::Landmarks* landmarks) {
+  if (!landmarks || !landmarks->has("gn") || !landmarks->has("tr"))
+    return {-std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+  return {landmarks->position(V, "gn")(1) - 5.0, landmarks->position(V, "tr")(1) + 5.0};
+}
+
 }  // namespace
 
 std::vector<char> face_region(const model::PartModel& m, const measure::Landmarks* landmarks) {
@@ -60,14 +69,10 @@ std::vector<char> face_region(const model::PartModel& m, const measure::Landmark
   const auto n = V.rows();
   if (static_cast<Eigen::Index>(m.mask.labels.size()) != n)
     throw Error("registration: the model's mask is for another vertex count than its reference");
-  double z_min = V.col(2).mean(), y_min = -std::numeric_limits<double>::infinity(),
-         y_max = std::numeric_limits<double>::infinity();
-  if (landmarks && landmarks->has("t_r") && landmarks->has("t_l") && landmarks->has("gn") &&
-      landmarks->has("tr")) {
+  double z_min = V.col(2).mean();
+  if (landmarks && landmarks->has("t_r") && landmarks->has("t_l"))
     z_min = 0.5 * (landmarks->position(V, "t_r")(2) + landmarks->position(V, "t_l")(2)) + 10.0;
-    y_min = landmarks->position(V, "gn")(1) - 5.0;
-    y_max = landmarks->position(V, "tr")(1) + 5.0;
-  }
+  const auto [y_min, y_max] = face_heights(V, landmarks);
   std::vector<char> face(static_cast<std::size_t>(n), 0);
   for (Eigen::Index v = 0; v < n; ++v) {
     const int label = m.mask.labels[static_cast<std::size_t>(v)];
@@ -85,11 +90,7 @@ std::vector<char> fit_region(const model::PartModel& m, const measure::Landmarks
   double z_back = std::numeric_limits<double>::infinity();
   for (Eigen::Index v = 0; v < V.rows(); ++v)
     if (m.mask.labels[static_cast<std::size_t>(v)] == ears) z_back = std::min(z_back, V(v, 2) - 5.0);
-  double y_min = -std::numeric_limits<double>::infinity(), y_max = std::numeric_limits<double>::infinity();
-  if (landmarks && landmarks->has("gn") && landmarks->has("tr")) {
-    y_min = landmarks->position(V, "gn")(1) - 5.0;
-    y_max = landmarks->position(V, "tr")(1) + 5.0;
-  }
+  const auto [y_min, y_max] = face_heights(V, landmarks);
   for (Eigen::Index v = 0; v < V.rows(); ++v) {
     const int label = m.mask.labels[static_cast<std::size_t>(v)];
     if (label == ears || (label == mask && V(v, 2) > z_back && V(v, 1) > y_min && V(v, 1) < y_max))
@@ -149,9 +150,7 @@ RegisterResult register_scan(const model::PartModel& m, const measure::Landmarks
           format("the landmarks put the scan at %.3g times the template's size: a wrong unit "
                  "(--unit) or misnamed landmarks",
                  scale));
-    const mesh::Rigid R = mesh::kabsch(P.transpose(), Q.transpose());
-    start.topLeftCorner<3, 3>() = R.R;
-    start.topRightCorner<3, 1>() = R.t;
+    start = mesh::to_matrix(mesh::kabsch(P.transpose(), Q.transpose()));
   } else {
     start = automatic_start(mesh::gather(ref, face_vertices), surface, o.threads).T;
   }

@@ -30,6 +30,11 @@ Vertices apply(const Rigid& T, const Vertices& V);
 // The transform that undoes T: R^T, -R^T t (R a rotation).
 Rigid inverse(const Rigid& T);
 
+// A rigid transform as the 4 by 4 matrix of homogeneous coordinates ([R t; 0 1]), and back (the matrix's
+// top 3 by 4; its last row is not read).
+Eigen::Matrix4d to_matrix(const Rigid& T);
+Rigid rigid_of(const Eigen::Matrix4d& M);
+
 struct ProcrustesResult {
   std::vector<Vertices> aligned;  // each face moved onto the mean
   Vertices mean;                  // #V by 3, in the frame of the first face's centroid-free pose
