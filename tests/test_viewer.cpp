@@ -470,15 +470,25 @@ TEST(PartFigure, FrontAndSideViewsShowThePartsWhereTheyAre) {
   EXPECT_GT(img.at(2, 2).minCoeff(), 0.98);
 }
 
+// The ICT fixture of the window tests: a 24-face model with anthropometry, and an edit session on a face.
+class ViewApp : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    built_ = test::ict_model(24, 6);
+    if (!built_) GTEST_SKIP() << "ICT data not found";
+  }
+  const build::BuildResult& built() const { return *built_; }
+  viewer::EditSession session_on(const mesh::Vertices& face) const {
+    return viewer::EditSession(std::make_shared<const build::BuiltModel>(built_->file), face);
+  }
+  const build::BuildResult* built_ = nullptr;
+};
+
 // partface-view driven by an event stream on its interactor (mouse press on a slider's handle, drag to the
 // track's end, release): the displayed surface moves on the selected part and nowhere outside the blend
 // region; undo brings it back; a preset round-trips.
-TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
-  const auto* built_ptr = test::ict_model(24, 6);
-  if (!built_ptr) GTEST_SKIP() << "ICT data not found";
-  const auto& built = *built_ptr;
-  viewer::EditSession session(std::make_shared<const build::BuiltModel>(built.file),
-                              built.data.validation[0]);
+TEST_F(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
+  viewer::EditSession session = session_on(built().data.validation[0]);
   TempDir tmp;
   viewer::ViewOptions o;
   o.width = 1000;
@@ -543,10 +553,10 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   const int nose = static_cast<int>(parts::Part::nose);
   const auto home = edit::home_parts({m});
   ASSERT_EQ(home, std::vector<int>{nose}) << measure::measurement_table()[static_cast<std::size_t>(m)].abbr;
-  const auto zone = edit::part_zone(built.file.model.mask, home);
+  const auto zone = edit::part_zone(built().file.model.mask, home);
   double part_max = 0, outside_max = 0;
   for (Eigen::Index v = 0; v < moved.size(); ++v) {
-    if (built.file.model.mask.labels[static_cast<std::size_t>(v)] == nose)
+    if (built().file.model.mask.labels[static_cast<std::size_t>(v)] == nose)
       part_max = std::max(part_max, moved(v));
     if (!zone[static_cast<std::size_t>(v)]) outside_max = std::max(outside_max, moved(v));
   }
@@ -560,12 +570,12 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
   EXPECT_NE(app.readout().find(" of "), std::string::npos) << app.readout();
   // A click (press and release on the same pixel) on the mouth selects the mouth; the slider page follows.
   {
-    const int sto = built.file.anthropometry.landmarks.at("sto").vertices.front();
-    ASSERT_EQ(built.file.model.mask.labels[static_cast<std::size_t>(sto)],
+    const int sto = built().file.anthropometry.landmarks.at("sto").vertices.front();
+    ASSERT_EQ(built().file.model.mask.labels[static_cast<std::size_t>(sto)],
               static_cast<int>(parts::Part::mouth));
     const auto p = app.display_position(sto);
     const int px = static_cast<int>(std::lround(p[0])), py = static_cast<int>(std::lround(p[1]));
-    EXPECT_EQ(built.file.model.mask.labels[static_cast<std::size_t>(app.vertex_at(px, py))],
+    EXPECT_EQ(built().file.model.mask.labels[static_cast<std::size_t>(app.vertex_at(px, py))],
               static_cast<int>(parts::Part::mouth));
     const auto before_part = session.settings().part;
     iren->SetEventInformation(px, py, 0, 0);
@@ -626,12 +636,8 @@ TEST(ViewApp, DraggingASliderMovesThePartAndNotTheRest) {
 // A drag draws at most ViewOptions::drag_max_triangles (a dense template's drag costs what a coarse one's
 // does): on the ICT skin (about 22k triangles) a budget of 3,000 draws a head of far fewer vertices than
 // the share alone (a half, about 5,600).
-TEST(ViewApp, ADragDrawsAtMostItsTriangleBudget) {
-  const auto* built_ptr = test::ict_model(24, 6);
-  if (!built_ptr) GTEST_SKIP() << "ICT data not found";
-  const auto& built = *built_ptr;
-  viewer::EditSession session(std::make_shared<const build::BuiltModel>(built.file),
-                              built.data.validation[0]);
+TEST_F(ViewApp, ADragDrawsAtMostItsTriangleBudget) {
+  viewer::EditSession session = session_on(built().data.validation[0]);
   const auto drag_vertices = [&](int budget) {
     viewer::ViewOptions o;
     o.width = 800;
@@ -653,7 +659,7 @@ TEST(ViewApp, ADragDrawsAtMostItsTriangleBudget) {
     app.key("n");  // the edits reset: the next window's handle is where this one's started
     return n;
   };
-  const auto full = built.file.model.reference.V.rows();
+  const auto full = built().file.model.reference.V.rows();
   const auto by_share = drag_vertices(1 << 30), by_budget = drag_vertices(3000);
   std::printf("a drag draws %ld of %ld vertices by the share, %ld with a budget of 3,000 triangles\n",
               static_cast<long>(by_share), static_cast<long>(full), static_cast<long>(by_budget));
@@ -668,12 +674,8 @@ TEST(ViewApp, ADragDrawsAtMostItsTriangleBudget) {
 // `t` types an exact edit in the window (not the terminal): the keys go to the text, shown in the readout,
 // while typing no key acts (z types a z), Return applies, Escape cancels, a bad edit is said and changes
 // nothing. Driven through the interactor's key events.
-TEST(ViewApp, AnExactEditTypedInTheWindowIsApplied) {
-  const auto* built_ptr = test::ict_model(24, 6);
-  if (!built_ptr) GTEST_SKIP() << "ICT data not found";
-  const auto& built = *built_ptr;
-  viewer::EditSession session(std::make_shared<const build::BuiltModel>(built.file),
-                              built.data.validation[0]);
+TEST_F(ViewApp, AnExactEditTypedInTheWindowIsApplied) {
+  viewer::EditSession session = session_on(built().data.validation[0]);
   viewer::ViewOptions o;
   o.width = 800;
   o.height = 600;
@@ -730,12 +732,9 @@ TEST(ViewApp, AnExactEditTypedInTheWindowIsApplied) {
 // Edits compose in the window: NB +3 mm typed, then LL +4 mm typed (the interactor's key events), and the
 // nose's core is that of NB +3 mm alone, the mouth's that of LL +4 mm alone (within 1e-6 mm); the readout
 // says what else moved.
-TEST(ViewApp, EditsTypedOnTwoPartsCompose) {
-  const auto* built_ptr = test::ict_model(24, 6);
-  if (!built_ptr) GTEST_SKIP() << "ICT data not found";
-  const auto& built = *built_ptr;
-  const mesh::Vertices& face = built.data.validation[1];
-  viewer::EditSession session(std::make_shared<const build::BuiltModel>(built.file), face);
+TEST_F(ViewApp, EditsTypedOnTwoPartsCompose) {
+  const mesh::Vertices& face = built().data.validation[1];
+  viewer::EditSession session = session_on(face);
   viewer::ViewOptions o;
   o.width = 800;
   o.height = 600;
@@ -757,7 +756,7 @@ TEST(ViewApp, EditsTypedOnTwoPartsCompose) {
     return session.editor().edit(face, r).written;
   };
   const mesh::Vertices nb = alone("NB=+3mm"), ll = alone("LL=+4mm"), both = session.written();
-  const auto& mask = built.file.model.mask;
+  const auto& mask = built().file.model.mask;
   for (const auto& [part, one] : {std::pair{parts::Part::nose, &nb}, std::pair{parts::Part::mouth, &ll}}) {
     double worst = 0, moved = 0;
     for (int v : mask.zones.members[static_cast<int>(part)]) {
@@ -776,12 +775,8 @@ TEST(ViewApp, EditsTypedOnTwoPartsCompose) {
 
 // Key s: the displacement heat map, then the face shaded, then the crease field (its maximum the session's
 // crease number), then the heat map again.
-TEST(ViewApp, TheDisplayKeySwitchesHeatMapShadingAndCrease) {
-  const auto* built_ptr = test::ict_model(24, 6);
-  if (!built_ptr) GTEST_SKIP() << "ICT data not found";
-  const auto& built = *built_ptr;
-  viewer::EditSession session(std::make_shared<const build::BuiltModel>(built.file),
-                              built.data.validation[2]);
+TEST_F(ViewApp, TheDisplayKeySwitchesHeatMapShadingAndCrease) {
+  viewer::EditSession session = session_on(built().data.validation[2]);
   session.set_delta(measure::measurement_index("NB"), 2.0);
   viewer::ViewOptions o;
   o.width = 800;
