@@ -127,6 +127,51 @@ TEST_P(Selection, IncrementalPathMatchesTheReference) {
   EXPECT_GT(std::abs(start_error[0] - start_error[1]), 1e-3);
 }
 
+// A fast blender that reads the model's mask basis in place (Storage::view, the build's) gives the copy's
+// numbers bit for bit: blends in both precisions, and a face state's errors at every candidate, at a
+// quadrature of the mask and at every vertex. And it is a view: scaling the model's mask basis afterwards
+// moves its blend, not the copy's.
+TEST_P(Selection, AViewOfTheMaskBasisGivesTheCopysBits) {
+  const auto built = build_cohort(GetParam(), 30, 8, threshold(), 5, 2);
+  model::PartModel m = built.file.model;
+  std::array<int, parts::kNumParts> all{};
+  for (int d = 0; d < parts::kNumParts; ++d) all[d] = m.parts[d].num_components();
+  const blend::Blender blender(m.reference, m.mask);
+  using FB = model::FastBlender;
+  for (const auto precision : {FB::Precision::float64, FB::Precision::float32}) {
+    const FB copy(m, blender, all, precision);
+    const FB view(m, blender, all, precision, FB::kBilinearBudget, FB::Storage::view);
+    for (std::size_t i = 0; i < 3; ++i) {
+      const auto b = model::truncate(model::project_face(m, built.data.validation[i]),
+                                     i == 1 ? std::array<int, 5>{3, 0, 2, 5, 6} : all);
+      EXPECT_EQ(copy.blend(b).V, view.blend(b).V) << "face " << i;
+    }
+  }
+  const FB copy(m, blender, all);
+  const FB view(m, blender, all, FB::Precision::float64, FB::kBilinearBudget, FB::Storage::view);
+  const auto& truth = built.data.validation[1];
+  const auto b = model::project_face(m, truth);
+  const Eigen::VectorXd areas = model::error_weights(m.reference, model::ErrorWeighting::area);
+  const int mask = static_cast<int>(parts::Part::mask);
+  const int cap = static_cast<int>(m.mask.zones.members[mask].size()) / 3;
+  const auto points = copy.error_points(areas, cap);
+  ASSERT_TRUE(points.sampled);
+  FB::Face a(copy, points, truth, b), c(view, points, truth, b);
+  FB::Face whole_a(copy, truth, b, areas), whole_c(view, truth, b, areas);
+  for (int d : {4, 0, 4, 1, 2, 3, 4, 4}) {
+    for (int k = -1; k < parts::kNumParts; ++k) {
+      EXPECT_EQ(a.error({}, k).dge, c.error({}, k).dge) << "candidate " << k;
+      EXPECT_EQ(whole_a.error({}, k).dge, whole_c.error({}, k).dge) << "candidate " << k;
+    }
+    a.add(d), c.add(d), whole_a.add(d), whole_c.add(d);
+  }
+  const auto bb = model::truncate(b, all);
+  const mesh::Vertices before = view.blend(bb).V;
+  m.parts[mask].basis *= 2.0;  // in place: the view reads it, the copy does not
+  EXPECT_EQ(copy.blend(bb).V, before);
+  EXPECT_GT((view.blend(bb).V - before).cwiseAbs().maxCoeff(), 1e-3);
+}
+
 // One face's state: the error of the current counts and of each candidate equal a blend and D_GE.
 TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
   const auto built = build_cohort(GetParam(), 30, 8, threshold(), 5, 2);

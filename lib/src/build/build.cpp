@@ -75,7 +75,9 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
   if (opt.run_selection) {
     std::array<int, parts::kNumParts> all{};
     for (int d = 0; d < parts::kNumParts; ++d) all[d] = m.parts[d].num_components();
-    const FastBlender fast(m, blender, all);
+    // A view of m's mask basis (m outlives it): a dense template's outside rows are not copied.
+    const FastBlender fast(m, blender, all, FastBlender::Precision::float64, FastBlender::kBilinearBudget,
+                           FastBlender::Storage::view);
     stage("blend responses");
     const auto set = evaluation_set(m, r.data);
     auto sel_opt = opt.selection;

@@ -121,7 +121,7 @@ blend::PartPositions part_positions(const PartModel& m, const PartWeights& b) {
 
 FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
                          const std::array<int, parts::kNumParts>& max_components, Precision precision,
-                         Eigen::Index bilinear_budget)
+                         Eigen::Index bilinear_budget, Storage storage)
     : mask_(model.mask),
       num_vertices_(model.reference.num_vertices()),
       inner_(blender.inner()),
@@ -271,12 +271,31 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
   for (Eigen::Index v = 0; v < n; ++v)
     if (!in_omega[v]) outside_.push_back(static_cast<int>(v));
   const auto& M = model.parts[mask_id];
-  auto out = pca::restrict_rows(M, outside_, M.num_components());
-  outside_mean_ = std::move(out.mean);
-  outside_basis_ = std::move(out.basis);
+  const auto no = static_cast<Eigen::Index>(outside_.size());
+  if (storage == Storage::view) {
+    auto out = pca::restrict_rows(M, outside_, 0);  // the mean rows only
+    outside_mean_ = std::move(out.mean);
+    outside_view_ = &M.basis;
+    for (int v : outside_)
+      outside_from_.push_back(
+          3 * static_cast<Eigen::Index>(std::lower_bound(M.domain.begin(), M.domain.end(), v) -
+                                        M.domain.begin()));
+  } else {
+    auto out = pca::restrict_rows(M, outside_, M.num_components());
+    outside_mean_ = std::move(out.mean);
+    outside_basis_ = std::move(out.basis);
+    for (Eigen::Index k = 0; k < no; ++k) outside_from_.push_back(3 * k);
+  }
   if (precision_ == Precision::float32) {
     for (int d = 0; d < parts::kNumParts; ++d) G32_[d] = G_[d].rightCols(max_[d]).cast<float>();
-    outside_basis32_ = outside_basis_.cast<float>();
+    outside_basis32_.resize(3 * no, M.num_components());
+    for (int j = 0; j < M.num_components(); ++j) {
+      const double* src = outside_column(j);
+      for (Eigen::Index k = 0; k < no; ++k)
+        for (int a = 0; a < 3; ++a)
+          outside_basis32_(3 * k + a, j) =
+              static_cast<float>(src[outside_from_[static_cast<std::size_t>(k)] + a]);
+    }
   }
 
   if (part_order_.empty()) return;
@@ -400,8 +419,16 @@ mesh::Vertices FastBlender::assemble(const std::array<const Eigen::MatrixXd*, pa
     float* yp = y.data();
     add_weighted_columns(&yp, 1, y.size(), cols.data(), w.data(), cols.size());
     out += y.cast<double>();
-  } else if (k > 0) {
+  } else if (k > 0 && !outside_view_) {
     out.noalias() += outside_basis_.leftCols(k) * b[mask_id];
+  } else if (k > 0) {  // the rows gathered as copy keeps them, then the same product: the same bits
+    Eigen::MatrixXd rows(out.size(), k);
+    for (Eigen::Index j = 0; j < k; ++j) {
+      const double* src = outside_column(j);
+      for (Eigen::Index r = 0; r < out.size(); ++r)
+        rows(r, j) = src[outside_from_[static_cast<std::size_t>(r / 3)] + r % 3];
+    }
+    out.noalias() += rows * b[mask_id];
   }
   mesh::Vertices V(num_vertices_, 3);
   if (part_order_.empty()) {  // parts overlapping: row by row
@@ -768,11 +795,11 @@ void FastBlender::Face::update_sums(int d, bool fresh) {
   outside_next_sums_ = Sums{};
   const int j = counts_[d];
   if (j < fb.max_[d]) {
-    const double* f = fb.outside_basis_.col(j).data();
+    const double* f = fb.outside_column(j);
     const int* row = pts.outside_row.data();
+    const Eigen::Index* from = fb.outside_from_.data();
     outside_sums(
-        f, f + 1, f + 2, [row](Eigen::Index i) { return 3 * static_cast<Eigen::Index>(row[i]); },
-        outside_next_sums_);
+        f, f + 1, f + 2, [row, from](Eigen::Index i) { return from[row[i]]; }, outside_next_sums_);
   }
 }
 
@@ -837,14 +864,15 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
   double* vy = V.col(1).data();
   double* vz = V.col(2).data();
   if (c == mask_id || outside_stale_) {
+    const double* col = c == mask_id ? fb.outside_column(j) : nullptr;
     for (std::size_t i = 0; i < pts.outside_slot.size(); ++i) {
       const int at = pts.outside_slot[i];
       V.row(at) = base_.row(static_cast<Eigen::Index>(i));
       if (c == mask_id) {
-        const auto r = 3 * static_cast<Eigen::Index>(pts.outside_row[i]);
-        vx[at] += w * fb.outside_basis_(r, j);
-        vy[at] += w * fb.outside_basis_(r + 1, j);
-        vz[at] += w * fb.outside_basis_(r + 2, j);
+        const double* f = col + fb.outside_from_[static_cast<std::size_t>(pts.outside_row[i])];
+        vx[at] += w * f[0];
+        vy[at] += w * f[1];
+        vz[at] += w * f[2];
       }
     }
     outside_stale_ = c == mask_id;
@@ -911,9 +939,11 @@ void FastBlender::Face::add(int d) {
   if (d == static_cast<int>(parts::Part::mask)) {
     outside_stale_ = true;
     const auto& rows = points_->outside_row;
+    const double* col = fb.outside_column(j);
     for (std::size_t i = 0; i < rows.size(); ++i)
       base_.row(static_cast<Eigen::Index>(i)) +=
-          w * fb.outside_basis_.col(j).segment<3>(3 * static_cast<Eigen::Index>(rows[i])).transpose();
+          w * Eigen::Map<const Eigen::Vector3d>(col + fb.outside_from_[static_cast<std::size_t>(rows[i])])
+                  .transpose();
   }
   if (d < parts::kNumBlendParts) {
     const auto nc = core_[d].rows();

@@ -45,7 +45,8 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
 // `vertices` vertices (bytes): a base plus a multiple of the faces' own size (faces x vertices x 3
 // doubles), fitted to the peak resident sizes measured on 154 ICT faces (11,248 vertices: 0.47 GB) and on
 // the same faces remeshed at 1.5 mm (108,126 vertices: 1.90 GB, the selections' parts at 16,384 points),
-// with 5% to spare.
+// with 5% to spare. Since the build's fast blender views the mask basis the remesh peaks at 1.60 GB: the
+// estimate stays on the safe side there.
 std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices);
 
 // The evaluation set for selection and reports: every aligned face with its full projection.

@@ -64,11 +64,17 @@ class FastBlender {
   // the means stay double, the error is about 1e-6 mm (tests check 1e-4 mm). The selection's Face and
   // add_component always use double.
   enum class Precision { float64, float32 };
+  // Where the mask's reconstruction outside the blend region is read from: a copy of those rows of the mask's
+  // basis (copy: the blender depends on no object living on), or the model's mask basis itself (view: the
+  // model must outlive the blender and keep its mask basis; on a dense template those rows are most of the
+  // fast blender, 0.30 GB on the 1.5 mm remesh). The same numbers either way, so the same bits.
+  enum class Storage { copy, view };
   static constexpr Eigen::Index kBilinearBudget = Eigen::Index(1) << 21;  // 16 MB
   // bilinear_budget: the most doubles the core covariances' bilinear terms may take (below).
   FastBlender(const PartModel& model, const blend::Blender& blender,
               const std::array<int, parts::kNumParts>& max_components,
-              Precision precision = Precision::float64, Eigen::Index bilinear_budget = kBilinearBudget);
+              Precision precision = Precision::float64, Eigen::Index bilinear_budget = kBilinearBudget,
+              Storage storage = Storage::copy);
 
   // H_d(b) = G_d0 + sum_j b_j G_dj: the inner-region solve of part d's target, on the rows of the blend
   // region that part d can reach (`response_rows(d)`; the Dirichlet problem decouples across the region's
@@ -223,10 +229,16 @@ class FastBlender {
   // every eigenvector: blend() makes the pass).
   std::array<std::array<Eigen::MatrixXd, parts::kNumParts>, parts::kNumBlendParts> bilinear_;
   bool bilinear_ready_ = false;
-  // The mask reconstruction outside the blend region (every vertex there is a mask vertex).
+  // The mask reconstruction outside the blend region (every vertex there is a mask vertex): outside vertex
+  // k's rows of eigenvector j are outside_column(j)[outside_from_[k] + 0, 1, 2].
   std::vector<int> outside_;
   Eigen::VectorXd outside_mean_;
-  Eigen::MatrixXd outside_basis_;
+  Eigen::MatrixXd outside_basis_;                  // Storage::copy: 3 #outside by #components; view: empty
+  const Eigen::MatrixXd* outside_view_ = nullptr;  // Storage::view: the model's mask basis
+  std::vector<Eigen::Index> outside_from_;         // per outside vertex, its first row (copy: 3k)
+  const double* outside_column(Eigen::Index j) const {
+    return outside_view_ ? outside_view_->col(j).data() : outside_basis_.col(j).data();
+  }
   Precision precision_ = Precision::float64;
   std::array<Eigen::MatrixXf, parts::kNumParts> G32_;  // float32: G_'s eigenvector columns
   Eigen::MatrixXf outside_basis32_;
