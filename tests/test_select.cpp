@@ -172,6 +172,47 @@ TEST_P(Selection, AViewOfTheMaskBasisGivesTheCopysBits) {
   EXPECT_GT((view.blend(bb).V - before).cwiseAbs().maxCoeff(), 1e-3);
 }
 
+// A build that releases the aligned faces as it goes (BuildOptions::keep_aligned = false, the build
+// command's) builds the same model: the same selection steps and errors, the same measurement selections
+// and mappings, bit for bit; and the faces are gone from its result. Both selection paths.
+TEST(Build, ReleasingTheAlignedFacesBuildsTheSameModel) {
+  const auto& s = test::synthetic_faces();
+  for (const bool incremental : {true, false}) {
+    SCOPED_TRACE(incremental ? "incremental" : "reference");
+    build::BuildOptions opt;
+    opt.selection.threshold_mm = 0.5;
+    opt.selection.seed = 3;
+    opt.selection.max_steps = 10;
+    opt.selection.incremental = incremental;
+    opt.landmarks = &s.landmarks;
+    const model::CohortFaces faces{"synthetic", s.train, s.validation, {}, {}};
+    const auto kept = build::build_part_model(faces, s.reference.F, s.mask, opt);
+    opt.keep_aligned = false;
+    const auto released = build::build_part_model(faces, s.reference.F, s.mask, opt);
+    EXPECT_EQ(kept.data.train.size(), s.train.size());
+    EXPECT_TRUE(released.data.train.empty());
+    EXPECT_TRUE(released.data.validation.empty());
+    EXPECT_EQ(released.data.reference.V, kept.data.reference.V);
+    const auto &a = kept.file, &b = released.file;
+    ASSERT_EQ(a.selection.steps.size(), b.selection.steps.size());
+    EXPECT_GT(a.selection.steps.size(), 3u);
+    for (std::size_t k = 0; k < a.selection.steps.size(); ++k) {
+      EXPECT_EQ(a.selection.steps[k].part, b.selection.steps[k].part);
+      EXPECT_EQ(a.selection.steps[k].error, b.selection.steps[k].error);
+    }
+    EXPECT_EQ(a.model.selected, b.model.selected);
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      EXPECT_EQ(a.anthropometry.selection[d].selected, b.anthropometry.selection[d].selected);
+      ASSERT_EQ(a.anthropometry.selection[d].trajectory.size(),
+                b.anthropometry.selection[d].trajectory.size());
+      for (std::size_t k = 0; k < a.anthropometry.selection[d].trajectory.size(); ++k)
+        EXPECT_EQ(a.anthropometry.selection[d].trajectory[k].mean_dge,
+                  b.anthropometry.selection[d].trajectory[k].mean_dge);
+      EXPECT_EQ(a.anthropometry.parts[d].M, b.anthropometry.parts[d].M);
+    }
+  }
+}
+
 // One face's state: the error of the current counts and of each candidate equal a blend and D_GE.
 TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
   const auto built = build_cohort(GetParam(), 30, 8, threshold(), 5, 2);

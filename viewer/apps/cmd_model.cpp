@@ -76,6 +76,7 @@ build::BuildOptions build_options(const BuildArgs& a, const measure::Landmarks* 
   opt.landmarks = landmarks;
   opt.select_measurements = !a.all_measurements;
   opt.error_weighting = a.dge;
+  opt.keep_aligned = false;  // the command writes the model and tables only
   return opt;
 }
 

@@ -1,6 +1,9 @@
 #include "partface/base/memory.hpp"
 
 #include <sys/resource.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include <cstdio>
 #include <fstream>
@@ -51,6 +54,12 @@ std::string format_bytes(std::uint64_t bytes) {
   else
     std::snprintf(b, sizeof b, "%.0f MB", static_cast<double>(bytes) / 1e6);
   return b;
+}
+
+void release_free_memory() {
+#if defined(__GLIBC__)
+  ::malloc_trim(0);
+#endif
 }
 
 }  // namespace partface

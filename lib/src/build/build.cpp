@@ -2,8 +2,10 @@
 
 #include <chrono>
 #include <cstdio>
+#include <optional>
 
 #include "partface/base/error.hpp"
+#include "partface/base/memory.hpp"
 #include "partface/base/progress.hpp"
 #include "partface/mesh/align.hpp"
 
@@ -65,6 +67,7 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
     opt.report.say(format("[%s] %s done (%.2f s)", cohort.c_str(), name, r.stage_seconds.back().second));
   };
   r.data = align_cohort(std::move(faces), F);
+  release_free_memory();  // the faces as loaded
   stage("align (Procrustes)");
   PartModel m = fit_part_model(r.data.train, r.data.reference, mask, cohort);
   m.error_weighting = opt.error_weighting;
@@ -72,30 +75,56 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
   const blend::Blender blender(r.data.reference, mask);
   stage("blender (Laplacian, factor)");
   r.file.blend = opt.selection.blend;
+  mapping::AnthropometryOptions aopt;
+  aopt.select = opt.select_measurements;
+  aopt.threads = opt.selection.threads;
+  aopt.report = opt.report;
+  // Without keep_aligned each face leaves once the eigenvector selection has its own copy of it (or at once,
+  // when there is none), sampled first for the measurement selection.
+  const auto nt = static_cast<int>(r.data.train.size()), nv = static_cast<int>(r.data.validation.size());
+  const auto face_at = [&r, nt](int i) -> mesh::Vertices& {
+    return i < nt ? r.data.train[static_cast<std::size_t>(i)]
+                  : r.data.validation[static_cast<std::size_t>(i - nt)];
+  };
+  std::optional<mapping::FaceSamples> samples;
+  if (opt.landmarks && !opt.keep_aligned) samples = mapping::sample_points(m, nt, nv, aopt.max_error_points);
+  const auto release_face = [&](int i) {  // distinct faces may leave from different threads
+    if (samples) mapping::sample_face(*samples, i, face_at(i), *opt.landmarks);
+    mesh::Vertices().swap(face_at(i));
+  };
+  const auto release_faces = [&] {  // those still here
+    if (opt.keep_aligned) return;
+    for (int i = 0; i < nt + nv; ++i)
+      if (face_at(i).rows() > 0) release_face(i);
+    std::vector<mesh::Vertices>().swap(r.data.train);
+    std::vector<mesh::Vertices>().swap(r.data.validation);
+    release_free_memory();
+  };
   if (opt.run_selection) {
     std::array<int, parts::kNumParts> all{};
     for (int d = 0; d < parts::kNumParts; ++d) all[d] = m.parts[d].num_components();
     // A view of m's mask basis (m outlives it): a dense template's outside rows are not copied.
     const FastBlender fast(m, blender, all, FastBlender::Precision::float64, FastBlender::kBilinearBudget,
                            FastBlender::Storage::view);
+    release_free_memory();  // the solves' right-hand sides and solutions
     stage("blend responses");
     const auto set = evaluation_set(m, r.data);
     auto sel_opt = opt.selection;
     sel_opt.report = opt.report;
     sel_opt.vertex_weights = error_weights(m);
+    if (!opt.keep_aligned) sel_opt.on_state_built = release_face;
     r.file.selection = select::select_eigenvectors(fast, set, sel_opt);
+    release_faces();  // the reference path
     m.selected = r.file.selection.counts;
     stage("eigenvector selection");
   } else {
     r.file.selection.counts = m.selected;
     r.file.selection.stop_reason = "not run (all eigenvectors)";
+    release_faces();
   }
   if (opt.landmarks) {
-    mapping::AnthropometryOptions aopt;
-    aopt.select = opt.select_measurements;
-    aopt.threads = opt.selection.threads;
-    aopt.report = opt.report;
-    r.file.anthropometry = mapping::fit_anthropometry(m, r.data, *opt.landmarks, aopt);
+    r.file.anthropometry = samples ? mapping::fit_anthropometry(m, std::move(*samples), *opt.landmarks, aopt)
+                                   : mapping::fit_anthropometry(m, r.data, *opt.landmarks, aopt);
     stage("measurement selection and mapping");
   }
   r.file.model = std::move(m);

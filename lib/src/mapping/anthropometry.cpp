@@ -30,11 +30,11 @@ Eigen::MatrixXd measure_faces(const std::vector<mesh::Vertices>& faces, const me
   return F;
 }
 
-select::PartPredictionData prediction_data(const model::PartModel& m, int d, const model::AlignedCohort& data,
-                                           const regression::Standardizer& s, const Eigen::MatrixXd& F_train,
-                                           const Eigen::MatrixXd& F_validation, int max_points) {
-  select::PartPredictionData p;
-  const auto& P = m.parts[d];
+namespace {
+
+// Part d's points and weights (no positions).
+FaceSamples::Part part_points(const model::PartModel& m, int d, int max_points) {
+  FaceSamples::Part p;
   std::vector<int> core = m.mask.zones.members[d];
   const Eigen::VectorXd w = model::error_weights(m);
   Eigen::VectorXd wc;  // the core's weights (empty: 1 each)
@@ -51,25 +51,85 @@ select::PartPredictionData prediction_data(const model::PartModel& m, int d, con
     core = std::move(points);
     wc = q.weights;
   }
-  auto rows = pca::restrict_rows(P, core, m.selected[d]);
+  p.points = std::move(core);
+  p.weights = std::move(wc);
+  return p;
+}
+
+FaceSamples::Part sample_part(const model::PartModel& m, int d, const model::AlignedCohort& data,
+                              int max_points) {
+  FaceSamples::Part p = part_points(m, d, max_points);
+  for (const auto& f : data.train) p.truth.push_back(mesh::gather(f, p.points));
+  for (const auto& f : data.validation) p.truth.push_back(mesh::gather(f, p.points));
+  return p;
+}
+
+}  // namespace
+
+select::PartPredictionData prediction_data(const model::PartModel& m, int d, const model::AlignedCohort& data,
+                                           const regression::Standardizer& s, const Eigen::MatrixXd& F_train,
+                                           const Eigen::MatrixXd& F_validation, int max_points) {
+  return prediction_data(m, d, sample_part(m, d, data, max_points), s, F_train, F_validation);
+}
+
+select::PartPredictionData prediction_data(const model::PartModel& m, int d, FaceSamples::Part samples,
+                                           const regression::Standardizer& s, const Eigen::MatrixXd& F_train,
+                                           const Eigen::MatrixXd& F_validation) {
+  select::PartPredictionData p;
+  auto rows = pca::restrict_rows(m.parts[d], samples.points, m.selected[d]);
   p.mean = std::move(rows.mean);
   p.basis = std::move(rows.basis);
   p.B_train = train_weights(m, d);
   p.Z_train = s.apply(F_train);
   p.Z_validation = s.apply(F_validation);
-  for (const auto& f : data.train) p.truth.push_back(mesh::gather(f, core));
-  for (const auto& f : data.validation) p.truth.push_back(mesh::gather(f, core));
-  p.weights = std::move(wc);
+  p.truth = std::move(samples.truth);
+  p.weights = std::move(samples.weights);
   p.constant = s.constant;
   p.prepare();
   return p;
 }
 
+FaceSamples sample_points(const model::PartModel& m, int train, int validation, int max_points) {
+  FaceSamples s;
+  const auto nm = static_cast<Eigen::Index>(measure::measurement_table().size());
+  s.F_train.resize(nm, train);
+  s.F_validation.resize(nm, validation);
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    s.part[d] = part_points(m, d, max_points);
+    s.part[d].truth.resize(static_cast<std::size_t>(train + validation));
+  }
+  return s;
+}
+
+void sample_face(FaceSamples& s, int i, const mesh::Vertices& face, const measure::Landmarks& lm) {
+  const auto nt = static_cast<int>(s.F_train.cols());
+  (i < nt ? s.F_train.col(i) : s.F_validation.col(i - nt)) = measure::measure_all(face, lm);
+  for (auto& p : s.part) p.truth[static_cast<std::size_t>(i)] = mesh::gather(face, p.points);
+}
+
+FaceSamples sample_faces(const model::PartModel& m, const model::AlignedCohort& data,
+                         const measure::Landmarks& lm, int max_points) {
+  const auto nt = static_cast<int>(data.train.size()), nv = static_cast<int>(data.validation.size());
+  FaceSamples s = sample_points(m, nt, nv, max_points);
+  for (int i = 0; i < nt + nv; ++i)
+    sample_face(
+        s, i,
+        i < nt ? data.train[static_cast<std::size_t>(i)] : data.validation[static_cast<std::size_t>(i - nt)],
+        lm);
+  return s;
+}
+
 AnthropometricModel fit_anthropometry(const model::PartModel& m, const model::AlignedCohort& data,
+                                      const measure::Landmarks& lm, const AnthropometryOptions& opt) {
+  return fit_anthropometry(m, sample_faces(m, data, lm, opt.max_error_points), lm, opt);
+}
+
+AnthropometricModel fit_anthropometry(const model::PartModel& m, FaceSamples samples,
                                       const measure::Landmarks& lm, const AnthropometryOptions& opt) {
   AnthropometricModel a;
   a.landmarks = lm;
-  const Eigen::MatrixXd Ft = measure_faces(data.train, lm), Fv = measure_faces(data.validation, lm);
+  const Eigen::MatrixXd& Ft = samples.F_train;
+  const Eigen::MatrixXd& Fv = samples.F_validation;
   a.standardizer = regression::fit_standardizer(Ft);
   a.correlation = regression::correlation(Ft);
   const Eigen::MatrixXd Zt = a.standardizer.apply(Ft);
@@ -77,7 +137,7 @@ AnthropometricModel fit_anthropometry(const model::PartModel& m, const model::Al
     std::vector<int> set;
     if (opt.select) {
       a.selection[d] = select::select_measurements(
-          prediction_data(m, d, data, a.standardizer, Ft, Fv, opt.max_error_points),
+          prediction_data(m, d, std::move(samples.part[d]), a.standardizer, Ft, Fv),
           {opt.threads, opt.incremental});
       set = a.selection[d].selected;
       opt.report.say(format("[measurements] %s: %zu selected (%s)", parts::part_names()[d].c_str(),

@@ -134,6 +134,7 @@ SelectionResult select_incrementally(const model::FastBlender& fb, const std::ve
   parallel_for(nf, opt.threads, [&](int i) {
     state[static_cast<std::size_t>(i)] =
         std::make_unique<model::FastBlender::Face>(fb, points, *faces[i].truth, *faces[i].b);
+    if (opt.on_state_built) opt.on_state_built(i);
   });
   // errors[c + 1][i]: face i's error with candidate c (-1: the current counts).
   std::vector<std::vector<model::GeometricError>> errors(parts::kNumParts + 1,

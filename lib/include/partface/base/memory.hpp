@@ -16,4 +16,9 @@ MemoryRoom memory_room();
 
 std::string format_bytes(std::uint64_t bytes);  // "3.8 GB", "512 MB"
 
+// Hands the allocator's free pages back to the system (glibc: malloc_trim; elsewhere nothing). Many
+// mid-sized blocks freed at once (a cohort's faces of a few MB each) stay resident in the allocator's heaps,
+// while the next stage's large arrays are mapped afresh: without this the freed faces count in the peak.
+void release_free_memory();
+
 }  // namespace partface

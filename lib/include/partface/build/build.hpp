@@ -26,11 +26,15 @@ struct BuildOptions {
   // area, so that another meshing of the same faces gives the same model; vertex reproduces the paper's.
   model::ErrorWeighting error_weighting = model::ErrorWeighting::area;
   Reporter report;  // progress and notes (silent when empty)
+  // false: the aligned faces are released during the build, once the measurement selection's samples of
+  // them are taken and the eigenvector selection's face states are built (BuildResult::data then holds the
+  // reference only). The same model; on a dense template a quarter less memory at the peak.
+  bool keep_aligned = true;
 };
 
 struct BuildResult {
   BuiltModel file;
-  AlignedCohort data;
+  AlignedCohort data;  // the aligned faces (BuildOptions::keep_aligned) and the reference
   std::vector<std::pair<std::string, double>> stage_seconds;  // wall time per stage
 };
 

@@ -45,6 +45,34 @@ select::PartPredictionData prediction_data(const model::PartModel& model, int d,
                                            const Eigen::MatrixXd& F_validation,
                                            int max_points = kMaxErrorPoints);
 
+// What the measurement selection needs of the aligned faces, none of it depending on the eigenvector
+// selection, so that a build can take it first and release the faces (a dense template's largest array):
+// every face's measurements, and per part its points (its vertices, or a grid quadrature of a part with more
+// than max_points) with their weights in the part's error and every face's positions there.
+struct FaceSamples {
+  Eigen::MatrixXd F_train, F_validation;  // #measurements by #faces
+  struct Part {
+    std::vector<int> points;            // vertex indices
+    Eigen::VectorXd weights;            // per point, or empty (1 each)
+    std::vector<mesh::Vertices> truth;  // train then validation faces, #points by 3
+  };
+  std::array<Part, parts::kNumParts> part;
+};
+FaceSamples sample_faces(const model::PartModel& model, const model::AlignedCohort& data,
+                         const measure::Landmarks& landmarks, int max_points = kMaxErrorPoints);
+// The same face by face: the points and weights for `train` + `validation` faces (the positions and
+// measurements unset), then each face's (i: the train faces, then the validation faces; distinct faces may
+// be sampled from different threads).
+FaceSamples sample_points(const model::PartModel& model, int train, int validation,
+                          int max_points = kMaxErrorPoints);
+void sample_face(FaceSamples& samples, int i, const mesh::Vertices& face,
+                 const measure::Landmarks& landmarks);
+// Part d's prediction data from its samples (moved in): the same data as from the faces.
+select::PartPredictionData prediction_data(const model::PartModel& model, int d, FaceSamples::Part samples,
+                                           const regression::Standardizer& standardizer,
+                                           const Eigen::MatrixXd& F_train,
+                                           const Eigen::MatrixXd& F_validation);
+
 struct AnthropometryOptions {
   bool select = true;  // false: every non-constant measurement for every part
   int threads = 2;
@@ -54,6 +82,10 @@ struct AnthropometryOptions {
 };
 
 AnthropometricModel fit_anthropometry(const model::PartModel& model, const model::AlignedCohort& data,
+                                      const measure::Landmarks& landmarks,
+                                      const AnthropometryOptions& options);
+// The same from the faces' samples (sample_faces with options.max_error_points).
+AnthropometricModel fit_anthropometry(const model::PartModel& model, FaceSamples samples,
                                       const measure::Landmarks& landmarks,
                                       const AnthropometryOptions& options);
 

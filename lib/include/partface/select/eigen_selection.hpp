@@ -5,6 +5,7 @@
 // error decrease. Stops at the threshold, when no candidate lowers the error, or at the step budget.
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,10 @@ struct SelectionOptions {
   // The incremental path takes a part's D_GE at most at this many vertices (model::kMaxErrorPoints: a
   // grid quadrature of a larger part); <= 0 or the reference path: every vertex.
   int max_error_points = model::kMaxErrorPoints;
+  // The incremental path calls this with each face's index (the train faces, then the validation faces) once
+  // the face's state is built, from the thread that built it: that truth is not read after it, so a caller
+  // may release it. The reference path reads the truths to the end and never calls it.
+  std::function<void(int)> on_state_built;
 };
 
 struct SelectionStep {
