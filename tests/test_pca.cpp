@@ -93,6 +93,25 @@ TEST(Pca, OrthonormalSortedAndExactWithAllComponents) {
   EXPECT_THROW(pca::fit_pca({faces[0]}, domain), Error);
 }
 
+// The fit with the faces' weights is the fit, and its weights are project()'s, bit for bit (the build
+// takes them from the fit's own centred data).
+TEST(Pca, TheFitsWeightsAreTheProjection) {
+  std::vector<mesh::Vertices> faces;
+  const mesh::Vertices base = random_points(300, 4);
+  for (int k = 0; k < 17; ++k) faces.push_back(base + random_points(300, 200 + k) * (0.2 * (k % 5 + 1)));
+  std::vector<int> domain;
+  for (int v = 0; v < 300; v += 2) domain.push_back(v);
+  const pca::PcaBasis m = pca::fit_pca(faces, domain);
+  const pca::PcaFit fit = pca::fit_pca_and_project(faces, domain);
+  EXPECT_EQ(fit.basis.basis, m.basis);
+  EXPECT_EQ(fit.basis.mean, m.mean);
+  EXPECT_EQ(fit.basis.variance, m.variance);
+  ASSERT_EQ(fit.scores.rows(), m.num_components());
+  ASSERT_EQ(fit.scores.cols(), 17);
+  EXPECT_EQ(fit.scores, pca::project(m, faces));
+  EXPECT_GT(fit.scores.cwiseAbs().maxCoeff(), 1.0);
+}
+
 TEST(Pca, RestrictedRowsReconstructThoseVertices) {
   std::vector<mesh::Vertices> faces;
   for (int k = 0; k < 8; ++k) faces.push_back(random_points(20, 200 + k));

@@ -265,6 +265,22 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
   }
   // A candidate changes the error (the test is not blind to the added eigenvector).
   EXPECT_NE(face.error({}, 4).dge, face.error({}, -1).dge);
+  // The states share a scratch per thread: a copy given one more mask eigenvector, evaluated in turn with its
+  // original, gives what a state built afresh with the same eigenvectors gives, and the original its own.
+  {
+    const double original = face.error({}, -1).dge;
+    auto copy = face;
+    copy.add(static_cast<int>(parts::Part::mask));
+    model::FastBlender::Face fresh(fast, truth, b);
+    for (int d : adds) fresh.add(d);
+    fresh.add(static_cast<int>(parts::Part::mask));
+    for (int round = 0; round < 2; ++round) {
+      EXPECT_EQ(face.error({}, -1).dge, original);
+      EXPECT_EQ(copy.error({}, -1).dge, fresh.error({}, -1).dge);
+      EXPECT_EQ(copy.error({}, 0).dge, fresh.error({}, 0).dge);
+    }
+    EXPECT_NE(copy.error({}, -1).dge, original);
+  }
   // Parts without a further eigenvector are refused.
   for (int k = face.counts()[0]; k < all[0]; ++k) face.add(0);
   EXPECT_THROW(face.error({}, 0), partface::Error);

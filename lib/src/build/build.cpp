@@ -31,7 +31,7 @@ class Stopwatch {
 
 std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices) {
   const double own = static_cast<double>(faces) * static_cast<double>(vertices) * 3.0 * sizeof(double);
-  return static_cast<std::uint64_t>(4.2 * own + 0.3e9);
+  return static_cast<std::uint64_t>(3.35 * own + 0.23e9);
 }
 
 select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort& data) {
@@ -91,6 +91,7 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
   const auto release_face = [&](int i) {  // distinct faces may leave from different threads
     if (samples) mapping::sample_face(*samples, i, face_at(i), *opt.landmarks);
     mesh::Vertices().swap(face_at(i));
+    if (i % 16 == 15) release_free_memory();  // the selection's face states do not reuse all of it
   };
   const auto release_faces = [&] {  // those still here
     if (opt.keep_aligned) return;

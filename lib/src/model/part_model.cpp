@@ -1,6 +1,7 @@
 #include "partface/model/part_model.hpp"
 
 #include <algorithm>
+#include <atomic>
 
 #include "partface/base/error.hpp"
 #include "partface/base/kernels.hpp"
@@ -84,9 +85,10 @@ PartModel fit_part_model(const std::vector<mesh::Vertices>& train, const mesh::M
   // The parts are independent: two threads, the mask (the largest) first.
   parallel_for(parts::kNumParts, 2, [&](int i) {
     const int d = (i + static_cast<int>(parts::Part::mask)) % parts::kNumParts;
-    m.parts[d] = pca::fit_pca(train, mask.zones.pca_domain[d]);
+    auto fit = pca::fit_pca_and_project(train, mask.zones.pca_domain[d]);
+    m.parts[d] = std::move(fit.basis);
     m.selected[d] = m.parts[d].num_components();
-    m.scores[d] = pca::project(m.parts[d], train);
+    m.scores[d] = std::move(fit.scores);
   });
   return m;
 }
@@ -203,14 +205,21 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
       std::sort(rows_[d].begin(), rows_[d].end(),
                 [&](int a, int b) { return position[inner[a]] < position[inner[b]]; });
     }
-    const Eigen::MatrixXd sol = blender.solve_inner(rhs);
+    // Solved a few fields at a time: each column's solve is independent of the others (the same numbers as
+    // one solve of every column), and the temporaries stay small beside rhs and G_ on a dense template.
     const auto nr = static_cast<Eigen::Index>(rows_[d].size());
     G_[d].resize(nr * 3, 1 + max_[d]);
-    for (int j = 0; j <= max_[d]; ++j) {
-      Eigen::MatrixXd block(nr, 3);
-      for (Eigen::Index k = 0; k < nr; ++k) block.row(k) = sol.block(rows_[d][k], 3 * j, 1, 3);
-      G_[d].col(j) = Eigen::Map<const Eigen::VectorXd>(block.data(), nr * 3);
+    constexpr int kFieldsPerSolve = 8;
+    for (int j0 = 0; j0 <= max_[d]; j0 += kFieldsPerSolve) {
+      const int nb = std::min(kFieldsPerSolve, max_[d] + 1 - j0);
+      const Eigen::MatrixXd sol = blender.solve_inner(rhs.middleCols(3 * j0, 3 * nb));
+      for (int j = 0; j < nb; ++j) {
+        Eigen::MatrixXd block(nr, 3);
+        for (Eigen::Index k = 0; k < nr; ++k) block.row(k) = sol.block(rows_[d][k], 3 * j, 1, 3);
+        G_[d].col(j0 + j) = Eigen::Map<const Eigen::VectorXd>(block.data(), nr * 3);
+      }
     }
+    rhs.resize(0, 0);
     if (d < parts::kNumBlendParts) {
       auto core = pca::restrict_rows(P, model.mask.zones.members[d], max_[d]);
       core_mean_[d] = std::move(core.mean);
@@ -697,7 +706,6 @@ void FastBlender::Face::init(const mesh::Vertices& truth) {
     core_[d].rowwise() -= core_[d].colwise().mean().eval();
   }
   base_.resize(static_cast<Eigen::Index>(pts.outside_row.size()), 3);
-  scratch_ = mesh::Vertices::Zero(ns, 3);
   for (std::size_t i = 0; i < pts.outside_row.size(); ++i)
     base_.row(static_cast<Eigen::Index>(i)) =
         fb.outside_mean_.segment<3>(3 * static_cast<Eigen::Index>(pts.outside_row[i])).transpose();
@@ -838,6 +846,11 @@ void FastBlender::Face::update_moments(int d) {
   if (d < parts::kNumBlendParts) next_qg_[d] = moment(d, d, next_q(d), next_g(d));
 }
 
+std::uint64_t FastBlender::Face::Id::next() {
+  static std::atomic<std::uint64_t> counter{1};
+  return counter.fetch_add(1, std::memory_order_relaxed);
+}
+
 GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) const {
   const auto& fb = *fb_;
   const auto& pts = *points_;
@@ -859,11 +872,22 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
   // Assemble the face at the slots (x, y, z columns). The mask's response covers the whole blend region
   // (checked at construction, otherwise those slots are cleared first) and is written first; slots outside
   // the region keep the mask reconstruction from the previous call unless it changed.
-  mesh::Vertices& V = scratch_;
+  struct Scratch {
+    std::uint64_t face = 0, version = 0;  // version 0: the outside rows are not base_'s
+    mesh::Vertices V;
+  };
+  thread_local Scratch scratch;
+  const auto ns = static_cast<Eigen::Index>(pts.position.size());
+  if (scratch.face != id_.value || scratch.V.rows() != ns) {
+    scratch.face = id_.value;
+    scratch.version = 0;
+    scratch.V = mesh::Vertices::Zero(ns, 3);
+  }
+  mesh::Vertices& V = scratch.V;
   double* vx = V.col(0).data();
   double* vy = V.col(1).data();
   double* vz = V.col(2).data();
-  if (c == mask_id || outside_stale_) {
+  if (c == mask_id || scratch.version != outside_version_) {
     const double* col = c == mask_id ? fb.outside_column(j) : nullptr;
     for (std::size_t i = 0; i < pts.outside_slot.size(); ++i) {
       const int at = pts.outside_slot[i];
@@ -875,7 +899,7 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
         vz[at] += w * f[2];
       }
     }
-    outside_stale_ = c == mask_id;
+    scratch.version = c == mask_id ? 0 : outside_version_;
   }
   if (!fb.mask_covers_region_) {
     for (int e = 0; e < parts::kNumParts; ++e)
@@ -937,7 +961,7 @@ void FastBlender::Face::add(int d) {
   const double w = b_[d](j);
   fb.add_component(d, j, w, H_[d]);
   if (d == static_cast<int>(parts::Part::mask)) {
-    outside_stale_ = true;
+    ++outside_version_;
     const auto& rows = points_->outside_row;
     const double* col = fb.outside_column(j);
     for (std::size_t i = 0; i < rows.size(); ++i)

@@ -7,14 +7,17 @@
 
 namespace partface::pca {
 
-PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain) {
+namespace {
+
+PcaFit fit(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, bool with_scores) {
   const int s = static_cast<int>(faces.size());
   if (s < 2) throw Error("PCA needs at least 2 faces, got " + std::to_string(s));
   const Eigen::Index n3 = static_cast<Eigen::Index>(domain.size()) * 3;
   Eigen::MatrixXd X(n3, s);
   for (int i = 0; i < s; ++i)
     X.col(i) = mesh::flatten(mesh::gather(faces[static_cast<std::size_t>(i)], domain));
-  PcaBasis m;
+  PcaFit out;
+  PcaBasis& m = out.basis;
   m.domain = domain;
   m.mean = X.rowwise().mean();
   X.colwise() -= m.mean;
@@ -38,7 +41,19 @@ PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int
     if (u(imax) < 0) u = -u;
     m.variance(j) = lambda(j) / (s - 1);
   }
-  return m;
+  // project(m, faces) is m.basis^T times these same columns (each face gathered, flattened, less the mean).
+  if (with_scores) out.scores = m.basis.transpose() * X;
+  return out;
+}
+
+}  // namespace
+
+PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain) {
+  return fit(faces, domain, false).basis;
+}
+
+PcaFit fit_pca_and_project(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain) {
+  return fit(faces, domain, true);
 }
 
 Eigen::VectorXd project(const PcaBasis& m, const mesh::Vertices& face) {

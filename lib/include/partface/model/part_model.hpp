@@ -2,6 +2,7 @@
 // The part-based 3DMM (§4): one PCA per part over its PCA domain, a count of eigenvectors in use per part,
 // and the blend that joins the part reconstructions into one face (§5).
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -174,8 +175,20 @@ class FastBlender {
     void update_sums(int d, bool fresh);
     std::array<Sums, parts::kNumParts> h_sums_, g_sums_;  // per response e: of H_e and of its next column
     Sums base_sums_, outside_next_sums_;  // the outside rows of base_, and of the mask's next column there
-    mutable mesh::Vertices scratch_;      // the face being evaluated at the slots
-    mutable bool outside_stale_ = true;
+    // The face being evaluated at the slots lives in a scratch per thread (one state per face would hold a
+    // #slots by 3 copy each); the scratch remembers whose outside rows, at which version of base_, it holds.
+    struct Id {  // unique per state, a copy included
+      std::uint64_t value = next();
+      Id() = default;
+      Id(const Id&) : value(next()) {}
+      Id& operator=(const Id&) {
+        value = next();
+        return *this;
+      }
+      static std::uint64_t next();
+    };
+    Id id_;
+    std::uint64_t outside_version_ = 1;  // bumped when base_ changes
   };
 
  private:

@@ -22,6 +22,14 @@ struct PcaBasis {
 // positive.
 PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain);
 
+// fit_pca and the faces' full weights, project(basis, faces) (k by #faces), the latter from the centred
+// data the fit holds: the same numbers with one copy of the data fewer (a dense part's is hundreds of MB).
+struct PcaFit {
+  PcaBasis basis;
+  Eigen::MatrixXd scores;
+};
+PcaFit fit_pca_and_project(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain);
+
 // b = P^T (S - mean) over all components (#k); the first k entries are the projection with k eigenvectors.
 Eigen::VectorXd project(const PcaBasis& model, const mesh::Vertices& face);
 // The same for many faces in one product: k by #faces, column i the projection of faces[i].
