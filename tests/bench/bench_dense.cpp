@@ -63,6 +63,7 @@ build::BuildResult build_dense(const Dense& d) {
   auto cohorts = model::split_by_cohort(d.manifest, io::load_faces(d.manifest, d.reference));
   build::BuildOptions opt;
   opt.landmarks = &d.landmarks;
+  opt.keep_aligned = false;  // as `partface build` runs it
   return build::build_part_model(std::move(cohorts.front()), d.reference.F, d.mask, opt);
 }
 
