@@ -1,11 +1,14 @@
 // The partface command end to end: exit codes, one-line errors, nothing half-written, reproducible output.
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include <sys/wait.h>
 #include <array>
 #include <chrono>
 #include <cstdio>
 
+#include <fstream>
 #include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -582,6 +585,36 @@ fs::path catalogue_inputs(const fs::path& ict) {
         keep[static_cast<std::size_t>(v)] = (good.V.row(v) - tip).norm() < 25;
       mesh::write_mesh(in / "nose_only.ply", mesh::submesh(good, keep));
     }
+    {
+      // Half a face (one side of the pronasale): a face, but under 70% of the face region finds the scan.
+      std::vector<char> keep(static_cast<std::size_t>(good.num_vertices()));
+      const double x0 = good.V(4841, 0);
+      for (Eigen::Index v = 0; v < good.V.rows(); ++v) keep[static_cast<std::size_t>(v)] = good.V(v, 0) < x0;
+      mesh::write_mesh(in / "half_face.ply", mesh::submesh(good, keep));
+      // A face under bumps the model cannot follow (3 mm along z, a 60 mm wave in x and y): it still finds
+      // the scan, but the model's fit stays over 2 mm away at the 95th percentile.
+      mesh::Mesh rough = good;
+      for (Eigen::Index v = 0; v < rough.V.rows(); ++v)
+        rough.V(v, 2) +=
+            3.0 * std::sin(2 * M_PI * rough.V(v, 0) / 60.0) * std::sin(2 * M_PI * rough.V(v, 1) / 60.0);
+      mesh::write_mesh(in / "rough_face.ply", rough);
+    }
+    {
+      // More vertices than a registration takes (5,000,001; a binary PLY of points on a line, one triangle).
+      std::ofstream ply(in / "huge_scan.ply", std::ios::binary);
+      const int n = 5'000'001;
+      ply << "ply\nformat binary_little_endian 1.0\nelement vertex " << n
+          << "\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
+             "property list uchar int vertex_indices\nend_header\n";
+      std::vector<float> xyz(3 * static_cast<std::size_t>(n), 0.0f);
+      for (int v = 0; v < n; ++v) xyz[3 * static_cast<std::size_t>(v)] = 1e-4f * static_cast<float>(v);
+      xyz[3 * 2 + 1] = 1.0f;
+      ply.write(reinterpret_cast<const char*>(xyz.data()), static_cast<std::streamsize>(xyz.size() * 4));
+      const unsigned char three = 3;
+      const int corners[3] = {0, 1, 2};
+      ply.write(reinterpret_cast<const char*>(&three), 1);
+      ply.write(reinterpret_cast<const char*>(corners), sizeof corners);
+    }
     test::write_text(in / "four.csv",
                      "name,x,y,z\nprn,0,0,130\nsn,0,-15,115\nen_r,-15,35,95\nen_l,15,35,95\n");
   });
@@ -782,6 +815,22 @@ const std::vector<BadInput>& bad_inputs() {
        "register -q {in}/model.h5 --scan {in}/nose_only.ply --out {out}/r.ply --unit mm",
        {"nose_only.ply", "too little of a face"},
        "{out}/r.ply"},
+      {"register_half_a_face",
+       "registering half a face (under 70% of the face region matched)",
+       "register -q {in}/model.h5 --scan {in}/half_face.ply --unit mm --out {out}/r.ply",
+       {"half_face.ply", "of the template's face region found a match, under the 70% needed",
+        "nothing written"},
+       "{out}/r.ply"},
+      {"register_a_rough_face",
+       "registering a face under 3 mm bumps (95th percentile over 2 mm)",
+       "register -q {in}/model.h5 --scan {in}/rough_face.ply --unit mm --out {out}/r.ply",
+       {"rough_face.ply", "95th-percentile surface distance", "over the 2.00 mm allowed", "nothing written"},
+       "{out}/r.ply"},
+      {"register_five_million_vertices",
+       "registering a scan of over 5 million vertices",
+       "register -q {in}/model.h5 --scan {in}/huge_scan.ply --unit mm --out {out}/r.ply",
+       {"huge_scan.ply: 5000001 vertices, more than the 5000000 registration takes: decimate it first"},
+       "{out}/r.ply"},
       {"register_with_four_landmarks",
        "registering with four landmarks",
        "register -q {in}/model.h5 --scan {in}/rawdata/raw/validation_000_raw.ply --unit mm --landmarks "
@@ -922,6 +971,25 @@ TEST(Cli, RegisterBringsARawScanToTheTemplate) {
   std::printf("flipped winding: median %.3f mm (as given: %.3f)\n", ferr[ferr.size() / 2],
               err[err.size() / 2]);
   EXPECT_NEAR(ferr[ferr.size() / 2], err[err.size() / 2], 0.1);
+  // Seams: 300 polygons' first corners moved onto fresh copies of their vertices (the same positions): one
+  // warning with the number, and the registration goes on.
+  EXPECT_EQ(r.out.find("repeat another's position"), std::string::npos) << r.out;
+  mesh::Mesh seams = mesh::read_mesh(e.scan);
+  const Eigen::Index n0 = seams.V.rows();
+  seams.V.conservativeResize(n0 + 300, 3);
+  for (int k = 0; k < 300; ++k) {
+    auto& f = seams.F[static_cast<std::size_t>(k)];
+    seams.V.row(n0 + k) = seams.V.row(f[0]);
+    f[0] = static_cast<int>(n0 + k);
+  }
+  mesh::write_mesh(out / "seams.ply", seams);
+  const CmdResult sm = run(base + (out / "seams.ply").string() + " --out " + (out / "s.ply").string());
+  ASSERT_EQ(sm.code, 0) << sm.out;
+  EXPECT_NE(sm.out.find("partface: warning: "), std::string::npos) << sm.out;
+  EXPECT_NE(sm.out.find("seams.ply: 300 of the scan's " + std::to_string(n0 + 300) +
+                        " vertices repeat another's position (seams); kept"),
+            std::string::npos)
+      << sm.out;
 }
 
 // partface build --register: raw scans registered to a model's template and built from, each registration

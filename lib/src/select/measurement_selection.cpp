@@ -23,7 +23,7 @@ void PartPredictionData::prepare() {
   for (Eigen::Index v = 0; v < c; ++v)
     for (Eigen::Index a = 0; a < 3; ++a) {
       mean_xyz(a * c + v) = mean(3 * v + a);
-      basis_xyz.row(a * c + v) = basis.row(3 * v + a);
+      if (basis.cols() > 0) basis_xyz.row(a * c + v) = basis.row(3 * v + a);
     }
   if (weights.size() != 0 && weights.size() != c)
     throw Error("prediction data: " + std::to_string(weights.size()) + " vertex weights for a part of " +
@@ -46,6 +46,7 @@ void PartPredictionData::prepare() {
   for (Eigen::Index i = 0; i < faces; ++i)
     Q_all.middleCols(3 * i, 3) = truth_centred[static_cast<std::size_t>(i)];
   basis_moments.assign(truth_centred.size(), Eigen::MatrixXd(basis.cols(), 9));
+  if (basis.cols() == 0) return;  // a part with no eigenvector selected: no moments
   for (int a = 0; a < 3; ++a) {
     const auto rows = basis_xyz.middleRows(a * c, c);
     const Eigen::MatrixXd P = weights.size()
