@@ -68,7 +68,8 @@ class FastBlender {
   // Where the mask's reconstruction outside the blend region is read from: a copy of those rows of the mask's
   // basis (copy: the blender depends on no object living on), or the model's mask basis itself (view: the
   // model must outlive the blender and keep its mask basis; on a dense template those rows are most of the
-  // fast blender, 0.30 GB on the 1.5 mm remesh). The same numbers either way, so the same bits.
+  // fast blender, 0.30 GB on the 1.5 mm remesh). The same numbers either way, so the same bits; a view's
+  // blend() gathers those rows on each call (the selection's face states read them in place).
   enum class Storage { copy, view };
   static constexpr Eigen::Index kBilinearBudget = Eigen::Index(1) << 21;  // 16 MB
   // bilinear_budget: the most doubles the core covariances' bilinear terms may take (below).
