@@ -280,6 +280,22 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
       EXPECT_EQ(copy.error({}, 0).dge, fresh.error({}, 0).dge);
     }
     EXPECT_NE(copy.error({}, -1).dge, original);
+    // Another face's state with the same eigenvectors (so the same version of its outside rows, other
+    // values): evaluated in turn with this one, each keeps the error it has alone, candidates that reuse the
+    // outside rows (0) included.
+    const auto& truth2 = built.data.validation[2];
+    const auto b2 = model::project_face(m, truth2);
+    model::FastBlender::Face other(fast, truth2, b2);
+    for (int d : adds) other.add(d);
+    const double other_alone = other.error({}, -1).dge, other_alone0 = other.error({}, 0).dge;
+    const double face_alone0 = face.error({}, 0).dge;
+    ASSERT_NE(other_alone, original);
+    for (int round = 0; round < 2; ++round) {
+      EXPECT_EQ(face.error({}, 0).dge, face_alone0);
+      EXPECT_EQ(other.error({}, 0).dge, other_alone0);
+      EXPECT_EQ(face.error({}, -1).dge, original);
+      EXPECT_EQ(other.error({}, -1).dge, other_alone);
+    }
   }
   // Parts without a further eigenvector are refused.
   for (int k = face.counts()[0]; k < all[0]; ++k) face.add(0);
