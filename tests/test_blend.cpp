@@ -256,6 +256,32 @@ TEST_P(Blending, FastPathAgreesWithTheDirectSolve) {
   EXPECT_THROW(fast.response(0, Eigen::VectorXd::Zero(9)), Error);
 }
 
+// The fast blender keeps the rows of the components the part's first fields touch, and starts over should a
+// later field reach another: here the eyes' mean and first seven eigenvectors are zero, so the first fields
+// solved touch nothing and only eigenvector 8 reaches the blend region. The fast blend must still match the
+// direct solve (keeping only the first fields' rows, the eyes' response would be lost).
+TEST_P(Blending, FastPathKeepsTheRowsOnlyALaterEigenvectorReaches) {
+  model::PartModel m = *model_;
+  auto& eyes = m.parts[static_cast<int>(parts::Part::eyes)];
+  ASSERT_GE(eyes.num_components(), 10);
+  eyes.mean.setZero();
+  eyes.basis.leftCols(7).setZero();
+  const model::FastBlender fast(m, *blender_, {10, 10, 10, 10, 10});
+  EXPECT_FALSE(fast.response_rows(static_cast<int>(parts::Part::eyes)).empty());
+  auto b = model::truncate(model::project_face(*model_, aligned_->validation[2]), {10, 10, 10, 10, 10});
+  b[static_cast<int>(parts::Part::eyes)].setZero();
+  b[static_cast<int>(parts::Part::eyes)](8) = 40.0;
+  blend::BlendOptions linear;
+  linear.rotations = false;
+  const auto direct = blender_->blend(model::part_positions(m, b), linear);
+  const auto quick = fast.blend(b, linear);
+  EXPECT_LT((direct.V - quick.V).cwiseAbs().maxCoeff(), 1e-8);
+  // The eyes' eigenvector 8 moves the blend region (the test would pass without it otherwise).
+  auto b0 = b;
+  b0[static_cast<int>(parts::Part::eyes)](8) = 0.0;
+  EXPECT_GT((fast.blend(b0, linear).V - quick.V).cwiseAbs().maxCoeff(), 1e-3);
+}
+
 // The single-precision responses (the editor's) stay within 1e-4 mm of the double path, on faces with
 // every part's weights set.
 TEST_P(Blending, Float32ResponsesStayWithinATenthOfAMicronOfDouble) {

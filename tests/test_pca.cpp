@@ -112,6 +112,25 @@ TEST(Pca, TheFitsWeightsAreTheProjection) {
   EXPECT_GT(fit.scores.cwiseAbs().maxCoeff(), 1.0);
 }
 
+// The products run on several threads, each on a block of columns: the same model, bit for bit, whatever
+// the thread count (the build's tables do not depend on --threads).
+TEST(Pca, TheFitDoesNotDependOnTheThreadCount) {
+  std::vector<mesh::Vertices> faces;
+  const mesh::Vertices base = random_points(700, 5);
+  for (int k = 0; k < 41; ++k) faces.push_back(base + random_points(700, 400 + k) * (0.1 * (k % 7 + 1)));
+  std::vector<int> domain;
+  for (int v = 0; v < 700; v += 3) domain.push_back(v);
+  const pca::PcaFit one = pca::fit_pca_and_project(faces, domain, 1);
+  for (int threads : {2, 3}) {
+    const pca::PcaFit many = pca::fit_pca_and_project(faces, domain, threads);
+    EXPECT_EQ(many.basis.basis, one.basis.basis) << threads;
+    EXPECT_EQ(many.basis.mean, one.basis.mean) << threads;
+    EXPECT_EQ(many.basis.variance, one.basis.variance) << threads;
+    EXPECT_EQ(many.scores, one.scores) << threads;
+  }
+  EXPECT_EQ(one.basis.num_components(), 40);
+}
+
 TEST(Pca, RestrictedRowsReconstructThoseVertices) {
   std::vector<mesh::Vertices> faces;
   for (int k = 0; k < 8; ++k) faces.push_back(random_points(20, 200 + k));

@@ -6,6 +6,7 @@
 
 #include "partface/base/error.hpp"
 #include "partface/base/memory.hpp"
+#include "partface/base/parallel.hpp"
 #include "partface/base/progress.hpp"
 #include "partface/mesh/align.hpp"
 
@@ -34,16 +35,21 @@ std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices) {
   return static_cast<std::uint64_t>(3.35 * own + 0.23e9);
 }
 
-select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort& data) {
+select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort& data, int threads) {
   select::EvaluationSet s;
-  for (const auto& f : data.train) {
-    s.train_truth.push_back(&f);
-    s.train_b.push_back(project_face(model, f));
-  }
-  for (const auto& f : data.validation) {
-    s.validation_truth.push_back(&f);
-    s.validation_b.push_back(project_face(model, f));
-  }
+  const auto nt = static_cast<int>(data.train.size()), nv = static_cast<int>(data.validation.size());
+  s.train_b.resize(static_cast<std::size_t>(nt));
+  s.validation_b.resize(static_cast<std::size_t>(nv));
+  // One projection per face (a dense template's mask: #V * 3 by k per face), the faces in parallel.
+  parallel_for(nt + nv, threads, [&](int i) {
+    if (i < nt)
+      s.train_b[static_cast<std::size_t>(i)] = project_face(model, data.train[static_cast<std::size_t>(i)]);
+    else
+      s.validation_b[static_cast<std::size_t>(i - nt)] =
+          project_face(model, data.validation[static_cast<std::size_t>(i - nt)]);
+  });
+  for (const auto& f : data.train) s.train_truth.push_back(&f);
+  for (const auto& f : data.validation) s.validation_truth.push_back(&f);
   return s;
 }
 
@@ -69,10 +75,13 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
   r.data = align_cohort(std::move(faces), F);
   release_free_memory();  // the faces as loaded
   stage("align (Procrustes)");
-  PartModel m = fit_part_model(r.data.train, r.data.reference, mask, cohort);
+  PartModel m = fit_part_model(r.data.train, r.data.reference, mask, cohort, opt.selection.threads);
+  // m holds the reference; r's copy comes back at the end, past the peaks (a dense template's polygons are
+  // tens of MB).
+  r.data.reference = mesh::Mesh();
   m.error_weighting = opt.error_weighting;
   stage("part PCA");
-  const blend::Blender blender(r.data.reference, mask);
+  std::optional<blend::Blender> blender(std::in_place, m.reference, mask);  // freed once its solves are in
   stage("blender (Laplacian, factor)");
   r.file.blend = opt.selection.blend;
   mapping::AnthropometryOptions aopt;
@@ -105,11 +114,12 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
     std::array<int, parts::kNumParts> all{};
     for (int d = 0; d < parts::kNumParts; ++d) all[d] = m.parts[d].num_components();
     // A view of m's mask basis (m outlives it): a dense template's outside rows are not copied.
-    const FastBlender fast(m, blender, all, FastBlender::Precision::float64, FastBlender::kBilinearBudget,
+    const FastBlender fast(m, *blender, all, FastBlender::Precision::float64, FastBlender::kBilinearBudget,
                            FastBlender::Storage::view);
+    blender.reset();
     release_free_memory();  // the solves' right-hand sides and solutions
     stage("blend responses");
-    const auto set = evaluation_set(m, r.data);
+    const auto set = evaluation_set(m, r.data, opt.selection.threads);
     auto sel_opt = opt.selection;
     sel_opt.report = opt.report;
     sel_opt.vertex_weights = error_weights(m);
@@ -129,6 +139,7 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
     stage("measurement selection and mapping");
   }
   r.file.model = std::move(m);
+  r.data.reference = r.file.model.reference;
   return r;
 }
 

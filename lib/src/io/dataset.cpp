@@ -1,6 +1,7 @@
 #include "partface/io/dataset.hpp"
 
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -32,12 +33,14 @@ std::optional<std::string> mesh_problem(const mesh::Mesh& m, const mesh::Mesh& r
   return std::nullopt;
 }
 
-// FNV-1a over the coordinates' bytes: equal for a copy, a link or the same face in another format.
+// FNV-1a over the coordinates' 64-bit words: equal for a copy, a link or the same face in another format.
 std::uint64_t vertex_hash(const mesh::Vertices& V) {
   std::uint64_t h = 1469598103934665603ull;
-  const auto* bytes = reinterpret_cast<const unsigned char*>(V.data());
-  for (std::size_t i = 0; i < static_cast<std::size_t>(V.size()) * sizeof(double); ++i) {
-    h ^= bytes[i];
+  const double* x = V.data();
+  for (Eigen::Index i = 0; i < V.size(); ++i) {
+    std::uint64_t word;
+    std::memcpy(&word, x + i, sizeof word);
+    h ^= word;
     h *= 1099511628211ull;
   }
   return h;
@@ -47,8 +50,12 @@ std::uint64_t vertex_hash(const mesh::Vertices& V) {
 class DuplicateFinder {
  public:
   std::optional<std::string> add(const mesh::Vertices& V, const ManifestEntry& e) {
+    return add(vertex_hash(V), e);
+  }
+  // `hash`: vertex_hash of the mesh's vertices.
+  std::optional<std::string> add(std::uint64_t hash, const ManifestEntry& e) {
     // Within a cohort: cohorts are built and evaluated separately, so a copy leaks only inside one.
-    const auto [it, fresh] = seen_.emplace(std::make_pair(e.cohort, vertex_hash(V)), &e);
+    const auto [it, fresh] = seen_.emplace(std::make_pair(e.cohort, hash), &e);
     if (fresh) return std::nullopt;
     return "the same vertices as " + it->second->file.string() + " (manifest line " +
            std::to_string(it->second->line) + ", " + split_name(it->second->split) +
@@ -105,6 +112,7 @@ std::vector<mesh::Vertices> load_faces(const Manifest& manifest, const mesh::Mes
   const auto n = manifest.entries.size();
   std::vector<mesh::Vertices> faces(n);
   std::vector<std::optional<std::string>> problem(n);  // a file's error, thrown in manifest order below
+  std::vector<std::uint64_t> hash(n);
   Progress progress(report, "load meshes", n);
   std::mutex progress_lock;
   // Read and compare in parallel, keeping only the vertices (the polygons of 154 dense meshes would not fit).
@@ -117,6 +125,7 @@ std::vector<mesh::Vertices> load_faces(const Manifest& manifest, const mesh::Mes
       if (auto p = mesh_problem(m, reference))
         problem[static_cast<std::size_t>(i)] = file_error(e.file.string(), *p).what();
       else
+        hash[static_cast<std::size_t>(i)] = vertex_hash(m.V),
         faces[static_cast<std::size_t>(i)] = std::move(m.V);
     } catch (const Error& err) {
       problem[static_cast<std::size_t>(i)] = err.what();
@@ -127,7 +136,7 @@ std::vector<mesh::Vertices> load_faces(const Manifest& manifest, const mesh::Mes
   DuplicateFinder duplicates;
   for (std::size_t i = 0; i < n; ++i) {
     if (problem[i]) throw Error(*problem[i]);
-    if (auto d = duplicates.add(faces[i], manifest.entries[i]))
+    if (auto d = duplicates.add(hash[i], manifest.entries[i]))
       throw file_error(manifest.entries[i].file.string(), *d);
   }
   return faces;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <mutex>
 
 #include "partface/base/error.hpp"
 #include "partface/base/kernels.hpp"
@@ -76,20 +77,22 @@ Eigen::Matrix3d core_covariance(const double* p, const double* q, double wq, Eig
 }  // namespace
 
 PartModel fit_part_model(const std::vector<mesh::Vertices>& train, const mesh::Mesh& reference,
-                         const parts::PartMask& mask, const std::string& cohort) {
+                         const parts::PartMask& mask, const std::string& cohort, int threads) {
   PartModel m;
   m.cohort = cohort;
   m.reference = reference;
   m.mask = mask;
   m.train_count = static_cast<int>(train.size());
-  // The parts are independent: two threads, the mask (the largest) first.
-  parallel_for(parts::kNumParts, 2, [&](int i) {
-    const int d = (i + static_cast<int>(parts::Part::mask)) % parts::kNumParts;
-    auto fit = pca::fit_pca_and_project(train, mask.zones.pca_domain[d]);
+  const auto fit_part = [&](int d, int threads) {
+    auto fit = pca::fit_pca_and_project(train, mask.zones.pca_domain[d], threads);
     m.parts[d] = std::move(fit.basis);
     m.selected[d] = m.parts[d].num_components();
     m.scores[d] = std::move(fit.scores);
-  });
+  };
+  // The mask (most of the face: on its own, the work of the other four several times over) with its products
+  // on every thread, then the other parts side by side.
+  fit_part(static_cast<int>(parts::Part::mask), threads);
+  parallel_for(parts::kNumBlendParts, threads, [&](int d) { fit_part(d, 1); });
   return m;
 }
 
@@ -179,60 +182,93 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
     }
   }
 
-  // The parts' solves are independent: two threads, the mask (the largest) first.
-  parallel_for(parts::kNumParts, 2, [&](int i) {
+  // One part at a time, the mask first, its columns on two threads (one right-hand side in memory at a time:
+  // on a dense template each is tens of MB).
+  for (int i = 0; i < parts::kNumParts; ++i) {
     const int d = (i + mask_id) % parts::kNumParts;
     const auto& P = model.parts[d];
     max_[d] = std::clamp(max_components[d], 0, P.num_components());
-    // Right-hand sides: the part's mean and each eigenvector as full #V x 3 fields (zero off the domain;
-    // w_d ∘ L reads only the domain), stacked as #inner x (3 * (1 + k)).
-    Eigen::MatrixXd rhs(ni, 3 * (1 + max_[d]));
-    for (int j = -1; j < max_[d]; ++j) {
-      const Eigen::VectorXd flat = j < 0 ? P.mean : Eigen::VectorXd(P.basis.col(j));
-      mesh::Vertices field = mesh::Vertices::Zero(n, 3);
-      pca::scatter(P, mesh::unflatten(flat), field);
-      Eigen::MatrixXd t = blender.weighted_laplacian(d) * field;
-      if (d == mask_id) t -= blender.inner_boundary() * mesh::gather(field, blender.boundary());
-      rhs.middleCols(3 * (j + 1), 3) = t;
-    }
-    // The components this part's target touches.
-    std::vector<char> touched(inner.size() + 1, 0);
-    for (Eigen::Index k = 0; k < ni; ++k)
-      if (rhs.row(k).squaredNorm() > 0) touched[component_of_row[static_cast<std::size_t>(k)]] = 1;
-    for (std::size_t k = 0; k < inner.size(); ++k)
-      if (touched[component_of_row[k]]) rows_[d].push_back(static_cast<int>(k));
-    if (!part_order_.empty()) {
-      std::sort(rows_[d].begin(), rows_[d].end(),
-                [&](int a, int b) { return position[inner[a]] < position[inner[b]]; });
-    }
-    // Solved a few fields at a time: each column's solve is independent of the others (the same numbers as
-    // one solve of every column), and the temporaries stay small beside rhs and G_ on a dense template.
-    const auto nr = static_cast<Eigen::Index>(rows_[d].size());
-    G_[d].resize(nr * 3, 1 + max_[d]);
-    constexpr int kFieldsPerSolve = 8;
-    for (int j0 = 0; j0 <= max_[d]; j0 += kFieldsPerSolve) {
-      const int nb = std::min(kFieldsPerSolve, max_[d] + 1 - j0);
-      const Eigen::MatrixXd sol = blender.solve_inner(rhs.middleCols(3 * j0, 3 * nb));
-      for (int j = 0; j < nb; ++j) {
-        Eigen::MatrixXd block(nr, 3);
-        for (Eigen::Index k = 0; k < nr; ++k) block.row(k) = sol.block(rows_[d][k], 3 * j, 1, 3);
-        G_[d].col(j0 + j) = Eigen::Map<const Eigen::VectorXd>(block.data(), nr * 3);
+    // Right-hand sides of fields [f0, f0 + nf), field 0 the part's mean and field j + 1 its eigenvector j,
+    // each a full #V x 3 field (zero off the domain; w_d ∘ L reads only the domain): #inner by 3 nf.
+    const auto rhs_fields = [&](int f0, int nf) {
+      Eigen::MatrixXd rhs(ni, 3 * nf);
+      for (int f = 0; f < nf; ++f) {
+        const int j = f0 + f - 1;
+        const Eigen::VectorXd flat = j < 0 ? P.mean : Eigen::VectorXd(P.basis.col(j));
+        mesh::Vertices field = mesh::Vertices::Zero(n, 3);
+        pca::scatter(P, mesh::unflatten(flat), field);
+        Eigen::MatrixXd t = blender.weighted_laplacian(d) * field;
+        if (d == mask_id) t -= blender.inner_boundary() * mesh::gather(field, blender.boundary());
+        rhs.middleCols(3 * f, 3) = t;
       }
+      return rhs;
+    };
+    // Marks the components a block of right-hand sides touches; true when one was not marked before.
+    const auto mark_touched = [&](const Eigen::MatrixXd& rhs, std::vector<char>& touched) {
+      bool fresh = false;
+      for (Eigen::Index k = 0; k < ni; ++k) {
+        char& t = touched[static_cast<std::size_t>(component_of_row[static_cast<std::size_t>(k)])];
+        if (!t && rhs.row(k).squaredNorm() > 0) t = 1, fresh = true;
+      }
+      return fresh;
+    };
+    // Solved a few fields at a time, on two threads: each column's solve is independent of the others (the
+    // same numbers as one solve of every column), and only a few fields' right-hand sides are in memory (on a
+    // dense template all of them are tens of MB). The rows kept are those of the components the part's fields
+    // touch: those the first fields touch, and again from the start should a later field touch another.
+    constexpr int kFieldsPerSolve = 8;
+    const int fields = 1 + max_[d], chunks = (fields + kFieldsPerSolve - 1) / kFieldsPerSolve;
+    std::vector<char> touched(inner.size() + 1, 0);
+    mark_touched(rhs_fields(0, std::min(kFieldsPerSolve, fields)), touched);
+    for (bool complete = false; !complete;) {
+      rows_[d].clear();
+      for (std::size_t k = 0; k < inner.size(); ++k)
+        if (touched[static_cast<std::size_t>(component_of_row[k])]) rows_[d].push_back(static_cast<int>(k));
+      if (!part_order_.empty()) {
+        std::sort(rows_[d].begin(), rows_[d].end(),
+                  [&](int a, int b) { return position[inner[a]] < position[inner[b]]; });
+      }
+      const auto nr = static_cast<Eigen::Index>(rows_[d].size());
+      G_[d].resize(nr * 3, fields);
+      std::vector<char> grown = touched;
+      std::mutex grown_lock;
+      complete = true;
+      parallel_for(chunks, 2, [&](int chunk) {
+        const int f0 = chunk * kFieldsPerSolve, nf = std::min(kFieldsPerSolve, fields - f0);
+        const Eigen::MatrixXd rhs = rhs_fields(f0, nf);
+        {
+          std::vector<char> seen = touched;
+          if (mark_touched(rhs, seen)) {
+            const std::lock_guard<std::mutex> lock(grown_lock);
+            for (std::size_t c = 0; c < seen.size(); ++c) grown[c] = grown[c] || seen[c];
+            complete = false;
+          }
+        }
+        const Eigen::MatrixXd sol = blender.solve_inner(rhs);
+        for (int f = 0; f < nf; ++f) {
+          Eigen::MatrixXd block(nr, 3);
+          for (Eigen::Index k = 0; k < nr; ++k) block.row(k) = sol.block(rows_[d][k], 3 * f, 1, 3);
+          G_[d].col(f0 + f) = Eigen::Map<const Eigen::VectorXd>(block.data(), nr * 3);
+        }
+      });
+      touched = std::move(grown);
     }
-    rhs.resize(0, 0);
     if (d < parts::kNumBlendParts) {
       auto core = pca::restrict_rows(P, model.mask.zones.members[d], max_[d]);
       core_mean_[d] = std::move(core.mean);
-      core_basis_[d] = std::move(core.basis);
       const auto nc = core_mean_[d].size() / 3;
       core_centred_[d].resize(3 * nc, max_[d]);
       for (int j = 0; j < max_[d]; ++j) {
-        mesh::Vertices g = mesh::unflatten(core_basis_[d].col(j));
+        mesh::Vertices g = mesh::unflatten(core.basis.col(j));
         g.rowwise() -= g.colwise().mean().eval();
         core_centred_[d].col(j) = Eigen::Map<const Eigen::VectorXd>(g.data(), 3 * nc);
       }
+      if (storage == Storage::view)
+        core_view_[d] = &P;
+      else
+        core_basis_[d] = std::move(core.basis);
     }
-  });
+  }
   for (int d = 0; d < parts::kNumBlendParts; ++d) {
     for (int e = 0; e < parts::kNumParts; ++e) {
       const auto& core = blender.core_inner_rows(d);
@@ -536,8 +572,14 @@ std::vector<Eigen::VectorXd> FastBlender::core_shapes(int d,
   std::vector<double> w(bs.size() * count, 0.0);
   for (std::size_t i = 0; i < bs.size(); ++i)
     for (Eigen::Index j = 0; j < bs[i]->size(); ++j) w[i * count + static_cast<std::size_t>(j)] = (*bs[i])(j);
+  // A view gathers the core's rows of the model's basis here (the same values as a copy's).
+  const Eigen::MatrixXd gathered =
+      core_view_[d]
+          ? pca::restrict_rows(*core_view_[d], mask_.zones.members[d], static_cast<int>(count)).basis
+          : Eigen::MatrixXd();
+  const Eigen::MatrixXd& basis = core_view_[d] ? gathered : core_basis_[d];
   std::vector<const double*> cols(count);
-  for (std::size_t j = 0; j < count; ++j) cols[j] = core_basis_[d].col(static_cast<Eigen::Index>(j)).data();
+  for (std::size_t j = 0; j < count; ++j) cols[j] = basis.col(static_cast<Eigen::Index>(j)).data();
   std::vector<double*> x(bs.size());
   for (std::size_t i = 0; i < bs.size(); ++i) x[i] = out[i].data();
   add_weighted_columns(x.data(), x.size(), core_mean_[d].size(), cols.data(), w.data(), count);

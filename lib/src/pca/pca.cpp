@@ -4,25 +4,43 @@
 #include <algorithm>
 
 #include "partface/base/error.hpp"
+#include "partface/base/parallel.hpp"
 
 namespace partface::pca {
 
 namespace {
 
-PcaFit fit(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, bool with_scores) {
+// dst = a * b with b's columns dealt to `threads` threads in blocks of multiples of four: every entry is the
+// same product as in one call (Eigen blocks the inner dimension by its length alone), so the bits do not
+// depend on the thread count (tests/test_pca.cpp checks it).
+template <typename A, typename B>
+void product_by_columns(Eigen::MatrixXd& dst, const A& a, const B& b, int threads) {
+  dst.resize(a.rows(), b.cols());
+  const Eigen::Index n = b.cols();
+  const int blocks = static_cast<int>(std::max<Eigen::Index>(1, std::min<Eigen::Index>(threads, n / 4)));
+  parallel_for(blocks, blocks, [&](int t) {
+    const Eigen::Index lo = n * t / blocks / 4 * 4, hi = t + 1 == blocks ? n : n * (t + 1) / blocks / 4 * 4;
+    dst.middleCols(lo, hi - lo).noalias() = a * b.middleCols(lo, hi - lo);
+  });
+}
+
+PcaFit fit(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, bool with_scores,
+           int threads) {
   const int s = static_cast<int>(faces.size());
   if (s < 2) throw Error("PCA needs at least 2 faces, got " + std::to_string(s));
   const Eigen::Index n3 = static_cast<Eigen::Index>(domain.size()) * 3;
   Eigen::MatrixXd X(n3, s);
-  for (int i = 0; i < s; ++i)
+  parallel_for(s, threads, [&](int i) {
     X.col(i) = mesh::flatten(mesh::gather(faces[static_cast<std::size_t>(i)], domain));
+  });
   PcaFit out;
   PcaBasis& m = out.basis;
   m.domain = domain;
   m.mean = X.rowwise().mean();
-  X.colwise() -= m.mean;
+  parallel_for(s, threads, [&](int i) { X.col(i) -= m.mean; });
   // Eigen-decomposition of the s x s Gram matrix: cheap when s << 3n. U = X V / sqrt(lambda).
-  const Eigen::MatrixXd G = X.transpose() * X;
+  Eigen::MatrixXd G;
+  product_by_columns(G, X.transpose(), X, threads);
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(G);
   if (eig.info() != Eigen::Success) throw Error("PCA: eigen-decomposition failed");
   const Eigen::VectorXd lambda = eig.eigenvalues().reverse();
@@ -31,29 +49,30 @@ PcaFit fit(const std::vector<mesh::Vertices>& faces, const std::vector<int>& dom
   while (k < s && lambda(k) > 1e-12 * std::max(lambda(0), 1e-300)) ++k;
   // One product for every eigenvector (X is read once, not once per eigenvector), then per column the
   // normalisation and the sign rule (largest entry positive).
-  m.basis.noalias() = X * V.leftCols(k);
+  product_by_columns(m.basis, X, V.leftCols(k), threads);
   m.variance.resize(k);
-  for (int j = 0; j < k; ++j) {
+  parallel_for(k, threads, [&](int j) {
     auto u = m.basis.col(j);
     u.normalize();
     Eigen::Index imax;
     u.cwiseAbs().maxCoeff(&imax);
     if (u(imax) < 0) u = -u;
     m.variance(j) = lambda(j) / (s - 1);
-  }
+  });
   // project(m, faces) is m.basis^T times these same columns (each face gathered, flattened, less the mean).
-  if (with_scores) out.scores = m.basis.transpose() * X;
+  if (with_scores) product_by_columns(out.scores, m.basis.transpose(), X, threads);
   return out;
 }
 
 }  // namespace
 
-PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain) {
-  return fit(faces, domain, false).basis;
+PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, int threads) {
+  return fit(faces, domain, false, threads).basis;
 }
 
-PcaFit fit_pca_and_project(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain) {
-  return fit(faces, domain, true);
+PcaFit fit_pca_and_project(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain,
+                           int threads) {
+  return fit(faces, domain, true, threads);
 }
 
 Eigen::VectorXd project(const PcaBasis& m, const mesh::Vertices& face) {

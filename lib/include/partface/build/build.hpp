@@ -53,7 +53,9 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
 // 108,126 vertices, 1.57 GB, 1.24 GB resident: a limit of 1.6 GB is refused at the start, 1.7 GB builds).
 std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices);
 
-// The evaluation set for selection and reports: every aligned face with its full projection.
-select::EvaluationSet evaluation_set(const model::PartModel& model, const AlignedCohort& data);
+// The evaluation set for selection and reports: every aligned face with its full projection (the faces
+// projected on `threads` threads; the same weights whatever the count).
+select::EvaluationSet evaluation_set(const model::PartModel& model, const AlignedCohort& data,
+                                     int threads = 1);
 
 }  // namespace partface::build

@@ -37,9 +37,10 @@ struct PartModel {
 // error_weights(model.reference, model.error_weighting): #V, or empty for the per-vertex means.
 Eigen::VectorXd error_weights(const PartModel& model);
 
-// Fits every part's PCA on aligned train faces; `selected` starts at every eigenvector.
+// Fits every part's PCA on aligned train faces (on `threads` threads, the same model whatever the count);
+// `selected` starts at every eigenvector.
 PartModel fit_part_model(const std::vector<mesh::Vertices>& aligned_train, const mesh::Mesh& reference,
-                         const parts::PartMask& mask, const std::string& cohort);
+                         const parts::PartMask& mask, const std::string& cohort, int threads = 2);
 
 // Every part's full projection b_d = P_d^T (S_d - mean_d) (all eigenvectors; truncate to use fewer).
 PartWeights project_face(const PartModel& model, const mesh::Vertices& aligned_face);
@@ -68,8 +69,9 @@ class FastBlender {
   // Where the mask's reconstruction outside the blend region is read from: a copy of those rows of the mask's
   // basis (copy: the blender depends on no object living on), or the model's mask basis itself (view: the
   // model must outlive the blender and keep its mask basis; on a dense template those rows are most of the
-  // fast blender, 0.30 GB on the 1.5 mm remesh). The same numbers either way, so the same bits; a view's
-  // blend() gathers those rows on each call (the selection's face states read them in place).
+  // fast blender, 0.30 GB on the 1.5 mm remesh; the parts' core rows likewise). The same numbers either way,
+  // so the same bits; a view's blend() gathers those rows on each call (the selection's face states read them
+  // in place).
   enum class Storage { copy, view };
   static constexpr Eigen::Index kBilinearBudget = Eigen::Index(1) << 21;  // 16 MB
   // bilinear_budget: the most doubles the core covariances' bilinear terms may take (below).
@@ -229,7 +231,8 @@ class FastBlender {
   std::array<std::vector<int>, parts::kNumParts> rows_;       // inner rows each part's response covers
   std::array<Eigen::MatrixXd, parts::kNumParts> G_;           // (#rows * 3) by (1 + max_d), #rows x 3 blocks
   std::array<Eigen::VectorXd, parts::kNumParts> core_mean_;   // 3c, part d's core vertices
-  std::array<Eigen::MatrixXd, parts::kNumParts> core_basis_;  // 3c by max_d
+  std::array<Eigen::MatrixXd, parts::kNumParts> core_basis_;  // 3c by max_d (Storage::copy; view: empty)
+  std::array<const pca::PcaBasis*, parts::kNumParts> core_view_{};  // Storage::view: the model's part
   // The same columns centred, each a c by 3 column-major block (the x's, then the y's, then the z's).
   std::array<Eigen::MatrixXd, parts::kNumParts> core_centred_;
   // core_in_[d][e]: positions of part d's core rows within response_rows(e); empty when e cannot reach d.

@@ -19,8 +19,8 @@ struct PcaBasis {
 
 // PCA over `faces` restricted to `domain`. Components with a variance below 1e-12 of the largest are
 // dropped (a sample of s faces has at most s - 1). Signs are fixed so each column's largest entry is
-// positive.
-PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain);
+// positive. The products run on `threads` threads; the result does not depend on the count.
+PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, int threads = 1);
 
 // fit_pca and the faces' full weights, project(basis, faces) (k by #faces), the latter from the centred
 // data the fit holds: the same numbers with one copy of the data fewer (a dense part's is hundreds of MB).
@@ -28,7 +28,8 @@ struct PcaFit {
   PcaBasis basis;
   Eigen::MatrixXd scores;
 };
-PcaFit fit_pca_and_project(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain);
+PcaFit fit_pca_and_project(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain,
+                           int threads = 1);
 
 // b = P^T (S - mean) over all components (#k); the first k entries are the projection with k eigenvectors.
 Eigen::VectorXd project(const PcaBasis& model, const mesh::Vertices& face);
