@@ -1442,6 +1442,9 @@ TEST(Cli, ATransitionWidthInMmIsTheModelsBand) {
   EXPECT_TRUE(m.mask.zones.beta.isApprox(want.beta));
   const parts::Zones rings = parts::compute_zones(m.mask.labels, m.reference.F);
   EXPECT_GT(m.mask.zones.blend_region.size(), rings.blend_region.size());
+  // The build fitted the parts on those zones (the band on the model's reference, the mean face, not on the
+  // first face it read): each part's PCA domain is the one the loaded mask gives.
+  for (int d = 0; d < parts::kNumParts; ++d) EXPECT_EQ(m.parts[d].domain, want.pca_domain[d]) << d;
   const CmdResult info = run("info " + model.string());
   ASSERT_EQ(info.code, 0) << info.out;
   EXPECT_NE(info.out.find("transition     10.00 mm wide"), std::string::npos) << info.out;

@@ -201,7 +201,15 @@ TEST(MaskFile, AWidthMaskRoundTripsAsVersion2) {
   };
   refused([](auto& b) { b.erase("transition_mm"); }, "version 2 needs \"transition_mm\"");
   refused([](auto& b) { b["transition_mm"] = -1.0; }, "\"transition_mm\" must be in (0, 100] mm");
-  refused([](auto& b) { b["transition_mm"] = 4.0; }, "does not follow from the labels");
+  // A width mask's zones follow the mesh it is read with: the same file on another geometry of the topology
+  // (the grid stretched along x) gives that geometry's band, not the stored one.
+  mesh::Mesh stretched = g;
+  stretched.V.col(0) *= 2.0;
+  const auto s = parts::read_mask(tmp / "mask.json", stretched);
+  const parts::Zones want = parts::compute_zones(s.labels, stretched, 2.5);
+  EXPECT_EQ(s.zones.blend_region, want.blend_region);
+  EXPECT_TRUE(s.zones.beta.isApprox(want.beta));
+  EXPECT_NE(s.zones.blend_region, m.zones.blend_region);
   EXPECT_NE(error_of([&] {
               parts::make_mask(labels_by_position(g), g, "", 1e6);
             }).find("the transition width must be a number of mm in (0, 100]"),

@@ -166,6 +166,7 @@ int run_make_mask(const MakeArgs& a) {
 struct TransferArgs {
   std::string ict, from_mesh, from_mask = kDefaultMask, from_landmarks = kDefaultLandmarks, to_mesh, out,
                               unit = "auto";
+  bool rings = false;
 };
 
 // transfer-annotations: the annotated template's mask and landmarks carried to another topology.
@@ -182,7 +183,13 @@ int run_transfer(const TransferArgs& a) {
        {"--from-landmarks", project_file(a.from_landmarks)}},
       {{"mask", (out / "mask.json").string()}, {"landmarks", (out / "landmarks.json").string()}});
   const auto r = annotate::transfer_annotations(from, from_mask.labels, from_lm, to);
-  const parts::PartMask mask = parts::make_mask(r.labels, to.F, "transferred from " + from_mask.generator);
+  // The source's transition zone in mm (its width, or how wide its three rings are), so that a template
+  // meshed more densely or coarsely gets the band the source has, not three of its own edges.
+  const double width = from_mask.transition_mm > 0 ? from_mask.transition_mm
+                                                   : parts::transition_width_mm(from_mask, from);
+  const std::string generator = "transferred from " + from_mask.generator;
+  const parts::PartMask mask = a.rings || !(width > 0) ? parts::make_mask(r.labels, to.F, generator)
+                                                       : parts::make_mask(r.labels, to, generator, width);
   for (const auto& w : annotate::part_piece_warnings(mask, to))
     std::fprintf(stderr, "partface: warning: %s\n", w.c_str());
   std::string csv = "landmark,transfer_distance_mm\n";
@@ -205,6 +212,14 @@ int run_transfer(const TransferArgs& a) {
   std::printf("landmarks: transfer distance mean %.3f mm, largest %.3f mm (%s); per landmark in %s\n",
               sum / static_cast<double>(r.landmarks.items.size()), worst, worst_name.c_str(),
               (out / "transfer.csv").string().c_str());
+  if (mask.transition_mm > 0)
+    std::printf("transition zone: %.2f mm wide, the source's (%s); --rings keeps three rings of this "
+                "template (%.2f mm)\n",
+                mask.transition_mm, from_mask.transition_mm > 0 ? "its width" : "its three rings",
+                parts::transition_width_mm(parts::make_mask(r.labels, to.F, generator), to));
+  else
+    std::printf("transition zone: three rings, %.2f mm wide on this template\n",
+                parts::transition_width_mm(mask, to));
   std::printf("wrote %s and %s\n", (out / "mask.json").string().c_str(),
               (out / "landmarks.json").string().c_str());
   return 0;
@@ -282,6 +297,8 @@ void add_annotate_commands(CLI::App& app) {
   tr->add_option("--out", ta->out, "Folder for mask.json, landmarks.json and transfer.csv")->required();
   tr->add_option("--unit", ta->unit, "Unit of the meshes: mm, cm, m or auto")->capture_default_str();
   tr->add_option("--ict", ta->ict, "ICT data folder (for the default --from-mesh)");
+  tr->add_flag("--rings", ta->rings,
+               "Three rings of the new template as the transition zone (default: the source's width in mm)");
   tr->callback([ta] { run_transfer(*ta); });
 
   auto ra = std::make_shared<RenderArgs>();

@@ -75,13 +75,20 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
   r.data = align_cohort(std::move(faces), F);
   release_free_memory();  // the faces as loaded
   stage("align (Procrustes)");
-  PartModel m = fit_part_model(r.data.train, r.data.reference, mask, cohort, opt.selection.threads);
+  // A width mask's zones follow the geometry: those of the model's reference (the aligned train mean), the
+  // ones a reader of the model file computes.
+  PartModel m =
+      mask.transition_mm > 0
+          ? fit_part_model(r.data.train, r.data.reference,
+                           parts::make_mask(mask.labels, r.data.reference, mask.generator, mask.transition_mm),
+                           cohort, opt.selection.threads)
+          : fit_part_model(r.data.train, r.data.reference, mask, cohort, opt.selection.threads);
   // m holds the reference; r's copy comes back at the end, past the peaks (a dense template's polygons are
   // tens of MB).
   r.data.reference = mesh::Mesh();
   m.error_weighting = opt.error_weighting;
   stage("part PCA");
-  std::optional<blend::Blender> blender(std::in_place, m.reference, mask);  // freed once its solves are in
+  std::optional<blend::Blender> blender(std::in_place, m.reference, m.mask);  // freed once its solves are in
   stage("blender (Laplacian, factor)");
   r.file.blend = opt.selection.blend;
   mapping::AnthropometryOptions aopt;

@@ -217,7 +217,10 @@ PartMask parse_mask(const std::string& text, const std::string& src, const mesh:
     for (int d = 0; d < kNumParts; ++d)
       if (count[d] == 0) throw file_error(src, "part '" + part_names()[d] + "' has no vertex");
     PartMask m = make_mask(labels, reference, j.value("generator", ""), transition_mm);
-    // Derived sets as stored must match the labels.
+    // A width mask's zones follow the geometry (distances on `reference`): recomputed here, the stored ones
+    // being those of the mesh it was written on. A ring mask's follow the labels and polygons alone, so the
+    // stored ones must match.
+    if (version >= 2) return m;
     const auto& zj = j.at("zones");
     for (int d = 0; d < kNumParts; ++d) {
       const auto& rj = zj.at("rings").at(part_names()[d]);

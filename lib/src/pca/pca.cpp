@@ -24,6 +24,20 @@ void product_by_columns(Eigen::MatrixXd& dst, const A& a, const B& b, int thread
   });
 }
 
+// dst = a * b with a's rows in blocks of 4096 dealt to `threads` threads: the same bits as one call (each
+// entry's sum over the inner dimension is the same), and Eigen packs a block's rows, not all of a tall a's
+// (one call on a #V * 3 by #faces matrix packs a copy of it).
+template <typename A, typename B>
+void product_by_rows(Eigen::MatrixXd& dst, const A& a, const B& b, int threads) {
+  constexpr Eigen::Index kRows = 4096;
+  dst.resize(a.rows(), b.cols());
+  const auto blocks = static_cast<int>((a.rows() + kRows - 1) / kRows);
+  parallel_for(blocks, threads, [&](int t) {
+    const Eigen::Index lo = t * kRows, h = std::min(kRows, a.rows() - lo);
+    dst.middleRows(lo, h).noalias() = a.middleRows(lo, h) * b;
+  });
+}
+
 PcaFit fit(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, bool with_scores,
            int threads) {
   const int s = static_cast<int>(faces.size());
@@ -49,7 +63,7 @@ PcaFit fit(const std::vector<mesh::Vertices>& faces, const std::vector<int>& dom
   while (k < s && lambda(k) > 1e-12 * std::max(lambda(0), 1e-300)) ++k;
   // One product for every eigenvector (X is read once, not once per eigenvector), then per column the
   // normalisation and the sign rule (largest entry positive).
-  product_by_columns(m.basis, X, V.leftCols(k), threads);
+  product_by_rows(m.basis, X, V.leftCols(k), threads);
   m.variance.resize(k);
   parallel_for(k, threads, [&](int j) {
     auto u = m.basis.col(j);

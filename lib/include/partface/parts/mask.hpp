@@ -68,8 +68,9 @@ PartMask make_mask(std::vector<int> labels, const mesh::Mesh& reference, std::st
 double transition_width_mm(const PartMask& mask, const mesh::Mesh& reference);
 
 // Reads a mask and checks it against `reference` (its topology): format and version, vertex and polygon
-// counts, label values, every part present, and the stored rings, blend region and fixed zone equal to the
-// ones the labels give. Throws "FILE: problem".
+// counts, label values, every part present, and for a ring mask the stored rings, blend region and fixed
+// zone equal to the ones the labels give. A width mask's zones are computed on `reference` (they follow its
+// distances, so the same file serves every face of a topology). Throws "FILE: problem".
 PartMask read_mask(const std::filesystem::path& file, const mesh::Mesh& reference);
 PartMask parse_mask(const std::string& json_text, const std::string& source_name,
                     const mesh::Mesh& reference);
