@@ -1801,6 +1801,21 @@ TEST(Cli, AnnotationsTransferredToARemeshedTemplateMeasureLikeTheIctNeutral) {
   EXPECT_EQ(static_cast<int>(mask.labels.size()), t.num_vertices());
   const auto lm = measure::read_landmarks(tmp / "ann/landmarks.json");
   const mesh::Mesh ict = data::load_ict_neutral(dir);  // mm
+  // The band in mm comes along: the width of the ICT mask's three rings on the ICT neutral, not three edges
+  // of the new template; --rings keeps three rings of the new template.
+  const auto ict_mask = parts::read_mask(test::source_dir() / "scans/ict/mask.json", ict);
+  EXPECT_NEAR(mask.transition_mm, parts::transition_width_mm(ict_mask, ict), 1e-12);
+  EXPECT_GT(mask.transition_mm, 5.0);
+  char width[64];
+  std::snprintf(width, sizeof width, "transition zone: %.2f mm wide, the source's", mask.transition_mm);
+  EXPECT_NE(tr.out.find(width), std::string::npos) << tr.out;
+  const CmdResult rings = run("transfer-annotations --rings --ict " + dir.string() + " --to-mesh " +
+                              (tmp / "data/template.obj").string() + " --out " + (tmp / "rings").string());
+  ASSERT_EQ(rings.code, 0) << rings.out;
+  const auto ring_mask = parts::read_mask(tmp / "rings/mask.json", t);
+  EXPECT_EQ(ring_mask.transition_mm, 0.0);
+  EXPECT_EQ(ring_mask.labels, mask.labels);
+  EXPECT_NE(ring_mask.zones.blend_region, mask.zones.blend_region);  // 4 mm edges: three rings are wider
   const auto ict_lm = measure::read_landmarks(test::source_dir() / "scans/ict/landmarks.json");
   const Eigen::VectorXd want = measure::measure_all(ict.V, ict_lm), got = measure::measure_all(t.V, lm);
   const auto& table = measure::measurement_table();

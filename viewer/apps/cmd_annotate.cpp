@@ -185,8 +185,8 @@ int run_transfer(const TransferArgs& a) {
   const auto r = annotate::transfer_annotations(from, from_mask.labels, from_lm, to);
   // The source's transition zone in mm (its width, or how wide its three rings are), so that a template
   // meshed more densely or coarsely gets the band the source has, not three of its own edges.
-  const double width = from_mask.transition_mm > 0 ? from_mask.transition_mm
-                                                   : parts::transition_width_mm(from_mask, from);
+  const double width =
+      from_mask.transition_mm > 0 ? from_mask.transition_mm : parts::transition_width_mm(from_mask, from);
   const std::string generator = "transferred from " + from_mask.generator;
   const parts::PartMask mask = a.rings || !(width > 0) ? parts::make_mask(r.labels, to.F, generator)
                                                        : parts::make_mask(r.labels, to, generator, width);
@@ -213,10 +213,11 @@ int run_transfer(const TransferArgs& a) {
               sum / static_cast<double>(r.landmarks.items.size()), worst, worst_name.c_str(),
               (out / "transfer.csv").string().c_str());
   if (mask.transition_mm > 0)
-    std::printf("transition zone: %.2f mm wide, the source's (%s); --rings keeps three rings of this "
-                "template (%.2f mm)\n",
-                mask.transition_mm, from_mask.transition_mm > 0 ? "its width" : "its three rings",
-                parts::transition_width_mm(parts::make_mask(r.labels, to.F, generator), to));
+    std::printf(
+        "transition zone: %.2f mm wide, the source's (%s); --rings keeps three rings of this "
+        "template (%.2f mm)\n",
+        mask.transition_mm, from_mask.transition_mm > 0 ? "its width" : "its three rings",
+        parts::transition_width_mm(parts::make_mask(r.labels, to.F, generator), to));
   else
     std::printf("transition zone: three rings, %.2f mm wide on this template\n",
                 parts::transition_width_mm(mask, to));

@@ -77,12 +77,12 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
   stage("align (Procrustes)");
   // A width mask's zones follow the geometry: those of the model's reference (the aligned train mean), the
   // ones a reader of the model file computes.
-  PartModel m =
-      mask.transition_mm > 0
-          ? fit_part_model(r.data.train, r.data.reference,
-                           parts::make_mask(mask.labels, r.data.reference, mask.generator, mask.transition_mm),
-                           cohort, opt.selection.threads)
-          : fit_part_model(r.data.train, r.data.reference, mask, cohort, opt.selection.threads);
+  PartModel m = mask.transition_mm > 0
+                    ? fit_part_model(
+                          r.data.train, r.data.reference,
+                          parts::make_mask(mask.labels, r.data.reference, mask.generator, mask.transition_mm),
+                          cohort, opt.selection.threads)
+                    : fit_part_model(r.data.train, r.data.reference, mask, cohort, opt.selection.threads);
   // m holds the reference; r's copy comes back at the end, past the peaks (a dense template's polygons are
   // tens of MB).
   r.data.reference = mesh::Mesh();
