@@ -71,26 +71,31 @@ std::vector<Outlier> screen_faces(const io::Manifest& manifest, const std::vecto
         best = std::abs(size[k] - size_median);
         ref = members[k];
       }
-    std::vector<mesh::Vertices> aligned(members.size());
-    mesh::Vertices mean = mesh::Vertices::Zero(faces[ref].rows(), 3);
-    int good = 0;
+    // The transforms only: each aligned face is made again where it is needed (a dense cohort's aligned
+    // copies would double the memory the faces take).
+    std::vector<mesh::Rigid> to_ref(members.size());
     parallel_for(n, threads, [&](int i) {
       const auto k = static_cast<std::size_t>(i);
-      if (!bad[k]) aligned[k] = mesh::apply(mesh::kabsch(faces[members[k]], faces[ref]), faces[members[k]]);
+      if (!bad[k]) to_ref[k] = mesh::kabsch(faces[members[k]], faces[ref]);
     });
-    for (std::size_t k = 0; k < members.size(); ++k) {  // summed in member order, for any thread count
-      if (bad[k]) continue;
-      mean += aligned[k];
-      ++good;
-    }
+    int good = 0;
+    for (std::size_t k = 0; k < members.size(); ++k) good += bad[k] ? 0 : 1;
     if (good < 3) continue;
+    // The mean in blocks of rows, each summed over the faces in member order (for any thread count).
+    const Eigen::Index nv = faces[ref].rows(), block = 4096;
+    mesh::Vertices mean = mesh::Vertices::Zero(nv, 3);
+    parallel_for(static_cast<int>((nv + block - 1) / block), threads, [&](int b) {
+      const Eigen::Index lo = b * block, h = std::min(block, nv - lo);
+      for (std::size_t k = 0; k < members.size(); ++k)
+        if (!bad[k]) mean.middleRows(lo, h) += mesh::apply(to_ref[k], faces[members[k]].middleRows(lo, h));
+    });
     mean /= good;
     std::vector<double> dist(members.size(), 0.0), finite;
     parallel_for(n, threads, [&](int i) {
       const auto k = static_cast<std::size_t>(i);
       if (bad[k]) return;
-      aligned[k] = mesh::apply(mesh::kabsch(aligned[k], mean), aligned[k]);
-      dist[k] = rms(aligned[k] - mean);
+      const mesh::Vertices aligned = mesh::apply(to_ref[k], faces[members[k]]);
+      dist[k] = rms(mesh::apply(mesh::kabsch(aligned, mean), aligned) - mean);
     });
     for (std::size_t k = 0; k < members.size(); ++k)
       if (!bad[k] && std::isfinite(dist[k])) finite.push_back(dist[k]);
