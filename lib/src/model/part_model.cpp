@@ -216,10 +216,12 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
     // same numbers as one solve of every column), and only a few fields' right-hand sides are in memory (on a
     // dense template all of them are tens of MB). The rows kept are those of the components the part's fields
     // touch: those the first fields touch, and again from the start should a later field touch another.
-    constexpr int kFieldsPerSolve = 8;
-    const int fields = 1 + max_[d], chunks = (fields + kFieldsPerSolve - 1) / kFieldsPerSolve;
+    // (At most eight fields a chunk, and at least two chunks: the editor's parts have a few fields each.)
+    const int fields = 1 + max_[d], per_chunk = std::clamp((fields + 1) / 2, 1, 8),
+              chunks = (fields + per_chunk - 1) / per_chunk;
     std::vector<char> touched(inner.size() + 1, 0);
-    mark_touched(rhs_fields(0, std::min(kFieldsPerSolve, fields)), touched);
+    Eigen::MatrixXd first = rhs_fields(0, std::min(per_chunk, fields));  // chunk 0's, solved below
+    mark_touched(first, touched);
     for (bool complete = false; !complete;) {
       rows_[d].clear();
       for (std::size_t k = 0; k < inner.size(); ++k)
@@ -234,8 +236,8 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
       std::mutex grown_lock;
       complete = true;
       parallel_for(chunks, 2, [&](int chunk) {
-        const int f0 = chunk * kFieldsPerSolve, nf = std::min(kFieldsPerSolve, fields - f0);
-        const Eigen::MatrixXd rhs = rhs_fields(f0, nf);
+        const int f0 = chunk * per_chunk, nf = std::min(per_chunk, fields - f0);
+        const Eigen::MatrixXd rhs = chunk == 0 && first.size() ? std::move(first) : rhs_fields(f0, nf);
         {
           std::vector<char> seen = touched;
           if (mark_touched(rhs, seen)) {
