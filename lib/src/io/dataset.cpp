@@ -122,11 +122,13 @@ std::vector<mesh::Vertices> load_faces(const Manifest& manifest, const mesh::Mes
       mesh::Mesh m =
           mesh::read_polygon_soup(e.file);  // the reference's polygons, read with read_mesh's checks
       m.V *= manifest.mesh_to_mm(m.V, e.file);
-      if (auto p = mesh_problem(m, reference))
-        problem[static_cast<std::size_t>(i)] = file_error(e.file.string(), *p).what();
-      else
-        hash[static_cast<std::size_t>(i)] = vertex_hash(m.V),
-        faces[static_cast<std::size_t>(i)] = std::move(m.V);
+      const auto k = static_cast<std::size_t>(i);
+      if (auto p = mesh_problem(m, reference)) {
+        problem[k] = file_error(e.file.string(), *p).what();
+      } else {
+        hash[k] = vertex_hash(m.V);
+        faces[k] = std::move(m.V);
+      }
     } catch (const Error& err) {
       problem[static_cast<std::size_t>(i)] = err.what();
     }
