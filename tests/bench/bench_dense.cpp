@@ -1,7 +1,9 @@
 // A dense template (issue 34): the default faces drawn on the 1.5 mm remeshing of the ICT surface (108,126
 // vertices, 9.6 times ICT's skin), made once by
 //   partface sample-ict --remesh 1.5 --out data/ict_r15
-//   partface transfer-annotations ... --out data/ict_r15/annot   (mask.json, landmarks.json; README)
+//   partface transfer-annotations --to-mesh data/ict_r15/template.obj --rings --out data/ict_r15/annot
+// (mask.json, landmarks.json; README; --rings: three rings of the remesh, as the figures in the notes were
+// taken; without it the mask has the ICT band in mm, a larger blend region, a slower build)
 // and read from $PARTFACE_BENCH_DENSE (default data/ict_r15, run from the repository root). Measured:
 //   BM_DenseLoad   the 154 faces read and checked (io::load_faces, two threads)
 //   BM_DenseBuild  the build of those faces, by stage (the counters; without the file's writing)
