@@ -1452,7 +1452,8 @@ TEST(Cli, ATransitionWidthInMmIsTheModelsBand) {
       run("build -q --no-measurements " + manifest.string() + " --out " + (tmp / "rings.h5").string());
   ASSERT_EQ(b.code, 0) << b.out;
   const CmdResult ri = run("info " + (tmp / "rings.h5").string());
-  // Measured on the model's mean face (the ICT neutral's rings: 7.43 mm).
+  // Measured on the model's mean face (the ICT rings: 6.93 mm on the neutral, 6.91 on the mean of the
+  // default faces).
   const auto at = ri.out.find("transition     three rings (");
   ASSERT_NE(at, std::string::npos) << ri.out;
   const double width = std::stod(ri.out.substr(at + 28));
