@@ -116,10 +116,12 @@ TEST(Pca, TheFitsWeightsAreTheProjection) {
 // the thread count (the build's tables do not depend on --threads).
 TEST(Pca, TheFitDoesNotDependOnTheThreadCount) {
   std::vector<mesh::Vertices> faces;
-  const mesh::Vertices base = random_points(700, 5);
-  for (int k = 0; k < 41; ++k) faces.push_back(base + random_points(700, 400 + k) * (0.1 * (k % 7 + 1)));
+  // 2,100 domain vertices: 6,300 rows, so the basis product runs in two row blocks (of 4,096).
+  const mesh::Vertices base = random_points(2400, 5);
+  for (int k = 0; k < 41; ++k) faces.push_back(base + random_points(2400, 400 + k) * (0.1 * (k % 7 + 1)));
   std::vector<int> domain;
-  for (int v = 0; v < 700; v += 3) domain.push_back(v);
+  for (int v = 0; v < 2400; ++v)
+    if (v % 8 != 0) domain.push_back(v);
   const pca::PcaFit one = pca::fit_pca_and_project(faces, domain, 1);
   for (int threads : {2, 3}) {
     const pca::PcaFit many = pca::fit_pca_and_project(faces, domain, threads);
@@ -129,6 +131,17 @@ TEST(Pca, TheFitDoesNotDependOnTheThreadCount) {
     EXPECT_EQ(many.scores, one.scores) << threads;
   }
   EXPECT_EQ(one.basis.num_components(), 40);
+  // And right across the row blocks: orthonormal, and every train face back from its weights.
+  const Eigen::MatrixXd& U = one.basis.basis;
+  EXPECT_LT((U.transpose() * U - Eigen::MatrixXd::Identity(40, 40)).cwiseAbs().maxCoeff(), 1e-10);
+  for (int k : {0, 17, 40}) {
+    const Eigen::VectorXd back = one.basis.mean + U * one.scores.col(k);
+    EXPECT_LT((back - mesh::flatten(mesh::gather(faces[static_cast<std::size_t>(k)], domain)))
+                  .cwiseAbs()
+                  .maxCoeff(),
+              1e-8)
+        << k;
+  }
 }
 
 TEST(Pca, RestrictedRowsReconstructThoseVertices) {
