@@ -952,13 +952,27 @@ TEST(Cli, RegisterBringsARawScanToTheTemplate) {
   const mesh::Vertices moved = mesh::apply(mesh::kabsch(scan_mm, in_model.V), scan_mm);
   EXPECT_LT((moved - in_model.V).rowwise().norm().maxCoeff(), 0.01);
   EXPECT_GT((scan_mm - in_model.V).rowwise().norm().maxCoeff(), 1.0) << "the two frames differ";
-  // Polygons that wind the other way: reversed, with a warning, and the same result.
+  // Polygons that wind the other way, and seams (300 polygons' first corners moved onto fresh copies of their
+  // vertices, the same positions): reversed, with a warning; one warning with the seams' number; the same
+  // result. (One registration for both: each is 10 s.)
+  EXPECT_EQ(r.out.find("repeat another's position"), std::string::npos) << r.out;
   mesh::Mesh flipped = mesh::read_mesh(e.scan);
   for (auto& f : flipped.F) std::reverse(f.begin(), f.end());
+  const Eigen::Index n0 = flipped.V.rows();
+  flipped.V.conservativeResize(n0 + 300, 3);
+  for (int k = 0; k < 300; ++k) {
+    auto& f = flipped.F[static_cast<std::size_t>(k)];
+    flipped.V.row(n0 + k) = flipped.V.row(f[0]);
+    f[0] = static_cast<int>(n0 + k);
+  }
   mesh::write_mesh(out / "flipped.ply", flipped);
   const CmdResult f = run(base + (out / "flipped.ply").string() + " --out " + (out / "f.ply").string());
   ASSERT_EQ(f.code, 0) << f.out;
   EXPECT_NE(f.out.find("normals point inwards"), std::string::npos) << f.out;
+  EXPECT_NE(f.out.find("flipped.ply: 300 of the scan's " + std::to_string(n0 + 300) +
+                       " vertices repeat another's position (seams); kept"),
+            std::string::npos)
+      << f.out;
   // As good a registration (without the reversal every pair fails the normal test and nothing registers;
   // the scan's triangles come back from OpenMesh in another corner order, so the iterations differ in the
   // last bits and the result by a little).
@@ -968,28 +982,9 @@ TEST(Cli, RegisterBringsARawScanToTheTemplate) {
     if (built.model.mask.labels[static_cast<std::size_t>(v)] != ears)
       ferr.push_back((fv.row(v) * e.to_mm - truth.row(v)).norm());
   std::sort(ferr.begin(), ferr.end());
-  std::printf("flipped winding: median %.3f mm (as given: %.3f)\n", ferr[ferr.size() / 2],
+  std::printf("flipped winding, seams: median %.3f mm (as given: %.3f)\n", ferr[ferr.size() / 2],
               err[err.size() / 2]);
   EXPECT_NEAR(ferr[ferr.size() / 2], err[err.size() / 2], 0.1);
-  // Seams: 300 polygons' first corners moved onto fresh copies of their vertices (the same positions): one
-  // warning with the number, and the registration goes on.
-  EXPECT_EQ(r.out.find("repeat another's position"), std::string::npos) << r.out;
-  mesh::Mesh seams = mesh::read_mesh(e.scan);
-  const Eigen::Index n0 = seams.V.rows();
-  seams.V.conservativeResize(n0 + 300, 3);
-  for (int k = 0; k < 300; ++k) {
-    auto& f = seams.F[static_cast<std::size_t>(k)];
-    seams.V.row(n0 + k) = seams.V.row(f[0]);
-    f[0] = static_cast<int>(n0 + k);
-  }
-  mesh::write_mesh(out / "seams.ply", seams);
-  const CmdResult sm = run(base + (out / "seams.ply").string() + " --out " + (out / "s.ply").string());
-  ASSERT_EQ(sm.code, 0) << sm.out;
-  EXPECT_NE(sm.out.find("partface: warning: "), std::string::npos) << sm.out;
-  EXPECT_NE(sm.out.find("seams.ply: 300 of the scan's " + std::to_string(n0 + 300) +
-                        " vertices repeat another's position (seams); kept"),
-            std::string::npos)
-      << sm.out;
 }
 
 // partface build --register: raw scans registered to a model's template and built from, each registration

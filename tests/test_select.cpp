@@ -174,7 +174,9 @@ TEST_P(Selection, AViewOfTheMaskBasisGivesTheCopysBits) {
 
 // A build that releases the aligned faces as it goes (BuildOptions::keep_aligned = false, the build
 // command's) builds the same model: the same selection steps and errors, the same measurement selections
-// and mappings, bit for bit; and the faces are gone from its result. Both selection paths.
+// and mappings, bit for bit; and the faces are gone from its result. Both eigenvector selection paths; the
+// measurement selection (which does not depend on the path, and is most of the time: 17 s under ASan) on
+// the incremental one.
 TEST(Build, ReleasingTheAlignedFacesBuildsTheSameModel) {
   const auto& s = test::synthetic_faces();
   for (const bool incremental : {true, false}) {
@@ -184,7 +186,7 @@ TEST(Build, ReleasingTheAlignedFacesBuildsTheSameModel) {
     opt.selection.seed = 3;
     opt.selection.max_steps = 10;
     opt.selection.incremental = incremental;
-    opt.landmarks = &s.landmarks;
+    opt.landmarks = incremental ? &s.landmarks : nullptr;
     const model::CohortFaces faces{"synthetic", s.train, s.validation, {}, {}};
     const auto kept = build::build_part_model(faces, s.reference.F, s.mask, opt);
     opt.keep_aligned = false;
@@ -201,6 +203,10 @@ TEST(Build, ReleasingTheAlignedFacesBuildsTheSameModel) {
       EXPECT_EQ(a.selection.steps[k].error, b.selection.steps[k].error);
     }
     EXPECT_EQ(a.model.selected, b.model.selected);
+    if (!incremental) continue;
+    std::size_t measurements = 0;
+    for (int d = 0; d < parts::kNumParts; ++d) measurements += a.anthropometry.selection[d].selected.size();
+    EXPECT_GT(measurements, 0u);
     for (int d = 0; d < parts::kNumParts; ++d) {
       EXPECT_EQ(a.anthropometry.selection[d].selected, b.anthropometry.selection[d].selected);
       ASSERT_EQ(a.anthropometry.selection[d].trajectory.size(),
