@@ -68,6 +68,34 @@ TEST(Procrustes, AlignsRigidCopiesOntoOneMean) {
   for (const auto& a : rr.aligned) EXPECT_LT((a - rr.aligned[0]).cwiseAbs().maxCoeff(), 1e-8);
 }
 
+// In place (the faces moved, not copied) on 5,000 vertices, two of the mean's row blocks of 4,096: the
+// const overload's bits, the same for one and two threads, and the mean is the aligned faces' mean.
+TEST(Procrustes, InPlaceAcrossRowBlocksIsTheCopyingAlignment) {
+  const mesh::Vertices base = random_points(5000, 3);
+  std::vector<mesh::Vertices> faces;
+  for (int k = 0; k < 5; ++k) {
+    const mesh::Vertices shape = base + 0.3 * random_points(5000, 30 + k);
+    faces.push_back((shape * rotation(15.0 * k, {0.3, 1, 0}).transpose()).rowwise() +
+                    Eigen::RowVector3d(2.0 * k, 1, -k));
+  }
+  const auto copied = mesh::generalized_procrustes(faces, 1e-9, 100, 1);
+  const auto two = mesh::generalized_procrustes(faces, 1e-9, 100, 2);
+  const auto moved = mesh::generalized_procrustes(std::vector<mesh::Vertices>(faces), 1e-9, 100, 2);
+  EXPECT_EQ(copied.mean, two.mean);
+  EXPECT_EQ(copied.mean, moved.mean);
+  ASSERT_EQ(moved.aligned.size(), faces.size());
+  for (std::size_t k = 0; k < faces.size(); ++k) {
+    EXPECT_EQ(copied.aligned[k], moved.aligned[k]) << k;
+    EXPECT_EQ(copied.aligned[k], two.aligned[k]) << k;
+  }
+  mesh::Vertices avg = mesh::Vertices::Zero(5000, 3);
+  for (const auto& a : moved.aligned) avg += a / 5.0;
+  EXPECT_LT((avg - moved.mean).cwiseAbs().maxCoeff(), 1e-7);
+  EXPECT_GT((moved.aligned[3] - faces[3]).cwiseAbs().maxCoeff(), 0.5) << "the faces were moved";
+  faces[2].conservativeResize(4999, 3);
+  EXPECT_THROW(mesh::generalized_procrustes(faces), Error);
+}
+
 TEST(Pca, OrthonormalSortedAndExactWithAllComponents) {
   std::vector<mesh::Vertices> faces;
   const mesh::Vertices base = random_points(30, 3);
@@ -142,6 +170,43 @@ TEST(Pca, TheFitDoesNotDependOnTheThreadCount) {
               1e-8)
         << k;
   }
+}
+
+// Data beyond the copy limit (here a limit of 0) are fitted without a copy of the data matrix: the same
+// model as the copied fit to rounding (mean, variances, each eigenvector with its sign, the train weights),
+// the same bits whatever the thread count, and the weights are the projection's.
+TEST(Pca, TheStreamedFitIsTheCopiedFit) {
+  std::vector<mesh::Vertices> faces;
+  // 6,300 rows (two row blocks of 4,096) and 41 faces (three column blocks of 16 in the Gram matrix).
+  const mesh::Vertices base = random_points(2400, 6);
+  for (int k = 0; k < 41; ++k) faces.push_back(base + random_points(2400, 900 + k) * (0.1 * (k % 7 + 1)));
+  std::vector<int> domain;
+  for (int v = 0; v < 2400; ++v)
+    if (v % 8 != 3) domain.push_back(v);
+  const pca::PcaFit copied = pca::fit_pca_and_project(faces, domain, 1);
+  const pca::PcaFit streamed = pca::fit_pca_and_project(faces, domain, 1, 0);
+  ASSERT_EQ(streamed.basis.num_components(), 40);
+  ASSERT_EQ(copied.basis.num_components(), 40);
+  EXPECT_EQ(streamed.basis.domain, copied.basis.domain);
+  EXPECT_LT((streamed.basis.mean - copied.basis.mean).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT(((streamed.basis.variance - copied.basis.variance).array() / copied.basis.variance.array())
+                .abs()
+                .maxCoeff(),
+            1e-10);
+  // Each eigenvector (the sample's eigenvalues are distinct) to 1e-8, so with the same sign.
+  EXPECT_LT((streamed.basis.basis - copied.basis.basis).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_LT((streamed.scores - copied.scores).cwiseAbs().maxCoeff(),
+            1e-8 * copied.scores.cwiseAbs().maxCoeff());
+  EXPECT_LT((streamed.scores - pca::project(streamed.basis, faces)).cwiseAbs().maxCoeff(),
+            1e-9 * copied.scores.cwiseAbs().maxCoeff());
+  for (int threads : {2, 3}) {
+    const pca::PcaFit many = pca::fit_pca_and_project(faces, domain, threads, 0);
+    EXPECT_EQ(many.basis.basis, streamed.basis.basis) << threads;
+    EXPECT_EQ(many.basis.mean, streamed.basis.mean) << threads;
+    EXPECT_EQ(many.basis.variance, streamed.basis.variance) << threads;
+    EXPECT_EQ(many.scores, streamed.scores) << threads;
+  }
+  EXPECT_EQ(pca::fit_pca(faces, domain, 2, 0).basis, streamed.basis.basis);
 }
 
 TEST(Pca, RestrictedRowsReconstructThoseVertices) {

@@ -40,9 +40,17 @@ select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort
   const auto nt = static_cast<int>(data.train.size()), nv = static_cast<int>(data.validation.size());
   s.train_b.resize(static_cast<std::size_t>(nt));
   s.validation_b.resize(static_cast<std::size_t>(nv));
-  // One projection per face (a dense template's mask: #V * 3 by k per face), the faces in parallel.
+  // The train faces' weights are the fit's scores when the model has them for these faces; otherwise one
+  // projection per face (a dense template's mask: #V * 3 by k per face), the faces in parallel.
+  bool scored = true;
+  for (int d = 0; d < parts::kNumParts; ++d)
+    scored =
+        scored && model.scores[d].cols() == nt && model.scores[d].rows() == model.parts[d].num_components();
   parallel_for(nt + nv, threads, [&](int i) {
-    if (i < nt)
+    if (i < nt && scored) {
+      for (int d = 0; d < parts::kNumParts; ++d)
+        s.train_b[static_cast<std::size_t>(i)][d] = model.scores[d].col(i);
+    } else if (i < nt)
       s.train_b[static_cast<std::size_t>(i)] = project_face(model, data.train[static_cast<std::size_t>(i)]);
     else
       s.validation_b[static_cast<std::size_t>(i - nt)] =

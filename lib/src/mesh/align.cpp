@@ -71,29 +71,48 @@ Rigid rigid_of(const Eigen::Matrix4d& M) {
 
 ProcrustesResult generalized_procrustes(const std::vector<Vertices>& faces, double tolerance,
                                         int max_iterations, int threads) {
+  return generalized_procrustes(std::vector<Vertices>(faces), tolerance, max_iterations, threads);
+}
+
+ProcrustesResult generalized_procrustes(std::vector<Vertices>&& faces, double tolerance, int max_iterations,
+                                        int threads) {
   if (faces.empty()) throw Error("Procrustes needs at least one face");
+  const auto n = static_cast<int>(faces.size());
+  const Eigen::Index rows = faces[0].rows();
+  for (const auto& f : faces)
+    if (f.rows() != rows) throw Error("Procrustes needs faces of one vertex count");
   ProcrustesResult r;
   // Start from the first face, centred, so the frame stays that of the data (y up, z forward).
   r.mean = faces[0].rowwise() - faces[0].colwise().mean();
-  r.aligned.resize(faces.size());
+  std::vector<Rigid> T(faces.size());
+  // The mean of the moved faces without moving them: by blocks of rows, each block's faces added in order
+  // (the mean does not depend on the threads), one block's moved rows at a time.
+  constexpr Eigen::Index kRows = 4096;
+  const auto blocks = static_cast<int>((rows + kRows - 1) / kRows);
   for (r.iterations = 1; r.iterations <= max_iterations; ++r.iterations) {
-    Vertices sum = Vertices::Zero(r.mean.rows(), 3);
-    parallel_for(static_cast<int>(faces.size()), threads, [&](int i) {
-      r.aligned[static_cast<std::size_t>(i)] =
-          apply(kabsch(faces[static_cast<std::size_t>(i)], r.mean), faces[static_cast<std::size_t>(i)]);
+    parallel_for(n, threads, [&](int i) {
+      T[static_cast<std::size_t>(i)] = kabsch(faces[static_cast<std::size_t>(i)], r.mean);
     });
-    for (const auto& a : r.aligned) sum += a;  // in order: the mean does not depend on the threads
-    Vertices next = sum / static_cast<double>(faces.size());
+    Vertices sum = Vertices::Zero(rows, 3);
+    parallel_for(blocks, threads, [&](int b) {
+      const Eigen::Index lo = b * kRows, h = std::min(kRows, rows - lo);
+      for (int i = 0; i < n; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        sum.middleRows(lo, h) += apply(T[k], faces[k].middleRows(lo, h));
+      }
+    });
+    Vertices next = sum / static_cast<double>(n);
     // Keep the mean's pose fixed (no drift): align the new mean onto the old one.
     next = apply(kabsch(next, r.mean), next);
     const double change = (next - r.mean).rowwise().norm().maxCoeff();
     r.mean = next;
     if (change < tolerance) break;
   }
-  parallel_for(static_cast<int>(faces.size()), threads, [&](int i) {
-    r.aligned[static_cast<std::size_t>(i)] =
-        apply(kabsch(faces[static_cast<std::size_t>(i)], r.mean), faces[static_cast<std::size_t>(i)]);
+  parallel_for(n, threads, [&](int i) {
+    Vertices& f = faces[static_cast<std::size_t>(i)];
+    f = apply(kabsch(f, r.mean), f);
   });
+  r.aligned = std::move(faces);
   return r;
 }
 

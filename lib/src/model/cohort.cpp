@@ -45,7 +45,7 @@ AlignedCohort align_cohort(const CohortFaces& faces, const mesh::Polygons& F) {
 
 AlignedCohort align_cohort(CohortFaces&& faces, const mesh::Polygons& F) {
   AlignedCohort a;
-  auto gpa = mesh::generalized_procrustes(faces.train);
+  auto gpa = mesh::generalized_procrustes(std::move(faces.train));
   std::vector<mesh::Vertices>().swap(faces.train);
   a.reference.V = gpa.mean;
   a.reference.F = F;

@@ -38,10 +38,43 @@ void product_by_rows(Eigen::MatrixXd& dst, const A& a, const B& b, int threads) 
   });
 }
 
-PcaFit fit(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, bool with_scores,
-           int threads) {
+// The eigenvectors kept (variance above 1e-12 of the largest), largest first: lambda (k) and V (s by k) of
+// the Gram matrix G (s by s).
+struct GramEigen {
+  Eigen::VectorXd lambda;
+  Eigen::MatrixXd V;
+};
+
+GramEigen gram_eigen(const Eigen::MatrixXd& G) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(G);
+  if (eig.info() != Eigen::Success) throw Error("PCA: eigen-decomposition failed");
+  const Eigen::Index s = G.rows();
+  const Eigen::VectorXd lambda = eig.eigenvalues().reverse();
+  Eigen::Index k = 0;
+  while (k < s && lambda(k) > 1e-12 * std::max(lambda(0), 1e-300)) ++k;
+  return {lambda.head(k), eig.eigenvectors().rowwise().reverse().leftCols(k)};
+}
+
+// Per column of the unnormalised basis X V: the normalisation and the sign rule (largest entry positive).
+// Returns each column's factor (sign / norm).
+Eigen::VectorXd normalise_columns(Eigen::MatrixXd& basis, int threads) {
+  Eigen::VectorXd factor(basis.cols());
+  parallel_for(static_cast<int>(basis.cols()), threads, [&](int j) {
+    auto u = basis.col(j);
+    const double norm = u.norm();
+    u.normalize();
+    Eigen::Index imax;
+    u.cwiseAbs().maxCoeff(&imax);
+    factor(j) = 1.0 / norm;
+    if (u(imax) < 0) u = -u, factor(j) = -factor(j);
+  });
+  return factor;
+}
+
+// The data matrix copied (3n by s, centred): the products as single calls, for data up to the copy limit.
+PcaFit fit_copied(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, bool with_scores,
+                  int threads) {
   const int s = static_cast<int>(faces.size());
-  if (s < 2) throw Error("PCA needs at least 2 faces, got " + std::to_string(s));
   const Eigen::Index n3 = static_cast<Eigen::Index>(domain.size()) * 3;
   Eigen::MatrixXd X(n3, s);
   parallel_for(s, threads, [&](int i) {
@@ -55,38 +88,110 @@ PcaFit fit(const std::vector<mesh::Vertices>& faces, const std::vector<int>& dom
   // Eigen-decomposition of the s x s Gram matrix: cheap when s << 3n. U = X V / sqrt(lambda).
   Eigen::MatrixXd G;
   product_by_columns(G, X.transpose(), X, threads);
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(G);
-  if (eig.info() != Eigen::Success) throw Error("PCA: eigen-decomposition failed");
-  const Eigen::VectorXd lambda = eig.eigenvalues().reverse();
-  const Eigen::MatrixXd V = eig.eigenvectors().rowwise().reverse();
-  int k = 0;
-  while (k < s && lambda(k) > 1e-12 * std::max(lambda(0), 1e-300)) ++k;
-  // One product for every eigenvector (X is read once, not once per eigenvector), then per column the
-  // normalisation and the sign rule (largest entry positive).
-  product_by_rows(m.basis, X, V.leftCols(k), threads);
-  m.variance.resize(k);
-  parallel_for(k, threads, [&](int j) {
-    auto u = m.basis.col(j);
-    u.normalize();
-    Eigen::Index imax;
-    u.cwiseAbs().maxCoeff(&imax);
-    if (u(imax) < 0) u = -u;
-    m.variance(j) = lambda(j) / (s - 1);
-  });
+  const GramEigen e = gram_eigen(G);
+  // One product for every eigenvector (X is read once, not once per eigenvector).
+  product_by_rows(m.basis, X, e.V, threads);
+  normalise_columns(m.basis, threads);
+  m.variance = e.lambda / (s - 1);
   // project(m, faces) is m.basis^T times these same columns (each face gathered, flattened, less the mean).
   if (with_scores) product_by_columns(out.scores, m.basis.transpose(), X, threads);
   return out;
 }
 
+// Rows [lo, lo + h) of the centred data matrix (h by s), gathered from the faces.
+Eigen::MatrixXd centred_rows(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain,
+                             const Eigen::VectorXd& mean, Eigen::Index lo, Eigen::Index h) {
+  Eigen::MatrixXd B(h, static_cast<Eigen::Index>(faces.size()));
+  for (std::size_t i = 0; i < faces.size(); ++i) {
+    double* col = B.col(static_cast<Eigen::Index>(i)).data();
+    const mesh::Vertices& f = faces[i];
+    for (Eigen::Index r = 0; r < h; ++r) {
+      const Eigen::Index row = lo + r;
+      col[r] = f(domain[static_cast<std::size_t>(row / 3)], row % 3) - mean(row);
+    }
+  }
+  return B;
+}
+
+// The data matrix never formed: its rows gathered in blocks as the products need them. The Gram matrix's
+// lower triangle by column blocks (half the work of the full product), the weights of the train faces from
+// the eigen-decomposition (U^T X = sign * lambda V^T / |X v|: no third product over the data). The same
+// numbers as fit_copied to rounding; the bits do not depend on the thread count.
+PcaFit fit_streamed(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain,
+                    bool with_scores, int threads) {
+  constexpr Eigen::Index kRows = 4096;
+  const int s = static_cast<int>(faces.size());
+  const Eigen::Index n3 = static_cast<Eigen::Index>(domain.size()) * 3;
+  const int blocks = static_cast<int>((n3 + kRows - 1) / kRows);
+  const auto rows_of = [&](int b) { return std::min(kRows, n3 - b * kRows); };
+  PcaFit out;
+  PcaBasis& m = out.basis;
+  m.domain = domain;
+  m.mean = Eigen::VectorXd::Zero(n3);
+  parallel_for(blocks, threads, [&](int b) {
+    const Eigen::Index lo = b * kRows, h = rows_of(b);
+    for (const auto& f : faces)
+      for (Eigen::Index r = 0; r < h; ++r)
+        m.mean(lo + r) += f(domain[static_cast<std::size_t>((lo + r) / 3)], (lo + r) % 3);
+    m.mean.segment(lo, h) /= s;
+  });
+  // G's columns in blocks of 16, each block's rows from its first column down; a thread takes a column block
+  // and runs over every row block of the data (each entry summed over the row blocks in order).
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(s, s);
+  {
+    constexpr int kCols = 16;
+    const int col_blocks = (s + kCols - 1) / kCols;
+    const int workers = std::max(1, std::min(threads, col_blocks));
+    std::vector<std::vector<int>> mine(static_cast<std::size_t>(workers));
+    // Column blocks dealt so each worker gets about the same share of the triangle.
+    for (int c = 0; c < col_blocks; ++c)
+      mine[static_cast<std::size_t>(c % (2 * workers) < workers ? c % workers
+                                                                : 2 * workers - 1 - c % (2 * workers))]
+          .push_back(c);
+    parallel_for(workers, workers, [&](int w) {
+      for (int b = 0; b < blocks; ++b) {
+        const Eigen::Index lo = b * kRows, h = rows_of(b);
+        const Eigen::MatrixXd B = centred_rows(faces, domain, m.mean, lo, h);
+        for (int c : mine[static_cast<std::size_t>(w)]) {
+          const Eigen::Index c0 = c * kCols, nc = std::min<Eigen::Index>(kCols, s - c0);
+          G.block(c0, c0, s - c0, nc).noalias() += B.rightCols(s - c0).transpose() * B.middleCols(c0, nc);
+        }
+      }
+    });
+  }
+  const GramEigen e = gram_eigen(G);  // the solver reads the lower triangle only
+  const auto k = e.lambda.size();
+  m.basis.resize(n3, k);
+  parallel_for(blocks, threads, [&](int b) {
+    const Eigen::Index lo = b * kRows, h = rows_of(b);
+    m.basis.middleRows(lo, h).noalias() = centred_rows(faces, domain, m.mean, lo, h) * e.V;
+  });
+  const Eigen::VectorXd factor = normalise_columns(m.basis, threads);
+  m.variance = e.lambda / (s - 1);
+  // U^T X = diag(factor) V^T X^T X = diag(factor * lambda) V^T.
+  if (with_scores) out.scores = (factor.cwiseProduct(e.lambda)).asDiagonal() * e.V.transpose();
+  return out;
+}
+
+PcaFit fit(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, bool with_scores,
+           int threads, std::size_t copy_limit) {
+  const int s = static_cast<int>(faces.size());
+  if (s < 2) throw Error("PCA needs at least 2 faces, got " + std::to_string(s));
+  const double copy = static_cast<double>(domain.size()) * 3.0 * s * sizeof(double);
+  return copy <= static_cast<double>(copy_limit) ? fit_copied(faces, domain, with_scores, threads)
+                                                 : fit_streamed(faces, domain, with_scores, threads);
+}
+
 }  // namespace
 
-PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, int threads) {
-  return fit(faces, domain, false, threads).basis;
+PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, int threads,
+                 std::size_t copy_limit) {
+  return fit(faces, domain, false, threads, copy_limit).basis;
 }
 
 PcaFit fit_pca_and_project(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain,
-                           int threads) {
-  return fit(faces, domain, true, threads);
+                           int threads, std::size_t copy_limit) {
+  return fit(faces, domain, true, threads, copy_limit);
 }
 
 Eigen::VectorXd project(const PcaBasis& m, const mesh::Vertices& face) {

@@ -46,5 +46,8 @@ struct ProcrustesResult {
 // (the result does not depend on the count).
 ProcrustesResult generalized_procrustes(const std::vector<Vertices>& faces, double tolerance = 1e-6,
                                         int max_iterations = 100, int threads = 2);
+// The same, the faces moved in place (no second copy of them: a dense template's faces are gigabytes).
+ProcrustesResult generalized_procrustes(std::vector<Vertices>&& faces, double tolerance = 1e-6,
+                                        int max_iterations = 100, int threads = 2);
 
 }  // namespace partface::mesh

@@ -2,6 +2,7 @@
 // PCA of a vertex subset over a set of aligned faces (lib/README.md §3): mean and orthonormal eigenvectors of
 // the centred 3n-vectors, sorted by eigenvalue sigma^2 / (s - 1).
 #include <Eigen/Core>
+#include <cstddef>
 #include <vector>
 
 #include "partface/mesh/mesh.hpp"
@@ -17,19 +18,28 @@ struct PcaBasis {
   int num_components() const { return static_cast<int>(basis.cols()); }
 };
 
+// Data matrices (3n by #faces doubles) up to this size are copied and each product is one call; larger ones
+// are never formed (their rows gathered in blocks as the products need them, the Gram matrix's lower
+// triangle only, the train weights from the eigen-decomposition): the same model to rounding, without a
+// second copy of the faces and in about half the time. 64 MB: the ICT template's faces (11,248 vertices,
+// 100 train faces: 27 MB) keep the products, and the bits, of the paper's tables.
+constexpr std::size_t kPcaCopyLimit = std::size_t{64} << 20;
+
 // PCA over `faces` restricted to `domain`. Components with a variance below 1e-12 of the largest are
 // dropped (a sample of s faces has at most s - 1). Signs are fixed so each column's largest entry is
 // positive. The products run on `threads` threads; the result does not depend on the count.
-PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, int threads = 1);
+PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, int threads = 1,
+                 std::size_t copy_limit = kPcaCopyLimit);
 
-// fit_pca and the faces' full weights, project(basis, faces) (k by #faces), the latter from the centred
-// data the fit holds: the same numbers with one copy of the data fewer (a dense part's is hundreds of MB).
+// fit_pca and the faces' full weights, project(basis, faces) (k by #faces): up to the copy limit the
+// projection's bits, from the centred data the fit holds; beyond it from the eigen-decomposition (the same
+// numbers to rounding).
 struct PcaFit {
   PcaBasis basis;
   Eigen::MatrixXd scores;
 };
 PcaFit fit_pca_and_project(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain,
-                           int threads = 1);
+                           int threads = 1, std::size_t copy_limit = kPcaCopyLimit);
 
 // b = P^T (S - mean) over all components (#k); the first k entries are the projection with k eigenvectors.
 Eigen::VectorXd project(const PcaBasis& model, const mesh::Vertices& face);
