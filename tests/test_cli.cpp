@@ -1446,6 +1446,9 @@ TEST(Cli, ATransitionWidthInMmIsTheModelsBand) {
   const CmdResult b =
       run("build -q --no-measurements " + manifest.string() + " --out " + (tmp / "rings.h5").string());
   ASSERT_EQ(b.code, 0) << b.out;
+  // The build says it too, on the same face.
+  const auto said = b.out.find("transition zone: three rings, ");
+  ASSERT_NE(said, std::string::npos) << b.out;
   const CmdResult ri = run("info " + (tmp / "rings.h5").string());
   // Measured on the model's mean face (the ICT rings: 6.93 mm on the neutral, 6.91 on the mean of the
   // default faces).
@@ -1455,6 +1458,9 @@ TEST(Cli, ATransitionWidthInMmIsTheModelsBand) {
   EXPECT_GT(width, 6.0);
   EXPECT_LT(width, 8.0);
   EXPECT_NE(ri.out.find(" mm wide on this template)", at), std::string::npos) << ri.out;
+  char line[96];
+  std::snprintf(line, sizeof line, "transition zone: three rings, %.2f mm wide on the mean face", width);
+  EXPECT_EQ(b.out.find(line), said) << b.out;
 
   const fs::path face = manifest.parent_path() / "faces/validation_000.ply";
   ASSERT_TRUE(fs::exists(face)) << face;

@@ -115,11 +115,8 @@ int run_build(const BuildArgs& a) {
   if (!a.quiet) {
     if (mask.transition_mm > 0)
       std::fprintf(stderr, "transition zone: %.2f mm wide\n", mask.transition_mm);
-    else
-      std::fprintf(stderr,
-                   "transition zone: three rings, %.2f mm wide on this template (--transition-mm sets a "
-                   "width)\n",
-                   parts::transition_width_mm(mask, reference));
+    else  // how wide: on the mean face, with the model (the first face's rings are another width)
+      std::fprintf(stderr, "transition zone: three rings (--transition-mm sets a width)\n");
   }
   std::optional<measure::Landmarks> landmarks;
   if (!a.no_measurements) {
@@ -213,6 +210,9 @@ int run_build(const BuildArgs& a) {
     }
     appendf(summary, "cohort %s: %zu train, %zu validation faces -> %s\n", c.cohort.c_str(), c.train,
             c.validation, out.string().c_str());
+    if (mask.transition_mm <= 0)
+      appendf(summary, "  transition zone: three rings, %.2f mm wide on the mean face\n",
+              parts::transition_width_mm(r.file.model.mask, r.file.model.reference));
     appendf(summary, "  Table 1 (eigenvectors per part):");
     for (int d = 0; d < parts::kNumParts; ++d)
       appendf(summary, " %s %d", parts::part_names()[d].c_str(), sel.counts[d]);
