@@ -68,10 +68,9 @@ class OursFaceModel final : public FaceModel {
         requests.push_back(std::move(req));
       }
       // The experiments measure every method's crease the same way (from before and after): not here too.
-      const auto rs =
-          editor_.edit_many(face.face, requests, {edit::Mode::local, edit::Calibration::none, false});
-      std::vector<FaceEdit> out;
-      for (const auto& r : rs) out.push_back({r.before, r.after, r.iterations, r.reached});
+      auto rs = editor_.edit_many(face.face, requests, {edit::Mode::local, edit::Calibration::none, false});
+      std::vector<FaceEdit> out;  // the meshes moved, not copied (a dense template's are megabytes each)
+      for (auto& r : rs) out.push_back({std::move(r.before), std::move(r.after), r.iterations, r.reached});
       return out;
     }
     if (protocol == Protocol::closed_loop) throw Error(name_ + ": the paper's pipeline is open loop only");
