@@ -23,6 +23,7 @@
 #include "partface/data/ict.hpp"
 #include "partface/data/raw_scan.hpp"
 #include "partface/experiments/tables.hpp"
+#include "partface/io/staged_outputs.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
@@ -1535,7 +1536,12 @@ namespace {
 // are left out: see hidden_files.
 std::map<std::string, std::string> build_outputs(const fs::path& dir) {
   std::map<std::string, std::string> m;
-  if (fs::exists(dir / "model.h5"))  // first: the reader completes an interrupted commit
+  // A commit the kill interrupted: the reader refuses the model naming `partface repair`, which finishes it.
+  if (!io::interrupted_commits(dir).empty()) {
+    const CmdResult repair = run("repair " + dir.string());
+    EXPECT_EQ(repair.code, 0) << repair.out;
+  }
+  if (fs::exists(dir / "model.h5"))
     m["model.h5"] = experiments::table1_csv(build::load_part_model(dir / "model.h5").selection.counts);
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
@@ -1610,17 +1616,28 @@ TEST(Cli, AKilledBuildLeavesTheOldOutputsOrTheNewOnes) {
               seconds, moments.size(), old_seen, new_seen);
   EXPECT_GT(old_seen, 0);
   EXPECT_GT(new_seen, 0);
-  // Killed inside the commit, after each of its renames: the new outputs, completed by the reader.
+  // Killed inside the commit, after each of its renames: reading the model is refused, naming `partface
+  // repair`, and changes nothing on disk; repair leaves the new outputs.
   for (int n = 0; n <= 3; ++n) {
     SCOPED_TRACE(n);
     EXPECT_EQ(run_shell("PARTFACE_TEST_KILL_AFTER_RENAMES=" + std::to_string(n) + " " +
                         std::string(PARTFACE_CLI) + " " + new_build)
                   .code,
               128 + 9);
+    const auto before = hidden_files(out);
+    ASSERT_FALSE(before.empty()) << "the killed commit's journal";
+    const CmdResult info = run("info " + (out / "model.h5").string());
+    expect_clean_failure(
+        info, {"model.h5: a build was killed while replacing it", "`partface repair " + out.string() + "`"});
+    EXPECT_EQ(hidden_files(out), before) << "the reader changed the folder";
     EXPECT_EQ(build_outputs(out), new_outputs);
     EXPECT_EQ(hidden_files(out), std::vector<std::string>{});
     ASSERT_EQ(run(old_build).code, 0);
   }
+  const CmdResult nothing = run("repair " + out.string());
+  EXPECT_EQ(nothing.code, 0) << nothing.out;
+  EXPECT_NE(nothing.out.find("nothing to repair"), std::string::npos) << nothing.out;
+  expect_clean_failure(run("repair " + (out / "model.h5").string()), {"model.h5: not a folder"});
 }
 
 // A multi-cohort build that fails on its second cohort leaves the first cohort's earlier model as it was:

@@ -375,8 +375,9 @@ void write_set(const std::filesystem::path& dir, const std::string& run) {
 
 }  // namespace
 
-// A kill -9 at every point of a commit: the folder then holds the old set or, once any reader has completed
-// the interrupted commit, the new one; never a mix, and no temporary file after the next run.
+// A kill -9 at every point of a commit: the folder then holds the old set or, once the interrupted commit is
+// completed (`partface repair`, or the next run), the new one; never a mix, and no temporary file after the
+// next run. Readers see the interrupted commit and change nothing.
 TEST(OutputSet, AKillAtAnyPointLeavesTheOldSetOrTheNewOne) {
   TempDir tmp;
   const auto dir = tmp.path();
@@ -396,9 +397,17 @@ TEST(OutputSet, AKillAtAnyPointLeavesTheOldSetOrTheNewOne) {
       write_set(dir, "new");
     });
     ASSERT_EQ(code, 128 + SIGKILL);
-    EXPECT_NE(contents(dir), new_set);      // on disk, mid-commit
-    io::complete_interrupted_commits(dir);  // what every model reader and the next build do first
+    const auto mid = contents(dir);
+    EXPECT_NE(mid, new_set);  // on disk, mid-commit
+    // A reader finds the interrupted commit of the files it names, and changes nothing.
+    EXPECT_EQ(io::interrupted_commits(dir, "model.a").size(), 1u);
+    EXPECT_EQ(io::interrupted_commits(dir, "model.c.csv").size(), 1u);  // removed by the new set
+    EXPECT_TRUE(io::interrupted_commits(dir, "another.h5").empty());
+    EXPECT_EQ(io::interrupted_commits(dir).size(), 1u);
+    EXPECT_EQ(contents(dir), mid);
+    EXPECT_EQ(io::complete_interrupted_commits(dir), 1);  // what `partface repair` and the next build do
     EXPECT_EQ(contents(dir), new_set);
+    EXPECT_TRUE(io::interrupted_commits(dir).empty());
     write_set(dir, "old");
     EXPECT_EQ(contents(dir), old_set);
   }
@@ -459,7 +468,7 @@ TEST(OutputSet, AReaderWaitsForACommitInProgress) {
   while (!std::filesystem::exists(journal) && std::chrono::steady_clock::now() < give_up)
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   EXPECT_TRUE(std::filesystem::exists(journal)) << "the writer never reached its commit";
-  io::complete_interrupted_commits(dir);  // what every model reader does first
+  EXPECT_TRUE(io::interrupted_commits(dir, "model.a").empty());  // what every model reader does first
   EXPECT_EQ(contents(dir), new_set);
   int status = 0;
   ::waitpid(pid, &status, 0);

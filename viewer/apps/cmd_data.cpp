@@ -1,4 +1,4 @@
-// partface check, partface sample-ict
+// partface check, partface sample-ict, partface repair
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -13,6 +13,7 @@
 #include "partface/data/raw_scan.hpp"
 #include "partface/data/screen.hpp"
 #include "partface/io/dataset.hpp"
+#include "partface/io/staged_outputs.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/parts/mask.hpp"
 
@@ -174,6 +175,19 @@ int run_sample(const SampleArgs& a) {
   return 0;
 }
 
+// Finishes the commits a killed build or report left in FOLDER (the readers refuse the files they name).
+int run_repair(const std::string& folder) {
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) throw file_error(folder, "not a folder");
+  const int n = io::complete_interrupted_commits(folder);
+  if (n == 0)
+    std::printf("%s: nothing to repair\n", folder.c_str());
+  else
+    std::printf("%s: finished %d interrupted commit%s (the killed run's new outputs are in place)\n",
+                folder.c_str(), n, n == 1 ? "" : "s");
+  return 0;
+}
+
 }  // namespace
 
 void add_data_commands(CLI::App& app) {
@@ -214,6 +228,13 @@ void add_data_commands(CLI::App& app) {
                      "Draw the faces on an isotropic remeshing of the neutral with this edge length (mm), "
                      "written as template.obj beside them");
   sample->callback([sample_args] { run_sample(*sample_args); });
+
+  auto repair_folder = std::make_shared<std::string>();
+  auto* repair = app.add_subcommand(
+      "repair",
+      "Finish the outputs a killed build left half replaced in a folder (models refuse to load then)");
+  repair->add_option("folder", *repair_folder, "The model's folder")->required();
+  repair->callback([repair_folder] { run_repair(*repair_folder); });
 }
 
 }  // namespace partface::app

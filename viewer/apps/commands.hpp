@@ -15,7 +15,7 @@
 
 namespace partface::app {
 
-void add_data_commands(CLI::App& app);      // check, sample-ict
+void add_data_commands(CLI::App& app);      // check, sample-ict, repair
 void add_annotate_commands(CLI::App& app);  // measure, make-landmarks, make-mask, transfer-annotations,
                                             // render-parts
 void add_model_commands(

@@ -15,7 +15,6 @@ namespace fs = std::filesystem;
 namespace partface::build {
 
 namespace h5 = io::h5;
-using io::complete_interrupted_commits;
 namespace {
 
 using IntMatrix = Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic>;
@@ -200,9 +199,14 @@ void save_part_model(const fs::path& file, const BuiltModel& c) {
 
 BuiltModel load_part_model(const fs::path& file, Components components) {
   const std::string src = file.string();
-  // A build killed in the middle of committing its outputs is finished first, so no reader sees a new model
-  // beside old tables (see io::OutputSet).
-  complete_interrupted_commits(file.parent_path().empty() ? fs::path(".") : file.parent_path());
+  // A build killed in the middle of committing its outputs left this file old or new beside tables of the
+  // other run (see io::OutputSet): refused, naming the command that finishes the commit. Reading changes
+  // nothing on disk.
+  const fs::path folder = file.parent_path().empty() ? fs::path(".") : file.parent_path();
+  if (const auto journals = io::interrupted_commits(folder, file.filename().string()); !journals.empty())
+    throw file_error(src, "a build was killed while replacing it and its tables (" +
+                              journals.front().filename().string() + "); `partface repair " +
+                              folder.string() + "` finishes that build's outputs");
   h5::File f = h5::File::open_read(src);
   if (!f.exists("/partface/formatVersion"))
     throw file_error(src, "not a PartFace model file (no /partface group)");

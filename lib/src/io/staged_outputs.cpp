@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -89,9 +90,12 @@ void kill_point(int renames_done) {
   if (p && *p && std::atoi(p) == renames_done) std::this_thread::sleep_for(std::chrono::milliseconds(300));
 }
 
-void complete_interrupted_commits(const fs::path& folder) {
+namespace {
+
+// The committed journals of processes that are gone, and the uncommitted ones (never committed: the old
+// outputs stand), once no live process is inside its commit (or after 10 s).
+void scan_journals(const fs::path& folder, std::vector<fs::path>& journals, std::vector<fs::path>& stale) {
   std::error_code ec;
-  std::vector<fs::path> journals, stale;
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   for (;;) {
     journals.clear();
@@ -105,14 +109,46 @@ void complete_interrupted_commits(const fs::path& folder) {
         else if (*pid != static_cast<long>(::getpid()))
           in_progress = true;
       } else if (const auto p = temporary_owner(name, kJournalPrefix, ".tmp"); p && !process_running(*p)) {
-        stale.push_back(it->path());  // a journal never committed: the old outputs stand
+        stale.push_back(it->path());
       }
     }
     if (!in_progress || std::chrono::steady_clock::now() >= give_up) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
+  std::sort(journals.begin(), journals.end());
+}
+
+// Whether a journal renames or removes `name` (a journal that cannot be read: yes).
+bool journal_names(const fs::path& journal, const std::string& name) {
+  try {
+    const auto j = nlohmann::json::parse(read_text(journal));
+    for (const auto& r : j.at("renames"))
+      if (r.at(1).get<std::string>() == name) return true;
+    for (const auto& r : j.at("removes"))
+      if (r.get<std::string>() == name) return true;
+    return false;
+  } catch (const std::exception&) {
+    return true;
+  }
+}
+
+}  // namespace
+
+int complete_interrupted_commits(const fs::path& folder) {
+  std::vector<fs::path> journals, stale;
+  scan_journals(folder, journals, stale);
+  std::error_code ec;
   for (const auto& s : stale) fs::remove(s, ec);
   for (const auto& j : journals) complete_journal(folder, j);
+  return static_cast<int>(journals.size());
+}
+
+std::vector<fs::path> interrupted_commits(const fs::path& folder, const std::string& name) {
+  std::vector<fs::path> journals, stale, out;
+  scan_journals(folder, journals, stale);
+  for (const auto& j : journals)
+    if (name.empty() || journal_names(j, name)) out.push_back(j);
+  return out;
 }
 
 OutputSet::OutputSet(fs::path folder) : folder_(std::move(folder)) {

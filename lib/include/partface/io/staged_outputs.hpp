@@ -15,7 +15,15 @@ namespace partface::io {
 // temporaries of the files they name. A commit whose process still runs (or is still dying: a kill -9 takes
 // a moment to end a process) is waited for, up to 10 s: it is renames only, and a reader that went ahead
 // would see half the set. Throws partface::Error naming a journal it cannot read or complete.
-void complete_interrupted_commits(const std::filesystem::path& folder);
+// Returns how many it finished (the writers' first step, and `partface repair`).
+int complete_interrupted_commits(const std::filesystem::path& folder);
+
+// The journals of the interrupted commits in `folder` (processes that are gone) that rename or remove
+// `name` (a file of the folder; empty: every one). Reads only: a reader refuses a file such a commit left
+// half replaced, naming `partface repair`. A commit under way in a live process is waited for, up to 10 s,
+// as above. A journal that cannot be read counts.
+std::vector<std::filesystem::path> interrupted_commits(const std::filesystem::path& folder,
+                                                       const std::string& name = "");
 
 // Several files of one folder (a model and its tables; one model per cohort) committed as a set.
 //
