@@ -1,6 +1,6 @@
 // Baseline speed on the 135 default train faces (ICT-FaceKit light model, 11,248 vertices). Run:
 //   build/tests/bench/bench_baselines --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
-// Needs the ICT data (../shared/ict-facekit or $PARTFACE_ICT_DIR). Target (issue 5): SPLOCS K = 46 with
+// Needs the ICT data (../shared/ict-facekit or $PARTFACE_ICT_DIR). Target: SPLOCS K = 46 with
 // the reference defaults <= 20 s wall on 2 cores.
 #include <benchmark/benchmark.h>
 

@@ -1,7 +1,7 @@
 // The build pipeline on the default data (135 train + 19 validation faces of the ICT-FaceKit light model,
 // seed 1, as scripts/run makes them), whole and by stage. Run:
 //   build/tests/bench/bench_build
-// Needs the ICT data (../shared/ict-facekit or $PARTFACE_ICT_DIR). Target (issue 14): the whole build,
+// Needs the ICT data (../shared/ict-facekit or $PARTFACE_ICT_DIR). Target: the whole build,
 // both selections included, <= 8 s wall on 2 cores. The `reference` variants run the same selection by
 // the direct path (a blend per candidate and face; a refit per measurement candidate), measured in the
 // same run for the before/after figures.

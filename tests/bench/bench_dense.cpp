@@ -1,4 +1,4 @@
-// A dense template (issue 34): the default faces drawn on the 1.5 mm remeshing of the ICT surface (108,126
+// A dense template: the default faces drawn on the 1.5 mm remeshing of the ICT surface (108,126
 // vertices, 9.6 times ICT's skin), made once by
 //   partface sample-ict --remesh 1.5 --out data/ict_r15
 //   partface transfer-annotations --to-mesh data/ict_r15/template.obj --rings --out data/ict_r15/annot
@@ -9,7 +9,7 @@
 //   BM_DenseBuild  the build of those faces, by stage (the counters; without the file's writing)
 //   BM_DenseEdit   NB +3 mm on validation face 1 as `partface edit` runs it: the model file read with its
 //                  selected eigenvectors, the editor made, the edit (without the process and the PLY IO)
-// Targets (issue 34): build <= 15 s wall and <= 1.2 GB on two cores; the edit command <= 1.5 s. Run it
+// Targets: build <= 15 s wall and <= 1.2 GB on two cores; the edit command <= 1.5 s. Run it
 // on huge pages as `partface` runs those commands (without, the build's stages take up to twice as long):
 //   GLIBC_TUNABLES=glibc.malloc.hugetlb=1 build/tests/bench/bench_dense
 #include <benchmark/benchmark.h>

@@ -1,8 +1,8 @@
 // partface-view's drag loop on the default head: a slider dragged across its track, every mouse move
-// re-runs the edit (edit::FaceEditor, closed loop), recolours and redraws. Targets: frame median <= 16 ms
-// (issue 6), edit alone <= 5 ms median (issue 11, the counter edit_blend_median_ms and BM_LocalEdit); on a
-// 1.5 mm remesh's model (PARTFACE_BENCH_MODEL, 215k polygons) frame median <= 33 ms (issue 34: 40.5 ms with
-// half the triangles while dragging, 25.7 ms with ViewOptions::drag_max_triangles, 40,000).
+// re-runs the edit (edit::FaceEditor, closed loop), recolours and redraws. Targets: frame median <= 16 ms,
+// edit alone <= 5 ms median (the counter edit_blend_median_ms and BM_LocalEdit); on a 1.5 mm remesh's model
+// (PARTFACE_BENCH_MODEL, 215k polygons) frame median <= 33 ms (40.5 ms with half the triangles while
+// dragging, 25.7 ms with ViewOptions::drag_max_triangles, 40,000).
 // Needs a display (xvfb-run -a) and the main job's model ($PARTFACE_BENCH_MODEL, default
 // out/report/model.h5):
 //   xvfb-run -a build/tests/bench/bench_view
@@ -78,7 +78,7 @@ void BM_SliderDrag(benchmark::State& state) {
 }
 BENCHMARK(BM_SliderDrag)->Arg(0)->Arg(8)->Iterations(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// One edit through edit::FaceEditor, closed loop included (issue 11 target: edit + blend <= 5 ms median):
+// One edit through edit::FaceEditor, closed loop included (target: edit + blend <= 5 ms median):
 // the showcase edits on the mean face, each after its moved set was prepared once; NH (the nasion its
 // anchor) and NB with LL (two parts, solved apart and composed).
 void BM_LocalEdit(benchmark::State& state) {
