@@ -123,3 +123,4 @@ add_test(NAME Layering.ADownwardIncludeCompiles
 set_tests_properties(Layering.AnUpwardIncludeFailsToCompile Layering.ADownwardIncludeCompiles PROPERTIES
                      LABELS unit TIMEOUT 120 RESOURCE_LOCK build_tree)
 partface_add_source_check(TheLibraryPrintsNothing check_silent_core.cmake)
+partface_add_source_check(NoHistoryComments check_no_history.cmake)
