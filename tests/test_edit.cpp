@@ -4,6 +4,10 @@
 // written mesh is the input plus the edit, and the paper's pipeline stays reproducible.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+
 #include "partface/base/error.hpp"
 #include "partface/build/model_file.hpp"
 #include "partface/edit/face_editor.hpp"
@@ -354,4 +358,44 @@ TEST_F(IctEdit, AnEditFromTheSelectedEigenvectorsIsTheEditFromTheWholeModel) {
       EXPECT_EQ(a.moved_parts, b.moved_parts);
     }
   }
+}
+
+// A model file written by an earlier version of PartFace loads, and edits as the model built today from the
+// same faces: the reader keeps reading the files users have (a reader of a later format version migrates
+// them). tests/fixtures/synthetic_model_v1.h5 is format version 1 built from the synthetic surface's 16 + 4
+// faces (test::synthetic_model, every eigenvector, measurements selected); written again by
+//   PARTFACE_WRITE_FIXTURE=tests/fixtures/synthetic_model_v1.h5 build/tests/test_edit \
+//     --gtest_filter=ModelFixture.*
+// only when the synthetic surface itself changes.
+TEST(ModelFixture, AModelWrittenByAnEarlierVersionLoadsAndEditsAsToday) {
+  const auto& built = test::synthetic_model();
+  if (const char* out = std::getenv("PARTFACE_WRITE_FIXTURE")) build::save_part_model(out, built.file);
+  const std::filesystem::path fixture = test::source_dir() / "tests/fixtures/synthetic_model_v1.h5";
+  ASSERT_TRUE(std::filesystem::exists(fixture)) << fixture;
+  const auto old = build::load_part_model(fixture);
+  const auto& a = old.model;
+  const auto& b = built.file.model;
+  EXPECT_EQ(a.reference.F, b.reference.F);
+  EXPECT_EQ(a.mask.labels, b.mask.labels);
+  EXPECT_EQ(a.selected, b.selected);
+  EXPECT_LT((a.reference.V - b.reference.V).cwiseAbs().maxCoeff(), 1e-9);
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    EXPECT_EQ(a.parts[d].domain, b.parts[d].domain);
+    ASSERT_EQ(a.parts[d].basis.cols(), b.parts[d].basis.cols());
+    EXPECT_LT((a.parts[d].mean - b.parts[d].mean).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((a.parts[d].basis - b.parts[d].basis).cwiseAbs().maxCoeff(), 1e-7);
+    EXPECT_EQ(old.anthropometry.selection[d].selected, built.file.anthropometry.selection[d].selected);
+  }
+  // The same edit through each: NB and LL (the nose and the mouth), clamped to the train range.
+  const mesh::Vertices& V = test::synthetic_faces().validation[1];
+  mapping::EditRequest req;
+  req.changes = {mapping::parse_change("NB=+1mm"), mapping::parse_change("LL=+1mm")};
+  req.range = mapping::RangePolicy::clamp;
+  const edit::FaceEditor from_file(std::make_shared<const build::BuiltModel>(old));
+  const edit::FaceEditor today(std::make_shared<const build::BuiltModel>(built.file));
+  const auto x = from_file.edit(V, req), y = today.edit(V, req);
+  EXPECT_EQ(x.home, y.home);
+  EXPECT_EQ(x.moved_parts, y.moved_parts);
+  EXPECT_GT((x.written - V).cwiseAbs().maxCoeff(), 0.1) << "the edit moves the face";
+  EXPECT_LT((x.written - y.written).cwiseAbs().maxCoeff(), 1e-6);
 }
