@@ -50,7 +50,7 @@ std::string format_bytes(std::uint64_t bytes) {
   char b[32];
   const double gb = static_cast<double>(bytes) / 1e9;
   if (gb >= 1.0)
-    std::snprintf(b, sizeof b, "%.1f GB", gb);
+    std::snprintf(b, sizeof b, "%.2f GB", gb);
   else
     std::snprintf(b, sizeof b, "%.0f MB", static_cast<double>(bytes) / 1e6);
   return b;

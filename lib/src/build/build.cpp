@@ -32,7 +32,7 @@ class Stopwatch {
 
 std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices) {
   const double own = static_cast<double>(faces) * static_cast<double>(vertices) * 3.0 * sizeof(double);
-  return static_cast<std::uint64_t>(3.35 * own + 0.23e9);
+  return static_cast<std::uint64_t>(2.2 * own + 0.5e9);
 }
 
 select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort& data, int threads) {

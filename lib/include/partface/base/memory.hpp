@@ -14,7 +14,7 @@ struct MemoryRoom {
 
 MemoryRoom memory_room();
 
-std::string format_bytes(std::uint64_t bytes);  // "3.8 GB", "512 MB"
+std::string format_bytes(std::uint64_t bytes);  // "3.82 GB", "512 MB"
 
 // Hands the allocator's free pages back to the system (glibc: malloc_trim; elsewhere nothing). Many
 // mid-sized blocks freed at once (a cohort's faces of a few MB each) stay resident in the allocator's heaps,

@@ -48,9 +48,10 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
 // About the most memory build_part_model and the measurement selection take for `faces` faces of
 // `vertices` vertices (bytes), the faces released as they go (BuildOptions::keep_aligned = false, as the
 // build command runs): a base plus a multiple of the faces' own size (faces x vertices x 3 doubles), fitted
-// to the address space the build takes beyond the point of the check (about the smallest `ulimit -v` room it
-// runs in: 154 ICT faces of 11,248 vertices, 0.37 GB, 0.38 GB resident; the same faces remeshed at 1.5 mm,
-// 108,126 vertices, 1.57 GB, 1.18 GB resident: a limit of 1.6 GB is refused at the start, 1.7 GB builds).
+// to the address space the build takes beyond the point of the check (its peak, VmPeak, less the size at the
+// check, 0.15 GB), 5% above it: 154 faces of the 1.5 mm remesh (108,126 vertices, 0.40 GB of faces) peak at
+// 1.46 GB (1.18 GB resident), 1,019 faces of it (2.64 GB) at 6.08 GB (5.30 GB resident); 154 ICT faces at
+// 0.59 GB (0.38 GB resident).
 std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices);
 
 // The evaluation set for selection and reports: every aligned face with its full projection (the faces
