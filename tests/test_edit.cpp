@@ -360,42 +360,49 @@ TEST_F(IctEdit, AnEditFromTheSelectedEigenvectorsIsTheEditFromTheWholeModel) {
   }
 }
 
-// A model file written by an earlier version of PartFace loads, and edits as the model built today from the
-// same faces: the reader keeps reading the files users have (a reader of a later format version migrates
-// them). tests/fixtures/synthetic_model_v1.h5 is format version 1 built from the synthetic surface's 16 + 4
-// faces (test::synthetic_model, every eigenvector, measurements selected); written again by
+// A model file written by an earlier version of PartFace loads and edits as the same model written by this
+// version: the reader keeps reading the files users have (a reader of a later format version migrates them).
+// tests/fixtures/synthetic_model_v1.h5 is format version 1, the model of the synthetic surface's 16 + 4 faces
+// (test::synthetic_model: every eigenvector, measurements selected). Its numbers are the toolchain's that
+// wrote it (the synthetic faces come from the standard library's distributions), so the test compares the
+// file with itself written again, not with a fresh build. Written again by
 //   PARTFACE_WRITE_FIXTURE=tests/fixtures/synthetic_model_v1.h5 build/tests/test_edit \
 //     --gtest_filter=ModelFixture.*
-// only when the synthetic surface itself changes.
+// only when the format's version changes and the old file is kept beside it.
 TEST(ModelFixture, AModelWrittenByAnEarlierVersionLoadsAndEditsAsToday) {
-  const auto& built = test::synthetic_model();
-  if (const char* out = std::getenv("PARTFACE_WRITE_FIXTURE")) build::save_part_model(out, built.file);
+  if (const char* out = std::getenv("PARTFACE_WRITE_FIXTURE"))
+    build::save_part_model(out, test::synthetic_model().file);
   const std::filesystem::path fixture = test::source_dir() / "tests/fixtures/synthetic_model_v1.h5";
   ASSERT_TRUE(std::filesystem::exists(fixture)) << fixture;
   const auto old = build::load_part_model(fixture);
+  ASSERT_FALSE(old.anthropometry.empty());
+  test::TempDir tmp;
+  build::save_part_model(tmp / "today.h5", old);
+  const auto today = build::load_part_model(tmp / "today.h5");
   const auto& a = old.model;
-  const auto& b = built.file.model;
+  const auto& b = today.model;
+  EXPECT_EQ(a.reference.V, b.reference.V);
   EXPECT_EQ(a.reference.F, b.reference.F);
   EXPECT_EQ(a.mask.labels, b.mask.labels);
   EXPECT_EQ(a.selected, b.selected);
-  EXPECT_LT((a.reference.V - b.reference.V).cwiseAbs().maxCoeff(), 1e-9);
   for (int d = 0; d < parts::kNumParts; ++d) {
     EXPECT_EQ(a.parts[d].domain, b.parts[d].domain);
-    ASSERT_EQ(a.parts[d].basis.cols(), b.parts[d].basis.cols());
-    EXPECT_LT((a.parts[d].mean - b.parts[d].mean).cwiseAbs().maxCoeff(), 1e-9);
-    EXPECT_LT((a.parts[d].basis - b.parts[d].basis).cwiseAbs().maxCoeff(), 1e-7);
-    EXPECT_EQ(old.anthropometry.selection[d].selected, built.file.anthropometry.selection[d].selected);
+    EXPECT_EQ(a.parts[d].mean, b.parts[d].mean);
+    EXPECT_EQ(a.parts[d].basis, b.parts[d].basis);
+    EXPECT_EQ(old.anthropometry.selection[d].selected, today.anthropometry.selection[d].selected);
+    EXPECT_EQ(old.anthropometry.parts[d].M, today.anthropometry.parts[d].M);
   }
-  // The same edit through each: NB and LL (the nose and the mouth), clamped to the train range.
-  const mesh::Vertices& V = test::synthetic_faces().validation[1];
+  // The same edit through each: NB and LL (the nose and the mouth) on the model's mean face, clamped to the
+  // train range; it moves the face and reaches its targets.
+  const mesh::Vertices& V = a.reference.V;
   mapping::EditRequest req;
   req.changes = {mapping::parse_change("NB=+1mm"), mapping::parse_change("LL=+1mm")};
   req.range = mapping::RangePolicy::clamp;
   const edit::FaceEditor from_file(std::make_shared<const build::BuiltModel>(old));
-  const edit::FaceEditor today(std::make_shared<const build::BuiltModel>(built.file));
-  const auto x = from_file.edit(V, req), y = today.edit(V, req);
+  const edit::FaceEditor written_today(std::make_shared<const build::BuiltModel>(today));
+  const auto x = from_file.edit(V, req), y = written_today.edit(V, req);
   EXPECT_EQ(x.home, y.home);
-  EXPECT_EQ(x.moved_parts, y.moved_parts);
+  EXPECT_EQ(x.written, y.written);
+  EXPECT_TRUE(x.reached);
   EXPECT_GT((x.written - V).cwiseAbs().maxCoeff(), 0.1) << "the edit moves the face";
-  EXPECT_LT((x.written - y.written).cwiseAbs().maxCoeff(), 1e-6);
 }

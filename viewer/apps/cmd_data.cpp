@@ -175,7 +175,7 @@ int run_sample(const SampleArgs& a) {
   return 0;
 }
 
-// Finishes the commits a killed build or report left in FOLDER (the readers refuse the files they name).
+// Finishes the commits a killed build left in FOLDER (the model reader refuses the files they name).
 int run_repair(const std::string& folder) {
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) throw file_error(folder, "not a folder");
