@@ -110,6 +110,23 @@ TEST_P(Selection, IncrementalPathMatchesTheReference) {
     opt.max_steps = 12;
     opt.vertex_weights = model::error_weights(m.reference, weighting);
     const auto fast_path = select::select_eigenvectors(fast, set, opt);
+    // The states in float (a dense template's): the same steps, the errors to float's round-off (a state
+    // whose responses, cores or outside rows missed an update is off by millimetres).
+    opt.state_precision = select::SelectionOptions::Precision::float32;
+    const auto compact = select::select_eigenvectors(fast, set, opt);
+    ASSERT_EQ(compact.steps.size(), fast_path.steps.size());
+    for (std::size_t k = 0; k < compact.steps.size(); ++k) {
+      EXPECT_EQ(compact.steps[k].part, fast_path.steps[k].part) << "step " << k;
+      EXPECT_NEAR(compact.steps[k].error, fast_path.steps[k].error, 1e-5) << "step " << k;
+      for (int d = 0; d < parts::kNumParts; ++d)
+        EXPECT_NEAR(compact.steps[k].part_error[d], fast_path.steps[k].part_error[d], 1e-5);
+    }
+    // These states are small: automatic keeps them in double, the same bits as asking for double.
+    opt.state_precision = select::SelectionOptions::Precision::float64;
+    const auto exact = select::select_eigenvectors(fast, set, opt);
+    for (std::size_t k = 0; k < exact.steps.size(); ++k)
+      EXPECT_EQ(exact.steps[k].error, fast_path.steps[k].error);
+    opt.state_precision = select::SelectionOptions::Precision::automatic;
     opt.incremental = false;
     const auto reference = select::select_eigenvectors(fast, set, opt);
     ASSERT_EQ(fast_path.steps.size(), reference.steps.size());
@@ -216,6 +233,18 @@ TEST(Build, ReleasingTheAlignedFacesBuildsTheSameModel) {
                   b.anthropometry.selection[d].trajectory[k].mean_dge);
       EXPECT_EQ(a.anthropometry.parts[d].M, b.anthropometry.parts[d].M);
     }
+    // The selection's states in float (as a dense template's): the same steps, the errors to float's
+    // round-off, and the same measurements (their selection reads the faces' own samples).
+    opt.selection.state_precision = select::SelectionOptions::Precision::float32;
+    const auto compact = build::build_part_model(faces, s.reference.F, s.mask, opt);
+    const auto& c = compact.file;
+    ASSERT_EQ(c.selection.steps.size(), a.selection.steps.size());
+    for (std::size_t k = 0; k < a.selection.steps.size(); ++k) {
+      EXPECT_EQ(c.selection.steps[k].part, a.selection.steps[k].part);
+      EXPECT_NEAR(c.selection.steps[k].error, a.selection.steps[k].error, 1e-5);
+    }
+    for (int d = 0; d < parts::kNumParts; ++d)
+      EXPECT_EQ(c.anthropometry.selection[d].selected, a.anthropometry.selection[d].selected);
   }
 }
 
@@ -267,6 +296,24 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
           << "candidate " << c;
       EXPECT_NEAR(got.dge, exact.dge, tolerance * exact.dge) << "candidate " << c;
       for (int d = 0; d < parts::kNumBlendParts; ++d) EXPECT_EQ(got.per_part[d], exact.per_part[d]);
+    }
+  }
+  // The same state in float, at every vertex and at the quadrature: each candidate's error, after the same
+  // eigenvectors and after one more of each part, to float's round-off of millimetre coordinates.
+  for (const int cap : {0, static_cast<int>(m.mask.zones.members[4].size()) / 3}) {
+    const auto points = fast.error_points(areas, cap);
+    model::FastBlender::Face exact(fast, points, truth, b);
+    model::FastBlender::BasicFace<float> compact(fast, points, truth, b);
+    for (int d : adds) exact.add(d), compact.add(d);
+    for (int extra = -1; extra < parts::kNumParts; ++extra) {
+      if (extra >= 0 && exact.counts()[extra] < all[extra]) exact.add(extra), compact.add(extra);
+      ASSERT_EQ(compact.counts(), exact.counts());
+      for (int c = -1; c < parts::kNumParts; ++c) {
+        if (c >= 0 && exact.counts()[c] >= all[c]) continue;
+        const auto want = exact.error({}, c), got = compact.error({}, c);
+        EXPECT_NEAR(got.dge, want.dge, 1e-5) << "cap " << cap << " candidate " << c;
+        for (int d = 0; d < parts::kNumParts; ++d) EXPECT_NEAR(got.per_part[d], want.per_part[d], 1e-5);
+      }
     }
   }
   // A candidate changes the error (the test is not blind to the added eigenvector).

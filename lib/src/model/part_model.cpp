@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <mutex>
+#include <type_traits>
 
 #include "partface/base/error.hpp"
 #include "partface/base/kernels.hpp"
@@ -18,26 +19,29 @@ namespace {
 
 // Adds R (h + w g) (or writes h + w g, `assign`) for a response's rows onto their positions in part order:
 // each run maps contiguous rows onto contiguous positions, so these loops vectorise. h, g: #rows by 3
-// column-major (g may be null); v: the #V by 3 face in part order.
-template <typename Runs>
-void add_response(const Runs& runs, Eigen::Index nr, const double* h, const double* g, double w,
+// column-major (g may be null; h double or float, widened as read); v: the #V by 3 face in part order.
+template <typename Runs, typename H>
+void add_response(const Runs& runs, Eigen::Index nr, const H* h, const double* g, double w,
                   const Eigen::Matrix3d& R, bool assign, mesh::Vertices& v) {
+  using HArray = Eigen::Array<H, Eigen::Dynamic, 1>;
   double* out[3] = {v.col(0).data(), v.col(1).data(), v.col(2).data()};
   for (const auto& run : runs) {
+    const auto hs = [&](int a) {
+      return Eigen::Map<const HArray>(h + a * nr + run.row, run.length).template cast<double>();
+    };
     const auto seg = [&](const double* base, int a) {
       return Eigen::Map<const Eigen::ArrayXd>(base + a * nr + run.row, run.length);
     };
     const auto dst = [&](int a) { return Eigen::Map<Eigen::ArrayXd>(out[a] + run.position, run.length); };
     if (assign && g) {
-      for (int a = 0; a < 3; ++a) dst(a) = seg(h, a) + w * seg(g, a);
+      for (int a = 0; a < 3; ++a) dst(a) = hs(a) + w * seg(g, a);
     } else if (assign) {
-      for (int a = 0; a < 3; ++a) dst(a) = seg(h, a);
+      for (int a = 0; a < 3; ++a) dst(a) = hs(a);
     } else if (g) {
-      const Eigen::ArrayXd x = seg(h, 0) + w * seg(g, 0), y = seg(h, 1) + w * seg(g, 1),
-                           z = seg(h, 2) + w * seg(g, 2);
+      const Eigen::ArrayXd x = hs(0) + w * seg(g, 0), y = hs(1) + w * seg(g, 1), z = hs(2) + w * seg(g, 2);
       for (int a = 0; a < 3; ++a) dst(a) += R(a, 0) * x + R(a, 1) * y + R(a, 2) * z;
     } else {
-      const auto x = seg(h, 0), y = seg(h, 1), z = seg(h, 2);
+      const auto x = hs(0), y = hs(1), z = hs(2);
       for (int a = 0; a < 3; ++a) dst(a) += R(a, 0) * x + R(a, 1) * y + R(a, 2) * z;
     }
   }
@@ -46,20 +50,23 @@ void add_response(const Runs& runs, Eigen::Index nr, const double* h, const doub
 // sum_k p_k h_{pos[k]}^T (3 x 3): p the k-th centred core position, h the response row it sits at; the
 // cross-covariance of the core with the response, with no centring of h (the p sum to 0). The core and the
 // response are column-major c by 3 and nr by 3; q (weight wq) and g (weight wg) are optional columns added to
-// them (a selection candidate's next eigenvector). One pass, no copies.
-Eigen::Matrix3d core_covariance(const double* p, const double* q, double wq, Eigen::Index nc,
-                                const std::vector<int>& pos, const double* h, const double* g, double wg,
+// them (a selection candidate's next eigenvector). One pass, no copies. p and h double or float (widened).
+template <typename P, typename H>
+Eigen::Matrix3d core_covariance(const P* p, const double* q, double wq, Eigen::Index nc,
+                                const std::vector<int>& pos, const H* h, const double* g, double wg,
                                 Eigen::Index nr) {
   double c00 = 0, c01 = 0, c02 = 0, c10 = 0, c11 = 0, c12 = 0, c20 = 0, c21 = 0, c22 = 0;
   for (Eigen::Index k = 0; k < nc; ++k) {
-    double x = p[k], y = p[nc + k], z = p[2 * nc + k];
+    double x = static_cast<double>(p[k]), y = static_cast<double>(p[nc + k]),
+           z = static_cast<double>(p[2 * nc + k]);
     if (q) {
       x += wq * q[k];
       y += wq * q[nc + k];
       z += wq * q[2 * nc + k];
     }
     const int r = pos[static_cast<std::size_t>(k)];
-    double u = h[r], v = h[nr + r], t = h[2 * nr + r];
+    double u = static_cast<double>(h[r]), v = static_cast<double>(h[nr + r]),
+           t = static_cast<double>(h[2 * nr + r]);
     if (g) {
       u += wg * g[r];
       v += wg * g[nr + r];
@@ -642,6 +649,19 @@ blend::BlendResult FastBlender::finish(const std::array<const Eigen::MatrixXd*, 
 
 // ---- FastBlender::Face ----
 
+namespace {
+
+// A state field from its double value: moved in (double), or rounded once (float).
+template <typename S, typename M>
+void store(Eigen::Matrix<S, Eigen::Dynamic, 3>& dst, M&& src) {
+  if constexpr (std::is_same_v<S, double>)
+    dst = std::forward<M>(src);
+  else
+    dst = src.template cast<S>();
+}
+
+}  // namespace
+
 FastBlender::ErrorPoints FastBlender::error_points(const Eigen::VectorXd& weights, int max_points) const {
   if (part_order_.empty())
     throw partface::Error(
@@ -698,8 +718,16 @@ FastBlender::ErrorPoints FastBlender::error_points(const Eigen::VectorXd& weight
   return pts;
 }
 
-FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, PartWeights b,
-                        const Eigen::VectorXd& weights)
+std::size_t FastBlender::face_state_bytes(const ErrorPoints& points) const {
+  std::size_t rows = points.position.size() + points.outside_slot.size();
+  for (const auto& r : rows_) rows += r.size();
+  for (int d = 0; d < parts::kNumBlendParts; ++d) rows += static_cast<std::size_t>(core_mean_[d].size() / 3);
+  return rows * 3 * sizeof(double);
+}
+
+template <typename S>
+FastBlender::BasicFace<S>::BasicFace(const FastBlender& fb, const mesh::Vertices& truth, PartWeights b,
+                                     const Eigen::VectorXd& weights)
     : fb_(&fb),
       owned_(std::make_shared<const ErrorPoints>(fb.error_points(weights, 0))),
       points_(owned_.get()),
@@ -707,13 +735,15 @@ FastBlender::Face::Face(const FastBlender& fb, const mesh::Vertices& truth, Part
   init(truth);
 }
 
-FastBlender::Face::Face(const FastBlender& fb, const ErrorPoints& points, const mesh::Vertices& truth,
-                        PartWeights b)
+template <typename S>
+FastBlender::BasicFace<S>::BasicFace(const FastBlender& fb, const ErrorPoints& points,
+                                     const mesh::Vertices& truth, PartWeights b)
     : fb_(&fb), points_(&points), b_(std::move(b)) {
   init(truth);
 }
 
-void FastBlender::Face::init(const mesh::Vertices& truth) {
+template <typename S>
+void FastBlender::BasicFace<S>::init(const mesh::Vertices& truth) {
   const auto& fb = *fb_;
   const auto& pts = *points_;
   if (fb.part_order_.empty())
@@ -726,13 +756,13 @@ void FastBlender::Face::init(const mesh::Vertices& truth) {
       throw partface::Error("fast blend: part " + parts::part_names()[d] + " needs " +
                             std::to_string(fb.max_[d]) + " weights, has " + std::to_string(b_[d].size()));
   const auto ns = static_cast<Eigen::Index>(pts.position.size());
-  truth_.resize(ns, 3);
+  mesh::Vertices centred(ns, 3);
   for (Eigen::Index k = 0; k < ns; ++k)
-    truth_.row(k) =
+    centred.row(k) =
         truth.row(fb.part_order_[static_cast<std::size_t>(pts.position[static_cast<std::size_t>(k)])]);
   for (int p = 0; p < parts::kNumParts; ++p) {
     const Eigen::Index off = pts.offset[p], cp = pts.offset[p + 1] - off;
-    auto block = truth_.middleRows(off, cp);
+    auto block = centred.middleRows(off, cp);
     if (pts.weight.size() == 0) {
       block.rowwise() -= block.colwise().mean().eval();
       part_weight_[p] = static_cast<double>(cp);
@@ -744,15 +774,18 @@ void FastBlender::Face::init(const mesh::Vertices& truth) {
       block.rowwise() -= ((wp.transpose() * block) / part_weight_[p]).eval();
     }
   }
-  for (int e = 0; e < parts::kNumParts; ++e) H_[e] = fb.response(e, Eigen::VectorXd());
+  store(truth_, std::move(centred));
+  for (int e = 0; e < parts::kNumParts; ++e) store(H_[e], fb.response(e, Eigen::VectorXd()));
   for (int d = 0; d < parts::kNumBlendParts; ++d) {
-    core_[d] = mesh::unflatten(fb.core_mean_[d]);
-    core_[d].rowwise() -= core_[d].colwise().mean().eval();
+    mesh::Vertices core = mesh::unflatten(fb.core_mean_[d]);
+    core.rowwise() -= core.colwise().mean().eval();
+    store(core_[d], std::move(core));
   }
-  base_.resize(static_cast<Eigen::Index>(pts.outside_row.size()), 3);
+  mesh::Vertices base(static_cast<Eigen::Index>(pts.outside_row.size()), 3);
   for (std::size_t i = 0; i < pts.outside_row.size(); ++i)
-    base_.row(static_cast<Eigen::Index>(i)) =
+    base.row(static_cast<Eigen::Index>(i)) =
         fb.outside_mean_.segment<3>(3 * static_cast<Eigen::Index>(pts.outside_row[i])).transpose();
+  store(base_, std::move(base));
   for (int d = 0; d < parts::kNumBlendParts; ++d)
     for (int e = 0; e < parts::kNumParts; ++e) C_[d][e] = covariance(d, e);
   for (int d = 0; d < parts::kNumParts; ++d) update_moments(d), update_sums(d, true);
@@ -762,11 +795,10 @@ namespace {
 
 // xq += v q^T and xs += v for each k in [0, n), v = (x, y, z)[src(k)] times w[at(k)] (w null: 1),
 // q = (qx, qy, qz)[at(k)]: vertex by vertex in order, the same operations as Eigen's, in locals (the sums
-// kept in memory made every vertex wait for the previous one's store).
-template <typename Src, typename At>
-void accumulate_sums(Eigen::Matrix3d& xq, Eigen::Vector3d& xs, Eigen::Index n, const double* x,
-                     const double* y, const double* z, Src src, const double* w, const double* qx,
-                     const double* qy, const double* qz, At at) {
+// kept in memory made every vertex wait for the previous one's store). x and q double or float (widened).
+template <typename X, typename Q, typename Src, typename At>
+void accumulate_sums(Eigen::Matrix3d& xq, Eigen::Vector3d& xs, Eigen::Index n, const X* x, const X* y,
+                     const X* z, Src src, const double* w, const Q* qx, const Q* qy, const Q* qz, At at) {
   double m[9], c[3];
   for (int a = 0; a < 3; ++a) {
     c[a] = xs(a);
@@ -774,10 +806,10 @@ void accumulate_sums(Eigen::Matrix3d& xq, Eigen::Vector3d& xs, Eigen::Index n, c
   }
   for (Eigen::Index k = 0; k < n; ++k) {
     const Eigen::Index i = at(k), r = src(k);
-    double v[3] = {x[r], y[r], z[r]};
+    double v[3] = {static_cast<double>(x[r]), static_cast<double>(y[r]), static_cast<double>(z[r])};
     if (w)
       for (double& e : v) e *= w[i];
-    const double q[3] = {qx[i], qy[i], qz[i]};
+    const double q[3] = {static_cast<double>(qx[i]), static_cast<double>(qy[i]), static_cast<double>(qz[i])};
     for (int a = 0; a < 3; ++a)
       for (int b = 0; b < 3; ++b) m[3 * a + b] += v[a] * q[b];
     for (int a = 0; a < 3; ++a) c[a] += v[a];
@@ -790,13 +822,14 @@ void accumulate_sums(Eigen::Matrix3d& xq, Eigen::Vector3d& xs, Eigen::Index n, c
 
 }  // namespace
 
-void FastBlender::Face::update_sums(int d, bool fresh) {
+template <typename S>
+void FastBlender::BasicFace<S>::update_sums(int d, bool fresh) {
   const auto& fb = *fb_;
   const auto& pts = *points_;
   const int mask_id = static_cast<int>(parts::Part::mask);
-  const double* qx = truth_.col(0).data();
-  const double* qy = truth_.col(1).data();
-  const double* qz = truth_.col(2).data();
+  const S* qx = truth_.col(0).data();
+  const S* qy = truth_.col(1).data();
+  const S* qz = truth_.col(2).data();
   const auto part_of = [&](int slot) {
     return static_cast<int>(std::upper_bound(pts.offset.begin(), pts.offset.end(), slot) -
                             pts.offset.begin()) -
@@ -804,7 +837,7 @@ void FastBlender::Face::update_sums(int d, bool fresh) {
   };
   const double* w = pts.weight.size() ? pts.weight.data() : nullptr;
   // A response field h (#rows by 3, column-major) over its runs, split where a run crosses a part boundary.
-  const auto response_sums = [&](const double* h, Sums& out) {
+  const auto response_sums = [&](const auto* h, Sums& out) {
     out = Sums{};
     if (!h) return;
     const auto nr = static_cast<Eigen::Index>(fb.rows_[d].size());
@@ -822,7 +855,7 @@ void FastBlender::Face::update_sums(int d, bool fresh) {
   };
   // A 3-column field at the outside slots, slot i's entry at (fx, fy, fz)[src(i)], split where the slots
   // cross a part boundary.
-  const auto outside_sums = [&](const double* fx, const double* fy, const double* fz, auto src, Sums& out) {
+  const auto outside_sums = [&](const auto* fx, const auto* fy, const auto* fz, auto src, Sums& out) {
     const auto n = static_cast<Eigen::Index>(pts.outside_slot.size());
     const int* at = pts.outside_slot.data();
     for (Eigen::Index k = 0; k < n;) {
@@ -836,7 +869,9 @@ void FastBlender::Face::update_sums(int d, bool fresh) {
     }
   };
   if (fresh) response_sums(H_[d].data(), h_sums_[d]);
-  response_sums(counts_[d] < fb.max_[d] ? fb.G_[d].col(1 + counts_[d]).data() : nullptr, g_sums_[d]);
+  response_sums(
+      counts_[d] < fb.max_[d] ? fb.G_[d].col(1 + counts_[d]).data() : static_cast<const double*>(nullptr),
+      g_sums_[d]);
   if (d != mask_id) return;
   if (fresh) {
     base_sums_ = Sums{};
@@ -857,7 +892,8 @@ void FastBlender::Face::update_sums(int d, bool fresh) {
 
 // C[d][e] of the current state. Part d's core positions are centred, so sum_k p_k (h_k - h̄)^T =
 // sum_k p_k h_k^T: one pass, no copies.
-Eigen::Matrix3d FastBlender::Face::covariance(int d, int e) const {
+template <typename S>
+Eigen::Matrix3d FastBlender::BasicFace<S>::covariance(int d, int e) const {
   const auto& fb = *fb_;
   const auto& pos = fb.core_in_[d][e];
   if (pos.empty()) return Eigen::Matrix3d::Zero();
@@ -865,10 +901,11 @@ Eigen::Matrix3d FastBlender::Face::covariance(int d, int e) const {
                          H_[e].data(), nullptr, 0.0, static_cast<Eigen::Index>(fb.rows_[e].size()));
 }
 
-void FastBlender::Face::update_moments(int d) {
+template <typename S>
+void FastBlender::BasicFace<S>::update_moments(int d) {
   const auto& fb = *fb_;
   // sum_k a_k h_{pos[k]}^T for a core field a (c by 3) and a response field h (#rows_e by 3).
-  const auto moment = [&](int a, int e, const double* core, const double* response) -> Eigen::Matrix3d {
+  const auto moment = [&](int a, int e, const auto* core, const auto* response) -> Eigen::Matrix3d {
     const auto& pos = fb.core_in_[a][e];
     if (pos.empty() || !core || !response) return Eigen::Matrix3d::Zero();
     return core_covariance(core, nullptr, 0.0, static_cast<Eigen::Index>(pos.size()), pos, response, nullptr,
@@ -890,12 +927,14 @@ void FastBlender::Face::update_moments(int d) {
   if (d < parts::kNumBlendParts) next_qg_[d] = moment(d, d, next_q(d), next_g(d));
 }
 
-std::uint64_t FastBlender::Face::Id::next() {
+template <typename S>
+std::uint64_t FastBlender::BasicFace<S>::Id::next() {
   static std::atomic<std::uint64_t> counter{1};
   return counter.fetch_add(1, std::memory_order_relaxed);
 }
 
-GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) const {
+template <typename S>
+GeometricError FastBlender::BasicFace<S>::error(const blend::BlendOptions& opt, int c) const {
   const auto& fb = *fb_;
   const auto& pts = *points_;
   const int mask_id = static_cast<int>(parts::Part::mask);
@@ -919,6 +958,7 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
   struct Scratch {
     std::uint64_t face = 0, version = 0;  // version 0: the outside rows are not base_'s
     mesh::Vertices V;
+    mesh::Vertices Q;  // float state: truth_ widened (double: truth_ is read in place)
   };
   thread_local Scratch scratch;
   const auto ns = static_cast<Eigen::Index>(pts.position.size());
@@ -926,6 +966,7 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
     scratch.face = id_.value;
     scratch.version = 0;
     scratch.V = mesh::Vertices::Zero(ns, 3);
+    if constexpr (!std::is_same_v<S, double>) scratch.Q = truth_.template cast<double>();
   }
   mesh::Vertices& V = scratch.V;
   double* vx = V.col(0).data();
@@ -935,7 +976,7 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
     const double* col = c == mask_id ? fb.outside_column(j) : nullptr;
     for (std::size_t i = 0; i < pts.outside_slot.size(); ++i) {
       const int at = pts.outside_slot[i];
-      V.row(at) = base_.row(static_cast<Eigen::Index>(i));
+      V.row(at) = base_.row(static_cast<Eigen::Index>(i)).template cast<double>();
       if (c == mask_id) {
         const double* f = col + fb.outside_from_[static_cast<std::size_t>(pts.outside_row[i])];
         vx[at] += w * f[0];
@@ -963,7 +1004,13 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
   for (int p = 0; p < parts::kNumParts; ++p) {
     const Eigen::Index off = pts.offset[p], cp = pts.offset[p + 1] - off;
     const auto P = V.middleRows(off, cp);
-    const auto Q = truth_.middleRows(off, cp);
+    const double* Q[3];
+    for (int a = 0; a < 3; ++a) {
+      if constexpr (std::is_same_v<S, double>)
+        Q[a] = truth_.col(a).data() + off;
+      else
+        Q[a] = scratch.Q.col(a).data() + off;
+    }
     // Q is centred, so sum (p - centre) q^T = sum p q^T; both sums from the pieces' (update_sums).
     Eigen::Matrix3d M = base_sums_[p].xq;
     Eigen::Vector3d at = base_sums_[p].x;
@@ -982,7 +1029,7 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
     mesh::DistanceTerms terms;
     for (int a = 0; a < 3; ++a) {
       terms.x[a] = P.col(a).data();
-      terms.q[a] = Q.col(a).data();
+      terms.q[a] = Q[a];
     }
     terms.c = cp;
     if (pts.weight.size()) terms.w = pts.weight.data() + off;
@@ -998,24 +1045,32 @@ GeometricError FastBlender::Face::error(const blend::BlendOptions& opt, int c) c
   return out;
 }
 
-void FastBlender::Face::add(int d) {
+template <typename S>
+void FastBlender::BasicFace<S>::add(int d) {
   const auto& fb = *fb_;
   if (counts_[d] >= fb.max_[d]) throw partface::Error("fast blend: part has no further eigenvector");
   const int j = counts_[d];
   const double w = b_[d](j);
-  fb.add_component(d, j, w, H_[d]);
+  const auto nr = static_cast<Eigen::Index>(fb.rows_[d].size());
+  H_[d] = (H_[d].template cast<double>() +
+           w * Eigen::Map<const mesh::Vertices>(fb.G_[d].col(1 + j).data(), nr, 3))
+              .template cast<S>();
   if (d == static_cast<int>(parts::Part::mask)) {
     ++outside_version_;
     const auto& rows = points_->outside_row;
     const double* col = fb.outside_column(j);
     for (std::size_t i = 0; i < rows.size(); ++i)
-      base_.row(static_cast<Eigen::Index>(i)) +=
-          w * Eigen::Map<const Eigen::Vector3d>(col + fb.outside_from_[static_cast<std::size_t>(rows[i])])
-                  .transpose();
+      base_.row(static_cast<Eigen::Index>(i)) =
+          (base_.row(static_cast<Eigen::Index>(i)).template cast<double>() +
+           w * Eigen::Map<const Eigen::Vector3d>(col + fb.outside_from_[static_cast<std::size_t>(rows[i])])
+                   .transpose())
+              .template cast<S>();
   }
   if (d < parts::kNumBlendParts) {
     const auto nc = core_[d].rows();
-    core_[d] += w * Eigen::Map<const mesh::Vertices>(fb.core_centred_[d].col(j).data(), nc, 3);
+    core_[d] = (core_[d].template cast<double>() +
+                w * Eigen::Map<const mesh::Vertices>(fb.core_centred_[d].col(j).data(), nc, 3))
+                   .template cast<S>();
   }
   counts_[d]++;
   for (int a = 0; a < parts::kNumBlendParts; ++a)
@@ -1030,5 +1085,8 @@ void FastBlender::Face::add(int d) {
   }
   update_sums(d, false);
 }
+
+template class FastBlender::BasicFace<double>;
+template class FastBlender::BasicFace<float>;
 
 }  // namespace partface::model

@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "partface/base/error.hpp"
+#include "partface/base/memory.hpp"
 #include "partface/base/parallel.hpp"
 #include "partface/base/random.hpp"
 #include "partface/base/statistics.hpp"
@@ -126,14 +127,15 @@ SelectionResult greedy(const model::FastBlender& fb, const SelectionOptions& opt
 }
 
 // Face-major: each face's state (FastBlender::Face) is evaluated for every candidate while it is in cache.
+template <typename S>
 SelectionResult select_incrementally(const model::FastBlender& fb, const std::vector<FaceRef>& faces,
+                                     const model::FastBlender::ErrorPoints& points,
                                      const SelectionOptions& opt) {
   const int nf = static_cast<int>(faces.size());
-  const model::FastBlender::ErrorPoints points = fb.error_points(opt.vertex_weights, opt.max_error_points);
-  std::vector<std::unique_ptr<model::FastBlender::Face>> state(faces.size());
+  using State = model::FastBlender::BasicFace<S>;
+  std::vector<std::unique_ptr<State>> state(faces.size());
   parallel_for(nf, opt.threads, [&](int i) {
-    state[static_cast<std::size_t>(i)] =
-        std::make_unique<model::FastBlender::Face>(fb, points, *faces[i].truth, *faces[i].b);
+    state[static_cast<std::size_t>(i)] = std::make_unique<State>(fb, points, *faces[i].truth, *faces[i].b);
     if (opt.on_state_built) opt.on_state_built(i);
   });
   // errors[c + 1][i]: face i's error with candidate c (-1: the current counts).
@@ -171,7 +173,18 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
   const auto faces = all_faces(set);
   if (set.train_b.empty() || set.validation_b.empty())
     throw Error("selection needs train and validation faces");
-  if (opt.incremental) return select_incrementally(fb, faces, opt);
+  if (opt.incremental) {
+    const model::FastBlender::ErrorPoints points = fb.error_points(opt.vertex_weights, opt.max_error_points);
+    using P = SelectionOptions::Precision;
+    const std::size_t bytes = fb.face_state_bytes(points) * faces.size();
+    const bool compact = opt.state_precision == P::float32 ||
+                         (opt.state_precision == P::automatic && bytes > kDoubleStateLimit);
+    if (compact)
+      opt.report.say(format("[select eigenvectors] the face states in single precision (%s; %s in double)",
+                            format_bytes(bytes / 2).c_str(), format_bytes(bytes).c_str()));
+    return compact ? select_incrementally<float>(fb, faces, points, opt)
+                   : select_incrementally<double>(fb, faces, points, opt);
+  }
   const int nf = static_cast<int>(faces.size());
   const auto& mask = fb.mask();
   // Per face, the current response of each part (updated when a part gains an eigenvector).

@@ -127,15 +127,25 @@ class FastBlender {
   // weights: D_GE's vertex weights (#V, error_weights), empty for the per-vertex means; max_points <= 0:
   // every position.
   ErrorPoints error_points(const Eigen::VectorXd& weights, int max_points) const;
+  // The bytes of one face's state in double (BasicFace<double>) at these points: its truth at the slots,
+  // responses, cores and outside rows.
+  std::size_t face_state_bytes(const ErrorPoints& points) const;
 
-  class Face {
+  // S: the scalar the state is stored in. double: the selection's numbers as they have always been; float:
+  // half the memory (a 1.5 mm template's state is 2.4 MB a face), the arithmetic still in double (each value
+  // read is widened; the responses, cores and outside rows rounded once per added eigenvector), so D_GE moves
+  // by about 1e-5 mm. Face is the double state.
+  template <typename S>
+  class BasicFace {
    public:
+    using Field = Eigen::Matrix<S, Eigen::Dynamic, 3>;  // #rows by 3, column-major
     // truth: the aligned face (#V by 3); b: its full projections (project_face); weights: D_GE's vertex
     // weights (#V, error_weights), empty for the per-vertex means. Every vertex counts.
-    Face(const FastBlender& blender, const mesh::Vertices& truth, PartWeights b,
-         const Eigen::VectorXd& weights = {});
+    BasicFace(const FastBlender& blender, const mesh::Vertices& truth, PartWeights b,
+              const Eigen::VectorXd& weights = {});
     // D_GE at `points` (blender.error_points; it outlives the face).
-    Face(const FastBlender& blender, const ErrorPoints& points, const mesh::Vertices& truth, PartWeights b);
+    BasicFace(const FastBlender& blender, const ErrorPoints& points, const mesh::Vertices& truth,
+              PartWeights b);
     // candidate = -1: the current counts; d: part d with counts[d] + 1 eigenvectors.
     GeometricError error(const blend::BlendOptions& options, int candidate = -1) const;
     void add(int d);  // part d gains its next eigenvector
@@ -150,12 +160,12 @@ class FastBlender {
     const ErrorPoints* points_;
     PartWeights b_;
     std::array<int, parts::kNumParts> counts_{};
-    mesh::Vertices truth_;  // #slots by 3, centred per part (weighted when weights are given)
+    Field truth_;  // #slots by 3, centred per part (weighted when weights are given)
     std::array<double, parts::kNumParts> part_weight_{};  // each part's total weight (its count unweighted)
-    std::array<Eigen::MatrixXd, parts::kNumParts> H_;     // current responses (#rows by 3)
-    std::array<mesh::Vertices, parts::kNumBlendParts> core_;  // current core positions, centred
+    std::array<Field, parts::kNumParts> H_;               // current responses (#rows by 3)
+    std::array<Field, parts::kNumBlendParts> core_;       // current core positions, centred
     // The mask reconstruction outside the blend region at the outside slots (points_->outside_slot).
-    mesh::Vertices base_;
+    Field base_;
     Covariances C_;
     // With q_d, g_e the next eigenvector's centred core columns (c_d by 3) and response (#rows_e by 3), a
     // candidate's covariances are C_ plus these moments times its weight w (no pass over the cores):
@@ -193,9 +203,11 @@ class FastBlender {
     Id id_;
     std::uint64_t outside_version_ = 1;  // bumped when base_ changes
   };
+  using Face = BasicFace<double>;
 
  private:
-  friend class Face;
+  template <typename>
+  friend class BasicFace;
   // The rotation iterations of the blend (the stop rule of Blender::blend) from the cross-covariances
   // C[d][e] of part d's core with part e's response; `each` gets every iteration's solve rotations.
   struct RotationFit {

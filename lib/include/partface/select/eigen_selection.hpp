@@ -4,6 +4,7 @@
 // validation, halved) with blending, and picks a part by seeded sampling with probability proportional to the
 // error decrease. Stops at the threshold, when no candidate lowers the error, or at the step budget.
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -34,7 +35,13 @@ struct SelectionOptions {
   // the face's state is built, from the thread that built it: that truth is not read after it, so a caller
   // may release it. The reference path reads the truths to the end and never calls it.
   std::function<void(int)> on_state_built;
+  // The incremental path's face states (model::FastBlender::BasicFace) in double or in float; automatic:
+  // float when the states in double would take more than kDoubleStateLimit (the ICT template's 119 faces
+  // take 60 MB, the 1.5 mm remesh's 154 faces 0.37 GB, its 1,019 faces 2.4 GB).
+  enum class Precision { automatic, float64, float32 };
+  Precision state_precision = Precision::automatic;
 };
+inline constexpr std::size_t kDoubleStateLimit = std::size_t(256) << 20;
 
 struct SelectionStep {
   int step = 0;      // 0 = the start (no eigenvector)
