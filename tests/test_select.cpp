@@ -1,6 +1,8 @@
 // select: incremental eigenvector selection (§4).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <cstdio>
 
@@ -315,6 +317,26 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
         for (int d = 0; d < parts::kNumParts; ++d) EXPECT_NEAR(got.per_part[d], want.per_part[d], 1e-5);
       }
     }
+  }
+  // A state over a face that holds only the rows error_point_vertices names (a build's faces once their
+  // samples are taken) is the state over the whole face, bit for bit; a face missing one of them is refused.
+  {
+    const int cap = static_cast<int>(m.mask.zones.members[4].size()) / 3;
+    const auto points = fast.error_points(areas, cap);
+    const auto keep = model::error_point_vertices(m.reference, m.mask, blender.inner(), areas, cap);
+    EXPECT_EQ(keep.size(), points.position.size());
+    EXPECT_TRUE(std::is_sorted(keep.begin(), keep.end()));
+    EXPECT_LT(keep.size(), static_cast<std::size_t>(m.reference.num_vertices()));
+    std::vector<int> rows(static_cast<std::size_t>(m.reference.num_vertices()), -1);
+    for (std::size_t k = 0; k < keep.size(); ++k)
+      rows[static_cast<std::size_t>(keep[k])] = static_cast<int>(k);
+    const mesh::Vertices part = mesh::gather(truth, keep);
+    model::FastBlender::Face whole(fast, points, truth, b), reduced(fast, points, part, b, &rows);
+    for (int d : adds) whole.add(d), reduced.add(d);
+    for (int c = -1; c < parts::kNumParts; ++c) EXPECT_EQ(reduced.error({}, c).dge, whole.error({}, c).dge);
+    auto missing = rows;
+    missing[static_cast<std::size_t>(keep[keep.size() / 2])] = -1;
+    EXPECT_THROW(model::FastBlender::Face(fast, points, part, b, &missing), partface::Error);
   }
   // A candidate changes the error (the test is not blind to the added eigenvector).
   EXPECT_NE(face.error({}, 4).dge, face.error({}, -1).dge);

@@ -112,8 +112,9 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
   };
   std::optional<mapping::FaceSamples> samples;
   if (opt.landmarks && !opt.keep_aligned) samples = mapping::sample_points(m, nt, nv, aopt.max_error_points);
+  bool sampled = false;  // every face's samples taken (they are then reduced to the states' rows)
   const auto release_face = [&](int i) {  // distinct faces may leave from different threads
-    if (samples) mapping::sample_face(*samples, i, face_at(i), *opt.landmarks);
+    if (samples && !sampled) mapping::sample_face(*samples, i, face_at(i), *opt.landmarks);
     mesh::Vertices().swap(face_at(i));
     if (i % 16 == 15) release_free_memory();  // the selection's face states do not reuse all of it
   };
@@ -129,12 +130,28 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
     std::array<int, parts::kNumParts> all{};
     for (int d = 0; d < parts::kNumParts; ++d) all[d] = m.parts[d].num_components();
     // A view of m's mask basis (m outlives it): a dense template's outside rows are not copied.
+    // The faces' projections first (a validation face's needs its every vertex); then, when the faces are to
+    // leave anyway, each keeps only the rows its selection state reads (a quarter of a 1.5 mm template's)
+    // while the fast blender is made: the states read the same values.
+    auto set = evaluation_set(m, r.data, opt.selection.threads);
+    if (!opt.keep_aligned && opt.selection.incremental) {
+      const auto keep = model::error_point_vertices(m.reference, m.mask, blender->inner(), error_weights(m),
+                                                    opt.selection.max_error_points);
+      set.truth_rows.assign(static_cast<std::size_t>(m.reference.num_vertices()), -1);
+      for (std::size_t k = 0; k < keep.size(); ++k)
+        set.truth_rows[static_cast<std::size_t>(keep[k])] = static_cast<int>(k);
+      parallel_for(nt + nv, opt.selection.threads, [&](int i) {
+        if (samples) mapping::sample_face(*samples, i, face_at(i), *opt.landmarks);
+        face_at(i) = mesh::gather(face_at(i), keep);
+      });
+      sampled = true;
+      release_free_memory();
+    }
     const FastBlender fast(m, *blender, all, FastBlender::Precision::float64, FastBlender::kBilinearBudget,
                            FastBlender::Storage::view);
     blender.reset();
     release_free_memory();  // the solves' right-hand sides and solutions
     stage("blend responses");
-    const auto set = evaluation_set(m, r.data, opt.selection.threads);
     auto sel_opt = opt.selection;
     sel_opt.report = opt.report;
     sel_opt.vertex_weights = error_weights(m);

@@ -131,6 +131,47 @@ blend::PartPositions part_positions(const PartModel& m, const PartWeights& b) {
 
 // ---- FastBlender ----
 
+PartOrder part_order(const mesh::Mesh& reference, const parts::PartMask& mask,
+                     const std::vector<int>& inner) {
+  PartOrder out;
+  const Eigen::Index n = reference.V.rows();
+  // Connected components of the blend region: the Dirichlet solve decouples across them.
+  const auto adj = mesh::vertex_adjacency(reference.F, static_cast<int>(n));
+  std::vector<char> in_omega(static_cast<std::size_t>(n), 0);
+  for (int v : inner) in_omega[v] = 1;
+  out.component_of_row.assign(inner.size(), -1);
+  {
+    const auto comps = mesh::connected_components(adj, in_omega);
+    std::vector<int> comp_of(static_cast<std::size_t>(n), -1);
+    for (std::size_t c = 0; c < comps.size(); ++c)
+      for (int v : comps[c]) comp_of[v] = static_cast<int>(c);
+    for (std::size_t k = 0; k < inner.size(); ++k) out.component_of_row[k] = comp_of[inner[k]];
+  }
+  std::vector<char> placed(static_cast<std::size_t>(n), 0);
+  std::vector<int> inner_row(static_cast<std::size_t>(n), -1);
+  for (std::size_t k = 0; k < inner.size(); ++k) inner_row[inner[k]] = static_cast<int>(k);
+  bool partition = true;
+  for (int d = 0; d < parts::kNumParts; ++d) {
+    out.offset[d] = static_cast<int>(out.order.size());
+    std::vector<std::array<int, 3>> keyed;  // (outside, component, row or vertex)
+    for (int v : mask.zones.members[d]) {
+      const int r = inner_row[v];
+      keyed.push_back(r >= 0 ? std::array<int, 3>{0, out.component_of_row[static_cast<std::size_t>(r)], r}
+                             : std::array<int, 3>{1, 0, v});
+    }
+    std::sort(keyed.begin(), keyed.end());
+    for (const auto& k : keyed) {
+      const int v = k[0] == 0 ? inner[k[2]] : k[2];
+      if (placed[v]) partition = false;
+      placed[v] = 1;
+      out.order.push_back(v);
+    }
+  }
+  out.offset[parts::kNumParts] = static_cast<int>(out.order.size());
+  if (!partition || out.order.size() != static_cast<std::size_t>(n)) out.order.clear();
+  return out;
+}
+
 FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
                          const std::array<int, parts::kNumParts>& max_components, Precision precision,
                          Eigen::Index bilinear_budget, Storage storage)
@@ -144,50 +185,14 @@ FastBlender::FastBlender(const PartModel& model, const blend::Blender& blender,
   const auto ni = static_cast<Eigen::Index>(inner.size());
   const Eigen::Index n = model.reference.V.rows();
 
-  // Connected components of the blend region: the Dirichlet solve decouples across them.
-  const auto adj = mesh::vertex_adjacency(model.reference.F, static_cast<int>(n));
+  const PartOrder order = part_order(model.reference, model.mask, inner);
+  const std::vector<int>& component_of_row = order.component_of_row;
+  std::vector<int> position(static_cast<std::size_t>(n), -1);
+  part_order_ = order.order;
+  part_offset_ = order.offset;
+  for (std::size_t k = 0; k < part_order_.size(); ++k) position[part_order_[k]] = static_cast<int>(k);
   std::vector<char> in_omega(static_cast<std::size_t>(n), 0);
   for (int v : inner) in_omega[v] = 1;
-  std::vector<int> component_of_row(inner.size(), -1);
-  {
-    const auto comps = mesh::connected_components(adj, in_omega);
-    std::vector<int> comp_of(static_cast<std::size_t>(n), -1);
-    for (std::size_t c = 0; c < comps.size(); ++c)
-      for (int v : comps[c]) comp_of[v] = static_cast<int>(c);
-    for (std::size_t k = 0; k < inner.size(); ++k) component_of_row[k] = comp_of[inner[k]];
-  }
-
-  // Part order, for FastBlender::Face: the vertices of part 0, then part 1, ...; within a part the blend
-  // region's vertices first, by connected component and row, then the rest. Response rows are kept in this
-  // order, so a response lands on a few contiguous runs of positions. Empty when the parts do not partition
-  // the vertices.
-  std::vector<int> position(static_cast<std::size_t>(n), -1);
-  {
-    std::vector<int> inner_row(static_cast<std::size_t>(n), -1);
-    for (std::size_t k = 0; k < inner.size(); ++k) inner_row[inner[k]] = static_cast<int>(k);
-    bool partition = true;
-    for (int d = 0; d < parts::kNumParts; ++d) {
-      part_offset_[d] = static_cast<int>(part_order_.size());
-      std::vector<std::array<int, 3>> keyed;  // (outside, component, row or vertex)
-      for (int v : model.mask.zones.members[d]) {
-        const int r = inner_row[v];
-        keyed.push_back(r >= 0 ? std::array<int, 3>{0, component_of_row[static_cast<std::size_t>(r)], r}
-                               : std::array<int, 3>{1, 0, v});
-      }
-      std::sort(keyed.begin(), keyed.end());
-      for (const auto& k : keyed) {
-        const int v = k[0] == 0 ? inner[k[2]] : k[2];
-        if (position[v] >= 0) partition = false;
-        position[v] = static_cast<int>(part_order_.size());
-        part_order_.push_back(v);
-      }
-    }
-    part_offset_[parts::kNumParts] = static_cast<int>(part_order_.size());
-    if (!partition || part_order_.size() != static_cast<std::size_t>(n)) {
-      part_order_.clear();
-      std::fill(position.begin(), position.end(), -1);
-    }
-  }
 
   // One part at a time, the mask first, its columns on two threads (one right-hand side in memory at a time:
   // on a dense template each is tens of MB).
@@ -662,36 +667,72 @@ void store(Eigen::Matrix<S, Eigen::Dynamic, 3>& dst, M&& src) {
 
 }  // namespace
 
-FastBlender::ErrorPoints FastBlender::error_points(const Eigen::VectorXd& weights, int max_points) const {
-  if (part_order_.empty())
+namespace {
+
+// D_GE's slots over a part order (FastBlender::error_points): each part's positions, or a grid quadrature of
+// a part with more than max_points, with their weights.
+struct Slots {
+  std::array<int, parts::kNumParts + 1> offset{};
+  std::vector<int> position;
+  std::vector<double> weight;
+  bool sampled = false;
+};
+
+Slots error_slots(const std::vector<int>& order, const std::array<int, parts::kNumParts + 1>& part_offset,
+                  const mesh::Vertices& reference, const Eigen::VectorXd& weights, int max_points) {
+  if (order.empty())
     throw partface::Error(
         "fast blend: the parts do not partition the vertices (a vertex has no part or two)");
-  const auto n = static_cast<Eigen::Index>(part_order_.size());
+  const auto n = static_cast<Eigen::Index>(order.size());
   if (weights.size() != 0 && weights.size() != n)
     throw partface::Error("fast blend: the vertex weights are for another vertex count than the model");
-  ErrorPoints pts;
-  std::vector<double> w;  // per slot
+  Slots out;
   for (int p = 0; p < parts::kNumParts; ++p) {
-    pts.offset[p] = static_cast<int>(pts.position.size());
-    const int off = part_offset_[p], cp = part_offset_[p + 1] - off;
+    out.offset[p] = static_cast<int>(out.position.size());
+    const int off = part_offset[p], cp = part_offset[p + 1] - off;
     Eigen::VectorXd wp(cp);
     std::vector<int> vertices(static_cast<std::size_t>(cp));
     for (int k = 0; k < cp; ++k) {
-      vertices[static_cast<std::size_t>(k)] = part_order_[static_cast<std::size_t>(off + k)];
+      vertices[static_cast<std::size_t>(k)] = order[static_cast<std::size_t>(off + k)];
       wp(k) = weights.size() ? weights(vertices[static_cast<std::size_t>(k)]) : 1.0;
     }
     if (max_points > 0 && cp > max_points) {
-      const auto q = mesh::grid_quadrature(reference_, vertices, wp, max_points);
+      const auto q = mesh::grid_quadrature(reference, vertices, wp, max_points);
       for (std::size_t i = 0; i < q.at.size(); ++i) {
-        pts.position.push_back(off + q.at[i]);
-        w.push_back(q.weights(static_cast<Eigen::Index>(i)));
+        out.position.push_back(off + q.at[i]);
+        out.weight.push_back(q.weights(static_cast<Eigen::Index>(i)));
       }
-      pts.sampled = true;
+      out.sampled = true;
     } else {
-      for (int k = 0; k < cp; ++k) pts.position.push_back(off + k), w.push_back(wp(k));
+      for (int k = 0; k < cp; ++k) out.position.push_back(off + k), out.weight.push_back(wp(k));
     }
   }
-  pts.offset[parts::kNumParts] = static_cast<int>(pts.position.size());
+  out.offset[parts::kNumParts] = static_cast<int>(out.position.size());
+  return out;
+}
+
+}  // namespace
+
+std::vector<int> error_point_vertices(const mesh::Mesh& reference, const parts::PartMask& mask,
+                                      const std::vector<int>& inner, const Eigen::VectorXd& weights,
+                                      int max_points) {
+  const PartOrder order = part_order(reference, mask, inner);
+  const Slots slots = error_slots(order.order, order.offset, reference.V, weights, max_points);
+  std::vector<int> out;
+  out.reserve(slots.position.size());
+  for (int at : slots.position) out.push_back(order.order[static_cast<std::size_t>(at)]);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+FastBlender::ErrorPoints FastBlender::error_points(const Eigen::VectorXd& weights, int max_points) const {
+  const auto n = static_cast<Eigen::Index>(part_order_.size());
+  Slots slots = error_slots(part_order_, part_offset_, reference_, weights, max_points);
+  ErrorPoints pts;
+  pts.offset = slots.offset;
+  pts.position = std::move(slots.position);
+  pts.sampled = slots.sampled;
+  const std::vector<double>& w = slots.weight;
   if (weights.size() || pts.sampled)
     pts.weight = Eigen::Map<const Eigen::VectorXd>(w.data(), static_cast<Eigen::Index>(w.size()));
   std::vector<int> slot_of(static_cast<std::size_t>(n), -1);
@@ -732,24 +773,25 @@ FastBlender::BasicFace<S>::BasicFace(const FastBlender& fb, const mesh::Vertices
       owned_(std::make_shared<const ErrorPoints>(fb.error_points(weights, 0))),
       points_(owned_.get()),
       b_(std::move(b)) {
-  init(truth);
+  init(truth, nullptr);
 }
 
 template <typename S>
 FastBlender::BasicFace<S>::BasicFace(const FastBlender& fb, const ErrorPoints& points,
-                                     const mesh::Vertices& truth, PartWeights b)
+                                     const mesh::Vertices& truth, PartWeights b, const std::vector<int>* rows)
     : fb_(&fb), points_(&points), b_(std::move(b)) {
-  init(truth);
+  init(truth, rows);
 }
 
 template <typename S>
-void FastBlender::BasicFace<S>::init(const mesh::Vertices& truth) {
+void FastBlender::BasicFace<S>::init(const mesh::Vertices& truth, const std::vector<int>* rows) {
   const auto& fb = *fb_;
   const auto& pts = *points_;
   if (fb.part_order_.empty())
     throw partface::Error(
         "fast blend: the parts do not partition the vertices (a vertex has no part or two)");
-  if (truth.rows() != static_cast<Eigen::Index>(fb.part_order_.size()))
+  if (rows ? rows->size() != fb.part_order_.size()
+           : truth.rows() != static_cast<Eigen::Index>(fb.part_order_.size()))
     throw partface::Error("fast blend: the face has another vertex count than the model");
   for (int d = 0; d < parts::kNumParts; ++d)
     if (b_[d].size() < fb.max_[d])
@@ -757,9 +799,14 @@ void FastBlender::BasicFace<S>::init(const mesh::Vertices& truth) {
                             std::to_string(fb.max_[d]) + " weights, has " + std::to_string(b_[d].size()));
   const auto ns = static_cast<Eigen::Index>(pts.position.size());
   mesh::Vertices centred(ns, 3);
-  for (Eigen::Index k = 0; k < ns; ++k)
-    centred.row(k) =
-        truth.row(fb.part_order_[static_cast<std::size_t>(pts.position[static_cast<std::size_t>(k)])]);
+  for (Eigen::Index k = 0; k < ns; ++k) {
+    const int v = fb.part_order_[static_cast<std::size_t>(pts.position[static_cast<std::size_t>(k)])];
+    const int r = rows ? (*rows)[static_cast<std::size_t>(v)] : v;
+    if (r < 0 || r >= truth.rows())
+      throw partface::Error("fast blend: the face does not hold vertex " + std::to_string(v) +
+                            ", a D_GE point");
+    centred.row(k) = truth.row(r);
+  }
   for (int p = 0; p < parts::kNumParts; ++p) {
     const Eigen::Index off = pts.offset[p], cp = pts.offset[p + 1] - off;
     auto block = centred.middleRows(off, cp);

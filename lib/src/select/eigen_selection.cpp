@@ -130,12 +130,13 @@ SelectionResult greedy(const model::FastBlender& fb, const SelectionOptions& opt
 template <typename S>
 SelectionResult select_incrementally(const model::FastBlender& fb, const std::vector<FaceRef>& faces,
                                      const model::FastBlender::ErrorPoints& points,
-                                     const SelectionOptions& opt) {
+                                     const std::vector<int>* rows, const SelectionOptions& opt) {
   const int nf = static_cast<int>(faces.size());
   using State = model::FastBlender::BasicFace<S>;
   std::vector<std::unique_ptr<State>> state(faces.size());
   parallel_for(nf, opt.threads, [&](int i) {
-    state[static_cast<std::size_t>(i)] = std::make_unique<State>(fb, points, *faces[i].truth, *faces[i].b);
+    state[static_cast<std::size_t>(i)] =
+        std::make_unique<State>(fb, points, *faces[i].truth, *faces[i].b, rows);
     if (opt.on_state_built) opt.on_state_built(i);
   });
   // errors[c + 1][i]: face i's error with candidate c (-1: the current counts).
@@ -159,6 +160,9 @@ SelectionResult select_incrementally(const model::FastBlender& fb, const std::ve
 GlobalError global_error(const model::FastBlender& fb, const EvaluationSet& set,
                          const std::array<int, parts::kNumParts>& counts, const blend::BlendOptions& options,
                          int threads, const Eigen::VectorXd& vertex_weights) {
+  if (!set.truth_rows.empty())
+    throw Error(
+        "global error: the faces hold only the face states' rows, a blend's error needs every vertex");
   const auto faces = all_faces(set);
   std::vector<model::GeometricError> e(faces.size());
   parallel_for(static_cast<int>(faces.size()), threads, [&](int i) {
@@ -173,6 +177,8 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
   const auto faces = all_faces(set);
   if (set.train_b.empty() || set.validation_b.empty())
     throw Error("selection needs train and validation faces");
+  if (!set.truth_rows.empty() && !opt.incremental)
+    throw Error("selection: faces that hold only the face states' rows need the incremental path");
   if (opt.incremental) {
     const model::FastBlender::ErrorPoints points = fb.error_points(opt.vertex_weights, opt.max_error_points);
     using P = SelectionOptions::Precision;
@@ -182,8 +188,9 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
     if (compact)
       opt.report.say(format("[select eigenvectors] the face states in single precision (%s; %s in double)",
                             format_bytes(bytes / 2).c_str(), format_bytes(bytes).c_str()));
-    return compact ? select_incrementally<float>(fb, faces, points, opt)
-                   : select_incrementally<double>(fb, faces, points, opt);
+    const std::vector<int>* rows = set.truth_rows.empty() ? nullptr : &set.truth_rows;
+    return compact ? select_incrementally<float>(fb, faces, points, rows, opt)
+                   : select_incrementally<double>(fb, faces, points, rows, opt);
   }
   const int nf = static_cast<int>(faces.size());
   const auto& mask = fb.mask();

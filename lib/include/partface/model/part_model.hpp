@@ -51,6 +51,23 @@ PartWeights truncate(const PartWeights& b, const std::array<int, parts::kNumPart
 // Part reconstructions (Eq. 1) as full #V by 3 matrices (rows outside each domain copy the reference).
 blend::PartPositions part_positions(const PartModel& model, const PartWeights& b);
 
+// The order a fast blender keeps the vertices in (FastBlender::Face): part 0's vertices, then part 1's, ...;
+// within a part the blend region's (inner: Blender::inner()) first, by connected component and row, then the
+// rest, so a response lands on a few contiguous runs of positions. order is empty when the parts do not
+// partition the vertices.
+struct PartOrder {
+  std::vector<int> order;                          // position -> vertex
+  std::array<int, parts::kNumParts + 1> offset{};  // each part's first position
+  std::vector<int> component_of_row;               // per inner row, its connected component of the region
+};
+PartOrder part_order(const mesh::Mesh& reference, const parts::PartMask& mask, const std::vector<int>& inner);
+// The vertices, ascending, that a face state reads of its truth at the D_GE points a fast blender over this
+// region gives for these weights and max_points (FastBlender::error_points): it needs no responses, so a
+// build can keep only these rows of its faces before the fast blender is made (EvaluationSet::truth_rows).
+std::vector<int> error_point_vertices(const mesh::Mesh& reference, const parts::PartMask& mask,
+                                      const std::vector<int>& inner, const Eigen::VectorXd& weights,
+                                      int max_points);
+
 // Precompute once per model, blend many (lib/README.md §5 "Speed"): for fixed rotations the blend is linear
 // in the part weights, so the Dirichlet solves of w_d ∘ L applied to each part's mean and eigenvectors (the
 // mask's with the boundary term) are done once; a blend is then a small dense product per part, 3x3 Kabsch
@@ -144,15 +161,16 @@ class FastBlender {
     BasicFace(const FastBlender& blender, const mesh::Vertices& truth, PartWeights b,
               const Eigen::VectorXd& weights = {});
     // D_GE at `points` (blender.error_points; it outlives the face).
+    // rows: the truth holds only some rows, vertex v's at rows[v] (null: all of them, v's at v).
     BasicFace(const FastBlender& blender, const ErrorPoints& points, const mesh::Vertices& truth,
-              PartWeights b);
+              PartWeights b, const std::vector<int>* rows = nullptr);
     // candidate = -1: the current counts; d: part d with counts[d] + 1 eigenvectors.
     GeometricError error(const blend::BlendOptions& options, int candidate = -1) const;
     void add(int d);  // part d gains its next eigenvector
     const std::array<int, parts::kNumParts>& counts() const { return counts_; }
 
    private:
-    void init(const mesh::Vertices& truth);
+    void init(const mesh::Vertices& truth, const std::vector<int>* rows);
     Eigen::Matrix3d covariance(int d, int e) const;  // C[d][e] of the current state (a pass over d's core)
     void update_moments(int d);  // the moments that involve part d (its core, response or next column)
     const FastBlender* fb_;

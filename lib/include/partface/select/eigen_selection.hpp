@@ -62,6 +62,9 @@ struct SelectionResult {
 struct EvaluationSet {
   std::vector<const mesh::Vertices*> train_truth, validation_truth;
   std::vector<model::PartWeights> train_b, validation_b;
+  // When the truths hold only the rows the face states read (model::error_point_vertices, the incremental
+  // path only): vertex v's row, -1 for those left out. Empty: every vertex, v's at v.
+  std::vector<int> truth_rows;
 };
 
 SelectionResult select_eigenvectors(const model::FastBlender& blender, const EvaluationSet& faces,
