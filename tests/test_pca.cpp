@@ -175,6 +175,30 @@ TEST(Pca, TheFitDoesNotDependOnTheThreadCount) {
 // Data beyond the copy limit (here a limit of 0) are fitted without a copy of the data matrix: the same
 // model as the copied fit to rounding (mean, variances, each eigenvector with its sign, the train weights),
 // the same bits whatever the thread count, and the weights are the projection's.
+// Faces kept in float: the fit of the same values in double, bit for bit, on both paths (each value is
+// widened as it is read).
+TEST(Pca, FloatFacesFitAsTheirValuesInDouble) {
+  std::vector<mesh::FloatVertices> narrow;
+  std::vector<mesh::Vertices> wide;
+  const mesh::Vertices base = random_points(2400, 6);
+  for (int k = 0; k < 41; ++k) {
+    narrow.push_back((base + random_points(2400, 900 + k) * (0.1 * (k % 7 + 1))).cast<float>());
+    wide.push_back(narrow.back().cast<double>());
+  }
+  std::vector<int> domain;
+  for (int v = 0; v < 2400; ++v)
+    if (v % 8 != 3) domain.push_back(v);
+  for (const std::size_t limit : {pca::kPcaCopyLimit, std::size_t{0}}) {
+    const pca::PcaFit a = pca::fit_pca_and_project(narrow, domain, 2, limit);
+    const pca::PcaFit b = pca::fit_pca_and_project(wide, domain, 2, limit);
+    ASSERT_EQ(a.basis.num_components(), 40);
+    EXPECT_EQ(a.basis.mean, b.basis.mean) << limit;
+    EXPECT_EQ(a.basis.basis, b.basis.basis) << limit;
+    EXPECT_EQ(a.basis.variance, b.basis.variance) << limit;
+    EXPECT_EQ(a.scores, b.scores) << limit;
+  }
+}
+
 TEST(Pca, TheStreamedFitIsTheCopiedFit) {
   std::vector<mesh::Vertices> faces;
   // 6,300 rows (two row blocks of 4,096) and 41 faces (three column blocks of 16 in the Gram matrix).

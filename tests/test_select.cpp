@@ -247,6 +247,27 @@ TEST(Build, ReleasingTheAlignedFacesBuildsTheSameModel) {
     }
     for (int d = 0; d < parts::kNumParts; ++d)
       EXPECT_EQ(c.anthropometry.selection[d].selected, a.anthropometry.selection[d].selected);
+    // The train faces in float too (as a large cohort's): the same eigenvector steps, the errors to float's
+    // round-off of the coordinates, and the measurement selection the same in its leading picks (its tail
+    // compares improvements of the order of that round-off).
+    opt.double_face_limit = 0;
+    const auto narrow = build::build_part_model(faces, s.reference.F, s.mask, opt);
+    const auto& f = narrow.file;
+    for (int d = 0; d < parts::kNumParts; ++d)
+      EXPECT_NEAR(f.model.parts[d].variance(0), a.model.parts[d].variance(0),
+                  1e-5 * a.model.parts[d].variance(0));
+    ASSERT_EQ(f.selection.steps.size(), a.selection.steps.size());
+    for (std::size_t k = 0; k < a.selection.steps.size(); ++k) {
+      EXPECT_EQ(f.selection.steps[k].part, a.selection.steps[k].part);
+      EXPECT_NEAR(f.selection.steps[k].error, a.selection.steps[k].error, 1e-4);
+    }
+    for (int d = 0; d < parts::kNumParts; ++d) {
+      const auto &x = f.anthropometry.selection[d].selected, &y = a.anthropometry.selection[d].selected;
+      const std::size_t lead = std::min<std::size_t>(8, y.size());
+      ASSERT_GE(x.size(), lead);
+      EXPECT_TRUE(std::equal(y.begin(), y.begin() + static_cast<std::ptrdiff_t>(lead), x.begin()))
+          << parts::part_names()[d];
+    }
   }
 }
 

@@ -32,7 +32,7 @@ class Stopwatch {
 
 std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices) {
   const double own = static_cast<double>(faces) * static_cast<double>(vertices) * 3.0 * sizeof(double);
-  return static_cast<std::uint64_t>(2.2 * own + 0.5e9);
+  return static_cast<std::uint64_t>(1.65 * own + 0.5e9);
 }
 
 select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort& data, int threads) {
@@ -85,12 +85,32 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
   stage("align (Procrustes)");
   // A width mask's zones follow the geometry: those of the model's reference (the aligned train mean), the
   // ones a reader of the model file computes.
-  PartModel m = mask.transition_mm > 0
-                    ? fit_part_model(
-                          r.data.train, r.data.reference,
-                          parts::make_mask(mask.labels, r.data.reference, mask.generator, mask.transition_mm),
-                          cohort, opt.selection.threads)
-                    : fit_part_model(r.data.train, r.data.reference, mask, cohort, opt.selection.threads);
+  const auto fit = [&](const auto& train) {
+    return mask.transition_mm > 0
+               ? fit_part_model(
+                     train, r.data.reference,
+                     parts::make_mask(mask.labels, r.data.reference, mask.generator, mask.transition_mm),
+                     cohort, opt.selection.threads)
+               : fit_part_model(train, r.data.reference, mask, cohort, opt.selection.threads);
+  };
+  std::vector<mesh::FloatVertices> train32;  // the train faces in float (BuildOptions::double_face_limit)
+  {
+    std::size_t bytes = 0;
+    for (const auto& f : r.data.train) bytes += static_cast<std::size_t>(f.size()) * sizeof(double);
+    if (!opt.keep_aligned && opt.run_selection && opt.selection.incremental &&
+        bytes > opt.double_face_limit) {
+      opt.report.say(format("[%s] the train faces in single precision (%s; %s in double)", cohort.c_str(),
+                            format_bytes(bytes / 2).c_str(), format_bytes(bytes).c_str()));
+      train32.resize(r.data.train.size());
+      for (std::size_t i = 0; i < train32.size(); ++i) {
+        train32[i] = r.data.train[i].cast<float>();
+        mesh::Vertices().swap(r.data.train[i]);
+        if (i % 16 == 15) release_free_memory();
+      }
+      release_free_memory();
+    }
+  }
+  PartModel m = train32.empty() ? fit(r.data.train) : fit(train32);
   // m holds the reference; r's copy comes back at the end, past the peaks (a dense template's polygons are
   // tens of MB).
   r.data.reference = mesh::Mesh();
@@ -141,9 +161,18 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
       for (std::size_t k = 0; k < keep.size(); ++k)
         set.truth_rows[static_cast<std::size_t>(keep[k])] = static_cast<int>(k);
       parallel_for(nt + nv, opt.selection.threads, [&](int i) {
-        if (samples) mapping::sample_face(*samples, i, face_at(i), *opt.landmarks);
-        face_at(i) = mesh::gather(face_at(i), keep);
+        if (!train32.empty() && i < nt) {  // its samples in float, its state's rows widened
+          auto& f = train32[static_cast<std::size_t>(i)];
+          if (samples) mapping::sample_face(*samples, i, f, *opt.landmarks);
+          face_at(i) = f(keep, Eigen::all).cast<double>();
+          mesh::FloatVertices().swap(f);
+        } else {
+          if (samples) mapping::sample_face(*samples, i, face_at(i), *opt.landmarks);
+          face_at(i) = mesh::gather(face_at(i), keep);
+        }
+        if (i % 16 == 15) release_free_memory();  // the faces' memory back before the next ones' samples
       });
+      std::vector<mesh::FloatVertices>().swap(train32);
       sampled = true;
       release_free_memory();
     }

@@ -83,6 +83,11 @@ select::PartPredictionData prediction_data(const model::PartModel& m, int d, Fac
   p.Z_train = s.apply(F_train);
   p.Z_validation = s.apply(F_validation);
   p.truth = std::move(samples.truth);
+  for (std::size_t i = 0; i < samples.truth32.size() && i < p.truth.size(); ++i)
+    if (samples.truth32[i].rows() > 0) {
+      p.truth[i] = samples.truth32[i].cast<double>();
+      mesh::FloatVertices().swap(samples.truth32[i]);
+    }
   p.weights = std::move(samples.weights);
   p.constant = s.constant;
   p.prepare();
@@ -97,6 +102,7 @@ FaceSamples sample_points(const model::PartModel& m, int train, int validation, 
   for (int d = 0; d < parts::kNumParts; ++d) {
     s.part[d] = part_points(m, d, max_points);
     s.part[d].truth.resize(static_cast<std::size_t>(train + validation));
+    s.part[d].truth32.resize(static_cast<std::size_t>(train + validation));
   }
   return s;
 }
@@ -105,6 +111,12 @@ void sample_face(FaceSamples& s, int i, const mesh::Vertices& face, const measur
   const auto nt = static_cast<int>(s.F_train.cols());
   (i < nt ? s.F_train.col(i) : s.F_validation.col(i - nt)) = measure::measure_all(face, lm);
   for (auto& p : s.part) p.truth[static_cast<std::size_t>(i)] = mesh::gather(face, p.points);
+}
+
+void sample_face(FaceSamples& s, int i, const mesh::FloatVertices& face, const measure::Landmarks& lm) {
+  const auto nt = static_cast<int>(s.F_train.cols());
+  (i < nt ? s.F_train.col(i) : s.F_validation.col(i - nt)) = measure::measure_all(face.cast<double>(), lm);
+  for (auto& p : s.part) p.truth32[static_cast<std::size_t>(i)] = face(p.points, Eigen::all);
 }
 
 FaceSamples sample_faces(const model::PartModel& m, const model::AlignedCohort& data,

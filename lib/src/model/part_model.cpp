@@ -83,8 +83,11 @@ Eigen::Matrix3d core_covariance(const P* p, const double* q, double wq, Eigen::I
 
 }  // namespace
 
-PartModel fit_part_model(const std::vector<mesh::Vertices>& train, const mesh::Mesh& reference,
-                         const parts::PartMask& mask, const std::string& cohort, int threads) {
+namespace {
+
+template <typename Face>
+PartModel fit_parts(const std::vector<Face>& train, const mesh::Mesh& reference, const parts::PartMask& mask,
+                    const std::string& cohort, int threads) {
   PartModel m;
   m.cohort = cohort;
   m.reference = reference;
@@ -101,6 +104,18 @@ PartModel fit_part_model(const std::vector<mesh::Vertices>& train, const mesh::M
   fit_part(static_cast<int>(parts::Part::mask), threads);
   parallel_for(parts::kNumBlendParts, threads, [&](int d) { fit_part(d, 1); });
   return m;
+}
+
+}  // namespace
+
+PartModel fit_part_model(const std::vector<mesh::Vertices>& train, const mesh::Mesh& reference,
+                         const parts::PartMask& mask, const std::string& cohort, int threads) {
+  return fit_parts(train, reference, mask, cohort, threads);
+}
+
+PartModel fit_part_model(const std::vector<mesh::FloatVertices>& train, const mesh::Mesh& reference,
+                         const parts::PartMask& mask, const std::string& cohort, int threads) {
+  return fit_parts(train, reference, mask, cohort, threads);
 }
 
 Eigen::VectorXd error_weights(const PartModel& m) {

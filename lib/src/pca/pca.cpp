@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <type_traits>
 
 #include "partface/base/error.hpp"
 #include "partface/base/parallel.hpp"
@@ -72,13 +73,22 @@ Eigen::VectorXd normalise_columns(Eigen::MatrixXd& basis, int threads) {
 }
 
 // The data matrix copied (3n by s, centred): the products as single calls, for data up to the copy limit.
-PcaFit fit_copied(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, bool with_scores,
+// Face: mesh::Vertices or mesh::FloatVertices (widened as read).
+template <typename Face>
+PcaFit fit_copied(const std::vector<Face>& faces, const std::vector<int>& domain, bool with_scores,
                   int threads) {
   const int s = static_cast<int>(faces.size());
   const Eigen::Index n3 = static_cast<Eigen::Index>(domain.size()) * 3;
   Eigen::MatrixXd X(n3, s);
   parallel_for(s, threads, [&](int i) {
-    X.col(i) = mesh::flatten(mesh::gather(faces[static_cast<std::size_t>(i)], domain));
+    const Face& f = faces[static_cast<std::size_t>(i)];
+    if constexpr (std::is_same_v<Face, mesh::Vertices>) {
+      X.col(i) = mesh::flatten(mesh::gather(f, domain));
+    } else {
+      for (std::size_t k = 0; k < domain.size(); ++k)
+        for (int a = 0; a < 3; ++a)
+          X(3 * static_cast<Eigen::Index>(k) + a, i) = static_cast<double>(f(domain[k], a));
+    }
   });
   PcaFit out;
   PcaBasis& m = out.basis;
@@ -99,15 +109,16 @@ PcaFit fit_copied(const std::vector<mesh::Vertices>& faces, const std::vector<in
 }
 
 // Rows [lo, lo + h) of the centred data matrix (h by s), gathered from the faces.
-Eigen::MatrixXd centred_rows(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain,
+template <typename Face>
+Eigen::MatrixXd centred_rows(const std::vector<Face>& faces, const std::vector<int>& domain,
                              const Eigen::VectorXd& mean, Eigen::Index lo, Eigen::Index h) {
   Eigen::MatrixXd B(h, static_cast<Eigen::Index>(faces.size()));
   for (std::size_t i = 0; i < faces.size(); ++i) {
     double* col = B.col(static_cast<Eigen::Index>(i)).data();
-    const mesh::Vertices& f = faces[i];
+    const Face& f = faces[i];
     for (Eigen::Index r = 0; r < h; ++r) {
       const Eigen::Index row = lo + r;
-      col[r] = f(domain[static_cast<std::size_t>(row / 3)], row % 3) - mean(row);
+      col[r] = static_cast<double>(f(domain[static_cast<std::size_t>(row / 3)], row % 3)) - mean(row);
     }
   }
   return B;
@@ -117,8 +128,9 @@ Eigen::MatrixXd centred_rows(const std::vector<mesh::Vertices>& faces, const std
 // lower triangle by column blocks (half the work of the full product), the weights of the train faces from
 // the eigen-decomposition (U^T X = sign * lambda V^T / |X v|: no third product over the data). The same
 // numbers as fit_copied to rounding; the bits do not depend on the thread count.
-PcaFit fit_streamed(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain,
-                    bool with_scores, int threads) {
+template <typename Face>
+PcaFit fit_streamed(const std::vector<Face>& faces, const std::vector<int>& domain, bool with_scores,
+                    int threads) {
   constexpr Eigen::Index kRows = 4096;
   const int s = static_cast<int>(faces.size());
   const Eigen::Index n3 = static_cast<Eigen::Index>(domain.size()) * 3;
@@ -132,7 +144,8 @@ PcaFit fit_streamed(const std::vector<mesh::Vertices>& faces, const std::vector<
     const Eigen::Index lo = b * kRows, h = rows_of(b);
     for (const auto& f : faces)
       for (Eigen::Index r = 0; r < h; ++r)
-        m.mean(lo + r) += f(domain[static_cast<std::size_t>((lo + r) / 3)], (lo + r) % 3);
+        m.mean(lo + r) +=
+            static_cast<double>(f(domain[static_cast<std::size_t>((lo + r) / 3)], (lo + r) % 3));
     m.mean.segment(lo, h) /= s;
   });
   // G's columns in blocks of 16, each block's rows from its first column down; a thread takes a column block
@@ -173,8 +186,9 @@ PcaFit fit_streamed(const std::vector<mesh::Vertices>& faces, const std::vector<
   return out;
 }
 
-PcaFit fit(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, bool with_scores,
-           int threads, std::size_t copy_limit) {
+template <typename Face>
+PcaFit fit(const std::vector<Face>& faces, const std::vector<int>& domain, bool with_scores, int threads,
+           std::size_t copy_limit) {
   const int s = static_cast<int>(faces.size());
   if (s < 2) throw Error("PCA needs at least 2 faces, got " + std::to_string(s));
   const double copy = static_cast<double>(domain.size()) * 3.0 * s * sizeof(double);
@@ -190,6 +204,11 @@ PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int
 }
 
 PcaFit fit_pca_and_project(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain,
+                           int threads, std::size_t copy_limit) {
+  return fit(faces, domain, true, threads, copy_limit);
+}
+
+PcaFit fit_pca_and_project(const std::vector<mesh::FloatVertices>& faces, const std::vector<int>& domain,
                            int threads, std::size_t copy_limit) {
   return fit(faces, domain, true, threads, copy_limit);
 }

@@ -30,6 +30,11 @@ struct BuildOptions {
   // them are taken and the eigenvector selection's face states are built (BuildResult::data then holds the
   // reference only). The same model; on a dense template a quarter less memory at the peak.
   bool keep_aligned = true;
+  // Train faces beyond this many bytes in double are kept in float from their alignment to their samples
+  // (released faces and the incremental selection only): 1,019 faces of the 1.5 mm remesh are 2.64 GB in
+  // double, more than the model they make (1.36 GB). The PCA widens each value it reads (the model in
+  // double); the model moves by float's round-off of the aligned coordinates (about 1e-6 mm).
+  std::size_t double_face_limit = std::size_t{1} << 30;
 };
 
 struct BuildResult {
@@ -50,8 +55,8 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
 // build command runs): a base plus a multiple of the faces' own size (faces x vertices x 3 doubles), fitted
 // to the address space the build takes beyond the point of the check (its peak, VmPeak, less the size at the
 // check, 0.15 GB), 5% above it: 154 faces of the 1.5 mm remesh (108,126 vertices, 0.40 GB of faces) peak at
-// 1.46 GB (1.18 GB resident), 1,019 faces of it (2.64 GB) at 6.08 GB (5.30 GB resident); 154 ICT faces at
-// 0.59 GB (0.38 GB resident).
+// 1.23 GB (0.97 GB resident), 1,019 faces of it (2.64 GB, kept in float past their alignment) at 4.71 GB
+// (3.76 GB resident); 154 ICT faces at 0.59 GB (0.38 GB resident).
 std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices);
 
 // The evaluation set for selection and reports: every aligned face with its full projection (the faces

@@ -55,6 +55,9 @@ struct FaceSamples {
     std::vector<int> points;            // vertex indices
     Eigen::VectorXd weights;            // per point, or empty (1 each)
     std::vector<mesh::Vertices> truth;  // train then validation faces, #points by 3
+    // The faces sampled from float faces (sample_face's float overload), kept in float (exactly: their
+    // values are floats); an empty matrix in truth there. prediction_data widens them.
+    std::vector<mesh::FloatVertices> truth32;
   };
   std::array<Part, parts::kNumParts> part;
 };
@@ -66,6 +69,8 @@ FaceSamples sample_faces(const model::PartModel& model, const model::AlignedCoho
 FaceSamples sample_points(const model::PartModel& model, int train, int validation,
                           int max_points = kMaxErrorPoints);
 void sample_face(FaceSamples& samples, int i, const mesh::Vertices& face,
+                 const measure::Landmarks& landmarks);
+void sample_face(FaceSamples& samples, int i, const mesh::FloatVertices& face,
                  const measure::Landmarks& landmarks);
 // Part d's prediction data from its samples (moved in): the same data as from the faces.
 select::PartPredictionData prediction_data(const model::PartModel& model, int d, FaceSamples::Part samples,

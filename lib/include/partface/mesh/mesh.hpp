@@ -6,6 +6,8 @@
 namespace partface::mesh {
 
 using Vertices = Eigen::Matrix<double, Eigen::Dynamic, 3>;  // #V by 3
+// The same in single precision: a large cohort's faces while its PCA reads them (build_part_model).
+using FloatVertices = Eigen::Matrix<float, Eigen::Dynamic, 3>;
 using Polygon = std::vector<int>;
 using Polygons = std::vector<Polygon>;
 using Triangles = Eigen::Matrix<int, Eigen::Dynamic, 3>;  // #T by 3

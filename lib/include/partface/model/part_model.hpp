@@ -41,6 +41,9 @@ Eigen::VectorXd error_weights(const PartModel& model);
 // `selected` starts at every eigenvector.
 PartModel fit_part_model(const std::vector<mesh::Vertices>& aligned_train, const mesh::Mesh& reference,
                          const parts::PartMask& mask, const std::string& cohort, int threads = 2);
+// The same from faces kept in float (a large cohort's: half the memory; the model in double).
+PartModel fit_part_model(const std::vector<mesh::FloatVertices>& aligned_train, const mesh::Mesh& reference,
+                         const parts::PartMask& mask, const std::string& cohort, int threads = 2);
 
 // Every part's full projection b_d = P_d^T (S_d - mean_d) (all eigenvectors; truncate to use fewer).
 PartWeights project_face(const PartModel& model, const mesh::Vertices& aligned_face);

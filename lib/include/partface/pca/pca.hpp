@@ -40,6 +40,9 @@ struct PcaFit {
 };
 PcaFit fit_pca_and_project(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain,
                            int threads = 1, std::size_t copy_limit = kPcaCopyLimit);
+// The same over faces kept in float (widened as read; the model in double).
+PcaFit fit_pca_and_project(const std::vector<mesh::FloatVertices>& faces, const std::vector<int>& domain,
+                           int threads = 1, std::size_t copy_limit = kPcaCopyLimit);
 
 // b = P^T (S - mean) over all components (#k); the first k entries are the projection with k eigenvectors.
 Eigen::VectorXd project(const PcaBasis& model, const mesh::Vertices& face);
