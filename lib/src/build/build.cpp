@@ -149,7 +149,6 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
   if (opt.run_selection) {
     std::array<int, parts::kNumParts> all{};
     for (int d = 0; d < parts::kNumParts; ++d) all[d] = m.parts[d].num_components();
-    // A view of m's mask basis (m outlives it): a dense template's outside rows are not copied.
     // The faces' projections first (a validation face's needs its every vertex); then, when the faces are to
     // leave anyway, each keeps only the rows its selection state reads (a quarter of a 1.5 mm template's)
     // while the fast blender is made: the states read the same values.
@@ -176,6 +175,7 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
       sampled = true;
       release_free_memory();
     }
+    // A view of m's mask basis (m outlives it): a dense template's outside rows are not copied.
     const FastBlender fast(m, *blender, all, FastBlender::Precision::float64, FastBlender::kBilinearBudget,
                            FastBlender::Storage::view);
     blender.reset();
