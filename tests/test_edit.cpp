@@ -365,8 +365,8 @@ TEST_F(IctEdit, AnEditFromTheSelectedEigenvectorsIsTheEditFromTheWholeModel) {
 // tests/fixtures/synthetic_model_v1.h5 is format version 1, the model of the synthetic surface's 16 + 4 faces
 // (test::synthetic_model: every eigenvector, measurements selected). Its numbers are the toolchain's that
 // wrote it (the synthetic faces come from the standard library's distributions), so the test compares the
-// file with itself written again, not with a fresh build. Written again by
-//   PARTFACE_WRITE_FIXTURE=tests/fixtures/synthetic_model_v1.h5 build/tests/test_edit \
+// file with itself written again, not with a fresh build. Written again by (one command)
+//   PARTFACE_WRITE_FIXTURE=tests/fixtures/synthetic_model_v1.h5 build/tests/test_edit
 //     --gtest_filter=ModelFixture.*
 // only when the format's version changes and the old file is kept beside it.
 TEST(ModelFixture, AModelWrittenByAnEarlierVersionLoadsAndEditsAsToday) {

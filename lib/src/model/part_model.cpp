@@ -680,10 +680,6 @@ void store(Eigen::Matrix<S, Eigen::Dynamic, 3>& dst, M&& src) {
     dst = src.template cast<S>();
 }
 
-}  // namespace
-
-namespace {
-
 // D_GE's slots over a part order (FastBlender::error_points): each part's positions, or a grid quadrature of
 // a part with more than max_points, with their weights.
 struct Slots {

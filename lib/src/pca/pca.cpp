@@ -2,7 +2,6 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-#include <type_traits>
 
 #include "partface/base/error.hpp"
 #include "partface/base/parallel.hpp"
@@ -81,14 +80,7 @@ PcaFit fit_copied(const std::vector<Face>& faces, const std::vector<int>& domain
   const Eigen::Index n3 = static_cast<Eigen::Index>(domain.size()) * 3;
   Eigen::MatrixXd X(n3, s);
   parallel_for(s, threads, [&](int i) {
-    const Face& f = faces[static_cast<std::size_t>(i)];
-    if constexpr (std::is_same_v<Face, mesh::Vertices>) {
-      X.col(i) = mesh::flatten(mesh::gather(f, domain));
-    } else {
-      for (std::size_t k = 0; k < domain.size(); ++k)
-        for (int a = 0; a < 3; ++a)
-          X(3 * static_cast<Eigen::Index>(k) + a, i) = static_cast<double>(f(domain[k], a));
-    }
+    X.col(i) = mesh::flatten(faces[static_cast<std::size_t>(i)](domain, Eigen::all).template cast<double>());
   });
   PcaFit out;
   PcaBasis& m = out.basis;
