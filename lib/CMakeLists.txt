@@ -97,21 +97,23 @@ partface_area(numerics
     src/numerics/kmeans.cpp
     src/numerics/smallest_eigenvectors.cpp
   AREAS base)
-partface_area(blend
-  SOURCES
-    src/blend/blender.cpp
-  AREAS parts)
 partface_area(model
   SOURCES
     src/model/geometric_error.cpp
     src/model/part_model.cpp
     src/model/cohort.cpp
-  AREAS blend pca)
+  AREAS parts pca)
+partface_area(blend
+  SOURCES
+    src/blend/blender.cpp
+    src/blend/fast_blender.cpp
+    src/blend/ring_solver.cpp
+  AREAS model)
 partface_area(select
   SOURCES
     src/select/eigen_selection.cpp
     src/select/measurement_selection.cpp
-  AREAS model regression)
+  AREAS blend regression)
 partface_area(mapping
   SOURCES
     src/mapping/anthropometry.cpp

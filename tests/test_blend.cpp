@@ -1,5 +1,6 @@
 // blend: the cotangent Laplacian and the Laplacian blender (Eq. 5) on the ICT head.
 #include <gtest/gtest.h>
+#include <algorithm>
 #include <map>
 #include <memory>
 #include <optional>
@@ -10,6 +11,8 @@
 
 #include "partface/base/error.hpp"
 #include "partface/blend/blender.hpp"
+#include "partface/blend/fast_blender.hpp"
+#include "partface/blend/ring_solver.hpp"
 #include "partface/build/build.hpp"
 #include "partface/mesh/laplacian.hpp"
 #include "partface/mesh/topology.hpp"
@@ -44,6 +47,47 @@ TEST(Laplacian, SymmetricRowsSumToZeroAndLinearPrecision) {
     if (!on_boundary[v]) {
       EXPECT_NEAR(Lf(v), 0.0, 1e-10) << v;
     }
+}
+
+// The local edit's ring blend: unknowns inside a flat grid, every other vertex known on a linear field. The
+// cotangent Laplacian of a linear field vanishes at interior vertices, so the least squares over the rows the
+// unknowns reach has a zero residual there: the unknowns take the field.
+TEST(RingSolver, ReproducesALinearFieldFromItsKnownNeighbours) {
+  mesh::Mesh g = test::triangle_grid(9, 9, 1.0);
+  const auto lap = mesh::cotangent_laplacian(g.V, mesh::triangulate(g.F, g.V), -1e300);
+  const Eigen::SparseMatrix<double>& L = lap.L;
+  Eigen::MatrixXd f(g.V.rows(), 2);
+  f.col(0) = 2.0 * g.V.col(0) - 3.0 * g.V.col(1) + Eigen::VectorXd::Constant(g.V.rows(), 1.0);
+  f.col(1) = 0.5 * g.V.col(1);
+  std::vector<int> unknown;
+  std::vector<char> is_unknown(static_cast<std::size_t>(g.V.rows()), 0);
+  for (int v = 0; v < g.V.rows(); ++v)
+    if (std::abs(g.V(v, 0)) < 2 && g.V(v, 1) > 3.5 && g.V(v, 1) < 6.5) {  // far from the border
+      unknown.push_back(v);
+      is_unknown[static_cast<std::size_t>(v)] = 1;
+    }
+  ASSERT_GE(unknown.size(), 4u);
+  const blend::RingSolver ring(L, unknown);
+  const auto& rows = ring.rows();
+  // The rows are the unknowns and their known neighbours (more rows than unknowns: a least squares).
+  EXPECT_GT(rows.size(), unknown.size());
+  for (int u : unknown) EXPECT_NE(std::find(rows.begin(), rows.end(), u), rows.end());
+  // rhs: the target Laplacian (0) less the known vertices' part, row by row.
+  Eigen::MatrixXd known = f;
+  for (int u : unknown) known.row(u).setZero();
+  const Eigen::MatrixXd Lk = L * known;
+  Eigen::MatrixXd rhs(static_cast<Eigen::Index>(rows.size()), 2);
+  for (std::size_t q = 0; q < rows.size(); ++q) rhs.row(static_cast<Eigen::Index>(q)) = -Lk.row(rows[q]);
+  const Eigen::MatrixXd x = ring.solve(rhs);
+  ASSERT_EQ(x.rows(), static_cast<Eigen::Index>(unknown.size()));
+  for (std::size_t u = 0; u < unknown.size(); ++u)
+    for (int c = 0; c < 2; ++c) EXPECT_NEAR(x(static_cast<Eigen::Index>(u), c), f(unknown[u], c), 1e-9);
+  EXPECT_THROW(ring.solve(Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(rows.size()) + 1, 2)),
+               partface::Error);
+  // No unknowns: nothing to solve.
+  const blend::RingSolver none(L, {});
+  EXPECT_TRUE(none.rows().empty());
+  EXPECT_EQ(none.solve(Eigen::MatrixXd(0, 3)).rows(), 0);
 }
 
 TEST(Laplacian, NegativeWeightsAreClampedAndCounted) {
@@ -226,7 +270,7 @@ TEST_P(Blending, ExtremeWeightsNeverProduceNaN) {
 }
 
 TEST_P(Blending, FastPathAgreesWithTheDirectSolve) {
-  const model::FastBlender fast(*model_, *blender_, {8, 8, 8, 8, 8});
+  const blend::FastBlender fast(*model_, *blender_, {8, 8, 8, 8, 8});
   for (const auto& counts : {std::array<int, 5>{0, 0, 0, 0, 0}, std::array<int, 5>{8, 3, 5, 1, 7}}) {
     const auto b = model::truncate(model::project_face(*model_, aligned_->validation[2]), counts);
     std::vector<double> direct_dge, quick_dge;
@@ -266,7 +310,7 @@ TEST_P(Blending, FastPathKeepsTheRowsOnlyALaterEigenvectorReaches) {
   ASSERT_GE(eyes.num_components(), 10);
   eyes.mean.setZero();
   eyes.basis.leftCols(7).setZero();
-  const model::FastBlender fast(m, *blender_, {10, 10, 10, 10, 10});
+  const blend::FastBlender fast(m, *blender_, {10, 10, 10, 10, 10});
   EXPECT_FALSE(fast.response_rows(static_cast<int>(parts::Part::eyes)).empty());
   auto b = model::truncate(model::project_face(*model_, aligned_->validation[2]), {10, 10, 10, 10, 10});
   b[static_cast<int>(parts::Part::eyes)].setZero();
@@ -286,8 +330,8 @@ TEST_P(Blending, FastPathKeepsTheRowsOnlyALaterEigenvectorReaches) {
 // every part's weights set.
 TEST_P(Blending, Float32ResponsesStayWithinATenthOfAMicronOfDouble) {
   const std::array<int, 5> counts{8, 8, 8, 8, 8};
-  const model::FastBlender fast(*model_, *blender_, counts);
-  const model::FastBlender fast32(*model_, *blender_, counts, model::FastBlender::Precision::float32);
+  const blend::FastBlender fast(*model_, *blender_, counts);
+  const blend::FastBlender fast32(*model_, *blender_, counts, blend::FastBlender::Precision::float32);
   double worst = 0;
   for (std::size_t i = 0; i < aligned_->validation.size(); ++i) {
     const auto b = model::truncate(model::project_face(*model_, aligned_->validation[i]), counts);
@@ -303,7 +347,7 @@ TEST_P(Blending, Float32ResponsesStayWithinATenthOfAMicronOfDouble) {
   // in either precision; the weights differ in length, so the shorter ones' missing terms are skipped.
   // Also without the bilinear terms (a budget of 0, as a blender for every eigenvector has): the cores are
   // then summed for all the faces in one pass, each as blend() sums it alone.
-  const model::FastBlender passes(*model_, *blender_, counts, model::FastBlender::Precision::float64, 0);
+  const blend::FastBlender passes(*model_, *blender_, counts, blend::FastBlender::Precision::float64, 0);
   for (const auto* f : {&fast, &fast32, &passes}) {
     std::vector<model::PartWeights> bs;
     for (std::size_t i = 0; i < 3 && i < aligned_->validation.size(); ++i)

@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "partface/base/error.hpp"
+#include "partface/blend/fast_blender.hpp"
 #include "partface/build/build.hpp"
 #include "partface/select/eigen_selection.hpp"
 #include "support/test_support.hpp"
@@ -101,7 +102,7 @@ TEST_P(Selection, IncrementalPathMatchesTheReference) {
   std::array<int, parts::kNumParts> all{};
   for (int d = 0; d < parts::kNumParts; ++d) all[d] = m.parts[d].num_components();
   const blend::Blender blender(m.reference, m.mask);
-  const model::FastBlender fast(m, blender, all);
+  const blend::FastBlender fast(m, blender, all);
   const auto set = build::evaluation_set(m, built.data);
   std::array<double, 2> start_error{};
   for (const auto weighting : {model::ErrorWeighting::vertex, model::ErrorWeighting::area}) {
@@ -156,7 +157,7 @@ TEST_P(Selection, AViewOfTheMaskBasisGivesTheCopysBits) {
   std::array<int, parts::kNumParts> all{};
   for (int d = 0; d < parts::kNumParts; ++d) all[d] = m.parts[d].num_components();
   const blend::Blender blender(m.reference, m.mask);
-  using FB = model::FastBlender;
+  using FB = blend::FastBlender;
   for (const auto precision : {FB::Precision::float64, FB::Precision::float32}) {
     const FB copy(m, blender, all, precision);
     const FB view(m, blender, all, precision, FB::kBilinearBudget, FB::Storage::view);
@@ -278,11 +279,11 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
   std::array<int, parts::kNumParts> all{};
   for (int d = 0; d < parts::kNumParts; ++d) all[d] = std::min(6, m.parts[d].num_components());
   const blend::Blender blender(m.reference, m.mask);
-  const model::FastBlender fast(m, blender, all);
+  const blend::FastBlender fast(m, blender, all);
   const auto& truth = built.data.validation[1];
   const auto b = model::project_face(m, truth);
   const Eigen::VectorXd areas = model::error_weights(m.reference, model::ErrorWeighting::area);
-  model::FastBlender::Face face(fast, truth, b), weighted(fast, truth, b, areas);
+  blend::FastBlender::Face face(fast, truth, b), weighted(fast, truth, b, areas);
   const int adds[] = {4, 0, 4, 1, 2, 3, 4, 1};
   for (int d : adds) face.add(d), weighted.add(d);
   for (int c = -1; c < parts::kNumParts; ++c) {
@@ -310,7 +311,7 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
     EXPECT_TRUE(points.sampled);
     EXPECT_LE(points.offset[mask + 1] - points.offset[mask], cap);
     EXPECT_FALSE(fast.error_points(areas, 0).sampled);
-    model::FastBlender::Face sampled(fast, points, truth, b);
+    blend::FastBlender::Face sampled(fast, points, truth, b);
     const double tolerance = std::string(GetParam()) == "ict" ? 0.01 : 0.03;
     for (int d : adds) sampled.add(d);
     for (int c = -1; c < parts::kNumParts; ++c) {
@@ -325,8 +326,8 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
   // eigenvectors and after one more of each part, to float's round-off of millimetre coordinates.
   for (const int cap : {0, static_cast<int>(m.mask.zones.members[4].size()) / 3}) {
     const auto points = fast.error_points(areas, cap);
-    model::FastBlender::Face exact(fast, points, truth, b);
-    model::FastBlender::BasicFace<float> compact(fast, points, truth, b);
+    blend::FastBlender::Face exact(fast, points, truth, b);
+    blend::FastBlender::BasicFace<float> compact(fast, points, truth, b);
     for (int d : adds) exact.add(d), compact.add(d);
     for (int extra = -1; extra < parts::kNumParts; ++extra) {
       if (extra >= 0 && exact.counts()[extra] < all[extra]) exact.add(extra), compact.add(extra);
@@ -344,7 +345,7 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
   {
     const int cap = static_cast<int>(m.mask.zones.members[4].size()) / 3;
     const auto points = fast.error_points(areas, cap);
-    const auto keep = model::error_point_vertices(m.reference, m.mask, blender.inner(), areas, cap);
+    const auto keep = blend::error_point_vertices(m.reference, m.mask, blender.inner(), areas, cap);
     EXPECT_EQ(keep.size(), points.position.size());
     EXPECT_TRUE(std::is_sorted(keep.begin(), keep.end()));
     EXPECT_LT(keep.size(), static_cast<std::size_t>(m.reference.num_vertices()));
@@ -352,12 +353,12 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
     for (std::size_t k = 0; k < keep.size(); ++k)
       rows[static_cast<std::size_t>(keep[k])] = static_cast<int>(k);
     const mesh::Vertices part = mesh::gather(truth, keep);
-    model::FastBlender::Face whole(fast, points, truth, b), reduced(fast, points, part, b, &rows);
+    blend::FastBlender::Face whole(fast, points, truth, b), reduced(fast, points, part, b, &rows);
     for (int d : adds) whole.add(d), reduced.add(d);
     for (int c = -1; c < parts::kNumParts; ++c) EXPECT_EQ(reduced.error({}, c).dge, whole.error({}, c).dge);
     auto missing = rows;
     missing[static_cast<std::size_t>(keep[keep.size() / 2])] = -1;
-    EXPECT_THROW(model::FastBlender::Face(fast, points, part, b, &missing), partface::Error);
+    EXPECT_THROW(blend::FastBlender::Face(fast, points, part, b, &missing), partface::Error);
   }
   // A candidate changes the error (the test is not blind to the added eigenvector).
   EXPECT_NE(face.error({}, 4).dge, face.error({}, -1).dge);
@@ -367,7 +368,7 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
     const double original = face.error({}, -1).dge;
     auto copy = face;
     copy.add(static_cast<int>(parts::Part::mask));
-    model::FastBlender::Face fresh(fast, truth, b);
+    blend::FastBlender::Face fresh(fast, truth, b);
     for (int d : adds) fresh.add(d);
     fresh.add(static_cast<int>(parts::Part::mask));
     for (int round = 0; round < 2; ++round) {
@@ -381,7 +382,7 @@ TEST_P(Selection, FaceStateErrorIsTheBlendedGeometricError) {
     // outside rows (0) included.
     const auto& truth2 = built.data.validation[2];
     const auto b2 = model::project_face(m, truth2);
-    model::FastBlender::Face other(fast, truth2, b2);
+    blend::FastBlender::Face other(fast, truth2, b2);
     for (int d : adds) other.add(d);
     const double other_alone = other.error({}, -1).dge, other_alone0 = other.error({}, 0).dge;
     const double face_alone0 = face.error({}, 0).dge;

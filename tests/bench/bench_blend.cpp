@@ -9,6 +9,7 @@
 
 #include "bench_data.hpp"
 #include "partface/base/kernels.hpp"
+#include "partface/blend/fast_blender.hpp"
 #include "partface/build/build.hpp"
 #include "partface/model/geometric_error.hpp"
 #include "partface/parts/mask.hpp"
@@ -22,7 +23,7 @@ struct Setup {
   parts::PartMask mask;
   model::PartModel model;
   std::unique_ptr<blend::Blender> blender;
-  std::unique_ptr<model::FastBlender> fast, fast32;
+  std::unique_ptr<blend::FastBlender> fast, fast32;
   std::vector<model::PartWeights> weights;  // validation faces, truncated to the counts below
 };
 
@@ -37,9 +38,9 @@ Setup& setup() {
     out->model = model::fit_part_model(out->data.train, out->data.reference, out->mask, "ict");
     out->model.selected = kCounts;
     out->blender = std::make_unique<blend::Blender>(out->data.reference, out->mask);
-    out->fast = std::make_unique<model::FastBlender>(out->model, *out->blender, kCounts);
-    out->fast32 = std::make_unique<model::FastBlender>(out->model, *out->blender, kCounts,
-                                                       model::FastBlender::Precision::float32);
+    out->fast = std::make_unique<blend::FastBlender>(out->model, *out->blender, kCounts);
+    out->fast32 = std::make_unique<blend::FastBlender>(out->model, *out->blender, kCounts,
+                                                       blend::FastBlender::Precision::float32);
     for (const auto& v : out->data.validation)
       out->weights.push_back(model::truncate(model::project_face(out->model, v), kCounts));
     return out;
@@ -93,7 +94,7 @@ BENCHMARK(BM_BlenderFactor)->Unit(benchmark::kMillisecond);
 void BM_FastBlenderPrecompute(benchmark::State& state) {
   auto& s = setup();
   for (auto _ : state) {
-    model::FastBlender f(s.model, *s.blender, kCounts);
+    blend::FastBlender f(s.model, *s.blender, kCounts);
     benchmark::DoNotOptimize(&f);
   }
 }

@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "bench_data.hpp"
+#include "partface/blend/fast_blender.hpp"
 #include "partface/build/build.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/measure/landmarks.hpp"
@@ -24,7 +25,7 @@ struct Setup {
   measure::Landmarks landmarks;
   model::PartModel model;  // every eigenvector
   std::unique_ptr<blend::Blender> blender;
-  std::unique_ptr<model::FastBlender> fast;
+  std::unique_ptr<blend::FastBlender> fast;
   select::EvaluationSet set;
 };
 
@@ -38,7 +39,7 @@ Setup& setup() {
     out->blender = std::make_unique<blend::Blender>(data.reference, out->mask);
     std::array<int, parts::kNumParts> all{};
     for (int d = 0; d < parts::kNumParts; ++d) all[d] = out->model.parts[d].num_components();
-    out->fast = std::make_unique<model::FastBlender>(out->model, *out->blender, all);
+    out->fast = std::make_unique<blend::FastBlender>(out->model, *out->blender, all);
     out->set = build::evaluation_set(out->model, data);
     return out;
   }();
@@ -77,7 +78,7 @@ BENCHMARK(BM_EigenvectorSelection)->Apply(both_paths);
 // One candidate of the eigenvector selection for one face (counts at the default selection's).
 void BM_SelectionCandidate(benchmark::State& state) {
   const auto& s = setup();
-  model::FastBlender::Face face(*s.fast, *s.set.validation_truth[0], s.set.validation_b[0]);
+  blend::FastBlender::Face face(*s.fast, *s.set.validation_truth[0], s.set.validation_b[0]);
   const std::array<int, parts::kNumParts> counts = {8, 10, 8, 18, 28};
   for (int d = 0; d < parts::kNumParts; ++d)
     for (int j = 0; j < counts[d]; ++j) face.add(d);

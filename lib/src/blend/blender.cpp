@@ -75,7 +75,35 @@ Eigen::MatrixXd Blender::solve_inner(const Eigen::MatrixXd& rhs) const {
   return y;
 }
 
-BlendResult Blender::blend(const PartPositions& X, const BlendOptions& opt,
+RotationIterations iterate_rotations(const BlendOptions& opt,
+                                     const std::function<void(int, const Rotations&)>& solve,
+                                     const std::function<Rotations(const Rotations&)>& refit) {
+  RotationIterations f;
+  for (auto& R : f.latest) R.setIdentity();
+  f.solve = f.latest;
+  const int budget = std::max(1, opt.rotations ? opt.max_iterations : 1);
+  for (int it = 0; it < budget; ++it) {
+    f.solve = f.latest;  // this iteration's solve uses the current rotations
+    solve(it, f.solve);
+    BlendIteration info;
+    if (opt.rotations) {
+      const Rotations next = refit(f.solve);
+      double change = 0;
+      for (int d = 0; d < parts::kNumBlendParts; ++d)
+        change += (next[d] - f.solve[d]).norm() / parts::kNumBlendParts;
+      f.latest = next;
+      info.rotation_change = change;
+    }
+    f.iterations.push_back(info);
+    if (!opt.rotations || info.rotation_change < opt.tolerance) {
+      f.converged = true;
+      break;
+    }
+  }
+  return f;
+}
+
+BlendResult Blender::blend(const model::PartPositions& X, const BlendOptions& opt,
                            const OnIteration& on_iteration) const {
   const int mask_id = static_cast<int>(parts::Part::mask);
   const Eigen::Index n = X[mask_id].rows();
@@ -88,37 +116,33 @@ BlendResult Blender::blend(const PartPositions& X, const BlendOptions& opt,
 
   BlendResult r;
   r.V = X[mask_id];
-  for (auto& R : r.R) R.setIdentity();
-  const int budget = std::max(1, opt.rotations ? opt.max_iterations : 1);
-  for (int it = 0; it < budget; ++it) {
-    Eigen::MatrixXd target = -boundary_term;
-    for (int d = 0; d < parts::kNumParts; ++d) target += delta[d] * r.R[d].transpose();
-    const Eigen::MatrixXd VI = solve_inner(target);
-    for (std::size_t k = 0; k < inner_.size(); ++k) r.V.row(inner_[k]) = VI.row(static_cast<Eigen::Index>(k));
-    BlendIteration info;
-    if (opt.rotations) {
-      double change = 0;
-      for (int d = 0; d < parts::kNumBlendParts; ++d) {
-        const auto& core = mask_.zones.members[d];
-        const Eigen::Matrix3d R = mesh::kabsch_rotation(mesh::gather(X[d], core), mesh::gather(r.V, core));
-        change += (R - r.R[d]).norm() / parts::kNumBlendParts;
-        r.R[d] = R;
-      }
-      info.rotation_change = change;
-    }
-    if (on_iteration) on_iteration(it, r.V);
-    r.iterations.push_back(info);
-    if (!opt.rotations || info.rotation_change < opt.tolerance) {
-      r.converged = true;
-      break;
-    }
-  }
+  const RotationIterations fit = iterate_rotations(
+      opt,
+      [&](int it, const Rotations& R) {
+        Eigen::MatrixXd target = -boundary_term;
+        for (int d = 0; d < parts::kNumParts; ++d) target += delta[d] * R[d].transpose();
+        const Eigen::MatrixXd VI = solve_inner(target);
+        for (std::size_t k = 0; k < inner_.size(); ++k)
+          r.V.row(inner_[k]) = VI.row(static_cast<Eigen::Index>(k));
+        if (on_iteration) on_iteration(it, r.V);
+      },
+      [&](const Rotations& R) {
+        Rotations next = R;
+        for (int d = 0; d < parts::kNumBlendParts; ++d) {
+          const auto& core = mask_.zones.members[d];
+          next[d] = mesh::kabsch_rotation(mesh::gather(X[d], core), mesh::gather(r.V, core));
+        }
+        return next;
+      });
+  r.R = fit.latest;
+  r.iterations = fit.iterations;
+  r.converged = fit.converged;
   if (!r.V.allFinite()) throw Error("blend produced a non-finite vertex (check the part reconstructions)");
   return r;
 }
 
-BlendResult blend_parts(const mesh::Mesh& reference, const parts::PartMask& mask, const PartPositions& X,
-                        const BlendOptions& options) {
+BlendResult blend_parts(const mesh::Mesh& reference, const parts::PartMask& mask,
+                        const model::PartPositions& X, const BlendOptions& options) {
   return Blender(reference, mask).blend(X, options);
 }
 

@@ -8,6 +8,7 @@
 #include "partface/base/memory.hpp"
 #include "partface/base/parallel.hpp"
 #include "partface/base/progress.hpp"
+#include "partface/blend/fast_blender.hpp"
 #include "partface/mesh/align.hpp"
 
 namespace partface::build {
@@ -154,7 +155,7 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
     // while the fast blender is made: the states read the same values.
     auto set = evaluation_set(m, r.data, opt.selection.threads);
     if (!opt.keep_aligned && opt.selection.incremental) {
-      const auto keep = model::error_point_vertices(m.reference, m.mask, blender->inner(), error_weights(m),
+      const auto keep = blend::error_point_vertices(m.reference, m.mask, blender->inner(), error_weights(m),
                                                     opt.selection.max_error_points);
       set.truth_rows.assign(static_cast<std::size_t>(m.reference.num_vertices()), -1);
       for (std::size_t k = 0; k < keep.size(); ++k)
@@ -176,8 +177,8 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
       release_free_memory();
     }
     // A view of m's mask basis (m outlives it): a dense template's outside rows are not copied.
-    const FastBlender fast(m, *blender, all, FastBlender::Precision::float64, FastBlender::kBilinearBudget,
-                           FastBlender::Storage::view);
+    const blend::FastBlender fast(m, *blender, all, blend::FastBlender::Precision::float64,
+                                  blend::FastBlender::kBilinearBudget, blend::FastBlender::Storage::view);
     blender.reset();
     release_free_memory();  // the solves' right-hand sides and solutions
     stage("blend responses");

@@ -1,6 +1,5 @@
 #include "partface/edit/face_editor.hpp"
 
-#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cassert>
 #include <cmath>
@@ -8,6 +7,7 @@
 
 #include "partface/base/error.hpp"
 #include "partface/base/kernels.hpp"
+#include "partface/blend/ring_solver.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/topology.hpp"
 
@@ -169,7 +169,7 @@ FaceEditor::FaceEditor(std::shared_ptr<const model::PartModel> model,
   if (a.empty()) throw Error("the model has no anthropometric mapping (rebuild it with partface build)");
   blender_ = std::make_unique<blend::Blender>(m.reference, m.mask);
   fast_ =
-      std::make_unique<model::FastBlender>(m, *blender_, m.selected, model::FastBlender::Precision::float32);
+      std::make_unique<blend::FastBlender>(m, *blender_, m.selected, blend::FastBlender::Precision::float32);
   edges_ = mesh::interior_edges(mesh::triangulate(m.reference.F, m.reference.V));
   frame_ = landmark_frame(a.landmarks);
   if (a.landmarks.vertex_count != m.reference.num_vertices())
@@ -310,49 +310,34 @@ std::shared_ptr<const FaceEditor::MovedSet> FaceEditor::make_moved_set(const std
   s->fields = Eigen::MatrixXd::Zero(3 * nz, k);
   s->sd.resize(k);
   const auto& L = blender_->laplacian();
-  // Least squares over every Laplacian row that an unknown reaches (the unknowns, and the pinned and fixed
-  // vertices next to them), as in Eq. 5: the rows of the boundary vertices keep the transition smooth on both
-  // sides, not only inside. Normal equations L_RU^T L_RU, factored once for the set.
-  std::vector<int> rows;  // R
-  std::vector<int> row_of(static_cast<std::size_t>(n), -1);
-  Eigen::SparseMatrix<double> L_RU;
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
-  if (nu > 0) {
-    std::vector<Eigen::Triplet<double>> t;
-    for (int col = 0; col < L.outerSize(); ++col)
-      for (Eigen::SparseMatrix<double>::InnerIterator it(L, col); it; ++it) {
-        const int i = static_cast<int>(it.row()), j = unknown_row[static_cast<std::size_t>(it.col())];
-        if (j < 0) continue;
-        if (row_of[static_cast<std::size_t>(i)] < 0) {
-          row_of[static_cast<std::size_t>(i)] = static_cast<int>(rows.size());
-          rows.push_back(i);
-        }
-        t.emplace_back(row_of[static_cast<std::size_t>(i)], j, it.value());
-      }
-    L_RU.resize(static_cast<Eigen::Index>(rows.size()), nu);
-    L_RU.setFromTriplets(t.begin(), t.end());
-    const Eigen::SparseMatrix<double> A = Eigen::SparseMatrix<double>(L_RU.transpose()) * L_RU;
-    solver.compute(A);
-    if (solver.info() != Eigen::Success) throw Error("local edit: the ring Laplacian could not be factored");
-  }
+  // The unknowns' least squares over every Laplacian row they reach (Eq. 5), factored once for the set.
+  const blend::RingSolver ring(L, unknown);
+  const std::vector<int>& rows = ring.rows();  // R
+  // L by rows, for the right-hand sides at R (the same entries in the same order within a row).
+  const Eigen::SparseMatrix<double, Eigen::RowMajor> L_rows =
+      nu > 0 ? Eigen::SparseMatrix<double, Eigen::RowMajor>(L)
+             : Eigen::SparseMatrix<double, Eigen::RowMajor>();
+  std::vector<int> domain_row(static_cast<std::size_t>(n), -1);
   for (std::size_t p = 0; p < ps.size(); ++p) {
     const int d = ps[p];
     const auto& P = model_.parts[d];
     const int kd = model_.selected[d];
     for (int j = 0; j < kd; ++j) s->sd(s->offset[p] + j) = std::sqrt(std::max(P.variance(j), 1e-12));
-    // dX: #V by 3 kd, column 3 j + c = coordinate c of eigenvector j (zero outside the part's domain).
-    Eigen::MatrixXd dX = Eigen::MatrixXd::Zero(n, 3 * kd);
+    // dX(u): vertex u's row of the eigenvectors (3 kd: coordinate c of eigenvector j at 3 j + c), zero
+    // outside the part's domain; read only at the zone and the Laplacian rows the unknowns reach, so no
+    // #V by 3 kd field is formed.
+    std::fill(domain_row.begin(), domain_row.end(), -1);
     for (std::size_t r = 0; r < P.domain.size(); ++r)
-      for (int j = 0; j < kd; ++j)
-        for (int c = 0; c < 3; ++c)
-          dX(P.domain[r], 3 * j + c) = P.basis(3 * static_cast<Eigen::Index>(r) + c, j);
-    Eigen::MatrixXd Y = Eigen::MatrixXd::Zero(n, 3 * kd);  // dX on the vertices pinned to d
-    for (int v : s->zone)
-      if (pinned[static_cast<std::size_t>(v)] == d) Y.row(v) = dX.row(v);
+      domain_row[static_cast<std::size_t>(P.domain[r])] = int(r);
+    const auto dX = [&](int u, int col) {
+      const int r = domain_row[static_cast<std::size_t>(u)];
+      return r < 0 ? 0.0 : P.basis(3 * static_cast<Eigen::Index>(r) + col % 3, col / 3);
+    };
     Eigen::MatrixXd D_U;
     if (nu > 0) {
-      const Eigen::MatrixXd LdX = L * dX, LY = L * Y;
-      // Per row: target (w_d L dX on unknowns, L dX on d's pinned core, 0 elsewhere) minus the known part.
+      // Per row v: target (w_d L dX on unknowns, L dX on d's pinned core, 0 elsewhere) minus the known part
+      // L Y (Y: dX on the vertices pinned to d). Each row's sums run over its entries by ascending column,
+      // as the sparse products L dX and L Y did.
       Eigen::MatrixXd rhs(static_cast<Eigen::Index>(rows.size()), 3 * kd);
       for (std::size_t q = 0; q < rows.size(); ++q) {
         const int v = rows[q];
@@ -361,10 +346,18 @@ std::shared_ptr<const FaceEditor::MovedSet> FaceEditor::make_moved_set(const std
           w = z.weights(v, d);
         else if (pinned[static_cast<std::size_t>(v)] == d)
           w = 1.0;
-        rhs.row(static_cast<Eigen::Index>(q)) = w * LdX.row(v) - LY.row(v);
+        for (int col = 0; col < 3 * kd; ++col) {
+          double LdX = 0, LY = 0;
+          for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(L_rows, v); it; ++it) {
+            const int u = static_cast<int>(it.col());
+            const double x = dX(u, col);
+            LdX += it.value() * x;
+            LY += it.value() * (pinned[static_cast<std::size_t>(u)] == d ? x : 0.0);
+          }
+          rhs(static_cast<Eigen::Index>(q), col) = w * LdX - LY;
+        }
       }
-      D_U = solver.solve(Eigen::MatrixXd(L_RU.transpose() * rhs));
-      if (solver.info() != Eigen::Success) throw Error("local edit: the ring solve failed");
+      D_U = ring.solve(rhs);
     }
     for (Eigen::Index r = 0; r < nz; ++r) {
       const int v = s->zone[static_cast<std::size_t>(r)];
@@ -387,6 +380,31 @@ std::shared_ptr<const FaceEditor::MovedSet> FaceEditor::make_moved_set(const std
       s->frame_columns.middleRows(3 * static_cast<Eigen::Index>(f), 3) = s->fields.middleRows(3 * r, 3);
   }
   return s;
+}
+
+FaceEditor::Reaching FaceEditor::what_reaches(const mesh::Vertices& face, const mapping::EditRequest& req,
+                                              int m, const EditResult& r, const EditOptions& options) const {
+  mapping::EditRequest one = req;
+  one.changes.clear();
+  one.scale.clear();
+  for (const auto& c : req.changes)
+    if (c.measurement == m) one.changes.push_back(c);
+  Reaching out;
+  for (int d : part_choices(m)) {
+    if (std::find(r.moved_parts.begin(), r.moved_parts.end(), d) != r.moved_parts.end()) continue;
+    one.part = static_cast<parts::Part>(d);
+    one.global = false;
+    try {
+      if (edit(face, one, options).reached) out.parts.push_back(d);
+    } catch (const Error&) {  // this part cannot serve the request (range, a part that cannot move m)
+    }
+  }
+  if (out.parts.empty() && !req.global) {
+    one.part.reset();
+    one.global = true;
+    out.global = edit(face, one, options).reached;
+  }
+  return out;
 }
 
 EditResult FaceEditor::edit(const mesh::Vertices& face, const mapping::EditRequest& req,

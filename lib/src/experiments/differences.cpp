@@ -2,6 +2,7 @@
 
 #include "partface/base/error.hpp"
 #include "partface/blend/blender.hpp"
+#include "partface/blend/fast_blender.hpp"
 #include "partface/build/build.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/model/geometric_error.hpp"
@@ -73,7 +74,7 @@ WeightingStudy weighting_study(const Context& c, double threshold_mm, std::uint6
   std::array<int, parts::kNumParts> all{};
   for (int d = 0; d < parts::kNumParts; ++d) all[d] = m.parts[d].num_components();
   const blend::Blender blender(m.reference, m.mask);
-  const model::FastBlender fast(m, blender, all);
+  const blend::FastBlender fast(m, blender, all);
   const auto set = build::evaluation_set(m, c.data);
   const auto& own = c.file().selection;
   for (const auto weighting : {model::ErrorWeighting::vertex, model::ErrorWeighting::area}) {

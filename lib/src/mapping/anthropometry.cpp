@@ -394,7 +394,7 @@ CalibratedEdit calibrate_edit(const model::PartModel& m, const AnthropometricMod
   }
 }
 
-mesh::Vertices composite(const model::PartModel& m, const blend::PartPositions& X) {
+mesh::Vertices composite(const model::PartModel& m, const model::PartPositions& X) {
   mesh::Vertices V = X[static_cast<int>(parts::Part::mask)];
   for (int v = 0; v < m.reference.num_vertices(); ++v) V.row(v) = X[m.mask.labels[v]].row(v);
   return V;

@@ -81,7 +81,7 @@ void report_step(const SelectionOptions& opt, const SelectionResult& result, int
 // The greedy loop of both paths. `evaluate(cand, counts)` gives the global error with each candidate part's
 // next eigenvector added (entries of `cand`); `commit(d, j)` gives part d its eigenvector j.
 template <typename Evaluate, typename Commit>
-SelectionResult greedy(const model::FastBlender& fb, const SelectionOptions& opt, GlobalError current,
+SelectionResult greedy(const blend::FastBlender& fb, const SelectionOptions& opt, GlobalError current,
                        Evaluate evaluate, Commit commit) {
   SelectionResult result;
   std::array<int, parts::kNumParts> counts{};
@@ -128,11 +128,11 @@ SelectionResult greedy(const model::FastBlender& fb, const SelectionOptions& opt
 
 // Face-major: each face's state (FastBlender::Face) is evaluated for every candidate while it is in cache.
 template <typename S>
-SelectionResult select_incrementally(const model::FastBlender& fb, const std::vector<FaceRef>& faces,
-                                     const model::FastBlender::ErrorPoints& points,
+SelectionResult select_incrementally(const blend::FastBlender& fb, const std::vector<FaceRef>& faces,
+                                     const blend::FastBlender::ErrorPoints& points,
                                      const std::vector<int>* rows, const SelectionOptions& opt) {
   const int nf = static_cast<int>(faces.size());
-  using State = model::FastBlender::BasicFace<S>;
+  using State = blend::FastBlender::BasicFace<S>;
   std::vector<std::unique_ptr<State>> state(faces.size());
   parallel_for(nf, opt.threads, [&](int i) {
     state[static_cast<std::size_t>(i)] =
@@ -157,7 +157,7 @@ SelectionResult select_incrementally(const model::FastBlender& fb, const std::ve
 
 }  // namespace
 
-GlobalError global_error(const model::FastBlender& fb, const EvaluationSet& set,
+GlobalError global_error(const blend::FastBlender& fb, const EvaluationSet& set,
                          const std::array<int, parts::kNumParts>& counts, const blend::BlendOptions& options,
                          int threads, const Eigen::VectorXd& vertex_weights) {
   if (!set.truth_rows.empty())
@@ -172,7 +172,7 @@ GlobalError global_error(const model::FastBlender& fb, const EvaluationSet& set,
   return summarize(faces, e);
 }
 
-SelectionResult select_eigenvectors(const model::FastBlender& fb, const EvaluationSet& set,
+SelectionResult select_eigenvectors(const blend::FastBlender& fb, const EvaluationSet& set,
                                     const SelectionOptions& opt) {
   const auto faces = all_faces(set);
   if (set.train_b.empty() || set.validation_b.empty())
@@ -180,7 +180,7 @@ SelectionResult select_eigenvectors(const model::FastBlender& fb, const Evaluati
   if (!set.truth_rows.empty() && !opt.incremental)
     throw Error("selection: faces that hold only the face states' rows need the incremental path");
   if (opt.incremental) {
-    const model::FastBlender::ErrorPoints points = fb.error_points(opt.vertex_weights, opt.max_error_points);
+    const blend::FastBlender::ErrorPoints points = fb.error_points(opt.vertex_weights, opt.max_error_points);
     using P = SelectionOptions::Precision;
     const std::size_t bytes = fb.face_state_bytes(points) * faces.size();
     const bool compact = opt.state_precision == P::float32 ||

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "partface/mesh/laplacian.hpp"
+#include "partface/model/part_model.hpp"
 #include "partface/parts/mask.hpp"
 
 namespace partface::blend {
@@ -33,15 +34,28 @@ struct BlendIteration {
 // that iteration, for example to follow D_GE to a ground truth (Fig. 5).
 using OnIteration = std::function<void(int iteration, const mesh::Vertices& V)>;
 
+using Rotations = std::array<Eigen::Matrix3d, parts::kNumParts>;  // R_d per part (R_mask = I)
+
 struct BlendResult {
   mesh::Vertices V;  // #V by 3
   std::vector<BlendIteration> iterations;
-  std::array<Eigen::Matrix3d, parts::kNumParts> R;
+  Rotations R;
   bool converged = false;  // the stop rule fired before the iteration budget ran out
 };
 
-// Part reconstructions: X[d] is #V by 3; only the rows of part d's PCA domain are read.
-using PartPositions = std::array<mesh::Vertices, parts::kNumParts>;
+// The rotation iterations of every blend, and their stop rule: iteration k solves with the current
+// rotations (solve(k, R)); with options.rotations the four blended parts' rotations are then refitted
+// (refit(R) returns them all, the mask's left at I), and the iterations stop once the mean over the four
+// of ||R_d(k) - R_d(k-1)||_F falls below options.tolerance, or after max_iterations solves.
+struct RotationIterations {
+  Rotations solve;   // the rotations of the last solve
+  Rotations latest;  // refitted after it (I without rotations)
+  std::vector<BlendIteration> iterations;
+  bool converged = false;  // the stop rule fired before the budget ran out
+};
+RotationIterations iterate_rotations(const BlendOptions& options,
+                                     const std::function<void(int iteration, const Rotations& R)>& solve,
+                                     const std::function<Rotations(const Rotations& R)>& refit);
 
 // Precompute once per topology and mask, blend many: builds the cotangent Laplacian of `reference`
 // (quads split along their shorter diagonal on it) and factors -L_II (sparse Cholesky).
@@ -52,7 +66,7 @@ class Blender {
   Blender(Blender&&) noexcept;
   Blender& operator=(Blender&&) noexcept;
 
-  BlendResult blend(const PartPositions& X, const BlendOptions& options = {},
+  BlendResult blend(const model::PartPositions& X, const BlendOptions& options = {},
                     const OnIteration& on_iteration = {}) const;
 
   // Solves L_II Y = rhs for #inner by c right-hand sides (throws if the solve fails).
@@ -81,7 +95,7 @@ class Blender {
 };
 
 // One-shot: build a Blender and blend once.
-BlendResult blend_parts(const mesh::Mesh& reference, const parts::PartMask& mask, const PartPositions& X,
-                        const BlendOptions& options = {});
+BlendResult blend_parts(const mesh::Mesh& reference, const parts::PartMask& mask,
+                        const model::PartPositions& X, const BlendOptions& options = {});
 
 }  // namespace partface::blend

@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "partface/blend/fast_blender.hpp"
 #include "partface/build/model_file.hpp"
 #include "partface/edit/closed_loop.hpp"
 #include "partface/mapping/anthropometry.hpp"
@@ -144,6 +145,16 @@ class FaceEditor {
   std::vector<int> moved_parts(const mapping::EditRequest& request, Mode mode) const;
   // The parts request.part may name for measurement m (sorted), as above.
   std::vector<int> part_choices(int measurement) const;
+  // For measurement m that `result` (this request's edit of `face`) did not reach: the parts that reach it
+  // alone on this face (request.part values among part_choices(m) not moved already, sorted), and when none
+  // does, whether the global edit reaches it (asked only when the request was not global). Each is an edit
+  // of m's change alone.
+  struct Reaching {
+    std::vector<int> parts;
+    bool global = false;
+  };
+  Reaching what_reaches(const mesh::Vertices& face, const mapping::EditRequest& request, int m,
+                        const EditResult& result, const EditOptions& options = {}) const;
   // The independent solves of a local edit: its changes grouped so that two changes whose moved parts
   // overlap are solved together (request-change indices per group, and the group's moved parts). Edits on
   // separate parts compose: each part's core moves as its own edits alone move it.
@@ -155,7 +166,7 @@ class FaceEditor {
 
   const model::PartModel& model() const { return model_; }
   const mapping::AnthropometricModel& anthropometry() const { return anth_; }
-  const model::FastBlender& fast_blender() const { return *fast_; }
+  const blend::FastBlender& fast_blender() const { return *fast_; }
   const blend::BlendOptions& blend_options() const { return blend_; }
   const mesh::InteriorEdges& edges() const { return edges_; }
   const LandmarkFrame& frame() const { return frame_; }
@@ -184,7 +195,7 @@ class FaceEditor {
   const mapping::AnthropometricModel& anth_;  // *anth_ptr_
   blend::BlendOptions blend_;
   std::unique_ptr<blend::Blender> blender_;
-  std::unique_ptr<model::FastBlender> fast_;
+  std::unique_ptr<blend::FastBlender> fast_;
   mesh::InteriorEdges edges_;
   LandmarkFrame frame_;
   struct SetSlot {

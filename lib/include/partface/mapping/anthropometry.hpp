@@ -178,6 +178,6 @@ bool share_landmarks(int a, int b, const measure::Landmarks& landmarks);
 MeasurementChange parse_change(const std::string& text);
 
 // A mesh whose every vertex comes from its own part's reconstruction (the parts before blending).
-mesh::Vertices composite(const model::PartModel& model, const blend::PartPositions& X);
+mesh::Vertices composite(const model::PartModel& model, const model::PartPositions& X);
 
 }  // namespace partface::mapping

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "partface/base/progress.hpp"
+#include "partface/blend/fast_blender.hpp"
 #include "partface/model/part_model.hpp"
 
 namespace partface::select {
@@ -35,7 +36,7 @@ struct SelectionOptions {
   // the face's state is built, from the thread that built it: that truth is not read after it, so a caller
   // may release it. The reference path reads the truths to the end and never calls it.
   std::function<void(int)> on_state_built;
-  // The incremental path's face states (model::FastBlender::BasicFace) in double or in float; automatic:
+  // The incremental path's face states (blend::FastBlender::BasicFace) in double or in float; automatic:
   // float when the states in double would take more than kDoubleStateLimit (the ICT template's 119 faces
   // take 60 MB, the 1.5 mm remesh's 154 faces 0.37 GB, its 1,019 faces 2.4 GB).
   enum class Precision { automatic, float64, float32 };
@@ -62,12 +63,12 @@ struct SelectionResult {
 struct EvaluationSet {
   std::vector<const mesh::Vertices*> train_truth, validation_truth;
   std::vector<model::PartWeights> train_b, validation_b;
-  // When the truths hold only the rows the face states read (model::error_point_vertices, the incremental
+  // When the truths hold only the rows the face states read (blend::error_point_vertices, the incremental
   // path only): vertex v's row, -1 for those left out. Empty: every vertex, v's at v.
   std::vector<int> truth_rows;
 };
 
-SelectionResult select_eigenvectors(const model::FastBlender& blender, const EvaluationSet& faces,
+SelectionResult select_eigenvectors(const blend::FastBlender& blender, const EvaluationSet& faces,
                                     const SelectionOptions& options);
 
 // The global error and its two medians for fixed counts (used by selection and reports).
@@ -75,7 +76,7 @@ struct GlobalError {
   double error = 0, train_median = 0, validation_median = 0;
   std::array<double, parts::kNumParts> part_error{};
 };
-GlobalError global_error(const model::FastBlender& blender, const EvaluationSet& faces,
+GlobalError global_error(const blend::FastBlender& blender, const EvaluationSet& faces,
                          const std::array<int, parts::kNumParts>& counts, const blend::BlendOptions& options,
                          int threads = 2, const Eigen::VectorXd& vertex_weights = {});
 
