@@ -122,6 +122,7 @@ partface_area(build
   SOURCES
     src/build/build.cpp
     src/build/model_file.cpp
+    src/build/model_tools.cpp
   AREAS mapping)
 partface_area(registration
   SOURCES

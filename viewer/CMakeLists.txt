@@ -5,6 +5,7 @@ add_library(partface_viewer
   src/part_figure.cpp
   src/heatmap.cpp
   src/figure.cpp
+  src/paper_figures.cpp
   src/charts.cpp
   src/edit_session.cpp
   src/view_app.cpp
@@ -31,6 +32,7 @@ add_executable(partface
   apps/partface_main.cpp
   apps/cmd_data.cpp
   apps/cmd_annotate.cpp
+  apps/cmd_build.cpp
   apps/cmd_model.cpp
   apps/cmd_edit.cpp
   apps/cmd_register.cpp

@@ -35,31 +35,12 @@ int run_measure(const MeasureArgs& a) {
                                       {{"--out", a.out}});
   const mesh::Mesh m = read_mesh_mm(a.mesh, a.unit);
   const measure::Landmarks lm = measure::read_landmarks(project_file(a.landmarks));
-  if (lm.vertex_count != m.num_vertices()) {
-    throw file_error(a.mesh, "has " + std::to_string(m.num_vertices()) + " vertices; the landmarks are for " +
-                                 std::to_string(lm.vertex_count));
-  }
-  // Landmarks are vertex indices: on another numbering of the same surface they would measure nonsense.
-  if (!lm.topology.empty() && lm.topology != mesh::topology_fingerprint(m.F)) {
-    throw file_error(a.mesh,
-                     "its polygons are not the landmark file's template (" + mesh::topology_fingerprint(m.F) +
-                         ", expected " + lm.topology +
-                         "): renumbered vertices or another topology; register it to the template first");
-  }
+  measure::check_landmarks_fit(lm, m, a.mesh);
   const Eigen::VectorXd values = measure::measure_all(m.V, lm);
   const auto& table = measure::measurement_table();
   std::ostringstream out;
   if (a.csv || !a.out.empty()) {
-    out << "abbr,name,value,unit,norm_min,norm_max,in_norm,home\n";
-    for (std::size_t i = 0; i < table.size(); ++i) {
-      const auto& d = table[i];
-      const double v = values(static_cast<Eigen::Index>(i));
-      char buf[256];
-      std::snprintf(buf, sizeof buf, "%s,%s,%.4f,%s,%g,%g,%s,%s\n", d.abbr.c_str(), d.name.c_str(), v,
-                    measure::unit_symbol(d.unit), d.norm_min, d.norm_max,
-                    (v >= d.norm_min && v <= d.norm_max) ? "yes" : "no", measure::home_text(d).c_str());
-      out << buf;
-    }
+    out << measure::measurements_csv(values);
   } else {
     char buf[256];
     std::snprintf(buf, sizeof buf, "%-6s %-42s %10s  %-6s %-11s %s\n", "abbr", "measurement", "value", "unit",
@@ -74,11 +55,10 @@ int run_measure(const MeasureArgs& a) {
       out << buf;
     }
   }
-  if (!a.out.empty()) {
+  if (!a.out.empty())
     partface::write_text_atomically(a.out, out.str());
-  } else {
+  else
     std::cout << out.str();
-  }
   return 0;
 }
 

@@ -53,32 +53,12 @@ ScanToEdit prepare_scan(const EditArgs& a, const build::BuiltModel& built) {
   const auto& m = built.model;
   ScanToEdit s;
   s.scan = read_mesh_mm(a.scan, a.unit, &s.scale);
-  const measure::Landmarks* landmarks =
-      built.anthropometry.landmarks.items.empty() ? nullptr : &built.anthropometry.landmarks;
-  const std::vector<char> face = registration::face_region(m, landmarks);
-  std::vector<int> face_vertices;
-  for (std::size_t v = 0; v < face.size(); ++v)
-    if (face[v]) face_vertices.push_back(static_cast<int>(v));
-  if (!a.registered.empty()) {
-    // Registered before (partface register, the scan's frame and unit): its pose is the rigid fit of the
-    // template's face region onto it.
+  if (!a.registered.empty()) {  // registered before, in the scan's frame and unit
     mesh::Mesh reg = mesh::read_mesh(a.registered);
-    if (auto diff = mesh::topology_difference(m.reference, reg))
-      throw file_error(a.registered, *diff + " (model topology; partface register writes it)");
-    s.registered = reg.V * s.scale;
-    // It must overlay the scan (the scan's frame, not --frame model's).
-    std::vector<double> d;
-    for (const auto& p : mesh::closest_surface_points(s.scan.V, mesh::triangulate(s.scan.F, s.scan.V),
-                                                      mesh::gather(s.registered, face_vertices)))
-      d.push_back(p.distance);
-    if (const double median = quantile(d, 0.5); !(median < 2.0))
-      throw file_error(
-          a.registered,
-          format("lies %.1f mm from the scan (median over the face): not its registration in the "
-                 "scan's frame (partface register without --frame model)",
-                 median));
-    s.pose = mesh::to_matrix(
-        mesh::kabsch(mesh::gather(m.reference.V, face_vertices), mesh::gather(s.registered, face_vertices)));
+    reg.V *= s.scale;
+    const auto& lm = built.anthropometry.landmarks;
+    s.pose = registration::registration_pose(m, lm.items.empty() ? nullptr : &lm, s.scan, reg, a.registered);
+    s.registered = std::move(reg.V);
     return s;
   }
   const registration::RegisterResult r =
@@ -110,26 +90,10 @@ std::string unreached_message(const edit::FaceEditor& editor, const mesh::Vertic
     if (!req.part && !req.global)
       who = std::string(r.moved_parts.size() > 1 ? "its home parts (" : "its home part (") + moved + ")";
     std::string line = std::string(buf) + ": " + who + " cannot reach it";
-    mapping::EditRequest one = req;
-    one.changes.clear();
-    one.scale.clear();
-    for (const auto& c : req.changes)
-      if (c.measurement == m) one.changes.push_back(c);
+    const edit::FaceEditor::Reaching reach = editor.what_reaches(face, req, m, r, options);
     std::vector<std::string> helps;
-    for (int d : editor.part_choices(m)) {
-      if (std::find(r.moved_parts.begin(), r.moved_parts.end(), d) != r.moved_parts.end()) continue;
-      one.part = static_cast<parts::Part>(d);
-      one.global = false;
-      try {
-        if (editor.edit(face, one, options).reached) helps.push_back("--part " + parts::part_names()[d]);
-      } catch (const Error&) {
-      }
-    }
-    if (helps.empty() && !req.global) {
-      one.part.reset();
-      one.global = true;
-      if (editor.edit(face, one, options).reached) helps.push_back("--global");
-    }
+    for (int d : reach.parts) helps.push_back("--part " + parts::part_names()[d]);
+    if (reach.global) helps.push_back("--global");
     std::string list;
     for (const auto& h : helps) list += (list.empty() ? "" : " or ") + h;
     line += helps.empty() ? " (no other part reaches it alone on this face)" : "; " + list + " reaches it";

@@ -1,25 +1,20 @@
 // partface experiment: the experiments of lib/README.md §10 (CSV tables and .vtp fields).
-#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-#include <mutex>
 #include <optional>
-#include <sstream>
 
 #include "commands.hpp"
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
-#include "partface/base/parallel.hpp"
 #include "partface/build/model_file.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/registration_study.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
-#include "partface/select/measurement_selection.hpp"
 #include "partface/viewer/figure.hpp"
-#include "partface/viewer/scene.hpp"
+#include "partface/viewer/paper_figures.hpp"
 
 namespace partface::app {
 namespace {
@@ -108,9 +103,7 @@ int run_random_edits(const RandomArgs& a) {
   o.coupling = mapping::coupling_from_name(a.coupling);
   o.threads = a.threads;
   o.report = terminal_reporter(a.quiet);
-  std::vector<std::string> closed_methods;
-  for (const auto& m : methods.models)  // the paper's pipeline is open loop by definition
-    if (m->name().rfind("ours-paper", 0) != 0) closed_methods.push_back(m->name());
+  const std::vector<std::string> closed_methods = experiments::closed_loop_methods(methods);
   std::optional<experiments::RandomEditsResult> open, closed;
   if (a.protocol == "both" && !closed_methods.empty()) {
     auto both = experiments::random_edits_both(ctx, methods, o, closed_methods);  // one pass
@@ -147,13 +140,6 @@ struct LocalityArgs : CommonArgs {
   bool no_average = false;
 };
 
-std::string file_label(const std::string& edit) {
-  std::string s;
-  for (char ch : edit)
-    if (std::isalnum(static_cast<unsigned char>(ch)) || ch == '+' || ch == '-' || ch == '.') s += ch;
-  return s;
-}
-
 int run_locality(const LocalityArgs& a) {
   for (const auto& e : a.edits) (void)mapping::parse_change(e);  // bad arguments fail before any work
   (void)experiments::parse_methods(a.methods);
@@ -167,15 +153,7 @@ int run_locality(const LocalityArgs& a) {
   o.average_over_all = !a.no_average;
   o.threads = a.threads;
   const auto r = experiments::locality(ctx, methods, a.edits, o);
-  const fs::path dir = fs::path(a.out) / "locality";
-  partface::ensure_writable_dir(dir.string());
-  const auto& m = ctx.file().model;
-  for (std::size_t i = 0; i < r.rows.size(); ++i) {
-    std::vector<int> zone(r.zone[i].begin(), r.zone[i].end());
-    io::write_vtp(dir / (file_label(r.rows[i].edit) + "_" + r.rows[i].method + ".vtp"),
-                  mesh::Mesh{r.edited[i], m.reference.F}, {{"displacement_mm", r.displacement[i]}},
-                  {{"part", m.mask.labels}, {"target_zone", zone}});
-  }
+  experiments::write_locality_fields(ctx, r, fs::path(a.out) / "locality");
   const std::string csv = experiments::locality_csv(r);
   partface::write_text_atomically(fs::path(a.out) / "locality.csv", csv);
   std::printf("validation face %d%s\n%s", r.face,
@@ -194,12 +172,9 @@ int run_nose_height(const NoseHeightArgs& a) {
   partface::ensure_writable_dir(a.out);
   const auto ctx = experiments::load_context(a.model, a.manifest, terminal_reporter(a.quiet));
   const auto r = experiments::nose_height(ctx, a.target);
-  std::ostringstream s;
-  s << "stage,nose_height_mm\nmean face," << r.mean_value << "\ntarget," << r.target << "\nsynthesized,"
-    << r.synthesized << "\nblended," << r.blended << "\nsynthesized (calibrated)," << r.synthesized_calibrated
-    << "\nblended (calibrated)," << r.blended_calibrated << "\nlocal edit (written mesh)," << r.local << "\n";
-  partface::write_text_atomically(fs::path(a.out) / "fig16_nose_height.csv", s.str());
-  std::printf("%s", s.str().c_str());
+  const std::string csv = experiments::nose_height_csv(r);
+  partface::write_text_atomically(fs::path(a.out) / "fig16_nose_height.csv", csv);
+  std::printf("%s", csv.c_str());
   return 0;
 }
 
@@ -229,77 +204,23 @@ int run_registration(const RegistrationArgs& a) {
   o.from_truth = a.from_truth;
   o.registration.fit.joint_prior = !a.part_prior;
   o.registration.threads = 1;
-  std::vector<experiments::RegistrationRow> rows(entries.size());
-  Progress progress(terminal_reporter(a.quiet), "register and compare", entries.size());
-  std::mutex step;
-  parallel_for(static_cast<int>(entries.size()), a.threads, [&](int i) {
-    const auto k = static_cast<std::size_t>(i);
-    rows[k] = experiments::evaluate_registration(built, entries[k], o, k);
-    std::lock_guard<std::mutex> lock(step);
-    progress.step();
-  });
-  progress.done();
+  const auto rows =
+      experiments::evaluate_registrations(built, entries, o, a.threads, terminal_reporter(a.quiet));
   const std::string csv = experiments::registration_csv(rows);
   partface::write_text_atomically(a.out, csv);
-  if (!a.figure.empty()) {
-    // The heat map of the correspondence error: per template vertex, the mean over the scans, on the
-    // model's mean face, front and side; beside the PNG its state (figure --state regenerates it) and field.
-    const fs::path png(a.figure);
-    const fs::path dir = png.parent_path().empty() ? fs::path(".") : png.parent_path();
-    const std::string field = png.stem().string() + ".vtp";
-    const auto f = experiments::registration_error_field(rows);
-    const auto& m = built.model;
-    const auto zeroed = [](Eigen::VectorXd v) {  // outside the face region: drawn as 0
-      for (Eigen::Index i = 0; i < v.size(); ++i)
-        if (!std::isfinite(v(i))) v(i) = 0;
-      return v;
-    };
-    std::vector<int> face(f.mean_mm.size());
-    for (Eigen::Index v = 0; v < f.mean_mm.size(); ++v)
-      face[static_cast<std::size_t>(v)] = std::isfinite(f.mean_mm(v));
-    partface::ensure_writable_dir(dir);
-    io::write_vtp(dir / field, m.reference,
-                  {{"mean_error_mm", zeroed(f.mean_mm)}, {"p95_error_mm", zeroed(f.p95_mm)}},
-                  {{"part", m.mask.labels}, {"face_region", face}});
-    viewer::FigureState st;
-    st.title =
+  if (!a.figure.empty())
+    viewer::write_registration_figure(
+        built.model, rows, a.figure,
         format("Correspondence error of the registration, mean over %zu raw scans (%s, %d landmarks given)",
-               rows.size(), a.only.c_str(), a.landmarks);
-    st.unit = "correspondence error (mm)";
-    st.range = {0.0, 5.0, true};
-    st.width = 1400;
-    st.height = 700;
-    // The outline is the face region's border: outside it nothing is scored (drawn as 0).
-    st.panels.push_back({"front", "outlined: the face region scored", field, "mean_error_mm", "face_region",
-                         false, nlohmann::json{{"view", "front"}, {"zoom", 1.3}}});
-    st.panels.push_back(
-        {"side", "", field, "mean_error_mm", "part", false, nlohmann::json{{"view", "side"}, {"zoom", 1.3}}});
-    viewer::write_figure_state(dir / (png.stem().string() + ".json"), st);
-    viewer::render_figure(st, dir, png);
-  }
+               rows.size(), a.only.c_str(), a.landmarks));
   std::printf("%s", csv.c_str());
-  std::vector<double> med, p95, lm, meas, ears;
-  int refused = 0;
-  for (const auto& r : rows) {
-    med.push_back(r.median_mm);
-    ears.push_back(r.ears_median_mm);
-    p95.push_back(r.p95_mm);
-    lm.push_back(r.landmark_mean_mm);
-    meas.push_back(r.measurement_mean_mm);
-    refused += !r.refusal.empty();
-  }
-  const auto mean = [](const std::vector<double>& v) {
-    double s = 0;
-    for (double x : v) s += x;
-    return v.empty() ? 0.0 : s / static_cast<double>(v.size());
-  };
+  const auto sum = experiments::summarize_registrations(rows);
   std::printf(
       "%zu scans (%s, %d landmarks given): correspondence error median %.3f mm (worst scan %.3f), 95th "
       "percentile %.3f mm (worst %.3f); landmarks %.3f mm on average; mm measurements off by %.3f mm on "
       "average; the ears (not scored) median %.3f mm; %d refused by the quality gate; wrote %s\n",
-      rows.size(), a.only.c_str(), a.landmarks, mean(med), *std::max_element(med.begin(), med.end()),
-      mean(p95), *std::max_element(p95.begin(), p95.end()), mean(lm), mean(meas), mean(ears), refused,
-      a.out.c_str());
+      rows.size(), a.only.c_str(), a.landmarks, sum.median_mm, sum.worst_median_mm, sum.p95_mm,
+      sum.worst_p95_mm, sum.landmark_mm, sum.measurement_mm, sum.ears_median_mm, sum.refused, a.out.c_str());
   return 0;
 }
 

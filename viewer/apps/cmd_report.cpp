@@ -29,6 +29,7 @@
 #include "partface/measure/measurements.hpp"
 #include "partface/model/cohort.hpp"
 #include "partface/viewer/charts.hpp"
+#include "partface/viewer/paper_figures.hpp"
 #include "partface/viewer/part_figure.hpp"
 #include "partface/viewer/report_page.hpp"
 #include "partface/viewer/scene.hpp"
@@ -365,13 +366,10 @@ int ours_budget(const build::BuiltModel& file) {
 experiments::RandomEditsPair random_edits_run(const experiments::Context& ctx,
                                               const experiments::Methods& methods, const ReportArgs& a,
                                               Reporter report) {
-  std::vector<std::string> closed_methods;
-  for (const auto& mm : methods.models)  // the paper's pipeline is open loop by definition
-    if (mm->name().rfind("ours-paper", 0) != 0) closed_methods.push_back(mm->name());
   // One pass for both protocols: ours' local edit closes its own loop, so it is edited once for both.
   auto ro = random_edit_options(a);
   ro.report = std::move(report);
-  return experiments::random_edits_both(ctx, methods, ro, closed_methods);
+  return experiments::random_edits_both(ctx, methods, ro, experiments::closed_loop_methods(methods));
 }
 
 experiments::RandomEditsResult random_edits_stage(const experiments::RandomEditsPair& both,
@@ -568,7 +566,7 @@ void locality_stage(const experiments::Context& ctx, const experiments::Methods&
       progress.step();
       continue;
     }
-    LocalityFigureOptions lo;
+    viewer::LocalityFigureOptions lo;
     lo.edit = sp.edit;
     lo.out = (out / "figures" / (sp.name + ".png")).string();
     lo.width = 400 * static_cast<int>(methods.models.size());
@@ -578,7 +576,7 @@ void locality_stage(const experiments::Context& ctx, const experiments::Methods&
     r.locked = true;
     lo.range = r;
     lo.closeups = true;
-    const auto f = write_locality_figure(ctx, methods, lo);
+    const auto f = viewer::write_locality_figure(ctx, methods, lo);
     page.image("figures/" + sp.name + ".png", sp.caption + " (blue 0 to red " + num(sp.range, 1) + " mm)");
     page.links({"figures/" + sp.name + ".json"});
     page.image("figures/" + sp.name + "_closeup.png",
@@ -882,8 +880,8 @@ void faces_stage(const experiments::Context& ctx, std::uint64_t seed, const fs::
   progress.step(0);
   for (const auto& sp : specs) {
     try {
-      const auto f =
-          write_face_figure(ctx, sp.kind, out / "figures" / (sp.name + ".png"), static_cast<unsigned>(seed));
+      const auto f = viewer::write_face_figure(ctx, sp.kind, out / "figures" / (sp.name + ".png"),
+                                               static_cast<unsigned>(seed));
       page.image("figures/" + sp.name + ".png", sp.caption);
       page.table(f.header, f.rows);
       page.links({"figures/" + sp.name + ".json"});

@@ -18,6 +18,7 @@ namespace partface::app {
 void add_data_commands(CLI::App& app);      // check, sample-ict, repair
 void add_annotate_commands(CLI::App& app);  // measure, make-landmarks, make-mask, transfer-annotations,
                                             // render-parts
+void add_build_commands(CLI::App& app);     // build
 void add_model_commands(
     CLI::App& app);  // build, reconstruct, blend-convergence, export-modes, export-statismo, info
 void add_edit_commands(CLI::App& app);        // edit
@@ -51,41 +52,6 @@ int run_build(const BuildArgs& args);
 // measurements).
 build::BuildOptions build_options(const BuildArgs& args, const measure::Landmarks* landmarks);
 
-// The locality comparison figure (shared by `figure locality` and `report`).
-struct LocalityFigureOptions {
-  std::string edit = "LL=+5mm", view = "front", out = "fig.png";
-  int face = -1, width = 2400, height = 620;
-  mapping::Coupling coupling = mapping::Coupling::dependent;
-  viewer::ColorMap colormap = viewer::ColorMap::paper;
-  std::optional<viewer::ColorRange> range;  // default: 0 to the largest displacement over the methods
-  std::string landmarks;                    // landmark JSON drawn as dots (absolute path), empty: none
-  bool with_faces = false;
-  // Also a close-up figure (<out stem>_closeup.png and .json): per method, the edited region before and
-  // after, shaded, and the crease field (dihedral-angle change, degrees) as a heat map.
-  bool closeups = false;
-  double crease_range = 30;  // degrees at the top of the crease colour bar
-};
-struct LocalityFigure {
-  std::filesystem::path png, state_file;
-  std::filesystem::path closeup_png, closeup_state;  // empty without closeups
-  int face = 0;
-  viewer::ColorRange range;
-  std::vector<experiments::LocalityRow> rows;
-};
-LocalityFigure write_locality_figure(const experiments::Context& context, const experiments::Methods& methods,
-                                     const LocalityFigureOptions& options);
-// The paper's figures of faces, shaded (experiments/face_figures.hpp): kind "generated-parts" (Fig. 4),
-// "all-measurements" (Fig. 7) or "random-faces" (Fig. 13). Writes the PNG, its state beside it (.json, so
-// `partface figure --state` regenerates it) and the meshes in <stem>_meshes/; returns the numbers behind it
-// as a table (header, rows).
-struct FaceFigure {
-  std::filesystem::path png, state_file;
-  std::vector<std::string> header;
-  std::vector<std::vector<std::string>> rows;
-};
-const std::vector<std::string>& face_figure_kinds();
-FaceFigure write_face_figure(const experiments::Context& context, const std::string& kind,
-                             const std::filesystem::path& png, unsigned seed);
 // The library's progress and notes on stderr (a bar on a terminal, a line per 10% on a pipe); silent when
 // quiet.
 Reporter terminal_reporter(bool quiet);

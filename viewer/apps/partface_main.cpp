@@ -85,6 +85,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "partface " + partface::version());
   partface::app::add_data_commands(app);
   partface::app::add_annotate_commands(app);
+  partface::app::add_build_commands(app);
   partface::app::add_model_commands(app);
   partface::app::add_edit_commands(app);
   partface::app::add_register_commands(app);

@@ -36,6 +36,15 @@ std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices) {
   return static_cast<std::uint64_t>(1.65 * own + 0.5e9);
 }
 
+void require_build_memory(std::size_t faces, std::size_t vertices) {
+  const auto need = build_memory_estimate(faces, vertices);
+  const auto room = memory_room();
+  if (need > room.bytes)
+    throw Error("the build of " + std::to_string(faces) + " faces of " + std::to_string(vertices) +
+                " vertices needs about " + format_bytes(need) + " of memory; " + room.limited_by +
+                " leaves " + format_bytes(room.bytes));
+}
+
 select::EvaluationSet evaluation_set(const PartModel& model, const AlignedCohort& data, int threads) {
   select::EvaluationSet s;
   const auto nt = static_cast<int>(data.train.size()), nv = static_cast<int>(data.validation.size());

@@ -1,16 +1,19 @@
 #include "partface/experiments/comparison.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 
+#include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
 #include "partface/base/parallel.hpp"
 #include "partface/base/progress.hpp"
 #include "partface/base/random.hpp"
 #include "partface/base/statistics.hpp"
 #include "partface/experiments/differences.hpp"
+#include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/topology.hpp"
@@ -233,6 +236,13 @@ RandomEditsResult random_edits(const Context& c, const Methods& methods, const R
   return std::move(run_edits(c, {{o.protocol, chosen(methods, o.methods)}}, o,
                              closed ? "random edits (closed loop)" : "random edits (open loop)")
                        .front());
+}
+
+std::vector<std::string> closed_loop_methods(const Methods& methods) {
+  std::vector<std::string> out;
+  for (const auto& m : methods.models)
+    if (m->name().rfind("ours-paper", 0) != 0) out.push_back(m->name());
+  return out;
 }
 
 RandomEditsPair random_edits_both(const Context& c, const Methods& methods, const RandomEditOptions& o,
@@ -521,6 +531,31 @@ NoseHeightResult nose_height(const Context& c, double target) {
   r.local = measure_nh(local.written);
   r.local_share_outside = local.locality;
   return r;
+}
+
+std::string nose_height_csv(const NoseHeightResult& r) {
+  std::ostringstream s;
+  s << "stage,nose_height_mm\nmean face," << r.mean_value << "\ntarget," << r.target << "\nsynthesized,"
+    << r.synthesized << "\nblended," << r.blended << "\nsynthesized (calibrated)," << r.synthesized_calibrated
+    << "\nblended (calibrated)," << r.blended_calibrated << "\nlocal edit (written mesh)," << r.local << "\n";
+  return s.str();
+}
+
+void write_locality_fields(const Context& c, const LocalityResult& r, const std::filesystem::path& folder) {
+  const auto label = [](const std::string& edit) {
+    std::string s;
+    for (char ch : edit)
+      if (std::isalnum(static_cast<unsigned char>(ch)) || ch == '+' || ch == '-' || ch == '.') s += ch;
+    return s;
+  };
+  ensure_writable_dir(folder);
+  const auto& m = c.file().model;
+  for (std::size_t i = 0; i < r.rows.size(); ++i) {
+    std::vector<int> zone(r.zone[i].begin(), r.zone[i].end());
+    io::write_vtp(folder / (label(r.rows[i].edit) + "_" + r.rows[i].method + ".vtp"),
+                  mesh::Mesh{r.edited[i], m.reference.F}, {{"displacement_mm", r.displacement[i]}},
+                  {{"part", m.mask.labels}, {"target_zone", zone}});
+  }
 }
 
 }  // namespace partface::experiments

@@ -4,8 +4,10 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <mutex>
 
 #include "partface/base/error.hpp"
+#include "partface/base/parallel.hpp"
 #include "partface/base/random.hpp"
 #include "partface/base/statistics.hpp"
 #include "partface/measure/measurements.hpp"
@@ -148,6 +150,41 @@ std::string registration_csv(const std::vector<RegistrationRow>& rows) {
                r.measurement_mean_mm, r.surface_p95_mm, r.prior_p95_mm, r.matched_share, r.shape_sd,
                r.ears_median_mm, r.seconds, r.refusal.empty() ? "" : ("\"" + r.refusal + "\"").c_str());
   return out;
+}
+
+std::vector<RegistrationRow> evaluate_registrations(const build::BuiltModel& model,
+                                                    const std::vector<data::RawScanEntry>& entries,
+                                                    const RegistrationStudyOptions& options, int threads,
+                                                    const Reporter& reporter) {
+  std::vector<RegistrationRow> rows(entries.size());
+  Progress progress(reporter, "register and compare", entries.size());
+  std::mutex step;
+  parallel_for(static_cast<int>(entries.size()), threads, [&](int i) {
+    const auto k = static_cast<std::size_t>(i);
+    rows[k] = evaluate_registration(model, entries[k], options, k);
+    std::lock_guard<std::mutex> lock(step);
+    progress.step();
+  });
+  progress.done();
+  return rows;
+}
+
+RegistrationSummary summarize_registrations(const std::vector<RegistrationRow>& rows) {
+  RegistrationSummary s;
+  if (rows.empty()) throw Error("registration summary: no scans");
+  for (const auto& r : rows) {  // sums, then the means (in this order, as the summary line always had them)
+    s.median_mm += r.median_mm;
+    s.p95_mm += r.p95_mm;
+    s.landmark_mm += r.landmark_mean_mm;
+    s.measurement_mm += r.measurement_mean_mm;
+    s.ears_median_mm += r.ears_median_mm;
+    s.worst_median_mm = std::max(s.worst_median_mm, r.median_mm);
+    s.worst_p95_mm = std::max(s.worst_p95_mm, r.p95_mm);
+    s.refused += !r.refusal.empty();
+  }
+  const double n = static_cast<double>(rows.size());
+  for (double* m : {&s.median_mm, &s.p95_mm, &s.landmark_mm, &s.measurement_mm, &s.ears_median_mm}) *m /= n;
+  return s;
 }
 
 }  // namespace partface::experiments

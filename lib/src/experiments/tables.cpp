@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <sstream>
 
 #include "partface/base/random.hpp"
@@ -134,6 +135,60 @@ std::string blend_convergence_csv(const std::vector<BlendTrace>& traces) {
         << fmt("%.6f", t.dge_mm[it]) << "," << (static_cast<int>(it) == t.stop_iteration ? 1 : 0) << "\n";
   }
   return o.str();
+}
+
+std::vector<std::pair<std::string, std::optional<std::string>>> model_tables(const build::BuiltModel& file,
+                                                                             const std::string& cohort) {
+  const auto& sel = file.selection;
+  const auto& anth = file.anthropometry;
+  std::vector<std::pair<std::string, std::optional<std::string>>> out;
+  const auto table = [&](const char* suffix, bool written, const std::function<std::string()>& text) {
+    out.emplace_back(suffix, written ? std::optional<std::string>(text()) : std::nullopt);
+  };
+  table(".table1.csv", true, [&] { return table1_csv(sel.counts); });
+  table(".selection.csv", !sel.steps.empty(), [&] { return selection_csv(sel); });
+  table(".table3.csv", !anth.empty(), [&] { return table3_csv(anth); });
+  table(".table3.md", !anth.empty(), [&] { return table3_markdown(anth, cohort); });
+  table(".measurement_selection.csv", !anth.empty(), [&] { return measurement_trajectory_csv(anth); });
+  return out;
+}
+
+std::string build_summary(const build::BuildResult& r, const std::string& cohort, std::size_t train,
+                          std::size_t validation, const std::string& out) {
+  std::string s;
+  const auto line = [&](const char* f, auto... args) {
+    char buf[1024];
+    std::snprintf(buf, sizeof buf, f, args...);
+    s += buf;
+  };
+  const auto& sel = r.file.selection;
+  const auto& anth = r.file.anthropometry;
+  const auto& m = r.file.model;
+  if (!anth.empty()) {
+    line("  Table 3 (measurements per part):");
+    for (int d = 0; d < parts::kNumParts; ++d)
+      line(" %s %zu", parts::part_names()[d].c_str(), anth.parts[d].measurements.size());
+    line("\n");
+  }
+  line("cohort %s: %zu train, %zu validation faces -> %s\n", cohort.c_str(), train, validation, out.c_str());
+  if (m.mask.transition_mm <= 0)
+    line("  transition zone: three rings, %.2f mm wide on the mean face\n",
+         parts::transition_width_mm(m.mask, m.reference));
+  line("  Table 1 (eigenvectors per part):");
+  for (int d = 0; d < parts::kNumParts; ++d) line(" %s %d", parts::part_names()[d].c_str(), sel.counts[d]);
+  line("\n");
+  if (sel.steps.size() > 1) {
+    const auto& s0 = sel.steps.front();
+    const auto& s1 = sel.steps.back();
+    line(
+        "  global error %.3f mm at 0 eigenvectors -> %.3f mm after %d steps (%s); medians train %.3f, "
+        "validation %.3f mm\n",
+        s0.error, s1.error, s1.step, sel.stop_reason.c_str(), s1.train_median, s1.validation_median);
+  }
+  line("  time:");
+  for (const auto& [name, seconds] : r.stage_seconds) line(" %s %.2f s;", name.c_str(), seconds);
+  line("\n");
+  return s;
 }
 
 }  // namespace partface::experiments

@@ -10,6 +10,7 @@
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
 #include "partface/io/json_read.hpp"
+#include "partface/mesh/topology.hpp"
 
 namespace partface::measure {
 namespace {
@@ -187,6 +188,17 @@ std::string landmarks_to_json(const Landmarks& lm) {
     j["landmarks"].push_back(item);
   }
   return j.dump(1) + "\n";
+}
+
+void check_landmarks_fit(const Landmarks& lm, const mesh::Mesh& m, const std::string& name) {
+  if (lm.vertex_count != m.num_vertices())
+    throw file_error(name, "has " + std::to_string(m.num_vertices()) + " vertices; the landmarks are for " +
+                               std::to_string(lm.vertex_count));
+  if (!lm.topology.empty() && lm.topology != mesh::topology_fingerprint(m.F))
+    throw file_error(name,
+                     "its polygons are not the landmark file's template (" + mesh::topology_fingerprint(m.F) +
+                         ", expected " + lm.topology +
+                         "): renumbered vertices or another topology; register it to the template first");
 }
 
 }  // namespace partface::measure

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
 #include <functional>
 #include <set>
 
@@ -315,6 +316,24 @@ const char* unit_symbol(Unit u) {
       return "index";
   }
   return "";
+}
+
+std::string measurements_csv(const Eigen::VectorXd& values) {
+  const auto& table = measurement_table();
+  if (values.size() != static_cast<Eigen::Index>(table.size()))
+    throw Error("measurements_csv: " + std::to_string(values.size()) + " values for " +
+                std::to_string(table.size()) + " measurements");
+  std::string out = "abbr,name,value,unit,norm_min,norm_max,in_norm,home\n";
+  for (std::size_t i = 0; i < table.size(); ++i) {
+    const auto& d = table[i];
+    const double v = values(static_cast<Eigen::Index>(i));
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%s,%s,%.4f,%s,%g,%g,%s,%s\n", d.abbr.c_str(), d.name.c_str(), v,
+                  unit_symbol(d.unit), d.norm_min, d.norm_max,
+                  (v >= d.norm_min && v <= d.norm_max) ? "yes" : "no", home_text(d).c_str());
+    out += buf;
+  }
+  return out;
 }
 
 }  // namespace partface::measure

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <utility>
 
@@ -81,6 +82,31 @@ std::vector<char> face_region(const model::PartModel& m, const measure::Landmark
                                         (V(v, 2) > z_min && V(v, 1) > y_min && V(v, 1) < y_max);
   }
   return face;
+}
+
+Eigen::Matrix4d registration_pose(const model::PartModel& m, const measure::Landmarks* landmarks,
+                                  const mesh::Mesh& scan, const mesh::Mesh& registered,
+                                  const std::string& name) {
+  if (auto diff = mesh::topology_difference(m.reference, registered))
+    throw file_error(name, *diff + " (model topology; partface register writes it)");
+  const std::vector<char> face = face_region(m, landmarks);
+  std::vector<int> face_vertices;
+  for (std::size_t v = 0; v < face.size(); ++v)
+    if (face[v]) face_vertices.push_back(static_cast<int>(v));
+  // It must overlay the scan (the scan's frame, not --frame model's).
+  std::vector<double> d;
+  for (const auto& p : mesh::closest_surface_points(scan.V, mesh::triangulate(scan.F, scan.V),
+                                                    mesh::gather(registered.V, face_vertices)))
+    d.push_back(p.distance);
+  if (const double median = quantile(d, 0.5); !(median < 2.0)) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.1f", median);
+    throw file_error(name, "lies " + std::string(buf) +
+                               " mm from the scan (median over the face): not its registration in the "
+                               "scan's frame (partface register without --frame model)");
+  }
+  return mesh::to_matrix(
+      mesh::kabsch(mesh::gather(m.reference.V, face_vertices), mesh::gather(registered.V, face_vertices)));
 }
 
 std::vector<char> fit_region(const model::PartModel& m, const measure::Landmarks* landmarks) {

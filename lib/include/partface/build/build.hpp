@@ -58,6 +58,10 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
 // 1.23 GB (0.97 GB resident), 1,019 faces of it (2.64 GB, kept in float past their alignment) at 4.71 GB
 // (3.76 GB resident); 154 ICT faces at 0.59 GB (0.38 GB resident).
 std::uint64_t build_memory_estimate(std::size_t faces, std::size_t vertices);
+// Refuses a build before any work when its estimate does not fit the memory there is (partface::memory_room:
+// RAM, cgroup, address-space limit), rather than std::bad_alloc halfway: throws one line saying how much it
+// needs and how much there is.
+void require_build_memory(std::size_t faces, std::size_t vertices);
 
 // The evaluation set for selection and reports: every aligned face with its full projection (the faces
 // projected on `threads` threads; the same weights whatever the count).

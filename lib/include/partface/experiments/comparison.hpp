@@ -3,6 +3,7 @@
 // edits, Fig. 9-12 locality of single-measurement edits, Fig. 16 nose height before and after blending.
 #include <array>
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -67,6 +68,9 @@ struct RandomEditsPair {
 RandomEditsPair random_edits_both(const Context& context, const Methods& methods,
                                   const RandomEditOptions& options,
                                   const std::vector<std::string>& closed_methods);
+// The methods the closed-loop protocol runs: all but the paper's pipeline (ours-paper-*, open loop by
+// definition), in `methods`' order.
+std::vector<std::string> closed_loop_methods(const Methods& methods);
 std::string random_edits_csv(const RandomEditsResult& r);          // one row per edit and method
 std::string random_edits_summary_csv(const RandomEditsResult& r);  // one row per method
 
@@ -111,6 +115,10 @@ struct LocalityOptions {
 LocalityResult locality(const Context& context, const Methods& methods, const std::vector<std::string>& edits,
                         const LocalityOptions& options);
 std::string locality_csv(const LocalityResult& r);
+// Each row's edited face as a field ParaView opens, in `folder`: <edit>_<method>.vtp (the edit's letters,
+// digits and + - .) with the displacement (mm), the part labels and the edit's target zone.
+void write_locality_fields(const Context& context, const LocalityResult& r,
+                           const std::filesystem::path& folder);
 // Columns: measurement, home, method, share_outside_home, share_beyond_face (LocalityResult::every).
 std::string locality_every_csv(const LocalityResult& r);
 int nearest_mean_validation_face(const Context& context);
@@ -145,5 +153,6 @@ struct NoseHeightResult {
   double blended_share_outside = 0, local_share_outside = 0;
 };
 NoseHeightResult nose_height(const Context& context, double target_mm);  // target_mm <= 0: the train max
+std::string nose_height_csv(const NoseHeightResult& r);  // stage,nose_height_mm: one row per stage
 
 }  // namespace partface::experiments

@@ -57,6 +57,22 @@ RegistrationErrorField registration_error_field(const std::vector<RegistrationRo
 RegistrationRow evaluate_registration(const build::BuiltModel& model, const data::RawScanEntry& entry,
                                       const RegistrationStudyOptions& options, std::size_t index);
 
+// Every entry through evaluate_registration, on `threads` threads (one scan each, options.registration's
+// threads inside), the rows in the entries' order; progress "register and compare" per scan.
+std::vector<RegistrationRow> evaluate_registrations(const build::BuiltModel& model,
+                                                    const std::vector<data::RawScanEntry>& entries,
+                                                    const RegistrationStudyOptions& options, int threads = 2,
+                                                    const Reporter& reporter = {});
+
+// The rows in one line's numbers: means over the scans (the worst scan's median and 95th percentile too)
+// and how many the quality gate refused.
+struct RegistrationSummary {
+  double median_mm = 0, worst_median_mm = 0, p95_mm = 0, worst_p95_mm = 0, landmark_mm = 0,
+         measurement_mm = 0, ears_median_mm = 0;
+  int refused = 0;
+};
+RegistrationSummary summarize_registrations(const std::vector<RegistrationRow>& rows);
+
 // The rows as CSV (a header, a row per scan).
 std::string registration_csv(const std::vector<RegistrationRow>& rows);
 

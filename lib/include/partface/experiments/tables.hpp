@@ -3,9 +3,11 @@
 // Table 3 and each part's measurement-selection trajectory, and Fig. 3 / Fig. 5's blend convergence.
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "partface/build/build.hpp"
 #include "partface/build/model_file.hpp"
 
 namespace partface::experiments {
@@ -15,6 +17,17 @@ std::string selection_csv(const select::SelectionResult& selection);
 std::string table3_csv(const mapping::AnthropometricModel& a);
 std::string table3_markdown(const mapping::AnthropometricModel& a, const std::string& cohort);
 std::string measurement_trajectory_csv(const mapping::AnthropometricModel& a);
+
+// The tables `partface build` writes beside a model file: each suffix (".table1.csv", ".selection.csv",
+// ".table3.csv", ".table3.md", ".measurement_selection.csv") with its text, or nullopt when the model has
+// nothing for it (no selection steps, no anthropometry: an earlier build's table there is removed, as it
+// does not describe this model).
+std::vector<std::pair<std::string, std::optional<std::string>>> model_tables(const build::BuiltModel& file,
+                                                                             const std::string& cohort);
+// The lines a build prints for one cohort's model written to `out`: Table 3 and Table 1 per part, the
+// transition zone's width, the selection's global error, the time per stage.
+std::string build_summary(const build::BuildResult& r, const std::string& cohort, std::size_t train,
+                          std::size_t validation, const std::string& out);
 
 // One blended mesh of Fig. 3 / Fig. 5: per iteration the mean rotation change and D_GE to the unblended
 // parts.

@@ -43,4 +43,9 @@ void write_landmarks(const std::filesystem::path& file, const Landmarks& landmar
 std::string landmarks_to_json(const Landmarks& landmarks);
 Landmarks parse_landmarks(const std::string& json_text, const std::string& source_name);
 
+// Landmarks are vertex indices: on another numbering of the same surface they would measure nonsense.
+// Throws "MESH_NAME: problem" when `mesh` has another vertex count than the landmarks' template, or (when
+// the file records it) other polygons.
+void check_landmarks_fit(const Landmarks& landmarks, const mesh::Mesh& mesh, const std::string& mesh_name);
+
 }  // namespace partface::measure

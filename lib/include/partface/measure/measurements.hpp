@@ -55,5 +55,7 @@ const char* unit_symbol(Unit u);
 
 // The home parts as one word: "nose", "mouth+mask".
 std::string home_text(const MeasurementDef& def);
+// The 33 values (measure_all's order) as CSV: abbr,name,value,unit,norm_min,norm_max,in_norm,home.
+std::string measurements_csv(const Eigen::VectorXd& values);
 
 }  // namespace partface::measure

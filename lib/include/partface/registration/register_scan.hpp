@@ -31,6 +31,14 @@ std::vector<char> face_region(const model::PartModel& model, const measure::Land
 // prediction elsewhere; the gate and the readout stay on the face region.
 std::vector<char> fit_region(const model::PartModel& model, const measure::Landmarks* landmarks);
 
+// The pose (model -> scan, 4x4 rigid) of a registration made before (`partface register`, the scan's frame,
+// mm): the rigid fit of the template's face region onto it. Throws partface::Error naming `name` when
+// `registered` is not in the model's topology or does not overlay the scan (median distance over the face
+// region 2 mm or more: a registration in the model's frame, or another scan's).
+Eigen::Matrix4d registration_pose(const model::PartModel& model, const measure::Landmarks* landmarks,
+                                  const mesh::Mesh& scan, const mesh::Mesh& registered,
+                                  const std::string& name);
+
 struct NamedPoint {
   std::string name;       // a landmark name of the model's landmarks (landmark_names())
   Eigen::Vector3d point;  // in the scan's frame, mm
