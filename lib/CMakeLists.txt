@@ -9,6 +9,13 @@ set(partface_areas "")
 function(partface_area area)
   cmake_parse_arguments(A "" "" "SOURCES;AREAS;LIBS" ${ARGN})
   add_library(partface_${area} STATIC ${A_SOURCES})
+  # Position-independent: the Python module (lib/python) links the areas into a shared object. Without
+  # semantic interposition (nothing interposes the library's own functions), so GCC inlines within a file
+  # as it does without -fPIC (-fPIC alone made the ICT build 15% slower).
+  set_target_properties(partface_${area} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(partface_${area} PRIVATE -fno-semantic-interposition)
+  endif()
   add_library(partface::${area} ALIAS partface_${area})
   set(tree ${CMAKE_CURRENT_BINARY_DIR}/areas/${area})
   file(MAKE_DIRECTORY ${tree}/partface)

@@ -1,0 +1,148 @@
+"""partface from Python: each call on the default data and on synthetic meshes, against the command."""
+import numpy as np
+import pytest
+
+import partface
+
+
+def quad_grid(n=4):
+    """A flat n x n grid of unit quads: ((n+1)^2, 3) float64 vertices, (n^2, 4) int polygons."""
+    xs, ys = np.meshgrid(np.arange(n + 1, dtype=float), np.arange(n + 1, dtype=float))
+    V = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], axis=1)
+    F = [[j * (n + 1) + i, j * (n + 1) + i + 1, (j + 1) * (n + 1) + i + 1, (j + 1) * (n + 1) + i]
+         for j in range(n) for i in range(n)]
+    return V, np.array(F, dtype=np.int32)
+
+
+@pytest.mark.parametrize("ext", ["obj", "ply"])
+def test_a_written_mesh_reads_back(tmp_path, ext):
+    V, F = quad_grid()
+    V[:, 2] = 0.1 * V[:, 0] * V[:, 1]
+    partface.write_mesh(tmp_path / f"g.{ext}", V, F)
+    V2, F2 = partface.read_mesh(tmp_path / f"g.{ext}")
+    assert V2.dtype == np.float64 and V2.shape == V.shape
+    np.testing.assert_allclose(V2, V, rtol=0, atol=1e-6)
+    assert isinstance(F2, np.ndarray) and F2.shape == (16, 4)
+    np.testing.assert_array_equal(F2, F)
+
+
+def test_mixed_polygons_come_back_as_a_list(tmp_path):
+    V, F = quad_grid(1)
+    V = np.vstack([V, [[2.0, 0.5, 0.0]]])
+    partface.write_mesh(tmp_path / "m.obj", V, [list(F[0]), [1, 4, 3]])
+    _, F2 = partface.read_mesh(tmp_path / "m.obj")
+    assert isinstance(F2, list) and [len(f) for f in F2] == [4, 3]
+
+
+def test_arrays_of_the_wrong_shape_or_dtype_raise_value_error(tmp_path):
+    V, F = quad_grid()
+    with pytest.raises(ValueError, match="float64"):
+        partface.write_mesh(tmp_path / "a.obj", V.astype(np.float32), F)
+    with pytest.raises(ValueError, match=r"\(#V, 3\)"):
+        partface.write_mesh(tmp_path / "a.obj", V[:, :2].copy(), F)
+    with pytest.raises(ValueError, match="integer"):
+        partface.write_mesh(tmp_path / "a.obj", V, F.astype(float))
+    with pytest.raises(ValueError, match="rows"):
+        partface.write_field(tmp_path / "a.vtp", V, F, bad=np.zeros(3))
+    assert not (tmp_path / "a.obj").exists() and not (tmp_path / "a.vtp").exists()
+
+
+def test_library_errors_raise_partface_error_with_its_message(tmp_path):
+    with pytest.raises(partface.Error, match="missing.obj"):
+        partface.read_mesh(tmp_path / "missing.obj")
+    (tmp_path / "not_a_model.h5").write_text("text")
+    with pytest.raises(partface.Error, match="not_a_model.h5"):
+        partface.Model.load(str(tmp_path / "not_a_model.h5"))
+    with pytest.raises(partface.Error, match="unknown measurement"):
+        partface.home_parts("XX")
+    V, F = quad_grid()
+    with pytest.raises(partface.Error, match=r"g\.stl: unsupported output format"):
+        partface.write_mesh(tmp_path / "g.stl", V, F)
+
+
+def test_a_field_file_holds_its_arrays(tmp_path):
+    V, F = quad_grid()
+    partface.write_field(tmp_path / "f.vtp", V, F, height=V[:, 0] * 2.0, offset=V * 0.5,
+                         part=np.arange(len(V), dtype=np.int32) % 3)
+    text = (tmp_path / "f.vtp").read_bytes()
+    assert text.startswith(b"<?xml") or text.startswith(b"<VTKFile")
+    for name in (b"height", b"offset", b"part"):
+        assert name in text
+
+
+def test_names_and_home_parts():
+    assert partface.part_names() == ["eyes", "nose", "mouth", "ears", "mask"]
+    names = partface.measurement_names()
+    assert len(names) == 33 and "NB" in names
+    assert partface.home_parts("NB") == ["nose"]
+    assert partface.__version__.count(".") == 2
+
+
+def test_a_model_loads_with_its_parts_and_measurements(model_path):
+    m = partface.Model.load(str(model_path))
+    V, F = m.reference
+    assert V.shape == (11248, 3) and F.shape[1] == 4
+    assert m.labels.shape == (11248,) and set(np.unique(m.labels)) <= set(range(5))
+    assert set(m.selected) == set(partface.part_names())
+    assert all(0 < m.selected[p] <= m.eigenvectors[p] for p in m.selected)
+    assert len(m.landmarks) > 40 and all(0 <= v < 11248 for vs in m.landmarks.values() for v in vs)
+    pos = m.landmark_positions(V)
+    assert set(pos) == set(m.landmarks)
+    one = next(n for n, vs in m.landmarks.items() if len(vs) == 1)
+    np.testing.assert_array_equal(pos[one], V[m.landmarks[one][0]])
+    assert "NB" in sum(m.measurements.values(), [])
+    assert m.home_part("NB") == ["nose"]
+
+
+def test_measurements_equal_the_commands(model_path, cli, tmp_path):
+    m = partface.Model.load(str(model_path))
+    V, F = m.reference
+    partface.write_mesh(tmp_path / "mean.obj", V, F)
+    rows = [line.split(",") for line in cli("measure", "--unit", "mm", tmp_path / "mean.obj", "--csv").splitlines()[1:]]
+    # The command measures the mesh as written (OBJ text: coordinates to 6 digits): Python measures that too.
+    W, _ = partface.read_mesh(tmp_path / "mean.obj")
+    got = m.measure(W)
+    assert len(got) == 33 and len(rows) == 33
+    for row in rows:
+        assert f"{got[row[0]]:.4f}" == row[2], row[0]
+    assert max(abs(m.measure(V)[k] - got[k]) for k in got) < 1e-3
+    with pytest.raises(ValueError, match="vertices"):
+        m.measure(V[:100].copy())
+
+
+def test_an_edit_writes_the_commands_mesh_byte_for_byte(model_path, cli, tmp_path):
+    m = partface.Model.load(str(model_path))
+    V, F = m.reference
+    cli("edit", model_path, "--set", "NB=+3mm", "--out", tmp_path / "cli.obj")
+    r = m.edit(V, {"NB": 3.0})
+    partface.write_mesh(tmp_path / "py.obj", r.written, F)
+    assert (tmp_path / "py.obj").read_bytes() == (tmp_path / "cli.obj").read_bytes()
+    assert r.reached and r.moved_parts == ["nose"] and r.home_parts == ["nose"]
+    assert abs(r.achieved["NB"] - 3.0) < 0.03 and abs(r.requested["NB"] - 3.0) < 1e-9
+    assert r.displacement.shape == (11248,) and r.displacement.max() == pytest.approx(r.max_mm)
+    # Local: nothing moves outside the nose and its rings.
+    assert r.locality == 0.0 and r.displacement[~r.zone].max() == 0.0
+    assert np.isfinite(r.crease) and r.crease >= 0.0
+
+
+def test_edit_many_equals_one_edit_at_a_time(model_path):
+    m = partface.Model.load(str(model_path))
+    V, _ = m.reference
+    requests = [{"NB": 2.0}, {"LL": "+4mm"}, {"NB": -1.5}]
+    many = m.edit_many(V, requests)
+    assert len(many) == 3
+    for req, r in zip(requests, many):
+        np.testing.assert_array_equal(r.written, m.edit(V, req).written)
+    assert many[1].moved_parts == ["mouth"]
+    with pytest.raises(partface.Error, match="unknown measurement"):
+        m.edit(V, {"XX": 1.0})
+
+
+def test_a_reconstruction_is_close_to_a_train_like_face(model_path):
+    m = partface.Model.load(str(model_path))
+    V, _ = m.reference
+    r = m.reconstruct(V)
+    assert r["V"].shape == V.shape and r["error_mm"].shape == (11248,)
+    assert 0.0 <= r["dge"] < 1.0  # the mean face is in the model's span
+    shifted = m.reconstruct(V + np.array([10.0, 0.0, 0.0]))  # another frame: reconstructed in it
+    np.testing.assert_allclose(shifted["V"], r["V"] + np.array([10.0, 0.0, 0.0]), atol=1e-6)
