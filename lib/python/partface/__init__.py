@@ -6,6 +6,8 @@ library's one-line message.
 """
 from ._partface import (  # noqa: F401
     Error,
+    Methods,
+    build,
     EditResult,
     Model,
     __version__,

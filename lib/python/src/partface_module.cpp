@@ -8,17 +8,22 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <chrono>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "partface/base/error.hpp"
 #include "partface/base/version.hpp"
+#include "partface/build/build.hpp"
 #include "partface/build/model_file.hpp"
 #include "partface/build/model_tools.hpp"
 #include "partface/edit/face_editor.hpp"
+#include "partface/experiments/comparison.hpp"
+#include "partface/experiments/context.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
 
 namespace py = pybind11;
@@ -152,6 +157,39 @@ std::vector<std::string> part_list(const std::vector<int>& parts) {
   return out;
 }
 
+// Python callables progress(stage, done, total) and note(line) as a Reporter (called from worker threads:
+// the GIL is taken for each call).
+Reporter python_reporter(const py::object& progress, const py::object& note = py::none()) {
+  Reporter r;
+  if (!progress.is_none()) {
+    auto fn = std::make_shared<py::object>(progress);
+    r.progress = [fn](const std::string& stage, std::size_t done, std::size_t total) {
+      py::gil_scoped_acquire gil;
+      (*fn)(stage, done, total);
+    };
+  }
+  if (!note.is_none()) {
+    auto fn = std::make_shared<py::object>(note);
+    r.note = [fn](const std::string& line) {
+      py::gil_scoped_acquire gil;
+      (*fn)(line);
+    };
+  }
+  return r;
+}
+
+baselines::Protocol protocol_from_name(const std::string& name) {
+  if (name == "open") return baselines::Protocol::open_loop;
+  if (name == "closed") return baselines::Protocol::closed_loop;
+  throw py::value_error("protocol: open or closed, not '" + name + "'");
+}
+
+// Every comparison method (ours and the baselines) built on a model's train faces.
+struct Methods {
+  std::shared_ptr<const experiments::Context> context;
+  std::shared_ptr<const experiments::Methods> methods;
+};
+
 }  // namespace
 
 PYBIND11_MODULE(_partface, m) {
@@ -274,6 +312,9 @@ PYBIND11_MODULE(_partface, m) {
             return mm;
           },
           py::arg("path"), "A model file written by `partface build`")
+      .def(
+          "save", [](const Model& mm, const std::string& path) { build::write_part_model(path, *mm.file); },
+          py::arg("path"), "Writes the model file (HDF5), atomically; `partface` reads it")
       .def_property_readonly("cohort", [](const Model& mm) { return mm.file->model.cohort; })
       .def_property_readonly("reference",
                              [](const Model& mm) {
@@ -401,4 +442,196 @@ PYBIND11_MODULE(_partface, m) {
       .def("home_part", [](const Model&, const std::string& abbr) {
         return part_list(edit::home_parts({measure::measurement_index(abbr)}));
       });
+
+  m.def(
+      "build",
+      [](const std::vector<py::object>& train, const std::vector<py::object>& validation, const py::object& F,
+         const std::string& mask, const std::optional<std::string>& landmarks, double threshold,
+         std::uint64_t seed, const std::string& dge, int threads, const std::string& cohort,
+         const py::object& progress, const py::object& note) {
+        model::CohortFaces faces;
+        faces.cohort = cohort;
+        for (const auto& V : train) faces.train.push_back(to_vertices(V, "train face"));
+        for (const auto& V : validation) faces.validation.push_back(to_vertices(V, "validation face"));
+        if (faces.train.empty()) throw py::value_error("train: no faces");
+        const mesh::Mesh reference{faces.train.front(), to_polygons(F)};
+        const parts::PartMask part_mask = parts::read_mask(mask, reference);
+        std::optional<measure::Landmarks> lm;
+        if (landmarks) lm = measure::read_landmarks(*landmarks);
+        build::BuildOptions o;
+        o.selection.threshold_mm = threshold;
+        o.selection.seed = seed;
+        o.selection.threads = threads;
+        o.landmarks = lm ? &*lm : nullptr;
+        o.error_weighting = model::parse_error_weighting(dge);
+        o.keep_aligned = false;
+        o.report = python_reporter(progress, note);
+        Model out;
+        {
+          py::gil_scoped_release release;
+          auto r = build::build_part_model(std::move(faces), reference.F, part_mask, o);
+          out.file = std::make_shared<const build::BuiltModel>(std::move(r.file));
+        }
+        out.path = "(built in Python)";
+        return out;
+      },
+      py::arg("train"), py::arg("validation"), py::arg("F"), py::arg("mask"),
+      py::arg("landmarks") = std::nullopt, py::arg("threshold") = 1.0, py::arg("seed") = 1,
+      py::arg("dge") = "area", py::arg("threads") = 2, py::arg("cohort") = "faces",
+      py::arg("progress") = py::none(), py::arg("note") = py::none(),
+      "A part-based model from faces in one topology (mm, #V by 3 each; at least 2 train and 1 validation): "
+      "Procrustes, per-part PCA, eigenvector selection, and with landmarks the measurement selection and "
+      "mapping, as `partface build`; progress(stage, done, total) and note(line) follow it");
+
+  // For the benchmark (tests/bench/bench_python_edit.py): the same edit as Model.edit, `repeats` times in
+  // C++, each call's seconds, so the cost of the Python boundary is the difference.
+  m.def(
+      "_edit_seconds_in_cpp",
+      [](const Model& mm, const py::object& V, const py::dict& changes, int repeats) {
+        const mesh::Vertices X = to_vertices(V, "V");
+        const auto req = make_request(changes, "dependent", {}, std::nullopt, false);
+        const auto& ed = mm.editor();
+        std::vector<double> seconds;
+        py::gil_scoped_release release;
+        for (int i = 0; i < repeats; ++i) {
+          const auto t0 = std::chrono::steady_clock::now();
+          const edit::EditResult r = ed.edit(X, req, {});
+          seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+          if (!r.reached) throw Error("benchmark edit did not reach its target");
+        }
+        return seconds;
+      },
+      py::arg("model"), py::arg("V"), py::arg("changes"), py::arg("repeats"));
+
+  py::class_<Methods>(m, "Methods")
+      .def(py::init([](const std::string& model, const std::string& manifest,
+                       const std::vector<std::string>& names, int clusters, const py::object& progress) {
+             Methods out;
+             const Reporter report = python_reporter(progress);
+             experiments::MethodOptions o;
+             o.report = report;
+             o.clustering.clusters = clusters;
+             for (const auto& n : names) (void)experiments::parse_methods(n);  // unknown names fail first
+             py::gil_scoped_release release;
+             out.context = std::make_shared<const experiments::Context>(
+                 experiments::load_context(model, manifest, report));
+             out.methods = std::make_shared<const experiments::Methods>(
+                 experiments::build_methods(*out.context, names, o));
+             return out;
+           }),
+           py::arg("model"), py::arg("manifest"), py::arg("methods") = experiments::method_names(),
+           py::arg("clusters") = 12, py::arg("progress") = py::none(),
+           "The comparison methods (ours-local, ours-global, ours-paper-local, ours-paper-global, global, "
+           "splocs-local, splocs-local-refit, splocs-global, cpca) built on the model's train faces (the "
+           "manifest "
+           "it was built from); progress(stage, done, total) follows the long steps")
+      .def_property_readonly("names",
+                             [](const Methods& mm) {
+                               std::vector<std::string> out;
+                               for (const auto& x : mm.methods->models) out.push_back(x->name());
+                               return out;
+                             })
+      .def_property_readonly("train_faces",
+                             [](const Methods& mm) {
+                               py::list out;
+                               for (const auto& V : mm.context->data.train) out.append(vertices_array(V));
+                               return out;
+                             })
+      .def_property_readonly("validation_faces",
+                             [](const Methods& mm) {
+                               py::list out;
+                               for (const auto& V : mm.context->data.validation)
+                                 out.append(vertices_array(V));
+                               return out;
+                             })
+      .def(
+          "edit",
+          [](const Methods& mm, const std::string& method, const py::object& V, const py::dict& changes,
+             const std::string& protocol, const std::string& coupling) {
+            const auto& file = mm.context->file();
+            const auto& a = file.anthropometry;
+            const mesh::Vertices X = to_vertices(V, "V");
+            if (X.rows() != file.model.reference.V.rows())
+              throw py::value_error("V: " + std::to_string(X.rows()) + " vertices, the model has " +
+                                    std::to_string(file.model.reference.V.rows()));
+            const auto req = make_request(changes, coupling, {}, std::nullopt, false);
+            const auto p = protocol_from_name(protocol);
+            const auto& model = mm.methods->get(method);
+            baselines::FaceEdit e;
+            std::vector<char> zone;
+            {
+              py::gil_scoped_release release;
+              const mesh::Vertices aligned = mesh::apply(mesh::kabsch(X, file.model.reference.V), X);
+              const auto goal = baselines::make_goal(a, measure::measure_all(aligned, a.landmarks), req);
+              e = model.edit_face(aligned, goal, p);
+              zone = baselines::target_zone(file, goal.edited);
+            }
+            const Eigen::VectorXd disp = e.displacement();
+            const Eigen::VectorXd f0 = measure::measure_all(e.before, a.landmarks);
+            const Eigen::VectorXd f1 = measure::measure_all(e.after, a.landmarks);
+            py::dict achieved;
+            for (const auto& c : req.changes)
+              achieved[measure::measurement_table()[static_cast<std::size_t>(c.measurement)].abbr.c_str()] =
+                  f1(c.measurement) - f0(c.measurement);
+            py::dict d;
+            d["before"] = vertices_array(e.before);
+            d["after"] = vertices_array(e.after);
+            d["displacement"] = vector_array(disp);
+            d["locality"] = baselines::locality_score(disp, zone);
+            d["achieved"] = achieved;
+            d["converged"] = e.converged;
+            return d;
+          },
+          py::arg("method"), py::arg("V"), py::arg("changes"), py::arg("protocol") = "open",
+          py::arg("coupling") = "dependent",
+          "One method's edit of a face (aligned to the model first; before and after in the model's frame): "
+          "before, after, displacement (#V, mm), locality (the share of it outside the home parts and their "
+          "rings), achieved (per edited measurement), converged")
+      .def(
+          "random_edits",
+          [](const Methods& mm, int count, std::uint64_t seed, const std::string& protocol,
+             const std::vector<std::string>& methods, const std::string& coupling, int threads,
+             const py::object& progress) {
+            experiments::RandomEditOptions o;
+            o.count = count;
+            o.seed = seed;
+            o.protocol = protocol_from_name(protocol);
+            o.methods = methods;
+            o.coupling = mapping::coupling_from_name(coupling);
+            o.threads = threads;
+            o.report = python_reporter(progress);
+            experiments::RandomEditsResult r;
+            {
+              py::gil_scoped_release release;
+              r = experiments::random_edits(*mm.context, *mm.methods, o);
+            }
+            py::list rows;
+            const auto& table = measure::measurement_table();
+            for (const auto& row : r.rows)
+              for (std::size_t k = 0; k < r.methods.size(); ++k) {
+                py::dict d;
+                d["method"] = r.methods[k];
+                d["face"] = row.face;
+                d["measurement"] = table[static_cast<std::size_t>(row.measurement)].abbr;
+                d["target"] = row.target;
+                d["start"] = row.start[k];
+                d["achieved"] = row.achieved[k];
+                d["share_outside"] = row.share_outside[k];
+                d["max_outside_mm"] = row.max_outside_mm[k];
+                d["crease_deg"] = row.crease_deg[k];
+                d["max_mm"] = row.max_mm[k];
+                rows.append(d);
+              }
+            py::dict out;
+            out["rows"] = rows;
+            out["csv"] = experiments::random_edits_csv(r);
+            out["summary_csv"] = experiments::random_edits_summary_csv(r);
+            return out;
+          },
+          py::arg("count") = 1000, py::arg("seed") = 1, py::arg("protocol") = "open",
+          py::arg("methods") = std::vector<std::string>{}, py::arg("coupling") = "dependent",
+          py::arg("threads") = 2, py::arg("progress") = py::none(),
+          "Fig. 15's random edits (the report's, the same seed the same edits): rows (one per edit and "
+          "method), "
+          "csv and summary_csv as `partface experiment random-edits` writes them");
 }

@@ -1,8 +1,11 @@
 """partface from Python: each call on the default data and on synthetic meshes, against the command."""
+import pathlib
+
 import numpy as np
 import pytest
 
 import partface
+from conftest import SOURCE
 
 
 def quad_grid(n=4):
@@ -146,3 +149,58 @@ def test_a_reconstruction_is_close_to_a_train_like_face(model_path):
     assert 0.0 <= r["dge"] < 1.0  # the mean face is in the model's span
     shifted = m.reconstruct(V + np.array([10.0, 0.0, 0.0]))  # another frame: reconstructed in it
     np.testing.assert_allclose(shifted["V"], r["V"] + np.array([10.0, 0.0, 0.0]), atol=1e-6)
+
+
+def test_every_method_edits_and_the_example_matches_the_command(model_path, cli, tmp_path):
+    import runpy
+    manifest = model_path.parent / "faces" / "manifest.csv"
+    names = ["ours-local", "global", "cpca"]
+    ms = partface.Methods(str(model_path), str(manifest), names)
+    assert ms.names == names and len(ms.train_faces) == 40 and len(ms.validation_faces) == 6
+    V = ms.validation_faces[0]
+    ours = ms.edit("ours-local", V, {"NB": -2.0})
+    glob = ms.edit("global", V, {"NB": -2.0})
+    assert ours["locality"] == 0.0 < glob["locality"]  # the global PCA leaks out of the nose
+    assert abs(ours["achieved"]["NB"] + 2.0) < 0.02
+    with pytest.raises(partface.Error, match="outside the train range"):
+        ms.edit("global", V, {"NB": 3.0})
+    with pytest.raises(partface.Error):
+        ms.edit("splocs-local", V, {"NB": -2.0})  # not built
+    with pytest.raises(ValueError, match="protocol"):
+        ms.edit("global", V, {"NB": -2.0}, protocol="sideways")
+    # The example script's table is the command's for the same edits.
+    out = tmp_path / "loc.png"
+    example = pathlib.Path(__file__).resolve().parents[1] / "examples" / "locality_per_method.py"
+    import sys
+    argv = sys.argv
+    try:
+        sys.argv = [str(example), str(model_path), str(manifest), "--count", "12", "--methods", ",".join(names),
+                    "--out", str(out)]
+        runpy.run_path(str(example), run_name="__main__")
+    finally:
+        sys.argv = argv
+    assert out.stat().st_size > 10000
+    cli("experiment", "random-edits", model_path, manifest, "--count", 12, "--protocol", "open", "--methods",
+        ",".join(names), "--out", tmp_path / "cli", "--quiet")
+    assert out.with_suffix(".csv").read_text() == (tmp_path / "cli" / "fig15_random_edits_summary.csv").read_text()
+
+
+def test_a_model_built_in_python_equals_the_commands(model_path, cli, tmp_path):
+    manifest = model_path.parent / "faces" / "manifest.csv"
+    rows = [line.split(",") for line in manifest.read_text().splitlines() if line and not line.startswith("#")]
+    rows = [r for r in rows if r[-1] in ("train", "validation")]
+    faces = {"train": [], "validation": []}
+    F = None
+    for r in rows:
+        V, F = partface.read_mesh(manifest.parent / r[0])
+        faces[r[-1]].append(V)  # sample-ict writes mm (the manifest's unit line)
+    assert "# unit: mm" in manifest.read_text()
+    notes = []
+    m = partface.build(faces["train"], faces["validation"], F, str(SOURCE / "scans" / "ict" / "mask.json"),
+                       str(SOURCE / "scans" / "ict" / "landmarks.json"), note=notes.append)
+    assert any("eigenvector selection done" in n for n in notes), notes
+    c = partface.Model.load(str(model_path))
+    assert m.selected == c.selected and m.measurements == c.measurements
+    m.save(str(tmp_path / "py.h5"))
+    again = partface.Model.load(str(tmp_path / "py.h5"))
+    np.testing.assert_array_equal(again.reference[0], c.reference[0])
