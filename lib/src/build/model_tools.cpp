@@ -6,21 +6,12 @@
 
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
+#include "partface/base/progress.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
 
 namespace partface::build {
-
-namespace {
-
-std::string fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
-
-}  // namespace
 
 Reconstruction reconstruct(const BuiltModel& f, const mesh::Vertices& face, bool all) {
   const auto& m = f.model;
@@ -78,7 +69,7 @@ int export_modes(const BuiltModel& f, int part, std::vector<int> modes, double s
   std::ostringstream ev;
   ev << "mode,eigenvalue_mm2,sd_mm,selected\n";
   for (int j = 0; j < P.num_components(); ++j)
-    ev << j << "," << fmt("%.9g", P.variance(j)) << "," << fmt("%.9g", std::sqrt(P.variance(j))) << ","
+    ev << j << "," << format("%.9g", P.variance(j)) << "," << format("%.9g", std::sqrt(P.variance(j))) << ","
        << (j < m.selected[d] ? 1 : 0) << "\n";
   partface::write_text_atomically(folder / (name_of_part + "_eigenvalues.csv"), ev.str());
   if (m.scores[d].size() > 0) {
@@ -88,7 +79,7 @@ int export_modes(const BuiltModel& f, int part, std::vector<int> modes, double s
     w << "\n";
     for (Eigen::Index i = 0; i < m.scores[d].cols(); ++i) {
       w << i;
-      for (Eigen::Index j = 0; j < m.scores[d].rows(); ++j) w << "," << fmt("%.9g", m.scores[d](j, i));
+      for (Eigen::Index j = 0; j < m.scores[d].rows(); ++j) w << "," << format("%.9g", m.scores[d](j, i));
       w << "\n";
     }
     partface::write_text_atomically(folder / (name_of_part + "_weights.csv"), w.str());

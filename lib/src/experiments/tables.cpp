@@ -6,20 +6,12 @@
 #include <functional>
 #include <sstream>
 
+#include "partface/base/progress.hpp"
 #include "partface/base/random.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/model/geometric_error.hpp"
 
 namespace partface::experiments {
-namespace {
-
-std::string fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
-
-}  // namespace
 
 std::string selection_csv(const select::SelectionResult& s) {
   std::ostringstream o;
@@ -29,9 +21,9 @@ std::string selection_csv(const select::SelectionResult& s) {
   o << "\n";
   for (const auto& st : s.steps) {
     o << st.step << "," << (st.part < 0 ? "start" : parts::part_names()[st.part]) << ","
-      << fmt("%.6f", st.error) << "," << fmt("%.6f", st.train_median) << ","
-      << fmt("%.6f", st.validation_median);
-    for (double e : st.part_error) o << "," << fmt("%.6f", e);
+      << format("%.6f", st.error) << "," << format("%.6f", st.train_median) << ","
+      << format("%.6f", st.validation_median);
+    for (double e : st.part_error) o << "," << format("%.6f", e);
     for (int c : st.counts) o << "," << c;
     o << "\n";
   }
@@ -77,8 +69,8 @@ std::string measurement_trajectory_csv(const mapping::AnthropometricModel& a) {
       o << parts::part_names()[d] << "," << s.step << ","
         << (s.measurement < 0 ? std::string("start")
                               : measure::measurement_table()[static_cast<std::size_t>(s.measurement)].abbr)
-        << "," << fmt("%.6f", s.mean_dge) << "," << fmt("%.4f", s.dni) << "," << fmt("%.4f", s.quality)
-        << "\n";
+        << "," << format("%.6f", s.mean_dge) << "," << format("%.4f", s.dni) << ","
+        << format("%.4f", s.quality) << "\n";
   return o.str();
 }
 
@@ -131,8 +123,8 @@ std::string blend_convergence_csv(const std::vector<BlendTrace>& traces) {
   for (std::size_t k = 0; k < traces.size(); ++k) {
     const auto& t = traces[k];
     for (std::size_t it = 0; it < t.rotation_change.size(); ++it)
-      o << k + 1 << "," << it + 1 << "," << fmt("%.6g", t.rotation_change[it]) << ","
-        << fmt("%.6f", t.dge_mm[it]) << "," << (static_cast<int>(it) == t.stop_iteration ? 1 : 0) << "\n";
+      o << k + 1 << "," << it + 1 << "," << format("%.6g", t.rotation_change[it]) << ","
+        << format("%.6f", t.dge_mm[it]) << "," << (static_cast<int>(it) == t.stop_iteration ? 1 : 0) << "\n";
   }
   return o.str();
 }
