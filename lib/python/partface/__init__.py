@@ -12,9 +12,11 @@ from ._partface import (  # noqa: F401
     Model,
     __version__,
     home_parts,
+    measure,
     measurement_names,
     part_names,
     read_mesh,
+    register,
     write_field,
     write_mesh,
 )

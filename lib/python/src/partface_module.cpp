@@ -15,6 +15,7 @@
 
 #include "partface/base/error.hpp"
 #include "partface/base/version.hpp"
+#include "partface/blend/blender.hpp"
 #include "partface/build/build.hpp"
 #include "partface/build/model_file.hpp"
 #include "partface/build/model_tools.hpp"
@@ -25,6 +26,7 @@
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
+#include "partface/registration/register_scan.hpp"
 
 namespace py = pybind11;
 using namespace partface;
@@ -125,9 +127,14 @@ struct Model {
   std::shared_ptr<const build::BuiltModel> file;
   std::string path;
   mutable std::shared_ptr<const edit::FaceEditor> editor_;
+  mutable std::shared_ptr<const blend::Blender> blender_;
   const edit::FaceEditor& editor() const {
     if (!editor_) editor_ = std::make_shared<const edit::FaceEditor>(file);
     return *editor_;
+  }
+  const blend::Blender& blender() const {  // the direct solve: any eigenvector count, in double
+    if (!blender_) blender_ = std::make_shared<const blend::Blender>(file->model.reference, file->model.mask);
+    return *blender_;
   }
 };
 
@@ -248,6 +255,19 @@ PYBIND11_MODULE(_partface, m) {
       },
       py::arg("path"), py::arg("V"), py::arg("F"),
       "A .vtp ParaView opens: each keyword a per-vertex field (float: #V or #V by 3) or labels (int: #V)");
+  m.def(
+      "measure",
+      [](const py::object& V, const std::string& landmarks) {
+        const mesh::Vertices X = to_vertices(V, "V");
+        const measure::Landmarks lm = measure::read_landmarks(landmarks);
+        if (X.rows() != lm.vertex_count)
+          throw py::value_error("V: " + std::to_string(X.rows()) + " vertices, " + landmarks + " is for " +
+                                std::to_string(lm.vertex_count));
+        return measurement_dict(measure::measure_all(X, lm));
+      },
+      py::arg("V"), py::arg("landmarks"),
+      "The 33 measurements of a face (mm) with a landmark file of its topology (JSON, `partface "
+      "make-landmarks`)");
   m.def("measurement_names", [] {
     std::vector<std::string> out;
     for (const auto& d : measure::measurement_table()) out.push_back(d.abbr);
@@ -439,6 +459,52 @@ PYBIND11_MODULE(_partface, m) {
           },
           py::arg("V"), py::arg("all") = false,
           "The face projected on the model and blended (its frame kept): V, per-vertex error_mm, D_GE")
+      .def(
+          "part",
+          [](const Model& mm, const std::string& name) {
+            const auto& P = mm.file->model.parts[static_cast<int>(parts::part_from_name(name))];
+            const auto n = static_cast<py::ssize_t>(P.domain.size());
+            py::dict d;
+            d["domain"] = py::array_t<int>(n, P.domain.data());
+            d["mean"] = vertices_array(mesh::unflatten(P.mean));
+            // basis[j]: eigenvector j as #domain by 3 (a k by #domain by 3 array)
+            py::array_t<double> basis({static_cast<py::ssize_t>(P.basis.cols()), n, py::ssize_t{3}});
+            for (Eigen::Index j = 0; j < P.basis.cols(); ++j)
+              std::copy(P.basis.col(j).data(), P.basis.col(j).data() + 3 * n,
+                        basis.mutable_data() + j * 3 * n);
+            d["basis"] = basis;
+            d["variance"] = vector_array(P.variance);
+            return d;
+          },
+          py::arg("name"),
+          "One part's PCA: domain (vertex indices), mean (#domain by 3, mm), basis (k by #domain by 3, "
+          "orthonormal eigenvectors), variance (k eigenvalues, mm^2)")
+      .def(
+          "blend",
+          [](const Model& mm, const py::dict& weights) {
+            const auto& pm = mm.file->model;
+            model::PartWeights b;  // a part not given: no eigenvector (its mean)
+            for (const auto& [k, v] : weights) {
+              const int p = static_cast<int>(parts::part_from_name(py::cast<std::string>(k)));
+              const auto w = py::cast<std::vector<double>>(v);
+              if (static_cast<int>(w.size()) > pm.parts[p].num_components())
+                throw py::value_error(py::cast<std::string>(k) + ": " + std::to_string(w.size()) +
+                                      " weights, the part has " +
+                                      std::to_string(pm.parts[p].num_components()) + " eigenvectors");
+              b[p] = Eigen::Map<const Eigen::VectorXd>(w.data(), static_cast<Eigen::Index>(w.size()));
+            }
+            const auto& blender = mm.blender();
+            blend::BlendResult r;
+            {
+              py::gil_scoped_release release;
+              r = blender.blend(model::part_positions(pm, b), mm.file->blend);
+            }
+            return vertices_array(r.V);
+          },
+          py::arg("weights"),
+          "The blended face (Eq. 1 and 5, the model's frame) for part weights {part: [b_0, b_1, ...]} (a "
+          "part "
+          "not given: its mean; weights in mm along the unit eigenvectors; the direct solve, in double)")
       .def("home_part", [](const Model&, const std::string& abbr) {
         return part_list(edit::home_parts({measure::measurement_index(abbr)}));
       });
@@ -482,6 +548,34 @@ PYBIND11_MODULE(_partface, m) {
       "A part-based model from faces in one topology (mm, #V by 3 each; at least 2 train and 1 validation): "
       "Procrustes, per-part PCA, eigenvector selection, and with landmarks the measurement selection and "
       "mapping, as `partface build`; progress(stage, done, total) and note(line) follow it");
+
+  m.def(
+      "register",
+      [](const Model& mm, const py::object& V, const py::object& F, const py::object& progress) {
+        const mesh::Mesh scan{to_vertices(V, "scan V"), to_polygons(F)};
+        const auto& lm = mm.file->anthropometry.landmarks;
+        registration::RegisterResult r;
+        {
+          py::gil_scoped_release release;
+          r = registration::register_scan(mm.file->model, lm.items.empty() ? nullptr : &lm, scan, {},
+                                          python_reporter(progress));
+        }
+        py::dict d;
+        d["V"] = vertices_array(r.V);
+        d["pose"] = to_array(RowMatrix(r.pose));
+        d["distance_mm"] = vector_array(r.distance);
+        d["median_mm"] = r.median_mm;
+        d["p95_mm"] = r.p95_mm;
+        d["matched_share"] = r.matched_share;
+        d["refusal"] = r.refusal;
+        d["warnings"] = r.warnings;
+        return d;
+      },
+      py::arg("model"), py::arg("V"), py::arg("F"), py::arg("progress") = py::none(),
+      "A raw scan (any topology and pose, mm) brought to the model's template, as `partface register`: V "
+      "(the "
+      "template's topology in the scan's frame), pose (model -> scan, 4x4), distance_mm, median_mm, p95_mm, "
+      "matched_share, refusal (empty when it passes the quality gate), warnings");
 
   // For the benchmark (tests/bench/bench_python_edit.py): the same edit as Model.edit, `repeats` times in
   // C++, each call's seconds, so the cost of the Python boundary is the difference.

@@ -204,3 +204,55 @@ def test_a_model_built_in_python_equals_the_commands(model_path, cli, tmp_path):
     m.save(str(tmp_path / "py.h5"))
     again = partface.Model.load(str(tmp_path / "py.h5"))
     np.testing.assert_array_equal(again.reference[0], c.reference[0])
+
+
+def test_a_parts_pca_and_the_blend_of_its_weights(model_path):
+    m = partface.Model.load(str(model_path))
+    V, _ = m.reference
+    nose = m.part("nose")
+    k = m.eigenvectors["nose"]
+    assert nose["basis"].shape == (k, len(nose["domain"]), 3) and nose["variance"].shape == (k,)
+    B = nose["basis"].reshape(k, -1)
+    np.testing.assert_allclose(B @ B.T, np.eye(k), atol=1e-9)  # orthonormal eigenvectors
+    assert np.all(np.diff(nose["variance"]) <= 0)
+    # The blend of a face's own projections (the selected eigenvectors) is its reconstruction: an edited
+    # face, rigidly aligned to the mean (Kabsch) as reconstruct() aligns it, projected part by part.
+    W = m.edit(V, {"NB": -2.0, "LL": 4.0}).written @ np.array([[1, 0, 0], [0, 0.96, -0.28], [0, 0.28, 0.96]]).T
+    P, Q = W - W.mean(0), V - V.mean(0)
+    U, _, Vt = np.linalg.svd(P.T @ Q)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
+    R = (U @ D @ Vt).T
+    aligned = P @ R.T + V.mean(0)
+    weights = {}
+    for name in partface.part_names():
+        p = m.part(name)
+        b = p["basis"].reshape(len(p["variance"]), -1) @ (aligned[p["domain"]] - p["mean"]).ravel()
+        weights[name] = b[: m.selected[name]]
+    back = (m.blend(weights) - V.mean(0)) @ R + W.mean(0)  # the model's frame -> W's
+    np.testing.assert_allclose(back, m.reconstruct(W)["V"], atol=1e-6)
+    assert np.abs(m.blend({}) - m.blend(weights)).max() > 0.5  # the means alone are another face
+    with pytest.raises(ValueError, match="eigenvectors"):
+        m.blend({"nose": np.zeros(k + 1)})
+
+
+def test_measure_with_a_landmark_file_is_the_models(model_path):
+    m = partface.Model.load(str(model_path))
+    V, _ = m.reference
+    assert partface.measure(V, str(SOURCE / "scans" / "ict" / "landmarks.json")) == m.measure(V)
+    with pytest.raises(ValueError, match="vertices"):
+        partface.measure(V[:10].copy(), str(SOURCE / "scans" / "ict" / "landmarks.json"))
+
+
+def test_a_scan_in_another_pose_registers_onto_the_template(model_path):
+    m = partface.Model.load(str(model_path))
+    V, F = m.reference
+    c, s = np.cos(0.3), np.sin(0.3)
+    R = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    scan = V @ R.T + np.array([5.0, -20.0, 40.0])
+    r = partface.register(m, scan, F)
+    assert r["refusal"] == "" and r["matched_share"] > 0.9 and r["median_mm"] < 0.5
+    np.testing.assert_allclose(r["pose"][:3, :3], R, atol=0.02)
+    face = r["distance_mm"] < 1e300
+    assert np.median(np.linalg.norm(r["V"] - scan, axis=1)[face]) < 1.0
+    with pytest.raises(partface.Error):
+        partface.register(m, np.zeros((3, 3)), np.array([[0, 1, 2]]))
