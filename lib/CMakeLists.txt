@@ -168,6 +168,12 @@ partface_area(experiments
     src/experiments/face_figures.cpp
     src/experiments/registration_study.cpp
   AREAS baselines registration data)
+partface_area(report
+  SOURCES
+    src/report/page.cpp
+    src/report/report.cpp
+    src/report/sections.cpp
+  AREAS experiments)
 set_source_files_properties(src/base/version.cpp PROPERTIES COMPILE_DEFINITIONS
                             PARTFACE_VERSION="${PROJECT_VERSION}")
 
@@ -175,7 +181,7 @@ set_source_files_properties(src/base/version.cpp PROPERTIES COMPILE_DEFINITIONS
 add_library(partface_core INTERFACE)
 add_library(partface::core ALIAS partface_core)
 set_target_properties(partface_core PROPERTIES EXPORT_NAME core)
-target_link_libraries(partface_core INTERFACE partface::experiments partface::annotate)
+target_link_libraries(partface_core INTERFACE partface::report partface::annotate)
 
 # Installed as partface::core and partface::<area> (find_package(partface), see cmake/partfaceConfig.cmake.in).
 install(TARGETS partface_core ${partface_areas} EXPORT partfaceCoreTargets

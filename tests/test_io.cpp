@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "partface/base/atomic_file.hpp"
+#include "partface/base/background.hpp"
 #include "partface/base/error.hpp"
 #include "partface/base/kernels.hpp"
 #include "partface/io/dataset.hpp"
@@ -629,4 +630,47 @@ TEST(Kernels, WeightedColumnsGiveTheSameBitsOnEveryPath) {
             << static_cast<int>(isa) << ", m " << m << ", output " << j;
     }
   }
+}
+
+// Background work records its progress and the waiter draws it: the last state drawn is the work's last
+// report (done == total), the result comes back, and a throw reaches the waiter after an open bar is closed.
+TEST(Background, TheWaiterDrawsTheWorksProgressAndGetsItsResult) {
+  partface::Background<int> work("counting", [](const partface::Reporter& r) {
+    partface::Progress p(r, "steps", 4);
+    for (int i = 0; i < 4; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(120));
+      p.step();
+    }
+    return 42;
+  });
+  std::vector<std::pair<std::string, std::size_t>> drawn;
+  partface::Reporter terminal;
+  terminal.progress = [&](const std::string& stage, std::size_t done, std::size_t) {
+    drawn.emplace_back(stage, done);
+  };
+  EXPECT_EQ(work.wait(terminal), 42);
+  ASSERT_FALSE(drawn.empty());
+  EXPECT_EQ(drawn.back().first, "counting: steps");
+  EXPECT_EQ(drawn.back().second, 4u);
+  EXPECT_GE(work.seconds(), 0.4);
+}
+
+TEST(Background, AThrowReachesTheWaiterAndClosesAnOpenBar) {
+  partface::Background<int> work("failing", [](const partface::Reporter& r) -> int {
+    r.progress("steps", 1, 10);  // a bar left open (a Progress would close it as it unwinds)
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    throw partface::Error("a.ply: broken");
+  });
+  std::vector<std::string> notes;
+  partface::Reporter terminal;
+  terminal.progress = [](const std::string&, std::size_t, std::size_t) {};
+  terminal.note = [&](const std::string& line) { notes.push_back(line); };
+  try {
+    work.wait(terminal);
+    FAIL() << "no throw";
+  } catch (const partface::Error& e) {
+    EXPECT_STREQ(e.what(), "a.ply: broken");
+  }
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_EQ(notes[0], "");
 }

@@ -7,9 +7,9 @@ add_library(partface_viewer
   src/figure.cpp
   src/paper_figures.cpp
   src/charts.cpp
+  src/report_drawing.cpp
   src/edit_session.cpp
   src/view_app.cpp
-  src/report_page.cpp
   src/annotate_app.cpp
   src/window.cpp
 )

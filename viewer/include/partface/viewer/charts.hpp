@@ -6,18 +6,12 @@
 #include <string>
 #include <vector>
 
+#include "partface/report/drawing.hpp"
+
 namespace partface::viewer {
 
-struct Series {
-  std::string name;
-  std::vector<double> x, y;  // bar charts use only y (one value per category)
-};
-
-struct ChartOptions {
-  std::string title, x_label, y_label;
-  int width = 900, height = 540;
-  bool log_y = false;
-};
+using report::ChartOptions;  // the chart's data: the report's (lib), drawn here
+using report::Series;
 
 // Lines with markers; each series its own x.
 void line_chart_png(const std::vector<Series>& series, const ChartOptions& options,

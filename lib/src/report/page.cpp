@@ -1,6 +1,6 @@
-#include "partface/viewer/report_page.hpp"
+#include "partface/report/page.hpp"
 
-namespace partface::viewer {
+namespace partface::report {
 
 std::string html_escape(const std::string& s) {
   std::string o;
@@ -19,23 +19,22 @@ std::string html_escape(const std::string& s) {
   return o;
 }
 
-void ReportPage::heading(const std::string& t, int level) {
+void Page::heading(const std::string& t, int level) {
   md_ << std::string(static_cast<std::size_t>(level), '#') << " " << t << "\n\n";
   html_ << "<h" << level << ">" << html_escape(t) << "</h" << level << ">\n";
 }
 
-void ReportPage::append(const ReportPage& other) {
+void Page::append(const Page& other) {
   md_ << other.md_.str();
   html_ << other.html_.str();
 }
 
-void ReportPage::text(const std::string& t) {
+void Page::text(const std::string& t) {
   md_ << t << "\n\n";
   html_ << "<p>" << html_escape(t) << "</p>\n";
 }
 
-void ReportPage::table(const std::vector<std::string>& head,
-                       const std::vector<std::vector<std::string>>& rows) {
+void Page::table(const std::vector<std::string>& head, const std::vector<std::vector<std::string>>& rows) {
   md_ << "|";
   for (const auto& h : head) md_ << " " << h << " |";
   md_ << "\n|";
@@ -58,13 +57,13 @@ void ReportPage::table(const std::vector<std::string>& head,
   html_ << "</tbody></table>\n";
 }
 
-void ReportPage::image(const std::string& rel, const std::string& caption) {
+void Page::image(const std::string& rel, const std::string& caption) {
   md_ << "![" << caption << "](" << rel << ")\n\n*" << caption << "*\n\n";
   html_ << "<figure><img src=\"" << html_escape(rel) << "\" alt=\"" << html_escape(caption)
         << "\"><figcaption>" << html_escape(caption) << "</figcaption></figure>\n";
 }
 
-void ReportPage::links(const std::vector<std::string>& files) {
+void Page::links(const std::vector<std::string>& files) {
   std::string m = "Data: ", h = "<p class=\"data\">Data: ";
   for (std::size_t i = 0; i < files.size(); ++i) {
     m += (i ? ", " : "") + std::string("[") + files[i] + "](" + files[i] + ")";
@@ -75,7 +74,7 @@ void ReportPage::links(const std::vector<std::string>& files) {
   html_ << h << "</p>\n";
 }
 
-std::string ReportPage::html(const std::string& title) const {
+std::string Page::html(const std::string& title) const {
   return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" + html_escape(title) +
          "</title>\n<style>body{font-family:sans-serif;max-width:1280px;margin:2em auto;color:#222;"
          "line-height:1.4}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;"
@@ -85,4 +84,4 @@ std::string ReportPage::html(const std::string& title) const {
          html_.str() + "</body></html>\n";
 }
 
-}  // namespace partface::viewer
+}  // namespace partface::report
