@@ -109,7 +109,8 @@ partface_area(model
     src/model/geometric_error.cpp
     src/model/part_model.cpp
     src/model/cohort.cpp
-  AREAS parts pca)
+    src/model/model_file.cpp
+  AREAS parts pca measure regression)
 partface_area(blend
   SOURCES
     src/blend/blender.cpp
@@ -128,7 +129,6 @@ partface_area(mapping
 partface_area(build
   SOURCES
     src/build/build.cpp
-    src/build/model_file.cpp
     src/build/model_tools.cpp
   AREAS mapping)
 partface_area(registration

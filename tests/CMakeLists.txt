@@ -62,6 +62,7 @@ partface_add_test(test_pca test_pca.cpp)
 partface_add_test(test_numerics test_numerics.cpp)
 partface_add_test(test_blend test_blend.cpp GROUP Data/Blending/ict "Data/Blending.*/ict")
 partface_add_test(test_model test_model.cpp GROUP IctModelFile "IctModelFile.*")
+target_link_libraries(test_model PRIVATE HDF5::HDF5)  # patches a model file's counts directly
 partface_add_test(test_select test_select.cpp)
 partface_add_test(test_mapping test_mapping.cpp GROUP Data/Anthropometry/synthetic "Data/Anthropometry.*/synthetic"
                   Data/Anthropometry/ict "Data/Anthropometry.*/ict")

@@ -19,7 +19,6 @@
 #include "partface/base/hash.hpp"
 #include "partface/base/version.hpp"
 #include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/data/raw_scan.hpp"
 #include "partface/experiments/tables.hpp"
@@ -29,6 +28,7 @@
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/parts/mask.hpp"
 #include "partface/registration/register_scan.hpp"
 #include "partface/registration/register_scans.hpp"
@@ -928,7 +928,7 @@ TEST(Cli, RegisterBringsARawScanToTheTemplate) {
   std::printf("%s", r.out.c_str());
   EXPECT_NE(r.out.find("% of the face region matched"), std::string::npos) << r.out;
   const mesh::Mesh reg = mesh::read_mesh(out / "r.ply");
-  const auto built = build::load_part_model(in / "model.h5");
+  const auto built = model::load_part_model(in / "model.h5");
   EXPECT_FALSE(mesh::topology_difference(built.model.reference, reg).has_value());
   EXPECT_TRUE(fs::exists(out / "r.vtp"));
   EXPECT_NE(test::read_text(out / "r.vtp").find("residual_mm"), std::string::npos);
@@ -1016,7 +1016,7 @@ TEST(Cli, ABuildFromRawScansRegistersEachOnceAndReusesTheCache) {
   const CmdResult again = run(base + (out / "m2.h5").string());
   ASSERT_EQ(again.code, 0) << again.out;
   EXPECT_NE(again.out.find("registered 0 scan(s), 4 from the cache"), std::string::npos) << again.out;
-  const auto m1 = build::load_part_model(out / "m1.h5"), m2 = build::load_part_model(out / "m2.h5");
+  const auto m1 = model::load_part_model(out / "m1.h5"), m2 = model::load_part_model(out / "m2.h5");
   EXPECT_EQ(m1.model.reference.V, m2.model.reference.V) << "the cache holds the registration's own bits";
   for (int d = 0; d < parts::kNumParts; ++d) EXPECT_EQ(m1.model.parts[d].basis, m2.model.parts[d].basis);
   // The cache's faces are the registrations: the template near each scan's truth (model frame, mm).
@@ -1083,7 +1083,7 @@ TEST(Cli, AnEditedRawScanKeepsItsTopologyColoursAndBytesAwayFromTheEdit) {
   ASSERT_EQ(a[header - 1], "end_header");
   for (std::size_t k = 0; k < header; ++k) EXPECT_EQ(a[k], b[k]);
   // The nose tip of the truth, in the scan's frame and unit.
-  const auto built = build::load_part_model(in / "model.h5");
+  const auto built = model::load_part_model(in / "model.h5");
   const mesh::Rigid pose = mesh::rigid_of(e.pose);
   const mesh::Vertices truth = mesh::apply(pose, mesh::read_mesh(e.truth).V) / e.to_mm;
   const Eigen::RowVector3d tip = built.anthropometry.landmarks.position(truth, "prn").transpose();
@@ -1430,7 +1430,7 @@ TEST(Cli, ATransitionWidthInMmIsTheModelsBand) {
   TempDir tmp;
   const fs::path manifest = sample_and_build(dir, tmp.path(), 18, "--transition-mm 10");
   const fs::path model = tmp / "model.h5";
-  const build::BuiltModel f = build::load_part_model(model);
+  const model::MorphableModel f = model::load_part_model(model);
   const auto& m = f.model;
   EXPECT_DOUBLE_EQ(m.mask.transition_mm, 10.0);
   const parts::Zones want = parts::compute_zones(m.mask.labels, m.reference, 10.0);
@@ -1542,7 +1542,7 @@ std::map<std::string, std::string> build_outputs(const fs::path& dir) {
     EXPECT_EQ(repair.code, 0) << repair.out;
   }
   if (fs::exists(dir / "model.h5"))
-    m["model.h5"] = experiments::table1_csv(build::load_part_model(dir / "model.h5").selection.counts);
+    m["model.h5"] = experiments::table1_csv(model::load_part_model(dir / "model.h5").model.selected);
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
     if (name[0] != '.' && name != "model.h5") m[name] = test::read_text(e.path());
@@ -1692,7 +1692,7 @@ TEST(Cli, AKilledReportLeavesThePreviousReport) {
   ASSERT_EQ(again.code, 0) << again.out;
   EXPECT_EQ(hidden_files(tmp.path()), std::vector<std::string>{});
   EXPECT_NE(test::read_text(rep / "index.html"), first_page);  // a new run (its run-time table differs)
-  EXPECT_EQ(build::load_part_model(rep / "model.h5").selection.counts.size(), 5u);
+  EXPECT_EQ(model::load_part_model(rep / "model.h5").model.selected.size(), 5u);
   fs::create_directories(tmp / "docs");
   test::write_text(tmp / "docs" / "thesis.tex", "precious");
   const CmdResult refused =
@@ -1743,7 +1743,7 @@ TEST(Cli, VersionAndInfoDescribeTheModel) {
   const fs::path in = catalogue_inputs(dir);
   const CmdResult r = run("info " + (in / "model.h5").string());
   ASSERT_EQ(r.code, 0) << r.out;
-  const build::BuiltModel f = build::load_part_model(in / "model.h5");
+  const model::MorphableModel f = model::load_part_model(in / "model.h5");
   EXPECT_EQ(f.written_by, "partface " + partface::version());
   EXPECT_NE(r.out.find("written by     partface " + partface::version()), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("cohort         ict, 10 train faces"), std::string::npos) << r.out;
@@ -1874,7 +1874,7 @@ TEST(Cli, ADefaultEditMovesTheHomePartOnYourOwnTemplate) {
   const auto built = build::build_part_model(faces, s.reference.F, s.mask, opt);
   TempDir tmp;
   const fs::path model = tmp / "model.h5", face = tmp / "face.ply", out = tmp / "e.ply";
-  build::save_part_model(model, built.file);
+  model::save_part_model(model, built.file);
   mesh::write_mesh(face, mesh::Mesh{s.validation[0], s.reference.F});
   const mesh::Mesh input = mesh::read_mesh(face);
   // A change inside the train range, half a standard deviation.

@@ -9,11 +9,11 @@
 #include <memory>
 
 #include "partface/base/error.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"
+#include "partface/model/model_file.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
@@ -67,7 +67,7 @@ class IctEdit : public ::testing::Test {
     built_ = test::ict_model(24, 6);
     if (!built_) return;
     data_ = test::ict_dataset(24, 6);
-    editor_ = new edit::FaceEditor(std::make_shared<const build::BuiltModel>(built_->file));
+    editor_ = new edit::FaceEditor(std::make_shared<const model::MorphableModel>(built_->file));
   }
   void SetUp() override {
     if (!built_) GTEST_SKIP() << "ICT data not found";
@@ -339,13 +339,13 @@ TEST_F(IctEdit, EveryMeasurementReachesItsTarget) {
 // is the edit from the whole model, bit for bit: in both modes, paper's calibration included, on two parts.
 TEST_F(IctEdit, AnEditFromTheSelectedEigenvectorsIsTheEditFromTheWholeModel) {
   test::TempDir tmp;
-  build::save_part_model(tmp / "m.h5", built_->file);
-  const auto selected = build::load_part_model(tmp / "m.h5", build::Components::selected);
+  model::save_part_model(tmp / "m.h5", built_->file);
+  const auto selected = model::load_part_model(tmp / "m.h5", model::Components::selected);
   for (int d = 0; d < parts::kNumParts; ++d)
     EXPECT_EQ(selected.model.parts[d].num_components(), built_->file.model.selected[d]);
-  const edit::FaceEditor from_selected(std::make_shared<const build::BuiltModel>(selected));
+  const edit::FaceEditor from_selected(std::make_shared<const model::MorphableModel>(selected));
   const edit::FaceEditor from_all(
-      std::make_shared<const build::BuiltModel>(build::load_part_model(tmp / "m.h5")));
+      std::make_shared<const model::MorphableModel>(model::load_part_model(tmp / "m.h5")));
   for (const std::string change : {"NB=+3mm", "LL=+5mm", "BB=+6mm"}) {
     const auto req = request(change, face(1));
     for (const auto& opt : {edit::EditOptions{edit::Mode::local, edit::Calibration::none},
@@ -371,14 +371,14 @@ TEST_F(IctEdit, AnEditFromTheSelectedEigenvectorsIsTheEditFromTheWholeModel) {
 // only when the format's version changes and the old file is kept beside it.
 TEST(ModelFixture, AModelWrittenByAnEarlierVersionLoadsAndEditsAsToday) {
   if (const char* out = std::getenv("PARTFACE_WRITE_FIXTURE"))
-    build::save_part_model(out, test::synthetic_model().file);
+    model::save_part_model(out, test::synthetic_model().file);
   const std::filesystem::path fixture = test::source_dir() / "tests/fixtures/synthetic_model_v1.h5";
   ASSERT_TRUE(std::filesystem::exists(fixture)) << fixture;
-  const auto old = build::load_part_model(fixture);
+  const auto old = model::load_part_model(fixture);
   ASSERT_FALSE(old.anthropometry.empty());
   test::TempDir tmp;
-  build::save_part_model(tmp / "today.h5", old);
-  const auto today = build::load_part_model(tmp / "today.h5");
+  model::save_part_model(tmp / "today.h5", old);
+  const auto today = model::load_part_model(tmp / "today.h5");
   const auto& a = old.model;
   const auto& b = today.model;
   EXPECT_EQ(a.reference.V, b.reference.V);
@@ -398,8 +398,8 @@ TEST(ModelFixture, AModelWrittenByAnEarlierVersionLoadsAndEditsAsToday) {
   mapping::EditRequest req;
   req.changes = {mapping::parse_change("NB=+1mm"), mapping::parse_change("LL=+1mm")};
   req.range = mapping::RangePolicy::clamp;
-  const edit::FaceEditor from_file(std::make_shared<const build::BuiltModel>(old));
-  const edit::FaceEditor written_today(std::make_shared<const build::BuiltModel>(today));
+  const edit::FaceEditor from_file(std::make_shared<const model::MorphableModel>(old));
+  const edit::FaceEditor written_today(std::make_shared<const model::MorphableModel>(today));
   const auto x = from_file.edit(V, req), y = written_today.edit(V, req);
   EXPECT_EQ(x.home, y.home);
   EXPECT_EQ(x.written, y.written);

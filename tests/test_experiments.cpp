@@ -27,7 +27,7 @@ class IctExperiments : public ::testing::Test {
     const auto* built = test::ict_model(24, 6);
     if (!built) return;
     ctx_ = new experiments::Context(
-        experiments::make_context(std::make_shared<const build::BuiltModel>(built->file), built->data));
+        experiments::make_context(std::make_shared<const model::MorphableModel>(built->file), built->data));
     experiments::MethodOptions mo;
     mo.splocs.components = 8;  // small and quick: the interface is under test, not SPLOCS's defaults
     mo.splocs.outer_iterations = 3;

@@ -1,5 +1,6 @@
 // model: D_GE (Eq. 2-4) and the part model file (HDF5) round trip.
 #include <gtest/gtest.h>
+#include <hdf5.h>
 
 #include <cmath>
 #include <cstdio>
@@ -10,11 +11,11 @@
 
 #include "partface/base/error.hpp"
 #include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/io/hdf5.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/model/cohort.hpp"
 #include "partface/model/geometric_error.hpp"
+#include "partface/model/model_file.hpp"
 #include "support/test_support.hpp"
 
 using namespace partface;
@@ -217,8 +218,8 @@ class IctModelFile : public ::testing::Test {
 
 TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
   TempDir tmp;
-  build::save_part_model(tmp / "m.h5", built_.file);
-  const auto back = build::load_part_model(tmp / "m.h5");
+  model::save_part_model(tmp / "m.h5", built_.file);
+  const auto back = model::load_part_model(tmp / "m.h5");
   const auto& a = built_.file.model;
   const auto& b = back.model;
   EXPECT_EQ(b.cohort, "ict");
@@ -235,7 +236,7 @@ TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
     EXPECT_EQ(b.scores[d], a.scores[d]);
   }
   // Loaded with the selected eigenvectors only: each part's first k columns, variances and score rows.
-  const auto selected = build::load_part_model(tmp / "m.h5", build::Components::selected);
+  const auto selected = model::load_part_model(tmp / "m.h5", model::Components::selected);
   for (int d = 0; d < parts::kNumParts; ++d) {
     const int k = a.selected[d];
     const auto& s = selected.model.parts[d];
@@ -260,10 +261,10 @@ TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
   {
     auto paper = built_.file;
     paper.model.error_weighting = model::ErrorWeighting::vertex;
-    build::save_part_model(tmp / "vertex.h5", paper);
+    model::save_part_model(tmp / "vertex.h5", paper);
     EXPECT_FALSE(io::h5::File::open_read((tmp / "vertex.h5").string())
                      .has_attr("/partface/selection", "errorWeighting"));
-    EXPECT_EQ(build::load_part_model(tmp / "vertex.h5").model.error_weighting, model::ErrorWeighting::vertex);
+    EXPECT_EQ(model::load_part_model(tmp / "vertex.h5").model.error_weighting, model::ErrorWeighting::vertex);
   }
   // The statismo layout other tools read.
   const auto f = io::h5::File::open_read((tmp / "m.h5").string());
@@ -280,11 +281,11 @@ TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
 
 TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
   TempDir tmp;
-  build::save_part_model(tmp / "m.h5", built_.file);
+  model::save_part_model(tmp / "m.h5", built_.file);
   const std::string bytes = test::read_text(tmp / "m.h5");
   auto error_of = [](const std::filesystem::path& p) {
     try {
-      build::load_part_model(p);
+      model::load_part_model(p);
     } catch (const Error& e) {
       return std::string(e.what());
     }
@@ -323,19 +324,37 @@ TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
     f.write_int("/partface/formatVersion", 2);
   }
   EXPECT_NE(error_of(tmp / "v2.h5").find("unsupported model file version 2"), std::string::npos);
+  // The file lists the selected counts twice (each part's, and the selection's); the model keeps them once,
+  // so a file whose two lists disagree is refused, naming the part.
+  {
+    std::filesystem::copy_file(tmp / "m.h5", tmp / "counts.h5");
+    const hid_t f = H5Fopen((tmp / "counts.h5").c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    const hid_t d = H5Dopen2(f, "/partface/selection/counts", H5P_DEFAULT);
+    ASSERT_GE(d, 0);
+    std::vector<int> counts(built_.file.model.selected.begin(), built_.file.model.selected.end());
+    counts[1] += 1;
+    ASSERT_GE(H5Dwrite(d, H5T_NATIVE_INT, H5S_ALL, H5S_ALL, H5P_DEFAULT, counts.data()), 0);
+    H5Dclose(d);
+    H5Fclose(f);
+    const std::string e = error_of(tmp / "counts.h5");
+    EXPECT_NE(e.find("counts.h5: selection counts disagree with part nose's selected count"),
+              std::string::npos)
+        << e;
+  }
   // A NaN in a part's basis is named with the file and the part when the model is read, not as a
   // non-finite blend later.
   {
     auto damaged = built_.file;
     damaged.model.parts[1].basis(7, 0) = std::numeric_limits<double>::quiet_NaN();
-    build::save_part_model(tmp / "nan.h5", damaged);
+    model::save_part_model(tmp / "nan.h5", damaged);
   }
   const std::string nan_msg = error_of(tmp / "nan.h5");
   EXPECT_NE(nan_msg.find("nan.h5: /parts/nose: the mean, basis or variance holds a NaN"), std::string::npos)
       << nan_msg;
   // A failed save (its folder cannot be made: a file holds the name) leaves nothing behind.
   test::write_text(tmp / "plain", "a file, not a folder");
-  EXPECT_THROW(build::save_part_model(tmp / "plain" / "m.h5", built_.file), Error);
+  EXPECT_THROW(model::save_part_model(tmp / "plain" / "m.h5", built_.file), Error);
   EXPECT_EQ(test::read_text(tmp / "plain"), "a file, not a folder");
 }
 
@@ -352,12 +371,12 @@ TEST_F(IctModelFile, StatismoExportIsARootLayoutFileOfTheSelectedComponents) {
     const int k = m.selected[d];
     if (k == 0) {
       EXPECT_NE(
-          test::error_of([&] { build::export_statismo(built_.file, d, file); }).find("no selected component"),
+          test::error_of([&] { model::export_statismo(built_.file, d, file); }).find("no selected component"),
           std::string::npos);
       EXPECT_FALSE(std::filesystem::exists(file));
       continue;
     }
-    build::export_statismo(built_.file, d, file);
+    model::export_statismo(built_.file, d, file);
     ++exported;
     const auto& P = m.parts[d];
     const auto n = static_cast<Eigen::Index>(P.domain.size());

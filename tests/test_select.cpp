@@ -75,11 +75,12 @@ TEST_P(Selection, ReproducibleWithASeedAndErrorNeverRises) {
 }
 
 TEST_P(Selection, StepBudgetIsReported) {
-  const auto s = build_cohort(GetParam(), 30, 8, 0.01, 3, 4).file.selection;
+  const auto file = build_cohort(GetParam(), 30, 8, 0.01, 3, 4).file;
+  const auto& s = file.selection;
   EXPECT_EQ(s.stop_reason, "step budget");
   EXPECT_EQ(s.steps.size(), 5u);
   int total = 0;
-  for (int c : s.counts) total += c;
+  for (int c : file.model.selected) total += c;
   EXPECT_EQ(total, 4);
 }
 
@@ -91,7 +92,7 @@ TEST(Selection, DefaultDataReachesOneMillimetre) {
   EXPECT_LE(s.steps.back().error, 1.0);
   EXPECT_GT(s.steps.front().error, 2.0);
   for (std::size_t k = 1; k < s.steps.size(); ++k) EXPECT_LE(s.steps[k].error, s.steps[k - 1].error);
-  EXPECT_EQ(r.file.model.selected, s.counts);
+  EXPECT_EQ(r.file.model.selected, s.steps.back().counts);  // the model keeps the last step's counts
 }
 
 // The face-major path (FastBlender::Face per face) takes the same steps as the reference path (a fast blend

@@ -479,7 +479,7 @@ class ViewApp : public ::testing::Test {
   }
   const build::BuildResult& built() const { return *built_; }
   viewer::EditSession session_on(const mesh::Vertices& face) const {
-    return viewer::EditSession(std::make_shared<const build::BuiltModel>(built_->file), face);
+    return viewer::EditSession(std::make_shared<const model::MorphableModel>(built_->file), face);
   }
   const build::BuildResult* built_ = nullptr;
 };

@@ -58,7 +58,7 @@ void BM_BuildPipeline(benchmark::State& state) {
   opt.landmarks = &s.landmarks;
   for (auto _ : state) {
     const auto r = build::build_part_model(d.faces, d.F, s.mask, opt);
-    benchmark::DoNotOptimize(r.file.selection.counts.data());
+    benchmark::DoNotOptimize(r.file.model.selected.data());
     for (const auto& [name, seconds] : r.stage_seconds) state.counters[name] = seconds;
   }
 }

@@ -19,7 +19,6 @@
 #include <memory>
 
 #include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/io/manifest.hpp"
@@ -27,6 +26,7 @@
 #include "partface/measure/landmarks.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/model/cohort.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/parts/mask.hpp"
 
 using namespace partface;
@@ -81,7 +81,7 @@ void BM_DenseBuild(benchmark::State& state) {
   if (!d) return state.SkipWithError(("no dense data at " + dense_dir().string()).c_str());
   for (auto _ : state) {
     const auto r = build_dense(*d);
-    benchmark::DoNotOptimize(r.file.selection.counts.data());
+    benchmark::DoNotOptimize(r.file.model.selected.data());
     for (const auto& [name, seconds] : r.stage_seconds) state.counters[name] = seconds;
   }
 }
@@ -92,7 +92,7 @@ void BM_DenseEdit(benchmark::State& state) {
   if (!d) return state.SkipWithError(("no dense data at " + dense_dir().string()).c_str());
   static const fs::path model = [&] {
     const fs::path file = fs::temp_directory_path() / "partface_bench_dense.h5";
-    build::save_part_model(file, build_dense(*d).file);
+    model::save_part_model(file, build_dense(*d).file);
     return file;
   }();
   const auto& entry = d->manifest.entries.at(136);  // validation face 1
@@ -101,8 +101,8 @@ void BM_DenseEdit(benchmark::State& state) {
   mapping::EditRequest req;
   req.changes.push_back(mapping::parse_change("NB=+3mm"));
   for (auto _ : state) {
-    const auto file =
-        std::make_shared<const build::BuiltModel>(build::load_part_model(model, build::Components::selected));
+    const auto file = std::make_shared<const model::MorphableModel>(
+        model::load_part_model(model, model::Components::selected));
     const edit::FaceEditor editor(file);
     benchmark::DoNotOptimize(editor.edit(face, req).max_mm);
   }

@@ -9,9 +9,9 @@
 #include <algorithm>
 
 #include "bench_data.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/data/raw_scan.hpp"
 #include "partface/mesh/align.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/registration/register_scan.hpp"
 
 using namespace partface;
@@ -29,7 +29,7 @@ void BM_RegisterRawScan(benchmark::State& state) {
     state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
     return;
   }
-  const auto built = build::load_part_model(path);
+  const auto built = model::load_part_model(path);
   const data::IctModel ict = data::load_ict(data::locate_ict(std::nullopt));
   const data::ScanTopology topology = data::make_scan_topology(ict.neutral, state.range(0) / 100.0);
   const auto& d = bench::default_faces();

@@ -19,8 +19,8 @@
 #include <filesystem>
 
 #include "bench_data.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/edit/face_editor.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/viewer/view_app.hpp"
 
 using namespace partface;
@@ -28,13 +28,13 @@ using namespace partface;
 namespace {
 
 // The main job's model, or null after marking the benchmark skipped.
-std::shared_ptr<const build::BuiltModel> main_job_file(benchmark::State& state) {
+std::shared_ptr<const model::MorphableModel> main_job_file(benchmark::State& state) {
   const std::string path = bench::main_job_model();
   if (path.empty()) {
     state.SkipWithError("run scripts/run first (needs out/report/model.h5)");
     return nullptr;
   }
-  return std::make_shared<const build::BuiltModel>(build::load_part_model(path));
+  return std::make_shared<const model::MorphableModel>(model::load_part_model(path));
 }
 
 void BM_SliderDrag(benchmark::State& state) {

@@ -2,12 +2,12 @@
 // on any bytes.
 #include "fuzz_support.hpp"
 #include "partface/base/error.hpp"
-#include "partface/build/model_file.hpp"
+#include "partface/model/model_file.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const auto file = partface::fuzz::as_file(data, size, ".h5");
   try {
-    (void)partface::build::load_part_model(file);
+    (void)partface::model::load_part_model(file);
   } catch (const partface::Error&) {
   }
   return 0;

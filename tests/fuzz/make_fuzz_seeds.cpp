@@ -10,8 +10,8 @@
 #include "partface/base/error.hpp"
 #include "partface/base/random.hpp"
 #include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/measure/landmarks.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/parts/mask.hpp"
 
 namespace fs = std::filesystem;
@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
     build::BuildOptions opt;
     opt.run_selection = false;
     const auto built = build::build_part_model(faces, grid.F, mask, opt);
-    build::save_part_model(dir / "model_file/grid.h5", built.file);
+    model::save_part_model(dir / "model_file/grid.h5", built.file);
     std::printf("seeds written to %s\n", dir.string().c_str());
   } catch (const Error& e) {
     std::fprintf(stderr, "make_fuzz_seeds: %s\n", e.what());

@@ -9,13 +9,13 @@
 #include "partface/base/hash.hpp"
 #include "partface/base/progress.hpp"
 #include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/data/screen.hpp"
 #include "partface/experiments/tables.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/io/staged_outputs.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/io.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/registration/register_scans.hpp"
 
 namespace fs = std::filesystem;
@@ -77,8 +77,8 @@ int run_build(const BuildArgs& a) {
   }
   // From registered faces: the template's topology, mask and landmarks. Raw scans: the model's, each scan
   // registered to it (or read from its cache).
-  std::optional<build::BuiltModel> prior;
-  if (!a.register_model.empty()) prior = build::load_part_model(a.register_model);
+  std::optional<model::MorphableModel> prior;
+  if (!a.register_model.empty()) prior = model::load_part_model(a.register_model);
   const mesh::Mesh reference = prior ? prior->model.reference : io::read_reference(manifest);
   parts::PartMask mask = prior ? prior->model.mask : parts::read_mask(project_file(a.mask), reference);
   if (a.transition_mm > 0) mask = parts::make_mask(mask.labels, reference, mask.generator, a.transition_mm);
@@ -146,7 +146,7 @@ int run_build(const BuildArgs& a) {
     const build::BuildResult r = build::build_part_model(std::move(cohort), reference.F, mask,
                                                          build_options(a, landmarks ? &*landmarks : nullptr));
     const fs::path out = cohort_path(a.out, c.cohort, cohorts.size() > 1);
-    build::write_part_model(outputs.stage(out), r.file);
+    model::write_part_model(outputs.stage(out), r.file);
     for (const auto& [suffix, text] : experiments::model_tables(r.file, c.cohort)) {
       if (text)
         outputs.stage_text(sibling(out, suffix), *text);

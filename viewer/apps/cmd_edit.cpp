@@ -10,7 +10,6 @@
 #include "partface/base/error.hpp"
 #include "partface/base/statistics.hpp"
 #include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/io/dataset.hpp"
 #include "partface/io/vtp.hpp"
@@ -22,6 +21,7 @@
 #include "partface/mesh/patch_vertices.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/registration/carry_displacement.hpp"
 #include "partface/registration/register_scan.hpp"
 #include "partface/select/measurement_selection.hpp"
@@ -49,7 +49,7 @@ struct ScanToEdit {
   Eigen::Matrix4d pose = Eigen::Matrix4d::Identity();
 };
 
-ScanToEdit prepare_scan(const EditArgs& a, const build::BuiltModel& built) {
+ScanToEdit prepare_scan(const EditArgs& a, const model::MorphableModel& built) {
   const auto& m = built.model;
   ScanToEdit s;
   s.scan = read_mesh_mm(a.scan, a.unit, &s.scale);
@@ -114,9 +114,9 @@ int run_edit(const EditArgs& a) {
     throw file_error(a.out, "an edited scan is written in the scan's own format (" +
                                 fs::path(a.scan).extension().string() + "): its bytes are the scan's");
   // The edit uses the selected eigenvectors only; registering a scan fits every one.
-  const auto file = std::make_shared<const build::BuiltModel>(
-      build::load_part_model(a.model, a.scan.empty() ? build::Components::selected : build::Components::all));
-  const build::BuiltModel& f = *file;
+  const auto file = std::make_shared<const model::MorphableModel>(
+      model::load_part_model(a.model, a.scan.empty() ? model::Components::selected : model::Components::all));
+  const model::MorphableModel& f = *file;
   const auto& m = f.model;
   const auto& anth = f.anthropometry;
   if (anth.empty())

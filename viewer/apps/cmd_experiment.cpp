@@ -8,11 +8,11 @@
 #include "commands.hpp"
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/registration_study.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/viewer/figure.hpp"
 #include "partface/viewer/paper_figures.hpp"
 
@@ -192,7 +192,7 @@ int run_registration(const RegistrationArgs& a) {
   partface::refuse_overwriting_inputs({{"model", a.model}, {"scans", a.scans}},
                                       {{"--out", a.out}, {"--figure", a.figure}});
   if (!a.figure.empty()) viewer::require_display();  // before the registrations, not after
-  const build::BuiltModel built = build::load_part_model(a.model);
+  const model::MorphableModel built = model::load_part_model(a.model);
   std::vector<data::RawScanEntry> entries;
   for (auto& e : data::read_raw_scan_list(a.scans))
     if (a.only == "all" || e.truth.filename().string().rfind(a.only, 0) == 0) entries.push_back(std::move(e));

@@ -7,12 +7,12 @@
 #include "partface/base/error.hpp"
 #include "partface/base/progress.hpp"
 #include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/build/model_tools.hpp"
 #include "partface/experiments/tables.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/model/model_file.hpp"
 
 namespace fs = std::filesystem;
 
@@ -27,7 +27,7 @@ struct ReconstructArgs {
 int run_reconstruct(const ReconstructArgs& a) {
   partface::refuse_overwriting_inputs({{"model", a.model}, {"--face", a.face}},
                                       {{"--out", a.out}, {"--field", a.field}});
-  const build::BuiltModel f = build::load_part_model(a.model);
+  const model::MorphableModel f = model::load_part_model(a.model);
   const auto& m = f.model;
   const mesh::Mesh face = read_mesh_mm(a.face, a.unit);
   if (auto diff = mesh::topology_difference(m.reference, face))
@@ -59,7 +59,7 @@ struct ConvergenceArgs {
 };
 
 int run_convergence(const ConvergenceArgs& a) {
-  const build::BuiltModel f = build::load_part_model(a.model);
+  const model::MorphableModel f = model::load_part_model(a.model);
   partface::write_text_atomically(a.out, experiments::blend_convergence_csv(experiments::blend_convergence(
                                              f, a.meshes, a.iterations, a.seed)));
   std::printf("wrote %s (%d meshes x %d iterations)\n", a.out.c_str(), a.meshes, a.iterations);
@@ -74,7 +74,7 @@ struct ModesArgs {
 };
 
 int run_export_modes(const ModesArgs& a) {
-  const build::BuiltModel f = build::load_part_model(a.model);
+  const model::MorphableModel f = model::load_part_model(a.model);
   const int d = static_cast<int>(parts::part_from_name(a.part));
   const int n = build::export_modes(f, d, a.modes, a.sd, a.steps, a.out, terminal_reporter(false));
   std::printf("wrote %d x %d meshes of part %s to %s\n", n / a.steps, a.steps, a.part.c_str(), a.out.c_str());
@@ -129,9 +129,9 @@ void add_model_commands(CLI::App& app) {
   stat->add_option("--out", st->out, "Output .h5")->required();
   stat->callback([st] {
     partface::refuse_overwriting_inputs({{"model", st->model}}, {{"--out", st->out}});
-    const build::BuiltModel f = build::load_part_model(st->model);
+    const model::MorphableModel f = model::load_part_model(st->model);
     const int d = static_cast<int>(parts::part_from_name(st->part));
-    build::export_statismo(f, d, st->out);
+    model::export_statismo(f, d, st->out);
     std::printf("wrote %s (%s: %d components, %zu points)\n", st->out.c_str(), st->part.c_str(),
                 f.model.selected[d], f.model.parts[d].domain.size());
   });
@@ -141,7 +141,7 @@ void add_model_commands(CLI::App& app) {
   auto* info = app.add_subcommand("info", "Summarise a model: parts, counts, measurements, cohort, settings");
   info->add_option("model", *model_file, "Model file")->required();
   info->callback([model_file] {
-    std::printf("%s", build::model_summary(build::load_part_model(*model_file), *model_file).c_str());
+    std::printf("%s", build::model_summary(model::load_part_model(*model_file), *model_file).c_str());
   });
 }
 

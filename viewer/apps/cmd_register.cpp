@@ -7,9 +7,9 @@
 #include "partface/annotate/from_files.hpp"
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/io/vtp.hpp"
 #include "partface/mesh/io.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/registration/register_scan.hpp"
 
 namespace partface::app {
@@ -31,7 +31,7 @@ int run_register(const RegisterArgs& a) {
                                       {{"--out", a.out}, {"--field", a.field}});
   if (a.frame != "scan" && a.frame != "model")
     throw Error("register: --frame must be scan or model, not '" + a.frame + "'");
-  const build::BuiltModel built = build::load_part_model(a.model);
+  const model::MorphableModel built = model::load_part_model(a.model);
   const auto& m = built.model;
   double scale = 1.0;  // mm per scan unit
   const mesh::Mesh scan = read_mesh_mm(a.scan, a.unit, &scale);

@@ -89,7 +89,7 @@ std::filesystem::path find_ict(const std::string& flag);
 // registration::register_scan of `scan` (mm) to the model, its errors naming the scan's file; a registration
 // the quality gate refuses is one line, "FILE: registration refused: ...; nothing written (--accept-poor
 // ACCEPT_DOES)", unless accept_poor; its warnings go to stderr.
-registration::RegisterResult register_or_refuse(const build::BuiltModel& model, const mesh::Mesh& scan,
+registration::RegisterResult register_or_refuse(const model::MorphableModel& model, const mesh::Mesh& scan,
                                                 const std::string& file,
                                                 const registration::RegisterOptions& options,
                                                 bool accept_poor, const std::string& accept_does,

@@ -6,10 +6,10 @@
 
 #include "commands.hpp"
 #include "partface/base/error.hpp"
-#include "partface/build/built_model.hpp"
 #include "partface/data/ict.hpp"
 #include "partface/io/units.hpp"
 #include "partface/mesh/io.hpp"
+#include "partface/model/morphable_model.hpp"
 
 namespace fs = std::filesystem;
 
@@ -34,7 +34,7 @@ fs::path find_ict(const std::string& flag) {
                           {"../shared/ict-facekit", fs::path(PARTFACE_SOURCE_DIR) / "../shared/ict-facekit"});
 }
 
-registration::RegisterResult register_or_refuse(const build::BuiltModel& built, const mesh::Mesh& scan,
+registration::RegisterResult register_or_refuse(const model::MorphableModel& built, const mesh::Mesh& scan,
                                                 const std::string& file,
                                                 const registration::RegisterOptions& o, bool accept_poor,
                                                 const std::string& accept_does, const Reporter& reporter) {

@@ -10,12 +10,12 @@
 #include "partface/base/atomic_file.hpp"
 #include "partface/base/error.hpp"
 #include "partface/base/version.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/experiments/context.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/viewer/annotate_app.hpp"
 #include "partface/viewer/view_app.hpp"
 
@@ -85,9 +85,9 @@ int main(int argc, char** argv) {
     partface::refuse_overwriting_inputs(
         {{"model", model}, {"--face", face}, {"--manifest", manifest}, {"--preset", preset}},
         {{"--save-mesh", save_mesh}, {"--screenshot", screenshot}});
-    const auto shared =
-        std::make_shared<const build::BuiltModel>(build::load_part_model(model, build::Components::selected));
-    const build::BuiltModel& file = *shared;
+    const auto shared = std::make_shared<const model::MorphableModel>(
+        model::load_part_model(model, model::Components::selected));
+    const model::MorphableModel& file = *shared;
     mesh::Vertices V;
     if (!face.empty()) {
       const mesh::Mesh m = app::read_mesh_mm(face, unit);

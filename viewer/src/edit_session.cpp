@@ -10,7 +10,7 @@
 
 namespace partface::viewer {
 
-EditSession::EditSession(std::shared_ptr<const build::BuiltModel> file_ptr, const mesh::Vertices& face)
+EditSession::EditSession(std::shared_ptr<const model::MorphableModel> file_ptr, const mesh::Vertices& face)
     : file_ptr_(file_ptr ? std::move(file_ptr) : throw Error("edit session: no model")),
       file_(*file_ptr_),
       face_input_(face.rows() ? face : file_.model.reference.V) {

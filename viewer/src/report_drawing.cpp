@@ -14,7 +14,7 @@ report::Drawing report_drawing() {
                 int height, const std::filesystem::path& png) {
     render_labels_png(m, labels, title, width, height, png);
   };
-  d.parts = [](const build::BuiltModel& file, const std::filesystem::path& png) {
+  d.parts = [](const model::MorphableModel& file, const std::filesystem::path& png) {
     render_parts_png(file.model.reference, file.model.mask, &file.anthropometry.landmarks, 1200, 700, png);
   };
   d.locality = [](const experiments::Context& ctx, const experiments::Methods& methods,

@@ -17,7 +17,6 @@
 #include "partface/base/version.hpp"
 #include "partface/blend/blender.hpp"
 #include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/build/model_tools.hpp"
 #include "partface/edit/face_editor.hpp"
 #include "partface/experiments/comparison.hpp"
@@ -26,6 +25,7 @@
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/io.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/registration/register_scan.hpp"
 
 namespace py = pybind11;
@@ -124,7 +124,7 @@ std::vector<mapping::MeasurementChange> to_changes(const py::dict& d) {
 
 // A built model and the editor over it (made on first use, shared by every edit).
 struct Model {
-  std::shared_ptr<const build::BuiltModel> file;
+  std::shared_ptr<const model::MorphableModel> file;
   std::string path;
   mutable std::shared_ptr<const edit::FaceEditor> editor_;
   mutable std::shared_ptr<const blend::Blender> blender_;
@@ -327,13 +327,13 @@ PYBIND11_MODULE(_partface, m) {
           "load",
           [](const std::string& path) {
             Model mm;
-            mm.file = std::make_shared<const build::BuiltModel>(build::load_part_model(path));
+            mm.file = std::make_shared<const model::MorphableModel>(model::load_part_model(path));
             mm.path = path;
             return mm;
           },
           py::arg("path"), "A model file written by `partface build`")
       .def(
-          "save", [](const Model& mm, const std::string& path) { build::write_part_model(path, *mm.file); },
+          "save", [](const Model& mm, const std::string& path) { model::write_part_model(path, *mm.file); },
           py::arg("path"), "Writes the model file (HDF5), atomically; `partface` reads it")
       .def_property_readonly("cohort", [](const Model& mm) { return mm.file->model.cohort; })
       .def_property_readonly("reference",
@@ -536,7 +536,7 @@ PYBIND11_MODULE(_partface, m) {
         {
           py::gil_scoped_release release;
           auto r = build::build_part_model(std::move(faces), reference.F, part_mask, o);
-          out.file = std::make_shared<const build::BuiltModel>(std::move(r.file));
+          out.file = std::make_shared<const model::MorphableModel>(std::move(r.file));
         }
         out.path = "(built in Python)";
         return out;

@@ -135,7 +135,7 @@ void check(const TrainingSet& t) {
 
 }  // namespace
 
-std::unique_ptr<FaceModel> make_ours(std::shared_ptr<const build::BuiltModel> file, bool global,
+std::unique_ptr<FaceModel> make_ours(std::shared_ptr<const model::MorphableModel> file, bool global,
                                      edit::Mode mode) {
   if (!file) throw Error("ours: no model");
   return make_ours(std::make_shared<const edit::FaceEditor>(file), global, mode);
@@ -475,7 +475,7 @@ double locality_score(const Eigen::VectorXd& displacement, const std::vector<cha
   return edit::locality_of(displacement, zone).share_outside;
 }
 
-std::vector<char> target_zone(const build::BuiltModel& file, const std::vector<int>& edited) {
+std::vector<char> target_zone(const model::MorphableModel& file, const std::vector<int>& edited) {
   return edit::home_zone(file.model.mask, edited);
 }
 

@@ -195,12 +195,12 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
     sel_opt.report = opt.report;
     sel_opt.vertex_weights = error_weights(m);
     if (!opt.keep_aligned) sel_opt.on_state_built = release_face;
-    r.file.selection = select::select_eigenvectors(fast, set, sel_opt);
+    auto chosen = select::select_eigenvectors(fast, set, sel_opt);
     release_faces();  // the reference path
-    m.selected = r.file.selection.counts;
+    m.selected = chosen.counts;
+    r.file.selection = {std::move(chosen.steps), std::move(chosen.stop_reason)};
     stage("eigenvector selection");
   } else {
-    r.file.selection.counts = m.selected;
     r.file.selection.stop_reason = "not run (all eigenvectors)";
     release_faces();
   }

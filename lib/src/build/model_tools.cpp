@@ -13,7 +13,7 @@
 
 namespace partface::build {
 
-Reconstruction reconstruct(const BuiltModel& f, const mesh::Vertices& face, bool all) {
+Reconstruction reconstruct(const model::MorphableModel& f, const mesh::Vertices& face, bool all) {
   const auto& m = f.model;
   if (face.rows() != m.reference.V.rows())
     throw Error("reconstruct: the face has " + std::to_string(face.rows()) + " vertices, the model " +
@@ -34,7 +34,7 @@ Reconstruction reconstruct(const BuiltModel& f, const mesh::Vertices& face, bool
   return out;
 }
 
-int export_modes(const BuiltModel& f, int part, std::vector<int> modes, double sd, int steps,
+int export_modes(const model::MorphableModel& f, int part, std::vector<int> modes, double sd, int steps,
                  const std::filesystem::path& folder, const Reporter& reporter) {
   const auto& m = f.model;
   if (part < 0 || part >= parts::kNumParts) throw Error("export-modes: no part " + std::to_string(part));
@@ -87,7 +87,7 @@ int export_modes(const BuiltModel& f, int part, std::vector<int> modes, double s
   return static_cast<int>(modes.size()) * steps;
 }
 
-std::string model_summary(const BuiltModel& f, const std::string& name) {
+std::string model_summary(const model::MorphableModel& f, const std::string& name) {
   const auto& m = f.model;
   std::string out;
   const auto line = [&](const char* fmt, auto... args) {

@@ -176,7 +176,7 @@ FaceEditor::FaceEditor(std::shared_ptr<const model::PartModel> model,
     throw Error("the landmarks are for another vertex count than the model");
 }
 
-FaceEditor::FaceEditor(const std::shared_ptr<const build::BuiltModel>& file)
+FaceEditor::FaceEditor(const std::shared_ptr<const model::MorphableModel>& file)
     : FaceEditor(std::shared_ptr<const model::PartModel>(file, &file->model),
                  std::shared_ptr<const mapping::AnthropometricModel>(file, &file->anthropometry),
                  file->blend) {}

@@ -10,7 +10,7 @@
 
 namespace partface::experiments {
 
-Context make_context(std::shared_ptr<const build::BuiltModel> file, model::AlignedCohort data) {
+Context make_context(std::shared_ptr<const model::MorphableModel> file, model::AlignedCohort data) {
   if (!file) throw Error("experiments: no model");
   Context c;
   c.model_file = std::move(file);
@@ -28,7 +28,7 @@ Context make_context(std::shared_ptr<const build::BuiltModel> file, model::Align
   return c;
 }
 
-Context make_context(std::shared_ptr<const build::BuiltModel> file, const io::Manifest& manifest,
+Context make_context(std::shared_ptr<const model::MorphableModel> file, const io::Manifest& manifest,
                      const std::vector<mesh::Vertices>& faces, const std::string& manifest_path) {
   if (!file) throw Error("experiments: no model");
   if (faces.size() != manifest.entries.size())
@@ -58,13 +58,13 @@ Context make_context(std::shared_ptr<const build::BuiltModel> file, const io::Ma
 
 Context load_context(const std::filesystem::path& model_path, const std::filesystem::path& manifest_path,
                      const Reporter& report) {
-  build::BuiltModel file = build::load_part_model(model_path);
+  model::MorphableModel file = model::load_part_model(model_path);
   if (file.anthropometry.empty())
     throw file_error(model_path.string(),
                      "has no anthropometric mapping (build it without --no-measurements)");
   const io::Manifest manifest = io::read_manifest(manifest_path);
   const auto faces = io::load_faces(manifest, file.model.reference, report);
-  return make_context(std::make_shared<const build::BuiltModel>(std::move(file)), manifest, faces,
+  return make_context(std::make_shared<const model::MorphableModel>(std::move(file)), manifest, faces,
                       manifest_path.string());
 }
 

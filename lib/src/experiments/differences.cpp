@@ -9,7 +9,7 @@
 
 namespace partface::experiments {
 
-std::vector<char> face_region(const build::BuiltModel& file) {
+std::vector<char> face_region(const model::MorphableModel& file) {
   const auto& V = file.model.reference.V;
   const auto& lm = file.anthropometry.landmarks;
   for (const char* name : {"t_r", "t_l", "prn", "n", "gn", "tr"})
@@ -80,7 +80,7 @@ WeightingStudy weighting_study(const Context& c, double threshold_mm, std::uint6
   for (const auto weighting : {model::ErrorWeighting::vertex, model::ErrorWeighting::area}) {
     const auto k = static_cast<std::size_t>(weighting == model::ErrorWeighting::area);
     if (weighting == w.used && !own.steps.empty()) {  // the model's own selection: its Table 1
-      w.counts[k] = own.counts;
+      w.counts[k] = m.selected;
       w.error_at_zero[k] = own.steps.front().error;
       w.final_error[k] = own.steps.back().error;
       w.stop_reason[k] = own.stop_reason;

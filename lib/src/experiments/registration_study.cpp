@@ -18,7 +18,7 @@
 #include "partface/model/part_model.hpp"
 
 namespace partface::experiments {
-RegistrationRow evaluate_registration(const build::BuiltModel& built, const data::RawScanEntry& e,
+RegistrationRow evaluate_registration(const model::MorphableModel& built, const data::RawScanEntry& e,
                                       const RegistrationStudyOptions& o, std::size_t index) {
   const auto& m = built.model;
   const auto& landmarks = built.anthropometry.landmarks;
@@ -152,7 +152,7 @@ std::string registration_csv(const std::vector<RegistrationRow>& rows) {
   return out;
 }
 
-std::vector<RegistrationRow> evaluate_registrations(const build::BuiltModel& model,
+std::vector<RegistrationRow> evaluate_registrations(const model::MorphableModel& model,
                                                     const std::vector<data::RawScanEntry>& entries,
                                                     const RegistrationStudyOptions& options, int threads,
                                                     const Reporter& reporter) {

@@ -13,7 +13,7 @@
 
 namespace partface::experiments {
 
-std::string selection_csv(const select::SelectionResult& s) {
+std::string selection_csv(const model::SelectionRecord& s) {
   std::ostringstream o;
   o << "step,part,error_mm,train_median_mm,validation_median_mm";
   for (const auto& n : parts::part_names()) o << "," << n << "_error_mm";
@@ -81,7 +81,7 @@ std::string table1_csv(const std::array<int, parts::kNumParts>& counts) {
   return table.str();
 }
 
-std::vector<BlendTrace> blend_convergence(const build::BuiltModel& f, int meshes, int iterations,
+std::vector<BlendTrace> blend_convergence(const model::MorphableModel& f, int meshes, int iterations,
                                           std::uint64_t seed) {
   const auto& m = f.model;
   const blend::Blender blender(m.reference, m.mask);
@@ -129,15 +129,15 @@ std::string blend_convergence_csv(const std::vector<BlendTrace>& traces) {
   return o.str();
 }
 
-std::vector<std::pair<std::string, std::optional<std::string>>> model_tables(const build::BuiltModel& file,
-                                                                             const std::string& cohort) {
+std::vector<std::pair<std::string, std::optional<std::string>>> model_tables(
+    const model::MorphableModel& file, const std::string& cohort) {
   const auto& sel = file.selection;
   const auto& anth = file.anthropometry;
   std::vector<std::pair<std::string, std::optional<std::string>>> out;
   const auto table = [&](const char* suffix, bool written, const std::function<std::string()>& text) {
     out.emplace_back(suffix, written ? std::optional<std::string>(text()) : std::nullopt);
   };
-  table(".table1.csv", true, [&] { return table1_csv(sel.counts); });
+  table(".table1.csv", true, [&] { return table1_csv(file.model.selected); });
   table(".selection.csv", !sel.steps.empty(), [&] { return selection_csv(sel); });
   table(".table3.csv", !anth.empty(), [&] { return table3_csv(anth); });
   table(".table3.md", !anth.empty(), [&] { return table3_markdown(anth, cohort); });
@@ -167,7 +167,8 @@ std::string build_summary(const build::BuildResult& r, const std::string& cohort
     line("  transition zone: three rings, %.2f mm wide on the mean face\n",
          parts::transition_width_mm(m.mask, m.reference));
   line("  Table 1 (eigenvectors per part):");
-  for (int d = 0; d < parts::kNumParts; ++d) line(" %s %d", parts::part_names()[d].c_str(), sel.counts[d]);
+  for (int d = 0; d < parts::kNumParts; ++d)
+    line(" %s %d", parts::part_names()[d].c_str(), r.file.model.selected[d]);
   line("\n");
   if (sel.steps.size() > 1) {
     const auto& s0 = sel.steps.front();

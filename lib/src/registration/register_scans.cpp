@@ -30,7 +30,7 @@ fs::path registration_cache_path(const fs::path& scan, std::uint64_t model_key) 
   return scan.parent_path() / (scan.stem().string() + ".registered-" + key + ".ply");
 }
 
-RegisteredScans register_scans(const build::BuiltModel& built, std::uint64_t model_key,
+RegisteredScans register_scans(const model::MorphableModel& built, std::uint64_t model_key,
                                const std::vector<fs::path>& scans, const RegisterScansOptions& o,
                                const Reporter& reporter) {
   const auto& m = built.model;

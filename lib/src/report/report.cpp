@@ -16,7 +16,6 @@
 #include "partface/base/error.hpp"
 #include "partface/baselines/splocs.hpp"
 #include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/differences.hpp"
 #include "partface/experiments/paper_values.hpp"
@@ -28,6 +27,7 @@
 #include "partface/io/vtp.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/model/cohort.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/report/page.hpp"
 #include "sections.hpp"
 
@@ -117,16 +117,16 @@ fs::path write_report(const ReportOptions& a, const Drawing& draw) {
       model_path = out / "model.h5";
       a.build_model(model_path);
     }
-    build::BuiltModel file = build::load_part_model(model_path);
+    model::MorphableModel file = model::load_part_model(model_path);
     if (file.anthropometry.empty())
       throw file_error(model_path.string(),
                        "has no anthropometric mapping (build it without --no-measurements)");
     faces.manifest = io::read_manifest(a.manifest);
     faces.faces = io::load_faces(faces.manifest, file.model.reference, a.report);
-    ctx = experiments::make_context(std::make_shared<const build::BuiltModel>(std::move(file)),
+    ctx = experiments::make_context(std::make_shared<const model::MorphableModel>(std::move(file)),
                                     faces.manifest, faces.faces, a.manifest);
   });
-  const build::BuiltModel& file = ctx->file();
+  const model::MorphableModel& file = ctx->file();
   // Two pieces of work draw nothing and need only the model and the faces: they run beside the stages
   // (each with its own threads; each is deterministic on its own, so no table depends on the overlap), and
   // the stages that show them wait for them, drawing their progress meanwhile.

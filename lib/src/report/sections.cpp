@@ -30,14 +30,16 @@ static void write_table(const fs::path& out, const std::string& rel, const std::
 
 // ---- the stages: each writes its tables, charts and figures under `out` and its section of the page ----
 
-void selection_stage(const build::BuiltModel& file, const fs::path& out, const Drawing& draw, Page& page) {
+void selection_stage(const model::MorphableModel& file, const fs::path& out, const Drawing& draw,
+                     Page& page) {
   const auto& sel = file.selection;
-  write_table(out, "tables/table1.csv", experiments::table1_csv(sel.counts));
+  write_table(out, "tables/table1.csv", experiments::table1_csv(file.model.selected));
   write_table(out, "tables/table3.csv", experiments::table3_csv(file.anthropometry));
   page.heading("Table 1: eigenvectors per part");
   std::vector<std::vector<std::string>> t1;
   for (int d = 0; d < parts::kNumParts; ++d)
-    t1.push_back({parts::part_names()[d], std::to_string(sel.counts[d]), cohorts(paper::kTable1[d])});
+    t1.push_back(
+        {parts::part_names()[d], std::to_string(file.model.selected[d]), cohorts(paper::kTable1[d])});
   page.table({"part", "ours", "paper (F / M)"}, t1);
   page.links({"tables/table1.csv"});
   if (sel.steps.size() > 1) {
@@ -81,7 +83,7 @@ void selection_stage(const build::BuiltModel& file, const fs::path& out, const D
   page.links({"tables/table3.csv"});
 }
 
-void blend_convergence_stage(const build::BuiltModel& file, std::uint64_t seed, const fs::path& out,
+void blend_convergence_stage(const model::MorphableModel& file, std::uint64_t seed, const fs::path& out,
                              const Drawing& draw, Page& page) {
   const auto traces = experiments::blend_convergence(file, 4, 8, seed);
   write_table(out, "tables/blend_convergence.csv", experiments::blend_convergence_csv(traces));
@@ -299,9 +301,9 @@ static experiments::RandomEditOptions random_edit_options(const ReportOptions& a
 }
 
 // Ours' total eigenvector count (the equal budget).
-static int ours_budget(const build::BuiltModel& file) {
+static int ours_budget(const model::MorphableModel& file) {
   int budget = 0;
-  for (int c : file.selection.counts) budget += c;
+  for (int c : file.model.selected) budget += c;
   return budget;
 }
 
@@ -627,7 +629,7 @@ experiments::RandomEditsResult every_eigenvector_edits(const ReportOptions& a,
   for (auto& c : model::split_by_cohort(in.manifest, in.faces))
     if (c.cohort == file.model.cohort) cohort = std::move(c);
   if (!cohort) throw file_error(a.manifest, "has no face of cohort '" + file.model.cohort + "'");
-  auto all = std::make_shared<const build::BuiltModel>(
+  auto all = std::make_shared<const model::MorphableModel>(
       build::build_part_model(std::move(*cohort), file.model.reference.F, file.model.mask, b).file);
   const auto all_ctx = experiments::make_context(std::move(all), in.manifest, in.faces, a.manifest);
   const auto methods = experiments::build_methods(all_ctx, {"ours-paper-local", "ours-paper-global"}, {});
@@ -659,7 +661,8 @@ void differences_stage(const experiments::Context& ctx, const EveryEigenvector& 
   };
   try {
     const auto r = experiments::region_study(ctx);
-    row("Table 1: mask eigenvectors", cohorts(paper::kTable1[mask]), std::to_string(sel.counts[mask]),
+    row("Table 1: mask eigenvectors", cohorts(paper::kTable1[mask]),
+        std::to_string(file.model.selected[mask]),
         "this template's mask part holds the rest of the head (scalp, back of the head, neck); the paper's "
         "facial mask is the face",
         std::to_string(r.mask_outside) + " of the mask's " + std::to_string(r.mask_vertices) +
@@ -814,7 +817,7 @@ void faces_stage(const experiments::Context& ctx, std::uint64_t seed, const fs::
   progress.done();
 }
 
-void parts_stage(const build::BuiltModel& file, const fs::path& out, const Drawing& draw, Page& page) {
+void parts_stage(const model::MorphableModel& file, const fs::path& out, const Drawing& draw, Page& page) {
   draw.parts(file, out / "figures/parts.png");
   page.heading("Parts, transition rings and landmarks");
   page.image("figures/parts.png",

@@ -57,9 +57,9 @@ struct EveryEigenvector {
 
 // ---- the stages: each writes its tables, charts and figures under `out` and its section of the page ----
 
-void selection_stage(const build::BuiltModel& file, const fs::path& out, const Drawing& draw, Page& page);
+void selection_stage(const model::MorphableModel& file, const fs::path& out, const Drawing& draw, Page& page);
 
-void blend_convergence_stage(const build::BuiltModel& file, std::uint64_t seed, const fs::path& out,
+void blend_convergence_stage(const model::MorphableModel& file, std::uint64_t seed, const fs::path& out,
                              const Drawing& draw, Page& page);
 
 experiments::MeasurementExperiment measurement_stage(const experiments::Context& ctx, const fs::path& out,
@@ -130,6 +130,6 @@ void differences_stage(const experiments::Context& ctx, const EveryEigenvector& 
 void faces_stage(const experiments::Context& ctx, std::uint64_t seed, const fs::path& out,
                  const Drawing& draw, Page& page, const Reporter& report);
 
-void parts_stage(const build::BuiltModel& file, const fs::path& out, const Drawing& draw, Page& page);
+void parts_stage(const model::MorphableModel& file, const fs::path& out, const Drawing& draw, Page& page);
 
 }  // namespace partface::report::detail

@@ -15,8 +15,8 @@
 
 #include "partface/baselines/clustered_pca.hpp"
 #include "partface/baselines/splocs.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/edit/face_editor.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/regression/regression.hpp"
 
 namespace partface::baselines {
@@ -90,7 +90,7 @@ class FaceModel {
 // open loop only. local moves the home parts (paper: the measurement's own part); global adds the parts
 // holding its landmarks and every part whose selected set holds it. The face model shares ownership of
 // `file`.
-std::unique_ptr<FaceModel> make_ours(std::shared_ptr<const build::BuiltModel> file, bool global,
+std::unique_ptr<FaceModel> make_ours(std::shared_ptr<const model::MorphableModel> file, bool global,
                                      edit::Mode mode = edit::Mode::local);
 // The same on a shared editor: the models of one file share its blenders and cached moved sets (an editor is
 // safe to use from several threads).
@@ -192,6 +192,6 @@ double locality_score(const Eigen::VectorXd& displacement, const std::vector<cha
 
 // The zone locality is measured against, whatever the method and mode: the home parts of the edited
 // measurements (edit::home_parts: what they measure) and their transition rings.
-std::vector<char> target_zone(const build::BuiltModel& file, const std::vector<int>& edited);
+std::vector<char> target_zone(const model::MorphableModel& file, const std::vector<int>& edited);
 
 }  // namespace partface::baselines

@@ -15,16 +15,13 @@
 #include <vector>
 
 #include "partface/mesh/laplacian.hpp"
+#include "partface/model/morphable_model.hpp"
 #include "partface/model/part_model.hpp"
 #include "partface/parts/mask.hpp"
 
 namespace partface::blend {
 
-struct BlendOptions {
-  int max_iterations = 6;
-  double tolerance = 0.01;
-  bool rotations = true;  // false: a single solve with R_d = I
-};
+using model::BlendOptions;  // the model's blend settings (model/morphable_model.hpp)
 
 struct BlendIteration {
   double rotation_change = 0;  // mean over the four parts of ||R_d(k) - R_d(k-1)||_F

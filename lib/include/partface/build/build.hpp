@@ -7,9 +7,10 @@
 #include <vector>
 
 #include "partface/base/progress.hpp"
-#include "partface/build/built_model.hpp"
+#include "partface/mapping/anthropometry.hpp"
 #include "partface/measure/landmarks.hpp"
 #include "partface/model/cohort.hpp"
+#include "partface/model/morphable_model.hpp"
 #include "partface/select/eigen_selection.hpp"
 
 namespace partface::build {
@@ -38,7 +39,7 @@ struct BuildOptions {
 };
 
 struct BuildResult {
-  BuiltModel file;
+  model::MorphableModel file;
   AlignedCohort data;  // the aligned faces (BuildOptions::keep_aligned) and the reference
   std::vector<std::pair<std::string, double>> stage_seconds;  // wall time per stage
 };

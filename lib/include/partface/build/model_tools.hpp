@@ -8,8 +8,9 @@
 #include <vector>
 
 #include "partface/base/progress.hpp"
-#include "partface/build/built_model.hpp"
+#include "partface/blend/blender.hpp"
 #include "partface/model/geometric_error.hpp"
+#include "partface/model/morphable_model.hpp"
 
 namespace partface::build {
 
@@ -22,18 +23,18 @@ struct Reconstruction {
 };
 // face: #V by 3 in the model's topology, any rigid frame: aligned to the model (Kabsch), projected, the
 // first model.selected (all: every) eigenvectors blended (the file's blend settings), moved back.
-Reconstruction reconstruct(const BuiltModel& model, const mesh::Vertices& face, bool all = false);
+Reconstruction reconstruct(const model::MorphableModel& model, const mesh::Vertices& face, bool all = false);
 
 // Part `part`'s eigenvectors `modes` (empty: the selected ones) each at `steps` weights from -sd to +sd
 // standard deviations, every other weight 0, blended: <folder>/<part>_modeJJ_<+k.kk>sd.obj; beside them
 // <part>_eigenvalues.csv (mode, eigenvalue mm^2, sd mm, selected) and <part>_weights.csv (each train face's
 // weights, when the file has them). Throws for steps < 2 or a mode the part lacks. Returns the meshes'
 // count.
-int export_modes(const BuiltModel& model, int part, std::vector<int> modes, double sd, int steps,
+int export_modes(const model::MorphableModel& model, int part, std::vector<int> modes, double sd, int steps,
                  const std::filesystem::path& folder, const Reporter& reporter = {});
 
 // The text of `partface info` for the model read from `name`: one block per topic, the numbers as the file
 // stores them.
-std::string model_summary(const BuiltModel& model, const std::string& name);
+std::string model_summary(const model::MorphableModel& model, const std::string& name);
 
 }  // namespace partface::build

@@ -25,11 +25,11 @@
 #include <vector>
 
 #include "partface/blend/fast_blender.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/edit/closed_loop.hpp"
 #include "partface/mapping/anthropometry.hpp"
 #include "partface/mesh/align.hpp"
 #include "partface/mesh/geometry.hpp"
+#include "partface/model/model_file.hpp"
 #include "partface/model/part_model.hpp"
 
 namespace partface::edit {
@@ -122,7 +122,7 @@ class FaceEditor {
              std::shared_ptr<const mapping::AnthropometricModel> anthropometry,
              const blend::BlendOptions& blend = {});
   // The model, anthropometry and blend settings of a built model file.
-  explicit FaceEditor(const std::shared_ptr<const build::BuiltModel>& file);
+  explicit FaceEditor(const std::shared_ptr<const model::MorphableModel>& file);
   ~FaceEditor();
   FaceEditor(const FaceEditor&) = delete;
   FaceEditor& operator=(const FaceEditor&) = delete;

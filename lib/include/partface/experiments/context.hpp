@@ -10,14 +10,14 @@
 #include "partface/base/progress.hpp"
 #include "partface/baselines/face_model.hpp"
 #include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
 #include "partface/io/manifest.hpp"
+#include "partface/model/model_file.hpp"
 
 namespace partface::experiments {
 
 struct Context {
-  std::shared_ptr<const build::BuiltModel> model_file;  // shared with the methods built from it
-  const build::BuiltModel& file() const { return *model_file; }
+  std::shared_ptr<const model::MorphableModel> model_file;  // shared with the methods built from it
+  const model::MorphableModel& file() const { return *model_file; }
   model::AlignedCohort data;              // the model's cohort, rigidly aligned to its reference
   Eigen::MatrixXd F_train, F_validation;  // #measurements by #faces
   std::vector<std::string> validation_files;
@@ -30,11 +30,11 @@ Context load_context(const std::filesystem::path& model, const std::filesystem::
 
 // The same from the manifest's faces already read (io::load_faces, manifest order): those of the model's
 // cohort, each rigidly aligned to the model's reference. `manifest_path` names the manifest in errors.
-Context make_context(std::shared_ptr<const build::BuiltModel> file, const io::Manifest& manifest,
+Context make_context(std::shared_ptr<const model::MorphableModel> file, const io::Manifest& manifest,
                      const std::vector<mesh::Vertices>& faces, const std::string& manifest_path);
 
 // The same from data already aligned (tests).
-Context make_context(std::shared_ptr<const build::BuiltModel> file, model::AlignedCohort data);
+Context make_context(std::shared_ptr<const model::MorphableModel> file, model::AlignedCohort data);
 
 // Method names: ours-local, ours-global (the local edit), ours-paper-local, ours-paper-global (the paper's
 // pipeline), global, splocs-local (the paper's rule), splocs-local-refit (its mapping refitted on the chosen

@@ -13,7 +13,7 @@ namespace partface::experiments {
 
 // The face in front of the ears on the model's reference (#V flags): ahead of the plane through the
 // tragions (t_r, t_l) that faces the pronasale, between the gnathion and trichion levels along n - gn.
-std::vector<char> face_region(const build::BuiltModel& file);
+std::vector<char> face_region(const model::MorphableModel& file);
 
 struct RegionStudy {
   int vertices = 0, region_vertices = 0;

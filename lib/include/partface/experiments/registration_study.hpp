@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "partface/base/progress.hpp"
-#include "partface/build/built_model.hpp"
 #include "partface/data/raw_scan.hpp"
+#include "partface/model/morphable_model.hpp"
 #include "partface/registration/register_scan.hpp"
 
 namespace partface::experiments {
@@ -54,12 +54,12 @@ RegistrationErrorField registration_error_field(const std::vector<RegistrationRo
 
 // One scan: registered (registration errors are rethrown naming the scan), then compared with its truth.
 // Needs the model's landmarks (built with measurements).
-RegistrationRow evaluate_registration(const build::BuiltModel& model, const data::RawScanEntry& entry,
+RegistrationRow evaluate_registration(const model::MorphableModel& model, const data::RawScanEntry& entry,
                                       const RegistrationStudyOptions& options, std::size_t index);
 
 // Every entry through evaluate_registration, on `threads` threads (one scan each, options.registration's
 // threads inside), the rows in the entries' order; progress "register and compare" per scan.
-std::vector<RegistrationRow> evaluate_registrations(const build::BuiltModel& model,
+std::vector<RegistrationRow> evaluate_registrations(const model::MorphableModel& model,
                                                     const std::vector<data::RawScanEntry>& entries,
                                                     const RegistrationStudyOptions& options, int threads = 2,
                                                     const Reporter& reporter = {});

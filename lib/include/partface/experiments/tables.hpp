@@ -8,12 +8,12 @@
 #include <vector>
 
 #include "partface/build/build.hpp"
-#include "partface/build/model_file.hpp"
+#include "partface/model/model_file.hpp"
 
 namespace partface::experiments {
 
 std::string table1_csv(const std::array<int, parts::kNumParts>& counts);
-std::string selection_csv(const select::SelectionResult& selection);
+std::string selection_csv(const model::SelectionRecord& selection);
 std::string table3_csv(const mapping::AnthropometricModel& a);
 std::string table3_markdown(const mapping::AnthropometricModel& a, const std::string& cohort);
 std::string measurement_trajectory_csv(const mapping::AnthropometricModel& a);
@@ -22,8 +22,8 @@ std::string measurement_trajectory_csv(const mapping::AnthropometricModel& a);
 // ".table3.csv", ".table3.md", ".measurement_selection.csv") with its text, or nullopt when the model has
 // nothing for it (no selection steps, no anthropometry: an earlier build's table there is removed, as it
 // does not describe this model).
-std::vector<std::pair<std::string, std::optional<std::string>>> model_tables(const build::BuiltModel& file,
-                                                                             const std::string& cohort);
+std::vector<std::pair<std::string, std::optional<std::string>>> model_tables(
+    const model::MorphableModel& file, const std::string& cohort);
 // The lines a build prints for one cohort's model written to `out`: Table 3 and Table 1 per part, the
 // transition zone's width, the selection's global error, the time per stage.
 std::string build_summary(const build::BuildResult& r, const std::string& cohort, std::size_t train,
@@ -38,7 +38,7 @@ struct BlendTrace {
 
 // From the mean parts, one random eigenvector per part (among the first 10) set to a random value in
 // [-2, 2] standard deviations (lib/README.md §10); every iteration is run, the stop rule only recorded.
-std::vector<BlendTrace> blend_convergence(const build::BuiltModel& file, int meshes, int iterations,
+std::vector<BlendTrace> blend_convergence(const model::MorphableModel& file, int meshes, int iterations,
                                           std::uint64_t seed);
 // Columns: mesh, iteration (1-based), rotation_change, dge_mm, stop_rule (1 where it fires).
 std::string blend_convergence_csv(const std::vector<BlendTrace>& traces);

@@ -19,15 +19,7 @@ struct AlignedCohort;
 
 namespace partface::mapping {
 
-struct AnthropometricModel {
-  measure::Landmarks landmarks;
-  regression::Standardizer standardizer;  // over the train faces
-  Eigen::MatrixXd correlation;            // #measurements square, Pearson over the train faces
-  std::array<regression::PartMapping, parts::kNumParts> parts;  // selected set and M_d per part
-  std::array<select::MeasurementSelection, parts::kNumParts> selection;
-
-  bool empty() const { return correlation.size() == 0; }
-};
+using model::AnthropometricModel;  // the model's anthropometric layer (model/morphable_model.hpp)
 
 // All measurements of each face: #measurements by #faces.
 Eigen::MatrixXd measure_faces(const std::vector<mesh::Vertices>& faces, const measure::Landmarks& landmarks);

@@ -35,7 +35,7 @@ std::filesystem::path registration_cache_path(const std::filesystem::path& scan,
 // model_key: a hash of the model file (hash_file), so that another model registers again. Each scan's
 // registration is register_scan's, posed back into the model's frame. Throws naming the scan for a scan that
 // cannot be read or registered, or that the gate refuses (unless accept_poor).
-RegisteredScans register_scans(const build::BuiltModel& model, std::uint64_t model_key,
+RegisteredScans register_scans(const model::MorphableModel& model, std::uint64_t model_key,
                                const std::vector<std::filesystem::path>& scans,
                                const RegisterScansOptions& options = {}, const Reporter& reporter = {});
 

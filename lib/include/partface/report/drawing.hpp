@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "partface/build/built_model.hpp"
 #include "partface/experiments/comparison.hpp"
+#include "partface/model/morphable_model.hpp"
 
 namespace partface::report {
 
@@ -52,7 +52,7 @@ struct Drawing {
                      int height, const std::filesystem::path&)>
       labels;
   // The model's parts, rings and landmarks.
-  std::function<void(const build::BuiltModel&, const std::filesystem::path&)> parts;
+  std::function<void(const model::MorphableModel&, const std::filesystem::path&)> parts;
   // The locality figure (PNG, state JSON beside it, and <stem>_closeup.png/.json); returns its rows.
   std::function<std::vector<experiments::LocalityRow>(
       const experiments::Context&, const experiments::Methods&, const LocalityFigureRequest&)>

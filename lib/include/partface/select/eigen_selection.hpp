@@ -44,15 +44,9 @@ struct SelectionOptions {
 };
 inline constexpr std::size_t kDoubleStateLimit = std::size_t(256) << 20;
 
-struct SelectionStep {
-  int step = 0;      // 0 = the start (no eigenvector)
-  int part = -1;     // part that got an eigenvector at this step (-1 at step 0)
-  double error = 0;  // global error after the step, mm
-  double train_median = 0, validation_median = 0;
-  std::array<double, parts::kNumParts> part_error{};  // mean over all faces of each part's error, mm
-  std::array<int, parts::kNumParts> counts{};
-};
+using model::SelectionStep;
 
+// The counts chosen (a model keeps them as PartModel::selected, its record the steps and the stop reason).
 struct SelectionResult {
   std::array<int, parts::kNumParts> counts{};
   std::vector<SelectionStep> steps;

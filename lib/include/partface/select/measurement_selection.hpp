@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "partface/mesh/mesh.hpp"
+#include "partface/model/morphable_model.hpp"
 #include "partface/regression/regression.hpp"
 
 namespace partface::select {
@@ -38,19 +39,8 @@ struct PartPredictionData {
   std::vector<char> constant;  // #measurements: constant on the train faces
 };
 
-struct MeasurementStep {
-  int step = 0;
-  int measurement = -1;  // -1: the start (intercept only)
-  double mean_dge = 0;   // mean over train and validation faces (held out: over the train faces), mm
-  double dni = 0;        // share of faces that improved (0-1)
-  double quality = 0;
-};
-
-struct MeasurementSelection {
-  std::vector<int> selected;
-  std::vector<MeasurementStep> trajectory;
-  std::string stop_reason;
-};
+using model::MeasurementSelection;  // the model's record of it (model/morphable_model.hpp)
+using model::MeasurementStep;
 
 struct MeasurementSelectionOptions {
   int threads = 2;

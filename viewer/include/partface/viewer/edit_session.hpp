@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "partface/baselines/face_model.hpp"
-#include "partface/build/model_file.hpp"
+#include "partface/model/model_file.hpp"
 
 namespace partface::viewer {
 
@@ -45,7 +45,7 @@ class EditSession {
  public:
   // The session shares ownership of `file`. face: #V by 3 in its own frame (aligned to the model here; the
   // mean when empty).
-  EditSession(std::shared_ptr<const build::BuiltModel> file, const mesh::Vertices& face);
+  EditSession(std::shared_ptr<const model::MorphableModel> file, const mesh::Vertices& face);
   ~EditSession();
 
   // Baselines the method switch can choose (built by the caller, e.g. experiments::build_methods).
@@ -78,7 +78,7 @@ class EditSession {
   double last_seconds() const { return last_seconds_; }  // time of the last recompute (plan + blend)
   const std::vector<std::string>& warnings() const { return warnings_; }
   const Eigen::VectorXd& measured() const { return measured_; }  // the face's measurements
-  const build::BuiltModel& file() const { return file_; }
+  const model::MorphableModel& file() const { return file_; }
 
   // Presets: {"format": "partface-preset", "version": 1, "model": {...identity...}, "deltas": {"NB": 3},
   //           "part": "nose", "global": false, "coupling": "dependent", "mode": "local", "calibrate": false,
@@ -98,8 +98,8 @@ class EditSession {
  private:
   void recompute();
   nlohmann::json model_identity() const;
-  std::shared_ptr<const build::BuiltModel> file_ptr_;
-  const build::BuiltModel& file_;  // *file_ptr_
+  std::shared_ptr<const model::MorphableModel> file_ptr_;
+  const model::MorphableModel& file_;  // *file_ptr_
   std::unique_ptr<edit::FaceEditor> editor_;
   mesh::Vertices face_input_;  // as given
   mesh::Rigid to_model_;       // input frame -> model frame

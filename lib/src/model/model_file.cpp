@@ -1,4 +1,4 @@
-#include "partface/build/model_file.hpp"
+#include "partface/model/model_file.hpp"
 
 #include <algorithm>
 #include <ctime>
@@ -12,7 +12,7 @@
 
 namespace fs = std::filesystem;
 
-namespace partface::build {
+namespace partface::model {
 
 namespace h5 = io::h5;
 namespace {
@@ -42,7 +42,7 @@ IntMatrix domain_cells(const mesh::Triangles& tris, const std::vector<int>& doma
 
 }  // namespace
 
-void write_part_model(const fs::path& path, const BuiltModel& c) {
+void write_part_model(const fs::path& path, const MorphableModel& c) {
   const auto& m = c.model;
   {
     h5::File f = h5::File::create(path.string());
@@ -107,8 +107,8 @@ void write_part_model(const fs::path& path, const BuiltModel& c) {
     f.write_string_attr("/partface/selection", "stopReason", c.selection.stop_reason);
     // Written only when not the paper's per-vertex means, which a file without it means (files before it
     // were all per-vertex; a per-vertex model's file stays the same bytes).
-    if (m.error_weighting != model::ErrorWeighting::vertex)
-      f.write_string_attr("/partface/selection", "errorWeighting", model::to_string(m.error_weighting));
+    if (m.error_weighting != ErrorWeighting::vertex)
+      f.write_string_attr("/partface/selection", "errorWeighting", to_string(m.error_weighting));
     // One row per step: step, part, error, train median, validation median, 5 part errors, 5 counts.
     Eigen::MatrixXd steps(static_cast<Eigen::Index>(c.selection.steps.size()), 15);
     for (std::size_t k = 0; k < c.selection.steps.size(); ++k) {
@@ -155,7 +155,7 @@ void write_part_model(const fs::path& path, const BuiltModel& c) {
   }
 }
 
-void export_statismo(const BuiltModel& c, int part, const fs::path& file) {
+void export_statismo(const MorphableModel& c, int part, const fs::path& file) {
   const auto& m = c.model;
   if (part < 0 || part >= parts::kNumParts) throw Error("export-statismo: no part " + std::to_string(part));
   const auto& P = m.parts[part];
@@ -193,11 +193,11 @@ void export_statismo(const BuiltModel& c, int part, const fs::path& file) {
   });
 }
 
-void save_part_model(const fs::path& file, const BuiltModel& c) {
+void save_part_model(const fs::path& file, const MorphableModel& c) {
   write_atomically(file, [&](const fs::path& tmp) { write_part_model(tmp, c); });
 }
 
-BuiltModel load_part_model(const fs::path& file, Components components) {
+MorphableModel load_part_model(const fs::path& file, Components components) {
   const std::string src = file.string();
   // A build killed in the middle of committing its outputs left this file old or new beside tables of the
   // other run (see io::OutputSet): refused, naming the command that finishes the commit. Reading changes
@@ -218,7 +218,7 @@ BuiltModel load_part_model(const fs::path& file, Components components) {
     throw file_error(src, "unsupported model file version " + std::to_string(version) +
                               " (this build reads " + std::to_string(kModelFormatVersion) + ")");
   }
-  BuiltModel c;
+  MorphableModel c;
   auto& m = c.model;
   if (f.has_attr("/partface", "writer")) c.written_by = f.read_string_attr("/partface", "writer");
   m.cohort = f.read_string_attr("/partface", "cohort");
@@ -290,18 +290,22 @@ BuiltModel load_part_model(const fs::path& file, Components components) {
   if (f.has_attr("/partface/selection", "errorWeighting")) {
     const std::string w = f.read_string_attr("/partface/selection", "errorWeighting");
     try {
-      m.error_weighting = model::parse_error_weighting(w);
+      m.error_weighting = parse_error_weighting(w);
     } catch (const Error&) {
       throw file_error(src, "unknown error weighting '" + w + "' (a newer partface wrote it?)");
     }
   }
   const auto counts = f.read_ints("/partface/selection/counts");
   if (counts.size() != parts::kNumParts) throw file_error(src, "selection counts must list 5 parts");
-  std::copy(counts.begin(), counts.end(), c.selection.counts.begin());
+  // The counts are the parts' selected ones (stored once in memory); the file lists them twice.
+  for (int d = 0; d < parts::kNumParts; ++d)
+    if (counts[static_cast<std::size_t>(d)] != m.selected[d])
+      throw file_error(src,
+                       "selection counts disagree with part " + parts::part_names()[d] + "'s selected count");
   const Eigen::MatrixXd steps = f.read_matrix("/partface/selection/steps");
   if (steps.rows() > 0 && steps.cols() != 15) throw file_error(src, "selection steps must have 15 columns");
   for (Eigen::Index k = 0; k < steps.rows(); ++k) {
-    select::SelectionStep s;
+    SelectionStep s;
     s.step = static_cast<int>(steps(k, 0));
     s.part = static_cast<int>(steps(k, 1));
     s.error = steps(k, 2);
@@ -354,4 +358,4 @@ BuiltModel load_part_model(const fs::path& file, Components components) {
   return c;
 }
 
-}  // namespace partface::build
+}  // namespace partface::model

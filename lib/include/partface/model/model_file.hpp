@@ -7,23 +7,23 @@
 // so a save-load round trip reproduces every array exactly.
 #include <filesystem>
 
-#include "partface/build/built_model.hpp"
+#include "partface/model/morphable_model.hpp"
 
-namespace partface::build {
+namespace partface::model {
 
 inline constexpr int kModelFormatVersion = 1;
 
 // Atomic: the file appears complete or not at all.
-void save_part_model(const std::filesystem::path& file, const BuiltModel& contents);
+void save_part_model(const std::filesystem::path& file, const MorphableModel& contents);
 // Writes the file at `path` directly, no rename: for a path staged by io::OutputSet.
-void write_part_model(const std::filesystem::path& path, const BuiltModel& contents);
+void write_part_model(const std::filesystem::path& path, const MorphableModel& contents);
 
 // One part as a statismo model file, the way statismo itself writes one (root layout: /model with mean,
 // pcaBasis, pcaVariance, noiseVariance; /representer with points 3 x n and cells 3 x m; /modelinfo with
 // build-time and modelBuilder-0; /version 0.9), float32 arrays, only the part's selected components, so
 // that statismo and Scalismo tools open it. The points are the part's PCA domain on the reference (mm).
 // Atomic. Throws for a part with no selected component.
-void export_statismo(const BuiltModel& contents, int part, const std::filesystem::path& file);
+void export_statismo(const MorphableModel& contents, int part, const std::filesystem::path& file);
 
 // Which eigenvectors a load reads: every stored one (a build, the report, info), or each part's selected
 // ones only (an edit and the window use no other; on a 100k-vertex template the mask's 40 of 134 are a
@@ -31,6 +31,6 @@ void export_statismo(const BuiltModel& contents, int part, const std::filesystem
 enum class Components { all, selected };
 
 // Throws "FILE: problem" for a missing, truncated or corrupt file, another format, or another version.
-BuiltModel load_part_model(const std::filesystem::path& file, Components components = Components::all);
+MorphableModel load_part_model(const std::filesystem::path& file, Components components = Components::all);
 
-}  // namespace partface::build
+}  // namespace partface::model
