@@ -1,6 +1,8 @@
 // baselines: SPLOCS, clustered PCA, global PCA and the one face-model interface (lib/README.md §9).
 #include <gtest/gtest.h>
 
+#include <thread>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -97,6 +99,38 @@ TEST(Splocs, RecoversComponentsOnTheBumpsAndTheEnergyDoesNotRise) {
   // The fitted weights satisfy the reference's constraint set.
   EXPECT_GE(m.weights.minCoeff(), 0.0);
   EXPECT_LE(m.weights.maxCoeff(), 1.0 + 1e-12);
+}
+
+// Two fits sharing a SplocsShared (the report's K = 46 and K = ours' budget), run side by side, give the bits
+// of each fitted alone: the shared initialisation's first K components are a K-component one's. A fit on
+// other faces is refused by the cache.
+TEST(Splocs, FitsThatShareACacheGiveTheBitsOfFitsApart) {
+  const auto d = bump_sequence(40, false, 7);
+  baselines::SplocsOptions o4, o6;
+  o4.components = 4;
+  o6.components = 6;
+  const auto alone4 = baselines::fit_splocs(d.faces, d.grid.F, o4);
+  const auto alone6 = baselines::fit_splocs(d.faces, d.grid.F, o6);
+  const auto shared = std::make_shared<baselines::SplocsShared>(6, 2);
+  o4.shared = o6.shared = shared;
+  baselines::SplocsModel with4, with6;
+  std::thread other([&] { with6 = baselines::fit_splocs(d.faces, d.grid.F, o6); });
+  with4 = baselines::fit_splocs(d.faces, d.grid.F, o4);
+  other.join();
+  for (const auto* pair : {&alone4, &alone6}) {
+    const auto& a = *pair;
+    const auto& b = pair == &alone4 ? with4 : with6;
+    EXPECT_EQ(a.components, b.components) << a.num_components();
+    EXPECT_EQ(a.weights, b.weights);
+    ASSERT_EQ(a.history.size(), b.history.size());
+    for (std::size_t i = 0; i < a.history.size(); ++i) EXPECT_EQ(a.history[i].data, b.history[i].data);
+  }
+  auto moved = d.faces;
+  moved[0](0, 0) += 1.0;
+  const auto other_cache = std::make_shared<baselines::SplocsShared>(6, 2);
+  o4.shared = other_cache;
+  (void)baselines::fit_splocs(d.faces, d.grid.F, o4);
+  EXPECT_THROW(baselines::fit_splocs(moved, d.grid.F, o4), Error);
 }
 
 // The ADMM runs on vertex chunks over threads; each chunk's sums are added in chunk order, so the thread

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <vector>
 
@@ -90,17 +91,49 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
   X *= out.scale;
 
   const auto T = mesh::triangulate(F, out.mean);
-  const mesh::HeatGeodesics geo(out.mean, T, o.heat_time_factor);
   out.extent = splocs_extent(faces);
   if (!(out.extent > 0)) throw Error("SPLOCS: the faces have no extent");
-  const auto support = [&](int v) { return support_map(geo.distance(v) / out.extent, o.d_min, o.d_max); };
+  SplocsShared* shared = o.shared.get();
+  struct FitDone {  // a shared cache counts the fits that finished (or failed)
+    SplocsShared* s;
+    ~FitDone() {
+      if (s) s->fit_done();
+    }
+  } fit_done{shared};
+  if (shared)
+    shared->check_key({static_cast<double>(nf), static_cast<double>(nv), static_cast<double>(o.rest),
+                       static_cast<double>(F.size()), o.sparsity, o.d_min, o.d_max, o.heat_time_factor,
+                       static_cast<double>(o.signed_weights), out.scale, out.extent, out.mean(0, 0),
+                       out.mean(nv - 1, 2), X(nf - 1, n3 - 1)});
+  std::optional<mesh::HeatGeodesics> own_geo;
+  const mesh::HeatGeodesics& geo = shared ? shared->geodesics(out.mean, T, o.heat_time_factor)
+                                          : own_geo.emplace(out.mean, T, o.heat_time_factor);
+  // Vertex v's support map (a row, as the components' rows it weighs).
+  const auto support = [&](Eigen::Index v) -> Eigen::RowVectorXd {
+    if (shared)
+      if (auto s = shared->support(v)) return std::move(*s);
+    Eigen::RowVectorXd s =
+        support_map(geo.distance(static_cast<int>(v)) / out.extent, o.d_min, o.d_max).transpose();
+    if (shared) shared->keep_support(v, s);
+    return s;
+  };
 
   // Greedy initialisation: each component explains the residual motion of its largest-residual vertex,
-  // restricted to that vertex's support.
-  Eigen::MatrixXd R = X, C(K, n3), W(nf, K);
-  {
-    Progress p(o.report, "SPLOCS initialisation", static_cast<std::size_t>(K));
-    for (int k = 0; k < K; ++k) {
+  // restricted to that vertex's support. Shared: once, for the most components any sharing fit takes.
+  const bool share_init = shared && K <= shared->components();
+  std::optional<SplocsShared::Initialisation> init;
+  if (share_init) init = shared->initialisation();
+  if (!init) {
+    struct Abandon {  // a failed initialisation lets a waiting fit compute its own
+      SplocsShared* s;
+      ~Abandon() {
+        if (s) s->abandon();
+      }
+    } abandon{share_init ? shared : nullptr};
+    const int Kc = share_init ? shared->components() : K;
+    Eigen::MatrixXd R = X, C(Kc, n3), W(nf, Kc);
+    Progress p(o.report, "SPLOCS initialisation", static_cast<std::size_t>(Kc));
+    for (int k = 0; k < Kc; ++k) {
       Eigen::Index idx = 0;
       Eigen::VectorXd mag = Eigen::VectorXd::Zero(nv);
       for (Eigen::Index v = 0; v < nv; ++v) mag(v) = R.middleCols(3 * v, 3).squaredNorm();
@@ -112,7 +145,7 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
       project_weights(neg, o.signed_weights);
       wk = pos.norm() > neg.norm() ? pos : neg;
       const double ww = wk.squaredNorm();
-      const Eigen::VectorXd s = (1.0 - support(static_cast<int>(idx)).array()).matrix();
+      const Eigen::RowVectorXd s = (1.0 - support(idx).array()).matrix();
       Eigen::RowVectorXd ck =
           ww > 0 ? Eigen::RowVectorXd(wk.transpose() * R / ww) : Eigen::RowVectorXd::Zero(n3);
       for (Eigen::Index v = 0; v < nv; ++v) ck.segment<3>(3 * v) *= s(v);
@@ -121,7 +154,14 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
       R.noalias() -= wk * ck;
       p.step();
     }
+    init = SplocsShared::Initialisation{std::move(C), std::move(W)};
+    if (share_init) {
+      shared->publish(*init);
+      abandon.s = nullptr;
+    }
   }
+  Eigen::MatrixXd C = init->C.topRows(K), W = init->W.leftCols(K);
+  init.reset();
 
   Eigen::MatrixXd Lambda(K, nv), U = Eigen::MatrixXd::Zero(K, n3);  // scaled dual kept across iterations
   using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -162,8 +202,7 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
         missing.push_back(v);
     std::vector<Eigen::RowVectorXd> fresh(missing.size());
     parallel_for(static_cast<int>(missing.size()), threads, [&](int i) {
-      fresh[static_cast<std::size_t>(i)] =
-          support(static_cast<int>(missing[static_cast<std::size_t>(i)])).transpose();
+      fresh[static_cast<std::size_t>(i)] = support(missing[static_cast<std::size_t>(i)]);
     });
     for (std::size_t i = 0; i < missing.size(); ++i) support_of[missing[i]] = std::move(fresh[i]);
     for (int k = 0; k < K; ++k) Lambda.row(k) = o.sparsity * support_of.at(peak[static_cast<std::size_t>(k)]);
@@ -232,6 +271,66 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
   out.components = C / out.scale;
   out.weights = W;
   return out;
+}
+
+SplocsShared::SplocsShared(int components, int fits) : components_(components), fits_(fits) {
+  if (components < 1 || fits < 1) throw Error("SPLOCS: a shared cache needs at least 1 component and 1 fit");
+}
+
+void SplocsShared::check_key(const std::vector<double>& key) {
+  std::lock_guard<std::mutex> lock(m_);
+  if (key_.empty())
+    key_ = key;
+  else if (key_ != key)
+    throw Error("SPLOCS: a shared cache is for fits on the same faces with the same support-map options");
+}
+
+const mesh::HeatGeodesics& SplocsShared::geodesics(const mesh::Vertices& V, const mesh::Triangles& T,
+                                                   double time_factor) {
+  std::lock_guard<std::mutex> lock(m_);  // one factorisation; the other fit waits for it
+  if (!geo_) geo_ = std::make_unique<mesh::HeatGeodesics>(V, T, time_factor);
+  return *geo_;
+}
+
+std::optional<Eigen::RowVectorXd> SplocsShared::support(Eigen::Index v) const {
+  std::lock_guard<std::mutex> lock(m_);
+  const auto it = support_.find(v);
+  if (it == support_.end()) return std::nullopt;
+  return it->second;
+}
+
+void SplocsShared::keep_support(Eigen::Index v, const Eigen::RowVectorXd& s) {
+  std::lock_guard<std::mutex> lock(m_);
+  support_.emplace(v, s);  // another fit's equal map may have come first: either is it
+}
+
+std::optional<SplocsShared::Initialisation> SplocsShared::initialisation() {
+  std::unique_lock<std::mutex> lock(m_);
+  cv_.wait(lock, [&] { return !computing_; });
+  if (init_) return init_;
+  computing_ = true;
+  return std::nullopt;
+}
+
+void SplocsShared::publish(Initialisation init) {
+  std::lock_guard<std::mutex> lock(m_);
+  init_ = std::move(init);
+  computing_ = false;
+  cv_.notify_all();
+}
+
+void SplocsShared::abandon() {
+  std::lock_guard<std::mutex> lock(m_);
+  computing_ = false;
+  cv_.notify_all();
+}
+
+void SplocsShared::fit_done() {
+  std::lock_guard<std::mutex> lock(m_);
+  if (++done_ < fits_) return;
+  geo_.reset();
+  support_.clear();
+  init_.reset();
 }
 
 std::string splocs_energy_csv(const SplocsModel& model) {

@@ -173,13 +173,19 @@ fs::path write_report(const ReportOptions& a, const Drawing& draw) {
   // The baselines at ours' budget start with the defaults' build (it needs their clustered PCA only later):
   // `built` gets the defaults, or the failure that stopped them.
   std::promise<const experiments::Methods*> built;
-  Background<BudgetRun> budget_task("Fig. 15 at ours' budget",
-                                    [&, defaults = built.get_future().share()](const Reporter& r) {
-                                      return skip_budget ? BudgetRun{} : budget_run(*ctx, defaults, a, r);
-                                    });
+  // The two SPLOCS fits (K = --splocs-components and ours' budget) share their geodesics, support maps and
+  // greedy initialisation (the same components, bit for bit, as fitted apart).
+  int budget = 0;
+  for (int c : file.model.selected) budget += c;
+  const auto splocs = std::make_shared<baselines::SplocsShared>(
+      skip_budget ? a.splocs_components : std::max(a.splocs_components, budget), skip_budget ? 1 : 2);
+  Background<BudgetRun> budget_task(
+      "Fig. 15 at ours' budget", [&, defaults = built.get_future().share()](const Reporter& r) {
+        return skip_budget ? BudgetRun{} : budget_run(*ctx, defaults, a, splocs, r);
+      });
   run_stage("baselines (global PCA, SPLOCS, clustered PCA)", [&] {
     try {
-      methods = baselines_stage(*ctx, a, out, draw, page);
+      methods = baselines_stage(*ctx, a, splocs, out, draw, page);
     } catch (...) {
       built.set_exception(std::current_exception());
       throw;

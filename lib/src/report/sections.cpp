@@ -240,18 +240,22 @@ void selection_study_stage(const std::vector<experiments::SelectionVariant>& var
   page.links({"tables/table3_variants.csv", "tables/measurement_selection_curves.csv"});
 }
 
-static experiments::MethodOptions method_options(const ReportOptions& a) {
+static experiments::MethodOptions method_options(const ReportOptions& a,
+                                                 std::shared_ptr<baselines::SplocsShared> splocs) {
   experiments::MethodOptions mo;
   mo.report = a.report;
   mo.clustering.clusters = a.clusters;
   mo.splocs.components = a.splocs_components;
   mo.splocs.rest = baselines::splocs_rest_from_name(a.splocs_rest);
+  mo.splocs.shared = std::move(splocs);
   return mo;
 }
 
+// splocs: shared with the budget's SPLOCS fit (baselines::SplocsShared).
 experiments::Methods baselines_stage(const experiments::Context& ctx, const ReportOptions& a,
+                                     const std::shared_ptr<baselines::SplocsShared>& splocs,
                                      const fs::path& out, const Drawing& draw, Page& page) {
-  const auto mo = method_options(a);
+  const auto mo = method_options(a, splocs);
   auto methods = experiments::build_methods(ctx, experiments::method_names(), mo);
   const auto& reference = ctx.file().model.reference;
   const auto& clustering = methods.cpca.clustering;
@@ -399,8 +403,8 @@ int coefficient_count(const baselines::FaceModel& m, int ours) {
 
 BudgetRun budget_run(const experiments::Context& ctx,
                      const std::shared_future<const experiments::Methods*>& defaults, const ReportOptions& a,
-                     const Reporter& report) {
-  auto options = experiments::budget_options(method_options(a), ours_budget(ctx.file()));
+                     const std::shared_ptr<baselines::SplocsShared>& splocs, const Reporter& report) {
+  auto options = experiments::budget_options(method_options(a, splocs), ours_budget(ctx.file()));
   options.report = report;
   std::vector<std::string> now, after_defaults;
   for (const auto& n : experiments::budget_method_names()) (n == "cpca" ? after_defaults : now).push_back(n);

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "partface/base/progress.hpp"
+#include "partface/baselines/splocs.hpp"
 #include "partface/experiments/comparison.hpp"
 #include "partface/experiments/selection_study.hpp"
 #include "partface/io/manifest.hpp"
@@ -73,7 +74,9 @@ std::vector<experiments::SelectionVariant> selection_variants(const experiments:
 void selection_study_stage(const std::vector<experiments::SelectionVariant>& variants, const ReportOptions& a,
                            const fs::path& out, const Drawing& draw, Page& page);
 
+// splocs: shared with the budget's SPLOCS fit (baselines::SplocsShared).
 experiments::Methods baselines_stage(const experiments::Context& ctx, const ReportOptions& a,
+                                     const std::shared_ptr<baselines::SplocsShared>& splocs,
                                      const fs::path& out, const Drawing& draw, Page& page);
 
 // Fig. 15's edits under both protocols. Draws nothing: the report runs it beside the stages (its progress
@@ -96,7 +99,7 @@ int coefficient_count(const baselines::FaceModel& m, int ours);
 // clustered PCA is cut from the default fit once `defaults` holds it.
 BudgetRun budget_run(const experiments::Context& ctx,
                      const std::shared_future<const experiments::Methods*>& defaults, const ReportOptions& a,
-                     const Reporter& report);
+                     const std::shared_ptr<baselines::SplocsShared>& splocs, const Reporter& report);
 
 experiments::RandomEditsResult equal_budget_stage(const experiments::Context& ctx,
                                                   const experiments::Methods& methods,

@@ -4,13 +4,21 @@
 // vertex of largest residual, support maps from heat-method geodesics on the mean, then outer iterations of
 // block-coordinate weight updates and ADMM on the components with per-vertex group soft-thresholding.
 #include <Eigen/Core>
+#include <condition_variable>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "partface/base/progress.hpp"
+#include "partface/mesh/heat_geodesics.hpp"
 #include "partface/mesh/mesh.hpp"
 
 namespace partface::baselines {
+
+class SplocsShared;
 
 // The rest shape the data is taken relative to and the geodesics are measured on: the mean of the faces
 // (this project's default, as the reference's "average") or the first face (the reference's own default).
@@ -30,6 +38,8 @@ struct SplocsOptions {
   double heat_time_factor = 10.0;  // t = factor * h^2
   int threads = 2;  // the ADMM's vertex chunks and the support maps (results do not depend on it)
   Reporter report;  // progress and notes (silent when empty)
+  // Shared with other fits on the same faces (SplocsShared); null: this fit computes everything itself.
+  std::shared_ptr<SplocsShared> shared;
 };
 
 struct SplocsIteration {
@@ -55,6 +65,43 @@ struct SplocsModel {
 // The reference's normalisation length (its preprocessing scales the whole sequence into a -0.5..0.5 box):
 // the largest bounding-box extent of any one face, over every face and axis (mm).
 double splocs_extent(const std::vector<mesh::Vertices>& faces);
+
+// What fits of SPLOCS on the same faces, rest shape and support-map options share (the report fits K = 46 and
+// K = ours' budget side by side): the rest shape's heat geodesics (factored once), the support maps by source
+// vertex, and the greedy initialisation, computed once for `components` components (the first K of it are a
+// K-component initialisation's, bit for bit: each component depends only on those before it). A fit with more
+// components initialises on its own. Thread-safe; once `fits` fits have finished, it releases what it holds.
+class SplocsShared {
+ public:
+  SplocsShared(int components, int fits);
+
+  // Used by fit_splocs.
+  struct Initialisation {
+    Eigen::MatrixXd C, W;  // components() by 3#V, #faces by components()
+  };
+  int components() const { return components_; }
+  // Checks that every fit shares the same data and options (throws otherwise).
+  void check_key(const std::vector<double>& key);
+  const mesh::HeatGeodesics& geodesics(const mesh::Vertices& V, const mesh::Triangles& T, double time_factor);
+  std::optional<Eigen::RowVectorXd> support(Eigen::Index v) const;
+  void keep_support(Eigen::Index v, const Eigen::RowVectorXd& s);
+  // The initialisation once a fit has published it; nullopt: the caller computes it, then publishes it (or
+  // abandons, when it fails: another waiting fit then computes it). Blocks while another fit computes it.
+  std::optional<Initialisation> initialisation();
+  void publish(Initialisation init);
+  void abandon();
+  void fit_done();
+
+ private:
+  int components_, fits_, done_ = 0;
+  mutable std::mutex m_;
+  std::condition_variable cv_;
+  std::vector<double> key_;
+  std::unique_ptr<mesh::HeatGeodesics> geo_;
+  std::map<Eigen::Index, Eigen::RowVectorXd> support_;
+  std::optional<Initialisation> init_;
+  bool computing_ = false;
+};
 
 // faces: rigidly aligned, same topology as F (mm); options.rest picks the rest shape.
 SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Polygons& F,
