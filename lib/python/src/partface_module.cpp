@@ -47,11 +47,15 @@ mesh::Vertices to_vertices(const py::handle& obj, const char* what) {
         std::string(what) + ": expected shape (#V, 3), got " +
         std::string(py::str(py::tuple(py::cast(std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim()))))));
   const auto c = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
-  mesh::Vertices V(c.shape(0), 3);
-  const auto r = c.unchecked<2>();
-  for (py::ssize_t i = 0; i < c.shape(0); ++i)
-    for (int k = 0; k < 3; ++k) V(i, k) = r(i, k);
-  return V;
+  return Eigen::Map<const RowMatrix>(c.data(), c.shape(0), 3);  // one copy, row-major to the library's layout
+}
+
+// {measurement abbreviation: value} over an edit's edited measurements.
+template <class F>
+py::dict per_edited(const edit::EditResult& r, F value) {
+  py::dict d;
+  for (int e : r.edited) d[measure::measurement_table()[static_cast<std::size_t>(e)].abbr.c_str()] = value(e);
+  return d;
 }
 
 py::array_t<double> to_array(const Eigen::Ref<const RowMatrix>& M) {
@@ -164,6 +168,11 @@ std::vector<std::string> part_list(const std::vector<int>& parts) {
   return out;
 }
 
+// The parts a default edit of the measurement moves (what it measures).
+std::vector<std::string> home_parts_of(const std::string& abbr) {
+  return part_list(edit::home_parts({measure::measurement_index(abbr)}));
+}
+
 // Python callables progress(stage, done, total) and note(line) as a Reporter (called from worker threads:
 // the GIL is taken for each call).
 Reporter python_reporter(const py::object& progress, const py::object& note = py::none()) {
@@ -274,10 +283,8 @@ PYBIND11_MODULE(_partface, m) {
     return out;
   });
   m.def("part_names", [] { return parts::part_names(); });
-  m.def(
-      "home_parts",
-      [](const std::string& abbr) { return part_list(edit::home_parts({measure::measurement_index(abbr)})); },
-      py::arg("measurement"), "The parts a default edit of the measurement moves (what it measures)");
+  m.def("home_parts", home_parts_of, py::arg("measurement"),
+        "The parts a default edit of the measurement moves (what it measures)");
 
   py::class_<edit::EditResult>(m, "EditResult")
       .def_property_readonly("written", [](const edit::EditResult& r) { return vertices_array(r.written); })
@@ -287,20 +294,11 @@ PYBIND11_MODULE(_partface, m) {
       .def_property_readonly("after", [](const edit::EditResult& r) { return vertices_array(r.after); })
       .def_property_readonly("requested",
                              [](const edit::EditResult& r) {
-                               py::dict d;
-                               for (int e : r.edited)
-                                 d[measure::measurement_table()[static_cast<std::size_t>(e)].abbr.c_str()] =
-                                     r.requested_change(e);
-                               return d;
+                               return per_edited(r, [&](int e) { return r.requested_change(e); });
                              })
-      .def_property_readonly("achieved",
-                             [](const edit::EditResult& r) {
-                               py::dict d;
-                               for (int e : r.edited)
-                                 d[measure::measurement_table()[static_cast<std::size_t>(e)].abbr.c_str()] =
-                                     r.shown_change(e);
-                               return d;
-                             })
+      .def_property_readonly(
+          "achieved",
+          [](const edit::EditResult& r) { return per_edited(r, [&](int e) { return r.shown_change(e); }); })
       .def_property_readonly("moved_parts",
                              [](const edit::EditResult& r) { return part_list(r.moved_parts); })
       .def_property_readonly("home_parts", [](const edit::EditResult& r) { return part_list(r.home); })
@@ -505,9 +503,7 @@ PYBIND11_MODULE(_partface, m) {
           "The blended face (Eq. 1 and 5, the model's frame) for part weights {part: [b_0, b_1, ...]} (a "
           "part "
           "not given: its mean; weights in mm along the unit eigenvectors; the direct solve, in double)")
-      .def("home_part", [](const Model&, const std::string& abbr) {
-        return part_list(edit::home_parts({measure::measurement_index(abbr)}));
-      });
+      .def("home_part", [](const Model&, const std::string& abbr) { return home_parts_of(abbr); });
 
   m.def(
       "build",

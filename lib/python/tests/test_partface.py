@@ -1,5 +1,6 @@
 """partface from Python: each call on the default data and on synthetic meshes, against the command."""
 import pathlib
+import re
 
 import numpy as np
 import pytest
@@ -63,14 +64,32 @@ def test_library_errors_raise_partface_error_with_its_message(tmp_path):
         partface.write_mesh(tmp_path / "g.stl", V, F)
 
 
+def read_vtp_arrays(path):
+    """Every DataArray of a .vtp written in the appended raw format (UInt64 headers), by name."""
+    data = path.read_bytes()
+    head, _, rest = data.partition(b'<AppendedData encoding="raw">\n_')
+    types = {"Float64": np.float64, "Int32": np.int32, "Int64": np.int64}
+    out = {}
+    for m in re.finditer(rb'<DataArray type="(\w+)"(?: Name="(\w+)")?(?: NumberOfComponents="(\d)")? '
+                         rb'format="appended" offset="(\d+)"', head):
+        kind, name, comps, offset = m.group(1).decode(), m.group(2), m.group(3), int(m.group(4))
+        size = int(np.frombuffer(rest, np.uint64, 1, offset)[0])
+        values = np.frombuffer(rest, types[kind], size // np.dtype(types[kind]).itemsize, offset + 8)
+        out[name.decode() if name else "points"] = values.reshape(-1, int(comps)) if comps else values
+    return out
+
+
 def test_a_field_file_holds_its_arrays(tmp_path):
     V, F = quad_grid()
-    partface.write_field(tmp_path / "f.vtp", V, F, height=V[:, 0] * 2.0, offset=V * 0.5,
-                         part=np.arange(len(V), dtype=np.int32) % 3)
-    text = (tmp_path / "f.vtp").read_bytes()
-    assert text.startswith(b"<?xml") or text.startswith(b"<VTKFile")
-    for name in (b"height", b"offset", b"part"):
-        assert name in text
+    part = np.arange(len(V), dtype=np.int32) % 3
+    partface.write_field(tmp_path / "f.vtp", V, F, height=V[:, 0] * 2.0, offset=V * 0.5, part=part)
+    a = read_vtp_arrays(tmp_path / "f.vtp")
+    np.testing.assert_array_equal(a["points"], V)
+    np.testing.assert_array_equal(a["height"].ravel(), V[:, 0] * 2.0)
+    np.testing.assert_array_equal(a["offset"], V * 0.5)
+    np.testing.assert_array_equal(a["part"], part)
+    np.testing.assert_array_equal(a["connectivity"], F.ravel())
+    np.testing.assert_array_equal(a["offsets"], np.arange(1, len(F) + 1) * F.shape[1])
 
 
 def test_names_and_home_parts():
@@ -252,7 +271,8 @@ def test_a_scan_in_another_pose_registers_onto_the_template(model_path):
     r = partface.register(m, scan, F)
     assert r["refusal"] == "" and r["matched_share"] > 0.9 and r["median_mm"] < 0.5
     np.testing.assert_allclose(r["pose"][:3, :3], R, atol=0.02)
-    face = r["distance_mm"] < 1e300
-    assert np.median(np.linalg.norm(r["V"] - scan, axis=1)[face]) < 1.0
+    # The scan is the template itself, moved: the registration lands every vertex on its own copy.
+    assert np.all(np.isfinite(r["distance_mm"]))
+    assert np.linalg.norm(r["V"] - scan, axis=1).max() < 1e-6
     with pytest.raises(partface.Error):
         partface.register(m, np.zeros((3, 3)), np.array([[0, 1, 2]]))
