@@ -121,7 +121,7 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
   // Greedy initialisation: each component explains the residual motion of its largest-residual vertex,
   // restricted to that vertex's support. Shared: once, for the most components any sharing fit takes.
   const bool share_init = shared && K <= shared->components();
-  std::optional<SplocsShared::Initialisation> init;
+  std::shared_ptr<const SplocsShared::Initialisation> init;
   if (share_init) init = shared->initialisation();
   if (!init) {
     struct Abandon {  // a failed initialisation lets a waiting fit compute its own
@@ -154,9 +154,10 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
       R.noalias() -= wk * ck;
       p.step();
     }
-    init = SplocsShared::Initialisation{std::move(C), std::move(W)};
+    init = std::make_shared<const SplocsShared::Initialisation>(
+        SplocsShared::Initialisation{std::move(C), std::move(W)});
     if (share_init) {
-      shared->publish(*init);
+      shared->publish(init);
       abandon.s = nullptr;
     }
   }
@@ -304,15 +305,15 @@ void SplocsShared::keep_support(Eigen::Index v, const Eigen::RowVectorXd& s) {
   support_.emplace(v, s);  // another fit's equal map may have come first: either is it
 }
 
-std::optional<SplocsShared::Initialisation> SplocsShared::initialisation() {
+std::shared_ptr<const SplocsShared::Initialisation> SplocsShared::initialisation() {
   std::unique_lock<std::mutex> lock(m_);
   cv_.wait(lock, [&] { return !computing_; });
   if (init_) return init_;
   computing_ = true;
-  return std::nullopt;
+  return nullptr;
 }
 
-void SplocsShared::publish(Initialisation init) {
+void SplocsShared::publish(std::shared_ptr<const Initialisation> init) {
   std::lock_guard<std::mutex> lock(m_);
   init_ = std::move(init);
   computing_ = false;

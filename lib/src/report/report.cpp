@@ -175,8 +175,7 @@ fs::path write_report(const ReportOptions& a, const Drawing& draw) {
   std::promise<const experiments::Methods*> built;
   // The two SPLOCS fits (K = --splocs-components and ours' budget) share their geodesics, support maps and
   // greedy initialisation (the same components, bit for bit, as fitted apart).
-  int budget = 0;
-  for (int c : file.model.selected) budget += c;
+  const int budget = ours_budget(file);
   const auto splocs = std::make_shared<baselines::SplocsShared>(
       skip_budget ? a.splocs_components : std::max(a.splocs_components, budget), skip_budget ? 1 : 2);
   Background<BudgetRun> budget_task(

@@ -305,7 +305,7 @@ static experiments::RandomEditOptions random_edit_options(const ReportOptions& a
 }
 
 // Ours' total eigenvector count (the equal budget).
-static int ours_budget(const model::MorphableModel& file) {
+int ours_budget(const model::MorphableModel& file) {
   int budget = 0;
   for (int c : file.model.selected) budget += c;
   return budget;

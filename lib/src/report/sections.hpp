@@ -74,6 +74,9 @@ std::vector<experiments::SelectionVariant> selection_variants(const experiments:
 void selection_study_stage(const std::vector<experiments::SelectionVariant>& variants, const ReportOptions& a,
                            const fs::path& out, const Drawing& draw, Page& page);
 
+// Ours' total eigenvector count (the equal budget of Fig. 15).
+int ours_budget(const model::MorphableModel& file);
+
 // splocs: shared with the budget's SPLOCS fit (baselines::SplocsShared).
 experiments::Methods baselines_stage(const experiments::Context& ctx, const ReportOptions& a,
                                      const std::shared_ptr<baselines::SplocsShared>& splocs,

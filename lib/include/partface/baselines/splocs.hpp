@@ -85,10 +85,10 @@ class SplocsShared {
   const mesh::HeatGeodesics& geodesics(const mesh::Vertices& V, const mesh::Triangles& T, double time_factor);
   std::optional<Eigen::RowVectorXd> support(Eigen::Index v) const;
   void keep_support(Eigen::Index v, const Eigen::RowVectorXd& s);
-  // The initialisation once a fit has published it; nullopt: the caller computes it, then publishes it (or
+  // The initialisation once a fit has published it; null: the caller computes it, then publishes it (or
   // abandons, when it fails: another waiting fit then computes it). Blocks while another fit computes it.
-  std::optional<Initialisation> initialisation();
-  void publish(Initialisation init);
+  std::shared_ptr<const Initialisation> initialisation();
+  void publish(std::shared_ptr<const Initialisation> init);
   void abandon();
   void fit_done();
 
@@ -99,7 +99,7 @@ class SplocsShared {
   std::vector<double> key_;
   std::unique_ptr<mesh::HeatGeodesics> geo_;
   std::map<Eigen::Index, Eigen::RowVectorXd> support_;
-  std::optional<Initialisation> init_;
+  std::shared_ptr<const Initialisation> init_;  // shared with the fits, never copied
   bool computing_ = false;
 };
 
