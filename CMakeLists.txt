@@ -21,6 +21,8 @@ find_package(nlohmann_json 3 REQUIRED)
 set(HDF5_PREFER_PARALLEL FALSE)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(CGAL REQUIRED)  # surface remeshing and closest points (mesh/surface.hpp)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/lib/cmake)
+find_package(CHOLMOD REQUIRED)  # METIS fill-reducing orderings (numerics/sparse_order.hpp)
 
 include(GNUInstallDirs)
 add_subdirectory(lib)
@@ -51,4 +53,5 @@ configure_package_config_file(lib/cmake/partfaceConfig.cmake.in ${CMAKE_CURRENT_
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/partfaceConfigVersion.cmake
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/partfaceConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/partfaceConfigVersion.cmake
+              lib/cmake/FindCHOLMOD.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/partface)

@@ -103,7 +103,9 @@ partface_area(numerics
   SOURCES
     src/numerics/kmeans.cpp
     src/numerics/smallest_eigenvectors.cpp
-  AREAS base)
+    src/numerics/sparse_order.cpp
+  AREAS base
+  LIBS PRIVATE CHOLMOD::CHOLMOD)
 partface_area(model
   SOURCES
     src/model/geometric_error.cpp
@@ -138,7 +140,7 @@ partface_area(registration
     src/registration/nonrigid_icp.cpp
     src/registration/register_scan.cpp
     src/registration/register_scans.cpp
-  AREAS build)
+  AREAS build numerics)
 partface_area(edit
   SOURCES
     src/edit/closed_loop.cpp

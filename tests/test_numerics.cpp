@@ -1,6 +1,8 @@
-// numerics: k-means and the subspace eigensolver (the clustered-PCA baseline's spectral clustering).
+// numerics: k-means and the subspace eigensolver (the clustered-PCA baseline's spectral clustering), the
+// nested-dissection ordering.
 #include <gtest/gtest.h>
 
+#include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <cmath>
 #include <limits>
@@ -9,6 +11,7 @@
 #include "partface/base/random.hpp"
 #include "partface/numerics/kmeans.hpp"
 #include "partface/numerics/smallest_eigenvectors.hpp"
+#include "partface/numerics/sparse_order.hpp"
 
 using namespace partface;
 
@@ -71,4 +74,74 @@ TEST(SmallestEigenvectors, APathsLaplacianGivesItsKnownSpectrum) {
   EXPECT_GT(iterations, 1);
   const Eigen::MatrixXd threaded = numerics::smallest_eigenvectors(L, k, 7, 3, nullptr);
   EXPECT_EQ((threaded - Q).cwiseAbs().maxCoeff(), 0.0);
+}
+
+namespace {
+
+// The graph Laplacian of an n by n grid triangulated (six neighbours a node, as on a triangle mesh) plus a
+// small diagonal shift (positive definite), each node a block of `block` unknowns coupled to each other as
+// the non-rigid ICP's affine blocks are.
+Eigen::SparseMatrix<double> grid_system(int n, int block) {
+  std::vector<Eigen::Triplet<double>> t;
+  const auto id = [&](int x, int y) { return x + n * y; };
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x)
+      for (int a = 0; a < block; ++a) {
+        const int i = block * id(x, y) + a;
+        double degree = 0;
+        for (const auto& [dx, dy] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}}) {
+          if (x + dx < 0 || x + dx >= n || y + dy < 0 || y + dy >= n) continue;
+          t.emplace_back(i, block * id(x + dx, y + dy) + a, -1.0);
+          ++degree;
+        }
+        for (int b = 0; b < block; ++b) t.emplace_back(i, block * id(x, y) + b, b == a ? degree + 0.1 : 0.01);
+      }
+  Eigen::SparseMatrix<double> A(block * n * n, block * n * n);
+  A.setFromTriplets(t.begin(), t.end());
+  return A;
+}
+
+template <class Solver>
+Eigen::Index factor_entries(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& b,
+                            double* residual) {
+  Solver s(A);
+  EXPECT_EQ(s.info(), Eigen::Success);
+  *residual = (A * s.solve(b) - b).norm() / b.norm();
+  return s.matrixL().nestedExpression().nonZeros();
+}
+
+}  // namespace
+
+// The ordering is a permutation, the factorisation it orders solves the system, and on a mesh-shaped system
+// (a grid, 4 unknowns per node) it leaves less fill than Eigen's minimum degree, which is what it is for.
+// Fails when the permutation is handed to Eigen inverted (the fill is then 4.7 times AMD's; checked).
+TEST(SparseOrder, NestedDissectionLeavesLessFillThanMinimumDegreeOnAGrid) {
+  const Eigen::SparseMatrix<double> A = grid_system(60, 4);
+  const numerics::Permutation p = numerics::nested_dissection_order(A);
+  ASSERT_EQ(p.size(), A.rows());
+  std::vector<char> seen(static_cast<std::size_t>(A.rows()), 0);
+  for (Eigen::Index k = 0; k < p.size(); ++k) {
+    const int i = p.indices()(k);
+    ASSERT_TRUE(i >= 0 && i < A.rows() && !seen[static_cast<std::size_t>(i)]) << "not a permutation at " << k;
+    seen[static_cast<std::size_t>(i)] = 1;
+  }
+  const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(A.rows(), -1.0, 2.0);
+  double r_nd = 1, r_amd = 1;
+  const Eigen::Index nd = factor_entries<
+      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, numerics::NestedDissectionOrdering>>(
+      A, b, &r_nd);
+  const Eigen::Index amd = factor_entries<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>>(A, b, &r_amd);
+  EXPECT_LT(r_nd, 1e-12);
+  EXPECT_LT(r_amd, 1e-12);
+  std::printf("factor entries: nested dissection %ld, minimum degree %ld\n", static_cast<long>(nd),
+              static_cast<long>(amd));
+  EXPECT_LT(nd, 0.9 * amd);
+  // Without off-diagonal entries METIS has no graph to cut: the fallback orders it and it solves.
+  Eigen::SparseMatrix<double> D(5, 5);
+  for (int i = 0; i < 5; ++i) D.insert(i, i) = 1.0 + i;
+  double r_d = 1;
+  factor_entries<
+      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, numerics::NestedDissectionOrdering>>(
+      D, Eigen::VectorXd::Ones(5), &r_d);
+  EXPECT_LT(r_d, 1e-15);
 }

@@ -12,6 +12,7 @@
 #include "partface/mesh/geometry.hpp"
 #include "partface/mesh/surface.hpp"
 #include "partface/mesh/topology.hpp"
+#include "partface/numerics/sparse_order.hpp"
 
 namespace partface::registration {
 namespace {
@@ -299,7 +300,8 @@ NicpResult nonrigid_icp(const mesh::Mesh& source, const ScanSurface& scan, const
   // vertex pulls its free end towards the identity (K_rhs). The data and landmark terms change per
   // iteration; their pattern (each free vertex's 4 by 4 block, the blocks a landmark couples) does not, so
   // the system's pattern and its fill-reducing order are analysed once. (CHOLMOD's supernodal LLT measured
-  // about 5% faster per iteration on the default template, with Debian's reference BLAS.)
+  // about 5% faster per iteration on the default template, with Debian's reference BLAS; METIS' nested
+  // dissection rather than the default minimum degree: 0.19 against 0.32 s per factorisation there.)
   Eigen::SparseMatrix<double> K(4 * nu, 4 * nu);
   Eigen::MatrixXd K_rhs = Eigen::MatrixXd::Zero(4 * nu, 3);
   {
@@ -332,7 +334,7 @@ NicpResult nonrigid_icp(const mesh::Mesh& source, const ScanSurface& scan, const
   for (const auto& l : o.landmarks)
     if (std::all_of(l.vertices.begin(), l.vertices.end(), [&](int v) { return u_of(v) >= 0; }))
       landmarks.push_back(&l);
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, numerics::NestedDissectionOrdering> solver;
   bool analysed = false;
   NicpResult r;
   std::vector<char> matched(static_cast<std::size_t>(n), 0);
