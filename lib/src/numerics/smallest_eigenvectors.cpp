@@ -9,6 +9,7 @@
 #include "partface/base/error.hpp"
 #include "partface/base/parallel.hpp"
 #include "partface/base/random.hpp"
+#include "partface/numerics/sparse_order.hpp"
 
 namespace partface::numerics {
 
@@ -18,7 +19,10 @@ Eigen::MatrixXd smallest_eigenvectors(const Eigen::SparseMatrix<double>& L, int 
   const int p = std::min<int>(static_cast<int>(n), k + 8);
   Eigen::SparseMatrix<double> I(n, n);
   I.setIdentity();
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(L + 1e-6 * I);
+  // Nested dissection: the clustered-PCA affinity (two rings) fills in under minimum degree; on the 1.5 mm
+  // remesh (108,126 vertices) its clustering took 30.6 s with AMD and 21.1 s with it, the same labels.
+  const Eigen::SparseMatrix<double> shifted = L + 1e-6 * I;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, NestedDissectionOrdering> solver(shifted);
   if (solver.info() != Eigen::Success)
     throw Error(
         "smallest eigenvectors: the matrix (+ 1e-6 I) cannot be factored: not symmetric positive "
