@@ -1676,7 +1676,8 @@ TEST(Cli, AKilledReportLeavesThePreviousReport) {
   const fs::path manifest = sample_and_build(dir, tmp.path(), 8, "-");
   const fs::path rep = tmp / "rep";
   const std::string args = "report --quiet --manifest " + manifest.string() + " --out " + rep.string() +
-                           " --count 10 --splocs-components 4 --clusters 3";
+                           " --count 10 --splocs-components 4 --clusters 3" +
+                           " --skip held-out,equal-budget,every-eigenvector";  // what is checked is the files
   const auto t0 = std::chrono::steady_clock::now();
   ASSERT_EQ(run(args).code, 0);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
