@@ -696,6 +696,46 @@ TEST(Align, WeightedKabschWeighsThePoints) {
   EXPECT_THROW(mesh::kabsch(P, Q, Eigen::VectorXd::Ones(7)), partface::Error);
 }
 
+// Weighted generalised Procrustes: faces that are one shape on the weighted vertices, each moved rigidly, and
+// whose other vertices (weight 0) vary on their own: the weighted alignment brings the weighted vertices of
+// every face onto each other (to round-off), the unweighted one does not; empty weights are the unweighted
+// function's bits; weights for another vertex count are refused.
+TEST(Align, WeightedProcrustesAlignsOnTheWeightedVertices) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> N(0.0, 1.0);
+  const int n = 60;
+  mesh::Vertices base(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) base.row(i) << 40 * N(rng), 40 * N(rng), 20 * N(rng);
+  Eigen::VectorXd w(n);
+  for (Eigen::Index i = 0; i < n; ++i) w(i) = i < 40 ? 1.0 + 0.05 * static_cast<double>(i % 7) : 0.0;
+  std::vector<mesh::Vertices> faces;
+  for (int f = 0; f < 6; ++f) {
+    mesh::Vertices V = base;
+    for (Eigen::Index i = 40; i < n; ++i) V.row(i) += 8.0 * Eigen::RowVector3d(N(rng), N(rng), N(rng));
+    mesh::Rigid T;
+    T.R = Eigen::AngleAxisd(0.3 * N(rng), Eigen::Vector3d(N(rng), N(rng), N(rng)).normalized())
+              .toRotationMatrix();
+    T.t << 10 * N(rng), 10 * N(rng), 10 * N(rng);
+    faces.push_back(mesh::apply(T, V));
+  }
+  const auto spread = [](const mesh::ProcrustesResult& r) {  // of the first 40 vertices over the faces
+    double worst = 0;
+    for (const auto& f : r.aligned)
+      worst = std::max(worst, (f.topRows(40) - r.aligned[0].topRows(40)).cwiseAbs().maxCoeff());
+    return worst;
+  };
+  const auto weighted = mesh::generalized_procrustes(std::vector<mesh::Vertices>(faces), w, 1e-12, 200);
+  const auto plain = mesh::generalized_procrustes(faces, 1e-12, 200);
+  EXPECT_LT(spread(weighted), 1e-8);
+  EXPECT_GT(spread(plain), 0.1);
+  const auto empty =
+      mesh::generalized_procrustes(std::vector<mesh::Vertices>(faces), Eigen::VectorXd(), 1e-12, 200);
+  EXPECT_EQ(empty.mean, plain.mean);
+  EXPECT_EQ(empty.aligned[3], plain.aligned[3]);
+  EXPECT_THROW(mesh::generalized_procrustes(std::vector<mesh::Vertices>(faces), Eigen::VectorXd::Ones(n - 1)),
+               partface::Error);
+}
+
 // A submesh keeps the flagged vertices in order and the polygons whose corners are all kept.
 TEST(Topology, ASubmeshKeepsTheFlaggedVerticesAndTheirPolygons) {
   const mesh::Mesh grid = test::quad_grid(2, 2);  // 3 x 3 vertices, 4 quads

@@ -13,6 +13,7 @@
 #include "partface/build/build.hpp"
 #include "partface/io/hdf5.hpp"
 #include "partface/mesh/align.hpp"
+#include "partface/mesh/geometry.hpp"
 #include "partface/model/cohort.hpp"
 #include "partface/model/geometric_error.hpp"
 #include "partface/model/model_file.hpp"
@@ -99,6 +100,51 @@ TEST(Cohort, MovedFacesSplitAsCopiedOnesAndAlignByProcrustes) {
   EXPECT_NE(
       test::error_of([&] { model::split_by_cohort(manifest, std::move(wrong_count)); }).find("faces for"),
       std::string::npos);
+}
+
+// A face-parts model aligns a new face on its parts: a face that is the reference on the parts and differs
+// on the facial mask (a neck and scalp in another pose), moved rigidly, comes back onto the reference's parts
+// exactly; aligned on every vertex it does not. The weights are the vertex areas on the parts and 0 on the
+// mask; the words round-trip and another is refused.
+TEST(Alignment, AFacePartsModelAlignsANewFaceOnItsParts) {
+  model::PartModel m = test::synthetic_model().file.model;
+  const int mask_label = static_cast<int>(parts::Part::mask);
+  const Eigen::VectorXd w =
+      model::alignment_weights(m.reference, m.mask.labels, model::Alignment::face_parts);
+  const Eigen::VectorXd areas = mesh::vertex_areas(m.reference);
+  ASSERT_EQ(w.size(), areas.size());
+  int on_mask = 0;
+  for (Eigen::Index v = 0; v < w.size(); ++v) {
+    const bool mask = m.mask.labels[static_cast<std::size_t>(v)] == mask_label;
+    on_mask += mask;
+    EXPECT_EQ(w(v), mask ? 0.0 : areas(v)) << "vertex " << v;
+  }
+  ASSERT_GT(on_mask, 0);
+  ASSERT_LT(on_mask, w.size());
+  EXPECT_EQ(model::alignment_weights(m.reference, m.mask.labels, model::Alignment::every_vertex).size(), 0);
+  mesh::Vertices face = m.reference.V;
+  for (Eigen::Index v = 0; v < face.rows(); ++v)
+    if (m.mask.labels[static_cast<std::size_t>(v)] == mask_label)
+      face.row(v) += Eigen::RowVector3d(0.0, 0.0, 6.0 * std::sin(0.37 * static_cast<double>(v)) + 4.0);
+  mesh::Rigid T;
+  T.R = Eigen::AngleAxisd(0.25, Eigen::Vector3d(0.2, 1.0, -0.3).normalized()).toRotationMatrix();
+  T.t << 30, -12, 8;
+  const mesh::Vertices moved = mesh::apply(T, face);
+  const auto parts_residual = [&](model::Alignment a) {
+    m.alignment = a;
+    const mesh::Vertices back = mesh::apply(model::align_to_model(m, moved), moved);
+    double worst = 0;
+    for (Eigen::Index v = 0; v < back.rows(); ++v)
+      if (m.mask.labels[static_cast<std::size_t>(v)] != mask_label)
+        worst = std::max(worst, (back.row(v) - m.reference.V.row(v)).norm());
+    return worst;
+  };
+  EXPECT_LT(parts_residual(model::Alignment::face_parts), 1e-9);
+  EXPECT_GT(parts_residual(model::Alignment::every_vertex), 0.1);
+  for (const auto a : {model::Alignment::every_vertex, model::Alignment::face_parts})
+    EXPECT_EQ(model::parse_alignment(model::to_string(a)), a);
+  EXPECT_THROW(model::parse_alignment("face"), Error);
+  EXPECT_THROW(model::align_to_model(m, moved.topRows(10)), Error);
 }
 
 TEST(GeometricError, MatchesAHandComputedValue) {
@@ -266,6 +312,15 @@ TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
                      .has_attr("/partface/selection", "errorWeighting"));
     EXPECT_EQ(model::load_part_model(tmp / "vertex.h5").model.error_weighting, model::ErrorWeighting::vertex);
   }
+  // The alignment the same way: every vertex alike is a file without the attribute; face parts reads back.
+  EXPECT_EQ(b.alignment, model::Alignment::every_vertex);
+  EXPECT_FALSE(io::h5::File::open_read((tmp / "m.h5").string()).has_attr("/partface/selection", "alignment"));
+  {
+    auto faces = built_.file;
+    faces.model.alignment = model::Alignment::face_parts;
+    model::save_part_model(tmp / "faces.h5", faces);
+    EXPECT_EQ(model::load_part_model(tmp / "faces.h5").model.alignment, model::Alignment::face_parts);
+  }
   // The statismo layout other tools read.
   const auto f = io::h5::File::open_read((tmp / "m.h5").string());
   EXPECT_EQ(f.read_string_attr("/partface/selection", "errorWeighting"), "area");
@@ -303,6 +358,20 @@ TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
     const std::string e = error_of(tmp / "weighting.h5");
     EXPECT_NE(e.find("weighting.h5"), std::string::npos) << e;
     EXPECT_NE(e.find("unknown error weighting 'dune'"), std::string::npos) << e;
+  }
+  // An alignment this version does not know.
+  {
+    auto faces = built_.file;
+    faces.model.alignment = model::Alignment::face_parts;
+    model::save_part_model(tmp / "faces.h5", faces);
+    std::string patched = test::read_text(tmp / "faces.h5");
+    const auto value = patched.find("face-parts");
+    ASSERT_NE(value, std::string::npos);
+    patched.replace(value, 10, "face-poses");
+    test::write_text(tmp / "alignment.h5", patched);
+    const std::string e = error_of(tmp / "alignment.h5");
+    EXPECT_NE(e.find("alignment.h5"), std::string::npos) << e;
+    EXPECT_NE(e.find("unknown alignment 'face-poses'"), std::string::npos) << e;
   }
   test::write_text(tmp / "trunc.h5", bytes.substr(0, bytes.size() / 2));
   EXPECT_NE(error_of(tmp / "trunc.h5").find("trunc.h5"), std::string::npos);

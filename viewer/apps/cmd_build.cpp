@@ -46,6 +46,7 @@ build::BuildOptions build_options(const BuildArgs& a, const measure::Landmarks* 
   opt.landmarks = landmarks;
   opt.select_measurements = !a.all_measurements;
   opt.error_weighting = a.dge;
+  opt.alignment = a.align;
   opt.keep_aligned = false;  // the command writes the model and tables only
   return opt;
 }
@@ -175,6 +176,14 @@ void add_build_commands(CLI::App& app) {
   build->add_option("--threads", b->threads, "Threads for the selection")->capture_default_str();
   build->add_flag("--all", b->all, "Keep every eigenvector (no selection)");
   add_dge_option(*build, b->dge);
+  build
+      ->add_option_function<std::string>(
+          "--align", [b](const std::string& s) { b->align = model::parse_alignment(s); },
+          "What the faces' rigid alignment weighs: every-vertex (the whole template alike, the paper) or "
+          "face-parts (the eyes, nose, mouth and ears by vertex area, the facial mask not: the same "
+          "alignment whatever the meshing)")
+      ->check(CLI::IsMember({"every-vertex", "face-parts"}))
+      ->default_str("every-vertex");
   build
       ->add_option("--transition-mm", b->transition_mm,
                    "The transition zone around each part as a width in mm, its weights falling with the "

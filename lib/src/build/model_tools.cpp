@@ -19,7 +19,7 @@ Reconstruction reconstruct(const model::MorphableModel& f, const mesh::Vertices&
     throw Error("reconstruct: the face has " + std::to_string(face.rows()) + " vertices, the model " +
                 std::to_string(m.reference.V.rows()));
   // Align the face to the model frame, reconstruct there, and move the result back onto the face.
-  const mesh::Rigid to_model = mesh::kabsch(face, m.reference.V);
+  const mesh::Rigid to_model = model::align_to_model(m, face);
   const mesh::Vertices aligned = mesh::apply(to_model, face);
   Reconstruction out;
   out.counts = m.selected;
@@ -125,6 +125,10 @@ std::string model_summary(const model::MorphableModel& f, const std::string& nam
   } else {
     line("  selection      none stored (every eigenvector, or selected elsewhere)\n");
   }
+  line("  weighting      D_GE by %s, faces aligned on %s\n",
+       m.error_weighting == model::ErrorWeighting::area ? "vertex area" : "vertex (the paper's)",
+       m.alignment == model::Alignment::face_parts ? "the face parts by vertex area (the mask not)"
+                                                    : "every vertex alike (the paper's)");
   line("  blend          up to %d iterations, stop at rotation change < %g, rotations %s\n",
        f.blend.max_iterations, f.blend.tolerance, f.blend.rotations ? "on" : "off");
   if (f.anthropometry.empty()) {

@@ -420,7 +420,7 @@ std::vector<EditResult> FaceEditor::edit_many(const mesh::Vertices& face,
                 std::to_string(model_.reference.V.rows()));
   for (const auto& req : requests)
     if (req.part && req.global) throw Error("edit: a part and a global edit exclude each other");
-  const mesh::Rigid to_model = mesh::kabsch(face, model_.reference.V);
+  const mesh::Rigid to_model = model::align_to_model(model_, face);
   const mesh::Vertices aligned = mesh::apply(to_model, face);
   const Eigen::VectorXd measured = measure::measure_all(aligned, anth_.landmarks);
   std::vector<EditResult> out(requests.size());

@@ -39,7 +39,7 @@ Context make_context(std::shared_ptr<const model::MorphableModel> file, const io
   for (std::size_t i = 0; i < faces.size(); ++i) {
     const auto& e = manifest.entries[i];
     if (e.cohort != file->model.cohort) continue;
-    const auto aligned = mesh::apply(mesh::kabsch(faces[i], file->model.reference.V), faces[i]);
+    const auto aligned = mesh::apply(model::align_to_model(file->model, faces[i]), faces[i]);
     if (e.split == io::Split::train) {
       data.train.push_back(aligned);
     } else {

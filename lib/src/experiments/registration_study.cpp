@@ -42,7 +42,7 @@ RegistrationRow evaluate_registration(const model::MorphableModel& built, const 
   }
   if (o.from_truth) {
     // The truth in the model's frame (a rigid fit onto the reference), projected on every part's PCA.
-    const mesh::Rigid to_model = mesh::kabsch(truth_ict.V, m.reference.V);
+    const mesh::Rigid to_model = model::align_to_model(m, truth_ict.V);
     ro.fit.start_weights = model::project_face(m, mesh::apply(to_model, truth_ict.V));
     ro.fit.every_eigenvector = true;
     ro.fit.anneal_iterations = 0;

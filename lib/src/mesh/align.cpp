@@ -76,11 +76,22 @@ ProcrustesResult generalized_procrustes(const std::vector<Vertices>& faces, doub
 
 ProcrustesResult generalized_procrustes(std::vector<Vertices>&& faces, double tolerance, int max_iterations,
                                         int threads) {
+  return generalized_procrustes(std::move(faces), Eigen::VectorXd(), tolerance, max_iterations, threads);
+}
+
+ProcrustesResult generalized_procrustes(std::vector<Vertices>&& faces, const Eigen::VectorXd& weights,
+                                        double tolerance, int max_iterations, int threads) {
   if (faces.empty()) throw Error("Procrustes needs at least one face");
   const auto n = static_cast<int>(faces.size());
   const Eigen::Index rows = faces[0].rows();
   for (const auto& f : faces)
     if (f.rows() != rows) throw Error("Procrustes needs faces of one vertex count");
+  if (weights.size() != 0 && weights.size() != rows)
+    throw Error("Procrustes: " + std::to_string(weights.size()) + " weights for " + std::to_string(rows) +
+                " vertices");
+  const auto fit = [&](const Vertices& P, const Vertices& Q) {
+    return weights.size() == 0 ? kabsch(P, Q) : kabsch(P, Q, weights);
+  };
   ProcrustesResult r;
   // Start from the first face, centred, so the frame stays that of the data (y up, z forward).
   r.mean = faces[0].rowwise() - faces[0].colwise().mean();
@@ -91,7 +102,7 @@ ProcrustesResult generalized_procrustes(std::vector<Vertices>&& faces, double to
   const auto blocks = static_cast<int>((rows + kRows - 1) / kRows);
   for (r.iterations = 1; r.iterations <= max_iterations; ++r.iterations) {
     parallel_for(n, threads, [&](int i) {
-      T[static_cast<std::size_t>(i)] = kabsch(faces[static_cast<std::size_t>(i)], r.mean);
+      T[static_cast<std::size_t>(i)] = fit(faces[static_cast<std::size_t>(i)], r.mean);
     });
     Vertices sum = Vertices::Zero(rows, 3);
     parallel_for(blocks, threads, [&](int b) {
@@ -103,14 +114,14 @@ ProcrustesResult generalized_procrustes(std::vector<Vertices>&& faces, double to
     });
     Vertices next = sum / static_cast<double>(n);
     // Keep the mean's pose fixed (no drift): align the new mean onto the old one.
-    next = apply(kabsch(next, r.mean), next);
+    next = apply(fit(next, r.mean), next);
     const double change = (next - r.mean).rowwise().norm().maxCoeff();
     r.mean = next;
     if (change < tolerance) break;
   }
   parallel_for(n, threads, [&](int i) {
     Vertices& f = faces[static_cast<std::size_t>(i)];
-    f = apply(kabsch(f, r.mean), f);
+    f = apply(fit(f, r.mean), f);
   });
   r.aligned = std::move(faces);
   return r;

@@ -109,6 +109,9 @@ void write_part_model(const fs::path& path, const MorphableModel& c) {
     // were all per-vertex; a per-vertex model's file stays the same bytes).
     if (m.error_weighting != ErrorWeighting::vertex)
       f.write_string_attr("/partface/selection", "errorWeighting", to_string(m.error_weighting));
+    // The same for the alignment: absent means every vertex alike (every file before it).
+    if (m.alignment != Alignment::every_vertex)
+      f.write_string_attr("/partface/selection", "alignment", to_string(m.alignment));
     // One row per step: step, part, error, train median, validation median, 5 part errors, 5 counts.
     Eigen::MatrixXd steps(static_cast<Eigen::Index>(c.selection.steps.size()), 15);
     for (std::size_t k = 0; k < c.selection.steps.size(); ++k) {
@@ -293,6 +296,14 @@ MorphableModel load_part_model(const fs::path& file, Components components) {
       m.error_weighting = parse_error_weighting(w);
     } catch (const Error&) {
       throw file_error(src, "unknown error weighting '" + w + "' (a newer partface wrote it?)");
+    }
+  }
+  if (f.has_attr("/partface/selection", "alignment")) {
+    const std::string w = f.read_string_attr("/partface/selection", "alignment");
+    try {
+      m.alignment = parse_alignment(w);
+    } catch (const Error&) {
+      throw file_error(src, "unknown alignment '" + w + "' (a newer partface wrote it?)");
     }
   }
   const auto counts = f.read_ints("/partface/selection/counts");

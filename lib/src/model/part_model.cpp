@@ -1,5 +1,6 @@
 #include "partface/model/part_model.hpp"
 
+#include "partface/base/error.hpp"
 #include "partface/base/parallel.hpp"
 
 namespace partface::model {
@@ -63,6 +64,14 @@ PartPositions part_positions(const PartModel& m, const PartWeights& b) {
     pca::scatter(m.parts[d], pca::reconstruct(m.parts[d], b[d]), X[d]);
   }
   return X;
+}
+
+mesh::Rigid align_to_model(const PartModel& model, const mesh::Vertices& face) {
+  if (face.rows() != model.reference.V.rows())
+    throw Error("alignment to the model: the face has " + std::to_string(face.rows()) +
+                " vertices, the model " + std::to_string(model.reference.V.rows()));
+  const Eigen::VectorXd w = alignment_weights(model.reference, model.mask.labels, model.alignment);
+  return w.size() == 0 ? mesh::kabsch(face, model.reference.V) : mesh::kabsch(face, model.reference.V, w);
 }
 
 }  // namespace partface::model

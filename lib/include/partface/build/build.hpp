@@ -26,6 +26,9 @@ struct BuildOptions {
   // D_GE's vertex weights for the selections and the model's tables (model::PartModel::error_weighting):
   // area, so that another meshing of the same faces gives the same model; vertex reproduces the paper's.
   model::ErrorWeighting error_weighting = model::ErrorWeighting::area;
+  // The faces' rigid alignment (model::PartModel::alignment); face_parts weighs the train faces by the first
+  // one's vertex areas, a new face by the reference's.
+  model::Alignment alignment = model::Alignment::every_vertex;
   Reporter report;  // progress and notes (silent when empty)
   // false: the aligned faces are released during the build, once the measurement selection's samples of
   // them are taken and the eigenvector selection's face states are built (BuildResult::data then holds the

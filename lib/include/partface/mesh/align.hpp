@@ -49,5 +49,9 @@ ProcrustesResult generalized_procrustes(const std::vector<Vertices>& faces, doub
 // The same, the faces moved in place (no second copy of them: a dense template's faces are gigabytes).
 ProcrustesResult generalized_procrustes(std::vector<Vertices>&& faces, double tolerance = 1e-6,
                                         int max_iterations = 100, int threads = 2);
+// Weighted: each Kabsch step minimises sum_i w_i |R p_i + t - q_i|^2 (weights: #V, non-negative, a positive
+// sum; empty: every vertex alike, the functions above). The mean is the plain mean of the moved faces.
+ProcrustesResult generalized_procrustes(std::vector<Vertices>&& faces, const Eigen::VectorXd& weights,
+                                        double tolerance = 1e-6, int max_iterations = 100, int threads = 2);
 
 }  // namespace partface::mesh

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "partface/mesh/align.hpp"
+#include "partface/model/cohort.hpp"
 #include "partface/model/geometric_error.hpp"
 #include "partface/pca/pca.hpp"
 
@@ -33,7 +35,12 @@ struct PartModel {
   // How D_GE (and the measurement selection's part error) weighs the vertices: the selection was made so,
   // and every table of the model measures so.
   ErrorWeighting error_weighting = ErrorWeighting::vertex;
+  Alignment alignment = Alignment::every_vertex;  // how the faces were aligned, and a new face is
 };
+
+// The rigid motion that puts `face` (#V by 3, mm) in the model's frame: Kabsch onto the reference, weighted
+// as the model's faces were aligned (model.alignment).
+mesh::Rigid align_to_model(const PartModel& model, const mesh::Vertices& face);
 
 // error_weights(model.reference, model.error_weighting): #V, or empty for the per-vertex means.
 Eigen::VectorXd error_weights(const PartModel& model);
