@@ -312,14 +312,17 @@ TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
                      .has_attr("/partface/selection", "errorWeighting"));
     EXPECT_EQ(model::load_part_model(tmp / "vertex.h5").model.error_weighting, model::ErrorWeighting::vertex);
   }
-  // The alignment the same way: every vertex alike is a file without the attribute; face parts reads back.
-  EXPECT_EQ(b.alignment, model::Alignment::every_vertex);
-  EXPECT_FALSE(io::h5::File::open_read((tmp / "m.h5").string()).has_attr("/partface/selection", "alignment"));
+  // The alignment the same way: face parts (the area weighting's) is stored; every vertex alike, the paper's,
+  // is a file without the attribute and reads back as every vertex.
+  EXPECT_EQ(a.alignment, model::Alignment::face_parts);
+  EXPECT_EQ(b.alignment, model::Alignment::face_parts);
   {
-    auto faces = built_.file;
-    faces.model.alignment = model::Alignment::face_parts;
-    model::save_part_model(tmp / "faces.h5", faces);
-    EXPECT_EQ(model::load_part_model(tmp / "faces.h5").model.alignment, model::Alignment::face_parts);
+    auto paper = built_.file;
+    paper.model.alignment = model::Alignment::every_vertex;
+    model::save_part_model(tmp / "every.h5", paper);
+    EXPECT_FALSE(
+        io::h5::File::open_read((tmp / "every.h5").string()).has_attr("/partface/selection", "alignment"));
+    EXPECT_EQ(model::load_part_model(tmp / "every.h5").model.alignment, model::Alignment::every_vertex);
   }
   // The statismo layout other tools read.
   const auto f = io::h5::File::open_read((tmp / "m.h5").string());
@@ -361,10 +364,7 @@ TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
   }
   // An alignment this version does not know.
   {
-    auto faces = built_.file;
-    faces.model.alignment = model::Alignment::face_parts;
-    model::save_part_model(tmp / "faces.h5", faces);
-    std::string patched = test::read_text(tmp / "faces.h5");
+    std::string patched = bytes;
     const auto value = patched.find("face-parts");
     ASSERT_NE(value, std::string::npos);
     patched.replace(value, 10, "face-poses");

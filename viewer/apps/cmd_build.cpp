@@ -179,11 +179,10 @@ void add_build_commands(CLI::App& app) {
   build
       ->add_option_function<std::string>(
           "--align", [b](const std::string& s) { b->align = model::parse_alignment(s); },
-          "What the faces' rigid alignment weighs: every-vertex (the whole template alike, the paper) or "
-          "face-parts (the eyes, nose, mouth and ears by vertex area, the facial mask not: the same "
-          "alignment whatever the meshing)")
-      ->check(CLI::IsMember({"every-vertex", "face-parts"}))
-      ->default_str("every-vertex");
+          "What the faces' rigid alignment weighs: face-parts (the eyes, nose, mouth and ears by vertex "
+          "area, the facial mask not: the same alignment whatever the meshing) or every-vertex (the whole "
+          "template alike, the paper's); default: face-parts with --dge area, every-vertex with --dge vertex")
+      ->check(CLI::IsMember({"every-vertex", "face-parts"}));
   build
       ->add_option("--transition-mm", b->transition_mm,
                    "The transition zone around each part as a width in mm, its weights falling with the "

@@ -344,6 +344,18 @@ PYBIND11_MODULE(_partface, m) {
                                const auto& l = mm.file->model.mask.labels;
                                return py::array_t<int>(static_cast<py::ssize_t>(l.size()), l.data());
                              })
+      .def_property_readonly(
+          "alignment", [](const Model& mm) { return model::to_string(mm.file->model.alignment); },
+          "What the faces' rigid alignment weighs: 'face-parts' or 'every-vertex'")
+      .def_property_readonly(
+          "alignment_weights",
+          [](const Model& mm) {
+            const auto& m = mm.file->model;
+            const Eigen::VectorXd w = model::alignment_weights(m.reference, m.mask.labels, m.alignment);
+            return py::array_t<double>(static_cast<py::ssize_t>(w.size()), w.data());
+          },
+          "The #V weights of the Kabsch fit that puts a face in the model's frame (empty: every vertex "
+          "alike)")
       .def_property_readonly("selected",
                              [](const Model& mm) {
                                py::dict d;

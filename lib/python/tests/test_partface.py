@@ -235,19 +235,24 @@ def test_a_parts_pca_and_the_blend_of_its_weights(model_path):
     np.testing.assert_allclose(B @ B.T, np.eye(k), atol=1e-9)  # orthonormal eigenvectors
     assert np.all(np.diff(nose["variance"]) <= 0)
     # The blend of a face's own projections (the selected eigenvectors) is its reconstruction: an edited
-    # face, rigidly aligned to the mean (Kabsch) as reconstruct() aligns it, projected part by part.
+    # face, rigidly aligned to the mean (Kabsch, weighted as the model aligns: on the face parts by vertex
+    # area) as reconstruct() aligns it, projected part by part.
     W = m.edit(V, {"NB": -2.0, "LL": 4.0}).written @ np.array([[1, 0, 0], [0, 0.96, -0.28], [0, 0.28, 0.96]]).T
-    P, Q = W - W.mean(0), V - V.mean(0)
-    U, _, Vt = np.linalg.svd(P.T @ Q)
+    assert m.alignment == "face-parts"
+    w = m.alignment_weights
+    assert w.shape == (len(V),) and np.all(w[m.labels == partface.part_names().index("mask")] == 0)
+    cw, cv = (w[:, None] * W).sum(0) / w.sum(), (w[:, None] * V).sum(0) / w.sum()
+    P, Q = W - cw, V - cv
+    U, _, Vt = np.linalg.svd(P.T @ (w[:, None] * Q))
     D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
     R = (U @ D @ Vt).T
-    aligned = P @ R.T + V.mean(0)
+    aligned = P @ R.T + cv
     weights = {}
     for name in partface.part_names():
         p = m.part(name)
         b = p["basis"].reshape(len(p["variance"]), -1) @ (aligned[p["domain"]] - p["mean"]).ravel()
         weights[name] = b[: m.selected[name]]
-    back = (m.blend(weights) - V.mean(0)) @ R + W.mean(0)  # the model's frame -> W's
+    back = (m.blend(weights) - cv) @ R + cw  # the model's frame -> W's
     np.testing.assert_allclose(back, m.reconstruct(W)["V"], atol=1e-6)
     assert np.abs(m.blend({}) - m.blend(weights)).max() > 0.5  # the means alone are another face
     with pytest.raises(ValueError, match="eigenvectors"):

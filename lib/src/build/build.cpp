@@ -90,10 +90,12 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
     r.stage_seconds.emplace_back(name, clock.lap());
     opt.report.say(format("[%s] %s done (%.2f s)", cohort.c_str(), name, r.stage_seconds.back().second));
   };
+  const model::Alignment how = opt.alignment.value_or(opt.error_weighting == model::ErrorWeighting::area
+                                                          ? model::Alignment::face_parts
+                                                          : model::Alignment::every_vertex);
   const Eigen::VectorXd alignment =
-      faces.train.empty()
-          ? Eigen::VectorXd()
-          : model::alignment_weights(mesh::Mesh{faces.train[0], F}, mask.labels, opt.alignment);
+      faces.train.empty() ? Eigen::VectorXd()
+                          : model::alignment_weights(mesh::Mesh{faces.train[0], F}, mask.labels, how);
   r.data = align_cohort(std::move(faces), F, alignment);
   release_free_memory();  // the faces as loaded
   stage("align (Procrustes)");
@@ -129,7 +131,7 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
   // tens of MB).
   r.data.reference = mesh::Mesh();
   m.error_weighting = opt.error_weighting;
-  m.alignment = opt.alignment;
+  m.alignment = how;
   stage("part PCA");
   std::optional<blend::Blender> blender(std::in_place, m.reference, m.mask);  // freed once its solves are in
   stage("blender (Laplacian, factor)");

@@ -757,8 +757,14 @@ void differences_stage(const experiments::Context& ctx, const EveryEigenvector& 
         "This model's D_GE weighs the vertices by " +
         std::string(w.used == model::ErrorWeighting::area ? "area (the default)"
                                                           : "vertex (the paper's, --dge vertex)") +
-        ". Table 1 under both weightings: the model's own, and the other's selection from the same faces "
-        "with the report's seed and a 1 mm threshold:");
+        ", its faces aligned on " +
+        std::string(ctx.file().model.alignment == model::Alignment::face_parts
+                        ? "the face parts (the default with area)"
+                        : "every vertex (the paper's)") +
+        ". Table 1 under both weightings: the model's own, and the other's selection from the same aligned "
+        "faces and parts' PCA with the report's seed and a 1 mm threshold (the paper's pipeline, --dge "
+        "vertex, "
+        "also aligns on every vertex):");
     std::vector<std::vector<std::string>> t;
     std::string tcsv = "weighting,eyes,nose,mouth,ears,mask,error_at_zero_mm,final_error_mm,stop\n";
     for (std::size_t k = 0; k < 2; ++k) {

@@ -3,6 +3,7 @@
 // Procrustes of the train faces, validation faces aligned to the train mean, per-part PCA, blender,
 // eigenvector selection.
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,9 +27,11 @@ struct BuildOptions {
   // D_GE's vertex weights for the selections and the model's tables (model::PartModel::error_weighting):
   // area, so that another meshing of the same faces gives the same model; vertex reproduces the paper's.
   model::ErrorWeighting error_weighting = model::ErrorWeighting::area;
-  // The faces' rigid alignment (model::PartModel::alignment); face_parts weighs the train faces by the first
-  // one's vertex areas, a new face by the reference's.
-  model::Alignment alignment = model::Alignment::every_vertex;
+  // The faces' rigid alignment (model::PartModel::alignment); unset: on the face parts with the area
+  // weighting (the same alignment whatever the meshing), on every vertex with the per-vertex one (the paper's
+  // pipeline). face_parts weighs the train faces by the first one's vertex areas, a new face by the
+  // reference's.
+  std::optional<model::Alignment> alignment;
   Reporter report;  // progress and notes (silent when empty)
   // false: the aligned faces are released during the build, once the measurement selection's samples of
   // them are taken and the eigenvector selection's face states are built (BuildResult::data then holds the
