@@ -290,22 +290,18 @@ MorphableModel load_part_model(const fs::path& file, Components components) {
   c.blend.tolerance = f.read_scalar("/partface/blend/tolerance");
   c.blend.rotations = f.read_int("/partface/blend/rotations") != 0;
   c.selection.stop_reason = f.read_string_attr("/partface/selection", "stopReason");
-  if (f.has_attr("/partface/selection", "errorWeighting")) {
-    const std::string w = f.read_string_attr("/partface/selection", "errorWeighting");
+  // An optional word of the selection group (absent: the value every earlier file means), parsed by `parse`.
+  const auto word = [&](const char* attr, const char* what, auto parse, auto& value) {
+    if (!f.has_attr("/partface/selection", attr)) return;
+    const std::string w = f.read_string_attr("/partface/selection", attr);
     try {
-      m.error_weighting = parse_error_weighting(w);
+      value = parse(w);
     } catch (const Error&) {
-      throw file_error(src, "unknown error weighting '" + w + "' (a newer partface wrote it?)");
+      throw file_error(src, std::string("unknown ") + what + " '" + w + "' (a newer partface wrote it?)");
     }
-  }
-  if (f.has_attr("/partface/selection", "alignment")) {
-    const std::string w = f.read_string_attr("/partface/selection", "alignment");
-    try {
-      m.alignment = parse_alignment(w);
-    } catch (const Error&) {
-      throw file_error(src, "unknown alignment '" + w + "' (a newer partface wrote it?)");
-    }
-  }
+  };
+  word("errorWeighting", "error weighting", parse_error_weighting, m.error_weighting);
+  word("alignment", "alignment", parse_alignment, m.alignment);
   const auto counts = f.read_ints("/partface/selection/counts");
   if (counts.size() != parts::kNumParts) throw file_error(src, "selection counts must list 5 parts");
   // The counts are the parts' selected ones (stored once in memory); the file lists them twice.
