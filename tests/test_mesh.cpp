@@ -692,6 +692,10 @@ TEST(Align, WeightedKabschWeighsThePoints) {
   EXPECT_LT((weighted.R - copies.R).norm(), 1e-12);
   EXPECT_LT((weighted.t - copies.t).norm(), 1e-10);
   EXPECT_GT((weighted.R - plain.R).norm(), 1e-6);  // and the weights matter
+  // Empty weights: every point alike, the unweighted fit's bits.
+  const mesh::Rigid none = mesh::kabsch(P, Qo, Eigen::VectorXd());
+  EXPECT_EQ(none.R, mesh::kabsch(P, Qo).R);
+  EXPECT_EQ(none.t, mesh::kabsch(P, Qo).t);
   EXPECT_THROW(mesh::kabsch(P, Q, Eigen::VectorXd::Zero(8)), partface::Error);
   EXPECT_THROW(mesh::kabsch(P, Q, Eigen::VectorXd::Ones(7)), partface::Error);
 }
@@ -699,7 +703,8 @@ TEST(Align, WeightedKabschWeighsThePoints) {
 // Weighted generalised Procrustes: faces that are one shape on the weighted vertices, each moved rigidly, and
 // whose other vertices (weight 0) vary on their own: the weighted alignment brings the weighted vertices of
 // every face onto each other (to round-off), the unweighted one does not; empty weights are the unweighted
-// function's bits; weights for another vertex count are refused.
+// function's bits; weights for another vertex count are refused. Fails with the iterations' fits unweighted
+// and only the last weighted (checked).
 TEST(Align, WeightedProcrustesAlignsOnTheWeightedVertices) {
   std::mt19937 rng(11);
   std::normal_distribution<double> N(0.0, 1.0);
@@ -728,6 +733,14 @@ TEST(Align, WeightedProcrustesAlignsOnTheWeightedVertices) {
   const auto plain = mesh::generalized_procrustes(faces, 1e-12, 200);
   EXPECT_LT(spread(weighted), 1e-8);
   EXPECT_GT(spread(plain), 0.1);
+  // The iterations weigh too: the mean is the shape on the weighted vertices (an average of copies aligned
+  // otherwise is not).
+  const auto shape_residual = [&](const mesh::Vertices& mean) {
+    const mesh::Vertices m40 = mean.topRows(40), b40 = base.topRows(40);
+    return (mesh::apply(mesh::kabsch(b40, m40), b40) - m40).cwiseAbs().maxCoeff();
+  };
+  EXPECT_LT(shape_residual(weighted.mean), 1e-8);
+  EXPECT_GT(shape_residual(plain.mean), 1e-3);  // measured 5.5e-3
   const auto empty =
       mesh::generalized_procrustes(std::vector<mesh::Vertices>(faces), Eigen::VectorXd(), 1e-12, 200);
   EXPECT_EQ(empty.mean, plain.mean);

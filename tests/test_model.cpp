@@ -349,30 +349,20 @@ TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
     }
     return std::string();
   };
-  // An error weighting this version does not know (the stored word patched in place: same length).
-  {
+  // A word this version does not know (the stored word patched in place, after `after`: same length).
+  const auto unknown_word = [&](const std::string& after, const std::string& word, const std::string& other,
+                                const std::string& file, const std::string& message) {
     std::string patched = bytes;
-    const auto name = patched.find("errorWeighting");
-    ASSERT_NE(name, std::string::npos);
-    const auto value = patched.find("area", name);
-    ASSERT_NE(value, std::string::npos);
-    patched.replace(value, 4, "dune");
-    test::write_text(tmp / "weighting.h5", patched);
-    const std::string e = error_of(tmp / "weighting.h5");
-    EXPECT_NE(e.find("weighting.h5"), std::string::npos) << e;
-    EXPECT_NE(e.find("unknown error weighting 'dune'"), std::string::npos) << e;
-  }
-  // An alignment this version does not know.
-  {
-    std::string patched = bytes;
-    const auto value = patched.find("face-parts");
-    ASSERT_NE(value, std::string::npos);
-    patched.replace(value, 10, "face-poses");
-    test::write_text(tmp / "alignment.h5", patched);
-    const std::string e = error_of(tmp / "alignment.h5");
-    EXPECT_NE(e.find("alignment.h5"), std::string::npos) << e;
-    EXPECT_NE(e.find("unknown alignment 'face-poses'"), std::string::npos) << e;
-  }
+    const auto value = patched.find(word, patched.find(after));
+    ASSERT_NE(value, std::string::npos) << word;
+    patched.replace(value, word.size(), other);
+    test::write_text(tmp / file, patched);
+    const std::string e = error_of(tmp / file);
+    EXPECT_NE(e.find(file), std::string::npos) << e;
+    EXPECT_NE(e.find(message), std::string::npos) << e;
+  };
+  unknown_word("errorWeighting", "area", "dune", "weighting.h5", "unknown error weighting 'dune'");
+  unknown_word("alignment", "face-parts", "face-poses", "alignment.h5", "unknown alignment 'face-poses'");
   test::write_text(tmp / "trunc.h5", bytes.substr(0, bytes.size() / 2));
   EXPECT_NE(error_of(tmp / "trunc.h5").find("trunc.h5"), std::string::npos);
   EXPECT_FALSE(error_of(tmp / "trunc.h5").empty());

@@ -350,8 +350,7 @@ PYBIND11_MODULE(_partface, m) {
       .def_property_readonly(
           "alignment_weights",
           [](const Model& mm) {
-            const auto& m = mm.file->model;
-            const Eigen::VectorXd w = model::alignment_weights(m.reference, m.mask.labels, m.alignment);
+            const Eigen::VectorXd w = model::alignment_weights(mm.file->model);
             return py::array_t<double>(static_cast<py::ssize_t>(w.size()), w.data());
           },
           "The #V weights of the Kabsch fit that puts a face in the model's frame (empty: every vertex "

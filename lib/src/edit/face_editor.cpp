@@ -167,6 +167,7 @@ FaceEditor::FaceEditor(std::shared_ptr<const model::PartModel> model,
   const auto& m = model_;
   const auto& a = anth_;
   if (a.empty()) throw Error("the model has no anthropometric mapping (rebuild it with partface build)");
+  alignment_weights_ = model::alignment_weights(m);
   blender_ = std::make_unique<blend::Blender>(m.reference, m.mask);
   fast_ =
       std::make_unique<blend::FastBlender>(m, *blender_, m.selected, blend::FastBlender::Precision::float32);
@@ -420,7 +421,7 @@ std::vector<EditResult> FaceEditor::edit_many(const mesh::Vertices& face,
                 std::to_string(model_.reference.V.rows()));
   for (const auto& req : requests)
     if (req.part && req.global) throw Error("edit: a part and a global edit exclude each other");
-  const mesh::Rigid to_model = model::align_to_model(model_, face);
+  const mesh::Rigid to_model = model::align_to_model(model_, face, alignment_weights_);
   const mesh::Vertices aligned = mesh::apply(to_model, face);
   const Eigen::VectorXd measured = measure::measure_all(aligned, anth_.landmarks);
   std::vector<EditResult> out(requests.size());

@@ -36,10 +36,11 @@ Context make_context(std::shared_ptr<const model::MorphableModel> file, const io
   model::AlignedCohort data;
   data.reference = file->model.reference;
   std::vector<std::string> validation_files;
+  const Eigen::VectorXd weights = model::alignment_weights(file->model);
   for (std::size_t i = 0; i < faces.size(); ++i) {
     const auto& e = manifest.entries[i];
     if (e.cohort != file->model.cohort) continue;
-    const auto aligned = mesh::apply(model::align_to_model(file->model, faces[i]), faces[i]);
+    const auto aligned = mesh::apply(model::align_to_model(file->model, faces[i], weights), faces[i]);
     if (e.split == io::Split::train) {
       data.train.push_back(aligned);
     } else {

@@ -27,6 +27,7 @@ Rigid kabsch(const Vertices& P, const Vertices& Q) {
 }
 
 Rigid kabsch(const Vertices& P, const Vertices& Q, const Eigen::VectorXd& w) {
+  if (w.size() == 0) return kabsch(P, Q);
   if (P.rows() != Q.rows() || P.rows() < 3 || w.size() != P.rows())
     throw Error("weighted kabsch needs two point sets and weights of equal size >= 3");
   const double total = w.sum();
@@ -89,9 +90,6 @@ ProcrustesResult generalized_procrustes(std::vector<Vertices>&& faces, const Eig
   if (weights.size() != 0 && weights.size() != rows)
     throw Error("Procrustes: " + std::to_string(weights.size()) + " weights for " + std::to_string(rows) +
                 " vertices");
-  const auto fit = [&](const Vertices& P, const Vertices& Q) {
-    return weights.size() == 0 ? kabsch(P, Q) : kabsch(P, Q, weights);
-  };
   ProcrustesResult r;
   // Start from the first face, centred, so the frame stays that of the data (y up, z forward).
   r.mean = faces[0].rowwise() - faces[0].colwise().mean();
@@ -102,7 +100,7 @@ ProcrustesResult generalized_procrustes(std::vector<Vertices>&& faces, const Eig
   const auto blocks = static_cast<int>((rows + kRows - 1) / kRows);
   for (r.iterations = 1; r.iterations <= max_iterations; ++r.iterations) {
     parallel_for(n, threads, [&](int i) {
-      T[static_cast<std::size_t>(i)] = fit(faces[static_cast<std::size_t>(i)], r.mean);
+      T[static_cast<std::size_t>(i)] = kabsch(faces[static_cast<std::size_t>(i)], r.mean, weights);
     });
     Vertices sum = Vertices::Zero(rows, 3);
     parallel_for(blocks, threads, [&](int b) {
@@ -114,14 +112,14 @@ ProcrustesResult generalized_procrustes(std::vector<Vertices>&& faces, const Eig
     });
     Vertices next = sum / static_cast<double>(n);
     // Keep the mean's pose fixed (no drift): align the new mean onto the old one.
-    next = apply(fit(next, r.mean), next);
+    next = apply(kabsch(next, r.mean, weights), next);
     const double change = (next - r.mean).rowwise().norm().maxCoeff();
     r.mean = next;
     if (change < tolerance) break;
   }
   parallel_for(n, threads, [&](int i) {
     Vertices& f = faces[static_cast<std::size_t>(i)];
-    f = apply(fit(f, r.mean), f);
+    f = apply(kabsch(f, r.mean, weights), f);
   });
   r.aligned = std::move(faces);
   return r;

@@ -55,8 +55,7 @@ AlignedCohort align_cohort(CohortFaces&& faces, const mesh::Polygons& F, const E
   a.train = std::move(gpa.aligned);
   a.procrustes_iterations = gpa.iterations;
   for (auto& v : faces.validation) {
-    const mesh::Rigid T =
-        weights.size() == 0 ? mesh::kabsch(v, gpa.mean) : mesh::kabsch(v, gpa.mean, weights);
+    const mesh::Rigid T = mesh::kabsch(v, gpa.mean, weights);
     v = mesh::apply(T, v);
   }
   a.validation = std::move(faces.validation);

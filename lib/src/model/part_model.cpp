@@ -66,12 +66,20 @@ PartPositions part_positions(const PartModel& m, const PartWeights& b) {
   return X;
 }
 
+Eigen::VectorXd alignment_weights(const PartModel& model) {
+  return alignment_weights(model.reference, model.mask.labels, model.alignment);
+}
+
 mesh::Rigid align_to_model(const PartModel& model, const mesh::Vertices& face) {
+  return align_to_model(model, face, alignment_weights(model));
+}
+
+mesh::Rigid align_to_model(const PartModel& model, const mesh::Vertices& face,
+                           const Eigen::VectorXd& weights) {
   if (face.rows() != model.reference.V.rows())
     throw Error("alignment to the model: the face has " + std::to_string(face.rows()) +
                 " vertices, the model " + std::to_string(model.reference.V.rows()));
-  const Eigen::VectorXd w = alignment_weights(model.reference, model.mask.labels, model.alignment);
-  return w.size() == 0 ? mesh::kabsch(face, model.reference.V) : mesh::kabsch(face, model.reference.V, w);
+  return mesh::kabsch(face, model.reference.V, weights);
 }
 
 }  // namespace partface::model

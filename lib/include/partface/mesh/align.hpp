@@ -16,7 +16,8 @@ struct Rigid {
 // The proper rotation and translation minimising sum |R p_i + t - q_i|^2 (P, Q: #n by 3, n >= 3).
 Rigid kabsch(const Vertices& P, const Vertices& Q);
 
-// The same, weighted: minimising sum w_i |R p_i + t - q_i|^2 (w: #n, non-negative, a positive sum).
+// The same, weighted: minimising sum w_i |R p_i + t - q_i|^2 (w: #n, non-negative, a positive sum; empty:
+// every point alike, kabsch(P, Q)'s bits).
 Rigid kabsch(const Vertices& P, const Vertices& Q, const Eigen::VectorXd& w);
 
 // Rotation only, about the centroids: the R of kabsch(P, Q).

@@ -38,9 +38,15 @@ struct PartModel {
   Alignment alignment = Alignment::every_vertex;  // how the faces were aligned, and a new face is
 };
 
+// alignment_weights(model.reference, model.mask.labels, model.alignment): #V, or empty for every vertex.
+Eigen::VectorXd alignment_weights(const PartModel& model);
+
 // The rigid motion that puts `face` (#V by 3, mm) in the model's frame: Kabsch onto the reference, weighted
-// as the model's faces were aligned (model.alignment).
+// as the model's faces were aligned (model.alignment). `weights`: alignment_weights(model), computed once by
+// a caller that aligns many faces (the two-argument form computes them: O(#V)).
 mesh::Rigid align_to_model(const PartModel& model, const mesh::Vertices& face);
+mesh::Rigid align_to_model(const PartModel& model, const mesh::Vertices& face,
+                           const Eigen::VectorXd& weights);
 
 // error_weights(model.reference, model.error_weighting): #V, or empty for the per-vertex means.
 Eigen::VectorXd error_weights(const PartModel& model);
