@@ -22,6 +22,7 @@
 #include "partface/data/ict.hpp"
 #include "partface/data/raw_scan.hpp"
 #include "partface/experiments/tables.hpp"
+#include "partface/io/hdf5.hpp"
 #include "partface/io/staged_outputs.hpp"
 #include "partface/measure/measurements.hpp"
 #include "partface/mesh/align.hpp"
@@ -368,6 +369,7 @@ TEST(Cli, ReportWritesAPageWhoseImagesAndTablesLoadInChromium) {
   // Table 1 under both D_GE weightings, the model's said.
   EXPECT_NE(html.find("This model's D_GE weighs the vertices by vertex (the paper's, --dge vertex)"),
             std::string::npos);
+  EXPECT_NE(html.find("its part PCAs weighing the vertices alike (the paper's)"), std::string::npos);
   const std::string weighting = test::read_text(out / "tables/table1_weighting.csv");
   EXPECT_EQ(
       weighting.find("weighting,eyes,nose,mouth,ears,mask,error_at_zero_mm,final_error_mm,stop\nvertex,"), 0u)
@@ -478,6 +480,8 @@ TEST(Cli, ReportSkipsTheCheckingWorkItIsAskedTo) {
   const std::string differences = test::read_text(out / "tables/differences.csv");
   EXPECT_NE(differences.find("\nTable 1: mask eigenvectors"), std::string::npos) << differences;
   EXPECT_NE(md.find("This model's D_GE weighs the vertices by area (the default)"), std::string::npos);
+  EXPECT_NE(md.find("its part PCAs weighing the vertices by area (the default with area)"), std::string::npos)
+      << md;
   EXPECT_TRUE(fs::exists(out / "tables/table1_weighting.csv"));
   const CmdResult bad = run("report --manifest " + manifest.string() + " --out " + (tmp / "bad").string() +
                             " --skip held-out,nose");
@@ -748,12 +752,12 @@ const std::vector<BadInput>& bad_inputs() {
       {"part_that_cannot_move_the_measurement",
        "a part that is not LL's home, holds none of its landmarks and did not select it",
        kEdit + "--set LL=+1mm --part nose",
-       {"part nose cannot move LL", "--part can be: mouth, ears"},
+       {"part nose cannot move LL", "--part can be: mouth)"},
        "{out}/e.obj"},
       {"part_that_cannot_reach_the_target",
        "a part that may move NB (its selected set holds it) but does not reach the alare",
-       kEdit + "--set NB=+1mm --part ears",
-       {"NB changed by +0.000 of the requested +1.000 mm on the written mesh: part ears cannot reach it",
+       kEdit + "--set NB=+1mm --part mouth",
+       {"NB changed by +0.000 of the requested +1.000 mm on the written mesh: part mouth cannot reach it",
         "--part nose reaches it", "nothing written (--accept-partial writes the partial edit)"},
        "{out}/e.obj"},
       {"calibration_outside_paper_mode",
@@ -1446,13 +1450,23 @@ TEST(Cli, ATransitionWidthInMmIsTheModelsBand) {
   const CmdResult info = run("info " + model.string());
   ASSERT_EQ(info.code, 0) << info.out;
   EXPECT_NE(info.out.find("transition     10.00 mm wide"), std::string::npos) << info.out;
-  const CmdResult b =
-      run("build -q --no-measurements " + manifest.string() + " --out " + (tmp / "rings.h5").string());
+  // (This one with Euclidean part PCAs, the paper's: `info` says so, the file is version 1 without weights.)
+  const CmdResult b = run("build -q --no-measurements --pca vertex " + manifest.string() + " --out " +
+                          (tmp / "rings.h5").string());
   ASSERT_EQ(b.code, 0) << b.out;
+  EXPECT_EQ(io::h5::File::open_read((tmp / "rings.h5").string()).read_int("/partface/formatVersion"), 1);
+  EXPECT_EQ(model::load_part_model(tmp / "rings.h5").model.parts[1].weights.size(), 0);
+  EXPECT_NE(info.out.find(", part PCAs by vertex area\n"), std::string::npos) << info.out;
+  const CmdResult bad =
+      run("build -q --pca volume " + manifest.string() + " --out " + (tmp / "never.h5").string());
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.out.find("--pca: volume not in {area,vertex}"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(tmp / "never.h5"));
   // The build says it too, on the same face.
   const auto said = b.out.find("transition zone: three rings, ");
   ASSERT_NE(said, std::string::npos) << b.out;
   const CmdResult ri = run("info " + (tmp / "rings.h5").string());
+  EXPECT_NE(ri.out.find(", part PCAs by vertex (the paper's)\n"), std::string::npos) << ri.out;
   // Measured on the model's mean face (the ICT rings: 6.93 mm on the neutral, 6.91 on the mean of the
   // default faces).
   const auto at = ri.out.find("transition     three rings (");

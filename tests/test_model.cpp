@@ -145,6 +145,11 @@ TEST(Alignment, AFacePartsModelAlignsANewFaceOnItsParts) {
     EXPECT_EQ(model::parse_alignment(model::to_string(a)), a);
   EXPECT_THROW(model::parse_alignment("face"), Error);
   EXPECT_THROW(model::align_to_model(m, moved.topRows(10)), Error);
+  // A mask that is all facial mask leaves nothing to align on: the message says what to use instead.
+  const std::vector<int> all_mask(m.mask.labels.size(), mask_label);
+  const std::string e =
+      test::error_of([&] { model::alignment_weights(m.reference, all_mask, model::Alignment::face_parts); });
+  EXPECT_NE(e.find("no vertex outside the facial mask (`--align every-vertex`"), std::string::npos) << e;
 }
 
 TEST(GeometricError, MatchesAHandComputedValue) {
@@ -279,7 +284,25 @@ TEST_F(IctModelFile, RoundTripReproducesEveryArrayExactly) {
     EXPECT_EQ(b.parts[d].basis, a.parts[d].basis);
     EXPECT_EQ(b.parts[d].variance, a.parts[d].variance);
     EXPECT_EQ(b.parts[d].domain, a.parts[d].domain);
+    EXPECT_EQ(b.parts[d].weights, a.parts[d].weights);
     EXPECT_EQ(b.scores[d], a.scores[d]);
+    // The default build's part PCAs are area-weighted: one weight per domain vertex, averaging 1.
+    ASSERT_EQ(a.parts[d].weights.size(), static_cast<Eigen::Index>(a.parts[d].domain.size()));
+    EXPECT_NEAR(a.parts[d].weights.mean(), 1.0, 1e-12);
+  }
+  EXPECT_EQ(model::pca_weighting(b), model::ErrorWeighting::area);
+  // Such a file says format version 2 (a reader that ignored the weights would project wrongly); the same
+  // model with Euclidean part PCAs is a version-1 file without them, as every file before them.
+  EXPECT_EQ(io::h5::File::open_read((tmp / "m.h5").string()).read_int("/partface/formatVersion"), 2);
+  {
+    auto plain = built_.file;
+    for (auto& P : plain.model.parts) P.weights.resize(0);
+    model::save_part_model(tmp / "plain.h5", plain);
+    const auto f = io::h5::File::open_read((tmp / "plain.h5").string());
+    EXPECT_EQ(f.read_int("/partface/formatVersion"), 1);
+    EXPECT_FALSE(f.exists("/parts/nose/partface/vertexWeights"));
+    EXPECT_EQ(model::pca_weighting(model::load_part_model(tmp / "plain.h5").model),
+              model::ErrorWeighting::vertex);
   }
   // Loaded with the selected eigenvectors only: each part's first k columns, variances and score rows.
   const auto selected = model::load_part_model(tmp / "m.h5", model::Components::selected);
@@ -377,12 +400,12 @@ TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
   EXPECT_NE(error_of(tmp / "other.h5").find("not a PartFace model file"), std::string::npos);
   // Another version of our own format.
   {
-    auto f = io::h5::File::create((tmp / "v2.h5").string());
+    auto f = io::h5::File::create((tmp / "v3.h5").string());
     f.create_group("/partface");
     f.write_string_attr("/partface", "format", "partface-model");
-    f.write_int("/partface/formatVersion", 2);
+    f.write_int("/partface/formatVersion", model::kModelFormatVersion + 1);
   }
-  EXPECT_NE(error_of(tmp / "v2.h5").find("unsupported model file version 2"), std::string::npos);
+  EXPECT_NE(error_of(tmp / "v3.h5").find("unsupported model file version 3"), std::string::npos);
   // The file lists the selected counts twice (each part's, and the selection's); the model keeps them once,
   // so a file whose two lists disagree is refused, naming the part.
   {
@@ -411,6 +434,36 @@ TEST_F(IctModelFile, TruncatedCorruptOrForeignFilesAreRefused) {
   const std::string nan_msg = error_of(tmp / "nan.h5");
   EXPECT_NE(nan_msg.find("nan.h5: /parts/nose: the mean, basis or variance holds a NaN"), std::string::npos)
       << nan_msg;
+  // The part PCAs' vertex weights: a zero, a wrong count, weights on some parts only, and weights in a
+  // version-1 file (whose readers would ignore them) are refused, naming the file and the part.
+  const auto damaged_weights = [&](const std::string& file, auto&& damage, const std::string& message) {
+    auto damaged = built_.file;
+    damage(damaged.model);
+    model::save_part_model(tmp / file, damaged);
+    const std::string e = error_of(tmp / file);
+    EXPECT_NE(e.find(file + ": " + message), std::string::npos) << e;
+  };
+  damaged_weights(
+      "zero.h5", [](model::PartModel& m) { m.parts[2].weights(4) = 0; },
+      "/parts/mouth: a vertex weight is not a finite number above 0");
+  damaged_weights(
+      "count.h5", [](model::PartModel& m) { m.parts[3].weights.conservativeResize(5); },
+      "/parts/ears: 5 vertex weights for a domain of");
+  damaged_weights(
+      "some.h5", [](model::PartModel& m) { m.parts[1].weights.resize(0); },
+      "/parts/nose: vertex weights on some parts only");
+  {
+    std::filesystem::copy_file(tmp / "m.h5", tmp / "old.h5");
+    const hid_t f = H5Fopen((tmp / "old.h5").c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    const hid_t d = H5Dopen2(f, "/partface/formatVersion", H5P_DEFAULT);
+    const int one = 1;
+    ASSERT_GE(H5Dwrite(d, H5T_NATIVE_INT, H5S_ALL, H5S_ALL, H5P_DEFAULT, &one), 0);
+    H5Dclose(d);
+    H5Fclose(f);
+    const std::string e = error_of(tmp / "old.h5");
+    EXPECT_NE(e.find("old.h5: /parts/eyes: vertex weights in a version 1 file"), std::string::npos) << e;
+  }
   // A failed save (its folder cannot be made: a file holds the name) leaves nothing behind.
   test::write_text(tmp / "plain", "a file, not a folder");
   EXPECT_THROW(model::save_part_model(tmp / "plain" / "m.h5", built_.file), Error);
@@ -467,13 +520,23 @@ TEST_F(IctModelFile, StatismoExportIsARootLayoutFileOfTheSelectedComponents) {
     ASSERT_EQ(cells.rows(), 3);
     EXPECT_GT(cells.cols(), n / 2);  // a surface patch: about 2 triangles per vertex, fewer at its border
     EXPECT_LT(cells.maxCoeff(), n);
-    // statismo's instance mean + U diag(sqrt(var)) z is the part's own, to float precision (mm).
-    Eigen::VectorXd z = Eigen::VectorXd::LinSpaced(k, -1.5, 2.0);
-    const Eigen::VectorXd ours =
-        P.mean + P.basis.leftCols(k) * (P.variance.head(k).cwiseSqrt().cwiseProduct(z));
-    const Eigen::VectorXd theirs = mean + U * (var.cwiseSqrt().cwiseProduct(z));
-    EXPECT_LT((ours - theirs).cwiseAbs().maxCoeff(), 1e-3);
-    EXPECT_GT((ours - P.mean).cwiseAbs().maxCoeff(), 0.1);  // z moved the part
+    // statismo's basis is orthonormal (the part's own is, in the area inner product, not in this one), and
+    // its Gaussian is the part's: the same covariance U diag(var) U^T, to float precision (mm^2).
+    EXPECT_LT((U.transpose() * U - Eigen::MatrixXd::Identity(k, k)).cwiseAbs().maxCoeff(), 1e-5);
+    const Eigen::MatrixXd Pk = P.basis.leftCols(k);
+    EXPECT_GT((Pk.transpose() * Pk - Eigen::MatrixXd::Identity(k, k)).cwiseAbs().maxCoeff(), 1e-3);
+    const Eigen::MatrixXd probe = Eigen::MatrixXd::Random(3 * n, 3);
+    const Eigen::MatrixXd ours = Pk * (P.variance.head(k).asDiagonal() * (Pk.transpose() * probe));
+    const Eigen::MatrixXd theirs = U * (var.asDiagonal() * (U.transpose() * probe));
+    EXPECT_LT((ours - theirs).cwiseAbs().maxCoeff(), 1e-4 * ours.cwiseAbs().maxCoeff());
+    // Each train face from its exported weights is the part's reconstruction of it (mm).
+    const Eigen::MatrixXd scores = f.read_matrix("/modelinfo/scores");
+    ASSERT_EQ(scores.rows(), k);
+    for (Eigen::Index i = 0; i < scores.cols(); ++i) {
+      const Eigen::VectorXd mine = P.mean + Pk * m.scores[d].col(i).head(k);
+      EXPECT_LT((mean + U * scores.col(i) - mine).cwiseAbs().maxCoeff(), 1e-3) << i;
+      EXPECT_GT((mine - P.mean).cwiseAbs().maxCoeff(), 0.1);  // the weights moved the part
+    }
   }
   EXPECT_GE(exported, 1);
 }

@@ -247,3 +247,155 @@ TEST(Pca, RestrictedRowsReconstructThoseVertices) {
   EXPECT_THROW(pca::restrict_rows(m, {5}, 2), Error);
   EXPECT_THROW(pca::restrict_rows(m, {8}, 99), Error);
 }
+
+namespace {
+
+// Faces of `n` vertices with shape noise of several scales (#faces of them).
+std::vector<mesh::Vertices> noisy_faces(int n, int count, unsigned seed) {
+  std::vector<mesh::Vertices> faces;
+  const mesh::Vertices base = random_points(n, seed);
+  for (int k = 0; k < count; ++k)
+    faces.push_back(base + random_points(n, seed * 1000 + static_cast<unsigned>(k)) * (0.1 * (k % 6 + 1)));
+  return faces;
+}
+
+Eigen::VectorXd random_weights(Eigen::Index n, unsigned seed) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<double> U(0.2, 3.0);
+  Eigen::VectorXd w(n);
+  for (Eigen::Index i = 0; i < n; ++i) w(i) = U(g);
+  return w;
+}
+
+// W per coordinate row (3n) from n vertex weights.
+Eigen::VectorXd per_row(const Eigen::VectorXd& w) {
+  Eigen::VectorXd r(3 * w.size());
+  for (Eigen::Index v = 0; v < w.size(); ++v) r.segment<3>(3 * v).setConstant(w(v));
+  return r;
+}
+
+}  // namespace
+
+// The PCA in a weighted inner product: its basis orthonormal in it, its variances the weighted variance of
+// the data, the fit's weights the projection's, the truncated projection's residual orthogonal (in it) to
+// the basis used, and the same model copied or streamed, whatever the thread count.
+TEST(Pca, AWeightedFitIsOrthonormalInItsInnerProduct) {
+  const auto faces = noisy_faces(2400, 23, 7);
+  std::vector<int> domain;
+  for (int v = 0; v < 2400; ++v)
+    if (v % 8 != 5) domain.push_back(v);
+  const Eigen::VectorXd w = random_weights(static_cast<Eigen::Index>(domain.size()), 8);
+  const Eigen::VectorXd W = per_row(w);
+  const pca::PcaFit fit = pca::fit_pca_and_project(faces, domain, w, 1);
+  const pca::PcaBasis& m = fit.basis;
+  ASSERT_EQ(m.num_components(), 22);
+  EXPECT_EQ(m.weights, w);
+  const Eigen::MatrixXd G = m.basis.transpose() * W.asDiagonal() * m.basis;
+  EXPECT_LT((G - Eigen::MatrixXd::Identity(22, 22)).cwiseAbs().maxCoeff(), 1e-10);
+  // Not orthonormal in the Euclidean product (the weights are far from one).
+  EXPECT_GT((m.basis.transpose() * m.basis - Eigen::MatrixXd::Identity(22, 22)).cwiseAbs().maxCoeff(), 0.05);
+  double total = 0;
+  for (const auto& f : faces) {
+    const Eigen::VectorXd x = mesh::flatten(mesh::gather(f, domain)) - m.mean;
+    total += x.dot(W.cwiseProduct(x));
+  }
+  EXPECT_NEAR(m.variance.sum(), total / 22.0, 1e-9 * total);
+  const Eigen::MatrixXd b = pca::project(m, faces);
+  EXPECT_LT((fit.scores - b).cwiseAbs().maxCoeff(), 1e-9 * b.cwiseAbs().maxCoeff());
+  EXPECT_LT((pca::projector(m) * (mesh::flatten(mesh::gather(faces[3], domain)) - m.mean) - b.col(3))
+                .cwiseAbs()
+                .maxCoeff(),
+            1e-9 * b.cwiseAbs().maxCoeff());
+  for (int i : {0, 11, 22})
+    EXPECT_LT((pca::reconstruct(m, b.col(i)) - mesh::gather(faces[static_cast<std::size_t>(i)], domain))
+                  .cwiseAbs()
+                  .maxCoeff(),
+              1e-8);
+  const Eigen::VectorXd r = mesh::flatten(mesh::gather(faces[5], domain)) -
+                            mesh::flatten(pca::reconstruct(m, pca::project(m, faces[5]).head(4)));
+  EXPECT_LT((m.basis.leftCols(4).transpose() * W.cwiseProduct(r)).norm(), 1e-8);
+  EXPECT_GT((m.basis.leftCols(4).transpose() * r).norm(), 1e-3);  // Euclidean: not orthogonal
+  // The streamed fit (a copy limit of 0) is the copied one to rounding, and neither depends on the threads.
+  const pca::PcaFit streamed = pca::fit_pca_and_project(faces, domain, w, 1, 0);
+  EXPECT_LT((streamed.basis.basis - m.basis).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_LT((streamed.scores - fit.scores).cwiseAbs().maxCoeff(), 1e-8 * b.cwiseAbs().maxCoeff());
+  EXPECT_EQ(streamed.basis.weights, w);
+  for (const std::size_t limit : {pca::kPcaCopyLimit, std::size_t{0}}) {
+    const pca::PcaFit one = pca::fit_pca_and_project(faces, domain, w, 1, limit);
+    const pca::PcaFit two = pca::fit_pca_and_project(faces, domain, w, 3, limit);
+    EXPECT_EQ(one.basis.basis, two.basis.basis) << limit;
+    EXPECT_EQ(one.scores, two.scores) << limit;
+  }
+  // Empty weights: the Euclidean fit, its bits.
+  const pca::PcaFit plain = pca::fit_pca_and_project(faces, domain, Eigen::VectorXd(), 1);
+  EXPECT_EQ(plain.basis.basis, pca::fit_pca_and_project(faces, domain, 1).basis.basis);
+  EXPECT_EQ(plain.basis.weights.size(), 0);
+  EXPECT_THROW(pca::fit_pca_and_project(faces, domain, w.head(10), 1), Error);
+  Eigen::VectorXd zero = w;
+  zero(3) = 0;
+  EXPECT_THROW(pca::fit_pca_and_project(faces, domain, zero, 1), Error);
+}
+
+// The point of the weights: a vertex meshed twice (two copies, each with half the weight) is the same model
+// as the vertex once: the same variances and modes on the original vertices. The Euclidean PCA counts the
+// doubled vertices twice and changes.
+TEST(Pca, AWeightedFitDoesNotDependOnHowDenselyARegionIsSampled) {
+  const int n = 60, doubled = 20;  // vertices 0..19 appear twice in the dense version
+  const auto faces = noisy_faces(n, 15, 9);
+  std::vector<mesh::Vertices> dense;
+  for (const auto& f : faces) {
+    mesh::Vertices d(n + doubled, 3);
+    d << f, f.topRows(doubled);
+    dense.push_back(d);
+  }
+  std::vector<int> coarse_domain(n), dense_domain(n + doubled);
+  for (int v = 0; v < n + doubled; ++v) {
+    if (v < n) coarse_domain[static_cast<std::size_t>(v)] = v;
+    dense_domain[static_cast<std::size_t>(v)] = v;
+  }
+  const Eigen::VectorXd w = random_weights(n, 10);
+  Eigen::VectorXd wd(n + doubled);
+  wd << w, w.head(doubled) / 2;
+  wd.head(doubled) /= 2;
+  const pca::PcaFit coarse = pca::fit_pca_and_project(faces, coarse_domain, w, 1);
+  const pca::PcaFit fine = pca::fit_pca_and_project(dense, dense_domain, wd, 1);
+  ASSERT_EQ(coarse.basis.num_components(), fine.basis.num_components());
+  EXPECT_LT((fine.basis.variance - coarse.basis.variance).cwiseAbs().maxCoeff(),
+            1e-10 * coarse.basis.variance(0));
+  EXPECT_LT((fine.basis.basis.topRows(3 * n) - coarse.basis.basis).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((fine.scores - coarse.scores).cwiseAbs().maxCoeff(), 1e-9 * coarse.scores.cwiseAbs().maxCoeff());
+  // The Euclidean fits of the two differ.
+  const pca::PcaFit a = pca::fit_pca_and_project(faces, coarse_domain, 1);
+  const pca::PcaFit b = pca::fit_pca_and_project(dense, dense_domain, 1);
+  EXPECT_GT((b.basis.variance - a.basis.variance).cwiseAbs().maxCoeff(), 0.05 * a.basis.variance(0));
+}
+
+// statismo's readers want an orthonormal basis: the weighted model's first k components as the same
+// Gaussian (mean, covariance) in a Euclidean-orthonormal basis; a Euclidean model's first k columns as they
+// are.
+TEST(Pca, TheEuclideanBasisIsTheSameGaussian) {
+  const auto faces = noisy_faces(200, 14, 11);
+  std::vector<int> domain;
+  for (int v = 0; v < 200; v += 3) domain.push_back(v);
+  const auto nd = static_cast<Eigen::Index>(domain.size());
+  const pca::PcaFit fit = pca::fit_pca_and_project(faces, domain, random_weights(nd, 12), 1);
+  const pca::PcaBasis& m = fit.basis;
+  const int k = 6;
+  const pca::EuclideanBasis e = pca::euclidean_basis(m, k);
+  ASSERT_EQ(e.basis.cols(), k);
+  EXPECT_LT((e.basis.transpose() * e.basis - Eigen::MatrixXd::Identity(k, k)).cwiseAbs().maxCoeff(), 1e-12);
+  for (int j = 1; j < k; ++j) EXPECT_GE(e.variance(j - 1), e.variance(j));
+  const Eigen::MatrixXd Uk = m.basis.leftCols(k);
+  const Eigen::MatrixXd ours = Uk * m.variance.head(k).asDiagonal() * Uk.transpose();
+  const Eigen::MatrixXd theirs = e.basis * e.variance.asDiagonal() * e.basis.transpose();
+  EXPECT_LT((ours - theirs).cwiseAbs().maxCoeff(), 1e-10 * ours.cwiseAbs().maxCoeff());
+  // The change of weights: the same face.
+  EXPECT_LT((e.basis * e.change - Uk).cwiseAbs().maxCoeff(), 1e-10);
+  // The weighted basis's own columns are not orthonormal: the conversion did something.
+  EXPECT_GT((Uk.transpose() * Uk - Eigen::MatrixXd::Identity(k, k)).cwiseAbs().maxCoeff(), 0.05);
+  const pca::PcaBasis plain = pca::fit_pca(faces, domain);
+  const pca::EuclideanBasis same = pca::euclidean_basis(plain, k);
+  EXPECT_EQ(same.basis, plain.basis.leftCols(k));
+  EXPECT_EQ(same.variance, plain.variance.head(k));
+  EXPECT_THROW(pca::euclidean_basis(m, 99), Error);
+}

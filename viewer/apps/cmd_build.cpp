@@ -47,6 +47,7 @@ build::BuildOptions build_options(const BuildArgs& a, const measure::Landmarks* 
   opt.select_measurements = !a.all_measurements;
   opt.error_weighting = a.dge;
   opt.alignment = a.align;
+  opt.pca_weighting = a.pca;
   opt.keep_aligned = false;  // the command writes the model and tables only
   return opt;
 }
@@ -183,6 +184,12 @@ void add_build_commands(CLI::App& app) {
           "area, the facial mask not: the same alignment whatever the meshing) or every-vertex (the whole "
           "template alike, the paper's); default: face-parts with --dge area, every-vertex with --dge vertex")
       ->check(CLI::IsMember({"every-vertex", "face-parts"}));
+  build
+      ->add_option_function<std::string>(
+          "--pca", [b](const std::string& s) { b->pca = model::parse_error_weighting(s); },
+          "What each part PCA's covariance weighs: area (each vertex by its share of the surface: the same "
+          "modes whatever the meshing) or vertex (every vertex alike, the paper's); default: as --dge")
+      ->check(CLI::IsMember({"area", "vertex"}));
   build
       ->add_option("--transition-mm", b->transition_mm,
                    "The transition zone around each part as a width in mm, its weights falling with the "

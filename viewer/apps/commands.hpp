@@ -40,7 +40,8 @@ struct BuildArgs {
   bool all = false, quiet = false, allow_outliers = false;
   // D_GE's vertex weights (--dge area|vertex): the template's vertex areas, or the paper's per-vertex means.
   model::ErrorWeighting dge = model::ErrorWeighting::area;
-  std::optional<model::Alignment> align;  // --align every-vertex|face-parts (unset: follows --dge)
+  std::optional<model::Alignment> align;     // --align every-vertex|face-parts (unset: follows --dge)
+  std::optional<model::ErrorWeighting> pca;  // --pca area|vertex (unset: follows --dge)
   // The transition zone's width in mm (0: the mask's own: three rings unless the mask file gives a width).
   double transition_mm = 0;
   // Raw scans: every manifest row registered to this model's template (its mask and landmarks), cached

@@ -355,6 +355,10 @@ PYBIND11_MODULE(_partface, m) {
           },
           "The #V weights of the Kabsch fit that puts a face in the model's frame (empty: every vertex "
           "alike)")
+      .def_property_readonly(
+          "pca_weighting",
+          [](const Model& mm) { return model::to_string(model::pca_weighting(mm.file->model)); },
+          "What the part PCAs' covariance weighs: 'area' (vertex areas) or 'vertex' (the paper's)")
       .def_property_readonly("selected",
                              [](const Model& mm) {
                                py::dict d;
@@ -483,11 +487,14 @@ PYBIND11_MODULE(_partface, m) {
                         basis.mutable_data() + j * 3 * n);
             d["basis"] = basis;
             d["variance"] = vector_array(P.variance);
+            d["weights"] = vector_array(P.weights);
             return d;
           },
           py::arg("name"),
           "One part's PCA: domain (vertex indices), mean (#domain by 3, mm), basis (k by #domain by 3, "
-          "orthonormal eigenvectors), variance (k eigenvalues, mm^2)")
+          "eigenvectors orthonormal in the inner product of weights), variance (k eigenvalues, mm^2), "
+          "weights (#domain vertex weights, or empty: Euclidean); a face's weights are "
+          "basis . (weights * (face[domain] - mean))")
       .def(
           "blend",
           [](const Model& mm, const py::dict& weights) {
@@ -520,7 +527,8 @@ PYBIND11_MODULE(_partface, m) {
       "build",
       [](const std::vector<py::object>& train, const std::vector<py::object>& validation, const py::object& F,
          const std::string& mask, const std::optional<std::string>& landmarks, double threshold,
-         std::uint64_t seed, const std::string& dge, int threads, const std::string& cohort,
+         std::uint64_t seed, const std::string& dge, const std::optional<std::string>& align,
+         const std::optional<std::string>& pca, int threads, const std::string& cohort,
          const py::object& progress, const py::object& note) {
         model::CohortFaces faces;
         faces.cohort = cohort;
@@ -537,6 +545,8 @@ PYBIND11_MODULE(_partface, m) {
         o.selection.threads = threads;
         o.landmarks = lm ? &*lm : nullptr;
         o.error_weighting = model::parse_error_weighting(dge);
+        if (align) o.alignment = model::parse_alignment(*align);
+        if (pca) o.pca_weighting = model::parse_error_weighting(*pca);
         o.keep_aligned = false;
         o.report = python_reporter(progress, note);
         Model out;
@@ -550,11 +560,14 @@ PYBIND11_MODULE(_partface, m) {
       },
       py::arg("train"), py::arg("validation"), py::arg("F"), py::arg("mask"),
       py::arg("landmarks") = std::nullopt, py::arg("threshold") = 1.0, py::arg("seed") = 1,
-      py::arg("dge") = "area", py::arg("threads") = 2, py::arg("cohort") = "faces",
-      py::arg("progress") = py::none(), py::arg("note") = py::none(),
+      py::arg("dge") = "area", py::arg("align") = std::nullopt, py::arg("pca") = std::nullopt,
+      py::arg("threads") = 2, py::arg("cohort") = "faces", py::arg("progress") = py::none(),
+      py::arg("note") = py::none(),
       "A part-based model from faces in one topology (mm, #V by 3 each; at least 2 train and 1 validation): "
       "Procrustes, per-part PCA, eigenvector selection, and with landmarks the measurement selection and "
-      "mapping, as `partface build`; progress(stage, done, total) and note(line) follow it");
+      "mapping, as `partface build`; dge 'area' or 'vertex', align 'face-parts' or 'every-vertex' and pca "
+      "'area' or 'vertex' as its flags (None: as dge); progress(stage, done, total) and note(line) follow "
+      "it");
 
   m.def(
       "register",

@@ -223,6 +223,14 @@ def test_a_model_built_in_python_equals_the_commands(model_path, cli, tmp_path):
     m.save(str(tmp_path / "py.h5"))
     again = partface.Model.load(str(tmp_path / "py.h5"))
     np.testing.assert_array_equal(again.reference[0], c.reference[0])
+    # The alignment and the part PCAs' weighting follow dge unless given, as the command's flags.
+    assert (m.alignment, m.pca_weighting) == ("face-parts", "area")
+    mask = str(SOURCE / "scans" / "ict" / "mask.json")
+    plain = partface.build(faces["train"], faces["validation"], F, mask, align="every-vertex", pca="vertex")
+    assert (plain.alignment, plain.pca_weighting) == ("every-vertex", "vertex")
+    assert plain.part("nose")["weights"].shape == (0,)
+    with pytest.raises(partface.Error, match="'volume' is no error weighting"):
+        partface.build(faces["train"], faces["validation"], F, mask, pca="volume")
 
 
 def test_a_parts_pca_and_the_blend_of_its_weights(model_path):
@@ -232,7 +240,11 @@ def test_a_parts_pca_and_the_blend_of_its_weights(model_path):
     k = m.eigenvectors["nose"]
     assert nose["basis"].shape == (k, len(nose["domain"]), 3) and nose["variance"].shape == (k,)
     B = nose["basis"].reshape(k, -1)
-    np.testing.assert_allclose(B @ B.T, np.eye(k), atol=1e-9)  # orthonormal eigenvectors
+    # The default model's part PCAs are area-weighted: the eigenvectors orthonormal in that inner product.
+    assert m.pca_weighting == "area" and nose["weights"].shape == (len(nose["domain"]),)
+    Wn = np.repeat(nose["weights"], 3)
+    np.testing.assert_allclose(B @ (Wn * B).T, np.eye(k), atol=1e-9)
+    assert np.abs(B @ B.T - np.eye(k)).max() > 1e-3  # not in the Euclidean one
     assert np.all(np.diff(nose["variance"]) <= 0)
     # The blend of a face's own projections (the selected eigenvectors) is its reconstruction: an edited
     # face, rigidly aligned to the mean (Kabsch, weighted as the model aligns: on the face parts by vertex
@@ -250,7 +262,8 @@ def test_a_parts_pca_and_the_blend_of_its_weights(model_path):
     weights = {}
     for name in partface.part_names():
         p = m.part(name)
-        b = p["basis"].reshape(len(p["variance"]), -1) @ (aligned[p["domain"]] - p["mean"]).ravel()
+        off = (p["weights"][:, None] * (aligned[p["domain"]] - p["mean"])).ravel()
+        b = p["basis"].reshape(len(p["variance"]), -1) @ off
         weights[name] = b[: m.selected[name]]
     back = (m.blend(weights) - cv) @ R + cw  # the model's frame -> W's
     np.testing.assert_allclose(back, m.reconstruct(W)["V"], atol=1e-6)

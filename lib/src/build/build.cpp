@@ -101,13 +101,14 @@ BuildResult build_part_model(CohortFaces&& faces, const mesh::Polygons& F, const
   stage("align (Procrustes)");
   // A width mask's zones follow the geometry: those of the model's reference (the aligned train mean), the
   // ones a reader of the model file computes.
+  const model::ErrorWeighting pca_weighting = opt.pca_weighting.value_or(opt.error_weighting);
   const auto fit = [&](const auto& train) {
     return mask.transition_mm > 0
                ? fit_part_model(
                      train, r.data.reference,
                      parts::make_mask(mask.labels, r.data.reference, mask.generator, mask.transition_mm),
-                     cohort, opt.selection.threads)
-               : fit_part_model(train, r.data.reference, mask, cohort, opt.selection.threads);
+                     cohort, opt.selection.threads, pca_weighting)
+               : fit_part_model(train, r.data.reference, mask, cohort, opt.selection.threads, pca_weighting);
   };
   std::vector<mesh::FloatVertices> train32;  // the train faces in float (BuildOptions::double_face_limit)
   {

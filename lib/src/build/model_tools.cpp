@@ -125,10 +125,11 @@ std::string model_summary(const model::MorphableModel& f, const std::string& nam
   } else {
     line("  selection      none stored (every eigenvector, or selected elsewhere)\n");
   }
-  line("  weighting      D_GE by %s, faces aligned on %s\n",
+  line("  weighting      D_GE by %s, faces aligned on %s, part PCAs %s\n",
        m.error_weighting == model::ErrorWeighting::area ? "vertex area" : "vertex (the paper's)",
        m.alignment == model::Alignment::face_parts ? "the face parts by vertex area (the mask not)"
-                                                   : "every vertex alike (the paper's)");
+                                                   : "every vertex alike (the paper's)",
+       model::pca_weighting(m) == model::ErrorWeighting::area ? "by vertex area" : "by vertex (the paper's)");
   line("  blend          up to %d iterations, stop at rotation change < %g, rotations %s\n",
        f.blend.max_iterations, f.blend.tolerance, f.blend.rotations ? "on" : "off");
   if (f.anthropometry.empty()) {

@@ -82,7 +82,9 @@ Eigen::VectorXd alignment_weights(const mesh::Mesh& reference, const std::vector
   for (Eigen::Index v = 0; v < w.size(); ++v)
     if (labels[static_cast<std::size_t>(v)] == static_cast<int>(parts::Part::mask)) w(v) = 0;
   if (!(w.sum() > 0))
-    throw Error("alignment on the face parts: the mask labels no vertex outside the facial mask");
+    throw Error(
+        "alignment on the face parts: the mask labels no vertex outside the facial mask (`--align "
+        "every-vertex` aligns on the whole template)");
   return w;
 }
 

@@ -68,13 +68,21 @@ void write_part_model(const fs::path& path, const MorphableModel& c) {
       f.write_string_attr(g + "/modelinfo", "build-time", now_iso());
       f.write_string_attr(
           g + "/modelinfo", "basis-scaling",
-          "orthonormal: pcaBasis columns have unit norm; pcaVariance holds the eigenvalues (mm^2)");
+          P.weights.size() == 0
+              ? "orthonormal: pcaBasis columns have unit norm; pcaVariance holds the "
+                "eigenvalues (mm^2)"
+              : "orthonormal in the area inner product: pcaBasis^T W pcaBasis = I, W the "
+                "per-vertex weights /parts/<part>/partface/vertexWeights (each vertex's three "
+                "rows); pcaVariance holds the eigenvalues (mm^2); a face's weights are "
+                "pcaBasis^T W (face - mean)");
       f.write_string_attr(g + "/modelinfo", "modelBuilder",
                           "partface build (PCA of the part's domain, Gram method)");
       if (m.scores[d].size() > 0) f.write_matrix(g + "/modelinfo/scores", m.scores[d]);
       f.create_group(g + "/partface");
       f.write_ints(g + "/partface/domain", P.domain);
       f.write_int(g + "/partface/selected", m.selected[d]);
+      // Only for an area-weighted PCA (a file without them is Euclidean, as every file before them).
+      if (P.weights.size() > 0) f.write_vector(g + "/partface/vertexWeights", P.weights);
     }
 
     f.create_group("/partface/mask");
@@ -82,7 +90,8 @@ void write_part_model(const fs::path& path, const MorphableModel& c) {
     f.write_string_attr("/partface", "cohort", m.cohort);
     f.write_string_attr("/partface", "units", "mm");
     f.write_string_attr("/partface", "writer", "partface " + partface::version());
-    f.write_int("/partface/formatVersion", kModelFormatVersion);
+    f.write_int("/partface/formatVersion",
+                pca_weighting(m) == ErrorWeighting::area ? kModelFormatVersion : kOldestModelFormatVersion);
     f.write_int("/partface/trainCount", m.train_count);
     f.write_matrix("/partface/reference", m.reference.V);
     std::vector<int> offsets{0}, indices;
@@ -175,14 +184,18 @@ void export_statismo(const MorphableModel& c, int part, const fs::path& file) {
     f.write_uint_matrix("/representer/cells", domain_cells(tris, P.domain, m.reference.num_vertices()));
     f.create_group("/model");
     f.write_vector_f32("/model/mean", P.mean);
-    f.write_matrix_f32("/model/pcaBasis", P.basis.leftCols(k));
-    f.write_vector_f32("/model/pcaVariance", P.variance.head(k));
+    // statismo's basis is orthonormal: an area-weighted part's first k components as the same Gaussian in
+    // a Euclidean-orthonormal basis (pca::euclidean_basis; the same faces, mean and covariance).
+    const pca::EuclideanBasis E = pca::euclidean_basis(P, k);
+    f.write_matrix_f32("/model/pcaBasis", E.basis);
+    f.write_vector_f32("/model/pcaVariance", E.variance);
     f.write_scalar_f32("/model/noiseVariance", 0.0);
     f.create_group("/modelinfo/modelBuilder-0/parameters");
     f.create_group("/modelinfo/modelBuilder-0/dataInfo");
     const std::string when = now_iso();
     f.write_string("/modelinfo/build-time", when);
-    if (m.scores[part].size() > 0) f.write_matrix_f32("/modelinfo/scores", m.scores[part].topRows(k));
+    if (m.scores[part].size() > 0)
+      f.write_matrix_f32("/modelinfo/scores", E.change * m.scores[part].topRows(k));
     f.write_string("/modelinfo/modelBuilder-0/builderName",
                    "partface build (PCA of the " + name + " domain)");
     f.write_string("/modelinfo/modelBuilder-0/buildTime", when);
@@ -217,9 +230,10 @@ MorphableModel load_part_model(const fs::path& file, Components components) {
     throw file_error(src, "not a PartFace model file (/partface@format is not partface-model)");
   }
   const int version = f.read_int("/partface/formatVersion");
-  if (version != kModelFormatVersion) {
+  if (version < kOldestModelFormatVersion || version > kModelFormatVersion) {
     throw file_error(src, "unsupported model file version " + std::to_string(version) +
-                              " (this build reads " + std::to_string(kModelFormatVersion) + ")");
+                              " (this build reads " + std::to_string(kOldestModelFormatVersion) + " to " +
+                              std::to_string(kModelFormatVersion) + ")");
   }
   MorphableModel c;
   auto& m = c.model;
@@ -273,6 +287,19 @@ MorphableModel load_part_model(const fs::path& file, Components components) {
     }
     const bool selected_only = components == Components::selected;
     P.basis = f.read_matrix(g + "/model/pcaBasis", selected_only ? m.selected[d] : -1);
+    if (f.exists(g + "/partface/vertexWeights")) {
+      P.weights = f.read_vector(g + "/partface/vertexWeights");
+      if (P.weights.size() != static_cast<Eigen::Index>(P.domain.size()))
+        throw file_error(src, g + ": " + std::to_string(P.weights.size()) +
+                                  " vertex weights for a domain of " + std::to_string(P.domain.size()) +
+                                  " vertices");
+      if (!P.weights.allFinite() || !(P.weights.array() > 0).all())
+        throw file_error(src, g + ": a vertex weight is not a finite number above 0 (a damaged model file)");
+    }
+    if (version < 2 && P.weights.size() > 0)
+      throw file_error(src, g + ": vertex weights in a version " + std::to_string(version) + " file");
+    if ((P.weights.size() > 0) != (m.parts[0].weights.size() > 0))
+      throw file_error(src, g + ": vertex weights on some parts only (a damaged model file)");
     if (selected_only) P.variance.conservativeResize(m.selected[d]);
     if (f.exists(g + "/modelinfo/scores")) {
       m.scores[d] = f.read_matrix(g + "/modelinfo/scores");

@@ -2,6 +2,7 @@
 
 #include "partface/base/error.hpp"
 #include "partface/base/parallel.hpp"
+#include "partface/mesh/geometry.hpp"
 
 namespace partface::model {
 
@@ -9,14 +10,17 @@ namespace {
 
 template <typename Face>
 PartModel fit_parts(const std::vector<Face>& train, const mesh::Mesh& reference, const parts::PartMask& mask,
-                    const std::string& cohort, int threads) {
+                    const std::string& cohort, int threads, ErrorWeighting weighting) {
+  const Eigen::VectorXd area =
+      weighting == ErrorWeighting::area ? mesh::vertex_areas(reference) : Eigen::VectorXd();
   PartModel m;
   m.cohort = cohort;
   m.reference = reference;
   m.mask = mask;
   m.train_count = static_cast<int>(train.size());
   const auto fit_part = [&](int d, int threads) {
-    auto fit = pca::fit_pca_and_project(train, mask.zones.pca_domain[d], threads);
+    const auto& domain = mask.zones.pca_domain[d];
+    auto fit = pca::fit_pca_and_project(train, domain, pca_weights(area, domain), threads);
     m.parts[d] = std::move(fit.basis);
     m.selected[d] = m.parts[d].num_components();
     m.scores[d] = std::move(fit.scores);
@@ -30,14 +34,30 @@ PartModel fit_parts(const std::vector<Face>& train, const mesh::Mesh& reference,
 
 }  // namespace
 
+Eigen::VectorXd pca_weights(const Eigen::VectorXd& area, const std::vector<int>& domain) {
+  if (area.size() == 0) return {};
+  Eigen::VectorXd w(static_cast<Eigen::Index>(domain.size()));
+  for (std::size_t k = 0; k < domain.size(); ++k) w(static_cast<Eigen::Index>(k)) = area(domain[k]);
+  const double mean = w.mean();
+  if (!(mean > 0)) throw Error("the part PCA's area weighting: a part's vertices have no area");
+  // A vertex of no area (an isolated vertex) would leave its coordinates out of the inner product.
+  return (w / mean).cwiseMax(1e-6);
+}
+
+ErrorWeighting pca_weighting(const PartModel& m) {
+  return m.parts[0].weights.size() > 0 ? ErrorWeighting::area : ErrorWeighting::vertex;
+}
+
 PartModel fit_part_model(const std::vector<mesh::Vertices>& train, const mesh::Mesh& reference,
-                         const parts::PartMask& mask, const std::string& cohort, int threads) {
-  return fit_parts(train, reference, mask, cohort, threads);
+                         const parts::PartMask& mask, const std::string& cohort, int threads,
+                         ErrorWeighting weighting) {
+  return fit_parts(train, reference, mask, cohort, threads, weighting);
 }
 
 PartModel fit_part_model(const std::vector<mesh::FloatVertices>& train, const mesh::Mesh& reference,
-                         const parts::PartMask& mask, const std::string& cohort, int threads) {
-  return fit_parts(train, reference, mask, cohort, threads);
+                         const parts::PartMask& mask, const std::string& cohort, int threads,
+                         ErrorWeighting weighting) {
+  return fit_parts(train, reference, mask, cohort, threads, weighting);
 }
 
 Eigen::VectorXd error_weights(const PartModel& m) {

@@ -1,7 +1,9 @@
 #include "partface/pca/pca.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <algorithm>
+#include <cmath>
 
 #include "partface/base/error.hpp"
 #include "partface/base/parallel.hpp"
@@ -71,11 +73,43 @@ Eigen::VectorXd normalise_columns(Eigen::MatrixXd& basis, int threads) {
   return factor;
 }
 
+// Per coordinate row (3n), the square root of its vertex's weight; empty for the Euclidean PCA. Throws for
+// a count other than the domain's or a weight not above 0.
+Eigen::VectorXd coordinate_roots(const Eigen::VectorXd& weights, std::size_t n) {
+  if (weights.size() == 0) return {};
+  if (static_cast<std::size_t>(weights.size()) != n)
+    throw Error("PCA: " + std::to_string(weights.size()) + " vertex weights for a domain of " +
+                std::to_string(n) + " vertices");
+  if (!(weights.array() > 0).all() || !weights.allFinite())
+    throw Error("PCA: every vertex weight must be finite and above 0");
+  Eigen::VectorXd root(3 * weights.size());
+  for (Eigen::Index v = 0; v < weights.size(); ++v) root.segment<3>(3 * v).setConstant(std::sqrt(weights(v)));
+  return root;
+}
+
+// The weighted fit's eigenvectors come out orthonormal in the scaled coordinates (W^1/2 x); the basis is
+// them scaled back (U = W^-1/2 U~, so U^T W U = I and U spans the faces' own coordinates), and the sign rule
+// applied again there (largest entry of U positive, the score rows flipped with their columns): a
+// displacement's sign, not a scaled one's, so another meshing of the same surface keeps each mode's sign.
+void unscale(PcaBasis& m, Eigen::MatrixXd& scores, const Eigen::VectorXd& root, int threads) {
+  if (root.size() == 0) return;
+  parallel_for(static_cast<int>(m.basis.cols()), threads, [&](int j) {
+    auto u = m.basis.col(j);
+    u.array() /= root.array();
+    Eigen::Index imax;
+    u.cwiseAbs().maxCoeff(&imax);
+    if (u(imax) < 0) {
+      u = -u;
+      if (scores.rows() > j) scores.row(j) = -scores.row(j);
+    }
+  });
+}
+
 // The data matrix copied (3n by s, centred): the products as single calls, for data up to the copy limit.
 // Face: mesh::Vertices or mesh::FloatVertices (widened as read).
 template <typename Face>
-PcaFit fit_copied(const std::vector<Face>& faces, const std::vector<int>& domain, bool with_scores,
-                  int threads) {
+PcaFit fit_copied(const std::vector<Face>& faces, const std::vector<int>& domain, const Eigen::VectorXd& root,
+                  bool with_scores, int threads) {
   const int s = static_cast<int>(faces.size());
   const Eigen::Index n3 = static_cast<Eigen::Index>(domain.size()) * 3;
   Eigen::MatrixXd X(n3, s);
@@ -86,7 +120,10 @@ PcaFit fit_copied(const std::vector<Face>& faces, const std::vector<int>& domain
   PcaBasis& m = out.basis;
   m.domain = domain;
   m.mean = X.rowwise().mean();
-  parallel_for(s, threads, [&](int i) { X.col(i) -= m.mean; });
+  parallel_for(s, threads, [&](int i) {
+    X.col(i) -= m.mean;
+    if (root.size() > 0) X.col(i).array() *= root.array();
+  });
   // Eigen-decomposition of the s x s Gram matrix: cheap when s << 3n. U = X V / sqrt(lambda).
   Eigen::MatrixXd G;
   product_by_columns(G, X.transpose(), X, threads);
@@ -95,15 +132,19 @@ PcaFit fit_copied(const std::vector<Face>& faces, const std::vector<int>& domain
   product_by_rows(m.basis, X, e.V, threads);
   normalise_columns(m.basis, threads);
   m.variance = e.lambda / (s - 1);
-  // project(m, faces) is m.basis^T times these same columns (each face gathered, flattened, less the mean).
+  // project(m, faces) is m.basis^T times these same columns (each face gathered, flattened, less the mean;
+  // weighted: the scaled basis and the scaled columns).
   if (with_scores) product_by_columns(out.scores, m.basis.transpose(), X, threads);
+  unscale(m, out.scores, root, threads);
   return out;
 }
 
-// Rows [lo, lo + h) of the centred data matrix (h by s), gathered from the faces.
+// Rows [lo, lo + h) of the centred data matrix (h by s), gathered from the faces; each row times root(row)
+// when weighted.
 template <typename Face>
 Eigen::MatrixXd centred_rows(const std::vector<Face>& faces, const std::vector<int>& domain,
-                             const Eigen::VectorXd& mean, Eigen::Index lo, Eigen::Index h) {
+                             const Eigen::VectorXd& mean, const Eigen::VectorXd& root, Eigen::Index lo,
+                             Eigen::Index h) {
   Eigen::MatrixXd B(h, static_cast<Eigen::Index>(faces.size()));
   for (std::size_t i = 0; i < faces.size(); ++i) {
     double* col = B.col(static_cast<Eigen::Index>(i)).data();
@@ -113,6 +154,7 @@ Eigen::MatrixXd centred_rows(const std::vector<Face>& faces, const std::vector<i
       col[r] = static_cast<double>(f(domain[static_cast<std::size_t>(row / 3)], row % 3)) - mean(row);
     }
   }
+  if (root.size() > 0) B.array().colwise() *= root.segment(lo, h).array();
   return B;
 }
 
@@ -121,8 +163,8 @@ Eigen::MatrixXd centred_rows(const std::vector<Face>& faces, const std::vector<i
 // the eigen-decomposition (U^T X = sign * lambda V^T / |X v|: no third product over the data). The same
 // numbers as fit_copied to rounding; the bits do not depend on the thread count.
 template <typename Face>
-PcaFit fit_streamed(const std::vector<Face>& faces, const std::vector<int>& domain, bool with_scores,
-                    int threads) {
+PcaFit fit_streamed(const std::vector<Face>& faces, const std::vector<int>& domain,
+                    const Eigen::VectorXd& root, bool with_scores, int threads) {
   constexpr Eigen::Index kRows = 4096;
   const int s = static_cast<int>(faces.size());
   const Eigen::Index n3 = static_cast<Eigen::Index>(domain.size()) * 3;
@@ -156,7 +198,7 @@ PcaFit fit_streamed(const std::vector<Face>& faces, const std::vector<int>& doma
     parallel_for(workers, workers, [&](int w) {
       for (int b = 0; b < blocks; ++b) {
         const Eigen::Index lo = b * kRows, h = rows_of(b);
-        const Eigen::MatrixXd B = centred_rows(faces, domain, m.mean, lo, h);
+        const Eigen::MatrixXd B = centred_rows(faces, domain, m.mean, root, lo, h);
         for (int c : mine[static_cast<std::size_t>(w)]) {
           const Eigen::Index c0 = c * kCols, nc = std::min<Eigen::Index>(kCols, s - c0);
           G.block(c0, c0, s - c0, nc).noalias() += B.rightCols(s - c0).transpose() * B.middleCols(c0, nc);
@@ -169,51 +211,107 @@ PcaFit fit_streamed(const std::vector<Face>& faces, const std::vector<int>& doma
   m.basis.resize(n3, k);
   parallel_for(blocks, threads, [&](int b) {
     const Eigen::Index lo = b * kRows, h = rows_of(b);
-    m.basis.middleRows(lo, h).noalias() = centred_rows(faces, domain, m.mean, lo, h) * e.V;
+    m.basis.middleRows(lo, h).noalias() = centred_rows(faces, domain, m.mean, root, lo, h) * e.V;
   });
   const Eigen::VectorXd factor = normalise_columns(m.basis, threads);
   m.variance = e.lambda / (s - 1);
   // U^T X = diag(factor) V^T X^T X = diag(factor * lambda) V^T.
   if (with_scores) out.scores = (factor.cwiseProduct(e.lambda)).asDiagonal() * e.V.transpose();
+  unscale(m, out.scores, root, threads);
   return out;
 }
 
 template <typename Face>
-PcaFit fit(const std::vector<Face>& faces, const std::vector<int>& domain, bool with_scores, int threads,
-           std::size_t copy_limit) {
+PcaFit fit(const std::vector<Face>& faces, const std::vector<int>& domain, const Eigen::VectorXd& weights,
+           bool with_scores, int threads, std::size_t copy_limit) {
   const int s = static_cast<int>(faces.size());
   if (s < 2) throw Error("PCA needs at least 2 faces, got " + std::to_string(s));
+  const Eigen::VectorXd root = coordinate_roots(weights, domain.size());
   const double copy = static_cast<double>(domain.size()) * 3.0 * s * sizeof(double);
-  return copy <= static_cast<double>(copy_limit) ? fit_copied(faces, domain, with_scores, threads)
-                                                 : fit_streamed(faces, domain, with_scores, threads);
+  PcaFit out = copy <= static_cast<double>(copy_limit)
+                   ? fit_copied(faces, domain, root, with_scores, threads)
+                   : fit_streamed(faces, domain, root, with_scores, threads);
+  out.basis.weights = weights;
+  return out;
 }
 
 }  // namespace
 
 PcaBasis fit_pca(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain, int threads,
                  std::size_t copy_limit) {
-  return fit(faces, domain, false, threads, copy_limit).basis;
+  return fit(faces, domain, Eigen::VectorXd(), false, threads, copy_limit).basis;
 }
 
 PcaFit fit_pca_and_project(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain,
                            int threads, std::size_t copy_limit) {
-  return fit(faces, domain, true, threads, copy_limit);
+  return fit(faces, domain, Eigen::VectorXd(), true, threads, copy_limit);
+}
+
+PcaFit fit_pca_and_project(const std::vector<mesh::Vertices>& faces, const std::vector<int>& domain,
+                           const Eigen::VectorXd& weights, int threads, std::size_t copy_limit) {
+  return fit(faces, domain, weights, true, threads, copy_limit);
 }
 
 PcaFit fit_pca_and_project(const std::vector<mesh::FloatVertices>& faces, const std::vector<int>& domain,
                            int threads, std::size_t copy_limit) {
-  return fit(faces, domain, true, threads, copy_limit);
+  return fit(faces, domain, Eigen::VectorXd(), true, threads, copy_limit);
 }
 
+PcaFit fit_pca_and_project(const std::vector<mesh::FloatVertices>& faces, const std::vector<int>& domain,
+                           const Eigen::VectorXd& weights, int threads, std::size_t copy_limit) {
+  return fit(faces, domain, weights, true, threads, copy_limit);
+}
+
+namespace {
+// (S - mean), weighted per coordinate by its vertex's weight when the model is (the W of b = U^T W (S -
+// mean)).
+Eigen::VectorXd weighted_offset(const PcaBasis& m, const mesh::Vertices& face) {
+  Eigen::VectorXd x = mesh::flatten(mesh::gather(face, m.domain)) - m.mean;
+  if (m.weights.size() > 0)
+    for (Eigen::Index v = 0; v < m.weights.size(); ++v) x.segment<3>(3 * v) *= m.weights(v);
+  return x;
+}
+}  // namespace
+
 Eigen::VectorXd project(const PcaBasis& m, const mesh::Vertices& face) {
-  return m.basis.transpose() * (mesh::flatten(mesh::gather(face, m.domain)) - m.mean);
+  return m.basis.transpose() * weighted_offset(m, face);
 }
 
 Eigen::MatrixXd project(const PcaBasis& m, const std::vector<mesh::Vertices>& faces) {
   Eigen::MatrixXd X(m.mean.size(), static_cast<Eigen::Index>(faces.size()));
   for (std::size_t i = 0; i < faces.size(); ++i)
-    X.col(static_cast<Eigen::Index>(i)) = mesh::flatten(mesh::gather(faces[i], m.domain)) - m.mean;
+    X.col(static_cast<Eigen::Index>(i)) = weighted_offset(m, faces[i]);
   return m.basis.transpose() * X;
+}
+
+Eigen::MatrixXd projector(const PcaBasis& m) {
+  Eigen::MatrixXd P = m.basis.transpose();
+  if (m.weights.size() > 0)
+    for (Eigen::Index v = 0; v < m.weights.size(); ++v) P.middleCols<3>(3 * v) *= m.weights(v);
+  return P;
+}
+
+EuclideanBasis euclidean_basis(const PcaBasis& m, int k) {
+  if (k < 0 || k > m.num_components()) throw Error("euclidean_basis: k out of range");
+  EuclideanBasis out;
+  if (m.weights.size() == 0) {
+    out.basis = m.basis.leftCols(k);
+    out.variance = m.variance.head(k);
+    out.change = Eigen::MatrixXd::Identity(k, k);
+    return out;
+  }
+  // C = U L U^T = A A^T with A = U L^1/2; A = Q R (thin), R R^T = E S E^T: C = (Q E) S (Q E)^T.
+  const Eigen::MatrixXd A = m.basis.leftCols(k) * m.variance.head(k).cwiseMax(0).cwiseSqrt().asDiagonal();
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
+  const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(A.rows(), k);
+  const Eigen::MatrixXd R = Q.transpose() * A;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(R * R.transpose());
+  if (eig.info() != Eigen::Success) throw Error("euclidean_basis: eigen-decomposition failed");
+  out.basis = Q * eig.eigenvectors().rowwise().reverse();
+  out.variance = eig.eigenvalues().reverse();
+  normalise_columns(out.basis, 1);  // unit already; the sign rule
+  out.change = out.basis.transpose() * m.basis.leftCols(k);
+  return out;
 }
 
 mesh::Vertices reconstruct(const PcaBasis& m, const Eigen::VectorXd& b) {

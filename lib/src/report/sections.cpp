@@ -761,10 +761,13 @@ void differences_stage(const experiments::Context& ctx, const EveryEigenvector& 
         std::string(ctx.file().model.alignment == model::Alignment::face_parts
                         ? "the face parts (the default with area)"
                         : "every vertex (the paper's)") +
+        ", its part PCAs " +
+        std::string(model::pca_weighting(ctx.file().model) == model::ErrorWeighting::area
+                        ? "weighing the vertices by area (the default with area)"
+                        : "weighing the vertices alike (the paper's)") +
         ". Table 1 under both weightings: the model's own, and the other's selection from the same aligned "
         "faces and parts' PCA with the report's seed and a 1 mm threshold (the paper's pipeline, --dge "
-        "vertex, "
-        "also aligns on every vertex):");
+        "vertex, also aligns on every vertex and weighs the part PCAs' vertices alike):");
     std::vector<std::vector<std::string>> t;
     std::string tcsv = "weighting,eyes,nose,mouth,ears,mask,error_at_zero_mm,final_error_mm,stop\n";
     for (std::size_t k = 0; k < 2; ++k) {

@@ -32,6 +32,9 @@ struct BuildOptions {
   // pipeline). face_parts weighs the train faces by the first one's vertex areas, a new face by the
   // reference's.
   std::optional<model::Alignment> alignment;
+  // How the part PCAs weigh the vertices (model::fit_part_model); unset: as D_GE (area: each part's
+  // covariance by surface, so a dense meshing of the eyes does not make their modes; vertex: the paper's).
+  std::optional<model::ErrorWeighting> pca_weighting;
   Reporter report;  // progress and notes (silent when empty)
   // false: the aligned faces are released during the build, once the measurement selection's samples of
   // them are taken and the eigenvector selection's face states are built (BuildResult::data then holds the

@@ -1,17 +1,22 @@
 #pragma once
 // The part-based model file (HDF5, versioned). Each part is a statismo-layout PCA model under
 // /parts/<name>/ (model/mean, model/pcaBasis with orthonormal columns, model/pcaVariance = eigenvalues,
-// model/noiseVariance, representer with points and cells, modelinfo), and /version holds statismo's
-// majorVersion 0, minorVersion 9. The project's own group /partface holds the format version, the cohort,
-// the reference mesh, the mask labels, the selection and the blend settings. All arrays are doubles/ints,
-// so a save-load round trip reproduces every array exactly.
+// model/noiseVariance, representer with points and cells, modelinfo; an area-weighted part's basis is
+// orthonormal in the inner product of partface/vertexWeights, and export_statismo converts it), and /version
+// holds statismo's majorVersion 0, minorVersion 9. The project's own group /partface holds the format
+// version, the cohort, the reference mesh, the mask labels, the selection and the blend settings. All arrays
+// are doubles/ints, so a save-load round trip reproduces every array exactly.
 #include <filesystem>
 
 #include "partface/model/morphable_model.hpp"
 
 namespace partface::model {
 
-inline constexpr int kModelFormatVersion = 1;
+// 2: the part PCAs area-weighted (/parts/<name>/partface/vertexWeights, pcaBasis orthonormal in that inner
+// product; a reader that ignored the weights would project faces wrongly, so such a file says 2); 1: every
+// other model (the same bytes as before version 2). This build reads both.
+inline constexpr int kModelFormatVersion = 2;
+inline constexpr int kOldestModelFormatVersion = 1;
 
 // Atomic: the file appears complete or not at all.
 void save_part_model(const std::filesystem::path& file, const MorphableModel& contents);

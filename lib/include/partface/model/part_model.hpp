@@ -52,12 +52,24 @@ mesh::Rigid align_to_model(const PartModel& model, const mesh::Vertices& face,
 Eigen::VectorXd error_weights(const PartModel& model);
 
 // Fits every part's PCA on aligned train faces (on `threads` threads, the same model whatever the count);
-// `selected` starts at every eigenvector.
+// `selected` starts at every eigenvector. `weighting`: each part's covariance sums its vertices alike
+// (vertex, the paper) or by their share of the reference's surface (area: the part PCAs in the area inner
+// product, pca_weights, so a densely meshed region does not weigh more than its surface).
 PartModel fit_part_model(const std::vector<mesh::Vertices>& aligned_train, const mesh::Mesh& reference,
-                         const parts::PartMask& mask, const std::string& cohort, int threads = 2);
+                         const parts::PartMask& mask, const std::string& cohort, int threads = 2,
+                         ErrorWeighting weighting = ErrorWeighting::vertex);
 // The same from faces kept in float (a large cohort's: half the memory; the model in double).
 PartModel fit_part_model(const std::vector<mesh::FloatVertices>& aligned_train, const mesh::Mesh& reference,
-                         const parts::PartMask& mask, const std::string& cohort, int threads = 2);
+                         const parts::PartMask& mask, const std::string& cohort, int threads = 2,
+                         ErrorWeighting weighting = ErrorWeighting::vertex);
+
+// A part PCA's vertex weights from the reference's vertex areas (#V, mesh::vertex_areas; empty: none): the
+// domain's areas over their mean (each at least 1e-6), so the weights average 1 and the variances keep their
+// scale (mm^2 per vertex).
+Eigen::VectorXd pca_weights(const Eigen::VectorXd& area, const std::vector<int>& domain);
+
+// How the model's part PCAs weigh the vertices: area when they carry weights.
+ErrorWeighting pca_weighting(const PartModel& model);
 
 // Every part's full projection b_d = P_d^T (S_d - mean_d) (all eigenvectors; truncate to use fewer).
 PartWeights project_face(const PartModel& model, const mesh::Vertices& aligned_face);
