@@ -121,7 +121,7 @@ LinearGroup pca_group(const pca::PcaBasis& p, const TrainingSet& t) {
   g.domain = p.domain;
   g.mean = p.mean;
   g.basis = p.basis;
-  g.projector = p.basis.transpose();  // orthonormal columns
+  g.projector = pca::projector(p);  // P^T W (W = I for these Euclidean fits)
   set_train_fit(g, t);
   return g;
 }
