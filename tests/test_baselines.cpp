@@ -1,6 +1,8 @@
 // baselines: SPLOCS, clustered PCA, global PCA and the one face-model interface (lib/README.md §9).
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include <thread>
 
 #include <algorithm>
@@ -158,6 +160,51 @@ TEST(Splocs, ThreadCountChangesNothingAndTheDataTermIsTheModels) {
     data += r.squaredNorm();
   }
   EXPECT_NEAR(data * two.scale * two.scale, two.history.back().data, 1e-9 * two.history.back().data);
+}
+
+// The greedy initialisation multiplies by the residual on the support's column ranges only: those ranges
+// hold every support column, start at a multiple of 8, end at one or at the end, and the row vector's product
+// with each range is, bit for bit, the whole product's columns (the initialisation's bits do not change).
+TEST(Splocs, TheSupportsColumnRangesGiveTheWholeProductsBits) {
+  std::mt19937 g(5);
+  std::normal_distribution<double> N(0.0, 1.0);
+  for (const Eigen::Index nv : {1, 2, 3, 5, 37, 400}) {
+    for (const Eigen::Index nf : {17, 135}) {
+      const Eigen::Index n3 = 3 * nv;
+      Eigen::MatrixXd R(nf, n3);
+      for (Eigen::Index i = 0; i < R.size(); ++i) R.data()[i] = N(g);
+      Eigen::VectorXd w(nf);
+      for (Eigen::Index i = 0; i < nf; ++i) w(i) = N(g);
+      const Eigen::RowVectorXd whole = w.transpose() * R / 0.7;
+      // Supports: one vertex (the first, a middle one, the last), a scattered set, every vertex.
+      std::vector<Eigen::RowVectorXd> supports;
+      for (const Eigen::Index v : {Eigen::Index{0}, nv / 2, nv - 1}) {
+        Eigen::RowVectorXd s = Eigen::RowVectorXd::Zero(nv);
+        s(v) = 0.5;
+        supports.push_back(s);
+      }
+      Eigen::RowVectorXd scattered = Eigen::RowVectorXd::Zero(nv);
+      for (Eigen::Index v = 0; v < nv; v += 7) scattered(v) = 1.0;
+      supports.push_back(scattered);
+      supports.push_back(Eigen::RowVectorXd::Ones(nv));
+      for (const auto& s : supports) {
+        const auto ranges = baselines::splocs_column_ranges(s, n3);
+        std::vector<bool> covered(static_cast<std::size_t>(n3), false);
+        for (const auto& [lo, len] : ranges) {
+          EXPECT_EQ(lo % 8, 0);
+          EXPECT_TRUE((lo + len) % 8 == 0 || lo + len == n3) << lo << " " << len;
+          EXPECT_TRUE(len >= 2 || n3 == 1) << len;
+          const Eigen::RowVectorXd part = w.transpose() * R.middleCols(lo, len) / 0.7;
+          for (Eigen::Index c = 0; c < len; ++c) {
+            EXPECT_EQ(part(c), whole(lo + c)) << "nv " << nv << " nf " << nf << " column " << lo + c;
+            covered[static_cast<std::size_t>(lo + c)] = true;
+          }
+        }
+        for (Eigen::Index c = 0; c < n3; ++c)
+          if (s(c / 3) != 0) EXPECT_TRUE(covered[static_cast<std::size_t>(c)]) << "column " << c;
+      }
+    }
+  }
 }
 
 TEST(Splocs, SignedVariantKeepsMaxAbsWeightOne) {

@@ -35,6 +35,35 @@ Eigen::VectorXd support_map(const Eigen::VectorXd& dist, double d_min, double d_
 
 }  // namespace
 
+std::vector<std::pair<Eigen::Index, Eigen::Index>> splocs_column_ranges(const Eigen::RowVectorXd& s,
+                                                                        Eigen::Index columns) {
+  // Eigen's row-vector-times-matrix product takes the matrix's columns eight at a time from the first, then
+  // four, two and one at its end, each group with its own summation: a range that starts at a multiple of 8
+  // and ends at one (or at the matrix's end) is summed as the whole product sums it. (A one-column range
+  // would be a dot product: the last range is kept longer than 8.)
+  constexpr Eigen::Index kGroup = 8;
+  std::vector<std::pair<Eigen::Index, Eigen::Index>> out;
+  const Eigen::Index blocks = (columns + kGroup - 1) / kGroup;
+  const Eigen::Index tail = std::max<Eigen::Index>(0, blocks - 2);  // the last two blocks go together
+  Eigen::Index lo = -1, hi = -1;
+  for (Eigen::Index b = 0; b < blocks; ++b) {
+    bool any = false;
+    for (Eigen::Index c = b * kGroup; c < std::min(columns, (b + 1) * kGroup) && !any; ++c)
+      any = s(c / 3) != 0;
+    if (!any) continue;
+    Eigen::Index b0 = std::min(b, tail), b1 = b >= tail ? blocks : b + 1;
+    if (lo >= 0 && b0 * kGroup <= hi) {
+      hi = std::max(hi, std::min(columns, b1 * kGroup));
+    } else {
+      if (lo >= 0) out.emplace_back(lo, hi - lo);
+      lo = b0 * kGroup, hi = std::min(columns, b1 * kGroup);
+    }
+    if (b1 == blocks) break;
+  }
+  if (lo >= 0) out.emplace_back(lo, hi - lo);
+  return out;
+}
+
 mesh::Vertices SplocsModel::component(int k) const {
   mesh::Vertices C(mean.rows(), 3);
   for (Eigen::Index v = 0; v < mean.rows(); ++v) C.row(v) = components.block<1, 3>(k, 3 * v);
@@ -133,10 +162,10 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
     const int Kc = share_init ? shared->components() : K;
     Eigen::MatrixXd R = X, C(Kc, n3), W(nf, Kc);
     Progress p(o.report, "SPLOCS initialisation", static_cast<std::size_t>(Kc));
+    Eigen::VectorXd mag(nv);  // each vertex's residual motion, kept up to date where a component changes R
+    for (Eigen::Index v = 0; v < nv; ++v) mag(v) = R.middleCols(3 * v, 3).squaredNorm();
     for (int k = 0; k < Kc; ++k) {
       Eigen::Index idx = 0;
-      Eigen::VectorXd mag = Eigen::VectorXd::Zero(nv);
-      for (Eigen::Index v = 0; v < nv; ++v) mag(v) = R.middleCols(3 * v, 3).squaredNorm();
       mag.maxCoeff(&idx);
       Eigen::JacobiSVD<Eigen::MatrixXd> svd(R.middleCols(3 * idx, 3), Eigen::ComputeThinU);
       Eigen::VectorXd wk = svd.singularValues()(0) * svd.matrixU().col(0);  // per-face weights
@@ -146,12 +175,23 @@ SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Pol
       wk = pos.norm() > neg.norm() ? pos : neg;
       const double ww = wk.squaredNorm();
       const Eigen::RowVectorXd s = (1.0 - support(idx).array()).matrix();
-      Eigen::RowVectorXd ck =
-          ww > 0 ? Eigen::RowVectorXd(wk.transpose() * R / ww) : Eigen::RowVectorXd::Zero(n3);
+      // The component is 0 beyond the support (s = 0 there, exactly): its product with the residual and the
+      // residual's update run on the column ranges that hold the support only (a dense template's support is
+      // a small share of its columns), each the same kernel on the same columns as the whole-matrix call, so
+      // the same bits (splocs_column_ranges).
+      Eigen::RowVectorXd ck = Eigen::RowVectorXd::Zero(n3);
+      const auto ranges =
+          ww > 0 ? splocs_column_ranges(s, n3) : std::vector<std::pair<Eigen::Index, Eigen::Index>>();
+      for (const auto& [lo, len] : ranges)
+        ck.segment(lo, len) = Eigen::RowVectorXd(wk.transpose() * R.middleCols(lo, len) / ww);
       for (Eigen::Index v = 0; v < nv; ++v) ck.segment<3>(3 * v) *= s(v);
       C.row(k) = ck;
       W.col(k) = wk;
-      R.noalias() -= wk * ck;
+      for (const auto& [lo, len] : ranges) {
+        R.middleCols(lo, len).noalias() -= wk * ck.segment(lo, len);
+        for (Eigen::Index v = lo / 3; v < std::min(nv, (lo + len + 2) / 3); ++v)
+          mag(v) = R.middleCols(3 * v, 3).squaredNorm();
+      }
       p.step();
     }
     init = std::make_shared<const SplocsShared::Initialisation>(

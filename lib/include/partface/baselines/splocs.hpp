@@ -10,6 +10,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "partface/base/progress.hpp"
@@ -106,6 +107,13 @@ class SplocsShared {
 // faces: rigidly aligned, same topology as F (mm); options.rest picks the rest shape.
 SplocsModel fit_splocs(const std::vector<mesh::Vertices>& faces, const mesh::Polygons& F,
                        const SplocsOptions& options = {});
+
+// The column ranges (first, count) of a #faces by `columns` matrix (3 per vertex) that hold every column of a
+// vertex with s(v) != 0, each starting at a multiple of 8 and ending at one or at the last column (never a
+// single column): a row vector times those ranges gives each column the bits the whole product gives it.
+// The greedy initialisation's component lives on its support only; its products run on these.
+std::vector<std::pair<Eigen::Index, Eigen::Index>> splocs_column_ranges(const Eigen::RowVectorXd& s,
+                                                                        Eigen::Index columns);
 
 // The energy per outer iteration. Columns: iteration (1-based), data_term, sparsity_term, seconds.
 std::string splocs_energy_csv(const SplocsModel& model);
