@@ -398,4 +398,8 @@ TEST(Pca, TheEuclideanBasisIsTheSameGaussian) {
   EXPECT_EQ(same.basis, plain.basis.leftCols(k));
   EXPECT_EQ(same.variance, plain.variance.head(k));
   EXPECT_THROW(pca::euclidean_basis(m, 99), Error);
+  const pca::EuclideanBasis none = pca::euclidean_basis(m, 0);  // no component: an empty basis, no throw
+  EXPECT_EQ(none.basis.rows(), m.basis.rows());
+  EXPECT_EQ(none.basis.cols(), 0);
+  EXPECT_EQ(none.variance.size(), 0);
 }

@@ -294,7 +294,7 @@ Eigen::MatrixXd projector(const PcaBasis& m) {
 EuclideanBasis euclidean_basis(const PcaBasis& m, int k) {
   if (k < 0 || k > m.num_components()) throw Error("euclidean_basis: k out of range");
   EuclideanBasis out;
-  if (m.weights.size() == 0) {
+  if (m.weights.size() == 0 || k == 0) {
     out.basis = m.basis.leftCols(k);
     out.variance = m.variance.head(k);
     out.change = Eigen::MatrixXd::Identity(k, k);
