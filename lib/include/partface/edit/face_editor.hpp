@@ -194,8 +194,8 @@ class FaceEditor {
   const model::PartModel& model_;             // *model_ptr_
   const mapping::AnthropometricModel& anth_;  // *anth_ptr_
   blend::BlendOptions blend_;
-  Eigen::VectorXd
-      alignment_weights_;  // model::alignment_weights(model_): each edit aligns its face with them
+  // model::alignment_weights(model_), computed once: each edit aligns its face with them.
+  Eigen::VectorXd alignment_weights_;
   std::unique_ptr<blend::Blender> blender_;
   std::unique_ptr<blend::FastBlender> fast_;
   mesh::InteriorEdges edges_;
